@@ -1,0 +1,1 @@
+"""proact.cognitive"""

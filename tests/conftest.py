@@ -1,0 +1,30 @@
+"""Shared fixtures. Tests write their own data; nothing third-party is read."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+_G1 = REPO.parent / "shared" / "assets" / "unitree_g1" / "g1_23dof.xml"
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+if _G1.exists():
+    os.environ.setdefault("PROACT_G1_MJCF", str(_G1))
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def g1_mjcf() -> Path:
+    path = os.environ.get("PROACT_G1_MJCF")
+    if not path or not Path(path).exists():
+        pytest.skip("PROACT_G1_MJCF does not point at a G1 model")
+    return Path(path)
