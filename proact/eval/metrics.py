@@ -1,0 +1,196 @@
+"""Motion metrics: Frechet distance (FGD), BeatAlign, Div_k (two variants).
+
+Every metric here is a pure NumPy function of arrays, so it can be tested on constructed
+inputs and reused by the eval CLI, the training callbacks and the corpus tests.
+
+Definitions (REFERENCE section 3 gives the published variants):
+
+- ``frechet_distance``: d^2 = |mu1 - mu2|^2 + tr S1 + tr S2 - 2 tr sqrt(S1^1/2 S2 S1^1/2).
+  The trace of the matrix square root is taken from the eigenvalues of the symmetric PSD
+  product S1^1/2 S2 S1^1/2, clipped at 0, which stays finite and real for rank-deficient
+  covariances (where ``scipy.linalg.sqrtm(S1 @ S2)`` can return complex garbage).
+- ``beat_align``: BA = 1/|A| sum_{a in A} exp(-min_{b in B} (a - b)^2 / (2 sigma^2)).
+  Default (documented, used by every table): the AIST++/FACT side, averaged over *motion*
+  beats A against audio onsets B, sigma = 0.1 s (3 frames at 30 fps, FACT's value), motion
+  beats = local minima of the mean normalised upper-body joint speed with a window of
+  +-5 frames at 30 fps (FACT uses order 10 at 60 fps). ``side="audio"`` gives the
+  Bailando/EMAGE averaging over audio beats instead.
+- ``div_k_temporal``: audio2photoreal's Div_k, the variance over time of each motion
+  dimension averaged over dimensions and sequences (the paper cites this one).
+- ``div_kinetic``: Bailando-style kinetic-feature diversity, a named alternative: one
+  kinetic vector per sequence (per joint: mean horizontal and vertical kinetic energy and
+  mean acceleration magnitude), z-normalised with reference statistics, mean pairwise
+  Euclidean distance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from proact.errors import MotionError
+
+FPS = 30
+
+
+# ----------------------------------------------------------------------------- Frechet
+
+def gaussian_stats(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and covariance of ``features (N, F)`` (``np.cov(rowvar=False)``, N-1 norm)."""
+    x = np.asarray(features, dtype=np.float64)
+    if x.ndim != 2 or x.shape[0] < 2:
+        raise MotionError(None, f"need features of shape (N>=2, F), got {x.shape}")
+    if not np.isfinite(x).all():
+        raise MotionError(None, "features contain NaN or Inf")
+    return x.mean(axis=0), np.cov(x, rowvar=False).reshape(x.shape[1], x.shape[1])
+
+
+def _psd_sqrt(s: np.ndarray) -> np.ndarray:
+    w, v = np.linalg.eigh((s + s.T) / 2.0)
+    return (v * np.sqrt(np.clip(w, 0.0, None))) @ v.T
+
+
+def frechet_distance(mu1: np.ndarray, s1: np.ndarray, mu2: np.ndarray, s2: np.ndarray) -> float:
+    """Squared Frechet distance between N(mu1, s1) and N(mu2, s2); shapes (F,), (F, F)."""
+    mu1, mu2 = np.asarray(mu1, np.float64), np.asarray(mu2, np.float64)
+    s1, s2 = np.asarray(s1, np.float64), np.asarray(s2, np.float64)
+    if mu1.shape != mu2.shape or s1.shape != s2.shape or s1.shape != (mu1.size, mu1.size):
+        raise MotionError(None, f"shape mismatch: mu {mu1.shape}/{mu2.shape}, cov {s1.shape}/{s2.shape}")
+    r = _psd_sqrt(s1)
+    m = r @ s2 @ r
+    tr_covmean = float(np.sqrt(np.clip(np.linalg.eigvalsh((m + m.T) / 2.0), 0.0, None)).sum())
+    diff = mu1 - mu2
+    d2 = float(diff @ diff + np.trace(s1) + np.trace(s2) - 2.0 * tr_covmean)
+    # rounding can leave -1e-12 for identical sets; a distance is never negative
+    return max(d2, 0.0)
+
+
+def frechet_distance_features(a: np.ndarray, b: np.ndarray) -> float:
+    """Frechet distance between two feature sets ``(N, F)`` and ``(M, F)``."""
+    return frechet_distance(*gaussian_stats(a), *gaussian_stats(b))
+
+
+# ----------------------------------------------------------------------------- beats
+
+def joint_speed(positions: np.ndarray, fps: float = FPS) -> np.ndarray:
+    """Per-joint speed ``(T, J)`` from positions ``(T, J, 3)`` (central differences)."""
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 3 or p.shape[-1] != 3:
+        raise MotionError(None, f"positions must be (T, J, 3), got {p.shape}")
+    if not np.isfinite(p).all():
+        raise MotionError(None, "positions contain NaN or Inf")
+    return np.linalg.norm(np.gradient(p, axis=0), axis=-1) * fps
+
+
+def motion_beats(
+    positions: np.ndarray,
+    fps: float = FPS,
+    joints: Sequence[int] | None = None,
+    order: int = 5,
+    min_rel_speed: float = 0.1,
+) -> np.ndarray:
+    """Motion beat times in seconds: local minima of the mean normalised joint speed.
+
+    Args:
+        positions: ``(T, J, 3)`` world joint positions.
+        joints: joint indices to use (the upper body in every table); all when ``None``.
+        order: a minimum must be the smallest value within +-``order`` frames.
+        min_rel_speed: minima of a nearly still body are noise, not beats: a minimum counts
+            only if the speed somewhere within its window exceeds this fraction of the
+            clip's mean speed (the stroke before the stop).
+    """
+    speed = joint_speed(positions, fps)
+    if joints is not None:
+        speed = speed[:, list(joints)]
+    # normalise each joint by its mean speed so large and small joints count alike (EMAGE)
+    s = (speed / (speed.mean(axis=0, keepdims=True) + 1e-8)).mean(axis=1)
+    t = len(s)
+    beats = []
+    for i in range(1, t - 1):
+        lo, hi = max(0, i - order), min(t, i + order + 1)
+        win = s[lo:hi]
+        if s[i] <= win.min() and s[i] < s[i - 1] and win.max() - s[i] > min_rel_speed:
+            if not beats or i - beats[-1] > order:
+                beats.append(i)
+    return np.asarray(beats, dtype=np.float64) / fps
+
+
+def audio_beats(wave: np.ndarray, sr: int) -> np.ndarray:
+    """Audio beat times in seconds: librosa onsets of the speaking stream."""
+    from proact._lazy import require
+
+    librosa = require("librosa", "BeatAlign audio onsets")
+    y = np.asarray(wave, dtype=np.float32)
+    if y.ndim != 1:
+        raise MotionError(None, f"audio_beats takes one stream (N,), got {y.shape}")
+    return np.asarray(librosa.onset.onset_detect(y=y, sr=sr, units="time"), dtype=np.float64)
+
+
+def beat_align(
+    motion_beat_times: np.ndarray,
+    audio_beat_times: np.ndarray,
+    sigma: float = 0.1,
+    side: str = "motion",
+) -> float:
+    """BeatAlign score in [0, 1]; see the module docstring for the default protocol.
+
+    Returns NaN when the averaged side has no beats (reported, never silently 0).
+    """
+    m = np.asarray(motion_beat_times, dtype=np.float64).ravel()
+    a = np.asarray(audio_beat_times, dtype=np.float64).ravel()
+    if side not in ("motion", "audio"):
+        raise ValueError(f"side must be 'motion' or 'audio', got {side!r}")
+    src, ref = (m, a) if side == "motion" else (a, m)
+    if src.size == 0:
+        return float("nan")
+    if ref.size == 0:
+        return 0.0
+    d = np.abs(src[:, None] - ref[None, :]).min(axis=1)
+    return float(np.exp(-(d**2) / (2.0 * sigma**2)).mean())
+
+
+# ----------------------------------------------------------------------------- diversity
+
+def div_k_temporal(motion: np.ndarray) -> float:
+    """audio2photoreal's Div_k: temporal variance of every dimension, averaged.
+
+    Args:
+        motion: ``(N, T, D)`` sequences (or one ``(T, D)``).
+    """
+    x = np.asarray(motion, dtype=np.float64)
+    if x.ndim == 2:
+        x = x[None]
+    if x.ndim != 3:
+        raise MotionError(None, f"motion must be (N, T, D), got {x.shape}")
+    return float(np.var(x, axis=1).mean())
+
+
+def kinetic_features(positions: np.ndarray, fps: float = FPS, up_axis: int = 1) -> np.ndarray:
+    """Kinetic vector ``(3J,)`` of one sequence ``(T, J, 3)``: per joint the mean horizontal
+    kinetic energy, mean vertical kinetic energy and mean acceleration magnitude."""
+    p = np.asarray(positions, dtype=np.float64)
+    v = np.gradient(p, axis=0) * fps
+    acc = np.gradient(v, axis=0) * fps
+    horiz = [i for i in range(3) if i != up_axis]
+    ke_h = 0.5 * (v[..., horiz] ** 2).sum(-1).mean(0)
+    ke_v = 0.5 * (v[..., up_axis] ** 2).mean(0)
+    ae = np.linalg.norm(acc, axis=-1).mean(0)
+    return np.concatenate([ke_h, ke_v, ae])
+
+
+def div_kinetic(
+    positions: Sequence[np.ndarray], reference: Sequence[np.ndarray] | None = None, fps: float = FPS
+) -> float:
+    """Bailando-style diversity: mean pairwise distance of z-normalised kinetic vectors.
+
+    ``reference`` (usually GT) supplies the normalisation statistics; defaults to the set.
+    """
+    feats = np.stack([kinetic_features(p, fps) for p in positions])
+    ref = feats if reference is None else np.stack([kinetic_features(p, fps) for p in reference])
+    z = (feats - ref.mean(0)) / (ref.std(0) + 1e-8)
+    n = len(z)
+    if n < 2:
+        return float("nan")
+    d = np.linalg.norm(z[:, None] - z[None, :], axis=-1)
+    return float(d[np.triu_indices(n, 1)].mean())
