@@ -1,0 +1,182 @@
+"""OpenAI-compatible chat-completions backend (OpenAI, vLLM, Ollama, llama.cpp, ...).
+
+* The API key is read from an environment variable only (``api_key_env``); it is never
+  accepted from a config file, never logged, and scrubbed from every error message.
+* Structured output via ``response_format={"type": "json_schema", ...}`` (or
+  ``json_object``/none for servers without it); the JSON is always re-validated in code
+  because servers differ in enforcing ``minimum``/``maximum``.
+* Retries are done here, not by the SDK (``max_retries=0``), so that every failure mode -
+  timeout, connection error, 408/409/429/5xx, empty content, malformed JSON, invalid
+  output - is retried the same way, counted, and bounded: exponential backoff
+  ``backoff_s * 2**i`` capped at ``backoff_max_s``, or the server's Retry-After if it gives one
+  (also capped). No jitter, so replays of a recorded run are timed identically.
+* Build the backend before the event loop runs: constructing the client costs ~0.5 s and
+  must not stall a running cycle.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import email.utils
+import logging
+import os
+import time
+from typing import Any
+
+from proact._lazy import require
+from proact.errors import ConfigError
+
+from .base import LLMBackend, LLMCallError, LLMRequest, LLMResponse, OutputInvalid, extract_json, validate_output
+
+log = logging.getLogger(__name__)
+
+RETRY_STATUS = {408, 409, 429}
+
+
+def parse_retry_after(value: str | None) -> float | None:
+    """Seconds from a Retry-After header (delta-seconds or an HTTP date), or None."""
+    if not value:
+        return None
+    try:
+        return max(0.0, float(value))
+    except ValueError:
+        pass
+    try:
+        when = email.utils.parsedate_to_datetime(value)
+    except (TypeError, ValueError):
+        return None
+    return max(0.0, when.timestamp() - time.time())
+
+
+class OpenAIBackend(LLMBackend):
+    name = "openai"
+
+    def __init__(
+        self,
+        model: str,
+        base_url: str | None = None,
+        api_key_env: str = "OPENAI_API_KEY",
+        timeout_s: float = 30.0,
+        max_retries: int = 3,
+        backoff_s: float = 0.5,
+        backoff_max_s: float = 8.0,
+        response_format: str = "json_schema",
+    ) -> None:
+        if response_format not in ("json_schema", "json_object", "none"):
+            raise ConfigError(f"llm.response_format must be json_schema, json_object or none, got {response_format!r}")
+        if max_retries < 0 or timeout_s <= 0:
+            raise ConfigError("llm.max_retries must be >= 0 and llm.timeout_s > 0")
+        openai = require("openai", "the OpenAI-compatible LLM backend")
+        key = os.environ.get(api_key_env)
+        if not key:
+            if base_url is None:
+                raise ConfigError(
+                    f"no API key: set the environment variable {api_key_env} (keys are read from the "
+                    "environment only), or point llm.base_url at a local OpenAI-compatible server"
+                )
+            key = "no-key"  # local servers (vLLM, Ollama, llama.cpp) accept any key
+            log.info("no %s set; using a placeholder key for %s", api_key_env, base_url)
+        self._secret = key if key != "no-key" else None
+        self.model = model
+        self.base_url = base_url or "https://api.openai.com/v1"
+        self.timeout_s = timeout_s
+        self.max_retries = max_retries
+        self.backoff_s = backoff_s
+        self.backoff_max_s = backoff_max_s
+        self.response_format = response_format
+        self._openai = openai
+        self._client = openai.AsyncOpenAI(api_key=key, base_url=base_url, timeout=timeout_s, max_retries=0)
+
+    def _scrub(self, text: str) -> str:
+        return text.replace(self._secret, "[REDACTED]") if self._secret else text
+
+    def _format(self, request: LLMRequest) -> dict[str, Any] | None:
+        if request.schema is None or self.response_format == "none":
+            return None
+        if self.response_format == "json_object":
+            return {"type": "json_object"}
+        return {
+            "type": "json_schema",
+            "json_schema": {"name": request.schema_name, "schema": request.schema, "strict": True},
+        }
+
+    def _delay(self, attempt: int, retry_after: float | None) -> float:
+        if retry_after is not None:
+            return min(retry_after, self.backoff_max_s)
+        return min(self.backoff_s * (2**attempt), self.backoff_max_s)
+
+    async def complete(self, request: LLMRequest) -> LLMResponse:
+        oa = self._openai
+        kwargs: dict[str, Any] = {
+            "model": self.model,
+            "messages": request.messages,
+            "temperature": request.temperature,
+            "max_tokens": request.max_tokens,
+        }
+        if request.top_p is not None:
+            kwargs["top_p"] = request.top_p
+        if request.seed is not None:
+            kwargs["seed"] = request.seed
+        fmt = self._format(request)
+        if fmt is not None:
+            kwargs["response_format"] = fmt
+
+        errors: list[str] = []
+        kind = "unknown"
+        t0 = time.perf_counter()
+        total_attempts = self.max_retries + 1
+        for attempt in range(total_attempts):
+            retry_after: float | None = None
+            try:
+                resp = await self._client.chat.completions.create(**kwargs)
+                text = resp.choices[0].message.content if resp.choices else None
+                parsed = extract_json(text or "")
+                value = validate_output(request, parsed)
+                usage = resp.usage
+                return LLMResponse(
+                    parsed=parsed,
+                    raw_text=text or "",
+                    prompt_tokens=int(getattr(usage, "prompt_tokens", 0) or 0),
+                    completion_tokens=int(getattr(usage, "completion_tokens", 0) or 0),
+                    latency_s=time.perf_counter() - t0,
+                    attempts=attempt + 1,
+                    model=self.model,
+                    value=value,
+                )
+            except OutputInvalid as exc:
+                kind, msg = exc.kind, str(exc)
+            except oa.APITimeoutError:
+                kind, msg = "timeout", f"no answer within {self.timeout_s:g} s"
+            except oa.APIConnectionError as exc:
+                kind, msg = "connection", f"connection error: {exc}"
+            except oa.APIStatusError as exc:
+                status = exc.status_code
+                kind, msg = f"http_{status}", f"HTTP {status}: {exc.message}"
+                if not (status in RETRY_STATUS or status >= 500):
+                    errors.append(self._scrub(msg))
+                    raise LLMCallError(
+                        self._scrub(f"{request.purpose or 'llm'} call rejected ({msg}); not retried"),
+                        kind,
+                        attempt + 1,
+                        time.perf_counter() - t0,
+                        errors,
+                    ) from None
+                retry_after = parse_retry_after(exc.response.headers.get("retry-after"))
+            errors.append(self._scrub(msg))
+            if attempt + 1 < total_attempts:
+                delay = self._delay(attempt, retry_after)
+                log.warning(
+                    "%s call attempt %d/%d failed (%s); retrying in %.2f s",
+                    request.purpose or "llm", attempt + 1, total_attempts, kind, delay,
+                )
+                await asyncio.sleep(delay)
+        raise LLMCallError(
+            self._scrub(f"{request.purpose or 'llm'} call failed after {total_attempts} attempts: {errors[-1]}"),
+            kind,
+            total_attempts,
+            time.perf_counter() - t0,
+            errors,
+        )
+
+    async def aclose(self) -> None:
+        await self._client.close()
