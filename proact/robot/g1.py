@@ -1,0 +1,453 @@
+"""The Unitree G1 (23 DoF) as the library sees it: model loading, joints, limits, proxies.
+
+The shipped ``g1_23dof.xml`` pads its actuator list to the 29 DDS motor slots with six
+dummy bodies at z = 20 m; everything here works on a stripped model whose 23 joints are
+in :data:`G1_23_JOINTS` order (the MJCF tree order), so "joint index" means the same
+thing in retargeting, motion vectors and the simulator.
+
+Velocity limits: the MJCF carries none. :data:`G1_HW_VEL_LIMITS` are the motor maxima of
+Unitree's G1 URDF (``unitree_ros/robots/g1_description``: hips/waist 32 rad/s, knees
+20 rad/s, ankles and arm joints 37 rad/s). Those are no-load motor speeds, far above
+anything safe for gestures, so the operating limits used by default
+(:data:`G1_VEL_LIMITS`) are :data:`OPERATING_VEL_FRACTION` (20 %) of them; pass
+``vel_fraction`` to :func:`load_g1` to change that.
+
+Self-collision uses capsule proxies (``proxy_*`` geoms, group 4): the torso's convex
+hull overlaps the shoulder links in ordinary poses, so mesh distances are useless for
+arm-torso checks. In the simulator the proxies never collide (contype = conaffinity = 0)
+and are only queried with ``mj_geomDistance``; the IK model gives them a private
+collision bit because mink's collision limit filters pairs by contype/conaffinity.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from proact._lazy import require
+from proact.errors import MotionError, RobotError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import mujoco
+
+ENV_VAR = "PROACT_G1_MJCF"
+
+G1_23_JOINTS: list[str] = [
+    "left_hip_pitch_joint", "left_hip_roll_joint", "left_hip_yaw_joint",
+    "left_knee_joint", "left_ankle_pitch_joint", "left_ankle_roll_joint",
+    "right_hip_pitch_joint", "right_hip_roll_joint", "right_hip_yaw_joint",
+    "right_knee_joint", "right_ankle_pitch_joint", "right_ankle_roll_joint",
+    "waist_yaw_joint",
+    "left_shoulder_pitch_joint", "left_shoulder_roll_joint", "left_shoulder_yaw_joint",
+    "left_elbow_joint", "left_wrist_roll_joint",
+    "right_shoulder_pitch_joint", "right_shoulder_roll_joint", "right_shoulder_yaw_joint",
+    "right_elbow_joint", "right_wrist_roll_joint",
+]  # fmt: skip
+LEG_JOINTS = G1_23_JOINTS[:12]
+UPPER_JOINTS = G1_23_JOINTS[12:]  # waist + both arms: what gestures drive
+
+# motor maxima from Unitree's G1 URDF <limit velocity=...> (rad/s)
+G1_HW_VEL_LIMITS: dict[str, float] = {
+    **{f"{s}_{j}_joint": 32.0 for s in ("left", "right") for j in ("hip_pitch", "hip_roll", "hip_yaw")},
+    **{f"{s}_knee_joint": 20.0 for s in ("left", "right")},
+    **{f"{s}_ankle_{j}_joint": 37.0 for s in ("left", "right") for j in ("pitch", "roll")},
+    "waist_yaw_joint": 32.0,
+    **{
+        f"{s}_{j}_joint": 37.0
+        for s in ("left", "right")
+        for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll")
+    },
+}  # fmt: skip
+OPERATING_VEL_FRACTION = 0.2
+G1_VEL_LIMITS = {k: OPERATING_VEL_FRACTION * v for k, v in G1_HW_VEL_LIMITS.items()}
+
+# Unitree example PD gains (unitree_mujoco / sdk2 examples): legs 60/60/60/100/40/40,
+# waist 60, arms 40; kd 1-2
+_KP_LEG = [60.0, 60.0, 60.0, 100.0, 40.0, 40.0]
+DEFAULT_KP = np.array(_KP_LEG * 2 + [60.0] + [40.0] * 10)
+DEFAULT_KD = np.array([2.0] * 12 + [2.0] + [1.5] * 10)
+
+# A relaxed standing pose (knees slightly bent, arms down beside the body). The G1's
+# zero pose has the forearms pointing forward; elbow 0.3 lowers them a little without
+# bringing the hands against the thighs.
+STANDING_POSE: dict[str, float] = {
+    "left_hip_pitch_joint": -0.1, "left_knee_joint": 0.3, "left_ankle_pitch_joint": -0.2,
+    "right_hip_pitch_joint": -0.1, "right_knee_joint": 0.3, "right_ankle_pitch_joint": -0.2,
+    "left_shoulder_roll_joint": 0.15, "right_shoulder_roll_joint": -0.15,
+    "left_elbow_joint": 0.6, "right_elbow_joint": 0.6,
+}  # fmt: skip
+
+PALM_OFFSET = (0.10, 0.0, 0.0)  # palm centre in the wrist-roll frame
+HEAD_OFFSET = (0.0, 0.0, 0.40)  # between the eyes, in the torso_link frame
+
+# Capsule proxies: (name, body given by the joint that moves it, or a body name,
+# fromto in that body's frame, radius). Sized from the mesh extents of g1_23dof.
+_PROXIES: list[tuple[str, str, tuple[float, ...], float]] = [
+    ("torso", "torso_link", (0.008, 0.0, 0.03, 0.008, 0.0, 0.22), 0.075),
+    ("head", "torso_link", (0.01, 0.0, 0.35, 0.01, 0.0, 0.40), 0.075),
+    ("pelvis", "pelvis", (0.0, -0.05, -0.09, 0.0, 0.05, -0.09), 0.065),
+    ("left_thigh", "left_hip_yaw_joint", (0.0, 0.0, -0.02, -0.078, 0.0, -0.177), 0.05),
+    ("right_thigh", "right_hip_yaw_joint", (0.0, 0.0, -0.02, -0.078, 0.0, -0.177), 0.05),
+]
+for _s in ("left", "right"):
+    _PROXIES += [
+        (f"{_s}_upper_arm", f"{_s}_shoulder_yaw_joint", (0.0, 0.0, 0.02, 0.0158, 0.0, -0.075), 0.038),
+        (f"{_s}_forearm", f"{_s}_elbow_joint", (0.0, 0.0, 0.0, 0.09, 0.0, -0.01), 0.033),
+        (f"{_s}_hand", f"{_s}_wrist_roll_joint", (0.03, 0.0, 0.01, 0.17, 0.0, 0.01), 0.035),
+    ]  # fmt: skip
+ARM_PROXIES = {s: [f"{s}_upper_arm", f"{s}_forearm", f"{s}_hand"] for s in ("left", "right")}
+BODY_PROXIES = ["torso", "head", "pelvis", "left_thigh", "right_thigh"]
+PROXY_GROUP = 4
+
+
+def proxy_pair_names() -> list[tuple[str, str]]:
+    """Proxy pairs checked for self-collision: each arm against the trunk and legs,
+    and the two arms against each other (upper arm vs torso included: adduction)."""
+    pairs = [(a, b) for s in ("left", "right") for a in ARM_PROXIES[s] for b in BODY_PROXIES]
+    pairs += [(a, b) for a in ARM_PROXIES["left"] for b in ARM_PROXIES["right"]]
+    return pairs
+
+
+def resolve_g1_mjcf(path: str | os.PathLike[str] | None = None) -> Path:
+    """The G1 MJCF to load: ``path``, else ``$PROACT_G1_MJCF``, else MuJoCo Menagerie.
+
+    Menagerie's ``unitree_g1`` downloads on first use; where that is impossible the error
+    says how to point the library at a local copy instead.
+    """
+    for candidate, origin in ((path, "argument"), (os.environ.get(ENV_VAR), ENV_VAR)):
+        if candidate:
+            p = Path(candidate).expanduser()
+            if not p.is_file():
+                raise RobotError(f"G1 model from {origin} does not exist: {p}")
+            return p
+    try:
+        menagerie = require("mujoco_menagerie", "the G1 model from MuJoCo Menagerie")
+        return Path(menagerie.get("unitree_g1").xml("g1"))
+    except Exception as exc:  # noqa: BLE001 - any download/cache failure means the same
+        raise RobotError(
+            f"no G1 model: set {ENV_VAR} to a g1_23dof.xml / g1_29dof.xml "
+            f"(unitree_mujoco) or let mujoco_menagerie download 'unitree_g1' "
+            f"(failed here: {type(exc).__name__}: {exc})"
+        ) from exc
+
+
+def _body_of(spec: Any, ref: str) -> Any:
+    """A body named ``ref``, or the body moved by the joint named ``ref``."""
+    if ref.endswith("_joint"):
+        j = spec.joint(ref)
+        if j is None:
+            raise RobotError(f"G1 model has no joint '{ref}'")
+        return j.parent
+    b = spec.body(ref)
+    if b is None:
+        raise RobotError(f"G1 model has no body '{ref}'")
+    return b
+
+
+def g1_spec(
+    path: str | os.PathLike[str] | None = None,
+    *,
+    floating: bool = True,
+    proxies: bool = True,
+    proxy_bits: int = 0,
+    floor: bool = False,
+    light: bool = False,
+) -> mujoco.MjSpec:
+    """Parse the G1 MJCF and strip it to the 23 joints.
+
+    Args:
+        floating: keep the pelvis free joint; ``False`` pins the pelvis to the world.
+        proxies: add the capsule proxies (group 4, massless).
+        proxy_bits: contype/conaffinity of the proxies (0: never collide).
+        floor, light: add a ground plane / a light (for simulation and renders).
+    """
+    mujoco = require("mujoco", "the G1 model")
+    src = resolve_g1_mjcf(path)
+    try:
+        spec = mujoco.MjSpec.from_file(str(src))
+    except Exception as exc:  # noqa: BLE001
+        raise RobotError(f"{src}: cannot parse MJCF: {exc}") from exc
+
+    keep = set(G1_23_JOINTS)
+    missing = [j for j in G1_23_JOINTS if spec.joint(j) is None]
+    if missing:
+        raise RobotError(f"{src}: not a G1 model, missing joints {missing}")
+    extra = [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE and j.name not in keep]
+    extra_names = {j.name for j in extra}
+    for act in list(spec.actuators):
+        if act.target in extra_names:
+            spec.delete(act)
+    for sen in list(spec.sensors):
+        if sen.objname in extra_names:
+            spec.delete(sen)
+    for j in extra:
+        body = j.parent
+        # the 23-DoF file's padding: a bare body at world level holding only this joint
+        if body.parent is not None and body.parent.name == "world" and not body.geoms and not body.bodies:
+            spec.delete(body)
+        else:
+            spec.delete(j)  # the 29-DoF file: lock the joint (its body becomes rigid)
+    if not floating:
+        for j in list(spec.joints):
+            if j.type == mujoco.mjtJoint.mjJNT_FREE:
+                for sen in list(spec.sensors):
+                    if sen.objname == j.name:
+                        spec.delete(sen)
+                spec.delete(j)
+
+    torso = _body_of(spec, "torso_link")
+    torso.add_site(name="head", pos=list(HEAD_OFFSET), size=[0.02, 0, 0])
+    for s in ("left", "right"):
+        _body_of(spec, f"{s}_wrist_roll_joint").add_site(
+            name=f"{s}_palm", pos=list(PALM_OFFSET), size=[0.02, 0, 0]
+        )
+    if proxies:
+        for name, ref, fromto, radius in _PROXIES:
+            _body_of(spec, ref).add_geom(
+                name=f"proxy_{name}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=list(fromto),
+                size=[radius, 0, 0],
+                contype=proxy_bits,
+                conaffinity=proxy_bits,
+                group=PROXY_GROUP,
+                density=0.0,
+                mass=0.0,
+                rgba=[0.2, 0.6, 1.0, 0.3],
+            )
+    # hull-vs-hull contacts between the pelvis and the hip links are constant false
+    # positives when the pelvis is welded
+    for s in ("left", "right"):
+        spec.add_exclude(bodyname1="pelvis", bodyname2=_body_of(spec, f"{s}_hip_pitch_joint").name)
+        spec.add_exclude(bodyname1="pelvis", bodyname2=_body_of(spec, f"{s}_hip_roll_joint").name)
+    if floor:
+        spec.worldbody.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], rgba=[0.8, 0.8, 0.8, 1]
+        )
+    if light:
+        spec.worldbody.add_light(pos=[0, -2, 4], dir=[0, 0.4, -1], diffuse=[0.8, 0.8, 0.8])
+    spec.meshdir = str((src.parent / (spec.meshdir or "")).resolve())
+    return spec
+
+
+@dataclass
+class G1Model:
+    """A compiled, stripped G1 and the index maps everything else uses.
+
+    Arrays indexed by joint follow :data:`G1_23_JOINTS`.
+    """
+
+    model: Any  # mujoco.MjModel
+    source: Path
+    floating: bool
+    joint_names: list[str]
+    qadr: np.ndarray  # (23,) qpos addresses
+    dadr: np.ndarray  # (23,) dof addresses
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    vel_limit: np.ndarray  # operating limits (rad/s)
+    vel_limit_hw: np.ndarray  # URDF motor maxima (rad/s)
+    tau_max: np.ndarray  # from actuator ctrlrange / joint actuatorfrcrange (N m)
+    actuator_of_joint: np.ndarray  # (23,) actuator id driving each joint
+    proxy_geoms: dict[str, int] = field(default_factory=dict)
+    proxy_pairs: list[tuple[int, int]] = field(default_factory=list)
+    proxy_pair_names: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def nj(self) -> int:
+        return len(self.joint_names)
+
+    def joint_index(self, name: str) -> int:
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise RobotError(f"G1 has no joint '{name}'") from None
+
+    def standing_pose(self) -> np.ndarray:
+        """(23,) the default standing joint angles, inside the limits."""
+        q = np.array([STANDING_POSE.get(n, 0.0) for n in self.joint_names])
+        return np.clip(q, self.q_lower, self.q_upper)
+
+    def qpos_from_joints(self, q23: np.ndarray, root_pos=None, root_quat=None) -> np.ndarray:
+        """Full qpos for this model from (23,) joint angles (+ root pose when floating)."""
+        qpos = self.model.qpos0.copy()
+        qpos[self.qadr] = q23
+        if self.floating:
+            if root_pos is not None:
+                qpos[0:3] = root_pos
+            if root_quat is not None:
+                qpos[3:7] = root_quat
+        return qpos
+
+    def self_distances(self, data: Any, max_dist: float = 1.0) -> np.ndarray:
+        """(P,) signed distances between the proxy pairs (negative: penetration), m.
+
+        ``data`` must have up-to-date geom poses (after mj_kinematics / mj_forward).
+        """
+        mujoco = require("mujoco")
+        fromto = np.empty(6)
+        out = np.empty(len(self.proxy_pairs))
+        for i, (g1, g2) in enumerate(self.proxy_pairs):
+            out[i] = mujoco.mj_geomDistance(self.model, data, g1, g2, max_dist, fromto)
+        return out
+
+
+def load_g1(
+    path: str | os.PathLike[str] | None = None,
+    *,
+    floating: bool = True,
+    proxies: bool = True,
+    proxy_bits: int = 0,
+    floor: bool = False,
+    light: bool = False,
+    vel_fraction: float = OPERATING_VEL_FRACTION,
+    timestep: float | None = None,
+) -> G1Model:
+    """Compile the stripped G1 (see :func:`g1_spec`) and collect its joint tables."""
+    mujoco = require("mujoco", "the G1 model")
+    spec = g1_spec(path, floating=floating, proxies=proxies, proxy_bits=proxy_bits, floor=floor, light=light)
+    if timestep is not None:
+        spec.option.timestep = timestep
+    src = resolve_g1_mjcf(path)
+    try:
+        model = spec.compile()
+    except Exception as exc:  # noqa: BLE001
+        raise RobotError(f"{src}: stripped G1 does not compile: {exc}") from exc
+    if not 0 < vel_fraction <= 1:
+        raise RobotError(f"vel_fraction must be in (0, 1], got {vel_fraction}")
+
+    jids = [model.joint(n).id for n in G1_23_JOINTS]
+    qadr = np.array([model.jnt_qposadr[j] for j in jids])
+    dadr = np.array([model.jnt_dofadr[j] for j in jids])
+    rng = np.array([model.jnt_range[j] for j in jids])
+    if not all(model.jnt_limited[j] for j in jids):
+        raise RobotError(f"{src}: every G1 joint must have a range")
+    act_of = np.full(len(jids), -1)
+    tau = np.zeros(len(jids))
+    for a in range(model.nu):
+        j = model.actuator_trnid[a, 0]
+        if j in jids:
+            i = jids.index(j)
+            act_of[i] = a
+            if model.actuator_ctrllimited[a]:
+                tau[i] = np.max(np.abs(model.actuator_ctrlrange[a]))
+    for i, j in enumerate(jids):
+        if model.jnt_actfrclimited[j]:
+            lim = np.max(np.abs(model.jnt_actfrcrange[j]))
+            tau[i] = lim if tau[i] == 0 else min(tau[i], lim)
+    if np.any(act_of < 0) or np.any(tau <= 0):
+        bad = [G1_23_JOINTS[i] for i in np.where((act_of < 0) | (tau <= 0))[0]]
+        raise RobotError(f"{src}: joints without a torque-limited actuator: {bad}")
+    hw = np.array([G1_HW_VEL_LIMITS[n] for n in G1_23_JOINTS])
+    g = G1Model(
+        model=model,
+        source=src,
+        floating=floating,
+        joint_names=list(G1_23_JOINTS),
+        qadr=qadr,
+        dadr=dadr,
+        q_lower=rng[:, 0].copy(),
+        q_upper=rng[:, 1].copy(),
+        vel_limit=vel_fraction * hw,
+        vel_limit_hw=hw,
+        tau_max=tau,
+        actuator_of_joint=act_of,
+    )
+    if proxies:
+        g.proxy_geoms = {n: model.geom(f"proxy_{n}").id for n, *_ in _PROXIES}
+        g.proxy_pair_names = proxy_pair_names()
+        g.proxy_pairs = [(g.proxy_geoms[a], g.proxy_geoms[b]) for a, b in g.proxy_pair_names]
+    return g
+
+
+def g1_23_skeleton():
+    """A :class:`proact.motion.skeleton.Skeleton` of the G1 kinematic tree.
+
+    Joint 0 is the pelvis, joint i >= 1 is the body moved by ``G1_23_JOINTS[i-1]``, so
+    the skeleton's joints line up with :class:`G1MotionFormat` angles. Offsets are rest
+    (zero-angle) positions relative to the parent, in world axes (Z up, metres).
+    """
+    from proact.motion.skeleton import Skeleton
+
+    mujoco = require("mujoco")
+    g = load_g1(floating=False, proxies=False)
+    m = g.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    bodies = [m.body("pelvis").id] + [m.jnt_bodyid[m.joint(n).id] for n in G1_23_JOINTS]
+    names = ["pelvis"] + [m.body(b).name for b in bodies[1:]]
+    parents = [-1]
+    for b in bodies[1:]:
+        p = m.body_parentid[b]
+        while p not in bodies:  # skip rigid intermediate bodies (29-DoF files)
+            p = m.body_parentid[p]
+        parents.append(bodies.index(p))
+    pos = d.xpos[bodies]
+    offsets = np.zeros((len(bodies), 3))
+    offsets[0] = pos[0]
+    for i in range(1, len(bodies)):
+        offsets[i] = pos[i] - pos[parents[i]]
+    return Skeleton(names, parents, offsets)
+
+
+class G1MotionFormat:
+    """Motion vectors for the G1: ``[23 joint angles, root_pos (3), root_vel (3)]``, D = 29.
+
+    Same root convention as the human :class:`MotionFormat`: root_vel is the per-frame
+    root displacement times the frame rate (m/s), the first frame copying the second.
+    The root orientation is not part of the vector: on the robot the pelvis heading is
+    owned by the locomotion controller, the generator only drives joint angles.
+    """
+
+    kind = "g1_joint_angles"
+
+    def __init__(self, name: str = "g1_23", fps: int = 30) -> None:
+        self.name = name
+        self.fps = fps
+        self.joint_names = list(G1_23_JOINTS)
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def dim(self) -> int:
+        return self.num_joints + 6
+
+    def encode(self, angles: np.ndarray, root_pos: np.ndarray) -> np.ndarray:
+        """(T,23) angles + (T,3) root positions -> (T,29) float32."""
+        angles = np.asarray(angles, dtype=np.float64)
+        root_pos = np.asarray(root_pos, dtype=np.float64)
+        T = angles.shape[0]
+        if angles.shape != (T, self.num_joints) or root_pos.shape != (T, 3):
+            raise MotionError(None, f"G1 encode expects (T,23) and (T,3), got {angles.shape} and {root_pos.shape}")
+        vel = np.zeros_like(root_pos)
+        if T > 1:
+            vel[1:] = np.diff(root_pos, axis=0) * self.fps
+            vel[0] = vel[1]
+        x = np.concatenate([angles, root_pos, vel], axis=1).astype(np.float32)
+        if not np.isfinite(x).all():
+            raise MotionError(None, "G1 motion contains NaN/Inf")
+        return x
+
+    def decode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T,29) -> (angles (T,23), root_pos (T,3))."""
+        x = np.asarray(x)
+        if x.ndim != 2 or x.shape[1] != self.dim:
+            raise MotionError(None, f"G1 motion must be (T,{self.dim}), got {x.shape}")
+        return x[:, : self.num_joints].copy(), x[:, self.num_joints : self.num_joints + 3].copy()
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "fps": self.fps, "joint_names": self.joint_names, "dim": self.dim}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> G1MotionFormat:
+        if d.get("kind") != cls.kind:
+            raise MotionError(None, f"not a G1 motion format: {d.get('kind')!r}")
+        if list(d.get("joint_names", G1_23_JOINTS)) != G1_23_JOINTS:
+            raise MotionError(None, "G1 motion format with a different joint order")
+        return cls(d.get("name", "g1_23"), int(d.get("fps", 30)))

@@ -1,0 +1,100 @@
+"""Gait-aligned locomotion adapter."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from proact.robot.locomotion import (
+    LocomotionAdapter,
+    LocomotionBusy,
+    LocomotionCommand,
+    LocomotionConfig,
+    LocomotionError,
+    to_velocity,
+)
+
+
+def test_reference_examples():
+    v = to_velocity(LocomotionCommand.move(0.5))
+    assert (v.vx, v.vy, v.wz, v.duration, v.cycles) == pytest.approx((0.25, 0, 0, 2.0, 2))
+    t = to_velocity(LocomotionCommand.turn(45, "left"))
+    assert t.wz == pytest.approx(math.radians(45) / 2.0, abs=1e-4) and t.duration == 2.0
+    assert to_velocity(LocomotionCommand.turn(45, "right")).wz < 0
+    assert to_velocity(LocomotionCommand.move(0.3, "backward")).vx == pytest.approx(-0.3)
+    assert to_velocity(LocomotionCommand.move(0.2, "left")).vy == pytest.approx(0.2)
+    i = to_velocity(LocomotionCommand.idle(1.4))
+    assert (i.vx, i.wz, i.duration) == (0.0, 0.0, 2.0)
+
+
+@pytest.mark.parametrize("amount", [0.05, 0.3, 0.31, 1.0, 2.9])
+def test_durations_whole_cycles_and_caps(amount):
+    cfg = LocomotionConfig(nominal_speed=0.3, max_vx=0.35)
+    v = to_velocity(LocomotionCommand.move(amount), cfg)
+    assert v.duration == pytest.approx(round(v.duration))
+    assert abs(v.vx) <= 0.3 + 1e-9
+    assert v.vx * v.duration == pytest.approx(amount)
+
+
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        LocomotionCommand("jump", 1.0),
+        LocomotionCommand.move(-1.0),
+        LocomotionCommand.move(float("nan")),
+        LocomotionCommand.move(10.0),
+        LocomotionCommand.move(0.5, "up"),
+        LocomotionCommand.turn(270),
+        LocomotionCommand.turn(30, "forward"),
+        LocomotionCommand("move", "far"),
+    ],
+)
+def test_invalid_commands(cmd):
+    with pytest.raises(LocomotionError):
+        to_velocity(cmd)
+
+
+def test_config_validation():
+    with pytest.raises(LocomotionError):
+        LocomotionConfig(nominal_speed=1.0, max_vx=0.8)
+    with pytest.raises(LocomotionError):
+        LocomotionConfig(policy="maybe")
+
+
+def test_from_dict():
+    c = LocomotionCommand.from_dict({"type": "turn", "direction": "right", "angle": 90})
+    assert to_velocity(c).wz < 0
+    with pytest.raises(LocomotionError):
+        LocomotionCommand.from_dict({"type": "move"})
+
+
+def test_phase_alignment_and_no_turn_while_executing():
+    ad = LocomotionAdapter()
+    ad.submit(LocomotionCommand.turn(45), now=0.3)  # starts at the next boundary, t=1
+    assert ad.velocity_at(0.5) == (0.0, 0.0, 0.0)
+    assert ad.velocity_at(1.2)[2] > 0
+    with pytest.raises(LocomotionBusy):
+        ad.submit(LocomotionCommand.turn(30), now=1.5)
+    ad.submit(LocomotionCommand.move(0.3), now=1.6)  # queued behind the turn
+    assert ad.velocity_at(2.9)[0] == 0.0
+    assert ad.velocity_at(3.1)[0] == pytest.approx(0.3)
+    assert ad.velocity_at(4.01) == (0.0, 0.0, 0.0)
+    starts = [h.start for h in ad.history]
+    assert starts == [1.0, 3.0]
+    assert len(ad.rejected) == 1
+    # after everything finished a new turn is accepted again
+    ad.submit(LocomotionCommand.turn(30), now=4.2)
+    assert ad.history[-1].start == 5.0
+
+
+def test_reject_policy_and_queue_limit():
+    ad = LocomotionAdapter(LocomotionConfig(policy="reject"))
+    ad.submit(LocomotionCommand.move(1.0), now=0.0)
+    with pytest.raises(LocomotionBusy):
+        ad.submit(LocomotionCommand.move(0.2), now=0.5)
+    aq = LocomotionAdapter(LocomotionConfig(max_queue=1))
+    aq.submit(LocomotionCommand.move(1.0), now=0.0)
+    aq.submit(LocomotionCommand.idle(1), now=0.1)
+    with pytest.raises(LocomotionBusy):
+        aq.submit(LocomotionCommand.move(0.2), now=0.2)
