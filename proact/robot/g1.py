@@ -156,6 +156,8 @@ def g1_spec(
     proxy_bits: int = 0,
     floor: bool = False,
     light: bool = False,
+    meshes: bool = True,
+    mesh_collisions: bool = True,
 ) -> mujoco.MjSpec:
     """Parse the G1 MJCF and strip it to the 23 joints.
 
@@ -164,6 +166,10 @@ def g1_spec(
         proxies: add the capsule proxies (group 4, massless).
         proxy_bits: contype/conaffinity of the proxies (0: never collide).
         floor, light: add a ground plane / a light (for simulation and renders).
+        meshes: keep the mesh geoms; ``False`` drops them (IK needs only frames and
+            proxies, and hull computation dominates compile time). Inertias are
+            explicit in the MJCF, so dynamics do not change.
+        mesh_collisions: ``False`` makes the kept meshes visual only (contype 0).
     """
     mujoco = require("mujoco", "the G1 model")
     src = resolve_g1_mjcf(path)
@@ -191,6 +197,17 @@ def g1_spec(
             spec.delete(body)
         else:
             spec.delete(j)  # the 29-DoF file: lock the joint (its body becomes rigid)
+    if not meshes:
+        for geom in list(spec.geoms):
+            if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                spec.delete(geom)
+        for mesh in list(spec.meshes):
+            spec.delete(mesh)
+    elif not mesh_collisions:
+        for geom in spec.geoms:
+            if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+                geom.contype = 0
+                geom.conaffinity = 0
     if not floating:
         for j in list(spec.joints):
             if j.type == mujoco.mjtJoint.mjJNT_FREE:
@@ -304,15 +321,23 @@ def load_g1(
     proxy_bits: int = 0,
     floor: bool = False,
     light: bool = False,
+    meshes: bool = True,
+    mesh_collisions: bool = True,
     vel_fraction: float = OPERATING_VEL_FRACTION,
     timestep: float | None = None,
 ) -> G1Model:
     """Compile the stripped G1 (see :func:`g1_spec`) and collect its joint tables."""
-    mujoco = require("mujoco", "the G1 model")
-    spec = g1_spec(path, floating=floating, proxies=proxies, proxy_bits=proxy_bits, floor=floor, light=light)
+    spec = g1_spec(
+        path, floating=floating, proxies=proxies, proxy_bits=proxy_bits, floor=floor,
+        light=light, meshes=meshes, mesh_collisions=mesh_collisions,
+    )  # fmt: skip
     if timestep is not None:
         spec.option.timestep = timestep
-    src = resolve_g1_mjcf(path)
+    return g1_from_spec(spec, resolve_g1_mjcf(path), floating=floating, vel_fraction=vel_fraction)
+
+
+def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = OPERATING_VEL_FRACTION) -> G1Model:
+    """Compile a (possibly extended) :func:`g1_spec` and build its :class:`G1Model`."""
     try:
         model = spec.compile()
     except Exception as exc:  # noqa: BLE001
@@ -357,7 +382,8 @@ def load_g1(
         tau_max=tau,
         actuator_of_joint=act_of,
     )
-    if proxies:
+    names = [model.geom(i).name for i in range(model.ngeom)]
+    if any(n.startswith("proxy_") for n in names):
         g.proxy_geoms = {n: model.geom(f"proxy_{n}").id for n, *_ in _PROXIES}
         g.proxy_pair_names = proxy_pair_names()
         g.proxy_pairs = [(g.proxy_geoms[a], g.proxy_geoms[b]) for a, b in g.proxy_pair_names]
@@ -374,7 +400,7 @@ def g1_23_skeleton():
     from proact.motion.skeleton import Skeleton
 
     mujoco = require("mujoco")
-    g = load_g1(floating=False, proxies=False)
+    g = load_g1(floating=False, proxies=False, meshes=False)
     m = g.model
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)

@@ -1,0 +1,408 @@
+"""MuJoCo G1 driver and deployment measurements.
+
+Upper-body targets (waist + arms) arrive at 30 fps. Each frame is split into
+``substeps`` physics steps; within a frame the target is interpolated linearly from the
+previous frame's target (one frame of latency, like any streaming receiver). A reference
+``q_ref`` follows the interpolated target through a shaping chain applied every physics
+step:
+
+1. first-order approach with time constant ``smooth_tau`` (removes the 30 Hz staircase),
+2. per-joint velocity clip (``G1Model.vel_limit``),
+3. per-joint acceleration clip (``acc_limit``),
+4. upper-body momentum cap: the linear momentum of the torso subtree
+   (``mj_jacSubtreeCom`` x subtree mass) and its angular momentum about its centre of
+   mass (``mj_angmomMat``) produced by the reference joint velocities are computed, and
+   the velocity step is scaled down when either exceeds its cap -- the paper's
+   "smoothed and clipped based on linear and angular momentum".
+
+Joints track ``q_ref`` with PD plus gravity compensation, clipped to the actuator torque
+limits: ``tau = clip(kp (q_ref - q) + kd (v_ref - qdot) + bias, +-tau_max)``. The legs
+hold the standing pose. The pelvis is welded (soft weld equality) to a mocap body that
+integrates the locomotion velocity commands, so locomotion is kinematic as in
+unitree_mujoco without a policy, and the executed pelvis pose (which the arms' reaction
+forces can push against the weld) is compared with the integrated command.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from proact._lazy import require
+from proact.errors import RobotError
+from proact.robot.g1 import DEFAULT_KD, DEFAULT_KP, UPPER_JOINTS, G1Model, g1_from_spec, g1_spec, resolve_g1_mjcf
+from proact.robot.locomotion import LocomotionAdapter, LocomotionCommand, LocomotionConfig
+
+FPS = 30
+
+
+@dataclass
+class SimConfig:
+    mjcf: str | None = None
+    substeps: int = 16  # physics steps per 30 fps frame -> dt = 1/480 s
+    smooth_tau: float = 0.03  # s
+    vel_fraction: float = 0.2  # operating velocity limit as a fraction of motor maxima
+    acc_limit: float = 60.0  # rad/s^2, reference shaping
+    lin_momentum_cap: float = 3.0  # kg m/s, torso subtree
+    ang_momentum_cap: float = 1.0  # kg m^2/s, torso subtree about its COM
+    kp_scale: float = 1.0
+    kd_scale: float = 1.0
+    gravity_comp: bool = True
+    range_tol: float = 0.01  # rad beyond the MJCF range counted as a violation
+    acc_check: float = 200.0  # rad/s^2 measured joint acceleration counted as excessive
+    contact_margin: float = 0.0  # proxy distance below which a pair counts as in contact
+    meshes: bool = True  # keep meshes (renders); False compiles in ~0.1 s instead of ~2.5 s
+    mesh_collisions: bool = False  # hull contacts are unreliable on the G1 (see g1.py)
+    locomotion: dict = field(default_factory=dict)  # LocomotionConfig fields
+
+
+@dataclass
+class SimReport:
+    """Deployment statistics of one simulated run; per-frame arrays are (T, ...)."""
+
+    frames: int
+    sim_time: float
+    wall_time: float
+    real_time_factor: float
+    joint_names: list[str]
+    range_violations: int  # physics steps x joints outside [lo - tol, hi + tol]
+    range_violations_per_joint: dict[str, int]
+    targets_clipped: int  # frame x joints whose incoming target was outside the range
+    vel_violations: int  # steps x joints with |qdot| > operating limit
+    vel_violations_hw: int  # ... > motor maximum
+    acc_violations: int  # steps x joints with |qddot| > acc_check
+    max_abs_qdot_ratio: float  # max |qdot| / operating limit
+    max_abs_qddot: float
+    torque_saturations: int  # steps x joints at the torque limit
+    torque_saturations_per_joint: dict[str, int]
+    self_contact_frames: int  # frames with any proxy pair below contact_margin
+    self_contacts_by_pair: dict[str, int]  # frames per proxy pair
+    min_self_distance: float
+    mesh_contacts_by_pair: dict[str, int]  # physics steps with a robot-robot mesh contact
+    tracking_rmse_per_joint: dict[str, float]  # executed vs commanded target, rad
+    tracking_max_per_joint: dict[str, float]
+    momentum_scaled_steps: int
+    max_lin_momentum: float
+    max_ang_momentum: float
+    locomotion_pos_error_max: float  # m, pelvis xy vs integrated command
+    locomotion_yaw_error_max: float  # rad
+    locomotion_final_pose: list[float]  # executed x, y, yaw
+    locomotion_commanded_pose: list[float]
+    per_frame: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def summary(self) -> dict:
+        d = asdict(self)
+        d.pop("per_frame")
+        return d
+
+
+def _yaw_of(quat: np.ndarray) -> float:
+    w, x, y, z = quat
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+class SimG1:
+    """Step-wise G1 simulator: ``reset()``, then ``step_frame(target)`` once per 30 fps
+    frame (the runtime's API), ``submit_locomotion(cmd)`` any time; ``report()`` at the
+    end. :meth:`run_motion` does all of it for a recorded motion."""
+
+    def __init__(self, cfg: SimConfig | None = None, **overrides: Any) -> None:
+        cfg = cfg or SimConfig()
+        for k, v in overrides.items():
+            if not hasattr(cfg, k):
+                raise RobotError(f"unknown SimConfig field '{k}'")
+            setattr(cfg, k, v)
+        if cfg.substeps < 1:
+            raise RobotError("SimConfig.substeps must be >= 1")
+        self.cfg = cfg
+        self.mujoco = mujoco = require("mujoco", "the G1 simulator")
+        self.dt = 1.0 / (FPS * cfg.substeps)
+        self.g1 = self._build()
+        self.model = self.g1.model
+        self.data = mujoco.MjData(self.model)
+        g = self.g1
+        self.upper = np.array([g.joint_index(n) for n in UPPER_JOINTS])
+        self.legs = np.setdiff1d(np.arange(g.nj), self.upper)
+        self._vmax_u = g.vel_limit[self.upper]
+        self._lo_u, self._hi_u = g.q_lower[self.upper], g.q_upper[self.upper]
+        self._inv_vlim = 1.0 / g.vel_limit
+        self.kp = DEFAULT_KP * cfg.kp_scale
+        self.kd = DEFAULT_KD * cfg.kd_scale
+        self.stand = g.standing_pose()
+        self.torso_id = self.model.body("torso_link").id
+        self.pelvis_id = self.model.body("pelvis").id
+        self.mocap_id = self.model.body_mocapid[self.model.body("pelvis_anchor").id]
+        self.upper_mass = float(self.model.body_subtreemass[self.torso_id])
+        self._jp = np.zeros((3, self.model.nv))
+        self._jl = np.zeros((3, self.model.nv))
+        self.reset()
+
+    # -- model -------------------------------------------------------------------------
+    def _build(self) -> G1Model:
+        mujoco = self.mujoco
+        spec = g1_spec(
+            self.cfg.mjcf, floating=True, proxies=True, proxy_bits=0, light=True,
+            meshes=self.cfg.meshes, mesh_collisions=self.cfg.mesh_collisions,
+        )  # fmt: skip
+        spec.option.timestep = self.dt
+        pelvis = spec.body("pelvis")
+        anchor = spec.worldbody.add_body(name="pelvis_anchor", mocap=True, pos=list(pelvis.pos))
+        anchor.add_site(name="pelvis_anchor_site", size=[0.01, 0, 0])
+        spec.add_equality(
+            type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis_anchor", name2="pelvis",
+            objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.01, 1.0],
+        )  # fmt: skip
+        return g1_from_spec(spec, resolve_g1_mjcf(self.cfg.mjcf), floating=True, vel_fraction=self.cfg.vel_fraction)
+
+    # -- state ---------------------------------------------------------------------------
+    def reset(self, q23: np.ndarray | None = None) -> None:
+        mujoco, m, d, g = self.mujoco, self.model, self.data, self.g1
+        mujoco.mj_resetData(m, d)
+        q0 = self.stand.copy() if q23 is None else np.clip(np.asarray(q23, float), g.q_lower, g.q_upper)
+        self._root0 = m.body_pos[self.pelvis_id].copy()
+        d.qpos[:] = g.qpos_from_joints(q0, root_pos=self._root0, root_quat=np.array([1.0, 0, 0, 0]))
+        d.mocap_pos[self.mocap_id] = self._root0
+        d.mocap_quat[self.mocap_id] = [1.0, 0, 0, 0]
+        mujoco.mj_forward(m, d)
+        self.q_ref = q0.copy()
+        self.q_ref[self.legs] = self.stand[self.legs]
+        self.v_ref = np.zeros(g.nj)
+        self.prev_target = q0.copy()
+        self.cmd_pose = np.array([self._root0[0], self._root0[1], 0.0])
+        self.loco = LocomotionAdapter(LocomotionConfig(**self.cfg.locomotion))
+        self.t = 0.0
+        self.frame = 0
+        self._wall = 0.0
+        self._prev_qdot = d.qvel[g.dadr].copy()
+        nj = g.nj
+        self._acc = {
+            "range": np.zeros(nj, int), "vel": np.zeros(nj, int), "vel_hw": np.zeros(nj, int),
+            "accv": np.zeros(nj, int), "sat": np.zeros(nj, int), "scaled": 0, "clipped_targets": 0,
+            "max_qdot_ratio": 0.0, "max_qddot": 0.0, "max_p": 0.0, "max_l": 0.0,
+        }  # fmt: skip
+        self._mesh_pairs: dict[str, int] = {}
+        self._pf: dict[str, list] = {k: [] for k in (
+            "q", "target", "q_ref", "track_err", "min_self_dist", "self_dist", "pelvis_pose",
+            "cmd_pose", "lin_momentum", "ang_momentum", "torque_sat", "max_qdot_ratio",
+        )}  # fmt: skip
+
+    # -- locomotion ------------------------------------------------------------------------
+    def submit_locomotion(self, cmd: LocomotionCommand | dict):
+        """Schedule a locomotion command at the current sim time (see LocomotionAdapter)."""
+        return self.loco.submit(cmd, self.t)
+
+    def _advance_mocap(self) -> None:
+        vx, vy, wz = self.loco.velocity_at(self.t)
+        x, y, yaw = self.cmd_pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        x += (c * vx - s * vy) * self.dt
+        y += (s * vx + c * vy) * self.dt
+        yaw += wz * self.dt
+        self.cmd_pose = np.array([x, y, yaw])
+        d = self.data
+        d.mocap_pos[self.mocap_id, :2] = (x, y)
+        d.mocap_quat[self.mocap_id] = [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+
+    # -- shaping -------------------------------------------------------------------------
+    def _momentum_mats(self) -> tuple[np.ndarray, np.ndarray]:
+        mujoco, m, d, g = self.mujoco, self.model, self.data, self.g1
+        mujoco.mj_jacSubtreeCom(m, d, self._jp, self.torso_id)
+        mujoco.mj_angmomMat(m, d, self._jl, self.torso_id)
+        cols = g.dadr[self.upper]
+        return self.upper_mass * self._jp[:, cols], self._jl[:, cols]
+
+    def _shape(self, q_int: np.ndarray, P: np.ndarray, L: np.ndarray) -> None:
+        # called every physics step: plain ufuncs (np.clip/np.linalg.norm cost ~10 us each)
+        cfg, dt, u = self.cfg, self.dt, self.upper
+        vmax = self._vmax_u
+        v = (q_int[u] - self.q_ref[u]) * (1.0 / max(cfg.smooth_tau, dt))
+        v = np.minimum(np.maximum(v, -vmax), vmax)
+        v_prev = self.v_ref[u]
+        da = cfg.acc_limit * dt
+        v = v_prev + np.minimum(np.maximum(v - v_prev, -da), da)
+        pv, lv = P @ v, L @ v
+        p, l_ = math.sqrt(pv @ pv), math.sqrt(lv @ lv)
+        s = 1.0
+        if p > cfg.lin_momentum_cap:
+            s = cfg.lin_momentum_cap / p
+        if l_ > cfg.ang_momentum_cap:
+            s = min(s, cfg.ang_momentum_cap / l_)
+        if s < 1.0:
+            v = v * s
+            self._acc["scaled"] += 1
+        a = self._acc
+        if p * s > a["max_p"]:
+            a["max_p"] = p * s
+        if l_ * s > a["max_l"]:
+            a["max_l"] = l_ * s
+        self.v_ref[u] = v
+        self.q_ref[u] = np.minimum(np.maximum(self.q_ref[u] + v * dt, self._lo_u), self._hi_u)
+
+    # -- stepping ------------------------------------------------------------------------
+    def step_frame(self, target: np.ndarray | None = None) -> dict:
+        """Advance one 30 fps frame. ``target``: (23,) joint angles (legs ignored, held
+        standing) or (11,) upper-body angles in UPPER_JOINTS order; None holds the last.
+
+        Returns this frame's measurements (a dict of floats/arrays)."""
+        mujoco, m, d, g, cfg = self.mujoco, self.model, self.data, self.g1, self.cfg
+        t_wall = time.perf_counter()
+        full = self.prev_target.copy()
+        if target is not None:
+            target = np.asarray(target, dtype=float)
+            if target.shape == (g.nj,):
+                full[self.upper] = target[self.upper]
+            elif target.shape == (len(self.upper),):
+                full[self.upper] = target
+            else:
+                raise RobotError(f"target must be (23,) or ({len(self.upper)},), got {target.shape}")
+            if not np.isfinite(full).all():
+                raise RobotError(f"frame {self.frame}: target contains NaN/Inf")
+        out_of_range = (full < g.q_lower) | (full > g.q_upper)
+        self._acc["clipped_targets"] += int(out_of_range[self.upper].sum())
+        full = np.clip(full, g.q_lower, g.q_upper)
+        P, L = self._momentum_mats()
+        a = self._acc
+        sat_frame = 0
+        qdot_ratio_frame = 0.0
+        n = cfg.substeps
+        for k in range(n):
+            q_int = self.prev_target + (full - self.prev_target) * ((k + 1) / n)
+            self._shape(q_int, P, L)
+            self._advance_mocap()
+            q = d.qpos[g.qadr]
+            qd = d.qvel[g.dadr]
+            tau = self.kp * (self.q_ref - q) + self.kd * (self.v_ref - qd)
+            if cfg.gravity_comp:
+                tau = tau + d.qfrc_bias[g.dadr]
+            sat = np.abs(tau) >= g.tau_max
+            a["sat"] += sat
+            sat_frame += int(sat.sum())
+            d.ctrl[g.actuator_of_joint] = np.minimum(np.maximum(tau, -g.tau_max), g.tau_max)
+            mujoco.mj_step(m, d)
+            self.t += self.dt
+            q = d.qpos[g.qadr]
+            qd = d.qvel[g.dadr]
+            a["range"] += (q < g.q_lower - cfg.range_tol) | (q > g.q_upper + cfg.range_tol)
+            a["vel"] += np.abs(qd) > g.vel_limit
+            a["vel_hw"] += np.abs(qd) > g.vel_limit_hw
+            qdd = (qd - self._prev_qdot) / self.dt
+            self._prev_qdot = qd.copy()
+            a["accv"] += np.abs(qdd) > cfg.acc_check
+            a["max_qddot"] = max(a["max_qddot"], float(np.abs(qdd).max()))
+            r = float((np.abs(qd) * self._inv_vlim).max())
+            qdot_ratio_frame = max(qdot_ratio_frame, r)
+            for c in range(d.ncon):
+                con = d.contact[c]
+                b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+                if b1 and b2:
+                    key = "|".join(sorted((m.body(b1).name, m.body(b2).name)))
+                    self._mesh_pairs[key] = self._mesh_pairs.get(key, 0) + 1
+        a["max_qdot_ratio"] = max(a["max_qdot_ratio"], qdot_ratio_frame)
+        self.prev_target = full
+        dist = g.self_distances(d)
+        q = d.qpos[g.qadr].copy()
+        pelvis = np.array([d.qpos[0], d.qpos[1], _yaw_of(d.qpos[3:7])])
+        v = d.qvel[g.dadr][self.upper]
+        pf = self._pf
+        pf["q"].append(q)
+        pf["target"].append(full.copy())
+        pf["q_ref"].append(self.q_ref.copy())
+        pf["track_err"].append(q - full)
+        pf["self_dist"].append(dist)
+        pf["min_self_dist"].append(float(dist.min()) if len(dist) else np.inf)
+        pf["pelvis_pose"].append(pelvis)
+        pf["cmd_pose"].append(self.cmd_pose.copy())
+        pf["lin_momentum"].append(float(np.linalg.norm(P @ v)))
+        pf["ang_momentum"].append(float(np.linalg.norm(L @ v)))
+        pf["torque_sat"].append(sat_frame)
+        pf["max_qdot_ratio"].append(qdot_ratio_frame)
+        self.frame += 1
+        self._wall += time.perf_counter() - t_wall
+        return {"frame": self.frame - 1, "t": self.t, "q": q, "min_self_dist": pf["min_self_dist"][-1],
+                "torque_saturations": sat_frame, "pelvis_pose": pelvis}  # fmt: skip
+
+    def run_motion(
+        self,
+        joint_targets: np.ndarray,
+        locomotion_cmds: list[tuple[float, LocomotionCommand | dict]] | None = None,
+        reset: bool = True,
+    ) -> SimReport:
+        """Play (T,23) (or (T,11) upper-body) joint targets at 30 fps.
+
+        ``locomotion_cmds``: (time in s, command) pairs submitted when the sim clock
+        passes their time; commands the adapter refuses are recorded in
+        ``self.loco.rejected`` and do not stop the run.
+        """
+        from proact.robot.locomotion import LocomotionBusy
+
+        x = np.asarray(joint_targets, dtype=float)
+        if x.ndim != 2 or x.shape[1] not in (self.g1.nj, len(self.upper)):
+            raise RobotError(f"joint_targets must be (T,23) or (T,11), got {x.shape}")
+        if reset:
+            first = self.stand.copy()
+            if x.shape[1] == self.g1.nj:
+                first[self.upper] = x[0, self.upper]
+            else:
+                first[self.upper] = x[0]
+            self.reset(first)
+        pending = sorted(locomotion_cmds or [], key=lambda tc: tc[0])
+        for i in range(len(x)):
+            while pending and pending[0][0] <= self.t + 1e-9:
+                _, cmd = pending.pop(0)
+                try:
+                    self.submit_locomotion(cmd)
+                except LocomotionBusy:
+                    pass
+            self.step_frame(x[i])
+        return self.report()
+
+    def report(self) -> SimReport:
+        g, a, pf = self.g1, self._acc, self._pf
+        names = g.joint_names
+        T = self.frame
+        arr = {k: np.asarray(v) for k, v in pf.items()}
+        err = arr["track_err"] if T else np.zeros((0, g.nj))
+        up = [names[i] for i in self.upper]
+        rmse = {n: float(np.sqrt(np.mean(err[:, i] ** 2))) if T else 0.0 for i, n in enumerate(names) if n in up}
+        mx = {n: float(np.abs(err[:, i]).max()) if T else 0.0 for i, n in enumerate(names) if n in up}
+        sd = arr["self_dist"] if T else np.zeros((0, len(g.proxy_pairs)))
+        touching = sd < self.cfg.contact_margin
+        by_pair = {f"{p[0]}|{p[1]}": int(touching[:, i].sum()) for i, p in enumerate(g.proxy_pair_names) if touching[:, i].any()}
+        pe = arr["pelvis_pose"] - arr["cmd_pose"] if T else np.zeros((0, 3))
+        yaw_err = np.abs((pe[:, 2] + np.pi) % (2 * np.pi) - np.pi) if T else np.zeros(0)
+        sim_time = T / FPS
+        return SimReport(
+            frames=T,
+            sim_time=sim_time,
+            wall_time=self._wall,
+            real_time_factor=sim_time / self._wall if self._wall > 0 else float("inf"),
+            joint_names=names,
+            range_violations=int(a["range"].sum()),
+            range_violations_per_joint={n: int(c) for n, c in zip(names, a["range"]) if c},
+            targets_clipped=int(a["clipped_targets"]),
+            vel_violations=int(a["vel"].sum()),
+            vel_violations_hw=int(a["vel_hw"].sum()),
+            acc_violations=int(a["accv"].sum()),
+            max_abs_qdot_ratio=float(a["max_qdot_ratio"]),
+            max_abs_qddot=float(a["max_qddot"]),
+            torque_saturations=int(a["sat"].sum()),
+            torque_saturations_per_joint={n: int(c) for n, c in zip(names, a["sat"]) if c},
+            self_contact_frames=int(touching.any(axis=1).sum()) if T else 0,
+            self_contacts_by_pair=by_pair,
+            min_self_distance=float(sd.min()) if sd.size else float("inf"),
+            mesh_contacts_by_pair=dict(self._mesh_pairs),
+            tracking_rmse_per_joint=rmse,
+            tracking_max_per_joint=mx,
+            momentum_scaled_steps=int(a["scaled"]),
+            max_lin_momentum=float(a["max_p"]),
+            max_ang_momentum=float(a["max_l"]),
+            locomotion_pos_error_max=float(np.linalg.norm(pe[:, :2], axis=1).max()) if T else 0.0,
+            locomotion_yaw_error_max=float(yaw_err.max()) if T else 0.0,
+            locomotion_final_pose=[float(v) for v in arr["pelvis_pose"][-1]] if T else [],
+            locomotion_commanded_pose=[float(v) for v in arr["cmd_pose"][-1]] if T else [],
+            per_frame=arr,
+        )
