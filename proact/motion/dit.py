@@ -1,0 +1,412 @@
+"""DiT velocity estimator with AdaLN-Zero and per-frame dyadic audio conditioning.
+
+The network maps noisy motion ``x (B, T, D)`` at flow time ``t`` (1 = clean data, 0 = noise)
+plus per-frame audio ``(B, T, audio_dim)`` (agent || user features) to a velocity
+``(B, T, D)``.
+
+Conditioning, following the paper's "audio features and flow-time embedding are concatenated
+and injected through AdaLN-Zero": the modulation of every block is
+``Linear(SiLU(concat(time_emb, audio_emb_frame)))``. Because SiLU is element-wise, that
+linear splits exactly into a time part and an audio part. The audio part depends only on the
+chunk's audio, so :meth:`DiT.prepare` computes it once per chunk for all blocks and the final
+layer in one matmul; per solver step only the small time part is added. The result is
+bit-for-bit the same model as the textbook formulation, just evaluated in a cheaper order.
+
+Per-frame flow time: frames ``< prefix_len`` are treated as clean (time 1) so that a clamped
+prefix of known frames is flagged to the network (see :mod:`proact.motion.flow`).
+
+Run ``python -m proact.motion.dit`` for each preset's parameter count and FLOPs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from proact.errors import ConfigError
+
+AUDIO_DIM = 362  # two 181-d streams, agent first then user
+
+
+@dataclass
+class DiTConfig:
+    """Architecture hyper-parameters of :class:`DiT`.
+
+    ``motion_dim`` is the motion vector size D (J*3+6). ``max_len`` bounds the window length
+    for learned positional encodings (sinusoidal ones extrapolate, but the check stays).
+    """
+
+    motion_dim: int = 75
+    audio_dim: int = AUDIO_DIM
+    width: int = 256
+    depth: int = 4
+    heads: int = 4
+    mlp_ratio: float = 4.0
+    max_len: int = 300
+    time_freq_dim: int = 256
+    time_scale: float = 1000.0
+    pos_encoding: str = "sinusoidal"  # or "learned"
+    audio_kernel: int = 5  # temporal context of the audio encoder (frames, odd)
+    dropout: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.width % self.heads:
+            raise ConfigError(f"DiTConfig: width {self.width} is not divisible by heads {self.heads}")
+        if self.pos_encoding not in ("sinusoidal", "learned"):
+            raise ConfigError(f"DiTConfig: pos_encoding must be 'sinusoidal' or 'learned', got {self.pos_encoding!r}")
+        if self.audio_kernel < 1 or self.audio_kernel % 2 == 0:
+            raise ConfigError(f"DiTConfig: audio_kernel must be a positive odd number, got {self.audio_kernel}")
+        for name in ("motion_dim", "audio_dim", "width", "depth", "heads", "max_len"):
+            if int(getattr(self, name)) <= 0:
+                raise ConfigError(f"DiTConfig: {name} must be positive, got {getattr(self, name)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "DiTConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ConfigError(f"DiTConfig: unknown fields {sorted(unknown)}")
+        return cls(**d)
+
+
+# Presets fix the architecture; motion_dim/audio_dim come from the data.
+# "small": 4 x 256 runs 50 Euler steps on a 60-frame window well inside real time on 2 CPU
+# cores (see `python -m proact.eval speed suite=generator`). "paper": the paper's 6 blocks,
+# 8 heads, width 1280 (MLP ratio 4, per-block AdaLN: ~185 M parameters).
+PRESETS: dict[str, dict[str, Any]] = {
+    "tiny": dict(width=64, depth=2, heads=2, mlp_ratio=2.0),
+    "small": dict(width=256, depth=4, heads=4, mlp_ratio=4.0),
+    "paper": dict(width=1280, depth=6, heads=8, mlp_ratio=4.0),
+}
+
+
+def preset_config(name: str, motion_dim: int, audio_dim: int = AUDIO_DIM, **overrides: Any) -> DiTConfig:
+    """Build a :class:`DiTConfig` from a named preset plus data dims and overrides."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown DiT preset {name!r}; choose one of {sorted(PRESETS)}")
+    return DiTConfig(motion_dim=motion_dim, audio_dim=audio_dim, **{**PRESETS[name], **overrides})
+
+
+def timestep_features(t: Tensor, dim: int, scale: float, max_period: float = 10_000.0) -> Tensor:
+    """Sinusoidal features of flow time. t (...,) in [0, 1] -> (..., dim)."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(max_period) * torch.arange(half, device=t.device, dtype=torch.float32) / half)
+    args = (t.float() * scale)[..., None] * freqs
+    emb = torch.cat([torch.cos(args), torch.sin(args)], dim=-1)
+    if dim % 2:
+        emb = F.pad(emb, (0, 1))
+    return emb
+
+
+def sinusoidal_positions(n: int, dim: int) -> Tensor:
+    """(n, dim) fixed positional table."""
+    pos = torch.arange(n, dtype=torch.float32)[:, None]
+    div = torch.exp(torch.arange(0, dim, 2, dtype=torch.float32) * (-math.log(10_000.0) / dim))
+    pe = torch.zeros(n, dim)
+    pe[:, 0::2] = torch.sin(pos * div)
+    pe[:, 1::2] = torch.cos(pos * div)[:, : dim // 2]
+    return pe
+
+
+class AudioEncoder(nn.Module):
+    """Per-frame audio features (B, T, A) -> embeddings (B, T, W) with a little temporal context."""
+
+    def __init__(self, audio_dim: int, width: int, kernel: int) -> None:
+        super().__init__()
+        self.inp = nn.Linear(audio_dim, width)
+        self.conv = nn.Conv1d(width, width, kernel, padding=kernel // 2)
+        self.out = nn.Linear(width, width)
+
+    def forward(self, audio: Tensor) -> Tensor:
+        h = F.silu(self.inp(audio))
+        h = F.silu(self.conv(h.transpose(1, 2)).transpose(1, 2))
+        return self.out(h)
+
+
+class TimeEmbedder(nn.Module):
+    """Flow time (B,) -> (B, W): sinusoidal features, then Linear-SiLU-Linear."""
+
+    def __init__(self, width: int, freq_dim: int, scale: float) -> None:
+        super().__init__()
+        self.freq_dim, self.scale = freq_dim, scale
+        self.mlp = nn.Sequential(nn.Linear(freq_dim, width), nn.SiLU(), nn.Linear(width, width))
+
+    def forward(self, t: Tensor) -> Tensor:
+        return self.mlp(timestep_features(t, self.freq_dim, self.scale).to(self.mlp[0].weight.dtype))
+
+
+class DiTBlock(nn.Module):
+    """Pre-norm transformer block; LayerNorms without affine, modulated per token.
+
+    The modulation (shift/scale/gate for attention and MLP, 6W per token) is supplied from
+    outside, already including the "1 +" of the scales: the owning model keeps every block's
+    AdaLN-Zero linear stacked into one matrix so that the per-chunk audio part is one matmul.
+    """
+
+    def __init__(self, width: int, heads: int, mlp_ratio: float, dropout: float = 0.0) -> None:
+        super().__init__()
+        self.width, self.heads = width, heads
+        hidden = int(round(width * mlp_ratio))
+        self.qkv = nn.Linear(width, 3 * width)
+        self.proj = nn.Linear(width, width)
+        self.fc1 = nn.Linear(width, hidden)
+        self.fc2 = nn.Linear(hidden, width)
+        self.dropout = dropout
+
+    def forward(self, x: Tensor, mod: Tensor) -> Tensor:
+        """x (B, T, W); mod (B, T, 6W) laid out [shift1, scale1+1, gate1, shift2, scale2+1, gate2]."""
+        B, T, W = x.shape
+        sh1, sc1, g1, sh2, sc2, g2 = mod.chunk(6, dim=-1)
+        h = torch.addcmul(sh1, F.layer_norm(x, (W,)), sc1)
+        qkv = self.qkv(h).view(B, T, 3, self.heads, W // self.heads).permute(2, 0, 3, 1, 4)
+        a = F.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2],
+                                           dropout_p=self.dropout if self.training else 0.0)
+        a = self.proj(a.transpose(1, 2).reshape(B, T, W))
+        x = torch.addcmul(x, g1, a)
+        h = torch.addcmul(sh2, F.layer_norm(x, (W,)), sc2)
+        h = self.fc2(F.gelu(self.fc1(h), approximate="tanh"))
+        if self.dropout and self.training:
+            h = F.dropout(h, self.dropout)
+        return torch.addcmul(x, g2, h)
+
+
+def scale_one_vector(width: int, depth: int, final: bool) -> Tensor:
+    """(M,) vector with 1 at every 'scale' slot: folds AdaLN's "1 + scale" into the modulation."""
+    W = width
+    one = torch.zeros(depth * 6 * W + (2 * W if final else 0))
+    for i in range(depth):
+        one[i * 6 * W + W: i * 6 * W + 2 * W] = 1.0
+        one[i * 6 * W + 4 * W: i * 6 * W + 5 * W] = 1.0
+    if final:
+        one[depth * 6 * W + W:] = 1.0
+    return one
+
+
+@dataclass
+class Conditioning:
+    """Per-chunk conditioning, computed once and reused across every solver step.
+
+    ``audio_mod`` (B, T, M) holds the audio half of every block's AdaLN modulation and of the
+    final layer, with the scales' "+1" folded in; M = depth*6W + 2W.
+    """
+
+    audio_mod: Tensor
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+class DiT(nn.Module):
+    """Velocity estimator. See the module docstring for the conditioning layout."""
+
+    def __init__(self, cfg: DiTConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        W = cfg.width
+        self.in_proj = nn.Linear(cfg.motion_dim, W)
+        if cfg.pos_encoding == "learned":
+            self.pos = nn.Parameter(sinusoidal_positions(cfg.max_len, W).clone())
+        else:
+            self.register_buffer("pos", sinusoidal_positions(cfg.max_len, W), persistent=False)
+        self.time = TimeEmbedder(W, cfg.time_freq_dim, cfg.time_scale)
+        self.audio = AudioEncoder(cfg.audio_dim, W, cfg.audio_kernel)
+        self.blocks = nn.ModuleList(DiTBlock(W, cfg.heads, cfg.mlp_ratio, cfg.dropout) for _ in range(cfg.depth))
+        # AdaLN-Zero: one Linear over concat(SiLU(time_emb), SiLU(audio_emb)) per block and for
+        # the final layer, stored split into its time and audio halves and stacked over blocks
+        # (rows [i*6W, (i+1)*6W) belong to block i, the last 2W rows to the final layer).
+        M = self.mod_dim
+        self.mod_t = nn.Linear(W, M)
+        self.mod_a = nn.Linear(W, M, bias=False)
+        self.out = nn.Linear(W, cfg.motion_dim)
+        for lin in (self.mod_t, self.mod_a, self.out):
+            nn.init.zeros_(lin.weight)
+            if lin.bias is not None:
+                nn.init.zeros_(lin.bias)
+        self.register_buffer("scale_one", scale_one_vector(cfg.width, cfg.depth, final=True), persistent=False)
+
+    # ----- modulation bookkeeping -------------------------------------------------------------
+    @property
+    def mod_dim(self) -> int:
+        return self.cfg.depth * 6 * self.cfg.width + 2 * self.cfg.width
+
+    def prepare(self, audio: Tensor) -> Conditioning:
+        """Audio (B, T, A) -> per-chunk :class:`Conditioning` (independent of flow time)."""
+        if audio.dim() != 3 or audio.shape[-1] != self.cfg.audio_dim:
+            raise ConfigError(f"DiT: audio must be (B, T, {self.cfg.audio_dim}), got {tuple(audio.shape)}")
+        a = F.silu(self.audio(audio))
+        return Conditioning(audio_mod=self.mod_a(a) + self.scale_one.to(a.dtype), extras={"audio_emb": a})
+
+    def time_mod(self, t: Tensor) -> Tensor:
+        """Flow time (B,) -> time half of all modulations (B, M), biases included."""
+        return self.mod_t(F.silu(self.time(t)))
+
+    def modulation(self, cond: Conditioning, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+        """Full per-token modulation (B, T, M) for flow time t (B,) and a clean prefix."""
+        B, T, _ = cond.audio_mod.shape
+        t = t.reshape(-1).to(cond.audio_mod.device)
+        if t.numel() == 1 and B > 1:
+            t = t.expand(B)
+        if prefix_len is None or (isinstance(prefix_len, int) and prefix_len == 0):
+            return cond.audio_mod + self.time_mod(t)[:, None, :]
+        # time of clean frames is 1; evaluate both rows of the time MLP in one call
+        tm = self.time_mod(torch.cat([t, torch.ones_like(t)])).view(2, B, 1, -1)
+        frames = torch.arange(T, device=t.device)
+        pl = torch.as_tensor(prefix_len, device=t.device).reshape(-1, 1)  # (B or 1, 1)
+        clean = (frames[None, :] < pl)[..., None]  # (B or 1, T, 1)
+        return cond.audio_mod + torch.where(clean, tm[1], tm[0])
+
+    # ----- forward ------------------------------------------------------------------------------
+    def embed(self, x: Tensor) -> Tensor:
+        """Noisy motion (B, T, D) -> tokens (B, T, W)."""
+        T = x.shape[1]
+        if T > self.cfg.max_len:
+            raise ConfigError(f"DiT: window of {T} frames exceeds max_len {self.cfg.max_len}")
+        return self.in_proj(x) + self.pos[:T].to(x.dtype)
+
+    def block_mod(self, mod: Tensor, i: int) -> Tensor:
+        W = self.cfg.width
+        return mod[..., i * 6 * W: (i + 1) * 6 * W]
+
+    def head(self, h: Tensor, mod: Tensor) -> Tensor:
+        """Final AdaLN + linear: tokens (B, T, W) -> velocity (B, T, D)."""
+        W = self.cfg.width
+        f = self.cfg.depth * 6 * W
+        h = torch.addcmul(mod[..., f: f + W], F.layer_norm(h, (W,)), mod[..., f + W: f + 2 * W])
+        return self.out(h)
+
+    def forward_prepared(self, x: Tensor, mod: Tensor, block_residuals: list[Tensor] | None = None) -> Tensor:
+        """x (B, T, D), mod (B, T, M) from :meth:`modulation` -> velocity (B, T, D)."""
+        if block_residuals is not None and len(block_residuals) != len(self.blocks):
+            raise ConfigError(f"DiT: got {len(block_residuals)} block residuals for {len(self.blocks)} blocks")
+        h = self.embed(x)
+        for i, blk in enumerate(self.blocks):
+            h = blk(h, self.block_mod(mod, i))
+            if block_residuals is not None:
+                h = h + block_residuals[i]
+        return self.head(h, mod)
+
+    def forward(
+        self,
+        x: Tensor,
+        t: Tensor,
+        audio: Tensor,
+        block_residuals: list[Tensor] | None = None,
+        prefix_len: int | Tensor | None = None,
+        cond: Conditioning | None = None,
+    ) -> Tensor:
+        """Velocity for noisy motion x (B, T, D) at flow time t (B,) given audio (B, T, A).
+
+        ``prefix_len`` (int or (B,)) marks the first frames as clean (time 1);
+        ``cond`` reuses a :meth:`prepare` result instead of re-encoding ``audio``.
+        """
+        if x.dim() != 3 or x.shape[-1] != self.cfg.motion_dim:
+            raise ConfigError(f"DiT: x must be (B, T, {self.cfg.motion_dim}), got {tuple(x.shape)}")
+        if cond is None:
+            if audio.shape[:2] != x.shape[:2]:
+                raise ConfigError(f"DiT: audio {tuple(audio.shape)} does not match motion {tuple(x.shape)}")
+            cond = self.prepare(audio)
+        mod = self.modulation(cond, t, prefix_len)
+        return self.forward_prepared(x, mod, block_residuals)
+
+    def velocity_fn(self, audio: Tensor):
+        """Closure ``v(x, t, prefix_len=None)`` with audio conditioning computed once."""
+        cond = self.prepare(audio)
+
+        def v(x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+            return self.forward_prepared(x, self.modulation(cond, t, prefix_len))
+
+        return v
+
+
+# ----- size report --------------------------------------------------------------------------------
+def count_params(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+def analytic_flops(cfg: DiTConfig, frames: int, prepared: bool = True) -> int:
+    """Forward FLOPs (2 per multiply-add) of one velocity evaluation on ``frames`` frames.
+
+    ``prepared=True`` counts a solver step with the audio conditioning precomputed (the
+    audio encoder and audio-modulation matmul run once per chunk and are excluded);
+    ``prepared=False`` counts a stand-alone forward including them.
+    """
+    W, T, D, A = cfg.width, frames, cfg.motion_dim, cfg.audio_dim
+    hid = int(round(W * cfg.mlp_ratio))
+    M = cfg.depth * 6 * W + 2 * W
+    macs = T * D * W  # in_proj
+    macs += cfg.time_freq_dim * W + W * W + W * M  # time MLP + time modulation (per sample)
+    per_block = T * (3 * W * W + W * W + 2 * W * hid) + 2 * T * T * W  # linears + QK^T and AV
+    macs += cfg.depth * per_block
+    macs += T * W * D  # out
+    if not prepared:
+        macs += T * (A * W + cfg.audio_kernel * W * W + W * W)  # audio encoder
+        macs += T * W * M  # audio modulation
+    return 2 * macs
+
+
+def measured_flops(model: DiT, frames: int) -> int:
+    """FLOPs of one stand-alone forward counted by torch.utils.flop_counter."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    cfg = model.cfg
+    x = torch.zeros(1, frames, cfg.motion_dim)
+    a = torch.zeros(1, frames, cfg.audio_dim)
+    with torch.no_grad(), FlopCounterMode(display=False) as fc:
+        model(x, torch.zeros(1), a)
+    return int(fc.get_total_flops())
+
+
+def size_table(motion_dim: int = 75, frames: int = 150, steps: int = 50) -> list[dict[str, Any]]:
+    rows = []
+    for name in PRESETS:
+        cfg = preset_config(name, motion_dim)
+        with torch.device("meta"):
+            n_params = count_params(DiT(cfg))
+        row = dict(
+            preset=name, width=cfg.width, depth=cfg.depth, heads=cfg.heads, mlp_ratio=cfg.mlp_ratio,
+            params=n_params,
+            gflops_forward=analytic_flops(cfg, frames, prepared=False) / 1e9,
+            gflops_step_prepared=analytic_flops(cfg, frames, prepared=True) / 1e9,
+        )
+        row["tflops_sample"] = (analytic_flops(cfg, frames, prepared=False)
+                                + (steps - 1) * analytic_flops(cfg, frames, prepared=True)) / 1e12
+        rows.append(row)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    import argparse
+
+    p = argparse.ArgumentParser(description="Parameter count and FLOPs of the DiT presets.")
+    p.add_argument("--motion-dim", type=int, default=75, help="motion vector size D (default 75 = 23 joints)")
+    p.add_argument("--frames", type=int, default=150)
+    p.add_argument("--steps", type=int, default=50)
+    p.add_argument("--check", action="store_true", help="also count FLOPs with torch.utils.flop_counter")
+    args = p.parse_args(argv)
+    rows = size_table(args.motion_dim, args.frames, args.steps)
+    print(f"DiT presets, D={args.motion_dim}, {args.frames} frames, {args.steps} Euler steps")
+    print("| preset | blocks x width (heads, mlp) | params | GFLOPs/forward | GFLOPs/step (prepared) | TFLOPs/sample |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['preset']} | {r['depth']} x {r['width']} ({r['heads']}, {r['mlp_ratio']:g}) | "
+              f"{r['params'] / 1e6:.2f} M | {r['gflops_forward']:.2f} | {r['gflops_step_prepared']:.2f} | "
+              f"{r['tflops_sample']:.3f} |")
+    print("REFERENCE (paper size, per-block AdaLN, MLP ratio 4): ~185 M params, ~55 GFLOPs/forward at "
+          "150 frames, ~2.74 TFLOPs per 50-step sample.")
+    if args.check:
+        for name in PRESETS:
+            if name == "paper":
+                continue  # counting the paper model runs it; the analytic count is exact for linears
+            m = DiT(preset_config(name, args.motion_dim))
+            print(f"flop_counter {name}: {measured_flops(m, args.frames) / 1e9:.3f} GFLOPs "
+                  f"(analytic {analytic_flops(m.cfg, args.frames, prepared=False) / 1e9:.3f})")
+
+
+if __name__ == "__main__":
+    main()

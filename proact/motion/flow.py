@@ -1,0 +1,149 @@
+"""Conditional flow matching (CondOT path), its loss, and an Euler sampler with prefix clamp.
+
+Conventions: flow time t in [0, 1], x_0 ~ N(0, I) noise at t = 0, x_1 = data at t = 1,
+path x_t = t x_1 + (1 - t) x_0, target velocity x_1 - x_0 (paper Eq. 3).
+
+Overlap-and-cache prefix clamp. Two modes, both overwrite the first l frames before every
+model call and set them to the cached frames exactly at the end:
+
+* ``clamp="clean"`` (default): the prefix is overwritten with the *clean* cached frames at
+  every step and flagged to the network as clean (its per-frame flow time is 1, see
+  ``prefix_len`` in :class:`proact.motion.dit.DiT`). Training matches it exactly:
+  :func:`cfm_loss` replaces a random prefix of x_t with the clean x_1 frames, flags it, and
+  masks the loss to the non-prefix frames (there is nothing to learn on known frames). The
+  network therefore sees the true previous motion at every noise level, which is what makes
+  chunk boundaries continuous.
+* ``clamp="path"``: EDGE-style inpainting (REFERENCE section 4): before the call at time t,
+  x[:, :l] = (1 - t) x0[:, :l] + t * prefix, i.e. the prefix is put on its own straight path
+  with the chunk's initial noise. Training needs no change for this mode (the prefix then
+  looks like any other frames); ``cfm_loss(..., clamp="path")`` is plain CFM.
+
+``v_fn(x, t, prefix_len=None)`` is any velocity callable: x (B, T, D), t (B,) -> (B, T, D).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import torch
+from torch import Tensor
+
+from proact.errors import ConfigError
+
+VelocityFn = Callable[..., Tensor]
+CLAMP_MODES = ("clean", "path")
+
+
+def cond_ot_path(x0: Tensor, x1: Tensor, t: Tensor) -> tuple[Tensor, Tensor]:
+    """x_t and the target velocity u_t for t (B,) or broadcastable (B, T, 1)."""
+    if t.dim() == 1:
+        t = t[:, None, None]
+    return t * x1 + (1.0 - t) * x0, x1 - x0
+
+
+def _check_clamp(clamp: str) -> None:
+    if clamp not in CLAMP_MODES:
+        raise ConfigError(f"prefix clamp must be one of {CLAMP_MODES}, got {clamp!r}")
+
+
+def prefix_mask(prefix_len: Tensor | int | None, batch: int, frames: int, device: torch.device) -> Tensor:
+    """Boolean (B, T) mask, True on clamped prefix frames."""
+    if prefix_len is None:
+        return torch.zeros(batch, frames, dtype=torch.bool, device=device)
+    pl = torch.as_tensor(prefix_len, device=device).reshape(-1)
+    if pl.numel() == 1:
+        pl = pl.expand(batch)
+    if pl.numel() != batch:
+        raise ConfigError(f"prefix_len has {pl.numel()} entries for a batch of {batch}")
+    if (pl < 0).any() or (pl >= frames).any():
+        raise ConfigError(f"prefix_len must be in [0, {frames - 1}] for {frames}-frame windows, got {pl.tolist()}")
+    return torch.arange(frames, device=device)[None, :] < pl[:, None]
+
+
+def cfm_loss(
+    model_fn: VelocityFn,
+    x1: Tensor,
+    *cond: Any,
+    prefix_len: Tensor | int | None = None,
+    clamp: str = "clean",
+    t: Tensor | None = None,
+    x0: Tensor | None = None,
+    frame_weight: Tensor | None = None,
+    generator: torch.Generator | None = None,
+    **cond_kwargs: Any,
+) -> Tensor:
+    """Flow-matching loss ||v(x_t, t) - (x1 - x0)||^2 averaged over the supervised frames.
+
+    ``model_fn(x_t, t, *cond, prefix_len=..., **cond_kwargs)`` returns (B, T, D); a
+    :class:`~proact.motion.dit.DiT` or ControlNet works directly, e.g.
+    ``cfm_loss(model, x1, audio, prefix_len=pl)``. x1 (B, T, D); prefix_len int or (B,)
+    (random per sample in training); t (B,) defaults to U[0, 1]; x0 defaults to N(0, I);
+    frame_weight (B, T) optionally masks padded frames.
+    """
+    _check_clamp(clamp)
+    B, T, _ = x1.shape
+    if t is None:
+        t = torch.rand(B, device=x1.device, generator=generator)
+    if x0 is None:
+        x0 = torch.randn(x1.shape, device=x1.device, dtype=x1.dtype, generator=generator)
+    xt, target = cond_ot_path(x0, x1, t.to(x1.dtype))
+    weight = torch.ones(B, T, device=x1.device, dtype=x1.dtype) if frame_weight is None else frame_weight.to(x1)
+    kwargs = dict(cond_kwargs)
+    if clamp == "clean" and prefix_len is not None:
+        pmask = prefix_mask(prefix_len, B, T, x1.device)
+        xt = torch.where(pmask[..., None], x1, xt)
+        weight = weight * (~pmask).to(weight.dtype)
+        kwargs["prefix_len"] = torch.as_tensor(prefix_len, device=x1.device).reshape(-1).expand(B)
+    v = model_fn(xt, t, *cond, **kwargs)
+    if v.shape != x1.shape:
+        raise ConfigError(f"cfm_loss: model returned {tuple(v.shape)} for motion {tuple(x1.shape)}")
+    err = (v.float() - target.float()).pow(2).mean(dim=-1)  # (B, T)
+    return (err * weight).sum() / weight.sum().clamp_min(1.0)
+
+
+@torch.no_grad()
+def euler_sample(
+    v_fn: VelocityFn,
+    x0: Tensor,
+    steps: int = 50,
+    prefix: Tensor | None = None,
+    clamp: str = "clean",
+    return_trajectory: bool = False,
+) -> Tensor | tuple[Tensor, list[Tensor]]:
+    """Integrate dx/dt = v(x, t) from t = 0 (x0 noise, (B, T, D)) to t = 1 with ``steps`` Euler steps.
+
+    ``prefix`` (B, l, D) is the cached last frames of the previous chunk; it is clamped
+    before every model call and written exactly into the result at the end.
+    """
+    _check_clamp(clamp)
+    if steps < 1:
+        raise ConfigError(f"euler_sample: steps must be >= 1, got {steps}")
+    B, T, D = x0.shape
+    l = 0
+    if prefix is not None:
+        if prefix.dim() != 3 or prefix.shape[0] != B or prefix.shape[2] != D or prefix.shape[1] >= T:
+            raise ConfigError(f"euler_sample: prefix {tuple(prefix.shape)} does not fit a window {tuple(x0.shape)}")
+        l = prefix.shape[1]
+        prefix = prefix.to(x0.dtype)
+    x = x0.clone()
+    dt = 1.0 / steps
+    traj = [x.clone()] if return_trajectory else []
+    # the time grid lives on the device once; each step indexes it (no host->device copies)
+    grid = torch.arange(steps, device=x0.device, dtype=torch.float32).mul_(dt)
+    for k in range(steps):
+        t = grid[k].expand(B)
+        if l:
+            if clamp == "clean":
+                x[:, :l] = prefix
+            else:
+                tk = k * dt
+                x[:, :l] = (1.0 - tk) * x0[:, :l] + tk * prefix
+            v = v_fn(x, t, prefix_len=l if clamp == "clean" else None)
+        else:
+            v = v_fn(x, t, prefix_len=None)
+        x.add_(v.to(x.dtype), alpha=dt)
+        if return_trajectory:
+            traj.append(x.clone())
+    if l:
+        x[:, :l] = prefix
+    return (x, traj) if return_trajectory else x

@@ -1,0 +1,153 @@
+"""Contract tests of the DiT velocity estimator (tiny configs, seconds)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from proact.errors import ConfigError
+from proact.motion.dit import PRESETS, DiT, DiTConfig, count_params, main, preset_config, size_table
+
+D, A = 9, 362
+
+
+def _tiny(**kw) -> DiT:
+    torch.manual_seed(0)
+    return DiT(DiTConfig(motion_dim=D, audio_dim=A, width=32, depth=2, heads=4, mlp_ratio=2.0, max_len=64, **kw))
+
+
+def _randomise(model: torch.nn.Module, seed: int = 1) -> None:
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.copy_(torch.randn(p.shape, generator=g) * 0.2)
+
+
+def _inputs(B=2, T=12, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return torch.randn(B, T, D, generator=g), torch.rand(B, generator=g), torch.randn(B, T, A, generator=g)
+
+
+def test_zero_init_is_identity_and_outputs_zero():
+    m = _tiny()
+    x, t, a = _inputs()
+    assert torch.equal(m(x, t, a), torch.zeros_like(x))
+    # each block is the identity at init: all gates are zero
+    cond = m.prepare(a)
+    mod = m.modulation(cond, t)
+    h = torch.randn(2, 12, 32)
+    for i, blk in enumerate(m.blocks):
+        assert torch.equal(blk(h, m.block_mod(mod, i)), h)
+
+
+def _reference_forward(m: DiT, x, t, a):
+    """Textbook AdaLN-Zero: per block Linear(SiLU(concat(time_emb, audio_emb))) per token."""
+    W, T = m.cfg.width, x.shape[1]
+    temb = m.time(t)[:, None, :].expand(-1, T, -1)
+    c = F.silu(torch.cat([temb, m.audio(a)], dim=-1))
+    weight = torch.cat([m.mod_t.weight, m.mod_a.weight], dim=1)
+    h = m.in_proj(x) + m.pos[:T]
+    for i, blk in enumerate(m.blocks):
+        mod = F.linear(c, weight[i * 6 * W:(i + 1) * 6 * W], m.mod_t.bias[i * 6 * W:(i + 1) * 6 * W])
+        sh1, sc1, g1, sh2, sc2, g2 = mod.chunk(6, dim=-1)
+        y = F.layer_norm(h, (W,)) * (1 + sc1) + sh1
+        B = x.shape[0]
+        q, k, v = blk.qkv(y).view(B, T, 3, blk.heads, W // blk.heads).permute(2, 0, 3, 1, 4)
+        att = torch.softmax(q @ k.transpose(-1, -2) / (W // blk.heads) ** 0.5, dim=-1) @ v
+        h = h + g1 * blk.proj(att.transpose(1, 2).reshape(B, T, W))
+        y = F.layer_norm(h, (W,)) * (1 + sc2) + sh2
+        h = h + g2 * blk.fc2(F.gelu(blk.fc1(y), approximate="tanh"))
+    f = m.cfg.depth * 6 * W
+    mod = F.linear(c, weight[f:], m.mod_t.bias[f:])
+    sh, sc = mod.chunk(2, dim=-1)
+    return m.out(F.layer_norm(h, (W,)) * (1 + sc) + sh)
+
+
+def test_precomputed_conditioning_equals_textbook_adaln():
+    m = _tiny()
+    _randomise(m)
+    x, t, a = _inputs()
+    ref = _reference_forward(m, x, t, a)
+    out = m(x, t, a)
+    assert out.abs().mean() > 1e-2  # random weights give a non-trivial output
+    torch.testing.assert_close(out, ref, rtol=1e-4, atol=1e-4)
+    v = m.velocity_fn(a)
+    torch.testing.assert_close(v(x, t), out, rtol=0, atol=0)
+
+
+def test_audio_changes_output_per_frame_and_batch_is_independent():
+    m = _tiny()
+    _randomise(m)
+    x, t, a = _inputs()
+    a2 = a.clone()
+    a2[:, 5] += 3.0
+    assert not torch.allclose(m(x, t, a), m(x, t, a2))
+    full = m(x, t, a)
+    one = m(x[1:], t[1:], a[1:])
+    torch.testing.assert_close(full[1:], one, rtol=1e-4, atol=1e-3)
+
+
+def test_prefix_frames_get_clean_time():
+    m = _tiny()
+    _randomise(m)
+    _, t, a = _inputs()
+    cond = m.prepare(a)
+    mod = m.modulation(cond, t, prefix_len=torch.tensor([3, 5]))
+    at_t = m.modulation(cond, t)
+    at_one = m.modulation(cond, torch.ones(2))
+    torch.testing.assert_close(mod[0, :3], at_one[0, :3])
+    torch.testing.assert_close(mod[0, 3:], at_t[0, 3:])
+    torch.testing.assert_close(mod[1, :5], at_one[1, :5])
+    torch.testing.assert_close(mod[1, 5:], at_t[1, 5:])
+
+
+def test_block_residuals_enter_the_stream():
+    m = _tiny()
+    _randomise(m)
+    x, t, a = _inputs()
+    zeros = [torch.zeros(2, 12, 32) for _ in m.blocks]
+    torch.testing.assert_close(m(x, t, a, block_residuals=zeros), m(x, t, a), rtol=0, atol=0)
+    res = [torch.randn(2, 12, 32) for _ in m.blocks]
+    assert not torch.allclose(m(x, t, a, block_residuals=res), m(x, t, a))
+    with pytest.raises(ConfigError, match="block residuals"):
+        m(x, t, a, block_residuals=zeros[:1])
+
+
+def test_bad_shapes_raise_config_error():
+    m = _tiny()
+    x, t, a = _inputs()
+    with pytest.raises(ConfigError, match="audio"):
+        m(x, t, a[..., :100])
+    with pytest.raises(ConfigError, match="x must be"):
+        m(x[..., :4], t, a)
+    with pytest.raises(ConfigError, match="max_len"):
+        m(torch.zeros(1, 65, D), torch.zeros(1), torch.zeros(1, 65, A))
+    with pytest.raises(ConfigError, match="divisible"):
+        DiTConfig(motion_dim=D, width=30, heads=4)
+    with pytest.raises(ConfigError, match="unknown"):
+        preset_config("huge", D)
+    with pytest.raises(ConfigError, match="unknown fields"):
+        DiTConfig.from_dict({"motion_dim": 3, "colour": 1})
+
+
+def test_learned_positions_and_config_roundtrip():
+    m = _tiny(pos_encoding="learned")
+    assert isinstance(m.pos, torch.nn.Parameter)
+    cfg = DiTConfig.from_dict(m.cfg.to_dict())
+    assert cfg == m.cfg
+
+
+def test_presets_and_size_report(capsys):
+    assert PRESETS["paper"]["width"] == 1280 and PRESETS["paper"]["depth"] == 6 and PRESETS["paper"]["heads"] == 8
+    rows = {r["preset"]: r for r in size_table(75, 150, 50)}
+    with torch.device("meta"):
+        n_small = count_params(DiT(preset_config("small", 75)))
+    assert rows["small"]["params"] == n_small
+    # the concatenated (time || audio) AdaLN doubles the modulation input of a textbook DiT:
+    # 6 blocks x (12 + 12) x 1280^2 = 236 M in the blocks
+    assert 230e6 < rows["paper"]["params"] < 270e6
+    assert 40 < rows["paper"]["gflops_forward"] < 70
+    main(["--frames", "60"])
+    out = capsys.readouterr().out
+    assert "paper" in out and "small" in out and "GFLOPs" in out

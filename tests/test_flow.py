@@ -1,0 +1,121 @@
+"""Analytic tests of the CondOT path, the CFM loss and the Euler sampler with prefix clamp."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from proact.errors import ConfigError
+from proact.motion.flow import cfm_loss, cond_ot_path, euler_sample
+
+
+def _g(seed=0):
+    return torch.Generator().manual_seed(seed)
+
+
+def test_path_endpoints_and_target():
+    x0, x1 = torch.randn(3, 5, 4, generator=_g()), torch.randn(3, 5, 4, generator=_g(1))
+    xt, u = cond_ot_path(x0, x1, torch.zeros(3))
+    assert torch.equal(xt, x0)
+    xt, u = cond_ot_path(x0, x1, torch.ones(3))
+    assert torch.equal(xt, x1) and torch.equal(u, x1 - x0)
+    xt, _ = cond_ot_path(x0, x1, torch.full((3,), 0.25))
+    torch.testing.assert_close(xt, 0.25 * x1 + 0.75 * x0)
+
+
+def test_loss_zero_for_true_velocity_and_masks_prefix():
+    x1 = torch.randn(2, 8, 3, generator=_g())
+    x0 = torch.randn(2, 8, 3, generator=_g(1))
+    t = torch.tensor([0.3, 0.8])
+    seen = {}
+
+    def oracle(xt, tt, prefix_len=None):
+        seen["xt"], seen["pl"] = xt, prefix_len
+        v = x1 - x0
+        return v + 100.0 * (torch.arange(8) < 2)[None, :, None]  # wrong only on the prefix
+
+    loss = cfm_loss(oracle, x1, prefix_len=2, t=t, x0=x0)
+    assert loss.item() == pytest.approx(0.0, abs=1e-12)
+    assert torch.equal(seen["xt"][:, :2], x1[:, :2])  # clean prefix
+    torch.testing.assert_close(seen["xt"][:, 2:], (t[:, None, None] * x1 + (1 - t[:, None, None]) * x0)[:, 2:])
+    assert seen["pl"].tolist() == [2, 2]
+    # with no prefix the prefix error counts: mean over (B, T, D) of 100^2 on 2 of 8 frames
+    loss = cfm_loss(oracle, x1, t=t, x0=x0)
+    assert loss.item() == pytest.approx(1e4 * 2 / 8, rel=1e-6)
+    # a zero field costs the mean squared target over the supervised frames
+    zero = lambda xt, tt, prefix_len=None: torch.zeros_like(xt)  # noqa: E731
+    pl = torch.tensor([1, 3])
+    loss = cfm_loss(zero, x1, prefix_len=pl, t=t, x0=x0)
+    per = ((x1 - x0) ** 2).mean(-1)
+    mask = torch.arange(8)[None, :] >= pl[:, None]
+    assert loss.item() == pytest.approx((per * mask).sum().item() / mask.sum().item(), rel=1e-6)
+
+
+def test_loss_passes_condition_through_and_rejects_bad_prefix():
+    x1 = torch.randn(2, 6, 3)
+
+    def fn(xt, t, audio, prefix_len=None, scale=1.0):
+        assert audio.shape == (2, 6, 5) and scale == 2.0
+        return torch.zeros_like(xt)
+
+    cfm_loss(fn, x1, torch.zeros(2, 6, 5), scale=2.0)
+    with pytest.raises(ConfigError, match="prefix_len"):
+        cfm_loss(fn, x1, torch.zeros(2, 6, 5), prefix_len=6, scale=2.0)
+    with pytest.raises(ConfigError, match="clamp"):
+        cfm_loss(fn, x1, torch.zeros(2, 6, 5), clamp="soft", scale=2.0)
+
+
+@pytest.mark.parametrize("steps", [1, 7, 50])
+def test_euler_is_exact_for_gaussian_to_point_flow(steps):
+    # the CondOT marginal field towards a single data point y is v = (y - x) / (1 - t); its
+    # trajectories are straight lines, so Euler lands exactly on y for any step count
+    y = torch.randn(2, 6, 3, generator=_g(3))
+    x0 = torch.randn(2, 6, 3, generator=_g(4))
+    v = lambda x, t, prefix_len=None: (y - x) / (1 - t)[:, None, None]  # noqa: E731
+    torch.testing.assert_close(euler_sample(v, x0, steps=steps), y, rtol=1e-5, atol=1e-5)
+
+
+def test_euler_linear_field_matches_closed_form():
+    a, n = -1.3, 40
+    x0 = torch.randn(1, 4, 2, dtype=torch.float64, generator=_g())
+    out = euler_sample(lambda x, t, prefix_len=None: a * x, x0, steps=n)
+    torch.testing.assert_close(out, x0 * (1 + a / n) ** n)  # the Euler recursion exactly
+    assert (out - x0 * math.exp(a)).abs().max() < 0.05 * x0.abs().max()  # and close to the ODE
+    const = euler_sample(lambda x, t, prefix_len=None: torch.full_like(x, 2.0), x0, steps=13)
+    torch.testing.assert_close(const, x0 + 2.0)
+
+
+@pytest.mark.parametrize("clamp", ["clean", "path"])
+def test_prefix_clamp_exact_at_every_call_and_end(clamp):
+    B, T, D, l, steps = 2, 10, 3, 4, 9
+    x0 = torch.randn(B, T, D, generator=_g())
+    prefix = torch.randn(B, l, D, generator=_g(1))
+    calls = []
+
+    def v(x, t, prefix_len=None):
+        calls.append((x[:, :l].clone(), float(t[0]), prefix_len))
+        return torch.randn(x.shape, generator=_g(len(calls)))
+
+    out = euler_sample(v, x0, steps=steps, prefix=prefix, clamp=clamp)
+    assert torch.equal(out[:, :l], prefix)
+    assert len(calls) == steps
+    for k, (xp, tk, pl) in enumerate(calls):
+        assert tk == pytest.approx(k / steps)
+        if clamp == "clean":
+            assert torch.equal(xp, prefix) and pl == l
+        else:
+            torch.testing.assert_close(xp, (1 - tk) * x0[:, :l] + tk * prefix)
+            assert pl is None
+
+
+def test_sampler_rejects_bad_arguments():
+    x0 = torch.zeros(1, 5, 2)
+    v = lambda x, t, prefix_len=None: x  # noqa: E731
+    with pytest.raises(ConfigError, match="steps"):
+        euler_sample(v, x0, steps=0)
+    with pytest.raises(ConfigError, match="prefix"):
+        euler_sample(v, x0, prefix=torch.zeros(1, 5, 2))
+    with pytest.raises(ConfigError, match="clamp"):
+        euler_sample(v, x0, prefix=torch.zeros(1, 2, 2), clamp="x")
