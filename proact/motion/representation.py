@@ -1,0 +1,703 @@
+"""Rotation conversions and the per-frame motion vector of the paper.
+
+Every conversion accepts a NumPy array *or* a torch tensor and returns the same kind
+(batched over any leading dims, float32 or float64). The code is written once against the
+small subset of the API that NumPy and torch share, so the two paths cannot drift apart;
+torch is only imported when a tensor is passed in.
+
+Conventions
+-----------
+* Quaternions are ``(w, x, y, z)``, unit norm, Hamilton product.
+* Exp-maps (axis * angle, radians) are ``(..., 3)``; rotation matrices ``(..., 3, 3)`` act
+  on column vectors (``v_world = R @ v_local``).
+* Euler angles follow BVH: the order string lists the axes in channel order and the
+  rotation is the *intrinsic* product, e.g. ``order="ZXY"`` means ``R = Rz(a0) @ Rx(a1) @ Ry(a2)``.
+
+Numerical care
+--------------
+* Near angle 0 the Rodrigues coefficients sin(t)/t, (1-cos t)/t^2 and the quaternion
+  coefficients are replaced by Taylor series, so values *and torch gradients* stay exact
+  (``torch.autograd.gradcheck`` passes at 1e-9 rad).
+* rotmat -> exp-map goes through a quaternion built with Shepperd's method (largest
+  diagonal pivot). Near pi the axis comes from the symmetric part of R, which stays
+  well-conditioned where the antisymmetric part (sin t) vanishes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from proact.errors import DataError, MotionError
+
+FPS = 30  # mirrors proact.FPS; duplicated to keep this module importable on its own
+
+# below this angle (radians) Taylor series replace the closed forms: the closed forms lose
+# about half the digits at 1e-4 and their gradients become 0/0 at exactly 0
+_SMALL = 1e-4
+_AXES = {"X": 0, "Y": 1, "Z": 2}
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+
+
+# --------------------------------------------------------------------------------------
+# backend helpers: the few places where NumPy and torch spell things differently
+# --------------------------------------------------------------------------------------
+def _is_torch(x: Any) -> bool:
+    return type(x).__module__.startswith("torch")
+
+
+def _xp(x: Any) -> Any:
+    if _is_torch(x):
+        import torch
+
+        return torch
+    return np
+
+
+def _asarray(x: Any) -> Any:
+    """Keep tensors as they are; turn anything else into a float NumPy array."""
+    if _is_torch(x):
+        return x if x.is_floating_point() else x.double()
+    a = np.asarray(x)
+    return a if np.issubdtype(a.dtype, np.floating) else a.astype(np.float64)
+
+
+def _eye_like(x: Any, shape: tuple[int, ...]) -> Any:
+    if _is_torch(x):
+        import torch
+
+        return torch.eye(3, dtype=x.dtype, device=x.device).expand(*shape, 3, 3)
+    return np.broadcast_to(np.eye(3, dtype=x.dtype), (*shape, 3, 3))
+
+
+def _take(x: Any, idx: Any, axis: int) -> Any:
+    if _is_torch(x):
+        import torch
+
+        return torch.take_along_dim(x, idx, dim=axis)
+    return np.take_along_axis(x, idx, axis=axis)
+
+
+def _check_last(x: Any, dims: tuple[int, ...], what: str) -> None:
+    if tuple(x.shape[len(x.shape) - len(dims):]) != dims:
+        raise MotionError(None, f"{what} must have trailing shape {dims}, got {tuple(x.shape)}")
+
+
+# --------------------------------------------------------------------------------------
+# exp-map <-> rotation matrix
+# --------------------------------------------------------------------------------------
+def skew(v: Any) -> Any:
+    """Cross-product matrix ``(..., 3) -> (..., 3, 3)``: ``skew(a) @ b == cross(a, b)``."""
+    xp = _xp(v)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    o = xp.zeros_like(x)
+    return xp.stack([xp.stack([o, -z, y], -1), xp.stack([z, o, -x], -1), xp.stack([-y, x, o], -1)], -2)
+
+
+def _sinc_terms(theta2: Any) -> tuple[Any, Any]:
+    """``(sin t / t, (1 - cos t) / t^2)`` from ``t^2``, exact and differentiable at 0."""
+    xp = _xp(theta2)
+    small = theta2 < _SMALL**2
+    safe2 = xp.where(small, xp.ones_like(theta2), theta2)
+    t = xp.sqrt(safe2)
+    a_big = xp.sin(t) / t
+    b_big = (1.0 - xp.cos(t)) / safe2
+    a_small = 1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0
+    b_small = 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0
+    return xp.where(small, a_small, a_big), xp.where(small, b_small, b_big)
+
+
+def expmap_to_rotmat(v: Any) -> Any:
+    """Exp-map (axis * angle) ``(..., 3)`` -> rotation matrix ``(..., 3, 3)`` (Rodrigues)."""
+    v = _asarray(v)
+    _check_last(v, (3,), "exp-map")
+    theta2 = (v * v).sum(-1)
+    a, b = _sinc_terms(theta2)
+    k = skew(v)
+    eye = _eye_like(v, tuple(v.shape[:-1]))
+    return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def rotmat_to_expmap(r: Any) -> Any:
+    """Rotation matrix ``(..., 3, 3)`` -> exp-map ``(..., 3)`` with angle in [0, pi]."""
+    return quat_to_expmap(rotmat_to_quat(r))
+
+
+# --------------------------------------------------------------------------------------
+# quaternions (w, x, y, z)
+# --------------------------------------------------------------------------------------
+def quat_normalize(q: Any) -> Any:
+    """Scale ``(..., 4)`` quaternions to unit norm."""
+    xp = _xp(q)
+    n = xp.sqrt((q * q).sum(-1, keepdims=True))
+    return q / xp.where(n > 0, n, xp.ones_like(n))
+
+
+def quat_conj(q: Any) -> Any:
+    """Conjugate (the inverse of a unit quaternion)."""
+    q = _asarray(q)
+    xp = _xp(q)
+    return xp.stack([q[..., 0], -q[..., 1], -q[..., 2], -q[..., 3]], -1)
+
+
+quat_inv = quat_conj
+
+
+def quat_mul(p: Any, q: Any) -> Any:
+    """Hamilton product ``p * q`` (apply q first, then p), broadcast over leading dims."""
+    p, q = _asarray(p), _asarray(q)
+    xp = _xp(p)
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return xp.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        -1,
+    )
+
+
+def quat_rotate(q: Any, v: Any) -> Any:
+    """Rotate vectors ``(..., 3)`` by unit quaternions ``(..., 4)``."""
+    q, v = _asarray(q), _asarray(v)
+    xp = _xp(q)
+    u = q[..., 1:]
+    w = q[..., :1]
+    cross = (lambda a, b: xp.linalg.cross(a, b, dim=-1)) if _is_torch(q) else (lambda a, b: np.cross(a, b))
+    u, v = u + v * 0.0, v + u * 0.0  # broadcast both to one shape
+    t = 2.0 * cross(u, v)
+    c = cross(u, t)
+    return v + w * t + c
+
+
+def quat_to_rotmat(q: Any) -> Any:
+    """Unit quaternion ``(..., 4)`` -> rotation matrix ``(..., 3, 3)`` (normalises first)."""
+    q = quat_normalize(_asarray(q))
+    _check_last(q, (4,), "quaternion")
+    xp = _xp(q)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return xp.stack(
+        [
+            xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            xp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            xp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def rotmat_to_quat(r: Any) -> Any:
+    """Rotation matrix ``(..., 3, 3)`` -> unit quaternion ``(..., 4)`` with ``w >= 0``.
+
+    Shepperd's method: of the four algebraically equal formulas, use the one whose pivot
+    (4w^2, 4x^2, 4y^2 or 4z^2) is largest, so no division by a small number happens. Near
+    pi this takes the axis from the diagonal/symmetric part of R.
+    """
+    r = _asarray(r)
+    _check_last(r, (3, 3), "rotation matrix")
+    xp = _xp(r)
+    m00, m01, m02 = r[..., 0, 0], r[..., 0, 1], r[..., 0, 2]
+    m10, m11, m12 = r[..., 1, 0], r[..., 1, 1], r[..., 1, 2]
+    m20, m21, m22 = r[..., 2, 0], r[..., 2, 1], r[..., 2, 2]
+    piv = xp.stack(
+        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1
+    )
+    # clamp keeps every branch finite (and its gradient), even the ones not selected
+    s = 2.0 * xp.sqrt(xp.clip(piv, 1e-12, None))  # s = 4 * |component|
+    s0, s1, s2, s3 = s[..., 0], s[..., 1], s[..., 2], s[..., 3]
+    cands = xp.stack(
+        [
+            xp.stack([s0 / 4, (m21 - m12) / s0, (m02 - m20) / s0, (m10 - m01) / s0], -1),
+            xp.stack([(m21 - m12) / s1, s1 / 4, (m01 + m10) / s1, (m02 + m20) / s1], -1),
+            xp.stack([(m02 - m20) / s2, (m01 + m10) / s2, s2 / 4, (m12 + m21) / s2], -1),
+            xp.stack([(m10 - m01) / s3, (m02 + m20) / s3, (m12 + m21) / s3, s3 / 4], -1),
+        ],
+        -2,
+    )  # (..., 4 candidates, 4)
+    best = xp.argmax(piv, -1)[..., None, None]
+    idx = best.expand(*best.shape[:-1], 4) if _is_torch(r) else np.broadcast_to(best, (*best.shape[:-1], 4))
+    q = _take(cands, idx, -2)[..., 0, :]
+    q = xp.where(q[..., :1] < 0, -q, q)
+    return quat_normalize(q)
+
+
+def expmap_to_quat(v: Any) -> Any:
+    """Exp-map ``(..., 3)`` -> unit quaternion ``(..., 4)``."""
+    v = _asarray(v)
+    _check_last(v, (3,), "exp-map")
+    xp = _xp(v)
+    theta2 = (v * v).sum(-1)
+    small = theta2 < _SMALL**2
+    safe2 = xp.where(small, xp.ones_like(theta2), theta2)
+    t = xp.sqrt(safe2)
+    k_big = xp.sin(t / 2) / t
+    k_small = 0.5 - theta2 / 48.0 + theta2 * theta2 / 3840.0
+    k = xp.where(small, k_small, k_big)
+    w = xp.where(small, 1.0 - theta2 / 8.0 + theta2 * theta2 / 384.0, xp.cos(t / 2))
+    return xp.concatenate([w[..., None], v * k[..., None]], -1)
+
+
+def quat_to_expmap(q: Any) -> Any:
+    """Unit quaternion ``(..., 4)`` -> exp-map ``(..., 3)`` with angle in [0, pi].
+
+    angle = 2 atan2(|xyz|, w) is well-conditioned everywhere (unlike acos(w) near 0 or
+    asin(|xyz|) near pi); the sign flip to ``w >= 0`` picks the short way round.
+    """
+    q = quat_normalize(_asarray(q))
+    _check_last(q, (4,), "quaternion")
+    xp = _xp(q)
+    q = xp.where(q[..., :1] < 0, -q, q)
+    w = q[..., 0]
+    u = q[..., 1:]
+    n2 = (u * u).sum(-1)
+    small = n2 < _SMALL**2
+    safe_n = xp.sqrt(xp.where(small, xp.ones_like(n2), n2))
+    f_big = 2.0 * xp.arctan2(safe_n, w) / safe_n
+    # w ~ 1 here, so atan(n/w)/n = (1/w)(1 - n^2/(3w^2) + n^4/(5w^4))
+    safe_w = xp.where(small, w, xp.ones_like(w))
+    r2 = n2 / (safe_w * safe_w)
+    f_small = 2.0 / safe_w * (1.0 - r2 / 3.0 + r2 * r2 / 5.0)
+    return u * xp.where(small, f_small, f_big)[..., None]
+
+
+def quat_slerp(q0: Any, q1: Any, t: Any) -> Any:
+    """Spherical interpolation ``(..., 4), (..., 4), t (...) or float -> (..., 4)``.
+
+    Takes the short arc (flips q1 when the dot product is negative) and falls back to a
+    normalised lerp when the two are nearly equal, where slerp's 1/sin(omega) blows up.
+    """
+    q0, q1 = quat_normalize(_asarray(q0)), quat_normalize(_asarray(q1))
+    xp = _xp(q0)
+    t = xp.asarray(t, dtype=q0.dtype) if not _is_torch(q0) else xp.as_tensor(t, dtype=q0.dtype, device=q0.device)
+    t = t[..., None] if t.ndim > 0 else t
+    dot = (q0 * q1).sum(-1, keepdims=True)
+    q1 = xp.where(dot < 0, -q1, q1)
+    dot = xp.abs(dot)
+    near = dot > 1.0 - 1e-7
+    omega = xp.arccos(xp.clip(dot, -1.0, 1.0 - 1e-7))
+    so = xp.sin(omega)
+    a = xp.where(near, 1.0 - t, xp.sin((1.0 - t) * omega) / so)
+    b = xp.where(near, t, xp.sin(t * omega) / so)
+    return quat_normalize(a * q0 + b * q1)
+
+
+# --------------------------------------------------------------------------------------
+# Euler angles (intrinsic, BVH channel order)
+# --------------------------------------------------------------------------------------
+def _check_order(order: str) -> str:
+    o = order.upper()
+    if o not in EULER_ORDERS:
+        raise ValueError(f"Euler order must be one of {EULER_ORDERS}, got {order!r}")
+    return o
+
+
+def axis_rotmat(axis: str, angle: Any) -> Any:
+    """Rotation about one coordinate axis ``'X'|'Y'|'Z'``: angle ``(...)`` radians -> ``(..., 3, 3)``."""
+    angle = _asarray(angle)
+    xp = _xp(angle)
+    c, s = xp.cos(angle), xp.sin(angle)
+    o, i = xp.zeros_like(angle), xp.ones_like(angle)
+    rows = {
+        "X": [[i, o, o], [o, c, -s], [o, s, c]],
+        "Y": [[c, o, s], [o, i, o], [-s, o, c]],
+        "Z": [[c, -s, o], [s, c, o], [o, o, i]],
+    }[axis.upper()]
+    return xp.stack([xp.stack(r, -1) for r in rows], -2)
+
+
+def euler_to_rotmat(angles: Any, order: str = "ZXY", degrees: bool = False) -> Any:
+    """Euler angles ``(..., 3)`` in channel order -> ``(..., 3, 3)``; ``R = R_o0 @ R_o1 @ R_o2``."""
+    o = _check_order(order)
+    angles = _asarray(angles)
+    _check_last(angles, (3,), "Euler angles")
+    if degrees:
+        angles = angles * (np.pi / 180.0)
+    r = axis_rotmat(o[0], angles[..., 0])
+    r = r @ axis_rotmat(o[1], angles[..., 1])
+    return r @ axis_rotmat(o[2], angles[..., 2])
+
+
+def rotmat_to_euler(r: Any, order: str = "ZXY", degrees: bool = False) -> Any:
+    """Rotation matrix ``(..., 3, 3)`` -> Euler angles ``(..., 3)`` in channel order.
+
+    The middle angle lies in [-pi/2, pi/2], the others in (-pi, pi]. At gimbal lock
+    (middle angle = +-pi/2) the third angle is set to 0 and the first absorbs the rotation.
+    """
+    o = _check_order(order)
+    r = _asarray(r)
+    _check_last(r, (3, 3), "rotation matrix")
+    xp = _xp(r)
+    i, j, k = (_AXES[c] for c in o)
+    # +1 for cyclic orders (XYZ, YZX, ZXY), -1 for the others
+    s = 1.0 if (j - i) % 3 == 1 else -1.0
+    rik = r[..., i, k]
+    cb = xp.sqrt(r[..., i, i] ** 2 + r[..., i, j] ** 2)
+    b = xp.arctan2(s * rik, cb)
+    locked = cb < 1e-7
+    a_free = xp.arctan2(-s * r[..., j, k], r[..., k, k])
+    c_free = xp.arctan2(-s * r[..., i, j], r[..., i, i])
+    a_lock = xp.arctan2(s * r[..., k, j], r[..., j, j])
+    a = xp.where(locked, a_lock, a_free)
+    c = xp.where(locked, xp.zeros_like(c_free), c_free)
+    out = xp.stack([a, b, c], -1)
+    return out * (180.0 / np.pi) if degrees else out
+
+
+# --------------------------------------------------------------------------------------
+# derived helpers
+# --------------------------------------------------------------------------------------
+def quat_to_euler(q: Any, order: str = "ZXY", degrees: bool = False) -> Any:
+    return rotmat_to_euler(quat_to_rotmat(q), order, degrees)
+
+
+def euler_to_quat(angles: Any, order: str = "ZXY", degrees: bool = False) -> Any:
+    return rotmat_to_quat(euler_to_rotmat(angles, order, degrees))
+
+
+def expmap_to_euler(v: Any, order: str = "ZXY", degrees: bool = False) -> Any:
+    return rotmat_to_euler(expmap_to_rotmat(v), order, degrees)
+
+
+def euler_to_expmap(angles: Any, order: str = "ZXY", degrees: bool = False) -> Any:
+    return rotmat_to_expmap(euler_to_rotmat(angles, order, degrees))
+
+
+def rotation_angle(r: Any) -> Any:
+    """Geodesic angle (radians, [0, pi]) of rotation matrices ``(..., 3, 3)``."""
+    xp = _xp(r)
+    v = rotmat_to_expmap(r)
+    return xp.sqrt((v * v).sum(-1))
+
+
+def unwrap_expmap(v: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Make an exp-map sequence continuous in time (NumPy).
+
+    ``axis * angle`` and ``axis * (angle - 2 pi k)`` are the same rotation; converters
+    return angles in [0, pi], so a joint turning through pi jumps from ~pi*a to ~-pi*a.
+    For each frame, choose the equivalent exp-map closest to the previous frame's, which
+    gives the generator a smooth target. Rotations are unchanged.
+
+    Args:
+        v: ``(..., T, ..., 3)`` exp-maps with time along ``axis``.
+    """
+    v = np.moveaxis(np.asarray(v, dtype=np.float64), axis, 0).copy()
+    two_pi = 2.0 * np.pi
+    for t in range(1, v.shape[0]):
+        cur, prev = v[t], v[t - 1]
+        theta = np.linalg.norm(cur, axis=-1, keepdims=True)
+        ok = theta > 1e-6
+        a = np.where(ok, cur / np.where(ok, theta, 1.0), 0.0)
+        proj = (a * prev).sum(-1, keepdims=True)
+        k = np.round((proj - theta) / two_pi)
+        out = a * (theta + two_pi * k)
+        # near the identity the axis is undefined: borrow the previous frame's axis, so a
+        # joint passing through 2 pi keeps counting (costs at most 1e-6 rad of rotation)
+        pn = np.linalg.norm(prev, axis=-1, keepdims=True)
+        pa = prev / np.where(pn > 0, pn, 1.0)
+        along = (cur * pa).sum(-1, keepdims=True)
+        kk = np.round((pn - along) / two_pi)
+        near = pa * (along + two_pi * kk)
+        v[t] = np.where(ok, out, np.where(pn > np.pi, near, cur))
+    return np.moveaxis(v, 0, axis)
+
+
+# --------------------------------------------------------------------------------------
+# the J*3+6 motion vector
+# --------------------------------------------------------------------------------------
+class MotionFormat:
+    """Per-frame motion vector of the paper for a human skeleton: ``D = J*3 + 6``.
+
+    Layout of the last axis (J joints, root first, in skeleton order)::
+
+        [0:3]          root exp-map (global orientation)
+        [3:3J]         exp-maps of joints 1..J-1 (local, relative to the parent)
+        [3J:3J+3]      root position (metres, Y-up)
+        [3J+3:3J+6]    root velocity = per-frame root displacement * FPS (m/s);
+                       frame 0 copies frame 1 so the sequence has no artificial spike
+
+    Position and velocity are redundant on purpose (the paper's choice): the velocity makes
+    translation easy to learn, the position anchors drift. ``decode`` reads the position by
+    default; ``integrate_velocity=True`` rebuilds it from frame 0 and the velocities.
+    """
+
+    kind = "human_expmap"
+
+    def __init__(self, skeleton: Any, name: str = "motion", fps: int = FPS) -> None:
+        self.skeleton = skeleton
+        self.name = name
+        self.fps = int(fps)
+
+    # ---- layout ------------------------------------------------------------------
+    @property
+    def num_joints(self) -> int:
+        return int(self.skeleton.num_joints)
+
+    @property
+    def dim(self) -> int:
+        return self.num_joints * 3 + 6
+
+    @property
+    def rot_slice(self) -> slice:
+        return slice(0, self.num_joints * 3)
+
+    @property
+    def root_rot_slice(self) -> slice:
+        return slice(0, 3)
+
+    @property
+    def root_pos_slice(self) -> slice:
+        return slice(self.num_joints * 3, self.num_joints * 3 + 3)
+
+    @property
+    def root_vel_slice(self) -> slice:
+        return slice(self.num_joints * 3 + 3, self.num_joints * 3 + 6)
+
+    def channel_names(self) -> list[str]:
+        """One name per dimension, e.g. ``'LeftElbow.ry'``, ``'root.vx'``."""
+        names = [f"{j}.r{a}" for j in self.skeleton.names for a in "xyz"]
+        return names + [f"root.p{a}" for a in "xyz"] + [f"root.v{a}" for a in "xyz"]
+
+    # ---- encode / decode ------------------------------------------------------------
+    def encode(self, expmap: Any, root_pos: Any) -> Any:
+        """``expmap (..., T, J, 3)``, ``root_pos (..., T, 3)`` -> ``(..., T, D)``."""
+        expmap, root_pos = _asarray(expmap), _asarray(root_pos)
+        xp = _xp(expmap)
+        j = self.num_joints
+        if tuple(expmap.shape[-2:]) != (j, 3):
+            raise MotionError(None, f"{self.name}: exp-maps must be (..., T, {j}, 3), got {tuple(expmap.shape)}")
+        if tuple(root_pos.shape) != tuple(expmap.shape[:-2]) + (3,):
+            raise MotionError(
+                None, f"{self.name}: root_pos must be {tuple(expmap.shape[:-2]) + (3,)}, got {tuple(root_pos.shape)}"
+            )
+        t = expmap.shape[-3]
+        if t >= 2:
+            vel = (root_pos[..., 1:, :] - root_pos[..., :-1, :]) * float(self.fps)
+            vel = xp.concatenate([vel[..., :1, :], vel], -2)
+        else:
+            vel = root_pos * 0.0
+        flat = expmap.reshape(*expmap.shape[:-2], j * 3)
+        parts = [flat, root_pos, vel]
+        return xp.concatenate(parts, -1)
+
+    def decode(self, x: Any, integrate_velocity: bool = False) -> tuple[Any, Any]:
+        """``(..., T, D)`` -> ``(expmap (..., T, J, 3), root_pos (..., T, 3))``."""
+        x = _asarray(x)
+        self.check_shape(x)
+        j = self.num_joints
+        expmap = x[..., : j * 3].reshape(*x.shape[:-1], j, 3)
+        pos = x[..., self.root_pos_slice]
+        if integrate_velocity:
+            xp = _xp(x)
+            vel = x[..., self.root_vel_slice] / float(self.fps)
+            # frame 0's velocity is a copy of frame 1's, so displacements start at frame 1
+            steps = xp.cumsum(vel[..., 1:, :], -2)
+            pos = pos[..., :1, :] + xp.concatenate([pos[..., :1, :] * 0.0, steps], -2)
+        return expmap, pos
+
+    def decode_rotmats(self, x: Any, integrate_velocity: bool = False) -> tuple[Any, Any]:
+        """``(..., T, D)`` -> local rotation matrices ``(..., T, J, 3, 3)`` and root positions."""
+        e, p = self.decode(x, integrate_velocity)
+        return expmap_to_rotmat(e), p
+
+    def positions(self, x: Any, integrate_velocity: bool = False) -> Any:
+        """World joint positions ``(..., T, J, 3)`` of vectors ``(..., T, D)`` (FK, NumPy or torch)."""
+        r, p = self.decode_rotmats(x, integrate_velocity)
+        return self.skeleton.fk_torch(r, p) if _is_torch(r) else self.skeleton.fk(r, p)
+
+    # ---- validation -------------------------------------------------------------------
+    def check_shape(self, x: Any, path: str | PathLike[str] | None = None) -> None:
+        if x.ndim < 2 or x.shape[-1] != self.dim:
+            raise MotionError(
+                path, f"{self.name}: motion must be (..., T, {self.dim}) for {self.num_joints} joints, got {tuple(x.shape)}"
+            )
+
+    def validate(self, x: Any, path: str | PathLike[str] | None = None) -> Any:
+        """Raise :class:`MotionError` (naming ``path``) on a wrong shape or NaN/Inf; return x."""
+        x = _asarray(x)
+        self.check_shape(x, path)
+        xp = _xp(x)
+        finite = xp.isfinite(x)
+        if not bool(finite.all()):
+            bad = (~finite).reshape(-1, x.shape[-1])
+            n = int(bad.sum())
+            frames = (bad.any(-1)).nonzero()
+            first = int(frames[0][0]) if not _is_torch(x) else int(frames[0])
+            dim = int(bad[first].nonzero()[0][0]) if not _is_torch(x) else int(bad[first].nonzero()[0])
+            raise MotionError(
+                path,
+                f"{self.name}: {n} non-finite value(s) (NaN/Inf); first at flat frame {first}, "
+                f"dim {dim} ({self.channel_names()[dim]})",
+            )
+        return x
+
+    # ---- serialisation ---------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe description, stored in clip manifests and checkpoints."""
+        sk = self.skeleton
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "fps": self.fps,
+            "dim": self.dim,
+            "joint_names": list(sk.names),
+            "parents": [int(p) for p in sk.parents],
+            "offsets": np.asarray(sk.offsets, dtype=np.float64).round(9).tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], path: str | PathLike[str] | None = None) -> MotionFormat:
+        from proact.motion.skeleton import Skeleton
+
+        try:
+            if d.get("kind", cls.kind) != cls.kind:
+                raise MotionError(path, f"motion format kind {d.get('kind')!r} is not {cls.kind!r}")
+            sk = Skeleton(list(d["joint_names"]), [int(p) for p in d["parents"]], np.asarray(d["offsets"], float))
+            fmt = cls(sk, str(d.get("name", "motion")), int(d.get("fps", FPS)))
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, MotionError):
+                raise
+            raise MotionError(path, f"invalid motion format description: {exc!r}") from exc
+        if "dim" in d and int(d["dim"]) != fmt.dim:
+            raise MotionError(path, f"motion format says dim {d['dim']} but its skeleton gives {fmt.dim}")
+        return fmt
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, MotionFormat) and self.to_dict() == other.to_dict()
+
+    def __repr__(self) -> str:
+        return f"MotionFormat(name={self.name!r}, joints={self.num_joints}, dim={self.dim})"
+
+
+# --------------------------------------------------------------------------------------
+# normalisation statistics
+# --------------------------------------------------------------------------------------
+class NormStats:
+    """Per-dimension mean/std used to normalise motion (or audio) vectors.
+
+    ``std`` is floored (default 1e-3) so that constant dimensions (e.g. a joint that never
+    moves in the training split) do not explode under normalisation.
+    """
+
+    def __init__(self, mean: Any, std: Any, std_floor: float = 1e-3) -> None:
+        mean = np.asarray(mean.detach().cpu() if _is_torch(mean) else mean, dtype=np.float64).reshape(-1)
+        std = np.asarray(std.detach().cpu() if _is_torch(std) else std, dtype=np.float64).reshape(-1)
+        if mean.shape != std.shape:
+            raise MotionError(None, f"mean {mean.shape} and std {std.shape} differ in shape")
+        if not (np.isfinite(mean).all() and np.isfinite(std).all()):
+            raise MotionError(None, "normalisation statistics contain NaN/Inf")
+        self.std_floor = float(std_floor)
+        self.mean = mean
+        self.std = np.maximum(std, self.std_floor)
+
+    @property
+    def dim(self) -> int:
+        return int(self.mean.shape[0])
+
+    @classmethod
+    def from_data(cls, x: Any, std_floor: float = 1e-3) -> NormStats:
+        """Statistics over all leading dims of ``x (..., D)``."""
+        a = np.asarray(x.detach().cpu() if _is_torch(x) else x, dtype=np.float64)
+        flat = a.reshape(-1, a.shape[-1])
+        if not np.isfinite(flat).all():
+            raise MotionError(None, "cannot compute statistics: data contains NaN/Inf")
+        return cls(flat.mean(0), flat.std(0), std_floor)
+
+    def _cast(self, x: Any) -> tuple[Any, Any]:
+        if x.shape[-1] != self.dim:
+            raise MotionError(None, f"data has last dim {x.shape[-1]}, statistics have {self.dim}")
+        if _is_torch(x):
+            import torch
+
+            return (
+                torch.as_tensor(self.mean, dtype=x.dtype, device=x.device),
+                torch.as_tensor(self.std, dtype=x.dtype, device=x.device),
+            )
+        dt = x.dtype if np.issubdtype(x.dtype, np.floating) else np.float64
+        return self.mean.astype(dt), self.std.astype(dt)
+
+    def normalize(self, x: Any) -> Any:
+        x = _asarray(x)
+        m, s = self._cast(x)
+        return (x - m) / s
+
+    def denormalize(self, x: Any) -> Any:
+        x = _asarray(x)
+        m, s = self._cast(x)
+        return x * s + m
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mean": self.mean.tolist(), "std": self.std.tolist(), "std_floor": self.std_floor}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> NormStats:
+        def arr(v: Any) -> np.ndarray:
+            return np.asarray(v.detach().cpu() if _is_torch(v) else v, dtype=np.float64)
+
+        return cls(arr(d["mean"]), arr(d["std"]), float(d.get("std_floor", 1e-3)))
+
+    def save(self, path: str | PathLike[str], prefix: str = "") -> None:
+        """Write ``<prefix>mean``/``<prefix>std`` arrays to an ``.npz`` file."""
+        np.savez(Path(path), **{f"{prefix}mean": self.mean, f"{prefix}std": self.std,
+                                f"{prefix}std_floor": np.float64(self.std_floor)})
+
+    @classmethod
+    def load(cls, path: str | PathLike[str], prefix: str = "") -> NormStats:
+        p = Path(path)
+        if not p.is_file():
+            raise DataError(p, "statistics file does not exist")
+        try:
+            with np.load(p) as z:
+                mean, std = z[f"{prefix}mean"], z[f"{prefix}std"]
+                floor = float(z[f"{prefix}std_floor"]) if f"{prefix}std_floor" in z.files else 1e-3
+        except KeyError as exc:
+            raise DataError(p, f"statistics file lacks array {exc}") from exc
+        except (OSError, ValueError, EOFError) as exc:
+            raise DataError(p, f"cannot read statistics: {exc}") from exc
+        try:
+            return cls(mean, std, floor)
+        except MotionError as exc:
+            raise DataError(p, exc.reason) from exc
+
+    def __repr__(self) -> str:
+        return f"NormStats(dim={self.dim})"
+
+
+def format_to_json(fmt: MotionFormat) -> str:
+    return json.dumps(fmt.to_dict())
+
+
+__all__: Sequence[str] = [
+    "EULER_ORDERS",
+    "MotionFormat",
+    "NormStats",
+    "axis_rotmat",
+    "euler_to_expmap",
+    "euler_to_quat",
+    "euler_to_rotmat",
+    "expmap_to_euler",
+    "expmap_to_quat",
+    "expmap_to_rotmat",
+    "quat_conj",
+    "quat_inv",
+    "quat_mul",
+    "quat_normalize",
+    "quat_rotate",
+    "quat_slerp",
+    "quat_to_euler",
+    "quat_to_expmap",
+    "quat_to_rotmat",
+    "rotation_angle",
+    "rotmat_to_euler",
+    "rotmat_to_expmap",
+    "rotmat_to_quat",
+    "skew",
+    "unwrap_expmap",
+]
