@@ -26,7 +26,15 @@ from typing import Any
 from proact._lazy import require
 from proact.errors import ConfigError
 
-from .base import LLMBackend, LLMCallError, LLMRequest, LLMResponse, OutputInvalid, extract_json, validate_output
+from .base import (
+    LLMBackend,
+    LLMCallError,
+    LLMRequest,
+    LLMResponse,
+    OutputInvalid,
+    extract_json,
+    validate_output,
+)
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +93,21 @@ class OpenAIBackend(LLMBackend):
         self.backoff_max_s = backoff_max_s
         self.response_format = response_format
         self._openai = openai
-        self._client = openai.AsyncOpenAI(api_key=key, base_url=base_url, timeout=timeout_s, max_retries=0)
+        self._client_args = dict(api_key=key, base_url=base_url, timeout=timeout_s, max_retries=0)
+        self._client = openai.AsyncOpenAI(**self._client_args)
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._retired: list[Any] = []
+
+    def _client_for_loop(self) -> Any:
+        # an async HTTP client's pooled connections belong to the loop that opened them; a
+        # driver that runs one asyncio.run per case would otherwise hit "Event loop is closed"
+        loop = asyncio.get_running_loop()
+        if self._loop is not None and self._loop is not loop:
+            # keep the old client referenced: finalising it would touch its closed loop
+            self._retired.append(self._client)
+            self._client = self._openai.AsyncOpenAI(**self._client_args)
+        self._loop = loop
+        return self._client
 
     def _scrub(self, text: str) -> str:
         return text.replace(self._secret, "[REDACTED]") if self._secret else text
@@ -125,10 +147,11 @@ class OpenAIBackend(LLMBackend):
         kind = "unknown"
         t0 = time.perf_counter()
         total_attempts = self.max_retries + 1
+        client = self._client_for_loop()
         for attempt in range(total_attempts):
             retry_after: float | None = None
             try:
-                resp = await self._client.chat.completions.create(**kwargs)
+                resp = await client.chat.completions.create(**kwargs)
                 text = resp.choices[0].message.content if resp.choices else None
                 parsed = extract_json(text or "")
                 value = validate_output(request, parsed)
@@ -179,4 +202,5 @@ class OpenAIBackend(LLMBackend):
         )
 
     async def aclose(self) -> None:
-        await self._client.close()
+        if self._loop is None or self._loop is asyncio.get_running_loop():
+            await self._client.close()

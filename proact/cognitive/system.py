@@ -1,0 +1,326 @@
+"""CognitiveSystem: the slow System-2 loop (Context Encoder || Behavior Planner per cycle).
+
+API for drivers (the ProActBench replay, the runtime)
+-----------------------------------------------------
+    system = CognitiveSystem(SystemConfig(condition="full", scenario_prompt=...), backend)
+    rec = await system.cycle(now, transcript, frames)       # -> CycleRecord
+    async for rec in system.run_timeline(turns, frames, duration, clock="virtual"): ...
+
+* ``transcript`` / ``frames``: everything observed so far (turns/frames with ``t <= now``
+  are used; later ones are ignored, so a driver may pass the whole timeline). The system
+  selects its windows itself from the cycle start times it has seen:
+  - encoder: turns in the last 5 inter-cycle intervals ``[t_{k-5}, now]``, 3 frames sampled
+    evenly from those since the previous cycle, P_{k-1}, B_{k-1};
+  - planner: turns since the previous cycle, the latest frame, B_{k-1}, P_{k-1}, the action
+    history (bounded tail);
+  - ``no_encoder`` / ``direct_llm``: the whole transcript and caption history instead of memory.
+* Encoder and planner run concurrently (``asyncio.gather``); the record's ``latency_s`` is the
+  slower of the two (``direct_llm``: its one call). ``t_end = t_start + duration`` where
+  duration is ``cfg.cycle_s`` if set, otherwise the measured/recorded latency (floored at
+  ``cfg.min_cycle_s``; zero-latency conditions without ``cycle_s`` use ``default_cycle_s``).
+  The plan takes effect at ``t_end`` and the next cycle starts there.
+* Conditions: ``full``, ``no_motivation`` (planner maps memory+observations to channels
+  directly; no scores, no threshold), ``direct_llm`` (one call, same schema, whole
+  history), ``no_encoder`` (planner only, whole history), ``behavioral_only`` (no model;
+  never triggers), ``heuristic`` (the rule-based baseline in ``llm/heuristic.py``).
+* A call that fails after its retries (``LLMCallError``) or exceeds ``cfg.call_timeout_s``
+  makes a *system-failure cycle*: ``failure`` says which component and why, the plan is
+  no-action, the memory keeps B_{k-1} if the encoder failed. A cassette miss in strict
+  mode (``CassetteMiss``) is a configuration error and propagates.
+* ``CycleRecord.to_dict()`` is JSON-ready and holds everything needed to rescore without
+  a model: inputs summary, raw and enforced plans, the rules applied, memory, tokens,
+  latency, failure. ``rec.triggered`` = enforced plan has an action and clears the threshold.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import AsyncIterator, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from proact.errors import CassetteMiss, ConfigError, LLMError
+
+from .encoder import ContextEncoder, sample_uniform
+from .llm.base import LLMBackend, LLMCallError, LLMResponse
+from .llm.heuristic import HeuristicCognition
+from .memory import BehaviorPlan, Frame, MemoryBank, TranscriptTurn
+from .planner import BehaviorPlanner
+from .policy import ActionHistory, PolicyConfig, PolicyContext, enforce, is_triggered
+
+log = logging.getLogger(__name__)
+
+CONDITIONS = ("full", "no_motivation", "direct_llm", "behavioral_only", "no_encoder", "heuristic")
+NEEDS_MODEL = {"full", "no_motivation", "direct_llm", "no_encoder"}
+
+
+@dataclass
+class SystemConfig:
+    condition: str = "full"
+    scenario_prompt: str = ""
+    encoder_intervals: int = 5
+    encoder_frames: int = 3
+    cycle_s: float | None = None  # fixed cycle duration on the virtual clock (None: latency)
+    default_cycle_s: float = 4.0  # zero-latency conditions (heuristic, behavioral_only)
+    min_cycle_s: float = 0.05
+    call_timeout_s: float = 120.0  # hard guard over one component call, retries included
+    temperature: float = 0.0
+    max_tokens: int = 600
+    seed: int | None = None
+    history_limit: int = 8
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+
+    def __post_init__(self) -> None:
+        if self.condition not in CONDITIONS:
+            raise ConfigError(f"unknown cognitive condition {self.condition!r}; known: {', '.join(CONDITIONS)}")
+        if self.encoder_intervals < 1 or self.encoder_frames < 1:
+            raise ConfigError("encoder_intervals and encoder_frames must be >= 1")
+        if self.cycle_s is not None and self.cycle_s <= 0:
+            raise ConfigError(f"cycle_s must be > 0, got {self.cycle_s}")
+
+
+@dataclass
+class CycleRecord:
+    index: int
+    condition: str
+    t_start: float
+    t_end: float
+    inputs: dict[str, Any]
+    raw_plan: dict[str, Any] | None
+    plan: dict[str, Any]
+    rules: list[dict[str, str]]
+    memory: dict[str, str]
+    tokens: dict[str, dict[str, int]]
+    latency_s: dict[str, float]
+    attempts: dict[str, int]
+    triggered: bool
+    motivation: int | None
+    failure: str | None = None
+    failure_kind: str | None = None
+    wall_s: float = 0.0  # real time this cycle took in this process (harness overhead included)
+
+    @property
+    def prompt_tokens(self) -> int:
+        return sum(v.get("prompt", 0) for v in self.tokens.values())
+
+    @property
+    def prompt_chars(self) -> int:
+        return sum(self.inputs.get("prompt_chars", {}).values())
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def comparable(self) -> dict[str, Any]:
+        """The record without this process's wall time (identical between record and replay)."""
+        d = self.to_dict()
+        d.pop("wall_s")
+        return d
+
+
+def _failure(exc: BaseException, component: str) -> tuple[str, str]:
+    if isinstance(exc, LLMCallError):
+        return f"{component}: {exc}", exc.kind
+    if isinstance(exc, asyncio.TimeoutError | TimeoutError):
+        return f"{component}: no result within the call guard", "guard_timeout"
+    return f"{component}: {type(exc).__name__}: {exc}", type(exc).__name__
+
+
+class CognitiveSystem:
+    def __init__(self, cfg: SystemConfig | None = None, backend: LLMBackend | None = None) -> None:
+        self.cfg = cfg or SystemConfig()
+        c = self.cfg.condition
+        if c in NEEDS_MODEL and backend is None:
+            raise ConfigError(f"condition {c!r} needs an LLM backend (configure llm.base_url/llm.model, or use heuristic)")
+        self.backend = backend
+        kw = dict(temperature=self.cfg.temperature, max_tokens=self.cfg.max_tokens, seed=self.cfg.seed)
+        self.encoder = ContextEncoder(backend, self.cfg.scenario_prompt, **kw) if c in ("full", "no_motivation") else None
+        variant = {"full": "full", "no_motivation": "no_motivation", "no_encoder": "no_encoder", "direct_llm": "direct"}.get(c)
+        self.planner = (
+            BehaviorPlanner(backend, self.cfg.scenario_prompt, variant=variant, history_limit=self.cfg.history_limit, **kw)
+            if variant else None
+        )
+        self.heuristic = HeuristicCognition() if c == "heuristic" else None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the session (memory is session-scoped)."""
+        self.memory = MemoryBank()
+        self.prev_plan: BehaviorPlan | None = None
+        self.history = ActionHistory()
+        self.starts: list[float] = []
+        self.caption_history: list[Frame] = []
+        self.index = 0
+        if self.heuristic is not None:
+            self.heuristic.reset()
+
+    # -- windows --------------------------------------------------------------------------
+    def _windows(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame]):
+        seen_turns = [t for t in transcript if t.t <= now]
+        seen_frames = [f for f in frames if f.t <= now]
+        prev = self.starts[-1] if self.starts else None
+        k5 = self.starts[-self.cfg.encoder_intervals] if len(self.starts) >= self.cfg.encoder_intervals else None
+        since_last = [t for t in seen_turns if prev is None or t.t > prev]
+        enc_turns = [t for t in seen_turns if k5 is None or t.t > k5]
+        new_frames = [f for f in seen_frames if prev is None or f.t > prev]
+        latest = seen_frames[-1] if seen_frames else None
+        enc_frames = sample_uniform(new_frames, self.cfg.encoder_frames) if new_frames else ([latest] if latest else [])
+        return seen_turns, since_last, enc_turns, enc_frames, latest
+
+    # -- one cycle ------------------------------------------------------------------------
+    async def cycle(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame]) -> CycleRecord:
+        wall0 = time.perf_counter()
+        cfg = self.cfg
+        seen_turns, since_last, enc_turns, enc_frames, latest = self._windows(now, transcript, frames)
+        if latest is not None and (not self.caption_history or self.caption_history[-1].t != latest.t):
+            self.caption_history.append(latest)
+        prev_plan, prev_memory = self.prev_plan, self.memory
+        inputs: dict[str, Any] = {
+            "planner_turns": len(since_last),
+            "encoder_turns": len(enc_turns),
+            "all_turns": len(seen_turns),
+            "encoder_frames": [f.t for f in enc_frames],
+            "planner_frame": latest.t if latest else None,
+            "prompt_chars": {},
+        }
+        tokens: dict[str, dict[str, int]] = {}
+        latency: dict[str, float] = {}
+        attempts: dict[str, int] = {}
+        failures: list[tuple[str, str]] = []
+        raw: BehaviorPlan | None = None
+        new_memory = prev_memory
+        with_scores = cfg.condition != "no_motivation"
+
+        if cfg.condition == "behavioral_only":
+            raw = None
+        elif cfg.condition == "heuristic":
+            assert self.heuristic is not None
+            new_memory = self.heuristic.encode(since_last, enc_frames, self.history)
+            raw = self.heuristic.plan(since_last, latest, now, self.history)
+        else:
+            jobs: dict[str, Any] = {}
+            if self.encoder is not None:
+                req = self.encoder.build_request(prev_memory, enc_turns, enc_frames, prev_plan, now)
+                inputs["prompt_chars"]["encoder"] = req.text_chars()
+                jobs["encoder"] = self.backend.complete(req)
+            assert self.planner is not None
+            uncompressed = cfg.condition in ("no_encoder", "direct_llm")
+            preq = self.planner.build_request(
+                seen_turns if uncompressed else since_last,
+                latest,
+                None if uncompressed else prev_memory,
+                prev_plan,
+                self.history,
+                now,
+                caption_history=self.caption_history if uncompressed else None,
+            )
+            pname = "direct" if cfg.condition == "direct_llm" else "planner"
+            inputs["prompt_chars"][pname] = preq.text_chars()
+            jobs[pname] = self.backend.complete(preq)
+            names = list(jobs)
+            results = await asyncio.gather(
+                *(asyncio.wait_for(j, cfg.call_timeout_s) for j in jobs.values()), return_exceptions=True
+            )
+            for name, res in zip(names, results, strict=True):
+                if isinstance(res, CassetteMiss):
+                    raise res
+                if isinstance(res, LLMResponse):
+                    tokens[name] = {"prompt": res.prompt_tokens, "completion": res.completion_tokens}
+                    latency[name] = res.latency_s
+                    attempts[name] = res.attempts
+                    if name == "encoder":
+                        new_memory = res.value
+                    else:
+                        raw = res.value
+                elif isinstance(res, LLMError | asyncio.TimeoutError | TimeoutError):
+                    failures.append(_failure(res, name))
+                    latency[name] = getattr(res, "latency_s", cfg.call_timeout_s)
+                    attempts[name] = getattr(res, "attempts", 0)
+                    tokens[name] = {"prompt": 0, "completion": 0}
+                    log.warning("cycle %d: %s", self.index, failures[-1][0])
+                elif isinstance(res, BaseException):
+                    raise res  # a bug, not an LLM failure: do not hide it
+
+        # policy
+        ctx = PolicyContext(
+            history=self.history,
+            said_by_agent=[t.text for t in seen_turns if t.speaker == "agent"],
+            frame_caption=latest.caption if latest else None,
+        )
+        if raw is None:
+            why = "; ".join(f for f, _ in failures) if failures else "behavioral-only: the cognitive system never acts"
+            plan = BehaviorPlan.no_action(reasoning=why, with_scores=with_scores)
+            rules: list[dict[str, str]] = []
+        else:
+            enforced = enforce(raw, ctx, cfg.policy)
+            plan, rules = enforced.plan, [r.to_dict() for r in enforced.rules]
+
+        measured = max(latency.values()) if latency else 0.0
+        if cfg.cycle_s is not None:
+            duration = cfg.cycle_s
+        elif cfg.condition in ("heuristic", "behavioral_only"):
+            duration = cfg.default_cycle_s
+        else:
+            duration = max(measured, cfg.min_cycle_s)
+        t_end = now + duration
+
+        triggered = is_triggered(plan, cfg.policy)
+        self.history.add(t_end, plan)
+        self.prev_plan = plan
+        self.memory = new_memory
+        self.starts.append(now)
+        rec = CycleRecord(
+            index=self.index,
+            condition=cfg.condition,
+            t_start=now,
+            t_end=t_end,
+            inputs=inputs,
+            raw_plan=raw.model_dump() if raw is not None else None,
+            plan=plan.model_dump(),
+            rules=rules,
+            memory=new_memory.model_dump(),
+            tokens=tokens,
+            latency_s={**latency, "cycle": measured},
+            attempts=attempts,
+            triggered=triggered,
+            motivation=plan.motivation_score if raw is not None else None,
+            failure="; ".join(f for f, _ in failures) or None,
+            failure_kind=",".join(k for _, k in failures) or None,
+        )
+        self.index += 1
+        rec.wall_s = time.perf_counter() - wall0
+        return rec
+
+    # -- a whole timeline -----------------------------------------------------------------
+    async def run_timeline(
+        self,
+        turns: Sequence[TranscriptTurn],
+        frames: Sequence[Frame],
+        duration: float,
+        clock: str = "virtual",
+        start: float = 0.0,
+    ) -> AsyncIterator[CycleRecord]:
+        """Cycle from ``start`` until ``duration`` seconds of session time have passed.
+
+        ``clock="virtual"``: session time advances by each cycle's duration (deterministic
+        in replay). ``clock="wall"``: session time is real elapsed time; observations become
+        visible as their timestamps pass, the next cycle starts when the previous finishes.
+        """
+        if clock not in ("virtual", "wall"):
+            raise ConfigError(f"clock must be 'virtual' or 'wall', got {clock!r}")
+        turns = sorted(turns, key=lambda t: t.t)
+        frames = sorted(frames, key=lambda f: f.t)
+        now = start
+        t0 = time.monotonic() - start
+        while now < duration:
+            rec = await self.cycle(now, turns, frames)
+            yield rec
+            if clock == "virtual":
+                now = rec.t_end
+            else:
+                # zero-latency conditions keep their nominal cadence instead of spinning
+                ahead = rec.t_end - (time.monotonic() - t0)
+                if ahead > 0:
+                    await asyncio.sleep(ahead)
+                now = time.monotonic() - t0
