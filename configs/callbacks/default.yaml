@@ -1,0 +1,24 @@
+last_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: "step{step:07d}"
+  auto_insert_metric_name: false
+  save_last: true           # checkpoints/last.ckpt: what ckpt_path=last / auto-resume read
+  save_top_k: 0
+  every_n_train_steps: 50
+  save_on_train_epoch_end: true
+loss_history:
+  _target_: proact.training.callbacks.LossHistory
+  dirpath: ${paths.output_dir}
+render_samples:
+  _target_: proact.training.callbacks.RenderSamples
+  dirpath: ${paths.output_dir}
+  num_samples: 2
+  steps: 20
+  every_n_epochs: 0         # 0 = only at the end of training
+progress_bar:
+  _target_: lightning.pytorch.callbacks.TQDMProgressBar
+  refresh_rate: 10
+lr_monitor:
+  _target_: lightning.pytorch.callbacks.LearningRateMonitor
+  logging_interval: step

@@ -1,0 +1,8 @@
+# Audio-motion clips of the built-in synthetic dyadic corpus (prepared automatically when
+# missing: data_prep/prepare_synthetic.py). Batches: motion (B,W,D), audio (B,W,362),
+# prefix_len (B,) -- see proact/data/datamodule.py.
+_target_: proact.data.datamodule.AudioMotionDataModule
+root: ${paths.data_dir}/synthdyad
+batch_size: 32
+window: 60          # frames per training window (the streaming 1 s setting: 30 cached + 30 new)
+prefix_max: 30      # random clamped prefix 0..30 so training matches the overlap clamp

@@ -1,0 +1,1 @@
+# no Lightning logger (loss_history.csv and results.json are still written)

@@ -1,0 +1,11 @@
+# shared optimiser/schedule defaults (included by the model configs)
+optimizer:
+  _target_: torch.optim.AdamW
+  _partial_: true
+  lr: 5.0e-4        # the paper uses 1e-4 for 500K steps; a CPU run of a few hundred steps needs more
+  weight_decay: 0.0
+  betas: [0.9, 0.99]
+warmup_steps: 50
+decay: cosine
+total_steps: 0      # 0 = trainer.max_steps (filled in by proact.train)
+min_lr_ratio: 0.1

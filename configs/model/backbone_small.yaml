@@ -1,0 +1,13 @@
+# Audio -> motion flow-matching backbone, `small` DiT preset (4 blocks x 256; real time on a CPU).
+defaults:
+  - _optim
+  - _self_
+_target_: proact.training.modules.BackboneModule
+net:
+  _target_: proact.training.nets.build_dit
+  preset: small
+  motion_dim: ???   # filled from the corpus manifest
+  audio_dim: 362    # agent || user, 181 each
+  overrides: {}
+audio_dropout: 0.2        # per-sample audio dropout (paper)
+gaussian_audio_prob: 0.3  # fraction of mini-batches whose audio is replaced by N(0, I) (paper)

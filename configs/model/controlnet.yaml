@@ -1,0 +1,17 @@
+# Text ControlNet on a frozen backbone. The base architecture is read from backbone_ckpt
+# (proact.train fills `net.base`), so this config works for every backbone preset.
+defaults:
+  - _optim
+  - _self_
+_target_: proact.training.modules.ControlNetModule
+net:
+  _target_: proact.training.nets.build_controlnet
+  base: null                 # = the backbone checkpoint's build_dit arguments
+  text_dim: 384              # all-MiniLM-L6-v2 features
+  backbone_ckpt: ${backbone_ckpt}
+  expect_preset: null        # set e.g. `small` to insist on a backbone preset
+  options: {}
+text_encoder:
+  _target_: proact.motion.text.build_text_encoder
+  name: minilm
+noise_audio: true            # the text corpus has no speech: N(0, I) audio for every sample (paper)

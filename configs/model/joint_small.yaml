@@ -1,0 +1,22 @@
+# Joint-training ablation: the ControlNet architecture around a `small` base, nothing
+# frozen, trained from scratch on audio-motion + text-motion batches.
+defaults:
+  - _optim
+  - _self_
+_target_: proact.training.modules.JointModule
+net:
+  _target_: proact.training.nets.build_controlnet
+  base:
+    preset: small
+    motion_dim: ???
+    audio_dim: 362
+    overrides: {}
+  text_dim: 384
+  backbone_ckpt: null
+  options: {}
+text_encoder:
+  _target_: proact.motion.text.build_text_encoder
+  name: minilm
+audio_dropout: 0.2
+gaussian_audio_prob: 0.3
+text_weight: 1.0

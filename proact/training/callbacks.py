@@ -1,0 +1,191 @@
+"""Training callbacks: a crash-safe loss history, sample renders, and fault injection.
+
+The fault-injection callbacks exist to test the reliability guarantees for real (a killed
+process that resumes, a NaN batch, a NaN loss); they are harmless unless configured.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import os
+import signal
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import torch
+
+log = logging.getLogger(__name__)
+
+
+class LossHistory(L.Callback):
+    """Appends ``step,epoch,loss,lr`` to ``<dir>/loss_history.csv`` after every optimiser step.
+
+    Each row is flushed at once, so a killed run keeps its curve. On resume the rows at or
+    after the restored global step (steps that were trained but not checkpointed) are
+    dropped first, so the file is one curve without gaps or duplicates.
+    """
+
+    FIELDS = ("step", "epoch", "loss", "lr")
+
+    def __init__(self, dirpath: str, filename: str = "loss_history.csv") -> None:
+        self.path = Path(dirpath) / filename
+        self._fh = None
+        self._writer = None
+
+    def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if not trainer.is_global_zero:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        start = trainer.global_step  # already restored from the checkpoint when resuming
+        rows = []
+        if self.path.exists():
+            with self.path.open(newline="") as f:
+                rows = [r for r in csv.DictReader(f) if int(r["step"]) < start]
+        self._fh = self.path.open("w", newline="")
+        self._writer = csv.DictWriter(self._fh, fieldnames=self.FIELDS)
+        self._writer.writeheader()
+        self._writer.writerows(rows)
+        self._fh.flush()
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        if self._writer is None:
+            return
+        loss = outputs["loss"] if isinstance(outputs, dict) else outputs
+        if loss is None:
+            return
+        lr = trainer.optimizers[0].param_groups[0]["lr"] if trainer.optimizers else float("nan")
+        self._writer.writerow({"step": trainer.global_step - 1, "epoch": trainer.current_epoch,
+                               "loss": f"{float(loss):.6g}", "lr": f"{lr:.6g}"})
+        self._fh.flush()
+
+    def teardown(self, trainer, pl_module, stage: str) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh, self._writer = None, None
+
+    @staticmethod
+    def read(path: str | Path) -> list[dict[str, float]]:
+        with Path(path).open(newline="") as f:
+            return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+class RenderSamples(L.Callback):
+    """Samples motion for a few validation clips and renders it into ``<dir>/samples/``.
+
+    Runs at the end of training (and every ``every_n_epochs`` if > 0). Writes the
+    denormalised motion (``.npy``) and, when :mod:`proact.render` is importable, a GIF per
+    clip; a failure to render is logged as a warning and never stops training.
+    """
+
+    def __init__(self, dirpath: str, num_samples: int = 2, steps: int = 20, every_n_epochs: int = 0,
+                 fmt: str = "gif", max_frames: int = 60, seed: int = 0) -> None:
+        self.dir = Path(dirpath) / "samples"
+        self.num_samples, self.steps, self.every = int(num_samples), int(steps), int(every_n_epochs)
+        self.fmt, self.max_frames, self.seed = fmt, int(max_frames), int(seed)
+        self.written: list[str] = []
+
+    def on_validation_epoch_end(self, trainer, pl_module) -> None:
+        if self.every > 0 and not trainer.sanity_checking and (trainer.current_epoch + 1) % self.every == 0:
+            self._render(trainer, pl_module)
+
+    def on_train_end(self, trainer, pl_module) -> None:
+        self._render(trainer, pl_module)
+
+    def _val_batch(self, trainer) -> Any:
+        dm = trainer.datamodule
+        loaders = dm.val_dataloader() if dm is not None else trainer.val_dataloaders
+        if isinstance(loaders, (list, tuple)):
+            loaders = loaders[-1]  # joint: the text loader exercises both conditions
+        return next(iter(loaders))
+
+    @torch.no_grad()
+    def _render(self, trainer, pl_module) -> None:
+        if not trainer.is_global_zero or self.num_samples <= 0:
+            return
+        try:
+            batch = self._val_batch(trainer)
+            batch = pl_module.transfer_batch_to_device(batch, pl_module.device, 0)
+            was_training = pl_module.training
+            pl_module.eval()
+            try:
+                motion = pl_module.sample(batch, n=self.num_samples, steps=self.steps, seed=self.seed)
+            finally:
+                pl_module.train(was_training)
+            self._write(pl_module, motion, batch, trainer.global_step)
+        except Exception as exc:  # noqa: BLE001 - rendering is a by-product, never fatal
+            log.warning("sample rendering failed at step %d: %s: %s", trainer.global_step, type(exc).__name__, exc)
+
+    def _write(self, pl_module, motion_norm: torch.Tensor, batch, step: int) -> None:
+        import numpy as np
+
+        from proact.motion.representation import MotionFormat
+
+        self.dir.mkdir(parents=True, exist_ok=True)
+        stats = pl_module.stats
+        mean, std = stats.get("motion_mean"), stats.get("motion_std")
+        x = motion_norm.float().cpu()
+        if mean is not None and std is not None:
+            x = x * std + mean
+        fmt = MotionFormat.from_dict(pl_module.motion_format) if pl_module.motion_format else None
+        captions = batch.get("caption") if isinstance(batch, dict) else None
+        for i in range(x.shape[0]):
+            stem = self.dir / f"step{step:07d}_{i}"
+            np.save(stem.with_suffix(".npy"), x[i].numpy())
+            self.written.append(str(stem.with_suffix(".npy")))
+            if fmt is None:
+                continue
+            try:
+                from proact.render import render_skeleton
+            except ImportError:
+                continue
+            pos = np.asarray(fmt.positions(x[i, : self.max_frames].numpy().astype(np.float64)))
+            out = stem.with_suffix("." + self.fmt)
+            kwargs = {}
+            if captions:
+                kwargs["title"] = str(captions[i])
+            try:
+                render_skeleton(pos, list(fmt.skeleton.parents), out, **kwargs)
+            except TypeError:  # renderer without a title argument
+                render_skeleton(pos, list(fmt.skeleton.parents), out)
+            self.written.append(str(out))
+
+
+class KillAtStep(L.Callback):
+    """Kills its own process with SIGKILL when the global step reaches ``step`` (tests).
+
+    It fires at the start of that step, i.e. after the checkpoint callbacks of the previous
+    step ran, which mimics a machine dying mid-epoch right after ``last.ckpt`` was written.
+    """
+
+    def __init__(self, step: int) -> None:
+        self.step = int(step)
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        if trainer.global_step >= self.step:
+            log.warning("KillAtStep: killing the process at global step %d (batch %d)", trainer.global_step, batch_idx)
+            logging.shutdown()
+            os.kill(os.getpid(), signal.SIGKILL)
+
+
+class InjectNaN(L.Callback):
+    """Poisons training at global step ``step`` (tests): ``target='batch'`` writes a NaN into
+    ``batch[key]``, ``target='weights'`` writes a NaN into the first trainable parameter, so
+    the loss itself becomes NaN."""
+
+    def __init__(self, step: int, target: str = "batch", key: str = "motion") -> None:
+        if target not in ("batch", "weights"):
+            raise ValueError(f"target must be 'batch' or 'weights', got {target!r}")
+        self.step, self.target, self.key = int(step), target, key
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        if trainer.global_step != self.step:
+            return
+        if self.target == "batch":
+            t = batch[self.key] if self.key in batch else next(iter(batch.values()))[self.key]
+            t.view(-1)[0] = float("nan")
+        else:
+            p = next(p for p in pl_module.parameters() if p.requires_grad)
+            with torch.no_grad():
+                p.view(-1)[0] = float("nan")

@@ -1,0 +1,118 @@
+"""Data helpers owned by training: corpus lookup/preparation and the joint-stage data module."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+
+from proact.errors import ConfigError, DataError
+
+log = logging.getLogger(__name__)
+
+
+class JointDataModule(L.LightningDataModule):
+    """Audio-motion and text-motion data in every training step (stage ``joint``).
+
+    Training batches are ``{"audio": batch_a, "text": batch_t}``; the shorter loader cycles
+    (Lightning's ``CombinedLoader(mode="max_size_cycle")``), so an epoch is the longer
+    corpus. Validation returns the two val loaders separately (dataloader 0 = audio, 1 = text).
+    """
+
+    def __init__(self, audio: L.LightningDataModule, text: L.LightningDataModule) -> None:
+        super().__init__()
+        self.audio, self.text = audio, text
+
+    def prepare_data(self) -> None:
+        self.audio.prepare_data()
+        self.text.prepare_data()
+
+    def setup(self, stage: str | None = None) -> None:
+        self.audio.setup(stage)
+        self.text.setup(stage)
+
+    def train_dataloader(self):
+        from lightning.pytorch.utilities import CombinedLoader
+
+        return CombinedLoader(
+            {"audio": self.audio.train_dataloader(), "text": self.text.train_dataloader()}, mode="max_size_cycle"
+        )
+
+    def val_dataloader(self):
+        return [self.audio.val_dataloader(), self.text.val_dataloader()]
+
+
+def iter_roots(data_cfg: Any) -> Iterator[str]:
+    """Every ``root`` entry in a (nested) data config: the corpora a run reads."""
+    if isinstance(data_cfg, Mapping):
+        for k, v in data_cfg.items():
+            if k == "root" and isinstance(v, str):
+                yield v
+            else:
+                yield from iter_roots(v)
+
+
+def read_manifest(root: str | Path) -> dict:
+    path = Path(root) / "manifest.json"
+    if not path.exists():
+        raise DataError(path, "corpus manifest is missing (prepare the corpus first)")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DataError(path, f"manifest is not valid JSON: {exc}") from exc
+
+
+def read_stats(root: str | Path) -> dict:
+    """``stats.npz`` of a corpus as {name: float32 array}."""
+    import numpy as np
+
+    path = Path(root) / "stats.npz"
+    if not path.exists():
+        raise DataError(path, "normalisation stats are missing (prepare the corpus first)")
+    with np.load(path) as z:
+        return {k: np.asarray(z[k], dtype=np.float32) for k in z.files}
+
+
+def corpus_info(root: str | Path) -> dict:
+    """motion_dim, audio_dim, motion_format dict and stats of a prepared corpus."""
+    man = read_manifest(root)
+    fmt = man.get("motion_format")
+    if not isinstance(fmt, Mapping):
+        raise DataError(Path(root) / "manifest.json", "manifest has no 'motion_format' dict")
+    motion_dim = int(man.get("motion_dim") or fmt.get("dim"))
+    feature_dim = int(man.get("feature_dim", 181))
+    return {
+        "root": str(root),
+        "corpus": man.get("corpus"),
+        "motion_dim": motion_dim,
+        "audio_dim": 2 * feature_dim,
+        "motion_format": dict(fmt),
+        "stats": read_stats(root),
+        "manifest": man,
+    }
+
+
+def prepare_corpus(root: str | Path, seed: int = 0) -> None:
+    """Build a missing synthetic corpus at ``root`` (``synthdyad`` or ``synthdyad_text``).
+
+    The folder name picks the corpus, exactly as `python data_prep/prepare_synthetic.py`
+    does. Other corpora need their own data_prep script and raise :class:`DataError`.
+    """
+    root = Path(root)
+    name = root.name
+    try:
+        from proact.data import synthetic
+    except ImportError as exc:  # pragma: no cover - the module is part of the package
+        raise DataError(root, f"cannot import proact.data.synthetic to prepare the corpus: {exc}") from exc
+    fn = getattr(synthetic, "prepare", None) or getattr(synthetic, "prepare_corpus", None)
+    if fn is None:
+        raise ConfigError("proact.data.synthetic has no prepare() function to build the corpus")
+    if not name.startswith("synthdyad"):
+        raise DataError(root, "corpus is missing and only synthdyad* corpora can be prepared automatically; "
+                              "run the matching data_prep/ script")
+    log.info("preparing the synthetic corpus %s (seed %d) ...", root, seed)
+    fn(root, seed=seed)

@@ -1,0 +1,440 @@
+"""Thin LightningModules: the network is built from config and injected as ``net``.
+
+Stages (one module each, picked by ``configs/stage/<name>.yaml`` through ``model._target_``):
+
+* ``backbone`` -- :class:`BackboneModule`: audio -> motion conditional flow matching (CFM)
+  with the paper's audio augmentation: in 30 % of mini-batches the whole batch's audio is
+  replaced by N(0, I) noise (the "no speech" signal the ControlNet stage later trains on),
+  otherwise each sample's audio is dropped (zeroed = the train-set mean after normalisation)
+  with p = 0.2.
+* ``controlnet`` -- :class:`ControlNetModule`: the frozen backbone inside
+  :class:`proact.motion.controlnet.ControlNetDiT`, trained on text-motion clips whose audio
+  is N(0, I) noise for every sample.
+* ``joint`` -- :class:`JointModule`: the paper's joint-training ablation. Design: the same
+  ControlNetDiT architecture (base + copy + text adapter, so parameter count and text path
+  are identical to the disentangled model) but nothing is frozen and it starts from scratch;
+  every step sums the CFM loss of one audio-motion batch (no text, audio augmentation as the
+  backbone) and one text-motion batch (noise audio, caption). Audio and text therefore share
+  and compete for the same weights, which is what the ablation measures.
+* ``diffusion`` -- :class:`DiffusionModule`: the DDIM baseline's epsilon-prediction DDPM
+  loss on the same DiT.
+* later stages (``fgd_ae``, ``retrieval``) subclass :class:`ProactModule` and implement
+  :meth:`ProactModule.compute_loss`; ``configs/stage/<name>.yaml`` + ``configs/model/...``
+  select them -- nothing else needs registering.
+
+Every step checks the batch and the loss: a NaN/Inf in either raises
+:class:`proact.errors.TrainingError` naming the global step and the batch index.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import lightning as L
+import torch
+from torch import Tensor
+
+from proact.errors import ConfigError, TrainingError
+from proact.training.checkpoint import make_export, to_plain
+
+log = logging.getLogger(__name__)
+
+
+def find_nonfinite(batch: Any, prefix: str = "") -> tuple[str, int] | None:
+    """First tensor in a (nested) batch holding NaN/Inf: (its key path, count), or None."""
+    if isinstance(batch, Tensor):
+        if batch.is_floating_point() and not bool(torch.isfinite(batch).all()):
+            return prefix or "batch", int((~torch.isfinite(batch)).sum())
+        return None
+    if isinstance(batch, Mapping):
+        for k, v in batch.items():
+            hit = find_nonfinite(v, f"{prefix}.{k}" if prefix else str(k))
+            if hit:
+                return hit
+    elif isinstance(batch, (list, tuple)):
+        for i, v in enumerate(batch):
+            hit = find_nonfinite(v, f"{prefix}[{i}]")
+            if hit:
+                return hit
+    return None
+
+
+class ProactModule(L.LightningModule):
+    """Shared plumbing: optimiser + warm-up/cosine schedule, finite checks, export metadata.
+
+    Args:
+        net: the network (instantiated from ``model.net``).
+        optimizer: a partial optimiser (``_partial_: true``) called with the trainable
+            parameters; default AdamW(lr=1e-4).
+        warmup_steps: linear learning-rate warm-up.
+        decay: ``"cosine"`` to decay to ``min_lr_ratio`` at ``total_steps``, or ``"none"``.
+        total_steps: schedule length (``trainer.max_steps``); <= 0 disables the decay.
+        val_seed: the validation loss uses fixed noise/flow times per batch (seeded with
+            ``val_seed + batch_idx``) so that its curve compares across epochs and runs.
+    """
+
+    stage: str = "base"
+
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        optimizer: Callable[..., torch.optim.Optimizer] | None = None,
+        warmup_steps: int = 0,
+        decay: str = "none",
+        total_steps: int = 0,
+        min_lr_ratio: float = 0.1,
+        val_seed: int = 1234,
+        **extra: Any,
+    ) -> None:
+        super().__init__()
+        if extra:
+            raise ConfigError(f"{type(self).__name__}: unknown options {sorted(extra)}")
+        if decay not in ("none", "cosine"):
+            raise ConfigError(f"decay must be 'none' or 'cosine', got {decay!r}")
+        self.net = net
+        self.optimizer_factory = optimizer
+        self.warmup_steps, self.decay = int(warmup_steps), decay
+        self.total_steps, self.min_lr_ratio = int(total_steps or 0), float(min_lr_ratio)
+        self.val_seed = int(val_seed)
+        self.export_config: dict = {}
+        self.motion_format: dict = {}
+        self.stats: dict = {}
+
+    # ----- export metadata (set by proact.train before fit; kept in every .ckpt) -------------
+    def set_export_info(self, config: Mapping[str, Any], motion_format: Mapping[str, Any],
+                        stats: Mapping[str, Any]) -> None:
+        from proact.training.checkpoint import stats_to_tensors
+
+        self.export_config = to_plain(dict(config))
+        self.motion_format = to_plain(dict(motion_format))
+        self.stats = stats_to_tensors(stats)
+
+    def export_dict(self) -> dict:
+        return make_export(
+            self.net.state_dict(), self.export_config, self.motion_format, self.stats,
+            meta={"global_step": int(self.global_step), "epoch": int(self.current_epoch)},
+        )
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        if self.export_config:
+            checkpoint["proact_export"] = {
+                "config": self.export_config,
+                "motion_format": self.motion_format,
+                "stats": self.stats,
+                "meta": {},
+            }
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        info = checkpoint.get("proact_export")
+        if info and not self.export_config:
+            self.set_export_info(info["config"], info["motion_format"], info["stats"])
+
+    # ----- the per-stage part ----------------------------------------------------------------
+    def compute_loss(self, batch: Any, generator: torch.Generator | None = None,
+                     dataloader_idx: int = 0) -> tuple[Tensor, dict[str, Tensor]]:
+        """(loss, extra metrics to log) for one batch; augmentations only when training."""
+        raise NotImplementedError
+
+    def _check_batch(self, batch: Any, batch_idx: int, where: str) -> None:
+        hit = find_nonfinite(batch)
+        if hit:
+            key, n = hit
+            raise TrainingError(
+                f"{where} step {self.global_step}, batch {batch_idx}: input '{key}' has {n} NaN/Inf "
+                "value(s); check the corpus (its stats.npz and shards) and the data module"
+            )
+
+    def training_step(self, batch: Any, batch_idx: int) -> Tensor:
+        self._check_batch(batch, batch_idx, "training")
+        loss, extra = self.compute_loss(batch)
+        if not bool(torch.isfinite(loss)):
+            raise TrainingError(
+                f"training step {self.global_step}, batch {batch_idx}: loss is {loss.item()} "
+                "(non-finite); lower the learning rate or check the inputs of this batch"
+            )
+        bs = _batch_size(batch)
+        self.log("train/loss", loss, prog_bar=True, on_step=True, on_epoch=False, batch_size=bs)
+        for k, v in extra.items():
+            self.log(f"train/{k}", v, on_step=True, on_epoch=False, batch_size=bs)
+        return loss
+
+    def validation_step(self, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> Tensor:
+        self._check_batch(batch, batch_idx, "validation")
+        gen = torch.Generator(device=self.device).manual_seed(self.val_seed + batch_idx + 7919 * dataloader_idx)
+        loss, extra = self.compute_loss(batch, generator=gen, dataloader_idx=dataloader_idx)
+        bs = _batch_size(batch)
+        name = self.val_loss_name(dataloader_idx)
+        self.log(name, loss, prog_bar=True, on_epoch=True, batch_size=bs, add_dataloader_idx=False)
+        for k, v in extra.items():
+            self.log(f"val/{k}", v, on_epoch=True, batch_size=bs, add_dataloader_idx=False)
+        return loss
+
+    def val_loss_name(self, dataloader_idx: int) -> str:
+        return "val/loss"
+
+    # ----- sampling (sample renders, quick checks) -------------------------------------------
+    def sample_condition(self, batch: Any, n: int) -> tuple[tuple, dict]:
+        """Positional and keyword conditioning of ``net`` for the first ``n`` clips of ``batch``."""
+        raise NotImplementedError
+
+    @torch.no_grad()
+    def sample(self, batch: Any, n: int = 2, steps: int = 20, seed: int = 0) -> Tensor:
+        """Normalised motion (n, W, D) sampled for the first ``n`` clips of ``batch`` (no prefix)."""
+        from proact.motion.flow import euler_sample
+
+        args, kwargs = self.sample_condition(batch, n)
+        motion = batch["motion"][:n]
+        gen = torch.Generator(device=motion.device).manual_seed(seed)
+        x0 = torch.randn(motion.shape, generator=gen, device=motion.device, dtype=motion.dtype)
+
+        def v_fn(x, t, prefix_len=None):
+            return self.net(x, t, *args, prefix_len=prefix_len, **kwargs)
+
+        return euler_sample(v_fn, x0, steps=steps)
+
+    # ----- optimisation ------------------------------------------------------------------------
+    def trainable_parameters(self) -> list[torch.nn.Parameter]:
+        return [p for p in self.parameters() if p.requires_grad]
+
+    def configure_optimizers(self):
+        params = self.trainable_parameters()
+        if not params:
+            raise ConfigError(f"{type(self).__name__}: no trainable parameters")
+        opt = self.optimizer_factory(params=params) if self.optimizer_factory else torch.optim.AdamW(params, lr=1e-4)
+        if not self.warmup_steps and self.decay == "none":
+            return opt
+        warm, total, floor, decay = self.warmup_steps, self.total_steps, self.min_lr_ratio, self.decay
+
+        def factor(step: int) -> float:
+            if warm and step < warm:
+                return (step + 1) / warm
+            if decay == "cosine" and total > warm:
+                p = min(1.0, (step - warm) / max(1, total - warm))
+                return floor + (1 - floor) * 0.5 * (1 + math.cos(math.pi * p))
+            return 1.0
+
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+
+
+def _batch_size(batch: Any) -> int:
+    if isinstance(batch, Mapping):
+        if "motion" in batch and isinstance(batch["motion"], Tensor):
+            return int(batch["motion"].shape[0])
+        return sum(_batch_size(v) for v in batch.values() if isinstance(v, Mapping)) or 1
+    return 1
+
+
+def augment_audio(audio: Tensor, dropout: float, gaussian_prob: float) -> tuple[Tensor, bool]:
+    """The paper's backbone augmentation for one mini-batch of audio (B, T, A).
+
+    With probability ``gaussian_prob`` the whole batch is replaced by N(0, I) noise (returns
+    ``True``); otherwise each sample is zeroed with probability ``dropout``.
+    """
+    if gaussian_prob > 0 and float(torch.rand(())) < gaussian_prob:
+        return torch.randn_like(audio), True
+    if dropout > 0:
+        keep = (torch.rand(audio.shape[0], 1, 1, device=audio.device) >= dropout).to(audio.dtype)
+        audio = audio * keep
+    return audio, False
+
+
+class BackboneModule(ProactModule):
+    """Audio -> motion CFM (stage ``backbone``); batches: motion (B,W,D), audio (B,W,362), prefix_len (B,)."""
+
+    stage = "backbone"
+
+    def __init__(self, net: torch.nn.Module, audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3,
+                 clamp: str = "clean", **kw: Any) -> None:
+        super().__init__(net, **kw)
+        if not (0 <= audio_dropout < 1 and 0 <= gaussian_audio_prob < 1):
+            raise ConfigError("audio_dropout and gaussian_audio_prob must be in [0, 1)")
+        self.audio_dropout, self.gaussian_audio_prob, self.clamp = audio_dropout, gaussian_audio_prob, clamp
+
+    def compute_loss(self, batch, generator=None, dataloader_idx=0):
+        from proact.motion.flow import cfm_loss
+
+        audio = batch["audio"]
+        extra = {}
+        if self.training:
+            audio, noise = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
+            extra["gaussian_audio"] = torch.tensor(float(noise))
+        loss = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                        clamp=self.clamp, generator=generator)
+        return loss, extra
+
+    def sample_condition(self, batch, n):
+        return (batch["audio"][:n],), {}
+
+
+class _TextCache:
+    """Frozen text encoder + a per-caption feature cache (captions repeat across epochs).
+
+    Kept outside the module's parameters on purpose: the encoder is frozen and large, so it
+    must not be saved in every checkpoint.
+    """
+
+    def __init__(self, encoder: Any) -> None:
+        self.encoder = encoder
+        self.cache: dict[str, tuple[Tensor, Tensor]] = {}
+
+    @property
+    def dim(self) -> int:
+        return int(getattr(self.encoder, "dim"))
+
+    @torch.no_grad()
+    def __call__(self, captions: list[str], device: torch.device) -> tuple[Tensor, Tensor]:
+        """captions (B,) -> feats (B, L, E) float32, mask (B, L) bool (True = real token)."""
+        todo = sorted({c for c in captions if c not in self.cache})
+        if todo:
+            feats, mask = self.encoder.encode(todo)
+            for i, c in enumerate(todo):
+                n = int(mask[i].sum())
+                self.cache[c] = (feats[i, :n].float().cpu(), mask[i, :n].bool().cpu())
+        L_max = max(self.cache[c][0].shape[0] for c in captions)
+        E = self.cache[captions[0]][0].shape[-1]
+        out = torch.zeros(len(captions), L_max, E)
+        msk = torch.zeros(len(captions), L_max, dtype=torch.bool)
+        for i, c in enumerate(captions):
+            f, m = self.cache[c]
+            out[i, : f.shape[0]] = f
+            msk[i, : m.shape[0]] = m
+        return out.to(device), msk.to(device)
+
+
+def _noise_audio(batch: Mapping[str, Tensor], audio_dim: int) -> Tensor:
+    motion = batch["motion"]
+    shape = (motion.shape[0], motion.shape[1], audio_dim)
+    return torch.randn(shape, device=motion.device, dtype=motion.dtype)
+
+
+class ControlNetModule(ProactModule):
+    """Stage ``controlnet``: trains the ControlNet copy + text adapter; the base stays frozen.
+
+    Batches: motion (B,W,D), audio (ignored when ``noise_audio``), prefix_len (B,),
+    caption list[str].
+    """
+
+    stage = "controlnet"
+
+    def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = True,
+                 clamp: str = "clean", **kw: Any) -> None:
+        super().__init__(net, **kw)
+        self.text = _TextCache(text_encoder)
+        self.noise_audio, self.clamp = bool(noise_audio), clamp
+        base = getattr(net, "base", None)
+        if base is None:
+            raise ConfigError("ControlNetModule: net has no frozen 'base' (expected a ControlNetDiT)")
+        base.requires_grad_(False)
+        base.eval()
+
+    def train(self, mode: bool = True):
+        super().train(mode)
+        self.net.base.eval()  # frozen: no dropout / norm statistics change
+        return self
+
+    def compute_loss(self, batch, generator=None, dataloader_idx=0):
+        from proact.motion.flow import cfm_loss
+
+        audio = _noise_audio(batch, self.net.base.cfg.audio_dim) if self.noise_audio else batch["audio"]
+        text, mask = self.text(list(batch["caption"]), batch["motion"].device)
+        loss = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                        clamp=self.clamp, generator=generator, text=text, text_mask=mask)
+        return loss, {}
+
+    def sample_condition(self, batch, n):
+        b = {k: v[:n] for k, v in batch.items()}
+        audio = _noise_audio(b, self.net.base.cfg.audio_dim) if self.noise_audio else b["audio"]
+        text, mask = self.text(list(b["caption"]), b["motion"].device)
+        return (audio,), {"text": text, "text_mask": mask}
+
+
+class JointModule(ProactModule):
+    """Stage ``joint`` (ablation baseline): one model, audio-motion + text-motion, nothing frozen.
+
+    Training batches are ``{"audio": <audio-motion batch>, "text": <text-motion batch>}``
+    (see :class:`proact.training.data.JointDataModule`); validation runs the two
+    corpora as two dataloaders (``val/loss_audio``, ``val/loss_text``; ``val/loss`` is their
+    mean, logged at the end of each validation).
+    """
+
+    stage = "joint"
+
+    def __init__(self, net: torch.nn.Module, text_encoder: Any, audio_dropout: float = 0.2,
+                 gaussian_audio_prob: float = 0.3, text_weight: float = 1.0, clamp: str = "clean",
+                 **kw: Any) -> None:
+        super().__init__(net, **kw)
+        self.text = _TextCache(text_encoder)
+        self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
+        self.text_weight, self.clamp = float(text_weight), clamp
+
+    def _audio_loss(self, b, generator):
+        from proact.motion.flow import cfm_loss
+
+        audio = b["audio"]
+        if self.training:
+            audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
+        return cfm_loss(self.net, b["motion"], audio, prefix_len=b.get("prefix_len"), clamp=self.clamp,
+                        generator=generator, text=None, text_mask=None)
+
+    def _text_loss(self, b, generator):
+        from proact.motion.flow import cfm_loss
+
+        text, mask = self.text(list(b["caption"]), b["motion"].device)
+        return cfm_loss(self.net, b["motion"], _noise_audio(b, self.net.base.cfg.audio_dim),
+                        prefix_len=b.get("prefix_len"), clamp=self.clamp, generator=generator,
+                        text=text, text_mask=mask)
+
+    def compute_loss(self, batch, generator=None, dataloader_idx=0):
+        if "audio" in batch and isinstance(batch["audio"], Mapping):  # training: both corpora
+            la = self._audio_loss(batch["audio"], generator)
+            lt = self._text_loss(batch["text"], generator)
+            return la + self.text_weight * lt, {"loss_audio": la.detach(), "loss_text": lt.detach()}
+        if dataloader_idx == 0:
+            return self._audio_loss(batch, generator), {}
+        return self._text_loss(batch, generator), {}
+
+    def sample_condition(self, batch, n):
+        b = {k: v[:n] for k, v in batch.items()}
+        if "caption" in b:
+            text, mask = self.text(list(b["caption"]), b["motion"].device)
+            return (_noise_audio(b, self.net.base.cfg.audio_dim),), {"text": text, "text_mask": mask}
+        return (b["audio"],), {"text": None, "text_mask": None}
+
+    def val_loss_name(self, dataloader_idx: int) -> str:
+        return "val/loss_audio" if dataloader_idx == 0 else "val/loss_text"
+
+    def on_validation_epoch_end(self) -> None:
+        m = self.trainer.callback_metrics
+        if "val/loss_audio" in m and "val/loss_text" in m:
+            self.log("val/loss", (m["val/loss_audio"] + m["val/loss_text"]) / 2)
+
+
+class DiffusionModule(ProactModule):
+    """Stage ``diffusion``: DDPM epsilon loss on the DiT (the DDIM speed/quality baseline).
+
+    ``net`` is the DiT; the noise schedule comes from :mod:`proact.motion.diffusion`.
+    """
+
+    stage = "diffusion"
+
+    def __init__(self, net: torch.nn.Module, num_timesteps: int = 1000, schedule: str = "cosine",
+                 audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3, **kw: Any) -> None:
+        super().__init__(net, **kw)
+        from proact.motion import diffusion
+
+        self.diffusion = diffusion
+        self.num_timesteps, self.schedule = int(num_timesteps), schedule
+        self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
+
+    def compute_loss(self, batch, generator=None, dataloader_idx=0):
+        audio = batch["audio"]
+        if self.training:
+            audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
+        loss = self.diffusion.ddpm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                                        num_timesteps=self.num_timesteps, schedule=self.schedule,
+                                        generator=generator)
+        return loss, {}
