@@ -1,0 +1,161 @@
+"""Recorded sessions: the runtime's offline input (no microphone, camera or ASR needed).
+
+A session folder::
+
+    session.json   {"version": 1, "duration": s, "sr": Hz, "scenario": str,
+                    "audio": "audio.wav",
+                    "transcript": [{"t": s, "speaker": "user"|"agent", "text": str}, ...],
+                    "frames": [{"t": s, "caption": str | null, "jpeg": "frames/0001.jpg" | null}, ...]}
+    audio.wav      2 channels: 0 = the agent's own voice, 1 = the user (partner)
+
+Transcript turns carry the time their text became available (the end of the utterance,
+as an ASR would emit it). :func:`synthesize_session` builds one from the synthdyad
+speech generator, with transcript lines and 1 fps scene captions scripted over the turns,
+so the whole runtime can be exercised for any length on any machine.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import wave
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from proact.errors import DataError
+
+log = logging.getLogger(__name__)
+
+VERSION = 1
+
+
+@dataclass
+class SessionTurn:
+    t: float
+    speaker: str
+    text: str
+
+
+@dataclass
+class SessionFrame:
+    t: float
+    caption: str | None = None
+    jpeg: bytes | None = None
+
+
+@dataclass
+class RecordedSession:
+    """audio (2, N) float32 at ``sr``: channel 0 agent, channel 1 user."""
+
+    audio: np.ndarray
+    sr: int
+    transcript: list[SessionTurn] = field(default_factory=list)
+    frames: list[SessionFrame] = field(default_factory=list)
+    scenario: str = ""
+    path: Path | None = None
+
+    @property
+    def duration(self) -> float:
+        return self.audio.shape[1] / self.sr
+
+    def save(self, folder: str | Path) -> Path:
+        d = Path(folder)
+        (d / "frames").mkdir(parents=True, exist_ok=True)
+        pcm = (np.clip(self.audio.T, -1.0, 1.0) * 32767).astype("<i2")
+        with wave.open(str(d / "audio.wav"), "wb") as w:
+            w.setnchannels(2)
+            w.setsampwidth(2)
+            w.setframerate(self.sr)
+            w.writeframes(pcm.tobytes())
+        frames = []
+        for i, f in enumerate(self.frames):
+            rel = None
+            if f.jpeg is not None:
+                rel = f"frames/{i:05d}.jpg"
+                (d / rel).write_bytes(f.jpeg)
+            frames.append({"t": f.t, "caption": f.caption, "jpeg": rel})
+        doc = {"version": VERSION, "duration": self.duration, "sr": self.sr, "scenario": self.scenario,
+               "audio": "audio.wav", "transcript": [vars(t) for t in self.transcript], "frames": frames}
+        (d / "session.json").write_text(json.dumps(doc, indent=1))
+        self.path = d
+        return d
+
+    @classmethod
+    def load(cls, folder: str | Path) -> RecordedSession:
+        from proact.audio.features import load_wav
+
+        d = Path(folder)
+        meta_path = d / "session.json"
+        if not meta_path.exists():
+            raise DataError(meta_path, "session.json missing: not a recorded session folder")
+        try:
+            doc = json.loads(meta_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise DataError(meta_path, f"not JSON ({exc})") from None
+        if doc.get("version") != VERSION:
+            raise DataError(meta_path, f"session version {doc.get('version')!r} unsupported (expected {VERSION})")
+        audio, sr = load_wav(d / doc.get("audio", "audio.wav"), expect_channels=2)
+        try:
+            turns = [SessionTurn(float(t["t"]), str(t["speaker"]), str(t["text"])) for t in doc.get("transcript", [])]
+            frames = []
+            for f in doc.get("frames", []):
+                jpeg = (d / f["jpeg"]).read_bytes() if f.get("jpeg") else None
+                frames.append(SessionFrame(float(f["t"]), f.get("caption"), jpeg))
+        except (KeyError, TypeError, ValueError, OSError) as exc:
+            raise DataError(meta_path, f"malformed transcript/frames entry ({type(exc).__name__}: {exc})") from None
+        return cls(audio=audio.astype(np.float32), sr=int(sr), transcript=sorted(turns, key=lambda t: t.t),
+                   frames=sorted(frames, key=lambda f: f.t), scenario=str(doc.get("scenario", "")), path=d)
+
+    # the cognitive system's observation types, built lazily (pydantic lives in an extra)
+    def cognitive_inputs(self) -> tuple[list, list]:
+        from proact.cognitive.memory import Frame, TranscriptTurn
+
+        turns = [TranscriptTurn(t=t.t, speaker=t.speaker, text=t.text) for t in self.transcript]
+        frames = [Frame(t=f.t, caption=f.caption, jpeg=f.jpeg) for f in self.frames]
+        return turns, frames
+
+
+# A small scripted conversation placed over the synthetic turns: a visitor at a lab desk.
+_USER_LINES = [
+    "Hi, is this the robotics lab?", "I am looking for the poster session.", "What does this robot do?",
+    "That sounds interesting.", "Can it recognise people?", "I left my bag somewhere here.",
+    "How long have you been working on this?", "I have a meeting at three.", "Could you explain that again?",
+    "I think I understand now.", "Is there coffee somewhere?", "Thanks, that helps.",
+]
+_AGENT_LINES = [
+    "Yes, welcome to the lab.", "The posters are down the hall on the left.", "I talk with visitors and guide tours.",
+    "I can tell you more about the project.", "I notice when someone arrives.", "Let me help you look for it.",
+    "We started two years ago.", "I will remind you before three.", "Of course, here is a shorter version.",
+    "Great, feel free to ask more.", "There is a kitchen next to the entrance.", "You are welcome.",
+]
+_SCENES = [
+    "The user sits at the desk facing the robot.", "The user looks at a poster on the wall.",
+    "The user checks a phone.", "The user stands next to the desk and looks around.",
+    "The user gestures toward the hallway.", "The user picks up a cup from the desk.",
+]
+DEFAULT_SCENARIO = ("You are a humanoid robot receptionist in a robotics lab. Greet visitors, answer questions "
+                    "about the lab and help with small requests.")
+
+
+def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> RecordedSession:
+    """A deterministic two-party session of ``seconds`` with scripted transcript and captions."""
+    from proact.data import synthetic as syn
+
+    rng = np.random.default_rng(seed)
+    sr = sr or syn.SR
+    tl = syn.make_timeline(rng, float(seconds))
+    audio = syn.synth_audio(rng, tl, sr).astype(np.float32)
+    turns = []
+    k = {"user": 0, "agent": 0}
+    for speaker, _start, end in tl.turns:
+        lines = _USER_LINES if speaker == "user" else _AGENT_LINES
+        turns.append(SessionTurn(t=round(float(end), 3), speaker=speaker, text=lines[k[speaker] % len(lines)]))
+        k[speaker] += 1
+    frames, scene = [], 0
+    for t in range(int(seconds)):
+        if t % 7 == 6:  # the scene changes now and then, as it would in front of a camera
+            scene = int(rng.integers(len(_SCENES)))
+        frames.append(SessionFrame(t=float(t), caption=_SCENES[scene]))
+    return RecordedSession(audio=audio, sr=sr, transcript=turns, frames=frames, scenario=DEFAULT_SCENARIO)
