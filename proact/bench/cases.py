@@ -73,7 +73,7 @@ class CaptionSegment(_Strict):
     @model_validator(mode="after")
     def _ordered(self) -> CaptionSegment:
         if self.end <= self.start:
-            raise ValueError(f"end ({self.end}) must be after start ({self.start})")
+            raise ValueError(f"end|{self.end} must be after start {self.start}")
         return self
 
 
@@ -108,13 +108,13 @@ class DecisionPoint(_Strict):
     @model_validator(mode="after")
     def _window(self) -> DecisionPoint:
         if self.t1 <= self.t0:
-            raise ValueError(f"t1 ({self.t1}) must be after t0 ({self.t0})")
+            raise ValueError(f"t1|{self.t1} must be after t0 {self.t0}")
         if len(set(self.channels)) != len(self.channels):
-            raise ValueError("channels contains a duplicate")
+            raise ValueError("channels|contains a duplicate")
         if self.need == "memory" and self.memory is None:
-            raise ValueError("need 'memory' requires the 'memory' evidence annotation")
+            raise ValueError("memory|need 'memory' requires the memory evidence annotation")
         if self.memory is not None and self.memory.observed_at > self.t0:
-            raise ValueError("memory.observed_at must precede t0: the fact has to be seen before it is needed")
+            raise ValueError("memory.observed_at|must precede t0: the fact has to be seen before it is needed")
         return self
 
 
@@ -138,34 +138,36 @@ class CaseModel(_Strict):
     @model_validator(mode="after")
     def _consistent(self) -> CaseModel:
         if not (MIN_DURATION_S <= self.duration <= MAX_DURATION_S):
-            raise ValueError(f"duration {self.duration} s is outside [{MIN_DURATION_S}, {MAX_DURATION_S}]")
+            raise ValueError(f"duration|{self.duration} s is outside [{MIN_DURATION_S}, {MAX_DURATION_S}]")
         last = -1.0
         for i, turn in enumerate(self.transcript):
             if turn.t < last:
-                raise ValueError(f"transcript[{i}].t={turn.t} goes back in time (previous {last})")
+                raise ValueError(f"transcript[{i}].t|{turn.t} goes back in time (previous turn at {last})")
             if turn.t >= self.duration:
-                raise ValueError(f"transcript[{i}].t={turn.t} is not before duration {self.duration}")
+                raise ValueError(f"transcript[{i}].t|{turn.t} is not before duration {self.duration}")
             last = turn.t
         if self.frames[0].start != 0:
-            raise ValueError("frames[0].start must be 0: every second needs a caption")
+            raise ValueError("frames[0].start|must be 0: every second needs a caption")
         for i in range(1, len(self.frames)):
             if self.frames[i].start != self.frames[i - 1].end:
-                raise ValueError(f"frames[{i}].start={self.frames[i].start} leaves a gap or overlap "
+                raise ValueError(f"frames[{i}].start|{self.frames[i].start} leaves a gap or overlap "
                                  f"after frames[{i - 1}].end={self.frames[i - 1].end}")
         if self.frames[-1].end != self.duration:
-            raise ValueError(f"frames[-1].end={self.frames[-1].end} must equal duration {self.duration}")
+            raise ValueError(f"frames[{len(self.frames) - 1}].end|{self.frames[-1].end} must equal duration {self.duration}")
         if self.decision.t1 > self.duration:
-            raise ValueError(f"decision.t1={self.decision.t1} is after duration {self.duration}")
+            raise ValueError(f"decision.t1|{self.decision.t1} is after duration {self.duration}")
         if self.polarity == "positive":
             if not self.decision.channels:
-                raise ValueError("decision.channels: a positive case expects at least one channel")
+                raise ValueError("decision.channels|a positive case expects at least one channel")
             if self.paired_with is not None or self.alteration is not None:
-                raise ValueError("paired_with/alteration belong to traps (the trap names its positive)")
+                raise ValueError("paired_with|paired_with and alteration belong to traps (the trap names its positive)")
         else:
+            if not self.paired_with:
+                raise ValueError("paired_with|a trap needs paired_with, the id of the positive it alters")
+            if not self.alteration:
+                raise ValueError("alteration|a trap needs alteration, one sentence on what was changed")
             if self.decision.channels:
-                raise ValueError("decision.channels: a trap expects silence, so no channels")
-            if not self.paired_with or not self.alteration:
-                raise ValueError("a trap needs paired_with (its positive) and alteration (what was changed)")
+                raise ValueError("decision.channels|a trap expects silence, so no channels")
         return self
 
 
@@ -243,8 +245,12 @@ def parse_case(data: object, path: Path | str, scenarios: dict[str, str] | None 
         model = CaseModel.model_validate(data)
     except pydantic.ValidationError as exc:
         err = exc.errors()[0]
-        field = _field_of(tuple(err["loc"]))
+        loc = tuple(err["loc"])
         msg = err["msg"].removeprefix("Value error, ")
+        if "|" in msg:  # a cross-field check names its own field as "field|message"
+            sub, msg = msg.split("|", 1)
+            loc = (*loc, sub)
+        field = _field_of(loc)
         raise CaseError(path, f"case {case_id}: field {field}: {msg}") from None
     if path.suffix == ".json" and path.stem != model.id:
         raise CaseError(path, f"case {case_id}: field id: must equal the file name '{path.stem}'")
