@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -31,10 +30,10 @@ from proact.motion.representation import (
     MotionFormat,
     euler_to_rotmat,
     quat_slerp,
+    quat_to_rotmat,
     rotmat_to_euler,
     rotmat_to_expmap,
     rotmat_to_quat,
-    quat_to_rotmat,
     unwrap_expmap,
 )
 from proact.motion.skeleton import Skeleton
@@ -232,7 +231,7 @@ class _Tokens:
                 break
             self.toks.extend((p, i + 1) for p in parts)
         self.pos = 0
-        self.last_line = len(lines)
+        self.last_line = len(lines) if self.motion_line is None else self.motion_line + 1
 
     def error(self, reason: str, line: int | None = None) -> BVHError:
         if line is None:
