@@ -178,6 +178,14 @@ class DiTBlock(nn.Module):
         return torch.addcmul(x, g2, h)
 
 
+def _has_prefix(prefix_len: int | Tensor | None) -> bool:
+    if prefix_len is None:
+        return False
+    if isinstance(prefix_len, int):
+        return prefix_len > 0
+    return True
+
+
 def scale_one_vector(width: int, depth: int, final: bool) -> Tensor:
     """(M,) vector with 1 at every 'scale' slot: folds AdaLN's "1 + scale" into the modulation."""
     W = width
@@ -242,24 +250,32 @@ class DiT(nn.Module):
         a = F.silu(self.audio(audio))
         return Conditioning(audio_mod=self.mod_a(a) + self.scale_one.to(a.dtype), extras={"audio_emb": a})
 
-    def time_mod(self, t: Tensor) -> Tensor:
-        """Flow time (B,) -> time half of all modulations (B, M), biases included."""
-        return self.mod_t(F.silu(self.time(t)))
+    def time_silu(self, t: Tensor, batch: int, clean_rows: bool) -> Tensor:
+        """SiLU(time embedding) for t (B,) -> (B, W); with ``clean_rows`` (2B, W), rows B.. at time 1."""
+        t = t.reshape(-1).to(self.scale_one.device)
+        if t.numel() == 1 and batch > 1:
+            t = t.expand(batch)
+        if clean_rows:
+            t = torch.cat([t, torch.ones_like(t)])
+        return F.silu(self.time(t))
+
+    @staticmethod
+    def combine(audio_mod: Tensor, time_mod: Tensor, prefix_len: int | Tensor | None) -> Tensor:
+        """audio part (B, T, M) + time part ((B, M), or (2B, M) with clean rows) -> (B, T, M)."""
+        B, T, _ = audio_mod.shape
+        if not _has_prefix(prefix_len):
+            return audio_mod + time_mod[:B, None, :]
+        tm = time_mod.view(2, B, 1, -1)
+        frames = torch.arange(T, device=audio_mod.device)
+        pl = torch.as_tensor(prefix_len, device=audio_mod.device).reshape(-1, 1)  # (B or 1, 1)
+        clean = (frames[None, :] < pl)[..., None]  # (B or 1, T, 1)
+        return audio_mod + torch.where(clean, tm[1], tm[0])
 
     def modulation(self, cond: Conditioning, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
-        """Full per-token modulation (B, T, M) for flow time t (B,) and a clean prefix."""
-        B, T, _ = cond.audio_mod.shape
-        t = t.reshape(-1).to(cond.audio_mod.device)
-        if t.numel() == 1 and B > 1:
-            t = t.expand(B)
-        if prefix_len is None or (isinstance(prefix_len, int) and prefix_len == 0):
-            return cond.audio_mod + self.time_mod(t)[:, None, :]
-        # time of clean frames is 1; evaluate both rows of the time MLP in one call
-        tm = self.time_mod(torch.cat([t, torch.ones_like(t)])).view(2, B, 1, -1)
-        frames = torch.arange(T, device=t.device)
-        pl = torch.as_tensor(prefix_len, device=t.device).reshape(-1, 1)  # (B or 1, 1)
-        clean = (frames[None, :] < pl)[..., None]  # (B or 1, T, 1)
-        return cond.audio_mod + torch.where(clean, tm[1], tm[0])
+        """Full per-token modulation (B, T, M) for flow time t (B,); frames < prefix_len at time 1."""
+        B = cond.audio_mod.shape[0]
+        e = self.time_silu(t, B, _has_prefix(prefix_len))
+        return self.combine(cond.audio_mod, self.mod_t(e), prefix_len)
 
     # ----- forward ------------------------------------------------------------------------------
     def embed(self, x: Tensor) -> Tensor:

@@ -1,0 +1,195 @@
+"""Disentangled intention ControlNet on a frozen audio-driven DiT.
+
+Structure (paper section 4.2, REFERENCE section 4):
+
+* ``base``: the audio-driven :class:`~proact.motion.dit.DiT`, frozen (by default).
+* ``blocks`` + ``mod_t``/``mod_a``: a trainable copy of the base's transformer blocks and of
+  their AdaLN-Zero modulation, initialised from the base. The copy shares the base's frozen
+  input projection, positional table, time embedder and audio encoder, so audio conditioning
+  is still computed once per chunk and only the blocks are duplicated.
+* text adapter: token features (B, L, E) -> Linear to the model width -> two Transformer
+  decoder layers whose *queries are learned per-frame queries* and whose memory is the text
+  tokens -> a zero-initialised Linear(W, W) whose output (B, T, W) is added to the copy's
+  input tokens. Learned queries (rather than the copy's own motion tokens) make the text
+  path independent of the noisy motion and of flow time, so it runs once per intention, not
+  once per ODE step; the per-frame queries let the gesture have a temporal shape.
+* ``zero_links``: one zero-initialised Linear(W, W) per block; its output on the copy's block
+  stream is added to the base's block stream after the same block.
+
+With ``text=None`` the forward *is* the base forward (the branch is skipped), and at
+initialisation every link is zero, so the output equals the base exactly either way.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from proact.errors import ConfigError
+from proact.motion.dit import DiT, Conditioning, _has_prefix, scale_one_vector, sinusoidal_positions
+
+
+@dataclass
+class ControlConditioning:
+    """Per-chunk conditioning of the ControlNet: the base's plus the copy's audio modulation
+    and the text context (B, T, W) already through the zero projection."""
+
+    base: Conditioning
+    copy_audio_mod: Tensor
+    text_ctx: Tensor
+    scale: float | Tensor = 1.0
+
+
+class TextAdapter(nn.Module):
+    """Text tokens (B, L, E) + mask (B, L) -> per-frame control context (B, T, W)."""
+
+    def __init__(self, text_dim: int, width: int, heads: int, layers: int, max_len: int, mlp_ratio: float) -> None:
+        super().__init__()
+        self.inp = nn.Linear(text_dim, width)
+        self.queries = nn.Parameter(sinusoidal_positions(max_len, width) * 0.1)
+        layer = nn.TransformerDecoderLayer(
+            width, heads, dim_feedforward=int(round(width * mlp_ratio)), dropout=0.0,
+            activation="gelu", batch_first=True, norm_first=True,
+        )
+        self.decoder = nn.TransformerDecoder(layer, num_layers=layers)
+        self.norm = nn.LayerNorm(width)
+        self.proj = nn.Linear(width, width)  # zero-initialised: no control at init
+        nn.init.zeros_(self.proj.weight)
+        nn.init.zeros_(self.proj.bias)
+
+    def forward(self, text: Tensor, mask: Tensor | None, frames: int) -> Tensor:
+        if frames > self.queries.shape[0]:
+            raise ConfigError(f"ControlNet: window of {frames} frames exceeds the {self.queries.shape[0]} text queries")
+        B = text.shape[0]
+        mem = self.inp(text.to(self.inp.weight.dtype))
+        q = self.queries[:frames].unsqueeze(0).expand(B, -1, -1)
+        pad = None if mask is None else ~mask.bool()
+        h = self.decoder(q, mem, memory_key_padding_mask=pad)
+        return self.proj(self.norm(h))
+
+
+class ControlNetDiT(nn.Module):
+    """Frozen DiT ``base`` + trainable block copy + text adapter + zero links.
+
+    Args:
+        base: the audio-driven backbone.
+        text_dim: feature size E of the text encoder (384 MiniLM, 512 CLIP ViT-B/32).
+        text_layers: decoder layers of the text adapter (paper: 2).
+        freeze_base: set ``requires_grad=False`` on the base and keep it in eval mode. The
+            joint-training ablation uses the same architecture with ``freeze_base=False``.
+    """
+
+    def __init__(self, base: DiT, text_dim: int, text_layers: int = 2, freeze_base: bool = True,
+                 text_heads: int | None = None) -> None:
+        super().__init__()
+        if not isinstance(base, DiT):
+            raise ConfigError(f"ControlNetDiT: base must be a DiT, got {type(base).__name__}")
+        if text_dim <= 0:
+            raise ConfigError(f"ControlNetDiT: text_dim must be positive, got {text_dim}")
+        cfg = base.cfg
+        W, depth = cfg.width, cfg.depth
+        self.base = base
+        self.text_dim = int(text_dim)
+        self.freeze_base = bool(freeze_base)
+        self.blocks = copy.deepcopy(base.blocks)
+        n = depth * 6 * W  # block rows of the base's stacked modulation (the final layer's excluded)
+        self.mod_t = nn.Linear(W, n)
+        self.mod_a = nn.Linear(W, n, bias=False)
+        with torch.no_grad():
+            self.mod_t.weight.copy_(base.mod_t.weight[:n])
+            self.mod_t.bias.copy_(base.mod_t.bias[:n])
+            self.mod_a.weight.copy_(base.mod_a.weight[:n])
+        self.register_buffer("scale_one", scale_one_vector(W, depth, final=False), persistent=False)
+        self.text = TextAdapter(text_dim, W, text_heads or cfg.heads, text_layers, cfg.max_len, cfg.mlp_ratio)
+        self.zero_links = nn.ModuleList(nn.Linear(W, W) for _ in range(depth))
+        for lin in self.zero_links:
+            nn.init.zeros_(lin.weight)
+            nn.init.zeros_(lin.bias)
+        if self.freeze_base:
+            self.base.requires_grad_(False)
+            self.base.eval()
+
+    @property
+    def cfg(self):
+        return self.base.cfg
+
+    def train(self, mode: bool = True):
+        super().train(mode)
+        if self.freeze_base:
+            self.base.eval()
+        return self
+
+    def control_parameters(self) -> list[nn.Parameter]:
+        """Everything except the base: what the ControlNet stage optimises."""
+        base_ids = {id(p) for p in self.base.parameters()}
+        return [p for p in self.parameters() if id(p) not in base_ids]
+
+    # ----- conditioning -----------------------------------------------------------------------
+    def encode_text(self, text: Tensor, text_mask: Tensor | None, frames: int) -> Tensor:
+        """Text tokens (B, L, E) -> control context (B, T, W); once per intention."""
+        if text.dim() != 3 or text.shape[-1] != self.text_dim:
+            raise ConfigError(f"ControlNet: text must be (B, L, {self.text_dim}), got {tuple(text.shape)}")
+        if text_mask is not None and text_mask.shape != text.shape[:2]:
+            raise ConfigError(f"ControlNet: text_mask {tuple(text_mask.shape)} does not match text {tuple(text.shape)}")
+        return self.text(text, text_mask, frames)
+
+    def prepare(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
+                text_ctx: Tensor | None = None, scale: float | Tensor = 1.0) -> Conditioning | ControlConditioning:
+        """Per-chunk conditioning; returns the base's :class:`Conditioning` when there is no text.
+
+        ``text_ctx`` reuses a cached :meth:`encode_text` result (streaming: once per intention).
+        """
+        base_cond = self.base.prepare(audio)
+        if text is None and text_ctx is None:
+            return base_cond
+        if text_ctx is None:
+            text_ctx = self.encode_text(text, text_mask, audio.shape[1])
+        if text_ctx.shape[0] != audio.shape[0]:
+            text_ctx = text_ctx.expand(audio.shape[0], -1, -1)
+        a = base_cond.extras["audio_emb"]
+        return ControlConditioning(base_cond, self.mod_a(a) + self.scale_one.to(a.dtype),
+                                   text_ctx[:, : audio.shape[1]].to(a.dtype), scale)
+
+    # ----- forward ----------------------------------------------------------------------------
+    def forward_prepared(self, x: Tensor, t: Tensor, cond: Conditioning | ControlConditioning,
+                         prefix_len: int | Tensor | None = None) -> Tensor:
+        base = self.base
+        if isinstance(cond, Conditioning):
+            return base.forward_prepared(x, base.modulation(cond, t, prefix_len))
+        B = x.shape[0]
+        e = base.time_silu(t, B, _has_prefix(prefix_len))  # shared time embedding, one MLP call
+        mod_b = base.combine(cond.base.audio_mod, base.mod_t(e), prefix_len)
+        mod_c = base.combine(cond.copy_audio_mod, self.mod_t(e), prefix_len)
+        h = base.embed(x)
+        hc = h + cond.text_ctx
+        scale = cond.scale
+        for i, (blk, cblk, link) in enumerate(zip(base.blocks, self.blocks, self.zero_links)):
+            hc = cblk(hc, base.block_mod(mod_c, i))
+            r = link(hc)
+            if not (isinstance(scale, float) and scale == 1.0):
+                r = r * scale
+            h = blk(h, base.block_mod(mod_b, i)) + r
+        return base.head(h, mod_b)
+
+    def forward(self, x: Tensor, t: Tensor, audio: Tensor, text: Tensor | None = None,
+                text_mask: Tensor | None = None, prefix_len: int | Tensor | None = None,
+                control_scale: float | Tensor = 1.0) -> Tensor:
+        """Velocity (B, T, D) for x (B, T, D), t (B,), audio (B, T, A), text (B, L, E) or None."""
+        if text is None:
+            return self.base(x, t, audio, prefix_len=prefix_len)
+        if x.dim() != 3 or audio.shape[:2] != x.shape[:2]:
+            raise ConfigError(f"ControlNet: audio {tuple(audio.shape)} does not match motion {tuple(x.shape)}")
+        return self.forward_prepared(x, t, self.prepare(audio, text, text_mask, scale=control_scale), prefix_len)
+
+    def velocity_fn(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
+                    text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0):
+        """Closure ``v(x, t, prefix_len=None)`` with audio and text conditioning computed once."""
+        cond = self.prepare(audio, text, text_mask, text_ctx=text_ctx, scale=control_scale)
+
+        def v(x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+            return self.forward_prepared(x, t, cond, prefix_len)
+
+        return v

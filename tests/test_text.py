@@ -1,0 +1,98 @@
+"""Text encoders: the real packaged MiniLM, and a real (tiny, randomly initialised) CLIP text model."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from proact.errors import ConfigError
+from proact.motion.text import build_text_encoder
+
+transformers = pytest.importorskip("transformers")
+
+
+@pytest.fixture(scope="module")
+def minilm():
+    return build_text_encoder("minilm")
+
+
+def test_minilm_shapes_mask_and_semantics(minilm):
+    texts = ["The person waves the right hand.", "wave", "The individual nods slowly twice."]
+    feats, mask = minilm.encode(texts)
+    assert minilm.dim == 384 and feats.shape[0] == 3 and feats.shape[2] == 384 and feats.dtype == torch.float32
+    assert mask.dtype == torch.bool and mask.shape == feats.shape[:2]
+    assert mask[1].sum() < mask[0].sum()  # "wave" is shorter: padded
+    assert torch.all(feats[1][~mask[1]] == 0)
+    # mean-pooled features: paraphrases are closer than unrelated sentences
+    def pooled(ts):
+        f, m = minilm.encode(ts)
+        v = (f * m[..., None]).sum(1) / m.sum(1, keepdim=True)
+        return torch.nn.functional.normalize(v, dim=-1)
+    a, b, c = pooled(["The person waves hello with the right hand.", "Someone greets by waving a hand.",
+                      "The individual crosses both arms over the chest."])
+    assert (a @ b) > (a @ c)
+
+
+def test_minilm_cache_and_batch_consistency(minilm):
+    minilm.clear_cache()
+    calls = minilm.calls
+    f1, m1 = minilm.encode(["point to the left", "shrug"])
+    f2, m2 = minilm.encode(["shrug", "point to the left", "shrug"])
+    assert minilm.calls == calls + 1  # second call served from the cache
+    n = int(m1[1].sum())
+    torch.testing.assert_close(f2[0, :n], f1[1, :n])
+    torch.testing.assert_close(f2[0], f2[2])
+    # cached features equal a fresh single-string encoding (padding does not leak in)
+    fresh = build_text_encoder("minilm", cache=False)
+    f3, m3 = fresh.encode(["shrug"])
+    torch.testing.assert_close(f3[0, : int(m3[0].sum())], f1[1, :n], rtol=1e-4, atol=1e-5)
+
+
+def test_bad_inputs(minilm, tmp_path):
+    with pytest.raises(ConfigError, match="list of strings"):
+        minilm.encode("wave")
+    with pytest.raises(ConfigError, match="item 1"):
+        minilm.encode(["wave", 3])
+    with pytest.raises(ConfigError, match="unknown text encoder"):
+        build_text_encoder("bert-large")
+    with pytest.raises(ConfigError, match="does not exist"):
+        build_text_encoder("clip", path=str(tmp_path / "nope"))
+    f, m = minilm.encode([])
+    assert f.shape == (0, 0, 384)
+
+
+def _bytes_to_unicode():
+    bs = list(range(ord("!"), ord("~") + 1)) + list(range(ord("¡"), ord("¬") + 1)) + list(range(ord("®"), ord("ÿ") + 1))
+    cs = bs[:]
+    n = 0
+    for b in range(256):
+        if b not in bs:
+            bs.append(b)
+            cs.append(256 + n)
+            n += 1
+    return [chr(c) for c in cs]
+
+
+def test_clip_from_local_folder(tmp_path):
+    # a real CLIPTextModel + CLIP BPE tokenizer with a byte-level vocabulary, written here
+    chars = _bytes_to_unicode()
+    vocab = {c: i for i, c in enumerate(chars)}
+    vocab.update({c + "</w>": len(chars) + i for i, c in enumerate(chars)})
+    vocab["<|startoftext|>"] = len(vocab)
+    vocab["<|endoftext|>"] = len(vocab)
+    (tmp_path / "vocab.json").write_text(json.dumps(vocab))
+    (tmp_path / "merges.txt").write_text("#version: 0.2\n")
+    tok = transformers.CLIPTokenizer(str(tmp_path / "vocab.json"), str(tmp_path / "merges.txt"))
+    tok.save_pretrained(tmp_path)
+    cfg = transformers.CLIPTextConfig(vocab_size=len(vocab), hidden_size=32, intermediate_size=64,
+                                      num_hidden_layers=2, num_attention_heads=4, max_position_embeddings=77,
+                                      bos_token_id=vocab["<|startoftext|>"], eos_token_id=vocab["<|endoftext|>"])
+    torch.manual_seed(0)
+    transformers.CLIPTextModel(cfg).save_pretrained(tmp_path)
+    enc = build_text_encoder("clip", path=str(tmp_path))
+    feats, mask = enc.encode(["wave", "a longer sentence"])
+    assert enc.dim == 32 and feats.shape[0] == 2 and feats.shape[2] == 32
+    assert mask[0].sum() < mask[1].sum()
+    assert all(not p.requires_grad for p in enc.model.parameters())
