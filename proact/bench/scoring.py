@@ -1,0 +1,268 @@
+"""ProActBench metrics, computed from replay logs alone (no model, no suite files needed).
+
+Definitions (a *trial* is one replay of one case under one condition; R repeats per case):
+
+* **Trigger**: a cycle whose enforced plan carries a non-empty action (gesture, dialogue or
+  a non-idle locomotion command) and, where the condition scores motivation, whose max
+  score reaches the policy threshold (4). Its time is the cycle's *end* on the virtual
+  clock: the moment the plan reaches the Behavioral System.
+* **In-window**: ``t0 <= t_end <= t1`` for the case's decision window. Only in-window
+  triggers decide a trial, for positives and traps alike:
+  - positive trial: **TP** if any in-window trigger, else **FN**;
+  - trap trial: **FP** if any in-window trigger, else **TN**.
+  *Early* triggers (before ``t0``) cannot be a response to a need that is not observable
+  yet, so they neither make a TP nor count as an FP; *late* ones (after ``t1``) are too late
+  to help. Both are reported separately (``early_trigger_rate``, ``off_window_triggers``)
+  so that a chatty system is visible even though it is not punished in P/R. Cases author a
+  need-free stretch before ``t0`` (README rule 1) to make this fair.
+* precision = TP / (TP + FP), recall = TP / (TP + FN), F1 = harmonic mean (``None`` when a
+  denominator is 0, e.g. a system that never triggers has no precision).
+* **false-alarm rate** = FP / (FP + TN) over trap trials (note ProactiveBench's "false
+  alarm" is FP / (TP + FP) = 1 - precision; we report both quantities).
+* **latency** (s): per positive trial, first in-window trigger time minus ``t0``; a missed
+  positive counts as ``miss_latency_s`` = 10 s as in the paper; ``latency_s`` is the mean
+  over positive trials, ``latency_hit_median_s`` the median over TPs only. (The paper's
+  latency was annotator-estimated; ours is measured on the virtual clock.)
+* **decision failure rate** = (FN + FP) / all trials: the share of trials whose proactive
+  decision was wrong. The paper's "Fail. Rate" was judged by annotators; once ratings are
+  imported (``import-ratings``) ``annotated_failure_rate`` is reported next to it.
+* **system failure rate** = failed cycles (the LLM call failed after retries) / all cycles.
+* **channel recall**: for TP trials, the share of the expected channels present in the
+  first in-window trigger, averaged.
+* **pairs**: for each trap, rejection = TN repeats / R on the trap, paired detection =
+  TP repeats / R on its positive.
+* **repeat consistency** (positives): each repeat gets a signature (needed fact in memory
+  during the window, threshold reached in the window, triggered in the window; a component
+  that does not apply is ``None``); a case is *fully consistent* when all R signatures
+  agree, *majority* when the most common one occurs at least ``ceil(R/2)`` (2 of 3) times,
+  else *inconsistent*.
+* **missed-need taxonomy** (cycle level, positives, paper appendix D.3): the candidate
+  cycles are a positive trial's in-window cycles up to its first in-window trigger (all
+  in-window cycles for a missed trial). Each non-triggering candidate is classified, first
+  match wins: *system failure* (the cycle failed), *memory failure* (the case annotates a
+  memory fact and none of its keywords is in that field of the memory the planner read),
+  *weak signal* (max score < threshold), *suppressed* (scores cleared the threshold or the
+  condition has no scores, but the enforced plan is empty). Rates are over all cycles of
+  positive trials, as the paper's N = 1,800.
+* **tokens**: prompt tokens per cycle (encoder + planner) summarised and binned by
+  session time; the bounded-context claim is checked in ``proact.eval speed``.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import Counter, defaultdict
+from typing import Any
+
+from proact.bench.cases import mentions
+from proact.bench.logs import RunLog, Trial
+
+MISS_LATENCY_S = 10.0
+DEFAULT_THRESHOLD = 4
+TOKEN_BIN_S = 15.0
+
+
+def cycle_triggers(cyc: dict[str, Any], threshold: int) -> bool:
+    if cyc.get("failed") or not cyc.get("action"):
+        return False
+    score = cyc.get("max_score")
+    return score is None or score >= threshold
+
+
+def _ratio(num: float, den: float) -> float | None:
+    return None if den == 0 else num / den
+
+
+def _f1(p: float | None, r: float | None) -> float | None:
+    if p is None or r is None or p + r == 0:
+        return None if p is None or r is None else 0.0
+    return 2 * p * r / (p + r)
+
+
+def _in_window(t: float, ann: dict[str, Any]) -> bool:
+    return ann["t0"] <= t <= ann["t1"]
+
+
+def _memory_ok(mem: dict[str, Any] | None, ann: dict[str, Any]) -> bool:
+    ev = ann.get("memory")
+    if not ev:
+        return True
+    return bool(mem) and mentions(str(mem.get(ev["field"], "")), ev["keywords"])
+
+
+def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = DEFAULT_THRESHOLD,
+                miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
+    """The per-trial outcome record (also what the annotation sheet lists)."""
+    cycles = sorted(trial.cycles, key=lambda c: c["k"])
+    trig = [c for c in cycles if cycle_triggers(c, threshold)]
+    inwin = [c for c in trig if _in_window(c["t_end"], ann)]
+    first = inwin[0] if inwin else None
+    positive = ann["polarity"] == "positive"
+    hit = first is not None
+    outcome = ("TP" if hit else "FN") if positive else ("FP" if hit else "TN")
+    latency = (first["t_end"] - ann["t0"]) if hit else miss_latency_s
+    expected = set(ann.get("channels") or [])
+    got = set(first.get("channels") or []) if first else set()
+    window_cycles = [c for c in cycles if _in_window(c["t_end"], ann)]
+    scores_known = any(c.get("max_score") is not None for c in cycles)
+    memory_hit = (any(_memory_ok(c.get("memory_in"), ann) for c in window_cycles)
+                  if ann.get("memory") else None)
+    threshold_hit = (any((c.get("max_score") or 0) >= threshold for c in window_cycles)
+                     if scores_known else None)
+    # missed-need candidates: in-window cycles up to (excluding) the first in-window trigger
+    mn: Counter[str] = Counter()
+    if positive:
+        for c in window_cycles:
+            if first is not None and c["k"] >= first["k"]:
+                break
+            if cycle_triggers(c, threshold):
+                continue
+            if c.get("failed"):
+                mn["system_failure"] += 1
+            elif ann.get("memory") and not _memory_ok(c.get("memory_in"), ann):
+                mn["memory_failure"] += 1
+            elif c.get("max_score") is not None and c["max_score"] < threshold:
+                mn["weak_signal"] += 1
+            else:
+                mn["suppressed"] += 1
+    return {
+        "case": trial.case,
+        "repeat": trial.repeat,
+        "polarity": ann["polarity"],
+        "outcome": outcome,
+        "trigger_t": first["t_end"] if first else None,
+        "latency_s": latency if positive else None,
+        "early_trigger": any(c["t_end"] < ann["t0"] for c in trig),
+        "off_window_triggers": len(trig) - len(inwin),
+        "channels": sorted(got),
+        "channel_recall": (len(expected & got) / len(expected)) if (positive and hit and expected) else None,
+        "n_cycles": len(cycles),
+        "failed_cycles": sum(bool(c.get("failed")) for c in cycles),
+        "signature": [memory_hit, threshold_hit, hit],
+        "missed_need": dict(mn),
+        "first_plan": first.get("plan") if first else None,
+    }
+
+
+def _consistency(signatures: list[list]) -> str:
+    n = len(signatures)
+    if n == 0:
+        return "n/a"
+    top = Counter(tuple(s) for s in signatures).most_common(1)[0][1]
+    if top == n:
+        return "fully"
+    if top >= math.ceil(n / 2) and n > 1:
+        return "majority"
+    return "inconsistent"
+
+
+def _token_summary(log: RunLog) -> dict[str, Any]:
+    per_cycle: list[float] = []
+    bins: dict[int, list[float]] = defaultdict(list)
+    for trial in log.trials.values():
+        for c in trial.cycles:
+            tok = (c.get("tokens") or {}).get("prompt")
+            if tok is None:
+                continue
+            per_cycle.append(float(tok))
+            bins[int(c["t_start"] // TOKEN_BIN_S)].append(float(tok))
+    if not per_cycle:
+        return {"mean": None, "bins": []}
+    return {
+        "mean": statistics.fmean(per_cycle),
+        "median": statistics.median(per_cycle),
+        "max": max(per_cycle),
+        "bin_s": TOKEN_BIN_S,
+        "bins": [{"t": b * TOKEN_BIN_S, "mean": statistics.fmean(v), "n": len(v)} for b, v in sorted(bins.items())],
+    }
+
+
+def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
+    """All metrics of one condition's log (see the module docstring for definitions)."""
+    threshold = int(log.header.get("threshold", DEFAULT_THRESHOLD))
+    anns = log.cases
+    trials = [score_trial(t, anns[t.case], threshold, miss_latency_s)
+              for t in sorted(log.trials.values(), key=lambda t: (t.case, t.repeat))]
+    count = Counter(t["outcome"] for t in trials)
+    tp, fp, fn, tn = (count[k] for k in ("TP", "FP", "FN", "TN"))
+    precision, recall = _ratio(tp, tp + fp), _ratio(tp, tp + fn)
+    pos = [t for t in trials if t["polarity"] == "positive"]
+    hits = [t["latency_s"] for t in pos if t["outcome"] == "TP"]
+    n_cycles = sum(t["n_cycles"] for t in trials)
+    failed = sum(t["failed_cycles"] for t in trials)
+    by_case: dict[str, list[dict]] = defaultdict(list)
+    for t in trials:
+        by_case[t["case"]].append(t)
+
+    pairs = []
+    for cid, ann in sorted(anns.items()):
+        if ann["polarity"] != "negative":
+            continue
+        trap, posc = by_case.get(cid, []), by_case.get(ann["paired_with"], [])
+        pairs.append({
+            "trap": cid, "positive": ann["paired_with"],
+            "name": f"{ann['title']} / {anns[ann['paired_with']]['title']}",
+            "rejection": sum(t["outcome"] == "TN" for t in trap), "rejection_of": len(trap),
+            "paired_detection": sum(t["outcome"] == "TP" for t in posc), "paired_detection_of": len(posc),
+        })
+
+    consistency = {cid: _consistency([t["signature"] for t in ts])
+                   for cid, ts in sorted(by_case.items()) if anns[cid]["polarity"] == "positive"}
+    pos_cycles = sum(t["n_cycles"] for t in pos)
+    mn_total: Counter[str] = Counter()
+    for t in pos:
+        mn_total.update(t["missed_need"])
+    taxonomy = {k: {"cycles": mn_total.get(k, 0), "rate": _ratio(mn_total.get(k, 0), pos_cycles)}
+                for k in ("weak_signal", "memory_failure", "system_failure", "suppressed")}
+    by_category: dict[str, dict[str, Any]] = {}
+    for cat in sorted({a["category"] for a in anns.values()}):
+        ct = [t for t in trials if anns[t["case"]]["category"] == cat]
+        c2 = Counter(t["outcome"] for t in ct)
+        by_category[cat] = {"TP": c2["TP"], "FN": c2["FN"], "FP": c2["FP"], "TN": c2["TN"],
+                            "recall": _ratio(c2["TP"], c2["TP"] + c2["FN"])}
+    by_need: dict[str, dict[str, Any]] = {}
+    for need in sorted({anns[t["case"]]["need"] for t in pos}):
+        nt = [t for t in pos if anns[t["case"]]["need"] == need]
+        by_need[need] = {"trials": len(nt), "recall": _ratio(sum(t["outcome"] == "TP" for t in nt), len(nt))}
+    ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
+    return {
+        "condition": log.condition,
+        "backend": log.header.get("backend"),
+        "repeats": log.header["repeats"],
+        "threshold": threshold,
+        "n_trials": len(trials), "n_cycles": n_cycles,
+        "TP": tp, "FP": fp, "FN": fn, "TN": tn,
+        "precision": precision, "recall": recall, "f1": _f1(precision, recall),
+        "false_alarm_rate": _ratio(fp, fp + tn),
+        "latency_s": statistics.fmean(t["latency_s"] for t in pos) if pos else None,
+        "latency_hit_median_s": statistics.median(hits) if hits else None,
+        "miss_latency_s": miss_latency_s,
+        "decision_failure_rate": _ratio(fn + fp, len(trials)),
+        "system_failure_rate": _ratio(failed, n_cycles),
+        "failed_cycles": failed,
+        "early_trigger_rate": _ratio(sum(t["early_trigger"] for t in pos), len(pos)),
+        "off_window_triggers_per_trial": _ratio(sum(t["off_window_triggers"] for t in trials), len(trials)),
+        "channel_recall": statistics.fmean(ch) if ch else None,
+        "pairs": pairs,
+        "consistency": consistency,
+        "consistency_counts": dict(Counter(consistency.values())),
+        "taxonomy": taxonomy, "taxonomy_cycles": pos_cycles,
+        "by_category": by_category, "by_need": by_need,
+        "tokens_per_cycle": _token_summary(log),
+        "trials": trials,
+    }
+
+
+def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
+    """Score several conditions' logs: ``{"conditions": {name: metrics}, "suite": ...}``."""
+    out: dict[str, Any] = {"conditions": {}}
+    for log in logs:
+        out["conditions"][log.condition] = score_log(log, miss_latency_s)
+        out.setdefault("suite", log.header.get("suite"))
+        out.setdefault("suite_version", log.header.get("suite_version"))
+    return out
+
+
+TABLE_COLUMNS = ("precision", "recall", "f1", "latency_s", "false_alarm_rate", "decision_failure_rate",
+                 "system_failure_rate")
