@@ -1,0 +1,260 @@
+"""``python -m proact.bench <command> [key=value ...]``
+
+Commands:
+  proactbench     replay the suite and write results.json, REPORT.md, plots, logs, annotation sheet
+                  conditions=full,no_motivation,...  llm=openai|local|replay|none  cassette=DIR
+                  cassette_mode=record|replay|strict  repeats=3  out=DIR  cycle_s=4|measured
+                  concurrency=8  cases=id,id  suite=proactbench_v1  plots=true  temperature=0
+                  model=NAME base_url=URL api_key_env=OPENAI_API_KEY  timeout_s=30
+  rescore         logs=RUN_DIR|LOGS_DIR|FILE [out=DIR]: recompute every metric from logs alone
+  import-ratings  sheet=CSV results=RUN_DIR|results.json: add annotator ratings to the table
+  validate        [suite=...]: load and check every case
+  schema          [out=FILE]: write the case JSON schema (default: the suite's case.schema.json)
+
+With no model configured (no llm=, no PROACT_LLM_MODEL / PROACT_LLM_BASE_URL in the
+environment) ``proactbench`` runs the two model-free baselines, heuristic and
+behavioral_only, and prints how to point it at a model.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from proact.errors import ConfigError, ProactError
+
+log = logging.getLogger("proact.bench")
+
+TABLE3 = ["full", "no_motivation", "direct_llm", "behavioral_only"]
+HOWTO = """No model is configured, so only the model-free baselines ran (heuristic, behavioral_only).
+To run the LLM conditions of the paper's Table 3 against any OpenAI-compatible server:
+  export PROACT_LLM_BASE_URL=http://127.0.0.1:8000/v1   # vLLM / Ollama (:11434/v1) / llama.cpp; omit for api.openai.com
+  export PROACT_LLM_MODEL=your-model-name
+  export OPENAI_API_KEY=...                              # only if the server needs a key (env only, never a file)
+  python -m proact.bench proactbench llm=openai cassette=outputs/cassettes/run1 cassette_mode=record
+and replay that recording offline later with llm=replay cassette=outputs/cassettes/run1."""
+
+
+def parse_kv(argv: list[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for tok in argv:
+        if "=" not in tok:
+            raise ConfigError(f"arguments are key=value, got {tok!r}")
+        k, v = tok.split("=", 1)
+        out[k.strip().lstrip("-").replace("-", "_")] = v.strip()
+    return out
+
+
+def _bool(v: str) -> bool:
+    if v.lower() in ("1", "true", "yes", "on"):
+        return True
+    if v.lower() in ("0", "false", "no", "off"):
+        return False
+    raise ConfigError(f"expected true/false, got {v!r}")
+
+
+def _take(args: dict[str, str], known: set[str]) -> None:
+    bad = sorted(set(args) - known)
+    if bad:
+        raise ConfigError(f"unknown argument(s): {', '.join(bad)}; known: {', '.join(sorted(known))}")
+
+
+def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, dict[str, Any], Any]:
+    """(factory(condition, case, repeat) -> backend, description, cassette dir or None)."""
+    from proact.bench.replay import MODEL_CONDITIONS, CassetteDir
+
+    llm = args.get("llm", "none")
+    needs = [c for c in conditions if c in MODEL_CONDITIONS]
+    cassette = args.get("cassette")
+    if llm == "none":
+        if needs:
+            raise ConfigError(f"condition(s) {', '.join(needs)} need a model: pass llm=openai (with "
+                              "PROACT_LLM_MODEL / PROACT_LLM_BASE_URL set), llm=local model=..., or "
+                              "llm=replay cassette=DIR")
+        return (lambda c, i, r: None), {"kind": "none"}, None
+    if not needs:
+        return (lambda c, i, r: None), {"kind": llm}, None
+    inner = None
+    if llm == "openai":
+        from proact.cognitive.llm.openai_backend import OpenAIBackend
+
+        model = args.get("model") or os.environ.get("PROACT_LLM_MODEL")
+        if not model:
+            raise ConfigError("llm=openai needs a model name: model=NAME or PROACT_LLM_MODEL")
+        base_url = args.get("base_url") or os.environ.get("PROACT_LLM_BASE_URL") or None
+        inner = OpenAIBackend(model=model, base_url=base_url, api_key_env=args.get("api_key_env", "OPENAI_API_KEY"),
+                              timeout_s=float(args.get("timeout_s", 30)))
+        if not inner.base_url:
+            inner.base_url = "https://api.openai.com/v1"
+    elif llm == "local":
+        from proact.cognitive.llm.local import LocalBackend
+
+        if "model" not in args:
+            raise ConfigError("llm=local needs model=HF_MODEL_NAME_OR_PATH")
+        inner = LocalBackend(model=args["model"])
+    elif llm != "replay":
+        raise ConfigError(f"llm must be openai, local, replay or none, got {llm!r}")
+    if llm == "replay":
+        if not cassette:
+            raise ConfigError("llm=replay needs cassette=DIR (a folder recorded with cassette_mode=record)")
+        cdir = CassetteDir(cassette, mode="strict")
+        desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url}
+        return cdir.backend, desc, cdir
+    desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", "")}
+    if cassette:
+        mode = args.get("cassette_mode", "replay")
+        cdir = CassetteDir(cassette, mode=mode, inner=inner)
+        desc["cassette_mode"] = mode
+        return cdir.backend, desc, cdir
+    return (lambda c, i, r: inner), desc, None
+
+
+def cmd_proactbench(args: dict[str, str]) -> int:
+    from proact.bench.cases import DEFAULT_SUITE, load_suite
+    from proact.bench.logs import read_log
+    from proact.bench.replay import BASELINE_CONDITIONS, ReplayConfig, replay_suite, write_logs
+    from proact.bench.report import write_report
+    from proact.bench.scoring import score_logs
+
+    _take(args, {"conditions", "llm", "cassette", "cassette_mode", "repeats", "out", "cycle_s", "concurrency",
+                 "cases", "suite", "plots", "temperature", "model", "base_url", "api_key_env", "timeout_s"})
+    if "llm" not in args:
+        args["llm"] = "openai" if (os.environ.get("PROACT_LLM_MODEL") or os.environ.get("PROACT_LLM_BASE_URL")) else "none"
+    no_model = args["llm"] == "none"
+    conditions = (args["conditions"].split(",") if args.get("conditions")
+                  else list(BASELINE_CONDITIONS) if no_model else TABLE3)
+    cycle = args.get("cycle_s", "4")
+    cfg = ReplayConfig(conditions=[c.strip() for c in conditions if c.strip()], repeats=int(args.get("repeats", 3)),
+                       cycle_s=None if cycle == "measured" else float(cycle),
+                       concurrency=int(args.get("concurrency", 8)), temperature=float(args.get("temperature", 0)))
+    suite = args.get("suite", DEFAULT_SUITE)
+    ids = [s for s in args["cases"].split(",") if s] if args.get("cases") else None
+    cases = load_suite(suite, ids)
+    out = Path(args.get("out", "outputs/proactbench"))
+    factory, desc, cdir = build_backends(args, cfg.conditions)
+    tqdm = __import__("proact._lazy", fromlist=["require"]).require("tqdm", "progress bars").tqdm
+    total = len(cases) * len(cfg.conditions) * cfg.repeats
+    log.info("replaying %d cases x %d conditions x %d repeats (%s)", len(cases), len(cfg.conditions), cfg.repeats, desc)
+    t0 = time.perf_counter()
+    with tqdm(total=total, desc="proactbench", unit="trial", disable=None) as bar:
+        trials, timing = asyncio.run(replay_suite(cases, cfg, factory, progress=bar.update,
+                                                  close=cdir.close if cdir else None))
+    paths = write_logs(out, trials, cases, cfg, desc, suite)
+    logs = [read_log(p) for p in paths]
+    results = score_logs(logs)
+    from proact.cognitive.memory import NORMALISATION_COUNTS
+
+    results["run"] = {
+        "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
+                    "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
+        "conditions": cfg.conditions, "backend": desc, "timing": timing, "total_wall_s": time.perf_counter() - t0,
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
+        "memory_normalisations": dict(NORMALISATION_COUNTS), "command": "python -m proact.bench proactbench "
+        + " ".join(f"{k}={v}" for k, v in sorted(args.items()) if k != "api_key_env"),
+    }
+    (out / "run.json").write_text(json.dumps(results["run"], indent=1) + "\n")
+    files = write_report(results, out, logs, plots=_bool(args.get("plots", "true")))
+    _print_table(results)
+    print(f"\nwrote {files['results']}, {files['report']}, {out / 'logs'}/ ({timing['replay_wall_s']:.1f} s replay)")
+    if no_model:
+        print("\n" + HOWTO)
+    return 0
+
+
+def _print_table(results: dict[str, Any]) -> None:
+    from proact.bench.report import _fmt, _order
+
+    print(f"\n{'condition':<16} {'prec':>6} {'recall':>6} {'f1':>6} {'lat_s':>6} {'FA':>6} {'fail':>6}")
+    for c in _order(results["conditions"]):
+        m = results["conditions"][c]
+        print(f"{c:<16} {_fmt(m['precision']):>6} {_fmt(m['recall']):>6} {_fmt(m['f1']):>6} "
+              f"{_fmt(m['latency_s'], nd=2):>6} {_fmt(m['false_alarm_rate'], nd=2):>6} "
+              f"{_fmt(m['decision_failure_rate'], nd=2):>6}")
+
+
+def cmd_rescore(args: dict[str, str]) -> int:
+    from proact.bench.logs import find_logs, read_log
+    from proact.bench.report import write_report
+    from proact.bench.scoring import score_logs
+
+    _take(args, {"logs", "out", "plots"})
+    if "logs" not in args:
+        raise ConfigError("rescore needs logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
+    logs = [read_log(p) for p in find_logs(args["logs"])]
+    results = score_logs(logs)
+    src = Path(args["logs"])
+    default_out = (src.parent if src.is_file() else src) / "rescored"
+    out = Path(args.get("out", default_out))
+    results["run"] = {"summary": {"rescored_from": str(src)}}
+    write_report(results, out, logs, plots=_bool(args.get("plots", "false")))
+    _print_table(results)
+    print(f"\nwrote {out / 'results.json'} and {out / 'REPORT.md'}")
+    return 0
+
+
+def cmd_import_ratings(args: dict[str, str]) -> int:
+    from proact.bench.report import import_ratings
+
+    _take(args, {"sheet", "results"})
+    if "sheet" not in args or "results" not in args:
+        raise ConfigError("import-ratings needs sheet=CSV and results=RUN_DIR|results.json")
+    res = import_ratings(args["sheet"], args["results"])
+    for c, m in res["conditions"].items():
+        if m.get("ratings"):
+            r = m["ratings"]
+            print(f"{c}: " + ", ".join(f"{k} {v:.2f}" for k, v in r.items() if isinstance(v, float)))
+    return 0
+
+
+def cmd_validate(args: dict[str, str]) -> int:
+    from proact.bench.cases import DEFAULT_SUITE, load_suite
+
+    _take(args, {"suite"})
+    cases = load_suite(args.get("suite", DEFAULT_SUITE))
+    npos = sum(c.positive for c in cases)
+    print(f"{len(cases)} cases valid ({npos} positive, {len(cases) - npos} traps)")
+    return 0
+
+
+def cmd_schema(args: dict[str, str]) -> int:
+    from proact.bench.cases import DEFAULT_SUITE, json_schema, suite_dir
+
+    _take(args, {"out"})
+    path = Path(args.get("out", suite_dir(DEFAULT_SUITE) / "case.schema.json"))
+    path.write_text(json.dumps(json_schema(), indent=1) + "\n")
+    print(f"wrote {path}")
+    return 0
+
+
+COMMANDS = {"proactbench": cmd_proactbench, "rescore": cmd_rescore, "import-ratings": cmd_import_ratings,
+            "validate": cmd_validate, "schema": cmd_schema}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    # per-cycle normalisation notices are counted into run.json instead of flooding the console
+    logging.getLogger("proact.cognitive").setLevel(logging.ERROR)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(__doc__)
+        return 0
+    cmd = COMMANDS.get(argv[0])
+    if cmd is None:
+        print(f"unknown command {argv[0]!r}; commands: {', '.join(COMMANDS)}", file=sys.stderr)
+        return 2
+    try:
+        return cmd(parse_kv(argv[1:]))
+    except ProactError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

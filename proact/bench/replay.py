@@ -1,0 +1,267 @@
+"""Replay ProActBench cases through the Cognitive System on a virtual clock.
+
+Every (condition, case) pair is one asyncio task; tasks run concurrently under
+``asyncio.Semaphore(concurrency)``, and a task runs its repeats one after the other with a
+fresh :class:`~proact.cognitive.system.CognitiveSystem` each (memory is session-scoped).
+Running a case's repeats in order is what keeps cassettes deterministic: a cassette keys on
+the request, the repeat index and the occurrence count, so each (condition, case) gets its
+own cassette file ``<cassette>/<condition>/<case>.json`` that only one task touches.
+
+The virtual clock: cycle ``k`` starts at ``t_k`` and sees the turns and 1 fps frames with
+timestamps ``<= t_k``; its plan takes effect at ``t_k + d_k``, where the next cycle
+starts. ``d_k`` is ``cycle_s`` (default 4 s, close to the paper's cadence of about 20
+cycles per case) or, with ``cycle_s=None`` ("measured"), the backend-reported latency of
+the slower of encoder and planner (recorded latencies when replaying a cassette). A trial
+ends when the clock passes the case's duration.
+
+Captions reach the system as text; a frame annotated ``user_visible: false`` gets
+"Nobody is in view." appended unless it already says so, because the system has only the
+words to go on. Transcript speaker ``robot`` becomes the cognitive system's ``agent``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import proact
+from proact.bench.cases import Case, suite_info
+from proact.bench.logs import Trial, write_log
+from proact.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+MODEL_CONDITIONS = ("full", "no_motivation", "direct_llm", "no_encoder")
+BASELINE_CONDITIONS = ("heuristic", "behavioral_only")
+ALL_CONDITIONS = MODEL_CONDITIONS + BASELINE_CONDITIONS
+_NOBODY_WORDS = re.compile(r"\b(nobody|no one|no person)\b", re.I)
+
+
+@dataclass
+class ReplayConfig:
+    conditions: list[str] = field(default_factory=lambda: list(BASELINE_CONDITIONS))
+    repeats: int = 3
+    cycle_s: float | None = 4.0
+    min_cycle_s: float = 0.5
+    concurrency: int = 8
+    temperature: float = 0.0
+    seed_per_repeat: bool = True
+    call_timeout_s: float = 120.0
+
+    def __post_init__(self) -> None:
+        bad = [c for c in self.conditions if c not in ALL_CONDITIONS]
+        if bad:
+            raise ConfigError(f"unknown condition(s) {', '.join(bad)}; known: {', '.join(ALL_CONDITIONS)}")
+        if not self.conditions:
+            raise ConfigError("conditions is empty")
+        if self.repeats < 1:
+            raise ConfigError(f"repeats must be >= 1, got {self.repeats}")
+        if self.concurrency < 1:
+            raise ConfigError(f"concurrency must be >= 1, got {self.concurrency}")
+        if self.cycle_s is not None and self.cycle_s <= 0:
+            raise ConfigError(f"cycle_s must be > 0 (or 'measured'), got {self.cycle_s}")
+
+
+# a factory gives the backend for (condition, case id, repeat); None for model-free conditions
+BackendFactory = Callable[[str, str, int], Any]
+
+
+def observations(case: Case) -> tuple[list[Any], list[Any]]:
+    """The case as the Cognitive System's observation types (turns, 1 fps frames)."""
+    from proact.cognitive.memory import Frame, TranscriptTurn
+
+    turns = [TranscriptTurn(t=t.t, speaker="agent" if t.speaker == "robot" else t.speaker, text=t.text)
+             for t in case.transcript]
+    frames = []
+    for f in case.frames:
+        text = f.caption
+        if not f.user_visible and not _NOBODY_WORDS.search(text):
+            text = f"{text} Nobody is in view."
+        frames.append(Frame(t=f.t, caption=text))
+    return turns, frames
+
+
+def case_annotation(case: Case) -> dict[str, Any]:
+    """The slice of a case that scoring needs, snapshotted into each log header."""
+    m, d = case.model, case.decision
+    return {
+        "version": m.version, "title": m.title, "category": m.category, "polarity": m.polarity,
+        "paired_with": m.paired_with, "scenario": m.scenario, "duration": m.duration,
+        "t0": d.t0, "t1": d.t1, "channels": list(d.channels), "need": d.need, "behavior": d.behavior,
+        "memory": d.memory.model_dump() if d.memory else None,
+    }
+
+
+def _plan_facts(plan: dict[str, Any]) -> tuple[bool, list[str]]:
+    from proact.cognitive.memory import BehaviorPlan
+
+    p = BehaviorPlan.model_validate(plan)
+    return p.has_action(), p.channels()
+
+
+def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_caption: str | None,
+                t_prev: float | None) -> dict[str, Any]:
+    """One log line from a CycleRecord (wall time left out: logs must be reproducible)."""
+    d = rec.comparable()
+    action, channels = _plan_facts(d["plan"])
+    tok = d.get("tokens") or {}
+    new_turns = [[t.t, t.speaker, t.text] for t in turns
+                 if t.t <= rec.t_start and (t_prev is None or t.t > t_prev)]
+    return {
+        "k": d["index"],
+        "t_start": d["t_start"],
+        "t_end": d["t_end"],
+        "inputs": {**d["inputs"], "turns": new_turns, "frame_caption": frame_caption},
+        "memory_in": memory_in,
+        "memory": d["memory"],
+        "raw": d["raw_plan"],
+        "plan": d["plan"],
+        "rules": d["rules"],
+        "max_score": d["motivation"],
+        "action": action,
+        "channels": channels,
+        "triggered": d["triggered"],
+        "failed": d["failure"] is not None,
+        "failure": d["failure"],
+        "failure_kind": d["failure_kind"],
+        "tokens": {"prompt": sum(v.get("prompt", 0) for v in tok.values()),
+                   "completion": sum(v.get("completion", 0) for v in tok.values()), "by_call": tok},
+        "latency_s": d["latency_s"],
+        "attempts": d["attempts"],
+    }
+
+
+async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cfg: ReplayConfig) -> tuple[Trial, float]:
+    """One case, one condition, one repeat. Returns the trial and the wall seconds spent."""
+    from proact.cognitive.system import CognitiveSystem, SystemConfig
+
+    scfg = SystemConfig(condition=condition, scenario_prompt=case.scenario_prompt, cycle_s=cfg.cycle_s,
+                        default_cycle_s=cfg.cycle_s or 4.0, min_cycle_s=cfg.min_cycle_s,
+                        temperature=cfg.temperature, seed=repeat if cfg.seed_per_repeat else None,
+                        call_timeout_s=cfg.call_timeout_s)
+    system = CognitiveSystem(scfg, backend)
+    turns, frames = observations(case)
+    trial = Trial(condition=condition, case=case.id, repeat=repeat)
+    memory_in: dict[str, str] = system.memory.model_dump()
+    t_prev: float | None = None
+    wall = 0.0
+    async for rec in system.run_timeline(turns, frames, case.duration, clock="virtual"):
+        latest = [f for f in frames if f.t <= rec.t_start]
+        trial.cycles.append(cycle_entry(rec, memory_in, turns, latest[-1].caption if latest else None, t_prev))
+        memory_in = rec.memory
+        t_prev = rec.t_start
+        wall += rec.wall_s
+    return trial, wall
+
+
+async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: BackendFactory,
+                       progress: Callable[[int], None] | None = None,
+                       close: Callable[[str, str], Any] | None = None) -> tuple[dict[str, list[Trial]], dict[str, Any]]:
+    """Replay every case x condition x repeat; returns trials per condition and timings."""
+    sem = asyncio.Semaphore(cfg.concurrency)
+    out: dict[str, list[Trial]] = {c: [] for c in cfg.conditions}
+    cycle_wall: list[float] = []
+
+    async def one(condition: str, case: Case) -> None:
+        async with sem:
+            for r in range(cfg.repeats):
+                backend = backend_for(condition, case.id, r)
+                trial, wall = await replay_trial(case, condition, r, backend, cfg)
+                out[condition].append(trial)
+                if trial.cycles:
+                    cycle_wall.append(wall / len(trial.cycles))
+                if progress:
+                    progress(1)
+            if close:
+                res = close(condition, case.id)
+                if asyncio.iscoroutine(res):
+                    await res
+
+    t0 = time.perf_counter()
+    await asyncio.gather(*(one(cond, case) for cond in cfg.conditions for case in cases))
+    timing = {"replay_wall_s": time.perf_counter() - t0,
+              "mean_cycle_wall_ms": 1e3 * sum(cycle_wall) / len(cycle_wall) if cycle_wall else None}
+    return out, timing
+
+
+def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_desc: dict[str, Any],
+               suite: str) -> dict[str, Any]:
+    from proact.cognitive.policy import PolicyConfig
+
+    info = suite_info(suite)
+    return {
+        "suite": info.get("name"), "suite_version": info.get("version"),
+        "condition": condition, "backend": backend_desc if condition in MODEL_CONDITIONS else {"kind": condition},
+        "repeats": cfg.repeats, "cycle_s": cfg.cycle_s if cfg.cycle_s is not None else "measured",
+        "temperature": cfg.temperature, "threshold": PolicyConfig().threshold,
+        "proact_version": proact.__version__,
+        "cases": {c.id: case_annotation(c) for c in cases},
+    }
+
+
+def write_logs(out_dir: Path, trials: dict[str, list[Trial]], cases: list[Case], cfg: ReplayConfig,
+               backend_desc: dict[str, Any], suite: str) -> list[Path]:
+    paths = []
+    for cond, tr in trials.items():
+        header = log_header(cond, cases, cfg, backend_desc, suite)
+        paths.append(write_log(out_dir / "logs" / f"{cond}.jsonl", header, tr))
+    return paths
+
+
+# ----------------------------------------------------------------------------- backends
+
+
+class CassetteDir:
+    """One cassette file per (condition, case) under a folder, plus ``cassette.json``.
+
+    ``cassette.json`` records the model and endpoint the recording was made against: the
+    request key includes both, so a strict replay must present the same ones.
+    """
+
+    def __init__(self, root: Path | str, mode: str, inner: Any = None) -> None:
+        from proact.errors import CassetteMiss
+
+        self.root = Path(root)
+        self.mode = mode
+        self.inner = inner
+        meta = self.root / "cassette.json"
+        if inner is not None:
+            self.model, self.base_url = inner.model, inner.base_url or "local"
+            if mode == "record" or not meta.exists():
+                self.root.mkdir(parents=True, exist_ok=True)
+                meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url}, indent=1) + "\n")
+        else:
+            if not meta.exists():
+                raise CassetteMiss(f"{self.root}: no cassette.json here; record one first "
+                                   "(llm=openai cassette=DIR cassette_mode=record)")
+            m = json.loads(meta.read_text())
+            self.model, self.base_url = m["model"], m["base_url"]
+        self._open: dict[tuple[str, str], Any] = {}
+
+    def backend(self, condition: str, case_id: str, repeat: int) -> Any:
+        from proact.cognitive.llm.cassette import Cassette
+
+        key = (condition, case_id)
+        cas = self._open.get(key)
+        if cas is None:
+            cas = Cassette(self.root / condition / f"{case_id}.json", mode=self.mode, inner=self.inner,
+                           model=self.model, base_url=self.base_url, repeat=repeat, autosave=False)
+            self._open[key] = cas
+        cas.repeat = repeat
+        return cas
+
+    def close(self, condition: str, case_id: str) -> None:
+        cas = self._open.pop((condition, case_id), None)
+        if cas is not None and self.mode != "strict" and cas.misses:
+            cas.save()
+
+    @property
+    def stats(self) -> dict[str, int]:
+        return {"open": len(self._open)}
