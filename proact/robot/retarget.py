@@ -1,0 +1,542 @@
+"""Human motion -> Unitree G1-23 joint angles with mink differential IK.
+
+Targets. Each mapped robot frame ``f`` takes its target from a source joint ``j``.
+Positions are built down the mapped chain so that the robot's own proportions are kept
+(height and limb scaling come out of this rather than from one global factor):
+``p_f = p_a + C R_w(parent(j)) C^T (r_f - r_a)``, where ``a`` is the nearest mapped
+ancestor, ``r`` are robot frame positions in a robot T-pose, ``R_w`` the source's world
+rotations and ``C`` the axis change from source (e.g. Y-up, Z-forward) to robot (Z-up,
+X-forward). This assumes the source rest pose (identity local rotations) is a T-pose,
+true for the synthetic and SeG-51 skeletons and most BVH exports. Orientation targets
+apply the source joint's rotation relative to its rest pose to the robot frame's
+T-pose orientation.
+
+Root. ``pelvis="pinned"`` fixes the pelvis at the standing pose and removes the source
+pelvis heading per frame (gestures happen in the robot's own frame); ``"tracked"`` adds
+a floating base with a pelvis FrameTask, the root translation scaled by the hip-height
+ratio, after an initial-yaw alignment of the whole clip to face +X.
+
+Solve. Per 30 fps frame, ``iterations`` QP solves with ``dt = 1/(30 iterations)``; the
+ConfigurationLimit keeps joint ranges, the VelocityLimit bounds each step to
+``vmax dt`` so the frame-to-frame velocity is within ``vmax`` (both passed to mink's
+``solve_ik`` by keyword -- positional ``limits`` lands in ``safety_break``), and a
+CollisionAvoidanceLimit on the capsule proxies keeps arm-trunk and arm-arm distances.
+mink bounds the normal displacement by ``gain (d - d_min) / dt``; to make that a bound
+on the distance actually closed per step, the gain handed to mink is ``collision_gain dt``.
+
+Post-solve check (every frame): clip to joint ranges, clip the frame step to ``vmax /
+30``, and measure the proxy distances; a frame that still penetrates deeper than
+``max_penetration`` is pulled back towards the previous (clear) frame by bisection.
+Every correction is counted in :class:`RetargetResult`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from proact._lazy import require
+from proact.errors import ConfigError, RetargetError
+from proact.robot.g1 import G1_23_JOINTS, G1Model, G1MotionFormat, load_g1
+
+log = logging.getLogger(__name__)
+
+FPS = 30
+
+# robot frame -> (frame type, position cost, orientation cost). Zero-cost frames are
+# chain anchors only (no task).
+ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
+    "pelvis": ("body", 2.0, 1.0),  # a task only when the pelvis is tracked
+    "torso_link": ("body", 0.0, 1.0),
+    "head": ("site", 0.5, 0.0),
+    "left_shoulder_roll_link": ("body", 0.5, 0.0),
+    "right_shoulder_roll_link": ("body", 0.5, 0.0),
+    "left_elbow_link": ("body", 1.0, 0.0),
+    "right_elbow_link": ("body", 1.0, 0.0),
+    "left_palm": ("site", 2.0, 0.05),
+    "right_palm": ("site", 2.0, 0.05),
+    "left_hip_roll_link": ("body", 0.0, 0.0),
+    "right_hip_roll_link": ("body", 0.0, 0.0),
+    "left_knee_link": ("body", 1.0, 0.0),
+    "right_knee_link": ("body", 1.0, 0.0),
+    "left_ankle_roll_link": ("body", 1.0, 0.3),
+    "right_ankle_roll_link": ("body", 1.0, 0.3),
+}
+
+_SIDES = ("left", "right")
+TRUNK_FRAMES = {"torso_link", "head", "left_shoulder_roll_link", "right_shoulder_roll_link",
+                "left_hip_roll_link", "right_hip_roll_link"}  # fmt: skip
+
+
+def _preset(hips: str, chest: str, head: str, palm: str) -> dict[str, str]:
+    m = {"pelvis": hips, "torso_link": chest, "head": head}
+    for s in _SIDES:
+        S = s.capitalize()
+        m |= {
+            f"{s}_shoulder_roll_link": f"{S}Shoulder",
+            f"{s}_elbow_link": f"{S}Elbow",
+            f"{s}_palm": palm.format(S=S),
+            f"{s}_hip_roll_link": f"{S}Hip",
+            f"{s}_knee_link": f"{S}Knee",
+            f"{s}_ankle_roll_link": f"{S}Ankle",
+        }
+    return m
+
+
+JOINT_MAPS: dict[str, dict[str, str]] = {
+    # proact.motion.skeleton.synthetic_skeleton(): LeftHand sits ~0.09 m past the wrist
+    "synthetic": _preset("Hips", "UpperChest", "Head", "{S}Hand"),
+    # SeG-51: no hand joint; the middle-finger base is ~0.10 m past the wrist, like the palm
+    "seg51": _preset("Hips", "Chest2", "Head", "{S}Finger2"),
+}
+HIP_JOINTS = {"synthetic": ("LeftHip", "RightHip"), "seg51": ("LeftHip", "RightHip")}
+
+_AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
+
+
+def axis_change(up: str = "y", forward: str = "z") -> np.ndarray:
+    """(3,3) C with robot = C @ source, for a source whose ``up``/``forward`` axes are
+    given as 'x', '-y', ... (robot: x forward, y left, z up)."""
+
+    def vec(a: str) -> np.ndarray:
+        a = a.strip().lower()
+        sign = -1.0 if a.startswith("-") else 1.0
+        if a.lstrip("+-") not in _AXES:
+            raise ConfigError(f"axis must be x/y/z with optional sign, got {a!r}")
+        return sign * np.array(_AXES[a.lstrip("+-")], float)
+
+    u, f = vec(up), vec(forward)
+    if abs(u @ f) > 1e-9:
+        raise ConfigError(f"up {up!r} and forward {forward!r} must be orthogonal")
+    left = np.cross(u, f)
+    return np.stack([f, left, u])
+
+
+@dataclass
+class RetargetConfig:
+    joint_map: str | dict[str, str] = "synthetic"  # preset name or robot frame -> source joint
+    hip_joints: tuple[str, str] | None = None  # (left, right) source hips; from preset if None
+    costs: dict[str, tuple[float, float]] = field(default_factory=dict)  # frame -> (pos, ori)
+    source_up: str = "y"
+    source_forward: str = "z"
+    source_scale: float = 1.0  # source units -> metres
+    pelvis: str = "pinned"  # or "tracked"
+    iterations: int = 1  # 2+ gives the same error on 30 fps input (warm start), at half the speed
+    first_frame_iterations: int = 40
+    posture_cost: float = 0.05
+    damping: float = 1e-3
+    velocity_limits: bool = True
+    vel_fraction: float = 0.2  # of the URDF motor maxima (see proact.robot.g1)
+    collision_avoidance: bool = True
+    collision_gain: float = 0.5
+    min_distance: float = 0.01  # kept between proxies by the QP (m)
+    detection_distance: float = 0.08  # pairs closer than this enter the QP (m)
+    max_penetration: float = 0.0  # post-check repairs frames deeper than this (m)
+    filter_cutoff_hz: float | None = None  # zero-phase low-pass of the source targets
+    # the 23-DoF G1 has waist yaw only: build trunk targets (torso, head, shoulders, hip
+    # anchors) from the heading of the source trunk, so a leaning speaker does not make
+    # them unreachable and drag the arms; arm/leg segments keep their full rotations
+    trunk_yaw_only: bool = True
+    solver: str = "daqp"
+
+    def resolved_map(self) -> dict[str, str]:
+        if isinstance(self.joint_map, str):
+            if self.joint_map not in JOINT_MAPS:
+                raise ConfigError(f"unknown joint map preset {self.joint_map!r}; have {sorted(JOINT_MAPS)}")
+            return dict(JOINT_MAPS[self.joint_map])
+        unknown = set(self.joint_map) - set(ROBOT_FRAMES)
+        if unknown:
+            raise ConfigError(f"joint_map names unknown robot frames {sorted(unknown)}; known: {sorted(ROBOT_FRAMES)}")
+        return dict(self.joint_map)
+
+    def resolved_hips(self) -> tuple[str, str]:
+        if self.hip_joints is not None:
+            return tuple(self.hip_joints)  # type: ignore[return-value]
+        if isinstance(self.joint_map, str):
+            return HIP_JOINTS[self.joint_map]
+        m = self.joint_map
+        if "left_hip_roll_link" in m and "right_hip_roll_link" in m:
+            return m["left_hip_roll_link"], m["right_hip_roll_link"]
+        raise ConfigError("custom joint_map without hip joints: set hip_joints=(left, right)")
+
+
+@dataclass
+class RetargetResult:
+    """Output of one clip. Arrays are per frame."""
+
+    angles: np.ndarray  # (T,23) G1_23_JOINTS order
+    root_pos: np.ndarray  # (T,3) pelvis position (m)
+    ik_error: np.ndarray  # (T,) mean position error over position-tracked frames (m)
+    ik_error_max: np.ndarray  # (T,) worst frame
+    min_self_distance: np.ndarray  # (T,) over the proxy pairs (m), after the post-check
+    closest_pair: list[str]  # (T,) name of the closest proxy pair
+    limit_clips: int  # joint values clipped back into range by the post-check
+    velocity_clips: int  # joint steps clipped to vmax / 30 by the post-check
+    collision_repairs: int  # frames pulled back towards the previous frame
+    limit_violations: int  # after the post-check (must be 0)
+    velocity_violations: int  # after the post-check, frames >= 1 (must be 0)
+    collision_frames: int  # frames with min distance < 0
+    max_penetration: float  # m (0 if none)
+    seconds: float
+    target_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
+    robot_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
+    frame_names: list[str] = field(default_factory=list)
+
+    @property
+    def frames(self) -> int:
+        return len(self.angles)
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else float("inf")
+
+    def motion(self) -> np.ndarray:
+        """(T,29) G1 motion vectors (:class:`G1MotionFormat`)."""
+        return G1MotionFormat().encode(self.angles, self.root_pos)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "frames": self.frames, "seconds": self.seconds, "fps": self.fps,
+            "ik_error_mean": float(self.ik_error.mean()), "ik_error_p95": float(np.percentile(self.ik_error, 95)),
+            "ik_error_max": float(self.ik_error_max.max()),
+            "min_self_distance": float(self.min_self_distance.min()),
+            "limit_clips": self.limit_clips, "velocity_clips": self.velocity_clips,
+            "collision_repairs": self.collision_repairs, "limit_violations": self.limit_violations,
+            "velocity_violations": self.velocity_violations, "collision_frames": self.collision_frames,
+            "max_penetration": self.max_penetration,
+        }  # fmt: skip
+
+
+def _lowpass(x: np.ndarray, cutoff: float, fps: float = FPS) -> np.ndarray:
+    signal = require("scipy.signal", "temporal filtering")
+    if len(x) < 16:
+        return x
+    b, a = signal.butter(2, min(cutoff / (fps / 2), 0.99))
+    return signal.filtfilt(b, a, x, axis=0)
+
+
+def _rot_z(yaw: np.ndarray) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros((*np.shape(yaw), 3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+class Retargeter:
+    """Retarget clips of one source skeleton to the G1 (reuse it across clips)."""
+
+    def __init__(self, skeleton: Any, cfg: RetargetConfig | None = None, mjcf: str | None = None) -> None:
+        self.cfg = cfg = cfg or RetargetConfig()
+        self.mujoco = require("mujoco", "G1 retargeting")
+        self.mink = require("mink", "G1 retargeting")
+        if cfg.pelvis not in ("pinned", "tracked"):
+            raise ConfigError(f"pelvis must be 'pinned' or 'tracked', got {cfg.pelvis!r}")
+        if cfg.iterations < 1:
+            raise ConfigError("iterations must be >= 1")
+        self.skeleton = skeleton
+        jmap = cfg.resolved_map()
+        hips = cfg.resolved_hips()
+        for name in list(jmap.values()) + list(hips):
+            if name not in skeleton.names:
+                raise RetargetError(f"source skeleton has no joint '{name}' (needed by the joint map)")
+        self.C = axis_change(cfg.source_up, cfg.source_forward)
+        self.hips = (skeleton.index(hips[0]), skeleton.index(hips[1]))
+        # proxies carry a private collision bit in the IK model: mink filters pairs by
+        # contype/conaffinity
+        self.g1: G1Model = load_g1(
+            mjcf, floating=cfg.pelvis == "tracked", proxies=True, proxy_bits=8, meshes=False,
+            vel_fraction=cfg.vel_fraction,
+        )  # fmt: skip
+        self._setup_frames(jmap)
+        self._setup_ik()
+
+    # -- geometry of the mapping ---------------------------------------------------------
+    def _robot_tpose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World positions/rotations of the mapped robot frames in a T-pose (FK only:
+        the straight elbow is outside the G1's range), and the standing pelvis position."""
+        mujoco, g = self.mujoco, self.g1
+        m = g.model
+        d = mujoco.MjData(m)
+        q = np.zeros(23)
+        q[g.joint_index("left_shoulder_roll_joint")] = math.pi / 2
+        q[g.joint_index("right_shoulder_roll_joint")] = -math.pi / 2
+        q[g.joint_index("left_elbow_joint")] = math.pi / 2
+        q[g.joint_index("right_elbow_joint")] = math.pi / 2
+        d.qpos[:] = g.qpos_from_joints(q)
+        mujoco.mj_kinematics(m, d)
+        pos, rot = [], []
+        for f in self.frame_names:
+            if ROBOT_FRAMES[f][0] == "site":
+                i = m.site(f).id
+                pos.append(d.site_xpos[i].copy())
+                rot.append(d.site_xmat[i].reshape(3, 3).copy())
+            else:
+                i = m.body(f).id
+                pos.append(d.xpos[i].copy())
+                rot.append(d.xmat[i].reshape(3, 3).copy())
+        return np.array(pos), np.array(rot), d.xpos[m.body("pelvis").id].copy()
+
+    def _setup_frames(self, jmap: dict[str, str]) -> None:
+        sk = self.skeleton
+        if "pelvis" not in jmap:
+            raise ConfigError("joint_map must map 'pelvis' (the chain root)")
+        # order frames by source depth so anchors come first
+        depth = {}
+        for i in range(sk.num_joints):
+            p, k = sk.parents[i], 0
+            while p >= 0:
+                p, k = sk.parents[p], k + 1
+            depth[i] = k
+        names = sorted(jmap, key=lambda f: depth[sk.index(jmap[f])])
+        self.frame_names = names
+        self.src_idx = np.array([sk.index(jmap[f]) for f in names])
+        src_set = {int(j): k for k, j in enumerate(self.src_idx)}
+        anchor = []
+        for k, j in enumerate(self.src_idx):
+            if k == 0:
+                anchor.append(-1)
+                continue
+            p = sk.parents[j]
+            while p >= 0 and p not in src_set:
+                p = sk.parents[p]
+            if p < 0:
+                raise RetargetError(f"source joint '{jmap[names[k]]}' is not below the mapped root '{jmap[names[0]]}'")
+            anchor.append(src_set[p])
+        self.anchor = anchor
+        self.src_parent = np.array([max(sk.parents[j], 0) for j in self.src_idx])
+        self.r_pos, self.r_rot, self.pelvis0 = self._robot_tpose()
+        costs = {f: (ROBOT_FRAMES[f][1], ROBOT_FRAMES[f][2]) for f in names}
+        for f, c in self.cfg.costs.items():
+            if f not in costs:
+                raise ConfigError(f"costs given for unmapped frame {f!r}")
+            costs[f] = (float(c[0]), float(c[1]))
+        if self.cfg.pelvis == "pinned":
+            costs["pelvis"] = (0.0, 0.0)
+        self.costs = costs
+        # hip height ratio for the tracked root translation
+        rest = sk.fk(np.broadcast_to(np.eye(3), (sk.num_joints, 3, 3)), np.asarray(sk.offsets[0], float))
+        src_h = float((self.C @ rest[self.src_idx[0]])[2]) * self.cfg.source_scale
+        self.height_ratio = self.pelvis0[2] / src_h if src_h > 0.1 else 1.0
+
+    def _setup_ik(self) -> None:
+        mink, g, cfg = self.mink, self.g1, self.cfg
+        m = g.model
+        self.config = mink.Configuration(m)
+        self.tasks: list[Any] = []
+        self.task_frames: list[int] = []
+        for k, f in enumerate(self.frame_names):
+            pc, oc = self.costs[f]
+            if pc <= 0 and oc <= 0:
+                continue
+            t = mink.FrameTask(f, ROBOT_FRAMES[f][0], position_cost=pc, orientation_cost=oc, lm_damping=1e-2)
+            self.tasks.append(t)
+            self.task_frames.append(k)
+        self.pos_tracked = [k for k in self.task_frames if self.costs[self.frame_names[k]][0] > 0]
+        self.posture = mink.PostureTask(m, cost=cfg.posture_cost)
+        q0 = g.qpos_from_joints(g.standing_pose(), root_pos=self.pelvis0, root_quat=np.array([1.0, 0, 0, 0]))
+        self.q_stand = q0
+        self.posture.set_target(q0)
+        self.tasks.append(self.posture)
+        self.limits: list[Any] = [mink.ConfigurationLimit(m)]
+        if cfg.velocity_limits:
+            self.limits.append(mink.VelocityLimit(m, {n: float(v) for n, v in zip(G1_23_JOINTS, g.vel_limit)}))
+        self.dt = 1.0 / (FPS * cfg.iterations)
+        if cfg.collision_avoidance:
+            pairs = [([f"proxy_{a}"], [f"proxy_{b}"]) for a, b in g.proxy_pair_names]
+            self.collision = mink.CollisionAvoidanceLimit(
+                m, pairs, gain=cfg.collision_gain * self.dt,
+                minimum_distance_from_collisions=cfg.min_distance,
+                collision_detection_distance=cfg.detection_distance,
+            )  # fmt: skip
+            self.limits.append(self.collision)
+        else:
+            self.collision = None
+
+    # -- targets ---------------------------------------------------------------------------
+    def targets(self, rotmats: np.ndarray, root_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robot-frame targets (T,K,3) positions and (T,K,3,3) rotations for a source clip
+        of local rotations (T,J,3,3) and root positions (T,3) (source units)."""
+        sk, C, cfg = self.skeleton, self.C, self.cfg
+        pos, wrot = sk.fk(rotmats, root_pos, return_rotations=True)
+        pos = np.einsum("ab,tjb->tja", C, pos) * cfg.source_scale
+        wrot = C @ wrot @ C.T  # (T,J,3,3) rotation relative to rest, in robot axes
+        T = len(pos)
+        left = pos[:, self.hips[0]] - pos[:, self.hips[1]]
+        fwd = np.cross(left, np.array([0.0, 0.0, 1.0]))
+        heading = np.arctan2(fwd[:, 1], fwd[:, 0])
+        root = pos[:, self.src_idx[0]]
+        if cfg.pelvis == "pinned":
+            Rh = _rot_z(-heading)  # per frame: remove the source pelvis heading
+            wrot = Rh[:, None] @ wrot
+            root_t = np.broadcast_to(self.pelvis0, (T, 3)).copy()
+        else:
+            Rh = np.broadcast_to(_rot_z(-heading[0]), (T, 3, 3))  # initial-yaw alignment
+            wrot = Rh[:, None] @ wrot
+            rel = np.einsum("tab,tb->ta", Rh, root - root[0])
+            root_t = self.pelvis0 + rel * self.height_ratio
+            root_t[:, 2] = self.pelvis0[2] + (root[:, 2] - root[0, 2]) * self.height_ratio
+        K = len(self.frame_names)
+        tp = np.zeros((T, K, 3))
+        tp[:, 0] = root_t
+        for k in range(1, K):
+            a = self.anchor[k]
+            seg = self.r_pos[k] - self.r_pos[a]
+            R = wrot[:, self.src_parent[k]]
+            if cfg.trunk_yaw_only and self.frame_names[k] in TRUNK_FRAMES:
+                R = _rot_z(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+            tp[:, k] = tp[:, a] + np.einsum("tab,b->ta", R, seg)
+        tr = wrot[:, self.src_idx] @ self.r_rot[None]
+        if cfg.filter_cutoff_hz:
+            tp = _lowpass(tp, cfg.filter_cutoff_hz)
+        return tp, tr
+
+    # -- solving ---------------------------------------------------------------------------
+    def _solve_frame(self, tp: np.ndarray, tr: np.ndarray, iterations: int, limits: list[Any]) -> None:
+        mink = self.mink
+        for t, k in zip(self.tasks, self.task_frames):
+            t.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(tr[k]), tp[k]))
+        for _ in range(iterations):
+            v = mink.solve_ik(
+                self.config, self.tasks, self.dt, self.cfg.solver, damping=self.cfg.damping, limits=limits
+            )
+            self.config.integrate_inplace(v, self.dt)
+
+    def _frame_positions(self) -> np.ndarray:
+        d, m = self.config.data, self.g1.model
+        out = np.empty((len(self.frame_names), 3))
+        for k, f in enumerate(self.frame_names):
+            out[k] = d.site_xpos[m.site(f).id] if ROBOT_FRAMES[f][0] == "site" else d.xpos[m.body(f).id]
+        return out
+
+    def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray) -> RetargetResult:
+        """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip."""
+        rotmats = np.asarray(rotmats, dtype=np.float64)
+        root_pos = np.asarray(root_pos, dtype=np.float64)
+        J = self.skeleton.num_joints
+        if rotmats.ndim != 4 or rotmats.shape[1:] != (J, 3, 3) or root_pos.shape != (len(rotmats), 3):
+            raise RetargetError(f"expected rotations (T,{J},3,3) and root (T,3), got {rotmats.shape} and {root_pos.shape}")
+        if not (np.isfinite(rotmats).all() and np.isfinite(root_pos).all()):
+            raise RetargetError("source motion contains NaN/Inf")
+        t0 = time.perf_counter()
+        g, cfg = self.g1, self.cfg
+        tp, tr = self.targets(rotmats, root_pos)
+        T = len(tp)
+        qadr = g.qadr
+        lo, hi = g.q_lower, g.q_upper
+        vstep = g.vel_limit / FPS
+        angles = np.zeros((T, 23))
+        roots = np.zeros((T, 3))
+        err = np.zeros(T)
+        err_max = np.zeros(T)
+        min_d = np.zeros(T)
+        closest: list[str] = []
+        rpos = np.zeros_like(tp)
+        n_lim = n_vel = n_rep = 0
+        self.config.update(self.q_stand.copy())
+        first_limits = [lim for lim in self.limits if not isinstance(lim, self.mink.VelocityLimit)]
+        prev_q: np.ndarray | None = None
+        m, data = g.model, self.config.data
+        for t in range(T):
+            anchor_q = self.q_stand if prev_q is None else prev_q
+            if t == 0:
+                self._solve_frame(tp[0], tr[0], cfg.first_frame_iterations, first_limits)
+            else:
+                self._solve_frame(tp[t], tr[t], cfg.iterations, self.limits)
+            q = self.config.q.copy()
+            qj = q[qadr]
+            clipped = np.clip(qj, lo, hi)
+            n_lim += int((np.abs(clipped - qj) > 1e-9).sum())
+            qj = clipped
+            if prev_q is not None and cfg.velocity_limits:
+                step = np.clip(qj - prev_q[qadr], -vstep, vstep)
+                n_vel += int((np.abs(prev_q[qadr] + step - qj) > 1e-9).sum())
+                qj = prev_q[qadr] + step
+            q[qadr] = qj
+            self.config.update(q)
+            dist = g.self_distances(data)
+            if dist.min() < -cfg.max_penetration:
+                # bisect back towards the previous frame (the standing pose for the
+                # first frame), which was clear
+                good, bad = 0.0, 1.0
+                for _ in range(12):
+                    mid = 0.5 * (good + bad)
+                    qm = q.copy()  # the root keeps its new pose: only relative limb poses collide
+                    qm[qadr] = anchor_q[qadr] + mid * (qj - anchor_q[qadr])
+                    self.config.update(qm)
+                    if g.self_distances(data).min() >= -cfg.max_penetration:
+                        good = mid
+                    else:
+                        bad = mid
+                q = q.copy()
+                q[qadr] = anchor_q[qadr] + good * (qj - anchor_q[qadr])
+                self.config.update(q)
+                dist = g.self_distances(data)
+                n_rep += 1
+            i = int(np.argmin(dist))
+            min_d[t] = dist[i]
+            closest.append("|".join(g.proxy_pair_names[i]))
+            rp = self._frame_positions()
+            rpos[t] = rp
+            e = np.linalg.norm(rp[self.pos_tracked] - tp[t, self.pos_tracked], axis=1)
+            err[t], err_max[t] = e.mean(), e.max()
+            angles[t] = q[qadr]
+            roots[t] = data.xpos[m.body("pelvis").id]
+            prev_q = q
+        seconds = time.perf_counter() - t0
+        lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
+        vel_v = int((np.abs(np.diff(angles, axis=0)) > vstep + 1e-9).sum()) if cfg.velocity_limits else 0
+        pen = float(max(0.0, -min_d.min()))
+        return RetargetResult(
+            angles=angles, root_pos=roots, ik_error=err, ik_error_max=err_max, min_self_distance=min_d,
+            closest_pair=closest, limit_clips=n_lim, velocity_clips=n_vel, collision_repairs=n_rep,
+            limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
+            max_penetration=pen, seconds=seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
+        )  # fmt: skip
+
+    def retarget_vectors(self, x: np.ndarray, motion_format: Any) -> RetargetResult:
+        """(T,D) motion vectors of a human :class:`MotionFormat` -> G1 clip."""
+        rot, root = motion_format.decode_rotmats(np.asarray(x, dtype=np.float64))
+        return self.retarget(rot, root)
+
+    def retarget_bvh(self, motion: Any) -> RetargetResult:
+        """A :class:`proact.data.bvh.BVHMotion` (any frame rate; resampled to 30 fps)."""
+        from proact.data import bvh as bvh_mod
+
+        if abs(motion.fps - FPS) > 1e-6:
+            motion = bvh_mod.resample(motion, FPS)
+        return self.retarget(motion.local_rotmats(), motion.root_positions())
+
+
+def adversarial_motion(skeleton: Any, frames: int = 150, seed: int = 0, up: str = "y", forward: str = "z") -> tuple[np.ndarray, np.ndarray]:
+    """Arm sweeps that cross the body midline, for collision tests and reports.
+
+    Both upper arms swing forward and across the chest past the other side (so the hands
+    and forearms cross each other and pass over the torso), elbows flex, and some frames
+    hold the forearm against the belly. Needs joints named ``{Left,Right}{Shoulder,Elbow}``.
+    Returns local rotations (T,J,3,3) and root positions (T,3) in skeleton units.
+    """
+    from proact.motion.representation import expmap_to_rotmat
+
+    rng = np.random.default_rng(seed)
+    C = axis_change(up, forward)
+    J = skeleton.num_joints
+    ex = np.zeros((frames, J, 3))
+    t = np.linspace(0.0, 1.0, frames)
+    # in robot axes (x fwd, y left, z up), mapped back to source axes with C^T
+    for side, sgn in (("Left", 1.0), ("Right", -1.0)):
+        phase = rng.uniform(0, 2 * np.pi)
+        sweep = 0.5 * (1 - np.cos(2 * np.pi * (1.5 * t) + phase))  # 0..1..0
+        yaw = sgn * np.deg2rad(-170) * sweep  # rotate the arm from sideways to across
+        drop = np.deg2rad(35) * np.sin(2 * np.pi * 2 * t + phase) * sgn  # up/down wobble
+        sh = np.stack([drop, np.zeros(frames), yaw], -1)  # roll about x, yaw about z
+        el = np.stack([np.zeros(frames), np.zeros(frames), sgn * np.deg2rad(rng.uniform(40, 110)) * sweep], -1)
+        ex[:, skeleton.index(f"{side}Shoulder")] = sh @ C  # C^T v per frame
+        ex[:, skeleton.index(f"{side}Elbow")] = el @ C
+    rot = expmap_to_rotmat(ex)
+    root = np.broadcast_to(np.asarray(skeleton.offsets[0], float), (frames, 3)).copy()
+    return rot, root

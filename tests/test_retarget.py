@@ -1,0 +1,125 @@
+"""Human -> G1 retargeting with real mink/MuJoCo: limits, collisions, scaling, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mink")
+
+from proact.errors import ConfigError, RetargetError  # noqa: E402
+from proact.motion.representation import expmap_to_rotmat  # noqa: E402
+from proact.motion.skeleton import Skeleton, seg51_skeleton, synthetic_skeleton  # noqa: E402
+from proact.robot.retarget import (  # noqa: E402
+    RetargetConfig,
+    Retargeter,
+    adversarial_motion,
+)
+
+SK = synthetic_skeleton()
+
+
+def smooth_motion(sk, T=60, amp=0.35, seed=0, hz=0.8):
+    """Smooth random local rotations around the rest pose, arms lowered."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(T)[:, None, None] / 30
+    ph = rng.uniform(0, 2 * np.pi, (1, sk.num_joints, 3))
+    a = rng.uniform(0.3, 1.0, (1, sk.num_joints, 3)) * amp
+    ex = a * np.sin(2 * np.pi * hz * t + ph)
+    ex[:, 0] *= 0.2
+    for side, s in (("Left", -1), ("Right", 1)):  # arms down from the T-pose (about +Z fwd)
+        if f"{side}Shoulder" in sk.names:
+            ex[:, sk.index(f"{side}Shoulder"), 2] += s * 1.2
+    root = np.broadcast_to(np.asarray(sk.offsets[0], float), (T, 3)).copy()
+    return expmap_to_rotmat(ex), root
+
+
+@pytest.fixture(scope="module")
+def rt(g1_mjcf):
+    return Retargeter(SK, RetargetConfig(), mjcf=str(g1_mjcf))
+
+
+def test_smooth_motion_within_limits(rt):
+    rot, root = smooth_motion(SK)
+    r = rt.retarget(rot, root)
+    assert r.angles.shape == (60, 23) and r.motion().shape == (60, 29)
+    assert r.limit_violations == 0 and r.velocity_violations == 0
+    assert r.max_penetration <= 0.005
+    assert r.ik_error.mean() < 0.05
+    g = rt.g1
+    assert np.all(r.angles >= g.q_lower - 1e-9) and np.all(r.angles <= g.q_upper + 1e-9)
+    assert np.all(np.abs(np.diff(r.angles, axis=0)) * 30 <= g.vel_limit + 1e-6)
+
+
+def test_tpose_targets_use_robot_proportions(rt):
+    rot = np.broadcast_to(np.eye(3), (1, SK.num_joints, 3, 3)).copy()
+    root = np.asarray(SK.offsets[0], float)[None]
+    tp, _ = rt.targets(rot, root)
+    k = rt.frame_names.index
+    arm = np.linalg.norm(tp[0, k("left_palm")] - tp[0, k("left_shoulder_roll_link")])
+    robot_arm = np.linalg.norm(rt.r_pos[k("left_palm")] - rt.r_pos[k("left_shoulder_roll_link")])
+    human_arm = np.linalg.norm(SK.rest_positions()[SK.index("LeftHand")] - SK.rest_positions()[SK.index("LeftShoulder")])
+    assert arm == pytest.approx(robot_arm, rel=1e-6) and abs(arm - human_arm) > 0.1
+    assert tp[0, k("left_palm"), 1] > 0.3  # left of the robot (+Y), at its shoulder height
+    assert tp[0, k("left_palm"), 2] == pytest.approx(rt.r_pos[k("left_palm"), 2], abs=1e-6)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_adversarial_midline_crossing(rt, g1_mjcf, seed):
+    rot, root = adversarial_motion(SK, 90, seed)
+    r = rt.retarget(rot, root)
+    assert r.limit_violations == 0 and r.velocity_violations == 0
+    assert r.max_penetration <= 0.005 and r.min_self_distance.min() >= -0.005
+    # the same motion without avoidance and without the post-check really collides
+    raw = Retargeter(SK, RetargetConfig(collision_avoidance=False, max_penetration=1.0), mjcf=str(g1_mjcf))
+    assert raw.retarget(rot, root).min_self_distance.min() < -0.005
+
+
+def test_velocity_limit_binds(rt, g1_mjcf):
+    rot, root = smooth_motion(SK, T=40, amp=1.0, hz=3.0)
+    fast = rt.retarget(rot, root)
+    assert fast.velocity_violations == 0
+    free = Retargeter(SK, RetargetConfig(velocity_limits=False), mjcf=str(g1_mjcf)).retarget(rot, root)
+    speed = np.abs(np.diff(free.angles, axis=0)) * 30
+    assert (speed > rt.g1.vel_limit).any()  # the limit had something to do
+
+
+def test_tracked_pelvis_yaw_alignment(g1_mjcf):
+    T = 45
+    heading = np.deg2rad(90)  # source faces +X (its left is -Z) and walks 0.6 m forward
+    ex = np.zeros((T, SK.num_joints, 3))
+    ex[:, 0, 1] = heading
+    for side, s in (("Left", -1), ("Right", 1)):
+        ex[:, SK.index(f"{side}Shoulder"), 2] = s * 1.2
+    root = np.asarray(SK.offsets[0], float) + np.linspace(0, 0.6, T)[:, None] * np.array([1.0, 0, 0])
+    r = Retargeter(SK, RetargetConfig(pelvis="tracked"), mjcf=str(g1_mjcf)).retarget(expmap_to_rotmat(ex), root)
+    d = r.root_pos[-1] - r.root_pos[0]
+    assert d[0] > 0.3 and abs(d[1]) < 0.05  # moves along the robot's forward axis, scaled
+    assert r.limit_violations == 0 and r.velocity_violations == 0
+
+
+def test_seg51_preset(g1_mjcf):
+    sk = seg51_skeleton()
+    rot, root = smooth_motion(sk, T=20)
+    r = Retargeter(sk, RetargetConfig(joint_map="seg51"), mjcf=str(g1_mjcf)).retarget(rot, root)
+    assert r.limit_violations == 0 and r.ik_error.mean() < 0.06
+
+
+def test_missing_joint_named(g1_mjcf):
+    names = [n if n != "LeftElbow" else "LeftForeArm" for n in SK.names]
+    sk = Skeleton(names, list(SK.parents), np.asarray(SK.offsets))
+    with pytest.raises(RetargetError, match="LeftElbow"):
+        Retargeter(sk, RetargetConfig(), mjcf=str(g1_mjcf))
+    with pytest.raises(ConfigError):
+        Retargeter(SK, RetargetConfig(joint_map="nope"), mjcf=str(g1_mjcf))
+    with pytest.raises(ConfigError):
+        Retargeter(SK, RetargetConfig(joint_map={"left_foot": "LeftAnkle", "pelvis": "Hips"}), mjcf=str(g1_mjcf))
+
+
+def test_bad_shapes_and_nan(rt):
+    rot, root = smooth_motion(SK, T=5)
+    with pytest.raises(RetargetError):
+        rt.retarget(rot[:, :3], root)
+    rot[2, 3, 0, 0] = np.nan
+    with pytest.raises(RetargetError):
+        rt.retarget(rot, root)
