@@ -331,3 +331,24 @@ def test_fuzz_reader_raises_only_bvh_error(text):
     assert np.isfinite(m.frames).all()
     m.positions()
     bvh.parse_bvh(bvh.format_bvh(m))
+
+
+def test_tolerated_variants_bom_crlf_and_colon_spacing(tmp_path):
+    text = SMALL.replace("Frames: 2", "Frames:2").replace("Frame Time: 0.0333333", "Frame Time :\t0.0333333")
+    p = tmp_path / "variant.bvh"
+    p.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    m = bvh.read_bvh(p)
+    np.testing.assert_array_equal(m.frames, bvh.parse_bvh(SMALL).frames)
+
+
+def test_z_up_files_convert_to_the_y_up_format():
+    fmt = MotionFormat(seg51_skeleton(), "seg")
+    e = RNG.normal(size=(6, 51, 3)) * 0.4
+    p = np.cumsum(RNG.normal(size=(6, 3)) * 0.02, 0) + [0, 0.9, 0]
+    x = fmt.encode(e, p)
+    zup = bvh.vectors_to_bvh(x, fmt, up_axis="z")
+    # heights are along z in the file
+    np.testing.assert_allclose(zup.positions()[:, 0, 2], p[:, 1] * 100, atol=1e-9)
+    np.testing.assert_allclose(zup.skeleton.offsets[1], fmt.skeleton.offsets[1][[0, 2, 1]] * [100, -100, 100], atol=1e-9)
+    back, _ = bvh.bvh_to_vectors(bvh.parse_bvh(bvh.format_bvh(zup)), fmt, up_axis="z")
+    np.testing.assert_allclose(fmt.positions(back), fmt.positions(x), atol=1e-6)

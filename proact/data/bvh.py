@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
@@ -49,6 +50,9 @@ DEFAULT_JOINT_CHANNELS = ["Zrotation", "Xrotation", "Yrotation"]
 # a frame time within this relative distance of 1/integer fps is treated as exact, e.g.
 # SeG's "0.016667" is 60 fps; otherwise 60 -> 30 would interpolate every frame
 _FPS_SNAP = 1e-3
+# tolerant of missing/extra blanks around the colon, as written by various exporters
+_FRAMES_RE = re.compile(r"^\s*Frames\s*:\s*(\S+)\s*$")
+_FRAME_TIME_RE = re.compile(r"^\s*Frame\s+Time\s*:\s*(\S+)\s*$")
 
 
 @dataclass
@@ -390,27 +394,27 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
     i = next_nonblank(i + 1)
     if i >= len(lines):
         raise BVHError(p, f"line {len(lines)}: MOTION section has no 'Frames:' line")
-    parts = lines[i].split()
-    if parts[0] != "Frames:" or len(parts) != 2:
+    m = _FRAMES_RE.match(lines[i])
+    if m is None:
         raise BVHError(p, f"line {i + 1}: expected 'Frames: <count>', found {lines[i].strip()[:60]!r}")
     try:
-        n_frames = int(parts[1])
+        n_frames = int(m.group(1))
     except ValueError:
-        raise BVHError(p, f"line {i + 1}: frame count {parts[1]!r} is not an integer") from None
+        raise BVHError(p, f"line {i + 1}: frame count {m.group(1)!r} is not an integer") from None
     if n_frames < 0:
         raise BVHError(p, f"line {i + 1}: negative frame count {n_frames}")
     i = next_nonblank(i + 1)
     if i >= len(lines):
         raise BVHError(p, f"line {len(lines)}: MOTION section has no 'Frame Time:' line")
-    parts = lines[i].split()
-    if parts[:2] != ["Frame", "Time:"] or len(parts) != 3:
+    m = _FRAME_TIME_RE.match(lines[i])
+    if m is None:
         raise BVHError(p, f"line {i + 1}: expected 'Frame Time: <seconds>', found {lines[i].strip()[:60]!r}")
     try:
-        frame_time = float(parts[2])
+        frame_time = float(m.group(1))
     except ValueError:
-        raise BVHError(p, f"line {i + 1}: frame time {parts[2]!r} is not a number") from None
+        raise BVHError(p, f"line {i + 1}: frame time {m.group(1)!r} is not a number") from None
     if not (math.isfinite(frame_time) and frame_time > 0):
-        raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {parts[2]!r}")
+        raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {m.group(1)!r}")
 
     rows: list[np.ndarray] = []
     i += 1
@@ -459,7 +463,7 @@ def read_bvh(path: str | PathLike[str]) -> BVHMotion:
     if not p.is_file():
         raise BVHError(p, "not a regular file")
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # -sig: tolerate a byte-order mark
     except UnicodeDecodeError as exc:
         raise BVHError(p, f"not a text BVH file (byte {exc.start} is not UTF-8)") from None
     except OSError as exc:
@@ -611,14 +615,18 @@ def bvh_to_vectors(
     scale: float = 0.01,
     fps: float = 30,
     name: str = "motion",
+    up_axis: str = "y",
 ) -> tuple[np.ndarray, MotionFormat]:
     """BVH -> MotionFormat vectors ``(T', D)`` at ``fps`` in metres (``scale`` from file units).
 
     Resamples when the file's rate differs, converts rotations to exp-maps made continuous
     over time. With ``fmt`` given, the file's joints must match its skeleton by name and
-    order. Translation channels of non-root joints are not part of the format and are
-    dropped (counted in a warning).
+    order. ``up_axis`` names the file's up axis; a Z-up file is turned Y-up first.
+    Translation channels of non-root joints are not part of the format and are dropped
+    (counted in a warning).
     """
+    if up_axis.lower() != "y":
+        motion = convert_up_axis(motion, up_axis, "y")
     if abs(motion.fps - fps) > 1e-6:
         motion = resample(motion, fps)
     sk = motion.skeleton.scaled(scale)
@@ -642,17 +650,20 @@ def vectors_to_bvh(
     fps: float | None = None,
     channels: list[list[str]] | None = None,
     integrate_velocity: bool = False,
+    up_axis: str = "y",
 ) -> BVHMotion:
     """MotionFormat vectors ``(T, D)`` -> BVH (file units = metres * ``scale``, default cm).
 
-    ``channels`` defaults to the SeG layout (root 6 channels, joints ZXY).
+    ``channels`` defaults to the SeG layout (root 6 channels, joints ZXY); ``up_axis="z"``
+    writes a Z-up file.
     """
     x = fmt.validate(np.asarray(x, dtype=np.float64))
     if x.ndim != 2:
         raise MotionError(None, f"vectors_to_bvh needs one sequence (T, D), got {x.shape}")
     rot, pos = fmt.decode_rotmats(x, integrate_velocity)
     sk = fmt.skeleton.scaled(scale)
-    return BVHMotion.from_rotmats(sk, rot, pos * scale, 1.0 / (fps or fmt.fps), channels)
+    out = BVHMotion.from_rotmats(sk, rot, pos * scale, 1.0 / (fps or fmt.fps), channels)
+    return out if up_axis.lower() == "y" else convert_up_axis(out, "y", up_axis)
 
 
 __all__ = [
