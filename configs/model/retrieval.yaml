@@ -1,0 +1,14 @@
+# Contrastive text-motion retrieval model (TMR-style) for R-precision and gesture accuracy.
+defaults:
+  - _optim
+  - _self_
+_target_: proact.eval.stages.RetrievalModule
+net:
+  _target_: proact.eval.retrieval.build_retrieval
+  preset: tmr_small
+  motion_dim: ???   # filled from the corpus manifest
+  text_dim: 384     # all-MiniLM-L6-v2 features
+  options: {}   # named `options`, not `overrides`: debug=fast_dev shrinks DiT overrides only
+text_encoder:
+  _target_: proact.motion.text.build_text_encoder
+  name: minilm
