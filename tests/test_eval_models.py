@@ -8,7 +8,7 @@ import torch
 
 from proact.eval.feature_extractor import build_ae, fgd_features, windows
 from proact.eval.metrics import frechet_distance_features
-from proact.eval.retrieval import build_retrieval, gesture_accuracy, info_nce, r_precision
+from proact.eval.retrieval import gesture_accuracy, info_nce, r_precision
 from proact.training.fixtures import compose_train, write_tiny_corpus
 
 
