@@ -352,3 +352,13 @@ def test_z_up_files_convert_to_the_y_up_format():
     np.testing.assert_allclose(zup.skeleton.offsets[1], fmt.skeleton.offsets[1][[0, 2, 1]] * [100, -100, 100], atol=1e-9)
     back, _ = bvh.bvh_to_vectors(bvh.parse_bvh(bvh.format_bvh(zup)), fmt, up_axis="z")
     np.testing.assert_allclose(fmt.positions(back), fmt.positions(x), atol=1e-6)
+
+
+def test_from_rotmats_reproduces_mixed_channel_layouts():
+    m = bvh.parse_bvh(SMALL)
+    again = bvh.BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
+                                       m.channels, translations=m.local_translations())
+    np.testing.assert_allclose(again.frames, m.frames, atol=1e-9)
+    with pytest.raises(BVHError, match="cannot write rotations"):
+        bvh.BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
+                                   [["Xposition", "Yposition", "Zposition", "Xrotation"], ["Zrotation"], []])

@@ -191,3 +191,15 @@ def test_upper_body_joints_excludes_root_and_legs():
         assert not any(k in n for n in up for k in ("Hip", "Knee", "Ankle", "Toe"))
         assert upper_body_indices(sk) == [sk.index(n) for n in up]
     assert len(upper_body_joints(seg51_skeleton())) == 51 - 1 - 8
+
+
+def test_gradcheck_fk_torch_through_expmaps():
+    sk = arm()
+    off = torch.tensor([[0.0, 0, 0], [1, 0, 0], [1, 0, 0]], dtype=torch.float64)
+
+    def f(e, p):
+        return sk.fk_torch(expmap_to_rotmat(e), p, offsets=off)
+
+    e = torch.tensor(RNG.normal(size=(2, 3, 3)), dtype=torch.float64, requires_grad=True)
+    p = torch.tensor(RNG.normal(size=(2, 3)), dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(f, (e, p), eps=1e-6, atol=1e-7)
