@@ -106,3 +106,19 @@ def test_bvh_output_rejects_robot_formats() -> None:
 
     with pytest.raises(ConfigError, match="human skeleton"):
         bvh_header(NotHuman())
+
+
+def test_asr_engines_name_their_package_and_recorded_needs_none() -> None:
+    from proact.errors import MissingExtraError
+    from proact.runtime.asr import RecordedTranscript, Turn, build_asr
+
+    for engine, pkg in (("vosk", "vosk"), ("faster-whisper", "faster-whisper")):
+        try:
+            __import__(pkg.replace("-", "_"))
+        except ImportError:
+            with pytest.raises(MissingExtraError, match=f"pip install {pkg}"):
+                build_asr(engine, **({"model_path": "x"} if engine == "vosk" else {}))
+    with pytest.raises(ConfigError, match="unknown ASR engine"):
+        build_asr("nope")
+    rec = RecordedTranscript([Turn(2.0, "user", "b"), Turn(1.0, "user", "a")])
+    assert [t.text for t in rec.until(1.5)] == ["a"] and [t.text for t in rec.until(5)] == ["b"] and rec.until(9) == []
