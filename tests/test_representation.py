@@ -324,3 +324,12 @@ def test_norm_stats_bad_files_raise_data_error(tmp_path):
     np.savez(tmp_path / "nan.npz", mean=np.array([np.nan]), std=np.ones(1))
     with pytest.raises(DataError, match="nan.npz.*NaN"):
         rep.NormStats.load(tmp_path / "nan.npz")
+
+
+def test_quat_continuity_removes_sign_flips():
+    angles = np.linspace(0.0, 3.0 * np.pi, 50)
+    q = rep.expmap_to_quat(rep.rotmat_to_expmap(rep.expmap_to_rotmat(angles[:, None] * [0.0, 1.0, 0.0])))
+    assert ((q[1:] * q[:-1]).sum(-1) < 0).any()
+    c = rep.quat_continuity(q)
+    assert ((c[1:] * c[:-1]).sum(-1) > 0).all()
+    np.testing.assert_allclose(rep.quat_to_rotmat(c), rep.quat_to_rotmat(q), atol=1e-12)

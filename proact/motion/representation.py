@@ -11,7 +11,8 @@ Conventions
 * Exp-maps (axis * angle, radians) are ``(..., 3)``; rotation matrices ``(..., 3, 3)`` act
   on column vectors (``v_world = R @ v_local``).
 * Euler angles follow BVH: the order string lists the axes in channel order and the
-  rotation is the *intrinsic* product, e.g. ``order="ZXY"`` means ``R = Rz(a0) @ Rx(a1) @ Ry(a2)``.
+  rotation is the *intrinsic* product, e.g. ``order="ZXY"`` means ``R = Rz(a0) @ Rx(a1) @ Ry(a2)``
+  (case-insensitive; unlike scipy, lower case does not mean extrinsic).
 
 Numerical care
 --------------
@@ -409,6 +410,21 @@ def unwrap_expmap(v: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.moveaxis(v, 0, axis)
 
 
+def quat_continuity(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Flip quaternion signs along time so consecutive frames have positive dot products.
+
+    ``q`` and ``-q`` are the same rotation; converters return ``w >= 0``, which makes a
+    sequence jump sign whenever a rotation passes pi. Rotations are unchanged.
+    """
+    q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0).copy()
+    if q.shape[0] > 1:
+        dots = (q[1:] * q[:-1]).sum(-1, keepdims=True)
+        # flip parity accumulates: frame t flips if an odd number of earlier sign changes
+        flips = np.cumsum(dots < 0, axis=0) % 2
+        q[1:] = np.where(flips == 1, -q[1:], q[1:])
+    return np.moveaxis(q, 0, axis)
+
+
 # --------------------------------------------------------------------------------------
 # the J*3+6 motion vector
 # --------------------------------------------------------------------------------------
@@ -572,6 +588,9 @@ class MotionFormat:
     def __eq__(self, other: object) -> bool:
         return isinstance(other, MotionFormat) and self.to_dict() == other.to_dict()
 
+    def __hash__(self) -> int:
+        return hash((self.kind, self.name, self.fps, tuple(self.skeleton.names)))
+
     def __repr__(self) -> str:
         return f"MotionFormat(name={self.name!r}, joints={self.num_joints}, dim={self.dim})"
 
@@ -686,6 +705,7 @@ __all__: Sequence[str] = [
     "expmap_to_quat",
     "expmap_to_rotmat",
     "quat_conj",
+    "quat_continuity",
     "quat_inv",
     "quat_mul",
     "quat_normalize",

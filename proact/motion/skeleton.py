@@ -265,6 +265,9 @@ class Skeleton:
             and np.allclose(self.offsets, other.offsets)
         )
 
+    def __hash__(self) -> int:  # consistent with __eq__ (equal skeletons share names/parents)
+        return hash((tuple(self.names), tuple(self.parents)))
+
     def __repr__(self) -> str:
         return f"Skeleton({self.num_joints} joints, root={self.names[0]!r})"
 
