@@ -119,7 +119,7 @@ def axis_change(up: str = "y", forward: str = "z") -> np.ndarray:
 
 @dataclass
 class RetargetConfig:
-    joint_map: str | dict[str, str] = "synthetic"  # preset name or robot frame -> source joint
+    joint_map: str | dict[str, str] = "auto"  # "auto", a preset name, or robot frame -> source joint
     hip_joints: tuple[str, str] | None = None  # (left, right) source hips; from preset if None
     costs: dict[str, tuple[float, float]] = field(default_factory=dict)  # frame -> (pos, ori)
     source_up: str = "y"
@@ -127,7 +127,7 @@ class RetargetConfig:
     source_scale: float = 1.0  # source units -> metres
     pelvis: str = "pinned"  # or "tracked"
     iterations: int = 1  # 2+ gives the same error on 30 fps input (warm start), at half the speed
-    first_frame_iterations: int = 40
+    first_frame_iterations: int = 10  # from the standing pose; converged by ~8 on synthdyad
     posture_cost: float = 0.05
     damping: float = 1e-3
     velocity_limits: bool = True
@@ -239,6 +239,8 @@ class Retargeter:
         if cfg.iterations < 1:
             raise ConfigError("iterations must be >= 1")
         self.skeleton = skeleton
+        if cfg.joint_map == "auto":
+            cfg.joint_map = detect_joint_map(skeleton)
         jmap = cfg.resolved_map()
         hips = cfg.resolved_hips()
         for name in list(jmap.values()) + list(hips):
@@ -337,6 +339,10 @@ class Retargeter:
             self.tasks.append(t)
             self.task_frames.append(k)
         self.pos_tracked = [k for k in self.task_frames if self.costs[self.frame_names[k]][0] > 0]
+        self._is_site = np.array([ROBOT_FRAMES[f][0] == "site" for f in self.frame_names])
+        self._site_ids = [m.site(f).id for f in self.frame_names if ROBOT_FRAMES[f][0] == "site"]
+        self._body_ids = [m.body(f).id for f in self.frame_names if ROBOT_FRAMES[f][0] != "site"]
+        self._pelvis_id = m.body("pelvis").id
         self.posture = mink.PostureTask(m, cost=cfg.posture_cost)
         q0 = g.qpos_from_joints(g.standing_pose(), root_pos=self.pelvis0, root_quat=np.array([1.0, 0, 0, 0]))
         self.q_stand = q0
@@ -407,10 +413,10 @@ class Retargeter:
             self.config.integrate_inplace(v, self.dt)
 
     def _frame_positions(self) -> np.ndarray:
-        d, m = self.config.data, self.g1.model
+        d = self.config.data
         out = np.empty((len(self.frame_names), 3))
-        for k, f in enumerate(self.frame_names):
-            out[k] = d.site_xpos[m.site(f).id] if ROBOT_FRAMES[f][0] == "site" else d.xpos[m.body(f).id]
+        out[self._is_site] = d.site_xpos[self._site_ids]
+        out[~self._is_site] = d.xpos[self._body_ids]
         return out
 
     def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray) -> RetargetResult:
@@ -456,8 +462,9 @@ class Retargeter:
                 step = np.clip(qj - prev_q[qadr], -vstep, vstep)
                 n_vel += int((np.abs(prev_q[qadr] + step - qj) > 1e-9).sum())
                 qj = prev_q[qadr] + step
-            q[qadr] = qj
-            self.config.update(q)
+            if np.any(qj != q[qadr]):  # the solver's own state is current otherwise
+                q[qadr] = qj
+                self.config.update(q)
             dist = g.self_distances(data)
             if dist.min() < -cfg.max_penetration:
                 # bisect back towards the previous frame (the standing pose for the
@@ -485,7 +492,7 @@ class Retargeter:
             e = np.linalg.norm(rp[self.pos_tracked] - tp[t, self.pos_tracked], axis=1)
             err[t], err_max[t] = e.mean(), e.max()
             angles[t] = q[qadr]
-            roots[t] = data.xpos[m.body("pelvis").id]
+            roots[t] = data.xpos[self._pelvis_id]
             prev_q = q
         seconds = time.perf_counter() - t0
         lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
@@ -540,3 +547,89 @@ def adversarial_motion(skeleton: Any, frames: int = 150, seed: int = 0, up: str 
     rot = expmap_to_rotmat(ex)
     root = np.broadcast_to(np.asarray(skeleton.offsets[0], float), (frames, 3)).copy()
     return rot, root
+
+
+def detect_joint_map(skeleton: Any) -> str:
+    """The preset whose joints the skeleton has (RetargetError naming what is missing)."""
+    best, missing_best = None, None
+    for name, jmap in JOINT_MAPS.items():
+        missing = [j for j in jmap.values() if j not in skeleton.names]
+        if not missing:
+            return name
+        if missing_best is None or len(missing) < len(missing_best):
+            best, missing_best = name, missing
+    raise RetargetError(
+        f"source skeleton matches no joint-map preset; closest '{best}' lacks joints {missing_best}: "
+        "pass joint_map={robot_frame: source_joint} instead"
+    )
+
+
+def retarget_corpus(
+    src: Any,
+    out: Any,
+    cfg: RetargetConfig | None = None,
+    *,
+    corpus: str | None = None,
+    max_clips: int | None = None,
+    mjcf: str | None = None,
+    progress: bool = True,
+) -> tuple[dict[str, Any], list[tuple[Any, RetargetResult]]]:
+    """Retarget every clip of a human clip corpus (:mod:`proact.data.clips`) to the G1.
+
+    Audio, captions, labels and splits are copied; motion becomes :class:`G1MotionFormat`
+    vectors (D = 29) and each clip's ``meta["retarget"]`` holds its check figures.
+    Returns the new manifest and the (clip, result) pairs.
+    """
+    from pathlib import Path
+
+    from proact.data.clips import SPLITS, Clip, load_clips, read_manifest, write_clips
+    from proact.errors import DataError
+    from proact.motion.representation import MotionFormat
+
+    src, out = Path(src), Path(out)
+    manifest = read_manifest(src)
+    fmt_d = manifest["motion_format"]
+    if fmt_d.get("kind", MotionFormat.kind) != MotionFormat.kind:
+        raise DataError(src / "manifest.json", f"motion format {fmt_d.get('kind')!r} is not a human skeleton format")
+    fmt = MotionFormat.from_dict(fmt_d, src / "manifest.json")
+    cfg = cfg or RetargetConfig()
+    if cfg.joint_map == "auto":
+        cfg.joint_map = detect_joint_map(fmt.skeleton)
+    rt = Retargeter(fmt.skeleton, cfg, mjcf=mjcf)
+    clips = [c for split in SPLITS if split in manifest["splits"] for c in load_clips(src, split)]
+    if max_clips is not None:
+        clips = clips[: int(max_clips)]
+    if not clips:
+        raise DataError(src, "corpus has no clips")
+    it: Any = clips
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(clips, desc=f"retarget {src.name}", unit="clip")
+    pairs: list[tuple[Any, RetargetResult]] = []
+    new: list[Any] = []
+    for c in it:
+        r = rt.retarget_vectors(c.motion, fmt)
+        pairs.append((c, r))
+        meta = dict(c.meta)
+        meta["retarget"] = {k: (round(v, 6) if isinstance(v, float) else v) for k, v in r.summary().items()}
+        new.append(Clip(c.clip_id, c.split, r.motion(), c.audio_agent, c.audio_user, c.label, list(c.captions), meta))
+    name = corpus or f"{manifest.get('corpus', src.name)}_g1"
+    cfg_d = {k: v for k, v in vars(cfg).items()}
+    out_manifest = write_clips(
+        out, new, corpus=name, motion_format=G1MotionFormat().to_dict(),
+        config={"source": str(manifest.get("corpus", src.name)), "retarget": json_safe(cfg_d),
+                "max_clips": max_clips, "source_config": manifest.get("config", {})},
+        clip_len=int(manifest["clip_len"]), feature_dim=int(manifest["feature_dim"]),
+    )  # fmt: skip
+    return out_manifest, pairs
+
+
+def json_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x

@@ -1,0 +1,255 @@
+"""Retarget a human clip corpus (or a BVH file) to the Unitree G1-23, with a report.
+
+    python data_prep/retarget_to_g1.py src=data/synthdyad out=data/synthdyad_g1
+    python data_prep/retarget_to_g1.py src=data/seg out=data/seg_g1 joint_map=seg51
+    python data_prep/retarget_to_g1.py bvh=clip.bvh out=outputs/clip_g1 source_scale=0.01
+
+Clip corpora come out in the shared clip layout (``G1MotionFormat``, D = 29) with audio,
+captions and splits copied, so they train with ``python -m proact.train
+data=<corpus>_g1``. The report (``<out>/report/`` unless ``report=``) holds results.json,
+REPORT.md, a plot of per-frame IK error and self-distance, a side-by-side stick-figure
+render of source and G1, and the same checks on adversarial poses (hands crossing the
+body midline). Idempotent: an output whose manifest records the same configuration is
+left alone (``force=true`` redoes it).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+from proact.cli import parse_overrides  # noqa: E402
+
+log = logging.getLogger("retarget_to_g1")
+
+DEFAULTS: dict[str, Any] = {
+    "src": None, "bvh": None, "out": None, "report": None, "joint_map": "auto", "pelvis": "pinned",
+    "source_up": "y", "source_forward": "z", "source_scale": 1.0, "iterations": 1,
+    "collision_avoidance": True, "velocity_limits": True, "filter_cutoff_hz": None,
+    "max_clips": None, "adversarial": 4, "render_frames": 4, "mjcf": None, "force": False, "progress": True,
+}  # fmt: skip
+CFG_KEYS = ("joint_map", "pelvis", "source_up", "source_forward", "source_scale", "iterations",
+            "collision_avoidance", "velocity_limits", "filter_cutoff_hz")  # fmt: skip
+
+
+def g1_stick(g1: Any, angles: Any, root: Any) -> tuple[Any, list[int]]:
+    """G1 body positions (T, B, 3) by MuJoCo FK and the body parent list (for drawing)."""
+    import mujoco
+    import numpy as np
+
+    m = g1.model
+    d = mujoco.MjData(m)
+    bodies = [b for b in range(1, m.nbody)]
+    parents = [bodies.index(m.body_parentid[b]) if m.body_parentid[b] in bodies else -1 for b in bodies]
+    out = np.zeros((len(angles), len(bodies), 3))
+    for t in range(len(angles)):
+        d.qpos[:] = g1.qpos_from_joints(angles[t], root_pos=root[t] if g1.floating else None)
+        mujoco.mj_kinematics(m, d)
+        out[t] = d.xpos[bodies]
+    return out, parents
+
+
+def render_side_by_side(path: Path, src_pos: Any, src_parents: list[int], robot_pos: Any,
+                        robot_parents: list[int], frames: list[int], title: str) -> None:  # fmt: skip
+    """PNG: for each chosen frame, the source skeleton (left, robot axes) and the G1."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(frames)
+    fig = plt.figure(figsize=(3.6 * n, 4.6))
+    for i, t in enumerate(frames):
+        ax = fig.add_subplot(1, n, i + 1, projection="3d")
+        for pos, parents, color, dx in ((src_pos[t], src_parents, "tab:orange", -0.5), (robot_pos[t], robot_parents, "tab:blue", 0.5)):
+            c = pos - pos[0] * [1, 1, 0] + [0, dx, 0]
+            for j, p in enumerate(parents):
+                if p >= 0:
+                    ax.plot(*zip(c[p], c[j]), color=color, lw=2)
+            ax.scatter(*c.T, color=color, s=4)
+        ax.set_xlim(-0.5, 0.5), ax.set_ylim(-0.95, 0.95), ax.set_zlim(0, 1.8)
+        ax.set_box_aspect((1.0, 1.9, 1.8))
+        ax.view_init(elev=8, azim=25)
+        ax.set_title(f"frame {t}", fontsize=8)
+        ax.set_xticks([]), ax.set_yticks([]), ax.set_zticks([])
+    fig.suptitle(f"{title}: source (orange) | G1 (blue)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def plot_checks(path: Path, results: list[Any], names: list[str]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    err = np.concatenate([r.ik_error for r in results]) * 1000
+    dist = np.concatenate([r.min_self_distance for r in results]) * 1000
+    per = np.stack([np.linalg.norm(r.robot_pos - r.target_pos, axis=2).mean(0) for r in results]).mean(0) * 1000
+    fig, axs = plt.subplots(1, 3, figsize=(14, 3.6))
+    axs[0].hist(err, bins=40, color="tab:blue")
+    axs[0].set_xlabel("per-frame IK position error (mm)")
+    axs[0].set_ylabel("frames")
+    axs[1].plot(dist, lw=0.6, color="tab:green")
+    axs[1].axhline(0, color="k", lw=0.8)
+    axs[1].axhline(-5, color="tab:red", lw=0.8, ls="--", label="-5 mm")
+    axs[1].set_xlabel("frame (clips concatenated)")
+    axs[1].set_ylabel("min self-distance (mm)")
+    axs[1].legend(fontsize=7)
+    axs[2].barh(names, per, color="tab:purple")
+    axs[2].set_xlabel("mean error per robot frame (mm)")
+    axs[2].tick_params(axis="y", labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def aggregate(results: list[Any]) -> dict[str, Any]:
+    import numpy as np
+
+    frames = sum(r.frames for r in results)
+    secs = sum(r.seconds for r in results)
+    err = np.concatenate([r.ik_error for r in results])
+    dist = np.concatenate([r.min_self_distance for r in results])
+    return {
+        "clips": len(results), "frames": frames, "solve_seconds": secs,
+        "frames_per_s": frames / secs if secs else float("inf"),
+        "frames_per_s_median_clip": float(np.median([r.fps for r in results])),
+        "ik_error_mean_m": float(err.mean()), "ik_error_p95_m": float(np.percentile(err, 95)),
+        "ik_error_max_m": float(max(r.ik_error_max.max() for r in results)),
+        "limit_violations": sum(r.limit_violations for r in results),
+        "velocity_violations": sum(r.velocity_violations for r in results),
+        "limit_clips": sum(r.limit_clips for r in results),
+        "velocity_clips": sum(r.velocity_clips for r in results),
+        "collision_repairs": sum(r.collision_repairs for r in results),
+        "min_self_distance_m": float(dist.min()),
+        "frames_in_collision": int((dist < 0).sum()),
+        "frames_penetrating_over_5mm": int((dist < -0.005).sum()),
+        "max_penetration_m": float(max(r.max_penetration for r in results)),
+    }  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    import numpy as np
+
+    from proact.errors import ConfigError
+    from proact.robot.retarget import (
+        RetargetConfig,
+        Retargeter,
+        adversarial_motion,
+        axis_change,
+        json_safe,
+        retarget_corpus,
+    )
+
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    a = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
+    if bool(a["src"]) == bool(a["bvh"]):
+        raise ConfigError("give exactly one of src=<clip corpus> or bvh=<file.bvh>")
+    if not a["out"]:
+        raise ConfigError("out=<folder> is required")
+    out = Path(a["out"])
+    report = Path(a["report"]) if a["report"] else out / "report"
+    cfg = RetargetConfig(**{k: a[k] for k in CFG_KEYS})
+    stamp = json_safe({k: a[k] for k in DEFAULTS if k not in ("force", "progress", "report")})
+    done = out / "manifest.json" if a["src"] else out / "g1_motion.npz"
+    if done.exists() and (report / "results.json").exists() and not a["force"]:
+        prev = json.loads((report / "results.json").read_text())
+        if prev.get("config") == stamp:
+            print(f"{out} is up to date (force=true redoes it); report: {report / 'REPORT.md'}")
+            return prev
+    report.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    if a["src"]:
+        from proact.motion.representation import MotionFormat
+
+        manifest, pairs = retarget_corpus(a["src"], out, cfg, max_clips=a["max_clips"], mjcf=a["mjcf"], progress=a["progress"])
+        fmt = MotionFormat.from_dict(json.loads((Path(a["src"]) / "manifest.json").read_text())["motion_format"])
+        skeleton = fmt.skeleton
+        results = [r for _, r in pairs]
+        first_clip, first = pairs[0]
+        rot, root = fmt.decode_rotmats(first_clip.motion.astype(np.float64))
+        corpus = manifest["corpus"]
+    else:
+        from proact.data.bvh import read_bvh, resample
+
+        motion = read_bvh(a["bvh"])
+        if abs(motion.fps - 30) > 1e-6:
+            motion = resample(motion, 30)
+        skeleton = motion.skeleton
+        rot, root = motion.local_rotmats(), motion.root_positions()
+        first = Retargeter(skeleton, cfg, mjcf=a["mjcf"]).retarget(rot, root)
+        results = [first]
+        out.mkdir(parents=True, exist_ok=True)
+        np.savez(out / "g1_motion.npz", motion=first.motion(), angles=first.angles, root_pos=first.root_pos)
+        corpus = Path(a["bvh"]).stem + "_g1"
+
+    rt = Retargeter(skeleton, cfg, mjcf=a["mjcf"])
+    adv = []
+    names = skeleton.names
+    if a["adversarial"] and all(f"{s}{j}" in names for s in ("Left", "Right") for j in ("Shoulder", "Elbow")):
+        for seed in range(int(a["adversarial"])):
+            ar, aroot = adversarial_motion(skeleton, 150, seed, cfg.source_up, cfg.source_forward)
+            adv.append((ar, aroot, rt.retarget(ar, aroot)))
+
+    # renders: source FK in robot axes vs G1 FK
+    C = axis_change(cfg.source_up, cfg.source_forward)
+    picks = np.linspace(0, first.frames - 1, int(a["render_frames"])).astype(int).tolist()
+
+    def render(rot_: Any, root_: Any, res: Any, name: str, title: str) -> str:
+        src = np.einsum("ab,tjb->tja", C, skeleton.fk(rot_, root_)) * cfg.source_scale
+        rob, rpar = g1_stick(rt.g1, res.angles, res.root_pos)
+        render_side_by_side(report / name, src, list(skeleton.parents), rob, rpar, picks, title)
+        return name
+
+    renders = [render(rot, root, first, "side_by_side.png", f"{corpus} clip 0")]
+    if adv:
+        renders.append(render(adv[0][0], adv[0][1], adv[0][2], "side_by_side_adversarial.png", "adversarial seed 0"))
+    plot_checks(report / "checks.png", results, first.frame_names)
+    if adv:
+        plot_checks(report / "checks_adversarial.png", [r for *_, r in adv], first.frame_names)
+
+    res = {
+        "corpus": corpus,
+        "config": stamp,
+        "joint_map": cfg.joint_map if isinstance(cfg.joint_map, str) else "custom",
+        "g1_model": str(rt.g1.source.name),
+        "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist())),
+        "corpus_checks": aggregate(results),
+        "adversarial_checks": aggregate([r for *_, r in adv]) if adv else None,
+        "wall_seconds": time.perf_counter() - t0,
+        "files": ["checks.png", *renders] + (["checks_adversarial.png"] if adv else []),
+    }
+    (report / "results.json").write_text(json.dumps(json_safe(res), indent=1))
+    lines = [f"# Retargeting report: {corpus}", "",
+             f"Source {a['src'] or a['bvh']}, joint map `{res['joint_map']}`, pelvis {cfg.pelvis}, "
+             f"{cfg.iterations} QP solve(s)/frame, velocity limits {'on' if cfg.velocity_limits else 'off'}, "
+             f"collision avoidance {'on' if cfg.collision_avoidance else 'off'}. Model {res['g1_model']}.", "",
+             "| check | corpus | adversarial |", "|---|---|---|"]  # fmt: skip
+    cc, ac = res["corpus_checks"], res["adversarial_checks"] or {}
+    for k in cc:
+        fmt_v = (lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
+        lines.append(f"| {k} | {fmt_v(cc[k])} | {fmt_v(ac[k]) if k in ac else '-'} |")
+    lines += ["", "Distances are between capsule proxies (negative = penetration). frames_per_s is "
+              "total frames / total solve time on this machine (shared CPU).", "",
+              "![checks](checks.png)", "", "![side by side](side_by_side.png)", ""]  # fmt: skip
+    if adv:
+        lines += ["![adversarial](side_by_side_adversarial.png)", ""]
+    (report / "REPORT.md").write_text("\n".join(lines))
+    print(f"retargeted {cc['clips']} clip(s), {cc['frames']} frames at {cc['frames_per_s']:.0f} frames/s; "
+          f"report: {report / 'REPORT.md'}")  # fmt: skip
+    return res
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,144 @@
+"""Speed suite ``retarget``: human -> G1 retargeting frames per second.
+
+    python -m proact.eval speed suite=retarget [corpus=data/synthdyad max_clips=24 workers=2]
+
+For each configuration -- ``full`` (joint + velocity limits + capsule collision
+avoidance, the shipped default) and, in the same run, ``baseline`` (the same without
+collision avoidance) -- every clip is retargeted ``repeats`` times after ``warmup`` and
+its frames/s taken from the median; the table reports the median over clips, from
+wall-clock and from process CPU time (on a shared machine the CPU-time figure is what a
+free core delivers). ``workers`` processes (one per core) then retarget all clips
+concurrently, which gives the throughput of the whole machine. Quality figures (IK
+error, limit/velocity violations, minimum self-distance) come with each configuration so
+a speed-up that breaks the checks shows.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DEFAULTS: dict[str, Any] = {
+    "corpus": "data/synthdyad",
+    "max_clips": 24,
+    "repeats": 3,
+    "warmup": 1,
+    "workers": 2,
+    "configs": ["full", "baseline"],
+    "mjcf": None,
+    "target_fps": 500.0,
+}
+
+CONFIGS: dict[str, dict[str, Any]] = {
+    "full": {},
+    "baseline": {"collision_avoidance": False},
+    "no_limits": {"collision_avoidance": False, "velocity_limits": False},
+}
+
+_W: dict[str, Any] = {}  # per-worker state
+
+
+def _load(corpus: str, max_clips: int | None) -> tuple[Any, list[np.ndarray]]:
+    from proact.data.clips import SPLITS, load_clips, read_manifest
+    from proact.motion.representation import MotionFormat
+
+    root = Path(corpus)
+    manifest = read_manifest(root)  # DataError naming the file when the corpus is missing
+    fmt = MotionFormat.from_dict(manifest["motion_format"], root / "manifest.json")
+    xs = [c.motion.astype(np.float64) for s in SPLITS if s in manifest["splits"] for c in load_clips(root, s)]
+    return fmt, xs[: int(max_clips)] if max_clips else xs
+
+
+def _worker_init(corpus: str, max_clips: int | None, overrides: dict[str, Any], mjcf: str | None) -> None:
+    from proact.eval.speed import limit_threads
+    from proact.robot.retarget import RetargetConfig, Retargeter
+
+    limit_threads(1)
+    fmt, xs = _load(corpus, max_clips)
+    _W.update(fmt=fmt, xs=xs, rt=Retargeter(fmt.skeleton, RetargetConfig(**overrides), mjcf=mjcf))
+    _W["rt"].retarget_vectors(xs[0][:30], fmt)  # warm-up
+
+
+def _worker_run(i: int) -> int:
+    return _W["rt"].retarget_vectors(_W["xs"][i], _W["fmt"]).frames
+
+
+def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
+    from proact.errors import ConfigError
+    from proact.robot.retarget import RetargetConfig, Retargeter
+
+    fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
+    names = [cfg["configs"]] if isinstance(cfg["configs"], str) else list(cfg["configs"])
+    unknown = [n for n in names if n not in CONFIGS]
+    if unknown:
+        raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
+    reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
+    rows: list[dict[str, Any]] = []
+    for name in names:
+        rt = Retargeter(fmt.skeleton, RetargetConfig(**CONFIGS[name]), mjcf=cfg["mjcf"])
+        wall, cpu, results = [], [], []
+        for k, x in enumerate(xs):
+            holder: dict[str, Any] = {}
+
+            def once(x: np.ndarray = x, holder: dict[str, Any] = holder) -> None:
+                holder["r"] = rt.retarget_vectors(x, fmt)
+
+            m = timer.median_time(once, repeats=reps, warmup=warm, label=f"{name} clip {k}")
+            wall.append(len(x) / m["median_s"])
+            cpu.append(len(x) / m["median_cpu_s"] if m["median_cpu_s"] > 0 else float("inf"))
+            results.append(holder["r"])
+        throughput = None
+        workers = int(cfg["workers"])
+        if workers > 1:
+            with ProcessPoolExecutor(
+                workers, mp_context=get_context("fork"), initializer=_worker_init,
+                initargs=(cfg["corpus"], cfg["max_clips"], CONFIGS[name], cfg["mjcf"]),
+            ) as pool:  # fmt: skip
+                list(pool.map(_worker_run, range(min(workers, len(xs)))))  # all workers up
+                t0 = time.perf_counter()
+                frames = sum(pool.map(_worker_run, range(len(xs))))
+                throughput = frames / (time.perf_counter() - t0)
+        err = np.concatenate([r.ik_error for r in results])
+        rows.append({
+            "config": name,
+            "collision_avoidance": RetargetConfig(**CONFIGS[name]).collision_avoidance,
+            "velocity_limits": RetargetConfig(**CONFIGS[name]).velocity_limits,
+            "clips": len(xs),
+            "median_fps_wall": float(np.median(wall)),
+            "median_fps_cpu": float(np.median(cpu)),
+            f"throughput_fps_{workers}proc": throughput,
+            "ik_error_mean_mm": float(err.mean() * 1000),
+            "limit_violations": sum(r.limit_violations for r in results),
+            "velocity_violations": sum(r.velocity_violations for r in results),
+            "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
+            "collision_repairs": sum(r.collision_repairs for r in results),
+        })  # fmt: skip
+    by = {r["config"]: r for r in rows}
+    target = float(cfg["target_fps"])
+    summary: dict[str, Any] = {"target_fps": target, "clip_frames": int(len(xs[0]))}
+    if "full" in by:
+        f = by["full"]
+        tp = f[f"throughput_fps_{int(cfg['workers'])}proc"]
+        summary |= {
+            "full_median_fps_wall": f["median_fps_wall"],
+            "full_median_fps_cpu": f["median_fps_cpu"],
+            "full_throughput_fps_all_cores": tp,
+            "x_realtime_single_core_cpu": f["median_fps_cpu"] / 30.0,
+            "meets_target_single_core_cpu": f["median_fps_cpu"] >= target,
+            "meets_target_all_cores_wall": tp is not None and tp >= target,
+        }
+        if "baseline" in by:
+            summary["full_over_baseline_cpu"] = f["median_fps_cpu"] / by["baseline"]["median_fps_cpu"]
+    return {
+        "rows": rows,
+        "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
+                    "median_fps_cpu", f"throughput_fps_{int(cfg['workers'])}proc", "ik_error_mean_mm",
+                    "limit_violations", "velocity_violations", "min_self_distance_mm", "collision_repairs"],
+        "summary": summary,
+        "corpus": str(cfg["corpus"]),
+    }  # fmt: skip
