@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Literal
@@ -187,6 +187,7 @@ class Case:
     model: CaseModel
     scenario_prompt: str
     path: Path
+    paired_title: str | None = None  # a trap's positive's title, filled in by load_suite
 
     @property
     def id(self) -> str:
@@ -317,6 +318,9 @@ def load_suite(suite: str | Path = DEFAULT_SUITE, ids: list[str] | None = None) 
             if other is None or not other.positive:
                 raise CaseError(c.path, f"case {c.id}: field paired_with: {c.model.paired_with!r} is not a "
                                         "positive case of this suite")
+    cases = [replace(c, paired_title=by_id[c.model.paired_with].model.title) if c.model.paired_with else c
+             for c in cases]
+    by_id = {c.id: c for c in cases}
     meta_path = root / "suite.json"
     if meta_path.exists() and ids is None:
         meta = _read_json(meta_path)

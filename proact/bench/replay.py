@@ -93,7 +93,7 @@ def case_annotation(case: Case) -> dict[str, Any]:
     m, d = case.model, case.decision
     return {
         "version": m.version, "title": m.title, "category": m.category, "polarity": m.polarity,
-        "paired_with": m.paired_with, "scenario": m.scenario, "duration": m.duration,
+        "paired_with": m.paired_with, "paired_title": case.paired_title, "scenario": m.scenario, "duration": m.duration,
         "t0": d.t0, "t1": d.t1, "channels": list(d.channels), "need": d.need, "behavior": d.behavior,
         "memory": d.memory.model_dump() if d.memory else None,
     }

@@ -156,7 +156,8 @@ def plot_scores(log: RunLog, path: Path, threshold: int = 4) -> Path:
         ax.axis("off")
     fig.suptitle(f"{log.condition}: max motivation score per cycle (dots: action; x: failed cycle; "
                  "green: need window, red: trap window)", fontsize=9)
-    fig.tight_layout()
+    # tight_layout on a 40-panel grid costs seconds; fixed margins do the same job here
+    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.04, top=1 - 0.9 / (1.7 * nrow), wspace=0.15, hspace=0.6)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=70)
     plt.close(fig)

@@ -202,7 +202,7 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         trap, posc = by_case.get(cid, []), by_case.get(ann["paired_with"], [])
         pairs.append({
             "trap": cid, "positive": ann["paired_with"],
-            "name": f"{ann['title']} / {anns[ann['paired_with']]['title']}",
+            "name": f"{ann['title']} / {ann.get('paired_title') or anns.get(ann['paired_with'], {}).get('title', ann['paired_with'])}",
             "rejection": sum(t["outcome"] == "TN" for t in trap), "rejection_of": len(trap),
             "paired_detection": sum(t["outcome"] == "TP" for t in posc), "paired_detection_of": len(posc),
         })

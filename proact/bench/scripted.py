@@ -1,0 +1,64 @@
+"""A scripted stand-in "model" for the loopback OpenAI-compatible server. NOT a language model.
+
+``scripted_responder(body)`` answers a chat-completions request body with a schema-valid
+object whose motivation scores are a deterministic function of the request text (a hash),
+so some cycles clear the threshold and act and most do not. It lets the LLM conditions'
+whole path run without a model (openai SDK -> HTTP -> JSON schema -> re-validation ->
+policy -> cassette -> replay -> logs -> scoring) for tests and for timing the cassette
+replay; the resulting precision/recall say nothing about any model and must never be
+reported as a result.
+
+Use with ``proact.cognitive.llm.loopback.LLMTestServer(responder=scripted_responder)``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from typing import Any
+
+# score drawn from a digit of the hash: mostly low, sometimes 4 or 5
+_LEVELS = (1, 1, 1, 2, 2, 3, 3, 4, 5, 1)
+
+
+def _text(body: dict[str, Any]) -> str:
+    parts = []
+    for msg in body.get("messages", []):
+        content = msg.get("content")
+        if isinstance(content, str):
+            parts.append(content)
+        elif isinstance(content, list):
+            parts += [p.get("text", "") for p in content if p.get("type") == "text"]
+    return "\n".join(parts)
+
+
+def _instance(schema: dict[str, Any] | None) -> Any:
+    from proact.cognitive.llm.loopback import schema_instance
+
+    return schema_instance(schema)
+
+
+def scripted_responder(body: dict[str, Any]) -> dict[str, Any]:
+    fmt = (body.get("response_format") or {}).get("json_schema") or {}
+    name, schema = fmt.get("name", ""), fmt.get("schema")
+    text = _text(body)
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    out = _instance(schema)
+    if name == "memory_bank":
+        # a memory that changes with the inputs, so the encoder's output is not constant
+        for i, key in enumerate(sorted(out)):
+            out[key] = f"Scripted note {digest[2 * i:2 * i + 6]} after {len(text)} characters."
+        return out
+    if "scores" in out:
+        dims = sorted(out["scores"])
+        scores = {d: _LEVELS[int(digest[i], 16) % len(_LEVELS)] for i, d in enumerate(dims)}
+        out["scores"] = scores
+        out["triggered"] = [d for d in dims if scores[d] >= 4]
+        top = max(scores.values())
+    else:
+        top = 5 if int(digest[0], 16) < 4 else 1
+    out["reasoning"] = f"Scripted response {digest[:8]}."
+    if top >= 4:
+        out["motion_intent"] = f"Nod head slowly to acknowledge ({digest[8:12]})"
+    if top == 5:
+        out["dialogue_prefill"] = "I noticed that. Can I help with anything?"
+    return out

@@ -1,0 +1,191 @@
+"""End to end through the real CLI: heuristic baseline, rescoring, ratings, and cassettes
+recorded against the real loopback OpenAI-compatible server, then replayed without it."""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from proact.bench.__main__ import main
+from proact.bench.cases import load_suite
+from proact.bench.logs import read_log
+from proact.bench.replay import ReplayConfig, replay_suite
+from proact.bench.scoring import score_log
+
+PAIRS = "bag_reminder,fake_leaving,suggest_break,already_taking_break,hot_kettle_warning"
+
+
+def _conditions(path: Path) -> dict:
+    res = json.loads((path / "results.json").read_text())
+    return res["conditions"]
+
+
+@pytest.fixture(scope="module")
+def heuristic_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "run"
+    rc = main(["proactbench", f"cases={PAIRS}", "repeats=3", f"out={out}", "llm=none"])
+    assert rc == 0
+    return out
+
+
+def test_heuristic_end_to_end_writes_everything(heuristic_run, capsys):
+    out = heuristic_run
+    for f in ("results.json", "REPORT.md", "run.json", "annotation_sheet.csv", "logs/heuristic.jsonl",
+              "logs/behavioral_only.jsonl", "plots/scores_heuristic.png", "plots/scores_behavioral_only.png"):
+        assert (out / f).is_file(), f
+    conds = _conditions(out)
+    assert set(conds) == {"heuristic", "behavioral_only"}
+    for m in conds.values():
+        assert m["TP"] + m["FN"] == 3 * 3 and m["FP"] + m["TN"] == 2 * 3
+        assert m["n_trials"] == 15 and len(m["trials"]) == 15
+    b = conds["behavioral_only"]
+    assert b["TP"] == 0 and b["FP"] == 0 and b["precision"] is None and b["latency_s"] == 10.0
+    # the heuristic warns about the steaming kettle in its window
+    kettle = [t for t in conds["heuristic"]["trials"] if t["case"] == "hot_kettle_warning"]
+    assert all(t["outcome"] == "TP" for t in kettle)
+    report = (out / "REPORT.md").read_text()
+    assert "| Heuristic (no LLM) |" in report and "Fake leaving / Bag reminder" in report
+
+
+def test_no_model_prints_how_to_point_at_one(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("PROACT_LLM_MODEL", raising=False)
+    monkeypatch.delenv("PROACT_LLM_BASE_URL", raising=False)
+    assert main(["proactbench", "cases=hot_kettle_warning", "repeats=1", f"out={tmp_path}", "plots=false"]) == 0
+    text = capsys.readouterr().out
+    assert "PROACT_LLM_BASE_URL" in text and "PROACT_LLM_MODEL" in text
+    assert main(["proactbench", "conditions=full", "cases=hot_kettle_warning", f"out={tmp_path}"]) == 2
+    assert "need a model" in capsys.readouterr().err
+
+
+def test_rescore_equals_original(heuristic_run, tmp_path):
+    assert main(["rescore", f"logs={heuristic_run}", f"out={tmp_path}"]) == 0
+    assert _conditions(tmp_path) == _conditions(heuristic_run)
+
+
+def test_same_inputs_give_identical_logs(heuristic_run, tmp_path):
+    assert main(["proactbench", f"cases={PAIRS}", "repeats=3", f"out={tmp_path}", "llm=none", "plots=false",
+                 "concurrency=2"]) == 0
+    for name in ("heuristic.jsonl", "behavioral_only.jsonl"):
+        assert (tmp_path / "logs" / name).read_bytes() == (heuristic_run / "logs" / name).read_bytes()
+
+
+def test_annotation_sheet_round_trip(heuristic_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(heuristic_run, run)
+    rows = list(csv.DictReader((run / "annotation_sheet.csv").open()))
+    assert len(rows) == 30
+    for i, row in enumerate(rows):  # two annotators' worth of ratings, made up for the arithmetic
+        row.update(gesture=str(1 + i % 5), dialogue="4", locomotion="", overall="3" if row["condition"] == "heuristic" else "2",
+                   matches_expected="y" if row["outcome"] in ("TP", "TN") else "n", annotator="a1")
+    sheet = tmp_path / "filled.csv"
+    with sheet.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    assert main(["import-ratings", f"sheet={sheet}", f"results={run}"]) == 0
+    conds = _conditions(run)
+    h = [r for r in rows if r["condition"] == "heuristic"]
+    r = conds["heuristic"]["ratings"]
+    assert r["gesture"] == pytest.approx(sum(int(x["gesture"]) for x in h) / len(h))
+    assert r["dialogue"] == 4 and r["overall"] == 3 and r["locomotion"] is None
+    fails = sum(x["matches_expected"] == "n" for x in h) / len(h)
+    assert r["annotated_failure_rate"] == pytest.approx(fails)
+    assert r["annotated_failure_rate"] == pytest.approx(conds["heuristic"]["decision_failure_rate"])
+    assert "| 4.00 |" in (run / "REPORT.md").read_text()
+    rows[0]["overall"] = "7"
+    with sheet.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    assert main(["import-ratings", f"sheet={sheet}", f"results={run}"]) == 2
+
+
+# ----------------------------------------------------------------------------- loopback + cassettes
+
+LLM_CASES = "hot_kettle_warning"
+LLM_CONDS = "full,no_motivation,direct_llm,no_encoder"
+SECRET = "sk-test-DO-NOT-LEAK-4242"
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    from proact.bench.scripted import scripted_responder
+    from proact.cognitive.llm.loopback import LLMTestServer
+
+    root = tmp_path_factory.mktemp("llm")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("OPENAI_API_KEY", SECRET)
+    try:
+        with LLMTestServer(responder=scripted_responder) as srv:
+            rc = main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
+                       f"cassette={root / 'cas'}", "cassette_mode=record", f"cases={LLM_CASES}", "repeats=2",
+                       f"conditions={LLM_CONDS}", f"out={root / 'rec'}", "plots=false", "cycle_s=10"])
+            n_requests = len(srv.requests)
+            auth = {r.get("headers", {}).get("Authorization", "") for r in srv.requests} if srv.requests and isinstance(srv.requests[0], dict) else set()
+    finally:
+        mp.undo()
+    assert rc == 0
+    return root, n_requests, auth
+
+
+def _cycle_lines(path: Path) -> list[str]:
+    return path.read_text().splitlines()[1:]
+
+
+def test_replay_from_cassette_without_server(recorded, tmp_path):
+    root, n_requests, _ = recorded
+    assert n_requests > 0
+    assert main(["proactbench", "llm=replay", f"cassette={root / 'cas'}", f"cases={LLM_CASES}", "repeats=2",
+                 f"conditions={LLM_CONDS}", f"out={tmp_path}", "plots=false", "cycle_s=10"]) == 0
+    for cond in LLM_CONDS.split(","):
+        rec = root / "rec" / "logs" / f"{cond}.jsonl"
+        rep = tmp_path / "logs" / f"{cond}.jsonl"
+        assert _cycle_lines(rep) == _cycle_lines(rec), cond
+    a, b = _conditions(root / "rec"), _conditions(tmp_path)
+    for cond in a:
+        a[cond].pop("backend"), b[cond].pop("backend")
+    assert a == b
+    # the scripted responder acts on some cycles, so the LLM path really produced actions
+    log = read_log(tmp_path / "logs" / "full.jsonl")
+    assert any(c["action"] for t in log.trials.values() for c in t.cycles)
+    assert all(c["tokens"]["prompt"] > 0 for t in log.trials.values() for c in t.cycles)
+
+
+def test_strict_replay_miss_is_an_error(recorded, tmp_path, capsys):
+    root, _, _ = recorded
+    rc = main(["proactbench", "llm=replay", f"cassette={root / 'cas'}", "cases=bag_reminder", "repeats=1",
+               "conditions=full", f"out={tmp_path}", "plots=false"])
+    assert rc == 2 and "cassette" in capsys.readouterr().err.lower()
+
+
+def test_key_never_written(recorded):
+    root, _, _ = recorded
+    for f in root.rglob("*"):
+        if f.is_file():
+            assert SECRET not in f.read_text(errors="ignore"), f
+
+
+def test_failed_llm_cycles_are_counted_not_fatal(tmp_path):
+    from proact.bench.scripted import scripted_responder
+    from proact.cognitive.llm.loopback import LLMTestServer
+    from proact.cognitive.llm.openai_backend import OpenAIBackend
+
+    cases = load_suite(ids=["hot_kettle_warning"])
+    cfg = ReplayConfig(conditions=["full"], repeats=1, concurrency=1)
+    with LLMTestServer(responder=scripted_responder) as srv:
+        backend = OpenAIBackend(model="loopback-test", base_url=srv.url, max_retries=0, timeout_s=5)
+        srv.fail_next("500", n=2, schema="behavior_plan")
+        srv.fail_next("malformed_json", n=1, schema="behavior_plan")
+        trials, _ = asyncio.run(replay_suite(cases, cfg, lambda c, i, r: backend))
+    from proact.bench.replay import write_logs
+
+    (path,) = write_logs(tmp_path, trials, cases, cfg, {"kind": "openai"}, "proactbench_v1")
+    m = score_log(read_log(path))
+    assert m["failed_cycles"] == 3 and m["n_cycles"] == 20
+    assert m["system_failure_rate"] == pytest.approx(3 / 20)
