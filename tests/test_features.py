@@ -1,0 +1,195 @@
+"""Audio features: shape at any rate, meaning of each block, streaming == offline, WAV errors."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+
+pytest.importorskip("librosa")
+
+from proact.audio import features as F  # noqa: E402
+from proact.errors import AudioError  # noqa: E402
+from proact.eval.speed_features import speech_like  # noqa: E402
+
+RATES = [16000, 22050, 44100, 48000, 15360]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def warm_librosa():
+    """librosa's numba JIT (seconds) is paid once for the whole session."""
+    F.extract_features(np.zeros(16000, np.float32) + 1e-3, 16000)
+
+
+def _noise(sr: int, seconds: float, seed: int = 0) -> np.ndarray:
+    return (0.1 * np.random.default_rng(seed).standard_normal(int(sr * seconds))).astype(np.float32)
+
+
+def _stream(x: np.ndarray, sr: int, seed: int, mode: str = "centered", max_chunk: int = 4000):
+    """Push x in random chunk sizes (1 sample up to max_chunk); returns frames and the
+    worst shortfall of emitted frames versus audio pushed, measured after every push."""
+    rng = np.random.default_rng(seed)
+    ex = F.StreamingFeatureExtractor(sr, tempogram=mode)
+    outs, i, worst = [], 0, 0
+    while i < len(x):
+        k = int(rng.integers(1, max_chunk))
+        outs.append(ex.push(x[i : i + k]))
+        i = min(len(x), i + k)
+        worst = max(worst, i * F.FPS // sr - sum(len(o) for o in outs))
+    outs.append(ex.flush())
+    return np.concatenate(outs), worst, ex
+
+
+@pytest.mark.parametrize("sr", RATES)
+def test_shape_and_finite_at_every_rate(sr):
+    n = int(sr * 2.37) + 11  # not a whole number of frames
+    f = F.extract_features(np.resize(_noise(sr, 3), n), sr)
+    assert f.shape == (round(n * 30 / sr), F.FEATURE_DIM) == (71, 181)
+    assert f.dtype == np.float32 and np.isfinite(f).all()
+    assert sum(s.stop - s.start for s in F.FEATURE_SLICES.values()) == F.FEATURE_DIM
+
+
+def test_empty_and_bad_wave():
+    assert F.extract_features(np.zeros(0), 48000).shape == (0, 181)
+    with pytest.raises(AudioError, match="NaN or Inf"):
+        F.extract_features(np.array([0.0, np.nan, 0.0]), 16000)
+    with pytest.raises(AudioError, match="mono wave"):
+        F.extract_features(np.zeros((2, 100)), 16000)
+    with pytest.raises(AudioError, match="sample rate"):
+        F.extract_features(np.zeros(100), 0)
+
+
+def test_blocks_mean_what_they_say():
+    sr = 48000
+    t = np.arange(sr * 6) / sr
+    # A4 tone (pitch class A = index 9 with C at 0) with a click every 0.5 s (15 frames)
+    x = 0.3 * np.sin(2 * np.pi * 440.0 * t)
+    clicks = np.arange(int(0.25 * sr), len(t), sr // 2)
+    for c in clicks:
+        x[c : c + 96] += 0.8 * np.hanning(96)
+    f = F.extract_features(x, sr)
+    chroma = f[:, F.FEATURE_SLICES["chroma"]]
+    assert np.bincount(chroma[10:-10].argmax(axis=1)).argmax() == 9
+    onset = f[:, 52]
+    peaks = np.flatnonzero(onset > onset.mean() + 2 * onset.std())
+    click_frames = np.round(clicks / sr * 30).astype(int)
+    assert all(np.min(np.abs(click_frames - p)) <= 3 for p in peaks)
+    assert len(set(np.round(peaks / 15))) >= 10  # nearly every click is seen
+    tg = f[60:-60, F.FEATURE_SLICES["tempogram"]].mean(axis=0)
+    assert tg[0] == pytest.approx(1.0, abs=1e-5)  # max-normalised at lag 0
+    assert 14 <= int(np.argmax(tg[5:40])) + 5 <= 16  # the 15-frame period
+    mfcc = f[:, :20]
+    delta = f[:, 20:40]
+    # delta is the local slope of the MFCCs: (-4..4)/60 regression over 9 frames
+    t0 = 30
+    slope = np.arange(-4, 5) @ mfcc[t0 - 4 : t0 + 5] / 60
+    np.testing.assert_allclose(delta[t0], slope, atol=1e-3)
+
+
+@pytest.mark.parametrize("sr", RATES)
+@pytest.mark.parametrize("mode", F.TEMPOGRAM_MODES)
+def test_streaming_equals_offline(sr, mode):
+    x = speech_like(4.3, sr, seed=sr) + 0.01 * _noise(sr, 4.3)[: int(round(4.3 * sr))]
+    off = F.extract_features(x, sr, tempogram=mode)
+    st, worst, ex = _stream(x, sr, seed=sr + len(mode), mode=mode)
+    assert st.shape == off.shape
+    assert ex.warmup_frames == 0
+    np.testing.assert_array_less(np.abs(st - off).max(), 1e-4)  # from the first frame on
+    startup = 0 if mode == "centered" else F._HALF  # frames 0-3 wait for frame 8 once
+    assert worst <= ex.latency_frames + startup
+    assert worst >= ex.latency_frames - 1  # the documented latency is not padded
+
+
+@pytest.mark.parametrize(("sr", "seconds", "max_chunk"), [(16000, 1.2, 40), (44100, 3.1, 30000)])
+def test_streaming_random_signal_tiny_and_large_chunks(sr, seconds, max_chunk):
+    x = _noise(sr, seconds, seed=3)
+    off = F.extract_features(x, sr)
+    st, _, _ = _stream(x, sr, seed=max_chunk, max_chunk=max_chunk)
+    assert np.abs(st - off).max() <= 1e-4
+
+
+@pytest.mark.parametrize("seconds", [0.0, 0.01, 0.1, 0.25, 0.31])
+def test_streaming_short_inputs(seconds):
+    """Fewer than 9 frames: the delta edge rule and the end padding still agree."""
+    sr = 16000
+    x = _noise(sr, seconds, seed=1)
+    off = F.extract_features(x, sr)
+    st, _, _ = _stream(x, sr, seed=2, max_chunk=500)
+    assert st.shape == off.shape
+    if len(off):
+        assert np.abs(st - off).max() <= 1e-4
+
+
+def test_streaming_buffers_stay_bounded_and_reset_repeats():
+    sr = 48000
+    x = speech_like(20.0, sr, seed=5)
+    ex = F.StreamingFeatureExtractor(sr)
+    chunk = sr // 30
+    first = np.concatenate([ex.push(x[i : i + chunk]) for i in range(0, len(x), chunk)] + [ex.flush()])
+    # O(window) state after 600 frames: nothing grows with the stream's length
+    assert len(ex._F.a) <= 1024 and len(ex._on.a) <= 1024
+    assert len(ex._y) < F.N_FFT + F.HOP and len(ex._rs.buf) < 2 * chunk
+    with pytest.raises(RuntimeError, match="reset"):
+        ex.push(x[:10])
+    ex.reset()
+    again = np.concatenate([ex.push(x[i : i + chunk]) for i in range(0, len(x), chunk)] + [ex.flush()])
+    np.testing.assert_array_equal(first, again)
+    with pytest.raises(AudioError, match="NaN"):
+        ex.reset() or ex.push(np.array([0.0, np.inf]))
+
+
+# ----------------------------------------------------------------------------- WAV files
+def test_wav_round_trip(tmp_path):
+    sr = 22050
+    stereo = np.stack([speech_like(0.5, sr, 1), speech_like(0.5, sr, 2)])
+    path = F.write_wav(tmp_path / "a.wav", stereo, sr)
+    wave, rate = F.load_wav(path, expect_channels=2, expect_sr=sr)
+    assert rate == sr and wave.shape == stereo.shape and wave.dtype == np.float32
+    np.testing.assert_allclose(wave, np.clip(stereo, -1, 1), atol=1.0 / 32767)
+
+
+def _float_wav(path, data: np.ndarray, sr: int, ch: int = 1) -> None:
+    body = data.astype("<f4").tobytes()
+    fmt = struct.pack("<HHIIHH", 3, ch, sr, sr * ch * 4, ch * 4, 32)
+    path.write_bytes(b"RIFF" + struct.pack("<I", 4 + 24 + 8 + len(body)) + b"WAVE"
+                     + b"fmt " + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(body)) + body)
+
+
+def test_wav_float_and_24bit(tmp_path):
+    _float_wav(tmp_path / "f.wav", np.array([0.5, -0.25, 1.0]), 8000)
+    wave, sr = F.load_wav(tmp_path / "f.wav")
+    assert sr == 8000 and np.allclose(wave, [[0.5, -0.25, 1.0]])
+    vals = np.array([-(1 << 23), -1, 0, 1 << 22], dtype=np.int64)
+    b = b"".join(int(v & 0xFFFFFF).to_bytes(3, "little") for v in vals)
+    fmt = struct.pack("<HHIIHH", 1, 1, 16000, 48000, 3, 24)
+    (tmp_path / "i24.wav").write_bytes(b"RIFF" + struct.pack("<I", 36 + len(b)) + b"WAVE" + b"fmt "
+                                       + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(b)) + b)
+    wave, _ = F.load_wav(tmp_path / "i24.wav")
+    np.testing.assert_allclose(wave[0], vals / float(1 << 23))
+
+
+def test_wav_errors_name_the_file(tmp_path):
+    good = F.write_wav(tmp_path / "good.wav", speech_like(0.3, 16000), 16000)
+    raw = good.read_bytes()
+    cases = {
+        "truncated.wav": (raw[: len(raw) // 2], "truncated"),
+        "odd.wav": (raw[:-1], "truncated"),
+        "garbage.wav": (np.random.default_rng(0).bytes(500), "not a RIFF/WAVE"),
+        "empty.wav": (b"", "not a RIFF/WAVE"),
+        "nodata.wav": (raw[:36], "no 'data' chunk"),
+    }
+    for name, (content, msg) in cases.items():
+        (tmp_path / name).write_bytes(content)
+        with pytest.raises(AudioError, match=msg) as exc:
+            F.load_wav(tmp_path / name)
+        assert name in str(exc.value) and exc.value.path.endswith(name)
+    with pytest.raises(AudioError, match="48000 Hz") as exc:
+        F.load_wav(good, expect_sr=48000)
+    assert "good.wav" in str(exc.value)
+    with pytest.raises(AudioError, match="mono where 2 channels") as exc:
+        F.load_wav(good, expect_channels=2)
+    assert "good.wav" in str(exc.value)
+    with pytest.raises(AudioError, match="file not found") as exc:
+        F.load_wav(tmp_path / "missing.wav")
+    assert "missing.wav" in str(exc.value)
