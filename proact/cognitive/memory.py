@@ -19,6 +19,7 @@ Servers differ in enforcing ``minimum``/``maximum``, so callers re-validate with
 from __future__ import annotations
 
 import copy
+import functools
 import logging
 import re
 from collections import Counter
@@ -32,6 +33,17 @@ log = logging.getLogger(__name__)
 MAX_FIELD_CHARS = 400
 #: how often normalisation changed model output, by kind ("merged_sentences", "truncated")
 NORMALISATION_COUNTS: Counter[str] = Counter()
+_WARNED: set[tuple[str, str]] = set()
+
+
+def _note(kind: str, field: str, msg: str, *args: object) -> None:
+    """Count every normalisation; warn once per (kind, field), then log at debug level."""
+    NORMALISATION_COUNTS[kind] += 1
+    if (kind, field) in _WARNED:
+        log.debug(msg, *args)
+    else:
+        _WARNED.add((kind, field))
+        log.warning(msg + " (further ones are counted in NORMALISATION_COUNTS)", *args)
 
 # abbreviations whose full stop does not end a sentence
 _ABBREV = ("mr", "mrs", "ms", "dr", "prof", "st", "vs", "etc", "e.g", "i.e", "a.m", "p.m", "approx", "no")
@@ -61,14 +73,12 @@ def one_sentence(text: str, field: str = "field", max_chars: int = MAX_FIELD_CHA
     if not sentences:
         return ""
     if len(sentences) > 1:
-        NORMALISATION_COUNTS["merged_sentences"] += 1
-        log.warning("memory %s had %d sentences; merged into one", field, len(sentences))
+        _note("merged_sentences", field, "memory %s had %d sentences; merged into one", field, len(sentences))
         head = [s.rstrip(" .!?;") for s in sentences[:-1]]
         sentences = ["; ".join(head + [sentences[-1]])]
     sent = sentences[0]
     if len(sent) > max_chars:
-        NORMALISATION_COUNTS["truncated"] += 1
-        log.warning("memory %s was %d characters; cut to %d", field, len(sent), max_chars)
+        _note("truncated", field, "memory %s was %d characters; cut to %d", field, len(sent), max_chars)
         cut = sent[: max_chars - 1].rsplit(" ", 1)[0].rstrip(" ,;:")
         sent = cut + "."
     return sent
@@ -269,10 +279,14 @@ class _PlanNoScoresOut(BaseModel):
     reasoning: str
 
 
+# Schemas are built once (pydantic takes milliseconds per build, every cycle would pay it);
+# the returned dicts are shared: treat them as read-only.
+@functools.cache
 def memory_schema() -> dict[str, Any]:
     return _strictify(MemoryBank.model_json_schema())
 
 
+@functools.cache
 def plan_schema(with_scores: bool = True) -> dict[str, Any]:
     model = _PlanOut if with_scores else _PlanNoScoresOut
     return _strictify(model.model_json_schema())

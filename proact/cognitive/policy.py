@@ -6,12 +6,12 @@
    (default 4); ``triggered`` is recomputed from the scores.
 2. ``dialogue_level``: speech (dialogue_prefill, should_interrupt) only when max == 5;
    ``should_interrupt`` without anything to say is cleared.
-3. ``once_ever``: a gesture or phrase already in the action history (normalised text: lower
-   case, punctuation and extra spaces removed) is dropped; so is a turn repeating a previous
-   turn (same direction and target), and any turn right after the previous cycle's turn
-   (the robot is still turning).
-4. ``locomotion_valid``: a move must go forward/backward, a turn left/right; zero magnitude
+3. ``locomotion_valid``: a move must go forward/backward, a turn left/right; zero magnitude
    commands are dropped; magnitudes are clipped into ``move_range_m`` / ``turn_range_deg``.
+4. ``once_ever``: a gesture or phrase already in the action history (normalised text: lower
+   case, punctuation and extra spaces removed) is dropped; so is a turn repeating a previous
+   turn (same direction and target), a second turn in one plan, and any turn right after
+   the previous cycle's turn (the robot is still turning).
 5. ``greet_visible``: a greeting gesture or phrase is dropped when the current frame's
    caption shows nobody; with no caption (image only) visibility is unknown and the rule
    is logged as not applicable.
@@ -179,7 +179,28 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
         rules.append(RuleApplication("dialogue_level", "dialogue", "interrupt with nothing to say"))
         plan.should_interrupt = False
 
-    # 3: once-ever
+    # 3: locomotion validity and ranges
+    kept = []
+    for c in plan.locomotion:
+        if c.action == "idle":
+            kept.append(c)
+            continue
+        ok_dirs = ("forward", "backward") if c.action == "move" else ("left", "right")
+        if c.direction not in ok_dirs:
+            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} cannot go {c.direction}"))
+            continue
+        if c.magnitude <= 0:
+            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} of magnitude 0 dropped"))
+            continue
+        lo, hi = cfg.move_range_m if c.action == "move" else cfg.turn_range_deg
+        clipped = min(max(c.magnitude, lo), hi)
+        if clipped != c.magnitude:
+            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} magnitude {c.magnitude:g} clipped to {clipped:g}"))
+            c = c.model_copy(update={"magnitude": clipped})
+        kept.append(c)
+    plan.locomotion = kept
+
+    # 4: once-ever (on valid commands only)
     if cfg.once_ever:
         done_gestures = {normalise(g) for _, g in ctx.history.gestures}
         if plan.motion_intent and normalise(plan.motion_intent) in done_gestures:
@@ -204,27 +225,6 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
                     continue
             kept.append(c)
         plan.locomotion = kept
-
-    # 4: locomotion validity and ranges
-    kept = []
-    for c in plan.locomotion:
-        if c.action == "idle":
-            kept.append(c)
-            continue
-        ok_dirs = ("forward", "backward") if c.action == "move" else ("left", "right")
-        if c.direction not in ok_dirs:
-            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} cannot go {c.direction}"))
-            continue
-        if c.magnitude <= 0:
-            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} of magnitude 0 dropped"))
-            continue
-        lo, hi = cfg.move_range_m if c.action == "move" else cfg.turn_range_deg
-        clipped = min(max(c.magnitude, lo), hi)
-        if clipped != c.magnitude:
-            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} magnitude {c.magnitude:g} clipped to {clipped:g}"))
-            c = c.model_copy(update={"magnitude": clipped})
-        kept.append(c)
-    plan.locomotion = kept
 
     # 5: greet only a visible person
     if cfg.greet_requires_visible and (is_greeting(plan.motion_intent) or is_greeting(plan.dialogue_prefill)):

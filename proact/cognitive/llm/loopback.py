@@ -5,6 +5,10 @@ concurrent calls overlap exactly as they would against a real server) and answer
 ``POST /v1/chat/completions``. Nothing is mocked on the client side: the openai SDK, its
 HTTP stack, timeouts and retries all run for real.
 
+It lives in the package (not only under tests/) so that ``python -m proact.eval speed
+suite=cognitive`` and the ProActBench tests can start it too; ``tests/llm_server.py``
+re-exports it.
+
 Usage::
 
     with LLMTestServer(latency={"memory_bank": 0.3, "behavior_plan": 0.5}) as srv:
@@ -233,7 +237,7 @@ class LLMTestServer:
         except json.JSONDecodeError:
             self._send(h, 400, {"error": {"message": "request body is not JSON", "type": "invalid_request_error"}})
             return
-        if not h.path.rstrip("/").endswith("/chat/completions"):
+        if h.path.rstrip("/") not in ("/v1/chat/completions", "/chat/completions"):
             self._send(h, 404, {"error": {"message": f"no route {h.path}", "type": "not_found"}})
             return
         name = self.schema_name(body)
@@ -299,3 +303,34 @@ class LLMTestServer:
                 },
             },
         )
+
+
+def growing_memory_responder(body: dict[str, Any]) -> dict[str, Any] | str:
+    """A worst-case model for the memory bound: every memory field repeats the previous memory's
+    field and appends the newest user words, so it grows every cycle unless the memory bank
+    enforces its bound. Plans are the schema's minimal instance (no action)."""
+    schema = ((body.get("response_format") or {}).get("json_schema") or {}).get("schema")
+    if LLMTestServer.schema_name(body) != "memory_bank":
+        return schema_instance(schema)
+    text = ""
+    for msg in body.get("messages", []):
+        content = msg.get("content")
+        parts = content if isinstance(content, list) else [{"type": "text", "text": content or ""}]
+        text += "\n".join(p.get("text", "") for p in parts if p.get("type") == "text")
+    prev: dict[str, str] = {}
+    if "## Previous memory bank" in text:
+        block = text.split("## Previous memory bank", 1)[1].split("##", 1)[0]
+        try:
+            levels = json.loads(block.strip())
+            for fields in levels.values():
+                prev.update(fields)
+        except json.JSONDecodeError:
+            prev = {}
+    said = [ln.split(": ", 1)[1] for ln in text.splitlines() if "] user: " in ln]
+    newest = said[-1].rstrip(".!?") if said else "nothing new"
+    props = (schema or {}).get("properties", {})
+    out = {}
+    for k in props:
+        old = prev.get(k, "").rstrip(".")
+        out[k] = f"{old}, then {newest}." if old else f"{newest}."
+    return out

@@ -93,6 +93,7 @@ class OpenAIBackend(LLMBackend):
         self.backoff_max_s = backoff_max_s
         self.response_format = response_format
         self._openai = openai
+        self._httpx = require("httpx2", "the OpenAI-compatible LLM backend")
         self._client_args = dict(api_key=key, base_url=base_url, timeout=timeout_s, max_retries=0)
         self._client = openai.AsyncOpenAI(**self._client_args)
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -121,6 +122,17 @@ class OpenAIBackend(LLMBackend):
             "type": "json_schema",
             "json_schema": {"name": request.schema_name, "schema": request.schema, "strict": True},
         }
+
+    @staticmethod
+    def _content(http: Any) -> tuple[str | None, dict[str, Any]]:
+        try:
+            data = http.json()
+            choices = data.get("choices") or []
+            text = choices[0]["message"].get("content") if choices else None
+            usage = data.get("usage") or {}
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise OutputInvalid("malformed_response", f"response is not a chat completion: {exc}") from exc
+        return text, usage
 
     def _delay(self, attempt: int, retry_after: float | None) -> float:
         if retry_after is not None:
@@ -151,16 +163,18 @@ class OpenAIBackend(LLMBackend):
         for attempt in range(total_attempts):
             retry_after: float | None = None
             try:
-                resp = await client.chat.completions.create(**kwargs)
-                text = resp.choices[0].message.content if resp.choices else None
+                # the SDK's documented raw ``post``: same auth, timeouts and status errors as
+                # ``chat.completions.create`` without its recursive TypedDict transform of the
+                # messages and schema, which costs several ms of CPU per call on a small core
+                http = await client.post("/chat/completions", cast_to=self._httpx.Response, body=kwargs)
+                text, usage = self._content(http)
                 parsed = extract_json(text or "")
                 value = validate_output(request, parsed)
-                usage = resp.usage
                 return LLMResponse(
                     parsed=parsed,
                     raw_text=text or "",
-                    prompt_tokens=int(getattr(usage, "prompt_tokens", 0) or 0),
-                    completion_tokens=int(getattr(usage, "completion_tokens", 0) or 0),
+                    prompt_tokens=int(usage.get("prompt_tokens") or 0),
+                    completion_tokens=int(usage.get("completion_tokens") or 0),
                     latency_s=time.perf_counter() - t0,
                     attempts=attempt + 1,
                     model=self.model,
