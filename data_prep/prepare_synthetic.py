@@ -1,0 +1,109 @@
+"""Generate the built-in synthdyad corpora.
+
+    python data_prep/prepare_synthetic.py out=data seed=0 n_clips=200 n_text_clips=240
+
+writes ``<out>/synthdyad`` (audio-motion: dyadic conversations, beat gestures, listening)
+and ``<out>/synthdyad_text`` (text-motion: semantic gestures with captions, noise audio),
+each in the clip layout of :mod:`proact.data.clips`, plus ``<out>/synthdyad_summary.md``
+and ``results.json``. Idempotent: a corpus whose manifest records the same configuration
+is left alone (``force=1`` regenerates).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:  # runnable as a plain script from a checkout
+    sys.path.insert(0, str(REPO))
+
+from proact.errors import ConfigError  # noqa: E402
+
+log = logging.getLogger("prepare_synthetic")
+
+DEFAULTS: dict[str, Any] = {"out": "data", "seed": 0, "n_clips": 200, "n_text_clips": 240, "force": 0,
+                            "progress": 1, "text": 1}
+
+
+def parse_args(argv: list[str]) -> dict[str, Any]:
+    cfg = dict(DEFAULTS)
+    for arg in argv:
+        if "=" not in arg:
+            raise ConfigError(f"arguments are key=value, got {arg!r} (keys: {sorted(DEFAULTS)})")
+        key, val = arg.split("=", 1)
+        key = key.lstrip("-+")
+        if key not in DEFAULTS:
+            raise ConfigError(f"unknown key {key!r} (keys: {sorted(DEFAULTS)})")
+        if isinstance(DEFAULTS[key], int):
+            try:
+                cfg[key] = int(val)
+            except ValueError:
+                raise ConfigError(f"{key} must be an integer, got {val!r}") from None
+        else:
+            cfg[key] = val
+    if cfg["n_clips"] < 1 or cfg["n_text_clips"] < 0:
+        raise ConfigError("n_clips must be >= 1 and n_text_clips >= 0")
+    return cfg
+
+
+def _up_to_date(root: Path, config: dict[str, Any]) -> bool:
+    path = root / "manifest.json"
+    if not path.is_file():
+        return False
+    try:
+        have = json.loads(path.read_text()).get("config", {})
+    except (json.JSONDecodeError, OSError):
+        return False
+    return all(have.get(k) == v for k, v in config.items())
+
+
+def _split_counts(manifest: dict[str, Any]) -> dict[str, int]:
+    return {k: int(v["n_clips"]) for k, v in manifest["splits"].items()}
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    cfg = parse_args(sys.argv[1:] if argv is None else argv)
+    from proact.data import synthetic
+
+    out = Path(cfg["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, Any] = {"config": cfg, "corpora": {}}
+    jobs = [("synthdyad", cfg["n_clips"], synthetic.build_synthdyad)]
+    if cfg["text"] and cfg["n_text_clips"] > 0 and hasattr(synthetic, "build_synthdyad_text"):
+        jobs.append(("synthdyad_text", cfg["n_text_clips"], synthetic.build_synthdyad_text))
+    for name, n, build in jobs:
+        root = out / name
+        want = {"corpus": name, "seed": cfg["seed"], "n_clips": n, "generator_version": synthetic.GENERATOR_VERSION}
+        if not cfg["force"] and _up_to_date(root, want):
+            from proact.data.clips import read_manifest
+
+            manifest = read_manifest(root)
+            log.info("%s is up to date (%s); skipping (force=1 regenerates)", root, _split_counts(manifest))
+            results["corpora"][name] = {"root": str(root), "skipped": True, "splits": _split_counts(manifest)}
+            continue
+        t0 = time.perf_counter()
+        manifest = build(root, seed=cfg["seed"], n_clips=n, progress=bool(cfg["progress"]))
+        dt = time.perf_counter() - t0
+        log.info("%s: %d clips in %.1f s", root, len(manifest["clips"]), dt)
+        results["corpora"][name] = {"root": str(root), "skipped": False, "seconds": round(dt, 2),
+                                    "splits": _split_counts(manifest), "motion_dim": manifest["motion_dim"]}
+    (out / "synthdyad_results.json").write_text(json.dumps(results, indent=1))
+    lines = ["# synthdyad corpora", "", f"seed {cfg['seed']}", "",
+             "| corpus | train | val | test | generated in |", "|---|---|---|---|---|"]
+    for name, r in results["corpora"].items():
+        s = r["splits"]
+        when = "cached" if r["skipped"] else f"{r['seconds']:.1f} s"
+        lines.append(f"| {name} | {s.get('train', 0)} | {s.get('val', 0)} | {s.get('test', 0)} | {when} |")
+    (out / "synthdyad_summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return results
+
+
+if __name__ == "__main__":
+    main()

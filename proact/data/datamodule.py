@@ -1,0 +1,232 @@
+"""LightningDataModules over the clip cache: audio-motion and text-motion windows.
+
+Each training sample is a random ``window``-frame crop of a 150-frame clip, normalised with
+the corpus's train statistics, plus a random prefix length l in [0, prefix_max]: the
+generator clamps the first l frames to ground truth during training, as the streaming
+sampler clamps its overlap at inference (EDGE-style inpainting).
+
+All randomness (window start, prefix length, caption choice, noise audio) is drawn by
+:class:`WindowSampler` in the main process from one seeded generator, so a seed fixes the
+batches whatever ``num_workers`` is. Validation/test windows are a fixed grid over each clip
+with prefix lengths from a fixed per-split seed, so every evaluation sees the same samples.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from proact._lazy import require
+from proact.data.clips import ClipDataset, load_stats
+from proact.errors import ConfigError, DataError
+
+torch = require("torch", "data modules")
+L = require("lightning", "data modules")
+from torch.utils.data import DataLoader, Dataset, Sampler  # noqa: E402
+
+
+class WindowSampler(Sampler):
+    """Yields ``(clip_index, start, prefix_len, caption_index, noise_seed)`` tuples.
+
+    Train mode: ``windows_per_clip`` random windows per clip per epoch, shuffled; each
+    ``__iter__`` call (one epoch) continues the same generator, so epochs differ but the
+    whole run is fixed by ``seed``. Eval mode: starts on a regular grid covering the clip,
+    prefix lengths and caption indices from ``seed`` alone, identical on every pass.
+    """
+
+    def __init__(self, n_clips: int, clip_len: int, window: int, prefix_max: int, n_captions: list[int],
+                 seed: int, train: bool, windows_per_clip: int = 1) -> None:
+        if window > clip_len:
+            raise ConfigError(f"window {window} is longer than the clips ({clip_len} frames)")
+        if not 0 <= prefix_max < window:
+            raise ConfigError(f"prefix_max must be in [0, window), got {prefix_max} for window {window}")
+        self.n, self.clip_len, self.window, self.prefix_max = n_clips, clip_len, window, prefix_max
+        self.n_captions = n_captions
+        self.train, self.windows_per_clip = train, max(1, int(windows_per_clip))
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        if not train:
+            span = clip_len - window
+            n_win = max(1, -(-span // (window // 2)) + 1) if span > 0 else 1
+            self.starts = np.unique(np.linspace(0, span, n_win).round().astype(int))
+
+    def _items(self, rng: np.random.Generator, idx: np.ndarray, starts: np.ndarray) -> list[tuple[int, int, int, int, int]]:
+        pref = rng.integers(0, self.prefix_max + 1, len(idx))
+        caps = [int(rng.integers(0, max(1, self.n_captions[i]))) for i in idx]
+        noise = rng.integers(0, 2**31 - 1, len(idx))
+        return [(int(i), int(s), int(p), c, int(z)) for i, s, p, c, z in zip(idx, starts, pref, caps, noise, strict=True)]
+
+    def __iter__(self):  # type: ignore[override]
+        if self.train:
+            rng = self._rng
+            idx = np.repeat(np.arange(self.n), self.windows_per_clip)
+            rng.shuffle(idx)
+            starts = rng.integers(0, self.clip_len - self.window + 1, len(idx))
+        else:
+            rng = np.random.default_rng(self.seed)
+            idx = np.repeat(np.arange(self.n), len(self.starts))
+            starts = np.tile(self.starts, self.n)
+        return iter(self._items(rng, idx, starts))
+
+    def __len__(self) -> int:
+        return self.n * (self.windows_per_clip if self.train else len(self.starts))
+
+
+class WindowDataset(Dataset):
+    """Normalised windows of a :class:`ClipDataset`, indexed by :class:`WindowSampler` tuples.
+
+    Items: ``motion (W, D)`` float32 normalised, ``audio (W, 362)`` (agent||user, normalised),
+    ``prefix_len`` int, ``start`` int, ``clip_id`` str, ``label`` str, ``caption`` str.
+    With ``noise_audio`` the audio is replaced by fresh N(0, 1) noise per sample (already
+    in normalised units): the paper's ControlNet stage trains on text-motion data whose
+    audio channel is Gaussian noise.
+    """
+
+    def __init__(self, clips: ClipDataset, stats: dict[str, np.ndarray], window: int, noise_audio: bool = False) -> None:
+        self.clips = clips
+        self.window = window
+        self.noise_audio = noise_audio
+        mm, ms = stats["motion_mean"], stats["motion_std"]
+        am, ast = stats["audio_mean"], stats["audio_std"]
+        if mm.shape[-1] != clips.motion.shape[-1]:
+            raise DataError(clips.root / "stats.npz", f"motion stats have {mm.shape[-1]} dims, clips have {clips.motion.shape[-1]}")
+        if am.shape[-1] != 2 * clips.audio_agent.shape[-1]:
+            raise DataError(clips.root / "stats.npz", f"audio stats have {am.shape[-1]} dims, expected {2 * clips.audio_agent.shape[-1]}")
+        # normalise once up front: cheaper than per item and keeps items plain slices
+        self.motion = ((clips.motion - mm) / ms).astype(np.float32)
+        audio = np.concatenate([clips.audio_agent, clips.audio_user], -1)
+        self.audio = ((audio - am) / ast).astype(np.float32)
+        self.captions = [list(c.get("captions", [])) for c in clips.clips]
+
+    def __len__(self) -> int:
+        return len(self.clips)
+
+    def __getitem__(self, key: tuple[int, int, int, int, int]) -> dict[str, Any]:
+        i, s, p, ci, z = key
+        sl = slice(s, s + self.window)
+        audio = self.audio[i, sl]
+        if self.noise_audio:
+            audio = np.random.default_rng(z).standard_normal(audio.shape).astype(np.float32)
+        caps = self.captions[i]
+        meta = self.clips.clips[i]
+        return {
+            "motion": self.motion[i, sl],
+            "audio": audio,
+            "prefix_len": p,
+            "start": s,
+            "clip_id": meta["id"],
+            "label": meta.get("label", ""),
+            "caption": caps[ci % len(caps)] if caps else "",
+        }
+
+
+class _WindowDataModule(L.LightningDataModule):
+    noise_audio_default = False
+
+    def __init__(
+        self,
+        root: str | Path,
+        batch_size: int = 32,
+        window: int = 60,
+        prefix_max: int = 30,
+        num_workers: int = 0,
+        seed: int = 0,
+        windows_per_clip: int = 2,
+        noise_audio: bool | None = None,
+        drop_last: bool = True,
+    ) -> None:
+        super().__init__()
+        self.root = Path(root)
+        self.batch_size = int(batch_size)
+        self.window = int(window)
+        self.prefix_max = int(prefix_max)
+        self.num_workers = int(num_workers)
+        self.seed = int(seed)
+        self.windows_per_clip = int(windows_per_clip)
+        self.noise_audio = self.noise_audio_default if noise_audio is None else bool(noise_audio)
+        self.drop_last = drop_last
+        self.datasets: dict[str, WindowDataset] = {}
+        self.samplers: dict[str, WindowSampler] = {}
+        self.stats: dict[str, np.ndarray] | None = None
+
+    # ---- helpers other components use -------------------------------------------------
+    @property
+    def motion_format(self) -> dict[str, Any]:
+        self.setup()
+        return next(iter(self.datasets.values())).clips.motion_format
+
+    @property
+    def motion_dim(self) -> int:
+        self.setup()
+        return int(next(iter(self.datasets.values())).motion.shape[-1])
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.datasets:
+            return
+        self.stats = load_stats(self.root)
+        for k, split in enumerate(("train", "val", "test")):
+            clips = ClipDataset(self.root, split)
+            if len(clips) == 0:
+                continue
+            ds = WindowDataset(clips, self.stats, self.window, self.noise_audio)
+            self.datasets[split] = ds
+            self.samplers[split] = WindowSampler(
+                len(clips), clips.motion.shape[1], self.window, self.prefix_max,
+                [len(c) for c in ds.captions], self.seed + 1000 * k, train=split == "train",
+                windows_per_clip=self.windows_per_clip,
+            )
+        if "train" not in self.datasets:
+            raise DataError(self.root, "the corpus has no train clips")
+
+    def _loader(self, split: str) -> DataLoader:
+        self.setup()
+        if split not in self.datasets:
+            raise DataError(self.root, f"the corpus has no {split} clips")
+        train = split == "train"
+        return DataLoader(
+            self.datasets[split],
+            batch_size=self.batch_size,
+            sampler=self.samplers[split],
+            num_workers=self.num_workers,
+            drop_last=self.drop_last and train and len(self.samplers[split]) >= self.batch_size,
+            collate_fn=collate,
+            persistent_workers=self.num_workers > 0,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train")
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val")
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test")
+
+
+def collate(items: list[dict[str, Any]]) -> dict[str, Any]:
+    """Stack windows: motion (B, W, D), audio (B, W, 362), prefix_len/start (B,) int64,
+    clip_id/label/caption list[str]."""
+    return {
+        "motion": torch.from_numpy(np.stack([it["motion"] for it in items])),
+        "audio": torch.from_numpy(np.stack([it["audio"] for it in items])),
+        "prefix_len": torch.tensor([it["prefix_len"] for it in items], dtype=torch.long),
+        "start": torch.tensor([it["start"] for it in items], dtype=torch.long),
+        "clip_id": [it["clip_id"] for it in items],
+        "label": [it["label"] for it in items],
+        "caption": [it["caption"] for it in items],
+    }
+
+
+class AudioMotionDataModule(_WindowDataModule):
+    """Audio-driven windows (backbone stage). Batches: motion (B, W, D), audio (B, W, 362),
+    prefix_len (B,), start (B,), clip_id, label, caption."""
+
+
+class TextMotionDataModule(_WindowDataModule):
+    """Text-motion windows (ControlNet stage): same batch layout; ``caption`` (list[str])
+    is drawn per sample from the clip's captions (train paraphrases for train clips, held-out
+    paraphrases for val/test); audio is fresh Gaussian noise unless ``noise_audio=False``."""
+
+    noise_audio_default = True

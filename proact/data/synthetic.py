@@ -1,0 +1,775 @@
+"""synthdyad: the built-in synthetic dyadic corpus (audio-motion and text-motion).
+
+Everything is procedural and deterministic from a seed, so the ground truth is known by
+construction: when each party speaks, which syllables are stressed, where the agent's beat
+strokes land, which semantic gesture a text clip shows and over which frames.
+
+Audio is synthesised at ``SR = 24000`` Hz: 24 kHz has an integer hop (800) for 30 fps, so
+every clip is exactly 150 frames of audio, and it keeps the speech band (formants up to
+~4 kHz, fricative noise up to ~8 kHz) while costing half of 48 kHz to synthesise.
+
+Conversation model (per session of ``session_s`` seconds, later cut into 5 s clips):
+- turns alternate between agent and user with 0.25-1.0 s gaps; a turn holds 1-3 phrases
+  separated by short pauses; a phrase holds 3-9 syllables (~5 per second);
+- every 2-4 syllables one is stressed: longer vowel, higher pitch peak, ~+6 dB;
+- the listener sometimes backchannels ("mm-hm"-like short voiced syllables) in pauses;
+- a syllable = optional consonant (fricative or plosive noise burst) + a voiced vowel: a
+  harmonic stack on a pitch contour (phrase declination + stress accent) shaped by a
+  formant envelope of one of five vowels.
+
+Agent motion (see :func:`agent_motion`): beat gestures whose strokes end (joint-speed
+minimum after a fast downward stroke) exactly on the agent's stressed-syllable onsets, with
+amplitude scaling with the syllable's loudness; a raised "gesture space" posture while
+speaking; listening behaviour (sway, small nods timed on its own backchannels and after
+user phrases) otherwise; breathing and weight shift always. Angles are smooth (C1) and
+soft-limited into per-joint ranges (:data:`JOINT_LIMITS_DEG`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from proact import FPS
+
+SR = 24000
+"""Sample rate of synthdyad audio (Hz)."""
+CLIP_LEN = 150
+CLIP_S = CLIP_LEN / FPS
+
+# --------------------------------------------------------------------------------------
+# conversation timeline
+# --------------------------------------------------------------------------------------
+# (F1, F2, F3) in Hz of five vowels (rough adult averages); a formant envelope per vowel
+VOWELS = {
+    "a": (730, 1090, 2440),
+    "e": (530, 1840, 2480),
+    "i": (300, 2200, 2950),
+    "o": (570, 840, 2410),
+    "u": (320, 950, 2250),
+}
+_VOWEL_KEYS = tuple(VOWELS)
+
+
+@dataclass
+class Syllable:
+    """One syllable. Times in seconds from the session start.
+
+    ``onset`` is the vowel onset (the acoustic beat a listener hears); the consonant, if
+    any, occupies ``[start, onset)``.
+    """
+
+    start: float
+    onset: float
+    vowel_dur: float
+    stressed: bool
+    amp: float
+    f0: float
+    vowel: str
+    consonant: str  # "", "fric", "plos"
+    backchannel: bool = False
+
+    @property
+    def end(self) -> float:
+        return self.onset + self.vowel_dur
+
+
+@dataclass
+class Phrase:
+    speaker: str  # "agent" | "user"
+    syllables: list[Syllable]
+
+    @property
+    def start(self) -> float:
+        return self.syllables[0].start
+
+    @property
+    def end(self) -> float:
+        return self.syllables[-1].end
+
+
+@dataclass
+class Timeline:
+    """Ground truth of one session."""
+
+    duration: float
+    phrases: list[Phrase] = field(default_factory=list)
+    backchannels: list[Syllable] = field(default_factory=list)
+    backchannel_speaker: list[str] = field(default_factory=list)
+    turns: list[tuple[str, float, float]] = field(default_factory=list)
+    f0_base: dict[str, float] = field(default_factory=dict)
+
+    def syllables(self, speaker: str, include_backchannels: bool = True) -> list[Syllable]:
+        out = [s for p in self.phrases if p.speaker == speaker for s in p.syllables]
+        if include_backchannels:
+            out += [b for b, who in zip(self.backchannels, self.backchannel_speaker, strict=True) if who == speaker]
+        return sorted(out, key=lambda s: s.start)
+
+    def stresses(self, speaker: str) -> np.ndarray:
+        """Onset times (s) of the stressed syllables of ``speaker``'s phrases."""
+        return np.array([s.onset for p in self.phrases if p.speaker == speaker for s in p.syllables if s.stressed])
+
+
+def make_timeline(rng: np.random.Generator, duration: float) -> Timeline:
+    """Random turn-taking conversation of ``duration`` seconds."""
+    tl = Timeline(duration=duration)
+    # two distinct voices: one lower, one higher, assigned at random
+    lo, hi = rng.uniform(95, 140), rng.uniform(170, 240)
+    if rng.random() < 0.5:
+        lo, hi = hi, lo
+    tl.f0_base = {"agent": float(lo), "user": float(hi)}
+    speaker = "agent" if rng.random() < 0.5 else "user"
+    t = float(rng.uniform(0.1, 0.6))
+    while t < duration - 0.5:
+        n_phr = int(rng.integers(1, 4))
+        turn_start = t
+        for k in range(n_phr):
+            phrase, t = _make_phrase(rng, speaker, t, tl.f0_base[speaker])
+            if phrase.end > duration - 0.05:
+                break
+            tl.phrases.append(phrase)
+            if k < n_phr - 1:
+                pause = float(rng.uniform(0.15, 0.45))
+                listener = "user" if speaker == "agent" else "agent"
+                if rng.random() < 0.45 and pause > 0.25:
+                    tl.backchannels.append(_make_backchannel(rng, t + 0.04, tl.f0_base[listener]))
+                    tl.backchannel_speaker.append(listener)
+                t += pause
+        last = [p for p in tl.phrases if p.speaker == speaker and p.start >= turn_start - 1e-9]
+        if last:
+            tl.turns.append((speaker, last[0].start, last[-1].end))
+            t = last[-1].end
+        t += float(rng.uniform(0.25, 1.0))
+        if rng.random() < 0.85:
+            speaker = "user" if speaker == "agent" else "agent"
+    return tl
+
+
+def _make_phrase(rng: np.random.Generator, speaker: str, t: float, f0_base: float) -> tuple[Phrase, float]:
+    n = int(rng.integers(3, 10))
+    # a stress every 2-4 syllables, the first one early in the phrase
+    stressed = np.zeros(n, bool)
+    i = int(rng.integers(0, 2))
+    while i < n:
+        stressed[i] = True
+        i += int(rng.integers(2, 5))
+    sylls: list[Syllable] = []
+    for k in range(n):
+        cons = rng.choice(["", "fric", "plos"], p=[0.25, 0.4, 0.35])
+        cdur = {"": 0.0, "fric": rng.uniform(0.04, 0.08), "plos": rng.uniform(0.025, 0.045)}[str(cons)]
+        vdur = rng.uniform(0.09, 0.15) * (1.4 if stressed[k] else 1.0)
+        decl = 1.0 - 0.12 * k / max(n - 1, 1)  # pitch declination across the phrase
+        f0 = f0_base * decl * (rng.uniform(1.18, 1.32) if stressed[k] else rng.uniform(0.95, 1.05))
+        amp = (0.30 if stressed[k] else 0.15) * rng.uniform(0.8, 1.2)
+        start = t
+        onset = t + float(cdur)
+        sylls.append(Syllable(start, onset, float(vdur), bool(stressed[k]), float(amp), float(f0),
+                              str(rng.choice(_VOWEL_KEYS)), str(cons)))
+        t = onset + float(vdur) + float(rng.uniform(0.0, 0.04))
+    return Phrase(speaker, sylls), t
+
+
+def _make_backchannel(rng: np.random.Generator, t: float, f0_base: float) -> Syllable:
+    return Syllable(t, t, float(rng.uniform(0.14, 0.24)), False, float(rng.uniform(0.06, 0.10)),
+                    float(f0_base * rng.uniform(0.9, 1.0)), "u", "", backchannel=True)
+
+
+# --------------------------------------------------------------------------------------
+# audio synthesis
+# --------------------------------------------------------------------------------------
+def _formant_sos(formants: tuple[int, int, int], sr: int) -> np.ndarray:
+    """Cascade of three two-pole resonators (Klatt-style) as an sos array (3, 6)."""
+    rows = []
+    for f, bw in zip(formants, (90.0, 120.0, 170.0), strict=True):
+        r = math.exp(-math.pi * bw / sr)
+        c = 2.0 * r * math.cos(2.0 * math.pi * f / sr)
+        gain = 1.0 - c + r * r  # unit gain at DC so the cascade keeps the source level
+        rows.append([gain, 0.0, 0.0, 1.0, -c, r * r])
+    return np.asarray(rows)
+
+
+_SOS_CACHE: dict[tuple[int, tuple[int, int], int], np.ndarray] = {}
+
+
+def _butter_sos(order: int, band: tuple[int, int], sr: int) -> np.ndarray:
+    key = (order, band, sr)
+    if key not in _SOS_CACHE:
+        from scipy.signal import butter
+
+        _SOS_CACHE[key] = butter(order, list(band), "bandpass", fs=sr, output="sos")
+    return _SOS_CACHE[key]
+
+
+def _raised_env(n: int, attack: int, release: int) -> np.ndarray:
+    env = np.ones(n)
+    a, r = min(attack, n // 2), min(release, n // 2)
+    if a > 0:
+        env[:a] = 0.5 - 0.5 * np.cos(np.pi * np.arange(a) / a)
+    if r > 0:
+        env[n - r :] = 0.5 + 0.5 * np.cos(np.pi * np.arange(1, r + 1) / r)
+    return env
+
+
+def synth_stream(rng: np.random.Generator, syllables: list[Syllable], duration: float, sr: int = SR) -> np.ndarray:
+    """Speech-like waveform ``(N,)`` float32, N = round(duration * sr), of one speaker."""
+    from scipy.signal import lfilter, sosfilt
+
+    n_total = int(round(duration * sr))
+    out = np.zeros(n_total, np.float64)
+    sos_fric = _butter_sos(4, (3000, 8000), sr)
+    sos_plos = _butter_sos(2, (500, 5000), sr)
+    for s in syllables:
+        if s.consonant:
+            i0, i1 = int(s.start * sr), min(int(s.onset * sr), n_total)
+            if i1 > i0:
+                n = i1 - i0
+                env = _raised_env(n, int(0.005 * sr), int(0.01 * sr))
+                if s.consonant == "plos":  # a sharp burst decaying into the vowel
+                    env *= np.exp(-np.arange(n) / (0.012 * sr))
+                pad = int(0.004 * sr)  # filter warm-up, dropped
+                src = sosfilt(sos_fric if s.consonant == "fric" else sos_plos, rng.standard_normal(n + pad))[pad:]
+                out[i0:i1] += src * env * s.amp * (0.35 if s.consonant == "fric" else 0.6)
+        i0 = int(s.onset * sr)
+        n = min(int(s.vowel_dur * sr), n_total - i0)
+        if n <= 8:
+            continue
+        u = np.linspace(0.0, 1.0, n)
+        # pitch contour: rise-fall inside the syllable, a sharper peak when stressed
+        accent = 0.08 if s.stressed else 0.03
+        f0 = s.f0 * (1.0 + accent * np.sin(np.pi * u) - 0.04 * u) * (1.0 + 0.004 * rng.standard_normal())
+        # glottal source: one pulse per pitch period, softened by a one-pole low-pass
+        # (spectral tilt), then the vowel's formant resonators
+        cycles = np.cumsum(f0) / sr + rng.uniform(0, 1)
+        src = np.diff(np.floor(cycles), prepend=np.floor(cycles[0])).astype(np.float64)
+        src = lfilter([1.0], [1.0, -0.9], src - src.mean())
+        formants = VOWELS[s.vowel] if not s.backchannel else (280, 900, 2300)
+        wave = sosfilt(_formant_sos(formants, sr), src)
+        wave /= np.sqrt(np.mean(wave**2)) + 1e-9
+        env = _raised_env(n, int(0.012 * sr), int(0.035 * sr))
+        out[i0 : i0 + n] += wave * env * s.amp * 0.7
+    out += 3e-4 * rng.standard_normal(n_total)  # microphone noise floor: true digital silence is unlike speech recordings
+    return np.clip(out, -1.0, 1.0).astype(np.float32)
+
+
+def synth_audio(rng: np.random.Generator, tl: Timeline, sr: int = SR) -> np.ndarray:
+    """Two-channel session audio ``(2, N)``: channel 0 = agent, channel 1 = user."""
+    return np.stack([synth_stream(rng, tl.syllables(who), tl.duration, sr) for who in ("agent", "user")])
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    """Minimum-jerk ramp 0 -> 1 on [0, 1] (zero velocity and acceleration at both ends)."""
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10 - 15 * x + 6 * x**2)
+
+
+
+# --------------------------------------------------------------------------------------
+# motion: body-axis joint angles -> local rotations on synthetic_skeleton()
+# --------------------------------------------------------------------------------------
+# Every joint is driven by three angles (a, b, c) about *body* axes of the neutral pose:
+#   a: about the body's right axis  (arm/elbow: forward flexion; spine/neck/head: + leans back)
+#   b: about the forward axis, mirrored per side (arm: abduction; collar: elevation;
+#      head/spine: + tilts towards the body's right for a centre joint)
+#   c: about the up axis, mirrored per side (arm: external rotation; head: + turns left)
+# composed as G = R_r(a) R_f(b) R_u(c): twist first, then abduction, then flexion, which is
+# how shoulder poses are usually described and keeps each angle meaningful on its own.
+# "Mirrored per side" means a right-side joint uses -b and -c, so one gesture definition
+# drives either arm.
+LEFT = np.array([1.0, 0.0, 0.0])
+UP = np.array([0.0, 1.0, 0.0])
+FORWARD = np.array([0.0, 0.0, 1.0])
+RIGHT = -LEFT
+
+# (a, b, c) ranges in degrees of the offsets from the neutral pose; the generator soft-limits
+# every angle into these, tests check them on the decoded motion
+JOINT_LIMITS_DEG: dict[str, tuple[tuple[float, float], tuple[float, float], tuple[float, float]]] = {
+    "Hips": ((-10, 10), (-8, 8), (-20, 20)),
+    "Spine": ((-25, 12), (-10, 10), (-20, 20)),
+    "Chest": ((-20, 12), (-10, 10), (-20, 20)),
+    "UpperChest": ((-15, 10), (-10, 10), (-15, 15)),
+    "Neck": ((-30, 25), (-20, 20), (-35, 35)),
+    "Head": ((-35, 30), (-25, 25), (-45, 45)),
+    "Collar": ((-10, 10), (-10, 25), (-15, 15)),
+    "Shoulder": ((-45, 170), (-25, 170), (-100, 100)),
+    "Elbow": ((0, 150), (-5, 5), (-90, 90)),
+    "Wrist": ((-70, 70), (-30, 30), (-20, 20)),
+    "Hand": ((-10, 70), (-10, 10), (-10, 10)),
+    "Hip": ((-15, 15), (-10, 10), (-10, 10)),
+    "Knee": ((-15, 15), (-5, 5), (-5, 5)),
+    "Ankle": ((-15, 15), (-10, 10), (-10, 10)),
+    "Toe": ((-10, 10), (-5, 5), (-5, 5)),
+}
+
+# the neutral (relaxed standing) pose as offsets from the skeleton's T-pose: arms down with
+# 8 degrees of abduction, elbows slightly bent, fingers a little curled
+NEUTRAL_ARM_DOWN_DEG = 82.0
+NEUTRAL_DEG: dict[str, tuple[float, float, float]] = {
+    "Shoulder": (4.0, 0.0, 0.0),
+    "Elbow": (12.0, 0.0, 0.0),
+    "Hand": (12.0, 0.0, 0.0),
+}
+
+
+def _joint_kind(name: str) -> tuple[str, float]:
+    """('Shoulder', +1) for 'LeftShoulder'; centre joints get side +1."""
+    for side, sign in (("Left", 1.0), ("Right", -1.0)):
+        if name.startswith(side):
+            return name[len(side):], sign
+    return name, 1.0
+
+
+def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    from proact.motion.representation import expmap_to_rotmat
+
+    return expmap_to_rotmat(np.asarray(angle)[..., None] * axis)
+
+
+def compose_body_rotation(abc: np.ndarray, side: float) -> np.ndarray:
+    """(..., 3) angles (a, b, c) in radians -> (..., 3, 3) body-frame rotation G."""
+    a, b, c = abc[..., 0], abc[..., 1] * side, abc[..., 2] * side
+    return _axis_angle(RIGHT, a) @ _axis_angle(FORWARD, b) @ _axis_angle(UP, c)
+
+
+def decompose_body_rotation(g: np.ndarray, side: float) -> np.ndarray:
+    """Inverse of :func:`compose_body_rotation`: (..., 3, 3) -> (..., 3) angles (a, b, c).
+
+    In the basis (x=right, y=forward, z=up) G = Rx(a) Ry(b) Rz(c); the standard XYZ
+    intrinsic decomposition applies (b within +-90 degrees).
+    """
+    basis = np.stack([RIGHT, FORWARD, UP], -1)  # columns
+    m = np.swapaxes(basis, -1, -2) @ g @ basis
+    # (x=right, y=forward, z=up) is left-handed (right x forward = -up), so flip z:
+    # conjugating with diag(1,1,-1) turns it into a right-handed frame in which the
+    # rotations about x and y change sign and the one about z keeps it.
+    flip = np.diag([1.0, 1.0, -1.0])
+    m = flip @ m @ flip
+    b = np.arcsin(np.clip(m[..., 0, 2], -1.0, 1.0))
+    a = np.arctan2(-m[..., 1, 2], m[..., 2, 2])
+    c = np.arctan2(-m[..., 0, 1], m[..., 0, 0])
+    return np.stack([-a, -b * side, c * side], -1)
+
+
+class BodyRig:
+    """Maps body-axis angle tracks to local rotations of a skeleton, and back.
+
+    local R_j = C_j^T G_j C_j N_j, with N_j the neutral local rotation and C_j the neutral
+    world orientation of j's parent: G_j then acts about body axes at the joint as if the
+    parent were in its neutral pose, so the angles keep their meaning down the chain.
+    """
+
+    def __init__(self, skeleton: Any) -> None:
+        self.skeleton = skeleton
+        j = skeleton.num_joints
+        self.kinds = [_joint_kind(n) for n in skeleton.names]
+        neutral = np.broadcast_to(np.eye(3), (j, 3, 3)).copy()
+        for i, (kind, side) in enumerate(self.kinds):
+            if kind == "Shoulder":  # T-pose arm along +-X -> hanging down
+                neutral[i] = _axis_angle(FORWARD, np.asarray(-side * np.deg2rad(NEUTRAL_ARM_DOWN_DEG)))
+        world = np.empty_like(neutral)
+        for i in range(j):
+            p = skeleton.parents[i]
+            world[i] = neutral[i] if p < 0 else world[p] @ neutral[i]
+        self.parent_world = np.stack([np.eye(3) if skeleton.parents[i] < 0 else world[skeleton.parents[i]] for i in range(j)])
+        self.neutral_local = neutral
+        self.neutral_offsets = np.zeros((j, 3))
+        for i, (kind, _) in enumerate(self.kinds):
+            if kind in NEUTRAL_DEG:
+                self.neutral_offsets[i] = np.deg2rad(NEUTRAL_DEG[kind])
+
+    def limits(self) -> np.ndarray:
+        """(J, 3, 2) radians: [lo, hi] of the absolute angles (neutral + offset) per joint."""
+        out = np.zeros((self.skeleton.num_joints, 3, 2))
+        for i, (kind, _) in enumerate(self.kinds):
+            out[i] = np.deg2rad(np.asarray(JOINT_LIMITS_DEG.get(kind, ((-10, 10),) * 3), dtype=float))
+        return out
+
+    def to_local(self, angles: np.ndarray) -> np.ndarray:
+        """angles (T, J, 3) absolute body-axis angles (radians) -> local rotmats (T, J, 3, 3)."""
+        t, j = angles.shape[:2]
+        out = np.empty((t, j, 3, 3))
+        for i, (_, side) in enumerate(self.kinds):
+            g = compose_body_rotation(angles[:, i], side)
+            c = self.parent_world[i]
+            out[:, i] = c.T @ g @ c @ self.neutral_local[i]
+        return out
+
+    def from_local(self, rotmats: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`to_local`: (T, J, 3, 3) -> (T, J, 3) angles (radians)."""
+        out = np.empty(rotmats.shape[:-2] + (3,))
+        for i, (_, side) in enumerate(self.kinds):
+            c = self.parent_world[i]
+            g = c @ rotmats[..., i, :, :] @ self.neutral_local[i].T @ c.T
+            out[..., i, :] = decompose_body_rotation(g, side)
+        return out
+
+
+def soft_limit(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Identity inside [lo+m, hi-m], exponential approach to the bound outside (C1)."""
+    m = min(0.1 * (hi - lo), np.deg2rad(8.0))
+    top, bot = hi - m, lo + m
+    y = np.where(x > top, hi - m * np.exp(-(x - top) / m), x)
+    return np.where(x < bot, lo + m * np.exp((x - bot) / m), y)
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    """Minimum-jerk ramp 0 -> 1 on [0, 1] (zero velocity and acceleration at both ends)."""
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10 - 15 * x + 6 * x**2)
+
+
+class _Tracks:
+    """Accumulates angle offsets (degrees) per joint over T frames."""
+
+    def __init__(self, skeleton: Any, n: int) -> None:
+        self.names = list(skeleton.names)
+        self.index = {n: i for i, n in enumerate(self.names)}
+        self.deg = np.zeros((n, len(self.names), 3))
+        self.root = np.zeros((n, 3))
+
+    def add(self, joint: str, comp: int, values: np.ndarray, frames: slice | None = None) -> None:
+        sl = frames if frames is not None else slice(None)
+        self.deg[sl, self.index[joint], comp] += values
+
+
+def _beat_phase(u: np.ndarray) -> np.ndarray:
+    """Time warp of one beat cycle, phi(u) with phi'(u) ~ u (1 - u) (1 + 3u).
+
+    The loop speeds up, peaks at u ~ 0.62 (the stroke) and stops dead at u = 1 (the
+    stress). Speed grows and decays linearly at the cycle ends, so the speed minimum
+    between two cycles sits exactly on the stress even with sway added on top.
+    """
+    u = np.clip(u, 0.0, 1.0)
+    return 1.2 * u**2 + 1.6 * u**3 - 1.8 * u**4
+
+
+@dataclass
+class Beat:
+    time: float  # stroke end = stressed-syllable onset (s)
+    hands: str  # "left" | "right" | "both"
+    amplitude: float
+
+
+def agent_motion(
+    rng: np.random.Generator, tl: Timeline, rig: BodyRig, n_frames: int
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Agent motion of a whole session.
+
+    Returns angles (T, J, 3) radians (absolute body-axis angles), root_pos (T, 3) metres and
+    ground truth {"beats": [Beat...], "nods": [t...]}.
+    """
+    sk = rig.skeleton
+    tr = _Tracks(sk, n_frames)
+    t = np.arange(n_frames) / FPS
+    _idle(rng, tr, t, tl)
+
+    beats: list[Beat] = []
+    agent_turns = [(s, e) for who, s, e in tl.turns if who == "agent"]
+    for t0, t1 in agent_turns:
+        stresses = [s for p in tl.phrases if p.speaker == "agent" and t0 - 1e-9 <= p.start <= t1
+                    for s in p.syllables if s.stressed]
+        if not stresses:
+            continue
+        times = [s.onset for s in stresses]
+        # gesture-space posture: ramps up into the first stroke, down after the last
+        up = _smoothstep((t - (times[0] - 0.6)) / 0.6)
+        down = 1.0 - _smoothstep((t - (times[-1] + 0.15)) / 0.7)
+        g = np.minimum(up, down)
+        posture_amp = rng.uniform(0.8, 1.15)
+        for side in ("Left", "Right"):
+            tr.add(f"{side}Shoulder", 0, 18 * posture_amp * g)
+            tr.add(f"{side}Shoulder", 1, 8 * posture_amp * g)
+            tr.add(f"{side}Shoulder", 2, -12 * g)
+            tr.add(f"{side}Elbow", 0, 62 * posture_amp * g)
+            tr.add(f"{side}Elbow", 2, 35 * g)  # forearms rotated palms-inward/up
+        tr.add("Spine", 0, -2.5 * g)
+        for k, s in enumerate(stresses):
+            start = times[k - 1] if k > 0 else times[0] - 0.55
+            if times[k] - start > 1.4:  # a long pause: hold, then a fresh preparation
+                start = times[k] - 1.0
+            hands = str(rng.choice(["right", "left", "both"], p=[0.45, 0.25, 0.3]))
+            # louder stress -> bigger stroke; a short cycle gets a shorter excursion so the
+            # hand speed stays human (peak ~2-3 m/s)
+            amp = float(np.clip(s.amp / 0.3, 0.5, 1.4) * rng.uniform(0.85, 1.15))
+            amp *= float(np.clip((times[k] - start) / 0.6, 0.4, 1.0))
+            beats.append(Beat(times[k], hands, amp))
+            _beat_cycle(tr, t, start, times[k], hands, amp, rng)
+
+    nods = _listening(rng, tr, t, tl)
+    return _finish(tr, rig), tr.root + sk.offsets[0], {"beats": beats, "nods": nods}
+
+
+def _beat_cycle(tr: _Tracks, t: np.ndarray, t0: float, t1: float, hands: str, amp: float,
+                rng: np.random.Generator) -> None:
+    sel = (t > t0) & (t <= t1)
+    if not sel.any():
+        return
+    phi = _beat_phase((t[sel] - t0) / (t1 - t0))
+    # a circle in (lift, lateral) angle space: the hand rises and swings out slowly, then
+    # strokes down and in fast, stopping on the stress. Constant curve speed keeps the
+    # joint-speed profile single-humped, so the cycle has its only speed minima at the stresses.
+    lift = 0.5 * (1.0 - np.cos(2 * np.pi * phi))
+    lateral = 0.5 * np.sin(2 * np.pi * phi)
+    sides = {"left": ["Left"], "right": ["Right"], "both": ["Left", "Right"]}[hands]
+    lat_sign = float(rng.choice([-1.0, 1.0]))
+    for side in ("Left", "Right"):
+        # the idle hand moves along a little (sympathetic beat), so both arms stop together
+        a = amp * (1.0 if side in sides else 0.25)
+        # each moving joint gets a lift and a lateral angle of similar reach: the elbow
+        # point moves by shoulder flexion + abduction, the hand by elbow lift + humeral twist
+        tr.deg[sel, tr.index[f"{side}Shoulder"], 0] += 8 * a * lift
+        tr.deg[sel, tr.index[f"{side}Shoulder"], 1] += 11 * a * lateral
+        tr.deg[sel, tr.index[f"{side}Elbow"], 0] += 20 * a * lift
+        tr.deg[sel, tr.index[f"{side}Shoulder"], 2] += 28 * a * lateral
+        tr.deg[sel, tr.index[f"{side}Wrist"], 0] += -8 * a * lift
+        tr.deg[sel, tr.index[f"{side}Wrist"], 1] += 9 * a * lateral
+    # head and torso beat with the hands: a small lift before, landing on the stress
+    tr.deg[sel, tr.index["Head"], 0] += 3.5 * amp * lift
+    tr.deg[sel, tr.index["Head"], 1] += 3.5 * amp * lateral * lat_sign
+    tr.deg[sel, tr.index["Neck"], 0] += 1.5 * amp * lift
+    tr.deg[sel, tr.index["Neck"], 1] += 1.5 * amp * lateral * lat_sign
+    tr.deg[sel, tr.index["Chest"], 0] += 1.2 * amp * lift
+    tr.deg[sel, tr.index["Chest"], 1] += 1.2 * amp * lateral * lat_sign
+
+
+def _idle(rng: np.random.Generator, tr: _Tracks, t: np.ndarray, tl: Timeline | None) -> None:
+    """Breathing, postural sway and weight shift, always present (smooth sinusoids)."""
+    def sine(freq: tuple[float, float], amp: float) -> np.ndarray:
+        return amp * np.sin(2 * np.pi * rng.uniform(*freq) * t + rng.uniform(0, 2 * np.pi))
+
+    breath = np.sin(2 * np.pi * rng.uniform(0.2, 0.3) * t + rng.uniform(0, 2 * np.pi))
+    tr.add("UpperChest", 0, 1.0 * breath)
+    tr.add("LeftCollar", 1, 0.8 * breath)
+    tr.add("RightCollar", 1, 0.8 * breath)
+    # listening sways more than speaking: the sway envelope follows the user's turns
+    env = np.ones_like(t)
+    if tl is not None:
+        for who, s, e in tl.turns:
+            if who == "user":
+                env += 0.6 * (_smoothstep((t - s + 0.5) / 0.8) - _smoothstep((t - e) / 0.8))
+    arm_env = np.ones_like(t)
+    if tl is not None:
+        for who, s, e in tl.turns:
+            if who == "agent":
+                arm_env -= _smoothstep((t - s + 1.0) / 0.8) - _smoothstep((t - e - 0.5) / 0.8)
+                env -= 0.5 * (_smoothstep((t - s + 1.0) / 0.8) - _smoothstep((t - e - 0.5) / 0.8))
+        arm_env = np.clip(arm_env, 0.0, 1.0)
+        env = np.clip(env, 0.3, None)
+    tr.add("Spine", 1, env * sine((0.12, 0.25), 1.5))
+    tr.add("Spine", 2, env * sine((0.08, 0.2), 2.0))
+    tr.add("Chest", 1, env * sine((0.15, 0.3), 0.8))
+    tr.add("Head", 1, env * sine((0.1, 0.2), 2.0))
+    tr.add("Head", 2, env * sine((0.05, 0.15), 4.0))
+    tr.add("Neck", 0, sine((0.07, 0.15), 1.5))
+    shift = sine((0.04, 0.09), 1.0)
+    tr.root[:, 0] += 0.012 * shift  # weight shift from foot to foot (m)
+    tr.add("Hips", 1, 1.2 * shift)
+    for side, sign in (("Left", 1.0), ("Right", -1.0)):
+        tr.add(f"{side}Hip", 1, -1.2 * shift * sign)
+        tr.add(f"{side}Ankle", 1, 1.2 * shift * sign)
+        # arm drift only while not gesturing (the beat posture replaces it)
+        tr.add(f"{side}Shoulder", 0, arm_env * sine((0.1, 0.2), 1.5))
+        tr.add(f"{side}Elbow", 0, arm_env * sine((0.1, 0.2), 2.0))
+
+
+def _nod(tr: _Tracks, t: np.ndarray, bottom: float, depth: float, dur: float) -> None:
+    """A head nod: down, reaching its lowest point at ``bottom``, and back up."""
+    u = (t - (bottom - dur / 2)) / dur
+    sel = (u > 0) & (u < 1)
+    prof = np.sin(np.pi * u[sel]) ** 2  # 0 -> 1 at u = 0.5 -> 0, zero velocity at both ends
+    tr.deg[sel, tr.index["Head"], 0] -= depth * prof
+    tr.deg[sel, tr.index["Neck"], 0] -= 0.4 * depth * prof
+
+
+def _listening(rng: np.random.Generator, tr: _Tracks, t: np.ndarray, tl: Timeline) -> list[float]:
+    """Nods on the agent's own backchannels and after some user phrases."""
+    nods: list[float] = []
+    for b, who in zip(tl.backchannels, tl.backchannel_speaker, strict=True):
+        if who == "agent":
+            nods.append(b.onset)
+    user_phrases = [p for p in tl.phrases if p.speaker == "user"]
+    for p in user_phrases:
+        if rng.random() < 0.5:
+            cand = p.end + rng.uniform(0.15, 0.35)
+            if all(abs(cand - n) > 0.8 for n in nods):
+                nods.append(float(cand))
+    nods.sort()
+    for n in nods:
+        _nod(tr, t, n, rng.uniform(6.0, 11.0), rng.uniform(0.45, 0.65))
+    return nods
+
+
+def _finish(tr: _Tracks, rig: BodyRig) -> np.ndarray:
+    """Offsets (degrees) + neutral pose, soft-limited per joint -> absolute angles (radians)."""
+    ang = np.deg2rad(tr.deg) + rig.neutral_offsets[None]
+    lim = rig.limits()
+    for j in range(ang.shape[1]):
+        for c in range(3):
+            ang[:, j, c] = soft_limit(ang[:, j, c], lim[j, c, 0], lim[j, c, 1])
+    return ang
+
+
+# --------------------------------------------------------------------------------------
+# corpus assembly
+# --------------------------------------------------------------------------------------
+SESSION_CLIPS = 6  # clips per conversation session (6 x 5 s = 30 s)
+SPLIT_FRACTIONS = {"val": 0.1, "test": 0.1}
+
+
+def motion_format() -> Any:
+    """The MotionFormat of synthdyad (synthetic_skeleton, D = 24*3 + 6 = 78)."""
+    from proact.motion.representation import MotionFormat
+    from proact.motion.skeleton import synthetic_skeleton
+
+    return MotionFormat(synthetic_skeleton(), "synthdyad")
+
+
+def angles_to_vectors(rig: BodyRig, angles: np.ndarray, root_pos: np.ndarray, fmt: Any) -> np.ndarray:
+    """(T, J, 3) body-axis angles + (T, 3) root -> (T, D) motion vectors (float32)."""
+    from proact.motion.representation import rotmat_to_expmap
+
+    # every synthdyad rotation stays well below pi from the T-pose, so the exp-maps are
+    # continuous in time without unwrapping
+    expmap = rotmat_to_expmap(rig.to_local(angles))
+    return np.asarray(fmt.encode(expmap, root_pos), dtype=np.float32)
+
+
+def vectors_to_angles(rig: BodyRig, x: np.ndarray, fmt: Any) -> np.ndarray:
+    """(T, D) motion vectors -> (T, J, 3) body-axis angles (radians), e.g. for limit checks."""
+    rot, _ = fmt.decode_rotmats(np.asarray(x, dtype=np.float64))
+    return rig.from_local(rot)
+
+
+def split_of_session(k: int, n_sessions: int) -> str:
+    """Whole sessions go to one split (no conversation straddles train and test): the
+    last ~10% of sessions are test, the ~10% before them val."""
+    n_test = max(1, int(round(SPLIT_FRACTIONS["test"] * n_sessions))) if n_sessions >= 3 else 0
+    n_val = max(1, int(round(SPLIT_FRACTIONS["val"] * n_sessions))) if n_sessions >= 3 else 0
+    if k >= n_sessions - n_test:
+        return "test"
+    if k >= n_sessions - n_test - n_val:
+        return "val"
+    return "train"
+
+
+@dataclass
+class Session:
+    """One synthesised conversation before it is cut into clips."""
+
+    index: int
+    timeline: Timeline
+    audio: np.ndarray  # (2, N) agent, user at SR
+    vectors: np.ndarray  # (T, D)
+    truth: dict[str, Any]
+
+
+def make_session(seed: int, index: int, n_clips: int = SESSION_CLIPS, rig: BodyRig | None = None,
+                 fmt: Any | None = None) -> Session:
+    """Session ``index`` of the corpus with ``seed``: independent of how many sessions
+    are made, so a larger corpus starts with the same sessions as a smaller one."""
+    fmt = fmt or motion_format()
+    rig = rig or BodyRig(fmt.skeleton)
+    rng = np.random.default_rng([int(seed), 0x5D1AD, int(index)])
+    duration = n_clips * CLIP_S
+    tl = make_timeline(rng, duration)
+    audio = synth_audio(rng, tl)
+    n_frames = n_clips * CLIP_LEN
+    angles, root, truth = agent_motion(rng, tl, rig, n_frames)
+    return Session(index, tl, audio, angles_to_vectors(rig, angles, root, fmt), truth)
+
+
+def _in(t: float, lo: float, hi: float) -> bool:
+    return lo <= t < hi
+
+
+def clip_truth(sess: Session, k: int) -> dict[str, Any]:
+    """Ground truth of clip ``k`` of a session, times in seconds from the clip start."""
+    lo, hi = k * CLIP_S, (k + 1) * CLIP_S
+    tl = sess.timeline
+
+    def rel(ts: Any) -> list[float]:
+        return [round(float(t) - lo, 4) for t in ts if _in(float(t), lo, hi)]
+
+    turns = [[who, round(max(s, lo) - lo, 4), round(min(e, hi) - lo, 4)] for who, s, e in tl.turns if e > lo and s < hi]
+    return {
+        "session": sess.index,
+        "offset_s": round(lo, 4),
+        "turns": turns,
+        "stresses_agent": rel(tl.stresses("agent")),
+        "stresses_user": rel(tl.stresses("user")),
+        "syllables_agent": rel([s.onset for s in tl.syllables("agent", include_backchannels=False)]),
+        "syllables_user": rel([s.onset for s in tl.syllables("user", include_backchannels=False)]),
+        "backchannels": [[who, round(b.onset - lo, 4)] for b, who in zip(tl.backchannels, tl.backchannel_speaker, strict=True)
+                         if _in(b.onset, lo, hi)],
+        "beats": [[round(b.time - lo, 4), b.hands, round(b.amplitude, 3)] for b in sess.truth["beats"] if _in(b.time, lo, hi)],
+        "nods": rel(sess.truth["nods"]),
+        "gesture": None,
+    }
+
+
+def session_clips(sess: Session, split: str, features: Any) -> list[Any]:
+    """Cut a session into 5 s clips with features from the whole session (so the first
+    frames of a clip see the audio context before it, as in a continuous recording)."""
+    from proact.data.clips import Clip
+
+    fa = features(sess.audio[0], SR)
+    fu = features(sess.audio[1], SR)
+    n = sess.vectors.shape[0] // CLIP_LEN
+    out = []
+    for k in range(n):
+        sl = slice(k * CLIP_LEN, (k + 1) * CLIP_LEN)
+        out.append(Clip(f"s{sess.index:04d}_c{k}", split, sess.vectors[sl], fa[sl], fu[sl], meta=clip_truth(sess, k)))
+    return out
+
+
+def build_synthdyad(
+    root: Any,
+    seed: int = 0,
+    n_clips: int = 200,
+    n_export: int = 3,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Generate the audio-motion corpus into ``root`` (clip layout of proact.data.clips).
+
+    Also writes ``<root>/export/<clip>.bvh`` and ``<clip>.wav`` (2 channels: agent, user,
+    16-bit PCM at 24 kHz) for the first ``n_export`` test clips. Returns the manifest.
+    """
+    from pathlib import Path
+
+    from tqdm.auto import tqdm
+
+    from proact.audio.features import extract_features, write_wav
+    from proact.data.bvh import vectors_to_bvh, write_bvh
+    from proact.data.clips import write_clips
+
+    root = Path(root)
+    fmt = motion_format()
+    rig = BodyRig(fmt.skeleton)
+    n_sessions = -(-int(n_clips) // SESSION_CLIPS)
+    clips: list[Any] = []
+    exports: list[tuple[Any, Session, int]] = []
+    for k in tqdm(range(n_sessions), desc="synthdyad sessions", disable=not progress):
+        split = split_of_session(k, n_sessions)
+        sess = make_session(seed, k, rig=rig, fmt=fmt)
+        for i, c in enumerate(session_clips(sess, split, extract_features)):
+            if len(clips) < n_clips:
+                clips.append(c)
+                if split == "test" and len(exports) < n_export:
+                    exports.append((c, sess, i))
+    config = {"corpus": "synthdyad", "seed": int(seed), "n_clips": int(n_clips), "sr": SR,
+              "session_clips": SESSION_CLIPS, "generator_version": GENERATOR_VERSION}
+    manifest = write_clips(root, clips, corpus="synthdyad", motion_format=fmt.to_dict(), config=config,
+                           extra={"audio_sr": SR, "export": [c.clip_id for c, _, _ in exports]})
+    exp = root / "export"
+    exp.mkdir(exist_ok=True)
+    for c, sess, i in exports:
+        write_bvh(exp / f"{c.clip_id}.bvh", vectors_to_bvh(c.motion, fmt))
+        n0, n1 = int(i * CLIP_S * SR), int((i + 1) * CLIP_S * SR)
+        write_wav(exp / f"{c.clip_id}.wav", sess.audio[:, n0:n1], SR)
+    return manifest
+
+
+GENERATOR_VERSION = 1
+"""Bumped whenever the generator's output changes, so cached corpora are regenerated."""

@@ -1,0 +1,222 @@
+"""synthdyad: determinism, ground-truth alignment, joint limits, smoothness, corpus layout."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from proact import FPS
+from proact.data import synthetic as sd
+
+pytest.importorskip("scipy")
+
+
+@pytest.fixture(scope="module")
+def fmt():
+    return sd.motion_format()
+
+
+@pytest.fixture(scope="module")
+def rig(fmt):
+    return sd.BodyRig(fmt.skeleton)
+
+
+@pytest.fixture(scope="module")
+def sessions(fmt, rig):
+    return [sd.make_session(0, k, rig=rig, fmt=fmt) for k in range(3)]
+
+
+def test_same_seed_same_session_other_seed_differs(fmt, rig, sessions) -> None:
+    again = sd.make_session(0, 1, rig=rig, fmt=fmt)
+    np.testing.assert_array_equal(again.vectors, sessions[1].vectors)
+    np.testing.assert_array_equal(again.audio, sessions[1].audio)
+    assert again.timeline.turns == sessions[1].timeline.turns
+    other = sd.make_session(1, 1, rig=rig, fmt=fmt)
+    assert other.vectors.shape == sessions[1].vectors.shape
+    assert not np.allclose(other.vectors, sessions[1].vectors)
+    assert not np.allclose(other.audio, sessions[1].audio)
+    # sessions of one seed differ from each other too
+    assert not np.allclose(sessions[0].vectors, sessions[1].vectors)
+
+
+def test_conversation_structure(sessions) -> None:
+    for s in sessions:
+        tl = s.timeline
+        assert s.audio.shape == (2, round(sd.SESSION_CLIPS * sd.CLIP_S * sd.SR))
+        assert {w for w, _, _ in tl.turns} == {"agent", "user"}
+        # turns do not overlap and leave silence between them
+        spans = sorted((a, b) for _, a, b in tl.turns)
+        assert all(b0 < a1 for (_, b0), (a1, _) in zip(spans, spans[1:], strict=False))
+        for who in ("agent", "user"):
+            sy = tl.syllables(who, include_backchannels=False)
+            speech = sum(e - a for w, a, e in tl.turns if w == who)
+            rate = len(sy) / speech
+            assert 3.5 < rate < 7.0, rate  # syllables per second of speech
+            assert 0.2 < np.mean([x.stressed for x in sy]) < 0.6
+        # silence between turns is quiet, speech is loud, in each stream
+        agent = s.audio[0]
+        idle = [(b + 0.1, a - 0.1) for (_, b), (a, _) in zip(spans, spans[1:], strict=False) if a - b > 0.3]
+        idle_rms = np.sqrt(np.mean(np.concatenate([agent[int(x * sd.SR):int(y * sd.SR)] for x, y in idle]) ** 2))
+        talk = np.concatenate([agent[int(a * sd.SR):int(b * sd.SR)] for w, a, b in tl.turns if w == "agent"])
+        assert np.sqrt(np.mean(talk**2)) > 30 * idle_rms
+
+
+def _f0(seg: np.ndarray, sr: int) -> float:
+    """Pitch by autocorrelation peak in the 70-400 Hz lag range."""
+    seg = seg - seg.mean()
+    ac = np.fft.irfft(np.abs(np.fft.rfft(seg, 2 * len(seg))) ** 2)[: len(seg)]
+    lo, hi = int(sr / 400), int(sr / 70)
+    return sr / (lo + int(np.argmax(ac[lo:hi])))
+
+
+def test_stressed_syllables_are_louder_and_higher(sessions) -> None:
+    s = sessions[0]
+    wave = s.audio[0].astype(np.float64)
+    loud, pitch = {True: [], False: []}, {True: [], False: []}
+    for x in s.timeline.syllables("agent", include_backchannels=False):
+        seg = wave[int(x.onset * sd.SR): int(x.end * sd.SR)]
+        loud[x.stressed].append(np.sqrt(np.mean(seg**2)))
+        pitch[x.stressed].append(_f0(seg, sd.SR) / x.f0)  # measured vs the syllable's nominal f0
+        pitch[x.stressed][-1] = _f0(seg, sd.SR) / s.timeline.f0_base["agent"]
+    assert np.median(loud[True]) > 1.5 * np.median(loud[False])
+    assert np.median(pitch[True]) > 1.1 * np.median(pitch[False])
+
+
+def _beat_scores(sessions, fmt, shift_s: float) -> tuple[float, float]:
+    """BeatAlign of agent motion vs its own stressed syllables, motion shifted by shift_s."""
+    from proact.eval.metrics import beat_align, motion_beats
+    from proact.motion.skeleton import upper_body_indices
+
+    ub = upper_body_indices(fmt.skeleton)
+    motion_side, audio_side = [], []
+    for s in sessions:
+        pos = fmt.positions(s.vectors.astype(np.float64))
+        beats = motion_beats(pos, fps=FPS, joints=ub) + shift_s
+        stresses = s.timeline.stresses("agent")
+        motion_side.append(beat_align(beats, stresses))
+        audio_side.append(beat_align(beats, stresses, side="audio"))
+    return float(np.mean(motion_side)), float(np.mean(audio_side))
+
+
+def test_beats_align_with_stresses(sessions, fmt) -> None:
+    m0, a0 = _beat_scores(sessions, fmt, 0.0)
+    m5, a5 = _beat_scores(sessions, fmt, 0.5)
+    print(f"BeatAlign motion-side {m0:.3f} (shifted 0.5 s: {m5:.3f}); audio-side {a0:.3f} (shifted: {a5:.3f})")
+    assert m0 > 0.5 and a0 > 0.75
+    assert m0 > m5 + 0.2 and a0 > a5 + 0.3
+    # the recorded beats are the stresses that fall inside agent turns
+    for s in sessions:
+        times = np.array([b.time for b in s.truth["beats"]])
+        np.testing.assert_allclose(times, s.timeline.stresses("agent"))
+
+
+def test_beats_scale_with_loudness(sessions, fmt) -> None:
+    """Louder stresses get bigger strokes: wrist speed peak before the stress vs the
+    syllable amplitude, over all beats."""
+    amps, peaks = [], []
+    for s in sessions:
+        pos = fmt.positions(s.vectors.astype(np.float64))
+        idx = [fmt.skeleton.index("LeftWrist"), fmt.skeleton.index("RightWrist")]
+        speed = np.linalg.norm(np.diff(pos[:, idx], axis=0), axis=-1).max(-1) * FPS
+        stressed = {round(x.onset, 6): x.amp for x in s.timeline.syllables("agent", False) if x.stressed}
+        for b in s.truth["beats"]:
+            f = int(round(b.time * FPS))
+            if f > 12:
+                amps.append(stressed[round(b.time, 6)])
+                peaks.append(speed[f - 12: f].max())
+    assert np.corrcoef(amps, peaks)[0, 1] > 0.3
+
+
+def test_motion_within_limits_and_smooth(sessions, fmt, rig) -> None:
+    lim = rig.limits()
+    for s in sessions:
+        ang = sd.vectors_to_angles(rig, s.vectors, fmt)
+        assert np.all(ang >= lim[None, :, :, 0] - 1e-4) and np.all(ang <= lim[None, :, :, 1] + 1e-4)
+        pos = fmt.positions(s.vectors.astype(np.float64))
+        vel = np.diff(pos, axis=0) * FPS
+        acc = np.diff(vel, axis=0) * FPS
+        speed, accel = np.linalg.norm(vel, axis=-1), np.linalg.norm(acc, axis=-1)
+        # a brisk beat peaks at ~3 m/s and stops hard at the stroke end (tens of m/s^2 at
+        # the hand), but a glitch (a one-frame jump) would give tens of m/s and thousands of m/s^2
+        assert speed.max() < 4.5 and np.percentile(speed.max(1), 99) < 3.5
+        assert accel.max() < 100.0 and np.percentile(accel.max(1), 99) < 55.0
+        # no frame-to-frame jumps in any channel
+        assert np.abs(np.diff(s.vectors, axis=0)).max() < 0.25
+        # feet stay planted while the body sways
+        toes = pos[:, [fmt.skeleton.index("LeftToe"), fmt.skeleton.index("RightToe")]]
+        assert np.ptp(toes[..., 1], axis=0).max() < 0.02
+
+
+def test_listening_nods_during_user_turns(sessions, fmt) -> None:
+    head = fmt.skeleton.index("Head")
+    for s in sessions:
+        nods = s.truth["nods"]
+        assert nods, "no listening nods"
+        ang = sd.vectors_to_angles(sd.BodyRig(fmt.skeleton), s.vectors, fmt)
+        for t in nods:
+            f = int(round(t * FPS))
+            if 10 <= f < len(ang) - 10:
+                assert ang[f, head, 0] < ang[f - 9, head, 0] - np.deg2rad(2)  # head is down at the nod
+
+
+def test_build_corpus_layout_and_truth(tmp_path: Path) -> None:
+    from proact.audio.features import load_wav
+    from proact.data.bvh import bvh_to_vectors, read_bvh
+    from proact.data.clips import ClipDataset, read_manifest
+
+    t0 = time.perf_counter()
+    man = sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=17, n_export=1, progress=False)
+    print(f"17 clips in {time.perf_counter() - t0:.1f} s")
+    m = read_manifest(tmp_path / "sd")
+    assert m == json.loads(json.dumps(man))
+    assert {k: v["n_clips"] for k, v in m["splits"].items()} == {"train": 6, "val": 6, "test": 5}
+    assert m["motion_dim"] == 78 and m["audio_sr"] == sd.SR
+    ds = ClipDataset(tmp_path / "sd", "test")
+    item = ds[0]
+    assert item["motion"].shape == (150, 78) and item["audio_agent"].shape == (150, 181)
+    truth = item["meta"]
+    assert all(0 <= t < 5 for t in truth["stresses_agent"] + truth["stresses_user"])
+    assert all(0 <= a <= b <= 5 for _, a, b in truth["turns"])
+    # exported files open with the generic readers and match the clip
+    clip = m["export"][0]
+    wav, sr = load_wav(tmp_path / "sd" / "export" / f"{clip}.wav", expect_channels=2, expect_sr=sd.SR)
+    assert wav.shape == (2, 5 * sd.SR)
+    x, _ = bvh_to_vectors(read_bvh(tmp_path / "sd" / "export" / f"{clip}.bvh"), sd.motion_format())
+    i = [c["id"] for c in ds.clips].index(clip)
+    np.testing.assert_allclose(x[:, :72], ds[i]["motion"][:, :72], atol=1e-4)
+    # audio features: speech frames have more onset energy in the speaker's stream
+    onset = item["audio_agent"][:, 52]
+    frames = [int(t * FPS) for t in truth["syllables_agent"]]
+    if frames:
+        assert onset[frames].mean() > np.median(onset)
+
+
+def test_prepare_script_is_idempotent(tmp_path: Path) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("prep", Path(__file__).resolve().parents[1] / "data_prep" / "prepare_synthetic.py")
+    prep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prep)
+    r1 = prep.main([f"out={tmp_path}", "n_clips=6", "n_text_clips=0", "progress=0"])
+    assert not r1["corpora"]["synthdyad"]["skipped"]
+    stamp = (tmp_path / "synthdyad" / "manifest.json").stat().st_mtime_ns
+    r2 = prep.main([f"out={tmp_path}", "n_clips=6", "n_text_clips=0", "progress=0"])
+    assert r2["corpora"]["synthdyad"]["skipped"]
+    assert (tmp_path / "synthdyad" / "manifest.json").stat().st_mtime_ns == stamp
+    assert (tmp_path / "synthdyad_summary.md").read_text().count("synthdyad") >= 2
+    from proact.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown key"):
+        prep.main([f"out={tmp_path}", "n_clip=6"])
+
+
+@pytest.mark.slow
+def test_default_size_generation_time(tmp_path: Path) -> None:
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=200, progress=False)
+    print(f"200 clips: {time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU")
