@@ -242,6 +242,8 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     # per-cycle normalisation notices are counted into run.json instead of flooding the console
     logging.getLogger("proact.cognitive").setLevel(logging.ERROR)
+    for noisy in ("httpx", "httpx2", "openai"):  # one INFO line per request otherwise
+        logging.getLogger(noisy).setLevel(logging.WARNING)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(__doc__)
         return 0
