@@ -34,7 +34,7 @@ DEFAULTS: dict[str, Any] = {
     "src": None, "bvh": None, "out": None, "report": None, "joint_map": "auto", "pelvis": "pinned",
     "source_up": "y", "source_forward": "z", "source_scale": 1.0, "iterations": 1,
     "collision_avoidance": True, "velocity_limits": True, "filter_cutoff_hz": None,
-    "max_clips": None, "adversarial": 4, "render_frames": 4, "mjcf": None, "force": False, "progress": True,
+    "max_clips": None, "adversarial": 4, "adversarial_frames": 150, "render_frames": 4, "mjcf": None, "force": False, "progress": True,
 }  # fmt: skip
 CFG_KEYS = ("joint_map", "pelvis", "source_up", "source_forward", "source_scale", "iterations",
             "collision_avoidance", "velocity_limits", "filter_cutoff_hz")  # fmt: skip
@@ -199,7 +199,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     names = skeleton.names
     if a["adversarial"] and all(f"{s}{j}" in names for s in ("Left", "Right") for j in ("Shoulder", "Elbow")):
         for seed in range(int(a["adversarial"])):
-            ar, aroot = adversarial_motion(skeleton, 150, seed, cfg.source_up, cfg.source_forward)
+            ar, aroot = adversarial_motion(skeleton, int(a["adversarial_frames"]), seed, cfg.source_up, cfg.source_forward)
             adv.append((ar, aroot, rt.retarget(ar, aroot)))
 
     # renders: source FK in robot axes vs G1 FK

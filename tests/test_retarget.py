@@ -123,3 +123,92 @@ def test_bad_shapes_and_nan(rt):
     rot[2, 3, 0, 0] = np.nan
     with pytest.raises(RetargetError):
         rt.retarget(rot, root)
+
+
+# ---- corpus script and speed suite on a tiny corpus written here ---------------------
+
+
+@pytest.fixture(scope="module")
+def tiny_corpus(tmp_path_factory):
+    from proact.data.clips import Clip, write_clips
+    from proact.motion.representation import MotionFormat, rotmat_to_expmap
+
+    root = tmp_path_factory.mktemp("tiny") / "tinyhuman"
+    fmt = MotionFormat(SK, name="synthetic")
+    rng = np.random.default_rng(0)
+    clips = []
+    for i, split in enumerate(["train", "train", "val", "test"]):
+        rot, pos = smooth_motion(SK, T=30, amp=0.25, seed=i)
+        x = fmt.encode(rotmat_to_expmap(rot), pos)
+        clips.append(Clip(f"c{i}", split, x.astype(np.float32), rng.normal(size=(30, 181)).astype(np.float32),
+                          rng.normal(size=(30, 181)).astype(np.float32), label=f"l{i}", captions=[f"cap {i}"]))
+    write_clips(root, clips, corpus="tinyhuman", motion_format=fmt.to_dict(), clip_len=30)
+    return root
+
+
+def test_retarget_corpus_keeps_audio_captions_splits(tiny_corpus, tmp_path, g1_mjcf):
+    from proact.data.clips import ClipDataset
+    from proact.robot.retarget import RetargetConfig, retarget_corpus
+
+    out = tmp_path / "g1"
+    manifest, pairs = retarget_corpus(tiny_corpus, out, RetargetConfig(), mjcf=str(g1_mjcf), progress=False)
+    assert manifest["corpus"] == "tinyhuman_g1" and manifest["motion_dim"] == 29
+    src, dst = ClipDataset(tiny_corpus, "val"), ClipDataset(out, "val")
+    assert np.array_equal(src[0]["audio_user"], dst[0]["audio_user"]) and dst[0]["captions"] == ["cap 2"]
+    assert dst[0]["meta"]["retarget"]["limit_violations"] == 0
+    assert np.allclose(dst[0]["motion"][:, :23], pairs[2][1].angles, atol=1e-6)
+
+
+@pytest.mark.slow  # matplotlib 3-D renders: ~10 s on a loaded 2-core machine
+def test_retarget_script_writes_trainable_corpus_and_report(tiny_corpus, tmp_path, g1_mjcf, capsys):
+    import importlib.util
+
+    from proact.data.clips import ClipDataset
+    from proact.robot.g1 import G1MotionFormat
+
+    path = __import__("pathlib").Path(__file__).resolve().parents[1] / "data_prep" / "retarget_to_g1.py"
+    spec = importlib.util.spec_from_file_location("retarget_to_g1", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "tiny_g1"
+    args = [f"src={tiny_corpus}", f"out={out}", "adversarial=1", "adversarial_frames=40", "render_frames=2", "progress=false", f"mjcf={g1_mjcf}"]
+    res = mod.main(args)
+    ds = ClipDataset(out, "train")
+    assert len(ds) == 2 and ds[0]["motion"].shape == (30, 29)
+    assert ds[0]["caption"] == "cap 0" and ds[0]["label"] == "l0"
+    assert G1MotionFormat.from_dict(ds.motion_format).dim == 29
+    cc = res["corpus_checks"]
+    assert cc["frames"] == 120 and cc["limit_violations"] == 0 and cc["velocity_violations"] == 0
+    assert cc["frames_penetrating_over_5mm"] == 0 and res["adversarial_checks"]["max_penetration_m"] <= 0.005
+    for f in ("REPORT.md", "results.json", "checks.png", "side_by_side.png", "side_by_side_adversarial.png"):
+        assert (out / "report" / f).stat().st_size > 0
+    capsys.readouterr()
+    mod.main(args)  # idempotent: nothing redone
+    assert "up to date" in capsys.readouterr().out
+
+
+def test_retarget_script_bad_input(tmp_path):
+    import importlib.util
+
+    from proact.errors import ConfigError, DataError
+
+    path = __import__("pathlib").Path(__file__).resolve().parents[1] / "data_prep" / "retarget_to_g1.py"
+    spec = importlib.util.spec_from_file_location("retarget_to_g1", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    with pytest.raises(DataError, match="manifest"):
+        mod.main([f"src={tmp_path / 'nothing'}", f"out={tmp_path / 'o'}", "progress=false"])
+    with pytest.raises(ConfigError):
+        mod.main([f"out={tmp_path / 'o'}"])
+
+
+def test_speed_suite_retarget(tiny_corpus, tmp_path, g1_mjcf):
+    from proact.eval.speed import run_suite
+
+    doc = run_suite("retarget", {"corpus": str(tiny_corpus), "max_clips": 2, "repeats": 1, "warmup": 0,
+                                 "workers": 1, "mjcf": str(g1_mjcf), "out_dir": str(tmp_path), "progress": False})
+    rows = {r["config"]: r for r in doc["result"]["rows"]}
+    assert set(rows) == {"full", "baseline"}
+    assert rows["full"]["collision_avoidance"] and not rows["baseline"]["collision_avoidance"]
+    assert rows["full"]["median_fps_cpu"] > 0 and rows["full"]["limit_violations"] == 0
+    assert (tmp_path / "results.json").exists() and (tmp_path / "REPORT.md").exists()
