@@ -54,7 +54,7 @@ def _fill_dims(cfg, info: dict) -> None:
         if "preset" in net and "audio_dim" in net and OmegaConf.is_missing(net, "audio_dim"):
             net.audio_dim = info["audio_dim"]
         base = net.get("base")
-        if "backbone_ckpt" in net:  # ControlNet around a trained backbone
+        if "backbone_ckpt" in net and (net.get("backbone_ckpt") or base is None):  # around a trained backbone
             ckpt = net.backbone_ckpt
             if not ckpt:
                 raise ConfigError(

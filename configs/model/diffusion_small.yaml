@@ -11,5 +11,6 @@ net:
   overrides: {}
 num_timesteps: 1000
 schedule: cosine
+prediction: epsilon
 audio_dropout: 0.2
 gaussian_audio_prob: 0.3

@@ -13,7 +13,7 @@ net:
     overrides: {}
   text_dim: 384
   backbone_ckpt: null
-  options: {}
+  options: {freeze_base: false}   # the whole model trains: no frozen split
 text_encoder:
   _target_: proact.motion.text.build_text_encoder
   name: minilm

@@ -34,11 +34,12 @@ class LossHistory(L.Callback):
         self._fh = None
         self._writer = None
 
-    def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        # on_train_start, not on_fit_start: only here are the loops (global step) restored
         if not trainer.is_global_zero:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        start = trainer.global_step  # already restored from the checkpoint when resuming
+        start = trainer.global_step
         rows = []
         if self.path.exists():
             with self.path.open(newline="") as f:

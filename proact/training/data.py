@@ -97,22 +97,20 @@ def corpus_info(root: str | Path) -> dict:
 
 
 def prepare_corpus(root: str | Path, seed: int = 0) -> None:
-    """Build a missing synthetic corpus at ``root`` (``synthdyad`` or ``synthdyad_text``).
+    """Build a missing synthetic corpus at ``root`` (folder ``synthdyad`` or ``synthdyad_text``).
 
-    The folder name picks the corpus, exactly as `python data_prep/prepare_synthetic.py`
-    does. Other corpora need their own data_prep script and raise :class:`DataError`.
+    Calls the generator of `python data_prep/prepare_synthetic.py` (proact.data.synthetic)
+    with its default sizes; other corpora need their own data_prep script.
     """
     root = Path(root)
-    name = root.name
-    try:
-        from proact.data import synthetic
-    except ImportError as exc:  # pragma: no cover - the module is part of the package
-        raise DataError(root, f"cannot import proact.data.synthetic to prepare the corpus: {exc}") from exc
-    fn = getattr(synthetic, "prepare", None) or getattr(synthetic, "prepare_corpus", None)
-    if fn is None:
-        raise ConfigError("proact.data.synthetic has no prepare() function to build the corpus")
-    if not name.startswith("synthdyad"):
-        raise DataError(root, "corpus is missing and only synthdyad* corpora can be prepared automatically; "
-                              "run the matching data_prep/ script")
-    log.info("preparing the synthetic corpus %s (seed %d) ...", root, seed)
-    fn(root, seed=seed)
+    builders = {"synthdyad": "build_synthdyad", "synthdyad_text": "build_synthdyad_text"}
+    if root.name not in builders:
+        raise DataError(root, "corpus is missing; only synthdyad and synthdyad_text are prepared "
+                              "automatically, run the matching data_prep/ script for this one")
+    from proact.data import synthetic
+
+    build = getattr(synthetic, builders[root.name], None)
+    if build is None:
+        raise ConfigError(f"proact.data.synthetic has no {builders[root.name]}() to prepare {root}")
+    log.info("corpus %s is missing: generating it (seed %d; once, takes a little while) ...", root, seed)
+    build(root, seed=seed, progress=True)

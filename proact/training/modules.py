@@ -414,27 +414,43 @@ class JointModule(ProactModule):
 
 
 class DiffusionModule(ProactModule):
-    """Stage ``diffusion``: DDPM epsilon loss on the DiT (the DDIM speed/quality baseline).
+    """Stage ``diffusion``: DDPM loss on the DiT (the DDIM speed/quality baseline).
 
-    ``net`` is the DiT; the noise schedule comes from :mod:`proact.motion.diffusion`.
+    ``net`` is the DiT; schedule, parameterisation and sampler are
+    :mod:`proact.motion.diffusion`'s. Samples (renders) use DDIM with ``sample_steps``.
     """
 
     stage = "diffusion"
 
     def __init__(self, net: torch.nn.Module, num_timesteps: int = 1000, schedule: str = "cosine",
-                 audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3, **kw: Any) -> None:
+                 prediction: str = "epsilon", audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3,
+                 **kw: Any) -> None:
         super().__init__(net, **kw)
-        from proact.motion import diffusion
-
-        self.diffusion = diffusion
-        self.num_timesteps, self.schedule = int(num_timesteps), schedule
+        self.num_timesteps, self.schedule, self.prediction = int(num_timesteps), schedule, prediction
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
+        from proact.motion.diffusion import ddpm_loss
+
         audio = batch["audio"]
         if self.training:
             audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
-        loss = self.diffusion.ddpm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                                        num_timesteps=self.num_timesteps, schedule=self.schedule,
-                                        generator=generator)
+        loss = ddpm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                         num_timesteps=self.num_timesteps, schedule=self.schedule,
+                         prediction=self.prediction, generator=generator)
         return loss, {}
+
+    def sample_condition(self, batch, n):
+        return (batch["audio"][:n],), {}
+
+    @torch.no_grad()
+    def sample(self, batch: Any, n: int = 2, steps: int = 20, seed: int = 0) -> Tensor:
+        from proact.motion.diffusion import ddim_sample
+
+        (audio,), _ = self.sample_condition(batch, n)
+        motion = batch["motion"][:n]
+        gen = torch.Generator(device=motion.device).manual_seed(seed)
+        xT = torch.randn(motion.shape, generator=gen, device=motion.device, dtype=motion.dtype)
+        fn = self.net.velocity_fn(audio)  # the same cached-audio closure, here predicting eps/v
+        return ddim_sample(fn, xT, steps=min(steps, self.num_timesteps), num_timesteps=self.num_timesteps,
+                           schedule=self.schedule, prediction=self.prediction)

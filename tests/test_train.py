@@ -1,0 +1,136 @@
+"""proact.train end to end on tiny corpora: outputs, reliability (kill + resume, NaN), errors.
+
+Runs are real Lightning runs of a tiny DiT (debug=fast_dev) on corpora the tests write
+themselves (proact.training.fixtures); only the kill/resume test needs subprocesses.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from proact.errors import CheckpointError, ConfigError, TrainingError
+from proact.train import train
+from proact.training.checkpoint import load_model
+from proact.training.fixtures import compose_train, write_tiny_corpus
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def corpora(tmp_path_factory) -> Path:
+    """data_dir with tiny synthdyad (20 train clips = 5 batches of 4) and synthdyad_text."""
+    root = tmp_path_factory.mktemp("data")
+    write_tiny_corpus(root / "synthdyad", "audio", n_train=20, n_val=4, seed=0)
+    write_tiny_corpus(root / "synthdyad_text", "text", n_train=12, n_val=4, seed=1)
+    return root
+
+
+def _base(data_dir: Path) -> list[str]:
+    return ["debug=fast_dev", f"paths.data_dir={data_dir}", "threads=1", "prepare_missing_data=false"]
+
+
+def _run(overrides: list[str], out: Path) -> dict:
+    return train(compose_train(overrides, out))
+
+
+def test_fast_dev_backbone_writes_results_checkpoint_and_model(corpora, tmp_path):
+    res = _run(_base(corpora), tmp_path)
+    assert res["global_step"] == 4 and res["stage"] == "backbone" and res["preset"] == "tiny"
+    on_disk = json.loads((tmp_path / "results.json").read_text())
+    assert on_disk["global_step"] == 4
+    assert on_disk["train_loss"]["steps_logged"] == 4
+    assert (tmp_path / "summary.md").read_text().startswith("# Training run")
+    assert (tmp_path / "checkpoints" / "last.ckpt").exists()
+    raw = torch.load(tmp_path / "model.pt", map_location="cpu", weights_only=True)
+    assert raw["config"]["stage"] == "backbone" and raw["config"]["dit"]["width"] == 32
+    assert raw["motion_format"]["name"] == "synthdyad"
+    assert raw["stats"]["motion_mean"].shape == (raw["config"]["dit"]["motion_dim"],)
+    model = load_model(tmp_path / "model.pt", expect_preset="tiny")
+    d = model.net.cfg.motion_dim
+    v = model.net(torch.randn(1, 8, d), torch.rand(1), torch.randn(1, 8, 362))
+    assert v.shape == (1, 8, d) and torch.isfinite(v).all()
+    with pytest.raises(CheckpointError, match="preset 'small' was requested"):
+        load_model(tmp_path / "model.pt", expect_preset="small")
+    assert any(p.suffix == ".npy" for p in (tmp_path / "samples").iterdir())
+
+
+def test_nan_batch_stops_naming_step_and_batch(corpora, tmp_path):
+    inject = ["+callbacks.nan._target_=proact.training.callbacks.InjectNaN", "+callbacks.nan.step=2",
+              "+callbacks.nan.target=batch", "+callbacks.nan.key=audio"]
+    with pytest.raises(TrainingError, match=r"training step 2, batch \d+: input 'audio' has 1 NaN"):
+        _run(_base(corpora) + inject, tmp_path)
+
+
+def test_nan_loss_stops_naming_step_and_batch(corpora, tmp_path):
+    inject = ["+callbacks.nan._target_=proact.training.callbacks.InjectNaN", "+callbacks.nan.step=1",
+              "+callbacks.nan.target=weights"]
+    with pytest.raises(TrainingError, match=r"training step 1, batch \d+: loss is nan"):
+        _run(_base(corpora) + inject, tmp_path)
+
+
+def test_ckpt_path_last_without_checkpoint_is_an_error(corpora, tmp_path):
+    with pytest.raises(CheckpointError, match="no last.ckpt"):
+        _run(_base(corpora) + ["ckpt_path=last"], tmp_path)
+
+
+def test_controlnet_needs_a_backbone_and_the_same_motion_format(corpora, tmp_path):
+    with pytest.raises(ConfigError, match="backbone_ckpt="):
+        _run(_base(corpora) + ["stage=controlnet"], tmp_path / "a")
+    with pytest.raises(CheckpointError, match="does not exist"):
+        _run(_base(corpora) + ["stage=controlnet", f"backbone_ckpt={tmp_path / 'nope.pt'}"], tmp_path / "b")
+
+
+def _steps(path: Path, key: str = "train/loss") -> list[int]:
+    with path.open(newline="") as f:
+        return [int(r["step"]) for r in csv.DictReader(f) if r.get(key)]
+
+
+def _val_at(path: Path, step: int) -> float:
+    with path.open(newline="") as f:
+        vals = [float(r["val/loss"]) for r in csv.DictReader(f) if r.get("val/loss") and int(r["step"]) == step]
+    assert vals, f"no val/loss at step {step} in {path}"
+    return vals[0]
+
+
+def test_kill_mid_epoch_then_resume_continues_the_same_curve(corpora, tmp_path):
+    """SIGKILL at step 7 (mid epoch 0 of 10 batches; last.ckpt from step 6), then rerun in the same folder."""
+    run = tmp_path / "run"
+    cmd = [sys.executable, "-m", "proact.train", *_base(corpora), f"hydra.run.dir={run}",
+           "trainer.max_steps=10", "trainer.val_check_interval=3", "callbacks.last_checkpoint.every_n_train_steps=3",
+           "model.decay=none"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    kill = ["+callbacks.kill._target_=proact.training.callbacks.KillAtStep", "+callbacks.kill.step=7"]
+    first = subprocess.run(cmd + kill, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert first.returncode == -9, first.stderr[-3000:]
+    assert not (run / "results.json").exists()
+    ckpt = torch.load(run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
+    assert ckpt["global_step"] == 6
+    killed_rows = (run / "loss_history.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in killed_rows[1:]] == list(range(7))  # step 6 ran, was not saved
+
+    # same command, no ckpt_path: the run folder's last.ckpt is picked up automatically
+    second = subprocess.run(cmd + ["initial_validation=true"], cwd=REPO, env=env, capture_output=True,
+                            text=True, timeout=300)
+    assert second.returncode == 0, second.stderr[-3000:]
+    res = json.loads((run / "results.json").read_text())
+    assert res["resumed_from"].endswith("last.ckpt") and res["global_step"] == 10
+
+    # one curve: steps 0..9 once each; the rows before the checkpoint are the killed run's own
+    rows = (run / "loss_history.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in rows[1:]] == list(range(10))
+    assert rows[:7] == killed_rows[:7]
+    # Lightning's CSV logs: the killed run up to step 6, the resumed run from step 6 on
+    v0, v1 = run / "csv" / "version_0" / "metrics.csv", run / "csv" / "version_1" / "metrics.csv"
+    assert max(_steps(v0)) == 6 and min(_steps(v1)) == 6 and max(_steps(v1)) == 9
+    # the restored weights are the checkpointed ones: their val loss (fixed noise) equals the
+    # killed run's val loss at step 6
+    # (Lightning logs the validation after optimiser step 6 at step index 5)
+    assert res["val_loss_resumed_start"] == pytest.approx(_val_at(v0, 5), rel=1e-5, abs=1e-6)
