@@ -11,6 +11,15 @@ from proact.errors import ConfigError
 from proact.motion.flow import cfm_loss, cond_ot_path, euler_sample
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    # tiny models on a shared 2-core machine: a second intra-op thread only adds barrier waits
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 def _g(seed=0):
     return torch.Generator().manual_seed(seed)
 

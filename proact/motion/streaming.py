@@ -1,0 +1,436 @@
+"""Chunk-by-chunk streaming generation with overlap-and-cache, intention injection and a deadline.
+
+Each chunk samples a window of ``window`` frames whose first ``overlap`` frames are the
+cached last frames of the stream (clamped at every solver step, see :mod:`proact.motion.flow`)
+and emits the ``window - overlap`` new frames. The 1 s setting is 30 new frames after 30
+cached ones. The audio of the window is the matching 60 frames of both streams (agent ||
+user, normalised with the corpus statistics).
+
+First chunk: there is no history, so the cached part of the audio is zero (the corpus mean in
+normalised units) and nothing is clamped (``initial="free"``), or the stream starts from the
+mean pose clamped as the prefix (``initial="rest"``, what a robot standing still expects).
+
+Intentions: :meth:`StreamingGenerator.set_intention` switches the ControlNet branch on (text)
+or off (``None``) from the next chunk. The text is encoded once per distinct string; the
+branch's text context once per string and window length. Continuity across a switch comes
+from the clamped overlap; ``control_ramp_chunks`` additionally ramps the branch's residual
+scale over that many chunks. With no intention (and the ramp at 0) the branch is skipped:
+the output is exactly the audio-only base.
+
+Deadline: every chunk has a budget (default: its own duration, ``new / FPS``). With
+``realtime=False`` (default) :meth:`step` always returns the generated chunk and the monitor
+only *counts* late chunks. With ``realtime=True`` generation runs in a worker thread and
+:meth:`step` waits at most the budget: on a miss it emits the last emitted frame held for the
+whole chunk (``on_miss="hold"``) and counts the chunk late; the late result is discarded and
+the held frames become the cache, so the next chunk continues from what was actually shown.
+If the worker is still busy when the next chunk is due, that chunk is held too. The stream
+therefore never stalls.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from proact import FPS
+from proact.errors import ConfigError, DataError
+
+FEATURES_PER_STREAM = 181
+
+
+# ----- normalisation statistics -------------------------------------------------------------------
+@dataclass
+class StreamStats:
+    """motion_mean/std (D,), audio_mean/std (362,) = agent || user, float32 numpy."""
+
+    motion_mean: np.ndarray
+    motion_std: np.ndarray
+    audio_mean: np.ndarray
+    audio_std: np.ndarray
+
+    @classmethod
+    def identity(cls, motion_dim: int, audio_dim: int = 2 * FEATURES_PER_STREAM) -> "StreamStats":
+        return cls(np.zeros(motion_dim, np.float32), np.ones(motion_dim, np.float32),
+                   np.zeros(audio_dim, np.float32), np.ones(audio_dim, np.float32))
+
+    @classmethod
+    def from_any(cls, stats: Any) -> "StreamStats":
+        """A StreamStats, a dict (clips.load_stats / model.pt 'stats'), or a stats.npz / corpus folder."""
+        if isinstance(stats, StreamStats):
+            return stats
+        src = None
+        if isinstance(stats, (str, Path)):
+            src = Path(stats)
+            path = src / "stats.npz" if src.is_dir() else src
+            if not path.is_file():
+                raise DataError(path, "stats file not found")
+            with np.load(path) as z:
+                stats = {k: z[k] for k in z.files}
+        if not isinstance(stats, Mapping):
+            raise ConfigError(f"stats must be a StreamStats, a dict or a stats.npz path, got {type(stats).__name__}")
+        keys = ("motion_mean", "motion_std", "audio_mean", "audio_std")
+        missing = [k for k in keys if k not in stats]
+        if missing:
+            raise DataError(src, f"normalisation stats lack {missing}")
+        arrs = {}
+        for k in keys:
+            v = stats[k]
+            v = v.detach().cpu().numpy() if isinstance(v, Tensor) else np.asarray(v)
+            v = v.astype(np.float32).reshape(-1)
+            if not np.isfinite(v).all() or (k.endswith("_std") and (v <= 0).any()):
+                raise DataError(src, f"normalisation stats {k} have NaN/Inf or non-positive std")
+            arrs[k] = v
+        return cls(**arrs)
+
+
+# ----- deadline monitor ----------------------------------------------------------------------------
+@dataclass
+class DeadlineMonitor:
+    """Counts chunks whose generation exceeded ``budget_s``."""
+
+    budget_s: float
+    elapsed: list[float] = field(default_factory=list)
+    late: int = 0
+    held: int = 0  # chunks replaced by the hold fallback (realtime mode)
+
+    def record(self, seconds: float) -> bool:
+        """A chunk that finished after ``seconds``; returns whether it was late."""
+        self.elapsed.append(seconds)
+        miss = seconds > self.budget_s
+        self.late += int(miss)
+        return miss
+
+    def record_hold(self) -> None:
+        """A chunk replaced by the hold fallback (realtime mode): late, its time unknown (>= budget)."""
+        self.elapsed.append(self.budget_s)
+        self.late += 1
+        self.held += 1
+
+    @property
+    def chunks(self) -> int:
+        return len(self.elapsed)
+
+    def summary(self) -> dict[str, Any]:
+        e = self.elapsed
+        return dict(
+            budget_s=self.budget_s, chunks=self.chunks, late=self.late, held=self.held,
+            late_fraction=self.late / self.chunks if self.chunks else 0.0,
+            median_s=statistics.median(e) if e else None, max_s=max(e) if e else None,
+        )
+
+
+# ----- generator -----------------------------------------------------------------------------------
+class StreamingGenerator:
+    """Streams motion chunk by chunk from two audio feature streams.
+
+    Args:
+        model: a :class:`~proact.motion.dit.DiT` or :class:`~proact.motion.controlnet.ControlNetDiT`
+            (anything with ``velocity_fn(audio, ...)`` and ``cfg``).
+        motion_format: the :class:`~proact.motion.representation.MotionFormat` of the output
+            (kept for decoding; may be None).
+        stats: normalisation statistics (see :meth:`StreamStats.from_any`); None = identity.
+        window, overlap: window n and cached overlap l; each chunk emits n - l frames.
+        steps: solver steps (Euler for ``sampler="flow"``, DDIM for ``sampler="ddim"``).
+        text_encoder: a :mod:`proact.motion.text` encoder, needed for string intentions.
+        budget_s: per-chunk deadline (default the chunk's duration).
+        realtime: enforce the deadline with a worker thread (see module docstring).
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        motion_format: Any = None,
+        stats: Any = None,
+        window: int = 60,
+        overlap: int = 30,
+        steps: int = 50,
+        *,
+        clamp: str = "clean",
+        sampler: str = "flow",
+        diffusion: Mapping[str, Any] | None = None,
+        text_encoder: Any = None,
+        seed: int = 0,
+        device: str | torch.device = "cpu",
+        dtype: torch.dtype = torch.float32,
+        budget_s: float | None = None,
+        realtime: bool = False,
+        on_miss: str = "hold",
+        initial: str = "free",
+        control_ramp_chunks: int = 0,
+    ) -> None:
+        if not 0 <= overlap < window:
+            raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
+        if sampler not in ("flow", "ddim"):
+            raise ConfigError(f"StreamingGenerator: sampler must be 'flow' or 'ddim', got {sampler!r}")
+        if on_miss != "hold":
+            raise ConfigError(f"StreamingGenerator: on_miss must be 'hold', got {on_miss!r}")
+        if initial not in ("free", "rest"):
+            raise ConfigError(f"StreamingGenerator: initial must be 'free' or 'rest', got {initial!r}")
+        self.model = model.eval()
+        self.cfg = model.cfg
+        if window > self.cfg.max_len:
+            raise ConfigError(f"StreamingGenerator: window {window} exceeds the model's max_len {self.cfg.max_len}")
+        self.motion_format = motion_format
+        self.stats = StreamStats.from_any(stats) if stats is not None else StreamStats.identity(self.cfg.motion_dim, self.cfg.audio_dim)
+        if self.stats.motion_mean.shape[0] != self.cfg.motion_dim or self.stats.audio_mean.shape[0] != self.cfg.audio_dim:
+            raise ConfigError(
+                f"StreamingGenerator: stats have motion {self.stats.motion_mean.shape[0]} / audio "
+                f"{self.stats.audio_mean.shape[0]} dims, the model expects {self.cfg.motion_dim} / {self.cfg.audio_dim}")
+        self.window, self.overlap, self.new = int(window), int(overlap), int(window - overlap)
+        self.steps, self.clamp, self.sampler = int(steps), clamp, sampler
+        self.diffusion = dict(diffusion or {})
+        self.text_encoder = text_encoder
+        self.seed = int(seed)
+        self.device, self.dtype = torch.device(device), dtype
+        self.realtime, self.on_miss, self.initial = bool(realtime), on_miss, initial
+        self.control_ramp_chunks = int(control_ramp_chunks)
+        self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
+        self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
+                   for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
+        self._text_ctx_cache: dict[str, Tensor] = {}
+        self._pool: cf.ThreadPoolExecutor | None = None
+        self.reset()
+
+    # ----- state ----------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the stream (cache, audio history, pending audio, intention, deadline stats)."""
+        self._gen = torch.Generator(device=self.device).manual_seed(self.seed)
+        self._audio_hist: Tensor | None = None  # (overlap, 362) normalised
+        self._cache: Tensor | None = None  # (overlap, D) normalised, the last emitted frames
+        self._pending_a = np.zeros((0, FEATURES_PER_STREAM), np.float32)
+        self._pending_u = np.zeros((0, FEATURES_PER_STREAM), np.float32)
+        self._intent: str | None = None
+        self._ctx: Tensor | None = None  # text context of the active (or fading) intention
+        self._scale = 0.0
+        self._busy: cf.Future | None = None
+        self.chunk_index = 0
+        self.monitor = DeadlineMonitor(self.monitor.budget_s)
+
+    @property
+    def intention(self) -> str | None:
+        return self._intent
+
+    @property
+    def has_controlnet(self) -> bool:
+        return hasattr(self.model, "encode_text")
+
+    def set_intention(self, text: str | None) -> None:
+        """Switch the ControlNet branch on with ``text`` (from the next chunk) or off with None."""
+        if text is not None and not isinstance(text, str):
+            raise ConfigError(f"set_intention takes a string or None, got {type(text).__name__}")
+        if text == "":
+            text = None
+        if text is not None:
+            if not self.has_controlnet:
+                raise ConfigError("set_intention: the model has no ControlNet branch (it is an audio-only DiT)")
+            self._ctx = self._text_context(text)
+        self._intent = text
+        if self.control_ramp_chunks <= 0:
+            self._scale = 1.0 if text is not None else 0.0
+            if text is None:
+                self._ctx = None
+
+    @torch.inference_mode()
+    def _text_context(self, text: str) -> Tensor:
+        if text not in self._text_ctx_cache:
+            if self.text_encoder is None:
+                raise ConfigError("set_intention: no text_encoder was given to the StreamingGenerator")
+            feats, mask = self.text_encoder.encode([text])
+            ctx = self.model.encode_text(feats.to(self.device, self.dtype), mask.to(self.device), self.window)
+            self._text_ctx_cache[text] = ctx
+        return self._text_ctx_cache[text]
+
+    def _advance_ramp(self) -> None:
+        if self.control_ramp_chunks <= 0:
+            return
+        target = 1.0 if self._intent is not None else 0.0
+        delta = 1.0 / self.control_ramp_chunks
+        self._scale = min(target, self._scale + delta) if target > self._scale else max(target, self._scale - delta)
+        if self._scale == 0.0 and self._intent is None:
+            self._ctx = None
+
+    # ----- input ----------------------------------------------------------------------------
+    def _as_features(self, x: Any, name: str) -> np.ndarray:
+        a = x.detach().cpu().numpy() if isinstance(x, Tensor) else np.asarray(x)
+        if a.ndim != 2 or a.shape[1] != FEATURES_PER_STREAM:
+            raise DataError(None, f"{name} must be (frames, {FEATURES_PER_STREAM}), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise DataError(None, f"{name} contains NaN/Inf")
+        return a.astype(np.float32, copy=False)
+
+    def push(self, audio_agent: Any, audio_user: Any) -> list[np.ndarray]:
+        """Feed any number of frames of both streams; returns the chunks that became ready."""
+        a = self._as_features(audio_agent, "audio_agent")
+        u = self._as_features(audio_user, "audio_user")
+        if a.shape[0] != u.shape[0]:
+            raise DataError(None, f"audio_agent has {a.shape[0]} frames, audio_user {u.shape[0]}")
+        self._pending_a = np.concatenate([self._pending_a, a])
+        self._pending_u = np.concatenate([self._pending_u, u])
+        out = []
+        while self._pending_a.shape[0] >= self.new:
+            ca, self._pending_a = self._pending_a[: self.new], self._pending_a[self.new:]
+            cu, self._pending_u = self._pending_u[: self.new], self._pending_u[self.new:]
+            out.append(self.step(ca, cu))
+        return out
+
+    # ----- one chunk --------------------------------------------------------------------------
+    def step(self, audio_agent: Any, audio_user: Any) -> np.ndarray:
+        """Audio of the next ``new`` frames (new, 181) x 2 -> motion (new, D), denormalised."""
+        a = self._as_features(audio_agent, "audio_agent")
+        u = self._as_features(audio_user, "audio_user")
+        if a.shape[0] != self.new or u.shape[0] != self.new:
+            raise DataError(None, f"step needs {self.new} frames of each stream, got {a.shape[0]} and {u.shape[0]}")
+        audio = torch.as_tensor(np.concatenate([a, u], -1), device=self.device)
+        audio = (audio - self._t["audio_mean"]) / self._t["audio_std"]
+        hist = self._audio_hist if self._audio_hist is not None else torch.zeros(self.overlap, audio.shape[1], device=self.device)
+        win_audio = torch.cat([hist, audio])[None].to(self.dtype)  # (1, window, 362)
+        self._audio_hist = torch.cat([hist, audio])[-self.overlap:] if self.overlap else None
+        self._advance_ramp()
+        prefix = self._cache
+        if prefix is None and self.initial == "rest" and self.overlap:
+            prefix = torch.zeros(self.overlap, self.cfg.motion_dim, device=self.device)
+        x0 = torch.randn(1, self.window, self.cfg.motion_dim, generator=self._gen, device=self.device).to(self.dtype)
+        ctx, scale = (self._ctx, self._scale) if self._ctx is not None and self._scale > 0 else (None, 0.0)
+        job = (x0, win_audio, prefix, ctx, scale)
+
+        if self.realtime:
+            new_norm = self._step_realtime(job)
+        else:
+            t0 = time.perf_counter()
+            new_norm = self._generate(*job)
+            self.monitor.record(time.perf_counter() - t0)
+        self._cache = torch.cat([self._cache if self._cache is not None else new_norm[:0], new_norm])[-self.overlap:] \
+            if self.overlap else None
+        self.chunk_index += 1
+        return (new_norm * self._t["motion_std"] + self._t["motion_mean"]).float().cpu().numpy()
+
+    def _step_realtime(self, job: tuple) -> Tensor:
+        if self._pool is None:
+            self._pool = cf.ThreadPoolExecutor(max_workers=1, thread_name_prefix="proact-gen")
+        if self._busy is not None and not self._busy.done():
+            # the previous (late) chunk still occupies the model: do not queue behind it
+            return self._hold()
+        t0 = time.perf_counter()
+        fut = self._pool.submit(self._generate, *job)
+        try:
+            out = fut.result(timeout=self.monitor.budget_s)
+        except cf.TimeoutError:
+            self._busy = fut  # finishes in the background; its result is dropped
+            return self._hold()
+        self.monitor.record(time.perf_counter() - t0)
+        return out
+
+    def _hold(self) -> Tensor:
+        self.monitor.record_hold()
+        if self._cache is not None:
+            last = self._cache[-1:]
+        else:  # nothing shown yet: hold the mean pose
+            last = torch.zeros(1, self.cfg.motion_dim, device=self.device)
+        return last.float().expand(self.new, -1).clone()
+
+    @torch.inference_mode()
+    def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float) -> Tensor:
+        """One window -> its new frames (new, D), normalised, float32."""
+        if ctx is not None:
+            v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=float(scale))
+        else:
+            v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
+        pre = None if prefix is None or not self.overlap else prefix[None].to(self.dtype)
+        if self.sampler == "flow":
+            from proact.motion.flow import euler_sample
+
+            out = euler_sample(v, x0, steps=self.steps, prefix=pre, clamp=self.clamp)
+        else:
+            from proact.motion.diffusion import ddim_sample
+
+            out = ddim_sample(v, x0, steps=self.steps, prefix=pre, clamp=self.clamp, **self.diffusion)
+        return out[0, self.overlap:].float()
+
+    # ----- whole recordings -------------------------------------------------------------------
+    def generate(self, audio_agent: Any, audio_user: Any, intentions: Mapping[int, str | None] | None = None,
+                 progress: bool = False) -> np.ndarray:
+        """Run a whole recorded pair of feature streams (T, 181) x 2 -> motion (T', D).
+
+        T' = (T // new) * new (a trailing partial chunk is not generated). ``intentions``
+        maps a chunk index to the intention set before that chunk (None switches it off).
+        """
+        a = self._as_features(audio_agent, "audio_agent")
+        u = self._as_features(audio_user, "audio_user")
+        if a.shape[0] != u.shape[0]:
+            raise DataError(None, f"audio_agent has {a.shape[0]} frames, audio_user {u.shape[0]}")
+        self.reset()
+        n = a.shape[0] // self.new
+        it = range(n)
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, desc="streaming", unit="chunk")
+        out = []
+        for i in it:
+            if intentions and i in intentions:
+                self.set_intention(intentions[i])
+            out.append(self.step(a[i * self.new:(i + 1) * self.new], u[i * self.new:(i + 1) * self.new]))
+        return np.concatenate(out) if out else np.zeros((0, self.cfg.motion_dim), np.float32)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def __del__(self) -> None:  # pragma: no cover - interpreter shutdown order varies
+        try:
+            if self._pool is not None:
+                self._pool.shutdown(wait=False)
+        except Exception:
+            pass
+
+
+# ----- seam metric ------------------------------------------------------------------------------
+def seam_metric(motion: Any, chunk: int = 30, first_boundary: int | None = None) -> dict[str, Any]:
+    """Velocity jumps at chunk boundaries vs within chunks.
+
+    ``motion`` (T, J, 3) joint positions or (T, C) any per-frame channels. The jump at frame
+    t is max over joints of ||v_t - v_{t-1}|| with v_t = x_{t+1} - x_t, i.e. how abruptly the
+    velocity changes there; a seam (a position step or a velocity kink) makes it spike. The two
+    jumps touching each boundary transition (last frame of one chunk -> first of the next) are
+    boundary jumps, all others within-chunk. Boundaries are at multiples of ``chunk``
+    (starting at ``first_boundary``, default ``chunk``).
+
+    Returns boundary_max / boundary_median, within_p99, their ratios and ``ok`` =
+    boundary_max <= within_p99 (the issue's criterion).
+    """
+    x = motion.detach().cpu().numpy() if isinstance(motion, Tensor) else np.asarray(motion, dtype=np.float64)
+    if x.ndim == 2:
+        x = x[:, :, None]
+    if x.ndim != 3:
+        raise DataError(None, f"seam_metric: motion must be (T, J, 3) or (T, C), got {x.shape}")
+    T = x.shape[0]
+    start = chunk if first_boundary is None else int(first_boundary)
+    bounds = list(range(start, T - 1, chunk))
+    if T < 4 or not bounds:
+        raise DataError(None, f"seam_metric: {T} frames hold no interior chunk boundary (chunk={chunk})")
+    v = np.diff(x, axis=0)  # v[t] = x[t+1] - x[t]
+    jump = np.linalg.norm(np.diff(v, axis=0), axis=-1).max(axis=-1)  # jump[k] at frame k+1
+    is_b = np.zeros(jump.shape[0], dtype=bool)
+    for b in bounds:  # transition (b-1 -> b) is v[b-1]; it enters jump at frames b-1 and b
+        for f in (b - 1, b):
+            if 1 <= f <= jump.shape[0]:
+                is_b[f - 1] = True
+    within = jump[~is_b]
+    bj = np.array([max(jump[f - 1] for f in (b - 1, b) if 1 <= f <= jump.shape[0]) for b in bounds])
+    p99 = float(np.percentile(within, 99)) if within.size else float("nan")
+    eps = 1e-12
+    return dict(
+        boundaries=len(bounds), boundary_max=float(bj.max()), boundary_median=float(np.median(bj)),
+        within_p99=p99, within_median=float(np.median(within)) if within.size else float("nan"),
+        ratio_max=float(bj.max() / max(p99, eps)), ratio_median=float(np.median(bj) / max(p99, eps)),
+        frac_above_p99=float((bj > p99).mean()), ok=bool(bj.max() <= p99),
+    )
