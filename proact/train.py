@@ -88,8 +88,12 @@ def _apply_shrink(cfg) -> None:
                     node.preset = shrink.preset
                 if shrink.get("overrides"):
                     node.overrides = dict(shrink.overrides)
+            if not in_data and node.get("expect_preset") and shrink.get("preset"):
+                node.expect_preset = shrink.preset  # the debug backbone is the shrunk one
             if in_data and "batch_size" in node and shrink.get("batch_size"):
                 node.batch_size = int(shrink.batch_size)
+            if in_data and "num_workers" in node and shrink.get("num_workers") is not None:
+                node.num_workers = int(shrink.num_workers)
         for k in list(node.keys()):
             if not node._get_node(k)._is_interpolation():
                 visit(node._get_node(k), in_data)

@@ -28,4 +28,5 @@ shrink:                  # applied by proact.train to every DiT preset and batch
   preset: tiny
   overrides: {width: 32, depth: 1, heads: 2, mlp_ratio: 2.0}
   batch_size: 4
+  num_workers: 0
 initial_validation: false

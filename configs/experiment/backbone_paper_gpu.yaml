@@ -1,0 +1,14 @@
+# @package _global_
+# Paper-size backbone (6 x 1280, 8 heads) on one GPU in bf16, 150-frame windows, lr 1e-4
+# (paper: 500K steps on Photoreal; point data.root at a prepared corpus for real data).
+#   python -m proact.train experiment=backbone_paper_gpu [trainer=ddp trainer.devices=8]
+defaults:
+  - override /stage: backbone
+  - override /model: backbone_paper
+  - override /trainer: gpu
+task_name: backbone_paper
+data:
+  batch_size: 64
+  window: 150
+  prefix_max: 30
+  num_workers: 4
