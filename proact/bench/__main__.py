@@ -81,7 +81,7 @@ def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, di
         return (lambda c, i, r: None), {"kind": "none"}, None
     if not needs:
         return (lambda c, i, r: None), {"kind": llm}, None
-    inner = None
+    inner: Any = None
     if llm == "openai":
         from proact.cognitive.llm.openai_backend import OpenAIBackend
 

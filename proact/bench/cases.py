@@ -43,10 +43,7 @@ MAX_DURATION_S = 180.0
 _ID_RE = r"^[a-z][a-z0-9_]{2,63}$"
 
 pydantic = require("pydantic", "ProActBench case schema")
-BaseModel = pydantic.BaseModel
-ConfigDict = pydantic.ConfigDict
-Field = pydantic.Field
-model_validator = pydantic.model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator  # noqa: E402  (after the extra check)
 
 
 class _Strict(BaseModel):

@@ -96,9 +96,9 @@ def read_log(path: Path | str) -> RunLog:
                     raise DataError(path, "line 1: expected the header record")
                 if rec.get("log_format") != LOG_FORMAT:
                     raise DataError(path, f"line 1: log_format {rec.get('log_format')!r} is not {LOG_FORMAT!r}")
-                for key in ("condition", "cases", "repeats"):
-                    if key not in rec:
-                        raise DataError(path, f"line 1: header lacks {key!r}")
+                for need in ("condition", "cases", "repeats"):
+                    if need not in rec:
+                        raise DataError(path, f"line 1: header lacks {need!r}")
                 header = rec
                 continue
             assert header is not None

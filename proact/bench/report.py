@@ -23,7 +23,7 @@ from proact.bench.logs import RunLog
 from proact.errors import DataError
 
 # the paper's Table 3 (for orientation only; a different suite, model and protocol)
-PAPER_TABLE3 = {
+PAPER_TABLE3: dict[str, dict[str, Any]] = {
     "full": {"precision": 0.878, "recall": 0.800, "latency_s": 3.7, "gesture": 4.34, "dialogue": 4.21,
              "locomotion": 4.50, "overall": 4.35, "failure_rate": 0.167},
     "no_motivation": {"precision": 0.730, "recall": 0.722, "latency_s": 3.8, "gesture": 3.53, "dialogue": 3.30,
@@ -105,9 +105,11 @@ def markdown(results: dict[str, Any]) -> str:
                   "", "Recall by category: "
                   + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_category"].items()
                               if v["recall"] is not None),
-                  "; by need: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
+                  "", "Recall by need type: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
         tok = m["tokens_per_cycle"]
-        if tok.get("mean") is not None:
+        if tok.get("mean") is not None and tok["max"] == 0:
+            lines += ["Prompt tokens per cycle: none (this condition makes no LLM calls).", ""]
+        elif tok.get("mean") is not None:
             lines += [f"Prompt tokens per cycle: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
     if run:
         lines += ["## Run", "", "```", json.dumps({k: v for k, v in run.items() if k != "summary"}, indent=1), "```", ""]

@@ -88,7 +88,7 @@ def _memory_ok(mem: dict[str, Any] | None, ann: dict[str, Any]) -> bool:
     ev = ann.get("memory")
     if not ev:
         return True
-    return bool(mem) and mentions(str(mem.get(ev["field"], "")), ev["keywords"])
+    return mem is not None and mentions(str(mem.get(ev["field"], "")), ev["keywords"])
 
 
 def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = DEFAULT_THRESHOLD,
@@ -97,13 +97,13 @@ def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = DEFAULT_THRE
     cycles = sorted(trial.cycles, key=lambda c: c["k"])
     trig = [c for c in cycles if cycle_triggers(c, threshold)]
     inwin = [c for c in trig if _in_window(c["t_end"], ann)]
-    first = inwin[0] if inwin else None
+    first: dict[str, Any] | None = inwin[0] if inwin else None
     positive = ann["polarity"] == "positive"
     hit = first is not None
     outcome = ("TP" if hit else "FN") if positive else ("FP" if hit else "TN")
-    latency = (first["t_end"] - ann["t0"]) if hit else miss_latency_s
+    latency = (first["t_end"] - ann["t0"]) if first is not None else miss_latency_s
     expected = set(ann.get("channels") or [])
-    got = set(first.get("channels") or []) if first else set()
+    got = set(first.get("channels") or []) if first is not None else set()
     window_cycles = [c for c in cycles if _in_window(c["t_end"], ann)]
     scores_known = any(c.get("max_score") is not None for c in cycles)
     memory_hit = (any(_memory_ok(c.get("memory_in"), ann) for c in window_cycles)
