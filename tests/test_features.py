@@ -50,6 +50,15 @@ def test_shape_and_finite_at_every_rate(sr):
     assert sum(s.stop - s.start for s in F.FEATURE_SLICES.values()) == F.FEATURE_DIM
 
 
+def test_unknown_tempogram_mode_is_a_config_error():
+    from proact.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="tempogram='full'"):
+        F.StreamingFeatureExtractor(16000, tempogram="full")
+    with pytest.raises(ConfigError):
+        F.extract_features(np.zeros(100), 16000, tempogram="full")
+
+
 def test_empty_and_bad_wave():
     assert F.extract_features(np.zeros(0), 48000).shape == (0, 181)
     with pytest.raises(AudioError, match="NaN or Inf"):
@@ -101,7 +110,8 @@ def test_streaming_equals_offline(sr, mode):
     assert worst >= ex.latency_frames - 1  # the documented latency is not padded
 
 
-@pytest.mark.parametrize(("sr", "seconds", "max_chunk"), [(16000, 1.2, 40), (44100, 3.1, 30000)])
+@pytest.mark.parametrize(("sr", "seconds", "max_chunk"), [(16000, 1.2, 40), (44100, 3.1, 30000),
+                                                      (8000, 2.0, 900)])
 def test_streaming_random_signal_tiny_and_large_chunks(sr, seconds, max_chunk):
     x = _noise(sr, seconds, seed=3)
     off = F.extract_features(x, sr)

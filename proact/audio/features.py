@@ -1,30 +1,32 @@
 """The 181-d per-frame audio features at 30 fps, offline and streaming.
 
 Layout of one frame (``FEATURE_SLICES``): 20 MFCC, 20 delta-MFCC, 12 chroma (chroma_stft),
-1 onset strength, 128 tempogram bins. Every sample rate is first resampled to 15360 Hz,
-the one rate near speech bandwidth where a hop of 512 samples is exactly 1/30 s, so the
-frame clock never drifts (16 kHz has no integer hop for 30 fps).
+1 onset strength, 128 tempogram bins. Every sample rate is first resampled to 15360 Hz
+(scipy's resample_poly), where a hop of 512 samples is exactly 1/30 s, so the frame clock
+never drifts (16 kHz has no integer hop for 30 fps). T = round(N * 30 / sr) frames.
 
-``extract_features`` is the reference: it is the librosa pipeline (stft -> mel -> dB ->
-MFCC/delta, chroma_stft, onset_strength, tempogram(win_length=128)) on the whole file.
-Three librosa defaults are *global* over the file and would make any streaming version
-differ from it, so the project fixes them to local choices:
+``extract_features`` is the reference: the librosa pipeline (stft -> mel -> dB -> MFCC and
+delta, chroma_stft, onset_strength, tempogram(win_length=128)) on the whole file, with
+librosa's ``center=True`` extra frame trimmed. Two librosa defaults look at the whole file
+and no streaming version could match them, so the project fixes them to local choices:
 
 - ``power_to_db(top_db=None)``: the default ``top_db=80`` clips relative to the file's
-  maximum; we keep the absolute floor ``amin=1e-10`` (-100 dB) instead.
+  maximum; the absolute floor ``amin=1e-10`` (-100 dB) remains.
 - ``chroma_stft(tuning=0.0)``: the default estimates the tuning from the whole file.
-- delta-MFCC with fewer than 9 frames (librosa refuses): least-squares slope over all frames,
-  which is what librosa's ``mode="interp"`` edge rule gives for longer inputs.
 
-``StreamingFeatureExtractor`` recomputes the same quantities incrementally (each STFT frame,
-mel/chroma/onset value and tempogram window once) with bounded rolling buffers, so the cost
-per frame is O(1). Its frames equal the offline ones from the very first frame (the start
-padding of every librosa stage is reproduced, so the warm-up is 0 frames); ``flush()``
-reproduces the end padding, so push(all) + flush() gives exactly ``extract_features``'s T
-frames. The price is a fixed latency (``latency_frames``): the centred 128-frame tempogram
-window needs 63 onset frames of look-ahead: 62-63 frames (~2.1 s) in all. ``tempogram="causal"``
-(window ending at the current frame) cuts the latency to 5-6 frames (~0.2 s, set by delta's
-window and the STFT's half window); the chosen mode must be the same for training data and runtime.
+and one case librosa refuses: delta-MFCC of fewer than 9 frames is the least-squares slope
+over all frames (what librosa's ``mode="interp"`` edge rule gives for longer inputs).
+
+``StreamingFeatureExtractor`` computes the same quantities incrementally (each resampled
+sample, STFT frame, mel/chroma/onset value and tempogram window once) on bounded rolling
+buffers, so the cost per frame is O(1). Its frames equal the offline ones from the very
+first frame (every start padding of the librosa pipeline is reproduced: warm-up 0 frames)
+and ``flush()`` reproduces the end padding, so push(all) + flush() gives
+``extract_features``'s T frames (max abs difference ~1e-13). The price is a fixed latency
+(``latency_frames``): the centred 128-frame tempogram window needs 63 onset frames of
+look-ahead, 62-63 frames (~2.1 s) in all. ``tempogram="causal"`` (the window ends at the
+current frame) cuts it to 5-7 frames (~0.2 s, set by delta's window and the STFT's half
+window); the chosen mode must be the same for the training data and at runtime.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from proact._lazy import require
-from proact.errors import AudioError
+from proact.errors import AudioError, ConfigError
 
 FPS = 30
 SR = 15360
@@ -75,7 +77,7 @@ def num_frames(n_samples: int, sr: int) -> int:
 
 def _check_mode(tempogram: str) -> None:
     if tempogram not in TEMPOGRAM_MODES:
-        raise ValueError(f"tempogram={tempogram!r}; expected one of {TEMPOGRAM_MODES}")
+        raise ConfigError(f"tempogram={tempogram!r}; expected one of {TEMPOGRAM_MODES}")
 
 
 def _check_wave(wave: np.ndarray, sr: int) -> np.ndarray:
@@ -462,8 +464,8 @@ class StreamingFeatureExtractor:
         samples past the frame centre); delta needs 4 more frames; the centred tempogram needs
         63 onset frames ahead, less the onset's own 2-frame delay. The resampler's FIR
         look-ahead and block size cost 1 more (2 at rates such as 22050 Hz whose block is
-        512 output samples). Centred: 62-63 frames, causal: 5-6 (plus,
-        once at the start, 4 frames: frames 0-3 take frame 4's delta, librosa's edge rule).
+        512 output samples). Centred: 62-64 frames, causal: 5-7 (plus, once at the start,
+        4 frames: frames 0-3 take frame 4's delta, librosa's edge rule).
         """
         p = self._rs.p
         # resampled outputs trail the input by the FIR look-ahead plus one block (< up)

@@ -63,8 +63,10 @@ def speech_like(duration_s: float, sr: int, seed: int = 0) -> np.ndarray:
 
 
 def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
-    """The straightforward pipeline: librosa defaults, each feature from the signal itself
-    (its own STFT), as a user would write it. (T', 181) frames."""
+    """The straightforward pipeline a user would write: each librosa feature from the
+    signal itself (its own STFT and mel), librosa defaults except the fixed tuning (0.0, as
+    in our features; estimating it would make the baseline several times slower).
+    (T', 181) frames."""
     import librosa
 
     from proact.audio.features import HOP, N_MFCC, SR, TEMPO_WIN, resample
@@ -72,7 +74,7 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
     y = resample(wave, sr)
     mfcc = librosa.feature.mfcc(y=y, sr=SR, n_mfcc=N_MFCC, hop_length=HOP)
     delta = librosa.feature.delta(mfcc, mode="interp" if mfcc.shape[1] >= 9 else "nearest")
-    chroma = librosa.feature.chroma_stft(y=y, sr=SR, hop_length=HOP)  # default: estimates tuning
+    chroma = librosa.feature.chroma_stft(y=y, sr=SR, hop_length=HOP, tuning=0.0)
     onset = librosa.onset.onset_strength(y=y, sr=SR, hop_length=HOP)
     tg = librosa.feature.tempogram(onset_envelope=onset, sr=SR, hop_length=HOP, win_length=TEMPO_WIN)
     return np.concatenate([mfcc, delta, chroma, onset[None], tg]).T
