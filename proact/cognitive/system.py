@@ -70,6 +70,7 @@ class SystemConfig:
     max_tokens: int = 600
     seed: int | None = None
     history_limit: int = 8
+    concurrent: bool = True  # False only as the benchmark's sequential baseline
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def __post_init__(self) -> None:
@@ -199,11 +200,9 @@ class CognitiveSystem:
             new_memory = self.heuristic.encode(since_last, enc_frames, self.history)
             raw = self.heuristic.plan(since_last, latest, now, self.history)
         else:
+            # the planner is started first: its plan is what the cycle waits for, and the
+            # client's CPU work to send the encoder request then overlaps the planner's wait
             jobs: dict[str, Any] = {}
-            if self.encoder is not None:
-                req = self.encoder.build_request(prev_memory, enc_turns, enc_frames, prev_plan, now)
-                inputs["prompt_chars"]["encoder"] = req.text_chars()
-                jobs["encoder"] = self.backend.complete(req)
             assert self.planner is not None
             uncompressed = cfg.condition in ("no_encoder", "direct_llm")
             preq = self.planner.build_request(
@@ -218,10 +217,21 @@ class CognitiveSystem:
             pname = "direct" if cfg.condition == "direct_llm" else "planner"
             inputs["prompt_chars"][pname] = preq.text_chars()
             jobs[pname] = self.backend.complete(preq)
+            if self.encoder is not None:
+                req = self.encoder.build_request(prev_memory, enc_turns, enc_frames, prev_plan, now)
+                inputs["prompt_chars"]["encoder"] = req.text_chars()
+                jobs["encoder"] = self.backend.complete(req)
             names = list(jobs)
-            results = await asyncio.gather(
-                *(asyncio.wait_for(j, cfg.call_timeout_s) for j in jobs.values()), return_exceptions=True
-            )
+            guarded = [asyncio.wait_for(j, cfg.call_timeout_s) for j in jobs.values()]
+            if cfg.concurrent:
+                results = await asyncio.gather(*guarded, return_exceptions=True)
+            else:
+                results = []
+                for g in guarded:
+                    try:
+                        results.append(await g)
+                    except Exception as exc:  # same handling as gather(return_exceptions=True)
+                        results.append(exc)
             for name, res in zip(names, results, strict=True):
                 if isinstance(res, CassetteMiss):
                     raise res
@@ -256,7 +266,12 @@ class CognitiveSystem:
             enforced = enforce(raw, ctx, cfg.policy)
             plan, rules = enforced.plan, [r.to_dict() for r in enforced.rules]
 
-        measured = max(latency.values()) if latency else 0.0
+        if not latency:
+            measured = 0.0
+        elif cfg.concurrent:
+            measured = max(latency.values())
+        else:
+            measured = sum(latency.values())
         if cfg.cycle_s is not None:
             duration = cfg.cycle_s
         elif cfg.condition in ("heuristic", "behavioral_only"):

@@ -334,3 +334,36 @@ def growing_memory_responder(body: dict[str, Any]) -> dict[str, Any] | str:
         old = prev.get(k, "").rstrip(".")
         out[k] = f"{old}, then {newest}." if old else f"{newest}."
     return out
+
+
+def _serve_in_child(kwargs: dict[str, Any], urls: Any, stop: Any) -> None:
+    with LLMTestServer(**kwargs) as srv:
+        urls.put(srv.url)
+        stop.wait()
+
+
+class LoopbackProcess:
+    """The server in a child process, for timings: in-process server threads would share the
+    GIL (and the CPU-time counter) with the client being measured. Only picklable knobs
+    (``latency`` as a float or dict, ``hang_s``, ``image_tokens``; no responder/failures)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        import multiprocessing as mp
+
+        self._ctx = mp.get_context("spawn")
+        self._kwargs = kwargs
+        self._proc: Any = None
+        self.url = ""
+
+    def __enter__(self) -> LoopbackProcess:
+        urls, self._stop = self._ctx.Queue(), self._ctx.Event()
+        self._proc = self._ctx.Process(target=_serve_in_child, args=(self._kwargs, urls, self._stop), daemon=True)
+        self._proc.start()
+        self.url = urls.get(timeout=60)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._stop.set()
+        self._proc.join(timeout=10)
+        if self._proc.is_alive():
+            self._proc.terminate()
