@@ -147,6 +147,9 @@ def test_streaming_buffers_stay_bounded_and_reset_repeats():
     np.testing.assert_array_equal(first, again)
     with pytest.raises(AudioError, match="NaN"):
         ex.reset() or ex.push(np.array([0.0, np.inf]))
+    with pytest.raises(AudioError, match="one stream"):
+        ex.push(np.zeros((2, 100)))
+    assert len(ex.push(np.zeros((1, 100)))) == 0  # a (1, n) row is one stream
 
 
 # ----------------------------------------------------------------------------- WAV files
@@ -157,6 +160,19 @@ def test_wav_round_trip(tmp_path):
     wave, rate = F.load_wav(path, expect_channels=2, expect_sr=sr)
     assert rate == sr and wave.shape == stereo.shape and wave.dtype == np.float32
     np.testing.assert_allclose(wave, np.clip(stereo, -1, 1), atol=1.0 / 32767)
+
+
+@pytest.mark.parametrize(("fmt", "subtype"), [("WAV", "PCM_16"), ("WAV", "FLOAT"), ("WAVEX", "PCM_24"),
+                                            ("WAV", "PCM_U8"), ("WAV", "PCM_32"), ("WAV", "DOUBLE")])
+def test_wav_matches_libsndfile(tmp_path, fmt, subtype):
+    sf = pytest.importorskip("soundfile")
+    data = np.stack([speech_like(0.2, 16000, 3), -speech_like(0.2, 16000, 4)], axis=1)
+    path = tmp_path / f"{fmt}_{subtype}.wav"
+    sf.write(path, data, 16000, format=fmt, subtype=subtype)
+    ref, sr = sf.read(path, dtype="float32", always_2d=True)
+    wave, rate = F.load_wav(path, expect_channels=2)
+    assert rate == sr == 16000
+    np.testing.assert_allclose(wave, ref.T, atol=1e-6)
 
 
 def _float_wav(path, data: np.ndarray, sr: int, ch: int = 1) -> None:

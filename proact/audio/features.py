@@ -596,7 +596,11 @@ class StreamingFeatureExtractor:
         """(n,) samples at ``sr`` -> (k, 181) float32 frames that became final."""
         if self._done:
             raise RuntimeError("push() after flush(); call reset() to start a new stream")
-        x = np.asarray(chunk, dtype=np.float64).reshape(-1)
+        x = np.asarray(chunk, dtype=np.float64)
+        if x.ndim != 1:
+            if x.size != max(x.shape, default=0):  # (C, n) with C > 1: not one stream
+                raise AudioError(None, f"push() takes one stream of shape (n,), got {x.shape}")
+            x = x.reshape(-1)
         if not math.isfinite(x.sum()) and not np.isfinite(x).all():  # the sum is the cheap test
             raise AudioError(None, f"chunk starting at sample {self._rs.n_in} contains NaN or Inf")
         self._stft(self._rs.push(x))
