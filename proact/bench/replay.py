@@ -168,9 +168,12 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
     sem = asyncio.Semaphore(cfg.concurrency)
     out: dict[str, list[Trial]] = {c: [] for c in cfg.conditions}
     cycle_wall: list[float] = []
+    flight = {"now": 0, "max": 0}
 
     async def one(condition: str, case: Case) -> None:
         async with sem:
+            flight["now"] += 1
+            flight["max"] = max(flight["max"], flight["now"])
             for r in range(cfg.repeats):
                 backend = backend_for(condition, case.id, r)
                 trial, wall = await replay_trial(case, condition, r, backend, cfg)
@@ -183,11 +186,13 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
                 res = close(condition, case.id)
                 if asyncio.iscoroutine(res):
                     await res
+            flight["now"] -= 1
 
     t0 = time.perf_counter()
     await asyncio.gather(*(one(cond, case) for cond in cfg.conditions for case in cases))
     timing = {"replay_wall_s": time.perf_counter() - t0,
-              "mean_cycle_wall_ms": 1e3 * sum(cycle_wall) / len(cycle_wall) if cycle_wall else None}
+              "mean_cycle_wall_ms": 1e3 * sum(cycle_wall) / len(cycle_wall) if cycle_wall else None,
+              "max_tasks_in_flight": flight["max"], "concurrency": cfg.concurrency}
     return out, timing
 
 
