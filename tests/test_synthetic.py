@@ -220,3 +220,133 @@ def test_default_size_generation_time(tmp_path: Path) -> None:
     c0 = time.process_time()
     sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=200, progress=False)
     print(f"200 clips: {time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU")
+
+
+# ----------------------------------------------------------------------------- text-motion
+def test_gesture_library_and_captions() -> None:
+    assert len(sd.GESTURES) >= 12
+    for name in ("wave", "nod", "head_shake", "point_left", "point_right", "palms_up_welcome", "shrug",
+                 "thumbs_up", "beckon", "stop_palm", "hand_on_chest", "raise_both_hands"):
+        assert name in sd.GESTURES
+    seen: set[str] = set()
+    for name, spec in sd.GESTURES.items():
+        assert set(spec.captions) == set(sd.CAPTION_KINDS)
+        for kind, texts in spec.captions.items():
+            assert len(texts) >= 3 and len(set(texts)) == len(texts), (name, kind)
+            for t in texts:
+                filled = t.format(side="left", hand="left hand")
+                assert filled.endswith(".") and filled not in seen, filled
+                seen.add(filled)
+        train, held = sd.gesture_captions(name, "left", False), sd.gesture_captions(name, "left", True)
+        assert len(held) == 3 and not set(train) & set(held)
+        if spec.sided:
+            assert any("left" in c for c in train) and any("right" in c for c in sd.gesture_captions(name, "right", False))
+
+
+@pytest.fixture(scope="module")
+def text_corpus(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sdt") / "synthdyad_text"
+    t0 = time.perf_counter()
+    sd.build_synthdyad_text(root, seed=0, n_clips=160, progress=False)
+    print(f"160 text clips in {time.perf_counter() - t0:.1f} s")
+    return root
+
+
+def test_text_corpus_splits_and_heldout_captions(text_corpus) -> None:
+    from proact.data.clips import ClipDataset, read_manifest
+
+    m = read_manifest(text_corpus)
+    assert {k: v["n_clips"] for k, v in m["splits"].items()} == {"train": 128, "val": 16, "test": 16}
+    heldout = {c for g in m["gesture_captions"].values() for k in g.values() for c in k["heldout"]}
+    train_caps = {c for c in m["clips"] if c["split"] == "train" for c in c["captions"]}
+    assert not {t.format(side=s, hand=f"{s} hand") for t in heldout for s in ("left", "right")} & train_caps
+    for split in ("val", "test"):
+        ds = ClipDataset(text_corpus, split)
+        assert {ds[i]["label"] for i in range(len(ds))} == set(sd.GESTURES)  # every gesture in every split
+        for i in range(len(ds)):
+            spec = sd.GESTURES[ds[i]["label"]]
+            assert len(ds[i]["captions"]) == 3
+            assert ds[i]["caption"].replace("right", "{side}").replace("left", "{side}").replace(
+                "{side} hand", "{hand}") in spec.captions["intent"] or spec.side
+    item = ClipDataset(text_corpus, "train")[0]
+    assert abs(float(item["audio_agent"].mean())) < 0.1 and 0.9 < float(item["audio_agent"].std()) < 1.1
+
+
+def _gesture_features(x: np.ndarray, span: list[int], fmt, rig) -> np.ndarray:
+    ang = sd.vectors_to_angles(rig, x, fmt)
+    seg = ang[span[0]: span[1]] - rig.neutral_offsets[None]
+    return np.concatenate([seg.mean(0).ravel(), np.abs(np.diff(seg, axis=0)).sum(0).ravel()])
+
+
+def test_gesture_identity_is_recoverable_from_motion(text_corpus, fmt, rig) -> None:
+    """1-nearest-neighbour on simple angle statistics over the annotated span recovers the
+    gesture label of held-out clips: the gestures are distinct and the labels/spans match."""
+    from proact.data.clips import ClipDataset
+
+    tr, te = ClipDataset(text_corpus, "train"), ClipDataset(text_corpus, "test")
+    def feats(ds):
+        return np.stack([_gesture_features(ds[i]["motion"], ds[i]["meta"]["gesture"]["span"], fmt, rig) for i in range(len(ds))])
+    ftr, fte = feats(tr), feats(te)
+    scale = ftr.std(0) + 1e-3
+    d = np.linalg.norm((fte[:, None] - ftr[None]) / scale, axis=-1)
+    pred = [tr[int(j)]["label"] for j in d.argmin(1)]
+    acc = np.mean([p == te[i]["label"] for i, p in enumerate(pred)])
+    assert acc >= 0.85, list(zip(pred, [te[i]["label"] for i in range(len(te))], strict=True))
+    # and the span is where the motion is: more movement inside than outside
+    for ds in (tr,):
+        for i in range(0, len(ds), 7):
+            x, (f0, f1) = ds[i]["motion"], ds[i]["meta"]["gesture"]["span"]
+            v = np.abs(np.diff(x[:, :72], axis=0)).sum(1)
+            outside = np.concatenate([v[: max(f0 - 1, 0)], v[f1 + 1:]])
+            assert v[f0:f1].mean() > 2 * (outside.mean() if outside.size else 0)
+
+
+def test_gesture_side_and_direction(fmt, rig) -> None:
+    sk = fmt.skeleton
+    for i in range(6):
+        x, truth = sd.make_gesture_clip(0, i, "thumbs_up", rig, fmt)
+        pos = fmt.positions(x.astype(np.float64))
+        f0, f1 = truth["span"]
+        act, oth = ("Left", "Right") if truth["side"] == "left" else ("Right", "Left")
+        lift = pos[f0:f1, sk.index(f"{act}Wrist"), 1].max() - pos[f0, sk.index(f"{act}Wrist"), 1]
+        still = pos[f0:f1, sk.index(f"{oth}Wrist"), 1].max() - pos[f0, sk.index(f"{oth}Wrist"), 1]
+        assert lift > 0.25 and still < 0.05
+    for name, sign in (("point_left", 1.0), ("point_right", -1.0)):
+        x, truth = sd.make_gesture_clip(0, 3, name, rig, fmt)
+        pos = fmt.positions(x.astype(np.float64))
+        mid = sum(truth["span"]) // 2
+        side = "Left" if sign > 0 else "Right"
+        # the pointing hand is far out to that side, at about shoulder height
+        reach = sign * (pos[mid, sk.index(f"{side}Hand"), 0] - pos[mid, sk.index(f"{side}Shoulder"), 0])
+        assert reach > 0.45
+        assert abs(pos[mid, sk.index(f"{side}Hand"), 1] - pos[mid, sk.index(f"{side}Shoulder"), 1]) < 0.2
+    x, truth = sd.make_gesture_clip(0, 11, "raise_both_hands", rig, fmt)
+    pos = fmt.positions(x.astype(np.float64))
+    mid = sum(truth["span"]) // 2
+    assert pos[mid, sk.index("LeftHand"), 1] > pos[mid, sk.index("Head"), 1]
+    assert pos[mid, sk.index("RightHand"), 1] > pos[mid, sk.index("Head"), 1]
+
+
+def test_gesture_clips_deterministic_and_within_limits(fmt, rig) -> None:
+    lim = rig.limits()
+    for i, name in enumerate(sd.GESTURES):
+        x, truth = sd.make_gesture_clip(5, i, name, rig, fmt)
+        y, _ = sd.make_gesture_clip(5, i, name, rig, fmt)
+        np.testing.assert_array_equal(x, y)
+        z, _ = sd.make_gesture_clip(6, i, name, rig, fmt)
+        assert not np.allclose(x, z)
+        ang = sd.vectors_to_angles(rig, x, fmt)
+        assert np.all(ang >= lim[None, :, :, 0] - 1e-4) and np.all(ang <= lim[None, :, :, 1] + 1e-4), name
+        assert np.abs(np.diff(x, axis=0)).max() < 0.25, name
+        assert truth["label"] == name and 0 <= truth["span"][0] < truth["span"][1] <= 150
+
+
+def test_text_datamodule_on_corpus(text_corpus) -> None:
+    pytest.importorskip("lightning")
+    from proact.data.datamodule import TextMotionDataModule
+
+    dm = TextMotionDataModule(text_corpus, batch_size=16, seed=0)
+    b = next(iter(dm.train_dataloader()))
+    assert b["motion"].shape == (16, 60, 78) and b["audio"].shape == (16, 60, 362)
+    assert all(isinstance(c, str) and c for c in b["caption"])
+    assert int(b["prefix_len"].min()) >= 0 and int(b["prefix_len"].max()) <= 30

@@ -322,13 +322,20 @@ def _joint_kind(name: str) -> tuple[str, float]:
 
 
 def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    from proact.motion.representation import expmap_to_rotmat
+    """Rotation about a fixed unit ``axis`` by ``angle (...)`` radians -> (..., 3, 3).
 
-    return expmap_to_rotmat(np.asarray(angle)[..., None] * axis)
+    Rodrigues with the axis's K and K^2 precomputed: this runs for every joint of every
+    frame of the corpus, where a general exp-map conversion costs several times more."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    angle = np.asarray(angle, dtype=np.float64)[..., None, None]
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
-def compose_body_rotation(abc: np.ndarray, side: float) -> np.ndarray:
-    """(..., 3) angles (a, b, c) in radians -> (..., 3, 3) body-frame rotation G."""
+def compose_body_rotation(abc: np.ndarray, side: float | np.ndarray) -> np.ndarray:
+    """(..., 3) angles (a, b, c) in radians -> (..., 3, 3) body-frame rotation G.
+
+    ``side`` (+1 left/centre, -1 right) broadcasts against the leading dims."""
+    side = np.asarray(side, dtype=np.float64)
     a, b, c = abc[..., 0], abc[..., 1] * side, abc[..., 2] * side
     return _axis_angle(RIGHT, a) @ _axis_angle(FORWARD, b) @ _axis_angle(UP, c)
 
@@ -388,13 +395,11 @@ class BodyRig:
 
     def to_local(self, angles: np.ndarray) -> np.ndarray:
         """angles (T, J, 3) absolute body-axis angles (radians) -> local rotmats (T, J, 3, 3)."""
-        t, j = angles.shape[:2]
-        out = np.empty((t, j, 3, 3))
-        for i, (_, side) in enumerate(self.kinds):
-            g = compose_body_rotation(angles[:, i], side)
-            c = self.parent_world[i]
-            out[:, i] = c.T @ g @ c @ self.neutral_local[i]
-        return out
+        sides = np.array([side for _, side in self.kinds])
+        g = compose_body_rotation(angles, sides)
+        c = self.parent_world
+        # C^T G C N per joint, all frames at once
+        return np.swapaxes(c, -1, -2)[None] @ g @ (c @ self.neutral_local)[None]
 
     def from_local(self, rotmats: np.ndarray) -> np.ndarray:
         """Inverse of :meth:`to_local`: (T, J, 3, 3) -> (T, J, 3) angles (radians)."""
@@ -771,5 +776,364 @@ def build_synthdyad(
     return manifest
 
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 """Bumped whenever the generator's output changes, so cached corpora are regenerated."""
+
+
+# --------------------------------------------------------------------------------------
+# semantic gestures (text-motion corpus)
+# --------------------------------------------------------------------------------------
+# joint references in gesture definitions: "A.<Joint>" = the active arm's side,
+# "O.<Joint>" = the other side, "B.<Joint>" = both sides, plain names = centre joints.
+Pose = dict[str, tuple[float, float, float]]
+
+
+@dataclass(frozen=True)
+class Osc:
+    """Repeated movement on one angle: ``shape`` "sin" (+-amp) or "pulse" (0 -> amp -> 0)."""
+
+    joint: str
+    comp: int
+    amp: float  # degrees
+    window: tuple[float, float]  # fraction of the gesture's duration
+    shape: str = "pulse"
+    cycles: int | None = None  # None: the gesture's drawn repetition count
+
+
+@dataclass(frozen=True)
+class GestureSpec:
+    name: str
+    duration: float  # seconds at speed 1
+    keys: tuple[tuple[float, Pose], ...]  # (phase in [0, 1], pose offsets in degrees)
+    osc: tuple[Osc, ...] = ()
+    sided: bool = False  # performed by one arm whose side is drawn per instance
+    side: str | None = None  # fixed active side ("left"/"right") for one-armed, directional gestures
+    reps: tuple[int, int] = (1, 1)  # inclusive range of repetitions for Osc(cycles=None)
+    captions: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+def _hold(t0: float, t1: float, pose: Pose) -> tuple[tuple[float, Pose], ...]:
+    return ((t0, pose), (t1, pose))
+
+
+_WAVE: Pose = {"A.Collar": (0, 8, 0), "A.Shoulder": (10, 65, 85), "A.Elbow": (100, 0, 0)}
+# pointing straightens the elbow and finger segment (the neutral pose bends both by 12)
+_POINT_SIDE: Pose = {"A.Shoulder": (30, 80, 0), "A.Elbow": (-10, 0, 0), "A.Hand": (-10, 0, 0),
+                     "Head": (0, 0, 25), "Chest": (0, 0, 6)}
+_WELCOME: Pose = {"B.Shoulder": (30, 35, 45), "B.Elbow": (75, 0, 60), "B.Wrist": (-15, 0, 0),
+                  "Spine": (4, 0, 0), "Head": (6, 0, 0)}
+_SHRUG: Pose = {"B.Collar": (0, 20, 0), "B.Shoulder": (5, 20, 50), "B.Elbow": (85, 0, 70),
+                "B.Wrist": (-20, 0, 0), "Head": (0, 12, 0), "Neck": (0, 5, 0)}
+_THUMB: Pose = {"A.Shoulder": (40, 15, -10), "A.Elbow": (95, 0, -40), "A.Hand": (65, 0, 0)}
+_BECKON: Pose = {"A.Shoulder": (40, 10, 0), "A.Elbow": (80, 0, 70), "A.Wrist": (10, 0, 0)}
+_STOP: Pose = {"A.Shoulder": (70, 10, 0), "A.Elbow": (25, 0, 0), "A.Wrist": (-60, 0, 0),
+               "A.Hand": (-8, 0, 0), "Spine": (-3, 0, 0)}
+_CHEST: Pose = {"A.Shoulder": (22, -10, -60), "A.Elbow": (100, 0, 0), "A.Wrist": (10, 0, 0),
+                "Head": (-8, 0, 0), "UpperChest": (-3, 0, 0)}
+_RAISE: Pose = {"B.Shoulder": (150, 25, 0), "B.Elbow": (25, 0, 0), "B.Collar": (0, 10, 0), "Head": (10, 0, 0)}
+_CLAP: Pose = {"B.Shoulder": (40, 25, -25), "B.Elbow": (75, 0, 20)}
+_BOW: Pose = {"Spine": (-18, 0, 0), "Chest": (-12, 0, 0), "UpperChest": (-8, 0, 0), "Neck": (-12, 0, 0),
+              "Head": (-10, 0, 0), "B.Shoulder": (8, 0, 0)}
+_CHIN: Pose = {"A.Shoulder": (35, -5, -35), "A.Elbow": (135, 0, 0), "A.Wrist": (-10, 0, 0), "A.Hand": (40, 0, 0),
+               "Head": (-6, -8, 0), "O.Shoulder": (10, -10, -40), "O.Elbow": (80, 0, 0)}
+_POINT_FWD: Pose = {"A.Shoulder": (82, 5, 0), "A.Elbow": (-10, 0, 0), "A.Hand": (-10, 0, 0), "Head": (-4, 0, 0)}
+
+# Captions: per kind three paraphrases; the last one of each kind is held out of training
+# (val/test clips use it) so text generalisation can be measured on unseen wording.
+# {side} -> "left"/"right", {hand} -> "left hand"/"right hand".
+CAPTION_KINDS = ("intent", "pose", "motion")
+HELD_OUT_PARAPHRASE = 2
+
+GESTURES: dict[str, GestureSpec] = {g.name: g for g in [
+    GestureSpec("wave", 2.6, _hold(0.22, 0.8, _WAVE),
+                (Osc("A.Elbow", 0, 18, (0.25, 0.78), "sin"),), sided=True, reps=(2, 4), captions={
+        "intent": ("Greet someone warmly by waving hello.", "Say hi to a person with a friendly wave.",
+                   "Welcome the visitor with a cheerful hello wave."),
+        "pose": ("The {side} arm is raised to the side with the forearm upright and the palm facing out.",
+                 "One hand, the {side} one, is held up beside the head with the elbow bent.",
+                 "The {side} hand is lifted high, elbow out, palm turned forward."),
+        "motion": ("The {hand} swings side to side several times, then drops back down.",
+                   "The raised {side} forearm rocks back and forth a few times before lowering.",
+                   "Waving the {hand} repeatedly from side to side, then resting the arm.")}),
+    GestureSpec("nod", 1.6, (), (Osc("Head", 0, -14, (0.1, 0.9)), Osc("Neck", 0, -5, (0.1, 0.9))),
+                reps=(2, 3), captions={
+        "intent": ("Agree with what was just said.", "Show that you understand and approve.",
+                   "Signal yes without saying a word."),
+        "pose": ("The head tips forward with the chin dropping toward the chest.",
+                 "The body stays still while the head bows slightly forward.",
+                 "Arms relaxed at the sides, the chin lowered a little."),
+        "motion": ("The head moves down and up a few times in a quick nod.",
+                   "Nodding repeatedly, the head bobs gently downward and back.",
+                   "A short series of downward head dips, returning upright each time.")}),
+    GestureSpec("head_shake", 1.8, (), (Osc("Head", 2, 22, (0.1, 0.9), "sin"), Osc("Neck", 2, 8, (0.1, 0.9), "sin")),
+                reps=(2, 4), captions={
+        "intent": ("Disagree or say no.", "Refuse the suggestion politely.",
+                   "Make clear that the answer is negative."),
+        "pose": ("The head turns to one side while the shoulders stay square.",
+                 "The face points alternately left and right with the body still.",
+                 "Arms hang at the sides while the head is rotated sideways."),
+        "motion": ("The head turns left and right several times.",
+                   "Shaking the head from side to side, then facing forward again.",
+                   "A repeated sideways swivel of the head that settles back to the centre.")}),
+    GestureSpec("point_left", 2.4, _hold(0.3, 0.75, _POINT_SIDE), side="left", captions={
+        "intent": ("Direct attention to something on the left.", "Show the person where to go: over to the left.",
+                   "Indicate the object located to your left side."),
+        "pose": ("The left arm is stretched straight out to the side at shoulder height.",
+                 "Left arm extended horizontally with the head turned the same way.",
+                 "An outstretched left arm aims sideways while the gaze follows it."),
+        "motion": ("The left arm lifts out sideways, holds the point, and comes back down.",
+                   "Raising the left arm to point leftward, pausing, then lowering it.",
+                   "A sweep of the left arm out to the side that stops, points, and returns.")}),
+    GestureSpec("point_right", 2.4, _hold(0.3, 0.75, _POINT_SIDE), side="right", captions={
+        "intent": ("Direct attention to something on the right.", "Show the person where to go: over to the right.",
+                   "Indicate the object located to your right side."),
+        "pose": ("The right arm is stretched straight out to the side at shoulder height.",
+                 "Right arm extended horizontally with the head turned the same way.",
+                 "An outstretched right arm aims sideways while the gaze follows it."),
+        "motion": ("The right arm lifts out sideways, holds the point, and comes back down.",
+                   "Raising the right arm to point rightward, pausing, then lowering it.",
+                   "A sweep of the right arm out to the side that stops, points, and returns.")}),
+    GestureSpec("palms_up_welcome", 2.6, _hold(0.3, 0.75, _WELCOME), captions={
+        "intent": ("Invite the person in with an open, welcoming gesture.",
+                   "Show openness and make the guest feel welcome.",
+                   "Offer a friendly invitation to come closer or join."),
+        "pose": ("Both forearms are held forward with the palms facing up and the arms slightly spread.",
+                 "Arms open in front of the body, elbows bent, hands turned upward.",
+                 "Both hands presented palm up at waist height, arms apart."),
+        "motion": ("Both arms open outward and upward, hold, and then relax down.",
+                   "The hands spread apart, palms rising, before settling back.",
+                   "Opening both arms in a broad offering motion and lowering them again.")}),
+    GestureSpec("shrug", 2.0, _hold(0.35, 0.6, _SHRUG), captions={
+        "intent": ("Express uncertainty: you do not know.", "Show that it does not matter or that you have no idea.",
+                   "Convey doubt about the answer."),
+        "pose": ("Shoulders are pulled up, forearms out to the sides, palms up, head tilted.",
+                 "Raised shoulders with the elbows bent and hands turned open.",
+                 "Both palms face up beside the hips while the shoulders lift toward the ears."),
+        "motion": ("The shoulders rise quickly with the palms turning up, then drop.",
+                   "A brief lift of both shoulders and open hands before relaxing.",
+                   "Shoulders go up and come down again while the hands flip open.")}),
+    GestureSpec("thumbs_up", 2.2, _hold(0.3, 0.75, _THUMB), (Osc("A.Shoulder", 0, 10, (0.38, 0.62)),),
+                sided=True, captions={
+        "intent": ("Approve: signal that everything is good.", "Give positive feedback to say well done.",
+                   "Show that you like the idea."),
+        "pose": ("The {hand} is raised in front of the chest, closed in a fist with the elbow bent.",
+                 "A fist held up at chest height by the {side} arm.",
+                 "The {side} forearm is upright in front of the body, hand clenched."),
+        "motion": ("The {side} arm lifts the fist forward, gives a small push, and lowers.",
+                   "Raising the {hand} into a thumbs-up with a short forward jab, then dropping it.",
+                   "The clenched {hand} comes up, pumps once, and returns to the side.")}),
+    GestureSpec("beckon", 2.6, _hold(0.25, 0.8, _BECKON),
+                (Osc("A.Hand", 0, 45, (0.28, 0.78)), Osc("A.Wrist", 0, 20, (0.28, 0.78))), sided=True, reps=(2, 4),
+                captions={
+        "intent": ("Ask the person to come over here.", "Call someone closer without speaking.",
+                   "Invite the listener to approach."),
+        "pose": ("The {side} arm reaches forward with the palm up and the elbow bent.",
+                 "The {hand} is held out in front, palm turned toward the sky.",
+                 "The {side} forearm points ahead, hand open and facing upward."),
+        "motion": ("The fingers of the {hand} curl in toward the body several times.",
+                   "The {hand} repeatedly flicks inward in a come-here motion.",
+                   "Curling the {side} hand back and forth toward oneself a few times.")}),
+    GestureSpec("stop_palm", 2.2, _hold(0.25, 0.75, _STOP), (Osc("A.Shoulder", 0, 6, (0.25, 0.45)),),
+                sided=True, captions={
+        "intent": ("Tell the person to stop or wait.", "Ask someone to hold on for a moment.",
+                   "Halt the other person firmly but politely."),
+        "pose": ("The {side} arm is extended forward with the palm facing outward.",
+                 "The {hand} is held up in front like a barrier, fingers pointing up.",
+                 "An outstretched {side} arm shows a flat, vertical palm."),
+        "motion": ("The {side} arm pushes forward, holds the palm out, and withdraws.",
+                   "Thrusting the {hand} forward into a stop sign and keeping it there briefly.",
+                   "The {side} palm moves out toward the listener, pauses, then comes back.")}),
+    GestureSpec("hand_on_chest", 2.6, _hold(0.35, 0.75, _CHEST), sided=True, captions={
+        "intent": ("Express sincerity or gratitude.", "Show that you mean it from the heart.",
+                   "Refer to yourself humbly."),
+        "pose": ("The {hand} rests flat on the chest with the head slightly bowed.",
+                 "The {side} forearm is folded across the body, palm on the heart.",
+                 "One hand, the {side}, is pressed against the upper chest."),
+        "motion": ("The {hand} moves up to the chest, stays there, and lowers.",
+                   "Bringing the {side} palm onto the heart and holding it a moment.",
+                   "The {side} arm folds in until the hand touches the chest, then returns.")}),
+    GestureSpec("raise_both_hands", 2.4, _hold(0.35, 0.7, _RAISE), captions={
+        "intent": ("Celebrate a success with excitement.", "Cheer because something great happened.",
+                   "Show triumph and joy."),
+        "pose": ("Both arms are lifted high above the head, elbows nearly straight.",
+                 "The two hands are up over the head, head tipped back slightly.",
+                 "Arms raised overhead in a wide V."),
+        "motion": ("Both arms swing up above the head, hold, and come back down.",
+                   "Lifting the two hands high in the air and lowering them again.",
+                   "An upward sweep of both arms to full height before dropping.")}),
+    GestureSpec("clap", 2.4, _hold(0.25, 0.8, _CLAP), (Osc("B.Shoulder", 1, -22, (0.28, 0.8)),), reps=(3, 5),
+                captions={
+        "intent": ("Applaud to show appreciation.", "Congratulate someone with applause.",
+                   "Cheer the performance enthusiastically."),
+        "pose": ("Both hands are held together in front of the chest with the elbows bent.",
+                 "Forearms forward and palms meeting at the centre of the body.",
+                 "Two hands in front of the torso, close together."),
+        "motion": ("The hands come together and apart several times.",
+                   "Clapping repeatedly in front of the chest, then lowering the arms.",
+                   "A quick series of hand meetings at the midline before resting.")}),
+    GestureSpec("bow", 2.6, _hold(0.4, 0.6, _BOW), captions={
+        "intent": ("Greet respectfully with a bow.", "Show polite respect or thanks.",
+                   "Acknowledge the person formally."),
+        "pose": ("The upper body is bent forward from the waist with the head lowered.",
+                 "Torso tilted forward, arms hanging, eyes down.",
+                 "Leaning forward at the hips with the neck bowed."),
+        "motion": ("The torso bends forward, pauses, and straightens up again.",
+                   "Bowing slowly from the waist and returning upright.",
+                   "A forward dip of the whole upper body followed by rising back.")}),
+    GestureSpec("hand_to_chin", 2.8, _hold(0.35, 0.8, _CHIN), sided=True, captions={
+        "intent": ("Show that you are thinking it over.", "Look thoughtful while considering the question.",
+                   "Express that you are pondering."),
+        "pose": ("The {hand} is raised to the chin, the other arm across the body, head tilted.",
+                 "The {side} fingers touch the chin while the opposite arm supports the elbow.",
+                 "A pensive stance with the {side} hand at the jaw."),
+        "motion": ("The {hand} rises to the chin and stays there as the head tilts, then lowers.",
+                   "Bringing the {side} hand up to the face and holding a thinking pose.",
+                   "The {side} arm folds up toward the chin, rests, and drops.")}),
+    GestureSpec("point_forward", 2.2, _hold(0.3, 0.75, _POINT_FWD), sided=True, captions={
+        "intent": ("Point out the person or thing right in front.", "Indicate the listener directly: you.",
+                   "Draw attention to something straight ahead."),
+        "pose": ("The {side} arm is extended straight forward at shoulder height.",
+                 "The {hand} points ahead with the elbow straight.",
+                 "An outstretched {side} arm aims directly forward."),
+        "motion": ("The {side} arm rises forward to point and then returns.",
+                   "Lifting the {hand} ahead into a point, holding, and lowering it.",
+                   "A forward reach of the {side} arm that stops, points, and comes back.")}),
+]}
+
+
+def gesture_captions(name: str, side: str | None, heldout: bool) -> list[str]:
+    """Captions of one gesture instance: the train paraphrases of every kind, or the
+    held-out one of every kind. ``side`` fills {side}/{hand} for one-armed gestures."""
+    spec = GESTURES[name]
+    side = side or spec.side or "right"
+    out = []
+    for kind in CAPTION_KINDS:
+        texts = spec.captions[kind]
+        chosen = [texts[HELD_OUT_PARAPHRASE]] if heldout else [t for i, t in enumerate(texts) if i != HELD_OUT_PARAPHRASE]
+        out += [t.format(side=side, hand=f"{side} hand") for t in chosen]
+    return out
+
+
+def _resolve(ref: str, side: str) -> list[tuple[str, bool]]:
+    """Joint reference -> [(joint name, mirrored)] for an active side."""
+    act, oth = ("Left", "Right") if side == "left" else ("Right", "Left")
+    if ref.startswith("A."):
+        return [(act + ref[2:], False)]
+    if ref.startswith("O."):
+        return [(oth + ref[2:], False)]
+    if ref.startswith("B."):
+        return [("Left" + ref[2:], False), ("Right" + ref[2:], False)]
+    # a centre joint: a right-handed instance is the mirror image, so roll and yaw flip
+    return [(ref, side == "right")]
+
+
+def render_gesture(tr: _Tracks, spec: GestureSpec, f0: int, n: int, side: str, amp: float, reps: int) -> None:
+    """Add one gesture instance over frames [f0, f0 + n) to the tracks (degrees)."""
+    p = (np.arange(n) + 0.5) / n
+    sl = slice(f0, f0 + n)
+    keys = [(0.0, {})] + list(spec.keys) + [(1.0, {})]
+    refs = sorted({r for _, pose in keys for r in pose})
+    for ref in refs:
+        vals = np.array([pose.get(ref, (0.0, 0.0, 0.0)) for _, pose in keys], dtype=float)
+        times = np.array([k for k, _ in keys])
+        curve = np.zeros((n, 3))
+        for i in range(len(keys) - 1):
+            seg = (p >= times[i]) & (p < times[i + 1])
+            w = _smoothstep((p[seg] - times[i]) / max(times[i + 1] - times[i], 1e-6))[:, None]
+            curve[seg] = vals[i] + w * (vals[i + 1] - vals[i])
+        for joint, mirrored in _resolve(ref, side):
+            c = curve * amp
+            if mirrored:
+                c = c * np.array([1.0, -1.0, -1.0])
+            tr.deg[sl, tr.index[joint]] += c
+    for o in spec.osc:
+        v = (p - o.window[0]) / (o.window[1] - o.window[0])
+        inside = (v > 0) & (v < 1)
+        cycles = o.cycles or reps
+        wave = np.zeros(n)
+        if o.shape == "sin":
+            wave[inside] = np.sin(2 * np.pi * cycles * v[inside]) * np.sin(np.pi * v[inside]) ** 2
+        else:
+            wave[inside] = 0.5 * (1.0 - np.cos(2 * np.pi * cycles * v[inside]))
+        for joint, mirrored in _resolve(o.joint, side):
+            sign = -1.0 if mirrored and o.comp in (1, 2) else 1.0
+            tr.deg[sl, tr.index[joint], o.comp] += sign * amp * o.amp * wave
+
+
+def make_gesture_clip(seed: int, index: int, name: str, rig: BodyRig, fmt: Any) -> tuple[np.ndarray, dict[str, Any]]:
+    """One 150-frame text-motion clip: idle motion with one instance of gesture ``name``.
+
+    Random variation: speed (0.75-1.3x), amplitude (0.8-1.15x), side for one-armed
+    gestures, repetition count, onset. Returns (vectors (150, D), ground truth).
+    """
+    spec = GESTURES[name]
+    rng = np.random.default_rng([int(seed), 0x7E47, int(index)])
+    tr = _Tracks(rig.skeleton, CLIP_LEN)
+    _idle(rng, tr, np.arange(CLIP_LEN) / FPS, None)
+    speed = float(rng.uniform(0.75, 1.3))
+    amp = float(rng.uniform(0.8, 1.15))
+    side = spec.side or (str(rng.choice(["left", "right"])) if spec.sided else "right")
+    reps = int(rng.integers(spec.reps[0], spec.reps[1] + 1))
+    n = int(min(round(spec.duration / speed * FPS), CLIP_LEN - 16))
+    f0 = int(rng.integers(6, CLIP_LEN - n - 6 + 1))
+    render_gesture(tr, spec, f0, n, side, amp, reps)
+    angles = _finish(tr, rig)
+    truth = {"label": name, "span": [f0, f0 + n], "side": side if (spec.sided or spec.side) else None,
+             "speed": round(speed, 3), "amplitude": round(amp, 3), "reps": reps}
+    return angles_to_vectors(rig, angles, tr.root + rig.skeleton.offsets[0], fmt), truth
+
+
+def text_split(index: int) -> str:
+    """Clip ``index`` shows gesture index % G, instance r = index // G; instances 8 and 9
+    of every 10 go to val and test, so every gesture appears in every split."""
+    r = (index // len(GESTURES)) % 10
+    return "val" if r == 8 else "test" if r == 9 else "train"
+
+
+def build_synthdyad_text(
+    root: Any,
+    seed: int = 0,
+    n_clips: int = 240,
+    n_export: int = 2,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Generate the text-motion corpus into ``root``.
+
+    Each clip shows one semantic gesture (round-robin over :data:`GESTURES`). Captions:
+    train clips list the train paraphrases of the three kinds, val/test clips the held-out
+    paraphrase of each kind. Audio features are N(0, 1) noise, as the paper trains the
+    ControlNet with a noise-filled audio channel (the data module redraws it per sample).
+    """
+    from pathlib import Path
+
+    from tqdm.auto import tqdm
+
+    from proact.data.bvh import vectors_to_bvh, write_bvh
+    from proact.data.clips import Clip, write_clips
+
+    root = Path(root)
+    fmt = motion_format()
+    rig = BodyRig(fmt.skeleton)
+    names = list(GESTURES)
+    clips = []
+    for i in tqdm(range(int(n_clips)), desc="synthdyad_text clips", disable=not progress):
+        name = names[i % len(names)]
+        vec, truth = make_gesture_clip(seed, i, name, rig, fmt)
+        split = text_split(i)
+        caps = gesture_captions(name, truth["side"], heldout=split != "train")
+        noise = np.random.default_rng([int(seed), 0xA0D10, i]).standard_normal((2, CLIP_LEN, 181)).astype(np.float32)
+        clips.append(Clip(f"g{i:05d}_{name}", split, vec, noise[0], noise[1], label=name, captions=caps,
+                          meta={"gesture": truth}))
+    table = {g: {k: {"train": [t for j, t in enumerate(s.captions[k]) if j != HELD_OUT_PARAPHRASE],
+                     "heldout": [s.captions[k][HELD_OUT_PARAPHRASE]]} for k in CAPTION_KINDS}
+             for g, s in GESTURES.items()}
+    config = {"corpus": "synthdyad_text", "seed": int(seed), "n_clips": int(n_clips),
+              "generator_version": GENERATOR_VERSION}
+    exports = [c for c in clips if c.split == "test"][:n_export]
+    manifest = write_clips(root, clips, corpus="synthdyad_text", motion_format=fmt.to_dict(), config=config,
+                           extra={"gestures": names, "gesture_captions": table, "audio": "gaussian_noise",
+                                  "export": [c.clip_id for c in exports]})
+    (root / "export").mkdir(exist_ok=True)
+    for c in exports:
+        write_bvh(root / "export" / f"{c.clip_id}.bvh", vectors_to_bvh(c.motion, fmt))
+    return manifest
