@@ -1,0 +1,232 @@
+"""``python -m proact.runtime COMMAND [key=value ...]``.
+
+Commands::
+
+    check         deployment check: session -> both systems -> simulated G1 -> pass/fail report
+                  session=<folder>|synth:<seconds> ckpt=<model.pt> [controlnet=<model.pt>]
+                  [cognitive=heuristic|none|full|no_motivation|direct_llm|no_encoder]
+                  [llm.base_url=... llm.model=... llm.api_key_env=...] [clock=fast|wall]
+                  [steps=50] [budget_s=0.5] [threshold.<name>=<value>] [sim.<field>=<value>] [out=...]
+    run           the live-style runtime on the wall clock, streaming BVH to a local socket
+                  and a file: session=... ckpt=... [port=0] [seconds=...] [out=...]
+    make-session  write a synthetic recorded session: out=<folder> seconds=600 [seed=0]
+    record-study  videos of each system configuration for observer studies:
+                  session=... ckpt=... controlnet=... [configs=speech_only,motion,planner,full] [out=...]
+    analyse       user-study statistics: pairwise=<csv> likert=<csv> [out=...]
+
+``session=synth:60`` synthesises a 60 s recorded session on the fly (seeded, deterministic).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from proact.cli import parse_overrides
+from proact.errors import ConfigError, ProactError
+
+log = logging.getLogger("proact.runtime")
+
+COMMON = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic", "steps": 50,
+          "seed": 0, "seconds": None, "out": None, "budget_s": 0.5, "clock": "fast"}
+
+
+def _split(cfg: dict, prefix: str) -> dict:
+    out = {k[len(prefix) + 1:]: v for k, v in cfg.items() if k.startswith(prefix + ".")}
+    for k in list(cfg):
+        if k.startswith(prefix + "."):
+            del cfg[k]
+    return out
+
+
+def _parse(argv: list[str], defaults: dict, prefixes: tuple[str, ...] = ()) -> tuple[dict, dict[str, dict]]:
+    plain = [a for a in argv if not any(a.startswith(p + ".") for p in prefixes)]
+    grouped = [a for a in argv if a not in plain]
+    cfg = parse_overrides(plain, defaults)
+    groups = {p: _split(parse_overrides(grouped), p) for p in prefixes}
+    return cfg, groups
+
+
+def load_session(spec: str, seed: int = 0):
+    from proact.runtime.session import RecordedSession, synthesize_session
+
+    if str(spec).startswith("synth:"):
+        try:
+            seconds = float(str(spec).split(":", 1)[1])
+        except ValueError:
+            raise ConfigError(f"session=synth:<seconds> needs a number, got {spec!r}") from None
+        return synthesize_session(seconds, seed=seed)
+    return RecordedSession.load(spec)
+
+
+def build_cognitive(name: str, scenario: str, llm: dict) -> Any:
+    if name in (None, "none", "off"):
+        return None
+    from proact.cognitive.system import NEEDS_MODEL, CognitiveSystem, SystemConfig
+
+    backend = None
+    if name in NEEDS_MODEL:
+        from proact.cognitive.llm import make_backend
+
+        if not llm.get("model"):
+            raise ConfigError(f"cognitive={name} needs a model: llm.model=... [llm.base_url=...] "
+                              "(key in the environment variable named by llm.api_key_env), or use cognitive=heuristic")
+        backend = make_backend(llm)
+    return CognitiveSystem(SystemConfig(condition=name, scenario_prompt=scenario), backend)
+
+
+class RetargetedGenerator:
+    """A human-format generator whose chunks are retargeted to G1 angles with mink as they
+    are produced (for models not trained on G1-retargeted data). ``step`` returns
+    (chunk, 29) G1 vectors: 23 angles, then the root dims (zero: the pelvis is the
+    locomotion controller's)."""
+
+    def __init__(self, gen: Any) -> None:
+        from proact.robot.retarget import Retargeter
+
+        self.gen, self.fmt = gen, gen.motion_format
+        self.rt = Retargeter(self.fmt.skeleton)
+
+    def step(self, audio_agent: Any, audio_user: Any) -> Any:
+        import numpy as np
+
+        angles = self.rt.retarget_vectors(self.gen.step(audio_agent, audio_user), self.fmt).angles
+        return np.concatenate([angles, np.zeros((len(angles), 6))], axis=1)
+
+    def set_intention(self, text: str | None) -> None:
+        self.gen.set_intention(text)
+
+    @property
+    def intention(self) -> str | None:
+        return self.gen.intention
+
+
+def load_robot_generator(cfg: dict) -> Any:
+    """The StreamingGenerator (the ControlNet when given, so intentions work) producing G1 vectors."""
+    from proact.inference import load_generator
+
+    ckpt = cfg["controlnet"] or cfg["ckpt"]
+    if not ckpt:
+        raise ConfigError("ckpt=<model.pt> is required (a backbone, or controlnet=<model.pt> for intentions)")
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]))
+    kind = getattr(gen.motion_format, "kind", "")
+    if kind == "g1_joint_angles":
+        return gen
+    if kind == "human_expmap":
+        return RetargetedGenerator(gen)
+    raise ConfigError(f"{ckpt}: motion format {kind or None!r} cannot drive the G1 "
+                      "(train on a G1 corpus or on a human skeleton format)")
+
+
+def cmd_check(argv: list[str]) -> int:
+    from proact.runtime.check import run_check, thresholds_from
+    from proact.runtime.loop import RuntimeConfig
+
+    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/check", render=True), ("threshold", "sim", "llm"))
+    session = load_session(cfg["session"], int(cfg["seed"]))
+    gen = load_robot_generator(cfg)
+    cognitive = build_cognitive(cfg["cognitive"], session.scenario, g["llm"])
+    rcfg = RuntimeConfig(clock=cfg["clock"], budget_s=float(cfg["budget_s"]),
+                         max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
+    res = run_check(gen, session, cfg["out"], cognitive=cognitive, cognitive_name=str(cfg["cognitive"]),
+                    ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(g["threshold"]),
+                    runtime_cfg=rcfg, sim_cfg=g["sim"] or {"meshes": bool(cfg["render"])},
+                    render=bool(cfg["render"]))
+    for r in res["checks"]:
+        print(f"  {'pass' if r['passed'] else 'FAIL'}  {r['check']}: {r['value']:.4g} ({r['op']} {r['limit']:.4g})")
+    print(f"deployment check {'PASSED' if res['passed'] else 'FAILED'}: {Path(cfg['out']) / 'REPORT.md'}")
+    return 0 if res["passed"] else 1
+
+
+def cmd_run(argv: list[str]) -> int:
+    import numpy as np
+
+    from proact.inference import load_generator
+    from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
+    from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, RecorderSink
+
+    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/run", port=0, host="127.0.0.1"), ("llm",))
+    session = load_session(cfg["session"], int(cfg["seed"]))
+    ckpt = cfg["controlnet"] or cfg["ckpt"]
+    if not ckpt:
+        raise ConfigError("ckpt=<model.pt> is required")
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]))
+    out = Path(cfg["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    rec = RecorderSink()
+    sinks: list = [rec]
+    if getattr(gen.motion_format, "kind", "") == "human_expmap":
+        sock = BVHSocketSink(gen.motion_format, host=cfg["host"], port=int(cfg["port"]))
+        print(f"streaming BVH on {sock.address[0]}:{sock.address[1]} (python -m proact.runtime.receive "
+              f"host={sock.address[0]} port={sock.address[1]})", flush=True)
+        sinks += [sock, BVHFileSink(out / "motion.bvh", gen.motion_format)]
+    rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, g["llm"]),
+                           motion_sinks=sinks, verbal_sink=LoggingVerbalSink(),
+                           cfg=RuntimeConfig(clock="wall", budget_s=float(cfg["budget_s"]),
+                                             max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None))
+    rep = rt.run()
+    np.save(out / "motion.npy", rec.frames())
+    (out / "results.json").write_text(json.dumps({"runtime": rep.summary(), "chunk_log": rep.chunk_log,
+                                                  "cycle_log": rep.cycle_log, "verbal": rep.verbal}, indent=1))
+    s = rep.summary()
+    (out / "REPORT.md").write_text("# Runtime run\n\n| item | value |\n| --- | --- |\n" +
+                                   "".join(f"| {k} | {v} |\n" for k, v in s.items()))
+    print(json.dumps(s, indent=1))
+    return 0
+
+
+def cmd_make_session(argv: list[str]) -> int:
+    from proact.runtime.session import synthesize_session
+
+    cfg = parse_overrides(argv, {"out": None, "seconds": 600.0, "seed": 0})
+    if not cfg["out"]:
+        raise ConfigError("out=<folder> is required")
+    path = synthesize_session(float(cfg["seconds"]), seed=int(cfg["seed"])).save(cfg["out"])
+    print(f"wrote {path} ({cfg['seconds']} s)")
+    return 0
+
+
+def cmd_record_study(argv: list[str]) -> int:
+    from proact.runtime.study import record_study
+
+    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/study", configs="speech_only,motion,planner,full",
+                               seconds=20), ("llm",))
+    session = load_session(cfg["session"], int(cfg["seed"]))
+    res = record_study(session, cfg["ckpt"], cfg["controlnet"], cfg["out"], configs=str(cfg["configs"]).split(","),
+                       cognitive=str(cfg["cognitive"]), llm=g["llm"], steps=int(cfg["steps"]),
+                       seconds=float(cfg["seconds"]) if cfg["seconds"] else None, seed=int(cfg["seed"]))
+    print(json.dumps({k: v["video"] for k, v in res["configs"].items()}, indent=1))
+    return 0
+
+
+def cmd_analyse(argv: list[str]) -> int:
+    from proact.analysis.ratings import main as analyse_main
+
+    return analyse_main(argv)
+
+
+COMMANDS = {"check": cmd_check, "run": cmd_run, "make-session": cmd_make_session, "record-study": cmd_record_study,
+            "analyse": cmd_analyse}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if not args or args[0] in ("-h", "--help", "help"):
+        print(__doc__)
+        return 0
+    if args[0] not in COMMANDS:
+        print(f"error: unknown command {args[0]!r}; available: {', '.join(COMMANDS)}", file=sys.stderr)
+        return 2
+    try:
+        return COMMANDS[args[0]](args[1:])
+    except ProactError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

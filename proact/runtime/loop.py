@@ -1,0 +1,468 @@
+"""The dual-system runtime: a 30 fps behavioral loop and a cognitive loop that never block
+each other.
+
+Behavioral loop (per 1 s chunk of ``chunk_frames`` frames):
+
+1. both audio streams advance by one chunk of samples through the incremental feature
+   extractors (the features of a frame become final ``latency_frames`` later);
+2. once a whole chunk of feature frames is final, the latest cognitive plan is applied
+   (gesture intent -> the ControlNet, dialogue prefill -> the verbal sink, locomotion ->
+   the robot adapter) and the generator produces the chunk's motion, off the event loop;
+3. a playback clock publishes one frame every 1/30 s to the motion sinks, starting a fixed
+   ``budget_s`` after the first chunk's audio and features are available. A chunk whose
+   generation ends after its playback time is *late*; its frames are *dropped* (the last
+   frame is held, never a stall).
+
+Cognitive loop: ``CognitiveSystem.cycle`` runs on everything observed so far; each result
+goes into a latest-value slot that the behavioral loop reads at chunk boundaries and never
+waits on. A slow, failing or unreachable model only makes plans arrive late or not at all.
+
+Two clocks:
+
+- ``wall``: the real runtime. Audio is released at its real time, the cognitive loop
+  calls its backend live, everything runs concurrently on asyncio; CPU-heavy work
+  (features, generator, simulation) runs in worker threads.
+- ``fast``: the deployment check on recorded input, as fast as the machine allows. The
+  cognitive cycles run first on the session's virtual clock (as the bench replays them);
+  the behavioral loop then runs chunk by chunk, timing every generator call, and the
+  real-time schedule (audio arrival, generation start/end, playback deadline) is replayed
+  from those measured times. Late chunks and dropped frames are what the same computation
+  would produce live on this machine; the real-time factor is session time over the
+  wall time of the whole pass.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections import deque
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from proact import FPS
+from proact.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+
+class ChunkGenerator(Protocol):
+    """What the runtime needs from the Behavioral System's generator."""
+
+    def step(self, audio_agent: np.ndarray, audio_user: np.ndarray) -> np.ndarray: ...
+
+    def set_intention(self, text: str | None) -> None: ...
+
+
+@dataclass
+class RuntimeConfig:
+    clock: str = "fast"  # "wall" | "fast"
+    chunk_frames: int = 30
+    budget_s: float = 0.5  # motion latency past feature availability; a chunk must be ready by then
+    feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
+    intention_chunks: int = 2  # chunks a gesture intent stays applied
+    min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
+    max_seconds: float | None = None
+    tempogram: str = "centered"  # must match the features the generator was trained on
+    apply_locomotion: bool = True
+    # intra-op threads of the generator: features, simulator and cognitive loop run beside it,
+    # and an oversubscribed torch pool is many times slower than one thread on a busy CPU
+    torch_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        if self.clock not in ("wall", "fast"):
+            raise ConfigError(f"runtime.clock must be 'wall' or 'fast', got {self.clock!r}")
+        if self.chunk_frames <= 0 or self.budget_s <= 0 or self.feed_frames <= 0:
+            raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
+
+
+@dataclass
+class ChunkRecord:
+    index: int
+    audio_ready: float  # session time the chunk's audio + features were complete
+    gen_start: float
+    gen_end: float
+    gen_s: float  # measured compute (features excluded)
+    deadline: float  # playback time of its first frame
+    late: bool
+    dropped_frames: int
+    intention: str | None
+
+
+@dataclass
+class RuntimeReport:
+    clock: str
+    session_s: float
+    wall_s: float
+    real_time_factor: float
+    chunks: int
+    late_chunks: int
+    dropped_frames: int
+    frames_published: int
+    feature_latency_frames: int
+    motion_latency_s: float  # audio -> motion playback delay
+    gen_ms_median: float
+    gen_ms_p95: float
+    cognitive_cycles: int
+    cognitive_failures: int
+    plans_applied: dict[str, int] = field(default_factory=dict)
+    locomotion_rejected: int = 0
+    chunk_log: list[dict] = field(default_factory=list)
+    cycle_log: list[dict] = field(default_factory=list)
+    verbal: list[dict] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        d = asdict(self)
+        for k in ("chunk_log", "cycle_log", "verbal"):
+            d.pop(k)
+        return d
+
+
+class LatestSlot:
+    """Holds only the newest value; a reader takes it at most once."""
+
+    def __init__(self) -> None:
+        self._value: Any = None
+        self._fresh = False
+        self.writes = 0
+
+    def put(self, value: Any) -> None:
+        self._value, self._fresh = value, True
+        self.writes += 1
+
+    def take(self) -> Any:
+        if not self._fresh:
+            return None
+        self._fresh = False
+        return self._value
+
+
+class DualSystemRuntime:
+    """Joins a generator, an optional cognitive system, sinks and an optional robot.
+
+    Args:
+        generator: a :class:`ChunkGenerator` (``StreamingGenerator``).
+        session: a :class:`~proact.runtime.session.RecordedSession`.
+        cognitive: a ``CognitiveSystem`` or ``None`` (behavioral only).
+        motion_sinks: receive every published frame.
+        verbal_sink: receives dialogue prefills (``await sink.say(t, text, interrupt)``).
+        robot: optional object with ``submit_locomotion(cmd_dict, t)`` executing the command
+            at session time ``t`` (the simulated G1's :class:`~proact.runtime.check.SimSink`).
+    """
+
+    def __init__(self, generator: ChunkGenerator, session: Any, cognitive: Any = None,
+                 motion_sinks: list | None = None, verbal_sink: Any = None, robot: Any = None,
+                 cfg: RuntimeConfig | None = None) -> None:
+        self.gen, self.session, self.cognitive = generator, session, cognitive
+        self.sinks = list(motion_sinks or [])
+        self.verbal, self.robot = verbal_sink, robot
+        self.cfg = cfg or RuntimeConfig()
+        self.slot = LatestSlot()
+        self.chunk_s = self.cfg.chunk_frames / FPS
+        dur = session.duration if self.cfg.max_seconds is None else min(session.duration, self.cfg.max_seconds)
+        self.n_chunks = int(dur // self.chunk_s)
+        self.feed_s = self.cfg.feed_frames / FPS
+        self.n_feeds = int(np.ceil(self.n_chunks * self.chunk_s / self.feed_s - 1e-9))
+        self._cycles: list[Any] = []
+        self._plans = {"gesture": 0, "dialogue": 0, "locomotion": 0}
+        self._loco_rejected = 0
+        self._intent_left = 0
+        self._verbal_tasks: list[asyncio.Task] = []
+
+    # ------------------------------------------------------------------ shared pieces
+    def _extractors(self) -> tuple[Any, Any]:
+        from proact.audio.features import StreamingFeatureExtractor
+
+        return (StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram),
+                StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram))
+
+    def _apply_plan(self, t: float) -> None:
+        """Take the newest plan (if any) and route its channels; called at chunk boundaries."""
+        rec = self.slot.take()
+        if rec is not None and rec.triggered:
+            plan = rec.plan
+            intent = (plan.get("motion_intent") or "").strip()
+            if intent:
+                self.gen.set_intention(intent)
+                self._intent_left = self.cfg.intention_chunks
+                self._plans["gesture"] += 1
+            prefill = (plan.get("dialogue_prefill") or "").strip()
+            if prefill and self.verbal is not None:
+                self._plans["dialogue"] += 1
+                coro = self.verbal.say(t, prefill, bool(plan.get("should_interrupt")))
+                try:
+                    self._verbal_tasks.append(asyncio.get_running_loop().create_task(coro))
+                except RuntimeError:  # no running loop (fast clock outside asyncio)
+                    asyncio.run(coro)
+            for cmd in plan.get("locomotion") or []:
+                if cmd.get("action") in (None, "", "idle") or self.robot is None or not self.cfg.apply_locomotion:
+                    continue
+                try:
+                    self.robot.submit_locomotion(cmd, t)
+                    self._plans["locomotion"] += 1
+                except Exception as exc:  # busy or out of range: counted, never fatal
+                    self._loco_rejected += 1
+                    log.info("t=%.1fs locomotion %s rejected: %s", t, cmd, exc)
+        elif self._intent_left > 0:
+            self._intent_left -= 1
+            if self._intent_left == 0:
+                self.gen.set_intention(None)
+
+    def _feed_audio(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Samples of feed step ``i`` (boundaries rounded once, so no sample is lost)."""
+        sr, end = self.session.sr, int(round(self.n_chunks * self.chunk_s * self.session.sr))
+        a = min(end, int(round(i * self.feed_s * sr)))
+        b = min(end, int(round((i + 1) * self.feed_s * sr)))
+        return self.session.audio[0, a:b], self.session.audio[1, a:b]
+
+    def _publish(self, t: float, frame: np.ndarray) -> None:
+        for s in self.sinks:
+            s.push(t, frame)
+
+    # ------------------------------------------------------------------ fast clock
+    async def _precompute_cycles(self) -> None:
+        if self.cognitive is None:
+            return
+        turns, frames = self.session.cognitive_inputs()
+        dur = self.n_chunks * self.chunk_s
+        async for rec in self.cognitive.run_timeline(turns, frames, dur, clock="virtual"):
+            self._cycles.append(rec)
+
+    def warmup(self) -> None:
+        """Pay one-time costs (numba JIT of the feature code, first torch calls) before the
+        clock starts, so late chunks and the real-time factor measure the steady state."""
+        ext, _ = self._extractors()
+        ext.push(np.zeros(self.session.sr, np.float32))
+        ext.flush()
+        if hasattr(self.gen, "reset"):
+            z = np.zeros((self.cfg.chunk_frames, 181), np.float32)
+            self.gen.step(z, z)
+            self.gen.reset()
+
+    def _run_fast(self) -> RuntimeReport:
+        self.warmup()
+        wall0 = time.perf_counter()
+        asyncio.run(self._precompute_cycles())
+        ext_a, ext_u = self._extractors()
+        lat = ext_a.latency_frames
+        n = self.cfg.chunk_frames
+        pend_a = np.zeros((0, 181), np.float32)
+        pend_u = np.zeros((0, 181), np.float32)
+        chunks: list[ChunkRecord] = []
+        cycle_i = 0
+        prev_end = play0 = 0.0
+        hold: np.ndarray | None = None
+        published = dropped_total = 0
+        session_s = self.n_chunks * self.chunk_s
+        for fed in range(1, self.n_feeds + 2):
+            if fed <= self.n_feeds:
+                ya, yu = self._feed_audio(fed - 1)
+                fa, fu = ext_a.push(ya), ext_u.push(yu)
+            else:  # end of the session: the extractors release their look-ahead frames
+                fa, fu = ext_a.flush(), ext_u.flush()
+            pend_a, pend_u = np.concatenate([pend_a, fa]), np.concatenate([pend_u, fu])
+            # session time at which these features are final: the audio fed so far
+            audio_ready = min(fed * self.feed_s, session_s)
+            while len(pend_a) >= n and len(pend_u) >= n and len(chunks) < self.n_chunks:
+                k = len(chunks)
+                ca, cu = pend_a[:n], pend_u[:n]
+                pend_a, pend_u = pend_a[n:], pend_u[n:]
+                while cycle_i < len(self._cycles) and self._cycles[cycle_i].t_end <= audio_ready:
+                    self.slot.put(self._cycles[cycle_i])
+                    cycle_i += 1
+                self._apply_plan(audio_ready)
+                intention = getattr(self.gen, "intention", None)
+                t0 = time.perf_counter()
+                motion = np.asarray(self.gen.step(ca, cu))
+                gen_s = time.perf_counter() - t0
+                if k == 0:
+                    play0 = audio_ready + self.cfg.budget_s
+                start = max(audio_ready, prev_end)  # one generator: chunks run back to back
+                end = prev_end = start + gen_s
+                deadline = play0 + k * self.chunk_s
+                drop = int(np.clip(np.ceil((end - deadline) * FPS), 0, n))
+                for f in range(n):
+                    if f >= drop:
+                        hold = motion[f]
+                    if hold is not None:  # before the very first frame there is nothing to hold
+                        self._publish(deadline + f / FPS, hold)
+                        published += 1
+                dropped_total += drop
+                chunks.append(ChunkRecord(k, audio_ready, start, end, gen_s, deadline, end > deadline, drop, intention))
+        wall = time.perf_counter() - wall0
+        return self._report(chunks, published, dropped_total, wall, lat)
+
+    # ------------------------------------------------------------------ wall clock
+    async def _run_wall(self) -> RuntimeReport:
+        loop = asyncio.get_running_loop()
+        await loop.run_in_executor(None, self.warmup)
+        t_origin = time.perf_counter()
+
+        def now() -> float:
+            return time.perf_counter() - t_origin
+
+        async def sleep_until(t: float) -> None:
+            d = t - now()
+            if d > 0:
+                await asyncio.sleep(d)
+
+        ext_a, ext_u = self._extractors()
+        lat = ext_a.latency_frames
+        n = self.cfg.chunk_frames
+        queue: deque[tuple[int, np.ndarray]] = deque()
+        chunks: list[ChunkRecord] = []
+        done = asyncio.Event()
+        first_ready = asyncio.Event()
+        play0_box: list[float] = []
+
+        def features(i: int) -> tuple[np.ndarray, np.ndarray]:
+            ya, yu = self._feed_audio(i)
+            return ext_a.push(ya), ext_u.push(yu)
+
+        async def behavioral() -> None:
+            pend_a = np.zeros((0, 181), np.float32)
+            pend_u = np.zeros((0, 181), np.float32)
+            i = k = 0
+            flushed = False
+            while k < self.n_chunks:
+                if i < self.n_feeds:
+                    await sleep_until((i + 1) * self.feed_s)  # this feed step's audio has arrived
+                    fa, fu = await loop.run_in_executor(None, features, i)
+                    i += 1
+                elif not flushed:
+                    fa, fu = ext_a.flush(), ext_u.flush()
+                    flushed = True
+                else:
+                    break
+                pend_a, pend_u = np.concatenate([pend_a, fa]), np.concatenate([pend_u, fu])
+                while len(pend_a) >= n and len(pend_u) >= n and k < self.n_chunks:
+                    ready = now()
+                    self._apply_plan(ready)
+                    intention = getattr(self.gen, "intention", None)
+                    ca, cu = pend_a[:n], pend_u[:n]
+                    pend_a, pend_u = pend_a[n:], pend_u[n:]
+                    t0 = time.perf_counter()
+                    motion = await loop.run_in_executor(None, self.gen.step, ca, cu)
+                    gen_s = time.perf_counter() - t0
+                    if k == 0:
+                        play0_box.append(ready + self.cfg.budget_s)
+                        first_ready.set()
+                    deadline = play0_box[0] + k * self.chunk_s
+                    end = now()
+                    chunks.append(ChunkRecord(k, ready, end - gen_s, end, gen_s, deadline, end > deadline, 0, intention))
+                    queue.append((k, np.asarray(motion)))
+                    k += 1
+            done.set()
+
+        stats = {"published": 0, "dropped": 0}
+        chunks_dropped: dict[int, int] = {}
+
+        async def playback() -> None:
+            await first_ready.wait()
+            hold = None
+            for f in range(self.n_chunks * n):
+                await sleep_until(play0_box[0] + f / FPS)
+                k, off = divmod(f, n)
+                while queue and queue[0][0] < k:
+                    queue.popleft()
+                if queue and queue[0][0] == k:
+                    hold = queue[0][1][off]
+                else:  # the chunk is not ready at its playback time: hold the last frame
+                    stats["dropped"] += 1
+                    chunks_dropped[k] = chunks_dropped.get(k, 0) + 1
+                if hold is not None:
+                    self._publish(now(), hold)
+                    stats["published"] += 1
+
+        async def cognitive() -> None:
+            if self.cognitive is None:
+                return
+            turns, frames = self.session.cognitive_inputs()
+            while not done.is_set():
+                t0 = now()
+                seen_t = [t for t in turns if t.t <= t0]
+                seen_f = [f for f in frames if f.t <= t0]
+                try:
+                    rec = await self.cognitive.cycle(t0, seen_t, seen_f)
+                except Exception as exc:  # a broken cycle must not end the runtime
+                    log.warning("cognitive cycle failed outside the system's own handling: %s", exc)
+                    rec = None
+                if rec is not None:
+                    self._cycles.append(rec)
+                    self.slot.put(rec)
+                if done.is_set():
+                    break
+                # wait for whichever comes first: the minimum cycle spacing or the end
+                wait = max(0.0, t0 + self.cfg.min_cycle_s - now())
+                try:
+                    await asyncio.wait_for(done.wait(), timeout=wait)
+                except TimeoutError:
+                    pass
+
+        wall0 = time.perf_counter()
+        cog = asyncio.create_task(cognitive())
+        await asyncio.gather(behavioral(), playback())
+        cog.cancel()
+        try:
+            await cog
+        except asyncio.CancelledError:
+            pass
+        if self._verbal_tasks:
+            await asyncio.gather(*self._verbal_tasks, return_exceptions=True)
+        for k, d in chunks_dropped.items():
+            if k < len(chunks):
+                chunks[k].dropped_frames = d
+        wall = time.perf_counter() - wall0
+        return self._report(chunks, stats["published"], stats["dropped"], wall, lat)
+
+    # ------------------------------------------------------------------ entry points
+    def _set_threads(self) -> None:
+        import sys
+
+        if self.cfg.torch_threads and "torch" in sys.modules:
+            sys.modules["torch"].set_num_threads(int(self.cfg.torch_threads))
+
+    def run(self) -> RuntimeReport:
+        """Run to the end of the session and return the report (closes the sinks)."""
+        self._set_threads()
+        try:
+            if self.cfg.clock == "fast":
+                return self._run_fast()
+            return asyncio.run(self._run_wall())
+        finally:
+            for s in self.sinks:
+                s.close()
+
+    async def run_async(self) -> RuntimeReport:
+        """The wall-clock runtime inside an existing event loop."""
+        if self.cfg.clock != "wall":
+            raise ConfigError("run_async runs the wall clock; use run() for clock=fast")
+        self._set_threads()
+        try:
+            return await self._run_wall()
+        finally:
+            for s in self.sinks:
+                s.close()
+
+    def _report(self, chunks: list[ChunkRecord], published: int, dropped: int, wall: float, lat: int) -> RuntimeReport:
+        gen = np.array([c.gen_s for c in chunks]) if chunks else np.zeros(1)
+        session_s = self.n_chunks * self.chunk_s
+        verbal = [asdict(e) for e in getattr(self.verbal, "events", [])]
+        return RuntimeReport(
+            clock=self.cfg.clock, session_s=session_s, wall_s=wall,
+            real_time_factor=session_s / wall if wall > 0 else float("inf"),
+            chunks=len(chunks), late_chunks=sum(c.late for c in chunks), dropped_frames=int(dropped),
+            frames_published=int(published), feature_latency_frames=int(lat),
+            # chunk 0's first frame belongs to audio time 0 and plays at its deadline
+            motion_latency_s=chunks[0].deadline if chunks else float("nan"),
+            gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
+            cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
+            plans_applied=dict(self._plans), locomotion_rejected=self._loco_rejected,
+            chunk_log=[asdict(c) for c in chunks],
+            cycle_log=[{"index": c.index, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
+                        "motivation": c.motivation, "failure": c.failure,
+                        "intent": (c.plan or {}).get("motion_intent")} for c in self._cycles],
+            verbal=verbal,
+        )

@@ -1,0 +1,136 @@
+"""The dual-system runtime on real components: a (tiny, untrained) DiT exported as model.pt,
+the real feature extractors, the heuristic cognitive system, the MuJoCo G1 and, for the
+failure cases, a real HTTP server on 127.0.0.1."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
+from proact.runtime.session import synthesize_session
+from proact.runtime.sinks import RecorderSink
+
+
+def export_tiny_g1_generator(path, scale: float = 0.01) -> str:
+    """An untrained tiny DiT in the G1 format whose output stays near the standing pose."""
+    import torch
+
+    from proact.robot.g1 import G1MotionFormat, load_g1
+    from proact.training.checkpoint import make_export, save_export
+    from proact.training.nets import build_dit
+
+    torch.manual_seed(0)
+    net = build_dit("tiny", motion_dim=29)
+    stand = load_g1(floating=False, proxies=False, meshes=False).standing_pose()
+    mean = np.concatenate([stand, [0.0, 0.0, 0.79], np.zeros(3)]).astype(np.float32)
+    stats = {"motion_mean": mean, "motion_std": np.full(29, scale, np.float32),
+             "audio_mean": np.zeros(362, np.float32), "audio_std": np.ones(362, np.float32)}
+    cfg = {"stage": "backbone", "preset": "tiny",
+           "net": {"_target_": "proact.training.nets.build_dit", "preset": "tiny", "motion_dim": 29, "audio_dim": 362,
+                   "overrides": {}}}
+    save_export(path, make_export(net.state_dict(), cfg, G1MotionFormat().to_dict(), stats))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def g1_ckpt(tmp_path_factory, g1_mjcf) -> str:
+    return export_tiny_g1_generator(tmp_path_factory.mktemp("gen") / "model.pt")
+
+
+def _runtime(ckpt: str, seconds: float, clock: str, cognitive=None, sinks=None, steps: int = 4, **kw):
+    from proact.inference import load_generator
+
+    gen = load_generator(ckpt, steps=steps)
+    sess = synthesize_session(seconds, seed=1)
+    return DualSystemRuntime(gen, sess, cognitive=cognitive, motion_sinks=sinks or [],
+                             cfg=RuntimeConfig(clock=clock, **kw))
+
+
+def test_fast_clock_schedule_and_counts(g1_ckpt) -> None:
+    from proact.cognitive.system import CognitiveSystem, SystemConfig
+
+    rec = RecorderSink()
+    rt = _runtime(g1_ckpt, 8.0, "fast", cognitive=CognitiveSystem(SystemConfig(condition="heuristic")), sinks=[rec])
+    rep = rt.run()
+    assert rep.chunks == 8 and rep.frames_published == 240 and rec.frames().shape == (240, 29)
+    assert rep.late_chunks == 0 and rep.dropped_frames == 0
+    assert rep.cognitive_cycles >= 1 and rep.real_time_factor > 1
+    # frames are published on the 30 fps grid, after the features' look-ahead and the budget
+    dt = np.diff(rec.times)
+    assert np.allclose(dt, 1 / 30, atol=1e-6)
+    assert rep.motion_latency_s == pytest.approx(rep.chunk_log[0]["audio_ready"] + 0.5)
+
+
+def test_fast_clock_counts_late_chunks_with_a_tight_budget(g1_ckpt) -> None:
+    rep = _runtime(g1_ckpt, 6.0, "fast", steps=20, budget_s=1e-4).run()
+    # chunks completed by the end-of-session flush are available before their playback
+    # time; every chunk generated while the audio streams in misses a 0.1 ms budget
+    streamed = [c for c in rep.chunk_log if c["audio_ready"] < rep.session_s]
+    assert streamed and all(c["late"] and c["dropped_frames"] > 0 for c in streamed)
+    assert rep.late_chunks >= len(streamed)  # a flushed chunk queued behind late ones can be late too
+    # held frames are published in place of the late ones (the stream never stalls); only
+    # the first chunk's missed frames have no earlier frame to hold
+    assert rep.frames_published == 180 - rep.chunk_log[0]["dropped_frames"]
+
+
+def _wall_check(rep, seconds: float) -> None:
+    assert rep.chunks == int(seconds) and rep.dropped_frames == 0 and rep.late_chunks == 0
+    assert rep.frames_published == int(seconds) * 30
+
+
+def test_wall_clock_keeps_30fps_with_an_unreachable_backend(g1_ckpt, monkeypatch) -> None:
+    import socket
+
+    from proact.cognitive.llm.openai_backend import OpenAIBackend
+    from proact.cognitive.system import CognitiveSystem, SystemConfig
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nothing listens there: every call is refused
+    monkeypatch.setenv("PROACT_TEST_KEY", "x")
+    backend = OpenAIBackend(model="m", base_url=f"http://127.0.0.1:{port}/v1", api_key_env="PROACT_TEST_KEY",
+                            timeout_s=1.0, max_retries=1, backoff_s=0.05)
+    rec = RecorderSink()
+    rt = _runtime(g1_ckpt, 5.0, "wall", cognitive=CognitiveSystem(SystemConfig(condition="full"), backend),
+                  sinks=[rec], min_cycle_s=0.5)
+    rep = rt.run()
+    _wall_check(rep, 5.0)
+    assert rep.cognitive_cycles >= 1 and rep.cognitive_failures == rep.cognitive_cycles
+    assert np.median(np.diff(rec.times)) == pytest.approx(1 / 30, abs=0.004)
+
+
+def test_wall_clock_keeps_30fps_with_a_10s_backend(g1_ckpt, monkeypatch) -> None:
+    from llm_server import LLMTestServer
+
+    from proact.cognitive.llm.openai_backend import OpenAIBackend
+    from proact.cognitive.system import CognitiveSystem, SystemConfig
+
+    monkeypatch.setenv("PROACT_TEST_KEY", "x")
+    with LLMTestServer(latency=10.0) as srv:
+        backend = OpenAIBackend(model="m", base_url=srv.url, api_key_env="PROACT_TEST_KEY", timeout_s=30.0)
+        rec = RecorderSink()
+        rt = _runtime(g1_ckpt, 5.0, "wall", cognitive=CognitiveSystem(SystemConfig(condition="full"), backend),
+                      sinks=[rec])
+        rep = rt.run()
+    _wall_check(rep, 5.0)
+    assert rep.cognitive_cycles == 0  # the first answer would come after the session
+    assert np.percentile(np.diff(rec.times), 95) < 1 / 30 + 0.02
+
+
+def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
+    from proact.inference import load_generator
+    from proact.runtime.check import run_check
+
+    sess = synthesize_session(4.0, seed=2)
+    ok = run_check(load_generator(g1_ckpt, steps=4), sess, tmp_path / "ok", sim_cfg={"meshes": False},
+                   render=False, runtime_cfg=RuntimeConfig(clock="fast"))
+    assert ok["passed"], [c for c in ok["checks"] if not c["passed"]]
+    assert (tmp_path / "ok" / "REPORT.md").read_text().startswith("# Deployment check: **PASS**")
+    # the same untrained net with 100x the motion scale jerks far past the robot's limits
+    wild = export_tiny_g1_generator(tmp_path / "wild.pt", scale=1.0)
+    bad = run_check(load_generator(wild, steps=4), sess, tmp_path / "bad", sim_cfg={"meshes": False}, render=False)
+    assert not bad["passed"]
+    failed = {c["check"] for c in bad["checks"] if not c["passed"]}
+    assert failed and "late chunks" not in failed
