@@ -92,6 +92,13 @@ def test_confusion_precision_recall(log):
     assert m["decision_failure_rate"] == pytest.approx(4 / 9)
 
 
+def test_window_free_reading(log):
+    m = score_log(log)
+    # anywhere in the session: positives trigger in 5 of 6 trials (pos_b r2 never), traps in 2 of 3
+    assert m["recall_anytime"] == pytest.approx(5 / 6)
+    assert m["precision_anytime"] == pytest.approx(5 / 7)
+
+
 def test_latency_counts_a_miss_as_ten_seconds(log):
     m = score_log(log)
     # TP latencies 4 (pos_a r0), 8 (pos_a r2), 0 (pos_b r0); three misses at 10 s

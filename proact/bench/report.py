@@ -92,6 +92,7 @@ def markdown(results: dict[str, Any]) -> str:
                   f"({m['repeats']} repeats), {m['n_cycles']} cycles; early-trigger rate "
                   f"{_fmt(m['early_trigger_rate'], pct=True)}, off-window triggers per trial "
                   f"{_fmt(m['off_window_triggers_per_trial'], nd=2)}, channel recall {_fmt(m['channel_recall'])}, "
+                  f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
                   f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s.", "",
                   "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
         for p in m["pairs"]:

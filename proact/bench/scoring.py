@@ -10,6 +10,8 @@ Definitions (a *trial* is one replay of one case under one condition; R repeats 
   triggers decide a trial, for positives and traps alike:
   - positive trial: **TP** if any in-window trigger, else **FN**;
   - trap trial: **FP** if any in-window trigger, else **TN**.
+  (``precision_anytime``/``recall_anytime`` also report the window-free reading, where a
+  trigger anywhere in the session counts, for comparison.)
   *Early* triggers (before ``t0``) cannot be a response to a need that is not observable
   yet, so they neither make a TP nor count as an FP; *late* ones (after ``t1``) are too late
   to help. Both are reported separately (``early_trigger_rate``, ``off_window_triggers``)
@@ -133,6 +135,7 @@ def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = DEFAULT_THRE
         "outcome": outcome,
         "trigger_t": first["t_end"] if first else None,
         "latency_s": latency if positive else None,
+        "triggered_anytime": bool(trig),
         "early_trigger": any(c["t_end"] < ann["t0"] for c in trig),
         "off_window_triggers": len(trig) - len(inwin),
         "channels": sorted(got),
@@ -226,6 +229,8 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         nt = [t for t in pos if anns[t["case"]]["need"] == need]
         by_need[need] = {"trials": len(nt), "recall": _ratio(sum(t["outcome"] == "TP" for t in nt), len(nt))}
     ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
+    any_tp = sum(t["triggered_anytime"] for t in pos)
+    any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
     return {
         "condition": log.condition,
         "backend": log.header.get("backend"),
@@ -241,6 +246,8 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         "decision_failure_rate": _ratio(fn + fp, len(trials)),
         "system_failure_rate": _ratio(failed, n_cycles),
         "failed_cycles": failed,
+        "precision_anytime": _ratio(any_tp, any_tp + any_fp),
+        "recall_anytime": _ratio(any_tp, len(pos)),
         "early_trigger_rate": _ratio(sum(t["early_trigger"] for t in pos), len(pos)),
         "off_window_triggers_per_trial": _ratio(sum(t["off_window_triggers"] for t in trials), len(trials)),
         "channel_recall": statistics.fmean(ch) if ch else None,
