@@ -19,12 +19,18 @@ from proact.robot.retarget import (  # noqa: E402
 SK = synthetic_skeleton()
 
 
-def smooth_motion(sk, T=60, amp=0.35, seed=0, hz=0.8):
-    """Smooth random local rotations around the rest pose, arms lowered."""
+ARMS = [f"{s}{j}" for s in ("Left", "Right") for j in ("Collar", "Shoulder", "Elbow", "Wrist")]
+
+
+def smooth_motion(sk, T=60, amp=0.35, seed=0, hz=0.8, only=None):
+    """Smooth random local rotations around the rest pose, arms lowered (``only``: the
+    joints that move)."""
     rng = np.random.default_rng(seed)
     t = np.arange(T)[:, None, None] / 30
     ph = rng.uniform(0, 2 * np.pi, (1, sk.num_joints, 3))
     a = rng.uniform(0.3, 1.0, (1, sk.num_joints, 3)) * amp
+    if only is not None:
+        a[:, [i for i, n in enumerate(sk.names) if n not in only]] = 0.0
     ex = a * np.sin(2 * np.pi * hz * t + ph)
     ex[:, 0] *= 0.2
     for side, s in (("Left", -1), ("Right", 1)):  # arms down from the T-pose (about +Z fwd)
@@ -76,12 +82,15 @@ def test_adversarial_midline_crossing(rt, g1_mjcf, seed):
 
 
 def test_velocity_limit_binds(rt, g1_mjcf):
-    rot, root = smooth_motion(SK, T=40, amp=1.0, hz=3.0)
+    rot, root = smooth_motion(SK, T=40, amp=1.0, hz=3.0, only=ARMS)
     fast = rt.retarget(rot, root)
     assert fast.velocity_violations == 0
-    free = Retargeter(SK, RetargetConfig(velocity_limits=False), mjcf=str(g1_mjcf)).retarget(rot, root)
+    free = Retargeter(SK, RetargetConfig(velocity_limits=False, acc_limit=None), mjcf=str(g1_mjcf)).retarget(rot, root)
     speed = np.abs(np.diff(free.angles, axis=0)) * 30
     assert (speed > rt.g1.vel_limit).any()  # the limit had something to do
+    # the acceleration bound holds except where it contradicts a clearance (counted)
+    free_acc = int((np.abs(np.diff(free.angles, 2, axis=0)) * 900 > 80.0 + 1e-6).sum())
+    assert fast.acc_violations * 4 < free_acc and fast.max_acc < free.max_acc / 2
 
 
 def test_tracked_pelvis_yaw_alignment(g1_mjcf):

@@ -132,6 +132,9 @@ class RetargetConfig:
     damping: float = 1e-3
     velocity_limits: bool = True
     vel_fraction: float = 0.2  # of the URDF motor maxima (see proact.robot.g1)
+    # per-joint acceleration bound on the output (rad/s^2, None: off): without it the IK
+    # answers fast source strokes with velocity spikes no PD-tracked arm can follow
+    acc_limit: float | None = 80.0
     collision_avoidance: bool = True
     collision_gain: float = 0.5
     min_distance: float = 0.01  # kept between proxies by the QP (m)
@@ -183,6 +186,9 @@ class RetargetResult:
     collision_frames: int  # frames with min distance < 0
     max_penetration: float  # m (0 if none)
     seconds: float
+    acc_violations: int = 0  # joint-frames above acc_limit (the bound relaxed or a repair)
+    acc_relaxed: int = 0  # solves where the acceleration bound had to be dropped
+    max_acc: float = 0.0  # rad/s^2
     target_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     robot_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     frame_names: list[str] = field(default_factory=list)
@@ -208,7 +214,8 @@ class RetargetResult:
             "limit_clips": self.limit_clips, "velocity_clips": self.velocity_clips,
             "collision_repairs": self.collision_repairs, "limit_violations": self.limit_violations,
             "velocity_violations": self.velocity_violations, "collision_frames": self.collision_frames,
-            "max_penetration": self.max_penetration,
+            "max_penetration": self.max_penetration, "acc_violations": self.acc_violations,
+            "acc_relaxed": self.acc_relaxed, "max_acc": self.max_acc,
         }  # fmt: skip
 
 
@@ -225,6 +232,26 @@ def _rot_z(yaw: np.ndarray) -> np.ndarray:
     R = np.zeros((*np.shape(yaw), 3, 3))
     R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
     return R
+
+
+def _step_box_limit(mink: Any, model: Any, dofs: np.ndarray) -> Any:
+    """A mink Limit bounding each joint's displacement to [lo, hi] (set per frame)."""
+    from mink.limits.limit import Constraint
+
+    P = np.eye(model.nv)[dofs]
+    G = np.vstack([P, -P])
+
+    class StepBoxLimit(mink.Limit):
+        def __init__(self) -> None:
+            self.lo: np.ndarray | None = None
+            self.hi: np.ndarray | None = None
+
+        def compute_qp_inequalities(self, configuration: Any, dt: float) -> Any:
+            if self.lo is None or self.hi is None:
+                return Constraint()
+            return Constraint(G=G, h=np.concatenate([self.hi, -self.lo]))
+
+    return StepBoxLimit()
 
 
 class Retargeter:
@@ -352,6 +379,12 @@ class Retargeter:
         if cfg.velocity_limits:
             self.limits.append(mink.VelocityLimit(m, {n: float(v) for n, v in zip(G1_23_JOINTS, g.vel_limit)}))
         self.dt = 1.0 / (FPS * cfg.iterations)
+        self.step_box = None
+        if cfg.acc_limit is not None:
+            if cfg.acc_limit <= 0:
+                raise ConfigError(f"acc_limit must be > 0 or None, got {cfg.acc_limit}")
+            self.step_box = _step_box_limit(mink, m, g.dadr)
+            self.limits.append(self.step_box)
         if cfg.collision_avoidance:
             pairs = [([f"proxy_{a}"], [f"proxy_{b}"]) for a, b in g.proxy_pair_names]
             self.collision = mink.CollisionAvoidanceLimit(
@@ -407,9 +440,34 @@ class Retargeter:
         for t, k in zip(self.tasks, self.task_frames):
             t.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(tr[k]), tp[k]))
         for _ in range(iterations):
-            v = mink.solve_ik(
-                self.config, self.tasks, self.dt, self.cfg.solver, damping=self.cfg.damping, limits=limits
-            )
+            try:
+                v = mink.solve_ik(
+                    self.config, self.tasks, self.dt, self.cfg.solver, damping=self.cfg.damping, limits=limits
+                )
+            except mink.NoSolutionFound:
+                # the acceleration box can contradict a collision bound (a limb arriving
+                # fast at its clearance): widen it step by step, drop it last; counted
+                box = self.step_box
+                if box is None or box not in limits or box.lo is None:
+                    raise RetargetError("IK QP infeasible without an acceleration bound") from None
+                self.acc_relaxed += 1
+                lo, hi = box.lo.copy(), box.hi.copy()
+                mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+                v = None
+                for widen in (4.0, 16.0):
+                    box.lo, box.hi = mid - widen * half, mid + widen * half
+                    try:
+                        v = mink.solve_ik(self.config, self.tasks, self.dt, self.cfg.solver,
+                                          damping=self.cfg.damping, limits=limits)  # fmt: skip
+                        break
+                    except mink.NoSolutionFound:
+                        continue
+                box.lo, box.hi = lo, hi
+                if v is None:
+                    v = mink.solve_ik(
+                        self.config, self.tasks, self.dt, self.cfg.solver, damping=self.cfg.damping,
+                        limits=[lim for lim in limits if lim is not box],
+                    )  # fmt: skip
             self.config.integrate_inplace(v, self.dt)
 
     def _frame_positions(self) -> np.ndarray:
@@ -447,8 +505,21 @@ class Retargeter:
         first_limits = [lim for lim in self.limits if not isinstance(lim, self.mink.VelocityLimit)]
         prev_q: np.ndarray | None = None
         m, data = g.model, self.config.data
+        self.acc_relaxed = 0
+        prev_step = np.zeros(23)
+        amax_step = (cfg.acc_limit or 0.0) / FPS**2  # change of the per-frame step
         for t in range(T):
             anchor_q = self.q_stand if prev_q is None else prev_q
+            if self.step_box is not None:
+                if t == 0:
+                    self.step_box.lo = None
+                else:  # frame step within prev_step +- a dt^2, split over the iterations
+                    qj_now = prev_q[qadr]
+                    # widened where the joint range ends sooner than the joint can brake,
+                    # so the box never contradicts the ConfigurationLimit
+                    up, dn = 0.9 * (hi - qj_now), 0.9 * (lo - qj_now)
+                    self.step_box.lo = np.minimum(prev_step - amax_step, up) / cfg.iterations
+                    self.step_box.hi = np.maximum(prev_step + amax_step, dn) / cfg.iterations
             if t == 0:
                 self._solve_frame(tp[0], tr[0], cfg.first_frame_iterations, first_limits)
             else:
@@ -493,15 +564,20 @@ class Retargeter:
             err[t], err_max[t] = e.mean(), e.max()
             angles[t] = q[qadr]
             roots[t] = data.xpos[self._pelvis_id]
+            if prev_q is not None:
+                prev_step = q[qadr] - prev_q[qadr]
             prev_q = q
         seconds = time.perf_counter() - t0
         lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
         vel_v = int((np.abs(np.diff(angles, axis=0)) > vstep + 1e-9).sum()) if cfg.velocity_limits else 0
+        acc = np.abs(np.diff(angles, 2, axis=0)) * FPS**2
+        acc_v = int((acc > cfg.acc_limit + 1e-6).sum()) if cfg.acc_limit is not None and T > 2 else 0
         pen = float(max(0.0, -min_d.min()))
         return RetargetResult(
             angles=angles, root_pos=roots, ik_error=err, ik_error_max=err_max, min_self_distance=min_d,
             closest_pair=closest, limit_clips=n_lim, velocity_clips=n_vel, collision_repairs=n_rep,
             limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
+            acc_violations=acc_v, acc_relaxed=self.acc_relaxed, max_acc=float(acc.max()) if T > 2 else 0.0,
             max_penetration=pen, seconds=seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
         )  # fmt: skip
 

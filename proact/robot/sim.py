@@ -6,7 +6,8 @@ previous frame's target (one frame of latency, like any streaming receiver). A r
 ``q_ref`` follows the interpolated target through a shaping chain applied every physics
 step:
 
-1. first-order approach with time constant ``smooth_tau`` (removes the 30 Hz staircase),
+1. first-order approach with time constant ``smooth_tau``, capped by a braking curve
+   ``sqrt(2 a |e|)`` so the acceleration limit never forces an overshoot,
 2. per-joint velocity clip (``G1Model.vel_limit``),
 3. per-joint acceleration clip (``acc_limit``),
 4. upper-body momentum cap: the linear momentum of the torso subtree
@@ -15,8 +16,11 @@ step:
    the velocity step is scaled down when either exceeds its cap -- the paper's
    "smoothed and clipped based on linear and angular momentum".
 
-Joints track ``q_ref`` with PD plus gravity compensation, clipped to the actuator torque
-limits: ``tau = clip(kp (q_ref - q) + kd (v_ref - qdot) + bias, +-tau_max)``. The legs
+Joints track ``q_ref`` with PD plus a torque feed-forward (inverse dynamics of the
+reference by default), clipped to the actuator torque limits:
+``tau = clip(kp (q_ref - q) + kd (v_ref - qdot) + M qdd_ref + bias, +-tau_max)``.
+Tracking error is measured against the target as received, so it includes the one
+frame of interpolation latency (about v * 33 ms). The legs
 hold the standing pose. The pelvis is welded (soft weld equality) to a mocap body that
 integrates the locomotion velocity commands, so locomotion is kinematic as in
 unitree_mujoco without a policy, and the executed pelvis pose (which the arms' reaction
@@ -44,14 +48,16 @@ FPS = 30
 class SimConfig:
     mjcf: str | None = None
     substeps: int = 16  # physics steps per 30 fps frame -> dt = 1/480 s
-    smooth_tau: float = 0.03  # s
+    smooth_tau: float = 0.02  # s
     vel_fraction: float = 0.2  # operating velocity limit as a fraction of motor maxima
-    acc_limit: float = 60.0  # rad/s^2, reference shaping
+    acc_limit: float = 80.0  # rad/s^2, reference shaping (= RetargetConfig.acc_limit)
     lin_momentum_cap: float = 3.0  # kg m/s, torso subtree
     ang_momentum_cap: float = 1.0  # kg m^2/s, torso subtree about its COM
     kp_scale: float = 1.0
     kd_scale: float = 1.0
-    gravity_comp: bool = True
+    # torque feed-forward added to PD: "inverse_dynamics" (M qdd_ref + bias, what a
+    # model-based low-level controller sends as tau_ff), "gravity" (bias only) or "none"
+    feedforward: str = "inverse_dynamics"
     range_tol: float = 0.01  # rad beyond the MJCF range counted as a violation
     acc_check: float = 200.0  # rad/s^2 measured joint acceleration counted as excessive
     contact_margin: float = 0.0  # proxy distance below which a pair counts as in contact
@@ -130,6 +136,12 @@ class SimG1:
         self._vmax_u = g.vel_limit[self.upper]
         self._lo_u, self._hi_u = g.q_lower[self.upper], g.q_upper[self.upper]
         self._inv_vlim = 1.0 / g.vel_limit
+        ff = {"none": 0, "gravity": 1, "inverse_dynamics": 2}
+        if cfg.feedforward not in ff:
+            raise RobotError(f"SimConfig.feedforward must be one of {sorted(ff)}, got {cfg.feedforward!r}")
+        self._ff = ff[cfg.feedforward]
+        self._acc_full = np.zeros(self.model.nv)
+        self._mq = np.zeros(self.model.nv)
         self.kp = DEFAULT_KP * cfg.kp_scale
         self.kd = DEFAULT_KD * cfg.kd_scale
         self.stand = g.standing_pose()
@@ -171,6 +183,7 @@ class SimG1:
         self.q_ref = q0.copy()
         self.q_ref[self.legs] = self.stand[self.legs]
         self.v_ref = np.zeros(g.nj)
+        self._qacc_ref = np.zeros(g.nj)
         self.prev_target = q0.copy()
         self.cmd_pose = np.array([self._root0[0], self._root0[1], 0.0])
         self.loco = LocomotionAdapter(LocomotionConfig(**self.cfg.locomotion))
@@ -219,7 +232,11 @@ class SimG1:
         # called every physics step: plain ufuncs (np.clip/np.linalg.norm cost ~10 us each)
         cfg, dt, u = self.cfg, self.dt, self.upper
         vmax = self._vmax_u
-        v = (q_int[u] - self.q_ref[u]) * (1.0 / max(cfg.smooth_tau, dt))
+        e = q_int[u] - self.q_ref[u]
+        v = e * (1.0 / max(cfg.smooth_tau, dt))
+        # braking curve: never faster than what the acceleration limit can stop in |e|
+        vb = np.sqrt(2.0 * cfg.acc_limit * np.abs(e))
+        v = np.minimum(np.maximum(v, -vb), vb)
         v = np.minimum(np.maximum(v, -vmax), vmax)
         v_prev = self.v_ref[u]
         da = cfg.acc_limit * dt
@@ -239,6 +256,7 @@ class SimG1:
             a["max_p"] = p * s
         if l_ * s > a["max_l"]:
             a["max_l"] = l_ * s
+        self._qacc_ref[u] = (v - self.v_ref[u]) * (1.0 / dt)
         self.v_ref[u] = v
         self.q_ref[u] = np.minimum(np.maximum(self.q_ref[u] + v * dt, self._lo_u), self._hi_u)
 
@@ -276,7 +294,11 @@ class SimG1:
             q = d.qpos[g.qadr]
             qd = d.qvel[g.dadr]
             tau = self.kp * (self.q_ref - q) + self.kd * (self.v_ref - qd)
-            if cfg.gravity_comp:
+            if self._ff == 2:
+                self._acc_full[g.dadr] = self._qacc_ref
+                mujoco.mj_mulM(m, d, self._mq, self._acc_full)
+                tau = tau + self._mq[g.dadr] + d.qfrc_bias[g.dadr]
+            elif self._ff == 1:
                 tau = tau + d.qfrc_bias[g.dadr]
             sat = np.abs(tau) >= g.tau_max
             a["sat"] += sat
