@@ -134,3 +134,9 @@ def test_bad_policy_config():
         PolicyConfig(threshold=5, dialogue_level=4)
     with pytest.raises(ConfigError):
         PolicyConfig(move_range_m=(0, 1))
+
+
+def test_placeholder_values_are_not_actions():
+    e = enforce(plan({"user_intent": 4}, motion_intent="Idle attentive.", dialogue_prefill="N/A"), ctx())
+    assert not e.plan.has_action() and not is_triggered(e.plan)
+    assert [r.rule for r in e.rules][:2] == ["empty_value", "empty_value"]

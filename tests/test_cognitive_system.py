@@ -220,3 +220,33 @@ def test_record_then_replay_identical_without_server(tmp_path, caplog):
         if f.is_file():
             assert SECRET not in f.read_text(errors="replace"), f
     assert SECRET not in caplog.text
+
+
+def test_wall_clock_mode_keeps_cadence_and_sees_turns_as_they_pass():
+    import time
+
+    turns = [TranscriptTurn(t=0.0, speaker="user", text="hello"), TranscriptTurn(t=0.5, speaker="user", text="later")]
+    system = CognitiveSystem(SystemConfig(condition="heuristic", default_cycle_s=0.25))
+    t0 = time.monotonic()
+    recs = collect(system, turns, FRAMES, duration=0.9, clock="wall")
+    elapsed = time.monotonic() - t0
+    assert 3 <= len(recs) <= 4 and 0.75 <= elapsed < 1.5
+    starts = [r.t_start for r in recs]
+    assert all(0.2 <= b - a < 0.5 for a, b in zip(starts, starts[1:], strict=False))
+    seen = [r.inputs["all_turns"] for r in recs]
+    assert seen[0] == 1 and seen[-1] == 2  # the t=0.5 turn appears only once its time has passed
+
+
+def test_make_backend_strict_cassette_needs_no_server(tmp_path):
+    from proact.cognitive.llm import make_backend
+
+    with LLMTestServer(responder=waving_responder) as srv:
+        rec = make_backend({"kind": "openai", "model": "loop-model", "base_url": srv.url, "api_key_env": KEY_ENV,
+                            "cassette": {"path": str(tmp_path / "c.json"), "mode": "record"}})
+        a = collect(CognitiveSystem(SystemConfig(cycle_s=2.0), rec), TURNS, FRAMES, duration=4.0)
+        url = srv.url
+    rep = make_backend({"kind": "openai", "model": "loop-model", "base_url": url,
+                        "cassette": {"path": str(tmp_path / "c.json"), "mode": "strict"}})
+    assert rep.inner is None
+    b = collect(CognitiveSystem(SystemConfig(cycle_s=2.0), rep), TURNS, FRAMES, duration=4.0)
+    assert [r.comparable() for r in a] == [r.comparable() for r in b] and a[0].triggered

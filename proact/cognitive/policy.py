@@ -16,6 +16,9 @@
    caption shows nobody; with no caption (image only) visibility is unknown and the rule
    is logged as not applicable.
 
+Before these, placeholder values ("idle attentive", "none", "n/a", ...) are emptied
+(``empty_value``) so they do not count as an action.
+
 Every change is recorded as a :class:`RuleApplication`; the caller logs raw and enforced
 plans side by side. The action history keeps what the robot actually did (enforced plans).
 """
@@ -121,6 +124,9 @@ class Enforced:
     rules: list[RuleApplication]
 
 
+_EMPTY_GESTURES = {"", "none", "null", "n a", "na", "idle", "idle attentive", "stay idle", "no gesture", "no special gesture", "attentive"}
+_EMPTY_SPEECH = {"", "none", "null", "n a", "na", "nothing", "no dialogue", "no speech"}
+
 _GREETING = re.compile(
     r"\b(wav(e|es|ing)|greet(s|ing)?|hello|hi|hey|welcom(e|ing)|good (morning|afternoon|evening))\b", re.I
 )
@@ -162,6 +168,17 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
         if plan.locomotion:
             rules.append(RuleApplication(rule, "locomotion", detail))
         plan.motion_intent, plan.dialogue_prefill, plan.should_interrupt, plan.locomotion = "", "", False, []
+
+    # 0: placeholder values mean "nothing" (the prompt's "idle attentive" included), so they
+    # must not count as an action
+    if normalise(plan.motion_intent) in _EMPTY_GESTURES:
+        if plan.motion_intent.strip():
+            rules.append(RuleApplication("empty_value", "gesture", f"{plan.motion_intent!r} is no gesture"))
+        plan.motion_intent = ""
+    if normalise(plan.dialogue_prefill) in _EMPTY_SPEECH:
+        if plan.dialogue_prefill.strip():
+            rules.append(RuleApplication("empty_value", "dialogue", f"{plan.dialogue_prefill!r} is nothing to say"))
+        plan.dialogue_prefill = ""
 
     # 1-2: threshold and dialogue level (only where motivation is assessed)
     if plan.scores is not None:

@@ -265,6 +265,9 @@ class CognitiveSystem:
         else:
             enforced = enforce(raw, ctx, cfg.policy)
             plan, rules = enforced.plan, [r.to_dict() for r in enforced.rules]
+            if rules:
+                log.info("cycle %d: policy applied %s", self.index,
+                         "; ".join(f"{r['rule']}/{r['channel']}: {r['detail']}" for r in rules))
 
         if not latency:
             measured = 0.0
