@@ -26,11 +26,12 @@ def _noise(sr: int, seconds: float, seed: int = 0) -> np.ndarray:
     return (0.1 * np.random.default_rng(seed).standard_normal(int(sr * seconds))).astype(np.float32)
 
 
-def _stream(x: np.ndarray, sr: int, seed: int, mode: str = "centered", max_chunk: int = 4000):
+def _stream(x: np.ndarray, sr: int, seed: int, mode: str = "centered", max_chunk: int = 4000,
+            jit: bool | None = None):
     """Push x in random chunk sizes (1 sample up to max_chunk); returns frames and the
     worst shortfall of emitted frames versus audio pushed, measured after every push."""
     rng = np.random.default_rng(seed)
-    ex = F.StreamingFeatureExtractor(sr, tempogram=mode)
+    ex = F.StreamingFeatureExtractor(sr, tempogram=mode, jit=jit)
     outs, i, worst = [], 0, 0
     while i < len(x):
         k = int(rng.integers(1, max_chunk))
@@ -108,6 +109,19 @@ def test_streaming_equals_offline(sr, mode):
     startup = 0 if mode == "centered" else F._HALF  # frames 0-3 wait for frame 8 once
     assert worst <= ex.latency_frames + startup
     assert worst >= ex.latency_frames - 1  # the documented latency is not padded
+
+
+@pytest.mark.parametrize("mode", F.TEMPOGRAM_MODES)
+@pytest.mark.parametrize("sr", [48000, 22050])
+def test_numpy_path_equals_offline_too(sr, mode):
+    """The numpy fallback (no numba) gives the same frames as the compiled kernels."""
+    x = speech_like(3.0, sr, seed=7)
+    off = F.extract_features(x, sr, tempogram=mode)
+    st_np, _, ex = _stream(x, sr, seed=1, mode=mode, jit=False)
+    assert ex._jit is None
+    st_jit, _, ex = _stream(x, sr, seed=1, mode=mode, jit=True)
+    assert ex._jit is not None
+    assert np.abs(st_np - off).max() <= 1e-4 and np.abs(st_jit - st_np).max() <= 1e-9
 
 
 @pytest.mark.parametrize(("sr", "seconds", "max_chunk"), [(16000, 1.2, 40), (44100, 3.1, 30000),

@@ -38,11 +38,12 @@ from dataclasses import dataclass
 from functools import lru_cache
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from proact._lazy import require
-from proact.errors import AudioError, ConfigError
+from proact.errors import AudioError, ConfigError, MissingExtraError
 
 FPS = 30
 SR = 15360
@@ -263,6 +264,7 @@ class _Banks:
     mel_idx: np.ndarray  # (nnz,) FFT bin of each non-zero mel weight, filter by filter
     mel_w: np.ndarray  # (nnz,) the weights
     mel_starts: np.ndarray  # (128,) offset of each filter's run in mel_idx
+    mel_ends: np.ndarray  # (128,) one past its end
     chroma: np.ndarray  # (1025, 12) chroma filters, transposed
     dct: np.ndarray  # (128, 20) orthonormal DCT-II, transposed
     tempo_window: np.ndarray  # (128,) periodic Hann
@@ -280,12 +282,13 @@ def _banks() -> _Banks:
     # 131k): a gather and a segmented sum replace the dense matmul, same sums
     runs = [np.flatnonzero(row) for row in mel]
     assert all(len(r) and r[-1] - r[0] + 1 == len(r) for r in runs), "mel filters not contiguous"
-    idx = np.concatenate(runs)
+    idx = np.concatenate(runs).astype(np.int64)
     return _Banks(
         window=librosa.filters.get_window("hann", N_FFT, fftbins=True).astype(np.float64),
         mel_idx=idx,
         mel_w=np.concatenate([mel[m, r] for m, r in enumerate(runs)]),
-        mel_starts=np.cumsum([0] + [len(r) for r in runs[:-1]]),
+        mel_starts=np.cumsum([0] + [len(r) for r in runs[:-1]]).astype(np.int64),
+        mel_ends=np.cumsum([len(r) for r in runs]).astype(np.int64),
         chroma=np.ascontiguousarray(chroma.T.astype(np.float64)),
         dct=np.ascontiguousarray(dct.T),
         tempo_window=librosa.filters.get_window("hann", TEMPO_WIN, fftbins=True).astype(np.float64),
@@ -422,6 +425,86 @@ _DELTA_COEF = np.arange(-_HALF, _HALF + 1) / 60.0  # savgol(window 9, order 1, d
 _C_MFCC, _C_DELTA, _C_CHROMA, _C_ONSET, _C_TG = 0, 20, 40, 52, 53
 
 
+@lru_cache(maxsize=1)
+def _jit_kernels() -> tuple[Any, Any] | None:
+    """numba versions of the per-frame arithmetic (one call per push instead of ~30 numpy
+    calls, whose fixed cost dominates at one frame per push), or None without numba.
+
+    Same formulas and order of operations as the numpy path; compiled once and cached on
+    disk, so only the very first process pays the compile (a few seconds).
+    """
+    try:
+        import numba
+    except ImportError:
+        return None
+    amin, tiny, n_mels, n_mfcc, n_chroma = AMIN, _TINY, N_MELS, N_MFCC, N_CHROMA
+    c_chroma, c_tg, win = _C_CHROMA, _C_TG, TEMPO_WIN
+
+    @numba.njit(cache=True, nogil=True)
+    def frames(spec, mel_idx, mel_w, mel_starts, mel_ends, chroma_t, dct_t, prev, has_prev,
+               rows, onset):  # pragma: no cover - compiled
+        k, nb = spec.shape
+        power = np.empty(nb)
+        db = np.empty(n_mels)
+        ch = np.empty(n_chroma)
+        n_on = 0
+        for j in range(k):
+            for f in range(nb):
+                z = spec[j, f]
+                power[f] = z.real * z.real + z.imag * z.imag
+            for m in range(n_mels):
+                acc = 0.0
+                for t in range(mel_starts[m], mel_ends[m]):
+                    acc += power[mel_idx[t]] * mel_w[t]
+                db[m] = 10.0 * np.log10(max(acc, amin))
+            for c in range(n_mfcc):
+                acc = 0.0
+                for m in range(n_mels):
+                    acc += db[m] * dct_t[m, c]
+                rows[j, c] = acc
+            ch[:] = 0.0
+            for f in range(nb):
+                p = power[f]
+                for c in range(n_chroma):
+                    ch[c] += p * chroma_t[f, c]
+            peak = ch.max()
+            if peak < tiny:
+                peak = 1.0
+            for c in range(n_chroma):
+                rows[j, c_chroma + c] = ch[c] / peak
+            if has_prev:
+                acc = 0.0
+                for m in range(n_mels):
+                    d = db[m] - prev[m]
+                    if d > 0.0:
+                        acc += d
+                onset[n_on] = acc / n_mels
+                n_on += 1
+            prev[:] = db
+            has_prev = True
+        return n_on
+
+    @numba.njit(cache=True, nogil=True)
+    def tempo(on, start, k, window, rows):  # pragma: no cover - compiled
+        x = np.empty(win)
+        ac = np.empty(win)
+        for j in range(k):
+            for n in range(win):
+                x[n] = on[start + j + n] * window[n]
+            for lag in range(win):
+                acc = 0.0
+                for n in range(win - lag):
+                    acc += x[n] * x[n + lag]
+                ac[lag] = acc
+            peak = ac[0]
+            if peak < tiny:
+                peak = 1.0
+            for lag in range(win):
+                rows[j, c_tg + lag] = ac[lag] / peak
+
+    return frames, tempo
+
+
 class StreamingFeatureExtractor:
     """Incremental 181-d features whose frames equal :func:`extract_features`'s.
 
@@ -439,11 +522,15 @@ class StreamingFeatureExtractor:
 
     warmup_frames = 0
 
-    def __init__(self, sr: int, *, tempogram: str = "centered") -> None:
+    def __init__(self, sr: int, *, tempogram: str = "centered", jit: bool | None = None) -> None:
         _check_mode(tempogram)
         if not (isinstance(sr, (int, np.integer)) and sr > 0):
             raise AudioError(None, f"sample rate must be a positive integer, got {sr!r}")
         self.sr = int(sr)
+        # jit=None: the numba kernels when numba is there; False: the numpy path
+        self._jit = _jit_kernels() if jit is not False else None
+        if jit and self._jit is None:
+            raise MissingExtraError("numba", "motion", "compiled feature kernels")
         self.tempogram = tempogram
         self._b = _banks()
         self._rfft = _fast_rfft()
@@ -502,16 +589,34 @@ class StreamingFeatureExtractor:
         s = buf.strides[0]
         frames = np.ndarray((k, N_FFT), np.float64, buf, a * s, (HOP * s, s))
         b = self._b
-        spec = self._rfft(frames * b.window)
+        spec = self._rfft(frames * b.window)  # (k, 1025)
+        rows = self._F.reserve(k)
+        if self._jit is not None:
+            onset = np.empty(k)
+            has_prev = self._prev_db is not None
+            if not has_prev:
+                self._prev_db = np.zeros(N_MELS)
+            n_on = self._jit[0](spec, b.mel_idx, b.mel_w, b.mel_starts, b.mel_ends, b.chroma,
+                                b.dct, self._prev_db, has_prev, rows, onset)
+            self._on.reserve(n_on)[:, 0] = onset[:n_on]
+        else:
+            self._frames_numpy(spec, rows)
+        self._n += k
+        keep = self._n * HOP - self._y0
+        self._y = buf[keep:]
+        self._y0 += keep
+
+    def _frames_numpy(self, spec: np.ndarray, rows: np.ndarray) -> None:
+        """(k, 1025) spectra -> mfcc and chroma into rows, onset values appended."""
+        b = self._b
         power = np.abs(spec)
-        power *= power  # (k, 1025)
+        power *= power
         mel = power[:, b.mel_idx]
         mel *= b.mel_w
         db = np.add.reduceat(mel, b.mel_starts, axis=1)  # (k, 128) mel power
         np.maximum(db, AMIN, out=db)
         np.log10(db, out=db)
         db *= 10.0
-        rows = self._F.reserve(k)
         np.matmul(db, b.dct, out=rows[:, _C_MFCC:_C_DELTA])
         chroma = power @ b.chroma
         peak = chroma.max(axis=1, keepdims=True)  # chroma >= 0: max == max-abs
@@ -521,17 +626,13 @@ class StreamingFeatureExtractor:
         # onset[d + 2] = mean over mel bands of max(0, db[d] - db[d - 1])
         if self._prev_db is None:
             rise = db[1:] - db[:-1]
-        elif k == 1:
+        elif len(db) == 1:
             rise = db - self._prev_db
         else:
-            rise = db - np.concatenate([self._prev_db, db[:-1]])
+            rise = db - np.concatenate([self._prev_db[None], db[:-1]])
         np.maximum(rise, 0.0, out=rise)
         self._on.reserve(len(rise))[:, 0] = rise.sum(axis=1) * (1.0 / N_MELS)
-        self._prev_db = db[-1:].copy()
-        self._n += k
-        keep = self._n * HOP - self._y0
-        self._y = buf[keep:]
-        self._y0 += keep
+        self._prev_db = db[-1].copy()
 
     def _deltas(self, n_total: int | None) -> None:
         """Delta-MFCC of every frame whose 9-frame window is in; at the end (n_total = T')
@@ -572,8 +673,12 @@ class StreamingFeatureExtractor:
         lo = self._nt
         if hi <= lo:
             return
-        x = on.windows(lo - self._back, hi - lo, TEMPO_WIN)[:, :, 0] * self._b.tempo_window
-        self._F.rows(lo, hi)[:, _C_TG:] = _autocorr_normalised(x)
+        if self._jit is not None:
+            self._jit[1](on.a[:, 0], lo - self._back - on.start, hi - lo, self._b.tempo_window,
+                         self._F.rows(lo, hi))
+        else:
+            x = on.windows(lo - self._back, hi - lo, TEMPO_WIN)[:, :, 0] * self._b.tempo_window
+            self._F.rows(lo, hi)[:, _C_TG:] = _autocorr_normalised(x)
         self._nt = hi
 
     def _emit(self, limit: int | None) -> np.ndarray:
