@@ -96,3 +96,37 @@ def test_step_api_and_bad_targets(sim):
     bad[14] = np.nan
     with pytest.raises(RobotError):
         sim.step_frame(bad)
+
+
+def test_retargeted_motion_is_deployable(sim, g1_mjcf):
+    """Retarget (real mink) then simulate: nothing the retargeter emits breaks a limit."""
+    from proact.motion.skeleton import synthetic_skeleton
+    from proact.robot.retarget import RetargetConfig, Retargeter, adversarial_motion
+
+    sk = synthetic_skeleton()
+    rot, root = adversarial_motion(sk, 60, seed=3)
+    res = Retargeter(sk, RetargetConfig(), mjcf=str(g1_mjcf)).retarget(rot, root)
+    r = sim.run_motion(res.angles)
+    assert r.targets_clipped == 0 and r.range_violations == 0
+    assert r.vel_violations_hw == 0 and r.torque_saturations == 0
+
+
+@pytest.mark.slow  # mesh compile + software EGL: ~20 s on a loaded 2-core machine
+def test_offscreen_render(tmp_path, g1_mjcf):
+    import os
+
+    if os.environ.get("MUJOCO_GL") != "egl":
+        pytest.skip("offscreen renders need MUJOCO_GL=egl")
+    from proact.robot.sim import render_strip
+
+    q = np.zeros((2, 23))
+    q[1, 13] = -1.2  # left arm raised forward
+    try:
+        out = render_strip(q, str(tmp_path / "g1.png"), mjcf=str(g1_mjcf), width=96, height=72)
+    except RobotError as exc:
+        pytest.skip(f"no GL here: {exc}")
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(out)
+    assert img.shape[:2] == (72, 192)
+    assert np.abs(img[:, :96].astype(float) - img[:, 96:].astype(float)).mean() > 0.001  # the poses differ

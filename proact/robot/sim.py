@@ -428,3 +428,56 @@ class SimG1:
             locomotion_commanded_pose=[float(v) for v in arr["cmd_pose"][-1]] if T else [],
             per_frame=arr,
         )
+
+
+def render_strip(
+    angles: np.ndarray,
+    out_png: str,
+    *,
+    pelvis_poses: np.ndarray | None = None,
+    mjcf: str | None = None,
+    width: int = 320,
+    height: int = 240,
+) -> str:
+    """MuJoCo offscreen render of (N,23) joint poses side by side into one PNG.
+
+    Needs an OpenGL backend (``MUJOCO_GL=egl`` works headless; software EGL draws about 2
+    frames/s here): raises RobotError when none is available so callers can fall back
+    to a skeleton render. ``pelvis_poses``: optional (N,3) x, y, yaw.
+    """
+    mujoco = require("mujoco", "G1 renders")
+    from proact.robot.g1 import load_g1
+
+    angles = np.atleast_2d(np.asarray(angles, dtype=float))
+    g = load_g1(mjcf, floating=True, proxies=False, floor=True, light=True)
+    m = g.model
+    d = mujoco.MjData(m)
+    try:
+        renderer = mujoco.Renderer(m, height, width)
+    except Exception as exc:  # noqa: BLE001 - GL context creation fails in many ways
+        raise RobotError(f"no OpenGL backend for MuJoCo renders (set MUJOCO_GL=egl): {exc}") from exc
+    cam = mujoco.MjvCamera()
+    cam.distance, cam.azimuth, cam.elevation = 2.4, 180.0, -8.0
+    tiles = []
+    root0 = m.body_pos[m.body("pelvis").id].copy()
+    try:
+        for i, q in enumerate(angles):
+            pos, quat = root0.copy(), np.array([1.0, 0, 0, 0])
+            if pelvis_poses is not None:
+                x, y, yaw = pelvis_poses[i]
+                pos[:2] = (x, y)
+                quat = np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)])
+            d.qpos[:] = g.qpos_from_joints(q, root_pos=pos, root_quat=quat)
+            mujoco.mj_forward(m, d)
+            cam.lookat[:] = [pos[0], pos[1], 0.75]
+            renderer.update_scene(d, cam)
+            tiles.append(renderer.render().copy())
+    finally:
+        renderer.close()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.imsave(out_png, np.concatenate(tiles, axis=1))
+    return out_png
