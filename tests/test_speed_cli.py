@@ -32,7 +32,7 @@ def test_cli_features_tiny_run_writes_results_and_report(tmp_path):
     assert doc["threads"]["requested"] == 1 and doc["threads"]["blas"] == 1
     assert doc["machine"]["cpu_model"] and doc["machine"]["logical_cores"] >= 1
     rows = doc["result"]["rows"]
-    assert [r["mode"] for r in rows] == ["offline", "streaming", "baseline"]
+    assert [r["mode"] for r in rows] == ["offline", "streaming", "streaming_numpy", "baseline"]
     for r in rows:
         assert r["input_hz"] == 16000 and len(r["samples_wall_s"]) == 1
         assert r["x_realtime_wall"] == pytest.approx(1.5 / r["median_wall_s"])

@@ -61,7 +61,7 @@ def limit_threads(n: int = 1) -> dict[str, Any]:
         try:
             import numba
 
-            numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+            numba.set_num_threads(min(n, int(getattr(numba.config, "NUMBA_NUM_THREADS", n))))
             done["numba"] = numba.get_num_threads()
         except Exception as exc:  # numba's thread layer may refuse after start-up
             done["numba"] = f"not set: {exc}"

@@ -26,6 +26,7 @@ DEFAULTS: dict[str, Any] = {
     "tempogram": "centered",
     "seed": 0,
     "target_streaming_x": 100.0,
+    "numpy_path": True,  # also time the streaming extractor without its numba kernels
 }
 
 
@@ -80,10 +81,10 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
     return np.concatenate([mfcc, delta, chroma, onset[None], tg]).T
 
 
-def _stream(wave: np.ndarray, sr: int, chunk: int, tempogram: str) -> int:
+def _stream(wave: np.ndarray, sr: int, chunk: int, tempogram: str, jit: bool | None = None) -> int:
     from proact.audio.features import StreamingFeatureExtractor
 
-    ex = StreamingFeatureExtractor(sr, tempogram=tempogram)
+    ex = StreamingFeatureExtractor(sr, tempogram=tempogram, jit=jit)
     n = 0
     for i in range(0, len(wave), chunk):
         n += len(ex.push(wave[i : i + chunk]))
@@ -119,6 +120,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     mode = str(cfg["tempogram"])
     rows: list[dict[str, Any]] = []
     extract_features(speech_like(1.0, 16000), 16000)  # numba JIT of librosa, outside timing
+    jit = StreamingFeatureExtractor(16000)._jit is not None
 
     def add(name: str, sr: int, fn: Any, audio_s: float, note: str = "") -> dict[str, Any]:
         m = timer.median_time(fn, repeats=reps, warmup=warm, label=f"{name} @ {sr} Hz")
@@ -144,7 +146,11 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         off = add("offline", sr, lambda w=wave, s=sr: extract_features(w, s, tempogram=mode), dur,
                   "whole file, librosa")
         st = add("streaming", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode), dur,
-                 f"push() of {chunk} samples ({chunk / sr * 1000:.1f} ms)")
+                 f"push() of {chunk} samples ({chunk / sr * 1000:.1f} ms)"
+                 + ("" if jit else ", numba missing: numpy path"))
+        if cfg["numpy_path"] and jit:
+            add("streaming_numpy", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode, False), dur,
+                "same, numpy fallback without numba kernels")
         base = add("baseline", sr,
                    lambda w=wave, s=sr: _baseline(w, s, cfg["baseline_window_s"], cfg["baseline_every_s"]),
                    dur, f"plain librosa, {cfg['baseline_window_s']:g} s window every {cfg['baseline_every_s']:g} s")
@@ -172,5 +178,6 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             "meets_target_cpu": worst >= target,
             "meets_target_wall": worst_wall >= target,
             "tempogram": mode,
+            "numba_kernels": jit,
         },
     }
