@@ -67,6 +67,7 @@ class RuntimeConfig:
     max_seconds: float | None = None
     tempogram: str = "centered"  # must match the features the generator was trained on
     apply_locomotion: bool = True
+    channels: tuple[str, ...] = ("gesture", "dialogue", "locomotion")  # plan channels routed
     # intra-op threads of the generator: features, simulator and cognitive loop run beside it,
     # and an oversubscribed torch pool is many times slower than one thread on a busy CPU
     torch_threads: int | None = 1
@@ -74,6 +75,9 @@ class RuntimeConfig:
     def __post_init__(self) -> None:
         if self.clock not in ("wall", "fast"):
             raise ConfigError(f"runtime.clock must be 'wall' or 'fast', got {self.clock!r}")
+        unknown = set(self.channels) - {"gesture", "dialogue", "locomotion"}
+        if unknown:
+            raise ConfigError(f"runtime.channels: unknown {sorted(unknown)} (gesture, dialogue, locomotion)")
         if self.chunk_frames <= 0 or self.budget_s <= 0 or self.feed_frames <= 0:
             raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
 
@@ -183,12 +187,12 @@ class DualSystemRuntime:
         rec = self.slot.take()
         if rec is not None and rec.triggered:
             plan = rec.plan
-            intent = (plan.get("motion_intent") or "").strip()
+            intent = (plan.get("motion_intent") or "").strip() if "gesture" in self.cfg.channels else ""
             if intent:
                 self.gen.set_intention(intent)
                 self._intent_left = self.cfg.intention_chunks
                 self._plans["gesture"] += 1
-            prefill = (plan.get("dialogue_prefill") or "").strip()
+            prefill = (plan.get("dialogue_prefill") or "").strip() if "dialogue" in self.cfg.channels else ""
             if prefill and self.verbal is not None:
                 self._plans["dialogue"] += 1
                 coro = self.verbal.say(t, prefill, bool(plan.get("should_interrupt")))
@@ -196,7 +200,7 @@ class DualSystemRuntime:
                     self._verbal_tasks.append(asyncio.get_running_loop().create_task(coro))
                 except RuntimeError:  # no running loop (fast clock outside asyncio)
                     asyncio.run(coro)
-            for cmd in plan.get("locomotion") or []:
+            for cmd in (plan.get("locomotion") or []) if "locomotion" in self.cfg.channels else []:
                 if cmd.get("action") in (None, "", "idle") or self.robot is None or not self.cfg.apply_locomotion:
                     continue
                 try:
