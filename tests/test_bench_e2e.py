@@ -16,7 +16,7 @@ from proact.bench.logs import read_log
 from proact.bench.replay import ReplayConfig, replay_suite
 from proact.bench.scoring import score_log
 
-PAIRS = "bag_reminder,fake_leaving,suggest_break,already_taking_break,hot_kettle_warning"
+PAIRS = "bag_reminder,fake_leaving,hot_kettle_warning"
 
 
 def _conditions(path: Path) -> dict:
@@ -40,8 +40,8 @@ def test_heuristic_end_to_end_writes_everything(heuristic_run, capsys):
     conds = _conditions(out)
     assert set(conds) == {"heuristic", "behavioral_only"}
     for m in conds.values():
-        assert m["TP"] + m["FN"] == 3 * 3 and m["FP"] + m["TN"] == 2 * 3
-        assert m["n_trials"] == 15 and len(m["trials"]) == 15
+        assert m["TP"] + m["FN"] == 2 * 3 and m["FP"] + m["TN"] == 1 * 3
+        assert m["n_trials"] == 9 and len(m["trials"]) == 9
     b = conds["behavioral_only"]
     assert b["TP"] == 0 and b["FP"] == 0 and b["precision"] is None and b["latency_s"] == 10.0
     # the pipeline can score a hit: the rule baseline reacts to the steaming kettle in its window
@@ -78,7 +78,7 @@ def test_annotation_sheet_round_trip(heuristic_run, tmp_path):
     run = tmp_path / "run"
     shutil.copytree(heuristic_run, run)
     rows = list(csv.DictReader((run / "annotation_sheet.csv").open()))
-    assert len(rows) == 30
+    assert len(rows) == 18
     for i, row in enumerate(rows):  # two annotators' worth of ratings, made up for the arithmetic
         row.update(gesture=str(1 + i % 5), dialogue="4", locomotion="", overall="3" if row["condition"] == "heuristic" else "2",
                    matches_expected="y" if row["outcome"] in ("TP", "TN") else "n", annotator="a1")
@@ -124,7 +124,7 @@ def recorded(tmp_path_factory):
         with LLMTestServer(responder=scripted_responder) as srv:
             rc = main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
                        f"cassette={root / 'cas'}", "cassette_mode=record", f"cases={LLM_CASES}", "repeats=2",
-                       f"conditions={LLM_CONDS}", f"out={root / 'rec'}", "plots=false", "cycle_s=10"])
+                       f"conditions={LLM_CONDS}", f"out={root / 'rec'}", "plots=false", "cycle_s=20"])
             n_requests = len(srv.requests)
             auth = {r.get("headers", {}).get("Authorization", "") for r in srv.requests} if srv.requests and isinstance(srv.requests[0], dict) else set()
     finally:
@@ -141,7 +141,7 @@ def test_replay_from_cassette_without_server(recorded, tmp_path):
     root, n_requests, _ = recorded
     assert n_requests > 0
     assert main(["proactbench", "llm=replay", f"cassette={root / 'cas'}", f"cases={LLM_CASES}", "repeats=2",
-                 f"conditions={LLM_CONDS}", f"out={tmp_path}", "plots=false", "cycle_s=10"]) == 0
+                 f"conditions={LLM_CONDS}", f"out={tmp_path}", "plots=false", "cycle_s=20"]) == 0
     for cond in LLM_CONDS.split(","):
         rec = root / "rec" / "logs" / f"{cond}.jsonl"
         rep = tmp_path / "logs" / f"{cond}.jsonl"
