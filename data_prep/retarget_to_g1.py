@@ -34,7 +34,7 @@ DEFAULTS: dict[str, Any] = {
     "src": None, "bvh": None, "out": None, "report": None, "joint_map": "auto", "pelvis": "pinned",
     "source_up": "y", "source_forward": "z", "source_scale": 1.0, "iterations": 1,
     "collision_avoidance": True, "velocity_limits": True, "filter_cutoff_hz": None,
-    "max_clips": None, "adversarial": 4, "adversarial_frames": 150, "render_frames": 4, "mjcf": None, "force": False, "progress": True,
+    "max_clips": None, "adversarial": 4, "adversarial_frames": 150, "sim_clips": 3, "mujoco_render": False, "render_frames": 4, "mjcf": None, "force": False, "progress": True,
 }  # fmt: skip
 CFG_KEYS = ("joint_map", "pelvis", "source_up", "source_forward", "source_scale", "iterations",
             "collision_avoidance", "velocity_limits", "filter_cutoff_hz")  # fmt: skip
@@ -136,7 +136,30 @@ def aggregate(results: list[Any]) -> dict[str, Any]:
         "frames_in_collision": int((dist < 0).sum()),
         "frames_penetrating_over_5mm": int((dist < -0.005).sum()),
         "max_penetration_m": float(max(r.max_penetration for r in results)),
+        "acc_violations": sum(r.acc_violations for r in results),
+        "acc_bound_relaxed_solves": sum(r.acc_relaxed for r in results),
+        "max_acc_rad_s2": float(max(r.max_acc for r in results)),
     }  # fmt: skip
+
+
+def sim_check(results: list[Any], n: int, mjcf: Any) -> dict[str, Any] | None:
+    """Play the first ``n`` retargeted clips on the simulated G1 (proact.robot.sim)."""
+    if n <= 0:
+        return None
+    from proact.robot.sim import SimG1
+
+    sim = SimG1(mjcf=mjcf, meshes=False)
+    reps = [sim.run_motion(r.angles).summary() for r in results[:n]]
+    keys = ("range_violations", "targets_clipped", "vel_violations", "vel_violations_hw", "acc_violations",
+            "torque_saturations", "self_contact_frames")  # fmt: skip
+    out: dict[str, Any] = {"clips": len(reps)}
+    out |= {k: sum(r[k] for r in reps) for k in keys}
+    out["min_self_distance_m"] = min(r["min_self_distance"] for r in reps)
+    out["tracking_rmse_max_rad"] = max(max(r["tracking_rmse_per_joint"].values()) for r in reps)
+    out["max_lin_momentum"] = max(r["max_lin_momentum"] for r in reps)
+    out["max_ang_momentum"] = max(r["max_ang_momentum"] for r in reps)
+    out["real_time_factor_min"] = min(r["real_time_factor"] for r in reps)
+    return out
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -219,6 +242,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if adv:
         plot_checks(report / "checks_adversarial.png", [r for *_, r in adv], first.frame_names)
 
+    sim = sim_check(results, int(a["sim_clips"]), a["mjcf"])
+    if a["mujoco_render"]:
+        from proact.errors import RobotError
+        from proact.robot.sim import render_strip
+
+        try:
+            render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"])
+            renders.append("mujoco_g1.png")
+        except RobotError as exc:
+            log.warning("no MuJoCo render: %s", exc)
     res = {
         "corpus": corpus,
         "config": stamp,
@@ -227,6 +260,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist())),
         "corpus_checks": aggregate(results),
         "adversarial_checks": aggregate([r for *_, r in adv]) if adv else None,
+        "sim_checks": sim,
         "wall_seconds": time.perf_counter() - t0,
         "files": ["checks.png", *renders] + (["checks_adversarial.png"] if adv else []),
     }
@@ -240,11 +274,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for k in cc:
         fmt_v = (lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
         lines.append(f"| {k} | {fmt_v(cc[k])} | {fmt_v(ac[k]) if k in ac else '-'} |")
+    if sim:
+        lines += ["", f"Simulated G1 (proact.robot.sim) playing {sim['clips']} retargeted clip(s):", "",
+                  "| check | value |", "|---|---|"] + [f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
+                                                    for k, v in sim.items()]  # fmt: skip
     lines += ["", "Distances are between capsule proxies (negative = penetration). frames_per_s is "
               "total frames / total solve time on this machine (shared CPU).", "",
               "![checks](checks.png)", "", "![side by side](side_by_side.png)", ""]  # fmt: skip
     if adv:
         lines += ["![adversarial](side_by_side_adversarial.png)", ""]
+    if "mujoco_g1.png" in renders:
+        lines += ["![MuJoCo render of the same frames](mujoco_g1.png)", ""]
     (report / "REPORT.md").write_text("\n".join(lines))
     print(f"retargeted {cc['clips']} clip(s), {cc['frames']} frames at {cc['frames_per_s']:.0f} frames/s; "
           f"report: {report / 'REPORT.md'}")  # fmt: skip
