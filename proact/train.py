@@ -243,6 +243,7 @@ def train(cfg) -> dict:
         "text_encoder": _plain(cfg.model.get("text_encoder")),
         "corpus": info.get("corpus"),
     }
+    export_config.update(module.export_extra())
     module.set_export_info(export_config, info["motion_format"], info["stats"])
 
     callbacks = _instantiate_dict(cfg.get("callbacks"))

@@ -59,7 +59,8 @@ def test_fast_dev_backbone_writes_results_checkpoint_and_model(corpora, tmp_path
     assert v.shape == (1, 8, d) and torch.isfinite(v).all()
     with pytest.raises(CheckpointError, match="preset 'small' was requested"):
         load_model(tmp_path / "model.pt", expect_preset="small")
-    assert any(p.suffix == ".npy" for p in (tmp_path / "samples").iterdir())
+    samples = {p.suffix for p in (tmp_path / "samples").iterdir()}
+    assert samples == {".npy", ".gif"}  # motion + its render
 
 
 def test_nan_batch_stops_naming_step_and_batch(corpora, tmp_path):
@@ -134,3 +135,48 @@ def test_kill_mid_epoch_then_resume_continues_the_same_curve(corpora, tmp_path):
     # killed run's val loss at step 6
     # (Lightning logs the validation after optimiser step 6 at step index 5)
     assert res["val_loss_resumed_start"] == pytest.approx(_val_at(v0, 5), rel=1e-5, abs=1e-6)
+
+
+def test_audio_augmentation_matches_the_paper_rates():
+    from proact.training.modules import augment_audio
+
+    torch.manual_seed(0)
+    audio = torch.ones(64, 5, 362)
+    gaussian, dropped, kept = 0, 0, 0
+    for _ in range(400):
+        out, noise = augment_audio(audio, dropout=0.2, gaussian_prob=0.3)
+        if noise:
+            gaussian += 1
+            assert out.std() > 0.5 and not torch.equal(out, audio)
+            continue
+        per_sample = out.flatten(1)
+        zero = (per_sample == 0).all(1)
+        assert torch.equal(per_sample[~zero], torch.ones_like(per_sample[~zero]))  # kept samples untouched
+        dropped += int(zero.sum())
+        kept += int((~zero).sum())
+    assert gaussian / 400 == pytest.approx(0.3, abs=0.06)
+    assert dropped / (dropped + kept) == pytest.approx(0.2, abs=0.02)
+
+
+def test_wandb_logger_is_offline_without_a_key(tmp_path, monkeypatch):
+    pytest.importorskip("wandb")
+    from proact.training.loggers import wandb_logger
+
+    monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.delenv("WANDB_MODE", raising=False)
+    lg = wandb_logger(project="proact-test", save_dir=str(tmp_path))
+    assert lg._offline is True and os.environ["WANDB_MODE"] == "offline"
+    monkeypatch.setenv("WANDB_API_KEY", "x" * 40)
+    monkeypatch.delenv("WANDB_MODE", raising=False)
+    assert wandb_logger(project="proact-test", save_dir=str(tmp_path))._offline is False
+
+
+@pytest.mark.slow
+def test_wandb_offline_run_writes_a_local_run(corpora, tmp_path, monkeypatch):
+    pytest.importorskip("wandb")
+    monkeypatch.delenv("WANDB_API_KEY", raising=False)
+    monkeypatch.delenv("WANDB_MODE", raising=False)
+    _run(_base(corpora) + ["logger=wandb", "trainer.max_steps=2"], tmp_path)
+    runs = list((tmp_path / "wandb").glob("offline-run-*"))
+    assert len(runs) == 1 and list(runs[0].glob("*.wandb"))
+    assert (tmp_path / "csv" / "version_0" / "metrics.csv").exists()  # the CSV logger stays on

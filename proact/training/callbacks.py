@@ -121,35 +121,26 @@ class RenderSamples(L.Callback):
     def _write(self, pl_module, motion_norm: torch.Tensor, batch, step: int) -> None:
         import numpy as np
 
-        from proact.motion.representation import MotionFormat
-
         self.dir.mkdir(parents=True, exist_ok=True)
         stats = pl_module.stats
         mean, std = stats.get("motion_mean"), stats.get("motion_std")
         x = motion_norm.float().cpu()
         if mean is not None and std is not None:
             x = x * std + mean
-        fmt = MotionFormat.from_dict(pl_module.motion_format) if pl_module.motion_format else None
         captions = batch.get("caption") if isinstance(batch, dict) else None
         for i in range(x.shape[0]):
             stem = self.dir / f"step{step:07d}_{i}"
             np.save(stem.with_suffix(".npy"), x[i].numpy())
             self.written.append(str(stem.with_suffix(".npy")))
-            if fmt is None:
+            if not pl_module.motion_format:
                 continue
             try:
-                from proact.render import render_skeleton
-            except ImportError:
+                from proact.render import render_motion
+            except ImportError:  # renderer not installed: the .npy is still there
                 continue
-            pos = np.asarray(fmt.positions(x[i, : self.max_frames].numpy().astype(np.float64)))
-            out = stem.with_suffix("." + self.fmt)
-            kwargs = {}
-            if captions:
-                kwargs["title"] = str(captions[i])
-            try:
-                render_skeleton(pos, list(fmt.skeleton.parents), out, **kwargs)
-            except TypeError:  # renderer without a title argument
-                render_skeleton(pos, list(fmt.skeleton.parents), out)
+            title = f"step {step}" + (f": {captions[i]}" if captions and captions[i] else "")
+            out = render_motion(x[i, : self.max_frames].numpy(), pl_module.motion_format,
+                                stem.with_suffix("." + self.fmt), title=title)
             self.written.append(str(out))
 
 

@@ -112,6 +112,10 @@ class ProactModule(L.LightningModule):
         self.motion_format = to_plain(dict(motion_format))
         self.stats = stats_to_tensors(stats)
 
+    def export_extra(self) -> dict:
+        """Stage-specific entries merged into the exported ``config`` (e.g. the noise schedule)."""
+        return {}
+
     def export_dict(self) -> dict:
         return make_export(
             self.net.state_dict(), self.export_config, self.motion_format, self.stats,
@@ -439,6 +443,10 @@ class DiffusionModule(ProactModule):
                          num_timesteps=self.num_timesteps, schedule=self.schedule,
                          prediction=self.prediction, generator=generator)
         return loss, {}
+
+    def export_extra(self) -> dict:
+        return {"diffusion": {"num_timesteps": self.num_timesteps, "schedule": self.schedule,
+                              "prediction": self.prediction}}
 
     def sample_condition(self, batch, n):
         return (batch["audio"][:n],), {}
