@@ -225,3 +225,17 @@ def test_secret_scrubbed_even_if_server_echoes_it(key, tmp_path):
         run(cas.complete(plan_request()))
     text = (tmp_path / "c.json").read_text()
     assert SECRET not in text and "[REDACTED]" in text
+
+
+def test_loopback_bpe_token_count(key):
+    pytest.importorskip("bpe_openai")
+    import bpe_openai
+
+    enc = bpe_openai.get_encoding("o200k_base")
+    text = "Tokenisation of unusual words: antidisestablishmentarianism!"
+    with LLMTestServer(tokenizer="o200k_base") as srv:
+        r = run(backend(srv).complete(plan_request(text)))
+    assert r.prompt_tokens == len(enc.encode("plan")) + len(enc.encode(text))
+    assert r.prompt_tokens != len(("plan " + text).split())
+    with pytest.raises(ValueError, match="bpe-openai|Unsupported|unknown"):
+        LLMTestServer(tokenizer="no_such_encoding")

@@ -10,7 +10,8 @@ Everything runs against the real loopback OpenAI-compatible server
     ``token_cycle_s`` cycle for ``full`` and ``no_encoder``. The server's model is the
     worst case for the memory bound (it appends to every memory field each cycle, see
     ``growing_memory_responder``). Prompt tokens per cycle come from the server's usage
-    (whitespace words + a fixed count per image: a tokenizer-free proxy) and are compared at
+    (o200k BPE tokens via bpe-openai when installed, else whitespace words; plus a fixed
+    count per image) and are compared at
     minute 5 and minute 60 (target: full within 5 %, no_encoder growing). Plotted to
     ``plot_path``.
 (b) Concurrency. For each ``[encoder_s, planner_s]`` pair in ``latencies`` the server
@@ -42,6 +43,7 @@ DEFAULTS: dict[str, Any] = {
     "cycles": 8,
     "warmup": 1,
     "plot_path": "outputs/speed/cognitive/tokens_per_cycle.png",
+    "tokenizer": "auto",  # auto: o200k_base BPE if bpe-openai is installed, else whitespace words
 }
 _KEY_ENV = "PROACT_SPEED_LOOPBACK_KEY"
 
@@ -64,7 +66,7 @@ def _tokens_over_session(cfg: dict[str, Any], progress: bool) -> dict[str, Any]:
     minutes = float(cfg["session_minutes"])
     turns, frames = long_session(minutes, float(cfg["turn_every_s"]), int(cfg["words_per_turn"]))
     out: dict[str, Any] = {}
-    with LLMTestServer(responder=growing_memory_responder) as srv:
+    with LLMTestServer(responder=growing_memory_responder, tokenizer=cfg["_tokenizer"]) as srv:
         for cond in ("full", "no_encoder"):
             system = CognitiveSystem(SystemConfig(condition=cond, cycle_s=float(cfg["token_cycle_s"])), _backend(srv.url))
             recs = asyncio.run(_collect(system, turns, frames, minutes * 60.0))
@@ -163,6 +165,12 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         raise ConfigError("session_minutes must be >= 6 to compare minute 5 with the end")
     os.environ.setdefault(_KEY_ENV, "loopback-not-a-secret")
     progress = bool(getattr(timer, "progress", False))
+    tok = str(cfg["tokenizer"])
+    if tok == "auto":
+        import importlib.util
+
+        tok = "o200k_base" if importlib.util.find_spec("bpe_openai") else "words"
+    cfg = {**cfg, "_tokenizer": tok}
 
     # (a) bounded context
     series = _tokens_over_session(cfg, progress)
@@ -212,7 +220,8 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         "harness_target_met (<= 5 ms)": all(r["harness_overhead_ms"] <= 5.0 for r in conc_rows),
         "median_replay_cycle_ms": statistics.median(r["replay_cycle_ms"] for r in conc_rows),
         "plot": plot,
-        "token_count": "loopback server: whitespace words of every text part + 85 per image (tokenizer-free proxy)",
+        "token_count": (f"loopback server usage: {tok} BPE tokens" if tok != "words" else
+                        "loopback server usage: whitespace words (tokenizer-free proxy)") + " of every text part + 85 per image",
     }
     return {
         "rows": conc_rows,

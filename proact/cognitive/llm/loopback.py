@@ -27,9 +27,11 @@ Knobs:
     name): "timeout" (hang ``hang_s`` before answering), "429" (with a Retry-After header),
     "500", "malformed_json" (content that is not JSON), "out_of_range" (every bounded
     integer set above its maximum), "empty" (empty content), "disconnect" (close the socket).
-  * usage: ``prompt_tokens`` counts whitespace-separated words of every text part of the
-    messages plus ``image_tokens`` per image; ``completion_tokens`` counts those of the
-    content. A tokenizer-free proxy, but deterministic and proportional to prompt size.
+  * usage: ``prompt_tokens`` counts the tokens of every text part of the messages plus
+    ``image_tokens`` per image; ``completion_tokens`` those of the content. ``tokenizer``
+    "words" (default) counts whitespace-separated words, a tokenizer-free proxy that is
+    deterministic and proportional to prompt size; a bpe-openai encoding name
+    ("o200k_base", "cl100k_base") counts real BPE tokens offline.
 """
 
 from __future__ import annotations
@@ -116,12 +118,24 @@ class LLMTestServer:
         hang_s: float = 5.0,
         image_tokens: int = 85,
         model: str = "loopback-test",
+        tokenizer: str = "words",
     ) -> None:
         self.latency = latency
         self.responder = responder
         self.hang_s = hang_s
         self.image_tokens = image_tokens
         self.model = model
+        self.tokenizer = tokenizer
+        self._encoding: Any = None
+        if tokenizer != "words":
+            try:
+                import bpe_openai
+            except ImportError as exc:
+                raise ValueError(f"tokenizer {tokenizer!r} needs the bpe-openai package (or use 'words')") from exc
+            try:
+                self._encoding = bpe_openai.get_encoding(tokenizer)
+            except Exception as exc:  # bpe-openai raises its own UnsupportedModelError
+                raise ValueError(f"unknown tokenizer {tokenizer!r}: {exc}") from exc
         self.requests: list[dict[str, Any]] = []
         self.modes_served: Counter[str] = Counter()
         self._failures: deque[tuple[str, str | None, float]] = deque()
@@ -185,16 +199,21 @@ class LLMTestServer:
         fmt = body.get("response_format") or {}
         return (fmt.get("json_schema") or {}).get("name", "") if isinstance(fmt, dict) else ""
 
+    def count_tokens(self, text: str) -> int:
+        if self._encoding is None:
+            return count_words(text)
+        return len(self._encoding.encode(text))
+
     def count_prompt_tokens(self, body: dict[str, Any]) -> int:
         total = 0
         for msg in body.get("messages", []):
             content = msg.get("content")
             if isinstance(content, str):
-                total += count_words(content)
+                total += self.count_tokens(content)
             elif isinstance(content, list):
                 for part in content:
                     if part.get("type") == "text":
-                        total += count_words(part.get("text", ""))
+                        total += self.count_tokens(part.get("text", ""))
                     elif part.get("type") == "image_url":
                         total += self.image_tokens
         return total
@@ -284,7 +303,7 @@ class LLMTestServer:
         elif mode == "empty":
             text = ""
         prompt_tokens = self.count_prompt_tokens(body)
-        completion_tokens = count_words(text)
+        completion_tokens = self.count_tokens(text)
         self._send(
             h,
             200,
