@@ -22,6 +22,7 @@ words to go on. Transcript speaker ``robot`` becomes the cognitive system's ``ag
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import json
 import logging
 import re
@@ -109,7 +110,9 @@ def _plan_facts(plan: dict[str, Any]) -> tuple[bool, list[str]]:
 def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_caption: str | None,
                 t_prev: float | None) -> dict[str, Any]:
     """One log line from a CycleRecord (wall time left out: logs must be reproducible)."""
-    d = rec.comparable()
+    # a shallow view: CycleRecord.to_dict() (dataclasses.asdict) deep-copies every nested
+    # dict and was the largest cost of a cassette replay; nothing here mutates them
+    d = {f.name: getattr(rec, f.name) for f in dataclasses.fields(rec) if f.name != "wall_s"}
     action, channels = _plan_facts(d["plan"])
     tok = d.get("tokens") or {}
     new_turns = [[t.t, t.speaker, t.text] for t in turns
@@ -153,8 +156,9 @@ async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cf
     t_prev: float | None = None
     wall = 0.0
     async for rec in system.run_timeline(turns, frames, case.duration, clock="virtual"):
-        latest = [f for f in frames if f.t <= rec.t_start]
-        trial.cycles.append(cycle_entry(rec, memory_in, turns, latest[-1].caption if latest else None, t_prev))
+        # frames are the 1 fps expansion (frame k at t = k), so the latest one is an index
+        latest = frames[min(int(rec.t_start), len(frames) - 1)] if frames else None
+        trial.cycles.append(cycle_entry(rec, memory_in, turns, latest.caption if latest else None, t_prev))
         memory_in = rec.memory
         t_prev = rec.t_start
         wall += rec.wall_s
