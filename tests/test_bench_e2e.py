@@ -211,3 +211,17 @@ def test_validate_and_schema_commands(tmp_path, capsys):
     assert json.loads((tmp_path / "s.json").read_text())["properties"]["decision"]
     assert main(["proactbench", "repeats=0", f"out={tmp_path}"]) == 2
     assert main(["nonsense"]) == 2
+
+
+@pytest.mark.slow
+def test_replay_40_cases_3_repeats_from_cassette_within_60s(tmp_path):
+    """The replay-speed target, end to end (records ~6,000 loopback requests first: minutes)."""
+    import subprocess
+    import sys
+
+    script = Path(__file__).resolve().parents[1] / "experiments" / "proactbench_ablation" / "replay_timing.py"
+    proc = subprocess.run([sys.executable, str(script), "conditions=full", f"out={tmp_path}"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert res["replay_logs_identical_to_recording"] is True
+    assert res["command_wall_s"] <= 60.0, res
