@@ -180,3 +180,13 @@ def test_wandb_offline_run_writes_a_local_run(corpora, tmp_path, monkeypatch):
     runs = list((tmp_path / "wandb").glob("offline-run-*"))
     assert len(runs) == 1 and list(runs[0].glob("*.wandb"))
     assert (tmp_path / "csv" / "version_0" / "metrics.csv").exists()  # the CSV logger stays on
+
+
+def test_missing_corpus_errors(tmp_path):
+    from proact.errors import DataError
+    from proact.training.data import prepare_corpus
+
+    with pytest.raises(DataError, match="only synthdyad and synthdyad_text"):
+        prepare_corpus(tmp_path / "photoreal")
+    with pytest.raises(ConfigError, match="prepare_missing_data=false"):
+        _run(["debug=fast_dev", f"paths.data_dir={tmp_path}", "prepare_missing_data=false"], tmp_path / "out")

@@ -3,6 +3,6 @@
 # prefix_len (B,) -- see proact/data/datamodule.py.
 _target_: proact.data.datamodule.AudioMotionDataModule
 root: ${paths.data_dir}/synthdyad
-batch_size: 32
+batch_size: 16        # CPU default; experiment=backbone_paper_gpu uses 64
 window: 60          # frames per training window (the streaming 1 s setting: 30 cached + 30 new)
 prefix_max: 30      # random clamped prefix 0..30 so training matches the overlap clamp

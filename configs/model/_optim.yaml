@@ -2,7 +2,7 @@
 optimizer:
   _target_: torch.optim.AdamW
   _partial_: true
-  lr: 5.0e-4        # the paper uses 1e-4 for 500K steps; a CPU run of a few hundred steps needs more
+  lr: 1.0e-3        # the paper uses 1e-4 for 500K steps; a CPU run of a few hundred steps needs more
   weight_decay: 0.0
   betas: [0.9, 0.99]
 warmup_steps: 50
