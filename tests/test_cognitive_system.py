@@ -250,3 +250,31 @@ def test_make_backend_strict_cassette_needs_no_server(tmp_path):
     assert rep.inner is None
     b = collect(CognitiveSystem(SystemConfig(cycle_s=2.0), rep), TURNS, FRAMES, duration=4.0)
     assert [r.comparable() for r in a] == [r.comparable() for r in b] and a[0].triggered
+
+
+def test_jpeg_frames_are_sent_as_data_urls():
+    import io
+
+    from PIL import Image
+
+    def jpeg(shade: int) -> bytes:
+        buf = io.BytesIO()
+        Image.new("RGB", (16, 16), (shade, shade, shade)).save(buf, format="JPEG")
+        return buf.getvalue()
+
+    frames = [Frame(t=float(t), jpeg=jpeg(10 * t)) for t in range(6)]
+    with LLMTestServer() as srv:
+        system = CognitiveSystem(SystemConfig(condition="full", cycle_s=5.0), backend(srv))
+        rec = asyncio.run(system.cycle(5.0, TURNS, frames))
+    assert rec.failure is None and rec.inputs["encoder_frames"] == [0.0, 2.0, 5.0]
+    by_schema = {srv.schema_name(q["body"]): q["body"] for q in srv.requests}
+
+    def images(body):
+        parts = body["messages"][1]["content"]
+        return [p["image_url"]["url"] for p in parts if p["type"] == "image_url"]
+
+    enc, plan = images(by_schema["memory_bank"]), images(by_schema["behavior_plan"])
+    assert len(enc) == 3 and len(plan) == 1
+    assert all(u.startswith("data:image/jpeg;base64,") for u in enc + plan)
+    assert plan[0] == enc[-1]  # the planner sees the latest frame
+    assert rec.tokens["encoder"]["prompt"] >= 3 * srv.image_tokens
