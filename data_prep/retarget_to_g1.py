@@ -211,6 +211,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             motion = resample(motion, 30)
         skeleton = motion.skeleton
         rot, root = motion.local_rotmats(), motion.root_positions()
+        up_axis = "xyz".index(cfg.source_up.lstrip("+-"))
+        if cfg.source_scale == 1.0 and max(abs(float(root[0, up_axis])), abs(float(skeleton.offsets[0][up_axis]))) > 5.0:
+            cfg.source_scale = 0.01  # a hip height above 5 "metres" is centimetres (SeG, Mixamo)
+            log.info("BVH units look like centimetres: source_scale=0.01")
         first = Retargeter(skeleton, cfg, mjcf=a["mjcf"]).retarget(rot, root)
         results = [first]
         out.mkdir(parents=True, exist_ok=True)

@@ -221,3 +221,19 @@ def test_speed_suite_retarget(tiny_corpus, tmp_path, g1_mjcf):
     assert rows["full"]["collision_avoidance"] and not rows["baseline"]["collision_avoidance"]
     assert rows["full"]["median_fps_cpu"] > 0 and rows["full"]["limit_violations"] == 0
     assert (tmp_path / "results.json").exists() and (tmp_path / "REPORT.md").exists()
+
+
+def test_bvh_input_seg_layout_60fps_cm(tmp_path, g1_mjcf):
+    """A SeG-layout BVH (centimetres, 60 fps) written here -> resampled and retargeted."""
+    from proact.data.bvh import BVHMotion, format_bvh, read_bvh
+    from proact.motion.skeleton import Skeleton
+
+    sk_cm = Skeleton.from_bvh_header(__import__("proact.motion.skeleton", fromlist=["x"]).seg51_bvh_header())
+    rot, root = smooth_motion(sk_cm, T=40, amp=0.2, hz=0.5, only=ARMS)
+    path = tmp_path / "clip.bvh"
+    path.write_text(format_bvh(BVHMotion.from_rotmats(sk_cm, rot, root, frame_time=1 / 60)))
+    motion = read_bvh(path)
+    rt = Retargeter(motion.skeleton, RetargetConfig(joint_map="seg51", source_scale=0.01), mjcf=str(g1_mjcf))
+    r = rt.retarget_bvh(motion)
+    assert r.frames == 20  # 40 frames at 60 fps -> 20 at 30 fps
+    assert r.limit_violations == 0 and r.velocity_violations == 0 and r.ik_error.mean() < 0.05

@@ -48,6 +48,10 @@ def _load(corpus: str, max_clips: int | None) -> tuple[Any, list[np.ndarray]]:
     from proact.motion.representation import MotionFormat
 
     root = Path(corpus)
+    if not (root / "manifest.json").exists() and root.name == "synthdyad":
+        from proact.training.data import prepare_corpus
+
+        prepare_corpus(root)  # the built-in corpus is generated on first use
     manifest = read_manifest(root)  # DataError naming the file when the corpus is missing
     fmt = MotionFormat.from_dict(manifest["motion_format"], root / "manifest.json")
     xs = [c.motion.astype(np.float64) for s in SPLITS if s in manifest["splits"] for c in load_clips(root, s)]

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -101,9 +101,8 @@ class SimReport:
     per_frame: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
-        d = asdict(self)
-        d.pop("per_frame")
-        return d
+        """Everything but the per-frame arrays (JSON-serialisable)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "per_frame"}
 
 
 def _yaw_of(quat: np.ndarray) -> float:
