@@ -190,3 +190,13 @@ def test_datamodule_rejects_bad_window(tmp_path: Path) -> None:
         AudioMotionDataModule(tmp_path, window=200).setup()
     with pytest.raises(ConfigError, match="prefix_max"):
         AudioMotionDataModule(tmp_path, window=20, prefix_max=30).setup()
+
+
+def test_missing_or_corrupt_stats(tmp_path: Path) -> None:
+    _write(tmp_path, _clips())
+    (tmp_path / "stats.npz").write_bytes(b"not an npz")
+    with pytest.raises(DataError, match="stats.npz: unreadable stats file"):
+        load_stats(tmp_path)
+    (tmp_path / "stats.npz").unlink()
+    with pytest.raises(DataError, match="stats.npz: stats file not found"):
+        load_stats(tmp_path)

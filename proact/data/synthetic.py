@@ -450,6 +450,9 @@ def _beat_phase(u: np.ndarray) -> np.ndarray:
     return 1.2 * u**2 + 1.6 * u**3 - 1.8 * u**4
 
 
+RAMP_UP_S, RAMP_DOWN_S = 0.8, 1.4
+
+
 @dataclass
 class Beat:
     time: float  # stroke end = stressed-syllable onset (s)
@@ -478,9 +481,11 @@ def agent_motion(
         if not stresses:
             continue
         times = [s.onset for s in stresses]
-        # gesture-space posture: ramps up into the first stroke, down after the last
-        up = _smoothstep((t - (times[0] - 0.6)) / 0.6)
-        down = 1.0 - _smoothstep((t - (times[-1] + 0.15)) / 0.7)
+        # gesture-space posture: ramps up into the first stroke, down after the last. The
+        # ramps are slow on purpose: their ends are speed minima too, and a slow approach
+        # keeps them too shallow to count as motion beats away from any stress.
+        up = _smoothstep((t - (times[0] - RAMP_UP_S)) / RAMP_UP_S)
+        down = 1.0 - _smoothstep((t - (times[-1] + 0.2)) / RAMP_DOWN_S)
         g = np.minimum(up, down)
         posture_amp = rng.uniform(0.8, 1.15)
         for side in ("Left", "Right"):
@@ -776,7 +781,7 @@ def build_synthdyad(
     return manifest
 
 
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 """Bumped whenever the generator's output changes, so cached corpora are regenerated."""
 
 
@@ -1137,3 +1142,33 @@ def build_synthdyad_text(
     for c in exports:
         write_bvh(root / "export" / f"{c.clip_id}.bvh", vectors_to_bvh(c.motion, fmt))
     return manifest
+
+
+def beat_alignment_report(root: Any, split: str = "test", shift_s: float = 0.5) -> dict[str, float]:
+    """BeatAlign of a synthdyad split's motion against its recorded agent stresses, and of
+    the same motion shifted by ``shift_s`` (the chance-level reference), per 5 s clip, mean.
+
+    Uses the project metric (proact.eval.metrics: motion beats = minima of upper-body speed,
+    sigma 0.1 s); "motion" averages over motion beats (AIST++ protocol), "audio" over stresses.
+    """
+    from proact.data.clips import ClipDataset
+    from proact.eval.metrics import beat_align, motion_beats
+    from proact.motion.skeleton import upper_body_indices
+
+    ds = ClipDataset(root, split)
+    fmt = motion_format()
+    ub = upper_body_indices(fmt.skeleton)
+    scores: dict[str, list[float]] = {"motion": [], "audio": [], "motion_shifted": [], "audio_shifted": []}
+    for i in range(len(ds)):
+        stresses = np.asarray(ds[i]["meta"].get("stresses_agent", []))
+        if stresses.size < 2:
+            continue
+        beats = motion_beats(fmt.positions(ds[i]["motion"].astype(np.float64)), fps=FPS, joints=ub)
+        if beats.size == 0:
+            continue
+        for side in ("motion", "audio"):
+            scores[side].append(beat_align(beats, stresses, side=side))
+            scores[f"{side}_shifted"].append(beat_align(beats + shift_s, stresses, side=side))
+    out = {k: round(float(np.nanmean(v)), 4) if v else float("nan") for k, v in scores.items()}
+    out["n_clips"] = len(scores["motion"])
+    return out
