@@ -127,3 +127,18 @@ def test_unfrozen_variant_trains_the_base_too():
     cfm_loss(cn, x1, a, text=text, text_mask=mask).backward()
     opt.step()
     assert not torch.equal(before, base.blocks[0].qkv.weight)
+
+
+def test_prepared_controlnet_grid_path_equals_plain_calls():
+    cn = ControlNetDiT(_trained_looking_base(), E)
+    _train(cn, steps=2)
+    x0, _, a, text, mask = _inputs()
+    prefix = torch.randn(2, 3, D)
+    plain = lambda x, t, prefix_len=None: cn(x, t, a, text, mask, prefix_len=prefix_len)  # noqa: E731
+    with torch.inference_mode():
+        fast = euler_sample(cn.velocity_fn(a, text, mask), x0, steps=5, prefix=prefix)
+        ref = euler_sample(plain, x0, steps=5, prefix=prefix)
+        torch.testing.assert_close(fast, ref, rtol=1e-3, atol=1e-3)
+        ctx = cn.encode_text(text, mask, x0.shape[1])
+        again = euler_sample(cn.velocity_fn(a, text_ctx=ctx), x0, steps=5, prefix=prefix)
+        torch.testing.assert_close(again, fast, rtol=0, atol=0)

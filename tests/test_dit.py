@@ -66,7 +66,7 @@ def _reference_forward(m: DiT, x, t, a):
         att = torch.softmax(q @ k.transpose(-1, -2) / (W // blk.heads) ** 0.5, dim=-1) @ v
         h = h + g1 * blk.proj(att.transpose(1, 2).reshape(B, T, W))
         y = F.layer_norm(h, (W,)) * (1 + sc2) + sh2
-        h = h + g2 * blk.fc2(F.gelu(blk.fc1(y), approximate="tanh"))
+        h = h + g2 * blk.fc2(F.gelu(blk.fc1(y)))
     f = m.cfg.depth * 6 * W
     mod = F.linear(c, weight[f:], m.mod_t.bias[f:])
     sh, sc = mod.chunk(2, dim=-1)
@@ -160,3 +160,28 @@ def test_presets_and_size_report(capsys):
     main(["--frames", "60"])
     out = capsys.readouterr().out
     assert "paper" in out and "small" in out and "GFLOPs" in out
+
+
+def test_prepared_grid_path_equals_plain_calls_and_cache_follows_weights():
+    from proact.motion.diffusion import ddim_sample
+    from proact.motion.flow import euler_sample
+
+    m = _tiny()
+    _randomise(m)
+    x0, _, a = _inputs()
+    prefix = torch.randn(2, 4, D)
+    plain = lambda x, t, prefix_len=None: m(x, t, a, prefix_len=prefix_len)  # noqa: E731
+    with torch.inference_mode():
+        for clamp in ("clean", "path"):
+            fast = euler_sample(m.velocity_fn(a), x0, steps=6, prefix=prefix, clamp=clamp)
+            ref = euler_sample(plain, x0, steps=6, prefix=prefix, clamp=clamp)
+            torch.testing.assert_close(fast, ref, rtol=1e-3, atol=1e-3)
+        torch.testing.assert_close(ddim_sample(m.velocity_fn(a), x0, steps=5, prefix=prefix),
+                                   ddim_sample(plain, x0, steps=5, prefix=prefix), rtol=1e-3, atol=1e-3)
+        before = euler_sample(m.velocity_fn(a), x0, steps=3)
+    with torch.no_grad():
+        m.mod_t.bias.add_(0.5)  # a weight update must invalidate the cached time table
+    with torch.inference_mode():
+        after = euler_sample(m.velocity_fn(a), x0, steps=3)
+        torch.testing.assert_close(after, euler_sample(plain, x0, steps=3), rtol=1e-3, atol=1e-3)
+    assert not torch.allclose(before, after)

@@ -24,12 +24,13 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import Tensor, nn
 
 from proact.errors import ConfigError
-from proact.motion.dit import DiT, Conditioning, _has_prefix, scale_one_vector, sinusoidal_positions
+from proact.motion.dit import Conditioning, DiT, PreparedVelocity, _has_prefix, scale_one_vector, sinusoidal_positions
 
 
 @dataclass
@@ -163,6 +164,11 @@ class ControlNetDiT(nn.Module):
         e = base.time_silu(t, B, _has_prefix(prefix_len))  # shared time embedding, one MLP call
         mod_b = base.combine(cond.base.audio_mod, base.mod_t(e), prefix_len)
         mod_c = base.combine(cond.copy_audio_mod, self.mod_t(e), prefix_len)
+        return self.forward_mods(x, mod_b, mod_c, cond)
+
+    def forward_mods(self, x: Tensor, mod_b: Tensor, mod_c: Tensor, cond: ControlConditioning) -> Tensor:
+        """Both streams given their full modulations (B, T, M) and (B, T, depth*6W)."""
+        base = self.base
         h = base.embed(x)
         hc = h + cond.text_ctx
         scale = cond.scale
@@ -188,8 +194,32 @@ class ControlNetDiT(nn.Module):
                     text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0):
         """Closure ``v(x, t, prefix_len=None)`` with audio and text conditioning computed once."""
         cond = self.prepare(audio, text, text_mask, text_ctx=text_ctx, scale=control_scale)
+        if isinstance(cond, Conditioning):
+            return PreparedVelocity(self.base, cond)
+        return PreparedControlVelocity(self, cond)
 
-        def v(x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
-            return self.forward_prepared(x, t, cond, prefix_len)
 
-        return v
+class PreparedControlVelocity:
+    """ControlNet velocity with per-chunk conditioning and cached time tables (both streams)."""
+
+    def __init__(self, net: ControlNetDiT, cond: ControlConditioning) -> None:
+        self.net, self.cond = net, cond
+        self.base_v = PreparedVelocity(net.base, cond.base)
+        self.copy_v = PreparedVelocity(net.base, Conditioning(cond.copy_audio_mod))
+
+    def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+        return self.net.forward_prepared(x, t, self.cond, prefix_len)
+
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None) -> None:
+        self.base_v.bind_grid(ts, prefix_len, key)
+        # the copy's table: the same time embedding through the copy's own modulation linear
+        cv, am, base = self.copy_v, self.cond.copy_audio_mod, self.net.base
+        cv.l = int(prefix_len or 0)
+        cv.table = base.time_table(ts.to(am.device), lin=self.net.mod_t, key=key).to(am.dtype)
+        cv.buf = am.clone()
+        if cv.l:
+            cv.buf[:, : cv.l] += base.time_table(torch.ones(1, device=am.device), lin=self.net.mod_t,
+                                                 key="clean").to(am.dtype)[0]
+
+    def step(self, x: Tensor, k: int) -> Tensor:
+        return self.net.forward_mods(x, self.base_v.modulation_at(k), self.copy_v.modulation_at(k), self.cond)

@@ -135,14 +135,19 @@ def ddim_sample(
         prefix = prefix.to(xT.dtype)
     abar = alphas_cumprod(num_timesteps, schedule).tolist()  # python floats: no per-step syncs
     grid = ddim_timesteps(steps, num_timesteps)
-    taus = model_time(torch.tensor(grid, device=xT.device), num_timesteps)
+    # built on the device by arithmetic (no host->device copy: the loop can be graph-captured)
+    taus = 1.0 - torch.linspace(num_timesteps - 1, 0, steps, device=xT.device).round() / num_timesteps
     x = xT.clone()
+    clean_l = l if (l and clamp == "clean") else None
+    gridded = hasattr(model_fn, "bind_grid")  # prepared DiT velocities: cached time tables
+    if gridded:
+        model_fn.bind_grid(taus, clean_l, key=("ddim", steps, num_timesteps))
     for k, s in enumerate(grid):
         a = abar[s]
         a_prev = abar[grid[k + 1]] if k + 1 < len(grid) else 1.0
         if l:
             x[:, :l] = prefix if clamp == "clean" else math.sqrt(a) * prefix + math.sqrt(1 - a) * xT[:, :l]
-        out = model_fn(x, taus[k].expand(B), prefix_len=l if (l and clamp == "clean") else None).to(x.dtype)
+        out = (model_fn.step(x, k) if gridded else model_fn(x, taus[k].expand(B), prefix_len=clean_l)).to(x.dtype)
         if prediction == "epsilon":
             eps = out
             x0 = (x - math.sqrt(1 - a) * eps) / math.sqrt(a)

@@ -172,7 +172,8 @@ class DiTBlock(nn.Module):
         a = self.proj(a.transpose(1, 2).reshape(B, T, W))
         x = torch.addcmul(x, g1, a)
         h = torch.addcmul(sh2, F.layer_norm(x, (W,)), sc2)
-        h = self.fc2(F.gelu(self.fc1(h), approximate="tanh"))
+        # exact (erf) GELU: on CPUs the tanh approximation is several times slower
+        h = self.fc2(F.gelu(self.fc1(h)))
         if self.dropout and self.training:
             h = F.dropout(h, self.dropout)
         return torch.addcmul(x, g2, h)
@@ -330,14 +331,74 @@ class DiT(nn.Module):
         mod = self.modulation(cond, t, prefix_len)
         return self.forward_prepared(x, mod, block_residuals)
 
-    def velocity_fn(self, audio: Tensor):
-        """Closure ``v(x, t, prefix_len=None)`` with audio conditioning computed once."""
-        cond = self.prepare(audio)
+    def velocity_fn(self, audio: Tensor) -> "PreparedVelocity":
+        """Velocity ``v(x, t, prefix_len=None)`` with the audio conditioning computed once.
 
-        def v(x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
-            return self.forward_prepared(x, self.modulation(cond, t, prefix_len))
+        The samplers also use its grid interface (``bind_grid`` / ``step``), which takes the
+        time modulation of every solver step from a cached table instead of recomputing it.
+        """
+        return PreparedVelocity(self, self.prepare(audio))
 
-        return v
+    def time_table(self, ts: Tensor, lin: nn.Linear | None = None, key: Any = None) -> Tensor:
+        """Time part of the modulation for every time in ts (S,) -> (S, M), cached.
+
+        The table depends only on the weights and the solver grid, so it is computed once per
+        (grid, dtype, device) and reused by every chunk; the cache key includes the
+        parameters' version counters, so an optimiser step or a state-dict load invalidates it.
+        ``lin`` selects another modulation linear over the same time embedding (the
+        ControlNet copy's). ``key`` names the grid (e.g. ``("euler", 50)``) so that no
+        device-to-host copy is needed to look it up (required inside CUDA-graph capture).
+        """
+        lin = self.mod_t if lin is None else lin
+        params = list(self.time.parameters()) + list(lin.parameters())
+        if key is None:
+            key = tuple(float(v) for v in ts.detach().reshape(-1).cpu().tolist())
+        key = (id(lin), key, ts.device, lin.weight.dtype)
+        version = tuple(p._version for p in params) + tuple(p.data_ptr() for p in params)
+        cache = self.__dict__.setdefault("_time_cache", {})
+        hit = cache.get(key)
+        if hit is not None and hit[0] == version and not torch.is_grad_enabled():
+            return hit[1]
+        table = lin(F.silu(self.time(ts.reshape(-1))))
+        if not torch.is_grad_enabled():
+            if len(cache) > 16:
+                cache.clear()
+            cache[key] = (version, table)
+        return table
+
+
+class PreparedVelocity:
+    """A DiT velocity with per-chunk conditioning; see :meth:`DiT.velocity_fn`.
+
+    Grid interface used by the samplers: ``bind_grid(ts (S,), prefix_len)`` once, then
+    ``step(x, k)`` per solver step. The per-token modulation lives in one buffer whose clean
+    prefix rows are written once per chunk; each step only adds the step's time row to the
+    other rows, in place.
+    """
+
+    def __init__(self, model: DiT, cond: Conditioning) -> None:
+        self.model, self.cond = model, cond
+        self.table: Tensor | None = None
+
+    def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+        return self.model.forward_prepared(x, self.model.modulation(self.cond, t, prefix_len))
+
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None) -> None:
+        m, am = self.model, self.cond.audio_mod
+        self.l = int(prefix_len or 0)
+        self.table = m.time_table(ts.to(am.device), key=key).to(am.dtype)
+        self.buf = am.clone()
+        if self.l:
+            one = m.time_table(torch.ones(1, device=am.device), key="clean").to(am.dtype)[0]
+            self.buf[:, : self.l] += one
+
+    def modulation_at(self, k: int) -> Tensor:
+        l, am = self.l, self.cond.audio_mod
+        torch.add(am[:, l:], self.table[k], out=self.buf[:, l:])
+        return self.buf
+
+    def step(self, x: Tensor, k: int) -> Tensor:
+        return self.model.forward_prepared(x, self.modulation_at(k))
 
 
 # ----- size report --------------------------------------------------------------------------------

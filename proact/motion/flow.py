@@ -19,6 +19,9 @@ model call and set them to the cached frames exactly at the end:
   looks like any other frames); ``cfm_loss(..., clamp="path")`` is plain CFM.
 
 ``v_fn(x, t, prefix_len=None)`` is any velocity callable: x (B, T, D), t (B,) -> (B, T, D).
+Objects with ``bind_grid(ts, prefix_len)`` and ``step(x, k)`` (what ``DiT.velocity_fn``
+returns) are driven through that interface instead, so that per-step work that depends only
+on the grid is precomputed.
 """
 
 from __future__ import annotations
@@ -130,17 +133,20 @@ def euler_sample(
     traj = [x.clone()] if return_trajectory else []
     # the time grid lives on the device once; each step indexes it (no host->device copies)
     grid = torch.arange(steps, device=x0.device, dtype=torch.float32).mul_(dt)
+    clean_l = l if clamp == "clean" else None
+    # prepared velocities (DiT/ControlNet ``velocity_fn``) take the time modulation of every
+    # step from a table computed once; plain callables get (x, t, prefix_len)
+    gridded = hasattr(v_fn, "bind_grid")
+    if gridded:
+        v_fn.bind_grid(grid, clean_l, key=("euler", steps))
     for k in range(steps):
-        t = grid[k].expand(B)
         if l:
             if clamp == "clean":
                 x[:, :l] = prefix
             else:
                 tk = k * dt
                 x[:, :l] = (1.0 - tk) * x0[:, :l] + tk * prefix
-            v = v_fn(x, t, prefix_len=l if clamp == "clean" else None)
-        else:
-            v = v_fn(x, t, prefix_len=None)
+        v = v_fn.step(x, k) if gridded else v_fn(x, grid[k].expand(B), prefix_len=clean_l)
         x.add_(v.to(x.dtype), alpha=dt)
         if return_trajectory:
             traj.append(x.clone())
