@@ -133,6 +133,23 @@ def test_streaming_random_signal_tiny_and_large_chunks(sr, seconds, max_chunk):
     assert np.abs(st - off).max() <= 1e-4
 
 
+@pytest.mark.parametrize("sr", [15360, 44100, 48000])  # identity, upfirdn and block resamplers
+def test_streaming_survives_a_reused_chunk_buffer(sr):
+    """Audio callbacks refill one array: the extractor must not keep views of it."""
+    x = speech_like(2.5, sr, seed=9).astype(np.float64)
+    off = F.extract_features(x, sr)
+    ex = F.StreamingFeatureExtractor(sr)
+    chunk = np.empty(sr // 30)
+    outs = []
+    for i in range(0, len(x), len(chunk)):
+        part = x[i : i + len(chunk)]
+        chunk[: len(part)] = part
+        outs.append(ex.push(chunk[: len(part)]))
+        chunk[:] = 123.0  # scribble over it before the next push
+    outs.append(ex.flush())
+    assert np.abs(np.concatenate(outs) - off).max() <= 1e-4
+
+
 @pytest.mark.parametrize("seconds", [0.0, 0.01, 0.1, 0.25, 0.31])
 def test_streaming_short_inputs(seconds):
     """Fewer than 9 frames: the delta edge rule and the end padding still agree."""

@@ -159,7 +159,7 @@ class _StreamResampler:
         if p.identity:
             self.n_in += len(x)
             return x
-        self.buf = np.concatenate([self.buf, x]) if len(self.buf) else x
+        self.buf = np.concatenate([self.buf, x])  # a copy: callers may reuse their chunk array
         self.n_in += len(x)
         if final:
             m_end = -(-self.n_in * p.up // p.down)  # resample_poly's output length
