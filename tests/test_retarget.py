@@ -237,3 +237,16 @@ def test_bvh_input_seg_layout_60fps_cm(tmp_path, g1_mjcf):
     r = rt.retarget_bvh(motion)
     assert r.frames == 20  # 40 frames at 60 fps -> 20 at 30 fps
     assert r.limit_violations == 0 and r.velocity_violations == 0 and r.ik_error.mean() < 0.05
+
+
+def test_temporal_filter_removes_source_jitter(g1_mjcf):
+    from proact.motion.representation import rotmat_to_expmap
+
+    rot, root = smooth_motion(SK, T=60, amp=0.3, hz=0.5, only=ARMS)
+    ex = rotmat_to_expmap(rot) + np.random.default_rng(1).normal(0, 0.04, (60, SK.num_joints, 3))
+    noisy = expmap_to_rotmat(ex)
+    plain = Retargeter(SK, RetargetConfig(), mjcf=str(g1_mjcf)).retarget(noisy, root)
+    filt = Retargeter(SK, RetargetConfig(filter_cutoff_hz=4.0), mjcf=str(g1_mjcf)).retarget(noisy, root)
+    jitter = lambda r: np.abs(np.diff(r.angles, 2, axis=0)).mean()  # noqa: E731
+    assert jitter(filt) < 0.3 * jitter(plain)  # measured ~0.11
+    assert filt.limit_violations == 0 and filt.velocity_violations == 0

@@ -432,6 +432,11 @@ class Retargeter:
         tr = wrot[:, self.src_idx] @ self.r_rot[None]
         if cfg.filter_cutoff_hz:
             tp = _lowpass(tp, cfg.filter_cutoff_hz)
+            # rotations: low-pass the matrix entries, then project back onto SO(3)
+            u, _, vt = np.linalg.svd(_lowpass(tr, cfg.filter_cutoff_hz))
+            fix = np.ones(u.shape[:-1])
+            fix[..., -1] = np.sign(np.linalg.det(u @ vt))
+            tr = (u * fix[..., None, :]) @ vt
         return tp, tr
 
     # -- solving ---------------------------------------------------------------------------
