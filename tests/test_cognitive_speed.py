@@ -27,3 +27,4 @@ def test_speed_cognitive_suite_writes_results_and_plot(tmp_path):
     assert row["concurrent_cycle_s"] < 0.15 + 0.05 + 0.1
     assert row["sequential_cycle_s"] >= 0.2
     assert row["replay_cycle_ms"] > 0 and doc["result"]["summary"]["plot"] == str(tmp_path / "tokens.png")
+    assert doc["result"]["summary"]["bounded_context_target_met (|full change| <= 5 %)"]

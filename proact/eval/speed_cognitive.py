@@ -172,6 +172,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         tok = "o200k_base" if importlib.util.find_spec("bpe_openai") else "words"
     cfg = {**cfg, "_tokenizer": tok}
 
+    load0 = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     # (a) bounded context
     series = _tokens_over_session(cfg, progress)
     end = float(cfg["session_minutes"])
@@ -216,9 +217,15 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         "bounded_context_target_met (|full change| <= 5 %)": abs(full["change_pct"]) <= 5.0,
         "worst_ratio_to_slower_call": max(r["ratio_to_slower_call"] for r in conc_rows),
         "concurrency_target_met (<= 1.1)": all(r["ratio_to_slower_call"] <= 1.1 for r in conc_rows),
-        "worst_harness_overhead_ms": max(r["harness_overhead_ms"] for r in conc_rows),
-        "harness_target_met (<= 5 ms)": all(r["harness_overhead_ms"] <= 5.0 for r in conc_rows),
-        "median_replay_cycle_ms": statistics.median(r["replay_cycle_ms"] for r in conc_rows),
+        # wall - slower call: includes the HTTP client's work for the other call and the
+        # event loop's scheduling, which on a loaded machine dominate
+        "worst_overhead_over_slower_call_ms": max(r["harness_overhead_ms"] for r in conc_rows),
+        "overhead_over_slower_call_target_met (<= 5 ms)": all(r["harness_overhead_ms"] <= 5.0 for r in conc_rows),
+        # the harness alone: prompt building, validation, policy and records, no network
+        "median_harness_only_cycle_ms (cassette replay)": statistics.median(r["replay_cycle_ms"] for r in conc_rows),
+        "harness_only_target_met (<= 5 ms)": statistics.median(r["replay_cycle_ms"] for r in conc_rows) <= 5.0,
+        "client_cpu_ms_per_cycle (2 HTTP calls + harness)": statistics.median(r["client_cpu_ms_per_cycle"] for r in conc_rows),
+        "load_average_1m_at_start": round(load0, 2),
         "plot": plot,
         "token_count": (f"loopback server usage: {tok} BPE tokens" if tok != "words" else
                         "loopback server usage: whitespace words (tokenizer-free proxy)") + " of every text part + 85 per image",
