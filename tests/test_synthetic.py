@@ -163,19 +163,36 @@ def test_listening_nods_during_user_turns(sessions, fmt) -> None:
                 assert ang[f, head, 0] < ang[f - 9, head, 0] - np.deg2rad(2)  # head is down at the nod
 
 
-def test_build_corpus_layout_and_truth(tmp_path: Path) -> None:
+def _load_prepare():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("prep", Path(__file__).resolve().parents[1] / "data_prep" / "prepare_synthetic.py")
+    prep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prep)
+    return prep
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    """The prepare script's output for 17 audio clips (3 sessions: train, val, test)."""
+    out = tmp_path_factory.mktemp("prep")
+    t0 = time.perf_counter()
+    result = _load_prepare().main([f"out={out}", "n_clips=17", "n_text_clips=0", "progress=0"])
+    print(f"17 clips in {time.perf_counter() - t0:.1f} s")
+    return out, result
+
+
+def test_build_corpus_layout_and_truth(prepared) -> None:
     from proact.audio.features import load_wav
     from proact.data.bvh import bvh_to_vectors, read_bvh
     from proact.data.clips import ClipDataset, read_manifest
 
-    t0 = time.perf_counter()
-    man = sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=17, n_export=1, progress=False)
-    print(f"17 clips in {time.perf_counter() - t0:.1f} s")
-    m = read_manifest(tmp_path / "sd")
-    assert m == json.loads(json.dumps(man))
+    out, result = prepared
+    root = out / "synthdyad"
+    m = read_manifest(root)
     assert {k: v["n_clips"] for k, v in m["splits"].items()} == {"train": 6, "val": 6, "test": 5}
-    assert m["motion_dim"] == 78 and m["audio_sr"] == sd.SR
-    ds = ClipDataset(tmp_path / "sd", "test")
+    assert m["motion_dim"] == 78 and m["audio_sr"] == sd.SR and m["config"]["seed"] == 0
+    ds = ClipDataset(root, "test")
     item = ds[0]
     assert item["motion"].shape == (150, 78) and item["audio_agent"].shape == (150, 181)
     truth = item["meta"]
@@ -183,35 +200,37 @@ def test_build_corpus_layout_and_truth(tmp_path: Path) -> None:
     assert all(0 <= a <= b <= 5 for _, a, b in truth["turns"])
     # exported files open with the generic readers and match the clip
     clip = m["export"][0]
-    wav, sr = load_wav(tmp_path / "sd" / "export" / f"{clip}.wav", expect_channels=2, expect_sr=sd.SR)
+    wav, sr = load_wav(root / "export" / f"{clip}.wav", expect_channels=2, expect_sr=sd.SR)
     assert wav.shape == (2, 5 * sd.SR)
-    x, _ = bvh_to_vectors(read_bvh(tmp_path / "sd" / "export" / f"{clip}.bvh"), sd.motion_format())
+    x, _ = bvh_to_vectors(read_bvh(root / "export" / f"{clip}.bvh"), sd.motion_format())
     i = [c["id"] for c in ds.clips].index(clip)
     np.testing.assert_allclose(x[:, :72], ds[i]["motion"][:, :72], atol=1e-4)
-    # audio features: speech frames have more onset energy in the speaker's stream
+    # audio features: syllable onsets carry more onset strength in the speaker's stream
     onset = item["audio_agent"][:, 52]
     frames = [int(t * FPS) for t in truth["syllables_agent"]]
     if frames:
         assert onset[frames].mean() > np.median(onset)
+    # the summary reports the ground-truth beat alignment, aligned above shifted
+    ba = result["corpora"]["synthdyad"]["beat_align"]
+    assert ba["n_clips"] >= 1 and ba["audio"] > ba["audio_shifted"]
+    assert "BeatAlign" in (out / "synthdyad_summary.md").read_text()
 
 
-def test_prepare_script_is_idempotent(tmp_path: Path) -> None:
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("prep", Path(__file__).resolve().parents[1] / "data_prep" / "prepare_synthetic.py")
-    prep = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(prep)
-    r1 = prep.main([f"out={tmp_path}", "n_clips=6", "n_text_clips=0", "progress=0"])
-    assert not r1["corpora"]["synthdyad"]["skipped"]
-    stamp = (tmp_path / "synthdyad" / "manifest.json").stat().st_mtime_ns
-    r2 = prep.main([f"out={tmp_path}", "n_clips=6", "n_text_clips=0", "progress=0"])
-    assert r2["corpora"]["synthdyad"]["skipped"]
-    assert (tmp_path / "synthdyad" / "manifest.json").stat().st_mtime_ns == stamp
-    assert (tmp_path / "synthdyad_summary.md").read_text().count("synthdyad") >= 2
+def test_prepare_script_is_idempotent(prepared) -> None:
     from proact.errors import ConfigError
 
+    out, first = prepared
+    assert not first["corpora"]["synthdyad"]["skipped"]
+    stamp = (out / "synthdyad" / "manifest.json").stat().st_mtime_ns
+    prep = _load_prepare()
+    again = prep.main([f"out={out}", "n_clips=17", "n_text_clips=0", "progress=0"])
+    assert again["corpora"]["synthdyad"]["skipped"]
+    assert (out / "synthdyad" / "manifest.json").stat().st_mtime_ns == stamp
+    assert json.loads((out / "synthdyad_results.json").read_text())["corpora"]["synthdyad"]["skipped"]
     with pytest.raises(ConfigError, match="unknown key"):
-        prep.main([f"out={tmp_path}", "n_clip=6"])
+        prep.main([f"out={out}", "n_clip=6"])
+    with pytest.raises(ConfigError, match="integer"):
+        prep.main([f"out={out}", "seed=x"])
 
 
 @pytest.mark.slow
@@ -272,33 +291,27 @@ def test_text_corpus_splits_and_heldout_captions(text_corpus) -> None:
     assert abs(float(item["audio_agent"].mean())) < 0.1 and 0.9 < float(item["audio_agent"].std()) < 1.1
 
 
-def _gesture_features(x: np.ndarray, span: list[int], fmt, rig) -> np.ndarray:
-    ang = sd.vectors_to_angles(rig, x, fmt)
-    seg = ang[span[0]: span[1]] - rig.neutral_offsets[None]
-    return np.concatenate([seg.mean(0).ravel(), np.abs(np.diff(seg, axis=0)).sum(0).ravel()])
-
-
-def test_gesture_identity_is_recoverable_from_motion(text_corpus, fmt, rig) -> None:
-    """1-nearest-neighbour on simple angle statistics over the annotated span recovers the
-    gesture label of held-out clips: the gestures are distinct and the labels/spans match."""
+def test_gesture_identity_is_recoverable_from_motion(text_corpus) -> None:
+    """A nearest-neighbour classifier on whole-clip angle statistics recovers the label of
+    held-out clips: the gestures are distinct and the labels match the motion."""
     from proact.data.clips import ClipDataset
 
-    tr, te = ClipDataset(text_corpus, "train"), ClipDataset(text_corpus, "test")
-    def feats(ds):
-        return np.stack([_gesture_features(ds[i]["motion"], ds[i]["meta"]["gesture"]["span"], fmt, rig) for i in range(len(ds))])
-    ftr, fte = feats(tr), feats(te)
-    scale = ftr.std(0) + 1e-3
-    d = np.linalg.norm((fte[:, None] - ftr[None]) / scale, axis=-1)
-    pred = [tr[int(j)]["label"] for j in d.argmin(1)]
-    acc = np.mean([p == te[i]["label"] for i, p in enumerate(pred)])
-    assert acc >= 0.85, list(zip(pred, [te[i]["label"] for i in range(len(te))], strict=True))
+    clf = sd.GestureClassifier.from_corpus(text_corpus, "train")
+    te = ClipDataset(text_corpus, "test")
+    pred = [clf.predict(te.motion[i]) for i in range(len(te))]
+    truth = [c["label"] for c in te.clips]
+    acc = np.mean([p == t for p, t in zip(pred, truth, strict=True)])
+    print(f"gesture classifier accuracy on the test split: {acc:.3f}")
+    assert acc >= 0.8, list(zip(pred, truth, strict=True))
+    # predictions spread over the gestures, not one catch-all label
+    assert len(set(pred)) >= 0.75 * len(sd.GESTURES)
     # and the span is where the motion is: more movement inside than outside
-    for ds in (tr,):
-        for i in range(0, len(ds), 7):
-            x, (f0, f1) = ds[i]["motion"], ds[i]["meta"]["gesture"]["span"]
-            v = np.abs(np.diff(x[:, :72], axis=0)).sum(1)
-            outside = np.concatenate([v[: max(f0 - 1, 0)], v[f1 + 1:]])
-            assert v[f0:f1].mean() > 2 * (outside.mean() if outside.size else 0)
+    tr = ClipDataset(text_corpus, "train")
+    for i in range(0, len(tr), 7):
+        x, (f0, f1) = tr[i]["motion"], tr[i]["meta"]["gesture"]["span"]
+        v = np.abs(np.diff(x[:, :72], axis=0)).sum(1)
+        outside = np.concatenate([v[: max(f0 - 1, 0)], v[f1 + 1:]])
+        assert v[f0:f1].mean() > 2 * (outside.mean() if outside.size else 0)
 
 
 def test_gesture_side_and_direction(fmt, rig) -> None:

@@ -259,12 +259,6 @@ def synth_audio(rng: np.random.Generator, tl: Timeline, sr: int = SR) -> np.ndar
     return np.stack([synth_stream(rng, tl.syllables(who), tl.duration, sr) for who in ("agent", "user")])
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    """Minimum-jerk ramp 0 -> 1 on [0, 1] (zero velocity and acceleration at both ends)."""
-    x = np.clip(x, 0.0, 1.0)
-    return x**3 * (10 - 15 * x + 6 * x**2)
-
-
 
 # --------------------------------------------------------------------------------------
 # motion: body-axis joint angles -> local rotations on synthetic_skeleton()
@@ -411,12 +405,15 @@ class BodyRig:
         return out
 
 
-def soft_limit(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Identity inside [lo+m, hi-m], exponential approach to the bound outside (C1)."""
-    m = min(0.1 * (hi - lo), np.deg2rad(8.0))
+def soft_limit(x: np.ndarray, lo: Any, hi: Any) -> np.ndarray:
+    """Identity inside [lo+m, hi-m], exponential approach to the bound outside (C1).
+
+    ``lo``/``hi`` broadcast against ``x`` (per-joint, per-angle limits)."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    m = np.minimum(0.1 * (hi - lo), np.deg2rad(8.0))
     top, bot = hi - m, lo + m
-    y = np.where(x > top, hi - m * np.exp(-(x - top) / m), x)
-    return np.where(x < bot, lo + m * np.exp((x - bot) / m), y)
+    y = np.where(x > top, hi - m * np.exp(-np.maximum(x - top, 0.0) / m), x)
+    return np.where(x < bot, lo + m * np.exp(np.minimum(x - bot, 0.0) / m), y)
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -615,10 +612,7 @@ def _finish(tr: _Tracks, rig: BodyRig) -> np.ndarray:
     """Offsets (degrees) + neutral pose, soft-limited per joint -> absolute angles (radians)."""
     ang = np.deg2rad(tr.deg) + rig.neutral_offsets[None]
     lim = rig.limits()
-    for j in range(ang.shape[1]):
-        for c in range(3):
-            ang[:, j, c] = soft_limit(ang[:, j, c], lim[j, c, 0], lim[j, c, 1])
-    return ang
+    return soft_limit(ang, lim[None, :, :, 0], lim[None, :, :, 1])
 
 
 # --------------------------------------------------------------------------------------
@@ -1172,3 +1166,55 @@ def beat_alignment_report(root: Any, split: str = "test", shift_s: float = 0.5) 
     out = {k: round(float(np.nanmean(v)), 4) if v else float("nan") for k, v in scores.items()}
     out["n_clips"] = len(scores["motion"])
     return out
+
+
+class GestureClassifier:
+    """Which synthdyad gesture does a motion clip show? A k-nearest-neighbour reference.
+
+    For checks of the kind "the generator was asked for a wave: did it wave?" on
+    synthdyad-trained models. Features of a whole clip (no span needed): per body-axis
+    angle, the 5th/95th percentile of its offset from the neutral pose (where the limbs go)
+    and its total variation (how much they move back and forth), standardised with the
+    training set's spread. Fit it on the text corpus's train split.
+    """
+
+    def __init__(self, fmt: Any | None = None, k: int = 3) -> None:
+        self.fmt = fmt or motion_format()
+        self.rig = BodyRig(self.fmt.skeleton)
+        self.k = int(k)
+        self._x: np.ndarray | None = None
+        self._y: list[str] = []
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """(T, D) motion vectors -> (F,) features."""
+        ang = vectors_to_angles(self.rig, x, self.fmt) - self.rig.neutral_offsets[None]
+        lo, hi = np.percentile(ang, [5, 95], axis=0)
+        tv = np.abs(np.diff(ang, axis=0)).sum(0)
+        return np.concatenate([lo.ravel(), hi.ravel(), tv.ravel()])
+
+    def fit(self, motions: Any, labels: list[str]) -> GestureClassifier:
+        feats = np.stack([self.features(np.asarray(m)) for m in motions])
+        self._mean, self._scale = feats.mean(0), feats.std(0) + 1e-3
+        self._x = (feats - self._mean) / self._scale
+        self._y = list(labels)
+        return self
+
+    @classmethod
+    def from_corpus(cls, root: Any, split: str = "train", k: int = 3) -> GestureClassifier:
+        from proact.data.clips import ClipDataset
+
+        ds = ClipDataset(root, split)
+        return cls(k=k).fit(ds.motion, [c["label"] for c in ds.clips])
+
+    def predict(self, x: np.ndarray) -> str:
+        """The most common label among the k nearest training clips (ties: the nearest)."""
+        if self._x is None:
+            raise RuntimeError("GestureClassifier.predict before fit")
+        f = (self.features(np.asarray(x)) - self._mean) / self._scale
+        d = np.linalg.norm(self._x - f[None], axis=1)
+        near = np.argsort(d)[: self.k]
+        votes: dict[str, int] = {}
+        for i in near:
+            votes[self._y[i]] = votes.get(self._y[i], 0) + 1
+        best = max(votes.values())
+        return next(self._y[i] for i in near if votes[self._y[i]] == best)
