@@ -239,3 +239,12 @@ def test_loopback_bpe_token_count(key):
     assert r.prompt_tokens != len(("plan " + text).split())
     with pytest.raises(ValueError, match="bpe-openai|Unsupported|unknown"):
         LLMTestServer(tokenizer="no_such_encoding")
+
+
+def test_short_placeholder_key_does_not_mangle_cassette(monkeypatch, tmp_path):
+    monkeypatch.setenv(KEY_ENV, "x")  # a local server's placeholder, not a secret
+    with LLMTestServer() as srv:
+        cas = Cassette(tmp_path / "c.json", "record", inner=backend(srv))
+        first = run(cas.complete(plan_request()))
+    again = run(Cassette(tmp_path / "c.json", "strict", model="loop-model", base_url=cas.base_url).complete(plan_request()))
+    assert again.raw_text == first.raw_text and "[REDACTED]" not in (tmp_path / "c.json").read_text()

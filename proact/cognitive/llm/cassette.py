@@ -15,7 +15,8 @@ Modes:
 Stored per entry: raw response text, parsed JSON, usage, latency, attempts, or the failure
 (kind, message, attempts, latency) so that a recorded system-failure cycle replays as one.
 Never stored: HTTP headers. Every occurrence of a secret (the inner backend's key and the
-values of ``secret_envs``) is replaced by ``[REDACTED]`` before anything is written.
+values of ``secret_envs``, if at least 8 characters long) in a stored string is replaced
+by ``[REDACTED]``, and the written file is scrubbed once more as text.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from .base import (
 
 MODES = ("record", "replay", "strict")
 FORMAT = "proact-cassette/1"
+MIN_SECRET_LEN = 8
 
 
 class Cassette(LLMBackend):
@@ -68,10 +70,10 @@ class Cassette(LLMBackend):
         self.base_url = base_url or (inner.base_url if inner else "")
         self.repeat = repeat
         self.autosave = autosave
-        self._secrets = [s for s in (os.environ.get(e) for e in secret_envs) if s]
-        inner_secret = getattr(inner, "_secret", None)
-        if inner_secret:
-            self._secrets.append(inner_secret)
+        candidates = [os.environ.get(e) for e in secret_envs] + [getattr(inner, "_secret", None)]
+        # a very short "key" (a placeholder for a local server) cannot be scrubbed without
+        # mangling unrelated text, and protects nothing
+        self._secrets = sorted({c for c in candidates if c and len(c) >= MIN_SECRET_LEN}, key=len, reverse=True)
         self._seen: Counter[str] = Counter()
         self._lock = threading.Lock()
         self.hits = 0
@@ -95,6 +97,16 @@ class Cassette(LLMBackend):
         for s in self._secrets:
             text = text.replace(s, "[REDACTED]")
         return text
+
+    def _redact_obj(self, obj: Any) -> Any:
+        """Scrub secrets from every string value (keys are ours and left alone)."""
+        if isinstance(obj, str):
+            return self._redact(obj)
+        if isinstance(obj, dict):
+            return {k: self._redact_obj(v) for k, v in obj.items()}
+        if isinstance(obj, list):
+            return [self._redact_obj(v) for v in obj]
+        return obj
 
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -139,7 +151,7 @@ class Cassette(LLMBackend):
         entry["schema_name"] = request.schema_name
         entry["prompt_chars"] = request.text_chars()
         with self._lock:
-            self.entries[key] = json.loads(self._redact(json.dumps(entry)))
+            self.entries[key] = self._redact_obj(entry)
         if self.autosave:
             self.save()
 

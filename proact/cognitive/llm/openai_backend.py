@@ -85,7 +85,8 @@ class OpenAIBackend(LLMBackend):
                 )
             key = "no-key"  # local servers (vLLM, Ollama, llama.cpp) accept any key
             log.info("no %s set; using a placeholder key for %s", api_key_env, base_url)
-        self._secret = key if key != "no-key" else None
+        # scrubbing a placeholder of a few characters would mangle messages and hide nothing
+        self._secret = key if key != "no-key" and len(key) >= 8 else None
         self.model = model
         self.base_url = base_url or "https://api.openai.com/v1"
         self.timeout_s = timeout_s
