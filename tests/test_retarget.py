@@ -250,3 +250,17 @@ def test_temporal_filter_removes_source_jitter(g1_mjcf):
     jitter = lambda r: np.abs(np.diff(r.angles, 2, axis=0)).mean()  # noqa: E731
     assert jitter(filt) < 0.3 * jitter(plain)  # measured ~0.11
     assert filt.limit_violations == 0 and filt.velocity_violations == 0
+
+
+@pytest.mark.parametrize("pelvis", ["pinned", "tracked"])
+def test_streaming_step_matches_clip(g1_mjcf, pelvis):
+    rot, root = smooth_motion(SK, T=20, amp=0.3, only=ARMS)
+    root = root + np.linspace(0, 0.2, 20)[:, None] * np.array([0, 0, 1.0])
+    rt = Retargeter(SK, RetargetConfig(pelvis=pelvis), mjcf=str(g1_mjcf))
+    clip = rt.retarget(rot, root)
+    rt.reset()
+    streamed = np.stack([rt.step(rot[t], root[t]) for t in range(20)])
+    assert np.allclose(streamed, clip.angles, atol=1e-9)
+    assert rt.last["min_self_distance"] == pytest.approx(clip.min_self_distance[-1])
+    with pytest.raises(RetargetError):
+        rt.step(rot[0, :3], root[0])

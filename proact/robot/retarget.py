@@ -283,6 +283,7 @@ class Retargeter:
         )  # fmt: skip
         self._setup_frames(jmap)
         self._setup_ik()
+        self.reset()
 
     # -- geometry of the mapping ---------------------------------------------------------
     def _robot_tpose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -397,9 +398,22 @@ class Retargeter:
             self.collision = None
 
     # -- targets ---------------------------------------------------------------------------
-    def targets(self, rotmats: np.ndarray, root_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _alignment(self, rotmats: np.ndarray, root_pos: np.ndarray) -> tuple[float, np.ndarray]:
+        """Heading (rad) and root position (robot axes, m) of the first frame."""
+        pos = np.einsum("ab,jb->ja", self.C, self.skeleton.fk(rotmats[0], root_pos[0])) * self.cfg.source_scale
+        left = pos[self.hips[0]] - pos[self.hips[1]]
+        fwd = np.cross(left, np.array([0.0, 0.0, 1.0]))
+        return float(np.arctan2(fwd[1], fwd[0])), pos[self.src_idx[0]].copy()
+
+    def targets(
+        self, rotmats: np.ndarray, root_pos: np.ndarray, align: tuple[float, np.ndarray] | None = None,
+        filtered: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """Robot-frame targets (T,K,3) positions and (T,K,3,3) rotations for a source clip
-        of local rotations (T,J,3,3) and root positions (T,3) (source units)."""
+        of local rotations (T,J,3,3) and root positions (T,3) (source units).
+
+        ``align``: (heading, root position) the tracked pelvis is aligned to (default:
+        the clip's first frame)."""
         sk, C, cfg = self.skeleton, self.C, self.cfg
         pos, wrot = sk.fk(rotmats, root_pos, return_rotations=True)
         pos = np.einsum("ab,tjb->tja", C, pos) * cfg.source_scale
@@ -409,16 +423,18 @@ class Retargeter:
         fwd = np.cross(left, np.array([0.0, 0.0, 1.0]))
         heading = np.arctan2(fwd[:, 1], fwd[:, 0])
         root = pos[:, self.src_idx[0]]
+        if align is None:
+            align = (float(heading[0]), root[0].copy())
         if cfg.pelvis == "pinned":
             Rh = _rot_z(-heading)  # per frame: remove the source pelvis heading
             wrot = Rh[:, None] @ wrot
             root_t = np.broadcast_to(self.pelvis0, (T, 3)).copy()
         else:
-            Rh = np.broadcast_to(_rot_z(-heading[0]), (T, 3, 3))  # initial-yaw alignment
+            Rh = np.broadcast_to(_rot_z(-align[0]), (T, 3, 3))  # initial-yaw alignment
             wrot = Rh[:, None] @ wrot
-            rel = np.einsum("tab,tb->ta", Rh, root - root[0])
+            rel = np.einsum("tab,tb->ta", Rh, root - align[1])
             root_t = self.pelvis0 + rel * self.height_ratio
-            root_t[:, 2] = self.pelvis0[2] + (root[:, 2] - root[0, 2]) * self.height_ratio
+            root_t[:, 2] = self.pelvis0[2] + (root[:, 2] - align[1][2]) * self.height_ratio
         K = len(self.frame_names)
         tp = np.zeros((T, K, 3))
         tp[:, 0] = root_t
@@ -430,7 +446,7 @@ class Retargeter:
                 R = _rot_z(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
             tp[:, k] = tp[:, a] + np.einsum("tab,b->ta", R, seg)
         tr = wrot[:, self.src_idx] @ self.r_rot[None]
-        if cfg.filter_cutoff_hz:
+        if cfg.filter_cutoff_hz and filtered:
             tp = _lowpass(tp, cfg.filter_cutoff_hz)
             # rotations: low-pass the matrix entries, then project back onto SO(3)
             u, _, vt = np.linalg.svd(_lowpass(tr, cfg.filter_cutoff_hz))
@@ -482,6 +498,101 @@ class Retargeter:
         out[~self._is_site] = d.xpos[self._body_ids]
         return out
 
+    def reset(self) -> None:
+        """Start a new clip/stream: standing pose, no history, counters at zero."""
+        self.config.update(self.q_stand.copy())
+        self._prev_q: np.ndarray | None = None
+        self._prev_step = np.zeros(23)
+        self._align: tuple[float, np.ndarray] | None = None
+        self.acc_relaxed = 0
+        self.n_lim = self.n_vel = self.n_rep = 0
+        self.frame = 0
+
+    def _step(self, tp: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, np.ndarray, str, np.ndarray]:
+        """Solve one frame from targets (K,3), (K,3,3); post-check; returns the full
+        qpos, proxy distances, the closest pair and the robot frame positions."""
+        g, cfg = self.g1, self.cfg
+        qadr, lo, hi = g.qadr, g.q_lower, g.q_upper
+        prev_q = self._prev_q
+        data = self.config.data
+        anchor_q = self.q_stand if prev_q is None else prev_q
+        if self.step_box is not None:
+            if prev_q is None:
+                self.step_box.lo = None
+            else:  # frame step within prev_step +- a dt^2, split over the iterations
+                qj_now = prev_q[qadr]
+                amax_step = cfg.acc_limit / FPS**2  # change of the per-frame step
+                # widened where the joint range ends sooner than the joint can brake,
+                # so the box never contradicts the ConfigurationLimit
+                up, dn = 0.9 * (hi - qj_now), 0.9 * (lo - qj_now)
+                self.step_box.lo = np.minimum(self._prev_step - amax_step, up) / cfg.iterations
+                self.step_box.hi = np.maximum(self._prev_step + amax_step, dn) / cfg.iterations
+        if prev_q is None:
+            first_limits = [lim for lim in self.limits if not isinstance(lim, self.mink.VelocityLimit)]
+            self._solve_frame(tp, tr, cfg.first_frame_iterations, first_limits)
+        else:
+            self._solve_frame(tp, tr, cfg.iterations, self.limits)
+        q = self.config.q.copy()
+        qj = q[qadr]
+        clipped = np.clip(qj, lo, hi)
+        self.n_lim += int((np.abs(clipped - qj) > 1e-9).sum())
+        qj = clipped
+        if prev_q is not None and cfg.velocity_limits:
+            vstep = g.vel_limit / FPS
+            step = np.clip(qj - prev_q[qadr], -vstep, vstep)
+            self.n_vel += int((np.abs(prev_q[qadr] + step - qj) > 1e-9).sum())
+            qj = prev_q[qadr] + step
+        if np.any(qj != q[qadr]):  # the solver's own state is current otherwise
+            q[qadr] = qj
+            self.config.update(q)
+        dist = g.self_distances(data)
+        if dist.min() < -cfg.max_penetration:
+            # bisect back towards the previous frame (the standing pose for the first
+            # frame), which was clear
+            good, bad = 0.0, 1.0
+            for _ in range(12):
+                mid = 0.5 * (good + bad)
+                qm = q.copy()  # the root keeps its new pose: only relative limb poses collide
+                qm[qadr] = anchor_q[qadr] + mid * (qj - anchor_q[qadr])
+                self.config.update(qm)
+                if g.self_distances(data).min() >= -cfg.max_penetration:
+                    good = mid
+                else:
+                    bad = mid
+            q = q.copy()
+            q[qadr] = anchor_q[qadr] + good * (qj - anchor_q[qadr])
+            self.config.update(q)
+            dist = g.self_distances(data)
+            self.n_rep += 1
+        if prev_q is not None:
+            self._prev_step = q[qadr] - prev_q[qadr]
+        self._prev_q = q
+        self.frame += 1
+        i = int(np.argmin(dist))
+        return q, dist, "|".join(g.proxy_pair_names[i]), self._frame_positions()
+
+    def step(self, rotmats: np.ndarray, root_pos: np.ndarray) -> np.ndarray:
+        """Streaming use: one frame of local rotations (J,3,3) + root (3,) -> (23,) angles.
+
+        Call :meth:`reset` before a new stream. The tracked-pelvis alignment is fixed on
+        the first frame; ``filter_cutoff_hz`` (zero-phase, needs the whole clip) is not
+        applied here. ``self.last`` holds the frame's IK error and self-distance.
+        """
+        rot = np.asarray(rotmats, dtype=np.float64)[None]
+        root = np.asarray(root_pos, dtype=np.float64)[None]
+        J = self.skeleton.num_joints
+        if rot.shape != (1, J, 3, 3) or root.shape != (1, 3):
+            raise RetargetError(f"expected one frame (J={J},3,3) and (3,), got {rot.shape[1:]} and {root.shape[1:]}")
+        if not (np.isfinite(rot).all() and np.isfinite(root).all()):
+            raise RetargetError(f"frame {self.frame}: source motion contains NaN/Inf")
+        if self._align is None:
+            self._align = self._alignment(rot, root)
+        tp, tr = self.targets(rot, root, align=self._align, filtered=False)
+        q, dist, pair, rp = self._step(tp[0], tr[0])
+        e = np.linalg.norm(rp[self.pos_tracked] - tp[0, self.pos_tracked], axis=1)
+        self.last = {"ik_error": float(e.mean()), "min_self_distance": float(dist.min()), "closest_pair": pair}
+        return q[self.g1.qadr].copy()
+
     def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray) -> RetargetResult:
         """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip."""
         rotmats = np.asarray(rotmats, dtype=np.float64)
@@ -495,9 +606,7 @@ class Retargeter:
         g, cfg = self.g1, self.cfg
         tp, tr = self.targets(rotmats, root_pos)
         T = len(tp)
-        qadr = g.qadr
         lo, hi = g.q_lower, g.q_upper
-        vstep = g.vel_limit / FPS
         angles = np.zeros((T, 23))
         roots = np.zeros((T, 3))
         err = np.zeros(T)
@@ -505,74 +614,19 @@ class Retargeter:
         min_d = np.zeros(T)
         closest: list[str] = []
         rpos = np.zeros_like(tp)
-        n_lim = n_vel = n_rep = 0
-        self.config.update(self.q_stand.copy())
-        first_limits = [lim for lim in self.limits if not isinstance(lim, self.mink.VelocityLimit)]
-        prev_q: np.ndarray | None = None
-        m, data = g.model, self.config.data
-        self.acc_relaxed = 0
-        prev_step = np.zeros(23)
-        amax_step = (cfg.acc_limit or 0.0) / FPS**2  # change of the per-frame step
+        self.reset()
+        data = self.config.data
         for t in range(T):
-            anchor_q = self.q_stand if prev_q is None else prev_q
-            if self.step_box is not None:
-                if t == 0:
-                    self.step_box.lo = None
-                else:  # frame step within prev_step +- a dt^2, split over the iterations
-                    qj_now = prev_q[qadr]
-                    # widened where the joint range ends sooner than the joint can brake,
-                    # so the box never contradicts the ConfigurationLimit
-                    up, dn = 0.9 * (hi - qj_now), 0.9 * (lo - qj_now)
-                    self.step_box.lo = np.minimum(prev_step - amax_step, up) / cfg.iterations
-                    self.step_box.hi = np.maximum(prev_step + amax_step, dn) / cfg.iterations
-            if t == 0:
-                self._solve_frame(tp[0], tr[0], cfg.first_frame_iterations, first_limits)
-            else:
-                self._solve_frame(tp[t], tr[t], cfg.iterations, self.limits)
-            q = self.config.q.copy()
-            qj = q[qadr]
-            clipped = np.clip(qj, lo, hi)
-            n_lim += int((np.abs(clipped - qj) > 1e-9).sum())
-            qj = clipped
-            if prev_q is not None and cfg.velocity_limits:
-                step = np.clip(qj - prev_q[qadr], -vstep, vstep)
-                n_vel += int((np.abs(prev_q[qadr] + step - qj) > 1e-9).sum())
-                qj = prev_q[qadr] + step
-            if np.any(qj != q[qadr]):  # the solver's own state is current otherwise
-                q[qadr] = qj
-                self.config.update(q)
-            dist = g.self_distances(data)
-            if dist.min() < -cfg.max_penetration:
-                # bisect back towards the previous frame (the standing pose for the
-                # first frame), which was clear
-                good, bad = 0.0, 1.0
-                for _ in range(12):
-                    mid = 0.5 * (good + bad)
-                    qm = q.copy()  # the root keeps its new pose: only relative limb poses collide
-                    qm[qadr] = anchor_q[qadr] + mid * (qj - anchor_q[qadr])
-                    self.config.update(qm)
-                    if g.self_distances(data).min() >= -cfg.max_penetration:
-                        good = mid
-                    else:
-                        bad = mid
-                q = q.copy()
-                q[qadr] = anchor_q[qadr] + good * (qj - anchor_q[qadr])
-                self.config.update(q)
-                dist = g.self_distances(data)
-                n_rep += 1
-            i = int(np.argmin(dist))
-            min_d[t] = dist[i]
-            closest.append("|".join(g.proxy_pair_names[i]))
-            rp = self._frame_positions()
+            q, dist, pair, rp = self._step(tp[t], tr[t])
+            min_d[t] = dist.min()
+            closest.append(pair)
             rpos[t] = rp
             e = np.linalg.norm(rp[self.pos_tracked] - tp[t, self.pos_tracked], axis=1)
             err[t], err_max[t] = e.mean(), e.max()
-            angles[t] = q[qadr]
+            angles[t] = q[g.qadr]
             roots[t] = data.xpos[self._pelvis_id]
-            if prev_q is not None:
-                prev_step = q[qadr] - prev_q[qadr]
-            prev_q = q
         seconds = time.perf_counter() - t0
+        vstep = g.vel_limit / FPS
         lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
         vel_v = int((np.abs(np.diff(angles, axis=0)) > vstep + 1e-9).sum()) if cfg.velocity_limits else 0
         acc = np.abs(np.diff(angles, 2, axis=0)) * FPS**2
@@ -580,7 +634,7 @@ class Retargeter:
         pen = float(max(0.0, -min_d.min()))
         return RetargetResult(
             angles=angles, root_pos=roots, ik_error=err, ik_error_max=err_max, min_self_distance=min_d,
-            closest_pair=closest, limit_clips=n_lim, velocity_clips=n_vel, collision_repairs=n_rep,
+            closest_pair=closest, limit_clips=self.n_lim, velocity_clips=self.n_vel, collision_repairs=self.n_rep,
             limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
             acc_violations=acc_v, acc_relaxed=self.acc_relaxed, max_acc=float(acc.max()) if T > 2 else 0.0,
             max_penetration=pen, seconds=seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
