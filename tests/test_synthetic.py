@@ -202,6 +202,7 @@ def test_build_corpus_layout_and_truth(prepared) -> None:
     clip = m["export"][0]
     wav, sr = load_wav(root / "export" / f"{clip}.wav", expect_channels=2, expect_sr=sd.SR)
     assert wav.shape == (2, 5 * sd.SR)
+    np.testing.assert_allclose(sd.clip_audio(0, clip), wav, atol=2.0 / 32767)  # rebuilt = exported (16-bit)
     x, _ = bvh_to_vectors(read_bvh(root / "export" / f"{clip}.bvh"), sd.motion_format())
     i = [c["id"] for c in ds.clips].index(clip)
     np.testing.assert_allclose(x[:, :72], ds[i]["motion"][:, :72], atol=1e-4)

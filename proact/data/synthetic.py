@@ -728,6 +728,26 @@ def session_clips(sess: Session, split: str, features: Any) -> list[Any]:
     return out
 
 
+def clip_audio(seed: int, clip_id: str) -> np.ndarray:
+    """Regenerate the two-channel waveform (2, 5 s * SR) of an audio-motion clip.
+
+    The corpus stores features only; the waveform is deterministic from (seed, session), so
+    any clip's audio can be rebuilt for listening or for an MP4 render (``s0003_c2`` is
+    clip 2 of session 3)."""
+    try:
+        sess, k = clip_id.split("_c")
+        index, k = int(sess.lstrip("s")), int(k)
+    except ValueError:
+        raise ValueError(f"not a synthdyad audio clip id: {clip_id!r} (expected like 's0003_c2')") from None
+    if not 0 <= k < SESSION_CLIPS:
+        raise ValueError(f"{clip_id!r}: clip index must be < {SESSION_CLIPS}")
+    rng = np.random.default_rng([int(seed), 0x5D1AD, index])
+    tl = make_timeline(rng, SESSION_CLIPS * CLIP_S)  # same draws, same order as make_session
+    audio = synth_audio(rng, tl)
+    n = int(round(CLIP_S * SR))
+    return audio[:, k * n : (k + 1) * n]
+
+
 def build_synthdyad(
     root: Any,
     seed: int = 0,
