@@ -54,8 +54,10 @@ ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
     "pelvis": ("body", 2.0, 1.0),  # a task only when the pelvis is tracked
     "torso_link": ("body", 0.0, 1.0),
     "head": ("site", 0.5, 0.0),
-    "left_shoulder_roll_link": ("body", 0.5, 0.0),
-    "right_shoulder_roll_link": ("body", 0.5, 0.0),
+    # shoulders: chain anchors only -- their position follows from the torso yaw, and a
+    # task adds ~10 % solve time for no change in any frame's error (measured)
+    "left_shoulder_roll_link": ("body", 0.0, 0.0),
+    "right_shoulder_roll_link": ("body", 0.0, 0.0),
     "left_elbow_link": ("body", 1.0, 0.0),
     "right_elbow_link": ("body", 1.0, 0.0),
     "left_palm": ("site", 2.0, 0.05),
