@@ -150,6 +150,12 @@ def test_replay_from_cassette_without_server(recorded, tmp_path):
     for cond in a:
         a[cond].pop("backend"), b[cond].pop("backend")
     assert a == b
+    # tokens per cycle over session time: the uncompressed history grows, the memory bank does not
+    def growth(cond):
+        bins = b[cond]["tokens_per_cycle"]["bins"]
+        return bins[-1]["mean"] - bins[1]["mean"]
+
+    assert growth("no_encoder") > 0 and growth("no_encoder") > 2 * abs(growth("full"))
     # the scripted responder acts on some cycles, so the LLM path really produced actions
     log = read_log(tmp_path / "logs" / "full.jsonl")
     assert any(c["action"] for t in log.trials.values() for c in t.cycles)
