@@ -60,9 +60,20 @@ def test_no_model_prints_how_to_point_at_one(tmp_path, capsys, monkeypatch):
     assert "need a model" in capsys.readouterr().err
 
 
-def test_rescore_equals_original(heuristic_run, tmp_path):
+def test_rescore_equals_original(heuristic_run, tmp_path, capsys):
     assert main(["rescore", f"logs={heuristic_run}", f"out={tmp_path}"]) == 0
     assert _conditions(tmp_path) == _conditions(heuristic_run)
+    assert "changed in the suite" not in capsys.readouterr().out
+    # a log recorded against an older version of a case is still scored, with a note
+    src = heuristic_run / "logs" / "heuristic.jsonl"
+    lines = src.read_text().splitlines()
+    head = json.loads(lines[0])
+    head["cases"]["fake_leaving"]["version"] = 0
+    old = tmp_path / "old.jsonl"
+    old.write_text("\n".join([json.dumps(head)] + lines[1:]) + "\n")
+    assert main(["rescore", f"logs={old}", f"out={tmp_path / 'old'}"]) == 0
+    assert "changed in the suite since these logs were recorded" in capsys.readouterr().out
+    assert _conditions(tmp_path / "old")["heuristic"]["TP"] == _conditions(heuristic_run)["heuristic"]["TP"]
 
 
 def test_same_inputs_give_identical_logs(heuristic_run, tmp_path):

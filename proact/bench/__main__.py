@@ -189,6 +189,10 @@ def cmd_rescore(args: dict[str, str]) -> int:
         raise ConfigError("rescore needs logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
     logs = [read_log(p) for p in find_logs(args["logs"])]
     results = score_logs(logs)
+    stale = _stale_cases(logs)
+    if stale:
+        print(f"note: {len(stale)} case(s) changed in the suite since these logs were recorded "
+              f"(scored with the annotations stored in the logs): {', '.join(stale)}")
     src = Path(args["logs"])
     default_out = (src.parent if src.is_file() else src) / "rescored"
     out = Path(args.get("out", default_out))
@@ -197,6 +201,21 @@ def cmd_rescore(args: dict[str, str]) -> int:
     _print_table(results)
     print(f"\nwrote {out / 'results.json'} and {out / 'REPORT.md'}")
     return 0
+
+
+def _stale_cases(logs: list[Any]) -> list[str]:
+    """Cases whose version in the installed suite differs from the one a log recorded."""
+    from proact.bench.cases import load_suite
+    from proact.errors import CaseError
+
+    stale: set[str] = set()
+    for log in logs:
+        try:
+            current = {c.id: c.model.version for c in load_suite(log.header.get("suite") or "proactbench_v1")}
+        except CaseError:
+            continue  # suite not installed here: the logs are self-contained anyway
+        stale |= {cid for cid, ann in log.cases.items() if current.get(cid, ann["version"]) != ann["version"]}
+    return sorted(stale)
 
 
 def cmd_import_ratings(args: dict[str, str]) -> int:
