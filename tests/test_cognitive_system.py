@@ -280,3 +280,12 @@ def test_jpeg_frames_are_sent_as_data_urls():
     assert all(u.startswith("data:image/jpeg;base64,") for u in enc + plan)
     assert plan[0] == enc[-1]  # the planner sees the latest frame
     assert rec.tokens["encoder"]["prompt"] >= 3 * srv.image_tokens
+
+
+def test_time_must_not_go_back():
+    system = CognitiveSystem(SystemConfig(condition="behavioral_only"))
+    asyncio.run(system.cycle(10.0, TURNS, FRAMES))
+    with pytest.raises(ConfigError, match="before the previous one"):
+        asyncio.run(system.cycle(5.0, TURNS, FRAMES))
+    system.reset()
+    assert asyncio.run(system.cycle(5.0, TURNS, FRAMES)).index == 0

@@ -173,6 +173,9 @@ class CognitiveSystem:
     async def cycle(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame]) -> CycleRecord:
         wall0 = time.perf_counter()
         cfg = self.cfg
+        if self.starts and now < self.starts[-1]:
+            raise ConfigError(f"cycle at t={now:g}s starts before the previous one (t={self.starts[-1]:g}s); "
+                              "session time must not go back (call reset() for a new session)")
         seen_turns, since_last, enc_turns, enc_frames, latest = self._windows(now, transcript, frames)
         if latest is not None and (not self.caption_history or self.caption_history[-1].t != latest.t):
             self.caption_history.append(latest)
