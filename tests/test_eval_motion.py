@@ -1,0 +1,198 @@
+"""`python -m proact.eval motion` end to end on small real corpora and tiny models.
+
+The audio-motion corpus is a small real synthdyad build (so its stresses and onsets are the
+real ones); the text corpus is the tiny captioned fixture. Models are randomly initialised
+exports in the real ``model.pt`` format (loaded through the same code as trained ones); the
+metric checks that need structure (GT vs wrong audio, mean pose) do not depend on them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from proact.errors import CheckpointError, ConfigError, DataError
+from proact.eval import motion as em
+
+
+def _export(path: Path, net: torch.nn.Module, config: dict, root: Path) -> Path:
+    from proact.data.clips import load_stats, read_manifest
+    from proact.training.checkpoint import make_export, save_export
+
+    man = read_manifest(root)
+    return save_export(path, make_export(net.state_dict(), config, man["motion_format"], load_stats(root),
+                                         {"global_step": 0}))
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory) -> dict:
+    from proact.data.synthetic import build_synthdyad
+    from proact.eval.feature_extractor import build_ae
+    from proact.eval.retrieval import build_retrieval
+    from proact.training.fixtures import write_tiny_corpus
+    from proact.training.nets import build_controlnet, build_dit
+
+    root = tmp_path_factory.mktemp("evalmotion")
+    audio = root / "synthdyad"
+    build_synthdyad(audio, seed=0, n_clips=18, n_export=0, progress=False)  # 3 sessions: 6 test clips
+    text = write_tiny_corpus(root / "synthdyad_text", "text", n_train=6, n_val=2, n_test=6, seed=1)
+    d = 78
+    torch.manual_seed(0)
+    dit_args = {"preset": "tiny", "motion_dim": d, "audio_dim": 362,
+                "overrides": {"width": 32, "depth": 1, "heads": 2, "mlp_ratio": 2.0}}
+    base = build_dit(**dit_args)
+    te = {"_target_": "proact.motion.text.build_text_encoder", "name": "minilm"}
+    ck = {
+        "backbone": _export(root / "backbone.pt", base, {"stage": "backbone", "preset": "tiny",
+                            "net": {"_target_": "proact.training.nets.build_dit", **dit_args}}, audio),
+        "diffusion": _export(root / "diffusion.pt", build_dit(**dit_args), {
+            "stage": "diffusion", "preset": "tiny", "net": {"_target_": "proact.training.nets.build_dit", **dit_args},
+            "diffusion": {"num_timesteps": 1000, "schedule": "cosine"}}, audio),
+    }
+    cn = build_controlnet(dit_args, 384)
+    cn.base.load_state_dict(base.state_dict())  # a ControlNet on this very backbone
+    cn_net = {"_target_": "proact.training.nets.build_controlnet", "base": dit_args, "text_dim": 384}
+    # exported with the audio corpus' stats, i.e. the normalisation its frozen base was trained in
+    ck["controlnet"] = _export(root / "controlnet.pt", cn, {"stage": "controlnet", "preset": "tiny", "net": cn_net,
+                                                           "text_encoder": te}, audio)
+    ck["joint"] = _export(root / "joint.pt", build_controlnet(dit_args, 384, options={"freeze_base": False}),
+                          {"stage": "joint", "preset": "tiny", "text_encoder": te,
+                           "net": {**cn_net, "options": {"freeze_base": False}}}, audio)
+    ae_args = {"preset": "tiny", "motion_dim": d, "window": 60}
+    ck["fgd_ae"] = _export(root / "fgd_ae.pt", build_ae(**ae_args), {
+        "stage": "fgd_ae", "net": {"_target_": "proact.eval.feature_extractor.build_ae", **ae_args}}, audio)
+    r_args = {"preset": "tiny", "motion_dim": d, "text_dim": 384}
+    ck["retrieval"] = _export(root / "retrieval.pt", build_retrieval(**r_args), {
+        "stage": "retrieval", "text_encoder": te,
+        "net": {"_target_": "proact.eval.retrieval.build_retrieval", **r_args}}, text)
+    return {"root": root, "audio": audio, "text": text, "ck": ck}
+
+
+def _argv(s: dict, out: Path, **over) -> list[str]:
+    ck = s["ck"]
+    args = {"ckpt": ck["backbone"], "controlnet": ck["controlnet"], "joint": ck["joint"], "diffusion": ck["diffusion"],
+            "fgd_ae": ck["fgd_ae"], "retrieval": ck["retrieval"], "data": s["audio"], "text_data": s["text"],
+            "seeds": 2, "steps": 2, "ddim_steps": 2, "out": out, "progress": False, **over}
+    return [f"{k}={v}" for k, v in args.items() if v is not None]
+
+
+def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
+    from proact.eval.__main__ import main
+
+    out = tmp_path / "eval"
+    assert main(["motion", *_argv(setup, out)]) == 0
+    res = json.loads((out / "results.json").read_text())
+    sy = res["systems"]
+    assert set(sy) >= {"gt", "backbone", "controlnet", "joint", "diffusion", "mean_pose", "gt_wrong_audio",
+                       "backbone_wrong_audio"}
+    bb = sy["backbone"]["audio"]
+    assert len(bb["fgd"]["per_seed"]) == 2 and bb["fgd"]["mean"] > 0
+    assert bb["div_k"]["std"] is not None and res["corpus"]["test_clips"] == 6
+    # no intention: the ControlNet's stream is the backbone's (checked, not assumed)
+    assert max(res["checks"]["controlnet_no_intention_max_abs_diff"]) == 0.0
+    assert sy["controlnet"]["audio"]["beat_align"] == bb["beat_align"]
+    # text metrics for the controllable systems, BERTScore honestly absent
+    for k in ("gt", "controlnet", "joint", "backbone"):
+        t = sy[k]["text"]
+        assert 0.0 <= t["top1"]["mean"] <= t["top3"]["mean"] <= 1.0 and t["mm_dist"]["mean"] > 0
+        assert 0.0 <= t["gesture_acc"]["mean"] <= 1.0
+    assert res["text"]["bertscore"] == {"measured": False, "reason": em.NOT_MEASURED_VLM}
+    assert res["text"]["held_out_caption_fraction"] == 0.0  # the tiny fixture reuses its train captions
+    assert res["machine"]["usable_cores"] >= 1 and res["config"]["seeds"] == 2
+    report = (out / "REPORT.md").read_text()
+    assert "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑" in report
+    assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
+    png = (out / "metrics.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    with np.load(out / "samples.npz") as z:
+        assert z["gt"].shape[1:] == (150, 78) and z["backbone"].shape == z["gt"].shape
+    assert "Table 2 protocol" in capsys.readouterr().out
+
+
+def _all_splits(root: Path) -> em.Corpus:
+    parts = [em.load_corpus(root, "data")]
+    from proact.data.clips import ClipDataset
+
+    for split in ("train", "val"):
+        ds = ClipDataset(root, split)
+        parts.append(em.Corpus(root, ds.manifest, ds.motion, ds.audio_agent, ds.audio_user, ds.clips,
+                               parts[0].stats, parts[0].fmt))
+    p0 = parts[0]
+    return em.Corpus(root, p0.manifest, *(np.concatenate([getattr(p, k) for p in parts])
+                                          for k in ("motion", "audio_agent", "audio_user")),
+                     [c for p in parts for c in p.clips], p0.stats, p0.fmt)
+
+
+def test_gt_beats_align_better_than_wrong_audio_and_mean_pose_is_still(setup):
+    """Constructed checks on real synthdyad clips (all 18 clips of the fixture; no model involved)."""
+    corpus = _all_splits(setup["audio"])
+    assert corpus.n == 18
+    scorer = em.AudioScorer(corpus, None, dict(em.DEFAULTS))
+    own = scorer.score(corpus.motion)
+    wrong = scorer.score(corpus.motion, wrong=True)
+    assert own["beat_align"] > wrong["beat_align"] + 0.1, (own["beat_align"], wrong["beat_align"])
+    assert own["beat_align_stress"] > wrong["beat_align_stress"] + 0.2
+    # the onset picker finds the agent's stressed syllables in its features
+    hits = [np.abs(scorer.audio_beats[i][:, None] - np.asarray(c["meta"]["stresses_agent"])[None]).min(0)
+            for i, c in enumerate(corpus.clips) if c["meta"]["stresses_agent"] and scorer.audio_beats[i].size]
+    assert np.median(np.concatenate(hits)) < 0.07
+    mean_pose = np.broadcast_to(corpus.stats["motion_mean"], corpus.motion.shape)
+    mp = scorer.score(mean_pose)
+    assert abs(mp["div_k"]) < 1e-20
+    assert mp["clips_without_motion_beats"] == corpus.n and np.isnan(mp["beat_align"])
+    assert mp["beat_align_audio_side"] == 0.0
+    assert scorer.score(corpus.motion)["div_k"] > 1e-4
+
+
+def test_recaption_path_gives_a_bertscore(setup, tmp_path):
+    pytest.importorskip("bert_score")
+    from tests.llm_server import LLMTestServer
+
+    def responder(body: dict) -> dict:
+        n_images = sum(1 for p in body["messages"][0]["content"] if p.get("type") == "image_url")
+        return {"caption": f"The person raises a hand and waves it ({n_images} frames)."}
+
+    out = tmp_path / "eval"
+    ck = setup["ck"]
+    with LLMTestServer(responder=responder) as srv:
+        cfg = dict(em.DEFAULTS, ckpt=ck["backbone"], controlnet=ck["controlnet"], fgd_ae=ck["fgd_ae"],
+                   retrieval=ck["retrieval"], data=setup["audio"], text_data=setup["text"], seeds=1, steps=2,
+                   max_clips=2, out=out, progress=False, plot=False)
+        cfg.update({"recaption.base_url": srv.url, "recaption.model": "loopback-vlm", "recaption.n_frames": 3})
+        res = em.evaluate(cfg)
+        n_requests = len(srv.requests)
+    bs = res["systems"]["controlnet"]["text"]["bertscore"]["mean"]
+    assert 0.0 < bs <= 1.0
+    assert res["text"]["bertscore"]["measured"] and res["text"]["bertscore"]["calls"] == n_requests > 0
+    assert res["systems"]["gt"]["text"]["recaptions_seed0"][0].startswith("The person raises")
+    assert "not measured" not in (out / "REPORT.md").read_text().split("## Text")[0]
+    assert len((out / "recaption_cache.jsonl").read_text().splitlines()) >= 1
+    # cached: a second run against a dead server asks nothing and scores the same
+    res2 = em.evaluate(cfg)
+    assert res2["text"]["bertscore"]["calls"] == 0
+    assert res2["systems"]["controlnet"]["text"]["bertscore"]["mean"] == pytest.approx(bs)
+
+
+def test_bad_inputs_give_typed_errors(setup, tmp_path):
+    ck = setup["ck"]
+    base = dict(em.DEFAULTS, data=setup["audio"], out=tmp_path / "x", seeds=1, steps=1, progress=False, plot=False)
+    with pytest.raises(CheckpointError, match="stage 'fgd_ae'"):  # a wrong-kind checkpoint as the backbone
+        em.evaluate(base | {"ckpt": ck["fgd_ae"]})
+    with pytest.raises(CheckpointError, match="does not exist"):
+        em.evaluate(base | {"ckpt": tmp_path / "missing.pt"})
+    with pytest.raises(CheckpointError, match="expects a checkpoint of stage 'controlnet'"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "controlnet": ck["joint"]})
+    with pytest.raises(DataError, match="manifest not found"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "data": tmp_path})
+    with pytest.raises(ConfigError, match="ckpt= is required"):
+        em.evaluate(base)
+    with pytest.raises(ConfigError, match="unknown option"):
+        em.main(["ckpt=x", "stepz=3"])
+    # a text corpus whose test clips have no captions (an audio corpus passed as text_data)
+    with pytest.raises(DataError, match="without captions"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "controlnet": ck["controlnet"], "text_data": setup["audio"],
+                            "max_clips": 2})
