@@ -180,15 +180,26 @@ def kinetic_features(positions: np.ndarray, fps: float = FPS, up_axis: int = 1) 
 
 
 def div_kinetic(
-    positions: Sequence[np.ndarray], reference: Sequence[np.ndarray] | None = None, fps: float = FPS
+    positions: Sequence[np.ndarray], reference: Sequence[np.ndarray] | None = None, fps: float = FPS,
+    min_rel_std: float = 1e-3,
 ) -> float:
     """Bailando-style diversity: mean pairwise distance of z-normalised kinetic vectors.
 
     ``reference`` (usually GT) supplies the normalisation statistics; defaults to the set.
+    Features the reference (almost) never varies -- e.g. the vertical kinetic energy of the
+    hips and legs of a standing speaker, std ~1e-8 -- are left out: dividing by that std
+    would turn any generated jitter into distances of 1e9. A feature is kept when its
+    reference std reaches ``min_rel_std`` times the largest std of its kind (horizontal
+    energy, vertical energy, acceleration).
     """
     feats = np.stack([kinetic_features(p, fps) for p in positions])
     ref = feats if reference is None else np.stack([kinetic_features(p, fps) for p in reference])
-    z = (feats - ref.mean(0)) / (ref.std(0) + 1e-8)
+    sd = ref.std(0)
+    kind_max = sd.reshape(3, -1).max(axis=1, keepdims=True)
+    keep = (sd.reshape(3, -1) >= min_rel_std * kind_max).reshape(-1) & (sd > 0)
+    if not keep.any():
+        return 0.0 if len(feats) >= 2 else float("nan")
+    z = (feats[:, keep] - ref.mean(0)[keep]) / sd[keep]
     n = len(z)
     if n < 2:
         return float("nan")
