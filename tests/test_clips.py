@@ -200,3 +200,18 @@ def test_missing_or_corrupt_stats(tmp_path: Path) -> None:
     (tmp_path / "stats.npz").unlink()
     with pytest.raises(DataError, match="stats.npz: stats file not found"):
         load_stats(tmp_path)
+
+
+def test_stats_floor_matches_normstats(tmp_path: Path) -> None:
+    from proact.motion.representation import NormStats
+
+    clips = _clips()
+    for c in clips:
+        c.motion[:, 7] = 0.25  # a joint channel that never moves
+    _write(tmp_path, clips)
+    st = load_stats(tmp_path)
+    assert st["motion_std"][7] == pytest.approx(1e-3)
+    train = np.stack([c.motion for c in clips if c.split == "train"])
+    ref = NormStats.from_data(train)
+    np.testing.assert_allclose(st["motion_std"], ref.std, rtol=1e-5)
+    np.testing.assert_allclose(st["motion_mean"], ref.mean, rtol=1e-5, atol=1e-6)

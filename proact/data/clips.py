@@ -34,9 +34,10 @@ VERSION = 1
 CLIP_LEN = 150
 FEATURE_DIM = 181
 SPLITS = ("train", "val", "test")
-# a dimension whose train std is below this is (near) constant: normalising it by its tiny
-# std would blow up any deviation at test time, so it is scaled by 1 instead
-STD_FLOOR = 1e-4
+# stds are floored exactly as proact.motion.representation.NormStats does (max(std, 1e-3)),
+# so a NormStats built from stats.npz normalises identically to the data modules: a
+# (near) constant dimension is not blown up by a tiny std at test time
+STD_FLOOR = 1e-3
 
 
 @dataclass
@@ -93,7 +94,7 @@ def compute_stats(motion: np.ndarray, audio: np.ndarray) -> dict[str, np.ndarray
         flat = x.reshape(-1, x.shape[-1]).astype(np.float64)
         mean = flat.mean(0)
         std = flat.std(0)
-        std = np.where(std < STD_FLOOR, 1.0, std)
+        std = np.maximum(std, STD_FLOOR)
         return mean.astype(np.float32), std.astype(np.float32)
 
     mm, mstd = ms(motion)
