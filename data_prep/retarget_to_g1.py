@@ -73,7 +73,7 @@ def render_side_by_side(path: Path, src_pos: Any, src_parents: list[int], robot_
             c = pos - pos[0] * [1, 1, 0] + [0, dx, 0]
             for j, p in enumerate(parents):
                 if p >= 0:
-                    ax.plot(*zip(c[p], c[j]), color=color, lw=2)
+                    ax.plot(*zip(c[p], c[j], strict=True), color=color, lw=2)
             ax.scatter(*c.T, color=color, s=4)
         ax.set_xlim(-0.5, 0.5), ax.set_ylim(-0.95, 0.95), ax.set_zlim(0, 1.8)
         ax.set_box_aspect((1.0, 1.9, 1.8))
@@ -261,7 +261,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "config": stamp,
         "joint_map": cfg.joint_map if isinstance(cfg.joint_map, str) else "custom",
         "g1_model": str(rt.g1.source.name),
-        "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist())),
+        "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist(), strict=True)),
         "corpus_checks": aggregate(results),
         "adversarial_checks": aggregate([r for *_, r in adv]) if adv else None,
         "sim_checks": sim,
@@ -275,8 +275,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
              f"collision avoidance {'on' if cfg.collision_avoidance else 'off'}. Model {res['g1_model']}.", "",
              "| check | corpus | adversarial |", "|---|---|---|"]  # fmt: skip
     cc, ac = res["corpus_checks"], res["adversarial_checks"] or {}
+    def fmt_v(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
     for k in cc:
-        fmt_v = (lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
         lines.append(f"| {k} | {fmt_v(cc[k])} | {fmt_v(ac[k]) if k in ac else '-'} |")
     if sim:
         lines += ["", f"Simulated G1 (proact.robot.sim) playing {sim['clips']} retargeted clip(s):", "",

@@ -89,7 +89,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         for k, x in enumerate(xs):
             holder: dict[str, Any] = {}
 
-            def once(x: np.ndarray = x, holder: dict[str, Any] = holder) -> None:
+            def once(x: np.ndarray = x, holder: dict[str, Any] = holder, rt: Any = rt) -> None:
                 holder["r"] = rt.retarget_vectors(x, fmt)
 
             m = timer.median_time(once, repeats=reps, warmup=warm, label=f"{name} clip {k}")

@@ -380,7 +380,7 @@ class Retargeter:
         self.tasks.append(self.posture)
         self.limits: list[Any] = [mink.ConfigurationLimit(m)]
         if cfg.velocity_limits:
-            self.limits.append(mink.VelocityLimit(m, {n: float(v) for n, v in zip(G1_23_JOINTS, g.vel_limit)}))
+            self.limits.append(mink.VelocityLimit(m, {n: float(v) for n, v in zip(G1_23_JOINTS, g.vel_limit, strict=True)}))
         self.dt = 1.0 / (FPS * cfg.iterations)
         self.step_box = None
         if cfg.acc_limit is not None:
@@ -460,7 +460,7 @@ class Retargeter:
     # -- solving ---------------------------------------------------------------------------
     def _solve_frame(self, tp: np.ndarray, tr: np.ndarray, iterations: int, limits: list[Any]) -> None:
         mink = self.mink
-        for t, k in zip(self.tasks, self.task_frames):
+        for t, k in zip(self.tasks[: len(self.task_frames)], self.task_frames, strict=True):  # posture last
             t.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(tr[k]), tp[k]))
         for _ in range(iterations):
             try:

@@ -38,7 +38,15 @@ import numpy as np
 
 from proact._lazy import require
 from proact.errors import RobotError
-from proact.robot.g1 import DEFAULT_KD, DEFAULT_KP, UPPER_JOINTS, G1Model, g1_from_spec, g1_spec, resolve_g1_mjcf
+from proact.robot.g1 import (
+    DEFAULT_KD,
+    DEFAULT_KP,
+    UPPER_JOINTS,
+    G1Model,
+    g1_from_spec,
+    g1_spec,
+    resolve_g1_mjcf,
+)
 from proact.robot.locomotion import LocomotionAdapter, LocomotionCommand, LocomotionConfig
 
 FPS = 30
@@ -403,7 +411,7 @@ class SimG1:
             real_time_factor=sim_time / self._wall if self._wall > 0 else float("inf"),
             joint_names=names,
             range_violations=int(a["range"].sum()),
-            range_violations_per_joint={n: int(c) for n, c in zip(names, a["range"]) if c},
+            range_violations_per_joint={n: int(c) for n, c in zip(names, a["range"], strict=True) if c},
             targets_clipped=int(a["clipped_targets"]),
             vel_violations=int(a["vel"].sum()),
             vel_violations_hw=int(a["vel_hw"].sum()),
@@ -411,7 +419,7 @@ class SimG1:
             max_abs_qdot_ratio=float(a["max_qdot_ratio"]),
             max_abs_qddot=float(a["max_qddot"]),
             torque_saturations=int(a["sat"].sum()),
-            torque_saturations_per_joint={n: int(c) for n, c in zip(names, a["sat"]) if c},
+            torque_saturations_per_joint={n: int(c) for n, c in zip(names, a["sat"], strict=True) if c},
             self_contact_frames=int(touching.any(axis=1).sum()) if T else 0,
             self_contacts_by_pair=by_pair,
             min_self_distance=float(sd.min()) if sd.size else float("inf"),
