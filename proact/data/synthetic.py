@@ -23,6 +23,22 @@ amplitude scaling with the syllable's loudness; a raised "gesture space" posture
 speaking; listening behaviour (sway, small nods timed on its own backchannels and after
 user phrases) otherwise; breathing and weight shift always. Angles are smooth (C1) and
 soft-limited into per-joint ranges (:data:`JOINT_LIMITS_DEG`).
+
+Corpora (:func:`build_synthdyad`, :func:`build_synthdyad_text`, both in the layout of
+:mod:`proact.data.clips`; ``python data_prep/prepare_synthetic.py out=data`` makes both):
+
+- ``synthdyad``: 30 s sessions cut into 5 s clips, whole sessions per split (~80/10/10).
+  Per-clip ``meta`` (seconds from the clip start): ``turns`` [[speaker, start, end]],
+  ``stresses_agent``/``stresses_user`` (stressed-vowel onsets), ``syllables_agent``/
+  ``syllables_user``, ``backchannels`` [[speaker, t]], ``beats`` [[t, hands, amplitude]]
+  (stroke ends = the agent's stresses), ``nods``, ``session``, ``offset_s``. Waveforms are
+  not stored (features are); :func:`clip_audio` rebuilds any clip's audio from the seed.
+- ``synthdyad_text``: one semantic gesture per clip (:data:`GESTURES`, 16 kinds), label in
+  ``label``, ``meta.gesture`` = {label, span [f0, f1) frames, side, speed, amplitude, reps};
+  captions: train clips carry the train paraphrases, val/test clips the held-out ones;
+  the manifest's ``gesture_captions`` table has all of them. Audio features are N(0, 1).
+
+:class:`GestureClassifier` (k-NN on angle statistics) tells which gesture a clip shows.
 """
 
 from __future__ import annotations
@@ -795,7 +811,7 @@ def build_synthdyad(
     return manifest
 
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """Bumped whenever the generator's output changes, so cached corpora are regenerated."""
 
 
