@@ -28,18 +28,12 @@ def _export(path: Path, net: torch.nn.Module, config: dict, root: Path) -> Path:
                                          {"global_step": 0}))
 
 
-@pytest.fixture(scope="module")
-def setup(tmp_path_factory) -> dict:
-    from proact.data.synthetic import build_synthdyad
+def make_models(root: Path, audio: Path, text: Path) -> dict[str, Path]:
+    """Randomly initialised tiny exports of every checkpoint kind the evaluation takes."""
     from proact.eval.feature_extractor import build_ae
     from proact.eval.retrieval import build_retrieval
-    from proact.training.fixtures import write_tiny_corpus
     from proact.training.nets import build_controlnet, build_dit
 
-    root = tmp_path_factory.mktemp("evalmotion")
-    audio = root / "synthdyad"
-    build_synthdyad(audio, seed=0, n_clips=18, n_export=0, progress=False)  # 3 sessions: 6 test clips
-    text = write_tiny_corpus(root / "synthdyad_text", "text", n_train=6, n_val=2, n_test=6, seed=1)
     d = 78
     torch.manual_seed(0)
     dit_args = {"preset": "tiny", "motion_dim": d, "audio_dim": 362,
@@ -69,7 +63,19 @@ def setup(tmp_path_factory) -> dict:
     ck["retrieval"] = _export(root / "retrieval.pt", build_retrieval(**r_args), {
         "stage": "retrieval", "text_encoder": te,
         "net": {"_target_": "proact.eval.retrieval.build_retrieval", **r_args}}, text)
-    return {"root": root, "audio": audio, "text": text, "ck": ck}
+    return ck
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory) -> dict:
+    from proact.data.synthetic import build_synthdyad
+    from proact.training.fixtures import write_tiny_corpus
+
+    root = tmp_path_factory.mktemp("evalmotion")
+    audio = root / "synthdyad"
+    build_synthdyad(audio, seed=0, n_clips=18, n_export=0, progress=False)  # 3 sessions: 6 test clips
+    text = write_tiny_corpus(root / "synthdyad_text", "text", n_train=6, n_val=2, n_test=6, seed=1)
+    return {"root": root, "audio": audio, "text": text, "ck": make_models(root, audio, text)}
 
 
 def _argv(s: dict, out: Path, **over) -> list[str]:

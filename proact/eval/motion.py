@@ -443,6 +443,9 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     new = int(cfg["window"]) - int(cfg["overlap"])
     t_gen = (corpus.motion.shape[1] // new) * new
     notes: list[str] = []
+    if corpus.fmt is None:
+        notes.append(f"motion format '{corpus.manifest['motion_format'].get('name')}' has no skeleton in the library: "
+                     "BeatAlign and Div_kin (joint positions) are not measured")
     systems: dict[str, dict[str, Any]] = {}
     per_seed: dict[str, list[dict[str, Any]]] = {}
     samples: dict[str, np.ndarray] = {}
