@@ -42,6 +42,7 @@ def test_cli_features_tiny_run_writes_results_and_report(tmp_path):
     report = (out / "REPORT.md").read_text()
     assert "| mode | input_hz |" in report and "| streaming | 16000 |" in report
     assert "## Machine" in report and doc["machine"]["cpu_model"] in report
+    assert "> x_realtime = seconds of audio" in report
 
 
 def test_median_time_counts_calls_and_separates_cpu_from_wall():

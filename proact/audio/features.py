@@ -69,6 +69,9 @@ _HALF = DELTA_WIDTH // 2  # 4 frames each side
 # onset_strength(center=True, lag=1) shifts the envelope by lag + n_fft // (2 * hop) frames
 _ONSET_SHIFT = 1 + N_FFT // (2 * HOP)  # 3
 _TINY = float(np.finfo(np.float64).tiny)
+# let the compiler reorder sums (SIMD, several accumulators): results move by ~1e-16
+# relative, while a strict left-to-right sum is bound by the add latency
+_FASTMATH = {"reassoc", "contract"}
 
 
 def num_frames(n_samples: int, sr: int) -> int:
@@ -139,9 +142,17 @@ class _StreamResampler:
     ``down`` lets scipy's upfirdn compute exactly those outputs on the window alone.
     """
 
-    def __init__(self, sr: int) -> None:
+    def __init__(self, sr: int, jit: bool = True) -> None:
         self.p = _poly(sr)
         self._upfirdn = require("scipy.signal", "audio features").upfirdn
+        # upfirdn re-derives its polyphase filter on every call, which costs more than the
+        # filtering at one chunk per push; the compiled loop computes just the new outputs
+        self._kernel = _polyphase_kernel() if jit else None
+        if self._kernel is not None:
+            nt = -(-len(self.p.h) // self.p.up)
+            self._hp = np.zeros(self.p.up * nt)
+            self._hp[: len(self.p.h)] = self.p.h
+            self._hp = np.ascontiguousarray(self._hp.reshape(nt, self.p.up).T)  # (up, nt)
         self.reset()
 
     def reset(self) -> None:
@@ -168,11 +179,14 @@ class _StreamResampler:
             m_end = max(self.m, (self.n_in * p.up - 1) // p.down - p.pre_remove + 1)
         if m_end <= self.m or len(self.buf) == 0:
             return np.zeros(0)
-        z = self._upfirdn(p.h, self.buf, p.up, p.down)
-        off = self.i0 * p.up // p.down - p.pre_remove  # z[j'] is output j' + off
-        out = z[self.m - off : m_end - off]
-        if len(out) < m_end - self.m:  # outputs whose support lies past the buffer are 0
-            out = np.concatenate([out, np.zeros(m_end - self.m - len(out))])
+        if self._kernel is not None:
+            out = self._kernel(self.buf, self.i0, self.m, m_end, self._hp, p.up, p.down, p.pre_remove)
+        else:
+            z = self._upfirdn(p.h, self.buf, p.up, p.down)
+            off = self.i0 * p.up // p.down - p.pre_remove  # z[j'] is output j' + off
+            out = z[self.m - off : m_end - off]
+            if len(out) < m_end - self.m:  # outputs whose support lies past the buffer are 0
+                out = np.concatenate([out, np.zeros(m_end - self.m - len(out))])
         self.m = m_end
         new_i0 = (self._i_min(self.m) // p.down) * p.down
         if new_i0 > self.i0:
@@ -251,9 +265,38 @@ class _BlockResampler:
         return out
 
 
-def _stream_resampler(sr: int) -> _StreamResampler | _BlockResampler:
+@lru_cache(maxsize=1)
+def _polyphase_kernel() -> Any:
+    """numba loop for outputs m0..m1-1 of resample_poly from the inputs buf (buf[0] = x[i0])."""
+    try:
+        import numba
+    except ImportError:
+        return None
+
+    @numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)
+    def polyphase(buf, i0, m0, m1, hp, up, down, r):  # pragma: no cover - compiled
+        # hp[phase, t] = h[phase + t*up]: the taps meeting inputs i, i-1, ... for one phase
+        out = np.zeros(m1 - m0)
+        n, ntaps = len(buf), hp.shape[1]
+        for m in range(m0, m1):
+            k0 = (m + r) * down
+            i = k0 // up  # newest input in the support
+            ph = k0 - i * up
+            j = i - i0
+            t_first = max(0, j - n + 1)  # inputs past the buffer are zeros
+            t_last = min(ntaps, j + 1)  # inputs before it are not needed (or x[i<0] = 0)
+            acc = 0.0
+            for t in range(t_first, t_last):
+                acc += buf[j - t] * hp[ph, t]
+            out[m - m0] = acc
+        return out
+
+    return polyphase
+
+
+def _stream_resampler(sr: int, jit: bool = True) -> _StreamResampler | _BlockResampler:
     if _poly(sr).identity or _block_matrix(sr) is None:
-        return _StreamResampler(sr)
+        return _StreamResampler(sr, jit=jit)
     return _BlockResampler(sr)
 
 
@@ -440,7 +483,7 @@ def _jit_kernels() -> tuple[Any, Any] | None:
     amin, tiny, n_mels, n_mfcc, n_chroma = AMIN, _TINY, N_MELS, N_MFCC, N_CHROMA
     c_chroma, c_tg, win = _C_CHROMA, _C_TG, TEMPO_WIN
 
-    @numba.njit(cache=True, nogil=True)
+    @numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)
     def frames(spec, mel_idx, mel_w, mel_starts, mel_ends, chroma_t, dct_t, prev, has_prev,
                rows, onset):  # pragma: no cover - compiled
         k, nb = spec.shape
@@ -484,7 +527,7 @@ def _jit_kernels() -> tuple[Any, Any] | None:
             has_prev = True
         return n_on
 
-    @numba.njit(cache=True, nogil=True)
+    @numba.njit(cache=True, nogil=True, fastmath=_FASTMATH)
     def tempo(on, start, k, window, rows):  # pragma: no cover - compiled
         x = np.empty(win)
         ac = np.empty(win)
@@ -539,7 +582,7 @@ class StreamingFeatureExtractor:
             self._back, self._ahead = TEMPO_WIN // 2, TEMPO_WIN // 2 - 1
         else:
             self._back, self._ahead = TEMPO_WIN - 1, 0
-        self._rs = _stream_resampler(self.sr)
+        self._rs = _stream_resampler(self.sr, jit=self._jit is not None)
         self.reset()
 
     @property

@@ -3,7 +3,7 @@
 A suite is a module ``proact.eval.speed_<name>`` with ``DEFAULTS`` (its config keys) and
 ``run(cfg: dict, timer: Timer) -> dict``. The dict it returns holds ``rows`` (list of flat
 dicts, one table row each), optionally ``columns`` (which row keys the table shows) and
-``summary`` (flat dict) plus anything else worth keeping in results.json. The harness
+``summary`` (flat dict), ``notes`` (list of sentences for the report) plus anything else worth keeping in results.json. The harness
 limits threads, describes the machine, and writes ``results.json`` and ``REPORT.md`` into
 ``outputs/speed/<suite>/`` (or ``out_dir=...``).
 
@@ -279,8 +279,10 @@ def render_report(doc: dict[str, Any]) -> str:
            "## Results\n", _table(res["rows"], res.get("columns"))]
     if res.get("summary"):
         out += ["\n## Summary\n"] + [f"- {k}: {_fmt(v)}" for k, v in res["summary"].items()] + [""]
+    if res.get("notes"):
+        out += [""] + [f"> {n}" for n in res["notes"]] + [""]
     for key, val in res.items():
-        if key in ("rows", "columns", "summary"):
+        if key in ("rows", "columns", "summary", "notes"):
             continue
         if isinstance(val, dict) and val and all(isinstance(v, dict) for v in val.values()):
             out += [f"\n## {key}\n", _table([{"": k, **v} for k, v in val.items()])]

@@ -171,6 +171,12 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         "columns": ["mode", "input_hz", "audio_s", "median_wall_s", "x_realtime_wall",
                     "median_cpu_s", "x_realtime_cpu", "note"],
         "per_rate": {str(k): v for k, v in per_rate.items()},
+        "notes": [
+            "x_realtime = seconds of audio per second of compute, per stream, one thread. The CPU "
+            "figure divides by process CPU time; the wall figure also counts time other processes "
+            "held the core, so on a shared machine (see the load average below) it is lower.",
+            f"latency_frames: frames a streamed feature frame trails the audio (tempogram={mode}).",
+        ],
         "summary": {
             "streaming_x_realtime_cpu_min": worst,
             "streaming_x_realtime_wall_min": worst_wall,
