@@ -7,3 +7,5 @@ defaults:
 stage: fgd_ae
 data:
   prefix_max: 0
+callbacks:
+  render_samples: null   # not a generator: nothing to sample

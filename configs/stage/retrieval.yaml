@@ -7,3 +7,5 @@ stage: retrieval
 data:
   window: 150
   prefix_max: 0
+callbacks:
+  render_samples: null   # not a generator: nothing to sample

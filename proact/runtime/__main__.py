@@ -89,12 +89,18 @@ class RetargetedGenerator:
 
         self.gen, self.fmt = gen, gen.motion_format
         self.rt = Retargeter(self.fmt.skeleton)
+        self.rt.reset()  # one continuous stream: each frame warm-starts from the previous
 
     def step(self, audio_agent: Any, audio_user: Any) -> Any:
         import numpy as np
 
-        angles = self.rt.retarget_vectors(self.gen.step(audio_agent, audio_user), self.fmt).angles
+        rot, root = self.fmt.decode_rotmats(np.asarray(self.gen.step(audio_agent, audio_user), np.float64))
+        angles = np.stack([self.rt.step(r, p) for r, p in zip(rot, root, strict=True)])
         return np.concatenate([angles, np.zeros((len(angles), 6))], axis=1)
+
+    def reset(self) -> None:
+        self.gen.reset()
+        self.rt.reset()
 
     def set_intention(self, text: str | None) -> None:
         self.gen.set_intention(text)

@@ -1,0 +1,171 @@
+"""`make demo` / `python -m proact.demo`: the main job end to end on the built-in corpus.
+
+prepare synthdyad -> render clips -> train the backbone and the ControlNet -> train the
+evaluation models -> evaluate motion -> speed benchmarks -> ProActBench baselines ->
+deployment check on the simulated G1 -> ``outputs/demo/REPORT.md``.
+
+Every step is one of the project's own commands, run as a subprocess exactly as a user
+would type it (so the demo also proves the CLIs); each step's folder keeps its
+``results.json`` and ``REPORT.md``/``summary.md``. ``quick=true`` shrinks every step to
+a smoke run (the tests use it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from proact.cli import parse_overrides
+
+DEFAULTS = {"out": "outputs/demo", "data": "data", "quick": False, "seed": 0, "steps": "all", "check_seconds": 60}
+
+
+@dataclass
+class Step:
+    name: str
+    argv: list[str]
+    out: Path | None = None  # the step's own output folder (for the report)
+    summary: str = "REPORT.md"
+    # exit codes that mean "the step ran"; the deployment check exits 1 on a FAIL verdict,
+    # which is a result to report, not a broken pipeline
+    ok_codes: tuple[int, ...] = (0,)
+
+
+def _py(*args: str) -> list[str]:
+    return [sys.executable, *args]
+
+
+def plan(cfg: dict) -> list[Step]:
+    out, data, quick = Path(cfg["out"]), Path(cfg["data"]), bool(cfg["quick"])
+    tr = ["debug=fast_dev"] if quick else []
+    bb, cn = out / "train_backbone", out / "train_controlnet"
+    ae, rt = out / "train_fgd_ae", out / "train_retrieval"
+    # 160 text clips: every one of the 16 gestures gets a val and a test instance
+    n_clips = ["n_clips=24", "n_text_clips=160"] if quick else []
+    steps = [
+        Step("prepare synthdyad", _py("data_prep/prepare_synthetic.py", f"out={data}", f"seed={cfg['seed']}", *n_clips),
+             data, "synthdyad_summary.md"),
+        Step("render clips", _py("-m", "proact.demo", "render", f"data={data}", f"out={out / 'clips'}"), out / "clips"),
+        Step("train backbone", _py("-m", "proact.train", f"paths.data_dir={data}", f"hydra.run.dir={bb}", *tr),
+             bb, "summary.md"),
+        Step("train ControlNet", _py("-m", "proact.train", "stage=controlnet", f"backbone_ckpt={bb / 'model.pt'}",
+                                     f"paths.data_dir={data}", f"hydra.run.dir={cn}", *tr), cn, "summary.md"),
+        Step("train FGD autoencoder", _py("-m", "proact.train", "stage=fgd_ae", f"paths.data_dir={data}",
+                                          f"hydra.run.dir={ae}", *tr), ae, "summary.md"),
+        Step("train retrieval model", _py("-m", "proact.train", "stage=retrieval", f"paths.data_dir={data}",
+                                          f"hydra.run.dir={rt}", *tr), rt, "summary.md"),
+        Step("evaluate motion", _py("-m", "proact.eval", "motion", f"ckpt={bb / 'model.pt'}",
+                                    f"controlnet={cn / 'model.pt'}", f"fgd_ae={ae / 'model.pt'}",
+                                    f"retrieval={rt / 'model.pt'}", f"data={data / 'synthdyad'}",
+                                    f"text_data={data / 'synthdyad_text'}", f"out={out / 'eval_motion'}",
+                                    *(["seeds=1", "max_clips=4"] if quick else [])), out / "eval_motion"),
+        Step("speed: features", _py("-m", "proact.eval", "speed", "suite=features", f"out_dir={out / 'speed_features'}",
+                                    *(["duration_s=5", "repeats=1", "warmup=0"] if quick else [])), out / "speed_features"),
+        Step("speed: generator", _py("-m", "proact.eval", "speed", "suite=generator", f"out_dir={out / 'speed_generator'}",
+                                     *(["repeats=1", "warmup=0", "steps=4", "ddim_steps=8"] if quick else [])), out / "speed_generator"),
+        Step("ProActBench baselines", _py("-m", "proact.bench", "proactbench", f"out={out / 'bench'}",
+                                          *(["repeats=1"] if quick else [])), out / "bench"),
+        Step("deployment check", _py("-m", "proact.runtime", "check", f"session=synth:{cfg['check_seconds']}",
+                                     f"ckpt={bb / 'model.pt'}", f"controlnet={cn / 'model.pt'}", "cognitive=heuristic",
+                                     f"out={out / 'check'}", *(["steps=4"] if quick else [])), out / "check",
+             ok_codes=(0, 1)),
+    ]
+    if cfg["steps"] != "all":
+        keep = set(str(cfg["steps"]).split(","))
+        steps = [s for s in steps if s.name.split(":")[0].split()[0] in keep or s.name in keep]
+    return steps
+
+
+def run(cfg: dict) -> dict:
+    out = Path(cfg["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    steps = plan(cfg)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    results = []
+    t_all = time.perf_counter()
+    for i, st in enumerate(steps, 1):
+        print(f"\n=== [{i}/{len(steps)}] {st.name}: {shlex.join(st.argv[1:])}", flush=True)
+        t0 = time.perf_counter()
+        rc = subprocess.call(st.argv, env=env)
+        dt = time.perf_counter() - t0
+        results.append({"step": st.name, "command": shlex.join(["python", *st.argv[1:]]), "rc": rc,
+                        "ran": rc in st.ok_codes,
+                        "seconds": round(dt, 1), "out": str(st.out) if st.out else None,
+                        "summary": str(st.out / st.summary) if st.out and (st.out / st.summary).exists() else None})
+        print(f"=== {st.name}: {'ok' if rc == 0 else 'ran, verdict FAIL' if rc in st.ok_codes else f'FAILED (exit {rc})'}"
+              f" in {dt:.0f} s", flush=True)
+        if rc not in st.ok_codes:
+            break
+    total = time.perf_counter() - t_all
+    res = {"passed": all(r["ran"] for r in results) and len(results) == len(steps), "seconds": round(total, 1),
+           "steps": results, "quick": bool(cfg["quick"])}
+    (out / "results.json").write_text(json.dumps(res, indent=1))
+    (out / "REPORT.md").write_text(report(res, out))
+    print(f"\nDemo {'finished' if res['passed'] else 'FAILED'} in {total / 60:.1f} min. Report: {out / 'REPORT.md'}")
+    check = out / "check" / "REPORT.md"
+    if check.exists():
+        print(f"Deployment check report: {check}")
+    return res
+
+
+def report(res: dict, out: Path) -> str:
+    lines = ["# proact demo", "", f"{'All steps passed' if res['passed'] else '**A step failed**'} "
+             f"in {res['seconds'] / 60:.1f} min{' (quick mode)' if res['quick'] else ''}.", "",
+             "| step | time (s) | result | report |", "| --- | ---: | --- | --- |"]
+    for r in res["steps"]:
+        rel = os.path.relpath(r["summary"], out) if r["summary"] else ""
+        verdict = "ok" if r["rc"] == 0 else "ran: verdict FAIL" if r["ran"] else "FAILED"
+        lines.append(f"| {r['step']} | {r['seconds']:.0f} | {verdict} | "
+                     f"{f'[{rel}]({rel})' if rel else ''} |")
+    lines += ["", "Commands, in order:", "", "```"] + [r["command"] for r in res["steps"]] + ["```", ""]
+    for r in res["steps"]:
+        if r["summary"] and r["summary"].endswith(".md"):
+            body = Path(r["summary"]).read_text()
+            lines += [f"## {r['step']}", "", body.replace("](", f"]({os.path.relpath(Path(r['summary']).parent, out)}/")
+                      if "](" in body else body, ""]
+    return "\n".join(lines)
+
+
+def render_clips(data: str | Path, out: str | Path) -> Path:
+    """GIF + PNG strip of the exported synthdyad test clips (MP4 with their audio) and of a
+    few text-motion clips titled with their caption; an index REPORT.md links them."""
+    from proact.audio.features import load_wav
+    from proact.data.clips import ClipDataset
+    from proact.render import render_motion
+
+    data, out = Path(data), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["# Rendered clips", ""]
+    for corpus, n in (("synthdyad", 2), ("synthdyad_text", 3)):
+        ds = ClipDataset(data / corpus, "test")
+        fmt = ds.motion_format
+        for i in range(min(n, len(ds))):
+            item = ds[i]
+            cid, title = item["clip_id"], item["caption"] or item["clip_id"]
+            wav = data / corpus / "export" / f"{cid}.wav"
+            audio, sr = load_wav(wav) if wav.exists() else (None, None)
+            video = render_motion(item["motion"], fmt, out / f"{cid}.mp4", audio=audio, sr=sr, title=title[:60])
+            strip = render_motion(item["motion"], fmt, out / f"{cid}.png", strip=True, title=title[:60])
+            lines += [f"- `{cid}` ({corpus}): {title} -- [{video.name}]({video.name})", "", f"![{cid}]({strip.name})", ""]
+    (out / "REPORT.md").write_text("\n".join(lines))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] == "render":
+        cfg = parse_overrides(args[1:], {"data": "data", "out": "outputs/demo/clips"})
+        print(f"rendered clips: {render_clips(cfg['data'], cfg['out']) / 'REPORT.md'}")
+        return 0
+    cfg = parse_overrides(args, DEFAULTS)
+    return 0 if run(cfg)["passed"] else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
