@@ -217,6 +217,23 @@ def test_build_corpus_layout_and_truth(prepared) -> None:
     assert "BeatAlign" in (out / "synthdyad_summary.md").read_text()
 
 
+def test_features_follow_who_is_speaking(prepared) -> None:
+    """MFCC-0 (log energy) of each stream is high while that party talks and low while
+    the other does: the two streams carry the turn-taking the motion reacts to."""
+    from proact.data.clips import ClipDataset
+
+    ds = ClipDataset(prepared[0] / "synthdyad", "train")
+    own, other = {"agent": [], "user": []}, {"agent": [], "user": []}
+    for i in range(len(ds)):
+        item = ds[i]
+        for who, a, b in item["meta"]["turns"]:
+            fr = slice(int(a * FPS) + 2, int(b * FPS) - 2)
+            for stream in ("agent", "user"):
+                (own if stream == who else other)[stream].append(item[f"audio_{stream}"][fr, 0])
+    for stream in ("agent", "user"):
+        assert np.concatenate(own[stream]).mean() > np.concatenate(other[stream]).mean() + 50
+
+
 def test_prepare_script_is_idempotent(prepared) -> None:
     from proact.errors import ConfigError
 

@@ -176,7 +176,7 @@ def write_clips(
         np.stack([c.motion for c in train]),
         np.concatenate([np.stack([c.audio_agent for c in train]), np.stack([c.audio_user for c in train])], -1),
     )
-    np.savez(root / "stats.npz", **stats)
+    np.savez(root / "stats.npz", **stats)  # type: ignore[arg-type]
 
     manifest: dict[str, Any] = {
         "format": FORMAT,

@@ -23,7 +23,8 @@ from proact.data.clips import ClipDataset, load_stats
 from proact.errors import ConfigError, DataError
 
 torch = require("torch", "data modules")
-L = require("lightning", "data modules")
+require("lightning", "data modules")
+import lightning as L  # noqa: E402  (after require: a missing extra names itself)
 from torch.utils.data import DataLoader, Dataset, Sampler  # noqa: E402
 
 

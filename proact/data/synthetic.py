@@ -751,8 +751,8 @@ def clip_audio(seed: int, clip_id: str) -> np.ndarray:
     any clip's audio can be rebuilt for listening or for an MP4 render (``s0003_c2`` is
     clip 2 of session 3)."""
     try:
-        sess, k = clip_id.split("_c")
-        index, k = int(sess.lstrip("s")), int(k)
+        sess, clip = clip_id.split("_c")
+        index, k = int(sess.lstrip("s")), int(clip)
     except ValueError:
         raise ValueError(f"not a synthdyad audio clip id: {clip_id!r} (expected like 's0003_c2')") from None
     if not 0 <= k < SESSION_CLIPS:
@@ -1066,7 +1066,7 @@ def render_gesture(tr: _Tracks, spec: GestureSpec, f0: int, n: int, side: str, a
     """Add one gesture instance over frames [f0, f0 + n) to the tracks (degrees)."""
     p = (np.arange(n) + 0.5) / n
     sl = slice(f0, f0 + n)
-    keys = [(0.0, {})] + list(spec.keys) + [(1.0, {})]
+    keys: list[tuple[float, Pose]] = [(0.0, {}), *spec.keys, (1.0, {})]
     refs = sorted({r for _, pose in keys for r in pose})
     for ref in refs:
         vals = np.array([pose.get(ref, (0.0, 0.0, 0.0)) for _, pose in keys], dtype=float)
