@@ -31,6 +31,7 @@ log = logging.getLogger(__name__)
 class Thresholds:
     """A check passes only if every measured value is within its threshold."""
 
+    max_targets_out_of_range: int = 0  # joint targets sent outside the joint range (frames x joints)
     max_range_violations: int = 0
     max_vel_violations: int = 0
     max_acc_violations: int = 0
@@ -103,6 +104,8 @@ def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds) -> list[dict]:
     """One row per threshold: name, value, limit, passed."""
     n_steps_joints = max(1, sim_summary["frames"] * 16 * len(sim_summary["joint_names"]))
     rows = [
+        ("joint targets sent out of range (frames x joints)", sim_summary["targets_clipped"],
+         th.max_targets_out_of_range, "<="),
         ("joint-range violations (steps x joints)", sim_summary["range_violations"], th.max_range_violations, "<="),
         ("velocity-limit violations", sim_summary["vel_violations"], th.max_vel_violations, "<="),
         ("acceleration violations", sim_summary["acc_violations"], th.max_acc_violations, "<="),
