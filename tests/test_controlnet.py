@@ -142,3 +142,7 @@ def test_prepared_controlnet_grid_path_equals_plain_calls():
         ctx = cn.encode_text(text, mask, x0.shape[1])
         again = euler_sample(cn.velocity_fn(a, text_ctx=ctx), x0, steps=5, prefix=prefix)
         torch.testing.assert_close(again, fast, rtol=0, atol=0)
+        half = euler_sample(cn.velocity_fn(a, text_ctx=ctx, control_scale=0.5), x0, steps=4)
+        ref = euler_sample(lambda x, t, prefix_len=None: cn(x, t, a, text, mask, prefix_len=prefix_len,
+                                                            control_scale=0.5), x0, steps=4)
+        torch.testing.assert_close(half, ref, rtol=1e-3, atol=1e-3)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from proact.errors import ConfigError
@@ -180,6 +181,56 @@ class ControlNetDiT(nn.Module):
             h = blk(h, base.block_mod(mod_b, i)) + r
         return base.head(h, mod_b)
 
+    # ----- fused inference path ---------------------------------------------------------------
+    def _stacked_weights(self) -> list[tuple[Tensor, ...]]:
+        """Per block: base and copy weights stacked (2, in, out) for batched matmuls; cached.
+
+        Rebuilt whenever a parameter changes (version counters) so it never goes stale.
+        """
+        params = [p for blk in (*self.base.blocks, *self.blocks) for p in blk.parameters()]
+        version = tuple(p._version for p in params) + tuple(p.data_ptr() for p in params) + (params[0].dtype,)
+        hit = self.__dict__.get("_stacked")
+        if hit is not None and hit[0] == version:
+            return hit[1]
+        out = []
+        with torch.no_grad():
+            for b, c in zip(self.base.blocks, self.blocks):
+                ws = []
+                for name in ("qkv", "proj", "fc1", "fc2"):
+                    lb, lc = getattr(b, name), getattr(c, name)
+                    ws.append(torch.stack([lb.weight.t(), lc.weight.t()]).contiguous())
+                    ws.append(torch.stack([lb.bias, lc.bias])[:, None, :].contiguous())
+                out.append(tuple(ws))
+        self.__dict__["_stacked"] = (version, out)
+        return out
+
+    def forward_fused(self, x: Tensor, mod: Tensor, fmod: Tensor, cond: ControlConditioning) -> Tensor:
+        """Inference forward with both streams batched: x (B, T, D), mod (2, B, T, depth*6W)
+        (base, copy block modulations), fmod (B, T, 2W) the base's final-layer modulation.
+        Same function as :meth:`forward_mods`, about half the kernel launches."""
+        base = self.base
+        B, T, _ = x.shape
+        W, H = base.cfg.width, base.cfg.heads
+        h = base.embed(x)
+        S = torch.stack([h, h + cond.text_ctx]).view(2, B * T, W)
+        scale = cond.scale
+        for i, (wq, bq, wp, bp, w1, b1, w2, b2) in enumerate(self._stacked_weights()):
+            m = mod[..., i * 6 * W:(i + 1) * 6 * W].reshape(2, B * T, 6 * W)
+            sh1, sc1, g1, sh2, sc2, g2 = m.chunk(6, dim=-1)
+            y = torch.addcmul(sh1, F.layer_norm(S, (W,)), sc1)
+            qkv = torch.baddbmm(bq, y, wq).view(2 * B, T, 3, H, W // H).permute(2, 0, 3, 1, 4)
+            a = F.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2])
+            a = torch.baddbmm(bp, a.transpose(1, 2).reshape(2, B * T, W), wp)
+            S = torch.addcmul(S, g1, a)
+            y = torch.addcmul(sh2, F.layer_norm(S, (W,)), sc2)
+            y = torch.baddbmm(b2, F.gelu(torch.baddbmm(b1, y, w1)), w2)
+            S = torch.addcmul(S, g2, y)
+            r = self.zero_links[i](S[1])
+            if not (isinstance(scale, float) and scale == 1.0):
+                r = r * scale
+            S[0].add_(r)
+        return base.head_final(S[0].view(B, T, W), fmod)
+
     def forward(self, x: Tensor, t: Tensor, audio: Tensor, text: Tensor | None = None,
                 text_mask: Tensor | None = None, prefix_len: int | Tensor | None = None,
                 control_scale: float | Tensor = 1.0) -> Tensor:
@@ -204,22 +255,35 @@ class PreparedControlVelocity:
 
     def __init__(self, net: ControlNetDiT, cond: ControlConditioning) -> None:
         self.net, self.cond = net, cond
-        self.base_v = PreparedVelocity(net.base, cond.base)
-        self.copy_v = PreparedVelocity(net.base, Conditioning(cond.copy_audio_mod))
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         return self.net.forward_prepared(x, t, self.cond, prefix_len)
 
     def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None) -> None:
-        self.base_v.bind_grid(ts, prefix_len, key)
-        # the copy's table: the same time embedding through the copy's own modulation linear
-        cv, am, base = self.copy_v, self.cond.copy_audio_mod, self.net.base
-        cv.l = int(prefix_len or 0)
-        cv.table = base.time_table(ts.to(am.device), lin=self.net.mod_t, key=key).to(am.dtype)
-        cv.buf = am.clone()
-        if cv.l:
-            cv.buf[:, : cv.l] += base.time_table(torch.ones(1, device=am.device), lin=self.net.mod_t,
-                                                 key="clean").to(am.dtype)[0]
+        net, base, cond = self.net, self.net.base, self.cond
+        am_b, am_c = cond.base.audio_mod, cond.copy_audio_mod
+        n = am_c.shape[-1]  # depth * 6W block rows; the base's last 2W rows are its final layer
+        dev, dt = am_b.device, am_b.dtype
+        self.l = l = int(prefix_len or 0)
+        tb = base.time_table(ts.to(dev), key=key).to(dt)
+        tc = base.time_table(ts.to(dev), lin=net.mod_t, key=key).to(dt)
+        # both streams' block modulations stacked on a leading axis of 2 (base, copy): every
+        # block of the two streams then runs as one batched matmul per layer (see forward_fused)
+        self.table = torch.stack([tb[:, :n], tc], dim=1)  # (S, 2, n)
+        self.final_table = tb[:, n:]  # (S, 2W)
+        self.am = torch.stack([am_b[..., :n], am_c])  # (2, B, T, n)
+        self.am_final = am_b[..., n:]
+        self.buf, self.buf_final = self.am.clone(), self.am_final.clone()
+        if l:
+            one = torch.ones(1, device=dev)
+            ob = base.time_table(one, key="clean").to(dt)[0]
+            oc = base.time_table(one, lin=net.mod_t, key="clean").to(dt)[0]
+            self.buf[0, :, :l] += ob[:n]
+            self.buf[1, :, :l] += oc
+            self.buf_final[:, :l] += ob[n:]
 
     def step(self, x: Tensor, k: int) -> Tensor:
-        return self.net.forward_mods(x, self.base_v.modulation_at(k), self.copy_v.modulation_at(k), self.cond)
+        l = self.l
+        torch.add(self.am[:, :, l:], self.table[k][:, None, None, :], out=self.buf[:, :, l:])
+        torch.add(self.am_final[:, l:], self.final_table[k], out=self.buf_final[:, l:])
+        return self.net.forward_fused(x, self.buf, self.buf_final, self.cond)

@@ -292,10 +292,12 @@ class DiT(nn.Module):
 
     def head(self, h: Tensor, mod: Tensor) -> Tensor:
         """Final AdaLN + linear: tokens (B, T, W) -> velocity (B, T, D)."""
+        return self.head_final(h, mod[..., self.cfg.depth * 6 * self.cfg.width:])
+
+    def head_final(self, h: Tensor, fmod: Tensor) -> Tensor:
+        """Final layer given only its modulation fmod (B, T, 2W) = [shift, scale+1]."""
         W = self.cfg.width
-        f = self.cfg.depth * 6 * W
-        h = torch.addcmul(mod[..., f: f + W], F.layer_norm(h, (W,)), mod[..., f + W: f + 2 * W])
-        return self.out(h)
+        return self.out(torch.addcmul(fmod[..., :W], F.layer_norm(h, (W,)), fmod[..., W: 2 * W]))
 
     def forward_prepared(self, x: Tensor, mod: Tensor, block_residuals: list[Tensor] | None = None) -> Tensor:
         """x (B, T, D), mod (B, T, M) from :meth:`modulation` -> velocity (B, T, D)."""

@@ -1,0 +1,33 @@
+"""The generator speed suite runs end to end (tiny preset) and its ratios follow from its rows."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from proact.errors import ConfigError
+from proact.eval.speed import run_suite
+
+
+def test_generator_suite_tiny(tmp_path):
+    doc = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 12, "repeats": 2, "warmup": 1,
+                                  "dtype": ["fp32"], "progress": False, "out_dir": str(tmp_path)})
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert (tmp_path / "REPORT.md").read_text().count("ddim") >= 1
+    rows = {(r["variant"], r["solver"]): r for r in saved["result"]["rows"]}
+    assert set(rows) == {("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")}
+    assert rows[("audio-only", "ddim")]["steps"] == 12
+    s = doc["result"]["summary"]
+    fm, cn, dd = (rows[k]["median_ms"] for k in [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")])
+    assert s["fp32.fm_vs_ddim_speedup"] == pytest.approx(dd / fm)
+    assert s["fp32.controlnet_overhead"] == pytest.approx(cn / fm)
+    assert s["fp32.rtf_audio"] == pytest.approx(fm / 1000.0)
+    assert saved["machine"]
+
+
+def test_generator_suite_rejects_bad_config(tmp_path):
+    with pytest.raises(ConfigError, match="dtype"):
+        run_suite("generator", {"preset": "tiny", "dtype": "int8", "out_dir": str(tmp_path)})
+    with pytest.raises(ConfigError, match="unknown"):
+        run_suite("generator", {"preset": "tiny", "colour": 1, "out_dir": str(tmp_path)})
