@@ -97,6 +97,10 @@ def test_missing_shard_and_manifest_mismatch(tmp_path: Path) -> None:
     m = json.loads((tmp_path / "manifest.json").read_text())
     m["motion_dim"] = D + 3
     (tmp_path / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(DataError, match="motion_format dim 78 != motion_dim 81"):
+        ClipDataset(tmp_path, "train")
+    m["motion_format"]["dim"] = D + 3
+    (tmp_path / "manifest.json").write_text(json.dumps(m))
     with pytest.raises(MotionError, match="manifest mismatch"):
         ClipDataset(tmp_path, "train")
     with pytest.raises(DataError, match="manifest not found"):

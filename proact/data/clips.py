@@ -221,6 +221,9 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
             raise DataError(path, f"manifest lacks the key {key!r}")
     if int(manifest["fps"]) != FPS:
         raise DataError(path, f"manifest fps {manifest['fps']} != library fps {FPS}")
+    fmt_dim = manifest["motion_format"].get("dim") if isinstance(manifest["motion_format"], dict) else None
+    if fmt_dim is not None and int(fmt_dim) != int(manifest["motion_dim"]):
+        raise DataError(path, f"manifest mismatch: motion_format dim {fmt_dim} != motion_dim {manifest['motion_dim']}")
     return manifest
 
 
