@@ -229,7 +229,7 @@ def _lowpass(x: np.ndarray, cutoff: float, fps: float = FPS) -> np.ndarray:
     return signal.filtfilt(b, a, x, axis=0)
 
 
-def _rot_z(yaw: np.ndarray) -> np.ndarray:
+def _rot_z(yaw: Any) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     R = np.zeros((*np.shape(yaw), 3, 3))
     R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
@@ -523,7 +523,7 @@ class Retargeter:
                 self.step_box.lo = None
             else:  # frame step within prev_step +- a dt^2, split over the iterations
                 qj_now = prev_q[qadr]
-                amax_step = cfg.acc_limit / FPS**2  # change of the per-frame step
+                amax_step = float(cfg.acc_limit or 0.0) / FPS**2  # change of the per-frame step
                 # widened where the joint range ends sooner than the joint can brake,
                 # so the box never contradicts the ConfigurationLimit
                 up, dn = 0.9 * (hi - qj_now), 0.9 * (lo - qj_now)

@@ -199,7 +199,7 @@ class SimG1:
         self._wall = 0.0
         self._prev_qdot = d.qvel[g.dadr].copy()
         nj = g.nj
-        self._acc = {
+        self._acc: dict[str, Any] = {
             "range": np.zeros(nj, int), "vel": np.zeros(nj, int), "vel_hw": np.zeros(nj, int),
             "accv": np.zeros(nj, int), "sat": np.zeros(nj, int), "scaled": 0, "clipped_targets": 0,
             "max_qdot_ratio": 0.0, "max_qddot": 0.0, "max_p": 0.0, "max_l": 0.0,
