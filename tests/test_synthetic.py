@@ -80,8 +80,7 @@ def test_stressed_syllables_are_louder_and_higher(sessions) -> None:
     for x in s.timeline.syllables("agent", include_backchannels=False):
         seg = wave[int(x.onset * sd.SR): int(x.end * sd.SR)]
         loud[x.stressed].append(np.sqrt(np.mean(seg**2)))
-        pitch[x.stressed].append(_f0(seg, sd.SR) / x.f0)  # measured vs the syllable's nominal f0
-        pitch[x.stressed][-1] = _f0(seg, sd.SR) / s.timeline.f0_base["agent"]
+        pitch[x.stressed].append(_f0(seg, sd.SR))
     assert np.median(loud[True]) > 1.5 * np.median(loud[False])
     assert np.median(pitch[True]) > 1.1 * np.median(pitch[False])
 
@@ -203,6 +202,9 @@ def test_build_corpus_layout_and_truth(prepared) -> None:
     wav, sr = load_wav(root / "export" / f"{clip}.wav", expect_channels=2, expect_sr=sd.SR)
     assert wav.shape == (2, 5 * sd.SR)
     np.testing.assert_allclose(sd.clip_audio(0, clip), wav, atol=2.0 / 32767)  # rebuilt = exported (16-bit)
+    soundfile = pytest.importorskip("soundfile")  # libsndfile reads it too
+    data, sr2 = soundfile.read(root / "export" / f"{clip}.wav")
+    assert sr2 == sd.SR and data.shape == (5 * sd.SR, 2)
     x, _ = bvh_to_vectors(read_bvh(root / "export" / f"{clip}.bvh"), sd.motion_format())
     i = [c["id"] for c in ds.clips].index(clip)
     np.testing.assert_allclose(x[:, :72], ds[i]["motion"][:, :72], atol=1e-4)
