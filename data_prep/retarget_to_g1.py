@@ -124,6 +124,7 @@ def aggregate(results: list[Any]) -> dict[str, Any]:
     return {
         "clips": len(results), "frames": frames, "solve_seconds": secs,
         "frames_per_s": frames / secs if secs else float("inf"),
+        "frames_per_s_cpu": frames / cpu if (cpu := sum(r.cpu_seconds for r in results)) else float("inf"),
         "frames_per_s_median_clip": float(np.median([r.fps for r in results])),
         "ik_error_mean_m": float(err.mean()), "ik_error_p95_m": float(np.percentile(err, 95)),
         "ik_error_max_m": float(max(r.ik_error_max.max() for r in results)),
@@ -285,7 +286,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                   "| check | value |", "|---|---|"] + [f"| {k} | {v:.4g} |" if isinstance(v, float) else f"| {k} | {v} |"
                                                     for k, v in sim.items()]  # fmt: skip
     lines += ["", "Distances are between capsule proxies (negative = penetration). frames_per_s is "
-              "total frames / total solve time on this machine (shared CPU).", "",
+              "total frames / total solve wall time on this machine (shared CPU); frames_per_s_cpu "
+              "divides by process CPU time instead, what one free core delivers.", "",
               "![checks](checks.png)", "", "![side by side](side_by_side.png)", ""]  # fmt: skip
     if adv:
         lines += ["![adversarial](side_by_side_adversarial.png)", ""]

@@ -188,6 +188,7 @@ class RetargetResult:
     collision_frames: int  # frames with min distance < 0
     max_penetration: float  # m (0 if none)
     seconds: float
+    cpu_seconds: float = 0.0  # process CPU time (what one free core would take)
     acc_violations: int = 0  # joint-frames above acc_limit (the bound relaxed or a repair)
     acc_relaxed: int = 0  # solves where the acceleration bound had to be dropped
     max_acc: float = 0.0  # rad/s^2
@@ -604,7 +605,7 @@ class Retargeter:
             raise RetargetError(f"expected rotations (T,{J},3,3) and root (T,3), got {rotmats.shape} and {root_pos.shape}")
         if not (np.isfinite(rotmats).all() and np.isfinite(root_pos).all()):
             raise RetargetError("source motion contains NaN/Inf")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         g, cfg = self.g1, self.cfg
         tp, tr = self.targets(rotmats, root_pos)
         T = len(tp)
@@ -627,7 +628,7 @@ class Retargeter:
             err[t], err_max[t] = e.mean(), e.max()
             angles[t] = q[g.qadr]
             roots[t] = data.xpos[self._pelvis_id]
-        seconds = time.perf_counter() - t0
+        seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
         vstep = g.vel_limit / FPS
         lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
         vel_v = int((np.abs(np.diff(angles, axis=0)) > vstep + 1e-9).sum()) if cfg.velocity_limits else 0
@@ -639,7 +640,7 @@ class Retargeter:
             closest_pair=closest, limit_clips=self.n_lim, velocity_clips=self.n_vel, collision_repairs=self.n_rep,
             limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
             acc_violations=acc_v, acc_relaxed=self.acc_relaxed, max_acc=float(acc.max()) if T > 2 else 0.0,
-            max_penetration=pen, seconds=seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
+            max_penetration=pen, seconds=seconds, cpu_seconds=cpu_seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
         )  # fmt: skip
 
     def retarget_vectors(self, x: np.ndarray, motion_format: Any) -> RetargetResult:
