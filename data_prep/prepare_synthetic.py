@@ -72,6 +72,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from proact.data import synthetic
 
     out = Path(cfg["out"])
+    if out.name in ("synthdyad", "synthdyad_text"):
+        # out= names the folder that holds both corpora; accept the corpus folder too
+        log.info("out=%s names a corpus folder; writing both corpora next to it in %s", out, out.parent)
+        out = out.parent
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {"config": cfg, "corpora": {}}
     jobs = [("synthdyad", cfg["n_clips"], synthetic.build_synthdyad)]
