@@ -257,8 +257,13 @@ def test_prepare_script_is_idempotent(prepared) -> None:
 def test_default_size_generation_time(tmp_path: Path) -> None:
     t0 = time.perf_counter()
     c0 = time.process_time()
-    sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=200, progress=False)
-    print(f"200 clips: {time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU")
+    m = sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=200, progress=False)
+    cpu = time.process_time() - c0
+    print(f"200 clips: {time.perf_counter() - t0:.1f} s wall, {cpu:.1f} s CPU")
+    assert sum(s["n_clips"] for s in m["splits"].values()) == 200
+    # CPU time, not wall time: the default corpus must build well under a minute even when
+    # the machine is shared (make test-all only; the figure itself is in the prepare summary)
+    assert cpu < 60
 
 
 # ----------------------------------------------------------------------------- text-motion
