@@ -57,7 +57,8 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
     diffusion = None
     if sampler == "ddim":
         d = m.config.get("diffusion") or {}
-        diffusion = {"num_timesteps": int(d.get("num_timesteps", 1000)), "schedule": d.get("schedule", "cosine")}
+        diffusion = {"num_timesteps": int(d.get("num_timesteps", 1000)), "schedule": d.get("schedule", "cosine"),
+                     "prediction": d.get("prediction", "epsilon")}  # a v-prediction model sampled as eps is noise
     try:
         fmt = motion_format_from_dict(m.motion_format) if m.motion_format else None
     except Exception as exc:

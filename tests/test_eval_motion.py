@@ -202,3 +202,14 @@ def test_bad_inputs_give_typed_errors(setup, tmp_path):
     with pytest.raises(DataError, match="without captions"):
         em.evaluate(base | {"ckpt": ck["backbone"], "controlnet": ck["controlnet"], "text_data": setup["audio"],
                             "max_clips": 2})
+
+
+def test_diffusion_checkpoint_keeps_its_prediction_type(setup, tmp_path):
+    from proact.inference import load_generator
+    from proact.training.checkpoint import read_export, save_export
+
+    export = read_export(setup["ck"]["diffusion"])
+    export["config"]["diffusion"]["prediction"] = "v"
+    path = save_export(tmp_path / "v.pt", export)
+    assert load_generator(path, steps=2).diffusion["prediction"] == "v"
+    assert load_generator(setup["ck"]["diffusion"], steps=2).diffusion["prediction"] == "epsilon"

@@ -626,6 +626,7 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
         "retrieval": None if tscorer is None else str(cfg["retrieval"]),
         "retrieval_reason": None if tscorer is not None else "not measured: no retrieval= checkpoint",
         "held_out_caption_fraction": float(np.mean([u not in train_caps for u in used])) if used else None,
+        "r_precision_batch": min(32, tc.n),
         "labels": sorted(set(labels)),
         "intentions_seed0": intents0,
         "audio": "N(0, 1) noise in normalised units (as the ControlNet's training)",
@@ -714,7 +715,9 @@ def report_markdown(res: dict) -> str:
     else:
         lines += [
             f"{tx['test_clips']} test clips of `{tx['text_data']}`; held-out caption fraction "
-            f"{tx['held_out_caption_fraction']:.2f}; {tx['audio']}.",
+            f"{tx['held_out_caption_fraction']:.2f}; {tx['audio']}; R-precision in batches of "
+            f"{tx.get('r_precision_batch')} (chance R@1 = {1 / max(1, tx.get('r_precision_batch') or 1):.3f}); "
+            f"{len(tx['labels'])} gesture labels (chance accuracy {1 / max(1, len(tx['labels'])):.3f}).",
             "",
             "| System | R@1 ↑ | R@2 ↑ | R@3 ↑ | MM-Dist ↓ | Gesture accuracy ↑ |",
             "|---|---|---|---|---|---|",
