@@ -50,8 +50,10 @@ final_validation: true
 # validate once before training (the start of the val-loss curve); skipped when resuming
 initial_validation: true
 
-# torch intra-op threads (null = torch's default)
-threads: null
+# torch intra-op threads. 1 by default: on a small shared CPU, extra OpenMP threads that
+# wait for busy cores made a training step 3-5x slower in our measurements; null = torch's
+# default (all cores), right for a dedicated machine or a GPU run
+threads: 1
 
 # seed of an automatically prepared synthetic corpus
 data_seed: 0
