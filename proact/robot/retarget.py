@@ -460,9 +460,15 @@ class Retargeter:
 
     # -- solving ---------------------------------------------------------------------------
     def _solve_frame(self, tp: np.ndarray, tr: np.ndarray, iterations: int, limits: list[Any]) -> None:
+        from proact.motion.representation import rotmat_to_quat
+
         mink = self.mink
-        for t, k in zip(self.tasks[: len(self.task_frames)], self.task_frames, strict=True):  # posture last
-            t.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(tr[k]), tp[k]))
+        # one vectorised conversion, then assign: SE3.from_rotation_and_translation +
+        # set_target's copy cost ~20 % of the frame when done task by task
+        k = self.task_frames
+        poses = np.concatenate([rotmat_to_quat(tr[k]), tp[k]], axis=1)
+        for t, pose in zip(self.tasks[: len(k)], poses, strict=True):  # posture is last
+            t.transform_target_to_world = mink.SE3(wxyz_xyz=pose)
         for _ in range(iterations):
             try:
                 v = mink.solve_ik(
