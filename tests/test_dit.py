@@ -185,3 +185,20 @@ def test_prepared_grid_path_equals_plain_calls_and_cache_follows_weights():
         after = euler_sample(m.velocity_fn(a), x0, steps=3)
         torch.testing.assert_close(after, euler_sample(plain, x0, steps=3), rtol=1e-3, atol=1e-3)
     assert not torch.allclose(before, after)
+
+
+def test_isolated_prefix_does_not_see_noisy_frames():
+    m = _tiny()
+    _randomise(m)
+    x, t, a = _inputs()
+    x2 = x.clone()
+    x2[:, 5:] += 1.0
+    out, out2 = m(x, t, a, prefix_len=5), m(x2, t, a, prefix_len=5)
+    torch.testing.assert_close(out[:, :5], out2[:, :5], rtol=1e-5, atol=1e-5)  # prefix: unaffected
+    assert not torch.allclose(out[:, 5:], out2[:, 5:])  # the noisy frames do see the prefix
+    full = _tiny(prefix_attention="full")
+    full.load_state_dict(m.state_dict())
+    assert not torch.allclose(full(x, t, a, prefix_len=5)[:, :5], full(x2, t, a, prefix_len=5)[:, :5])
+    # per-sample prefix lengths build per-sample masks
+    both = m(x, t, a, prefix_len=torch.tensor([5, 2]))
+    torch.testing.assert_close(both[0], out[0], rtol=1e-5, atol=1e-5)

@@ -25,6 +25,7 @@ from typing import Any, Callable
 
 DEFAULTS: dict[str, Any] = {
     "preset": "small",
+    "arch": {},  # DiTConfig overrides on top of the preset, e.g. arch={mlp_ratio: 2}
     "steps": 50,
     "ddim_steps": 200,
     "dtype": "fp32",  # fp32 | bf16 | fp16, or a list: [fp32, bf16]
@@ -62,7 +63,8 @@ def _build(cfg: dict[str, Any], dtype, device):
     from proact.motion.dit import DiT, preset_config
 
     torch.manual_seed(int(cfg["seed"]))
-    base = DiT(preset_config(cfg["preset"], int(cfg["motion_dim"]), max_len=max(300, int(cfg["window"]))))
+    arch = {"max_len": max(300, int(cfg["window"])), **dict(cfg.get("arch") or {})}
+    base = DiT(preset_config(cfg["preset"], int(cfg["motion_dim"]), **arch))
     cn = ControlNetDiT(base, int(cfg["text_dim"]))
     with torch.no_grad():  # zero-initialised layers get small values: timing with live weights
         for p in cn.parameters():

@@ -160,25 +160,27 @@ class ControlNetDiT(nn.Module):
                          prefix_len: int | Tensor | None = None) -> Tensor:
         base = self.base
         if isinstance(cond, Conditioning):
-            return base.forward_prepared(x, base.modulation(cond, t, prefix_len))
+            return base.forward_prepared(x, base.modulation(cond, t, prefix_len), prefix_len=prefix_len)
         B = x.shape[0]
         e = base.time_silu(t, B, _has_prefix(prefix_len))  # shared time embedding, one MLP call
         mod_b = base.combine(cond.base.audio_mod, base.mod_t(e), prefix_len)
         mod_c = base.combine(cond.copy_audio_mod, self.mod_t(e), prefix_len)
-        return self.forward_mods(x, mod_b, mod_c, cond)
+        return self.forward_mods(x, mod_b, mod_c, cond, prefix_len)
 
-    def forward_mods(self, x: Tensor, mod_b: Tensor, mod_c: Tensor, cond: ControlConditioning) -> Tensor:
+    def forward_mods(self, x: Tensor, mod_b: Tensor, mod_c: Tensor, cond: ControlConditioning,
+                     prefix_len: int | Tensor | None = None) -> Tensor:
         """Both streams given their full modulations (B, T, M) and (B, T, depth*6W)."""
         base = self.base
+        mask = base.prefix_mask(x.shape[1], prefix_len, x.device)
         h = base.embed(x)
         hc = h + cond.text_ctx
         scale = cond.scale
         for i, (blk, cblk, link) in enumerate(zip(base.blocks, self.blocks, self.zero_links)):
-            hc = cblk(hc, base.block_mod(mod_c, i))
+            hc = cblk(hc, base.block_mod(mod_c, i), attn_mask=mask)
             r = link(hc)
             if not (isinstance(scale, float) and scale == 1.0):
                 r = r * scale
-            h = blk(h, base.block_mod(mod_b, i)) + r
+            h = blk(h, base.block_mod(mod_b, i), attn_mask=mask) + r
         return base.head(h, mod_b)
 
     # ----- fused inference path ---------------------------------------------------------------
@@ -204,22 +206,31 @@ class ControlNetDiT(nn.Module):
         self.__dict__["_stacked"] = (version, out)
         return out
 
-    def forward_fused(self, x: Tensor, mod: Tensor, fmod: Tensor, cond: ControlConditioning) -> Tensor:
-        """Inference forward with both streams batched: x (B, T, D), mod (2, B, T, depth*6W)
-        (base, copy block modulations), fmod (B, T, 2W) the base's final-layer modulation.
-        Same function as :meth:`forward_mods`, about half the kernel launches."""
+    def forward_fused(self, x: Tensor, mod: Tensor, fmod: Tensor, cond: ControlConditioning,
+                      kv: list[tuple[Tensor, Tensor]] | None = None, offset: int = 0,
+                      mask: Tensor | None = None, return_kv: bool = False):
+        """Inference forward with both streams batched: x (B, T, D) at positions offset..,
+        mod (2, B, T, depth*6W) (base, copy block modulations), fmod (B, T, 2W) the base's
+        final-layer modulation. Same function as :meth:`forward_mods`, about half the kernel
+        launches. ``kv`` are cached prefix keys/values ((2B, H, l, hd) per block) that these
+        tokens also attend to; ``return_kv`` returns this call's (the prefix cache)."""
         base = self.base
         B, T, _ = x.shape
         W, H = base.cfg.width, base.cfg.heads
-        h = base.embed(x)
-        S = torch.stack([h, h + cond.text_ctx]).view(2, B * T, W)
+        h = base.in_proj(x) + base.pos[offset: offset + T].to(x.dtype)
+        S = torch.stack([h, h + cond.text_ctx[:, offset: offset + T]]).view(2, B * T, W)
         scale = cond.scale
+        new_kv = []
         for i, (wq, bq, wp, bp, w1, b1, w2, b2) in enumerate(self._stacked_weights()):
             m = mod[..., i * 6 * W:(i + 1) * 6 * W].reshape(2, B * T, 6 * W)
             sh1, sc1, g1, sh2, sc2, g2 = m.chunk(6, dim=-1)
             y = torch.addcmul(sh1, F.layer_norm(S, (W,)), sc1)
-            qkv = torch.baddbmm(bq, y, wq).view(2 * B, T, 3, H, W // H).permute(2, 0, 3, 1, 4)
-            a = F.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2])
+            q, k, v = torch.baddbmm(bq, y, wq).view(2 * B, T, 3, H, W // H).permute(2, 0, 3, 1, 4)
+            if return_kv:
+                new_kv.append((k, v))
+            if kv is not None:
+                k, v = torch.cat([kv[i][0], k], 2), torch.cat([kv[i][1], v], 2)
+            a = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
             a = torch.baddbmm(bp, a.transpose(1, 2).reshape(2, B * T, W), wp)
             S = torch.addcmul(S, g1, a)
             y = torch.addcmul(sh2, F.layer_norm(S, (W,)), sc2)
@@ -229,7 +240,8 @@ class ControlNetDiT(nn.Module):
             if not (isinstance(scale, float) and scale == 1.0):
                 r = r * scale
             S[0].add_(r)
-        return base.head_final(S[0].view(B, T, W), fmod)
+        out = base.head_final(S[0].view(B, T, W), fmod)
+        return (out, new_kv) if return_kv else out
 
     def forward(self, x: Tensor, t: Tensor, audio: Tensor, text: Tensor | None = None,
                 text_mask: Tensor | None = None, prefix_len: int | Tensor | None = None,
@@ -259,7 +271,7 @@ class PreparedControlVelocity:
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         return self.net.forward_prepared(x, t, self.cond, prefix_len)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None) -> None:
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
         net, base, cond = self.net, self.net.base, self.cond
         am_b, am_c = cond.base.audio_mod, cond.copy_audio_mod
         n = am_c.shape[-1]  # depth * 6W block rows; the base's last 2W rows are its final layer
@@ -274,6 +286,7 @@ class PreparedControlVelocity:
         self.am = torch.stack([am_b[..., :n], am_c])  # (2, B, T, n)
         self.am_final = am_b[..., n:]
         self.buf, self.buf_final = self.am.clone(), self.am_final.clone()
+        self.kv, self.mask = None, None
         if l:
             one = torch.ones(1, device=dev)
             ob = base.time_table(one, key="clean").to(dt)[0]
@@ -281,9 +294,20 @@ class PreparedControlVelocity:
             self.buf[0, :, :l] += ob[:n]
             self.buf[1, :, :l] += oc
             self.buf_final[:, :l] += ob[n:]
+            if base.cfg.prefix_attention == "isolated":
+                if prefix is not None:  # the prefix's keys/values, once per chunk, both streams
+                    _, self.kv = net.forward_fused(prefix.to(dt), self.buf[:, :, :l], self.buf_final[:, :l], cond,
+                                                   return_kv=True)
+                else:
+                    self.mask = base.prefix_mask(am_b.shape[1], l, dev)
 
     def step(self, x: Tensor, k: int) -> Tensor:
         l = self.l
         torch.add(self.am[:, :, l:], self.table[k][:, None, None, :], out=self.buf[:, :, l:])
         torch.add(self.am_final[:, l:], self.final_table[k], out=self.buf_final[:, l:])
-        return self.net.forward_fused(x, self.buf, self.buf_final, self.cond)
+        if self.kv is None:
+            return self.net.forward_fused(x, self.buf, self.buf_final, self.cond, mask=self.mask)
+        v = x.new_zeros(x.shape)  # prefix rows are clamped by the sampler
+        v[:, l:] = self.net.forward_fused(x[:, l:], self.buf[:, :, l:], self.buf_final[:, l:], self.cond,
+                                          kv=self.kv, offset=l)
+        return v

@@ -141,7 +141,7 @@ def ddim_sample(
     clean_l = l if (l and clamp == "clean") else None
     gridded = hasattr(model_fn, "bind_grid")  # prepared DiT velocities: cached time tables
     if gridded:
-        model_fn.bind_grid(taus, clean_l, key=("ddim", steps, num_timesteps))
+        model_fn.bind_grid(taus, clean_l, key=("ddim", steps, num_timesteps), prefix=prefix if clean_l else None)
     for k, s in enumerate(grid):
         a = abar[s]
         a_prev = abar[grid[k + 1]] if k + 1 < len(grid) else 1.0

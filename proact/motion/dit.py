@@ -53,12 +53,18 @@ class DiTConfig:
     pos_encoding: str = "sinusoidal"  # or "learned"
     audio_kernel: int = 5  # temporal context of the audio encoder (frames, odd)
     dropout: float = 0.0
+    # "isolated": clean prefix frames attend only to each other (the noisy frames attend to
+    # everything), so the prefix's keys/values are fixed for a whole chunk and computed once;
+    # "full": plain bidirectional attention
+    prefix_attention: str = "isolated"
 
     def __post_init__(self) -> None:
         if self.width % self.heads:
             raise ConfigError(f"DiTConfig: width {self.width} is not divisible by heads {self.heads}")
         if self.pos_encoding not in ("sinusoidal", "learned"):
             raise ConfigError(f"DiTConfig: pos_encoding must be 'sinusoidal' or 'learned', got {self.pos_encoding!r}")
+        if self.prefix_attention not in ("isolated", "full"):
+            raise ConfigError(f"DiTConfig: prefix_attention must be 'isolated' or 'full', got {self.prefix_attention!r}")
         if self.audio_kernel < 1 or self.audio_kernel % 2 == 0:
             raise ConfigError(f"DiTConfig: audio_kernel must be a positive odd number, got {self.audio_kernel}")
         for name in ("motion_dim", "audio_dim", "width", "depth", "heads", "max_len"):
@@ -161,13 +167,20 @@ class DiTBlock(nn.Module):
         self.fc2 = nn.Linear(hidden, width)
         self.dropout = dropout
 
-    def forward(self, x: Tensor, mod: Tensor) -> Tensor:
-        """x (B, T, W); mod (B, T, 6W) laid out [shift1, scale1+1, gate1, shift2, scale2+1, gate2]."""
+    def forward(self, x: Tensor, mod: Tensor, attn_mask: Tensor | None = None,
+                kv_prefix: tuple[Tensor, Tensor] | None = None, return_kv: bool = False):
+        """x (B, T, W); mod (B, T, 6W) laid out [shift1, scale1+1, gate1, shift2, scale2+1, gate2].
+
+        ``attn_mask`` (B or 1, 1, T, T) bool, True = may attend. ``kv_prefix`` ((B, H, l, hd) x 2)
+        are cached keys/values of earlier tokens that the T tokens also attend to;
+        ``return_kv`` also returns this call's keys and values.
+        """
         B, T, W = x.shape
         sh1, sc1, g1, sh2, sc2, g2 = mod.chunk(6, dim=-1)
         h = torch.addcmul(sh1, F.layer_norm(x, (W,)), sc1)
-        qkv = self.qkv(h).view(B, T, 3, self.heads, W // self.heads).permute(2, 0, 3, 1, 4)
-        a = F.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2],
+        q, k, v = self.qkv(h).view(B, T, 3, self.heads, W // self.heads).permute(2, 0, 3, 1, 4)
+        kk, vv = (k, v) if kv_prefix is None else (torch.cat([kv_prefix[0], k], 2), torch.cat([kv_prefix[1], v], 2))
+        a = F.scaled_dot_product_attention(q, kk, vv, attn_mask=attn_mask,
                                            dropout_p=self.dropout if self.training else 0.0)
         a = self.proj(a.transpose(1, 2).reshape(B, T, W))
         x = torch.addcmul(x, g1, a)
@@ -176,7 +189,8 @@ class DiTBlock(nn.Module):
         h = self.fc2(F.gelu(self.fc1(h)))
         if self.dropout and self.training:
             h = F.dropout(h, self.dropout)
-        return torch.addcmul(x, g2, h)
+        out = torch.addcmul(x, g2, h)
+        return (out, k, v) if return_kv else out
 
 
 def _has_prefix(prefix_len: int | Tensor | None) -> bool:
@@ -299,16 +313,50 @@ class DiT(nn.Module):
         W = self.cfg.width
         return self.out(torch.addcmul(fmod[..., :W], F.layer_norm(h, (W,)), fmod[..., W: 2 * W]))
 
-    def forward_prepared(self, x: Tensor, mod: Tensor, block_residuals: list[Tensor] | None = None) -> Tensor:
+    def prefix_mask(self, T: int, prefix_len: int | Tensor | None, device: torch.device) -> Tensor | None:
+        """Attention mask (B or 1, 1, T, T) isolating the clean prefix, or None."""
+        if self.cfg.prefix_attention != "isolated" or not _has_prefix(prefix_len):
+            return None
+        pl = torch.as_tensor(prefix_len, device=device).reshape(-1, 1, 1, 1)
+        idx = torch.arange(T, device=device)
+        # query i may attend key j unless i is a prefix frame and j is not
+        return ~((idx[:, None] < pl) & (idx[None, :] >= pl))
+
+    def forward_prepared(self, x: Tensor, mod: Tensor, block_residuals: list[Tensor] | None = None,
+                         prefix_len: int | Tensor | None = None) -> Tensor:
         """x (B, T, D), mod (B, T, M) from :meth:`modulation` -> velocity (B, T, D)."""
         if block_residuals is not None and len(block_residuals) != len(self.blocks):
             raise ConfigError(f"DiT: got {len(block_residuals)} block residuals for {len(self.blocks)} blocks")
+        mask = self.prefix_mask(x.shape[1], prefix_len, x.device)
         h = self.embed(x)
         for i, blk in enumerate(self.blocks):
-            h = blk(h, self.block_mod(mod, i))
+            h = blk(h, self.block_mod(mod, i), attn_mask=mask)
             if block_residuals is not None:
                 h = h + block_residuals[i]
         return self.head(h, mod)
+
+    def prefix_cache(self, prefix: Tensor, mod_p: Tensor) -> list[tuple[Tensor, Tensor]]:
+        """Keys/values of the clean prefix (B, l, D) in every block, given its modulation (B, l, M).
+
+        Valid with isolated prefix attention: the prefix then never sees the noisy frames, so
+        these are the same at every solver step of the chunk.
+        """
+        h = self.embed(prefix)
+        kv = []
+        for i, blk in enumerate(self.blocks):
+            h, k, v = blk(h, self.block_mod(mod_p, i), return_kv=True)
+            kv.append((k, v))
+        return kv
+
+    def forward_new(self, x_new: Tensor, mod_new: Tensor, kv: list[tuple[Tensor, Tensor]], offset: int) -> Tensor:
+        """Velocity of the non-prefix frames x_new (B, n, D) at positions offset.. given the prefix cache."""
+        n = x_new.shape[1]
+        if offset + n > self.cfg.max_len:
+            raise ConfigError(f"DiT: window of {offset + n} frames exceeds max_len {self.cfg.max_len}")
+        h = self.in_proj(x_new) + self.pos[offset: offset + n].to(x_new.dtype)
+        for i, blk in enumerate(self.blocks):
+            h = blk(h, self.block_mod(mod_new, i), kv_prefix=kv[i])
+        return self.head(h, mod_new)
 
     def forward(
         self,
@@ -331,7 +379,7 @@ class DiT(nn.Module):
                 raise ConfigError(f"DiT: audio {tuple(audio.shape)} does not match motion {tuple(x.shape)}")
             cond = self.prepare(audio)
         mod = self.modulation(cond, t, prefix_len)
-        return self.forward_prepared(x, mod, block_residuals)
+        return self.forward_prepared(x, mod, block_residuals, prefix_len)
 
     def velocity_fn(self, audio: Tensor) -> "PreparedVelocity":
         """Velocity ``v(x, t, prefix_len=None)`` with the audio conditioning computed once.
@@ -383,16 +431,21 @@ class PreparedVelocity:
         self.table: Tensor | None = None
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
-        return self.model.forward_prepared(x, self.model.modulation(self.cond, t, prefix_len))
+        return self.model.forward_prepared(x, self.model.modulation(self.cond, t, prefix_len), prefix_len=prefix_len)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None) -> None:
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
+        """Once per chunk: the grid's time table, the modulation buffer, and (clean prefix given,
+        isolated prefix attention) the prefix's keys/values, so steps only run the new frames."""
         m, am = self.model, self.cond.audio_mod
         self.l = int(prefix_len or 0)
         self.table = m.time_table(ts.to(am.device), key=key).to(am.dtype)
         self.buf = am.clone()
+        self.kv = None
         if self.l:
             one = m.time_table(torch.ones(1, device=am.device), key="clean").to(am.dtype)[0]
             self.buf[:, : self.l] += one
+            if prefix is not None and m.cfg.prefix_attention == "isolated":
+                self.kv = m.prefix_cache(prefix.to(am.dtype), self.buf[:, : self.l])
 
     def modulation_at(self, k: int) -> Tensor:
         l, am = self.l, self.cond.audio_mod
@@ -400,7 +453,13 @@ class PreparedVelocity:
         return self.buf
 
     def step(self, x: Tensor, k: int) -> Tensor:
-        return self.model.forward_prepared(x, self.modulation_at(k))
+        mod = self.modulation_at(k)
+        if self.kv is None:
+            return self.model.forward_prepared(x, mod, prefix_len=self.l or None)
+        l = self.l
+        v = x.new_zeros(x.shape)  # the prefix rows are clamped by the sampler: zero velocity
+        v[:, l:] = self.model.forward_new(x[:, l:], mod[:, l:], self.kv, l)
+        return v
 
 
 # ----- size report --------------------------------------------------------------------------------

@@ -138,7 +138,7 @@ def euler_sample(
     # step from a table computed once; plain callables get (x, t, prefix_len)
     gridded = hasattr(v_fn, "bind_grid")
     if gridded:
-        v_fn.bind_grid(grid, clean_l, key=("euler", steps))
+        v_fn.bind_grid(grid, clean_l, key=("euler", steps), prefix=prefix if clean_l else None)
     for k in range(steps):
         if l:
             if clamp == "clean":
