@@ -80,6 +80,7 @@ DEFAULTS: dict[str, Any] = {
     "threads": 1,
     "progress": True,
     "n_samples": 3,
+    "text_backbone": True,
     "recaption.base_url": None,
     "recaption.model": None,
     "recaption.api_key_env": "OPENAI_API_KEY",
@@ -464,13 +465,15 @@ def evaluate(cfg: dict) -> dict[str, Any]:
             from proact.data.clips import ClipDataset
 
             train = ClipDataset(corpus.root, "train").motion[:, :t_gen]
-            if len(train) >= 2:
-                from proact.eval.metrics import frechet_distance_features
-
-                fgd_floor = frechet_distance_features(scorer.features(train[:500]), scorer._gt_feat
-                                                      if scorer._gt_feat is not None else scorer.features(gt))
         except DataError:
-            fgd_floor = None
+            train = np.zeros((0,))
+        if len(train) >= corpus.n:
+            # the same number of clips as the test set: a Frechet distance of few samples is
+            # biased upwards, so the floor must pay the same small-sample price as the systems
+            rng = np.random.default_rng(0)
+            floors = [scorer.fgd(train[rng.choice(len(train), corpus.n, replace=False)]) for _ in range(5)]
+            fgd_floor = {"mean": float(np.mean(floors)), "std": float(np.std(floors, ddof=1)), "n": len(floors),
+                         "per_subset": floors, "clips_per_subset": corpus.n}
 
     # --- generated rows ---------------------------------------------------------------------
     check: dict[str, Any] = {}
@@ -534,6 +537,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
             "wrong_audio": "clip i scored against clip (i + N/2) mod N",
         },
         "fgd_gt_train": fgd_floor,
+        "checkpoints": _checkpoint_info(cfg),
         "systems": systems,
         "text": text_info,
         "checks": check,
@@ -589,7 +593,8 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
     gt = tc.motion[:, :t_gen]
     used: list[str] = []
     per: dict[str, list[dict[str, Any]]] = {}
-    gen_for_text = {"backbone": gens["backbone"], **text_gens}
+    # the audio-only backbone on the same prompts is the no-control reference (optional: it costs a system)
+    gen_for_text = ({"backbone": gens["backbone"]} if cfg["text_backbone"] else {}) | text_gens
     last: dict[str, np.ndarray] = {}
     intents0: list[str] = []
     bar = tqdm(total=len(seeds) * len(gen_for_text), desc="text: systems x seeds", unit="run", disable=not progress)
@@ -642,6 +647,19 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
         info["bertscore"] = {"measured": True, **bs["_usage"], "seeds": [0]}
     else:
         info["bertscore"] = {"measured": False, "reason": NOT_MEASURED_VLM}
+    return info
+
+
+def _checkpoint_info(cfg: dict) -> dict[str, Any]:
+    """Path, stage, preset and training step of every model the run used."""
+    from proact.training.checkpoint import read_export
+
+    info = {}
+    for role in ("ckpt", "controlnet", "joint", "diffusion", "fgd_ae", "retrieval"):
+        if cfg[role] is not None:
+            ex = read_export(cfg[role])
+            info[role] = {"path": str(cfg[role]), "stage": ex["config"].get("stage"),
+                          "preset": ex["config"].get("preset"), "global_step": (ex.get("meta") or {}).get("global_step")}
     return info
 
 
@@ -705,7 +723,9 @@ def report_markdown(res: dict) -> str:
                      f"| {bert} | {_fmt(a.get('beat_align_audio_side'))} | {_fmt(a.get('beat_align_stress'))} "
                      f"| {'-' if wrong else _fmt(a.get('div_kinetic'))} |")
     if res.get("fgd_gt_train") is not None:
-        lines += ["", f"FGD floor (GT train split vs GT test split, same extractor): {res['fgd_gt_train']:.2f}."]
+        fl = res["fgd_gt_train"]
+        lines += ["", f"FGD floor (GT train clips vs GT test clips, same extractor, {fl['n']} random subsets of "
+                  f"{fl['clips_per_subset']} train clips): {fl['mean']:.2f} ± {fl['std']:.2f}."]
     tx = res.get("text") or {}
     lines += ["", "## Text control (held-out paraphrased captions, retrieval model)", ""]
     if not tx.get("measured"):
@@ -731,6 +751,9 @@ def report_markdown(res: dict) -> str:
                          f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |")
     if res.get("notes"):
         lines += ["", "Notes:", *[f"- {n}" for n in res["notes"]]]
+    if res.get("checkpoints"):
+        lines += ["", "Checkpoints: " + "; ".join(f"{k} `{v['path']}` ({v['stage']}, {v['preset']}, step {v['global_step']})"
+                                                  for k, v in res["checkpoints"].items()) + "."]
     m = res["machine"]
     lines += ["", f"Machine: {m.get('cpu_model')}, {m.get('usable_cores')} usable cores, torch threads "
               f"{m.get('torch_threads')}; wall {res['wall_s']} s.", ""]
