@@ -287,7 +287,7 @@ class _TextCache:
 
     @property
     def dim(self) -> int:
-        return int(getattr(self.encoder, "dim"))
+        return int(self.encoder.dim)
 
     @torch.no_grad()
     def __call__(self, captions: list[str], device: torch.device) -> tuple[Tensor, Tensor]:
