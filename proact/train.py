@@ -15,7 +15,8 @@ Examples::
 The configs live in ``configs/`` at the repository top level (found as
 ``Path(__file__).parents[1] / "configs"``; set ``PROACT_CONFIG_DIR`` to use another tree).
 Every run folder receives ``checkpoints/last.ckpt``, ``model.pt`` (weights-only loadable),
-``loss_history.csv``, ``csv/`` Lightning metrics, ``results.json`` and ``summary.md``.
+``loss_history.csv``, ``csv/`` Lightning metrics, ``results.json``, ``summary.md`` and
+``loss.png``.
 """
 
 from __future__ import annotations
@@ -184,6 +185,8 @@ def _write_summary(path: Path, res: dict) -> None:
     for k in ("val_loss_initial", "val_loss_final"):
         if res.get(k) is not None:
             lines.append(f"| {k.replace('_', ' ')} | {res[k]:.4f} |")
+    if res.get("files", {}).get("loss_plot"):
+        lines += ["", "![loss curve](loss.png)"]
     lines += ["", "Files: " + ", ".join(f"`{Path(v).name}`" for v in res.get("files", {}).values()), ""]
     path.write_text("\n".join(lines))
 
@@ -310,12 +313,50 @@ def train(cfg) -> dict:
         "files": files,
     }
     if trainer.is_global_zero:
+        plot = _plot_losses(out_dir / "loss.png", history, sorted((out_dir / "csv").glob("version_*")))
+        if plot:
+            files["loss_plot"] = str(plot)
         (out_dir / "results.json").write_text(json.dumps(results, indent=2))
         files["results"] = str(out_dir / "results.json")
         files["summary"] = str(out_dir / "summary.md")
         _write_summary(out_dir / "summary.md", results)
         log.info("results: %s", out_dir / "results.json")
     return results
+
+
+def _plot_losses(path: Path, history: list[dict[str, float]], csv_dirs: list[Path]) -> Path | None:
+    """loss.png: the train loss per step (and val/loss from Lightning's CSV logs, if any)."""
+    if not history:
+        return None
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    import csv
+
+    val: list[tuple[int, float]] = []
+    for d in csv_dirs:
+        f = d / "metrics.csv"
+        if f.exists():
+            with f.open(newline="") as fh:
+                val += [(int(r["step"]), float(r["val/loss"])) for r in csv.DictReader(fh) if r.get("val/loss")]
+    fig, ax = plt.subplots(figsize=(6, 3.2), dpi=100)
+    ax.plot([r["step"] for r in history], [r["loss"] for r in history], lw=0.8, label="train/loss")
+    if val:
+        val.sort()
+        ax.plot([v[0] for v in val], [v[1] for v in val], "o-", ms=3, label="val/loss")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def _val_loss(outputs: list[dict]) -> float | None:

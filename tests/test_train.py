@@ -48,6 +48,7 @@ def test_fast_dev_backbone_writes_results_checkpoint_and_model(corpora, tmp_path
     assert on_disk["global_step"] == 4
     assert on_disk["train_loss"]["steps_logged"] == 4
     assert (tmp_path / "summary.md").read_text().startswith("# Training run")
+    assert (tmp_path / "loss.png").stat().st_size > 1000
     assert (tmp_path / "checkpoints" / "last.ckpt").exists()
     raw = torch.load(tmp_path / "model.pt", map_location="cpu", weights_only=True)
     assert raw["config"]["stage"] == "backbone" and raw["config"]["dit"]["width"] == 32
