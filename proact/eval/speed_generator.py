@@ -166,8 +166,9 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
         base, cn = _build(cfg, dtype, device)
         if cfg["compile"]:
             mode = "reduce-overhead" if device.type == "cuda" else None
-            base.forward_prepared = torch.compile(base.forward_prepared, mode=mode, dynamic=False)
-            cn.forward_mods = torch.compile(cn.forward_mods, mode=mode, dynamic=False)
+            # the per-step networks of the prepared samplers (prefix cached: only new frames run)
+            for obj, name in ((base, "forward_new"), (base, "forward_prepared"), (cn, "forward_fused")):
+                setattr(obj, name, torch.compile(getattr(obj, name), mode=mode, dynamic=False))
         med: dict[tuple[str, str], float] = {}
         for variant, solver in variants:
             chunk = _Chunk(cfg, base, cn, dtype, device, variant, solver)
