@@ -104,7 +104,8 @@ def load_pairwise(path: str | Path) -> dict[str, dict[str, list[int]]]:
     return {q: dict(v) for q, v in out.items()}
 
 
-def anova_tukey(groups: dict[str, list[float]], question: str = "", alpha: float = 0.05) -> AnovaResult:
+def anova_tukey(groups: dict[str, list[int]] | dict[str, list[float]], question: str = "",
+                alpha: float = 0.05) -> AnovaResult:
     """One-way ANOVA over the groups, then Tukey's HSD for every pair."""
     stats = require("scipy.stats", "user-study statistics")
     names = sorted(groups)

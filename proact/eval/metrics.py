@@ -106,7 +106,7 @@ def motion_beats(
     # normalise each joint by its mean speed so large and small joints count alike (EMAGE)
     s = (speed / (speed.mean(axis=0, keepdims=True) + 1e-8)).mean(axis=1)
     t = len(s)
-    beats = []
+    beats: list[int] = []
     for i in range(1, t - 1):
         lo, hi = max(0, i - order), min(t, i + order + 1)
         win = s[lo:hi]

@@ -63,7 +63,7 @@ def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir
     out.mkdir(parents=True, exist_ok=True)
     res: dict[str, Any] = {"session": str(getattr(session, "path", None) or "synthetic"), "configs": {}}
     for name in configs:
-        gen = load_generator(controlnet if name == "full" else ckpt, steps=steps, seed=seed)
+        gen = load_generator(str(controlnet if name == "full" else ckpt), steps=steps, seed=seed)
         fmt = gen.motion_format
         if getattr(fmt, "kind", "") != "human_expmap":
             raise ConfigError("study videos render a human skeleton: use a human-format checkpoint")
