@@ -209,7 +209,7 @@ class BehaviorPlan(BaseModel):
     model_config = ConfigDict(extra="forbid")
     scores: MotivationScores | None = None
     triggered: list[Dimension] = Field(default_factory=list)
-    motion_intent: str = Field("", description="body part + action, e.g. 'raise right hand and wave'")
+    motion_intent: str = Field(default="", description="body part + action, e.g. 'raise right hand and wave'")
     should_interrupt: bool = False
     dialogue_prefill: str = ""
     locomotion: list[LocomotionCommand] = Field(default_factory=list)

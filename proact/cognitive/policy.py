@@ -197,7 +197,7 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
         plan.should_interrupt = False
 
     # 3: locomotion validity and ranges
-    kept = []
+    kept: list[LocomotionCommand] = []
     for c in plan.locomotion:
         if c.action == "idle":
             kept.append(c)
@@ -228,7 +228,7 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
             rules.append(RuleApplication("once_ever", "dialogue", f"already said: {plan.dialogue_prefill!r}"))
             plan.dialogue_prefill, plan.should_interrupt = "", False
         done_turns = {(d, normalise(tg)) for _, d, tg, _ in ctx.history.turns}
-        kept: list[LocomotionCommand] = []
+        kept = []
         for c in plan.locomotion:
             if c.action == "turn":
                 if (c.direction, normalise(c.tracking_target)) in done_turns:

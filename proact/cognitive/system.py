@@ -135,13 +135,16 @@ class CognitiveSystem:
         if c in NEEDS_MODEL and backend is None:
             raise ConfigError(f"condition {c!r} needs an LLM backend (configure llm.base_url/llm.model, or use heuristic)")
         self.backend = backend
-        kw = dict(temperature=self.cfg.temperature, max_tokens=self.cfg.max_tokens, seed=self.cfg.seed)
-        self.encoder = ContextEncoder(backend, self.cfg.scenario_prompt, **kw) if c in ("full", "no_motivation") else None
-        variant = {"full": "full", "no_motivation": "no_motivation", "no_encoder": "no_encoder", "direct_llm": "direct"}.get(c)
-        self.planner = (
-            BehaviorPlanner(backend, self.cfg.scenario_prompt, variant=variant, history_limit=self.cfg.history_limit, **kw)
-            if variant else None
-        )
+        self.encoder: ContextEncoder | None = None
+        self.planner: BehaviorPlanner | None = None
+        if backend is not None and c in NEEDS_MODEL:
+            kw: dict[str, Any] = dict(temperature=self.cfg.temperature, max_tokens=self.cfg.max_tokens, seed=self.cfg.seed)
+            if c in ("full", "no_motivation"):
+                self.encoder = ContextEncoder(backend, self.cfg.scenario_prompt, **kw)
+            variant = {"full": "full", "no_motivation": "no_motivation", "no_encoder": "no_encoder", "direct_llm": "direct"}[c]
+            self.planner = BehaviorPlanner(
+                backend, self.cfg.scenario_prompt, variant=variant, history_limit=self.cfg.history_limit, **kw
+            )
         self.heuristic = HeuristicCognition() if c == "heuristic" else None
         self.reset()
 
@@ -207,6 +210,9 @@ class CognitiveSystem:
             # client's CPU work to send the encoder request then overlaps the planner's wait
             jobs: dict[str, Any] = {}
             assert self.planner is not None
+            backend = self.backend
+            if backend is None:
+                raise ConfigError(f"condition {cfg.condition!r} needs an LLM backend")
             uncompressed = cfg.condition in ("no_encoder", "direct_llm")
             preq = self.planner.build_request(
                 seen_turns if uncompressed else since_last,
@@ -219,11 +225,11 @@ class CognitiveSystem:
             )
             pname = "direct" if cfg.condition == "direct_llm" else "planner"
             inputs["prompt_chars"][pname] = preq.text_chars()
-            jobs[pname] = self.backend.complete(preq)
+            jobs[pname] = backend.complete(preq)
             if self.encoder is not None:
                 req = self.encoder.build_request(prev_memory, enc_turns, enc_frames, prev_plan, now)
                 inputs["prompt_chars"]["encoder"] = req.text_chars()
-                jobs["encoder"] = self.backend.complete(req)
+                jobs["encoder"] = backend.complete(req)
             names = list(jobs)
             guarded = [asyncio.wait_for(j, cfg.call_timeout_s) for j in jobs.values()]
             if cfg.concurrent:

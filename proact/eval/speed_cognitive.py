@@ -176,7 +176,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     # (a) bounded context
     series = _tokens_over_session(cfg, progress)
     end = float(cfg["session_minutes"])
-    ctx_rows = []
+    ctx_rows: list[dict[str, Any]] = []
     for cond, pts in series.items():
         a, b = _at(pts, 5.0), _at(pts, end)
         ctx_rows.append({
@@ -187,7 +187,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     plot = _plot(series, Path(cfg["plot_path"]))
 
     # (b) concurrency and (c) harness cost
-    conc_rows = []
+    conc_rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, (enc_s, plan_s) in enumerate(pairs):
             row: dict[str, Any] = {"measure": "cycle time", "encoder_s": enc_s, "planner_s": plan_s}
@@ -198,7 +198,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
                 slower = [max(r.latency_s["encoder"], r.latency_s["planner"]) for r in recs]
                 tag = "concurrent" if concurrent else "sequential"
                 row[f"{tag}_cycle_s"] = round(statistics.median(walls), 4)
-                if concurrent:
+                if cas is not None:  # only the concurrent run records a cassette
                     row["slower_call_s"] = round(statistics.median(slower), 4)
                     row["ratio_to_slower_call"] = round(statistics.median(w / s for w, s in zip(walls, slower, strict=True)), 4)
                     row["ratio_to_injected"] = round(statistics.median(walls) / max(enc_s, plan_s, 1e-9), 4)

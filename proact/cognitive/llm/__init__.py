@@ -6,10 +6,13 @@ package imports nothing heavy. ``make_backend`` builds one from a config mapping
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .base import LLMBackend
 
 
-def make_backend(cfg: dict[str, Any]):
+def make_backend(cfg: dict[str, Any]) -> LLMBackend:
     """Build a backend from ``{"kind": "openai"|"local", ..., "cassette": {path, mode, repeat}}``.
 
     The API key is never taken from ``cfg``: only the *name* of its environment variable
@@ -23,7 +26,7 @@ def make_backend(cfg: dict[str, Any]):
             raise ConfigError(f"llm.{bad} is not allowed in config files: put the key in an environment variable and set llm.api_key_env")
     cassette = cfg.pop("cassette", None)
     kind = cfg.pop("kind", "openai")
-    inner = None
+    inner: LLMBackend | None = None
     if kind == "openai":
         from .openai_backend import OpenAIBackend
 
@@ -40,4 +43,6 @@ def make_backend(cfg: dict[str, Any]):
 
         base_url = cfg.get("base_url") or ("https://api.openai.com/v1" if kind == "openai" else "local")
         return Cassette(inner=inner, model=cfg.get("model"), base_url=base_url, **cassette)
+    if inner is None:  # unreachable: only a strict cassette skips the live backend
+        raise ConfigError(f"llm.kind {kind!r}: no backend was built")
     return inner

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from typing import Literal
 
 from ..memory import (
     DIMENSIONS,
@@ -114,8 +115,8 @@ class HeuristicCognition:
             s.last_user_t = max(s.last_user_t, turn.t)
             if "?" in turn.text:
                 s.open_question_t = turn.t
-            for m in PUT.finditer(turn.text):
-                s.placements[m["obj"].lower()] = f"{m['prep']} {m['loc']}".lower()
+            for pm in PUT.finditer(turn.text):
+                s.placements[pm["obj"].lower()] = f"{pm['prep']} {pm['loc']}".lower()
             m = REMIND.search(turn.text)
             if m and m["task"].strip() not in s.reminders:
                 s.reminders.append(m["task"].strip())
@@ -184,7 +185,9 @@ class HeuristicCognition:
                     gesture = gesture or "Tilt the head and shrug the shoulders to show uncertainty"
             if m := TURN_REQ.search(turn.text):
                 raise_to("user_intent", 5, f"asks the robot to turn {m['dir']}")
-                loco.append(LocomotionCommand(action="turn", direction=m["dir"].lower(), magnitude=45.0,
+                # TURN_REQ only matches left/right; spelled out so the Literal type holds
+                side: Literal["left", "right"] = "left" if m["dir"].lower() == "left" else "right"
+                loco.append(LocomotionCommand(action="turn", direction=side, magnitude=45.0,
                                               tracking_target="direction the user pointed to", reasoning="explicit request"))
             elif MOVE_REQ.search(turn.text):
                 raise_to("user_intent", 5, "asks the robot to come closer")

@@ -161,6 +161,8 @@ class LLMTestServer:
         if self._httpd is None:
             raise RuntimeError("server not started")
         host, port = self._httpd.server_address[:2]
+        if isinstance(host, bytes):  # typeshed allows bytes for AF_UNIX-style addresses
+            host = host.decode()
         return f"http://{host}:{port}/v1"
 
     def start(self) -> LLMTestServer:
