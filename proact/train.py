@@ -206,6 +206,13 @@ def train(cfg) -> dict:
     from proact.training.data import corpus_info, iter_roots, prepare_corpus
     from proact.training.nets import dit_config_dict
 
+    if logging.getLogger().handlers:  # Hydra set up logging: no second copy of Lightning's lines
+        for name in ("lightning", "lightning.pytorch", "lightning.fabric"):
+            lg = logging.getLogger(name)
+            for h in list(lg.handlers):
+                if type(h) is logging.StreamHandler:
+                    lg.removeHandler(h)
+            lg.propagate = True
     out_dir = Path(cfg.paths.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if cfg.get("threads"):

@@ -50,13 +50,17 @@ class LossHistory(L.Callback):
         self._writer.writerows(rows)
         self._fh.flush()
 
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        # the rate this step uses (the scheduler has moved on by on_train_batch_end)
+        self._lr = trainer.optimizers[0].param_groups[0]["lr"] if trainer.optimizers else float("nan")
+
     def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
         if self._writer is None:
             return
         loss = outputs["loss"] if isinstance(outputs, dict) else outputs
         if loss is None:
             return
-        lr = trainer.optimizers[0].param_groups[0]["lr"] if trainer.optimizers else float("nan")
+        lr = getattr(self, "_lr", float("nan"))
         self._writer.writerow({"step": trainer.global_step - 1, "epoch": trainer.current_epoch,
                                "loss": f"{float(loss):.6g}", "lr": f"{lr:.6g}"})
         self._fh.flush()
