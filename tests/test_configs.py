@@ -93,3 +93,12 @@ def test_every_experiment_runs_in_fast_dev(experiment, data_dir, backbone, tmp_p
         base = load_model(backbone)
         for k, v in base.net.state_dict().items():
             torch.testing.assert_close(model.net.base.state_dict()[k], v, rtol=0, atol=0)
+
+
+def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
+    cfg = compose_train([], tmp_path)
+    assert cfg.stage == "backbone" and cfg.model.net.preset == "small"
+    assert cfg.model.audio_dropout == 0.2 and cfg.model.gaussian_audio_prob == 0.3
+    assert Path(cfg.data.root).parts[-2:] == ("data", "synthdyad") and cfg.prepare_missing_data
+    assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 400
+    assert cfg.callbacks.last_checkpoint.save_last and cfg.auto_resume and cfg.export
