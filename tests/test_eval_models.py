@@ -70,3 +70,29 @@ def test_fgd_separates_shifted_distributions() -> None:
     same = frechet_distance_features(fgd_features(ae, a), fgd_features(ae, b))
     shifted = frechet_distance_features(fgd_features(ae, a), fgd_features(ae, c))
     assert shifted > 5 * same
+
+
+def test_recaption_caches_and_bertscore_ranks(tmp_path, monkeypatch) -> None:
+    import asyncio
+
+    from llm_server import LLMTestServer
+
+    from proact.cognitive.llm.openai_backend import OpenAIBackend
+    from proact.eval.recaption import Recaptioner, bertscore_f1
+
+    monkeypatch.setenv("PROACT_TEST_KEY", "x")
+
+    def responder(body):
+        n = sum(1 for p in body["messages"][0]["content"] if p.get("type") == "image_url")
+        return {"caption": "The person waves the right hand." if n == 2 else "The person nods the head."}
+
+    frames = [[b"\xff\xd8one", b"\xff\xd8two"], [b"\xff\xd8three"]]
+    with LLMTestServer(responder=responder) as srv:
+        backend = OpenAIBackend(model="vlm", base_url=srv.url, api_key_env="PROACT_TEST_KEY")
+        rc = Recaptioner(backend, tmp_path / "caps.jsonl")
+        caps = asyncio.run(rc.caption_all(frames))
+        assert caps == ["The person waves the right hand.", "The person nods the head."]
+        again = Recaptioner(backend, tmp_path / "caps.jsonl")  # a rerun reads the cache
+        assert asyncio.run(again.caption_all(frames)) == caps and len(srv.requests) == 2
+    f1 = bertscore_f1(caps, ["The person waves a hand.", "The person waves a hand."])
+    assert f1[0] > f1[1]
