@@ -484,7 +484,7 @@ def seams_on_corpus(gen: StreamingGenerator, root: str | Path, split: str = "tes
 
 def main(argv: list[str] | None = None) -> None:
     """``python -m proact.motion.streaming model=<model.pt> data=<corpus> [split=test clips=8 steps=50
-    overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 out=<dir>]``:
+    overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 ramp=0 out=<dir>]``:
     seam continuity of streamed clips."""
     import json
     import sys
@@ -495,7 +495,8 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(int(args.get("threads", 1)))
     overlap = int(args.get("overlap", 30))
     gen = StreamingGenerator.from_checkpoint(args["model"], window=overlap + 30, overlap=overlap,
-                                             steps=int(args.get("steps", 50)), clamp=args.get("clamp", "clean"))
+                                             steps=int(args.get("steps", 50)), clamp=args.get("clamp", "clean"),
+                                             control_ramp_chunks=int(args.get("ramp", 0)))
     if "prefix_attention" in args:  # e.g. a checkpoint trained before isolated prefix attention
         base = gen.model.base if hasattr(gen.model, "base") else gen.model
         base.cfg.prefix_attention = args["prefix_attention"]
