@@ -50,8 +50,8 @@ def test_equals_base_exactly_at_init_and_without_text():
     assert torch.equal(cn(x, t, a, text, mask, prefix_len=3), ref)
     assert torch.equal(cn(x, t, a, None, prefix_len=3), ref)
     # the copy really is a copy: same blocks, same block modulation
-    for b, c in zip(base.blocks, cn.blocks):
-        for pb, pc in zip(b.parameters(), c.parameters()):
+    for b, c in zip(base.blocks, cn.blocks, strict=False):
+        for pb, pc in zip(b.parameters(), c.parameters(), strict=False):
             assert torch.equal(pb, pc) and pb.data_ptr() != pc.data_ptr()
     # the prepared (once-per-chunk) path is the same function
     v = cn.velocity_fn(a, text, mask)
@@ -84,7 +84,7 @@ def test_base_never_changes_while_controlnet_trains():
     for k, v in base.state_dict().items():
         assert torch.equal(v, before[k]), k
     # ...while the branch did learn: the links left zero and the output now differs from the base
-    assert any(not torch.equal(b, lin.weight) for b, lin in zip(links_before, cn.zero_links))
+    assert any(not torch.equal(b, lin.weight) for b, lin in zip(links_before, cn.zero_links, strict=False))
     x, t, a, text, mask = _inputs(seed=9)
     with torch.no_grad():
         assert not torch.allclose(cn(x, t, a, text, mask), base(x, t, a))

@@ -100,7 +100,7 @@ def test_prefix_clamp_exact(clamp):
     out = ddim_sample(f, xT, steps=5, prefix=prefix, clamp=clamp)
     assert torch.equal(out[:, :4], prefix) and len(seen) == 5
     abar = alphas_cumprod(T_STEPS, "cosine")
-    for (xp, tau, pl), s in zip(seen, ddim_timesteps(5, T_STEPS)):
+    for (xp, _tau, pl), s in zip(seen, ddim_timesteps(5, T_STEPS), strict=False):
         if clamp == "clean":
             assert torch.equal(xp, prefix) and pl == 4
         else:

@@ -21,7 +21,8 @@ as a reference (``eager_reference=true``).
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 DEFAULTS: dict[str, Any] = {
     "preset": "small",

@@ -31,7 +31,14 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from proact.errors import ConfigError
-from proact.motion.dit import Conditioning, DiT, PreparedVelocity, _has_prefix, scale_one_vector, sinusoidal_positions
+from proact.motion.dit import (
+    Conditioning,
+    DiT,
+    PreparedVelocity,
+    _has_prefix,
+    scale_one_vector,
+    sinusoidal_positions,
+)
 
 
 @dataclass
@@ -175,7 +182,7 @@ class ControlNetDiT(nn.Module):
         h = base.embed(x)
         hc = h + cond.text_ctx
         scale = cond.scale
-        for i, (blk, cblk, link) in enumerate(zip(base.blocks, self.blocks, self.zero_links)):
+        for i, (blk, cblk, link) in enumerate(zip(base.blocks, self.blocks, self.zero_links, strict=False)):
             hc = cblk(hc, base.block_mod(mod_c, i), attn_mask=mask)
             r = link(hc)
             if not (isinstance(scale, float) and scale == 1.0):
@@ -196,7 +203,7 @@ class ControlNetDiT(nn.Module):
             return hit[1]
         out = []
         with torch.no_grad():
-            for b, c in zip(self.base.blocks, self.blocks):
+            for b, c in zip(self.base.blocks, self.blocks, strict=False):
                 ws = []
                 for name in ("qkv", "proj", "fc1", "fc2"):
                     lb, lc = getattr(b, name), getattr(c, name)

@@ -21,7 +21,7 @@ Run ``python -m proact.motion.dit`` for each preset's parameter count and FLOPs.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import torch
@@ -75,7 +75,7 @@ class DiTConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "DiTConfig":
+    def from_dict(cls, d: dict[str, Any]) -> DiTConfig:
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:
@@ -381,7 +381,7 @@ class DiT(nn.Module):
         mod = self.modulation(cond, t, prefix_len)
         return self.forward_prepared(x, mod, block_residuals, prefix_len)
 
-    def velocity_fn(self, audio: Tensor) -> "PreparedVelocity":
+    def velocity_fn(self, audio: Tensor) -> PreparedVelocity:
         """Velocity ``v(x, t, prefix_len=None)`` with the audio conditioning computed once.
 
         The samplers also use its grid interface (``bind_grid`` / ``step``), which takes the

@@ -32,9 +32,10 @@ from __future__ import annotations
 import concurrent.futures as cf
 import statistics
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import torch
@@ -57,12 +58,12 @@ class StreamStats:
     audio_std: np.ndarray
 
     @classmethod
-    def identity(cls, motion_dim: int, audio_dim: int = 2 * FEATURES_PER_STREAM) -> "StreamStats":
+    def identity(cls, motion_dim: int, audio_dim: int = 2 * FEATURES_PER_STREAM) -> StreamStats:
         return cls(np.zeros(motion_dim, np.float32), np.ones(motion_dim, np.float32),
                    np.zeros(audio_dim, np.float32), np.ones(audio_dim, np.float32))
 
     @classmethod
-    def from_any(cls, stats: Any) -> "StreamStats":
+    def from_any(cls, stats: Any) -> StreamStats:
         """A StreamStats, a dict (clips.load_stats / model.pt 'stats'), or a stats.npz / corpus folder."""
         if isinstance(stats, StreamStats):
             return stats
@@ -200,7 +201,7 @@ class StreamingGenerator:
         self.reset()
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, text_encoder: Any = None, **kw: Any) -> "StreamingGenerator":
+    def from_checkpoint(cls, path: str | Path, text_encoder: Any = None, **kw: Any) -> StreamingGenerator:
         """A generator around an exported ``model.pt`` (backbone, ControlNet or joint stage),
         with the checkpoint's normalisation stats and motion format."""
         from proact.training.checkpoint import load_model

@@ -64,7 +64,7 @@ class TextEncoder:
         if not texts:
             return torch.zeros(0, 0, self.dim), torch.zeros(0, 0, dtype=torch.bool)
         todo = sorted({s for s in texts if s not in self._cache}) if self.cache_enabled else list(dict.fromkeys(texts))
-        fresh = dict(zip(todo, self._run(todo))) if todo else {}
+        fresh = dict(zip(todo, self._run(todo), strict=False)) if todo else {}
         if self.cache_enabled:
             self._cache.update(fresh)
             rows = [self._cache[s] for s in texts]
