@@ -241,6 +241,9 @@ def train(cfg) -> dict:
     OmegaConf.save(cfg, out_dir / "config.yaml", resolve=True)
 
     datamodule = instantiate(cfg.data)
+    if hasattr(datamodule, "export_stats"):
+        # the stats the batches are actually normalised with (a ControlNet uses its backbone's)
+        info = dict(info, stats=datamodule.export_stats())
     module = instantiate(cfg.model)
     net_cfg = _plain(cfg.model.net)
     export_config = {

@@ -9,6 +9,7 @@ audio:
 text:
   _target_: proact.data.datamodule.TextMotionDataModule
   root: ${paths.data_dir}/synthdyad_text
+  stats_from: ${paths.data_dir}/synthdyad   # one normalisation for both corpora: the audio corpus'
   batch_size: 32
   window: 60
   prefix_max: 30

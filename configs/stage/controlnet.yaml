@@ -5,3 +5,7 @@ defaults:
   - override /data: synthdyad_text
   - override /model: controlnet
 stage: controlnet
+data:
+  # the frozen backbone was trained on motion normalised with its corpus' stats: the text
+  # corpus must be normalised the same way, and the export carries the same stats
+  stats_from: ${backbone_ckpt}

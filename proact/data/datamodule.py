@@ -123,6 +123,23 @@ class WindowDataset(Dataset):
         }
 
 
+def stats_of(source: str | Path) -> dict[str, np.ndarray]:
+    """Normalisation stats from a corpus folder / ``stats.npz``, or from a model checkpoint
+    (``model.pt``, ``last.ckpt`` or a training run folder)."""
+    p = Path(source)
+    if (p / "stats.npz").exists() or p.name == "stats.npz":
+        return load_stats(p if p.is_dir() else p.parent)
+    from proact.training.checkpoint import read_export
+
+    stats = read_export(p).get("stats") or {}
+    out = {k: (v.detach().cpu().numpy() if hasattr(v, "detach") else np.asarray(v)).astype(np.float32)
+           for k, v in stats.items()}
+    missing = [k for k in ("motion_mean", "motion_std", "audio_mean", "audio_std") if k not in out]
+    if missing:
+        raise DataError(p, f"checkpoint has no normalisation stats {missing}")
+    return out
+
+
 class _WindowDataModule(L.LightningDataModule):
     noise_audio_default = False
 
@@ -137,9 +154,13 @@ class _WindowDataModule(L.LightningDataModule):
         windows_per_clip: int = 2,
         noise_audio: bool | None = None,
         drop_last: bool = True,
+        stats_from: str | Path | None = None,
     ) -> None:
         super().__init__()
         self.root = Path(root)
+        # normalise with another corpus' or model's statistics: a ControlNet trained on a
+        # frozen backbone must see motion in the units the backbone was trained in
+        self.stats_from = None if stats_from in (None, "") else str(stats_from)
         self.batch_size = int(batch_size)
         self.window = int(window)
         self.prefix_max = int(prefix_max)
@@ -153,6 +174,12 @@ class _WindowDataModule(L.LightningDataModule):
         self.stats: dict[str, np.ndarray] | None = None
 
     # ---- helpers other components use -------------------------------------------------
+    def export_stats(self) -> dict[str, np.ndarray]:
+        """The statistics this data is normalised with (what a trained model must store)."""
+        self.setup()
+        assert self.stats is not None
+        return self.stats
+
     @property
     def motion_format(self) -> dict[str, Any]:
         self.setup()
@@ -166,7 +193,7 @@ class _WindowDataModule(L.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         if self.datasets:
             return
-        self.stats = load_stats(self.root)
+        self.stats = load_stats(self.root) if self.stats_from is None else stats_of(self.stats_from)
         for k, split in enumerate(("train", "val", "test")):
             clips = ClipDataset(self.root, split)
             if len(clips) == 0:

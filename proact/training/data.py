@@ -27,6 +27,10 @@ class JointDataModule(L.LightningDataModule):
         super().__init__()
         self.audio, self.text = audio, text
 
+    def export_stats(self):
+        """Both corpora are normalised with the audio corpus' stats (configs/data/joint.yaml)."""
+        return self.audio.export_stats()
+
     def prepare_data(self) -> None:
         self.audio.prepare_data()
         self.text.prepare_data()
