@@ -27,8 +27,11 @@ Two clocks:
   the behavioral loop then runs chunk by chunk, timing every generator call, and the
   real-time schedule (audio arrival, generation start/end, playback deadline) is replayed
   from those measured times. Late chunks and dropped frames are what the same computation
-  would produce live on this machine; the real-time factor is session time over the
-  wall time of the whole pass.
+  would produce live on this machine.
+
+Both clocks report the real-time factor as session time over the compute time of the
+30 fps path (feature extraction, generator, motion sinks including the simulated robot),
+summed, so concurrency never flatters it.
 """
 
 from __future__ import annotations
@@ -101,6 +104,7 @@ class RuntimeReport:
     session_s: float
     wall_s: float
     real_time_factor: float
+    busy_s: float
     chunks: int
     late_chunks: int
     dropped_frames: int
@@ -174,6 +178,7 @@ class DualSystemRuntime:
         self._loco_rejected = 0
         self._intent_left = 0
         self._verbal_tasks: list[asyncio.Task] = []
+        self._busy_s = 0.0  # compute time of the 30 fps path: features, generator, sinks
 
     # ------------------------------------------------------------------ shared pieces
     def _extractors(self) -> tuple[Any, Any]:
@@ -222,8 +227,10 @@ class DualSystemRuntime:
         return self.session.audio[0, a:b], self.session.audio[1, a:b]
 
     def _publish(self, t: float, frame: np.ndarray) -> None:
+        t0 = time.perf_counter()
         for s in self.sinks:
             s.push(t, frame)
+        self._busy_s += time.perf_counter() - t0
 
     # ------------------------------------------------------------------ fast clock
     async def _precompute_cycles(self) -> None:
@@ -263,7 +270,9 @@ class DualSystemRuntime:
         for fed in range(1, self.n_feeds + 2):
             if fed <= self.n_feeds:
                 ya, yu = self._feed_audio(fed - 1)
+                t_feat = time.perf_counter()
                 fa, fu = ext_a.push(ya), ext_u.push(yu)
+                self._busy_s += time.perf_counter() - t_feat
             else:  # end of the session: the extractors release their look-ahead frames
                 fa, fu = ext_a.flush(), ext_u.flush()
             pend_a, pend_u = np.concatenate([pend_a, fa]), np.concatenate([pend_u, fu])
@@ -281,6 +290,7 @@ class DualSystemRuntime:
                 t0 = time.perf_counter()
                 motion = np.asarray(self.gen.step(ca, cu))
                 gen_s = time.perf_counter() - t0
+                self._busy_s += gen_s
                 if k == 0:
                     play0 = audio_ready + self.cfg.budget_s
                 start = max(audio_ready, prev_end)  # one generator: chunks run back to back
@@ -323,7 +333,10 @@ class DualSystemRuntime:
 
         def features(i: int) -> tuple[np.ndarray, np.ndarray]:
             ya, yu = self._feed_audio(i)
-            return ext_a.push(ya), ext_u.push(yu)
+            t0 = time.perf_counter()
+            out = ext_a.push(ya), ext_u.push(yu)
+            self._busy_s += time.perf_counter() - t0
+            return out
 
         async def behavioral() -> None:
             pend_a = np.zeros((0, 181), np.float32)
@@ -350,6 +363,7 @@ class DualSystemRuntime:
                     t0 = time.perf_counter()
                     motion = await loop.run_in_executor(None, self.gen.step, ca, cu)
                     gen_s = time.perf_counter() - t0
+                    self._busy_s += gen_s
                     if k == 0:
                         play0_box.append(ready + self.cfg.budget_s)
                         first_ready.set()
@@ -456,7 +470,10 @@ class DualSystemRuntime:
         verbal = [asdict(e) for e in getattr(self.verbal, "events", [])]
         return RuntimeReport(
             clock=self.cfg.clock, session_s=session_s, wall_s=wall,
-            real_time_factor=session_s / wall if wall > 0 else float("inf"),
+            # session time over the compute time of the 30 fps path (features, generator,
+            # robot sinks): how many times faster than real time that path runs on this machine
+            real_time_factor=session_s / self._busy_s if self._busy_s > 0 else float("inf"),
+            busy_s=self._busy_s,
             chunks=len(chunks), late_chunks=sum(c.late for c in chunks), dropped_frames=int(dropped),
             frames_published=int(published), feature_latency_frames=int(lat),
             # chunk 0's first frame belongs to audio time 0 and plays at its deadline
