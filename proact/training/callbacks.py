@@ -136,7 +136,9 @@ class RenderSamples(L.Callback):
             stem = self.dir / f"step{step:07d}_{i}"
             np.save(stem.with_suffix(".npy"), x[i].numpy())
             self.written.append(str(stem.with_suffix(".npy")))
-            if not pl_module.motion_format:
+            # only human skeleton formats have a stick figure here; G1 angles need the robot's
+            # own kinematics (the deployment check renders those), the .npy is still written
+            if (pl_module.motion_format or {}).get("kind") != "human_expmap":
                 continue
             try:
                 from proact.render import render_motion
