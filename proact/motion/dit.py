@@ -537,6 +537,9 @@ def main(argv: list[str] | None = None) -> None:
               f"{r['tflops_sample']:.3f} |")
     print("REFERENCE (paper size, per-block AdaLN, MLP ratio 4): ~185 M params, ~55 GFLOPs/forward at "
           "150 frames, ~2.74 TFLOPs per 50-step sample.")
+    print("This DiT's AdaLN reads concat(time, audio) (2W -> 6W per block, the paper's concatenation), "
+          "which adds ~59 M parameters to the paper preset; with a streaming prefix cache a solver step "
+          "runs only the new frames (about half the per-step FLOPs above for 30 + 30 frames).")
     if args.check:
         for name in PRESETS:
             if name == "paper":
