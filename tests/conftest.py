@@ -28,3 +28,15 @@ def g1_mjcf() -> Path:
     if not path or not Path(path).exists():
         pytest.skip("PROACT_G1_MJCF does not point at a G1 model")
     return Path(path)
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Tiny models on a shared 2-core machine: a second intra-op thread only adds barrier
+    waits. Test modules opt in with ``pytestmark = pytest.mark.usefixtures(...)``."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)

@@ -10,14 +10,7 @@ from proact.motion.controlnet import ControlNetDiT
 from proact.motion.dit import DiT, DiTConfig
 from proact.motion.flow import cfm_loss, euler_sample
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # tiny models on a shared 2-core machine: a second intra-op thread only adds barrier waits
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 D, A, E = 7, 362, 16
 

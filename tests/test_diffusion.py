@@ -11,14 +11,7 @@ from proact.errors import ConfigError
 from proact.motion.diffusion import alphas_cumprod, ddim_sample, ddim_timesteps, ddpm_loss, model_time
 from proact.motion.dit import DiT, DiTConfig
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # tiny models on a shared 2-core machine: a second intra-op thread only adds barrier waits
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 T_STEPS = 1000
 

@@ -9,14 +9,7 @@ import torch.nn.functional as F
 from proact.errors import ConfigError
 from proact.motion.dit import PRESETS, DiT, DiTConfig, count_params, main, preset_config, size_table
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # tiny models on a shared 2-core machine: a second intra-op thread only adds barrier waits
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 D, A = 9, 362
 

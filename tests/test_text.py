@@ -10,14 +10,7 @@ import torch
 from proact.errors import ConfigError
 from proact.motion.text import build_text_encoder
 
-
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    # tiny models on a shared 2-core machine: a second intra-op thread only adds barrier waits
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 transformers = pytest.importorskip("transformers")
 
