@@ -134,3 +134,28 @@ def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
     assert not bad["passed"]
     failed = {c["check"] for c in bad["checks"] if not c["passed"]}
     assert failed and "late chunks" not in failed
+
+
+def test_plans_route_to_channels_and_backbones_skip_gestures(g1_ckpt) -> None:
+    from proact.cognitive.system import CycleRecord
+    from proact.runtime.sinks import LoggingVerbalSink
+
+    class Robot:
+        def __init__(self) -> None:
+            self.cmds: list = []
+
+        def submit_locomotion(self, cmd, t) -> None:
+            self.cmds.append((t, cmd))
+
+    plan = {"motion_intent": "wave the right hand", "dialogue_prefill": "Hello there.", "should_interrupt": False,
+            "locomotion": [{"action": "turn", "direction": "left", "magnitude": 30}]}
+    rec = CycleRecord(index=0, condition="full", t_start=0.0, t_end=1.0, inputs={}, raw_plan=plan, plan=plan,
+                      rules=[], memory={}, tokens={}, latency_s={}, attempts={}, triggered=True, motivation=5)
+    robot, verbal = Robot(), LoggingVerbalSink()
+    rt = _runtime(g1_ckpt, 3.0, "fast")
+    rt.robot, rt.verbal = robot, verbal
+    rt.slot.put(rec)
+    rt._apply_plan(1.5)
+    assert rt._plans == {"gesture": 0, "dialogue": 1, "locomotion": 1} and rt._skipped_gestures == 1
+    assert robot.cmds == [(1.5, plan["locomotion"][0])] and verbal.events[0].prefill == "Hello there."
+    assert rt.gen.intention is None  # the audio-only backbone was never asked to take an intention

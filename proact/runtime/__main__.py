@@ -109,6 +109,10 @@ class RetargetedGenerator:
     def intention(self) -> str | None:
         return self.gen.intention
 
+    @property
+    def has_controlnet(self) -> bool:
+        return bool(self.gen.has_controlnet)
+
 
 def load_robot_generator(cfg: dict) -> Any:
     """The StreamingGenerator (the ControlNet when given, so intentions work) producing G1 vectors."""

@@ -179,6 +179,13 @@ class DualSystemRuntime:
         self._intent_left = 0
         self._verbal_tasks: list[asyncio.Task] = []
         self._busy_s = 0.0  # compute time of the 30 fps path: features, generator, sinks
+        self.channels = tuple(self.cfg.channels)
+        if "gesture" in self.channels and not getattr(generator, "has_controlnet", True):
+            # an audio-only backbone cannot take intentions: plans still route dialogue and
+            # locomotion, gesture intents are counted as skipped
+            self.channels = tuple(c for c in self.channels if c != "gesture")
+            log.info("the generator has no ControlNet: gesture intentions are not applied")
+        self._skipped_gestures = 0
 
     # ------------------------------------------------------------------ shared pieces
     def _extractors(self) -> tuple[Any, Any]:
@@ -192,12 +199,15 @@ class DualSystemRuntime:
         rec = self.slot.take()
         if rec is not None and rec.triggered:
             plan = rec.plan
-            intent = (plan.get("motion_intent") or "").strip() if "gesture" in self.cfg.channels else ""
+            intent = (plan.get("motion_intent") or "").strip()
+            if intent and "gesture" not in self.channels:
+                self._skipped_gestures += 1
+                intent = ""
             if intent:
                 self.gen.set_intention(intent)
                 self._intent_left = self.cfg.intention_chunks
                 self._plans["gesture"] += 1
-            prefill = (plan.get("dialogue_prefill") or "").strip() if "dialogue" in self.cfg.channels else ""
+            prefill = (plan.get("dialogue_prefill") or "").strip() if "dialogue" in self.channels else ""
             if prefill and self.verbal is not None:
                 self._plans["dialogue"] += 1
                 coro = self.verbal.say(t, prefill, bool(plan.get("should_interrupt")))
@@ -205,7 +215,7 @@ class DualSystemRuntime:
                     self._verbal_tasks.append(asyncio.get_running_loop().create_task(coro))
                 except RuntimeError:  # no running loop (fast clock outside asyncio)
                     asyncio.run(coro)
-            for cmd in (plan.get("locomotion") or []) if "locomotion" in self.cfg.channels else []:
+            for cmd in (plan.get("locomotion") or []) if "locomotion" in self.channels else []:
                 if cmd.get("action") in (None, "", "idle") or self.robot is None or not self.cfg.apply_locomotion:
                     continue
                 try:
@@ -480,7 +490,8 @@ class DualSystemRuntime:
             motion_latency_s=chunks[0].deadline if chunks else float("nan"),
             gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
             cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
-            plans_applied=dict(self._plans), locomotion_rejected=self._loco_rejected,
+            plans_applied=dict(self._plans, gesture_skipped=self._skipped_gestures),
+            locomotion_rejected=self._loco_rejected,
             chunk_log=[asdict(c) for c in chunks],
             cycle_log=[{"index": c.index, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
                         "motivation": c.motivation, "failure": c.failure,
