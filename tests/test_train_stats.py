@@ -21,6 +21,12 @@ def test_controlnet_uses_and_exports_the_backbone_stats(tmp_path) -> None:
     train(compose_train(base, tmp_path / "bb"))
     bb = read_export(tmp_path / "bb" / "model.pt")["stats"]
     assert not np.allclose(bb["motion_mean"].numpy(), own["motion_mean"])  # the corpora differ
+    # the backbone is normalised over the union of both corpora (configs/data/synthdyad.yaml)
+    from proact.data.datamodule import stats_of
+
+    union = stats_of([data / "synthdyad", data / "synthdyad_text"])
+    assert np.allclose(bb["motion_std"].numpy(), union["motion_std"], rtol=1e-5)
+    assert not np.allclose(union["motion_std"], load_stats(data / "synthdyad")["motion_std"])
     train(compose_train(base + ["stage=controlnet", f"backbone_ckpt={tmp_path / 'bb' / 'model.pt'}"], tmp_path / "cn"))
     cn = read_export(tmp_path / "cn" / "model.pt")["stats"]
     for k in ("motion_mean", "motion_std", "audio_mean", "audio_std"):

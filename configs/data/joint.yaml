@@ -6,10 +6,11 @@ audio:
   batch_size: 32
   window: 60
   prefix_max: 30
+  stats_from: [ "${paths.data_dir}/synthdyad", "${paths.data_dir}/synthdyad_text" ]
 text:
   _target_: proact.data.datamodule.TextMotionDataModule
   root: ${paths.data_dir}/synthdyad_text
-  stats_from: ${paths.data_dir}/synthdyad   # one normalisation for both corpora: the audio corpus'
+  stats_from: [ "${paths.data_dir}/synthdyad", "${paths.data_dir}/synthdyad_text" ]   # one normalisation for both
   batch_size: 32
   window: 60
   prefix_max: 30

@@ -6,3 +6,7 @@ root: ${paths.data_dir}/synthdyad
 batch_size: 16        # CPU default; experiment=backbone_paper_gpu uses 64
 window: 60          # frames per training window (the streaming 1 s setting: 30 cached + 30 new)
 prefix_max: 30      # random clamped prefix 0..30 so training matches the overlap clamp
+# normalise over both synthetic corpora, so the backbone and the ControlNet trained on it
+# share one representation (text gestures move joints the conversations barely use);
+# "?" = included when it exists
+stats_from: [ "${paths.data_dir}/synthdyad", "?${paths.data_dir}/synthdyad_text" ]

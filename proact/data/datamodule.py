@@ -13,6 +13,7 @@ with prefix lengths from a fixed per-split seed, so every evaluation sees the sa
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -123,9 +124,47 @@ class WindowDataset(Dataset):
         }
 
 
-def stats_of(source: str | Path) -> dict[str, np.ndarray]:
-    """Normalisation stats from a corpus folder / ``stats.npz``, or from a model checkpoint
-    (``model.pt``, ``last.ckpt`` or a training run folder)."""
+log = logging.getLogger(__name__)
+
+
+def _union_stats(roots: list[Path]) -> dict[str, np.ndarray]:
+    """Motion stats over the union of several corpora's train splits (frame-weighted);
+    audio stats from the first corpus (the one with speech)."""
+    from proact.data.clips import STD_FLOOR, read_manifest
+
+    parts = []
+    for r in roots:
+        m = read_manifest(r)
+        n = int(m["splits"]["train"]["n_clips"]) * int(m["clip_len"])
+        parts.append((n, load_stats(r)))
+    total = sum(n for n, _ in parts)
+    if total == 0:
+        raise DataError(roots[0], "no train frames to compute normalisation stats from")
+    mean = sum(n * st["motion_mean"].astype(np.float64) for n, st in parts) / total
+    var = sum(n * (st["motion_std"].astype(np.float64) ** 2 + (st["motion_mean"] - mean) ** 2) for n, st in parts) / total
+    first = parts[0][1]
+    return {"motion_mean": mean.astype(np.float32),
+            "motion_std": np.maximum(np.sqrt(var), STD_FLOOR).astype(np.float32),
+            "audio_mean": first["audio_mean"], "audio_std": first["audio_std"]}
+
+
+def stats_of(source: Any) -> dict[str, np.ndarray]:
+    """Normalisation stats from a corpus folder / ``stats.npz``, a model checkpoint
+    (``model.pt``, ``last.ckpt`` or a training run folder), or a list of corpus folders
+    (their union: what a backbone and a ControlNet trained on two corpora must share)."""
+    if not isinstance(source, (str, Path)):  # a list of corpora; "?path" = use it if it exists
+        roots = []
+        for r in source:
+            r = str(r)
+            if r.startswith("?"):
+                if not (Path(r[1:]) / "manifest.json").exists():
+                    log.warning("normalisation stats: optional corpus %s is missing, not included", r[1:])
+                    continue
+                r = r[1:]
+            roots.append(Path(r))
+        if not roots:
+            raise DataError(None, "stats_from lists no existing corpus")
+        return load_stats(roots[0]) if len(roots) == 1 else _union_stats(roots)
     p = Path(source)
     if (p / "stats.npz").exists() or p.name == "stats.npz":
         return load_stats(p if p.is_dir() else p.parent)
@@ -154,13 +193,14 @@ class _WindowDataModule(L.LightningDataModule):
         windows_per_clip: int = 2,
         noise_audio: bool | None = None,
         drop_last: bool = True,
-        stats_from: str | Path | None = None,
+        stats_from: Any = None,
     ) -> None:
         super().__init__()
         self.root = Path(root)
         # normalise with another corpus' or model's statistics: a ControlNet trained on a
         # frozen backbone must see motion in the units the backbone was trained in
-        self.stats_from = None if stats_from in (None, "") else str(stats_from)
+        self.stats_from = None if stats_from in (None, "") else (
+            [str(r) for r in stats_from] if not isinstance(stats_from, (str, Path)) else str(stats_from))
         self.batch_size = int(batch_size)
         self.window = int(window)
         self.prefix_max = int(prefix_max)
