@@ -58,7 +58,10 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
     if sampler == "ddim":
         d = m.config.get("diffusion") or {}
         diffusion = {"num_timesteps": int(d.get("num_timesteps", 1000)), "schedule": d.get("schedule", "cosine"),
-                     "prediction": d.get("prediction", "epsilon")}  # a v-prediction model sampled as eps is noise
+                     "prediction": d.get("prediction", "epsilon"),  # a v-prediction model sampled as eps is noise
+                     # DDIM's x0 estimate explodes at high noise levels without the usual
+                     # clipping; +-5 std in normalised units keeps every real pose
+                     "clip_x0": float(d.get("clip_x0", 5.0))}
     try:
         fmt = motion_format_from_dict(m.motion_format) if m.motion_format else None
     except Exception as exc:
