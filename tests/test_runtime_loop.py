@@ -59,7 +59,7 @@ def test_fast_clock_schedule_and_counts(g1_ckpt) -> None:
     # frames are published on the 30 fps grid, after the features' look-ahead and the budget
     dt = np.diff(rec.times)
     assert np.allclose(dt, 1 / 30, atol=1e-6)
-    assert rep.motion_latency_s == pytest.approx(rep.chunk_log[0]["audio_ready"] + 0.5)
+    assert rep.motion_latency_s == pytest.approx(rep.chunk_log[0]["audio_ready"] + rt.cfg.budget_s)
 
 
 def test_fast_clock_counts_late_chunks_with_a_tight_budget(g1_ckpt) -> None:

@@ -6,7 +6,7 @@ Commands::
                   session=<folder>|synth:<seconds> ckpt=<model.pt> [controlnet=<model.pt>]
                   [cognitive=heuristic|none|full|no_motivation|direct_llm|no_encoder]
                   [llm.base_url=... llm.model=... llm.api_key_env=...] [clock=fast|wall]
-                  [steps=50] [budget_s=0.5] [threshold.<name>=<value>] [sim.<field>=<value>] [out=...]
+                  [steps=50] [budget_s=1.0] [threshold.<name>=<value>] [sim.<field>=<value>] [out=...]
     run           the live-style runtime on the wall clock, streaming BVH to a local socket
                   and a file: session=... ckpt=... [port=0] [seconds=...] [out=...]
     make-session  write a synthetic recorded session: out=<folder> seconds=600 [seed=0]
@@ -31,7 +31,7 @@ from proact.errors import ConfigError, ProactError
 log = logging.getLogger("proact.runtime")
 
 COMMON = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic", "steps": 50,
-          "seed": 0, "seconds": None, "out": None, "budget_s": 0.5, "clock": "fast"}
+          "seed": 0, "seconds": None, "out": None, "budget_s": 1.0, "clock": "fast"}
 
 
 def _split(cfg: dict, prefix: str) -> dict:

@@ -63,7 +63,9 @@ class ChunkGenerator(Protocol):
 class RuntimeConfig:
     clock: str = "fast"  # "wall" | "fast"
     chunk_frames: int = 30
-    budget_s: float = 0.5  # motion latency past feature availability; a chunk must be ready by then
+    # a chunk must be ready this long after its audio and features are: the paper's real-time
+    # criterion T_gen < T_motion for 1 s chunks (it is also the motion latency it adds)
+    budget_s: float = 1.0
     feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
     intention_chunks: int = 2  # chunks a gesture intent stays applied
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
