@@ -26,7 +26,7 @@ import torch
 from torch import Tensor
 
 from proact.errors import ConfigError
-from proact.motion.flow import _check_clamp, prefix_mask
+from proact.motion.flow import _check_clamp, check_prefix, prefix_mask
 
 PREDICTIONS = ("epsilon", "v")
 SCHEDULES = ("cosine", "linear")
@@ -128,12 +128,7 @@ def ddim_sample(
     _check_prediction(prediction)
     _check_clamp(clamp)
     B, T, D = xT.shape
-    l = 0
-    if prefix is not None:
-        if prefix.dim() != 3 or prefix.shape[0] != B or prefix.shape[2] != D or prefix.shape[1] >= T:
-            raise ConfigError(f"ddim_sample: prefix {tuple(prefix.shape)} does not fit a window {tuple(xT.shape)}")
-        l = prefix.shape[1]
-        prefix = prefix.to(xT.dtype)
+    prefix, l = check_prefix(prefix, xT, "ddim_sample")
     abar = alphas_cumprod(num_timesteps, schedule).tolist()  # python floats: no per-step syncs
     grid = ddim_timesteps(steps, num_timesteps)
     # built on the device by arithmetic (no host->device copy: the loop can be graph-captured)

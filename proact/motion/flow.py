@@ -106,6 +106,17 @@ def cfm_loss(
 
 
 @torch.no_grad()
+def check_prefix(prefix: Tensor | None, x: Tensor, who: str) -> tuple[Tensor | None, int]:
+    """Validate a cached prefix (B, l, D) against a window x (B, T, D); returns it in x's
+    dtype and its length l (0 without a prefix). Shared by the flow and DDIM samplers."""
+    if prefix is None:
+        return None, 0
+    B, T, D = x.shape
+    if prefix.dim() != 3 or prefix.shape[0] != B or prefix.shape[2] != D or prefix.shape[1] >= T:
+        raise ConfigError(f"{who}: prefix {tuple(prefix.shape)} does not fit a window {tuple(x.shape)}")
+    return prefix.to(x.dtype), int(prefix.shape[1])
+
+
 def euler_sample(
     v_fn: VelocityFn,
     x0: Tensor,
@@ -123,12 +134,7 @@ def euler_sample(
     if steps < 1:
         raise ConfigError(f"euler_sample: steps must be >= 1, got {steps}")
     B, T, D = x0.shape
-    l = 0
-    if prefix is not None:
-        if prefix.dim() != 3 or prefix.shape[0] != B or prefix.shape[2] != D or prefix.shape[1] >= T:
-            raise ConfigError(f"euler_sample: prefix {tuple(prefix.shape)} does not fit a window {tuple(x0.shape)}")
-        l = prefix.shape[1]
-        prefix = prefix.to(x0.dtype)
+    prefix, l = check_prefix(prefix, x0, "euler_sample")
     x = x0.clone()
     dt = 1.0 / steps
     traj = [x.clone()] if return_trajectory else []
