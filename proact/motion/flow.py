@@ -105,7 +105,6 @@ def cfm_loss(
     return (err * weight).sum() / weight.sum().clamp_min(1.0)
 
 
-@torch.no_grad()
 def check_prefix(prefix: Tensor | None, x: Tensor, who: str) -> tuple[Tensor | None, int]:
     """Validate a cached prefix (B, l, D) against a window x (B, T, D); returns it in x's
     dtype and its length l (0 without a prefix). Shared by the flow and DDIM samplers."""
@@ -117,6 +116,7 @@ def check_prefix(prefix: Tensor | None, x: Tensor, who: str) -> tuple[Tensor | N
     return prefix.to(x.dtype), int(prefix.shape[1])
 
 
+@torch.no_grad()
 def euler_sample(
     v_fn: VelocityFn,
     x0: Tensor,
