@@ -204,3 +204,21 @@ def test_seam_metric_detects_steps_and_passes_smooth_motion():
     assert seam_metric(joints, chunk=30)["ok"]
     with pytest.raises(DataError, match="boundary"):
         seam_metric(smooth[:20], chunk=30)
+
+
+def test_bf16_network_keeps_fp32_state_and_tracks_fp32():
+    from proact.motion.streaming import resolve_dtype
+
+    a, u = _audio(60)
+    ref = StreamingGenerator(_model(), window=20, overlap=10, steps=8).generate(a, u)
+    gen = StreamingGenerator(_model(), window=20, overlap=10, steps=8, dtype="bf16")
+    assert gen.dtype == torch.bfloat16 and next(gen.model.parameters()).dtype == torch.bfloat16
+    out = gen.generate(a, u)
+    assert out.dtype == np.float32 and gen._cache.dtype == torch.float32
+    # bf16 weights/activations, fp32 accumulation of the Euler steps: close, not equal
+    err = np.abs(out - ref)
+    assert 0 < err.max() < 0.1 * np.abs(ref).max()
+    assert resolve_dtype("fp32") == torch.float32 and resolve_dtype(torch.float16) == torch.float16
+    assert resolve_dtype("auto", "cpu") in (torch.float32, torch.bfloat16)
+    with pytest.raises(ConfigError, match="dtype"):
+        resolve_dtype("int3")

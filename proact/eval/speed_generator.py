@@ -83,7 +83,9 @@ class _Chunk:
         g = torch.Generator(device="cpu").manual_seed(int(cfg["seed"]) + 1)
         B, W, l, D = int(cfg["batch"]), int(cfg["window"]), int(cfg["overlap"]), int(cfg["motion_dim"])
         mk = lambda *shape: torch.randn(*shape, generator=g).to(device=device, dtype=dtype)  # noqa: E731
-        self.x0, self.audio, self.prefix = mk(B, W, D), mk(B, W, base.cfg.audio_dim), mk(B, l, D) if l else None
+        # as in StreamingGenerator: the solver state and the prefix stay fp32 around the network
+        self.x0, self.audio = mk(B, W, D).float(), mk(B, W, base.cfg.audio_dim)
+        self.prefix = mk(B, l, D).float() if l else None
         self.base, self.cn, self.variant, self.solver = base, cn, variant, solver
         self.steps = int(cfg["steps"] if solver == "euler" else cfg["ddim_steps"])
         self.ctx = None

@@ -276,7 +276,7 @@ class PreparedControlVelocity:
         self.net, self.cond = net, cond
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
-        return self.net.forward_prepared(x, t, self.cond, prefix_len)
+        return self.net.forward_prepared(x.to(self.cond.copy_audio_mod.dtype), t, self.cond, prefix_len)
 
     def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
         net, base, cond = self.net, self.net.base, self.cond
@@ -310,6 +310,7 @@ class PreparedControlVelocity:
 
     def step(self, x: Tensor, k: int) -> Tensor:
         l = self.l
+        x = x.to(self.am.dtype)  # solver state may be fp32 around a bf16 network (see PreparedVelocity)
         torch.add(self.am[:, :, l:], self.table[k][:, None, None, :], out=self.buf[:, :, l:])
         torch.add(self.am_final[:, l:], self.final_table[k], out=self.buf_final[:, l:])
         if self.kv is None:

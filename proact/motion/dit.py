@@ -431,6 +431,7 @@ class PreparedVelocity:
         self.table: Tensor | None = None
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+        x = x.to(self.cond.audio_mod.dtype)
         return self.model.forward_prepared(x, self.model.modulation(self.cond, t, prefix_len), prefix_len=prefix_len)
 
     def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
@@ -453,6 +454,9 @@ class PreparedVelocity:
         return self.buf
 
     def step(self, x: Tensor, k: int) -> Tensor:
+        # the solver may keep its state in a wider dtype than the network (fp32 state, bf16
+        # network): Euler increments of dt * v are below bf16's resolution near |x| ~ 1
+        x = x.to(self.cond.audio_mod.dtype)
         mod = self.modulation_at(k)
         if self.kv is None:
             return self.model.forward_prepared(x, mod, prefix_len=self.l or None)

@@ -46,6 +46,42 @@ from proact.errors import ConfigError, DataError
 
 FEATURES_PER_STREAM = 181
 
+_DTYPE_NAMES = {"fp32": torch.float32, "float32": torch.float32, "bf16": torch.bfloat16,
+                "bfloat16": torch.bfloat16, "fp16": torch.float16, "float16": torch.float16}
+
+
+def cpu_has_fast_bf16() -> bool:
+    """True when this CPU has native bf16 matmuls (AMX or AVX512-BF16); elsewhere bf16 is
+    emulated and slower than fp32."""
+    for probe in ("_is_amx_tile_supported", "_is_avx512_bf16_supported"):
+        fn = getattr(torch.cpu, probe, None)
+        try:
+            if fn is not None and fn():
+                return True
+        except Exception:  # noqa: BLE001 - a missing/changed private probe means "unknown"
+            pass
+    return False
+
+
+def resolve_dtype(dtype: Any, device: str | torch.device = "cpu") -> torch.dtype:
+    """The network dtype for ``dtype`` = a torch dtype, ``fp32``/``bf16``/``fp16`` or ``auto``.
+
+    ``auto``: bf16 on CUDA and on CPUs with native bf16 matmuls, fp32 otherwise. The solver
+    state stays fp32 in every case (see :meth:`StreamingGenerator._generate`).
+    """
+    if isinstance(dtype, torch.dtype):
+        return dtype
+    if dtype is None:
+        return torch.float32
+    name = str(dtype).lower().removeprefix("torch.")
+    if name == "auto":
+        if torch.device(device).type == "cuda":
+            return torch.bfloat16
+        return torch.bfloat16 if cpu_has_fast_bf16() else torch.float32
+    if name not in _DTYPE_NAMES:
+        raise ConfigError(f"dtype must be one of {sorted(_DTYPE_NAMES)} or 'auto', got {dtype!r}")
+    return _DTYPE_NAMES[name]
+
 
 # ----- normalisation statistics -------------------------------------------------------------------
 @dataclass
@@ -141,6 +177,8 @@ class StreamingGenerator:
         window, overlap: window n and cached overlap l; each chunk emits n - l frames.
         steps: solver steps (Euler for ``sampler="flow"``, DDIM for ``sampler="ddim"``).
         text_encoder: a :mod:`proact.motion.text` encoder, needed for string intentions.
+        dtype: the network's dtype (``fp32``, ``bf16``, ``fp16``, a torch dtype, or ``auto``,
+            see :func:`resolve_dtype`); the model is cast to it in place.
         budget_s: per-chunk deadline (default the chunk's duration).
         realtime: enforce the deadline with a worker thread (see module docstring).
     """
@@ -160,7 +198,7 @@ class StreamingGenerator:
         text_encoder: Any = None,
         seed: int = 0,
         device: str | torch.device = "cpu",
-        dtype: torch.dtype = torch.float32,
+        dtype: torch.dtype | str = torch.float32,
         budget_s: float | None = None,
         realtime: bool = False,
         on_miss: str = "hold",
@@ -175,7 +213,10 @@ class StreamingGenerator:
             raise ConfigError(f"StreamingGenerator: on_miss must be 'hold', got {on_miss!r}")
         if initial not in ("free", "rest"):
             raise ConfigError(f"StreamingGenerator: initial must be 'free' or 'rest', got {initial!r}")
-        self.model = model.eval()
+        self.device, self.dtype = torch.device(device), resolve_dtype(dtype, device)
+        # the network runs in self.dtype (cast in place: a generator owns its model); the
+        # solver state, the cache and the output stay fp32
+        self.model = model.to(device=self.device, dtype=self.dtype).eval()
         self.cfg = model.cfg
         if window > self.cfg.max_len:
             raise ConfigError(f"StreamingGenerator: window {window} exceeds the model's max_len {self.cfg.max_len}")
@@ -190,7 +231,6 @@ class StreamingGenerator:
         self.diffusion = dict(diffusion or {})
         self.text_encoder = text_encoder
         self.seed = int(seed)
-        self.device, self.dtype = torch.device(device), dtype
         self.realtime, self.on_miss, self.initial = bool(realtime), on_miss, initial
         self.control_ramp_chunks = int(control_ramp_chunks)
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
@@ -319,7 +359,7 @@ class StreamingGenerator:
         prefix = self._cache
         if prefix is None and self.initial == "rest" and self.overlap:
             prefix = torch.zeros(self.overlap, self.cfg.motion_dim, device=self.device)
-        x0 = torch.randn(1, self.window, self.cfg.motion_dim, generator=self._gen, device=self.device).to(self.dtype)
+        x0 = torch.randn(1, self.window, self.cfg.motion_dim, generator=self._gen, device=self.device)
         ctx, scale = (self._ctx, self._scale) if self._ctx is not None and self._scale > 0 else (None, 0.0)
         job = (x0, win_audio, prefix, ctx, scale)
 
@@ -365,7 +405,9 @@ class StreamingGenerator:
             v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=float(scale))
         else:
             v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
-        pre = None if prefix is None or not self.overlap else prefix[None].to(self.dtype)
+        # fp32 state and prefix around a possibly bf16 network: the prepared velocities cast
+        # their input, and the sampler accumulates dt * v in fp32
+        pre = None if prefix is None or not self.overlap else prefix[None].float()
         if self.sampler == "flow":
             from proact.motion.flow import euler_sample
 

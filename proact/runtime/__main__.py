@@ -31,7 +31,10 @@ from proact.errors import ConfigError, ProactError
 log = logging.getLogger("proact.runtime")
 
 COMMON = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic", "steps": 50,
-          "seed": 0, "seconds": None, "out": None, "budget_s": 1.0, "clock": "fast"}
+          "seed": 0, "seconds": None, "out": None, "budget_s": 1.0, "clock": "fast",
+          # the generator network's dtype: auto = bf16 where the CPU has native bf16 matmuls
+          # (or on CUDA), else fp32; the solver state stays fp32 either way
+          "dtype": "auto"}
 
 
 def _split(cfg: dict, prefix: str) -> dict:
@@ -121,7 +124,7 @@ def load_robot_generator(cfg: dict) -> Any:
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required (a backbone, or controlnet=<model.pt> for intentions)")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]))
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"])
     kind = getattr(gen.motion_format, "kind", "")
     if kind == "g1_joint_angles":
         return gen
@@ -163,7 +166,7 @@ def cmd_run(argv: list[str]) -> int:
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]))
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"])
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)
     rec = RecorderSink()

@@ -241,7 +241,8 @@ def to_markdown(res: dict) -> str:
     rt = res["runtime"]
     lines = [f"# Deployment check: **{v}**", "",
              f"Session {res['session']} ({rt['session_s']:.0f} s), checkpoint {res['ckpt']}, clock {rt['clock']}, "
-             f"cognitive {res['cognitive']}. Machine: {res['machine']}.", "",
+             f"cognitive {res['cognitive']}, generator dtype {res.get('generator_dtype', 'unknown')}. "
+             f"Machine: {res['machine']}.", "",
              "| check | value | limit | result |", "| --- | ---: | ---: | --- |"]
     for r in res["checks"]:
         val = f"{r['value']:.4g}"
@@ -298,6 +299,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     res = {
         "passed": all(c["passed"] for c in checks), "checks": checks,
         "session": str(getattr(session, "path", None) or "synthetic"), "ckpt": ckpt, "cognitive": cognitive_name,
+        "generator_dtype": str(getattr(getattr(generator, "gen", generator), "dtype", "unknown")).removeprefix("torch."),
         "budget_s": rcfg.budget_s, "thresholds": asdict(th), "runtime": rt_summary, "robot": sim_summary,
         "locomotion_commands": [{"t": t, "cmd": c, "status": s} for t, c, s in sim_sink.commands],
         "chunk_log": rt.chunk_log, "cycle_log": rt.cycle_log, "verbal": rt.verbal, "figures": figures,
