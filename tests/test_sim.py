@@ -38,6 +38,25 @@ def test_gesture_is_tracked_within_limits(sim):
     assert np.abs(held - sim.stand[3]).max() < 0.02
 
 
+def test_jittery_targets_stay_under_the_velocity_limit(g1_mjcf):
+    """Targets that jump every frame saturate the reference velocity; the reference rides
+    at ref_vel_margin x the limit, so PD overshoot never reaches the checked limit, while
+    a reference at the limit itself does overshoot (what the margin is for)."""
+    g = SimG1(mjcf=str(g1_mjcf), meshes=False).g1
+    T = 90
+    x = np.tile(g.standing_pose(), (T, 1))
+    rng = np.random.default_rng(0)
+    for name in ("left_shoulder_roll_joint", "right_shoulder_yaw_joint", "right_wrist_roll_joint"):
+        j = g.joint_index(name)
+        x[:, j] = np.clip(0.3 + 0.4 * rng.standard_normal(T), g.q_lower[j] + 0.1, g.q_upper[j] - 0.1)
+    at_limit = SimG1(mjcf=str(g1_mjcf), meshes=False, ref_vel_margin=1.0).run_motion(x)
+    shaped = SimG1(mjcf=str(g1_mjcf), meshes=False).run_motion(x)
+    assert at_limit.vel_violations > 0 and at_limit.max_abs_qdot_ratio > 1.0  # overshoot at the limit
+    assert shaped.vel_violations == 0 and shaped.max_abs_qdot_ratio < 1.0
+    with pytest.raises(RobotError, match="ref_vel_margin"):
+        SimG1(mjcf=str(g1_mjcf), meshes=False, ref_vel_margin=0.0)
+
+
 def test_momentum_cap_binds(sim):
     free = sim.run_motion(_gesture(sim, T=45))
     capped = SimG1(mjcf=sim.cfg.mjcf, meshes=False, lin_momentum_cap=0.3, ang_momentum_cap=0.1)

@@ -8,7 +8,8 @@ step:
 
 1. first-order approach with time constant ``smooth_tau``, capped by a braking curve
    ``sqrt(2 a |e|)`` so the acceleration limit never forces an overshoot,
-2. per-joint velocity clip (``G1Model.vel_limit``),
+2. per-joint velocity clip (``ref_vel_margin`` x ``G1Model.vel_limit``, headroom for the
+   tracking overshoot),
 3. per-joint acceleration clip (``acc_limit``),
 4. upper-body momentum cap: the linear momentum of the torso subtree
    (``mj_jacSubtreeCom`` x subtree mass) and its angular momentum about its centre of
@@ -58,6 +59,9 @@ class SimConfig:
     substeps: int = 16  # physics steps per 30 fps frame -> dt = 1/480 s
     smooth_tau: float = 0.02  # s
     vel_fraction: float = 0.2  # operating velocity limit as a fraction of motor maxima
+    # the reference is shaped to this fraction of the operating limit: PD tracking of a
+    # reference riding exactly at the limit overshoots it by ~1 %, which the check counts
+    ref_vel_margin: float = 0.95
     acc_limit: float = 80.0  # rad/s^2, reference shaping (= RetargetConfig.acc_limit)
     lin_momentum_cap: float = 3.0  # kg m/s, torso subtree
     ang_momentum_cap: float = 1.0  # kg m^2/s, torso subtree about its COM
@@ -140,7 +144,9 @@ class SimG1:
         g = self.g1
         self.upper = np.array([g.joint_index(n) for n in UPPER_JOINTS])
         self.legs = np.setdiff1d(np.arange(g.nj), self.upper)
-        self._vmax_u = g.vel_limit[self.upper]
+        if not 0.0 < cfg.ref_vel_margin <= 1.0:
+            raise RobotError(f"SimConfig.ref_vel_margin must be in (0, 1], got {cfg.ref_vel_margin}")
+        self._vmax_u = cfg.ref_vel_margin * g.vel_limit[self.upper]
         self._lo_u, self._hi_u = g.q_lower[self.upper], g.q_upper[self.upper]
         self._inv_vlim = 1.0 / g.vel_limit
         ff = {"none": 0, "gravity": 1, "inverse_dynamics": 2}
