@@ -59,6 +59,23 @@ def test_export_is_weights_only_and_reloads_same_network(tmp_path, fmt):
     torch.testing.assert_close(out, ref)
 
 
+def test_checkpoint_rebuilds_its_architecture_after_a_preset_changes(tmp_path, fmt, monkeypatch):
+    from proact.motion import dit as dit_mod
+
+    torch.manual_seed(0)
+    net = build_dit("tiny", fmt.dim, 362)  # the preset as it is today, no overrides
+    net_cfg = {"_target_": "proact.training.nets.build_dit", "preset": "tiny", "motion_dim": fmt.dim,
+               "audio_dim": 362, "overrides": {}}
+    config = {"stage": "backbone", "preset": "tiny", "net": net_cfg, "dit": net.cfg.to_dict()}
+    stats = {"motion_mean": np.zeros(fmt.dim), "motion_std": np.ones(fmt.dim)}
+    path = save_export(tmp_path / "model.pt", make_export(net.state_dict(), config, fmt.to_dict(), stats))
+    # a later version redefines the preset: the stored DiTConfig, not the name, decides
+    monkeypatch.setitem(dit_mod.PRESETS, "tiny", {**dit_mod.PRESETS["tiny"], "width": 48})
+    assert build_dit("tiny", fmt.dim, 362).cfg.width == 48
+    loaded = load_model(path, expect_preset="tiny")
+    assert loaded.net.cfg.to_dict() == net.cfg.to_dict()
+
+
 def test_wrong_preset_is_a_clear_error(tmp_path, fmt):
     export, _ = _export(fmt)
     path = save_export(tmp_path / "model.pt", export)

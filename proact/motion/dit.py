@@ -84,12 +84,17 @@ class DiTConfig:
 
 
 # Presets fix the architecture; motion_dim/audio_dim come from the data.
-# "small": 4 x 256 runs 50 Euler steps on a 60-frame window well inside real time on 2 CPU
-# cores (see `python -m proact.eval speed suite=generator`). "paper": the paper's 6 blocks,
-# 8 heads, width 1280 (MLP ratio 4, per-block AdaLN: ~185 M parameters).
+# "small": 4 x 128 is sized for a laptop-class CPU core: a solver step runs 30 new frames, so
+# every step streams all block weights through the cache for little arithmetic, and at
+# width 256 (12 MB of fp32 block weights) that weight traffic alone took ~2/3 of a 50-step
+# chunk's budget on the project's machine; at width 128 the weights stay in L2. It also
+# trains ~2.5x faster per step, which bought more steps in the same minutes (lower loss and
+# less jitter than 4 x 256 in our runs). See `python -m proact.eval speed suite=generator`
+# and `arch={width: 256}` to compare. "paper": the paper's 6 blocks, 8 heads, width 1280
+# (MLP ratio 4, per-block AdaLN: ~185 M parameters).
 PRESETS: dict[str, dict[str, Any]] = {
     "tiny": dict(width=64, depth=2, heads=2, mlp_ratio=2.0),
-    "small": dict(width=256, depth=4, heads=4, mlp_ratio=4.0),
+    "small": dict(width=128, depth=4, heads=4, mlp_ratio=4.0),
     "paper": dict(width=1280, depth=6, heads=8, mlp_ratio=4.0),
 }
 

@@ -257,7 +257,9 @@ def build_net(config: Mapping[str, Any]):
     """Rebuild the (untrained) network described by ``config["net"]``."""
     from hydra.utils import instantiate
 
-    net_cfg = to_plain(config["net"])
+    from proact.training.nets import pin_architecture
+
+    net_cfg = pin_architecture(to_plain(config["net"]), to_plain(config.get("dit") or {}))
     _check_targets(net_cfg)
     return instantiate(net_cfg, _convert_="all")
 

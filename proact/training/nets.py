@@ -35,6 +35,23 @@ def dit_config_dict(net) -> dict:
     return base.cfg.to_dict()
 
 
+def pin_architecture(node: Any, dit: Mapping[str, Any] | None) -> Any:
+    """``node`` (a net config, plain dicts) with every ``build_dit`` argument set pinned to the
+    exact architecture ``dit`` (DiTConfig fields, as exported): presets may change between
+    versions, a checkpoint must still rebuild the network it was trained with."""
+    if not dit:
+        return node
+    if isinstance(node, Mapping):
+        out = {k: pin_architecture(v, dit) for k, v in node.items()}
+        if "preset" in out and "motion_dim" in out:
+            fixed = {k: v for k, v in dit.items() if k not in ("motion_dim", "audio_dim")}
+            out["overrides"] = {**fixed, **dict(out.get("overrides") or {})}
+        return out
+    if isinstance(node, list):
+        return [pin_architecture(v, dit) for v in node]
+    return node
+
+
 def build_controlnet(
     base: Mapping[str, Any],
     text_dim: int,
@@ -92,7 +109,7 @@ def backbone_net_config(backbone_ckpt: str, motion_dim: int | None = None) -> di
             f"{backbone_ckpt}: backbone_ckpt must come from stage 'backbone' (or 'joint'), "
             f"this one is from stage '{cfg.get('stage')}'"
         )
-    args = {k: v for k, v in net.items() if not k.startswith("_")}
+    args = pin_architecture({k: v for k, v in net.items() if not k.startswith("_")}, cfg.get("dit"))
     if motion_dim is not None and int(args.get("motion_dim", -1)) != int(motion_dim):
         raise CheckpointError(
             f"{backbone_ckpt}: backbone motion_dim {args.get('motion_dim')} does not match the "
