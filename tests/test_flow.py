@@ -121,3 +121,55 @@ def test_sampler_rejects_bad_arguments():
         euler_sample(v, x0, prefix=torch.zeros(1, 5, 2))
     with pytest.raises(ConfigError, match="clamp"):
         euler_sample(v, x0, prefix=torch.zeros(1, 2, 2), clamp="x")
+
+
+def test_smoothness_term_matches_the_frame_difference_of_the_clean_estimate():
+    x1 = torch.randn(2, 7, 3, generator=_g())
+    x0 = torch.randn(2, 7, 3, generator=_g(1))
+    t = torch.tensor([0.3, 0.8])
+    err = torch.randn(2, 7, 3, generator=_g(2))
+    fn = lambda xt, tt, prefix_len=None: (x1 - x0) + err  # noqa: E731
+    tb = t[:, None, None]
+    x1_hat = tb * x1 + (1 - tb) * x0 + (1 - tb) * ((x1 - x0) + err)
+    smooth_ref = (x1_hat.diff(dim=1) - x1.diff(dim=1)).pow(2).mean()
+    flow_ref = err.pow(2).mean()
+    loss, terms = cfm_loss(fn, x1, t=t, x0=x0, smooth_weight=2.0, return_terms=True)
+    assert terms["flow"].item() == pytest.approx(flow_ref.item(), rel=1e-5)
+    assert terms["smooth"].item() == pytest.approx(smooth_ref.item(), rel=1e-5)
+    assert loss.item() == pytest.approx(flow_ref.item() + 2.0 * smooth_ref.item(), rel=1e-5)
+    # weight 0 is the plain loss; the "v" space drops the (1 - t) factor
+    assert cfm_loss(fn, x1, t=t, x0=x0).item() == pytest.approx(flow_ref.item(), rel=1e-5)
+    _, terms = cfm_loss(fn, x1, t=t, x0=x0, smooth_weight=1.0, smooth_space="v", return_terms=True)
+    assert terms["smooth"].item() == pytest.approx(err.diff(dim=1).pow(2).mean().item(), rel=1e-5)
+    # a constant (low-frequency) error costs nothing in the smoothness term
+    const = lambda xt, tt, prefix_len=None: (x1 - x0) + 0.5  # noqa: E731
+    _, terms = cfm_loss(const, x1, t=t, x0=x0, smooth_weight=1.0, return_terms=True)
+    assert terms["smooth"].item() == pytest.approx(0.0, abs=1e-10) and terms["flow"].item() > 0.2
+
+
+def test_smoothness_term_treats_the_clamped_prefix_as_exact():
+    x1 = torch.randn(2, 6, 3, generator=_g())
+    x0 = torch.randn(2, 6, 3, generator=_g(1))
+    t = torch.tensor([0.5, 0.5])
+    # wrong by +1 on every frame: zero frame-difference error except at the prefix boundary
+    fn = lambda xt, tt, prefix_len=None: (x1 - x0) + 1.0  # noqa: E731
+    _, terms = cfm_loss(fn, x1, t=t, x0=x0, smooth_weight=1.0, return_terms=True)
+    assert terms["smooth"].item() == pytest.approx(0.0, abs=1e-10)
+    pl = torch.tensor([0, 2])
+    _, terms = cfm_loss(fn, x1, t=t, x0=x0, prefix_len=pl, smooth_weight=1.0, return_terms=True)
+    # sample 0: 5 pairs, all 0; sample 1: 4 pairs touch a supervised frame (1-2, 2-3, ...),
+    # the boundary pair (1, 2) jumps by (1 - t) * 1 = 0.5 -> squared 0.25
+    assert terms["smooth"].item() == pytest.approx(0.25 / 9, rel=1e-5)
+
+
+def test_time_sampling_options():
+    from proact.motion.flow import sample_flow_time
+
+    t = sample_flow_time(20000, torch.device("cpu"), generator=_g())
+    assert 0 <= t.min() and t.max() < 1 and abs(t.mean().item() - 0.5) < 0.01
+    t = sample_flow_time(20000, torch.device("cpu"), "logit_normal", 1.0, 1.0, generator=_g())
+    assert 0 < t.min() and t.max() < 1 and t.median().item() == pytest.approx(torch.sigmoid(torch.tensor(1.0)).item(), abs=0.01)
+    with pytest.raises(ConfigError, match="time sampling"):
+        sample_flow_time(4, torch.device("cpu"), "beta")
+    with pytest.raises(ConfigError, match="smooth_space"):
+        cfm_loss(lambda x, t, prefix_len=None: x, torch.randn(2, 4, 3), smooth_space="acc")

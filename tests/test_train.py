@@ -191,3 +191,32 @@ def test_missing_corpus_errors(tmp_path):
         prepare_corpus(tmp_path / "photoreal")
     with pytest.raises(ConfigError, match="prepare_missing_data=false"):
         _run(["debug=fast_dev", f"paths.data_dir={tmp_path}", "prepare_missing_data=false"], tmp_path / "out")
+
+
+def test_flow_loss_options_reach_the_loss_and_bad_keys_fail():
+    from proact.errors import ConfigError
+    from proact.training.modules import BackboneModule, flow_loss_options
+    from proact.training.nets import build_dit
+
+    torch.manual_seed(0)
+    net = build_dit("tiny", motion_dim=5, audio_dim=362)
+    batch = {"motion": torch.randn(3, 8, 5), "audio": torch.randn(3, 8, 362), "prefix_len": torch.tensor([0, 2, 4])}
+    plain = BackboneModule(net).eval()
+    smooth = BackboneModule(net, flow_loss={"smooth_weight": 3.0, "time_sampling": "logit_normal"}).eval()
+    g = lambda: torch.Generator().manual_seed(5)  # noqa: E731
+    l0, e0 = plain.compute_loss(batch, generator=g())
+    assert l0.item() == pytest.approx(e0["flow"].item())
+    l1, e1 = smooth.compute_loss(batch, generator=g())
+    assert e1["smooth"].item() > 0
+    assert l1.item() == pytest.approx(e1["flow"].item() + 3.0 * e1["smooth"].item(), rel=1e-5)
+    with pytest.raises(ConfigError, match="unknown options"):
+        flow_loss_options({"smooth_wieght": 1.0})
+    with pytest.raises(ConfigError, match="smooth_weight"):
+        BackboneModule(net, flow_loss={"smooth_weight": -1.0})
+
+
+def test_fast_dev_backbone_with_smoothness_loss_and_bf16(corpora, tmp_path):
+    res = _run(_base(corpora) + ["model.flow_loss.smooth_weight=1.0", "trainer.precision=bf16-mixed"], tmp_path)
+    assert res["global_step"] == 4 and res["precision"] == "bf16-mixed"
+    cfg = (tmp_path / "config.yaml").read_text()
+    assert "smooth_weight: 1.0" in cfg

@@ -11,3 +11,11 @@ net:
   overrides: {}
 audio_dropout: 0.2        # per-sample audio dropout (paper)
 gaussian_audio_prob: 0.3  # fraction of mini-batches whose audio is replaced by N(0, I) (paper)
+# extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)
+# term on the one-shot clean estimate, and the training flow-time distribution
+flow_loss:
+  smooth_weight: 0.0
+  smooth_space: x1          # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
+  time_sampling: uniform    # uniform | logit_normal (sigmoid(time_loc + time_scale * N(0, 1)))
+  time_loc: 0.0
+  time_scale: 1.0

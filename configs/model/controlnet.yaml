@@ -15,3 +15,11 @@ text_encoder:
   _target_: proact.motion.text.build_text_encoder
   name: minilm
 noise_audio: true            # the text corpus has no speech: N(0, I) audio for every sample (paper)
+# extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)
+# term on the one-shot clean estimate, and the training flow-time distribution
+flow_loss:
+  smooth_weight: 0.0
+  smooth_space: x1          # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
+  time_sampling: uniform    # uniform | logit_normal (sigmoid(time_loc + time_scale * N(0, 1)))
+  time_loc: 0.0
+  time_scale: 1.0

@@ -36,6 +36,22 @@ from proact.errors import ConfigError
 
 VelocityFn = Callable[..., Tensor]
 CLAMP_MODES = ("clean", "path")
+TIME_SAMPLINGS = ("uniform", "logit_normal")
+SMOOTH_SPACES = ("x1", "v")
+
+
+def sample_flow_time(batch: int, device: torch.device, sampling: str = "uniform", loc: float = 0.0,
+                     scale: float = 1.0, generator: torch.Generator | None = None) -> Tensor:
+    """Training flow times (B,): ``uniform`` U[0, 1], or ``logit_normal`` sigmoid(loc + scale * N(0, 1))
+    (SD3's rectified-flow sampling; loc > 0 moves the mass toward the data end t = 1)."""
+    if sampling == "uniform":
+        return torch.rand(batch, device=device, generator=generator)
+    if sampling == "logit_normal":
+        if scale <= 0:
+            raise ConfigError(f"logit_normal time sampling needs scale > 0, got {scale}")
+        z = torch.randn(batch, device=device, generator=generator)
+        return torch.sigmoid(loc + scale * z)
+    raise ConfigError(f"time sampling must be one of {TIME_SAMPLINGS}, got {sampling!r}")
 
 
 def cond_ot_path(x0: Tensor, x1: Tensor, t: Tensor) -> tuple[Tensor, Tensor]:
@@ -74,8 +90,14 @@ def cfm_loss(
     x0: Tensor | None = None,
     frame_weight: Tensor | None = None,
     generator: torch.Generator | None = None,
+    smooth_weight: float = 0.0,
+    smooth_space: str = "x1",
+    time_sampling: str = "uniform",
+    time_loc: float = 0.0,
+    time_scale: float = 1.0,
+    return_terms: bool = False,
     **cond_kwargs: Any,
-) -> Tensor:
+) -> Tensor | tuple[Tensor, dict[str, Tensor]]:
     """Flow-matching loss ||v(x_t, t) - (x1 - x0)||^2 averaged over the supervised frames.
 
     ``model_fn(x_t, t, *cond, prefix_len=..., **cond_kwargs)`` returns (B, T, D); a
@@ -83,15 +105,35 @@ def cfm_loss(
     ``cfm_loss(model, x1, audio, prefix_len=pl)``. x1 (B, T, D); prefix_len int or (B,)
     (random per sample in training); t (B,) defaults to U[0, 1]; x0 defaults to N(0, I);
     frame_weight (B, T) optionally masks padded frames.
+
+    ``time_sampling`` / ``time_loc`` / ``time_scale`` pick the distribution of t when it is
+    not given (:func:`sample_flow_time`).
+
+    ``smooth_weight`` > 0 adds an MDM-style velocity (frame-difference) term on the one-shot
+    clean estimate x1_hat = x_t + (1 - t) v:
+    ``smooth_weight * mean ||diff_T(x1_hat) - diff_T(x1)||^2`` over neighbouring frame pairs
+    (``smooth_space="x1"``). Since x1_hat - x1 = (1 - t)(v - u), this is the frame
+    difference of the velocity error weighted by (1 - t)^2; ``smooth_space="v"`` drops that
+    weight (the difference of v - u itself). Prefix frames count as exact (in sampling they
+    are overwritten with the cached clean frames), so the pair across the prefix boundary
+    supervises the continuity of the first generated frame; a pair is used when both frames
+    are valid (``frame_weight``) and at least one is supervised. ``return_terms`` returns
+    (loss, {"flow": ..., "smooth": ...}).
     """
     _check_clamp(clamp)
+    if smooth_space not in SMOOTH_SPACES:
+        raise ConfigError(f"smooth_space must be one of {SMOOTH_SPACES}, got {smooth_space!r}")
+    if smooth_weight < 0:
+        raise ConfigError(f"smooth_weight must be >= 0, got {smooth_weight}")
     B, T, _ = x1.shape
     if t is None:
-        t = torch.rand(B, device=x1.device, generator=generator)
+        t = sample_flow_time(B, x1.device, time_sampling, time_loc, time_scale, generator)
     if x0 is None:
         x0 = torch.randn(x1.shape, device=x1.device, dtype=x1.dtype, generator=generator)
     xt, target = cond_ot_path(x0, x1, t.to(x1.dtype))
     weight = torch.ones(B, T, device=x1.device, dtype=x1.dtype) if frame_weight is None else frame_weight.to(x1)
+    valid = weight
+    pmask = None
     kwargs = dict(cond_kwargs)
     if clamp == "clean" and prefix_len is not None:
         pmask = prefix_mask(prefix_len, B, T, x1.device)
@@ -101,8 +143,26 @@ def cfm_loss(
     v = model_fn(xt, t, *cond, **kwargs)
     if v.shape != x1.shape:
         raise ConfigError(f"cfm_loss: model returned {tuple(v.shape)} for motion {tuple(x1.shape)}")
-    err = (v.float() - target.float()).pow(2).mean(dim=-1)  # (B, T)
-    return (err * weight).sum() / weight.sum().clamp_min(1.0)
+    verr = v.float() - target.float()
+    err = verr.pow(2).mean(dim=-1)  # (B, T)
+    flow = (err * weight).sum() / weight.sum().clamp_min(1.0)
+    if smooth_weight == 0 and not return_terms:
+        return flow
+    if T < 2:
+        smooth = flow.new_zeros(())
+    else:
+        # x1_hat - x1 = (1 - t)(v - u); prefix frames are exact (clamped), so their error is 0
+        e = verr * (1.0 - t.float())[:, None, None] if smooth_space == "x1" else verr
+        if pmask is not None:
+            e = e.masked_fill(pmask[..., None], 0.0)
+        sup = weight.float()
+        pair_w = valid[:, 1:].float() * valid[:, :-1].float() * torch.maximum(sup[:, 1:], sup[:, :-1]).gt(0).float()
+        derr = e.diff(dim=1).pow(2).mean(dim=-1)  # (B, T - 1)
+        smooth = (derr * pair_w).sum() / pair_w.sum().clamp_min(1.0)
+    loss = flow + smooth_weight * smooth if smooth_weight else flow
+    if return_terms:
+        return loss, {"flow": flow.detach(), "smooth": smooth.detach()}
+    return loss
 
 
 def check_prefix(prefix: Tensor | None, x: Tensor, who: str) -> tuple[Tensor | None, int]:

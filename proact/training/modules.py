@@ -246,17 +246,42 @@ def augment_audio(audio: Tensor, dropout: float, gaussian_prob: float) -> tuple[
     return audio, False
 
 
+FLOW_LOSS_KEYS = ("smooth_weight", "smooth_space", "time_sampling", "time_loc", "time_scale")
+
+
+def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Validated ``flow_loss`` options of a flow-matching stage (extra :func:`cfm_loss` arguments:
+    the smoothness term and the flow-time distribution); unknown keys raise ConfigError."""
+    from proact.motion.flow import SMOOTH_SPACES, TIME_SAMPLINGS
+
+    out = dict(opts or {})
+    bad = sorted(set(out) - set(FLOW_LOSS_KEYS))
+    if bad:
+        raise ConfigError(f"flow_loss: unknown options {bad}; known: {list(FLOW_LOSS_KEYS)}")
+    if float(out.get("smooth_weight", 0.0)) < 0:
+        raise ConfigError(f"flow_loss.smooth_weight must be >= 0, got {out['smooth_weight']}")
+    if out.get("smooth_space", "x1") not in SMOOTH_SPACES:
+        raise ConfigError(f"flow_loss.smooth_space must be one of {SMOOTH_SPACES}, got {out['smooth_space']!r}")
+    if out.get("time_sampling", "uniform") not in TIME_SAMPLINGS:
+        raise ConfigError(f"flow_loss.time_sampling must be one of {TIME_SAMPLINGS}, got {out['time_sampling']!r}")
+    for k in ("smooth_weight", "time_loc", "time_scale"):
+        if k in out:
+            out[k] = float(out[k])
+    return out
+
+
 class BackboneModule(ProactModule):
     """Audio -> motion CFM (stage ``backbone``); batches: motion (B,W,D), audio (B,W,362), prefix_len (B,)."""
 
     stage = "backbone"
 
     def __init__(self, net: torch.nn.Module, audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3,
-                 clamp: str = "clean", **kw: Any) -> None:
+                 clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
         super().__init__(net, **kw)
         if not (0 <= audio_dropout < 1 and 0 <= gaussian_audio_prob < 1):
             raise ConfigError("audio_dropout and gaussian_audio_prob must be in [0, 1)")
         self.audio_dropout, self.gaussian_audio_prob, self.clamp = audio_dropout, gaussian_audio_prob, clamp
+        self.flow_loss = flow_loss_options(flow_loss)
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
         from proact.motion.flow import cfm_loss
@@ -266,9 +291,9 @@ class BackboneModule(ProactModule):
         if self.training:
             audio, noise = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
             extra["gaussian_audio"] = torch.tensor(float(noise))
-        loss = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                        clamp=self.clamp, generator=generator)
-        return loss, extra
+        loss, terms = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                               clamp=self.clamp, generator=generator, return_terms=True, **self.flow_loss)
+        return loss, {**extra, **terms}
 
     def sample_condition(self, batch, n):
         return (batch["audio"][:n],), {}
@@ -325,10 +350,11 @@ class ControlNetModule(ProactModule):
     stage = "controlnet"
 
     def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = True,
-                 clamp: str = "clean", **kw: Any) -> None:
+                 clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
         self.noise_audio, self.clamp = bool(noise_audio), clamp
+        self.flow_loss = flow_loss_options(flow_loss)
         base = getattr(net, "base", None)
         if base is None:
             raise ConfigError("ControlNetModule: net has no frozen 'base' (expected a ControlNetDiT)")
@@ -345,9 +371,9 @@ class ControlNetModule(ProactModule):
 
         audio = _noise_audio(batch, self.net.base.cfg.audio_dim) if self.noise_audio else batch["audio"]
         text, mask = self.text(list(batch["caption"]), batch["motion"].device)
-        loss = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                        clamp=self.clamp, generator=generator, text=text, text_mask=mask)
-        return loss, {}
+        return cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                        clamp=self.clamp, generator=generator, text=text, text_mask=mask,
+                        return_terms=True, **self.flow_loss)
 
     def sample_condition(self, batch, n):
         b = {k: v[:n] for k, v in batch.items()}
@@ -369,8 +395,9 @@ class JointModule(ProactModule):
 
     def __init__(self, net: torch.nn.Module, text_encoder: Any, audio_dropout: float = 0.2,
                  gaussian_audio_prob: float = 0.3, text_weight: float = 1.0, clamp: str = "clean",
-                 **kw: Any) -> None:
+                 flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
         super().__init__(net, **kw)
+        self.flow_loss = flow_loss_options(flow_loss)
         self.text = _TextCache(text_encoder)
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
         self.text_weight, self.clamp = float(text_weight), clamp
@@ -382,7 +409,7 @@ class JointModule(ProactModule):
         if self.training:
             audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
         return cfm_loss(self.net, b["motion"], audio, prefix_len=b.get("prefix_len"), clamp=self.clamp,
-                        generator=generator, text=None, text_mask=None)
+                        generator=generator, text=None, text_mask=None, **self.flow_loss)
 
     def _text_loss(self, b, generator):
         from proact.motion.flow import cfm_loss
@@ -390,7 +417,7 @@ class JointModule(ProactModule):
         text, mask = self.text(list(b["caption"]), b["motion"].device)
         return cfm_loss(self.net, b["motion"], _noise_audio(b, self.net.base.cfg.audio_dim),
                         prefix_len=b.get("prefix_len"), clamp=self.clamp, generator=generator,
-                        text=text, text_mask=mask)
+                        text=text, text_mask=mask, **self.flow_loss)
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
         if "audio" in batch and isinstance(batch["audio"], Mapping):  # training: both corpora
