@@ -96,8 +96,9 @@ def _apply_shrink(cfg) -> None:
             if in_data and "num_workers" in node and shrink.get("num_workers") is not None:
                 node.num_workers = int(shrink.num_workers)
         for k in list(node.keys()):
-            if not node._get_node(k)._is_interpolation():
-                visit(node._get_node(k), in_data)
+            child = node._get_node(k)
+            if child is not None and not child._is_interpolation():
+                visit(child, in_data)
 
     visit(cfg.model, in_data=False)
     visit(cfg.data, in_data=True)
@@ -140,7 +141,7 @@ def _resolve_ckpt_path(cfg, out_dir: Path) -> str | None:
 def _instantiate_dict(node) -> list:
     from hydra.utils import instantiate
 
-    out = []
+    out: list = []
     if node is None:
         return out
     for _, sub in node.items():
@@ -369,7 +370,7 @@ def _plot_losses(path: Path, history: list[dict[str, float]], csv_dirs: list[Pat
     return path
 
 
-def _val_loss(outputs: list[dict]) -> float | None:
+def _val_loss(outputs: Any) -> float | None:
     for d in outputs or []:
         if "val/loss" in d:
             return float(d["val/loss"])

@@ -140,7 +140,7 @@ def _union_stats(roots: list[Path]) -> dict[str, np.ndarray]:
     total = sum(n for n, _ in parts)
     if total == 0:
         raise DataError(roots[0], "no train frames to compute normalisation stats from")
-    mean = sum(n * st["motion_mean"].astype(np.float64) for n, st in parts) / total
+    mean = np.sum([n * st["motion_mean"].astype(np.float64) for n, st in parts], axis=0) / total
     var = sum(n * (st["motion_std"].astype(np.float64) ** 2 + (st["motion_mean"] - mean) ** 2) for n, st in parts) / total
     first = parts[0][1]
     return {"motion_mean": mean.astype(np.float32),

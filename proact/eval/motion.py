@@ -49,6 +49,7 @@ import asyncio
 import json
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -196,9 +197,10 @@ def _load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
     m = load_model(path, expect_stage=stage, expect_motion_format=corpus.manifest["motion_format"])
-    m.norm = {k: np.asarray(m.stats[k].numpy() if hasattr(m.stats[k], "numpy") else m.stats[k], np.float32)
-              for k in ("motion_mean", "motion_std")} if m.stats else \
+    norm = {k: np.asarray(m.stats[k].numpy() if hasattr(m.stats[k], "numpy") else m.stats[k], np.float32)
+            for k in ("motion_mean", "motion_std")} if m.stats else \
         {"motion_mean": corpus.stats["motion_mean"], "motion_std": corpus.stats["motion_std"]}
+    m.norm = norm  # type: ignore[attr-defined]
     return m
 
 
@@ -216,7 +218,7 @@ def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps
 
 
 def generate_clips(gen: Any, audio_agent: np.ndarray, audio_user: np.ndarray, seed: int,
-                   intentions: list[str | None] | None = None, desc: str = "", progress: bool = True) -> np.ndarray:
+                   intentions: Sequence[str | None] | None = None, desc: str = "", progress: bool = True) -> np.ndarray:
     """Stream every clip ``(N, T, 181) x 2`` through ``gen`` -> motion ``(N, T', D)`` raw.
 
     ``intentions[i]`` (or None) is set before chunk 0 of clip i.
@@ -254,8 +256,8 @@ class AudioScorer:
                          if isinstance(c.get("meta"), dict) and c["meta"].get("stresses_agent") is not None else None
                          for c in corpus.clips]
         self.wrong = derangement(corpus.n)
-        self._gt_pos = None
-        self._gt_feat = None
+        self._gt_pos: np.ndarray | None = None
+        self._gt_feat: np.ndarray | None = None
 
     def positions(self, motion: np.ndarray) -> np.ndarray | None:
         if self.c.fmt is None:
@@ -303,8 +305,9 @@ class AudioScorer:
             no_beats += int(mb.size == 0)
             m_side.append(beat_align(mb, ab, sigma=float(self.cfg["sigma"]), side=str(self.cfg["side"])))
             a_side.append(beat_align(mb, ab, sigma=float(self.cfg["sigma"]), side="audio"))
-            if self.stresses[j] is not None:
-                st = self.stresses[j][self.stresses[j] < t_end]
+            sj = self.stresses[j]
+            if sj is not None:
+                st = sj[sj < t_end]
                 stress.append(beat_align(mb, st, sigma=float(self.cfg["sigma"]), side=str(self.cfg["side"])))
         return {"beat_align": _nanmean(m_side), "beat_align_audio_side": _nanmean(a_side),
                 "beat_align_stress": _nanmean(stress) if stress else float("nan"),
@@ -320,7 +323,8 @@ class AudioScorer:
         out["div_k"] = div_k_temporal(motion)
         pos = self.positions(motion)
         gt = self.gt_positions()
-        out["div_kinetic"] = div_kinetic(list(pos), reference=list(gt[:, : pos.shape[1]])) if pos is not None else float("nan")
+        out["div_kinetic"] = (div_kinetic(list(pos), reference=list(gt[:, : pos.shape[1]]))
+                             if pos is not None and gt is not None else float("nan"))
         return out
 
 
@@ -359,7 +363,7 @@ class TextScorer:
 
         m = self.embed_motion(motion)
         t = self.embed_text(captions)
-        out = dict(r_precision(m, t, batch=32, seed=seed))
+        out: dict[str, Any] = dict(r_precision(m, t, batch=32, seed=seed))
         if self.proto_emb is not None and all(labels):
             acc, pred = gesture_accuracy(m, labels, self.proto_emb, self.proto_labels)
             out["gesture_acc"] = acc
@@ -546,7 +550,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(_jsonable(result), indent=1))
-    np.savez_compressed(out / "samples.npz", **{f"{k}": v for k, v in samples.items()},
+    np.savez_compressed(out / "samples.npz", **{f"{k}": v for k, v in samples.items()},  # type: ignore[arg-type]
                         parents=np.asarray(corpus.fmt.skeleton.parents if corpus.fmt is not None else [], np.int64),
                         motion_format=json.dumps(corpus.manifest["motion_format"]))
     (out / "REPORT.md").write_text(report_markdown(result))

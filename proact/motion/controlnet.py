@@ -115,6 +115,7 @@ class ControlNetDiT(nn.Module):
         self.text = TextAdapter(text_dim, W, text_heads or cfg.heads, text_layers, cfg.max_len, cfg.mlp_ratio)
         self.zero_links = nn.ModuleList(nn.Linear(W, W) for _ in range(depth))
         for lin in self.zero_links:
+            assert isinstance(lin, nn.Linear)
             nn.init.zeros_(lin.weight)
             nn.init.zeros_(lin.bias)
         if self.freeze_base:
@@ -155,6 +156,7 @@ class ControlNetDiT(nn.Module):
         if text is None and text_ctx is None:
             return base_cond
         if text_ctx is None:
+            assert text is not None
             text_ctx = self.encode_text(text, text_mask, audio.shape[1])
         if text_ctx.shape[0] != audio.shape[0]:
             text_ctx = text_ctx.expand(audio.shape[0], -1, -1)

@@ -128,22 +128,24 @@ def ddim_sample(
     _check_prediction(prediction)
     _check_clamp(clamp)
     B, T, D = xT.shape
-    prefix, l = check_prefix(prefix, xT, "ddim_sample")
+    checked, l = check_prefix(prefix, xT, "ddim_sample")
+    pre: Tensor = checked if checked is not None else xT[:, :0]
     abar = alphas_cumprod(num_timesteps, schedule).tolist()  # python floats: no per-step syncs
     grid = ddim_timesteps(steps, num_timesteps)
     # built on the device by arithmetic (no host->device copy: the loop can be graph-captured)
     taus = 1.0 - torch.linspace(num_timesteps - 1, 0, steps, device=xT.device).round() / num_timesteps
     x = xT.clone()
     clean_l = l if (l and clamp == "clean") else None
-    gridded = hasattr(model_fn, "bind_grid")  # prepared DiT velocities: cached time tables
+    fn: Any = model_fn  # a plain callable, or a prepared velocity with the grid interface
+    gridded = hasattr(fn, "bind_grid")  # prepared DiT velocities: cached time tables
     if gridded:
-        model_fn.bind_grid(taus, clean_l, key=("ddim", steps, num_timesteps), prefix=prefix if clean_l else None)
+        fn.bind_grid(taus, clean_l, key=("ddim", steps, num_timesteps), prefix=pre if clean_l else None)
     for k, s in enumerate(grid):
         a = abar[s]
         a_prev = abar[grid[k + 1]] if k + 1 < len(grid) else 1.0
         if l:
-            x[:, :l] = prefix if clamp == "clean" else math.sqrt(a) * prefix + math.sqrt(1 - a) * xT[:, :l]
-        out = (model_fn.step(x, k) if gridded else model_fn(x, taus[k].expand(B), prefix_len=clean_l)).to(x.dtype)
+            x[:, :l] = pre if clamp == "clean" else math.sqrt(a) * pre + math.sqrt(1 - a) * xT[:, :l]
+        out = (fn.step(x, k) if gridded else fn(x, taus[k].expand(B), prefix_len=clean_l)).to(x.dtype)
         if prediction == "epsilon":
             eps = out
             x0 = (x - math.sqrt(1 - a) * eps) / math.sqrt(a)
@@ -154,5 +156,5 @@ def ddim_sample(
             x0 = x0.clamp(-clip_x0, clip_x0)
         x = math.sqrt(a_prev) * x0 + math.sqrt(1 - a_prev) * eps
     if l:
-        x[:, :l] = prefix
+        x[:, :l] = pre
     return x

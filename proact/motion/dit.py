@@ -151,7 +151,8 @@ class TimeEmbedder(nn.Module):
         self.mlp = nn.Sequential(nn.Linear(freq_dim, width), nn.SiLU(), nn.Linear(width, width))
 
     def forward(self, t: Tensor) -> Tensor:
-        return self.mlp(timestep_features(t, self.freq_dim, self.scale).to(self.mlp[0].weight.dtype))
+        dtype = next(self.mlp.parameters()).dtype
+        return self.mlp(timestep_features(t, self.freq_dim, self.scale).to(dtype))
 
 
 class DiTBlock(nn.Module):
@@ -272,7 +273,7 @@ class DiT(nn.Module):
 
     def time_silu(self, t: Tensor, batch: int, clean_rows: bool) -> Tensor:
         """SiLU(time embedding) for t (B,) -> (B, W); with ``clean_rows`` (2B, W), rows B.. at time 1."""
-        t = t.reshape(-1).to(self.scale_one.device)
+        t = t.reshape(-1).to(self.in_proj.weight.device)
         if t.numel() == 1 and batch > 1:
             t = t.expand(batch)
         if clean_rows:
@@ -455,6 +456,7 @@ class PreparedVelocity:
 
     def modulation_at(self, k: int) -> Tensor:
         l, am = self.l, self.cond.audio_mod
+        assert self.table is not None, "bind_grid() first"
         torch.add(am[:, l:], self.table[k], out=self.buf[:, l:])
         return self.buf
 

@@ -247,7 +247,7 @@ class StreamingGenerator:
         from proact.training.checkpoint import load_model
 
         exp = load_model(path)
-        fmt = None
+        fmt: Any = None
         if exp.motion_format:
             from proact.motion.representation import MotionFormat
 
@@ -412,6 +412,7 @@ class StreamingGenerator:
             from proact.motion.flow import euler_sample
 
             out = euler_sample(v, x0, steps=self.steps, prefix=pre, clamp=self.clamp)
+            assert isinstance(out, Tensor)
         else:
             from proact.motion.diffusion import ddim_sample
 
@@ -519,7 +520,7 @@ def seams_on_corpus(gen: StreamingGenerator, root: str | Path, split: str = "tes
             x = fmt.positions(motion)
         per.append(seam_metric(x, chunk=gen.new))
     keys = ("ratio_max", "ratio_median", "frac_above_p99")
-    out = {k: float(np.mean([r[k] for r in per])) for k in keys}
+    out: dict[str, Any] = {k: float(np.mean([r[k] for r in per])) for k in keys}
     out.update(clips=len(per), ok_fraction=float(np.mean([r["ok"] for r in per])), per_clip=per,
                deadline=gen.monitor.summary())
     return out

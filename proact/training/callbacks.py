@@ -31,8 +31,8 @@ class LossHistory(L.Callback):
 
     def __init__(self, dirpath: str, filename: str = "loss_history.csv") -> None:
         self.path = Path(dirpath) / filename
-        self._fh = None
-        self._writer = None
+        self._fh: Any = None
+        self._writer: Any = None
 
     def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         # on_train_start, not on_fit_start: only here are the loops (global step) restored

@@ -35,7 +35,7 @@ class JointDataModule(L.LightningDataModule):
         self.audio.prepare_data()
         self.text.prepare_data()
 
-    def setup(self, stage: str | None = None) -> None:
+    def setup(self, stage: str) -> None:
         self.audio.setup(stage)
         self.text.setup(stage)
 
@@ -87,7 +87,10 @@ def corpus_info(root: str | Path) -> dict:
     fmt = man.get("motion_format")
     if not isinstance(fmt, Mapping):
         raise DataError(Path(root) / "manifest.json", "manifest has no 'motion_format' dict")
-    motion_dim = int(man.get("motion_dim") or fmt.get("dim"))
+    dim = man.get("motion_dim") or fmt.get("dim")
+    if dim is None:
+        raise DataError(Path(root) / "manifest.json", "manifest gives neither 'motion_dim' nor motion_format.dim")
+    motion_dim = int(dim)
     feature_dim = int(man.get("feature_dim", 181))
     return {
         "root": str(root),
