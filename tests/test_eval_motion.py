@@ -142,6 +142,7 @@ def test_gt_beats_align_better_than_wrong_audio_and_mean_pose_is_still(setup):
     wrong = scorer.score(corpus.motion, wrong=True)
     assert own["beat_align"] > wrong["beat_align"] + 0.1, (own["beat_align"], wrong["beat_align"])
     assert own["beat_align_stress"] > wrong["beat_align_stress"] + 0.2
+    assert own["speed_corr"] == pytest.approx(1.0) and abs(wrong["speed_corr"]) < 0.3
     # the onset picker finds the agent's stressed syllables in its features
     hits = [np.abs(scorer.audio_beats[i][:, None] - np.asarray(c["meta"]["stresses_agent"])[None]).min(0)
             for i, c in enumerate(corpus.clips) if c["meta"]["stresses_agent"] and scorer.audio_beats[i].size]

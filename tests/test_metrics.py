@@ -94,3 +94,21 @@ def test_bad_shapes_raise_typed_errors() -> None:
         M.joint_speed(np.zeros((10, 3)))
     with pytest.raises(MotionError):
         M.gaussian_stats(np.array([[np.nan, 1.0], [0.0, 1.0]]))
+
+
+def test_speed_correlation_same_shifted_and_still() -> None:
+    from proact.eval.metrics import speed_correlation
+
+    t = np.arange(150) / 30.0
+    rng = np.random.default_rng(0)
+    def clip(phase: float) -> np.ndarray:
+        p = np.zeros((150, 3, 3))
+        p[:, :, 0] = np.sin(2 * np.pi * 0.7 * t + phase)[:, None] * np.array([1.0, 0.5, 0.2])
+        p[:, :, 1] = 0.3 * np.sin(2 * np.pi * 1.9 * t + 2 * phase)[:, None]
+        return p
+    a = clip(0.0)
+    assert speed_correlation(a, a) == pytest.approx(1.0)
+    noisy = a + 0.002 * rng.standard_normal(a.shape)
+    assert speed_correlation(noisy, a) > 0.5
+    assert speed_correlation(clip(1.3), a) < speed_correlation(noisy, a) - 0.3
+    assert np.isnan(speed_correlation(np.ones((150, 3, 3)), a))  # a still body has no envelope

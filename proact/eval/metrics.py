@@ -25,6 +25,7 @@ Definitions (REFERENCE section 3 gives the published variants):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -83,6 +84,32 @@ def joint_speed(positions: np.ndarray, fps: float = FPS) -> np.ndarray:
     return np.linalg.norm(np.gradient(p, axis=0), axis=-1) * fps
 
 
+def upper_speed_envelope(positions: np.ndarray, fps: float = FPS, joints: Sequence[int] | None = None) -> np.ndarray:
+    """(T,) mean of the per-joint speeds, each normalised by its own mean (as motion_beats)."""
+    speed = joint_speed(positions, fps)
+    if joints is not None:
+        speed = speed[:, list(joints)]
+    return (speed / (speed.mean(axis=0, keepdims=True) + 1e-8)).mean(axis=1)
+
+
+def speed_correlation(positions: np.ndarray, reference: np.ndarray, fps: float = FPS,
+                      joints: Sequence[int] | None = None) -> float:
+    """Pearson correlation of two clips' speed envelopes ``(T, J, 3)`` each (the shorter
+    length is used).
+
+    On a corpus where the audio determines when the body moves (synthdyad's beats land on
+    the stresses), a generator that follows its audio reproduces the GT envelope of the same
+    audio (correlation > 0) and not that of another clip's (~ 0): a dense, threshold-free
+    companion to BeatAlign, whose minima picking is sensitive to small fluctuations.
+    """
+    a = upper_speed_envelope(positions, fps, joints)
+    b = upper_speed_envelope(reference, fps, joints)
+    n = min(len(a), len(b))
+    a, b = a[:n] - a[:n].mean(), b[:n] - b[:n].mean()
+    den = math.sqrt(float((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum() / den) if den > 0 else float("nan")
+
+
 def motion_beats(
     positions: np.ndarray,
     fps: float = FPS,
@@ -100,11 +127,8 @@ def motion_beats(
             only if the speed somewhere within its window exceeds this fraction of the
             clip's mean speed (the stroke before the stop).
     """
-    speed = joint_speed(positions, fps)
-    if joints is not None:
-        speed = speed[:, list(joints)]
-    # normalise each joint by its mean speed so large and small joints count alike (EMAGE)
-    s = (speed / (speed.mean(axis=0, keepdims=True) + 1e-8)).mean(axis=1)
+    # each joint normalised by its mean speed so large and small joints count alike (EMAGE)
+    s = upper_speed_envelope(positions, fps, joints)
     t = len(s)
     beats: list[int] = []
     for i in range(1, t - 1):

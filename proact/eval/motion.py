@@ -107,7 +107,8 @@ SYSTEM_LABELS = {
     "gt_wrong_audio": "GT, wrong audio",
     "backbone_wrong_audio": "Backbone, wrong audio",
 }
-AUDIO_METRICS = ("fgd", "beat_align", "beat_align_audio_side", "beat_align_stress", "div_k", "div_kinetic")
+AUDIO_METRICS = ("fgd", "beat_align", "beat_align_audio_side", "beat_align_stress", "speed_corr", "div_k",
+                 "div_kinetic")
 TEXT_METRICS = ("top1", "top2", "top3", "mm_dist", "gesture_acc", "bertscore")
 
 
@@ -290,15 +291,17 @@ class AudioScorer:
         return frechet_distance_features(self.features(motion), self._gt_feat)
 
     def beat_scores(self, motion: np.ndarray, wrong: bool = False) -> dict[str, Any]:
-        from proact.eval.metrics import beat_align, motion_beats
+        from proact.eval.metrics import beat_align, motion_beats, speed_correlation
 
         pos = self.positions(motion)
-        if pos is None:
+        gt = self.gt_positions()
+        if pos is None or gt is None:
             return {}
-        m_side, a_side, stress, no_beats = [], [], [], 0
+        m_side, a_side, stress, corr, no_beats = [], [], [], [], 0
         for i in range(len(pos)):
             mb = motion_beats(pos[i], joints=self.upper)
             j = int(self.wrong[i]) if wrong else i
+            corr.append(speed_correlation(pos[i], gt[j], joints=self.upper))
             t_end = pos.shape[1] / 30.0
             ab = self.audio_beats[j]
             ab = ab[ab < t_end]
@@ -311,6 +314,7 @@ class AudioScorer:
                 stress.append(beat_align(mb, st, sigma=float(self.cfg["sigma"]), side=str(self.cfg["side"])))
         return {"beat_align": _nanmean(m_side), "beat_align_audio_side": _nanmean(a_side),
                 "beat_align_stress": _nanmean(stress) if stress else float("nan"),
+                "speed_corr": _nanmean(corr),
                 "clips_without_motion_beats": no_beats, "per_clip_beat_align": [float(x) for x in m_side]}
 
     def score(self, motion: np.ndarray, wrong: bool = False, is_gt: bool = False) -> dict[str, Any]:
@@ -708,8 +712,13 @@ def report_markdown(res: dict) -> str:
         "Div_k is audio2photoreal's temporal variance (the paper's Div_k); Div_kin is Bailando's "
         "kinetic-feature diversity (extra). BeatAlign: " + res["protocol"]["beat_align"] + ".",
         "",
-        "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑ | BeatAlign (audio side) ↑ | BeatAlign vs GT stresses ↑ | Div_kin ↑ |",
-        "|---|---|---|---|---|---|---|---|",
+        "Speed corr.: Pearson correlation of the upper-body speed envelope with the GT clip of the same "
+        "audio (wrong-audio rows: with the GT clip of the audio they are paired with); GT's own is 1 by "
+        "definition.",
+        "",
+        "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑ | BeatAlign (audio side) ↑ | BeatAlign vs GT stresses ↑ "
+        "| Speed corr. ↑ | Div_kin ↑ |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for k in order:
         a, t = sy[k].get("audio", {}), sy[k].get("text", {})
@@ -725,7 +734,7 @@ def report_markdown(res: dict) -> str:
         bert = _fmt(t.get("bertscore"), 4, empty=bs_empty if k in ("gt", "controlnet", "joint") else "-")
         lines.append(f"| {sy[k]['label']} | {'-' if wrong else fgd} | {ba} | {'-' if wrong else _fmt(a.get('div_k'))} "
                      f"| {bert} | {_fmt(a.get('beat_align_audio_side'))} | {_fmt(a.get('beat_align_stress'))} "
-                     f"| {'-' if wrong else _fmt(a.get('div_kinetic'))} |")
+                     f"| {_fmt(a.get('speed_corr'))} | {'-' if wrong else _fmt(a.get('div_kinetic'))} |")
     if res.get("fgd_gt_train") is not None:
         fl = res["fgd_gt_train"]
         lines += ["", f"FGD floor (GT train clips vs GT test clips, same extractor, {fl['n']} random subsets of "
@@ -776,7 +785,8 @@ def plot_metrics(res: dict, path: Path) -> Path:
 
     sy = res["systems"]
     panels = [("audio", "fgd", "FGD ↓"), ("audio", "beat_align", "BeatAlign ↑"), ("audio", "div_k", "Div_k ↑"),
-              ("audio", "beat_align_stress", "BeatAlign vs stresses ↑"), ("text", "top1", "R-precision@1 ↑"),
+              ("audio", "beat_align_stress", "BeatAlign vs stresses ↑"), ("audio", "speed_corr", "Speed corr. ↑"),
+              ("text", "top1", "R-precision@1 ↑"),
               ("text", "gesture_acc", "Gesture accuracy ↑"), ("text", "bertscore", "BERTScore ↑")]
     panels = [p for p in panels if any((sy[k].get(p[0], {}).get(p[1]) or {}).get("mean") is not None for k in sy)]
     fig, axes = plt.subplots(1, max(1, len(panels)), figsize=(3.2 * max(1, len(panels)), 3.6), squeeze=False)
