@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from proact.data.clips import Clip, ClipDataset, load_stats, read_manifest, write_clips
-from proact.errors import DataError, MotionError
+from proact.errors import ConfigError, DataError, MotionError
 
 D = 78
 
@@ -219,3 +219,23 @@ def test_stats_floor_matches_normstats(tmp_path: Path) -> None:
     ref = NormStats.from_data(train)
     np.testing.assert_allclose(st["motion_std"], ref.std, rtol=1e-5)
     np.testing.assert_allclose(st["motion_mean"], ref.mean, rtol=1e-5, atol=1e-6)
+
+
+def test_span_crop_keeps_the_annotated_gesture_in_every_train_window() -> None:
+    from proact.data.datamodule import WindowSampler
+
+    spans = [(20, 65), (61, 140), (0, 150), None, (140, 150)]
+    kw = dict(n_clips=5, clip_len=150, window=60, prefix_max=30, n_captions=[1] * 5, seed=3, train=True,
+              windows_per_clip=50)
+    got = {i: [] for i in range(5)}
+    for i, s, *_ in WindowSampler(**kw, spans=spans):
+        got[i].append(s)
+        assert 0 <= s <= 90
+    assert all(20 - 15 <= s and s + 60 >= 65 for s in got[0]) and min(got[0]) == 5 and max(got[0]) == 20
+    assert all(61 <= s <= 80 for s in got[1])  # longer than the window: the window inside it
+    assert len(set(got[3])) > 20  # no span: anywhere in the clip
+    assert all(s == 90 for s in got[4])  # a span at the clip's end
+    free = [s for i, s, *_ in WindowSampler(**kw) if i == 0]
+    assert min(free) < 5 or max(free) > 20  # without spans the crop is unconstrained
+    with pytest.raises(ConfigError, match="spans"):
+        WindowSampler(**kw, spans=spans[:2])

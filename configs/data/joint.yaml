@@ -14,3 +14,4 @@ text:
   batch_size: 32
   window: 60
   prefix_max: 30
+  crop: span    # windows around the annotated gesture (see data/synthdyad_text.yaml)

@@ -36,10 +36,16 @@ class WindowSampler(Sampler):
     ``__iter__`` call (one epoch) continues the same generator, so epochs differ but the
     whole run is fixed by ``seed``. Eval mode: starts on a regular grid covering the clip,
     prefix lengths and caption indices from ``seed`` alone, identical on every pass.
+
+    ``spans`` (train mode): per clip an annotated ``[f0, f1)`` frame span or None. A clip
+    with a span is cropped around it -- the whole span inside the window when it fits,
+    otherwise the window inside the span -- so a caption is never paired with a window that
+    misses the gesture it names (synthdyad_text pads each gesture with idle motion).
     """
 
     def __init__(self, n_clips: int, clip_len: int, window: int, prefix_max: int, n_captions: list[int],
-                 seed: int, train: bool, windows_per_clip: int = 1) -> None:
+                 seed: int, train: bool, windows_per_clip: int = 1,
+                 spans: list[tuple[int, int] | None] | None = None) -> None:
         if window > clip_len:
             raise ConfigError(f"window {window} is longer than the clips ({clip_len} frames)")
         if not 0 <= prefix_max < window:
@@ -49,10 +55,26 @@ class WindowSampler(Sampler):
         self.train, self.windows_per_clip = train, max(1, int(windows_per_clip))
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
+        if spans is not None and len(spans) != n_clips:
+            raise ConfigError(f"WindowSampler: {len(spans)} spans for {n_clips} clips")
+        self.start_range = [self._start_range(sp) for sp in (spans or [None] * n_clips)]
         if not train:
             span = clip_len - window
             n_win = max(1, -(-span // (window // 2)) + 1) if span > 0 else 1
             self.starts = np.unique(np.linspace(0, span, n_win).round().astype(int))
+
+    def _start_range(self, span: tuple[int, int] | None) -> tuple[int, int]:
+        """Inclusive range of window starts for a clip with this span (the whole clip: None)."""
+        last = self.clip_len - self.window
+        if span is None:
+            return 0, last
+        f0, f1 = max(0, int(span[0])), min(self.clip_len, int(span[1]))
+        if f1 - f0 <= self.window:
+            lo, hi = f1 - self.window, f0
+        else:
+            lo, hi = f0, f1 - self.window
+        lo, hi = min(max(lo, 0), last), min(max(hi, 0), last)
+        return min(lo, hi), max(lo, hi)
 
     def _items(self, rng: np.random.Generator, idx: np.ndarray, starts: np.ndarray) -> list[tuple[int, int, int, int, int]]:
         pref = rng.integers(0, self.prefix_max + 1, len(idx))
@@ -65,7 +87,9 @@ class WindowSampler(Sampler):
             rng = self._rng
             idx = np.repeat(np.arange(self.n), self.windows_per_clip)
             rng.shuffle(idx)
-            starts = rng.integers(0, self.clip_len - self.window + 1, len(idx))
+            lo = np.array([self.start_range[i][0] for i in idx], dtype=np.int64)
+            hi = np.array([self.start_range[i][1] for i in idx], dtype=np.int64)
+            starts = lo + (rng.random(len(idx)) * (hi - lo + 1)).astype(np.int64)
         else:
             rng = np.random.default_rng(self.seed)
             idx = np.repeat(np.arange(self.n), len(self.starts))
@@ -194,8 +218,12 @@ class _WindowDataModule(L.LightningDataModule):
         noise_audio: bool | None = None,
         drop_last: bool = True,
         stats_from: Any = None,
+        crop: str = "random",
     ) -> None:
         super().__init__()
+        if crop not in ("random", "span"):
+            raise ConfigError(f"data: crop must be 'random' or 'span', got {crop!r}")
+        self.crop = crop
         self.root = Path(root)
         # normalise with another corpus' or model's statistics: a ControlNet trained on a
         # frozen backbone must see motion in the units the backbone was trained in
@@ -240,10 +268,11 @@ class _WindowDataModule(L.LightningDataModule):
                 continue
             ds = WindowDataset(clips, self.stats, self.window, self.noise_audio)
             self.datasets[split] = ds
+            spans = [_gesture_span(c) for c in clips.clips] if self.crop == "span" else None
             self.samplers[split] = WindowSampler(
                 len(clips), clips.motion.shape[1], self.window, self.prefix_max,
                 [len(c) for c in ds.captions], self.seed + 1000 * k, train=split == "train",
-                windows_per_clip=self.windows_per_clip,
+                windows_per_clip=self.windows_per_clip, spans=spans,
             )
         if "train" not in self.datasets:
             raise DataError(self.root, "the corpus has no train clips")
@@ -271,6 +300,13 @@ class _WindowDataModule(L.LightningDataModule):
 
     def test_dataloader(self) -> DataLoader:
         return self._loader("test")
+
+
+def _gesture_span(clip: dict[str, Any]) -> tuple[int, int] | None:
+    """The annotated gesture span ``meta.gesture.span`` of a clip, or None."""
+    g = (clip.get("meta") or {}).get("gesture")
+    span = g.get("span") if isinstance(g, dict) else None
+    return (int(span[0]), int(span[1])) if span is not None and len(span) == 2 else None
 
 
 def collate(items: list[dict[str, Any]]) -> dict[str, Any]:
