@@ -12,6 +12,7 @@ from proact.training.checkpoint import load_model
 from proact.training.fixtures import compose_train, write_tiny_corpus
 
 EXPERIMENTS = sorted(p.stem for p in (CONFIG_DIR / "experiment").glob("*.yaml"))
+CPU_RECIPES = {"backbone": (1200, "bf16-mixed")}
 STAGES = {"backbone": "BackboneModule", "controlnet": "ControlNetModule", "joint": "JointModule",
           "diffusion": "DiffusionModule"}
 
@@ -46,8 +47,18 @@ def test_every_stage_composes_to_its_module(stage, tmp_path):
     cfg = compose_train([f"stage={stage}"], tmp_path)
     assert cfg.stage == stage
     assert cfg.model._target_ == f"proact.training.modules.{STAGES[stage]}"
-    assert cfg.trainer.accelerator == "cpu" and cfg.trainer.precision == "32-true"
+    assert cfg.trainer.accelerator == "cpu"
+    # the flow stages' CPU recipe uses bf16 autocast and its own step count (configs/stage/*.yaml)
+    recipe = CPU_RECIPES.get(stage, (400, "32-true"))
+    assert (cfg.trainer.max_steps, cfg.trainer.precision) == recipe
     assert "csv" in cfg.logger and cfg.callbacks.last_checkpoint.save_last is True
+
+
+def test_cpu_recipe_is_overridable_and_ignored_by_the_gpu_trainer(tmp_path):
+    cfg = compose_train(["trainer.max_steps=7", "trainer.precision=32-true"], tmp_path)
+    assert (cfg.trainer.max_steps, cfg.trainer.precision) == (7, "32-true")
+    gpu = compose_train(["trainer=gpu"], tmp_path)
+    assert (gpu.trainer.max_steps, gpu.trainer.precision) == (500000, "bf16-mixed")
 
 
 def test_trainer_and_logger_groups(tmp_path):
@@ -100,5 +111,6 @@ def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
     assert cfg.stage == "backbone" and cfg.model.net.preset == "small"
     assert cfg.model.audio_dropout == 0.2 and cfg.model.gaussian_audio_prob == 0.3
     assert Path(cfg.data.root).parts[-2:] == ("data", "synthdyad") and cfg.prepare_missing_data
-    assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 400
+    assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 1200
+    assert cfg.model.flow_loss.smooth_weight == 1.0 and cfg.model.flow_loss.smooth_space == "v"
     assert cfg.callbacks.last_checkpoint.save_last and cfg.auto_resume and cfg.export

@@ -173,3 +173,15 @@ def test_time_sampling_options():
         sample_flow_time(4, torch.device("cpu"), "beta")
     with pytest.raises(ConfigError, match="smooth_space"):
         cfm_loss(lambda x, t, prefix_len=None: x, torch.randn(2, 4, 3), smooth_space="acc")
+
+
+def test_time_sampling_uniform_mix_keeps_a_uniform_share():
+    from proact.motion.flow import sample_flow_time
+
+    t = sample_flow_time(40000, torch.device("cpu"), "logit_normal", -2.0, 1.0, generator=_g(), uniform_mix=0.5)
+    # logit-normal(-2, 1) puts ~0.1 % above 0.8; half the samples uniform puts ~10 % there
+    frac_high = (t > 0.8).float().mean().item()
+    assert 0.09 < frac_high < 0.11
+    assert 0.44 < (t < 0.2).float().mean().item() < 0.49  # 0.5 * 0.73 + 0.5 * 0.2
+    with pytest.raises(ConfigError, match="uniform_mix"):
+        sample_flow_time(4, torch.device("cpu"), "logit_normal", uniform_mix=1.5)

@@ -6,6 +6,7 @@ themselves (proact.training.fixtures); only the kill/resume test needs subproces
 
 from __future__ import annotations
 
+import functools
 import csv
 import json
 import os
@@ -220,3 +221,28 @@ def test_fast_dev_backbone_with_smoothness_loss_and_bf16(corpora, tmp_path):
     assert res["global_step"] == 4 and res["precision"] == "bf16-mixed"
     cfg = (tmp_path / "config.yaml").read_text()
     assert "smooth_weight: 1.0" in cfg
+
+
+def test_controlnet_text_lr_scale_makes_a_second_param_group():
+    import types
+
+    from proact.errors import ConfigError
+    from proact.motion.controlnet import ControlNetDiT
+    from proact.training.modules import ControlNetModule
+    from proact.training.nets import build_dit
+
+    enc = types.SimpleNamespace(dim=16, encode=None)
+    cn = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=16)
+    opt = functools.partial(torch.optim.AdamW, lr=2e-3)
+    one = ControlNetModule(cn, enc, optimizer=opt).configure_optimizers()
+    assert len(one.param_groups) == 1
+    mod = ControlNetModule(cn, enc, optimizer=opt, text_lr_scale=5.0)
+    groups = mod.configure_optimizers().param_groups
+    assert [g["lr"] for g in groups] == [pytest.approx(2e-3), pytest.approx(1e-2)]
+    text_ids = {id(p) for p in cn.text.parameters()}
+    assert {id(p) for p in groups[1]["params"]} == text_ids
+    assert not any(id(p) in text_ids for p in groups[0]["params"])
+    assert not any(p.requires_grad for p in cn.base.parameters())
+    assert sum(len(g["params"]) for g in groups) == len(mod.trainable_parameters())
+    with pytest.raises(ConfigError, match="text_lr_scale"):
+        ControlNetModule(cn, enc, text_lr_scale=0.0)

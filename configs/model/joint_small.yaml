@@ -28,3 +28,4 @@ flow_loss:
   time_sampling: uniform    # uniform | logit_normal (sigmoid(time_loc + time_scale * N(0, 1)))
   time_loc: 0.0
   time_scale: 1.0
+  time_uniform_mix: 0.0     # fraction of flow times drawn from U[0, 1] instead

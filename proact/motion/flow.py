@@ -41,16 +41,26 @@ SMOOTH_SPACES = ("x1", "v")
 
 
 def sample_flow_time(batch: int, device: torch.device, sampling: str = "uniform", loc: float = 0.0,
-                     scale: float = 1.0, generator: torch.Generator | None = None) -> Tensor:
+                     scale: float = 1.0, generator: torch.Generator | None = None,
+                     uniform_mix: float = 0.0) -> Tensor:
     """Training flow times (B,): ``uniform`` U[0, 1], or ``logit_normal`` sigmoid(loc + scale * N(0, 1))
-    (SD3's rectified-flow sampling; loc > 0 moves the mass toward the data end t = 1)."""
+    (SD3's rectified-flow sampling; loc > 0 moves the mass toward the data end t = 1, loc < 0
+    toward the noise end). ``uniform_mix`` in [0, 1]: that fraction of the samples (on
+    average) is drawn from U[0, 1] instead, so every flow time keeps some training."""
+    if not 0.0 <= uniform_mix <= 1.0:
+        raise ConfigError(f"time uniform_mix must be in [0, 1], got {uniform_mix}")
     if sampling == "uniform":
         return torch.rand(batch, device=device, generator=generator)
     if sampling == "logit_normal":
         if scale <= 0:
             raise ConfigError(f"logit_normal time sampling needs scale > 0, got {scale}")
         z = torch.randn(batch, device=device, generator=generator)
-        return torch.sigmoid(loc + scale * z)
+        t = torch.sigmoid(loc + scale * z)
+        if uniform_mix > 0:
+            u = torch.rand(batch, device=device, generator=generator)
+            pick = torch.rand(batch, device=device, generator=generator) < uniform_mix
+            t = torch.where(pick, u, t)
+        return t
     raise ConfigError(f"time sampling must be one of {TIME_SAMPLINGS}, got {sampling!r}")
 
 
@@ -95,6 +105,7 @@ def cfm_loss(
     time_sampling: str = "uniform",
     time_loc: float = 0.0,
     time_scale: float = 1.0,
+    time_uniform_mix: float = 0.0,
     return_terms: bool = False,
     **cond_kwargs: Any,
 ) -> Tensor | tuple[Tensor, dict[str, Tensor]]:
@@ -106,8 +117,8 @@ def cfm_loss(
     (random per sample in training); t (B,) defaults to U[0, 1]; x0 defaults to N(0, I);
     frame_weight (B, T) optionally masks padded frames.
 
-    ``time_sampling`` / ``time_loc`` / ``time_scale`` pick the distribution of t when it is
-    not given (:func:`sample_flow_time`).
+    ``time_sampling`` / ``time_loc`` / ``time_scale`` / ``time_uniform_mix`` pick the
+    distribution of t when it is not given (:func:`sample_flow_time`).
 
     ``smooth_weight`` > 0 adds an MDM-style velocity (frame-difference) term on the one-shot
     clean estimate x1_hat = x_t + (1 - t) v:
@@ -127,7 +138,7 @@ def cfm_loss(
         raise ConfigError(f"smooth_weight must be >= 0, got {smooth_weight}")
     B, T, _ = x1.shape
     if t is None:
-        t = sample_flow_time(B, x1.device, time_sampling, time_loc, time_scale, generator)
+        t = sample_flow_time(B, x1.device, time_sampling, time_loc, time_scale, generator, time_uniform_mix)
     if x0 is None:
         x0 = torch.randn(x1.shape, device=x1.device, dtype=x1.dtype, generator=generator)
     xt, target = cond_ot_path(x0, x1, t.to(x1.dtype))

@@ -203,10 +203,18 @@ class ProactModule(L.LightningModule):
     def trainable_parameters(self) -> list[torch.nn.Parameter]:
         return [p for p in self.parameters() if p.requires_grad]
 
+    def param_groups(self, lr: float) -> list[dict[str, Any]] | None:
+        """Optimiser parameter groups with their own learning rates (None = one group)."""
+        return None
+
     def configure_optimizers(self):
         params = self.trainable_parameters()
         if not params:
             raise ConfigError(f"{type(self).__name__}: no trainable parameters")
+        base_lr = float(getattr(self.optimizer_factory, "keywords", {}).get("lr", 1e-4)) if self.optimizer_factory else 1e-4
+        groups = self.param_groups(base_lr)
+        if groups is not None:
+            params = groups
         opt = self.optimizer_factory(params=params) if self.optimizer_factory else torch.optim.AdamW(params, lr=1e-4)
         if not self.warmup_steps and self.decay == "none":
             return opt
@@ -246,7 +254,7 @@ def augment_audio(audio: Tensor, dropout: float, gaussian_prob: float) -> tuple[
     return audio, False
 
 
-FLOW_LOSS_KEYS = ("smooth_weight", "smooth_space", "time_sampling", "time_loc", "time_scale")
+FLOW_LOSS_KEYS = ("smooth_weight", "smooth_space", "time_sampling", "time_loc", "time_scale", "time_uniform_mix")
 
 
 def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -264,7 +272,7 @@ def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
         raise ConfigError(f"flow_loss.smooth_space must be one of {SMOOTH_SPACES}, got {out['smooth_space']!r}")
     if out.get("time_sampling", "uniform") not in TIME_SAMPLINGS:
         raise ConfigError(f"flow_loss.time_sampling must be one of {TIME_SAMPLINGS}, got {out['time_sampling']!r}")
-    for k in ("smooth_weight", "time_loc", "time_scale"):
+    for k in ("smooth_weight", "time_loc", "time_scale", "time_uniform_mix"):
         if k in out:
             out[k] = float(out[k])
     return out
@@ -350,11 +358,15 @@ class ControlNetModule(ProactModule):
     stage = "controlnet"
 
     def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = True,
-                 clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
+                 clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None,
+                 text_lr_scale: float = 1.0, **kw: Any) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
         self.noise_audio, self.clamp = bool(noise_audio), clamp
         self.flow_loss = flow_loss_options(flow_loss)
+        if text_lr_scale <= 0:
+            raise ConfigError(f"text_lr_scale must be > 0, got {text_lr_scale}")
+        self.text_lr_scale = float(text_lr_scale)
         base = getattr(net, "base", None)
         if base is None:
             raise ConfigError("ControlNetModule: net has no frozen 'base' (expected a ControlNetDiT)")
@@ -365,6 +377,17 @@ class ControlNetModule(ProactModule):
         super().train(mode)
         self.net.base.eval()  # frozen: no dropout / norm statistics change
         return self
+
+    def param_groups(self, lr: float) -> list[dict[str, Any]] | None:
+        """The text adapter at ``text_lr_scale`` x the learning rate (its signal only exists at
+        low flow times), the block copy and links at the base rate."""
+        if self.text_lr_scale == 1.0 or not hasattr(self.net, "text"):
+            return None
+        text_ids = {id(p) for p in self.net.text.parameters()}
+        params = self.trainable_parameters()
+        text = [p for p in params if id(p) in text_ids]
+        rest = [p for p in params if id(p) not in text_ids]
+        return [{"params": rest, "lr": lr}, {"params": text, "lr": lr * self.text_lr_scale}]
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
         from proact.motion.flow import cfm_loss
