@@ -139,3 +139,18 @@ def test_prepared_controlnet_grid_path_equals_plain_calls():
         ref = euler_sample(lambda x, t, prefix_len=None: cn(x, t, a, text, mask, prefix_len=prefix_len,
                                                             control_scale=0.5), x0, steps=4)
         torch.testing.assert_close(half, ref, rtol=1e-3, atol=1e-3)
+
+
+def test_text_modulation_path_is_zero_at_init_learns_and_can_be_switched_off():
+    x, t, a, text, mask = _inputs()
+    plain = ControlNetDiT(_trained_looking_base(), E, text_modulation=False)
+    assert plain.text_mod is None
+    cn = ControlNetDiT(_trained_looking_base(), E)
+    assert cn.text_mod is not None and cn.text_mod.weight.abs().sum() == 0
+    with torch.no_grad():
+        torch.testing.assert_close(cn(x, t, a, text, mask), cn.base(x, t, a), rtol=0, atol=0)
+    _train(cn, steps=3)
+    assert cn.text_mod.weight.abs().sum() > 0  # it trains with the rest of the control path
+    # a state dict with the path does not load into a network without it (a clear key error)
+    with pytest.raises(RuntimeError, match="text_mod"):
+        plain.load_state_dict(cn.state_dict())
