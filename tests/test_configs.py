@@ -12,7 +12,7 @@ from proact.training.checkpoint import load_model
 from proact.training.fixtures import compose_train, write_tiny_corpus
 
 EXPERIMENTS = sorted(p.stem for p in (CONFIG_DIR / "experiment").glob("*.yaml"))
-CPU_RECIPES = {"backbone": (1200, "bf16-mixed")}
+CPU_RECIPES = {"backbone": (1200, "bf16-mixed"), "controlnet": (800, "bf16-mixed")}
 STAGES = {"backbone": "BackboneModule", "controlnet": "ControlNetModule", "joint": "JointModule",
           "diffusion": "DiffusionModule"}
 
