@@ -154,3 +154,27 @@ def test_text_modulation_path_is_zero_at_init_learns_and_can_be_switched_off():
     # a state dict with the path does not load into a network without it (a clear key error)
     with pytest.raises(RuntimeError, match="text_mod"):
         plain.load_state_dict(cn.state_dict())
+
+
+def test_control_until_runs_the_late_steps_on_the_base_alone():
+    cn = ControlNetDiT(_trained_looking_base(), E)
+    _train(cn, steps=2)
+    x0, _, a, text, mask = _inputs()
+    prefix = torch.randn(2, 3, D)
+    ts = torch.arange(6, dtype=torch.float32) / 6  # an Euler grid: 0, 1/6, ..., 5/6
+    with torch.inference_mode():
+        ctx = cn.encode_text(text, mask, x0.shape[1])
+        cut = cn.velocity_fn(a, text_ctx=ctx, control_until=0.5)
+        full = cn.velocity_fn(a, text_ctx=ctx)
+        base = cn.base.velocity_fn(a)
+        for v in (cut, full, base):
+            v.bind_grid(ts, 3, key=("euler", 6), prefix=prefix)
+        x = torch.randn_like(x0)
+        torch.testing.assert_close(cut.step(x, 1), full.step(x, 1), rtol=0, atol=0)  # t = 1/6: branch on
+        torch.testing.assert_close(cut.step(x, 4), base.step(x, 4), rtol=0, atol=0)  # t = 2/3: base alone
+        assert not torch.allclose(full.step(x, 4), base.step(x, 4))
+        same = euler_sample(cn.velocity_fn(a, text_ctx=ctx, control_until=1.0), x0, steps=6, prefix=prefix)
+        torch.testing.assert_close(same, euler_sample(cn.velocity_fn(a, text_ctx=ctx), x0, steps=6, prefix=prefix),
+                                   rtol=0, atol=0)
+    with pytest.raises(ConfigError, match="control_until"):
+        cn.velocity_fn(a, text_ctx=ctx, control_until=0.0)

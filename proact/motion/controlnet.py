@@ -278,19 +278,31 @@ class ControlNetDiT(nn.Module):
         return self.forward_prepared(x, t, self.prepare(audio, text, text_mask, scale=control_scale), prefix_len)
 
     def velocity_fn(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
-                    text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0):
-        """Closure ``v(x, t, prefix_len=None)`` with audio and text conditioning computed once."""
+                    text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0,
+                    control_until: float = 1.0):
+        """Closure ``v(x, t, prefix_len=None)`` with audio and text conditioning computed once.
+
+        ``control_until``: solver steps at flow time >= this run the base alone. The caption
+        decides the gesture in the early, noisy steps; the late steps only refine detail,
+        which the frozen base does with less high-frequency residual (and at the base's cost).
+        1.0 (default) keeps the branch on for every step.
+        """
+        if not 0.0 < float(control_until) <= 1.0:
+            raise ConfigError(f"control_until must be in (0, 1], got {control_until}")
         cond = self.prepare(audio, text, text_mask, text_ctx=text_ctx, scale=control_scale)
         if isinstance(cond, Conditioning):
             return PreparedVelocity(self.base, cond)
-        return PreparedControlVelocity(self, cond)
+        return PreparedControlVelocity(self, cond, float(control_until))
 
 
 class PreparedControlVelocity:
     """ControlNet velocity with per-chunk conditioning and cached time tables (both streams)."""
 
-    def __init__(self, net: ControlNetDiT, cond: ControlConditioning) -> None:
+    def __init__(self, net: ControlNetDiT, cond: ControlConditioning, control_until: float = 1.0) -> None:
         self.net, self.cond = net, cond
+        self.control_until = control_until
+        self.base_v: PreparedVelocity | None = None
+        self.steps_on: Tensor | None = None
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         return self.net.forward_prepared(x.to(self.cond.copy_audio_mod.dtype), t, self.cond, prefix_len)
@@ -311,6 +323,12 @@ class PreparedControlVelocity:
         self.am_final = am_b[..., n:]
         self.buf, self.buf_final = self.am.clone(), self.am_final.clone()
         self.kv, self.mask = None, None
+        self.on: list[bool] | None = None
+        if self.control_until < 1.0:
+            # which steps keep the branch (a host copy of the grid: not for CUDA-graph capture)
+            self.on = [float(v) < self.control_until for v in ts.detach().float().cpu().tolist()]
+            self.base_v = PreparedVelocity(base, cond.base)
+            self.base_v.bind_grid(ts, prefix_len, key=key, prefix=prefix)
         if l:
             one = torch.ones(1, device=dev)
             ob = base.time_table(one, key="clean").to(dt)[0]
@@ -326,6 +344,9 @@ class PreparedControlVelocity:
                     self.mask = base.prefix_mask(am_b.shape[1], l, dev)
 
     def step(self, x: Tensor, k: int) -> Tensor:
+        if self.on is not None and not self.on[k]:
+            assert self.base_v is not None
+            return self.base_v.step(x, k)
         l = self.l
         x = x.to(self.am.dtype)  # solver state may be fp32 around a bf16 network (see PreparedVelocity)
         torch.add(self.am[:, :, l:], self.table[k][:, None, None, :], out=self.buf[:, :, l:])

@@ -177,6 +177,8 @@ class StreamingGenerator:
         window, overlap: window n and cached overlap l; each chunk emits n - l frames.
         steps: solver steps (Euler for ``sampler="flow"``, DDIM for ``sampler="ddim"``).
         text_encoder: a :mod:`proact.motion.text` encoder, needed for string intentions.
+        control_until: with an intention, solver steps at flow time >= this run the base alone
+            (see :meth:`ControlNetDiT.velocity_fn`); 1.0 keeps the branch on throughout.
         dtype: the network's dtype (``fp32``, ``bf16``, ``fp16``, a torch dtype, or ``auto``,
             see :func:`resolve_dtype`); the model is cast to it in place.
         budget_s: per-chunk deadline (default the chunk's duration).
@@ -204,6 +206,7 @@ class StreamingGenerator:
         on_miss: str = "hold",
         initial: str = "free",
         control_ramp_chunks: int = 0,
+        control_until: float = 1.0,
     ) -> None:
         if not 0 <= overlap < window:
             raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
@@ -233,6 +236,9 @@ class StreamingGenerator:
         self.seed = int(seed)
         self.realtime, self.on_miss, self.initial = bool(realtime), on_miss, initial
         self.control_ramp_chunks = int(control_ramp_chunks)
+        if not 0.0 < float(control_until) <= 1.0:
+            raise ConfigError(f"StreamingGenerator: control_until must be in (0, 1], got {control_until}")
+        self.control_until = float(control_until)
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
         self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
                    for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
@@ -402,7 +408,8 @@ class StreamingGenerator:
     def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float) -> Tensor:
         """One window -> its new frames (new, D), normalised, float32."""
         if ctx is not None:
-            v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=float(scale))
+            v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=float(scale),
+                                       control_until=self.control_until)
         else:
             v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
         # fp32 state and prefix around a possibly bf16 network: the prepared velocities cast
