@@ -22,9 +22,11 @@ gaussian_audio_prob: 0.3
 text_weight: 1.0
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)
 # term on the one-shot clean estimate, and the training flow-time distribution
+# the backbone's smoothness recipe (configs/model/backbone_small.yaml), so the ablation
+# differs from ours only in training both tasks in one unfrozen network
 flow_loss:
-  smooth_weight: 0.0
-  smooth_space: x1          # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
+  smooth_weight: 1.0
+  smooth_space: v           # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
   time_sampling: uniform    # uniform | logit_normal (sigmoid(time_loc + time_scale * N(0, 1)))
   time_loc: 0.0
   time_scale: 1.0
