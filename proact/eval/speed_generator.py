@@ -9,7 +9,8 @@ backbone in the same process: flow matching audio-only, flow matching with the i
 ControlNet (text context computed once per intention, as in streaming, and timed separately),
 and DDIM with ``ddim_steps`` steps. Weights are random (timing does not depend on them; the
 zero-initialised layers are filled with small random values so no kernel sees all-zero
-weights). Reported: median wall-clock and process-CPU time per chunk after warm-up, T_gen /
+weights). The variants alternate over ``rounds`` rounds (drift on a shared machine hits them
+alike). Reported: median wall-clock and process-CPU time per chunk after warm-up, T_gen /
 T_motion, the flow-vs-DDIM speedup and the ControlNet overhead, per dtype.
 
 GPU (``device=cuda``): bf16, the whole chunk (conditioning + all solver steps) captured once
@@ -20,6 +21,7 @@ as a reference (``eager_reference=true``).
 
 from __future__ import annotations
 
+import statistics
 import time
 from collections.abc import Callable
 from typing import Any
@@ -42,6 +44,7 @@ DEFAULTS: dict[str, Any] = {
     "batch": 1,
     "repeats": 7,
     "warmup": 2,
+    "rounds": 3,  # the variants alternate over this many rounds of repeats / rounds each
     "torch_threads": None,  # default: the harness's `threads`
     "seed": 0,
     "text_encoder": None,  # e.g. minilm: also time encoding one intention string
@@ -173,23 +176,32 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
             for obj, name in ((base, "forward_new"), (base, "forward_prepared"), (cn, "forward_fused")):
                 setattr(obj, name, torch.compile(getattr(obj, name), mode=mode, dynamic=False))
         med: dict[tuple[str, str], float] = {}
+        mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
+        timed = []  # (variant, solver, steps, mode, callable)
         for variant, solver in variants:
             chunk = _Chunk(cfg, base, cn, dtype, device, variant, solver)
-            steps = chunk.steps
-            label = f"{dname} {variant} {solver}-{steps}"
             if use_graphs and cfg["eager_reference"]:
-                rec = _timed(timer, chunk, cfg, device, label + " eager")
-                rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode="eager",
-                                 median_ms=1e3 * rec["median_s"], median_cpu_ms=1e3 * rec["median_cpu_s"],
-                                 rtf=rec["median_s"] / t_motion))
-            fn = _cuda_graph(chunk) if use_graphs else chunk
-            mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
-            rec = _timed(timer, fn, cfg, device, f"{label} {mode}")
-            med[(variant, solver)] = rec["median_s"]
-            rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode=mode,
-                             median_ms=1e3 * rec["median_s"], median_cpu_ms=1e3 * rec["median_cpu_s"],
-                             rtf=rec["median_s"] / t_motion))
-            del fn, chunk
+                timed.append((variant, solver, chunk.steps, "eager", chunk))
+            timed.append((variant, solver, chunk.steps, mode, _cuda_graph(chunk) if use_graphs else chunk))
+        # the variants take turns in `rounds` rounds, so a slow drift of the machine (other
+        # jobs, clocks) lands on every variant alike and the ratios stay fair
+        rounds = max(1, int(cfg["rounds"]))
+        per_round = max(1, -(-int(cfg["repeats"]) // rounds))
+        wall: dict[int, list[float]] = {i: [] for i in range(len(timed))}
+        cpu: dict[int, list[float]] = {i: [] for i in range(len(timed))}
+        for r in range(rounds):
+            for i, (variant, solver, steps, m, fn) in enumerate(timed):
+                rc = {**cfg, "repeats": per_round, "warmup": int(cfg["warmup"]) if r == 0 else 0}
+                rec = _timed(timer, fn, rc, device, f"{dname} {variant} {solver}-{steps} {m} (round {r + 1}/{rounds})")
+                wall[i] += rec["samples_s"]
+                cpu[i] += rec["samples_cpu_s"]
+        for i, (variant, solver, steps, m, _) in enumerate(timed):
+            w, c = statistics.median(wall[i]), statistics.median(cpu[i])
+            if m == mode:
+                med[(variant, solver)] = w
+            rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode=m,
+                             median_ms=1e3 * w, median_cpu_ms=1e3 * c, rtf=w / t_motion, samples=len(wall[i])))
+        del timed
         fm, fmc, dd = med[("audio-only", "euler")], med[("controlnet", "euler")], med[("audio-only", "ddim")]
         s = {
             "rtf_audio": fm / t_motion,
