@@ -6,8 +6,8 @@ themselves (proact.training.fixtures); only the kill/resume test needs subproces
 
 from __future__ import annotations
 
-import functools
 import csv
+import functools
 import json
 import os
 import subprocess

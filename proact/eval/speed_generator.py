@@ -177,7 +177,7 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
                 setattr(obj, name, torch.compile(getattr(obj, name), mode=mode, dynamic=False))
         med: dict[tuple[str, str], float] = {}
         mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
-        timed = []  # (variant, solver, steps, mode, callable)
+        timed: list[tuple[str, str, int, str, Any]] = []  # (variant, solver, steps, mode, callable)
         for variant, solver in variants:
             chunk = _Chunk(cfg, base, cn, dtype, device, variant, solver)
             if use_graphs and cfg["eager_reference"]:

@@ -205,7 +205,8 @@ def euler_sample(
     if steps < 1:
         raise ConfigError(f"euler_sample: steps must be >= 1, got {steps}")
     B, T, D = x0.shape
-    prefix, l = check_prefix(prefix, x0, "euler_sample")
+    checked, l = check_prefix(prefix, x0, "euler_sample")
+    pre: Tensor = checked if checked is not None else x0[:, :0]
     x = x0.clone()
     dt = 1.0 / steps
     traj = [x.clone()] if return_trajectory else []
@@ -214,20 +215,21 @@ def euler_sample(
     clean_l = l if clamp == "clean" else None
     # prepared velocities (DiT/ControlNet ``velocity_fn``) take the time modulation of every
     # step from a table computed once; plain callables get (x, t, prefix_len)
-    gridded = hasattr(v_fn, "bind_grid")
+    fn: Any = v_fn  # a plain callable, or a prepared velocity with the grid interface
+    gridded = hasattr(fn, "bind_grid")
     if gridded:
-        v_fn.bind_grid(grid, clean_l, key=("euler", steps), prefix=prefix if clean_l else None)
+        fn.bind_grid(grid, clean_l, key=("euler", steps), prefix=pre if clean_l else None)
     for k in range(steps):
         if l:
             if clamp == "clean":
-                x[:, :l] = prefix
+                x[:, :l] = pre
             else:
                 tk = k * dt
-                x[:, :l] = (1.0 - tk) * x0[:, :l] + tk * prefix
-        v = v_fn.step(x, k) if gridded else v_fn(x, grid[k].expand(B), prefix_len=clean_l)
+                x[:, :l] = (1.0 - tk) * x0[:, :l] + tk * pre
+        v = fn.step(x, k) if gridded else fn(x, grid[k].expand(B), prefix_len=clean_l)
         x.add_(v.to(x.dtype), alpha=dt)
         if return_trajectory:
             traj.append(x.clone())
     if l:
-        x[:, :l] = prefix
+        x[:, :l] = pre
     return (x, traj) if return_trajectory else x

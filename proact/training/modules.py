@@ -197,7 +197,9 @@ class ProactModule(L.LightningModule):
         def v_fn(x, t, prefix_len=None):
             return self.net(x, t, *args, prefix_len=prefix_len, **kwargs)
 
-        return euler_sample(v_fn, x0, steps=steps)
+        out = euler_sample(v_fn, x0, steps=steps)
+        assert isinstance(out, Tensor)
+        return out
 
     # ----- optimisation ------------------------------------------------------------------------
     def trainable_parameters(self) -> list[torch.nn.Parameter]:
@@ -375,7 +377,7 @@ class ControlNetModule(ProactModule):
 
     def train(self, mode: bool = True):
         super().train(mode)
-        self.net.base.eval()  # frozen: no dropout / norm statistics change
+        self.net.base.eval()  # type: ignore[union-attr]  # frozen: no dropout / norm statistics change
         return self
 
     def param_groups(self, lr: float) -> list[dict[str, Any]] | None:
@@ -383,7 +385,7 @@ class ControlNetModule(ProactModule):
         low flow times), the block copy and links at the base rate."""
         if self.text_lr_scale == 1.0 or not hasattr(self.net, "text"):
             return None
-        text_ids = {id(p) for p in self.net.text.parameters()}
+        text_ids = {id(p) for p in self.net.text.parameters()}  # type: ignore[union-attr]
         params = self.trainable_parameters()
         text = [p for p in params if id(p) in text_ids]
         rest = [p for p in params if id(p) not in text_ids]
@@ -509,6 +511,6 @@ class DiffusionModule(ProactModule):
         motion = batch["motion"][:n]
         gen = torch.Generator(device=motion.device).manual_seed(seed)
         xT = torch.randn(motion.shape, generator=gen, device=motion.device, dtype=motion.dtype)
-        fn = self.net.velocity_fn(audio)  # the same cached-audio closure, here predicting eps/v
+        fn = self.net.velocity_fn(audio)  # type: ignore[operator]  # the same cached-audio closure (eps/v)
         return ddim_sample(fn, xT, steps=min(steps, self.num_timesteps), num_timesteps=self.num_timesteps,
                            schedule=self.schedule, prediction=self.prediction)
