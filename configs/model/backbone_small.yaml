@@ -1,4 +1,4 @@
-# Audio -> motion flow-matching backbone, `small` DiT preset (4 blocks x 256; real time on a CPU).
+# Audio -> motion flow-matching backbone, `small` DiT preset (4 blocks x 128; real time on a CPU).
 defaults:
   - _optim
   - _self_
