@@ -68,7 +68,9 @@ FRAMES = [Frame(t=float(i) * 0.5, caption="a visitor with a backpack stands in t
 def test_encoder_and_planner_run_concurrently():
     with LLMTestServer(latency={"memory_bank": 0.3, "behavior_plan": 0.5}) as srv:
         system = CognitiveSystem(SystemConfig(condition="full"), backend(srv))
-        recs = collect(system, TURNS, FRAMES, duration=1.6)
+        # session time advances by each cycle's measured duration: 3 s holds >= 3 cycles even
+        # when a loaded machine makes the first ones slow (1.6 s once held only 2)
+        recs = collect(system, TURNS, FRAMES, duration=3.0)
     assert len(recs) >= 3
     walls = [r.wall_s for r in recs]
     # sequential calls would take >= 0.8 s; concurrent ones ~max(0.3, 0.5)
