@@ -73,14 +73,15 @@ def test_encoder_and_planner_run_concurrently():
         recs = collect(system, TURNS, FRAMES, duration=3.0)
     assert len(recs) >= 3
     walls = [r.wall_s for r in recs]
-    # sequential calls would take >= 0.8 s; concurrent ones ~max(0.3, 0.5)
-    assert statistics.median(walls) < 0.75, walls
+    # sequential calls can never take < 0.8 s (the server sleeps 0.3 + 0.5); concurrent ones
+    # take ~max(0.3, 0.5). Judged on the median and the fastest cycle, not on every cycle: a
+    # loaded CI machine once stretched one cycle to 1.13 s
+    assert statistics.median(walls) < 0.75 and min(walls) < 0.7, walls
     # cycle wall <= 1.1 x the slower call (median: a loaded 2-core machine has spikes)
     assert statistics.median(r.wall_s / r.latency_s["cycle"] for r in recs) <= 1.1
     for r in recs:
         assert r.latency_s["planner"] >= 0.5 and r.latency_s["encoder"] >= 0.3
         assert r.latency_s["cycle"] == max(r.latency_s["planner"], r.latency_s["encoder"])
-        assert r.wall_s < 0.3 + 0.5  # never the sum
         assert r.t_end == pytest.approx(r.t_start + r.latency_s["cycle"])
     # the next cycle starts when the previous one ends (virtual clock = measured latency)
     assert all(b.t_start == a.t_end for a, b in zip(recs, recs[1:], strict=False))
