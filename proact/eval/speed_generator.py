@@ -56,9 +56,6 @@ DEFAULTS: dict[str, Any] = {
 
 COLUMNS = ["dtype", "variant", "solver", "steps", "median_ms", "median_cpu_ms", "rtf"]
 
-_DTYPES = {"fp32": "float32", "float32": "float32", "bf16": "bfloat16", "bfloat16": "bfloat16",
-           "fp16": "float16", "float16": "float16"}
-
 
 def _build(cfg: dict[str, Any], dtype, device):
     import torch
@@ -146,6 +143,7 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
 
     from proact import FPS
     from proact.errors import ConfigError
+    from proact.motion.streaming import resolve_dtype
 
     timer.limit_threads()
     threads = int(cfg["torch_threads"] or timer.threads)
@@ -155,8 +153,7 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
         raise ConfigError("speed generator: device=cuda but no CUDA device is available")
     dtypes = cfg["dtype"] if isinstance(cfg["dtype"], list) else [cfg["dtype"]]
     for d in dtypes:
-        if str(d) not in _DTYPES:
-            raise ConfigError(f"speed generator: unknown dtype {d!r}; use fp32, bf16 or fp16")
+        resolve_dtype(d)  # unknown names fail here, before any timing
     if int(cfg["overlap"]) >= int(cfg["window"]):
         raise ConfigError("speed generator: overlap must be smaller than window")
     t_motion = (int(cfg["window"]) - int(cfg["overlap"])) / FPS
@@ -168,7 +165,7 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
         summary["gpu"] = torch.cuda.get_device_name(device)
     variants = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
     for dname in dtypes:
-        dtype = getattr(torch, _DTYPES[str(dname)])
+        dtype = resolve_dtype(dname, device)
         base, cn = _build(cfg, dtype, device)
         if cfg["compile"]:
             mode = "reduce-overhead" if device.type == "cuda" else None
