@@ -287,6 +287,28 @@ def test_gesture_library_and_captions() -> None:
             assert any("left" in c for c in train) and any("right" in c for c in sd.gesture_captions(name, "right", False))
 
 
+def _word_runs(text: str, n: int) -> set[tuple[str, ...]]:
+    import re
+
+    w = re.findall(r"[a-z']+", text.lower())
+    return {tuple(w[i:i + n]) for i in range(len(w) - n + 1)}
+
+
+def test_heldout_captions_are_not_reworded_train_captions() -> None:
+    """Generalisation is measured on held-out wording: no train caption of a gesture may share a
+    run of five words with one of its held-out captions, and every kind has at least four train
+    wordings (so the text side is learnable from train captions alone)."""
+    for name, spec in sd.GESTURES.items():
+        for kind in sd.CAPTION_KINDS:
+            assert len(spec.captions[kind]) - 1 >= 4, (name, kind)
+        for side in ("left", "right"):
+            train, held = sd.gesture_captions(name, side, False), sd.gesture_captions(name, side, True)
+            for h in held:
+                for t in train:
+                    shared = _word_runs(h, 5) & _word_runs(t, 5)
+                    assert not shared, (name, h, t, shared)
+
+
 @pytest.fixture(scope="module")
 def text_corpus(tmp_path_factory):
     root = tmp_path_factory.mktemp("sdt") / "synthdyad_text"

@@ -35,7 +35,8 @@ Corpora (:func:`build_synthdyad`, :func:`build_synthdyad_text`, both in the layo
   not stored (features are); :func:`clip_audio` rebuilds any clip's audio from the seed.
 - ``synthdyad_text``: one semantic gesture per clip (:data:`GESTURES`, 16 kinds), label in
   ``label``, ``meta.gesture`` = {label, span [f0, f1) frames, side, speed, amplitude, reps};
-  captions: train clips carry the train paraphrases, val/test clips the held-out ones;
+  captions (three kinds: intent, pose, motion): train clips carry the five train paraphrases
+  of each kind, val/test clips the held-out one of each kind;
   the manifest's ``gesture_captions`` table has all of them. Audio features are N(0, 1).
 
 :class:`GestureClassifier` (k-NN on angle statistics) tells which gesture a clip shows.
@@ -44,7 +45,7 @@ Corpora (:func:`build_synthdyad`, :func:`build_synthdyad_text`, both in the layo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -811,7 +812,7 @@ def build_synthdyad(
     return manifest
 
 
-GENERATOR_VERSION = 4
+GENERATOR_VERSION = 5
 """Bumped whenever the generator's output changes, so cached corpora are regenerated."""
 
 
@@ -873,8 +874,9 @@ _CHIN: Pose = {"A.Shoulder": (35, -5, -35), "A.Elbow": (135, 0, 0), "A.Wrist": (
                "Head": (-6, -8, 0), "O.Shoulder": (10, -10, -40), "O.Elbow": (80, 0, 0)}
 _POINT_FWD: Pose = {"A.Shoulder": (82, 5, 0), "A.Elbow": (-10, 0, 0), "A.Hand": (-10, 0, 0), "Head": (-4, 0, 0)}
 
-# Captions: per kind three paraphrases; the last one of each kind is held out of training
-# (val/test clips use it) so text generalisation can be measured on unseen wording.
+# Captions: per kind several paraphrases; the third (index HELD_OUT_PARAPHRASE) of each kind
+# is held out of training (val/test clips use it) so text generalisation can be measured on
+# unseen wording. The first three are written here, more train ones in _MORE_TRAIN_CAPTIONS.
 # {side} -> "left"/"right", {hand} -> "left hand"/"right hand".
 CAPTION_KINDS = ("intent", "pose", "motion")
 HELD_OUT_PARAPHRASE = 2
@@ -1035,6 +1037,144 @@ GESTURES: dict[str, GestureSpec] = {g.name: g for g in [
                    "A forward reach of the {side} arm that stops, points, and comes back.")}),
 ]}
 
+
+# More train paraphrases per gesture and kind (appended after the first three, so index
+# HELD_OUT_PARAPHRASE still names the held-out one). Two train wordings per kind left the
+# text side under-determined: a linear probe on pooled MiniLM features, fitted on them, put
+# only half of the held-out captions on the right gesture. Written independently of the
+# held-out wordings; tests/test_synthetic_text.py checks that no train caption shares a
+# four-word run with a held-out one of the same gesture.
+_MORE_TRAIN_CAPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
+    "wave": {
+        "intent": ("Wave to someone to say hello.", "Catch a friend's eye from across the room with a greeting.",
+                   "Say goodbye with a wave of the hand."),
+        "pose": ("The {side} upper arm is out to the side and the {side} forearm points up.",
+                 "A raised {hand} beside the shoulder, open palm toward the listener.",
+                 "The {side} elbow is bent at a right angle with the hand above it."),
+        "motion": ("The {hand} goes up and sways left and right in a greeting wave.",
+                   "Lifting the {side} arm and flapping the open hand a few times before lowering it.",
+                   "The {side} forearm pivots at the elbow back and forth, then the arm comes down.")},
+    "nod": {
+        "intent": ("Say yes.", "Confirm that you are following along.", "Acknowledge the point with agreement."),
+        "pose": ("The head is inclined downward, the rest of the body upright.",
+                 "A slight forward tilt of the head only.",
+                 "The neck bends so the face looks a bit toward the floor."),
+        "motion": ("Nodding the head up and down.", "The chin dips and rises two or three times.",
+                   "The head bobs forward and back in agreement.")},
+    "head_shake": {
+        "intent": ("Say no.", "Express disagreement with the idea.", "Reject the offer."),
+        "pose": ("The head is turned away to the side, torso facing forward.",
+                 "The face looks over one shoulder while the body stays still.",
+                 "Only the head is twisted to the side."),
+        "motion": ("Shaking the head no.", "The head rotates from left to right and back several times.",
+                   "The face turns side to side repeatedly, then stops facing ahead.")},
+    "point_left": {
+        "intent": ("Point to the left.", "Tell them the exit is on the left.", "Show the way: to the left."),
+        "pose": ("The left arm points out to the side, level with the shoulder.",
+                 "Left arm straight and raised horizontally, pointing left.",
+                 "The head looks left along the extended left arm."),
+        "motion": ("Pointing to the left with the left arm, then dropping it.",
+                   "The left hand rises to point leftward and then lowers.",
+                   "Extending the left arm sideways to point and bringing it back down.")},
+    "point_right": {
+        "intent": ("Point to the right.", "Tell them the exit is on the right.", "Show the way: to the right."),
+        "pose": ("The right arm points out to the side, level with the shoulder.",
+                 "Right arm straight and raised horizontally, pointing right.",
+                 "The head looks right along the extended right arm."),
+        "motion": ("Pointing to the right with the right arm, then dropping it.",
+                   "The right hand rises to point rightward and then lowers.",
+                   "Extending the right arm sideways to point and bringing it back down.")},
+    "palms_up_welcome": {
+        "intent": ("Welcome someone with open arms.", "Make the person feel at home.",
+                   "Gesture that everyone is welcome here."),
+        "pose": ("Open arms in front, both palms facing the ceiling.",
+                 "The forearms are spread forward and outward with upturned hands.",
+                 "Both elbows bent and the open hands held out to the sides, palms up."),
+        "motion": ("The arms spread open in welcome and then come down.",
+                   "Both hands move outward with the palms up, pause, and drop.",
+                   "Spreading the arms wide with open palms before relaxing them.")},
+    "shrug": {
+        "intent": ("Say I don't know.", "Show that you are not sure.", "Admit that you have no clue."),
+        "pose": ("Shoulders raised, elbows bent, hands open at the sides.",
+                 "A shrugging posture with the head tilted and palms up.",
+                 "The shoulders are hunched up and the forearms are turned out."),
+        "motion": ("Shrugging the shoulders with open hands.",
+                   "Both shoulders lift briefly and fall, palms turning upward.",
+                   "A quick shrug: shoulders up, hands out, then back down.")},
+    "thumbs_up": {
+        "intent": ("Give a thumbs up.", "Tell them it looks great.", "Signal approval and encouragement."),
+        "pose": ("The {hand} makes a fist with the thumb pointing up at chest level.",
+                 "A thumbs-up held up before the torso by the {side} arm.",
+                 "The {side} elbow is bent and the closed hand is raised before the chest."),
+        "motion": ("The {side} arm raises a thumbs-up, pushes it forward slightly, and drops.",
+                   "Lifting the {side} fist with the thumb up and lowering it again.",
+                   "A thumbs-up with the {hand} that is shown briefly and then taken down.")},
+    "beckon": {
+        "intent": ("Wave the person over.", "Tell someone to come closer.", "Summon the other person to you."),
+        "pose": ("The {side} elbow is bent with the open hand extended forward, palm up.",
+                 "The {hand} is stretched out toward the listener with the palm facing up.",
+                 "An upturned {hand} reaches out in front of the body."),
+        "motion": ("The {hand} waves toward the body in a come-here gesture.",
+                   "Beckoning with the {hand}: the fingers fold inward repeatedly.",
+                   "The {side} wrist bends inward again and again to call someone over.")},
+    "stop_palm": {
+        "intent": ("Say stop.", "Ask them to pause and wait.", "Signal the person to stay where they are."),
+        "pose": ("The {hand} is raised forward, palm toward the listener like a stop sign.",
+                 "The {side} arm reaches out in front with the hand upright and open.",
+                 "A raised {side} palm faces forward at arm's length."),
+        "motion": ("The {hand} pushes out in a stop gesture and is pulled back.",
+                   "Extending the {side} arm forward to show the palm, holding, then lowering it.",
+                   "The {side} hand goes up and forward to signal stop before returning.")},
+    "hand_on_chest": {
+        "intent": ("Say thank you sincerely.", "Show that you are touched.",
+                   "Show that you are speaking about yourself."),
+        "pose": ("The {side} palm lies over the heart.",
+                 "The {hand} is placed on the chest, elbow bent across the body.",
+                 "With the head slightly lowered, the {hand} covers the heart."),
+        "motion": ("Placing the {hand} on the chest and then taking it away.",
+                   "The {hand} comes to rest over the heart for a moment before dropping.",
+                   "Laying the {side} palm on the chest, holding it, and lowering the arm.")},
+    "raise_both_hands": {
+        "intent": ("Celebrate a win.", "Express excitement about great news.", "React with delight to a victory."),
+        "pose": ("Both hands held up high above the head.", "The two arms stretch straight up toward the sky.",
+                 "Hands up in the air, arms extended upward."),
+        "motion": ("Throwing both arms up in celebration and bringing them down.",
+                   "The hands shoot up over the head, stay, and lower.",
+                   "Raising both arms high and then letting them fall back.")},
+    "clap": {
+        "intent": ("Clap your hands.", "Give a round of applause.", "Show appreciation for the talk by clapping."),
+        "pose": ("The palms touch in front of the body.", "Both hands meet at chest height, elbows bent.",
+                 "Hands joined together before the chest."),
+        "motion": ("Clapping the hands several times.", "The palms strike together repeatedly in front of the chest.",
+                   "Both hands clap three or four times, then drop.")},
+    "bow": {
+        "intent": ("Bow to the audience.", "Thank the audience with a respectful bow.", "Show deference to the guest."),
+        "pose": ("The trunk is tipped forward, head down.", "The body is folded forward at the waist in a bow.",
+                 "Upper body inclined forward, gaze to the floor."),
+        "motion": ("Bending the torso forward in a bow and then standing up straight.",
+                   "The upper body lowers forward, holds, and comes back up.",
+                   "The chest tips toward the ground and then lifts again.")},
+    "hand_to_chin": {
+        "intent": ("Think about the question.", "Consider the options carefully.",
+                   "Show that you need a moment to think."),
+        "pose": ("The {hand} touches the chin, the other arm folded under it.",
+                 "A thinking pose: chin resting on the {hand}.",
+                 "The {side} elbow is bent upward so the fingers reach the chin."),
+        "motion": ("Raising the {hand} to the chin and holding it there while thinking.",
+                   "The {hand} moves to the chin, stays a while, and goes back down.",
+                   "Lifting the {side} hand to touch the chin, then lowering it.")},
+    "point_forward": {
+        "intent": ("Point at the person in front of you.", "Point at the screen ahead.",
+                   "Single out the listener: it is your turn."),
+        "pose": ("The {hand} points straight ahead at shoulder level.",
+                 "The {side} arm is raised in front of the body, pointing forward.",
+                 "The {side} index finger points to the front with the arm extended."),
+        "motion": ("The {side} arm lifts to point ahead, then drops.",
+                   "Pointing forward with the {hand} and lowering it again.",
+                   "Raising the {side} arm straight out in front to point, then bringing it back.")},
+}
+GESTURES = {name: replace(spec, captions={k: (*spec.captions[k], *_MORE_TRAIN_CAPTIONS[name][k]) for k in CAPTION_KINDS})
+            for name, spec in GESTURES.items()}
 
 def gesture_captions(name: str, side: str | None, heldout: bool) -> list[str]:
     """Captions of one gesture instance: the train paraphrases of every kind, or the
