@@ -108,10 +108,13 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
         assert 0.0 <= t["gesture_acc"]["mean"] <= 1.0
     assert res["text"]["bertscore"] == {"measured": False, "reason": em.NOT_MEASURED_VLM}
     assert res["text"]["held_out_caption_fraction"] == 0.0  # the tiny fixture reuses its train captions
+    tp = res["text"]["text_probe"]
+    assert tp["encoder"] == "minilm" and 0.0 <= tp["accuracy"] <= 1.0 and tp["n_test_captions"] == 2 * 6
     assert res["machine"]["usable_cores"] >= 1 and res["config"]["seeds"] == 2
     report = (out / "REPORT.md").read_text()
     assert "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑" in report
     assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
+    assert "Text-only reference" in report
     png = (out / "metrics.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     with np.load(out / "samples.npz") as z:

@@ -98,3 +98,19 @@ def test_clip_from_local_folder(tmp_path):
     assert enc.dim == 32 and feats.shape[0] == 2 and feats.shape[2] == 32
     assert mask[0].sum() < mask[1].sum()
     assert all(not p.requires_grad for p in enc.model.parameters())
+
+
+def test_text_probe_separates_clear_captions_and_fails_on_scrambled_labels(minilm):
+    from proact.eval.retrieval import text_probe_accuracy
+
+    train = ["Wave hello to a friend.", "Greet someone with a wave.", "Nod your head to agree.",
+             "Say yes by nodding.", "Clap your hands in applause.", "Applaud with both hands."]
+    labels = ["wave", "wave", "nod", "nod", "clap", "clap"]
+    test = ["A friendly wave of greeting.", "Agree with a nod.", "Give a round of clapping."]
+    truth = ["wave", "nod", "clap"]
+    r = text_probe_accuracy(minilm, train, labels, test, truth)
+    assert r["accuracy"] == 1.0 and r["predicted_labels"] == truth and r["classes"] == 3
+    again = text_probe_accuracy(minilm, train, labels, test, truth)
+    assert again["predicted_labels"] == r["predicted_labels"]  # full-batch L-BFGS from zero: deterministic
+    scrambled = text_probe_accuracy(minilm, train, ["nod", "nod", "clap", "clap", "wave", "wave"], test, truth)
+    assert scrambled["accuracy"] == 0.0

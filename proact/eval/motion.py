@@ -636,6 +636,7 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
         systems["backbone"]["text_note"] = "no intention (audio-only, noise audio): the chance-level reference"
     info: dict[str, Any] = {
         "measured": True, "text_data": str(tc.root), "test_clips": tc.n,
+        "text_probe": _text_probe(tc, text_gens, tscorer, used, labels * len(seeds)),
         "retrieval": None if tscorer is None else str(cfg["retrieval"]),
         "retrieval_reason": None if tscorer is not None else "not measured: no retrieval= checkpoint",
         "held_out_caption_fraction": float(np.mean([u not in train_caps for u in used])) if used else None,
@@ -656,6 +657,21 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
     else:
         info["bertscore"] = {"measured": False, "reason": NOT_MEASURED_VLM}
     return info
+
+
+def _text_probe(tc: Corpus, text_gens: dict, tscorer: Any, intents: list[str], labels: list[str]) -> dict | None:
+    """The text encoder's own ceiling on the intentions used: a linear probe on pooled features
+    of the train split's captions (see :func:`proact.eval.retrieval.text_probe_accuracy`)."""
+    from proact.eval.retrieval import text_probe_accuracy
+
+    encoder = next((g.text_encoder for g in text_gens.values() if getattr(g, "text_encoder", None) is not None),
+                   getattr(tscorer, "text_encoder", None))
+    pairs = sorted({(k, c.get("label", "")) for c in tc.manifest["clips"] if c["split"] == "train"
+                    for k in c.get("captions") or [] if c.get("label")})
+    if encoder is None or not pairs or not intents or not all(labels):
+        return None
+    r = text_probe_accuracy(encoder, [p[0] for p in pairs], [p[1] for p in pairs], intents, labels)
+    return {"encoder": getattr(encoder, "name", type(encoder).__name__), **r}
 
 
 def _checkpoint_info(cfg: dict) -> dict[str, Any]:
@@ -762,6 +778,12 @@ def report_markdown(res: dict) -> str:
             label = sy[k]["label"] + (" (no intention)" if k == "backbone" else "")
             lines.append(f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
                          f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |")
+        tp = tx.get("text_probe")
+        if tp:
+            lines += ["", f"Text-only reference: a logistic-regression probe on the pooled `{tp['encoder']}` features "
+                      f"of the {tp['n_train_captions']} train captions puts {tp['accuracy']:.3f} of the "
+                      f"{tp['n_test_captions']} intentions above on the right gesture. No motion is involved: a "
+                      "generator that sees the text through this encoder has little to go on where the probe fails."]
     if res.get("notes"):
         lines += ["", "Notes:", *[f"- {n}" for n in res["notes"]]]
     if res.get("checkpoints"):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -123,3 +124,46 @@ def gesture_accuracy(motion_emb: np.ndarray, requested: list[str], caption_emb: 
     pred = [labels[i] for i in (np.asarray(motion_emb) @ proto.T).argmax(1)]
     acc = float(np.mean([p == r for p, r in zip(pred, requested, strict=True)])) if requested else math.nan
     return acc, pred
+
+
+def pooled_text_features(encoder: Any, texts: list[str]) -> Tensor:
+    """Mean of a text encoder's token features over real tokens, unit-normalised (N, E)."""
+    feats, mask = encoder.encode(list(texts))
+    m = mask.to(feats.dtype)[..., None]
+    return F.normalize((feats * m).sum(1) / m.sum(1).clamp_min(1.0), dim=-1)
+
+
+def text_probe_accuracy(encoder: Any, train_texts: list[str], train_labels: list[str], test_texts: list[str],
+                        test_labels: list[str], weight_decay: float = 1e-3, max_iter: int = 200) -> dict[str, Any]:
+    """How well the text encoder alone separates the labels of unseen captions.
+
+    A multinomial logistic regression on :func:`pooled_text_features`, fitted on the train
+    captions (full-batch L-BFGS from zero: deterministic), labels ``test_texts``. No motion
+    is involved: it bounds what a generator that sees the text only through this encoder can
+    be expected to follow on held-out wording.
+    """
+    if not train_texts or not test_texts:
+        raise ConfigError("text_probe_accuracy: need train and test captions")
+    classes = sorted(set(train_labels))
+    idx = {c: i for i, c in enumerate(classes)}
+    x_tr, x_te = pooled_text_features(encoder, train_texts), pooled_text_features(encoder, test_texts)
+    mu, sd = x_tr.mean(0), x_tr.std(0) + 1e-6
+    x_tr, x_te = (x_tr - mu) / sd, (x_te - mu) / sd
+    y = torch.tensor([idx[c] for c in train_labels])
+    w = torch.zeros(x_tr.shape[1], len(classes), requires_grad=True)
+    b = torch.zeros(len(classes), requires_grad=True)
+    opt = torch.optim.LBFGS([w, b], max_iter=int(max_iter), line_search_fn="strong_wolfe")
+
+    def closure() -> Tensor:
+        opt.zero_grad()
+        loss = F.cross_entropy(x_tr @ w + b, y) + float(weight_decay) * (w * w).sum()
+        loss.backward()
+        return loss
+
+    with torch.enable_grad():
+        opt.step(closure)
+    with torch.no_grad():
+        pred = [classes[i] for i in (x_te @ w + b).argmax(1).tolist()]
+    acc = float(np.mean([p == t for p, t in zip(pred, test_labels, strict=True)]))
+    return {"accuracy": acc, "predicted_labels": pred, "n_train_captions": len(train_texts),
+            "n_test_captions": len(test_texts), "classes": len(classes)}
