@@ -178,3 +178,26 @@ def test_control_until_runs_the_late_steps_on_the_base_alone():
                                    rtol=0, atol=0)
     with pytest.raises(ConfigError, match="control_until"):
         cn.velocity_fn(a, text_ctx=ctx, control_until=0.0)
+
+
+def test_guidance_extrapolates_from_the_empty_caption_until_guidance_until():
+    cn = ControlNetDiT(_trained_looking_base(), E)
+    _train(cn, steps=2)
+    x0, _, a, text, mask = _inputs()
+    null_text, null_mask = torch.randn(2, 2, E), torch.ones(2, 2, dtype=torch.bool)
+    ts = torch.arange(6, dtype=torch.float32) / 6
+    with torch.inference_mode():
+        ctx, null = cn.encode_text(text, mask, x0.shape[1]), cn.encode_text(null_text, null_mask, x0.shape[1])
+        g = cn.velocity_fn(a, text_ctx=ctx, guidance=3.0, null_ctx=null, guidance_until=0.5)
+        vt, vn = cn.velocity_fn(a, text_ctx=ctx), cn.velocity_fn(a, text_ctx=null)
+        for v in (g, vt, vn):
+            v.bind_grid(ts, 0, key=("euler", 6))
+        x = torch.randn_like(x0)
+        torch.testing.assert_close(g.step(x, 1), vn.step(x, 1) + 3.0 * (vt.step(x, 1) - vn.step(x, 1)))
+        torch.testing.assert_close(g.step(x, 4), vt.step(x, 4), rtol=0, atol=0)  # t = 2/3: unguided
+        t = torch.full((2,), 0.2)
+        plain = cn(x, t, a, null_text, null_mask) + 3.0 * (cn(x, t, a, text, mask) - cn(x, t, a, null_text, null_mask))
+        torch.testing.assert_close(g(x, t), plain, rtol=1e-4, atol=1e-4)
+        assert cn.velocity_fn(a, text_ctx=ctx, guidance=1.0).__class__.__name__ == "PreparedControlVelocity"
+    with pytest.raises(ConfigError, match="null_ctx"):
+        cn.velocity_fn(a, text_ctx=ctx, guidance=2.0)

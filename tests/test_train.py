@@ -246,3 +246,59 @@ def test_controlnet_text_lr_scale_makes_a_second_param_group():
     assert sum(len(g["params"]) for g in groups) == len(mod.trainable_parameters())
     with pytest.raises(ConfigError, match="text_lr_scale"):
         ControlNetModule(cn, enc, text_lr_scale=0.0)
+
+
+def test_controlnet_caption_dropout_trains_on_the_empty_caption():
+    from proact.errors import ConfigError
+    from proact.motion.controlnet import NULL_CAPTION, ControlNetDiT
+    from proact.motion.text import build_text_encoder
+    from proact.training.modules import ControlNetModule
+    from proact.training.nets import build_dit
+
+    enc = build_text_encoder("minilm")
+    cn = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
+    batch = {"motion": torch.randn(64, 12, 5), "audio": torch.randn(64, 12, 362),
+             "prefix_len": torch.zeros(64, dtype=torch.long), "caption": ["wave hello"] * 64}
+    torch.manual_seed(0)
+    mod = ControlNetModule(cn, enc, caption_dropout=0.3)
+    mod.train()
+    mod.compute_loss(batch)
+    assert NULL_CAPTION in mod.text.cache and "wave hello" in mod.text.cache
+    plain = ControlNetModule(cn, enc)
+    plain.train()
+    plain.compute_loss(batch)
+    assert NULL_CAPTION not in plain.text.cache
+    mod.eval()  # validation sees every caption
+    mod.text.cache.clear()
+    mod.compute_loss(batch)
+    assert NULL_CAPTION not in mod.text.cache
+    with pytest.raises(ConfigError, match="caption_dropout"):
+        ControlNetModule(cn, enc, caption_dropout=1.0)
+
+
+def test_text_aux_head_reaches_the_text_adapter_from_the_first_step():
+    """Behind the zero projection and zero links the flow loss gives the text adapter's decoder
+    no gradient at initialisation; the auxiliary caption -> motion head does."""
+    from proact.errors import ConfigError
+    from proact.motion.controlnet import ControlNetDiT
+    from proact.motion.text import build_text_encoder
+    from proact.training.modules import ControlNetModule
+    from proact.training.nets import build_dit
+
+    enc = build_text_encoder("minilm")
+    batch = {"motion": torch.randn(4, 12, 5), "audio": torch.randn(4, 12, 362),
+             "prefix_len": torch.zeros(4, dtype=torch.long), "caption": ["wave", "nod", "clap", "bow"]}
+    grads = {}
+    for w in (0.0, 1.0):
+        torch.manual_seed(0)
+        cn = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, text_aux=True)
+        mod = ControlNetModule(cn, enc, text_aux_weight=w)
+        mod.train()
+        loss, terms = mod.compute_loss(batch)
+        loss.backward()
+        grads[w] = sum(float(p.grad.abs().sum()) for p in cn.text.decoder.parameters() if p.grad is not None)
+        assert ("text_aux" in terms) == (w > 0)
+    assert grads[0.0] == 0.0 and grads[1.0] > 0.0
+    plain = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
+    with pytest.raises(ConfigError, match="text_aux"):
+        ControlNetModule(plain, enc, text_aux_weight=1.0)

@@ -82,6 +82,10 @@ DEFAULTS: dict[str, Any] = {
     "progress": True,
     "n_samples": 3,
     "text_backbone": True,
+    # classifier-free guidance of the ControlNet on its intention (1 = none; needs a ControlNet
+    # trained with caption dropout) and the flow time from which steps run unguided
+    "guidance": 1.0,
+    "guidance_until": 1.0,
     "recaption.base_url": None,
     "recaption.model": None,
     "recaption.api_key_env": "OPENAI_API_KEY",
@@ -210,8 +214,10 @@ def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps
 
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
+    guided = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \
+        if stage == "controlnet" else {}
     gen = load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
-                         expect_motion_format=corpus.manifest["motion_format"])
+                         expect_motion_format=corpus.manifest["motion_format"], **guided)
     if gen.stage != stage:
         raise CheckpointError(f"{path}: {role}= expects a checkpoint of stage '{stage}', this one was trained by "
                               f"stage '{gen.stage}'")
@@ -723,7 +729,9 @@ def report_markdown(res: dict) -> str:
         f"Corpus `{c['corpus']}` ({c['test_clips']} test clips x {c['frames_per_clip']} frames, format "
         f"`{c['motion_format']}`); {res['config']['seeds']} seed(s), {res['config']['steps']} Euler steps"
         f" (DDIM {res['config']['ddim_steps']}), streaming window {res['config']['window']} / overlap "
-        f"{res['config']['overlap']}. Mean ± std over seeds.",
+        f"{res['config']['overlap']}"
+        + (f"; ControlNet guidance {res['config']['guidance']:g} up to flow time {res['config']['guidance_until']:g}"
+           if float(res["config"].get("guidance", 1.0)) != 1.0 else "") + ". Mean ± std over seeds.",
         "",
         "Div_k is audio2photoreal's temporal variance (the paper's Div_k); Div_kin is Bailando's "
         "kinetic-feature diversity (extra). BeatAlign: " + res["protocol"]["beat_align"] + ".",

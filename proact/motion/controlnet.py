@@ -40,6 +40,9 @@ from proact.motion.dit import (
     sinusoidal_positions,
 )
 
+NULL_CAPTION = ""
+"""The caption of "no caption": what caption dropout trains on and guidance steers away from."""
+
 
 @dataclass
 class ControlConditioning:
@@ -69,15 +72,18 @@ class TextAdapter(nn.Module):
         nn.init.zeros_(self.proj.weight)
         nn.init.zeros_(self.proj.bias)
 
-    def forward(self, text: Tensor, mask: Tensor | None, frames: int) -> Tensor:
+    def features(self, text: Tensor, mask: Tensor | None, frames: int) -> Tensor:
+        """The decoder's per-frame output (B, T, W), before the zero projection."""
         if frames > self.queries.shape[0]:
             raise ConfigError(f"ControlNet: window of {frames} frames exceeds the {self.queries.shape[0]} text queries")
         B = text.shape[0]
         mem = self.inp(text.to(self.inp.weight.dtype))
         q = self.queries[:frames].unsqueeze(0).expand(B, -1, -1)
         pad = None if mask is None else ~mask.bool()
-        h = self.decoder(q, mem, memory_key_padding_mask=pad)
-        return self.proj(self.norm(h))
+        return self.norm(self.decoder(q, mem, memory_key_padding_mask=pad))
+
+    def forward(self, text: Tensor, mask: Tensor | None, frames: int) -> Tensor:
+        return self.proj(self.features(text, mask, frames))
 
 
 class ControlNetDiT(nn.Module):
@@ -96,10 +102,16 @@ class ControlNetDiT(nn.Module):
             path alone the adapter's output varied by 0.008 across captions at a norm of 3.4
             (the copy had learned the text corpus' domain shift, not the captions: equal loss
             with shuffled captions); with the modulation path 0.028.
+        text_aux: add a training-only linear head on the text adapter's features that predicts
+            the clean motion window from the caption alone (see :meth:`text_aux_prediction`).
+            Behind two zero-initialised layers the adapter gets no gradient until the links
+            have grown, and then only the share of the flow loss the caption explains (at low
+            flow times); the head gives it a direct signal from the first step. Not used at
+            inference.
     """
 
     def __init__(self, base: DiT, text_dim: int, text_layers: int = 2, freeze_base: bool = True,
-                 text_heads: int | None = None, text_modulation: bool = True) -> None:
+                 text_heads: int | None = None, text_modulation: bool = True, text_aux: bool = False) -> None:
         super().__init__()
         if not isinstance(base, DiT):
             raise ConfigError(f"ControlNetDiT: base must be a DiT, got {type(base).__name__}")
@@ -125,6 +137,7 @@ class ControlNetDiT(nn.Module):
             self.text_mod = nn.Linear(W, n)
             nn.init.zeros_(self.text_mod.weight)
             nn.init.zeros_(self.text_mod.bias)
+        self.text_aux_head = nn.Linear(W, cfg.motion_dim) if text_aux else None
         self.zero_links = nn.ModuleList(nn.Linear(W, W) for _ in range(depth))
         for lin in self.zero_links:
             assert isinstance(lin, nn.Linear)
@@ -157,6 +170,12 @@ class ControlNetDiT(nn.Module):
         if text_mask is not None and text_mask.shape != text.shape[:2]:
             raise ConfigError(f"ControlNet: text_mask {tuple(text_mask.shape)} does not match text {tuple(text.shape)}")
         return self.text(text, text_mask, frames)
+
+    def text_aux_prediction(self, text: Tensor, text_mask: Tensor | None, frames: int) -> Tensor:
+        """Clean motion (B, T, D) predicted from the caption alone (``text_aux=True`` only)."""
+        if self.text_aux_head is None:
+            raise ConfigError("ControlNet: text_aux_prediction needs a network built with text_aux=True")
+        return self.text_aux_head(self.text.features(text, text_mask, frames))
 
     def prepare(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
                 text_ctx: Tensor | None = None, scale: float | Tensor = 1.0) -> Conditioning | ControlConditioning:
@@ -279,20 +298,37 @@ class ControlNetDiT(nn.Module):
 
     def velocity_fn(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
                     text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0,
-                    control_until: float = 1.0):
+                    control_until: float = 1.0, guidance: float = 1.0, null_ctx: Tensor | None = None,
+                    guidance_until: float = 1.0):
         """Closure ``v(x, t, prefix_len=None)`` with audio and text conditioning computed once.
 
         ``control_until``: solver steps at flow time >= this run the base alone. The caption
         decides the gesture in the early, noisy steps; the late steps only refine detail,
         which the frozen base does with less high-frequency residual (and at the base's cost).
         1.0 (default) keeps the branch on for every step.
+
+        ``guidance`` w != 1 (classifier-free guidance; needs a ControlNet trained with caption
+        dropout): ``v = v_null + w (v_text - v_null)`` where ``v_null`` runs the same branch on
+        ``null_ctx``, the context of the empty caption. It sharpens how much the motion follows
+        the caption at the price of a second branch evaluation per guided step; steps at flow
+        time >= ``guidance_until`` run unguided (the caption has decided the gesture by then).
         """
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"control_until must be in (0, 1], got {control_until}")
+        if not 0.0 < float(guidance_until) <= 1.0:
+            raise ConfigError(f"guidance_until must be in (0, 1], got {guidance_until}")
         cond = self.prepare(audio, text, text_mask, text_ctx=text_ctx, scale=control_scale)
         if isinstance(cond, Conditioning):
             return PreparedVelocity(self.base, cond)
-        return PreparedControlVelocity(self, cond, float(control_until))
+        v = PreparedControlVelocity(self, cond, float(control_until))
+        if float(guidance) == 1.0:
+            return v
+        if null_ctx is None:
+            raise ConfigError("ControlNet guidance != 1 needs null_ctx (the empty caption's encode_text)")
+        null = self.prepare(audio, text_ctx=null_ctx, scale=control_scale)
+        assert isinstance(null, ControlConditioning)
+        return GuidedControlVelocity(v, PreparedControlVelocity(self, null, float(control_until)), float(guidance),
+                                     float(guidance_until))
 
 
 class PreparedControlVelocity:
@@ -357,3 +393,32 @@ class PreparedControlVelocity:
         v[:, l:] = self.net.forward_fused(x[:, l:], self.buf[:, :, l:], self.buf_final[:, l:], self.cond,
                                           kv=self.kv, offset=l)
         return v
+
+
+class GuidedControlVelocity:
+    """Classifier-free guidance over two prepared ControlNet velocities (caption, empty caption)."""
+
+    def __init__(self, text: PreparedControlVelocity, null: PreparedControlVelocity, guidance: float,
+                 guidance_until: float = 1.0) -> None:
+        self.text, self.null, self.w, self.until = text, null, guidance, guidance_until
+        self.on: list[bool] | None = None
+
+    def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+        vt = self.text(x, t, prefix_len)
+        if float(t.reshape(-1)[0]) >= self.until:
+            return vt
+        vn = self.null(x, t, prefix_len)
+        return vn + self.w * (vt - vn)
+
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
+        self.text.bind_grid(ts, prefix_len, key=key, prefix=prefix)
+        self.null.bind_grid(ts, prefix_len, key=key, prefix=prefix)
+        self.on = [float(v) < self.until for v in ts.detach().float().cpu().tolist()]
+
+    def step(self, x: Tensor, k: int) -> Tensor:
+        vt = self.text.step(x, k)
+        assert self.on is not None, "bind_grid() first"
+        if not self.on[k]:
+            return vt
+        vn = self.null.step(x, k)
+        return vn + self.w * (vt - vn)

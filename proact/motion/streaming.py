@@ -43,6 +43,7 @@ from torch import Tensor
 
 from proact import FPS
 from proact.errors import ConfigError, DataError
+from proact.motion.controlnet import NULL_CAPTION
 
 FEATURES_PER_STREAM = 181
 
@@ -179,6 +180,9 @@ class StreamingGenerator:
         text_encoder: a :mod:`proact.motion.text` encoder, needed for string intentions.
         control_until: with an intention, solver steps at flow time >= this run the base alone
             (see :meth:`ControlNetDiT.velocity_fn`); 1.0 keeps the branch on throughout.
+        guidance, guidance_until: classifier-free guidance weight on the intention (1 = none)
+            and the flow time from which steps run unguided (see :meth:`ControlNetDiT.velocity_fn`;
+            needs a ControlNet trained with caption dropout).
         dtype: the network's dtype (``fp32``, ``bf16``, ``fp16``, a torch dtype, or ``auto``,
             see :func:`resolve_dtype`); the model is cast to it in place.
         budget_s: per-chunk deadline (default the chunk's duration).
@@ -207,6 +211,8 @@ class StreamingGenerator:
         initial: str = "free",
         control_ramp_chunks: int = 0,
         control_until: float = 1.0,
+        guidance: float = 1.0,
+        guidance_until: float = 1.0,
     ) -> None:
         if not 0 <= overlap < window:
             raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
@@ -239,6 +245,11 @@ class StreamingGenerator:
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"StreamingGenerator: control_until must be in (0, 1], got {control_until}")
         self.control_until = float(control_until)
+        if not 0.0 < float(guidance_until) <= 1.0:
+            raise ConfigError(f"StreamingGenerator: guidance_until must be in (0, 1], got {guidance_until}")
+        if float(guidance) <= 0.0:
+            raise ConfigError(f"StreamingGenerator: guidance must be > 0, got {guidance}")
+        self.guidance, self.guidance_until = float(guidance), float(guidance_until)
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
         self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
                    for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
@@ -408,8 +419,11 @@ class StreamingGenerator:
     def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float) -> Tensor:
         """One window -> its new frames (new, D), normalised, float32."""
         if ctx is not None:
+            guided = self.guidance != 1.0
             v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=float(scale),
-                                       control_until=self.control_until)
+                                       control_until=self.control_until, guidance=self.guidance,
+                                       null_ctx=self._text_context(NULL_CAPTION) if guided else None,
+                                       guidance_until=self.guidance_until)
         else:
             v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
         # fp32 state and prefix around a possibly bf16 network: the prepared velocities cast

@@ -35,9 +35,11 @@ from typing import Any
 
 import lightning as L
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
 from proact.errors import ConfigError, TrainingError
+from proact.motion.controlnet import NULL_CAPTION
 from proact.training.checkpoint import make_export, to_plain
 
 log = logging.getLogger(__name__)
@@ -361,9 +363,19 @@ class ControlNetModule(ProactModule):
 
     def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = True,
                  clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None,
-                 text_lr_scale: float = 1.0, **kw: Any) -> None:
+                 text_lr_scale: float = 1.0, caption_dropout: float = 0.0, text_aux_weight: float = 0.0,
+                 **kw: Any) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
+        if not 0.0 <= caption_dropout < 1.0:
+            raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
+        # the empty caption in a fraction of training samples: the branch also learns the text
+        # corpus without a caption, which classifier-free guidance needs at inference
+        self.caption_dropout = float(caption_dropout)
+        if text_aux_weight < 0 or (text_aux_weight > 0 and getattr(net, "text_aux_head", None) is None):
+            raise ConfigError(f"text_aux_weight must be >= 0 and needs a net built with text_aux=True "
+                              f"(got {text_aux_weight})")
+        self.text_aux_weight = float(text_aux_weight)
         self.noise_audio, self.clamp = bool(noise_audio), clamp
         self.flow_loss = flow_loss_options(flow_loss)
         if text_lr_scale <= 0:
@@ -395,10 +407,20 @@ class ControlNetModule(ProactModule):
         from proact.motion.flow import cfm_loss
 
         audio = _noise_audio(batch, self.net.base.cfg.audio_dim) if self.noise_audio else batch["audio"]
-        text, mask = self.text(list(batch["caption"]), batch["motion"].device)
-        return cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                        clamp=self.clamp, generator=generator, text=text, text_mask=mask,
-                        return_terms=True, **self.flow_loss)
+        captions = list(batch["caption"])
+        if self.training and self.caption_dropout > 0:
+            drop = torch.rand(len(captions), generator=generator) < self.caption_dropout
+            captions = [NULL_CAPTION if d else c for c, d in zip(captions, drop.tolist(), strict=True)]
+        text, mask = self.text(captions, batch["motion"].device)
+        loss, terms = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
+                               clamp=self.clamp, generator=generator, text=text, text_mask=mask,
+                               return_terms=True, **self.flow_loss)
+        if self.text_aux_weight > 0:
+            x1 = batch["motion"]
+            aux = F.mse_loss(self.net.text_aux_prediction(text, mask, x1.shape[1]).float(), x1.float())
+            terms["text_aux"] = aux.detach()
+            loss = loss + self.text_aux_weight * aux
+        return loss, terms
 
     def sample_condition(self, batch, n):
         b = {k: v[:n] for k, v in batch.items()}
