@@ -1,6 +1,6 @@
 """Generate the built-in synthdyad corpora.
 
-    python data_prep/prepare_synthetic.py out=data seed=0 n_clips=200 n_text_clips=240
+    python data_prep/prepare_synthetic.py out=data seed=0 n_clips=200 n_text_clips=640
 
 writes ``<out>/synthdyad`` (audio-motion: dyadic conversations, beat gestures, listening)
 and ``<out>/synthdyad_text`` (text-motion: semantic gestures with captions, noise audio),
@@ -26,7 +26,7 @@ from proact.errors import ConfigError  # noqa: E402
 
 log = logging.getLogger("prepare_synthetic")
 
-DEFAULTS: dict[str, Any] = {"out": "data", "seed": 0, "n_clips": 200, "n_text_clips": 240, "force": 0,
+DEFAULTS: dict[str, Any] = {"out": "data", "seed": 0, "n_clips": 200, "n_text_clips": 640, "force": 0,
                             "progress": 1, "text": 1}
 
 

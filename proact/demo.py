@@ -64,7 +64,9 @@ def plan(cfg: dict) -> list[Step]:
                                     f"controlnet={cn / 'model.pt'}", f"fgd_ae={ae / 'model.pt'}",
                                     f"retrieval={rt / 'model.pt'}", f"data={data / 'synthdyad'}",
                                     f"text_data={data / 'synthdyad_text'}", f"out={out / 'eval_motion'}",
-                                    *(["seeds=1", "max_clips=4"] if quick else [])), out / "eval_motion"),
+                                    # 2 test instances of each of the 16 gestures (the split holds 4)
+                                    *(["seeds=1", "max_clips=4"] if quick else ["max_text_clips=32"])),
+             out / "eval_motion"),
         Step("speed: features", _py("-m", "proact.eval", "speed", "suite=features", f"out_dir={out / 'speed_features'}",
                                     *(["duration_s=5", "repeats=1", "warmup=0"] if quick else [])), out / "speed_features"),
         Step("speed: generator", _py("-m", "proact.eval", "speed", "suite=generator", f"out_dir={out / 'speed_generator'}",

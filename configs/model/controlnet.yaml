@@ -10,7 +10,14 @@ net:
   text_dim: 384              # all-MiniLM-L6-v2 features
   backbone_ckpt: ${backbone_ckpt}
   expect_preset: null        # set e.g. `small` to insist on a backbone preset
-  options: {}
+  # text_aux: a training-only head predicting the clean window from the caption, so the text
+  # adapter learns from the first step (behind the zero projection and zero links it gets no
+  # gradient at initialisation). Measured on synthdyad_text (640 clips, 800 steps, 4 x 128
+  # backbone): without it the branch ignored the caption (flow loss with the right vs a
+  # shuffled caption 1.40 vs 1.40 at t = 0.02) and every caption gave the same gesture; with
+  # it 0.66 vs 1.97 on train captions and sampled gestures followed the caption
+  options:
+    text_aux: true
 text_encoder:
   _target_: proact.motion.text.build_text_encoder
   name: minilm
@@ -18,14 +25,22 @@ noise_audio: true            # the text corpus has no speech: N(0, I) audio for 
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)
 # term on the one-shot clean estimate, and the training flow-time distribution
 # time sampling: the caption only matters near the noise end (a 60-frame x_t already shows
-# the gesture from t ~ 0.1 on), so half the flow times are drawn around t ~ 0.12
-# (logit-normal -2, 1) and half uniform. Measured at 400 steps on the same backbone: loss gap
+# the gesture from t ~ 0.1 on), so a quarter of the flow times are drawn around t ~ 0.12
+# (logit-normal -2, 1), the rest uniform (the late steps must still denoise). Measured at 400 steps on the same backbone: loss gap
 # correct vs shuffled captions at t = 0.1 0.049 (this) vs 0.018 (uniform)
+# smoothness: the branch's velocity error had most of its energy frame to frame (generated
+# text-corpus motion jittered at 35-50x the ground truth's second difference without it, ~20x
+# with weight 4 in v space)
 flow_loss:
-  smooth_weight: 0.0
-  smooth_space: x1          # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
+  smooth_weight: 4.0
+  smooth_space: v           # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
   time_sampling: logit_normal  # uniform | logit_normal (sigmoid(time_loc + time_scale * N(0, 1)))
   time_loc: -2.0
   time_scale: 1.0
-  time_uniform_mix: 0.5     # fraction of flow times drawn from U[0, 1] instead
+  # fraction of flow times drawn from U[0, 1] instead: 0.75 vs 0.5 (with text_aux and the
+  # smoothness term, 800 steps, 640 clips): jitter 14x vs 20x GT, held-out gesture accuracy
+  # 0.43 vs 0.44 (64 clips, GestureClassifier)
+  time_uniform_mix: 0.75
 text_lr_scale: 1.0           # learning-rate multiplier of the text adapter (its signal lives at low flow times)
+text_aux_weight: 1.0         # weight of the text_aux head's MSE (0 = off; needs net.options.text_aux)
+caption_dropout: 0.15        # empty caption in this fraction of samples: enables guidance= at inference

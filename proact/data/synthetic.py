@@ -1268,7 +1268,7 @@ def text_split(index: int) -> str:
 def build_synthdyad_text(
     root: Any,
     seed: int = 0,
-    n_clips: int = 240,
+    n_clips: int = 640,
     n_export: int = 2,
     progress: bool = True,
 ) -> dict[str, Any]:
