@@ -64,7 +64,9 @@ def plan(cfg: dict) -> list[Step]:
                                     f"controlnet={cn / 'model.pt'}", f"fgd_ae={ae / 'model.pt'}",
                                     f"retrieval={rt / 'model.pt'}", f"data={data / 'synthdyad'}",
                                     f"text_data={data / 'synthdyad_text'}", f"out={out / 'eval_motion'}",
-                                    # 2 test instances of each of the 16 gestures (the split holds 4)
+                                    # 2 test instances of each of the 16 gestures (the split holds 4);
+                                    # the guided ControlNet row beside the unguided one
+                                    "guidance=3", "guidance_until=0.3",
                                     *(["seeds=1", "max_clips=4"] if quick else ["max_text_clips=32"])),
              out / "eval_motion"),
         Step("speed: features", _py("-m", "proact.eval", "speed", "suite=features", f"out_dir={out / 'speed_features'}",

@@ -90,11 +90,14 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     from proact.eval.__main__ import main
 
     out = tmp_path / "eval"
-    assert main(["motion", *_argv(setup, out)]) == 0
+    assert main(["motion", *_argv(setup, out, guidance=2.0, guidance_until=0.5)]) == 0
     res = json.loads((out / "results.json").read_text())
     sy = res["systems"]
-    assert set(sy) >= {"gt", "backbone", "controlnet", "joint", "diffusion", "mean_pose", "gt_wrong_audio",
-                       "backbone_wrong_audio"}
+    assert set(sy) >= {"gt", "backbone", "controlnet", "controlnet_guided", "joint", "diffusion", "mean_pose",
+                       "gt_wrong_audio", "backbone_wrong_audio"}
+    # the guided ControlNet is a text-control row of its own (same checkpoint, other motion)
+    assert not sy["controlnet_guided"]["audio"] and 0.0 <= sy["controlnet_guided"]["text"]["gesture_acc"]["mean"] <= 1
+    assert "Ours (ControlNet, guided)" in (out / "REPORT.md").read_text()
     bb = sy["backbone"]["audio"]
     assert len(bb["fgd"]["per_seed"]) == 2 and bb["fgd"]["mean"] > 0
     assert bb["div_k"]["std"] is not None and res["corpus"]["test_clips"] == 6

@@ -16,14 +16,20 @@ def test_generator_suite_tiny(tmp_path):
     saved = json.loads((tmp_path / "results.json").read_text())
     assert (tmp_path / "REPORT.md").read_text().count("ddim") >= 1
     rows = {(r["variant"], r["solver"]): r for r in saved["result"]["rows"]}
-    assert set(rows) == {("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")}
+    assert set(rows) == {("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim"),
+                         ("controlnet-guided", "euler")}
     assert rows[("audio-only", "ddim")]["steps"] == 12
     s = doc["result"]["summary"]
     fm, cn, dd = (rows[k]["median_ms"] for k in [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")])
     assert s["fp32.fm_vs_ddim_speedup"] == pytest.approx(dd / fm)
     assert s["fp32.controlnet_overhead"] == pytest.approx(cn / fm)
     assert s["fp32.rtf_audio"] == pytest.approx(fm / 1000.0)
+    assert s["fp32.guidance_overhead_vs_controlnet"] == pytest.approx(rows[("controlnet-guided", "euler")]["median_ms"] / cn)
     assert saved["machine"]
+    plain = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 4, "repeats": 1, "warmup": 0,
+                                    "dtype": ["fp32"], "progress": False, "guidance": 1.0,
+                                    "out_dir": str(tmp_path / "plain")})
+    assert not any(r["variant"] == "controlnet-guided" for r in plain["result"]["rows"])
 
 
 def test_generator_suite_rejects_bad_config(tmp_path):

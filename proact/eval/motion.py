@@ -82,8 +82,9 @@ DEFAULTS: dict[str, Any] = {
     "progress": True,
     "n_samples": 3,
     "text_backbone": True,
-    # classifier-free guidance of the ControlNet on its intention (1 = none; needs a ControlNet
-    # trained with caption dropout) and the flow time from which steps run unguided
+    # classifier-free guidance of the ControlNet on its intention (needs a ControlNet trained
+    # with caption dropout) and the flow time from which steps run unguided: a value != 1 adds
+    # the text-control row "Ours (ControlNet, guided)" beside the unguided one
     "guidance": 1.0,
     "guidance_until": 1.0,
     "recaption.base_url": None,
@@ -105,6 +106,7 @@ SYSTEM_LABELS = {
     "gt": "GT",
     "backbone": "Ours (backbone, audio only)",
     "controlnet": "Ours (ControlNet)",
+    "controlnet_guided": "Ours (ControlNet, guided)",
     "joint": "Ours (Joint-Training)",
     "diffusion": "DDIM baseline",
     "mean_pose": "Mean pose",
@@ -209,15 +211,14 @@ def _load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
     return m
 
 
-def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps: int):
+def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps: int, guided: bool = False):
     from proact.inference import load_generator
 
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
-    guided = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \
-        if stage == "controlnet" else {}
+    guide = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} if guided else {}
     gen = load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
-                         expect_motion_format=corpus.manifest["motion_format"], **guided)
+                         expect_motion_format=corpus.manifest["motion_format"], **guide)
     if gen.stage != stage:
         raise CheckpointError(f"{path}: {role}= expects a checkpoint of stage '{stage}', this one was trained by "
                               f"stage '{gen.stage}'")
@@ -528,6 +529,9 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     # --- text rows ----------------------------------------------------------------------------
     text_info: dict[str, Any] = {"measured": False}
     text_gens = {k: g for k, g in gens.items() if k in ("controlnet", "joint")}
+    if "controlnet" in text_gens and float(cfg["guidance"]) != 1.0:
+        text_gens["controlnet_guided"] = _load_gen(cfg["controlnet"], "controlnet", "controlnet", corpus, cfg,
+                                                   int(cfg["steps"]), guided=True)
     if tc is None:
         text_info["reason"] = "not measured: no text_data="
     elif not text_gens:
@@ -746,6 +750,8 @@ def report_markdown(res: dict) -> str:
     ]
     for k in order:
         a, t = sy[k].get("audio", {}), sy[k].get("text", {})
+        if not a:  # a text-only system (the guided ControlNet): its row is in the text table
+            continue
         wrong = k.endswith("wrong_audio")
         ba = _fmt(a.get("beat_align"))
         if ba == "-" and a.get("clips_without_motion_beats", {}).get("mean"):

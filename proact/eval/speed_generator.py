@@ -52,6 +52,10 @@ DEFAULTS: dict[str, Any] = {
     "target_rtf_controlnet": 0.35,
     "target_fm_vs_ddim": 3.8,
     "target_cn_overhead_gpu": 1.35,
+    # an extra variant, the ControlNet with classifier-free guidance on its intention (a second
+    # branch evaluation on every step before guidance_until); guidance=1 leaves it out
+    "guidance": 3.0,
+    "guidance_until": 0.3,
 }
 
 COLUMNS = ["dtype", "variant", "solver", "steps", "median_ms", "median_cpu_ms", "rtf"]
@@ -88,17 +92,26 @@ class _Chunk:
         self.prefix = mk(B, l, D).float() if l else None
         self.base, self.cn, self.variant, self.solver = base, cn, variant, solver
         self.steps = int(cfg["steps"] if solver == "euler" else cfg["ddim_steps"])
-        self.ctx = None
-        if variant == "controlnet":
+        self.ctx = self.null_ctx = None
+        self.guidance, self.guidance_until = float(cfg["guidance"]), float(cfg["guidance_until"])
+        if variant.startswith("controlnet"):
             text = mk(B, int(cfg["text_tokens"]), int(cfg["text_dim"]))
             with torch.inference_mode():
                 self.ctx = cn.encode_text(text, None, W)  # once per intention, not per chunk
+                if variant == "controlnet-guided":
+                    self.null_ctx = cn.encode_text(mk(B, 2, int(cfg["text_dim"])), None, W)
 
     def __call__(self):
         from proact.motion.diffusion import ddim_sample
         from proact.motion.flow import euler_sample
 
-        v = self.base.velocity_fn(self.audio) if self.ctx is None else self.cn.velocity_fn(self.audio, text_ctx=self.ctx)
+        if self.ctx is None:
+            v = self.base.velocity_fn(self.audio)
+        elif self.null_ctx is None:
+            v = self.cn.velocity_fn(self.audio, text_ctx=self.ctx)
+        else:
+            v = self.cn.velocity_fn(self.audio, text_ctx=self.ctx, guidance=self.guidance, null_ctx=self.null_ctx,
+                                    guidance_until=self.guidance_until)
         if self.solver == "euler":
             return euler_sample(v, self.x0, steps=self.steps, prefix=self.prefix)
         return ddim_sample(v, self.x0, steps=self.steps, prefix=self.prefix)
@@ -164,6 +177,8 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
     if device.type == "cuda":
         summary["gpu"] = torch.cuda.get_device_name(device)
     variants = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
+    if float(cfg["guidance"]) != 1.0:
+        variants.append(("controlnet-guided", "euler"))
     for dname in dtypes:
         dtype = resolve_dtype(dname, device)
         base, cn = _build(cfg, dtype, device)
@@ -177,6 +192,10 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
         timed: list[tuple[str, str, int, str, Any]] = []  # (variant, solver, steps, mode, callable)
         for variant, solver in variants:
             chunk = _Chunk(cfg, base, cn, dtype, device, variant, solver)
+            if variant == "controlnet-guided" and use_graphs:
+                # which steps are guided is read on the host: not capturable, timed eagerly
+                timed.append((variant, solver, chunk.steps, "eager", chunk))
+                continue
             if use_graphs and cfg["eager_reference"]:
                 timed.append((variant, solver, chunk.steps, "eager", chunk))
             timed.append((variant, solver, chunk.steps, mode, _cuda_graph(chunk) if use_graphs else chunk))
@@ -194,7 +213,7 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
                 cpu[i] += rec["samples_cpu_s"]
         for i, (variant, solver, steps, m, _) in enumerate(timed):
             w, c = statistics.median(wall[i]), statistics.median(cpu[i])
-            if m == mode:
+            if m == mode or variant == "controlnet-guided":
                 med[(variant, solver)] = w
             rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode=m,
                              median_ms=1e3 * w, median_cpu_ms=1e3 * c, rtf=w / t_motion, samples=len(wall[i])))
@@ -206,6 +225,9 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
             "fm_vs_ddim_speedup": dd / fm,
             "controlnet_overhead": fmc / fm,
         }
+        if ("controlnet-guided", "euler") in med:
+            s["rtf_controlnet_guided"] = med[("controlnet-guided", "euler")] / t_motion
+            s["guidance_overhead_vs_controlnet"] = med[("controlnet-guided", "euler")] / fmc
         s["meets_rtf_audio"] = s["rtf_audio"] <= float(cfg["target_rtf_audio"])
         s["meets_rtf_controlnet"] = s["rtf_controlnet"] <= float(cfg["target_rtf_controlnet"])
         s["meets_fm_vs_ddim"] = s["fm_vs_ddim_speedup"] >= float(cfg["target_fm_vs_ddim"])
