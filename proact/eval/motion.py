@@ -216,7 +216,8 @@ def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps
 
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
-    guide = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} if guided else {}
+    guide: dict[str, Any] = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \
+        if guided else {}
     gen = load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
                          expect_motion_format=corpus.manifest["motion_format"], **guide)
     if gen.stage != stage:
