@@ -14,7 +14,7 @@ net:
   # adapter learns from the first step (behind the zero projection and zero links it gets no
   # gradient at initialisation). Measured on synthdyad_text (640 clips, 800 steps, 4 x 128
   # backbone): without it the branch ignored the caption (flow loss with the right vs a
-  # shuffled caption 1.40 vs 1.40 at t = 0.02) and every caption gave the same gesture; with
+  # shuffled caption 1.47 vs 1.46 at t = 0.02) and every caption gave the same gesture; with
   # it 0.66 vs 1.97 on train captions and sampled gestures followed the caption
   options:
     text_aux: true
