@@ -26,11 +26,12 @@ noise_audio: true            # the text corpus has no speech: N(0, I) audio for 
 # term on the one-shot clean estimate, and the training flow-time distribution
 # time sampling: the caption only matters near the noise end (a 60-frame x_t already shows
 # the gesture from t ~ 0.1 on), so a quarter of the flow times are drawn around t ~ 0.12
-# (logit-normal -2, 1), the rest uniform (the late steps must still denoise). Measured at 400 steps on the same backbone: loss gap
-# correct vs shuffled captions at t = 0.1 0.049 (this) vs 0.018 (uniform)
+# (logit-normal -2, 1), the rest uniform (the late steps must still denoise). Without
+# text_aux, at 400 steps: loss gap correct vs shuffled captions at t = 0.1 0.049 with half
+# logit-normal vs 0.018 all uniform
 # smoothness: the branch's velocity error had most of its energy frame to frame (generated
-# text-corpus motion jittered at 35-50x the ground truth's second difference without it, ~20x
-# with weight 4 in v space)
+# text-corpus motion jittered at 35-50x the ground truth's second difference without it,
+# ~20x with weight 4 in v space and half the flow times uniform, 14-17x with 3/4 uniform)
 flow_loss:
   smooth_weight: 4.0
   smooth_space: v           # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u

@@ -211,7 +211,8 @@ def _load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
     return m
 
 
-def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps: int, guided: bool = False):
+def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps: int, guided: bool = False,
+              text_encoder: Any = None):
     from proact.inference import load_generator
 
     if not Path(path).exists():
@@ -219,7 +220,7 @@ def _load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps
     guide: dict[str, Any] = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \
         if guided else {}
     gen = load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
-                         expect_motion_format=corpus.manifest["motion_format"], **guide)
+                         expect_motion_format=corpus.manifest["motion_format"], text_encoder=text_encoder, **guide)
     if gen.stage != stage:
         raise CheckpointError(f"{path}: {role}= expects a checkpoint of stage '{stage}', this one was trained by "
                               f"stage '{gen.stage}'")
@@ -532,7 +533,8 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     text_gens = {k: g for k, g in gens.items() if k in ("controlnet", "joint")}
     if "controlnet" in text_gens and float(cfg["guidance"]) != 1.0:
         text_gens["controlnet_guided"] = _load_gen(cfg["controlnet"], "controlnet", "controlnet", corpus, cfg,
-                                                   int(cfg["steps"]), guided=True)
+                                                   int(cfg["steps"]), guided=True,
+                                                   text_encoder=text_gens["controlnet"].text_encoder)
     if tc is None:
         text_info["reason"] = "not measured: no text_data="
     elif not text_gens:

@@ -25,6 +25,12 @@ from torch import Tensor, nn
 from proact.errors import ConfigError
 
 
+def masked_mean(feats: Tensor, mask: Tensor) -> Tensor:
+    """feats (B, L, E), mask (B, L) (True = real token) -> mean over real tokens (B, E)."""
+    m = mask.to(feats.dtype).unsqueeze(-1)
+    return (feats * m).sum(1) / m.sum(1).clamp(min=1.0)
+
+
 @dataclass
 class RetrievalConfig:
     motion_dim: int
@@ -64,9 +70,7 @@ class TextMotionRetrieval(nn.Module):
 
     def encode_text(self, feats: Tensor, mask: Tensor) -> Tensor:
         """feats (B, L, E), mask (B, L) -> (B, embed) unit vectors."""
-        m = mask.to(feats.dtype).unsqueeze(-1)
-        pooled = (feats * m).sum(1) / m.sum(1).clamp(min=1.0)
-        return F.normalize(self.text_head(pooled), dim=-1)
+        return F.normalize(self.text_head(masked_mean(feats, mask)), dim=-1)
 
 
 def info_nce(motion_emb: Tensor, text_emb: Tensor, temperature: float, labels: list[str] | None = None) -> Tensor:
@@ -128,9 +132,7 @@ def gesture_accuracy(motion_emb: np.ndarray, requested: list[str], caption_emb: 
 
 def pooled_text_features(encoder: Any, texts: list[str]) -> Tensor:
     """Mean of a text encoder's token features over real tokens, unit-normalised (N, E)."""
-    feats, mask = encoder.encode(list(texts))
-    m = mask.to(feats.dtype)[..., None]
-    return F.normalize((feats * m).sum(1) / m.sum(1).clamp_min(1.0), dim=-1)
+    return F.normalize(masked_mean(*encoder.encode(list(texts))), dim=-1)
 
 
 def text_probe_accuracy(encoder: Any, train_texts: list[str], train_labels: list[str], test_texts: list[str],

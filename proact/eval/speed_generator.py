@@ -213,8 +213,7 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
                 cpu[i] += rec["samples_cpu_s"]
         for i, (variant, solver, steps, m, _) in enumerate(timed):
             w, c = statistics.median(wall[i]), statistics.median(cpu[i])
-            if m == mode or variant == "controlnet-guided":
-                med[(variant, solver)] = w
+            med[(variant, solver)] = w  # a variant's eager reference comes first: its main mode wins
             rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode=m,
                              median_ms=1e3 * w, median_cpu_ms=1e3 * c, rtf=w / t_motion, samples=len(wall[i])))
         del timed

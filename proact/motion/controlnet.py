@@ -189,10 +189,16 @@ class ControlNetDiT(nn.Module):
         if text_ctx is None:
             assert text is not None
             text_ctx = self.encode_text(text, text_mask, audio.shape[1])
-        if text_ctx.shape[0] != audio.shape[0]:
-            text_ctx = text_ctx.expand(audio.shape[0], -1, -1)
+        return self.with_text(base_cond, text_ctx, scale)
+
+    def with_text(self, base_cond: Conditioning, text_ctx: Tensor, scale: float | Tensor = 1.0) -> ControlConditioning:
+        """The branch's conditioning on top of an already prepared audio conditioning, so a
+        second caption (guidance's empty one) does not re-encode the chunk's audio."""
         a = base_cond.extras["audio_emb"]
-        ctx = text_ctx[:, : audio.shape[1]].to(a.dtype)
+        B, T = a.shape[:2]
+        if text_ctx.shape[0] != B:
+            text_ctx = text_ctx.expand(B, -1, -1)
+        ctx = text_ctx[:, :T].to(a.dtype)
         copy_mod = self.mod_a(a) + self.scale_one.to(a.dtype)
         if self.text_mod is not None:  # once per chunk: no per-step cost
             copy_mod = copy_mod + self.text_mod(F.silu(ctx))
@@ -325,10 +331,19 @@ class ControlNetDiT(nn.Module):
             return v
         if null_ctx is None:
             raise ConfigError("ControlNet guidance != 1 needs null_ctx (the empty caption's encode_text)")
-        null = self.prepare(audio, text_ctx=null_ctx, scale=control_scale)
-        assert isinstance(null, ControlConditioning)
+        null = self.with_text(cond.base, null_ctx, control_scale)
         return GuidedControlVelocity(v, PreparedControlVelocity(self, null, float(control_until)), float(guidance),
                                      float(guidance_until))
+
+
+def _steps_before(ts: Tensor, until: float) -> list[bool] | None:
+    """Which solver steps of grid ts (S,) lie before flow time ``until``; None when all do.
+
+    A host copy of the grid: a grid that switches something off mid-chunk is not for
+    CUDA-graph capture."""
+    if until >= 1.0:
+        return None
+    return [float(v) < until for v in ts.detach().float().cpu().tolist()]
 
 
 class PreparedControlVelocity:
@@ -338,7 +353,6 @@ class PreparedControlVelocity:
         self.net, self.cond = net, cond
         self.control_until = control_until
         self.base_v: PreparedVelocity | None = None
-        self.steps_on: Tensor | None = None
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         return self.net.forward_prepared(x.to(self.cond.copy_audio_mod.dtype), t, self.cond, prefix_len)
@@ -359,10 +373,8 @@ class PreparedControlVelocity:
         self.am_final = am_b[..., n:]
         self.buf, self.buf_final = self.am.clone(), self.am_final.clone()
         self.kv, self.mask = None, None
-        self.on: list[bool] | None = None
-        if self.control_until < 1.0:
-            # which steps keep the branch (a host copy of the grid: not for CUDA-graph capture)
-            self.on = [float(v) < self.control_until for v in ts.detach().float().cpu().tolist()]
+        self.on = _steps_before(ts, self.control_until)
+        if self.on is not None:
             self.base_v = PreparedVelocity(base, cond.base)
             self.base_v.bind_grid(ts, prefix_len, key=key, prefix=prefix)
         if l:
@@ -413,12 +425,11 @@ class GuidedControlVelocity:
     def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
         self.text.bind_grid(ts, prefix_len, key=key, prefix=prefix)
         self.null.bind_grid(ts, prefix_len, key=key, prefix=prefix)
-        self.on = [float(v) < self.until for v in ts.detach().float().cpu().tolist()]
+        self.on = _steps_before(ts, self.until)
 
     def step(self, x: Tensor, k: int) -> Tensor:
         vt = self.text.step(x, k)
-        assert self.on is not None, "bind_grid() first"
-        if not self.on[k]:
+        if self.on is not None and not self.on[k]:
             return vt
         vn = self.null.step(x, k)
         return vn + self.w * (vt - vn)
