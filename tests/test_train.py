@@ -276,6 +276,53 @@ def test_controlnet_caption_dropout_trains_on_the_empty_caption():
         ControlNetModule(cn, enc, caption_dropout=1.0)
 
 
+def test_token_dropout_hides_tokens_in_training_only():
+    from proact.errors import ConfigError
+    from proact.motion.controlnet import ControlNetDiT
+    from proact.training.modules import ControlNetModule, drop_tokens
+    from proact.training.nets import build_dit
+
+    mask = torch.zeros(400, 20, dtype=torch.bool)
+    lens = torch.randint(1, 21, (400,))
+    for i, n in enumerate(lens.tolist()):
+        mask[i, :n] = True
+    out = drop_tokens(mask, 0.3, torch.Generator().manual_seed(0))
+    assert out[:, 0].all()  # every caption keeps its first token
+    assert not (out & ~mask).any()  # padding never turns into a token
+    hidden = (mask & ~out)[:, 1:].sum() / mask[:, 1:].sum()
+    assert 0.27 < float(hidden) < 0.33
+    assert torch.equal(drop_tokens(mask, 0.0), mask)
+
+    seen = []
+
+    class Recorder:
+        dim = 16
+
+        def encode(self, texts):
+            f, m = torch.ones(len(texts), 6, 16), torch.ones(len(texts), 6, dtype=torch.bool)
+            return f, m
+
+    cn = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=16)
+    orig = cn.text.features
+
+    def spy(text, m, frames):
+        seen.append(m.clone())
+        return orig(text, m, frames)
+
+    cn.text.features = spy  # type: ignore[method-assign]
+    batch = {"motion": torch.randn(32, 12, 5), "audio": torch.randn(32, 12, 362),
+             "prefix_len": torch.zeros(32, dtype=torch.long), "caption": ["a"] * 32}
+    mod = ControlNetModule(cn, Recorder(), token_dropout=0.5)
+    mod.train()
+    mod.compute_loss(batch, generator=torch.Generator().manual_seed(1))
+    assert not seen[-1].all() and seen[-1][:, 0].all()
+    mod.eval()
+    mod.compute_loss(batch, generator=torch.Generator().manual_seed(1))
+    assert seen[-1].all()  # validation and inference see every token
+    with pytest.raises(ConfigError, match="token_dropout"):
+        ControlNetModule(cn, Recorder(), token_dropout=1.0)
+
+
 def test_text_aux_head_reaches_the_text_adapter_from_the_first_step():
     """Behind the zero projection and zero links the flow loss gives the text adapter's decoder
     no gradient at initialisation; the auxiliary caption -> motion head does."""

@@ -45,3 +45,7 @@ flow_loss:
 text_lr_scale: 1.0           # learning-rate multiplier of the text adapter (its signal lives at low flow times)
 text_aux_weight: 1.0         # weight of the text_aux head's MSE (0 = off; needs net.options.text_aux)
 caption_dropout: 0.15        # empty caption in this fraction of samples: enables guidance= at inference
+# word dropout: hide each caption token (after the first) with this probability while
+# training. Off: at 0.2 (640 clips, GestureClassifier on 64 test clips x 3 held-out captions)
+# held-out accuracy 0.41 at 800 steps and 0.41 at 1500 steps vs 0.44 without it
+token_dropout: 0.0

@@ -346,6 +346,17 @@ class _TextCache:
         return out.to(device), msk.to(device)
 
 
+def drop_tokens(mask: Tensor, p: float, generator: torch.Generator | None = None) -> Tensor:
+    """Mask (B, L) with each real token after the first hidden with probability ``p``.
+
+    The first token (the encoder's [CLS]/start token) always stays, so no caption loses
+    every token."""
+    dev = generator.device if generator is not None else mask.device
+    keep = (torch.rand(mask.shape, generator=generator, device=dev) >= p).to(mask.device)
+    keep[:, 0] = True
+    return mask & keep
+
+
 def _noise_audio(batch: Mapping[str, Tensor], audio_dim: int) -> Tensor:
     motion = batch["motion"]
     shape = (motion.shape[0], motion.shape[1], audio_dim)
@@ -364,11 +375,16 @@ class ControlNetModule(ProactModule):
     def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = True,
                  clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None,
                  text_lr_scale: float = 1.0, caption_dropout: float = 0.0, text_aux_weight: float = 0.0,
-                 **kw: Any) -> None:
+                 token_dropout: float = 0.0, **kw: Any) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
         if not 0.0 <= caption_dropout < 1.0:
             raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
+        if not 0.0 <= token_dropout < 1.0:
+            raise ConfigError(f"token_dropout must be in [0, 1), got {token_dropout}")
+        # word dropout on the frozen encoder's token features: a caption's gesture must be
+        # readable from any large subset of its words, not from one train wording
+        self.token_dropout = float(token_dropout)
         # the empty caption in a fraction of training samples: the branch also learns the text
         # corpus without a caption, which classifier-free guidance needs at inference
         self.caption_dropout = float(caption_dropout)
@@ -412,6 +428,8 @@ class ControlNetModule(ProactModule):
             drop = torch.rand(len(captions), generator=generator) < self.caption_dropout
             captions = [NULL_CAPTION if d else c for c, d in zip(captions, drop.tolist(), strict=True)]
         text, mask = self.text(captions, batch["motion"].device)
+        if self.training and self.token_dropout > 0:
+            mask = drop_tokens(mask, self.token_dropout, generator)
         loss, terms = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
                                clamp=self.clamp, generator=generator, text=text, text_mask=mask,
                                return_terms=True, **self.flow_loss)
