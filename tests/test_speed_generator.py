@@ -26,6 +26,15 @@ def test_generator_suite_tiny(tmp_path):
     assert s["fp32.rtf_audio"] == pytest.approx(fm / 1000.0)
     assert s["fp32.guidance_overhead_vs_controlnet"] == pytest.approx(rows[("controlnet-guided", "euler")]["median_ms"] / cn)
     assert saved["machine"]
+    # 3 rounds of 1 repeat: later turns start warm (switch_warmup), and the per-round spread of
+    # the FM vs DDIM ratio comes from those rounds' samples
+    m = saved["measurements"]
+    assert all(x["warmup"] == 1 for x in m if "(round 1/3)" not in x["label"])
+    e = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only euler")]
+    d = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only ddim")]
+    assert len(e) == len(d) == 3
+    assert s["fp32.fm_vs_ddim_round_min"] == pytest.approx(min(b / a for a, b in zip(e, d)))
+    assert s["fp32.fm_vs_ddim_round_max"] == pytest.approx(max(b / a for a, b in zip(e, d)))
     plain = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 4, "repeats": 1, "warmup": 0,
                                     "dtype": ["fp32"], "progress": False, "guidance": 1.0,
                                     "out_dir": str(tmp_path / "plain")})

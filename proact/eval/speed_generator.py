@@ -10,8 +10,10 @@ ControlNet (text context computed once per intention, as in streaming, and timed
 and DDIM with ``ddim_steps`` steps. Weights are random (timing does not depend on them; the
 zero-initialised layers are filled with small random values so no kernel sees all-zero
 weights). The variants alternate over ``rounds`` rounds (drift on a shared machine hits them
-alike). Reported: median wall-clock and process-CPU time per chunk after warm-up, T_gen /
-T_motion, the flow-vs-DDIM speedup and the ControlNet overhead, per dtype.
+alike); every turn after the first starts with ``switch_warmup`` untimed calls, so each
+variant is timed warm, as a stream runs it. Reported: median wall-clock and process-CPU time
+per chunk after warm-up, T_gen / T_motion, the flow-vs-DDIM speedup and the ControlNet
+overhead, per dtype.
 
 GPU (``device=cuda``): bf16, the whole chunk (conditioning + all solver steps) captured once
 as a CUDA graph and replayed (``cuda_graphs=true``, default), or ``compile=true`` for
@@ -45,6 +47,7 @@ DEFAULTS: dict[str, Any] = {
     "repeats": 7,
     "warmup": 2,
     "rounds": 3,  # the variants alternate over this many rounds of repeats / rounds each
+    "switch_warmup": 1,  # untimed calls of a variant at the start of each later round
     "torch_threads": None,  # default: the harness's `threads`
     "seed": 0,
     "text_encoder": None,  # e.g. minilm: also time encoding one intention string
@@ -207,13 +210,21 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
         cpu: dict[int, list[float]] = {i: [] for i in range(len(timed))}
         for r in range(rounds):
             for i, (variant, solver, steps, m, fn) in enumerate(timed):
-                rc = {**cfg, "repeats": per_round, "warmup": int(cfg["warmup"]) if r == 0 else 0}
+                # after another variant ran, its weights and buffers are out of the caches; a
+                # streaming generator runs one variant chunk after chunk, so each turn starts
+                # with `switch_warmup` untimed calls (without them the short FM chunk, not
+                # DDIM's long loop, pays the refill: FM vs DDIM 3.6x vs 4.2x unalternated)
+                warm = int(cfg["warmup"]) if r == 0 else int(cfg["switch_warmup"])
+                rc = {**cfg, "repeats": per_round, "warmup": warm}
                 rec = _timed(timer, fn, rc, device, f"{dname} {variant} {solver}-{steps} {m} (round {r + 1}/{rounds})")
                 wall[i] += rec["samples_s"]
                 cpu[i] += rec["samples_cpu_s"]
+        per_round_med: dict[tuple[str, str], list[float]] = {}
         for i, (variant, solver, steps, m, _) in enumerate(timed):
             w, c = statistics.median(wall[i]), statistics.median(cpu[i])
             med[(variant, solver)] = w  # a variant's eager reference comes first: its main mode wins
+            per_round_med[(variant, solver)] = [statistics.median(wall[i][j:j + per_round])
+                                                for j in range(0, len(wall[i]), per_round)]
             rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode=m,
                              median_ms=1e3 * w, median_cpu_ms=1e3 * c, rtf=w / t_motion, samples=len(wall[i])))
         del timed
@@ -224,6 +235,10 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
             "fm_vs_ddim_speedup": dd / fm,
             "controlnet_overhead": fmc / fm,
         }
+        if rounds > 1:  # how far the host moves the ratio: one ratio of medians per round
+            per = [d / f for f, d in zip(per_round_med[("audio-only", "euler")], per_round_med[("audio-only", "ddim")],
+                                        strict=True)]
+            s["fm_vs_ddim_round_min"], s["fm_vs_ddim_round_max"] = min(per), max(per)
         if ("controlnet-guided", "euler") in med:
             s["rtf_controlnet_guided"] = med[("controlnet-guided", "euler")] / t_motion
             s["guidance_overhead_vs_controlnet"] = med[("controlnet-guided", "euler")] / fmc
