@@ -323,6 +323,41 @@ def test_token_dropout_hides_tokens_in_training_only():
         ControlNetModule(cn, Recorder(), token_dropout=1.0)
 
 
+def test_joint_text_task_uses_the_controlnet_recipe():
+    """The ablation's text batches get caption dropout and the text_aux term, and their own
+    flow-loss options; its audio batches keep the backbone's."""
+    from proact.errors import ConfigError
+    from proact.motion.controlnet import NULL_CAPTION, ControlNetDiT
+    from proact.motion.text import build_text_encoder
+    from proact.training.modules import JointModule
+    from proact.training.nets import build_dit
+
+    enc = build_text_encoder("minilm")
+    torch.manual_seed(0)
+    net = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False,
+                        text_aux=True)
+    mk = lambda: {"motion": torch.randn(32, 12, 5), "audio": torch.randn(32, 12, 362),  # noqa: E731
+                  "prefix_len": torch.zeros(32, dtype=torch.long)}
+    batch = {"audio": mk(), "text": {**mk(), "caption": ["wave hello"] * 32}}
+    mod = JointModule(net, enc, caption_dropout=0.3, text_aux_weight=1.0,
+                      text_flow_loss={"smooth_weight": 4.0, "smooth_space": "v"})
+    mod.train()
+    loss, extra = mod.compute_loss(batch, generator=torch.Generator().manual_seed(0))
+    assert torch.isfinite(loss) and "text_aux" in extra
+    assert NULL_CAPTION in mod.text.cache
+    assert mod.text_flow_loss["smooth_weight"] == 4.0 and mod.flow_loss == {}
+    plain = JointModule(net, enc)
+    plain.train()
+    _, extra = plain.compute_loss(batch, generator=torch.Generator().manual_seed(0))
+    assert "text_aux" not in extra and NULL_CAPTION not in plain.text.cache
+    assert plain.text_flow_loss is plain.flow_loss
+    no_aux = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False)
+    with pytest.raises(ConfigError, match="text_aux"):
+        JointModule(no_aux, enc, text_aux_weight=1.0)
+    with pytest.raises(ConfigError, match="caption_dropout"):
+        JointModule(net, enc, caption_dropout=1.5)
+
+
 def test_text_aux_head_reaches_the_text_adapter_from_the_first_step():
     """Behind the zero projection and zero links the flow loss gives the text adapter's decoder
     no gradient at initialisation; the auxiliary caption -> motion head does."""

@@ -13,7 +13,8 @@ net:
     overrides: {}
   text_dim: 384
   backbone_ckpt: null
-  options: {freeze_base: false}   # the whole model trains: no frozen split
+  # the whole model trains (no frozen split); text_aux as the ControlNet's recipe
+  options: {freeze_base: false, text_aux: true}
 text_encoder:
   _target_: proact.motion.text.build_text_encoder
   name: minilm
@@ -22,8 +23,7 @@ gaussian_audio_prob: 0.3
 text_weight: 1.0
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)
 # term on the one-shot clean estimate, and the training flow-time distribution
-# the backbone's smoothness recipe (configs/model/backbone_small.yaml), so the ablation
-# differs from ours only in training both tasks in one unfrozen network
+# audio batches: the backbone's recipe (configs/model/backbone_small.yaml)
 flow_loss:
   smooth_weight: 1.0
   smooth_space: v           # x1: diff of x1_hat - x1 (MDM velocity loss); v: diff of v - u
@@ -31,3 +31,16 @@ flow_loss:
   time_loc: 0.0
   time_scale: 1.0
   time_uniform_mix: 0.0     # fraction of flow times drawn from U[0, 1] instead
+# the text task is trained exactly as the ControlNet's (configs/model/controlnet.yaml): the
+# same flow-loss options on text batches, the training-only caption -> motion head, caption
+# dropout; the ablation then differs from ours only in sharing one unfrozen network
+text_flow_loss:
+  smooth_weight: 4.0
+  smooth_space: v
+  time_sampling: logit_normal
+  time_loc: -2.0
+  time_scale: 1.0
+  time_uniform_mix: 0.75
+text_aux_weight: 1.0
+caption_dropout: 0.15
+token_dropout: 0.0

@@ -357,6 +357,48 @@ def drop_tokens(mask: Tensor, p: float, generator: torch.Generator | None = None
     return mask & keep
 
 
+class _TextRecipe:
+    """What the text-motion loss does with a caption batch, shared by stages ``controlnet`` and
+    ``joint`` so the ablation trains its text task exactly as the ControlNet does."""
+
+    def __init__(self, net: torch.nn.Module, caption_dropout: float, token_dropout: float,
+                 text_aux_weight: float) -> None:
+        if not 0.0 <= caption_dropout < 1.0:
+            raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
+        if not 0.0 <= token_dropout < 1.0:
+            raise ConfigError(f"token_dropout must be in [0, 1), got {token_dropout}")
+        if text_aux_weight < 0 or (text_aux_weight > 0 and getattr(net, "text_aux_head", None) is None):
+            raise ConfigError(f"text_aux_weight must be >= 0 and needs a net built with text_aux=True "
+                              f"(got {text_aux_weight})")
+        # the empty caption in a fraction of training samples: the branch also learns the text
+        # corpus without a caption, which classifier-free guidance needs at inference
+        self.caption_dropout = float(caption_dropout)
+        # word dropout on the frozen encoder's token features: a caption's gesture must be
+        # readable from any large subset of its words, not from one train wording
+        self.token_dropout = float(token_dropout)
+        self.text_aux_weight = float(text_aux_weight)
+
+    def loss(self, module: ProactModule, cache: _TextCache, b: Mapping[str, Any], audio: Tensor, clamp: str,
+             flow_loss: Mapping[str, Any], generator: torch.Generator | None) -> tuple[Tensor, dict[str, Tensor]]:
+        from proact.motion.flow import cfm_loss
+
+        net, x1 = module.net, b["motion"]
+        captions = list(b["caption"])
+        if module.training and self.caption_dropout > 0:
+            drop = torch.rand(len(captions), generator=generator) < self.caption_dropout
+            captions = [NULL_CAPTION if d else c for c, d in zip(captions, drop.tolist(), strict=True)]
+        text, mask = cache(captions, x1.device)
+        if module.training and self.token_dropout > 0:
+            mask = drop_tokens(mask, self.token_dropout, generator)
+        loss, terms = cfm_loss(net, x1, audio, prefix_len=b.get("prefix_len"), clamp=clamp, generator=generator,
+                               text=text, text_mask=mask, return_terms=True, **flow_loss)
+        if self.text_aux_weight > 0:
+            aux = F.mse_loss(net.text_aux_prediction(text, mask, x1.shape[1]).float(), x1.float())  # type: ignore[operator]
+            terms["text_aux"] = aux.detach()
+            loss = loss + self.text_aux_weight * aux
+        return loss, terms
+
+
 def _noise_audio(batch: Mapping[str, Tensor], audio_dim: int) -> Tensor:
     motion = batch["motion"]
     shape = (motion.shape[0], motion.shape[1], audio_dim)
@@ -378,20 +420,7 @@ class ControlNetModule(ProactModule):
                  token_dropout: float = 0.0, **kw: Any) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
-        if not 0.0 <= caption_dropout < 1.0:
-            raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
-        if not 0.0 <= token_dropout < 1.0:
-            raise ConfigError(f"token_dropout must be in [0, 1), got {token_dropout}")
-        # word dropout on the frozen encoder's token features: a caption's gesture must be
-        # readable from any large subset of its words, not from one train wording
-        self.token_dropout = float(token_dropout)
-        # the empty caption in a fraction of training samples: the branch also learns the text
-        # corpus without a caption, which classifier-free guidance needs at inference
-        self.caption_dropout = float(caption_dropout)
-        if text_aux_weight < 0 or (text_aux_weight > 0 and getattr(net, "text_aux_head", None) is None):
-            raise ConfigError(f"text_aux_weight must be >= 0 and needs a net built with text_aux=True "
-                              f"(got {text_aux_weight})")
-        self.text_aux_weight = float(text_aux_weight)
+        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight)
         self.noise_audio, self.clamp = bool(noise_audio), clamp
         self.flow_loss = flow_loss_options(flow_loss)
         if text_lr_scale <= 0:
@@ -420,25 +449,8 @@ class ControlNetModule(ProactModule):
         return [{"params": rest, "lr": lr}, {"params": text, "lr": lr * self.text_lr_scale}]
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
-        from proact.motion.flow import cfm_loss
-
         audio = _noise_audio(batch, self.net.base.cfg.audio_dim) if self.noise_audio else batch["audio"]
-        captions = list(batch["caption"])
-        if self.training and self.caption_dropout > 0:
-            drop = torch.rand(len(captions), generator=generator) < self.caption_dropout
-            captions = [NULL_CAPTION if d else c for c, d in zip(captions, drop.tolist(), strict=True)]
-        text, mask = self.text(captions, batch["motion"].device)
-        if self.training and self.token_dropout > 0:
-            mask = drop_tokens(mask, self.token_dropout, generator)
-        loss, terms = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                               clamp=self.clamp, generator=generator, text=text, text_mask=mask,
-                               return_terms=True, **self.flow_loss)
-        if self.text_aux_weight > 0:
-            x1 = batch["motion"]
-            aux = F.mse_loss(self.net.text_aux_prediction(text, mask, x1.shape[1]).float(), x1.float())
-            terms["text_aux"] = aux.detach()
-            loss = loss + self.text_aux_weight * aux
-        return loss, terms
+        return self.recipe.loss(self, self.text, batch, audio, self.clamp, self.flow_loss, generator)
 
     def sample_condition(self, batch, n):
         b = {k: v[:n] for k, v in batch.items()}
@@ -460,9 +472,14 @@ class JointModule(ProactModule):
 
     def __init__(self, net: torch.nn.Module, text_encoder: Any, audio_dropout: float = 0.2,
                  gaussian_audio_prob: float = 0.3, text_weight: float = 1.0, clamp: str = "clean",
-                 flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
+                 flow_loss: Mapping[str, Any] | None = None, text_flow_loss: Mapping[str, Any] | None = None,
+                 caption_dropout: float = 0.0, token_dropout: float = 0.0, text_aux_weight: float = 0.0,
+                 **kw: Any) -> None:
         super().__init__(net, **kw)
         self.flow_loss = flow_loss_options(flow_loss)
+        # the text task's own loss options (the ControlNet recipe's), default: flow_loss
+        self.text_flow_loss = flow_loss_options(text_flow_loss) if text_flow_loss is not None else self.flow_loss
+        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight)
         self.text = _TextCache(text_encoder)
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
         self.text_weight, self.clamp = float(text_weight), clamp
@@ -477,21 +494,21 @@ class JointModule(ProactModule):
                         generator=generator, text=None, text_mask=None, **self.flow_loss)
 
     def _text_loss(self, b, generator):
-        from proact.motion.flow import cfm_loss
-
-        text, mask = self.text(list(b["caption"]), b["motion"].device)
-        return cfm_loss(self.net, b["motion"], _noise_audio(b, self.net.base.cfg.audio_dim),
-                        prefix_len=b.get("prefix_len"), clamp=self.clamp, generator=generator,
-                        text=text, text_mask=mask, **self.flow_loss)
+        audio = _noise_audio(b, self.net.base.cfg.audio_dim)
+        loss, terms = self.recipe.loss(self, self.text, b, audio, self.clamp, self.text_flow_loss, generator)
+        return loss, terms
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
         if "audio" in batch and isinstance(batch["audio"], Mapping):  # training: both corpora
             la = self._audio_loss(batch["audio"], generator)
-            lt = self._text_loss(batch["text"], generator)
-            return la + self.text_weight * lt, {"loss_audio": la.detach(), "loss_text": lt.detach()}
+            lt, terms = self._text_loss(batch["text"], generator)
+            extra = {"loss_audio": la.detach(), "loss_text": lt.detach()}
+            if "text_aux" in terms:
+                extra["text_aux"] = terms["text_aux"]
+            return la + self.text_weight * lt, extra
         if dataloader_idx == 0:
             return self._audio_loss(batch, generator), {}
-        return self._text_loss(batch, generator), {}
+        return self._text_loss(batch, generator)[0], {}
 
     def sample_condition(self, batch, n):
         b = {k: v[:n] for k, v in batch.items()}
