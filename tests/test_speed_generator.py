@@ -33,8 +33,8 @@ def test_generator_suite_tiny(tmp_path):
     e = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only euler")]
     d = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only ddim")]
     assert len(e) == len(d) == 3
-    assert s["fp32.fm_vs_ddim_round_min"] == pytest.approx(min(b / a for a, b in zip(e, d)))
-    assert s["fp32.fm_vs_ddim_round_max"] == pytest.approx(max(b / a for a, b in zip(e, d)))
+    assert s["fp32.fm_vs_ddim_round_min"] == pytest.approx(min(b / a for a, b in zip(e, d, strict=True)))
+    assert s["fp32.fm_vs_ddim_round_max"] == pytest.approx(max(b / a for a, b in zip(e, d, strict=True)))
     plain = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 4, "repeats": 1, "warmup": 0,
                                     "dtype": ["fp32"], "progress": False, "guidance": 1.0,
                                     "out_dir": str(tmp_path / "plain")})

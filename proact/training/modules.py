@@ -495,8 +495,7 @@ class JointModule(ProactModule):
 
     def _text_loss(self, b, generator):
         audio = _noise_audio(b, self.net.base.cfg.audio_dim)
-        loss, terms = self.recipe.loss(self, self.text, b, audio, self.clamp, self.text_flow_loss, generator)
-        return loss, terms
+        return self.recipe.loss(self, self.text, b, audio, self.clamp, self.text_flow_loss, generator)
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
         if "audio" in batch and isinstance(batch["audio"], Mapping):  # training: both corpora
