@@ -114,3 +114,26 @@ def test_text_probe_separates_clear_captions_and_fails_on_scrambled_labels(minil
     assert again["predicted_labels"] == r["predicted_labels"]  # full-batch L-BFGS from zero: deterministic
     scrambled = text_probe_accuracy(minilm, train, ["nod", "nod", "clap", "clap", "wave", "wave"], test, truth)
     assert scrambled["accuracy"] == 0.0
+
+
+def test_text_ceiling_script_holds_out_exactly_one_wording(minilm):
+    """experiments/table2_motion/text_ceiling.py: the benchmark split tests on wording 2 only
+    and never trains on it; per-kind accuracies and misreads agree with the overall figure."""
+    import importlib.util
+    from pathlib import Path
+
+    from proact.data.synthetic import CAPTION_KINDS, HELD_OUT_PARAPHRASE
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "table2_motion" / "text_ceiling.py"
+    spec = importlib.util.spec_from_file_location("text_ceiling", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = [r for r in mod.wordings() if r[1] in ("wave", "nod", "clap")]
+    assert {r[3] for r in rows} == set(range(6))
+    res = mod.probe(minilm, rows, {0, 1, 3, 4, 5}, HELD_OUT_PARAPHRASE)
+    held = [r for r in rows if r[3] == HELD_OUT_PARAPHRASE]
+    assert res["n_test_captions"] == len(held) and res["n_train_captions"] == len(rows) - len(held)
+    assert set(res["per_kind"]) == set(CAPTION_KINDS)
+    assert len(res["misread"]) == round((1 - res["accuracy"]) * len(held))
+    assert all(m["read_as"] != m["gesture"] for m in res["misread"])
