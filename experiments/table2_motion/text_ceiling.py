@@ -92,10 +92,10 @@ def main(argv: list[str]) -> int:
              + ", ".join(f"{k} {v:.3f}" for k, v in official["per_kind"].items()), "",
              "| train wordings per kind | accuracy on a left-out wording | std | fits |", "|---|---|---|---|"]
     lines += [f"| {c['train_wordings']} | {c['mean']:.3f} | {c['std']:.3f} | {c['fits']} |" for c in curve]
+    print("\n".join(lines))  # the misread captions only go to the file
     lines += ["", "Misread held-out captions (official split):", ""]
     lines += [f"- {m['kind']}, {m['gesture']} read as {m['read_as']}: \"{m['caption']}\"" for m in official["misread"]]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines[:4 + 2 + len(curve) + 2]))
     print(f"-> {out}/results.json, {out}/summary.md")
     return 0
 

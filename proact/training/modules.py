@@ -346,13 +346,18 @@ class _TextCache:
         return out.to(device), msk.to(device)
 
 
+def _uniform(shape: tuple[int, ...], generator: torch.Generator | None, device: torch.device) -> Tensor:
+    """U[0, 1) draws on ``device``, taken from ``generator`` on whatever device it lives."""
+    dev = generator.device if generator is not None else device
+    return torch.rand(shape, generator=generator, device=dev).to(device)
+
+
 def drop_tokens(mask: Tensor, p: float, generator: torch.Generator | None = None) -> Tensor:
     """Mask (B, L) with each real token after the first hidden with probability ``p``.
 
     The first token (the encoder's [CLS]/start token) always stays, so no caption loses
     every token."""
-    dev = generator.device if generator is not None else mask.device
-    keep = (torch.rand(mask.shape, generator=generator, device=dev) >= p).to(mask.device)
+    keep = _uniform(tuple(mask.shape), generator, mask.device) >= p
     keep[:, 0] = True
     return mask & keep
 
@@ -385,7 +390,7 @@ class _TextRecipe:
         net, x1 = module.net, b["motion"]
         captions = list(b["caption"])
         if module.training and self.caption_dropout > 0:
-            drop = torch.rand(len(captions), generator=generator) < self.caption_dropout
+            drop = _uniform((len(captions),), generator, torch.device("cpu")) < self.caption_dropout
             captions = [NULL_CAPTION if d else c for c, d in zip(captions, drop.tolist(), strict=True)]
         text, mask = cache(captions, x1.device)
         if module.training and self.token_dropout > 0:
