@@ -14,11 +14,10 @@ from __future__ import annotations
 
 import asyncio
 import json
-import logging
 import sys
 from pathlib import Path
 
-from proact.cli import parse_overrides
+from proact.cli import parse_overrides, run_cli
 
 DEFAULTS = {"src": None, "sheet": None, "out": "data/seg_captions.jsonl", "model": "gpt-4.1-mini",
             "base_url": None, "api_key_env": "OPENAI_API_KEY", "frames": 6, "limit": 0, "concurrency": 4,
@@ -78,5 +77,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    main()
+    run_cli(main)

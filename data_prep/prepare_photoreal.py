@@ -11,12 +11,11 @@ scene split. Nothing is written if any scene is bad: the error names the file.
 from __future__ import annotations
 
 import json
-import logging
 import sys
 import time
 from pathlib import Path
 
-from proact.cli import parse_overrides
+from proact.cli import parse_overrides, run_cli
 
 DEFAULTS = {"src": None, "out": "data/photoreal", "clip_len": 150, "force": False}
 
@@ -53,5 +52,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    main()
+    run_cli(main)

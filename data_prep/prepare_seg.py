@@ -12,14 +12,13 @@ back to captions built from the sheet, and the count of each kind is reported.
 from __future__ import annotations
 
 import json
-import logging
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from proact.cli import parse_overrides
+from proact.cli import parse_overrides, run_cli
 
 DEFAULTS = {"src": None, "sheet": None, "out": "data/seg", "captions": None, "clip_len": 150, "seed": 0,
             "force": False}
@@ -82,5 +81,4 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 if __name__ == "__main__":
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    main()
+    run_cli(main)

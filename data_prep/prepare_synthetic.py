@@ -22,6 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # runnable as a plain script from a checkout
     sys.path.insert(0, str(REPO))
 
+from proact.cli import run_cli  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
 log = logging.getLogger("prepare_synthetic")
@@ -121,4 +122,4 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    main()
+    run_cli(main)
