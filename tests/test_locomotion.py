@@ -37,22 +37,28 @@ def test_durations_whole_cycles_and_caps(amount):
     assert v.vx * v.duration == pytest.approx(amount)
 
 
+# one schema: a structurally bad command is refused where it is built, a command outside the
+# robot's configured ranges where it is converted; both are LocomotionError
 @pytest.mark.parametrize(
     "cmd",
     [
-        LocomotionCommand("jump", 1.0),
-        LocomotionCommand.move(-1.0),
-        LocomotionCommand.move(float("nan")),
-        LocomotionCommand.move(10.0),
-        LocomotionCommand.move(0.5, "up"),
-        LocomotionCommand.turn(270),
-        LocomotionCommand.turn(30, "forward"),
-        LocomotionCommand("move", "far"),
+        {"action": "jump", "direction": "forward", "magnitude": 1.0},
+        {"action": "move", "direction": "forward", "magnitude": -1.0},
+        {"action": "move", "direction": "forward", "magnitude": float("nan")},
+        {"action": "move", "direction": "forward", "magnitude": float("inf")},
+        {"action": "move", "direction": "forward", "magnitude": 10.0},
+        {"action": "move", "direction": "up", "magnitude": 0.5},
+        {"action": "move", "direction": "none", "magnitude": 0.5},
+        {"action": "move", "direction": "forward", "magnitude": 0.0},
+        {"action": "turn", "direction": "left", "magnitude": 270},
+        {"action": "turn", "direction": "forward", "magnitude": 30},
+        {"action": "move", "direction": "forward", "magnitude": "far"},
+        {"action": "idle", "direction": "none", "magnitude": 60},
     ],
 )
 def test_invalid_commands(cmd):
     with pytest.raises(LocomotionError):
-        to_velocity(cmd)
+        to_velocity(LocomotionCommand.from_dict(cmd))
 
 
 def test_config_validation():
@@ -62,11 +68,26 @@ def test_config_validation():
         LocomotionConfig(policy="maybe")
 
 
-def test_from_dict():
-    c = LocomotionCommand.from_dict({"type": "turn", "direction": "right", "angle": 90})
-    assert to_velocity(c).wz < 0
-    with pytest.raises(LocomotionError):
-        LocomotionCommand.from_dict({"type": "move"})
+def test_from_dict_reads_the_planner_schema_only():
+    plan_cmd = {"action": "turn", "direction": "right", "magnitude": 90, "tracking_target": "door", "reasoning": "r"}
+    c = LocomotionCommand.from_dict(plan_cmd)
+    assert to_velocity(c).wz < 0 and c.tracking_target == "door"
+    assert LocomotionCommand.from_dict(c) is c
+    with pytest.raises(LocomotionError, match="magnitude"):
+        LocomotionCommand.from_dict({"action": "move", "direction": "forward"})
+    # the robot adapter's old spelling is refused with the field named, never guessed
+    with pytest.raises(LocomotionError, match="kind"):
+        LocomotionCommand.from_dict({"kind": "turn", "direction": "right", "amount": 90})
+    with pytest.raises(LocomotionError, match="must be a dict"):
+        LocomotionCommand.from_dict(["turn", 90])
+
+
+def test_planner_and_robot_share_one_schema():
+    from proact.cognitive import memory
+
+    assert memory.LocomotionCommand is LocomotionCommand
+    # an idle of magnitude 0 (what planners write) holds for one gait cycle
+    assert to_velocity(LocomotionCommand.idle()).duration == 1.0
 
 
 def test_phase_alignment_and_no_turn_while_executing():

@@ -9,7 +9,8 @@
   is cut at a word boundary; both are counted in :data:`NORMALISATION_COUNTS` and logged.
 * :class:`BehaviorPlan`: the Behavior Planner's output: five 1-5 motivation scores, the
   triggered dimensions, the three channels (gesture intent, dialogue, locomotion) and the
-  reasoning. ``scores`` is ``None`` for the "w/o motivation assessment" condition.
+  reasoning. Its locomotion commands are :class:`proact.robot.locomotion.LocomotionCommand`,
+  the one schema the runtime and the robot adapter also use. ``scores`` is ``None`` for the "w/o motivation assessment" condition.
 
 ``plan_schema()``/``memory_schema()`` give the JSON schemas sent to the LLM as structured
 output (every property required, no extra properties, as OpenAI's strict mode wants).
@@ -26,6 +27,9 @@ from collections import Counter
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+# the one locomotion command schema: the planner emits exactly what the robot adapter runs
+from proact.robot.locomotion import LocomotionCommand
 
 log = logging.getLogger(__name__)
 
@@ -190,17 +194,6 @@ class MotivationScores(BaseModel):
     @classmethod
     def baseline(cls) -> MotivationScores:
         return cls(**{d: 1 for d in DIMENSIONS})
-
-
-class LocomotionCommand(BaseModel):
-    """A gait-level command: move (metres) or turn (degrees), or idle."""
-
-    model_config = ConfigDict(extra="forbid")
-    action: Literal["move", "turn", "idle"]
-    direction: Literal["forward", "backward", "left", "right", "none"]
-    magnitude: float = Field(ge=0.0, description="metres for move, degrees for turn, 0 for idle")
-    tracking_target: str = ""
-    reasoning: str = ""
 
 
 class BehaviorPlan(BaseModel):

@@ -1,10 +1,18 @@
-"""Gait-aligned locomotion adapter: planner commands -> (vx, vy, wz, duration).
+"""Gait-aligned locomotion: the one locomotion command schema, and its adapter to
+(vx, vy, wz, duration).
 
-The Behavior Planner emits ``move`` (metres), ``turn`` (degrees) and ``idle`` (seconds).
+:class:`LocomotionCommand` is the only definition of a locomotion command in the library.
+The Behavior Planner emits it (its JSON schema is part of the plan schema sent to LLMs),
+the policy enforces ranges on it, the runtime routes it, and the adapter below executes it:
+``{"action": "move" | "turn" | "idle", "direction": ..., "magnitude": ..., "tracking_target":
+..., "reasoning": ...}`` with ``magnitude`` in metres (move), degrees (turn) or seconds
+(idle; 0 means one gait cycle). ``direction``: forward/backward/left/right for a move
+(left/right step sideways), left/right for a turn, "none" for idle.
+
 The G1's built-in controller takes ``SetVelocity(vx, vy, omega, duration)`` (m/s, rad/s,
 vy left +, yaw counter-clockwise +). Every command lasts a whole number of gait cycles
-(T = 1 s): ``n = ceil(|amount| / (nominal * T))``, ``duration = n T``,
-``speed = amount / duration`` -- so 0.5 m forward at a 0.3 m/s nominal speed becomes
+(T = 1 s): ``n = ceil(|magnitude| / (nominal * T))``, ``duration = n T``,
+``speed = magnitude / duration`` -- so 0.5 m forward at a 0.3 m/s nominal speed becomes
 0.25 m/s for 2 s, and every start and stop falls on a cycle boundary.
 
 Scheduling (:class:`LocomotionAdapter`): one command executes at a time and starts on the
@@ -23,10 +31,13 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from proact.errors import RobotError
 
-KINDS = ("move", "turn", "idle")
+ACTIONS = ("move", "turn", "idle")
 MOVE_DIRECTIONS = ("forward", "backward", "left", "right")
 TURN_DIRECTIONS = ("left", "right")
 
@@ -73,37 +84,49 @@ class LocomotionConfig:
             raise LocomotionError("locomotion config: max_queue must be >= 0")
 
 
-@dataclass(frozen=True)
-class LocomotionCommand:
-    """``move`` amount in metres, ``turn`` in degrees, ``idle`` in seconds (all > 0)."""
+class LocomotionCommand(BaseModel):
+    """A gait-level command (the schema in the module docstring).
 
-    kind: str
-    amount: float
-    direction: str = ""
+    Structure (field names, the action and direction vocabularies, a finite magnitude
+    >= 0) is checked on construction; ranges, which depend on the robot's
+    :class:`LocomotionConfig`, are checked by :func:`to_velocity`.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    action: Literal["move", "turn", "idle"]
+    direction: Literal["forward", "backward", "left", "right", "none"]
+    magnitude: float = Field(ge=0.0, description="metres for move, degrees for turn, seconds for idle (0: one gait cycle)")
+    tracking_target: str = ""
+    reasoning: str = ""
 
     @classmethod
     def move(cls, metres: float, direction: str = "forward") -> LocomotionCommand:
-        return cls("move", metres, direction)
+        return cls.from_dict({"action": "move", "direction": direction, "magnitude": metres})
 
     @classmethod
     def turn(cls, degrees: float, direction: str = "left") -> LocomotionCommand:
-        return cls("turn", degrees, direction)
+        return cls.from_dict({"action": "turn", "direction": direction, "magnitude": degrees})
 
     @classmethod
-    def idle(cls, seconds: float = 1.0) -> LocomotionCommand:
-        return cls("idle", seconds, "")
+    def idle(cls, seconds: float = 0.0) -> LocomotionCommand:
+        return cls.from_dict({"action": "idle", "direction": "none", "magnitude": seconds})
 
     @classmethod
-    def from_dict(cls, d: dict) -> LocomotionCommand:
-        """From a planner dict like ``{"type": "turn", "direction": "left", "angle": 45}``."""
+    def from_dict(cls, d: Any) -> LocomotionCommand:
+        """Validate a plan's command dict (as in a ``BehaviorPlan.model_dump()``).
+
+        Raises :class:`LocomotionError` naming the offending field; other spellings
+        (``kind``/``amount``) are refused, not guessed.
+        """
+        if isinstance(d, cls):
+            return d
         if not isinstance(d, dict):
             raise LocomotionError(f"locomotion command must be a dict, got {type(d).__name__}")
-        kind = str(d.get("kind", d.get("type", ""))).lower()
-        amount = d.get("amount", d.get("distance", d.get("angle", d.get("duration", 1.0 if kind == "idle" else None))))
-        if amount is None:
-            raise LocomotionError(f"locomotion command {d!r} has no amount/distance/angle")
-        default_dir = {"move": "forward", "turn": "left"}.get(kind, "")
-        return cls(kind, amount, str(d.get("direction", default_dir)).lower())
+        try:
+            return cls.model_validate(d)
+        except ValidationError as exc:
+            why = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'command'}: {e['msg']}" for e in exc.errors())
+            raise LocomotionError(f"locomotion command {d!r} is invalid ({why})") from None
 
 
 @dataclass(frozen=True)
@@ -114,7 +137,7 @@ class VelocityCommand:
     vy: float
     wz: float
     duration: float
-    kind: str
+    action: str
     cycles: int
 
     def to_dict(self) -> dict:
@@ -122,20 +145,18 @@ class VelocityCommand:
 
 
 def _validate(cmd: LocomotionCommand, cfg: LocomotionConfig) -> float:
-    if cmd.kind not in KINDS:
-        raise LocomotionError(f"unknown locomotion command kind {cmd.kind!r} (expected one of {KINDS})")
-    try:
-        amount = float(cmd.amount)
-    except (TypeError, ValueError):
-        raise LocomotionError(f"{cmd.kind}: amount {cmd.amount!r} is not a number") from None
-    if not math.isfinite(amount) or amount <= 0:
-        raise LocomotionError(f"{cmd.kind}: amount must be a positive finite number, got {cmd.amount!r}")
-    if cmd.kind == "move":
-        if cmd.direction not in MOVE_DIRECTIONS:
+    """The command's magnitude after the range checks of ``cfg``."""
+    amount = cmd.magnitude
+    if cmd.action == "move":
+        if amount <= 0:
+            raise LocomotionError(f"move: magnitude must be > 0 m, got {amount!r}")
+        if cmd.direction == "none":
             raise LocomotionError(f"move: direction {cmd.direction!r} not in {MOVE_DIRECTIONS}")
         if amount > cfg.max_distance:
             raise LocomotionError(f"move: {amount} m exceeds max_distance {cfg.max_distance} m")
-    elif cmd.kind == "turn":
+    elif cmd.action == "turn":
+        if amount <= 0:
+            raise LocomotionError(f"turn: magnitude must be > 0 deg, got {amount!r}")
         if cmd.direction not in TURN_DIRECTIONS:
             raise LocomotionError(f"turn: direction {cmd.direction!r} not in {TURN_DIRECTIONS}")
         if amount > cfg.max_angle_deg:
@@ -150,10 +171,10 @@ def to_velocity(cmd: LocomotionCommand, cfg: LocomotionConfig | None = None) -> 
     cfg = cfg or LocomotionConfig()
     amount = _validate(cmd, cfg)
     T = cfg.gait_period
-    if cmd.kind == "idle":
+    if cmd.action == "idle":
         n = max(1, math.ceil(amount / T - 1e-9))
         return VelocityCommand(0.0, 0.0, 0.0, n * T, "idle", n)
-    if cmd.kind == "turn":
+    if cmd.action == "turn":
         rad = math.radians(amount)
         n = max(1, math.ceil(rad / (cfg.nominal_turn_rate * T) - 1e-9))
         wz = rad / (n * T) * (1.0 if cmd.direction == "left" else -1.0)
@@ -169,6 +190,9 @@ def to_velocity(cmd: LocomotionCommand, cfg: LocomotionConfig | None = None) -> 
 
 @dataclass
 class _Scheduled:
+    """A command as the adapter ran it: its velocity tuple over ``[start, end)``."""
+
+    cmd: LocomotionCommand
     vel: VelocityCommand
     start: float
     end: float
@@ -183,7 +207,7 @@ class LocomotionAdapter:
     def __init__(self, cfg: LocomotionConfig | None = None) -> None:
         self.cfg = cfg or LocomotionConfig()
         self._current: _Scheduled | None = None
-        self._queue: deque[VelocityCommand] = deque()
+        self._queue: deque[tuple[LocomotionCommand, VelocityCommand]] = deque()
         self.history: list[_Scheduled] = []
         self.rejected: list[tuple[float, LocomotionCommand, str]] = []
 
@@ -196,8 +220,8 @@ class LocomotionAdapter:
             end = self._current.end
             self._current = None
             if self._queue:
-                v = self._queue.popleft()
-                self._current = _Scheduled(v, end, end + v.duration)
+                c, v = self._queue.popleft()
+                self._current = _Scheduled(c, v, end, end + v.duration)
                 self.history.append(self._current)
 
     def busy(self, now: float) -> bool:
@@ -206,28 +230,27 @@ class LocomotionAdapter:
 
     def submit(self, cmd: LocomotionCommand | dict, now: float) -> VelocityCommand:
         """Schedule a command; returns its velocity tuple or raises LocomotionBusy/Error."""
-        if isinstance(cmd, dict):
-            cmd = LocomotionCommand.from_dict(cmd)
+        cmd = LocomotionCommand.from_dict(cmd)
         vel = to_velocity(cmd, self.cfg)
         self._advance(now)
         if self._current is not None:
-            turning = self._current.vel.kind == "turn" or any(q.kind == "turn" for q in self._queue)
+            turning = self._current.vel.action == "turn" or any(q.action == "turn" for _, q in self._queue)
             reason = ""
-            if cmd.kind == "turn":
+            if cmd.action == "turn":
                 reason = "a command is executing; a new turn waits until it ends"
                 if turning:
                     reason = "a turn is executing"
             elif self.cfg.policy == "reject":
-                reason = f"a {self._current.vel.kind} is executing (policy=reject)"
+                reason = f"a {self._current.vel.action} is executing (policy=reject)"
             elif len(self._queue) >= self.cfg.max_queue:
                 reason = f"queue full ({self.cfg.max_queue})"
             if reason:
                 self.rejected.append((now, cmd, reason))
-                raise LocomotionBusy(f"{cmd.kind} rejected at t={now:.2f}s: {reason}")
-            self._queue.append(vel)
+                raise LocomotionBusy(f"{cmd.action} rejected at t={now:.2f}s: {reason}")
+            self._queue.append((cmd, vel))
             return vel
         start = self._boundary(now)
-        self._current = _Scheduled(vel, start, start + vel.duration)
+        self._current = _Scheduled(cmd, vel, start, start + vel.duration)
         self.history.append(self._current)
         return vel
 
