@@ -70,7 +70,8 @@ def _split_counts(manifest: dict[str, Any]) -> dict[str, int]:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     cfg = parse_args(sys.argv[1:] if argv is None else argv)
-    from proact.data import synthetic
+    from proact.data import synthdyad as synthetic
+    from proact.eval.synthdyad import beat_alignment_report
 
     out = Path(cfg["out"])
     if out.name in ("synthdyad", "synthdyad_text"):
@@ -101,7 +102,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                                     "motion_dim": manifest["motion_dim"]}
         if name == "synthdyad":
             split = "test" if manifest["splits"]["test"]["n_clips"] else "train"
-            results["corpora"][name]["beat_align"] = synthetic.beat_alignment_report(root, split)
+            results["corpora"][name]["beat_align"] = beat_alignment_report(root, split)
     (out / "synthdyad_results.json").write_text(json.dumps(results, indent=1))
     lines = ["# synthdyad corpora", "", f"seed {cfg['seed']}", "",
              "| corpus | train | val | test | generated in (wall / CPU) |", "|---|---|---|---|---|"]

@@ -68,7 +68,7 @@ def make_models(root: Path, audio: Path, text: Path) -> dict[str, Path]:
 
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory) -> dict:
-    from proact.data.synthetic import build_synthdyad
+    from proact.data.synthdyad import build_synthdyad
     from proact.training.fixtures import write_tiny_corpus
 
     root = tmp_path_factory.mktemp("evalmotion")

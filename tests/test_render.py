@@ -73,7 +73,7 @@ def test_bad_input(tmp_path: Path) -> None:
 
 
 def test_render_synthdyad_clip(tmp_path: Path) -> None:
-    from proact.data import synthetic as sd
+    from proact.data import synthdyad as sd
 
     fmt = sd.motion_format()
     vec, truth = sd.make_gesture_clip(0, 0, "wave", sd.BodyRig(fmt.skeleton), fmt)

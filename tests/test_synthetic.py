@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from proact import FPS
-from proact.data import synthetic as sd
+from proact.data import synthdyad as sd
 
 pytest.importorskip("scipy")
 
@@ -287,6 +287,71 @@ def test_gesture_library_and_captions() -> None:
             assert any("left" in c for c in train) and any("right" in c for c in sd.gesture_captions(name, "right", False))
 
 
+def test_captions_file_holds_every_caption_in_order() -> None:
+    """The packaged captions.json is where the captions come from: each gesture's paraphrases
+    are the file's lists, in the file's order (index HELD_OUT_PARAPHRASE is the held-out one)."""
+    from importlib import resources
+
+    table = json.loads((resources.files("proact.data.synthdyad") / "captions.json").read_text(encoding="utf-8"))
+    assert list(table) == list(sd.GESTURES)
+    for name, spec in sd.GESTURES.items():
+        assert {k: list(v) for k, v in spec.captions.items()} == table[name]
+        held = sd.gesture_captions(name, "left", True)
+        assert held == [table[name][k][sd.HELD_OUT_PARAPHRASE].format(side="left", hand="left hand")
+                        for k in sd.CAPTION_KINDS]
+
+
+@pytest.mark.parametrize("content, problem", [
+    ("{not json", "not valid JSON"),
+    ('{"wave": {}}', "do not match the definitions"),
+    (None, "caption kinds"),  # one gesture missing its "motion" kind
+    ("short", "more than 2 non-empty captions"),  # one kind with only two paraphrases
+])
+def test_bad_captions_file_is_a_data_error_naming_it(tmp_path: Path, content: str | None, problem: str) -> None:
+    from proact.data.synthdyad.gestures import _SPECS, load_captions
+    from proact.errors import DataError
+
+    good = {name: {k: list(v) for k, v in spec.captions.items()} for name, spec in sd.GESTURES.items()}
+    assert load_captions(_SPECS, _write(tmp_path / "ok.json", json.dumps(good))) == {
+        name: spec.captions for name, spec in sd.GESTURES.items()}
+    if content is None:
+        del good["wave"]["motion"]
+        content = json.dumps(good)
+    elif content == "short":
+        good["nod"]["pose"] = good["nod"]["pose"][:2]
+        content = json.dumps(good)
+    path = _write(tmp_path / "captions.json", content)
+    with pytest.raises(DataError, match=problem) as err:
+        load_captions(_SPECS, path)
+    assert str(path) in str(err.value)
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_synthdyad_does_not_import_eval_or_cognitive() -> None:
+    """synthdyad builds corpora; scoring them lives in proact.eval, which may import data, never
+    the reverse. Checked on the imports each module of the package actually names (function-local
+    ones included). proact/data/annotate.py still imports cognitive's LLM types: issue 17's
+    layering step moves those, this test covers the corpus generator."""
+    import ast
+
+    from proact.data import synthdyad
+
+    root = Path(synthdyad.__file__).parent
+    files = sorted(root.rglob("*.py"))
+    assert len(files) >= 8 and root / "gestures.py" in files
+    bad = []
+    for f in files:
+        for node in ast.walk(ast.parse(f.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            bad += [(f.name, n) for n in names if n.startswith(("proact.eval", "proact.cognitive"))]
+    assert not bad, bad
+
+
 def _word_runs(text: str, n: int) -> set[tuple[str, ...]]:
     import re
 
@@ -342,8 +407,9 @@ def test_gesture_identity_is_recoverable_from_motion(text_corpus) -> None:
     """A nearest-neighbour classifier on whole-clip angle statistics recovers the label of
     held-out clips: the gestures are distinct and the labels match the motion."""
     from proact.data.clips import ClipDataset
+    from proact.eval.synthdyad import GestureClassifier
 
-    clf = sd.GestureClassifier.from_corpus(text_corpus, "train")
+    clf = GestureClassifier.from_corpus(text_corpus, "train")
     te = ClipDataset(text_corpus, "test")
     pred = [clf.predict(te.motion[i]) for i in range(len(te))]
     truth = [c["label"] for c in te.clips]

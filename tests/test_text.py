@@ -122,7 +122,7 @@ def test_text_ceiling_script_holds_out_exactly_one_wording(minilm):
     import importlib.util
     from pathlib import Path
 
-    from proact.data.synthetic import CAPTION_KINDS, HELD_OUT_PARAPHRASE
+    from proact.data.synthdyad import CAPTION_KINDS, HELD_OUT_PARAPHRASE
 
     path = Path(__file__).resolve().parents[1] / "experiments" / "table2_motion" / "text_ceiling.py"
     spec = importlib.util.spec_from_file_location("text_ceiling", path)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from proact.data.synthetic import CAPTION_KINDS, GESTURES, HELD_OUT_PARAPHRASE
+from proact.data.synthdyad import CAPTION_KINDS, GESTURES, HELD_OUT_PARAPHRASE
 from proact.errors import ConfigError
 from proact.eval.retrieval import text_probe_accuracy
 from proact.eval.speed import machine_info, parse_overrides

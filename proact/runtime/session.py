@@ -141,7 +141,7 @@ DEFAULT_SCENARIO = ("You are a humanoid robot receptionist in a robotics lab. Gr
 
 def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> RecordedSession:
     """A deterministic two-party session of ``seconds`` with scripted transcript and captions."""
-    from proact.data import synthetic as syn
+    from proact.data import synthdyad as syn
 
     rng = np.random.default_rng(seed)
     sr = sr or syn.SR

@@ -106,7 +106,7 @@ def corpus_info(root: str | Path) -> dict:
 def prepare_corpus(root: str | Path, seed: int = 0) -> None:
     """Build a missing synthetic corpus at ``root`` (folder ``synthdyad`` or ``synthdyad_text``).
 
-    Calls the generator of `python data_prep/prepare_synthetic.py` (proact.data.synthetic)
+    Calls the generator of `python data_prep/prepare_synthetic.py` (proact.data.synthdyad)
     with its default sizes; other corpora need their own data_prep script.
     """
     root = Path(root)
@@ -114,10 +114,10 @@ def prepare_corpus(root: str | Path, seed: int = 0) -> None:
     if root.name not in builders:
         raise DataError(root, "corpus is missing; only synthdyad and synthdyad_text are prepared "
                               "automatically, run the matching data_prep/ script for this one")
-    from proact.data import synthetic
+    from proact.data import synthdyad as synthetic
 
     build = getattr(synthetic, builders[root.name], None)
     if build is None:
-        raise ConfigError(f"proact.data.synthetic has no {builders[root.name]}() to prepare {root}")
+        raise ConfigError(f"proact.data.synthdyad has no {builders[root.name]}() to prepare {root}")
     log.info("corpus %s is missing: generating it (seed %d; once, takes a little while) ...", root, seed)
     build(root, seed=seed, progress=True)
