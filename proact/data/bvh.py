@@ -1,9 +1,18 @@
 """BVH motion files: reader, writer, resampling, unit/up-axis conversion, MotionFormat bridge.
 
-Supported: one ROOT, any number of JOINTs, End Sites, 0-6 channels per joint in any order
-(``Xposition Yposition Zposition`` and ``Xrotation Yrotation Zrotation``, angles in
+Supported: one ROOT, any number of JOINTs, End Sites (named ``End Site LeftToe_End`` too, as
+some exporters write them; the name is not kept), 0-6 channels per joint in any order
+(``Xposition Yposition Zposition`` and ``Xrotation Yrotation Zrotation``, in any letter case:
+``ZPosition`` and ``xrotation`` are read as ``Zposition`` and ``Xrotation``; angles in
 degrees), one frame per line. Rotation channels compose intrinsically in channel order:
 ``Zrotation Xrotation Yrotation`` is ``R = Rz @ Rx @ Ry``.
+
+Limits, checked before anything is allocated: a frame time in ``(0, MAX_FRAME_TIME]`` seconds
+and at most ``MAX_FRAMES`` frames, declared or produced by :func:`resample`. A file with
+``Frames: 0`` parses (its hierarchy is useful on its own), but every step that needs motion
+(:func:`resample`, :func:`bvh_to_vectors`, retargeting, rendering) refuses it through
+:meth:`BVHMotion.require_frames`. A hierarchy-only file (no MOTION section) is read with
+:func:`read_bvh_hierarchy`.
 
 Translation channels *replace* the corresponding OFFSET component of their joint (the
 common reading in motion-capture tools); a ROOT without translation channels stays at its
@@ -29,6 +38,8 @@ import numpy as np
 from proact.errors import BVHError, MotionError
 from proact.motion.representation import (
     MotionFormat,
+    check_finite_array,
+    check_rotmats,
     euler_to_rotmat,
     quat_slerp,
     quat_to_rotmat,
@@ -44,6 +55,15 @@ log = logging.getLogger(__name__)
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
+# exporters differ in case (``ZPosition``, ``xrotation``); channels are stored canonically
+_CANONICAL_CHANNEL = {c.lower(): c for c in POSITION_CHANNELS + ROTATION_CHANNELS}
+#: longest accepted frame time (s): 1 fps is already far below any capture rate, and a
+#: larger value (a typo, or seconds and frames swapped) would resample into huge arrays
+MAX_FRAME_TIME = 1.0
+#: most frames a file may declare or a resample may produce: 9.2 h at 30 fps, 2.3 h at
+#: 120 fps. Decoding is ~J*100 bytes a frame (local rotations in float64), so this caps one
+#: clip near 5 GB for a 60-joint skeleton instead of letting a bad header exhaust memory.
+MAX_FRAMES = 1_000_000
 _MAX_CHANNELS = 6
 DEFAULT_ROOT_CHANNELS = ["Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"]
 DEFAULT_JOINT_CHANNELS = ["Zrotation", "Xrotation", "Yrotation"]
@@ -80,8 +100,10 @@ class BVHMotion:
         c = sum(len(ch) for ch in self.channels)
         if self.frames.ndim != 2 or self.frames.shape[1] != c:
             raise BVHError(self.path, f"frames must be (T, {c}), got {self.frames.shape}")
-        if not self.frame_time > 0:
-            raise BVHError(self.path, f"frame time must be positive, got {self.frame_time}")
+        if not (math.isfinite(self.frame_time) and 0 < self.frame_time <= MAX_FRAME_TIME):
+            raise BVHError(self.path, f"frame time must be in (0, {MAX_FRAME_TIME}] s, got {self.frame_time}")
+        if self.frames.shape[0] > MAX_FRAMES:
+            raise BVHError(self.path, f"{self.frames.shape[0]} frames is over the limit of {MAX_FRAMES}")
 
     # ---- basic properties -------------------------------------------------------------
     @property
@@ -102,6 +124,31 @@ class BVHMotion:
     @property
     def duration(self) -> float:
         return max(self.num_frames - 1, 0) / self.fps
+
+    def require_frames(self, what: str = "this step", minimum: int = 1) -> BVHMotion:
+        """Return ``self`` if it has at least ``minimum`` frames, else raise :class:`BVHError`.
+
+        Every consumer that needs motion (retargeting, rendering, conversion) calls this, so a
+        ``Frames: 0`` file fails with the file named instead of producing an empty result or
+        an ``IndexError`` later. ``what`` names the consumer in the message.
+        """
+        if self.num_frames < minimum:
+            raise BVHError(self.path, f"{what} needs at least {minimum} frame(s) of motion, but the file has "
+                                      f"{self.num_frames} (Frames: {self.num_frames})")
+        return self
+
+    def check_finite(self) -> BVHMotion:
+        """Return ``self`` if every frame value is finite, else raise :class:`BVHError` naming
+        the first bad frame, joint and channel (one vectorised test, no per-value loop)."""
+        finite = np.isfinite(self.frames)
+        if finite.all():
+            return self
+        t, c = (int(v) for v in np.argwhere(~finite)[0])
+        starts = self.channel_starts()
+        j = max(k for k, s0 in enumerate(starts) if s0 <= c and len(self.channels[k]) > c - s0)
+        raise BVHError(self.path, f"frame {t}, joint {self.skeleton.names[j]!r} channel "
+                                  f"{self.channels[j][c - starts[j]]}: value {self.frames[t, c]} is not finite "
+                                  f"({int((~finite).sum())} non-finite value(s) in all)")
 
     def channel_starts(self) -> list[int]:
         starts, c = [], 0
@@ -128,7 +175,8 @@ class BVHMotion:
 
     # ---- kinematic views --------------------------------------------------------------
     def local_rotmats(self) -> np.ndarray:
-        """``(T, J, 3, 3)`` local rotations (root: global orientation)."""
+        """``(T, J, 3, 3)`` local rotations (root: global orientation); NaN/Inf frames raise."""
+        self.check_finite()
         t, j = self.num_frames, self.skeleton.num_joints
         out = np.broadcast_to(np.eye(3), (t, j, 3, 3)).copy()
         for ji in range(j):
@@ -149,6 +197,7 @@ class BVHMotion:
 
     def local_translations(self) -> np.ndarray:
         """``(T, J, 3)`` per-frame joint translations: OFFSETs overridden by position channels."""
+        self.check_finite()
         out = np.broadcast_to(self.skeleton.offsets, (self.num_frames, *self.skeleton.offsets.shape)).copy()
         for ji in range(self.skeleton.num_joints):
             idx, axes = self._pos_info(ji)
@@ -163,7 +212,8 @@ class BVHMotion:
     def positions(self) -> np.ndarray:
         """``(T, J, 3)`` world joint positions in file units (FK with per-frame translations)."""
         tr = self.local_translations()
-        return self.skeleton.fk(self.local_rotmats(), tr[:, 0], offsets=tr)
+        # Euler channels always give rotations and check_finite ran: FK's own check is redundant
+        return self.skeleton.fk(self.local_rotmats(), tr[:, 0], offsets=tr, check=False)
 
     # ---- construction -----------------------------------------------------------------
     @classmethod
@@ -180,7 +230,9 @@ class BVHMotion:
 
         ``channels`` defaults to the SeG layout (root: XYZ position + ZXY rotation, joints:
         ZXY rotation). Every joint's rotation channels must name three distinct axes.
-        Euler angles are unwrapped over time so channels have no 360-degree jumps.
+        Euler angles are unwrapped over time so channels have no 360-degree jumps. NaN/Inf,
+        non-orthonormal or reflected rotations raise :class:`MotionError` naming frame and joint:
+        Euler extraction would turn them into plausible-looking angles.
         """
         rotmats = np.asarray(rotmats, dtype=np.float64)
         root_pos = np.asarray(root_pos, dtype=np.float64)
@@ -188,6 +240,10 @@ class BVHMotion:
         t = rotmats.shape[0]
         if rotmats.shape != (t, j, 3, 3) or root_pos.shape != (t, 3):
             raise MotionError(None, f"need rotmats (T, {j}, 3, 3) and root_pos (T, 3), got {rotmats.shape}, {root_pos.shape}")
+        check_rotmats(rotmats, skeleton.names, what="BVH rotations")
+        check_finite_array(root_pos, "BVH root positions")
+        if translations is not None:
+            check_finite_array(translations, "BVH joint translations", skeleton.names)
         if channels is None:
             channels = [list(DEFAULT_ROOT_CHANNELS)] + [list(DEFAULT_JOINT_CHANNELS) for _ in range(j - 1)]
         tr = np.broadcast_to(skeleton.offsets, (t, j, 3)).copy() if translations is None else np.asarray(translations)
@@ -324,9 +380,10 @@ def _parse_hierarchy(lines: list[str], path: str | None) -> tuple[Skeleton, list
                     raise tk.error(
                         f"joint {names[cur]!r} declares {n} channels but lists {k}: mismatched channel count", cline
                     )
-                c, _ = tk.next("a channel name")
-                if c not in POSITION_CHANNELS and c not in ROTATION_CHANNELS:
-                    raise tk.error(f"unknown channel {c!r} for joint {names[cur]!r}", cline)
+                raw, _ = tk.next("a channel name")
+                c = _CANONICAL_CHANNEL.get(raw.lower(), "")
+                if not c:
+                    raise tk.error(f"unknown channel {raw!r} for joint {names[cur]!r}", cline)
                 if c in got:
                     raise tk.error(f"channel {c!r} repeated for joint {names[cur]!r}", cline)
                 got.append(c)
@@ -342,9 +399,14 @@ def _parse_hierarchy(lines: list[str], path: str | None) -> tuple[Skeleton, list
                 raise tk.error(f"joint {names[cur]!r} has no OFFSET before its children", line)
             open_joint(cur, line)
         elif tok == "End":
-            tk.expect("Site")
+            site, sline = tk.next("'Site'")
+            if site.lower() != "site":
+                raise tk.error(f"expected 'Site' after 'End', found {site!r}", sline)
             if cur in end_sites:
                 raise tk.error(f"joint {names[cur]!r} has more than one End Site", line)
+            # some exporters name the site on its line ("End Site LeftToe_End"); skip the name
+            if tk.pos < len(tk.toks) and tk.toks[tk.pos][1] == sline and tk.toks[tk.pos][0] != "{":
+                tk.pos += 1
             tk.expect("{")
             tk.expect("OFFSET")
             end_sites[cur] = np.array([tk.number(f"End Site OFFSET of {names[cur]!r}") for _ in range(3)])
@@ -378,7 +440,8 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
     lines = text.splitlines()
     skel, channels, tk = _parse_hierarchy(lines, p)
     if tk.motion_line is None:
-        raise BVHError(p, f"line {len(lines)}: missing MOTION section after the hierarchy")
+        raise BVHError(p, f"line {len(lines)}: missing MOTION section after the hierarchy "
+                          "(a hierarchy-only file is read with read_bvh_hierarchy)")
     n_ch = sum(len(c) for c in channels)
     if n_ch == 0:
         raise BVHError(p, "the hierarchy declares no channels")
@@ -403,6 +466,8 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
         raise BVHError(p, f"line {i + 1}: frame count {m.group(1)!r} is not an integer") from None
     if n_frames < 0:
         raise BVHError(p, f"line {i + 1}: negative frame count {n_frames}")
+    if n_frames > MAX_FRAMES:
+        raise BVHError(p, f"line {i + 1}: Frames: {n_frames} is over the limit of {MAX_FRAMES} frames")
     i = next_nonblank(i + 1)
     if i >= len(lines):
         raise BVHError(p, f"line {len(lines)}: MOTION section has no 'Frame Time:' line")
@@ -415,6 +480,9 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
         raise BVHError(p, f"line {i + 1}: frame time {m.group(1)!r} is not a number") from None
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {m.group(1)!r}")
+    if frame_time > MAX_FRAME_TIME:
+        raise BVHError(p, f"line {i + 1}: frame time {m.group(1)} s is over {MAX_FRAME_TIME} s per frame "
+                          f"({1.0 / frame_time:.3g} fps); 'Frame Time' is seconds per frame, e.g. 0.033333 for 30 fps")
 
     rows: list[np.ndarray] = []
     i += 1
@@ -455,8 +523,7 @@ def _is_float(s: str) -> bool:
         return False
 
 
-def read_bvh(path: str | PathLike[str]) -> BVHMotion:
-    """Read a BVH file; any problem raises :class:`BVHError` naming the file."""
+def _read_text(path: str | PathLike[str]) -> tuple[Path, str]:
     p = Path(path)
     if not p.exists():
         raise BVHError(p, "file does not exist")
@@ -468,7 +535,26 @@ def read_bvh(path: str | PathLike[str]) -> BVHMotion:
         raise BVHError(p, f"not a text BVH file (byte {exc.start} is not UTF-8)") from None
     except OSError as exc:
         raise BVHError(p, f"cannot read: {exc.strerror or exc}") from None
+    return p, text
+
+
+def read_bvh(path: str | PathLike[str]) -> BVHMotion:
+    """Read a BVH file; any problem raises :class:`BVHError` naming the file.
+
+    ``Frames: 0`` files load; consumers that need motion call :meth:`BVHMotion.require_frames`.
+    """
+    p, text = _read_text(path)
     return parse_bvh(text, p)
+
+
+def read_bvh_hierarchy(path: str | PathLike[str]) -> tuple[Skeleton, list[list[str]]]:
+    """The HIERARCHY of a BVH file, with or without a MOTION section: ``(skeleton, channels)``.
+
+    For skeleton-only files such as the authors' ``hierarchy_g1.bvh``; errors name the file.
+    """
+    p, text = _read_text(path)
+    skel, channels, _ = _parse_hierarchy(text.splitlines(), str(p))
+    return skel, channels
 
 
 # --------------------------------------------------------------------------------------
@@ -536,13 +622,19 @@ def resample(motion: BVHMotion, fps: float) -> BVHMotion:
     Euler channels of interpolated frames take the 360-degree branch nearest to a
     linear blend of the source channels, so channel curves stay continuous.
     """
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, got {fps}")
+    if not (math.isfinite(fps) and fps >= 1.0 / MAX_FRAME_TIME):
+        raise BVHError(motion.path, f"resample: target fps must be a number >= {1.0 / MAX_FRAME_TIME:g}, got {fps}")
+    motion.require_frames("resample")
+    motion.check_finite()
     src = motion.fps
     t = motion.num_frames
-    if t == 0 or abs(src - fps) < 1e-9:
-        return motion.with_frames(motion.frames.copy(), 1.0 / fps)
+    # refuse before allocating: a huge target rate would build (n_out, C) arrays first
     n_out = int(math.floor((t - 1) * fps / src + 1e-9)) + 1
+    if n_out > MAX_FRAMES:
+        raise BVHError(motion.path, f"resample {src:g} -> {fps:g} fps of {t} frames gives {n_out} frames, "
+                                    f"over the limit of {MAX_FRAMES}")
+    if abs(src - fps) < 1e-9:
+        return motion.with_frames(motion.frames.copy(), 1.0 / fps)
     u = np.arange(n_out) * (src / fps)
     i0 = np.minimum(np.floor(u + 1e-9).astype(int), t - 1)
     frac = np.clip(u - i0, 0.0, 1.0)
@@ -623,8 +715,10 @@ def bvh_to_vectors(
     over time. With ``fmt`` given, the file's joints must match its skeleton by name and
     order. ``up_axis`` names the file's up axis; a Z-up file is turned Y-up first.
     Translation channels of non-root joints are not part of the format and are dropped
-    (counted in a warning).
+    (counted in a warning). ``Frames: 0`` and NaN/Inf frames raise :class:`BVHError` naming
+    the file (and the frame and joint).
     """
+    motion.require_frames("bvh_to_vectors").check_finite()
     if up_axis.lower() != "y":
         motion = convert_up_axis(motion, up_axis, "y")
     if abs(motion.fps - fps) > 1e-6:
@@ -667,6 +761,8 @@ def vectors_to_bvh(
 
 
 __all__ = [
+    "MAX_FRAMES",
+    "MAX_FRAME_TIME",
     "BVHMotion",
     "bvh_to_vectors",
     "convert_up_axis",
@@ -674,6 +770,7 @@ __all__ = [
     "parse_bvh",
     "parse_hierarchy",
     "read_bvh",
+    "read_bvh_hierarchy",
     "resample",
     "scale_units",
     "up_axis_matrix",

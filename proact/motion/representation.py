@@ -378,6 +378,79 @@ def rotation_angle(r: Any) -> Any:
     return xp.sqrt((v * v).sum(-1))
 
 
+#: largest accepted entry of ``|R^T R - I|``: float32 round trips stay near 1e-6, while a
+#: scaled, sheared or transposed-by-mistake matrix is off by far more than 1e-2
+ROTATION_ATOL = 1e-3
+
+
+def _where(index: tuple[int, ...], names: Sequence[str] | None) -> str:
+    """``(frame..., joint)`` index -> ``'frame 12, joint LeftElbow'``."""
+    *lead, j = index
+    joint = f"joint {names[j]!r}" if names is not None and j < len(names) else f"joint {j}"
+    if not lead:
+        return joint
+    frame = lead[0] if len(lead) == 1 else tuple(lead)
+    return f"frame {frame}, {joint}"
+
+
+def check_finite_array(x: Any, what: str, names: Sequence[str] | None = None) -> None:
+    """Raise :class:`MotionError` if NumPy ``x (..., J, 3)`` (or ``(..., 3)`` with ``names``
+    None) has NaN/Inf, naming the first bad frame (and joint). One vectorised test."""
+    x = np.asarray(x)
+    finite = np.isfinite(x)
+    if finite.all():
+        return
+    bad = ~finite.all(-1)
+    idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    where = _where(idx, names) if names is not None else f"frame {idx[0] if len(idx) == 1 else idx}"
+    raise MotionError(None, f"{what}: {where} is not finite (NaN/Inf; {int(bad.sum())} bad vector(s) in all)")
+
+
+def _rotation_error(r: np.ndarray) -> np.ndarray:
+    """``(..., 3, 3)`` -> ``(...)`` how far each matrix is from a proper rotation (NaN if non-finite).
+
+    With columns ``a, b, c``: the largest of ``| |a|^2 - 1 |``, ``| |b|^2 - 1 |``, ``|a.b|`` and
+    ``|a x b - c|``. It is 0 exactly for rotations: ``a, b`` orthonormal and ``c = a x b``
+    make ``R`` orthonormal with det +1, and a reflection (``c = -a x b``) scores 2. Written
+    out per component because NumPy's batched 3x3 matmul is slower than the FK it guards.
+    """
+    a0, a1, a2 = r[..., 0, 0], r[..., 1, 0], r[..., 2, 0]
+    b0, b1, b2 = r[..., 0, 1], r[..., 1, 1], r[..., 2, 1]
+    err = np.abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0)
+    for term in (b0 * b0 + b1 * b1 + b2 * b2 - 1.0, a0 * b0 + a1 * b1 + a2 * b2,
+                 a1 * b2 - a2 * b1 - r[..., 0, 2], a2 * b0 - a0 * b2 - r[..., 1, 2],
+                 a0 * b1 - a1 * b0 - r[..., 2, 2]):
+        err = np.maximum(err, np.abs(term))  # NaN propagates, so non-finite matrices fail too
+    return err
+
+
+def check_rotmats(r: Any, names: Sequence[str] | None = None, what: str = "rotations",
+                  atol: float = ROTATION_ATOL) -> None:
+    """Raise :class:`MotionError` unless NumPy ``r (..., J, 3, 3)`` are all rotations.
+
+    A matrix fails when it has NaN/Inf, is not orthonormal or is a reflection (det -1),
+    measured by :func:`_rotation_error` against ``atol``. The message names the first bad
+    frame and joint (``names`` gives joint names) and what is wrong. Cost: a few
+    element-wise passes, about a quarter of a NumPy FK on the same array.
+    """
+    r = np.asarray(r)
+    if r.shape[-2:] != (3, 3) or r.ndim < 3:
+        raise MotionError(None, f"{what}: rotations must be (..., J, 3, 3), got {r.shape}")
+    err = _rotation_error(r)
+    bad = ~(err <= atol)  # written so NaN counts as bad
+    if not bad.any():
+        return
+    idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    m = r[idx]
+    if not np.isfinite(m).all():
+        why = "has NaN/Inf"
+    else:
+        det = float(np.linalg.det(m))
+        why = (f"is a reflection (det {det:.3g})" if det < 0 else
+               f"is not a rotation (off by {float(err[idx]):.3g} > {atol:g}, det {det:.3g})")
+    raise MotionError(None, f"{what}: {_where(idx, names)}: matrix {why} ({int(bad.sum())} bad matrices in all)")
+
+
 def unwrap_expmap(v: np.ndarray, axis: int = 0) -> np.ndarray:
     """Make an exp-map sequence continuous in time (NumPy).
 
@@ -524,9 +597,17 @@ class MotionFormat:
         return expmap_to_rotmat(e), p
 
     def positions(self, x: Any, integrate_velocity: bool = False) -> Any:
-        """World joint positions ``(..., T, J, 3)`` of vectors ``(..., T, D)`` (FK, NumPy or torch)."""
-        r, p = self.decode_rotmats(x, integrate_velocity)
-        return self.skeleton.fk_torch(r, p) if _is_torch(r) else self.skeleton.fk(r, p)
+        """World joint positions ``(..., T, J, 3)`` of vectors ``(..., T, D)`` (FK, NumPy or torch).
+
+        NumPy input with NaN/Inf raises :class:`MotionError` naming the frame and channel
+        (joint); exp-maps always decode to rotations, so that is the only check. Tensors are
+        not checked: a check would add a host sync to every training step.
+        """
+        if _is_torch(x):
+            r, p = self.decode_rotmats(x, integrate_velocity)
+            return self.skeleton.fk_torch(r, p)
+        r, p = self.decode_rotmats(self.validate(x), integrate_velocity)
+        return self.skeleton.fk(r, p, check=False)
 
     # ---- validation -------------------------------------------------------------------
     def check_shape(self, x: Any, path: str | PathLike[str] | None = None) -> None:
@@ -697,7 +778,10 @@ __all__: Sequence[str] = [
     "EULER_ORDERS",
     "MotionFormat",
     "NormStats",
+    "ROTATION_ATOL",
     "axis_rotmat",
+    "check_finite_array",
+    "check_rotmats",
     "euler_to_expmap",
     "euler_to_quat",
     "euler_to_rotmat",

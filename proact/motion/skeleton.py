@@ -171,6 +171,7 @@ class Skeleton:
         root_pos: Any,
         offsets: Any | None = None,
         return_rotations: bool = False,
+        check: bool = True,
     ) -> Any:
         """World joint positions with NumPy.
 
@@ -180,6 +181,10 @@ class Skeleton:
             offsets: optional ``(J, 3)`` or ``(..., J, 3)`` per-frame offsets replacing the
                 rest offsets (BVH joints with translation channels).
             return_rotations: also return the ``(..., J, 3, 3)`` world rotations.
+            check: refuse NaN/Inf and non-rotations (:class:`MotionError` naming frame and
+                joint), since FK would turn them into plausible-looking but wrong positions.
+                Callers whose rotations are rotations by construction (decoded exp-maps or
+                Euler angles they checked for NaN) pass ``False`` to skip the second pass.
 
         Returns:
             ``(..., J, 3)`` positions (and rotations when asked).
@@ -188,6 +193,13 @@ class Skeleton:
             np.asarray(rotmats).dtype, np.floating) else np.asarray(rotmats)
         root_pos = np.asarray(root_pos, dtype=rotmats.dtype)
         self._check_fk(rotmats, root_pos)
+        if check:
+            from proact.motion.representation import check_finite_array, check_rotmats
+
+            check_rotmats(rotmats, self.names, what="FK")
+            check_finite_array(root_pos, "FK root positions")
+            if offsets is not None:
+                check_finite_array(np.asarray(offsets), "FK offsets", self.names)
         off = (self.offsets if offsets is None else np.asarray(offsets)).astype(rotmats.dtype)
         lead = np.broadcast_shapes(rotmats.shape[:-3], root_pos.shape[:-1])
         rotmats = np.broadcast_to(rotmats, (*lead, *rotmats.shape[-3:]))
@@ -209,7 +221,11 @@ class Skeleton:
         offsets: Any | None = None,
         return_rotations: bool = False,
     ) -> Any:
-        """Same as :meth:`fk` for torch tensors, differentiable (no in-place writes)."""
+        """Same as :meth:`fk` for torch tensors, differentiable (no in-place writes).
+
+        Unchecked on purpose: a NaN/rotation test on a tensor is a host sync per call, and
+        this runs inside training steps, which check their loss for NaN instead.
+        """
         import torch
 
         self._check_fk(rotmats, root_pos)
