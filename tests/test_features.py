@@ -250,3 +250,43 @@ def test_wav_errors_name_the_file(tmp_path):
     with pytest.raises(AudioError, match="file not found") as exc:
         F.load_wav(tmp_path / "missing.wav")
     assert "missing.wav" in str(exc.value)
+
+
+def test_float_wav_with_nan_names_the_file_channel_and_sample(tmp_path):
+    sf = pytest.importorskip("soundfile")
+    data = np.zeros((1600, 2), dtype=np.float32)
+    data[:, 0] = 0.25
+    data[800, 1] = np.nan
+    path = tmp_path / "nan_float.wav"
+    sf.write(path, data, 16000, subtype="FLOAT")
+    with pytest.raises(AudioError, match=r"nan_float\.wav: float samples contain NaN/Inf: channel 1, sample 800 "
+                                         r"\(0\.050 s\) is nan; 1 non-finite") as exc:
+        F.load_wav(path, expect_channels=2)
+    assert exc.value.path == str(path)
+    # the same refusal for a float64 file with an inf, written by hand
+    _float_wav(tmp_path / "inf.wav", np.array([0.1, np.inf, 0.2]), 8000)
+    with pytest.raises(AudioError, match=r"inf\.wav: .*channel 0, sample 1 .* is inf"):
+        F.load_wav(tmp_path / "inf.wav")
+
+
+@pytest.mark.parametrize("subtype", ["FLOAT", "DOUBLE"])
+def test_float_wav_far_outside_unit_range_is_refused_headroom_is_kept(tmp_path, subtype):
+    sf = pytest.importorskip("soundfile")
+    pcm_units = (np.sin(np.linspace(0, 20, 4000)) * 32767.0).astype(np.float64)  # float file in PCM units
+    path = tmp_path / f"pcm_units_{subtype}.wav"
+    sf.write(path, pcm_units, 16000, subtype=subtype)
+    with pytest.raises(AudioError, match=rf"pcm_units_{subtype}\.wav: float samples reach 3\.27\d*e\+04, far outside "
+                                         r"\[-1, 1\].*first at channel 0, sample \d+"):
+        F.load_wav(path)
+    # +6 dBFS of headroom is legal float audio: returned as stored, not clipped or rescaled
+    hot = np.sin(np.linspace(0, 20, 4000)) * 2.0
+    sf.write(tmp_path / "hot.wav", hot, 16000, subtype=subtype)
+    wave, _ = F.load_wav(tmp_path / "hot.wav")
+    np.testing.assert_allclose(wave[0], hot, atol=1e-6)
+    assert wave.flags.writeable and wave.dtype == np.float32
+    # a float64 value beyond float32's range is reported as a peak, not as an inf
+    huge = hot.copy()
+    huge[7] = 1e300
+    sf.write(tmp_path / "huge.wav", huge, 16000, subtype="DOUBLE")
+    with pytest.raises(AudioError, match=r"huge\.wav: float samples reach 1e\+300.*sample 7"):
+        F.load_wav(tmp_path / "huge.wav")

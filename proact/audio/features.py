@@ -775,12 +775,21 @@ class StreamingFeatureExtractor:
 
 # ----------------------------------------------------------------------------- WAV files
 _PCM, _FLOAT, _EXTENSIBLE = 1, 3, 0xFFFE
+#: largest |sample| accepted from a float WAV (+12 dBFS). Float masters may carry headroom
+#: over full scale, and those samples are kept unscaled and unclipped; a peak beyond this is
+#: a file written in PCM units (+-32768) or garbage, which no scaling could recover reliably.
+FLOAT_WAV_MAX_PEAK = 4.0
 
 
 def load_wav(
     path: str | PathLike[str], expect_channels: int | None = None, expect_sr: int | None = None
 ) -> tuple[np.ndarray, int]:
-    """Read a RIFF/WAVE file -> (wave (C, N) float32 in [-1, 1], sr).
+    """Read a RIFF/WAVE file -> (wave (C, N) float32, sr).
+
+    PCM files decode to [-1, 1]. Float files are returned as stored: samples within
+    ``+-FLOAT_WAV_MAX_PEAK`` are kept (headroom above 0 dBFS is legal in float audio),
+    while a NaN/Inf sample or a peak beyond that raises AudioError naming the file, the
+    channel and the first bad sample.
 
     Raises AudioError naming the file for a missing, truncated or corrupt file, an
     unsupported sample format, or a rate/channel count other than the expected one
@@ -830,6 +839,8 @@ def load_wav(
         raise AudioError(p, f"truncated: {len(data)} data bytes is not a whole number of "
                             f"{align}-byte frames")
     wave = _decode(p, data, tag, bits).reshape(-1, ch).T
+    if tag == _FLOAT:
+        _check_float_wave(p, wave, rate)
     if expect_sr is not None and rate != expect_sr:
         raise AudioError(p, f"sample rate is {rate} Hz, expected {expect_sr} Hz")
     if expect_channels is not None and ch != expect_channels:
@@ -837,6 +848,21 @@ def load_wav(
         raise AudioError(p, f"{what} where {expect_channels} channels are expected"
                             + (" (one per stream: agent, user)" if expect_channels == 2 else ""))
     return np.ascontiguousarray(wave, dtype=np.float32), int(rate)
+
+
+def _check_float_wave(p: Path, wave: np.ndarray, rate: int) -> None:
+    """Refuse NaN/Inf and peaks over FLOAT_WAV_MAX_PEAK in a decoded ``(C, N)`` float wave."""
+    finite = np.isfinite(wave)
+    if not finite.all():
+        c, i = (int(v) for v in np.argwhere(~finite)[0])
+        raise AudioError(p, f"float samples contain NaN/Inf: channel {c}, sample {i} ({i / rate:.3f} s) is "
+                            f"{wave[c, i]}; {int((~finite).sum())} non-finite sample(s) in all")
+    peak = float(np.abs(wave).max()) if wave.size else 0.0
+    if peak > FLOAT_WAV_MAX_PEAK:
+        c, i = (int(v) for v in np.argwhere(np.abs(wave) > FLOAT_WAV_MAX_PEAK)[0])
+        raise AudioError(p, f"float samples reach {peak:.4g}, far outside [-1, 1] (limit +-{FLOAT_WAV_MAX_PEAK:g}); "
+                            f"first at channel {c}, sample {i} ({i / rate:.3f} s). Was it written in PCM units? "
+                            "Rescale it to [-1, 1]")
 
 
 def _decode(p: Path, data: bytes, tag: int, bits: int) -> np.ndarray:
@@ -852,7 +878,9 @@ def _decode(p: Path, data: bytes, tag: int, bits: int) -> np.ndarray:
     if tag == _PCM and bits == 32:
         return (np.frombuffer(data, "<i4").astype(np.float64) / 2147483648.0).astype(np.float32)
     if tag == _FLOAT and bits in (32, 64):
-        return np.frombuffer(data, "<f4" if bits == 32 else "<f8").astype(np.float32)
+        # kept in the file's precision until checked: float64 beyond float32's range would
+        # turn into inf and be misreported as non-finite
+        return np.frombuffer(data, "<f4").astype(np.float32) if bits == 32 else np.frombuffer(data, "<f8").copy()
     raise AudioError(p, f"unsupported sample format (format tag {tag}, {bits} bits)")
 
 
