@@ -1,0 +1,284 @@
+"""The run of ``python -m proact.eval motion``: every system, seed and metric into results.json."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from proact.errors import DataError
+from proact.eval.motion.corpus import (
+    Corpus,
+    caption_lists,
+    generate_clips,
+    load_corpus,
+    load_eval_model,
+    load_gen,
+    load_text_corpus,
+    noise_audio,
+)
+from proact.eval.motion.report import plot_metrics, report_markdown
+from proact.eval.motion.scorers import AudioScorer, TextScorer, recaption_bertscore, text_probe
+from proact.eval.motion.settings import AUDIO_METRICS, DEFAULTS, NOT_MEASURED_VLM, SYSTEM_LABELS, check_cfg
+
+
+def _mean_std(values: list[float]) -> dict[str, Any]:
+    v = [float(x) for x in values]
+    finite = [x for x in v if math.isfinite(x)]
+    if not finite:
+        return {"per_seed": v, "mean": None, "std": None, "n": 0}
+    std = float(np.std(finite, ddof=1)) if len(finite) > 1 else 0.0
+    return {"per_seed": v, "mean": float(np.mean(finite)), "std": std, "n": len(finite)}
+
+
+
+def evaluate(cfg: dict) -> dict[str, Any]:
+    """Run the protocol of the module docstring; writes results.json, REPORT.md and a plot."""
+    import torch
+    from tqdm.auto import tqdm
+
+    from proact.eval.speed import machine_info
+
+    cfg = {**DEFAULTS, **cfg}
+    check_cfg(cfg)
+    if cfg["threads"]:
+        torch.set_num_threads(int(cfg["threads"]))
+    t_start = time.perf_counter()
+    out = Path(cfg["out"])
+    progress = bool(cfg["progress"])
+    seeds = list(range(int(cfg["seeds"])))
+
+    corpus = load_corpus(cfg["data"], "data", int(cfg["max_clips"]))
+    if corpus.n < 2:
+        raise DataError(corpus.root / "manifest.json", "data: need at least 2 test clips (wrong-audio pairs)")
+    gens = {"backbone": load_gen(cfg["ckpt"], "ckpt", "backbone", corpus, cfg, int(cfg["steps"]))}
+    for role, steps in (("controlnet", cfg["steps"]), ("joint", cfg["steps"]), ("diffusion", cfg["ddim_steps"])):
+        if cfg[role] is not None:
+            gens[role] = load_gen(cfg[role], role, role, corpus, cfg, int(steps))
+    fgd_model = load_eval_model(cfg["fgd_ae"], "fgd_ae", corpus, "fgd_ae")
+    tc, retrieval = load_text_corpus(cfg)  # checked before the (long) sampling starts
+    scorer = AudioScorer(corpus, fgd_model, cfg)
+    new = int(cfg["window"]) - int(cfg["overlap"])
+    t_gen = (corpus.motion.shape[1] // new) * new
+    notes: list[str] = []
+    if corpus.fmt is None:
+        notes.append(f"motion format '{corpus.manifest['motion_format'].get('name')}' has no skeleton in the library: "
+                     "BeatAlign and Div_kin (joint positions) are not measured")
+    systems: dict[str, dict[str, Any]] = {}
+    per_seed: dict[str, list[dict[str, Any]]] = {}
+    samples: dict[str, np.ndarray] = {}
+    n_samp = min(int(cfg["n_samples"]), corpus.n)
+
+    # --- deterministic rows ---------------------------------------------------------------
+    gt = corpus.motion[:, :t_gen]
+    mean_pose = np.broadcast_to(corpus.stats["motion_mean"], gt.shape).astype(np.float32)
+    per_seed["gt"] = [scorer.score(gt, is_gt=True)]
+    per_seed["gt_wrong_audio"] = [scorer.score(gt, wrong=True)]
+    per_seed["mean_pose"] = [scorer.score(mean_pose)]
+    samples["gt"] = gt[:n_samp]
+    fgd_floor = None
+    if fgd_model is not None:
+        try:
+            from proact.data.clips import ClipDataset
+
+            train = ClipDataset(corpus.root, "train").motion[:, :t_gen]
+        except DataError:
+            train = np.zeros((0,))
+        if len(train) >= corpus.n:
+            # the same number of clips as the test set: a Frechet distance of few samples is
+            # biased upwards, so the floor must pay the same small-sample price as the systems
+            rng = np.random.default_rng(0)
+            floors = [scorer.fgd(train[rng.choice(len(train), corpus.n, replace=False)]) for _ in range(5)]
+            fgd_floor = {"mean": float(np.mean(floors)), "std": float(np.std(floors, ddof=1)), "n": len(floors),
+                         "per_subset": floors, "clips_per_subset": corpus.n}
+
+    # --- generated rows ---------------------------------------------------------------------
+    check: dict[str, Any] = {}
+    bar = tqdm(total=len(seeds) * len(gens), desc="systems x seeds", unit="run", disable=not progress)
+    for s in seeds:
+        motions: dict[str, np.ndarray] = {}
+        for name, gen in gens.items():
+            if name == "controlnet":
+                # no intention: the branch is skipped and the stream is the backbone's; verify on clip 0
+                one = generate_clips(gen, corpus.audio_agent[:1], corpus.audio_user[:1], s, progress=False)
+                diff = float(np.abs(one - motions["backbone"][:1]).max())
+                check.setdefault("controlnet_no_intention_max_abs_diff", []).append(diff)
+                if diff <= 1e-5:
+                    motions[name] = motions["backbone"]
+                else:
+                    notes.append(f"seed {s}: the ControlNet without intention differs from ckpt= by {diff:.3g} "
+                                 "(another backbone?); its audio rows were generated separately")
+                    motions[name] = generate_clips(gen, corpus.audio_agent, corpus.audio_user, s,
+                                                   desc=f"{name} seed {s}", progress=progress)
+            else:
+                motions[name] = generate_clips(gen, corpus.audio_agent, corpus.audio_user, s,
+                                               desc=f"{name} seed {s}", progress=progress)
+            per_seed.setdefault(name, []).append(scorer.score(motions[name]))
+            if s == 0:
+                samples[name] = motions[name][:n_samp]
+            bar.update(1)
+        per_seed.setdefault("backbone_wrong_audio", []).append(scorer.score(motions["backbone"], wrong=True))
+    bar.close()
+
+    for name, rows in per_seed.items():
+        systems[name] = {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)}
+        for m in AUDIO_METRICS + ("clips_without_motion_beats",):
+            if rows and m in rows[0]:
+                systems[name]["audio"][m] = _mean_std([r[m] for r in rows])
+    if "controlnet" in systems:
+        systems["controlnet"]["audio_note"] = "no intention: identical to the backbone by construction (checked)"
+
+    # --- text rows ----------------------------------------------------------------------------
+    text_info: dict[str, Any] = {"measured": False}
+    text_gens = {k: g for k, g in gens.items() if k in ("controlnet", "joint")}
+    if "controlnet" in text_gens and float(cfg["guidance"]) != 1.0:
+        text_gens["controlnet_guided"] = load_gen(cfg["controlnet"], "controlnet", "controlnet", corpus, cfg,
+                                                   int(cfg["steps"]), guided=True,
+                                                   text_encoder=text_gens["controlnet"].text_encoder)
+    if tc is None:
+        text_info["reason"] = "not measured: no text_data="
+    elif not text_gens:
+        text_info["reason"] = "not measured: no controlnet= or joint= checkpoint"
+    else:
+        text_info = _text_metrics(cfg, out, tc, retrieval, gens, text_gens, seeds, systems, samples, progress, notes)
+
+    result = {
+        "format": "proact-eval-motion/1",
+        "config": {k: (str(v) if isinstance(v, Path) else v) for k, v in cfg.items()},
+        "machine": machine_info(),
+        "corpus": {"data": str(corpus.root), "corpus": corpus.manifest.get("corpus"), "test_clips": corpus.n,
+                   "frames_per_clip": t_gen, "motion_format": corpus.manifest["motion_format"].get("name")},
+        "protocol": {
+            "chunking": {"window": cfg["window"], "overlap": cfg["overlap"], "new_frames": new},
+            "fgd": f"AE latent of 60-frame windows, hop {cfg['fgd_hop']}, generated vs GT test",
+            "beat_align": f"sigma {cfg['sigma']} s, averaged over {cfg['side']} beats, upper-body speed minima vs "
+                          "librosa onsets of the agent stream's onset-strength feature",
+            "div_k": "audio2photoreal temporal variance of the raw motion vector (np.var over time, mean)",
+            "div_kinetic": "Bailando kinetic-feature diversity, z-normalised with GT",
+            "wrong_audio": "clip i scored against clip (i + N/2) mod N",
+        },
+        "fgd_gt_train": fgd_floor,
+        "checkpoints": _checkpoint_info(cfg),
+        "systems": systems,
+        "text": text_info,
+        "checks": check,
+        "notes": notes,
+        "wall_s": round(time.perf_counter() - t_start, 1),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(_jsonable(result), indent=1))
+    np.savez_compressed(out / "samples.npz", **{f"{k}": v for k, v in samples.items()},  # type: ignore[arg-type]
+                        parents=np.asarray(corpus.fmt.skeleton.parents if corpus.fmt is not None else [], np.int64),
+                        motion_format=json.dumps(corpus.manifest["motion_format"]))
+    (out / "REPORT.md").write_text(report_markdown(result))
+    if cfg["plot"]:
+        plot_metrics(result, out / "metrics.png")
+    return result
+
+
+def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, text_gens: dict, seeds: list[int],
+                  systems: dict, samples: dict, progress: bool, notes: list[str]) -> dict[str, Any]:
+    from tqdm.auto import tqdm
+
+    labels = [c.get("label", "") for c in tc.clips]
+    caps_per_clip = caption_lists(tc)
+    train_caps: set[str] = set()
+    all_caps: list[tuple[str, str]] = []
+    for c in tc.manifest["clips"]:
+        for k in c.get("captions") or []:
+            all_caps.append((k, c.get("label", "")))
+            if c["split"] == "train":
+                train_caps.add(k)
+    tscorer = TextScorer(tc, retrieval, all_caps) if retrieval is not None else None
+    new = int(cfg["window"]) - int(cfg["overlap"])
+    t_gen = (tc.motion.shape[1] // new) * new
+    gt = tc.motion[:, :t_gen]
+    used: list[str] = []
+    per: dict[str, list[dict[str, Any]]] = {}
+    # the audio-only backbone on the same prompts is the no-control reference (optional: it costs a system)
+    gen_for_text = ({"backbone": gens["backbone"]} if cfg["text_backbone"] else {}) | text_gens
+    last: dict[str, np.ndarray] = {}
+    intents0: list[str] = []
+    bar = tqdm(total=len(seeds) * len(gen_for_text), desc="text: systems x seeds", unit="run", disable=not progress)
+    for s in seeds:
+        intents = [caps[(s + i) % len(caps)] for i, caps in enumerate(caps_per_clip)]
+        used += intents
+        if s == 0:
+            intents0 = intents
+        if tscorer is not None:
+            per.setdefault("gt", []).append(tscorer.score(gt, intents, labels, s))
+        for name, gen in gen_for_text.items():
+            na, nu = noise_audio(gen, tc.n, tc.motion.shape[1], s)
+            motion = generate_clips(gen, na, nu, s, intentions=None if name == "backbone" else intents,
+                                    desc=f"text {name} seed {s}", progress=progress)
+            if tscorer is not None:
+                per.setdefault(name, []).append(tscorer.score(motion, intents, labels, s))
+            if s == 0:
+                last[name] = motion
+                samples[f"text_{name}"] = motion[: int(cfg["n_samples"])]
+            bar.update(1)
+    bar.close()
+    samples["text_gt"] = gt[: int(cfg["n_samples"])]
+    for name, rows in per.items():
+        systems.setdefault(name, {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)})
+        for m in ("top1", "top2", "top3", "mm_dist", "gesture_acc"):
+            if rows and m in rows[0]:
+                systems[name]["text"][m] = _mean_std([r[m] for r in rows])
+        if rows and "predicted_labels" in rows[0]:
+            systems[name]["text"]["predicted_labels_seed0"] = rows[0]["predicted_labels"]
+    if "backbone" in systems:
+        systems["backbone"]["text_note"] = "no intention (audio-only, noise audio): the chance-level reference"
+    info: dict[str, Any] = {
+        "measured": True, "text_data": str(tc.root), "test_clips": tc.n,
+        "text_probe": text_probe(tc, text_gens, tscorer, used, labels * len(seeds)),
+        "retrieval": None if tscorer is None else str(cfg["retrieval"]),
+        "retrieval_reason": None if tscorer is not None else "not measured: no retrieval= checkpoint",
+        "held_out_caption_fraction": float(np.mean([u not in train_caps for u in used])) if used else None,
+        "r_precision_batch": min(32, tc.n),
+        "labels": sorted(set(labels)),
+        "intentions_seed0": intents0,
+        "audio": "N(0, 1) noise in normalised units (as the ControlNet's training)",
+    }
+    if cfg["recaption.base_url"] is not None:
+        motions = {"gt": gt, **{k: v for k, v in last.items() if k != "backbone"}}
+        bs = recaption_bertscore(cfg, out, tc.fmt, motions, intents0)
+        for name, r in bs.items():
+            if name.startswith("_"):
+                continue
+            systems[name]["text"]["bertscore"] = _mean_std([r["bertscore"]])
+            systems[name]["text"]["recaptions_seed0"] = r["captions"]
+        info["bertscore"] = {"measured": True, **bs["_usage"], "seeds": [0]}
+    else:
+        info["bertscore"] = {"measured": False, "reason": NOT_MEASURED_VLM}
+    return info
+
+
+def _checkpoint_info(cfg: dict) -> dict[str, Any]:
+    """Path, stage, preset and training step of every model the run used."""
+    from proact.training.checkpoint import read_export
+
+    info = {}
+    for role in ("ckpt", "controlnet", "joint", "diffusion", "fgd_ae", "retrieval"):
+        if cfg[role] is not None:
+            ex = read_export(cfg[role])
+            info[role] = {"path": str(cfg[role]), "stage": ex["config"].get("stage"),
+                          "preset": ex["config"].get("preset"), "global_step": (ex.get("meta") or {}).get("global_step")}
+    return info
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x
