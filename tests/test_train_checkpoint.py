@@ -145,3 +145,67 @@ def test_lightning_style_checkpoint_reads_as_export(tmp_path, fmt):
     assert loaded.meta["global_step"] == 11
     for k, v in net.state_dict().items():
         torch.testing.assert_close(loaded.net.state_dict()[k], v)
+
+
+def _weight_byte_offset(path) -> int:
+    """Offset in the file of the middle byte of the largest stored tensor (torch zips are
+    uncompressed, so the record's bytes are the tensor's bytes)."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        rec = max((i for i in z.infolist() if "/data/" in i.filename), key=lambda i: i.file_size)
+    raw = path.read_bytes()
+    name_len, extra_len = int.from_bytes(raw[rec.header_offset + 26:rec.header_offset + 28], "little"), \
+        int.from_bytes(raw[rec.header_offset + 28:rec.header_offset + 30], "little")
+    return rec.header_offset + 30 + name_len + extra_len + rec.file_size // 2
+
+
+def test_export_carries_a_hash_and_one_flipped_weight_byte_is_refused(tmp_path, fmt):
+    from proact.training.checkpoint import weights_sha256
+
+    export, _ = _export(fmt)
+    path = save_export(tmp_path / "model.pt", export)
+    raw = torch.load(path, map_location="cpu", weights_only=True)
+    assert raw["sha256"] == weights_sha256(export) and len(raw["sha256"]) == 64
+    read_export(path)  # verifies
+    data = bytearray(path.read_bytes())
+    off = _weight_byte_offset(path)
+    data[off] ^= 0x01
+    bad = tmp_path / "flipped.pt"
+    bad.write_bytes(bytes(data))
+    # torch itself loads the damaged file without complaint: only the hash notices
+    damaged = torch.load(bad, map_location="cpu", weights_only=True)
+    assert any(not torch.equal(damaged["state_dict"][k], v) for k, v in raw["state_dict"].items())
+    with pytest.raises(CheckpointError, match=r"flipped\.pt: checkpoint is corrupt or was modified"):
+        read_export(bad)
+    with pytest.raises(CheckpointError, match="corrupt or was modified"):
+        load_model(bad)
+
+
+def test_empty_and_pickled_files_say_so_without_torch_advice(tmp_path):
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    with pytest.raises(CheckpointError, match=r"empty\.pt: empty file \(0 bytes\)"):
+        read_export(empty)
+    bad = tmp_path / "pickled.pt"
+    torch.save({"obj": object.__new__(MotionFormat)}, bad)
+    with pytest.raises(CheckpointError) as err:
+        read_export(bad)
+    msg = str(err.value)
+    assert "proact.motion.representation.MotionFormat" in msg
+    assert "False" not in msg and "add_safe_globals" not in msg
+    cut = tmp_path / "truncated.pt"
+    cut.write_bytes(bad.read_bytes()[:100])
+    with pytest.raises(CheckpointError, match=r"truncated\.pt: corrupt or truncated checkpoint \(100 bytes\)"):
+        read_export(cut)
+
+
+def test_pre_hash_exports_load_with_a_warning(tmp_path, fmt, caplog):
+    export, net = _export(fmt)
+    old = tmp_path / "old_model.pt"
+    torch.save(export, old)  # as save_export wrote them before hashes: no "sha256"
+    with caplog.at_level("WARNING", logger="proact.training.checkpoint"):
+        loaded = load_model(old, expect_preset="tiny")
+    assert any("no sha256" in r.getMessage() and "old_model.pt" in r.getMessage() for r in caplog.records)
+    for k, v in net.state_dict().items():
+        torch.testing.assert_close(loaded.net.state_dict()[k], v)

@@ -14,7 +14,15 @@ A training run leaves two kinds of file:
                   "dit": {DiTConfig fields}, ...},   # plain dict, rebuilds the network
        "motion_format": {...},                        # MotionFormat.to_dict() of the data
        "stats": {name: Tensor},                       # normalisation stats of the data
-       "meta": {"global_step": int, "epoch": int, "proact_version": str}}
+       "meta": {"global_step": int, "epoch": int, "proact_version": str},
+       "sha256": str}                                 # content hash, see weights_sha256
+
+``sha256`` (:func:`weights_sha256`) covers the weights, the stats, the config and the motion
+format, and :func:`read_export` recomputes it: ``torch.load`` has no checksum of its own, so
+one flipped byte in a weight would otherwise load silently as a different network. A
+``model.pt`` written before hashes existed has no ``sha256``; it still loads, with a logged
+warning (users hold such files and have no way to re-hash them but to re-export). Lightning
+``.ckpt`` files are training state rewritten every epoch and are not hashed.
 
 The network is rebuilt from ``config["net"]`` with Hydra's ``instantiate``; only targets in
 the ``proact.`` namespace are accepted, so loading a file never imports or calls arbitrary
@@ -24,7 +32,10 @@ code (the point of ``weights_only=True`` would be lost otherwise).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
+import logging
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +45,9 @@ from proact.errors import CheckpointError
 
 EXPORT_FORMAT = "proact-model/1"
 _ALLOWED_TARGET_PREFIX = "proact."
+HASH_KEY = "sha256"
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -127,19 +141,64 @@ def make_export(
     }
 
 
+def _hash_tensors(h: Any, prefix: str, tensors: Mapping[str, Any]) -> None:
+    import torch
+
+    for name in sorted(tensors):
+        t = tensors[name]
+        if not isinstance(t, torch.Tensor):
+            raise CheckpointError(f"{prefix}{name!r} is a {type(t).__name__}, not a tensor")
+        t = t.detach().cpu().contiguous()
+        # name, dtype and shape go in too: the same bytes reinterpreted are another network
+        h.update(f"{prefix}{name}|{t.dtype}|{tuple(t.shape)}\n".encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+
+
+def weights_sha256(export: Mapping[str, Any]) -> str:
+    """Hex sha256 of an export's ``state_dict`` and ``stats`` tensors (name, dtype, shape,
+    bytes, in name order) and of its ``config`` and ``motion_format`` as canonical JSON.
+
+    ``meta`` is left out on purpose: it records where and when, not what the model computes.
+    """
+    h = hashlib.sha256()
+    _hash_tensors(h, "state_dict.", export.get("state_dict", {}))
+    _hash_tensors(h, "stats.", export.get("stats", {}))
+    for key in ("config", "motion_format"):
+        h.update(f"{key}=".encode() + json.dumps(to_plain(export.get(key, {})), sort_keys=True).encode() + b"\n")
+    return h.hexdigest()
+
+
+def verify_hash(export: Mapping[str, Any], source: str | Path | None = None) -> bool:
+    """Raise :class:`CheckpointError` if ``export``'s stored ``sha256`` does not match its
+    content; return False (after a logged warning) for a file without one, True when it matches."""
+    where = f"{source}: " if source else ""
+    stored = export.get(HASH_KEY)
+    if stored is None:
+        log.warning("%scheckpoint has no %s (written before proact stored weight hashes): loaded unverified; "
+                    "re-export it to add one", where, HASH_KEY)
+        return False
+    actual = weights_sha256(export)
+    if stored != actual:
+        raise CheckpointError(f"{where}checkpoint is corrupt or was modified: its weights hash to "
+                              f"{actual[:16]}..., the file records {str(stored)[:16]}...")
+    return True
+
+
 def save_export(path: str | Path, export: Mapping[str, Any]) -> Path:
-    """Write ``export`` with ``torch.save`` and check it reloads with ``weights_only=True``."""
+    """Write ``export`` (with its ``sha256``, see :func:`weights_sha256`) with ``torch.save``
+    and check it reloads with ``weights_only=True`` and the same hash."""
     import torch
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(dict(export), tmp)
+    export = {**dict(export), HASH_KEY: weights_sha256(export)}
+    torch.save(export, tmp)
     try:
-        torch.load(tmp, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - re-raised with the reason
+        verify_hash(_torch_load(tmp, shown_as=path), source=path)
+    except CheckpointError as exc:
         tmp.unlink(missing_ok=True)
-        raise CheckpointError(f"{path}: export is not weights-only loadable: {exc}") from exc
+        raise CheckpointError(f"{path}: the export does not reload: {exc}") from exc
     tmp.replace(path)  # atomic: a crash never leaves a half-written model.pt
     return path
 
@@ -148,11 +207,9 @@ def read_export(path: str | Path) -> dict:
     """Read a ``model.pt`` (or a Lightning ``.ckpt`` written by proact) as an export dict.
 
     Raises:
-        CheckpointError: the file is missing, not weights-only loadable, or not a proact
-            model.
+        CheckpointError: the file is missing, empty, corrupt (including a weights hash that
+            does not match), not weights-only loadable, or not a proact model.
     """
-    import torch
-
     path = Path(path)
     if path.is_dir():  # a run folder: prefer its model.pt, else its last.ckpt
         for cand in (path / "model.pt", path / "checkpoints" / "last.ckpt"):
@@ -161,13 +218,11 @@ def read_export(path: str | Path) -> dict:
                 break
     if not path.exists():
         raise CheckpointError(f"{path}: checkpoint file does not exist")
-    try:
-        raw = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001
-        raise CheckpointError(f"{path}: cannot be loaded with torch.load(weights_only=True): {exc}") from exc
+    raw = _torch_load(path)
     if not isinstance(raw, dict):
         raise CheckpointError(f"{path}: expected a dict, found {type(raw).__name__}")
     if raw.get("format") == EXPORT_FORMAT:
+        verify_hash(raw, source=path)
         return raw
     if "proact_export" in raw and "state_dict" in raw:  # Lightning checkpoint of a proact module
         export = dict(raw["proact_export"])
@@ -183,6 +238,43 @@ def read_export(path: str | Path) -> dict:
         f"{path}: not a proact model (no 'format': '{EXPORT_FORMAT}' entry and no 'proact_export' "
         "metadata); was it written by `python -m proact.train`?"
     )
+
+
+_UNSAFE_GLOBAL = re.compile(r"Unsupported global: GLOBAL ([\w.]+)")
+
+
+def _torch_load(path: Path, shown_as: Path | None = None) -> Any:
+    """``torch.load(weights_only=True)`` with every failure as a :class:`CheckpointError`.
+
+    Torch's own message for a pickled object advises re-running with weights-only loading
+    switched off, which executes whatever the file contains; it is never passed on.
+    """
+    import pickle
+
+    import torch
+
+    name = shown_as or path
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise CheckpointError(f"{name}: cannot read: {exc.strerror or exc}") from None
+    if size == 0:
+        raise CheckpointError(f"{name}: empty file (0 bytes): not a checkpoint; was the save interrupted?")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        m = _UNSAFE_GLOBAL.search(str(exc))
+        what = f"the Python object {m.group(1)}" if m else "a Python object that is not a tensor or plain value"
+        raise CheckpointError(
+            f"{name}: not a weights-only checkpoint: it stores {what}, which torch.load(weights_only=True) "
+            "refuses; proact loads only tensors, numbers, strings, lists and dicts and never unpickles code. "
+            "Re-export the model with proact (save_export) from a trusted copy"
+        ) from None
+    except Exception as exc:  # noqa: BLE001 - torch raises RuntimeError/EOFError/... for corrupt files
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if "weights_only" in first:  # never relay advice to turn the safe loader off
+            first = type(exc).__name__
+        raise CheckpointError(f"{name}: corrupt or truncated checkpoint ({size} bytes): {first}") from None
 
 
 def describe_format(fmt: Mapping[str, Any]) -> str:
