@@ -33,7 +33,7 @@ def items_from_seg(src: Path, sheet: Path, n_frames: int, limit: int = 0) -> lis
     items = []
     for e in entries:
         for f in e.files:
-            motion = read_bvh(f)
+            motion = read_bvh(f).require_frames("annotation (rendering frames to caption)")
             pos = motion.positions()
             items.append(AnnotationItem(
                 clip_id=f.stem, frames=skeleton_frames_jpeg(pos, motion.skeleton.parents, n_frames),

@@ -121,3 +121,28 @@ def test_param_transform_converter(tmp_path: Path) -> None:
     assert np.allclose(x[:, -3], 30.0)  # root velocity 1 unit/frame at 30 fps
     with pytest.raises(DataError):
         P.ParamToJointRotations(np.zeros((5, 98)), names)
+
+
+def test_prepare_photoreal_cli_on_a_nan_float_wav_is_one_error_line(speaker: Path, tmp_path: Path) -> None:
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    sf = pytest.importorskip("soundfile")
+    src = tmp_path / "PXB184"
+    shutil.copytree(speaker, src)
+    wav = src / "scene03_audio.wav"
+    audio, sr = sf.read(wav, dtype="float32", always_2d=True)
+    audio[4800, 0] = np.nan
+    sf.write(wav, audio, sr, subtype="FLOAT")
+    out = tmp_path / "out"
+    repo = Path(__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, str(repo / "data_prep/prepare_photoreal.py"), f"src={src}", f"out={out}"],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(repo)})
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]
+    assert len(errors) == 1, proc.stderr
+    assert errors[0].startswith(f"error: {wav}: float samples contain NaN/Inf: channel 0, sample 4800 (0.100 s)")
+    assert not (out / "manifest.json").exists()

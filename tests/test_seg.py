@@ -163,3 +163,25 @@ def test_annotation_validates_retries_resumes_and_counts_tokens(seg_dir: Path, t
     for f in tmp_path.iterdir():
         assert "sk-secret-annot-123" not in f.read_text(errors="ignore")
     assert S.load_captions(out)["ARM_FLEX-1"]["pose"] == "The person lifts the left arm."
+
+
+def test_prepare_seg_cli_on_a_zero_frame_file_is_one_error_line(seg_dir: Path, tmp_path: Path) -> None:
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    src = tmp_path / "SeG"
+    shutil.copytree(seg_dir, src)
+    bad = src / "ARM_FLEX-3.bvh"
+    head = bad.read_text().split("MOTION")[0]
+    bad.write_text(head + "MOTION\nFrames: 0\nFrame Time: 0.016667\n")
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, str(REPO / "data_prep/prepare_seg.py"), f"src={src}", f"out={out}"],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]
+    assert errors == [f"error: {bad}: bvh_to_vectors needs at least 1 frame(s) of motion, but the file has 0 "
+                      "(Frames: 0)"], proc.stderr
+    assert not (out / "manifest.json").exists()
