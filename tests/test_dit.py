@@ -140,12 +140,45 @@ def test_learned_positions_and_config_roundtrip():
     assert cfg == m.cfg
 
 
+def _params_by_hand(cfg: DiTConfig) -> int:
+    """The DiT's parameter count from its layer shapes: Linear(i, o) has i*o + o (i*o without
+    bias), Conv1d(c, c, k) c*c*k + c; LayerNorms have no affine (AdaLN supplies it)."""
+    W, D, A, L = cfg.width, cfg.motion_dim, cfg.audio_dim, cfg.depth
+    H = int(round(W * cfg.mlp_ratio))
+    M = 6 * W * L + 2 * W  # shift/scale/gate x2 per block, shift/scale of the final layer
+
+    def lin(i: int, o: int, bias: bool = True) -> int:
+        return i * o + (o if bias else 0)
+
+    in_proj = lin(D, W)
+    pos = cfg.max_len * W if cfg.pos_encoding == "learned" else 0  # sinusoidal: a buffer
+    time_mlp = lin(cfg.time_freq_dim, W) + lin(W, W)
+    audio_enc = lin(A, W) + (W * W * cfg.audio_kernel + W) + lin(W, W)
+    block = lin(W, 3 * W) + lin(W, W) + lin(W, H) + lin(H, W)  # qkv, proj, fc1, fc2
+    adaln = lin(W, M) + lin(W, M, bias=False)  # time half with the bias, audio half without
+    return in_proj + pos + time_mlp + audio_enc + L * block + adaln + lin(W, D)
+
+
+@pytest.mark.parametrize("name, overrides, expected", [
+    # tiny with D=9, worked by hand (W=64, L=2, H=128, M=896): in_proj 640, time MLP 20608,
+    # audio encoder 47936, 2 blocks x 33216, AdaLN 58240 + 57344, out 585
+    ("tiny", {}, 251785),
+    ("small", {}, None),
+    ("small", {"pos_encoding": "learned", "audio_kernel": 3, "mlp_ratio": 2.5, "max_len": 90}, None),
+])
+def test_param_count_matches_the_layer_shapes(name: str, overrides: dict, expected: int | None) -> None:
+    cfg = preset_config(name, D, **overrides)
+    by_hand = _params_by_hand(cfg)
+    if expected is not None:
+        assert by_hand == expected
+    assert count_params(DiT(cfg)) == by_hand
+
+
 def test_presets_and_size_report(capsys):
     assert PRESETS["paper"]["width"] == 1280 and PRESETS["paper"]["depth"] == 6 and PRESETS["paper"]["heads"] == 8
     rows = {r["preset"]: r for r in size_table(75, 150, 50)}
-    with torch.device("meta"):
-        n_small = count_params(DiT(preset_config("small", 75)))
-    assert rows["small"]["params"] == n_small
+    for name in PRESETS:  # the size report's figure is the architecture's, not a second count
+        assert rows[name]["params"] == _params_by_hand(preset_config(name, 75)), name
     # the concatenated (time || audio) AdaLN doubles the modulation input of a textbook DiT:
     # 6 blocks x (12 + 12) x 1280^2 = 236 M in the blocks
     assert 230e6 < rows["paper"]["params"] < 270e6

@@ -3,11 +3,37 @@
 from __future__ import annotations
 
 import json
+import re
+from typing import Any
 
 import pytest
 
 from proact.errors import ConfigError
-from proact.eval.speed import run_suite
+from proact.eval.speed import Timer, run_suite
+
+# milliseconds per round (3 rounds) of each (variant, solver): medians 10, 13, 25 and 26 ms
+PLANTED_MS = {
+    ("audio-only", "euler"): [10.0, 12.0, 8.0],
+    ("controlnet", "euler"): [13.0, 13.0, 13.0],
+    ("audio-only", "ddim"): [25.0, 24.0, 30.0],
+    ("controlnet-guided", "euler"): [26.0, 26.0, 26.0],
+}
+_LABEL = re.compile(r"^(\S+) (\S+) (\w+)-\d+ \S+ \(round (\d+)/\d+\)$")
+
+
+class PlantedTimer(Timer):
+    """Runs each timed chunk once (the real network), but reports the planted duration for
+    its (variant, solver, round), so every figure of the summary is known in advance."""
+
+    def median_time(self, fn: Any, repeats: int = 5, warmup: int = 1, label: str = "") -> dict[str, Any]:
+        fn()
+        m = _LABEL.match(label)
+        assert m, label
+        t = PLANTED_MS[(m.group(2), m.group(3))][int(m.group(4)) - 1] / 1e3
+        rec = {"label": label, "repeats": repeats, "warmup": warmup, "median_s": t, "median_cpu_s": t,
+               "samples_s": [t] * repeats, "samples_cpu_s": [t] * repeats}
+        self.records.append(rec)
+        return rec
 
 
 def test_generator_suite_tiny(tmp_path):
@@ -20,11 +46,10 @@ def test_generator_suite_tiny(tmp_path):
                          ("controlnet-guided", "euler")}
     assert rows[("audio-only", "ddim")]["steps"] == 12
     s = doc["result"]["summary"]
-    fm, cn, dd = (rows[k]["median_ms"] for k in [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")])
-    assert s["fp32.fm_vs_ddim_speedup"] == pytest.approx(dd / fm)
-    assert s["fp32.controlnet_overhead"] == pytest.approx(cn / fm)
-    assert s["fp32.rtf_audio"] == pytest.approx(fm / 1000.0)
-    assert s["fp32.guidance_overhead_vs_controlnet"] == pytest.approx(rows[("controlnet-guided", "euler")]["median_ms"] / cn)
+    # the ratios' arithmetic is checked on planted timings (test_summary_ratios_from_planted_timings);
+    # here: a real run fills every one of them
+    for k in ("fm_vs_ddim_speedup", "controlnet_overhead", "rtf_audio", "guidance_overhead_vs_controlnet"):
+        assert s[f"fp32.{k}"] > 0, k
     assert saved["machine"]
     # 3 rounds of 1 repeat: later turns start warm (switch_warmup), and the per-round spread of
     # the FM vs DDIM ratio comes from those rounds' samples
@@ -33,12 +58,37 @@ def test_generator_suite_tiny(tmp_path):
     e = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only euler")]
     d = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only ddim")]
     assert len(e) == len(d) == 3
-    assert s["fp32.fm_vs_ddim_round_min"] == pytest.approx(min(b / a for a, b in zip(e, d, strict=True)))
-    assert s["fp32.fm_vs_ddim_round_max"] == pytest.approx(max(b / a for a, b in zip(e, d, strict=True)))
+    assert s["fp32.fm_vs_ddim_round_min"] <= s["fp32.fm_vs_ddim_round_max"]
     plain = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 4, "repeats": 1, "warmup": 0,
                                     "dtype": ["fp32"], "progress": False, "guidance": 1.0,
                                     "out_dir": str(tmp_path / "plain")})
     assert not any(r["variant"] == "controlnet-guided" for r in plain["result"]["rows"])
+
+
+def test_summary_ratios_from_planted_timings():
+    """Medians 10 ms (FM), 13 ms (ControlNet), 25 ms (DDIM), 26 ms (guided) per 1 s chunk must
+    read as a 2.5x FM vs DDIM speedup, 1.3x ControlNet overhead, 2.0x guidance overhead and
+    RTF 0.010; the per-round FM vs DDIM ratios are 25/10, 24/12, 30/8."""
+    from proact.eval import speed_generator as sg
+
+    cfg = {**sg.DEFAULTS, "preset": "tiny", "steps": 2, "ddim_steps": 3, "repeats": 3, "rounds": 3, "warmup": 0,
+           "switch_warmup": 0, "dtype": ["fp32"], "torch_threads": 1}
+    res = sg.run(cfg, PlantedTimer(progress=False, threads=1))
+    rows = {(r["variant"], r["solver"]): r for r in res["rows"]}
+    assert {k: r["median_ms"] for k, r in rows.items()} == pytest.approx(
+        {("audio-only", "euler"): 10.0, ("controlnet", "euler"): 13.0, ("audio-only", "ddim"): 25.0,
+         ("controlnet-guided", "euler"): 26.0})
+    s = res["summary"]
+    assert s["T_motion_s"] == pytest.approx(1.0)
+    assert s["fp32.fm_vs_ddim_speedup"] == pytest.approx(2.5)
+    assert s["fp32.controlnet_overhead"] == pytest.approx(1.3)
+    assert s["fp32.guidance_overhead_vs_controlnet"] == pytest.approx(2.0)
+    assert s["fp32.rtf_audio"] == pytest.approx(0.010)
+    assert s["fp32.rtf_controlnet_guided"] == pytest.approx(0.026)
+    assert s["fp32.fm_vs_ddim_round_min"] == pytest.approx(2.0)
+    assert s["fp32.fm_vs_ddim_round_max"] == pytest.approx(3.75)
+    # the targets (RTF <= 0.20, FM vs DDIM >= 3.8) are read against those figures
+    assert s["fp32.meets_rtf_audio"] is True and s["fp32.meets_fm_vs_ddim"] is False
 
 
 def test_generator_suite_rejects_bad_config(tmp_path):
