@@ -3,13 +3,25 @@
     python data_prep/retarget_to_g1.py src=data/synthdyad out=data/synthdyad_g1
     python data_prep/retarget_to_g1.py src=data/seg out=data/seg_g1 joint_map=seg51
     python data_prep/retarget_to_g1.py bvh=clip.bvh out=outputs/clip_g1 source_scale=0.01
+    python data_prep/retarget_to_g1.py bvh=clip.bvh out=o joint_map=map.json map.left_palm=LeftWrist
+    python data_prep/retarget_to_g1.py bvh=clip.bvh out=o legs=false hip_joints=[\"LeftArm\",\"RightArm\"]
+
+Joint map: ``joint_map=auto`` (detected from the names, see proact.robot.joint_maps), a
+preset name, a JSON/YAML map file, or inline JSON; ``map.<robot_frame>=<joint>`` sets one
+field (``map.<robot_frame>=-`` drops it), ``legs=false`` drops every leg frame (an
+upper-body-only map), ``hip_joints=["L","R"]`` names the heading joints. Axes:
+``source_up``/``source_forward`` (default: detected from the rest pose).
 
 Clip corpora come out in the shared clip layout (``G1MotionFormat``, D = 29) with audio,
 captions and splits copied, so they train with ``python -m proact.train
 data=<corpus>_g1``. The report (``<out>/report/`` unless ``report=``) holds results.json,
 REPORT.md, a plot of per-frame IK error and self-distance, a side-by-side stick-figure
-render of source and G1, and the same checks on adversarial poses (hands crossing the
-body midline). Idempotent: an output whose manifest records the same configuration is
+render of source and G1 at 5 frames, the limb-direction check (p95 angle per limb
+between human and robot bone, FAIL above ``limb_threshold_deg``), the side check
+(mapped left joints on the source's left), the detected axes, the joint map and its
+unmapped joints, and the same checks on adversarial poses (hands crossing the body
+midline). The report's verdict is PASS only when every check passes. Bad input prints
+one ``error:`` line and exits 2. Idempotent: an output whose manifest records the same configuration is
 left alone (``force=true`` redoes it).
 """
 
@@ -30,18 +42,23 @@ from proact.cli import parse_overrides  # noqa: E402
 
 log = logging.getLogger("retarget_to_g1")
 
+from proact.robot.joint_maps import MAP_FIELDS  # noqa: E402
+
 DEFAULTS: dict[str, Any] = {
-    "src": None, "bvh": None, "out": None, "report": None, "joint_map": "auto", "pelvis": "pinned",
-    "source_up": "y", "source_forward": "z", "source_scale": 1.0, "iterations": 1,
-    "collision_avoidance": True, "velocity_limits": True, "filter_cutoff_hz": None,
-    "max_clips": None, "adversarial": 4, "adversarial_frames": 150, "sim_clips": 3, "mujoco_render": False, "render_frames": 4, "mjcf": None, "force": False, "progress": True,
+    "src": None, "bvh": None, "out": None, "report": None, "joint_map": "auto", "hip_joints": None,
+    "legs": True, "pelvis": "pinned", "source_up": None, "source_forward": None, "source_scale": "auto",
+    "iterations": 1, "collision_avoidance": True, "velocity_limits": True, "filter_cutoff_hz": None,
+    "limb_threshold_deg": 25.0, "max_clips": None, "adversarial": 4, "adversarial_frames": 150, "sim_clips": 3,
+    "mujoco_render": False, "render_frames": 5, "mjcf": None, "force": False, "progress": True,
+    **{f"map.{f}": None for f in MAP_FIELDS},
 }  # fmt: skip
-CFG_KEYS = ("joint_map", "pelvis", "source_up", "source_forward", "source_scale", "iterations",
-            "collision_avoidance", "velocity_limits", "filter_cutoff_hz")  # fmt: skip
+CFG_KEYS = ("pelvis", "source_up", "source_forward", "iterations", "collision_avoidance", "velocity_limits",
+            "filter_cutoff_hz", "limb_threshold_deg")  # fmt: skip
+_DROP = ("-", "drop")
 
 
-def g1_stick(g1: Any, angles: Any, root: Any) -> tuple[Any, list[int]]:
-    """G1 body positions (T, B, 3) by MuJoCo FK and the body parent list (for drawing)."""
+def g1_stick(g1: Any, angles: Any, root: Any) -> tuple[Any, list[int], list[str]]:
+    """G1 body positions (T, B, 3) by MuJoCo FK, the body parent list and body names."""
     import mujoco
     import numpy as np
 
@@ -54,36 +71,7 @@ def g1_stick(g1: Any, angles: Any, root: Any) -> tuple[Any, list[int]]:
         d.qpos[:] = g1.qpos_from_joints(angles[t], root_pos=root[t] if g1.floating else None)
         mujoco.mj_kinematics(m, d)
         out[t] = d.xpos[bodies]
-    return out, parents
-
-
-def render_side_by_side(path: Path, src_pos: Any, src_parents: list[int], robot_pos: Any,
-                        robot_parents: list[int], frames: list[int], title: str) -> None:  # fmt: skip
-    """PNG: for each chosen frame, the source skeleton (left, robot axes) and the G1."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    n = len(frames)
-    fig = plt.figure(figsize=(3.6 * n, 4.6))
-    for i, t in enumerate(frames):
-        ax = fig.add_subplot(1, n, i + 1, projection="3d")
-        for pos, parents, color, dx in ((src_pos[t], src_parents, "tab:orange", -0.5), (robot_pos[t], robot_parents, "tab:blue", 0.5)):
-            c = pos - pos[0] * [1, 1, 0] + [0, dx, 0]
-            for j, p in enumerate(parents):
-                if p >= 0:
-                    ax.plot(*zip(c[p], c[j], strict=True), color=color, lw=2)
-            ax.scatter(*c.T, color=color, s=4)
-        ax.set_xlim(-0.5, 0.5), ax.set_ylim(-0.95, 0.95), ax.set_zlim(0, 1.8)
-        ax.set_box_aspect((1.0, 1.9, 1.8))
-        ax.view_init(elev=8, azim=25)
-        ax.set_title(f"frame {t}", fontsize=8)
-        ax.set_xticks([]), ax.set_yticks([]), ax.set_zticks([])
-    fig.suptitle(f"{title}: source (orange) | G1 (blue)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    return out, parents, [m.body(b).name for b in bodies]
 
 
 def plot_checks(path: Path, results: list[Any], names: list[str]) -> None:
@@ -163,20 +151,56 @@ def sim_check(results: list[Any], n: int, mjcf: Any) -> dict[str, Any] | None:
     return out
 
 
+def build_config(a: dict[str, Any]) -> Any:
+    """RetargetConfig from the parsed options (joint map fields, axes, checks)."""
+    from proact.errors import ConfigError
+    from proact.robot.joint_maps import LEG_FRAMES, parse_map_arg
+    from proact.robot.retarget import RetargetConfig
+
+    overrides: dict[str, str | None] = {}
+    if not a["legs"]:
+        overrides |= {f: None for f in LEG_FRAMES}
+    for f in MAP_FIELDS:
+        v = a[f"map.{f}"]
+        if v is not None:
+            overrides[f] = None if str(v) in _DROP else str(v)
+    hips = a["hip_joints"]
+    if hips is not None and (not isinstance(hips, list) or len(hips) != 2):
+        raise ConfigError(f'hip_joints must be a JSON list ["Left", "Right"], got {hips!r}')
+    return RetargetConfig(joint_map=parse_map_arg(a["joint_map"]), hip_joints=tuple(hips) if hips else None,
+                          map_overrides=overrides, **{k: a[k] for k in CFG_KEYS})  # fmt: skip
+
+
+def report_verdict(rt: Any, results: list[Any], limb: dict[str, Any]) -> tuple[str, list[str]]:
+    """PASS only when the limb check, the side check and every violation count pass."""
+    why = list(limb["failures"]) + list(rt.side_problems) + list(rt.axes_problems)
+    for key, label in (("limit_violations", "joint-limit violations"), ("velocity_violations", "velocity violations"),
+                       ("collision_frames", "self-contact frames")):  # fmt: skip
+        n = sum(getattr(r, key) for r in results)
+        if n:
+            why.append(f"{n} {label}")
+    return ("FAIL" if why else "PASS"), why
+
+
+def limb_check_of(results: list[Any], threshold: float) -> dict[str, Any]:
+    import numpy as np
+
+    from proact.robot.limbs import summarize_limb_errors
+
+    errs: dict[str, list[Any]] = {}
+    for r in results:
+        for k, v in r.limb_errors.items():
+            errs.setdefault(k, []).append(v)
+    return summarize_limb_errors({k: np.concatenate(v) for k, v in errs.items()}, threshold)
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     import numpy as np
 
-    from proact.errors import ConfigError
-    from proact.robot.retarget import (
-        RetargetConfig,
-        Retargeter,
-        adversarial_motion,
-        axis_change,
-        json_safe,
-        retarget_corpus,
-    )
+    from proact.errors import BVHError, ConfigError
+    from proact.render import render_side_by_side
+    from proact.robot.retarget import Retargeter, adversarial_motion, json_safe, retarget_corpus
 
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
     a = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
     if bool(a["src"]) == bool(a["bvh"]):
         raise ConfigError("give exactly one of src=<clip corpus> or bvh=<file.bvh>")
@@ -184,7 +208,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise ConfigError("out=<folder> is required")
     out = Path(a["out"])
     report = Path(a["report"]) if a["report"] else out / "report"
-    cfg = RetargetConfig(**{k: a[k] for k in CFG_KEYS})
+    cfg = build_config(a)
     stamp = json_safe({k: a[k] for k in DEFAULTS if k not in ("force", "progress", "report")})
     done = out / "manifest.json" if a["src"] else out / "g1_motion.npz"
     if done.exists() and (report / "results.json").exists() and not a["force"]:
@@ -192,11 +216,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if prev.get("config") == stamp:
             print(f"{out} is up to date (force=true redoes it); report: {report / 'REPORT.md'}")
             return prev
-    report.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     if a["src"]:
         from proact.motion.representation import MotionFormat
 
+        cfg.source_scale = 1.0 if a["source_scale"] == "auto" else float(a["source_scale"])
         manifest, pairs = retarget_corpus(a["src"], out, cfg, max_clips=a["max_clips"], mjcf=a["mjcf"], progress=a["progress"])
         fmt = MotionFormat.from_dict(json.loads((Path(a["src"]) / "manifest.json").read_text())["motion_format"])
         skeleton = fmt.skeleton
@@ -204,40 +228,50 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         first_clip, first = pairs[0]
         rot, root = fmt.decode_rotmats(first_clip.motion.astype(np.float64))
         corpus = manifest["corpus"]
+        rt = Retargeter(skeleton, cfg, mjcf=a["mjcf"])
     else:
         from proact.data.bvh import read_bvh, resample
 
         motion = read_bvh(a["bvh"])
+        if motion.num_frames == 0:
+            raise BVHError(a["bvh"], "has no frames (Frames: 0): nothing to retarget")
         if abs(motion.fps - 30) > 1e-6:
             motion = resample(motion, 30)
         skeleton = motion.skeleton
         rot, root = motion.local_rotmats(), motion.root_positions()
-        up_axis = "xyz".index(cfg.source_up.lstrip("+-"))
-        if cfg.source_scale == 1.0 and max(abs(float(root[0, up_axis])), abs(float(skeleton.offsets[0][up_axis]))) > 5.0:
-            cfg.source_scale = 0.01  # a hip height above 5 "metres" is centimetres (SeG, Mixamo)
-            log.info("BVH units look like centimetres: source_scale=0.01")
-        first = Retargeter(skeleton, cfg, mjcf=a["mjcf"]).retarget(rot, root)
+        if a["source_scale"] == "auto":
+            rest = skeleton.rest_positions()
+            # a figure taller than 5 "metres" is in centimetres (SeG, Mixamo, CMU exports)
+            cfg.source_scale = 0.01 if float(np.ptp(rest, axis=0).max()) > 5.0 else 1.0
+            log.info("BVH units: source_scale=%s (from the rest skeleton's extent)", cfg.source_scale)
+        else:
+            cfg.source_scale = float(a["source_scale"])
+        rt = Retargeter(skeleton, cfg, mjcf=a["mjcf"])
+        first = rt.retarget(rot, root, progress=f"retarget {Path(a['bvh']).name}" if a["progress"] else False)
         results = [first]
         out.mkdir(parents=True, exist_ok=True)
         np.savez(out / "g1_motion.npz", motion=first.motion(), angles=first.angles, root_pos=first.root_pos)
         corpus = Path(a["bvh"]).stem + "_g1"
+    report.mkdir(parents=True, exist_ok=True)
 
-    rt = Retargeter(skeleton, cfg, mjcf=a["mjcf"])
     adv = []
-    names = skeleton.names
-    if a["adversarial"] and all(f"{s}{j}" in names for s in ("Left", "Right") for j in ("Shoulder", "Elbow")):
+    arms = ("left_shoulder_roll_link", "left_elbow_link", "right_shoulder_roll_link", "right_elbow_link")
+    if a["adversarial"] and all(f in rt.map.joints for f in arms):
         for seed in range(int(a["adversarial"])):
-            ar, aroot = adversarial_motion(skeleton, int(a["adversarial_frames"]), seed, cfg.source_up, cfg.source_forward)
+            ar, aroot = adversarial_motion(skeleton, int(a["adversarial_frames"]), seed, rt.axes.up, rt.axes.forward,
+                                           joints=rt.map.joints)  # fmt: skip
             adv.append((ar, aroot, rt.retarget(ar, aroot)))
 
-    # renders: source FK in robot axes vs G1 FK
-    C = axis_change(cfg.source_up, cfg.source_forward)
-    picks = np.linspace(0, first.frames - 1, int(a["render_frames"])).astype(int).tolist()
+    C = rt.C
+    n_render = max(1, int(a["render_frames"]))
 
     def render(rot_: Any, root_: Any, res: Any, name: str, title: str) -> str:
+        # each clip picks its own frames: the adversarial clip is shorter than a long file
+        picks = np.linspace(0, res.frames - 1, n_render).round().astype(int).tolist()
         src = np.einsum("ab,tjb->tja", C, skeleton.fk(rot_, root_)) * cfg.source_scale
-        rob, rpar = g1_stick(rt.g1, res.angles, res.root_pos)
-        render_side_by_side(report / name, src, list(skeleton.parents), rob, rpar, picks, title)
+        rob, rpar, rnames = g1_stick(rt.g1, res.angles, res.root_pos)
+        render_side_by_side(report / name, src, list(skeleton.parents), rob, rpar, picks,
+                            human_names=skeleton.names, robot_names=rnames, title=title)  # fmt: skip
         return name
 
     renders = [render(rot, root, first, "side_by_side.png", f"{corpus} clip 0")]
@@ -252,15 +286,29 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         from proact.errors import RobotError
         from proact.robot.sim import render_strip
 
+        picks = np.linspace(0, first.frames - 1, n_render).round().astype(int).tolist()
         try:
             render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"])
             renders.append("mujoco_g1.png")
         except RobotError as exc:
             log.warning("no MuJoCo render: %s", exc)
+    limb = limb_check_of(results, cfg.limb_threshold_deg)
+    verdict, why = report_verdict(rt, results, limb)
     res = {
         "corpus": corpus,
         "config": stamp,
-        "joint_map": cfg.joint_map if isinstance(cfg.joint_map, str) else "custom",
+        "verdict": verdict,
+        "verdict_reasons": why,
+        "joint_map": rt.map.name,
+        "joint_map_joints": rt.map.joints,
+        "hip_joints": list(rt.map.hip_joints),
+        "unmapped_joints": rt.map.unmapped,
+        "joint_map_notes": rt.map.notes,
+        "axes": vars(rt.axes),
+        "side_problems": rt.side_problems,
+        "axes_problems": rt.axes_problems,
+        "source_scale": cfg.source_scale,
+        "limb_check": limb,
         "g1_model": str(rt.g1.source.name),
         "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist(), strict=True)),
         "corpus_checks": aggregate(results),
@@ -270,12 +318,27 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "files": ["checks.png", *renders] + (["checks_adversarial.png"] if adv else []),
     }
     (report / "results.json").write_text(json.dumps(json_safe(res), indent=1))
-    lines = [f"# Retargeting report: {corpus}", "",
-             f"Source {a['src'] or a['bvh']}, joint map `{res['joint_map']}`, pelvis {cfg.pelvis}, "
-             f"{cfg.iterations} QP solve(s)/frame, velocity limits {'on' if cfg.velocity_limits else 'off'}, "
-             f"collision avoidance {'on' if cfg.collision_avoidance else 'off'}. Model {res['g1_model']}.", "",
-             "| check | corpus | adversarial |", "|---|---|---|"]  # fmt: skip
+    lines = [f"# Retargeting report: {corpus}", "", f"**Verdict: {verdict}**" + (f" ({'; '.join(why)})" if why else ""), "",
+             f"Source {a['src'] or a['bvh']}, joint map `{rt.map.name}`, heading joints {list(rt.map.hip_joints)}, "
+             f"pelvis {cfg.pelvis}, {cfg.iterations} QP solve(s)/frame, velocity limits "
+             f"{'on' if cfg.velocity_limits else 'off'}, collision avoidance {'on' if cfg.collision_avoidance else 'off'}, "
+             f"source_scale {cfg.source_scale:g}. Model {res['g1_model']}.", "",
+             f"Axes: {rt.axes.describe()}."
+             + (f" **{'; '.join(rt.axes_problems)}**" if rt.axes_problems else " The rest skeleton stands and faces +x."), "",
+             f"Side check: {'; '.join(rt.side_problems) if rt.side_problems else 'every mapped left joint lies on the left'}.", "",
+             "Joint map: " + ", ".join(f"{f} <- `{j}`" for f, j in rt.map.joints.items()) + ".", "",
+             f"Unmapped joints: {', '.join(rt.map.unmapped) or 'none'}."
+             + (f" Notes: {'; '.join(rt.map.notes)}." if rt.map.notes else ""), "",
+             f"## Limb directions (human vs G1 bone, pelvis heading frame; FAIL above p95 {limb['threshold_deg']:g} deg)", "",
+             "| limb | p95 (deg) | mean | max | frames |", "|---|---|---|---|---|"]  # fmt: skip
+    for k, v in limb["limbs"].items():
+        lines.append(f"| {k} | {v['p95_deg']:.1f} | {v['mean_deg']:.1f} | {v['max_deg']:.1f} | {v['frames']} |")
+    for k in limb["not_measured"]:
+        lines.append(f"| {k} | not measured (not mapped) | | | |")
+    lines += ["", f"Limb check: **{limb['verdict']}**" + (f" ({'; '.join(limb['failures'])})" if limb["failures"] else ""),
+              "", "## Checks", "", "| check | corpus | adversarial |", "|---|---|---|"]  # fmt: skip
     cc, ac = res["corpus_checks"], res["adversarial_checks"] or {}
+
     def fmt_v(v: Any) -> str:
         return f"{v:.4g}" if isinstance(v, float) else str(v)
 
@@ -294,10 +357,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if "mujoco_g1.png" in renders:
         lines += ["![MuJoCo render of the same frames](mujoco_g1.png)", ""]
     (report / "REPORT.md").write_text("\n".join(lines))
-    print(f"retargeted {cc['clips']} clip(s), {cc['frames']} frames at {cc['frames_per_s']:.0f} frames/s; "
-          f"report: {report / 'REPORT.md'}")  # fmt: skip
+    print(f"{verdict}: retargeted {cc['clips']} clip(s), {cc['frames']} frames at {cc['frames_per_s']:.0f} frames/s; "
+          f"worst limb p95 {limb['worst_p95_deg']:.1f} deg; report: {report / 'REPORT.md'}")  # fmt: skip
     return res
 
 
 if __name__ == "__main__":
-    main()
+    from proact.cli import run_cli
+
+    run_cli(main)

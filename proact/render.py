@@ -39,16 +39,83 @@ def _check_positions(positions: Any, parents: Sequence[int]) -> np.ndarray:
         raise MotionError(None, f"positions must be (T, J, 3), got {p.shape}")
     if p.shape[1] != len(parents):
         raise MotionError(None, f"positions have {p.shape[1]} joints but parents lists {len(parents)}")
+    if p.shape[0] == 0:
+        raise MotionError(None, "positions have no frames (a BVH with Frames: 0?): nothing to render")
     if not np.all(np.isfinite(p)):
         raise MotionError(None, "positions contain NaN/Inf; refusing to render")
     return p
 
 
+def joint_side(name: str) -> str:
+    """'left', 'right' or 'mid' for a joint name, after any ``prefix:`` (``mixamorig:LeftArm``)
+    and for the ``Left``/``left_``/``L_``/``l_`` and ``LHipJoint``-style conventions."""
+    n = name.rsplit(":", 1)[-1]
+    low = n.lower()
+    if low.startswith("left") or n.startswith(("L_", "l_", "L.", "l.")) or (len(n) > 1 and n[0] == "L" and n[1].isupper()):
+        return "left"
+    if low.startswith("right") or n.startswith(("R_", "r_", "R.", "r.")) or (len(n) > 1 and n[0] == "R" and n[1].isupper()):
+        return "right"
+    return "mid"
+
+
 def _bone_colors(parents: Sequence[int], names: Sequence[str] | None) -> list[str]:
-    out = []
-    for j in range(len(parents)):
-        n = (names[j] if names else "").lower()
-        out.append(_LEFT_COLOR if n.startswith("left") else _RIGHT_COLOR if n.startswith("right") else _MID_COLOR)
+    table = {"left": _LEFT_COLOR, "right": _RIGHT_COLOR, "mid": _MID_COLOR}
+    return [table[joint_side(names[j]) if names else "mid"] for j in range(len(parents))]
+
+
+def render_side_by_side(
+    out_path: str | Path, human_pos: Any, human_parents: Sequence[int], robot_pos: Any,
+    robot_parents: Sequence[int], frames: Sequence[int], *, human_names: Sequence[str] | None = None,
+    robot_names: Sequence[str] | None = None, title: str = "", dpi: int = 80,
+) -> Path:  # fmt: skip
+    """PNG: per chosen frame, the human (left) and the G1 (right), front and side view.
+
+    Positions (T,J,3) / (T,B,3) in robot axes (x forward, y left, z up), metres. Each
+    figure is drawn relative to its own root's ground point (a walking clip stays framed)
+    and the human is scaled to the G1's standing height for display, so a file in odd
+    units is not a dot. Left bones blue, right red (prefixed names too)."""
+    require("matplotlib", "skeleton rendering")
+    from matplotlib.figure import Figure
+
+    hp = _check_positions(human_pos, human_parents)
+    rp = _check_positions(robot_pos, robot_parents)
+    idx = list(frames)
+    if not idx:
+        raise MotionError(None, "no frames to render")
+    bad = [i for i in idx if not (0 <= i < min(len(hp), len(rp)))]
+    if bad:
+        raise MotionError(None, f"render frames {bad} outside the clip of {min(len(hp), len(rp))} frames")
+    h_height = float(np.ptp(hp[:, :, 2], axis=1).max())
+    r_height = float(np.ptp(rp[:, :, 2], axis=1).max())
+    scale = r_height / h_height if h_height > 1e-9 else 1.0
+    fig = Figure(figsize=(2.2 * len(idx), 4.4), dpi=dpi)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.02, top=0.88, wspace=0.02, hspace=0.08)
+    fig.suptitle(f"{title}  human (left, x{scale:.2g}) | G1 (right); row 1 front, row 2 side", fontsize=8)
+    for row, (ax_u, lab) in enumerate(((1, "front"), (0, "side"))):
+        for n, t in enumerate(idx):
+            ax = fig.add_subplot(2, len(idx), row * len(idx) + n + 1)
+            for pos, parents, names, dx in ((hp[t] * scale, human_parents, human_names, -0.45),
+                                            (rp[t], robot_parents, robot_names, 0.45)):  # fmt: skip
+                c = pos - np.array([pos[0, 0], pos[0, 1], pos[:, 2].min()])
+                # front: seen from ahead, the figure's left (+y) on the viewer's right
+                u = c[:, 1] if ax_u == 1 else c[:, 0]
+                colors = _bone_colors(parents, names)
+                for j, p in enumerate(parents):
+                    if p >= 0:
+                        ax.plot([u[p] + dx, u[j] + dx], [c[p, 2], c[j, 2]], color=colors[j], lw=1.6,
+                                solid_capstyle="round")
+            ax.set_xlim(-1.0, 1.0)
+            ax.set_ylim(-0.05, max(r_height, 1.0) * 1.08)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if row == 0:
+                ax.set_title(f"frame {t}", fontsize=7, pad=2)
+            elif n == 0:
+                ax.set_ylabel(lab, fontsize=7)
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, format="png")
     return out
 
 

@@ -65,9 +65,13 @@ def test_tpose_targets_use_robot_proportions(rt):
     arm = np.linalg.norm(tp[0, k("left_palm")] - tp[0, k("left_shoulder_roll_link")])
     robot_arm = np.linalg.norm(rt.r_pos[k("left_palm")] - rt.r_pos[k("left_shoulder_roll_link")])
     human_arm = np.linalg.norm(SK.rest_positions()[SK.index("LeftHand")] - SK.rest_positions()[SK.index("LeftShoulder")])
-    assert arm == pytest.approx(robot_arm, rel=1e-6) and abs(arm - human_arm) > 0.1
+    # limb targets follow the human bone directions with the robot's segment lengths: the
+    # robot's T-pose elbow offset (~1 mm off the shoulder-palm line) is not reproduced
+    assert arm == pytest.approx(robot_arm, rel=5e-3) and abs(arm - human_arm) > 0.1
     assert tp[0, k("left_palm"), 1] > 0.3  # left of the robot (+Y), at its shoulder height
-    assert tp[0, k("left_palm"), 2] == pytest.approx(rt.r_pos[k("left_palm"), 2], abs=1e-6)
+    # the human arm is horizontal; the G1's T-pose arm droops ~1 degree (its own geometry)
+    assert tp[0, k("left_palm"), 2] == pytest.approx(rt.r_pos[k("left_shoulder_roll_link"), 2], abs=1e-6)
+    assert tp[0, k("left_palm"), 2] == pytest.approx(rt.r_pos[k("left_palm"), 2], abs=0.02)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

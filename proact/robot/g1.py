@@ -94,6 +94,12 @@ _PROXIES: list[tuple[str, str, tuple[float, ...], float]] = [
     ("right_thigh", "right_hip_yaw_joint", (0.0, 0.0, -0.02, -0.078, 0.0, -0.177), 0.05),
 ]
 for _s in ("left", "right"):
+    # shin and foot: knee to ankle along the shank, heel to toe along the sole
+    _PROXIES += [
+        (f"{_s}_shin", f"{_s}_knee_joint", (0.0, 0.0, -0.05, 0.0, 0.0, -0.25), 0.045),
+        (f"{_s}_foot", f"{_s}_ankle_roll_joint", (-0.04, 0.0, -0.02, 0.13, 0.0, -0.02), 0.03),
+    ]
+for _s in ("left", "right"):
     _PROXIES += [
         (f"{_s}_upper_arm", f"{_s}_shoulder_yaw_joint", (0.0, 0.0, 0.02, 0.0158, 0.0, -0.075), 0.038),
         (f"{_s}_forearm", f"{_s}_elbow_joint", (0.0, 0.0, 0.0, 0.09, 0.0, -0.01), 0.033),
@@ -101,14 +107,17 @@ for _s in ("left", "right"):
     ]  # fmt: skip
 ARM_PROXIES = {s: [f"{s}_upper_arm", f"{s}_forearm", f"{s}_hand"] for s in ("left", "right")}
 BODY_PROXIES = ["torso", "head", "pelvis", "left_thigh", "right_thigh"]
+LEG_PROXIES = {s: [f"{s}_thigh", f"{s}_shin", f"{s}_foot"] for s in ("left", "right")}
 PROXY_GROUP = 4
 
 
 def proxy_pair_names() -> list[tuple[str, str]]:
-    """Proxy pairs checked for self-collision: each arm against the trunk and legs,
-    and the two arms against each other (upper arm vs torso included: adduction)."""
+    """Proxy pairs checked for self-collision: each arm against the trunk and thighs,
+    the two arms against each other (upper arm vs torso included: adduction), and the
+    legs against each other (thigh, shin and foot, left vs right: crossed legs and feet)."""
     pairs = [(a, b) for s in ("left", "right") for a in ARM_PROXIES[s] for b in BODY_PROXIES]
     pairs += [(a, b) for a in ARM_PROXIES["left"] for b in ARM_PROXIES["right"]]
+    pairs += [(a, b) for a in LEG_PROXIES["left"] for b in LEG_PROXIES["right"]]
     return pairs
 
 

@@ -1,15 +1,31 @@
 """Human motion -> Unitree G1-23 joint angles with mink differential IK.
 
-Targets. Each mapped robot frame ``f`` takes its target from a source joint ``j``.
-Positions are built down the mapped chain so that the robot's own proportions are kept
-(height and limb scaling come out of this rather than from one global factor):
-``p_f = p_a + C R_w(parent(j)) C^T (r_f - r_a)``, where ``a`` is the nearest mapped
-ancestor, ``r`` are robot frame positions in a robot T-pose, ``R_w`` the source's world
-rotations and ``C`` the axis change from source (e.g. Y-up, Z-forward) to robot (Z-up,
-X-forward). This assumes the source rest pose (identity local rotations) is a T-pose,
-true for the synthetic and SeG-51 skeletons and most BVH exports. Orientation targets
-apply the source joint's rotation relative to its rest pose to the robot frame's
-T-pose orientation.
+Reading the source. Everything comes from the file, nothing from an assumed rest pose:
+
+- joint map: detected from the joint names (:mod:`proact.robot.joint_maps`: CMU,
+  Mixamo with any ``prefix:``, Shoulder/Elbow/Wrist, SeG-51, LAFAN1, BEAT) or given as a
+  preset, a JSON/YAML map file or per-field overrides;
+- axes: ``source_up``/``source_forward`` (None: detected from the rest pose, see
+  :func:`proact.robot.rest.detect_axes`) give the rotation ``C`` from source to robot
+  axes (x forward, y left, z up), applied to every FK position and rotation, i.e. to the
+  whole rest frame;
+- rest pose: limb targets are built from world-space bone directions, which do not
+  depend on the rest pose, so T-pose, A-pose, arms-down and splayed-leg rests give the
+  same robot pose for the same world pose.
+
+Targets. Each mapped robot frame ``f`` takes its target from a source joint ``j``,
+built down the mapped chain so the robot keeps its own proportions:
+
+- limb frames (elbows, palms, knees, ankles): ``p_f = p_a + |r_f - r_a| u``, with ``a``
+  the nearest mapped ancestor, ``r`` robot frame positions in a robot T-pose and ``u``
+  the unit direction from ``a``'s source joint to ``j`` in world space (robot axes);
+- trunk frames (torso, head, shoulder and hip anchors): ``p_f = p_a + R (r_f - r_a)``
+  with ``R`` the heading of the source parent's world rotation (``trunk_yaw_only``: the
+  23-DoF G1 has waist yaw only) or that full rotation;
+- orientations: the source joint's world rotation relative to its rest, applied to the
+  robot frame's T-pose orientation turned onto the source's rest bone direction
+  (``A_f``, the smallest rotation taking the robot's T-pose bone onto the source's rest
+  bone), so an arms-down rest does not turn the palms by 90 degrees.
 
 Root. ``pelvis="pinned"`` fixes the pelvis at the standing pose and removes the source
 pelvis heading per frame (gestures happen in the robot's own frame); ``"tracked"`` adds
@@ -20,14 +36,16 @@ Solve. Per 30 fps frame, ``iterations`` QP solves with ``dt = 1/(30 iterations)`
 ConfigurationLimit keeps joint ranges, the VelocityLimit bounds each step to
 ``vmax dt`` so the frame-to-frame velocity is within ``vmax`` (both passed to mink's
 ``solve_ik`` by keyword -- positional ``limits`` lands in ``safety_break``), and a
-CollisionAvoidanceLimit on the capsule proxies keeps arm-trunk and arm-arm distances.
-mink bounds the normal displacement by ``gain (d - d_min) / dt``; to make that a bound
-on the distance actually closed per step, the gain handed to mink is ``collision_gain dt``.
+CollisionAvoidanceLimit on the capsule proxies keeps arm-trunk, arm-arm and leg-leg
+distances. mink bounds the normal displacement by ``gain (d - d_min) / dt``; to make that
+a bound on the distance actually closed per step, the gain handed to mink is
+``collision_gain dt``.
 
 Post-solve check (every frame): clip to joint ranges, clip the frame step to ``vmax /
 30``, and measure the proxy distances; a frame that still penetrates deeper than
 ``max_penetration`` is pulled back towards the previous (clear) frame by bisection.
-Every correction is counted in :class:`RetargetResult`.
+Every correction is counted in :class:`RetargetResult`, and the limb-direction check
+(:mod:`proact.robot.limbs`) compares every human and robot limb direction per frame.
 """
 
 from __future__ import annotations
@@ -43,89 +61,40 @@ import numpy as np
 from proact._lazy import require
 from proact.errors import ConfigError, RetargetError
 from proact.robot.g1 import G1_23_JOINTS, G1Model, G1MotionFormat, load_g1
+from proact.robot.joint_maps import (  # noqa: F401 - re-exported
+    PRESETS,
+    ROBOT_FRAMES,
+    ResolvedMap,
+    detect_joint_map,
+    resolve_joint_map,
+)
+from proact.robot.limbs import (
+    DEFAULT_THRESHOLD_DEG,
+    bone_directions,
+    limb_direction_errors,
+    limb_pairs,
+    summarize_limb_errors,
+)
+from proact.robot.rest import Axes, axes_problems, axis_change, detect_axes, side_problems
 
 log = logging.getLogger(__name__)
 
 FPS = 30
 
-# robot frame -> (frame type, position cost, orientation cost). Zero-cost frames are
-# chain anchors only (no task).
-ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
-    "pelvis": ("body", 2.0, 1.0),  # a task only when the pelvis is tracked
-    "torso_link": ("body", 0.0, 1.0),
-    "head": ("site", 0.5, 0.0),
-    # shoulders: chain anchors only -- their position follows from the torso yaw, and a
-    # task adds ~10 % solve time for no change in any frame's error (measured)
-    "left_shoulder_roll_link": ("body", 0.0, 0.0),
-    "right_shoulder_roll_link": ("body", 0.0, 0.0),
-    "left_elbow_link": ("body", 1.0, 0.0),
-    "right_elbow_link": ("body", 1.0, 0.0),
-    "left_palm": ("site", 2.0, 0.05),
-    "right_palm": ("site", 2.0, 0.05),
-    "left_hip_roll_link": ("body", 0.0, 0.0),
-    "right_hip_roll_link": ("body", 0.0, 0.0),
-    "left_knee_link": ("body", 1.0, 0.0),
-    "right_knee_link": ("body", 1.0, 0.0),
-    "left_ankle_roll_link": ("body", 1.0, 0.3),
-    "right_ankle_roll_link": ("body", 1.0, 0.3),
-}
-
-_SIDES = ("left", "right")
 TRUNK_FRAMES = {"torso_link", "head", "left_shoulder_roll_link", "right_shoulder_roll_link",
                 "left_hip_roll_link", "right_hip_roll_link"}  # fmt: skip
-
-
-def _preset(hips: str, chest: str, head: str, palm: str) -> dict[str, str]:
-    m = {"pelvis": hips, "torso_link": chest, "head": head}
-    for s in _SIDES:
-        S = s.capitalize()
-        m |= {
-            f"{s}_shoulder_roll_link": f"{S}Shoulder",
-            f"{s}_elbow_link": f"{S}Elbow",
-            f"{s}_palm": palm.format(S=S),
-            f"{s}_hip_roll_link": f"{S}Hip",
-            f"{s}_knee_link": f"{S}Knee",
-            f"{s}_ankle_roll_link": f"{S}Ankle",
-        }
-    return m
-
-
-JOINT_MAPS: dict[str, dict[str, str]] = {
-    # proact.motion.skeleton.synthetic_skeleton(): LeftHand sits ~0.09 m past the wrist
-    "synthetic": _preset("Hips", "UpperChest", "Head", "{S}Hand"),
-    # SeG-51: no hand joint; the middle-finger base is ~0.10 m past the wrist, like the palm
-    "seg51": _preset("Hips", "Chest2", "Head", "{S}Finger2"),
-}
-HIP_JOINTS = {"synthetic": ("LeftHip", "RightHip"), "seg51": ("LeftHip", "RightHip")}
-
-_AXES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
-
-
-def axis_change(up: str = "y", forward: str = "z") -> np.ndarray:
-    """(3,3) C with robot = C @ source, for a source whose ``up``/``forward`` axes are
-    given as 'x', '-y', ... (robot: x forward, y left, z up)."""
-
-    def vec(a: str) -> np.ndarray:
-        a = a.strip().lower()
-        sign = -1.0 if a.startswith("-") else 1.0
-        if a.lstrip("+-") not in _AXES:
-            raise ConfigError(f"axis must be x/y/z with optional sign, got {a!r}")
-        return sign * np.array(_AXES[a.lstrip("+-")], float)
-
-    u, f = vec(up), vec(forward)
-    if abs(u @ f) > 1e-9:
-        raise ConfigError(f"up {up!r} and forward {forward!r} must be orthogonal")
-    left = np.cross(u, f)
-    return np.stack([f, left, u])
+JOINT_MAPS = PRESETS  # the preset names (kept for callers of the old table)
 
 
 @dataclass
 class RetargetConfig:
-    joint_map: str | dict[str, str] = "auto"  # "auto", a preset name, or robot frame -> source joint
-    hip_joints: tuple[str, str] | None = None  # (left, right) source hips; from preset if None
+    # "auto", a preset name, {"file": path}, or robot frame -> source joint (optional "base")
+    joint_map: str | dict[str, Any] = "auto"
+    hip_joints: tuple[str, str] | None = None  # (left, right) heading joints; from the map if None
+    map_overrides: dict[str, str | None] = field(default_factory=dict)  # frame -> joint (None drops it)
     costs: dict[str, tuple[float, float]] = field(default_factory=dict)  # frame -> (pos, ori)
-    source_up: str = "y"
-    source_forward: str = "z"
+    source_up: str | None = None  # None: detected from the rest pose (root -> head)
+    source_forward: str | None = None  # None: detected (ankle -> toe, else hips x up)
     source_scale: float = 1.0  # source units -> metres
     pelvis: str = "pinned"  # or "tracked"
     iterations: int = 1  # 2+ gives the same error on 30 fps input (warm start), at half the speed
@@ -149,25 +118,11 @@ class RetargetConfig:
     trunk_yaw_only: bool = True
     solver: str = "daqp"
 
-    def resolved_map(self) -> dict[str, str]:
-        if isinstance(self.joint_map, str):
-            if self.joint_map not in JOINT_MAPS:
-                raise ConfigError(f"unknown joint map preset {self.joint_map!r}; have {sorted(JOINT_MAPS)}")
-            return dict(JOINT_MAPS[self.joint_map])
-        unknown = set(self.joint_map) - set(ROBOT_FRAMES)
-        if unknown:
-            raise ConfigError(f"joint_map names unknown robot frames {sorted(unknown)}; known: {sorted(ROBOT_FRAMES)}")
-        return dict(self.joint_map)
+    limb_threshold_deg: float = DEFAULT_THRESHOLD_DEG  # limb-direction check: p95 bound
 
-    def resolved_hips(self) -> tuple[str, str]:
-        if self.hip_joints is not None:
-            return tuple(self.hip_joints)  # type: ignore[return-value]
-        if isinstance(self.joint_map, str):
-            return HIP_JOINTS[self.joint_map]
-        m = self.joint_map
-        if "left_hip_roll_link" in m and "right_hip_roll_link" in m:
-            return m["left_hip_roll_link"], m["right_hip_roll_link"]
-        raise ConfigError("custom joint_map without hip joints: set hip_joints=(left, right)")
+    def resolve(self, skeleton: Any) -> ResolvedMap:
+        """The joint map resolved against ``skeleton`` (see :mod:`proact.robot.joint_maps`)."""
+        return resolve_joint_map(skeleton, self.joint_map, self.hip_joints, self.map_overrides)
 
 
 @dataclass
@@ -195,6 +150,20 @@ class RetargetResult:
     target_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     robot_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     frame_names: list[str] = field(default_factory=list)
+    # limb-direction check (proact.robot.limbs): per limb, unit directions (T,3) of the
+    # human and the robot bone in the pelvis heading frame, and their angle (T,) degrees
+    human_limb_dirs: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    robot_limb_dirs: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    limb_threshold_deg: float = DEFAULT_THRESHOLD_DEG
+
+    @property
+    def limb_errors(self) -> dict[str, np.ndarray]:
+        """Per limb (T,) angle in degrees between the human and the robot bone."""
+        return limb_direction_errors(self.human_limb_dirs, self.robot_limb_dirs)
+
+    def limb_check(self) -> dict[str, Any]:
+        """:func:`proact.robot.limbs.summarize_limb_errors` of this clip (p95 per limb, verdict)."""
+        return summarize_limb_errors(self.limb_errors, self.limb_threshold_deg)
 
     @property
     def frames(self) -> int:
@@ -209,6 +178,7 @@ class RetargetResult:
         return G1MotionFormat().encode(self.angles, self.root_pos)
 
     def summary(self) -> dict[str, Any]:
+        lc = self.limb_check()
         return {
             "frames": self.frames, "seconds": self.seconds, "fps": self.fps,
             "ik_error_mean": float(self.ik_error.mean()), "ik_error_p95": float(np.percentile(self.ik_error, 95)),
@@ -219,6 +189,8 @@ class RetargetResult:
             "velocity_violations": self.velocity_violations, "collision_frames": self.collision_frames,
             "max_penetration": self.max_penetration, "acc_violations": self.acc_violations,
             "acc_relaxed": self.acc_relaxed, "max_acc": self.max_acc,
+            "limb_p95_deg": {k: v["p95_deg"] for k, v in lc["limbs"].items()},
+            "limb_check": lc["verdict"],
         }  # fmt: skip
 
 
@@ -235,6 +207,21 @@ def _rot_z(yaw: Any) -> np.ndarray:
     R = np.zeros((*np.shape(yaw), 3, 3))
     R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
     return R
+
+
+def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(3,3) the smallest rotation taking direction ``a`` (3,) onto ``b`` (3,) (I if either is 0)."""
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na < 1e-9 or nb < 1e-9:
+        return np.eye(3)
+    a, b = a / na, b / nb
+    v, c = np.cross(a, b), float(a @ b)
+    if c < -1 + 1e-9:  # opposite: any perpendicular axis, half a turn
+        axis = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
 
 
 def _step_box_limit(mink: Any, model: Any, dofs: np.ndarray) -> Any:
@@ -269,14 +256,13 @@ class Retargeter:
         if cfg.iterations < 1:
             raise ConfigError("iterations must be >= 1")
         self.skeleton = skeleton
-        if cfg.joint_map == "auto":
-            cfg.joint_map = detect_joint_map(skeleton)
-        jmap = cfg.resolved_map()
-        hips = cfg.resolved_hips()
-        for name in list(jmap.values()) + list(hips):
-            if name not in skeleton.names:
-                raise RetargetError(f"source skeleton has no joint '{name}' (needed by the joint map)")
-        self.C = axis_change(cfg.source_up, cfg.source_forward)
+        self.map: ResolvedMap = cfg.resolve(skeleton)
+        jmap, hips = self.map.joints, self.map.hip_joints
+        self.axes: Axes = detect_axes(skeleton, jmap, hips, cfg.source_up, cfg.source_forward)
+        self.C = axis_change(self.axes.up, self.axes.forward)
+        # a swapped map or a flipped forward axis puts mapped left joints on the right
+        self.side_problems = side_problems(skeleton, self.C, jmap, hips)
+        self.axes_problems = axes_problems(skeleton, self.C, jmap)
         self.hips = (skeleton.index(hips[0]), skeleton.index(hips[1]))
         # proxies carry a private collision bit in the IK model: mink filters pairs by
         # contype/conaffinity
@@ -351,10 +337,22 @@ class Retargeter:
         if self.cfg.pelvis == "pinned":
             costs["pelvis"] = (0.0, 0.0)
         self.costs = costs
-        # hip height ratio for the tracked root translation
-        rest = sk.fk(np.broadcast_to(np.eye(3), (sk.num_joints, 3, 3)), np.asarray(sk.offsets[0], float))
-        src_h = float((self.C @ rest[self.src_idx[0]])[2]) * self.cfg.source_scale
+        rest = sk.rest_positions() @ self.C.T * self.cfg.source_scale  # (J,3) robot axes
+        # hip height ratio for the tracked root translation: root above the lowest joint
+        src_h = float(rest[self.src_idx[0], 2] - rest[:, 2].min())
         self.height_ratio = self.pelvis0[2] / src_h if src_h > 0.1 else 1.0
+        K = len(names)
+        self.is_limb = np.array([k > 0 and f not in TRUNK_FRAMES and f != "pelvis" for k, f in enumerate(names)])
+        self.src_anchor = np.array([self.src_idx[max(a, 0)] for a in anchor])
+        self.seg_len = np.array([np.linalg.norm(self.r_pos[k] - self.r_pos[max(a, 0)]) for k, a in enumerate(anchor)])
+        # A_k: the robot's T-pose bone turned onto the source's rest bone, so orientation
+        # targets do not assume the source rests in a T-pose
+        A = np.broadcast_to(np.eye(3), (K, 3, 3)).copy()
+        for k in np.flatnonzero(self.is_limb):
+            A[k] = _rotation_between(self.r_pos[k] - self.r_pos[anchor[k]], rest[self.src_idx[k]] - rest[self.src_anchor[k]])
+        self.rest_align = A
+        self.r_rot_aligned = A @ self.r_rot
+        self.limb_pairs = limb_pairs(names)
 
     def _setup_ik(self) -> None:
         mink, g, cfg = self.mink, self.g1, self.cfg
@@ -439,16 +437,25 @@ class Retargeter:
             root_t = self.pelvis0 + rel * self.height_ratio
             root_t[:, 2] = self.pelvis0[2] + (root[:, 2] - align[1][2]) * self.height_ratio
         K = len(self.frame_names)
+        # human frame positions in the pelvis heading frame (limb-direction check)
+        Rc = _rot_z(-heading)
+        self.last_human_pos = np.einsum("tab,tkb->tka", Rc, pos[:, self.src_idx] - root[:, None])
         tp = np.zeros((T, K, 3))
         tp[:, 0] = root_t
         for k in range(1, K):
             a = self.anchor[k]
+            if self.is_limb[k]:  # world-space bone direction: independent of the rest pose
+                u = pos[:, self.src_idx[k]] - pos[:, self.src_anchor[k]]
+                u = np.einsum("tab,tb->ta", Rh, u)
+                u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+                tp[:, k] = tp[:, a] + self.seg_len[k] * u
+                continue
             seg = self.r_pos[k] - self.r_pos[a]
             R = wrot[:, self.src_parent[k]]
             if cfg.trunk_yaw_only and self.frame_names[k] in TRUNK_FRAMES:
                 R = _rot_z(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
             tp[:, k] = tp[:, a] + np.einsum("tab,b->ta", R, seg)
-        tr = wrot[:, self.src_idx] @ self.r_rot[None]
+        tr = wrot[:, self.src_idx] @ self.r_rot_aligned[None]
         if cfg.filter_cutoff_hz and filtered:
             tp = _lowpass(tp, cfg.filter_cutoff_hz)
             # rotations: low-pass the matrix entries, then project back onto SO(3)
@@ -599,16 +606,34 @@ class Retargeter:
         tp, tr = self.targets(rot, root, align=self._align, filtered=False)
         q, dist, pair, rp = self._step(tp[0], tr[0])
         e = np.linalg.norm(rp[self.pos_tracked] - tp[0, self.pos_tracked], axis=1)
-        self.last = {"ik_error": float(e.mean()), "min_self_distance": float(dist.min()), "closest_pair": pair}
+        hd = bone_directions(self.last_human_pos[0], self.limb_pairs)
+        rd = bone_directions(self._robot_heading_frame(rp[None], np.array([self._pelvis_yaw()]))[0], self.limb_pairs)
+        self.last = {
+            "ik_error": float(e.mean()), "min_self_distance": float(dist.min()), "closest_pair": pair,
+            "human_limb_dirs": hd, "robot_limb_dirs": rd,
+            "limb_errors_deg": {k: float(v[0]) for k, v in limb_direction_errors(hd, rd).items()},
+        }  # fmt: skip
         return q[self.g1.qadr].copy()
 
-    def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray) -> RetargetResult:
-        """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip."""
+    def _pelvis_yaw(self) -> float:
+        R = self.config.data.xmat[self._pelvis_id].reshape(3, 3)
+        return float(np.arctan2(R[1, 0], R[0, 0]))
+
+    def _robot_heading_frame(self, rp: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """Robot frame positions (T,K,3) -> relative to the pelvis, in its heading frame."""
+        return np.einsum("tab,tkb->tka", _rot_z(-np.asarray(yaw)), rp - rp[:, :1])
+
+    def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray, progress: bool | str = False) -> RetargetResult:
+        """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip.
+
+        ``progress``: a tqdm bar over frames (a string names it)."""
         rotmats = np.asarray(rotmats, dtype=np.float64)
         root_pos = np.asarray(root_pos, dtype=np.float64)
         J = self.skeleton.num_joints
         if rotmats.ndim != 4 or rotmats.shape[1:] != (J, 3, 3) or root_pos.shape != (len(rotmats), 3):
             raise RetargetError(f"expected rotations (T,{J},3,3) and root (T,3), got {rotmats.shape} and {root_pos.shape}")
+        if len(rotmats) == 0:
+            raise RetargetError("source motion has no frames: nothing to retarget")
         if not (np.isfinite(rotmats).all() and np.isfinite(root_pos).all()):
             raise RetargetError("source motion contains NaN/Inf")
         t0, c0 = time.perf_counter(), time.process_time()
@@ -623,9 +648,16 @@ class Retargeter:
         min_d = np.zeros(T)
         closest: list[str] = []
         rpos = np.zeros_like(tp)
+        human_pos = self.last_human_pos
+        yaw = np.zeros(T)
         self.reset()
         data = self.config.data
-        for t in range(T):
+        frames: Any = range(T)
+        if progress:
+            from tqdm import tqdm
+
+            frames = tqdm(frames, desc=progress if isinstance(progress, str) else "retarget", unit="frame")
+        for t in frames:
             q, dist, pair, rp = self._step(tp[t], tr[t])
             min_d[t] = dist.min()
             closest.append(pair)
@@ -634,6 +666,7 @@ class Retargeter:
             err[t], err_max[t] = e.mean(), e.max()
             angles[t] = q[g.qadr]
             roots[t] = data.xpos[self._pelvis_id]
+            yaw[t] = self._pelvis_yaw()
         seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
         vstep = g.vel_limit / FPS
         lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
@@ -647,6 +680,9 @@ class Retargeter:
             limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
             acc_violations=acc_v, acc_relaxed=self.acc_relaxed, max_acc=float(acc.max()) if T > 2 else 0.0,
             max_penetration=pen, seconds=seconds, cpu_seconds=cpu_seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
+            human_limb_dirs=bone_directions(human_pos, self.limb_pairs),
+            robot_limb_dirs=bone_directions(self._robot_heading_frame(rpos, yaw), self.limb_pairs),
+            limb_threshold_deg=cfg.limb_threshold_deg,
         )  # fmt: skip
 
     def retarget_vectors(self, x: np.ndarray, motion_format: Any) -> RetargetResult:
@@ -654,21 +690,29 @@ class Retargeter:
         rot, root = motion_format.decode_rotmats(np.asarray(x, dtype=np.float64))
         return self.retarget(rot, root)
 
-    def retarget_bvh(self, motion: Any) -> RetargetResult:
+    def retarget_bvh(self, motion: Any, progress: bool | str = False) -> RetargetResult:
         """A :class:`proact.data.bvh.BVHMotion` (any frame rate; resampled to 30 fps)."""
         from proact.data import bvh as bvh_mod
+        from proact.errors import BVHError
 
+        if motion.num_frames == 0:
+            raise BVHError(motion.path, "has no frames (Frames: 0): nothing to retarget")
         if abs(motion.fps - FPS) > 1e-6:
             motion = bvh_mod.resample(motion, FPS)
-        return self.retarget(motion.local_rotmats(), motion.root_positions())
+        return self.retarget(motion.local_rotmats(), motion.root_positions(), progress=progress)
 
 
-def adversarial_motion(skeleton: Any, frames: int = 150, seed: int = 0, up: str = "y", forward: str = "z") -> tuple[np.ndarray, np.ndarray]:
+def adversarial_motion(
+    skeleton: Any, frames: int = 150, seed: int = 0, up: str = "y", forward: str = "z",
+    joints: dict[str, str] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Arm sweeps that cross the body midline, for collision tests and reports.
 
     Both upper arms swing forward and across the chest past the other side (so the hands
     and forearms cross each other and pass over the torso), elbows flex, and some frames
-    hold the forearm against the belly. Needs joints named ``{Left,Right}{Shoulder,Elbow}``.
+    hold the forearm against the belly. The upper-arm and elbow joints come from ``joints``
+(a resolved joint map: robot frame -> source joint), else the names
+``{Left,Right}{Shoulder,Elbow}``; RetargetError when the skeleton lacks them.
     Returns local rotations (T,J,3,3) and root positions (T,3) in skeleton units.
     """
     from proact.motion.representation import expmap_to_rotmat
@@ -686,26 +730,17 @@ def adversarial_motion(skeleton: Any, frames: int = 150, seed: int = 0, up: str 
         drop = np.deg2rad(35) * np.sin(2 * np.pi * 2 * t + phase) * sgn  # up/down wobble
         sh = np.stack([drop, np.zeros(frames), yaw], -1)  # roll about x, yaw about z
         el = np.stack([np.zeros(frames), np.zeros(frames), sgn * np.deg2rad(rng.uniform(40, 110)) * sweep], -1)
-        ex[:, skeleton.index(f"{side}Shoulder")] = sh @ C  # C^T v per frame
-        ex[:, skeleton.index(f"{side}Elbow")] = el @ C
+        s = side.lower()
+        names = ((joints or {}).get(f"{s}_shoulder_roll_link", f"{side}Shoulder"),
+                 (joints or {}).get(f"{s}_elbow_link", f"{side}Elbow"))  # fmt: skip
+        for n in names:
+            if n not in skeleton.names:
+                raise RetargetError(f"adversarial motion needs the {s} upper arm and elbow; the skeleton has no '{n}'")
+        ex[:, skeleton.index(names[0])] = sh @ C  # C^T v per frame
+        ex[:, skeleton.index(names[1])] = el @ C
     rot = expmap_to_rotmat(ex)
     root = np.broadcast_to(np.asarray(skeleton.offsets[0], float), (frames, 3)).copy()
     return rot, root
-
-
-def detect_joint_map(skeleton: Any) -> str:
-    """The preset whose joints the skeleton has (RetargetError naming what is missing)."""
-    best, missing_best = None, None
-    for name, jmap in JOINT_MAPS.items():
-        missing = [j for j in jmap.values() if j not in skeleton.names]
-        if not missing:
-            return name
-        if missing_best is None or len(missing) < len(missing_best):
-            best, missing_best = name, missing
-    raise RetargetError(
-        f"source skeleton matches no joint-map preset; closest '{best}' lacks joints {missing_best}: "
-        "pass joint_map={robot_frame: source_joint} instead"
-    )
 
 
 def retarget_corpus(
@@ -737,8 +772,6 @@ def retarget_corpus(
         raise DataError(src / "manifest.json", f"motion format {fmt_d.get('kind')!r} is not a human skeleton format")
     fmt = MotionFormat.from_dict(fmt_d, src / "manifest.json")
     cfg = cfg or RetargetConfig()
-    if cfg.joint_map == "auto":
-        cfg.joint_map = detect_joint_map(fmt.skeleton)
     rt = Retargeter(fmt.skeleton, cfg, mjcf=mjcf)
     clips = [c for split in SPLITS if split in manifest["splits"] for c in load_clips(src, split)]
     if max_clips is not None:
