@@ -121,13 +121,24 @@ def test_wall_clock_keeps_30fps_with_a_10s_backend(g1_ckpt, monkeypatch) -> None
 
 def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
     from proact.inference import load_generator
-    from proact.runtime.check import run_check
+    from proact.runtime.check import evaluate, run_check, thresholds_from
 
     sess = synthesize_session(4.0, seed=2)
+    # behavioral only: the plan channels and locomotion have nothing to measure, so the check
+    # passes only with those figures waived by name (issue 13: it failed to say so before)
+    unmeasured = ("locomotion_pos_error", "locomotion_yaw_error", "move_error", "turn_error", "gestures",
+                  "dialogue", "locomotion", "plans_rejected_or_dropped")
     ok = run_check(load_generator(g1_ckpt, steps=4), sess, tmp_path / "ok", sim_cfg={"meshes": False},
-                   render=False, runtime_cfg=RuntimeConfig(clock="fast"))
+                   render=False, runtime_cfg=RuntimeConfig(clock="fast"), waive=unmeasured)
     assert ok["passed"], [c for c in ok["checks"] if not c["passed"]]
-    assert (tmp_path / "ok" / "REPORT.md").read_text().startswith("# Deployment check: **PASS**")
+    report = (tmp_path / "ok" / "REPORT.md").read_text()
+    assert report.startswith("# Deployment check: **PASS**")
+    assert f"Waived (not measured, by name): {', '.join(unmeasured)}." in report
+    assert ok["exercised"]["chunks_generated"] == 4 and ok["exercised"]["frames_simulated"] > 0
+    # the same run without the waivers fails on exactly those figures, each "not measured"
+    rows = evaluate(ok["robot"], ok["runtime"], thresholds_from(None), ex=ok["exercised"], limb_p95="n/a")
+    assert {r["id"] for r in rows if not r["passed"]} == set(unmeasured)
+    assert all(r["status"] == "not measured" and r["value"] is None for r in rows if not r["passed"])
     # the same untrained net with 100x the motion scale jerks far past the robot's limits
     wild = export_tiny_g1_generator(tmp_path / "wild.pt", scale=1.0)
     bad = run_check(load_generator(wild, steps=4), sess, tmp_path / "bad", sim_cfg={"meshes": False}, render=False)

@@ -99,7 +99,7 @@ class SimReport:
     torque_saturations_per_joint: dict[str, int]
     self_contact_frames: int  # frames with any proxy pair below contact_margin
     self_contacts_by_pair: dict[str, int]  # frames per proxy pair
-    min_self_distance: float
+    min_self_distance: float | None  # None: no frame or no proxy pair to measure
     mesh_contacts_by_pair: dict[str, int]  # physics steps with a robot-robot mesh contact
     tracking_rmse_per_joint: dict[str, float]  # executed vs commanded target, rad
     tracking_max_per_joint: dict[str, float]
@@ -110,6 +110,8 @@ class SimReport:
     locomotion_yaw_error_max: float  # rad
     locomotion_final_pose: list[float]  # executed x, y, yaw
     locomotion_commanded_pose: list[float]
+    # one entry per command the adapter scheduled: see SimG1.executed_locomotion
+    locomotion: list[dict] = field(default_factory=list)
     per_frame: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict:
@@ -220,6 +222,45 @@ class SimG1:
     def submit_locomotion(self, cmd: LocomotionCommand | dict):
         """Schedule a locomotion command at the current sim time (see LocomotionAdapter)."""
         return self.loco.submit(cmd, self.t)
+
+    def executed_locomotion(self) -> list[dict]:
+        """What the pelvis did over each scheduled command, against what was asked.
+
+        One dict per command in the adapter's history: ``action``, ``direction``,
+        ``magnitude`` (as commanded), ``start``/``end`` (s, sim time), ``finished`` (the
+        simulation ran past ``end``) and, for a finished move or turn, ``executed``: the
+        pelvis displacement between ``start`` and ``end`` along the commanded direction in
+        the heading it had at ``start`` (m), or its yaw change (deg, left +); ``error``:
+        for a move the distance (m) between the executed and the commanded displacement
+        vectors, for a turn ``|executed - commanded|`` wrapped to [0, 180] (deg).
+        """
+        poses = [np.array([self._root0[0], self._root0[1], 0.0])] + list(self._pf["pelvis_pose"])
+
+        def at(t: float) -> np.ndarray:
+            # pose i is the pose after i frames: sim time i / FPS
+            return poses[min(len(poses) - 1, max(0, int(round(t * FPS))))]
+
+        out = []
+        for h in self.loco.history:
+            c = h.cmd
+            row: dict[str, Any] = {"action": c.action, "direction": c.direction, "magnitude": c.magnitude,
+                                   "start": h.start, "end": h.end, "finished": self.t >= h.end - 1e-9}
+            if row["finished"] and c.action in ("move", "turn"):
+                p0, p1 = at(h.start), at(h.end)
+                if c.action == "move":
+                    cy, sy = math.cos(p0[2]), math.sin(p0[2])
+                    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+                    local = np.array([cy * dx + sy * dy, -sy * dx + cy * dy])  # pelvis frame at start
+                    unit = {"forward": (1, 0), "backward": (-1, 0), "left": (0, 1), "right": (0, -1)}[c.direction]
+                    row["executed"] = float(local @ np.array(unit, float))
+                    row["error"] = float(np.linalg.norm(local - c.magnitude * np.array(unit, float)))
+                else:
+                    dyaw = math.degrees((p1[2] - p0[2] + math.pi) % (2 * math.pi) - math.pi)
+                    want = c.magnitude if c.direction == "left" else -c.magnitude
+                    row["executed"] = float(dyaw)
+                    row["error"] = float(abs((dyaw - want + 180.0) % 360.0 - 180.0))  # a 180 deg turn may read -180
+            out.append(row)
+        return out
 
     def _advance_mocap(self) -> None:
         vx, vy, wz = self.loco.velocity_at(self.t)
@@ -428,7 +469,7 @@ class SimG1:
             torque_saturations_per_joint={n: int(c) for n, c in zip(names, a["sat"], strict=True) if c},
             self_contact_frames=int(touching.any(axis=1).sum()) if T else 0,
             self_contacts_by_pair=by_pair,
-            min_self_distance=float(sd.min()) if sd.size else float("inf"),
+            min_self_distance=float(sd.min()) if sd.size else None,
             mesh_contacts_by_pair=dict(self._mesh_pairs),
             tracking_rmse_per_joint=rmse,
             tracking_max_per_joint=mx,
@@ -439,6 +480,7 @@ class SimG1:
             locomotion_yaw_error_max=float(yaw_err.max()) if T else 0.0,
             locomotion_final_pose=[float(v) for v in arr["pelvis_pose"][-1]] if T else [],
             locomotion_commanded_pose=[float(v) for v in arr["cmd_pose"][-1]] if T else [],
+            locomotion=self.executed_locomotion(),
             per_frame=arr,
         )
 

@@ -7,6 +7,7 @@ Commands::
                   [cognitive=heuristic|none|full|no_motivation|direct_llm|no_encoder]
                   [llm.base_url=... llm.model=... llm.api_key_env=...] [clock=fast|wall]
                   [steps=50] [budget_s=1.0] [threshold.<name>=<value>] [sim.<field>=<value>] [out=...]
+                  [waive=<figure>,...]  figures allowed to read "not measured" (listed in the report)
     run           the live-style runtime on the wall clock, streaming BVH to a local socket
                   and a file: session=... ckpt=... [port=0] [seconds=...] [out=...]
     make-session  write a synthetic recorded session: out=<folder> seconds=600 [seed=0]
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -60,7 +62,9 @@ def load_session(spec: str, seed: int = 0):
         try:
             seconds = float(str(spec).split(":", 1)[1])
         except ValueError:
-            raise ConfigError(f"session=synth:<seconds> needs a number, got {spec!r}") from None
+            raise ConfigError(f"session={spec}: synth:<seconds> needs a number of seconds") from None
+        if not (math.isfinite(seconds) and seconds > 0):
+            raise ConfigError(f"session={spec}: synth:<seconds> needs a finite positive number of seconds")
         return synthesize_session(seconds, seed=seed)
     return RecordedSession.load(spec)
 
@@ -116,6 +120,16 @@ class RetargetedGenerator:
     def has_controlnet(self) -> bool:
         return bool(self.gen.has_controlnet)
 
+    def limb_direction_p95_deg(self) -> dict[str, float] | None:
+        """Per limb, the p95 over the stream of the angle (deg) between the human and the
+        robot bone direction, for the deployment check's ``limb_direction_p95`` figure.
+
+        Not collected yet: ``None`` makes the check read "not measured" (a FAIL unless
+        waived), never a silent pass. The retargeter's limb-direction API
+        (:mod:`proact.robot.limbs`) is to be wired in here.
+        """
+        return None
+
 
 def load_robot_generator(cfg: dict) -> Any:
     """The StreamingGenerator (the ControlNet when given, so intentions work) producing G1 vectors."""
@@ -135,10 +149,15 @@ def load_robot_generator(cfg: dict) -> Any:
 
 
 def cmd_check(argv: list[str]) -> int:
-    from proact.runtime.check import run_check, thresholds_from
+    from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
     from proact.runtime.loop import RuntimeConfig
 
-    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/check", render=True), ("threshold", "sim", "llm"))
+    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/check", render=True, waive=""),
+                    ("threshold", "sim", "llm"))
+    waive = parse_waivers(cfg["waive"])
+    unknown = set(waive) - set(FIGURES)
+    if unknown:
+        raise ConfigError(f"waive: unknown figure(s) {sorted(unknown)}; known: {', '.join(FIGURES)}")
     session = load_session(cfg["session"], int(cfg["seed"]))
     gen = load_robot_generator(cfg)
     cognitive = build_cognitive(cfg["cognitive"], session.scenario, g["llm"])
@@ -147,9 +166,15 @@ def cmd_check(argv: list[str]) -> int:
     res = run_check(gen, session, cfg["out"], cognitive=cognitive, cognitive_name=str(cfg["cognitive"]),
                     ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(g["threshold"]),
                     runtime_cfg=rcfg, sim_cfg=g["sim"] or {"meshes": bool(cfg["render"])},
-                    render=bool(cfg["render"]))
+                    render=bool(cfg["render"]), waive=waive)
     for r in res["checks"]:
-        print(f"  {'pass' if r['passed'] else 'FAIL'}  {r['check']}: {r['value']:.4g} ({r['op']} {r['limit']:.4g})")
+        value = "not measured" if r["value"] is None else f"{r['value']:.4g}"
+        print(f"  {r['status']:>14}  {r['id']}: {value} ({r['op']} {r['limit']:.4g})")
+    ex = res["exercised"]
+    print(f"exercised: {ex['frames_simulated']} frames, {ex['chunks_generated']} chunks, gestures "
+          f"{ex['gesture_intents_injected']} injected / {ex['gesture_intents_executed']} executed, dialogue "
+          f"{ex['dialogue_sent']} sent, locomotion {ex['locomotion_commanded']} commanded / "
+          f"{ex['locomotion_executed']} executed")
     print(f"deployment check {'PASSED' if res['passed'] else 'FAILED'}: {Path(cfg['out']) / 'REPORT.md'}")
     return 0 if res["passed"] else 1
 

@@ -3,10 +3,25 @@ pass/fail against thresholds before anything drives a real robot.
 
 Measured (robot side, from :class:`~proact.robot.sim.SimG1`): joint-range, velocity and
 acceleration violations, torque saturation, self-contacts by body pair on the capsule
-proxies, per-joint tracking error, executed vs commanded locomotion. Measured (runtime
-side, from :class:`~proact.runtime.loop.DualSystemRuntime`): late chunks, dropped frames,
-real-time factor, cognitive cycles and failures. Everything goes to ``results.json``, a
-``REPORT.md`` with the verdict per threshold, plots, and a render of the robot.
+proxies, per-joint tracking error, executed vs commanded locomotion (per command: the
+pelvis displacement or yaw change against the plan's magnitude). Measured (runtime side,
+from :class:`~proact.runtime.loop.DualSystemRuntime`): late chunks, dropped frames,
+real-time factor, cognitive cycles and failures, and what became of every plan: gesture
+intents injected and generated under, dialogue sent and delivered, locomotion commanded
+and executed, plans rejected or dropped on the way.
+
+A check cannot pass what it did not check:
+
+* a session shorter than one chunk is refused (:class:`~proact.errors.ConfigError`);
+* a NaN or infinite figure fails;
+* a figure with nothing to measure (no locomotion executed, no gesture injected, a
+  generator that does not report its limb directions, ...) reads "not measured" and fails
+  unless waived by name (``waive=locomotion_pos_error,turn_error``); waivers are listed in
+  the report. A waiver only excuses a figure that was not measured: a measured figure
+  over its limit fails whatever is waived (change its ``threshold.<name>`` instead).
+
+Everything goes to ``results.json``, a ``REPORT.md`` with the verdict per threshold, plots,
+and a render of the robot.
 """
 
 from __future__ import annotations
@@ -42,7 +57,43 @@ class Thresholds:
     max_late_chunks: int = 0
     max_dropped_frames: int = 0
     min_real_time_factor: float = 1.0
-    max_locomotion_pos_error_m: float = 0.10
+    max_locomotion_pos_error_m: float = 0.10  # pelvis vs the integrated command, any frame
+    max_locomotion_yaw_error_deg: float = 10.0
+    max_move_error_m: float = 0.10  # per executed move: executed vs commanded displacement
+    max_turn_error_deg: float = 10.0  # per executed turn: executed vs commanded yaw change
+    # of the plans' channels: anything injected/sent/commanded that did not happen
+    max_gestures_not_executed: int = 0
+    max_dialogue_not_delivered: int = 0
+    max_locomotion_not_executed: int = 0
+    max_plans_rejected_or_dropped: int = 0
+    # human vs robot bone direction (upper arm, forearm, thigh, shin), worst limb's p95; read
+    # from a generator that retargets (RetargetedGenerator.limb_direction_p95_deg)
+    max_limb_direction_p95_deg: float = 25.0
+
+
+#: the figures a check reports, by the name a waiver uses, with their label
+FIGURES: dict[str, str] = {
+    "targets_out_of_range": "joint targets sent out of range (frames x joints)",
+    "range_violations": "joint-range violations (steps x joints)",
+    "vel_violations": "velocity-limit violations",
+    "acc_violations": "acceleration violations",
+    "torque_saturation": "torque saturation fraction",
+    "self_contact_frames": "frames with self-contact",
+    "min_self_distance": "minimum self-distance (m)",
+    "tracking_rmse": "worst per-joint tracking RMSE (rad)",
+    "late_chunks": "late chunks",
+    "dropped_frames": "dropped frames",
+    "real_time_factor": "runtime real-time factor",
+    "locomotion_pos_error": "locomotion position error (m)",
+    "locomotion_yaw_error": "locomotion yaw error (deg)",
+    "move_error": "worst executed move error (m)",
+    "turn_error": "worst executed turn error (deg)",
+    "gestures": "gesture intents injected but not executed",
+    "dialogue": "dialogue prefills sent but not delivered",
+    "locomotion": "locomotion commands not executed",
+    "plans_rejected_or_dropped": "plans or commands rejected or dropped",
+    "limb_direction_p95": "worst limb direction p95 (deg)",
+}
 
 
 @dataclass
@@ -97,34 +148,128 @@ class SimSink:
             self.bodies.append(self.sim.data.xpos[self._body_ids].copy())
 
     def close(self) -> None:
-        pass
+        # commands whose time never came: the session ended first (counted, not lost)
+        while self._pending:
+            tc, cmd = self._pending.popleft()
+            self.commands.append((tc, cmd, "not submitted: the session ended first"))
 
 
-def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds) -> list[dict]:
-    """One row per threshold: name, value, limit, passed."""
-    n_steps_joints = max(1, sim_summary["frames"] * 16 * len(sim_summary["joint_names"]))
-    rows = [
-        ("joint targets sent out of range (frames x joints)", sim_summary["targets_clipped"],
-         th.max_targets_out_of_range, "<="),
-        ("joint-range violations (steps x joints)", sim_summary["range_violations"], th.max_range_violations, "<="),
-        ("velocity-limit violations", sim_summary["vel_violations"], th.max_vel_violations, "<="),
-        ("acceleration violations", sim_summary["acc_violations"], th.max_acc_violations, "<="),
-        ("torque saturation fraction", sim_summary["torque_saturations"] / n_steps_joints,
+def exercised(sim_summary: dict, rt_summary: dict, commands: list[tuple[float, dict, str]]) -> dict:
+    """What the session actually drove through both systems (the counts the report states)."""
+    loco = sim_summary.get("locomotion", [])
+    plans = rt_summary.get("plans_applied", {})
+    robot_rejected = sum(1 for _, _, st in commands if st.startswith("rejected"))
+    ended_first = sum(1 for _, _, st in commands if st.startswith("not submitted"))
+    in_progress = sum(1 for c in loco if not c["finished"])
+    return {
+        "frames_simulated": int(sim_summary["frames"]),
+        "chunks_generated": int(rt_summary["chunks"]),
+        "cognitive_cycles": int(rt_summary["cognitive_cycles"]),
+        "plans_triggered": int(rt_summary.get("plans_triggered", 0)),
+        "plans_taken": int(rt_summary.get("plans_taken", 0)),
+        "plans_dropped": int(rt_summary.get("plans_dropped", 0)),
+        "plans_after_end": int(rt_summary.get("plans_after_end", 0)),
+        "gesture_intents_injected": int(plans.get("gesture", 0)),
+        "gesture_intents_skipped": int(plans.get("gesture_skipped", 0)),
+        "gesture_intents_executed": int(rt_summary.get("gestures_executed", 0)),
+        "dialogue_sent": int(plans.get("dialogue", 0)),
+        "dialogue_delivered": int(rt_summary.get("dialogue_delivered", 0)),
+        # every non-idle command a plan routed: taken by the runtime, or refused there
+        "locomotion_commanded": int(plans.get("locomotion", 0)) + int(rt_summary.get("locomotion_rejected", 0)),
+        "locomotion_rejected_by_runtime": int(rt_summary.get("locomotion_rejected", 0)),
+        "locomotion_rejected_by_robot": robot_rejected,
+        "locomotion_executed": sum(1 for c in loco if c["finished"] and c["action"] != "idle"),
+        # cut short by the end of the session: neither executed nor failed
+        "locomotion_in_progress_at_end": in_progress + ended_first,
+    }
+
+
+def _worst(values: list[float]) -> float | None:
+    return max(values) if values else None
+
+
+def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds, *, ex: dict | None = None,
+             limb_p95: dict[str, float] | None | str = "n/a", waive: tuple[str, ...] = ()) -> list[dict]:
+    """One row per figure (see :data:`FIGURES`): id, check, value, limit, op, status, passed.
+
+    ``value`` is ``None`` when there was nothing to measure; ``status`` is "pass", "FAIL",
+    "not measured" (fails), "waived" (not measured, waived by name), "non-finite" (fails)
+    or "not applicable" (the limb check for a generator emitting robot angles: no human
+    motion exists to compare). ``ex``: :func:`exercised` counts; ``limb_p95``: per-limb
+    p95 in degrees, ``None`` when the generator retargets but did not report it, "n/a" when
+    it emits robot angles.
+    """
+    unknown = set(waive) - set(FIGURES)
+    if unknown:
+        raise ConfigError(f"waive: unknown figure(s) {sorted(unknown)}; known: {', '.join(FIGURES)}")
+    ex = ex if ex is not None else exercised(sim_summary, rt_summary, [])
+    frames = sim_summary["frames"]
+    n_steps_joints = frames * 16 * len(sim_summary["joint_names"])
+    loco = [c for c in sim_summary.get("locomotion", []) if c["finished"] and "error" in c]
+    moves = [c["error"] for c in loco if c["action"] == "move"]
+    turns = [c["error"] for c in loco if c["action"] == "turn"]
+    have_frames = frames > 0
+    routed = ex["locomotion_commanded"] - ex["locomotion_in_progress_at_end"]
+
+    def robot(v: Any) -> Any:
+        return v if have_frames else None
+
+    rows: list[tuple[str, Any, float, str]] = [
+        ("targets_out_of_range", robot(sim_summary["targets_clipped"]), th.max_targets_out_of_range, "<="),
+        ("range_violations", robot(sim_summary["range_violations"]), th.max_range_violations, "<="),
+        ("vel_violations", robot(sim_summary["vel_violations"]), th.max_vel_violations, "<="),
+        ("acc_violations", robot(sim_summary["acc_violations"]), th.max_acc_violations, "<="),
+        ("torque_saturation", sim_summary["torque_saturations"] / n_steps_joints if n_steps_joints else None,
          th.max_torque_saturation_frac, "<="),
-        ("frames with self-contact", sim_summary["self_contact_frames"], th.max_self_contact_frames, "<="),
-        ("minimum self-distance (m)", sim_summary["min_self_distance"], th.min_self_distance_m, ">="),
-        ("worst per-joint tracking RMSE (rad)", max(sim_summary["tracking_rmse_per_joint"].values() or [0.0]),
+        ("self_contact_frames", robot(sim_summary["self_contact_frames"]), th.max_self_contact_frames, "<="),
+        ("min_self_distance", robot(sim_summary["min_self_distance"]), th.min_self_distance_m, ">="),
+        ("tracking_rmse", robot(_worst(list(sim_summary["tracking_rmse_per_joint"].values()))),
          th.max_tracking_rmse_rad, "<="),
-        ("late chunks", rt_summary["late_chunks"], th.max_late_chunks, "<="),
-        ("dropped frames", rt_summary["dropped_frames"], th.max_dropped_frames, "<="),
-        ("runtime real-time factor", rt_summary["real_time_factor"], th.min_real_time_factor, ">="),
-        ("locomotion position error (m)", sim_summary["locomotion_pos_error_max"], th.max_locomotion_pos_error_m, "<="),
+        ("late_chunks", rt_summary["late_chunks"] if rt_summary["chunks"] else None, th.max_late_chunks, "<="),
+        ("dropped_frames", rt_summary["dropped_frames"] if rt_summary["chunks"] else None, th.max_dropped_frames, "<="),
+        ("real_time_factor", rt_summary["real_time_factor"] if rt_summary["chunks"] else None,
+         th.min_real_time_factor, ">="),
+        # a pelvis that was never commanded to move tracks nothing: its error measures no locomotion
+        ("locomotion_pos_error", sim_summary["locomotion_pos_error_max"] if loco else None,
+         th.max_locomotion_pos_error_m, "<="),
+        ("locomotion_yaw_error", float(np.degrees(sim_summary["locomotion_yaw_error_max"])) if loco else None,
+         th.max_locomotion_yaw_error_deg, "<="),
+        ("move_error", _worst(moves), th.max_move_error_m, "<="),
+        ("turn_error", _worst(turns), th.max_turn_error_deg, "<="),
+        ("gestures", ex["gesture_intents_injected"] - ex["gesture_intents_executed"]
+         if ex["gesture_intents_injected"] else None, th.max_gestures_not_executed, "<="),
+        ("dialogue", ex["dialogue_sent"] - ex["dialogue_delivered"] if ex["dialogue_sent"] else None,
+         th.max_dialogue_not_delivered, "<="),
+        ("locomotion", routed - ex["locomotion_executed"] if ex["locomotion_commanded"] else None,
+         th.max_locomotion_not_executed, "<="),
+        ("plans_rejected_or_dropped", ex["plans_dropped"] + ex["locomotion_rejected_by_runtime"]
+         + ex["locomotion_rejected_by_robot"] + ex["gesture_intents_skipped"] if ex["plans_triggered"] else None,
+         th.max_plans_rejected_or_dropped, "<="),
+        ("limb_direction_p95", None if limb_p95 is None or limb_p95 == "n/a" else _worst(list(limb_p95.values())),
+         th.max_limb_direction_p95_deg, "<="),
     ]
     out = []
-    for name, value, limit, op in rows:
-        ok = value <= limit if op == "<=" else value >= limit
-        out.append({"check": name, "value": float(value), "limit": float(limit), "op": op, "passed": bool(ok)})
+    for fid, value, limit, op in rows:
+        row: dict[str, Any] = {"id": fid, "check": FIGURES[fid], "limit": float(limit), "op": op}
+        if fid == "limb_direction_p95" and limb_p95 == "n/a":
+            row.update(value=None, status="not applicable", passed=True)
+        elif value is None:
+            row.update(value=None, status="waived" if fid in waive else "not measured", passed=fid in waive)
+        elif not np.isfinite(float(value)):
+            row.update(value=float(value), status="non-finite", passed=False)
+        else:
+            ok = float(value) <= limit if op == "<=" else float(value) >= limit
+            row.update(value=float(value), status="pass" if ok else "FAIL", passed=bool(ok))
+        out.append(row)
     return out
+
+
+def parse_waivers(spec: Any) -> tuple[str, ...]:
+    """``waive=a,b``, ``waive=[a,b]`` or a JSON list -> ("a", "b"); names checked by evaluate."""
+    if spec in (None, "", False):
+        return ()
+    items = spec if isinstance(spec, (list, tuple)) else str(spec).strip().strip("[]").split(",")
+    return tuple(str(x).strip().strip("'\"") for x in items if str(x).strip())
 
 
 def _plots(out: Path, sim_report: Any, rt: Any, budget_s: float) -> list[str]:
@@ -236,17 +381,39 @@ def render_robot(out: Path, sim: Any, sink: SimSink, n_frames: int = 4) -> str |
     return name
 
 
+def _fmt(r: dict) -> str:
+    return "not measured" if r["value"] is None else f"{r['value']:.4g}"
+
+
 def to_markdown(res: dict) -> str:
     v = "PASS" if res["passed"] else "FAIL"
     rt = res["runtime"]
+    ex = res["exercised"]
     lines = [f"# Deployment check: **{v}**", "",
              f"Session {res['session']} ({rt['session_s']:.0f} s), checkpoint {res['ckpt']}, clock {rt['clock']}, "
              f"cognitive {res['cognitive']}, generator dtype {res.get('generator_dtype', 'unknown')}. "
              f"Machine: {res['machine']}.", "",
              "| check | value | limit | result |", "| --- | ---: | ---: | --- |"]
     for r in res["checks"]:
-        val = f"{r['value']:.4g}"
-        lines.append(f"| {r['check']} | {val} | {r['op']} {r['limit']:.4g} | {'pass' if r['passed'] else '**FAIL**'} |")
+        result = {"pass": "pass", "waived": "waived (not measured)", "not applicable": "not applicable"}.get(
+            r["status"], f"**{r['status'].upper() if r['status'] == 'FAIL' else 'FAIL: ' + r['status']}**")
+        lines.append(f"| {r['check']} (`{r['id']}`) | {_fmt(r)} | {r['op']} {r['limit']:.4g} | {result} |")
+    waived = [r["id"] for r in res["checks"] if r["status"] == "waived"]
+    unused = [w for w in res.get("waived", []) if w not in waived]
+    lines += ["", f"Waived (not measured, by name): {', '.join(waived) if waived else 'none'}."
+              + (f" Waivers not needed (the figure was measured): {', '.join(unused)}." if unused else "")]
+    lines += ["", "## What the session exercised", "",
+              "| item | count |", "| --- | ---: |",
+              f"| frames simulated | {ex['frames_simulated']} |",
+              f"| chunks generated | {ex['chunks_generated']} |",
+              f"| cognitive cycles (plans triggered / taken / dropped / after the end) | {ex['cognitive_cycles']} "
+              f"({ex['plans_triggered']} / {ex['plans_taken']} / {ex['plans_dropped']} / {ex['plans_after_end']}) |",
+              f"| gesture intents injected / executed (skipped: no ControlNet) | {ex['gesture_intents_injected']} / "
+              f"{ex['gesture_intents_executed']} ({ex['gesture_intents_skipped']}) |",
+              f"| dialogue sent / delivered | {ex['dialogue_sent']} / {ex['dialogue_delivered']} |",
+              f"| locomotion commanded / executed (rejected by runtime, by robot; in progress at the end) | "
+              f"{ex['locomotion_commanded']} / {ex['locomotion_executed']} ({ex['locomotion_rejected_by_runtime']}, "
+              f"{ex['locomotion_rejected_by_robot']}; {ex['locomotion_in_progress_at_end']}) |"]
     lines += ["", "## Runtime", "",
               f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
               f"(budget {res['budget_s'] * 1e3:.0f} ms)",
@@ -260,23 +427,41 @@ def to_markdown(res: dict) -> str:
               f"- targets clipped to the joint range before sending: {sim['targets_clipped']}",
               f"- self-contacts by pair: {sim['self_contacts_by_pair'] or 'none'}",
               f"- torque saturations by joint: {sim['torque_saturations_per_joint'] or 'none'}",
-              f"- locomotion: executed {sim['locomotion_final_pose']} vs commanded {sim['locomotion_commanded_pose']}",
-              ""]
-    lines += [f"![{f}]({f})" for f in res["figures"]]
+              f"- locomotion: final pelvis pose {sim['locomotion_final_pose']} vs integrated command "
+              f"{sim['locomotion_commanded_pose']}"]
+    for c in sim.get("locomotion", []):
+        unit = "m" if c["action"] == "move" else "deg" if c["action"] == "turn" else "s"
+        done = (f"executed {c['executed']:.3f} {unit}, error {c['error']:.3f} {unit}" if "executed" in c
+                else "finished" if c["finished"] else "still running at the end")
+        lines.append(f"  - t={c['start']:.1f}-{c['end']:.1f} s: {c['action']} {c['direction']} {c['magnitude']:g} "
+                     f"{unit}: {done}")
+    for cmd in res.get("locomotion_commands", []):
+        if cmd["status"] != "accepted":
+            lines.append(f"  - t={cmd['t']:.1f} s: {cmd['cmd'].get('action')} {cmd['cmd'].get('direction')} "
+                         f"{cmd['cmd'].get('magnitude')}: {cmd['status']}")
+    lines += [""] + [f"![{f}]({f})" for f in res["figures"]]
     return "\n".join(lines) + "\n"
 
 
 def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: Any = None, cognitive_name: str = "none",
               ckpt: str = "", thresholds: Thresholds | None = None, runtime_cfg: Any = None,
-              sim_cfg: dict | None = None, to_joints: Any = None, render: bool = True) -> dict:
-    """Run the check and write its report; returns the results dict (``passed`` inside)."""
+              sim_cfg: dict | None = None, to_joints: Any = None, render: bool = True,
+              waive: tuple[str, ...] | list[str] = ()) -> dict:
+    """Run the check and write its report; returns the results dict (``passed`` inside).
+
+    ``waive``: figure names (:data:`FIGURES`) allowed to be "not measured". Raises
+    :class:`ConfigError` for an unknown name or a session shorter than one chunk.
+    """
     from proact.eval.speed import machine_info
     from proact.robot.sim import SimG1
     from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
     from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
 
+    waive = tuple(waive)
+    unknown = set(waive) - set(FIGURES)
+    if unknown:  # before minutes of simulation, not after
+        raise ConfigError(f"waive: unknown figure(s) {sorted(unknown)}; known: {', '.join(FIGURES)}")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     th = thresholds or Thresholds()
     rcfg = runtime_cfg or RuntimeConfig()
     sim = SimG1(**(sim_cfg or {}))
@@ -285,11 +470,14 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     verbal = LoggingVerbalSink()
     runtime = DualSystemRuntime(generator, session, cognitive=cognitive, motion_sinks=[recorder, sim_sink],
                                 verbal_sink=verbal, robot=sim_sink, cfg=rcfg)
+    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     rt = runtime.run()
     sim_report = sim.report()
     sim_summary, rt_summary = sim_report.summary(), rt.summary()
-    checks = evaluate(sim_summary, rt_summary, th)
+    ex = exercised(sim_summary, rt_summary, sim_sink.commands)
+    limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
+    checks = evaluate(sim_summary, rt_summary, th, ex=ex, limb_p95=limb_p95, waive=waive)
     figures = _plots(out, sim_report, rt, rcfg.budget_s)
     if render:
         name = render_robot(out, sim, sim_sink)
@@ -297,7 +485,8 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
             figures.append(name)
     np.save(out / "motion.npy", recorder.frames())
     res = {
-        "passed": all(c["passed"] for c in checks), "checks": checks,
+        "passed": all(c["passed"] for c in checks), "checks": checks, "waived": list(waive), "exercised": ex,
+        "limb_direction_p95_deg": limb_p95,
         "session": str(getattr(session, "path", None) or "synthetic"), "ckpt": ckpt, "cognitive": cognitive_name,
         "generator_dtype": str(getattr(getattr(generator, "gen", generator), "dtype", "unknown")).removeprefix("torch."),
         "budget_s": rcfg.budget_s, "thresholds": asdict(th), "runtime": rt_summary, "robot": sim_summary,

@@ -119,6 +119,14 @@ class RuntimeReport:
     cognitive_failures: int
     plans_applied: dict[str, int] = field(default_factory=dict)
     locomotion_rejected: int = 0
+    # what happened to the triggered plans: taken at a chunk boundary, replaced in the slot by
+    # a newer one before any boundary took them (dropped), or finished after the last boundary
+    plans_triggered: int = 0
+    plans_taken: int = 0
+    plans_dropped: int = 0
+    plans_after_end: int = 0
+    gestures_executed: int = 0  # injected intents the generator then generated a chunk under
+    dialogue_delivered: int = 0  # prefills the verbal sink recorded
     chunk_log: list[dict] = field(default_factory=list)
     cycle_log: list[dict] = field(default_factory=list)
     verbal: list[dict] = field(default_factory=list)
@@ -138,9 +146,17 @@ class LatestSlot:
         self._fresh = False
         self.writes = 0
 
-    def put(self, value: Any) -> None:
+    def put(self, value: Any) -> Any:
+        """Store ``value``; returns the fresh value it displaced unread (``None`` if none)."""
+        displaced = self._value if self._fresh else None
         self._value, self._fresh = value, True
         self.writes += 1
+        return displaced
+
+    @property
+    def fresh(self) -> Any:
+        """The unread value (``None`` when it was taken)."""
+        return self._value if self._fresh else None
 
     def take(self) -> Any:
         if not self._fresh:
@@ -173,12 +189,21 @@ class DualSystemRuntime:
         self.chunk_s = self.cfg.chunk_frames / FPS
         dur = session.duration if self.cfg.max_seconds is None else min(session.duration, self.cfg.max_seconds)
         self.n_chunks = int(dur // self.chunk_s)
+        if self.n_chunks < 1:
+            # nothing would be generated, simulated or timed: every figure would be vacuous
+            where = getattr(session, "path", None) or "the session"
+            raise ConfigError(f"{where}: {dur:g} s of audio is shorter than one chunk "
+                              f"({self.cfg.chunk_frames} frames = {self.chunk_s:g} s); nothing to run")
         self.feed_s = self.cfg.feed_frames / FPS
         self.n_feeds = int(np.ceil(self.n_chunks * self.chunk_s / self.feed_s - 1e-9))
         self._cycles: list[Any] = []
         self._plans = {"gesture": 0, "dialogue": 0, "locomotion": 0}
         self._loco_rejected = 0
         self._intent_left = 0
+        self._dropped: list[int] = []  # cycle indices of triggered plans replaced unread
+        self._taken = 0
+        self._pending_intent: str | None = None  # injected, not yet generated under
+        self._gestures_executed = 0
         self._verbal_tasks: list[asyncio.Task] = []
         self._busy_s = 0.0  # compute time of the 30 fps path: features, generator, sinks
         self.channels = tuple(self.cfg.channels)
@@ -196,10 +221,21 @@ class DualSystemRuntime:
         return (StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram),
                 StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram))
 
+    def _offer(self, rec: Any) -> None:
+        """Hand a cycle's record to the behavioral loop; a triggered plan it replaces unread
+        is counted as dropped (the slot keeps only the newest)."""
+        displaced = self.slot.put(rec)
+        if displaced is not None and displaced.triggered:
+            self._dropped.append(displaced.index)
+            log.warning("plan of cycle %d dropped: replaced by cycle %d before a chunk boundary took it",
+                        displaced.index, rec.index)
+
     def _apply_plan(self, t: float) -> None:
         """Take the newest plan (if any) and route its channels; called at chunk boundaries."""
         rec = self.slot.take()
+        new_intent = False
         if rec is not None and rec.triggered:
+            self._taken += 1
             plan = rec.plan
             intent = (plan.get("motion_intent") or "").strip()
             if intent and "gesture" not in self.channels:
@@ -209,6 +245,7 @@ class DualSystemRuntime:
                 self.gen.set_intention(intent)
                 self._intent_left = self.cfg.intention_chunks
                 self._plans["gesture"] += 1
+                self._pending_intent, new_intent = intent, True
             prefill = (plan.get("dialogue_prefill") or "").strip() if "dialogue" in self.channels else ""
             if prefill and self.verbal is not None:
                 self._plans["dialogue"] += 1
@@ -226,10 +263,17 @@ class DualSystemRuntime:
                 except Exception as exc:  # busy or out of range: counted, never fatal
                     self._loco_rejected += 1
                     log.info("t=%.1fs locomotion %s rejected: %s", t, cmd, exc)
-        elif self._intent_left > 0:
+        # an intent lasts intention_chunks chunks, whether or not other plans arrive meanwhile
+        if not new_intent and self._intent_left > 0:
             self._intent_left -= 1
             if self._intent_left == 0:
                 self.gen.set_intention(None)
+
+    def _generated_under(self, intention: str | None) -> None:
+        """Count an injected intent as executed once a chunk is generated under it."""
+        if self._pending_intent is not None and intention == self._pending_intent:
+            self._gestures_executed += 1
+            self._pending_intent = None
 
     def _feed_audio(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Samples of feed step ``i`` (boundaries rounded once, so no sample is lost)."""
@@ -295,10 +339,11 @@ class DualSystemRuntime:
                 ca, cu = pend_a[:n], pend_u[:n]
                 pend_a, pend_u = pend_a[n:], pend_u[n:]
                 while cycle_i < len(self._cycles) and self._cycles[cycle_i].t_end <= audio_ready:
-                    self.slot.put(self._cycles[cycle_i])
+                    self._offer(self._cycles[cycle_i])
                     cycle_i += 1
                 self._apply_plan(audio_ready)
                 intention = getattr(self.gen, "intention", None)
+                self._generated_under(intention)
                 t0 = time.perf_counter()
                 motion = np.asarray(self.gen.step(ca, cu))
                 gen_s = time.perf_counter() - t0
@@ -370,6 +415,7 @@ class DualSystemRuntime:
                     ready = now()
                     self._apply_plan(ready)
                     intention = getattr(self.gen, "intention", None)
+                    self._generated_under(intention)
                     ca, cu = pend_a[:n], pend_u[:n]
                     pend_a, pend_u = pend_a[n:], pend_u[n:]
                     t0 = time.perf_counter()
@@ -421,7 +467,7 @@ class DualSystemRuntime:
                     rec = None
                 if rec is not None:
                     self._cycles.append(rec)
-                    self.slot.put(rec)
+                    self._offer(rec)
                 if done.is_set():
                     break
                 # wait for whichever comes first: the minimum cycle spacing or the end
@@ -494,6 +540,12 @@ class DualSystemRuntime:
             cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
             plans_applied=dict(self._plans, gesture_skipped=self._skipped_gestures),
             locomotion_rejected=self._loco_rejected,
+            plans_triggered=sum(1 for c in self._cycles if c.triggered),
+            plans_taken=self._taken, plans_dropped=len(self._dropped),
+            # the fast clock never offers cycles ending after the last boundary; the wall clock
+            # leaves the newest one unread in the slot
+            plans_after_end=sum(1 for c in self._cycles if c.triggered) - self._taken - len(self._dropped),
+            gestures_executed=self._gestures_executed, dialogue_delivered=len(verbal),
             chunk_log=[asdict(c) for c in chunks],
             cycle_log=[{"index": c.index, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
                         "motivation": c.motivation, "failure": c.failure,

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import wave
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from proact.errors import DataError
+from proact.errors import ConfigError, DataError
 
 log = logging.getLogger(__name__)
 
@@ -118,11 +119,17 @@ class RecordedSession:
 
 
 # A small scripted conversation placed over the synthetic turns: a visitor at a lab desk.
+# The user's lines are written so that the heuristic cognitive system (and any planner)
+# has a reason to use every channel within the first minute: a greeting (gesture), a
+# request to come closer and later to step back (move), to turn and turn back (turn), and
+# a question about a placed object that the memory can answer (dialogue). Requests that
+# move the robot are at least two user lines apart, so one finishes before the next comes.
 _USER_LINES = [
-    "Hi, is this the robotics lab?", "I am looking for the poster session.", "What does this robot do?",
-    "That sounds interesting.", "Can it recognise people?", "I left my bag somewhere here.",
-    "How long have you been working on this?", "I have a meeting at three.", "Could you explain that again?",
-    "I think I understand now.", "Is there coffee somewhere?", "Thanks, that helps.",
+    "Hello! Is this the robotics lab?", "Could you come closer? I can hardly hear you.",
+    "I put my bag on the chair.", "What does this robot do?", "Can you turn left to see the poster?",
+    "Where did I leave my bag?", "That sounds interesting.", "Could you step back a little?",
+    "How long have you been working on this?", "I have a meeting at three.", "Please turn right again.",
+    "Thanks, that helps.",
 ]
 _AGENT_LINES = [
     "Yes, welcome to the lab.", "The posters are down the hall on the left.", "I talk with visitors and guide tours.",
@@ -143,6 +150,8 @@ def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> 
     """A deterministic two-party session of ``seconds`` with scripted transcript and captions."""
     from proact.data import synthdyad as syn
 
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
+        raise ConfigError(f"a synthetic session needs a finite positive length in seconds, got {seconds!r}")
     rng = np.random.default_rng(seed)
     sr = sr or syn.SR
     tl = syn.make_timeline(rng, float(seconds))
