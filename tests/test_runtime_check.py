@@ -173,3 +173,26 @@ def test_non_finite_and_unmeasured_figures_fail(g1_ckpt, tmp_path) -> None:
     rows = evaluate(empty, res["runtime"], th, ex=res["exercised"], limb_p95="n/a")
     assert {r["id"] for r in rows if r["status"] == "not measured"} >= {
         "targets_out_of_range", "vel_violations", "torque_saturation", "min_self_distance", "tracking_rmse"}
+
+
+def test_retargeting_generator_reports_limb_directions(tmp_path, g1_mjcf) -> None:
+    """A human-format model driven through the retargeter: the check's limb figure is measured
+    from the retargeter's per-frame human/robot bone angles, and forgotten on reset."""
+    from test_runtime_study import export_tiny_human
+
+    from proact.inference import load_generator
+    from proact.robot.limbs import LIMBS
+    from proact.runtime.__main__ import RetargetedGenerator
+
+    gen = RetargetedGenerator(load_generator(export_tiny_human(tmp_path / "bb.pt"), steps=2))
+    assert gen.limb_direction_p95_deg() is None  # nothing streamed: not measured, not zero
+    z = np.zeros((30, 181), np.float32)
+    for _ in range(2):
+        assert gen.step(z, z).shape == (30, 29)
+    seen = gen._limb_errors  # one angle per streamed frame and limb, from Retargeter.last
+    p95 = gen.limb_direction_p95_deg()
+    assert p95 is not None and set(p95) == set(LIMBS)
+    assert all(len(v) == 60 for v in seen.values())
+    assert p95 == {k: pytest.approx(float(np.percentile(v, 95))) for k, v in seen.items()}
+    gen.reset()
+    assert gen.limb_direction_p95_deg() is None

@@ -97,17 +97,24 @@ class RetargetedGenerator:
         self.gen, self.fmt = gen, gen.motion_format
         self.rt = Retargeter(self.fmt.skeleton)
         self.rt.reset()  # one continuous stream: each frame warm-starts from the previous
+        self._limb_errors: dict[str, list[float]] = {}
 
     def step(self, audio_agent: Any, audio_user: Any) -> Any:
         import numpy as np
 
         rot, root = self.fmt.decode_rotmats(np.asarray(self.gen.step(audio_agent, audio_user), np.float64))
-        angles = np.stack([self.rt.step(r, p) for r, p in zip(rot, root, strict=True)])
+        frames = []
+        for r, p in zip(rot, root, strict=True):
+            frames.append(self.rt.step(r, p))
+            for limb, deg in self.rt.last.get("limb_errors_deg", {}).items():
+                self._limb_errors.setdefault(limb, []).append(deg)
+        angles = np.stack(frames)
         return np.concatenate([angles, np.zeros((len(angles), 6))], axis=1)
 
     def reset(self) -> None:
         self.gen.reset()
         self.rt.reset()
+        self._limb_errors = {}
 
     def set_intention(self, text: str | None) -> None:
         self.gen.set_intention(text)
@@ -121,14 +128,18 @@ class RetargetedGenerator:
         return bool(self.gen.has_controlnet)
 
     def limb_direction_p95_deg(self) -> dict[str, float] | None:
-        """Per limb, the p95 over the stream of the angle (deg) between the human and the
-        robot bone direction, for the deployment check's ``limb_direction_p95`` figure.
+        """Per limb, the p95 over every frame streamed since :meth:`reset` of the angle
+        (deg) between the human and the robot bone direction in the pelvis heading frame
+        (:mod:`proact.robot.limbs`), for the deployment check's ``limb_direction_p95``.
 
-        Not collected yet: ``None`` makes the check read "not measured" (a FAIL unless
-        waived), never a silent pass. The retargeter's limb-direction API
-        (:mod:`proact.robot.limbs`) is to be wired in here.
+        ``None`` when no limb was measured (the check then reads "not measured"); a
+        non-finite angle is kept, so the check fails on it.
         """
-        return None
+        import numpy as np
+
+        out = {k: float(np.percentile(v, 95)) if np.isfinite(v).all() else float("nan")
+               for k, v in self._limb_errors.items() if v}
+        return out or None
 
 
 def load_robot_generator(cfg: dict) -> Any:
