@@ -1,6 +1,7 @@
 """Speed suite ``retarget``: human -> G1 retargeting frames per second.
 
     python -m proact.eval speed suite=retarget [corpus=data/synthdyad max_clips=24 workers=2]
+    python -m proact.eval speed suite=retarget bvh=../shared/data/bvh   # real BVH files (a file or a folder)
 
 For each configuration -- ``full`` (joint + velocity limits + capsule collision
 avoidance, the shipped default) and, in the same run, ``baseline`` (the same without
@@ -10,7 +11,10 @@ wall-clock and from process CPU time (on a shared machine the CPU-time figure is
 free core delivers). ``workers`` processes (one per core) then retarget all clips
 concurrently, which gives the throughput of the whole machine. Quality figures (IK
 error, limit/velocity violations, minimum self-distance) come with each configuration so
-a speed-up that breaks the checks shows.
+a speed-up that breaks the checks shows. With ``bvh=`` (a file, a folder of ``*.bvh`` or a
+comma list) the clips are real motion capture files instead, each resampled to 30 fps
+with its own skeleton, joint map and axes detected; every row then also gives the
+limb-direction check's worst p95.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import numpy as np
 
 DEFAULTS: dict[str, Any] = {
     "corpus": "data/synthdyad",
+    "bvh": None,
     "max_clips": 24,
     "repeats": 3,
     "warmup": 1,
@@ -72,12 +77,84 @@ def _worker_run(i: int) -> int:
     return _W["rt"].retarget_vectors(_W["xs"][i], _W["fmt"]).frames
 
 
+def _bvh_paths(spec: Any) -> list[Path]:
+    from proact.errors import ConfigError
+
+    out: list[Path] = []
+    for part in str(spec).split(","):
+        p = Path(part.strip())
+        out += sorted(p.glob("*.bvh")) if p.is_dir() else [p]
+    missing = [str(p) for p in out if not p.is_file()]
+    if missing or not out:
+        raise ConfigError(f"bvh={spec!r}: no such BVH file(s) {missing or '(folder has no *.bvh)'}")
+    return out
+
+
+def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str, Any]]:
+    """One row per configuration over the real files (median fps over files)."""
+    from proact.data.bvh import read_bvh, resample
+    from proact.errors import BVHError
+    from proact.robot.retarget import RetargetConfig, Retargeter
+
+    clips = []
+    for p in _bvh_paths(cfg["bvh"]):
+        m = read_bvh(p)
+        if m.num_frames == 0:
+            raise BVHError(p, "has no frames (Frames: 0)")
+        m = resample(m, 30)
+        scale = 0.01 if float(np.ptp(m.skeleton.rest_positions(), axis=0).max()) > 5.0 else 1.0
+        clips.append((p.name, m.skeleton, m.local_rotmats(), m.root_positions(), scale))
+    rows = []
+    reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
+    for name in names:
+        wall, cpu, results = [], [], []
+        for fname, sk, rot, root, scale in clips:
+            rt = Retargeter(sk, RetargetConfig(source_scale=scale, **CONFIGS[name]), mjcf=cfg["mjcf"])
+            holder: dict[str, Any] = {}
+
+            def once(rt: Any = rt, rot: Any = rot, root: Any = root, holder: dict[str, Any] = holder) -> None:
+                holder["r"] = rt.retarget(rot, root)
+
+            m_ = timer.median_time(once, repeats=reps, warmup=warm, label=f"{name} {fname}")
+            wall.append(len(rot) / m_["median_s"])
+            cpu.append(len(rot) / m_["median_cpu_s"] if m_["median_cpu_s"] > 0 else float("inf"))
+            results.append(holder["r"])
+        rows.append({
+            "config": name, "collision_avoidance": RetargetConfig(**CONFIGS[name]).collision_avoidance,
+            "velocity_limits": RetargetConfig(**CONFIGS[name]).velocity_limits, "clips": len(clips),
+            "files": [c[0] for c in clips], "median_fps_wall": float(np.median(wall)),
+            "median_fps_cpu": float(np.median(cpu)), "min_fps_cpu": float(np.min(cpu)),
+            "ik_error_mean_mm": float(np.concatenate([r.ik_error for r in results]).mean() * 1000),
+            "limit_violations": sum(r.limit_violations for r in results),
+            "velocity_violations": sum(r.velocity_violations for r in results),
+            "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
+            "collision_repairs": sum(r.collision_repairs for r in results),
+            "worst_limb_p95_deg": float(max(r.limb_check()["worst_p95_deg"] for r in results)),
+        })  # fmt: skip
+    return rows
+
+
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     from proact.errors import ConfigError
     from proact.robot.retarget import RetargetConfig, Retargeter
 
-    fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
     names = [cfg["configs"]] if isinstance(cfg["configs"], str) else list(cfg["configs"])
+    if cfg.get("bvh"):
+        unknown = [n for n in names if n not in CONFIGS]
+        if unknown:
+            raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
+        rows = _run_bvh(cfg, timer, names)
+        by = {r["config"]: r for r in rows}
+        target = float(cfg["target_fps"])
+        summary: dict[str, Any] = {"target_fps": target}
+        if "full" in by:
+            summary |= {"full_median_fps_cpu": by["full"]["median_fps_cpu"], "full_min_fps_cpu": by["full"]["min_fps_cpu"],
+                        "meets_target_single_core_cpu": by["full"]["median_fps_cpu"] >= target}  # fmt: skip
+        return {"rows": rows, "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
+                                          "median_fps_cpu", "min_fps_cpu", "ik_error_mean_mm", "limit_violations",
+                                          "velocity_violations", "min_self_distance_mm", "worst_limb_p95_deg"],
+                "summary": summary, "corpus": str(cfg["bvh"])}  # fmt: skip
+    fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
     unknown = [n for n in names if n not in CONFIGS]
     if unknown:
         raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
