@@ -101,3 +101,23 @@ def test_skeleton_preset(g1_mjcf):
     assert sk.num_joints == 24 and sk.parents[0] == -1
     assert sk.parents[sk.index("left_knee_link")] == sk.index("left_hip_yaw_link")
     assert sk.parents[sk.index("left_shoulder_pitch_link")] == sk.index("torso_link")
+
+
+def test_leg_crossing_pairs(g1):
+    names = G.proxy_pair_names()
+    for a, b in (("left_thigh", "right_thigh"), ("left_shin", "right_shin"), ("left_foot", "right_foot")):
+        assert (a, b) in names
+    m = g1.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = g1.qpos_from_joints(g1.standing_pose())
+    mujoco.mj_kinematics(m, d)
+    legs = [i for i, (a, b) in enumerate(g1.proxy_pair_names) if a.startswith("left_") and b.startswith("right_")
+            and a.split("_")[1] in ("thigh", "shin", "foot")]
+    assert g1.self_distances(d)[legs].min() > 0.1  # standing: legs apart
+    q = g1.standing_pose()  # left leg swung across in front of the right one
+    q[g1.joint_index("left_hip_roll_joint")] = -0.5
+    q[g1.joint_index("left_hip_yaw_joint")] = -0.8
+    q[g1.joint_index("right_hip_roll_joint")] = 0.5
+    d.qpos[:] = g1.qpos_from_joints(q)
+    mujoco.mj_kinematics(m, d)
+    assert g1.self_distances(d)[legs].min() < 0

@@ -79,3 +79,31 @@ def test_render_synthdyad_clip(tmp_path: Path) -> None:
     vec, truth = sd.make_gesture_clip(0, 0, "wave", sd.BodyRig(fmt.skeleton), fmt)
     out = render_motion(vec, fmt.to_dict(), tmp_path / "wave.png", strip=True, k=5)
     assert out.stat().st_size > 2000
+
+
+def test_side_colours_for_prefixed_names():
+    from proact.render import joint_side
+
+    assert [joint_side(n) for n in ("mixamorig:LeftArm", "l_elbow", "L_Hip", "LHipJoint", "Left", "RightHand",
+                                    "r_knee", "Spine", "Head", "Lowerback")] == [  # fmt: skip
+        "left", "left", "left", "left", "left", "right", "right", "mid", "mid", "mid"]
+
+
+def test_side_by_side_frames_a_walk(tmp_path: Path) -> None:
+    from proact.render import render_side_by_side
+
+    walk = _positions()
+    walk[..., 0] += np.linspace(0, 5.0, 30)[:, None]  # the root travels 5 m
+    robot = _positions()
+    out = render_side_by_side(tmp_path / "s.png", walk[..., [2, 0, 1]], PARENTS, robot[..., [2, 0, 1]], PARENTS,
+                              [0, 29], human_names=["Hips", "Spine", "mixamorig:LeftArm", "mixamorig:LeftHand"])
+    img = iio.imread(out)[..., :3].astype(int)
+    # drawn in both frames (the last frame is not outside the panel: root-following)
+    w = img.shape[1] // 2
+    assert (img[:, :w] < 200).any() and (img[:, w:] < 200).any()
+    blue = (np.abs(img - [31, 119, 180]).sum(-1) < 60).sum()
+    assert blue > 20  # the prefixed left arm is coloured as left
+    with pytest.raises(MotionError, match="no frames"):
+        render_side_by_side(tmp_path / "e.png", np.zeros((0, 4, 3)), PARENTS, robot, PARENTS, [0])
+    with pytest.raises(MotionError, match="outside"):
+        render_side_by_side(tmp_path / "e.png", walk, PARENTS, robot, PARENTS, [30])
