@@ -139,7 +139,7 @@ def report(res: dict, out: Path) -> str:
 def render_clips(data: str | Path, out: str | Path) -> Path:
     """GIF + PNG strip of the exported synthdyad test clips (MP4 with their audio) and of a
     few text-motion clips titled with their caption; an index REPORT.md links them."""
-    from proact.audio.features import load_wav
+    from proact.audio.wav import load_wav
     from proact.data.clips import ClipDataset
     from proact.render import render_motion
 

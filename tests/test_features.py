@@ -9,7 +9,10 @@ import pytest
 
 pytest.importorskip("librosa")
 
-from proact.audio import features as F  # noqa: E402
+from proact.audio.layout import DELTA_HALF, FEATURE_DIM, FEATURE_SLICES, FPS, HOP, N_FFT, TEMPOGRAM_MODES  # noqa: E402
+from proact.audio.offline import extract_features  # noqa: E402
+from proact.audio.streaming import StreamingFeatureExtractor  # noqa: E402
+from proact.audio.wav import load_wav, write_wav  # noqa: E402
 from proact.errors import AudioError  # noqa: E402
 from proact.eval.speed_features import speech_like  # noqa: E402
 
@@ -19,7 +22,7 @@ RATES = [16000, 22050, 44100, 48000, 15360]
 @pytest.fixture(scope="session", autouse=True)
 def warm_librosa():
     """librosa's numba JIT (seconds) is paid once for the whole session."""
-    F.extract_features(np.zeros(16000, np.float32) + 1e-3, 16000)
+    extract_features(np.zeros(16000, np.float32) + 1e-3, 16000)
 
 
 def _noise(sr: int, seconds: float, seed: int = 0) -> np.ndarray:
@@ -31,13 +34,13 @@ def _stream(x: np.ndarray, sr: int, seed: int, mode: str = "centered", max_chunk
     """Push x in random chunk sizes (1 sample up to max_chunk); returns frames and the
     worst shortfall of emitted frames versus audio pushed, measured after every push."""
     rng = np.random.default_rng(seed)
-    ex = F.StreamingFeatureExtractor(sr, tempogram=mode, jit=jit)
+    ex = StreamingFeatureExtractor(sr, tempogram=mode, jit=jit)
     outs, i, worst = [], 0, 0
     while i < len(x):
         k = int(rng.integers(1, max_chunk))
         outs.append(ex.push(x[i : i + k]))
         i = min(len(x), i + k)
-        worst = max(worst, i * F.FPS // sr - sum(len(o) for o in outs))
+        worst = max(worst, i * FPS // sr - sum(len(o) for o in outs))
     outs.append(ex.flush())
     return np.concatenate(outs), worst, ex
 
@@ -45,29 +48,29 @@ def _stream(x: np.ndarray, sr: int, seed: int, mode: str = "centered", max_chunk
 @pytest.mark.parametrize("sr", RATES)
 def test_shape_and_finite_at_every_rate(sr):
     n = int(sr * 2.37) + 11  # not a whole number of frames
-    f = F.extract_features(np.resize(_noise(sr, 3), n), sr)
-    assert f.shape == (round(n * 30 / sr), F.FEATURE_DIM) == (71, 181)
+    f = extract_features(np.resize(_noise(sr, 3), n), sr)
+    assert f.shape == (round(n * 30 / sr), FEATURE_DIM) == (71, 181)
     assert f.dtype == np.float32 and np.isfinite(f).all()
-    assert sum(s.stop - s.start for s in F.FEATURE_SLICES.values()) == F.FEATURE_DIM
+    assert sum(s.stop - s.start for s in FEATURE_SLICES.values()) == FEATURE_DIM
 
 
 def test_unknown_tempogram_mode_is_a_config_error():
     from proact.errors import ConfigError
 
     with pytest.raises(ConfigError, match="tempogram='full'"):
-        F.StreamingFeatureExtractor(16000, tempogram="full")
+        StreamingFeatureExtractor(16000, tempogram="full")
     with pytest.raises(ConfigError):
-        F.extract_features(np.zeros(100), 16000, tempogram="full")
+        extract_features(np.zeros(100), 16000, tempogram="full")
 
 
 def test_empty_and_bad_wave():
-    assert F.extract_features(np.zeros(0), 48000).shape == (0, 181)
+    assert extract_features(np.zeros(0), 48000).shape == (0, 181)
     with pytest.raises(AudioError, match="NaN or Inf"):
-        F.extract_features(np.array([0.0, np.nan, 0.0]), 16000)
+        extract_features(np.array([0.0, np.nan, 0.0]), 16000)
     with pytest.raises(AudioError, match="mono wave"):
-        F.extract_features(np.zeros((2, 100)), 16000)
+        extract_features(np.zeros((2, 100)), 16000)
     with pytest.raises(AudioError, match="sample rate"):
-        F.extract_features(np.zeros(100), 0)
+        extract_features(np.zeros(100), 0)
 
 
 def test_blocks_mean_what_they_say():
@@ -78,15 +81,15 @@ def test_blocks_mean_what_they_say():
     clicks = np.arange(int(0.25 * sr), len(t), sr // 2)
     for c in clicks:
         x[c : c + 96] += 0.8 * np.hanning(96)
-    f = F.extract_features(x, sr)
-    chroma = f[:, F.FEATURE_SLICES["chroma"]]
+    f = extract_features(x, sr)
+    chroma = f[:, FEATURE_SLICES["chroma"]]
     assert np.bincount(chroma[10:-10].argmax(axis=1)).argmax() == 9
     onset = f[:, 52]
     peaks = np.flatnonzero(onset > onset.mean() + 2 * onset.std())
     click_frames = np.round(clicks / sr * 30).astype(int)
     assert all(np.min(np.abs(click_frames - p)) <= 3 for p in peaks)
     assert len(set(np.round(peaks / 15))) >= 10  # nearly every click is seen
-    tg = f[60:-60, F.FEATURE_SLICES["tempogram"]].mean(axis=0)
+    tg = f[60:-60, FEATURE_SLICES["tempogram"]].mean(axis=0)
     assert tg[0] == pytest.approx(1.0, abs=1e-5)  # max-normalised at lag 0
     assert 14 <= int(np.argmax(tg[5:40])) + 5 <= 16  # the 15-frame period
     mfcc = f[:, :20]
@@ -98,25 +101,25 @@ def test_blocks_mean_what_they_say():
 
 
 @pytest.mark.parametrize("sr", RATES)
-@pytest.mark.parametrize("mode", F.TEMPOGRAM_MODES)
+@pytest.mark.parametrize("mode", TEMPOGRAM_MODES)
 def test_streaming_equals_offline(sr, mode):
     x = speech_like(4.3, sr, seed=sr) + 0.01 * _noise(sr, 4.3)[: int(round(4.3 * sr))]
-    off = F.extract_features(x, sr, tempogram=mode)
+    off = extract_features(x, sr, tempogram=mode)
     st, worst, ex = _stream(x, sr, seed=sr + len(mode), mode=mode)
     assert st.shape == off.shape
     assert ex.warmup_frames == 0
     np.testing.assert_array_less(np.abs(st - off).max(), 1e-4)  # from the first frame on
-    startup = 0 if mode == "centered" else F._HALF  # frames 0-3 wait for frame 8 once
+    startup = 0 if mode == "centered" else DELTA_HALF  # frames 0-3 wait for frame 8 once
     assert worst <= ex.latency_frames + startup
     assert worst >= ex.latency_frames - 1  # the documented latency is not padded
 
 
-@pytest.mark.parametrize("mode", F.TEMPOGRAM_MODES)
+@pytest.mark.parametrize("mode", TEMPOGRAM_MODES)
 @pytest.mark.parametrize("sr", [48000, 22050])
 def test_numpy_path_equals_offline_too(sr, mode):
     """The numpy fallback (no numba) gives the same frames as the compiled kernels."""
     x = speech_like(3.0, sr, seed=7)
-    off = F.extract_features(x, sr, tempogram=mode)
+    off = extract_features(x, sr, tempogram=mode)
     st_np, _, ex = _stream(x, sr, seed=1, mode=mode, jit=False)
     assert ex._jit is None
     st_jit, _, ex = _stream(x, sr, seed=1, mode=mode, jit=True)
@@ -128,7 +131,7 @@ def test_numpy_path_equals_offline_too(sr, mode):
                                                       (8000, 2.0, 900)])
 def test_streaming_random_signal_tiny_and_large_chunks(sr, seconds, max_chunk):
     x = _noise(sr, seconds, seed=3)
-    off = F.extract_features(x, sr)
+    off = extract_features(x, sr)
     st, _, _ = _stream(x, sr, seed=max_chunk, max_chunk=max_chunk)
     assert np.abs(st - off).max() <= 1e-4
 
@@ -137,8 +140,8 @@ def test_streaming_random_signal_tiny_and_large_chunks(sr, seconds, max_chunk):
 def test_streaming_survives_a_reused_chunk_buffer(sr):
     """Audio callbacks refill one array: the extractor must not keep views of it."""
     x = speech_like(2.5, sr, seed=9).astype(np.float64)
-    off = F.extract_features(x, sr)
-    ex = F.StreamingFeatureExtractor(sr)
+    off = extract_features(x, sr)
+    ex = StreamingFeatureExtractor(sr)
     chunk = np.empty(sr // 30)
     outs = []
     for i in range(0, len(x), len(chunk)):
@@ -155,7 +158,7 @@ def test_streaming_short_inputs(seconds):
     """Fewer than 9 frames: the delta edge rule and the end padding still agree."""
     sr = 16000
     x = _noise(sr, seconds, seed=1)
-    off = F.extract_features(x, sr)
+    off = extract_features(x, sr)
     st, _, _ = _stream(x, sr, seed=2, max_chunk=500)
     assert st.shape == off.shape
     if len(off):
@@ -165,12 +168,12 @@ def test_streaming_short_inputs(seconds):
 def test_streaming_buffers_stay_bounded_and_reset_repeats():
     sr = 48000
     x = speech_like(20.0, sr, seed=5)
-    ex = F.StreamingFeatureExtractor(sr)
+    ex = StreamingFeatureExtractor(sr)
     chunk = sr // 30
     first = np.concatenate([ex.push(x[i : i + chunk]) for i in range(0, len(x), chunk)] + [ex.flush()])
     # O(window) state after 600 frames: nothing grows with the stream's length
     assert len(ex._F.a) <= 1024 and len(ex._on.a) <= 1024
-    assert len(ex._y) < F.N_FFT + F.HOP and len(ex._rs.buf) < 2 * chunk
+    assert len(ex._y) < N_FFT + HOP and len(ex._rs.buf) < 2 * chunk
     with pytest.raises(RuntimeError, match="reset"):
         ex.push(x[:10])
     ex.reset()
@@ -187,8 +190,8 @@ def test_streaming_buffers_stay_bounded_and_reset_repeats():
 def test_wav_round_trip(tmp_path):
     sr = 22050
     stereo = np.stack([speech_like(0.5, sr, 1), speech_like(0.5, sr, 2)])
-    path = F.write_wav(tmp_path / "a.wav", stereo, sr)
-    wave, rate = F.load_wav(path, expect_channels=2, expect_sr=sr)
+    path = write_wav(tmp_path / "a.wav", stereo, sr)
+    wave, rate = load_wav(path, expect_channels=2, expect_sr=sr)
     assert rate == sr and wave.shape == stereo.shape and wave.dtype == np.float32
     np.testing.assert_allclose(wave, np.clip(stereo, -1, 1), atol=1.0 / 32767)
 
@@ -201,7 +204,7 @@ def test_wav_matches_libsndfile(tmp_path, fmt, subtype):
     path = tmp_path / f"{fmt}_{subtype}.wav"
     sf.write(path, data, 16000, format=fmt, subtype=subtype)
     ref, sr = sf.read(path, dtype="float32", always_2d=True)
-    wave, rate = F.load_wav(path, expect_channels=2)
+    wave, rate = load_wav(path, expect_channels=2)
     assert rate == sr == 16000
     np.testing.assert_allclose(wave, ref.T, atol=1e-6)
 
@@ -215,19 +218,19 @@ def _float_wav(path, data: np.ndarray, sr: int, ch: int = 1) -> None:
 
 def test_wav_float_and_24bit(tmp_path):
     _float_wav(tmp_path / "f.wav", np.array([0.5, -0.25, 1.0]), 8000)
-    wave, sr = F.load_wav(tmp_path / "f.wav")
+    wave, sr = load_wav(tmp_path / "f.wav")
     assert sr == 8000 and np.allclose(wave, [[0.5, -0.25, 1.0]])
     vals = np.array([-(1 << 23), -1, 0, 1 << 22], dtype=np.int64)
     b = b"".join(int(v & 0xFFFFFF).to_bytes(3, "little") for v in vals)
     fmt = struct.pack("<HHIIHH", 1, 1, 16000, 48000, 3, 24)
     (tmp_path / "i24.wav").write_bytes(b"RIFF" + struct.pack("<I", 36 + len(b)) + b"WAVE" + b"fmt "
                                        + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(b)) + b)
-    wave, _ = F.load_wav(tmp_path / "i24.wav")
+    wave, _ = load_wav(tmp_path / "i24.wav")
     np.testing.assert_allclose(wave[0], vals / float(1 << 23))
 
 
 def test_wav_errors_name_the_file(tmp_path):
-    good = F.write_wav(tmp_path / "good.wav", speech_like(0.3, 16000), 16000)
+    good = write_wav(tmp_path / "good.wav", speech_like(0.3, 16000), 16000)
     raw = good.read_bytes()
     cases = {
         "truncated.wav": (raw[: len(raw) // 2], "truncated"),
@@ -239,16 +242,16 @@ def test_wav_errors_name_the_file(tmp_path):
     for name, (content, msg) in cases.items():
         (tmp_path / name).write_bytes(content)
         with pytest.raises(AudioError, match=msg) as exc:
-            F.load_wav(tmp_path / name)
+            load_wav(tmp_path / name)
         assert name in str(exc.value) and exc.value.path.endswith(name)
     with pytest.raises(AudioError, match="48000 Hz") as exc:
-        F.load_wav(good, expect_sr=48000)
+        load_wav(good, expect_sr=48000)
     assert "good.wav" in str(exc.value)
     with pytest.raises(AudioError, match="mono where 2 channels") as exc:
-        F.load_wav(good, expect_channels=2)
+        load_wav(good, expect_channels=2)
     assert "good.wav" in str(exc.value)
     with pytest.raises(AudioError, match="file not found") as exc:
-        F.load_wav(tmp_path / "missing.wav")
+        load_wav(tmp_path / "missing.wav")
     assert "missing.wav" in str(exc.value)
 
 
@@ -261,12 +264,12 @@ def test_float_wav_with_nan_names_the_file_channel_and_sample(tmp_path):
     sf.write(path, data, 16000, subtype="FLOAT")
     with pytest.raises(AudioError, match=r"nan_float\.wav: float samples contain NaN/Inf: channel 1, sample 800 "
                                          r"\(0\.050 s\) is nan; 1 non-finite") as exc:
-        F.load_wav(path, expect_channels=2)
+        load_wav(path, expect_channels=2)
     assert exc.value.path == str(path)
     # the same refusal for a float64 file with an inf, written by hand
     _float_wav(tmp_path / "inf.wav", np.array([0.1, np.inf, 0.2]), 8000)
     with pytest.raises(AudioError, match=r"inf\.wav: .*channel 0, sample 1 .* is inf"):
-        F.load_wav(tmp_path / "inf.wav")
+        load_wav(tmp_path / "inf.wav")
 
 
 @pytest.mark.parametrize("subtype", ["FLOAT", "DOUBLE"])
@@ -277,11 +280,11 @@ def test_float_wav_far_outside_unit_range_is_refused_headroom_is_kept(tmp_path, 
     sf.write(path, pcm_units, 16000, subtype=subtype)
     with pytest.raises(AudioError, match=rf"pcm_units_{subtype}\.wav: float samples reach 3\.27\d*e\+04, far outside "
                                          r"\[-1, 1\].*first at channel 0, sample \d+"):
-        F.load_wav(path)
+        load_wav(path)
     # +6 dBFS of headroom is legal float audio: returned as stored, not clipped or rescaled
     hot = np.sin(np.linspace(0, 20, 4000)) * 2.0
     sf.write(tmp_path / "hot.wav", hot, 16000, subtype=subtype)
-    wave, _ = F.load_wav(tmp_path / "hot.wav")
+    wave, _ = load_wav(tmp_path / "hot.wav")
     np.testing.assert_allclose(wave[0], hot, atol=1e-6)
     assert wave.flags.writeable and wave.dtype == np.float32
     # a float64 value beyond float32's range is reported as a peak, not as an inf
@@ -289,4 +292,4 @@ def test_float_wav_far_outside_unit_range_is_refused_headroom_is_kept(tmp_path, 
     huge[7] = 1e300
     sf.write(tmp_path / "huge.wav", huge, 16000, subtype="DOUBLE")
     with pytest.raises(AudioError, match=r"huge\.wav: float samples reach 1e\+300.*sample 7"):
-        F.load_wav(tmp_path / "huge.wav")
+        load_wav(tmp_path / "huge.wav")

@@ -182,7 +182,7 @@ def prepared(tmp_path_factory):
 
 
 def test_build_corpus_layout_and_truth(prepared) -> None:
-    from proact.audio.features import load_wav
+    from proact.audio.wav import load_wav
     from proact.data.bvh import bvh_to_vectors, read_bvh
     from proact.data.clips import ClipDataset, read_manifest
 

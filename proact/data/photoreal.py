@@ -92,7 +92,7 @@ def wrap_global_rotation(pose: np.ndarray, speaker: str) -> np.ndarray:
 
 def read_scene(folder: str | Path, name: str, split: str = "train", speaker: str | None = None) -> Scene:
     """Read and check one scene; every inconsistency raises naming the file."""
-    from proact.audio.features import load_wav
+    from proact.audio.wav import load_wav
 
     root = Path(folder)
     pose_path, wav_path = root / f"{name}_body_pose.npy", root / f"{name}_audio.wav"
@@ -129,7 +129,7 @@ def scene_clips(scene: Scene, clip_len: int = 150, features=None) -> list:
     The tail shorter than one clip is dropped and counted in the clip meta of the last clip
     (the official eval protocol also cuts non-overlapping chunks).
     """
-    from proact.audio.features import extract_features
+    from proact.audio.offline import extract_features
     from proact.data.clips import Clip
 
     feats = features or extract_features

@@ -70,7 +70,8 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
     (T', 181) frames."""
     import librosa
 
-    from proact.audio.features import HOP, N_MFCC, SR, TEMPO_WIN, resample
+    from proact.audio.layout import HOP, N_MFCC, SR, TEMPO_WIN
+    from proact.audio.resample import resample
 
     y = resample(wave, sr)
     mfcc = librosa.feature.mfcc(y=y, sr=SR, n_mfcc=N_MFCC, hop_length=HOP)
@@ -82,7 +83,7 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
 
 
 def _stream(wave: np.ndarray, sr: int, chunk: int, tempogram: str, jit: bool | None = None) -> int:
-    from proact.audio.features import StreamingFeatureExtractor
+    from proact.audio.streaming import StreamingFeatureExtractor
 
     ex = StreamingFeatureExtractor(sr, tempogram=tempogram, jit=jit)
     n = 0
@@ -93,7 +94,7 @@ def _stream(wave: np.ndarray, sr: int, chunk: int, tempogram: str, jit: bool | N
 
 def _push_latencies(wave: np.ndarray, sr: int, chunk: int, tempogram: str) -> np.ndarray:
     """CPU seconds of each push() call in one streaming pass."""
-    from proact.audio.features import StreamingFeatureExtractor
+    from proact.audio.streaming import StreamingFeatureExtractor
 
     ex = StreamingFeatureExtractor(sr, tempogram=tempogram)
     out = []
@@ -113,7 +114,8 @@ def _baseline(wave: np.ndarray, sr: int, window_s: float, every_s: float) -> int
 
 
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
-    from proact.audio.features import StreamingFeatureExtractor, extract_features
+    from proact.audio.offline import extract_features
+    from proact.audio.streaming import StreamingFeatureExtractor
 
     dur = float(cfg["duration_s"])
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])

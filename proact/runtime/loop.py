@@ -216,7 +216,7 @@ class DualSystemRuntime:
 
     # ------------------------------------------------------------------ shared pieces
     def _extractors(self) -> tuple[Any, Any]:
-        from proact.audio.features import StreamingFeatureExtractor
+        from proact.audio.streaming import StreamingFeatureExtractor
 
         return (StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram),
                 StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram))

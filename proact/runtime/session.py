@@ -85,7 +85,7 @@ class RecordedSession:
 
     @classmethod
     def load(cls, folder: str | Path) -> RecordedSession:
-        from proact.audio.features import load_wav
+        from proact.audio.wav import load_wav
 
         d = Path(folder)
         meta_path = d / "session.json"

@@ -141,7 +141,8 @@ def build_synthdyad(
 
     from tqdm.auto import tqdm
 
-    from proact.audio.features import extract_features, write_wav
+    from proact.audio.offline import extract_features
+    from proact.audio.wav import write_wav
     from proact.data.bvh import vectors_to_bvh, write_bvh
     from proact.data.clips import write_clips
 

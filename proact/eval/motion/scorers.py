@@ -12,7 +12,7 @@ import numpy as np
 from proact.errors import ConfigError, DataError
 from proact.eval.motion.corpus import Corpus
 
-ONSET_DIM = 52  # onset strength in the 181-d feature layout (proact.audio.features.FEATURE_SLICES)
+ONSET_DIM = 52  # onset strength in the 181-d feature layout (proact.audio.layout.FEATURE_SLICES)
 FEATURE_SR, FEATURE_HOP = 15360, 512  # the features' internal rate: 15360 / 512 = 30 frames/s
 
 
