@@ -25,7 +25,7 @@ import logging
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from proact.cli import parse_overrides
 from proact.errors import ConfigError, ProactError
@@ -106,7 +106,9 @@ class RetargetedGenerator:
         frames = []
         for r, p in zip(rot, root, strict=True):
             frames.append(self.rt.step(r, p))
-            for limb, deg in self.rt.last.get("limb_errors_deg", {}).items():
+            # Retargeter.last["limb_errors_deg"]: limb -> this frame's angle (deg)
+            last = cast("dict[str, float]", self.rt.last.get("limb_errors_deg", {}))
+            for limb, deg in last.items():
                 self._limb_errors.setdefault(limb, []).append(deg)
         angles = np.stack(frames)
         return np.concatenate([angles, np.zeros((len(angles), 6))], axis=1)

@@ -245,7 +245,7 @@ def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds, *, ex: dict | 
         ("plans_rejected_or_dropped", ex["plans_dropped"] + ex["locomotion_rejected_by_runtime"]
          + ex["locomotion_rejected_by_robot"] + ex["gesture_intents_skipped"] if ex["plans_triggered"] else None,
          th.max_plans_rejected_or_dropped, "<="),
-        ("limb_direction_p95", None if limb_p95 is None or limb_p95 == "n/a" else _worst(list(limb_p95.values())),
+        ("limb_direction_p95", _worst(list(limb_p95.values())) if isinstance(limb_p95, dict) else None,
          th.max_limb_direction_p95_deg, "<="),
     ]
     out = []
