@@ -27,7 +27,7 @@ DEFAULTS = {"src": None, "sheet": None, "out": "data/seg_captions.jsonl", "model
 def items_from_seg(src: Path, sheet: Path, n_frames: int, limit: int = 0) -> list:
     from proact.data import seg as S
     from proact.data.annotate import AnnotationItem, skeleton_frames_jpeg
-    from proact.data.bvh import read_bvh
+    from proact.data.bvh.parse import read_bvh
 
     entries, _ = S.match_files(S.read_sheet(sheet), src)
     items = []

@@ -230,7 +230,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         corpus = manifest["corpus"]
         rt = Retargeter(skeleton, cfg, mjcf=a["mjcf"])
     else:
-        from proact.data.bvh import read_bvh, resample
+        from proact.data.bvh.convert import resample
+        from proact.data.bvh.parse import read_bvh
 
         motion = read_bvh(a["bvh"])
         if motion.num_frames == 0:

@@ -14,14 +14,20 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from proact.data import bvh
-from proact.errors import BVHError
-from proact.motion.representation import (
-    MotionFormat,
-    axis_rotmat,
-    euler_to_rotmat,
-    expmap_to_rotmat,
+from proact.data.bvh.clip import BVHMotion
+from proact.data.bvh.convert import (
+    bvh_to_vectors,
+    convert_up_axis,
+    resample,
+    scale_units,
+    up_axis_matrix,
+    vectors_to_bvh,
 )
+from proact.data.bvh.parse import parse_bvh, read_bvh
+from proact.data.bvh.write import format_bvh, write_bvh
+from proact.errors import BVHError
+from proact.motion.representation import MotionFormat
+from proact.motion.rotations import axis_rotmat, euler_to_rotmat, expmap_to_rotmat
 from proact.motion.skeleton import seg51_bvh_header, seg51_skeleton
 
 RNG = np.random.default_rng(99)
@@ -70,7 +76,7 @@ def random_seg_frames(t: int) -> np.ndarray:
 def test_read_small_file_structure(tmp_path):
     p = tmp_path / "small.bvh"
     p.write_text(SMALL)
-    m = bvh.read_bvh(p)
+    m = read_bvh(p)
     assert m.skeleton.names == ["Hips", "Spine", "Arm"]
     assert m.skeleton.parents == [-1, 0, 1]
     assert m.channels[2] == ["Yrotation", "Xrotation", "Zrotation"]
@@ -81,7 +87,7 @@ def test_read_small_file_structure(tmp_path):
 
 
 def test_small_file_kinematics_hand_computed():
-    m = bvh.parse_bvh(SMALL)
+    m = parse_bvh(SMALL)
     pos = m.positions()
     # frame 0: rest pose, root translated to (1, 90, 2): translation channels replace the OFFSET
     np.testing.assert_allclose(pos[0], [[1, 90, 2], [1, 100, 2], [21, 100, 2]], atol=1e-12)
@@ -100,7 +106,7 @@ def test_root_without_translation_channels_stays_at_its_offset():
     text = SMALL.replace("CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
                          "CHANNELS 3 Xrotation Yrotation Zrotation")
     rows = text.split("MOTION")[0] + "MOTION\nFrames: 1\nFrame Time: 0.0333333\n" + " ".join(["0"] * 12) + "\n"
-    m = bvh.parse_bvh(rows)
+    m = parse_bvh(rows)
     np.testing.assert_allclose(m.root_positions(), [[0.0, 90.0, 0.0]])
 
 
@@ -109,10 +115,10 @@ def test_seg_layout_read_write_read_round_trip(tmp_path):
     frames = random_seg_frames(12)
     src = tmp_path / "ARM_FLEX-1.bvh"
     src.write_text(seg_text(frames))
-    m1 = bvh.read_bvh(src)
+    m1 = read_bvh(src)
     assert m1.skeleton.num_joints == 51 and len(m1.skeleton.end_sites) == 13 and m1.fps == 60.0
-    out = bvh.write_bvh(tmp_path / "out" / "copy.bvh", m1)
-    m2 = bvh.read_bvh(out)
+    out = write_bvh(tmp_path / "out" / "copy.bvh", m1)
+    m2 = read_bvh(out)
     assert m2.skeleton.names == m1.skeleton.names and m2.skeleton.parents == m1.skeleton.parents
     assert m2.channels == m1.channels
     np.testing.assert_allclose(m2.frames, m1.frames, atol=1e-5, rtol=0)
@@ -129,11 +135,11 @@ def test_vectors_to_bvh_and_back_round_trip_and_fk_agree(tmp_path):
     e = RNG.normal(size=(t, 51, 3)) * 0.5
     p = np.cumsum(RNG.normal(size=(t, 3)) * 0.02, 0) + [0, 0.9, 0]
     x = fmt.encode(e, p)
-    m = bvh.vectors_to_bvh(x, fmt)  # centimetres, SeG channel layout, 30 fps
-    path = bvh.write_bvh(tmp_path / "gen.bvh", m)
-    back = bvh.read_bvh(path)
+    m = vectors_to_bvh(x, fmt)  # centimetres, SeG channel layout, 30 fps
+    path = write_bvh(tmp_path / "gen.bvh", m)
+    back = read_bvh(path)
     np.testing.assert_allclose(back.positions() * 0.01, fmt.positions(x), atol=1e-6)
-    x2, fmt2 = bvh.bvh_to_vectors(back, fmt)
+    x2, fmt2 = bvh_to_vectors(back, fmt)
     assert fmt2 is fmt and x2.shape == x.shape
     # exp-maps can differ by 2 pi turns; compare rotations, and positions/velocities directly
     np.testing.assert_allclose(expmap_to_rotmat(fmt.decode(x2)[0]), expmap_to_rotmat(e), atol=1e-6)
@@ -142,17 +148,17 @@ def test_vectors_to_bvh_and_back_round_trip_and_fk_agree(tmp_path):
 
 
 def test_bvh_to_vectors_resamples_60_to_30_and_checks_the_format():
-    m = bvh.parse_bvh(seg_text(random_seg_frames(121) * 0.2))
-    x, fmt = bvh.bvh_to_vectors(m, name="seg")
+    m = parse_bvh(seg_text(random_seg_frames(121) * 0.2))
+    x, fmt = bvh_to_vectors(m, name="seg")
     assert x.shape == (61, 51 * 3 + 6) and fmt.fps == 30
     np.testing.assert_allclose(x[:, fmt.root_pos_slice], m.root_positions()[::2] * 0.01, atol=1e-12)
-    other = MotionFormat(bvh.parse_bvh(SMALL).skeleton)
+    other = MotionFormat(parse_bvh(SMALL).skeleton)
     with pytest.raises(Exception, match="do not match"):
-        bvh.bvh_to_vectors(m, other)
+        bvh_to_vectors(m, other)
 
 
 # ---------------------------------------------------------------- resampling
-def constant_velocity_motion(fps: float, seconds: float, omega: np.ndarray, vel: np.ndarray) -> bvh.BVHMotion:
+def constant_velocity_motion(fps: float, seconds: float, omega: np.ndarray, vel: np.ndarray) -> BVHMotion:
     """SeG skeleton whose root and left elbow turn at constant angular velocity ``omega``."""
     sk = seg51_skeleton().scaled(100.0)
     t = np.arange(int(round(seconds * fps)) + 1) / fps
@@ -161,7 +167,7 @@ def constant_velocity_motion(fps: float, seconds: float, omega: np.ndarray, vel:
     rot[:, 0] = turn
     rot[:, sk.index("LeftElbow")] = turn
     root = t[:, None] * vel + [0, 89.5, 0]
-    return bvh.BVHMotion.from_rotmats(sk, rot, root, 1.0 / fps)
+    return BVHMotion.from_rotmats(sk, rot, root, 1.0 / fps)
 
 
 @pytest.mark.parametrize("dst", [30.0, 45.0, 25.0])
@@ -169,8 +175,8 @@ def test_resample_keeps_constant_velocity_rotation_exact(dst):
     omega = np.array([0.3, 2.0, -1.2])  # rad/s, > 360 degrees over the clip on one axis
     vel = np.array([30.0, 0.0, -12.0])  # cm/s
     src = constant_velocity_motion(60.0, 4.0, omega, vel)
-    m = bvh.parse_bvh(bvh.format_bvh(src))  # through text, so frame time is a rounded 1/60
-    out = bvh.resample(m, dst)
+    m = parse_bvh(format_bvh(src))  # through text, so frame time is a rounded 1/60
+    out = resample(m, dst)
     n = int(np.floor(4.0 * dst + 1e-9)) + 1
     assert out.num_frames == n and out.fps == pytest.approx(dst)
     t = np.arange(n) / dst
@@ -189,8 +195,8 @@ def test_resample_interpolates_halfway_with_slerp_not_euler_lerp():
     frames = np.zeros((2, 156))
     frames[:, 1] = 89.5
     frames[:, 6:8] = [[170.0, 10.0], [-170.0, 10.0]]  # Chest: Zrotation, Xrotation
-    m = bvh.parse_bvh(seg_text(frames, frame_time="0.5"))
-    out = bvh.resample(m, 4.0)
+    m = parse_bvh(seg_text(frames, frame_time="0.5"))
+    out = resample(m, 4.0)
     assert out.num_frames == 3
     mid = out.local_rotmats()[1, 1]
     # the short way from 170 to -170 about z passes through 180 (a linear blend of the
@@ -201,20 +207,20 @@ def test_resample_interpolates_halfway_with_slerp_not_euler_lerp():
 
 # ---------------------------------------------------------------- units and axes
 def test_scale_units_and_up_axis_conversion():
-    m = bvh.parse_bvh(seg_text(random_seg_frames(5)))
-    metres = bvh.scale_units(m, 0.01)
+    m = parse_bvh(seg_text(random_seg_frames(5)))
+    metres = scale_units(m, 0.01)
     np.testing.assert_allclose(metres.positions(), m.positions() * 0.01, atol=1e-12)
     np.testing.assert_allclose(metres.local_rotmats(), m.local_rotmats(), atol=1e-12)
-    c = bvh.up_axis_matrix("y", "z")
+    c = up_axis_matrix("y", "z")
     np.testing.assert_allclose(c @ [0, 1.0, 0], [0, 0, 1.0])  # up goes to up
-    zup = bvh.convert_up_axis(m, "y", "z")
+    zup = convert_up_axis(m, "y", "z")
     np.testing.assert_allclose(zup.positions(), m.positions() @ c.T, atol=1e-9)
     np.testing.assert_allclose(zup.skeleton.offsets[0], [0.0, 0.0, 89.5], atol=1e-12)
-    back = bvh.convert_up_axis(zup, "z", "y")
+    back = convert_up_axis(zup, "z", "y")
     np.testing.assert_allclose(back.positions(), m.positions(), atol=1e-9)
     np.testing.assert_allclose(back.local_rotmats(), m.local_rotmats(), atol=1e-9)
     with pytest.raises(ValueError):
-        bvh.up_axis_matrix("x", "y")
+        up_axis_matrix("x", "y")
 
 
 # ---------------------------------------------------------------- bad input
@@ -226,16 +232,16 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
 
 def test_missing_file_and_directory(tmp_path):
     with pytest.raises(BVHError, match=r"nothere\.bvh: file does not exist"):
-        bvh.read_bvh(tmp_path / "nothere.bvh")
+        read_bvh(tmp_path / "nothere.bvh")
     with pytest.raises(BVHError, match="not a regular file"):
-        bvh.read_bvh(tmp_path)
+        read_bvh(tmp_path)
 
 
 def test_binary_garbage(tmp_path):
     p = tmp_path / "garbage.bvh"
     p.write_bytes(b"\xff\xfe\x00HIER")
     with pytest.raises(BVHError, match=r"garbage\.bvh: not a text BVH"):
-        bvh.read_bvh(p)
+        read_bvh(p)
 
 
 @pytest.mark.parametrize(
@@ -267,7 +273,7 @@ def test_binary_garbage(tmp_path):
 def test_bad_files_raise_bvh_error_naming_file_and_reason(tmp_path, name, mutate, message):
     p = write(tmp_path, name, mutate(SMALL))
     with pytest.raises(BVHError) as info:
-        bvh.read_bvh(p)
+        read_bvh(p)
     assert str(p) in str(info.value)
     assert info.value.path == str(p)
 
@@ -276,10 +282,10 @@ def test_bad_files_raise_bvh_error_naming_file_and_reason(tmp_path, name, mutate
 
 
 def test_write_refuses_nan(tmp_path):
-    m = bvh.parse_bvh(SMALL)
+    m = parse_bvh(SMALL)
     bad = m.with_frames(np.where(np.arange(15) == 3, np.nan, m.frames))
     with pytest.raises(BVHError, match="NaN"):
-        bvh.write_bvh(tmp_path / "x.bvh", bad)
+        write_bvh(tmp_path / "x.bvh", bad)
 
 
 # ---------------------------------------------------------------- fuzzing
@@ -323,22 +329,22 @@ def mutated_bvh(draw):
 @given(mutated_bvh())
 def test_fuzz_reader_raises_only_bvh_error(text):
     try:
-        m = bvh.parse_bvh(text, path="fuzz.bvh")
+        m = parse_bvh(text, path="fuzz.bvh")
     except BVHError as exc:
         assert "fuzz.bvh" in str(exc)
         return
     # whatever parsed must be usable
     assert np.isfinite(m.frames).all()
     m.positions()
-    bvh.parse_bvh(bvh.format_bvh(m))
+    parse_bvh(format_bvh(m))
 
 
 def test_tolerated_variants_bom_crlf_and_colon_spacing(tmp_path):
     text = SMALL.replace("Frames: 2", "Frames:2").replace("Frame Time: 0.0333333", "Frame Time :\t0.0333333")
     p = tmp_path / "variant.bvh"
     p.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
-    m = bvh.read_bvh(p)
-    np.testing.assert_array_equal(m.frames, bvh.parse_bvh(SMALL).frames)
+    m = read_bvh(p)
+    np.testing.assert_array_equal(m.frames, parse_bvh(SMALL).frames)
 
 
 def test_z_up_files_convert_to_the_y_up_format():
@@ -346,19 +352,19 @@ def test_z_up_files_convert_to_the_y_up_format():
     e = RNG.normal(size=(6, 51, 3)) * 0.4
     p = np.cumsum(RNG.normal(size=(6, 3)) * 0.02, 0) + [0, 0.9, 0]
     x = fmt.encode(e, p)
-    zup = bvh.vectors_to_bvh(x, fmt, up_axis="z")
+    zup = vectors_to_bvh(x, fmt, up_axis="z")
     # heights are along z in the file
     np.testing.assert_allclose(zup.positions()[:, 0, 2], p[:, 1] * 100, atol=1e-9)
     np.testing.assert_allclose(zup.skeleton.offsets[1], fmt.skeleton.offsets[1][[0, 2, 1]] * [100, -100, 100], atol=1e-9)
-    back, _ = bvh.bvh_to_vectors(bvh.parse_bvh(bvh.format_bvh(zup)), fmt, up_axis="z")
+    back, _ = bvh_to_vectors(parse_bvh(format_bvh(zup)), fmt, up_axis="z")
     np.testing.assert_allclose(fmt.positions(back), fmt.positions(x), atol=1e-6)
 
 
 def test_from_rotmats_reproduces_mixed_channel_layouts():
-    m = bvh.parse_bvh(SMALL)
-    again = bvh.BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
+    m = parse_bvh(SMALL)
+    again = BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
                                        m.channels, translations=m.local_translations())
     np.testing.assert_allclose(again.frames, m.frames, atol=1e-9)
     with pytest.raises(BVHError, match="cannot write rotations"):
-        bvh.BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
+        BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
                                    [["Xposition", "Yposition", "Zposition", "Xrotation"], ["Zrotation"], []])

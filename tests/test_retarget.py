@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("mink")
 
 from proact.errors import ConfigError, RetargetError  # noqa: E402
-from proact.motion.representation import expmap_to_rotmat  # noqa: E402
+from proact.motion.rotations import expmap_to_rotmat  # noqa: E402
 from proact.motion.skeleton import Skeleton, seg51_skeleton, synthetic_skeleton  # noqa: E402
 from proact.robot.retarget import (  # noqa: E402
     RetargetConfig,
@@ -144,7 +144,8 @@ def test_bad_shapes_and_nan(rt):
 @pytest.fixture(scope="module")
 def tiny_corpus(tmp_path_factory):
     from proact.data.clips import Clip, write_clips
-    from proact.motion.representation import MotionFormat, rotmat_to_expmap
+    from proact.motion.representation import MotionFormat
+    from proact.motion.rotations import rotmat_to_expmap
 
     root = tmp_path_factory.mktemp("tiny") / "tinyhuman"
     fmt = MotionFormat(SK, name="synthetic")
@@ -229,7 +230,9 @@ def test_speed_suite_retarget(tiny_corpus, tmp_path, g1_mjcf):
 
 def test_bvh_input_seg_layout_60fps_cm(tmp_path, g1_mjcf):
     """A SeG-layout BVH (centimetres, 60 fps) written here -> resampled and retargeted."""
-    from proact.data.bvh import BVHMotion, format_bvh, read_bvh
+    from proact.data.bvh.clip import BVHMotion
+    from proact.data.bvh.parse import read_bvh
+    from proact.data.bvh.write import format_bvh
     from proact.motion.skeleton import Skeleton
 
     sk_cm = Skeleton.from_bvh_header(__import__("proact.motion.skeleton", fromlist=["x"]).seg51_bvh_header())
@@ -244,7 +247,7 @@ def test_bvh_input_seg_layout_60fps_cm(tmp_path, g1_mjcf):
 
 
 def test_temporal_filter_removes_source_jitter(g1_mjcf):
-    from proact.motion.representation import rotmat_to_expmap
+    from proact.motion.rotations import rotmat_to_expmap
 
     rot, root = smooth_motion(SK, T=60, amp=0.3, hz=0.5, only=ARMS)
     ex = rotmat_to_expmap(rot) + np.random.default_rng(1).normal(0, 0.04, (60, SK.num_joints, 3))

@@ -17,7 +17,10 @@ import pytest
 
 pytest.importorskip("mink")
 
-from proact.data.bvh import BVHMotion, read_bvh, resample, write_bvh  # noqa: E402
+from proact.data.bvh.clip import BVHMotion  # noqa: E402
+from proact.data.bvh.convert import resample  # noqa: E402
+from proact.data.bvh.parse import read_bvh  # noqa: E402
+from proact.data.bvh.write import write_bvh  # noqa: E402
 from proact.errors import BVHError, ConfigError  # noqa: E402
 from proact.motion.skeleton import seg51_skeleton, synthetic_skeleton  # noqa: E402
 from proact.robot.joint_maps import detect_joint_map, parse_map_arg, resolve_joint_map  # noqa: E402
@@ -47,7 +50,7 @@ def _script():
 
 def _walkish(sk, T=90, seed=0):
     """Arm and leg swings around a lowered-arm pose on a T-pose Y-up skeleton."""
-    from proact.motion.representation import expmap_to_rotmat
+    from proact.motion.rotations import expmap_to_rotmat
 
     t = np.arange(T)[:, None] / 30
     ex = np.zeros((T, sk.num_joints, 3))

@@ -66,7 +66,8 @@ def _motion(fmt: MotionFormat, t: int) -> np.ndarray:
 
 
 def test_bvh_socket_stream_reaches_a_receiver(tmp_path) -> None:
-    from proact.data.bvh import parse_hierarchy, vectors_to_bvh
+    from proact.data.bvh.convert import vectors_to_bvh
+    from proact.data.bvh.parse import parse_hierarchy
 
     fmt = MotionFormat(synthetic_skeleton(), "synth")
     x = _motion(fmt, 45)

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from proact.data import seg as S
-from proact.data.bvh import BVHMotion, parse_hierarchy, write_bvh
+from proact.data.bvh.clip import BVHMotion
+from proact.data.bvh.parse import parse_hierarchy
+from proact.data.bvh.write import write_bvh
 from proact.errors import DataError
 from proact.motion.skeleton import seg51_bvh_header
 

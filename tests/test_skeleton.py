@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from proact.errors import MotionError
-from proact.motion.representation import axis_rotmat, expmap_to_rotmat
+from proact.motion.rotations import axis_rotmat, expmap_to_rotmat
 from proact.motion.skeleton import (
     Skeleton,
     seg51_bvh_header,

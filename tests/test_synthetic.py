@@ -183,7 +183,8 @@ def prepared(tmp_path_factory):
 
 def test_build_corpus_layout_and_truth(prepared) -> None:
     from proact.audio.wav import load_wav
-    from proact.data.bvh import bvh_to_vectors, read_bvh
+    from proact.data.bvh.convert import bvh_to_vectors
+    from proact.data.bvh.parse import read_bvh
     from proact.data.clips import ClipDataset, read_manifest
 
     out, result = prepared

@@ -47,7 +47,10 @@ def retarget_one(sk, rot, root, scale):
 
 
 def main(argv: list[str]) -> dict:
-    from proact.data.bvh import BVHMotion, read_bvh, resample, write_bvh
+    from proact.data.bvh.clip import BVHMotion
+    from proact.data.bvh.convert import resample
+    from proact.data.bvh.parse import read_bvh
+    from proact.data.bvh.write import write_bvh
     from proact.errors import DataError
     from proact.robot.reexport import Y_UP_TO_Z_UP, axis_rotation, change_up, rename, turn_rest
 

@@ -192,7 +192,7 @@ class ParamToJointRotations:
     def to_expmap(self, pose: np.ndarray) -> np.ndarray:
         """pose (T, 104) -> exp-map joint vectors (T, (J+1)*3 + 6) in the library layout
         (root exp-map first, then joints, then root position and root velocity)."""
-        from proact.motion.representation import euler_to_rotmat, rotmat_to_expmap
+        from proact.motion.rotations import euler_to_rotmat, rotmat_to_expmap
 
         root_pos, root_xyz, joints = self(pose)
         rots = np.concatenate([root_xyz[:, None], joints], axis=1)

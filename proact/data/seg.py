@@ -168,7 +168,10 @@ def bvh_to_clips(path: Path, fmt, clip_len: int = 150, fps: int = FPS) -> tuple[
     Returns the windows and the number of padded frames. Long files give consecutive
     windows with a final window aligned to the end (overlap instead of dropping frames).
     """
-    from proact.data.bvh import bvh_to_vectors, read_bvh
+    from proact.data.bvh.convert import bvh_to_vectors
+
+    # SeG files are in centimetres at 60 fps; bvh_to_vectors resamples (slerp) and scales
+    from proact.data.bvh.parse import read_bvh
 
     # SeG files are in centimetres at 60 fps; bvh_to_vectors resamples (slerp) and scales
     x, _ = bvh_to_vectors(read_bvh(path), fmt, scale=0.01, fps=fps)

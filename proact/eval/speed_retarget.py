@@ -92,7 +92,8 @@ def _bvh_paths(spec: Any) -> list[Path]:
 
 def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str, Any]]:
     """One row per configuration over the real files (median fps over files)."""
-    from proact.data.bvh import read_bvh, resample
+    from proact.data.bvh.convert import resample
+    from proact.data.bvh.parse import read_bvh
     from proact.errors import BVHError
     from proact.robot.retarget import RetargetConfig, Retargeter
 

@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from proact.errors import MotionError
+from proact.motion.bvh_hierarchy import BVHHierarchy, scan_hierarchy
+from proact.motion.rotations import check_finite_array, check_rotmats, expmap_to_rotmat, is_torch
 
 
 class Skeleton:
@@ -147,14 +149,17 @@ class Skeleton:
                         {k: v * factor for k, v in self.end_sites.items()})
 
     @classmethod
+    def from_bvh_hierarchy(cls, hierarchy: BVHHierarchy) -> Skeleton:
+        """The skeleton of a parsed BVH HIERARCHY (file units, End Sites kept)."""
+        return cls(hierarchy.names, hierarchy.parents, hierarchy.offsets, hierarchy.end_sites)
+
+    @classmethod
     def from_bvh_header(cls, text: str, path: str | PathLike[str] | None = None, scale: float = 1.0) -> Skeleton:
         """Parse the HIERARCHY of a BVH text (the MOTION part may be absent).
 
         ``scale`` multiplies the offsets (0.01 turns centimetres into metres).
         """
-        from proact.data.bvh import parse_hierarchy
-
-        skel, _channels = parse_hierarchy(text, path)
+        skel = cls.from_bvh_hierarchy(scan_hierarchy(text.splitlines(), None if path is None else str(path)))
         return skel.scaled(scale) if scale != 1.0 else skel
 
     # ---- forward kinematics ---------------------------------------------------------------
@@ -194,8 +199,6 @@ class Skeleton:
         root_pos = np.asarray(root_pos, dtype=rotmats.dtype)
         self._check_fk(rotmats, root_pos)
         if check:
-            from proact.motion.representation import check_finite_array, check_rotmats
-
             check_rotmats(rotmats, self.names, what="FK")
             check_finite_array(root_pos, "FK root positions")
             if offsets is not None:
@@ -248,10 +251,8 @@ class Skeleton:
 
     def fk_expmap(self, expmap: Any, root_pos: Any) -> Any:
         """FK from exp-maps ``(..., J, 3)``; NumPy or torch by input type."""
-        from proact.motion.representation import _is_torch, expmap_to_rotmat
-
         r = expmap_to_rotmat(expmap)
-        return self.fk_torch(r, root_pos) if _is_torch(r) else self.fk(r, root_pos)
+        return self.fk_torch(r, root_pos) if is_torch(r) else self.fk(r, root_pos)
 
     def rest_positions(self) -> np.ndarray:
         """``(J, 3)`` world positions of the rest pose with the root at its rest offset."""

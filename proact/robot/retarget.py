@@ -467,7 +467,7 @@ class Retargeter:
 
     # -- solving ---------------------------------------------------------------------------
     def _solve_frame(self, tp: np.ndarray, tr: np.ndarray, iterations: int, limits: list[Any]) -> None:
-        from proact.motion.representation import rotmat_to_quat
+        from proact.motion.rotations import rotmat_to_quat
 
         mink = self.mink
         # one vectorised conversion, then assign: SE3.from_rotation_and_translation +
@@ -692,7 +692,7 @@ class Retargeter:
 
     def retarget_bvh(self, motion: Any, progress: bool | str = False) -> RetargetResult:
         """A :class:`proact.data.bvh.BVHMotion` (any frame rate; resampled to 30 fps)."""
-        from proact.data import bvh as bvh_mod
+        from proact.data.bvh import convert as bvh_mod
         from proact.errors import BVHError
 
         if motion.num_frames == 0:
@@ -715,7 +715,7 @@ def adversarial_motion(
 ``{Left,Right}{Shoulder,Elbow}``; RetargetError when the skeleton lacks them.
     Returns local rotations (T,J,3,3) and root positions (T,3) in skeleton units.
     """
-    from proact.motion.representation import expmap_to_rotmat
+    from proact.motion.rotations import expmap_to_rotmat
 
     rng = np.random.default_rng(seed)
     C = axis_change(up, forward)

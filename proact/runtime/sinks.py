@@ -66,7 +66,8 @@ def _human_format(fmt: Any) -> Any:
 
 def bvh_header(fmt: Any, fps: int = 30) -> str:
     """The HIERARCHY + MOTION preamble for a stream of unknown length (``Frames: 0``)."""
-    from proact.data.bvh import format_bvh, vectors_to_bvh
+    from proact.data.bvh.convert import vectors_to_bvh
+    from proact.data.bvh.write import format_bvh
 
     zero = np.zeros((1, _human_format(fmt).dim), np.float32)
     text = format_bvh(vectors_to_bvh(zero, fmt, fps=fps))
@@ -75,7 +76,7 @@ def bvh_header(fmt: Any, fps: int = 30) -> str:
 
 
 def bvh_lines(fmt: Any, frames: np.ndarray, fps: int = 30) -> list[str]:
-    from proact.data.bvh import vectors_to_bvh
+    from proact.data.bvh.convert import vectors_to_bvh
 
     m = vectors_to_bvh(np.asarray(frames, np.float32), fmt, fps=fps)
     return [" ".join(f"{v:.4f}" for v in row) for row in m.frames]
@@ -92,7 +93,8 @@ class BVHFileSink:
         self._frames.append(np.asarray(frame, np.float32))
 
     def close(self) -> None:
-        from proact.data.bvh import vectors_to_bvh, write_bvh
+        from proact.data.bvh.convert import vectors_to_bvh
+        from proact.data.bvh.write import write_bvh
 
         if self._frames:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -185,7 +187,7 @@ def receive_bvh(host: str, port: int, on_frame: Callable[[np.ndarray], None], ma
     """Connect to a :class:`BVHSocketSink`, parse its header and call ``on_frame(values)``
     for every frame line; returns (header text, frames received). Stops at ``max_frames``,
     when the sender closes, or after ``timeout_s`` without data."""
-    from proact.data.bvh import parse_hierarchy
+    from proact.data.bvh.parse import parse_hierarchy
 
     with socket.create_connection((host, port), timeout=timeout_s) as s:
         buf = b""

@@ -200,7 +200,7 @@ def motion_format() -> Any:
 
 def angles_to_vectors(rig: BodyRig, angles: np.ndarray, root_pos: np.ndarray, fmt: Any) -> np.ndarray:
     """(T, J, 3) body-axis angles + (T, 3) root -> (T, D) motion vectors (float32)."""
-    from proact.motion.representation import rotmat_to_expmap
+    from proact.motion.rotations import rotmat_to_expmap
 
     # every synthdyad rotation stays well below pi from the T-pose, so the exp-maps are
     # continuous in time without unwrapping

@@ -143,7 +143,8 @@ def build_synthdyad(
 
     from proact.audio.offline import extract_features
     from proact.audio.wav import write_wav
-    from proact.data.bvh import vectors_to_bvh, write_bvh
+    from proact.data.bvh.convert import vectors_to_bvh
+    from proact.data.bvh.write import write_bvh
     from proact.data.clips import write_clips
 
     root = Path(root)

@@ -48,7 +48,8 @@ def build_synthdyad_text(
 
     from tqdm.auto import tqdm
 
-    from proact.data.bvh import vectors_to_bvh, write_bvh
+    from proact.data.bvh.convert import vectors_to_bvh
+    from proact.data.bvh.write import write_bvh
     from proact.data.clips import Clip, write_clips
 
     root = Path(root)
