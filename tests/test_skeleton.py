@@ -203,3 +203,26 @@ def test_gradcheck_fk_torch_through_expmaps():
     e = torch.tensor(RNG.normal(size=(2, 3, 3)), dtype=torch.float64, requires_grad=True)
     p = torch.tensor(RNG.normal(size=(2, 3)), dtype=torch.float64, requires_grad=True)
     assert torch.autograd.gradcheck(f, (e, p), eps=1e-6, atol=1e-7)
+
+
+def test_motion_core_runs_without_the_data_layer():
+    """The skeleton presets (parsed from BVH text), FK, the motion format and its
+    serialisation load nothing from proact.data (or any layer above motion), in a fresh
+    interpreter where no other test could have imported it already."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from proact.motion.representation import MotionFormat\n"
+        "from proact.motion.skeleton import Skeleton, seg51_bvh_header, seg51_skeleton\n"
+        "sk = seg51_skeleton()\n"
+        "assert Skeleton.from_bvh_header(seg51_bvh_header(), scale=0.01) == sk\n"
+        "fmt = MotionFormat.from_dict(MotionFormat(sk, 'seg').to_dict())\n"
+        "x = np.zeros((2, fmt.dim))\n"
+        "assert fmt.positions(x).shape == (2, 51, 3)\n"
+        "assert sk.fk_expmap(np.zeros((2, 51, 3)), np.zeros((2, 3))).shape == (2, 51, 3)\n"
+        "print(sorted(m for m in sys.modules if m.startswith('proact.') and not m.startswith('proact.motion')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['proact.errors']", out
