@@ -59,5 +59,5 @@ threads: 1
 data_seed: 0
 
 # set by debug=fast_dev: {preset, overrides, batch_size} forced onto every DiT and data
-# module in the config (the tests' compose-and-shrink)
+# module in the config by proact/training/shrink.py (the tests' compose-and-shrink)
 shrink: null

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from proact.train import CONFIG_DIR, train
 from proact.training.checkpoint import load_model
@@ -114,3 +116,82 @@ def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
     assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 1200
     assert cfg.model.flow_loss.smooth_weight == 1.0 and cfg.model.flow_loss.smooth_space == "v"
     assert cfg.callbacks.last_checkpoint.save_last and cfg.auto_resume and cfg.export
+
+
+def _resolved(overrides: list[str], out: Path):
+    from proact.training.resolvers import resolve_config
+    from proact.training.shrink import apply_shrink
+
+    cfg = compose_train(overrides, out)
+    apply_shrink(cfg)
+    return resolve_config(cfg)
+
+
+def _planted_corpus(root: Path, manifest: str) -> Path:
+    """A data_dir whose corpora hold only a manifest: all that resolving the config reads."""
+    for name in ("synthdyad", "synthdyad_text"):
+        (root / name).mkdir(parents=True)
+        (root / name / "manifest.json").write_text(manifest)
+    return root
+
+
+@pytest.mark.parametrize("stage,dim_of", [("backbone", lambda n: n.motion_dim), ("diffusion", lambda n: n.motion_dim),
+                                          ("fgd_ae", lambda n: n.motion_dim), ("retrieval", lambda n: n.motion_dim),
+                                          ("joint", lambda n: n.base.motion_dim)])
+def test_model_dims_come_from_the_corpus_manifest(stage, dim_of, tmp_path):
+    fmt = {"kind": "g1", "name": "planted", "dim": 29}
+    data = _planted_corpus(tmp_path / "data", json.dumps({"motion_format": fmt, "feature_dim": 181}))
+    cfg = _resolved([f"stage={stage}", f"paths.data_dir={data}"], tmp_path)
+    assert dim_of(cfg.model.net) == 29
+    if stage in ("backbone", "diffusion"):
+        assert cfg.model.net.audio_dim == 362  # the config's own value, not the corpus'
+    # a manifest's own motion_dim wins over its format's dim (proact.training.data.corpus_dims)
+    other = _planted_corpus(tmp_path / "other", json.dumps({"motion_format": fmt, "motion_dim": 31}))
+    assert dim_of(_resolved([f"stage={stage}", f"paths.data_dir={other}"], tmp_path).model.net) == 31
+
+
+def test_a_broken_manifest_or_data_info_key_is_a_typed_error(tmp_path):
+    from proact.errors import ConfigError, DataError
+
+    data = _planted_corpus(tmp_path / "data", "{not json")
+    with pytest.raises(DataError, match=r"synthdyad/manifest.json.*not valid JSON"):
+        _resolved([f"paths.data_dir={data}"], tmp_path)
+    good = _planted_corpus(tmp_path / "good", json.dumps({"motion_format": {"dim": 5}}))
+    with pytest.raises(ConfigError, match=r"data_info:nope.*motion_dim, audio_dim, motion_format"):
+        _resolved([f"paths.data_dir={good}", "model.net.motion_dim=${data_info:nope}"], tmp_path)
+
+
+def test_total_steps_follow_the_trainer_unless_set(data_dir, tmp_path):
+    assert _resolved(_fast(data_dir) + ["trainer.max_steps=7"], tmp_path).model.total_steps == 7
+    assert _resolved(["trainer=gpu", f"paths.data_dir={data_dir}"], tmp_path).model.total_steps == 500000
+    assert _resolved(_fast(data_dir) + ["model.total_steps=3"], tmp_path).model.total_steps == 3
+
+
+def test_controlnet_base_and_format_are_read_from_the_backbone_and_the_data(data_dir, backbone, tmp_path):
+    from proact.training.nets import backbone_net_config
+
+    cfg = _resolved(_fast(data_dir) + ["stage=controlnet", f"backbone_ckpt={backbone}"], tmp_path)
+    base = OmegaConf.to_container(cfg.model.net.base)
+    assert base == backbone_net_config(str(backbone))
+    assert base["preset"] == "tiny" and base["overrides"]["width"] == 32  # the fast-dev backbone's
+    manifest = json.loads((data_dir / "synthdyad_text" / "manifest.json").read_text())
+    assert OmegaConf.to_container(cfg.model.net.expect_motion_format) == manifest["motion_format"]
+
+
+def test_fast_dev_shrinks_every_dit_and_batch_size_wherever_the_stage_keeps_them(tmp_path):
+    from proact.training.shrink import apply_shrink
+
+    def shrunk(overrides: list[str]):
+        cfg = compose_train(overrides, tmp_path)
+        apply_shrink(cfg)
+        return cfg
+
+    joint = shrunk(["stage=joint", "debug=fast_dev"])
+    assert joint.model.net.base.preset == "tiny" and joint.model.net.base.overrides.width == 32
+    assert (joint.data.audio.batch_size, joint.data.text.batch_size) == (4, 4)
+    gpu = shrunk(["experiment=backbone_paper_gpu", "debug=fast_dev"])
+    assert gpu.model.net.preset == "tiny" and (gpu.data.batch_size, gpu.data.num_workers) == (4, 0)
+    assert shrunk(["experiment=controlnet_small", "debug=fast_dev"]).model.net.expect_preset == "tiny"
+    assert shrunk(["stage=fgd_ae", "debug=fast_dev"]).model.net.preset == "ae32"  # not a DiT: no overrides
+    plain = shrunk(["stage=joint"])
+    assert plain.model.net.base.preset == "small" and plain.data.audio.batch_size == 32

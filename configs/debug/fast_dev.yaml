@@ -24,7 +24,7 @@ logger:
     flush_logs_every_n_steps: 1
 model:
   warmup_steps: 0
-shrink:                  # applied by proact.train to every DiT preset and batch size in the config
+shrink:                  # applied by proact/training/shrink.py to every DiT preset and batch size
   preset: tiny
   overrides: {width: 32, depth: 1, heads: 2, mlp_ratio: 2.0}
   batch_size: 4

@@ -7,5 +7,5 @@ optimizer:
   betas: [0.9, 0.99]
 warmup_steps: 50
 decay: cosine
-total_steps: 0      # 0 = trainer.max_steps (filled in by proact.train)
+total_steps: ${trainer.max_steps}   # schedule length; <= 0 = no decay
 min_lr_ratio: 0.1

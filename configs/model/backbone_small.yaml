@@ -6,7 +6,7 @@ _target_: proact.training.modules.BackboneModule
 net:
   _target_: proact.training.nets.build_dit
   preset: small
-  motion_dim: ???   # filled from the corpus manifest
+  motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
   audio_dim: 362    # agent || user, 181 each
   overrides: {}
 audio_dropout: 0.2        # per-sample audio dropout (paper)

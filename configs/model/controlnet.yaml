@@ -1,12 +1,13 @@
 # Text ControlNet on a frozen backbone. The base architecture is read from backbone_ckpt
-# (proact.train fills `net.base`), so this config works for every backbone preset.
+# (the `backbone_net` resolver, proact/training/resolvers.py), so this config works for
+# every backbone preset.
 defaults:
   - _optim
   - _self_
 _target_: proact.training.modules.ControlNetModule
 net:
   _target_: proact.training.nets.build_controlnet
-  base: null                 # = the backbone checkpoint's build_dit arguments
+  base: ${backbone_net:${.backbone_ckpt}}   # the backbone checkpoint's build_dit arguments
   text_dim: 384              # all-MiniLM-L6-v2 features
   backbone_ckpt: ${backbone_ckpt}
   expect_preset: null        # set e.g. `small` to insist on a backbone preset
@@ -18,6 +19,7 @@ net:
   # it 0.66 vs 1.97 on train captions and sampled gestures followed the caption
   options:
     text_aux: true
+  expect_motion_format: ${data_info:motion_format}   # the backbone must have the data's format
 text_encoder:
   _target_: proact.motion.text.build_text_encoder
   name: minilm

@@ -6,7 +6,7 @@ _target_: proact.training.modules.DiffusionModule
 net:
   _target_: proact.training.nets.build_dit
   preset: small
-  motion_dim: ???
+  motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
   audio_dim: 362
   overrides: {}
 num_timesteps: 1000

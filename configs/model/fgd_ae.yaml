@@ -6,6 +6,6 @@ _target_: proact.eval.stages.FGDAutoencoderModule
 net:
   _target_: proact.eval.feature_extractor.build_ae
   preset: ae32
-  motion_dim: ???   # filled from the corpus manifest
+  motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
   window: ${data.window}
   options: {}   # named `options`, not `overrides`: debug=fast_dev shrinks DiT overrides only

@@ -8,7 +8,7 @@ net:
   _target_: proact.training.nets.build_controlnet
   base:
     preset: small
-    motion_dim: ???
+    motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
     audio_dim: 362
     overrides: {}
   text_dim: 384

@@ -6,7 +6,7 @@ _target_: proact.eval.stages.RetrievalModule
 net:
   _target_: proact.eval.retrieval.build_retrieval
   preset: tmr_small
-  motion_dim: ???   # filled from the corpus manifest
+  motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
   text_dim: 384     # all-MiniLM-L6-v2 features
   options: {}   # named `options`, not `overrides`: debug=fast_dev shrinks DiT overrides only
 text_encoder:

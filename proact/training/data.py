@@ -81,8 +81,9 @@ def read_stats(root: str | Path) -> dict:
         return {k: np.asarray(z[k], dtype=np.float32) for k in z.files}
 
 
-def corpus_info(root: str | Path) -> dict:
-    """motion_dim, audio_dim, motion_format dict and stats of a prepared corpus."""
+def corpus_dims(root: str | Path) -> dict:
+    """root, corpus name, motion_dim, audio_dim, motion_format dict and manifest of a prepared
+    corpus, from its manifest alone (what the ``data_info`` config resolver reads)."""
     man = read_manifest(root)
     fmt = man.get("motion_format")
     if not isinstance(fmt, Mapping):
@@ -98,9 +99,37 @@ def corpus_info(root: str | Path) -> dict:
         "motion_dim": motion_dim,
         "audio_dim": 2 * feature_dim,
         "motion_format": dict(fmt),
-        "stats": read_stats(root),
         "manifest": man,
     }
+
+
+def corpus_info(root: str | Path) -> dict:
+    """:func:`corpus_dims` plus the corpus' normalisation ``stats``."""
+    info = corpus_dims(root)
+    info["stats"] = read_stats(root)
+    return info
+
+
+def ensure_corpora(data_cfg: Any, prepare_missing: bool, seed: int) -> dict:
+    """The :func:`corpus_info` of the first corpus a data config reads, after preparing the
+    missing ones (``prepare_missing``) and checking that all share one motion format.
+
+    ``data_cfg`` is the plain (resolved) data config; its ``root`` entries are the corpora.
+    """
+    roots = list(dict.fromkeys(iter_roots(data_cfg)))
+    if not roots:
+        raise ConfigError("data config names no corpus 'root'")
+    for root in roots:
+        if not (Path(root) / "manifest.json").exists():
+            if not prepare_missing:
+                raise ConfigError(f"{root}: corpus is missing and prepare_missing_data=false")
+            prepare_corpus(root, seed=seed)
+    infos = [corpus_info(r) for r in roots]
+    info = infos[0]
+    for other in infos[1:]:
+        if other["motion_format"] != info["motion_format"]:
+            raise ConfigError(f"corpora {info['root']} and {other['root']} use different motion formats")
+    return info
 
 
 def prepare_corpus(root: str | Path, seed: int = 0) -> None:

@@ -70,7 +70,9 @@ def compose_train(overrides: list[str], output_dir: str | Path, config_dir: str 
     from omegaconf import open_dict
 
     from proact.train import CONFIG_DIR
+    from proact.training.resolvers import register_resolvers
 
+    register_resolvers()
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(Path(config_dir or CONFIG_DIR).resolve()), version_base="1.3"):
         cfg = compose(config_name="train", overrides=list(overrides), return_hydra_config=True)
