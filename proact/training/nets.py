@@ -21,7 +21,7 @@ def build_dit(preset: str, motion_dim: int, audio_dim: int = 362, overrides: Map
     from proact.motion.dit import DiT, preset_config
 
     if motion_dim is None or str(motion_dim) == "???":
-        raise ConfigError("build_dit: motion_dim is not set (it is filled from the corpus manifest)")
+        raise ConfigError("build_dit: motion_dim is not set (the configs read it from the corpus manifest: ${data_info:motion_dim})")
     return DiT(preset_config(preset, int(motion_dim), int(audio_dim), **dict(overrides or {})))
 
 
