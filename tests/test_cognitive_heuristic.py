@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
-from proact.cognitive.memory import Frame, TranscriptTurn
+from proact.cognitive.observations import Frame, TranscriptTurn
 from proact.cognitive.system import CognitiveSystem, SystemConfig
 
 

@@ -23,7 +23,7 @@ from proact.cognitive.llm.base import (  # noqa: E402
 )
 from proact.cognitive.llm.cassette import Cassette  # noqa: E402
 from proact.cognitive.llm.openai_backend import OpenAIBackend, parse_retry_after  # noqa: E402
-from proact.cognitive.memory import DIMENSIONS, parse_plan, plan_schema  # noqa: E402
+from proact.cognitive.plan import DIMENSIONS, parse_plan, plan_schema  # noqa: E402
 from proact.errors import CassetteMiss, ConfigError, DataError  # noqa: E402
 
 KEY_ENV = "PROACT_TEST_LLM_KEY"

@@ -7,20 +7,9 @@ import json
 import pytest
 from pydantic import ValidationError
 
-from proact.cognitive.memory import (
-    DIMENSIONS,
-    MAX_FIELD_CHARS,
-    MEMORY_FIELDS,
-    BehaviorPlan,
-    Frame,
-    MemoryBank,
-    MotivationScores,
-    TranscriptTurn,
-    memory_schema,
-    parse_plan,
-    plan_schema,
-    split_sentences,
-)
+from proact.cognitive.memory import MAX_FIELD_CHARS, MEMORY_FIELDS, MemoryBank, memory_schema, split_sentences
+from proact.cognitive.observations import Frame, TranscriptTurn
+from proact.cognitive.plan import DIMENSIONS, BehaviorPlan, MotivationScores, parse_plan, plan_schema
 
 
 def test_three_levels_six_fields():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from proact.cognitive.memory import DIMENSIONS, BehaviorPlan, LocomotionCommand, MotivationScores
+from proact.cognitive.plan import DIMENSIONS, BehaviorPlan, LocomotionCommand, MotivationScores
 from proact.cognitive.policy import (
     ActionHistory,
     PolicyConfig,

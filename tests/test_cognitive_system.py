@@ -18,7 +18,8 @@ from llm_server import LLMTestServer, schema_instance  # noqa: E402
 from proact.cognitive.llm.cassette import Cassette  # noqa: E402
 from proact.cognitive.llm.loopback import growing_memory_responder  # noqa: E402
 from proact.cognitive.llm.openai_backend import OpenAIBackend  # noqa: E402
-from proact.cognitive.memory import DIMENSIONS, Frame, TranscriptTurn  # noqa: E402
+from proact.cognitive.observations import Frame, TranscriptTurn  # noqa: E402
+from proact.cognitive.plan import DIMENSIONS  # noqa: E402
 from proact.cognitive.synthetic import long_session  # noqa: E402
 from proact.cognitive.system import CognitiveSystem, SystemConfig  # noqa: E402
 from proact.errors import CassetteMiss, ConfigError  # noqa: E402

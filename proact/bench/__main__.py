@@ -28,11 +28,21 @@ import time
 from pathlib import Path
 from typing import Any
 
-from proact.errors import ConfigError, ProactError
+from proact._lazy import require
+from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir
+from proact.bench.logs import find_logs, read_log
+from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
+from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
+from proact.bench.scoring import score_logs
+from proact.cognitive.conditions import BASELINE_CONDITIONS, get_condition
+from proact.cognitive.llm import make_backend
+from proact.cognitive.memory import NORMALISATION_COUNTS
+from proact.errors import CaseError, ConfigError, ProactError
 
 log = logging.getLogger("proact.bench")
 
-TABLE3 = ["full", "no_motivation", "direct_llm", "behavioral_only"]
+# the paper's Table 3 conditions: what runs when a model is configured
+TABLE3 = list(PAPER_TABLE3)
 HOWTO = """No model is configured, so only the model-free baselines ran (heuristic, behavioral_only).
 To run the LLM conditions of the paper's Table 3 against any OpenAI-compatible server:
   export PROACT_LLM_BASE_URL=http://127.0.0.1:8000/v1   # vLLM / Ollama (:11434/v1) / llama.cpp; omit for api.openai.com
@@ -66,12 +76,26 @@ def _take(args: dict[str, str], known: set[str]) -> None:
         raise ConfigError(f"unknown argument(s): {', '.join(bad)}; known: {', '.join(sorted(known))}")
 
 
+def _live_backend_cfg(args: dict[str, str], llm: str) -> dict[str, Any]:
+    """The backend factory's config for ``llm=openai|local`` from the CLI and the environment."""
+    if llm == "openai":
+        model = args.get("model") or os.environ.get("PROACT_LLM_MODEL")
+        if not model:
+            raise ConfigError("llm=openai needs a model name: model=NAME or PROACT_LLM_MODEL")
+        return {"kind": "openai", "model": model,
+                "base_url": args.get("base_url") or os.environ.get("PROACT_LLM_BASE_URL") or None,
+                "api_key_env": args.get("api_key_env", "OPENAI_API_KEY"), "timeout_s": float(args.get("timeout_s", 30))}
+    if llm == "local":
+        if "model" not in args:
+            raise ConfigError("llm=local needs model=HF_MODEL_NAME_OR_PATH")
+        return {"kind": "local", "model": args["model"]}
+    raise ConfigError(f"llm must be openai, local, replay or none, got {llm!r}")
+
+
 def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, dict[str, Any], Any]:
     """(factory(condition, case, repeat) -> backend, description, cassette dir or None)."""
-    from proact.bench.replay import MODEL_CONDITIONS, CassetteDir
-
     llm = args.get("llm", "none")
-    needs = [c for c in conditions if c in MODEL_CONDITIONS]
+    needs = [c for c in conditions if get_condition(c).needs_model]
     cassette = args.get("cassette")
     if llm == "none":
         if needs:
@@ -81,32 +105,13 @@ def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, di
         return (lambda c, i, r: None), {"kind": "none"}, None
     if not needs:
         return (lambda c, i, r: None), {"kind": llm}, None
-    inner: Any = None
-    if llm == "openai":
-        from proact.cognitive.llm.openai_backend import OpenAIBackend
-
-        model = args.get("model") or os.environ.get("PROACT_LLM_MODEL")
-        if not model:
-            raise ConfigError("llm=openai needs a model name: model=NAME or PROACT_LLM_MODEL")
-        base_url = args.get("base_url") or os.environ.get("PROACT_LLM_BASE_URL") or None
-        inner = OpenAIBackend(model=model, base_url=base_url, api_key_env=args.get("api_key_env", "OPENAI_API_KEY"),
-                              timeout_s=float(args.get("timeout_s", 30)))
-        if not inner.base_url:
-            inner.base_url = "https://api.openai.com/v1"
-    elif llm == "local":
-        from proact.cognitive.llm.local import LocalBackend
-
-        if "model" not in args:
-            raise ConfigError("llm=local needs model=HF_MODEL_NAME_OR_PATH")
-        inner = LocalBackend(model=args["model"])
-    elif llm != "replay":
-        raise ConfigError(f"llm must be openai, local, replay or none, got {llm!r}")
     if llm == "replay":
         if not cassette:
             raise ConfigError("llm=replay needs cassette=DIR (a folder recorded with cassette_mode=record)")
         cdir = CassetteDir(cassette, mode="strict")
         desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url}
         return cdir.backend, desc, cdir
+    inner = make_backend(_live_backend_cfg(args, llm))
     desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", "")}
     if cassette:
         mode = args.get("cassette_mode", "replay")
@@ -117,12 +122,6 @@ def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, di
 
 
 def cmd_proactbench(args: dict[str, str]) -> int:
-    from proact.bench.cases import DEFAULT_SUITE, load_suite
-    from proact.bench.logs import read_log
-    from proact.bench.replay import BASELINE_CONDITIONS, ReplayConfig, replay_suite, write_logs
-    from proact.bench.report import write_report
-    from proact.bench.scoring import score_logs
-
     _take(args, {"conditions", "llm", "cassette", "cassette_mode", "repeats", "out", "cycle_s", "concurrency",
                  "cases", "suite", "plots", "temperature", "model", "base_url", "api_key_env", "timeout_s"})
     if "llm" not in args:
@@ -139,7 +138,7 @@ def cmd_proactbench(args: dict[str, str]) -> int:
     cases = load_suite(suite, ids)
     out = Path(args.get("out", "outputs/proactbench"))
     factory, desc, cdir = build_backends(args, cfg.conditions)
-    tqdm = __import__("proact._lazy", fromlist=["require"]).require("tqdm", "progress bars").tqdm
+    tqdm = require("tqdm", "progress bars").tqdm
     total = len(cases) * len(cfg.conditions) * cfg.repeats
     log.info("replaying %d cases x %d conditions x %d repeats (%s)", len(cases), len(cfg.conditions), cfg.repeats, desc)
     t0 = time.perf_counter()
@@ -149,8 +148,6 @@ def cmd_proactbench(args: dict[str, str]) -> int:
     paths = write_logs(out, trials, cases, cfg, desc, suite)
     logs = [read_log(p) for p in paths]
     results = score_logs(logs)
-    from proact.cognitive.memory import NORMALISATION_COUNTS
-
     results["run"] = {
         "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
                     "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
@@ -169,8 +166,6 @@ def cmd_proactbench(args: dict[str, str]) -> int:
 
 
 def _print_table(results: dict[str, Any]) -> None:
-    from proact.bench.report import _fmt, _order
-
     print(f"\n{'condition':<16} {'prec':>6} {'recall':>6} {'f1':>6} {'lat_s':>6} {'FA':>6} {'fail':>6}")
     for c in _order(results["conditions"]):
         m = results["conditions"][c]
@@ -180,10 +175,6 @@ def _print_table(results: dict[str, Any]) -> None:
 
 
 def cmd_rescore(args: dict[str, str]) -> int:
-    from proact.bench.logs import find_logs, read_log
-    from proact.bench.report import write_report
-    from proact.bench.scoring import score_logs
-
     _take(args, {"logs", "out", "plots"})
     if "logs" not in args:
         raise ConfigError("rescore needs logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
@@ -205,9 +196,6 @@ def cmd_rescore(args: dict[str, str]) -> int:
 
 def _stale_cases(logs: list[Any]) -> list[str]:
     """Cases whose version in the installed suite differs from the one a log recorded."""
-    from proact.bench.cases import load_suite
-    from proact.errors import CaseError
-
     stale: set[str] = set()
     for log in logs:
         try:
@@ -219,8 +207,6 @@ def _stale_cases(logs: list[Any]) -> list[str]:
 
 
 def cmd_import_ratings(args: dict[str, str]) -> int:
-    from proact.bench.report import import_ratings
-
     _take(args, {"sheet", "results"})
     if "sheet" not in args or "results" not in args:
         raise ConfigError("import-ratings needs sheet=CSV and results=RUN_DIR|results.json")
@@ -233,8 +219,6 @@ def cmd_import_ratings(args: dict[str, str]) -> int:
 
 
 def cmd_validate(args: dict[str, str]) -> int:
-    from proact.bench.cases import DEFAULT_SUITE, load_suite
-
     _take(args, {"suite"})
     cases = load_suite(args.get("suite", DEFAULT_SUITE))
     npos = sum(c.positive for c in cases)
@@ -243,8 +227,6 @@ def cmd_validate(args: dict[str, str]) -> int:
 
 
 def cmd_schema(args: dict[str, str]) -> int:
-    from proact.bench.cases import DEFAULT_SUITE, json_schema, suite_dir
-
     _take(args, {"out"})
     path = Path(args.get("out", suite_dir(DEFAULT_SUITE) / "case.schema.json"))
     path.write_text(json.dumps(json_schema(), indent=1) + "\n")

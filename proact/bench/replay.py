@@ -35,13 +35,15 @@ from typing import Any
 import proact
 from proact.bench.cases import Case, suite_info
 from proact.bench.logs import Trial, write_log
-from proact.errors import ConfigError
+from proact.cognitive.conditions import BASELINE_CONDITIONS, check_conditions, get_condition
+from proact.cognitive.llm.cassette import Cassette
+from proact.cognitive.observations import Frame, TranscriptTurn
+from proact.cognitive.plan import BehaviorPlan
+from proact.cognitive.system import CognitiveSystem, SystemConfig
+from proact.cognitive.trigger import TRIGGER_THRESHOLD
+from proact.errors import CassetteMiss, ConfigError
 
 log = logging.getLogger(__name__)
-
-MODEL_CONDITIONS = ("full", "no_motivation", "direct_llm", "no_encoder")
-BASELINE_CONDITIONS = ("heuristic", "behavioral_only")
-ALL_CONDITIONS = MODEL_CONDITIONS + BASELINE_CONDITIONS
 _NOBODY_WORDS = re.compile(r"\b(nobody|no one|no person)\b", re.I)
 
 
@@ -57,9 +59,7 @@ class ReplayConfig:
     call_timeout_s: float = 120.0
 
     def __post_init__(self) -> None:
-        bad = [c for c in self.conditions if c not in ALL_CONDITIONS]
-        if bad:
-            raise ConfigError(f"unknown condition(s) {', '.join(bad)}; known: {', '.join(ALL_CONDITIONS)}")
+        check_conditions(self.conditions)
         if not self.conditions:
             raise ConfigError("conditions is empty")
         if self.repeats < 1:
@@ -76,8 +76,6 @@ BackendFactory = Callable[[str, str, int], Any]
 
 def observations(case: Case) -> tuple[list[Any], list[Any]]:
     """The case as the Cognitive System's observation types (turns, 1 fps frames)."""
-    from proact.cognitive.memory import Frame, TranscriptTurn
-
     turns = [TranscriptTurn(t=t.t, speaker="agent" if t.speaker == "robot" else t.speaker, text=t.text)
              for t in case.transcript]
     frames = []
@@ -101,8 +99,6 @@ def case_annotation(case: Case) -> dict[str, Any]:
 
 
 def _plan_facts(plan: dict[str, Any]) -> tuple[bool, list[str]]:
-    from proact.cognitive.memory import BehaviorPlan
-
     p = BehaviorPlan.model_validate(plan)
     return p.has_action(), p.channels()
 
@@ -143,8 +139,6 @@ def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_cap
 
 async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cfg: ReplayConfig) -> tuple[Trial, float]:
     """One case, one condition, one repeat. Returns the trial and the wall seconds spent."""
-    from proact.cognitive.system import CognitiveSystem, SystemConfig
-
     scfg = SystemConfig(condition=condition, scenario_prompt=case.scenario_prompt, cycle_s=cfg.cycle_s,
                         default_cycle_s=cfg.cycle_s or 4.0, min_cycle_s=cfg.min_cycle_s,
                         temperature=cfg.temperature, seed=repeat if cfg.seed_per_repeat else None,
@@ -202,14 +196,12 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
 
 def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_desc: dict[str, Any],
                suite: str) -> dict[str, Any]:
-    from proact.cognitive.policy import PolicyConfig
-
     info = suite_info(suite)
     return {
         "suite": info.get("name"), "suite_version": info.get("version"),
-        "condition": condition, "backend": backend_desc if condition in MODEL_CONDITIONS else {"kind": condition},
+        "condition": condition, "backend": backend_desc if get_condition(condition).needs_model else {"kind": condition},
         "repeats": cfg.repeats, "cycle_s": cfg.cycle_s if cfg.cycle_s is not None else "measured",
-        "temperature": cfg.temperature, "threshold": PolicyConfig().threshold,
+        "temperature": cfg.temperature, "threshold": TRIGGER_THRESHOLD,
         "proact_version": proact.__version__,
         "cases": {c.id: case_annotation(c) for c in cases},
     }
@@ -235,8 +227,6 @@ class CassetteDir:
     """
 
     def __init__(self, root: Path | str, mode: str, inner: Any = None) -> None:
-        from proact.errors import CassetteMiss
-
         self.root = Path(root)
         self.mode = mode
         self.inner = inner
@@ -255,8 +245,6 @@ class CassetteDir:
         self._open: dict[tuple[str, str], Any] = {}
 
     def backend(self, condition: str, case_id: str, repeat: int) -> Any:
-        from proact.cognitive.llm.cassette import Cassette
-
         key = (condition, case_id)
         cas = self._open.get(key)
         if cas is None:

@@ -20,6 +20,8 @@ from typing import Any
 
 from proact._lazy import require
 from proact.bench.logs import RunLog
+from proact.cognitive.conditions import CONDITIONS
+from proact.cognitive.trigger import TRIGGER_THRESHOLD
 from proact.errors import DataError
 
 # the paper's Table 3 (for orientation only; a different suite, model and protocol)
@@ -33,10 +35,7 @@ PAPER_TABLE3: dict[str, dict[str, Any]] = {
     "behavioral_only": {"precision": None, "recall": None, "latency_s": 4.7, "gesture": 3.37, "dialogue": 3.10,
                         "locomotion": 4.23, "overall": 3.57, "failure_rate": 0.300},
 }
-CONDITION_LABEL = {
-    "full": "Ours (full)", "no_motivation": "w/o motivation assessment", "direct_llm": "Direct LLM",
-    "behavioral_only": "Behavioral only", "no_encoder": "w/o context encoder", "heuristic": "Heuristic (no LLM)",
-}
+CONDITION_LABEL = {name: c.label for name, c in CONDITIONS.items()}
 RATING_DIMS = ("gesture", "dialogue", "locomotion", "overall")
 SHEET_COLUMNS = ("condition", "case", "repeat", "polarity", "outcome", "trigger_t", "expected_channels",
                  "expected_behavior", "gesture_output", "dialogue_output", "locomotion_output",
@@ -52,7 +51,8 @@ def _fmt(v: Any, pct: bool = False, nd: int = 3) -> str:
 
 
 def _order(conds: dict[str, Any]) -> list[str]:
-    pref = ["full", "no_motivation", "direct_llm", "behavioral_only", "no_encoder", "heuristic"]
+    # the paper's Table 3 rows in its order, then the other registered conditions
+    pref = list(PAPER_TABLE3) + [c for c in CONDITIONS if c not in PAPER_TABLE3]
     return [c for c in pref if c in conds] + sorted(c for c in conds if c not in pref)
 
 
@@ -221,7 +221,7 @@ def write_report(results: dict[str, Any], out_dir: Path, logs: list[RunLog], plo
     if plots:
         for log in logs:
             paths[f"scores_{log.condition}"] = plot_scores(log, out_dir / "plots" / f"scores_{log.condition}.png",
-                                                           int(log.header.get("threshold", 4)))
+                                                           int(log.header.get("threshold", TRIGGER_THRESHOLD)))
         tok = plot_tokens(results, out_dir / "plots" / "tokens_per_cycle.png")
         if tok:
             paths["tokens"] = tok

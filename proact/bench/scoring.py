@@ -4,7 +4,8 @@ Definitions (a *trial* is one replay of one case under one condition; R repeats 
 
 * **Trigger**: a cycle whose enforced plan carries a non-empty action (gesture, dialogue or
   a non-idle locomotion command) and, where the condition scores motivation, whose max
-  score reaches the policy threshold (4). Its time is the cycle's *end* on the virtual
+  score reaches the policy threshold (4): the one rule of :mod:`proact.cognitive.trigger`,
+  with a failed cycle scored as no trigger. Its time is the cycle's *end* on the virtual
   clock: the moment the plan reaches the Behavioral System.
 * **In-window**: ``t0 <= t_end <= t1`` for the case's decision window. Only in-window
   triggers decide a trial, for positives and traps alike:
@@ -59,17 +60,15 @@ from typing import Any
 
 from proact.bench.cases import mentions
 from proact.bench.logs import RunLog, Trial
+from proact.cognitive.trigger import TRIGGER_THRESHOLD, triggers
 
 MISS_LATENCY_S = 10.0
-DEFAULT_THRESHOLD = 4
 TOKEN_BIN_S = 15.0
 
 
 def cycle_triggers(cyc: dict[str, Any], threshold: int) -> bool:
-    if cyc.get("failed") or not cyc.get("action"):
-        return False
-    score = cyc.get("max_score")
-    return score is None or score >= threshold
+    # a system-failure cycle is never a trigger, whatever part of its plan survived
+    return not cyc.get("failed") and triggers(bool(cyc.get("action")), cyc.get("max_score"), threshold)
 
 
 def _ratio(num: float, den: float) -> float | None:
@@ -93,7 +92,7 @@ def _memory_ok(mem: dict[str, Any] | None, ann: dict[str, Any]) -> bool:
     return mem is not None and mentions(str(mem.get(ev["field"], "")), ev["keywords"])
 
 
-def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = DEFAULT_THRESHOLD,
+def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = TRIGGER_THRESHOLD,
                 miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
     """The per-trial outcome record (also what the annotation sheet lists)."""
     cycles = sorted(trial.cycles, key=lambda c: c["k"])
@@ -183,7 +182,7 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
 
 def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
     """All metrics of one condition's log (see the module docstring for definitions)."""
-    threshold = int(log.header.get("threshold", DEFAULT_THRESHOLD))
+    threshold = int(log.header.get("threshold", TRIGGER_THRESHOLD))
     anns = log.cases
     trials = [score_trial(t, anns[t.case], threshold, miss_latency_s)
               for t in sorted(log.trials.values(), key=lambda t: (t.case, t.repeat))]

@@ -16,6 +16,9 @@ from __future__ import annotations
 import hashlib
 from typing import Any
 
+from proact.cognitive.llm.loopback import schema_instance
+from proact.cognitive.trigger import TRIGGER_THRESHOLD
+
 # score drawn from a digit of the hash: mostly low, sometimes 4 or 5
 _LEVELS = (1, 1, 1, 2, 2, 3, 3, 4, 5, 1)
 
@@ -31,18 +34,12 @@ def _text(body: dict[str, Any]) -> str:
     return "\n".join(parts)
 
 
-def _instance(schema: dict[str, Any] | None) -> Any:
-    from proact.cognitive.llm.loopback import schema_instance
-
-    return schema_instance(schema)
-
-
 def scripted_responder(body: dict[str, Any]) -> dict[str, Any]:
     fmt = (body.get("response_format") or {}).get("json_schema") or {}
     name, schema = fmt.get("name", ""), fmt.get("schema")
     text = _text(body)
     digest = hashlib.sha256(text.encode()).hexdigest()
-    out = _instance(schema)
+    out = schema_instance(schema)
     if name == "memory_bank":
         # a memory that changes with the inputs, so the encoder's output is not constant
         for i, key in enumerate(sorted(out)):
@@ -52,12 +49,12 @@ def scripted_responder(body: dict[str, Any]) -> dict[str, Any]:
         dims = sorted(out["scores"])
         scores = {d: _LEVELS[int(digest[i], 16) % len(_LEVELS)] for i, d in enumerate(dims)}
         out["scores"] = scores
-        out["triggered"] = [d for d in dims if scores[d] >= 4]
+        out["triggered"] = [d for d in dims if scores[d] >= TRIGGER_THRESHOLD]
         top = max(scores.values())
     else:
         top = 5 if int(digest[0], 16) < 4 else 1
     out["reasoning"] = f"Scripted response {digest[:8]}."
-    if top >= 4:
+    if top >= TRIGGER_THRESHOLD:
         out["motion_intent"] = f"Nod head slowly to acknowledge ({digest[8:12]})"
     if top == 5:
         out["dialogue_prefill"] = "I noticed that. Can I help with anything?"

@@ -9,7 +9,9 @@ the one-sentence bound if the model ignores it).
 from __future__ import annotations
 
 from .llm.base import LLMBackend, LLMRequest, text_part
-from .memory import BehaviorPlan, Frame, MemoryBank, TranscriptTurn, memory_schema
+from .memory import MemoryBank, memory_schema
+from .observations import Frame, TranscriptTurn
+from .plan import BehaviorPlan
 from .prompting import frame_parts, memory_block, plan_block, render_template, transcript_block
 
 

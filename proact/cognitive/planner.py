@@ -15,7 +15,9 @@ import json
 from functools import partial
 
 from .llm.base import LLMBackend, LLMRequest, text_part
-from .memory import BehaviorPlan, Frame, MemoryBank, TranscriptTurn, parse_plan, plan_schema
+from .memory import MemoryBank
+from .observations import Frame, TranscriptTurn
+from .plan import BehaviorPlan, parse_plan, plan_schema
 from .policy import ActionHistory
 from .prompting import frame_parts, memory_block, plan_block, render_template, transcript_block
 

@@ -3,7 +3,8 @@
 ``enforce(raw_plan, ctx, cfg) -> Enforced(plan, rules)``. Rules, in order of application:
 
 1. ``threshold``: with motivation scores, nothing is done unless the max score >= ``threshold``
-   (default 4); ``triggered`` is recomputed from the scores.
+   (default :data:`~proact.cognitive.trigger.TRIGGER_THRESHOLD`); ``triggered`` is recomputed
+   from the scores.
 2. ``dialogue_level``: speech (dialogue_prefill, should_interrupt) only when max == 5;
    ``should_interrupt`` without anything to say is cleared.
 3. ``locomotion_valid``: a move must go forward/backward, a turn left/right; zero magnitude
@@ -32,12 +33,13 @@ from typing import Any
 
 from proact.errors import ConfigError
 
-from .memory import BehaviorPlan, LocomotionCommand
+from .plan import BehaviorPlan, LocomotionCommand
+from .trigger import TRIGGER_THRESHOLD, triggers
 
 
 @dataclass
 class PolicyConfig:
-    threshold: int = 4
+    threshold: int = TRIGGER_THRESHOLD
     dialogue_level: int = 5
     move_range_m: tuple[float, float] = (0.1, 1.5)
     turn_range_deg: tuple[float, float] = (10.0, 180.0)
@@ -261,6 +263,4 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
 def is_triggered(plan: BehaviorPlan, cfg: PolicyConfig | None = None) -> bool:
     """A cycle triggers when the (enforced) plan clears the threshold with a non-empty action."""
     cfg = cfg or PolicyConfig()
-    if not plan.has_action():
-        return False
-    return plan.scores is None or plan.scores.max >= cfg.threshold
+    return triggers(plan.has_action(), plan.motivation_score, cfg.threshold)

@@ -17,7 +17,9 @@ from typing import Any
 from proact.errors import ConfigError
 
 from .llm.base import image_part, text_part
-from .memory import BehaviorPlan, Frame, MemoryBank, TranscriptTurn
+from .memory import MemoryBank
+from .observations import Frame, TranscriptTurn
+from .plan import BehaviorPlan
 
 PROMPT_DIR = Path(__file__).parent / "prompts"
 _INCLUDE = re.compile(r"<<include:([\w.-]+)>>")

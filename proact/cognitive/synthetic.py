@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .memory import Frame, TranscriptTurn
+from .observations import Frame, TranscriptTurn
 
 _WORDS = ("the", "project", "deadline", "coffee", "robot", "meeting", "window", "report", "table", "idea",
           "lunch", "paper", "screen", "plant", "music", "weather", "printer", "budget", "train", "notes")

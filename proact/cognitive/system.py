@@ -19,10 +19,11 @@ API for drivers (the ProActBench replay, the runtime)
   duration is ``cfg.cycle_s`` if set, otherwise the measured/recorded latency (floored at
   ``cfg.min_cycle_s``; zero-latency conditions without ``cycle_s`` use ``default_cycle_s``).
   The plan takes effect at ``t_end`` and the next cycle starts there.
-* Conditions: ``full``, ``no_motivation`` (planner maps memory+observations to channels
-  directly; no scores, no threshold), ``direct_llm`` (one call, same schema, whole
-  history), ``no_encoder`` (planner only, whole history), ``behavioral_only`` (no model;
-  never triggers), ``heuristic`` (the rule-based baseline in ``llm/heuristic.py``).
+* Conditions come from the registry :mod:`proact.cognitive.conditions`: ``full``,
+  ``no_motivation`` (planner maps memory+observations to channels directly; no scores, no
+  threshold), ``direct_llm`` (one call, same schema, whole history), ``no_encoder``
+  (planner only, whole history), ``behavioral_only`` (no model; never triggers),
+  ``heuristic`` (the rule-based baseline in ``baselines/heuristic.py``).
 * A call that fails after its retries (``LLMCallError``) or exceeds ``cfg.call_timeout_s``
   makes a *system-failure cycle*: ``failure`` says which component and why, the plan is
   no-action, the memory keeps B_{k-1} if the encoder failed. A cassette miss in strict
@@ -43,18 +44,17 @@ from typing import Any
 
 from proact.errors import CassetteMiss, ConfigError, LLMError
 
+from .baselines.heuristic import HeuristicCognition
+from .conditions import Condition, get_condition
 from .encoder import ContextEncoder, sample_uniform
 from .llm.base import LLMBackend, LLMCallError, LLMResponse
-from .llm.heuristic import HeuristicCognition
-from .memory import BehaviorPlan, Frame, MemoryBank, TranscriptTurn
+from .memory import MemoryBank
+from .observations import Frame, TranscriptTurn
+from .plan import BehaviorPlan
 from .planner import BehaviorPlanner
 from .policy import ActionHistory, PolicyConfig, PolicyContext, enforce, is_triggered
 
 log = logging.getLogger(__name__)
-
-CONDITIONS = ("full", "no_motivation", "direct_llm", "behavioral_only", "no_encoder", "heuristic")
-NEEDS_MODEL = {"full", "no_motivation", "direct_llm", "no_encoder"}
-
 
 @dataclass
 class SystemConfig:
@@ -74,8 +74,7 @@ class SystemConfig:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def __post_init__(self) -> None:
-        if self.condition not in CONDITIONS:
-            raise ConfigError(f"unknown cognitive condition {self.condition!r}; known: {', '.join(CONDITIONS)}")
+        get_condition(self.condition)  # ConfigError for an unknown one
         if self.encoder_intervals < 1 or self.encoder_frames < 1:
             raise ConfigError("encoder_intervals and encoder_frames must be >= 1")
         if self.cycle_s is not None and self.cycle_s <= 0:
@@ -131,21 +130,22 @@ def _failure(exc: BaseException, component: str) -> tuple[str, str]:
 class CognitiveSystem:
     def __init__(self, cfg: SystemConfig | None = None, backend: LLMBackend | None = None) -> None:
         self.cfg = cfg or SystemConfig()
-        c = self.cfg.condition
-        if c in NEEDS_MODEL and backend is None:
-            raise ConfigError(f"condition {c!r} needs an LLM backend (configure llm.base_url/llm.model, or use heuristic)")
+        cond: Condition = get_condition(self.cfg.condition)
+        self.condition = cond
+        if cond.needs_model and backend is None:
+            raise ConfigError(f"condition {cond.name!r} needs an LLM backend (configure llm.base_url/llm.model, or use heuristic)")
         self.backend = backend
         self.encoder: ContextEncoder | None = None
         self.planner: BehaviorPlanner | None = None
-        if backend is not None and c in NEEDS_MODEL:
+        if backend is not None and cond.needs_model:
             kw: dict[str, Any] = dict(temperature=self.cfg.temperature, max_tokens=self.cfg.max_tokens, seed=self.cfg.seed)
-            if c in ("full", "no_motivation"):
+            if cond.encoder:
                 self.encoder = ContextEncoder(backend, self.cfg.scenario_prompt, **kw)
-            variant = {"full": "full", "no_motivation": "no_motivation", "no_encoder": "no_encoder", "direct_llm": "direct"}[c]
-            self.planner = BehaviorPlanner(
-                backend, self.cfg.scenario_prompt, variant=variant, history_limit=self.cfg.history_limit, **kw
-            )
-        self.heuristic = HeuristicCognition() if c == "heuristic" else None
+            if cond.planner is not None:
+                self.planner = BehaviorPlanner(
+                    backend, self.cfg.scenario_prompt, variant=cond.planner, history_limit=self.cfg.history_limit, **kw
+                )
+        self.heuristic = HeuristicCognition() if cond.heuristic else None
         self.reset()
 
     def reset(self) -> None:
@@ -175,7 +175,7 @@ class CognitiveSystem:
     # -- one cycle ------------------------------------------------------------------------
     async def cycle(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame]) -> CycleRecord:
         wall0 = time.perf_counter()
-        cfg = self.cfg
+        cfg, cond = self.cfg, self.condition
         if self.starts and now < self.starts[-1]:
             raise ConfigError(f"cycle at t={now:g}s starts before the previous one (t={self.starts[-1]:g}s); "
                               "session time must not go back (call reset() for a new session)")
@@ -197,11 +197,11 @@ class CognitiveSystem:
         failures: list[tuple[str, str]] = []
         raw: BehaviorPlan | None = None
         new_memory = prev_memory
-        with_scores = cfg.condition != "no_motivation"
+        with_scores = cond.scores
 
-        if cfg.condition == "behavioral_only":
+        if not cond.needs_model and not cond.heuristic:  # behavioral_only
             raw = None
-        elif cfg.condition == "heuristic":
+        elif cond.heuristic:
             assert self.heuristic is not None
             new_memory = self.heuristic.encode(since_last, enc_frames, self.history)
             raw = self.heuristic.plan(since_last, latest, now, self.history)
@@ -213,7 +213,7 @@ class CognitiveSystem:
             backend = self.backend
             if backend is None:
                 raise ConfigError(f"condition {cfg.condition!r} needs an LLM backend")
-            uncompressed = cfg.condition in ("no_encoder", "direct_llm")
+            uncompressed = cond.whole_history
             preq = self.planner.build_request(
                 seen_turns if uncompressed else since_last,
                 latest,
@@ -223,7 +223,7 @@ class CognitiveSystem:
                 now,
                 caption_history=self.caption_history if uncompressed else None,
             )
-            pname = "direct" if cfg.condition == "direct_llm" else "planner"
+            pname = "direct" if cond.planner == "direct" else "planner"
             inputs["prompt_chars"][pname] = preq.text_chars()
             jobs[pname] = backend.complete(preq)
             if self.encoder is not None:
@@ -286,7 +286,7 @@ class CognitiveSystem:
             measured = sum(latency.values())
         if cfg.cycle_s is not None:
             duration = cfg.cycle_s
-        elif cfg.condition in ("heuristic", "behavioral_only"):
+        elif not cond.needs_model:  # zero-latency conditions keep a nominal cadence
             duration = cfg.default_cycle_s
         else:
             duration = max(measured, cfg.min_cycle_s)

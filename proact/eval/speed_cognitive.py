@@ -28,11 +28,20 @@ Everything runs against the real loopback OpenAI-compatible server
 from __future__ import annotations
 
 import asyncio
+import importlib.util
 import os
 import statistics
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
+
+from proact.cognitive.llm import make_backend
+from proact.cognitive.llm.cassette import Cassette
+from proact.cognitive.llm.loopback import LLMTestServer, LoopbackProcess, growing_memory_responder
+from proact.cognitive.synthetic import long_session
+from proact.cognitive.system import CognitiveSystem, SystemConfig
+from proact.errors import ConfigError
 
 DEFAULTS: dict[str, Any] = {
     "session_minutes": 60,
@@ -49,9 +58,8 @@ _KEY_ENV = "PROACT_SPEED_LOOPBACK_KEY"
 
 
 def _backend(url: str):
-    from proact.cognitive.llm.openai_backend import OpenAIBackend
-
-    return OpenAIBackend("loopback", base_url=url, api_key_env=_KEY_ENV, timeout_s=30.0, max_retries=0)
+    return make_backend({"kind": "openai", "model": "loopback", "base_url": url, "api_key_env": _KEY_ENV,
+                         "timeout_s": 30.0, "max_retries": 0})
 
 
 async def _collect(system, turns, frames, duration):
@@ -59,10 +67,6 @@ async def _collect(system, turns, frames, duration):
 
 
 def _tokens_over_session(cfg: dict[str, Any], progress: bool) -> dict[str, Any]:
-    from proact.cognitive.llm.loopback import LLMTestServer, growing_memory_responder
-    from proact.cognitive.synthetic import long_session
-    from proact.cognitive.system import CognitiveSystem, SystemConfig
-
     minutes = float(cfg["session_minutes"])
     turns, frames = long_session(minutes, float(cfg["turn_every_s"]), int(cfg["words_per_turn"]))
     out: dict[str, Any] = {}
@@ -102,13 +106,6 @@ def _plot(series: dict[str, Any], path: Path) -> str | None:
 
 
 def _concurrency(cfg: dict[str, Any], enc_s: float, plan_s: float, concurrent: bool, cassette_path: Path | None):
-    import time
-
-    from proact.cognitive.llm.cassette import Cassette
-    from proact.cognitive.llm.loopback import LoopbackProcess
-    from proact.cognitive.synthetic import long_session
-    from proact.cognitive.system import CognitiveSystem, SystemConfig
-
     turns, frames = long_session(5.0, float(cfg["turn_every_s"]), int(cfg["words_per_turn"]))
     n = int(cfg["cycles"]) + int(cfg["warmup"])
     cpu: list[float] = []
@@ -135,10 +132,6 @@ def _concurrency(cfg: dict[str, Any], enc_s: float, plan_s: float, concurrent: b
 
 
 def _replay(cfg: dict[str, Any], cassette_path: Path, inner) -> list[Any]:
-    from proact.cognitive.llm.cassette import Cassette
-    from proact.cognitive.synthetic import long_session
-    from proact.cognitive.system import CognitiveSystem, SystemConfig
-
     turns, frames = long_session(5.0, float(cfg["turn_every_s"]), int(cfg["words_per_turn"]))
     cas = Cassette(cassette_path, "strict", model=inner.model, base_url=inner.base_url)
     system = CognitiveSystem(SystemConfig(condition="full"), cas)
@@ -156,8 +149,6 @@ def _replay(cfg: dict[str, Any], cassette_path: Path, inner) -> list[Any]:
 
 
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
-    from proact.errors import ConfigError
-
     pairs = [tuple(map(float, p)) for p in cfg["latencies"]]
     if not pairs or any(len(p) != 2 or min(p) < 0 for p in pairs):
         raise ConfigError(f"latencies must be a list of [encoder_s, planner_s] pairs >= 0, got {cfg['latencies']}")
@@ -167,8 +158,6 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     progress = bool(getattr(timer, "progress", False))
     tok = str(cfg["tokenizer"])
     if tok == "auto":
-        import importlib.util
-
         tok = "o200k_base" if importlib.util.find_spec("bpe_openai") else "words"
     cfg = {**cfg, "_tokenizer": tok}
 

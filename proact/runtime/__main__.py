@@ -28,6 +28,9 @@ from pathlib import Path
 from typing import Any, cast
 
 from proact.cli import parse_overrides
+from proact.cognitive.conditions import get_condition
+from proact.cognitive.llm import make_backend
+from proact.cognitive.system import CognitiveSystem, SystemConfig
 from proact.errors import ConfigError, ProactError
 
 log = logging.getLogger("proact.runtime")
@@ -72,12 +75,8 @@ def load_session(spec: str, seed: int = 0):
 def build_cognitive(name: str, scenario: str, llm: dict) -> Any:
     if name in (None, "none", "off"):
         return None
-    from proact.cognitive.system import NEEDS_MODEL, CognitiveSystem, SystemConfig
-
     backend = None
-    if name in NEEDS_MODEL:
-        from proact.cognitive.llm import make_backend
-
+    if get_condition(name).needs_model:
         if not llm.get("model"):
             raise ConfigError(f"cognitive={name} needs a model: llm.model=... [llm.base_url=...] "
                               "(key in the environment variable named by llm.api_key_env), or use cognitive=heuristic")

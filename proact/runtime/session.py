@@ -111,7 +111,7 @@ class RecordedSession:
 
     # the cognitive system's observation types, built lazily (pydantic lives in an extra)
     def cognitive_inputs(self) -> tuple[list, list]:
-        from proact.cognitive.memory import Frame, TranscriptTurn
+        from proact.cognitive.observations import Frame, TranscriptTurn
 
         turns = [TranscriptTurn(t=t.t, speaker=t.speaker, text=t.text) for t in self.transcript]
         frames = [Frame(t=f.t, caption=f.caption, jpeg=f.jpeg) for f in self.frames]

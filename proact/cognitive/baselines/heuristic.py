@@ -32,15 +32,9 @@ import re
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ..memory import (
-    DIMENSIONS,
-    BehaviorPlan,
-    Frame,
-    LocomotionCommand,
-    MemoryBank,
-    MotivationScores,
-    TranscriptTurn,
-)
+from ..memory import MemoryBank
+from ..observations import Frame, TranscriptTurn
+from ..plan import DIMENSIONS, BehaviorPlan, LocomotionCommand, MotivationScores
 from ..policy import ActionHistory, user_visible
 
 _NEG = re.compile(r"\b(not|no|never|don't|dont|isn't|wasn't|aren't|n't)\s+(\w+\s+)?$", re.I)
