@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
              "Joint map: " + ", ".join(f"{f} <- `{j}`" for f, j in rt.map.joints.items()) + ".", "",
              f"Unmapped joints: {', '.join(rt.map.unmapped) or 'none'}."
              + (f" Notes: {'; '.join(rt.map.notes)}." if rt.map.notes else ""), "",
-             f"## Limb directions (human vs G1 bone, pelvis heading frame; FAIL above p95 {limb['threshold_deg']:g} deg)", "",
+             f"## Limb directions (human vs G1 bone, each in its pelvis frame; FAIL above p95 {limb['threshold_deg']:g} deg)", "",
              "| limb | p95 (deg) | mean | max | frames |", "|---|---|---|---|---|"]  # fmt: skip
     for k, v in limb["limbs"].items():
         lines.append(f"| {k} | {v['p95_deg']:.1f} | {v['mean_deg']:.1f} | {v['max_deg']:.1f} | {v['frames']} |")

@@ -187,6 +187,45 @@ def test_arms_down_rest_was_wrong_under_the_tpose_assumption(g1_mjcf):
     assert np.sqrt(((a.angles - b.angles) ** 2).mean()) < 0.05
 
 
+# ---- the pelvis frame -------------------------------------------------------------------------
+
+
+def test_pinned_pelvis_removes_the_source_pelvis_tilt(g1_mjcf):
+    """A source bending 35 deg forward at the hips, every joint below the pelvis as before:
+    in the pelvis frame the human limbs are unchanged, so is the pinned robot; the heading
+    frame (yaw only) sees different world directions and moves the robot."""
+    sk = synthetic_skeleton()
+    rot, root = _walkish(sk, 45)
+    tilted = rot.copy()
+    tilted[:, 0] = axis_rotation("x", 35) @ rot[:, 0]  # +x is the source's left: a forward pitch
+    out = {}
+    for frame in ("pelvis", "heading"):
+        rt = Retargeter(sk, RetargetConfig(limb_frame=frame), mjcf=str(g1_mjcf))
+        out[frame] = rt.retarget(rot, root), rt.retarget(tilted, root)
+    a, b = out["pelvis"]
+    for limb, d in a.human_limb_dirs.items():
+        assert np.allclose(d, b.human_limb_dirs[limb], atol=1e-9), limb
+    assert np.sqrt(((a.angles - b.angles) ** 2).mean()) < 0.01
+    assert b.limb_check()["verdict"] == "PASS" and b.limb_check()["worst_p95_deg"] <= 15.0
+    c, d = out["heading"]
+    assert np.sqrt(((c.angles - d.angles) ** 2).mean()) > 0.1
+    with pytest.raises(ConfigError, match="limb_frame"):
+        Retargeter(sk, RetargetConfig(limb_frame="world"), mjcf=str(g1_mjcf))
+
+
+def test_real_crouch_legs_follow_the_pelvis(g1_mjcf):
+    """mocapbank.bvh crouches with the pelvis pitched ~50 deg for 7 s: the legs stay within
+    15 deg of the human's in the pelvis frame (26 deg in the heading frame before)."""
+    m = resample(read_bvh(real("mocapbank.bvh")), 30)
+    rt = Retargeter(m.skeleton, RetargetConfig(source_scale=0.01), mjcf=str(g1_mjcf))
+    res = rt.retarget(m.local_rotmats(), m.root_positions())
+    limbs = res.limb_check()["limbs"]
+    for s in ("left", "right"):
+        for b in ("thigh", "shin"):
+            assert limbs[f"{s}_{b}"]["p95_deg"] <= 15.0, (s, b, limbs[f"{s}_{b}"])
+    assert res.limit_violations == res.velocity_violations == res.collision_frames == 0
+
+
 # ---- wrong maps and wrong axes make the report FAIL ------------------------------------------
 
 

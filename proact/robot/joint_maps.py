@@ -65,8 +65,11 @@ ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
     "right_hip_roll_link": ("body", 0.0, 0.0),
     "left_knee_link": ("body", 1.0, 0.0),
     "right_knee_link": ("body", 1.0, 0.0),
-    "left_ankle_roll_link": ("body", 1.0, 0.3),
-    "right_ankle_roll_link": ("body", 1.0, 0.3),
+    # ankle orientation: a soft hint only -- at 0.3 the sole-flat target of a crouch
+    # (the foot pitched against a tilted pelvis, beyond the ankle's -0.87..0.52 rad)
+    # pulled the whole leg 25 deg off the human thigh on mocapbank.bvh; 0.1 gives 9 deg
+    "left_ankle_roll_link": ("body", 1.0, 0.1),
+    "right_ankle_roll_link": ("body", 1.0, 0.1),
 }
 MAP_FIELDS: tuple[str, ...] = tuple(ROBOT_FRAMES)
 LEG_FRAMES = tuple(f"{s}_{j}" for s in ("left", "right") for j in ("hip_roll_link", "knee_link", "ankle_roll_link"))

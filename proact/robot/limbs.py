@@ -1,9 +1,9 @@
 """The limb-direction check: does each robot limb point where the human's does?
 
 For the upper arm, forearm, thigh and shin of both sides, the angle between the human
-bone direction and the robot bone direction, both in the pelvis heading frame (z up after
-the axis change, x the pelvis forward from the heading joints' left-right axis), per
-frame. The trunk is not a limb here: the 23-DoF G1 has waist yaw only, so a bending
+bone direction and the robot bone direction, each in its own pelvis frame (the human's
+from the source pelvis joint's world rotation after the axis change, the robot's from its
+pelvis body; with ``limb_frame="heading"`` only their yaw), per frame. The trunk is not a limb here: the 23-DoF G1 has waist yaw only, so a bending
 speaker is a trunk the robot cannot copy, not a retargeting error. A wrong up axis is
 caught by :func:`proact.robot.rest.axes_problems` instead.
 

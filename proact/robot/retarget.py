@@ -28,9 +28,23 @@ built down the mapped chain so the robot keeps its own proportions:
   bone), so an arms-down rest does not turn the palms by 90 degrees.
 
 Root. ``pelvis="pinned"`` fixes the pelvis at the standing pose and removes the source
-pelvis heading per frame (gestures happen in the robot's own frame); ``"tracked"`` adds
-a floating base with a pelvis FrameTask, the root translation scaled by the hip-height
-ratio, after an initial-yaw alignment of the whole clip to face +X.
+pelvis orientation per frame, all of it (``limb_frame="pelvis"``, the default) or only its
+heading (``"heading"``); ``"tracked"`` adds a floating base with a pelvis FrameTask, the
+root translation scaled by the hip-height ratio, after an initial-yaw alignment of the
+whole clip to face +X.
+
+Limb frame. The limb-direction check and, with a pinned pelvis, the limb targets use the
+pelvis frame: the human bone in the human's pelvis frame, the robot bone in the robot's.
+A pinned G1 cannot tilt its pelvis, so a source that bends at the hips (a crouch with the
+pelvis pitched 50 degrees) is copied as a posture relative to the pelvis, the way its
+joints are set, not as world directions the upright robot could only reach with hip and
+knee angles the human never had (the thigh of a crouch is horizontal in the world but
+flexed 140 degrees from the pelvis). Legs: this is the pose a robot whose pelvis is
+later tracked would need. Arms: a gesture is read against the body that makes it, so a
+speaker leaning forward with the arms hanging gives a G1 with its arms raised by the lean
+relative to its upright trunk; ``limb_frame="heading"`` keeps world directions (yaw
+removed) instead, for pointing at things in the room. Measured on the real BVH files in
+``experiments/retarget_real/README.md``.
 
 Solve. Per 30 fps frame, ``iterations`` QP solves with ``dt = 1/(30 iterations)``; the
 ConfigurationLimit keeps joint ranges, the VelocityLimit bounds each step to
@@ -119,6 +133,9 @@ class RetargetConfig:
     solver: str = "daqp"
 
     limb_threshold_deg: float = DEFAULT_THRESHOLD_DEG  # limb-direction check: p95 bound
+    # frame of the limb check, and of the limb targets with a pinned pelvis: "pelvis"
+    # (the source pelvis's full rotation) or "heading" (its yaw only)
+    limb_frame: str = "pelvis"
 
     def resolve(self, skeleton: Any) -> ResolvedMap:
         """The joint map resolved against ``skeleton`` (see :mod:`proact.robot.joint_maps`)."""
@@ -151,7 +168,8 @@ class RetargetResult:
     robot_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     frame_names: list[str] = field(default_factory=list)
     # limb-direction check (proact.robot.limbs): per limb, unit directions (T,3) of the
-    # human and the robot bone in the pelvis heading frame, and their angle (T,) degrees
+    # human and the robot bone, each in its own pelvis frame (``limb_frame``), and their
+    # angle (T,) degrees
     human_limb_dirs: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
     robot_limb_dirs: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
     limb_threshold_deg: float = DEFAULT_THRESHOLD_DEG
@@ -253,6 +271,8 @@ class Retargeter:
         self.mink = require("mink", "G1 retargeting")
         if cfg.pelvis not in ("pinned", "tracked"):
             raise ConfigError(f"pelvis must be 'pinned' or 'tracked', got {cfg.pelvis!r}")
+        if cfg.limb_frame not in ("pelvis", "heading"):
+            raise ConfigError(f"limb_frame must be 'pelvis' or 'heading', got {cfg.limb_frame!r}")
         if cfg.iterations < 1:
             raise ConfigError("iterations must be >= 1")
         self.skeleton = skeleton
@@ -426,8 +446,9 @@ class Retargeter:
         root = pos[:, self.src_idx[0]]
         if align is None:
             align = (float(heading[0]), root[0].copy())
+        Rc = self._source_frame_inv(wrot, heading)  # (T,3,3) world -> source pelvis frame
         if cfg.pelvis == "pinned":
-            Rh = _rot_z(-heading)  # per frame: remove the source pelvis heading
+            Rh = Rc  # per frame: remove the source pelvis orientation (or its heading)
             wrot = Rh[:, None] @ wrot
             root_t = np.broadcast_to(self.pelvis0, (T, 3)).copy()
         else:
@@ -437,8 +458,7 @@ class Retargeter:
             root_t = self.pelvis0 + rel * self.height_ratio
             root_t[:, 2] = self.pelvis0[2] + (root[:, 2] - align[1][2]) * self.height_ratio
         K = len(self.frame_names)
-        # human frame positions in the pelvis heading frame (limb-direction check)
-        Rc = _rot_z(-heading)
+        # human frame positions in its pelvis frame (limb-direction check)
         self.last_human_pos = np.einsum("tab,tkb->tka", Rc, pos[:, self.src_idx] - root[:, None])
         tp = np.zeros((T, K, 3))
         tp[:, 0] = root_t
@@ -464,6 +484,15 @@ class Retargeter:
             fix[..., -1] = np.sign(np.linalg.det(u @ vt))
             tr = (u * fix[..., None, :]) @ vt
         return tp, tr
+
+    def _source_frame_inv(self, wrot: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """(T,3,3) rotation from robot axes into the source pelvis frame: the inverse of
+        the source pelvis joint's world rotation (``limb_frame="pelvis"``; its rest is
+        upright and facing forward, as the axes check requires) or of its heading only
+        (``"heading"``). ``wrot`` (T,J,3,3) world rotations, ``heading`` (T,) rad."""
+        if self.cfg.limb_frame == "heading":
+            return _rot_z(-heading)
+        return np.swapaxes(wrot[:, self.src_idx[0]], -1, -2)
 
     # -- solving ---------------------------------------------------------------------------
     def _solve_frame(self, tp: np.ndarray, tr: np.ndarray, iterations: int, limits: list[Any]) -> None:
@@ -607,7 +636,7 @@ class Retargeter:
         q, dist, pair, rp = self._step(tp[0], tr[0])
         e = np.linalg.norm(rp[self.pos_tracked] - tp[0, self.pos_tracked], axis=1)
         hd = bone_directions(self.last_human_pos[0], self.limb_pairs)
-        rd = bone_directions(self._robot_heading_frame(rp[None], np.array([self._pelvis_yaw()]))[0], self.limb_pairs)
+        rd = bone_directions(self._robot_pelvis_frame(rp[None], self._pelvis_rot()[None])[0], self.limb_pairs)
         self.last = {
             "ik_error": float(e.mean()), "min_self_distance": float(dist.min()), "closest_pair": pair,
             "human_limb_dirs": hd, "robot_limb_dirs": rd,
@@ -615,13 +644,16 @@ class Retargeter:
         }  # fmt: skip
         return q[self.g1.qadr].copy()
 
-    def _pelvis_yaw(self) -> float:
+    def _pelvis_rot(self) -> np.ndarray:
+        """(3,3) the robot pelvis's world rotation now (its heading only for ``limb_frame="heading"``)."""
         R = self.config.data.xmat[self._pelvis_id].reshape(3, 3)
-        return float(np.arctan2(R[1, 0], R[0, 0]))
+        if self.cfg.limb_frame == "heading":
+            return _rot_z(float(np.arctan2(R[1, 0], R[0, 0])))
+        return R.copy()
 
-    def _robot_heading_frame(self, rp: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-        """Robot frame positions (T,K,3) -> relative to the pelvis, in its heading frame."""
-        return np.einsum("tab,tkb->tka", _rot_z(-np.asarray(yaw)), rp - rp[:, :1])
+    def _robot_pelvis_frame(self, rp: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Robot frame positions (T,K,3) -> relative to the pelvis, in its frame ``R`` (T,3,3)."""
+        return np.einsum("tba,tkb->tka", R, rp - rp[:, :1])
 
     def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray, progress: bool | str = False) -> RetargetResult:
         """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip.
@@ -649,7 +681,7 @@ class Retargeter:
         closest: list[str] = []
         rpos = np.zeros_like(tp)
         human_pos = self.last_human_pos
-        yaw = np.zeros(T)
+        pelvis_rot = np.zeros((T, 3, 3))
         self.reset()
         data = self.config.data
         frames: Any = range(T)
@@ -666,7 +698,7 @@ class Retargeter:
             err[t], err_max[t] = e.mean(), e.max()
             angles[t] = q[g.qadr]
             roots[t] = data.xpos[self._pelvis_id]
-            yaw[t] = self._pelvis_yaw()
+            pelvis_rot[t] = self._pelvis_rot()
         seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
         vstep = g.vel_limit / FPS
         lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
@@ -681,7 +713,7 @@ class Retargeter:
             acc_violations=acc_v, acc_relaxed=self.acc_relaxed, max_acc=float(acc.max()) if T > 2 else 0.0,
             max_penetration=pen, seconds=seconds, cpu_seconds=cpu_seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
             human_limb_dirs=bone_directions(human_pos, self.limb_pairs),
-            robot_limb_dirs=bone_directions(self._robot_heading_frame(rpos, yaw), self.limb_pairs),
+            robot_limb_dirs=bone_directions(self._robot_pelvis_frame(rpos, pelvis_rot), self.limb_pairs),
             limb_threshold_deg=cfg.limb_threshold_deg,
         )  # fmt: skip
 
