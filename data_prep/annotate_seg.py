@@ -48,7 +48,7 @@ async def run(cfg: dict) -> dict:
     from tqdm import tqdm
 
     from proact.cognitive.llm.openai_backend import OpenAIBackend
-    from proact.data.annotate import annotate
+    from proact.eval.annotate import annotate
 
     src = Path(cfg["src"])
     items = items_from_seg(src, Path(cfg["sheet"]) if cfg["sheet"] else src / "SeG_list.xlsx", cfg["frames"],

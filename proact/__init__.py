@@ -5,9 +5,7 @@ submodule that needs it is used. A missing optional extra fails with
 :class:`proact.errors.MissingExtraError`, which names the extra to install.
 """
 
-__version__ = "0.1.0"
-
-FPS = 30
-"""Frame rate of every motion and feature stream in the library."""
+from proact.core.constants import FPS
+from proact.core.constants import VERSION as __version__
 
 __all__ = ["FPS", "__version__"]

@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from proact import FPS
 from proact._lazy import require
+from proact.core.constants import FPS
 from proact.errors import DataError, MotionError
 
 log = logging.getLogger(__name__)

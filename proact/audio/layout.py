@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from proact.core.constants import FEATURES_PER_STREAM, FPS
 from proact.errors import AudioError, ConfigError
 
-FPS = 30
 SR = 15360
 HOP = SR // FPS  # 512: exactly 1/30 s
 N_FFT = 2048
@@ -26,6 +26,8 @@ DELTA_WIDTH = 9
 TEMPO_WIN = 128
 AMIN = 1e-10
 FEATURE_DIM = 2 * N_MFCC + N_CHROMA + 1 + TEMPO_WIN  # 181
+if FEATURE_DIM != FEATURES_PER_STREAM:  # the generator and every corpus are built for this width
+    raise ConfigError(f"audio layout gives {FEATURE_DIM} features per frame, proact.core says {FEATURES_PER_STREAM}")
 FEATURE_SLICES: dict[str, slice] = {
     "mfcc": slice(0, 20),
     "delta_mfcc": slice(20, 40),

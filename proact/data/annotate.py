@@ -1,8 +1,10 @@
-"""Re-annotation of gesture clips with a vision LLM (paper Appendix B), resumable and audited.
+"""The data side of re-annotating gesture clips with a vision LLM (paper Appendix B): what a
+clip to caption is, the rules every answer must pass, the resumable cache and the frames.
 
-Each clip is rendered to a few skeleton frames, sent with its category metadata to a vision
-model through any :class:`~proact.cognitive.llm.base.LLMBackend` (the OpenAI-compatible one
-in practice), and answered with three one-sentence captions as JSON:
+The job that sends the clips to a model, :func:`proact.eval.annotate.annotate`, sits above
+the cognitive layer (it drives an :class:`~proact.cognitive.llm.base.LLMBackend`), since
+data never imports cognitive. Each clip is rendered to a few skeleton frames, sent with its
+category metadata, and answered with three one-sentence captions as JSON:
 
 - ``intent``: what the gesture communicates,
 - ``pose``: the body configuration at the gesture's peak,
@@ -18,19 +20,19 @@ interrupted run resumes without paying for finished clips; token usage is summed
 
 from __future__ import annotations
 
-import asyncio
 import io
 import json
 import logging
 import re
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from proact.errors import DataError, LLMError
+from proact._lazy import require
+from proact.errors import DataError
 
 log = logging.getLogger(__name__)
 
@@ -93,32 +95,6 @@ def check_captions(captions: Any, lateral: bool) -> dict[str, str]:
     return out
 
 
-def build_messages(item: AnnotationItem, feedback: str | None = None) -> list[dict[str, Any]]:
-    from proact.cognitive.llm.base import image_part, text_part
-
-    meta = "\n".join(f"{k}: {v}" for k, v in item.metadata.items() if v)
-    parts = [text_part(f"Catalogue entry:\n{meta}\n\n{len(item.frames)} frames follow in time order.")]
-    parts += [image_part(f) for f in item.frames]
-    if feedback:
-        parts.append(text_part(f"Your previous answer was rejected: {feedback}. Answer again following every rule."))
-    return [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": parts}]
-
-
-@dataclass
-class AnnotationReport:
-    done: int = 0
-    skipped_cached: int = 0
-    failed: list[str] = field(default_factory=list)
-    rejected_answers: int = 0
-    prompt_tokens: int = 0
-    completion_tokens: int = 0
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"done": self.done, "skipped_cached": self.skipped_cached, "failed": self.failed,
-                "rejected_answers": self.rejected_answers, "prompt_tokens": self.prompt_tokens,
-                "completion_tokens": self.completion_tokens}
-
-
 def read_cache(path: str | Path) -> dict[str, dict[str, Any]]:
     """Accepted records by clip id; a torn last line (killed mid-write) is ignored."""
     p = Path(path)
@@ -142,63 +118,6 @@ def read_cache(path: str | Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-async def annotate(
-    items: Sequence[AnnotationItem],
-    backend: Any,
-    cache_path: str | Path,
-    max_attempts: int = 3,
-    concurrency: int = 4,
-    progress: Callable[[int], None] | None = None,
-) -> AnnotationReport:
-    """Caption every item not already in the cache; append accepted records as they come."""
-    from proact.cognitive.llm.base import LLMRequest
-
-    cache = Path(cache_path)
-    cache.parent.mkdir(parents=True, exist_ok=True)
-    done = read_cache(cache)
-    report = AnnotationReport(skipped_cached=sum(1 for it in items if it.clip_id in done))
-    todo = [it for it in items if it.clip_id not in done]
-    sem = asyncio.Semaphore(concurrency)
-    lock = asyncio.Lock()
-
-    async def one(item: AnnotationItem) -> None:
-        feedback = None
-        async with sem:
-            for attempt in range(1, max_attempts + 1):
-                req = LLMRequest(messages=build_messages(item, feedback), schema=CAPTION_SCHEMA,
-                                 schema_name="gesture_captions", temperature=0.2, max_tokens=300,
-                                 purpose="annotate")
-                try:
-                    resp = await backend.complete(req)
-                except LLMError as exc:
-                    log.warning("%s: LLM call failed (%s)", item.clip_id, exc)
-                    break
-                report.prompt_tokens += resp.prompt_tokens
-                report.completion_tokens += resp.completion_tokens
-                try:
-                    caps = check_captions(resp.parsed, item.lateral)
-                except ValueError as exc:
-                    report.rejected_answers += 1
-                    feedback = str(exc)
-                    continue
-                rec = {"clip_id": item.clip_id, "captions": caps, "attempts": attempt,
-                       "prompt_tokens": resp.prompt_tokens, "completion_tokens": resp.completion_tokens,
-                       "model": getattr(backend, "model", "")}
-                async with lock:
-                    with cache.open("a") as fh:
-                        fh.write(json.dumps(rec) + "\n")
-                report.done += 1
-                if progress:
-                    progress(1)
-                return
-        report.failed.append(item.clip_id)
-        if progress:
-            progress(1)
-
-    await asyncio.gather(*(one(it) for it in todo))
-    return report
-
-
 def skeleton_frames_jpeg(positions: np.ndarray, parents: Sequence[int], n_frames: int = 6,
                          size: int = 256, up_axis: int = 1) -> list[bytes]:
     """``n_frames`` evenly spaced frames of ``positions (T, J, 3)`` as front-view JPEG bytes.
@@ -206,8 +125,6 @@ def skeleton_frames_jpeg(positions: np.ndarray, parents: Sequence[int], n_frames
     Viewed from the front: a character facing +Z (Y up) has its left side at +X, which a
     camera on the +Z axis sees on the image's right, as in a video of a person facing it.
     """
-    from proact._lazy import require
-
     require("matplotlib", "rendering clips for annotation")
     import matplotlib
 

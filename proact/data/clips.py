@@ -24,15 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import CLIP_LEN, FPS
+from proact.core.constants import FEATURES_PER_STREAM as FEATURE_DIM
 from proact.errors import DataError, MotionError
 
 log = logging.getLogger(__name__)
 
 FORMAT = "proact-clips"
 VERSION = 1
-CLIP_LEN = 150
-FEATURE_DIM = 181
 SPLITS = ("train", "val", "test")
 # stds are floored exactly as proact.motion.representation.NormStats does (max(std, 1e-3)),
 # so a NormStats built from stats.npz normalises identically to the data modules: a

@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 
 from proact._lazy import require
+from proact.core.constants import DEFAULT_WINDOW
+from proact.core.export import read_export
 from proact.data.clips import ClipDataset, load_stats
 from proact.errors import ConfigError, DataError
 
@@ -192,8 +194,6 @@ def stats_of(source: Any) -> dict[str, np.ndarray]:
     p = Path(source)
     if (p / "stats.npz").exists() or p.name == "stats.npz":
         return load_stats(p if p.is_dir() else p.parent)
-    from proact.training.checkpoint import read_export
-
     stats = read_export(p).get("stats") or {}
     out = {k: (v.detach().cpu().numpy() if hasattr(v, "detach") else np.asarray(v)).astype(np.float32)
            for k, v in stats.items()}
@@ -210,7 +210,7 @@ class _WindowDataModule(L.LightningDataModule):
         self,
         root: str | Path,
         batch_size: int = 32,
-        window: int = 60,
+        window: int = DEFAULT_WINDOW,
         prefix_max: int = 30,
         num_workers: int = 0,
         seed: int = 0,

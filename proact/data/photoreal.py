@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import FPS
 from proact.errors import AudioError, DataError, MotionError
 
 log = logging.getLogger(__name__)

@@ -17,6 +17,7 @@ from proact.errors import ProactError
 COMMANDS: dict[str, str] = {
     "speed": "proact.eval.speed:main",
     "motion": "proact.eval.motion:main",
+    "seams": "proact.eval.seams:main",
 }
 
 

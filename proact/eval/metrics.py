@@ -30,10 +30,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from proact.core.constants import FPS
 from proact.errors import MotionError
-
-FPS = 30
-
 
 # ----------------------------------------------------------------------------- Frechet
 

@@ -28,18 +28,20 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from proact.core.constants import DEFAULT_DDIM_STEPS, DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW, FPS
+
 DEFAULTS: dict[str, Any] = {
     "preset": "small",
     "arch": {},  # DiTConfig overrides on top of the preset, e.g. arch={mlp_ratio: 2}
-    "steps": 50,
-    "ddim_steps": 200,
+    "steps": DEFAULT_FLOW_STEPS,
+    "ddim_steps": DEFAULT_DDIM_STEPS,
     "dtype": "fp32",  # fp32 | bf16 | fp16, or a list: [fp32, bf16]
     "device": "cpu",
     "compile": False,
     "cuda_graphs": True,
     "eager_reference": True,
-    "window": 60,
-    "overlap": 30,
+    "window": DEFAULT_WINDOW,
+    "overlap": DEFAULT_OVERLAP,
     "motion_dim": 75,
     "text_dim": 384,
     "text_tokens": 16,
@@ -157,7 +159,6 @@ def _timed(timer, fn, cfg, device, label):
 def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
     import torch
 
-    from proact import FPS
     from proact.errors import ConfigError
     from proact.motion.streaming import resolve_dtype
 

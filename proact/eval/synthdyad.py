@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import FPS
 from proact.data.synthdyad.rig import BodyRig, motion_format, vectors_to_angles
 
 

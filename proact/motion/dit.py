@@ -28,9 +28,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from proact.core.constants import AUDIO_DIM
 from proact.errors import ConfigError
-
-AUDIO_DIM = 362  # two 181-d streams, agent first then user
 
 
 @dataclass

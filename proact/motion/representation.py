@@ -16,11 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from proact.core.constants import FPS
 from proact.errors import DataError, MotionError
 from proact.motion.rotations import as_float_array, expmap_to_rotmat, is_torch, xp_of
 from proact.motion.skeleton import Skeleton
-
-FPS = 30  # mirrors proact.FPS; duplicated to keep this module importable on its own
 
 
 # --------------------------------------------------------------------------------------

@@ -41,11 +41,15 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from proact import FPS
+from proact.core.constants import (
+    DEFAULT_FLOW_STEPS,
+    DEFAULT_OVERLAP,
+    DEFAULT_WINDOW,
+    FEATURES_PER_STREAM,
+    FPS,
+)
 from proact.errors import ConfigError, DataError
 from proact.motion.controlnet import NULL_CAPTION
-
-FEATURES_PER_STREAM = 181
 
 _DTYPE_NAMES = {"fp32": torch.float32, "float32": torch.float32, "bf16": torch.bfloat16,
                 "bfloat16": torch.bfloat16, "fp16": torch.float16, "float16": torch.float16}
@@ -194,9 +198,9 @@ class StreamingGenerator:
         model: Any,
         motion_format: Any = None,
         stats: Any = None,
-        window: int = 60,
-        overlap: int = 30,
-        steps: int = 50,
+        window: int = DEFAULT_WINDOW,
+        overlap: int = DEFAULT_OVERLAP,
+        steps: int = DEFAULT_FLOW_STEPS,
         *,
         clamp: str = "clean",
         sampler: str = "flow",
@@ -256,27 +260,6 @@ class StreamingGenerator:
         self._text_ctx_cache: dict[str, Tensor] = {}
         self._pool: cf.ThreadPoolExecutor | None = None
         self.reset()
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, text_encoder: Any = None, **kw: Any) -> StreamingGenerator:
-        """A generator around an exported ``model.pt`` (backbone, ControlNet or joint stage),
-        with the checkpoint's normalisation stats and motion format."""
-        from proact.training.checkpoint import load_model
-
-        exp = load_model(path)
-        fmt: Any = None
-        if exp.motion_format:
-            from proact.motion.representation import MotionFormat
-
-            try:
-                fmt = MotionFormat.from_dict(exp.motion_format)
-            except Exception:  # robot formats are not MotionFormat; keep the dict
-                fmt = exp.motion_format
-        if text_encoder is None and hasattr(exp.net, "encode_text"):
-            from proact.motion.text import build_text_encoder
-
-            text_encoder = build_text_encoder("minilm")
-        return cls(exp.net, fmt, exp.stats or None, text_encoder=text_encoder, **kw)
 
     # ----- state ----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -520,66 +503,3 @@ def seam_metric(motion: Any, chunk: int = 30, first_boundary: int | None = None)
         ratio_max=float(bj.max() / max(p99, eps)), ratio_median=float(np.median(bj) / max(p99, eps)),
         frac_above_p99=float((bj > p99).mean()), ok=bool(bj.max() <= p99),
     )
-
-
-def seams_on_corpus(gen: StreamingGenerator, root: str | Path, split: str = "test", clips: int = 8,
-                    intentions: Mapping[int, str | None] | None = None) -> dict[str, Any]:
-    """Stream the first ``clips`` clips of a corpus split and measure their seams.
-
-    Each clip's two audio streams are streamed as one recording; the seam metric runs on FK
-    joint positions when the generator's motion format can do FK, else on the motion vectors.
-    """
-    from proact.data.clips import ClipDataset
-
-    ds = ClipDataset(root, split)
-    per = []
-    for i in range(min(clips, len(ds))):
-        motion = gen.generate(ds.audio_agent[i], ds.audio_user[i], intentions=intentions)
-        x = motion
-        fmt = gen.motion_format
-        if fmt is not None and hasattr(fmt, "positions"):
-            x = fmt.positions(motion)
-        per.append(seam_metric(x, chunk=gen.new))
-    keys = ("ratio_max", "ratio_median", "frac_above_p99")
-    out: dict[str, Any] = {k: float(np.mean([r[k] for r in per])) for k in keys}
-    out.update(clips=len(per), ok_fraction=float(np.mean([r["ok"] for r in per])), per_clip=per,
-               deadline=gen.monitor.summary())
-    return out
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m proact.motion.streaming model=<model.pt> data=<corpus> [split=test clips=8 steps=50
-    overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 ramp=0 out=<dir>]``:
-    seam continuity of streamed clips."""
-    import json
-    import sys
-
-    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv))
-    if "model" not in args or "data" not in args:
-        raise ConfigError("usage: python -m proact.motion.streaming model=<model.pt> data=<corpus folder> [...]")
-    torch.set_num_threads(int(args.get("threads", 1)))
-    overlap = int(args.get("overlap", 30))
-    gen = StreamingGenerator.from_checkpoint(args["model"], window=overlap + 30, overlap=overlap,
-                                             steps=int(args.get("steps", 50)), clamp=args.get("clamp", "clean"),
-                                             control_ramp_chunks=int(args.get("ramp", 0)))
-    if "prefix_attention" in args:  # e.g. a checkpoint trained before isolated prefix attention
-        base = gen.model.base if hasattr(gen.model, "base") else gen.model
-        base.cfg.prefix_attention = args["prefix_attention"]
-    intentions = None
-    if args.get("intention"):
-        k = int(args.get("at_chunk", 2))
-        intentions = {k: args["intention"], k + 2: None}
-    res = seams_on_corpus(gen, args["data"], args.get("split", "test"), int(args.get("clips", 8)), intentions)
-    res["config"] = {k: v for k, v in args.items()}
-    out = Path(args.get("out", "outputs/streaming_seams"))
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
-    lines = ["# Streaming seams", "", f"model: {args['model']}, data: {args['data']}, overlap {overlap}, "
-             f"intentions: {intentions}", "", "| metric | value |", "|---|---|"]
-    lines += [f"| {k} | {res[k]:.4g} |" for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction")]
-    (out / "REPORT.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-
-
-if __name__ == "__main__":
-    main()

@@ -29,24 +29,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from proact._lazy import require
-from proact.errors import MotionError, RobotError
+from proact.errors import RobotError
+from proact.motion.g1_format import G1_23_JOINTS
+from proact.motion.g1_format import G1MotionFormat as G1MotionFormat  # re-exported: moved to the motion layer
 
 if TYPE_CHECKING:  # pragma: no cover
     import mujoco
 
 ENV_VAR = "PROACT_G1_MJCF"
 
-G1_23_JOINTS: list[str] = [
-    "left_hip_pitch_joint", "left_hip_roll_joint", "left_hip_yaw_joint",
-    "left_knee_joint", "left_ankle_pitch_joint", "left_ankle_roll_joint",
-    "right_hip_pitch_joint", "right_hip_roll_joint", "right_hip_yaw_joint",
-    "right_knee_joint", "right_ankle_pitch_joint", "right_ankle_roll_joint",
-    "waist_yaw_joint",
-    "left_shoulder_pitch_joint", "left_shoulder_roll_joint", "left_shoulder_yaw_joint",
-    "left_elbow_joint", "left_wrist_roll_joint",
-    "right_shoulder_pitch_joint", "right_shoulder_roll_joint", "right_shoulder_yaw_joint",
-    "right_elbow_joint", "right_wrist_roll_joint",
-]  # fmt: skip
 LEG_JOINTS = G1_23_JOINTS[:12]
 UPPER_JOINTS = G1_23_JOINTS[12:]  # waist + both arms: what gestures drive
 
@@ -427,62 +418,3 @@ def g1_23_skeleton():
     for i in range(1, len(bodies)):
         offsets[i] = pos[i] - pos[parents[i]]
     return Skeleton(names, parents, offsets)
-
-
-class G1MotionFormat:
-    """Motion vectors for the G1: ``[23 joint angles, root_pos (3), root_vel (3)]``, D = 29.
-
-    Same root convention as the human :class:`MotionFormat`: root_vel is the per-frame
-    root displacement times the frame rate (m/s), the first frame copying the second.
-    The root orientation is not part of the vector: on the robot the pelvis heading is
-    owned by the locomotion controller, the generator only drives joint angles.
-    """
-
-    kind = "g1_joint_angles"
-
-    def __init__(self, name: str = "g1_23", fps: int = 30) -> None:
-        self.name = name
-        self.fps = fps
-        self.joint_names = list(G1_23_JOINTS)
-
-    @property
-    def num_joints(self) -> int:
-        return len(self.joint_names)
-
-    @property
-    def dim(self) -> int:
-        return self.num_joints + 6
-
-    def encode(self, angles: np.ndarray, root_pos: np.ndarray) -> np.ndarray:
-        """(T,23) angles + (T,3) root positions -> (T,29) float32."""
-        angles = np.asarray(angles, dtype=np.float64)
-        root_pos = np.asarray(root_pos, dtype=np.float64)
-        T = angles.shape[0]
-        if angles.shape != (T, self.num_joints) or root_pos.shape != (T, 3):
-            raise MotionError(None, f"G1 encode expects (T,23) and (T,3), got {angles.shape} and {root_pos.shape}")
-        vel = np.zeros_like(root_pos)
-        if T > 1:
-            vel[1:] = np.diff(root_pos, axis=0) * self.fps
-            vel[0] = vel[1]
-        x = np.concatenate([angles, root_pos, vel], axis=1).astype(np.float32)
-        if not np.isfinite(x).all():
-            raise MotionError(None, "G1 motion contains NaN/Inf")
-        return x
-
-    def decode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T,29) -> (angles (T,23), root_pos (T,3))."""
-        x = np.asarray(x)
-        if x.ndim != 2 or x.shape[1] != self.dim:
-            raise MotionError(None, f"G1 motion must be (T,{self.dim}), got {x.shape}")
-        return x[:, : self.num_joints].copy(), x[:, self.num_joints : self.num_joints + 3].copy()
-
-    def to_dict(self) -> dict:
-        return {"kind": self.kind, "name": self.name, "fps": self.fps, "joint_names": self.joint_names, "dim": self.dim}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> G1MotionFormat:
-        if d.get("kind") != cls.kind:
-            raise MotionError(None, f"not a G1 motion format: {d.get('kind')!r}")
-        if list(d.get("joint_names", G1_23_JOINTS)) != G1_23_JOINTS:
-            raise MotionError(None, "G1 motion format with a different joint order")
-        return cls(d.get("name", "g1_23"), int(d.get("fps", 30)))

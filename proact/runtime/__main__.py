@@ -31,11 +31,12 @@ from proact.cli import parse_overrides
 from proact.cognitive.conditions import get_condition
 from proact.cognitive.llm import make_backend
 from proact.cognitive.system import CognitiveSystem, SystemConfig
+from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError, ProactError
 
 log = logging.getLogger("proact.runtime")
 
-COMMON = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic", "steps": 50,
+COMMON = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic", "steps": DEFAULT_FLOW_STEPS,
           "seed": 0, "seconds": None, "out": None, "budget_s": 1.0, "clock": "fast",
           # the generator network's dtype: auto = bf16 where the CPU has native bf16 matmuls
           # (or on CUDA), else fp32; the solver state stays fp32 either way

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import FPS
 from proact.errors import ConfigError
 
 log = logging.getLogger(__name__)

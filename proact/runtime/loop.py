@@ -45,7 +45,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import FPS
 from proact.errors import ConfigError
 
 log = logging.getLogger(__name__)

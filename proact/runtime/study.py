@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError
 
 CONFIGS = ("speech_only", "motion", "planner", "full")
@@ -44,7 +45,7 @@ def _rest_generator(gen: Any) -> Any:
 
 def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir: str | Path,
                  configs: list[str] | None = None, cognitive: str = "heuristic", llm: dict | None = None,
-                 steps: int = 50, seconds: float | None = None, seed: int = 0, render: bool = True,
+                 steps: int = DEFAULT_FLOW_STEPS, seconds: float | None = None, seed: int = 0, render: bool = True,
                  live_lag: bool = True) -> dict:
     from proact.inference import load_generator
     from proact.runtime.__main__ import build_cognitive

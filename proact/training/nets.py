@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from proact.core.export import check_compatible, load_state_dict_checked, read_export
 from proact.errors import CheckpointError, ConfigError
 
 
@@ -72,7 +73,6 @@ def build_controlnet(
         options: extra keyword arguments for ``ControlNetDiT``.
     """
     from proact.motion.controlnet import ControlNetDiT
-    from proact.training.checkpoint import check_compatible, load_state_dict_checked, read_export
 
     base_net = build_dit(**dict(base))
     if backbone_ckpt:
@@ -97,8 +97,6 @@ def backbone_net_config(backbone_ckpt: str, motion_dim: int | None = None) -> di
     The ControlNet's base must have exactly the backbone's architecture, so it is taken from
     the checkpoint instead of being configured a second time.
     """
-    from proact.training.checkpoint import read_export
-
     export = read_export(backbone_ckpt)
     cfg = export["config"]
     net = cfg.get("net", {})

@@ -7,11 +7,10 @@ every clip is exactly 150 frames of audio, and it keeps the speech band (formant
 
 from __future__ import annotations
 
-from proact import FPS
+from proact.core.constants import CLIP_LEN, FPS
 
 SR = 24000
 """Sample rate of synthdyad audio (Hz)."""
-CLIP_LEN = 150
 CLIP_S = CLIP_LEN / FPS
 SESSION_CLIPS = 6  # clips per conversation session (6 x 5 s = 30 s)
 

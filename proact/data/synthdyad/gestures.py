@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import FPS
 from proact.data.synthdyad.constants import CLIP_LEN
 from proact.data.synthdyad.motion import idle_motion
 from proact.data.synthdyad.rig import BodyRig, Tracks, angles_to_vectors, finish_angles, smoothstep

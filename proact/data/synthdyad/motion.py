@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from proact import FPS
+from proact.core.constants import FPS
 from proact.data.synthdyad.rig import BodyRig, Tracks, finish_angles, smoothstep
 from proact.data.synthdyad.speech import Timeline
 

@@ -9,7 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from proact.data.clips import ClipDataset, load_stats
 from proact.errors import CheckpointError, ConfigError, DataError
+from proact.inference import load_generator
+from proact.motion.formats import get_motion_format
+from proact.training.checkpoint import load_model
 
 
 @dataclass
@@ -31,9 +35,6 @@ class Corpus:
 
 
 def load_corpus(root: Any, role: str, max_clips: int = 0) -> Corpus:
-    from proact.data.clips import ClipDataset, load_stats
-    from proact.inference import motion_format_from_dict
-
     if root is None:
         raise ConfigError(f"{role}= is required (a corpus folder with manifest.json)")
     ds = ClipDataset(root, "test")
@@ -41,7 +42,7 @@ def load_corpus(root: Any, role: str, max_clips: int = 0) -> Corpus:
         raise DataError(Path(root) / "manifest.json", f"{role}: the corpus has no test clips")
     n = len(ds) if not max_clips else min(len(ds), int(max_clips))
     try:
-        fmt = motion_format_from_dict(ds.motion_format)
+        fmt = get_motion_format(ds.motion_format, Path(root) / "manifest.json")
     except Exception as exc:  # noqa: BLE001 - any parse failure is a corpus problem
         raise DataError(Path(root) / "manifest.json", f"{role}: unreadable motion_format ({exc})") from None
     return Corpus(Path(root), ds.manifest, ds.motion[:n], ds.audio_agent[:n], ds.audio_user[:n], ds.clips[:n],
@@ -49,8 +50,6 @@ def load_corpus(root: Any, role: str, max_clips: int = 0) -> Corpus:
 
 
 def load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
-    from proact.training.checkpoint import load_model
-
     if path is None:
         return None
     if not Path(path).exists():
@@ -65,8 +64,6 @@ def load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
 
 def load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps: int, guided: bool = False,
               text_encoder: Any = None):
-    from proact.inference import load_generator
-
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
     guide: dict[str, Any] = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \

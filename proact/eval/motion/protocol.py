@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from proact.core.export import read_export
+from proact.data.clips import ClipDataset
 from proact.errors import DataError
 from proact.eval.motion.corpus import (
     Corpus,
@@ -24,6 +26,7 @@ from proact.eval.motion.corpus import (
 from proact.eval.motion.report import plot_metrics, report_markdown
 from proact.eval.motion.scorers import AudioScorer, TextScorer, recaption_bertscore, text_probe
 from proact.eval.motion.settings import AUDIO_METRICS, DEFAULTS, NOT_MEASURED_VLM, SYSTEM_LABELS, check_cfg
+from proact.eval.speed import machine_info
 
 
 def _mean_std(values: list[float]) -> dict[str, Any]:
@@ -40,8 +43,6 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     """Run the protocol of the module docstring; writes results.json, REPORT.md and a plot."""
     import torch
     from tqdm.auto import tqdm
-
-    from proact.eval.speed import machine_info
 
     cfg = {**DEFAULTS, **cfg}
     check_cfg(cfg)
@@ -83,8 +84,6 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     fgd_floor = None
     if fgd_model is not None:
         try:
-            from proact.data.clips import ClipDataset
-
             train = ClipDataset(corpus.root, "train").motion[:, :t_gen]
         except DataError:
             train = np.zeros((0,))
@@ -259,8 +258,6 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
 
 def _checkpoint_info(cfg: dict) -> dict[str, Any]:
     """Path, stage, preset and training step of every model the run used."""
-    from proact.training.checkpoint import read_export
-
     info = {}
     for role in ("ckpt", "controlnet", "joint", "diffusion", "fgd_ae", "retrieval"):
         if cfg[role] is not None:

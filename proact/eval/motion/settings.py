@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from proact.core.constants import DEFAULT_DDIM_STEPS, DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW
 from proact.errors import ConfigError
 
 DEFAULTS: dict[str, Any] = {
@@ -16,10 +17,10 @@ DEFAULTS: dict[str, Any] = {
     "data": None,
     "text_data": None,
     "seeds": 3,
-    "steps": 50,
-    "ddim_steps": 200,
-    "window": 60,
-    "overlap": 30,
+    "steps": DEFAULT_FLOW_STEPS,
+    "ddim_steps": DEFAULT_DDIM_STEPS,
+    "window": DEFAULT_WINDOW,
+    "overlap": DEFAULT_OVERLAP,
     "max_clips": 0,
     "max_text_clips": 0,
     "out": "outputs/eval_motion",

@@ -1,0 +1,34 @@
+"""Settings every layer shares, each defined here and nowhere else.
+
+YAML configs cannot import Python, so where a config repeats one of these values a test
+(``tests/test_core.py``) reads the YAML and compares it with the constant here.
+"""
+
+from __future__ import annotations
+
+VERSION = "0.1.0"
+"""Library version, recorded in every exported model's ``meta``."""
+
+FPS = 30
+"""Frame rate of every motion and feature stream in the library."""
+
+FEATURES_PER_STREAM = 181
+"""Audio features per frame of one speaker (layout in :mod:`proact.audio.layout`)."""
+
+AUDIO_DIM = 2 * FEATURES_PER_STREAM
+"""Audio features per frame the generator sees: agent then user, 362."""
+
+CLIP_LEN = 150
+"""Frames per corpus clip (5 s at 30 fps)."""
+
+DEFAULT_WINDOW = 60
+"""Frames one streaming chunk samples (the paper's 2 s window)."""
+
+DEFAULT_OVERLAP = 30
+"""Frames of each window that are the cached end of the previous one (the paper's 1 s)."""
+
+DEFAULT_FLOW_STEPS = 50
+"""Euler steps of the flow-matching sampler."""
+
+DEFAULT_DDIM_STEPS = 200
+"""DDIM steps of the diffusion baseline."""

@@ -1,0 +1,89 @@
+"""Seam continuity of streamed generation on a corpus: ``python -m proact.eval seams``.
+
+Streams the first clips of a corpus split chunk by chunk through a
+:class:`~proact.motion.streaming.StreamingGenerator` and measures the jumps at chunk
+boundaries with :func:`~proact.motion.streaming.seam_metric`. It lives in eval, not in
+:mod:`proact.motion.streaming`, because it reads corpora and checkpoints (data and training
+layers); it was ``python -m proact.motion.streaming`` before.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from proact.cli import run_cli
+from proact.core.constants import DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW
+from proact.data.clips import ClipDataset
+from proact.errors import ConfigError
+from proact.inference import load_generator
+from proact.motion.streaming import StreamingGenerator, seam_metric
+
+
+def seams_on_corpus(gen: StreamingGenerator, root: str | Path, split: str = "test", clips: int = 8,
+                    intentions: Mapping[int, str | None] | None = None) -> dict[str, Any]:
+    """Stream the first ``clips`` clips of a corpus split and measure their seams.
+
+    Each clip's two audio streams are streamed as one recording; the seam metric runs on FK
+    joint positions when the generator's motion format can do FK, else on the motion vectors.
+    """
+    ds = ClipDataset(root, split)
+    per = []
+    for i in range(min(clips, len(ds))):
+        motion = gen.generate(ds.audio_agent[i], ds.audio_user[i], intentions=intentions)
+        x = motion
+        fmt = gen.motion_format
+        if fmt is not None and hasattr(fmt, "positions"):
+            x = fmt.positions(motion)
+        per.append(seam_metric(x, chunk=gen.new))
+    keys = ("ratio_max", "ratio_median", "frac_above_p99")
+    out: dict[str, Any] = {k: float(np.mean([r[k] for r in per])) for k in keys}
+    out.update(clips=len(per), ok_fraction=float(np.mean([r["ok"] for r in per])), per_clip=per,
+               deadline=gen.monitor.summary())
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m proact.eval seams model=<model.pt> data=<corpus> [split=test clips=8 steps=50
+    overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 ramp=0 out=<dir>]``:
+    seam continuity of streamed clips."""
+    argv = sys.argv[1:] if argv is None else argv
+    bad = [a for a in argv if "=" not in a]
+    if bad:
+        raise ConfigError(f"seams: expected key=value arguments, got {bad[0]!r}")
+    args = dict(a.split("=", 1) for a in argv)
+    if "model" not in args or "data" not in args:
+        raise ConfigError("usage: python -m proact.eval seams model=<model.pt> data=<corpus folder> [...]")
+    torch.set_num_threads(int(args.get("threads", 1)))
+    overlap = int(args.get("overlap", DEFAULT_OVERLAP))
+    gen = load_generator(args["model"], window=overlap + DEFAULT_WINDOW - DEFAULT_OVERLAP, overlap=overlap,
+                         steps=int(args.get("steps", DEFAULT_FLOW_STEPS)), clamp=args.get("clamp", "clean"),
+                         control_ramp_chunks=int(args.get("ramp", 0)))
+    if "prefix_attention" in args:  # e.g. a checkpoint trained before isolated prefix attention
+        base = gen.model.base if hasattr(gen.model, "base") else gen.model
+        base.cfg.prefix_attention = args["prefix_attention"]
+    intentions = None
+    if args.get("intention"):
+        k = int(args.get("at_chunk", 2))
+        intentions = {k: args["intention"], k + 2: None}
+    res = seams_on_corpus(gen, args["data"], args.get("split", "test"), int(args.get("clips", 8)), intentions)
+    res["config"] = {k: v for k, v in args.items()}
+    out = Path(args.get("out", "outputs/streaming_seams"))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
+    lines = ["# Streaming seams", "", f"model: {args['model']}, data: {args['data']}, overlap {overlap}, "
+             f"intentions: {intentions}", "", "| metric | value |", "|---|---|"]
+    lines += [f"| {k} | {res[k]:.4g} |" for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction")]
+    (out / "REPORT.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    run_cli(main)
