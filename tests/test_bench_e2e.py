@@ -169,8 +169,8 @@ def test_replay_from_cassette_without_server(recorded, tmp_path):
     assert growth("no_encoder") > 0 and growth("no_encoder") > 2 * abs(growth("full"))
     # the scripted responder acts on some cycles, so the LLM path really produced actions
     log = read_log(tmp_path / "logs" / "full.jsonl")
-    assert any(c["action"] for t in log.trials.values() for c in t.cycles)
-    assert all(c["tokens"]["prompt"] > 0 for t in log.trials.values() for c in t.cycles)
+    assert any(c.action for t in log.trials.values() for c in t.cycles)
+    assert all(c.tokens is not None and c.tokens.prompt > 0 for t in log.trials.values() for c in t.cycles)
 
 
 def test_strict_replay_miss_is_an_error(recorded, tmp_path, capsys):

@@ -11,8 +11,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from proact.bench.logs import read_log
+import pytest
+
+from proact.bench.log_schema import LOG_FORMAT, LOG_FORMATS, SCHEMA_VERSION, LoggedCycle
+from proact.bench.logs import read_log, write_log
 from proact.bench.scoring import score_logs
+from proact.errors import DataError
 
 DATA = Path(__file__).parent / "data" / "bench_log_v1"
 
@@ -28,3 +32,55 @@ def test_v1_log_rescores_to_the_scores_it_had_when_written():
     full = expected["full"]
     assert full["TP"] >= 1 and full["FP"] >= 1 and full["n_trials"] == 3
     assert json.loads(json.dumps(results["conditions"])) == expected
+
+
+def test_v1_log_reads_into_the_typed_records():
+    log = read_log(DATA / "full.jsonl")
+    assert log.header.schema_version == 1 and log.header.log_format == LOG_FORMATS[1]
+    assert set(log.cases) == {"bag_reminder", "fake_leaving", "hot_kettle_warning"}
+    assert log.cases["fake_leaving"].polarity == "negative" and log.cases["fake_leaving"].paired_with == "bag_reminder"
+    cycles = [c for t in log.trials.values() for c in t.cycles]
+    assert all(isinstance(c, LoggedCycle) for c in cycles) and len(cycles) > 10
+    assert any(c.action for c in cycles) and all(c.tokens is not None and c.tokens.prompt > 0 for c in cycles)
+
+
+def test_v1_rewritten_as_current_version_keeps_every_cycle_and_score(tmp_path):
+    old = read_log(DATA / "full.jsonl")
+    path = write_log(tmp_path / "full.jsonl", old.header.model_dump(), old.trials.values())
+    head = json.loads(path.read_text().splitlines()[0])
+    assert head["log_format"] == LOG_FORMAT == LOG_FORMATS[SCHEMA_VERSION] and head["schema_version"] == SCHEMA_VERSION
+    # the cycle and trial lines are byte for byte those of the version-1 file
+    assert path.read_text().splitlines()[1:] == (DATA / "full.jsonl").read_text().splitlines()[1:]
+    new = read_log(path)
+    assert new.header.schema_version == SCHEMA_VERSION
+    assert json.loads(json.dumps(score_logs([new])["conditions"])) == _expected()
+
+
+def _lines(tmp_path) -> list[str]:
+    old = read_log(DATA / "full.jsonl")
+    return write_log(tmp_path / "ok.jsonl", old.header.model_dump(), old.trials.values()).read_text().splitlines()
+
+
+def test_bad_records_name_the_file_line_and_field(tmp_path):
+    lines = _lines(tmp_path)
+    bad = tmp_path / "bad.jsonl"
+    head = json.loads(lines[0])
+    head["schema_version"] = 1  # a version-2 format claiming version 1
+    bad.write_text(json.dumps(head) + "\n")
+    with pytest.raises(DataError, match="bad.jsonl.*schema_version 1 does not match"):
+        read_log(bad)
+    cyc = json.loads(lines[1])
+    cyc["max_score"] = "high"
+    bad.write_text("\n".join([lines[0], json.dumps(cyc), *lines[2:]]) + "\n")
+    with pytest.raises(DataError, match="bad.jsonl.*line 2: bad cycle record: max_score"):
+        read_log(bad)
+    cyc = json.loads(lines[1])
+    cyc["surprise"] = 1
+    bad.write_text("\n".join([lines[0], json.dumps(cyc), *lines[2:]]) + "\n")
+    with pytest.raises(DataError, match="line 2: bad cycle record: surprise"):
+        read_log(bad)
+    head = json.loads(lines[0])
+    head["cases"]["bag_reminder"]["polarity"] = "maybe"
+    bad.write_text(json.dumps(head) + "\n")
+    with pytest.raises(DataError, match="line 1: bad header: cases.bag_reminder.polarity"):
+        read_log(bad)

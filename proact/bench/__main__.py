@@ -30,7 +30,7 @@ from typing import Any
 
 from proact._lazy import require
 from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir
-from proact.bench.logs import find_logs, read_log
+from proact.bench.logs import RunLog, find_logs, read_log
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
@@ -194,15 +194,15 @@ def cmd_rescore(args: dict[str, str]) -> int:
     return 0
 
 
-def _stale_cases(logs: list[Any]) -> list[str]:
+def _stale_cases(logs: list[RunLog]) -> list[str]:
     """Cases whose version in the installed suite differs from the one a log recorded."""
     stale: set[str] = set()
     for log in logs:
         try:
-            current = {c.id: c.model.version for c in load_suite(log.header.get("suite") or "proactbench_v1")}
+            current = {c.id: c.model.version for c in load_suite(log.header.suite or DEFAULT_SUITE)}
         except CaseError:
             continue  # suite not installed here: the logs are self-contained anyway
-        stale |= {cid for cid, ann in log.cases.items() if current.get(cid, ann["version"]) != ann["version"]}
+        stale |= {cid for cid, ann in log.cases.items() if current.get(cid, ann.version) != ann.version}
     return sorted(stale)
 
 

@@ -34,6 +34,7 @@ from typing import Any
 
 import proact
 from proact.bench.cases import Case, suite_info
+from proact.bench.log_schema import CaseAnnotation, CycleTokens, LoggedCycle, LogHeader
 from proact.bench.logs import Trial, write_log
 from proact.cognitive.conditions import BASELINE_CONDITIONS, check_conditions, get_condition
 from proact.cognitive.llm.cassette import Cassette
@@ -87,15 +88,14 @@ def observations(case: Case) -> tuple[list[Any], list[Any]]:
     return turns, frames
 
 
-def case_annotation(case: Case) -> dict[str, Any]:
+def case_annotation(case: Case) -> CaseAnnotation:
     """The slice of a case that scoring needs, snapshotted into each log header."""
     m, d = case.model, case.decision
-    return {
-        "version": m.version, "title": m.title, "category": m.category, "polarity": m.polarity,
-        "paired_with": m.paired_with, "paired_title": case.paired_title, "scenario": m.scenario, "duration": m.duration,
-        "t0": d.t0, "t1": d.t1, "channels": list(d.channels), "need": d.need, "behavior": d.behavior,
-        "memory": d.memory.model_dump() if d.memory else None,
-    }
+    return CaseAnnotation(
+        version=m.version, title=m.title, category=m.category, polarity=m.polarity,
+        paired_with=m.paired_with, paired_title=case.paired_title, scenario=m.scenario, duration=m.duration,
+        t0=d.t0, t1=d.t1, channels=list(d.channels), need=d.need, behavior=d.behavior, memory=d.memory,
+    )
 
 
 def _plan_facts(plan: dict[str, Any]) -> tuple[bool, list[str]]:
@@ -104,7 +104,7 @@ def _plan_facts(plan: dict[str, Any]) -> tuple[bool, list[str]]:
 
 
 def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_caption: str | None,
-                t_prev: float | None) -> dict[str, Any]:
+                t_prev: float | None) -> LoggedCycle:
     """One log line from a CycleRecord (wall time left out: logs must be reproducible)."""
     # a shallow view: CycleRecord.to_dict() (dataclasses.asdict) deep-copies every nested
     # dict and was the largest cost of a cassette replay; nothing here mutates them
@@ -113,28 +113,28 @@ def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_cap
     tok = d.get("tokens") or {}
     new_turns = [[t.t, t.speaker, t.text] for t in turns
                  if t.t <= rec.t_start and (t_prev is None or t.t > t_prev)]
-    return {
-        "k": d["index"],
-        "t_start": d["t_start"],
-        "t_end": d["t_end"],
-        "inputs": {**d["inputs"], "turns": new_turns, "frame_caption": frame_caption},
-        "memory_in": memory_in,
-        "memory": d["memory"],
-        "raw": d["raw_plan"],
-        "plan": d["plan"],
-        "rules": d["rules"],
-        "max_score": d["motivation"],
-        "action": action,
-        "channels": channels,
-        "triggered": d["triggered"],
-        "failed": d["failure"] is not None,
-        "failure": d["failure"],
-        "failure_kind": d["failure_kind"],
-        "tokens": {"prompt": sum(v.get("prompt", 0) for v in tok.values()),
-                   "completion": sum(v.get("completion", 0) for v in tok.values()), "by_call": tok},
-        "latency_s": d["latency_s"],
-        "attempts": d["attempts"],
-    }
+    return LoggedCycle(
+        k=d["index"],
+        t_start=d["t_start"],
+        t_end=d["t_end"],
+        inputs={**d["inputs"], "turns": new_turns, "frame_caption": frame_caption},
+        memory_in=memory_in,
+        memory=d["memory"],
+        raw=d["raw_plan"],
+        plan=d["plan"],
+        rules=d["rules"],
+        max_score=d["motivation"],
+        action=action,
+        channels=channels,
+        triggered=d["triggered"],
+        failed=d["failure"] is not None,
+        failure=d["failure"],
+        failure_kind=d["failure_kind"],
+        tokens=CycleTokens(prompt=sum(v.get("prompt", 0) for v in tok.values()),
+                           completion=sum(v.get("completion", 0) for v in tok.values()), by_call=tok),
+        latency_s=d["latency_s"],
+        attempts=d["attempts"],
+    )
 
 
 async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cfg: ReplayConfig) -> tuple[Trial, float]:
@@ -195,16 +195,16 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
 
 
 def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_desc: dict[str, Any],
-               suite: str) -> dict[str, Any]:
+               suite: str) -> LogHeader:
     info = suite_info(suite)
-    return {
-        "suite": info.get("name"), "suite_version": info.get("version"),
-        "condition": condition, "backend": backend_desc if get_condition(condition).needs_model else {"kind": condition},
-        "repeats": cfg.repeats, "cycle_s": cfg.cycle_s if cfg.cycle_s is not None else "measured",
-        "temperature": cfg.temperature, "threshold": TRIGGER_THRESHOLD,
-        "proact_version": proact.__version__,
-        "cases": {c.id: case_annotation(c) for c in cases},
-    }
+    return LogHeader(
+        suite=info.get("name"), suite_version=info.get("version"),
+        condition=condition, backend=backend_desc if get_condition(condition).needs_model else {"kind": condition},
+        repeats=cfg.repeats, cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
+        temperature=cfg.temperature, threshold=TRIGGER_THRESHOLD,
+        proact_version=proact.__version__,
+        cases={c.id: case_annotation(c) for c in cases},
+    )
 
 
 def write_logs(out_dir: Path, trials: dict[str, list[Trial]], cases: list[Case], cfg: ReplayConfig,

@@ -125,7 +125,7 @@ def _plt():
     return plt
 
 
-def plot_scores(log: RunLog, path: Path, threshold: int = 4) -> Path:
+def plot_scores(log: RunLog, path: Path, threshold: int = TRIGGER_THRESHOLD) -> Path:
     """Grid: per case, max motivation score per cycle (all repeats), window shaded, triggers marked."""
     plt = _plt()
     cases = sorted(log.cases)
@@ -135,24 +135,24 @@ def plot_scores(log: RunLog, path: Path, threshold: int = 4) -> Path:
     colors = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink")
     for ax, cid in zip(axes.flat, cases, strict=False):
         ann = log.cases[cid]
-        ax.axvspan(ann["t0"], ann["t1"], color="tab:green" if ann["polarity"] == "positive" else "tab:red", alpha=0.2)
+        ax.axvspan(ann.t0, ann.t1, color="tab:green" if ann.polarity == "positive" else "tab:red", alpha=0.2)
         ax.axhline(threshold, color="grey", lw=0.6, ls="--")
         for (case, rep), trial in sorted(log.trials.items()):
             if case != cid:
                 continue
-            cyc = sorted(trial.cycles, key=lambda c: c["k"])
-            xs = [c["t_end"] for c in cyc]
-            ys = [c["max_score"] if c.get("max_score") is not None else 0 for c in cyc]
+            cyc = sorted(trial.cycles, key=lambda c: c.k)
+            xs = [c.t_end for c in cyc]
+            ys = [c.max_score if c.max_score is not None else 0 for c in cyc]
             col = colors[rep % len(colors)]
             ax.plot(xs, ys, lw=0.8, color=col, drawstyle="steps-post")
-            trig = [(c["t_end"], ys[i]) for i, c in enumerate(cyc) if c.get("action") and not c.get("failed")]
+            trig = [(c.t_end, ys[i]) for i, c in enumerate(cyc) if c.action and not c.failed]
             if trig:
                 ax.scatter(*zip(*trig, strict=True), s=8, color=col, zorder=3)
-            fails = [c["t_end"] for c in cyc if c.get("failed")]
+            fails = [c.t_end for c in cyc if c.failed]
             if fails:
                 ax.scatter(fails, [0.3] * len(fails), marker="x", s=10, color="black", zorder=3)
         ax.set_title(cid, fontsize=7)
-        ax.set_xlim(0, ann["duration"])
+        ax.set_xlim(0, ann.duration)
         ax.set_ylim(0, 5.5)
         ax.tick_params(labelsize=6)
     for ax in list(axes.flat)[len(cases):]:
@@ -204,8 +204,8 @@ def write_sheet(results: dict[str, Any], logs: list[RunLog], path: Path) -> Path
                 w.writerow({
                     "condition": c, "case": t["case"], "repeat": t["repeat"], "polarity": t["polarity"],
                     "outcome": t["outcome"], "trigger_t": t["trigger_t"] if t["trigger_t"] is not None else "",
-                    "expected_channels": "+".join(ann.get("channels") or []) or "(silence)",
-                    "expected_behavior": ann.get("behavior", ""),
+                    "expected_channels": "+".join(ann.channels) or "(silence)",
+                    "expected_behavior": ann.behavior,
                     "gesture_output": plan.get("motion_intent", ""),
                     "dialogue_output": plan.get("dialogue_prefill", ""),
                     "locomotion_output": "; ".join(f"{m['action']} {m['direction']} {m['magnitude']}"
@@ -221,7 +221,7 @@ def write_report(results: dict[str, Any], out_dir: Path, logs: list[RunLog], plo
     if plots:
         for log in logs:
             paths[f"scores_{log.condition}"] = plot_scores(log, out_dir / "plots" / f"scores_{log.condition}.png",
-                                                           int(log.header.get("threshold", TRIGGER_THRESHOLD)))
+                                                           log.header.threshold)
         tok = plot_tokens(results, out_dir / "plots" / "tokens_per_cycle.png")
         if tok:
             paths["tokens"] = tok

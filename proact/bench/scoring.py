@@ -59,6 +59,7 @@ from collections import Counter, defaultdict
 from typing import Any
 
 from proact.bench.cases import mentions
+from proact.bench.log_schema import CaseAnnotation, LoggedCycle
 from proact.bench.logs import RunLog, Trial
 from proact.cognitive.trigger import TRIGGER_THRESHOLD, triggers
 
@@ -66,9 +67,9 @@ MISS_LATENCY_S = 10.0
 TOKEN_BIN_S = 15.0
 
 
-def cycle_triggers(cyc: dict[str, Any], threshold: int) -> bool:
+def cycle_triggers(cyc: LoggedCycle, threshold: int) -> bool:
     # a system-failure cycle is never a trigger, whatever part of its plan survived
-    return not cyc.get("failed") and triggers(bool(cyc.get("action")), cyc.get("max_score"), threshold)
+    return not cyc.failed and triggers(cyc.action, cyc.max_score, threshold)
 
 
 def _ratio(num: float, den: float) -> float | None:
@@ -81,69 +82,69 @@ def _f1(p: float | None, r: float | None) -> float | None:
     return 2 * p * r / (p + r)
 
 
-def _in_window(t: float, ann: dict[str, Any]) -> bool:
-    return ann["t0"] <= t <= ann["t1"]
+def _in_window(t: float, ann: CaseAnnotation) -> bool:
+    return ann.t0 <= t <= ann.t1
 
 
-def _memory_ok(mem: dict[str, Any] | None, ann: dict[str, Any]) -> bool:
-    ev = ann.get("memory")
+def _memory_ok(mem: dict[str, str] | None, ann: CaseAnnotation) -> bool:
+    ev = ann.memory
     if not ev:
         return True
-    return mem is not None and mentions(str(mem.get(ev["field"], "")), ev["keywords"])
+    return mem is not None and mentions(str(mem.get(ev.field, "")), ev.keywords)
 
 
-def score_trial(trial: Trial, ann: dict[str, Any], threshold: int = TRIGGER_THRESHOLD,
+def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRESHOLD,
                 miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
     """The per-trial outcome record (also what the annotation sheet lists)."""
-    cycles = sorted(trial.cycles, key=lambda c: c["k"])
+    cycles = sorted(trial.cycles, key=lambda c: c.k)
     trig = [c for c in cycles if cycle_triggers(c, threshold)]
-    inwin = [c for c in trig if _in_window(c["t_end"], ann)]
-    first: dict[str, Any] | None = inwin[0] if inwin else None
-    positive = ann["polarity"] == "positive"
+    inwin = [c for c in trig if _in_window(c.t_end, ann)]
+    first: LoggedCycle | None = inwin[0] if inwin else None
+    positive = ann.polarity == "positive"
     hit = first is not None
     outcome = ("TP" if hit else "FN") if positive else ("FP" if hit else "TN")
-    latency = (first["t_end"] - ann["t0"]) if first is not None else miss_latency_s
-    expected = set(ann.get("channels") or [])
-    got = set(first.get("channels") or []) if first is not None else set()
-    window_cycles = [c for c in cycles if _in_window(c["t_end"], ann)]
-    scores_known = any(c.get("max_score") is not None for c in cycles)
-    memory_hit = (any(_memory_ok(c.get("memory_in"), ann) for c in window_cycles)
-                  if ann.get("memory") else None)
-    threshold_hit = (any((c.get("max_score") or 0) >= threshold for c in window_cycles)
+    latency = (first.t_end - ann.t0) if first is not None else miss_latency_s
+    expected = set(ann.channels)
+    got = set(first.channels) if first is not None else set()
+    window_cycles = [c for c in cycles if _in_window(c.t_end, ann)]
+    scores_known = any(c.max_score is not None for c in cycles)
+    memory_hit = (any(_memory_ok(c.memory_in, ann) for c in window_cycles)
+                  if ann.memory else None)
+    threshold_hit = (any((c.max_score or 0) >= threshold for c in window_cycles)
                      if scores_known else None)
     # missed-need candidates: in-window cycles up to (excluding) the first in-window trigger
     mn: Counter[str] = Counter()
     if positive:
         for c in window_cycles:
-            if first is not None and c["k"] >= first["k"]:
+            if first is not None and c.k >= first.k:
                 break
             if cycle_triggers(c, threshold):
                 continue
-            if c.get("failed"):
+            if c.failed:
                 mn["system_failure"] += 1
-            elif ann.get("memory") and not _memory_ok(c.get("memory_in"), ann):
+            elif ann.memory and not _memory_ok(c.memory_in, ann):
                 mn["memory_failure"] += 1
-            elif c.get("max_score") is not None and c["max_score"] < threshold:
+            elif c.max_score is not None and c.max_score < threshold:
                 mn["weak_signal"] += 1
             else:
                 mn["suppressed"] += 1
     return {
         "case": trial.case,
         "repeat": trial.repeat,
-        "polarity": ann["polarity"],
+        "polarity": ann.polarity,
         "outcome": outcome,
-        "trigger_t": first["t_end"] if first else None,
+        "trigger_t": first.t_end if first else None,
         "latency_s": latency if positive else None,
         "triggered_anytime": bool(trig),
-        "early_trigger": any(c["t_end"] < ann["t0"] for c in trig),
+        "early_trigger": any(c.t_end < ann.t0 for c in trig),
         "off_window_triggers": len(trig) - len(inwin),
         "channels": sorted(got),
         "channel_recall": (len(expected & got) / len(expected)) if (positive and hit and expected) else None,
         "n_cycles": len(cycles),
-        "failed_cycles": sum(bool(c.get("failed")) for c in cycles),
+        "failed_cycles": sum(c.failed for c in cycles),
         "signature": [memory_hit, threshold_hit, hit],
         "missed_need": dict(mn),
-        "first_plan": first.get("plan") if first else None,
+        "first_plan": first.plan if first else None,
     }
 
 
@@ -164,11 +165,11 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
     bins: dict[int, list[float]] = defaultdict(list)
     for trial in log.trials.values():
         for c in trial.cycles:
-            tok = (c.get("tokens") or {}).get("prompt")
-            if tok is None:
+            if c.tokens is None:
                 continue
-            per_cycle.append(float(tok))
-            bins[int(c["t_start"] // TOKEN_BIN_S)].append(float(tok))
+            tok = float(c.tokens.prompt)
+            per_cycle.append(tok)
+            bins[int(c.t_start // TOKEN_BIN_S)].append(tok)
     if not per_cycle:
         return {"mean": None, "bins": []}
     return {
@@ -182,7 +183,7 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
 
 def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
     """All metrics of one condition's log (see the module docstring for definitions)."""
-    threshold = int(log.header.get("threshold", TRIGGER_THRESHOLD))
+    threshold = log.header.threshold
     anns = log.cases
     trials = [score_trial(t, anns[t.case], threshold, miss_latency_s)
               for t in sorted(log.trials.values(), key=lambda t: (t.case, t.repeat))]
@@ -199,18 +200,20 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
 
     pairs = []
     for cid, ann in sorted(anns.items()):
-        if ann["polarity"] != "negative":
+        if ann.polarity != "negative":
             continue
-        trap, posc = by_case.get(cid, []), by_case.get(ann["paired_with"], [])
+        partner = ann.paired_with or ""
+        trap, posc = by_case.get(cid, []), by_case.get(partner, [])
+        paired = anns.get(partner)
         pairs.append({
-            "trap": cid, "positive": ann["paired_with"],
-            "name": f"{ann['title']} / {ann.get('paired_title') or anns.get(ann['paired_with'], {}).get('title', ann['paired_with'])}",
+            "trap": cid, "positive": ann.paired_with,
+            "name": f"{ann.title} / {ann.paired_title or (paired.title if paired else ann.paired_with)}",
             "rejection": sum(t["outcome"] == "TN" for t in trap), "rejection_of": len(trap),
             "paired_detection": sum(t["outcome"] == "TP" for t in posc), "paired_detection_of": len(posc),
         })
 
     consistency = {cid: _consistency([t["signature"] for t in ts])
-                   for cid, ts in sorted(by_case.items()) if anns[cid]["polarity"] == "positive"}
+                   for cid, ts in sorted(by_case.items()) if anns[cid].polarity == "positive"}
     pos_cycles = sum(t["n_cycles"] for t in pos)
     mn_total: Counter[str] = Counter()
     for t in pos:
@@ -218,22 +221,22 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
     taxonomy = {k: {"cycles": mn_total.get(k, 0), "rate": _ratio(mn_total.get(k, 0), pos_cycles)}
                 for k in ("weak_signal", "memory_failure", "system_failure", "suppressed")}
     by_category: dict[str, dict[str, Any]] = {}
-    for cat in sorted({a["category"] for a in anns.values()}):
-        ct = [t for t in trials if anns[t["case"]]["category"] == cat]
+    for cat in sorted({a.category for a in anns.values()}):
+        ct = [t for t in trials if anns[t["case"]].category == cat]
         c2 = Counter(t["outcome"] for t in ct)
         by_category[cat] = {"TP": c2["TP"], "FN": c2["FN"], "FP": c2["FP"], "TN": c2["TN"],
                             "recall": _ratio(c2["TP"], c2["TP"] + c2["FN"])}
     by_need: dict[str, dict[str, Any]] = {}
-    for need in sorted({anns[t["case"]]["need"] for t in pos}):
-        nt = [t for t in pos if anns[t["case"]]["need"] == need]
+    for need in sorted({anns[t["case"]].need for t in pos}):
+        nt = [t for t in pos if anns[t["case"]].need == need]
         by_need[need] = {"trials": len(nt), "recall": _ratio(sum(t["outcome"] == "TP" for t in nt), len(nt))}
     ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
     any_tp = sum(t["triggered_anytime"] for t in pos)
     any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
     return {
         "condition": log.condition,
-        "backend": log.header.get("backend"),
-        "repeats": log.header["repeats"],
+        "backend": log.header.backend,
+        "repeats": log.header.repeats,
         "threshold": threshold,
         "n_trials": len(trials), "n_cycles": n_cycles,
         "TP": tp, "FP": fp, "FN": fn, "TN": tn,
@@ -265,8 +268,8 @@ def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S) -> di
     out: dict[str, Any] = {"conditions": {}}
     for log in logs:
         out["conditions"][log.condition] = score_log(log, miss_latency_s)
-        out.setdefault("suite", log.header.get("suite"))
-        out.setdefault("suite_version", log.header.get("suite_version"))
+        out.setdefault("suite", log.header.suite)
+        out.setdefault("suite_version", log.header.suite_version)
     return out
 
 

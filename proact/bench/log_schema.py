@@ -1,0 +1,111 @@
+"""Typed records of a ProActBench replay log, shared by replay (writes), scoring and rescoring (read).
+
+A log file (``<out>/logs/<condition>.jsonl``) is one :class:`LogHeader` line, then per
+(case, repeat) its :class:`LoggedCycle` lines (each with ``type``, ``case`` and ``repeat``
+added) and one :class:`TrialRecord` line.
+
+Versions (``schema_version``; :mod:`proact.bench.logs` reads every one listed here):
+
+* 1: ``log_format: "proactbench-log/1"``, no ``schema_version`` field: the untyped dicts the
+  bench wrote before these models existed. Its records have the same fields as version 2.
+* 2: ``log_format: "proactbench-log/2"``, ``schema_version: 2``: written from these models.
+
+Free-form snapshots of the Cognitive System's own records stay mappings: ``plan``/``raw``
+are ``BehaviorPlan.model_dump()`` output, ``inputs`` the cycle's input summary, ``rules``
+the policy's rule applications.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from proact.bench.cases import MemoryEvidence
+from proact.cognitive.trigger import TRIGGER_THRESHOLD
+
+SCHEMA_VERSION = 2
+LOG_FORMATS: dict[int, str] = {1: "proactbench-log/1", 2: "proactbench-log/2"}
+LOG_FORMAT = LOG_FORMATS[SCHEMA_VERSION]
+
+
+class _Record(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class CaseAnnotation(_Record):
+    """The slice of a case that scoring needs, snapshotted into the header (no suite files needed)."""
+
+    version: int
+    title: str
+    category: str
+    polarity: Literal["positive", "negative"]
+    paired_with: str | None = None
+    paired_title: str | None = None
+    scenario: str = ""
+    duration: float
+    t0: float
+    t1: float
+    channels: list[str] = Field(default_factory=list)
+    need: str
+    behavior: str = ""
+    memory: MemoryEvidence | None = None
+
+
+class LogHeader(_Record):
+    """Line 1: what was run (never a key), and every case's annotation."""
+
+    type: Literal["header"] = "header"
+    log_format: str = LOG_FORMAT
+    schema_version: int = SCHEMA_VERSION
+    condition: str
+    repeats: int = Field(ge=1)
+    cases: dict[str, CaseAnnotation]
+    suite: str | None = None
+    suite_version: str | None = None
+    backend: dict[str, Any] | None = None
+    cycle_s: float | Literal["measured"] | None = None
+    temperature: float | None = None
+    threshold: int = TRIGGER_THRESHOLD
+    proact_version: str | None = None
+
+
+class CycleTokens(_Record):
+    """Prompt and completion tokens of one cycle, summed and per call (encoder, planner, direct)."""
+
+    prompt: int = 0
+    completion: int = 0
+    by_call: dict[str, dict[str, int]] = Field(default_factory=dict)
+
+
+class LoggedCycle(_Record):
+    """One reasoning cycle on the virtual clock: inputs seen, plans, memory, tokens, failure."""
+
+    k: int = Field(ge=0)
+    t_start: float
+    t_end: float
+    plan: dict[str, Any]  # the enforced plan
+    failed: bool
+    raw: dict[str, Any] | None = None  # the plan as the model gave it (None: no model output)
+    inputs: dict[str, Any] = Field(default_factory=dict)
+    memory_in: dict[str, str] | None = None  # the memory the planner read
+    memory: dict[str, str] = Field(default_factory=dict)  # the memory written
+    rules: list[dict[str, str]] = Field(default_factory=list)
+    max_score: int | None = None
+    action: bool = False
+    channels: list[str] = Field(default_factory=list)
+    triggered: bool = False
+    failure: str | None = None
+    failure_kind: str | None = None
+    tokens: CycleTokens | None = None
+    latency_s: dict[str, float] = Field(default_factory=dict)
+    attempts: dict[str, int] = Field(default_factory=dict)
+
+
+class TrialRecord(_Record):
+    """Closes one (case, repeat): its cycle count, so a truncated log is detected."""
+
+    type: Literal["trial"] = "trial"
+    case: str
+    repeat: int = Field(ge=0)
+    n_cycles: int = Field(ge=0)
