@@ -27,7 +27,9 @@ $(STAMP): pyproject.toml
 demo: venv
 	$(VPY) -m proact.demo
 
+# the layer contracts (pyproject.toml [tool.importlinter]) take seconds: checked before the tests
 test: venv
+	$(VENV)/bin/lint-imports
 	$(VPY) -m pytest -q -x --timeout=600
 
 test-all: venv
@@ -35,6 +37,7 @@ test-all: venv
 
 lint: venv
 	$(VENV)/bin/ruff check proact tests data_prep experiments
+	$(VENV)/bin/lint-imports
 	$(VENV)/bin/mypy
 
 clean:

@@ -3,6 +3,7 @@ constants the YAML configs repeat."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -99,3 +100,30 @@ def test_yaml_configs_repeat_the_core_constants_exactly() -> None:
                 seen += 1
     if not seen:
         pytest.skip("no config writes audio_dim or a data window as a literal any more: nothing to compare")
+
+
+def _lint_imports(src_root: Path) -> subprocess.CompletedProcess[str]:
+    exe = Path(sys.executable).with_name("lint-imports")
+    if not exe.exists():
+        pytest.skip("import-linter is not installed (the dev extra)")
+    env = {**os.environ, "PYTHONPATH": str(src_root)}
+    return subprocess.run([str(exe), "--config", str(REPO / "pyproject.toml"), "--no-cache"],
+                          capture_output=True, text=True, cwd=src_root, env=env)
+
+
+def test_layer_contracts_hold_on_the_tree() -> None:
+    res = _lint_imports(REPO)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "0 broken" in res.stdout and "KEPT" in res.stdout
+
+
+def test_layer_contracts_catch_a_planted_upward_import(tmp_path: Path) -> None:
+    import shutil
+
+    shutil.copytree(REPO / "proact", tmp_path / "proact", ignore=shutil.ignore_patterns("__pycache__"))
+    with (tmp_path / "proact" / "motion" / "formats.py").open("a") as fh:
+        fh.write("\n\ndef _planted():\n    from proact.data.clips import ClipDataset  # noqa: F401\n")
+    res = _lint_imports(tmp_path)
+    assert res.returncode != 0
+    assert "proact.motion.formats -> proact.data.clips" in res.stdout
+    assert "BROKEN" in res.stdout

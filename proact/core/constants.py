@@ -6,6 +6,9 @@ YAML configs cannot import Python, so where a config repeats one of these values
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 VERSION = "0.1.0"
 """Library version, recorded in every exported model's ``meta``."""
 
@@ -32,3 +35,6 @@ DEFAULT_FLOW_STEPS = 50
 
 DEFAULT_DDIM_STEPS = 200
 """DDIM steps of the diffusion baseline."""
+
+CONFIG_DIR = Path(os.environ.get("PROACT_CONFIG_DIR", Path(__file__).resolve().parents[2] / "configs"))
+"""The Hydra config tree: ``configs/`` of the checkout, or ``$PROACT_CONFIG_DIR`` outside one."""

@@ -13,7 +13,8 @@ Commands::
     make-session  write a synthetic recorded session: out=<folder> seconds=600 [seed=0]
     record-study  videos of each system configuration for observer studies:
                   session=... ckpt=... controlnet=... [configs=speech_only,motion,planner,full] [out=...]
-    analyse       user-study statistics: pairwise=<csv> likert=<csv> [out=...]
+    analyse       user-study statistics (python -m proact.analysis analyse): observer_sheet=... observer_key=...
+                  participant_sheet=... participant_key=... [out=...] (or the older pairwise=<csv> likert=<csv>)
 
 ``session=synth:60`` synthesises a 60 s recorded session on the fly (seeded, deterministic).
 """
@@ -22,17 +23,14 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import sys
 from pathlib import Path
 from typing import Any, cast
 
 from proact.cli import parse_overrides
-from proact.cognitive.conditions import get_condition
-from proact.cognitive.llm import make_backend
-from proact.cognitive.system import CognitiveSystem, SystemConfig
 from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError, ProactError
+from proact.runtime.factories import build_cognitive, load_session
 
 log = logging.getLogger("proact.runtime")
 
@@ -57,32 +55,6 @@ def _parse(argv: list[str], defaults: dict, prefixes: tuple[str, ...] = ()) -> t
     cfg = parse_overrides(plain, defaults)
     groups = {p: _split(parse_overrides(grouped), p) for p in prefixes}
     return cfg, groups
-
-
-def load_session(spec: str, seed: int = 0):
-    from proact.runtime.session import RecordedSession, synthesize_session
-
-    if str(spec).startswith("synth:"):
-        try:
-            seconds = float(str(spec).split(":", 1)[1])
-        except ValueError:
-            raise ConfigError(f"session={spec}: synth:<seconds> needs a number of seconds") from None
-        if not (math.isfinite(seconds) and seconds > 0):
-            raise ConfigError(f"session={spec}: synth:<seconds> needs a finite positive number of seconds")
-        return synthesize_session(seconds, seed=seed)
-    return RecordedSession.load(spec)
-
-
-def build_cognitive(name: str, scenario: str, llm: dict) -> Any:
-    if name in (None, "none", "off"):
-        return None
-    backend = None
-    if get_condition(name).needs_model:
-        if not llm.get("model"):
-            raise ConfigError(f"cognitive={name} needs a model: llm.model=... [llm.base_url=...] "
-                              "(key in the environment variable named by llm.api_key_env), or use cognitive=heuristic")
-        backend = make_backend(llm)
-    return CognitiveSystem(SystemConfig(condition=name, scenario_prompt=scenario), backend)
 
 
 class RetargetedGenerator:
@@ -254,9 +226,9 @@ def cmd_record_study(argv: list[str]) -> int:
 
 
 def cmd_analyse(argv: list[str]) -> int:
-    from proact.analysis.ratings import main as analyse_main
+    from proact.analysis.__main__ import main as analyse_main
 
-    return analyse_main(argv)
+    return analyse_main(["analyse", *argv])
 
 
 COMMANDS = {"check": cmd_check, "run": cmd_run, "make-session": cmd_make_session, "record-study": cmd_record_study,

@@ -23,6 +23,7 @@ import numpy as np
 
 from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError
+from proact.runtime.factories import build_cognitive
 
 CONFIGS = ("speech_only", "motion", "planner", "full")
 
@@ -48,7 +49,6 @@ def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir
                  steps: int = DEFAULT_FLOW_STEPS, seconds: float | None = None, seed: int = 0, render: bool = True,
                  live_lag: bool = True) -> dict:
     from proact.inference import load_generator
-    from proact.runtime.__main__ import build_cognitive
     from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
     from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
 

@@ -69,7 +69,7 @@ def compose_train(overrides: list[str], output_dir: str | Path, config_dir: str 
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict
 
-    from proact.train import CONFIG_DIR
+    from proact.core.constants import CONFIG_DIR
     from proact.training.resolvers import register_resolvers
 
     register_resolvers()
