@@ -57,8 +57,11 @@ ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
     # task adds ~10 % solve time for no change in any frame's error (measured)
     "left_shoulder_roll_link": ("body", 0.0, 0.0),
     "right_shoulder_roll_link": ("body", 0.0, 0.0),
-    "left_elbow_link": ("body", 1.0, 0.0),
-    "right_elbow_link": ("body", 1.0, 0.0),
+    # with bone-vector tasks (ik_task="bone") each cost weighs one bone's vector; the
+    # upper arm as much as the forearm (at 1.0 a lagging upper arm lost the shoulder's
+    # speed to the forearm: 21 deg p95 on the CMU walk's T-pose start, 4 at 2.0)
+    "left_elbow_link": ("body", 2.0, 0.0),
+    "right_elbow_link": ("body", 2.0, 0.0),
     "left_palm": ("site", 2.0, 0.05),
     "right_palm": ("site", 2.0, 0.05),
     "left_hip_roll_link": ("body", 0.0, 0.0),

@@ -136,6 +136,9 @@ class RetargetConfig:
     # frame of the limb check, and of the limb targets with a pinned pelvis: "pelvis"
     # (the source pelvis's full rotation) or "heading" (its yaw only)
     limb_frame: str = "pelvis"
+    # IK tasks: "bone" (one stacked task, limb frames as bone vectors from their anchor),
+    # "position" (stacked, absolute positions) or "frame" (one mink FrameTask per frame)
+    ik_task: str = "bone"
 
     def resolve(self, skeleton: Any) -> ResolvedMap:
         """The joint map resolved against ``skeleton`` (see :mod:`proact.robot.joint_maps`)."""
@@ -273,6 +276,8 @@ class Retargeter:
             raise ConfigError(f"pelvis must be 'pinned' or 'tracked', got {cfg.pelvis!r}")
         if cfg.limb_frame not in ("pelvis", "heading"):
             raise ConfigError(f"limb_frame must be 'pelvis' or 'heading', got {cfg.limb_frame!r}")
+        if cfg.ik_task not in ("bone", "position", "frame"):
+            raise ConfigError(f"ik_task must be 'bone', 'position' or 'frame', got {cfg.ik_task!r}")
         if cfg.iterations < 1:
             raise ConfigError("iterations must be >= 1")
         self.skeleton = skeleton
@@ -384,10 +389,15 @@ class Retargeter:
             pc, oc = self.costs[f]
             if pc <= 0 and oc <= 0:
                 continue
-            t = mink.FrameTask(f, ROBOT_FRAMES[f][0], position_cost=pc, orientation_cost=oc, lm_damping=1e-2)
-            self.tasks.append(t)
+            if cfg.ik_task == "frame":
+                t = mink.FrameTask(f, ROBOT_FRAMES[f][0], position_cost=pc, orientation_cost=oc, lm_damping=1e-2)
+                self.tasks.append(t)
             self.task_frames.append(k)
         self.pos_tracked = [k for k in self.task_frames if self.costs[self.frame_names[k]][0] > 0]
+        self.stacked = None
+        if cfg.ik_task != "frame":
+            self._setup_stacked(m)
+            self.tasks.append(self.stacked)
         self._is_site = np.array([ROBOT_FRAMES[f][0] == "site" for f in self.frame_names])
         self._site_ids = [m.site(f).id for f in self.frame_names if ROBOT_FRAMES[f][0] == "site"]
         self._body_ids = [m.body(f).id for f in self.frame_names if ROBOT_FRAMES[f][0] != "site"]
@@ -417,6 +427,37 @@ class Retargeter:
             self.limits.append(self.collision)
         else:
             self.collision = None
+
+    def _setup_stacked(self, m: Any) -> None:
+        """One :func:`proact.robot.ik_task.stacked_frame_task` for every tracked frame:
+        limb frames as bone vectors from their anchor (``ik_task="bone"``) or absolute
+        positions (``"position"``), the other frames absolute, orientations where costed."""
+        from proact.robot.ik_task import TaskRow, stacked_frame_task
+
+        def ref(k: int) -> tuple[str, int]:
+            f = self.frame_names[k]
+            kind = ROBOT_FRAMES[f][0]
+            return (kind, m.site(f).id if kind == "site" else m.body(f).id)
+
+        rows, pos_k, pos_a, rot_k = [], [], [], []
+        for k in self.task_frames:
+            pc, _ = self.costs[self.frame_names[k]]
+            if pc > 0:
+                as_bone = self.cfg.ik_task == "bone" and self.is_limb[k]
+                a = self.anchor[k] if as_bone else -1
+                rows.append(TaskRow("bone" if as_bone else "pos", ref(k), pc, ref(a) if as_bone else None))
+                pos_k.append(k)
+                pos_a.append(a)
+        for k in self.task_frames:
+            _, oc = self.costs[self.frame_names[k]]
+            if oc > 0:
+                rows.append(TaskRow("rot", ref(k), oc))
+                rot_k.append(k)
+        self.stacked = stacked_frame_task(self.mink, self.mujoco, m, rows)
+        self._st_pos_k = np.array(pos_k, dtype=int)
+        self._st_pos_a = np.array(pos_a, dtype=int)
+        self._st_bone = self._st_pos_a >= 0
+        self._st_rot_k = np.array(rot_k, dtype=int)
 
     # -- targets ---------------------------------------------------------------------------
     def _alignment(self, rotmats: np.ndarray, root_pos: np.ndarray) -> tuple[float, np.ndarray]:
@@ -499,12 +540,20 @@ class Retargeter:
         from proact.motion.rotations import rotmat_to_quat
 
         mink = self.mink
-        # one vectorised conversion, then assign: SE3.from_rotation_and_translation +
-        # set_target's copy cost ~20 % of the frame when done task by task
-        k = self.task_frames
-        poses = np.concatenate([rotmat_to_quat(tr[k]), tp[k]], axis=1)
-        for t, pose in zip(self.tasks[: len(k)], poses, strict=True):  # posture is last
-            t.transform_target_to_world = mink.SE3(wxyz_xyz=pose)
+        st = self.stacked
+        if st is not None:
+            pt = tp[self._st_pos_k]
+            if self._st_bone.any():
+                pt[self._st_bone] -= tp[self._st_pos_a[self._st_bone]]
+            st.pos_target = pt
+            st.rot_target = tr[self._st_rot_k]
+        else:
+            # one vectorised conversion, then assign: SE3.from_rotation_and_translation +
+            # set_target's copy cost ~20 % of the frame when done task by task
+            k = self.task_frames
+            poses = np.concatenate([rotmat_to_quat(tr[k]), tp[k]], axis=1)
+            for t, pose in zip(self.tasks[: len(k)], poses, strict=True):  # posture is last
+                t.transform_target_to_world = mink.SE3(wxyz_xyz=pose)
         for _ in range(iterations):
             try:
                 v = mink.solve_ik(
