@@ -83,3 +83,16 @@ class RobotError(ProactError, RuntimeError):
 
 class RetargetError(RobotError):
     """Retargeting input lacks a mapped joint or the solve failed."""
+
+
+class RatingsError(DataError):
+    """A filled-in study sheet has bad answers; ``problems`` lists every one, by row.
+
+    Args:
+        path: the sheet.
+        problems: one line per bad row ("row 7: strength '3' is not 0, 1 or 2").
+    """
+
+    def __init__(self, path: str | PathLike[str] | None, problems: list[str]) -> None:
+        self.problems = list(problems)
+        super().__init__(path, f"{len(self.problems)} problem(s):\n  " + "\n  ".join(self.problems))

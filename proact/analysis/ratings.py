@@ -7,7 +7,7 @@ Two designs:
   the scores it received, oriented so that a higher score favours that system, and compare
   systems with a one-way ANOVA followed by Tukey's HSD.
 - **Participant study**: each participant rates two conditions (e.g. full system vs
-  behavioral only) on 1..7 Likert items; conditions are compared within participants with
+  behavioral only) on 1..5 Likert items (the paper's 5-point scale); conditions are compared within participants with
   a paired t-test and a Wilcoxon signed-rank test.
 
 Ratings come from CSV files with a header; every malformed row raises
@@ -129,7 +129,7 @@ def anova_tukey(groups: dict[str, list[int]] | dict[str, list[float]], question:
     )
 
 
-def load_likert(path: str | Path, lo: int = 1, hi: int = 7) -> dict[str, dict[str, dict[str, int]]]:
+def load_likert(path: str | Path, lo: int = 1, hi: int = 5) -> dict[str, dict[str, dict[str, int]]]:
     """Read participant ratings -> ``{item: {condition: {participant: score}}}``."""
     p = Path(path)
     out: dict[str, dict[str, dict[str, int]]] = defaultdict(lambda: defaultdict(dict))
@@ -206,7 +206,7 @@ def simulate_ratings(out_dir: str | Path, effects: dict[str, float], n_observers
 
     ``effects`` maps system name -> latent quality; observers see the difference of two
     systems plus noise, rounded and clipped to -2..2; participants rate the first and the
-    best system on 1..7.
+    best system on 1..5.
     """
     rng = np.random.default_rng(seed)
     out = Path(out_dir)
@@ -230,8 +230,8 @@ def simulate_ratings(out_dir: str | Path, effects: dict[str, float], n_observers
             person = rng.normal(0, 0.5)
             for item in ("active_agency", "perceived_presence"):
                 for c in (base, best):
-                    s = 4 + effects[c] + person + rng.normal(0, 0.6)
-                    w.writerow([f"p{p_}", item, c, int(np.clip(np.rint(s), 1, 7))])
+                    s = 2.5 + effects[c] + person + rng.normal(0, 0.6)
+                    w.writerow([f"p{p_}", item, c, int(np.clip(np.rint(s), 1, 5))])
     return pw, lk
 
 

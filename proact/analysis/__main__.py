@@ -1,0 +1,118 @@
+"""``python -m proact.analysis COMMAND key=value ...`` (also ``python -m proact.runtime analyse``).
+
+Commands::
+
+    kit       out=<folder> [observers=150] [participants=10] [topics=t1,t2,...] [seed=0]
+              the observer kit (pair lists, blind video codes, sheet, rubric, instructions)
+              and the participant kit (questionnaire, configuration order, key)
+    analyse   [observer_sheet=... observer_key=...] [participant_sheet=... participant_key=...]
+              [alpha=0.05] [out=outputs/analysis]: results.json, REPORT.md, PNG plots
+              (pairwise=<csv> likert=<csv>: the older generic sheets, proact.analysis.ratings)
+    simulate  [reps=1000] [seed=0] [out=...]: power and false-positive rates of every test
+              family over simulated paper-sized studies (150 observers, 10 x 2 participants)
+
+Bad answers in a sheet exit 2 with every bad row listed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from proact.errors import ConfigError, ProactError
+
+TOPICS = ("attentive_care", "poster", "assistance", "storytelling", "emotional_support")
+
+
+def _args(argv: list[str]) -> dict[str, str]:
+    bad = [a for a in argv if "=" not in a]
+    if bad:
+        raise ConfigError(f"arguments must be key=value, got {bad}")
+    return dict(a.split("=", 1) for a in argv)
+
+
+def cmd_kit(a: dict[str, str]) -> int:
+    from proact.analysis.observer import make_observer_kit
+    from proact.analysis.participant import make_participant_kit
+
+    if "out" not in a:
+        raise ConfigError("kit needs out=<folder>")
+    topics = tuple(a["topics"].split(",")) if a.get("topics") else TOPICS
+    seed = int(a.get("seed", 0))
+    o = make_observer_kit(Path(a["out"]) / "observer", int(a.get("observers", 150)), topics, seed=seed)
+    p = make_participant_kit(Path(a["out"]) / "participant", int(a.get("participants", 10)), topics, seed=seed)
+    for k, v in {**{f"observer {k}": v for k, v in o.items()}, **{f"participant {k}": v for k, v in p.items()}}.items():
+        print(f"{k}: {v}")
+    return 0
+
+
+def analyse_files(a: dict[str, str]) -> dict:
+    """The analysis of whichever studies' sheet+key pairs ``a`` names."""
+    from proact.analysis.observer import load_observer
+    from proact.analysis.participant import load_participant
+    from proact.analysis.report import analyse_observer, analyse_participant
+
+    alpha = float(a.get("alpha", 0.05))
+    res: dict = {"alpha": alpha}
+    for study in ("observer", "participant"):
+        have = [k for k in (f"{study}_sheet", f"{study}_key") if k in a]
+        if len(have) == 1:
+            raise ConfigError(f"{have[0]}= needs its partner {study}_sheet=/{study}_key=")
+        if have:
+            if study == "observer":
+                res[study] = analyse_observer(load_observer(a["observer_sheet"], a["observer_key"]), alpha)
+            else:
+                res[study] = analyse_participant(load_participant(a["participant_sheet"], a["participant_key"]),
+                                                 alpha)
+    if len(res) == 1:
+        raise ConfigError("analyse needs observer_sheet=+observer_key= and/or participant_sheet=+participant_key=")
+    return res
+
+
+def cmd_analyse(a: dict[str, str]) -> int:
+    if "pairwise" in a or "likert" in a:
+        from proact.analysis.ratings import main as legacy
+
+        return legacy([f"{k}={v}" for k, v in a.items()])
+    from proact.analysis.report import to_markdown, write_report
+
+    res = analyse_files(a)
+    paths = write_report(res, a.get("out", "outputs/analysis"))
+    print(to_markdown(res))
+    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+def cmd_simulate(a: dict[str, str]) -> int:
+    from proact.analysis.simulate import simulated_rates
+
+    res = simulated_rates(int(a.get("reps", 1000)), seed=int(a.get("seed", 0)))
+    text = json.dumps(res, indent=1)
+    if a.get("out"):
+        Path(a["out"]).mkdir(parents=True, exist_ok=True)
+        (Path(a["out"]) / "simulated_rates.json").write_text(text)
+    print(text)
+    return 0
+
+
+COMMANDS = {"kit": cmd_kit, "analyse": cmd_analyse, "simulate": cmd_simulate}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help", "help"):
+        print(__doc__)
+        return 0
+    if args[0] not in COMMANDS:
+        print(f"error: unknown command {args[0]!r}; available: {', '.join(COMMANDS)}", file=sys.stderr)
+        return 2
+    try:
+        return COMMANDS[args[0]](_args(args[1:]))
+    except ProactError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
