@@ -30,20 +30,15 @@ DEFAULT_SUITE = "proactbench_v1"
 CHANNELS = ("gesture", "dialogue", "locomotion")
 CATEGORIES = ("social", "memory", "advisory", "emotional")
 NEED_TYPES = ("visual", "verbal", "memory", "temporal", "emotional", "social")
-MEMORY_FIELDS = (
-    "user_profile",
-    "user_mental_state",
-    "event_timeline",
-    "workspace_status",
-    "unresolved_tasks",
-    "robot_actions",
-)
 MIN_DURATION_S = 60.0
 MAX_DURATION_S = 180.0
 _ID_RE = r"^[a-z][a-z0-9_]{2,63}$"
 
 pydantic = require("pydantic", "ProActBench case schema")
 from pydantic import BaseModel, ConfigDict, Field, model_validator  # noqa: E402  (after the extra check)
+
+# the memory bank's fields: a memory annotation names the field a good memory keeps the fact in
+from proact.cognitive.memory import MEMORY_FIELDS  # noqa: E402
 
 
 class _Strict(BaseModel):
