@@ -7,6 +7,8 @@
 #   model/      the LightningModule with its network under `net` (built with _target_ and
 #               injected, so size presets are just other model configs)
 #   trainer/    lightning.Trainer arguments: cpu | gpu (bf16-mixed) | ddp (multi-GPU/node)
+#               | ddp_cpu (2 CPU processes, gloo); trainer_run/ holds the settings that go
+#               with each (threads, checkpoint interval)
 #   logger/     csv (default) | wandb (offline without WANDB_API_KEY) | none
 #   callbacks/  checkpointing (last.ckpt), progress bar, sample renders, loss history
 #   experiment/ named recipes that override any of the above
@@ -21,6 +23,9 @@ defaults:
   - logger: csv
   - callbacks: default
   - stage: backbone
+  # per-trainer run settings outside lightning.Trainer (threads, checkpoint interval):
+  # configs/trainer_run/<the trainer's name>.yaml, so trainer=gpu brings its own
+  - trainer_run: ${trainer}
   - experiment: null
   - debug: null
 
@@ -50,9 +55,9 @@ final_validation: true
 # validate once before training (the start of the val-loss curve); skipped when resuming
 initial_validation: true
 
-# torch intra-op threads. 1 by default: on a small shared CPU, extra OpenMP threads that
-# wait for busy cores made a training step 3-5x slower in our measurements; null = torch's
-# default (all cores), right for a dedicated machine or a GPU run
+# torch intra-op threads. 1 for the CPU trainers (configs/trainer_run/cpu.yaml): on a small
+# shared CPU, extra OpenMP threads that wait for busy cores made a training step 3-5x slower
+# in our measurements; null = torch's default (all cores), what the GPU trainers set
 threads: 1
 
 # seed of an automatically prepared synthetic corpus

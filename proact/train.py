@@ -8,6 +8,7 @@ Examples::
     python -m proact.train stage=diffusion                  # DDIM baseline backbone
     python -m proact.train trainer=gpu model=backbone_paper # bf16-mixed on one GPU
     python -m proact.train trainer=ddp trainer.devices=4    # DDP (add trainer.num_nodes=N)
+    python -m proact.train trainer=ddp_cpu                  # DDP, 2 CPU processes (gloo)
     python -m proact.train logger=wandb                     # offline unless WANDB_API_KEY is set
     python -m proact.train debug=fast_dev                   # tiny model, few steps (tests)
     python -m proact.train hydra.run.dir=<old run> ckpt_path=last   # resume a run
@@ -58,9 +59,11 @@ def train(cfg: Any) -> dict:
     import lightning as L
     import torch
     from hydra.utils import instantiate
+    from lightning.pytorch.utilities import rank_zero_only
     from omegaconf import OmegaConf
 
     from proact.training.data import ensure_corpora
+    from proact.training.distributed import RankSeed
     from proact.training.export import export_config, write_model
     from proact.training.instantiators import instantiate_group, route_lightning_logs
     from proact.training.report import param_counts, run_results, write_reports
@@ -79,7 +82,8 @@ def train(cfg: Any) -> dict:
     info = ensure_corpora(OmegaConf.to_container(cfg.data, resolve=True), cfg.prepare_missing_data, int(cfg.data_seed))
     apply_shrink(cfg)
     cfg = resolve_config(cfg)  # the data's dims and a ControlNet's base read in here, once
-    OmegaConf.save(cfg, out_dir / "config.yaml")
+    if rank_zero_only.rank == 0:  # DDP: the other ranks re-run this script into the same folder
+        OmegaConf.save(cfg, out_dir / "config.yaml")
 
     datamodule = instantiate(cfg.data)
     # the stats the batches are actually normalised with (a ControlNet uses its backbone's)
@@ -87,7 +91,8 @@ def train(cfg: Any) -> dict:
     module = instantiate(cfg.model)
     module.set_export_info(export_config(cfg, module, info.get("corpus")), info["motion_format"], stats)
 
-    callbacks = instantiate_group(cfg.get("callbacks"))
+    # RankSeed is not a config entry: a run without it would train every DDP rank on the same noise
+    callbacks = [*instantiate_group(cfg.get("callbacks")), RankSeed(int(cfg.seed))]
     loggers = instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     ckpt_path = resolve_ckpt_path(cfg.ckpt_path, cfg.auto_resume, out_dir)

@@ -1,7 +1,9 @@
-"""Training callbacks: a crash-safe loss history, sample renders, and fault injection.
+"""Training callbacks: a crash-safe loss history, sample renders, fault injection and a
+per-rank trace.
 
 The fault-injection callbacks exist to test the reliability guarantees for real (a killed
-process that resumes, a NaN batch, a NaN loss); they are harmless unless configured.
+process that resumes, a NaN batch, a NaN loss); :class:`RankTrace` exists to test what each
+DDP rank trains on and draws. They are harmless unless configured.
 """
 
 from __future__ import annotations
@@ -22,22 +24,40 @@ log = logging.getLogger(__name__)
 class LossHistory(L.Callback):
     """Appends ``step,epoch,loss,lr`` to ``<dir>/loss_history.csv`` after every optimiser step.
 
-    Each row is flushed at once, so a killed run keeps its curve. On resume the rows at or
+    On the CPU each row is written and flushed at once, so a killed run keeps its curve. On
+    an accelerator reading the loss is a host sync that stalls the device queue, so the rows
+    are kept as device tensors and written every ``flush_every_n_steps`` steps (default
+    ``trainer.log_every_n_steps``) with one sync, and always before a checkpoint is saved:
+    a killed run still keeps every row up to its last checkpoint. On resume the rows at or
     after the restored global step (steps that were trained but not checkpointed) are
     dropped first, so the file is one curve without gaps or duplicates.
+
+    Args:
+        dirpath: the run folder.
+        flush_every_n_steps: rows per write; ``None`` = 1 on the CPU, the trainer's
+            ``log_every_n_steps`` on an accelerator.
     """
 
     FIELDS = ("step", "epoch", "loss", "lr")
 
-    def __init__(self, dirpath: str, filename: str = "loss_history.csv") -> None:
+    def __init__(self, dirpath: str, filename: str = "loss_history.csv", flush_every_n_steps: int | None = None) -> None:
         self.path = Path(dirpath) / filename
+        if flush_every_n_steps is not None and int(flush_every_n_steps) < 1:
+            raise ValueError(f"flush_every_n_steps must be >= 1 or None, got {flush_every_n_steps}")
+        self.flush_every_n_steps = None if flush_every_n_steps is None else int(flush_every_n_steps)
+        self.every = 1
         self._fh: Any = None
         self._writer: Any = None
+        self._pending: list[tuple[int, int, torch.Tensor, float]] = []
 
     def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         # on_train_start, not on_fit_start: only here are the loops (global step) restored
         if not trainer.is_global_zero:
             return
+        if self.flush_every_n_steps is not None:
+            self.every = self.flush_every_n_steps
+        else:
+            self.every = 1 if pl_module.device.type == "cpu" else max(1, int(trainer.log_every_n_steps))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         start = trainer.global_step
         rows = []
@@ -61,11 +81,28 @@ class LossHistory(L.Callback):
         if loss is None:
             return
         lr = getattr(self, "_lr", float("nan"))
-        self._writer.writerow({"step": trainer.global_step - 1, "epoch": trainer.current_epoch,
-                               "loss": f"{float(loss):.6g}", "lr": f"{lr:.6g}"})
+        self._pending.append((trainer.global_step - 1, trainer.current_epoch, loss.detach(), lr))
+        if len(self._pending) >= self.every:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the pending rows (one host sync for all their losses)."""
+        if self._writer is None or not self._pending:
+            return
+        losses = torch.stack([p[2].reshape(()) for p in self._pending]).float().cpu().tolist()
+        for (step, epoch, _, lr), loss in zip(self._pending, losses, strict=True):
+            self._writer.writerow({"step": step, "epoch": epoch, "loss": f"{loss:.6g}", "lr": f"{lr:.6g}"})
+        self._pending.clear()
         self._fh.flush()
 
+    def on_save_checkpoint(self, trainer, pl_module, checkpoint) -> None:
+        self.flush()
+
+    def on_train_end(self, trainer, pl_module) -> None:
+        self.flush()
+
     def teardown(self, trainer, pl_module, stage: str) -> None:
+        self.flush()
         if self._fh is not None:
             self._fh.close()
             self._fh, self._writer = None, None
@@ -187,3 +224,51 @@ class InjectNaN(L.Callback):
             p = next(p for p in pl_module.parameters() if p.requires_grad)
             with torch.no_grad():
                 p.view(-1)[0] = float("nan")
+
+
+class RankTrace(L.Callback):
+    """Writes ``<dir>/rank_trace/rank<r>.csv`` on every rank: per optimiser step the clips
+    (``clip_id:start``) of this rank's batch and the first uniform number the step will
+    draw from the global torch generator (tests of DDP data splitting and per-rank seeds).
+
+    The draw is made on a forked generator state, so the run itself is unchanged; the first
+    draw of a backbone step is :func:`proact.training.modules.augment_audio`'s.
+    """
+
+    FIELDS = ("step", "rank", "clips", "first_draw")
+
+    def __init__(self, dirpath: str) -> None:
+        self.dir = Path(dirpath) / "rank_trace"
+        self._fh: Any = None
+        self._writer: Any = None
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        path = self.dir / f"rank{trainer.global_rank}.csv"
+        # append: a resumed run continues its own trace (steps tell the runs apart)
+        new = not path.exists()
+        self._fh = path.open("a", newline="")
+        self._writer = csv.DictWriter(self._fh, fieldnames=self.FIELDS)
+        if new:
+            self._writer.writeheader()
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        if self._writer is None:
+            return
+        with torch.random.fork_rng(devices=[]):
+            draw = float(torch.rand(()))
+        b = batch["audio"] if isinstance(batch, dict) and isinstance(batch.get("audio"), dict) else batch
+        clips = ";".join(f"{c}:{int(s)}" for c, s in zip(b["clip_id"], b["start"], strict=True))
+        self._writer.writerow({"step": trainer.global_step, "rank": trainer.global_rank, "clips": clips,
+                               "first_draw": repr(draw)})
+        self._fh.flush()
+
+    def teardown(self, trainer, pl_module, stage: str) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh, self._writer = None, None
+
+    @staticmethod
+    def read(path: str | Path) -> list[dict[str, str]]:
+        with Path(path).open(newline="") as f:
+            return list(csv.DictReader(f))

@@ -76,6 +76,12 @@ class ProactModule(L.LightningModule):
         total_steps: schedule length (``trainer.max_steps``); <= 0 disables the decay.
         val_seed: the validation loss uses fixed noise/flow times per batch (seeded with
             ``val_seed + batch_idx``) so that its curve compares across epochs and runs.
+        finite_check_every_n_steps: how often the NaN/Inf check of the training batches and
+            losses reads its result back to the host. ``None`` = every step on the CPU (a
+            read costs nothing there), ``trainer.log_every_n_steps`` on an accelerator,
+            where each read would stall the device queue; a deferred check still names
+            the first bad step and runs before every checkpoint is written, so no
+            checkpoint holds weights trained on a non-finite loss.
     """
 
     stage: str = "base"
@@ -89,6 +95,7 @@ class ProactModule(L.LightningModule):
         total_steps: int = 0,
         min_lr_ratio: float = 0.1,
         val_seed: int = 1234,
+        finite_check_every_n_steps: int | None = None,
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -101,6 +108,10 @@ class ProactModule(L.LightningModule):
         self.warmup_steps, self.decay = int(warmup_steps), decay
         self.total_steps, self.min_lr_ratio = int(total_steps or 0), float(min_lr_ratio)
         self.val_seed = int(val_seed)
+        if finite_check_every_n_steps is not None and int(finite_check_every_n_steps) < 1:
+            raise ConfigError(f"finite_check_every_n_steps must be >= 1 or null, got {finite_check_every_n_steps}")
+        self.finite_check_every_n_steps = None if finite_check_every_n_steps is None else int(finite_check_every_n_steps)
+        self._pending_finite: list[tuple[int, int, Tensor]] = []
         self.export_config: dict = {}
         self.motion_format: dict = {}
         self.stats: dict = {}
@@ -125,6 +136,8 @@ class ProactModule(L.LightningModule):
         )
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
+        # a deferred finite check settles first: no checkpoint of weights trained on NaN
+        self.check_pending_finite()
         if self.export_config:
             checkpoint["proact_export"] = {
                 "config": self.export_config,
@@ -153,14 +166,48 @@ class ProactModule(L.LightningModule):
                 "value(s); check the corpus (its stats.npz and shards) and the data module"
             )
 
+    def finite_check_interval(self) -> int:
+        """Steps between host reads of the finite checks (see ``finite_check_every_n_steps``)."""
+        if self.finite_check_every_n_steps is not None:
+            return self.finite_check_every_n_steps
+        if self.device.type == "cpu":
+            return 1
+        trainer = self._trainer
+        return max(1, int(trainer.log_every_n_steps)) if trainer is not None else 1
+
+    def check_pending_finite(self) -> None:
+        """Read the deferred finite checks back (one host sync) and raise for the first bad step."""
+        if not self._pending_finite:
+            return
+        ok = torch.stack([f for _, _, f in self._pending_finite]).cpu().tolist()
+        pending, self._pending_finite = self._pending_finite, []
+        for (step, batch_idx, _), good in zip(pending, ok, strict=True):
+            if not good:
+                raise TrainingError(
+                    f"training step {step}, batch {batch_idx}: the loss or an input of this batch is NaN/Inf "
+                    f"(found by the finite check read every {self.finite_check_interval()} steps; "
+                    "model.finite_check_every_n_steps=1 stops at the step itself and names the input); "
+                    "lower the learning rate or check the corpus"
+                )
+
+    def on_train_end(self) -> None:
+        self.check_pending_finite()
+
     def training_step(self, batch: Any, batch_idx: int) -> Tensor:
-        self._check_batch(batch, batch_idx, "training")
+        immediate = self.finite_check_interval() == 1
+        if immediate:
+            self._check_batch(batch, batch_idx, "training")
         loss, extra = self.compute_loss(batch)
-        if not bool(torch.isfinite(loss)):
-            raise TrainingError(
-                f"training step {self.global_step}, batch {batch_idx}: loss is {loss.item()} "
-                "(non-finite); lower the learning rate or check the inputs of this batch"
-            )
+        if immediate:
+            if not bool(torch.isfinite(loss)):
+                raise TrainingError(
+                    f"training step {self.global_step}, batch {batch_idx}: loss is {loss.item()} "
+                    "(non-finite); lower the learning rate or check the inputs of this batch"
+                )
+        else:
+            self._pending_finite.append((int(self.global_step), batch_idx, all_finite(batch, loss)))
+            if len(self._pending_finite) >= self.finite_check_interval():
+                self.check_pending_finite()
         bs = _batch_size(batch)
         self.log("train/loss", loss, prog_bar=True, on_step=True, on_epoch=False, batch_size=bs)
         for k, v in extra.items():
@@ -173,9 +220,11 @@ class ProactModule(L.LightningModule):
         loss, extra = self.compute_loss(batch, generator=gen, dataloader_idx=dataloader_idx)
         bs = _batch_size(batch)
         name = self.val_loss_name(dataloader_idx)
-        self.log(name, loss, prog_bar=True, on_epoch=True, batch_size=bs, add_dataloader_idx=False)
+        # sync_dist: under DDP each rank validates a share of the batches; the logged value
+        # is the mean over all of them (a no-op in one process)
+        self.log(name, loss, prog_bar=True, on_epoch=True, batch_size=bs, add_dataloader_idx=False, sync_dist=True)
         for k, v in extra.items():
-            self.log(f"val/{k}", v, on_epoch=True, batch_size=bs, add_dataloader_idx=False)
+            self.log(f"val/{k}", v, on_epoch=True, batch_size=bs, add_dataloader_idx=False, sync_dist=True)
         return loss
 
     def val_loss_name(self, dataloader_idx: int) -> str:
@@ -234,6 +283,26 @@ class ProactModule(L.LightningModule):
 
         sched = torch.optim.lr_scheduler.LambdaLR(opt, factor)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+
+
+def all_finite(batch: Any, loss: Tensor) -> Tensor:
+    """0-d bool tensor on the loss' device: the loss and every float tensor of the (nested)
+    batch are finite. Computed without reading anything back to the host."""
+    flags = [torch.isfinite(loss).all()]
+
+    def visit(x: Any) -> None:
+        if isinstance(x, Tensor):
+            if x.is_floating_point():
+                flags.append(torch.isfinite(x).all().to(loss.device))
+        elif isinstance(x, Mapping):
+            for v in x.values():
+                visit(v)
+        elif isinstance(x, (list, tuple)):
+            for v in x:
+                visit(v)
+
+    visit(batch)
+    return torch.stack(flags).all()
 
 
 def _batch_size(batch: Any) -> int:
