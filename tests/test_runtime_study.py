@@ -64,3 +64,34 @@ def test_record_study_writes_videos_and_sheets(tmp_path) -> None:
             w.writeheader()
             w.writerows(rows)
         assert loader(filled)
+
+
+@pytest.mark.timeout(600)
+def test_settings_c_and_d_plan_over_real_http_and_the_stand_in_is_flagged(tmp_path, monkeypatch) -> None:
+    """c) is the planner without the Context Encoder, d) the full system: through the loopback
+    OpenAI-compatible server (real HTTP), c sends no memory-bank requests and d does; without
+    a model both fall back to the heuristic and results.json says so."""
+    from proact.cognitive.llm.loopback import LLMTestServer
+    from proact.runtime.session import synthesize_session
+    from proact.runtime.study import record_study
+
+    monkeypatch.setenv("PROACT_TEST_KEY", "x")
+    bb = export_tiny_human(tmp_path / "bb.pt")
+    cn = export_tiny_human(tmp_path / "cn.pt", controlnet=True)
+    names = {}
+    for cfg in ("planner", "full"):
+        with LLMTestServer() as srv:
+            res = record_study(synthesize_session(6.0, seed=0), bb, cn, tmp_path / cfg, configs=[cfg], steps=2,
+                               llm={"model": "m", "base_url": srv.url, "api_key_env": "PROACT_TEST_KEY"},
+                               render=False)
+            names[cfg] = {srv.schema_name(r["body"]) for r in srv.requests}
+        c = res["configs"][cfg]
+        assert c["cognitive"] == {"planner": "no_encoder", "full": "full"}[cfg] and not c["cognitive_stand_in"]
+        assert c["setting"] == {"planner": "c", "full": "d"}[cfg] and not res["cognitive_stand_in"]
+    assert names["planner"] and names["full"]
+    assert not any("memory" in n for n in names["planner"]) and any("memory" in n for n in names["full"])
+    res = record_study(synthesize_session(4.0, seed=0), bb, cn, tmp_path / "none", configs=["motion", "full"],
+                       steps=2, render=False)
+    assert res["cognitive_stand_in"] and res["configs"]["full"]["cognitive"] == "heuristic"
+    assert res["configs"]["motion"]["cognitive"] is None and not res["configs"]["motion"]["cognitive_stand_in"]
+    assert json.loads((tmp_path / "none" / "results.json").read_text())["cognitive_stand_in"] is True

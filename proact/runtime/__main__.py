@@ -11,8 +11,9 @@ Commands::
     run           the live-style runtime on the wall clock, streaming BVH to a local socket
                   and a file: session=... ckpt=... [port=0] [seconds=...] [out=...]
     make-session  write a synthetic recorded session: out=<folder> seconds=600 [seed=0]
-    record-study  videos of each system configuration for observer studies:
-                  session=... ckpt=... controlnet=... [configs=speech_only,motion,planner,full] [out=...]
+    record-study  videos of the user study's settings a-d from one session (proact.runtime.study):
+                  session=... ckpt=... controlnet=... [configs=speech_only,motion,planner,full]
+                  [llm.model=... llm.base_url=...] (without a model c/d use the flagged heuristic) [out=...]
     analyse       user-study statistics (python -m proact.analysis analyse): observer_sheet=... observer_key=...
                   participant_sheet=... participant_key=... [out=...] (or the older pairwise=<csv> likert=<csv>)
 
@@ -27,10 +28,17 @@ import sys
 from pathlib import Path
 from typing import Any, cast
 
+from proact.analysis.__main__ import main as analyse_main
 from proact.cli import parse_overrides
 from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError, ProactError
+from proact.inference import load_generator
+from proact.robot.retarget import Retargeter
+from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
 from proact.runtime.factories import build_cognitive, load_session
+from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
+from proact.runtime.session import synthesize_session
+from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, RecorderSink
 
 log = logging.getLogger("proact.runtime")
 
@@ -64,7 +72,6 @@ class RetargetedGenerator:
     locomotion controller's)."""
 
     def __init__(self, gen: Any) -> None:
-        from proact.robot.retarget import Retargeter
 
         self.gen, self.fmt = gen, gen.motion_format
         self.rt = Retargeter(self.fmt.skeleton)
@@ -118,7 +125,6 @@ class RetargetedGenerator:
 
 def load_robot_generator(cfg: dict) -> Any:
     """The StreamingGenerator (the ControlNet when given, so intentions work) producing G1 vectors."""
-    from proact.inference import load_generator
 
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
@@ -134,8 +140,6 @@ def load_robot_generator(cfg: dict) -> Any:
 
 
 def cmd_check(argv: list[str]) -> int:
-    from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
-    from proact.runtime.loop import RuntimeConfig
 
     cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/check", render=True, waive=""),
                     ("threshold", "sim", "llm"))
@@ -167,9 +171,6 @@ def cmd_check(argv: list[str]) -> int:
 def cmd_run(argv: list[str]) -> int:
     import numpy as np
 
-    from proact.inference import load_generator
-    from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
-    from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, RecorderSink
 
     cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/run", port=0, host="127.0.0.1"), ("llm",))
     session = load_session(cfg["session"], int(cfg["seed"]))
@@ -202,7 +203,6 @@ def cmd_run(argv: list[str]) -> int:
 
 
 def cmd_make_session(argv: list[str]) -> int:
-    from proact.runtime.session import synthesize_session
 
     cfg = parse_overrides(argv, {"out": None, "seconds": 600.0, "seed": 0})
     if not cfg["out"]:
@@ -216,17 +216,18 @@ def cmd_record_study(argv: list[str]) -> int:
     from proact.runtime.study import record_study
 
     cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/study", configs="speech_only,motion,planner,full",
-                               seconds=20), ("llm",))
+                               seconds=20, cognitive="auto"), ("llm",))
     session = load_session(cfg["session"], int(cfg["seed"]))
     res = record_study(session, cfg["ckpt"], cfg["controlnet"], cfg["out"], configs=str(cfg["configs"]).split(","),
                        cognitive=str(cfg["cognitive"]), llm=g["llm"], steps=int(cfg["steps"]),
                        seconds=float(cfg["seconds"]) if cfg["seconds"] else None, seed=int(cfg["seed"]))
     print(json.dumps({k: v["video"] for k, v in res["configs"].items()}, indent=1))
+    if res["cognitive_stand_in"]:
+        print("note: c/d planned by a stand-in (no llm.model given): not the paper's settings c and d")
     return 0
 
 
 def cmd_analyse(argv: list[str]) -> int:
-    from proact.analysis.__main__ import main as analyse_main
 
     return analyse_main(["analyse", *argv])
 

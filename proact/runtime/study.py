@@ -2,13 +2,21 @@
 by each system configuration, as skeleton videos with the session's audio, plus blank
 rating sheets in the layout :mod:`proact.analysis.ratings` reads.
 
-Configurations (the paper's ablation ladder):
+Configurations (the paper's ablation ladder, settings a-d of its user study):
 
-- ``speech_only``: the agent talks, the body holds the mean pose;
-- ``motion``: + the audio-driven motion generator;
-- ``planner``: + the Cognitive System's dialogue and locomotion channels (no gesture
-  intentions: the generator has no ControlNet);
-- ``full``: + gesture intentions through the ControlNet.
+- a ``speech_only``: the agent talks, the body holds the mean pose;
+- b ``motion``: + the audio-driven motion generator (the Behavioral System alone, "w/o
+  Cognitive System");
+- c ``planner``: + the Behavior Planner on the uncompressed history, no Context Encoder
+  (cognitive condition ``no_encoder``), gestures through the ControlNet;
+- d ``full``: + the Context Encoder: the full system (cognitive condition ``full``).
+
+c and d need a language model (``llm.model``, ``llm.base_url``: a real endpoint, the
+loopback server of :mod:`proact.cognitive.llm.loopback`, or a cassette). Without one, the
+rule-based heuristic plans for both as a stand-in: results.json then says so
+(``cognitive_stand_in``) and c and d differ only by chance, since the heuristic has no
+Context Encoder to remove. The videos carry the live motion lag: the runtime's measured
+audio-to-motion delay is applied to the body, as a live audience would see it.
 """
 
 from __future__ import annotations
@@ -26,6 +34,24 @@ from proact.errors import ConfigError
 from proact.runtime.factories import build_cognitive
 
 CONFIGS = ("speech_only", "motion", "planner", "full")
+SETTING_LETTERS = dict(zip(CONFIGS, "abcd", strict=True))
+# the paper's c) and d): the same planner with and without the Context Encoder
+COGNITIVE_CONDITIONS = {"planner": "no_encoder", "full": "full"}
+
+
+def study_cognitive(name: str, cognitive: str, llm: dict | None) -> tuple[str | None, bool]:
+    """(cognitive condition, stand-in?) for configuration ``name``.
+
+    ``cognitive="auto"`` uses the paper's condition when ``llm`` names a model and the
+    heuristic stand-in otherwise; any other value is used as given (a stand-in unless it is
+    the paper's condition for this setting).
+    """
+    want = COGNITIVE_CONDITIONS.get(name)
+    if want is None:
+        return None, False
+    if cognitive == "auto":
+        return (want, False) if (llm or {}).get("model") else ("heuristic", True)
+    return cognitive, cognitive != want
 
 
 def _rest_generator(gen: Any) -> Any:
@@ -45,7 +71,7 @@ def _rest_generator(gen: Any) -> Any:
 
 
 def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir: str | Path,
-                 configs: list[str] | None = None, cognitive: str = "heuristic", llm: dict | None = None,
+                 configs: list[str] | None = None, cognitive: str = "auto", llm: dict | None = None,
                  steps: int = DEFAULT_FLOW_STEPS, seconds: float | None = None, seed: int = 0, render: bool = True,
                  live_lag: bool = True) -> dict:
     from proact.inference import load_generator
@@ -58,46 +84,49 @@ def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir
         raise ConfigError(f"unknown study configuration(s) {unknown}; known: {', '.join(CONFIGS)}")
     if not ckpt:
         raise ConfigError("record-study needs ckpt=<backbone model.pt>")
-    if "full" in configs and not controlnet:
-        raise ConfigError("the 'full' configuration needs controlnet=<model.pt>")
+    needs_cn = [c for c in configs if c in COGNITIVE_CONDITIONS]
+    if needs_cn and not controlnet:
+        raise ConfigError(f"configuration(s) {needs_cn} plan gestures: they need controlnet=<model.pt>")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res: dict[str, Any] = {"session": str(getattr(session, "path", None) or "synthetic"), "configs": {}}
     for name in configs:
-        gen = load_generator(str(controlnet if name == "full" else ckpt), steps=steps, seed=seed)
+        gen = load_generator(str(controlnet if name in COGNITIVE_CONDITIONS else ckpt), steps=steps, seed=seed)
         fmt = gen.motion_format
         if getattr(fmt, "kind", "") != "human_expmap":
             raise ConfigError("study videos render a human skeleton: use a human-format checkpoint")
         body = _rest_generator(gen) if name == "speech_only" else gen
-        cog = build_cognitive(cognitive, session.scenario, llm or {}) if name in ("planner", "full") else None
+        condition, stand_in = study_cognitive(name, cognitive, llm)
+        cog = build_cognitive(condition, session.scenario, llm or {}) if condition else None
         rec, verbal = RecorderSink(), LoggingVerbalSink()
         rt = DualSystemRuntime(body, session, cognitive=cog, motion_sinks=[rec], verbal_sink=verbal,
-                               cfg=RuntimeConfig(clock="fast", max_seconds=seconds,
-                                                 channels=("dialogue", "locomotion") if name == "planner"
-                                                 else ("gesture", "dialogue", "locomotion")))
+                               cfg=RuntimeConfig(clock="fast", max_seconds=seconds))
         rep = rt.run()
         motion = rec.frames()
         np.save(out / f"{name}.npy", motion)
         video = None
+        lag = int(round(rep.motion_latency_s * 30)) if live_lag else 0
         if render and len(motion):
             from proact.render import render_skeleton
 
             # observers see what a live audience would: the audio as it happens and the body
             # answering ``motion_latency_s`` later (held at its first pose until then)
-            lag = int(round(rep.motion_latency_s * 30)) if live_lag else 0
             shown = np.concatenate([np.repeat(motion[:1], lag, axis=0), motion])
             audio = session.audio[:, : len(shown) * session.sr // 30]
             video = str(render_skeleton(fmt.positions(shown), fmt.skeleton.parents, out / f"{name}.mp4",
                                         audio=audio, sr=session.sr, names=fmt.skeleton.names, title=name))
-        res["configs"][name] = {"video": video, "frames": int(len(motion)), "plans_applied": rep.plans_applied,
+        res["configs"][name] = {"setting": SETTING_LETTERS[name], "cognitive": condition,
+                                "cognitive_stand_in": stand_in, "lag_frames": lag, "lag_s": rep.motion_latency_s,
+                                "video": video, "frames": int(len(motion)), "plans_applied": rep.plans_applied,
                                 "verbal": [e.__dict__ for e in verbal.events], "runtime": rep.summary()}
+    res["cognitive_stand_in"] = any(c["cognitive_stand_in"] for c in res["configs"].values())
     _rating_sheets(out, configs)
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))
     return res
 
 
 def _rating_sheets(out: Path, configs: list[str]) -> None:
-    """Blank observer (pairwise -2..2) and participant (Likert 1..7) sheets."""
+    """Blank observer (pairwise -2..2) and participant (Likert 1..5) sheets."""
     from proact.analysis.ratings import LIKERT_COLUMNS, PAIRWISE_COLUMNS
 
     with (out / "observer_pairwise_sheet.csv").open("w", newline="") as fh:
