@@ -35,6 +35,19 @@ def test_so3_log_inverts_exp(angle):
         assert np.allclose(e, v, atol=1e-9)
 
 
+def test_so3_helpers_work_on_batches():
+    rng = np.random.default_rng(2)
+    v = rng.normal(size=(4, 3))
+    v[1] = 0.0
+    v[2] *= np.pi / np.linalg.norm(v[2])  # half a turn in the batch
+    R = np.stack([_exp(x) if np.linalg.norm(x) > 0 else np.eye(3) for x in v])
+    e = so3_log(R)
+    assert e.shape == (4, 3)
+    for i in range(4):
+        assert np.allclose(_exp(e[i]) if np.linalg.norm(e[i]) > 0 else np.eye(3), R[i], atol=1e-6)
+        assert np.allclose(so3_left_jacobian_inv(e)[i], so3_left_jacobian_inv(e[i]))
+
+
 def test_left_jacobian_inverse_matches_finite_differences():
     rng = np.random.default_rng(0)
     for _ in range(5):

@@ -44,32 +44,37 @@ class TaskRow:
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
-    """(3,3) rotation -> (3,) rotation vector (axis * angle, angle in [0, pi])."""
-    c = float(np.clip((np.trace(R) - 1.0) * 0.5, -1.0, 1.0))
-    th = float(np.arccos(c))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-6:
-        return 0.5 * w
-    if np.pi - th < 1e-4:  # the skew part vanishes: axis from the symmetric part
-        B = 0.5 * (R + np.eye(3))
-        i = int(np.argmax(np.diag(B)))
-        axis = B[:, i] / np.sqrt(max(B[i, i], 1e-12))
-        if axis @ w < 0:
-            axis = -axis
-        return th * axis
-    return (th / (2.0 * np.sin(th))) * w
+    """Rotations (..., 3, 3) -> rotation vectors (..., 3) (axis * angle, angle in [0, pi])."""
+    R = np.asarray(R, dtype=np.float64)
+    c = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
+    th = np.arccos(c)
+    w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    s = np.sin(th)
+    # th / (2 sin th) -> 1/2 at 0 (series); near pi the skew part vanishes (handled below)
+    k = np.where(th < 1e-6, 0.5 + th**2 / 12.0, th / (2.0 * np.where(s > 1e-12, s, 1.0)))
+    out = k[..., None] * w
+    near_pi = np.pi - th < 1e-4
+    if near_pi.any():  # the axis from the symmetric part, its sign from the skew part
+        for i in zip(*np.nonzero(near_pi)) if near_pi.ndim else [()]:
+            B = 0.5 * (R[i] + np.eye(3))
+            j = int(np.argmax(np.diag(B)))
+            axis = B[:, j] / np.sqrt(max(B[j, j], 1e-12))
+            out[i] = th[i] * (axis if axis @ w[i] >= 0 else -axis)
+    return out
 
 
 def so3_left_jacobian_inv(e: np.ndarray) -> np.ndarray:
-    """(3,) rotation vector -> (3,3) inverse left Jacobian of SO(3)."""
-    th = float(np.linalg.norm(e))
-    K = np.array([[0.0, -e[2], e[1]], [e[2], 0.0, -e[0]], [-e[1], e[0], 0.0]])
-    if th < 1e-6:
-        return np.eye(3) - 0.5 * K + K @ K / 12.0
-    if np.pi - th < 1e-4:
-        th = np.pi - 1e-4  # the coefficient below diverges at pi
-    a = 1.0 / th**2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th))
-    return np.eye(3) - 0.5 * K + a * (K @ K)
+    """Rotation vectors (..., 3) -> inverse left Jacobians of SO(3) (..., 3, 3)."""
+    e = np.asarray(e, dtype=np.float64)
+    th = np.linalg.norm(e, axis=-1)
+    z = np.zeros_like(th)
+    K = np.stack([np.stack([z, -e[..., 2], e[..., 1]], -1), np.stack([e[..., 2], z, -e[..., 0]], -1),
+                  np.stack([-e[..., 1], e[..., 0], z], -1)], -2)  # fmt: skip
+    tc = np.minimum(th, np.pi - 1e-4)  # the coefficient diverges at pi
+    small = th < 1e-6
+    ts = np.where(small, 1.0, tc)
+    a = np.where(small, 1.0 / 12.0, 1.0 / ts**2 - (1.0 + np.cos(ts)) / (2.0 * ts * np.sin(ts)))
+    return np.eye(3) - 0.5 * K + a[..., None, None] * (K @ K)
 
 
 def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], lm_damping: float = 1e-2) -> Any:
@@ -96,7 +101,13 @@ def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], 
     body_at = np.array([s for s, _ in body_slots], dtype=int)
     site_at = np.array([s for s, _ in site_slots], dtype=int)
     need_rot = set(r_f.tolist())
-    r_src = [(r.frame[0] == "site", r.frame[1]) for r in rot_rows]
+    n_rot = len(rot_rows)
+    rot_site = np.array([r.frame[0] == "site" for r in rot_rows], dtype=bool)
+    rot_body_at, rot_site_at = np.flatnonzero(~rot_site), np.flatnonzero(rot_site)
+    rot_body_ids = np.array([r.frame[1] for r in rot_rows if r.frame[0] != "site"], dtype=int)
+    rot_site_ids = np.array([r.frame[1] for r in rot_rows if r.frame[0] == "site"], dtype=int)
+    bone_at = np.flatnonzero(bone)
+    bone_anchor = p_a[bone_at]
 
     class StackedFrameTask(mink.Task):
         def __init__(self) -> None:
@@ -105,6 +116,10 @@ def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], 
             self.rot_target = np.broadcast_to(np.eye(3), (len(rot_rows), 3, 3)).copy()
             self._jp = np.zeros((len(frames), 3, nv))
             self._jr = np.zeros((len(frames), 3, nv))
+            # views into _jp/_jr that mj_jac* fills in place
+            jp, jr = self._jp, self._jr
+            self._body_calls = [(jp[s], jr[s] if s in need_rot else None, i) for s, i in body_slots]
+            self._site_calls = [(jp[s], jr[s] if s in need_rot else None, i) for s, i in site_slots]
 
         def _error_and_jacobian(self, configuration: Any) -> tuple[np.ndarray, np.ndarray]:
             d = configuration.data
@@ -112,24 +127,26 @@ def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], 
             pos = np.empty((len(frames), 3))
             pos[body_at] = d.xpos[body_ids]
             pos[site_at] = d.site_xpos[site_ids]
-            for s, i in body_slots:
-                mujoco.mj_jacBody(model, d, jp[s], jr[s] if s in need_rot else None, i)
-            for s, i in site_slots:
-                mujoco.mj_jacSite(model, d, jp[s], jr[s] if s in need_rot else None, i)
+            for a, b, i in self._body_calls:
+                mujoco.mj_jacBody(model, d, a, b, i)
+            for a, b, i in self._site_calls:
+                mujoco.mj_jacSite(model, d, a, b, i)
             err = np.empty(len(cost))
             jac = np.empty((len(cost), nv))
             ep = pos[p_f] - self.pos_target
-            Jp = jp[p_f].copy()
-            if bone.any():
-                ep[bone] -= pos[p_a[bone]]
-                Jp[bone] -= jp[p_a[bone]]
+            Jp = jp[p_f]
+            if bone_at.size:
+                ep[bone_at] -= pos[bone_anchor]
+                Jp[bone_at] -= jp[bone_anchor]
             err[:n_pos] = ep.ravel()
             jac[:n_pos] = Jp.reshape(-1, nv)
-            for j, (s, (is_site, i), Rt) in enumerate(zip(r_f, r_src, self.rot_target, strict=True)):
-                R = (d.site_xmat if is_site else d.xmat)[i].reshape(3, 3)
-                e = so3_log(R @ Rt.T)
-                err[n_pos + 3 * j : n_pos + 3 * j + 3] = e
-                jac[n_pos + 3 * j : n_pos + 3 * j + 3] = so3_left_jacobian_inv(e) @ jr[s]
+            if n_rot:
+                Rc = np.empty((n_rot, 3, 3))
+                Rc[rot_body_at] = d.xmat[rot_body_ids].reshape(-1, 3, 3)
+                Rc[rot_site_at] = d.site_xmat[rot_site_ids].reshape(-1, 3, 3)
+                e = so3_log(Rc @ np.swapaxes(self.rot_target, -1, -2))
+                err[n_pos:] = e.ravel()
+                jac[n_pos:] = (so3_left_jacobian_inv(e) @ jr[r_f]).reshape(-1, nv)
             return err, jac
 
         def compute_error(self, configuration: Any) -> np.ndarray:

@@ -74,7 +74,7 @@ import numpy as np
 
 from proact._lazy import require
 from proact.errors import ConfigError, RetargetError
-from proact.robot.g1 import G1_23_JOINTS, G1Model, G1MotionFormat, load_g1
+from proact.robot.g1 import G1Model, G1MotionFormat, load_g1
 from proact.robot.joint_maps import (  # noqa: F401 - re-exported
     PRESETS,
     ROBOT_FRAMES,
@@ -245,24 +245,40 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1 + c)
 
 
-def _step_box_limit(mink: Any, model: Any, dofs: np.ndarray) -> Any:
-    """A mink Limit bounding each joint's displacement to [lo, hi] (set per frame)."""
+def _joint_box_limit(mink: Any, model: Any, g: G1Model, vstep: np.ndarray | None, gain: float = 0.95) -> Any:
+    """One mink Limit for the three per-joint boxes on a solve's displacement ``dq``:
+
+    - joint range, as mink's ConfigurationLimit (same ``gain``):
+      ``gain (q_lower - q) <= dq <= gain (q_upper - q)``;
+    - velocity, as mink's VelocityLimit: ``|dq| <= vstep`` (``vstep`` (23,) = vmax dt;
+      None or ``velocity = False``: off);
+    - acceleration: ``lo <= dq <= hi`` (set per frame; None: off).
+
+    Their intersection is one box, so the QP gets 2 x 23 rows instead of 6 x 23 and three
+    Python limit evaluations become one (the same feasible set)."""
     from mink.limits.limit import Constraint
 
-    P = np.eye(model.nv)[dofs]
+    dadr, qadr = g.dadr, g.qadr
+    P = np.eye(model.nv)[dadr]
     G = np.vstack([P, -P])
+    lower, upper = g.q_lower.copy(), g.q_upper.copy()
 
-    class StepBoxLimit(mink.Limit):
+    class JointBoxLimit(mink.Limit):
         def __init__(self) -> None:
             self.lo: np.ndarray | None = None
             self.hi: np.ndarray | None = None
+            self.velocity = vstep is not None
 
         def compute_qp_inequalities(self, configuration: Any, dt: float) -> Any:
-            if self.lo is None or self.hi is None:
-                return Constraint()
-            return Constraint(G=G, h=np.concatenate([self.hi, -self.lo]))
+            q = configuration.q[qadr]
+            lo, hi = gain * (lower - q), gain * (upper - q)
+            if self.velocity and vstep is not None:
+                lo, hi = np.maximum(lo, -vstep), np.minimum(hi, vstep)
+            if self.lo is not None and self.hi is not None:
+                lo, hi = np.maximum(lo, self.lo), np.minimum(hi, self.hi)
+            return Constraint(G=G, h=np.concatenate([hi, -lo]))
 
-    return StepBoxLimit()
+    return JointBoxLimit()
 
 
 class Retargeter:
@@ -407,16 +423,12 @@ class Retargeter:
         self.q_stand = q0
         self.posture.set_target(q0)
         self.tasks.append(self.posture)
-        self.limits: list[Any] = [mink.ConfigurationLimit(m)]
-        if cfg.velocity_limits:
-            self.limits.append(mink.VelocityLimit(m, {n: float(v) for n, v in zip(G1_23_JOINTS, g.vel_limit, strict=True)}))
         self.dt = 1.0 / (FPS * cfg.iterations)
-        self.step_box = None
-        if cfg.acc_limit is not None:
-            if cfg.acc_limit <= 0:
-                raise ConfigError(f"acc_limit must be > 0 or None, got {cfg.acc_limit}")
-            self.step_box = _step_box_limit(mink, m, g.dadr)
-            self.limits.append(self.step_box)
+        if cfg.acc_limit is not None and cfg.acc_limit <= 0:
+            raise ConfigError(f"acc_limit must be > 0 or None, got {cfg.acc_limit}")
+        # joint range, velocity and acceleration: one box (see _joint_box_limit)
+        self.joint_box = _joint_box_limit(mink, m, g, g.vel_limit * self.dt if cfg.velocity_limits else None)
+        self.limits: list[Any] = [self.joint_box]
         if cfg.collision_avoidance:
             pairs = [([f"proxy_{a}"], [f"proxy_{b}"]) for a, b in g.proxy_pair_names]
             self.collision = mink.CollisionAvoidanceLimit(
@@ -562,8 +574,8 @@ class Retargeter:
             except mink.NoSolutionFound:
                 # the acceleration box can contradict a collision bound (a limb arriving
                 # fast at its clearance): widen it step by step, drop it last; counted
-                box = self.step_box
-                if box is None or box not in limits or box.lo is None:
+                box = self.joint_box
+                if box.lo is None:
                     raise RetargetError("IK QP infeasible without an acceleration bound") from None
                 self.acc_relaxed += 1
                 lo, hi = box.lo.copy(), box.hi.copy()
@@ -577,12 +589,11 @@ class Retargeter:
                         break
                     except mink.NoSolutionFound:
                         continue
-                box.lo, box.hi = lo, hi
                 if v is None:
-                    v = mink.solve_ik(
-                        self.config, self.tasks, self.dt, self.cfg.solver, damping=self.cfg.damping,
-                        limits=[lim for lim in limits if lim is not box],
-                    )  # fmt: skip
+                    box.lo = box.hi = None
+                    v = mink.solve_ik(self.config, self.tasks, self.dt, self.cfg.solver,
+                                      damping=self.cfg.damping, limits=limits)  # fmt: skip
+                box.lo, box.hi = lo, hi
             self.config.integrate_inplace(v, self.dt)
 
     def _frame_positions(self) -> np.ndarray:
@@ -610,20 +621,20 @@ class Retargeter:
         prev_q = self._prev_q
         data = self.config.data
         anchor_q = self.q_stand if prev_q is None else prev_q
-        if self.step_box is not None:
-            if prev_q is None:
-                self.step_box.lo = None
-            else:  # frame step within prev_step +- a dt^2, split over the iterations
+        box = self.joint_box
+        box.lo = box.hi = None
+        box.velocity = cfg.velocity_limits and prev_q is not None  # the first frame starts from standing
+        if cfg.acc_limit is not None:
+            if prev_q is not None:  # frame step within prev_step +- a dt^2, split over the iterations
                 qj_now = prev_q[qadr]
                 amax_step = float(cfg.acc_limit or 0.0) / FPS**2  # change of the per-frame step
                 # widened where the joint range ends sooner than the joint can brake,
                 # so the box never contradicts the ConfigurationLimit
                 up, dn = 0.9 * (hi - qj_now), 0.9 * (lo - qj_now)
-                self.step_box.lo = np.minimum(self._prev_step - amax_step, up) / cfg.iterations
-                self.step_box.hi = np.maximum(self._prev_step + amax_step, dn) / cfg.iterations
+                box.lo = np.minimum(self._prev_step - amax_step, up) / cfg.iterations
+                box.hi = np.maximum(self._prev_step + amax_step, dn) / cfg.iterations
         if prev_q is None:
-            first_limits = [lim for lim in self.limits if not isinstance(lim, self.mink.VelocityLimit)]
-            self._solve_frame(tp, tr, cfg.first_frame_iterations, first_limits)
+            self._solve_frame(tp, tr, cfg.first_frame_iterations, self.limits)
         else:
             self._solve_frame(tp, tr, cfg.iterations, self.limits)
         q = self.config.q.copy()
