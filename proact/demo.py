@@ -21,7 +21,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from proact.audio.wav import load_wav
 from proact.cli import parse_overrides
+from proact.data.clips import ClipDataset
+from proact.render import render_motion
 
 DEFAULTS = {"out": "outputs/demo", "data": "data", "quick": False, "seed": 0, "steps": "all", "check_seconds": 60}
 
@@ -139,9 +142,6 @@ def report(res: dict, out: Path) -> str:
 def render_clips(data: str | Path, out: str | Path) -> Path:
     """GIF + PNG strip of the exported synthdyad test clips (MP4 with their audio) and of a
     few text-motion clips titled with their caption; an index REPORT.md links them."""
-    from proact.audio.wav import load_wav
-    from proact.data.clips import ClipDataset
-    from proact.render import render_motion
 
     data, out = Path(data), Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from proact._lazy import require
+from proact.audio.wav import write_wav
 from proact.core.constants import FPS
 from proact.errors import DataError, MotionError
 
@@ -224,7 +225,6 @@ def render_skeleton(
             return out
         if sr is None:
             raise ValueError("audio needs its sample rate sr")
-        from proact.audio.wav import write_wav
 
         wav = write_wav(Path(tmp) / "audio.wav", np.asarray(audio, dtype=np.float64), int(sr))
         cmd = [_ffmpeg(), "-y", "-loglevel", "error", "-i", str(silent), "-i", str(wav), "-c:v", "copy",

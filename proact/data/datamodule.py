@@ -22,7 +22,7 @@ import numpy as np
 from proact._lazy import require
 from proact.core.constants import DEFAULT_WINDOW
 from proact.core.export import read_export
-from proact.data.clips import ClipDataset, load_stats
+from proact.data.clips import STD_FLOOR, ClipDataset, load_stats, read_manifest
 from proact.errors import ConfigError, DataError
 
 torch = require("torch", "data modules")
@@ -156,7 +156,6 @@ log = logging.getLogger(__name__)
 def _union_stats(roots: list[Path]) -> dict[str, np.ndarray]:
     """Motion stats over the union of several corpora's train splits (frame-weighted);
     audio stats from the first corpus (the one with speech)."""
-    from proact.data.clips import STD_FLOOR, read_manifest
 
     parts = []
     for r in roots:

@@ -29,8 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from proact.audio.offline import extract_features
+from proact.audio.wav import load_wav
 from proact.core.constants import FPS
+from proact.data.clips import Clip
 from proact.errors import AudioError, DataError, MotionError
+from proact.motion.rotations import euler_to_rotmat, rotmat_to_expmap
 
 log = logging.getLogger(__name__)
 
@@ -92,7 +96,6 @@ def wrap_global_rotation(pose: np.ndarray, speaker: str) -> np.ndarray:
 
 def read_scene(folder: str | Path, name: str, split: str = "train", speaker: str | None = None) -> Scene:
     """Read and check one scene; every inconsistency raises naming the file."""
-    from proact.audio.wav import load_wav
 
     root = Path(folder)
     pose_path, wav_path = root / f"{name}_body_pose.npy", root / f"{name}_audio.wav"
@@ -129,8 +132,6 @@ def scene_clips(scene: Scene, clip_len: int = 150, features=None) -> list:
     The tail shorter than one clip is dropped and counted in the clip meta of the last clip
     (the official eval protocol also cuts non-overlapping chunks).
     """
-    from proact.audio.offline import extract_features
-    from proact.data.clips import Clip
 
     feats = features or extract_features
     agent = feats(scene.audio[0], SAMPLE_RATE)  # channel 0 = the speaker = the agent
@@ -192,7 +193,6 @@ class ParamToJointRotations:
     def to_expmap(self, pose: np.ndarray) -> np.ndarray:
         """pose (T, 104) -> exp-map joint vectors (T, (J+1)*3 + 6) in the library layout
         (root exp-map first, then joints, then root position and root velocity)."""
-        from proact.motion.rotations import euler_to_rotmat, rotmat_to_expmap
 
         root_pos, root_xyz, joints = self(pose)
         rots = np.concatenate([root_xyz[:, None], joints], axis=1)

@@ -26,7 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from proact._lazy import require
 from proact.core.constants import FPS
+from proact.data.bvh.convert import bvh_to_vectors
+from proact.data.bvh.parse import read_bvh
 from proact.errors import DataError
 
 log = logging.getLogger(__name__)
@@ -62,7 +65,6 @@ def label_to_stem(label: str) -> str:
 
 def read_sheet(path: str | Path) -> list[SegEntry]:
     """Parse ``SeG_list.xlsx``; unreadable files and bad rows raise naming file and row."""
-    from proact._lazy import require
 
     openpyxl = require("openpyxl", "reading SeG_list.xlsx")
     p = Path(path)
@@ -168,10 +170,8 @@ def bvh_to_clips(path: Path, fmt, clip_len: int = 150, fps: int = FPS) -> tuple[
     Returns the windows and the number of padded frames. Long files give consecutive
     windows with a final window aligned to the end (overlap instead of dropping frames).
     """
-    from proact.data.bvh.convert import bvh_to_vectors
 
     # SeG files are in centimetres at 60 fps; bvh_to_vectors resamples (slerp) and scales
-    from proact.data.bvh.parse import read_bvh
 
     # SeG files are in centimetres at 60 fps; bvh_to_vectors resamples (slerp) and scales
     x, _ = bvh_to_vectors(read_bvh(path), fmt, scale=0.01, fps=fps)

@@ -30,6 +30,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from proact._lazy import require
 from proact.core.constants import FPS
 from proact.errors import MotionError
 
@@ -140,7 +141,6 @@ def motion_beats(
 
 def audio_beats(wave: np.ndarray, sr: int) -> np.ndarray:
     """Audio beat times in seconds: librosa onsets of the speaking stream."""
-    from proact._lazy import require
 
     librosa = require("librosa", "BeatAlign audio onsets")
     y = np.asarray(wave, dtype=np.float32)

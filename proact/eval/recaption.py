@@ -22,6 +22,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from proact._lazy import require
+from proact.cognitive.llm.base import LLMRequest, image_part, text_part
 from proact.errors import ConfigError, LLMError
 
 CAPTION_PROMPT = ("These frames, in time order, show a stick figure performing one movement. "
@@ -54,8 +56,6 @@ class Recaptioner:
                     self.cache[rec["key"]] = rec["caption"]
 
     async def caption(self, frames: Sequence[bytes]) -> str:
-        from proact.cognitive.llm.base import LLMRequest, image_part, text_part
-
         key = frames_key(getattr(self.backend, "model", ""), frames)
         if key in self.cache:
             return self.cache[key]
@@ -83,7 +83,6 @@ class Recaptioner:
 def bertscore_f1(candidates: list[str], references: list[str], model: str = "minilm", num_layers: int | None = None,
                  rescale_with_baseline: bool = False, baseline_path: str | None = None) -> list[float]:
     """BERTScore F1 per pair. ``model="minilm"`` = the packaged offline MiniLM (6 layers)."""
-    from proact._lazy import require
 
     bs = require("bert_score", "BERTScore")
     if len(candidates) != len(references):

@@ -15,6 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from proact.audio.layout import HOP, N_MFCC, SR, TEMPO_WIN
+from proact.audio.offline import extract_features
+from proact.audio.resample import resample
+from proact.audio.streaming import StreamingFeatureExtractor
+
 DEFAULTS: dict[str, Any] = {
     "duration_s": 60.0,  # audio per measurement
     "rates": [48000, 16000],
@@ -70,8 +75,6 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
     (T', 181) frames."""
     import librosa
 
-    from proact.audio.layout import HOP, N_MFCC, SR, TEMPO_WIN
-    from proact.audio.resample import resample
 
     y = resample(wave, sr)
     mfcc = librosa.feature.mfcc(y=y, sr=SR, n_mfcc=N_MFCC, hop_length=HOP)
@@ -83,8 +86,6 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
 
 
 def _stream(wave: np.ndarray, sr: int, chunk: int, tempogram: str, jit: bool | None = None) -> int:
-    from proact.audio.streaming import StreamingFeatureExtractor
-
     ex = StreamingFeatureExtractor(sr, tempogram=tempogram, jit=jit)
     n = 0
     for i in range(0, len(wave), chunk):
@@ -94,7 +95,6 @@ def _stream(wave: np.ndarray, sr: int, chunk: int, tempogram: str, jit: bool | N
 
 def _push_latencies(wave: np.ndarray, sr: int, chunk: int, tempogram: str) -> np.ndarray:
     """CPU seconds of each push() call in one streaming pass."""
-    from proact.audio.streaming import StreamingFeatureExtractor
 
     ex = StreamingFeatureExtractor(sr, tempogram=tempogram)
     out = []
@@ -114,9 +114,6 @@ def _baseline(wave: np.ndarray, sr: int, window_s: float, every_s: float) -> int
 
 
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
-    from proact.audio.offline import extract_features
-    from proact.audio.streaming import StreamingFeatureExtractor
-
     dur = float(cfg["duration_s"])
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
     mode = str(cfg["tempogram"])

@@ -29,6 +29,8 @@ from collections.abc import Callable
 from typing import Any
 
 from proact.core.constants import DEFAULT_DDIM_STEPS, DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW, FPS
+from proact.errors import ConfigError
+from proact.eval.speed import run_suite
 
 DEFAULTS: dict[str, Any] = {
     "preset": "small",
@@ -159,7 +161,6 @@ def _timed(timer, fn, cfg, device, label):
 def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
     import torch
 
-    from proact.errors import ConfigError
     from proact.motion.streaming import resolve_dtype
 
     timer.limit_threads()
@@ -269,7 +270,6 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
 
 
 def _smoke() -> None:  # pragma: no cover - manual check: python -m proact.eval.speed_generator
-    from proact.eval.speed import run_suite
 
     doc = run_suite("generator", {"preset": "tiny", "steps": 4, "ddim_steps": 8, "repeats": 2, "warmup": 1,
                                   "out_dir": "outputs/speed/generator_smoke"})

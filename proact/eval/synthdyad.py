@@ -11,7 +11,10 @@ from typing import Any
 import numpy as np
 
 from proact.core.constants import FPS
+from proact.data.clips import ClipDataset
 from proact.data.synthdyad.rig import BodyRig, motion_format, vectors_to_angles
+from proact.eval.metrics import beat_align, motion_beats
+from proact.motion.skeleton import upper_body_indices
 
 
 def beat_alignment_report(root: Any, split: str = "test", shift_s: float = 0.5) -> dict[str, float]:
@@ -21,9 +24,6 @@ def beat_alignment_report(root: Any, split: str = "test", shift_s: float = 0.5) 
     Uses the project metric (proact.eval.metrics: motion beats = minima of upper-body speed,
     sigma 0.1 s); "motion" averages over motion beats (AIST++ protocol), "audio" over stresses.
     """
-    from proact.data.clips import ClipDataset
-    from proact.eval.metrics import beat_align, motion_beats
-    from proact.motion.skeleton import upper_body_indices
 
     ds = ClipDataset(root, split)
     fmt = motion_format()
@@ -77,8 +77,6 @@ class GestureClassifier:
 
     @classmethod
     def from_corpus(cls, root: Any, split: str = "train", k: int = 3) -> GestureClassifier:
-        from proact.data.clips import ClipDataset
-
         ds = ClipDataset(root, split)
         return cls(k=k).fit(ds.motion, [c["label"] for c in ds.clips])
 

@@ -72,7 +72,6 @@ class RetargetedGenerator:
     locomotion controller's)."""
 
     def __init__(self, gen: Any) -> None:
-
         self.gen, self.fmt = gen, gen.motion_format
         self.rt = Retargeter(self.fmt.skeleton)
         self.rt.reset()  # one continuous stream: each frame warm-starts from the previous
@@ -140,7 +139,6 @@ def load_robot_generator(cfg: dict) -> Any:
 
 
 def cmd_check(argv: list[str]) -> int:
-
     cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/check", render=True, waive=""),
                     ("threshold", "sim", "llm"))
     waive = parse_waivers(cfg["waive"])
@@ -203,7 +201,6 @@ def cmd_run(argv: list[str]) -> int:
 
 
 def cmd_make_session(argv: list[str]) -> int:
-
     cfg = parse_overrides(argv, {"out": None, "seconds": 600.0, "seed": 0})
     if not cfg["out"]:
         raise ConfigError("out=<folder> is required")
@@ -228,7 +225,6 @@ def cmd_record_study(argv: list[str]) -> int:
 
 
 def cmd_analyse(argv: list[str]) -> int:
-
     return analyse_main(["analyse", *argv])
 
 

@@ -38,6 +38,9 @@ import numpy as np
 
 from proact.core.constants import FPS
 from proact.errors import ConfigError
+from proact.eval.speed import machine_info
+from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
+from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
 
 log = logging.getLogger(__name__)
 
@@ -452,10 +455,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     ``waive``: figure names (:data:`FIGURES`) allowed to be "not measured". Raises
     :class:`ConfigError` for an unknown name or a session shorter than one chunk.
     """
-    from proact.eval.speed import machine_info
     from proact.robot.sim import SimG1
-    from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
-    from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
 
     waive = tuple(waive)
     unknown = set(waive) - set(FIGURES)

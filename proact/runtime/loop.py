@@ -45,6 +45,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from proact.audio.streaming import StreamingFeatureExtractor
 from proact.core.constants import FPS
 from proact.errors import ConfigError
 
@@ -216,8 +217,6 @@ class DualSystemRuntime:
 
     # ------------------------------------------------------------------ shared pieces
     def _extractors(self) -> tuple[Any, Any]:
-        from proact.audio.streaming import StreamingFeatureExtractor
-
         return (StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram),
                 StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram))
 

@@ -10,11 +10,10 @@ import sys
 from pathlib import Path
 
 from proact.cli import parse_overrides
+from proact.runtime.sinks import receive_bvh
 
 
 def main(argv: list[str] | None = None) -> int:
-    from proact.runtime.sinks import receive_bvh
-
     cfg = parse_overrides(sys.argv[1:] if argv is None else argv,
                           {"host": "127.0.0.1", "port": None, "frames": 0, "out": "received.bvh", "timeout_s": 10.0})
     lines: list[str] = []

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from proact.audio.wav import load_wav
+from proact.data import synthdyad as syn
 from proact.errors import ConfigError, DataError
 
 log = logging.getLogger(__name__)
@@ -85,8 +87,6 @@ class RecordedSession:
 
     @classmethod
     def load(cls, folder: str | Path) -> RecordedSession:
-        from proact.audio.wav import load_wav
-
         d = Path(folder)
         meta_path = d / "session.json"
         if not meta_path.exists():
@@ -148,7 +148,6 @@ DEFAULT_SCENARIO = ("You are a humanoid robot receptionist in a robotics lab. Gr
 
 def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> RecordedSession:
     """A deterministic two-party session of ``seconds`` with scripted transcript and captions."""
-    from proact.data import synthdyad as syn
 
     if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
         raise ConfigError(f"a synthetic session needs a finite positive length in seconds, got {seconds!r}")

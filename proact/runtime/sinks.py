@@ -28,6 +28,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from proact.cognitive.llm.base import LLMRequest
+from proact.cognitive.llm.openai_backend import OpenAIBackend
+from proact.data.bvh.convert import vectors_to_bvh
+from proact.data.bvh.parse import parse_hierarchy
+from proact.data.bvh.write import format_bvh, write_bvh
 from proact.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -66,8 +71,6 @@ def _human_format(fmt: Any) -> Any:
 
 def bvh_header(fmt: Any, fps: int = 30) -> str:
     """The HIERARCHY + MOTION preamble for a stream of unknown length (``Frames: 0``)."""
-    from proact.data.bvh.convert import vectors_to_bvh
-    from proact.data.bvh.write import format_bvh
 
     zero = np.zeros((1, _human_format(fmt).dim), np.float32)
     text = format_bvh(vectors_to_bvh(zero, fmt, fps=fps))
@@ -76,8 +79,6 @@ def bvh_header(fmt: Any, fps: int = 30) -> str:
 
 
 def bvh_lines(fmt: Any, frames: np.ndarray, fps: int = 30) -> list[str]:
-    from proact.data.bvh.convert import vectors_to_bvh
-
     m = vectors_to_bvh(np.asarray(frames, np.float32), fmt, fps=fps)
     return [" ".join(f"{v:.4f}" for v in row) for row in m.frames]
 
@@ -93,9 +94,6 @@ class BVHFileSink:
         self._frames.append(np.asarray(frame, np.float32))
 
     def close(self) -> None:
-        from proact.data.bvh.convert import vectors_to_bvh
-        from proact.data.bvh.write import write_bvh
-
         if self._frames:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             write_bvh(self.path, vectors_to_bvh(np.stack(self._frames), self.fmt, fps=self.fps))
@@ -187,7 +185,6 @@ def receive_bvh(host: str, port: int, on_frame: Callable[[np.ndarray], None], ma
     """Connect to a :class:`BVHSocketSink`, parse its header and call ``on_frame(values)``
     for every frame line; returns (header text, frames received). Stops at ``max_frames``,
     when the sender closes, or after ``timeout_s`` without data."""
-    from proact.data.bvh.parse import parse_hierarchy
 
     with socket.create_connection((host, port), timeout=timeout_s) as s:
         buf = b""
@@ -262,14 +259,10 @@ class OpenAIVerbalSink(LoggingVerbalSink):
     events: list[VerbalEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        from proact.cognitive.llm.openai_backend import OpenAIBackend
-
         self._backend = OpenAIBackend(model=self.model, base_url=self.base_url, api_key_env=self.api_key_env,
                                       timeout_s=self.timeout_s, response_format="none")
 
     async def say(self, t: float, prefill: str, interrupt: bool) -> VerbalEvent:
-        from proact.cognitive.llm.base import LLMRequest
-
         ev = await super().say(t, prefill, interrupt)
         req = LLMRequest(messages=[
             {"role": "system", "content": "You are the voice of a social robot. Say the intended content as one "

@@ -10,6 +10,10 @@ from typing import Any
 
 import numpy as np
 
+from proact.motion.representation import MotionFormat
+from proact.motion.rotations import rotmat_to_expmap
+from proact.motion.skeleton import synthetic_skeleton
+
 # Every joint is driven by three angles (a, b, c) about *body* axes of the neutral pose:
 #   a: about the body's right axis  (arm/elbow: forward flexion; spine/neck/head: + leans back)
 #   b: about the forward axis, mirrored per side (arm: abduction; collar: elevation;
@@ -192,15 +196,12 @@ def finish_angles(tr: Tracks, rig: BodyRig) -> np.ndarray:
 
 def motion_format() -> Any:
     """The MotionFormat of synthdyad (synthetic_skeleton, D = 24*3 + 6 = 78)."""
-    from proact.motion.representation import MotionFormat
-    from proact.motion.skeleton import synthetic_skeleton
 
     return MotionFormat(synthetic_skeleton(), "synthdyad")
 
 
 def angles_to_vectors(rig: BodyRig, angles: np.ndarray, root_pos: np.ndarray, fmt: Any) -> np.ndarray:
     """(T, J, 3) body-axis angles + (T, 3) root -> (T, D) motion vectors (float32)."""
-    from proact.motion.rotations import rotmat_to_expmap
 
     # every synthdyad rotation stays well below pi from the T-pose, so the exp-maps are
     # continuous in time without unwrapping

@@ -15,6 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from proact.audio.offline import extract_features
+from proact.audio.wav import write_wav
+from proact.data.bvh.convert import vectors_to_bvh
+from proact.data.bvh.write import write_bvh
+from proact.data.clips import Clip, write_clips
 from proact.data.synthdyad.constants import CLIP_LEN, CLIP_S, GENERATOR_VERSION, SESSION_CLIPS, SR
 from proact.data.synthdyad.motion import agent_motion
 from proact.data.synthdyad.rig import BodyRig, angles_to_vectors, motion_format
@@ -93,7 +98,6 @@ def clip_truth(sess: Session, k: int) -> dict[str, Any]:
 def session_clips(sess: Session, split: str, features: Any) -> list[Any]:
     """Cut a session into 5 s clips with features from the whole session (so the first
     frames of a clip see the audio context before it, as in a continuous recording)."""
-    from proact.data.clips import Clip
 
     fa = features(sess.audio[0], SR)
     fu = features(sess.audio[1], SR)
@@ -141,11 +145,6 @@ def build_synthdyad(
 
     from tqdm.auto import tqdm
 
-    from proact.audio.offline import extract_features
-    from proact.audio.wav import write_wav
-    from proact.data.bvh.convert import vectors_to_bvh
-    from proact.data.bvh.write import write_bvh
-    from proact.data.clips import write_clips
 
     root = Path(root)
     fmt = motion_format()

@@ -12,6 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from proact.data.bvh.convert import vectors_to_bvh
+from proact.data.bvh.write import write_bvh
+from proact.data.clips import Clip, write_clips
 from proact.data.synthdyad.constants import CLIP_LEN, GENERATOR_VERSION
 from proact.data.synthdyad.gestures import (
     CAPTION_KINDS,
@@ -48,9 +51,6 @@ def build_synthdyad_text(
 
     from tqdm.auto import tqdm
 
-    from proact.data.bvh.convert import vectors_to_bvh
-    from proact.data.bvh.write import write_bvh
-    from proact.data.clips import Clip, write_clips
 
     root = Path(root)
     fmt = motion_format()

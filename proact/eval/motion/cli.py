@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from proact.cli import parse_overrides
 from proact.eval.motion.protocol import evaluate
 from proact.eval.motion.settings import DEFAULTS
 
 
 def main(argv: list[str] | None = None) -> int:
-    from proact.cli import parse_overrides
-
     cfg = parse_overrides(list(argv or []), DEFAULTS)
     res = evaluate(cfg)
     print((Path(cfg["out"]) / "REPORT.md").read_text())

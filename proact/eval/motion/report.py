@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from proact._lazy import require
 from proact.eval.motion.settings import NOT_MEASURED_VLM, SYSTEM_LABELS
 
 # ----------------------------------------------------------------------------- report
@@ -106,7 +107,6 @@ def report_markdown(res: dict) -> str:
 
 def plot_metrics(res: dict, path: Path) -> Path:
     """One bar chart per metric (systems on the x axis, std over seeds as error bars)."""
-    from proact._lazy import require
 
     require("matplotlib", "the metrics plot")
     import matplotlib

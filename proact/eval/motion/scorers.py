@@ -9,8 +9,21 @@ from typing import Any
 
 import numpy as np
 
+from proact._lazy import require
+from proact.cognitive.llm.openai_backend import OpenAIBackend
+from proact.data.annotate import skeleton_frames_jpeg
 from proact.errors import ConfigError, DataError
+from proact.eval.metrics import (
+    beat_align,
+    div_k_temporal,
+    div_kinetic,
+    frechet_distance_features,
+    motion_beats,
+    speed_correlation,
+)
 from proact.eval.motion.corpus import Corpus
+from proact.eval.recaption import Recaptioner, bertscore_f1
+from proact.motion.skeleton import upper_body_indices
 
 ONSET_DIM = 52  # onset strength in the 181-d feature layout (proact.audio.layout.FEATURE_SLICES)
 FEATURE_SR, FEATURE_HOP = 15360, 512  # the features' internal rate: 15360 / 512 = 30 frames/s
@@ -19,7 +32,6 @@ FEATURE_SR, FEATURE_HOP = 15360, 512  # the features' internal rate: 15360 / 512
 def onset_times(features: np.ndarray) -> np.ndarray:
     """Audio beat times (s) of one stream's features ``(T, 181)``: librosa onsets picked on
     its onset-strength envelope (dimension 52)."""
-    from proact._lazy import require
 
     librosa = require("librosa", "BeatAlign audio onsets")
     f = np.asarray(features, dtype=np.float64)
@@ -52,8 +64,6 @@ class AudioScorer:
     """Audio-motion metrics of motion sets against the test corpus."""
 
     def __init__(self, corpus: Corpus, fgd_model: Any, cfg: dict) -> None:
-        from proact.motion.skeleton import upper_body_indices
-
         self.c, self.ae, self.cfg = corpus, fgd_model, cfg
         self.upper = upper_body_indices(corpus.fmt.skeleton) if corpus.fmt is not None else None
         self.audio_beats = [onset_times(a) for a in corpus.audio_agent]
@@ -86,8 +96,6 @@ class AudioScorer:
                                    for i in range(0, len(w), 256)])
 
     def fgd(self, motion: np.ndarray) -> float:
-        from proact.eval.metrics import frechet_distance_features
-
         if self.ae is None:
             return float("nan")
         if self._gt_feat is None:
@@ -95,8 +103,6 @@ class AudioScorer:
         return frechet_distance_features(self.features(motion), self._gt_feat)
 
     def beat_scores(self, motion: np.ndarray, wrong: bool = False) -> dict[str, Any]:
-        from proact.eval.metrics import beat_align, motion_beats, speed_correlation
-
         pos = self.positions(motion)
         gt = self.gt_positions()
         if pos is None or gt is None:
@@ -122,8 +128,6 @@ class AudioScorer:
                 "clips_without_motion_beats": no_beats, "per_clip_beat_align": [float(x) for x in m_side]}
 
     def score(self, motion: np.ndarray, wrong: bool = False, is_gt: bool = False) -> dict[str, Any]:
-        from proact.eval.metrics import div_k_temporal, div_kinetic
-
         out = self.beat_scores(motion, wrong)
         if wrong:  # same motion as its source row: only the audio pairing changed
             return out
@@ -182,9 +186,6 @@ class TextScorer:
 def recaption_bertscore(cfg: dict, out: Path, fmt: Any, motions: dict[str, np.ndarray],
                         intents: list[str]) -> dict[str, Any]:
     """BERTScore F1 of VLM re-captions of each system's motion against the intention text."""
-    from proact.cognitive.llm.openai_backend import OpenAIBackend
-    from proact.data.annotate import skeleton_frames_jpeg
-    from proact.eval.recaption import Recaptioner, bertscore_f1
 
     if fmt is None:
         raise ConfigError("re-captioning renders skeletons; the text corpus' motion format has none")
