@@ -121,3 +121,20 @@ def test_leg_crossing_pairs(g1):
     d.qpos[:] = g1.qpos_from_joints(q)
     mujoco.mj_kinematics(m, d)
     assert g1.self_distances(d)[legs].min() < 0
+
+
+def test_closest_pair_is_the_exact_minimum_of_all_pairs(g1_mjcf):
+    """The pruned search returns what the full scan does, on random poses (many in contact)."""
+    mujoco = pytest.importorskip("mujoco")
+    g = G.load_g1(str(g1_mjcf), floating=False, proxies=True, meshes=False)
+    d = mujoco.MjData(g.model)
+    rng = np.random.default_rng(0)
+    hits = 0
+    for _ in range(200):
+        d.qpos[:] = g.qpos_from_joints(rng.uniform(g.q_lower, g.q_upper))
+        mujoco.mj_kinematics(g.model, d)
+        full = g.self_distances(d)
+        dmin, i = g.closest_pair(d)
+        assert dmin == pytest.approx(full.min(), abs=1e-12) and full[i] == pytest.approx(full.min(), abs=1e-12)
+        hits += dmin < 0
+    assert hits > 10  # the poses did reach penetrating pairs

@@ -312,6 +312,32 @@ class G1Model:
             out[i] = mujoco.mj_geomDistance(self.model, data, g1, g2, max_dist, fromto)
         return out
 
+    def closest_pair(self, data: Any, max_dist: float = 1.0) -> tuple[float, int]:
+        """The minimum of :meth:`self_distances` and its pair index, exactly, computing
+        few of them: pairs are visited in the order of a lower bound (centre distance
+        minus both bounding-sphere radii, half length + radius of each capsule) and the
+        search stops when the bound passes the best distance found."""
+        mujoco = require("mujoco")
+        if not self.proxy_pairs:
+            raise RobotError("this G1 model has no proxy pairs (load_g1(proxies=True))")
+        if not hasattr(self, "_pair_a"):
+            pa = np.array([a for a, _ in self.proxy_pairs])
+            pb = np.array([b for _, b in self.proxy_pairs])
+            reach = self.model.geom_size[:, 0] + self.model.geom_size[:, 1]  # capsule: radius, half length
+            self._pair_a, self._pair_b, self._pair_reach = pa, pb, reach[pa] + reach[pb]
+        pa, pb = self._pair_a, self._pair_b  # type: ignore[attr-defined]
+        c = data.geom_xpos
+        bound = np.linalg.norm(c[pa] - c[pb], axis=1) - self._pair_reach  # type: ignore[attr-defined]
+        fromto = np.empty(6)
+        best, best_i = np.inf, -1
+        for i in np.argsort(bound):
+            if bound[i] >= best:
+                break
+            d = mujoco.mj_geomDistance(self.model, data, int(pa[i]), int(pb[i]), max_dist, fromto)
+            if d < best:
+                best, best_i = d, int(i)
+        return float(best), best_i
+
 
 def load_g1(
     path: str | os.PathLike[str] | None = None,

@@ -48,14 +48,17 @@ def so3_log(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=np.float64)
     c = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
     th = np.arccos(c)
-    w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    w = np.empty(R.shape[:-1])
+    w[..., 0] = R[..., 2, 1] - R[..., 1, 2]
+    w[..., 1] = R[..., 0, 2] - R[..., 2, 0]
+    w[..., 2] = R[..., 1, 0] - R[..., 0, 1]
     s = np.sin(th)
     # th / (2 sin th) -> 1/2 at 0 (series); near pi the skew part vanishes (handled below)
     k = np.where(th < 1e-6, 0.5 + th**2 / 12.0, th / (2.0 * np.where(s > 1e-12, s, 1.0)))
     out = k[..., None] * w
     near_pi = np.pi - th < 1e-4
     if near_pi.any():  # the axis from the symmetric part, its sign from the skew part
-        for i in zip(*np.nonzero(near_pi)) if near_pi.ndim else [()]:
+        for i in map(tuple, np.argwhere(near_pi)):  # () for a single rotation
             B = 0.5 * (R[i] + np.eye(3))
             j = int(np.argmax(np.diag(B)))
             axis = B[:, j] / np.sqrt(max(B[j, j], 1e-12))
@@ -67,9 +70,9 @@ def so3_left_jacobian_inv(e: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) -> inverse left Jacobians of SO(3) (..., 3, 3)."""
     e = np.asarray(e, dtype=np.float64)
     th = np.linalg.norm(e, axis=-1)
-    z = np.zeros_like(th)
-    K = np.stack([np.stack([z, -e[..., 2], e[..., 1]], -1), np.stack([e[..., 2], z, -e[..., 0]], -1),
-                  np.stack([-e[..., 1], e[..., 0], z], -1)], -2)  # fmt: skip
+    K = np.zeros(e.shape + (3,))  # [e]x
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -e[..., 2], e[..., 1], -e[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = e[..., 2], -e[..., 1], e[..., 0]
     tc = np.minimum(th, np.pi - 1e-4)  # the coefficient diverges at pi
     small = th < 1e-6
     ts = np.where(small, 1.0, tc)

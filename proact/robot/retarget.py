@@ -613,9 +613,9 @@ class Retargeter:
         self.n_lim = self.n_vel = self.n_rep = 0
         self.frame = 0
 
-    def _step(self, tp: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, np.ndarray, str, np.ndarray]:
+    def _step(self, tp: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, float, str, np.ndarray]:
         """Solve one frame from targets (K,3), (K,3,3); post-check; returns the full
-        qpos, proxy distances, the closest pair and the robot frame positions."""
+        qpos, the smallest proxy distance (m), its pair and the robot frame positions (K,3)."""
         g, cfg = self.g1, self.cfg
         qadr, lo, hi = g.qadr, g.q_lower, g.q_upper
         prev_q = self._prev_q
@@ -650,8 +650,8 @@ class Retargeter:
         if np.any(qj != q[qadr]):  # the solver's own state is current otherwise
             q[qadr] = qj
             self.config.update(q)
-        dist = g.self_distances(data)
-        if dist.min() < -cfg.max_penetration:
+        dmin, i = g.closest_pair(data)
+        if dmin < -cfg.max_penetration:
             # bisect back towards the previous frame (the standing pose for the first
             # frame), which was clear
             good, bad = 0.0, 1.0
@@ -660,21 +660,20 @@ class Retargeter:
                 qm = q.copy()  # the root keeps its new pose: only relative limb poses collide
                 qm[qadr] = anchor_q[qadr] + mid * (qj - anchor_q[qadr])
                 self.config.update(qm)
-                if g.self_distances(data).min() >= -cfg.max_penetration:
+                if g.closest_pair(data)[0] >= -cfg.max_penetration:
                     good = mid
                 else:
                     bad = mid
             q = q.copy()
             q[qadr] = anchor_q[qadr] + good * (qj - anchor_q[qadr])
             self.config.update(q)
-            dist = g.self_distances(data)
+            dmin, i = g.closest_pair(data)
             self.n_rep += 1
         if prev_q is not None:
             self._prev_step = q[qadr] - prev_q[qadr]
         self._prev_q = q
         self.frame += 1
-        i = int(np.argmin(dist))
-        return q, dist, "|".join(g.proxy_pair_names[i]), self._frame_positions()
+        return q, dmin, "|".join(g.proxy_pair_names[i]), self._frame_positions()
 
     def step(self, rotmats: np.ndarray, root_pos: np.ndarray) -> np.ndarray:
         """Streaming use: one frame of local rotations (J,3,3) + root (3,) -> (23,) angles.
@@ -693,12 +692,12 @@ class Retargeter:
         if self._align is None:
             self._align = self._alignment(rot, root)
         tp, tr = self.targets(rot, root, align=self._align, filtered=False)
-        q, dist, pair, rp = self._step(tp[0], tr[0])
+        q, dmin, pair, rp = self._step(tp[0], tr[0])
         e = np.linalg.norm(rp[self.pos_tracked] - tp[0, self.pos_tracked], axis=1)
         hd = bone_directions(self.last_human_pos[0], self.limb_pairs)
         rd = bone_directions(self._robot_pelvis_frame(rp[None], self._pelvis_rot()[None])[0], self.limb_pairs)
         self.last = {
-            "ik_error": float(e.mean()), "min_self_distance": float(dist.min()), "closest_pair": pair,
+            "ik_error": float(e.mean()), "min_self_distance": dmin, "closest_pair": pair,
             "human_limb_dirs": hd, "robot_limb_dirs": rd,
             "limb_errors_deg": {k: float(v[0]) for k, v in limb_direction_errors(hd, rd).items()},
         }  # fmt: skip
@@ -750,8 +749,8 @@ class Retargeter:
 
             frames = tqdm(frames, desc=progress if isinstance(progress, str) else "retarget", unit="frame")
         for t in frames:
-            q, dist, pair, rp = self._step(tp[t], tr[t])
-            min_d[t] = dist.min()
+            q, dmin, pair, rp = self._step(tp[t], tr[t])
+            min_d[t] = dmin
             closest.append(pair)
             rpos[t] = rp
             e = np.linalg.norm(rp[self.pos_tracked] - tp[t, self.pos_tracked], axis=1)
