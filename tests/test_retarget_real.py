@@ -285,3 +285,19 @@ def test_script_on_real_file(tmp_path, g1_mjcf, name):
                                                for b in ("upper_arm", "forearm", "thigh", "shin")}  # fmt: skip
     assert res["corpus_checks"]["limit_violations"] == 0 and res["corpus_checks"]["frames_in_collision"] == 0
     assert (tmp_path / "o" / "report" / "side_by_side.png").stat().st_size > 5000
+
+
+def test_speed_suite_on_a_real_file_counts_qp_solves(tmp_path, g1_mjcf):
+    from proact.eval.speed import run_suite
+
+    f = real("pybvh_bvh_example.bvh")
+    doc = run_suite("retarget", {"bvh": str(f), "repeats": 1, "warmup": 0, "configs": ["full"],
+                                 "mjcf": str(g1_mjcf), "out_dir": str(tmp_path), "progress": False})  # fmt: skip
+    row = doc["result"]["rows"][0]
+    m = resample(read_bvh(f), 30)
+    rt = Retargeter(m.skeleton, RetargetConfig(source_scale=0.01), mjcf=str(g1_mjcf))
+    res = rt.retarget(m.local_rotmats(), m.root_positions())
+    # one solve per frame, the first frame's first_frame_iterations, relaxed solves on top
+    assert res.qp_solves >= res.frames - 1 + rt.cfg.first_frame_iterations
+    assert row["qp_solves_per_frame"] == pytest.approx(res.qp_solves / res.frames)
+    assert doc["result"]["summary"]["target_fps"] == 1000.0 and row["median_fps_cpu"] > 0

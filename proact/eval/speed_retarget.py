@@ -14,7 +14,10 @@ error, limit/velocity violations, minimum self-distance) come with each configur
 a speed-up that breaks the checks shows. With ``bvh=`` (a file, a folder of ``*.bvh`` or a
 comma list) the clips are real motion capture files instead, each resampled to 30 fps
 with its own skeleton, joint map and axes detected; every row then also gives the
-limb-direction check's worst p95.
+limb-direction check's worst p95 and the QP solves per frame (a machine-independent
+count of the solver's work: 1 per frame, the first frame's ``first_frame_iterations``
+and any relaxed solve). ``target_fps`` defaults to 500 on the corpus and to issue 13's
+1,000 frames/s on real BVH files.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ DEFAULTS: dict[str, Any] = {
     "workers": 2,
     "configs": ["full", "baseline"],
     "mjcf": None,
-    "target_fps": 500.0,
+    "target_fps": None,  # None: 500 on the synthdyad corpus, 1000 on real BVH files (issue 13)
 }
 
 CONFIGS: dict[str, dict[str, Any]] = {
@@ -130,6 +133,7 @@ def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str
             "velocity_violations": sum(r.velocity_violations for r in results),
             "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
             "collision_repairs": sum(r.collision_repairs for r in results),
+            "qp_solves_per_frame": sum(r.qp_solves for r in results) / sum(r.frames for r in results),
             "worst_limb_p95_deg": float(max(r.limb_check()["worst_p95_deg"] for r in results)),
         })  # fmt: skip
     return rows
@@ -146,14 +150,15 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
         rows = _run_bvh(cfg, timer, names)
         by = {r["config"]: r for r in rows}
-        target = float(cfg["target_fps"])
+        target = float(cfg["target_fps"] or 1000.0)
         summary: dict[str, Any] = {"target_fps": target}
         if "full" in by:
             summary |= {"full_median_fps_cpu": by["full"]["median_fps_cpu"], "full_min_fps_cpu": by["full"]["min_fps_cpu"],
                         "meets_target_single_core_cpu": by["full"]["median_fps_cpu"] >= target}  # fmt: skip
         return {"rows": rows, "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
                                           "median_fps_cpu", "min_fps_cpu", "ik_error_mean_mm", "limit_violations",
-                                          "velocity_violations", "min_self_distance_mm", "worst_limb_p95_deg"],
+                                          "velocity_violations", "min_self_distance_mm", "qp_solves_per_frame",
+                                          "worst_limb_p95_deg"],
                 "summary": summary, "corpus": str(cfg["bvh"])}  # fmt: skip
     fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
     unknown = [n for n in names if n not in CONFIGS]
@@ -201,7 +206,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             "collision_repairs": sum(r.collision_repairs for r in results),
         })  # fmt: skip
     by = {r["config"]: r for r in rows}
-    target = float(cfg["target_fps"])
+    target = float(cfg["target_fps"] or 500.0)
     summary: dict[str, Any] = {"target_fps": target, "clip_frames": int(len(xs[0]))}
     if "full" in by:
         f = by["full"]

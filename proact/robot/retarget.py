@@ -167,6 +167,7 @@ class RetargetResult:
     acc_violations: int = 0  # joint-frames above acc_limit (the bound relaxed or a repair)
     acc_relaxed: int = 0  # solves where the acceleration bound had to be dropped
     max_acc: float = 0.0  # rad/s^2
+    qp_solves: int = 0  # QP solves over the clip (the first frame takes first_frame_iterations)
     target_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     robot_pos: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))  # (T,K,3)
     frame_names: list[str] = field(default_factory=list)
@@ -567,6 +568,7 @@ class Retargeter:
             for t, pose in zip(self.tasks[: len(k)], poses, strict=True):  # posture is last
                 t.transform_target_to_world = mink.SE3(wxyz_xyz=pose)
         for _ in range(iterations):
+            self.n_solves += 1
             try:
                 v = mink.solve_ik(
                     self.config, self.tasks, self.dt, self.cfg.solver, damping=self.cfg.damping, limits=limits
@@ -583,6 +585,7 @@ class Retargeter:
                 v = None
                 for widen in (4.0, 16.0):
                     box.lo, box.hi = mid - widen * half, mid + widen * half
+                    self.n_solves += 1
                     try:
                         v = mink.solve_ik(self.config, self.tasks, self.dt, self.cfg.solver,
                                           damping=self.cfg.damping, limits=limits)  # fmt: skip
@@ -591,6 +594,7 @@ class Retargeter:
                         continue
                 if v is None:
                     box.lo = box.hi = None
+                    self.n_solves += 1
                     v = mink.solve_ik(self.config, self.tasks, self.dt, self.cfg.solver,
                                       damping=self.cfg.damping, limits=limits)  # fmt: skip
                 box.lo, box.hi = lo, hi
@@ -611,6 +615,7 @@ class Retargeter:
         self._align: tuple[float, np.ndarray] | None = None
         self.acc_relaxed = 0
         self.n_lim = self.n_vel = self.n_rep = 0
+        self.n_solves = 0  # QP solves (mink.solve_ik calls), relaxations included
         self.frame = 0
 
     def _step(self, tp: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, float, str, np.ndarray]:
@@ -769,7 +774,7 @@ class Retargeter:
             angles=angles, root_pos=roots, ik_error=err, ik_error_max=err_max, min_self_distance=min_d,
             closest_pair=closest, limit_clips=self.n_lim, velocity_clips=self.n_vel, collision_repairs=self.n_rep,
             limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
-            acc_violations=acc_v, acc_relaxed=self.acc_relaxed, max_acc=float(acc.max()) if T > 2 else 0.0,
+            acc_violations=acc_v, acc_relaxed=self.acc_relaxed, qp_solves=self.n_solves, max_acc=float(acc.max()) if T > 2 else 0.0,
             max_penetration=pen, seconds=seconds, cpu_seconds=cpu_seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
             human_limb_dirs=bone_directions(human_pos, self.limb_pairs),
             robot_limb_dirs=bone_directions(self._robot_pelvis_frame(rpos, pelvis_rot), self.limb_pairs),
