@@ -5,7 +5,14 @@ Commands:
                   conditions=full,no_motivation,...  llm=openai|local|replay|none  cassette=DIR
                   cassette_mode=record|replay|strict  repeats=3  out=DIR  cycle_s=4|measured
                   concurrency=8  cases=id,id  suite=proactbench_v1  plots=true  temperature=0
-                  model=NAME base_url=URL api_key_env=OPENAI_API_KEY  timeout_s=30
+                  model=NAME base_url=URL api_key_env=OPENAI_API_KEY  timeout_s=30  clock=virtual|turns
+                  suite= a shipped suite's name, your own folder (cases/<id>.json + scenarios.json,
+                  see proact/bench/suites/proactbench_v1/README.md), the authors' proactbench_40.json,
+                  or official ($PROACT_OFFICIAL_BENCH, default ../shared/data/official_proact/proactbench_40.json)
+                  clock=turns: one cognitive cycle after every script turn instead of every cycle_s seconds
+  import-official src=proactbench_40.json out=DIR: the authors' 40 sessions as a proact suite folder
+  export-official run=RUN_DIR out=predictions.json [condition=NAME] [plan=enforced|raw]: the authors'
+                  cognitive_predictions 1.0.0 file for their evaluate_predictions.py
   rescore         logs=RUN_DIR|LOGS_DIR|FILE [out=DIR]: recompute every metric from logs alone
   import-ratings  sheet=CSV results=RUN_DIR|results.json: add annotator ratings to the table
   validate        [suite=...]: load and check every case
@@ -31,6 +38,7 @@ from typing import Any
 from proact._lazy import require
 from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir
 from proact.bench.logs import RunLog, find_logs, read_log
+from proact.bench.official import write_official_suite
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
@@ -123,7 +131,7 @@ def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, di
 
 def cmd_proactbench(args: dict[str, str]) -> int:
     _take(args, {"conditions", "llm", "cassette", "cassette_mode", "repeats", "out", "cycle_s", "concurrency",
-                 "cases", "suite", "plots", "temperature", "model", "base_url", "api_key_env", "timeout_s"})
+                 "cases", "suite", "plots", "temperature", "model", "base_url", "api_key_env", "timeout_s", "clock"})
     if "llm" not in args:
         args["llm"] = "openai" if (os.environ.get("PROACT_LLM_MODEL") or os.environ.get("PROACT_LLM_BASE_URL")) else "none"
     no_model = args["llm"] == "none"
@@ -132,7 +140,8 @@ def cmd_proactbench(args: dict[str, str]) -> int:
     cycle = args.get("cycle_s", "4")
     cfg = ReplayConfig(conditions=[c.strip() for c in conditions if c.strip()], repeats=int(args.get("repeats", 3)),
                        cycle_s=None if cycle == "measured" else float(cycle),
-                       concurrency=int(args.get("concurrency", 8)), temperature=float(args.get("temperature", 0)))
+                       concurrency=int(args.get("concurrency", 8)), temperature=float(args.get("temperature", 0)),
+                       clock=args.get("clock", "virtual"))
     suite = args.get("suite", DEFAULT_SUITE)
     ids = [s for s in args["cases"].split(",") if s] if args.get("cases") else None
     cases = load_suite(suite, ids)
@@ -218,6 +227,17 @@ def cmd_import_ratings(args: dict[str, str]) -> int:
     return 0
 
 
+def cmd_import_official(args: dict[str, str]) -> int:
+    _take(args, {"src", "out"})
+    if "src" not in args or "out" not in args:
+        raise ConfigError("import-official needs src=proactbench_40.json and out=DIR")
+    out = write_official_suite(args["src"], args["out"])
+    cases = load_suite(out)
+    npos = sum(c.positive for c in cases)
+    print(f"wrote {len(cases)} cases ({npos} should-trigger, {len(cases) - npos} FA-traps) to {out}")
+    return 0
+
+
 def cmd_validate(args: dict[str, str]) -> int:
     _take(args, {"suite"})
     cases = load_suite(args.get("suite", DEFAULT_SUITE))
@@ -235,7 +255,7 @@ def cmd_schema(args: dict[str, str]) -> int:
 
 
 COMMANDS = {"proactbench": cmd_proactbench, "rescore": cmd_rescore, "import-ratings": cmd_import_ratings,
-            "validate": cmd_validate, "schema": cmd_schema}
+            "validate": cmd_validate, "schema": cmd_schema, "import-official": cmd_import_official}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,6 +9,11 @@ Versions (``schema_version``; :mod:`proact.bench.logs` reads every one listed he
 * 1: ``log_format: "proactbench-log/1"``, no ``schema_version`` field: the untyped dicts the
   bench wrote before these models existed. Its records have the same fields as version 2.
 * 2: ``log_format: "proactbench-log/2"``, ``schema_version: 2``: written from these models.
+* 3: ``log_format: "proactbench-log/3"``: the header adds ``suite_path`` and ``clock``; each
+  case annotation adds ``sha256`` (its content hash, what rescoring checks) and, for an
+  imported official session, ``official`` (its labels). Cycle lines are unchanged
+  (``should_interrupt`` is in the logged ``raw`` and enforced ``plan``). Older logs read with
+  these fields empty.
 
 Free-form snapshots of the Cognitive System's own records stay mappings: ``plan``/``raw``
 are ``BehaviorPlan.model_dump()`` output, ``inputs`` the cycle's input summary, ``rules``
@@ -21,11 +26,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from proact.bench.cases import MemoryEvidence
+from proact.bench.cases import MemoryEvidence, OfficialLabels
 from proact.cognitive.trigger import TRIGGER_THRESHOLD
 
-SCHEMA_VERSION = 2
-LOG_FORMATS: dict[int, str] = {1: "proactbench-log/1", 2: "proactbench-log/2"}
+SCHEMA_VERSION = 3
+LOG_FORMATS: dict[int, str] = {1: "proactbench-log/1", 2: "proactbench-log/2", 3: "proactbench-log/3"}
 LOG_FORMAT = LOG_FORMATS[SCHEMA_VERSION]
 
 
@@ -50,6 +55,8 @@ class CaseAnnotation(_Record):
     need: str
     behavior: str = ""
     memory: MemoryEvidence | None = None
+    sha256: str | None = None  # the case file's content hash (None: written before version 3)
+    official: OfficialLabels | None = None  # an imported official session's labels
 
 
 class LogHeader(_Record):
@@ -63,6 +70,8 @@ class LogHeader(_Record):
     cases: dict[str, CaseAnnotation]
     suite: str | None = None
     suite_version: str | None = None
+    suite_path: str | None = None  # where the suite was read from (a folder or the official JSON)
+    clock: Literal["virtual", "turns"] = "virtual"
     backend: dict[str, Any] | None = None
     cycle_s: float | Literal["measured"] | None = None
     temperature: float | None = None

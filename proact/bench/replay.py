@@ -58,9 +58,12 @@ class ReplayConfig:
     temperature: float = 0.0
     seed_per_repeat: bool = True
     call_timeout_s: float = 120.0
+    clock: str = "virtual"  # or "turns": one cycle per script turn (Case.turn_ticks)
 
     def __post_init__(self) -> None:
         check_conditions(self.conditions)
+        if self.clock not in ("virtual", "turns"):
+            raise ConfigError(f"clock must be 'virtual' or 'turns', got {self.clock!r}")
         if not self.conditions:
             raise ConfigError("conditions is empty")
         if self.repeats < 1:
@@ -95,6 +98,7 @@ def case_annotation(case: Case) -> CaseAnnotation:
         version=m.version, title=m.title, category=m.category, polarity=m.polarity,
         paired_with=m.paired_with, paired_title=case.paired_title, scenario=m.scenario, duration=m.duration,
         t0=d.t0, t1=d.t1, channels=list(d.channels), need=d.need, behavior=d.behavior, memory=d.memory,
+        sha256=case.sha256 or None, official=m.official,
     )
 
 
@@ -149,7 +153,8 @@ async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cf
     memory_in: dict[str, str] = system.memory.model_dump()
     t_prev: float | None = None
     wall = 0.0
-    async for rec in system.run_timeline(turns, frames, case.duration, clock="virtual"):
+    ticks = case.turn_ticks() if cfg.clock == "turns" else None
+    async for rec in system.run_timeline(turns, frames, case.duration, clock=cfg.clock, ticks=ticks):
         # frames are the 1 fps expansion (frame k at t = k), so the latest one is an index
         latest = frames[min(int(rec.t_start), len(frames) - 1)] if frames else None
         trial.cycles.append(cycle_entry(rec, memory_in, turns, latest.caption if latest else None, t_prev))
@@ -198,7 +203,7 @@ def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_des
                suite: str) -> LogHeader:
     info = suite_info(suite)
     return LogHeader(
-        suite=info.get("name"), suite_version=info.get("version"),
+        suite=info.get("name"), suite_version=info.get("version"), suite_path=info.get("path"), clock=cfg.clock,
         condition=condition, backend=backend_desc if get_condition(condition).needs_model else {"kind": condition},
         repeats=cfg.repeats, cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
         temperature=cfg.temperature, threshold=TRIGGER_THRESHOLD,

@@ -173,7 +173,9 @@ class CognitiveSystem:
         return seen_turns, since_last, enc_turns, enc_frames, latest
 
     # -- one cycle ------------------------------------------------------------------------
-    async def cycle(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame]) -> CycleRecord:
+    async def cycle(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame],
+                    until: float | None = None) -> CycleRecord:
+        """One cycle at session time ``now``; ``until`` (clock="turns") fixes when its plan takes effect."""
         wall0 = time.perf_counter()
         cfg, cond = self.cfg, self.condition
         if self.starts and now < self.starts[-1]:
@@ -284,7 +286,9 @@ class CognitiveSystem:
             measured = max(latency.values())
         else:
             measured = sum(latency.values())
-        if cfg.cycle_s is not None:
+        if until is not None:
+            duration = until - now  # the script's next turn, whatever the latency
+        elif cfg.cycle_s is not None:
             duration = cfg.cycle_s
         elif not cond.needs_model:  # zero-latency conditions keep a nominal cadence
             duration = cfg.default_cycle_s
@@ -327,17 +331,29 @@ class CognitiveSystem:
         duration: float,
         clock: str = "virtual",
         start: float = 0.0,
+        ticks: Sequence[tuple[float, float]] | None = None,
     ) -> AsyncIterator[CycleRecord]:
         """Cycle from ``start`` until ``duration`` seconds of session time have passed.
 
         ``clock="virtual"``: session time advances by each cycle's duration (deterministic
         in replay). ``clock="wall"``: session time is real elapsed time; observations become
         visible as their timestamps pass, the next cycle starts when the previous finishes.
+        ``clock="turns"``: one cycle per script turn, ``ticks`` = (start, until) pairs: the
+        cycle starts when a turn has been observed and its plan takes effect when the next
+        one begins, whatever the latency (deterministic too).
         """
-        if clock not in ("virtual", "wall"):
-            raise ConfigError(f"clock must be 'virtual' or 'wall', got {clock!r}")
+        if clock not in ("virtual", "wall", "turns"):
+            raise ConfigError(f"clock must be 'virtual', 'wall' or 'turns', got {clock!r}")
         turns = sorted(turns, key=lambda t: t.t)
         frames = sorted(frames, key=lambda f: f.t)
+        if clock == "turns":
+            if ticks is None:
+                raise ConfigError("clock='turns' needs ticks: (start, until) per script turn")
+            for t_start, t_until in ticks:
+                if t_until <= t_start:
+                    raise ConfigError(f"turn tick ({t_start:g}, {t_until:g}) does not move forward")
+                yield await self.cycle(t_start, turns, frames, until=t_until)
+            return
         now = start
         t0 = time.monotonic() - start
         while now < duration:
