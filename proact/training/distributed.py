@@ -15,6 +15,8 @@ not change.
 
 from __future__ import annotations
 
+import os
+
 import lightning as L
 
 
@@ -38,4 +40,12 @@ class RankSeed(L.Callback):
         if trainer.world_size <= 1:
             return
         self.applied = rank_seed(self.seed, trainer.global_rank)
+        # seed_everything also writes PL_GLOBAL_SEED, which Lightning reads afterwards as the
+        # seed of its DistributedSampler: a per-rank value there would give each rank its own
+        # permutation of the epoch, so ranks would share windows and miss others. Keep it global.
+        shared = os.environ.get("PL_GLOBAL_SEED")
         L.seed_everything(self.applied, workers=True, verbose=False)
+        if shared is None:
+            os.environ.pop("PL_GLOBAL_SEED", None)
+        else:
+            os.environ["PL_GLOBAL_SEED"] = shared

@@ -186,7 +186,7 @@ class ProactModule(L.LightningModule):
                 raise TrainingError(
                     f"training step {step}, batch {batch_idx}: the loss or an input of this batch is NaN/Inf "
                     f"(found by the finite check read every {self.finite_check_interval()} steps; "
-                    "model.finite_check_every_n_steps=1 stops at the step itself and names the input); "
+                    "+model.finite_check_every_n_steps=1 stops at the step itself and names the input); "
                     "lower the learning rate or check the corpus"
                 )
 
