@@ -46,10 +46,14 @@ relative to its upright trunk; ``limb_frame="heading"`` keeps world directions (
 removed) instead, for pointing at things in the room. Measured on the real BVH files in
 ``experiments/retarget_real/README.md``.
 
-Solve. Per 30 fps frame, ``iterations`` QP solves with ``dt = 1/(30 iterations)``; the
-ConfigurationLimit keeps joint ranges, the VelocityLimit bounds each step to
-``vmax dt`` so the frame-to-frame velocity is within ``vmax`` (both passed to mink's
-``solve_ik`` by keyword -- positional ``limits`` lands in ``safety_break``), and a
+Solve. Per 30 fps frame, ``iterations`` QP solves with ``dt = 1/(30 iterations)``. Tasks:
+one stacked task (:mod:`proact.robot.ik_task`; ``ik_task="bone"``: limb frames as bone
+vectors from their anchor, so a blocked or lagging joint does not drag the next bone's
+direction; ``"position"``/``"frame"``: absolute positions, stacked or as mink FrameTasks)
+and a posture task. Limits (passed to mink's ``solve_ik`` by keyword -- positional
+``limits`` lands in ``safety_break``): one box per joint that intersects the joint range
+(as mink's ConfigurationLimit), the velocity bound ``vmax dt`` (as its VelocityLimit, so
+the frame-to-frame velocity is within ``vmax``) and the acceleration box; and a
 CollisionAvoidanceLimit on the capsule proxies keeps arm-trunk, arm-arm and leg-leg
 distances. mink bounds the normal displacement by ``gain (d - d_min) / dt``; to make that
 a bound on the distance actually closed per step, the gain handed to mink is
