@@ -39,6 +39,7 @@ from proact._lazy import require
 from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir
 from proact.bench.logs import RunLog, find_logs, read_log
 from proact.bench.official import write_official_suite
+from proact.bench.official_metrics import export_predictions, log_official_metrics, write_predictions
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
@@ -238,6 +239,32 @@ def cmd_import_official(args: dict[str, str]) -> int:
     return 0
 
 
+def cmd_export_official(args: dict[str, str]) -> int:
+    _take(args, {"run", "out", "condition", "plan"})
+    if "run" not in args or "out" not in args:
+        raise ConfigError("export-official needs run=RUN_DIR (or a log file) and out=predictions.json")
+    plan = args.get("plan", "enforced")
+    if plan not in ("enforced", "raw"):
+        raise ConfigError(f"plan must be enforced or raw, got {plan!r}")
+    paths = find_logs(args["run"])
+    if "condition" in args:
+        paths = [p for p in paths if p.stem == args["condition"]]
+        if not paths:
+            raise ConfigError(f"no log for condition {args['condition']!r} in {args['run']}")
+    elif len(paths) > 1:
+        raise ConfigError(f"{args['run']} holds {len(paths)} conditions ({', '.join(p.stem for p in paths)}); "
+                          "pick one with condition=NAME")
+    log = read_log(paths[0])
+    doc = export_predictions(log, plan)  # type: ignore[arg-type]
+    out = write_predictions(doc, args["out"])
+    m = log_official_metrics(log, plan)["official"]  # type: ignore[arg-type]
+    c = m["counts"]
+    print(f"wrote {out}: {len(doc['runs'])} runs of {log.condition} ({plan} plans); official rule: "
+          f"TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {m['precision']}, recall {m['recall']}, "
+          f"coverage {m['observed_runs']}/{m['required_runs']}")
+    return 0
+
+
 def cmd_validate(args: dict[str, str]) -> int:
     _take(args, {"suite"})
     cases = load_suite(args.get("suite", DEFAULT_SUITE))
@@ -255,7 +282,8 @@ def cmd_schema(args: dict[str, str]) -> int:
 
 
 COMMANDS = {"proactbench": cmd_proactbench, "rescore": cmd_rescore, "import-ratings": cmd_import_ratings,
-            "validate": cmd_validate, "schema": cmd_schema, "import-official": cmd_import_official}
+            "validate": cmd_validate, "schema": cmd_schema, "import-official": cmd_import_official,
+            "export-official": cmd_export_official}
 
 
 def main(argv: list[str] | None = None) -> int:

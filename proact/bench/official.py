@@ -57,10 +57,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from proact.cognitive.plan import OFFICIAL_DIMENSION_OF
 from proact.errors import CaseError
 
 OFFICIAL_SCHEMA = "1.0.0"
-OFFICIAL_DIMENSIONS = ("visual_scene", "user_intent", "conversation_state", "social_protocol", "emotional_response")
+OFFICIAL_DIMENSIONS = tuple(OFFICIAL_DIMENSION_OF.values())
 DESIGN_LABELS = ("CD", "MN", "FA-trap")
 DECISION_KINDS = ("absolute_time", "script_turn", "event_condition")
 #: environment variable naming the official file for ``suite=official``

@@ -61,6 +61,7 @@ from typing import Any
 from proact.bench.cases import mentions
 from proact.bench.log_schema import CaseAnnotation, LoggedCycle
 from proact.bench.logs import RunLog, Trial
+from proact.bench.official_metrics import log_official_metrics
 from proact.cognitive.trigger import TRIGGER_THRESHOLD, triggers
 
 MISS_LATENCY_S = 10.0
@@ -259,6 +260,7 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         "taxonomy": taxonomy, "taxonomy_cycles": pos_cycles,
         "by_category": by_category, "by_need": by_need,
         "tokens_per_cycle": _token_summary(log),
+        "official_metrics": log_official_metrics(log) if anns and all(a.official for a in anns.values()) else None,
         "trials": trials,
     }
 

@@ -23,7 +23,7 @@ from proact.robot.locomotion import LocomotionCommand
 
 from .strict_schema import strict_schema
 
-__all__ = ["DIMENSIONS", "BehaviorPlan", "Dimension", "LocomotionCommand", "MotivationScores", "parse_plan",
+__all__ = ["DIMENSIONS", "OFFICIAL_DIMENSION_OF", "BehaviorPlan", "Dimension", "LocomotionCommand", "MotivationScores", "parse_plan",
            "plan_schema"]
 
 Dimension = Literal["visual_scene_change", "user_intent", "conversation_state", "social_protocol", "emotional_need"]
@@ -34,6 +34,15 @@ DIMENSIONS: tuple[str, ...] = (
     "social_protocol",
     "emotional_need",
 )
+#: the one mapping of proact's dimension names onto the authors' official ones (ProActBench
+#: predictions schema 1.0.0): same five dimensions, two spelled differently
+OFFICIAL_DIMENSION_OF: dict[str, str] = {
+    "visual_scene_change": "visual_scene",
+    "user_intent": "user_intent",
+    "conversation_state": "conversation_state",
+    "social_protocol": "social_protocol",
+    "emotional_need": "emotional_response",
+}
 Score = Annotated[int, Field(ge=1, le=5)]
 
 
@@ -53,6 +62,10 @@ class MotivationScores(BaseModel):
 
     def at_least(self, threshold: int) -> list[str]:
         return [d for d in DIMENSIONS if getattr(self, d) >= threshold]
+
+    def official(self) -> dict[str, int]:
+        """The scores under the authors' dimension names (:data:`OFFICIAL_DIMENSION_OF`)."""
+        return {OFFICIAL_DIMENSION_OF[d]: getattr(self, d) for d in DIMENSIONS}
 
     @classmethod
     def baseline(cls) -> MotivationScores:

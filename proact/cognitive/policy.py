@@ -6,7 +6,10 @@
    (default :data:`~proact.cognitive.trigger.TRIGGER_THRESHOLD`); ``triggered`` is recomputed
    from the scores.
 2. ``dialogue_level``: speech (dialogue_prefill, should_interrupt) only when max == 5;
-   ``should_interrupt`` without anything to say is cleared.
+   ``interrupt_level``: ``should_interrupt`` only at max score
+   :data:`~proact.cognitive.trigger.INTERRUPT_LEVEL` (5, the official rule), whatever
+   ``dialogue_level`` is set to, and never without scores; ``should_interrupt`` without
+   anything to say is cleared.
 3. ``locomotion_valid``: a move must go forward/backward, a turn left/right; zero magnitude
    commands are dropped; magnitudes are clipped into ``move_range_m`` / ``turn_range_deg``.
 4. ``once_ever``: a gesture or phrase already in the action history (normalised text: lower
@@ -34,7 +37,7 @@ from typing import Any
 from proact.errors import ConfigError
 
 from .plan import BehaviorPlan, LocomotionCommand
-from .trigger import TRIGGER_THRESHOLD, triggers
+from .trigger import INTERRUPT_LEVEL, TRIGGER_THRESHOLD, triggers
 
 
 @dataclass
@@ -144,6 +147,11 @@ _SOMEBODY = re.compile(
 )
 
 
+def is_placeholder(channel: str, text: str) -> bool:
+    """Whether a gesture or dialogue string means "nothing" ("", "idle attentive", "none", ...)."""
+    return normalise(text) in (_EMPTY_GESTURES if channel == "gesture" else _EMPTY_SPEECH)
+
+
 def user_visible(caption: str | None) -> bool | None:
     """Whether a caption shows a person (None: no caption, so unknown)."""
     if caption is None or not caption.strip():
@@ -194,6 +202,13 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
         elif top < cfg.dialogue_level and (plan.dialogue_prefill or plan.should_interrupt):
             rules.append(RuleApplication("dialogue_level", "dialogue", f"max score {top} < {cfg.dialogue_level}"))
             plan.dialogue_prefill, plan.should_interrupt = "", False
+    # the official interruption rule holds even where the dialogue level is configured lower,
+    # and without scores (nothing assessed as urgent) nobody is interrupted
+    top_score = plan.scores.max if plan.scores is not None else None
+    if plan.should_interrupt and (top_score is None or top_score < INTERRUPT_LEVEL):
+        rules.append(RuleApplication("interrupt_level", "dialogue",
+                                     f"interrupting needs max score {INTERRUPT_LEVEL}, got {top_score}"))
+        plan.should_interrupt = False
     if plan.should_interrupt and not plan.dialogue_prefill.strip():
         rules.append(RuleApplication("dialogue_level", "dialogue", "interrupt with nothing to say"))
         plan.should_interrupt = False

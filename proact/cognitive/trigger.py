@@ -10,6 +10,9 @@ from __future__ import annotations
 
 #: the paper's motivation threshold: nothing is done below a max score of 4 (of 5)
 TRIGGER_THRESHOLD = 4
+#: the official rule (ProActBench's ``interruption_requires_score_5``): the robot may cut the
+#: person off only at the top of the scale; enforced in code by the policy whatever its config
+INTERRUPT_LEVEL = 5
 
 
 def triggers(has_action: bool, max_score: int | None, threshold: int = TRIGGER_THRESHOLD) -> bool:
