@@ -61,6 +61,10 @@ class ConfigError(ProactError, ValueError):
     """A configuration value is missing, unknown or out of range."""
 
 
+class GraphMismatchError(ProactError, RuntimeError):
+    """A captured CUDA graph's output differs from the eager computation it recorded."""
+
+
 class CheckpointError(ProactError, ValueError):
     """A checkpoint cannot be loaded into the requested model (preset, format, keys)."""
 
