@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # runnable as a plain script from a checkout
     sys.path.insert(0, str(REPO))
 
-from proact.cli import run_cli  # noqa: E402
+from proact.cli import parse_overrides, run_cli  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
 log = logging.getLogger("prepare_synthetic")
@@ -32,21 +32,7 @@ DEFAULTS: dict[str, Any] = {"out": "data", "seed": 0, "n_clips": 200, "n_text_cl
 
 
 def parse_args(argv: list[str]) -> dict[str, Any]:
-    cfg = dict(DEFAULTS)
-    for arg in argv:
-        if "=" not in arg:
-            raise ConfigError(f"arguments are key=value, got {arg!r} (keys: {sorted(DEFAULTS)})")
-        key, val = arg.split("=", 1)
-        key = key.lstrip("-+")
-        if key not in DEFAULTS:
-            raise ConfigError(f"unknown key {key!r} (keys: {sorted(DEFAULTS)})")
-        if isinstance(DEFAULTS[key], int):
-            try:
-                cfg[key] = int(val)
-            except ValueError:
-                raise ConfigError(f"{key} must be an integer, got {val!r}") from None
-        else:
-            cfg[key] = val
+    cfg = parse_overrides(argv, DEFAULTS)
     if cfg["n_clips"] < 1 or cfg["n_text_clips"] < 0:
         raise ConfigError("n_clips must be >= 1 and n_text_clips >= 0")
     return cfg

@@ -1,51 +1,170 @@
-"""``key=value`` command-line overrides for the small scripts (Hydra drives training),
-and :func:`run_cli`, the one way a script turns a :class:`~proact.errors.ProactError`
-into an ``error:`` line and exit status 2."""
+"""The one way every script reads its settings (Hydra drives training): ``key=value``
+overrides over defaults loaded from ``configs/<group>/<name>.yaml``, and :func:`run_cli`, the
+one way a script turns a :class:`~proact.errors.ProactError` into an ``error:`` line and exit
+status 2.
+
+What a user may type::
+
+    key=value            a key of the command's defaults (``--key=value`` and ``key-name`` too)
+    group.key=value      a key inside a group (a mapping in the defaults, e.g. ``llm.model=...``)
+    n=3  x=0.5  f=true  v=null  xs=[1,2]  d={"a": 1}  names=[a,b]
+
+Values: ``true``/``false`` -> bool, ``null``/``none`` -> None, integers, floats, JSON
+lists/objects (YAML flow lists such as ``[a,b]`` when not JSON); anything else stays a string.
+"""
 
 from __future__ import annotations
 
 import json
 import logging
+import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
 from typing import Any, NoReturn
 
+from proact.core import constants
 from proact.errors import ConfigError, ProactError
 
 #: exit status of a script refused on bad input (argparse's convention, and ``proact.runtime``'s)
 EXIT_BAD_INPUT = 2
 
+# a YAML default may name a core constant instead of repeating its value, so the value
+# has one home (proact.core.constants) and the YAML cannot drift from it
+_CORE_REF = re.compile(r"^\$\{core:([A-Z][A-Z0-9_]*)\}$")
 
-def _coerce(v: str) -> Any:
-    low = v.lower()
+
+def coerce(text: str) -> Any:
+    """One command-line value typed: ``"3"`` -> 3, ``"[1,2]"`` -> [1, 2], ``"x"`` -> ``"x"``."""
+    low = text.lower()
     if low in ("true", "false"):
         return low == "true"
     if low in ("none", "null"):
         return None
-    try:
-        return json.loads(v) if v[:1] in "[{" else int(v)
-    except (ValueError, json.JSONDecodeError):
+    for number in (int, float):
         try:
-            return float(v)
+            return number(text)
         except ValueError:
-            return v
+            pass
+    if text[:1] in ("[", "{"):
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError:
+            return _yaml_flow(text)
+    return text
 
 
-def parse_overrides(argv: list[str], defaults: dict[str, Any] | None = None) -> dict[str, Any]:
-    """``["out=data", "seed=1"]`` -> ``{"out": "data", "seed": 1}`` over ``defaults``.
+def _yaml_flow(text: str) -> Any:
+    import yaml
 
-    Unknown keys are rejected when ``defaults`` is given, so a typo cannot be ignored.
-    """
-    cfg = dict(defaults or {})
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"cannot parse {text!r} as a JSON or YAML list/mapping: {exc}") from None
+
+
+def split_overrides(argv: Iterable[str]) -> dict[str, str]:
+    """``["--out=x", "n-clips=3"]`` -> ``{"out": "x", "n_clips": "3"}``: keys normalised, values
+    untouched (the later of a repeated key wins)."""
+    out: dict[str, str] = {}
     for arg in argv:
-        if "=" not in arg:
+        key, sep, value = arg.partition("=")
+        key = key.strip().lstrip("-+").replace("-", "_")
+        if not sep or not key:
             raise ConfigError(f"expected key=value, got {arg!r}")
-        k, v = arg.split("=", 1)
-        k = k.lstrip("-").replace("-", "_")
-        if defaults is not None and k not in defaults:
-            raise ConfigError(f"unknown option {k!r}; known: {', '.join(sorted(defaults))}")
-        cfg[k] = _coerce(v)
+        out[key] = value
+    return out
+
+
+def _unknown(key: str, known: Iterable[str], where: str = "") -> ConfigError:
+    return ConfigError(f"unknown option {key!r}{where} (unknown key; known: {', '.join(sorted(known))})")
+
+
+def _check_type(key: str, default: Any, value: Any) -> None:
+    # a numeric setting given "x" would otherwise fail with a traceback far from the command
+    # line; a float for an integer default stays allowed (record-study's seconds=12.5)
+    if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, (str, list, dict)):
+        raise ConfigError(f"{key} must be a number (its default is the integer {default}), got {value!r}")
+
+
+def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``["out=data", "seed=1", "llm.model=m"]`` -> ``{"out": "data", "seed": 1, "llm": {"model": "m"}}``
+    over a copy of ``defaults``.
+
+    With ``defaults`` a key must be one of them (a typo cannot be ignored) and an integer
+    default takes only integers. A default that is a mapping is a group: ``group.key=value``
+    sets one of its keys; an empty mapping takes any key (the consumer checks them, e.g. the
+    deployment check's thresholds), a non-empty one only its own. A key that is itself in the
+    defaults wins over the group reading (``recaption.model`` of ``eval/motion``). Without
+    ``defaults`` every key is taken as typed.
+    """
+    cfg: dict[str, Any] = {k: dict(v) if isinstance(v, Mapping) else v for k, v in (defaults or {}).items()}
+    for key, text in split_overrides(argv).items():
+        value = coerce(text)
+        if defaults is None or key in defaults:
+            if defaults is not None:
+                _check_type(key, defaults[key], value)
+            cfg[key] = value
+            continue
+        group, dot, sub = key.partition(".")
+        if not dot or not isinstance(defaults.get(group), Mapping):
+            raise _unknown(key, defaults)
+        if defaults[group] and sub not in defaults[group]:
+            raise _unknown(sub, defaults[group], f" in group {group!r}")
+        cfg[group][sub] = value
     return cfg
+
+
+def config_path(name: str) -> Path:
+    """``"runtime/check"`` -> ``<CONFIG_DIR>/runtime/check.yaml``."""
+    return Path(constants.CONFIG_DIR) / f"{name}.yaml"
+
+
+def load_defaults(name: str) -> dict[str, Any]:
+    """A command's defaults from ``configs/<name>.yaml``.
+
+    A top-level ``defaults: [base, ...]`` list merges sibling files first (``runtime/check``
+    lists ``common``), the file's own keys over them; a value ``${core:NAME}`` is
+    :data:`proact.core.constants` ``NAME``.
+    """
+    import yaml
+
+    path = config_path(name)
+    if not path.is_file():
+        raise ConfigError(f"{path}: defaults file not found (is PROACT_CONFIG_DIR={constants.CONFIG_DIR} "
+                          "the repository's configs/?)")
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: expected a mapping of settings, got {type(doc).__name__}")
+    bases = doc.pop("defaults", [])
+    if not isinstance(bases, list) or not all(isinstance(b, str) for b in bases):
+        raise ConfigError(f"{path}: 'defaults' must be a list of sibling config names, got {bases!r}")
+    folder = name.rpartition("/")[0]
+    merged: dict[str, Any] = {}
+    for base in bases:
+        merged.update(load_defaults(f"{folder}/{base}" if folder else base))
+    merged.update({k: _resolve(v, path, k) for k, v in doc.items()})
+    return merged
+
+
+def _resolve(value: Any, path: Path, key: str) -> Any:
+    if isinstance(value, dict):
+        return {k: _resolve(v, path, f"{key}.{k}") for k, v in value.items()}
+    if isinstance(value, list):
+        return [_resolve(v, path, key) for v in value]
+    if isinstance(value, str) and (m := _CORE_REF.match(value)):
+        if not hasattr(constants, m.group(1)):
+            raise ConfigError(f"{path}: {key}: {value} names no constant of proact.core.constants")
+        return getattr(constants, m.group(1))
+    return value
+
+
+def parse_command(argv: Iterable[str], name: str) -> dict[str, Any]:
+    """``argv`` over the defaults of ``configs/<name>.yaml``: what every CLI's command reads."""
+    return parse_overrides(argv, load_defaults(name))
 
 
 def run_cli(main: Callable[[list[str]], Any], argv: list[str] | None = None, *,

@@ -92,3 +92,125 @@ def test_run_cli_config_error_is_bad_input(capsys: pytest.CaptureFixture[str]) -
         run_cli(typo, [], configure_logging=False)
     assert e.value.code == EXIT_BAD_INPUT
     assert capsys.readouterr().err == "error: unknown option 'ouy'\n"
+
+
+# --- the one key=value parser every CLI uses, and the YAML defaults it reads ---------------
+
+def test_parse_overrides_types_what_users_type() -> None:
+    from proact.cli import parse_overrides
+
+    got = parse_overrides(["n=3", "x=0.5", "f=true", "g=False", "v=null", "w=none", "xs=[1,2]",
+                           'd={"a": 1}', "names=[a,b]", "s=synth:60", "e=", "lr=1e-3", "--dash-key=x"])
+    assert got == {"n": 3, "x": 0.5, "f": True, "g": False, "v": None, "w": None, "xs": [1, 2],
+                   "d": {"a": 1}, "names": ["a", "b"], "s": "synth:60", "e": "", "lr": 0.001, "dash_key": "x"}
+    assert isinstance(got["n"], int) and isinstance(got["x"], float)
+    # the later of a repeated key wins, as on a shell command line
+    assert parse_overrides(["a=1", "a=2"]) == {"a": 2}
+
+
+def test_parse_overrides_refuses_what_it_cannot_place() -> None:
+    from proact.cli import parse_overrides
+
+    defaults = {"out": None, "steps": 50, "llm": {}, "sim": {"meshes": True}, "recaption.model": None}
+    with pytest.raises(ConfigError, match=r"expected key=value, got 'steps'"):
+        parse_overrides(["steps"], defaults)
+    with pytest.raises(ConfigError, match=r"unknown option 'stepz' \(unknown key; known: llm, out, "
+                                          r"recaption.model, sim, steps\)"):
+        parse_overrides(["stepz=3"], defaults)
+    with pytest.raises(ConfigError, match=r"steps must be a number .*integer 50.*'x'"):
+        parse_overrides(["steps=x"], defaults)
+    with pytest.raises(ConfigError, match=r"unknown option 'mesh' in group 'sim' \(unknown key; known: meshes\)"):
+        parse_overrides(["sim.mesh=false"], defaults)
+    with pytest.raises(ConfigError, match="unknown option 'threshold.x'"):
+        parse_overrides(["threshold.x=1"], defaults)
+    with pytest.raises(ConfigError, match="cannot parse '\\[a, b' as a JSON or YAML"):
+        parse_overrides(["xs=[a, b"])
+
+
+def test_parse_overrides_groups_and_dotted_keys() -> None:
+    from proact.cli import parse_overrides
+
+    defaults = {"out": None, "llm": {}, "sim": {"meshes": True}, "recaption.model": None}
+    got = parse_overrides(["llm.model=m", "llm.base_url=http://h:1/v1", "sim.meshes=false",
+                           "recaption.model=vlm"], defaults)
+    assert got == {"out": None, "llm": {"model": "m", "base_url": "http://h:1/v1"}, "sim": {"meshes": False},
+                   "recaption.model": "vlm"}
+    # the defaults (and their group dicts) are copied, never written through
+    assert defaults["llm"] == {} and defaults["sim"] == {"meshes": True}
+    assert parse_overrides([], defaults)["llm"] is not defaults["llm"]
+
+
+def test_load_defaults_merges_bases_and_core_constants(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from proact import cli
+    from proact.core import constants
+
+    (tmp_path / "grp").mkdir()
+    (tmp_path / "grp" / "base.yaml").write_text("a: 1\nb: base\nsteps: ${core:DEFAULT_FLOW_STEPS}\n")
+    (tmp_path / "grp" / "cmd.yaml").write_text("defaults: [base]\nb: own\nc:\n  x: ${core:FPS}\n")
+    (tmp_path / "grp" / "bad_ref.yaml").write_text("steps: ${core:NO_SUCH}\n")
+    (tmp_path / "grp" / "list.yaml").write_text("- 1\n")
+    (tmp_path / "grp" / "broken.yaml").write_text("a: [1\n")
+    monkeypatch.setattr(constants, "CONFIG_DIR", tmp_path)
+    assert cli.load_defaults("grp/cmd") == {"a": 1, "b": "own", "steps": constants.DEFAULT_FLOW_STEPS,
+                                            "c": {"x": constants.FPS}}
+    assert cli.parse_command(["a=2"], "grp/cmd")["a"] == 2
+    with pytest.raises(ConfigError, match=r"bad_ref.yaml: steps: \$\{core:NO_SUCH\} names no constant"):
+        cli.load_defaults("grp/bad_ref")
+    with pytest.raises(ConfigError, match=r"list.yaml: expected a mapping"):
+        cli.load_defaults("grp/list")
+    with pytest.raises(ConfigError, match=r"broken.yaml: not valid YAML"):
+        cli.load_defaults("grp/broken")
+    with pytest.raises(ConfigError, match=r"nope.yaml: defaults file not found"):
+        cli.load_defaults("grp/nope")
+
+
+CLI_CONFIGS = ["runtime/check", "runtime/run", "runtime/record_study", "runtime/make_session", "eval/motion",
+               "eval/seams", "eval/speed_features", "eval/speed_cognitive", "analysis/kit", "analysis/analyse",
+               "analysis/simulate", "analysis/ratings"]
+
+
+@pytest.mark.parametrize("name", CLI_CONFIGS)
+def test_every_cli_config_loads_and_its_core_values_are_the_constants(name: str) -> None:
+    from proact.cli import config_path, load_defaults
+    from proact.core import constants
+
+    cfg = load_defaults(name)
+    assert cfg, name
+    # a default that is a core fact is named, not repeated: no literal copy of the flow steps
+    # etc. in the command's file or the sibling files it builds on
+    folder = config_path(name).parent
+    lines = [ln for f in folder.glob("*.yaml") for ln in f.read_text().splitlines()]
+    for key in ("steps", "ddim_steps", "window", "overlap"):
+        if key in cfg:
+            found = [ln for ln in lines if ln.startswith(f"{key}:")]
+            assert found and all("${core:" in ln for ln in found), (name, key, found)
+    if "steps" in cfg:
+        assert cfg["steps"] == constants.DEFAULT_FLOW_STEPS
+
+
+def test_runtime_defaults_are_what_the_commands_always_used() -> None:
+    from proact.cli import load_defaults
+    from proact.core.constants import DEFAULT_FLOW_STEPS
+
+    common = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic",
+              "steps": DEFAULT_FLOW_STEPS, "seed": 0, "seconds": None, "out": None, "budget_s": 1.0,
+              "clock": "fast", "dtype": "auto"}
+    assert load_defaults("runtime/check") == {**common, "out": "outputs/runtime/check", "render": True, "waive": "",
+                                              "threshold": {}, "sim": {}, "llm": {}}
+    assert load_defaults("runtime/run") == {**common, "out": "outputs/runtime/run", "port": 0,
+                                            "host": "127.0.0.1", "llm": {}}
+    assert load_defaults("runtime/record_study") == {**common, "out": "outputs/runtime/study", "seconds": 20,
+                                                     "configs": "speech_only,motion,planner,full",
+                                                     "cognitive": "auto", "llm": {}}
+    assert load_defaults("runtime/make_session") == {"out": None, "seconds": 600.0, "seed": 0}
+    assert isinstance(load_defaults("runtime/check")["budget_s"], float)
+
+
+def test_no_cli_parses_key_value_by_hand() -> None:
+    # every CLI goes through proact.cli: a second split("=") parser is how the seven began
+    import re
+
+    hand = re.compile(r"\.split\(\"=\", 1\)|\.partition\(\"=\"\)")
+    offenders = [str(p.relative_to(REPO)) for d in ("proact", "data_prep") for p in (REPO / d).rglob("*.py")
+                 if p.name != "cli.py" and hand.search(p.read_text())]
+    assert not offenders or offenders == ["proact/bench/__main__.py"], offenders

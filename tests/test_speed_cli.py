@@ -91,3 +91,13 @@ def test_machine_info_and_report_rendering():
     md = speed.render_report(doc)
     assert "| a | b |" in md and "| 1.235 | p\\|q |" in md and "- ok: yes" in md
     assert "## per" in md and "| r1 | 2 |" in md
+
+
+def test_features_suite_defaults_come_from_its_yaml():
+    # configs/eval/speed_features.yaml repeats one core fact, the streaming chunk = one frame
+    from proact.cli import load_defaults
+    from proact.core.constants import FPS
+    from proact.eval import speed_features
+
+    assert speed_features.DEFAULTS == load_defaults("eval/speed_features")
+    assert speed_features.DEFAULTS["chunk_s"] == 1.0 / FPS

@@ -19,44 +19,43 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
+from proact.cli import parse_command
 from proact.errors import ConfigError, ProactError
 
 TOPICS = ("attentive_care", "poster", "assistance", "storytelling", "emotional_support")
 
 
-def _args(argv: list[str]) -> dict[str, str]:
-    bad = [a for a in argv if "=" not in a]
-    if bad:
-        raise ConfigError(f"arguments must be key=value, got {bad}")
-    return dict(a.split("=", 1) for a in argv)
+# each command's defaults: configs/analysis/<command>.yaml
 
 
-def cmd_kit(a: dict[str, str]) -> int:
+def cmd_kit(a: dict[str, Any]) -> int:
     from proact.analysis.observer import make_observer_kit
     from proact.analysis.participant import make_participant_kit
 
-    if "out" not in a:
+    if a["out"] is None:
         raise ConfigError("kit needs out=<folder>")
-    topics = tuple(a["topics"].split(",")) if a.get("topics") else TOPICS
-    seed = int(a.get("seed", 0))
-    o = make_observer_kit(Path(a["out"]) / "observer", int(a.get("observers", 150)), topics, seed=seed)
-    p = make_participant_kit(Path(a["out"]) / "participant", int(a.get("participants", 10)), topics, seed=seed)
+    raw = a["topics"]
+    topics = (tuple(raw) if isinstance(raw, list) else tuple(str(raw).split(","))) if raw else TOPICS
+    seed = int(a["seed"])
+    o = make_observer_kit(Path(a["out"]) / "observer", int(a["observers"]), topics, seed=seed)
+    p = make_participant_kit(Path(a["out"]) / "participant", int(a["participants"]), topics, seed=seed)
     for k, v in {**{f"observer {k}": v for k, v in o.items()}, **{f"participant {k}": v for k, v in p.items()}}.items():
         print(f"{k}: {v}")
     return 0
 
 
-def analyse_files(a: dict[str, str]) -> dict:
-    """The analysis of whichever studies' sheet+key pairs ``a`` names."""
+def analyse_files(a: dict[str, Any]) -> dict:
+    """The analysis of whichever studies' sheet+key pairs ``a`` (the ``analysis/analyse`` config) names."""
     from proact.analysis.observer import load_observer
     from proact.analysis.participant import load_participant
     from proact.analysis.report import analyse_observer, analyse_participant
 
-    alpha = float(a.get("alpha", 0.05))
+    alpha = float(a["alpha"])
     res: dict = {"alpha": alpha}
     for study in ("observer", "participant"):
-        have = [k for k in (f"{study}_sheet", f"{study}_key") if k in a]
+        have = [k for k in (f"{study}_sheet", f"{study}_key") if a[k] is not None]
         if len(have) == 1:
             raise ConfigError(f"{have[0]}= needs its partner {study}_sheet=/{study}_key=")
         if have:
@@ -70,26 +69,26 @@ def analyse_files(a: dict[str, str]) -> dict:
     return res
 
 
-def cmd_analyse(a: dict[str, str]) -> int:
-    if "pairwise" in a or "likert" in a:
+def cmd_analyse(a: dict[str, Any]) -> int:
+    if a["pairwise"] is not None or a["likert"] is not None:
         from proact.analysis.ratings import main as legacy
 
-        return legacy([f"{k}={v}" for k, v in a.items()])
+        return legacy([f"{k}={a[k]}" for k in ("pairwise", "likert", "baseline", "out") if a[k] is not None])
     from proact.analysis.report import to_markdown, write_report
 
     res = analyse_files(a)
-    paths = write_report(res, a.get("out", "outputs/analysis"))
+    paths = write_report(res, a["out"])
     print(to_markdown(res))
     print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
 
 
-def cmd_simulate(a: dict[str, str]) -> int:
+def cmd_simulate(a: dict[str, Any]) -> int:
     from proact.analysis.simulate import simulated_rates
 
-    res = simulated_rates(int(a.get("reps", 1000)), seed=int(a.get("seed", 0)))
+    res = simulated_rates(int(a["reps"]), seed=int(a["seed"]))
     text = json.dumps(res, indent=1)
-    if a.get("out"):
+    if a["out"]:
         Path(a["out"]).mkdir(parents=True, exist_ok=True)
         (Path(a["out"]) / "simulated_rates.json").write_text(text)
     print(text)
@@ -108,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: unknown command {args[0]!r}; available: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
     try:
-        return COMMANDS[args[0]](_args(args[1:]))
+        return COMMANDS[args[0]](parse_command(args[1:], f"analysis/{args[0]}"))
     except ProactError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -240,9 +240,11 @@ def main(argv: list[str] | None = None) -> int:
     import json
     import sys
 
-    args = dict(a.split("=", 1) for a in (sys.argv[1:] if argv is None else argv))
-    res = analyse(args.get("pairwise"), args.get("likert"), args.get("baseline"))
-    out = Path(args.get("out", "outputs/analysis"))
+    from proact.cli import parse_command
+
+    args = parse_command(sys.argv[1:] if argv is None else argv, "analysis/ratings")
+    res = analyse(args["pairwise"], args["likert"], args["baseline"])
+    out = Path(args["out"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(res, indent=2))
     (out / "REPORT.md").write_text(to_markdown(res))

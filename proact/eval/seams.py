@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from proact.cli import run_cli
-from proact.core.constants import DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW
+from proact.cli import parse_command, run_cli
+from proact.core.constants import DEFAULT_OVERLAP, DEFAULT_WINDOW
 from proact.data.clips import ClipDataset
 from proact.errors import ConfigError
 from proact.inference import load_generator
@@ -53,28 +53,23 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m proact.eval seams model=<model.pt> data=<corpus> [split=test clips=8 steps=50
     overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 ramp=0 out=<dir>]``:
     seam continuity of streamed clips."""
-    argv = sys.argv[1:] if argv is None else argv
-    bad = [a for a in argv if "=" not in a]
-    if bad:
-        raise ConfigError(f"seams: expected key=value arguments, got {bad[0]!r}")
-    args = dict(a.split("=", 1) for a in argv)
-    if "model" not in args or "data" not in args:
+    args = parse_command(sys.argv[1:] if argv is None else argv, "eval/seams")
+    if args["model"] is None or args["data"] is None:
         raise ConfigError("usage: python -m proact.eval seams model=<model.pt> data=<corpus folder> [...]")
-    torch.set_num_threads(int(args.get("threads", 1)))
-    overlap = int(args.get("overlap", DEFAULT_OVERLAP))
+    torch.set_num_threads(int(args["threads"]))
+    overlap = int(args["overlap"])
     gen = load_generator(args["model"], window=overlap + DEFAULT_WINDOW - DEFAULT_OVERLAP, overlap=overlap,
-                         steps=int(args.get("steps", DEFAULT_FLOW_STEPS)), clamp=args.get("clamp", "clean"),
-                         control_ramp_chunks=int(args.get("ramp", 0)))
-    if "prefix_attention" in args:  # e.g. a checkpoint trained before isolated prefix attention
+                         steps=int(args["steps"]), clamp=args["clamp"], control_ramp_chunks=int(args["ramp"]))
+    if args["prefix_attention"] is not None:  # e.g. a checkpoint trained before isolated prefix attention
         base = gen.model.base if hasattr(gen.model, "base") else gen.model
         base.cfg.prefix_attention = args["prefix_attention"]
     intentions = None
-    if args.get("intention"):
-        k = int(args.get("at_chunk", 2))
+    if args["intention"]:
+        k = int(args["at_chunk"])
         intentions = {k: args["intention"], k + 2: None}
-    res = seams_on_corpus(gen, args["data"], args.get("split", "test"), int(args.get("clips", 8)), intentions)
-    res["config"] = {k: v for k, v in args.items()}
-    out = Path(args.get("out", "outputs/streaming_seams"))
+    res = seams_on_corpus(gen, args["data"], args["split"], int(args["clips"]), intentions)
+    res["config"] = dict(args)
+    out = Path(args["out"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
     lines = ["# Streaming seams", "", f"model: {args['model']}, data: {args['data']}, overlap {overlap}, "

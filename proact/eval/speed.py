@@ -8,8 +8,9 @@ limits threads, describes the machine, and writes ``results.json`` and ``REPORT.
 ``outputs/speed/<suite>/`` (or ``out_dir=...``).
 
 Harness keys (any suite): ``out_dir``, ``threads`` (default 1: every figure is per core),
-``progress`` (tqdm bars, default true). Values are parsed as YAML scalars/lists, so
-``repeats=3``, ``rates=[48000,16000]``, ``progress=false`` work as expected.
+``progress`` (tqdm bars, default true). Values are typed by :func:`proact.cli.parse_overrides`
+(every CLI's parser), so ``repeats=3``, ``rates=[48000,16000]``, ``progress=false`` work as
+expected. A suite's defaults live in ``configs/eval/speed_<name>.yaml`` where one exists.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from proact.cli import parse_overrides
 from proact.errors import ConfigError
 
 SUITES: dict[str, str] = {
@@ -172,22 +174,6 @@ class Timer:
 
     def limit_threads(self) -> dict[str, Any]:
         return limit_threads(self.threads)
-
-
-def parse_overrides(args: Sequence[str]) -> dict[str, Any]:
-    """``["a=1", "b=[1,2]", "c=x"]`` -> ``{"a": 1, "b": [1, 2], "c": "x"}`` (YAML values)."""
-    import yaml
-
-    out: dict[str, Any] = {}
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if not sep or not key:
-            raise ConfigError(f"argument {arg!r} is not of the form key=value")
-        try:
-            out[key] = yaml.safe_load(value) if value != "" else ""
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{key}: cannot parse value {value!r}: {exc}") from None
-    return out
 
 
 def available_suites() -> list[str]:

@@ -36,6 +36,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from proact.cli import load_defaults
 from proact.cognitive.llm import make_backend
 from proact.cognitive.llm.cassette import Cassette
 from proact.cognitive.llm.loopback import LLMTestServer, LoopbackProcess, growing_memory_responder
@@ -43,17 +44,8 @@ from proact.cognitive.synthetic import long_session
 from proact.cognitive.system import CognitiveSystem, SystemConfig
 from proact.errors import ConfigError
 
-DEFAULTS: dict[str, Any] = {
-    "session_minutes": 60,
-    "token_cycle_s": 20.0,
-    "turn_every_s": 6.0,
-    "words_per_turn": 12,
-    "latencies": [[0.3, 0.5], [0.5, 0.5], [0.1, 0.8]],
-    "cycles": 8,
-    "warmup": 1,
-    "plot_path": "outputs/speed/cognitive/tokens_per_cycle.png",
-    "tokenizer": "auto",  # auto: o200k_base BPE if bpe-openai is installed, else whitespace words
-}
+DEFAULTS: dict[str, Any] = load_defaults("eval/speed_cognitive")
+"""The suite's defaults, from ``configs/eval/speed_cognitive.yaml``."""
 _KEY_ENV = "PROACT_SPEED_LOOPBACK_KEY"
 
 

@@ -19,20 +19,10 @@ from proact.audio.layout import HOP, N_MFCC, SR, TEMPO_WIN
 from proact.audio.offline import extract_features
 from proact.audio.resample import resample
 from proact.audio.streaming import StreamingFeatureExtractor
+from proact.cli import load_defaults
 
-DEFAULTS: dict[str, Any] = {
-    "duration_s": 60.0,  # audio per measurement
-    "rates": [48000, 16000],
-    "chunk_s": 1.0 / 30,  # streaming chunk
-    "repeats": 5,
-    "warmup": 1,
-    "baseline_window_s": 5.0,
-    "baseline_every_s": 1.0,
-    "tempogram": "centered",
-    "seed": 0,
-    "target_streaming_x": 100.0,
-    "numpy_path": True,  # also time the streaming extractor without its numba kernels
-}
+DEFAULTS: dict[str, Any] = load_defaults("eval/speed_features")
+"""The suite's defaults, from ``configs/eval/speed_features.yaml``."""
 
 
 def speech_like(duration_s: float, sr: int, seed: int = 0) -> np.ndarray:

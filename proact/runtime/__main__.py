@@ -29,8 +29,7 @@ from pathlib import Path
 from typing import Any, cast
 
 from proact.analysis.__main__ import main as analyse_main
-from proact.cli import parse_overrides
-from proact.core.constants import DEFAULT_FLOW_STEPS
+from proact.cli import parse_command
 from proact.errors import ConfigError, ProactError
 from proact.inference import load_generator
 from proact.robot.retarget import Retargeter
@@ -42,27 +41,8 @@ from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, 
 
 log = logging.getLogger("proact.runtime")
 
-COMMON = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic", "steps": DEFAULT_FLOW_STEPS,
-          "seed": 0, "seconds": None, "out": None, "budget_s": 1.0, "clock": "fast",
-          # the generator network's dtype: auto = bf16 where the CPU has native bf16 matmuls
-          # (or on CUDA), else fp32; the solver state stays fp32 either way
-          "dtype": "auto"}
-
-
-def _split(cfg: dict, prefix: str) -> dict:
-    out = {k[len(prefix) + 1:]: v for k, v in cfg.items() if k.startswith(prefix + ".")}
-    for k in list(cfg):
-        if k.startswith(prefix + "."):
-            del cfg[k]
-    return out
-
-
-def _parse(argv: list[str], defaults: dict, prefixes: tuple[str, ...] = ()) -> tuple[dict, dict[str, dict]]:
-    plain = [a for a in argv if not any(a.startswith(p + ".") for p in prefixes)]
-    grouped = [a for a in argv if a not in plain]
-    cfg = parse_overrides(plain, defaults)
-    groups = {p: _split(parse_overrides(grouped), p) for p in prefixes}
-    return cfg, groups
+# each command's defaults: configs/runtime/<command>.yaml (check, run and record-study
+# start from configs/runtime/common.yaml); llm./threshold./sim. keys fill those groups
 
 
 class RetargetedGenerator:
@@ -139,20 +119,19 @@ def load_robot_generator(cfg: dict) -> Any:
 
 
 def cmd_check(argv: list[str]) -> int:
-    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/check", render=True, waive=""),
-                    ("threshold", "sim", "llm"))
+    cfg = parse_command(argv, "runtime/check")
     waive = parse_waivers(cfg["waive"])
     unknown = set(waive) - set(FIGURES)
     if unknown:
         raise ConfigError(f"waive: unknown figure(s) {sorted(unknown)}; known: {', '.join(FIGURES)}")
     session = load_session(cfg["session"], int(cfg["seed"]))
     gen = load_robot_generator(cfg)
-    cognitive = build_cognitive(cfg["cognitive"], session.scenario, g["llm"])
+    cognitive = build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"])
     rcfg = RuntimeConfig(clock=cfg["clock"], budget_s=float(cfg["budget_s"]),
                          max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
     res = run_check(gen, session, cfg["out"], cognitive=cognitive, cognitive_name=str(cfg["cognitive"]),
-                    ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(g["threshold"]),
-                    runtime_cfg=rcfg, sim_cfg=g["sim"] or {"meshes": bool(cfg["render"])},
+                    ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(cfg["threshold"]),
+                    runtime_cfg=rcfg, sim_cfg=cfg["sim"] or {"meshes": bool(cfg["render"])},
                     render=bool(cfg["render"]), waive=waive)
     for r in res["checks"]:
         value = "not measured" if r["value"] is None else f"{r['value']:.4g}"
@@ -170,7 +149,7 @@ def cmd_run(argv: list[str]) -> int:
     import numpy as np
 
 
-    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/run", port=0, host="127.0.0.1"), ("llm",))
+    cfg = parse_command(argv, "runtime/run")
     session = load_session(cfg["session"], int(cfg["seed"]))
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
@@ -185,7 +164,7 @@ def cmd_run(argv: list[str]) -> int:
         print(f"streaming BVH on {sock.address[0]}:{sock.address[1]} (python -m proact.runtime.receive "
               f"host={sock.address[0]} port={sock.address[1]})", flush=True)
         sinks += [sock, BVHFileSink(out / "motion.bvh", gen.motion_format)]
-    rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, g["llm"]),
+    rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
                            motion_sinks=sinks, verbal_sink=LoggingVerbalSink(),
                            cfg=RuntimeConfig(clock="wall", budget_s=float(cfg["budget_s"]),
                                              max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None))
@@ -201,7 +180,7 @@ def cmd_run(argv: list[str]) -> int:
 
 
 def cmd_make_session(argv: list[str]) -> int:
-    cfg = parse_overrides(argv, {"out": None, "seconds": 600.0, "seed": 0})
+    cfg = parse_command(argv, "runtime/make_session")
     if not cfg["out"]:
         raise ConfigError("out=<folder> is required")
     path = synthesize_session(float(cfg["seconds"]), seed=int(cfg["seed"])).save(cfg["out"])
@@ -212,11 +191,10 @@ def cmd_make_session(argv: list[str]) -> int:
 def cmd_record_study(argv: list[str]) -> int:
     from proact.runtime.study import record_study
 
-    cfg, g = _parse(argv, dict(COMMON, out="outputs/runtime/study", configs="speech_only,motion,planner,full",
-                               seconds=20, cognitive="auto"), ("llm",))
+    cfg = parse_command(argv, "runtime/record_study")
     session = load_session(cfg["session"], int(cfg["seed"]))
     res = record_study(session, cfg["ckpt"], cfg["controlnet"], cfg["out"], configs=str(cfg["configs"]).split(","),
-                       cognitive=str(cfg["cognitive"]), llm=g["llm"], steps=int(cfg["steps"]),
+                       cognitive=str(cfg["cognitive"]), llm=cfg["llm"], steps=int(cfg["steps"]),
                        seconds=float(cfg["seconds"]) if cfg["seconds"] else None, seed=int(cfg["seed"]))
     print(json.dumps({k: v["video"] for k, v in res["configs"].items()}, indent=1))
     if res["cognitive_stand_in"]:

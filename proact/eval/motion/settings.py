@@ -4,47 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from proact.core.constants import DEFAULT_DDIM_STEPS, DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW
+from proact.cli import load_defaults
 from proact.errors import ConfigError
 
-DEFAULTS: dict[str, Any] = {
-    "ckpt": None,
-    "controlnet": None,
-    "joint": None,
-    "diffusion": None,
-    "fgd_ae": None,
-    "retrieval": None,
-    "data": None,
-    "text_data": None,
-    "seeds": 3,
-    "steps": DEFAULT_FLOW_STEPS,
-    "ddim_steps": DEFAULT_DDIM_STEPS,
-    "window": DEFAULT_WINDOW,
-    "overlap": DEFAULT_OVERLAP,
-    "max_clips": 0,
-    "max_text_clips": 0,
-    "out": "outputs/eval_motion",
-    "sigma": 0.1,
-    "side": "motion",
-    "fgd_hop": 30,
-    "threads": 1,
-    "progress": True,
-    "n_samples": 3,
-    "text_backbone": True,
-    # classifier-free guidance of the ControlNet on its intention (needs a ControlNet trained
-    # with caption dropout) and the flow time from which steps run unguided: a value != 1 adds
-    # the text-control row "Ours (ControlNet, guided)" beside the unguided one
-    "guidance": 1.0,
-    "guidance_until": 1.0,
-    "recaption.base_url": None,
-    "recaption.model": None,
-    "recaption.api_key_env": "OPENAI_API_KEY",
-    "recaption.n_frames": 6,
-    "recaption.concurrency": 4,
-    "bertscore_model": "minilm",
-    "bertscore_layers": None,
-    "plot": True,
-}
+DEFAULTS: dict[str, Any] = load_defaults("eval/motion")
+"""The command's defaults, from ``configs/eval/motion.yaml``."""
 
 NOT_MEASURED_VLM = "not measured: no VLM configured"
 
