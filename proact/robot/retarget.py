@@ -124,6 +124,9 @@ class RetargetConfig:
     # per-joint acceleration bound on the output (rad/s^2, None: off): without it the IK
     # answers fast source strokes with velocity spikes no PD-tracked arm can follow
     acc_limit: float | None = 80.0
+    # rad kept inside each joint range by the IK: a PD-tracked joint commanded to the end
+    # of its range at speed overshoots it (the simulator counts beyond 0.01 rad)
+    range_margin: float = 0.02
     collision_avoidance: bool = True
     collision_gain: float = 0.5
     min_distance: float = 0.01  # kept between proxies by the QP (m)
@@ -250,7 +253,9 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1 + c)
 
 
-def _joint_box_limit(mink: Any, model: Any, g: G1Model, vstep: np.ndarray | None, gain: float = 0.95) -> Any:
+def _joint_box_limit(
+    mink: Any, model: Any, g: G1Model, vstep: np.ndarray | None, gain: float = 0.95, margin: float = 0.0,
+) -> Any:  # fmt: skip
     """One mink Limit for the three per-joint boxes on a solve's displacement ``dq``:
 
     - joint range, as mink's ConfigurationLimit (same ``gain``):
@@ -259,6 +264,8 @@ def _joint_box_limit(mink: Any, model: Any, g: G1Model, vstep: np.ndarray | None
       None or ``velocity = False``: off);
     - acceleration: ``lo <= dq <= hi`` (set per frame; None: off).
 
+    The range is narrowed by ``margin`` (rad) on both ends.
+
     Their intersection is one box, so the QP gets 2 x 23 rows instead of 6 x 23 and three
     Python limit evaluations become one (the same feasible set)."""
     from mink.limits.limit import Constraint
@@ -266,7 +273,7 @@ def _joint_box_limit(mink: Any, model: Any, g: G1Model, vstep: np.ndarray | None
     dadr, qadr = g.dadr, g.qadr
     P = np.eye(model.nv)[dadr]
     G = np.vstack([P, -P])
-    lower, upper = g.q_lower.copy(), g.q_upper.copy()
+    lower, upper = g.q_lower + margin, g.q_upper - margin
 
     class JointBoxLimit(mink.Limit):
         def __init__(self) -> None:
@@ -432,7 +439,9 @@ class Retargeter:
         if cfg.acc_limit is not None and cfg.acc_limit <= 0:
             raise ConfigError(f"acc_limit must be > 0 or None, got {cfg.acc_limit}")
         # joint range, velocity and acceleration: one box (see _joint_box_limit)
-        self.joint_box = _joint_box_limit(mink, m, g, g.vel_limit * self.dt if cfg.velocity_limits else None)
+        self.joint_box = _joint_box_limit(
+            mink, m, g, g.vel_limit * self.dt if cfg.velocity_limits else None, margin=cfg.range_margin
+        )
         self.limits: list[Any] = [self.joint_box]
         if cfg.collision_avoidance:
             pairs = [([f"proxy_{a}"], [f"proxy_{b}"]) for a, b in g.proxy_pair_names]
@@ -639,7 +648,8 @@ class Retargeter:
                 amax_step = float(cfg.acc_limit or 0.0) / FPS**2  # change of the per-frame step
                 # widened where the joint range ends sooner than the joint can brake,
                 # so the box never contradicts the ConfigurationLimit
-                up, dn = 0.9 * (hi - qj_now), 0.9 * (lo - qj_now)
+                m_ = cfg.range_margin
+                up, dn = 0.9 * (hi - m_ - qj_now), 0.9 * (lo + m_ - qj_now)
                 box.lo = np.minimum(self._prev_step - amax_step, up) / cfg.iterations
                 box.hi = np.maximum(self._prev_step + amax_step, dn) / cfg.iterations
         if prev_q is None:
