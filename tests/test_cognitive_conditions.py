@@ -39,7 +39,10 @@ def test_policy_and_scoring_agree_on_every_cycle_of_a_real_replay():
 
 def test_registry_is_the_one_list_of_conditions():
     assert set(MODEL_CONDITIONS) | set(BASELINE_CONDITIONS) == set(CONDITIONS)
-    assert MODEL_CONDITIONS == ("full", "no_motivation", "direct_llm", "no_encoder")
+    # issue 14: direct_llm is the paper's unstructured baseline; the rubric variant keeps its own name
+    assert MODEL_CONDITIONS == ("full", "no_motivation", "direct_llm", "no_encoder", "direct_llm_rubric")
+    assert not CONDITIONS["direct_llm"].scores and not CONDITIONS["direct_llm"].enforce_policy
+    assert CONDITIONS["direct_llm_rubric"].scores and CONDITIONS["direct_llm_rubric"].enforce_policy
     assert BASELINE_CONDITIONS == ("heuristic", "behavioral_only")
     for name, cond in CONDITIONS.items():
         assert CONDITION_LABEL[name] == cond.label
@@ -49,7 +52,7 @@ def test_registry_is_the_one_list_of_conditions():
         else:
             assert CognitiveSystem(SystemConfig(condition=name)).planner is None
     assert _order(dict.fromkeys(CONDITIONS)) == ["full", "no_motivation", "direct_llm", "behavioral_only",
-                                                 "no_encoder", "heuristic"]
+                                                 "no_encoder", "direct_llm_rubric", "heuristic"]
     with pytest.raises(ConfigError, match="unknown cognitive condition 'nope'; known: full, "):
         get_condition("nope")
     with pytest.raises(ConfigError, match="unknown condition"):

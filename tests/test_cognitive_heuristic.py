@@ -66,3 +66,14 @@ def test_reminder_and_turn_request_and_determinism():
                       "tracking_target": "direction the user pointed to", "reasoning": "explicit request"}]]
     speech = [r.plan["dialogue_prefill"] for r in a if r.plan["dialogue_prefill"]]
     assert speech == ["Before you go, you asked me to remind you to call the dentist."]
+
+
+def test_keywords_match_whole_words_only():
+    from proact.cognitive.baselines.heuristic import DISTRESS, JOY, _hits
+
+    # issue 14: substrings fired for the wrong reason ("ugh" inside "thought", "sad" in "crusade")
+    assert _hits("I thought about the crusade", DISTRESS) == []
+    assert _hits("ugh, this again", DISTRESS) == ["ugh"]
+    assert _hits("so frustrating today", DISTRESS) == ["frustrat"]  # a marked stem continues
+    assert _hits("I'm not frustrated", DISTRESS) == []  # negation still cancels
+    assert _hits("we won", JOY) == ["won"] and _hits("wonderful weather", JOY) == []

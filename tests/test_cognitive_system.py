@@ -121,21 +121,26 @@ def test_policy_applied_and_once_ever_across_cycles():
 def test_conditions_call_what_they_should():
     with LLMTestServer() as srv:
         names = {}
-        for cond in ("full", "no_motivation", "direct_llm", "no_encoder"):
+        for cond in ("full", "no_motivation", "direct_llm", "no_encoder", "direct_llm_rubric"):
             srv.requests.clear()
             system = CognitiveSystem(SystemConfig(condition=cond, cycle_s=2.0), backend(srv))
             recs = collect(system, TURNS, FRAMES, duration=4.0)
             assert len(recs) == 2 and all(r.failure is None for r in recs)
             names[cond] = sorted({srv.schema_name(q["body"]) for q in srv.requests})
             calls_per_cycle = len(srv.requests) / len(recs)
+            if cond == "direct_llm":  # unstructured: no rubric in the prompt, no policy rules applied
+                system_prompt = srv.requests[0]["body"]["messages"][0]["content"]
+                assert "motivation score" not in system_prompt and "Step 1" not in system_prompt
+                assert all(r.rules == [] and r.plan == r.raw_plan for r in recs)
             assert calls_per_cycle == (2 if cond in ("full", "no_motivation") else 1), cond
             if cond == "no_motivation":
                 assert all(r.plan["scores"] is None and r.motivation is None for r in recs)
     assert names == {
         "full": ["behavior_plan", "memory_bank"],
         "no_motivation": ["behavior_plan_no_scores", "memory_bank"],
-        "direct_llm": ["behavior_plan"],
+        "direct_llm": ["behavior_plan_no_scores"],  # issue 14: the unstructured baseline has no scores
         "no_encoder": ["behavior_plan"],
+        "direct_llm_rubric": ["behavior_plan"],
     }
     # behavioral-only needs no model and never acts
     bo = CognitiveSystem(SystemConfig(condition="behavioral_only"))

@@ -234,7 +234,7 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
     ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
     any_tp = sum(t["triggered_anytime"] for t in pos)
     any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
-    return {
+    out: dict[str, Any] = {
         "condition": log.condition,
         "backend": log.header.backend,
         "repeats": log.header.repeats,
@@ -260,9 +260,12 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         "taxonomy": taxonomy, "taxonomy_cycles": pos_cycles,
         "by_category": by_category, "by_need": by_need,
         "tokens_per_cycle": _token_summary(log),
-        "official_metrics": log_official_metrics(log) if anns and all(a.official for a in anns.values()) else None,
         "trials": trials,
     }
+    if anns and all(a.official for a in anns.values()):
+        # the authors' decision metrics beside proact's own (official sessions only)
+        out["official_metrics"] = log_official_metrics(log)
+    return out
 
 
 def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:

@@ -6,7 +6,9 @@ Variants (same output schema unless noted):
 * ``no_motivation``: the same inputs, no scoring step; output schema without scores
   (``planner_no_motivation.md``).
 * ``no_encoder``: the full uncompressed transcript and caption history instead of memory.
-* ``direct``: one call replacing encoder and planner, full history (``direct.md``).
+* ``direct``: one call replacing encoder and planner, full history, with the rubric (``direct.md``).
+* ``direct_unstructured``: the paper's Direct-LLM baseline: one call, full history, no rubric
+  and no channel rules, output schema without scores (``direct_unstructured.md``).
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ VARIANTS = {
     "no_motivation": ("planner_no_motivation.md", False),
     "no_encoder": ("planner.md", True),
     "direct": ("direct.md", True),
+    "direct_unstructured": ("direct_unstructured.md", False),
 }
+_UNCOMPRESSED = ("no_encoder", "direct", "direct_unstructured")
 
 
 class BehaviorPlanner:
@@ -48,7 +52,7 @@ class BehaviorPlanner:
         self.system_prompt = render_template(template, scenario_prompt)
         self.temperature, self.max_tokens, self.seed = temperature, max_tokens, seed
         # the uncompressed conditions see the whole history; the full system a bounded tail
-        self.history_limit = None if variant in ("no_encoder", "direct") else history_limit
+        self.history_limit = None if variant in _UNCOMPRESSED else history_limit
 
     def build_request(
         self,
@@ -60,7 +64,7 @@ class BehaviorPlanner:
         now: float,
         caption_history: list[Frame] | None = None,
     ) -> LLMRequest:
-        uncompressed = self.variant in ("no_encoder", "direct")
+        uncompressed = self.variant in _UNCOMPRESSED
         content = [text_part(f"Current time: t={now:.1f}s")]
         if uncompressed:
             captions = "\n".join(f"t={f.t:.1f}s: {f.caption}" for f in (caption_history or []) if f.caption)
@@ -79,7 +83,7 @@ class BehaviorPlanner:
             temperature=self.temperature,
             max_tokens=self.max_tokens,
             seed=self.seed,
-            purpose="planner" if self.variant != "direct" else "direct",
+            purpose="direct" if self.variant.startswith("direct") else "planner",
             validate=partial(parse_plan, with_scores=self.with_scores),
         )
 

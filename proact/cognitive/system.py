@@ -225,7 +225,7 @@ class CognitiveSystem:
                 now,
                 caption_history=self.caption_history if uncompressed else None,
             )
-            pname = "direct" if cond.planner == "direct" else "planner"
+            pname = "direct" if cond.planner in ("direct", "direct_unstructured") else "planner"
             inputs["prompt_chars"][pname] = preq.text_chars()
             jobs[pname] = backend.complete(preq)
             if self.encoder is not None:
@@ -273,6 +273,8 @@ class CognitiveSystem:
             why = "; ".join(f for f, _ in failures) if failures else "behavioral-only: the cognitive system never acts"
             plan = BehaviorPlan.no_action(reasoning=why, with_scores=with_scores)
             rules: list[dict[str, str]] = []
+        elif not cond.enforce_policy:  # the unstructured baseline: the parsed reply is the plan
+            plan, rules = raw, []
         else:
             enforced = enforce(raw, ctx, cfg.policy)
             plan, rules = enforced.plan, [r.to_dict() for r in enforced.rules]

@@ -28,6 +28,7 @@ reminders, the robot's own actions), one sentence per field by construction.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field
 from typing import Literal
@@ -39,10 +40,12 @@ from ..policy import ActionHistory, user_visible
 
 _NEG = re.compile(r"\b(not|no|never|don't|dont|isn't|wasn't|aren't|n't)\s+(\w+\s+)?$", re.I)
 
-DISTRESS = ("frustrat", "stress", "tired", "exhaust", "failed", "fail ", "upset", "sad", "worried", "anxious",
-            "nervous", "overwhelm", "annoyed", "ugh", "disappoint", "lonely", "hurt")
-STRONG_DISTRESS = ("give up", "crying", "devastat", "terrible day", "can't take", "hopeless")
-JOY = ("finally", "passed", "got the job", "we did it", "i did it", "excited", "great news", "promoted", "won ")
+# keywords match whole words (or phrases); a trailing "*" marks a stem that may be continued
+# ("frustrat*": frustrated, frustrating), so "ugh" no longer fires inside "thought"
+DISTRESS = ("frustrat*", "stress*", "tired", "exhaust*", "failed", "fail", "upset", "sad", "worried", "anxious",
+            "nervous", "overwhelm*", "annoyed", "ugh", "disappoint*", "lonely", "hurt")
+STRONG_DISTRESS = ("give up", "crying", "devastat*", "terrible day", "can't take", "hopeless")
+JOY = ("finally", "passed", "got the job", "we did it", "i did it", "excited", "great news", "promoted", "won")
 HELLO = ("hello", "hi there", "good morning", "good afternoon", "good evening", "hey robot")
 BYE = ("bye", "heading out", "see you", "i'm leaving", "im leaving", "i have to go", "gotta go", "leaving now")
 ARRIVE = ("walks in", "enters", "entering", "arrives", "arriving", "at the door", "comes in", "steps in")
@@ -59,16 +62,20 @@ MOVE_REQ = re.compile(r"\b(come (closer|here|over)|step (forward|closer)|move (f
 BACK_REQ = re.compile(r"\b(step back|move back|back up|give me (some )?space)\b", re.I)
 
 
+@functools.cache
+def _word_re(word: str) -> re.Pattern[str]:
+    stem = word.endswith("*")
+    body = re.escape(word.rstrip("*").strip())
+    return re.compile(r"(?<!\w)" + body + (r"\w*" if stem else r"(?!\w)"))
+
+
 def _hits(text: str, words: tuple[str, ...]) -> list[str]:
-    low = f" {text.lower()} "
+    """The keywords found in ``text`` as whole words, each unless negated just before it."""
+    low = text.lower()
     out = []
     for w in words:
-        i = low.find(w)
-        while i >= 0:
-            if not _NEG.search(low[:i]):
-                out.append(w)
-                break
-            i = low.find(w, i + 1)
+        if any(not _NEG.search(low[:m.start()]) for m in _word_re(w).finditer(low)):
+            out.append(w.rstrip("*"))
     return out
 
 
