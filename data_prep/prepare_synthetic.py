@@ -1,12 +1,14 @@
 """Generate the built-in synthdyad corpora.
 
-    python data_prep/prepare_synthetic.py out=data seed=0 n_clips=200 n_text_clips=640
+    python data_prep/prepare_synthetic.py out=data seed=0 n_clips=200 n_text_clips=640 [tempogram=causal]
 
 writes ``<out>/synthdyad`` (audio-motion: dyadic conversations, beat gestures, listening)
 and ``<out>/synthdyad_text`` (text-motion: semantic gestures with captions, noise audio),
 each in the clip layout of :mod:`proact.data.clips`, plus ``<out>/synthdyad_summary.md``
-and ``results.json``. Idempotent: a corpus whose manifest records the same configuration
-is left alone (``force=1`` regenerates).
+and ``results.json``. ``tempogram`` (causal, the default, or centered) picks the audio
+features, recorded in the manifest's ``config.features``; a model trained on the corpus
+records it too and the runtime refuses a mismatch. Idempotent: a corpus whose manifest
+records the same configuration (features included) is left alone (``force=1`` regenerates).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import json
 import logging
 import sys
 import time
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -22,17 +25,20 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:  # runnable as a plain script from a checkout
     sys.path.insert(0, str(REPO))
 
+from proact.audio.layout import check_mode, feature_config  # noqa: E402
 from proact.cli import parse_overrides, run_cli  # noqa: E402
+from proact.core.constants import DEFAULT_TEMPOGRAM  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
 log = logging.getLogger("prepare_synthetic")
 
 DEFAULTS: dict[str, Any] = {"out": "data", "seed": 0, "n_clips": 200, "n_text_clips": 640, "force": 0,
-                            "progress": 1, "text": 1}
+                            "progress": 1, "text": 1, "tempogram": DEFAULT_TEMPOGRAM}
 
 
 def parse_args(argv: list[str]) -> dict[str, Any]:
     cfg = parse_overrides(argv, DEFAULTS)
+    check_mode(cfg["tempogram"])
     if cfg["n_clips"] < 1 or cfg["n_text_clips"] < 0:
         raise ConfigError("n_clips must be >= 1 and n_text_clips >= 0")
     return cfg
@@ -66,12 +72,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         out = out.parent
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {"config": cfg, "corpora": {}}
-    jobs = [("synthdyad", cfg["n_clips"], synthetic.build_synthdyad)]
+    jobs = [("synthdyad", cfg["n_clips"], partial(synthetic.build_synthdyad, tempogram=cfg["tempogram"]))]
     if cfg["text"] and cfg["n_text_clips"] > 0 and hasattr(synthetic, "build_synthdyad_text"):
         jobs.append(("synthdyad_text", cfg["n_text_clips"], synthetic.build_synthdyad_text))
     for name, n, build in jobs:
         root = out / name
         want = {"corpus": name, "seed": cfg["seed"], "n_clips": n, "generator_version": synthetic.GENERATOR_VERSION}
+        if name == "synthdyad":  # the text corpus has noise for audio: no features to record
+            want["features"] = feature_config(cfg["tempogram"])
         if not cfg["force"] and _up_to_date(root, want):
             from proact.data.clips import read_manifest
 

@@ -62,4 +62,6 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
     )
     gen.stage = stage  # type: ignore[attr-defined]
     gen.checkpoint = str(ckpt)  # type: ignore[attr-defined]
+    # what the runtime compares with its own extractors (proact.core.export.check_features)
+    gen.features = m.config.get("features")  # type: ignore[attr-defined]
     return gen

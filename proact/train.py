@@ -62,6 +62,7 @@ def train(cfg: Any) -> dict:
     from lightning.pytorch.utilities import rank_zero_only
     from omegaconf import OmegaConf
 
+    from proact.audio.layout import feature_config
     from proact.training.data import ensure_corpora
     from proact.training.distributed import RankSeed
     from proact.training.export import export_config, write_model
@@ -79,7 +80,9 @@ def train(cfg: Any) -> dict:
         torch.set_num_threads(int(cfg.threads))
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
 
-    info = ensure_corpora(OmegaConf.to_container(cfg.data, resolve=True), cfg.prepare_missing_data, int(cfg.data_seed))
+    tempogram = cfg.get("tempogram")
+    info = ensure_corpora(OmegaConf.to_container(cfg.data, resolve=True), cfg.prepare_missing_data, int(cfg.data_seed),
+                          tempogram=tempogram)
     apply_shrink(cfg)
     cfg = resolve_config(cfg)  # the data's dims and a ControlNet's base read in here, once
     if rank_zero_only.rank == 0:  # DDP: the other ranks re-run this script into the same folder
@@ -89,7 +92,11 @@ def train(cfg: Any) -> dict:
     # the stats the batches are actually normalised with (a ControlNet uses its backbone's)
     stats = datamodule.export_stats() if hasattr(datamodule, "export_stats") else info["stats"]
     module = instantiate(cfg.model)
-    module.set_export_info(export_config(cfg, module, info.get("corpus")), info["motion_format"], stats)
+    exported = export_config(cfg, module, info.get("corpus"))
+    # the features the runtime must compute for this model (it refuses others): the corpus'
+    # record, or the run's mode where the corpus has no speech features (the text corpus)
+    exported["features"] = info.get("features") or (feature_config(tempogram) if tempogram else None)
+    module.set_export_info(exported, info["motion_format"], stats)
 
     # RankSeed is not a config entry: a run without it would train every DDP rank on the same noise
     callbacks = [*instantiate_group(cfg.get("callbacks")), RankSeed(int(cfg.seed))]

@@ -13,6 +13,7 @@ from proact.audio.layout import DELTA_HALF, FEATURE_DIM, FEATURE_SLICES, FPS, HO
 from proact.audio.offline import extract_features  # noqa: E402
 from proact.audio.streaming import StreamingFeatureExtractor  # noqa: E402
 from proact.audio.wav import load_wav, write_wav  # noqa: E402
+from proact.core.constants import DEFAULT_TEMPOGRAM  # noqa: E402
 from proact.errors import AudioError  # noqa: E402
 from proact.eval.speed_features import speech_like  # noqa: E402
 
@@ -29,7 +30,7 @@ def _noise(sr: int, seconds: float, seed: int = 0) -> np.ndarray:
     return (0.1 * np.random.default_rng(seed).standard_normal(int(sr * seconds))).astype(np.float32)
 
 
-def _stream(x: np.ndarray, sr: int, seed: int, mode: str = "centered", max_chunk: int = 4000,
+def _stream(x: np.ndarray, sr: int, seed: int, mode: str = DEFAULT_TEMPOGRAM, max_chunk: int = 4000,
             jit: bool | None = None):
     """Push x in random chunk sizes (1 sample up to max_chunk); returns frames and the
     worst shortfall of emitted frames versus audio pushed, measured after every push."""
@@ -293,3 +294,39 @@ def test_float_wav_far_outside_unit_range_is_refused_headroom_is_kept(tmp_path, 
     sf.write(tmp_path / "huge.wav", huge, 16000, subtype="DOUBLE")
     with pytest.raises(AudioError, match=r"huge\.wav: float samples reach 1e\+300.*sample 7"):
         load_wav(tmp_path / "huge.wav")
+
+
+# ----------------------------------------------------------------------------- feature record
+def test_causal_is_the_default_and_its_lookahead_is_what_streaming_waits_for():
+    from proact.audio.layout import SR, feature_config, lookahead_frames
+
+    assert DEFAULT_TEMPOGRAM == "causal"
+    assert StreamingFeatureExtractor(16000).tempogram == "causal"
+    x = speech_like(2.0, SR, seed=3)
+    np.testing.assert_array_equal(extract_features(x, SR), extract_features(x, SR, tempogram="causal"))
+    assert np.abs(extract_features(x, SR) - extract_features(x, SR, tempogram="centered")).max() > 1e-2
+    for mode in TEMPOGRAM_MODES:
+        # at the feature rate no resampler stands between: the recorded look-ahead is the wait
+        ex = StreamingFeatureExtractor(SR, tempogram=mode)
+        assert ex.latency_frames == lookahead_frames(mode) == ex.features["lookahead_frames"]
+        assert feature_config(mode) == {"tempogram": mode, "lookahead_frames": lookahead_frames(mode),
+                                        "fps": FPS, "dim": FEATURE_DIM}
+    assert lookahead_frames("causal") == 5 and lookahead_frames("centered") == 62
+
+
+def test_a_feature_mismatch_names_both_and_legacy_records_only_warn(caplog):
+    from proact.audio.layout import feature_config
+    from proact.core.export import check_features
+    from proact.errors import CheckpointError
+
+    causal, centred = feature_config("causal"), feature_config("centered")
+    assert check_features(causal, causal, "m.pt") is True
+    with pytest.raises(CheckpointError, match=r"m\.pt: .*tempogram='centered'.*tempogram='causal'"):
+        check_features(centred, causal, "m.pt")
+    with pytest.raises(CheckpointError, match="lookahead_frames"):
+        check_features({**causal, "lookahead_frames": 9}, causal)
+    with pytest.raises(CheckpointError, match="no 'tempogram'"):
+        check_features({"fps": 30}, causal)
+    with caplog.at_level("WARNING"):
+        assert check_features(None, causal, "old.pt") is False
+    assert "old.pt" in caplog.text and "records no feature configuration" in caplog.text

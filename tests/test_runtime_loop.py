@@ -7,12 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from proact.audio.layout import feature_config
 from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
 from proact.runtime.session import synthesize_session
 from proact.runtime.sinks import RecorderSink
 
 
-def export_tiny_g1_generator(path, scale: float = 0.01) -> str:
+def export_tiny_g1_generator(path, scale: float = 0.01, preset: str = "tiny", features: dict | None = None) -> str:
     """An untrained tiny DiT in the G1 format whose output stays near the standing pose."""
     import torch
 
@@ -21,13 +22,13 @@ def export_tiny_g1_generator(path, scale: float = 0.01) -> str:
     from proact.training.nets import build_dit
 
     torch.manual_seed(0)
-    net = build_dit("tiny", motion_dim=29)
+    net = build_dit(preset, motion_dim=29)
     stand = load_g1(floating=False, proxies=False, meshes=False).standing_pose()
     mean = np.concatenate([stand, [0.0, 0.0, 0.79], np.zeros(3)]).astype(np.float32)
     stats = {"motion_mean": mean, "motion_std": np.full(29, scale, np.float32),
              "audio_mean": np.zeros(362, np.float32), "audio_std": np.ones(362, np.float32)}
-    cfg = {"stage": "backbone", "preset": "tiny",
-           "net": {"_target_": "proact.training.nets.build_dit", "preset": "tiny", "motion_dim": 29, "audio_dim": 362,
+    cfg = {"stage": "backbone", "preset": preset, "features": features or feature_config(),
+           "net": {"_target_": "proact.training.nets.build_dit", "preset": preset, "motion_dim": 29, "audio_dim": 362,
                    "overrides": {}}}
     save_export(path, make_export(net.state_dict(), cfg, G1MotionFormat().to_dict(), stats))
     return str(path)
@@ -59,7 +60,7 @@ def test_fast_clock_schedule_and_counts(g1_ckpt) -> None:
     # frames are published on the 30 fps grid, after the features' look-ahead and the budget
     dt = np.diff(rec.times)
     assert np.allclose(dt, 1 / 30, atol=1e-6)
-    assert rep.motion_latency_s == pytest.approx(rep.chunk_log[0]["audio_ready"] + rt.cfg.budget_s)
+    assert rep.motion_latency_s == pytest.approx(rep.chunk_log[0]["audio_ready"] + rt.budget_s)
 
 
 def test_fast_clock_counts_late_chunks_with_a_tight_budget(g1_ckpt) -> None:
@@ -170,3 +171,54 @@ def test_plans_route_to_channels_and_backbones_skip_gestures(g1_ckpt) -> None:
     assert rt._plans == {"gesture": 0, "dialogue": 1, "locomotion": 1} and rt._skipped_gestures == 1
     assert robot.cmds == [(1.5, plan["locomotion"][0])] and verbal.events[0].prefill == "Hello there."
     assert rt.gen.intention is None  # the audio-only backbone was never asked to take an intention
+
+
+def test_runtime_refuses_a_checkpoint_trained_on_other_features(tmp_path) -> None:
+    from proact.errors import CheckpointError
+    from proact.inference import load_generator
+
+    centred = export_tiny_g1_generator(tmp_path / "centred.pt", features=feature_config("centered"))
+    gen = load_generator(centred, steps=2)
+    assert gen.features["tempogram"] == "centered"
+    sess = synthesize_session(2.0, seed=1)
+    with pytest.raises(CheckpointError, match=r"centred\.pt: .*tempogram='centered'.*tempogram='causal'"):
+        DualSystemRuntime(gen, sess, cfg=RuntimeConfig())  # the default runtime computes causal features
+    rt = DualSystemRuntime(gen, sess, cfg=RuntimeConfig(tempogram="centered", budget_s=1.0))
+    assert rt.run().features["tempogram"] == "centered"
+
+
+def test_latency_is_measured_from_stamps_on_both_clocks(g1_ckpt) -> None:
+    """Every played frame is stamped; with a fixed playback offset all frames share one
+    latency (to the feed granularity), which the stamps must reproduce from the schedule."""
+    for clock in ("fast", "wall"):
+        rt = _runtime(g1_ckpt, 4.0, clock, budget_s=0.3)
+        rep = rt.run()
+        assert rep.late_chunks == 0 and rep.latency_frames == rep.frames_published == 120
+        lat = rt.stamps.latencies()
+        # frame g's block (feed_frames=3) arrives at its end; it plays budget after chunk 0's
+        # features (chunk + look-ahead, rounded up to a block) plus g / 30
+        ready0 = rep.chunk_log[0]["audio_ready"]
+        g = np.arange(120)
+        expect = ready0 + 0.3 + g / 30 - (g // 3 + 1) * 0.1
+        tol = 1e-6 if clock == "fast" else 0.05  # wall: the event loop's scheduling jitter
+        np.testing.assert_allclose(lat, expect, atol=tol)
+        assert rep.latency_median_s == pytest.approx(np.median(lat))
+        assert rep.latency_p95_s >= rep.latency_median_s > 0
+        # causal features: ~0.2 s of look-ahead, so a 1 s chunk with a 0.3 s budget stays under 1.5 s
+        assert rep.features["tempogram"] == "causal" and rep.latency_median_s < 1.5
+
+
+def test_measured_budget_and_half_second_chunks(g1_ckpt) -> None:
+    from proact.errors import ConfigError
+    from proact.inference import load_generator
+
+    gen = load_generator(g1_ckpt, steps=4, window=45, overlap=30)
+    sess = synthesize_session(3.0, seed=1)
+    with pytest.raises(ConfigError, match="chunk_frames=30 but the generator emits 15"):
+        DualSystemRuntime(gen, sess, cfg=RuntimeConfig())
+    rt = DualSystemRuntime(gen, sess, cfg=RuntimeConfig(chunk_frames=15))
+    rep = rt.run()
+    assert rep.chunks == 6 and rep.chunk_frames == 15 and rep.frames_published == 90
+    # the budget was measured (budget_margin x the slowest warm-up call), not assumed
+    assert 0 < rep.budget_s <= rt.chunk_s and rt.cfg.budget_s is None
+    assert rep.latency_median_s < 1.0

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from proact.core.constants import FEATURES_PER_STREAM, FPS
+from proact.core.constants import DEFAULT_TEMPOGRAM, FEATURES_PER_STREAM, FPS
 from proact.errors import AudioError, ConfigError
 
 SR = 15360
@@ -54,6 +54,35 @@ def num_frames(n_samples: int, sr: int) -> int:
 def check_mode(tempogram: str) -> None:
     if tempogram not in TEMPOGRAM_MODES:
         raise ConfigError(f"tempogram={tempogram!r}; expected one of {TEMPOGRAM_MODES}")
+
+
+def tempogram_span(tempogram: str) -> tuple[int, int]:
+    """(back, ahead): tempogram frame t covers onset frames t - back .. t + ahead."""
+    check_mode(tempogram)
+    if tempogram == "centered":
+        return TEMPO_WIN // 2, TEMPO_WIN // 2 - 1
+    return TEMPO_WIN - 1, 0
+
+
+def lookahead_frames(tempogram: str) -> int:
+    """Frames of audio after frame t that frame t's features depend on, at 15360 Hz.
+
+    The STFT frame reaches one frame past its centre; delta needs DELTA_HALF more; the
+    tempogram needs ``ahead`` onset frames less the onset's own ONSET_SHIFT - 1 delay. Any
+    input resampling adds its own 1-2 frames (``StreamingFeatureExtractor.latency_frames``).
+    """
+    _, ahead = tempogram_span(tempogram)
+    return 1 + max(DELTA_HALF, ahead - (ONSET_SHIFT - 1))
+
+
+def feature_config(tempogram: str = DEFAULT_TEMPOGRAM) -> dict[str, object]:
+    """The feature settings corpora, checkpoints and the runtime record and compare.
+
+    Only what changes the frames a model sees goes in (the mode and the look-ahead it
+    implies), so two records compare equal exactly when the features are interchangeable.
+    """
+    return {"tempogram": tempogram, "lookahead_frames": lookahead_frames(tempogram),
+            "fps": FPS, "dim": FEATURE_DIM}
 
 
 def check_wave(wave: np.ndarray, sr: int) -> np.ndarray:

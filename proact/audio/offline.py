@@ -37,9 +37,10 @@ from proact.audio.layout import (
     num_frames,
 )
 from proact.audio.resample import resample
+from proact.core.constants import DEFAULT_TEMPOGRAM
 
 
-def extract_features(wave: np.ndarray, sr: int, *, tempogram: str = "centered") -> np.ndarray:
+def extract_features(wave: np.ndarray, sr: int, *, tempogram: str = DEFAULT_TEMPOGRAM) -> np.ndarray:
     """Whole-file features: (N,) float at ``sr`` -> (T, 181) float32, T = round(N*30/sr)."""
     check_mode(tempogram)
     y = resample(wave, sr)

@@ -9,8 +9,10 @@ reproduces the end padding, so push(all) + flush() gives ``extract_features``'s 
 (max abs difference ~1e-13). The price is a fixed latency (``latency_frames``): the
 centred 128-frame tempogram window needs 63 onset frames of look-ahead, 62-63 frames
 (~2.1 s) in all. ``tempogram="causal"`` (the window ends at the current frame) cuts it to
-5-7 frames (~0.2 s, set by delta's window and the STFT's half window); the chosen mode must
-be the same for the training data and at runtime.
+5-7 frames (~0.2 s, set by delta's window and the STFT's half window) and is the default
+(``proact.core.constants.DEFAULT_TEMPOGRAM``). The chosen mode must be the same for the
+training data and at runtime: corpora and checkpoints record :attr:`features` and the
+runtime compares them (``proact.core.export.check_features``).
 """
 
 from __future__ import annotations
@@ -37,9 +39,12 @@ from proact.audio.layout import (
     TEMPO_WIN,
     TINY,
     check_mode,
+    feature_config,
     num_frames,
+    tempogram_span,
 )
 from proact.audio.resample import stream_resampler
+from proact.core.constants import DEFAULT_TEMPOGRAM
 from proact.errors import AudioError, MissingExtraError
 
 
@@ -100,7 +105,7 @@ class StreamingFeatureExtractor:
 
     warmup_frames = 0
 
-    def __init__(self, sr: int, *, tempogram: str = "centered", jit: bool | None = None) -> None:
+    def __init__(self, sr: int, *, tempogram: str = DEFAULT_TEMPOGRAM, jit: bool | None = None) -> None:
         check_mode(tempogram)
         if not (isinstance(sr, (int, np.integer)) and sr > 0):
             raise AudioError(None, f"sample rate must be a positive integer, got {sr!r}")
@@ -113,10 +118,7 @@ class StreamingFeatureExtractor:
         self._b = banks()
         self._rfft = fast_rfft()
         # tempogram frame t covers onset[t - back .. t + ahead]
-        if tempogram == "centered":
-            self._back, self._ahead = TEMPO_WIN // 2, TEMPO_WIN // 2 - 1
-        else:
-            self._back, self._ahead = TEMPO_WIN - 1, 0
+        self._back, self._ahead = tempogram_span(tempogram)
         self._rs = stream_resampler(self.sr, jit=self._jit is not None)
         self.reset()
 
@@ -136,6 +138,11 @@ class StreamingFeatureExtractor:
         # resampled outputs trail the input by the FIR look-ahead plus one block (< up)
         extra = 0 if p.identity else -(-(p.up + p.pre_remove) // HOP)
         return 1 + max(DELTA_HALF, self._ahead - (ONSET_SHIFT - 1)) + extra
+
+    @property
+    def features(self) -> dict[str, object]:
+        """The recorded feature configuration (:func:`proact.audio.layout.feature_config`)."""
+        return feature_config(self.tempogram)
 
     def reset(self) -> None:
         """Start a new stream (buffers cleared, frame index back to 0)."""

@@ -30,6 +30,11 @@ DEFAULT_WINDOW = 60
 DEFAULT_OVERLAP = 30
 """Frames of each window that are the cached end of the previous one (the paper's 1 s)."""
 
+DEFAULT_TEMPOGRAM = "causal"
+"""Tempogram window of the audio features: ``causal`` (ends at the current frame, ~0.2 s of
+feature look-ahead in all) or ``centered`` (librosa's centred window, ~2.1 s). Corpora,
+checkpoints and the runtime record it; the runtime refuses a checkpoint trained on the other."""
+
 DEFAULT_FLOW_STEPS = 50
 """Euler steps of the flow-matching sampler."""
 

@@ -15,6 +15,8 @@ A training run leaves two kinds of file:
        "motion_format": {...},                        # MotionFormat.to_dict() of the data
        "stats": {name: Tensor},                       # normalisation stats of the data
        "meta": {"global_step": int, "epoch": int, "proact_version": str},
+       # config["features"]: the audio feature configuration the model was trained on
+       # ({"tempogram": "causal"|"centered", "lookahead_frames": int, ...}); see check_features
        "sha256": str}                                 # content hash, see weights_sha256
 
 ``sha256`` (:func:`weights_sha256`) covers the weights, the stats, the config and the motion
@@ -314,6 +316,49 @@ def check_compatible(
                 f"requested motion format {describe_format(want)}; a model only generates the "
                 "skeleton it was trained on"
             )
+
+
+FEATURE_KEY = "features"
+
+
+def describe_features(features: Mapping[str, Any] | None) -> str:
+    """One-line description of a feature record for error messages."""
+    if not features:
+        return "unrecorded features"
+    bits = [f"tempogram={features.get('tempogram')!r}"]
+    if features.get("lookahead_frames") is not None:
+        bits.append(f"look-ahead {features['lookahead_frames']} frames")
+    return ", ".join(bits)
+
+
+def check_features(
+    recorded: Mapping[str, Any] | None,
+    runtime: Mapping[str, Any],
+    source: str | Path | None = None,
+) -> bool:
+    """Raise :class:`CheckpointError` when a checkpoint's feature record differs from the
+    features the runtime computes; the message names both.
+
+    ``recorded`` is ``export["config"]["features"]``. A checkpoint written before the record
+    existed has none: it loads with a logged warning (False), like a pre-hash file, since its
+    owner cannot add one but by re-training. True when both records agree.
+    """
+    where = f"{source}: " if source else ""
+    if not recorded:
+        log.warning("%scheckpoint records no feature configuration (written before proact recorded it): "
+                    "assumed to match the runtime's %s", where, describe_features(runtime))
+        return False
+    keys = [k for k in ("tempogram", "lookahead_frames", "fps", "dim") if k in recorded and k in runtime]
+    if "tempogram" not in keys:
+        raise CheckpointError(f"{where}feature record {dict(recorded)} has no 'tempogram' entry")
+    diff = [k for k in keys if recorded[k] != runtime[k]]
+    if diff:
+        raise CheckpointError(
+            f"{where}checkpoint was trained on {describe_features(recorded)} but the runtime computes "
+            f"{describe_features(runtime)} (differs in {', '.join(diff)}); run the runtime with "
+            f"tempogram={recorded['tempogram']} or use a checkpoint trained on the runtime's features"
+        )
+    return True
 
 
 def _arch_summary(config: Mapping[str, Any]) -> str:

@@ -420,8 +420,10 @@ def to_markdown(res: dict) -> str:
     lines += ["", "## Runtime", "",
               f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
               f"(budget {res['budget_s'] * 1e3:.0f} ms)",
-              f"- audio -> motion latency: {rt['motion_latency_s']:.2f} s (feature look-ahead "
-              f"{rt['feature_latency_frames']} frames + chunk + budget)",
+              f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
+              f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
+              f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "
+              f"tempogram={rt['features'].get('tempogram')})",
               f"- cognitive cycles: {rt['cognitive_cycles']} ({rt['cognitive_failures']} failed); plans applied: "
               f"{rt['plans_applied']}; locomotion rejected: {rt['locomotion_rejected']}",
               "", "## Robot", ""]
@@ -478,7 +480,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     ex = exercised(sim_summary, rt_summary, sim_sink.commands)
     limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
     checks = evaluate(sim_summary, rt_summary, th, ex=ex, limb_p95=limb_p95, waive=waive)
-    figures = _plots(out, sim_report, rt, rcfg.budget_s)
+    figures = _plots(out, sim_report, rt, runtime.budget_s)
     if render:
         name = render_robot(out, sim, sim_sink)
         if name:
@@ -489,7 +491,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
         "limb_direction_p95_deg": limb_p95,
         "session": str(getattr(session, "path", None) or "synthetic"), "ckpt": ckpt, "cognitive": cognitive_name,
         "generator_dtype": str(getattr(getattr(generator, "gen", generator), "dtype", "unknown")).removeprefix("torch."),
-        "budget_s": rcfg.budget_s, "thresholds": asdict(th), "runtime": rt_summary, "robot": sim_summary,
+        "budget_s": runtime.budget_s, "thresholds": asdict(th), "runtime": rt_summary, "robot": sim_summary,
         "locomotion_commands": [{"t": t, "cmd": c, "status": s} for t, c, s in sim_sink.commands],
         "chunk_log": rt.chunk_log, "cycle_log": rt.cycle_log, "verbal": rt.verbal, "figures": figures,
         "machine": machine_info().get("cpu_model", "unknown"), "wall_s": time.perf_counter() - t0,

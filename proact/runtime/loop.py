@@ -45,9 +45,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from proact.audio.layout import feature_config
 from proact.audio.streaming import StreamingFeatureExtractor
-from proact.core.constants import FPS
+from proact.core.constants import DEFAULT_TEMPOGRAM, FPS
+from proact.core.export import check_features
 from proact.errors import ConfigError
+from proact.runtime.latency import LatencyStamps
 
 log = logging.getLogger(__name__)
 
@@ -63,15 +66,18 @@ class ChunkGenerator(Protocol):
 @dataclass
 class RuntimeConfig:
     clock: str = "fast"  # "wall" | "fast"
-    chunk_frames: int = 30
-    # a chunk must be ready this long after its audio and features are: the paper's real-time
-    # criterion T_gen < T_motion for 1 s chunks (it is also the motion latency it adds)
-    budget_s: float = 1.0
+    chunk_frames: int = 30  # new frames per chunk (the generator's window - overlap): 30 = 1 s, 15 = 0.5 s
+    # a chunk must be ready this long after its audio and features are (it is also the motion
+    # latency it adds). None = measured: budget_margin x the slowest of budget_probe warm-up
+    # generator calls, at most one chunk (the paper's real-time criterion T_gen < T_motion)
+    budget_s: float | None = None
+    budget_margin: float = 1.25
+    budget_probe: int = 4
     feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
     intention_chunks: int = 2  # chunks a gesture intent stays applied
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
     max_seconds: float | None = None
-    tempogram: str = "centered"  # must match the features the generator was trained on
+    tempogram: str = DEFAULT_TEMPOGRAM  # must match the generator's checkpoint (checked at start)
     apply_locomotion: bool = True
     channels: tuple[str, ...] = ("gesture", "dialogue", "locomotion")  # plan channels routed
     # intra-op threads of the generator: features, simulator and cognitive loop run beside it,
@@ -84,8 +90,14 @@ class RuntimeConfig:
         unknown = set(self.channels) - {"gesture", "dialogue", "locomotion"}
         if unknown:
             raise ConfigError(f"runtime.channels: unknown {sorted(unknown)} (gesture, dialogue, locomotion)")
-        if self.chunk_frames <= 0 or self.budget_s <= 0 or self.feed_frames <= 0:
+        if self.chunk_frames <= 0 or self.feed_frames <= 0 or (self.budget_s is not None and self.budget_s <= 0):
             raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
+        if self.budget_margin < 1 or self.budget_probe < 1:
+            raise ConfigError("runtime.budget_margin must be >= 1 and budget_probe >= 1")
+
+    @property
+    def chunk_s(self) -> float:
+        return self.chunk_frames / FPS
 
 
 @dataclass
@@ -113,7 +125,13 @@ class RuntimeReport:
     dropped_frames: int
     frames_published: int
     feature_latency_frames: int
-    motion_latency_s: float  # audio -> motion playback delay
+    motion_latency_s: float  # playback time of chunk 0's first frame (the schedule's offset)
+    # measured end-to-end audio -> motion latency over every played frame (proact.runtime.latency)
+    latency_median_s: float
+    latency_p95_s: float
+    latency_frames: int
+    budget_s: float  # the generation budget the schedule used (measured when cfg.budget_s is None)
+    chunk_frames: int
     gen_ms_median: float
     gen_ms_p95: float
     cognitive_cycles: int
@@ -128,6 +146,7 @@ class RuntimeReport:
     plans_after_end: int = 0
     gestures_executed: int = 0  # injected intents the generator then generated a chunk under
     dialogue_delivered: int = 0  # prefills the verbal sink recorded
+    features: dict = field(default_factory=dict)  # the feature record the runtime computed
     chunk_log: list[dict] = field(default_factory=list)
     cycle_log: list[dict] = field(default_factory=list)
     verbal: list[dict] = field(default_factory=list)
@@ -186,8 +205,18 @@ class DualSystemRuntime:
         self.sinks = list(motion_sinks or [])
         self.verbal, self.robot = verbal_sink, robot
         self.cfg = cfg or RuntimeConfig()
+        self.features = feature_config(self.cfg.tempogram)
+        # a generator trained on other features would run, and produce motion for audio it
+        # never saw: refuse it before the clock starts
+        check_features(getattr(generator, "features", None), self.features, getattr(generator, "checkpoint", None))
         self.slot = LatestSlot()
         self.chunk_s = self.cfg.chunk_frames / FPS
+        new = getattr(generator, "new", None)
+        if isinstance(new, int) and new != self.cfg.chunk_frames:
+            raise ConfigError(f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits {new} frames "
+                              "per chunk (window - overlap); build it with window = overlap + chunk_frames")
+        self.budget_s = self.cfg.budget_s
+        self.stamps = LatencyStamps(self.cfg.feed_frames)
         dur = session.duration if self.cfg.max_seconds is None else min(session.duration, self.cfg.max_seconds)
         self.n_chunks = int(dur // self.chunk_s)
         if self.n_chunks < 1:
@@ -302,10 +331,27 @@ class DualSystemRuntime:
         ext, _ = self._extractors()
         ext.push(np.zeros(self.session.sr, np.float32))
         ext.flush()
+        z = np.zeros((self.cfg.chunk_frames, 181), np.float32)
         if hasattr(self.gen, "reset"):
-            z = np.zeros((self.cfg.chunk_frames, 181), np.float32)
             self.gen.step(z, z)
             self.gen.reset()
+        if self.budget_s is None:
+            self.budget_s = self.measure_budget(z)
+
+    def measure_budget(self, z: np.ndarray) -> float:
+        """The generation budget from ``budget_probe`` timed generator calls on ``z`` (chunk
+        of zero features): ``budget_margin`` x the slowest, never more than one chunk."""
+        times = []
+        for _ in range(self.cfg.budget_probe):
+            t0 = time.perf_counter()
+            self.gen.step(z, z)
+            times.append(time.perf_counter() - t0)
+        if hasattr(self.gen, "reset"):
+            self.gen.reset()
+        budget = min(self.chunk_s, self.cfg.budget_margin * max(times))
+        log.info("generation budget %.3f s (%.2f x the slowest of %d warm-up chunks: %s ms)", budget,
+                 self.cfg.budget_margin, len(times), ", ".join(f"{t * 1e3:.0f}" for t in times))
+        return budget
 
     def _run_fast(self) -> RuntimeReport:
         self.warmup()
@@ -325,6 +371,7 @@ class DualSystemRuntime:
         for fed in range(1, self.n_feeds + 2):
             if fed <= self.n_feeds:
                 ya, yu = self._feed_audio(fed - 1)
+                self.stamps.audio(fed - 1, min(fed * self.feed_s, session_s))
                 t_feat = time.perf_counter()
                 fa, fu = ext_a.push(ya), ext_u.push(yu)
                 self._busy_s += time.perf_counter() - t_feat
@@ -348,7 +395,7 @@ class DualSystemRuntime:
                 gen_s = time.perf_counter() - t0
                 self._busy_s += gen_s
                 if k == 0:
-                    play0 = audio_ready + self.cfg.budget_s
+                    play0 = audio_ready + self.budget_s
                 start = max(audio_ready, prev_end)  # one generator: chunks run back to back
                 end = prev_end = start + gen_s
                 deadline = play0 + k * self.chunk_s
@@ -356,6 +403,7 @@ class DualSystemRuntime:
                 for f in range(n):
                     if f >= drop:
                         hold = motion[f]
+                        self.stamps.played(k * n + f, deadline + f / FPS)
                     if hold is not None:  # before the very first frame there is nothing to hold
                         self._publish(deadline + f / FPS, hold)
                         published += 1
@@ -402,6 +450,7 @@ class DualSystemRuntime:
             while k < self.n_chunks:
                 if i < self.n_feeds:
                     await sleep_until((i + 1) * self.feed_s)  # this feed step's audio has arrived
+                    self.stamps.audio(i, now())
                     fa, fu = await loop.run_in_executor(None, features, i)
                     i += 1
                 elif not flushed:
@@ -422,7 +471,7 @@ class DualSystemRuntime:
                     gen_s = time.perf_counter() - t0
                     self._busy_s += gen_s
                     if k == 0:
-                        play0_box.append(ready + self.cfg.budget_s)
+                        play0_box.append(ready + self.budget_s)
                         first_ready.set()
                     deadline = play0_box[0] + k * self.chunk_s
                     end = now()
@@ -442,14 +491,18 @@ class DualSystemRuntime:
                 k, off = divmod(f, n)
                 while queue and queue[0][0] < k:
                     queue.popleft()
-                if queue and queue[0][0] == k:
+                fresh = bool(queue) and queue[0][0] == k
+                if fresh:
                     hold = queue[0][1][off]
                 else:  # the chunk is not ready at its playback time: hold the last frame
                     stats["dropped"] += 1
                     chunks_dropped[k] = chunks_dropped.get(k, 0) + 1
                 if hold is not None:
-                    self._publish(now(), hold)
+                    t_pub = now()
+                    self._publish(t_pub, hold)
                     stats["published"] += 1
+                    if fresh:
+                        self.stamps.played(f, t_pub)
 
         async def cognitive() -> None:
             if self.cognitive is None:
@@ -525,6 +578,7 @@ class DualSystemRuntime:
         gen = np.array([c.gen_s for c in chunks]) if chunks else np.zeros(1)
         session_s = self.n_chunks * self.chunk_s
         verbal = [asdict(e) for e in getattr(self.verbal, "events", [])]
+        lat_s = self.stamps.summary()
         return RuntimeReport(
             clock=self.cfg.clock, session_s=session_s, wall_s=wall,
             # session time over the compute time of the 30 fps path (features, generator,
@@ -535,6 +589,9 @@ class DualSystemRuntime:
             frames_published=int(published), feature_latency_frames=int(lat),
             # chunk 0's first frame belongs to audio time 0 and plays at its deadline
             motion_latency_s=chunks[0].deadline if chunks else float("nan"),
+            latency_median_s=lat_s["median_s"], latency_p95_s=lat_s["p95_s"], latency_frames=int(lat_s["frames"]),
+            budget_s=float(self.budget_s if self.budget_s is not None else float("nan")),
+            chunk_frames=int(self.cfg.chunk_frames), features=dict(self.features),
             gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
             cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
             plans_applied=dict(self._plans, gesture_skipped=self._skipped_gestures),

@@ -100,6 +100,8 @@ def corpus_dims(root: str | Path) -> dict:
         "audio_dim": 2 * feature_dim,
         "motion_format": dict(fmt),
         "manifest": man,
+        # the audio features the corpus was built with (None: not recorded, or noise audio)
+        "features": (man.get("config") or {}).get("features"),
     }
 
 
@@ -110,11 +112,13 @@ def corpus_info(root: str | Path) -> dict:
     return info
 
 
-def ensure_corpora(data_cfg: Any, prepare_missing: bool, seed: int) -> dict:
+def ensure_corpora(data_cfg: Any, prepare_missing: bool, seed: int, tempogram: str | None = None) -> dict:
     """The :func:`corpus_info` of the first corpus a data config reads, after preparing the
     missing ones (``prepare_missing``) and checking that all share one motion format.
 
     ``data_cfg`` is the plain (resolved) data config; its ``root`` entries are the corpora.
+    ``tempogram`` (the run's feature mode): missing corpora are built with it, and a corpus
+    whose manifest records another mode is a :class:`DataError` naming both.
     """
     roots = list(dict.fromkeys(iter_roots(data_cfg)))
     if not roots:
@@ -123,8 +127,16 @@ def ensure_corpora(data_cfg: Any, prepare_missing: bool, seed: int) -> dict:
         if not (Path(root) / "manifest.json").exists():
             if not prepare_missing:
                 raise ConfigError(f"{root}: corpus is missing and prepare_missing_data=false")
-            prepare_corpus(root, seed=seed)
+            prepare_corpus(root, seed=seed, tempogram=tempogram)
     infos = [corpus_info(r) for r in roots]
+    if tempogram is not None:
+        for i in infos:
+            have = i["features"]
+            if have and have.get("tempogram") != tempogram:
+                raise DataError(Path(i["root"]) / "manifest.json",
+                                f"corpus features use tempogram={have.get('tempogram')!r} but the run asks for "
+                                f"tempogram={tempogram!r}; rebuild it (data_prep/prepare_synthetic.py "
+                                f"tempogram={tempogram} force=1) or set tempogram={have.get('tempogram')}")
     info = infos[0]
     for other in infos[1:]:
         if other["motion_format"] != info["motion_format"]:
@@ -132,7 +144,7 @@ def ensure_corpora(data_cfg: Any, prepare_missing: bool, seed: int) -> dict:
     return info
 
 
-def prepare_corpus(root: str | Path, seed: int = 0) -> None:
+def prepare_corpus(root: str | Path, seed: int = 0, tempogram: str | None = None) -> None:
     """Build a missing synthetic corpus at ``root`` (folder ``synthdyad`` or ``synthdyad_text``).
 
     Calls the generator of `python data_prep/prepare_synthetic.py` (proact.data.synthdyad)
@@ -149,4 +161,5 @@ def prepare_corpus(root: str | Path, seed: int = 0) -> None:
     if build is None:
         raise ConfigError(f"proact.data.synthdyad has no {builders[root.name]}() to prepare {root}")
     log.info("corpus %s is missing: generating it (seed %d; once, takes a little while) ...", root, seed)
-    build(root, seed=seed, progress=True)
+    kw = {"tempogram": tempogram} if tempogram is not None and root.name == "synthdyad" else {}
+    build(root, seed=seed, progress=True, **kw)

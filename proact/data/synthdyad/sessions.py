@@ -11,12 +11,15 @@ are); :func:`clip_audio` rebuilds any clip's audio from the seed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
+from proact.audio.layout import feature_config
 from proact.audio.offline import extract_features
 from proact.audio.wav import write_wav
+from proact.core.constants import DEFAULT_TEMPOGRAM
 from proact.data.bvh.convert import vectors_to_bvh
 from proact.data.bvh.write import write_bvh
 from proact.data.clips import Clip, write_clips
@@ -135,8 +138,11 @@ def build_synthdyad(
     n_clips: int = 200,
     n_export: int = 3,
     progress: bool = True,
+    tempogram: str = DEFAULT_TEMPOGRAM,
 ) -> dict[str, Any]:
     """Generate the audio-motion corpus into ``root`` (clip layout of proact.data.clips).
+
+    ``tempogram`` picks the feature mode; the manifest's ``config.features`` records it.
 
     Also writes ``<root>/export/<clip>.bvh`` and ``<clip>.wav`` (2 channels: agent, user,
     16-bit PCM at 24 kHz) for the first ``n_export`` test clips. Returns the manifest.
@@ -155,13 +161,14 @@ def build_synthdyad(
     for k in tqdm(range(n_sessions), desc="synthdyad sessions", disable=not progress):
         split = split_of_session(k, n_sessions)
         sess = make_session(seed, k, rig=rig, fmt=fmt)
-        for i, c in enumerate(session_clips(sess, split, extract_features)):
+        for i, c in enumerate(session_clips(sess, split, partial(extract_features, tempogram=tempogram))):
             if len(clips) < n_clips:
                 clips.append(c)
                 if split == "test" and len(exports) < n_export:
                     exports.append((c, sess, i))
     config = {"corpus": "synthdyad", "seed": int(seed), "n_clips": int(n_clips), "sr": SR,
-              "session_clips": SESSION_CLIPS, "generator_version": GENERATOR_VERSION}
+              "session_clips": SESSION_CLIPS, "generator_version": GENERATOR_VERSION,
+              "features": feature_config(tempogram)}
     manifest = write_clips(root, clips, corpus="synthdyad", motion_format=fmt.to_dict(), config=config,
                            extra={"audio_sr": SR, "export": [c.clip_id for c, _, _ in exports]})
     exp = root / "export"
