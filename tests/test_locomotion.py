@@ -83,9 +83,12 @@ def test_from_dict_reads_the_planner_schema_only():
 
 
 def test_planner_and_robot_share_one_schema():
-    from proact.cognitive import memory
+    from proact.cognitive.plan import BehaviorPlan
 
-    assert memory.LocomotionCommand is LocomotionCommand
+    # the plan's locomotion field is the robot's own model, not a look-alike
+    assert BehaviorPlan.model_fields["locomotion"].annotation == list[LocomotionCommand]
+    plan = BehaviorPlan.model_validate({"locomotion": [{"action": "move", "direction": "forward", "magnitude": 1.0}]})
+    assert type(plan.locomotion[0]) is LocomotionCommand
     # an idle of magnitude 0 (what planners write) holds for one gait cycle
     assert to_velocity(LocomotionCommand.idle()).duration == 1.0
 
