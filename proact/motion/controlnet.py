@@ -23,6 +23,7 @@ initialisation every link is zero, so the output equals the base exactly either 
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -233,10 +234,13 @@ class ControlNetDiT(nn.Module):
         return base.head(h, mod_b)
 
     # ----- fused inference path ---------------------------------------------------------------
-    def _stacked_weights(self) -> list[tuple[Tensor, ...]]:
+    def stacked_weights(self) -> list[tuple[Tensor, ...]]:
         """Per block: base and copy weights stacked (2, in, out) for batched matmuls; cached.
 
-        Rebuilt whenever a parameter changes (version counters) so it never goes stale.
+        Rebuilt whenever a parameter changes (version counters) so it never goes stale. The
+        version check reads host-side counters, which a compiled function cannot trace: the
+        prepared velocity calls this once per chunk, outside the per-step network, and hands
+        the tensors to :meth:`forward_fused` (``weights=``).
         """
         params = [p for blk in (*self.base.blocks, *self.blocks) for p in blk.parameters()]
         version = tuple(p._version for p in params) + tuple(p.data_ptr() for p in params) + (params[0].dtype,)
@@ -255,14 +259,24 @@ class ControlNetDiT(nn.Module):
         self.__dict__["_stacked"] = (version, out)
         return out
 
+    def cached_tensors(self) -> list[Tensor]:
+        """Every tensor of the inference caches (time tables, stacked weights). A CUDA graph
+        reads them by address, so its owner keeps these alive (see proact.motion.graph_runner)."""
+        hit = self.__dict__.get("_stacked")
+        stacked = [t for ws in hit[1] for t in ws] if hit is not None else []
+        return self.base.cached_tensors() + stacked
+
     def forward_fused(self, x: Tensor, mod: Tensor, fmod: Tensor, cond: ControlConditioning,
                       kv: list[tuple[Tensor, Tensor]] | None = None, offset: int = 0,
-                      mask: Tensor | None = None, return_kv: bool = False):
+                      mask: Tensor | None = None, return_kv: bool = False,
+                      weights: list[tuple[Tensor, ...]] | None = None):
         """Inference forward with both streams batched: x (B, T, D) at positions offset..,
         mod (2, B, T, depth*6W) (base, copy block modulations), fmod (B, T, 2W) the base's
         final-layer modulation. Same function as :meth:`forward_mods`, about half the kernel
         launches. ``kv`` are cached prefix keys/values ((2B, H, l, hd) per block) that these
-        tokens also attend to; ``return_kv`` returns this call's (the prefix cache)."""
+        tokens also attend to; ``return_kv`` returns this call's (the prefix cache). ``weights``:
+        :meth:`stacked_weights`, fetched by the caller so that this function holds no host-side
+        cache check (one graph under ``torch.compile``); None fetches them here."""
         base = self.base
         B, T, _ = x.shape
         W, H = base.cfg.width, base.cfg.heads
@@ -270,7 +284,7 @@ class ControlNetDiT(nn.Module):
         S = torch.stack([h, h + cond.text_ctx[:, offset: offset + T]]).view(2, B * T, W)
         scale = cond.scale
         new_kv = []
-        for i, (wq, bq, wp, bp, w1, b1, w2, b2) in enumerate(self._stacked_weights()):
+        for i, (wq, bq, wp, bp, w1, b1, w2, b2) in enumerate(self.stacked_weights() if weights is None else weights):
             m = mod[..., i * 6 * W:(i + 1) * 6 * W].reshape(2, B * T, 6 * W)
             sh1, sc1, g1, sh2, sc2, g2 = m.chunk(6, dim=-1)
             y = torch.addcmul(sh1, F.layer_norm(S, (W,)), sc1)
@@ -336,14 +350,18 @@ class ControlNetDiT(nn.Module):
                                      float(guidance_until))
 
 
-def _steps_before(ts: Tensor, until: float) -> list[bool] | None:
+def _steps_before(ts: Tensor, until: float, times: Sequence[float] | None = None) -> list[bool] | None:
     """Which solver steps of grid ts (S,) lie before flow time ``until``; None when all do.
 
-    A host copy of the grid: a grid that switches something off mid-chunk is not for
-    CUDA-graph capture."""
+    ``times``: the same grid on the host (the samplers pass it), so the mask needs no device
+    read-back and a chunk that switches the branch off mid-way can be graph-captured. Without
+    it the grid is copied to the host (a sync; not capturable)."""
     if until >= 1.0:
         return None
-    return [float(v) < until for v in ts.detach().float().cpu().tolist()]
+    vals = list(times) if times is not None else ts.detach().float().cpu().tolist()
+    if len(vals) != ts.shape[0]:
+        raise ConfigError(f"bind_grid: {len(vals)} host times for a grid of {ts.shape[0]} steps")
+    return [float(v) < until for v in vals]
 
 
 class PreparedControlVelocity:
@@ -357,8 +375,10 @@ class PreparedControlVelocity:
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         return self.net.forward_prepared(x.to(self.cond.copy_audio_mod.dtype), t, self.cond, prefix_len)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
+                  times: Sequence[float] | None = None) -> None:
         net, base, cond = self.net, self.net.base, self.cond
+        self.weights = net.stacked_weights()
         am_b, am_c = cond.base.audio_mod, cond.copy_audio_mod
         n = am_c.shape[-1]  # depth * 6W block rows; the base's last 2W rows are its final layer
         dev, dt = am_b.device, am_b.dtype
@@ -373,10 +393,10 @@ class PreparedControlVelocity:
         self.am_final = am_b[..., n:]
         self.buf, self.buf_final = self.am.clone(), self.am_final.clone()
         self.kv, self.mask = None, None
-        self.on = _steps_before(ts, self.control_until)
+        self.on = _steps_before(ts, self.control_until, times)
         if self.on is not None:
             self.base_v = PreparedVelocity(base, cond.base)
-            self.base_v.bind_grid(ts, prefix_len, key=key, prefix=prefix)
+            self.base_v.bind_grid(ts, prefix_len, key=key, prefix=prefix, times=times)
         if l:
             one = torch.ones(1, device=dev)
             ob = base.time_table(one, key="clean").to(dt)[0]
@@ -387,7 +407,7 @@ class PreparedControlVelocity:
             if base.cfg.prefix_attention == "isolated":
                 if prefix is not None:  # the prefix's keys/values, once per chunk, both streams
                     _, self.kv = net.forward_fused(prefix.to(dt), self.buf[:, :, :l], self.buf_final[:, :l], cond,
-                                                   return_kv=True)
+                                                   return_kv=True, weights=self.weights)
                 else:
                     self.mask = base.prefix_mask(am_b.shape[1], l, dev)
 
@@ -400,10 +420,10 @@ class PreparedControlVelocity:
         torch.add(self.am[:, :, l:], self.table[k][:, None, None, :], out=self.buf[:, :, l:])
         torch.add(self.am_final[:, l:], self.final_table[k], out=self.buf_final[:, l:])
         if self.kv is None:
-            return self.net.forward_fused(x, self.buf, self.buf_final, self.cond, mask=self.mask)
+            return self.net.forward_fused(x, self.buf, self.buf_final, self.cond, mask=self.mask, weights=self.weights)
         v = x.new_zeros(x.shape)  # prefix rows are clamped by the sampler
         v[:, l:] = self.net.forward_fused(x[:, l:], self.buf[:, :, l:], self.buf_final[:, l:], self.cond,
-                                          kv=self.kv, offset=l)
+                                          kv=self.kv, offset=l, weights=self.weights)
         return v
 
 
@@ -422,10 +442,11 @@ class GuidedControlVelocity:
         vn = self.null(x, t, prefix_len)
         return vn + self.w * (vt - vn)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
-        self.text.bind_grid(ts, prefix_len, key=key, prefix=prefix)
-        self.null.bind_grid(ts, prefix_len, key=key, prefix=prefix)
-        self.on = _steps_before(ts, self.until)
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
+                  times: Sequence[float] | None = None) -> None:
+        self.text.bind_grid(ts, prefix_len, key=key, prefix=prefix, times=times)
+        self.null.bind_grid(ts, prefix_len, key=key, prefix=prefix, times=times)
+        self.on = _steps_before(ts, self.until, times)
 
     def step(self, x: Tensor, k: int) -> Tensor:
         vt = self.text.step(x, k)

@@ -21,6 +21,7 @@ Run ``python -m proact.motion.dit`` for each preset's parameter count and FLOPs.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -422,6 +423,12 @@ class DiT(nn.Module):
         return table
 
 
+    def cached_tensors(self) -> list[Tensor]:
+        """The cached time tables (see :meth:`time_table`): a CUDA graph reads them by address,
+        so its owner keeps them alive even when the cache is cleared or rebuilt."""
+        return [hit[1] for hit in self.__dict__.get("_time_cache", {}).values()]
+
+
 class PreparedVelocity:
     """A DiT velocity with per-chunk conditioning; see :meth:`DiT.velocity_fn`.
 
@@ -439,9 +446,12 @@ class PreparedVelocity:
         x = x.to(self.cond.audio_mod.dtype)
         return self.model.forward_prepared(x, self.model.modulation(self.cond, t, prefix_len), prefix_len=prefix_len)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None) -> None:
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
+                  times: Sequence[float] | None = None) -> None:
         """Once per chunk: the grid's time table, the modulation buffer, and (clean prefix given,
-        isolated prefix attention) the prefix's keys/values, so steps only run the new frames."""
+        isolated prefix attention) the prefix's keys/values, so steps only run the new frames.
+        ``times`` (the grid on the host) is part of the grid interface; every step of the DiT
+        alone runs the same network, so nothing here depends on it."""
         m, am = self.model, self.cond.audio_mod
         self.l = int(prefix_len or 0)
         self.table = m.time_table(ts.to(am.device), key=key).to(am.dtype)

@@ -212,13 +212,16 @@ def euler_sample(
     traj = [x.clone()] if return_trajectory else []
     # the time grid lives on the device once; each step indexes it (no host->device copies)
     grid = torch.arange(steps, device=x0.device, dtype=torch.float32).mul_(dt)
+    # the same float32 arithmetic on the host: step masks (control_until, guidance_until) are
+    # read from it, never from the device grid, so the loop stays capturable as a CUDA graph
+    times = torch.arange(steps, dtype=torch.float32).mul_(dt).tolist()
     clean_l = l if clamp == "clean" else None
     # prepared velocities (DiT/ControlNet ``velocity_fn``) take the time modulation of every
     # step from a table computed once; plain callables get (x, t, prefix_len)
     fn: Any = v_fn  # a plain callable, or a prepared velocity with the grid interface
     gridded = hasattr(fn, "bind_grid")
     if gridded:
-        fn.bind_grid(grid, clean_l, key=("euler", steps), prefix=pre if clean_l else None)
+        fn.bind_grid(grid, clean_l, key=("euler", steps), prefix=pre if clean_l else None, times=times)
     for k in range(steps):
         if l:
             if clamp == "clean":

@@ -25,6 +25,15 @@ whole chunk (``on_miss="hold"``) and counts the chunk late; the late result is d
 the held frames become the cache, so the next chunk continues from what was actually shown.
 If the worker is still busy when the next chunk is due, that chunk is held too. The stream
 therefore never stalls.
+
+CUDA graphs (``graphs``, default ``"auto"``: on with a CUDA device and the flow sampler): a
+chunk is thousands of small kernels, launch-bound on a GPU, so each chunk variant (audio-only,
+ControlNet, guided; the first chunk without a prefix separately) is captured once as a CUDA
+graph and replayed with its inputs copied into static buffers
+(:class:`~proact.motion.graph_runner.StaticChunkRunner`). The first replay of each variant is
+checked against eager within the network dtype's tolerance. ``graphs=True`` on the CPU runs the
+same static-buffer path eagerly (equal to ``graphs=False`` bit for bit); on the CPU ``auto`` is
+the plain path. In realtime mode a variant's first chunk (its capture) is usually held.
 """
 
 from __future__ import annotations
@@ -50,6 +59,7 @@ from proact.core.constants import (
 )
 from proact.errors import ConfigError, DataError
 from proact.motion.controlnet import NULL_CAPTION
+from proact.motion.graph_runner import StaticChunkRunner, graph_tolerance, weights_fingerprint
 
 _DTYPE_NAMES = {"fp32": torch.float32, "float32": torch.float32, "bf16": torch.bfloat16,
                 "bfloat16": torch.bfloat16, "fp16": torch.float16, "float16": torch.float16}
@@ -191,6 +201,8 @@ class StreamingGenerator:
             see :func:`resolve_dtype`); the model is cast to it in place.
         budget_s: per-chunk deadline (default the chunk's duration).
         realtime: enforce the deadline with a worker thread (see module docstring).
+        graphs: ``"auto"``, True or False: run each chunk through the static-buffer runner, by
+            CUDA-graph replay on a CUDA device (see module docstring; flow sampler only).
     """
 
     def __init__(
@@ -217,6 +229,7 @@ class StreamingGenerator:
         control_until: float = 1.0,
         guidance: float = 1.0,
         guidance_until: float = 1.0,
+        graphs: bool | str = "auto",
     ) -> None:
         if not 0 <= overlap < window:
             raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
@@ -255,11 +268,27 @@ class StreamingGenerator:
             raise ConfigError(f"StreamingGenerator: guidance must be > 0, got {guidance}")
         self.guidance, self.guidance_until = float(guidance), float(guidance_until)
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
+        self.graphs = self._resolve_graphs(graphs)
+        self._runner: StaticChunkRunner | None = None
+        if self.graphs:
+            self._runner = StaticChunkRunner(
+                self._chunk_body, self.device, capture=self.device.type == "cuda",
+                fingerprint=lambda: weights_fingerprint(self.model),
+                pin=getattr(self.model, "cached_tensors", list), tol=graph_tolerance(self.dtype))
         self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
                    for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
         self._text_ctx_cache: dict[str, Tensor] = {}
         self._pool: cf.ThreadPoolExecutor | None = None
         self.reset()
+
+    def _resolve_graphs(self, graphs: bool | str) -> bool:
+        if graphs == "auto":
+            return self.device.type == "cuda" and self.sampler == "flow"
+        if not isinstance(graphs, bool):
+            raise ConfigError(f"StreamingGenerator: graphs must be 'auto', True or False, got {graphs!r}")
+        if graphs and self.sampler != "flow":
+            raise ConfigError("StreamingGenerator: graphs=True needs sampler='flow' (DDIM chunks run eagerly)")
+        return graphs
 
     # ----- state ----------------------------------------------------------------------------
     def reset(self) -> None:
@@ -361,7 +390,9 @@ class StreamingGenerator:
             prefix = torch.zeros(self.overlap, self.cfg.motion_dim, device=self.device)
         x0 = torch.randn(1, self.window, self.cfg.motion_dim, generator=self._gen, device=self.device)
         ctx, scale = (self._ctx, self._scale) if self._ctx is not None and self._scale > 0 else (None, 0.0)
-        job = (x0, win_audio, prefix, ctx, scale)
+        # the empty caption's context, fetched here: encoding it inside a graph capture would fail
+        null_ctx = self._text_context(NULL_CAPTION) if ctx is not None and self.guidance != 1.0 else None
+        job = (x0, win_audio, prefix, ctx, scale, null_ctx)
 
         if self.realtime:
             new_norm = self._step_realtime(job)
@@ -399,19 +430,33 @@ class StreamingGenerator:
         return last.float().expand(self.new, -1).clone()
 
     @torch.inference_mode()
-    def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float) -> Tensor:
+    def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float,
+                  null_ctx: Tensor | None = None) -> Tensor:
         """One window -> its new frames (new, D), normalised, float32."""
+        if prefix is not None and not self.overlap:
+            prefix = None
+        if self._runner is None:
+            return self._chunk_body(x0, audio, prefix, ctx, float(scale) if ctx is not None else None, null_ctx)
+        variant = "audio" if ctx is None else ("guided" if null_ctx is not None else "control")
+        return self._runner.run(variant, dict(x0=x0, audio=audio, prefix=prefix, ctx=ctx,
+                                              scale=float(scale) if ctx is not None else None, null_ctx=null_ctx))
+
+    def _chunk_body(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None,
+                    scale: float | Tensor | None, null_ctx: Tensor | None) -> Tensor:
+        """The chunk itself: x0 (1, window, D) fp32 noise, audio (1, window, 362), prefix (l, D)
+        or None, ctx (1, window, W) or None, scale (float or 0-d tensor), null_ctx (1, window, W)
+        when guided -> new frames (new, D) fp32. Reads nothing else that changes between chunks
+        (the graph runner replays it over static buffers)."""
         if ctx is not None:
-            guided = self.guidance != 1.0
-            v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=float(scale),
+            assert scale is not None
+            v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=scale,
                                        control_until=self.control_until, guidance=self.guidance,
-                                       null_ctx=self._text_context(NULL_CAPTION) if guided else None,
-                                       guidance_until=self.guidance_until)
+                                       null_ctx=null_ctx, guidance_until=self.guidance_until)
         else:
             v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
         # fp32 state and prefix around a possibly bf16 network: the prepared velocities cast
         # their input, and the sampler accumulates dt * v in fp32
-        pre = None if prefix is None or not self.overlap else prefix[None].float()
+        pre = None if prefix is None else prefix[None].float()
         if self.sampler == "flow":
             from proact.motion.flow import euler_sample
 
