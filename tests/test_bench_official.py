@@ -207,3 +207,62 @@ def test_the_official_40():
         assert any(c.decision.t0 <= until <= c.decision.t1 for _, until in c.turn_ticks()), c.id
     unresolved = [c.id for c in cases if c.model.official.unresolved_pair_reference]
     assert unresolved == ["SES-31"]
+
+
+def test_rescore_checks_case_hashes_not_the_folder_name(tmp_path, capsys):
+    src = _write(tmp_path, fixture())
+    assert main(["import-official", f"src={src}", f"out={tmp_path / 'suite'}"]) == 0
+    run = tmp_path / "run"
+    assert main(["proactbench", f"suite={tmp_path / 'suite'}", "conditions=heuristic", "repeats=1",
+                 f"out={run}", "plots=false"]) == 0
+    head = json.loads((run / "logs" / "heuristic.jsonl").read_text().splitlines()[0])
+    assert all(len(a["sha256"]) == 64 for a in head["cases"].values())
+    capsys.readouterr()
+    assert main(["rescore", f"logs={run}"]) == 0
+    assert "changed in the suite" not in capsys.readouterr().out
+    # same version number, different content: the hash catches it
+    p = tmp_path / "suite" / "cases" / "SES-02.json"
+    d = json.loads(p.read_text(encoding="utf-8"))
+    d["title"] = "edited"
+    p.write_text(json.dumps(d, ensure_ascii=False), encoding="utf-8")
+    assert main(["rescore", f"logs={run}"]) == 0
+    assert "1 case(s) changed in the suite since these logs were recorded" in capsys.readouterr().out
+
+
+def test_loader_strictness_every_problem_at_once(tmp_path):
+    root = tmp_path / "suite"
+    assert main(["import-official", f"src={_write(tmp_path, fixture())}", f"out={root}"]) == 0
+    cases = root / "cases"
+    d1 = json.loads((cases / "SES-01.json").read_text(encoding="utf-8"))
+    d1["duration"] = "20.5"  # a number written as a string
+    (cases / "SES-01.json").write_text(json.dumps(d1), encoding="utf-8")
+    d2 = json.loads((cases / "SES-02.json").read_text(encoding="utf-8"))
+    d2["transcript"][0]["text"] = "   "
+    (cases / "SES-02.json").write_text(json.dumps(d2), encoding="utf-8")
+    (cases / "SES-03.json").write_bytes("{\"id\": \"caf\xe9\"}".encode("latin-1"))
+    with pytest.raises(CaseError) as exc:
+        load_suite(root)
+    msg = str(exc.value)
+    assert "3 problem(s)" in msg
+    assert "SES-01: field duration: Input should be a valid number" in msg
+    assert "SES-02: field transcript[0].text: is only whitespace" in msg
+    assert "SES-03.json: case SES-03: not UTF-8 text" in msg
+    # a trap must share its positive's category
+    root2 = tmp_path / "own"
+    import shutil
+
+    from proact.bench.cases import SUITES_DIR
+    shutil.copytree(SUITES_DIR / "proactbench_v1", root2)
+    trap = next(p for p in sorted((root2 / "cases").glob("*.json"))
+                if json.loads(p.read_text())["polarity"] == "negative")
+    t = json.loads(trap.read_text())
+    t["category"] = next(c for c in ("social", "memory", "advisory", "emotional") if c != t["category"])
+    trap.write_text(json.dumps(t))
+    with pytest.raises(CaseError, match=f"case {t['id']}: field category: .* differs from its positive"):
+        load_suite(root2)
+    b = json.loads((root2 / "cases" / "hot_kettle_warning.json").read_text())
+    b["version"] = True  # a bool is not a number
+    (root2 / "cases" / "hot_kettle_warning.json").write_text(json.dumps(b))
+    with pytest.raises(CaseError) as exc:
+        load_suite(root2)
+    assert "2 problem(s)" in str(exc.value) and "hot_kettle_warning: field version" in str(exc.value)

@@ -205,14 +205,25 @@ def cmd_rescore(args: dict[str, str]) -> int:
 
 
 def _stale_cases(logs: list[RunLog]) -> list[str]:
-    """Cases whose version in the installed suite differs from the one a log recorded."""
+    """Cases whose content in the suite the log was read from differs from what the log recorded.
+
+    The content hash per case (log schema 3) is compared, found through the header's
+    ``suite_path`` (the folder or official file), so a renamed or user-supplied suite is checked
+    by what it holds, not by its folder name; older logs fall back to the case version.
+    """
     stale: set[str] = set()
     for log in logs:
+        where = log.header.suite_path or log.header.suite or DEFAULT_SUITE
         try:
-            current = {c.id: c.model.version for c in load_suite(log.header.suite or DEFAULT_SUITE)}
+            current = {c.id: c for c in load_suite(where)}
         except CaseError:
             continue  # suite not installed here: the logs are self-contained anyway
-        stale |= {cid for cid, ann in log.cases.items() if current.get(cid, ann.version) != ann.version}
+        for cid, ann in log.cases.items():
+            case = current.get(cid)
+            if case is None:
+                continue
+            if case.model.version != ann.version or (ann.sha256 is not None and case.sha256 != ann.sha256):
+                stale.add(cid)
     return sorted(stale)
 
 

@@ -52,7 +52,7 @@ ARRIVE = ("walks in", "enters", "entering", "arrives", "arriving", "at the door"
 LEAVE_CAPTION = ("walks out", "leaves", "leaving", "exits", "heads to the door")
 HELP = ("can you", "could you", "help me", "how do i", "how can i", "what should i", "where is", "any idea",
         "i can't figure", "i don't know how", "i'm lost", "which way")
-HAZARD = ("boiling", "smoke", "steam", "spill", "fire", "falls", "falling", "overflow", "burning", "sparks")
+HAZARD = ("boil*", "smok*", "steam*", "spill*", "fire", "falls", "falling", "overflow*", "burning", "spark*")
 WHERE_LEFT = re.compile(r"where (did i|have i|'?d i) (put|leave|left|place|placed) (my |the )?(?P<obj>[\w ]+?)\??$", re.I)
 PUT = re.compile(r"\b(i'?ll |i |i'm |im )?(put|left|leave|place|placed|putting|leaving) (my |the )(?P<obj>[\w]+( [\w]+)?) "
                  r"(?P<prep>on|in|under|next to|by|behind) (the |my )?(?P<loc>[\w]+( [\w]+)?)", re.I)

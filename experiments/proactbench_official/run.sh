@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The official ProActBench (the authors' 40 sessions) through proact, and the authors' evaluator
+# on proact's export. The official file is read from where it lives (never copied here):
+#   PROACT_OFFICIAL_BENCH=/path/to/proactbench_40.json bash experiments/proactbench_official/run.sh
+# AUTHORS_EVAL: a folder holding the authors' scripts/benchmark.py and evaluate_predictions.py
+# (from github.com/ProActRobot/ProAct-Official, tools/proactbench/scripts; not part of proact).
+set -euo pipefail
+OUT=${OUT:-outputs/proactbench_official}
+PY=${PY:-python}
+SRC=${PROACT_OFFICIAL_BENCH:-../shared/data/official_proact/proactbench_40.json}
+$PY -m proact.bench import-official src="$SRC" out="$OUT/suite"
+for clock in virtual turns; do
+  $PY -m proact.bench proactbench suite=official conditions=heuristic,behavioral_only repeats=3 clock=$clock \
+      out="$OUT/$clock" plots=false
+  $PY -m proact.bench export-official run="$OUT/$clock" condition=heuristic out="$OUT/$clock/predictions.json"
+  if [[ -n "${AUTHORS_EVAL:-}" ]]; then
+    (cd "$AUTHORS_EVAL" && python3 evaluate_predictions.py "$OLDPWD/$OUT/$clock/predictions.json" \
+        --data "$SRC" --output "$OLDPWD/$OUT/$clock/authors_evaluation.json")
+  fi
+done
+$PY -m proact.bench proactbench conditions=heuristic repeats=3 out="$OUT/own_suite" plots=false
