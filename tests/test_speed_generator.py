@@ -96,3 +96,63 @@ def test_generator_suite_rejects_bad_config(tmp_path):
         run_suite("generator", {"preset": "tiny", "dtype": "int8", "out_dir": str(tmp_path)})
     with pytest.raises(ConfigError, match="unknown"):
         run_suite("generator", {"preset": "tiny", "colour": 1, "out_dir": str(tmp_path)})
+
+
+def test_rows_time_the_streaming_generator_and_the_paper_like_row(tmp_path):
+    """Rows carry the run's preset; the like-for-like row runs its own preset, window and full
+    prefix attention; every chunk is a StreamingGenerator step (its monitor counts them)."""
+    from proact.eval import speed_generator as sg
+
+    seen: list[Any] = []
+    real = sg._StreamChunk.__init__
+
+    def spy(self, *args, **kw):
+        real(self, *args, **kw)
+        seen.append(self)
+
+    cfg = {**sg.DEFAULTS, "preset": "tiny", "steps": 2, "ddim_steps": 3, "repeats": 1, "rounds": 1, "warmup": 0,
+           "dtype": ["fp32"], "torch_threads": 1, "paper_row": True, "paper_preset": "tiny", "paper_window": 40,
+           "paper_overlap": 10}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sg._StreamChunk, "__init__", spy)
+        res = sg.run(cfg, Timer(progress=False, threads=1))
+    rows = res["rows"]
+    assert {r["preset"] for r in rows} == {"tiny"} and res["summary"]["preset"] == "tiny"
+    paper = [r for r in rows if r["setting"] == "paper-like"]
+    assert {(r["variant"], r["window"], r["overlap"]) for r in paper} == {("audio-only", 40, 10),
+                                                                          ("controlnet", 40, 10)}
+    assert [g.gen.cfg.prefix_attention for g in seen if g.gen.window == 40] == ["full", "full"]
+    assert all(g.gen.cfg.prefix_attention == "isolated" for g in seen if g.gen.window != 40)
+    assert all(g.gen.monitor.chunks == 1 for g in seen)  # one timed step each, through the generator
+    s = res["summary"]
+    assert s["fp32.paper_like_ms_audio"] == pytest.approx(paper[0]["median_ms"])
+    assert s["fp32.paper_rtx4090_ms_audio"] == 425.0 and s["fp32.paper_rtx4090_ms_controlnet"] == 648.0
+    assert "median_cpu_ms" in res["columns"] and "median_gpu_ms" not in res["columns"]
+    assert all(len(r["round_ms"]) == 1 for r in rows)
+
+
+def test_verdicts_read_the_gpu_targets_on_cuda_and_the_cpu_targets_on_the_cpu():
+    from proact.eval import speed_generator as sg
+
+    # 14 ms audio-only, 26 ms with the ControlNet per 1 s chunk: both far inside the CPU's
+    # RTF targets, but the ControlNet misses the GPU's 25 ms
+    s = {"ms_audio": 14.0, "ms_controlnet": 26.0, "rtf_audio": 0.014, "rtf_controlnet": 0.026,
+         "controlnet_overhead": 26.0 / 14.0, "fm_vs_ddim_speedup": 4.0}
+    gpu = sg.verdicts(s, sg.DEFAULTS, cuda=True)
+    assert gpu == {"meets_ms_audio_gpu": True, "meets_ms_controlnet_gpu": False, "meets_cn_overhead_gpu": False,
+                   "meets_fm_vs_ddim": True}
+    cpu = sg.verdicts(s, sg.DEFAULTS, cuda=False)
+    assert cpu == {"meets_rtf_audio": True, "meets_rtf_controlnet": True, "meets_fm_vs_ddim": True}
+    assert sg.verdicts({**s, "ms_audio": 15.5}, sg.DEFAULTS, cuda=True)["meets_ms_audio_gpu"] is False
+
+
+def test_cuda_only_settings_are_refused_clearly(tmp_path):
+    with pytest.raises(ConfigError, match="batch 1"):
+        run_suite("generator", {"preset": "tiny", "batch": 2, "out_dir": str(tmp_path)})
+    import torch
+
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="no CUDA device"):
+            run_suite("generator", {"preset": "tiny", "device": "cuda", "out_dir": str(tmp_path)})
+    with pytest.raises(ConfigError, match="paper_row"):
+        run_suite("generator", {"preset": "tiny", "paper_row": "sometimes", "out_dir": str(tmp_path)})

@@ -2,33 +2,52 @@
 
 ``python -m proact.eval speed suite=generator preset=small steps=50 dtype=fp32 device=cpu``
 
-One chunk = one streaming window of ``window`` frames whose first ``overlap`` frames are the
-clamped cache, i.e. ``window - overlap`` new frames (30 = 1 s at 30 fps): the per-chunk audio
-conditioning, ``steps`` solver steps and the final clamp. Three variants run on the same
-backbone in the same process: flow matching audio-only, flow matching with the intention
-ControlNet (text context computed once per intention, as in streaming, and timed separately),
-and DDIM with ``ddim_steps`` steps. Weights are random (timing does not depend on them; the
-zero-initialised layers are filled with small random values so no kernel sees all-zero
-weights). The variants alternate over ``rounds`` rounds (drift on a shared machine hits them
+Every row times the library's own path: one :meth:`StreamingGenerator.step` (audio in,
+normalisation, noise, the chunk's conditioning and solver steps, the clamped overlap, motion
+out) on a stream in its steady state. One chunk = one window of ``window`` frames whose first
+``overlap`` frames are the cached previous frames, i.e. ``window - overlap`` new frames (30 =
+1 s at 30 fps). Variants on the same backbone in the same process: flow matching audio-only,
+with the intention ControlNet (its text context computed once per intention, as in
+streaming), the ControlNet with classifier-free guidance (``guidance`` != 1), and DDIM with
+``ddim_steps`` steps. Weights are random (timing does not depend on them; the
+zero-initialised layers get small random values so no kernel sees all-zero weights) and the
+intention's text features are random tokens (``text_encoder=minilm`` also times encoding one
+string). The variants alternate over ``rounds`` rounds (drift on a shared machine hits them
 alike); every turn after the first starts with ``switch_warmup`` untimed calls, so each
-variant is timed warm, as a stream runs it. Reported: median wall-clock and process-CPU time
-per chunk after warm-up, T_gen / T_motion, the flow-vs-DDIM speedup and the ControlNet
-overhead, per dtype.
+variant is timed warm, as a stream runs it. Reported: median wall-clock per chunk, process-CPU
+time on the CPU, the CUDA-event span of the step on a GPU, T_gen / T_motion, the flow-vs-DDIM
+speedup, the ControlNet overhead and each row's per-round medians.
 
-GPU (``device=cuda``): bf16, the whole chunk (conditioning + all solver steps) captured once
-as a CUDA graph and replayed (``cuda_graphs=true``, default), or ``compile=true`` for
-``torch.compile(mode="reduce-overhead")`` on the per-step network; eager timings are kept
-as a reference (``eager_reference=true``).
+GPU (``device=cuda``): ``cuda_graphs=true`` (default) runs the generator with ``graphs=True``:
+each chunk variant is replayed as a CUDA graph over static buffers, checked against eager when
+the graph is built (the check's largest difference is in the summary); DDIM chunks run eagerly.
+``compile=true`` instead compiles the per-step networks (``torch.compile``,
+``mode="reduce-overhead"`` on CUDA). ``eager_reference=true`` adds the plain eager rows.
+Targets: on the CPU T_gen / T_motion <= ``target_rtf_audio`` / ``target_rtf_controlnet``; on
+CUDA <= ``target_ms_audio_gpu`` / ``target_ms_controlnet_gpu`` ms per chunk (an H100, the paper
+preset, 50 steps, batch 1) and a ControlNet overhead <= ``target_cn_overhead_gpu``; FM vs DDIM
+>= ``target_fm_vs_ddim`` on both. ``paper_row`` (default: on CUDA) adds the like-for-like row
+for the paper's 425 / 648 ms on an RTX 4090: the ``paper_preset`` network, a
+``paper_window``-frame window with ``paper_overlap`` cached frames and full prefix attention.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
-from proact.core.constants import DEFAULT_DDIM_STEPS, DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW, FPS
+import numpy as np
+
+from proact.core.constants import (
+    DEFAULT_DDIM_STEPS,
+    DEFAULT_FLOW_STEPS,
+    DEFAULT_OVERLAP,
+    DEFAULT_WINDOW,
+    FEATURES_PER_STREAM,
+    FPS,
+)
 from proact.errors import ConfigError
 from proact.eval.speed import run_suite
 
@@ -47,7 +66,7 @@ DEFAULTS: dict[str, Any] = {
     "motion_dim": 75,
     "text_dim": 384,
     "text_tokens": 16,
-    "batch": 1,
+    "batch": 1,  # StreamingGenerator streams one dyad: batch 1 only
     "repeats": 7,
     "warmup": 2,
     "rounds": 3,  # the variants alternate over this many rounds of repeats / rounds each
@@ -59,24 +78,33 @@ DEFAULTS: dict[str, Any] = {
     "target_rtf_controlnet": 0.35,
     "target_fm_vs_ddim": 3.8,
     "target_cn_overhead_gpu": 1.35,
+    "target_ms_audio_gpu": 15.0,
+    "target_ms_controlnet_gpu": 25.0,
     # an extra variant, the ControlNet with classifier-free guidance on its intention (a second
     # branch evaluation on every step before guidance_until); guidance=1 leaves it out
     "guidance": 3.0,
     "guidance_until": 0.3,
+    # the like-for-like row beside the paper's RTX 4090 figures: "auto" = on CUDA
+    "paper_row": "auto",
+    "paper_preset": "paper",
+    "paper_window": 150,
+    "paper_overlap": 30,
+    "paper_ms_audio": 425.0,
+    "paper_ms_controlnet": 648.0,
 }
 
-COLUMNS = ["dtype", "variant", "solver", "steps", "median_ms", "median_cpu_ms", "rtf"]
+STREAM, PAPER_LIKE = "stream", "paper-like"
 
 
-def _build(cfg: dict[str, Any], dtype, device):
+def _build(cfg: dict[str, Any], dtype, device, preset: str, window: int, extra: dict[str, Any] | None = None):
     import torch
 
     from proact.motion.controlnet import ControlNetDiT
     from proact.motion.dit import DiT, preset_config
 
     torch.manual_seed(int(cfg["seed"]))
-    arch = {"max_len": max(300, int(cfg["window"])), **dict(cfg.get("arch") or {})}
-    base = DiT(preset_config(cfg["preset"], int(cfg["motion_dim"]), **arch))
+    arch = {"max_len": max(300, int(window)), **dict(cfg.get("arch") or {}), **dict(extra or {})}
+    base = DiT(preset_config(preset, int(cfg["motion_dim"]), **arch))
     cn = ControlNetDiT(base, int(cfg["text_dim"]))
     with torch.no_grad():  # zero-initialised layers get small values: timing with live weights
         for p in cn.parameters():
@@ -85,77 +113,130 @@ def _build(cfg: dict[str, Any], dtype, device):
     return base.to(device=device, dtype=dtype).eval(), cn.to(device=device, dtype=dtype).eval()
 
 
-class _Chunk:
-    """Callable generating one chunk; holds the static inputs (so it can be graph-captured)."""
+class RandomTokens:
+    """Text features for timing: ``tokens`` random vectors of size ``dim`` per string (seeded
+    by the string), all unmasked. The ControlNet's cost does not depend on what they say."""
 
-    def __init__(self, cfg, base, cn, dtype, device, variant: str, solver: str) -> None:
+    def __init__(self, dim: int, tokens: int, seed: int = 0) -> None:
+        self.dim, self.tokens, self.seed = int(dim), int(tokens), int(seed)
+
+    def encode(self, texts: list[str]):
         import torch
 
-        g = torch.Generator(device="cpu").manual_seed(int(cfg["seed"]) + 1)
-        B, W, l, D = int(cfg["batch"]), int(cfg["window"]), int(cfg["overlap"]), int(cfg["motion_dim"])
-        mk = lambda *shape: torch.randn(*shape, generator=g).to(device=device, dtype=dtype)  # noqa: E731
-        # as in StreamingGenerator: the solver state and the prefix stay fp32 around the network
-        self.x0, self.audio = mk(B, W, D).float(), mk(B, W, base.cfg.audio_dim)
-        self.prefix = mk(B, l, D).float() if l else None
-        self.base, self.cn, self.variant, self.solver = base, cn, variant, solver
+        feats = [torch.randn(self.tokens, self.dim, generator=torch.Generator().manual_seed(self.seed + len(t)))
+                 for t in texts]
+        return torch.stack(feats), torch.ones(len(texts), self.tokens, dtype=torch.bool)
+
+
+class _StreamChunk:
+    """One :meth:`StreamingGenerator.step` on fixed audio: the chunk a stream runs, by the
+    generator's own path (graph replay or eager)."""
+
+    def __init__(self, cfg: dict[str, Any], model, dtype, device, variant: str, solver: str, graphs: bool,
+                 window: int, overlap: int) -> None:
+        from proact.motion.streaming import StreamingGenerator
+
         self.steps = int(cfg["steps"] if solver == "euler" else cfg["ddim_steps"])
-        self.ctx = self.null_ctx = None
-        self.guidance, self.guidance_until = float(cfg["guidance"]), float(cfg["guidance_until"])
+        kw: dict[str, Any] = dict(window=window, overlap=overlap, steps=self.steps,
+                                  sampler="flow" if solver == "euler" else "ddim", dtype=dtype, device=device,
+                                  seed=int(cfg["seed"]), graphs=graphs)
         if variant.startswith("controlnet"):
-            text = mk(B, int(cfg["text_tokens"]), int(cfg["text_dim"]))
-            with torch.inference_mode():
-                self.ctx = cn.encode_text(text, None, W)  # once per intention, not per chunk
-                if variant == "controlnet-guided":
-                    self.null_ctx = cn.encode_text(mk(B, 2, int(cfg["text_dim"])), None, W)
+            kw.update(text_encoder=RandomTokens(int(cfg["text_dim"]), int(cfg["text_tokens"]), int(cfg["seed"])),
+                      guidance=float(cfg["guidance"]) if variant == "controlnet-guided" else 1.0,
+                      guidance_until=float(cfg["guidance_until"]))
+        self.gen = StreamingGenerator(model, **kw)
+        if variant.startswith("controlnet"):
+            self.gen.set_intention("The person waves the right hand.")  # encoded once, as in streaming
+        rng = np.random.default_rng(int(cfg["seed"]) + 1)
+        new = window - overlap
+        self.a = rng.normal(size=(new, FEATURES_PER_STREAM)).astype(np.float32)
+        self.u = rng.normal(size=(new, FEATURES_PER_STREAM)).astype(np.float32)
 
-    def __call__(self):
-        from proact.motion.diffusion import ddim_sample
-        from proact.motion.flow import euler_sample
+    def __call__(self) -> None:
+        self.gen.step(self.a, self.u)
 
-        if self.ctx is None:
-            v = self.base.velocity_fn(self.audio)
-        elif self.null_ctx is None:
-            v = self.cn.velocity_fn(self.audio, text_ctx=self.ctx)
-        else:
-            v = self.cn.velocity_fn(self.audio, text_ctx=self.ctx, guidance=self.guidance, null_ctx=self.null_ctx,
-                                    guidance_until=self.guidance_until)
-        if self.solver == "euler":
-            return euler_sample(v, self.x0, steps=self.steps, prefix=self.prefix)
-        return ddim_sample(v, self.x0, steps=self.steps, prefix=self.prefix)
+    def graph_check(self) -> tuple[int, float | None]:
+        """(graphs built, largest graph-vs-eager difference at build time)."""
+        r = self.gen._runner
+        if r is None or not r.builds:
+            return 0, None
+        errs = [v.max_err for v in r.variants.values() if v.max_err is not None]
+        return r.builds, max(errs) if errs else None
 
 
-def _cuda_graph(fn: Callable[[], Any]) -> Callable[[], Any]:
-    """Capture ``fn`` (all its kernels) once; the returned callable replays it."""
-    import torch
-
-    s = torch.cuda.Stream()
-    s.wait_stream(torch.cuda.current_stream())
-    with torch.cuda.stream(s), torch.inference_mode():
-        for _ in range(2):  # warm caches (time tables, cuBLAS handles) outside the capture
-            fn()
-    torch.cuda.current_stream().wait_stream(s)
-    graph = torch.cuda.CUDAGraph()
-    with torch.inference_mode(), torch.cuda.graph(graph):
-        out = fn()
-    torch.cuda.synchronize()
-
-    def replay():
-        graph.replay()
-        return out
-
-    return replay
+@dataclass
+class _Entry:
+    setting: str
+    preset: str
+    variant: str
+    solver: str
+    mode: str
+    window: int
+    overlap: int
+    chunk: _StreamChunk
 
 
 def _timed(timer, fn, cfg, device, label):
     import torch
 
-    def call():
-        with torch.inference_mode():
-            fn()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
+    spans: list[tuple[Any, Any]] = []
 
-    return timer.median_time(call, repeats=int(cfg["repeats"]), warmup=int(cfg["warmup"]), label=label)
+    def call():
+        if device.type == "cuda":
+            e0, e1 = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+            e0.record()
+            fn()
+            e1.record()
+            torch.cuda.synchronize()
+            spans.append((e0, e1))
+        else:
+            fn()
+
+    rec = timer.median_time(call, repeats=int(cfg["repeats"]), warmup=int(cfg["warmup"]), label=label)
+    if spans:  # the timed calls are the last `repeats`; their CUDA-event spans
+        rec["samples_gpu_s"] = [a.elapsed_time(b) / 1e3 for a, b in spans[-len(rec["samples_s"]):]]
+    return rec
+
+
+def _paper_row(cfg: dict[str, Any], device) -> bool:
+    v = cfg["paper_row"]
+    if v == "auto":
+        return device.type == "cuda"
+    if not isinstance(v, bool):
+        raise ConfigError(f"speed generator: paper_row must be auto, true or false, got {v!r}")
+    return v
+
+
+def _check(cfg: dict[str, Any], device) -> None:
+    import torch
+
+    from proact.motion.streaming import resolve_dtype
+
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("speed generator: device=cuda but no CUDA device is available")
+    for d in cfg["dtype"] if isinstance(cfg["dtype"], list) else [cfg["dtype"]]:
+        resolve_dtype(d)  # unknown names fail here, before any timing
+    if int(cfg["overlap"]) >= int(cfg["window"]):
+        raise ConfigError("speed generator: overlap must be smaller than window")
+    if int(cfg["paper_overlap"]) >= int(cfg["paper_window"]):
+        raise ConfigError("speed generator: paper_overlap must be smaller than paper_window")
+    if int(cfg["batch"]) != 1:
+        raise ConfigError(f"speed generator: the suite times StreamingGenerator, which streams batch 1, got batch={cfg['batch']}")
+
+
+def verdicts(s: dict[str, Any], cfg: dict[str, Any], cuda: bool) -> dict[str, bool]:
+    """The ``meets_*`` flags of one dtype's summary ``s`` (ms_audio, ms_controlnet, rtf_audio,
+    rtf_controlnet, controlnet_overhead, fm_vs_ddim_speedup): on CUDA against the GPU targets
+    (ms per chunk on the card, ControlNet overhead), on the CPU against the real-time factors."""
+    if cuda:
+        out = {"meets_ms_audio_gpu": s["ms_audio"] <= float(cfg["target_ms_audio_gpu"]),
+               "meets_ms_controlnet_gpu": s["ms_controlnet"] <= float(cfg["target_ms_controlnet_gpu"]),
+               "meets_cn_overhead_gpu": s["controlnet_overhead"] <= float(cfg["target_cn_overhead_gpu"])}
+    else:
+        out = {"meets_rtf_audio": s["rtf_audio"] <= float(cfg["target_rtf_audio"]),
+               "meets_rtf_controlnet": s["rtf_controlnet"] <= float(cfg["target_rtf_controlnet"])}
+    out["meets_fm_vs_ddim"] = s["fm_vs_ddim_speedup"] >= float(cfg["target_fm_vs_ddim"])
+    return out
 
 
 def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
@@ -167,92 +248,130 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
     threads = int(cfg["torch_threads"] or timer.threads)
     torch.set_num_threads(threads)
     device = torch.device(cfg["device"])
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("speed generator: device=cuda but no CUDA device is available")
+    _check(cfg, device)
+    cuda = device.type == "cuda"
     dtypes = cfg["dtype"] if isinstance(cfg["dtype"], list) else [cfg["dtype"]]
-    for d in dtypes:
-        resolve_dtype(d)  # unknown names fail here, before any timing
-    if int(cfg["overlap"]) >= int(cfg["window"]):
-        raise ConfigError("speed generator: overlap must be smaller than window")
-    t_motion = (int(cfg["window"]) - int(cfg["overlap"])) / FPS
-    use_graphs = device.type == "cuda" and bool(cfg["cuda_graphs"]) and not bool(cfg["compile"])
+    W, L = int(cfg["window"]), int(cfg["overlap"])
+    t_motion = (W - L) / FPS
+    use_graphs = cuda and bool(cfg["cuda_graphs"]) and not bool(cfg["compile"])
+    main_mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
+    paper = _paper_row(cfg, device)
 
     rows, summary = [], {"T_motion_s": t_motion, "torch_threads": threads, "device": str(device),
-                         "weights": "random init (timing only)"}
-    if device.type == "cuda":
+                         "preset": str(cfg["preset"]), "weights": "random init (timing only)",
+                         "timed": "StreamingGenerator.step, steady state"}
+    if cuda:
         summary["gpu"] = torch.cuda.get_device_name(device)
+        summary["torch"], summary["cuda_runtime"] = torch.__version__, torch.version.cuda
+        summary["target_ms_audio_gpu"] = float(cfg["target_ms_audio_gpu"])
+        summary["target_ms_controlnet_gpu"] = float(cfg["target_ms_controlnet_gpu"])
+        summary["target_cn_overhead_gpu"] = float(cfg["target_cn_overhead_gpu"])
+    else:
+        summary["target_rtf_audio"] = float(cfg["target_rtf_audio"])
+        summary["target_rtf_controlnet"] = float(cfg["target_rtf_controlnet"])
+    summary["target_fm_vs_ddim"] = float(cfg["target_fm_vs_ddim"])
     variants = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
     if float(cfg["guidance"]) != 1.0:
         variants.append(("controlnet-guided", "euler"))
     for dname in dtypes:
         dtype = resolve_dtype(dname, device)
-        base, cn = _build(cfg, dtype, device)
+        nets = {STREAM: _build(cfg, dtype, device, str(cfg["preset"]), W)}
+        if paper:
+            nets[PAPER_LIKE] = _build(cfg, dtype, device, str(cfg["paper_preset"]), int(cfg["paper_window"]),
+                                      {"prefix_attention": "full"})
         if cfg["compile"]:
-            mode = "reduce-overhead" if device.type == "cuda" else None
+            mode = "reduce-overhead" if cuda else None
             # the per-step networks of the prepared samplers (prefix cached: only new frames run)
-            for obj, name in ((base, "forward_new"), (base, "forward_prepared"), (cn, "forward_fused")):
-                setattr(obj, name, torch.compile(getattr(obj, name), mode=mode, dynamic=False))
-        med: dict[tuple[str, str], float] = {}
-        mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
-        timed: list[tuple[str, str, int, str, Any]] = []  # (variant, solver, steps, mode, callable)
-        for variant, solver in variants:
-            chunk = _Chunk(cfg, base, cn, dtype, device, variant, solver)
-            if variant == "controlnet-guided" and use_graphs:
-                # which steps are guided is read on the host: not capturable, timed eagerly
-                timed.append((variant, solver, chunk.steps, "eager", chunk))
-                continue
-            if use_graphs and cfg["eager_reference"]:
-                timed.append((variant, solver, chunk.steps, "eager", chunk))
-            timed.append((variant, solver, chunk.steps, mode, _cuda_graph(chunk) if use_graphs else chunk))
+            for base, cn in nets.values():
+                for obj, name in ((base, "forward_new"), (base, "forward_prepared"), (cn, "forward_fused")):
+                    setattr(obj, name, torch.compile(getattr(obj, name), mode=mode, dynamic=False))
+        timed: list[_Entry] = []
+        for setting, (base, cn) in nets.items():
+            if setting == STREAM:
+                win, ov, preset, vs = W, L, str(cfg["preset"]), variants
+            else:
+                win, ov, preset = int(cfg["paper_window"]), int(cfg["paper_overlap"]), str(cfg["paper_preset"])
+                vs = [("audio-only", "euler"), ("controlnet", "euler")]
+            for variant, solver in vs:
+                model = cn if variant.startswith("controlnet") else base
+                graphs = use_graphs and solver == "euler"  # DDIM chunks run eagerly
+                modes = ([("eager", False)] if graphs and cfg["eager_reference"] else []) + \
+                    [(main_mode if graphs or main_mode == "compiled" else "eager", graphs)]
+                for m, g in modes:
+                    chunk = _StreamChunk(cfg, model, dtype, device, variant, solver, g, win, ov)
+                    timed.append(_Entry(setting, preset, variant, solver, m, win, ov, chunk))
         # the variants take turns in `rounds` rounds, so a slow drift of the machine (other
         # jobs, clocks) lands on every variant alike and the ratios stay fair
         rounds = max(1, int(cfg["rounds"]))
         per_round = max(1, -(-int(cfg["repeats"]) // rounds))
         wall: dict[int, list[float]] = {i: [] for i in range(len(timed))}
         cpu: dict[int, list[float]] = {i: [] for i in range(len(timed))}
+        gpu: dict[int, list[float]] = {i: [] for i in range(len(timed))}
         for r in range(rounds):
-            for i, (variant, solver, steps, m, fn) in enumerate(timed):
+            for i, e in enumerate(timed):
                 # after another variant ran, its weights and buffers are out of the caches; a
                 # streaming generator runs one variant chunk after chunk, so each turn starts
                 # with `switch_warmup` untimed calls (without them the short FM chunk, not
                 # DDIM's long loop, pays the refill: FM vs DDIM 3.6x vs 4.2x unalternated)
                 warm = int(cfg["warmup"]) if r == 0 else int(cfg["switch_warmup"])
                 rc = {**cfg, "repeats": per_round, "warmup": warm}
-                rec = _timed(timer, fn, rc, device, f"{dname} {variant} {solver}-{steps} {m} (round {r + 1}/{rounds})")
+                name = e.variant if e.setting == STREAM else f"{PAPER_LIKE}/{e.variant}"
+                label = f"{dname} {name} {e.solver}-{e.chunk.steps} {e.mode} (round {r + 1}/{rounds})"
+                rec = _timed(timer, e.chunk, rc, device, label)
                 wall[i] += rec["samples_s"]
                 cpu[i] += rec["samples_cpu_s"]
-        per_round_med: dict[tuple[str, str], list[float]] = {}
-        for i, (variant, solver, steps, m, _) in enumerate(timed):
-            w, c = statistics.median(wall[i]), statistics.median(cpu[i])
-            med[(variant, solver)] = w  # a variant's eager reference comes first: its main mode wins
-            per_round_med[(variant, solver)] = [statistics.median(wall[i][j:j + per_round])
-                                                for j in range(0, len(wall[i]), per_round)]
-            rows.append(dict(dtype=str(dname), variant=variant, solver=solver, steps=steps, mode=m,
-                             median_ms=1e3 * w, median_cpu_ms=1e3 * c, rtf=w / t_motion, samples=len(wall[i])))
+                gpu[i] += rec.get("samples_gpu_s", [])
+        med: dict[tuple[str, str, str], float] = {}
+        per_round_med: dict[tuple[str, str, str], list[float]] = {}
+        checks: list[tuple[int, float | None]] = []
+        for i, e in enumerate(timed):
+            w = statistics.median(wall[i])
+            k = (e.setting, e.variant, e.solver)
+            med[k] = w  # a variant's eager reference comes first: its main mode wins
+            per_round_med[k] = [statistics.median(wall[i][j:j + per_round]) for j in range(0, len(wall[i]), per_round)]
+            new_s = (e.window - e.overlap) / FPS
+            row = dict(setting=e.setting, preset=e.preset, dtype=str(dname), variant=e.variant, solver=e.solver,
+                       steps=e.chunk.steps, mode=e.mode, window=e.window, overlap=e.overlap, median_ms=1e3 * w)
+            if cuda:  # process CPU time on CUDA is the host spin-waiting in synchronize: left out
+                row["median_gpu_ms"] = 1e3 * statistics.median(gpu[i]) if gpu[i] else None
+            else:
+                row["median_cpu_ms"] = 1e3 * statistics.median(cpu[i])
+            row.update(rtf=w / new_s, samples=len(wall[i]), round_ms=[1e3 * x for x in per_round_med[k]])
+            rows.append(row)
+            if e.mode == "cuda-graph":
+                checks.append(e.chunk.graph_check())
         del timed
-        fm, fmc, dd = med[("audio-only", "euler")], med[("controlnet", "euler")], med[("audio-only", "ddim")]
-        s = {
+        fm, fmc = med[(STREAM, "audio-only", "euler")], med[(STREAM, "controlnet", "euler")]
+        dd = med[(STREAM, "audio-only", "ddim")]
+        s: dict[str, Any] = {
+            "ms_audio": 1e3 * fm,
+            "ms_controlnet": 1e3 * fmc,
             "rtf_audio": fm / t_motion,
             "rtf_controlnet": fmc / t_motion,
             "fm_vs_ddim_speedup": dd / fm,
             "controlnet_overhead": fmc / fm,
         }
         if rounds > 1:  # how far the host moves the ratio: one ratio of medians per round
-            per = [d / f for f, d in zip(per_round_med[("audio-only", "euler")], per_round_med[("audio-only", "ddim")],
-                                        strict=True)]
+            per = [d / f for f, d in zip(per_round_med[(STREAM, "audio-only", "euler")],
+                                        per_round_med[(STREAM, "audio-only", "ddim")], strict=True)]
             s["fm_vs_ddim_round_min"], s["fm_vs_ddim_round_max"] = min(per), max(per)
-        if ("controlnet-guided", "euler") in med:
-            s["rtf_controlnet_guided"] = med[("controlnet-guided", "euler")] / t_motion
-            s["guidance_overhead_vs_controlnet"] = med[("controlnet-guided", "euler")] / fmc
-        s["meets_rtf_audio"] = s["rtf_audio"] <= float(cfg["target_rtf_audio"])
-        s["meets_rtf_controlnet"] = s["rtf_controlnet"] <= float(cfg["target_rtf_controlnet"])
-        s["meets_fm_vs_ddim"] = s["fm_vs_ddim_speedup"] >= float(cfg["target_fm_vs_ddim"])
-        if device.type == "cuda":
-            s["meets_cn_overhead_gpu"] = s["controlnet_overhead"] <= float(cfg["target_cn_overhead_gpu"])
+        if (STREAM, "controlnet-guided", "euler") in med:
+            s["rtf_controlnet_guided"] = med[(STREAM, "controlnet-guided", "euler")] / t_motion
+            s["guidance_overhead_vs_controlnet"] = med[(STREAM, "controlnet-guided", "euler")] / fmc
+        s.update(verdicts(s, cfg, cuda))
+        if checks:  # every graph was held against eager when built; the largest difference seen
+            errs = [e for _, e in checks if e is not None]
+            s["graphs_built"] = sum(n for n, _ in checks)
+            s["graph_vs_eager_max_abs"] = max(errs) if errs else None
+        if paper:
+            s["paper_like_ms_audio"] = 1e3 * med[(PAPER_LIKE, "audio-only", "euler")]
+            s["paper_like_ms_controlnet"] = 1e3 * med[(PAPER_LIKE, "controlnet", "euler")]
+            s["paper_rtx4090_ms_audio"] = float(cfg["paper_ms_audio"])
+            s["paper_rtx4090_ms_controlnet"] = float(cfg["paper_ms_controlnet"])
         for k, v in s.items():
             summary[f"{dname}.{k}"] = v
-        del base, cn
-        if device.type == "cuda":
+        del nets
+        if cuda:
             torch.cuda.empty_cache()
 
     if cfg.get("text_encoder"):
@@ -264,9 +383,15 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
                                 label=f"text encoder {cfg['text_encoder']} (once per intention)")
         summary["text_encode_ms_per_intention"] = 1e3 * rec["median_s"]
 
-    return {"rows": rows, "columns": COLUMNS + ["mode"], "summary": summary,
-            "note": "T_gen per chunk of window-overlap new frames; ControlNet text context computed once per "
-                    "intention outside the chunk; random-init weights."}
+    columns = ["setting", "preset", "dtype", "variant", "solver", "steps", "mode", "median_ms",
+               "median_gpu_ms" if cuda else "median_cpu_ms", "rtf"]
+    notes = ["T_gen per StreamingGenerator.step of window-overlap new frames (steady state); the ControlNet "
+             "text context is computed once per intention outside the chunk; random-init weights."]
+    if paper:
+        notes.append(f"paper-like rows: the {cfg['paper_preset']} preset, window {cfg['paper_window']}, "
+                     f"overlap {cfg['paper_overlap']}, full prefix attention, ms per window; the paper reports "
+                     f"{cfg['paper_ms_audio']:g} / {cfg['paper_ms_controlnet']:g} ms per chunk on an RTX 4090.")
+    return {"rows": rows, "columns": columns, "summary": summary, "notes": notes}
 
 
 def _smoke() -> None:  # pragma: no cover - manual check: python -m proact.eval.speed_generator
