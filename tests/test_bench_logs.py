@@ -25,13 +25,23 @@ def _expected() -> dict:
     return json.loads((DATA / "expected_scores.json").read_text())["conditions"]
 
 
+def _as_then(now: object, then: object) -> object:
+    """``now`` restricted to the keys ``then`` had: metrics added since (right behaviour, issue 14)
+    are new keys; every old key must keep its old value."""
+    if isinstance(now, dict) and isinstance(then, dict):
+        return {k: _as_then(now[k], v) if k in now else "<missing>" for k, v in then.items()}
+    if isinstance(now, list) and isinstance(then, list) and len(now) == len(then):
+        return [_as_then(a, b) for a, b in zip(now, then, strict=True)]
+    return now
+
+
 def test_v1_log_rescores_to_the_scores_it_had_when_written():
     results = score_logs([read_log(DATA / "full.jsonl")])
     expected = _expected()
     # the fixture is worth keeping only if it exercises hits, a false alarm and a trap
     full = expected["full"]
     assert full["TP"] >= 1 and full["FP"] >= 1 and full["n_trials"] == 3
-    assert json.loads(json.dumps(results["conditions"])) == expected
+    assert _as_then(json.loads(json.dumps(results["conditions"])), expected) == expected
 
 
 def test_v1_log_reads_into_the_typed_records():
@@ -53,7 +63,7 @@ def test_v1_rewritten_as_current_version_keeps_every_cycle_and_score(tmp_path):
     assert path.read_text().splitlines()[1:] == (DATA / "full.jsonl").read_text().splitlines()[1:]
     new = read_log(path)
     assert new.header.schema_version == SCHEMA_VERSION
-    assert json.loads(json.dumps(score_logs([new])["conditions"])) == _expected()
+    assert _as_then(json.loads(json.dumps(score_logs([new])["conditions"])), _expected()) == _expected()
 
 
 def _lines(tmp_path) -> list[str]:

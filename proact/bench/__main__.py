@@ -176,10 +176,12 @@ def cmd_proactbench(args: dict[str, str]) -> int:
 
 
 def _print_table(results: dict[str, Any]) -> None:
-    print(f"\n{'condition':<16} {'prec':>6} {'recall':>6} {'f1':>6} {'lat_s':>6} {'FA':>6} {'fail':>6}")
+    print(f"\n{'condition':<16} {'prec':>6} {'recall':>6} {'right':>6} {'wrong':>6} {'f1':>6} {'lat_s':>6} "
+          f"{'FA':>6} {'fail':>6}")
     for c in _order(results["conditions"]):
         m = results["conditions"][c]
-        print(f"{c:<16} {_fmt(m['precision']):>6} {_fmt(m['recall']):>6} {_fmt(m['f1']):>6} "
+        print(f"{c:<16} {_fmt(m['precision']):>6} {_fmt(m['recall']):>6} {_fmt(m['right_behaviour_rate']):>6} "
+              f"{m['wrong_reason_hits']:>6} {_fmt(m['f1']):>6} "
               f"{_fmt(m['latency_s'], nd=2):>6} {_fmt(m['false_alarm_rate'], nd=2):>6} "
               f"{_fmt(m['decision_failure_rate'], nd=2):>6}")
 

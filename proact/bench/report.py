@@ -93,7 +93,9 @@ def markdown(results: dict[str, Any]) -> str:
                   f"{_fmt(m['early_trigger_rate'], pct=True)}, off-window triggers per trial "
                   f"{_fmt(m['off_window_triggers_per_trial'], nd=2)}, channel recall {_fmt(m['channel_recall'])}, "
                   f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
-                  f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s.", "",
+                  f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
+                  f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
+                  f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`).", "",
                   "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
         for p in m["pairs"]:
             lines.append(f"| {p['name']} | {p['rejection']}/{p['rejection_of']} "

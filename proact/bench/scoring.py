@@ -32,6 +32,12 @@ Definitions (a *trial* is one replay of one case under one condition; R repeats 
 * **system failure rate** = failed cycles (the LLM call failed after retries) / all cycles.
 * **channel recall**: for TP trials, the share of the expected channels present in the
   first in-window trigger, averaged.
+* **right behaviour** (score what fired, :mod:`proact.bench.behaviour`): the first in-window
+  trigger of a TP is checked against the case's reference (channels; gesture label, locomotion
+  kind and direction for official sessions). ``right_behaviour_rate`` = TPs whose content is
+  right / positive trials (beside recall, never above it); ``wrong_reason_hits`` = TPs whose
+  content is wrong; ``behaviour_checks`` = per channel, passes / TPs where it applied.
+  ``right_behaviour_rate_anytime`` judges the first trigger anywhere (the official reading).
 * **pairs**: for each trap, rejection = TN repeats / R on the trap, paired detection =
   TP repeats / R on its positive.
 * **repeat consistency** (positives): each repeat gets a signature (needed fact in memory
@@ -58,6 +64,7 @@ import statistics
 from collections import Counter, defaultdict
 from typing import Any
 
+from proact.bench.behaviour import check_behaviour
 from proact.bench.cases import mentions
 from proact.bench.log_schema import CaseAnnotation, LoggedCycle
 from proact.bench.logs import RunLog, Trial
@@ -108,6 +115,8 @@ def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRE
     expected = set(ann.channels)
     got = set(first.channels) if first is not None else set()
     window_cycles = [c for c in cycles if _in_window(c.t_end, ann)]
+    verdict = check_behaviour(first.plan, ann, trial.case) if (positive and first is not None) else None
+    verdict_any = check_behaviour(trig[0].plan, ann, trial.case) if (positive and trig) else None
     scores_known = any(c.max_score is not None for c in cycles)
     memory_hit = (any(_memory_ok(c.memory_in, ann) for c in window_cycles)
                   if ann.memory else None)
@@ -141,6 +150,10 @@ def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRE
         "off_window_triggers": len(trig) - len(inwin),
         "channels": sorted(got),
         "channel_recall": (len(expected & got) / len(expected)) if (positive and hit and expected) else None,
+        "right_behaviour": verdict.right if verdict else None,
+        "behaviour_failed": verdict.failed if verdict else [],
+        "behaviour_checks": verdict.checks if verdict else {},
+        "right_behaviour_anytime": verdict_any.right if verdict_any else None,
         "n_cycles": len(cycles),
         "failed_cycles": sum(c.failed for c in cycles),
         "signature": [memory_hit, threshold_hit, hit],
@@ -232,6 +245,11 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         nt = [t for t in pos if anns[t["case"]].need == need]
         by_need[need] = {"trials": len(nt), "recall": _ratio(sum(t["outcome"] == "TP" for t in nt), len(nt))}
     ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
+    checks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    for t in pos:
+        for chan, ok in t["behaviour_checks"].items():
+            checks[chan][0] += ok
+            checks[chan][1] += 1
     any_tp = sum(t["triggered_anytime"] for t in pos)
     any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
     out: dict[str, Any] = {
@@ -254,6 +272,12 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         "early_trigger_rate": _ratio(sum(t["early_trigger"] for t in pos), len(pos)),
         "off_window_triggers_per_trial": _ratio(sum(t["off_window_triggers"] for t in trials), len(trials)),
         "channel_recall": statistics.fmean(ch) if ch else None,
+        # a TP with no applicable check (no expected channel) has no verdict: not counted right
+        "right_behaviour_rate": _ratio(sum(t["right_behaviour"] is True for t in pos), len(pos)),
+        "wrong_reason_hits": sum(t["right_behaviour"] is False for t in pos),
+        "right_behaviour_rate_anytime": _ratio(sum(t["right_behaviour_anytime"] is True for t in pos), len(pos)),
+        "wrong_reason_hits_anytime": sum(t["right_behaviour_anytime"] is False for t in pos),
+        "behaviour_checks": {k: {"passed": v[0], "of": v[1]} for k, v in sorted(checks.items())},
         "pairs": pairs,
         "consistency": consistency,
         "consistency_counts": dict(Counter(consistency.values())),

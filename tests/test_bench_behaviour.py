@@ -1,0 +1,123 @@
+"""Score what fired: the matching rule on constructed plans, with the answers worked out by hand.
+
+The official-format fixture of tests/test_bench_official.py gives two should-trigger sessions:
+SES-01 (reference: gesture "Arms Welcome", locomotion "向 User 前进 1m" = move forward, dialogue)
+and SES-02 (gesture "PALMS UP-HIGH", locomotion "无" = explicitly none, dialogue).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from proact.bench.__main__ import main
+from proact.bench.behaviour import (
+    check_behaviour,
+    gesture_labels,
+    normalise_label,
+    parse_locomotion,
+    reference_labels,
+)
+from proact.bench.cases import load_suite
+from proact.bench.logs import Trial, read_log, write_log
+from proact.bench.replay import case_annotation
+from proact.bench.scoring import score_log
+from proact.errors import CaseError
+from tests.test_bench_official import OFFICIAL, _write, fixture, needs_official
+
+
+def plan(gesture="", speech="", loco=()):
+    return {"motion_intent": gesture, "dialogue_prefill": speech,
+            "locomotion": [{"action": a, "direction": d, "magnitude": 1.0} for a, d in loco]}
+
+
+@pytest.fixture()
+def anns(tmp_path):
+    return {c.id: case_annotation(c) for c in load_suite(_write(tmp_path, fixture()))}
+
+
+def test_labels_and_locomotion_parse():
+    assert normalise_label("HANDS CROSS（轻度，表示“先别”）") == "hands cross"
+    assert normalise_label("  FOREFINGER   POINT (at the watch) ") == "forefinger point"
+    assert parse_locomotion("向 User 前进 1.5m") == ("move", "forward")
+    assert parse_locomotion("右转 120°") == ("turn", "right")
+    assert parse_locomotion("0.3m 前倾") == ("move", "forward")
+    assert parse_locomotion("turn left a little") == ("turn", "left")
+    assert parse_locomotion("无") == "none" and parse_locomotion(None) is None
+    with pytest.raises(CaseError, match="SES-99.*names no known movement"):
+        parse_locomotion("跳舞", "SES-99")
+    assert gesture_labels("open both arms with palms up to welcome") == ["arms welcome", "palms up-high"]
+    assert gesture_labels("cross both arms in front of the chest") == ["hands cross"]
+    assert gesture_labels("shake the user's hand") == ["hand shake"]
+    # whole words: "point" is not inside "disappointed", a wave is no label of the vocabulary
+    assert gesture_labels("look disappointed") == [] and gesture_labels("raise the right hand and wave") == []
+
+
+def test_constructed_verdicts(anns):
+    a1, a2 = anns["SES-01"], anns["SES-02"]
+    assert reference_labels(a1) == ["arms welcome"] and reference_labels(a2) == ["palms up-high"]
+    # everything right: welcome gesture, speech, a forward step
+    v = check_behaviour(plan("open both arms to welcome", "Welcome back!", [("move", "forward")]), a1)
+    assert v.checks == {"dialogue": True, "gesture": True, "locomotion": True} and v.right is True
+    # a gesture where speech was expected (and no movement): a wrong-reason hit
+    v = check_behaviour(plan("open both arms to welcome"), a1)
+    assert v.right is False and v.failed == ["dialogue", "locomotion"]
+    # the wrong gesture label, the wrong direction
+    v = check_behaviour(plan("raise the right hand and wave", "Hi!", [("move", "backward")]), a1)
+    assert v.failed == ["gesture", "locomotion"]
+    # a turn is not a forward move
+    assert check_behaviour(plan("welcome", "Hi", [("turn", "left")]), a1).failed == ["locomotion"]
+    # explicit 无: any movement is wrong, idle is fine
+    assert check_behaviour(plan("palms up", "I'm here.", [("idle", "none")]), a2).right is True
+    assert check_behaviour(plan("palms up", "I'm here.", [("move", "forward")]), a2).failed == ["locomotion"]
+    # a trap has no expected channel and no reference: no verdict, never a pass
+    assert check_behaviour(plan("wave", "hi"), anns["SES-03"]).right is None
+
+
+def test_scoring_reports_right_behaviour_beside_recall(tmp_path, anns):
+    """Hand count: SES-01 r0 right, r1 a gesture alone (no speech, no step: wrong reason), r2 a miss;
+    SES-02 r0 right (its first in-window trigger decides, the later wave does not), r1 moves where
+    the reference says 无 (wrong reason), r2 a miss. Recall 4/6, right behaviour 2/6."""
+    def trial(case, rep, fired):
+        cycles = []
+        for k, (t_end, p) in enumerate(fired):
+            cycles.append({"k": k, "t_start": t_end - 1, "t_end": t_end, "max_score": 5 if p else 1,
+                           "action": bool(p), "channels": [], "failed": False, "plan": p or plan()})
+        return Trial("x", case, rep, cycles)
+
+    a1, a2 = anns["SES-01"], anns["SES-02"]
+    mid1, mid2 = (a1.t0 + a1.t1) / 2, (a2.t0 + a2.t1) / 2
+    good1 = plan("welcome with open arms", "Welcome back!", [("move", "forward")])
+    good2 = plan("palms up, slowly", "I'm here with you.")
+    trials = [trial("SES-01", 0, [(mid1, good1)]), trial("SES-01", 1, [(mid1, plan("welcome with open arms"))]),
+              trial("SES-01", 2, [(mid1, None)]),
+              trial("SES-02", 0, [(mid2, good2), (a2.t1, plan("wave"))]),
+              trial("SES-02", 1, [(mid2, plan("palms up", "here", [("move", "forward")]))]),
+              trial("SES-02", 2, [(mid2, None)])]
+    header = {"condition": "x", "repeats": 3, "cases": {k: json.loads(v.model_dump_json()) for k, v in anns.items()
+                                                         if k != "SES-03"}}
+    m = score_log(read_log(write_log(tmp_path / "x.jsonl", header, trials)))
+    assert (m["TP"], m["FN"]) == (4, 2) and m["recall"] == pytest.approx(4 / 6)
+    assert m["right_behaviour_rate"] == pytest.approx(2 / 6) and m["wrong_reason_hits"] == 2
+    assert m["behaviour_checks"] == {"dialogue": {"passed": 3, "of": 4}, "gesture": {"passed": 4, "of": 4},
+                                     "locomotion": {"passed": 2, "of": 4}}
+    assert [t["right_behaviour"] for t in m["trials"]] == [True, False, None, True, False, None]
+
+
+def test_heuristic_on_the_fixture_end_to_end(tmp_path):
+    run = tmp_path / "run"
+    assert main(["proactbench", f"suite={_write(tmp_path, fixture())}", "conditions=heuristic", "repeats=1",
+                 f"out={run}", "plots=false"]) == 0
+    m = json.loads((run / "results.json").read_text())["conditions"]["heuristic"]
+    assert m["wrong_reason_hits"] + round(m["right_behaviour_rate"] * 2) == m["TP"]
+
+
+@needs_official
+def test_every_official_reference_parses():
+    cases = load_suite(OFFICIAL)
+    for c in cases:
+        ann = case_annotation(c)
+        if c.positive:
+            assert reference_labels(ann), c.id
+            parse_locomotion(ann.official.reference_actions.locomotion, c.id)
