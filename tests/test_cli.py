@@ -213,4 +213,4 @@ def test_no_cli_parses_key_value_by_hand() -> None:
     hand = re.compile(r"\.split\(\"=\", 1\)|\.partition\(\"=\"\)")
     offenders = [str(p.relative_to(REPO)) for d in ("proact", "data_prep") for p in (REPO / d).rglob("*.py")
                  if p.name != "cli.py" and hand.search(p.read_text())]
-    assert not offenders or offenders == ["proact/bench/__main__.py"], offenders
+    assert not offenders, offenders

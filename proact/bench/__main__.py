@@ -43,6 +43,7 @@ from proact.bench.official_metrics import export_predictions, log_official_metri
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
+from proact.cli import split_overrides
 from proact.cognitive.conditions import BASELINE_CONDITIONS, get_condition
 from proact.cognitive.llm import make_backend
 from proact.cognitive.memory import NORMALISATION_COUNTS
@@ -62,13 +63,9 @@ and replay that recording offline later with llm=replay cassette=outputs/cassett
 
 
 def parse_kv(argv: list[str]) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for tok in argv:
-        if "=" not in tok:
-            raise ConfigError(f"arguments are key=value, got {tok!r}")
-        k, v = tok.split("=", 1)
-        out[k.strip().lstrip("-").replace("-", "_")] = v.strip()
-    return out
+    """``key=value`` arguments through the one shared parser (values stay text: each command
+    converts and checks its own)."""
+    return {k: v.strip() for k, v in split_overrides(argv).items()}
 
 
 def _bool(v: str) -> bool:
