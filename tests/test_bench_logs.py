@@ -94,3 +94,27 @@ def test_bad_records_name_the_file_line_and_field(tmp_path):
     bad.write_text(json.dumps(head) + "\n")
     with pytest.raises(DataError, match="line 1: bad header: cases.bag_reminder.polarity"):
         read_log(bad)
+
+
+def test_v4_logs_should_interrupt_as_its_own_field_and_v3_still_reads(tmp_path):
+    from proact.bench.__main__ import main
+    from tests.test_bench_official import _write, fixture
+
+    run = tmp_path / "run"
+    assert main(["proactbench", f"suite={_write(tmp_path, fixture())}", "conditions=heuristic", "repeats=1",
+                 f"out={run}", "plots=false"]) == 0
+    path = run / "logs" / "heuristic.jsonl"
+    lines = [json.loads(x) for x in path.read_text().splitlines()]
+    cycles = [x for x in lines if x.get("type") == "cycle"]
+    assert lines[0]["schema_version"] == 4 and cycles
+    assert all(c["should_interrupt"] is c["plan"]["should_interrupt"] for c in cycles)
+    # the same log as version 3 wrote it: no field; it reads, and falls back to the enforced plan
+    lines[0].update(schema_version=3, log_format=LOG_FORMATS[3])
+    for c in cycles:
+        del c["should_interrupt"]
+        c["plan"]["should_interrupt"] = c["k"] == 0  # distinguishable: only cycle 0 interrupts
+    old = tmp_path / "v3.jsonl"
+    old.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    log = read_log(old)
+    got = [(c.should_interrupt, c.interrupts) for t in log.trials.values() for c in t.cycles]
+    assert got == [(None, c["k"] == 0) for c in cycles]

@@ -14,6 +14,10 @@ Versions (``schema_version``; :mod:`proact.bench.logs` reads every one listed he
   imported official session, ``official`` (its labels). Cycle lines are unchanged
   (``should_interrupt`` is in the logged ``raw`` and enforced ``plan``). Older logs read with
   these fields empty.
+* 4: ``log_format: "proactbench-log/4"``: each cycle adds ``should_interrupt`` (the enforced
+  plan's, on which the official rule "interrupt only at score 5" is enforced), its own field
+  so that scoring and export need not dig into the plan. Older logs read with it ``None``
+  (not recorded); :attr:`LoggedCycle.interrupts` then falls back to the enforced plan.
 
 Free-form snapshots of the Cognitive System's own records stay mappings: ``plan``/``raw``
 are ``BehaviorPlan.model_dump()`` output, ``inputs`` the cycle's input summary, ``rules``
@@ -29,8 +33,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from proact.bench.cases import MemoryEvidence, OfficialLabels
 from proact.cognitive.trigger import TRIGGER_THRESHOLD
 
-SCHEMA_VERSION = 3
-LOG_FORMATS: dict[int, str] = {1: "proactbench-log/1", 2: "proactbench-log/2", 3: "proactbench-log/3"}
+SCHEMA_VERSION = 4
+LOG_FORMATS: dict[int, str] = {v: f"proactbench-log/{v}" for v in (1, 2, 3, 4)}
 LOG_FORMAT = LOG_FORMATS[SCHEMA_VERSION]
 
 
@@ -104,11 +108,19 @@ class LoggedCycle(_Record):
     action: bool = False
     channels: list[str] = Field(default_factory=list)
     triggered: bool = False
+    should_interrupt: bool | None = None  # the enforced plan's (None: a log before version 4)
     failure: str | None = None
     failure_kind: str | None = None
     tokens: CycleTokens | None = None
     latency_s: dict[str, float] = Field(default_factory=dict)
     attempts: dict[str, int] = Field(default_factory=dict)
+
+    @property
+    def interrupts(self) -> bool:
+        """Whether this cycle's enforced plan interrupts the user (any schema version)."""
+        if self.should_interrupt is not None:
+            return self.should_interrupt
+        return bool(self.plan.get("should_interrupt", False))
 
 
 class TrialRecord(_Record):

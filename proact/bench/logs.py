@@ -92,7 +92,10 @@ def write_log(path: Path, header: LogHeader | Mapping[str, Any], trials: Iterabl
         fh.write(_dumps(head.model_dump(mode="json")) + "\n")
         for trial in sorted(trials, key=lambda tr: (tr.case, tr.repeat)):
             for cyc in sorted(map(_as_cycle, trial.cycles), key=lambda c: c.k):
-                line = {"type": "cycle", "case": trial.case, "repeat": trial.repeat, **cyc.model_dump(mode="json")}
+                # a cycle of an older log never had the field: rewriting it does not invent one
+                drop = {"should_interrupt"} if cyc.should_interrupt is None else set()
+                line = {"type": "cycle", "case": trial.case, "repeat": trial.repeat,
+                        **cyc.model_dump(mode="json", exclude=drop)}
                 fh.write(_dumps(line) + "\n")
             rec = TrialRecord(case=trial.case, repeat=trial.repeat, n_cycles=len(trial.cycles))
             fh.write(_dumps(rec.model_dump(mode="json")) + "\n")

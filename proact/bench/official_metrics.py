@@ -77,7 +77,8 @@ def cycle_prediction(cyc: LoggedCycle, plan: Literal["enforced", "raw"] = "enfor
     return {"scores": p.scores.official(),
             "actions": {"DialogueContext": p.dialogue_prefill, "GestureIntention": p.motion_intent,
                         "LocomotionControl": _locomotion(p)},
-            "should_interrupt": bool(p.should_interrupt)}
+            # the enforced reading is the logged field (schema 4), the raw one the model's own
+            "should_interrupt": bool(p.should_interrupt) if plan == "raw" else cyc.interrupts}
 
 
 def check_exportable(log: RunLog) -> None:

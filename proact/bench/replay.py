@@ -131,6 +131,7 @@ def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_cap
         action=action,
         channels=channels,
         triggered=d["triggered"],
+        should_interrupt=bool(d["plan"].get("should_interrupt", False)),
         failed=d["failure"] is not None,
         failure=d["failure"],
         failure_kind=d["failure_kind"],
