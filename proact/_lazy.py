@@ -31,6 +31,9 @@ EXTRA_OF: dict[str, str] = {
     "openpyxl": "eval",
     "wandb": "wandb",
     "nbclient": "notebooks",
+    "webrtcvad": "live",
+    "fastapi": "live",
+    "uvicorn": "live",
 }
 
 

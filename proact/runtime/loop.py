@@ -50,6 +50,7 @@ from proact.audio.streaming import StreamingFeatureExtractor
 from proact.core.constants import DEFAULT_TEMPOGRAM, FPS
 from proact.core.export import check_features
 from proact.errors import ConfigError
+from proact.runtime.interrupt import BargeIn
 from proact.runtime.latency import LatencyStamps
 
 log = logging.getLogger(__name__)
@@ -80,6 +81,10 @@ class RuntimeConfig:
     tempogram: str = DEFAULT_TEMPOGRAM  # must match the generator's checkpoint (checked at start)
     apply_locomotion: bool = True
     channels: tuple[str, ...] = ("gesture", "dialogue", "locomotion")  # plan channels routed
+    # barge-in (proact.runtime.interrupt): a VAD on the user stream stops the agent's speech,
+    # drops stale motion and switches the generator to listening; wall clock only
+    barge_in: bool = False
+    vad: str = "auto"  # auto (WebRTC when installed, else energy) | webrtc | energy
     # intra-op threads of the generator: features, simulator and cognitive loop run beside it,
     # and an oversubscribed torch pool is many times slower than one thread on a busy CPU
     torch_threads: int | None = 1
@@ -92,6 +97,8 @@ class RuntimeConfig:
             raise ConfigError(f"runtime.channels: unknown {sorted(unknown)} (gesture, dialogue, locomotion)")
         if self.chunk_frames <= 0 or self.feed_frames <= 0 or (self.budget_s is not None and self.budget_s <= 0):
             raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
+        if self.barge_in and self.clock != "wall":
+            raise ConfigError("runtime.barge_in reacts to audio as it arrives: it needs clock=wall")
         if self.budget_margin < 1 or self.budget_probe < 1:
             raise ConfigError("runtime.budget_margin must be >= 1 and budget_probe >= 1")
 
@@ -147,6 +154,7 @@ class RuntimeReport:
     gestures_executed: int = 0  # injected intents the generator then generated a chunk under
     dialogue_delivered: int = 0  # prefills the verbal sink recorded
     features: dict = field(default_factory=dict)  # the feature record the runtime computed
+    barge_in: dict | None = None  # proact.runtime.interrupt.BargeIn.summary() when enabled
     chunk_log: list[dict] = field(default_factory=list)
     cycle_log: list[dict] = field(default_factory=list)
     verbal: list[dict] = field(default_factory=list)
@@ -217,6 +225,10 @@ class DualSystemRuntime:
                               "per chunk (window - overlap); build it with window = overlap + chunk_frames")
         self.budget_s = self.cfg.budget_s
         self.stamps = LatencyStamps(self.cfg.feed_frames)
+        self.barge = None
+        if self.cfg.barge_in:
+            ends = [t.t for t in getattr(session, "transcript", []) if t.speaker == "agent"]
+            self.barge = BargeIn(session.sr, self.cfg.vad, verbal_sink, generator, agent_turn_ends=ends)
         dur = session.duration if self.cfg.max_seconds is None else min(session.duration, self.cfg.max_seconds)
         self.n_chunks = int(dur // self.chunk_s)
         if self.n_chunks < 1:
@@ -421,6 +433,9 @@ class DualSystemRuntime:
         def now() -> float:
             return time.perf_counter() - t_origin
 
+        if self.barge is not None:
+            self.barge.clock = now
+
         async def sleep_until(t: float) -> None:
             d = t - now()
             if d > 0:
@@ -435,49 +450,74 @@ class DualSystemRuntime:
         first_ready = asyncio.Event()
         play0_box: list[float] = []
 
+        barge = self.barge
+        # (k, sequence, motion): chunk k made under interruption sequence ``sequence``
+        ready_q: asyncio.Queue = asyncio.Queue()
+
         def features(i: int) -> tuple[np.ndarray, np.ndarray]:
             ya, yu = self._feed_audio(i)
             t0 = time.perf_counter()
+            if barge is not None:
+                ya = barge.step(ya, yu, now())
             out = ext_a.push(ya), ext_u.push(yu)
             self._busy_s += time.perf_counter() - t0
             return out
 
-        async def behavioral() -> None:
+        async def feeder() -> None:
+            """Audio blocks in as they arrive (never waits on the generator, so a barge-in is
+            seen within one block even while a chunk is being generated)."""
             pend_a = np.zeros((0, 181), np.float32)
             pend_u = np.zeros((0, 181), np.float32)
-            i = k = 0
-            flushed = False
-            while k < self.n_chunks:
+            k = 0
+            for i in range(self.n_feeds + 1):
                 if i < self.n_feeds:
                     await sleep_until((i + 1) * self.feed_s)  # this feed step's audio has arrived
                     self.stamps.audio(i, now())
+                    seq0 = barge.sequence if barge is not None else 0
                     fa, fu = await loop.run_in_executor(None, features, i)
-                    i += 1
-                elif not flushed:
-                    fa, fu = ext_a.flush(), ext_u.flush()
-                    flushed = True
+                    if barge is not None and barge.sequence != seq0:
+                        # every queued chunk was made while the agent still spoke: drop them
+                        # (playback holds the last frame until the first listening chunk)
+                        barge.events[-1].stale_chunks_dropped += len(queue)
+                        queue.clear()
                 else:
-                    break
+                    fa, fu = ext_a.flush(), ext_u.flush()
                 pend_a, pend_u = np.concatenate([pend_a, fa]), np.concatenate([pend_u, fu])
                 while len(pend_a) >= n and len(pend_u) >= n and k < self.n_chunks:
-                    ready = now()
-                    self._apply_plan(ready)
-                    intention = getattr(self.gen, "intention", None)
-                    self._generated_under(intention)
-                    ca, cu = pend_a[:n], pend_u[:n]
+                    seq = barge.sequence if barge is not None else 0
+                    await ready_q.put((k, now(), seq, pend_a[:n], pend_u[:n]))
                     pend_a, pend_u = pend_a[n:], pend_u[n:]
-                    t0 = time.perf_counter()
-                    motion = await loop.run_in_executor(None, self.gen.step, ca, cu)
-                    gen_s = time.perf_counter() - t0
-                    self._busy_s += gen_s
-                    if k == 0:
-                        play0_box.append(ready + self.budget_s)
-                        first_ready.set()
-                    deadline = play0_box[0] + k * self.chunk_s
-                    end = now()
-                    chunks.append(ChunkRecord(k, ready, end - gen_s, end, gen_s, deadline, end > deadline, 0, intention))
-                    queue.append((k, np.asarray(motion)))
                     k += 1
+            await ready_q.put(None)
+
+        async def behavioral() -> None:
+            while True:
+                item = await ready_q.get()
+                if item is None:
+                    break
+                k, ready, seq, ca, cu = item
+                self._apply_plan(now())
+                intention = getattr(self.gen, "intention", None)
+                self._generated_under(intention)
+                t0 = time.perf_counter()
+                start = now()
+                motion = await loop.run_in_executor(None, self.gen.step, ca, cu)
+                gen_s = time.perf_counter() - t0
+                self._busy_s += gen_s
+                if k == 0:
+                    play0_box.append(ready + self.budget_s)
+                    first_ready.set()
+                deadline = play0_box[0] + k * self.chunk_s
+                end = now()
+                chunks.append(ChunkRecord(k, ready, start, end, gen_s, deadline, end > deadline, 0, intention))
+                if barge is not None and seq < barge.sequence:
+                    # its audio was complete before the newest barge-in: stale, never played
+                    barge.events[-1].stale_chunks_dropped += 1
+                    log.info("chunk %d (sequence %d) refused: generated before barge-in #%d", k, seq, barge.sequence)
+                    continue
+                if barge is not None and barge.events and seq == barge.sequence:
+                    barge.listening(k, end)
+                queue.append((k, np.asarray(motion)))
             done.set()
 
         stats = {"published": 0, "dropped": 0}
@@ -531,7 +571,7 @@ class DualSystemRuntime:
 
         wall0 = time.perf_counter()
         cog = asyncio.create_task(cognitive())
-        await asyncio.gather(behavioral(), playback())
+        await asyncio.gather(feeder(), behavioral(), playback())
         cog.cancel()
         try:
             await cog
@@ -592,6 +632,7 @@ class DualSystemRuntime:
             latency_median_s=lat_s["median_s"], latency_p95_s=lat_s["p95_s"], latency_frames=int(lat_s["frames"]),
             budget_s=float(self.budget_s if self.budget_s is not None else float("nan")),
             chunk_frames=int(self.cfg.chunk_frames), features=dict(self.features),
+            barge_in=self.barge.summary() if self.barge is not None else None,
             gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
             cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
             plans_applied=dict(self._plans, gesture_skipped=self._skipped_gestures),

@@ -58,6 +58,8 @@ class RecordedSession:
     frames: list[SessionFrame] = field(default_factory=list)
     scenario: str = ""
     path: Path | None = None
+    # ground truth of a barge-in session: session times the user starts talking over the agent
+    barge_in_onsets: list[float] = field(default_factory=list)
 
     @property
     def duration(self) -> float:
@@ -81,6 +83,8 @@ class RecordedSession:
             frames.append({"t": f.t, "caption": f.caption, "jpeg": rel})
         doc = {"version": VERSION, "duration": self.duration, "sr": self.sr, "scenario": self.scenario,
                "audio": "audio.wav", "transcript": [vars(t) for t in self.transcript], "frames": frames}
+        if self.barge_in_onsets:
+            doc["barge_in_onsets"] = list(self.barge_in_onsets)
         (d / "session.json").write_text(json.dumps(doc, indent=1))
         self.path = d
         return d
@@ -106,8 +110,13 @@ class RecordedSession:
                 frames.append(SessionFrame(float(f["t"]), f.get("caption"), jpeg))
         except (KeyError, TypeError, ValueError, OSError) as exc:
             raise DataError(meta_path, f"malformed transcript/frames entry ({type(exc).__name__}: {exc})") from None
+        try:
+            onsets = sorted(float(t) for t in doc.get("barge_in_onsets", []))
+        except (TypeError, ValueError) as exc:
+            raise DataError(meta_path, f"barge_in_onsets must be a list of seconds ({exc})") from None
         return cls(audio=audio.astype(np.float32), sr=int(sr), transcript=sorted(turns, key=lambda t: t.t),
-                   frames=sorted(frames, key=lambda f: f.t), scenario=str(doc.get("scenario", "")), path=d)
+                   frames=sorted(frames, key=lambda f: f.t), scenario=str(doc.get("scenario", "")), path=d,
+                   barge_in_onsets=onsets)
 
     # the cognitive system's observation types, built lazily (pydantic lives in an extra)
     def cognitive_inputs(self) -> tuple[list, list]:
@@ -167,3 +176,39 @@ def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> 
             scene = int(rng.integers(len(_SCENES)))
         frames.append(SessionFrame(t=float(t), caption=_SCENES[scene]))
     return RecordedSession(audio=audio, sr=sr, transcript=turns, frames=frames, scenario=DEFAULT_SCENARIO)
+
+
+def synthesize_barge_in_session(seconds: float, seed: int = 0, sr: int | None = None, after_s: float = 0.8,
+                                min_turn_s: float = 2.0) -> RecordedSession:
+    """A synthetic session in which the user talks over the agent in every agent turn of at
+    least ``min_turn_s``: ``after_s`` into the turn, a stretch of the user's own speech (from
+    a later user turn) is placed on the user channel, which is silent elsewhere in those turns
+    (no backchannel to confuse the count). ``barge_in_onsets`` holds each planted onset: the
+    first 1 ms the pasted speech is above -50 dBFS, a level no VAD here calls speech.
+    """
+    sess = synthesize_session(seconds, seed=seed, sr=sr)
+    rng = np.random.default_rng(seed)
+    tl = syn.make_timeline(rng, float(seconds))  # the same draws as synthesize_session's
+    sr = sess.sr
+    user_turns = [(a, b) for who, a, b in tl.turns if who == "user" and b - a >= 1.0]
+    if not user_turns:
+        raise ConfigError(f"a {seconds:g} s session has no user turn of 1 s to paste over the agent")
+    onsets, u = [], sess.audio[1]
+    ms = sr // 1000
+    for j, (who, a, b) in enumerate(tl.turns):
+        if who != "agent" or b - a < min_turn_s:
+            continue
+        ua, ub = user_turns[j % len(user_turns)]
+        seg = u[int(ua * sr):int(min(ub, ua + 1.5) * sr)].copy()
+        lo, hi = int(a * sr), int(b * sr)
+        at = int((a + after_s) * sr)
+        seg = seg[:max(0, hi - at)]
+        u[lo:hi] = 0.0
+        u[at:at + len(seg)] = seg
+        rms = np.sqrt(np.mean(seg[: len(seg) // ms * ms].reshape(-1, ms) ** 2, axis=1))
+        loud = np.flatnonzero(rms > 10 ** (-50 / 20))
+        if len(loud):
+            onsets.append(round(at / sr + loud[0] / 1000, 4))
+    sess.audio[1] = u
+    sess.barge_in_onsets = onsets
+    return sess

@@ -230,19 +230,56 @@ class VerbalEvent:
     reply: str | None = None
     latency_s: float | None = None
     error: str | None = None
+    # speech output: when the utterance plays (queued behind the one playing), and what a
+    # barge-in did to it (cut while playing, or flushed from the queue before it started)
+    start_t: float | None = None
+    end_t: float | None = None
+    cut_t: float | None = None
+    flushed: bool = False
+
+
+WORDS_PER_S = 2.5  # speaking rate the output queue assumes for an utterance's duration
 
 
 class LoggingVerbalSink:
-    """Records every dialogue prefill (and logs it) for the report."""
+    """Records every dialogue prefill (and logs it) for the report, and keeps the agent's
+    speech output queue: utterances play one after the other, each for its word count at
+    :data:`WORDS_PER_S`; :meth:`stop` (a barge-in) cuts the one playing and flushes the rest."""
 
     def __init__(self) -> None:
         self.events: list[VerbalEvent] = []
+        self.stops: list[float] = []
 
     async def say(self, t: float, prefill: str, interrupt: bool) -> VerbalEvent:
         ev = VerbalEvent(t=t, prefill=prefill, interrupt=interrupt)
+        busy = [e.end_t for e in self.events if e.end_t is not None and e.cut_t is None and not e.flushed]
+        ev.start_t = max([t, *busy]) if not interrupt else t  # an interrupting line does not queue
+        ev.end_t = ev.start_t + max(1, len(prefill.split())) / WORDS_PER_S
         self.events.append(ev)
         log.info("t=%.1fs dialogue prefill%s: %s", t, " (interrupt)" if interrupt else "", prefill)
         return ev
+
+    def speaking(self, t: float) -> bool:
+        """Whether an utterance is playing at ``t``."""
+        return any(e.start_t is not None and e.start_t <= t < (e.cut_t or e.end_t or t) and not e.flushed
+                   for e in self.events)
+
+    def stop(self, t: float) -> int:
+        """Stop speaking at ``t``: the utterance playing is cut, queued ones are flushed.
+        Returns how many utterances were cut or flushed."""
+        n = 0
+        for e in self.events:
+            if e.flushed or e.cut_t is not None or e.start_t is None or e.end_t is None or e.end_t <= t:
+                continue
+            if e.start_t <= t:
+                e.cut_t = t
+            else:
+                e.flushed = True
+            n += 1
+        self.stops.append(t)
+        if n:
+            log.info("t=%.2fs agent speech stopped: %d utterance(s) cut or flushed", t, n)
+        return n
 
     async def aclose(self) -> None:
         pass
