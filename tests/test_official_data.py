@@ -192,3 +192,94 @@ def test_reader_resamples_and_refuses_bad_files(hierarchy, tmp_path) -> None:
     bad.write_text(format_official_bvh(hierarchy, twisted))
     with pytest.raises(BVHError, match="twisted.bvh.*frame 3.*left_elbow"):
         read_official_bvh(bad)
+
+
+# ---- the layouts and data_prep/prepare_official.py -------------------------------------------
+
+
+def _write_audio_layout(root, hierarchy, names=("pxb_fixed_scene01_body_pose", "pxb_fixed_scene02_body_pose",
+                                                "pxb_fixed_scene03_body_pose"), seconds=10.0, sr=16000):
+    from proact.audio.wav import write_wav
+
+    rng = np.random.default_rng(0)
+    angles = {}
+    for n in names:
+        t = int(seconds * 30)
+        q = 0.3 * np.sin(np.linspace(0, 6, t)[:, None] + rng.uniform(0, 6, 23))
+        angles[n] = q
+        (root / "motion").mkdir(parents=True, exist_ok=True)
+        (root / "motion" / f"{n}.bvh").write_text(format_official_bvh(hierarchy, official_frames(q)))
+        idx = n.split("_")[2]
+        for side in ("left", "right"):
+            write_wav(root / "audio" / f"{idx}_audio_{side}.wav",
+                      (0.1 * rng.standard_normal((1, int(seconds * sr)))).astype(np.float32), sr)
+        (root / "state").mkdir(parents=True, exist_ok=True)
+        (root / "state" / f"{n}.txt").write_text("\n".join(["stand"] * (t // 2) + ["sit"] * (t - t // 2)) + "\n")
+    return angles
+
+
+def test_prepare_official_audio_layout(hierarchy, tmp_path) -> None:
+    import importlib.util
+
+    from proact.data.clips import ClipDataset, read_manifest
+
+    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    src = tmp_path / "raw"
+    angles = _write_audio_layout(src, hierarchy)
+    m = mod.main([f"src={src}", f"out={tmp_path / 'official_audio'}"])
+    assert m["motion_format"]["kind"] == "g1_joint_angles" and m["motion_dim"] == 29
+    assert {s: v["n_clips"] for s, v in m["splits"].items()} == {"train": 2, "val": 2, "test": 2}
+    ds = ClipDataset(tmp_path / "official_audio", "train")
+    item = ds[0]
+    first = read_manifest(tmp_path / "official_audio")["clips"][0]
+    np.testing.assert_allclose(item["motion"][:, :23], angles[first["meta"]["recording"]][:150], atol=1e-6)
+    assert item["audio_agent"].shape == (150, 181) and first["meta"]["state"][:3] == [0, 0, 0]
+
+    (src / "state" / "stray.txt").write_text("stand\n")
+    with pytest.raises(ProactError, match="stray.txt.*extra file"):
+        mod.main([f"src={src}", f"out={tmp_path / 'x'}"])
+    (src / "state" / "stray.txt").unlink()
+    (src / "audio" / "scene02_audio_right.wav").unlink()
+    with pytest.raises(ProactError, match="scene02_audio_right.wav.*missing"):
+        mod.main([f"src={src}", f"out={tmp_path / 'x'}"])
+    assert not (tmp_path / "x").exists()
+
+
+def test_prepare_official_text_layout(hierarchy, tmp_path) -> None:
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    src = tmp_path / "seg"
+    (src / "bvh").mkdir(parents=True)
+    recs = []
+    for label in ("HAND_WAG", "ARMS_REACH"):
+        for k in (1, 2, 3):
+            q = 0.2 * np.sin(np.linspace(0, 3, 90)[:, None] * k) * np.ones((1, 23))
+            (src / "bvh" / f"{label}-{k}.bvh").write_text(format_official_bvh(hierarchy, official_frames(q), fps=60))
+            recs.append({"file_name": f"{label}-{k}.bvh", "label": label, "annotation_intent": f"intent {label} {k}",
+                         "annotation_structure_pose": "pose", "annotation_structure_motion": "motion"})
+    (src / "text.json").write_text(json.dumps(recs + recs[:1]))  # a verbatim repeat is kept once
+    m = mod.main([f"src={src}", f"out={tmp_path / 'official_text'}"])
+    assert m["motion_format"]["kind"] == "g1_joint_angles"
+    assert {s: v["n_clips"] for s, v in m["splits"].items()} == {"train": 2, "val": 2, "test": 2}
+    c = m["clips"][0]
+    assert c["captions"] == ["intent ARMS_REACH 1", "pose", "motion"] and c["meta"]["padded_frames"] == 105
+
+    (src / "text.json").write_text(json.dumps(recs[:-1]))
+    with pytest.raises(ProactError, match="ARMS_REACH-3.bvh.*no text.json record"):
+        mod.main([f"src={src}", f"out={tmp_path / 'y'}"])
+    bad = [dict(r) for r in recs]
+    bad[2]["label"] = "WAVE"
+    (src / "text.json").write_text(json.dumps(bad))
+    with pytest.raises(ProactError, match="text.json.*record 2.*label"):
+        mod.main([f"src={src}", f"out={tmp_path / 'y'}"])
+    bad = [dict(r) for r in recs]
+    bad[1]["annotation_intent"] = "different"
+    (src / "text.json").write_text(json.dumps(recs + bad[1:2]))
+    with pytest.raises(ProactError, match="conflicting annotations"):
+        mod.main([f"src={src}", f"out={tmp_path / 'y'}"])
