@@ -242,3 +242,42 @@ def test_replay_40_cases_3_repeats_from_cassette_within_60s(tmp_path):
     res = json.loads((tmp_path / "results.json").read_text())
     assert res["replay_logs_identical_to_recording"] is True
     assert res["command_wall_s"] <= 60.0, res
+
+
+def test_model_free_conditions_beside_llm_ones_replay_strictly(tmp_path):
+    """A strict replay gives heuristic/behavioral_only no backend: no cassette is looked up for them
+    (it used to fail on heuristic/<case>.json, a file a recording never writes)."""
+    from proact.bench.scripted import scripted_responder
+    from proact.cognitive.llm.loopback import LLMTestServer
+
+    conds = "full,heuristic,behavioral_only"
+    with LLMTestServer(responder=scripted_responder) as srv:
+        assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
+                     f"cassette={tmp_path / 'cas'}", "cassette_mode=record", "cases=hot_kettle_warning",
+                     "repeats=1", f"conditions={conds}", f"out={tmp_path / 'rec'}", "plots=false"]) == 0
+    assert sorted(p.name for p in (tmp_path / "cas").iterdir()) == ["cassette.json", "full"]
+    assert main(["proactbench", "llm=replay", f"cassette={tmp_path / 'cas'}", "cases=hot_kettle_warning",
+                 "repeats=1", f"conditions={conds}", f"out={tmp_path / 'rep'}", "plots=false"]) == 0
+    for c in conds.split(","):
+        rec, rep = ((tmp_path / d / "logs" / f"{c}.jsonl").read_text().splitlines()[1:] for d in ("rec", "rep"))
+        assert rec == rep and rec, c
+
+
+@pytest.mark.slow
+def test_replay_official_40_every_condition_3_trials_within_60s(tmp_path):
+    """The issue-14 target: the authors' 40 sessions x every condition x 3 trials, recorded once
+    against the loopback server, then replayed strictly from the cassettes in <= 60 s."""
+    import subprocess
+    import sys
+
+    from tests.test_bench_official import OFFICIAL
+
+    if not OFFICIAL.is_file():
+        pytest.skip(f"official ProActBench not present at {OFFICIAL}")
+    script = Path(__file__).resolve().parents[1] / "experiments" / "proactbench_ablation" / "replay_timing.py"
+    proc = subprocess.run([sys.executable, str(script), "conditions=all", "suite=official", f"out={tmp_path}"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert len(res["conditions"]) == 7 and res["replay_logs_identical_to_recording"] is True
+    assert res["command_wall_s"] <= 60.0, res

@@ -111,20 +111,26 @@ def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, di
         return (lambda c, i, r: None), {"kind": "none"}, None
     if not needs:
         return (lambda c, i, r: None), {"kind": llm}, None
+    model_free = {c for c in conditions if not get_condition(c).needs_model}
+
+    def only_models(factory: Any) -> Any:
+        # a model-free condition beside LLM ones gets no backend (and so no cassette to miss)
+        return lambda c, i, r: None if c in model_free else factory(c, i, r)
+
     if llm == "replay":
         if not cassette:
             raise ConfigError("llm=replay needs cassette=DIR (a folder recorded with cassette_mode=record)")
         cdir = CassetteDir(cassette, mode="strict")
         desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url}
-        return cdir.backend, desc, cdir
+        return only_models(cdir.backend), desc, cdir
     inner = make_backend(_live_backend_cfg(args, llm))
     desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", "")}
     if cassette:
         mode = args.get("cassette_mode", "replay")
         cdir = CassetteDir(cassette, mode=mode, inner=inner)
         desc["cassette_mode"] = mode
-        return cdir.backend, desc, cdir
-    return (lambda c, i, r: inner), desc, None
+        return only_models(cdir.backend), desc, cdir
+    return only_models(lambda c, i, r: inner), desc, None
 
 
 def cmd_proactbench(args: dict[str, str]) -> int:

@@ -196,7 +196,7 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
     await asyncio.gather(*(one(cond, case) for cond in cfg.conditions for case in cases))
     timing = {"replay_wall_s": time.perf_counter() - t0,
               "mean_cycle_wall_ms": 1e3 * sum(cycle_wall) / len(cycle_wall) if cycle_wall else None,
-              "max_tasks_in_flight": flight["max"], "concurrency": cfg.concurrency}
+              "cycles": sum(len(t.cycles) for ts in out.values() for t in ts), "max_tasks_in_flight": flight["max"], "concurrency": cfg.concurrency}
     return out, timing
 
 
