@@ -40,11 +40,9 @@ if str(REPO) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from proact.cli import parse_overrides  # noqa: E402
-from proact.core.constants import FPS  # noqa: E402
-from proact.data.bvh.convert import resample  # noqa: E402
+from proact.cli import parse_overrides, run_cli  # noqa: E402
 from proact.data.bvh.parse import read_bvh  # noqa: E402
-from proact.errors import BVHError, ConfigError, RobotError  # noqa: E402
+from proact.errors import ConfigError, RobotError  # noqa: E402
 from proact.motion.representation import MotionFormat  # noqa: E402
 from proact.robot.joint_maps import LEG_FRAMES, MAP_FIELDS, parse_map_arg  # noqa: E402
 from proact.robot.retarget import RetargetConfig, Retargeter, json_safe, retarget_corpus  # noqa: E402
@@ -59,6 +57,7 @@ from proact.robot.retarget.report import (  # noqa: E402
     report_verdict,
     sim_check,
 )
+from proact.robot.retarget.source import at_retarget_fps, auto_source_scale  # noqa: E402
 from proact.robot.sim import render_strip  # noqa: E402
 
 log = logging.getLogger("retarget_to_g1")
@@ -105,16 +104,11 @@ def retarget_clip_corpus(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> R
 
 def retarget_bvh_file(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> RetargetRun:
     """bvh=<file>: the file resampled to 30 fps, retargeted into ``out/g1_motion.npz``."""
-    motion = read_bvh(a["bvh"])
-    if motion.num_frames == 0:
-        raise BVHError(a["bvh"], "has no frames (Frames: 0): nothing to retarget")
-    if abs(motion.fps - FPS) > 1e-6:
-        motion = resample(motion, FPS)
+    motion = at_retarget_fps(read_bvh(a["bvh"]))
     skeleton = motion.skeleton
     rot, root = motion.local_rotmats(), motion.root_positions()
     if a["source_scale"] == "auto":
-        # a figure taller than 5 "metres" is in centimetres (SeG, Mixamo, CMU exports)
-        cfg.source_scale = 0.01 if float(np.ptp(skeleton.rest_positions(), axis=0).max()) > 5.0 else 1.0
+        cfg.source_scale = auto_source_scale(skeleton)
         log.info("BVH units: source_scale=%s (from the rest skeleton's extent)", cfg.source_scale)
     else:
         cfg.source_scale = float(a["source_scale"])
@@ -195,6 +189,4 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    from proact.cli import run_cli
-
     run_cli(main)

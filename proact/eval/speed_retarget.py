@@ -30,6 +30,14 @@ from typing import Any
 
 import numpy as np
 
+from proact.data.bvh.parse import read_bvh
+from proact.data.clips import SPLITS, load_clips, read_manifest
+from proact.errors import ConfigError
+from proact.eval.speed import limit_threads
+from proact.motion.representation import MotionFormat
+from proact.robot.retarget import RetargetConfig, Retargeter
+from proact.robot.retarget.source import at_retarget_fps, auto_source_scale
+
 DEFAULTS: dict[str, Any] = {
     "corpus": "data/synthdyad",
     "bvh": None,
@@ -52,12 +60,9 @@ _W: dict[str, Any] = {}  # per-worker state
 
 
 def _load(corpus: str, max_clips: int | None) -> tuple[Any, list[np.ndarray]]:
-    from proact.data.clips import SPLITS, load_clips, read_manifest
-    from proact.motion.representation import MotionFormat
-
     root = Path(corpus)
     if not (root / "manifest.json").exists() and root.name == "synthdyad":
-        from proact.training.data import prepare_corpus
+        from proact.training.data import prepare_corpus  # imports lightning
 
         prepare_corpus(root)  # the built-in corpus is generated on first use
     manifest = read_manifest(root)  # DataError naming the file when the corpus is missing
@@ -67,9 +72,6 @@ def _load(corpus: str, max_clips: int | None) -> tuple[Any, list[np.ndarray]]:
 
 
 def _worker_init(corpus: str, max_clips: int | None, overrides: dict[str, Any], mjcf: str | None) -> None:
-    from proact.eval.speed import limit_threads
-    from proact.robot.retarget import RetargetConfig, Retargeter
-
     limit_threads(1)
     fmt, xs = _load(corpus, max_clips)
     _W.update(fmt=fmt, xs=xs, rt=Retargeter(fmt.skeleton, RetargetConfig(**overrides), mjcf=mjcf))
@@ -81,8 +83,6 @@ def _worker_run(i: int) -> int:
 
 
 def _bvh_paths(spec: Any) -> list[Path]:
-    from proact.errors import ConfigError
-
     out: list[Path] = []
     for part in str(spec).split(","):
         p = Path(part.strip())
@@ -95,18 +95,10 @@ def _bvh_paths(spec: Any) -> list[Path]:
 
 def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str, Any]]:
     """One row per configuration over the real files (median fps over files)."""
-    from proact.data.bvh.convert import resample
-    from proact.data.bvh.parse import read_bvh
-    from proact.errors import BVHError
-    from proact.robot.retarget import RetargetConfig, Retargeter
-
     clips = []
     for p in _bvh_paths(cfg["bvh"]):
-        m = read_bvh(p)
-        if m.num_frames == 0:
-            raise BVHError(p, "has no frames (Frames: 0)")
-        m = resample(m, 30)
-        scale = 0.01 if float(np.ptp(m.skeleton.rest_positions(), axis=0).max()) > 5.0 else 1.0
+        m = at_retarget_fps(read_bvh(p))
+        scale = auto_source_scale(m.skeleton)
         clips.append((p.name, m.skeleton, m.local_rotmats(), m.root_positions(), scale))
     rows = []
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
@@ -140,9 +132,6 @@ def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str
 
 
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
-    from proact.errors import ConfigError
-    from proact.robot.retarget import RetargetConfig, Retargeter
-
     names = [cfg["configs"]] if isinstance(cfg["configs"], str) else list(cfg["configs"])
     if cfg.get("bvh"):
         unknown = [n for n in names if n not in CONFIGS]

@@ -32,6 +32,7 @@ from proact._lazy import require
 from proact.errors import RobotError
 from proact.motion.g1_format import G1_23_JOINTS
 from proact.motion.g1_format import G1MotionFormat as G1MotionFormat  # re-exported: moved to the motion layer
+from proact.motion.skeleton import Skeleton
 
 if TYPE_CHECKING:  # pragma: no cover
     import mujoco
@@ -423,8 +424,6 @@ def g1_23_skeleton():
     the skeleton's joints line up with :class:`G1MotionFormat` angles. Offsets are rest
     (zero-angle) positions relative to the parent, in world axes (Z up, metres).
     """
-    from proact.motion.skeleton import Skeleton
-
     mujoco = require("mujoco")
     g = load_g1(floating=False, proxies=False, meshes=False)
     m = g.model

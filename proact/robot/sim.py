@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from proact._lazy import require
+from proact.core.constants import FPS
 from proact.errors import RobotError
 from proact.robot.g1 import (
     DEFAULT_KD,
@@ -46,11 +47,10 @@ from proact.robot.g1 import (
     G1Model,
     g1_from_spec,
     g1_spec,
+    load_g1,
     resolve_g1_mjcf,
 )
-from proact.robot.locomotion import LocomotionAdapter, LocomotionCommand, LocomotionConfig
-
-FPS = 30
+from proact.robot.locomotion import LocomotionAdapter, LocomotionBusy, LocomotionCommand, LocomotionConfig
 
 
 @dataclass
@@ -413,8 +413,6 @@ class SimG1:
         passes their time; commands the adapter refuses are recorded in
         ``self.loco.rejected`` and do not stop the run.
         """
-        from proact.robot.locomotion import LocomotionBusy
-
         x = np.asarray(joint_targets, dtype=float)
         if x.ndim != 2 or x.shape[1] not in (self.g1.nj, len(self.upper)):
             raise RobotError(f"joint_targets must be (T,23) or (T,11), got {x.shape}")
@@ -501,7 +499,6 @@ def render_strip(
     to a skeleton render. ``pelvis_poses``: optional (N,3) x, y, yaw.
     """
     mujoco = require("mujoco", "G1 renders")
-    from proact.robot.g1 import load_g1
 
     angles = np.atleast_2d(np.asarray(angles, dtype=float))
     g = load_g1(mjcf, floating=True, proxies=False, floor=True, light=True)

@@ -11,8 +11,7 @@ import numpy as np
 
 from proact._lazy import require
 from proact.core.constants import FPS
-from proact.data.bvh import convert as bvh_mod
-from proact.errors import BVHError, ConfigError, RetargetError
+from proact.errors import ConfigError, RetargetError
 from proact.motion.rotations import rotmat_to_quat
 from proact.robot.ik_task import TaskRow, stacked_frame_task
 from proact.robot.joint_maps import ROBOT_FRAMES
@@ -20,6 +19,7 @@ from proact.robot.limbs import bone_directions, limb_direction_errors
 from proact.robot.retarget.box_limit import joint_box_limit
 from proact.robot.retarget.config import RetargetConfig, RetargetResult
 from proact.robot.retarget.geometry import rot_z
+from proact.robot.retarget.source import at_retarget_fps
 from proact.robot.retarget.targets import TargetBuilder
 
 
@@ -347,9 +347,6 @@ class Retargeter(TargetBuilder):
     def retarget_bvh(self, motion: Any, progress: bool | str = False) -> RetargetResult:
         """A :class:`proact.data.bvh.BVHMotion` (any frame rate; resampled to 30 fps)."""
 
-        if motion.num_frames == 0:
-            raise BVHError(motion.path, "has no frames (Frames: 0): nothing to retarget")
-        if abs(motion.fps - FPS) > 1e-6:
-            motion = bvh_mod.resample(motion, FPS)
+        motion = at_retarget_fps(motion)
         return self.retarget(motion.local_rotmats(), motion.root_positions(), progress=progress)
 
