@@ -12,7 +12,7 @@ import pytest
 
 from proact.bench.__main__ import main
 from proact.bench.logs import read_log
-from proact.bench.official_metrics import export_predictions, official_metrics
+from proact.bench.official_metrics import export_predictions, log_official_metrics, official_metrics
 from proact.errors import DataError
 from tests.test_bench_official import _write, fixture
 
@@ -130,3 +130,22 @@ def test_failed_cycles_export_as_observed_no_decision(tmp_path):
     d = export_predictions(read_log(path))
     c = d["runs"][0]["cycles"][0]
     assert c["scores"] == dict.fromkeys(DIMS, 1) and not any(c["actions"].values()) and not c["should_interrupt"]
+
+
+def test_llm_condition_raw_plans_show_the_violations_the_policy_corrected(tmp_path):
+    """The full condition through the real loopback server and openai SDK, answered by a scripted
+    stand-in that breaks both official rules: the raw export lists violations of both kinds, the
+    enforced export none, and both give the same official decisions."""
+    from proact.bench.scripted import scripted_rule_breaker
+    from proact.cognitive.llm.loopback import LLMTestServer
+
+    src, run = _write(tmp_path, fixture()), tmp_path / "run"
+    with LLMTestServer(responder=scripted_rule_breaker) as srv:
+        assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test", f"suite={src}",
+                     "conditions=full", "repeats=3", f"out={run}", "plots=false", "cycle_s=1"]) == 0
+    log = read_log(run / "logs" / "full.jsonl")
+    raw, enforced = (log_official_metrics(log, p)["official"] for p in ("raw", "enforced"))
+    assert raw["violation_counts"]["interruption_requires_score_5"] > 0
+    assert raw["violation_counts"]["action_below_trigger_threshold"] > 0
+    assert enforced["violation_counts"] == {"interruption_requires_score_5": 0, "action_below_trigger_threshold": 0}
+    assert all(c.interrupts is False or (c.max_score or 0) >= 5 for t in log.trials.values() for c in t.cycles)

@@ -59,3 +59,23 @@ def scripted_responder(body: dict[str, Any]) -> dict[str, Any]:
     if top == 5:
         out["dialogue_prefill"] = "I noticed that. Can I help with anything?"
     return out
+
+
+def scripted_rule_breaker(body: dict[str, Any]) -> dict[str, Any]:
+    """:func:`scripted_responder`, but a "model" that breaks the official policy on purpose.
+
+    Deterministically (another digit of the same hash): it interrupts below score 5 and
+    gestures below the trigger threshold, so that ``export-official plan=raw`` shows both
+    violation lists (``interruption_requires_score_5``, ``action_below_trigger_threshold``)
+    and ``plan=enforced`` shows what the code-enforced policy corrected. NOT a model either.
+    """
+    out = scripted_responder(body)
+    if "should_interrupt" not in out:
+        return out
+    digest = hashlib.sha256(_text(body).encode()).hexdigest()
+    top = max(out["scores"].values()) if isinstance(out.get("scores"), dict) else None
+    if int(digest[20], 16) < 6:  # ~3 in 8 cycles
+        out["should_interrupt"] = True
+        if top is not None and top < TRIGGER_THRESHOLD:
+            out["motion_intent"] = f"Wave both hands to get attention ({digest[21:25]})"
+    return out
