@@ -34,6 +34,7 @@ EXTRA_OF: dict[str, str] = {
     "webrtcvad": "live",
     "fastapi": "live",
     "uvicorn": "live",
+    "websockets": "live",
 }
 
 

@@ -164,7 +164,8 @@ def test_load_defaults_merges_bases_and_core_constants(tmp_path: Path, monkeypat
         cli.load_defaults("grp/nope")
 
 
-CLI_CONFIGS = ["runtime/check", "runtime/run", "runtime/record_study", "runtime/make_session", "eval/motion",
+CLI_CONFIGS = ["runtime/check", "runtime/run", "runtime/record_study", "runtime/make_session", "runtime/serve",
+               "eval/motion",
                "eval/seams", "eval/speed_features", "eval/speed_cognitive", "analysis/kit", "analysis/analyse",
                "analysis/simulate", "analysis/ratings"]
 
@@ -190,10 +191,13 @@ def test_every_cli_config_loads_and_its_core_values_are_the_constants(name: str)
 
 def test_runtime_defaults_are_what_the_commands_always_used() -> None:
     from proact.cli import load_defaults
-    from proact.core.constants import DEFAULT_FLOW_STEPS
+    from proact.core.constants import DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_TEMPOGRAM
 
     common = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic",
-              "steps": DEFAULT_FLOW_STEPS, "seed": 0, "seconds": None, "out": None, "budget_s": 1.0,
+              "steps": DEFAULT_FLOW_STEPS, "seed": 0, "seconds": None, "out": None,
+              # issue 15: the budget is measured (None), causal features, chunk size and barge-in options
+              "budget_s": None, "tempogram": DEFAULT_TEMPOGRAM, "chunk_frames": 30, "overlap": DEFAULT_OVERLAP,
+              "barge_in": False, "vad": "auto",
               "clock": "fast", "dtype": "auto"}
     assert load_defaults("runtime/check") == {**common, "out": "outputs/runtime/check", "render": True, "waive": "",
                                               "threshold": {}, "sim": {}, "llm": {}}
@@ -203,7 +207,7 @@ def test_runtime_defaults_are_what_the_commands_always_used() -> None:
                                                      "configs": "speech_only,motion,planner,full",
                                                      "cognitive": "auto", "llm": {}}
     assert load_defaults("runtime/make_session") == {"out": None, "seconds": 600.0, "seed": 0}
-    assert isinstance(load_defaults("runtime/check")["budget_s"], float)
+    assert load_defaults("runtime/check")["budget_s"] is None
 
 
 def test_no_cli_parses_key_value_by_hand() -> None:

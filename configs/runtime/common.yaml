@@ -8,7 +8,14 @@ steps: ${core:DEFAULT_FLOW_STEPS}
 seed: 0
 seconds: null            # stop after this many session seconds (null: the whole session)
 out: null
-budget_s: 1.0            # per-chunk compute budget of the streaming generator
+# per-chunk generation budget (s), which is also latency the schedule adds; null = measured
+# at start (RuntimeConfig.budget_margin x the slowest warm-up chunk, at most one chunk)
+budget_s: null
+tempogram: ${core:DEFAULT_TEMPOGRAM}  # audio features; a checkpoint recording another mode is refused
+chunk_frames: 30         # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)
+overlap: ${core:DEFAULT_OVERLAP}
+barge_in: false          # clock=wall: a user VAD stops the agent's speech and drops stale motion
+vad: auto                # barge-in VAD: auto (WebRTC when the live extra is installed) | webrtc | energy
 clock: fast              # fast: as fast as the CPU allows; wall: real time
 # the generator network's dtype: auto = bf16 where the CPU has native bf16 matmuls
 # (or on CUDA), else fp32; the solver state stays fp32 either way

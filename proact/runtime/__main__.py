@@ -14,6 +14,9 @@ Commands::
     record-study  videos of the user study's settings a-d from one session (proact.runtime.study):
                   session=... ckpt=... controlnet=... [configs=speech_only,motion,planner,full]
                   [llm.model=... llm.base_url=...] (without a model c/d use the flagged heuristic) [out=...]
+    serve         the motion service: FastAPI/uvicorn, WebSocket /motion, HTTP /health /audio /intention
+                  /interrupt (proact.runtime.serve): ckpt=... [session=live:600] [host=127.0.0.1 port=8765]
+                  [chunk_frames=30] [barge_in=true] [max_queue=60]
     analyse       user-study statistics (python -m proact.analysis analyse): observer_sheet=... observer_key=...
                   participant_sheet=... participant_key=... [out=...] (or the older pairwise=<csv> likert=<csv>)
 
@@ -36,7 +39,7 @@ from proact.robot.retarget import Retargeter
 from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
 from proact.runtime.factories import build_cognitive, load_session
 from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
-from proact.runtime.session import synthesize_session
+from proact.runtime.session import live_session, synthesize_session
 from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, RecorderSink
 
 log = logging.getLogger("proact.runtime")
@@ -87,6 +90,10 @@ class RetargetedGenerator:
     def has_controlnet(self) -> bool:
         return bool(self.gen.has_controlnet)
 
+    @property
+    def features(self) -> dict | None:
+        return getattr(self.gen, "features", None)
+
     def limb_direction_p95_deg(self) -> dict[str, float] | None:
         """Per limb, the p95 over every frame streamed since :meth:`reset` of the angle
         (deg) between the human and the robot bone direction in the pelvis heading frame
@@ -102,13 +109,26 @@ class RetargetedGenerator:
         return out or None
 
 
+def _window(cfg: dict) -> dict:
+    """The generator's window/overlap for ``chunk_frames`` new frames per chunk."""
+    return {"window": int(cfg["overlap"]) + int(cfg["chunk_frames"]), "overlap": int(cfg["overlap"])}
+
+
+def runtime_config(cfg: dict, clock: str | None = None) -> RuntimeConfig:
+    """The RuntimeConfig of a command's options (budget_s null: measured at start)."""
+    return RuntimeConfig(clock=clock or cfg["clock"], budget_s=float(cfg["budget_s"]) if cfg["budget_s"] else None,
+                         chunk_frames=int(cfg["chunk_frames"]), tempogram=str(cfg["tempogram"]),
+                         barge_in=bool(cfg["barge_in"]), vad=str(cfg["vad"]),
+                         max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
+
+
 def load_robot_generator(cfg: dict) -> Any:
     """The StreamingGenerator (the ControlNet when given, so intentions work) producing G1 vectors."""
 
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required (a backbone, or controlnet=<model.pt> for intentions)")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"])
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"], **_window(cfg))
     kind = getattr(gen.motion_format, "kind", "")
     if kind == "g1_joint_angles":
         return gen
@@ -127,8 +147,7 @@ def cmd_check(argv: list[str]) -> int:
     session = load_session(cfg["session"], int(cfg["seed"]))
     gen = load_robot_generator(cfg)
     cognitive = build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"])
-    rcfg = RuntimeConfig(clock=cfg["clock"], budget_s=float(cfg["budget_s"]),
-                         max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
+    rcfg = runtime_config(cfg)
     res = run_check(gen, session, cfg["out"], cognitive=cognitive, cognitive_name=str(cfg["cognitive"]),
                     ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(cfg["threshold"]),
                     runtime_cfg=rcfg, sim_cfg=cfg["sim"] or {"meshes": bool(cfg["render"])},
@@ -154,7 +173,7 @@ def cmd_run(argv: list[str]) -> int:
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"])
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"], **_window(cfg))
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)
     rec = RecorderSink()
@@ -166,8 +185,7 @@ def cmd_run(argv: list[str]) -> int:
         sinks += [sock, BVHFileSink(out / "motion.bvh", gen.motion_format)]
     rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
                            motion_sinks=sinks, verbal_sink=LoggingVerbalSink(),
-                           cfg=RuntimeConfig(clock="wall", budget_s=float(cfg["budget_s"]),
-                                             max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None))
+                           cfg=runtime_config(cfg, clock="wall"))
     rep = rt.run()
     np.save(out / "motion.npy", rec.frames())
     (out / "results.json").write_text(json.dumps({"runtime": rep.summary(), "chunk_log": rep.chunk_log,
@@ -202,11 +220,40 @@ def cmd_record_study(argv: list[str]) -> int:
     return 0
 
 
+def cmd_serve(argv: list[str]) -> int:
+    """The motion service (proact.runtime.serve) until the session ends or SIGINT/SIGTERM."""
+    from proact.runtime.serve import serve
+
+    cfg = parse_command(argv, "runtime/serve")
+    spec = str(cfg["session"])
+    session = live_session(spec) if spec.startswith("live:") else load_session(spec, int(cfg["seed"]))
+    ckpt = cfg["controlnet"] or cfg["ckpt"]
+    if not ckpt:
+        raise ConfigError("ckpt=<model.pt> is required")
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"], **_window(cfg))
+    rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
+                           verbal_sink=LoggingVerbalSink(), cfg=runtime_config(cfg, clock="wall"))
+
+    def ready(server: Any) -> None:
+        print(f"motion service on http://{cfg['host']}:{cfg['port']} (WebSocket /motion; python -m "
+              f"proact.runtime.receive --url ws://{cfg['host']}:{cfg['port']}/motion)", flush=True)
+
+    state = serve(rt, host=str(cfg["host"]), port=int(cfg["port"]), max_queue=int(cfg["max_queue"]), on_ready=ready)
+    rep = state.get("report")
+    summary = {"error": state.get("error"), "runtime": rep.summary() if rep is not None else None}
+    if cfg["out"]:
+        Path(cfg["out"]).mkdir(parents=True, exist_ok=True)
+        (Path(cfg["out"]) / "results.json").write_text(json.dumps(summary, indent=1, default=str))
+    print(json.dumps(summary, indent=1, default=str))
+    return 0 if state.get("error") is None else 1
+
+
 def cmd_analyse(argv: list[str]) -> int:
     return analyse_main(["analyse", *argv])
 
 
 COMMANDS = {"check": cmd_check, "run": cmd_run, "make-session": cmd_make_session, "record-study": cmd_record_study,
+            "serve": cmd_serve,
             "analyse": cmd_analyse}
 
 

@@ -47,6 +47,7 @@ class BargeInEvent:
     stale_chunks_dropped: int = 0
     listening_chunk: int | None = None  # first chunk generated after it
     listening_t: float | None = None  # runtime-clock time that chunk was generated
+    kind: str = "user_interrupt"  # user_interrupt (VAD) | manual | agent_self (requested from outside)
 
 
 class BargeIn:
@@ -79,6 +80,7 @@ class BargeIn:
         self._agent_end_t: float | None = None  # where the agent's last speech run ended
         self.sr = int(sr)
         self.verbal, self.gen, self.clock = verbal_sink, generator, clock
+        self.on_event: Callable[[BargeInEvent], None] | None = None  # e.g. the service's broadcast
         self.sequence = 0
         self.events: list[BargeInEvent] = []
         self.user_onsets = 0  # user onsets seen (barge-ins or not)
@@ -131,17 +133,28 @@ class BargeIn:
         if self.events:
             self.events[-1].agent_muted_until = t
 
-    def _barge_in(self, onset_t: float, now: float) -> float:
+    def interrupt(self, t: float, kind: str = "manual", sequence: int | None = None) -> BargeInEvent:
+        """An interrupt requested from outside (the service's ``/interrupt``) at ``t``: the same
+        reaction as a detected barge-in; ``sequence`` (when given) becomes the new number."""
+        if sequence is not None:
+            self.sequence = int(sequence) - 1
+        self._barge_in(t, t, kind)
+        return self.events[-1]
+
+    def _barge_in(self, onset_t: float, now: float, kind: str = "user_interrupt") -> float:
         self.sequence += 1
         self._mute_until = next((t for t in self.turn_ends if t > onset_t), None)
         flushed = int(self.verbal.stop(now)) if self.verbal is not None and hasattr(self.verbal, "stop") else 0
         if self.gen is not None:
             self.gen.set_intention(None)
         self._muted = True
-        ev = BargeInEvent(self.sequence, onset_t, now, self.clock() if self.clock else now, flushed)
+        ev = BargeInEvent(self.sequence, onset_t, now, self.clock() if self.clock else now, flushed, kind=kind)
         self.events.append(ev)
-        log.info("barge-in #%d: user onset at %.2fs, agent speech stopped at %.2fs (%d queued utterances flushed)",
-                 self.sequence, onset_t, now, flushed)
+        if self.on_event is not None:
+            self.on_event(ev)
+        log.info("%s #%d: onset at %.2fs, agent speech stopped at %.2fs (%d utterances cut or flushed)",
+                 "barge-in" if kind == "user_interrupt" else f"interrupt ({kind})", self.sequence, onset_t,
+                 ev.stopped_t, flushed)
         return onset_t
 
     def listening(self, chunk: int, t: float) -> None:

@@ -72,8 +72,9 @@ class RuntimeConfig:
     # latency it adds). None = measured: budget_margin x the slowest of budget_probe warm-up
     # generator calls, at most one chunk (the paper's real-time criterion T_gen < T_motion)
     budget_s: float | None = None
-    budget_margin: float = 1.25
-    budget_probe: int = 4
+    # 1.5 x: a shared 2-core CPU ran a 10-minute session at 1.25 x into 456 late chunks of 600
+    budget_margin: float = 1.5
+    budget_probe: int = 6
     feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
     intention_chunks: int = 2  # chunks a gesture intent stays applied
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
@@ -255,6 +256,12 @@ class DualSystemRuntime:
             self.channels = tuple(c for c in self.channels if c != "gesture")
             log.info("the generator has no ControlNet: gesture intentions are not applied")
         self._skipped_gestures = 0
+        self._stop = False  # request_stop(): end the wall-clock run early, with its report
+
+    def request_stop(self) -> None:
+        """End a wall-clock run at the next audio block (a service shutting down): the loops
+        finish what they hold and the report covers the time run."""
+        self._stop = True
 
     # ------------------------------------------------------------------ shared pieces
     def _extractors(self) -> tuple[Any, Any]:
@@ -469,15 +476,19 @@ class DualSystemRuntime:
             pend_a = np.zeros((0, 181), np.float32)
             pend_u = np.zeros((0, 181), np.float32)
             k = 0
+            seen_seq = 0
             for i in range(self.n_feeds + 1):
+                if self._stop:
+                    break
                 if i < self.n_feeds:
                     await sleep_until((i + 1) * self.feed_s)  # this feed step's audio has arrived
                     self.stamps.audio(i, now())
-                    seq0 = barge.sequence if barge is not None else 0
                     fa, fu = await loop.run_in_executor(None, features, i)
-                    if barge is not None and barge.sequence != seq0:
-                        # every queued chunk was made while the agent still spoke: drop them
+                    if barge is not None and barge.sequence != seen_seq:
+                        # a barge-in (or an interrupt request) since the last block: every
+                        # queued chunk was made while the agent still spoke, drop them
                         # (playback holds the last frame until the first listening chunk)
+                        seen_seq = barge.sequence
                         barge.events[-1].stale_chunks_dropped += len(queue)
                         queue.clear()
                 else:
@@ -524,10 +535,18 @@ class DualSystemRuntime:
         chunks_dropped: dict[int, int] = {}
 
         async def playback() -> None:
-            await first_ready.wait()
+            started = asyncio.create_task(first_ready.wait())
+            ended = asyncio.create_task(done.wait())
+            await asyncio.wait({started, ended}, return_when=asyncio.FIRST_COMPLETED)
+            ended.cancel()
+            if not first_ready.is_set():  # stopped before the first chunk: nothing to play
+                started.cancel()
+                return
             hold = None
             for f in range(self.n_chunks * n):
                 await sleep_until(play0_box[0] + f / FPS)
+                if self._stop and not queue and done.is_set():
+                    break
                 k, off = divmod(f, n)
                 while queue and queue[0][0] < k:
                     queue.popleft()

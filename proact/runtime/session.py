@@ -212,3 +212,16 @@ def synthesize_barge_in_session(seconds: float, seed: int = 0, sr: int | None = 
     sess.audio[1] = u
     sess.barge_in_onsets = onsets
     return sess
+
+
+def live_session(spec: str, sr: int = 16000) -> RecordedSession:
+    """``live:<seconds>``: silent streams of that length, filled as audio arrives (the motion
+    service writes ``POST /audio`` blocks into them at the runtime's current position)."""
+    try:
+        seconds = float(str(spec).split(":", 1)[1])
+    except (IndexError, ValueError):
+        raise ConfigError(f"session={spec}: live:<seconds> needs a number of seconds") from None
+    if not (math.isfinite(seconds) and 0 < seconds <= 6 * 3600):
+        raise ConfigError(f"session={spec}: live:<seconds> needs 0 < seconds <= 21600")
+    return RecordedSession(audio=np.zeros((2, int(round(seconds * sr))), np.float32), sr=sr,
+                           scenario=DEFAULT_SCENARIO)
