@@ -207,8 +207,9 @@ def test_gradcheck_fk_torch_through_expmaps():
 
 def test_motion_core_runs_without_the_data_layer():
     """The skeleton presets (parsed from BVH text), FK, the motion format and its
-    serialisation load nothing from proact.data (or any layer above motion), in a fresh
+    serialisation load nothing from proact.data (or any layer above motion and core), in a fresh
     interpreter where no other test could have imported it already."""
+    import ast
     import subprocess
     import sys
 
@@ -225,4 +226,7 @@ def test_motion_core_runs_without_the_data_layer():
         "print(sorted(m for m in sys.modules if m.startswith('proact.') and not m.startswith('proact.motion')))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "['proact.errors']", out
+    loaded = ast.literal_eval(out.strip())
+    # issue 17: the motion layer stands on the core layer (constants, export format) and errors only
+    assert [m for m in loaded if m != "proact.errors" and m.split(".")[:2] != ["proact", "core"]] == [], out
+    assert "proact.errors" in loaded, out

@@ -23,7 +23,7 @@ import numpy as np
 
 from proact.errors import MotionError
 from proact.motion.bvh_hierarchy import BVHHierarchy, scan_hierarchy
-from proact.motion.rotations import check_finite_array, check_rotmats, expmap_to_rotmat, is_torch
+from proact.motion.rotations import check_finite_array, check_rotmats, expmap_to_rotmat, is_torch, xp_of
 
 
 class Skeleton:
@@ -206,16 +206,7 @@ class Skeleton:
         off = (self.offsets if offsets is None else np.asarray(offsets)).astype(rotmats.dtype)
         lead = np.broadcast_shapes(rotmats.shape[:-3], root_pos.shape[:-1])
         rotmats = np.broadcast_to(rotmats, (*lead, *rotmats.shape[-3:]))
-        world_r = np.empty_like(rotmats)
-        pos = np.empty((*lead, self.num_joints, 3), dtype=rotmats.dtype)
-        world_r[..., 0, :, :] = rotmats[..., 0, :, :]
-        pos[..., 0, :] = np.broadcast_to(root_pos, (*lead, 3))
-        for j in range(1, self.num_joints):
-            p = self.parents[j]
-            wp = world_r[..., p, :, :]
-            pos[..., j, :] = pos[..., p, :] + np.einsum("...ab,...b->...a", wp, off[..., j, :])
-            world_r[..., j, :, :] = wp @ rotmats[..., j, :, :]
-        return (pos, world_r) if return_rotations else pos
+        return self._fk_chain(rotmats, np.broadcast_to(root_pos, (*lead, 3)), off, return_rotations)
 
     def fk_torch(
         self,
@@ -238,16 +229,32 @@ class Skeleton:
             off = torch.as_tensor(offsets, dtype=rotmats.dtype, device=rotmats.device)
         lead = torch.broadcast_shapes(rotmats.shape[:-3], root_pos.shape[:-1])
         rotmats = rotmats.expand(*lead, *rotmats.shape[-3:])
-        root_pos = root_pos.to(rotmats.dtype).expand(*lead, 3)
+        return self._fk_chain(rotmats, root_pos.to(rotmats.dtype).expand(*lead, 3), off, return_rotations)
+
+    def _fk_chain(self, rotmats: Any, root_pos: Any, off: Any, return_rotations: bool) -> Any:
+        """The FK recursion of :meth:`fk` and :meth:`fk_torch` on prepared inputs, NumPy or
+        torch by type: local rotations ``(..., J, 3, 3)`` and root positions ``(..., 3)``
+        broadcast to the same leading dims, offsets ``(J, 3)`` or ``(..., J, 3)``.
+
+        Per-joint results are collected and stacked once (no in-place writes), so torch
+        autograd runs through it. Returns ``(..., J, 3)`` positions (and ``(..., J, 3, 3)``
+        world rotations)."""
+        torch_in = is_torch(rotmats)
         world_r = [rotmats[..., 0, :, :]]
         pos = [root_pos]
         for j in range(1, self.num_joints):
             p = self.parents[j]
             wp = world_r[p]
-            pos.append(pos[p] + (wp @ off[..., j, :, None])[..., 0])
+            # each backend keeps the product it always used, so results stay the same digits
+            if torch_in:
+                step = (wp @ off[..., j, :, None])[..., 0]
+            else:
+                step = np.einsum("...ab,...b->...a", wp, off[..., j, :])
+            pos.append(pos[p] + step)
             world_r.append(wp @ rotmats[..., j, :, :])
-        positions = torch.stack(pos, -2)
-        return (positions, torch.stack(world_r, -3)) if return_rotations else positions
+        xp = xp_of(rotmats)
+        positions = xp.stack(pos, -2)
+        return (positions, xp.stack(world_r, -3)) if return_rotations else positions
 
     def fk_expmap(self, expmap: Any, root_pos: Any) -> Any:
         """FK from exp-maps ``(..., J, 3)``; NumPy or torch by input type."""
