@@ -28,26 +28,47 @@ see :mod:`proact.training.resolvers`); the jobs around the fit live in ``proact/
 from __future__ import annotations
 
 import logging
-import os
 import time
 from pathlib import Path
 from typing import Any
 
+from proact.audio.layout import feature_config
+from proact.core.constants import CONFIG_DIR
 from proact.errors import ConfigError
+from proact.training.export import export_config, write_model
+from proact.training.instantiators import instantiate_group, route_lightning_logs
+from proact.training.report import param_counts, run_results, write_reports
+from proact.training.resolvers import register_resolvers, resolve_config
+from proact.training.resume import resolve_ckpt_path
+from proact.training.shrink import apply_shrink
+from proact.training.validation import validation_loss
 
 log = logging.getLogger("proact.train")
 
-CONFIG_DIR = Path(os.environ.get("PROACT_CONFIG_DIR", Path(__file__).resolve().parents[1] / "configs"))
-
-
 def _loss_history(callbacks: list) -> tuple[list[dict[str, float]], Path | None]:
     """The rows of the run's ``LossHistory`` callback file and its path (none: ``[], None``)."""
-    from proact.training.callbacks import LossHistory
+    from proact.training.callbacks import LossHistory  # imports lightning
 
     cb = next((c for c in callbacks if isinstance(c, LossHistory)), None)
     if cb is None:
         return [], None
     return (LossHistory.read(cb.path) if cb.path.exists() else []), cb.path
+
+
+def _write_outputs(
+    cfg: Any, out_dir: Path, trainer: Any, module: Any, motion_format: Any, callbacks: list
+) -> tuple[dict[str, str], list[dict[str, float]]]:
+    """model.pt (``cfg.export``, rank 0) and the run's files (last.ckpt, model.pt, the loss
+    history) by key, with the loss-history rows."""
+    files: dict[str, str] = {}
+    if (out_dir / "checkpoints" / "last.ckpt").exists():
+        files["last_ckpt"] = str(out_dir / "checkpoints" / "last.ckpt")
+    if cfg.export and trainer.is_global_zero:
+        files["model"] = str(write_model(out_dir / "model.pt", module, motion_format))
+    history, history_path = _loss_history(callbacks)
+    if history_path is not None:
+        files["loss_history"] = str(history_path)
+    return files, history
 
 
 def train(cfg: Any) -> dict:
@@ -62,16 +83,8 @@ def train(cfg: Any) -> dict:
     from lightning.pytorch.utilities import rank_zero_only
     from omegaconf import OmegaConf
 
-    from proact.audio.layout import feature_config
-    from proact.training.data import ensure_corpora
+    from proact.training.data import ensure_corpora  # these two import lightning
     from proact.training.distributed import RankSeed
-    from proact.training.export import export_config, write_model
-    from proact.training.instantiators import instantiate_group, route_lightning_logs
-    from proact.training.report import param_counts, run_results, write_reports
-    from proact.training.resolvers import resolve_config
-    from proact.training.resume import resolve_ckpt_path
-    from proact.training.shrink import apply_shrink
-    from proact.training.validation import validation_loss
 
     route_lightning_logs()
     out_dir = Path(cfg.paths.output_dir)
@@ -120,14 +133,7 @@ def train(cfg: Any) -> dict:
     if cfg.final_validation:
         val["val_loss_final"] = validation_loss(trainer, module, datamodule)
 
-    files: dict[str, str] = {}
-    if (out_dir / "checkpoints" / "last.ckpt").exists():
-        files["last_ckpt"] = str(out_dir / "checkpoints" / "last.ckpt")
-    if cfg.export and trainer.is_global_zero:
-        files["model"] = str(write_model(out_dir / "model.pt", module, info["motion_format"]))
-    history, history_path = _loss_history(callbacks)
-    if history_path is not None:
-        files["loss_history"] = str(history_path)
+    files, history = _write_outputs(cfg, out_dir, trainer, module, info["motion_format"], callbacks)
     results = run_results(cfg, trainer, module, corpus=info.get("corpus"), fit_seconds=fit_seconds,
                           resumed_from=ckpt_path, history=history, val=val, files=files)
     if trainer.is_global_zero:
@@ -138,8 +144,6 @@ def train(cfg: Any) -> dict:
 def main() -> None:
     """Console entry point (`python -m proact.train`, `proact-train`)."""
     import hydra
-
-    from proact.training.resolvers import register_resolvers
 
     register_resolvers()  # `--cfg job --resolve` and the run itself read ${data_info:...}
     if not (CONFIG_DIR / "train.yaml").exists():

@@ -18,6 +18,8 @@ from typing import Any
 import lightning as L
 import torch
 
+from proact.render import render_motion
+
 log = logging.getLogger(__name__)
 
 
@@ -176,10 +178,6 @@ class RenderSamples(L.Callback):
             # only human skeleton formats have a stick figure here; G1 angles need the robot's
             # own kinematics (the deployment check renders those), the .npy is still written
             if (pl_module.motion_format or {}).get("kind") != "human_expmap":
-                continue
-            try:
-                from proact.render import render_motion
-            except ImportError:  # renderer not installed: the .npy is still there
                 continue
             title = f"step {step}" + (f": {captions[i]}" if captions and captions[i] else "")
             out = render_motion(x[i, : self.max_frames].numpy(), pl_module.motion_format,

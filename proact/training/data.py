@@ -10,6 +10,7 @@ from typing import Any
 
 import lightning as L
 
+from proact.data import synthdyad as synthetic
 from proact.errors import ConfigError, DataError
 
 log = logging.getLogger(__name__)
@@ -155,8 +156,6 @@ def prepare_corpus(root: str | Path, seed: int = 0, tempogram: str | None = None
     if root.name not in builders:
         raise DataError(root, "corpus is missing; only synthdyad and synthdyad_text are prepared "
                               "automatically, run the matching data_prep/ script for this one")
-    from proact.data import synthdyad as synthetic
-
     build = getattr(synthetic, builders[root.name], None)
     if build is None:
         raise ConfigError(f"proact.data.synthdyad has no {builders[root.name]}() to prepare {root}")

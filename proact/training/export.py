@@ -6,6 +6,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from proact.training.checkpoint import load_model, save_export
+from proact.training.nets import dit_config_dict
+
 # The weights are in model.pt itself: a loaded export must not look for the backbone file
 # again, nor re-check what was checked when it was trained.
 TRAINING_ONLY_NET_KEYS = ("backbone_ckpt", "expect_preset", "expect_motion_format")
@@ -32,8 +35,6 @@ def export_config(cfg: Any, module: Any, corpus: str | None) -> dict:
     """The plain ``config`` entry of model.pt for a resolved run config and its built module."""
     from omegaconf import OmegaConf
 
-    from proact.training.nets import dit_config_dict
-
     net_cfg = OmegaConf.to_container(cfg.model.net)
     text_encoder = cfg.model.get("text_encoder")
     out = {
@@ -53,8 +54,6 @@ def export_config(cfg: Any, module: Any, corpus: str | None) -> dict:
 def write_model(path: Path, module: Any, motion_format: Mapping[str, Any]) -> Path:
     """Save ``module``'s export to ``path`` and load it back with the checks a user's load
     makes (preset, motion format, hash), so a run never ends on a model.pt that won't load."""
-    from proact.training.checkpoint import load_model, save_export
-
     model_pt = save_export(path, module.export_dict())
     load_model(model_pt, expect_preset=module.export_config["preset"], expect_motion_format=dict(motion_format))
     return model_pt

@@ -11,6 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
+from proact.core.constants import CONFIG_DIR
+from proact.data.clips import CLIP_LEN, FEATURE_DIM, Clip, write_clips
+from proact.motion.representation import MotionFormat
+from proact.motion.skeleton import synthetic_skeleton
+from proact.training.resolvers import register_resolvers
+
 CAPTIONS = {
     "wave": ["wave the right hand", "give a friendly wave"],
     "point": ["point forward", "point at something ahead"],
@@ -25,10 +31,6 @@ def write_tiny_corpus(root: str | Path, kind: str = "audio", n_train: int = 12, 
     Audio-motion clips have random features; text-motion clips carry a label and captions
     (``CAPTIONS``) and noise audio, like ``synthdyad_text``.
     """
-    from proact.data.clips import CLIP_LEN, FEATURE_DIM, Clip, write_clips
-    from proact.motion.representation import MotionFormat
-    from proact.motion.skeleton import synthetic_skeleton
-
     if kind not in ("audio", "text"):
         raise ValueError(f"kind must be 'audio' or 'text', got {kind!r}")
     rng = np.random.default_rng(seed)
@@ -68,9 +70,6 @@ def compose_train(overrides: list[str], output_dir: str | Path, config_dir: str 
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict
-
-    from proact.core.constants import CONFIG_DIR
-    from proact.training.resolvers import register_resolvers
 
     register_resolvers()
     GlobalHydra.instance().clear()

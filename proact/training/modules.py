@@ -40,7 +40,9 @@ from torch import Tensor
 
 from proact.errors import ConfigError, TrainingError
 from proact.motion.controlnet import NULL_CAPTION
-from proact.training.checkpoint import make_export, to_plain
+from proact.motion.diffusion import ddim_sample, ddpm_loss
+from proact.motion.flow import SMOOTH_SPACES, TIME_SAMPLINGS, cfm_loss, euler_sample
+from proact.training.checkpoint import make_export, stats_to_tensors, to_plain
 
 log = logging.getLogger(__name__)
 
@@ -119,8 +121,6 @@ class ProactModule(L.LightningModule):
     # ----- export metadata (set by proact.train before fit; kept in every .ckpt) -------------
     def set_export_info(self, config: Mapping[str, Any], motion_format: Mapping[str, Any],
                         stats: Mapping[str, Any]) -> None:
-        from proact.training.checkpoint import stats_to_tensors
-
         self.export_config = to_plain(dict(config))
         self.motion_format = to_plain(dict(motion_format))
         self.stats = stats_to_tensors(stats)
@@ -238,8 +238,6 @@ class ProactModule(L.LightningModule):
     @torch.no_grad()
     def sample(self, batch: Any, n: int = 2, steps: int = 20, seed: int = 0) -> Tensor:
         """Normalised motion (n, W, D) sampled for the first ``n`` clips of ``batch`` (no prefix)."""
-        from proact.motion.flow import euler_sample
-
         args, kwargs = self.sample_condition(batch, n)
         motion = batch["motion"][:n]
         gen = torch.Generator(device=motion.device).manual_seed(seed)
@@ -333,8 +331,6 @@ FLOW_LOSS_KEYS = ("smooth_weight", "smooth_space", "time_sampling", "time_loc", 
 def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
     """Validated ``flow_loss`` options of a flow-matching stage (extra :func:`cfm_loss` arguments:
     the smoothness term and the flow-time distribution); unknown keys raise ConfigError."""
-    from proact.motion.flow import SMOOTH_SPACES, TIME_SAMPLINGS
-
     out = dict(opts or {})
     bad = sorted(set(out) - set(FLOW_LOSS_KEYS))
     if bad:
@@ -365,8 +361,6 @@ class BackboneModule(ProactModule):
         self.flow_loss = flow_loss_options(flow_loss)
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
-        from proact.motion.flow import cfm_loss
-
         audio = batch["audio"]
         extra = {}
         if self.training:
@@ -454,8 +448,6 @@ class _TextRecipe:
 
     def loss(self, module: ProactModule, cache: _TextCache, b: Mapping[str, Any], audio: Tensor, clamp: str,
              flow_loss: Mapping[str, Any], generator: torch.Generator | None) -> tuple[Tensor, dict[str, Tensor]]:
-        from proact.motion.flow import cfm_loss
-
         net, x1 = module.net, b["motion"]
         captions = list(b["caption"])
         if module.training and self.caption_dropout > 0:
@@ -559,8 +551,6 @@ class JointModule(ProactModule):
         self.text_weight, self.clamp = float(text_weight), clamp
 
     def _audio_loss(self, b, generator):
-        from proact.motion.flow import cfm_loss
-
         audio = b["audio"]
         if self.training:
             audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
@@ -616,8 +606,6 @@ class DiffusionModule(ProactModule):
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
 
     def compute_loss(self, batch, generator=None, dataloader_idx=0):
-        from proact.motion.diffusion import ddpm_loss
-
         audio = batch["audio"]
         if self.training:
             audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
@@ -635,8 +623,6 @@ class DiffusionModule(ProactModule):
 
     @torch.no_grad()
     def sample(self, batch: Any, n: int = 2, steps: int = 20, seed: int = 0) -> Tensor:
-        from proact.motion.diffusion import ddim_sample
-
         (audio,), _ = self.sample_condition(batch, n)
         motion = batch["motion"][:n]
         gen = torch.Generator(device=motion.device).manual_seed(seed)

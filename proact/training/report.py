@@ -9,6 +9,8 @@ import platform
 from pathlib import Path
 from typing import Any
 
+from proact.training.plot import plot_losses
+
 log = logging.getLogger("proact.train")
 
 SUMMARY_ROWS = (("stage", "stage"), ("preset", "preset"), ("global_step", "global steps"),
@@ -98,8 +100,6 @@ def write_summary(path: Path, res: dict) -> None:
 def write_reports(out_dir: Path, results: dict, history: list[dict[str, float]]) -> None:
     """loss.png, results.json and summary.md into ``out_dir``; adds them to ``results["files"]``
     (results.json lists the plot, summary.md also itself and results.json)."""
-    from proact.training.plot import plot_losses
-
     files = results["files"]
     plot = plot_losses(out_dir / "loss.png", history, sorted((out_dir / "csv").glob("version_*")))
     if plot:

@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from proact.errors import ConfigError, ProactError
+from proact.training.nets import backbone_net_config
 
 DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format")
 
@@ -23,7 +24,7 @@ DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format")
 def _first_corpus(root_cfg: Any) -> dict:
     from omegaconf import OmegaConf
 
-    from proact.training.data import corpus_dims, iter_roots
+    from proact.training.data import corpus_dims, iter_roots  # imports lightning
 
     roots = list(iter_roots(OmegaConf.to_container(root_cfg.data, resolve=True)))
     if not roots:
@@ -40,8 +41,6 @@ def data_info(key: str, _root_: Any) -> Any:
 
 def backbone_net(backbone_ckpt: str | None, _root_: Any) -> dict:
     """``${backbone_net:<checkpoint>}``: the backbone's ``build_dit`` arguments (plain dict)."""
-    from proact.training.nets import backbone_net_config
-
     if not backbone_ckpt:
         raise ConfigError(
             f"stage={_root_.get('stage')} needs a trained backbone: add backbone_ckpt=<run folder, "

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from proact.errors import CheckpointError
+
 
 def val_loss(outputs: Any) -> float | None:
     """``val/loss`` of ``trainer.validate``'s output list (the first dataloader that logs it)."""
@@ -38,7 +40,6 @@ def run_val_loss(run_dir: str | Path, batch_size: int, limit_val_batches: int | 
     from hydra.utils import instantiate
     from omegaconf import OmegaConf, open_dict
 
-    from proact.errors import CheckpointError
 
     run_dir = Path(run_dir)
     ckpt_path = Path(ckpt) if ckpt is not None else run_dir / "checkpoints" / "last.ckpt"
