@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from proact.core.constants import FPS
 from proact.data.bvh.parse import read_bvh
 from proact.data.clips import SPLITS, load_clips, read_manifest
 from proact.errors import ConfigError
@@ -204,7 +205,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             "full_median_fps_wall": f["median_fps_wall"],
             "full_median_fps_cpu": f["median_fps_cpu"],
             "full_throughput_fps_all_cores": tp,
-            "x_realtime_single_core_cpu": f["median_fps_cpu"] / 30.0,
+            "x_realtime_single_core_cpu": f["median_fps_cpu"] / FPS,
             "meets_target_single_core_cpu": f["median_fps_cpu"] >= target,
             "meets_target_all_cores_wall": tp is not None and tp >= target,
         }

@@ -10,6 +10,7 @@ from typing import Any
 
 import lightning as L
 
+from proact.core.constants import FEATURES_PER_STREAM
 from proact.data import synthdyad as synthetic
 from proact.errors import ConfigError, DataError
 
@@ -93,7 +94,7 @@ def corpus_dims(root: str | Path) -> dict:
     if dim is None:
         raise DataError(Path(root) / "manifest.json", "manifest gives neither 'motion_dim' nor motion_format.dim")
     motion_dim = int(dim)
-    feature_dim = int(man.get("feature_dim", 181))
+    feature_dim = int(man.get("feature_dim", FEATURES_PER_STREAM))
     return {
         "root": str(root),
         "corpus": man.get("corpus"),

@@ -10,11 +10,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from proact.core.constants import AUDIO_DIM
 from proact.core.export import check_compatible, load_state_dict_checked, read_export
 from proact.errors import CheckpointError, ConfigError
 
 
-def build_dit(preset: str, motion_dim: int, audio_dim: int = 362, overrides: Mapping[str, Any] | None = None):
+def build_dit(preset: str, motion_dim: int, audio_dim: int = AUDIO_DIM, overrides: Mapping[str, Any] | None = None):
     """A :class:`proact.motion.dit.DiT` from a named preset (``small``, ``paper``, ``tiny``).
 
     ``overrides`` changes single architecture fields (e.g. ``{"depth": 1}`` for tests).
