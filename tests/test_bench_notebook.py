@@ -25,6 +25,8 @@ def test_notebook_executes_on_recorded_logs(tmp_path, monkeypatch):
     text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
     assert "rescored metrics match results.json" in text
     assert "Fake leaving / Bag reminder" in text
+    # score what fired: the heuristic speaks the kettle warning without the expected stop gesture
+    assert "right behaviour" in text and "hot_kettle_warning r0: wrong gesture" in text
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if "image/png" in o.get("data", {})]
     assert len(images) >= 3
