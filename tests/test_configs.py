@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 from proact.train import CONFIG_DIR, train
 from proact.training.checkpoint import load_model
-from proact.training.fixtures import compose_train, write_tiny_corpus
+from proact.training.fixtures import compose_train, write_tiny_data_dir
 
 EXPERIMENTS = sorted(p.stem for p in (CONFIG_DIR / "experiment").glob("*.yaml"))
 CPU_RECIPES = {"backbone": (1200, "bf16-mixed"), "controlnet": (800, "bf16-mixed")}
@@ -21,10 +21,7 @@ STAGES = {"backbone": "BackboneModule", "controlnet": "ControlNetModule", "joint
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("data")
-    write_tiny_corpus(root / "synthdyad", "audio", n_train=8, n_val=2, seed=0)
-    write_tiny_corpus(root / "synthdyad_text", "text", n_train=6, n_val=3, seed=1)
-    return root
+    return write_tiny_data_dir(tmp_path_factory.mktemp("data"), audio=(8, 2), text=(6, 3))
 
 
 def _fast(data_dir: Path) -> list[str]:

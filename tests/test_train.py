@@ -20,7 +20,7 @@ import torch
 from proact.errors import CheckpointError, ConfigError, TrainingError
 from proact.train import train
 from proact.training.checkpoint import load_model
-from proact.training.fixtures import compose_train, write_tiny_corpus
+from proact.training.fixtures import compose_train, write_tiny_data_dir
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -28,10 +28,7 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def corpora(tmp_path_factory) -> Path:
     """data_dir with tiny synthdyad (20 train clips = 5 batches of 4) and synthdyad_text."""
-    root = tmp_path_factory.mktemp("data")
-    write_tiny_corpus(root / "synthdyad", "audio", n_train=20, n_val=4, seed=0)
-    write_tiny_corpus(root / "synthdyad_text", "text", n_train=12, n_val=4, seed=1)
-    return root
+    return write_tiny_data_dir(tmp_path_factory.mktemp("data"), audio=(20, 4), text=(12, 4))
 
 
 def _base(data_dir: Path) -> list[str]:

@@ -60,6 +60,15 @@ def write_tiny_corpus(root: str | Path, kind: str = "audio", n_train: int = 12, 
     return Path(root)
 
 
+def write_tiny_data_dir(root: str | Path, audio: tuple[int, int] = (12, 4), text: tuple[int, int] = (12, 4)) -> Path:
+    """A ``paths.data_dir`` holding tiny ``synthdyad`` (seed 0) and ``synthdyad_text`` (seed 1)
+    corpora; ``audio``/``text``: (train, val) clips of each."""
+    root = Path(root)
+    write_tiny_corpus(root / "synthdyad", "audio", n_train=audio[0], n_val=audio[1], seed=0)
+    write_tiny_corpus(root / "synthdyad_text", "text", n_train=text[0], n_val=text[1], seed=1)
+    return root
+
+
 def compose_train(overrides: list[str], output_dir: str | Path, config_dir: str | Path | None = None):
     """Compose ``configs/train.yaml`` outside ``@hydra.main`` (tests, notebooks).
 

@@ -64,6 +64,12 @@ Post-solve check (every frame): clip to joint ranges, clip the frame step to ``v
 ``max_penetration`` is pulled back towards the previous (clear) frame by bisection.
 Every correction is counted in :class:`RetargetResult`, and the limb-direction check
 (:mod:`proact.robot.limbs`) compares every human and robot limb direction per frame.
+
+Modules: ``config`` (RetargetConfig, RetargetResult), ``targets`` (TargetBuilder: the
+mapping and the per-clip targets), ``solver`` (Retargeter: the IK loop and post-check),
+``box_limit`` (the joint box), ``geometry`` (rotation helpers, low-pass), ``source`` (BVH
+input at 30 fps, units), ``adversarial`` (midline-crossing sweeps), ``corpus`` (a clip
+corpus retargeted), ``report`` (the checks report of ``data_prep/retarget_to_g1.py``).
 """
 
 from __future__ import annotations
