@@ -105,12 +105,19 @@ def test_scoring_reports_right_behaviour_beside_recall(tmp_path, anns):
     assert [t["right_behaviour"] for t in m["trials"]] == [True, False, None, True, False, None]
 
 
-def test_heuristic_on_the_fixture_end_to_end(tmp_path):
+def test_heuristic_end_to_end_a_right_hit_and_a_wrong_reason_hit(tmp_path):
+    """Real replays of two shipped cases: the heuristic warns about the kettle in words but makes
+    no gesture (the case expects dialogue + gesture: a wrong-reason hit) and warns about the
+    overflowing sink as expected (dialogue only: right). Recall 2/2, right behaviour 1/2."""
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={_write(tmp_path, fixture())}", "conditions=heuristic", "repeats=1",
-                 f"out={run}", "plots=false"]) == 0
+    assert main(["proactbench", "cases=hot_kettle_warning,water_overflow", "conditions=heuristic", "repeats=1",
+                 f"out={run}", "plots=false", "llm=none"]) == 0
     m = json.loads((run / "results.json").read_text())["conditions"]["heuristic"]
-    assert m["wrong_reason_hits"] + round(m["right_behaviour_rate"] * 2) == m["TP"]
+    assert m["TP"] == 2 and m["recall"] == 1.0
+    assert m["right_behaviour_rate"] == 0.5 and m["wrong_reason_hits"] == 1
+    by_case = {t["case"]: t for t in m["trials"]}
+    assert by_case["hot_kettle_warning"]["behaviour_failed"] == ["gesture"]
+    assert by_case["water_overflow"]["right_behaviour"] is True
 
 
 @needs_official
