@@ -45,6 +45,10 @@ def load_corpus(root: Any, role: str, max_clips: int = 0) -> Corpus:
         fmt = get_motion_format(ds.motion_format, Path(root) / "manifest.json")
     except Exception as exc:  # noqa: BLE001 - any parse failure is a corpus problem
         raise DataError(Path(root) / "manifest.json", f"{role}: unreadable motion_format ({exc})") from None
+    if getattr(fmt, "kind", "") == "g1_joint_angles":  # angles only: add MJCF FK for the position metrics
+        from proact.eval.motion.g1_kinematics import G1Kinematics
+
+        fmt = G1Kinematics(fmt)
     return Corpus(Path(root), ds.manifest, ds.motion[:n], ds.audio_agent[:n], ds.audio_user[:n], ds.clips[:n],
                   load_stats(root), fmt)
 
