@@ -30,23 +30,37 @@ from proact.errors import ConfigError
 from proact.runtime.sinks import receive_bvh
 
 DEFAULTS = {"url": None, "host": "127.0.0.1", "port": None, "frames": 0, "out": "received.bvh", "timeout_s": 10.0,
-            "sink": "none", "read_delay_s": 0.0}
+            "sink": "none", "read_delay_s": 0.0, "stall_s": 0.0}
 
 
 async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_frame: Any = None,
-                     read_delay_s: float = 0.0) -> dict:
+                     read_delay_s: float = 0.0, stall_s: float = 0.0) -> dict:
     """Read a motion service's stream until ``frames`` frames, its ``end`` message, or
     ``timeout_s`` without a message. Returns hello, counts (received, lost by sequence gaps,
     interrupts) and the frames (``values`` (n, D) or ``lines``).
 
-    ``read_delay_s`` sleeps after every message: a deliberately slow reader (tests, and what
-    a stalled robot client looks like to the service).
+    ``read_delay_s`` sleeps after every message: a deliberately slow reader. ``stall_s``
+    stops reading for that long after the first frame, on a socket with a 4 KiB receive buffer
+    and no client-side queue, so the service's buffers fill as they would for a robot
+    client that hangs (tests; a stalled client looks like this to the service).
     """
+    import socket
+    from urllib.parse import urlparse
+
     websockets = require("websockets", "the motion service client")
     out: dict[str, Any] = {"hello": None, "received": 0, "lost": 0, "interrupts": [], "seq": [], "values": [],
                            "lines": [], "ended": False, "t": [], "time": []}
     last = None
-    async with websockets.connect(url, open_timeout=timeout_s, max_queue=None) as ws:
+    kw: dict[str, Any] = {"max_queue": None}
+    if stall_s:
+        u = urlparse(url)
+        sock = socket.socket()
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.settimeout(timeout_s)
+        sock.connect((u.hostname or "127.0.0.1", u.port or 80))
+        sock.setblocking(False)
+        kw = {"max_queue": 1, "sock": sock}
+    async with websockets.connect(url, open_timeout=timeout_s, **kw) as ws:
         while not frames or out["received"] < frames:
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=timeout_s)
@@ -72,6 +86,8 @@ async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_fram
                         on_frame(msg["t"], np.asarray(msg["values"], np.float64))
                 else:
                     out["lines"].append(msg["line"])
+                if stall_s and out["received"] == 1:
+                    await asyncio.sleep(stall_s)
             elif kind == "interrupt":
                 out["interrupts"].append(msg)
             elif kind == "end":
@@ -115,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         res = asyncio.run(receive_ws(str(cfg["url"]), int(cfg["frames"]), float(cfg["timeout_s"]),
                                      on_frame=player.push if player is not None else None,
-                                     read_delay_s=float(cfg["read_delay_s"])))
+                                     read_delay_s=float(cfg["read_delay_s"]), stall_s=float(cfg["stall_s"])))
         wall = time.perf_counter() - t0
         hello = res["hello"] or {}
         out = Path(cfg["out"])

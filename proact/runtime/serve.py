@@ -273,10 +273,16 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
             await ws.send_json({"type": "error", "error": str(exc)})
             await ws.close(code=1008)
             return
+        transport = _transport_of(app, ws)
         try:
             await ws.send_json(hub.hello())
             while True:
                 msg = await c.queue.get()
+                # the client is behind while bytes wait in the transport: hand it nothing more,
+                # so the backlog stays in its bounded queue (oldest dropped, counted) and what it
+                # does get is fresh, instead of seconds of frames piling up in socket buffers
+                while transport is not None and transport.get_write_buffer_size() > 0 and not transport.is_closing():
+                    await asyncio.sleep(1.0 / FPS)
                 await ws.send_json(msg)
                 c.sent += 1
                 if msg["type"] == "end":
@@ -291,6 +297,29 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
                 pass
 
     return app
+
+
+SEND_BUFFER_BYTES = 16384
+"""Kernel send buffer of a motion client's socket: about 25 frames of JSON, so a stalled
+client's backlog builds up in its own bounded queue, where it is counted."""
+
+
+def _transport_of(app: Any, ws: Any) -> Any:
+    """The asyncio transport of ``ws``'s connection (uvicorn's), its socket's send buffer
+    set to :data:`SEND_BUFFER_BYTES`; None under another server (then only the server's own
+    flow control bounds a stalled client)."""
+    import socket
+
+    server = getattr(app.state, "server", None)
+    peer = tuple(ws.scope.get("client") or ())
+    for proto in getattr(getattr(server, "server_state", None), "connections", ()):
+        t = getattr(proto, "transport", None)
+        if t is not None and tuple(t.get_extra_info("peername") or ())[:2] == peer:
+            sock = t.get_extra_info("socket")
+            if sock is not None:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
+            return t
+    return None
 
 
 def serve(runtime: Any, host: str = "127.0.0.1", port: int = 8765, max_queue: int = 2 * FPS,
@@ -312,6 +341,7 @@ def serve(runtime: Any, host: str = "127.0.0.1", port: int = 8765, max_queue: in
             log.info("signal %d: shutting the motion service down", sig)
 
     server = _Server(config)
+    app.state.server = server
     if on_ready is not None:
         server_started = server.startup
 
