@@ -146,3 +146,68 @@ def test_prepare_photoreal_cli_on_a_nan_float_wav_is_one_error_line(speaker: Pat
     assert len(errors) == 1, proc.stderr
     assert errors[0].startswith(f"error: {wav}: float samples contain NaN/Inf: channel 0, sample 4800 (0.100 s)")
     assert not (out / "manifest.json").exists()
+
+
+def _fake_body_model(path: Path, skeleton: bool = True) -> Path:
+    """A tiny stand-in for the body-model export in the documented .npz format (not the real
+    body model, which is not public): 3 joints in a chain, each X angle = one local parameter."""
+    names = ["spine", "neck", "head"]
+    tr = np.zeros((9, 98))
+    for j in range(3):
+        tr[3 * j, j] = 0.1
+    arrays = {"transform": tr, "joint_names": np.array(names)}
+    if skeleton:
+        arrays |= {"parents": np.array([-1, 0, 1, 2]),
+                   "offsets": np.array([[0.0, 1.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.3, 0.0], [0.0, 0.1, 0.0]])}
+    np.savez(path, **arrays)
+    return path
+
+
+def _prep():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("prep", Path(__file__).parents[1] / "data_prep/prepare_photoreal.py")
+    prep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(prep)
+    return prep
+
+
+def test_prepare_with_joints_gives_a_skeleton_format(speaker: Path, tmp_path: Path) -> None:
+    from proact.data.clips import ClipDataset
+    from proact.motion.formats import get_motion_format
+
+    prep = _prep()
+    m = prep.main([f"src={speaker}", f"out={tmp_path / 'pj'}", f"joints={_fake_body_model(tmp_path / 'bm.npz')}"])
+    assert m["motion_format"]["kind"] == "human_expmap" and m["motion_format"]["joint_names"][0] == "root"
+    summary = json.loads((tmp_path / "pj" / "prepare_summary.json").read_text())
+    assert "metrics_not_measurable" not in summary and summary["motion_format"] == "photoreal_joints"
+    ds = ClipDataset(tmp_path / "pj", "train")
+    fmt = get_motion_format(ds.motion_format)
+    x = ds[0]["motion"]
+    pose = P.read_scene(speaker, "scene00").pose[:150]
+    # joint 1 (spine) turns about X by 0.1 x local parameter 0, through the converter
+    rot, root = fmt.decode_rotmats(np.asarray(x, np.float64))
+    np.testing.assert_allclose(np.arctan2(rot[:, 1, 2, 1], rot[:, 1, 1, 1]), 0.1 * pose[:, 6], atol=1e-5)
+    np.testing.assert_allclose(root, pose[:, :3], atol=1e-5)
+    pos = np.asarray(fmt.positions(np.asarray(x, np.float64)))  # what BeatAlign and Div_kin need
+    assert pos.shape == (150, 4, 3) and np.isfinite(pos).all() and pos[:, 3].std(0).max() > 0
+
+
+def test_prepare_without_joints_says_which_metrics_cannot_be_measured(speaker: Path, tmp_path: Path) -> None:
+    prep = _prep()
+    prep.main([f"src={speaker}", f"out={tmp_path / 'p0'}"])
+    why = json.loads((tmp_path / "p0" / "prepare_summary.json").read_text())["metrics_not_measurable"]
+    assert set(why) == {"beat_align", "speed_corr", "div_kinetic"} and "no joints=" in why["beat_align"]
+    prep.main([f"src={speaker}", f"out={tmp_path / 'p1'}",
+               f"joints={_fake_body_model(tmp_path / 'rot_only.npz', skeleton=False)}"])
+    why = json.loads((tmp_path / "p1" / "prepare_summary.json").read_text())["metrics_not_measurable"]
+    assert "rot_only.npz has no 'parents'/'offsets'" in why["div_kinetic"]
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, transform=np.zeros((9, 98)), joint_names=np.array(["a", "b", "c"]), parents=np.array([-1, 0, 5, 1]),
+             offsets=np.zeros((4, 3)))
+    with pytest.raises(DataError, match=r"bad\.npz.*parents"):
+        prep.main([f"src={speaker}", f"out={tmp_path / 'p2'}", f"joints={bad}"])
+    (tmp_path / "junk.npz").write_text("not a zip")
+    with pytest.raises(DataError, match=r"junk\.npz.*not a readable"):
+        prep.main([f"src={speaker}", f"out={tmp_path / 'p3'}", f"joints={tmp_path / 'junk.npz'}"])
+    assert not (tmp_path / "p2").exists() and not (tmp_path / "p3").exists()

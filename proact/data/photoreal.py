@@ -34,7 +34,9 @@ from proact.audio.wav import load_wav
 from proact.core.constants import FPS
 from proact.data.clips import Clip
 from proact.errors import AudioError, DataError, MotionError
+from proact.motion.representation import MotionFormat
 from proact.motion.rotations import euler_to_rotmat, rotmat_to_expmap
+from proact.motion.skeleton import Skeleton
 
 log = logging.getLogger(__name__)
 
@@ -157,6 +159,28 @@ def scene_clips(scene: Scene, clip_len: int = 150, features=None) -> list:
     return clips
 
 
+#: metrics that need joint positions (a skeleton's parents and offsets), and why
+SKELETON_METRICS: dict[str, str] = {
+    "beat_align": "motion beats are upper-body joint-speed minima: needs joint positions (FK over parents + offsets)",
+    "speed_corr": "correlates upper-body joint-speed envelopes: needs joint positions",
+    "div_kinetic": "Bailando kinetic features are joint velocities/accelerations: needs joint positions",
+}
+
+
+def _skeleton(joint_names: list[str], parents: np.ndarray, offsets: np.ndarray, path: str | Path | None) -> Skeleton:
+    """``[root, *joint_names]`` with ``parents (J+1,)`` and ``offsets (J+1, 3)``, checked."""
+    n = len(joint_names) + 1
+    if parents.shape != (n,) or offsets.shape != (n, 3):
+        raise DataError(path, f"parents must be ({n},) and offsets ({n}, 3) for root + {n - 1} joints, got "
+                              f"{parents.shape} and {offsets.shape}")
+    if not np.isfinite(offsets).all():
+        raise DataError(path, "offsets contain NaN/Inf")
+    par = [int(v) for v in parents]
+    if par[0] != -1 or any(not 0 <= q < i for i, q in enumerate(par[1:], 1)):
+        raise DataError(path, f"parents must be -1 for the root and an earlier joint for the rest, got {par[:8]}...")
+    return Skeleton(["root", *joint_names], par, offsets)
+
+
 class ParamToJointRotations:
     """Native 104-d vector -> per-joint XYZ Euler angles through the body model's linear
     parameter transform, for users who have the body-model assets.
@@ -165,24 +189,46 @@ class ParamToJointRotations:
         transform: ``(3J, 98)`` matrix mapping local parameters (dims 6-103) to per-joint
             XYZ Euler radians, as exported from the body model.
         joint_names: the J joint names, in the transform's order.
+        parents: optional ``(J + 1,)`` parent indices of the skeleton ``[root, *joints]``
+            (-1 for the root), and
+        offsets: optional ``(J + 1, 3)`` rest offsets (m) of the same joints. With both, the
+            converter has a skeleton (:meth:`motion_format`), so joint positions and the
+            skeleton metrics (BeatAlign, speed correlation, Div_kin) exist for the motion.
+
+    The ``.npz`` of :meth:`from_npz` holds the same arrays under the same names.
     """
 
-    def __init__(self, transform: np.ndarray, joint_names: list[str]) -> None:
+    def __init__(self, transform: np.ndarray, joint_names: list[str], parents: np.ndarray | None = None,
+                 offsets: np.ndarray | None = None, path: str | Path | None = None) -> None:
         transform = np.asarray(transform, dtype=np.float64)
         if transform.shape != (3 * len(joint_names), POSE_DIM - 6):
-            raise DataError(None, f"transform must be (3*{len(joint_names)}, {POSE_DIM - 6}), got {transform.shape}")
+            raise DataError(path, f"transform must be (3*{len(joint_names)}, {POSE_DIM - 6}), got {transform.shape}")
         self.transform = transform
         self.joint_names = list(joint_names)
+        self.skeleton = None
+        if (parents is None) != (offsets is None):
+            raise DataError(path, "needs both 'parents' and 'offsets' for a skeleton, or neither")
+        if parents is not None and offsets is not None:
+            self.skeleton = _skeleton(self.joint_names, np.asarray(parents), np.asarray(offsets, np.float64), path)
 
     @classmethod
     def from_npz(cls, path: str | Path) -> ParamToJointRotations:
         p = Path(path)
         if not p.exists():
             raise DataError(p, "parameter-transform file missing (export it from the body-model assets)")
-        with np.load(p, allow_pickle=False) as z:
+        try:
+            z = np.load(p, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise DataError(p, f"not a readable .npz ({exc})") from None
+        with z:
             if "transform" not in z or "joint_names" not in z:
                 raise DataError(p, "needs arrays 'transform' (3J, 98) and 'joint_names' (J,)")
-            return cls(z["transform"], [str(n) for n in z["joint_names"]])
+            get = {k: z[k] if k in z else None for k in ("parents", "offsets")}
+            return cls(z["transform"], [str(n) for n in z["joint_names"]], get["parents"], get["offsets"], path=p)
+
+    def motion_format(self) -> MotionFormat | None:
+        """The exp-map format of :meth:`to_expmap` on this skeleton, or None without one."""
+        return MotionFormat(self.skeleton, "photoreal_joints") if self.skeleton is not None else None
 
     def __call__(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """pose (T, 104) -> (root_pos (T, 3), root_rot_xyz (T, 3), joint_euler_xyz (T, J, 3))."""
