@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from proact._lazy import require
-from proact.core.constants import DEFAULT_WINDOW
+from proact.core.constants import DEFAULT_OVERLAP, DEFAULT_WINDOW
 from proact.core.export import read_export
 from proact.data.clips import STD_FLOOR, ClipDataset, load_stats, read_manifest
 from proact.errors import ConfigError, DataError
@@ -210,7 +210,7 @@ class _WindowDataModule(L.LightningDataModule):
         root: str | Path,
         batch_size: int = 32,
         window: int = DEFAULT_WINDOW,
-        prefix_max: int = 30,
+        prefix_max: int = DEFAULT_OVERLAP,
         num_workers: int = 0,
         seed: int = 0,
         windows_per_clip: int = 2,

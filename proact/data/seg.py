@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from proact._lazy import require
-from proact.core.constants import FPS
+from proact.core.constants import CLIP_LEN, FPS
 from proact.data.bvh.convert import bvh_to_vectors
 from proact.data.bvh.parse import read_bvh
 from proact.errors import DataError
@@ -164,7 +164,7 @@ def sheet_captions(e: SegEntry) -> dict[str, str]:
             "motion": f"The person {desc[0].lower() + desc[1:]}." if desc else "The person gestures."}
 
 
-def bvh_to_clips(path: Path, fmt, clip_len: int = 150, fps: int = FPS) -> tuple[list[np.ndarray], int]:
+def bvh_to_clips(path: Path, fmt, clip_len: int = CLIP_LEN, fps: int = FPS) -> tuple[list[np.ndarray], int]:
     """One SeG BVH -> motion windows ``(clip_len, D)`` in ``fmt`` at ``fps``.
 
     Returns the windows and the number of padded frames. Long files give consecutive

@@ -29,7 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from proact.core.constants import AUDIO_DIM
+from proact.core.constants import AUDIO_DIM, CLIP_LEN, DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError
 
 
@@ -520,7 +520,7 @@ def measured_flops(model: DiT, frames: int) -> int:
     return int(fc.get_total_flops())
 
 
-def size_table(motion_dim: int = 75, frames: int = 150, steps: int = 50) -> list[dict[str, Any]]:
+def size_table(motion_dim: int = 75, frames: int = CLIP_LEN, steps: int = DEFAULT_FLOW_STEPS) -> list[dict[str, Any]]:
     rows = []
     for name in PRESETS:
         cfg = preset_config(name, motion_dim)
@@ -543,8 +543,8 @@ def main(argv: list[str] | None = None) -> None:
 
     p = argparse.ArgumentParser(description="Parameter count and FLOPs of the DiT presets.")
     p.add_argument("--motion-dim", type=int, default=75, help="motion vector size D (default 75 = 23 joints)")
-    p.add_argument("--frames", type=int, default=150)
-    p.add_argument("--steps", type=int, default=50)
+    p.add_argument("--frames", type=int, default=CLIP_LEN)
+    p.add_argument("--steps", type=int, default=DEFAULT_FLOW_STEPS)
     p.add_argument("--check", action="store_true", help="also count FLOPs with torch.utils.flop_counter")
     args = p.parse_args(argv)
     rows = size_table(args.motion_dim, args.frames, args.steps)

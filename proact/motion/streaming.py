@@ -508,7 +508,8 @@ class StreamingGenerator:
 
 
 # ----- seam metric ------------------------------------------------------------------------------
-def seam_metric(motion: Any, chunk: int = 30, first_boundary: int | None = None) -> dict[str, Any]:
+def seam_metric(motion: Any, chunk: int = DEFAULT_WINDOW - DEFAULT_OVERLAP,
+                first_boundary: int | None = None) -> dict[str, Any]:
     """Velocity jumps at chunk boundaries vs within chunks.
 
     ``motion`` (T, J, 3) joint positions or (T, C) any per-frame channels. The jump at frame

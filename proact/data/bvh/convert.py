@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from proact.core.constants import FPS
 from proact.data.bvh.clip import MAX_FRAME_TIME, MAX_FRAMES, BVHMotion
 from proact.errors import BVHError, MotionError
 from proact.motion.bvh_hierarchy import POSITION_CHANNELS, ROTATION_CHANNELS
@@ -126,7 +127,7 @@ def bvh_to_vectors(
     motion: BVHMotion,
     fmt: MotionFormat | None = None,
     scale: float = 0.01,
-    fps: float = 30,
+    fps: float = FPS,
     name: str = "motion",
     up_axis: str = "y",
 ) -> tuple[np.ndarray, MotionFormat]:

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from proact.core.constants import FEATURES_PER_STREAM
 from proact.data.bvh.convert import vectors_to_bvh
 from proact.data.bvh.write import write_bvh
 from proact.data.clips import Clip, write_clips
@@ -62,7 +63,7 @@ def build_synthdyad_text(
         vec, truth = make_gesture_clip(seed, i, name, rig, fmt)
         split = text_split(i)
         caps = gesture_captions(name, truth["side"], heldout=split != "train")
-        noise = np.random.default_rng([int(seed), 0xA0D10, i]).standard_normal((2, CLIP_LEN, 181)).astype(np.float32)
+        noise = np.random.default_rng([int(seed), 0xA0D10, i]).standard_normal((2, CLIP_LEN, FEATURES_PER_STREAM)).astype(np.float32)
         clips.append(Clip(f"g{i:05d}_{name}", split, vec, noise[0], noise[1], label=name, captions=caps,
                           meta={"gesture": truth}))
     table = {g: {k: {"train": [t for j, t in enumerate(s.captions[k]) if j != HELD_OUT_PARAPHRASE],
