@@ -26,7 +26,12 @@ import torch
 from torch import Tensor
 
 from proact.errors import ConfigError
-from proact.motion.flow import _check_clamp, check_prefix, prefix_mask
+from proact.motion.flow import (
+    _check_clamp,
+    check_prefix,
+    clamp_training_prefix,
+    weighted_frame_mean,
+)
 
 PREDICTIONS = ("epsilon", "v")
 SCHEDULES = ("cosine", "linear")
@@ -91,17 +96,12 @@ def ddpm_loss(
     xs = a.sqrt() * x1 + (1 - a).sqrt() * noise
     target = noise if prediction == "epsilon" else a.sqrt() * noise - (1 - a).sqrt() * x1
     weight = torch.ones(B, T, device=x1.device, dtype=x1.dtype)
-    kwargs = dict(cond_kwargs)
-    if clamp == "clean" and prefix_len is not None:
-        pm = prefix_mask(prefix_len, B, T, x1.device)
-        xs = torch.where(pm[..., None], x1, xs)
-        weight = weight * (~pm).to(weight.dtype)
-        kwargs["prefix_len"] = torch.as_tensor(prefix_len, device=x1.device).reshape(-1).expand(B)
+    xs, weight, kwargs, _ = clamp_training_prefix(xs, x1, weight, prefix_len, clamp, cond_kwargs)
     out = model_fn(xs, model_time(s, num_timesteps), *cond, **kwargs)
     if out.shape != x1.shape:
         raise ConfigError(f"ddpm_loss: model returned {tuple(out.shape)} for motion {tuple(x1.shape)}")
     err = (out.float() - target.float()).pow(2).mean(-1)
-    return (err * weight).sum() / weight.sum().clamp_min(1.0)
+    return weighted_frame_mean(err, weight)
 
 
 def ddim_timesteps(steps: int, num_timesteps: int) -> list[int]:

@@ -90,6 +90,33 @@ def prefix_mask(prefix_len: Tensor | int | None, batch: int, frames: int, device
     return torch.arange(frames, device=device)[None, :] < pl[:, None]
 
 
+def clamp_training_prefix(
+    x_noisy: Tensor, x1: Tensor, weight: Tensor, prefix_len: Tensor | int | None, clamp: str,
+    cond_kwargs: dict[str, Any],
+) -> tuple[Tensor, Tensor, dict[str, Any], Tensor | None]:
+    """A training input with its prefix clamped as sampling will see it.
+
+    x_noisy, x1 (B, T, D); weight (B, T) per-frame loss weight. With ``clamp="clean"`` and a
+    ``prefix_len``, frames below it become x1's clean frames, get weight 0 (they are given, not
+    predicted) and the model is told ``prefix_len`` (B,). Returns (x, weight, the model's
+    keyword arguments, the (B, T) prefix mask or None). Shared by the flow and DDPM losses.
+    """
+    kwargs = dict(cond_kwargs)
+    if clamp != "clean" or prefix_len is None:
+        return x_noisy, weight, kwargs, None
+    B, T = weight.shape
+    pmask = prefix_mask(prefix_len, B, T, x1.device)
+    x = torch.where(pmask[..., None], x1, x_noisy)
+    weight = weight * (~pmask).to(weight.dtype)
+    kwargs["prefix_len"] = torch.as_tensor(prefix_len, device=x1.device).reshape(-1).expand(B)
+    return x, weight, kwargs, pmask
+
+
+def weighted_frame_mean(err: Tensor, weight: Tensor) -> Tensor:
+    """Mean of a per-frame error (B, T) under weights (B, T); 0 when every weight is 0."""
+    return (err * weight).sum() / weight.sum().clamp_min(1.0)
+
+
 def cfm_loss(
     model_fn: VelocityFn,
     x1: Tensor,
@@ -144,19 +171,13 @@ def cfm_loss(
     xt, target = cond_ot_path(x0, x1, t.to(x1.dtype))
     weight = torch.ones(B, T, device=x1.device, dtype=x1.dtype) if frame_weight is None else frame_weight.to(x1)
     valid = weight
-    pmask = None
-    kwargs = dict(cond_kwargs)
-    if clamp == "clean" and prefix_len is not None:
-        pmask = prefix_mask(prefix_len, B, T, x1.device)
-        xt = torch.where(pmask[..., None], x1, xt)
-        weight = weight * (~pmask).to(weight.dtype)
-        kwargs["prefix_len"] = torch.as_tensor(prefix_len, device=x1.device).reshape(-1).expand(B)
+    xt, weight, kwargs, pmask = clamp_training_prefix(xt, x1, weight, prefix_len, clamp, cond_kwargs)
     v = model_fn(xt, t, *cond, **kwargs)
     if v.shape != x1.shape:
         raise ConfigError(f"cfm_loss: model returned {tuple(v.shape)} for motion {tuple(x1.shape)}")
     verr = v.float() - target.float()
     err = verr.pow(2).mean(dim=-1)  # (B, T)
-    flow = (err * weight).sum() / weight.sum().clamp_min(1.0)
+    flow = weighted_frame_mean(err, weight)
     if smooth_weight == 0 and not return_terms:
         return flow
     if T < 2:

@@ -25,6 +25,26 @@ _FRAMES_RE = re.compile(r"^\s*Frames\s*:\s*(\S+)\s*$")
 _FRAME_TIME_RE = re.compile(r"^\s*Frame\s+Time\s*:\s*(\S+)\s*$")
 
 
+def _next_nonblank(lines: list[str], start: int) -> int:
+    """Index of the first non-blank line at or after ``start`` (``len(lines)`` if none)."""
+    while start < len(lines) and not lines[start].strip():
+        start += 1
+    return start
+
+
+def _motion_header_line(p: str | None, lines: list[str], start: int, pattern: re.Pattern[str], label: str,
+                        value: str) -> tuple[int, str]:
+    """The next non-blank line must be ``<label>: <value>`` (``Frames`` or ``Frame Time``):
+    returns its index and the value's text; BVHError naming file and line otherwise."""
+    i = _next_nonblank(lines, start)
+    if i >= len(lines):
+        raise BVHError(p, f"line {len(lines)}: MOTION section has no '{label}:' line")
+    m = pattern.match(lines[i])
+    if m is None:
+        raise BVHError(p, f"line {i + 1}: expected '{label}: <{value}>', found {lines[i].strip()[:60]!r}")
+    return i, m.group(1)
+
+
 def parse_hierarchy(text: str, path: str | PathLike[str] | None = None) -> tuple[Skeleton, list[list[str]]]:
     """Parse just the HIERARCHY of a BVH text: ``(skeleton, channels per joint)``."""
     h = scan_hierarchy(text.splitlines(), None if path is None else str(path))
@@ -47,45 +67,30 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
     if len(lines[i].split()) != 1:
         raise BVHError(p, f"line {i + 1}: unexpected text after MOTION")
 
-    def next_nonblank(start: int) -> int:
-        while start < len(lines) and not lines[start].strip():
-            start += 1
-        return start
-
-    i = next_nonblank(i + 1)
-    if i >= len(lines):
-        raise BVHError(p, f"line {len(lines)}: MOTION section has no 'Frames:' line")
-    m = _FRAMES_RE.match(lines[i])
-    if m is None:
-        raise BVHError(p, f"line {i + 1}: expected 'Frames: <count>', found {lines[i].strip()[:60]!r}")
+    i, count = _motion_header_line(p, lines, i + 1, _FRAMES_RE, "Frames", "count")
     try:
-        n_frames = int(m.group(1))
+        n_frames = int(count)
     except ValueError:
-        raise BVHError(p, f"line {i + 1}: frame count {m.group(1)!r} is not an integer") from None
+        raise BVHError(p, f"line {i + 1}: frame count {count!r} is not an integer") from None
     if n_frames < 0:
         raise BVHError(p, f"line {i + 1}: negative frame count {n_frames}")
     if n_frames > MAX_FRAMES:
         raise BVHError(p, f"line {i + 1}: Frames: {n_frames} is over the limit of {MAX_FRAMES} frames")
-    i = next_nonblank(i + 1)
-    if i >= len(lines):
-        raise BVHError(p, f"line {len(lines)}: MOTION section has no 'Frame Time:' line")
-    m = _FRAME_TIME_RE.match(lines[i])
-    if m is None:
-        raise BVHError(p, f"line {i + 1}: expected 'Frame Time: <seconds>', found {lines[i].strip()[:60]!r}")
+    i, seconds = _motion_header_line(p, lines, i + 1, _FRAME_TIME_RE, "Frame Time", "seconds")
     try:
-        frame_time = float(m.group(1))
+        frame_time = float(seconds)
     except ValueError:
-        raise BVHError(p, f"line {i + 1}: frame time {m.group(1)!r} is not a number") from None
+        raise BVHError(p, f"line {i + 1}: frame time {seconds!r} is not a number") from None
     if not (math.isfinite(frame_time) and frame_time > 0):
-        raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {m.group(1)!r}")
+        raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {seconds!r}")
     if frame_time > MAX_FRAME_TIME:
-        raise BVHError(p, f"line {i + 1}: frame time {m.group(1)} s is over {MAX_FRAME_TIME} s per frame "
+        raise BVHError(p, f"line {i + 1}: frame time {seconds} s is over {MAX_FRAME_TIME} s per frame "
                           f"({1.0 / frame_time:.3g} fps); 'Frame Time' is seconds per frame, e.g. 0.033333 for 30 fps")
 
     rows: list[np.ndarray] = []
     i += 1
     while len(rows) < n_frames:
-        i = next_nonblank(i)
+        i = _next_nonblank(lines, i)
         if i >= len(lines):
             raise BVHError(
                 p, f"line {len(lines)}: truncated frame data: 'Frames: {n_frames}' but only {len(rows)} frame line(s)"
@@ -106,7 +111,7 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
             raise BVHError(p, f"line {i + 1}: frame {len(rows)} value {k} is not finite ({vals[k]!r})")
         rows.append(row)
         i += 1
-    i = next_nonblank(i)
+    i = _next_nonblank(lines, i)
     if i < len(lines):
         raise BVHError(p, f"line {i + 1}: data after the {n_frames} declared frames (frame count mismatch)")
     frames = np.stack(rows) if rows else np.zeros((0, n_ch))
