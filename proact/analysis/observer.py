@@ -24,7 +24,6 @@ design the setting means sum to zero, as the paper's table does (-0.523 + 0.175 
 
 from __future__ import annotations
 
-import csv
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from proact.analysis.rubric import BY_KEY, OBSERVER_METRICS, STRENGTH_MAX, rubric_rows
+from proact.analysis.tables import read_table, write_records, write_table
 from proact.errors import ConfigError, DataError, RatingsError
 
 SHEET_COLUMNS = ("observer", "trial", "metric", "first_video", "second_video", "question", "chosen", "strength")
@@ -90,12 +90,11 @@ def make_observer_kit(out_dir: str | Path, n_observers: int, topics: tuple[str, 
                             str(STRENGTH_MAX) if attention else ""])
     paths = {"sheet": out / "observer_sheet.csv", "key": out / "observer_key.csv", "videos": out / "videos.csv",
              "rubric": out / "rubric_observer.csv", "instructions": out / "instructions_observer.md"}
-    _write(paths["sheet"], SHEET_COLUMNS, sheet)
-    _write(paths["key"], KEY_COLUMNS, key)
-    _write(paths["videos"], VIDEO_COLUMNS,
-           [[video[(s, t)], s, t, source.format(setting=s, topic=t)] for s, t in cells])
-    rows = rubric_rows(OBSERVER_METRICS)
-    _write(paths["rubric"], tuple(rows[0]), [list(r.values()) for r in rows])
+    write_table(paths["sheet"], SHEET_COLUMNS, sheet)
+    write_table(paths["key"], KEY_COLUMNS, key)
+    write_table(paths["videos"], VIDEO_COLUMNS,
+                [[video[(s, t)], s, t, source.format(setting=s, topic=t)] for s, t in cells])
+    write_records(paths["rubric"], rubric_rows(OBSERVER_METRICS))
     paths["instructions"].write_text(_instructions())
     return paths
 
@@ -113,26 +112,6 @@ def _instructions() -> str:
         lines += [f"## {m.label}", "", m.judge, "", f"- counts in favour: {m.good}",
                   f"- counts against: {m.poor}", ""]
     return "\n".join(lines)
-
-
-def _write(path: Path, columns: tuple[str, ...], rows: list[list]) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(columns)
-        w.writerows(rows)
-
-
-def read_table(path: str | Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
-    """CSV rows as dicts; DataError naming the file when it is absent or lacks columns."""
-    p = Path(path)
-    if not p.is_file():
-        raise DataError(p, "file does not exist")
-    with p.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in columns if c not in (reader.fieldnames or [])]
-        if missing:
-            raise DataError(p, f"missing columns {missing}; expected {list(columns)}")
-        return [{k: (v or "").strip() for k, v in r.items() if k is not None} for r in reader]
 
 
 @dataclass

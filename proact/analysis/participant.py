@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from proact.analysis.observer import _write, read_table
 from proact.analysis.rubric import (
     BY_KEY,
     FULL,
@@ -31,6 +30,7 @@ from proact.analysis.rubric import (
     WITHOUT_COGNITIVE,
     rubric_rows,
 )
+from proact.analysis.tables import read_table, write_records, write_table
 from proact.errors import ConfigError, RatingsError
 
 SHEET_COLUMNS = ("participant", "session", "metric", "question", "score")
@@ -63,10 +63,9 @@ def make_participant_kit(out_dir: str | Path, n_participants: int, scenarios: tu
                     sheet.append([pid, session, m, f"{BY_KEY[m].label}: {BY_KEY[m].judge}", ""])
     paths = {"sheet": out / "participant_sheet.csv", "key": out / "participant_key.csv",
              "rubric": out / "rubric_participant.csv", "instructions": out / "instructions_participant.md"}
-    _write(paths["sheet"], SHEET_COLUMNS, sheet)
-    _write(paths["key"], KEY_COLUMNS, key)
-    rows = rubric_rows(PARTICIPANT_METRICS)
-    _write(paths["rubric"], tuple(rows[0]), [list(r.values()) for r in rows])
+    write_table(paths["sheet"], SHEET_COLUMNS, sheet)
+    write_table(paths["key"], KEY_COLUMNS, key)
+    write_records(paths["rubric"], rubric_rows(PARTICIPANT_METRICS))
     lines = ["# Participant questionnaire", "", "After each session, rate every question from "
              f"{LIKERT_MIN} to {LIKERT_MAX} using the markers below:", ""]
     lines += [f"- {k}: {v}" for k, v in sorted(LIKERT_ANCHORS.items(), reverse=True)] + [""]

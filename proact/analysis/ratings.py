@@ -16,7 +16,6 @@ Ratings come from CSV files with a header; every malformed row raises
 
 from __future__ import annotations
 
-import csv
 from collections import defaultdict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from proact._lazy import require
+from proact.analysis.tables import read_table, write_table
 from proact.errors import DataError
 
 PAIRWISE_COLUMNS = ("observer", "question", "system_a", "system_b", "score")
@@ -65,18 +65,6 @@ class PairedResult:
     w_p: float
 
 
-def _read_csv(path: str | Path, columns: tuple[str, ...]) -> list[dict[str, str]]:
-    p = Path(path)
-    if not p.exists():
-        raise DataError(p, "ratings file does not exist")
-    with p.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in columns if c not in (reader.fieldnames or [])]
-        if missing:
-            raise DataError(p, f"missing columns {missing}; expected {list(columns)}")
-        return list(reader)
-
-
 def _score(p: Path, row_no: int, raw: str, lo: int, hi: int) -> int:
     try:
         v = int(raw)
@@ -95,7 +83,7 @@ def load_pairwise(path: str | Path) -> dict[str, dict[str, list[int]]]:
     """
     p = Path(path)
     out: dict[str, dict[str, list[int]]] = defaultdict(lambda: defaultdict(list))
-    for i, row in enumerate(_read_csv(p, PAIRWISE_COLUMNS), start=2):
+    for i, row in enumerate(read_table(p, PAIRWISE_COLUMNS), start=2):
         s = _score(p, i, row["score"], -2, 2)
         if row["system_a"] == row["system_b"]:
             raise DataError(p, f"row {i}: a system compared with itself ({row['system_a']})")
@@ -133,7 +121,7 @@ def load_likert(path: str | Path, lo: int = 1, hi: int = 5) -> dict[str, dict[st
     """Read participant ratings -> ``{item: {condition: {participant: score}}}``."""
     p = Path(path)
     out: dict[str, dict[str, dict[str, int]]] = defaultdict(lambda: defaultdict(dict))
-    for i, row in enumerate(_read_csv(p, LIKERT_COLUMNS), start=2):
+    for i, row in enumerate(read_table(p, LIKERT_COLUMNS), start=2):
         s = _score(p, i, row["score"], lo, hi)
         cell = out[row["item"]][row["condition"]]
         if row["participant"] in cell:
@@ -213,25 +201,23 @@ def simulate_ratings(out_dir: str | Path, effects: dict[str, float], n_observers
     out.mkdir(parents=True, exist_ok=True)
     names = list(effects)
     pw, lk = out / "observer_pairwise.csv", out / "participant_likert.csv"
-    with pw.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(PAIRWISE_COLUMNS)
-        for o in range(n_observers):
-            for q in ("naturalness", "engagement"):
-                for i in range(len(names)):
-                    for j in range(i + 1, len(names)):
-                        s = effects[names[j]] - effects[names[i]] + rng.normal(0, 0.7)
-                        w.writerow([f"o{o}", q, names[i], names[j], int(np.clip(np.rint(s), -2, 2))])
+    pairs = []
+    for o in range(n_observers):
+        for q in ("naturalness", "engagement"):
+            for i in range(len(names)):
+                for j in range(i + 1, len(names)):
+                    s = effects[names[j]] - effects[names[i]] + rng.normal(0, 0.7)
+                    pairs.append([f"o{o}", q, names[i], names[j], int(np.clip(np.rint(s), -2, 2))])
+    write_table(pw, PAIRWISE_COLUMNS, pairs)
     base, best = names[0], max(names, key=lambda n: effects[n])
-    with lk.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(LIKERT_COLUMNS)
-        for p_ in range(n_participants):
-            person = rng.normal(0, 0.5)
-            for item in ("active_agency", "perceived_presence"):
-                for c in (base, best):
-                    s = 2.5 + effects[c] + person + rng.normal(0, 0.6)
-                    w.writerow([f"p{p_}", item, c, int(np.clip(np.rint(s), 1, 5))])
+    likert = []
+    for p_ in range(n_participants):
+        person = rng.normal(0, 0.5)
+        for item in ("active_agency", "perceived_presence"):
+            for c in (base, best):
+                s = 2.5 + effects[c] + person + rng.normal(0, 0.6)
+                likert.append([f"p{p_}", item, c, int(np.clip(np.rint(s), 1, 5))])
+    write_table(lk, LIKERT_COLUMNS, likert)
     return pw, lk
 
 

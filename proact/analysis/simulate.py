@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from proact.analysis.observer import ordered_pairs, read_table
+from proact.analysis.observer import ordered_pairs
 from proact.analysis.participant import KEY_COLUMNS as P_KEY
 from proact.analysis.rubric import (
     FULL,
@@ -30,6 +30,7 @@ from proact.analysis.rubric import (
     STRENGTH_MAX,
 )
 from proact.analysis.stats import choose_test, holm, paired_t, shapiro_p, signed_rank
+from proact.analysis.tables import read_table, write_records
 
 SETTINGS = ("a", "b", "c", "d")
 # latent qualities chosen so the simulated setting means land near the paper's table
@@ -114,8 +115,6 @@ def fill_observer_sheet(sheet: str | Path, key: str | Path, out: str | Path,
                         quality: dict[str, tuple[float, ...]], attention_fail: float = 0.05,
                         seed: int = 0) -> Path:
     """Answer a kit's blank observer sheet as simulated observers would (the same model)."""
-    import csv
-
     rng = np.random.default_rng(seed)
     keyed = {(r["observer"], r["trial"], r["metric"]): r for r in read_table(key, ())}
     rows = read_table(sheet, ())
@@ -131,19 +130,12 @@ def fill_observer_sheet(sheet: str | Path, key: str | Path, out: str | Path,
         z = quality[k["second_setting"]][m] - quality[k["first_setting"]][m] + lean[r["observer"]] + rng.normal()
         s = int(_strength_signed(np.array(z)))
         r["chosen"], r["strength"] = ("second" if s > 0 else "first" if s < 0 else ""), str(abs(s))
-    p = Path(out)
-    with p.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    return p
+    return write_records(out, rows)
 
 
 def fill_participant_sheet(sheet: str | Path, key: str | Path, out: str | Path, effects: dict[str, float],
                            seed: int = 0) -> Path:
     """Answer a kit's blank participant sheet with the participant model above."""
-    import csv
-
     rng = np.random.default_rng(seed)
     keyed = {(r["participant"], r["session"]): r for r in read_table(key, P_KEY)}
     person = {p: rng.normal(0, 0.5) for p, _ in keyed}
@@ -154,12 +146,7 @@ def fill_participant_sheet(sheet: str | Path, key: str | Path, out: str | Path, 
         sign = 0.5 if k["configuration"] == FULL else -0.5
         v = 3.0 + sign * effects[r["metric"]] + unit[(r["participant"], k["scenario"])] + rng.normal(0, 0.7)
         r["score"] = str(int(np.clip(np.rint(v), 1, 5)))
-    p = Path(out)
-    with p.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    return p
+    return write_records(out, rows)
 
 
 def simulated_rates(n_reps: int = 1000, observer_quality: dict | None = None,
