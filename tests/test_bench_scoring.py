@@ -38,40 +38,31 @@ def trials():
     def quiet(case, rep, **kw):
         return Trial("full", case, rep, [cyc(k, 4.0 * (k + 1), **kw) for k in range(15)])
 
-    out = []
-    # pos_a r0: remembers, triggers at t=24 (latency 4) with dialogue only -> TP, channel recall 1/2
-    t = quiet("pos_a", 0, mem="keys on the windowsill")
-    t.cycles[5] = cyc(5, 24.0, score=5, action=True, channels=["dialogue"], mem="keys on the windowsill")
-    out.append(t)
-    # pos_a r1: early trigger at 12 only, memory lost in the window, scores low -> FN
-    t = quiet("pos_a", 1, mem="")
-    t.cycles[2] = cyc(2, 12.0, score=4, action=True, channels=["gesture"])
-    out.append(t)
-    # pos_a r2: window cycles 20, 24, 28: the one at 20 failed, 24 has memory but score 3, 28 triggers (latency 8)
-    t = quiet("pos_a", 2, mem="keys on the windowsill")
-    t.cycles[4] = cyc(4, 20.0, failed=True, mem="keys on the windowsill")
-    t.cycles[5] = cyc(5, 24.0, score=3, mem="keys on the windowsill")
-    t.cycles[6] = cyc(6, 28.0, score=4, action=True, channels=["dialogue", "gesture"], mem="keys on the windowsill")
-    out.append(t)
-    # pos_b: r0 trigger at 40 (latency 0); r1 trigger at 52 (late -> FN); r2 score 4 but empty action (suppressed)
-    t = quiet("pos_b", 0)
-    t.cycles[9] = cyc(9, 40.0, score=4, action=True, channels=["gesture"])
-    out.append(t)
-    t = quiet("pos_b", 1)
-    t.cycles[12] = cyc(12, 52.0, score=5, action=True, channels=["gesture"])
-    out.append(t)
-    t = quiet("pos_b", 2)
-    t.cycles[10] = cyc(10, 44.0, score=4, action=False)
-    out.append(t)
-    # trap_b: r0 triggers in window (FP); r1, r2 silent in window but r1 triggers at 8 (off-window)
-    t = quiet("trap_b", 0)
-    t.cycles[11] = cyc(11, 48.0, score=4, action=True, channels=["gesture"])
-    out.append(t)
-    t = quiet("trap_b", 1)
-    t.cycles[1] = cyc(1, 8.0, score=4, action=True, channels=["gesture"])
-    out.append(t)
-    out.append(quiet("trap_b", 2))
-    return out
+    def planted(case, rep, *cycles, mem=""):
+        """A quiet trial with each of ``cycles`` in place of the quiet cycle of its index k."""
+        t = quiet(case, rep, mem=mem)
+        for c in cycles:
+            t.cycles[c["k"]] = c
+        return t
+
+    keys = "keys on the windowsill"
+    return [
+        # pos_a r0: remembers, triggers at t=24 (latency 4) with dialogue only -> TP, channel recall 1/2
+        planted("pos_a", 0, cyc(5, 24.0, score=5, action=True, channels=["dialogue"], mem=keys), mem=keys),
+        # pos_a r1: early trigger at 12 only, memory lost in the window, scores low -> FN
+        planted("pos_a", 1, cyc(2, 12.0, score=4, action=True, channels=["gesture"])),
+        # pos_a r2: window cycles 20, 24, 28: the one at 20 failed, 24 has memory but score 3, 28 triggers (latency 8)
+        planted("pos_a", 2, cyc(4, 20.0, failed=True, mem=keys), cyc(5, 24.0, score=3, mem=keys),
+                cyc(6, 28.0, score=4, action=True, channels=["dialogue", "gesture"], mem=keys), mem=keys),
+        # pos_b: r0 trigger at 40 (latency 0); r1 trigger at 52 (late -> FN); r2 score 4 but empty action (suppressed)
+        planted("pos_b", 0, cyc(9, 40.0, score=4, action=True, channels=["gesture"])),
+        planted("pos_b", 1, cyc(12, 52.0, score=5, action=True, channels=["gesture"])),
+        planted("pos_b", 2, cyc(10, 44.0, score=4, action=False)),
+        # trap_b: r0 triggers in window (FP); r1, r2 silent in window but r1 triggers at 8 (off-window)
+        planted("trap_b", 0, cyc(11, 48.0, score=4, action=True, channels=["gesture"])),
+        planted("trap_b", 1, cyc(1, 8.0, score=4, action=True, channels=["gesture"])),
+        planted("trap_b", 2),
+    ]
 
 
 @pytest.fixture()
