@@ -7,12 +7,14 @@ from pathlib import Path
 
 import pytest
 
+from tests.notebook_run import execute_notebook
+
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "motion_eval.ipynb"
 
 
 def test_notebook_executes_on_an_eval_run(tmp_path, monkeypatch):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
+    pytest.importorskip("nbformat")  # skip before the costly set-up, not after it
+    pytest.importorskip("nbclient")
     from proact.eval import motion as em
     from proact.training.fixtures import write_tiny_corpus
     from tests.test_eval_motion import make_models
@@ -26,13 +28,8 @@ def test_notebook_executes_on_an_eval_run(tmp_path, monkeypatch):
                      progress=False, plot=False))
     monkeypatch.setenv("PROACT_EVAL_MOTION_RUN", str(run))
     monkeypatch.delenv("MPLBACKEND", raising=False)  # the notebook draws inline
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    nbclient.NotebookClient(nb, timeout=180, kernel_name="python3",
-                            resources={"metadata": {"path": str(tmp_path)}}).execute()
-    text_out = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    text_out, images = execute_notebook(NOTEBOOK, tmp_path)
     assert "REPORT.md matches results.json" in text_out
     assert "drawn audio rows: ['gt', 'backbone', 'controlnet']" in text_out
     assert "drawn text rows: ['text_gt', 'text_controlnet', 'text_backbone']" in text_out
-    images = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-              if "image/png" in o.get("data", {})]
     assert len(images) >= 4

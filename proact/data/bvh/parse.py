@@ -20,9 +20,13 @@ from proact.errors import BVHError
 from proact.motion.bvh_hierarchy import scan_hierarchy
 from proact.motion.skeleton import Skeleton
 
-# tolerant of missing/extra blanks around the colon, as written by various exporters
-_FRAMES_RE = re.compile(r"^\s*Frames\s*:\s*(\S+)\s*$")
-_FRAME_TIME_RE = re.compile(r"^\s*Frame\s+Time\s*:\s*(\S+)\s*$")
+# the two MOTION header lines: label -> (pattern, placeholder in messages, type, its name,
+# what the value must be); tolerant of missing/extra blanks around the colon, as written by
+# various exporters
+_HEADERS: dict[str, tuple[re.Pattern[str], str, type, str, str]] = {
+    "Frames": (re.compile(r"^\s*Frames\s*:\s*(\S+)\s*$"), "count", int, "frame count", "an integer"),
+    "Frame Time": (re.compile(r"^\s*Frame\s+Time\s*:\s*(\S+)\s*$"), "seconds", float, "frame time", "a number"),
+}
 
 
 def _next_nonblank(lines: list[str], start: int) -> int:
@@ -32,17 +36,21 @@ def _next_nonblank(lines: list[str], start: int) -> int:
     return start
 
 
-def _motion_header_line(p: str | None, lines: list[str], start: int, pattern: re.Pattern[str], label: str,
-                        value: str) -> tuple[int, str]:
-    """The next non-blank line must be ``<label>: <value>`` (``Frames`` or ``Frame Time``):
-    returns its index and the value's text; BVHError naming file and line otherwise."""
+def _motion_header(p: str | None, lines: list[str], start: int, label: str) -> tuple[int, str, float]:
+    """The next non-blank line must be ``<label>: <value>`` (a key of ``_HEADERS``): returns
+    its index, the value's text and the value (int or float); BVHError naming file and line
+    otherwise. Range checks are the caller's."""
+    pattern, placeholder, kind, name, must_be = _HEADERS[label]
     i = _next_nonblank(lines, start)
     if i >= len(lines):
         raise BVHError(p, f"line {len(lines)}: MOTION section has no '{label}:' line")
     m = pattern.match(lines[i])
     if m is None:
-        raise BVHError(p, f"line {i + 1}: expected '{label}: <{value}>', found {lines[i].strip()[:60]!r}")
-    return i, m.group(1)
+        raise BVHError(p, f"line {i + 1}: expected '{label}: <{placeholder}>', found {lines[i].strip()[:60]!r}")
+    try:
+        return i, m.group(1), kind(m.group(1))
+    except ValueError:
+        raise BVHError(p, f"line {i + 1}: {name} {m.group(1)!r} is not {must_be}") from None
 
 
 def parse_hierarchy(text: str, path: str | PathLike[str] | None = None) -> tuple[Skeleton, list[list[str]]]:
@@ -67,20 +75,12 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
     if len(lines[i].split()) != 1:
         raise BVHError(p, f"line {i + 1}: unexpected text after MOTION")
 
-    i, count = _motion_header_line(p, lines, i + 1, _FRAMES_RE, "Frames", "count")
-    try:
-        n_frames = int(count)
-    except ValueError:
-        raise BVHError(p, f"line {i + 1}: frame count {count!r} is not an integer") from None
+    i, _, n_frames = _motion_header(p, lines, i + 1, "Frames")
     if n_frames < 0:
         raise BVHError(p, f"line {i + 1}: negative frame count {n_frames}")
     if n_frames > MAX_FRAMES:
         raise BVHError(p, f"line {i + 1}: Frames: {n_frames} is over the limit of {MAX_FRAMES} frames")
-    i, seconds = _motion_header_line(p, lines, i + 1, _FRAME_TIME_RE, "Frame Time", "seconds")
-    try:
-        frame_time = float(seconds)
-    except ValueError:
-        raise BVHError(p, f"line {i + 1}: frame time {seconds!r} is not a number") from None
+    i, seconds, frame_time = _motion_header(p, lines, i + 1, "Frame Time")
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {seconds!r}")
     if frame_time > MAX_FRAME_TIME:
