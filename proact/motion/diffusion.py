@@ -25,6 +25,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from proact.core.constants import DEFAULT_DDIM_STEPS
 from proact.errors import ConfigError
 from proact.motion.flow import (
     _check_clamp,
@@ -116,7 +117,7 @@ def ddim_timesteps(steps: int, num_timesteps: int) -> list[int]:
 def ddim_sample(
     model_fn: Callable[..., Tensor],
     xT: Tensor,
-    steps: int = 200,
+    steps: int = DEFAULT_DDIM_STEPS,
     prefix: Tensor | None = None,
     num_timesteps: int = 1000,
     schedule: str = "cosine",

@@ -32,6 +32,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError
 
 VelocityFn = Callable[..., Tensor]
@@ -212,7 +213,7 @@ def check_prefix(prefix: Tensor | None, x: Tensor, who: str) -> tuple[Tensor | N
 def euler_sample(
     v_fn: VelocityFn,
     x0: Tensor,
-    steps: int = 50,
+    steps: int = DEFAULT_FLOW_STEPS,
     prefix: Tensor | None = None,
     clamp: str = "clean",
     return_trajectory: bool = False,
