@@ -173,13 +173,14 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
     runtime.sinks.append(hub)
     state: dict[str, Any] = {"report": None, "error": None, "intentions": 0, "interrupts": 0, "audio_blocks": 0,
                              "t0": None}
-    if barge is not None:
-        # every barge-in the runtime detects is announced to the clients
-        barge.on_event = lambda ev: hub.event({"type": "interrupt", "sequence": ev.sequence, "t": ev.stopped_t,
-                                               "source": "vad"})
-
     async def run_runtime() -> None:
         state["t0"] = time.perf_counter()
+        if barge is not None:
+            # every barge-in the runtime detects is announced to the clients; the VAD runs in a
+            # worker thread and the client queues belong to this loop
+            loop = asyncio.get_running_loop()
+            barge.on_event = lambda ev: loop.call_soon_threadsafe(
+                hub.event, {"type": "interrupt", "sequence": ev.sequence, "t": ev.stopped_t, "source": ev.kind})
         try:
             state["report"] = await runtime.run_async()
         except asyncio.CancelledError:
@@ -260,8 +261,7 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
             return JSONResponse({"error": f"interrupt: stale sequence {seq!r} (current {barge.sequence})",
                                  "current": barge.sequence}, status_code=409)
         ev = barge.interrupt(session_t() or 0.0, str(body.get("type", "manual")), sequence=seq)
-        state["interrupts"] += 1
-        hub.event({"type": "interrupt", "sequence": ev.sequence, "t": ev.stopped_t, "source": "http"})
+        state["interrupts"] += 1  # announced to the clients by barge.on_event
         return {"sequence": ev.sequence, "stopped_t": ev.stopped_t}
 
     @app.websocket("/motion")
