@@ -92,13 +92,11 @@ def _run(args: list[str], cwd: Path, timings: dict, name: str) -> str:
 
 # Steps of the end-to-end models. The deployment check's motion figures fail on the 4-step
 # fast_dev models (targets out of range, acceleration violations, tracking RMSE 0.65 rad), as
-# on the quick demo's. At 1500 / 300 steps every figure passes with the default thresholds and
-# no waiver except one: 1 self-contact frame (right hand on the pelvis, -3.3 mm) was measured
-# (experiments/table2_motion/README.md). That one outcome is an expected failure
-# (KNOWN_CONTACT_FRAMES); anything else failing fails the test.
-BACKBONE_STEPS = 1500
+# on the quick demo's, and at 1500 / 300 steps on 1 self-contact frame (right hand on the
+# pelvis, -3.3 mm). 3000 / 300 steps passed every figure with the default thresholds and no
+# waiver (experiments/table2_motion/README.md): that is what the test runs.
+BACKBONE_STEPS = 3000
 CONTROLNET_STEPS = 300
-KNOWN_CONTACT_FRAMES = 1
 SHRINK = ["shrink.overrides.width=64", "shrink.overrides.depth=2", "shrink.overrides.heads=4"]
 
 
@@ -149,10 +147,6 @@ def test_official_layout_trains_evaluates_and_passes_the_deployment_check(hierar
     timings["total"] = round(time.perf_counter() - t0, 1)
     print("official e2e timings (s):", json.dumps(timings))
     failed = {c["id"]: c["value"] for c in rep["checks"] if not c["passed"]}
-    if set(failed) == {"self_contact_frames"} and failed["self_contact_frames"] <= KNOWN_CONTACT_FRAMES:
-        # the one figure measured to fail at these step counts; any other failure fails the test
-        pytest.xfail(f"deployment check: {failed['self_contact_frames']} self-contact frame(s) "
-                     f"{rep['robot']['self_contacts_by_pair']} (known at {BACKBONE_STEPS}/{CONTROLNET_STEPS} steps)")
     assert rep["passed"] and "deployment check PASSED" in out, failed
 
 
