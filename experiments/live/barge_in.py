@@ -14,7 +14,6 @@ is ``stopped_t - planted onset`` (both on the runtime's clock, which is session 
 
 from __future__ import annotations
 
-import asyncio
 import json
 import os
 import sys
@@ -35,16 +34,32 @@ DEFAULTS = {"seconds": 240.0, "seed": 3, "vad": "auto", "steps": 50, "preset": "
 
 
 class SpeakingAgent:
-    """The verbal sink with one scheduled utterance per agent turn (what it would be saying)."""
+    """The verbal sink speaking one utterance per agent turn, each handed to it when its turn
+    starts (as a dialogue system would), so a barge-in cuts the utterance playing and the
+    queue holds only what was said before it."""
 
     def __new__(cls, turns: list[tuple[float, float]]):
-        from proact.runtime.sinks import LoggingVerbalSink
+        from proact.runtime.sinks import LoggingVerbalSink, VerbalEvent
 
-        sink = LoggingVerbalSink()
-        for a, b in turns:
-            n_words = max(1, int((b - a) * 2.5))
-            asyncio.run(sink.say(a, " ".join(["word"] * n_words), False))
-        return sink
+        class _Sink(LoggingVerbalSink):
+            def __init__(self) -> None:
+                super().__init__()
+                self.pending = sorted(turns)
+
+            def _due(self, t: float) -> None:
+                while self.pending and self.pending[0][0] <= t:
+                    a, b = self.pending.pop(0)
+                    self.events.append(VerbalEvent(t=a, prefill="(agent turn)", interrupt=False, start_t=a, end_t=b))
+
+            def speaking(self, t: float) -> bool:
+                self._due(t)
+                return super().speaking(t)
+
+            def stop(self, t: float) -> int:
+                self._due(t)
+                return super().stop(t)
+
+        return _Sink()
 
 
 def match(onsets: list[float], events: list[dict], window_s: float = 1.0) -> list[dict]:

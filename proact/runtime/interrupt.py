@@ -64,17 +64,19 @@ class BargeIn:
             transcript): the interrupted utterance is muted up to its end. Without them,
             up to the agent VAD's next end of speech.
         pause_s: a user onset this soon after the agent's speech paused still counts as
-            talking over the agent (speech has pauses between phrases).
+            talking over the agent. Off by default: a user answering 0.3 s after the agent
+            stopped is taking the turn, not barging in; the verbal sink's playing state
+            (``speaking(t)``) covers an utterance's pauses where the sink models them.
     """
 
     def __init__(self, sr: int, vad: str = "auto", verbal_sink: Any = None, generator: Any = None,
                  clock: Callable[[], float] | None = None, agent_turn_ends: list[float] | None = None,
-                 pause_s: float = 0.5) -> None:
+                 pause_s: float = 0.0) -> None:
         self.pause_s = float(pause_s)
         self.user_vad: StreamingVAD = make_vad(vad, sr)
-        # the agent's own stream is clean TTS/recorded speech: the energy detector suffices
-        # and cannot mistake the user's voice for the agent's (each VAD hears one channel)
-        self.agent_vad: StreamingVAD = make_vad(vad, sr)
+        # the agent's own stream is clean speech (TTS, or its recorded voice): the energy
+        # detector is exact there, where WebRTC calls the stream's noise floor speech
+        self.agent_vad: StreamingVAD = make_vad("energy", sr)
         self.turn_ends = sorted(float(t) for t in (agent_turn_ends or []))
         self._mute_until: float | None = None
         self._agent_end_t: float | None = None  # where the agent's last speech run ended
