@@ -35,6 +35,8 @@ from proact.runtime.vad import StreamingVAD, make_vad
 
 log = logging.getLogger(__name__)
 
+RECENT_S = 0.15  # the agent spoke within this long before the onset: the onset talks over it
+
 
 @dataclass
 class BargeInEvent:
@@ -94,8 +96,12 @@ class BargeIn:
         if self._muted:
             return False
         playing = self.verbal is not None and hasattr(self.verbal, "speaking") and self.verbal.speaking(t)
+        # the agent VAD stays "active" through its hangover after the agent's last word; an
+        # onset then is the user taking the turn, so the agent's voice must be recent
+        last = self.agent_vad.last_speech_t
+        voiced = self.agent_vad.active and last is not None and t - last <= RECENT_S
         paused = self._agent_end_t is not None and t - self._agent_end_t < self.pause_s
-        return bool(self.agent_vad.active or playing or paused)
+        return bool(voiced or playing or paused)
 
     def step(self, agent: np.ndarray, user: np.ndarray, now: float) -> np.ndarray:
         """Process one block of both streams (arrived at ``now``); returns the agent block the

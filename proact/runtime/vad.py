@@ -65,6 +65,7 @@ class StreamingVAD:
         self.active = False
         self._run = 0  # frames in a row disagreeing with ``active``
         self._run_start = 0
+        self.last_speech_t: float | None = None  # stream time the newest speech frame ended
 
     def _is_speech(self, frame: np.ndarray) -> bool:
         raise NotImplementedError
@@ -78,6 +79,8 @@ class StreamingVAD:
         for j in range(n_full):
             frame = self._buf[j * self.frame_len:(j + 1) * self.frame_len]
             speech = self._is_speech(frame)
+            if speech:
+                self.last_speech_t = (self._n + 1) * FRAME_S
             if speech != self.active:
                 if self._run == 0:
                     self._run_start = self._n
