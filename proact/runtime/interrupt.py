@@ -36,6 +36,7 @@ from proact.runtime.vad import StreamingVAD, make_vad
 log = logging.getLogger(__name__)
 
 RECENT_S = 0.15  # the agent spoke within this long before the onset: the onset talks over it
+RELEASE_S = 0.6  # agent silence that ends the muting of an interrupted utterance (longer than its pauses)
 
 
 @dataclass
@@ -100,6 +101,8 @@ class BargeIn:
         # onset then is the user taking the turn, so the agent's voice must be recent
         last = self.agent_vad.last_speech_t
         voiced = self.agent_vad.active and last is not None and t - last <= RECENT_S
+        if voiced and any(t - RECENT_S < e <= t for e in self.turn_ends):
+            voiced = False  # the recorded utterance has just ended: the user takes the turn
         paused = self._agent_end_t is not None and t - self._agent_end_t < self.pause_s
         return bool(voiced or playing or paused)
 
@@ -119,6 +122,11 @@ class BargeIn:
         if self._muted and self._mute_until is not None and t0 + n / self.sr > self._mute_until:
             tail_from = int(np.clip(round((self._mute_until - t0) * self.sr), 0, n))
             self._unmute(self._mute_until)
+        last = self.agent_vad.last_speech_t
+        if self._muted and last is not None and t0 + n / self.sr - last >= RELEASE_S:
+            # the agent's stream has been silent for RELEASE_S: whatever was interrupted (a
+            # backchannel, an utterance with no transcript) is over; its next one plays
+            self._unmute(last)
         cut = None
         for ev in self.user_vad.push(user):
             if ev.kind != "start":
