@@ -167,6 +167,23 @@ def parse_command(argv: Iterable[str], name: str) -> dict[str, Any]:
     return parse_overrides(argv, load_defaults(name))
 
 
+def dispatch(commands: Mapping[str, Callable[[list[str]], int]], argv: list[str], doc: str | None) -> int:
+    """Run the subcommand ``argv[0]`` of a multi-command CLI (``python -m proact.runtime check
+    ...``) on the rest of ``argv``: the module's ``doc`` for help, one ``error:`` line and exit 2
+    for an unknown command or a :class:`~proact.errors.ProactError` from the command."""
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(doc or "")
+        return 0
+    if argv[0] not in commands:
+        print(f"error: unknown command {argv[0]!r}; available: {', '.join(commands)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return commands[argv[0]](argv[1:])
+    except ProactError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
 def run_cli(main: Callable[[list[str]], Any], argv: list[str] | None = None, *,
             configure_logging: bool = True) -> NoReturn:
     """Run a script's ``main(argv)`` and exit: 0 on success, 2 with one ``error:`` line on stderr

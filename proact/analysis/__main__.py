@@ -21,8 +21,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from proact.cli import parse_command
-from proact.errors import ConfigError, ProactError
+from proact.cli import dispatch, parse_command
+from proact.errors import ConfigError
 
 TOPICS = ("attentive_care", "poster", "assistance", "storytelling", "emotional_support")
 
@@ -98,19 +98,13 @@ def cmd_simulate(a: dict[str, Any]) -> int:
 COMMANDS = {"kit": cmd_kit, "analyse": cmd_analyse, "simulate": cmd_simulate}
 
 
+def _with_defaults(name: str) -> Any:
+    return lambda argv: COMMANDS[name](parse_command(argv, f"analysis/{name}"))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] in ("-h", "--help", "help"):
-        print(__doc__)
-        return 0
-    if args[0] not in COMMANDS:
-        print(f"error: unknown command {args[0]!r}; available: {', '.join(COMMANDS)}", file=sys.stderr)
-        return 2
-    try:
-        return COMMANDS[args[0]](parse_command(args[1:], f"analysis/{args[0]}"))
-    except ProactError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return dispatch({name: _with_defaults(name) for name in COMMANDS}, args, __doc__)
 
 
 if __name__ == "__main__":

@@ -32,8 +32,8 @@ from pathlib import Path
 from typing import Any, cast
 
 from proact.analysis.__main__ import main as analyse_main
-from proact.cli import parse_command
-from proact.errors import ConfigError, ProactError
+from proact.cli import dispatch, parse_command
+from proact.errors import ConfigError
 from proact.inference import load_generator
 from proact.robot.retarget import Retargeter
 from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
@@ -260,17 +260,7 @@ COMMANDS = {"check": cmd_check, "run": cmd_run, "make-session": cmd_make_session
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    if not args or args[0] in ("-h", "--help", "help"):
-        print(__doc__)
-        return 0
-    if args[0] not in COMMANDS:
-        print(f"error: unknown command {args[0]!r}; available: {', '.join(COMMANDS)}", file=sys.stderr)
-        return 2
-    try:
-        return COMMANDS[args[0]](args[1:])
-    except ProactError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    return dispatch(COMMANDS, args, __doc__)
 
 
 if __name__ == "__main__":
