@@ -108,7 +108,13 @@ def train(cfg: Any) -> dict:
     exported = export_config(cfg, module, info.get("corpus"))
     # the features the runtime must compute for this model (it refuses others): the corpus'
     # record, or the run's mode where the corpus has no speech features (the text corpus)
-    exported["features"] = info.get("features") or (feature_config(tempogram) if tempogram else None)
+    features = info.get("features")
+    if features is None and tempogram and (info.get("manifest") or {}).get("audio") == "gaussian_noise":
+        features = feature_config(tempogram)
+    if features is None:  # a corpus built before manifests recorded features: say so, claim nothing
+        log.warning("%s records no feature configuration: model.pt will not record one either (the runtime "
+                    "then only warns); rebuild the corpus to record it", info.get("root"))
+    exported["features"] = features
     module.set_export_info(exported, info["motion_format"], stats)
 
     # RankSeed is not a config entry: a run without it would train every DDP rank on the same noise

@@ -55,3 +55,26 @@ def test_prepare_synthetic_takes_the_mode_and_rebuilds_on_a_change(centred_corpu
 
 def test_train_config_default_is_the_core_default() -> None:
     assert yaml.safe_load((CONFIG_DIR / "train.yaml").read_text())["tempogram"] == DEFAULT_TEMPOGRAM
+
+
+def test_train_records_the_corpus_features_in_model_pt_and_refuses_a_mismatch(tmp_path) -> None:
+    torch = pytest.importorskip("torch")
+    from proact.train import train
+    from proact.training.fixtures import compose_train, write_tiny_data_dir
+
+    data = write_tiny_data_dir(tmp_path / "data", audio=(8, 4), text=(4, 4))
+    base = ["debug=fast_dev", f"paths.data_dir={data}", "threads=1", "prepare_missing_data=false"]
+    # a corpus without a record (built before manifests carried one): the model claims nothing
+    train(compose_train(base, tmp_path / "unrecorded"))
+    raw = torch.load(tmp_path / "unrecorded" / "model.pt", map_location="cpu", weights_only=True)
+    assert raw["config"]["features"] is None
+    # the same corpus recording centred features: the model records them, a causal run is refused
+    man_path = data / "synthdyad" / "manifest.json"
+    man = json.loads(man_path.read_text())
+    man.setdefault("config", {})["features"] = feature_config("centered")
+    man_path.write_text(json.dumps(man))
+    train(compose_train([*base, "tempogram=centered"], tmp_path / "centred"))
+    raw = torch.load(tmp_path / "centred" / "model.pt", map_location="cpu", weights_only=True)
+    assert raw["config"]["features"] == feature_config("centered")
+    with pytest.raises(DataError, match="tempogram='centered'.*tempogram='causal'"):
+        train(compose_train(base, tmp_path / "causal"))
