@@ -222,3 +222,8 @@ def test_measured_budget_and_half_second_chunks(g1_ckpt) -> None:
     # the budget was measured (budget_margin x the slowest warm-up call), not assumed
     assert 0 < rep.budget_s <= rt.chunk_s and rt.cfg.budget_s is None
     assert rep.latency_median_s < 1.0
+    # this 4-step tiny model warms up in milliseconds: the floor keeps its budget above the
+    # scheduling pauses of a live process
+    assert rep.budget_s >= rt.cfg.budget_floor_s
+    with pytest.raises(ConfigError, match="budget_floor_s"):
+        RuntimeConfig(chunk_frames=15, budget_floor_s=-1.0)

@@ -9,7 +9,8 @@ seed: 0
 seconds: null            # stop after this many session seconds (null: the whole session)
 out: null
 # per-chunk generation budget (s), which is also latency the schedule adds; null = measured
-# at start (RuntimeConfig.budget_margin x the slowest warm-up chunk, at most one chunk)
+# at start (RuntimeConfig.budget_margin x the slowest warm-up chunk, at least budget_floor_s,
+# at most one chunk)
 budget_s: null
 tempogram: ${core:DEFAULT_TEMPOGRAM}  # audio features; a checkpoint recording another mode is refused
 chunk_frames: 30         # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)

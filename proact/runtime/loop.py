@@ -75,6 +75,10 @@ class RuntimeConfig:
     # 1.5 x: a shared 2-core CPU ran a 10-minute session at 1.25 x into 456 late chunks of 600
     budget_margin: float = 1.5
     budget_probe: int = 6
+    # a measured budget never goes below this: a small model's few-ms warm-up calls say nothing
+    # about the scheduling and GC pauses of a live process (a 50 ms budget made chunks late
+    # whenever another job ran); realistic presets measure above it, so their latency is unchanged
+    budget_floor_s: float = 0.15
     feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
     intention_chunks: int = 2  # chunks a gesture intent stays applied
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
@@ -100,8 +104,8 @@ class RuntimeConfig:
             raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
         if self.barge_in and self.clock != "wall":
             raise ConfigError("runtime.barge_in reacts to audio as it arrives: it needs clock=wall")
-        if self.budget_margin < 1 or self.budget_probe < 1:
-            raise ConfigError("runtime.budget_margin must be >= 1 and budget_probe >= 1")
+        if self.budget_margin < 1 or self.budget_probe < 1 or self.budget_floor_s < 0:
+            raise ConfigError("runtime.budget_margin must be >= 1, budget_probe >= 1 and budget_floor_s >= 0")
 
     @property
     def chunk_s(self) -> float:
@@ -359,7 +363,8 @@ class DualSystemRuntime:
 
     def measure_budget(self, z: np.ndarray) -> float:
         """The generation budget from ``budget_probe`` timed generator calls on ``z`` (chunk
-        of zero features): ``budget_margin`` x the slowest, never more than one chunk."""
+        of zero features): ``budget_margin`` x the slowest, at least ``budget_floor_s``, never
+        more than one chunk."""
         times = []
         for _ in range(self.cfg.budget_probe):
             t0 = time.perf_counter()
@@ -367,7 +372,7 @@ class DualSystemRuntime:
             times.append(time.perf_counter() - t0)
         if hasattr(self.gen, "reset"):
             self.gen.reset()
-        budget = min(self.chunk_s, self.cfg.budget_margin * max(times))
+        budget = min(self.chunk_s, max(self.cfg.budget_floor_s, self.cfg.budget_margin * max(times)))
         log.info("generation budget %.3f s (%.2f x the slowest of %d warm-up chunks: %s ms)", budget,
                  self.cfg.budget_margin, len(times), ", ".join(f"{t * 1e3:.0f}" for t in times))
         return budget
