@@ -39,9 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     from proact.eval.seams import seams_on_corpus
     from proact.inference import load_generator
 
-    res = {"config": cfg, "model": str(run / "model.pt")}
+    res = {"config": cfg, "model": str(run)}  # model.pt, or checkpoints/last.ckpt of a stopped run
     for new in (30, 15):
-        gen = load_generator(run / "model.pt", window=30 + new, overlap=30, steps=int(cfg["steps"]))
+        gen = load_generator(run, window=30 + new, overlap=30, steps=int(cfg["steps"]))
         r = seams_on_corpus(gen, data / "synthdyad", "test", int(cfg["clips"]))
         res[f"chunk_{new}"] = {k: r[k] for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction", "clips")}
         res[f"chunk_{new}"]["features"] = gen.features
