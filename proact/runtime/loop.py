@@ -40,135 +40,21 @@ import asyncio
 import logging
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, field
-from typing import Any, Protocol
+from dataclasses import asdict
+from typing import Any
 
 import numpy as np
 
 from proact.audio.layout import feature_config
 from proact.audio.streaming import StreamingFeatureExtractor
-from proact.core.constants import DEFAULT_TEMPOGRAM, FPS
+from proact.core.constants import FPS
 from proact.core.export import check_features
 from proact.errors import ConfigError
 from proact.runtime.interrupt import BargeIn
 from proact.runtime.latency import LatencyStamps
+from proact.runtime.types import ChunkGenerator, ChunkRecord, RuntimeConfig, RuntimeReport
 
 log = logging.getLogger(__name__)
-
-
-class ChunkGenerator(Protocol):
-    """What the runtime needs from the Behavioral System's generator."""
-
-    def step(self, audio_agent: np.ndarray, audio_user: np.ndarray) -> np.ndarray: ...
-
-    def set_intention(self, text: str | None) -> None: ...
-
-
-@dataclass
-class RuntimeConfig:
-    clock: str = "fast"  # "wall" | "fast"
-    chunk_frames: int = 30  # new frames per chunk (the generator's window - overlap): 30 = 1 s, 15 = 0.5 s
-    # a chunk must be ready this long after its audio and features are (it is also the motion
-    # latency it adds). None = measured: budget_margin x the slowest of budget_probe warm-up
-    # generator calls, at most one chunk (the paper's real-time criterion T_gen < T_motion)
-    budget_s: float | None = None
-    # 1.5 x: a shared 2-core CPU ran a 10-minute session at 1.25 x into 456 late chunks of 600
-    budget_margin: float = 1.5
-    budget_probe: int = 6
-    # a measured budget never goes below this: a small model's few-ms warm-up calls say nothing
-    # about the scheduling and GC pauses of a live process (a 50 ms budget made chunks late
-    # whenever another job ran); realistic presets measure above it, so their latency is unchanged
-    budget_floor_s: float = 0.15
-    feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
-    intention_chunks: int = 2  # chunks a gesture intent stays applied
-    min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
-    max_seconds: float | None = None
-    tempogram: str = DEFAULT_TEMPOGRAM  # must match the generator's checkpoint (checked at start)
-    apply_locomotion: bool = True
-    channels: tuple[str, ...] = ("gesture", "dialogue", "locomotion")  # plan channels routed
-    # barge-in (proact.runtime.interrupt): a VAD on the user stream stops the agent's speech,
-    # drops stale motion and switches the generator to listening; wall clock only
-    barge_in: bool = False
-    vad: str = "auto"  # auto (WebRTC when installed, else energy) | webrtc | energy
-    # intra-op threads of the generator: features, simulator and cognitive loop run beside it,
-    # and an oversubscribed torch pool is many times slower than one thread on a busy CPU
-    torch_threads: int | None = 1
-
-    def __post_init__(self) -> None:
-        if self.clock not in ("wall", "fast"):
-            raise ConfigError(f"runtime.clock must be 'wall' or 'fast', got {self.clock!r}")
-        unknown = set(self.channels) - {"gesture", "dialogue", "locomotion"}
-        if unknown:
-            raise ConfigError(f"runtime.channels: unknown {sorted(unknown)} (gesture, dialogue, locomotion)")
-        if self.chunk_frames <= 0 or self.feed_frames <= 0 or (self.budget_s is not None and self.budget_s <= 0):
-            raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
-        if self.barge_in and self.clock != "wall":
-            raise ConfigError("runtime.barge_in reacts to audio as it arrives: it needs clock=wall")
-        if self.budget_margin < 1 or self.budget_probe < 1 or self.budget_floor_s < 0:
-            raise ConfigError("runtime.budget_margin must be >= 1, budget_probe >= 1 and budget_floor_s >= 0")
-
-    @property
-    def chunk_s(self) -> float:
-        return self.chunk_frames / FPS
-
-
-@dataclass
-class ChunkRecord:
-    index: int
-    audio_ready: float  # session time the chunk's audio + features were complete
-    gen_start: float
-    gen_end: float
-    gen_s: float  # measured compute (features excluded)
-    deadline: float  # playback time of its first frame
-    late: bool
-    dropped_frames: int
-    intention: str | None
-
-
-@dataclass
-class RuntimeReport:
-    clock: str
-    session_s: float
-    wall_s: float
-    real_time_factor: float
-    busy_s: float
-    chunks: int
-    late_chunks: int
-    dropped_frames: int
-    frames_published: int
-    feature_latency_frames: int
-    motion_latency_s: float  # playback time of chunk 0's first frame (the schedule's offset)
-    # measured end-to-end audio -> motion latency over every played frame (proact.runtime.latency)
-    latency_median_s: float
-    latency_p95_s: float
-    latency_frames: int
-    budget_s: float  # the generation budget the schedule used (measured when cfg.budget_s is None)
-    chunk_frames: int
-    gen_ms_median: float
-    gen_ms_p95: float
-    cognitive_cycles: int
-    cognitive_failures: int
-    plans_applied: dict[str, int] = field(default_factory=dict)
-    locomotion_rejected: int = 0
-    # what happened to the triggered plans: taken at a chunk boundary, replaced in the slot by
-    # a newer one before any boundary took them (dropped), or finished after the last boundary
-    plans_triggered: int = 0
-    plans_taken: int = 0
-    plans_dropped: int = 0
-    plans_after_end: int = 0
-    gestures_executed: int = 0  # injected intents the generator then generated a chunk under
-    dialogue_delivered: int = 0  # prefills the verbal sink recorded
-    features: dict = field(default_factory=dict)  # the feature record the runtime computed
-    barge_in: dict | None = None  # proact.runtime.interrupt.BargeIn.summary() when enabled
-    chunk_log: list[dict] = field(default_factory=list)
-    cycle_log: list[dict] = field(default_factory=list)
-    verbal: list[dict] = field(default_factory=list)
-
-    def summary(self) -> dict:
-        d = asdict(self)
-        for k in ("chunk_log", "cycle_log", "verbal"):
-            d.pop(k)
-        return d
 
 
 class LatestSlot:
