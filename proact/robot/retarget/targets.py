@@ -56,7 +56,6 @@ class TargetBuilder:
             vel_fraction=cfg.vel_fraction,
         )  # fmt: skip
         self._setup_frames(jmap)
-        self._setup_ik()
 
     def _robot_tpose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World positions/rotations of the mapped robot frames in a T-pose (FK only:
