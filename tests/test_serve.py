@@ -86,8 +86,11 @@ def test_service_streams_to_clients_and_a_reader_that_stops_loses_only_its_frame
     assert slow["received"] == 150 and slow["lost"] > 0  # a gap in its sequence numbers
     code, health = _http("GET", port, "/health")
     assert code == 200 and health["status"] == "running" and health["error"] is None
-    by_id = sorted(health["clients"], key=lambda c: c["id"])
-    assert by_id[0]["dropped"] == 0 and by_id[1]["dropped"] > 0  # counted per client, server side
+    # counted per client, server side; which client connected first is a race, so each finds
+    # its own row by the id its hello carried
+    by_id = {c["id"]: c for c in health["clients"]}
+    assert fast["hello"]["client"] != slow["hello"]["client"]
+    assert by_id[fast["hello"]["client"]]["dropped"] == 0 and by_id[slow["hello"]["client"]]["dropped"] > 0
 
     # control plane: audio in, an intention the backbone cannot take, interrupts with sequences
     pcm = (0.1 * np.sin(np.arange(1600) / 5) * 32767).astype("<i2").tobytes()

@@ -7,7 +7,7 @@ every 30 fps frame to :class:`Broadcast`, which hands it to each client's bounde
 
 - ``GET  /health``: session time, frames, chunks, late chunks (generator stalls), dropped
   frames, the interruption sequence and every client's sent/dropped counts;
-- ``WS   /motion``: a ``hello`` message (fps, motion format, dims, joint names, the BVH
+- ``WS   /motion``: a ``hello`` message (fps, motion format, dims, joint names, ``client``: the id /health counts it under, the BVH
   header for human formats), then ``{"type": "frame", "seq": n, "t": session s,
   "time": unix s, "interrupt_seq": k, "values": [...]}`` per frame (``?format=bvh``
   sends ``"line"``, the frame's BVH channel values, instead of ``values``), and
@@ -275,7 +275,8 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
             return
         transport = _transport_of(app, ws)
         try:
-            await ws.send_json(hub.hello())
+            # the client's id, as /health counts its frames: a client can find its own row
+            await ws.send_json({**hub.hello(), "client": c.id})
             while True:
                 msg = await c.queue.get()
                 # the client is behind while bytes wait in the transport: hand it nothing more,
