@@ -17,11 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from proact.cli import parse_overrides, run_cli
-
-DEFAULTS = {"src": None, "sheet": None, "out": "data/seg_captions.jsonl", "model": "gpt-4.1-mini",
-            "base_url": None, "api_key_env": "OPENAI_API_KEY", "frames": 6, "limit": 0, "concurrency": 4,
-            "timeout_s": 60.0}
+from proact.cli import parse_command, run_cli
 
 
 def items_from_seg(src: Path, sheet: Path, n_frames: int, limit: int = 0) -> list:
@@ -70,7 +66,7 @@ async def run(cfg: dict) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     from proact.errors import ConfigError
 
-    cfg = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
+    cfg = parse_command(sys.argv[1:] if argv is None else argv, "data_prep/annotate_seg")
     if not cfg["src"]:
         raise ConfigError("src=<SeG folder> is required")
     return asyncio.run(run(cfg))

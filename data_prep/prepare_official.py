@@ -22,10 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from proact.cli import parse_overrides, run_cli
-
-DEFAULTS = {"src": None, "out": None, "kind": "auto", "clip_len": 150, "test": [], "val": [],
-            "unannotated": "error", "seed": 0, "force": False}
+from proact.cli import parse_command, run_cli
 
 
 def _kind(src: Path, kind: str) -> str:
@@ -63,7 +60,7 @@ def main(argv: list[str] | None = None) -> dict:
     from proact.data.seg import assign_split
     from proact.errors import ConfigError
 
-    cfg = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
+    cfg = parse_command(sys.argv[1:] if argv is None else argv, "data_prep/prepare_official")
     if not cfg["src"]:
         raise ConfigError("src=<folder in the authors' layout> is required")
     src = Path(cfg["src"])

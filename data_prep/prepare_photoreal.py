@@ -25,9 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from proact.cli import parse_overrides, run_cli
-
-DEFAULTS = {"src": None, "out": "data/photoreal", "clip_len": 150, "joints": None, "force": False}
+from proact.cli import parse_command, run_cli
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -37,7 +35,7 @@ def main(argv: list[str] | None = None) -> dict:
     from proact.data.clips import write_clips
     from proact.errors import ConfigError
 
-    cfg = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
+    cfg = parse_command(sys.argv[1:] if argv is None else argv, "data_prep/prepare_photoreal")
     if not cfg["src"]:
         raise ConfigError("src=<speaker folder> is required")
     src, out = Path(cfg["src"]), Path(cfg["out"])

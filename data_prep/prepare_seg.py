@@ -18,10 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from proact.cli import parse_overrides, run_cli
-
-DEFAULTS = {"src": None, "sheet": None, "out": "data/seg", "captions": None, "clip_len": 150, "seed": 0,
-            "force": False}
+from proact.cli import parse_command, run_cli
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -33,7 +30,7 @@ def main(argv: list[str] | None = None) -> dict:
     from proact.motion.representation import MotionFormat
     from proact.motion.skeleton import seg51_skeleton
 
-    cfg = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
+    cfg = parse_command(sys.argv[1:] if argv is None else argv, "data_prep/prepare_seg")
     if not cfg["src"]:
         raise ConfigError("src=<SeG folder> is required")
     src, out = Path(cfg["src"]), Path(cfg["out"])

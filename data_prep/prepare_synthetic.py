@@ -26,18 +26,15 @@ if str(REPO) not in sys.path:  # runnable as a plain script from a checkout
     sys.path.insert(0, str(REPO))
 
 from proact.audio.layout import check_mode, feature_config  # noqa: E402
-from proact.cli import parse_overrides, run_cli  # noqa: E402
-from proact.core.constants import DEFAULT_TEMPOGRAM  # noqa: E402
+from proact.cli import parse_command, run_cli  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
 log = logging.getLogger("prepare_synthetic")
 
-DEFAULTS: dict[str, Any] = {"out": "data", "seed": 0, "n_clips": 200, "n_text_clips": 640, "force": 0,
-                            "progress": 1, "text": 1, "tempogram": DEFAULT_TEMPOGRAM}
 
 
 def parse_args(argv: list[str]) -> dict[str, Any]:
-    cfg = parse_overrides(argv, DEFAULTS)
+    cfg = parse_command(argv, "data_prep/prepare_synthetic")
     check_mode(cfg["tempogram"])
     if cfg["n_clips"] < 1 or cfg["n_text_clips"] < 0:
         raise ConfigError("n_clips must be >= 1 and n_text_clips >= 0")

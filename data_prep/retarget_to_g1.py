@@ -40,7 +40,7 @@ if str(REPO) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from proact.cli import parse_overrides, run_cli  # noqa: E402
+from proact.cli import parse_command, run_cli  # noqa: E402
 from proact.data.bvh.parse import read_bvh  # noqa: E402
 from proact.errors import ConfigError, RobotError  # noqa: E402
 from proact.motion.representation import MotionFormat  # noqa: E402
@@ -62,14 +62,6 @@ from proact.robot.sim import render_strip  # noqa: E402
 
 log = logging.getLogger("retarget_to_g1")
 
-DEFAULTS: dict[str, Any] = {
-    "src": None, "bvh": None, "out": None, "report": None, "joint_map": "auto", "hip_joints": None,
-    "legs": True, "pelvis": "pinned", "source_up": None, "source_forward": None, "source_scale": "auto",
-    "iterations": 1, "collision_avoidance": True, "velocity_limits": True, "filter_cutoff_hz": None,
-    "limb_threshold_deg": 25.0, "max_clips": None, "adversarial": 4, "adversarial_frames": 150, "sim_clips": 3,
-    "mujoco_render": False, "render_frames": 5, "mjcf": None, "force": False, "progress": True,
-    **{f"map.{f}": None for f in MAP_FIELDS},
-}  # fmt: skip
 CFG_KEYS = ("pelvis", "source_up", "source_forward", "iterations", "collision_avoidance", "velocity_limits",
             "filter_cutoff_hz", "limb_threshold_deg")  # fmt: skip
 _DROP = ("-", "drop")
@@ -80,8 +72,11 @@ def build_config(a: dict[str, Any]) -> Any:
     overrides: dict[str, str | None] = {}
     if not a["legs"]:
         overrides |= {f: None for f in LEG_FRAMES}
+    unknown = sorted(set(a["map"]) - set(MAP_FIELDS))
+    if unknown:
+        raise ConfigError(f"unknown map field(s) {', '.join(unknown)}; the G1 frames are {', '.join(MAP_FIELDS)}")
     for f in MAP_FIELDS:
-        v = a[f"map.{f}"]
+        v = a["map"].get(f)
         if v is not None:
             overrides[f] = None if str(v) in _DROP else str(v)
     hips = a["hip_joints"]
@@ -157,7 +152,7 @@ def results_of(src: RetargetRun, adv: list[Any], sim: dict[str, Any] | None, sta
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    a = parse_overrides(sys.argv[1:] if argv is None else argv, DEFAULTS)
+    a = parse_command(sys.argv[1:] if argv is None else argv, "data_prep/retarget_to_g1")
     if bool(a["src"]) == bool(a["bvh"]):
         raise ConfigError("give exactly one of src=<clip corpus> or bvh=<file.bvh>")
     if not a["out"]:
@@ -165,7 +160,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = Path(a["out"])
     report = Path(a["report"]) if a["report"] else out / "report"
     cfg = build_config(a)
-    stamp = json_safe({k: a[k] for k in DEFAULTS if k not in ("force", "progress", "report")})
+    stamp = json_safe({k: v for k, v in a.items() if k not in ("force", "progress", "report")})
     done = out / "manifest.json" if a["src"] else out / "g1_motion.npz"
     if done.exists() and (report / "results.json").exists() and not a["force"]:
         prev = json.loads((report / "results.json").read_text())

@@ -22,11 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from proact.audio.wav import load_wav
-from proact.cli import parse_overrides
+from proact.cli import parse_command
 from proact.data.clips import ClipDataset
 from proact.render import render_motion
-
-DEFAULTS = {"out": "outputs/demo", "data": "data", "quick": False, "seed": 0, "steps": "all", "check_seconds": 60}
 
 
 @dataclass
@@ -164,10 +162,10 @@ def render_clips(data: str | Path, out: str | Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if args and args[0] == "render":
-        cfg = parse_overrides(args[1:], {"data": "data", "out": "outputs/demo/clips"})
+        cfg = parse_command(args[1:], "demo_render")
         print(f"rendered clips: {render_clips(cfg['data'], cfg['out']) / 'REPORT.md'}")
         return 0
-    cfg = parse_overrides(args, DEFAULTS)
+    cfg = parse_command(args, "demo")
     return 0 if run(cfg)["passed"] else 1
 
 

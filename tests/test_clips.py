@@ -191,9 +191,9 @@ def test_datamodule_rejects_bad_window(tmp_path: Path) -> None:
 
     _write(tmp_path, _clips())
     with pytest.raises(ConfigError, match="window"):
-        AudioMotionDataModule(tmp_path, window=200).setup()
+        AudioMotionDataModule(tmp_path, batch_size=8, window=200).setup()
     with pytest.raises(ConfigError, match="prefix_max"):
-        AudioMotionDataModule(tmp_path, window=20, prefix_max=30).setup()
+        AudioMotionDataModule(tmp_path, batch_size=8, window=20, prefix_max=30).setup()
 
 
 def test_missing_or_corrupt_stats(tmp_path: Path) -> None:

@@ -77,29 +77,35 @@ def test_constants_agree_with_what_derives_them() -> None:
     assert C.DEFAULT_OVERLAP < C.DEFAULT_WINDOW
 
 
-def test_yaml_configs_repeat_the_core_constants_exactly() -> None:
-    """YAML cannot import Python: where a config writes one of these numbers it must be the same."""
-    models = sorted((REPO / "configs" / "model").glob("*.yaml"))
-    seen = 0
-    for path in models:
+def test_yaml_configs_name_the_core_constants() -> None:
+    """YAML cannot import Python: a config names a shared value as ``${core:NAME}`` (resolved by
+    proact.training.resolvers.core), and where it still writes the number it must be the same."""
+    from omegaconf import OmegaConf
+
+    from proact.training.resolvers import register_resolvers
+
+    register_resolvers()
+    expect = {"audio_dim": "AUDIO_DIM", "text_dim": "TEXT_DIM", "window": "DEFAULT_WINDOW"}
+    seen: dict[str, int] = {}
+    for path in sorted([*(REPO / "configs" / "model").glob("*.yaml"), *(REPO / "configs" / "data").glob("*.yaml")]):
         stack = [yaml.safe_load(path.read_text()) or {}]
         while stack:
             node = stack.pop()
             if isinstance(node, dict):
-                if isinstance(node.get("audio_dim"), int):
-                    assert node["audio_dim"] == C.AUDIO_DIM, path
-                    seen += 1
+                for key, name in expect.items():
+                    value = node.get(key)
+                    if isinstance(value, int):
+                        assert value == getattr(C, name), (path, key)
+                    elif isinstance(value, str) and value.startswith("${core:"):
+                        assert value == f"${{core:{name}}}", (path, key, value)
+                        assert OmegaConf.create({"v": value}).v == getattr(C, name)
+                    else:
+                        continue
+                    seen[key] = seen.get(key, 0) + 1
                 stack.extend(node.values())
             elif isinstance(node, list):
                 stack.extend(node)
-    for path in sorted((REPO / "configs" / "data").glob("*.yaml")):
-        cfg = yaml.safe_load(path.read_text()) or {}
-        for node in [cfg, *(v for v in cfg.values() if isinstance(v, dict))]:
-            if isinstance(node.get("window"), int):
-                assert node["window"] == C.DEFAULT_WINDOW, path
-                seen += 1
-    if not seen:
-        pytest.skip("no config writes audio_dim or a data window as a literal any more: nothing to compare")
+    assert set(seen) == set(expect), seen
 
 
 def _lint_imports(src_root: Path) -> subprocess.CompletedProcess[str]:

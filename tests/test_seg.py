@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from proact.cli import load_defaults
 from proact.data import seg as S
 from proact.data.bvh.clip import BVHMotion
 from proact.data.bvh.parse import parse_hierarchy
@@ -149,7 +150,7 @@ def test_annotation_validates_retries_resumes_and_counts_tokens(seg_dir: Path, t
     monkeypatch.setenv("PROACT_TEST_KEY", "sk-secret-annot-123")
     out = tmp_path / "caps.jsonl"
     with LLMTestServer(responder=responder) as srv:
-        cfg = dict(annot.DEFAULTS, src=str(seg_dir), out=str(out), base_url=srv.url, model="vlm",
+        cfg = dict(load_defaults("data_prep/annotate_seg"), src=str(seg_dir), out=str(out), base_url=srv.url, model="vlm",
                    api_key_env="PROACT_TEST_KEY", frames=2, limit=2, concurrency=1)
         first = asyncio.run(annot.run(cfg))
         assert first["done"] == 2 and first["rejected_answers"] == 1 and first["prompt_tokens"] > 0

@@ -4,8 +4,8 @@
 _target_: proact.data.datamodule.AudioMotionDataModule
 root: ${paths.data_dir}/official_audio
 batch_size: 16        # CPU default
-window: 60
-prefix_max: 30
+window: ${core:DEFAULT_WINDOW}
+prefix_max: ${core:DEFAULT_OVERLAP}
 # one normalisation over both official corpora, so a ControlNet trained on official_text
 # attaches to this backbone with the same representation; "?" = included when it exists
 stats_from: [ "${paths.data_dir}/official_audio", "?${paths.data_dir}/official_text" ]

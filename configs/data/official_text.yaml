@@ -4,6 +4,6 @@
 _target_: proact.data.datamodule.TextMotionDataModule
 root: ${paths.data_dir}/official_text
 batch_size: 16
-window: 60
-prefix_max: 30
-crop: random          # SeG files carry no annotated gesture span
+window: ${core:DEFAULT_WINDOW}
+prefix_max: ${core:DEFAULT_OVERLAP}
+# crop stays random (the datamodule's default): SeG files carry no annotated gesture span

@@ -4,8 +4,8 @@
 _target_: proact.data.datamodule.AudioMotionDataModule
 root: ${paths.data_dir}/synthdyad
 batch_size: 16        # CPU default; experiment=backbone_paper_gpu uses 64
-window: 60          # frames per training window (the streaming 1 s setting: 30 cached + 30 new)
-prefix_max: 30      # random clamped prefix 0..30 so training matches the overlap clamp
+window: ${core:DEFAULT_WINDOW}          # frames per training window (the streaming 1 s setting: 30 cached + 30 new)
+prefix_max: ${core:DEFAULT_OVERLAP}      # random clamped prefix 0..30 so training matches the overlap clamp
 # normalise over both synthetic corpora, so the backbone and the ControlNet trained on it
 # share one representation (text gestures move joints the conversations barely use);
 # "?" = included when it exists

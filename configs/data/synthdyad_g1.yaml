@@ -4,5 +4,5 @@
 _target_: proact.data.datamodule.AudioMotionDataModule
 root: ${paths.data_dir}/synthdyad_g1
 batch_size: 32
-window: 60
-prefix_max: 30
+window: ${core:DEFAULT_WINDOW}
+prefix_max: ${core:DEFAULT_OVERLAP}

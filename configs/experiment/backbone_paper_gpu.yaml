@@ -10,5 +10,5 @@ task_name: backbone_paper
 data:
   batch_size: 64
   window: 150
-  prefix_max: 30
+  prefix_max: ${core:DEFAULT_OVERLAP}
   num_workers: 4

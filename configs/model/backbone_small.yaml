@@ -7,7 +7,7 @@ net:
   _target_: proact.training.nets.build_dit
   preset: small
   motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
-  audio_dim: 362    # agent || user, 181 each
+  audio_dim: ${core:AUDIO_DIM}    # agent || user, 181 each
   overrides: {}
 audio_dropout: 0.2        # per-sample audio dropout (paper)
 gaussian_audio_prob: 0.3  # fraction of mini-batches whose audio is replaced by N(0, I) (paper)

@@ -8,7 +8,7 @@ _target_: proact.training.modules.ControlNetModule
 net:
   _target_: proact.training.nets.build_controlnet
   base: ${backbone_net:${.backbone_ckpt}}   # the backbone checkpoint's build_dit arguments
-  text_dim: 384              # all-MiniLM-L6-v2 features
+  text_dim: ${core:TEXT_DIM}              # all-MiniLM-L6-v2 features
   backbone_ckpt: ${backbone_ckpt}
   expect_preset: null        # set e.g. `small` to insist on a backbone preset
   # text_aux: a training-only head predicting the clean window from the caption, so the text

@@ -7,7 +7,7 @@ net:
   _target_: proact.training.nets.build_dit
   preset: small
   motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
-  audio_dim: 362
+  audio_dim: ${core:AUDIO_DIM}
   overrides: {}
 num_timesteps: 1000
 schedule: cosine

@@ -9,9 +9,9 @@ net:
   base:
     preset: small
     motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
-    audio_dim: 362
+    audio_dim: ${core:AUDIO_DIM}
     overrides: {}
-  text_dim: 384
+  text_dim: ${core:TEXT_DIM}
   backbone_ckpt: null
   # the whole model trains (no frozen split); text_aux as the ControlNet's recipe
   options: {freeze_base: false, text_aux: true}

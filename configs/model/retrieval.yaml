@@ -7,7 +7,7 @@ net:
   _target_: proact.eval.retrieval.build_retrieval
   preset: tmr_small
   motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
-  text_dim: 384     # all-MiniLM-L6-v2 features
+  text_dim: ${core:TEXT_DIM}     # all-MiniLM-L6-v2 features
   options: {}   # named `options`, not `overrides`: debug=fast_dev shrinks DiT overrides only
 text_encoder:
   _target_: proact.motion.text.build_text_encoder

@@ -43,11 +43,11 @@ from proact.bench.official_metrics import export_predictions, log_official_metri
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
-from proact.cli import split_overrides
+from proact.cli import dispatch, parse_command
 from proact.cognitive.conditions import BASELINE_CONDITIONS, get_condition
 from proact.cognitive.llm import make_backend
 from proact.cognitive.memory import NORMALISATION_COUNTS
-from proact.errors import CaseError, ConfigError, ProactError
+from proact.errors import CaseError, ConfigError
 
 log = logging.getLogger("proact.bench")
 
@@ -62,47 +62,40 @@ To run the LLM conditions of the paper's Table 3 against any OpenAI-compatible s
 and replay that recording offline later with llm=replay cassette=outputs/cassettes/run1."""
 
 
-def parse_kv(argv: list[str]) -> dict[str, str]:
-    """``key=value`` arguments through the one shared parser (values stay text: each command
-    converts and checks its own)."""
-    return {k: v.strip() for k, v in split_overrides(argv).items()}
+def _names(value: Any) -> list[str] | None:
+    """``"a,b"`` or ``[a, b]`` -> ``["a", "b"]``; ``None`` / ``""`` -> ``None``."""
+    if value in (None, ""):
+        return None
+    items = value if isinstance(value, list) else str(value).split(",")
+    return [str(v).strip() for v in items if str(v).strip()]
 
 
-def _bool(v: str) -> bool:
-    if v.lower() in ("1", "true", "yes", "on"):
-        return True
-    if v.lower() in ("0", "false", "no", "off"):
-        return False
-    raise ConfigError(f"expected true/false, got {v!r}")
+def _required(cfg: dict[str, Any], command: str, *keys: str, usage: str) -> None:
+    if any(cfg[k] in (None, "") for k in keys):
+        raise ConfigError(f"{command} needs {usage}")
 
 
-def _take(args: dict[str, str], known: set[str]) -> None:
-    bad = sorted(set(args) - known)
-    if bad:
-        raise ConfigError(f"unknown argument(s): {', '.join(bad)}; known: {', '.join(sorted(known))}")
-
-
-def _live_backend_cfg(args: dict[str, str], llm: str) -> dict[str, Any]:
+def _live_backend_cfg(args: dict[str, Any], llm: str) -> dict[str, Any]:
     """The backend factory's config for ``llm=openai|local`` from the CLI and the environment."""
     if llm == "openai":
-        model = args.get("model") or os.environ.get("PROACT_LLM_MODEL")
+        model = args["model"] or os.environ.get("PROACT_LLM_MODEL")
         if not model:
             raise ConfigError("llm=openai needs a model name: model=NAME or PROACT_LLM_MODEL")
-        return {"kind": "openai", "model": model,
-                "base_url": args.get("base_url") or os.environ.get("PROACT_LLM_BASE_URL") or None,
-                "api_key_env": args.get("api_key_env", "OPENAI_API_KEY"), "timeout_s": float(args.get("timeout_s", 30))}
+        return {"kind": "openai", "model": str(model),
+                "base_url": args["base_url"] or os.environ.get("PROACT_LLM_BASE_URL") or None,
+                "api_key_env": str(args["api_key_env"]), "timeout_s": float(args["timeout_s"])}
     if llm == "local":
-        if "model" not in args:
+        if not args["model"]:
             raise ConfigError("llm=local needs model=HF_MODEL_NAME_OR_PATH")
-        return {"kind": "local", "model": args["model"]}
+        return {"kind": "local", "model": str(args["model"])}
     raise ConfigError(f"llm must be openai, local, replay or none, got {llm!r}")
 
 
-def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, dict[str, Any], Any]:
+def build_backends(args: dict[str, Any], conditions: list[str]) -> tuple[Any, dict[str, Any], Any]:
     """(factory(condition, case, repeat) -> backend, description, cassette dir or None)."""
-    llm = args.get("llm", "none")
+    llm = args["llm"] or "none"
     needs = [c for c in conditions if get_condition(c).needs_model]
-    cassette = args.get("cassette")
+    cassette = args["cassette"]
     if llm == "none":
         if needs:
             raise ConfigError(f"condition(s) {', '.join(needs)} need a model: pass llm=openai (with "
@@ -126,30 +119,28 @@ def build_backends(args: dict[str, str], conditions: list[str]) -> tuple[Any, di
     inner = make_backend(_live_backend_cfg(args, llm))
     desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", "")}
     if cassette:
-        mode = args.get("cassette_mode", "replay")
+        mode = args["cassette_mode"]
         cdir = CassetteDir(cassette, mode=mode, inner=inner)
         desc["cassette_mode"] = mode
         return only_models(cdir.backend), desc, cdir
     return only_models(lambda c, i, r: inner), desc, None
 
 
-def cmd_proactbench(args: dict[str, str]) -> int:
-    _take(args, {"conditions", "llm", "cassette", "cassette_mode", "repeats", "out", "cycle_s", "concurrency",
-                 "cases", "suite", "plots", "temperature", "model", "base_url", "api_key_env", "timeout_s", "clock"})
-    if "llm" not in args:
+def cmd_proactbench(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/proactbench")
+    if args["llm"] is None:
         args["llm"] = "openai" if (os.environ.get("PROACT_LLM_MODEL") or os.environ.get("PROACT_LLM_BASE_URL")) else "none"
     no_model = args["llm"] == "none"
-    conditions = (args["conditions"].split(",") if args.get("conditions")
-                  else list(BASELINE_CONDITIONS) if no_model else TABLE3)
-    cycle = args.get("cycle_s", "4")
-    cfg = ReplayConfig(conditions=[c.strip() for c in conditions if c.strip()], repeats=int(args.get("repeats", 3)),
+    conditions = _names(args["conditions"]) or (list(BASELINE_CONDITIONS) if no_model else TABLE3)
+    cycle = args["cycle_s"]
+    cfg = ReplayConfig(conditions=conditions, repeats=int(args["repeats"]),
                        cycle_s=None if cycle == "measured" else float(cycle),
-                       concurrency=int(args.get("concurrency", 8)), temperature=float(args.get("temperature", 0)),
-                       clock=args.get("clock", "virtual"))
-    suite = args.get("suite", DEFAULT_SUITE)
-    ids = [s for s in args["cases"].split(",") if s] if args.get("cases") else None
+                       concurrency=int(args["concurrency"]), temperature=float(args["temperature"]),
+                       clock=str(args["clock"]))
+    suite = str(args["suite"])
+    ids = _names(args["cases"])
     cases = load_suite(suite, ids)
-    out = Path(args.get("out", "outputs/proactbench"))
+    out = Path(str(args["out"]))
     factory, desc, cdir = build_backends(args, cfg.conditions)
     tqdm = require("tqdm", "progress bars").tqdm
     total = len(cases) * len(cfg.conditions) * cfg.repeats
@@ -167,10 +158,10 @@ def cmd_proactbench(args: dict[str, str]) -> int:
         "conditions": cfg.conditions, "backend": desc, "timing": timing, "total_wall_s": time.perf_counter() - t0,
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
         "memory_normalisations": dict(NORMALISATION_COUNTS), "command": "python -m proact.bench proactbench "
-        + " ".join(f"{k}={v}" for k, v in sorted(args.items()) if k != "api_key_env"),
+        + " ".join(sorted(argv)),
     }
     (out / "run.json").write_text(json.dumps(results["run"], indent=1) + "\n")
-    files = write_report(results, out, logs, plots=_bool(args.get("plots", "true")))
+    files = write_report(results, out, logs, plots=bool(args["plots"]))
     _print_table(results)
     print(f"\nwrote {files['results']}, {files['report']}, {out / 'logs'}/ ({timing['replay_wall_s']:.1f} s replay)")
     if no_model:
@@ -189,21 +180,19 @@ def _print_table(results: dict[str, Any]) -> None:
               f"{_fmt(m['decision_failure_rate'], nd=2):>6}")
 
 
-def cmd_rescore(args: dict[str, str]) -> int:
-    _take(args, {"logs", "out", "plots"})
-    if "logs" not in args:
-        raise ConfigError("rescore needs logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
-    logs = [read_log(p) for p in find_logs(args["logs"])]
+def cmd_rescore(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/rescore")
+    _required(args, "rescore", "logs", usage="logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
+    logs = [read_log(p) for p in find_logs(str(args["logs"]))]
     results = score_logs(logs)
     stale = _stale_cases(logs)
     if stale:
         print(f"note: {len(stale)} case(s) changed in the suite since these logs were recorded "
               f"(scored with the annotations stored in the logs): {', '.join(stale)}")
-    src = Path(args["logs"])
-    default_out = (src.parent if src.is_file() else src) / "rescored"
-    out = Path(args.get("out", default_out))
+    src = Path(str(args["logs"]))
+    out = Path(str(args["out"])) if args["out"] else (src.parent if src.is_file() else src) / "rescored"
     results["run"] = {"summary": {"rescored_from": str(src)}}
-    write_report(results, out, logs, plots=_bool(args.get("plots", "false")))
+    write_report(results, out, logs, plots=bool(args["plots"]))
     _print_table(results)
     print(f"\nwrote {out / 'results.json'} and {out / 'REPORT.md'}")
     return 0
@@ -232,11 +221,10 @@ def _stale_cases(logs: list[RunLog]) -> list[str]:
     return sorted(stale)
 
 
-def cmd_import_ratings(args: dict[str, str]) -> int:
-    _take(args, {"sheet", "results"})
-    if "sheet" not in args or "results" not in args:
-        raise ConfigError("import-ratings needs sheet=CSV and results=RUN_DIR|results.json")
-    res = import_ratings(args["sheet"], args["results"])
+def cmd_import_ratings(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/import_ratings")
+    _required(args, "import-ratings", "sheet", "results", usage="sheet=CSV and results=RUN_DIR|results.json")
+    res = import_ratings(str(args["sheet"]), str(args["results"]))
     for c, m in res["conditions"].items():
         if m.get("ratings"):
             r = m["ratings"]
@@ -244,26 +232,24 @@ def cmd_import_ratings(args: dict[str, str]) -> int:
     return 0
 
 
-def cmd_import_official(args: dict[str, str]) -> int:
-    _take(args, {"src", "out"})
-    if "src" not in args or "out" not in args:
-        raise ConfigError("import-official needs src=proactbench_40.json and out=DIR")
-    out = write_official_suite(args["src"], args["out"])
+def cmd_import_official(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/import_official")
+    _required(args, "import-official", "src", "out", usage="src=proactbench_40.json and out=DIR")
+    out = write_official_suite(str(args["src"]), str(args["out"]))
     cases = load_suite(out)
     npos = sum(c.positive for c in cases)
     print(f"wrote {len(cases)} cases ({npos} should-trigger, {len(cases) - npos} FA-traps) to {out}")
     return 0
 
 
-def cmd_export_official(args: dict[str, str]) -> int:
-    _take(args, {"run", "out", "condition", "plan"})
-    if "run" not in args or "out" not in args:
-        raise ConfigError("export-official needs run=RUN_DIR (or a log file) and out=predictions.json")
-    plan = args.get("plan", "enforced")
+def cmd_export_official(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/export_official")
+    _required(args, "export-official", "run", "out", usage="run=RUN_DIR (or a log file) and out=predictions.json")
+    plan = args["plan"]
     if plan not in ("enforced", "raw"):
         raise ConfigError(f"plan must be enforced or raw, got {plan!r}")
-    paths = find_logs(args["run"])
-    if "condition" in args:
+    paths = find_logs(str(args["run"]))
+    if args["condition"]:
         paths = [p for p in paths if p.stem == args["condition"]]
         if not paths:
             raise ConfigError(f"no log for condition {args['condition']!r} in {args['run']}")
@@ -272,7 +258,7 @@ def cmd_export_official(args: dict[str, str]) -> int:
                           "pick one with condition=NAME")
     log = read_log(paths[0])
     doc = export_predictions(log, plan)  # type: ignore[arg-type]
-    out = write_predictions(doc, args["out"])
+    out = write_predictions(doc, str(args["out"]))
     m = log_official_metrics(log, plan)["official"]  # type: ignore[arg-type]
     c = m["counts"]
     print(f"wrote {out}: {len(doc['runs'])} runs of {log.condition} ({plan} plans); official rule: "
@@ -281,17 +267,16 @@ def cmd_export_official(args: dict[str, str]) -> int:
     return 0
 
 
-def cmd_validate(args: dict[str, str]) -> int:
-    _take(args, {"suite"})
-    cases = load_suite(args.get("suite", DEFAULT_SUITE))
+def cmd_validate(argv: list[str]) -> int:
+    cases = load_suite(str(parse_command(argv, "bench/validate")["suite"]))
     npos = sum(c.positive for c in cases)
     print(f"{len(cases)} cases valid ({npos} positive, {len(cases) - npos} traps)")
     return 0
 
 
-def cmd_schema(args: dict[str, str]) -> int:
-    _take(args, {"out"})
-    path = Path(args.get("out", suite_dir(DEFAULT_SUITE) / "case.schema.json"))
+def cmd_schema(argv: list[str]) -> int:
+    out = parse_command(argv, "bench/schema")["out"]
+    path = Path(str(out)) if out else suite_dir(DEFAULT_SUITE) / "case.schema.json"
     path.write_text(json.dumps(json_schema(), indent=1) + "\n")
     print(f"wrote {path}")
     return 0
@@ -309,19 +294,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.getLogger("proact.cognitive").setLevel(logging.ERROR)
     for noisy in ("httpx", "httpx2", "openai"):  # one INFO line per request otherwise
         logging.getLogger(noisy).setLevel(logging.WARNING)
-    if not argv or argv[0] in ("-h", "--help", "help"):
-        print(__doc__)
-        return 0
-    cmd = COMMANDS.get(argv[0])
-    if cmd is None:
-        print(f"unknown command {argv[0]!r}; commands: {', '.join(COMMANDS)}", file=sys.stderr)
-        return 2
-    try:
-        return cmd(parse_kv(argv[1:]))
-    except ProactError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-
+    return dispatch(COMMANDS, argv, __doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main())

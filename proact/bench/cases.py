@@ -23,13 +23,14 @@ from typing import Annotated, Literal
 from proact._lazy import require
 from proact.bench import official
 from proact.bench.official import case_sha256
+from proact.core import constants
 from proact.errors import CaseError
 
 SCHEMA_VERSION = "1.0"
 #: 1.1 adds the optional ``script`` and ``official`` blocks of an imported official session
 SCHEMA_VERSIONS = ("1.0", "1.1")
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
-DEFAULT_SUITE = "proactbench_v1"
+DEFAULT_SUITE = constants.DEFAULT_BENCH_SUITE
 
 CHANNELS = ("gesture", "dialogue", "locomotion")
 CATEGORIES = ("social", "memory", "advisory", "emotional")

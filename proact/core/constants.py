@@ -41,5 +41,12 @@ DEFAULT_FLOW_STEPS = 50
 DEFAULT_DDIM_STEPS = 200
 """DDIM steps of the diffusion baseline."""
 
+TEXT_DIM = 384
+"""Features per token of the default text encoder (all-MiniLM-L6-v2), the ControlNet's and the
+retrieval model's text input."""
+
+DEFAULT_BENCH_SUITE = "proactbench_v1"
+"""The ProActBench suite shipped in ``proact/bench/suites/`` that the bench runs by default."""
+
 CONFIG_DIR = Path(os.environ.get("PROACT_CONFIG_DIR", Path(__file__).resolve().parents[2] / "configs"))
 """The Hydra config tree: ``configs/`` of the checkout, or ``$PROACT_CONFIG_DIR`` outside one."""

@@ -208,7 +208,7 @@ class _WindowDataModule(L.LightningDataModule):
     def __init__(
         self,
         root: str | Path,
-        batch_size: int = 32,
+        batch_size: int,
         window: int = DEFAULT_WINDOW,
         prefix_max: int = DEFAULT_OVERLAP,
         num_workers: int = 0,

@@ -22,6 +22,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from proact.core.constants import TEXT_DIM
 from proact.errors import ConfigError
 
 
@@ -34,7 +35,7 @@ def masked_mean(feats: Tensor, mask: Tensor) -> Tensor:
 @dataclass
 class RetrievalConfig:
     motion_dim: int
-    text_dim: int = 384
+    text_dim: int = TEXT_DIM
     width: int = 256
     layers: int = 2
     heads: int = 4
@@ -84,7 +85,7 @@ def info_nce(motion_emb: Tensor, text_emb: Tensor, temperature: float, labels: l
     return 0.5 * (F.cross_entropy(logits, target) + F.cross_entropy(logits.T, target))
 
 
-def build_retrieval(preset: str, motion_dim: int, text_dim: int = 384, options: dict | None = None):
+def build_retrieval(preset: str, motion_dim: int, text_dim: int = TEXT_DIM, options: dict | None = None):
     if preset not in RETRIEVAL_PRESETS:
         raise ConfigError(f"unknown retrieval preset {preset!r}; known: {', '.join(RETRIEVAL_PRESETS)}")
     kw = dict(RETRIEVAL_PRESETS[preset]) | dict(options or {})

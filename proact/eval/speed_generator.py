@@ -40,58 +40,15 @@ from typing import Any
 
 import numpy as np
 
+from proact.cli import load_defaults
 from proact.core.constants import (
-    DEFAULT_DDIM_STEPS,
-    DEFAULT_FLOW_STEPS,
-    DEFAULT_OVERLAP,
-    DEFAULT_WINDOW,
     FEATURES_PER_STREAM,
     FPS,
 )
 from proact.errors import ConfigError
 from proact.eval.speed import run_suite
 
-DEFAULTS: dict[str, Any] = {
-    "preset": "small",
-    "arch": {},  # DiTConfig overrides on top of the preset, e.g. arch={mlp_ratio: 2}
-    "steps": DEFAULT_FLOW_STEPS,
-    "ddim_steps": DEFAULT_DDIM_STEPS,
-    "dtype": "fp32",  # fp32 | bf16 | fp16, or a list: [fp32, bf16]
-    "device": "cpu",
-    "compile": False,
-    "cuda_graphs": True,
-    "eager_reference": True,
-    "window": DEFAULT_WINDOW,
-    "overlap": DEFAULT_OVERLAP,
-    "motion_dim": 75,
-    "text_dim": 384,
-    "text_tokens": 16,
-    "batch": 1,  # StreamingGenerator streams one dyad: batch 1 only
-    "repeats": 7,
-    "warmup": 2,
-    "rounds": 3,  # the variants alternate over this many rounds of repeats / rounds each
-    "switch_warmup": 1,  # untimed calls of a variant at the start of each later round
-    "torch_threads": None,  # default: the harness's `threads`
-    "seed": 0,
-    "text_encoder": None,  # e.g. minilm: also time encoding one intention string
-    "target_rtf_audio": 0.20,
-    "target_rtf_controlnet": 0.35,
-    "target_fm_vs_ddim": 3.8,
-    "target_cn_overhead_gpu": 1.35,
-    "target_ms_audio_gpu": 15.0,
-    "target_ms_controlnet_gpu": 25.0,
-    # an extra variant, the ControlNet with classifier-free guidance on its intention (a second
-    # branch evaluation on every step before guidance_until); guidance=1 leaves it out
-    "guidance": 3.0,
-    "guidance_until": 0.3,
-    # the like-for-like row beside the paper's RTX 4090 figures: "auto" = on CUDA
-    "paper_row": "auto",
-    "paper_preset": "paper",
-    "paper_window": 150,
-    "paper_overlap": 30,
-    "paper_ms_audio": 425.0,
-    "paper_ms_controlnet": 648.0,
-}
+DEFAULTS: dict[str, Any] = load_defaults("eval/speed_generator")
 
 STREAM, PAPER_LIKE = "stream", "paper-like"
 

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from proact.cli import load_defaults
 from proact.core.constants import FPS
 from proact.data.bvh.parse import read_bvh
 from proact.data.clips import SPLITS, load_clips, read_manifest
@@ -39,17 +40,7 @@ from proact.motion.representation import MotionFormat
 from proact.robot.retarget import RetargetConfig, Retargeter
 from proact.robot.retarget.source import at_retarget_fps, auto_source_scale
 
-DEFAULTS: dict[str, Any] = {
-    "corpus": "data/synthdyad",
-    "bvh": None,
-    "max_clips": 24,
-    "repeats": 3,
-    "warmup": 1,
-    "workers": 2,
-    "configs": ["full", "baseline"],
-    "mjcf": None,
-    "target_fps": None,  # None: 500 on the synthdyad corpus, 1000 on real BVH files (issue 13)
-}
+DEFAULTS: dict[str, Any] = load_defaults("eval/speed_retarget")
 
 CONFIGS: dict[str, dict[str, Any]] = {
     "full": {},

@@ -132,7 +132,7 @@ def _existing(path: str | os.PathLike[str], name: str) -> Path:
 ENCODERS = {"minilm": MiniLMEncoder, "clip": CLIPEncoder}
 
 
-def build_text_encoder(name: str = "minilm", path: str | None = None, device: str = "cpu",
+def build_text_encoder(name: str, path: str | None = None, device: str = "cpu",
                        max_length: int | None = None, cache: bool = True) -> TextEncoder:
     """Factory used by configs (``_target_: proact.motion.text.build_text_encoder``)."""
     if name not in ENCODERS:

@@ -25,12 +25,9 @@ from typing import Any
 import numpy as np
 
 from proact._lazy import require
-from proact.cli import parse_overrides
+from proact.cli import parse_command
 from proact.errors import ConfigError
 from proact.runtime.sinks import receive_bvh
-
-DEFAULTS = {"url": None, "host": "127.0.0.1", "port": None, "frames": 0, "out": "received.bvh", "timeout_s": 10.0,
-            "sink": "none", "read_delay_s": 0.0, "stall_s": 0.0}
 
 
 async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_frame: Any = None,
@@ -121,7 +118,7 @@ def _normalise(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    cfg = parse_overrides(_normalise(list(sys.argv[1:] if argv is None else argv)), DEFAULTS)
+    cfg = parse_command(_normalise(list(sys.argv[1:] if argv is None else argv)), "runtime/receive")
     if cfg["url"]:
         sim = player = None
         if cfg["sink"] == "g1":

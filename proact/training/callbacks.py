@@ -123,7 +123,7 @@ class RenderSamples(L.Callback):
     clip; a failure to render is logged as a warning and never stops training.
     """
 
-    def __init__(self, dirpath: str, num_samples: int = 2, steps: int = 20, every_n_epochs: int = 0,
+    def __init__(self, dirpath: str, *, num_samples: int, steps: int, every_n_epochs: int = 0,
                  fmt: str = "gif", max_frames: int = 60, seed: int = 0) -> None:
         self.dir = Path(dirpath) / "samples"
         self.num_samples, self.steps, self.every = int(num_samples), int(steps), int(every_n_epochs)

@@ -352,7 +352,7 @@ class BackboneModule(ProactModule):
 
     stage = "backbone"
 
-    def __init__(self, net: torch.nn.Module, audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3,
+    def __init__(self, net: torch.nn.Module, audio_dropout: float = 0.0, gaussian_audio_prob: float = 0.0,
                  clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
         super().__init__(net, **kw)
         if not (0 <= audio_dropout < 1 and 0 <= gaussian_audio_prob < 1):
@@ -480,7 +480,7 @@ class ControlNetModule(ProactModule):
 
     stage = "controlnet"
 
-    def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = True,
+    def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = False,
                  clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None,
                  text_lr_scale: float = 1.0, caption_dropout: float = 0.0, text_aux_weight: float = 0.0,
                  token_dropout: float = 0.0, **kw: Any) -> None:
@@ -536,8 +536,8 @@ class JointModule(ProactModule):
 
     stage = "joint"
 
-    def __init__(self, net: torch.nn.Module, text_encoder: Any, audio_dropout: float = 0.2,
-                 gaussian_audio_prob: float = 0.3, text_weight: float = 1.0, clamp: str = "clean",
+    def __init__(self, net: torch.nn.Module, text_encoder: Any, audio_dropout: float = 0.0,
+                 gaussian_audio_prob: float = 0.0, text_weight: float = 1.0, clamp: str = "clean",
                  flow_loss: Mapping[str, Any] | None = None, text_flow_loss: Mapping[str, Any] | None = None,
                  caption_dropout: float = 0.0, token_dropout: float = 0.0, text_aux_weight: float = 0.0,
                  **kw: Any) -> None:
@@ -598,9 +598,8 @@ class DiffusionModule(ProactModule):
 
     stage = "diffusion"
 
-    def __init__(self, net: torch.nn.Module, num_timesteps: int = 1000, schedule: str = "cosine",
-                 prediction: str = "epsilon", audio_dropout: float = 0.2, gaussian_audio_prob: float = 0.3,
-                 **kw: Any) -> None:
+    def __init__(self, net: torch.nn.Module, *, num_timesteps: int, schedule: str, prediction: str,
+                 audio_dropout: float = 0.0, gaussian_audio_prob: float = 0.0, **kw: Any) -> None:
         super().__init__(net, **kw)
         self.num_timesteps, self.schedule, self.prediction = int(num_timesteps), schedule, prediction
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob

@@ -5,6 +5,7 @@ fill in:
 
 * ``${data_info:motion_dim}`` (also ``audio_dim``, ``motion_format``): from the manifest of
   the first corpus the ``data`` config reads (:func:`proact.training.data.corpus_dims`);
+* ``${core:AUDIO_DIM}`` (any name of :mod:`proact.core.constants`): a value every layer shares;
 * ``${backbone_net:${.backbone_ckpt}}``: the ``build_dit`` arguments stored in a trained
   backbone's checkpoint, so a ControlNet's base has exactly the backbone's architecture.
 
@@ -19,6 +20,16 @@ from proact.errors import ConfigError, ProactError
 from proact.training.nets import backbone_net_config
 
 DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format")
+
+
+def core(name: str) -> Any:
+    """``${core:NAME}``: :data:`proact.core.constants` ``NAME``, so a config names a shared value
+    instead of repeating it (the same syntax as the CLI defaults of :func:`proact.cli.load_defaults`)."""
+    from proact.core import constants
+
+    if not name.isupper() or not hasattr(constants, name):
+        raise ConfigError(f"${{core:{name}}} names no constant of proact.core.constants")
+    return getattr(constants, name)
 
 
 def _first_corpus(root_cfg: Any) -> dict:
@@ -50,10 +61,10 @@ def backbone_net(backbone_ckpt: str | None, _root_: Any) -> dict:
 
 
 def register_resolvers() -> None:
-    """Register ``data_info`` and ``backbone_net`` with OmegaConf (idempotent)."""
+    """Register ``core``, ``data_info`` and ``backbone_net`` with OmegaConf (idempotent)."""
     from omegaconf import OmegaConf
 
-    for name, fn in (("data_info", data_info), ("backbone_net", backbone_net)):
+    for name, fn in (("core", core), ("data_info", data_info), ("backbone_net", backbone_net)):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)
 

@@ -1,0 +1,27 @@
+# python data_prep/retarget_to_g1.py: human motion (a clip corpus or BVH files) onto the G1.
+src: null                 # a clip corpus folder, or
+bvh: null                 # one BVH file or a folder of them
+out: null                 # required
+report: null              # the report folder (null: <out>/report)
+joint_map: auto           # auto (detected from the joint names) | a preset | a JSON/YAML map file | inline JSON
+map: {}                   # map.<robot_frame>=<joint> sets one field, map.<robot_frame>=- drops it
+hip_joints: null          # ["Left", "Right"]: the joints that define the pelvis width
+legs: true                # false: an upper-body map (every leg frame dropped)
+pelvis: pinned            # pinned | free
+source_up: null           # null: detected from the root->head chain
+source_forward: null      # null: detected from ankle->toe, else hips x up
+source_scale: auto
+iterations: 1
+collision_avoidance: true
+velocity_limits: true
+filter_cutoff_hz: null
+limb_threshold_deg: 25.0  # a limb whose p95 direction error exceeds this FAILs the report
+max_clips: null
+adversarial: 4            # adversarial clips of the report's robustness section
+adversarial_frames: 150
+sim_clips: 3              # clips played through the MuJoCo G1 for the report
+mujoco_render: false
+render_frames: 5          # frames of the human | G1 side-by-side render
+mjcf: null                # the G1 MJCF (null: PROACT_G1_MJCF, else mujoco_menagerie)
+force: false
+progress: true
