@@ -98,7 +98,9 @@ def train(cfg: Any) -> dict:
                           tempogram=tempogram)
     apply_shrink(cfg)
     cfg = resolve_config(cfg)  # the data's dims and a ControlNet's base read in here, once
-    if rank_zero_only.rank == 0:  # DDP: the other ranks re-run this script into the same folder
+    # DDP: the other ranks re-run this script into the same folder. rank_zero_only.rank is
+    # set on the function object at run time by lightning, so its stubs do not declare it
+    if rank_zero_only.rank == 0:  # type: ignore[attr-defined]
         OmegaConf.save(cfg, out_dir / "config.yaml")
 
     datamodule = instantiate(cfg.data)

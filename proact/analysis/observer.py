@@ -73,7 +73,7 @@ def make_observer_kit(out_dir: str | Path, n_observers: int, topics: tuple[str, 
         # one attention item per metric, slotted into random positions of the real sequence
         checks = {m: (int(rng.integers(0, len(trials) + 1)), CHOICES[int(rng.integers(0, 2))])
                   for m in OBSERVER_METRICS}
-        seq: list[tuple[str, str, str, str | None]] = [(*trials[i], None) for i in order]
+        seq: list[tuple[str, str, str, str | None]] = [(*trials[int(i)], None) for i in order]
         for m, (pos, _) in sorted(checks.items(), key=lambda kv: -kv[1][0]):
             a, b = (str(x) for x in rng.choice(settings, 2, replace=False))
             seq.insert(pos, (a, b, topics[int(rng.integers(0, len(topics)))], m))

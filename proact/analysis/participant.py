@@ -70,9 +70,9 @@ def make_participant_kit(out_dir: str | Path, n_participants: int, scenarios: tu
              f"{LIKERT_MIN} to {LIKERT_MAX} using the markers below:", ""]
     lines += [f"- {k}: {v}" for k, v in sorted(LIKERT_ANCHORS.items(), reverse=True)] + [""]
     for k in PARTICIPANT_METRICS:
-        m = BY_KEY[k]
-        lines += [f"## {m.label}", "", m.judge, "", f"- raises the score: {m.good}",
-                  f"- lowers the score: {m.poor}", ""]
+        metric = BY_KEY[k]
+        lines += [f"## {metric.label}", "", metric.judge, "", f"- raises the score: {metric.good}",
+                  f"- lowers the score: {metric.poor}", ""]
     paths["instructions"].write_text("\n".join(lines))
     return paths
 

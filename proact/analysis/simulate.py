@@ -35,8 +35,8 @@ from proact.analysis.tables import read_table, write_records
 SETTINGS = ("a", "b", "c", "d")
 # latent qualities chosen so the simulated setting means land near the paper's table
 # (rows a-d; columns naturalness, agency, presence)
-PAPER_LIKE_OBSERVER = {"a": (-0.36, -0.22, -0.4), "b": (0.12, -0.15, 0.03), "c": (0.11, 0.1, 0.11),
-                       "d": (0.13, 0.28, 0.25)}
+PAPER_LIKE_OBSERVER: dict[str, tuple[float, ...]] = {
+    "a": (-0.36, -0.22, -0.4), "b": (0.12, -0.15, 0.03), "c": (0.11, 0.1, 0.11), "d": (0.13, 0.28, 0.25)}
 # full minus w/o Cognitive System, in rating points, per participant metric: the paper reports
 # gains on agency, presence, comfort, re-engagement and comparable naturalness and timeliness
 PAPER_LIKE_PARTICIPANT = {"naturalness": 0.0, "agency": 1.0, "presence": 0.9, "timeliness": 0.0,

@@ -59,7 +59,7 @@ GESTURE_VOCABULARY: dict[str, tuple[str, ...]] = {
 
 Locomotion = tuple[Literal["move", "turn"], Literal["forward", "backward", "left", "right"]]
 #: an explicit "no movement" reference
-NO_MOVEMENT = "none"
+NO_MOVEMENT: Literal["none"] = "none"
 _NONE_WORDS = ("无", "none", "no", "no movement", "stay", "原地")
 # checked in order: a turn is named before any forward cue it may also contain ("右转 120°")
 _LOCO_RULES: tuple[tuple[re.Pattern[str], Locomotion], ...] = (

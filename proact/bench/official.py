@@ -187,7 +187,7 @@ def _caption(setting: str, text: str) -> str:
 
 
 def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
-                    by_id: dict[str, dict[str, Any]]) -> tuple[dict[str, Any], dict[str, str]]:
+                    by_id: dict[str | None, dict[str, Any]]) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
     """One official session -> (case dict of schema 1.1, its scenario entry)."""
     sid = session["session_id"]
     ann = session["trigger_annotation"]
@@ -316,8 +316,11 @@ def read_official(path: Path | str) -> dict[str, Any]:
 def convert_official(data: dict[str, Any], src: Path | str) -> tuple[list[dict[str, Any]], dict[str, dict[str, str]]]:
     """Every session as a case dict, and the scenarios they name. Errors of all sessions at once."""
     src = Path(src)
-    by_id = {s.get("session_id"): s for s in data["sessions"] if isinstance(s, dict)}
-    cases, scenarios, problems = [], {}, []
+    by_id: dict[str | None, dict[str, Any]] = {s.get("session_id"): s for s in data["sessions"]
+                                               if isinstance(s, dict)}
+    cases: list[dict[str, Any]] = []
+    scenarios: dict[str, dict[str, str]] = {}
+    problems: list[str] = []
     for s in data["sessions"]:
         try:
             case, scen = convert_session(s, data, src, by_id)

@@ -30,7 +30,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, cast
 
 import proact
 from proact.bench.cases import Case, suite_info
@@ -203,8 +203,9 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
 def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_desc: dict[str, Any],
                suite: str) -> LogHeader:
     info = suite_info(suite)
+    clock = cast(Literal["virtual", "turns"], cfg.clock)  # ReplayConfig.__post_init__ checked it
     return LogHeader(
-        suite=info.get("name"), suite_version=info.get("version"), suite_path=info.get("path"), clock=cfg.clock,
+        suite=info.get("name"), suite_version=info.get("version"), suite_path=info.get("path"), clock=clock,
         condition=condition, backend=backend_desc if get_condition(condition).needs_model else {"kind": condition},
         repeats=cfg.repeats, cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
         temperature=cfg.temperature, threshold=TRIGGER_THRESHOLD,

@@ -325,8 +325,8 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
             s["paper_like_ms_controlnet"] = 1e3 * med[(PAPER_LIKE, "controlnet", "euler")]
             s["paper_rtx4090_ms_audio"] = float(cfg["paper_ms_audio"])
             s["paper_rtx4090_ms_controlnet"] = float(cfg["paper_ms_controlnet"])
-        for k, v in s.items():
-            summary[f"{dname}.{k}"] = v
+        for key, v in s.items():
+            summary[f"{dname}.{key}"] = v
         del nets
         if cuda:
             torch.cuda.empty_cache()

@@ -129,7 +129,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         unknown = [n for n in names if n not in CONFIGS]
         if unknown:
             raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
-        rows = _run_bvh(cfg, timer, names)
+        rows: list[dict[str, Any]] = _run_bvh(cfg, timer, names)
         by = {r["config"]: r for r in rows}
         target = float(cfg["target_fps"] or 1000.0)
         summary: dict[str, Any] = {"target_fps": target}
@@ -146,7 +146,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     if unknown:
         raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
-    rows: list[dict[str, Any]] = []
+    rows = []
     for name in names:
         rt = Retargeter(fmt.skeleton, RetargetConfig(**CONFIGS[name]), mjcf=cfg["mjcf"])
         wall, cpu, results = [], [], []
@@ -188,7 +188,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         })  # fmt: skip
     by = {r["config"]: r for r in rows}
     target = float(cfg["target_fps"] or 500.0)
-    summary: dict[str, Any] = {"target_fps": target, "clip_frames": int(len(xs[0]))}
+    summary = {"target_fps": target, "clip_frames": int(len(xs[0]))}
     if "full" in by:
         f = by["full"]
         tp = f[f"throughput_fps_{int(cfg['workers'])}proc"]

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import torch
 from torch import Tensor
@@ -54,7 +54,7 @@ class _Variant:
 
 
 def _signature(inputs: Inputs) -> tuple:
-    sig = []
+    sig: list[tuple[Any, ...]] = []
     for name in sorted(inputs):
         v = inputs[name]
         if v is None:
@@ -136,7 +136,8 @@ class StaticChunkRunner:
             if isinstance(v, Tensor):
                 b.copy_(v)
             else:  # a kernel, not a host->device copy: legal beside a capture, no sync
-                b.fill_(float(v))
+                # a float: the variant's signature puts None exactly where its buffer is None
+                b.fill_(float(cast(float, v)))
 
     # ----- capture -----------------------------------------------------------------------------
     def _build(self, var: _Variant, key: Hashable) -> None:

@@ -64,8 +64,8 @@ def change_up(
 
 def rename(skeleton: Skeleton, fn: Callable[[str], str] | dict[str, str]) -> Skeleton:
     """The same skeleton with joints renamed by ``fn`` (a function or a partial dict)."""
-    f = fn if callable(fn) else (lambda n: fn.get(n, n))  # type: ignore[union-attr]
-    return Skeleton([f(n) for n in skeleton.names], skeleton.parents, skeleton.offsets, skeleton.end_sites)
+    names = [fn(n) for n in skeleton.names] if callable(fn) else [fn.get(n, n) for n in skeleton.names]
+    return Skeleton(names, skeleton.parents, skeleton.offsets, skeleton.end_sites)
 
 
 # Y-up, +Z forward -> Z-up, +Y forward (the pybvh example's convention): (x, y, z) -> (-x, z, y)

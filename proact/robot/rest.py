@@ -149,7 +149,7 @@ def axes_problems(skeleton: object, C: np.ndarray, joints: dict[str, str], max_d
     sk = skeleton
     rest = sk.rest_positions() @ C.T  # type: ignore[attr-defined]
     rest = rest - rest[0]
-    out = []
+    out: list[str] = []
     try:
         h = _head_joint(sk, joints)
     except RetargetError:

@@ -32,7 +32,7 @@ import time
 from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -480,7 +480,8 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     ex = exercised(sim_summary, rt_summary, sim_sink.commands)
     limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
     checks = evaluate(sim_summary, rt_summary, th, ex=ex, limb_p95=limb_p95, waive=waive)
-    figures = _plots(out, sim_report, rt, runtime.budget_s)
+    # run() warmed the runtime up, which measures the budget when the config gave none
+    figures = _plots(out, sim_report, rt, cast(float, runtime.budget_s))
     if render:
         name = render_robot(out, sim, sim_sink)
         if name:

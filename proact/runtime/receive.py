@@ -142,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
                    "lost": res["lost"], "interrupts": len(res["interrupts"]), "ended": res["ended"],
                    "wall_s": round(wall, 3), "out": str(out)}
         if sim is not None:
-            player.close() if hasattr(player, "close") else None
+            if player is not None and hasattr(player, "close"):  # set with sim by _g1_player
+                player.close()
             rep = sim.report().summary()
             summary["g1"] = {k: rep[k] for k in ("frames", "real_time_factor") if k in rep}
         print(json.dumps(summary))

@@ -327,7 +327,8 @@ def serve(runtime: Any, host: str = "127.0.0.1", port: int = 8765, max_queue: in
           on_ready: Any = None) -> dict:
     """Run the service until the session ends (then keep serving /health until a signal) or
     SIGINT/SIGTERM; returns the run state (``report``: the RuntimeReport)."""
-    uvicorn = require("uvicorn", "the motion service")
+    # Any: mypy takes no attribute of a module held in a variable as a base class (_Server)
+    uvicorn: Any = require("uvicorn", "the motion service")
     if runtime.cfg.clock != "wall":
         raise ConfigError("serve streams live: the runtime needs clock=wall")
     app = build_app(runtime, max_queue=max_queue)

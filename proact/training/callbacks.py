@@ -59,7 +59,8 @@ class LossHistory(L.Callback):
         if self.flush_every_n_steps is not None:
             self.every = self.flush_every_n_steps
         else:
-            self.every = 1 if pl_module.device.type == "cpu" else max(1, int(trainer.log_every_n_steps))
+            # lightning sets log_every_n_steps on the Trainer at run time (its logger connector)
+            self.every = 1 if pl_module.device.type == "cpu" else max(1, int(trainer.log_every_n_steps))  # type: ignore[attr-defined]
         self.path.parent.mkdir(parents=True, exist_ok=True)
         start = trainer.global_step
         rows = []

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from proact.training.checkpoint import load_model, save_export
 from proact.training.nets import dit_config_dict
@@ -35,7 +35,8 @@ def export_config(cfg: Any, module: Any, corpus: str | None) -> dict:
     """The plain ``config`` entry of model.pt for a resolved run config and its built module."""
     from omegaconf import OmegaConf
 
-    net_cfg = OmegaConf.to_container(cfg.model.net)
+    # model.net and data are mapping nodes of the run config: to_container gives dicts
+    net_cfg = cast(dict[str, Any], OmegaConf.to_container(cfg.model.net))
     text_encoder = cfg.model.get("text_encoder")
     out = {
         "stage": str(cfg.stage),
@@ -43,7 +44,8 @@ def export_config(cfg: Any, module: Any, corpus: str | None) -> dict:
         "net": export_net_config(net_cfg),
         "dit": dit_config_dict(module.net),
         "module": str(cfg.model._target_),
-        "data": {k: v for k, v in OmegaConf.to_container(cfg.data).items() if not isinstance(v, dict) and k != "root"},
+        "data": {k: v for k, v in cast(dict[str, Any], OmegaConf.to_container(cfg.data)).items()
+                 if not isinstance(v, dict) and k != "root"},
         "text_encoder": OmegaConf.to_container(text_encoder) if text_encoder is not None else None,
         "corpus": corpus,
     }

@@ -173,7 +173,8 @@ class ProactModule(L.LightningModule):
         if self.device.type == "cpu":
             return 1
         trainer = self._trainer
-        return max(1, int(trainer.log_every_n_steps)) if trainer is not None else 1
+        # lightning sets log_every_n_steps on the Trainer at run time (its logger connector)
+        return max(1, int(trainer.log_every_n_steps)) if trainer is not None else 1  # type: ignore[attr-defined]
 
     def check_pending_finite(self) -> None:
         """Read the deferred finite checks back (one host sync) and raise for the first bad step."""

@@ -130,8 +130,9 @@ class TargetBuilder:
         # A_k: the robot's T-pose bone turned onto the source's rest bone, so orientation
         # targets do not assume the source rests in a T-pose
         A = np.broadcast_to(np.eye(3), (K, 3, 3)).copy()
-        for k in np.flatnonzero(self.is_limb):
-            A[k] = rotation_between(self.r_pos[k] - self.r_pos[anchor[k]], rest[self.src_idx[k]] - rest[self.src_anchor[k]])
+        for kl in np.flatnonzero(self.is_limb):
+            A[kl] = rotation_between(self.r_pos[kl] - self.r_pos[anchor[kl]],
+                                     rest[self.src_idx[kl]] - rest[self.src_anchor[kl]])
         self.rest_align = A
         self.r_rot_aligned = A @ self.r_rot
         self.limb_pairs = limb_pairs(names)
