@@ -66,7 +66,7 @@ data_seed: 0
 # audio feature mode (proact.core.constants.DEFAULT_TEMPOGRAM): causal (~0.2 s of feature
 # look-ahead, the streaming default) or centered (~2.1 s). Missing corpora are built with
 # it, a corpus recording another mode is refused, and model.pt records it (config.features)
-tempogram: causal
+tempogram: ${core:DEFAULT_TEMPOGRAM}
 
 # set by debug=fast_dev: {preset, overrides, batch_size} forced onto every DiT and data
 # module in the config by proact/training/shrink.py (the tests' compose-and-shrink)

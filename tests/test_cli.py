@@ -197,7 +197,7 @@ def test_runtime_defaults_are_what_the_commands_always_used() -> None:
               "steps": DEFAULT_FLOW_STEPS, "seed": 0, "seconds": None, "out": None,
               # issue 15: the budget is measured (None), causal features, chunk size and barge-in options
               "budget_s": None, "tempogram": DEFAULT_TEMPOGRAM, "chunk_frames": 30, "overlap": DEFAULT_OVERLAP,
-              "barge_in": False, "vad": "auto",
+              "barge_in": False, "vad": "auto", "compile": False,
               "clock": "fast", "dtype": "auto"}
     assert load_defaults("runtime/check") == {**common, "out": "outputs/runtime/check", "render": True, "waive": "",
                                               "threshold": {}, "sim": {}, "llm": {}}

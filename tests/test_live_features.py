@@ -54,7 +54,14 @@ def test_prepare_synthetic_takes_the_mode_and_rebuilds_on_a_change(centred_corpu
 
 
 def test_train_config_default_is_the_core_default() -> None:
-    assert yaml.safe_load((CONFIG_DIR / "train.yaml").read_text())["tempogram"] == DEFAULT_TEMPOGRAM
+    from omegaconf import OmegaConf
+
+    from proact.training.resolvers import register_resolvers
+
+    register_resolvers()
+    raw = yaml.safe_load((CONFIG_DIR / "train.yaml").read_text())["tempogram"]
+    assert raw == "${core:DEFAULT_TEMPOGRAM}"  # named, not repeated
+    assert OmegaConf.create({"tempogram": raw}).tempogram == DEFAULT_TEMPOGRAM
 
 
 def test_train_records_the_corpus_features_in_model_pt_and_refuses_a_mismatch(tmp_path) -> None:

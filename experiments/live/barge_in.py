@@ -30,7 +30,7 @@ from latency import export_untrained  # noqa: E402
 from proact.cli import parse_overrides, run_cli  # noqa: E402
 
 DEFAULTS = {"seconds": 240.0, "seed": 3, "vad": "auto", "steps": 50, "preset": "small", "chunk_frames": 30,
-            "out": "experiments/live/runs/barge_in"}
+            "compile": False, "out": "experiments/live/runs/barge_in"}
 
 
 class SpeakingAgent:
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     verbal = SpeakingAgent(agent_turns)
     ckpt = export_untrained(out / "model.pt", str(cfg["preset"]), "causal")
     n = int(cfg["chunk_frames"])
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), window=30 + n, overlap=30)
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), window=30 + n, overlap=30, compile=bool(cfg["compile"]))
     rt = DualSystemRuntime(gen, sess, motion_sinks=[RecorderSink()], verbal_sink=verbal,
                            cfg=RuntimeConfig(clock="wall", chunk_frames=n, barge_in=True, vad=str(cfg["vad"])))
     load0 = os.getloadavg()

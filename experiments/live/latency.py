@@ -32,7 +32,7 @@ from proact.core.constants import DEFAULT_OVERLAP  # noqa: E402
 
 DEFAULTS = {"chunk_frames": 30, "overlap": DEFAULT_OVERLAP, "seconds": 60.0, "clock": "wall", "steps": 50,
             "preset": "small", "ckpt": None, "out": "experiments/live/runs/latency", "seed": 1, "budget_s": None,
-            "tempogram": "causal"}
+            "tempogram": "causal", "compile": False}
 
 
 def export_untrained(path: Path, preset: str, tempogram: str) -> Path:
@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ckpt = cfg["ckpt"] or export_untrained(out / "model.pt", str(cfg["preset"]), str(cfg["tempogram"]))
     n, lap = int(cfg["chunk_frames"]), int(cfg["overlap"])
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), window=lap + n, overlap=lap)
+    gen = load_generator(ckpt, steps=int(cfg["steps"]), window=lap + n, overlap=lap, compile=bool(cfg["compile"]))
     sess = synthesize_session(float(cfg["seconds"]), seed=int(cfg["seed"]))
     rcfg = RuntimeConfig(clock=str(cfg["clock"]), chunk_frames=n, tempogram=str(cfg["tempogram"]),
                          budget_s=float(cfg["budget_s"]) if cfg["budget_s"] else None)

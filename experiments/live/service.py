@@ -32,7 +32,7 @@ from latency import export_untrained  # noqa: E402
 from proact.cli import parse_overrides, run_cli  # noqa: E402
 
 DEFAULTS = {"seconds": 600.0, "clients": 4, "stall": 0, "stall_s": 10.0, "port": 8770, "preset": "small",
-            "steps": 50, "chunk_frames": 30, "out": "experiments/live/runs/service"}
+            "steps": 50, "chunk_frames": 30, "compile": False, "out": "experiments/live/runs/service"}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,11 +47,12 @@ def main(argv: list[str] | None = None) -> int:
     port = int(cfg["port"])
     proc = subprocess.Popen([sys.executable, "-m", "proact.runtime", "serve", f"ckpt={ckpt}",
                              f"session=synth:{cfg['seconds']}", f"port={port}", f"steps={cfg['steps']}",
-                             f"chunk_frames={cfg['chunk_frames']}", f"out={out / 'service'}"],
+                             f"chunk_frames={cfg['chunk_frames']}", f"compile={str(bool(cfg['compile'])).lower()}",
+                             f"out={out / 'service'}"],
                             cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO)),
                             stdout=open(out / "service.log", "w"), stderr=subprocess.STDOUT)
     url = f"ws://127.0.0.1:{port}/motion"
-    for _ in range(240):
+    for _ in range(1200):  # a compiled generator warms up for minutes
         try:
             httpx.get(f"http://127.0.0.1:{port}/health", timeout=2.0)
             break
@@ -61,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
 
     async def readers():
         n, k = int(cfg["clients"]), int(cfg["stall"])
-        return await asyncio.gather(*[receive_ws(url, 0, timeout_s=30.0, stall_s=float(cfg["stall_s"]) if i < k else 0.0)
+        wait = 600.0 if cfg["compile"] else 30.0
+        return await asyncio.gather(*[receive_ws(url, 0, timeout_s=wait, stall_s=float(cfg["stall_s"]) if i < k else 0.0)
                                       for i in range(n)])
 
     res = asyncio.run(readers())

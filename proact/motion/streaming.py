@@ -58,6 +58,7 @@ from proact.core.constants import (
     FPS,
 )
 from proact.errors import ConfigError, DataError
+from proact.motion.compiled import CompiledCheck, compile_step_networks
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.graph_runner import StaticChunkRunner, graph_tolerance, weights_fingerprint
 
@@ -203,6 +204,9 @@ class StreamingGenerator:
         realtime: enforce the deadline with a worker thread (see module docstring).
         graphs: ``"auto"``, True or False: run each chunk through the static-buffer runner, by
             CUDA-graph replay on a CUDA device (see module docstring; flow sampler only).
+        compile: ``torch.compile`` the per-step networks (:mod:`proact.motion.compiled`); the
+            first chunk of each variant compiles it (tens of seconds on a CPU) and is held
+            against eager. Not with ``graphs``.
     """
 
     def __init__(
@@ -230,6 +234,7 @@ class StreamingGenerator:
         guidance: float = 1.0,
         guidance_until: float = 1.0,
         graphs: bool | str = "auto",
+        compile: bool = False,
     ) -> None:
         if not 0 <= overlap < window:
             raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
@@ -268,8 +273,15 @@ class StreamingGenerator:
             raise ConfigError(f"StreamingGenerator: guidance must be > 0, got {guidance}")
         self.guidance, self.guidance_until = float(guidance), float(guidance_until)
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
-        self.graphs = self._resolve_graphs(graphs)
+        # compile replaces the CUDA graphs that "auto" would pick on a GPU
+        self.graphs = False if compile and graphs == "auto" else self._resolve_graphs(graphs)
         self._runner: StaticChunkRunner | None = None
+        self._compiled: CompiledCheck | None = None
+        if compile:
+            if self.graphs:
+                raise ConfigError("StreamingGenerator: compile=True and graphs are exclusive (pass graphs=False)")
+            compile_step_networks(self.model, mode="reduce-overhead" if self.device.type == "cuda" else None)
+            self._compiled = CompiledCheck(self.model, graph_tolerance(self.dtype))
         if self.graphs:
             self._runner = StaticChunkRunner(
                 self._chunk_body, self.device, capture=self.device.type == "cuda",
@@ -435,9 +447,12 @@ class StreamingGenerator:
         """One window -> its new frames (new, D), normalised, float32."""
         if prefix is not None and not self.overlap:
             prefix = None
+        variant = "audio" if ctx is None else ("guided" if null_ctx is not None else "control")
+        if self._compiled is not None:
+            return self._compiled.run((variant, prefix is None), self._chunk_body, x0, audio, prefix, ctx,
+                                      float(scale) if ctx is not None else None, null_ctx)
         if self._runner is None:
             return self._chunk_body(x0, audio, prefix, ctx, float(scale) if ctx is not None else None, null_ctx)
-        variant = "audio" if ctx is None else ("guided" if null_ctx is not None else "control")
         return self._runner.run(variant, dict(x0=x0, audio=audio, prefix=prefix, ctx=ctx,
                                               scale=float(scale) if ctx is not None else None, null_ctx=null_ctx))
 

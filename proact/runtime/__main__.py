@@ -109,9 +109,12 @@ class RetargetedGenerator:
         return out or None
 
 
-def _window(cfg: dict) -> dict:
-    """The generator's window/overlap for ``chunk_frames`` new frames per chunk."""
-    return {"window": int(cfg["overlap"]) + int(cfg["chunk_frames"]), "overlap": int(cfg["overlap"])}
+def _generator(ckpt: str, cfg: dict) -> Any:
+    """The streaming generator of a command's options: ``overlap + chunk_frames`` frames per
+    window, ``steps``, ``seed``, ``dtype`` and ``compile``."""
+    return load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"],
+                          window=int(cfg["overlap"]) + int(cfg["chunk_frames"]), overlap=int(cfg["overlap"]),
+                          compile=bool(cfg["compile"]))
 
 
 def runtime_config(cfg: dict, clock: str | None = None) -> RuntimeConfig:
@@ -128,7 +131,7 @@ def load_robot_generator(cfg: dict) -> Any:
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required (a backbone, or controlnet=<model.pt> for intentions)")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"], **_window(cfg))
+    gen = _generator(ckpt, cfg)
     kind = getattr(gen.motion_format, "kind", "")
     if kind == "g1_joint_angles":
         return gen
@@ -173,7 +176,7 @@ def cmd_run(argv: list[str]) -> int:
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"], **_window(cfg))
+    gen = _generator(ckpt, cfg)
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)
     rec = RecorderSink()
@@ -230,7 +233,7 @@ def cmd_serve(argv: list[str]) -> int:
     ckpt = cfg["controlnet"] or cfg["ckpt"]
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required")
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"], **_window(cfg))
+    gen = _generator(ckpt, cfg)
     rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
                            verbal_sink=LoggingVerbalSink(), cfg=runtime_config(cfg, clock="wall"))
 

@@ -9,7 +9,8 @@ Behavioral loop (per 1 s chunk of ``chunk_frames`` frames):
    (gesture intent -> the ControlNet, dialogue prefill -> the verbal sink, locomotion ->
    the robot adapter) and the generator produces the chunk's motion, off the event loop;
 3. a playback clock publishes one frame every 1/30 s to the motion sinks, starting a fixed
-   ``budget_s`` after the first chunk's audio and features are available. A chunk whose
+   ``budget_s`` after the first chunk's audio and features are available (with a measured
+   budget: or when the first chunk is ready, if that is later). A chunk whose
    generation ends after its playback time is *late*; its frames are *dropped* (the last
    frame is held, never a stall).
 
@@ -55,6 +56,9 @@ from proact.runtime.latency import LatencyStamps
 from proact.runtime.types import ChunkGenerator, ChunkRecord, RuntimeConfig, RuntimeReport
 
 log = logging.getLogger(__name__)
+
+#: the caption a ControlNet generator is warmed up with (any caption runs the same kernels)
+WARMUP_INTENTION = "wave hello"
 
 
 class LatestSlot:
@@ -242,25 +246,48 @@ class DualSystemRuntime:
         ext.flush()
         z = np.zeros((self.cfg.chunk_frames, 181), np.float32)
         if hasattr(self.gen, "reset"):
-            self.gen.step(z, z)
+            # every chunk variant once before the clock: the first chunk (no cached prefix) and
+            # a later one, with an intention too when there is a ControlNet (a compiled
+            # generator compiles each variant on its first call, tens of seconds on a CPU)
+            for intention in ([None, WARMUP_INTENTION] if getattr(self.gen, "has_controlnet", False) else [None]):
+                self.gen.set_intention(intention)
+                self.gen.step(z, z)
+                self.gen.step(z, z)
+            self.gen.set_intention(None)
             self.gen.reset()
         if self.budget_s is None:
             self.budget_s = self.measure_budget(z)
 
+    def _playback_start(self, first_ready: float, first_end: float) -> float:
+        """When frame 0 plays: ``budget_s`` after the first chunk's audio was ready, or when
+        the first chunk is done if that is later and the budget was measured (the measurement
+        leaves the first chunk out, see :meth:`measure_budget`). A budget given by hand is the
+        schedule as given: a first chunk slower than it is late."""
+        start = first_ready + float(self.budget_s or 0.0)
+        return max(start, first_end) if self.cfg.budget_s is None else start
+
     def measure_budget(self, z: np.ndarray) -> float:
         """The generation budget from ``budget_probe`` timed generator calls on ``z`` (chunk
-        of zero features): ``budget_margin`` x the slowest, at least ``budget_floor_s``, never
-        more than one chunk."""
+        of zero features) after a first, untimed-for-the-budget one: ``budget_margin`` x the
+        slowest, at least ``budget_floor_s``, never more than one chunk.
+
+        The first chunk of a stream has no cached prefix, so it runs the whole window (about
+        1.3 x a later chunk): it is left out of the budget, and playback starts when it is
+        ready if that is after its budgeted time (:meth:`_playback_start`; nothing plays
+        before it, so nothing is late).
+        """
         times = []
-        for _ in range(self.cfg.budget_probe):
+        for _ in range(self.cfg.budget_probe + 1):
             t0 = time.perf_counter()
             self.gen.step(z, z)
             times.append(time.perf_counter() - t0)
         if hasattr(self.gen, "reset"):
             self.gen.reset()
+        first, times = times[0], times[1:]
         budget = min(self.chunk_s, max(self.cfg.budget_floor_s, self.cfg.budget_margin * max(times)))
-        log.info("generation budget %.3f s (%.2f x the slowest of %d warm-up chunks: %s ms)", budget,
-                 self.cfg.budget_margin, len(times), ", ".join(f"{t * 1e3:.0f}" for t in times))
+        log.info("generation budget %.3f s (%.2f x the slowest of %d warm-up chunks: %s ms; the first, "
+                 "without a prefix: %.0f ms)", budget, self.cfg.budget_margin, len(times),
+                 ", ".join(f"{t * 1e3:.0f}" for t in times), first * 1e3)
         return budget
 
     def _run_fast(self) -> RuntimeReport:
@@ -304,10 +331,10 @@ class DualSystemRuntime:
                 motion = np.asarray(self.gen.step(ca, cu))
                 gen_s = time.perf_counter() - t0
                 self._busy_s += gen_s
-                if k == 0:
-                    play0 = audio_ready + self.budget_s
                 start = max(audio_ready, prev_end)  # one generator: chunks run back to back
                 end = prev_end = start + gen_s
+                if k == 0:
+                    play0 = self._playback_start(audio_ready, end)
                 deadline = play0 + k * self.chunk_s
                 drop = int(np.clip(np.ceil((end - deadline) * FPS), 0, n))
                 for f in range(n):
@@ -406,11 +433,11 @@ class DualSystemRuntime:
                 motion = await loop.run_in_executor(None, self.gen.step, ca, cu)
                 gen_s = time.perf_counter() - t0
                 self._busy_s += gen_s
+                end = now()
                 if k == 0:
-                    play0_box.append(ready + self.budget_s)
+                    play0_box.append(self._playback_start(ready, end))
                     first_ready.set()
                 deadline = play0_box[0] + k * self.chunk_s
-                end = now()
                 chunks.append(ChunkRecord(k, ready, start, end, gen_s, deadline, end > deadline, 0, intention))
                 if barge is not None and seq < barge.sequence:
                     # its audio was complete before the newest barge-in: stale, never played

@@ -31,7 +31,7 @@ class RuntimeConfig:
     budget_s: float | None = None
     # 1.5 x: a shared 2-core CPU ran a 10-minute session at 1.25 x into 456 late chunks of 600
     budget_margin: float = 1.5
-    budget_probe: int = 6
+    budget_probe: int = 8
     # a measured budget never goes below this: a small model's few-ms warm-up calls say nothing
     # about the scheduling and GC pauses of a live process (a 50 ms budget made chunks late
     # whenever another job ran); realistic presets measure above it, so their latency is unchanged
