@@ -22,7 +22,8 @@ GPU (``device=cuda``): ``cuda_graphs=true`` (default) runs the generator with ``
 each chunk variant is replayed as a CUDA graph over static buffers, checked against eager when
 the graph is built (the check's largest difference is in the summary); DDIM chunks run eagerly.
 ``compile=true`` instead compiles the per-step networks (``torch.compile``,
-``mode="reduce-overhead"`` on CUDA). ``eager_reference=true`` adds the plain eager rows.
+``mode="reduce-overhead"`` on CUDA) by :func:`proact.motion.compiled.compile_step_networks`.
+``eager_reference=true`` adds the plain eager rows.
 Targets: on the CPU T_gen / T_motion <= ``target_rtf_audio`` / ``target_rtf_controlnet``; on
 CUDA <= ``target_ms_audio_gpu`` / ``target_ms_controlnet_gpu`` ms per chunk (an H100, the paper
 preset, 50 steps, batch 1) and a ControlNet overhead <= ``target_cn_overhead_gpu``; FM vs DDIM
@@ -35,7 +36,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -196,28 +197,18 @@ def verdicts(s: dict[str, Any], cfg: dict[str, Any], cuda: bool) -> dict[str, bo
     return out
 
 
-def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
+_Key = tuple[str, str, str]  # (setting, variant, solver)
+
+
+def _summary_head(cfg: dict[str, Any], device, threads: int, t_motion: float) -> dict[str, Any]:
+    """The summary's fields before the per-dtype figures: the setting, and the targets that
+    the verdicts read (the GPU's on CUDA, the real-time factors on the CPU)."""
     import torch
 
-    from proact.motion.streaming import resolve_dtype
-
-    timer.limit_threads()
-    threads = int(cfg["torch_threads"] or timer.threads)
-    torch.set_num_threads(threads)
-    device = torch.device(cfg["device"])
-    _check(cfg, device)
-    cuda = device.type == "cuda"
-    dtypes = cfg["dtype"] if isinstance(cfg["dtype"], list) else [cfg["dtype"]]
-    W, L = int(cfg["window"]), int(cfg["overlap"])
-    t_motion = (W - L) / FPS
-    use_graphs = cuda and bool(cfg["cuda_graphs"]) and not bool(cfg["compile"])
-    main_mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
-    paper = _paper_row(cfg, device)
-
-    rows, summary = [], {"T_motion_s": t_motion, "torch_threads": threads, "device": str(device),
-                         "preset": str(cfg["preset"]), "weights": "random init (timing only)",
-                         "timed": "StreamingGenerator.step, steady state"}
-    if cuda:
+    summary: dict[str, Any] = {"T_motion_s": t_motion, "torch_threads": threads, "device": str(device),
+                               "preset": str(cfg["preset"]), "weights": "random init (timing only)",
+                               "timed": "StreamingGenerator.step, steady state"}
+    if device.type == "cuda":
         summary["gpu"] = torch.cuda.get_device_name(device)
         summary["torch"], summary["cuda_runtime"] = torch.__version__, torch.version.cuda
         summary["target_ms_audio_gpu"] = float(cfg["target_ms_audio_gpu"])
@@ -227,128 +218,218 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
         summary["target_rtf_audio"] = float(cfg["target_rtf_audio"])
         summary["target_rtf_controlnet"] = float(cfg["target_rtf_controlnet"])
     summary["target_fm_vs_ddim"] = float(cfg["target_fm_vs_ddim"])
-    variants = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
+    return summary
+
+
+def _networks(cfg: dict[str, Any], dtype, device, paper: bool) -> dict[str, tuple[Any, Any]]:
+    """(backbone, ControlNet) per setting (the stream's; the paper-like one with ``paper``) in
+    ``dtype``; with ``compile`` their per-step networks compiled."""
+    from proact.motion.compiled import compile_step_networks
+
+    nets = {STREAM: _build(cfg, dtype, device, str(cfg["preset"]), int(cfg["window"]))}
+    if paper:
+        nets[PAPER_LIKE] = _build(cfg, dtype, device, str(cfg["paper_preset"]), int(cfg["paper_window"]),
+                                  {"prefix_attention": "full"})
+    if cfg["compile"]:
+        mode = "reduce-overhead" if device.type == "cuda" else None
+        # the per-step networks of the prepared samplers (prefix cached: only new frames run), by
+        # the library's one rule; the ControlNet's base is the backbone, so the ControlNet's call
+        # compiles the backbone's methods too and the backbone's call finds them done
+        for base, cn in nets.values():
+            for model in (cn, base):
+                compile_step_networks(model, mode=mode)
+    return nets
+
+
+def _entries(cfg: dict[str, Any], nets: dict[str, tuple[Any, Any]], dtype, device, use_graphs: bool,
+             main_mode: str) -> list[_Entry]:
+    """The timed chunks of one dtype, in row order: per setting its (variant, solver) pairs, a
+    graph-replayed variant's eager reference (``eager_reference``) before its main mode."""
+    stream = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
     if float(cfg["guidance"]) != 1.0:
-        variants.append(("controlnet-guided", "euler"))
-    for dname in dtypes:
-        dtype = resolve_dtype(dname, device)
-        nets = {STREAM: _build(cfg, dtype, device, str(cfg["preset"]), W)}
-        if paper:
-            nets[PAPER_LIKE] = _build(cfg, dtype, device, str(cfg["paper_preset"]), int(cfg["paper_window"]),
-                                      {"prefix_attention": "full"})
-        if cfg["compile"]:
-            mode = "reduce-overhead" if cuda else None
-            # the per-step networks of the prepared samplers (prefix cached: only new frames run)
-            for base, cn in nets.values():
-                for obj, name in ((base, "forward_new"), (base, "forward_prepared"), (cn, "forward_fused")):
-                    setattr(obj, name, torch.compile(getattr(obj, name), mode=mode, dynamic=False))
-        timed: list[_Entry] = []
-        for setting, (base, cn) in nets.items():
-            if setting == STREAM:
-                win, ov, preset, vs = W, L, str(cfg["preset"]), variants
-            else:
-                win, ov, preset = int(cfg["paper_window"]), int(cfg["paper_overlap"]), str(cfg["paper_preset"])
-                vs = [("audio-only", "euler"), ("controlnet", "euler")]
-            for variant, solver in vs:
-                model = cn if variant.startswith("controlnet") else base
-                graphs = use_graphs and solver == "euler"  # DDIM chunks run eagerly
-                modes = ([("eager", False)] if graphs and cfg["eager_reference"] else []) + \
-                    [(main_mode if graphs or main_mode == "compiled" else "eager", graphs)]
-                for m, g in modes:
-                    chunk = _StreamChunk(cfg, model, dtype, device, variant, solver, g, win, ov)
-                    timed.append(_Entry(setting, preset, variant, solver, m, win, ov, chunk))
-        # the variants take turns in `rounds` rounds, so a slow drift of the machine (other
-        # jobs, clocks) lands on every variant alike and the ratios stay fair
-        rounds = max(1, int(cfg["rounds"]))
-        per_round = max(1, -(-int(cfg["repeats"]) // rounds))
-        wall: dict[int, list[float]] = {i: [] for i in range(len(timed))}
-        cpu: dict[int, list[float]] = {i: [] for i in range(len(timed))}
-        gpu: dict[int, list[float]] = {i: [] for i in range(len(timed))}
-        for r in range(rounds):
-            for i, e in enumerate(timed):
-                # after another variant ran, its weights and buffers are out of the caches; a
-                # streaming generator runs one variant chunk after chunk, so each turn starts
-                # with `switch_warmup` untimed calls (without them the short FM chunk, not
-                # DDIM's long loop, pays the refill: FM vs DDIM 3.6x vs 4.2x unalternated)
-                warm = int(cfg["warmup"]) if r == 0 else int(cfg["switch_warmup"])
-                rc = {**cfg, "repeats": per_round, "warmup": warm}
-                name = e.variant if e.setting == STREAM else f"{PAPER_LIKE}/{e.variant}"
-                label = f"{dname} {name} {e.solver}-{e.chunk.steps} {e.mode} (round {r + 1}/{rounds})"
-                rec = _timed(timer, e.chunk, rc, device, label)
-                wall[i] += rec["samples_s"]
-                cpu[i] += rec["samples_cpu_s"]
-                gpu[i] += rec.get("samples_gpu_s", [])
-        med: dict[tuple[str, str, str], float] = {}
-        per_round_med: dict[tuple[str, str, str], list[float]] = {}
-        checks: list[tuple[int, float | None]] = []
-        for i, e in enumerate(timed):
-            w = statistics.median(wall[i])
-            k = (e.setting, e.variant, e.solver)
-            med[k] = w  # a variant's eager reference comes first: its main mode wins
-            per_round_med[k] = [statistics.median(wall[i][j:j + per_round]) for j in range(0, len(wall[i]), per_round)]
-            new_s = (e.window - e.overlap) / FPS
-            row = dict(setting=e.setting, preset=e.preset, dtype=str(dname), variant=e.variant, solver=e.solver,
-                       steps=e.chunk.steps, mode=e.mode, window=e.window, overlap=e.overlap, median_ms=1e3 * w)
-            if cuda:  # process CPU time on CUDA is the host spin-waiting in synchronize: left out
-                row["median_gpu_ms"] = 1e3 * statistics.median(gpu[i]) if gpu[i] else None
-            else:
-                row["median_cpu_ms"] = 1e3 * statistics.median(cpu[i])
-            row.update(rtf=w / new_s, samples=len(wall[i]), round_ms=[1e3 * x for x in per_round_med[k]])
-            rows.append(row)
-            if e.mode == "cuda-graph":
-                checks.append(e.chunk.graph_check())
-        del timed
-        fm, fmc = med[(STREAM, "audio-only", "euler")], med[(STREAM, "controlnet", "euler")]
-        dd = med[(STREAM, "audio-only", "ddim")]
-        s: dict[str, Any] = {
-            "ms_audio": 1e3 * fm,
-            "ms_controlnet": 1e3 * fmc,
-            "rtf_audio": fm / t_motion,
-            "rtf_controlnet": fmc / t_motion,
-            "fm_vs_ddim_speedup": dd / fm,
-            "controlnet_overhead": fmc / fm,
-        }
-        if rounds > 1:  # how far the host moves the ratio: one ratio of medians per round
-            per = [d / f for f, d in zip(per_round_med[(STREAM, "audio-only", "euler")],
-                                        per_round_med[(STREAM, "audio-only", "ddim")], strict=True)]
-            s["fm_vs_ddim_round_min"], s["fm_vs_ddim_round_max"] = min(per), max(per)
-        if (STREAM, "controlnet-guided", "euler") in med:
-            s["rtf_controlnet_guided"] = med[(STREAM, "controlnet-guided", "euler")] / t_motion
-            s["guidance_overhead_vs_controlnet"] = med[(STREAM, "controlnet-guided", "euler")] / fmc
-        s.update(verdicts(s, cfg, cuda))
-        if checks:  # every graph was held against eager when built; the largest difference seen
-            errs = [e for _, e in checks if e is not None]
-            s["graphs_built"] = sum(n for n, _ in checks)
-            s["graph_vs_eager_max_abs"] = max(errs) if errs else None
-        if paper:
-            s["paper_like_ms_audio"] = 1e3 * med[(PAPER_LIKE, "audio-only", "euler")]
-            s["paper_like_ms_controlnet"] = 1e3 * med[(PAPER_LIKE, "controlnet", "euler")]
-            s["paper_rtx4090_ms_audio"] = float(cfg["paper_ms_audio"])
-            s["paper_rtx4090_ms_controlnet"] = float(cfg["paper_ms_controlnet"])
-        for key, v in s.items():
-            summary[f"{dname}.{key}"] = v
-        del nets
-        if cuda:
-            torch.cuda.empty_cache()
+        stream.append(("controlnet-guided", "euler"))
+    timed: list[_Entry] = []
+    for setting, (base, cn) in nets.items():
+        if setting == STREAM:
+            win, ov, preset, vs = int(cfg["window"]), int(cfg["overlap"]), str(cfg["preset"]), stream
+        else:
+            win, ov, preset = int(cfg["paper_window"]), int(cfg["paper_overlap"]), str(cfg["paper_preset"])
+            vs = [("audio-only", "euler"), ("controlnet", "euler")]
+        for variant, solver in vs:
+            model = cn if variant.startswith("controlnet") else base
+            graphs = use_graphs and solver == "euler"  # DDIM chunks run eagerly
+            modes = ([("eager", False)] if graphs and cfg["eager_reference"] else []) + \
+                [(main_mode if graphs or main_mode == "compiled" else "eager", graphs)]
+            for m, g in modes:
+                chunk = _StreamChunk(cfg, model, dtype, device, variant, solver, g, win, ov)
+                timed.append(_Entry(setting, preset, variant, solver, m, win, ov, chunk))
+    return timed
 
-    if cfg.get("text_encoder"):
-        from proact.motion.text import build_text_encoder
 
-        enc = build_text_encoder(str(cfg["text_encoder"]), device=str(device))
-        texts = iter(f"The person waves the right hand, variant {i}." for i in range(10_000))
-        rec = timer.median_time(lambda: enc.encode([next(texts)]), repeats=int(cfg["repeats"]), warmup=1,
-                                label=f"text encoder {cfg['text_encoder']} (once per intention)")
-        summary["text_encode_ms_per_intention"] = 1e3 * rec["median_s"]
+@dataclass
+class _Samples:
+    """One entry's timed samples (s) over all rounds: wall clock, process CPU, CUDA-event span."""
 
-    columns = ["setting", "preset", "dtype", "variant", "solver", "steps", "mode", "median_ms",
-               "median_gpu_ms" if cuda else "median_cpu_ms", "rtf"]
+    wall: list[float] = field(default_factory=list)
+    cpu: list[float] = field(default_factory=list)
+    gpu: list[float] = field(default_factory=list)
+
+
+def _time_rounds(cfg: dict[str, Any], timer, timed: list[_Entry], device, dname, rounds: int,
+                 per_round: int) -> list[_Samples]:
+    """Times the entries taking turns in ``rounds`` rounds of ``per_round`` repeats each, so a
+    slow drift of the machine (other jobs, clocks) lands on every variant alike and the ratios
+    stay fair -> each entry's samples, in ``timed`` order."""
+    samples = [_Samples() for _ in timed]
+    for r in range(rounds):
+        for e, smp in zip(timed, samples, strict=True):
+            # after another variant ran, its weights and buffers are out of the caches; a
+            # streaming generator runs one variant chunk after chunk, so each turn starts
+            # with `switch_warmup` untimed calls (without them the short FM chunk, not
+            # DDIM's long loop, pays the refill: FM vs DDIM 3.6x vs 4.2x unalternated)
+            warm = int(cfg["warmup"]) if r == 0 else int(cfg["switch_warmup"])
+            rc = {**cfg, "repeats": per_round, "warmup": warm}
+            name = e.variant if e.setting == STREAM else f"{PAPER_LIKE}/{e.variant}"
+            label = f"{dname} {name} {e.solver}-{e.chunk.steps} {e.mode} (round {r + 1}/{rounds})"
+            rec = _timed(timer, e.chunk, rc, device, label)
+            smp.wall += rec["samples_s"]
+            smp.cpu += rec["samples_cpu_s"]
+            smp.gpu += rec.get("samples_gpu_s", [])
+    return samples
+
+
+def _rows(timed: list[_Entry], samples: list[_Samples], dname, per_round: int, cuda: bool) -> tuple[
+        list[dict[str, Any]], dict[_Key, float], dict[_Key, list[float]], list[tuple[int, float | None]]]:
+    """One row per entry -> (rows, median wall s per (setting, variant, solver), the per-round
+    medians of each, the graph checks of the CUDA-graph rows)."""
+    rows: list[dict[str, Any]] = []
+    med: dict[_Key, float] = {}
+    per_round_med: dict[_Key, list[float]] = {}
+    checks: list[tuple[int, float | None]] = []
+    for e, smp in zip(timed, samples, strict=True):
+        wall = smp.wall
+        w = statistics.median(wall)
+        k = (e.setting, e.variant, e.solver)
+        med[k] = w  # a variant's eager reference comes first: its main mode wins
+        per_round_med[k] = [statistics.median(wall[j:j + per_round]) for j in range(0, len(wall), per_round)]
+        new_s = (e.window - e.overlap) / FPS
+        row = dict(setting=e.setting, preset=e.preset, dtype=str(dname), variant=e.variant, solver=e.solver,
+                   steps=e.chunk.steps, mode=e.mode, window=e.window, overlap=e.overlap, median_ms=1e3 * w)
+        if cuda:  # process CPU time on CUDA is the host spin-waiting in synchronize: left out
+            row["median_gpu_ms"] = 1e3 * statistics.median(smp.gpu) if smp.gpu else None
+        else:
+            row["median_cpu_ms"] = 1e3 * statistics.median(smp.cpu)
+        row.update(rtf=w / new_s, samples=len(wall), round_ms=[1e3 * x for x in per_round_med[k]])
+        rows.append(row)
+        if e.mode == "cuda-graph":
+            checks.append(e.chunk.graph_check())
+    return rows, med, per_round_med, checks
+
+
+def _dtype_summary(cfg: dict[str, Any], med: dict[_Key, float], per_round_med: dict[_Key, list[float]],
+                   checks: list[tuple[int, float | None]], rounds: int, t_motion: float, cuda: bool,
+                   paper: bool) -> dict[str, Any]:
+    """One dtype's summary figures (the run's summary prefixes them with the dtype's name):
+    ms and T_gen / T_motion per chunk, FM vs DDIM, the ControlNet and guidance overheads, the
+    verdicts, the graph checks and the paper-like row's ms."""
+    fm, fmc = med[(STREAM, "audio-only", "euler")], med[(STREAM, "controlnet", "euler")]
+    dd = med[(STREAM, "audio-only", "ddim")]
+    s: dict[str, Any] = {
+        "ms_audio": 1e3 * fm,
+        "ms_controlnet": 1e3 * fmc,
+        "rtf_audio": fm / t_motion,
+        "rtf_controlnet": fmc / t_motion,
+        "fm_vs_ddim_speedup": dd / fm,
+        "controlnet_overhead": fmc / fm,
+    }
+    if rounds > 1:  # how far the host moves the ratio: one ratio of medians per round
+        per = [d / f for f, d in zip(per_round_med[(STREAM, "audio-only", "euler")],
+                                    per_round_med[(STREAM, "audio-only", "ddim")], strict=True)]
+        s["fm_vs_ddim_round_min"], s["fm_vs_ddim_round_max"] = min(per), max(per)
+    if (STREAM, "controlnet-guided", "euler") in med:
+        s["rtf_controlnet_guided"] = med[(STREAM, "controlnet-guided", "euler")] / t_motion
+        s["guidance_overhead_vs_controlnet"] = med[(STREAM, "controlnet-guided", "euler")] / fmc
+    s.update(verdicts(s, cfg, cuda))
+    if checks:  # every graph was held against eager when built; the largest difference seen
+        errs = [e for _, e in checks if e is not None]
+        s["graphs_built"] = sum(n for n, _ in checks)
+        s["graph_vs_eager_max_abs"] = max(errs) if errs else None
+    if paper:
+        s["paper_like_ms_audio"] = 1e3 * med[(PAPER_LIKE, "audio-only", "euler")]
+        s["paper_like_ms_controlnet"] = 1e3 * med[(PAPER_LIKE, "controlnet", "euler")]
+        s["paper_rtx4090_ms_audio"] = float(cfg["paper_ms_audio"])
+        s["paper_rtx4090_ms_controlnet"] = float(cfg["paper_ms_controlnet"])
+    return s
+
+
+def _time_dtype(cfg: dict[str, Any], timer, dname, device, paper: bool, use_graphs: bool, main_mode: str,
+                t_motion: float) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Builds, times and sums up one dtype -> (its rows, its summary figures). Its networks and
+    chunks are freed on return, before the next dtype builds its own."""
+    from proact.motion.streaming import resolve_dtype
+
+    dtype = resolve_dtype(dname, device)
+    nets = _networks(cfg, dtype, device, paper)
+    timed = _entries(cfg, nets, dtype, device, use_graphs, main_mode)
+    rounds = max(1, int(cfg["rounds"]))
+    per_round = max(1, -(-int(cfg["repeats"]) // rounds))
+    samples = _time_rounds(cfg, timer, timed, device, dname, rounds, per_round)
+    rows, med, per_round_med, checks = _rows(timed, samples, dname, per_round, device.type == "cuda")
+    del timed, nets
+    return rows, _dtype_summary(cfg, med, per_round_med, checks, rounds, t_motion, device.type == "cuda", paper)
+
+
+def _text_encode_s(cfg: dict[str, Any], timer, device) -> float:
+    """Median seconds of ``text_encoder`` encoding one new intention string."""
+    from proact.motion.text import build_text_encoder
+
+    enc = build_text_encoder(str(cfg["text_encoder"]), device=str(device))
+    texts = iter(f"The person waves the right hand, variant {i}." for i in range(10_000))
+    rec = timer.median_time(lambda: enc.encode([next(texts)]), repeats=int(cfg["repeats"]), warmup=1,
+                            label=f"text encoder {cfg['text_encoder']} (once per intention)")
+    return rec["median_s"]
+
+
+def _notes(cfg: dict[str, Any], paper: bool) -> list[str]:
     notes = ["T_gen per StreamingGenerator.step of window-overlap new frames (steady state); the ControlNet "
              "text context is computed once per intention outside the chunk; random-init weights."]
     if paper:
         notes.append(f"paper-like rows: the {cfg['paper_preset']} preset, window {cfg['paper_window']}, "
                      f"overlap {cfg['paper_overlap']}, full prefix attention, ms per window; the paper reports "
                      f"{cfg['paper_ms_audio']:g} / {cfg['paper_ms_controlnet']:g} ms per chunk on an RTX 4090.")
-    return {"rows": rows, "columns": columns, "summary": summary, "notes": notes}
+    return notes
+
+
+def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
+    import torch
+
+    timer.limit_threads()
+    threads = int(cfg["torch_threads"] or timer.threads)
+    torch.set_num_threads(threads)
+    device = torch.device(cfg["device"])
+    _check(cfg, device)
+    cuda = device.type == "cuda"
+    dtypes = cfg["dtype"] if isinstance(cfg["dtype"], list) else [cfg["dtype"]]
+    t_motion = (int(cfg["window"]) - int(cfg["overlap"])) / FPS
+    use_graphs = cuda and bool(cfg["cuda_graphs"]) and not bool(cfg["compile"])
+    main_mode = "cuda-graph" if use_graphs else ("compiled" if cfg["compile"] else "eager")
+    paper = _paper_row(cfg, device)
+
+    rows: list[dict[str, Any]] = []
+    summary = _summary_head(cfg, device, threads, t_motion)
+    for dname in dtypes:
+        dtype_rows, s = _time_dtype(cfg, timer, dname, device, paper, use_graphs, main_mode, t_motion)
+        rows += dtype_rows
+        for key, v in s.items():
+            summary[f"{dname}.{key}"] = v
+        if cuda:
+            torch.cuda.empty_cache()
+    if cfg.get("text_encoder"):
+        summary["text_encode_ms_per_intention"] = 1e3 * _text_encode_s(cfg, timer, device)
+
+    columns = ["setting", "preset", "dtype", "variant", "solver", "steps", "mode", "median_ms",
+               "median_gpu_ms" if cuda else "median_cpu_ms", "rtf"]
+    return {"rows": rows, "columns": columns, "summary": summary, "notes": _notes(cfg, paper)}
 
 
 def _smoke() -> None:  # pragma: no cover - manual check: python -m proact.eval.speed_generator
