@@ -51,6 +51,7 @@ from proact.audio.streaming import StreamingFeatureExtractor
 from proact.core.constants import FPS
 from proact.core.export import check_features
 from proact.errors import ConfigError
+from proact.runtime.budget import AdaptiveBudget
 from proact.runtime.interrupt import BargeIn
 from proact.runtime.latency import LatencyStamps
 from proact.runtime.types import ChunkGenerator, ChunkRecord, RuntimeConfig, RuntimeReport
@@ -119,6 +120,8 @@ class DualSystemRuntime:
             raise ConfigError(f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits {new} frames "
                               "per chunk (window - overlap); build it with window = overlap + chunk_frames")
         self.budget_s = self.cfg.budget_s
+        # fixed until warmup() knows the budget (and, when it measured it, lets it adapt)
+        self.adapt = AdaptiveBudget(float(self.budget_s or self.chunk_s), cap_s=self.chunk_s, enabled=False)
         self.stamps = LatencyStamps(self.cfg.feed_frames)
         self.barge = None
         if self.cfg.barge_in:
@@ -257,6 +260,9 @@ class DualSystemRuntime:
             self.gen.reset()
         if self.budget_s is None:
             self.budget_s = self.measure_budget(z)
+        self.adapt = AdaptiveBudget(float(self.budget_s), cap_s=self.chunk_s, margin=self.cfg.budget_margin,
+                                    window=self.cfg.budget_window,
+                                    enabled=self.cfg.budget_adapt and self.cfg.budget_s is None)
 
     def _playback_start(self, first_ready: float, first_end: float) -> float:
         """When frame 0 plays: ``budget_s`` after the first chunk's audio was ready, or when
@@ -335,7 +341,8 @@ class DualSystemRuntime:
                 end = prev_end = start + gen_s
                 if k == 0:
                     play0 = self._playback_start(audio_ready, end)
-                deadline = play0 + k * self.chunk_s
+                deadline = play0 + k * self.chunk_s + self.adapt.offset_s
+                self.adapt.observe(k, gen_s)  # a raise gives the later chunks more time
                 drop = int(np.clip(np.ceil((end - deadline) * FPS), 0, n))
                 for f in range(n):
                     if f >= drop:
@@ -437,7 +444,8 @@ class DualSystemRuntime:
                 if k == 0:
                     play0_box.append(self._playback_start(ready, end))
                     first_ready.set()
-                deadline = play0_box[0] + k * self.chunk_s
+                deadline = play0_box[0] + k * self.chunk_s + self.adapt.offset_s
+                self.adapt.observe(k, gen_s)  # a raise delays playback from now on
                 chunks.append(ChunkRecord(k, ready, start, end, gen_s, deadline, end > deadline, 0, intention))
                 if barge is not None and seq < barge.sequence:
                     # its audio was complete before the newest barge-in: stale, never played
@@ -462,7 +470,7 @@ class DualSystemRuntime:
                 return
             hold = None
             for f in range(self.n_chunks * n):
-                await sleep_until(play0_box[0] + f / FPS)
+                await sleep_until(play0_box[0] + f / FPS + self.adapt.offset_s)
                 if self._stop and not queue and done.is_set():
                     break
                 k, off = divmod(f, n)
@@ -570,6 +578,7 @@ class DualSystemRuntime:
             budget_s=float(self.budget_s if self.budget_s is not None else float("nan")),
             chunk_frames=int(self.cfg.chunk_frames), features=dict(self.features),
             barge_in=self.barge.summary() if self.barge is not None else None,
+            budget=self.adapt.summary(),
             gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
             cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
             plans_applied=dict(self._plans, gesture_skipped=self._skipped_gestures),

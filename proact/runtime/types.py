@@ -36,6 +36,10 @@ class RuntimeConfig:
     # about the scheduling and GC pauses of a live process (a 50 ms budget made chunks late
     # whenever another job ran); realistic presets measure above it, so their latency is unchanged
     budget_floor_s: float = 0.15
+    # a measured budget grows to budget_margin x the slowest of the last budget_window chunks
+    # when the live loop runs slower than the warm-up (proact.runtime.budget); a given one is fixed
+    budget_adapt: bool = True
+    budget_window: int = 20
     feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
     intention_chunks: int = 2  # chunks a gesture intent stays applied
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
@@ -99,7 +103,7 @@ class RuntimeReport:
     latency_median_s: float
     latency_p95_s: float
     latency_frames: int
-    budget_s: float  # the generation budget the schedule used (measured when cfg.budget_s is None)
+    budget_s: float  # the generation budget the schedule started with (measured when cfg.budget_s is None)
     chunk_frames: int
     gen_ms_median: float
     gen_ms_p95: float
@@ -117,6 +121,7 @@ class RuntimeReport:
     dialogue_delivered: int = 0  # prefills the verbal sink recorded
     features: dict = field(default_factory=dict)  # the feature record the runtime computed
     barge_in: dict | None = None  # proact.runtime.interrupt.BargeIn.summary() when enabled
+    budget: dict = field(default_factory=dict)  # proact.runtime.budget.AdaptiveBudget.summary()
     chunk_log: list[dict] = field(default_factory=list)
     cycle_log: list[dict] = field(default_factory=list)
     verbal: list[dict] = field(default_factory=list)

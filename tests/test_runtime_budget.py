@@ -1,0 +1,76 @@
+"""proact.runtime.budget: the measured budget grows (never shrinks) when chunks come near it,
+and the runtime's schedule follows it (the real runtime, a real tiny generator slowed from
+one chunk on, as a loaded CPU slows it)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from proact.errors import ConfigError
+from proact.runtime.budget import AdaptiveBudget
+from test_runtime_loop import _runtime, g1_ckpt  # noqa: F401  (the module's fixture)
+
+
+def test_the_budget_rises_to_margin_times_the_slowest_recent_chunk_and_never_falls() -> None:
+    b = AdaptiveBudget(0.15, cap_s=1.0, margin=1.5, window=3)
+    assert b.observe(0, 0.05) == 0.0 and b.observe(1, 0.10) == 0.0  # 1.5 x 0.10 = 0.15: still enough
+    assert b.observe(2, 0.22) == pytest.approx(0.18)  # -> 0.33
+    assert b.budget_s == pytest.approx(0.33) and b.offset_s == pytest.approx(0.18) and b.hold_frames == 5
+    for k in range(3, 8):  # fast again: the slow chunk leaves the window, the budget stays
+        assert b.observe(k, 0.01) == 0.0
+    assert b.budget_s == pytest.approx(0.33)
+    assert b.observe(8, 5.0) == pytest.approx(0.67) and b.budget_s == 1.0  # capped at one chunk
+    assert [r.chunk for r in b.raises] == [2, 8]
+    s = b.summary()
+    assert s["budget_initial_s"] == 0.15 and s["budget_final_s"] == 1.0 and s["budget_raises"] == 2
+
+
+def test_a_fixed_budget_never_moves_and_bad_settings_are_refused() -> None:
+    b = AdaptiveBudget(0.2, cap_s=1.0, enabled=False)
+    assert b.observe(0, 0.9) == 0.0 and b.budget_s == 0.2 and b.raises == []
+    with pytest.raises(ConfigError):
+        AdaptiveBudget(0.2, cap_s=1.0, window=0)
+
+
+class _SlowFrom:
+    """A real generator whose chunks from ``k0`` on take ``extra_s`` longer."""
+
+    def __init__(self, gen, k0: int, extra_s: float) -> None:
+        self.gen, self.k0, self.extra_s, self.k = gen, k0, extra_s, -1
+
+    def __getattr__(self, name):
+        return getattr(self.gen, name)
+
+    def reset(self) -> None:
+        self.k = -1
+        self.gen.reset()
+
+    def step(self, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+        self.k += 1
+        if self.k >= self.k0:
+            time.sleep(self.extra_s)
+        return self.gen.step(a, u)
+
+
+@pytest.mark.parametrize("adapt", [True, False])
+def test_the_schedule_follows_a_raised_budget(g1_ckpt, adapt: bool) -> None:  # noqa: F811
+    from proact.runtime.sinks import RecorderSink
+
+    rec = RecorderSink()
+    rt = _runtime(g1_ckpt, 10.0, "fast", sinks=[rec], budget_adapt=adapt, budget_probe=2)
+    rt.warmup()  # the budget is measured on the fast generator; then it slows down
+    rt.gen = _SlowFrom(rt.gen, k0=3, extra_s=0.2)
+    rep = rt.run()
+    late = [c["index"] for c in rep.chunk_log if c["late"]]
+    if adapt:
+        # the first slow chunk misses (it was measured too late to help it); none after it does
+        assert late == [3] and rep.budget["budget_raises"] >= 1
+        assert rep.budget["budget_final_s"] >= 1.5 * 0.2 and rep.budget["budget_hold_frames"] > 0
+        # the delay is paid as holds in the published stream, as long as the delay added
+        extra = np.diff(rec.times) - 1 / 30
+        assert extra[extra > 1e-6].sum() == pytest.approx(rep.budget["budget_final_s"] - rep.budget_s, abs=1e-6)
+    else:
+        assert len(late) >= 5 and rep.budget["budget_raises"] == 0
