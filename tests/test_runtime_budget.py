@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 import pytest
+from test_runtime_loop import _runtime, g1_ckpt  # noqa: F401  (the module's fixture)
 
 from proact.errors import ConfigError
 from proact.runtime.budget import AdaptiveBudget
-from test_runtime_loop import _runtime, g1_ckpt  # noqa: F401  (the module's fixture)
 
 
 def test_the_budget_rises_to_margin_times_the_slowest_recent_chunk_and_never_falls() -> None:

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from proact.core.constants import FPS
 from proact.errors import ConfigError
 
-
 #: a smaller shortfall is left alone (rounding, not a slower machine)
 MIN_RAISE_S = 1e-3
 
