@@ -13,7 +13,7 @@ out: null
 # at most one chunk)
 budget_s: null
 tempogram: ${core:DEFAULT_TEMPOGRAM}  # audio features; a checkpoint recording another mode is refused
-chunk_frames: 30         # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)
+chunk_frames: ${core:DEFAULT_CHUNK_FRAMES}  # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)
 overlap: ${core:DEFAULT_OVERLAP}
 barge_in: false          # clock=wall: a user VAD stops the agent's speech and drops stale motion
 vad: auto                # barge-in VAD: auto (WebRTC when the live extra is installed) | webrtc | energy

@@ -28,9 +28,9 @@ import numpy as np  # noqa: E402
 
 from proact.audio.layout import feature_config  # noqa: E402
 from proact.cli import parse_overrides, run_cli  # noqa: E402
-from proact.core.constants import DEFAULT_OVERLAP  # noqa: E402
+from proact.core.constants import DEFAULT_CHUNK_FRAMES, DEFAULT_OVERLAP  # noqa: E402
 
-DEFAULTS = {"chunk_frames": 30, "overlap": DEFAULT_OVERLAP, "seconds": 60.0, "clock": "wall", "steps": 50,
+DEFAULTS = {"chunk_frames": DEFAULT_CHUNK_FRAMES, "overlap": DEFAULT_OVERLAP, "seconds": 60.0, "clock": "wall", "steps": 50,
             "preset": "small", "ckpt": None, "out": "experiments/live/runs/latency", "seed": 1, "budget_s": None,
             "tempogram": "causal", "compile": False}
 

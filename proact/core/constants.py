@@ -30,6 +30,9 @@ DEFAULT_WINDOW = 60
 DEFAULT_OVERLAP = 30
 """Frames of each window that are the cached end of the previous one (the paper's 1 s)."""
 
+DEFAULT_CHUNK_FRAMES = DEFAULT_WINDOW - DEFAULT_OVERLAP
+"""New frames per streaming chunk (1 s): the runtime's default chunk, the seam metric's period."""
+
 DEFAULT_TEMPOGRAM = "causal"
 """Tempogram window of the audio features: ``causal`` (ends at the current frame, ~0.2 s of
 feature look-ahead in all) or ``centered`` (librosa's centred window, ~2.1 s). Corpora,

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from proact.cli import parse_command, run_cli
-from proact.core.constants import DEFAULT_OVERLAP, DEFAULT_WINDOW
+from proact.core.constants import DEFAULT_CHUNK_FRAMES
 from proact.data.clips import ClipDataset
 from proact.errors import ConfigError
 from proact.inference import load_generator
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         raise ConfigError("usage: python -m proact.eval seams model=<model.pt> data=<corpus folder> [...]")
     torch.set_num_threads(int(args["threads"]))
     overlap = int(args["overlap"])
-    gen = load_generator(args["model"], window=overlap + DEFAULT_WINDOW - DEFAULT_OVERLAP, overlap=overlap,
+    gen = load_generator(args["model"], window=overlap + DEFAULT_CHUNK_FRAMES, overlap=overlap,
                          steps=int(args["steps"]), clamp=args["clamp"], control_ramp_chunks=int(args["ramp"]))
     if args["prefix_attention"] is not None:  # e.g. a checkpoint trained before isolated prefix attention
         base = gen.model.base if hasattr(gen.model, "base") else gen.model

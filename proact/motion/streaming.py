@@ -51,6 +51,7 @@ import torch
 from torch import Tensor
 
 from proact.core.constants import (
+    DEFAULT_CHUNK_FRAMES,
     DEFAULT_FLOW_STEPS,
     DEFAULT_OVERLAP,
     DEFAULT_WINDOW,
@@ -523,7 +524,7 @@ class StreamingGenerator:
 
 
 # ----- seam metric ------------------------------------------------------------------------------
-def seam_metric(motion: Any, chunk: int = DEFAULT_WINDOW - DEFAULT_OVERLAP,
+def seam_metric(motion: Any, chunk: int = DEFAULT_CHUNK_FRAMES,
                 first_boundary: int | None = None) -> dict[str, Any]:
     """Velocity jumps at chunk boundaries vs within chunks.
 

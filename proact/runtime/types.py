@@ -9,7 +9,7 @@ from typing import Protocol
 
 import numpy as np
 
-from proact.core.constants import DEFAULT_TEMPOGRAM, FPS
+from proact.core.constants import DEFAULT_CHUNK_FRAMES, DEFAULT_TEMPOGRAM, FPS
 from proact.errors import ConfigError
 
 
@@ -24,7 +24,7 @@ class ChunkGenerator(Protocol):
 @dataclass
 class RuntimeConfig:
     clock: str = "fast"  # "wall" | "fast"
-    chunk_frames: int = 30  # new frames per chunk (the generator's window - overlap): 30 = 1 s, 15 = 0.5 s
+    chunk_frames: int = DEFAULT_CHUNK_FRAMES  # new frames per chunk (the generator's window - overlap): 30 = 1 s, 15 = 0.5 s
     # a chunk must be ready this long after its audio and features are (it is also the motion
     # latency it adds). None = measured: budget_margin x the slowest of budget_probe warm-up
     # generator calls, at most one chunk (the paper's real-time criterion T_gen < T_motion)
