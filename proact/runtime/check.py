@@ -419,7 +419,10 @@ def to_markdown(res: dict) -> str:
               f"{ex['locomotion_rejected_by_robot']}; {ex['locomotion_in_progress_at_end']}) |"]
     lines += ["", "## Runtime", "",
               f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
-              f"(budget {res['budget_s'] * 1e3:.0f} ms)",
+              f"(budget {res['budget_s'] * 1e3:.0f} ms"
+              + (f", raised {rt['budget']['budget_raises']} times to {rt['budget']['budget_final_s'] * 1e3:.0f} ms, "
+                 f"{rt['budget']['budget_hold_frames']} frames held for it)" if rt.get("budget", {}).get("budget_raises")
+                 else ")"),
               f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
               f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
               f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "
