@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     s = rep.summary()
     print(json.dumps({k: s[k] for k in ("clock", "chunk_frames", "chunks", "late_chunks", "dropped_frames",
                                          "latency_median_s", "latency_p95_s", "latency_frames", "budget_s",
-                                         "gen_ms_median", "gen_ms_p95")} | {"load": res["machine"]}, indent=1))
+                                         "gen_ms_median", "gen_ms_p95")}
+                     | {k: v for k, v in s["budget"].items() if k != "raises"} | {"load": res["machine"]}, indent=1))
     return 0
 
 
