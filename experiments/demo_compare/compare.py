@@ -36,7 +36,8 @@ FILES = {
 }
 # what a second run on the same machine cannot reproduce: time, load, paths, hosts
 TIMING = re.compile(r"(^|[._])(wall|cpu|seconds|time|times|elapsed|ms|_s|latency|rtf|real_time|load|machine|busy|"
-                    r"gen_ms|budget|duration|started|finished|date|host|python|platform|path|dir|checkpoint|sha)"
+                    r"gen_ms|gen_start|gen_end|gen_s|budget|duration|started|finished|date|host|python|platform|path|dir|"
+                    r"checkpoint|sha)"
                     r"|_ms($|[._])|_s($|[._])|timing|speed", re.I)
 
 
