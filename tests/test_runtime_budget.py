@@ -29,10 +29,10 @@ def test_the_budget_rises_to_margin_times_the_slowest_recent_chunk_and_never_fal
 
 
 def test_a_fixed_budget_never_moves_and_bad_settings_are_refused() -> None:
-    b = AdaptiveBudget(0.2, cap_s=1.0, enabled=False)
+    b = AdaptiveBudget(0.2, cap_s=1.0, margin=1.2, enabled=False)
     assert b.observe(0, 0.9) == 0.0 and b.budget_s == 0.2 and b.raises == []
     with pytest.raises(ConfigError):
-        AdaptiveBudget(0.2, cap_s=1.0, window=0)
+        AdaptiveBudget(0.2, cap_s=1.0, margin=1.2, window=0)
 
 
 class _SlowFrom:
@@ -62,15 +62,18 @@ def test_the_schedule_follows_a_raised_budget(g1_ckpt, adapt: bool) -> None:  # 
     rec = RecorderSink()
     rt = _runtime(g1_ckpt, 10.0, "fast", sinks=[rec], budget_adapt=adapt, budget_probe=2)
     rt.warmup()  # the budget is measured on the fast generator; then it slows down
-    rt.gen = _SlowFrom(rt.gen, k0=3, extra_s=0.2)
+    rt.gen = _SlowFrom(rt.gen, k0=3, extra_s=0.3)
     rep = rt.run()
     late = [c["index"] for c in rep.chunk_log if c["late"]]
     if adapt:
         # the first slow chunk misses (it was measured too late to help it); none after it does
         assert late == [3] and rep.budget["budget_raises"] >= 1
-        assert rep.budget["budget_final_s"] >= 1.5 * 0.2 and rep.budget["budget_hold_frames"] > 0
+        assert rep.budget["budget_final_s"] >= rt.cfg.budget_adapt_margin * 0.3 and rep.budget["budget_hold_frames"] > 0
         # the delay is paid as holds in the published stream, as long as the delay added
+        # (a raise after the last chunk has no later frame to delay)
+        last = rep.chunk_log[-1]["index"]
+        added = sum(r["budget_after_s"] - r["budget_before_s"] for r in rep.budget["raises"] if r["chunk"] < last)
         extra = np.diff(rec.times) - 1 / 30
-        assert extra[extra > 1e-6].sum() == pytest.approx(rep.budget["budget_final_s"] - rep.budget_s, abs=1e-6)
+        assert added > 0 and extra[extra > 1e-6].sum() == pytest.approx(added, abs=1e-6)
     else:
         assert len(late) >= 5 and rep.budget["budget_raises"] == 0

@@ -3,7 +3,7 @@
 A budget measured in warm-up times the generator alone; in the live loop it shares the CPU
 with the feature extractors, the 30 fps publisher, the simulator and whatever else the
 machine runs, and its chunks take longer (on the 2-core test machine 1.2-1.4 x the warm-up
-median). :class:`AdaptiveBudget` keeps the budget at ``margin`` x the slowest of the last
+median). :class:`AdaptiveBudget` keeps the budget at ``margin`` (the runtime's 1.2) x the slowest of the last
 ``window`` chunks: when a chunk's time says the budget is too small, the playout delay grows
 by the difference, at once, the way a jitter buffer grows. Playback then holds its current
 frame for that long (counted in ``hold_frames``), and every later chunk has that much more
@@ -36,7 +36,7 @@ class BudgetRaise:
 class AdaptiveBudget:
     budget_s: float  # the current budget; starts at the measured one
     cap_s: float
-    margin: float = 1.5
+    margin: float  # the budget is margin x the slowest recent chunk
     window: int = 20
     enabled: bool = True
     offset_s: float = 0.0  # delay added to the schedule so far

@@ -38,6 +38,7 @@ summed, so concurrency never flatters it.
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import time
 from collections import deque
@@ -121,7 +122,8 @@ class DualSystemRuntime:
                               "per chunk (window - overlap); build it with window = overlap + chunk_frames")
         self.budget_s = self.cfg.budget_s
         # fixed until warmup() knows the budget (and, when it measured it, lets it adapt)
-        self.adapt = AdaptiveBudget(float(self.budget_s or self.chunk_s), cap_s=self.chunk_s, enabled=False)
+        self.adapt = AdaptiveBudget(float(self.budget_s or self.chunk_s), cap_s=self.chunk_s,
+                                    margin=self.cfg.budget_adapt_margin, enabled=False)
         self.stamps = LatencyStamps(self.cfg.feed_frames)
         self.barge = None
         if self.cfg.barge_in:
@@ -260,9 +262,15 @@ class DualSystemRuntime:
             self.gen.reset()
         if self.budget_s is None:
             self.budget_s = self.measure_budget(z)
-        self.adapt = AdaptiveBudget(float(self.budget_s), cap_s=self.chunk_s, margin=self.cfg.budget_margin,
+        self.adapt = AdaptiveBudget(float(self.budget_s), cap_s=self.chunk_s, margin=self.cfg.budget_adapt_margin,
                                     window=self.cfg.budget_window,
                                     enabled=self.cfg.budget_adapt and self.cfg.budget_s is None)
+        # a full pass of the garbage collector walks every object the process holds (torch,
+        # MuJoCo, numba: millions), a pause that lands on whichever chunk is running; what
+        # exists now lives for the whole session, so it leaves the collector's view until the
+        # run ends (run() unfreezes)
+        gc.collect()
+        gc.freeze()
 
     def _playback_start(self, first_ready: float, first_end: float) -> float:
         """When frame 0 plays: ``budget_s`` after the first chunk's audio was ready, or when
@@ -275,7 +283,8 @@ class DualSystemRuntime:
     def measure_budget(self, z: np.ndarray) -> float:
         """The generation budget from ``budget_probe`` timed generator calls on ``z`` (chunk
         of zero features) after a first, untimed-for-the-budget one: ``budget_margin`` x the
-        slowest, at least ``budget_floor_s``, never more than one chunk.
+        slowest (the second slowest from 4 probes on), at least ``budget_floor_s``, never more
+        than one chunk.
 
         The first chunk of a stream has no cached prefix, so it runs the whole window (about
         1.3 x a later chunk): it is left out of the budget, and playback starts when it is
@@ -290,8 +299,12 @@ class DualSystemRuntime:
         if hasattr(self.gen, "reset"):
             self.gen.reset()
         first, times = times[0], times[1:]
-        budget = min(self.chunk_s, max(self.cfg.budget_floor_s, self.cfg.budget_margin * max(times)))
-        log.info("generation budget %.3f s (%.2f x the slowest of %d warm-up chunks: %s ms; the first, "
+        # one stalled probe (another process, a page fault) must not set the whole session's
+        # latency: from 4 probes on the slowest is left out, and the adaptation raises the
+        # budget if the live loop really is that slow
+        slowest = sorted(times)[-2] if len(times) >= 4 else max(times)
+        budget = min(self.chunk_s, max(self.cfg.budget_floor_s, self.cfg.budget_margin * slowest))
+        log.info("generation budget %.3f s (%.2f x the slowest kept of %d warm-up chunks: %s ms; the first, "
                  "without a prefix: %.0f ms)", budget, self.cfg.budget_margin, len(times),
                  ", ".join(f"{t * 1e3:.0f}" for t in times), first * 1e3)
         return budget
@@ -545,6 +558,7 @@ class DualSystemRuntime:
                 return self._run_fast()
             return asyncio.run(self._run_wall())
         finally:
+            gc.unfreeze()
             for s in self.sinks:
                 s.close()
 
@@ -556,6 +570,7 @@ class DualSystemRuntime:
         try:
             return await self._run_wall()
         finally:
+            gc.unfreeze()
             for s in self.sinks:
                 s.close()
 

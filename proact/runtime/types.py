@@ -36,10 +36,13 @@ class RuntimeConfig:
     # about the scheduling and GC pauses of a live process (a 50 ms budget made chunks late
     # whenever another job ran); realistic presets measure above it, so their latency is unchanged
     budget_floor_s: float = 0.15
-    # a measured budget grows to budget_margin x the slowest of the last budget_window chunks
+    # a measured budget grows to budget_adapt_margin x the slowest of the last budget_window chunks
     # when the live loop runs slower than the warm-up (proact.runtime.budget); a given one is fixed
     budget_adapt: bool = True
     budget_window: int = 20
+    # the raise covers the slowest recent chunk with this much slack (its time is now known,
+    # unlike the warm-up's estimate, which budget_margin pads)
+    budget_adapt_margin: float = 1.2
     feed_frames: int = 3  # audio is pushed to the feature extractors every 3 frames (0.1 s)
     intention_chunks: int = 2  # chunks a gesture intent stays applied
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
