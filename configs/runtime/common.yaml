@@ -21,6 +21,6 @@ clock: fast              # fast: as fast as the CPU allows; wall: real time
 # the generator network's dtype: auto = bf16 where the CPU has native bf16 matmuls
 # (or on CUDA), else fp32; the solver state stays fp32 either way
 dtype: auto
-# torch.compile the generator's per-step networks (proact.motion.compiled): about half the
-# CPU time per chunk, after a compile of tens of seconds before the clock starts
+# torch.compile the generator's per-step networks (proact.motion.compiled), compiled before
+# the clock starts; faster or slower depending on the machine (experiments/live/README.md)
 compile: false

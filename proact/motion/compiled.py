@@ -1,9 +1,11 @@
 """``torch.compile`` of the per-step networks of a streaming generator, held against eager.
 
 On the CPU a streaming chunk of the small preset is 50 solver steps of a 1.8 M-parameter DiT
-at batch 1: its time is per-operator overhead, not arithmetic, and inductor's fused kernels
-take roughly half of it away (measured by ``python -m proact.eval speed suite=generator
-compile=true`` and ``experiments/live/latency.py compile=true``). What is compiled is what
+at batch 1: its time is mostly per-operator overhead, which inductor's fused kernels can
+remove. Whether they do depends on the machine: alone, on the 2-core test machine, a 0.5 s
+chunk took 92 ms compiled against 168 ms eager, but in the live loop there it was slower
+(``experiments/live/README.md``). Measure with ``python -m proact.eval speed
+suite=generator compile=true`` and ``experiments/live/latency.py compile=true``. What is compiled is what
 the prepared samplers call once per step: the backbone's ``forward_prepared`` (the first chunk,
 no cached prefix), its ``forward_new`` (the new frames over the cached prefix's keys and
 values) and the ControlNet's ``forward_fused``. Shapes are static (``dynamic=False``): one

@@ -2,9 +2,10 @@
 
 A budget measured in warm-up times the generator alone; in the live loop it shares the CPU
 with the feature extractors, the 30 fps publisher, the simulator and whatever else the
-machine runs, and its chunks take longer (on the 2-core test machine 1.2-1.4 x the warm-up
-median). :class:`AdaptiveBudget` keeps the budget at ``margin`` (the runtime's 1.2) x the slowest of the last
-``window`` chunks: when a chunk's time says the budget is too small, the playout delay grows
+machine runs, and a chunk can take much longer than any warm-up probe (a 433 ms chunk
+against 196-256 ms probes in a 10-minute run on the 2-core test machine).
+:class:`AdaptiveBudget` keeps the budget at ``margin`` (the runtime's 1.2) x the slowest of
+the last ``window`` chunks: when a chunk's time says the budget is too small, the playout delay grows
 by the difference, at once, the way a jitter buffer grows. Playback then holds its current
 frame for that long (counted in ``hold_frames``), and every later chunk has that much more
 time. It never shrinks (that would skip frames) and never exceeds ``cap_s`` (one chunk: the
