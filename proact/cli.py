@@ -85,6 +85,9 @@ def _check_type(key: str, default: Any, value: Any) -> None:
     # line; a float for an integer default stays allowed (record-study's seconds=12.5)
     if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, (str, list, dict)):
         raise ConfigError(f"{key} must be a number (its default is the integer {default}), got {value!r}")
+    # bool("no") is True: a switch given anything but true/false would silently turn on
+    if isinstance(default, bool) and value is not None and not isinstance(value, bool):
+        raise ConfigError(f"{key} is a switch: give true or false, got {value!r}")
 
 
 def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:

@@ -125,6 +125,10 @@ def test_parse_overrides_refuses_what_it_cannot_place() -> None:
         parse_overrides(["threshold.x=1"], defaults)
     with pytest.raises(ConfigError, match="cannot parse '\\[a, b' as a JSON or YAML"):
         parse_overrides(["xs=[a, b"])
+    # a switch takes true/false only: bool("no") would have turned it on
+    with pytest.raises(ConfigError, match=r"plots is a switch: give true or false, got 'no'"):
+        parse_overrides(["plots=no"], {"plots": True})
+    assert parse_overrides(["plots=false"], {"plots": True}) == {"plots": False}
 
 
 def test_parse_overrides_groups_and_dotted_keys() -> None:
