@@ -115,7 +115,19 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert tp["encoder"] == "minilm" and 0.0 <= tp["accuracy"] <= 1.0 and tp["n_test_captions"] == 2 * 6
     assert res["machine"]["usable_cores"] >= 1 and res["config"]["seeds"] == 2
     report = (out / "REPORT.md").read_text()
-    assert "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑" in report
+    # every BeatAlign column names its variant; diversity is "closer to GT", not "higher is better"
+    assert ("| System | FGD ↓ | BeatAlign ↑ [proact] | BeatAlign ↑ [fact] | BeatAlign ↑ [bailando] "
+            "| BeatAlign ↑ [emage_bc] | Div_k → GT | BERTScore ↑") in report
+    assert "Paired per-clip differences vs the backbone" in report and "(N 24, d 8, floor" in report
+    assert set(sy) >= {"nn_retrieval", "random_train"} and res["baselines"]["measured"]
+    assert res["protocol"]["beat_align_variants"]["fact"].startswith("FACT/AIST++")
+    for k in ("gt", "backbone", "mean_pose", "nn_retrieval"):
+        a = sy[k]["audio"]
+        assert a["beat_align_variant"] == "proact" and a["clips_scored"] == 6
+        assert all(0.0 <= a[f"beat_align_{v}"]["mean"] <= 1.0 for v in ("proact", "fact", "bailando", "emage_bc"))
+    sig = res["significance"]["nn_retrieval"]["beat_align_fact"]
+    assert sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] == (sig["lo"] > 0 or sig["hi"] < 0)
+    assert sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8 and sy["backbone"]["audio"]["fgd_trust"]["warning"]
     assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
     assert "Text-only reference" in report
     png = (out / "metrics.png").read_bytes()
@@ -156,7 +168,10 @@ def test_gt_beats_align_better_than_wrong_audio_and_mean_pose_is_still(setup):
     mean_pose = np.broadcast_to(corpus.stats["motion_mean"], corpus.motion.shape)
     mp = scorer.score(mean_pose)
     assert abs(mp["div_k"]) < 1e-20
-    assert mp["clips_without_motion_beats"] == corpus.n and np.isnan(mp["beat_align"])
+    # every clip counts: a still clip scores 0 under every variant (it used to be NaN and dropped)
+    assert mp["clips_without_motion_beats"] == corpus.n and mp["beat_align"] == 0.0
+    for v in ("proact", "fact", "bailando", "emage_bc"):
+        assert mp[f"beat_align_{v}"] == 0.0 and mp[f"clips_without_motion_beats_{v}"] == corpus.n
     assert mp["beat_align_audio_side"] == 0.0
     assert scorer.score(corpus.motion)["div_k"] > 1e-4
 

@@ -15,8 +15,21 @@ overlap: ${core:DEFAULT_OVERLAP}
 max_clips: 0         # 0: every test clip
 max_text_clips: 0
 out: outputs/eval_motion
-sigma: 0.1
-side: motion         # motion|audio: which side the beat-alignment figure is taken on
+# BeatAlign variants, each a column (proact.eval.motion.beats): fact (FACT/AIST++ as
+# published), bailando (audio side), emage_bc (EMAGE/BEAT BC), proact (the project's own);
+# the first is the headline "BeatAlign" column
+beat_variants: [proact, fact, bailando, emage_bc]
+sigma: 0.1           # the proact variant's sigma (s); the published variants use their own
+side: motion         # motion|audio: which side the proact variant is averaged over
+# R-precision / MM-Dist: t2m (T2M/MotionLCM: texts rank motions, full batches of 32, the
+# partial batch dropped; fewer than 32 pairs -> the row says "not the T2M protocol") or
+# proact (motions rank texts, a partial batch kept: the former table)
+r_precision: t2m
+# Table 2's trivial baselines (nearest-neighbour audio retrieval from the train split, a
+# random train clip) and the paired per-clip bootstrap against the backbone
+baselines: true
+bootstrap_resamples: 2000
+bootstrap_level: 0.95
 fgd_hop: 30
 threads: 1
 progress: true

@@ -1,4 +1,4 @@
-"""Motion metrics: Frechet distance (FGD), BeatAlign, Div_k (two variants).
+"""Motion metrics: Frechet distance (FGD), BeatAlign, Div_k (two variants), R-precision (T2M).
 
 Every metric here is a pure NumPy function of arrays, so it can be tested on constructed
 inputs and reused by the eval CLI, the training callbacks and the corpus tests.
@@ -8,19 +8,34 @@ Definitions (REFERENCE section 3 gives the published variants):
 - ``frechet_distance``: d^2 = |mu1 - mu2|^2 + tr S1 + tr S2 - 2 tr sqrt(S1^1/2 S2 S1^1/2).
   The trace of the matrix square root is taken from the eigenvalues of the symmetric PSD
   product S1^1/2 S2 S1^1/2, clipped at 0, which stays finite and real for rank-deficient
-  covariances (where ``scipy.linalg.sqrtm(S1 @ S2)`` can return complex garbage).
+  covariances (where ``scipy.linalg.sqrtm(S1 @ S2)`` can return complex garbage). Reference
+  constants: Yoon et al. 2020's FGD encodes 34-frame windows into a 32-d latent, one feature
+  per window (``ai4r/Gesture-Generation-from-Trimodal-Context`` ``embedding_net.py``);
+  EMAGE's (``emage_evaltools/mertic.py`` ``FGD``) a 240-d latent per latent frame of 32-frame
+  chunks and ``sqrtm((S1 + 1e-6 I)(S2 + 1e-6 I))``. With N samples of a d-dimensional
+  feature the estimate is biased upwards by roughly d^2 / N even between two draws of one
+  distribution (:func:`fgd_trust` says when N < 10 d).
 - ``beat_align``: BA = 1/|A| sum_{a in A} exp(-min_{b in B} (a - b)^2 / (2 sigma^2)).
-  Default (documented, used by every table): the AIST++/FACT side, averaged over *motion*
-  beats A against audio onsets B, sigma = 0.1 s (3 frames at 30 fps, FACT's value), motion
-  beats = local minima of the mean normalised upper-body joint speed with a window of
-  +-5 frames at 30 fps (FACT uses order 10 at 60 fps). ``side="audio"`` gives the
-  Bailando/EMAGE averaging over audio beats instead.
+  The project's own protocol (``proact`` variant, see :mod:`proact.eval.motion.beats` for
+  the published ``fact``, ``bailando`` and ``emage_bc`` beside it): averaged over *motion*
+  beats A against audio onsets B, sigma = 0.1 s (FACT's 3 frames are at 60 fps, i.e. 0.05 s;
+  0.1 s is proact's choice), motion beats = local minima of the mean normalised upper-body
+  joint speed with a window of +-5 frames at 30 fps (FACT: order 10 at 60 fps).
+  ``side="audio"`` averages over audio beats instead (Bailando's side).
 - ``div_k_temporal``: audio2photoreal's Div_k, the variance over time of each motion
   dimension averaged over dimensions and sequences (the paper cites this one).
-- ``div_kinetic``: Bailando-style kinetic-feature diversity, a named alternative: one
-  kinetic vector per sequence (per joint: mean horizontal and vertical kinetic energy and
-  mean acceleration magnitude), z-normalised with reference statistics, mean pairwise
-  Euclidean distance.
+- ``div_kinetic``: kinetic-feature diversity, mean pairwise Euclidean distance of one
+  z-normalised kinetic vector per sequence. ``variant="bailando"`` is Bailando's
+  (``utils/features/kinetic.py`` + ``utils/metrics_new.py``): all 3J features (per joint the
+  mean horizontal and vertical kinetic energy and the mean acceleration magnitude, each
+  averaged over a +-2 frame sliding window, frame time 1 / fps), normalised with the GT mean
+  and std + 1e-10. ``variant="proact"`` uses ``np.gradient`` velocities and leaves out the
+  features whose GT std is (almost) 0 -- the published one keeps them, so jitter on a joint
+  GT never moves counts ~1e10 times. Neither is "higher is better": closer to GT's is.
+- ``r_precision_t2m``: the T2M / MotionLCM protocol (``mld/models/metrics/tm2t.py``): in
+  shuffled full batches of 32 (the partial last batch dropped), each *text* ranks the batch's
+  motions by Euclidean distance; top-k = the fraction of texts whose own motion ranks < k;
+  MM-Dist (matching score) = mean distance of the true pairs of those batches.
 """
 
 from __future__ import annotations
@@ -32,7 +47,7 @@ import numpy as np
 
 from proact._lazy import require
 from proact.core.constants import FPS
-from proact.errors import MotionError
+from proact.errors import ConfigError, MotionError
 
 # ----------------------------------------------------------------------------- Frechet
 
@@ -201,29 +216,141 @@ def kinetic_features(positions: np.ndarray, fps: float = FPS, up_axis: int = 1) 
     return np.concatenate([ke_h, ke_v, ae])
 
 
+def kinetic_features_bailando(positions: np.ndarray, fps: float = FPS, up_axis: int = 1, window: int = 2) -> np.ndarray:
+    """Bailando's kinetic vector ``(3J,)`` of one sequence ``(T, J, 3)``, grouped as
+    [horizontal energies (J), vertical energies (J), accelerations (J)].
+
+    With d_k = p_k - p_{k-1} (k = 1..T-1), a_k = (d_{k+1} - d_k) / dt^2 (k = 1..T-2), for
+    every frame i = 1..T-1: v_i = mean of d_k / dt over k in [i-w, i+w] n [1, T-1] and
+    acc_i = |mean of a_k over k in [i-w, i+w] n [1, T-2]|; features = mean over i of
+    |v_i horizontal|^2, (v_i vertical)^2 and acc_i (w = 2, dt = 1 / fps).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    t = len(p)
+    if p.ndim != 3 or t < 3:
+        raise MotionError(None, f"kinetic features need (T>=3, J, 3) positions, got {p.shape}")
+    dt = 1.0 / fps
+    d = np.zeros_like(p)
+    d[1:] = np.diff(p, axis=0)
+    a = np.zeros_like(p)
+    a[1:-1] = (d[2:] - d[1:-1]) / dt**2
+
+    def window_mean(x: np.ndarray, lo_k: int, hi_k: int) -> np.ndarray:
+        c = np.concatenate([np.zeros_like(x[:1]), np.cumsum(x, axis=0)])  # c[k] = sum x[:k]
+        i = np.arange(1, t)
+        lo, hi = np.maximum(i - window, lo_k), np.minimum(i + window, hi_k)
+        n = (hi - lo + 1).astype(np.float64)
+        return (c[hi + 1] - c[lo]) / n[:, None, None]
+
+    v = window_mean(d, 1, t - 1) / dt
+    acc = np.linalg.norm(window_mean(a, 1, t - 2), axis=-1)
+    horiz = [k for k in range(3) if k != up_axis]
+    ke_h = (v[..., horiz] ** 2).sum(-1).mean(0)
+    ke_v = (v[..., up_axis] ** 2).mean(0)
+    return np.concatenate([ke_h, ke_v, acc.mean(0)])
+
+
 def div_kinetic(
     positions: Sequence[np.ndarray], reference: Sequence[np.ndarray] | None = None, fps: float = FPS,
-    min_rel_std: float = 1e-3,
+    min_rel_std: float = 1e-3, variant: str = "proact",
 ) -> float:
-    """Bailando-style diversity: mean pairwise distance of z-normalised kinetic vectors.
+    """Kinetic-feature diversity: mean pairwise distance of z-normalised kinetic vectors.
 
     ``reference`` (usually GT) supplies the normalisation statistics; defaults to the set.
-    Features the reference (almost) never varies -- e.g. the vertical kinetic energy of the
-    hips and legs of a standing speaker, std ~1e-8 -- are left out: dividing by that std
-    would turn any generated jitter into distances of 1e9. A feature is kept when its
-    reference std reaches ``min_rel_std`` times the largest std of its kind (horizontal
-    energy, vertical energy, acceleration).
+    ``variant="bailando"``: Bailando's features (:func:`kinetic_features_bailando`), all of
+    them, z = (f - mean_GT) / (std_GT + 1e-10). ``variant="proact"``: features the reference
+    (almost) never varies -- e.g. the vertical kinetic energy of the hips and legs of a
+    standing speaker, std ~1e-8 -- are left out: dividing by that std would turn any
+    generated jitter into distances of 1e9. A feature is kept when its reference std reaches
+    ``min_rel_std`` times the largest std of its kind (horizontal energy, vertical energy,
+    acceleration).
     """
-    feats = np.stack([kinetic_features(p, fps) for p in positions])
-    ref = feats if reference is None else np.stack([kinetic_features(p, fps) for p in reference])
-    sd = ref.std(0)
-    kind_max = sd.reshape(3, -1).max(axis=1, keepdims=True)
-    keep = (sd.reshape(3, -1) >= min_rel_std * kind_max).reshape(-1) & (sd > 0)
-    if not keep.any():
-        return 0.0 if len(feats) >= 2 else float("nan")
-    z = (feats[:, keep] - ref.mean(0)[keep]) / sd[keep]
-    n = len(z)
-    if n < 2:
+    if variant not in ("proact", "bailando"):
+        raise ConfigError(f"unknown Div_kin variant {variant!r}; one of ('proact', 'bailando')")
+    feat_fn = kinetic_features_bailando if variant == "bailando" else kinetic_features
+    feats = np.stack([feat_fn(p, fps) for p in positions])
+    ref = feats if reference is None else np.stack([feat_fn(p, fps) for p in reference])
+    if len(feats) < 2:
         return float("nan")
+    if variant == "bailando":
+        z = (feats - ref.mean(0)) / (ref.std(0) + 1e-10)
+    else:
+        sd = ref.std(0)
+        kind_max = sd.reshape(3, -1).max(axis=1, keepdims=True)
+        keep = (sd.reshape(3, -1) >= min_rel_std * kind_max).reshape(-1) & (sd > 0)
+        if not keep.any():
+            return 0.0
+        z = (feats[:, keep] - ref.mean(0)[keep]) / sd[keep]
+    n = len(z)
     d = np.linalg.norm(z[:, None] - z[None, :], axis=-1)
     return float(d[np.triu_indices(n, 1)].mean())
+
+
+# ----------------------------------------------------------------------------- text retrieval
+
+T2M_BATCH = 32
+
+
+def r_precision_t2m(motion_emb: np.ndarray, text_emb: np.ndarray, seed: int = 0, top: int = 3,
+                    batch: int = T2M_BATCH) -> dict[str, float]:
+    """T2M / MotionLCM R-precision and MM-Dist (see the module docstring).
+
+    Pairs are shuffled with ``seed``; only the ``N // batch`` full batches count. In each,
+    text i ranks the batch's motions by distance (``argsort``, ties by index); R@k = fraction
+    of texts whose own motion is among the first k. Raises :class:`ConfigError` when
+    N < ``batch`` (no full batch: not the T2M protocol).
+    """
+    m, t = np.asarray(motion_emb, np.float64), np.asarray(text_emb, np.float64)
+    if m.shape != t.shape or m.ndim != 2:
+        raise MotionError(None, f"motion and text embeddings must be (N, E) alike, got {m.shape} and {t.shape}")
+    n = len(m)
+    if n < batch:
+        raise ConfigError(f"R-precision (t2m): {n} pairs, fewer than one full batch of {batch}: not the T2M protocol")
+    order = np.random.default_rng(seed).permutation(n)
+    hits = np.zeros(top)
+    match = 0.0
+    for b in range(n // batch):
+        idx = order[b * batch:(b + 1) * batch]
+        d = np.linalg.norm(t[idx, None] - m[None, idx], axis=-1)  # (texts, motions)
+        rank = np.argsort(d, axis=1, kind="stable")
+        first = (rank == np.arange(batch)[:, None]).argmax(axis=1)  # position of the own motion
+        hits += [(first < k).sum() for k in range(1, top + 1)]
+        match += float(np.trace(d))
+    count = (n // batch) * batch
+    out = {f"top{k}": float(hits[k - 1] / count) for k in range(1, top + 1)}
+    out.update(mm_dist=match / count, batch=batch, pairs_used=count, pairs_dropped=n - count)
+    return out
+
+
+# ----------------------------------------------------------------------------- trust, significance
+
+def fgd_trust(n_gen: int, n_ref: int, dim: int) -> dict[str, object]:
+    """How far an FGD of ``n_gen`` vs ``n_ref`` features of dimension ``dim`` can be trusted:
+    a warning when min(N) < 10 d (the small-sample bias, ~d^2 / N, then dominates)."""
+    n = min(int(n_gen), int(n_ref))
+    warn = n < 10 * int(dim)
+    return {"n_gen": int(n_gen), "n_ref": int(n_ref), "latent_dim": int(dim), "warning": (
+        f"only {n} windows for a {dim}-d latent (< 10 x {dim}): the small-sample bias of the Frechet "
+        "distance dominates; compare with the GT-vs-GT floor at the same N") if warn else None}
+
+
+def paired_bootstrap(a: Sequence[float], b: Sequence[float], seed: int = 0, n_resamples: int = 2000,
+                     level: float = 0.95) -> dict[str, float | bool]:
+    """Mean per-clip difference ``a - b`` with a percentile bootstrap interval
+    (``scipy.stats.bootstrap``); "separated" only where the interval excludes 0."""
+    from scipy.stats import bootstrap
+
+    x, y = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    if x.shape != y.shape or x.ndim != 1:
+        raise MotionError(None, f"paired differences need equal 1-d per-clip scores, got {x.shape} and {y.shape}")
+    d = x - y
+    if d.size < 2 or not np.isfinite(d).all():
+        return {"diff": float(d.mean()) if d.size else float("nan"), "lo": float("nan"), "hi": float("nan"),
+                "separated": False, "n": int(d.size)}
+    if np.ptp(d) == 0:  # a constant difference: the interval is that value
+        lo = hi = float(d[0])
+    else:
+        r = bootstrap((d,), np.mean, n_resamples=n_resamples, confidence_level=level, method="percentile",
+                      rng=np.random.default_rng(seed))
+        lo, hi = float(r.confidence_interval.low), float(r.confidence_interval.high)
+    return {"diff": float(d.mean()), "lo": lo, "hi": hi, "separated": bool(lo > 0 or hi < 0), "n": int(d.size)}

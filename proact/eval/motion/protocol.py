@@ -13,6 +13,14 @@ import numpy as np
 from proact.core.export import read_export
 from proact.data.clips import ClipDataset
 from proact.errors import DataError
+from proact.eval.motion.baselines import (
+    load_train,
+    nn_audio_retrieval,
+    per_clip_mean,
+    random_train,
+    significance,
+)
+from proact.eval.motion.beats import VARIANT_DEFS as BEAT_VARIANT_DEFS
 from proact.eval.motion.corpus import (
     Corpus,
     caption_lists,
@@ -25,7 +33,14 @@ from proact.eval.motion.corpus import (
 )
 from proact.eval.motion.report import plot_metrics, report_markdown
 from proact.eval.motion.scorers import AudioScorer, TextScorer, recaption_bertscore, text_probe
-from proact.eval.motion.settings import AUDIO_METRICS, DEFAULTS, NOT_MEASURED_VLM, SYSTEM_LABELS, check_cfg
+from proact.eval.motion.settings import (
+    AUDIO_METRICS,
+    DEFAULTS,
+    NOT_MEASURED_VLM,
+    PAIRED_METRICS,
+    SYSTEM_LABELS,
+    check_cfg,
+)
 from proact.eval.speed import machine_info
 
 
@@ -80,6 +95,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     per_seed["gt"] = [scorer.score(gt, is_gt=True)]
     per_seed["gt_wrong_audio"] = [scorer.score(gt, wrong=True)]
     per_seed["mean_pose"] = [scorer.score(mean_pose)]
+    baselines = _baseline_rows(cfg, corpus, scorer, t_gen, per_seed, notes)
     samples["gt"] = gt[:n_samp]
     fgd_floor = None
     if fgd_model is not None:
@@ -91,9 +107,10 @@ def evaluate(cfg: dict) -> dict[str, Any]:
             # the same number of clips as the test set: a Frechet distance of few samples is
             # biased upwards, so the floor must pay the same small-sample price as the systems
             rng = np.random.default_rng(0)
-            floors = [scorer.fgd(train[rng.choice(len(train), corpus.n, replace=False)]) for _ in range(5)]
+            pairs = [scorer.fgd_with_trust(train[rng.choice(len(train), corpus.n, replace=False)]) for _ in range(5)]
+            floors = [f for f, _ in pairs]
             fgd_floor = {"mean": float(np.mean(floors)), "std": float(np.std(floors, ddof=1)), "n": len(floors),
-                         "per_subset": floors, "clips_per_subset": corpus.n}
+                         "per_subset": floors, "clips_per_subset": corpus.n, "trust": pairs[0][1]}
 
     # --- generated rows ---------------------------------------------------------------------
     check: dict[str, Any] = {}
@@ -125,9 +142,18 @@ def evaluate(cfg: dict) -> dict[str, Any]:
 
     for name, rows in per_seed.items():
         systems[name] = {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)}
-        for m in AUDIO_METRICS + ("clips_without_motion_beats",):
+        for m in AUDIO_METRICS:
             if rows and m in rows[0]:
                 systems[name]["audio"][m] = _mean_std([r[m] for r in rows])
+        if rows and rows[0].get("fgd_trust"):
+            systems[name]["audio"]["fgd_trust"] = rows[0]["fgd_trust"]
+        if rows and "clips_scored" in rows[0]:
+            systems[name]["audio"]["clips_scored"] = rows[0]["clips_scored"]
+            systems[name]["audio"]["beat_align_variant"] = rows[0]["beat_align_variant"]
+            systems[name]["per_clip"] = {m: per_clip_mean(rows, m).tolist() for m in PAIRED_METRICS
+                                         if per_clip_mean(rows, m) is not None}
+    signif = significance(per_seed, PAIRED_METRICS, "backbone", int(cfg["bootstrap_resamples"]),
+                          float(cfg["bootstrap_level"]))
     if "controlnet" in systems:
         systems["controlnet"]["audio_note"] = "no intention: identical to the backbone by construction (checked)"
 
@@ -154,13 +180,26 @@ def evaluate(cfg: dict) -> dict[str, Any]:
         "protocol": {
             "chunking": {"window": cfg["window"], "overlap": cfg["overlap"], "new_frames": new},
             "fgd": f"AE latent of 60-frame windows, hop {cfg['fgd_hop']}, generated vs GT test",
-            "beat_align": f"sigma {cfg['sigma']} s, averaged over {cfg['side']} beats, upper-body speed minima vs "
-                          "librosa onsets of the agent stream's onset-strength feature",
+            "beat_align": f"variant {cfg['beat_variants'][0]} (the headline column); all variants: "
+                          f"{', '.join(cfg['beat_variants'])}",
+            "beat_align_variants": {v: BEAT_VARIANT_DEFS[v] for v in cfg["beat_variants"]},
+            "beat_align_proact": f"sigma {cfg['sigma']} s, averaged over {cfg['side']} beats, upper-body speed minima "
+                                 "(each joint over its own mean) vs librosa onsets of the agent stream's onset strength",
             "div_k": "audio2photoreal temporal variance of the raw motion vector (np.var over time, mean)",
-            "div_kinetic": "Bailando kinetic-feature diversity, z-normalised with GT",
+            "div_kinetic": "proact kinetic-feature diversity (np.gradient features, near-constant GT features "
+                           "left out), z-normalised with GT; closer to GT is better",
+            "div_kinetic_bailando": "Bailando kinetic-feature diversity (utils/features/kinetic.py: all 3J "
+                                    "features, +-2 frame window, frame time 1/fps; std + 1e-10); closer to GT is better",
+            "every_clip_counts": "a clip without motion or audio beats scores 0 under every BeatAlign variant "
+                                 "and is counted; NaN/Inf, too-short or mismatched clips are typed errors",
+            "significance": f"per-clip paired differences vs the backbone (mean over seeds per clip), "
+                            f"{cfg['bootstrap_level']:.0%} percentile bootstrap ({cfg['bootstrap_resamples']} "
+                            "resamples); separated = the interval excludes 0",
             "wrong_audio": "clip i scored against clip (i + N/2) mod N",
         },
         "fgd_gt_train": fgd_floor,
+        "baselines": baselines,
+        "significance": signif,
         "checkpoints": _checkpoint_info(cfg),
         "systems": systems,
         "text": text_info,
@@ -179,6 +218,25 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     return result
 
 
+def _baseline_rows(cfg: dict, corpus: Corpus, scorer: AudioScorer, t_gen: int,
+                   per_seed: dict[str, list[dict[str, Any]]], notes: list[str]) -> dict[str, Any]:
+    """The nearest-neighbour retrieval and random-train-clip rows (see ``baselines``)."""
+    if not cfg["baselines"]:
+        return {"measured": False, "reason": "baselines=false"}
+    train = load_train(corpus)
+    if train is None or train.motion.shape[1] < t_gen:
+        notes.append("no train split with clips as long as the test rows: no retrieval / random-train rows")
+        return {"measured": False, "reason": "no usable train split"}
+    nn, nn_idx = nn_audio_retrieval(corpus, train, t_gen)
+    rnd, rnd_idx = random_train(corpus, train, t_gen, seed=0)
+    per_seed["nn_retrieval"] = [scorer.score(nn)]
+    per_seed["random_train"] = [scorer.score(rnd)]
+    return {"measured": True, "train_clips": len(train),
+            "nn_retrieval": {"feature": "time-mean of the z-normalised agent audio features (181-d), Euclidean",
+                             "train_index": nn_idx},
+            "random_train": {"seed": 0, "train_index": rnd_idx}}
+
+
 def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, text_gens: dict, seeds: list[int],
                   systems: dict, samples: dict, progress: bool, notes: list[str]) -> dict[str, Any]:
     from tqdm.auto import tqdm
@@ -192,7 +250,7 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
             all_caps.append((k, c.get("label", "")))
             if c["split"] == "train":
                 train_caps.add(k)
-    tscorer = TextScorer(tc, retrieval, all_caps) if retrieval is not None else None
+    tscorer = TextScorer(tc, retrieval, all_caps, str(cfg["r_precision"])) if retrieval is not None else None
     new = int(cfg["window"]) - int(cfg["overlap"])
     t_gen = (tc.motion.shape[1] // new) * new
     gt = tc.motion[:, :t_gen]
@@ -238,6 +296,7 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
         "retrieval_reason": None if tscorer is not None else "not measured: no retrieval= checkpoint",
         "held_out_caption_fraction": float(np.mean([u not in train_caps for u in used])) if used else None,
         "r_precision_batch": min(32, tc.n),
+        "r_precision_protocol": next((r[0].get("protocol") for r in per.values() if r), None),
         "labels": sorted(set(labels)),
         "intentions_seed0": intents0,
         "audio": "N(0, 1) noise in normalised units (as the ControlNet's training)",

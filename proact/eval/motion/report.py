@@ -23,6 +23,7 @@ def report_markdown(res: dict) -> str:
     bs_info = (res.get("text") or {}).get("bertscore") or {}
     bs_empty = "-" if bs_info.get("measured") else NOT_MEASURED_VLM
     c = res["corpus"]
+    variants = list(res["config"].get("beat_variants") or ["proact"])
     lines = [
         "# Motion evaluation (Table 2 protocol)",
         "",
@@ -33,38 +34,15 @@ def report_markdown(res: dict) -> str:
         + (f"; ControlNet guidance {res['config']['guidance']:g} up to flow time {res['config']['guidance_until']:g}"
            if float(res["config"].get("guidance", 1.0)) != 1.0 else "") + ". Mean ± std over seeds.",
         "",
-        "Div_k is audio2photoreal's temporal variance (the paper's Div_k); Div_kin is Bailando's "
-        "kinetic-feature diversity (extra). BeatAlign: " + res["protocol"]["beat_align"] + ".",
+        *column_definitions(res),
         "",
-        "Speed corr.: Pearson correlation of the upper-body speed envelope with the GT clip of the same "
-        "audio (wrong-audio rows: with the GT clip of the audio they are paired with); GT's own is 1 by "
-        "definition.",
-        "",
-        "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑ | BeatAlign (audio side) ↑ | BeatAlign vs GT stresses ↑ "
-        "| Speed corr. ↑ | Div_kin ↑ |",
-        "|---|---|---|---|---|---|---|---|---|",
+        audio_header(variants),
+        "|" + "---|" * (10 + len(variants)),
     ]
     for k in order:
-        a, t = sy[k].get("audio", {}), sy[k].get("text", {})
-        if not a:  # a text-only system (the guided ControlNet): its row is in the text table
-            continue
-        wrong = k.endswith("wrong_audio")
-        ba = _fmt(a.get("beat_align"))
-        if ba == "-" and a.get("clips_without_motion_beats", {}).get("mean"):
-            ba = "n/a (no motion beats)"
-        fgd = _fmt(a.get("fgd"), 2)
-        if k == "gt":
-            fgd = "0 (reference)"
-        if k == "controlnet":
-            fgd += " (= backbone)"
-        bert = _fmt(t.get("bertscore"), 4, empty=bs_empty if k in ("gt", "controlnet", "joint") else "-")
-        lines.append(f"| {sy[k]['label']} | {'-' if wrong else fgd} | {ba} | {'-' if wrong else _fmt(a.get('div_k'))} "
-                     f"| {bert} | {_fmt(a.get('beat_align_audio_side'))} | {_fmt(a.get('beat_align_stress'))} "
-                     f"| {_fmt(a.get('speed_corr'))} | {'-' if wrong else _fmt(a.get('div_kinetic'))} |")
-    if res.get("fgd_gt_train") is not None:
-        fl = res["fgd_gt_train"]
-        lines += ["", f"FGD floor (GT train clips vs GT test clips, same extractor, {fl['n']} random subsets of "
-                  f"{fl['clips_per_subset']} train clips): {fl['mean']:.2f} ± {fl['std']:.2f}."]
+        if sy[k].get("audio"):  # a text-only system (the guided ControlNet) has its row in the text table
+            lines.append(audio_row(k, sy[k], variants, bs_empty, res.get("fgd_gt_train")))
+    lines += fgd_lines(res) + significance_lines(res, variants)
     tx = res.get("text") or {}
     lines += ["", "## Text control (held-out paraphrased captions, retrieval model)", ""]
     if not tx.get("measured"):
@@ -75,7 +53,8 @@ def report_markdown(res: dict) -> str:
         lines += [
             f"{tx['test_clips']} test clips of `{tx['text_data']}`; held-out caption fraction "
             f"{tx['held_out_caption_fraction']:.2f}; {tx['audio']}; R-precision in batches of "
-            f"{tx.get('r_precision_batch')} (chance R@1 = {1 / max(1, tx.get('r_precision_batch') or 1):.3f}); "
+            f"{tx.get('r_precision_batch')} (chance R@1 = {1 / max(1, tx.get('r_precision_batch') or 1):.3f}; "
+            f"protocol: {tx.get('r_precision_protocol')}); "
             f"{len(tx['labels'])} gesture labels (chance accuracy {1 / max(1, len(tx['labels'])):.3f}).",
             "",
             "| System | R@1 ↑ | R@2 ↑ | R@3 ↑ | MM-Dist ↓ | Gesture accuracy ↑ |",
@@ -103,6 +82,105 @@ def report_markdown(res: dict) -> str:
     lines += ["", f"Machine: {m.get('cpu_model')}, {m.get('usable_cores')} usable cores, torch threads "
               f"{m.get('torch_threads')}; wall {res['wall_s']} s.", ""]
     return "\n".join(lines)
+
+
+DIV_NOTE = "→ GT"  # diversity: closer to GT's is better, not higher (jitter raises it)
+COLUMN_DEFS = {
+    "fgd": "FGD ↓: Frechet distance of the FGD autoencoder's latents of 60-frame windows (hop 30) of the normalised "
+           "motion, generated vs GT test (the Frechet distance of Yoon et al. 2020 / EMAGE; our own extractor, so "
+           "values compare only within this table). N = windows per set, d = latent dimension, floor = GT train vs "
+           "GT test at the same N",
+    "div_k": "Div_k (→ GT: closer to GT is better): audio2photoreal's temporal variance of the raw motion vector "
+             "(utils/eval.py), the paper's Div_k",
+    "bertscore": "BERTScore ↑: the paper's re-captioning by a vision-language model, BERTScore F1 against the "
+                 "intention",
+    "audio_side": "BeatAlign (audio side) ↑: the proact variant averaged over audio onsets",
+    "stress": "BeatAlign vs GT stresses ↑: the proact variant's motion beats against synthdyad's stressed-syllable onsets",
+    "speed_corr": "Speed corr. ↑: Pearson correlation of the upper-body speed envelope with the GT clip of the same "
+                  "audio (proact's own)",
+    "div_kinetic": "Div_kin [proact] (→ GT): kinetic-feature diversity, near-constant GT features left out",
+    "div_kinetic_bailando": "Div_kin [bailando] (→ GT): Bailando utils/metrics_new.py on utils/features/kinetic.py "
+                            "(all 3J features, z-normalised with GT's mean and std + 1e-10)",
+    "no_beats": "No motion beats: clips without motion beats per BeatAlign variant (each scored 0, never dropped)",
+}
+
+
+def _count(ms: dict | None) -> str:
+    return "-" if not ms or ms.get("mean") is None else f"{ms['mean']:g}"
+
+
+def column_definitions(res: dict) -> list[str]:
+    """One line per Table 2 column: which published definition it follows."""
+    defs = (res.get("protocol") or {}).get("beat_align_variants") or {}
+    out = ["Columns (which published definition each follows):", ""]
+    out += [f"- BeatAlign ↑ [{v}]: {d}" for v, d in defs.items()]
+    out += [f"- {d}" for d in COLUMN_DEFS.values()]
+    return out
+
+
+def audio_header(variants: list[str]) -> str:
+    ba = " | ".join(f"BeatAlign ↑ [{v}]" for v in variants)
+    return (f"| System | FGD ↓ | {ba} | Div_k {DIV_NOTE} | BERTScore ↑ | BeatAlign (audio side) ↑ "
+            f"| BeatAlign vs GT stresses ↑ | Speed corr. ↑ | Div_kin [proact] {DIV_NOTE} "
+            f"| Div_kin [bailando] {DIV_NOTE} | No motion beats ({'/'.join(variants)}) |")
+
+
+def _fgd_cell(k: str, a: dict, floor: dict | None) -> str:
+    tr = a.get("fgd_trust") or {}
+    trust = (f" (N {tr['n_gen']}, d {tr['latent_dim']}" + (f", floor {floor['mean']:.2f}" if floor else "")
+             + (", N < 10 d" if tr.get("warning") else "") + ")") if tr else ""
+    if k == "gt":
+        return "0 (reference)" + trust
+    return _fmt(a.get("fgd"), 2) + (" (= backbone)" if k == "controlnet" else "") + trust
+
+
+def audio_row(k: str, sys_: dict, variants: list[str], bs_empty: str, floor: dict | None) -> str:
+    a, t = sys_.get("audio", {}), sys_.get("text", {})
+    wrong = k.endswith("wrong_audio")
+    bas = " | ".join(_fmt(a.get(f"beat_align_{v}")) for v in variants)
+    bert = _fmt(t.get("bertscore"), 4, empty=bs_empty if k in ("gt", "controlnet", "joint") else "-")
+    nb = "/".join(_count(a.get(f"clips_without_motion_beats_{v}")) for v in variants)
+    return (f"| {sys_['label']} | {'-' if wrong else _fgd_cell(k, a, floor)} | {bas} "
+            f"| {'-' if wrong else _fmt(a.get('div_k'))} | {bert} | {_fmt(a.get('beat_align_audio_side'))} "
+            f"| {_fmt(a.get('beat_align_stress'))} | {_fmt(a.get('speed_corr'))} "
+            f"| {'-' if wrong else _fmt(a.get('div_kinetic'))} | {'-' if wrong else _fmt(a.get('div_kinetic_bailando'))} "
+            f"| {nb} of {a.get('clips_scored', '?')} |")
+
+
+def fgd_lines(res: dict) -> list[str]:
+    """The FGD floor and, where N < 10 x the latent dimension, the warning."""
+    out = []
+    fl = res.get("fgd_gt_train")
+    if fl is not None:
+        tr = fl.get("trust") or {}
+        out += ["", f"FGD floor (GT train clips vs GT test clips, same extractor, {fl['n']} random subsets of "
+                f"{fl['clips_per_subset']} train clips, N {tr.get('n_gen')} windows): {fl['mean']:.2f} ± {fl['std']:.2f}."]
+    warn = next((s["audio"]["fgd_trust"]["warning"] for s in res["systems"].values()
+                 if (s.get("audio", {}).get("fgd_trust") or {}).get("warning")), None)
+    if warn:
+        out += ["", f"**FGD warning:** {warn}."]
+    return out
+
+
+def significance_lines(res: dict, variants: list[str]) -> list[str]:
+    """Paired per-clip differences against the backbone with their bootstrap intervals."""
+    sig = res.get("significance") or {}
+    if not sig:
+        return []
+    metrics = [f"beat_align_{v}" for v in variants] + ["speed_corr"]
+    names = [f"BeatAlign [{v}]" for v in variants] + ["Speed corr."]
+    level = (res.get("config") or {}).get("bootstrap_level", 0.95)
+    out = ["", f"Paired per-clip differences vs the backbone (row - backbone, mean over seeds per clip; "
+           f"{level:.0%} bootstrap interval; **separated** only where the interval excludes 0):", "",
+           "| System | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for k in [k for k in SYSTEM_LABELS if k in sig]:
+        cells = []
+        for m in metrics:
+            r = sig[k].get(m)
+            cells.append("-" if r is None or r.get("lo") is None or r["lo"] != r["lo"] else
+                         f"{r['diff']:+.3f} [{r['lo']:+.3f}, {r['hi']:+.3f}]" + (" **separated**" if r["separated"] else ""))
+        out.append(f"| {res['systems'][k]['label']} | " + " | ".join(cells) + " |")
+    return out
 
 
 def plot_metrics(res: dict, path: Path) -> Path:
