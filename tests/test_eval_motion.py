@@ -235,3 +235,30 @@ def test_diffusion_checkpoint_keeps_its_prediction_type(setup, tmp_path):
     path = save_export(tmp_path / "v.pt", export)
     assert load_generator(path, steps=2).diffusion["prediction"] == "v"
     assert load_generator(setup["ck"]["diffusion"], steps=2).diffusion["prediction"] == "epsilon"
+
+
+def test_half_the_gt_clips_frozen_lowers_every_beat_variant(setup):
+    """Issue 23's target: replacing half the GT clips by the mean pose must not raise BeatAlign
+    (it used to: 0.580 -> 0.720, the frozen clips were dropped); every variant <= 0.6 x GT's."""
+    corpus = _all_splits(setup["audio"])
+    scorer = em.AudioScorer(corpus, None, dict(em.DEFAULTS))
+    gt = scorer.score(corpus.motion)
+    half = corpus.motion.copy()
+    half[::2] = corpus.stats["motion_mean"]
+    frozen = scorer.score(half)
+    for v in ("proact", "fact", "bailando", "emage_bc"):
+        assert gt[f"beat_align_{v}"] > 0.05, v
+        assert frozen[f"beat_align_{v}"] <= 0.6 * gt[f"beat_align_{v}"], (v, frozen[f"beat_align_{v}"], gt[f"beat_align_{v}"])
+        assert frozen[f"clips_without_motion_beats_{v}"] >= corpus.n // 2
+    assert frozen["clips_scored"] == corpus.n
+
+
+def test_nan_motion_is_a_typed_error_naming_the_clip(setup):
+    corpus = em.load_corpus(setup["audio"], "data")
+    scorer = em.AudioScorer(corpus, None, dict(em.DEFAULTS))
+    bad = corpus.motion.copy()
+    bad[2, 10, 0] = np.nan
+    with pytest.raises(DataError, match=f"clip {corpus.clips[2]['id']}: motion contains NaN"):
+        scorer.score(bad)
+    with pytest.raises(DataError, match="shorter than the beat window"):
+        scorer.score(corpus.motion[:, :12])
