@@ -14,5 +14,5 @@ SR = 24000
 CLIP_S = CLIP_LEN / FPS
 SESSION_CLIPS = 6  # clips per conversation session (6 x 5 s = 30 s)
 
-GENERATOR_VERSION = 5
+GENERATOR_VERSION = 6  # 6: the test split is 20 % of the sessions (was 10 %)
 """Bumped whenever the generator's output changes, so cached corpora are regenerated."""
