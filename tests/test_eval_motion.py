@@ -126,7 +126,9 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
         assert a["beat_align_variant"] == "proact" and a["clips_scored"] == 6
         assert all(0.0 <= a[f"beat_align_{v}"]["mean"] <= 1.0 for v in ("proact", "fact", "bailando", "emage_bc"))
     sig = res["significance"]["nn_retrieval"]["beat_align_fact"]
-    assert sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] == (sig["lo"] > 0 or sig["hi"] < 0)
+    # 6 test clips < bootstrap_min_clips (10): intervals given, nothing marked separated
+    assert sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] is False and "6 clips < 10" in sig["note"]
+    assert "6 test clips < 10: nothing is marked separated" in report
     assert sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8 and sy["backbone"]["audio"]["fgd_trust"]["warning"]
     assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
     assert "Text-only reference" in report

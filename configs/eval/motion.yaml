@@ -30,6 +30,7 @@ r_precision: t2m
 baselines: true
 bootstrap_resamples: 2000
 bootstrap_level: 0.95
+bootstrap_min_clips: 10   # fewer test clips: intervals shown, nothing marked separated
 fgd_hop: 30
 threads: 1
 progress: true

@@ -67,8 +67,10 @@ def per_clip_mean(rows: list[dict[str, Any]], metric: str) -> np.ndarray | None:
 
 
 def significance(per_seed: dict[str, list[dict[str, Any]]], metrics: tuple[str, ...], ref: str = "backbone",
-                 resamples: int = 2000, level: float = 0.95) -> dict[str, dict[str, Any]]:
-    """``{system: {metric: paired_bootstrap(system - ref)}}`` over the test clips."""
+                 resamples: int = 2000, level: float = 0.95, min_clips: int = 10) -> dict[str, dict[str, Any]]:
+    """``{system: {metric: paired_bootstrap(system - ref)}}`` over the test clips; with fewer
+    than ``min_clips`` clips the interval is still given but nothing is marked separated (a
+    percentile bootstrap of a handful of values is far too narrow)."""
     if ref not in per_seed:
         return {}
     out: dict[str, dict[str, Any]] = {}
@@ -79,7 +81,10 @@ def significance(per_seed: dict[str, list[dict[str, Any]]], metrics: tuple[str, 
         for m in metrics:
             a, b = per_clip_mean(rows, m), per_clip_mean(per_seed[ref], m)
             if a is not None and b is not None and a.shape == b.shape:
-                res[m] = paired_bootstrap(a, b, seed=0, n_resamples=resamples, level=level)
+                r = paired_bootstrap(a, b, seed=0, n_resamples=resamples, level=level)
+                if r["n"] < min_clips:
+                    r = {**r, "separated": False, "note": f"{r['n']} clips < {min_clips}: not marked separated"}
+                res[m] = r
         if res:
             out[name] = res
     return out

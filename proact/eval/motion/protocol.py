@@ -133,7 +133,9 @@ def evaluate(cfg: dict) -> dict[str, Any]:
             else:
                 motions[name] = generate_clips(gen, corpus.audio_agent, corpus.audio_user, s,
                                                desc=f"{name} seed {s}", progress=progress)
-            per_seed.setdefault(name, []).append(scorer.score(motions[name]))
+            # the ControlNet without intention is the backbone's very array: same scores, not recomputed
+            same = name != "backbone" and motions[name] is motions.get("backbone")
+            per_seed.setdefault(name, []).append(per_seed["backbone"][-1] if same else scorer.score(motions[name]))
             if s == 0:
                 samples[name] = motions[name][:n_samp]
             bar.update(1)
@@ -153,7 +155,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
             systems[name]["per_clip"] = {m: per_clip_mean(rows, m).tolist() for m in PAIRED_METRICS
                                          if per_clip_mean(rows, m) is not None}
     signif = significance(per_seed, PAIRED_METRICS, "backbone", int(cfg["bootstrap_resamples"]),
-                          float(cfg["bootstrap_level"]))
+                          float(cfg["bootstrap_level"]), int(cfg["bootstrap_min_clips"]))
     if "controlnet" in systems:
         systems["controlnet"]["audio_note"] = "no intention: identical to the backbone by construction (checked)"
 

@@ -170,8 +170,12 @@ def significance_lines(res: dict, variants: list[str]) -> list[str]:
     metrics = [f"beat_align_{v}" for v in variants] + ["speed_corr"]
     names = [f"BeatAlign [{v}]" for v in variants] + ["Speed corr."]
     level = (res.get("config") or {}).get("bootstrap_level", 0.95)
+    n_min = (res.get("config") or {}).get("bootstrap_min_clips", 10)
+    few = res["corpus"]["test_clips"] < n_min
     out = ["", f"Paired per-clip differences vs the backbone (row - backbone, mean over seeds per clip; "
-           f"{level:.0%} bootstrap interval; **separated** only where the interval excludes 0):", "",
+           f"{level:.0%} bootstrap interval; **separated** only where the interval excludes 0"
+           + (f"; {res['corpus']['test_clips']} test clips < {n_min}: nothing is marked separated" if few else "")
+           + "):", "",
            "| System | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for k in [k for k in SYSTEM_LABELS if k in sig]:
         cells = []

@@ -51,6 +51,8 @@ def check_cfg(cfg: dict) -> None:
         raise ConfigError(f"r_precision must be 't2m' or 'proact', got {cfg['r_precision']!r}")
     if not isinstance(cfg["bootstrap_resamples"], int) or cfg["bootstrap_resamples"] < 100:
         raise ConfigError(f"bootstrap_resamples must be an integer >= 100, got {cfg['bootstrap_resamples']!r}")
+    if not isinstance(cfg["bootstrap_min_clips"], int) or cfg["bootstrap_min_clips"] < 2:
+        raise ConfigError(f"bootstrap_min_clips must be an integer >= 2, got {cfg['bootstrap_min_clips']!r}")
     if cfg["ckpt"] is None:
         raise ConfigError("ckpt= is required: the backbone model.pt to evaluate")
     if (cfg["recaption.base_url"] is None) != (cfg["recaption.model"] is None):
