@@ -132,6 +132,8 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8 and sy["backbone"]["audio"]["fgd_trust"]["warning"]
     assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
     assert "Text-only reference" in report
+    # 6 text clips < 32: every R-precision row says it is not the T2M protocol
+    assert "Ours (ControlNet) [not the T2M protocol]" in report and res["text"]["r_precision_protocol"].startswith("not")
     png = (out / "metrics.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     with np.load(out / "samples.npz") as z:

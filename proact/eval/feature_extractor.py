@@ -11,6 +11,14 @@ in the spirit of Yoon et al. 2020's embedding net, over normalised motion window
 
 trained as a plain autoencoder with L1 pose + L1 velocity reconstruction; the 32-d latent
 of each window is one FGD sample (``python -m proact.train stage=fgd_ae data=...``).
+
+Reference constants: Yoon et al. 2020 (``ai4r/Gesture-Generation-from-Trimodal-Context``
+``scripts/model/embedding_net.py``) encode 34-frame windows into a 32-d latent; EMAGE
+(``PantoMatrix`` ``emage_evaltools/mertic.py``) uses a 240-d latent per latent frame of its
+skeleton-aware conv VAE. With a 32-d latent the Frechet distance needs N >> 32 windows: two
+sets of N windows drawn from one distribution are about d^2 / (2N) apart (measured for
+d = 32 and N(0, I): 32 at N = 16, 2.9 at N = 200, mean of 20 draws), which is why every Table 2 row reports N, d and the
+GT-vs-GT floor at the same N (:func:`proact.eval.metrics.fgd_trust`).
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ Definitions (REFERENCE section 3 gives the published variants):
   per window (``ai4r/Gesture-Generation-from-Trimodal-Context`` ``embedding_net.py``);
   EMAGE's (``emage_evaltools/mertic.py`` ``FGD``) a 240-d latent per latent frame of 32-frame
   chunks and ``sqrtm((S1 + 1e-6 I)(S2 + 1e-6 I))``. With N samples of a d-dimensional
-  feature the estimate is biased upwards by roughly d^2 / N even between two draws of one
-  distribution (:func:`fgd_trust` says when N < 10 d).
+  feature the estimate is biased upwards by about d^2 / (2N) even between two draws of one
+  distribution (d = 32: 32 at N = 16, 2.9 at N = 200); :func:`fgd_trust` says when N < 10 d.
 - ``beat_align``: BA = 1/|A| sum_{a in A} exp(-min_{b in B} (a - b)^2 / (2 sigma^2)).
   The project's own protocol (``proact`` variant, see :mod:`proact.eval.motion.beats` for
   the published ``fact``, ``bailando`` and ``emage_bc`` beside it): averaged over *motion*
@@ -326,7 +326,7 @@ def r_precision_t2m(motion_emb: np.ndarray, text_emb: np.ndarray, seed: int = 0,
 
 def fgd_trust(n_gen: int, n_ref: int, dim: int) -> dict[str, object]:
     """How far an FGD of ``n_gen`` vs ``n_ref`` features of dimension ``dim`` can be trusted:
-    a warning when min(N) < 10 d (the small-sample bias, ~d^2 / N, then dominates)."""
+    a warning when min(N) < 10 d (the small-sample bias, about d^2 / (2N), then dominates)."""
     n = min(int(n_gen), int(n_ref))
     warn = n < 10 * int(dim)
     return {"n_gen": int(n_gen), "n_ref": int(n_ref), "latent_dim": int(dim), "warning": (

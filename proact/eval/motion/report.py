@@ -64,7 +64,8 @@ def report_markdown(res: dict) -> str:
             t = sy[k].get("text", {})
             if "top1" not in t:
                 continue
-            label = sy[k]["label"] + (" (no intention)" if k == "backbone" else "")
+            label = sy[k]["label"] + (" (no intention)" if k == "backbone" else "") + (
+                "" if tx.get("r_precision_protocol") == "t2m" else " [not the T2M protocol]")
             lines.append(f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
                          f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |")
         tp = tx.get("text_probe")
