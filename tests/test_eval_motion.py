@@ -119,6 +119,7 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert ("| System | FGD ↓ | BeatAlign ↑ [proact] | BeatAlign ↑ [fact] | BeatAlign ↑ [bailando] "
             "| BeatAlign ↑ [emage_bc] | Div_k → GT | BERTScore ↑") in report
     assert "Paired per-clip differences vs the backbone" in report and "(N 24, d 8, floor" in report
+    assert "Every clip counts: 6 clips scored in every row" in report
     assert set(sy) >= {"nn_retrieval", "random_train"} and res["baselines"]["measured"]
     assert res["protocol"]["beat_align_variants"]["fact"].startswith("FACT/AIST++")
     for k in ("gt", "backbone", "mean_pose", "nn_retrieval"):

@@ -21,26 +21,30 @@ def beat_alignment_report(root: Any, split: str = "test", shift_s: float = 0.5) 
     """BeatAlign of a synthdyad split's motion against its recorded agent stresses, and of
     the same motion shifted by ``shift_s`` (the chance-level reference), per 5 s clip, mean.
 
-    Uses the project metric (proact.eval.metrics: motion beats = minima of upper-body speed,
-    sigma 0.1 s); "motion" averages over motion beats (AIST++ protocol), "audio" over stresses.
+    Uses the project metric (the ``proact`` variant of proact.eval.metrics: motion beats =
+    minima of upper-body speed, sigma 0.1 s); "motion" averages over motion beats, "audio" over
+    stresses. Every clip with at least 2 stresses counts: one without motion beats scores 0
+    (``clips_without_motion_beats``), it is not dropped.
     """
 
     ds = ClipDataset(root, split)
     fmt = motion_format()
     ub = upper_body_indices(fmt.skeleton)
     scores: dict[str, list[float]] = {"motion": [], "audio": [], "motion_shifted": [], "audio_shifted": []}
+    no_beats = 0
     for i in range(len(ds)):
         stresses = np.asarray(ds[i]["meta"].get("stresses_agent", []))
         if stresses.size < 2:
             continue
         beats = motion_beats(fmt.positions(ds[i]["motion"].astype(np.float64)), fps=FPS, joints=ub)
-        if beats.size == 0:
-            continue
+        no_beats += int(beats.size == 0)
         for side in ("motion", "audio"):
-            scores[side].append(beat_align(beats, stresses, side=side))
-            scores[f"{side}_shifted"].append(beat_align(beats + shift_s, stresses, side=side))
-    out = {k: round(float(np.nanmean(v)), 4) if v else float("nan") for k, v in scores.items()}
+            for key, b in ((side, beats), (f"{side}_shifted", beats + shift_s)):
+                s = beat_align(b, stresses, side=side)
+                scores[key].append(s if np.isfinite(s) else 0.0)
+    out = {k: round(float(np.mean(v)), 4) if v else float("nan") for k, v in scores.items()}
     out["n_clips"] = len(scores["motion"])
+    out["clips_without_motion_beats"] = no_beats
     return out
 
 

@@ -42,6 +42,12 @@ def report_markdown(res: dict) -> str:
     for k in order:
         if sy[k].get("audio"):  # a text-only system (the guided ControlNet) has its row in the text table
             lines.append(audio_row(k, sy[k], variants, bs_empty, res.get("fgd_gt_train")))
+    gta = sy.get("gt", {}).get("audio", {})
+    if gta.get("clips_scored") is not None:
+        na = (gta.get("clips_without_audio_beats") or {}).get("mean") or 0
+        lines += ["", f"Every clip counts: {gta['clips_scored']} clips scored in every row; {na:g} test clip(s) "
+                  "without audio onsets (scored 0 under every variant); clips without motion beats are in the "
+                  "last column (scored 0)."]
     lines += fgd_lines(res) + significance_lines(res, variants)
     tx = res.get("text") or {}
     lines += ["", "## Text control (held-out paraphrased captions, retrieval model)", ""]
