@@ -223,6 +223,10 @@ def test_bad_inputs_give_typed_errors(setup, tmp_path):
         em.evaluate(base | {"ckpt": ck["backbone"], "data": tmp_path})
     with pytest.raises(ConfigError, match="ckpt= is required"):
         em.evaluate(base)
+    with pytest.raises(ConfigError, match="beat_variants must be a non-empty list"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "beat_variants": ["proact", "dance"]})
+    with pytest.raises(ConfigError, match="r_precision must be 't2m' or 'proact'"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "r_precision": "tmr"})
     with pytest.raises(ConfigError, match="unknown option"):
         em.main(["ckpt=x", "stepz=3"])
     # a text corpus whose test clips have no captions (an audio corpus passed as text_data)
