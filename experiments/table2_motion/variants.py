@@ -1,13 +1,16 @@
 """Table 2's metric variants side by side on the GT test clips of a synthdyad corpus.
 
-    PYTHONPATH=. python experiments/table2_motion/variants.py data=<corpus root> out=<folder>
+    PYTHONPATH=. python experiments/table2_motion/variants.py data=<corpus root> out=<folder> \
+        [text_data=<text corpus root> retrieval=<retrieval model.pt>]
 
 For the GT test clips (and the same clips with half of them replaced by the mean pose, the
 nearest-neighbour retrieval and random-train baselines, GT against wrong audio) it prints and
 writes every BeatAlign variant (``proact.eval.motion.beats``), the reference ports of
 ``tests/test_beat_metric_variants.py`` run on the same clips (their relative difference),
 Div_kin proact and bailando, and the paired per-clip bootstrap of each row against GT.
-A constructed check: 0.1 mm of jitter on the still joints of a perfectly aligned clip.
+A constructed check: 0.1 mm of jitter on the still joints of a perfectly aligned clip. With
+``text_data=`` and ``retrieval=``: R-precision / MM-Dist ``t2m`` of the GT text test clips
+against their first caption, beside the MotionLCM port on the same embeddings.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from tests.test_beat_metric_variants import (  # noqa: E402
     ref_div_bailando,
     ref_emage_bc,
     ref_fact,
+    ref_t2m,
 )
 
 
@@ -67,6 +71,22 @@ def jitter_check() -> dict[str, dict[str, float]]:
     sc = BeatScorer(list(range(1, 16)), central_speed(pos, 30.0).mean(0) + 1e-3)
     return {name: {v: sc.score(BeatClip(name, p, env), v).score for v in VARIANTS}
             for name, p in (("aligned", pos), ("aligned + 0.1 mm jitter on still joints", jit))}
+
+
+def t2m_check(text_data: Path, retrieval: Path) -> dict[str, object]:
+    """GT text test clips vs their first caption through the retrieval model: the project's
+    ``r_precision_t2m`` and the port, same embeddings and shuffle."""
+    from proact.eval.metrics import r_precision_t2m
+    from proact.eval.motion.corpus import caption_lists, load_eval_model
+    from proact.eval.motion.scorers import TextScorer
+
+    tc = load_corpus(text_data, "text_data")
+    ts = TextScorer(tc, load_eval_model(retrieval, "retrieval", tc, "retrieval"), [])
+    m = ts.embed_motion(tc.motion)
+    t = ts.embed_text([c[0] for c in caption_lists(tc)])
+    got = r_precision_t2m(m, t, seed=0)
+    port = ref_t2m(m.astype(np.float64), t.astype(np.float64), np.random.default_rng(0).permutation(len(m)))
+    return {"test_clips": tc.n, "retrieval": str(retrieval), "project": got, "port": port}
 
 
 def main(argv: list[str]) -> int:
@@ -101,6 +121,8 @@ def main(argv: list[str]) -> int:
     res["paired_vs_gt"] = {k: {m: paired_bootstrap(rows[k]["per_clip"][m], rows["GT"]["per_clip"][m])
                                for m in rows["GT"]["per_clip"]} for k in rows if k != "GT"}
     res["jitter"] = jitter_check()
+    if "text_data" in args and "retrieval" in args:
+        res["t2m"] = t2m_check(Path(args["text_data"]), Path(args["retrieval"]))
     res["wall_s"] = round(time.perf_counter() - t0, 1)
     out.mkdir(parents=True, exist_ok=True)
     (out / "variants.json").write_text(json.dumps(res, indent=1))
