@@ -256,6 +256,8 @@ def test_variants_equal_their_ports_end_to_end(kind: str) -> None:
         assert got == pytest.approx(ref, rel=0.01, abs=1e-6), (v, got, ref)
         if kind == "frozen":
             assert got == 0.0 and scorer.score(bc, v).n_motion_beats == 0
+    for v in B.VARIANTS:  # the functional API is the scorer's
+        assert B.beat_align_variant(pos, env, v, joints=UPPER, mean_speed=mmae).score == scorer.score(bc, v).score
     if kind == "frozen":
         assert scorer.score(bc, "proact").score == 0.0
     if kind == "planted":  # the stops are found where they were planted

@@ -283,3 +283,18 @@ class BeatScorer:
         if variant == "proact":
             return score_proact(bc, onsets, self.upper, self.sigma, self.side)
         raise ConfigError(f"unknown BeatAlign variant {variant!r}; one of {VARIANTS}")
+
+
+def beat_align_variant(positions: np.ndarray, onset_env: np.ndarray, variant: str, fps: float = 30.0,
+                       joints: Sequence[int] | None = None, mean_speed: np.ndarray | None = None,
+                       sigma: float = 0.1, side: str = "motion", clip: str = "?") -> ClipBeats:
+    """One clip's BeatAlign under ``variant`` (the Python side of ``beat_variants=``).
+
+    ``positions (T, J, 3)``, ``onset_env (T_audio >= T,)``; ``joints`` = the upper body
+    (``emage_bc``, ``proact``); ``mean_speed (J,)`` = the training split's mean joint speed
+    (``emage_bc``, see :func:`training_mean_speed`); ``sigma``/``side`` only for ``proact``.
+    Bad input raises the typed errors of :func:`check_clip`, naming ``clip``.
+    """
+    bc = BeatClip(clip, np.asarray(positions, np.float64), np.asarray(onset_env, np.float64), float(fps))
+    check_clip(bc, max(0, bc.onset_env.size - len(bc.positions)))
+    return BeatScorer(joints, mean_speed, sigma=sigma, side=side).score(bc, variant)

@@ -97,20 +97,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     per_seed["mean_pose"] = [scorer.score(mean_pose)]
     baselines = _baseline_rows(cfg, corpus, scorer, t_gen, per_seed, notes)
     samples["gt"] = gt[:n_samp]
-    fgd_floor = None
-    if fgd_model is not None:
-        try:
-            train = ClipDataset(corpus.root, "train").motion[:, :t_gen]
-        except DataError:
-            train = np.zeros((0,))
-        if len(train) >= corpus.n:
-            # the same number of clips as the test set: a Frechet distance of few samples is
-            # biased upwards, so the floor must pay the same small-sample price as the systems
-            rng = np.random.default_rng(0)
-            pairs = [scorer.fgd_with_trust(train[rng.choice(len(train), corpus.n, replace=False)]) for _ in range(5)]
-            floors = [f for f, _ in pairs]
-            fgd_floor = {"mean": float(np.mean(floors)), "std": float(np.std(floors, ddof=1)), "n": len(floors),
-                         "per_subset": floors, "clips_per_subset": corpus.n, "trust": pairs[0][1]}
+    fgd_floor = _fgd_floor(corpus, scorer, t_gen) if fgd_model is not None else None
 
     # --- generated rows ---------------------------------------------------------------------
     check: dict[str, Any] = {}
@@ -142,20 +129,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
         per_seed.setdefault("backbone_wrong_audio", []).append(scorer.score(motions["backbone"], wrong=True))
     bar.close()
 
-    for name, rows in per_seed.items():
-        systems[name] = {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)}
-        for m in AUDIO_METRICS:
-            if rows and m in rows[0]:
-                systems[name]["audio"][m] = _mean_std([r[m] for r in rows])
-        if rows and rows[0].get("fgd_trust"):
-            systems[name]["audio"]["fgd_trust"] = rows[0]["fgd_trust"]
-        if rows and "clips_scored" in rows[0]:
-            systems[name]["audio"]["clips_scored"] = rows[0]["clips_scored"]
-            systems[name]["audio"]["beat_align_variant"] = rows[0]["beat_align_variant"]
-            systems[name]["per_clip"] = {m: per_clip_mean(rows, m).tolist() for m in PAIRED_METRICS
-                                         if per_clip_mean(rows, m) is not None}
-    signif = significance(per_seed, PAIRED_METRICS, "backbone", int(cfg["bootstrap_resamples"]),
-                          float(cfg["bootstrap_level"]), int(cfg["bootstrap_min_clips"]))
+    signif = _aggregate(cfg, per_seed, systems)
     if "controlnet" in systems:
         systems["controlnet"]["audio_note"] = "no intention: identical to the backbone by construction (checked)"
 
@@ -179,26 +153,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
         "machine": machine_info(),
         "corpus": {"data": str(corpus.root), "corpus": corpus.manifest.get("corpus"), "test_clips": corpus.n,
                    "frames_per_clip": t_gen, "motion_format": corpus.manifest["motion_format"].get("name")},
-        "protocol": {
-            "chunking": {"window": cfg["window"], "overlap": cfg["overlap"], "new_frames": new},
-            "fgd": f"AE latent of 60-frame windows, hop {cfg['fgd_hop']}, generated vs GT test",
-            "beat_align": f"variant {cfg['beat_variants'][0]} (the headline column); all variants: "
-                          f"{', '.join(cfg['beat_variants'])}",
-            "beat_align_variants": {v: BEAT_VARIANT_DEFS[v] for v in cfg["beat_variants"]},
-            "beat_align_proact": f"sigma {cfg['sigma']} s, averaged over {cfg['side']} beats, upper-body speed minima "
-                                 "(each joint over its own mean) vs librosa onsets of the agent stream's onset strength",
-            "div_k": "audio2photoreal temporal variance of the raw motion vector (np.var over time, mean)",
-            "div_kinetic": "proact kinetic-feature diversity (np.gradient features, near-constant GT features "
-                           "left out), z-normalised with GT; closer to GT is better",
-            "div_kinetic_bailando": "Bailando kinetic-feature diversity (utils/features/kinetic.py: all 3J "
-                                    "features, +-2 frame window, frame time 1/fps; std + 1e-10); closer to GT is better",
-            "every_clip_counts": "a clip without motion or audio beats scores 0 under every BeatAlign variant "
-                                 "and is counted; NaN/Inf, too-short or mismatched clips are typed errors",
-            "significance": f"per-clip paired differences vs the backbone (mean over seeds per clip), "
-                            f"{cfg['bootstrap_level']:.0%} percentile bootstrap ({cfg['bootstrap_resamples']} "
-                            "resamples); separated = the interval excludes 0",
-            "wrong_audio": "clip i scored against clip (i + N/2) mod N",
-        },
+        "protocol": _protocol(cfg, new),
         "fgd_gt_train": fgd_floor,
         "baselines": baselines,
         "significance": signif,
@@ -218,6 +173,64 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     if cfg["plot"]:
         plot_metrics(result, out / "metrics.png")
     return result
+
+
+def _fgd_floor(corpus: Corpus, scorer: AudioScorer, t_gen: int) -> dict[str, Any] | None:
+    """FGD of 5 random subsets of as many GT train clips as the test set has, vs GT test: the
+    floor a perfect model could reach, paying the same small-sample price as the systems."""
+    try:
+        train = ClipDataset(corpus.root, "train").motion[:, :t_gen]
+    except DataError:
+        return None
+    if len(train) < corpus.n:
+        return None
+    rng = np.random.default_rng(0)
+    pairs = [scorer.fgd_with_trust(train[rng.choice(len(train), corpus.n, replace=False)]) for _ in range(5)]
+    floors = [f for f, _ in pairs]
+    return {"mean": float(np.mean(floors)), "std": float(np.std(floors, ddof=1)), "n": len(floors),
+            "per_subset": floors, "clips_per_subset": corpus.n, "trust": pairs[0][1]}
+
+
+def _aggregate(cfg: dict, per_seed: dict[str, list[dict[str, Any]]], systems: dict[str, dict[str, Any]]) -> dict:
+    """Mean ± std over seeds of every audio metric into ``systems``; the paired bootstrap."""
+    for name, rows in per_seed.items():
+        systems[name] = {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)}
+        for m in AUDIO_METRICS:
+            if rows and m in rows[0]:
+                systems[name]["audio"][m] = _mean_std([r[m] for r in rows])
+        if rows and rows[0].get("fgd_trust"):
+            systems[name]["audio"]["fgd_trust"] = rows[0]["fgd_trust"]
+        if rows and "clips_scored" in rows[0]:
+            systems[name]["audio"]["clips_scored"] = rows[0]["clips_scored"]
+            systems[name]["audio"]["beat_align_variant"] = rows[0]["beat_align_variant"]
+            systems[name]["per_clip"] = {m: per_clip_mean(rows, m).tolist() for m in PAIRED_METRICS
+                                         if per_clip_mean(rows, m) is not None}
+    return significance(per_seed, PAIRED_METRICS, "backbone", int(cfg["bootstrap_resamples"]),
+                        float(cfg["bootstrap_level"]), int(cfg["bootstrap_min_clips"]))
+
+
+def _protocol(cfg: dict, new: int) -> dict[str, Any]:
+    """What each figure of results.json is, in words (the report's column definitions)."""
+    return {
+        "chunking": {"window": cfg["window"], "overlap": cfg["overlap"], "new_frames": new},
+        "fgd": f"AE latent of 60-frame windows, hop {cfg['fgd_hop']}, generated vs GT test",
+        "beat_align": f"variant {cfg['beat_variants'][0]} (the headline column); all variants: "
+                      f"{', '.join(cfg['beat_variants'])}",
+        "beat_align_variants": {v: BEAT_VARIANT_DEFS[v] for v in cfg["beat_variants"]},
+        "beat_align_proact": f"sigma {cfg['sigma']} s, averaged over {cfg['side']} beats, upper-body speed minima "
+                             "(each joint over its own mean) vs librosa onsets of the agent stream's onset strength",
+        "div_k": "audio2photoreal temporal variance of the raw motion vector (np.var over time, mean)",
+        "div_kinetic": "proact kinetic-feature diversity (np.gradient features, near-constant GT features "
+                       "left out), z-normalised with GT; closer to GT is better",
+        "div_kinetic_bailando": "Bailando kinetic-feature diversity (utils/features/kinetic.py: all 3J "
+                                "features, +-2 frame window, frame time 1/fps; std + 1e-10); closer to GT is better",
+        "every_clip_counts": "a clip without motion or audio beats scores 0 under every BeatAlign variant "
+                             "and is counted; NaN/Inf, too-short or mismatched clips are typed errors",
+        "significance": f"per-clip paired differences vs the backbone (mean over seeds per clip), "
+                        f"{cfg['bootstrap_level']:.0%} percentile bootstrap ({cfg['bootstrap_resamples']} "
+                        f"resamples); separated = the interval excludes 0 (and >= {cfg['bootstrap_min_clips']} clips)",
+        "wrong_audio": "clip i scored against clip (i + N/2) mod N",
+    }
 
 
 def _baseline_rows(cfg: dict, corpus: Corpus, scorer: AudioScorer, t_gen: int,
