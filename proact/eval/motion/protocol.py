@@ -81,6 +81,8 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     new = int(cfg["window"]) - int(cfg["overlap"])
     t_gen = (corpus.motion.shape[1] // new) * new
     notes: list[str] = []
+    if getattr(scorer, "mean_speed_source", "train split") != "train split":
+        notes.append(f"emage_bc: mean joint speed from the {scorer.mean_speed_source}")
     if corpus.fmt is None:
         notes.append(f"motion format '{corpus.manifest['motion_format'].get('name')}' has no skeleton in the library: "
                      "BeatAlign and Div_kin (joint positions) are not measured")
