@@ -115,9 +115,26 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert tp["encoder"] == "minilm" and 0.0 <= tp["accuracy"] <= 1.0 and tp["n_test_captions"] == 2 * 6
     assert res["machine"]["usable_cores"] >= 1 and res["config"]["seeds"] == 2
     report = (out / "REPORT.md").read_text()
-    assert "| System | FGD ↓ | BeatAlign ↑ | Div_k ↑ | BERTScore ↑" in report
+    # every BeatAlign column names its variant; diversity is "closer to GT", not "higher is better"
+    assert ("| System | FGD ↓ | BeatAlign ↑ [proact] | BeatAlign ↑ [fact] | BeatAlign ↑ [bailando] "
+            "| BeatAlign ↑ [emage_bc] | Div_k → GT | BERTScore ↑") in report
+    assert "Paired per-clip differences vs the backbone" in report and "(N 24, d 8, floor" in report
+    assert "Every clip counts: 6 clips scored in every row" in report
+    assert set(sy) >= {"nn_retrieval", "random_train"} and res["baselines"]["measured"]
+    assert res["protocol"]["beat_align_variants"]["fact"].startswith("FACT/AIST++")
+    for k in ("gt", "backbone", "mean_pose", "nn_retrieval"):
+        a = sy[k]["audio"]
+        assert a["beat_align_variant"] == "proact" and a["clips_scored"] == 6
+        assert all(0.0 <= a[f"beat_align_{v}"]["mean"] <= 1.0 for v in ("proact", "fact", "bailando", "emage_bc"))
+    sig = res["significance"]["nn_retrieval"]["beat_align_fact"]
+    # 6 test clips < bootstrap_min_clips (10): intervals given, nothing marked separated
+    assert sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] is False and "6 clips < 10" in sig["note"]
+    assert "6 test clips < 10: nothing is marked separated" in report
+    assert sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8 and sy["backbone"]["audio"]["fgd_trust"]["warning"]
     assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
     assert "Text-only reference" in report
+    # 6 text clips < 32: every R-precision row says it is not the T2M protocol
+    assert "Ours (ControlNet) [not the T2M protocol]" in report and res["text"]["r_precision_protocol"].startswith("not")
     png = (out / "metrics.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     with np.load(out / "samples.npz") as z:
@@ -156,7 +173,10 @@ def test_gt_beats_align_better_than_wrong_audio_and_mean_pose_is_still(setup):
     mean_pose = np.broadcast_to(corpus.stats["motion_mean"], corpus.motion.shape)
     mp = scorer.score(mean_pose)
     assert abs(mp["div_k"]) < 1e-20
-    assert mp["clips_without_motion_beats"] == corpus.n and np.isnan(mp["beat_align"])
+    # every clip counts: a still clip scores 0 under every variant (it used to be NaN and dropped)
+    assert mp["clips_without_motion_beats"] == corpus.n and mp["beat_align"] == 0.0
+    for v in ("proact", "fact", "bailando", "emage_bc"):
+        assert mp[f"beat_align_{v}"] == 0.0 and mp[f"clips_without_motion_beats_{v}"] == corpus.n
     assert mp["beat_align_audio_side"] == 0.0
     assert scorer.score(corpus.motion)["div_k"] > 1e-4
 
@@ -203,6 +223,10 @@ def test_bad_inputs_give_typed_errors(setup, tmp_path):
         em.evaluate(base | {"ckpt": ck["backbone"], "data": tmp_path})
     with pytest.raises(ConfigError, match="ckpt= is required"):
         em.evaluate(base)
+    with pytest.raises(ConfigError, match="beat_variants must be a non-empty list"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "beat_variants": ["proact", "dance"]})
+    with pytest.raises(ConfigError, match="r_precision must be 't2m' or 'proact'"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "r_precision": "tmr"})
     with pytest.raises(ConfigError, match="unknown option"):
         em.main(["ckpt=x", "stepz=3"])
     # a text corpus whose test clips have no captions (an audio corpus passed as text_data)
@@ -220,3 +244,30 @@ def test_diffusion_checkpoint_keeps_its_prediction_type(setup, tmp_path):
     path = save_export(tmp_path / "v.pt", export)
     assert load_generator(path, steps=2).diffusion["prediction"] == "v"
     assert load_generator(setup["ck"]["diffusion"], steps=2).diffusion["prediction"] == "epsilon"
+
+
+def test_half_the_gt_clips_frozen_lowers_every_beat_variant(setup):
+    """Issue 23's target: replacing half the GT clips by the mean pose must not raise BeatAlign
+    (it used to: 0.580 -> 0.720, the frozen clips were dropped); every variant <= 0.6 x GT's."""
+    corpus = _all_splits(setup["audio"])
+    scorer = em.AudioScorer(corpus, None, dict(em.DEFAULTS))
+    gt = scorer.score(corpus.motion)
+    half = corpus.motion.copy()
+    half[::2] = corpus.stats["motion_mean"]
+    frozen = scorer.score(half)
+    for v in ("proact", "fact", "bailando", "emage_bc"):
+        assert gt[f"beat_align_{v}"] > 0.05, v
+        assert frozen[f"beat_align_{v}"] <= 0.6 * gt[f"beat_align_{v}"], (v, frozen[f"beat_align_{v}"], gt[f"beat_align_{v}"])
+        assert frozen[f"clips_without_motion_beats_{v}"] >= corpus.n // 2
+    assert frozen["clips_scored"] == corpus.n
+
+
+def test_nan_motion_is_a_typed_error_naming_the_clip(setup):
+    corpus = em.load_corpus(setup["audio"], "data")
+    scorer = em.AudioScorer(corpus, None, dict(em.DEFAULTS))
+    bad = corpus.motion.copy()
+    bad[2, 10, 0] = np.nan
+    with pytest.raises(DataError, match=f"clip {corpus.clips[2]['id']}: motion contains NaN"):
+        scorer.score(bad)
+    with pytest.raises(DataError, match="shorter than the beat window"):
+        scorer.score(corpus.motion[:, :12])
