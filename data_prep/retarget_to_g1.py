@@ -62,8 +62,9 @@ from proact.robot.sim import render_strip  # noqa: E402
 
 log = logging.getLogger("retarget_to_g1")
 
-CFG_KEYS = ("pelvis", "source_up", "source_forward", "iterations", "collision_avoidance", "velocity_limits",
-            "filter_cutoff_hz", "limb_threshold_deg")  # fmt: skip
+CFG_KEYS = ("pelvis", "source_up", "source_forward", "iterations", "mode", "collision_avoidance", "velocity_limits",
+            "vel_fraction", "acc_limit", "vel_margin", "range_margin", "min_distance", "detection_distance",
+            "max_penetration", "limb_metric", "limb_metric_eps", "filter_cutoff_hz", "limb_threshold_deg")  # fmt: skip
 _DROP = ("-", "drop")
 
 
@@ -145,6 +146,7 @@ def results_of(src: RetargetRun, adv: list[Any], sim: dict[str, Any] | None, sta
         "side_problems": rt.side_problems, "axes_problems": rt.axes_problems, "source_scale": cfg.source_scale,
         "limb_check": limb, "g1_model": str(rt.g1.source.name),
         "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist(), strict=True)),
+        "joint_check_thresholds": vars(rt.joint_check),
         "corpus_checks": aggregate(src.results),
         "adversarial_checks": aggregate([r for *_, r in adv]) if adv else None,
         "sim_checks": sim,

@@ -224,7 +224,7 @@ def test_speed_suite_retarget(tiny_corpus, tmp_path, g1_mjcf):
     rows = {r["config"]: r for r in doc["result"]["rows"]}
     assert set(rows) == {"full", "baseline"}
     assert rows["full"]["collision_avoidance"] and not rows["baseline"]["collision_avoidance"]
-    assert rows["full"]["median_fps_cpu"] > 0 and rows["full"]["limit_violations"] == 0
+    assert rows["full"]["median_fps_cpu"] > 0 and rows["full"]["range_violations"] == 0
     assert (tmp_path / "results.json").exists() and (tmp_path / "REPORT.md").exists()
 
 
@@ -263,7 +263,8 @@ def test_temporal_filter_removes_source_jitter(g1_mjcf):
 def test_streaming_step_matches_clip(g1_mjcf, pelvis):
     rot, root = smooth_motion(SK, T=20, amp=0.3, only=ARMS)
     root = root + np.linspace(0, 0.2, 20)[:, None] * np.array([0, 0, 1.0])
-    rt = Retargeter(SK, RetargetConfig(pelvis=pelvis), mjcf=str(g1_mjcf))
+    # streaming is the causal mode; a clip's default whole-clip pass looks ahead (issue 27)
+    rt = Retargeter(SK, RetargetConfig(pelvis=pelvis, mode="causal"), mjcf=str(g1_mjcf))
     clip = rt.retarget(rot, root)
     rt.reset()
     streamed = np.stack([rt.step(rot[t], root[t]) for t in range(20)])

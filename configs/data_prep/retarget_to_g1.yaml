@@ -12,8 +12,21 @@ source_up: null           # null: detected from the root->head chain
 source_forward: null      # null: detected from ankle->toe, else hips x up
 source_scale: auto
 iterations: 1
+# solver (proact.robot.retarget): whole_clip looks ahead over the clip (an IK pass with the
+# range and collision bounds, then the nearest joint trajectory within every bound);
+# causal puts every bound in the per-frame IK, as streaming does
+mode: whole_clip
 collision_avoidance: true
-velocity_limits: true
+velocity_limits: true     # false: no velocity bound (the output is still counted against it)
+vel_fraction: 0.2         # the operating velocity limit, of the URDF motor maxima
+acc_limit: 80.0           # rad/s^2 per joint, null: off (the output is still counted, configs/robot/joint_check.yaml)
+vel_margin: 0.99          # whole_clip plans within this fraction of the velocity and acceleration bounds
+range_margin: 0.02        # rad kept inside each joint range
+min_distance: 0.01        # m kept between capsule proxies by the IK
+detection_distance: 0.08  # m: proxy pairs closer than this enter the IK
+max_penetration: 0.0      # m: the post-check repairs frames deeper than this
+limb_metric: true         # whole_clip weighs joint error by how much it turns the limbs
+limb_metric_eps: 0.2
 filter_cutoff_hz: null
 limb_threshold_deg: 25.0  # a limb whose p95 direction error exceeds this FAILs the report
 max_clips: null

@@ -38,7 +38,9 @@ from proact.errors import ConfigError
 from proact.eval.speed import limit_threads
 from proact.motion.representation import MotionFormat
 from proact.robot.retarget import RetargetConfig, Retargeter
+from proact.robot.retarget.report import output_violations
 from proact.robot.retarget.source import at_retarget_fps, auto_source_scale
+from proact.robot.retarget.violations import VIOLATION_KEYS
 
 DEFAULTS: dict[str, Any] = load_defaults("eval/speed_retarget")
 
@@ -46,6 +48,7 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "full": {},
     "baseline": {"collision_avoidance": False},
     "no_limits": {"collision_avoidance": False, "velocity_limits": False},
+    "causal": {"mode": "causal"},  # every bound in the per-frame IK, as streaming does
 }
 
 _W: dict[str, Any] = {}  # per-worker state
@@ -113,8 +116,7 @@ def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str
             "files": [c[0] for c in clips], "median_fps_wall": float(np.median(wall)),
             "median_fps_cpu": float(np.median(cpu)), "min_fps_cpu": float(np.min(cpu)),
             "ik_error_mean_mm": float(np.concatenate([r.ik_error for r in results]).mean() * 1000),
-            "limit_violations": sum(r.limit_violations for r in results),
-            "velocity_violations": sum(r.velocity_violations for r in results),
+            **output_violations(results),
             "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
             "collision_repairs": sum(r.collision_repairs for r in results),
             "qp_solves_per_frame": sum(r.qp_solves for r in results) / sum(r.frames for r in results),
@@ -137,8 +139,8 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             summary |= {"full_median_fps_cpu": by["full"]["median_fps_cpu"], "full_min_fps_cpu": by["full"]["min_fps_cpu"],
                         "meets_target_single_core_cpu": by["full"]["median_fps_cpu"] >= target}  # fmt: skip
         return {"rows": rows, "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
-                                          "median_fps_cpu", "min_fps_cpu", "ik_error_mean_mm", "limit_violations",
-                                          "velocity_violations", "min_self_distance_mm", "qp_solves_per_frame",
+                                          "median_fps_cpu", "min_fps_cpu", "ik_error_mean_mm", *VIOLATION_KEYS,
+                                          "min_self_distance_mm", "qp_solves_per_frame",
                                           "worst_limb_p95_deg"],
                 "summary": summary, "corpus": str(cfg["bvh"])}  # fmt: skip
     fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
@@ -181,8 +183,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             "median_fps_cpu": float(np.median(cpu)),
             f"throughput_fps_{workers}proc": throughput,
             "ik_error_mean_mm": float(err.mean() * 1000),
-            "limit_violations": sum(r.limit_violations for r in results),
-            "velocity_violations": sum(r.velocity_violations for r in results),
+            **output_violations(results),
             "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
             "collision_repairs": sum(r.collision_repairs for r in results),
         })  # fmt: skip
@@ -206,7 +207,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         "rows": rows,
         "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
                     "median_fps_cpu", f"throughput_fps_{int(cfg['workers'])}proc", "ik_error_mean_mm",
-                    "limit_violations", "velocity_violations", "min_self_distance_mm", "collision_repairs"],
+                    *VIOLATION_KEYS, "min_self_distance_mm", "collision_repairs"],
         "summary": summary,
         "corpus": str(cfg["corpus"]),
     }  # fmt: skip

@@ -69,6 +69,12 @@ class Thresholds:
     max_dialogue_not_delivered: int = 0
     max_locomotion_not_executed: int = 0
     max_plans_rejected_or_dropped: int = 0
+    # the motion the generator commanded (before the simulator's shaping), counted by the one
+    # joint check of every G1 motion (proact.robot.retarget.violations, configs/robot/joint_check.yaml)
+    max_commanded_range_violations: int = 0
+    max_commanded_vel_violations: int = 0
+    max_commanded_acc_violations: int = 0
+    max_commanded_self_contact_frames: int = 0
     # human vs robot bone direction (upper arm, forearm, thigh, shin), worst limb's p95; read
     # from a generator that retargets (RetargetedGenerator.limb_direction_p95_deg)
     max_limb_direction_p95_deg: float = 25.0
@@ -96,7 +102,15 @@ FIGURES: dict[str, str] = {
     "locomotion": "locomotion commands not executed",
     "plans_rejected_or_dropped": "plans or commands rejected or dropped",
     "limb_direction_p95": "worst limb direction p95 (deg)",
+    "commanded_range_violations": "commanded motion: joint-range violations (joint-frames, joint check)",
+    "commanded_vel_violations": "commanded motion: velocity violations (joint-steps, joint check)",
+    "commanded_acc_violations": "commanded motion: acceleration violations (joint-frames, joint check)",
+    "commanded_self_contact_frames": "commanded motion: self-contact frames (joint check)",
 }
+
+#: figure id -> the key of count_joint_violations it reads
+_COMMANDED = {"commanded_range_violations": "range_violations", "commanded_vel_violations": "velocity_violations",
+              "commanded_acc_violations": "acc_violations", "commanded_self_contact_frames": "self_contact_frames"}
 
 
 @dataclass
@@ -114,6 +128,7 @@ class SimSink:
     times: list[float] = field(default_factory=list)
     bodies: list[np.ndarray] = field(default_factory=list)
     commands: list[tuple[float, dict, str]] = field(default_factory=list)
+    commanded: list[np.ndarray] = field(default_factory=list)  # (23,) per frame, as the sim plays it, unclipped
     _pending: deque = field(default_factory=deque)
     _body_ids: Any = None
     _started: bool = False
@@ -142,6 +157,9 @@ class SimSink:
                 self.commands.append((tc, cmd, "accepted"))
             except (LocomotionBusy, LocomotionError) as exc:
                 self.commands.append((tc, cmd, f"rejected: {exc}"))
+        played = self.sim.stand.copy()  # the legs are held standing, the upper body follows the frame
+        played[self.sim.upper] = q[self.sim.upper]
+        self.commanded.append(played)
         self.sim.step_frame(q)
         self.times.append(t)
         if self.record_bodies:
@@ -251,6 +269,8 @@ def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds, *, ex: dict | 
         ("limb_direction_p95", _worst(list(limb_p95.values())) if isinstance(limb_p95, dict) else None,
          th.max_limb_direction_p95_deg, "<="),
     ]
+    cj = sim_summary.get("commanded_joint_check") if have_frames else None
+    rows += [(fid, cj.get(key) if cj else None, getattr(th, f"max_{fid}"), "<=") for fid, key in _COMMANDED.items()]
     out = []
     for fid, value, limit, op in rows:
         row: dict[str, Any] = {"id": fid, "check": FIGURES[fid], "limit": float(limit), "op": op}
@@ -480,6 +500,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     rt = runtime.run()
     sim_report = sim.report()
     sim_summary, rt_summary = sim_report.summary(), rt.summary()
+    sim_summary["commanded_joint_check"] = commanded_joint_check(sim, sim_sink.commanded)
     ex = exercised(sim_summary, rt_summary, sim_sink.commands)
     limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
     checks = evaluate(sim_summary, rt_summary, th, ex=ex, limb_p95=limb_p95, waive=waive)
@@ -503,6 +524,22 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))
     (out / "REPORT.md").write_text(to_markdown(res))
     return res
+
+
+def commanded_joint_check(sim: Any, commanded: list[np.ndarray]) -> dict | None:
+    """:func:`proact.robot.retarget.violations.count_joint_violations` of the frames the sim was
+    sent (``commanded``, (23,) each, at 30 fps), the self-distances by forward kinematics of
+    those frames on a copy of the sim's model; None when no frame was sent."""
+    from proact._lazy import require
+    from proact.robot.retarget.violations import JointCheck, count_joint_violations, self_distances
+
+    mujoco = require("mujoco", "the deployment check")
+    if not commanded:
+        return None
+    g = sim.g1
+    q = np.stack(commanded)
+    dist = self_distances(g, mujoco.MjData(g.model), q) if g.proxy_pairs else None
+    return count_joint_violations(q, g.q_lower, g.q_upper, g.vel_limit, FPS, JointCheck.load(), dist)
 
 
 def thresholds_from(d: dict | None) -> Thresholds:

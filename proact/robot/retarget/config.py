@@ -28,6 +28,18 @@ class RetargetConfig:
     posture_cost: float = 0.05
     damping: float = 1e-3
     velocity_limits: bool = True
+    # "whole_clip": an IK pass with the range and collision bounds, then the joint
+    # trajectory nearest it within every bound over the whole clip (look-ahead, see
+    # proact.robot.retarget.smooth); "causal": every bound in the per-frame IK (streaming)
+    mode: str = "whole_clip"
+    vel_margin: float = 0.99  # the whole-clip pass plans within this fraction of the velocity/acc bounds
+    smooth_tol: float = 1e-4  # rad, the whole-clip pass's residual
+    smooth_max_iter: int = 400
+    smooth_rho: float = 3.0  # the ADMM penalty (convergence speed only, not the solution)
+    # weigh the whole-clip pass's joint error by how much it turns the limbs (see
+    # Retargeter._limb_metric); eps (per rad^2) keeps joints that turn no bone in place
+    limb_metric: bool = True
+    limb_metric_eps: float = 0.2
     vel_fraction: float = 0.2  # of the URDF motor maxima (see proact.robot.g1)
     # per-joint acceleration bound on the output (rad/s^2, None: off): without it the IK
     # answers fast source strokes with velocity spikes no PD-tracked arm can follow
@@ -73,13 +85,14 @@ class RetargetResult:
     limit_clips: int  # joint values clipped back into range by the post-check
     velocity_clips: int  # joint steps clipped to vmax / 30 by the post-check
     collision_repairs: int  # frames pulled back towards the previous frame
-    limit_violations: int  # after the post-check (must be 0)
-    velocity_violations: int  # after the post-check, frames >= 1 (must be 0)
-    collision_frames: int  # frames with min distance < 0
+    # measured on the output angles (count_joint_violations), whatever the solver settings
+    limit_violations: int  # joint-frames outside the range
+    velocity_violations: int  # joint-steps over vel_factor x the operating limit
+    collision_frames: int  # frames with min proxy distance < contact_distance_m
     max_penetration: float  # m (0 if none)
     seconds: float
     cpu_seconds: float = 0.0  # process CPU time (what one free core would take)
-    acc_violations: int = 0  # joint-frames above acc_limit (the bound relaxed or a repair)
+    acc_violations: int = 0  # joint-frames above the joint check's acceleration threshold
     acc_relaxed: int = 0  # solves where the acceleration bound had to be dropped
     max_acc: float = 0.0  # rad/s^2
     qp_solves: int = 0  # QP solves over the clip (the first frame takes first_frame_iterations)
@@ -92,6 +105,10 @@ class RetargetResult:
     human_limb_dirs: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
     robot_limb_dirs: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
     limb_threshold_deg: float = DEFAULT_THRESHOLD_DEG
+    # count_joint_violations of the output (proact.robot.retarget.violations)
+    joint_check: dict[str, Any] = field(default_factory=dict)
+    smooth_iterations: int = 0  # of the whole-clip pass (0: causal)
+    smooth_residual: float = 0.0  # rad
 
     @property
     def limb_errors(self) -> dict[str, np.ndarray]:

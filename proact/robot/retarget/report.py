@@ -17,6 +17,7 @@ from proact.robot.limbs import summarize_limb_errors
 from proact.robot.retarget.adversarial import adversarial_motion
 from proact.robot.retarget.config import RetargetResult
 from proact.robot.retarget.solver import Retargeter
+from proact.robot.retarget.violations import VIOLATION_KEYS, violation_reasons
 from proact.robot.sim import SimG1
 
 
@@ -99,6 +100,8 @@ def aggregate(results: list[Any]) -> dict[str, Any]:
         "frames_penetrating_over_5mm": int((dist < -0.005).sum()),
         "max_penetration_m": float(max(r.max_penetration for r in results)),
         "acc_violations": sum(r.acc_violations for r in results),
+        "self_contact_frames": sum(r.collision_frames for r in results),
+        "max_vel_ratio": float(max(r.joint_check.get("max_vel_ratio", 0.0) for r in results)),
         "acc_bound_relaxed_solves": sum(r.acc_relaxed for r in results),
         "max_acc_rad_s2": float(max(r.max_acc for r in results)),
     }  # fmt: skip
@@ -122,14 +125,17 @@ def sim_check(results: list[Any], n: int, mjcf: Any) -> dict[str, Any] | None:
     return out
 
 
+def output_violations(results: list[Any]) -> dict[str, int]:
+    """The joint check's counts (:func:`proact.robot.retarget.violations.count_joint_violations`,
+    measured on each clip's output) summed over ``results``."""
+    return {k: sum(int(r.joint_check[k]) for r in results) for k in VIOLATION_KEYS}
+
+
 def report_verdict(rt: Any, results: list[Any], limb: dict[str, Any]) -> tuple[str, list[str]]:
-    """PASS only when the limb check, the side check and every violation count pass."""
+    """PASS only when the limb check, the side check and every count of the joint check
+    (range, velocity, acceleration, self-contact, measured on the output) pass."""
     why = list(limb["failures"]) + list(rt.side_problems) + list(rt.axes_problems)
-    for key, label in (("limit_violations", "joint-limit violations"), ("velocity_violations", "velocity violations"),
-                       ("collision_frames", "self-contact frames")):  # fmt: skip
-        n = sum(getattr(r, key) for r in results)
-        if n:
-            why.append(f"{n} {label}")
+    why += violation_reasons(output_violations(results))
     return ("FAIL" if why else "PASS"), why
 
 
@@ -183,6 +189,12 @@ def report_markdown(res: dict[str, Any], rt: Retargeter, source: str, renders: l
              f"pelvis {cfg.pelvis}, {cfg.iterations} QP solve(s)/frame, velocity limits "
              f"{'on' if cfg.velocity_limits else 'off'}, collision avoidance {'on' if cfg.collision_avoidance else 'off'}, "
              f"source_scale {cfg.source_scale:g}. Model {res['g1_model']}.", "",
+             f"Solver: mode {cfg.mode}, acceleration bound {cfg.acc_limit if cfg.acc_limit is not None else 'off'} rad/s^2, "
+             f"range margin {cfg.range_margin:g} rad. Joint check on the output, whatever the solver settings "
+             f"(configs/robot/joint_check.yaml): range beyond {rt.joint_check.range_tol_rad:g} rad, velocity over "
+             f"{rt.joint_check.vel_factor:g} x the operating limit, acceleration over "
+             f"{rt.joint_check.acc_factor * rt.joint_check.acc_limit_rad_s2:g} rad/s^2, self-contact below "
+             f"{rt.joint_check.contact_distance_m:g} m.", "",
              f"Axes: {rt.axes.describe()}."
              + (f" **{'; '.join(rt.axes_problems)}**" if rt.axes_problems else " The rest skeleton stands and faces +x."), "",
              f"Side check: {'; '.join(rt.side_problems) if rt.side_problems else 'every mapped left joint lies on the left'}.", "",

@@ -19,8 +19,10 @@ from proact.robot.limbs import bone_directions, limb_direction_errors
 from proact.robot.retarget.box_limit import joint_box_limit
 from proact.robot.retarget.config import RetargetConfig, RetargetResult
 from proact.robot.retarget.geometry import rot_z
+from proact.robot.retarget.smooth import SmoothStats, feasible_trajectory
 from proact.robot.retarget.source import at_retarget_fps
 from proact.robot.retarget.targets import TargetBuilder
+from proact.robot.retarget.violations import JointCheck, count_joint_violations
 
 
 class Retargeter(TargetBuilder):
@@ -30,6 +32,9 @@ class Retargeter(TargetBuilder):
         cfg = cfg or RetargetConfig()
         self.mink = require("mink", "G1 retargeting")
         super().__init__(skeleton, cfg, mjcf)
+        if cfg.mode not in ("whole_clip", "causal"):
+            raise ConfigError(f"mode must be 'whole_clip' or 'causal', got {cfg.mode!r}")
+        self.joint_check = JointCheck.load()
         self._setup_ik()
         self.reset()
 
@@ -179,48 +184,53 @@ class Retargeter(TargetBuilder):
         self.n_solves = 0  # QP solves (mink.solve_ik calls), relaxations included
         self.frame = 0
 
-    def _step(self, tp: np.ndarray, tr: np.ndarray) -> tuple[np.ndarray, float, str, np.ndarray]:
+    def _step(self, tp: np.ndarray, tr: np.ndarray, bounded: bool = True) -> tuple[np.ndarray, float, str, np.ndarray]:
         """Solve one frame from targets (K,3), (K,3,3); post-check; returns the full
-        qpos, the smallest proxy distance (m), its pair and the robot frame positions (K,3)."""
+        qpos, the smallest proxy distance (m), its pair and the robot frame positions (K,3).
+        ``bounded=False``: no velocity or acceleration bound (the whole clip's first pass)."""
         g, cfg = self.g1, self.cfg
         qadr, lo, hi = g.qadr, g.q_lower, g.q_upper
         prev_q = self._prev_q
-        data = self.config.data
-        anchor_q = self.q_stand if prev_q is None else prev_q
         box = self.joint_box
         box.lo = box.hi = None
-        box.velocity = cfg.velocity_limits and prev_q is not None  # the first frame starts from standing
-        if cfg.acc_limit is not None:
-            if prev_q is not None:  # frame step within prev_step +- a dt^2, split over the iterations
-                qj_now = prev_q[qadr]
-                amax_step = float(cfg.acc_limit or 0.0) / FPS**2  # change of the per-frame step
-                # widened where the joint range ends sooner than the joint can brake,
-                # so the box never contradicts the ConfigurationLimit
-                m_ = cfg.range_margin
-                up, dn = 0.9 * (hi - m_ - qj_now), 0.9 * (lo + m_ - qj_now)
-                box.lo = np.minimum(self._prev_step - amax_step, up) / cfg.iterations
-                box.hi = np.maximum(self._prev_step + amax_step, dn) / cfg.iterations
-        if prev_q is None:
-            self._solve_frame(tp, tr, cfg.first_frame_iterations, self.limits)
-        else:
-            self._solve_frame(tp, tr, cfg.iterations, self.limits)
-        q = self.config.q.copy()
+        # the first frame starts from standing
+        box.velocity = bounded and cfg.velocity_limits and prev_q is not None
+        if bounded and cfg.acc_limit is not None and prev_q is not None:
+            # frame step within prev_step +- a dt^2, split over the iterations
+            qj_now = prev_q[qadr]
+            amax_step = float(cfg.acc_limit) / FPS**2  # change of the per-frame step
+            # widened where the joint range ends sooner than the joint can brake,
+            # so the box never contradicts the ConfigurationLimit
+            m_ = cfg.range_margin
+            up, dn = 0.9 * (hi - m_ - qj_now), 0.9 * (lo + m_ - qj_now)
+            box.lo = np.minimum(self._prev_step - amax_step, up) / cfg.iterations
+            box.hi = np.maximum(self._prev_step + amax_step, dn) / cfg.iterations
+        iters = cfg.first_frame_iterations if prev_q is None else cfg.iterations
+        self._solve_frame(tp, tr, iters, self.limits)
+        return self._post_check(self.config.q.copy(), bounded and cfg.velocity_limits)
+
+    def _post_check(self, q: np.ndarray, velocity: bool) -> tuple[np.ndarray, float, str, np.ndarray]:
+        """Accept the full qpos ``q`` as the next output frame: clip it to the joint range,
+        its step to ``vmax / 30`` (``velocity``), and pull a frame whose proxies penetrate
+        deeper than ``max_penetration`` back towards the previous frame (the standing pose
+        for the first) by bisection; every correction is counted. Returns what :meth:`_step` does."""
+        g, cfg = self.g1, self.cfg
+        qadr, prev_q, data = g.qadr, self._prev_q, self.config.data
+        anchor_q = self.q_stand if prev_q is None else prev_q
         qj = q[qadr]
-        clipped = np.clip(qj, lo, hi)
+        clipped = np.clip(qj, g.q_lower, g.q_upper)
         self.n_lim += int((np.abs(clipped - qj) > 1e-9).sum())
         qj = clipped
-        if prev_q is not None and cfg.velocity_limits:
+        if prev_q is not None and velocity:
             vstep = g.vel_limit / FPS
             step = np.clip(qj - prev_q[qadr], -vstep, vstep)
             self.n_vel += int((np.abs(prev_q[qadr] + step - qj) > 1e-9).sum())
             qj = prev_q[qadr] + step
-        if np.any(qj != q[qadr]):  # the solver's own state is current otherwise
-            q[qadr] = qj
+        q[qadr] = qj
+        if not np.array_equal(q, data.qpos):  # the solver's own state is current otherwise
             self.config.update(q)
         dmin, i = g.closest_pair(data)
         if dmin < -cfg.max_penetration:
-            # bisect back towards the previous frame (the standing pose for the first
-            # frame), which was clear
             good, bad = 0.0, 1.0
             for _ in range(12):
                 mid = 0.5 * (good + bad)
@@ -280,7 +290,11 @@ class Retargeter(TargetBuilder):
     def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray, progress: bool | str = False) -> RetargetResult:
         """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip.
 
-        ``progress``: a tqdm bar over frames (a string names it)."""
+        ``mode="whole_clip"``: an IK pass with the joint range and collision avoidance only,
+        :func:`proact.robot.retarget.smooth.feasible_trajectory` over the whole clip, then
+        the post-check on every frame of that trajectory; ``"causal"``: every bound in the
+        per-frame IK (what :meth:`step` does). ``progress``: a tqdm bar over frames (a
+        string names it)."""
         rotmats = np.asarray(rotmats, dtype=np.float64)
         root_pos = np.asarray(root_pos, dtype=np.float64)
         J = self.skeleton.num_joints
@@ -291,52 +305,128 @@ class Retargeter(TargetBuilder):
         if not (np.isfinite(rotmats).all() and np.isfinite(root_pos).all()):
             raise RetargetError("source motion contains NaN/Inf")
         t0, c0 = time.perf_counter(), time.process_time()
-        g, cfg = self.g1, self.cfg
         tp, tr = self.targets(rotmats, root_pos)
-        T = len(tp)
-        lo, hi = g.q_lower, g.q_upper
-        angles = np.zeros((T, 23))
-        roots = np.zeros((T, 3))
-        err = np.zeros(T)
-        err_max = np.zeros(T)
-        min_d = np.zeros(T)
-        closest: list[str] = []
-        rpos = np.zeros_like(tp)
-        human_pos = self.last_human_pos
-        pelvis_rot = np.zeros((T, 3, 3))
-        self.reset()
-        data = self.config.data
-        frames: Any = range(T)
+        frames: Any = range(len(tp))
         if progress:
             from tqdm import tqdm
 
             frames = tqdm(frames, desc=progress if isinstance(progress, str) else "retarget", unit="frame")
+        self.reset()
+        whole = self.cfg.mode == "whole_clip"
+        rec, jac = self._new_record(len(tp), tp), []
         for t in frames:
-            q, dmin, pair, rp = self._step(tp[t], tr[t])
-            min_d[t] = dmin
-            closest.append(pair)
-            rpos[t] = rp
-            e = np.linalg.norm(rp[self.pos_tracked] - tp[t, self.pos_tracked], axis=1)
-            err[t], err_max[t] = e.mean(), e.max()
-            angles[t] = q[g.qadr]
-            roots[t] = data.xpos[self._pelvis_id]
-            pelvis_rot[t] = self._pelvis_rot()
-        seconds, cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
-        vstep = g.vel_limit / FPS
-        lim_v = int(((angles < lo - 1e-9) | (angles > hi + 1e-9)).sum())
-        vel_v = int((np.abs(np.diff(angles, axis=0)) > vstep + 1e-9).sum()) if cfg.velocity_limits else 0
-        acc = np.abs(np.diff(angles, 2, axis=0)) * FPS**2
-        acc_v = int((acc > cfg.acc_limit + 1e-6).sum()) if cfg.acc_limit is not None and T > 2 else 0
-        pen = float(max(0.0, -min_d.min()))
+            self._keep(rec, t, self._step(tp[t], tr[t], bounded=not whole))
+            if whole and self.cfg.limb_metric:
+                jac.append(self._limb_jacobians())
+        smooth = None
+        if whole:
+            smooth = self._whole_clip(rec, np.stack(jac) if jac else None)
+        e = np.linalg.norm(rec["rpos"][:, self.pos_tracked] - tp[:, self.pos_tracked], axis=2)
+        rec["err"], rec["err_max"] = e.mean(axis=1), e.max(axis=1)
+        return self._result(rec, tp, time.perf_counter() - t0, time.process_time() - c0, smooth)
+
+    def _limb_jacobians(self) -> np.ndarray:
+        """(L,3,23) the derivative of each limb's unit bone direction ``u = b / |b|`` (the
+        limbs of :attr:`limb_pairs`, in order) with respect to the joint angles, at the
+        solver's current configuration: ``du/dq = (I - u u') (J_child - J_anchor) / |b|``
+        with ``J`` MuJoCo's translational Jacobians of the two frames."""
+        mujoco, m, d, g = self.mujoco, self.g1.model, self.config.data, self.g1
+        if not hasattr(self, "_jac_frames"):
+            pairs = np.array(list(self.limb_pairs.values()), dtype=int).reshape(-1, 2)
+            uniq, inv = np.unique(pairs, return_inverse=True)
+            self._jac_frames = [(ROBOT_FRAMES[self.frame_names[k]][0] == "site", self._frame_id(k)) for k in uniq]
+            self._jac_pairs = inv.reshape(-1, 2)
+            self._jac_buf = np.zeros((len(uniq), 3, m.nv))
+        buf = self._jac_buf
+        for n, (is_site, i) in enumerate(self._jac_frames):
+            (mujoco.mj_jacSite if is_site else mujoco.mj_jacBody)(m, d, buf[n], None, i)
+        pos = np.array([(d.site_xpos if s_ else d.xpos)[i] for s_, i in self._jac_frames])
+        jp = buf[:, :, g.dadr]
+        a, b = self._jac_pairs[:, 0], self._jac_pairs[:, 1]
+        bone = pos[b] - pos[a]
+        length = np.maximum(np.linalg.norm(bone, axis=1), 1e-9)
+        u = bone / length[:, None]
+        proj = (np.eye(3) - u[:, :, None] * u[:, None, :]) / length[:, None, None]
+        return proj @ (jp[b] - jp[a])
+
+    def _frame_id(self, k: int) -> int:
+        f, m = self.frame_names[k], self.g1.model
+        return int(m.site(f).id if ROBOT_FRAMES[f][0] == "site" else m.body(f).id)
+
+    def _limb_metric(self, jac: np.ndarray) -> list[tuple[list[int], np.ndarray]]:
+        """The whole-clip pass's metric from the limb Jacobians ``jac`` (T,L,3,23): per side and
+        chain (arm: shoulder and elbow joints; leg: hip and knee joints), ``H_t = sum over the
+        chain's limbs J' J + limb_metric_eps I`` on the chain's joints, so the pass trades one
+        joint's lag against another where they move the same bone."""
+        names, limbs = self.g1.joint_names, list(self.limb_pairs)
+        groups = []
+        for side in ("left", "right"):
+            for joints, bones in ((("shoulder", "elbow"), ("upper_arm", "forearm")), (("hip", "knee"), ("thigh", "shin"))):
+                cols = [i for i, n in enumerate(names) if n.startswith(side) and any(f"_{j}_" in n for j in joints)]
+                rows = [k for k, n in enumerate(limbs) if n.startswith(side) and any(n.endswith(b) for b in bones)]
+                if not cols or not rows:
+                    continue
+                Jg = jac[:, rows][..., cols].reshape(len(jac), -1, len(cols))
+                H = np.einsum("tki,tkj->tij", Jg, Jg) + self.cfg.limb_metric_eps * np.eye(len(cols))
+                groups.append((cols, H))
+        return groups
+
+    def _whole_clip(self, rec: dict[str, Any], jac: np.ndarray | None) -> SmoothStats:
+        """The first pass's record -> the output's, in place: the joints replaced by the
+        nearest trajectory within the range (less ``range_margin``), ``vel_margin`` x the
+        operating velocity and ``acc_limit`` (each bound off when its switch is; the metric
+        from the limb Jacobians ``jac`` (T,L,3,23), see :meth:`_limb_metric`), then every
+        frame through :meth:`_post_check`."""
+        g, cfg = self.g1, self.cfg
+        v = cfg.vel_margin * g.vel_limit / FPS if cfg.velocity_limits else None
+        a = cfg.vel_margin * cfg.acc_limit / FPS**2 if cfg.acc_limit is not None else None
+        lo, hi = g.q_lower + cfg.range_margin, g.q_upper - cfg.range_margin
+        metric = self._limb_metric(jac) if jac is not None else None
+        qs = rec["qpos"]
+        qj, stats = feasible_trajectory(qs[:, g.qadr], lo, hi, v, a, metric=metric, rho=cfg.smooth_rho, tol=cfg.smooth_tol,
+                                        max_iter=cfg.smooth_max_iter)  # fmt: skip
+        n_solves, counts = self.n_solves, (self.n_lim, self.n_rep)
+        self.reset()  # the post-check's counters and history start again on the output
+        self.n_solves = n_solves
+        self.n_lim, self.n_rep = counts
+        for t in range(len(qs)):
+            q = qs[t].copy()
+            q[g.qadr] = qj[t]
+            self._keep(rec, t, self._post_check(q, cfg.velocity_limits))
+        return stats
+
+    def _new_record(self, T: int, tp: np.ndarray) -> dict[str, Any]:
+        """Per-frame arrays of a clip's output: full qpos, robot frame positions (like ``tp``
+        (T,K,3)), pelvis position and rotation, closest proxy distance and pair."""
+        return {"qpos": np.zeros((T, self.g1.model.nq)), "rpos": np.zeros_like(tp), "roots": np.zeros((T, 3)),
+                "pelvis_rot": np.zeros((T, 3, 3)), "min_d": np.zeros(T), "closest": [""] * T}  # fmt: skip
+
+    def _keep(self, rec: dict[str, Any], t: int, step: tuple[np.ndarray, float, str, np.ndarray]) -> None:
+        """Frame ``t`` of the record from a :meth:`_post_check` return (the solver's state is that frame)."""
+        rec["qpos"][t], rec["min_d"][t], rec["closest"][t], rec["rpos"][t] = step
+        rec["roots"][t] = self.config.data.xpos[self._pelvis_id]
+        rec["pelvis_rot"][t] = self._pelvis_rot()
+
+    def _result(self, rec: dict[str, Any], tp: np.ndarray, seconds: float, cpu_seconds: float,
+                smooth: SmoothStats | None) -> RetargetResult:  # fmt: skip
+        """The clip's :class:`RetargetResult`: violations measured on the output angles by
+        :func:`proact.robot.retarget.violations.count_joint_violations`."""
+        g, cfg = self.g1, self.cfg
+        angles = rec["qpos"][:, g.qadr]
+        check = count_joint_violations(angles, g.q_lower, g.q_upper, g.vel_limit, FPS, self.joint_check, rec["min_d"])
         return RetargetResult(
-            angles=angles, root_pos=roots, ik_error=err, ik_error_max=err_max, min_self_distance=min_d,
-            closest_pair=closest, limit_clips=self.n_lim, velocity_clips=self.n_vel, collision_repairs=self.n_rep,
-            limit_violations=lim_v, velocity_violations=vel_v, collision_frames=int((min_d < 0).sum()),
-            acc_violations=acc_v, acc_relaxed=self.acc_relaxed, qp_solves=self.n_solves, max_acc=float(acc.max()) if T > 2 else 0.0,
-            max_penetration=pen, seconds=seconds, cpu_seconds=cpu_seconds, target_pos=tp, robot_pos=rpos, frame_names=list(self.frame_names),
-            human_limb_dirs=bone_directions(human_pos, self.limb_pairs),
-            robot_limb_dirs=bone_directions(self._robot_pelvis_frame(rpos, pelvis_rot), self.limb_pairs),
-            limb_threshold_deg=cfg.limb_threshold_deg,
+            angles=angles, root_pos=rec["roots"], ik_error=rec["err"], ik_error_max=rec["err_max"],
+            min_self_distance=rec["min_d"], closest_pair=rec["closest"], limit_clips=self.n_lim,
+            velocity_clips=self.n_vel, collision_repairs=self.n_rep,
+            limit_violations=check["range_violations"], velocity_violations=check["velocity_violations"],
+            collision_frames=check["self_contact_frames"], acc_violations=check["acc_violations"],
+            acc_relaxed=self.acc_relaxed, qp_solves=self.n_solves, max_acc=check["max_acc_rad_s2"],
+            max_penetration=float(max(0.0, -rec["min_d"].min())), seconds=seconds, cpu_seconds=cpu_seconds,
+            target_pos=tp, robot_pos=rec["rpos"], frame_names=list(self.frame_names),
+            human_limb_dirs=bone_directions(self.last_human_pos, self.limb_pairs),
+            robot_limb_dirs=bone_directions(self._robot_pelvis_frame(rec["rpos"], rec["pelvis_rot"]), self.limb_pairs),
+            limb_threshold_deg=cfg.limb_threshold_deg, joint_check=check,
+            smooth_iterations=smooth.iterations if smooth else 0, smooth_residual=smooth.residual if smooth else 0.0,
         )  # fmt: skip
 
     def retarget_vectors(self, x: np.ndarray, motion_format: Any) -> RetargetResult:
