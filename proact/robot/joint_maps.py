@@ -5,30 +5,39 @@ plus ``hip_joints`` (left, right), the two joints whose left-right axis gives th
 pelvis heading. A map without leg frames is an upper-body-only map; its heading then
 comes from ``hip_joints`` if given, else from the mapped shoulders.
 
-Presets (:data:`PRESETS`) are detected from the names, any ``prefix:`` (Mixamo's
-``mixamorig:``, MotionBuilder's ``Character1:``) stripped before matching:
+Presets (:data:`PRESETS`) are detected from the names, case-insensitively, any ``prefix:``
+(Mixamo's ``mixamorig:``, MotionBuilder's ``Character1:``) stripped before matching:
 
-==================  ==========================  ==========================================
-preset              arm / leg joints            where the names come from
-==================  ==========================  ==========================================
-synthetic           {S}Shoulder/Elbow/Hand      proact.motion.skeleton.synthetic_skeleton
-seg51               {S}Shoulder/Elbow/Finger2   the SeG-51 release layout (no hand joint)
-shoulder_elbow      {S}Shoulder/Elbow/Wrist,    e.g. 20tab/bvh-python's mocapbank file
+==================  ==========================  =============================  ====================================
+preset              arm / leg joints            where the names come from      example file name
+==================  ==========================  =============================  ====================================
+synthetic           {S}Shoulder/Elbow/Hand      proact's synthetic skeleton    ``data/synthdyad`` clips
+seg51               {S}Shoulder/Elbow/Finger2   the SeG-51 release layout      ``bvh/<LABEL>-<k>.bvh``
+shoulder_elbow      {S}Shoulder/Elbow/Wrist,    20tab/bvh-python's mocapbank   ``mocapbank.bvh``
                     {S}Hip/Knee/Ankle
-beat                {S}Arm/ForeArm/Hand,        BEAT/BEAT2 (Axis Neuron): Spine..Spine3,
-                    {S}UpLeg/Leg/Foot           Neck1, {S}ForeFoot/{S}ToeBase
-lafan1              same                        Ubisoft LAFAN1: Spine2, {S}Toe
-cmu                 same                        CMU/ASF conversions: LHipJoint, LowerBack,
-                                                Spine1
-mixamo              same                        ``mixamorig:`` prefix
-arm_forearm         same                        any other file with these limb names
-==================  ==========================  ==========================================
+beat                {S}Arm/ForeArm/Hand,        BEAT/BEAT2 (Axis Neuron):      ``1_wayne_0_1_1.bvh``
+                    {S}UpLeg/Leg/Foot           Spine..Spine3, Neck1
+lafan1              same                        Ubisoft LAFAN1: Spine2,        ``aiming1_subject1.bvh``
+                                                {S}Toe
+cmu                 same                        CMU/ASF conversions:           ``12_01.bvh``
+                                                LHipJoint, LowerBack, Spine1
+mixamo              same                        ``mixamorig:`` prefix          ``Walking.bvh`` (a Mixamo export)
+poser               {s}Shldr/ForeArm/Hand,      Poser/DAZ names (hip,          ``01_01.bvh`` (a DAZ-friendly CMU
+                    {s}Thigh/Shin/Foot          abdomen, chest, {s}Collar)     conversion), three.js examples
+arm_forearm         same as beat                any other file with these      ``AV_8Walk_Meredith.bvh`` (PyMO)
+                                                limb names
+==================  ==========================  =============================  ====================================
 
-``{S}`` is ``Left``/``Right``. In the ``Arm/ForeArm`` family ``{S}Shoulder`` is the
-clavicle, in the ``Shoulder/Elbow`` family it is the upper arm; the presence of
-``{S}Elbow`` decides. The chest (``torso_link``) is the nearest common ancestor of the
-two upper arms, so Spine1 (CMU), Spine2 (LAFAN1, Mixamo), Spine3 (BEAT) or Chest2
-(SeG, mocapbank) come out without a list per convention.
+``{S}`` is ``Left``/``Right``, ``{s}`` ``l``/``r``; ``LEFTARM``, ``leftarm`` and
+``mixamorig:leftarm`` all match ``LeftArm``. In the ``Arm/ForeArm`` family ``{S}Shoulder``
+is the clavicle, in the ``Shoulder/Elbow`` family it is the upper arm; the presence of
+``{S}Elbow`` decides. The chest (``torso_link``) is the nearest common ancestor of the two
+upper arms, so Spine1 (CMU), Spine2 (LAFAN1, Mixamo), Spine3 (BEAT), chest (Poser) or
+Chest2 (SeG, mocapbank) come out without a list per convention.
+
+A skeleton no preset fits gets a :class:`~proact.errors.RetargetError` naming the closest
+preset: the one with the fewest differences, each missing joint and a missing required
+prefix counting one.
 
 Map files (JSON, or YAML when PyYAML is installed)::
 
@@ -76,7 +85,6 @@ ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
 }
 MAP_FIELDS: tuple[str, ...] = tuple(ROBOT_FRAMES)
 LEG_FRAMES = tuple(f"{s}_{j}" for s in ("left", "right") for j in ("hip_roll_link", "knee_link", "ankle_roll_link"))
-_SIDES = ("Left", "Right")
 _LIMB_FRAMES = ("shoulder_roll_link", "elbow_link", "palm", "hip_roll_link", "knee_link", "ankle_roll_link")
 
 
@@ -87,6 +95,7 @@ class _Preset:
     prefix: str | None = None  # required prefix (lower case), e.g. "mixamorig"
     pelvis: str = "Hips"
     head: str = "Head"
+    sides: tuple[str, str] = ("Left", "Right")  # what {S} stands for
 
 
 _AF = ("{S}Arm", "{S}ForeArm", "{S}Hand", "{S}UpLeg", "{S}Leg", "{S}Foot")
@@ -98,6 +107,8 @@ PRESETS: dict[str, _Preset] = {
     "beat": _Preset(_AF, ("Spine3", "Neck1")),
     "lafan1": _Preset(_AF, ("Spine2", "{S}Toe")),
     "cmu": _Preset(_AF, ("LowerBack", "Spine1")),
+    "poser": _Preset(("{S}Shldr", "{S}ForeArm", "{S}Hand", "{S}Thigh", "{S}Shin", "{S}Foot"), ("abdomen", "chest"),
+                     pelvis="hip", head="head", sides=("l", "r")),
     "arm_forearm": _Preset(_AF),
 }
 
@@ -144,29 +155,32 @@ def _common_ancestor(skeleton: Any, a: int, b: int) -> int:
 
 
 def _try_preset(skeleton: Any, name: str, p: _Preset) -> tuple[dict[str, str] | None, list[str]]:
-    """(map, []) when the skeleton has every joint of preset ``p``, else (None, missing)."""
+    """(map, []) when the skeleton has every joint of preset ``p`` (names compared without
+    case), else (None, what differs: each missing joint, a missing required prefix)."""
     prefix = _prefix_of(skeleton.names)
+    missing = []
     if p.prefix is not None and prefix.rstrip(":").lower() != p.prefix:
-        return None, [f"prefix {p.prefix}:"]
-    short = {_strip(n): n for n in skeleton.names}
-    missing = [s.format(S=S) for s in p.signature for S in _SIDES if s.format(S=S) not in short]
+        missing.append(f"prefix {p.prefix}:")
+    short = {_strip(n).lower(): n for n in skeleton.names}
+    left, right = p.sides
+    missing += [s.format(S=S) for s in p.signature for S in p.sides if s.format(S=S).lower() not in short]
     m: dict[str, str] = {}
     for fld, want in (("pelvis", p.pelvis), ("head", p.head)):
-        if want in short:
-            m[fld] = short[want]
+        if want.lower() in short:
+            m[fld] = short[want.lower()]
         else:
             missing.append(want)
-    for S in _SIDES:
+    for S, side in ((left, "left"), (right, "right")):
         for frame, pat in zip(_LIMB_FRAMES, p.limbs, strict=True):
             j = pat.format(S=S)
-            if j in short:
-                m[f"{S.lower()}_{frame}"] = short[j]
+            if j.lower() in short:
+                m[f"{side}_{frame}"] = short[j.lower()]
             else:
                 missing.append(j)
     if missing:
         return None, sorted(set(missing))
     # in the Arm/ForeArm family a {S}Elbow joint means the names are the other family
-    if "ForeArm" in p.limbs[1] and ("LeftElbow" in short or "RightElbow" in short):
+    if "ForeArm" in p.limbs[1] and ("leftelbow" in short or "rightelbow" in short):
         return None, ["(has LeftElbow: Shoulder/Elbow naming)"]
     la, ra = skeleton.index(m["left_shoulder_roll_link"]), skeleton.index(m["right_shoulder_roll_link"])
     m["torso_link"] = skeleton.names[_common_ancestor(skeleton, la, ra)]
@@ -201,7 +215,7 @@ def preset_map(skeleton: Any, name: str) -> dict[str, str]:
     if m is None:
         # the signature only chooses between presets; a named preset needs its joints
         p = PRESETS[name]
-        m, missing = _try_preset(skeleton, name, _Preset(p.limbs, (), p.prefix, p.pelvis, p.head))
+        m, missing = _try_preset(skeleton, name, _Preset(p.limbs, (), p.prefix, p.pelvis, p.head, p.sides))
         if m is None:
             raise RetargetError(f"source skeleton has no joint(s) {missing} (needed by the joint map '{name}')")
     return m

@@ -32,8 +32,12 @@ from proact._lazy import require
 
 
 def _d1t(y: np.ndarray) -> np.ndarray:
-    """``D1' y`` for ``y`` (T-1, J): (T, J)."""
-    return -np.diff(np.pad(y, ((1, 1), (0, 0))), axis=0)
+    """``D1' y`` for ``y`` (T-1, J): (T, J), ``(D1' y)_t = y_{t-1} - y_t`` (zero outside)."""
+    out = np.empty((len(y) + 1, y.shape[1]))
+    out[0] = -y[0]
+    np.subtract(y[:-1], y[1:], out=out[1:-1])
+    out[-1] = y[-1]
+    return out
 
 
 @dataclass
@@ -96,9 +100,15 @@ def feasible_trajectory(
     out, stats = np.clip(r, lo, hi), SmoothStats(0, 0.0)
     grouped: list[int] = []
     jobs = []
-    for cols, H in metric or []:
-        grouped += list(cols)
-        jobs.append((list(cols), _group_solver(H, bands), np.einsum("tij,tj->ti", H, r[:, cols])))
+    if metric:
+        # one block-diagonal system for every group: fewer, larger solves per iteration
+        grouped = [c for cols, _ in metric for c in cols]
+        H = np.zeros((T, len(grouped), len(grouped)))
+        k = 0
+        for cols, Hg in metric:
+            H[:, k:k + len(cols), k:k + len(cols)] = Hg
+            k += len(cols)
+        jobs.append((grouped, _group_solver(H, bands), np.einsum("tij,tj->ti", H, r[:, grouped])))
     rest = [j for j in range(J) if j not in grouped]
     if rest:
         ab = np.zeros((3, T))
