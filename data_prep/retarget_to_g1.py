@@ -57,7 +57,7 @@ from proact.robot.retarget.report import (  # noqa: E402
     report_verdict,
     sim_check,
 )
-from proact.robot.retarget.source import at_retarget_fps, auto_source_scale  # noqa: E402
+from proact.robot.retarget.source import auto_source_scale, retarget_source  # noqa: E402
 from proact.robot.sim import render_strip  # noqa: E402
 
 log = logging.getLogger("retarget_to_g1")
@@ -100,7 +100,8 @@ def retarget_clip_corpus(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> R
 
 def retarget_bvh_file(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> RetargetRun:
     """bvh=<file>: the file resampled to 30 fps, retargeted into ``out/g1_motion.npz``."""
-    motion = at_retarget_fps(read_bvh(a["bvh"]))
+    motion, resampling = retarget_source(read_bvh(a["bvh"]))
+    log.info("resampling: %s", resampling["text"])
     skeleton = motion.skeleton
     rot, root = motion.local_rotmats(), motion.root_positions()
     if a["source_scale"] == "auto":
@@ -112,7 +113,7 @@ def retarget_bvh_file(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> Reta
     first = rt.retarget(rot, root, progress=f"retarget {Path(a['bvh']).name}" if a["progress"] else False)
     out.mkdir(parents=True, exist_ok=True)
     np.savez(out / "g1_motion.npz", motion=first.motion(), angles=first.angles, root_pos=first.root_pos)
-    return RetargetRun(rt, rot, root, first, [first], Path(a["bvh"]).stem + "_g1")
+    return RetargetRun(rt, rot, root, first, [first], Path(a["bvh"]).stem + "_g1", resampling)
 
 
 def write_figures(a: dict[str, Any], report: Path, src: RetargetRun, adv: list[Any]) -> list[str]:
@@ -146,7 +147,7 @@ def results_of(src: RetargetRun, adv: list[Any], sim: dict[str, Any] | None, sta
         "side_problems": rt.side_problems, "axes_problems": rt.axes_problems, "source_scale": cfg.source_scale,
         "limb_check": limb, "g1_model": str(rt.g1.source.name),
         "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist(), strict=True)),
-        "joint_check_thresholds": vars(rt.joint_check),
+        "joint_check_thresholds": vars(rt.joint_check), "resampling": src.resampling,
         "corpus_checks": aggregate(src.results),
         "adversarial_checks": aggregate([r for *_, r in adv]) if adv else None,
         "sim_checks": sim,

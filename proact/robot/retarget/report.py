@@ -32,6 +32,7 @@ class RetargetRun:
     first: RetargetResult
     results: list[RetargetResult]
     corpus: str
+    resampling: dict[str, Any] | None = None  # proact.robot.retarget.source.retarget_source's info (BVH input)
 
 
 ARM_FRAMES = ("left_shoulder_roll_link", "left_elbow_link", "right_shoulder_roll_link", "right_elbow_link")
@@ -195,6 +196,7 @@ def report_markdown(res: dict[str, Any], rt: Retargeter, source: str, renders: l
              f"{rt.joint_check.vel_factor:g} x the operating limit, acceleration over "
              f"{rt.joint_check.acc_factor * rt.joint_check.acc_limit_rad_s2:g} rad/s^2, self-contact below "
              f"{rt.joint_check.contact_distance_m:g} m.", "",
+             (f"Resampling: {res['resampling']['text']}." if res.get("resampling") else "Input at 30 fps (a clip corpus)."), "",
              f"Axes: {rt.axes.describe()}."
              + (f" **{'; '.join(rt.axes_problems)}**" if rt.axes_problems else " The rest skeleton stands and faces +x."), "",
              f"Side check: {'; '.join(rt.side_problems) if rt.side_problems else 'every mapped left joint lies on the left'}.", "",
