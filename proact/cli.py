@@ -11,6 +11,11 @@ What a user may type::
 
 Values: ``true``/``false`` -> bool, ``null``/``none`` -> None, integers, floats, JSON
 lists/objects (YAML flow lists such as ``[a,b]`` when not JSON); anything else stays a string.
+
+Help: ``-h``, ``--help`` or ``help`` anywhere on a command line prints the command's options
+with their defaults and the YAML's comment for each (:func:`help_text`), then exits 0. The
+speed harness (``python -m proact.eval speed suite=NAME --help``), which keeps no defaults
+of its own, shows its suite's (``configs/eval/speed_<NAME>.yaml``).
 """
 
 from __future__ import annotations
@@ -63,6 +68,65 @@ def _yaml_flow(text: str) -> Any:
         raise ConfigError(f"cannot parse {text!r} as a JSON or YAML list/mapping: {exc}") from None
 
 
+HELP_WORDS = ("-h", "--help", "help")
+
+
+def wants_help(argv: Iterable[str]) -> bool:
+    """Whether a help word (:data:`HELP_WORDS`) is on the command line."""
+    return any(a in HELP_WORDS for a in argv)
+
+
+def _yaml_comments(name: str) -> dict[str, str]:
+    """Top-level key -> its comment in ``configs/<name>.yaml`` and the files its ``defaults:``
+    list merges (the line's own ``# ...``, else the comment lines just above the key)."""
+    import yaml
+
+    path = config_path(name)
+    out: dict[str, str] = {}
+    above: list[str] = []
+    key_line = re.compile(r"^([A-Za-z_][\w.-]*):(.*)$")
+    lines = path.read_text().splitlines()
+    while lines and lines[0].startswith("#"):  # the file's header describes the command, not a key
+        lines.pop(0)
+    for line in lines:
+        if line.startswith("#") or (line.startswith(" ") and line.strip().startswith("#")):
+            above.append(line.strip().lstrip("#").strip())
+            continue
+        m = key_line.match(line)
+        if m:
+            value, _, inline = m.group(2).partition(" #")
+            out[m.group(1)] = inline.strip() or " ".join(above[-3:])
+        if not line.startswith(" "):
+            above = []
+    doc = yaml.safe_load(path.read_text()) or {}
+    folder = name.rpartition("/")[0]
+    for base in doc.get("defaults", []) if isinstance(doc, dict) else []:
+        out = _yaml_comments(f"{folder}/{base}" if folder else base) | out
+    return out
+
+
+def help_text(name: str) -> str:
+    """The options of the command whose defaults are ``configs/<name>.yaml``: one line each,
+    ``key=<default>`` and the YAML's comment, in the file's order (merged bases first)."""
+    defaults = load_defaults(name)
+    notes = _yaml_comments(name)
+    text = config_path(name).read_text().splitlines()
+    header = [ln.lstrip("#").strip() for ln in text[: next((i for i, ln in enumerate(text) if not ln.startswith("#")), 0)]]
+    lines = [*header, f"options (key=value; defaults from {config_path(name)}):"]
+    width = min(40, max((len(k) + len(json.dumps(v, default=str)) + 1 for k, v in defaults.items()), default=0))
+    for key, value in defaults.items():
+        if key == "defaults":
+            continue
+        opt = f"{key}={json.dumps(value, default=str)}"
+        lines.append(f"  {opt:<{width}}  {notes.get(key, '')}".rstrip())
+    return "\n".join(lines)
+
+
+def _print_help(name: str) -> NoReturn:
+    print(help_text(name))
+    raise SystemExit(0)
+
+
 def split_overrides(argv: Iterable[str]) -> dict[str, str]:
     """``["--out=x", "n-clips=3"]`` -> ``{"out": "x", "n_clips": "3"}``: keys normalised, values
     untouched (the later of a repeated key wins)."""
@@ -101,6 +165,12 @@ def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = No
     defaults wins over the group reading (``recaption.model`` of ``eval/motion``). Without
     ``defaults`` every key is taken as typed.
     """
+    argv = list(argv)
+    if defaults is None and wants_help(argv):
+        # the speed harness: its suite's settings are the ones to show
+        suite = split_overrides([a for a in argv if a not in HELP_WORDS]).get("suite")
+        if suite:
+            _print_help(f"eval/speed_{suite}")
     cfg: dict[str, Any] = {k: dict(v) if isinstance(v, Mapping) else v for k, v in (defaults or {}).items()}
     for key, text in split_overrides(argv).items():
         value = coerce(text)
@@ -166,7 +236,12 @@ def _resolve(value: Any, path: Path, key: str) -> Any:
 
 
 def parse_command(argv: Iterable[str], name: str) -> dict[str, Any]:
-    """``argv`` over the defaults of ``configs/<name>.yaml``: what every CLI's command reads."""
+    """``argv`` over the defaults of ``configs/<name>.yaml``: what every CLI's command reads.
+
+    A help word prints :func:`help_text` and exits 0."""
+    argv = list(argv)
+    if wants_help(argv):
+        _print_help(name)
     return parse_overrides(argv, load_defaults(name))
 
 

@@ -222,3 +222,92 @@ def test_no_cli_parses_key_value_by_hand() -> None:
     offenders = [str(p.relative_to(REPO)) for d in ("proact", "data_prep") for p in (REPO / d).rglob("*.py")
                  if p.name != "cli.py" and hand.search(p.read_text())]
     assert not offenders, offenders
+
+
+# ---- help: every command prints its options with their defaults (issue 27) -------------------
+
+DATA_PREP = sorted(p.stem for p in (REPO / "data_prep").glob("*.py") if not p.name.startswith("_"))
+#: python -m proact.<package> <command> -> the YAML holding its defaults
+MODULE_COMMANDS = [
+    ("proact.runtime", ["check"], "runtime/check"), ("proact.runtime", ["run"], "runtime/run"),
+    ("proact.runtime", ["make-session"], "runtime/make_session"),
+    ("proact.runtime", ["record-study"], "runtime/record_study"), ("proact.runtime", ["serve"], "runtime/serve"),
+    ("proact.runtime", ["analyse"], "analysis/analyse"), ("proact.runtime.receive", [], "runtime/receive"),
+    ("proact.bench", ["proactbench"], "bench/proactbench"), ("proact.bench", ["rescore"], "bench/rescore"),
+    ("proact.bench", ["import-ratings"], "bench/import_ratings"), ("proact.bench", ["validate"], "bench/validate"),
+    ("proact.bench", ["schema"], "bench/schema"), ("proact.bench", ["import-official"], "bench/import_official"),
+    ("proact.bench", ["export-official"], "bench/export_official"),
+    ("proact.eval", ["motion"], "eval/motion"), ("proact.eval", ["seams"], "eval/seams"),
+    ("proact.eval", ["speed", "suite=retarget"], "eval/speed_retarget"),
+    ("proact.eval", ["speed", "suite=generator"], "eval/speed_generator"),
+    ("proact.eval", ["speed", "suite=features"], "eval/speed_features"),
+    ("proact.eval", ["speed", "suite=cognitive"], "eval/speed_cognitive"),
+    ("proact.analysis", ["kit"], "analysis/kit"), ("proact.analysis", ["analyse"], "analysis/analyse"),
+    ("proact.analysis", ["simulate"], "analysis/simulate"), ("proact.analysis.ratings", [], "analysis/ratings"),
+    ("proact.demo", [], "demo"), ("proact.demo", ["render"], "demo_render"),
+]  # fmt: skip
+
+
+def _assert_lists_defaults(text: str, name: str) -> None:
+    """Every key of ``configs/<name>.yaml`` (bases merged) on its own line with its default."""
+    import json
+
+    from proact.cli import load_defaults
+
+    lines = text.splitlines()
+    for key, value in load_defaults(name).items():
+        want = f"{key}={json.dumps(value, default=str)}"
+        assert any(ln.strip().startswith(want) for ln in lines), (name, want, text)
+
+
+def test_every_module_command_is_listed_here() -> None:
+    """A new ``python -m proact.*`` subcommand or config must be added to MODULE_COMMANDS."""
+    import importlib
+
+    for pkg in ("proact.runtime", "proact.bench", "proact.analysis"):
+        commands = importlib.import_module(f"{pkg}.__main__").COMMANDS
+        listed = {args[0] for mod, args, _ in MODULE_COMMANDS if mod == pkg}
+        assert set(commands) == listed, (pkg, sorted(commands))
+    from proact.eval.__main__ import COMMANDS as EVAL
+    from proact.eval.speed import SUITES
+
+    assert {a[0] for m, a, _ in MODULE_COMMANDS if m == "proact.eval"} == set(EVAL)
+    assert {a[1].split("=")[1] for m, a, _ in MODULE_COMMANDS if m == "proact.eval" and a[0] == "speed"} == set(SUITES)
+
+
+@pytest.mark.parametrize("script", DATA_PREP)
+def test_data_prep_help_prints_options_and_defaults(tmp_path: Path, script: str) -> None:
+    word = ("--help", "-h", "help")[DATA_PREP.index(script) % 3]
+    proc = _script(f"{script}.py", word, cwd=tmp_path)
+    assert proc.returncode == 0 and "error" not in proc.stderr.lower(), proc.stderr
+    _assert_lists_defaults(proc.stdout, f"data_prep/{script}")
+
+
+@pytest.mark.parametrize("word", ["--help", "-h", "help"])
+def test_help_words_anywhere_on_the_line(tmp_path: Path, word: str) -> None:
+    proc = _script("retarget_to_g1.py", "bvh=x.bvh", word, "out=o", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "acc_limit=80.0" in proc.stdout and "rad/s^2 per joint" in proc.stdout  # the YAML's comment
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("module", "args", "name"), MODULE_COMMANDS)
+def test_module_command_help_prints_options_and_defaults(capsys: pytest.CaptureFixture[str], module: str,
+                                                         args: list[str], name: str) -> None:  # fmt: skip
+    import importlib
+
+    mod = importlib.import_module(module if module.count(".") > 1 or module == "proact.demo"
+                                  else f"{module}.__main__")  # fmt: skip
+    word = ("--help", "-h", "help")[MODULE_COMMANDS.index((module, args, name)) % 3]
+    with pytest.raises(SystemExit) as e:
+        mod.main([*args, word])
+    assert e.value.code == 0
+    _assert_lists_defaults(capsys.readouterr().out, name)
+
+
+def test_subprocess_help_of_a_module_command(tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.run([sys.executable, "-m", "proact.eval", "speed", "suite=retarget", "--help"], cwd=REPO,
+                          env=env, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    _assert_lists_defaults(proc.stdout, "eval/speed_retarget")

@@ -7,7 +7,7 @@ joint_map: auto           # auto (detected from the joint names) | a preset | a 
 map: {}                   # map.<robot_frame>=<joint> sets one field, map.<robot_frame>=- drops it
 hip_joints: null          # ["Left", "Right"]: the joints that define the pelvis width
 legs: true                # false: an upper-body map (every leg frame dropped)
-pelvis: pinned            # pinned | free
+pelvis: pinned            # pinned | tracked (a floating base following the source root)
 source_up: null           # null: detected from the root->head chain
 source_forward: null      # null: detected from ankle->toe, else hips x up
 source_scale: auto
