@@ -5,6 +5,8 @@
     python data_prep/retarget_to_g1.py bvh=clip.bvh out=outputs/clip_g1 source_scale=0.01
     python data_prep/retarget_to_g1.py bvh=clip.bvh out=o joint_map=map.json map.left_palm=LeftWrist
     python data_prep/retarget_to_g1.py bvh=clip.bvh out=o legs=false hip_joints=[\"LeftArm\",\"RightArm\"]
+    python data_prep/retarget_to_g1.py bvh=clip.bvh out=o format=csv,official_bvh   # + the authors' formats
+    python data_prep/retarget_to_g1.py --help                                      # every option, its default
 
 Joint map: ``joint_map=auto`` (detected from the names, see proact.robot.joint_maps), a
 preset name, a JSON/YAML map file, or inline JSON; ``map.<robot_frame>=<joint>`` sets one
@@ -46,6 +48,7 @@ from proact.errors import ConfigError, RobotError  # noqa: E402
 from proact.motion.representation import MotionFormat  # noqa: E402
 from proact.robot.joint_maps import LEG_FRAMES, MAP_FIELDS, parse_map_arg  # noqa: E402
 from proact.robot.retarget import RetargetConfig, Retargeter, json_safe, retarget_corpus  # noqa: E402
+from proact.robot.retarget.export import hierarchy_path, parse_formats, write_outputs  # noqa: E402
 from proact.robot.retarget.report import (  # noqa: E402
     RetargetRun,
     adversarial_runs,
@@ -111,9 +114,9 @@ def retarget_bvh_file(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> Reta
         cfg.source_scale = float(a["source_scale"])
     rt = Retargeter(skeleton, cfg, mjcf=a["mjcf"])
     first = rt.retarget(rot, root, progress=f"retarget {Path(a['bvh']).name}" if a["progress"] else False)
-    out.mkdir(parents=True, exist_ok=True)
-    np.savez(out / "g1_motion.npz", motion=first.motion(), angles=first.angles, root_pos=first.root_pos)
-    return RetargetRun(rt, rot, root, first, [first], Path(a["bvh"]).stem + "_g1", resampling)
+    outputs = write_outputs(out, parse_formats(a["format"]), first.angles, first.root_pos,
+                                          first.motion(), first.root_quat, a["hierarchy"])  # fmt: skip
+    return RetargetRun(rt, rot, root, first, [first], Path(a["bvh"]).stem + "_g1", resampling, outputs)
 
 
 def write_figures(a: dict[str, Any], report: Path, src: RetargetRun, adv: list[Any]) -> list[str]:
@@ -147,7 +150,7 @@ def results_of(src: RetargetRun, adv: list[Any], sim: dict[str, Any] | None, sta
         "side_problems": rt.side_problems, "axes_problems": rt.axes_problems, "source_scale": cfg.source_scale,
         "limb_check": limb, "g1_model": str(rt.g1.source.name),
         "velocity_limits_rad_s": dict(zip(rt.g1.joint_names, np.round(rt.g1.vel_limit, 3).tolist(), strict=True)),
-        "joint_check_thresholds": vars(rt.joint_check), "resampling": src.resampling,
+        "joint_check_thresholds": vars(rt.joint_check), "resampling": src.resampling, "outputs": src.outputs,
         "corpus_checks": aggregate(src.results),
         "adversarial_checks": aggregate([r for *_, r in adv]) if adv else None,
         "sim_checks": sim,
@@ -163,6 +166,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     out = Path(a["out"])
     report = Path(a["report"]) if a["report"] else out / "report"
     cfg = build_config(a)
+    formats = parse_formats(a["format"])
+    if a["src"] and formats != ["npz"]:
+        raise ConfigError("format=csv|official_bvh is for bvh= input (a clip corpus is written in the clip layout)")
+    if "official_bvh" in formats:
+        hierarchy_path(a["hierarchy"])  # before minutes of retargeting, not after
     stamp = json_safe({k: v for k, v in a.items() if k not in ("force", "progress", "report")})
     done = out / "manifest.json" if a["src"] else out / "g1_motion.npz"
     if done.exists() and (report / "results.json").exists() and not a["force"]:

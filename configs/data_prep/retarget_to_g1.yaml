@@ -3,6 +3,8 @@ src: null                 # a clip corpus folder, or
 bvh: null                 # one BVH file or a folder of them
 out: null                 # required
 report: null              # the report folder (null: <out>/report)
+format: npz               # bvh= input: npz (always written) plus csv (the authors' joint CSV) and/or official_bvh (their G1-hierarchy BVH): npz | csv | official_bvh | csv,official_bvh | all
+hierarchy: null           # official_bvh: the authors' hierarchy_g1.bvh (null: $PROACT_OFFICIAL_HIERARCHY, else ../shared/data/official_proact/)
 joint_map: auto           # auto (detected from the joint names) | a preset | a JSON/YAML map file | inline JSON
 map: {}                   # map.<robot_frame>=<joint> sets one field, map.<robot_frame>=- drops it
 hip_joints: null          # ["Left", "Right"]: the joints that define the pelvis width

@@ -109,6 +109,7 @@ class RetargetResult:
     joint_check: dict[str, Any] = field(default_factory=dict)
     smooth_iterations: int = 0  # of the whole-clip pass (0: causal)
     smooth_residual: float = 0.0  # rad
+    root_quat: np.ndarray | None = field(repr=False, default=None)  # (T,4) w x y z, floating base (None: pinned, upright)
 
     @property
     def limb_errors(self) -> dict[str, np.ndarray]:

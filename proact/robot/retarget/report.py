@@ -33,6 +33,7 @@ class RetargetRun:
     results: list[RetargetResult]
     corpus: str
     resampling: dict[str, Any] | None = None  # proact.robot.retarget.source.retarget_source's info (BVH input)
+    outputs: list[str] | None = None  # the motion files written (proact.robot.retarget.export)
 
 
 ARM_FRAMES = ("left_shoulder_roll_link", "left_elbow_link", "right_shoulder_roll_link", "right_elbow_link")

@@ -427,6 +427,7 @@ class Retargeter(TargetBuilder):
             robot_limb_dirs=bone_directions(self._robot_pelvis_frame(rec["rpos"], rec["pelvis_rot"]), self.limb_pairs),
             limb_threshold_deg=cfg.limb_threshold_deg, joint_check=check,
             smooth_iterations=smooth.iterations if smooth else 0, smooth_residual=smooth.residual if smooth else 0.0,
+            root_quat=rec["qpos"][:, 3:7].copy() if g.floating else None,
         )  # fmt: skip
 
     def retarget_vectors(self, x: np.ndarray, motion_format: Any) -> RetargetResult:
