@@ -23,6 +23,7 @@ clips range and velocity exactly, and the joint check measures the output whatev
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -78,6 +79,23 @@ def _group_solver(H: np.ndarray, bands: tuple[np.ndarray, ...]) -> Any:
     return lambda b: linalg.cho_solve_banded((cho, False), b.reshape(-1)).reshape(T, g)
 
 
+_BLAS: list[Any] = []  # one threadpoolctl controller, made on first use
+
+
+def _one_blas_thread() -> Any:
+    """A context with BLAS on one thread: the banded solves are small, and on a loaded machine
+    OpenBLAS's worker threads spin against each other (measured: 1.5-3x the CPU time of one
+    thread on pybvh_bvh_example, 2-core container)."""
+    if not _BLAS:
+        try:  # optional, as for the speed harness: without it BLAS keeps its threads
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS.append(ThreadpoolController())
+        except ImportError:
+            _BLAS.append(None)
+    return _BLAS[0].limit(limits=1, user_api="blas") if _BLAS[0] is not None else contextlib.nullcontext()
+
+
 def feasible_trajectory(
     r: np.ndarray, lo: np.ndarray, hi: np.ndarray, v: np.ndarray | None, a: float | np.ndarray | None,
     metric: list[tuple[list[int], np.ndarray]] | None = None, rho: float = 1.0, tol: float = 1e-5,
@@ -88,11 +106,20 @@ def feasible_trajectory(
     (None: that bound off). ``metric``: joint groups ``(columns, H (T,g,g))`` whose error is
     weighed ``(q_t - r_t)' H_t (q_t - r_t)`` instead of ``|q_t - r_t|^2`` (the groups are
     solved jointly, the other joints one by one). Returns (T,J) angles and the stats."""
-    linalg = require("scipy.linalg", "the whole-clip retarget pass")
     r = np.asarray(r, dtype=np.float64)
-    T, J = r.shape
-    if T < 2 or (v is None and a is None):
+    if len(r) < 2 or (v is None and a is None):
         return np.clip(r, lo, hi), SmoothStats(0, 0.0)
+    with _one_blas_thread():
+        return _feasible(r, lo, hi, v, a, metric, rho, tol, max_iter)
+
+
+def _feasible(
+    r: np.ndarray, lo: np.ndarray, hi: np.ndarray, v: np.ndarray | None, a: float | np.ndarray | None,
+    metric: list[tuple[list[int], np.ndarray]] | None, rho: float, tol: float, max_iter: int,
+) -> tuple[np.ndarray, SmoothStats]:  # fmt: skip
+    """:func:`feasible_trajectory` for a clip of two frames or more."""
+    linalg = require("scipy.linalg", "the whole-clip retarget pass")
+    T, J = r.shape
     use_a = a is not None and T >= 3
     vb = np.full(J, np.inf) if v is None else np.broadcast_to(np.asarray(v, dtype=np.float64), (J,))
     ab_ = np.broadcast_to(np.asarray(np.inf if a is None else a, dtype=np.float64), (J,))
@@ -149,7 +176,7 @@ def _admm(
         u1 += h1 - z1n
         res = max(np.abs(g0 - z0n).max(), np.abs(g1 - z1n).max())
         z0, z1 = z0n, z1n
-        if use_a:
+        if a is not None:
             g2 = np.diff(q, 2, axis=0)
             h2 = alpha * g2 + (1 - alpha) * z2
             z2n = np.clip(h2 + u2, -a, a)
