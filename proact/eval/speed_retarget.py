@@ -3,15 +3,18 @@
     python -m proact.eval speed suite=retarget [corpus=data/synthdyad max_clips=24 workers=2]
     python -m proact.eval speed suite=retarget bvh=../shared/data/bvh   # real BVH files (a file or a folder)
 
-For each configuration -- ``full`` (joint + velocity limits + capsule collision
-avoidance, the shipped default) and, in the same run, ``baseline`` (the same without
-collision avoidance) -- every clip is retargeted ``repeats`` times after ``warmup`` and
+For each configuration -- ``full`` (joint + velocity + acceleration limits + capsule
+collision avoidance, the shipped default, ``mode=whole_clip``) and, in the same run,
+``baseline`` (the same without collision avoidance); also ``causal`` (every bound in the
+per-frame IK, as streaming) and ``no_limits`` (no velocity bound, no avoidance) -- every clip is retargeted ``repeats`` times after ``warmup`` and
 its frames/s taken from the median; the table reports the median over clips, from
 wall-clock and from process CPU time (on a shared machine the CPU-time figure is what a
 free core delivers). ``workers`` processes (one per core) then retarget all clips
 concurrently, which gives the throughput of the whole machine. Quality figures (IK
-error, limit/velocity violations, minimum self-distance) come with each configuration so
-a speed-up that breaks the checks shows. With ``bvh=`` (a file, a folder of ``*.bvh`` or a
+error, the joint check's range / velocity / acceleration violations and self-contact
+frames, measured on the output by :func:`proact.robot.retarget.violations.count_joint_violations`
+whatever the configuration's switches, minimum self-distance) come with each
+configuration so a speed-up that breaks the checks shows. With ``bvh=`` (a file, a folder of ``*.bvh`` or a
 comma list) the clips are real motion capture files instead, each resampled to 30 fps
 with its own skeleton, joint map and axes detected; every row then also gives the
 limb-direction check's worst p95 and the QP solves per frame (a machine-independent

@@ -46,7 +46,17 @@ relative to its upright trunk; ``limb_frame="heading"`` keeps world directions (
 removed) instead, for pointing at things in the room. Measured on the real BVH files in
 ``experiments/retarget_real/README.md``.
 
-Solve. Per 30 fps frame, ``iterations`` QP solves with ``dt = 1/(30 iterations)``. Tasks:
+Solve. ``mode="whole_clip"`` (the default for a clip): an IK pass with the joint range and
+collision avoidance only, then :func:`proact.robot.retarget.smooth.feasible_trajectory`: over
+the whole clip, the joint trajectory nearest that pass within the range (less
+``range_margin``), ``vel_margin`` x the operating velocity and ``acc_limit``, the error of
+each arm and leg chain weighed by how much it turns the limb's bones (``limb_metric``: the
+bone-direction Jacobians of the first pass, ``Retargeter._limb_metric``). A causal follower
+brakes for a stroke only when it arrives; looking ahead, a joint starts early and stops
+late, so a stroke faster than the robot costs the least its limits allow
+(pybvh_bvh_example's right forearm: 63 deg p95 causal, 14.7 whole-clip). ``mode="causal"``
+(and :meth:`Retargeter.step`, streaming): every bound in the per-frame IK. Per 30 fps frame,
+``iterations`` QP solves with ``dt = 1/(30 iterations)``. Tasks:
 one stacked task (:mod:`proact.robot.ik_task`; ``ik_task="bone"``: limb frames as bone
 vectors from their anchor, so a blocked or lagging joint does not drag the next bone's
 direction; ``"position"``/``"frame"``: absolute positions, stacked or as mink FrameTasks)
@@ -63,12 +73,20 @@ Post-solve check (every frame): clip to joint ranges, clip the frame step to ``v
 30``, and measure the proxy distances; a frame that still penetrates deeper than
 ``max_penetration`` is pulled back towards the previous (clear) frame by bisection.
 Every correction is counted in :class:`RetargetResult`, and the limb-direction check
-(:mod:`proact.robot.limbs`) compares every human and robot limb direction per frame.
+(:mod:`proact.robot.limbs`) compares every human and robot limb direction per frame. The
+whole-clip output goes through the same post-check frame by frame.
+
+Joint check. The result's range, velocity, acceleration and self-contact counts are measured
+on the output angles by :func:`proact.robot.retarget.violations.count_joint_violations`
+(thresholds in ``configs/robot/joint_check.yaml``), never taken from the solver's switches:
+``velocity_limits=False`` is counted against the same operating limits. The report, the
+retarget speed suite and the deployment check's commanded-motion figures count with it.
 
 Modules: ``config`` (RetargetConfig, RetargetResult), ``targets`` (TargetBuilder: the
 mapping and the per-clip targets), ``solver`` (Retargeter: the IK loop and post-check),
-``box_limit`` (the joint box), ``geometry`` (rotation helpers, low-pass), ``source`` (BVH
-input at 30 fps, units), ``adversarial`` (midline-crossing sweeps), ``corpus`` (a clip
+``box_limit`` (the joint box), ``smooth`` (the whole-clip pass), ``violations`` (the joint
+check), ``export`` (the authors' joint CSV and G1-hierarchy BVH), ``geometry`` (rotation
+helpers, low-pass), ``source`` (BVH input at 30 fps, what resampling did, units), ``adversarial`` (midline-crossing sweeps), ``corpus`` (a clip
 corpus retargeted), ``report`` (the checks report of ``data_prep/retarget_to_g1.py``).
 """
 

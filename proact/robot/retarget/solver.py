@@ -382,17 +382,27 @@ class Retargeter(TargetBuilder):
         a = cfg.vel_margin * cfg.acc_limit / FPS**2 if cfg.acc_limit is not None else None
         lo, hi = g.q_lower + cfg.range_margin, g.q_upper - cfg.range_margin
         metric = self._limb_metric(jac) if jac is not None else None
-        qs = rec["qpos"]
+        qs = rec["qpos"].copy()  # the first pass's; rec is overwritten with the output
         qj, stats = feasible_trajectory(qs[:, g.qadr], lo, hi, v, a, metric=metric, rho=cfg.smooth_rho, tol=cfg.smooth_tol,
                                         max_iter=cfg.smooth_max_iter)  # fmt: skip
         n_solves, counts = self.n_solves, (self.n_lim, self.n_rep)
         self.reset()  # the post-check's counters and history start again on the output
         self.n_solves = n_solves
         self.n_lim, self.n_rep = counts
+        # a frame the pass left where the first pass put it, after a frame that also stayed,
+        # keeps the first pass's record: the post-check would change nothing (the first pass
+        # checked it, the step is within the planned velocity) and FK would give it again
+        same = np.abs(qj - qs[:, g.qadr]).max(axis=1) <= 1e-10
+        stayed = False
         for t in range(len(qs)):
+            if same[t] and (stayed or t == 0):
+                self._prev_step = qs[t, g.qadr] - qs[t - 1, g.qadr] if t else self._prev_step
+                self._prev_q, self.frame, stayed = qs[t].copy(), self.frame + 1, True
+                continue
             q = qs[t].copy()
             q[g.qadr] = qj[t]
             self._keep(rec, t, self._post_check(q, cfg.velocity_limits))
+            stayed = bool(same[t]) and np.array_equal(rec["qpos"][t], qs[t])
         return stats
 
     def _new_record(self, T: int, tp: np.ndarray) -> dict[str, Any]:
