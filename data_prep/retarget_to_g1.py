@@ -22,8 +22,14 @@ render of source and G1 at 5 frames, the limb-direction check (p95 angle per lim
 between human and robot bone, FAIL above ``limb_threshold_deg``), the side check
 (mapped left joints on the source's left), the detected axes, the joint map and its
 unmapped joints, and the same checks on adversarial poses (hands crossing the body
-midline). The report's verdict is PASS only when every check passes. Bad input prints
-one ``error:`` line and exits 2. Idempotent: an output whose manifest records the same configuration is
+midline), what resampling to 30 fps did (a clip shorter than two output frames keeps
+each pose as one frame), and the joint check of the output (range, velocity, acceleration
+and self-contact counts measured on the angles written, whatever the solver switches:
+:mod:`proact.robot.retarget.violations`, ``configs/robot/joint_check.yaml``). The report's
+verdict is PASS only when every check passes. ``format=csv|official_bvh|all`` also writes
+the authors' joint CSV and G1-hierarchy BVH beside ``g1_motion.npz``
+(:mod:`proact.robot.retarget.export`). ``--help`` lists every option with its default. Bad
+input prints one ``error:`` line and exits 2. Idempotent: an output whose manifest records the same configuration is
 left alone (``force=true`` redoes it).
 """
 

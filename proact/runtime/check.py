@@ -4,7 +4,11 @@ pass/fail against thresholds before anything drives a real robot.
 Measured (robot side, from :class:`~proact.robot.sim.SimG1`): joint-range, velocity and
 acceleration violations, torque saturation, self-contacts by body pair on the capsule
 proxies, per-joint tracking error, executed vs commanded locomotion (per command: the
-pelvis displacement or yaw change against the plan's magnitude). Measured (runtime side,
+pelvis displacement or yaw change against the plan's magnitude). Measured on the commanded
+motion (the frames sent to the sim, before its shaping) by the one joint check of every G1
+motion (:func:`proact.robot.retarget.violations.count_joint_violations`, also the retarget
+report's and speed suite's): range, velocity, acceleration and self-contact counts
+(``commanded_*``). Measured (runtime side,
 from :class:`~proact.runtime.loop.DualSystemRuntime`): late chunks, dropped frames,
 real-time factor, cognitive cycles and failures, and what became of every plan: gesture
 intents injected and generated under, dialogue sent and delivered, locomotion commanded
