@@ -110,6 +110,19 @@ def test_velocity_limits_off_reports_what_the_output_does(g1_mjcf, mode):
     assert commanded_joint_check(_Sim, list(res.angles))["velocity_violations"] == measured
 
 
+def test_a_looser_solver_is_counted_against_the_operating_limit(g1_mjcf):
+    """vel_fraction loosens the solver's bound, not the check's: 0.4 of the motor maxima lets the
+    walk's arms move faster than the robot's 0.2 operating limit, and that is counted."""
+    from proact.robot.g1 import OPERATING_VEL_FRACTION
+
+    sk, rot, root = _clip(WALK)
+    rt = Retargeter(sk, RetargetConfig(source_scale=auto_source_scale(sk), vel_fraction=0.4, acc_limit=None),
+                    mjcf=str(g1_mjcf))  # fmt: skip
+    res = rt.retarget(rot, root)
+    operating = rt.g1.vel_limit_hw * OPERATING_VEL_FRACTION
+    assert res.velocity_violations == _independent_velocity_count(res.angles, operating) > 0
+
+
 def test_speed_suite_counts_the_output(tmp_path, g1_mjcf):
     from proact.eval.speed import run_suite
 

@@ -535,6 +535,7 @@ def commanded_joint_check(sim: Any, commanded: list[np.ndarray]) -> dict | None:
     sent (``commanded``, (23,) each, at 30 fps), the self-distances by forward kinematics of
     those frames on a copy of the sim's model; None when no frame was sent."""
     from proact._lazy import require
+    from proact.robot.g1 import OPERATING_VEL_FRACTION
     from proact.robot.retarget.violations import JointCheck, count_joint_violations, self_distances
 
     mujoco = require("mujoco", "the deployment check")
@@ -543,7 +544,8 @@ def commanded_joint_check(sim: Any, commanded: list[np.ndarray]) -> dict | None:
     g = sim.g1
     q = np.stack(commanded)
     dist = self_distances(g, mujoco.MjData(g.model), q) if g.proxy_pairs else None
-    return count_joint_violations(q, g.q_lower, g.q_upper, g.vel_limit, FPS, JointCheck.load(), dist)
+    vmax = g.vel_limit_hw * OPERATING_VEL_FRACTION  # the operating limit, whatever the sim was given
+    return count_joint_violations(q, g.q_lower, g.q_upper, vmax, FPS, JointCheck.load(), dist)
 
 
 def thresholds_from(d: dict | None) -> Thresholds:

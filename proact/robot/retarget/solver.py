@@ -13,6 +13,7 @@ from proact._lazy import require
 from proact.core.constants import FPS
 from proact.errors import ConfigError, RetargetError
 from proact.motion.rotations import rotmat_to_quat
+from proact.robot.g1 import OPERATING_VEL_FRACTION
 from proact.robot.ik_task import TaskRow, stacked_frame_task
 from proact.robot.joint_maps import ROBOT_FRAMES
 from proact.robot.limbs import bone_directions, limb_direction_errors
@@ -423,7 +424,9 @@ class Retargeter(TargetBuilder):
         :func:`proact.robot.retarget.violations.count_joint_violations`."""
         g, cfg = self.g1, self.cfg
         angles = rec["qpos"][:, g.qadr]
-        check = count_joint_violations(angles, g.q_lower, g.q_upper, g.vel_limit, FPS, self.joint_check, rec["min_d"])
+        # the robot's operating limit, not the solver's vel_fraction: a looser solver is counted
+        vmax = g.vel_limit_hw * OPERATING_VEL_FRACTION
+        check = count_joint_violations(angles, g.q_lower, g.q_upper, vmax, FPS, self.joint_check, rec["min_d"])
         return RetargetResult(
             angles=angles, root_pos=rec["roots"], ik_error=rec["err"], ik_error_max=rec["err_max"],
             min_self_distance=rec["min_d"], closest_pair=rec["closest"], limit_clips=self.n_lim,
