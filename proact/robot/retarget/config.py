@@ -33,7 +33,9 @@ class RetargetConfig:
     # proact.robot.retarget.smooth); "causal": every bound in the per-frame IK (streaming)
     mode: str = "whole_clip"
     vel_margin: float = 0.99  # the whole-clip pass plans within this fraction of the velocity/acc bounds
-    smooth_tol: float = 1e-4  # rad, the whole-clip pass's residual
+    # rad, the whole-clip pass's largest residual: well inside the 2 % between the planned
+    # bounds (vel_margin) and the joint check's (1.01 x): 0.0018 rad on the acceleration step
+    smooth_tol: float = 3e-4
     smooth_max_iter: int = 400
     smooth_rho: float = 3.0  # the ADMM penalty (convergence speed only, not the solution)
     # weigh the whole-clip pass's joint error by how much it turns the limbs (see
