@@ -76,7 +76,9 @@ def _group_solver(H: np.ndarray, bands: tuple[np.ndarray, ...]) -> Any:
         for j in range(i, g):
             ab[u + i - j, np.arange(T) * g + j] += H[:, i, j]
     cho = linalg.cholesky_banded(ab)
-    return lambda b: linalg.cho_solve_banded((cho, False), b.reshape(-1)).reshape(T, g)
+    # LAPACK's dpbtrs directly: cho_solve_banded's input checks cost as much as the solve here
+    dpbtrs = linalg.lapack.dpbtrs
+    return lambda b: dpbtrs(cho, b.reshape(-1), lower=0)[0].reshape(T, g)
 
 
 _BLAS: list[Any] = []  # one threadpoolctl controller, made on first use
@@ -141,7 +143,8 @@ def _feasible(
         ab = np.zeros((3, T))
         ab[2], ab[1, 1:], ab[0, 2:] = bands[0] + 1.0, bands[1], bands[2]
         cho = linalg.cholesky_banded(ab)
-        jobs.append((rest, lambda b: linalg.cho_solve_banded((cho, False), b), r[:, rest]))
+        dpbtrs = linalg.lapack.dpbtrs
+        jobs.append((rest, lambda b: dpbtrs(cho, b, lower=0)[0], r[:, rest]))
     for cols, solve, hr in jobs:
         q, st = _admm(r[:, cols], hr, solve, lo[cols], hi[cols], vb[cols], ab_[cols] if use_a else None,
                       rho, tol, max_iter)  # fmt: skip
