@@ -177,3 +177,30 @@ def test_report_with_velocity_limits_off_fails_on_the_measured_count(tmp_path, g
     n = res["corpus_checks"]["velocity_violations"]
     assert n > 0 and res["verdict"] == "FAIL" and f"{n} velocity violations" in " ".join(res["verdict_reasons"])
     assert res["joint_check_thresholds"]["vel_factor"] == 1.01
+
+
+@pytest.mark.usefixtures("one_torch_thread")
+def test_deployment_check_counts_the_commanded_motion(tmp_path, g1_mjcf):
+    """The check's commanded_* figures are the joint check of the frames the sim was sent:
+    measured (not "not measured") on a real run, and a count > 0 fails whatever is waived."""
+    from test_runtime_loop import export_tiny_g1_generator
+
+    from proact.inference import load_generator
+    from proact.runtime.check import FIGURES, evaluate, run_check, thresholds_from
+    from proact.runtime.session import synthesize_session
+
+    ckpt = export_tiny_g1_generator(tmp_path / "model.pt")
+    res = run_check(load_generator(ckpt, steps=4), synthesize_session(2.0, seed=0), tmp_path / "c",
+                    sim_cfg={"meshes": False}, render=False)  # fmt: skip
+    rows = {r["id"]: r for r in res["checks"]}
+    cj = res["robot"]["commanded_joint_check"]
+    assert cj["frames"] == res["exercised"]["frames_simulated"]
+    for fid, key in (("commanded_range_violations", "range_violations"), ("commanded_vel_violations",
+                     "velocity_violations"), ("commanded_acc_violations", "acc_violations"),
+                     ("commanded_self_contact_frames", "self_contact_frames")):  # fmt: skip
+        assert fid in FIGURES and rows[fid]["value"] == cj[key] and rows[fid]["status"] in ("pass", "FAIL")
+    bad = dict(res["robot"], commanded_joint_check=dict(cj, velocity_violations=3))
+    row = next(r for r in evaluate(bad, res["runtime"], thresholds_from(None), ex=res["exercised"],
+                                   waive=("commanded_vel_violations",)) if r["id"] == "commanded_vel_violations")
+    assert row["status"] == "FAIL" and not row["passed"]
+    assert "commanded motion: velocity violations" in (tmp_path / "c" / "REPORT.md").read_text()
