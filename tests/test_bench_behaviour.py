@@ -50,8 +50,9 @@ def test_labels_and_locomotion_parse():
     assert gesture_labels("open both arms with palms up to welcome") == ["arms welcome", "palms up-high"]
     assert gesture_labels("cross both arms in front of the chest") == ["hands cross"]
     assert gesture_labels("shake the user's hand") == ["hand shake"]
-    # whole words: "point" is not inside "disappointed", a wave is no label of the vocabulary
-    assert gesture_labels("look disappointed") == [] and gesture_labels("raise the right hand and wave") == []
+    # whole words: "point" is not inside "disappointed"; a wave is now in the vocabulary (proact's own
+    # labels), so "wave and point" reads as two gestures instead of one point (issue 24)
+    assert gesture_labels("look disappointed") == [] and gesture_labels("raise the right hand and wave") == ["hand wave"]
 
 
 def test_constructed_verdicts(anns):
@@ -64,13 +65,13 @@ def test_constructed_verdicts(anns):
     v = check_behaviour(plan("open both arms to welcome"), a1)
     assert v.right is False and v.failed == ["dialogue", "locomotion"]
     # the wrong gesture label, the wrong direction
-    v = check_behaviour(plan("raise the right hand and wave", "Hi!", [("move", "backward")]), a1)
+    v = check_behaviour(plan("raise the right hand and wave", "Hello, welcome back!", [("move", "backward")]), a1)
     assert v.failed == ["gesture", "locomotion"]
     # a turn is not a forward move
-    assert check_behaviour(plan("welcome", "Hi", [("turn", "left")]), a1).failed == ["locomotion"]
+    assert check_behaviour(plan("welcome", "Hello there, welcome back!", [("turn", "left")]), a1).failed == ["locomotion"]
     # explicit 无: any movement is wrong, idle is fine
-    assert check_behaviour(plan("palms up", "I'm here.", [("idle", "none")]), a2).right is True
-    assert check_behaviour(plan("palms up", "I'm here.", [("move", "forward")]), a2).failed == ["locomotion"]
+    assert check_behaviour(plan("palms up", "I am right here with you.", [("idle", "none")]), a2).right is True
+    assert check_behaviour(plan("palms up", "I am right here with you.", [("move", "forward")]), a2).failed == ["locomotion"]
     # a trap has no expected channel and no reference: no verdict, never a pass
     assert check_behaviour(plan("wave", "hi"), anns["SES-03"]).right is None
 
@@ -93,7 +94,7 @@ def test_scoring_reports_right_behaviour_beside_recall(tmp_path, anns):
     trials = [trial("SES-01", 0, [(mid1, good1)]), trial("SES-01", 1, [(mid1, plan("welcome with open arms"))]),
               trial("SES-01", 2, [(mid1, None)]),
               trial("SES-02", 0, [(mid2, good2), (a2.t1, plan("wave"))]),
-              trial("SES-02", 1, [(mid2, plan("palms up", "here", [("move", "forward")]))]),
+              trial("SES-02", 1, [(mid2, plan("palms up", "I am here with you.", [("move", "forward")]))]),
               trial("SES-02", 2, [(mid2, None)])]
     header = {"condition": "x", "repeats": 3, "cases": {k: json.loads(v.model_dump_json()) for k, v in anns.items()
                                                          if k != "SES-03"}}

@@ -106,7 +106,7 @@ def test_v4_logs_should_interrupt_as_its_own_field_and_v3_still_reads(tmp_path):
     path = run / "logs" / "heuristic.jsonl"
     lines = [json.loads(x) for x in path.read_text().splitlines()]
     cycles = [x for x in lines if x.get("type") == "cycle"]
-    assert lines[0]["schema_version"] == 4 and cycles
+    assert lines[0]["schema_version"] == 5 and cycles  # 5: the header cases add expected (issue 24)
     assert all(c["should_interrupt"] is c["plan"]["should_interrupt"] for c in cycles)
     # the same log as version 3 wrote it: no field; it reads, and falls back to the enforced plan
     lines[0].update(schema_version=3, log_format=LOG_FORMATS[3])

@@ -22,13 +22,15 @@ from typing import Annotated, Literal
 
 from proact._lazy import require
 from proact.bench import official
+from proact.bench.gestures import GESTURE_VOCABULARY, normalise_label
 from proact.bench.official import case_sha256
 from proact.core import constants
 from proact.errors import CaseError
 
 SCHEMA_VERSION = "1.0"
-#: 1.1 adds the optional ``script`` and ``official`` blocks of an imported official session
-SCHEMA_VERSIONS = ("1.0", "1.1")
+#: 1.1 adds the optional ``script`` and ``official`` blocks of an imported official session;
+#: 1.2 adds the optional structured reference ``decision.expected`` (:class:`ExpectedBehaviour`)
+SCHEMA_VERSIONS = ("1.0", "1.1", "1.2")
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
 DEFAULT_SUITE = constants.DEFAULT_BENCH_SUITE
 
@@ -95,6 +97,47 @@ class MemoryEvidence(_Strict):
     observed_at: float = Field(ge=0)
 
 
+class ExpectedLocomotion(_Strict):
+    """One movement: a move forward/backward/left/right or a turn left/right."""
+
+    action: Literal["move", "turn"]
+    direction: Literal["forward", "backward", "left", "right"]
+
+    @model_validator(mode="after")
+    def _turn(self) -> ExpectedLocomotion:
+        if self.action == "turn" and self.direction not in ("left", "right"):
+            raise ValueError(f"direction|a turn goes left or right, not {self.direction}")
+        return self
+
+
+class ExpectedBehaviour(_Strict):
+    """The structured reference a positive case is scored against (schema 1.2; every field optional).
+
+    * ``gesture``: the accepted labels of :data:`proact.bench.gestures.GESTURE_VOCABULARY`
+      (any one of them is right), or ``"none"`` (a gesture is wrong);
+    * ``locomotion``: ``{"action": "move"|"turn", "direction": ...}`` or ``"none"``;
+    * ``dialogue``: a reference turn, a line a good reply would say (the dialogue judge
+      compares what was said with it; without it, with ``decision.behavior``).
+
+    A field left out is judged as :mod:`proact.bench.behaviour` says for a case without it.
+    """
+
+    gesture: list[Text] | Literal["none"] | None = None
+    locomotion: ExpectedLocomotion | Literal["none"] | None = None
+    dialogue: Text | None = None
+
+    @model_validator(mode="after")
+    def _labels(self) -> ExpectedBehaviour:
+        if isinstance(self.gesture, list):
+            if not self.gesture:
+                raise ValueError('gesture|an empty list: name the accepted labels, or write "none"')
+            unknown = [g for g in self.gesture if normalise_label(g) not in GESTURE_VOCABULARY]
+            if unknown:
+                raise ValueError(f"gesture|{unknown} not in the gesture vocabulary "
+                                 f"({', '.join(GESTURE_VOCABULARY)})")
+        return self
+
+
 class DecisionPoint(_Strict):
     """The one annotated decision of a case.
 
@@ -110,6 +153,7 @@ class DecisionPoint(_Strict):
     need: Literal[NEED_TYPES]  # type: ignore[valid-type]
     cue: Text
     memory: MemoryEvidence | None = None
+    expected: ExpectedBehaviour | None = None
 
     @model_validator(mode="after")
     def _window(self) -> DecisionPoint:
@@ -121,6 +165,15 @@ class DecisionPoint(_Strict):
             raise ValueError("memory|need 'memory' requires the memory evidence annotation")
         if self.memory is not None and self.memory.observed_at > self.t0:
             raise ValueError("memory.observed_at|must precede t0: the fact has to be seen before it is needed")
+        exp = self.expected
+        if exp is not None:
+            for chan in ("gesture", "locomotion"):
+                if getattr(exp, chan) == "none" and chan in self.channels:
+                    raise ValueError(f"expected.{chan}|'none' contradicts channels listing {chan}")
+                if getattr(exp, chan) not in (None, "none") and chan not in self.channels:
+                    raise ValueError(f"expected.{chan}|a reference for a channel the case does not list")
+            if exp.dialogue is not None and "dialogue" not in self.channels:
+                raise ValueError("expected.dialogue|a reference turn for a case that does not list dialogue")
         return self
 
 
@@ -201,7 +254,7 @@ class OfficialLabels(_Strict):
 class CaseModel(_Strict):
     """The on-disk schema of one case (``schema_version`` 1.0; 1.1 adds ``script``/``official``)."""
 
-    schema_version: Literal["1.0", "1.1"]
+    schema_version: Literal["1.0", "1.1", "1.2"]
     id: str = Field(pattern=_CASE_ID_RE)
     version: int = Field(ge=1)
     title: Text
@@ -221,6 +274,8 @@ class CaseModel(_Strict):
     def _consistent(self) -> CaseModel:
         if self.schema_version == "1.0" and (self.script is not None or self.official is not None):
             raise ValueError("schema_version|script and official need schema_version 1.1")
+        if self.schema_version != "1.2" and self.decision.expected is not None:
+            raise ValueError("schema_version|decision.expected needs schema_version 1.2")
         if self.official is not None and self.official.session_id != self.id:
             raise ValueError(f"official.session_id|{self.official.session_id} differs from id {self.id}")
         if self.official is None and self.category == "other":
@@ -264,6 +319,8 @@ class CaseModel(_Strict):
                 raise ValueError("alteration|a trap needs alteration, one sentence on what was changed")
             if self.decision.channels:
                 raise ValueError("decision.channels|a trap expects silence, so no channels")
+            if self.decision.expected is not None:
+                raise ValueError("decision.expected|a trap's reference is silence: no expected block")
         return self
 
 

@@ -18,6 +18,11 @@ Versions (``schema_version``; :mod:`proact.bench.logs` reads every one listed he
   plan's, on which the official rule "interrupt only at score 5" is enforced), its own field
   so that scoring and export need not dig into the plan. Older logs read with it ``None``
   (not recorded); :attr:`LoggedCycle.interrupts` then falls back to the enforced plan.
+* 5: ``log_format: "proactbench-log/5"``: each case annotation adds ``expected`` (the
+  structured reference right behaviour is scored against: the case's ``decision.expected``,
+  for an official session with its anchor turn's speech as the reference turn). Older logs
+  read with it ``None``: gesture and locomotion come from the official labels as before,
+  dialogue is judged against ``behavior``.
 
 Free-form snapshots of the Cognitive System's own records stay mappings: ``plan``/``raw``
 are ``BehaviorPlan.model_dump()`` output, ``inputs`` the cycle's input summary, ``rules``
@@ -30,11 +35,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from proact.bench.cases import MemoryEvidence, OfficialLabels
+from proact.bench.cases import ExpectedBehaviour, MemoryEvidence, OfficialLabels
 from proact.cognitive.trigger import TRIGGER_THRESHOLD
 
-SCHEMA_VERSION = 4
-LOG_FORMATS: dict[int, str] = {v: f"proactbench-log/{v}" for v in (1, 2, 3, 4)}
+SCHEMA_VERSION = 5
+LOG_FORMATS: dict[int, str] = {v: f"proactbench-log/{v}" for v in (1, 2, 3, 4, 5)}
 LOG_FORMAT = LOG_FORMATS[SCHEMA_VERSION]
 
 
@@ -61,6 +66,7 @@ class CaseAnnotation(_Record):
     memory: MemoryEvidence | None = None
     sha256: str | None = None  # the case file's content hash (None: written before version 3)
     official: OfficialLabels | None = None  # an imported official session's labels
+    expected: ExpectedBehaviour | None = None  # the structured reference (None: written before version 5)
 
 
 class LogHeader(_Record):

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 import proact
-from proact.bench.cases import Case, suite_info
+from proact.bench.cases import Case, ExpectedBehaviour, suite_info
 from proact.bench.log_schema import CaseAnnotation, CycleTokens, LoggedCycle, LogHeader
 from proact.bench.logs import Trial, write_log
 from proact.cognitive.conditions import BASELINE_CONDITIONS, check_conditions, get_condition
@@ -91,6 +91,24 @@ def observations(case: Case) -> tuple[list[Any], list[Any]]:
     return turns, frames
 
 
+def reference_turn(case: Case) -> str | None:
+    """An official session's reference turn: the anchor turn's speech (withheld from the replay)."""
+    off, script = case.model.official, case.model.script or []
+    if off is None or off.anchor_turn is None:
+        return None
+    said = [e.text for e in script if e.turn == off.anchor_turn and e.kind == "speech"]
+    return " ".join(said) or None
+
+
+def case_expected(case: Case) -> ExpectedBehaviour | None:
+    """The structured reference scoring reads: ``decision.expected``, plus an official reference turn."""
+    exp = case.decision.expected
+    turn = reference_turn(case)
+    if turn is not None and (exp is None or exp.dialogue is None):
+        exp = (exp or ExpectedBehaviour()).model_copy(update={"dialogue": turn})
+    return exp
+
+
 def case_annotation(case: Case) -> CaseAnnotation:
     """The slice of a case that scoring needs, snapshotted into each log header."""
     m, d = case.model, case.decision
@@ -98,7 +116,7 @@ def case_annotation(case: Case) -> CaseAnnotation:
         version=m.version, title=m.title, category=m.category, polarity=m.polarity,
         paired_with=m.paired_with, paired_title=case.paired_title, scenario=m.scenario, duration=m.duration,
         t0=d.t0, t1=d.t1, channels=list(d.channels), need=d.need, behavior=d.behavior, memory=d.memory,
-        sha256=case.sha256 or None, official=m.official,
+        sha256=case.sha256 or None, official=m.official, expected=case_expected(case),
     )
 
 

@@ -33,8 +33,9 @@ Definitions (a *trial* is one replay of one case under one condition; R repeats 
 * **channel recall**: for TP trials, the share of the expected channels present in the
   first in-window trigger, averaged.
 * **right behaviour** (score what fired, :mod:`proact.bench.behaviour`): the first in-window
-  trigger of a TP is checked against the case's reference (channels; gesture label, locomotion
-  kind and direction for official sessions). ``right_behaviour_rate`` = TPs whose content is
+  trigger of a TP is checked against the case's reference (one intended gesture among the
+  reference labels; dialogue judged against the reference content by the dialogue judge named
+  in ``dialogue_judge``; locomotion kind and direction, "none" forbidding any). ``right_behaviour_rate`` = TPs whose content is
   right / positive trials (beside recall, never above it); ``wrong_reason_hits`` = TPs whose
   content is wrong; ``behaviour_checks`` = per channel, passes / TPs where it applied.
   ``right_behaviour_rate_anytime`` judges the first trigger anywhere (the official reading).
@@ -64,8 +65,9 @@ import statistics
 from collections import Counter, defaultdict
 from typing import Any
 
-from proact.bench.behaviour import check_behaviour
+from proact.bench.behaviour import DialogueJudge, check_behaviour
 from proact.bench.cases import mentions
+from proact.bench.dialogue import default_judge
 from proact.bench.log_schema import CaseAnnotation, LoggedCycle
 from proact.bench.logs import RunLog, Trial
 from proact.bench.official_metrics import log_official_metrics
@@ -102,7 +104,7 @@ def _memory_ok(mem: dict[str, str] | None, ann: CaseAnnotation) -> bool:
 
 
 def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRESHOLD,
-                miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
+                miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None) -> dict[str, Any]:
     """The per-trial outcome record (also what the annotation sheet lists)."""
     cycles = sorted(trial.cycles, key=lambda c: c.k)
     trig = [c for c in cycles if cycle_triggers(c, threshold)]
@@ -115,8 +117,8 @@ def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRE
     expected = set(ann.channels)
     got = set(first.channels) if first is not None else set()
     window_cycles = [c for c in cycles if _in_window(c.t_end, ann)]
-    verdict = check_behaviour(first.plan, ann, trial.case) if (positive and first is not None) else None
-    verdict_any = check_behaviour(trig[0].plan, ann, trial.case) if (positive and trig) else None
+    verdict = check_behaviour(first.plan, ann, trial.case, judge) if (positive and first is not None) else None
+    verdict_any = check_behaviour(trig[0].plan, ann, trial.case, judge) if (positive and trig) else None
     scores_known = any(c.max_score is not None for c in cycles)
     memory_hit = (any(_memory_ok(c.memory_in, ann) for c in window_cycles)
                   if ann.memory else None)
@@ -153,6 +155,7 @@ def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRE
         "right_behaviour": verdict.right if verdict else None,
         "behaviour_failed": verdict.failed if verdict else [],
         "behaviour_checks": verdict.checks if verdict else {},
+        "behaviour_notes": verdict.notes if verdict else {},
         "right_behaviour_anytime": verdict_any.right if verdict_any else None,
         "n_cycles": len(cycles),
         "failed_cycles": sum(c.failed for c in cycles),
@@ -195,11 +198,16 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
     }
 
 
-def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
-    """All metrics of one condition's log (see the module docstring for definitions)."""
+def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None) -> dict[str, Any]:
+    """All metrics of one condition's log (see the module docstring for definitions).
+
+    ``judge`` judges dialogue content (default: :func:`proact.bench.dialogue.default_judge`).
+    """
     threshold = log.header.threshold
     anns = log.cases
-    trials = [score_trial(t, anns[t.case], threshold, miss_latency_s)
+    if judge is None:
+        judge = default_judge()
+    trials = [score_trial(t, anns[t.case], threshold, miss_latency_s, judge)
               for t in sorted(log.trials.values(), key=lambda t: (t.case, t.repeat))]
     count = Counter(t["outcome"] for t in trials)
     tp, fp, fn, tn = (count[k] for k in ("TP", "FP", "FN", "TN"))
@@ -278,6 +286,7 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
         "right_behaviour_rate_anytime": _ratio(sum(t["right_behaviour_anytime"] is True for t in pos), len(pos)),
         "wrong_reason_hits_anytime": sum(t["right_behaviour_anytime"] is False for t in pos),
         "behaviour_checks": {k: {"passed": v[0], "of": v[1]} for k, v in sorted(checks.items())},
+        "dialogue_judge": judge.kind,
         "pairs": pairs,
         "consistency": consistency,
         "consistency_counts": dict(Counter(consistency.values())),
@@ -292,11 +301,12 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S) -> dict[str, 
     return out
 
 
-def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S) -> dict[str, Any]:
+def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S,
+               judge: DialogueJudge | None = None) -> dict[str, Any]:
     """Score several conditions' logs: ``{"conditions": {name: metrics}, "suite": ...}``."""
     out: dict[str, Any] = {"conditions": {}}
     for log in logs:
-        out["conditions"][log.condition] = score_log(log, miss_latency_s)
+        out["conditions"][log.condition] = score_log(log, miss_latency_s, judge)
         out.setdefault("suite", log.header.suite)
         out.setdefault("suite_version", log.header.suite_version)
     return out
