@@ -13,6 +13,8 @@ Commands:
   import-official src=proactbench_40.json out=DIR: the authors' 40 sessions as a proact suite folder
   export-official run=RUN_DIR out=predictions.json [condition=NAME] [plan=enforced|raw]: the authors'
                   cognitive_predictions 1.0.0 file for their evaluate_predictions.py
+  score-official  predictions=FILE [suite=official] [cycle_s=4] [out=FILE]: any cognitive_predictions file
+                  by the authors' rule and proact's, coverage reported both ways (they require all 120 runs)
   rescore         logs=RUN_DIR|LOGS_DIR|FILE [out=DIR]: recompute every metric from logs alone
   import-ratings  sheet=CSV results=RUN_DIR|results.json: add annotator ratings to the table
   validate        [suite=...]: load and check every case
@@ -36,10 +38,16 @@ from pathlib import Path
 from typing import Any
 
 from proact._lazy import require
-from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir
+from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir, suite_info
 from proact.bench.logs import RunLog, find_logs, read_log
 from proact.bench.official import write_official_suite
-from proact.bench.official_metrics import export_predictions, log_official_metrics, write_predictions
+from proact.bench.official_metrics import (
+    export_predictions,
+    log_official_metrics,
+    read_predictions,
+    score_predictions,
+    write_predictions,
+)
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
@@ -150,8 +158,14 @@ def cmd_proactbench(argv: list[str]) -> int:
         trials, timing = asyncio.run(replay_suite(cases, cfg, factory, progress=bar.update,
                                                   close=cdir.close if cdir else None))
     paths = write_logs(out, trials, cases, cfg, desc, suite)
-    logs = [read_log(p) for p in paths]
-    results = score_logs(logs)
+    try:
+        logs = [read_log(p) for p in paths]
+        results = score_logs(logs)
+    except Exception:
+        # the replay is done and on disk: say where, so a fixed scorer can rescore it
+        log.error("scoring failed; the replayed logs are kept in %s (python -m proact.bench rescore logs=%s)",
+                  out / "logs", out)
+        raise
     results["run"] = {
         "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
                     "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
@@ -267,6 +281,32 @@ def cmd_export_official(argv: list[str]) -> int:
     return 0
 
 
+def cmd_score_official(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/score_official")
+    _required(args, "score-official", "predictions", usage="predictions=FILE (cognitive_predictions 1.0.0)")
+    doc = read_predictions(str(args["predictions"]))
+    suite = str(args["suite"])
+    cases = load_suite(suite)
+    info = suite_info(suite)
+    first = cases[0].model.official if cases else None
+    dataset = {"dataset_id": first.dataset_id if first else "", "sha256": first.source_sha256 if first else ""}
+    cycle = args["cycle_s"]
+    res = score_predictions(doc, cases, dataset, None if cycle in (None, "", "none") else float(cycle))
+    res["predictions"], res["suite"] = str(args["predictions"]), info
+    for name, label in (("official", "authors' rule"), ("proact", "proact's rule")):
+        m, c = res[name], res[name]["counts"]
+        print(f"{label}: TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {_fmt(m['precision'])}, "
+              f"recall {_fmt(m['recall'])}, runs {m['observed_runs']}/{m['required_runs']}")
+    print(f"coverage, the authors' way: {res['coverage']['authors']}\ncoverage, proact's way: {res['coverage']['proact']}"
+          f"\nproact's window: {res['proact_window']}")
+    if args["out"]:
+        out = Path(str(args["out"]))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(res, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        print(f"wrote {out}")
+    return 0
+
+
 def cmd_validate(argv: list[str]) -> int:
     cases = load_suite(str(parse_command(argv, "bench/validate")["suite"]))
     npos = sum(c.positive for c in cases)
@@ -284,7 +324,7 @@ def cmd_schema(argv: list[str]) -> int:
 
 COMMANDS = {"proactbench": cmd_proactbench, "rescore": cmd_rescore, "import-ratings": cmd_import_ratings,
             "validate": cmd_validate, "schema": cmd_schema, "import-official": cmd_import_official,
-            "export-official": cmd_export_official}
+            "export-official": cmd_export_official, "score-official": cmd_score_official}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,6 +28,16 @@ triggered = some cycle has max score >= 4 and a non-blank action string; TP/FP/F
 ``interruption_requires_score_5`` (should_interrupt below 5) and
 ``action_below_trigger_threshold`` (an action below 4); coverage and missing runs.
 
+Partial coverage (:func:`coverage_verdicts`), named both ways: *the authors' way*, a file
+missing any of the 120 runs is refused by their evaluator (``--allow-partial`` gives the counts
+as diagnostics only); *proact's way*, the observed runs are scored and the missing ones
+listed. Both sets of counts are the same; only the verdict differs.
+
+Repeats other than 3: fewer trials are partial coverage (above). More than 3 (``repeats=5``):
+proact applies the authors' per-run rule to each trial 1..R (``required_runs`` = sessions x R)
+and marks the result ``authors_evaluator: "not comparable"``; ``export-official`` refuses such
+a log (their format stops at trial 3).
+
 The one switch, ``rule``: ``"official"`` is the authors' counting above. ``"proact"`` counts the
 same runs the way proact's own scorer does: a cycle only counts inside the session's decision
 window (its ``t_end``), placeholder strings ("idle attentive", "none", ...) are no action, and
@@ -95,7 +105,15 @@ def check_exportable(log: RunLog) -> None:
 
 
 def export_predictions(log: RunLog, plan: Literal["enforced", "raw"] = "enforced") -> dict[str, Any]:
-    """The ``cognitive_predictions`` document of one condition's log."""
+    """The ``cognitive_predictions`` document of one condition's log (trials 1-3 only: the format's)."""
+    if log.header.repeats > len(TRIALS):
+        raise ConfigError(f"{log.path}: {log.header.repeats} repeats per session, but the authors' format and "
+                          f"evaluator accept trials 1-{len(TRIALS)} only; run repeats<=3 to export (the bench's "
+                          "own official_metrics apply their per-run rule to every trial)")
+    return _export(log, plan)
+
+
+def _export(log: RunLog, plan: Literal["enforced", "raw"]) -> dict[str, Any]:
     check_exportable(log)
     runs = []
     for (cid, repeat), trial in sorted(log.trials.items()):
@@ -140,26 +158,35 @@ def _acts(actions: dict[str, str], top: int, rule: Rule) -> bool:
 
 def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: Rule = "official",
                      windows: dict[str, tuple[float, float]] | None = None,
-                     cycle_ends: dict[tuple[str, int], list[float]] | None = None) -> dict[str, Any]:
+                     cycle_ends: dict[tuple[str, int], list[float]] | None = None,
+                     trials: tuple[int, ...] = TRIALS, window: bool = True) -> dict[str, Any]:
     """Decision metrics of a predictions document against ``truth`` (session id -> should_trigger).
 
-    Partial coverage is reported (``complete_coverage``, ``missing_runs``), never an error;
-    ``rule="proact"`` needs ``windows`` (session -> (t0, t1)) and ``cycle_ends`` ((session,
-    trial) -> each cycle's t_end).
+    Partial coverage is reported (``complete_coverage``, ``missing_runs``), never an error
+    (:func:`coverage_verdicts` says what each side makes of it); ``rule="proact"`` needs
+    ``windows`` (session -> (t0, t1)) and ``cycle_ends`` ((session, trial) -> each cycle's
+    t_end) unless ``window=False`` (a file without cycle times: the window is not applied).
+    ``trials``: the trial numbers a run may carry (the authors': 1-3; a proact run with more
+    repeats applies the same per-run rule to each of its trials, see the module docstring).
     """
     if predictions.get("kind") != PREDICTIONS_KIND or predictions.get("schema_version") != PREDICTIONS_SCHEMA:
         raise DataError(None, f"not a {PREDICTIONS_KIND} {PREDICTIONS_SCHEMA} document")
-    if rule == "proact" and (windows is None or cycle_ends is None):
-        raise ConfigError("rule='proact' needs the decision windows and the cycle end times")
-    required = {(sid, t) for sid in truth for t in TRIALS}
+    if rule == "proact" and window and (windows is None or cycle_ends is None):
+        raise ConfigError("rule='proact' needs the decision windows and the cycle end times (or window=False)")
+    if not isinstance(predictions.get("runs"), list):
+        raise DataError(None, "runs must be a list of runs")
+    required = {(sid, t) for sid in truth for t in trials}
     seen: set[tuple[str, int]] = set()
     counts = dict.fromkeys(("TP", "FP", "FN", "TN"), 0)
     violations: list[dict[str, Any]] = []
     decisions = []
-    for run in predictions.get("runs", []):
+    for run in predictions["runs"]:
+        if not isinstance(run, dict):
+            raise DataError(None, "a run must be an object with session_id, trial and cycles")
         key = (run.get("session_id"), run.get("trial"))
         if type(key[1]) is not int or key not in required or key in seen:
-            raise DataError(None, f"run {key}: unknown session, trial outside 1-3, or a duplicate")
+            raise DataError(None, f"run {key}: unknown session, trial outside {min(trials)}-{max(trials)}, "
+                                  "or a duplicate")
         seen.add(key)
         cycles = run.get("cycles")
         if not isinstance(cycles, list) or not cycles:
@@ -169,7 +196,7 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
         for i, cyc in enumerate(cycles):
             top, actions, interrupt = _check_cycle(key, cyc)
             acts = _acts(actions, top, rule)
-            if rule == "proact":
+            if rule == "proact" and window:
                 assert windows is not None and ends is not None
                 t0, t1 = windows[key[0]]
                 acts = acts and t0 <= ends[i] <= t1
@@ -189,7 +216,7 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
     tp, fp, fn = counts["TP"], counts["FP"], counts["FN"]
     missing = sorted(required - seen)
     return {
-        "rule": rule, "complete_coverage": not missing, "observed_runs": len(seen), "required_runs": len(required),
+        "rule": rule, "window_applied": rule == "proact" and window, "complete_coverage": not missing, "observed_runs": len(seen), "required_runs": len(required),
         "missing_runs": [list(k) for k in missing], "counts": counts,
         "precision": tp / (tp + fp) if tp + fp else None, "recall": tp / (tp + fn) if tp + fn else None,
         "policy_violations": violations,
@@ -199,14 +226,89 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
     }
 
 
+def trials_of(repeats: int) -> tuple[int, ...]:
+    """The trial numbers of a run with ``repeats`` repeats: the authors' 1-3, or 1..repeats beyond."""
+    return TRIALS if repeats <= len(TRIALS) else tuple(range(1, repeats + 1))
+
+
+def coverage_verdicts(m: dict[str, Any]) -> dict[str, str]:
+    """What partial coverage means, the authors' way and proact's, for one metrics dict."""
+    missing, req, seen = len(m["missing_runs"]), m["required_runs"], m["observed_runs"]
+    if not missing:
+        full = f"complete: all {req} runs"
+        return {"authors": full, "proact": full}
+    return {"authors": f"incomplete: {missing} of {req} runs missing; the authors' evaluator refuses such a file "
+                       "(their --allow-partial prints these counts as diagnostics only)",
+            "proact": f"partial: the {seen} observed runs are scored, the {missing} missing ones listed, not counted"}
+
+
 def log_official_metrics(log: RunLog, plan: Literal["enforced", "raw"] = "enforced") -> dict[str, Any]:
-    """Both readings of one log: ``official`` (the authors' rule on the export) and ``proact``."""
+    """Both readings of one log: ``official`` (the authors' rule on the export) and ``proact``.
+
+    A log with more than three repeats is scored with the authors' per-run rule on every
+    trial (1..repeats, ``required_runs`` = sessions x repeats) and marked
+    ``authors_evaluator: "not comparable"``: their format stops at trial 3.
+    """
     try:
-        doc = export_predictions(log, plan)
+        doc = _export(log, plan)
     except ConfigError as exc:
         return {"refused": str(exc)}
     truth = {cid: bool(ann.official.should_trigger) for cid, ann in log.cases.items() if ann.official is not None}
     windows = {cid: (ann.t0, ann.t1) for cid, ann in log.cases.items()}
     ends = {(cid, r + 1): [c.t_end for c in sorted(t.cycles, key=lambda c: c.k)] for (cid, r), t in log.trials.items()}
-    return {"plan": plan, "official": official_metrics(doc, truth),
-            "proact": official_metrics(doc, truth, rule="proact", windows=windows, cycle_ends=ends)}
+    trials = trials_of(log.header.repeats)
+    off = official_metrics(doc, truth, trials=trials)
+    out = {"plan": plan, "official": off,
+           "proact": official_metrics(doc, truth, rule="proact", windows=windows, cycle_ends=ends, trials=trials),
+           "coverage": coverage_verdicts(off)}
+    if trials != TRIALS:
+        out["authors_evaluator"] = (f"not comparable: {log.header.repeats} trials per session, their format "
+                                    f"accepts 1-{len(TRIALS)}")
+    return out
+
+
+def read_predictions(path: Path | str) -> dict[str, Any]:
+    """A predictions file's JSON (DataError naming the file for unreadable or foreign data)."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise DataError(path, "no such predictions file") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DataError(path, f"not JSON text ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("kind") != PREDICTIONS_KIND or doc.get("schema_version") != PREDICTIONS_SCHEMA:
+        raise DataError(path, f"not a {PREDICTIONS_KIND} {PREDICTIONS_SCHEMA} document (kind, schema_version)")
+    return doc
+
+
+def score_predictions(doc: dict[str, Any], cases: list[Any], dataset: dict[str, str],
+                      cycle_s: float | None) -> dict[str, Any]:
+    """``score-official``: any predictions document against official sessions, both rules.
+
+    ``official`` carries the fields of the authors' evaluator output (``kind``
+    ``cognitive_evaluation``, ``dataset_id``, ``dataset_source_sha256``, coverage, counts,
+    precision, recall, ``policy_violations``, ``decisions``, ``scope``) computed by their rule;
+    ``proact`` the same runs by proact's rule, in-window when ``cycle_s`` places the cycles
+    on proact's virtual clock (cycle i ends at (i + 1) x cycle_s), else with the window not
+    applied (the format carries no cycle times).
+    """
+    foreign = sorted(c.id for c in cases if c.model.official is None)
+    if foreign or not cases:
+        raise ConfigError(f"score-official needs official sessions; not official: {', '.join(foreign[:5]) or 'none given'}")
+    truth = {c.id: bool(c.model.official.should_trigger) for c in cases}
+    windows = {c.id: (c.decision.t0, c.decision.t1) for c in cases}
+    off = official_metrics(doc, truth)
+    ends = None
+    if cycle_s is not None:
+        ends = {(r["session_id"], r["trial"]): [(i + 1) * cycle_s for i in range(len(r["cycles"]))]
+                for r in doc["runs"]}
+    pro = official_metrics(doc, truth, rule="proact", windows=windows, cycle_ends=ends, window=cycle_s is not None)
+    authors = {"kind": "cognitive_evaluation", "dataset_id": dataset["dataset_id"],
+               "dataset_source_sha256": dataset["sha256"],
+               **{k: off[k] for k in ("complete_coverage", "observed_runs", "required_runs", "missing_runs", "counts",
+                                      "precision", "recall", "policy_violations", "decisions")},
+               "scope": "Decision counts only. Latency and human ratings are outside this output."}
+    return {"official": authors, "official_extra": {"violation_counts": off["violation_counts"]},
+            "proact": pro, "coverage": coverage_verdicts(off),
+            "proact_window": (f"cycle i ends at (i + 1) x {cycle_s:g} s (proact's virtual clock)"
+                              if cycle_s is not None else "not applied: the file carries no cycle times")}
