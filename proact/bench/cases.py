@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from proact._lazy import require
 from proact.bench import official
@@ -42,6 +42,11 @@ NEED_TYPES = ("visual", "verbal", "memory", "temporal", "emotional", "social")
 MIN_DURATION_S = 60.0
 MAX_DURATION_S = 180.0
 MAX_IMPORTED_DURATION_S = 600.0  # official scripts are short (seconds) and untimed: only a sanity cap
+#: size caps (characters): one turn / caption / script event, and all the text of one case. The
+#: longest shipped turn is 147 characters and case 1,019 (official: 174 and 679), so the caps
+#: leave an order of magnitude while a 10 MB turn (one replay 17.8 s) is refused
+MAX_TURN_CHARS = 2_000
+MAX_CASE_CHARS = 20_000
 _ID_RE = r"^[a-z][a-z0-9_]{2,63}$"
 _CASE_ID_RE = r"^([a-z][a-z0-9_]{2,63}|SES-[0-9]{2,3})$"  # the official SES-nn ids are kept as they are
 
@@ -58,8 +63,8 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
-#: text that says something: at least one non-whitespace character
-Text = Annotated[str, StringConstraints(min_length=1, pattern=r"\S")]
+#: text that says something: at least one non-whitespace character, at most MAX_TURN_CHARS
+Text = Annotated[str, StringConstraints(min_length=1, max_length=MAX_TURN_CHARS, pattern=r"\S")]
 
 
 class Turn(_Strict):
@@ -287,6 +292,10 @@ class CaseModel(_Strict):
                 raise ValueError(f"duration|{self.duration} s is outside (0, {MAX_IMPORTED_DURATION_S}]")
         elif not (MIN_DURATION_S <= self.duration <= MAX_DURATION_S):
             raise ValueError(f"duration|{self.duration} s is outside [{MIN_DURATION_S}, {MAX_DURATION_S}]")
+        size = (sum(len(t.text) for t in self.transcript) + sum(len(f.caption) for f in self.frames)
+                + sum(len(e.text) for e in self.script or []))
+        if size > MAX_CASE_CHARS:
+            raise ValueError(f"transcript|the case holds {size} characters of text, over the cap of {MAX_CASE_CHARS}")
         last = -1.0
         for i, turn in enumerate(self.transcript):
             if turn.t < last:
@@ -415,6 +424,21 @@ def _field_of(loc: tuple) -> str:
     return out or "<root>"
 
 
+def _problems(exc: Any) -> list[tuple[str, str]]:
+    """(dotted field, message) per pydantic error; a cross-field check writes "field|message"."""
+    out = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")
+        if "|" in msg:
+            sub, msg = msg.split("|", 1)
+            loc = (*loc, sub)
+        if err.get("type") == "string_pattern_mismatch" and err.get("ctx", {}).get("pattern") == r"\S":
+            msg = "is only whitespace"
+        out.append((_field_of(loc), msg))
+    return out
+
+
 def parse_case(data: object, path: Path | str, scenarios: dict[str, str] | None = None) -> Case:
     """Validate one case's JSON data; raise :class:`CaseError` naming the case and field."""
     path = Path(path)
@@ -428,16 +452,8 @@ def parse_case(data: object, path: Path | str, scenarios: dict[str, str] | None 
     try:
         model = CaseModel.model_validate(data)
     except pydantic.ValidationError as exc:
-        err = exc.errors()[0]
-        loc = tuple(err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        if "|" in msg:  # a cross-field check names its own field as "field|message"
-            sub, msg = msg.split("|", 1)
-            loc = (*loc, sub)
-        if err.get("type") == "string_pattern_mismatch" and err.get("ctx", {}).get("pattern") == r"\S":
-            msg = "is only whitespace"
-        field = _field_of(loc)
-        raise CaseError(path, f"case {case_id}: field {field}: {msg}") from None
+        # every problem of the case at once, each naming its field
+        raise CaseError(path, "; ".join(f"case {case_id}: field {f}: {m}" for f, m in _problems(exc))) from None
     if path.suffix == ".json" and path.stem != model.id:
         raise CaseError(path, f"case {case_id}: field id: must equal the file name '{path.stem}'")
     prompt = ""

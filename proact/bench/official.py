@@ -314,8 +314,17 @@ def read_official(path: Path | str) -> dict[str, Any]:
 
 
 def convert_official(data: dict[str, Any], src: Path | str) -> tuple[list[dict[str, Any]], dict[str, dict[str, str]]]:
-    """Every session as a case dict, and the scenarios they name. Errors of all sessions at once."""
+    """Every session as a case dict, and the scenarios they name. Errors of all sessions at once.
+
+    :func:`proact.bench.official_check.check_official` runs first (strict types, unique ids,
+    known speakers, size caps); conversion starts only when it finds nothing.
+    """
+    from proact.bench.official_check import check_official  # it reads this module's tables
+
     src = Path(src)
+    found = check_official(data)
+    if found:
+        raise CaseError(src, f"{len(found)} problem(s): " + "; ".join(found))
     by_id: dict[str | None, dict[str, Any]] = {s.get("session_id"): s for s in data["sessions"]
                                                if isinstance(s, dict)}
     cases: list[dict[str, Any]] = []

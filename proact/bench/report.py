@@ -50,6 +50,18 @@ def _fmt(v: Any, pct: bool = False, nd: int = 3) -> str:
     return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
 
 
+def cell(v: Any) -> str:
+    """A Markdown table cell: ``|`` escaped and line breaks written as ``<br>`` (a title with
+    either would otherwise break the table)."""
+    text = str(v).replace("\\", "\\\\").replace("|", "\\|")
+    return "<br>".join(part.strip() for part in text.replace("\r\n", "\n").replace("\r", "\n").split("\n"))
+
+
+def row(*cells: Any) -> str:
+    """One Markdown table row, every cell through :func:`cell`."""
+    return "| " + " | ".join(cell(c) for c in cells) + " |"
+
+
 def _order(conds: dict[str, Any]) -> list[str]:
     # the paper's Table 3 rows in its order, then the other registered conditions
     pref = list(PAPER_TABLE3) + [c for c in CONDITIONS if c not in PAPER_TABLE3]
@@ -69,19 +81,17 @@ def markdown(results: dict[str, Any]) -> str:
     for c in _order(conds):
         m = conds[c]
         r = m.get("ratings") or {}
-        lines.append(
-            f"| {CONDITION_LABEL.get(c, c)} | {_fmt(m['precision'])} | {_fmt(m['recall'])} | {_fmt(m['f1'])} "
-            f"| {_fmt(m['latency_s'], nd=2)} | {_fmt(m['false_alarm_rate'], pct=True)} "
-            f"| {_fmt(m['decision_failure_rate'], pct=True)} | {_fmt(m['system_failure_rate'], pct=True)} "
-            + " ".join(f"| {_fmt(r.get(d), nd=2)}" for d in RATING_DIMS)
-            + f" | {_fmt(r.get('annotated_failure_rate'), pct=True)} |")
+        lines.append(row(CONDITION_LABEL.get(c, c), _fmt(m["precision"]), _fmt(m["recall"]), _fmt(m["f1"]),
+                         _fmt(m["latency_s"], nd=2), _fmt(m["false_alarm_rate"], pct=True),
+                         _fmt(m["decision_failure_rate"], pct=True), _fmt(m["system_failure_rate"], pct=True),
+                         *(_fmt(r.get(d), nd=2) for d in RATING_DIMS),
+                         _fmt(r.get("annotated_failure_rate"), pct=True)))
     lines += ["", "Paper (its own 40 recorded sessions, GPT-5.1, annotator latency; for orientation):", "",
               "| Condition | Prec. | Recall | Latency (s) | Gesture | Dialogue | Loco. | Overall | Fail. rate |",
               "|---|---|---|---|---|---|---|---|---|"]
     for c, p in PAPER_TABLE3.items():
-        lines.append(f"| {CONDITION_LABEL[c]} | {_fmt(p['precision'])} | {_fmt(p['recall'])} | {p['latency_s']} "
-                     f"| {p['gesture']} | {p['dialogue']} | {p['locomotion']} | {p['overall']} "
-                     f"| {_fmt(p['failure_rate'], pct=True)} |")
+        lines.append(row(CONDITION_LABEL[c], _fmt(p["precision"]), _fmt(p["recall"]), p["latency_s"], p["gesture"],
+                         p["dialogue"], p["locomotion"], p["overall"], _fmt(p["failure_rate"], pct=True)))
     lines += ["", "Ratings come from `python -m proact.bench import-ratings sheet=...` (blank until imported).",
               "Definitions of every metric: `proact/bench/scoring.py` (module docstring). Latency counts a miss as "
               f"{next(iter(conds.values()))['miss_latency_s'] if conds else 10} s.", ""]
@@ -98,8 +108,8 @@ def markdown(results: dict[str, Any]) -> str:
                   f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`).", "",
                   "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
         for p in m["pairs"]:
-            lines.append(f"| {p['name']} | {p['rejection']}/{p['rejection_of']} "
-                         f"| {p['paired_detection']}/{p['paired_detection_of']} |")
+            lines.append(row(p["name"], f"{p['rejection']}/{p['rejection_of']}",
+                             f"{p['paired_detection']}/{p['paired_detection_of']}"))
         tax = m["taxonomy"]
         lines += ["", f"Missed-need taxonomy (N = {m['taxonomy_cycles']} cycles of positive trials): "
                   + "; ".join(f"{k.replace('_', ' ')} {v['cycles']} ({_fmt(v['rate'], pct=True)})" for k, v in tax.items()),
