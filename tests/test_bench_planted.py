@@ -112,7 +112,7 @@ def _run(tmp_path, suite, cases, plan_for, name, ids=None):
     picked = [c for c in cases if ids is None or c.id in ids]
     with LLMTestServer(responder=Planted(picked, plan_for)) as srv:
         assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test", f"suite={suite}",
-                     "conditions=full", "repeats=1", f"out={out}", "plots=false", "cycle_s=4",
+                     "conditions=full", "repeats=1", f"out={out}", "plots=false", "cycle_s=4", "token_unit=words",
                      *([f"cases={','.join(ids)}"] if ids else [])]) == 0
     m = json.loads((out / "results.json").read_text())["conditions"]["full"]
     # the figures the README quotes (pytest -s shows them)

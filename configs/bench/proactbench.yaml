@@ -17,3 +17,4 @@ cassette: null         # a folder of recorded model exchanges
 cassette_mode: replay  # record | replay | strict
 out: outputs/proactbench
 plots: true
+token_unit: tokens     # what the backend's usage counts: tokens (a real server, a local tokenizer) | words (the loopback test server's whitespace default)

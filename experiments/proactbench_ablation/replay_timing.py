@@ -45,6 +45,7 @@ def main(argv: list[str]) -> int:
         t0 = time.perf_counter()
         with LLMTestServer(responder=scripted_responder) as srv:
             rc = bench(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
+                        "token_unit=words",  # the loopback server counts whitespace words
                         f"cassette={cassette}", "cassette_mode=record", f"conditions={conditions}", "repeats=3", f"suite={suite}",
                         f"out={out / 'recorded'}", "plots=false"])
             n_req = len(srv.requests)

@@ -56,6 +56,7 @@ def main(argv: list[str]) -> int:
     evaluator = Path(args["authors_eval"]) if args.get("authors_eval") else None
     with LLMTestServer(responder=scripted_rule_breaker) as srv:
         rc = bench(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-scripted-rule-breaker",
+                    "token_unit=words",  # the loopback server counts whitespace words
                     f"cassette={out / 'cassette'}", "cassette_mode=record", f"suite={src}",
                     f"conditions={','.join(LLM_CONDITIONS)}", "repeats=3", f"out={out / 'run'}", "plots=false"])
     if rc:

@@ -118,17 +118,21 @@ def build_backends(args: dict[str, Any], conditions: list[str]) -> tuple[Any, di
         # a model-free condition beside LLM ones gets no backend (and so no cassette to miss)
         return lambda c, i, r: None if c in model_free else factory(c, i, r)
 
+    unit = str(args["token_unit"])
+    if unit not in ("tokens", "words"):
+        raise ConfigError(f"token_unit must be tokens or words, got {unit!r}")
     if llm == "replay":
         if not cassette:
             raise ConfigError("llm=replay needs cassette=DIR (a folder recorded with cassette_mode=record)")
         cdir = CassetteDir(cassette, mode="strict")
-        desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url}
+        desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url,
+                "token_unit": cdir.token_unit}  # what the recording's usage counted
         return only_models(cdir.backend), desc, cdir
     inner = make_backend(_live_backend_cfg(args, llm))
-    desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", "")}
+    desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", ""), "token_unit": unit}
     if cassette:
         mode = args["cassette_mode"]
-        cdir = CassetteDir(cassette, mode=mode, inner=inner)
+        cdir = CassetteDir(cassette, mode=mode, inner=inner, token_unit=unit)
         desc["cassette_mode"] = mode
         return only_models(cdir.backend), desc, cdir
     return only_models(lambda c, i, r: inner), desc, None

@@ -22,7 +22,8 @@ Versions (``schema_version``; :mod:`proact.bench.logs` reads every one listed he
   structured reference right behaviour is scored against: the case's ``decision.expected``,
   for an official session with its anchor turn's speech as the reference turn). Older logs
   read with it ``None``: gesture and locomotion come from the official labels as before,
-  dialogue is judged against ``behavior``.
+  dialogue is judged against ``behavior``. The header adds ``token_unit`` (what the token
+  counts count: ``tokens`` or ``words``; older logs read it ``None``, "not recorded").
 
 Free-form snapshots of the Cognitive System's own records stay mappings: ``plan``/``raw``
 are ``BehaviorPlan.model_dump()`` output, ``inputs`` the cycle's input summary, ``rules``
@@ -87,6 +88,10 @@ class LogHeader(_Record):
     temperature: float | None = None
     threshold: int = TRIGGER_THRESHOLD
     proact_version: str | None = None
+    #: what the cycles' token counts count: "tokens" (the backend's reported usage or its
+    #: tokenizer) or "words" (whitespace counts, the loopback test server's default); None:
+    #: not recorded (before version 5, or no LLM calls)
+    token_unit: Literal["tokens", "words"] | None = None
 
 
 class CycleTokens(_Record):

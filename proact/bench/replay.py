@@ -228,6 +228,7 @@ def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_des
         repeats=cfg.repeats, cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
         temperature=cfg.temperature, threshold=TRIGGER_THRESHOLD,
         proact_version=proact.__version__,
+        token_unit=backend_desc.get("token_unit") if get_condition(condition).needs_model else None,
         cases={c.id: case_annotation(c) for c in cases},
     )
 
@@ -251,22 +252,25 @@ class CassetteDir:
     request key includes both, so a strict replay must present the same ones.
     """
 
-    def __init__(self, root: Path | str, mode: str, inner: Any = None) -> None:
+    def __init__(self, root: Path | str, mode: str, inner: Any = None, token_unit: str | None = None) -> None:
         self.root = Path(root)
         self.mode = mode
         self.inner = inner
+        self.token_unit = token_unit  # what the recorded usage counts ("tokens" / "words")
         meta = self.root / "cassette.json"
         if inner is not None:
             self.model, self.base_url = inner.model, inner.base_url or "local"
             if mode == "record" or not meta.exists():
                 self.root.mkdir(parents=True, exist_ok=True)
-                meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url}, indent=1) + "\n")
+                meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url,
+                                            "token_unit": token_unit}, indent=1) + "\n")
         else:
             if not meta.exists():
                 raise CassetteMiss(f"{self.root}: no cassette.json here; record one first "
                                    "(llm=openai cassette=DIR cassette_mode=record)")
             m = json.loads(meta.read_text())
             self.model, self.base_url = m["model"], m["base_url"]
+            self.token_unit = m.get("token_unit")  # None: a recording made before it was kept
         self._open: dict[tuple[str, str], Any] = {}
 
     def backend(self, condition: str, case_id: str, repeat: int) -> Any:

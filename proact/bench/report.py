@@ -36,6 +36,12 @@ PAPER_TABLE3: dict[str, dict[str, Any]] = {
                         "locomotion": 4.23, "overall": 3.57, "failure_rate": 0.300},
 }
 CONDITION_LABEL = {name: c.label for name, c in CONDITIONS.items()}
+#: how the per-cycle prompt counts are named, by the log's token_unit
+TOKEN_LABEL: dict[str | None, str] = {
+    "tokens": "Prompt tokens per cycle (the backend's reported usage)",
+    "words": "Prompt words per cycle (whitespace word counts reported by the server, not tokens)",
+    None: "Prompt tokens per cycle (count unit not recorded)",
+}
 RATING_DIMS = ("gesture", "dialogue", "locomotion", "overall")
 SHEET_COLUMNS = ("condition", "case", "repeat", "polarity", "outcome", "trigger_t", "expected_channels",
                  "expected_behavior", "gesture_output", "dialogue_output", "locomotion_output",
@@ -120,10 +126,11 @@ def markdown(results: dict[str, Any]) -> str:
                               if v["recall"] is not None),
                   "", "Recall by need type: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
         tok = m["tokens_per_cycle"]
+        what = TOKEN_LABEL.get(tok.get("unit"), TOKEN_LABEL[None])
         if tok.get("mean") is not None and tok["max"] == 0:
             lines += ["Prompt tokens per cycle: none (this condition makes no LLM calls).", ""]
         elif tok.get("mean") is not None:
-            lines += [f"Prompt tokens per cycle: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
+            lines += [f"{what}: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
     if run:
         lines += ["## Run", "", "```", json.dumps({k: v for k, v in run.items() if k != "summary"}, indent=1), "```", ""]
     return "\n".join(lines)
@@ -184,15 +191,17 @@ def plot_tokens(results: dict[str, Any], path: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6, 3.2))
     drawn = False
     for c in _order(results["conditions"]):
-        bins = results["conditions"][c]["tokens_per_cycle"].get("bins") or []
+        tok = results["conditions"][c]["tokens_per_cycle"]
+        bins = tok.get("bins") or []
         if bins:
-            ax.plot([b["t"] for b in bins], [b["mean"] for b in bins], marker="o", ms=3, label=c)
+            ax.plot([b["t"] for b in bins], [b["mean"] for b in bins], marker="o", ms=3,
+                    label=f"{c} ({tok.get('unit') or 'unit not recorded'})")
             drawn = True
     if not drawn:
         plt.close(fig)
         return None
     ax.set_xlabel("session time (s, bin start)")
-    ax.set_ylabel("prompt tokens per cycle")
+    ax.set_ylabel("prompt tokens (or words, see legend) per cycle")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()

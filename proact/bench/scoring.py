@@ -55,7 +55,9 @@ Definitions (a *trial* is one replay of one case under one condition; R repeats 
   condition has no scores, but the enforced plan is empty). Rates are over all cycles of
   positive trials, as the paper's N = 1,800.
 * **tokens**: prompt tokens per cycle (encoder + planner) summarised and binned by
-  session time; the bounded-context claim is checked in ``proact.eval speed``.
+  session time, from the backend's reported usage; ``unit`` says what they count (``tokens``,
+  or ``words``: whitespace counts such as the loopback test server's default; ``None``: not
+  recorded); the bounded-context claim is checked in ``proact.eval speed``.
 """
 
 from __future__ import annotations
@@ -188,8 +190,9 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
             per_cycle.append(tok)
             bins[int(c.t_start // TOKEN_BIN_S)].append(tok)
     if not per_cycle:
-        return {"mean": None, "bins": []}
+        return {"mean": None, "bins": [], "unit": log.header.token_unit}
     return {
+        "unit": log.header.token_unit,
         "mean": statistics.fmean(per_cycle),
         "median": statistics.median(per_cycle),
         "max": max(per_cycle),

@@ -321,6 +321,8 @@ class LLMTestServer:
                     "prompt_tokens": prompt_tokens,
                     "completion_tokens": completion_tokens,
                     "total_tokens": prompt_tokens + completion_tokens,
+                    # what the counts count: "words" (whitespace) or the BPE encoding's name
+                    "count_unit": self.tokenizer,
                 },
             },
         )
