@@ -16,6 +16,8 @@ Commands:
   score-official  predictions=FILE [suite=official] [cycle_s=4] [out=FILE]: any cognitive_predictions file
                   by the authors' rule and proact's, coverage reported both ways (they require all 120 runs)
   rescore         logs=RUN_DIR|LOGS_DIR|FILE [out=DIR]: recompute every metric from logs alone
+                  judge=llm-judge llm=openai|replay [model= base_url= cassette=DIR cassette_mode=record]:
+                  dialogue rated by a model on a 1-5 rubric instead of MiniLM similarity
   import-ratings  sheet=CSV results=RUN_DIR|results.json: add annotator ratings to the table
   validate        [suite=...]: load and check every case
   schema          [out=FILE]: write the case JSON schema (default: the suite's case.schema.json)
@@ -39,6 +41,7 @@ from typing import Any
 
 from proact._lazy import require
 from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir, suite_info
+from proact.bench.dialogue import KIND_LLM, KIND_SIMILARITY, LLMJudge, default_judge
 from proact.bench.logs import RunLog, find_logs, read_log
 from proact.bench.official import write_official_suite
 from proact.bench.official_metrics import (
@@ -51,7 +54,7 @@ from proact.bench.official_metrics import (
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
-from proact.cli import dispatch, parse_command
+from proact.cli import dispatch, load_defaults, parse_command
 from proact.cognitive.conditions import BASELINE_CONDITIONS, get_condition
 from proact.cognitive.llm import make_backend
 from proact.cognitive.memory import NORMALISATION_COUNTS
@@ -198,11 +201,44 @@ def _print_table(results: dict[str, Any]) -> None:
               f"{_fmt(m['decision_failure_rate'], nd=2):>6}")
 
 
+def build_judge(args: dict[str, Any]) -> tuple[Any, Any]:
+    """(dialogue judge, close() or None) for ``judge=`` (default: behaviour.yaml's dialogue.judge).
+
+    ``llm-judge`` rates through a backend: ``llm=openai|local`` (optionally recorded into
+    ``cassette=DIR``), or ``llm=replay cassette=DIR`` offline from such a recording.
+    """
+    settings = load_defaults("bench/behaviour")["dialogue"]
+    kind = args["judge"] or settings["judge"]
+    if kind == KIND_SIMILARITY:
+        return default_judge(), None
+    if kind != KIND_LLM:
+        raise ConfigError(f"judge must be {KIND_SIMILARITY} or {KIND_LLM}, got {kind!r}")
+    llm, cassette, cdir = args["llm"] or "none", args["cassette"], None
+    if llm == "replay":
+        if not cassette:
+            raise ConfigError("judge=llm-judge llm=replay needs cassette=DIR (recorded with cassette_mode=record)")
+        cdir = CassetteDir(cassette, mode="strict")
+        backend = cdir.backend("judge", "dialogue", 0)
+    elif llm in ("openai", "local"):
+        inner = make_backend(_live_backend_cfg(args, llm))
+        cdir = CassetteDir(cassette, mode=str(args["cassette_mode"]), inner=inner) if cassette else None
+        backend = cdir.backend("judge", "dialogue", 0) if cdir else inner
+    else:
+        raise ConfigError("judge=llm-judge needs a model: llm=openai|local (model=...), or llm=replay cassette=DIR")
+    judge = LLMJudge(backend, int(settings["llm_min_rating"]))
+    return judge, (lambda: cdir.close("judge", "dialogue")) if cdir else None
+
+
 def cmd_rescore(argv: list[str]) -> int:
     args = parse_command(argv, "bench/rescore")
     _required(args, "rescore", "logs", usage="logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
     logs = [read_log(p) for p in find_logs(str(args["logs"]))]
-    results = score_logs(logs)
+    judge, close = build_judge(args)
+    try:
+        results = score_logs(logs, judge=judge)
+    finally:
+        if close:
+            close()
     stale = _stale_cases(logs)
     if stale:
         print(f"note: {len(stale)} case(s) changed in the suite since these logs were recorded "

@@ -102,6 +102,9 @@ class LLMJudge:
             raise ConfigError(f"llm judge: min_rating must be 1-5, got {min_rating}")
         self.backend = backend
         self.min_rating = int(min_rating)
+        # one loop for every call: an async client must not change loops between requests
+        self._loop = asyncio.new_event_loop()
+        self._seen: dict[tuple[str, str], tuple[bool, dict[str, Any]]] = {}  # one call per distinct pair
 
     def _request(self, said: str, reference: str) -> Any:
         from proact.cognitive.llm.base import LLMRequest
@@ -112,7 +115,12 @@ class LLMJudge:
                           purpose="judge")
 
     def judge(self, said: str, reference: str) -> tuple[bool, dict[str, Any]]:
-        resp = asyncio.run(self.backend.complete(self._request(said, reference)))
+        if (said, reference) not in self._seen:
+            self._seen[(said, reference)] = self._rate(said, reference)
+        return self._seen[(said, reference)]
+
+    def _rate(self, said: str, reference: str) -> tuple[bool, dict[str, Any]]:
+        resp = self._loop.run_until_complete(self.backend.complete(self._request(said, reference)))
         rating = (resp.parsed or {}).get("rating") if isinstance(resp.parsed, dict) else None
         if type(rating) is not int or not 1 <= rating <= 5:
             raise ConfigError(f"llm judge: the model returned no 1-5 rating ({resp.raw_text[:120]!r})")

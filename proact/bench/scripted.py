@@ -79,3 +79,25 @@ def scripted_rule_breaker(body: dict[str, Any]) -> dict[str, Any]:
         if top is not None and top < TRIGGER_THRESHOLD:
             out["motion_intent"] = f"Wave both hands to get attention ({digest[21:25]})"
     return out
+
+
+def scripted_judge(body: dict[str, Any]) -> dict[str, Any] | str:
+    """A stand-in *judge* for ``rescore judge=llm-judge`` tests. NOT a model either.
+
+    Answers a ``dialogue_rating`` request with rating 5 when the robot's line shares at least
+    three words of four or more letters with the reference, else 1; other requests get
+    :func:`scripted_responder`. It exercises the judge's path (rubric prompt -> HTTP ->
+    schema -> cassette -> verdict), never a judgement worth reporting.
+    """
+    import json
+    import re
+
+    fmt = (body.get("response_format") or {}).get("json_schema") or {}
+    if fmt.get("name") != "dialogue_rating":
+        return scripted_responder(body)
+    pair = json.loads(body["messages"][-1]["content"])
+
+    def words(t: str) -> set[str]:
+        return {w for w in re.findall(r"[a-z]+", t.lower()) if len(w) >= 4}
+    shared = words(pair["reference"]) & words(pair["robot_said"])
+    return {"rating": 5 if len(shared) >= 3 else 1, "reason": f"{len(shared)} content words shared"}
