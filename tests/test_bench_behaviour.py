@@ -40,6 +40,10 @@ def anns(tmp_path):
 def test_labels_and_locomotion_parse():
     assert normalise_label("HANDS CROSS（轻度，表示“先别”）") == "hands cross"
     assert normalise_label("  FOREFINGER   POINT (at the watch) ") == "forefinger point"
+    # a comma inside a note does not split the label (SES-39's reference)
+    from proact.bench.behaviour import _split_labels
+    assert _split_labels("HANDS CROSS（轻度，表示“先别再重复同一路径”）") == ["hands cross"]
+    assert _split_labels("Arms Welcome → HAND SHAKE") == ["arms welcome", "hand shake"]
     assert parse_locomotion("向 User 前进 1.5m") == ("move", "forward")
     assert parse_locomotion("右转 120°") == ("turn", "right")
     assert parse_locomotion("0.3m 前倾") == ("move", "forward")

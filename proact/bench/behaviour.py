@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 from proact.bench.gestures import (
+    _PAREN,
     GESTURE_VOCABULARY,
     gesture_labels,
     label_phrases,
@@ -94,8 +95,9 @@ class DialogueJudge(Protocol):
 
 
 def _split_labels(text: str | None) -> list[str]:
+    # notes go first: "HANDS CROSS（轻度，表示…）" holds a comma inside its note
     out: list[str] = []
-    for lab in _LABEL_SPLIT.split(text or ""):
+    for lab in _LABEL_SPLIT.split(_PAREN.sub(" ", text or "")):
         n = normalise_label(lab)
         if n and n not in out:
             out.append(n)

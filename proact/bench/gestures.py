@@ -52,7 +52,7 @@ NEGATION_CUES = ("not", "no", "never", "nor", "don't", "dont", "do not", "withou
 _NEG_RE = re.compile(r"(?:\b(?:" + "|".join(re.escape(c) for c in NEGATION_CUES if c != "n't") + r")\b|n't\b)")
 _CLAUSE_END = re.compile(r"[.,;:!?]|\b(?:but|then)\b")
 _NEG_WINDOW_WORDS = 4
-_PAREN = re.compile(r"[（(][^）)]*[）)]")
+_PAREN = re.compile(r"[（(][^）)]*[）)]")  # a parenthesised note (either script)
 
 
 @functools.cache
