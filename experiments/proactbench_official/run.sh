@@ -24,5 +24,9 @@ $PY -m proact.bench proactbench conditions=heuristic repeats=3 out="$OUT/own_sui
 # the LLM conditions through the loopback server's scripted rule breaker (no model), export of
 # enforced and raw plans, the authors' evaluator beside proact's official metrics
 $PY experiments/proactbench_official/llm_conditions.py out="$OUT/llm" src="$SRC" ${AUTHORS_EVAL:+authors_eval="$AUTHORS_EVAL"}
+# score-official beside the authors' evaluator on the heuristic export, an oracle and a known-answer file
+if [[ -n "${AUTHORS_EVAL:-}" ]]; then
+  $PY experiments/proactbench_official/score_official_agreement.py out="$OUT/agreement" src="$SRC" authors_eval="$AUTHORS_EVAL"
+fi
 # the replay target: official 40 x every condition x 3 trials from cassettes
 $PY experiments/proactbench_ablation/replay_timing.py conditions=all suite=official out="$OUT/replay_timing"
