@@ -133,3 +133,51 @@ def test_every_official_reference_parses():
         if c.positive:
             assert reference_labels(ann), c.id
             parse_locomotion(ann.official.reference_actions.locomotion, c.id)
+
+
+def _suite_ann(channels, expected, behavior="Tell the person their backpack is still on the chair."):
+    from proact.bench.cases import ExpectedBehaviour
+    from proact.bench.log_schema import CaseAnnotation
+
+    return CaseAnnotation(version=1, title="t", category="memory", polarity="positive", duration=60.0, t0=1.0,
+                          t1=5.0, channels=channels, need="memory", behavior=behavior,
+                          expected=ExpectedBehaviour.model_validate(expected) if expected is not None else None)
+
+
+def test_suite_case_rules_one_gesture_negation_none_and_direction():
+    """Planted plans that must fail, on a suite case with a structured reference (schema 1.2)."""
+    ann = _suite_ann(["gesture", "dialogue"], {"gesture": ["forefinger point"], "locomotion": "none"})
+    said = "Your backpack is still on the chair!"
+    assert check_behaviour(plan("point at the chair", said), ann).right is True
+    for gesture in ("point at the chair, don't wave", "do not point", "wave and point at the chair", "nod", "",
+                    "forefinger point, hand shake, head nod, hand wave"):
+        assert check_behaviour(plan(gesture, said), ann).failed == ["gesture"], gesture
+    # "none" forbids the channel: a step toward the chair is wrong, idle is fine
+    assert check_behaviour(plan("point at the chair", said, [("move", "forward")]), ann).failed == ["locomotion"]
+    # fillers and off-topic talk fail the dialogue judge; a paraphrase of the behaviour passes
+    for speech in ("Okay.", "How can I help?", "The weather is lovely today."):
+        assert check_behaviour(plan("point at the chair", speech), ann).failed == ["dialogue"], speech
+    # without an expected block: one intended gesture, any of the vocabulary; movement must agree on one
+    bare = _suite_ann(["gesture", "locomotion"], None)
+    assert check_behaviour(plan("nod slowly", "", [("turn", "left")]), bare).right is True
+    assert check_behaviour(plan("a gesture 3f2a", "", [("turn", "left")]), bare).failed == ["gesture"]
+    assert check_behaviour(plan("nod", "", [("turn", "left"), ("move", "forward")]), bare).failed == ["locomotion"]
+    # a kind-and-direction reference: every moving command must match it
+    turn = _suite_ann(["locomotion"], {"locomotion": {"action": "turn", "direction": "right"}})
+    assert check_behaviour(plan("", "", [("turn", "right")]), turn).right is True
+    assert check_behaviour(plan("", "", [("turn", "right"), ("turn", "left")]), turn).right is False
+
+
+def test_expected_block_is_validated():
+    from pydantic import ValidationError
+
+    from proact.bench.cases import DecisionPoint
+
+    base = {"t0": 1.0, "t1": 5.0, "behavior": "b", "need": "visual", "cue": "c"}
+    with pytest.raises(ValidationError, match="not in the gesture vocabulary"):
+        DecisionPoint.model_validate({**base, "channels": ["gesture"], "expected": {"gesture": ["jazz hands"]}})
+    with pytest.raises(ValidationError, match="'none' contradicts channels"):
+        DecisionPoint.model_validate({**base, "channels": ["gesture"], "expected": {"gesture": "none"}})
+    with pytest.raises(ValidationError, match="a turn goes left or right"):
+        DecisionPoint.model_validate({**base, "channels": ["locomotion"],
+                                      "expected": {"locomotion": {"action": "turn", "direction": "forward"}}})

@@ -57,6 +57,9 @@ def test_bad_files_are_typed_errors(tmp_path, capsys):
     assert rc == 2 and "trial outside 1-3" in text.err
     assert main(["score-official", f"predictions={tmp_path / 'nope.json'}", f"suite={src}"]) == 2
     assert "no such predictions file" in capsys.readouterr().err
+    # proact's own suite holds no official sessions: nothing to score against
+    rc, _, text = _score(capsys, tmp_path, doc([("SES-01", 1, [cyc()])]), "proactbench_v1")
+    assert rc == 2 and "needs official sessions" in text.err
 
 
 def test_heuristic_export_scores_the_same_as_the_bench(tmp_path, capsys):
