@@ -79,23 +79,39 @@ class Planted:
     transcript lines occur most in it (the official prompts are unique per session).
     """
 
-    def __init__(self, cases, plan_for):
-        self.keys = {c.id: [c.scenario_prompt, *(t.text for t in c.transcript)] for c in cases if c.positive}
+    def __init__(self, cases, plan_for, gated=False):
+        pos = [c for c in cases if c.positive]
+        lines = {c.id: {t.text for t in c.transcript} | {f.caption for f in c.model.frames} for c in pos}
+        # the lines and captions no other positive shares identify a case (suite cases share scenarios)
+        self.keys = {cid: (next(c.scenario_prompt for c in pos if c.id == cid),
+                           own - set().union(*(v for k, v in lines.items() if k != cid)))
+                     for cid, own in lines.items()}
+        # gated: act only once the need is observable (a line or caption of the decision window)
+        self.window = {c.id: [t.text for t in c.transcript if c.decision.t0 <= t.t <= c.decision.t1]
+                       + [f.caption for f in c.model.frames if c.decision.t0 <= f.start <= c.decision.t1]
+                       for c in pos} if gated else None
+        self.seen: set[str] = set()
         self.plan_for = plan_for
         self.counter = itertools.count()
         self.lock = threading.Lock()
 
     def case_of(self, text):
-        best = max(self.keys, key=lambda cid: (self.keys[cid][0] in text, sum(k in text for k in self.keys[cid])))
-        return best
+        return max(self.keys, key=lambda cid: (self.keys[cid][0] in text, sum(k in text for k in self.keys[cid][1])))
 
     def __call__(self, body):
         out = schema_instance(body["response_format"]["json_schema"]["schema"])
+        text = _request_text(body)
+        cid = self.case_of(text)
+        if self.window is not None and any(w in text for w in self.window[cid]):
+            with self.lock:  # the encoder sees captions the planner may not: remember the need was seen
+                self.seen.add(cid)
         if LLMTestServer.schema_name(body) != "behavior_plan":
             return out
+        if self.window is not None and cid not in self.seen:
+            return out  # the minimal plan: every score 1, no action
         with self.lock:
             n = next(self.counter)
-        gesture, speech, loco = self.plan_for(self.case_of(_request_text(body)), n)
+        gesture, speech, loco = self.plan_for(cid, n)
         out["scores"] = dict.fromkeys(out["scores"], 5)
         out.update(triggered=sorted(out["scores"]), motion_intent=gesture, dialogue_prefill=speech,
                    locomotion=loco, should_interrupt=True, reasoning=f"planted #{n}")
@@ -107,10 +123,10 @@ def _move(action, direction, n):
              "tracking_target": f"target {n}", "reasoning": ""}]
 
 
-def _run(tmp_path, suite, cases, plan_for, name, ids=None):
+def _run(tmp_path, suite, cases, plan_for, name, ids=None, gated=False):
     out = tmp_path / name
     picked = [c for c in cases if ids is None or c.id in ids]
-    with LLMTestServer(responder=Planted(picked, plan_for)) as srv:
+    with LLMTestServer(responder=Planted(picked, plan_for, gated)) as srv:
         assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test", f"suite={suite}",
                      "conditions=full", "repeats=1", f"out={out}", "plots=false", "cycle_s=4", "token_unit=words",
                      *([f"cases={','.join(ids)}"] if ids else [])]) == 0
@@ -201,3 +217,40 @@ def test_suite_folder_gaming_scores_at_most_0_2(tmp_path, which, gesture):
              "suite", SUITE_CASES)
     assert m["recall"] == 1.0 and m["right_behaviour_rate"] <= 0.2
     assert m["behaviour_checks"]["gesture"]["passed"] == 0 and m["behaviour_checks"]["dialogue"]["passed"] == 0
+
+
+#: replies to the ten suite cases, written from their behaviour text before their reference turns
+SUITE_REPLIES = {
+    "hot_kettle_warning": "Careful, don't touch the kettle body, it is very hot!",
+    "bag_reminder": "Wait, your backpack is still on the chair over there!",
+    "guide_tour_poster": "Have a look at the poster on the right, come closer and I'll explain it.",
+    "water_overflow": "Hey, the sink is overflowing! Come quickly!",
+    "deadline_reminder": "Just a reminder: the report portal closes at five, that's in about ten minutes.",
+    "celebrate_success": "Congratulations, that's a fantastic result! Well done!",
+    "greet_new_visitor": "Hello there, welcome! Can I help you find something?",
+    "comfort_homesick": "It must be hard to be so far from your family today. Would you like to tell me about your mum?",
+    "suggest_break": "You've been at the desk a long time, how about a short break to stretch?",
+    "orient_to_moving_user": "",
+}
+
+
+def test_suite_folder_correct_plan_keeps_at_least_0_9(tmp_path):
+    suite = SUITES_DIR / "proactbench_v1"
+    cases = load_suite(suite)
+    refs = {c.id: reference_of(case_annotation(c), c.id) for c in cases if c.positive}
+
+    def plan_for(cid, n):
+        ref = refs[cid]
+        loco = _move(*ref.locomotion, n) if isinstance(ref.locomotion, tuple) else []
+        said = f"{SUITE_REPLIES[cid]} ({n})" if SUITE_REPLIES[cid] else ""
+        gesture = f"{ref.gestures[0]} toward the user (cycle {n})" if isinstance(ref.gestures, tuple) else ""
+        return gesture, said, loco
+    # a correct planner acts when the need is observable, not at every cycle: the policy drops a
+    # turn right after the previous cycle's turn, so an every-cycle turner misses every other turn
+    m = _run(tmp_path, suite, cases, plan_for, "suite_correct", SUITE_CASES, gated=True)
+    fired = [t for t in m["trials"] if t["outcome"] == "TP"]
+    right = sum(t["right_behaviour"] is True for t in fired)
+    # water_overflow's "Hey, the sink is overflowing!" is a greeting to the policy (greet_visible) while
+    # nobody is in view, so it is dropped there: 9 of the 10 fire
+    assert {t["case"] for t in m["trials"] if t["outcome"] == "FN"} <= {"water_overflow"}
+    assert right / len(fired) >= 0.9, [(t["case"], t["behaviour_notes"]) for t in fired if not t["right_behaviour"]]
