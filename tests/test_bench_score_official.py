@@ -118,3 +118,21 @@ def test_repeats_5_on_official_sessions_scores_every_trial_and_keeps_the_logs(tm
     assert main(["rescore", f"logs={run}", f"out={tmp_path / 're'}"]) == 0
     again = json.loads((tmp_path / "re" / "results.json").read_text())["conditions"]["heuristic"]
     assert again["official_metrics"] == om
+
+
+def test_a_scoring_failure_keeps_the_replayed_logs_rescorable(tmp_path, monkeypatch, caplog):
+    import proact.bench.__main__ as cli
+
+    real = cli.score_logs
+
+    def broken(logs, *a, **k):
+        raise RuntimeError("a scorer bug")
+    monkeypatch.setattr(cli, "score_logs", broken)
+    src, run = _write(tmp_path, fixture()), tmp_path / "run"
+    with pytest.raises(RuntimeError, match="a scorer bug"):
+        main(["proactbench", f"suite={src}", "conditions=heuristic", "repeats=2", f"out={run}", "plots=false"])
+    assert (run / "logs" / "heuristic.jsonl").is_file() and not (run / "results.json").exists()
+    assert f"rescore logs={run}" in caplog.text
+    monkeypatch.setattr(cli, "score_logs", real)
+    assert main(["rescore", f"logs={run}", f"out={tmp_path / 're'}"]) == 0
+    assert json.loads((tmp_path / "re" / "results.json").read_text())["conditions"]["heuristic"]["n_trials"] == 6
