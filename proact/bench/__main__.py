@@ -10,6 +10,8 @@ Commands:
                   see proact/bench/suites/proactbench_v1/README.md), the authors' proactbench_40.json,
                   or official ($PROACT_OFFICIAL_BENCH, default ../shared/data/official_proact/proactbench_40.json)
                   clock=turns: one cognitive cycle after every script turn instead of every cycle_s seconds
+                  token_unit=tokens|words: what the backend's usage counts (words: whitespace counts,
+                  the loopback test server's default); REPORT.md names the unit
   import-official src=proactbench_40.json out=DIR: the authors' 40 sessions as a proact suite folder
   export-official run=RUN_DIR out=predictions.json [condition=NAME] [plan=enforced|raw]: the authors'
                   cognitive_predictions 1.0.0 file for their evaluate_predictions.py

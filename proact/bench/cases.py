@@ -8,7 +8,11 @@ time to one caption per second, which is what a 1 fps camera would have produced
 segments keeps the files readable and makes a caption change a one-line diff.
 
 Any schema violation raises :class:`proact.errors.CaseError` whose message names the case
-id (or the file when the id itself is unreadable) and the dotted field path.
+id (or the file when the id itself is unreadable) and the dotted field path; every problem of
+a case, and of a suite, is reported at once. Booleans and numbers must be JSON booleans and
+numbers (strict models); text is capped at :data:`MAX_TURN_CHARS` per turn, caption or event
+and :data:`MAX_CASE_CHARS` per case. An imported official file is checked first by
+:mod:`proact.bench.official_check` (the same kinds of problem, named by session and field).
 """
 
 from __future__ import annotations
