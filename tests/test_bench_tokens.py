@@ -41,3 +41,10 @@ def test_words_are_labelled_words_and_bpe_counts_are_tokens(tmp_path):
     assert main(["proactbench", "llm=replay", f"cassette={tmp_path / 'cas'}", f"suite={_write(tmp_path, fixture())}",
                  "conditions=full", "repeats=1", f"out={rep}", "plots=false"]) == 0
     assert read_log(rep / "logs" / "full.jsonl").header.token_unit == "words"
+
+
+def test_report_names_the_dialogue_judge(tmp_path):
+    run = tmp_path / "run"
+    assert main(["proactbench", f"suite={_write(tmp_path, fixture())}", "conditions=heuristic", "repeats=1",
+                 f"out={run}", "plots=false"]) == 0
+    assert "dialogue judged by minilm-similarity" in (run / "REPORT.md").read_text()

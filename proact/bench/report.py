@@ -111,7 +111,8 @@ def markdown(results: dict[str, Any]) -> str:
                   f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
                   f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
                   f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
-                  f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`).", "",
+                  f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`; dialogue judged by "
+                  f"{m.get('dialogue_judge', 'presence only (an older result)')}).", "",
                   "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
         for p in m["pairs"]:
             lines.append(row(p["name"], f"{p['rejection']}/{p['rejection_of']}",
