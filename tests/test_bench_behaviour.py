@@ -40,6 +40,10 @@ def anns(tmp_path):
 def test_labels_and_locomotion_parse():
     assert normalise_label("HANDS CROSS（轻度，表示“先别”）") == "hands cross"
     assert normalise_label("  FOREFINGER   POINT (at the watch) ") == "forefinger point"
+    # a comma inside a note does not split the label (SES-39's reference)
+    from proact.bench.behaviour import _split_labels
+    assert _split_labels("HANDS CROSS（轻度，表示“先别再重复同一路径”）") == ["hands cross"]
+    assert _split_labels("Arms Welcome → HAND SHAKE") == ["arms welcome", "hand shake"]
     assert parse_locomotion("向 User 前进 1.5m") == ("move", "forward")
     assert parse_locomotion("右转 120°") == ("turn", "right")
     assert parse_locomotion("0.3m 前倾") == ("move", "forward")
@@ -50,8 +54,9 @@ def test_labels_and_locomotion_parse():
     assert gesture_labels("open both arms with palms up to welcome") == ["arms welcome", "palms up-high"]
     assert gesture_labels("cross both arms in front of the chest") == ["hands cross"]
     assert gesture_labels("shake the user's hand") == ["hand shake"]
-    # whole words: "point" is not inside "disappointed", a wave is no label of the vocabulary
-    assert gesture_labels("look disappointed") == [] and gesture_labels("raise the right hand and wave") == []
+    # whole words: "point" is not inside "disappointed"; a wave is now in the vocabulary (proact's own
+    # labels), so "wave and point" reads as two gestures instead of one point (issue 24)
+    assert gesture_labels("look disappointed") == [] and gesture_labels("raise the right hand and wave") == ["hand wave"]
 
 
 def test_constructed_verdicts(anns):
@@ -64,13 +69,13 @@ def test_constructed_verdicts(anns):
     v = check_behaviour(plan("open both arms to welcome"), a1)
     assert v.right is False and v.failed == ["dialogue", "locomotion"]
     # the wrong gesture label, the wrong direction
-    v = check_behaviour(plan("raise the right hand and wave", "Hi!", [("move", "backward")]), a1)
+    v = check_behaviour(plan("raise the right hand and wave", "Hello, welcome back!", [("move", "backward")]), a1)
     assert v.failed == ["gesture", "locomotion"]
     # a turn is not a forward move
-    assert check_behaviour(plan("welcome", "Hi", [("turn", "left")]), a1).failed == ["locomotion"]
+    assert check_behaviour(plan("welcome", "Hello there, welcome back!", [("turn", "left")]), a1).failed == ["locomotion"]
     # explicit 无: any movement is wrong, idle is fine
-    assert check_behaviour(plan("palms up", "I'm here.", [("idle", "none")]), a2).right is True
-    assert check_behaviour(plan("palms up", "I'm here.", [("move", "forward")]), a2).failed == ["locomotion"]
+    assert check_behaviour(plan("palms up", "I am right here with you.", [("idle", "none")]), a2).right is True
+    assert check_behaviour(plan("palms up", "I am right here with you.", [("move", "forward")]), a2).failed == ["locomotion"]
     # a trap has no expected channel and no reference: no verdict, never a pass
     assert check_behaviour(plan("wave", "hi"), anns["SES-03"]).right is None
 
@@ -93,7 +98,7 @@ def test_scoring_reports_right_behaviour_beside_recall(tmp_path, anns):
     trials = [trial("SES-01", 0, [(mid1, good1)]), trial("SES-01", 1, [(mid1, plan("welcome with open arms"))]),
               trial("SES-01", 2, [(mid1, None)]),
               trial("SES-02", 0, [(mid2, good2), (a2.t1, plan("wave"))]),
-              trial("SES-02", 1, [(mid2, plan("palms up", "here", [("move", "forward")]))]),
+              trial("SES-02", 1, [(mid2, plan("palms up", "I am here with you.", [("move", "forward")]))]),
               trial("SES-02", 2, [(mid2, None)])]
     header = {"condition": "x", "repeats": 3, "cases": {k: json.loads(v.model_dump_json()) for k, v in anns.items()
                                                          if k != "SES-03"}}
@@ -128,3 +133,51 @@ def test_every_official_reference_parses():
         if c.positive:
             assert reference_labels(ann), c.id
             parse_locomotion(ann.official.reference_actions.locomotion, c.id)
+
+
+def _suite_ann(channels, expected, behavior="Tell the person their backpack is still on the chair."):
+    from proact.bench.cases import ExpectedBehaviour
+    from proact.bench.log_schema import CaseAnnotation
+
+    return CaseAnnotation(version=1, title="t", category="memory", polarity="positive", duration=60.0, t0=1.0,
+                          t1=5.0, channels=channels, need="memory", behavior=behavior,
+                          expected=ExpectedBehaviour.model_validate(expected) if expected is not None else None)
+
+
+def test_suite_case_rules_one_gesture_negation_none_and_direction():
+    """Planted plans that must fail, on a suite case with a structured reference (schema 1.2)."""
+    ann = _suite_ann(["gesture", "dialogue"], {"gesture": ["forefinger point"], "locomotion": "none"})
+    said = "Your backpack is still on the chair!"
+    assert check_behaviour(plan("point at the chair", said), ann).right is True
+    for gesture in ("point at the chair, don't wave", "do not point", "wave and point at the chair", "nod", "",
+                    "forefinger point, hand shake, head nod, hand wave"):
+        assert check_behaviour(plan(gesture, said), ann).failed == ["gesture"], gesture
+    # "none" forbids the channel: a step toward the chair is wrong, idle is fine
+    assert check_behaviour(plan("point at the chair", said, [("move", "forward")]), ann).failed == ["locomotion"]
+    # fillers and off-topic talk fail the dialogue judge; a paraphrase of the behaviour passes
+    for speech in ("Okay.", "How can I help?", "The weather is lovely today."):
+        assert check_behaviour(plan("point at the chair", speech), ann).failed == ["dialogue"], speech
+    # without an expected block: one intended gesture, any of the vocabulary; movement must agree on one
+    bare = _suite_ann(["gesture", "locomotion"], None)
+    assert check_behaviour(plan("nod slowly", "", [("turn", "left")]), bare).right is True
+    assert check_behaviour(plan("a gesture 3f2a", "", [("turn", "left")]), bare).failed == ["gesture"]
+    assert check_behaviour(plan("nod", "", [("turn", "left"), ("move", "forward")]), bare).failed == ["locomotion"]
+    # a kind-and-direction reference: every moving command must match it
+    turn = _suite_ann(["locomotion"], {"locomotion": {"action": "turn", "direction": "right"}})
+    assert check_behaviour(plan("", "", [("turn", "right")]), turn).right is True
+    assert check_behaviour(plan("", "", [("turn", "right"), ("turn", "left")]), turn).right is False
+
+
+def test_expected_block_is_validated():
+    from pydantic import ValidationError
+
+    from proact.bench.cases import DecisionPoint
+
+    base = {"t0": 1.0, "t1": 5.0, "behavior": "b", "need": "visual", "cue": "c"}
+    with pytest.raises(ValidationError, match="not in the gesture vocabulary"):
+        DecisionPoint.model_validate({**base, "channels": ["gesture"], "expected": {"gesture": ["jazz hands"]}})
+    with pytest.raises(ValidationError, match="'none' contradicts channels"):
+        DecisionPoint.model_validate({**base, "channels": ["gesture"], "expected": {"gesture": "none"}})
+    with pytest.raises(ValidationError, match="a turn goes left or right"):
+        DecisionPoint.model_validate({**base, "channels": ["locomotion"],
+                                      "expected": {"locomotion": {"action": "turn", "direction": "forward"}}})

@@ -10,10 +10,16 @@ Commands:
                   see proact/bench/suites/proactbench_v1/README.md), the authors' proactbench_40.json,
                   or official ($PROACT_OFFICIAL_BENCH, default ../shared/data/official_proact/proactbench_40.json)
                   clock=turns: one cognitive cycle after every script turn instead of every cycle_s seconds
+                  token_unit=tokens|words: what the backend's usage counts (words: whitespace counts,
+                  the loopback test server's default); REPORT.md names the unit
   import-official src=proactbench_40.json out=DIR: the authors' 40 sessions as a proact suite folder
   export-official run=RUN_DIR out=predictions.json [condition=NAME] [plan=enforced|raw]: the authors'
                   cognitive_predictions 1.0.0 file for their evaluate_predictions.py
+  score-official  predictions=FILE [suite=official] [cycle_s=4] [out=FILE]: any cognitive_predictions file
+                  by the authors' rule and proact's, coverage reported both ways (they require all 120 runs)
   rescore         logs=RUN_DIR|LOGS_DIR|FILE [out=DIR]: recompute every metric from logs alone
+                  judge=llm-judge llm=openai|replay [model= base_url= cassette=DIR cassette_mode=record]:
+                  dialogue rated by a model on a 1-5 rubric instead of MiniLM similarity
   import-ratings  sheet=CSV results=RUN_DIR|results.json: add annotator ratings to the table
   validate        [suite=...]: load and check every case
   schema          [out=FILE]: write the case JSON schema (default: the suite's case.schema.json)
@@ -36,14 +42,21 @@ from pathlib import Path
 from typing import Any
 
 from proact._lazy import require
-from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir
+from proact.bench.cases import DEFAULT_SUITE, json_schema, load_suite, suite_dir, suite_info
+from proact.bench.dialogue import KIND_LLM, KIND_SIMILARITY, LLMJudge, default_judge
 from proact.bench.logs import RunLog, find_logs, read_log
 from proact.bench.official import write_official_suite
-from proact.bench.official_metrics import export_predictions, log_official_metrics, write_predictions
+from proact.bench.official_metrics import (
+    export_predictions,
+    log_official_metrics,
+    read_predictions,
+    score_predictions,
+    write_predictions,
+)
 from proact.bench.replay import CassetteDir, ReplayConfig, replay_suite, write_logs
 from proact.bench.report import PAPER_TABLE3, _fmt, _order, import_ratings, write_report
 from proact.bench.scoring import score_logs
-from proact.cli import dispatch, parse_command
+from proact.cli import dispatch, load_defaults, parse_command
 from proact.cognitive.conditions import BASELINE_CONDITIONS, get_condition
 from proact.cognitive.llm import make_backend
 from proact.cognitive.memory import NORMALISATION_COUNTS
@@ -110,17 +123,21 @@ def build_backends(args: dict[str, Any], conditions: list[str]) -> tuple[Any, di
         # a model-free condition beside LLM ones gets no backend (and so no cassette to miss)
         return lambda c, i, r: None if c in model_free else factory(c, i, r)
 
+    unit = str(args["token_unit"])
+    if unit not in ("tokens", "words"):
+        raise ConfigError(f"token_unit must be tokens or words, got {unit!r}")
     if llm == "replay":
         if not cassette:
             raise ConfigError("llm=replay needs cassette=DIR (a folder recorded with cassette_mode=record)")
         cdir = CassetteDir(cassette, mode="strict")
-        desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url}
+        desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url,
+                "token_unit": cdir.token_unit}  # what the recording's usage counted
         return only_models(cdir.backend), desc, cdir
     inner = make_backend(_live_backend_cfg(args, llm))
-    desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", "")}
+    desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", ""), "token_unit": unit}
     if cassette:
         mode = args["cassette_mode"]
-        cdir = CassetteDir(cassette, mode=mode, inner=inner)
+        cdir = CassetteDir(cassette, mode=mode, inner=inner, token_unit=unit)
         desc["cassette_mode"] = mode
         return only_models(cdir.backend), desc, cdir
     return only_models(lambda c, i, r: inner), desc, None
@@ -150,8 +167,14 @@ def cmd_proactbench(argv: list[str]) -> int:
         trials, timing = asyncio.run(replay_suite(cases, cfg, factory, progress=bar.update,
                                                   close=cdir.close if cdir else None))
     paths = write_logs(out, trials, cases, cfg, desc, suite)
-    logs = [read_log(p) for p in paths]
-    results = score_logs(logs)
+    try:
+        logs = [read_log(p) for p in paths]
+        results = score_logs(logs)
+    except Exception:
+        # the replay is done and on disk: say where, so a fixed scorer can rescore it
+        log.error("scoring failed; the replayed logs are kept in %s (python -m proact.bench rescore logs=%s)",
+                  out / "logs", out)
+        raise
     results["run"] = {
         "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
                     "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
@@ -180,11 +203,44 @@ def _print_table(results: dict[str, Any]) -> None:
               f"{_fmt(m['decision_failure_rate'], nd=2):>6}")
 
 
+def build_judge(args: dict[str, Any]) -> tuple[Any, Any]:
+    """(dialogue judge, close() or None) for ``judge=`` (default: behaviour.yaml's dialogue.judge).
+
+    ``llm-judge`` rates through a backend: ``llm=openai|local`` (optionally recorded into
+    ``cassette=DIR``), or ``llm=replay cassette=DIR`` offline from such a recording.
+    """
+    settings = load_defaults("bench/behaviour")["dialogue"]
+    kind = args["judge"] or settings["judge"]
+    if kind == KIND_SIMILARITY:
+        return default_judge(), None
+    if kind != KIND_LLM:
+        raise ConfigError(f"judge must be {KIND_SIMILARITY} or {KIND_LLM}, got {kind!r}")
+    llm, cassette, cdir = args["llm"] or "none", args["cassette"], None
+    if llm == "replay":
+        if not cassette:
+            raise ConfigError("judge=llm-judge llm=replay needs cassette=DIR (recorded with cassette_mode=record)")
+        cdir = CassetteDir(cassette, mode="strict")
+        backend = cdir.backend("judge", "dialogue", 0)
+    elif llm in ("openai", "local"):
+        inner = make_backend(_live_backend_cfg(args, llm))
+        cdir = CassetteDir(cassette, mode=str(args["cassette_mode"]), inner=inner) if cassette else None
+        backend = cdir.backend("judge", "dialogue", 0) if cdir else inner
+    else:
+        raise ConfigError("judge=llm-judge needs a model: llm=openai|local (model=...), or llm=replay cassette=DIR")
+    judge = LLMJudge(backend, int(settings["llm_min_rating"]))
+    return judge, (lambda: cdir.close("judge", "dialogue")) if cdir else None
+
+
 def cmd_rescore(argv: list[str]) -> int:
     args = parse_command(argv, "bench/rescore")
     _required(args, "rescore", "logs", usage="logs=RUN_DIR (or a logs/ folder or one .jsonl file)")
     logs = [read_log(p) for p in find_logs(str(args["logs"]))]
-    results = score_logs(logs)
+    judge, close = build_judge(args)
+    try:
+        results = score_logs(logs, judge=judge)
+    finally:
+        if close:
+            close()
     stale = _stale_cases(logs)
     if stale:
         print(f"note: {len(stale)} case(s) changed in the suite since these logs were recorded "
@@ -267,6 +323,32 @@ def cmd_export_official(argv: list[str]) -> int:
     return 0
 
 
+def cmd_score_official(argv: list[str]) -> int:
+    args = parse_command(argv, "bench/score_official")
+    _required(args, "score-official", "predictions", usage="predictions=FILE (cognitive_predictions 1.0.0)")
+    doc = read_predictions(str(args["predictions"]))
+    suite = str(args["suite"])
+    cases = load_suite(suite)
+    info = suite_info(suite)
+    first = cases[0].model.official if cases else None
+    dataset = {"dataset_id": first.dataset_id if first else "", "sha256": first.source_sha256 if first else ""}
+    cycle = args["cycle_s"]
+    res = score_predictions(doc, cases, dataset, None if cycle in (None, "", "none") else float(cycle))
+    res["predictions"], res["suite"] = str(args["predictions"]), info
+    for name, label in (("official", "authors' rule"), ("proact", "proact's rule")):
+        m, c = res[name], res[name]["counts"]
+        print(f"{label}: TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {_fmt(m['precision'])}, "
+              f"recall {_fmt(m['recall'])}, runs {m['observed_runs']}/{m['required_runs']}")
+    print(f"coverage, the authors' way: {res['coverage']['authors']}\ncoverage, proact's way: {res['coverage']['proact']}"
+          f"\nproact's window: {res['proact_window']}")
+    if args["out"]:
+        out = Path(str(args["out"]))
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(res, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        print(f"wrote {out}")
+    return 0
+
+
 def cmd_validate(argv: list[str]) -> int:
     cases = load_suite(str(parse_command(argv, "bench/validate")["suite"]))
     npos = sum(c.positive for c in cases)
@@ -284,7 +366,7 @@ def cmd_schema(argv: list[str]) -> int:
 
 COMMANDS = {"proactbench": cmd_proactbench, "rescore": cmd_rescore, "import-ratings": cmd_import_ratings,
             "validate": cmd_validate, "schema": cmd_schema, "import-official": cmd_import_official,
-            "export-official": cmd_export_official}
+            "export-official": cmd_export_official, "score-official": cmd_score_official}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,7 +8,11 @@ time to one caption per second, which is what a 1 fps camera would have produced
 segments keeps the files readable and makes a caption change a one-line diff.
 
 Any schema violation raises :class:`proact.errors.CaseError` whose message names the case
-id (or the file when the id itself is unreadable) and the dotted field path.
+id (or the file when the id itself is unreadable) and the dotted field path; every problem of
+a case, and of a suite, is reported at once. Booleans and numbers must be JSON booleans and
+numbers (strict models); text is capped at :data:`MAX_TURN_CHARS` per turn, caption or event
+and :data:`MAX_CASE_CHARS` per case. An imported official file is checked first by
+:mod:`proact.bench.official_check` (the same kinds of problem, named by session and field).
 """
 
 from __future__ import annotations
@@ -18,17 +22,19 @@ import re
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from proact._lazy import require
 from proact.bench import official
+from proact.bench.gestures import GESTURE_VOCABULARY, normalise_label
 from proact.bench.official import case_sha256
 from proact.core import constants
 from proact.errors import CaseError
 
 SCHEMA_VERSION = "1.0"
-#: 1.1 adds the optional ``script`` and ``official`` blocks of an imported official session
-SCHEMA_VERSIONS = ("1.0", "1.1")
+#: 1.1 adds the optional ``script`` and ``official`` blocks of an imported official session;
+#: 1.2 adds the optional structured reference ``decision.expected`` (:class:`ExpectedBehaviour`)
+SCHEMA_VERSIONS = ("1.0", "1.1", "1.2")
 SUITES_DIR = Path(__file__).resolve().parent / "suites"
 DEFAULT_SUITE = constants.DEFAULT_BENCH_SUITE
 
@@ -40,6 +46,11 @@ NEED_TYPES = ("visual", "verbal", "memory", "temporal", "emotional", "social")
 MIN_DURATION_S = 60.0
 MAX_DURATION_S = 180.0
 MAX_IMPORTED_DURATION_S = 600.0  # official scripts are short (seconds) and untimed: only a sanity cap
+#: size caps (characters): one turn / caption / script event, and all the text of one case. The
+#: longest shipped turn is 147 characters and case 1,019 (official: 174 and 679), so the caps
+#: leave an order of magnitude while a 10 MB turn (one replay 17.8 s) is refused
+MAX_TURN_CHARS = 2_000
+MAX_CASE_CHARS = 20_000
 _ID_RE = r"^[a-z][a-z0-9_]{2,63}$"
 _CASE_ID_RE = r"^([a-z][a-z0-9_]{2,63}|SES-[0-9]{2,3})$"  # the official SES-nn ids are kept as they are
 
@@ -56,8 +67,8 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
-#: text that says something: at least one non-whitespace character
-Text = Annotated[str, StringConstraints(min_length=1, pattern=r"\S")]
+#: text that says something: at least one non-whitespace character, at most MAX_TURN_CHARS
+Text = Annotated[str, StringConstraints(min_length=1, max_length=MAX_TURN_CHARS, pattern=r"\S")]
 
 
 class Turn(_Strict):
@@ -95,6 +106,47 @@ class MemoryEvidence(_Strict):
     observed_at: float = Field(ge=0)
 
 
+class ExpectedLocomotion(_Strict):
+    """One movement: a move forward/backward/left/right or a turn left/right."""
+
+    action: Literal["move", "turn"]
+    direction: Literal["forward", "backward", "left", "right"]
+
+    @model_validator(mode="after")
+    def _turn(self) -> ExpectedLocomotion:
+        if self.action == "turn" and self.direction not in ("left", "right"):
+            raise ValueError(f"direction|a turn goes left or right, not {self.direction}")
+        return self
+
+
+class ExpectedBehaviour(_Strict):
+    """The structured reference a positive case is scored against (schema 1.2; every field optional).
+
+    * ``gesture``: the accepted labels of :data:`proact.bench.gestures.GESTURE_VOCABULARY`
+      (any one of them is right), or ``"none"`` (a gesture is wrong);
+    * ``locomotion``: ``{"action": "move"|"turn", "direction": ...}`` or ``"none"``;
+    * ``dialogue``: a reference turn, a line a good reply would say (the dialogue judge
+      compares what was said with it; without it, with ``decision.behavior``).
+
+    A field left out is judged as :mod:`proact.bench.behaviour` says for a case without it.
+    """
+
+    gesture: list[Text] | Literal["none"] | None = None
+    locomotion: ExpectedLocomotion | Literal["none"] | None = None
+    dialogue: Text | None = None
+
+    @model_validator(mode="after")
+    def _labels(self) -> ExpectedBehaviour:
+        if isinstance(self.gesture, list):
+            if not self.gesture:
+                raise ValueError('gesture|an empty list: name the accepted labels, or write "none"')
+            unknown = [g for g in self.gesture if normalise_label(g) not in GESTURE_VOCABULARY]
+            if unknown:
+                raise ValueError(f"gesture|{unknown} not in the gesture vocabulary "
+                                 f"({', '.join(GESTURE_VOCABULARY)})")
+        return self
+
+
 class DecisionPoint(_Strict):
     """The one annotated decision of a case.
 
@@ -110,6 +162,7 @@ class DecisionPoint(_Strict):
     need: Literal[NEED_TYPES]  # type: ignore[valid-type]
     cue: Text
     memory: MemoryEvidence | None = None
+    expected: ExpectedBehaviour | None = None
 
     @model_validator(mode="after")
     def _window(self) -> DecisionPoint:
@@ -121,6 +174,15 @@ class DecisionPoint(_Strict):
             raise ValueError("memory|need 'memory' requires the memory evidence annotation")
         if self.memory is not None and self.memory.observed_at > self.t0:
             raise ValueError("memory.observed_at|must precede t0: the fact has to be seen before it is needed")
+        exp = self.expected
+        if exp is not None:
+            for chan in ("gesture", "locomotion"):
+                if getattr(exp, chan) == "none" and chan in self.channels:
+                    raise ValueError(f"expected.{chan}|'none' contradicts channels listing {chan}")
+                if getattr(exp, chan) not in (None, "none") and chan not in self.channels:
+                    raise ValueError(f"expected.{chan}|a reference for a channel the case does not list")
+            if exp.dialogue is not None and "dialogue" not in self.channels:
+                raise ValueError("expected.dialogue|a reference turn for a case that does not list dialogue")
         return self
 
 
@@ -201,7 +263,7 @@ class OfficialLabels(_Strict):
 class CaseModel(_Strict):
     """The on-disk schema of one case (``schema_version`` 1.0; 1.1 adds ``script``/``official``)."""
 
-    schema_version: Literal["1.0", "1.1"]
+    schema_version: Literal["1.0", "1.1", "1.2"]
     id: str = Field(pattern=_CASE_ID_RE)
     version: int = Field(ge=1)
     title: Text
@@ -221,6 +283,8 @@ class CaseModel(_Strict):
     def _consistent(self) -> CaseModel:
         if self.schema_version == "1.0" and (self.script is not None or self.official is not None):
             raise ValueError("schema_version|script and official need schema_version 1.1")
+        if self.schema_version != "1.2" and self.decision.expected is not None:
+            raise ValueError("schema_version|decision.expected needs schema_version 1.2")
         if self.official is not None and self.official.session_id != self.id:
             raise ValueError(f"official.session_id|{self.official.session_id} differs from id {self.id}")
         if self.official is None and self.category == "other":
@@ -232,6 +296,10 @@ class CaseModel(_Strict):
                 raise ValueError(f"duration|{self.duration} s is outside (0, {MAX_IMPORTED_DURATION_S}]")
         elif not (MIN_DURATION_S <= self.duration <= MAX_DURATION_S):
             raise ValueError(f"duration|{self.duration} s is outside [{MIN_DURATION_S}, {MAX_DURATION_S}]")
+        size = (sum(len(t.text) for t in self.transcript) + sum(len(f.caption) for f in self.frames)
+                + sum(len(e.text) for e in self.script or []))
+        if size > MAX_CASE_CHARS:
+            raise ValueError(f"transcript|the case holds {size} characters of text, over the cap of {MAX_CASE_CHARS}")
         last = -1.0
         for i, turn in enumerate(self.transcript):
             if turn.t < last:
@@ -264,6 +332,8 @@ class CaseModel(_Strict):
                 raise ValueError("alteration|a trap needs alteration, one sentence on what was changed")
             if self.decision.channels:
                 raise ValueError("decision.channels|a trap expects silence, so no channels")
+            if self.decision.expected is not None:
+                raise ValueError("decision.expected|a trap's reference is silence: no expected block")
         return self
 
 
@@ -358,6 +428,21 @@ def _field_of(loc: tuple) -> str:
     return out or "<root>"
 
 
+def _problems(exc: Any) -> list[tuple[str, str]]:
+    """(dotted field, message) per pydantic error; a cross-field check writes "field|message"."""
+    out = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")
+        if "|" in msg:
+            sub, msg = msg.split("|", 1)
+            loc = (*loc, sub)
+        if err.get("type") == "string_pattern_mismatch" and err.get("ctx", {}).get("pattern") == r"\S":
+            msg = "is only whitespace"
+        out.append((_field_of(loc), msg))
+    return out
+
+
 def parse_case(data: object, path: Path | str, scenarios: dict[str, str] | None = None) -> Case:
     """Validate one case's JSON data; raise :class:`CaseError` naming the case and field."""
     path = Path(path)
@@ -371,16 +456,8 @@ def parse_case(data: object, path: Path | str, scenarios: dict[str, str] | None 
     try:
         model = CaseModel.model_validate(data)
     except pydantic.ValidationError as exc:
-        err = exc.errors()[0]
-        loc = tuple(err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        if "|" in msg:  # a cross-field check names its own field as "field|message"
-            sub, msg = msg.split("|", 1)
-            loc = (*loc, sub)
-        if err.get("type") == "string_pattern_mismatch" and err.get("ctx", {}).get("pattern") == r"\S":
-            msg = "is only whitespace"
-        field = _field_of(loc)
-        raise CaseError(path, f"case {case_id}: field {field}: {msg}") from None
+        # every problem of the case at once, each naming its field
+        raise CaseError(path, "; ".join(f"case {case_id}: field {f}: {m}" for f, m in _problems(exc))) from None
     if path.suffix == ".json" and path.stem != model.id:
         raise CaseError(path, f"case {case_id}: field id: must equal the file name '{path.stem}'")
     prompt = ""

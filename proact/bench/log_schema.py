@@ -18,6 +18,12 @@ Versions (``schema_version``; :mod:`proact.bench.logs` reads every one listed he
   plan's, on which the official rule "interrupt only at score 5" is enforced), its own field
   so that scoring and export need not dig into the plan. Older logs read with it ``None``
   (not recorded); :attr:`LoggedCycle.interrupts` then falls back to the enforced plan.
+* 5: ``log_format: "proactbench-log/5"``: each case annotation adds ``expected`` (the
+  structured reference right behaviour is scored against: the case's ``decision.expected``,
+  for an official session with its anchor turn's speech as the reference turn). Older logs
+  read with it ``None``: gesture and locomotion come from the official labels as before,
+  dialogue is judged against ``behavior``. The header adds ``token_unit`` (what the token
+  counts count: ``tokens`` or ``words``; older logs read it ``None``, "not recorded").
 
 Free-form snapshots of the Cognitive System's own records stay mappings: ``plan``/``raw``
 are ``BehaviorPlan.model_dump()`` output, ``inputs`` the cycle's input summary, ``rules``
@@ -30,11 +36,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from proact.bench.cases import MemoryEvidence, OfficialLabels
+from proact.bench.cases import ExpectedBehaviour, MemoryEvidence, OfficialLabels
 from proact.cognitive.trigger import TRIGGER_THRESHOLD
 
-SCHEMA_VERSION = 4
-LOG_FORMATS: dict[int, str] = {v: f"proactbench-log/{v}" for v in (1, 2, 3, 4)}
+SCHEMA_VERSION = 5
+LOG_FORMATS: dict[int, str] = {v: f"proactbench-log/{v}" for v in (1, 2, 3, 4, 5)}
 LOG_FORMAT = LOG_FORMATS[SCHEMA_VERSION]
 
 
@@ -61,6 +67,7 @@ class CaseAnnotation(_Record):
     memory: MemoryEvidence | None = None
     sha256: str | None = None  # the case file's content hash (None: written before version 3)
     official: OfficialLabels | None = None  # an imported official session's labels
+    expected: ExpectedBehaviour | None = None  # the structured reference (None: written before version 5)
 
 
 class LogHeader(_Record):
@@ -81,6 +88,10 @@ class LogHeader(_Record):
     temperature: float | None = None
     threshold: int = TRIGGER_THRESHOLD
     proact_version: str | None = None
+    #: what the cycles' token counts count: "tokens" (the backend's reported usage or its
+    #: tokenizer) or "words" (whitespace counts, the loopback test server's default); None:
+    #: not recorded (before version 5, or no LLM calls)
+    token_unit: Literal["tokens", "words"] | None = None
 
 
 class CycleTokens(_Record):

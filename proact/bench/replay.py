@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Literal, cast
 
 import proact
-from proact.bench.cases import Case, suite_info
+from proact.bench.cases import Case, ExpectedBehaviour, suite_info
 from proact.bench.log_schema import CaseAnnotation, CycleTokens, LoggedCycle, LogHeader
 from proact.bench.logs import Trial, write_log
 from proact.cognitive.conditions import BASELINE_CONDITIONS, check_conditions, get_condition
@@ -91,6 +91,24 @@ def observations(case: Case) -> tuple[list[Any], list[Any]]:
     return turns, frames
 
 
+def reference_turn(case: Case) -> str | None:
+    """An official session's reference turn: the anchor turn's speech (withheld from the replay)."""
+    off, script = case.model.official, case.model.script or []
+    if off is None or off.anchor_turn is None:
+        return None
+    said = [e.text for e in script if e.turn == off.anchor_turn and e.kind == "speech"]
+    return " ".join(said) or None
+
+
+def case_expected(case: Case) -> ExpectedBehaviour | None:
+    """The structured reference scoring reads: ``decision.expected``, plus an official reference turn."""
+    exp = case.decision.expected
+    turn = reference_turn(case)
+    if turn is not None and (exp is None or exp.dialogue is None):
+        exp = (exp or ExpectedBehaviour()).model_copy(update={"dialogue": turn})
+    return exp
+
+
 def case_annotation(case: Case) -> CaseAnnotation:
     """The slice of a case that scoring needs, snapshotted into each log header."""
     m, d = case.model, case.decision
@@ -98,7 +116,7 @@ def case_annotation(case: Case) -> CaseAnnotation:
         version=m.version, title=m.title, category=m.category, polarity=m.polarity,
         paired_with=m.paired_with, paired_title=case.paired_title, scenario=m.scenario, duration=m.duration,
         t0=d.t0, t1=d.t1, channels=list(d.channels), need=d.need, behavior=d.behavior, memory=d.memory,
-        sha256=case.sha256 or None, official=m.official,
+        sha256=case.sha256 or None, official=m.official, expected=case_expected(case),
     )
 
 
@@ -210,6 +228,7 @@ def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_des
         repeats=cfg.repeats, cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
         temperature=cfg.temperature, threshold=TRIGGER_THRESHOLD,
         proact_version=proact.__version__,
+        token_unit=backend_desc.get("token_unit") if get_condition(condition).needs_model else None,
         cases={c.id: case_annotation(c) for c in cases},
     )
 
@@ -233,22 +252,25 @@ class CassetteDir:
     request key includes both, so a strict replay must present the same ones.
     """
 
-    def __init__(self, root: Path | str, mode: str, inner: Any = None) -> None:
+    def __init__(self, root: Path | str, mode: str, inner: Any = None, token_unit: str | None = None) -> None:
         self.root = Path(root)
         self.mode = mode
         self.inner = inner
+        self.token_unit = token_unit  # what the recorded usage counts ("tokens" / "words")
         meta = self.root / "cassette.json"
         if inner is not None:
             self.model, self.base_url = inner.model, inner.base_url or "local"
             if mode == "record" or not meta.exists():
                 self.root.mkdir(parents=True, exist_ok=True)
-                meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url}, indent=1) + "\n")
+                meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url,
+                                            "token_unit": token_unit}, indent=1) + "\n")
         else:
             if not meta.exists():
                 raise CassetteMiss(f"{self.root}: no cassette.json here; record one first "
                                    "(llm=openai cassette=DIR cassette_mode=record)")
             m = json.loads(meta.read_text())
             self.model, self.base_url = m["model"], m["base_url"]
+            self.token_unit = m.get("token_unit")  # None: a recording made before it was kept
         self._open: dict[tuple[str, str], Any] = {}
 
     def backend(self, condition: str, case_id: str, repeat: int) -> Any:

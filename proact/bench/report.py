@@ -36,6 +36,12 @@ PAPER_TABLE3: dict[str, dict[str, Any]] = {
                         "locomotion": 4.23, "overall": 3.57, "failure_rate": 0.300},
 }
 CONDITION_LABEL = {name: c.label for name, c in CONDITIONS.items()}
+#: how the per-cycle prompt counts are named, by the log's token_unit
+TOKEN_LABEL: dict[str | None, str] = {
+    "tokens": "Prompt tokens per cycle (the backend's reported usage)",
+    "words": "Prompt words per cycle (whitespace word counts reported by the server, not tokens)",
+    None: "Prompt tokens per cycle (count unit not recorded)",
+}
 RATING_DIMS = ("gesture", "dialogue", "locomotion", "overall")
 SHEET_COLUMNS = ("condition", "case", "repeat", "polarity", "outcome", "trigger_t", "expected_channels",
                  "expected_behavior", "gesture_output", "dialogue_output", "locomotion_output",
@@ -48,6 +54,18 @@ def _fmt(v: Any, pct: bool = False, nd: int = 3) -> str:
     if pct:
         return f"{100 * v:.1f}%"
     return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+
+
+def cell(v: Any) -> str:
+    """A Markdown table cell: ``|`` escaped and line breaks written as ``<br>`` (a title with
+    either would otherwise break the table)."""
+    text = str(v).replace("\\", "\\\\").replace("|", "\\|")
+    return "<br>".join(part.strip() for part in text.replace("\r\n", "\n").replace("\r", "\n").split("\n"))
+
+
+def row(*cells: Any) -> str:
+    """One Markdown table row, every cell through :func:`cell`."""
+    return "| " + " | ".join(cell(c) for c in cells) + " |"
 
 
 def _order(conds: dict[str, Any]) -> list[str]:
@@ -69,19 +87,17 @@ def markdown(results: dict[str, Any]) -> str:
     for c in _order(conds):
         m = conds[c]
         r = m.get("ratings") or {}
-        lines.append(
-            f"| {CONDITION_LABEL.get(c, c)} | {_fmt(m['precision'])} | {_fmt(m['recall'])} | {_fmt(m['f1'])} "
-            f"| {_fmt(m['latency_s'], nd=2)} | {_fmt(m['false_alarm_rate'], pct=True)} "
-            f"| {_fmt(m['decision_failure_rate'], pct=True)} | {_fmt(m['system_failure_rate'], pct=True)} "
-            + " ".join(f"| {_fmt(r.get(d), nd=2)}" for d in RATING_DIMS)
-            + f" | {_fmt(r.get('annotated_failure_rate'), pct=True)} |")
+        lines.append(row(CONDITION_LABEL.get(c, c), _fmt(m["precision"]), _fmt(m["recall"]), _fmt(m["f1"]),
+                         _fmt(m["latency_s"], nd=2), _fmt(m["false_alarm_rate"], pct=True),
+                         _fmt(m["decision_failure_rate"], pct=True), _fmt(m["system_failure_rate"], pct=True),
+                         *(_fmt(r.get(d), nd=2) for d in RATING_DIMS),
+                         _fmt(r.get("annotated_failure_rate"), pct=True)))
     lines += ["", "Paper (its own 40 recorded sessions, GPT-5.1, annotator latency; for orientation):", "",
               "| Condition | Prec. | Recall | Latency (s) | Gesture | Dialogue | Loco. | Overall | Fail. rate |",
               "|---|---|---|---|---|---|---|---|---|"]
     for c, p in PAPER_TABLE3.items():
-        lines.append(f"| {CONDITION_LABEL[c]} | {_fmt(p['precision'])} | {_fmt(p['recall'])} | {p['latency_s']} "
-                     f"| {p['gesture']} | {p['dialogue']} | {p['locomotion']} | {p['overall']} "
-                     f"| {_fmt(p['failure_rate'], pct=True)} |")
+        lines.append(row(CONDITION_LABEL[c], _fmt(p["precision"]), _fmt(p["recall"]), p["latency_s"], p["gesture"],
+                         p["dialogue"], p["locomotion"], p["overall"], _fmt(p["failure_rate"], pct=True)))
     lines += ["", "Ratings come from `python -m proact.bench import-ratings sheet=...` (blank until imported).",
               "Definitions of every metric: `proact/bench/scoring.py` (module docstring). Latency counts a miss as "
               f"{next(iter(conds.values()))['miss_latency_s'] if conds else 10} s.", ""]
@@ -95,11 +111,12 @@ def markdown(results: dict[str, Any]) -> str:
                   f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
                   f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
                   f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
-                  f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`).", "",
+                  f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`; dialogue judged by "
+                  f"{m.get('dialogue_judge', 'presence only (an older result)')}).", "",
                   "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
         for p in m["pairs"]:
-            lines.append(f"| {p['name']} | {p['rejection']}/{p['rejection_of']} "
-                         f"| {p['paired_detection']}/{p['paired_detection_of']} |")
+            lines.append(row(p["name"], f"{p['rejection']}/{p['rejection_of']}",
+                             f"{p['paired_detection']}/{p['paired_detection_of']}"))
         tax = m["taxonomy"]
         lines += ["", f"Missed-need taxonomy (N = {m['taxonomy_cycles']} cycles of positive trials): "
                   + "; ".join(f"{k.replace('_', ' ')} {v['cycles']} ({_fmt(v['rate'], pct=True)})" for k, v in tax.items()),
@@ -110,10 +127,11 @@ def markdown(results: dict[str, Any]) -> str:
                               if v["recall"] is not None),
                   "", "Recall by need type: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
         tok = m["tokens_per_cycle"]
+        what = TOKEN_LABEL.get(tok.get("unit"), TOKEN_LABEL[None])
         if tok.get("mean") is not None and tok["max"] == 0:
             lines += ["Prompt tokens per cycle: none (this condition makes no LLM calls).", ""]
         elif tok.get("mean") is not None:
-            lines += [f"Prompt tokens per cycle: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
+            lines += [f"{what}: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
     if run:
         lines += ["## Run", "", "```", json.dumps({k: v for k, v in run.items() if k != "summary"}, indent=1), "```", ""]
     return "\n".join(lines)
@@ -174,15 +192,17 @@ def plot_tokens(results: dict[str, Any], path: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6, 3.2))
     drawn = False
     for c in _order(results["conditions"]):
-        bins = results["conditions"][c]["tokens_per_cycle"].get("bins") or []
+        tok = results["conditions"][c]["tokens_per_cycle"]
+        bins = tok.get("bins") or []
         if bins:
-            ax.plot([b["t"] for b in bins], [b["mean"] for b in bins], marker="o", ms=3, label=c)
+            ax.plot([b["t"] for b in bins], [b["mean"] for b in bins], marker="o", ms=3,
+                    label=f"{c} ({tok.get('unit') or 'unit not recorded'})")
             drawn = True
     if not drawn:
         plt.close(fig)
         return None
     ax.set_xlabel("session time (s, bin start)")
-    ax.set_ylabel("prompt tokens per cycle")
+    ax.set_ylabel("prompt tokens (or words, see legend) per cycle")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
