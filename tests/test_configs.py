@@ -83,7 +83,10 @@ def test_paper_preset_builds_the_paper_architecture():
 
     with torch.device("meta"):
         net = build_dit("paper", motion_dim=78)
-    assert (net.cfg.depth, net.cfg.width, net.cfg.heads, net.cfg.motion_dim) == (6, 1280, 8, 78)
+        wide = build_dit("w1280", motion_dim=78)
+    # issue 28: `paper` is the released model's size (6 x 512); the 6 x 1280 reading is `w1280`
+    assert (net.cfg.depth, net.cfg.width, net.cfg.heads, net.cfg.motion_dim) == (6, 512, 8, 78)
+    assert (wide.cfg.depth, wide.cfg.width, wide.cfg.heads) == (6, 1280, 8)
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)

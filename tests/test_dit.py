@@ -174,18 +174,66 @@ def test_param_count_matches_the_layer_shapes(name: str, overrides: dict, expect
     assert count_params(DiT(cfg)) == by_hand
 
 
+def _controlnet_params_by_hand(cfg: DiTConfig, text_dim: int, text_modulation: bool, text_aux: bool) -> int:
+    """The ControlNet's count from its layer shapes (proact/motion/controlnet.py): the base, a
+    copy of the blocks and of their AdaLN rows, the text adapter (input Linear, learned queries,
+    2 pre-norm decoder layers with self- and cross-attention, a LayerNorm, the zero projection),
+    the optional text modulation and text_aux head, one zero link per block."""
+    W, D, L = cfg.width, cfg.motion_dim, cfg.depth
+    H = int(round(W * cfg.mlp_ratio))
+    n = 6 * W * L
+
+    def lin(i: int, o: int, bias: bool = True) -> int:
+        return i * o + (o if bias else 0)
+
+    block = lin(W, 3 * W) + lin(W, W) + lin(W, H) + lin(H, W)
+    attn = lin(W, 3 * W) + lin(W, W)  # nn.MultiheadAttention: in_proj + out_proj
+    decoder_layer = 2 * attn + lin(W, H) + lin(H, W) + 3 * 2 * W
+    adapter = lin(text_dim, W) + cfg.max_len * W + 2 * decoder_layer + 2 * W + lin(W, W)
+    extra = (lin(W, n) if text_modulation else 0) + (lin(W, D) if text_aux else 0)
+    return _params_by_hand(cfg) + L * block + lin(W, n) + lin(W, n, bias=False) + adapter + extra + L * lin(W, W)
+
+
+RELEASED_AUDIO, RELEASED_CONTROLNET = 46.56e6, 99.81e6  # ProAct-Official 6b3affcc, counted by running it
+
+
+@pytest.mark.parametrize("motion_dim", [31, 75])  # the release's 31 values, proact's 23-joint layout
+def test_paper_preset_has_the_released_models_size(motion_dim):
+    """Issue 28: `paper` is the authors' released size within 1 %, the backbone alone and with
+    the text ControlNet as model=controlnet_paper builds it (text_modulation off)."""
+    from proact.core.constants import TEXT_DIM
+    from proact.motion.controlnet import ControlNetDiT
+
+    cfg = preset_config("paper", motion_dim)
+    n_audio = _params_by_hand(cfg)
+    n_cn = _controlnet_params_by_hand(cfg, TEXT_DIM, text_modulation=False, text_aux=True)
+    assert abs(n_audio / RELEASED_AUDIO - 1) < 0.01, n_audio
+    assert abs(n_cn / RELEASED_CONTROLNET - 1) < 0.01, n_cn
+    with torch.device("meta"):
+        base = DiT(cfg)
+        assert count_params(base) == n_audio
+        assert count_params(ControlNetDiT(base, TEXT_DIM, text_modulation=False, text_aux=True)) == n_cn
+        # with the AdaLN text path (the `controlnet` default) it is 10 % over: why controlnet_paper turns it off
+        full = count_params(ControlNetDiT(base, TEXT_DIM))
+    assert full == _controlnet_params_by_hand(cfg, TEXT_DIM, text_modulation=True, text_aux=False)
+    assert full / RELEASED_CONTROLNET - 1 > 0.05
+
+
 def test_presets_and_size_report(capsys):
-    assert PRESETS["paper"]["width"] == 1280 and PRESETS["paper"]["depth"] == 6 and PRESETS["paper"]["heads"] == 8
+    # issue 28: `paper` is now the released model's size; the 6 x 1280 model is `w1280`
+    assert (PRESETS["paper"]["width"], PRESETS["paper"]["depth"], PRESETS["paper"]["heads"]) == (512, 6, 8)
+    assert PRESETS["w1280"]["width"] == 1280 and PRESETS["w1280"]["depth"] == 6 and PRESETS["w1280"]["heads"] == 8
     rows = {r["preset"]: r for r in size_table(75, 150, 50)}
     for name in PRESETS:  # the size report's figure is the architecture's, not a second count
         assert rows[name]["params"] == _params_by_hand(preset_config(name, 75)), name
     # the concatenated (time || audio) AdaLN doubles the modulation input of a textbook DiT:
     # 6 blocks x (12 + 12) x 1280^2 = 236 M in the blocks
-    assert 230e6 < rows["paper"]["params"] < 270e6
-    assert 40 < rows["paper"]["gflops_forward"] < 70
+    assert 230e6 < rows["w1280"]["params"] < 270e6
+    assert 40 < rows["w1280"]["gflops_forward"] < 70
+    assert 46.1e6 < rows["paper"]["params"] < 47.1e6
     main(["--frames", "60"])
     out = capsys.readouterr().out
-    assert "paper" in out and "small" in out and "GFLOPs" in out
+    assert "paper" in out and "w1280" in out and "small" in out and "GFLOPs" in out
 
 
 def test_prepared_grid_path_equals_plain_calls_and_cache_follows_weights():

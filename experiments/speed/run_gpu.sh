@@ -61,7 +61,7 @@ for preset in ("paper", "small"):
               f"{s['target_cn_overhead_gpu']:g}x: {s[f'{d}.controlnet_overhead']:.2f}x -> "
               f"{verdict('meets_cn_overhead_gpu')}; FM vs DDIM >= {s['target_fm_vs_ddim']:g}x: "
               f"{s[f'{d}.fm_vs_ddim_speedup']:.2f}x -> {verdict('meets_fm_vs_ddim')}")
-        print("(the GPU targets are set for an H100 and the paper preset)")
+        print("(the GPU targets are set for an H100 and the paper preset: the released size, 6 x 512, 46.7 M)")
         if f"{d}.graphs_built" in s:
             print(f"graphs built {s[f'{d}.graphs_built']}, largest graph-vs-eager difference at build "
                   f"{s[f'{d}.graph_vs_eager_max_abs']}")

@@ -26,7 +26,7 @@ the graph is built (the check's largest difference is in the summary); DDIM chun
 ``eager_reference=true`` adds the plain eager rows.
 Targets: on the CPU T_gen / T_motion <= ``target_rtf_audio`` / ``target_rtf_controlnet``; on
 CUDA <= ``target_ms_audio_gpu`` / ``target_ms_controlnet_gpu`` ms per chunk (an H100, the paper
-preset, 50 steps, batch 1) and a ControlNet overhead <= ``target_cn_overhead_gpu``; FM vs DDIM
+preset = the authors' released size, 6 x 512, 46.7 M parameters, 50 steps, batch 1) and a ControlNet overhead <= ``target_cn_overhead_gpu``; FM vs DDIM
 >= ``target_fm_vs_ddim`` on both. ``paper_row`` (default: on CUDA) adds the like-for-like row
 for the paper's 425 / 648 ms on an RTX 4090: the ``paper_preset`` network, a
 ``paper_window``-frame window with ``paper_overlap`` cached frames and full prefix attention.

@@ -90,12 +90,20 @@ class DiTConfig:
 # chunk's budget on the project's machine; at width 128 the weights stay in L2. It also
 # trains ~2.5x faster per step, which bought more steps in the same minutes (lower loss and
 # less jitter than 4 x 256 in our runs). See `python -m proact.eval speed suite=generator`
-# and `arch={width: 256}` to compare. "paper": the paper's 6 blocks, 8 heads, width 1280
-# (MLP ratio 4, per-block AdaLN: ~185 M parameters).
+# and `arch={width: 256}` to compare.
+# "paper": the size of the authors' released model (ProActRobot/ProAct-Official, commit 6b3affcc,
+# configs/inference/controlnet.yaml: 6 Conformer blocks, 8 heads, latent 512, time embedding
+# 1280 sin + 1280 cos; 46.56 M parameters, 99.81 M with its text ControlNet). This DiT has no
+# Conformer convolution module or relative-position projection (4 W^2 per block there), so
+# its MLP is widened to 5.25 W to give the same count: 46.7 M here (+0.3 %), 100.4 M with
+# `model=controlnet_paper` (+0.5 %); see tests/test_dit.py for the closed-form count.
+# "w1280": the paper's text read as width 1280 (6 x 1280, 8 heads, MLP 4: 255 M), the
+# `paper` preset before issue 28, kept for comparison.
 PRESETS: dict[str, dict[str, Any]] = {
     "tiny": dict(width=64, depth=2, heads=2, mlp_ratio=2.0),
     "small": dict(width=128, depth=4, heads=4, mlp_ratio=4.0),
-    "paper": dict(width=1280, depth=6, heads=8, mlp_ratio=4.0),
+    "paper": dict(width=512, depth=6, heads=8, mlp_ratio=5.25, time_freq_dim=2560, audio_kernel=7),
+    "w1280": dict(width=1280, depth=6, heads=8, mlp_ratio=4.0),
 }
 
 
@@ -555,14 +563,15 @@ def main(argv: list[str] | None = None) -> None:
         print(f"| {r['preset']} | {r['depth']} x {r['width']} ({r['heads']}, {r['mlp_ratio']:g}) | "
               f"{r['params'] / 1e6:.2f} M | {r['gflops_forward']:.2f} | {r['gflops_step_prepared']:.2f} | "
               f"{r['tflops_sample']:.3f} |")
-    print("REFERENCE (paper size, per-block AdaLN, MLP ratio 4): ~185 M params, ~55 GFLOPs/forward at "
-          "150 frames, ~2.74 TFLOPs per 50-step sample.")
-    print("This DiT's AdaLN reads concat(time, audio) (2W -> 6W per block, the paper's concatenation), "
-          "which adds ~59 M parameters to the paper preset; with a streaming prefix cache a solver step "
-          "runs only the new frames (about half the per-step FLOPs above for 30 + 30 frames).")
+    print("REFERENCE (the authors' released model, 6 Conformer blocks x 512, time embedding 1280): "
+          "46.56 M params, 99.81 M with the text ControlNet; `paper` is sized to it, `w1280` is the "
+          "paper's text read as width 1280.")
+    print("This DiT's AdaLN reads concat(time, audio) (2W -> 6W per block, the paper's concatenation); "
+          "with a streaming prefix cache a solver step runs only the new frames (about half the "
+          "per-step FLOPs above for 30 + 30 frames).")
     if args.check:
         for name in PRESETS:
-            if name == "paper":
+            if name == "w1280":
                 continue  # counting the paper model runs it; the analytic count is exact for linears
             m = DiT(preset_config(name, args.motion_dim))
             print(f"flop_counter {name}: {measured_flops(m, args.frames) / 1e9:.3f} GFLOPs "
