@@ -16,7 +16,10 @@ A training run leaves two kinds of file:
        "stats": {name: Tensor},                       # normalisation stats of the data
        "meta": {"global_step": int, "epoch": int, "proact_version": str},
        # config["features"]: the audio feature configuration the model was trained on
-       # ({"tempogram": "causal"|"centered", "lookahead_frames": int, ...}); see check_features
+       # ({"tempogram": "causal"|"centered", "lookahead_frames": int, ...}; "layout":
+       # "official" for the authors' 181-d features, absent = proact's); see check_features
+       # config["architecture"]: "official" for the authors' released network (issue 28),
+       # absent = proact's DiT family
        "sha256": str}                                 # content hash, see weights_sha256
 
 ``sha256`` (:func:`weights_sha256`) covers the weights, the stats, the config and the motion
@@ -319,6 +322,7 @@ def check_compatible(
 
 
 FEATURE_KEY = "features"
+PROACT_LAYOUT = "proact"  # the feature layout a record without "layout" means
 
 
 def describe_features(features: Mapping[str, Any] | None) -> str:
@@ -326,6 +330,8 @@ def describe_features(features: Mapping[str, Any] | None) -> str:
     if not features:
         return "unrecorded features"
     bits = [f"tempogram={features.get('tempogram')!r}"]
+    if features.get("layout", PROACT_LAYOUT) != PROACT_LAYOUT:
+        bits.insert(0, f"the {features['layout']!r} feature layout")
     if features.get("lookahead_frames") is not None:
         bits.append(f"look-ahead {features['lookahead_frames']} frames")
     return ", ".join(bits)
@@ -352,6 +358,8 @@ def check_features(
     if "tempogram" not in keys:
         raise CheckpointError(f"{where}feature record {dict(recorded)} has no 'tempogram' entry")
     diff = [k for k in keys if recorded[k] != runtime[k]]
+    if recorded.get("layout", PROACT_LAYOUT) != runtime.get("layout", PROACT_LAYOUT):
+        diff.insert(0, "layout")
     if diff:
         raise CheckpointError(
             f"{where}checkpoint was trained on {describe_features(recorded)} but the runtime computes "
@@ -362,6 +370,10 @@ def check_features(
 
 
 def _arch_summary(config: Mapping[str, Any]) -> str:
+    if config.get("architecture") == "official":
+        oc = (config.get("net") or {}).get("config") or {}
+        keys = ("width", "depth", "heads", "motion_dim")
+        return "official: " + ", ".join(f"{k}={oc[k]}" for k in keys if k in oc)
     dit = config.get("dit") or {}
     keys = ("width", "depth", "heads", "motion_dim")
     return ", ".join(f"{k}={dit[k]}" for k in keys if k in dit) or "unknown architecture"

@@ -1,0 +1,165 @@
+"""The released audio model and its text ControlNet (ProActRobot/ProAct-Official, commit
+6b3affcc, ``Gesture_DiT_interaction_7_cfg_mfcc`` and ``ControlNet_DiT``), written for proact.
+
+Inputs, in the release's conventions: noisy motion x (B, T, D) (their 31 standardised values),
+integer diffusion steps (B,) = round(t (n_timestep - 1)) of flow time t (0 noise, 1 data),
+audio (B, T, 2 A) = agent || user features (181 each), a dialogue state (B,) or (B, T) in
+{0, 1, 2}, and for the ControlNet caption tokens (B, L, E) (CLIP ViT-B/32 text features).
+
+Conditioning: e_t = TimeEmbedding(step) + S[state];  a = Linear(agent audio),
+u = [u_0; Linear(user audio)[:-1]] (the user's audio one frame late, u_0 learned);
+c_a = e_t + a, c_u = e_t + u; with ``keep_audio=False`` (classifier-free guidance's
+unconditional branch) a and u are replaced by learned null sequences N_a, N_u (window frames).
+Output: the velocity v (B, T, D) of x_t = (1 - t) noise + t data.
+
+ControlNet: the frozen base runs block by block; a trainable copy of the blocks reads the
+base's stream with c_a' = w_a c_a + w_t (e_t + Text(tokens)) and c_u, and adds
+sigmoid(r_i) x its output after block i; the copy's final layer decodes with c_a'.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from proact.errors import ConfigError
+from proact.motion.official.config import OfficialConfig
+from proact.motion.official.layers import ConformerBlock, FinalLayer, TextTimeEncoder, TimeEmbedding
+
+
+def _blocks(cfg: OfficialConfig) -> nn.ModuleList:
+    diag = cfg.causal_diagonal if cfg.mask == "causalMask" else None
+    return nn.ModuleList(
+        ConformerBlock(cfg.width, cfg.heads, cfg.window, cfg.mlp_ratio, cfg.conv_kernel, diag)
+        for _ in range(cfg.depth)
+    )
+
+
+class OfficialGestureNet(nn.Module):
+    """The audio-driven model. See the module docstring for the conditioning."""
+
+    def __init__(self, cfg: OfficialConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        W = cfg.width
+        self.time_embed = TimeEmbedding(cfg.time_dim, W)
+        self.audio_in = nn.Linear(cfg.audio_dim, W)
+        self.user_start = nn.Parameter(torch.zeros(1, 1, W))
+        self.null_agent = nn.Parameter(torch.zeros(1, cfg.window, W))
+        self.null_user = nn.Parameter(torch.zeros(1, cfg.window, W))
+        self.state_embed = nn.Parameter(torch.zeros(3, W))
+        self.motion_in = nn.Conv1d(cfg.motion_dim, W, 3, padding=1, padding_mode="replicate")
+        self.blocks = _blocks(cfg)
+        self.final = FinalLayer(W, cfg.motion_dim)
+
+    def check_inputs(self, x: Tensor, audio: Tensor, state: Tensor) -> None:
+        cfg = self.cfg
+        if x.dim() != 3 or x.shape[-1] != cfg.motion_dim:
+            raise ConfigError(f"official model: x must be (B, T, {cfg.motion_dim}), got {tuple(x.shape)}")
+        if audio.shape[:2] != x.shape[:2] or audio.shape[-1] != 2 * cfg.audio_dim:
+            raise ConfigError(f"official model: audio must be (B, T, {2 * cfg.audio_dim}) for x "
+                              f"{tuple(x.shape)}, got {tuple(audio.shape)}")
+        if x.shape[1] > cfg.window:
+            raise ConfigError(f"official model: {x.shape[1]} frames exceed the window of {cfg.window}")
+        if state.dtype.is_floating_point or (state.numel() and (state.min() < 0 or state.max() > 2)):
+            raise ConfigError("official model: state must be integers in {0, 1, 2}")
+
+    def conditioning(self, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True):
+        """(c_a, c_u, e_t): each (B, T or 1, W); see the module docstring."""
+        B, T, _ = audio.shape
+        e = self.time_embed(steps.long())[:, None]
+        s = self.state_embed[state.long()]
+        e = e + (s[:, None] if s.dim() == 2 else s)
+        if keep_audio:
+            agent, user = audio.chunk(2, dim=-1)
+            a = self.audio_in(agent)
+            u = torch.cat([self.user_start.expand(B, 1, -1), self.audio_in(user)[:, :-1]], dim=1)
+        else:
+            if T != self.cfg.window:  # the learned nulls are whole windows
+                raise ConfigError(f"official model: guidance needs {self.cfg.window}-frame windows, got {T}")
+            a, u = self.null_agent, self.null_user
+        return e + a, e + u, e
+
+    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True) -> Tensor:
+        self.check_inputs(x, audio, state)
+        c_a, c_u, _ = self.conditioning(steps, audio, state, keep_audio)
+        h = self.motion_in(x.transpose(1, 2)).transpose(1, 2)
+        for block in self.blocks:
+            h = block(h, c_a, c_u)
+        return self.final(h, c_a)
+
+
+class OfficialControlNet(nn.Module):
+    """The released text ControlNet around a frozen :class:`OfficialGestureNet`."""
+
+    def __init__(self, cfg: OfficialConfig) -> None:
+        super().__init__()
+        if not cfg.controlnet:
+            raise ConfigError("OfficialControlNet needs a config with controlnet=True")
+        self.cfg = cfg
+        self.base = OfficialGestureNet(cfg)
+        self.base.requires_grad_(False)
+        self.control_blocks = _blocks(cfg)
+        self.control_final = FinalLayer(cfg.width, cfg.motion_dim)
+        self.text = TextTimeEncoder(cfg.text_dim, cfg.text_width, cfg.text_layers, cfg.text_heads,
+                                    cfg.text_ff_mult, cfg.text_length, cfg.text_time_len)
+        self.res_scales = nn.Parameter(torch.full((cfg.depth,), -3.0))
+        self.w_text = nn.Parameter(torch.tensor(1.0))
+        self.w_audio = nn.Parameter(torch.tensor(0.1))
+
+    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, text: Tensor,
+                keep_audio: bool = True) -> Tensor:
+        base, cfg = self.base, self.cfg
+        base.check_inputs(x, audio, state)
+        if text.dim() != 3 or text.shape[-1] != cfg.text_dim or text.shape[1] > cfg.text_length:
+            raise ConfigError(f"official ControlNet: text must be (B, <= {cfg.text_length}, {cfg.text_dim}), "
+                              f"got {tuple(text.shape)}")
+        c_a, c_u, e = base.conditioning(steps, audio, state, keep_audio)
+        c_ctrl = self.w_audio * c_a + self.w_text * (e + self.text(text, x.shape[1]))
+        h = base.motion_in(x.transpose(1, 2)).transpose(1, 2)
+        gates = torch.sigmoid(self.res_scales)
+        for i, (main, ctrl) in enumerate(zip(base.blocks, self.control_blocks, strict=True)):
+            h = main(h, c_a, c_u)
+            h = h + gates[i] * ctrl(h, c_ctrl, c_u)
+        return self.control_final(h, c_ctrl)
+
+
+class OfficialFlowNet(OfficialGestureNet):
+    """The released audio model in proact's velocity convention, ``net(x, t, audio, prefix_len)``
+    with flow time t in [0, 1] (B,) or a scalar, so that proact's BackboneModule, samplers and
+    ``load_model`` drive it like a DiT (``model=official``). Same weights and state_dict as
+    :class:`OfficialGestureNet`.
+
+    The step is round(t (n_timestep - 1)) as in the release's sampler, the dialogue state a
+    fixed ``state`` for every frame. ``prefix_len`` is accepted and not read: the released
+    network has no clean-prefix flag; a known prefix reaches it only by the sampler clamping
+    those frames (their streaming sampler writes the previous motion into the window the same way).
+    """
+
+    def __init__(self, cfg: OfficialConfig, state: int) -> None:
+        super().__init__(cfg)
+        if state is None or int(state) not in (0, 1, 2):
+            raise ConfigError(f"official model: state must be 0, 1 or 2, got {state}")
+        self.state = int(state)
+
+    def forward(self, x: Tensor, t: Tensor | float, audio: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+        B = x.shape[0]
+        t = torch.as_tensor(t, dtype=torch.float32, device=x.device).reshape(-1).expand(B)
+        n = self.cfg.n_timestep
+        steps = torch.round(t.float() * (n - 1)).long().clamp(0, n - 1)
+        state = torch.full((B,), self.state, dtype=torch.long, device=x.device)
+        return super().forward(x, steps, audio, state)
+
+
+def build_official_net(config: dict, flow: bool = False, state: int | None = None) -> nn.Module:
+    """Hydra/``model.pt`` entry point: ``{"_target_": "proact.motion.official.build_official_net",
+    "config": OfficialConfig fields}`` -> the audio model or, with ``controlnet``, the ControlNet;
+    ``flow=True``: the audio model in proact's calling convention (:class:`OfficialFlowNet`),
+    whose dialogue ``state`` configs/model/official.yaml sets."""
+    cfg = OfficialConfig.from_dict(config)
+    if cfg.controlnet:
+        if flow:
+            raise ConfigError("official model: flow=True is the audio model's proact convention; "
+                              "the ControlNet is driven by the release's (x, steps, audio, state, text)")
+        return OfficialControlNet(cfg)
+    return OfficialFlowNet(cfg, state) if flow else OfficialGestureNet(cfg)  # type: ignore[arg-type]
