@@ -10,3 +10,8 @@ tempogram: centered
 seed: 0
 target_streaming_x: 100.0
 numpy_path: true            # also time the streaming extractor without its numba kernels
+# features=official (issue 28): the release's server feature path, timed per stream
+official: false            # true: add the rows below (python -m proact.eval speed suite=features official=true)
+official_window_s: 2.0      # the server's window (its usage line: --output_save_every_second 2)
+official_duration_s: 20.0
+target_official_x: 10.0

@@ -103,6 +103,31 @@ def _baseline(wave: np.ndarray, sr: int, window_s: float, every_s: float) -> int
     return n
 
 
+def _official(wave: np.ndarray, sr: int, window_s: float) -> int:
+    """The release's server path (features=official): every ``window_s`` window resampled and
+    pushed into :class:`~proact.audio.official.OfficialStreamingFeatures`. Frames emitted."""
+    from proact.audio.official import OfficialStreamingFeatures
+
+    ex, step, n = OfficialStreamingFeatures(), int(window_s * sr), 0
+    for a in range(0, len(wave), step):
+        new, _ = ex.push_window(wave[a : a + step], sr)
+        n += 0 if new is None else len(new)
+    return n
+
+
+def _official_rows(cfg: dict[str, Any], add: Any) -> dict[str, Any]:
+    """Rows and verdict of the official features (issue 28) at each rate."""
+    dur, win = float(cfg["official_duration_s"]), float(cfg["official_window_s"])
+    rows = [add("official", sr, lambda w=speech_like(dur, sr, seed=int(cfg["seed"])), s=sr: _official(w, s, win), dur,
+                f"the release's 181-d features: {win:g} s windows, 3 s buffer recomputed (HPSS, chroma_cqt)")
+            for sr in [int(r) for r in cfg["rates"]]]
+    worst = min(r["x_realtime_cpu"] for r in rows)
+    return {"official_x_realtime_cpu_min": worst,
+            "official_x_realtime_wall_min": min(r["x_realtime_wall"] for r in rows),
+            "target_official_x": float(cfg["target_official_x"]),
+            "meets_official_target_cpu": worst >= float(cfg["target_official_x"])}
+
+
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     dur = float(cfg["duration_s"])
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
@@ -152,6 +177,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             "push_cpu_ms_p99": float(np.quantile(lat, 0.99) * 1e3),
             "latency_frames": StreamingFeatureExtractor(sr, tempogram=mode).latency_frames,
         }
+    official = _official_rows(cfg, add) if cfg["official"] else {}
     worst = min(r["x_realtime_cpu"] for r in rows if r["mode"] == "streaming")
     worst_wall = min(r["x_realtime_wall"] for r in rows if r["mode"] == "streaming")
     target = float(cfg["target_streaming_x"])
@@ -174,5 +200,6 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
             "meets_target_wall": worst_wall >= target,
             "tempogram": mode,
             "numba_kernels": jit,
+            **official,
         },
     }
