@@ -52,16 +52,20 @@ def _fit(rows: np.ndarray, frames: int) -> np.ndarray:
     return rows[:, :frames]
 
 
-def buffer_features(y: np.ndarray, mel_ref: float | np.floating, mel: np.ndarray | None = None) -> np.ndarray:
+def buffer_features(y: np.ndarray, mel_ref: float | np.floating, mel: np.ndarray | None = None,
+                    stft: np.ndarray | None = None) -> np.ndarray:
     """(N,) float32 audio at 15360 Hz -> (T, 181) float32, dB referenced to ``mel_ref``
-    (``mel``: the buffer's mel power when the caller has it already)."""
+    (``mel``, ``stft``: the buffer's mel power and STFT when the caller has them already; one
+    STFT serves the mel spectrogram and the HPSS, as librosa's own calls each compute it)."""
     librosa = require("librosa", "the official audio features")
     with warnings.catch_warnings():  # short buffers: librosa warns about n_fft / empty bins
         warnings.simplefilter("ignore")
-        mel = librosa.feature.melspectrogram(y=y, sr=SR) if mel is None else mel
+        stft = librosa.stft(y) if stft is None else stft
+        mel = librosa.feature.melspectrogram(S=np.abs(stft) ** 2, sr=SR) if mel is None else mel
         mfcc = librosa.feature.mfcc(S=librosa.power_to_db(mel, ref=mel_ref))
         delta = librosa.feature.delta(mfcc, width=3)
-        harmonic, percussive = librosa.effects.hpss(y)
+        harm, perc = librosa.decompose.hpss(stft)
+        harmonic, percussive = (librosa.istft(part, dtype=y.dtype, length=len(y)) for part in (harm, perc))
         chroma = librosa.feature.chroma_cqt(y=harmonic, sr=SR, n_octaves=N_OCTAVES)
         onset = librosa.onset.onset_strength(y=percussive, sr=SR, aggregate=np.median)
         tempo = librosa.feature.tempogram(onset_envelope=onset, sr=SR)[:TEMPO_ROWS]
@@ -129,12 +133,14 @@ class OfficialStreamingFeatures:
         return feats[start:end], overlap
 
     def _features(self) -> np.ndarray:
-        mel = require("librosa", "the official audio features").feature.melspectrogram(y=self.buffer, sr=SR)
+        librosa = require("librosa", "the official audio features")
+        stft = librosa.stft(self.buffer)
+        mel = librosa.feature.melspectrogram(S=np.abs(stft) ** 2, sr=SR)
         # the session's running max: the dB reference never falls. Kept a float32 scalar as
         # theirs is: a float64 reference turns the dB arithmetic float64 (MFCCs differ by 1e-4)
         peak = np.max(mel)
         self.mel_ref = peak if self.mel_ref is None else max(self.mel_ref, peak)
-        return buffer_features(self.buffer, self.mel_ref, mel)
+        return buffer_features(self.buffer, self.mel_ref, mel, stft)
 
     def _trim(self) -> None:
         cut = self.buffer.size - self.buffer_max
