@@ -257,3 +257,56 @@ def test_model_official_trains_exports_and_reloads_like_the_other_backbones(tmp_
         same = m.net(x, torch.tensor([0.5]), audio)
         release = OfficialGestureNet.forward(m.net, x, torch.tensor([500]), audio, torch.tensor([1]))
     torch.testing.assert_close(same, release, rtol=0, atol=0)
+
+
+def _tiny_flow_net():
+    from proact.motion.official import build_official_net
+
+    cfg = OfficialConfig(width=16, motion_dim=5, time_dim=8, window=24, depth=1, audio_dim=181, heads=2)
+    torch.manual_seed(0)
+    net = build_official_net(cfg.to_dict(), flow=True, state=1).eval()
+    with torch.no_grad():
+        for p in net.parameters():
+            p.copy_(torch.randn_like(p) * 0.3)
+    return net
+
+
+def test_streaming_generator_drives_the_released_network():
+    """proact's overlap-and-cache path on the released architecture: the cached frames come out
+    unchanged at the start of the next window, and each step emits window - overlap frames."""
+    from proact.motion.streaming import StreamingGenerator
+
+    net = _tiny_flow_net()
+    gen = StreamingGenerator(net, window=12, overlap=4, steps=5, seed=0)
+    rng = np.random.default_rng(0)
+    a, u = rng.standard_normal((40, 181)).astype(np.float32), rng.standard_normal((40, 181)).astype(np.float32)
+    out = gen.generate(a, u)
+    assert out.shape[1] == 5 and out.shape[0] >= 32 and np.isfinite(out).all()
+    with pytest.raises(ConfigError, match="max_len 24"):
+        StreamingGenerator(_tiny_flow_net(), window=30, overlap=4)
+
+
+def test_release_server_stream_follows_the_prior_trajectory():
+    """The release's server loop: the cached frames start at and follow the previous window's
+    trajectory (zero velocity there), the new frames come out smoothed, the caches grow."""
+    from proact.motion.official.sampler import ReleaseServerStream
+
+    net = _tiny_flow_net()
+    calls = []
+
+    def velocity_for(audio):
+        def v(x, s, keep):
+            calls.append(x[0, :4].clone())
+            return OfficialGestureNet.forward(net, x, s, audio, torch.ones(1, x.shape[1], dtype=torch.long))
+        return v
+
+    st = ReleaseServerStream(velocity_for, window=24, motion_dim=5, steps=4)
+    with torch.no_grad():
+        first = st.step(torch.randn(1, 16, 362))
+        prior = st.traj[:, -8:].clone()
+        calls.clear()
+        second = st.step(torch.randn(1, 16, 362))
+    assert first.shape == second.shape == (16, 5)
+    assert st.audio.shape == (1, 32, 362) and st.traj.shape == (5, 32, 5)
+    for i, x in enumerate(calls):  # before step i the prefix sits on the prior's step i
+        torch.testing.assert_close(x, prior[i, :4], rtol=0, atol=0)

@@ -249,7 +249,9 @@ class StreamingGenerator:
         # the network runs in self.dtype (cast in place: a generator owns its model); the
         # solver state, the cache and the output stay fp32
         self.model = model.to(device=self.device, dtype=self.dtype).eval()
-        self.cfg = model.cfg
+        # a network whose own config names its sizes otherwise (the authors' released model,
+        # proact.motion.official) gives the stream's view: max_len, motion_dim, audio_dim (both streams)
+        self.cfg = getattr(model, "stream_cfg", model.cfg)
         if window > self.cfg.max_len:
             raise ConfigError(f"StreamingGenerator: window {window} exceeds the model's max_len {self.cfg.max_len}")
         self.motion_format = motion_format

@@ -19,6 +19,8 @@ sigmoid(r_i) x its output after block i; the copy's final layer decodes with c_a
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from torch import Tensor, nn
 
@@ -124,6 +126,15 @@ class OfficialControlNet(nn.Module):
         return self.control_final(h, c_ctrl)
 
 
+@dataclass(frozen=True)
+class StreamDims:
+    """What :class:`~proact.motion.streaming.StreamingGenerator` reads of a network's config."""
+
+    max_len: int
+    motion_dim: int
+    audio_dim: int  # agent + user
+
+
 class OfficialFlowNet(OfficialGestureNet):
     """The released audio model in proact's velocity convention, ``net(x, t, audio, prefix_len)``
     with flow time t in [0, 1] (B,) or a scalar, so that proact's BackboneModule, samplers and
@@ -149,6 +160,14 @@ class OfficialFlowNet(OfficialGestureNet):
         steps = torch.round(t.float() * (n - 1)).long().clamp(0, n - 1)
         state = torch.full((B,), self.state, dtype=torch.long, device=x.device)
         return super().forward(x, steps, audio, state)
+
+    @property
+    def stream_cfg(self) -> StreamDims:
+        return StreamDims(self.cfg.window, self.cfg.motion_dim, 2 * self.cfg.audio_dim)
+
+    def velocity_fn(self, audio: Tensor):
+        """v(x, t, prefix_len=None) on this chunk's audio, what proact's samplers call."""
+        return lambda x, t, prefix_len=None: self(x, t, audio)
 
 
 def build_official_net(config: dict, flow: bool = False, state: int | None = None) -> nn.Module:
