@@ -81,3 +81,21 @@ def test_speed_suite_times_the_release_path():
     # 3 s in 2 s windows: the buffer's centred frames are 1 + 46080 / 512 = 91, the last held back
     n = _official(speech_like(3.0, 16000), 16000, 2.0)
     assert n == 90
+
+
+# 3 frames is the release's shortest buffer (2 hops of samples); on 1-2 frames librosa's own
+# hpss is not even equal to itself (scipy's median filter reads past a row shorter than half
+# its window: two calls on the same input differ)
+@pytest.mark.parametrize("frames", [3, 20, 31, 32, 91])
+def test_running_median_hpss_equals_librosas(frames):
+    import librosa
+
+    from proact.audio.official_hpss import hpss
+
+    y = synth(15360, seconds=max(frames - 1, 0) * 512 / 15360 + 1e-3)[: max(1, (frames - 1) * 512)]
+    with np.errstate(all="ignore"):
+        D = librosa.stft(y + 1e-3 * np.cos(np.arange(y.size, dtype=np.float32)), n_fft=2048)
+        ref, got = librosa.decompose.hpss(D), hpss(D)
+    for a, b in zip(ref, got, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_array_equal(a, b)

@@ -30,6 +30,7 @@ import warnings
 import numpy as np
 
 from proact._lazy import require
+from proact.audio.official_hpss import hpss
 from proact.errors import AudioError
 
 # the release's fixed values (motion_server.py / streaming_audio_feature.py)
@@ -64,7 +65,7 @@ def buffer_features(y: np.ndarray, mel_ref: float | np.floating, mel: np.ndarray
         mel = librosa.feature.melspectrogram(S=np.abs(stft) ** 2, sr=SR) if mel is None else mel
         mfcc = librosa.feature.mfcc(S=librosa.power_to_db(mel, ref=mel_ref))
         delta = librosa.feature.delta(mfcc, width=3)
-        harm, perc = librosa.decompose.hpss(stft)
+        harm, perc = hpss(stft)  # librosa.decompose.hpss(stft), bit for bit, faster
         harmonic, percussive = (librosa.istft(part, dtype=y.dtype, length=len(y)) for part in (harm, perc))
         chroma = librosa.feature.chroma_cqt(y=harmonic, sr=SR, n_octaves=N_OCTAVES)
         onset = librosa.onset.onset_strength(y=percussive, sr=SR, aggregate=np.median)
