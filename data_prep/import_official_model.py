@@ -26,7 +26,8 @@ def main(argv: list[str] | None = None) -> dict:
     for key in ("ckpt", "config", "out"):
         if not cfg.get(key):
             raise ConfigError(f"{key}= is required (see configs/data_prep/import_official_model.yaml)")
-    summary = import_release(cfg["ckpt"], cfg["config"], cfg["out"], kind=cfg["kind"], features=cfg["features"])
+    summary = import_release(cfg["ckpt"], cfg["config"], cfg["out"], kind=cfg["kind"], features=cfg["features"],
+                             stats=cfg["stats"])
     print(json.dumps(summary))
     return summary
 

@@ -154,11 +154,18 @@ def test_import_cli_writes_a_hashed_model_pt(tmp_path, fx, capsys):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = tmp_path / "out" / "model.pt"
-    summary = mod.main([f"ckpt={ckpt}", f"config={cfg}", f"out={out}"])
+    stats = tmp_path / "stats.npz"
+    np.savez(stats, motion_mean=np.zeros(31), motion_std=np.full(31, 2.0), audio_mean=np.ones(181),
+             audio_std=np.full(181, 3.0))
+    summary = mod.main([f"ckpt={ckpt}", f"config={cfg}", f"out={out}", f"stats={stats}"])
     export = read_export(out)  # recomputes and checks the hash
     assert export["sha256"] == summary["sha256"] and export["config"]["stage"] == "controlnet"
     assert export["config"]["official"]["epoch"] == 800
     assert any("norm1_object" in k for k in export["config"]["official"]["dropped_keys"])
+    assert export["stats"]["audio_std"].shape == (362,) and float(export["stats"]["motion_std"][0]) == 2.0
+    np.savez(stats, motion_mean=np.zeros(30), motion_std=np.ones(30), audio_mean=np.ones(181), audio_std=np.ones(181))
+    with pytest.raises(CheckpointError, match="motion_mean has 30 values; the config needs 31"):
+        mod.main([f"ckpt={ckpt}", f"config={cfg}", f"out={out}", f"stats={stats}"])
     assert '"kind": "controlnet"' in capsys.readouterr().out
 
 

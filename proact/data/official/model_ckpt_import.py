@@ -66,10 +66,45 @@ def _kind_of(ckpt: Path, kind: str) -> str:
     return "controlnet" if any(k.startswith(("base_dit.", "control_net.")) for k in net) else "audio"
 
 
+def release_stats(path: str | Path | None, cfg: OfficialConfig) -> dict[str, Any]:
+    """Normalisation stats for the export from a ``stats.npz`` with motion_mean/std (D,) and
+    audio_mean/std (A,) per speaker (applied to both, as the server does) or (2A,); {} for None.
+
+    The release keeps them as joblib pickles (output_scaler.sav, input_scaler.sav), which proact
+    never unpickles; their ``mean_`` / ``scale_`` arrays saved with numpy are what this reads.
+    """
+    if path is None:
+        return {}
+    import numpy as np
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: stats file not found")
+    with np.load(p) as z:
+        got = {k: np.asarray(z[k], dtype=np.float32).reshape(-1) for k in z.files}
+    want = {"motion_mean": cfg.motion_dim, "motion_std": cfg.motion_dim,
+            "audio_mean": cfg.audio_dim, "audio_std": cfg.audio_dim}
+    out = {}
+    for key, n in want.items():
+        if key not in got:
+            raise CheckpointError(f"{p}: stats lack {key} (have {sorted(got)})")
+        v = got[key]
+        if key.startswith("audio") and v.size == n:
+            v = np.concatenate([v, v])  # one speaker's scaler for agent and user
+        if v.size != (2 * n if key.startswith("audio") else n):
+            raise CheckpointError(f"{p}: {key} has {v.size} values; the config needs "
+                                  f"{2 * n if key.startswith('audio') else n}")
+        if not np.isfinite(v).all() or (key.endswith("_std") and (v <= 0).any()):
+            raise CheckpointError(f"{p}: {key} holds NaN/Inf or a non-positive std")
+        out[key] = v
+    return out
+
+
 def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: str = "auto",
-                   features: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                   features: Mapping[str, Any] | None = None, stats: str | Path | None = None) -> dict[str, Any]:
     """Write ``out`` (a proact ``model.pt``) from the release's ``ckpt`` and ``config``;
-    ``features`` is the feature record (default: configs/data_prep/import_official_model.yaml).
+    ``features`` is the feature record (default: configs/data_prep/import_official_model.yaml);
+    ``stats`` an optional stats.npz (:func:`release_stats`).
 
     Returns a summary (architecture, parameter count, dropped keys, hash).
 
@@ -100,7 +135,7 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
     }
     motion_format = {"kind": "params", "name": "official_g1_31", "dim": cfg.motion_dim,
                      "layout": "waist 3 + 2 x (arm 7 + hand 7), standardised (the release's output_scaler)"}
-    export = make_export(net.state_dict(), export_cfg, motion_format, stats={},
+    export = make_export(net.state_dict(), export_cfg, motion_format, stats=release_stats(stats, cfg),
                          meta={"source": "import_official_model", "epoch": conv.epoch})
     path = save_export(out, export)
     from proact.core.export import read_export
