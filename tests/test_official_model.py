@@ -317,3 +317,21 @@ def test_release_server_stream_follows_the_prior_trajectory():
     assert st.audio.shape == (1, 32, 362) and st.traj.shape == (5, 32, 5)
     for i, x in enumerate(calls):  # before step i the prefix sits on the prior's step i
         torch.testing.assert_close(x, prior[i, :4], rtol=0, atol=0)
+
+
+def test_compiled_and_undistributed_key_layouts_import_too(tmp_path, fx):
+    """torch.compile inserts ``_orig_mod.``; a run without DDP has no ``module.``: both load."""
+    from proact.training.checkpoint import load_model
+
+    ckpt, cfg = _files(tmp_path, fx, controlnet=False)
+    state = _their_state(fx, controlnet=False)
+    compiled = {k.replace("module.model.", "module.model._orig_mod.", 1): v for k, v in state.items()}
+    plain = {k[len("module."):]: v for k, v in state.items()}
+    ref = None
+    for i, layout in enumerate((compiled, plain)):
+        _write_ckpt(ckpt, layout)
+        net = load_model(import_release(ckpt, cfg, tmp_path / f"m{i}.pt")["out"]).net
+        sd = net.state_dict()
+        ref = ref or sd
+        for k, v in sd.items():
+            torch.testing.assert_close(v, ref[k], rtol=0, atol=0)
