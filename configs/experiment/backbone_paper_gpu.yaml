@@ -1,5 +1,5 @@
 # @package _global_
-# Paper-size backbone (6 x 1280, 8 heads) on one GPU in bf16, 150-frame windows, lr 1e-4
+# Paper-size backbone (the released size: 6 blocks x 512, 8 heads, ~46.7 M parameters) on one GPU in bf16, 150-frame windows, lr 1e-4
 # (paper: 500K steps on Photoreal; point data.root at a prepared corpus for real data).
 #   python -m proact.train experiment=backbone_paper_gpu [trainer=ddp trainer.devices=8]
 defaults:
