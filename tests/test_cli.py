@@ -237,6 +237,7 @@ MODULE_COMMANDS = [
     ("proact.bench", ["import-ratings"], "bench/import_ratings"), ("proact.bench", ["validate"], "bench/validate"),
     ("proact.bench", ["schema"], "bench/schema"), ("proact.bench", ["import-official"], "bench/import_official"),
     ("proact.bench", ["export-official"], "bench/export_official"),
+    ("proact.bench", ["score-official"], "bench/score_official"),
     ("proact.eval", ["motion"], "eval/motion"), ("proact.eval", ["seams"], "eval/seams"),
     ("proact.eval", ["speed", "suite=retarget"], "eval/speed_retarget"),
     ("proact.eval", ["speed", "suite=generator"], "eval/speed_generator"),

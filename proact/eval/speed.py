@@ -49,8 +49,12 @@ def limit_threads(n: int = 1) -> dict[str, Any]:
     Suites that import torch themselves call this again afterwards.
     """
     global _thread_limiter
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = str(n)
+    if "numba" not in sys.modules:
+        # once numba has launched its thread pool, a changed NUMBA_NUM_THREADS makes its next
+        # config reload raise ("Cannot set NUMBA_NUM_THREADS"); set_num_threads below covers that case
+        os.environ["NUMBA_NUM_THREADS"] = str(n)
     done: dict[str, Any] = {"requested": n}
     try:
         from threadpoolctl import threadpool_limits
