@@ -21,7 +21,7 @@ from proact.training.checkpoint import load_model
 
 def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0, device: str = "cpu",
                    dtype: Any = None, budget_s: float | None = None, window: int = DEFAULT_WINDOW, overlap: int = DEFAULT_OVERLAP,
-                   realtime: bool = False, text_encoder: Any = None, expect_motion_format: dict | None = None,
+                   text_encoder: Any = None, expect_motion_format: dict | None = None,
                    **kwargs: Any):
     """A StreamingGenerator for any generator checkpoint (backbone, controlnet, joint, diffusion).
 
@@ -58,10 +58,10 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
         m.net, fmt, m.stats or None, window=window, overlap=overlap,
         steps=steps or (DEFAULT_DDIM_STEPS if sampler == "ddim" else DEFAULT_FLOW_STEPS), sampler=sampler, diffusion=diffusion,
         text_encoder=text_encoder, seed=seed, device=device, dtype=dtype or torch.float32,
-        budget_s=budget_s, realtime=realtime, **kwargs,
+        budget_s=budget_s, **kwargs,
     )
     gen.stage = stage  # type: ignore[attr-defined]
-    gen.checkpoint = str(ckpt)  # type: ignore[attr-defined]
+    gen.checkpoint = str(ckpt)
     # what the runtime compares with its own extractors (proact.core.export.check_features)
-    gen.features = m.config.get("features")  # type: ignore[attr-defined]
+    gen.features = m.config.get("features")
     return gen

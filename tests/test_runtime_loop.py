@@ -166,9 +166,9 @@ def test_plans_route_to_channels_and_backbones_skip_gestures(g1_ckpt) -> None:
     robot, verbal = Robot(), LoggingVerbalSink()
     rt = _runtime(g1_ckpt, 3.0, "fast")
     rt.robot, rt.verbal = robot, verbal
-    rt.slot.put(rec)
-    rt._apply_plan(1.5)
-    assert rt._plans == {"gesture": 0, "dialogue": 1, "locomotion": 1} and rt._skipped_gestures == 1
+    rt.router.slot.put(rec)
+    rt.router.apply(1.5)
+    assert rt.router.applied == {"gesture": 0, "dialogue": 1, "locomotion": 1} and rt.router.skipped_gestures == 1
     assert robot.cmds == [(1.5, plan["locomotion"][0])] and verbal.events[0].prefill == "Hello there."
     assert rt.gen.intention is None  # the audio-only backbone was never asked to take an intention
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import torch
@@ -167,28 +165,19 @@ def test_control_ramp(minilm):
     assert gen._scale == 0.0 and gen._ctx is None
 
 
-def test_deadline_monitor_never_stalls():
+def test_deadline_monitor_counts_late_chunks_and_returns_every_chunk():
+    """The generator only counts misses against its budget; holding a frame on a miss is the
+    runtime's playback schedule (the realtime worker mode was removed: nothing but tests used it)."""
     a, u = _audio(60)
     ref = StreamingGenerator(_model(), window=20, overlap=10, steps=3).generate(a, u)
-    gen = StreamingGenerator(_model(), window=20, overlap=10, steps=3, realtime=True, budget_s=30.0)
+    gen = StreamingGenerator(_model(), window=20, overlap=10, steps=3, budget_s=30.0)
     np.testing.assert_array_equal(gen.generate(a, u), ref)  # generous budget: nothing late
-    assert gen.monitor.late == 0
-    gen.close()
-    slow = StreamingGenerator(_model(), window=60, overlap=30, steps=400, realtime=True, budget_s=0.002)
-    aa, uu = _audio(150)
-    t0 = time.perf_counter()
-    outs = [slow.step(aa[i * 30:(i + 1) * 30], uu[i * 30:(i + 1) * 30]) for i in range(5)]
-    wall = time.perf_counter() - t0
-    s = slow.monitor.summary()
-    assert s["late"] == 5 and s["held"] == 5 and s["chunks"] == 5
-    assert wall < 1.0  # five chunk deadlines, no waiting for the 400-step sampler
-    for o in outs:  # hold: the last shown frame (the mean pose before anything was shown)
-        np.testing.assert_array_equal(o, np.zeros_like(o))
-    slow.close()
-    # synchronous mode counts a miss but still returns the chunk
+    assert gen.monitor.late == 0 and gen.monitor.chunks == 6
     sync = StreamingGenerator(_model(), window=20, overlap=10, steps=3, budget_s=0.0)
-    sync.generate(a, u)
-    assert sync.monitor.late == sync.monitor.chunks == 6 and sync.monitor.held == 0
+    np.testing.assert_array_equal(sync.generate(a, u), ref)  # a miss still returns the chunk
+    assert sync.monitor.late == sync.monitor.chunks == 6
+    with pytest.raises(TypeError):
+        StreamingGenerator(_model(), window=20, overlap=10, steps=3, realtime=True)
 
 
 def test_seam_metric_detects_steps_and_passes_smooth_motion():

@@ -17,14 +17,10 @@ from the clamped overlap; ``control_ramp_chunks`` additionally ramps the branch'
 scale over that many chunks. With no intention (and the ramp at 0) the branch is skipped:
 the output is exactly the audio-only base.
 
-Deadline: every chunk has a budget (default: its own duration, ``new / FPS``). With
-``realtime=False`` (default) :meth:`step` always returns the generated chunk and the monitor
-only *counts* late chunks. With ``realtime=True`` generation runs in a worker thread and
-:meth:`step` waits at most the budget: on a miss it emits the last emitted frame held for the
-whole chunk (``on_miss="hold"``) and counts the chunk late; the late result is discarded and
-the held frames become the cache, so the next chunk continues from what was actually shown.
-If the worker is still busy when the next chunk is due, that chunk is held too. The stream
-therefore never stalls.
+Deadline: every chunk has a budget (default: its own duration, ``new / FPS``);
+:meth:`step` always returns the generated chunk and the monitor *counts* the chunks whose
+generation took longer. Keeping a live schedule (holding a frame when a chunk misses its
+playback time) is the runtime's playback schedule (:mod:`proact.runtime.schedule`).
 
 CUDA graphs (``graphs``, default ``"auto"``: on with a CUDA device and the flow sampler): a
 chunk is thousands of small kernels, launch-bound on a GPU, so each chunk variant (audio-only,
@@ -33,12 +29,11 @@ graph and replayed with its inputs copied into static buffers
 (:class:`~proact.motion.graph_runner.StaticChunkRunner`). The first replay of each variant is
 checked against eager within the network dtype's tolerance. ``graphs=True`` on the CPU runs the
 same static-buffer path eagerly (equal to ``graphs=False`` bit for bit); on the CPU ``auto`` is
-the plain path. In realtime mode a variant's first chunk (its capture) is usually held.
+the plain path.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import statistics
 import time
 from collections.abc import Mapping
@@ -59,6 +54,7 @@ from proact.core.constants import (
     FPS,
 )
 from proact.errors import ConfigError, DataError
+from proact.motion.chunker import ChunkBuffer
 from proact.motion.compiled import CompiledCheck, compile_step_networks
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.graph_runner import StaticChunkRunner, graph_tolerance, weights_fingerprint
@@ -153,7 +149,6 @@ class DeadlineMonitor:
     budget_s: float
     elapsed: list[float] = field(default_factory=list)
     late: int = 0
-    held: int = 0  # chunks replaced by the hold fallback (realtime mode)
 
     def record(self, seconds: float) -> bool:
         """A chunk that finished after ``seconds``; returns whether it was late."""
@@ -162,12 +157,6 @@ class DeadlineMonitor:
         self.late += int(miss)
         return miss
 
-    def record_hold(self) -> None:
-        """A chunk replaced by the hold fallback (realtime mode): late, its time unknown (>= budget)."""
-        self.elapsed.append(self.budget_s)
-        self.late += 1
-        self.held += 1
-
     @property
     def chunks(self) -> int:
         return len(self.elapsed)
@@ -175,7 +164,7 @@ class DeadlineMonitor:
     def summary(self) -> dict[str, Any]:
         e = self.elapsed
         return dict(
-            budget_s=self.budget_s, chunks=self.chunks, late=self.late, held=self.held,
+            budget_s=self.budget_s, chunks=self.chunks, late=self.late,
             late_fraction=self.late / self.chunks if self.chunks else 0.0,
             median_s=statistics.median(e) if e else None, max_s=max(e) if e else None,
         )
@@ -201,14 +190,18 @@ class StreamingGenerator:
             needs a ControlNet trained with caption dropout).
         dtype: the network's dtype (``fp32``, ``bf16``, ``fp16``, a torch dtype, or ``auto``,
             see :func:`resolve_dtype`); the model is cast to it in place.
-        budget_s: per-chunk deadline (default the chunk's duration).
-        realtime: enforce the deadline with a worker thread (see module docstring).
+        budget_s: per-chunk budget the monitor counts against (default the chunk's duration).
         graphs: ``"auto"``, True or False: run each chunk through the static-buffer runner, by
             CUDA-graph replay on a CUDA device (see module docstring; flow sampler only).
         compile: ``torch.compile`` the per-step networks (:mod:`proact.motion.compiled`); the
             first chunk of each variant compiles it (tens of seconds on a CPU) and is held
             against eager. Not with ``graphs``.
     """
+
+    #: the feature record the model was trained on, and where it was loaded from
+    #: (:func:`proact.inference.load_generator` sets both; the runtime checks the first)
+    features: dict | None = None
+    checkpoint: str | None = None
 
     def __init__(
         self,
@@ -227,8 +220,6 @@ class StreamingGenerator:
         device: str | torch.device = "cpu",
         dtype: torch.dtype | str = torch.float32,
         budget_s: float | None = None,
-        realtime: bool = False,
-        on_miss: str = "hold",
         initial: str = "free",
         control_ramp_chunks: int = 0,
         control_until: float = 1.0,
@@ -241,8 +232,6 @@ class StreamingGenerator:
             raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
         if sampler not in ("flow", "ddim"):
             raise ConfigError(f"StreamingGenerator: sampler must be 'flow' or 'ddim', got {sampler!r}")
-        if on_miss != "hold":
-            raise ConfigError(f"StreamingGenerator: on_miss must be 'hold', got {on_miss!r}")
         if initial not in ("free", "rest"):
             raise ConfigError(f"StreamingGenerator: initial must be 'free' or 'rest', got {initial!r}")
         self.device, self.dtype = torch.device(device), resolve_dtype(dtype, device)
@@ -263,7 +252,7 @@ class StreamingGenerator:
         self.diffusion = dict(diffusion or {})
         self.text_encoder = text_encoder
         self.seed = int(seed)
-        self.realtime, self.on_miss, self.initial = bool(realtime), on_miss, initial
+        self.initial = initial
         self.control_ramp_chunks = int(control_ramp_chunks)
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"StreamingGenerator: control_until must be in (0, 1], got {control_until}")
@@ -291,7 +280,6 @@ class StreamingGenerator:
         self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
                    for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
         self._text_ctx_cache: dict[str, Tensor] = {}
-        self._pool: cf.ThreadPoolExecutor | None = None
         self.reset()
 
     def _resolve_graphs(self, graphs: bool | str) -> bool:
@@ -309,12 +297,10 @@ class StreamingGenerator:
         self._gen = torch.Generator(device=self.device).manual_seed(self.seed)
         self._audio_hist: Tensor | None = None  # (overlap, 362) normalised
         self._cache: Tensor | None = None  # (overlap, D) normalised, the last emitted frames
-        self._pending_a = np.zeros((0, FEATURES_PER_STREAM), np.float32)
-        self._pending_u = np.zeros((0, FEATURES_PER_STREAM), np.float32)
+        self._pending = ChunkBuffer(self.new)
         self._intent: str | None = None
         self._ctx: Tensor | None = None  # text context of the active (or fading) intention
         self._scale = 0.0
-        self._busy: cf.Future | None = None
         self.chunk_index = 0
         self.monitor = DeadlineMonitor(self.monitor.budget_s)
 
@@ -376,14 +362,7 @@ class StreamingGenerator:
         u = self._as_features(audio_user, "audio_user")
         if a.shape[0] != u.shape[0]:
             raise DataError(None, f"audio_agent has {a.shape[0]} frames, audio_user {u.shape[0]}")
-        self._pending_a = np.concatenate([self._pending_a, a])
-        self._pending_u = np.concatenate([self._pending_u, u])
-        out = []
-        while self._pending_a.shape[0] >= self.new:
-            ca, self._pending_a = self._pending_a[: self.new], self._pending_a[self.new:]
-            cu, self._pending_u = self._pending_u[: self.new], self._pending_u[self.new:]
-            out.append(self.step(ca, cu))
-        return out
+        return [self.step(ca, cu) for ca, cu in self._pending.push(a, u)]
 
     # ----- one chunk --------------------------------------------------------------------------
     def step(self, audio_agent: Any, audio_user: Any) -> np.ndarray:
@@ -407,40 +386,13 @@ class StreamingGenerator:
         null_ctx = self._text_context(NULL_CAPTION) if ctx is not None and self.guidance != 1.0 else None
         job = (x0, win_audio, prefix, ctx, scale, null_ctx)
 
-        if self.realtime:
-            new_norm = self._step_realtime(job)
-        else:
-            t0 = time.perf_counter()
-            new_norm = self._generate(*job)
-            self.monitor.record(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        new_norm = self._generate(*job)
+        self.monitor.record(time.perf_counter() - t0)
         self._cache = torch.cat([self._cache if self._cache is not None else new_norm[:0], new_norm])[-self.overlap:] \
             if self.overlap else None
         self.chunk_index += 1
         return (new_norm * self._t["motion_std"] + self._t["motion_mean"]).float().cpu().numpy()
-
-    def _step_realtime(self, job: tuple) -> Tensor:
-        if self._pool is None:
-            self._pool = cf.ThreadPoolExecutor(max_workers=1, thread_name_prefix="proact-gen")
-        if self._busy is not None and not self._busy.done():
-            # the previous (late) chunk still occupies the model: do not queue behind it
-            return self._hold()
-        t0 = time.perf_counter()
-        fut = self._pool.submit(self._generate, *job)
-        try:
-            out = fut.result(timeout=self.monitor.budget_s)
-        except cf.TimeoutError:
-            self._busy = fut  # finishes in the background; its result is dropped
-            return self._hold()
-        self.monitor.record(time.perf_counter() - t0)
-        return out
-
-    def _hold(self) -> Tensor:
-        self.monitor.record_hold()
-        if self._cache is not None:
-            last = self._cache[-1:]
-        else:  # nothing shown yet: hold the mean pose
-            last = torch.zeros(1, self.cfg.motion_dim, device=self.device)
-        return last.float().expand(self.new, -1).clone()
 
     @torch.inference_mode()
     def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float,
@@ -509,18 +461,6 @@ class StreamingGenerator:
                 self.set_intention(intentions[i])
             out.append(self.step(a[i * self.new:(i + 1) * self.new], u[i * self.new:(i + 1) * self.new]))
         return np.concatenate(out) if out else np.zeros((0, self.cfg.motion_dim), np.float32)
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
-            self._pool = None
-
-    def __del__(self) -> None:  # pragma: no cover - interpreter shutdown order varies
-        try:
-            if self._pool is not None:
-                self._pool.shutdown(wait=False)
-        except Exception:
-            pass
 
 
 # ----- seam metric ------------------------------------------------------------------------------

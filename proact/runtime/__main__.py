@@ -92,7 +92,15 @@ class RetargetedGenerator:
 
     @property
     def features(self) -> dict | None:
-        return getattr(self.gen, "features", None)
+        return self.gen.features
+
+    @property
+    def checkpoint(self) -> str | None:
+        return self.gen.checkpoint
+
+    @property
+    def new(self) -> int:
+        return int(self.gen.new)
 
     def limb_direction_p95_deg(self) -> dict[str, float] | None:
         """Per limb, the p95 over every frame streamed since :meth:`reset` of the angle

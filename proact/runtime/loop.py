@@ -40,8 +40,8 @@ from __future__ import annotations
 import asyncio
 import gc
 import logging
+import sys
 import time
-from collections import deque
 from dataclasses import asdict
 from typing import Any
 
@@ -49,13 +49,25 @@ import numpy as np
 
 from proact.audio.layout import feature_config
 from proact.audio.streaming import StreamingFeatureExtractor
-from proact.core.constants import FPS
+from proact.core.constants import FEATURES_PER_STREAM, FPS
 from proact.core.export import check_features
 from proact.errors import ConfigError
 from proact.runtime.budget import AdaptiveBudget
+from proact.runtime.chunker import Chunk, FeatureChunker
 from proact.runtime.interrupt import BargeIn
 from proact.runtime.latency import LatencyStamps
-from proact.runtime.types import ChunkGenerator, ChunkRecord, RuntimeConfig, RuntimeReport
+from proact.runtime.router import LatestSlot, PlanRouter
+from proact.runtime.schedule import PlaybackSchedule, budget_from_probes
+from proact.runtime.types import (
+    ChunkGenerator,
+    CycleResult,
+    PlanRobot,
+    RuntimeConfig,
+    RuntimeReport,
+    VerbalSink,
+)
+
+__all__ = ["WARMUP_INTENTION", "DualSystemRuntime", "LatestSlot", "RuntimeConfig"]
 
 log = logging.getLogger(__name__)
 
@@ -63,35 +75,13 @@ log = logging.getLogger(__name__)
 WARMUP_INTENTION = "wave hello"
 
 
-class LatestSlot:
-    """Holds only the newest value; a reader takes it at most once."""
-
-    def __init__(self) -> None:
-        self._value: Any = None
-        self._fresh = False
-        self.writes = 0
-
-    def put(self, value: Any) -> Any:
-        """Store ``value``; returns the fresh value it displaced unread (``None`` if none)."""
-        displaced = self._value if self._fresh else None
-        self._value, self._fresh = value, True
-        self.writes += 1
-        return displaced
-
-    @property
-    def fresh(self) -> Any:
-        """The unread value (``None`` when it was taken)."""
-        return self._value if self._fresh else None
-
-    def take(self) -> Any:
-        if not self._fresh:
-            return None
-        self._fresh = False
-        return self._value
-
-
 class DualSystemRuntime:
     """Joins a generator, an optional cognitive system, sinks and an optional robot.
+
+    The parts, each with one job: a :class:`~proact.runtime.chunker.FeatureChunker` (audio
+    blocks -> chunks of final features), a :class:`~proact.runtime.schedule.PlaybackSchedule`
+    (deadlines, drops, holds, the budget) and a :class:`~proact.runtime.router.PlanRouter`
+    (the newest plan -> the channels); the two clocks drive them.
 
     Args:
         generator: a :class:`ChunkGenerator` (``StreamingGenerator``).
@@ -104,26 +94,22 @@ class DualSystemRuntime:
     """
 
     def __init__(self, generator: ChunkGenerator, session: Any, cognitive: Any = None,
-                 motion_sinks: list | None = None, verbal_sink: Any = None, robot: Any = None,
-                 cfg: RuntimeConfig | None = None) -> None:
+                 motion_sinks: list | None = None, verbal_sink: VerbalSink | None = None,
+                 robot: PlanRobot | None = None, cfg: RuntimeConfig | None = None) -> None:
         self.gen, self.session, self.cognitive = generator, session, cognitive
         self.sinks = list(motion_sinks or [])
-        self.verbal, self.robot = verbal_sink, robot
         self.cfg = cfg or RuntimeConfig()
         self.features = feature_config(self.cfg.tempogram)
         # a generator trained on other features would run, and produce motion for audio it
         # never saw: refuse it before the clock starts
-        check_features(getattr(generator, "features", None), self.features, getattr(generator, "checkpoint", None))
-        self.slot = LatestSlot()
+        check_features(generator.features, self.features, generator.checkpoint)
         self.chunk_s = self.cfg.chunk_frames / FPS
-        new = getattr(generator, "new", None)
-        if isinstance(new, int) and new != self.cfg.chunk_frames:
-            raise ConfigError(f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits {new} frames "
-                              "per chunk (window - overlap); build it with window = overlap + chunk_frames")
+        if generator.new != self.cfg.chunk_frames:
+            raise ConfigError(f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits "
+                              f"{generator.new} frames per chunk (window - overlap); build it with "
+                              "window = overlap + chunk_frames")
         self.budget_s = self.cfg.budget_s
-        # fixed until warmup() knows the budget (and, when it measured it, lets it adapt)
-        self.adapt = AdaptiveBudget(float(self.budget_s or self.chunk_s), cap_s=self.chunk_s,
-                                    margin=self.cfg.budget_adapt_margin, enabled=False)
+        self.schedule = self._new_schedule(float(self.budget_s or self.chunk_s), adapt=False)
         self.stamps = LatencyStamps(self.cfg.feed_frames)
         self.barge = None
         if self.cfg.barge_in:
@@ -136,103 +122,121 @@ class DualSystemRuntime:
             where = getattr(session, "path", None) or "the session"
             raise ConfigError(f"{where}: {dur:g} s of audio is shorter than one chunk "
                               f"({self.cfg.chunk_frames} frames = {self.chunk_s:g} s); nothing to run")
-        self.feed_s = self.cfg.feed_frames / FPS
-        self.n_feeds = int(np.ceil(self.n_chunks * self.chunk_s / self.feed_s - 1e-9))
-        self._cycles: list[Any] = []
-        self._plans = {"gesture": 0, "dialogue": 0, "locomotion": 0}
-        self._loco_rejected = 0
-        self._intent_left = 0
-        self._dropped: list[int] = []  # cycle indices of triggered plans replaced unread
-        self._taken = 0
-        self._pending_intent: str | None = None  # injected, not yet generated under
-        self._gestures_executed = 0
-        self._verbal_tasks: list[asyncio.Task] = []
-        self._busy_s = 0.0  # compute time of the 30 fps path: features, generator, sinks
-        self.channels = tuple(self.cfg.channels)
-        if "gesture" in self.channels and not getattr(generator, "has_controlnet", True):
+        self._cycles: list[CycleResult] = []
+        self._busy_s = 0.0  # compute time of the generator and the sinks (features: the chunker's)
+        channels = tuple(self.cfg.channels)
+        if "gesture" in channels and not generator.has_controlnet:
             # an audio-only backbone cannot take intentions: plans still route dialogue and
             # locomotion, gesture intents are counted as skipped
-            self.channels = tuple(c for c in self.channels if c != "gesture")
+            channels = tuple(c for c in channels if c != "gesture")
             log.info("the generator has no ControlNet: gesture intentions are not applied")
-        self._skipped_gestures = 0
+        self.channels = channels
+        self.router = PlanRouter(generator, channels, self.cfg.intention_chunks, verbal_sink, robot)
+        self.chunker = self._new_chunker()
         self._stop = False  # request_stop(): end the wall-clock run early, with its report
+
+    @property
+    def verbal(self) -> VerbalSink | None:
+        return self.router.verbal
+
+    @verbal.setter
+    def verbal(self, sink: VerbalSink | None) -> None:
+        self.router.verbal = sink
+
+    @property
+    def robot(self) -> PlanRobot | None:
+        return self.router.robot
+
+    @robot.setter
+    def robot(self, robot: PlanRobot | None) -> None:
+        self.router.robot = robot
+
+    @property
+    def adapt(self) -> AdaptiveBudget:
+        """The schedule's adaptive budget."""
+        return self.schedule.budget
 
     def request_stop(self) -> None:
         """End a wall-clock run at the next audio block (a service shutting down): the loops
         finish what they hold and the report covers the time run."""
         self._stop = True
 
-    # ------------------------------------------------------------------ shared pieces
-    def _extractors(self) -> tuple[Any, Any]:
-        return (StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram),
-                StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram))
+    # ------------------------------------------------------------------ the parts
+    def _new_chunker(self) -> FeatureChunker:
+        return FeatureChunker(self.session.audio, self.session.sr, self.cfg.chunk_frames, self.cfg.feed_frames,
+                              self.n_chunks, self.cfg.tempogram)
 
-    def _offer(self, rec: Any) -> None:
-        """Hand a cycle's record to the behavioral loop; a triggered plan it replaces unread
-        is counted as dropped (the slot keeps only the newest)."""
-        displaced = self.slot.put(rec)
-        if displaced is not None and displaced.triggered:
-            self._dropped.append(displaced.index)
-            log.warning("plan of cycle %d dropped: replaced by cycle %d before a chunk boundary took it",
-                        displaced.index, rec.index)
-
-    def _apply_plan(self, t: float) -> None:
-        """Take the newest plan (if any) and route its channels; called at chunk boundaries."""
-        rec = self.slot.take()
-        new_intent = False
-        if rec is not None and rec.triggered:
-            self._taken += 1
-            plan = rec.plan
-            intent = (plan.get("motion_intent") or "").strip()
-            if intent and "gesture" not in self.channels:
-                self._skipped_gestures += 1
-                intent = ""
-            if intent:
-                self.gen.set_intention(intent)
-                self._intent_left = self.cfg.intention_chunks
-                self._plans["gesture"] += 1
-                self._pending_intent, new_intent = intent, True
-            prefill = (plan.get("dialogue_prefill") or "").strip() if "dialogue" in self.channels else ""
-            if prefill and self.verbal is not None:
-                self._plans["dialogue"] += 1
-                coro = self.verbal.say(t, prefill, bool(plan.get("should_interrupt")))
-                try:
-                    self._verbal_tasks.append(asyncio.get_running_loop().create_task(coro))
-                except RuntimeError:  # no running loop (fast clock outside asyncio)
-                    asyncio.run(coro)
-            for cmd in (plan.get("locomotion") or []) if "locomotion" in self.channels else []:
-                if cmd.get("action") in (None, "", "idle") or self.robot is None or not self.cfg.apply_locomotion:
-                    continue
-                try:
-                    self.robot.submit_locomotion(cmd, t)
-                    self._plans["locomotion"] += 1
-                except Exception as exc:  # busy or out of range: counted, never fatal
-                    self._loco_rejected += 1
-                    log.info("t=%.1fs locomotion %s rejected: %s", t, cmd, exc)
-        # an intent lasts intention_chunks chunks, whether or not other plans arrive meanwhile
-        if not new_intent and self._intent_left > 0:
-            self._intent_left -= 1
-            if self._intent_left == 0:
-                self.gen.set_intention(None)
-
-    def _generated_under(self, intention: str | None) -> None:
-        """Count an injected intent as executed once a chunk is generated under it."""
-        if self._pending_intent is not None and intention == self._pending_intent:
-            self._gestures_executed += 1
-            self._pending_intent = None
-
-    def _feed_audio(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        """Samples of feed step ``i`` (boundaries rounded once, so no sample is lost)."""
-        sr, end = self.session.sr, int(round(self.n_chunks * self.chunk_s * self.session.sr))
-        a = min(end, int(round(i * self.feed_s * sr)))
-        b = min(end, int(round((i + 1) * self.feed_s * sr)))
-        return self.session.audio[0, a:b], self.session.audio[1, a:b]
+    def _new_schedule(self, budget_s: float, adapt: bool) -> PlaybackSchedule:
+        budget = AdaptiveBudget(budget_s, cap_s=self.chunk_s, margin=self.cfg.budget_adapt_margin,
+                                window=self.cfg.budget_window, enabled=adapt)
+        return PlaybackSchedule(self.cfg.chunk_frames, budget, measured=self.cfg.budget_s is None)
 
     def _publish(self, t: float, frame: np.ndarray) -> None:
         t0 = time.perf_counter()
         for s in self.sinks:
             s.push(t, frame)
         self._busy_s += time.perf_counter() - t0
+
+    def _generate(self, chunk: Chunk) -> tuple[np.ndarray, float, str | None]:
+        """One chunk through the generator -> (motion, compute s, the intention it ran under)."""
+        intention = self.gen.intention
+        self.router.generated_under(intention)
+        t0 = time.perf_counter()
+        motion = np.asarray(self.gen.step(*chunk))
+        gen_s = time.perf_counter() - t0
+        self._busy_s += gen_s
+        return motion, gen_s, intention
+
+    # ------------------------------------------------------------------ warm-up
+    def warmup(self) -> None:
+        """Pay one-time costs (numba JIT of the feature code, first torch calls) before the
+        clock starts, so late chunks and the real-time factor measure the steady state."""
+        ext = StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram)
+        ext.push(np.zeros(self.session.sr, np.float32))
+        ext.flush()
+        z = np.zeros((self.cfg.chunk_frames, FEATURES_PER_STREAM), np.float32)
+        # every chunk variant once before the clock: the first chunk (no cached prefix) and
+        # a later one, with an intention too when there is a ControlNet (a compiled
+        # generator compiles each variant on its first call, tens of seconds on a CPU)
+        for intention in ([None, WARMUP_INTENTION] if self.gen.has_controlnet else [None]):
+            self.gen.set_intention(intention)
+            self.gen.step(z, z)
+            self.gen.step(z, z)
+        self.gen.set_intention(None)
+        self.gen.reset()
+        if self.budget_s is None:
+            self.budget_s = self.measure_budget(z)
+        self.schedule = self._new_schedule(float(self.budget_s), adapt=self.cfg.budget_adapt and self.cfg.budget_s is None)
+        # a full pass of the garbage collector walks every object the process holds (torch,
+        # MuJoCo, numba: millions), a pause that lands on whichever chunk is running; what
+        # exists now lives for the whole session, so it leaves the collector's view until the
+        # run ends (run() unfreezes)
+        gc.collect()
+        gc.freeze()
+
+    def measure_budget(self, z: np.ndarray) -> float:
+        """The generation budget from ``budget_probe`` timed generator calls on ``z`` (chunk
+        of zero features) after a first, untimed-for-the-budget one
+        (:func:`~proact.runtime.schedule.budget_from_probes`: ``budget_margin`` x the slowest,
+        the second slowest from 4 probes on, at least ``budget_floor_s``, at most one chunk).
+
+        The first chunk of a stream has no cached prefix, so it runs the whole window (about
+        1.3 x a later chunk): it is left out of the budget, and playback starts when it is
+        ready if that is after its budgeted time (:meth:`PlaybackSchedule.start`; nothing plays
+        before it, so nothing is late).
+        """
+        times = []
+        for _ in range(self.cfg.budget_probe + 1):
+            t0 = time.perf_counter()
+            self.gen.step(z, z)
+            times.append(time.perf_counter() - t0)
+        self.gen.reset()
+        first, times = times[0], times[1:]
+        budget = budget_from_probes(times, self.chunk_s, self.cfg.budget_margin, self.cfg.budget_floor_s)
+        log.info("generation budget %.3f s (%.2f x the slowest kept of %d warm-up chunks: %s ms; the first, "
+                 "without a prefix: %.0f ms)", budget, self.cfg.budget_margin, len(times),
+                 ", ".join(f"{t * 1e3:.0f}" for t in times), first * 1e3)
+        return budget
 
     # ------------------------------------------------------------------ fast clock
     async def _precompute_cycles(self) -> None:
@@ -243,310 +247,50 @@ class DualSystemRuntime:
         async for rec in self.cognitive.run_timeline(turns, frames, dur, clock="virtual"):
             self._cycles.append(rec)
 
-    def warmup(self) -> None:
-        """Pay one-time costs (numba JIT of the feature code, first torch calls) before the
-        clock starts, so late chunks and the real-time factor measure the steady state."""
-        ext, _ = self._extractors()
-        ext.push(np.zeros(self.session.sr, np.float32))
-        ext.flush()
-        z = np.zeros((self.cfg.chunk_frames, 181), np.float32)
-        if hasattr(self.gen, "reset"):
-            # every chunk variant once before the clock: the first chunk (no cached prefix) and
-            # a later one, with an intention too when there is a ControlNet (a compiled
-            # generator compiles each variant on its first call, tens of seconds on a CPU)
-            for intention in ([None, WARMUP_INTENTION] if getattr(self.gen, "has_controlnet", False) else [None]):
-                self.gen.set_intention(intention)
-                self.gen.step(z, z)
-                self.gen.step(z, z)
-            self.gen.set_intention(None)
-            self.gen.reset()
-        if self.budget_s is None:
-            self.budget_s = self.measure_budget(z)
-        self.adapt = AdaptiveBudget(float(self.budget_s), cap_s=self.chunk_s, margin=self.cfg.budget_adapt_margin,
-                                    window=self.cfg.budget_window,
-                                    enabled=self.cfg.budget_adapt and self.cfg.budget_s is None)
-        # a full pass of the garbage collector walks every object the process holds (torch,
-        # MuJoCo, numba: millions), a pause that lands on whichever chunk is running; what
-        # exists now lives for the whole session, so it leaves the collector's view until the
-        # run ends (run() unfreezes)
-        gc.collect()
-        gc.freeze()
-
-    def _playback_start(self, first_ready: float, first_end: float) -> float:
-        """When frame 0 plays: ``budget_s`` after the first chunk's audio was ready, or when
-        the first chunk is done if that is later and the budget was measured (the measurement
-        leaves the first chunk out, see :meth:`measure_budget`). A budget given by hand is the
-        schedule as given: a first chunk slower than it is late."""
-        start = first_ready + float(self.budget_s or 0.0)
-        return max(start, first_end) if self.cfg.budget_s is None else start
-
-    def measure_budget(self, z: np.ndarray) -> float:
-        """The generation budget from ``budget_probe`` timed generator calls on ``z`` (chunk
-        of zero features) after a first, untimed-for-the-budget one: ``budget_margin`` x the
-        slowest (the second slowest from 4 probes on), at least ``budget_floor_s``, never more
-        than one chunk.
-
-        The first chunk of a stream has no cached prefix, so it runs the whole window (about
-        1.3 x a later chunk): it is left out of the budget, and playback starts when it is
-        ready if that is after its budgeted time (:meth:`_playback_start`; nothing plays
-        before it, so nothing is late).
-        """
-        times = []
-        for _ in range(self.cfg.budget_probe + 1):
-            t0 = time.perf_counter()
-            self.gen.step(z, z)
-            times.append(time.perf_counter() - t0)
-        if hasattr(self.gen, "reset"):
-            self.gen.reset()
-        first, times = times[0], times[1:]
-        # one stalled probe (another process, a page fault) must not set the whole session's
-        # latency: from 4 probes on the slowest is left out, and the adaptation raises the
-        # budget if the live loop really is that slow
-        slowest = sorted(times)[-2] if len(times) >= 4 else max(times)
-        budget = min(self.chunk_s, max(self.cfg.budget_floor_s, self.cfg.budget_margin * slowest))
-        log.info("generation budget %.3f s (%.2f x the slowest kept of %d warm-up chunks: %s ms; the first, "
-                 "without a prefix: %.0f ms)", budget, self.cfg.budget_margin, len(times),
-                 ", ".join(f"{t * 1e3:.0f}" for t in times), first * 1e3)
-        return budget
-
     def _run_fast(self) -> RuntimeReport:
+        """The fast clock: cognitive cycles first on the session's virtual clock, then chunk by
+        chunk, each generator call timed and the real-time schedule replayed from those times."""
         self.warmup()
         wall0 = time.perf_counter()
         asyncio.run(self._precompute_cycles())
-        ext_a, ext_u = self._extractors()
-        lat = ext_a.latency_frames
-        n = self.cfg.chunk_frames
-        pend_a = np.zeros((0, 181), np.float32)
-        pend_u = np.zeros((0, 181), np.float32)
-        chunks: list[ChunkRecord] = []
-        cycle_i = 0
-        prev_end = play0 = 0.0
-        hold: np.ndarray | None = None
-        published = dropped_total = 0
-        session_s = self.n_chunks * self.chunk_s
-        for fed in range(1, self.n_feeds + 2):
-            if fed <= self.n_feeds:
-                ya, yu = self._feed_audio(fed - 1)
-                self.stamps.audio(fed - 1, min(fed * self.feed_s, session_s))
-                t_feat = time.perf_counter()
-                fa, fu = ext_a.push(ya), ext_u.push(yu)
-                self._busy_s += time.perf_counter() - t_feat
+        self.chunker = ch = self._new_chunker()
+        offered = 0
+        prev_end = 0.0
+        for i in range(ch.n_feeds + 1):
+            if i < ch.n_feeds:
+                self.stamps.audio(i, ch.arrival_s(i))
+                chunks = ch.feed(i)
             else:  # end of the session: the extractors release their look-ahead frames
-                fa, fu = ext_a.flush(), ext_u.flush()
-            pend_a, pend_u = np.concatenate([pend_a, fa]), np.concatenate([pend_u, fu])
+                chunks = ch.flush()
             # session time at which these features are final: the audio fed so far
-            audio_ready = min(fed * self.feed_s, session_s)
-            while len(pend_a) >= n and len(pend_u) >= n and len(chunks) < self.n_chunks:
-                k = len(chunks)
-                ca, cu = pend_a[:n], pend_u[:n]
-                pend_a, pend_u = pend_a[n:], pend_u[n:]
-                while cycle_i < len(self._cycles) and self._cycles[cycle_i].t_end <= audio_ready:
-                    self._offer(self._cycles[cycle_i])
-                    cycle_i += 1
-                self._apply_plan(audio_ready)
-                intention = getattr(self.gen, "intention", None)
-                self._generated_under(intention)
-                t0 = time.perf_counter()
-                motion = np.asarray(self.gen.step(ca, cu))
-                gen_s = time.perf_counter() - t0
-                self._busy_s += gen_s
-                start = max(audio_ready, prev_end)  # one generator: chunks run back to back
-                end = prev_end = start + gen_s
-                if k == 0:
-                    play0 = self._playback_start(audio_ready, end)
-                deadline = play0 + k * self.chunk_s + self.adapt.offset_s
-                self.adapt.observe(k, gen_s)  # a raise gives the later chunks more time
-                drop = int(np.clip(np.ceil((end - deadline) * FPS), 0, n))
-                for f in range(n):
-                    if f >= drop:
-                        hold = motion[f]
-                        self.stamps.played(k * n + f, deadline + f / FPS)
-                    if hold is not None:  # before the very first frame there is nothing to hold
-                        self._publish(deadline + f / FPS, hold)
-                        published += 1
-                dropped_total += drop
-                chunks.append(ChunkRecord(k, audio_ready, start, end, gen_s, deadline, end > deadline, drop, intention))
-        wall = time.perf_counter() - wall0
-        return self._report(chunks, published, dropped_total, wall, lat)
+            ready = ch.arrival_s(min(i, ch.n_feeds - 1))
+            for chunk in chunks:
+                while offered < len(self._cycles) and self._cycles[offered].t_end <= ready:
+                    self.router.offer(self._cycles[offered])
+                    offered += 1
+                self.router.apply(ready)
+                prev_end = self._fast_chunk(chunk, ready, prev_end)
+        return self._report(time.perf_counter() - wall0)
 
-    # ------------------------------------------------------------------ wall clock
-    async def _run_wall(self) -> RuntimeReport:
-        loop = asyncio.get_running_loop()
-        await loop.run_in_executor(None, self.warmup)
-        t_origin = time.perf_counter()
-
-        def now() -> float:
-            return time.perf_counter() - t_origin
-
-        if self.barge is not None:
-            self.barge.clock = now
-
-        async def sleep_until(t: float) -> None:
-            d = t - now()
-            if d > 0:
-                await asyncio.sleep(d)
-
-        ext_a, ext_u = self._extractors()
-        lat = ext_a.latency_frames
-        n = self.cfg.chunk_frames
-        queue: deque[tuple[int, np.ndarray]] = deque()
-        chunks: list[ChunkRecord] = []
-        done = asyncio.Event()
-        first_ready = asyncio.Event()
-        play0_box: list[float] = []
-
-        barge = self.barge
-        # (k, sequence, motion): chunk k made under interruption sequence ``sequence``
-        ready_q: asyncio.Queue = asyncio.Queue()
-
-        def features(i: int) -> tuple[np.ndarray, np.ndarray]:
-            ya, yu = self._feed_audio(i)
-            t0 = time.perf_counter()
-            if barge is not None:
-                ya = barge.step(ya, yu, now())
-            out = ext_a.push(ya), ext_u.push(yu)
-            self._busy_s += time.perf_counter() - t0
-            return out
-
-        async def feeder() -> None:
-            """Audio blocks in as they arrive (never waits on the generator, so a barge-in is
-            seen within one block even while a chunk is being generated)."""
-            pend_a = np.zeros((0, 181), np.float32)
-            pend_u = np.zeros((0, 181), np.float32)
-            k = 0
-            seen_seq = 0
-            for i in range(self.n_feeds + 1):
-                if self._stop:
-                    break
-                if i < self.n_feeds:
-                    await sleep_until((i + 1) * self.feed_s)  # this feed step's audio has arrived
-                    self.stamps.audio(i, now())
-                    fa, fu = await loop.run_in_executor(None, features, i)
-                    if barge is not None and barge.sequence != seen_seq:
-                        # a barge-in (or an interrupt request) since the last block: every
-                        # queued chunk was made while the agent still spoke, drop them
-                        # (playback holds the last frame until the first listening chunk)
-                        seen_seq = barge.sequence
-                        barge.events[-1].stale_chunks_dropped += len(queue)
-                        queue.clear()
-                else:
-                    fa, fu = ext_a.flush(), ext_u.flush()
-                pend_a, pend_u = np.concatenate([pend_a, fa]), np.concatenate([pend_u, fu])
-                while len(pend_a) >= n and len(pend_u) >= n and k < self.n_chunks:
-                    seq = barge.sequence if barge is not None else 0
-                    await ready_q.put((k, now(), seq, pend_a[:n], pend_u[:n]))
-                    pend_a, pend_u = pend_a[n:], pend_u[n:]
-                    k += 1
-            await ready_q.put(None)
-
-        async def behavioral() -> None:
-            while True:
-                item = await ready_q.get()
-                if item is None:
-                    break
-                k, ready, seq, ca, cu = item
-                self._apply_plan(now())
-                intention = getattr(self.gen, "intention", None)
-                self._generated_under(intention)
-                t0 = time.perf_counter()
-                start = now()
-                motion = await loop.run_in_executor(None, self.gen.step, ca, cu)
-                gen_s = time.perf_counter() - t0
-                self._busy_s += gen_s
-                end = now()
-                if k == 0:
-                    play0_box.append(self._playback_start(ready, end))
-                    first_ready.set()
-                deadline = play0_box[0] + k * self.chunk_s + self.adapt.offset_s
-                self.adapt.observe(k, gen_s)  # a raise delays playback from now on
-                chunks.append(ChunkRecord(k, ready, start, end, gen_s, deadline, end > deadline, 0, intention))
-                if barge is not None and seq < barge.sequence:
-                    # its audio was complete before the newest barge-in: stale, never played
-                    barge.events[-1].stale_chunks_dropped += 1
-                    log.info("chunk %d (sequence %d) refused: generated before barge-in #%d", k, seq, barge.sequence)
-                    continue
-                if barge is not None and barge.events and seq == barge.sequence:
-                    barge.listening(k, end)
-                queue.append((k, np.asarray(motion)))
-            done.set()
-
-        stats = {"published": 0, "dropped": 0}
-        chunks_dropped: dict[int, int] = {}
-
-        async def playback() -> None:
-            started = asyncio.create_task(first_ready.wait())
-            ended = asyncio.create_task(done.wait())
-            await asyncio.wait({started, ended}, return_when=asyncio.FIRST_COMPLETED)
-            ended.cancel()
-            if not first_ready.is_set():  # stopped before the first chunk: nothing to play
-                started.cancel()
-                return
-            hold = None
-            for f in range(self.n_chunks * n):
-                await sleep_until(play0_box[0] + f / FPS + self.adapt.offset_s)
-                if self._stop and not queue and done.is_set():
-                    break
-                k, off = divmod(f, n)
-                while queue and queue[0][0] < k:
-                    queue.popleft()
-                fresh = bool(queue) and queue[0][0] == k
-                if fresh:
-                    hold = queue[0][1][off]
-                else:  # the chunk is not ready at its playback time: hold the last frame
-                    stats["dropped"] += 1
-                    chunks_dropped[k] = chunks_dropped.get(k, 0) + 1
-                if hold is not None:
-                    t_pub = now()
-                    self._publish(t_pub, hold)
-                    stats["published"] += 1
-                    if fresh:
-                        self.stamps.played(f, t_pub)
-
-        async def cognitive() -> None:
-            if self.cognitive is None:
-                return
-            turns, frames = self.session.cognitive_inputs()
-            while not done.is_set():
-                t0 = now()
-                seen_t = [t for t in turns if t.t <= t0]
-                seen_f = [f for f in frames if f.t <= t0]
-                try:
-                    rec = await self.cognitive.cycle(t0, seen_t, seen_f)
-                except Exception as exc:  # a broken cycle must not end the runtime
-                    log.warning("cognitive cycle failed outside the system's own handling: %s", exc)
-                    rec = None
-                if rec is not None:
-                    self._cycles.append(rec)
-                    self._offer(rec)
-                if done.is_set():
-                    break
-                # wait for whichever comes first: the minimum cycle spacing or the end
-                wait = max(0.0, t0 + self.cfg.min_cycle_s - now())
-                try:
-                    await asyncio.wait_for(done.wait(), timeout=wait)
-                except TimeoutError:
-                    pass
-
-        wall0 = time.perf_counter()
-        cog = asyncio.create_task(cognitive())
-        await asyncio.gather(feeder(), behavioral(), playback())
-        cog.cancel()
-        try:
-            await cog
-        except asyncio.CancelledError:
-            pass
-        if self._verbal_tasks:
-            await asyncio.gather(*self._verbal_tasks, return_exceptions=True)
-        for k, d in chunks_dropped.items():
-            if k < len(chunks):
-                chunks[k].dropped_frames = d
-        wall = time.perf_counter() - wall0
-        return self._report(chunks, stats["published"], stats["dropped"], wall, lat)
+    def _fast_chunk(self, chunk: Chunk, ready: float, prev_end: float) -> float:
+        """Generate one chunk and replay its schedule -> when its generation ended (session s)."""
+        k, n = len(self.schedule.records), self.cfg.chunk_frames
+        motion, gen_s, intention = self._generate(chunk)
+        start = max(ready, prev_end)  # one generator: chunks run back to back
+        rec = self.schedule.chunk_done(k, ready, start, start + gen_s, gen_s, intention)
+        missed = self.schedule.missed_frames(rec)
+        self.schedule.add(k, motion)
+        for f in range(n):
+            t = rec.deadline + f / FPS
+            frame, fresh = self.schedule.frame(k * n + f, in_time=f >= missed)
+            if fresh:
+                self.stamps.played(k * n + f, t)
+            if frame is not None:  # before the very first frame there is nothing to hold
+                self._publish(t, frame)
+        return rec.gen_end
 
     # ------------------------------------------------------------------ entry points
     def _set_threads(self) -> None:
-        import sys
-
         if self.cfg.torch_threads and "torch" in sys.modules:
             sys.modules["torch"].set_num_threads(int(self.cfg.torch_threads))
 
@@ -556,7 +300,7 @@ class DualSystemRuntime:
         try:
             if self.cfg.clock == "fast":
                 return self._run_fast()
-            return asyncio.run(self._run_wall())
+            return asyncio.run(WallClock(self).run())
         finally:
             gc.unfreeze()
             for s in self.sinks:
@@ -568,25 +312,29 @@ class DualSystemRuntime:
             raise ConfigError("run_async runs the wall clock; use run() for clock=fast")
         self._set_threads()
         try:
-            return await self._run_wall()
+            return await WallClock(self).run()
         finally:
             gc.unfreeze()
             for s in self.sinks:
                 s.close()
 
-    def _report(self, chunks: list[ChunkRecord], published: int, dropped: int, wall: float, lat: int) -> RuntimeReport:
+    def _report(self, wall: float) -> RuntimeReport:
+        chunks = self.schedule.finish()
         gen = np.array([c.gen_s for c in chunks]) if chunks else np.zeros(1)
         session_s = self.n_chunks * self.chunk_s
         verbal = [asdict(e) for e in getattr(self.verbal, "events", [])]
         lat_s = self.stamps.summary()
+        busy = self._busy_s + self.chunker.busy_s
+        triggered = sum(1 for c in self._cycles if c.triggered)
+        routed = self.router.summary()
         return RuntimeReport(
             clock=self.cfg.clock, session_s=session_s, wall_s=wall,
             # session time over the compute time of the 30 fps path (features, generator,
             # robot sinks): how many times faster than real time that path runs on this machine
-            real_time_factor=session_s / self._busy_s if self._busy_s > 0 else float("inf"),
-            busy_s=self._busy_s,
-            chunks=len(chunks), late_chunks=sum(c.late for c in chunks), dropped_frames=int(dropped),
-            frames_published=int(published), feature_latency_frames=int(lat),
+            real_time_factor=session_s / busy if busy > 0 else float("inf"),
+            busy_s=busy,
+            chunks=len(chunks), late_chunks=self.schedule.late_chunks, dropped_frames=int(self.schedule.dropped),
+            frames_published=int(self.schedule.published), feature_latency_frames=self.chunker.latency_frames,
             # chunk 0's first frame belongs to audio time 0 and plays at its deadline
             motion_latency_s=chunks[0].deadline if chunks else float("nan"),
             latency_median_s=lat_s["median_s"], latency_p95_s=lat_s["p95_s"], latency_frames=int(lat_s["frames"]),
@@ -596,17 +344,159 @@ class DualSystemRuntime:
             budget=self.adapt.summary(),
             gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
             cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
-            plans_applied=dict(self._plans, gesture_skipped=self._skipped_gestures),
-            locomotion_rejected=self._loco_rejected,
-            plans_triggered=sum(1 for c in self._cycles if c.triggered),
-            plans_taken=self._taken, plans_dropped=len(self._dropped),
+            plans_triggered=triggered,
             # the fast clock never offers cycles ending after the last boundary; the wall clock
             # leaves the newest one unread in the slot
-            plans_after_end=sum(1 for c in self._cycles if c.triggered) - self._taken - len(self._dropped),
-            gestures_executed=self._gestures_executed, dialogue_delivered=len(verbal),
+            plans_after_end=triggered - routed["plans_taken"] - routed["plans_dropped"],
+            dialogue_delivered=len(verbal),
             chunk_log=[asdict(c) for c in chunks],
             cycle_log=[{"index": c.index, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
                         "motivation": c.motivation, "failure": c.failure,
                         "intent": (c.plan or {}).get("motion_intent")} for c in self._cycles],
-            verbal=verbal,
+            verbal=verbal, **routed,
         )
+
+
+class WallClock:
+    """The wall-clock run of a :class:`DualSystemRuntime`: four tasks on one event loop.
+
+    * :meth:`feeder` releases audio blocks at their real time and queues whole chunks
+      (never waits on the generator, so a barge-in is seen within one block);
+    * :meth:`behavioral` takes each chunk, applies the newest plan and generates it in a
+      worker thread, then hands it to the schedule's queue (or refuses it as stale);
+    * :meth:`playback` publishes one frame every 1/30 s from the schedule;
+    * :meth:`cognitive` runs cycles on what has been observed so far.
+
+    The state they share is the runtime's parts (chunker, schedule, router) and two events.
+    """
+
+    def __init__(self, rt: DualSystemRuntime) -> None:
+        self.rt = rt
+        self.ready_q: asyncio.Queue[tuple[int, float, int, Chunk] | None] = asyncio.Queue()
+        self.done = asyncio.Event()  # every chunk generated
+        self.first_ready = asyncio.Event()  # chunk 0 generated: the schedule has its start
+        self.t_origin = 0.0
+
+    def now(self) -> float:
+        return time.perf_counter() - self.t_origin
+
+    async def sleep_until(self, t: float) -> None:
+        d = t - self.now()
+        if d > 0:
+            await asyncio.sleep(d)
+
+    async def run(self) -> RuntimeReport:
+        rt = self.rt
+        loop = asyncio.get_running_loop()
+        await loop.run_in_executor(None, rt.warmup)
+        self.t_origin = time.perf_counter()
+        if rt.barge is not None:
+            rt.barge.clock = self.now
+        rt.chunker = rt._new_chunker()
+        wall0 = time.perf_counter()
+        cog = asyncio.create_task(self.cognitive())
+        await asyncio.gather(self.feeder(), self.behavioral(), self.playback())
+        cog.cancel()
+        try:
+            await cog
+        except asyncio.CancelledError:
+            pass
+        if rt.router.verbal_tasks:
+            await asyncio.gather(*rt.router.verbal_tasks, return_exceptions=True)
+        return rt._report(time.perf_counter() - wall0)
+
+    def _mute(self, agent: np.ndarray, user: np.ndarray) -> np.ndarray:
+        assert self.rt.barge is not None
+        return self.rt.barge.step(agent, user, self.now())
+
+    async def feeder(self) -> None:
+        """Audio blocks in as they arrive; whole chunks out to the behavioral task."""
+        rt, loop, barge = self.rt, asyncio.get_running_loop(), self.rt.barge
+        ch = rt.chunker
+        seen_seq, k = 0, 0
+        for i in range(ch.n_feeds + 1):
+            if rt._stop:
+                break
+            if i < ch.n_feeds:
+                await self.sleep_until((i + 1) * ch.feed_s)  # this feed step's audio has arrived
+                rt.stamps.audio(i, self.now())
+                chunks = await loop.run_in_executor(None, ch.feed, i, self._mute if barge is not None else None)
+                if barge is not None and barge.sequence != seen_seq:
+                    # a barge-in (or an interrupt request) since the last block: every
+                    # queued chunk was made while the agent still spoke, drop them
+                    # (playback holds the last frame until the first listening chunk)
+                    seen_seq = barge.sequence
+                    barge.events[-1].stale_chunks_dropped += rt.schedule.discard_queued()
+            else:
+                chunks = ch.flush()
+            for chunk in chunks:
+                await self.ready_q.put((k, self.now(), barge.sequence if barge is not None else 0, chunk))
+                k += 1
+        await self.ready_q.put(None)
+
+    async def behavioral(self) -> None:
+        """Each chunk: the newest plan, then the generator off the event loop, then the schedule."""
+        rt, loop, barge = self.rt, asyncio.get_running_loop(), self.rt.barge
+        while (item := await self.ready_q.get()) is not None:
+            k, ready, seq, chunk = item
+            rt.router.apply(self.now())
+            start = self.now()
+            motion, gen_s, intention = await loop.run_in_executor(None, rt._generate, chunk)
+            end = self.now()
+            rt.schedule.chunk_done(k, ready, start, end, gen_s, intention)
+            if k == 0:
+                self.first_ready.set()
+            if barge is not None and seq < barge.sequence:
+                # its audio was complete before the newest barge-in: stale, never played
+                barge.events[-1].stale_chunks_dropped += 1
+                log.info("chunk %d (sequence %d) refused: generated before barge-in #%d", k, seq, barge.sequence)
+                continue
+            if barge is not None and barge.events and seq == barge.sequence:
+                barge.listening(k, end)
+            rt.schedule.add(k, motion)
+        self.done.set()
+
+    async def playback(self) -> None:
+        """One frame every 1/30 s from the first chunk's playback time on."""
+        rt = self.rt
+        started = asyncio.create_task(self.first_ready.wait())
+        ended = asyncio.create_task(self.done.wait())
+        await asyncio.wait({started, ended}, return_when=asyncio.FIRST_COMPLETED)
+        ended.cancel()
+        if not self.first_ready.is_set():  # stopped before the first chunk: nothing to play
+            started.cancel()
+            return
+        for f in range(rt.n_chunks * rt.cfg.chunk_frames):
+            await self.sleep_until(rt.schedule.frame_time(f))
+            if rt._stop and not rt.schedule.queued and self.done.is_set():
+                break
+            frame, fresh = rt.schedule.frame(f)
+            if frame is not None:
+                t_pub = self.now()
+                rt._publish(t_pub, frame)
+                if fresh:
+                    rt.stamps.played(f, t_pub)
+
+    async def cognitive(self) -> None:
+        """Cycles on everything observed so far, at least ``min_cycle_s`` apart, until the end."""
+        rt = self.rt
+        if rt.cognitive is None:
+            return
+        turns, frames = rt.session.cognitive_inputs()
+        while not self.done.is_set():
+            t0 = self.now()
+            try:
+                rec = await rt.cognitive.cycle(t0, [t for t in turns if t.t <= t0], [f for f in frames if f.t <= t0])
+            except Exception as exc:  # a broken cycle must not end the runtime
+                log.warning("cognitive cycle failed outside the system's own handling: %s", exc)
+                rec = None
+            if rec is not None:
+                rt._cycles.append(rec)
+                rt.router.offer(rec)
+            if self.done.is_set():
+                break
+            # wait for whichever comes first: the minimum cycle spacing or the end
+            try:
+                await asyncio.wait_for(self.done.wait(), timeout=max(0.0, t0 + rt.cfg.min_cycle_s - self.now()))
+            except TimeoutError:
+                pass

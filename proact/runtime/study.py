@@ -60,11 +60,19 @@ def _rest_generator(gen: Any) -> Any:
 
     class Rest:
         intention = None
+        new = gen.new
+        features = gen.features
+        checkpoint = gen.checkpoint
+        # takes (and ignores) intentions: the plans it is shown route as for the other bodies
+        has_controlnet = True
 
         def step(self, a: np.ndarray, u: np.ndarray) -> np.ndarray:
             return np.repeat(mean[None], len(a), axis=0)
 
         def set_intention(self, text: str | None) -> None:
+            pass
+
+        def reset(self) -> None:
             pass
 
     return Rest()

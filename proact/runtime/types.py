@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -14,11 +14,57 @@ from proact.errors import ConfigError
 
 
 class ChunkGenerator(Protocol):
-    """What the runtime needs from the Behavioral System's generator."""
+    """Everything the runtime uses of the Behavioral System's generator
+    (:class:`~proact.motion.streaming.StreamingGenerator` has all of it)."""
+
+    #: new frames per chunk (the window minus the overlap); must equal ``chunk_frames``
+    new: int
+    #: the feature record the generator was trained on (``None``: not recorded, not checked)
+    features: dict | None
+    #: where it was loaded from, named in a feature-mismatch error (``None``: built in memory)
+    checkpoint: str | None
+
+    @property
+    def intention(self) -> str | None:
+        """The intention the next chunk is generated under (``None``: audio only)."""
+        ...
+
+    @property
+    def has_controlnet(self) -> bool:
+        """Whether it takes intentions at all (an audio-only backbone does not)."""
+        ...
 
     def step(self, audio_agent: np.ndarray, audio_user: np.ndarray) -> np.ndarray: ...
 
     def set_intention(self, text: str | None) -> None: ...
+
+    def reset(self) -> None:
+        """Forget the stream (after warm-up, before the session's first chunk)."""
+        ...
+
+
+class CycleResult(Protocol):
+    """What the runtime reads of one cognitive cycle (:class:`proact.cognitive.system.CycleRecord`)."""
+
+    index: int
+    t_start: float
+    t_end: float
+    triggered: bool
+    motivation: int | None
+    failure: str | None
+    plan: dict[str, Any]
+
+
+class VerbalSink(Protocol):
+    """Receives dialogue prefills (:class:`proact.runtime.sinks.LoggingVerbalSink`)."""
+
+    async def say(self, t: float, text: str, interrupt: bool) -> Any: ...
+
+
+class PlanRobot(Protocol):
+    """Executes locomotion commands at session time ``t`` (:class:`proact.runtime.check.SimSink`)."""
+
+    def submit_locomotion(self, cmd: Any, t: float) -> None: ...
 
 
 @dataclass
@@ -48,7 +94,6 @@ class RuntimeConfig:
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
     max_seconds: float | None = None
     tempogram: str = DEFAULT_TEMPOGRAM  # must match the generator's checkpoint (checked at start)
-    apply_locomotion: bool = True
     channels: tuple[str, ...] = ("gesture", "dialogue", "locomotion")  # plan channels routed
     # barge-in (proact.runtime.interrupt): a VAD on the user stream stops the agent's speech,
     # drops stale motion and switches the generator to listening; wall clock only
