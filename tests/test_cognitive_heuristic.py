@@ -22,7 +22,7 @@ def T(t, text, speaker="user"):
 
 
 def fired(recs):
-    return [(r.t_start, r.plan["motion_intent"], r.plan["dialogue_prefill"]) for r in recs if r.triggered]
+    return [(r.t_start, r.plan.motion_intent, r.plan.dialogue_prefill) for r in recs if r.triggered]
 
 
 def test_memory_recall_greeting_and_empathy():
@@ -44,7 +44,7 @@ def test_negation_and_trap_do_not_fire():
     frames = [Frame(t=float(t), caption="The user sits at the desk typing") for t in range(0, 60, 5)]
     _, recs = run(turns, frames)
     assert fired(recs) == []
-    assert all(r.motivation == 1 for r in recs)
+    assert all(r.max_score == 1 for r in recs)
 
 
 def test_hazard_speaks_and_interrupts():
@@ -52,7 +52,7 @@ def test_hazard_speaks_and_interrupts():
     _, recs = run([T(2, "I'll just read a bit.")], frames, duration=20.0)
     hits = [r for r in recs if r.triggered]
     assert hits and hits[0].t_start == 12.0
-    assert hits[0].plan["should_interrupt"] and "kettle" in hits[0].plan["dialogue_prefill"]
+    assert hits[0].plan.should_interrupt and "kettle" in hits[0].plan.dialogue_prefill
 
 
 def test_reminder_and_turn_request_and_determinism():
@@ -61,10 +61,10 @@ def test_reminder_and_turn_request_and_determinism():
     _, a = run(turns, frames)
     _, b = run(turns, frames)
     assert [r.comparable() for r in a] == [r.comparable() for r in b]
-    loco = [r.plan["locomotion"] for r in a if r.plan["locomotion"]]
+    loco = [[c.model_dump() for c in r.plan.locomotion] for r in a if r.plan.locomotion]
     assert loco == [[{"action": "turn", "direction": "left", "magnitude": 45.0,
                       "tracking_target": "direction the user pointed to", "reasoning": "explicit request"}]]
-    speech = [r.plan["dialogue_prefill"] for r in a if r.plan["dialogue_prefill"]]
+    speech = [r.plan.dialogue_prefill for r in a if r.plan.dialogue_prefill]
     assert speech == ["Before you go, you asked me to remind you to call the dentist."]
 
 

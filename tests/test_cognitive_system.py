@@ -109,11 +109,11 @@ def test_policy_applied_and_once_ever_across_cycles():
         system = CognitiveSystem(SystemConfig(condition="full", cycle_s=2.0), backend(srv))
         recs = collect(system, TURNS, FRAMES, duration=6.0)
     first, second = recs[0], recs[1]
-    assert first.triggered and first.plan["motion_intent"].startswith("Raise right hand")
-    assert first.plan["dialogue_prefill"] == "Hello, welcome in!"
+    assert first.triggered and first.plan.motion_intent.startswith("Raise right hand")
+    assert first.plan.dialogue_prefill == "Hello, welcome in!"
     # the model repeats itself; the code does not
-    assert second.raw_plan["motion_intent"] == first.raw_plan["motion_intent"]
-    assert second.plan["motion_intent"] == "" and second.plan["dialogue_prefill"] == ""
+    assert second.raw_plan.motion_intent == first.raw_plan.motion_intent
+    assert second.plan.motion_intent == "" and second.plan.dialogue_prefill == ""
     assert not second.triggered
     assert {r["rule"] for r in second.rules} == {"once_ever"}
 
@@ -134,7 +134,7 @@ def test_conditions_call_what_they_should():
                 assert all(r.rules == [] and r.plan == r.raw_plan for r in recs)
             assert calls_per_cycle == (2 if cond in ("full", "no_motivation") else 1), cond
             if cond == "no_motivation":
-                assert all(r.plan["scores"] is None and r.motivation is None for r in recs)
+                assert all(r.plan.scores is None and r.max_score is None for r in recs)
     assert names == {
         "full": ["behavior_plan", "memory_bank"],
         "no_motivation": ["behavior_plan_no_scores", "memory_bank"],
@@ -297,4 +297,4 @@ def test_time_must_not_go_back():
     with pytest.raises(ConfigError, match="before the previous one"):
         asyncio.run(system.cycle(5.0, TURNS, FRAMES))
     system.reset()
-    assert asyncio.run(system.cycle(5.0, TURNS, FRAMES)).index == 0
+    assert asyncio.run(system.cycle(5.0, TURNS, FRAMES)).k == 0

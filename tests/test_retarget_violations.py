@@ -186,7 +186,7 @@ def test_deployment_check_counts_the_commanded_motion(tmp_path, g1_mjcf):
     from test_runtime_loop import export_tiny_g1_generator
 
     from proact.inference import load_generator
-    from proact.runtime.check import FIGURES, evaluate, run_check, thresholds_from
+    from proact.runtime.check import FIGURES, evaluate, reports_of, run_check, thresholds_from
     from proact.runtime.session import synthesize_session
 
     ckpt = export_tiny_g1_generator(tmp_path / "model.pt")
@@ -199,8 +199,9 @@ def test_deployment_check_counts_the_commanded_motion(tmp_path, g1_mjcf):
                      "velocity_violations"), ("commanded_acc_violations", "acc_violations"),
                      ("commanded_self_contact_frames", "self_contact_frames")):  # fmt: skip
         assert fid in FIGURES and rows[fid]["value"] == cj[key] and rows[fid]["status"] in ("pass", "FAIL")
-    bad = dict(res["robot"], commanded_joint_check=dict(cj, velocity_violations=3))
-    row = next(r for r in evaluate(bad, res["runtime"], thresholds_from(None), ex=res["exercised"],
+    sim, rt = reports_of(res)
+    row = next(r for r in evaluate(sim, rt, thresholds_from(None), substeps=res["substeps"],
+                                   commanded=dict(cj, velocity_violations=3), ex=res["exercised"],
                                    waive=("commanded_vel_violations",)) if r["id"] == "commanded_vel_violations")
     assert row["status"] == "FAIL" and not row["passed"]
     assert "commanded motion: velocity violations" in (tmp_path / "c" / "REPORT.md").read_text()

@@ -6,6 +6,7 @@ DualSystemRuntime, SimSink and the MuJoCo G1."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from proact.runtime.check import (
     evaluate,
     exercised,
     parse_waivers,
+    reports_of,
     run_check,
     thresholds_from,
 )
@@ -128,11 +130,12 @@ def test_plans_move_and_turn_the_simulated_g1(g1_ckpt, g1_mjcf, monkeypatch) -> 
     assert d.qpos[0] - p0[0] == pytest.approx(1.0, abs=0.1)  # the turn is in place
 
     # the check reads the same execution and passes its locomotion figures
-    summary = sim.report().summary()
-    ex = exercised(summary, rep.summary(), sink.commands)
+    summary = sim.report()
+    ex = exercised(summary, rep, sink.commands)
     assert ex["locomotion_commanded"] == 2 and ex["locomotion_executed"] == 2
     assert ex["plans_triggered"] == 2 and ex["plans_taken"] == 2 and ex["plans_dropped"] == 0
-    rows = {r["id"]: r for r in evaluate(summary, rep.summary(), thresholds_from(None), ex=ex, limb_p95="n/a")}
+    rows = {r["id"]: r for r in evaluate(summary, rep, thresholds_from(None), substeps=sim.cfg.substeps, ex=ex,
+                                         limb_p95="n/a")}
     for fid in ("move_error", "turn_error", "locomotion", "locomotion_pos_error", "plans_rejected_or_dropped"):
         assert rows[fid]["status"] == "pass", rows[fid]
     assert rows["move_error"]["value"] < 0.1 and rows["turn_error"]["value"] < 10.0
@@ -150,27 +153,31 @@ def test_non_finite_and_unmeasured_figures_fail(g1_ckpt, tmp_path) -> None:
                     sim_cfg={"meshes": False}, render=False, waive=waive)
     th = thresholds_from(None)
     assert res["passed"] and {r["id"] for r in res["checks"]} == set(FIGURES)
+    sim, rt = reports_of(res)  # the typed reports back from results.json
+    cj, n = res["robot"]["commanded_joint_check"], res["substeps"]
+    assert evaluate(sim, rt, th, substeps=n, commanded=cj, ex=res["exercised"], waive=waive,
+                    limb_p95=res["limb_direction_p95_deg"]) == res["checks"]
     for bad in (float("nan"), float("inf")):
-        runtime = dict(res["runtime"], real_time_factor=bad)
-        row = next(r for r in evaluate(res["robot"], runtime, th, ex=res["exercised"], waive=waive)
+        runtime = replace(rt, real_time_factor=bad)
+        row = next(r for r in evaluate(sim, runtime, th, substeps=n, ex=res["exercised"], waive=waive)
                    if r["id"] == "real_time_factor")
         assert row["status"] == "non-finite" and not row["passed"]
     # a waiver does not excuse a figure that was measured and is over its limit
-    robot = dict(res["robot"], vel_violations=3)
-    row = next(r for r in evaluate(robot, res["runtime"], th, ex=res["exercised"], waive=("vel_violations",))
+    robot = replace(sim, vel_violations=3)
+    row = next(r for r in evaluate(robot, rt, th, substeps=n, ex=res["exercised"], waive=("vel_violations",))
                if r["id"] == "vel_violations")
     assert row["status"] == "FAIL" and not row["passed"]
     # a generator that retargets but does not report its limb directions is not measured
-    row = next(r for r in evaluate(res["robot"], res["runtime"], th, ex=res["exercised"], limb_p95=None)
+    row = next(r for r in evaluate(sim, rt, th, substeps=n, ex=res["exercised"], limb_p95=None)
                if r["id"] == "limb_direction_p95")
     assert row["status"] == "not measured" and not row["passed"]
-    row = next(r for r in evaluate(res["robot"], res["runtime"], th, ex=res["exercised"],
+    row = next(r for r in evaluate(sim, rt, th, substeps=n, ex=res["exercised"],
                                    limb_p95={"left_upper_arm": 31.0, "right_shin": 4.0})
                if r["id"] == "limb_direction_p95")
     assert row["value"] == 31.0 and row["status"] == "FAIL"
     # zero frames: every robot figure reads not measured
-    empty = dict(res["robot"], frames=0, tracking_rmse_per_joint={}, min_self_distance=None, locomotion=[])
-    rows = evaluate(empty, res["runtime"], th, ex=res["exercised"], limb_p95="n/a")
+    empty = replace(sim, frames=0, tracking_rmse_per_joint={}, min_self_distance=None, locomotion=[])
+    rows = evaluate(empty, rt, th, substeps=n, commanded=cj, ex=res["exercised"], limb_p95="n/a")
     assert {r["id"] for r in rows if r["status"] == "not measured"} >= {
         "targets_out_of_range", "vel_violations", "torque_saturation", "min_self_distance", "tracking_rmse"}
 

@@ -122,7 +122,7 @@ def test_wall_clock_keeps_30fps_with_a_10s_backend(g1_ckpt, monkeypatch) -> None
 
 def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
     from proact.inference import load_generator
-    from proact.runtime.check import evaluate, run_check, thresholds_from
+    from proact.runtime.check import evaluate, reports_of, run_check, thresholds_from
 
     sess = synthesize_session(4.0, seed=2)
     # behavioral only: the plan channels and locomotion have nothing to measure, so the check
@@ -137,7 +137,9 @@ def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
     assert f"Waived (not measured, by name): {', '.join(unmeasured)}." in report
     assert ok["exercised"]["chunks_generated"] == 4 and ok["exercised"]["frames_simulated"] > 0
     # the same run without the waivers fails on exactly those figures, each "not measured"
-    rows = evaluate(ok["robot"], ok["runtime"], thresholds_from(None), ex=ok["exercised"], limb_p95="n/a")
+    sim, rt = reports_of(ok)
+    rows = evaluate(sim, rt, thresholds_from(None), substeps=ok["substeps"], commanded=ok["robot"]["commanded_joint_check"],
+                    ex=ok["exercised"], limb_p95="n/a")
     assert {r["id"] for r in rows if not r["passed"]} == set(unmeasured)
     assert all(r["status"] == "not measured" and r["value"] is None for r in rows if not r["passed"])
     # the same untrained net with 100x the motion scale jerks far past the robot's limits
@@ -149,6 +151,7 @@ def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
 
 
 def test_plans_route_to_channels_and_backbones_skip_gestures(g1_ckpt) -> None:
+    from proact.cognitive.plan import BehaviorPlan
     from proact.cognitive.system import CycleRecord
     from proact.runtime.sinks import LoggingVerbalSink
 
@@ -159,17 +162,20 @@ def test_plans_route_to_channels_and_backbones_skip_gestures(g1_ckpt) -> None:
         def submit_locomotion(self, cmd, t) -> None:
             self.cmds.append((t, cmd))
 
-    plan = {"motion_intent": "wave the right hand", "dialogue_prefill": "Hello there.", "should_interrupt": False,
-            "locomotion": [{"action": "turn", "direction": "left", "magnitude": 30}]}
-    rec = CycleRecord(index=0, condition="full", t_start=0.0, t_end=1.0, inputs={}, raw_plan=plan, plan=plan,
-                      rules=[], memory={}, tokens={}, latency_s={}, attempts={}, triggered=True, motivation=5)
+    plan = BehaviorPlan.model_validate(
+        {"motion_intent": "wave the right hand", "dialogue_prefill": "Hello there.", "should_interrupt": False,
+         "locomotion": [{"action": "turn", "direction": "left", "magnitude": 30}]})
+    rec = CycleRecord(k=0, condition="full", t_start=0.0, t_end=1.0, inputs={}, raw_plan=plan, plan=plan,
+                      rules=[], memory={}, tokens={}, latency_s={}, attempts={}, triggered=True, max_score=5)
     robot, verbal = Robot(), LoggingVerbalSink()
     rt = _runtime(g1_ckpt, 3.0, "fast")
     rt.robot, rt.verbal = robot, verbal
     rt.router.slot.put(rec)
     rt.router.apply(1.5)
     assert rt.router.applied == {"gesture": 0, "dialogue": 1, "locomotion": 1} and rt.router.skipped_gestures == 1
-    assert robot.cmds == [(1.5, plan["locomotion"][0])] and verbal.events[0].prefill == "Hello there."
+    # the command reaches the robot as the plan's typed LocomotionCommand, never re-parsed
+    assert robot.cmds == [(1.5, plan.locomotion[0])] and robot.cmds[0][1] is plan.locomotion[0]
+    assert verbal.events[0].prefill == "Hello there."
     assert rt.gen.intention is None  # the audio-only backbone was never asked to take an intention
 
 

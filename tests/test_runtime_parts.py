@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from proact.audio.streaming import StreamingFeatureExtractor
+from proact.cognitive.plan import BehaviorPlan
 from proact.core.constants import FEATURES_PER_STREAM, FPS
 from proact.errors import ConfigError
 from proact.motion.chunker import ChunkBuffer
@@ -156,18 +157,18 @@ class _Robot:
 
 
 class _Rec:
-    def __init__(self, index: int, plan: dict, triggered: bool = True) -> None:
-        self.index, self.plan, self.triggered = index, plan, triggered
-        self.t_start = self.t_end = float(index)
-        self.motivation, self.failure = 5, None
+    def __init__(self, k: int, plan: dict, triggered: bool = True) -> None:
+        self.k, self.plan, self.triggered = k, BehaviorPlan.model_validate(plan), triggered
+        self.t_start = self.t_end = float(k)
+        self.max_score, self.failure = 5, None
 
 
 def test_router_routes_each_channel_and_ages_the_intent() -> None:
     gen, robot, verbal = _Gen(), _Robot(), LoggingVerbalSink()
     r = PlanRouter(gen, ("gesture", "dialogue", "locomotion"), intention_chunks=2, verbal=verbal, robot=robot)
-    turn = LocomotionCommand.turn(30.0).model_dump()
+    turn = LocomotionCommand.turn(30.0)
     r.offer(_Rec(0, {"motion_intent": " wave ", "dialogue_prefill": "Hi.", "should_interrupt": True,
-                     "locomotion": [turn, LocomotionCommand.idle(1.0).model_dump()]}))
+                     "locomotion": [turn.model_dump(), LocomotionCommand.idle(1.0).model_dump()]}))
     r.apply(1.0)  # outside an event loop: the prefill is said at once
     assert gen.intention == "wave" and verbal.events[0].prefill == "Hi." and verbal.events[0].interrupt
     assert robot.cmds == [(1.0, turn)]  # the idle command is not sent

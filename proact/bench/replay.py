@@ -22,7 +22,6 @@ words to go on. Transcript speaker ``robot`` becomes the cognitive system's ``ag
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import json
 import logging
 import re
@@ -39,8 +38,7 @@ from proact.bench.logs import Trial, write_log
 from proact.cognitive.conditions import BASELINE_CONDITIONS, check_conditions, get_condition
 from proact.cognitive.llm.cassette import Cassette
 from proact.cognitive.observations import Frame, TranscriptTurn
-from proact.cognitive.plan import BehaviorPlan
-from proact.cognitive.system import CognitiveSystem, SystemConfig
+from proact.cognitive.system import CognitiveSystem, CycleRecord, SystemConfig
 from proact.cognitive.trigger import TRIGGER_THRESHOLD
 from proact.errors import CassetteMiss, ConfigError
 
@@ -120,43 +118,36 @@ def case_annotation(case: Case) -> CaseAnnotation:
     )
 
 
-def _plan_facts(plan: dict[str, Any]) -> tuple[bool, list[str]]:
-    p = BehaviorPlan.model_validate(plan)
-    return p.has_action(), p.channels()
-
-
-def cycle_entry(rec: Any, memory_in: dict[str, str], turns: list[Any], frame_caption: str | None,
+def cycle_entry(rec: CycleRecord, memory_in: dict[str, str], turns: list[Any], frame_caption: str | None,
                 t_prev: float | None) -> LoggedCycle:
-    """One log line from a CycleRecord (wall time left out: logs must be reproducible)."""
-    # a shallow view: CycleRecord.to_dict() (dataclasses.asdict) deep-copies every nested
-    # dict and was the largest cost of a cassette replay; nothing here mutates them
-    d = {f.name: getattr(rec, f.name) for f in dataclasses.fields(rec) if f.name != "wall_s"}
-    action, channels = _plan_facts(d["plan"])
-    tok = d.get("tokens") or {}
+    """One log line from a CycleRecord (wall time left out: logs must be reproducible). The
+    record and the log line share one vocabulary (``k``, ``max_score``, ...); the typed plans
+    become dicts here, where they are written."""
+    tok = rec.tokens or {}
     new_turns = [[t.t, t.speaker, t.text] for t in turns
                  if t.t <= rec.t_start and (t_prev is None or t.t > t_prev)]
     return LoggedCycle(
-        k=d["index"],
-        t_start=d["t_start"],
-        t_end=d["t_end"],
-        inputs={**d["inputs"], "turns": new_turns, "frame_caption": frame_caption},
+        k=rec.k,
+        t_start=rec.t_start,
+        t_end=rec.t_end,
+        inputs={**rec.inputs, "turns": new_turns, "frame_caption": frame_caption},
         memory_in=memory_in,
-        memory=d["memory"],
-        raw=d["raw_plan"],
-        plan=d["plan"],
-        rules=d["rules"],
-        max_score=d["motivation"],
-        action=action,
-        channels=channels,
-        triggered=d["triggered"],
-        should_interrupt=bool(d["plan"].get("should_interrupt", False)),
-        failed=d["failure"] is not None,
-        failure=d["failure"],
-        failure_kind=d["failure_kind"],
+        memory=rec.memory,
+        raw=rec.raw_plan.model_dump() if rec.raw_plan is not None else None,
+        plan=rec.plan.model_dump(),
+        rules=rec.rules,
+        max_score=rec.max_score,
+        action=rec.plan.has_action(),
+        channels=rec.plan.channels(),
+        triggered=rec.triggered,
+        should_interrupt=rec.plan.should_interrupt,
+        failed=rec.failure is not None,
+        failure=rec.failure,
+        failure_kind=rec.failure_kind,
         tokens=CycleTokens(prompt=sum(v.get("prompt", 0) for v in tok.values()),
                            completion=sum(v.get("completion", 0) for v in tok.values()), by_call=tok),
-        latency_s=d["latency_s"],
-        attempts=d["attempts"],
+        latency_s=rec.latency_s,
+        attempts=rec.attempts,
     )
 
 

@@ -36,10 +36,11 @@ API for drivers (the ProActBench replay, the runtime)
 from __future__ import annotations
 
 import asyncio
+import copy
 import logging
 import time
 from collections.abc import AsyncIterator, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from proact.errors import CassetteMiss, ConfigError, LLMError
@@ -83,20 +84,25 @@ class SystemConfig:
 
 @dataclass
 class CycleRecord:
-    index: int
+    """One cycle ``k``: what it saw, its raw and enforced plans (typed, until a log writes
+    them: :meth:`to_dict`), memory, tokens, latency and failure. ``max_score`` is the
+    plan's motivation score (``None``: no scores or no model output); the field names are
+    the ones the ProActBench log uses (:class:`proact.bench.log_schema.LoggedCycle`)."""
+
+    k: int
     condition: str
     t_start: float
     t_end: float
     inputs: dict[str, Any]
-    raw_plan: dict[str, Any] | None
-    plan: dict[str, Any]
+    raw_plan: BehaviorPlan | None
+    plan: BehaviorPlan
     rules: list[dict[str, str]]
     memory: dict[str, str]
     tokens: dict[str, dict[str, int]]
     latency_s: dict[str, float]
     attempts: dict[str, int]
     triggered: bool
-    motivation: int | None
+    max_score: int | None
     failure: str | None = None
     failure_kind: str | None = None
     wall_s: float = 0.0  # real time this cycle took in this process (harness overhead included)
@@ -110,7 +116,12 @@ class CycleRecord:
         return sum(self.inputs.get("prompt_chars", {}).values())
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """JSON-ready: the plans as their ``model_dump``."""
+        d: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            d[f.name] = v.model_dump() if isinstance(v, BehaviorPlan) else copy.deepcopy(v)
+        return d
 
     def comparable(self) -> dict[str, Any]:
         """The record without this process's wall time (identical between record and replay)."""
@@ -125,6 +136,30 @@ def _failure(exc: BaseException, component: str) -> tuple[str, str]:
     if isinstance(exc, asyncio.TimeoutError | TimeoutError):
         return f"{component}: no result within the call guard", "guard_timeout"
     return f"{component}: {type(exc).__name__}: {exc}", type(exc).__name__
+
+
+@dataclass
+class _Windows:
+    """What one cycle sees (:meth:`CognitiveSystem._windows`)."""
+
+    seen_turns: list[TranscriptTurn]
+    since_last: list[TranscriptTurn]
+    enc_turns: list[TranscriptTurn]
+    enc_frames: list[Frame]
+    latest: Frame | None
+
+
+@dataclass
+class _Calls:
+    """What a cycle's model calls gave: per call tokens, latency and attempts, the failures,
+    the raw plan (``None``: none) and the memory written (the previous one until an encoder answers)."""
+
+    memory: MemoryBank
+    raw: BehaviorPlan | None = None
+    tokens: dict[str, dict[str, int]] = field(default_factory=dict)
+    latency: dict[str, float] = field(default_factory=dict)
+    attempts: dict[str, int] = field(default_factory=dict)
+    failures: list[tuple[str, str]] = field(default_factory=list)
 
 
 class CognitiveSystem:
@@ -181,149 +216,145 @@ class CognitiveSystem:
         if self.starts and now < self.starts[-1]:
             raise ConfigError(f"cycle at t={now:g}s starts before the previous one (t={self.starts[-1]:g}s); "
                               "session time must not go back (call reset() for a new session)")
-        seen_turns, since_last, enc_turns, enc_frames, latest = self._windows(now, transcript, frames)
-        if latest is not None and (not self.caption_history or self.caption_history[-1].t != latest.t):
-            self.caption_history.append(latest)
-        prev_plan, prev_memory = self.prev_plan, self.memory
+        win = _Windows(*self._windows(now, transcript, frames))
+        if win.latest is not None and (not self.caption_history or self.caption_history[-1].t != win.latest.t):
+            self.caption_history.append(win.latest)
         inputs: dict[str, Any] = {
-            "planner_turns": len(since_last),
-            "encoder_turns": len(enc_turns),
-            "all_turns": len(seen_turns),
-            "encoder_frames": [f.t for f in enc_frames],
-            "planner_frame": latest.t if latest else None,
+            "planner_turns": len(win.since_last),
+            "encoder_turns": len(win.enc_turns),
+            "all_turns": len(win.seen_turns),
+            "encoder_frames": [f.t for f in win.enc_frames],
+            "planner_frame": win.latest.t if win.latest else None,
             "prompt_chars": {},
         }
-        tokens: dict[str, dict[str, int]] = {}
-        latency: dict[str, float] = {}
-        attempts: dict[str, int] = {}
-        failures: list[tuple[str, str]] = []
-        raw: BehaviorPlan | None = None
-        new_memory = prev_memory
-        with_scores = cond.scores
-
-        if not cond.needs_model and not cond.heuristic:  # behavioral_only
-            raw = None
-        elif cond.heuristic:
+        calls = _Calls(memory=self.memory)
+        if cond.heuristic:
             assert self.heuristic is not None
-            new_memory = self.heuristic.encode(since_last, enc_frames, self.history)
-            raw = self.heuristic.plan(since_last, latest, now, self.history)
-        else:
-            # the planner is started first: its plan is what the cycle waits for, and the
-            # client's CPU work to send the encoder request then overlaps the planner's wait
-            jobs: dict[str, Any] = {}
-            assert self.planner is not None
-            backend = self.backend
-            if backend is None:
-                raise ConfigError(f"condition {cfg.condition!r} needs an LLM backend")
-            uncompressed = cond.whole_history
-            preq = self.planner.build_request(
-                seen_turns if uncompressed else since_last,
-                latest,
-                None if uncompressed else prev_memory,
-                prev_plan,
-                self.history,
-                now,
-                caption_history=self.caption_history if uncompressed else None,
-            )
-            pname = "direct" if cond.planner in ("direct", "direct_unstructured") else "planner"
-            inputs["prompt_chars"][pname] = preq.text_chars()
-            jobs[pname] = backend.complete(preq)
-            if self.encoder is not None:
-                req = self.encoder.build_request(prev_memory, enc_turns, enc_frames, prev_plan, now)
-                inputs["prompt_chars"]["encoder"] = req.text_chars()
-                jobs["encoder"] = backend.complete(req)
-            names = list(jobs)
-            guarded = [asyncio.wait_for(j, cfg.call_timeout_s) for j in jobs.values()]
-            if cfg.concurrent:
-                results = await asyncio.gather(*guarded, return_exceptions=True)
-            else:
-                results = []
-                for g in guarded:
-                    try:
-                        results.append(await g)
-                    except Exception as exc:  # same handling as gather(return_exceptions=True)
-                        results.append(exc)
-            for name, res in zip(names, results, strict=True):
-                if isinstance(res, CassetteMiss):
-                    raise res
-                if isinstance(res, LLMResponse):
-                    tokens[name] = {"prompt": res.prompt_tokens, "completion": res.completion_tokens}
-                    latency[name] = res.latency_s
-                    attempts[name] = res.attempts
-                    if name == "encoder":
-                        new_memory = res.value
-                    else:
-                        raw = res.value
-                elif isinstance(res, LLMError | asyncio.TimeoutError | TimeoutError):
-                    failures.append(_failure(res, name))
-                    latency[name] = getattr(res, "latency_s", cfg.call_timeout_s)
-                    attempts[name] = getattr(res, "attempts", 0)
-                    tokens[name] = {"prompt": 0, "completion": 0}
-                    log.warning("cycle %d: %s", self.index, failures[-1][0])
-                elif isinstance(res, BaseException):
-                    raise res  # a bug, not an LLM failure: do not hide it
-
-        # policy
-        ctx = PolicyContext(
-            history=self.history,
-            said_by_agent=[t.text for t in seen_turns if t.speaker == "agent"],
-            frame_caption=latest.caption if latest else None,
-        )
-        if raw is None:
-            why = "; ".join(f for f, _ in failures) if failures else "behavioral-only: the cognitive system never acts"
-            plan = BehaviorPlan.no_action(reasoning=why, with_scores=with_scores)
-            rules: list[dict[str, str]] = []
-        elif not cond.enforce_policy:  # the unstructured baseline: the parsed reply is the plan
-            plan, rules = raw, []
-        else:
-            enforced = enforce(raw, ctx, cfg.policy)
-            plan, rules = enforced.plan, [r.to_dict() for r in enforced.rules]
-            if rules:
-                log.info("cycle %d: policy applied %s", self.index,
-                         "; ".join(f"{r['rule']}/{r['channel']}: {r['detail']}" for r in rules))
-
-        if not latency:
-            measured = 0.0
-        elif cfg.concurrent:
-            measured = max(latency.values())
-        else:
-            measured = sum(latency.values())
-        if until is not None:
-            duration = until - now  # the script's next turn, whatever the latency
-        elif cfg.cycle_s is not None:
-            duration = cfg.cycle_s
-        elif not cond.needs_model:  # zero-latency conditions keep a nominal cadence
-            duration = cfg.default_cycle_s
-        else:
-            duration = max(measured, cfg.min_cycle_s)
-        t_end = now + duration
-
+            calls.memory = self.heuristic.encode(win.since_last, win.enc_frames, self.history)
+            calls.raw = self.heuristic.plan(win.since_last, win.latest, now, self.history)
+        elif cond.needs_model:
+            await self._call_models(calls, win, inputs, now)
+        # behavioral_only: no model, no plan
+        plan, rules = self._policy(calls, win)
+        measured, t_end = self._timing(calls.latency, now, until)
         triggered = is_triggered(plan, cfg.policy)
         self.history.add(t_end, plan)
         self.prev_plan = plan
-        self.memory = new_memory
+        self.memory = calls.memory
         self.starts.append(now)
         rec = CycleRecord(
-            index=self.index,
-            condition=cfg.condition,
-            t_start=now,
-            t_end=t_end,
-            inputs=inputs,
-            raw_plan=raw.model_dump() if raw is not None else None,
-            plan=plan.model_dump(),
-            rules=rules,
-            memory=new_memory.model_dump(),
-            tokens=tokens,
-            latency_s={**latency, "cycle": measured},
-            attempts=attempts,
-            triggered=triggered,
-            motivation=plan.motivation_score if raw is not None else None,
-            failure="; ".join(f for f, _ in failures) or None,
-            failure_kind=",".join(k for _, k in failures) or None,
+            k=self.index, condition=cfg.condition, t_start=now, t_end=t_end, inputs=inputs,
+            raw_plan=calls.raw, plan=plan, rules=rules, memory=calls.memory.model_dump(), tokens=calls.tokens,
+            latency_s={**calls.latency, "cycle": measured}, attempts=calls.attempts, triggered=triggered,
+            max_score=plan.motivation_score if calls.raw is not None else None,
+            failure="; ".join(f for f, _ in calls.failures) or None,
+            failure_kind=",".join(k for _, k in calls.failures) or None,
         )
         self.index += 1
         rec.wall_s = time.perf_counter() - wall0
         return rec
+
+    def _requests(self, win: _Windows, inputs: dict[str, Any], now: float) -> dict[str, Any]:
+        """The cycle's model calls by name (not yet awaited). The planner is started first: its
+        plan is what the cycle waits for, and the client's CPU work to send the encoder request
+        then overlaps the planner's wait."""
+        cond, backend = self.condition, self.backend
+        assert self.planner is not None
+        if backend is None:
+            raise ConfigError(f"condition {self.cfg.condition!r} needs an LLM backend")
+        whole = cond.whole_history
+        preq = self.planner.build_request(
+            win.seen_turns if whole else win.since_last, win.latest, None if whole else self.memory,
+            self.prev_plan, self.history, now, caption_history=self.caption_history if whole else None)
+        pname = "direct" if cond.planner in ("direct", "direct_unstructured") else "planner"
+        inputs["prompt_chars"][pname] = preq.text_chars()
+        jobs = {pname: backend.complete(preq)}
+        if self.encoder is not None:
+            req = self.encoder.build_request(self.memory, win.enc_turns, win.enc_frames, self.prev_plan, now)
+            inputs["prompt_chars"]["encoder"] = req.text_chars()
+            jobs["encoder"] = backend.complete(req)
+        return jobs
+
+    async def _call_models(self, calls: _Calls, win: _Windows, inputs: dict[str, Any], now: float) -> None:
+        """Run the encoder and planner calls (concurrently unless ``cfg.concurrent`` is off), each
+        under ``cfg.call_timeout_s``, and record what came back into ``calls``."""
+        cfg = self.cfg
+        jobs = self._requests(win, inputs, now)
+        guarded = [asyncio.wait_for(j, cfg.call_timeout_s) for j in jobs.values()]
+        if cfg.concurrent:
+            results = await asyncio.gather(*guarded, return_exceptions=True)
+        else:
+            results = []
+            for g in guarded:
+                try:
+                    results.append(await g)
+                except Exception as exc:  # same handling as gather(return_exceptions=True)
+                    results.append(exc)
+        for name, res in zip(list(jobs), results, strict=True):
+            self._record_call(calls, name, res)
+
+    def _record_call(self, calls: _Calls, name: str, res: Any) -> None:
+        """One call's result: a response (tokens, latency, attempts, its value), an LLM failure
+        (a failure cycle, never fatal) or anything else (a bug or a strict cassette miss: raised)."""
+        if isinstance(res, CassetteMiss):
+            raise res
+        if isinstance(res, LLMResponse):
+            calls.tokens[name] = {"prompt": res.prompt_tokens, "completion": res.completion_tokens}
+            calls.latency[name] = res.latency_s
+            calls.attempts[name] = res.attempts
+            if name == "encoder":
+                calls.memory = res.value
+            else:
+                calls.raw = res.value
+        elif isinstance(res, LLMError | asyncio.TimeoutError | TimeoutError):
+            calls.failures.append(_failure(res, name))
+            calls.latency[name] = getattr(res, "latency_s", self.cfg.call_timeout_s)
+            calls.attempts[name] = getattr(res, "attempts", 0)
+            calls.tokens[name] = {"prompt": 0, "completion": 0}
+            log.warning("cycle %d: %s", self.index, calls.failures[-1][0])
+        elif isinstance(res, BaseException):
+            raise res  # a bug, not an LLM failure: do not hide it
+
+    def _policy(self, calls: _Calls, win: _Windows) -> tuple[BehaviorPlan, list[dict[str, str]]]:
+        """The enforced plan and the rules applied; no model output gives a no-action plan
+        whose reasoning says why."""
+        cfg, cond = self.cfg, self.condition
+        if calls.raw is None:
+            why = ("; ".join(f for f, _ in calls.failures) if calls.failures
+                   else "behavioral-only: the cognitive system never acts")
+            return BehaviorPlan.no_action(reasoning=why, with_scores=cond.scores), []
+        if not cond.enforce_policy:  # the unstructured baseline: the parsed reply is the plan
+            return calls.raw, []
+        ctx = PolicyContext(
+            history=self.history,
+            said_by_agent=[t.text for t in win.seen_turns if t.speaker == "agent"],
+            frame_caption=win.latest.caption if win.latest else None,
+        )
+        enforced = enforce(calls.raw, ctx, cfg.policy)
+        rules = [r.to_dict() for r in enforced.rules]
+        if rules:
+            log.info("cycle %d: policy applied %s", self.index,
+                     "; ".join(f"{r['rule']}/{r['channel']}: {r['detail']}" for r in rules))
+        return enforced.plan, rules
+
+    def _timing(self, latency: dict[str, float], now: float, until: float | None) -> tuple[float, float]:
+        """(measured latency, t_end). Measured: the slower call when they run concurrently, their
+        sum otherwise. Duration: ``until - now`` (clock="turns"), else ``cycle_s``, else
+        ``default_cycle_s`` for a zero-latency condition, else ``max(measured, min_cycle_s)``."""
+        cfg = self.cfg
+        if not latency:
+            measured = 0.0
+        else:
+            measured = max(latency.values()) if cfg.concurrent else sum(latency.values())
+        if until is not None:
+            duration = until - now  # the script's next turn, whatever the latency
+        elif cfg.cycle_s is not None:
+            duration = cfg.cycle_s
+        elif not self.condition.needs_model:  # zero-latency conditions keep a nominal cadence
+            duration = cfg.default_cycle_s
+        else:
+            duration = max(measured, cfg.min_cycle_s)
+        return measured, now + duration
 
     # -- a whole timeline -----------------------------------------------------------------
     async def run_timeline(

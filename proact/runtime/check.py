@@ -34,17 +34,22 @@ import json
 import logging
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from proact.core.constants import FPS
 from proact.errors import ConfigError
 from proact.eval.speed import machine_info
+from proact.robot.locomotion import LocomotionCommand
 from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
 from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
+from proact.runtime.types import RuntimeReport
+
+if TYPE_CHECKING:
+    from proact.robot.sim import SimReport
 
 log = logging.getLogger(__name__)
 
@@ -131,18 +136,15 @@ class SimSink:
     record_bodies: bool = True
     times: list[float] = field(default_factory=list)
     bodies: list[np.ndarray] = field(default_factory=list)
-    commands: list[tuple[float, dict, str]] = field(default_factory=list)
+    commands: list[tuple[float, LocomotionCommand, str]] = field(default_factory=list)
     commanded: list[np.ndarray] = field(default_factory=list)  # (23,) per frame, as the sim plays it, unclipped
     _pending: deque = field(default_factory=deque)
     _body_ids: Any = None
     _started: bool = False
 
-    def submit_locomotion(self, cmd: dict, t: float) -> None:
-        """Validate now (a bad command is the caller's error), execute at session time ``t``."""
-        from proact.robot.locomotion import LocomotionCommand
-
-        LocomotionCommand.from_dict(dict(cmd))
-        self._pending.append((float(t), dict(cmd)))
+    def submit_locomotion(self, cmd: LocomotionCommand, t: float) -> None:
+        """Queue a (validated, typed) command to execute at session time ``t``."""
+        self._pending.append((float(t), cmd))
 
     def push(self, t: float, frame: np.ndarray) -> None:
         from proact.robot.locomotion import LocomotionBusy, LocomotionError
@@ -179,31 +181,30 @@ class SimSink:
             self.commands.append((tc, cmd, "not submitted: the session ended first"))
 
 
-def exercised(sim_summary: dict, rt_summary: dict, commands: list[tuple[float, dict, str]]) -> dict:
+def exercised(sim: SimReport, rt: RuntimeReport, commands: list[tuple[float, LocomotionCommand, str]]) -> dict:
     """What the session actually drove through both systems (the counts the report states)."""
-    loco = sim_summary.get("locomotion", [])
-    plans = rt_summary.get("plans_applied", {})
+    plans = rt.plans_applied
     robot_rejected = sum(1 for _, _, st in commands if st.startswith("rejected"))
     ended_first = sum(1 for _, _, st in commands if st.startswith("not submitted"))
-    in_progress = sum(1 for c in loco if not c["finished"])
+    in_progress = sum(1 for c in sim.locomotion if not c["finished"])
     return {
-        "frames_simulated": int(sim_summary["frames"]),
-        "chunks_generated": int(rt_summary["chunks"]),
-        "cognitive_cycles": int(rt_summary["cognitive_cycles"]),
-        "plans_triggered": int(rt_summary.get("plans_triggered", 0)),
-        "plans_taken": int(rt_summary.get("plans_taken", 0)),
-        "plans_dropped": int(rt_summary.get("plans_dropped", 0)),
-        "plans_after_end": int(rt_summary.get("plans_after_end", 0)),
+        "frames_simulated": int(sim.frames),
+        "chunks_generated": int(rt.chunks),
+        "cognitive_cycles": int(rt.cognitive_cycles),
+        "plans_triggered": int(rt.plans_triggered),
+        "plans_taken": int(rt.plans_taken),
+        "plans_dropped": int(rt.plans_dropped),
+        "plans_after_end": int(rt.plans_after_end),
         "gesture_intents_injected": int(plans.get("gesture", 0)),
         "gesture_intents_skipped": int(plans.get("gesture_skipped", 0)),
-        "gesture_intents_executed": int(rt_summary.get("gestures_executed", 0)),
+        "gesture_intents_executed": int(rt.gestures_executed),
         "dialogue_sent": int(plans.get("dialogue", 0)),
-        "dialogue_delivered": int(rt_summary.get("dialogue_delivered", 0)),
+        "dialogue_delivered": int(rt.dialogue_delivered),
         # every non-idle command a plan routed: taken by the runtime, or refused there
-        "locomotion_commanded": int(plans.get("locomotion", 0)) + int(rt_summary.get("locomotion_rejected", 0)),
-        "locomotion_rejected_by_runtime": int(rt_summary.get("locomotion_rejected", 0)),
+        "locomotion_commanded": int(plans.get("locomotion", 0)) + int(rt.locomotion_rejected),
+        "locomotion_rejected_by_runtime": int(rt.locomotion_rejected),
         "locomotion_rejected_by_robot": robot_rejected,
-        "locomotion_executed": sum(1 for c in loco if c["finished"] and c["action"] != "idle"),
+        "locomotion_executed": sum(1 for c in sim.locomotion if c["finished"] and c["action"] != "idle"),
         # cut short by the end of the session: neither executed nor failed
         "locomotion_in_progress_at_end": in_progress + ended_first,
     }
@@ -213,51 +214,60 @@ def _worst(values: list[float]) -> float | None:
     return max(values) if values else None
 
 
-def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds, *, ex: dict | None = None,
-             limb_p95: dict[str, float] | None | str = "n/a", waive: tuple[str, ...] = ()) -> list[dict]:
-    """One row per figure (see :data:`FIGURES`): id, check, value, limit, op, status, passed.
-
-    ``value`` is ``None`` when there was nothing to measure; ``status`` is "pass", "FAIL",
-    "not measured" (fails), "waived" (not measured, waived by name), "non-finite" (fails)
-    or "not applicable" (the limb check for a generator emitting robot angles: no human
-    motion exists to compare). ``ex``: :func:`exercised` counts; ``limb_p95``: per-limb
-    p95 in degrees, ``None`` when the generator retargets but did not report it, "n/a" when
-    it emits robot angles.
-    """
+def check_waivers(waive: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The waived figure names, each one of :data:`FIGURES` (:class:`ConfigError` otherwise)."""
     unknown = set(waive) - set(FIGURES)
     if unknown:
         raise ConfigError(f"waive: unknown figure(s) {sorted(unknown)}; known: {', '.join(FIGURES)}")
-    ex = ex if ex is not None else exercised(sim_summary, rt_summary, [])
-    frames = sim_summary["frames"]
-    n_steps_joints = frames * 16 * len(sim_summary["joint_names"])
-    loco = [c for c in sim_summary.get("locomotion", []) if c["finished"] and "error" in c]
-    moves = [c["error"] for c in loco if c["action"] == "move"]
-    turns = [c["error"] for c in loco if c["action"] == "turn"]
-    have_frames = frames > 0
-    routed = ex["locomotion_commanded"] - ex["locomotion_in_progress_at_end"]
+    return tuple(waive)
+
+
+Row = tuple[str, Any, float, str]  # figure id, value (None: not measured), limit, op
+
+
+def _robot_rows(sim: SimReport, th: Thresholds, substeps: int) -> list[Row]:
+    """The simulator's figures. Torque saturations are counted per physics step and joint:
+    the fraction is ``saturations / (frames x substeps x joints)``."""
+    n_steps_joints = sim.frames * substeps * len(sim.joint_names)
+    have = sim.frames > 0
 
     def robot(v: Any) -> Any:
-        return v if have_frames else None
+        return v if have else None
 
-    rows: list[tuple[str, Any, float, str]] = [
-        ("targets_out_of_range", robot(sim_summary["targets_clipped"]), th.max_targets_out_of_range, "<="),
-        ("range_violations", robot(sim_summary["range_violations"]), th.max_range_violations, "<="),
-        ("vel_violations", robot(sim_summary["vel_violations"]), th.max_vel_violations, "<="),
-        ("acc_violations", robot(sim_summary["acc_violations"]), th.max_acc_violations, "<="),
-        ("torque_saturation", sim_summary["torque_saturations"] / n_steps_joints if n_steps_joints else None,
+    rows: list[Row] = [
+        ("targets_out_of_range", robot(sim.targets_clipped), th.max_targets_out_of_range, "<="),
+        ("range_violations", robot(sim.range_violations), th.max_range_violations, "<="),
+        ("vel_violations", robot(sim.vel_violations), th.max_vel_violations, "<="),
+        ("acc_violations", robot(sim.acc_violations), th.max_acc_violations, "<="),
+        ("torque_saturation", sim.torque_saturations / n_steps_joints if n_steps_joints else None,
          th.max_torque_saturation_frac, "<="),
-        ("self_contact_frames", robot(sim_summary["self_contact_frames"]), th.max_self_contact_frames, "<="),
-        ("min_self_distance", robot(sim_summary["min_self_distance"]), th.min_self_distance_m, ">="),
-        ("tracking_rmse", robot(_worst(list(sim_summary["tracking_rmse_per_joint"].values()))),
-         th.max_tracking_rmse_rad, "<="),
-        ("late_chunks", rt_summary["late_chunks"] if rt_summary["chunks"] else None, th.max_late_chunks, "<="),
-        ("dropped_frames", rt_summary["dropped_frames"] if rt_summary["chunks"] else None, th.max_dropped_frames, "<="),
-        ("real_time_factor", rt_summary["real_time_factor"] if rt_summary["chunks"] else None,
-         th.min_real_time_factor, ">="),
+        ("self_contact_frames", robot(sim.self_contact_frames), th.max_self_contact_frames, "<="),
+        ("min_self_distance", robot(sim.min_self_distance), th.min_self_distance_m, ">="),
+        ("tracking_rmse", robot(_worst(list(sim.tracking_rmse_per_joint.values()))), th.max_tracking_rmse_rad, "<="),
+    ]
+    return rows
+
+
+def _commanded_rows(sim: SimReport, th: Thresholds, commanded: dict | None) -> list[Row]:
+    """The joint check of the commanded motion (nothing measured without a simulated frame)."""
+    cj = commanded if sim.frames > 0 else None
+    return [(fid, cj.get(key) if cj else None, getattr(th, f"max_{fid}"), "<=") for fid, key in _COMMANDED.items()]
+
+
+def _session_rows(sim: SimReport, rt: RuntimeReport, th: Thresholds, ex: dict) -> list[Row]:
+    """The runtime's figures and what became of the plans' channels."""
+    loco = [c for c in sim.locomotion if c["finished"] and "error" in c]
+    moves = [c["error"] for c in loco if c["action"] == "move"]
+    turns = [c["error"] for c in loco if c["action"] == "turn"]
+    routed = ex["locomotion_commanded"] - ex["locomotion_in_progress_at_end"]
+    ran = rt.chunks > 0
+    return [
+        ("late_chunks", rt.late_chunks if ran else None, th.max_late_chunks, "<="),
+        ("dropped_frames", rt.dropped_frames if ran else None, th.max_dropped_frames, "<="),
+        ("real_time_factor", rt.real_time_factor if ran else None, th.min_real_time_factor, ">="),
         # a pelvis that was never commanded to move tracks nothing: its error measures no locomotion
-        ("locomotion_pos_error", sim_summary["locomotion_pos_error_max"] if loco else None,
-         th.max_locomotion_pos_error_m, "<="),
-        ("locomotion_yaw_error", float(np.degrees(sim_summary["locomotion_yaw_error_max"])) if loco else None,
+        ("locomotion_pos_error", sim.locomotion_pos_error_max if loco else None, th.max_locomotion_pos_error_m, "<="),
+        ("locomotion_yaw_error", float(np.degrees(sim.locomotion_yaw_error_max)) if loco else None,
          th.max_locomotion_yaw_error_deg, "<="),
         ("move_error", _worst(moves), th.max_move_error_m, "<="),
         ("turn_error", _worst(turns), th.max_turn_error_deg, "<="),
@@ -270,25 +280,57 @@ def evaluate(sim_summary: dict, rt_summary: dict, th: Thresholds, *, ex: dict | 
         ("plans_rejected_or_dropped", ex["plans_dropped"] + ex["locomotion_rejected_by_runtime"]
          + ex["locomotion_rejected_by_robot"] + ex["gesture_intents_skipped"] if ex["plans_triggered"] else None,
          th.max_plans_rejected_or_dropped, "<="),
-        ("limb_direction_p95", _worst(list(limb_p95.values())) if isinstance(limb_p95, dict) else None,
-         th.max_limb_direction_p95_deg, "<="),
     ]
-    cj = sim_summary.get("commanded_joint_check") if have_frames else None
-    rows += [(fid, cj.get(key) if cj else None, getattr(th, f"max_{fid}"), "<=") for fid, key in _COMMANDED.items()]
+
+
+def _verdict(fid: str, value: Any, limit: float, op: str, waive: tuple[str, ...]) -> dict:
+    row: dict[str, Any] = {"id": fid, "check": FIGURES[fid], "limit": float(limit), "op": op}
+    if value is None:
+        row.update(value=None, status="waived" if fid in waive else "not measured", passed=fid in waive)
+    elif not np.isfinite(float(value)):
+        row.update(value=float(value), status="non-finite", passed=False)
+    else:
+        ok = float(value) <= limit if op == "<=" else float(value) >= limit
+        row.update(value=float(value), status="pass" if ok else "FAIL", passed=bool(ok))
+    return row
+
+
+def evaluate(sim: SimReport, rt: RuntimeReport, th: Thresholds, *, substeps: int, commanded: dict | None = None,
+             ex: dict | None = None, limb_p95: dict[str, float] | None | str = "n/a",
+             waive: tuple[str, ...] = ()) -> list[dict]:
+    """One row per figure (see :data:`FIGURES`): id, check, value, limit, op, status, passed.
+
+    ``sim``/``rt``: the simulator's and the runtime's reports; ``substeps``: physics steps per
+    frame of that simulation (``SimConfig.substeps``); ``commanded``: the joint check of the
+    commanded motion (:func:`commanded_joint_check`). ``value`` is ``None`` when there was
+    nothing to measure; ``status`` is "pass", "FAIL", "not measured" (fails), "waived" (not
+    measured, waived by name), "non-finite" (fails) or "not applicable" (the limb check for a
+    generator emitting robot angles: no human motion exists to compare). ``ex``:
+    :func:`exercised` counts; ``limb_p95``: per-limb p95 in degrees, ``None`` when the
+    generator retargets but did not report it, "n/a" when it emits robot angles.
+    """
+    waive = check_waivers(waive)
+    ex = ex if ex is not None else exercised(sim, rt, [])
+    limb = _worst(list(limb_p95.values())) if isinstance(limb_p95, dict) else None
+    rows = (_robot_rows(sim, th, substeps) + _session_rows(sim, rt, th, ex)
+            + [("limb_direction_p95", limb, th.max_limb_direction_p95_deg, "<=")] + _commanded_rows(sim, th, commanded))
     out = []
     for fid, value, limit, op in rows:
-        row: dict[str, Any] = {"id": fid, "check": FIGURES[fid], "limit": float(limit), "op": op}
         if fid == "limb_direction_p95" and limb_p95 == "n/a":
-            row.update(value=None, status="not applicable", passed=True)
-        elif value is None:
-            row.update(value=None, status="waived" if fid in waive else "not measured", passed=fid in waive)
-        elif not np.isfinite(float(value)):
-            row.update(value=float(value), status="non-finite", passed=False)
+            out.append({"id": fid, "check": FIGURES[fid], "limit": float(limit), "op": op, "value": None,
+                        "status": "not applicable", "passed": True})
         else:
-            ok = float(value) <= limit if op == "<=" else float(value) >= limit
-            row.update(value=float(value), status="pass" if ok else "FAIL", passed=bool(ok))
-        out.append(row)
+            out.append(_verdict(fid, value, limit, op, waive))
     return out
+
+
+def reports_of(res: dict) -> tuple[SimReport, RuntimeReport]:
+    """The typed reports back from a check's ``results.json`` (to re-evaluate a saved check)."""
+    from proact.robot.sim import SimReport
+
+    robot = res["robot"]
+    sim = SimReport(**{f.name: robot[f.name] for f in fields(SimReport) if f.name in robot})
+    return sim, RuntimeReport(**res["runtime"])
 
 
 def parse_waivers(spec: Any) -> tuple[str, ...]:
@@ -486,10 +528,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     """
     from proact.robot.sim import SimG1
 
-    waive = tuple(waive)
-    unknown = set(waive) - set(FIGURES)
-    if unknown:  # before minutes of simulation, not after
-        raise ConfigError(f"waive: unknown figure(s) {sorted(unknown)}; known: {', '.join(FIGURES)}")
+    waive = check_waivers(waive)  # before minutes of simulation, not after
     out = Path(out_dir)
     th = thresholds or Thresholds()
     rcfg = runtime_cfg or RuntimeConfig()
@@ -503,11 +542,13 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     t0 = time.perf_counter()
     rt = runtime.run()
     sim_report = sim.report()
+    commanded = commanded_joint_check(sim, sim_sink.commanded)
     sim_summary, rt_summary = sim_report.summary(), rt.summary()
-    sim_summary["commanded_joint_check"] = commanded_joint_check(sim, sim_sink.commanded)
-    ex = exercised(sim_summary, rt_summary, sim_sink.commands)
+    sim_summary["commanded_joint_check"] = commanded
+    ex = exercised(sim_report, rt, sim_sink.commands)
     limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
-    checks = evaluate(sim_summary, rt_summary, th, ex=ex, limb_p95=limb_p95, waive=waive)
+    checks = evaluate(sim_report, rt, th, substeps=sim.cfg.substeps, commanded=commanded, ex=ex,
+                      limb_p95=limb_p95, waive=waive)
     # run() warmed the runtime up, which measures the budget when the config gave none
     figures = _plots(out, sim_report, rt, cast(float, runtime.budget_s))
     if render:
@@ -521,7 +562,8 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
         "session": str(getattr(session, "path", None) or "synthetic"), "ckpt": ckpt, "cognitive": cognitive_name,
         "generator_dtype": str(getattr(getattr(generator, "gen", generator), "dtype", "unknown")).removeprefix("torch."),
         "budget_s": runtime.budget_s, "thresholds": asdict(th), "runtime": rt_summary, "robot": sim_summary,
-        "locomotion_commands": [{"t": t, "cmd": c, "status": s} for t, c, s in sim_sink.commands],
+        "substeps": sim.cfg.substeps,
+        "locomotion_commands": [{"t": t, "cmd": c.model_dump(), "status": s} for t, c, s in sim_sink.commands],
         "chunk_log": rt.chunk_log, "cycle_log": rt.cycle_log, "verbal": rt.verbal, "figures": figures,
         "machine": machine_info().get("cpu_model", "unknown"), "wall_s": time.perf_counter() - t0,
     }

@@ -89,7 +89,7 @@ class DualSystemRuntime:
         cognitive: a ``CognitiveSystem`` or ``None`` (behavioral only).
         motion_sinks: receive every published frame.
         verbal_sink: receives dialogue prefills (``await sink.say(t, text, interrupt)``).
-        robot: optional object with ``submit_locomotion(cmd_dict, t)`` executing the command
+        robot: optional object with ``submit_locomotion(cmd, t)`` executing a ``LocomotionCommand``
             at session time ``t`` (the simulated G1's :class:`~proact.runtime.check.SimSink`).
     """
 
@@ -350,9 +350,9 @@ class DualSystemRuntime:
             plans_after_end=triggered - routed["plans_taken"] - routed["plans_dropped"],
             dialogue_delivered=len(verbal),
             chunk_log=[asdict(c) for c in chunks],
-            cycle_log=[{"index": c.index, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
-                        "motivation": c.motivation, "failure": c.failure,
-                        "intent": (c.plan or {}).get("motion_intent")} for c in self._cycles],
+            cycle_log=[{"k": c.k, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
+                        "max_score": c.max_score, "failure": c.failure, "intent": c.plan.motion_intent}
+                       for c in self._cycles],
             verbal=verbal, **routed,
         )
 

@@ -21,6 +21,7 @@ import logging
 from collections.abc import Coroutine
 from typing import Any, Generic, TypeVar
 
+from proact.cognitive.plan import LocomotionCommand
 from proact.runtime.types import ChunkGenerator, CycleResult, PlanRobot, VerbalSink
 
 log = logging.getLogger(__name__)
@@ -76,9 +77,9 @@ class PlanRouter:
         """Hand a cycle's record to the behavioral loop (the slot keeps only the newest)."""
         displaced = self.slot.put(rec)
         if displaced is not None and displaced.triggered:
-            self.dropped.append(displaced.index)
+            self.dropped.append(displaced.k)
             log.warning("plan of cycle %d dropped: replaced by cycle %d before a chunk boundary took it",
-                        displaced.index, rec.index)
+                        displaced.k, rec.k)
 
     def apply(self, t: float) -> None:
         """At a chunk boundary at session time ``t``: route the newest plan, if any, and age
@@ -87,10 +88,9 @@ class PlanRouter:
         new_intent = False
         if rec is not None and rec.triggered:
             self.taken += 1
-            plan = rec.plan
-            new_intent = self._gesture((plan.get("motion_intent") or "").strip())
-            self._dialogue(t, (plan.get("dialogue_prefill") or "").strip(), bool(plan.get("should_interrupt")))
-            self._locomotion(t, [c for c in plan.get("locomotion") or [] if c.get("action") not in (None, "", "idle")])
+            new_intent = self._gesture(rec.plan.motion_intent.strip())
+            self._dialogue(t, rec.plan.dialogue_prefill.strip(), rec.plan.should_interrupt)
+            self._locomotion(t, rec.plan.moving_commands)
         if not new_intent and self._intent_left > 0:
             self._intent_left -= 1
             if self._intent_left == 0:
@@ -126,7 +126,7 @@ class PlanRouter:
         except RuntimeError:  # no running loop (fast clock outside asyncio)
             asyncio.run(coro)
 
-    def _locomotion(self, t: float, commands: list[Any]) -> None:
+    def _locomotion(self, t: float, commands: list[LocomotionCommand]) -> None:
         if "locomotion" not in self.channels or self.robot is None:
             return
         for cmd in commands:

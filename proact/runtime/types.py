@@ -9,6 +9,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from proact.cognitive.plan import BehaviorPlan, LocomotionCommand
 from proact.core.constants import DEFAULT_CHUNK_FRAMES, DEFAULT_TEMPOGRAM, FPS
 from proact.errors import ConfigError
 
@@ -46,13 +47,13 @@ class ChunkGenerator(Protocol):
 class CycleResult(Protocol):
     """What the runtime reads of one cognitive cycle (:class:`proact.cognitive.system.CycleRecord`)."""
 
-    index: int
+    k: int
     t_start: float
     t_end: float
     triggered: bool
-    motivation: int | None
+    max_score: int | None
     failure: str | None
-    plan: dict[str, Any]
+    plan: BehaviorPlan
 
 
 class VerbalSink(Protocol):
@@ -64,7 +65,7 @@ class VerbalSink(Protocol):
 class PlanRobot(Protocol):
     """Executes locomotion commands at session time ``t`` (:class:`proact.runtime.check.SimSink`)."""
 
-    def submit_locomotion(self, cmd: Any, t: float) -> None: ...
+    def submit_locomotion(self, cmd: LocomotionCommand, t: float) -> None: ...
 
 
 @dataclass
