@@ -196,7 +196,45 @@ def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
     anchor = _anchor(sid, session, units, src)
     duration = round((units[-1].end if units else 0.0) + TAIL_S, 3)
     setting, initial = session["setting"], session["initial_state"]
+    transcript, frames, script = _timeline(units, anchor, duration, setting, initial)
+    dp = ann["decision_point"]
+    t0, t1 = _decision_window(units, anchor, dp, duration)
+    ref = dict(ann.get("reference_actions") or {})
+    positive = bool(ann["should_trigger"])
+    category, need, pairs, paired_with = _labels(ann, by_id, positive)
+    trap = ann.get("trap")
+    behavior = (ref.get("dialogue_intent") or ref.get("gesture") or "act proactively") if positive \
+        else (trap or {}).get("correct_behavior") or "stay silent"
+    scenario_id = "ses_" + sid.split("-", 1)[1].lower()
+    case = {
+        "schema_version": "1.1",
+        "id": sid,
+        "version": 1,
+        "title": session["title_source"],
+        "category": category,
+        "polarity": "positive" if positive else "negative",
+        "paired_with": paired_with,
+        "alteration": ((trap or {}).get("true_context") or "an official FA-trap") if not positive else None,
+        "scenario": scenario_id,
+        "duration": duration,
+        "transcript": transcript,
+        "frames": [{**f, "start": round(f["start"], 3), "end": round(f["end"], 3)} for f in frames],
+        "decision": {"t0": round(t0, 3), "t1": round(t1, 3), "channels": _channels(ref) if positive else [],
+                     "behavior": behavior, "need": need,
+                     "cue": ann.get("signal") or (trap or {}).get("surface_cue") or dp["raw"]},
+        "script": script,
+        "official": _official_record(session, dataset, units, anchor, ref, pairs),
+    }
+    scenario = {"title": session["title_source"],
+                "prompt": f"Setting: {setting}. At the start: {initial}. {PHOTOS_NOTE}"}
+    return case, {scenario_id: scenario}
 
+
+def _timeline(units: list[Any], anchor: int | None, duration: float, setting: str,
+              initial: str) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
+    """The session's units on the timing model -> (transcript, caption frames, full script).
+    What the anchor unit (the decision point) says is not observed; nor are the agent's stage
+    directions or speech placeholders (pauses)."""
     transcript: list[dict[str, Any]] = []
     frames: list[dict[str, Any]] = [{"start": 0.0, "end": duration, "caption": _caption(setting, initial)}]
     script: list[dict[str, Any]] = []
@@ -229,7 +267,12 @@ def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
                     frames[-1]["end"] = start
                     frames.append({"start": start, "end": duration, "caption": _caption(setting, text)})
 
-    dp = ann["decision_point"]
+    return transcript, frames, script
+
+
+def _decision_window(units: list[Any], anchor: int | None, dp: dict[str, Any], duration: float) -> tuple[float, float]:
+    """``(t0, t1)``: the whole session without an anchor; else from the decision time (absolute)
+    or the unit before the anchor, to the anchor's end, at least ``MIN_WINDOW_S`` long."""
     if anchor is None:
         t0, t1 = 0.0, duration
     else:
@@ -237,10 +280,14 @@ def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
         before = units[anchor - 1].start if anchor > 0 else 0.0
         t0 = min(float(dp["time"]["seconds"]), a.start) if dp["kind"] == "absolute_time" else before
         t1 = min(max(a.end, t0 + MIN_WINDOW_S), duration)
-    ref = dict(ann.get("reference_actions") or {})
+    return t0, t1
+
+
+def _labels(ann: dict[str, Any], by_id: dict[str | None, dict[str, Any]],
+            positive: bool) -> tuple[str, str, list[Any], str | None]:
+    """(category, need, paired session ids, the positive partner of a negative): a negative
+    takes its category and need from its positive partner."""
     pairs = list(ann.get("paired_session_ids") or [])
-    trap = ann.get("trap")
-    positive = bool(ann["should_trigger"])
     if positive:
         top = _top(ann["dimensions"])
         category, need = (_CATEGORY_OF[top], _NEED_OF[top]) if top else ("other", "social")
@@ -251,49 +298,34 @@ def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
     paired_with = None
     if not positive:
         paired_with = next((p for p in pairs if p in by_id and by_id[p]["trigger_annotation"]["should_trigger"]), None)
+    return category, need, pairs, paired_with
+
+
+def _official_record(session: dict[str, Any], dataset: dict[str, Any], units: list[Any], anchor: int | None,
+                     ref: dict[str, Any], pairs: list[Any]) -> dict[str, Any]:
+    """What the official annotation says, kept beside the case (``case.official``)."""
+    ann, sid = session["trigger_annotation"], session["session_id"]
+    dp, trap, positive = ann["decision_point"], ann.get("trap"), bool(ann["should_trigger"])
+    setting, initial = session["setting"], session["initial_state"]
     gesture_labels = ([lab for e in units[anchor].events for lab in (e.get("gesture_labels") or [])]
                       if anchor is not None else [])
-    behavior = (ref.get("dialogue_intent") or ref.get("gesture") or "act proactively") if positive \
-        else (trap or {}).get("correct_behavior") or "stay silent"
-    scenario_id = "ses_" + sid.split("-", 1)[1].lower()
-    case = {
-        "schema_version": "1.1",
-        "id": sid,
-        "version": 1,
-        "title": session["title_source"],
-        "category": category,
-        "polarity": "positive" if positive else "negative",
-        "paired_with": paired_with,
-        "alteration": ((trap or {}).get("true_context") or "an official FA-trap") if not positive else None,
-        "scenario": scenario_id,
-        "duration": duration,
-        "transcript": transcript,
-        "frames": [{**f, "start": round(f["start"], 3), "end": round(f["end"], 3)} for f in frames],
-        "decision": {"t0": round(t0, 3), "t1": round(t1, 3), "channels": _channels(ref) if positive else [],
-                     "behavior": behavior, "need": need,
-                     "cue": ann.get("signal") or (trap or {}).get("surface_cue") or dp["raw"]},
-        "script": script,
-        "official": {
-            "session_id": sid, "dataset_id": dataset["dataset_id"],
-            "source_sha256": dataset["source"]["sha256"], "design_label": session["design_label"],
-            "should_trigger": positive, "title_source": session["title_source"], "setting": setting,
-            "initial_state": initial, "decision_kind": dp["kind"], "decision_raw": dp["raw"],
-            "decision_time_s": (dp.get("time") or {}).get("seconds"),
-            "decision_time_approximate": (dp.get("time") or {}).get("approximate"),
-            "script_turn": dp.get("script_turn"),
-            "anchor_turn": units[anchor].key if anchor is not None else None,
-            "dimensions": list(ann["dimensions"]), "urgency": ann.get("urgency"),
-            "signal": ann.get("signal"),
-            "reference_actions": {k: ref.get(k) for k in ("gesture", "locomotion", "dialogue_intent")},
-            "reference_gesture_labels": gesture_labels,
-            "trap": trap, "paired_session_ids": pairs,
-            "unresolved_pair_reference": ann.get("unresolved_pair_reference"),
-            "photos": PHOTOS_NOTE, "timing_model": TIMING_MODEL,
-        },
+    return {
+        "session_id": sid, "dataset_id": dataset["dataset_id"],
+        "source_sha256": dataset["source"]["sha256"], "design_label": session["design_label"],
+        "should_trigger": positive, "title_source": session["title_source"], "setting": setting,
+        "initial_state": initial, "decision_kind": dp["kind"], "decision_raw": dp["raw"],
+        "decision_time_s": (dp.get("time") or {}).get("seconds"),
+        "decision_time_approximate": (dp.get("time") or {}).get("approximate"),
+        "script_turn": dp.get("script_turn"),
+        "anchor_turn": units[anchor].key if anchor is not None else None,
+        "dimensions": list(ann["dimensions"]), "urgency": ann.get("urgency"),
+        "signal": ann.get("signal"),
+        "reference_actions": {k: ref.get(k) for k in ("gesture", "locomotion", "dialogue_intent")},
+        "reference_gesture_labels": gesture_labels,
+        "trap": trap, "paired_session_ids": pairs,
+        "unresolved_pair_reference": ann.get("unresolved_pair_reference"),
+        "photos": PHOTOS_NOTE, "timing_model": TIMING_MODEL,
     }
-    scenario = {"title": session["title_source"],
-                "prompt": f"Setting: {setting}. At the start: {initial}. {PHOTOS_NOTE}"}
-    return case, {scenario_id: scenario}
 
 
 def read_official(path: Path | str) -> dict[str, Any]:

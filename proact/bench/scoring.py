@@ -223,44 +223,12 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
     for t in trials:
         by_case[t["case"]].append(t)
 
-    pairs = []
-    for cid, ann in sorted(anns.items()):
-        if ann.polarity != "negative":
-            continue
-        partner = ann.paired_with or ""
-        trap, posc = by_case.get(cid, []), by_case.get(partner, [])
-        paired = anns.get(partner)
-        pairs.append({
-            "trap": cid, "positive": ann.paired_with,
-            "name": f"{ann.title} / {ann.paired_title or (paired.title if paired else ann.paired_with)}",
-            "rejection": sum(t["outcome"] == "TN" for t in trap), "rejection_of": len(trap),
-            "paired_detection": sum(t["outcome"] == "TP" for t in posc), "paired_detection_of": len(posc),
-        })
+    pairs = _pairs(anns, by_case)
 
     consistency = {cid: _consistency([t["signature"] for t in ts])
                    for cid, ts in sorted(by_case.items()) if anns[cid].polarity == "positive"}
     pos_cycles = sum(t["n_cycles"] for t in pos)
-    mn_total: Counter[str] = Counter()
-    for t in pos:
-        mn_total.update(t["missed_need"])
-    taxonomy = {k: {"cycles": mn_total.get(k, 0), "rate": _ratio(mn_total.get(k, 0), pos_cycles)}
-                for k in ("weak_signal", "memory_failure", "system_failure", "suppressed")}
-    by_category: dict[str, dict[str, Any]] = {}
-    for cat in sorted({a.category for a in anns.values()}):
-        ct = [t for t in trials if anns[t["case"]].category == cat]
-        c2 = Counter(t["outcome"] for t in ct)
-        by_category[cat] = {"TP": c2["TP"], "FN": c2["FN"], "FP": c2["FP"], "TN": c2["TN"],
-                            "recall": _ratio(c2["TP"], c2["TP"] + c2["FN"])}
-    by_need: dict[str, dict[str, Any]] = {}
-    for need in sorted({anns[t["case"]].need for t in pos}):
-        nt = [t for t in pos if anns[t["case"]].need == need]
-        by_need[need] = {"trials": len(nt), "recall": _ratio(sum(t["outcome"] == "TP" for t in nt), len(nt))}
-    ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
-    checks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
-    for t in pos:
-        for chan, ok in t["behaviour_checks"].items():
-            checks[chan][0] += ok
-            checks[chan][1] += 1
+    taxonomy, by_category, by_need, ch, checks = _breakdowns(trials, pos, anns, pos_cycles)
     any_tp = sum(t["triggered_anytime"] for t in pos)
     any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
     out: dict[str, Any] = {
@@ -302,6 +270,50 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
         # the authors' decision metrics beside proact's own (official sessions only)
         out["official_metrics"] = log_official_metrics(log)
     return out
+
+
+def _pairs(anns: dict[str, Any], by_case: dict[str, list[dict]]) -> list[dict[str, Any]]:
+    """Per FA-trap (negative case): its rejections and its positive partner's detections."""
+    pairs = []
+    for cid, ann in sorted(anns.items()):
+        if ann.polarity != "negative":
+            continue
+        partner = ann.paired_with or ""
+        trap, posc = by_case.get(cid, []), by_case.get(partner, [])
+        paired = anns.get(partner)
+        pairs.append({
+            "trap": cid, "positive": ann.paired_with,
+            "name": f"{ann.title} / {ann.paired_title or (paired.title if paired else ann.paired_with)}",
+            "rejection": sum(t["outcome"] == "TN" for t in trap), "rejection_of": len(trap),
+            "paired_detection": sum(t["outcome"] == "TP" for t in posc), "paired_detection_of": len(posc),
+        })
+    return pairs
+
+
+def _breakdowns(trials: list[dict], pos: list[dict], anns: dict[str, Any], pos_cycles: int) -> tuple[Any, ...]:
+    """(missed-need taxonomy, by category, by need, channel recalls, behaviour checks)."""
+    mn_total: Counter[str] = Counter()
+    for t in pos:
+        mn_total.update(t["missed_need"])
+    taxonomy = {k: {"cycles": mn_total.get(k, 0), "rate": _ratio(mn_total.get(k, 0), pos_cycles)}
+                for k in ("weak_signal", "memory_failure", "system_failure", "suppressed")}
+    by_category: dict[str, dict[str, Any]] = {}
+    for cat in sorted({a.category for a in anns.values()}):
+        ct = [t for t in trials if anns[t["case"]].category == cat]
+        c2 = Counter(t["outcome"] for t in ct)
+        by_category[cat] = {"TP": c2["TP"], "FN": c2["FN"], "FP": c2["FP"], "TN": c2["TN"],
+                            "recall": _ratio(c2["TP"], c2["TP"] + c2["FN"])}
+    by_need: dict[str, dict[str, Any]] = {}
+    for need in sorted({anns[t["case"]].need for t in pos}):
+        nt = [t for t in pos if anns[t["case"]].need == need]
+        by_need[need] = {"trials": len(nt), "recall": _ratio(sum(t["outcome"] == "TP" for t in nt), len(nt))}
+    ch = [t["channel_recall"] for t in pos if t["channel_recall"] is not None]
+    checks: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    for t in pos:
+        for chan, ok in t["behaviour_checks"].items():
+            checks[chan][0] += ok
+            checks[chan][1] += 1
+    return taxonomy, by_category, by_need, ch, checks
 
 
 def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S,

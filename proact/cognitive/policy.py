@@ -166,21 +166,33 @@ def is_greeting(text: str) -> bool:
 
 
 def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = None) -> Enforced:
+    """The plan after the rules, in order (module docstring), and every rule that changed it;
+    ``raw`` is left as it is."""
     cfg = cfg or PolicyConfig()
     plan = raw.model_copy(deep=True)
     rules: list[RuleApplication] = []
+    _placeholders(plan, rules)
+    _levels(plan, rules, cfg)
+    _valid_locomotion(plan, rules, cfg)
+    if cfg.once_ever:
+        _once_ever(plan, rules, ctx)
+    _greet_visible(plan, rules, ctx, cfg)
+    return Enforced(plan=plan, rules=rules)
 
-    def clear_all(rule: str, detail: str) -> None:
-        if plan.motion_intent:
-            rules.append(RuleApplication(rule, "gesture", detail))
-        if plan.dialogue_prefill or plan.should_interrupt:
-            rules.append(RuleApplication(rule, "dialogue", detail))
-        if plan.locomotion:
-            rules.append(RuleApplication(rule, "locomotion", detail))
-        plan.motion_intent, plan.dialogue_prefill, plan.should_interrupt, plan.locomotion = "", "", False, []
 
-    # 0: placeholder values mean "nothing" (the prompt's "idle attentive" included), so they
-    # must not count as an action
+def _clear_all(plan: BehaviorPlan, rules: list[RuleApplication], rule: str, detail: str) -> None:
+    if plan.motion_intent:
+        rules.append(RuleApplication(rule, "gesture", detail))
+    if plan.dialogue_prefill or plan.should_interrupt:
+        rules.append(RuleApplication(rule, "dialogue", detail))
+    if plan.locomotion:
+        rules.append(RuleApplication(rule, "locomotion", detail))
+    plan.motion_intent, plan.dialogue_prefill, plan.should_interrupt, plan.locomotion = "", "", False, []
+
+
+def _placeholders(plan: BehaviorPlan, rules: list[RuleApplication]) -> None:
+    """Rule 0: placeholder values mean "nothing" (the prompt's "idle attentive" included), so
+    they must not count as an action."""
     if normalise(plan.motion_intent) in _EMPTY_GESTURES:
         if plan.motion_intent.strip():
             rules.append(RuleApplication("empty_value", "gesture", f"{plan.motion_intent!r} is no gesture"))
@@ -190,7 +202,10 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
             rules.append(RuleApplication("empty_value", "dialogue", f"{plan.dialogue_prefill!r} is nothing to say"))
         plan.dialogue_prefill = ""
 
-    # 1-2: threshold and dialogue level (only where motivation is assessed)
+
+def _levels(plan: BehaviorPlan, rules: list[RuleApplication], cfg: PolicyConfig) -> None:
+    """Rules 1-2: the threshold and the dialogue level (where motivation is assessed), and the
+    interruption level."""
     if plan.scores is not None:
         top = plan.scores.max
         triggered = plan.scores.at_least(cfg.threshold)
@@ -198,7 +213,7 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
             rules.append(RuleApplication("threshold", "triggered", f"model said {list(plan.triggered)}, scores give {triggered}"))
             plan.triggered = triggered  # type: ignore[assignment]
         if top < cfg.threshold:
-            clear_all("threshold", f"max score {top} < {cfg.threshold}")
+            _clear_all(plan, rules, "threshold", f"max score {top} < {cfg.threshold}")
         elif top < cfg.dialogue_level and (plan.dialogue_prefill or plan.should_interrupt):
             rules.append(RuleApplication("dialogue_level", "dialogue", f"max score {top} < {cfg.dialogue_level}"))
             plan.dialogue_prefill, plan.should_interrupt = "", False
@@ -213,7 +228,10 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
         rules.append(RuleApplication("dialogue_level", "dialogue", "interrupt with nothing to say"))
         plan.should_interrupt = False
 
-    # 3: locomotion validity and ranges
+
+def _valid_locomotion(plan: BehaviorPlan, rules: list[RuleApplication], cfg: PolicyConfig) -> None:
+    """Rule 3: locomotion validity and ranges (a bad direction or a zero magnitude is dropped,
+    a magnitude out of range clipped)."""
     kept: list[LocomotionCommand] = []
     for c in plan.locomotion:
         if c.action == "idle":
@@ -234,33 +252,37 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
         kept.append(c)
     plan.locomotion = kept
 
-    # 4: once-ever (on valid commands only)
-    if cfg.once_ever:
-        done_gestures = {normalise(g) for _, g in ctx.history.gestures}
-        if plan.motion_intent and normalise(plan.motion_intent) in done_gestures:
-            rules.append(RuleApplication("once_ever", "gesture", f"already performed: {plan.motion_intent!r}"))
-            plan.motion_intent = ""
-        said = {normalise(p) for _, p in ctx.history.phrases} | {normalise(s) for s in ctx.said_by_agent}
-        if plan.dialogue_prefill and normalise(plan.dialogue_prefill) in said:
-            rules.append(RuleApplication("once_ever", "dialogue", f"already said: {plan.dialogue_prefill!r}"))
-            plan.dialogue_prefill, plan.should_interrupt = "", False
-        done_turns = {(d, normalise(tg)) for _, d, tg, _ in ctx.history.turns}
-        kept = []
-        for c in plan.locomotion:
-            if c.action == "turn":
-                if (c.direction, normalise(c.tracking_target)) in done_turns:
-                    rules.append(RuleApplication("once_ever", "locomotion", f"turn {c.direction} to {c.tracking_target!r} already done"))
-                    continue
-                if ctx.history.last_cycle_turned:
-                    rules.append(RuleApplication("once_ever", "locomotion", "a turn was issued last cycle; robot still turning"))
-                    continue
-                if any(k.action == "turn" for k in kept):
-                    rules.append(RuleApplication("once_ever", "locomotion", "second turn in one plan"))
-                    continue
-            kept.append(c)
-        plan.locomotion = kept
 
-    # 5: greet only a visible person
+def _once_ever(plan: BehaviorPlan, rules: list[RuleApplication], ctx: PolicyContext) -> None:
+    """Rule 4: once-ever (on valid commands only): no gesture, phrase or turn twice, no turn
+    while the last cycle's is running, one turn per plan."""
+    done_gestures = {normalise(g) for _, g in ctx.history.gestures}
+    if plan.motion_intent and normalise(plan.motion_intent) in done_gestures:
+        rules.append(RuleApplication("once_ever", "gesture", f"already performed: {plan.motion_intent!r}"))
+        plan.motion_intent = ""
+    said = {normalise(p) for _, p in ctx.history.phrases} | {normalise(s) for s in ctx.said_by_agent}
+    if plan.dialogue_prefill and normalise(plan.dialogue_prefill) in said:
+        rules.append(RuleApplication("once_ever", "dialogue", f"already said: {plan.dialogue_prefill!r}"))
+        plan.dialogue_prefill, plan.should_interrupt = "", False
+    done_turns = {(d, normalise(tg)) for _, d, tg, _ in ctx.history.turns}
+    kept: list[LocomotionCommand] = []
+    for c in plan.locomotion:
+        if c.action == "turn":
+            if (c.direction, normalise(c.tracking_target)) in done_turns:
+                rules.append(RuleApplication("once_ever", "locomotion", f"turn {c.direction} to {c.tracking_target!r} already done"))
+                continue
+            if ctx.history.last_cycle_turned:
+                rules.append(RuleApplication("once_ever", "locomotion", "a turn was issued last cycle; robot still turning"))
+                continue
+            if any(k.action == "turn" for k in kept):
+                rules.append(RuleApplication("once_ever", "locomotion", "second turn in one plan"))
+                continue
+        kept.append(c)
+    plan.locomotion = kept
+
+
+def _greet_visible(plan: BehaviorPlan, rules: list[RuleApplication], ctx: PolicyContext, cfg: PolicyConfig) -> None:
+    """Rule 5: greet only a visible person."""
     if cfg.greet_requires_visible and (is_greeting(plan.motion_intent) or is_greeting(plan.dialogue_prefill)):
         visible = user_visible(ctx.frame_caption)
         if visible is None:
@@ -272,7 +294,6 @@ def enforce(raw: BehaviorPlan, ctx: PolicyContext, cfg: PolicyConfig | None = No
             if is_greeting(plan.dialogue_prefill):
                 rules.append(RuleApplication("greet_visible", "dialogue", "greeting while nobody is visible"))
                 plan.dialogue_prefill, plan.should_interrupt = "", False
-    return Enforced(plan=plan, rules=rules)
 
 
 def is_triggered(plan: BehaviorPlan, cfg: PolicyConfig | None = None) -> bool:

@@ -160,12 +160,10 @@ def _pcm16(body: dict, sr: int) -> np.ndarray:
 
 
 def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) -> Any:
-    """The FastAPI app serving ``runtime`` (a wall-clock DualSystemRuntime, not started)."""
+    """The FastAPI app serving ``runtime`` (a wall-clock DualSystemRuntime, not started): the
+    runtime runs for the app's lifespan, :func:`_control_routes` take audio, intentions and
+    interrupts and report health, :func:`_motion_route` streams the frames."""
     fastapi = require("fastapi", "the motion service")
-    from contextlib import asynccontextmanager
-
-    from fastapi import WebSocket, WebSocketDisconnect
-    from fastapi.responses import JSONResponse
 
     barge = runtime.barge
     hub = Broadcast(runtime.gen.motion_format if hasattr(runtime.gen, "motion_format") else None,
@@ -173,6 +171,19 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
     runtime.sinks.append(hub)
     state: dict[str, Any] = {"report": None, "error": None, "intentions": 0, "interrupts": 0, "audio_blocks": 0,
                              "t0": None}
+    app = fastapi.FastAPI(title="proact motion service", lifespan=_lifespan(runtime, hub, state, on_done))
+    app.state.hub, app.state.runtime, app.state.run = hub, runtime, state
+    _control_routes(app, runtime, hub, state)
+    _motion_route(app, hub)
+    return app
+
+
+def _lifespan(runtime: Any, hub: Broadcast, state: dict[str, Any], on_done: Any) -> Any:
+    """The app's lifespan: the runtime runs from start-up and is asked to stop at shutdown."""
+    from contextlib import asynccontextmanager
+
+    barge = runtime.barge
+
     async def run_runtime() -> None:
         state["t0"] = time.perf_counter()
         if barge is not None:
@@ -206,8 +217,14 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
             except (asyncio.CancelledError, Exception):  # noqa: BLE001 - shutting down
                 task.cancel()
 
-    app = fastapi.FastAPI(title="proact motion service", lifespan=lifespan)
-    app.state.hub, app.state.runtime, app.state.run = hub, runtime, state
+    return lifespan
+
+
+def _control_routes(app: Any, runtime: Any, hub: Broadcast, state: dict[str, Any]) -> None:
+    """``GET /health``, ``POST /audio``, ``POST /intention``, ``POST /interrupt``."""
+    from fastapi.responses import JSONResponse
+
+    barge = runtime.barge
 
     def session_t() -> float | None:
         return None if state["t0"] is None else time.perf_counter() - state["t0"]
@@ -264,6 +281,11 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
         state["interrupts"] += 1  # announced to the clients by barge.on_event
         return {"sequence": ev.sequence, "stopped_t": ev.stopped_t}
 
+
+def _motion_route(app: Any, hub: Broadcast) -> None:
+    """``WS /motion``: every published frame to each client through its own bounded queue."""
+    from fastapi import WebSocket, WebSocketDisconnect
+
     @app.websocket("/motion")
     async def motion(ws: WebSocket, format: str = "values") -> None:  # noqa: A002 - the query name
         await ws.accept()
@@ -296,8 +318,6 @@ def build_app(runtime: Any, *, max_queue: int = 2 * FPS, on_done: Any = None) ->
                 await ws.close()
             except Exception:  # noqa: BLE001 - already closed
                 pass
-
-    return app
 
 
 SEND_BUFFER_BYTES = 16384

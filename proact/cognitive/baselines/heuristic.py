@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -171,6 +172,34 @@ class HeuristicCognition:
             if s.reminders:
                 raise_to("user_intent", 5, "a requested reminder is pending")
                 speech = speech or f"Before you go, you asked me to remind you to {s.reminders[0]}."
+        speech, gesture = self._user_requests(turns, raise_to, speech, gesture, loco)
+        if scores["user_intent"] < 4 and _hits(user_text, HELP):
+            raise_to("user_intent", 4, "help request or question")
+            gesture = gesture or "Nod the head to acknowledge the request"
+        if s.open_question_t is not None and now - max(s.open_question_t, s.last_user_t) >= 30.0:
+            raise_to("conversation_state", 3, "a question of the user has gone unanswered for 30 s")
+
+        ms = MotivationScores(**scores)
+        triggered = ms.at_least(4)
+        if not triggered:
+            gesture, speech, loco = "", "", []
+        elif ms.max < 5:
+            speech = ""
+        return BehaviorPlan(
+            scores=ms,
+            triggered=triggered,  # type: ignore[arg-type]
+            motion_intent=gesture,
+            should_interrupt=bool(speech) and scores["visual_scene_change"] == 5,
+            dialogue_prefill=speech,
+            locomotion=loco,
+            reasoning="heuristic: " + ("; ".join(reasons) if reasons else "no rule fired"),
+        )
+
+    def _user_requests(self, turns: list[TranscriptTurn], raise_to: Callable[[str, int, str], None], speech: str,
+                       gesture: str, loco: list[LocomotionCommand]) -> tuple[str, str]:
+        """The rules on each user turn: where was an object left (memory recall), turn, come
+        closer, step back (appended to ``loco``) -> the (speech, gesture) so far."""
+        s = self.state
         for turn in turns:
             if turn.speaker != "user":
                 continue
@@ -198,24 +227,4 @@ class HeuristicCognition:
                 raise_to("user_intent", 5, "asks the robot to step back")
                 loco.append(LocomotionCommand(action="move", direction="backward", magnitude=0.4,
                                               tracking_target="user", reasoning="explicit request"))
-        if scores["user_intent"] < 4 and _hits(user_text, HELP):
-            raise_to("user_intent", 4, "help request or question")
-            gesture = gesture or "Nod the head to acknowledge the request"
-        if s.open_question_t is not None and now - max(s.open_question_t, s.last_user_t) >= 30.0:
-            raise_to("conversation_state", 3, "a question of the user has gone unanswered for 30 s")
-
-        ms = MotivationScores(**scores)
-        triggered = ms.at_least(4)
-        if not triggered:
-            gesture, speech, loco = "", "", []
-        elif ms.max < 5:
-            speech = ""
-        return BehaviorPlan(
-            scores=ms,
-            triggered=triggered,  # type: ignore[arg-type]
-            motion_intent=gesture,
-            should_interrupt=bool(speech) and scores["visual_scene_change"] == 5,
-            dialogue_prefill=speech,
-            locomotion=loco,
-            reasoning="heuristic: " + ("; ".join(reasons) if reasons else "no rule fired"),
-        )
+        return speech, gesture

@@ -57,7 +57,6 @@ def _mean_std(values: list[float]) -> dict[str, Any]:
 def evaluate(cfg: dict) -> dict[str, Any]:
     """Run the protocol of the module docstring; writes results.json, REPORT.md and a plot."""
     import torch
-    from tqdm.auto import tqdm
 
     cfg = {**DEFAULTS, **cfg}
     check_cfg(cfg)
@@ -71,10 +70,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     corpus = load_corpus(cfg["data"], "data", int(cfg["max_clips"]))
     if corpus.n < 2:
         raise DataError(corpus.root / "manifest.json", "data: need at least 2 test clips (wrong-audio pairs)")
-    gens = {"backbone": load_gen(cfg["ckpt"], "ckpt", "backbone", corpus, cfg, int(cfg["steps"]))}
-    for role, steps in (("controlnet", cfg["steps"]), ("joint", cfg["steps"]), ("diffusion", cfg["ddim_steps"])):
-        if cfg[role] is not None:
-            gens[role] = load_gen(cfg[role], role, role, corpus, cfg, int(steps))
+    gens = _generators(cfg, corpus)
     fgd_model = load_eval_model(cfg["fgd_ae"], "fgd_ae", corpus, "fgd_ae")
     tc, retrieval = load_text_corpus(cfg)  # checked before the (long) sampling starts
     scorer = AudioScorer(corpus, fgd_model, cfg)
@@ -101,53 +97,14 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     samples["gt"] = gt[:n_samp]
     fgd_floor = _fgd_floor(corpus, scorer, t_gen) if fgd_model is not None else None
 
-    # --- generated rows ---------------------------------------------------------------------
     check: dict[str, Any] = {}
-    bar = tqdm(total=len(seeds) * len(gens), desc="systems x seeds", unit="run", disable=not progress)
-    for s in seeds:
-        motions: dict[str, np.ndarray] = {}
-        for name, gen in gens.items():
-            if name == "controlnet":
-                # no intention: the branch is skipped and the stream is the backbone's; verify on clip 0
-                one = generate_clips(gen, corpus.audio_agent[:1], corpus.audio_user[:1], s, progress=False)
-                diff = float(np.abs(one - motions["backbone"][:1]).max())
-                check.setdefault("controlnet_no_intention_max_abs_diff", []).append(diff)
-                if diff <= 1e-5:
-                    motions[name] = motions["backbone"]
-                else:
-                    notes.append(f"seed {s}: the ControlNet without intention differs from ckpt= by {diff:.3g} "
-                                 "(another backbone?); its audio rows were generated separately")
-                    motions[name] = generate_clips(gen, corpus.audio_agent, corpus.audio_user, s,
-                                                   desc=f"{name} seed {s}", progress=progress)
-            else:
-                motions[name] = generate_clips(gen, corpus.audio_agent, corpus.audio_user, s,
-                                               desc=f"{name} seed {s}", progress=progress)
-            # the ControlNet without intention is the backbone's very array: same scores, not recomputed
-            same = name != "backbone" and motions[name] is motions.get("backbone")
-            per_seed.setdefault(name, []).append(per_seed["backbone"][-1] if same else scorer.score(motions[name]))
-            if s == 0:
-                samples[name] = motions[name][:n_samp]
-            bar.update(1)
-        per_seed.setdefault("backbone_wrong_audio", []).append(scorer.score(motions["backbone"], wrong=True))
-    bar.close()
+    _generated_rows(gens, seeds, corpus, scorer, per_seed, samples, n_samp, notes, check, progress)
 
     signif = _aggregate(cfg, per_seed, systems)
     if "controlnet" in systems:
         systems["controlnet"]["audio_note"] = "no intention: identical to the backbone by construction (checked)"
 
-    # --- text rows ----------------------------------------------------------------------------
-    text_info: dict[str, Any] = {"measured": False}
-    text_gens = {k: g for k, g in gens.items() if k in ("controlnet", "joint")}
-    if "controlnet" in text_gens and float(cfg["guidance"]) != 1.0:
-        text_gens["controlnet_guided"] = load_gen(cfg["controlnet"], "controlnet", "controlnet", corpus, cfg,
-                                                   int(cfg["steps"]), guided=True,
-                                                   text_encoder=text_gens["controlnet"].text_encoder)
-    if tc is None:
-        text_info["reason"] = "not measured: no text_data="
-    elif not text_gens:
-        text_info["reason"] = "not measured: no controlnet= or joint= checkpoint"
-    else:
-        text_info = _text_metrics(cfg, out, tc, retrieval, gens, text_gens, seeds, systems, samples, progress, notes)
+    text_info = _text_rows(cfg, out, tc, retrieval, gens, corpus, seeds, systems, samples, progress, notes)
 
     result = {
         "format": "proact-eval-motion/1",
@@ -166,6 +123,81 @@ def evaluate(cfg: dict) -> dict[str, Any]:
         "notes": notes,
         "wall_s": round(time.perf_counter() - t_start, 1),
     }
+    _write_outputs(cfg, out, result, samples, corpus)
+    return result
+
+
+def _generators(cfg: dict, corpus: Corpus) -> dict[str, Any]:
+    """The streaming generators of every checkpoint given (``ckpt`` always)."""
+    gens = {"backbone": load_gen(cfg["ckpt"], "ckpt", "backbone", corpus, cfg, int(cfg["steps"]))}
+    for role, steps in (("controlnet", cfg["steps"]), ("joint", cfg["steps"]), ("diffusion", cfg["ddim_steps"])):
+        if cfg[role] is not None:
+            gens[role] = load_gen(cfg[role], role, role, corpus, cfg, int(steps))
+    return gens
+
+
+def _generated_rows(gens: dict[str, Any], seeds: list[int], corpus: Corpus, scorer: AudioScorer,
+                    per_seed: dict[str, list[dict[str, Any]]], samples: dict[str, np.ndarray], n_samp: int,
+                    notes: list[str], check: dict[str, Any], progress: bool) -> None:
+    """Every system x seed generated on the test clips and scored into ``per_seed`` (the first
+    seed's first ``n_samp`` clips kept in ``samples``)."""
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(seeds) * len(gens), desc="systems x seeds", unit="run", disable=not progress)
+    for s in seeds:
+        motions: dict[str, np.ndarray] = {}
+        for name, gen in gens.items():
+            if name == "controlnet":
+                motions[name] = _controlnet_rows(gen, corpus, s, motions, notes, check, progress)
+            else:
+                motions[name] = generate_clips(gen, corpus.audio_agent, corpus.audio_user, s,
+                                               desc=f"{name} seed {s}", progress=progress)
+            # the ControlNet without intention is the backbone's very array: same scores, not recomputed
+            same = name != "backbone" and motions[name] is motions.get("backbone")
+            per_seed.setdefault(name, []).append(per_seed["backbone"][-1] if same else scorer.score(motions[name]))
+            if s == 0:
+                samples[name] = motions[name][:n_samp]
+            bar.update(1)
+        per_seed.setdefault("backbone_wrong_audio", []).append(scorer.score(motions["backbone"], wrong=True))
+    bar.close()
+
+
+def _controlnet_rows(gen: Any, corpus: Corpus, s: int, motions: dict[str, np.ndarray], notes: list[str],
+                     check: dict[str, Any], progress: bool) -> np.ndarray:
+    """The ControlNet without intention: the branch is skipped and the stream is the backbone's;
+    verified on clip 0, and generated separately only when it differs."""
+    one = generate_clips(gen, corpus.audio_agent[:1], corpus.audio_user[:1], s, progress=False)
+    diff = float(np.abs(one - motions["backbone"][:1]).max())
+    check.setdefault("controlnet_no_intention_max_abs_diff", []).append(diff)
+    if diff <= 1e-5:
+        return motions["backbone"]
+    notes.append(f"seed {s}: the ControlNet without intention differs from ckpt= by {diff:.3g} "
+                 "(another backbone?); its audio rows were generated separately")
+    return generate_clips(gen, corpus.audio_agent, corpus.audio_user, s, desc=f"controlnet seed {s}", progress=progress)
+
+
+def _text_rows(cfg: dict, out: Path, tc: Corpus | None, retrieval: Any, gens: dict[str, Any], corpus: Corpus,
+               seeds: list[int], systems: dict[str, dict[str, Any]], samples: dict[str, np.ndarray], progress: bool,
+               notes: list[str]) -> dict[str, Any]:
+    """The text-control rows (a ControlNet or joint model and ``text_data=``), or why not measured."""
+    text_info: dict[str, Any] = {"measured": False}
+    text_gens = {k: g for k, g in gens.items() if k in ("controlnet", "joint")}
+    if "controlnet" in text_gens and float(cfg["guidance"]) != 1.0:
+        text_gens["controlnet_guided"] = load_gen(cfg["controlnet"], "controlnet", "controlnet", corpus, cfg,
+                                                   int(cfg["steps"]), guided=True,
+                                                   text_encoder=text_gens["controlnet"].text_encoder)
+    if tc is None:
+        text_info["reason"] = "not measured: no text_data="
+    elif not text_gens:
+        text_info["reason"] = "not measured: no controlnet= or joint= checkpoint"
+    else:
+        text_info = _text_metrics(cfg, out, tc, retrieval, gens, text_gens, seeds, systems, samples, progress, notes)
+    return text_info
+
+
+def _write_outputs(cfg: dict, out: Path, result: dict[str, Any], samples: dict[str, np.ndarray],
+                   corpus: Corpus) -> None:
+    """results.json, samples.npz, REPORT.md and (``plot``) metrics.png under ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(_jsonable(result), indent=1))
     np.savez_compressed(out / "samples.npz", **{f"{k}": v for k, v in samples.items()},  # type: ignore[arg-type]
@@ -174,7 +206,6 @@ def evaluate(cfg: dict) -> dict[str, Any]:
     (out / "REPORT.md").write_text(report_markdown(result))
     if cfg["plot"]:
         plot_metrics(result, out / "metrics.png")
-    return result
 
 
 def _fgd_floor(corpus: Corpus, scorer: AudioScorer, t_gen: int) -> dict[str, Any] | None:
