@@ -1,16 +1,22 @@
-"""RIFF/WAVE files: a checked reader for PCM and float audio, and a 16-bit PCM writer."""
+"""RIFF/WAVE files through libsndfile (``soundfile``): a checked reader for PCM and float
+audio, and a 16-bit PCM writer. Every refusal is an :class:`~proact.errors.AudioError`
+naming the file."""
 
 from __future__ import annotations
 
-import struct
+import re
 from os import PathLike
 from pathlib import Path
 
 import numpy as np
+import soundfile as sf
 
 from proact.errors import AudioError
 
-_PCM, _FLOAT, _EXTENSIBLE = 1, 3, 0xFFFE
+_WAV_FORMATS = ("WAV", "WAVEX", "RF64")
+_FLOAT_SUBTYPES = ("FLOAT", "DOUBLE")
+#: libsndfile's header log line for the data chunk when the file holds less than it declares
+_DATA_SIZE = re.compile(r"^data\s*:\s*(\d+)\s*\(should be (\d+)\)", re.M)
 #: largest |sample| accepted from a float WAV (+12 dBFS). Float masters may carry headroom
 #: over full scale, and those samples are kept unscaled and unclipped; a peak beyond this is
 #: a file written in PCM units (+-32768) or garbage, which no scaling could recover reliably.
@@ -20,62 +26,39 @@ FLOAT_WAV_MAX_PEAK = 4.0
 def load_wav(
     path: str | PathLike[str], expect_channels: int | None = None, expect_sr: int | None = None
 ) -> tuple[np.ndarray, int]:
-    """Read a RIFF/WAVE file -> (wave (C, N) float32, sr).
+    """Read a RIFF/WAVE file with libsndfile (``soundfile``) -> (wave (C, N) float32, sr).
 
-    PCM files decode to [-1, 1]. Float files are returned as stored: samples within
+    PCM files decode to [-1, 1] (a b-bit sample ``v`` is ``v / 2^(b-1)``; unsigned 8-bit is
+    ``(v - 128) / 128``). Float files are returned as stored: samples within
     ``+-FLOAT_WAV_MAX_PEAK`` are kept (headroom above 0 dBFS is legal in float audio),
     while a NaN/Inf sample or a peak beyond that raises AudioError naming the file, the
     channel and the first bad sample.
 
-    Raises AudioError naming the file for a missing, truncated or corrupt file, an
-    unsupported sample format, or a rate/channel count other than the expected one
-    (``expect_channels=2`` is how callers say "agent and user streams").
+    Raises AudioError naming the file for a missing, truncated or corrupt file, a file that
+    is not WAV, or a rate/channel count other than the expected one (``expect_channels=2`` is
+    how callers say "agent and user streams").
     """
     p = Path(path)
+    if not p.exists():
+        raise AudioError(p, "file not found")
+    if p.is_dir():
+        raise AudioError(p, "is a directory, not a WAV file")
     try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise AudioError(p, "file not found") from None
-    except IsADirectoryError:
-        raise AudioError(p, "is a directory, not a WAV file") from None
+        with sf.SoundFile(p) as f:
+            if f.format not in _WAV_FORMATS:
+                raise AudioError(p, f"not a RIFF/WAVE file (libsndfile reads it as {f.format})")
+            is_float = f.subtype in _FLOAT_SUBTYPES
+            # float files stay in their own precision until checked: float64 beyond float32's
+            # range would turn into inf and be misreported as non-finite
+            data = f.read(dtype="float64" if is_float else "float32", always_2d=True)
+            rate, ch, log = int(f.samplerate), int(f.channels), f.extra_info
+    except sf.LibsndfileError as exc:
+        raise AudioError(p, _libsndfile_reason(exc)) from None
     except OSError as exc:
         raise AudioError(p, f"cannot read: {exc.strerror or exc}") from None
-    if len(raw) < 12 or raw[:4] != b"RIFF" or raw[8:12] != b"WAVE":
-        raise AudioError(p, "not a RIFF/WAVE file (missing 'RIFF....WAVE' header)")
-    fmt = None
-    data: bytes | None = None
-    pos = 12
-    while pos + 8 <= len(raw):
-        cid, size = raw[pos : pos + 4], struct.unpack("<I", raw[pos + 4 : pos + 8])[0]
-        body = pos + 8
-        if cid == b"data":
-            if size in (0, 0xFFFFFFFF):  # streaming writers leave the size open
-                size = len(raw) - body
-            if body + size > len(raw):
-                raise AudioError(p, f"truncated: the data chunk declares {size} bytes but only "
-                                    f"{len(raw) - body} are present")
-            data = raw[body : body + size]
-        elif cid == b"fmt ":
-            if size < 16 or body + size > len(raw):
-                raise AudioError(p, "corrupt or truncated 'fmt ' chunk")
-            tag, ch, rate, _, align, bits = struct.unpack("<HHIIHH", raw[body : body + 16])
-            if tag == _EXTENSIBLE and size >= 26:
-                tag = struct.unpack("<H", raw[body + 24 : body + 26])[0]
-            fmt = (tag, ch, rate, align, bits)
-        pos = body + size + (size & 1)  # chunks are word aligned
-    if fmt is None:
-        raise AudioError(p, "no 'fmt ' chunk (corrupt or truncated header)")
-    if data is None:
-        raise AudioError(p, "no 'data' chunk (corrupt or truncated file)")
-    tag, ch, rate, align, bits = fmt
-    if ch < 1 or rate < 1 or bits < 8 or align != ch * (bits // 8):
-        raise AudioError(p, f"corrupt 'fmt ' chunk: channels={ch}, rate={rate}, "
-                            f"block_align={align}, bits={bits}")
-    if len(data) % align:
-        raise AudioError(p, f"truncated: {len(data)} data bytes is not a whole number of "
-                            f"{align}-byte frames")
-    wave = _decode(p, data, tag, bits).reshape(-1, ch).T
-    if tag == _FLOAT:
+    _check_complete(p, log)
+    wave = data.T
+    if is_float:
         _check_float_wave(p, wave, rate)
     if expect_sr is not None and rate != expect_sr:
         raise AudioError(p, f"sample rate is {rate} Hz, expected {expect_sr} Hz")
@@ -83,7 +66,29 @@ def load_wav(
         what = "mono" if ch == 1 else f"{ch} channels"
         raise AudioError(p, f"{what} where {expect_channels} channels are expected"
                             + (" (one per stream: agent, user)" if expect_channels == 2 else ""))
-    return np.ascontiguousarray(wave, dtype=np.float32), int(rate)
+    return np.ascontiguousarray(wave, dtype=np.float32), rate
+
+
+def _libsndfile_reason(exc: Exception) -> str:
+    """libsndfile's refusal in this module's words (the file is named by AudioError)."""
+    msg = str(getattr(exc, "error_string", "") or exc)
+    if "Format not recognised" in msg or "unknown format" in msg.lower():
+        return "not a RIFF/WAVE file (missing 'RIFF....WAVE' header)"
+    if "data' chunk" in msg or "No 'data' chunk" in msg:
+        return "no 'data' chunk (corrupt or truncated file)"
+    return f"corrupt or unsupported WAV: {msg}"
+
+
+def _check_complete(p: Path, log: str) -> None:
+    """libsndfile reads a truncated file without complaint, up to its last whole frame; its
+    header log says so ("data : <declared> (should be <present>)"), and that is refused.
+    A streaming writer's open size (0 or 0xFFFFFFFF) is not a truncation."""
+    m = _DATA_SIZE.search(log)
+    if m is None:
+        return
+    declared, present = int(m.group(1)), int(m.group(2))
+    if declared > present and declared not in (0, 0xFFFFFFFF):
+        raise AudioError(p, f"truncated: the data chunk declares {declared} bytes but only {present} are present")
 
 
 def _check_float_wave(p: Path, wave: np.ndarray, rate: int) -> None:
@@ -101,36 +106,12 @@ def _check_float_wave(p: Path, wave: np.ndarray, rate: int) -> None:
                             "Rescale it to [-1, 1]")
 
 
-def _decode(p: Path, data: bytes, tag: int, bits: int) -> np.ndarray:
-    if tag == _PCM and bits == 8:
-        return (np.frombuffer(data, np.uint8).astype(np.float32) - 128.0) / 128.0
-    if tag == _PCM and bits == 16:
-        return np.frombuffer(data, "<i2").astype(np.float32) / 32768.0
-    if tag == _PCM and bits == 24:
-        b = np.frombuffer(data, np.uint8).reshape(-1, 3).astype(np.int32)
-        v = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
-        v = np.where(v >= 1 << 23, v - (1 << 24), v)
-        return v.astype(np.float32) / float(1 << 23)
-    if tag == _PCM and bits == 32:
-        return (np.frombuffer(data, "<i4").astype(np.float64) / 2147483648.0).astype(np.float32)
-    if tag == _FLOAT and bits in (32, 64):
-        # kept in the file's precision until checked: float64 beyond float32's range would
-        # turn into inf and be misreported as non-finite
-        return np.frombuffer(data, "<f4").astype(np.float32) if bits == 32 else np.frombuffer(data, "<f8").copy()
-    raise AudioError(p, f"unsupported sample format (format tag {tag}, {bits} bits)")
-
-
 def write_wav(path: str | PathLike[str], wave: np.ndarray, sr: int) -> Path:
-    """Write (N,) or (C, N) float audio as 16-bit PCM WAV, clipping to [-1, 1]."""
+    """Write (N,) or (C, N) float audio as 16-bit PCM WAV (libsndfile), clipping to [-1, 1]."""
     w = np.atleast_2d(np.asarray(wave, dtype=np.float64))
     if not np.all(np.isfinite(w)):
         raise AudioError(path, "refusing to write NaN/Inf samples")
-    pcm = np.round(np.clip(w.T, -1.0, 1.0) * 32767.0).astype("<i2").tobytes()
-    ch = w.shape[0]
-    header = b"RIFF" + struct.pack("<I", 36 + len(pcm)) + b"WAVE"
-    header += b"fmt " + struct.pack("<IHHIIHH", 16, _PCM, ch, int(sr), int(sr) * ch * 2, ch * 2, 16)
-    header += b"data" + struct.pack("<I", len(pcm))
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_bytes(header + pcm)
+    sf.write(out, np.clip(w.T, -1.0, 1.0), int(sr), subtype="PCM_16", format="WAV")
     return out
