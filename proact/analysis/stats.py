@@ -5,9 +5,9 @@ pairs) and returns arrays of shape ``(...)``.
 
 - :func:`paired_t`: the paired t-test, Cohen's d_z = mean(d) / sd(d) and the t interval of
   the mean difference.
-- :func:`signed_rank`: the Wilcoxon signed-rank test as scipy's
-  ``wilcoxon(zero_method="wilcox", correction=False, method="approx")``: zero differences
-  dropped, average ranks for ties, normal approximation with the tie-corrected variance.
+- :func:`signed_rank`: the Wilcoxon signed-rank test, scipy's
+  ``wilcoxon(zero_method="wilcox", correction=False, method="approx")`` batched: zero
+  differences dropped, average ranks for ties, normal approximation with the tie-corrected variance.
   The normal form is used at every n because rating data are full of ties and zeros, where
   no exact null distribution is tabulated. Effect size: the matched-pairs rank-biserial
   correlation r = (W+ - W-) / (W+ + W-).
@@ -47,36 +47,29 @@ def paired_t(d: np.ndarray, alpha: float = 0.05) -> dict[str, np.ndarray]:
 
 def signed_rank(d: np.ndarray) -> dict[str, np.ndarray]:
     """W+ (sum of ranks of positive differences), z, two-sided p, rank-biserial r and the
-    number of non-zero pairs, for ``d`` (..., n)."""
+    number of non-zero pairs, for ``d`` (..., n): ``scipy.stats.wilcoxon`` batched over the
+    leading axes.
+
+    With ``n_r`` non-zero pairs, ``T = n_r (n_r + 1) / 2`` and tie groups of sizes ``t``:
+    ``z = (W+ - T / 2) / sqrt(n_r (n_r + 1)(2 n_r + 1) / 24 - sum(t^3 - t) / 48)`` and
+    ``r = (2 W+ - T) / T``. SciPy's one-sided ("greater") form returns ``W+`` and this signed
+    ``z``; its two-sided form the p. A row with no non-zero pair has z = 0, r = 0, p = 1.
+    """
     st = _stats()
     d = np.asarray(d, float)
-    a = np.abs(d)
-    nz = a > 0
-    n_r = nz.sum(-1)
-    # zeros are the smallest |d|, so ranking all and subtracting the zero count gives each
-    # non-zero difference its rank among the non-zero ones (ties averaged either way)
-    ranks = st.rankdata(a, axis=-1) - (~nz).sum(-1, keepdims=True)
-    w_plus = np.where(d > 0, ranks, 0.0).sum(-1)
+    n_r = (d != 0).sum(-1)
+    kw = {"zero_method": "wilcox", "correction": False, "method": "approx", "axis": -1}
+    with np.errstate(divide="ignore", invalid="ignore"):  # rows of zeros only: handled below
+        one = st.wilcoxon(d, alternative="greater", **kw)
+        two = st.wilcoxon(d, **kw)
+    some = n_r > 0
+    w_plus = np.where(some, one.statistic, 0.0)
     total = n_r * (n_r + 1) / 2.0
-    tie = _tie_term(np.where(nz, a, -1.0))
-    var = n_r * (n_r + 1) * (2 * n_r + 1) / 24.0 - tie / 48.0
+    z = np.where(some, np.nan_to_num(one.zstatistic), 0.0)
+    p = np.where(some, two.pvalue, 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(var > 0, (w_plus - total / 2.0) / np.sqrt(np.where(var > 0, var, 1.0)), 0.0)
         r = np.where(total > 0, (2 * w_plus - total) / np.where(total > 0, total, 1.0), 0.0)
-    p = np.where(var > 0, 2 * st.norm.sf(np.abs(z)), 1.0)
     return {"w_plus": w_plus, "z": z, "p": p, "r_rb": r, "n_nonzero": n_r}
-
-
-def _tie_term(a: np.ndarray) -> np.ndarray:
-    """sum over tie groups of (t^3 - t) among the non-negative entries of each row of ``a``
-    (..., n); negative entries are excluded. Equals the sum over elements of (size of the
-    element's group)^2 - 1, counted from the runs of each sorted row."""
-    s = np.sort(a, axis=-1).reshape(-1, a.shape[-1])
-    rows, n = s.shape
-    start = np.concatenate([np.ones((rows, 1), bool), np.diff(s, axis=-1) != 0], axis=-1)
-    run = np.cumsum(start, axis=-1) - 1 + np.arange(rows)[:, None] * n
-    size = np.bincount(run.ravel(), minlength=rows * n)[run]
-    return np.where(s >= 0, size.astype(float) ** 2 - 1, 0.0).sum(-1).reshape(a.shape[:-1])
 
 
 def shapiro_p(d: np.ndarray) -> np.ndarray:
