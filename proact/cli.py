@@ -229,10 +229,20 @@ def _resolve(value: Any, path: Path, key: str) -> Any:
     if isinstance(value, list):
         return [_resolve(v, path, key) for v in value]
     if isinstance(value, str) and (m := _CORE_REF.match(value)):
-        if not hasattr(constants, m.group(1)):
-            raise ConfigError(f"{path}: {key}: {value} names no constant of proact.core.constants")
-        return getattr(constants, m.group(1))
+        try:
+            return core_constant(m.group(1))
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {key}: {exc}") from None
     return value
+
+
+def core_constant(name: str) -> Any:
+    """``${core:NAME}``: :mod:`proact.core.constants` ``NAME``, so a config names a shared value
+    instead of repeating it. The one resolver of that syntax: the CLI defaults here and the Hydra
+    training configs (:func:`proact.training.resolvers.core`) both call it."""
+    if not re.fullmatch(r"[A-Z][A-Z0-9_]*", name) or not hasattr(constants, name):
+        raise ConfigError(f"${{core:{name}}} names no constant of proact.core.constants")
+    return getattr(constants, name)
 
 
 def parse_command(argv: Iterable[str], name: str) -> dict[str, Any]:

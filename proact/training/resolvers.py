@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from proact.cli import core_constant
 from proact.errors import ConfigError, ProactError
 from proact.training.nets import backbone_net_config
 
@@ -23,13 +24,9 @@ DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format")
 
 
 def core(name: str) -> Any:
-    """``${core:NAME}``: :data:`proact.core.constants` ``NAME``, so a config names a shared value
-    instead of repeating it (the same syntax as the CLI defaults of :func:`proact.cli.load_defaults`)."""
-    from proact.core import constants
-
-    if not name.isupper() or not hasattr(constants, name):
-        raise ConfigError(f"${{core:{name}}} names no constant of proact.core.constants")
-    return getattr(constants, name)
+    """``${core:NAME}``: :data:`proact.core.constants` ``NAME``; the one resolver of that syntax is
+    :func:`proact.cli.core_constant` (the CLI defaults use it too)."""
+    return core_constant(name)
 
 
 def _first_corpus(root_cfg: Any) -> dict:
