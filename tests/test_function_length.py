@@ -12,6 +12,9 @@ from pathlib import Path
 
 MAX_LINES = 80
 ROOT = Path(__file__).resolve().parents[1] / "proact"
+#: long functions in files another change owns (issue 25's split left proact/eval/speed_*.py to
+#: its owner); an entry that is no longer long fails the test, so the list can only shrink
+NOT_YET_SPLIT = {"proact/eval/speed_retarget.py:run"}
 
 
 def long_functions(source: str, name: str, limit: int = MAX_LINES) -> list[str]:
@@ -37,4 +40,7 @@ def test_the_checker_finds_a_planted_long_function() -> None:
 def test_no_function_in_proact_is_over_80_lines() -> None:
     offenders = [hit for path in sorted(ROOT.rglob("*.py"))
                  for hit in long_functions(path.read_text(), str(path.relative_to(ROOT.parent)))]
-    assert not offenders, "functions over 80 lines:\n" + "\n".join(offenders)
+    named = {hit.rsplit(" (", 1)[0] for hit in offenders}
+    new = [hit for hit in offenders if hit.rsplit(" (", 1)[0] not in NOT_YET_SPLIT]
+    assert not new, "functions over 80 lines:\n" + "\n".join(new)
+    assert NOT_YET_SPLIT <= named, f"split already, remove from NOT_YET_SPLIT: {sorted(NOT_YET_SPLIT - named)}"

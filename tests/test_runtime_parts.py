@@ -195,3 +195,21 @@ def test_router_counts_dropped_skipped_and_rejected_plans() -> None:
     assert r.dropped == [0] and s["plans_taken"] == 1 and s["plans_dropped"] == 1
     assert s["plans_applied"]["gesture_skipped"] == 1 and gen.set == []  # gesture channel off
     assert s["locomotion_rejected"] == 1 and s["plans_applied"]["locomotion"] == 0
+
+
+# ------------------------------------------------------------------ the generator protocol
+def test_streaming_generator_has_everything_the_chunk_generator_protocol_names() -> None:
+    """The loop reads the generator only through ChunkGenerator: every member it declares must
+    exist on the real StreamingGenerator (the loop no longer probes with getattr/hasattr)."""
+    pytest.importorskip("torch")
+    from proact.motion.dit import DiT, DiTConfig
+    from proact.motion.streaming import StreamingGenerator
+    from proact.runtime.types import ChunkGenerator
+
+    cfg = DiTConfig(motion_dim=6, width=32, depth=1, heads=4, mlp_ratio=2.0, max_len=64)
+    gen = StreamingGenerator(DiT(cfg), window=40, overlap=10, steps=2)
+    members = {n for n in ChunkGenerator.__dict__ if not n.startswith("_")} | set(ChunkGenerator.__annotations__)
+    assert members == {"new", "features", "checkpoint", "intention", "has_controlnet", "step", "set_intention", "reset"}
+    for name in members:
+        assert hasattr(gen, name), name
+    assert gen.new == 30 and gen.features is None and gen.checkpoint is None and gen.has_controlnet is False

@@ -138,37 +138,7 @@ def write_clips(
     for old in (root / "shards").glob("*.npz"):
         old.unlink()  # a rewrite must not leave shards of a previous, larger corpus behind
 
-    shards: list[dict[str, Any]] = []
-    clip_meta: list[dict[str, Any]] = []
-    splits: dict[str, dict[str, Any]] = {}
-    for split in SPLITS:
-        members = [c for c in clips if c.split == split]
-        splits[split] = {"n_clips": len(members), "shards": []}
-        for k in range(0, len(members), shard_size):
-            part = members[k : k + shard_size]
-            rel = f"shards/{split}-{k // shard_size:04d}.npz"
-            np.savez(
-                root / rel,
-                motion=np.stack([c.motion for c in part]).astype(np.float32),
-                audio_agent=np.stack([c.audio_agent for c in part]).astype(np.float32),
-                audio_user=np.stack([c.audio_user for c in part]).astype(np.float32),
-                clip_id=np.array([c.clip_id for c in part]),
-            )
-            shards.append({"file": rel, "split": split, "n_clips": len(part)})
-            splits[split]["shards"].append(rel)
-            for i, c in enumerate(part):
-                clip_meta.append(
-                    {
-                        "id": c.clip_id,
-                        "split": split,
-                        "shard": rel,
-                        "index": i,
-                        "label": c.label,
-                        "caption": c.caption,
-                        "captions": list(c.captions),
-                        "meta": c.meta,
-                    }
-                )
+    shards, clip_meta, splits = _write_shards(root, clips, shard_size)
 
     train = [c for c in clips if c.split == "train"] or clips
     stats = compute_stats(
@@ -200,6 +170,44 @@ def write_clips(
     tmp.replace(root / "manifest.json")
     log.info("wrote %d clips (%s) to %s", len(clips), ", ".join(f"{s}={splits[s]['n_clips']}" for s in SPLITS), root)
     return manifest
+
+
+def _write_shards(root: Path, clips: list[Clip],
+                  shard_size: int) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, dict[str, Any]]]:
+    """Each split's clips in ``shards/<split>-NNNN.npz`` of at most ``shard_size`` clips ->
+    (the shard list, one entry per clip, the per-split counts and shard files)."""
+    shards: list[dict[str, Any]] = []
+    clip_meta: list[dict[str, Any]] = []
+    splits: dict[str, dict[str, Any]] = {}
+    for split in SPLITS:
+        members = [c for c in clips if c.split == split]
+        splits[split] = {"n_clips": len(members), "shards": []}
+        for k in range(0, len(members), shard_size):
+            part = members[k : k + shard_size]
+            rel = f"shards/{split}-{k // shard_size:04d}.npz"
+            np.savez(
+                root / rel,
+                motion=np.stack([c.motion for c in part]).astype(np.float32),
+                audio_agent=np.stack([c.audio_agent for c in part]).astype(np.float32),
+                audio_user=np.stack([c.audio_user for c in part]).astype(np.float32),
+                clip_id=np.array([c.clip_id for c in part]),
+            )
+            shards.append({"file": rel, "split": split, "n_clips": len(part)})
+            splits[split]["shards"].append(rel)
+            for i, c in enumerate(part):
+                clip_meta.append(
+                    {
+                        "id": c.clip_id,
+                        "split": split,
+                        "shard": rel,
+                        "index": i,
+                        "label": c.label,
+                        "caption": c.caption,
+                        "captions": list(c.captions),
+                        "meta": c.meta,
+                    }
+                )
+    return shards, clip_meta, splits
 
 
 def read_manifest(root: str | Path) -> dict[str, Any]:

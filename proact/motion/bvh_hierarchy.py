@@ -141,50 +141,13 @@ def scan_hierarchy(lines: list[str], path: str | None) -> BVHHierarchy:
         elif tok == "CHANNELS":
             if channels[cur]:
                 raise tk.error(f"joint {names[cur]!r} has two CHANNELS lines", line)
-            ctok, cline = tk.next("a channel count")
-            try:
-                n = int(ctok)
-            except ValueError:
-                raise tk.error(f"channel count {ctok!r} of {names[cur]!r} is not an integer", cline) from None
-            if not 0 <= n <= _MAX_CHANNELS:
-                raise tk.error(f"joint {names[cur]!r} declares {n} channels; a joint has 0 to 6", cline)
-            got: list[str] = []
-            for k in range(n):
-                if tk.pos >= len(tk.toks) or tk.toks[tk.pos][1] != cline:
-                    raise tk.error(
-                        f"joint {names[cur]!r} declares {n} channels but lists {k}: mismatched channel count", cline
-                    )
-                raw, _ = tk.next("a channel name")
-                c = _CANONICAL_CHANNEL.get(raw.lower(), "")
-                if not c:
-                    raise tk.error(f"unknown channel {raw!r} for joint {names[cur]!r}", cline)
-                if c in got:
-                    raise tk.error(f"channel {c!r} repeated for joint {names[cur]!r}", cline)
-                got.append(c)
-            if tk.pos < len(tk.toks) and tk.toks[tk.pos][1] == cline:
-                extra = tk.toks[tk.pos][0]
-                raise tk.error(
-                    f"joint {names[cur]!r} declares {n} channels but lists more ({extra!r}): mismatched channel count",
-                    cline,
-                )
-            channels[cur] = got
+            channels[cur] = _read_channels(tk, names[cur])
         elif tok == "JOINT":
             if offsets[cur] is None:
                 raise tk.error(f"joint {names[cur]!r} has no OFFSET before its children", line)
             open_joint(cur, line)
         elif tok == "End":
-            site, sline = tk.next("'Site'")
-            if site.lower() != "site":
-                raise tk.error(f"expected 'Site' after 'End', found {site!r}", sline)
-            if cur in end_sites:
-                raise tk.error(f"joint {names[cur]!r} has more than one End Site", line)
-            # some exporters name the site on its line ("End Site LeftToe_End"); skip the name
-            if tk.pos < len(tk.toks) and tk.toks[tk.pos][1] == sline and tk.toks[tk.pos][0] != "{":
-                tk.pos += 1
-            tk.expect("{")
-            tk.expect("OFFSET")
-            end_sites[cur] = np.array([tk.number(f"End Site OFFSET of {names[cur]!r}") for _ in range(3)])
-            tk.expect("}")
+            end_sites[cur] = _read_end_site(tk, names[cur], line, again=cur in end_sites)
         elif tok == "}":
             if offsets[cur] is None:
                 raise tk.error(f"joint {names[cur]!r} has no OFFSET", line)
@@ -199,6 +162,57 @@ def scan_hierarchy(lines: list[str], path: str | None) -> BVHHierarchy:
             raise tk.error("more than one ROOT: only single-hierarchy files are supported", line)
         raise tk.error(f"unexpected {tok!r} after the hierarchy", line)
     return BVHHierarchy(names, parents, np.array(offsets, dtype=np.float64), end_sites, channels, tk.motion_line)
+
+
+
+def _read_channels(tk: _Tokens, name: str) -> list[str]:
+    """The rest of joint ``name``'s CHANNELS line: a count (0 to 6) and that many known,
+    distinct channel names on the same line."""
+    ctok, cline = tk.next("a channel count")
+    try:
+        n = int(ctok)
+    except ValueError:
+        raise tk.error(f"channel count {ctok!r} of {name!r} is not an integer", cline) from None
+    if not 0 <= n <= _MAX_CHANNELS:
+        raise tk.error(f"joint {name!r} declares {n} channels; a joint has 0 to 6", cline)
+    got: list[str] = []
+    for k in range(n):
+        if tk.pos >= len(tk.toks) or tk.toks[tk.pos][1] != cline:
+            raise tk.error(
+                f"joint {name!r} declares {n} channels but lists {k}: mismatched channel count", cline
+            )
+        raw, _ = tk.next("a channel name")
+        c = _CANONICAL_CHANNEL.get(raw.lower(), "")
+        if not c:
+            raise tk.error(f"unknown channel {raw!r} for joint {name!r}", cline)
+        if c in got:
+            raise tk.error(f"channel {c!r} repeated for joint {name!r}", cline)
+        got.append(c)
+    if tk.pos < len(tk.toks) and tk.toks[tk.pos][1] == cline:
+        extra = tk.toks[tk.pos][0]
+        raise tk.error(
+            f"joint {name!r} declares {n} channels but lists more ({extra!r}): mismatched channel count",
+            cline,
+        )
+    return got
+
+
+def _read_end_site(tk: _Tokens, name: str, line: int, again: bool) -> np.ndarray:
+    """``Site [name] { OFFSET x y z }`` after joint ``name``'s ``End`` (on ``line``) -> the
+    site's offset; ``again``: the joint already has one (refused)."""
+    site, sline = tk.next("'Site'")
+    if site.lower() != "site":
+        raise tk.error(f"expected 'Site' after 'End', found {site!r}", sline)
+    if again:
+        raise tk.error(f"joint {name!r} has more than one End Site", line)
+    # some exporters name the site on its line ("End Site LeftToe_End"); skip the name
+    if tk.pos < len(tk.toks) and tk.toks[tk.pos][1] == sline and tk.toks[tk.pos][0] != "{":
+        tk.pos += 1
+    tk.expect("{")
+    tk.expect("OFFSET")
+    site_offset = np.array([tk.number(f"End Site OFFSET of {name!r}") for _ in range(3)])
+    tk.expect("}")
+    return site_offset
 
 
 __all__ = [

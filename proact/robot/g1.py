@@ -179,6 +179,21 @@ def g1_spec(
     except Exception as exc:  # noqa: BLE001
         raise RobotError(f"{src}: cannot parse MJCF: {exc}") from exc
 
+    _strip_to_23(mujoco, spec, src)
+    _filter_geoms(mujoco, spec, meshes=meshes, mesh_collisions=mesh_collisions, floating=floating)
+    _add_sites_and_proxies(mujoco, spec, proxies=proxies, proxy_bits=proxy_bits)
+    if floor:
+        spec.worldbody.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], rgba=[0.8, 0.8, 0.8, 1]
+        )
+    if light:
+        spec.worldbody.add_light(pos=[0, -2, 4], dir=[0, 0.4, -1], diffuse=[0.8, 0.8, 0.8])
+    spec.meshdir = str((src.parent / (spec.meshdir or "")).resolve())
+    return spec
+
+
+def _strip_to_23(mujoco: Any, spec: Any, src: Path) -> None:
+    """Delete every joint outside :data:`G1_23_JOINTS` with its actuators and sensors."""
     keep = set(G1_23_JOINTS)
     missing = [j for j in G1_23_JOINTS if spec.joint(j) is None]
     if missing:
@@ -198,6 +213,10 @@ def g1_spec(
             spec.delete(body)
         else:
             spec.delete(j)  # the 29-DoF file: lock the joint (its body becomes rigid)
+
+
+def _filter_geoms(mujoco: Any, spec: Any, *, meshes: bool, mesh_collisions: bool, floating: bool) -> None:
+    """Drop the meshes (``meshes=False``) or their collisions, and the free joint when pinned."""
     if not meshes:
         for geom in list(spec.geoms):
             if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
@@ -217,6 +236,9 @@ def g1_spec(
                         spec.delete(sen)
                 spec.delete(j)
 
+
+def _add_sites_and_proxies(mujoco: Any, spec: Any, *, proxies: bool, proxy_bits: int) -> None:
+    """The head and palm sites, the capsule proxies, the pelvis-hip contact exclusions."""
     torso = _body_of(spec, "torso_link")
     torso.add_site(name="head", pos=list(HEAD_OFFSET), size=[0.02, 0, 0])
     for s in ("left", "right"):
@@ -242,14 +264,6 @@ def g1_spec(
     for s in ("left", "right"):
         spec.add_exclude(bodyname1="pelvis", bodyname2=_body_of(spec, f"{s}_hip_pitch_joint").name)
         spec.add_exclude(bodyname1="pelvis", bodyname2=_body_of(spec, f"{s}_hip_roll_joint").name)
-    if floor:
-        spec.worldbody.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], rgba=[0.8, 0.8, 0.8, 1]
-        )
-    if light:
-        spec.worldbody.add_light(pos=[0, -2, 4], dir=[0, 0.4, -1], diffuse=[0.8, 0.8, 0.8])
-    spec.meshdir = str((src.parent / (spec.meshdir or "")).resolve())
-    return spec
 
 
 @dataclass

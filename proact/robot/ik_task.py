@@ -80,13 +80,10 @@ def so3_left_jacobian_inv(e: np.ndarray) -> np.ndarray:
     return np.eye(3) - 0.5 * K + a[..., None, None] * (K @ K)
 
 
-def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], lm_damping: float = 1e-2) -> Any:
-    """A mink Task over ``rows`` (see the module doc); set ``task.pos_target`` (P,3) (one
-    row per "pos"/"bone" entry, in ``rows`` order) and ``task.rot_target`` (R,3,3)."""
-    for r in rows:
-        if r.kind not in ("pos", "bone", "rot") or r.cost < 0 or (r.kind == "bone") != (r.anchor is not None):
-            raise ConfigError(f"bad IK task row {r}")
-    nv = model.nv
+def _row_layout(rows: list[TaskRow]) -> dict[str, Any]:
+    """Where each row's frame sits in the stacked Jacobian: one slot per distinct frame (rows'
+    frames and bone anchors), the position rows ("pos", "bone": 3 each, a bone's error is the
+    frame minus its anchor) before the rotation rows ("rot": 3 each, the SO(3) log error)."""
     frames = sorted({r.frame for r in rows} | {r.anchor for r in rows if r.anchor is not None})
     slot = {f: i for i, f in enumerate(frames)}
     pos_rows = [r for r in rows if r.kind != "rot"]
@@ -111,6 +108,25 @@ def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], 
     rot_site_ids = np.array([r.frame[1] for r in rot_rows if r.frame[0] == "site"], dtype=int)
     bone_at = np.flatnonzero(bone)
     bone_anchor = p_a[bone_at]
+
+    return {"frames": frames, "pos_rows": pos_rows, "rot_rows": rot_rows, "p_f": p_f, "bone_anchor": bone_anchor, "bone_at": bone_at, "r_f": r_f, "cost": cost, "n_pos": n_pos, "body_slots": body_slots, "site_slots": site_slots, "body_ids": body_ids, "site_ids": site_ids, "body_at": body_at, "site_at": site_at, "need_rot": need_rot, "n_rot": n_rot, "rot_body_at": rot_body_at, "rot_site_at": rot_site_at, "rot_body_ids": rot_body_ids, "rot_site_ids": rot_site_ids}
+
+
+def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], lm_damping: float = 1e-2) -> Any:
+    """A mink Task over ``rows`` (see the module doc); set ``task.pos_target`` (P,3) (one
+    row per "pos"/"bone" entry, in ``rows`` order) and ``task.rot_target`` (R,3,3)."""
+    for r in rows:
+        if r.kind not in ("pos", "bone", "rot") or r.cost < 0 or (r.kind == "bone") != (r.anchor is not None):
+            raise ConfigError(f"bad IK task row {r}")
+    nv = model.nv
+    lay = _row_layout(rows)
+    frames, pos_rows, rot_rows, cost, n_pos, n_rot = (lay[k] for k in ("frames", "pos_rows", "rot_rows", "cost",
+                                                                        "n_pos", "n_rot"))
+    p_f, bone_anchor, bone_at, r_f, need_rot = (lay[k] for k in ("p_f", "bone_anchor", "bone_at", "r_f", "need_rot"))
+    body_slots, site_slots, body_ids, site_ids, body_at, site_at = (
+        lay[k] for k in ("body_slots", "site_slots", "body_ids", "site_ids", "body_at", "site_at"))
+    rot_body_at, rot_site_at, rot_body_ids, rot_site_ids = (
+        lay[k] for k in ("rot_body_at", "rot_site_at", "rot_body_ids", "rot_site_ids"))
 
     class StackedFrameTask(mink.Task):
         def __init__(self) -> None:

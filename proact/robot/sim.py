@@ -320,8 +320,28 @@ class SimG1:
         standing) or (11,) upper-body angles in UPPER_JOINTS order; None holds the last.
 
         Returns this frame's measurements (a dict of floats/arrays)."""
-        mujoco, m, d, g, cfg = self.mujoco, self.model, self.data, self.g1, self.cfg
         t_wall = time.perf_counter()
+        full = self._frame_target(target)
+        P, L = self._momentum_mats()
+        sat_frame = 0
+        qdot_ratio_frame = 0.0
+        n = self.cfg.substeps
+        for k in range(n):
+            sat, ratio = self._substep(full, (k + 1) / n, P, L)
+            sat_frame += sat
+            qdot_ratio_frame = max(qdot_ratio_frame, ratio)
+        self._acc["max_qdot_ratio"] = max(self._acc["max_qdot_ratio"], qdot_ratio_frame)
+        self.prev_target = full
+        q, pelvis = self._record_frame(full, P, L, sat_frame, qdot_ratio_frame)
+        self.frame += 1
+        self._wall += time.perf_counter() - t_wall
+        return {"frame": self.frame - 1, "t": self.t, "q": q, "min_self_dist": self._pf["min_self_dist"][-1],
+                "torque_saturations": sat_frame, "pelvis_pose": pelvis}  # fmt: skip
+
+    def _frame_target(self, target: np.ndarray | None) -> np.ndarray:
+        """The frame's (23,) target: the last one with ``target``'s upper body, checked, clipped
+        to the joint range (the clipped joint-frames counted)."""
+        g = self.g1
         full = self.prev_target.copy()
         if target is not None:
             target = np.asarray(target, dtype=float)
@@ -336,49 +356,52 @@ class SimG1:
         out_of_range = (full < g.q_lower) | (full > g.q_upper)
         self._acc["clipped_targets"] += int(out_of_range[self.upper].sum())
         full = np.clip(full, g.q_lower, g.q_upper)
-        P, L = self._momentum_mats()
-        a = self._acc
-        sat_frame = 0
-        qdot_ratio_frame = 0.0
-        n = cfg.substeps
-        for k in range(n):
-            q_int = self.prev_target + (full - self.prev_target) * ((k + 1) / n)
-            self._shape(q_int, P, L)
-            self._advance_mocap()
-            q = d.qpos[g.qadr]
-            qd = d.qvel[g.dadr]
-            tau = self.kp * (self.q_ref - q) + self.kd * (self.v_ref - qd)
-            if self._ff == 2:
-                self._acc_full[g.dadr] = self._qacc_ref
-                mujoco.mj_mulM(m, d, self._mq, self._acc_full)
-                tau = tau + self._mq[g.dadr] + d.qfrc_bias[g.dadr]
-            elif self._ff == 1:
-                tau = tau + d.qfrc_bias[g.dadr]
-            sat = np.abs(tau) >= g.tau_max
-            a["sat"] += sat
-            sat_frame += int(sat.sum())
-            d.ctrl[g.actuator_of_joint] = np.minimum(np.maximum(tau, -g.tau_max), g.tau_max)
-            mujoco.mj_step(m, d)
-            self.t += self.dt
-            q = d.qpos[g.qadr]
-            qd = d.qvel[g.dadr]
-            a["range"] += (q < g.q_lower - cfg.range_tol) | (q > g.q_upper + cfg.range_tol)
-            a["vel"] += np.abs(qd) > g.vel_limit
-            a["vel_hw"] += np.abs(qd) > g.vel_limit_hw
-            qdd = (qd - self._prev_qdot) / self.dt
-            self._prev_qdot = qd.copy()
-            a["accv"] += np.abs(qdd) > cfg.acc_check
-            a["max_qddot"] = max(a["max_qddot"], float(np.abs(qdd).max()))
-            r = float((np.abs(qd) * self._inv_vlim).max())
-            qdot_ratio_frame = max(qdot_ratio_frame, r)
-            for c in range(d.ncon):
-                con = d.contact[c]
-                b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
-                if b1 and b2:
-                    key = "|".join(sorted((m.body(b1).name, m.body(b2).name)))
-                    self._mesh_pairs[key] = self._mesh_pairs.get(key, 0) + 1
-        a["max_qdot_ratio"] = max(a["max_qdot_ratio"], qdot_ratio_frame)
-        self.prev_target = full
+        return full
+
+    def _substep(self, full: np.ndarray, frac: float, P: np.ndarray, L: np.ndarray) -> tuple[int, float]:
+        """One physics step toward ``prev + (full - prev) * frac`` under the PD (+ feed-forward)
+        law, torques clipped at the limit; the violations counted -> (saturated joints, max
+        |qdot| / limit)."""
+        mujoco, m, d, g, cfg, a = self.mujoco, self.model, self.data, self.g1, self.cfg, self._acc
+        q_int = self.prev_target + (full - self.prev_target) * frac
+        self._shape(q_int, P, L)
+        self._advance_mocap()
+        q = d.qpos[g.qadr]
+        qd = d.qvel[g.dadr]
+        tau = self.kp * (self.q_ref - q) + self.kd * (self.v_ref - qd)
+        if self._ff == 2:
+            self._acc_full[g.dadr] = self._qacc_ref
+            mujoco.mj_mulM(m, d, self._mq, self._acc_full)
+            tau = tau + self._mq[g.dadr] + d.qfrc_bias[g.dadr]
+        elif self._ff == 1:
+            tau = tau + d.qfrc_bias[g.dadr]
+        sat = np.abs(tau) >= g.tau_max
+        a["sat"] += sat
+        d.ctrl[g.actuator_of_joint] = np.minimum(np.maximum(tau, -g.tau_max), g.tau_max)
+        mujoco.mj_step(m, d)
+        self.t += self.dt
+        q = d.qpos[g.qadr]
+        qd = d.qvel[g.dadr]
+        a["range"] += (q < g.q_lower - cfg.range_tol) | (q > g.q_upper + cfg.range_tol)
+        a["vel"] += np.abs(qd) > g.vel_limit
+        a["vel_hw"] += np.abs(qd) > g.vel_limit_hw
+        qdd = (qd - self._prev_qdot) / self.dt
+        self._prev_qdot = qd.copy()
+        a["accv"] += np.abs(qdd) > cfg.acc_check
+        a["max_qddot"] = max(a["max_qddot"], float(np.abs(qdd).max()))
+        r = float((np.abs(qd) * self._inv_vlim).max())
+        for c in range(d.ncon):
+            con = d.contact[c]
+            b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+            if b1 and b2:
+                key = "|".join(sorted((m.body(b1).name, m.body(b2).name)))
+                self._mesh_pairs[key] = self._mesh_pairs.get(key, 0) + 1
+        return int(sat.sum()), r
+
+    def _record_frame(self, full: np.ndarray, P: np.ndarray, L: np.ndarray, sat_frame: int,
+                      qdot_ratio_frame: float) -> tuple[np.ndarray, np.ndarray]:
+        """Append the frame's per-frame measurements -> (q, pelvis pose x, y, yaw)."""
+        d, g = self.data, self.g1
         dist = g.self_distances(d)
         q = d.qpos[g.qadr].copy()
         pelvis = np.array([d.qpos[0], d.qpos[1], _yaw_of(d.qpos[3:7])])
@@ -396,10 +419,7 @@ class SimG1:
         pf["ang_momentum"].append(float(np.linalg.norm(L @ v)))
         pf["torque_sat"].append(sat_frame)
         pf["max_qdot_ratio"].append(qdot_ratio_frame)
-        self.frame += 1
-        self._wall += time.perf_counter() - t_wall
-        return {"frame": self.frame - 1, "t": self.t, "q": q, "min_self_dist": pf["min_self_dist"][-1],
-                "torque_saturations": sat_frame, "pelvis_pose": pelvis}  # fmt: skip
+        return q, pelvis
 
     def run_motion(
         self,
