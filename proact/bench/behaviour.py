@@ -157,6 +157,7 @@ def reference_of(ann: CaseAnnotation, case_id: str = "") -> Reference:
     gestures: tuple[str, ...] | Literal["none"] | None = None
     loco: Locomotion | Literal["none"] | None = None
     sequence: tuple[str, ...] = ()
+    dialogue: str | None
     if ann.official is not None:
         gestures = tuple(reference_labels(ann)) or None
         raw = ann.official.reference_actions.gesture or ""

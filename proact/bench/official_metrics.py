@@ -258,9 +258,10 @@ def log_official_metrics(log: RunLog, plan: Literal["enforced", "raw"] = "enforc
     ends = {(cid, r + 1): [c.t_end for c in sorted(t.cycles, key=lambda c: c.k)] for (cid, r), t in log.trials.items()}
     trials = trials_of(log.header.repeats)
     off = official_metrics(doc, truth, trials=trials)
-    out = {"plan": plan, "official": off,
-           "proact": official_metrics(doc, truth, rule="proact", windows=windows, cycle_ends=ends, trials=trials),
-           "coverage": coverage_verdicts(off)}
+    out: dict[str, Any] = {"plan": plan, "official": off,
+                           "proact": official_metrics(doc, truth, rule="proact", windows=windows,
+                                                      cycle_ends=ends, trials=trials),
+                           "coverage": coverage_verdicts(off)}
     if trials != TRIALS:
         out["authors_evaluator"] = (f"not comparable: {log.header.repeats} trials per session, their format "
                                     f"accepts 1-{len(TRIALS)}")

@@ -124,7 +124,7 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
     conv = read_release_checkpoint(ckpt, controlnet=cfg.controlnet)
     check_against(net, conv, str(ckpt))
     net.load_state_dict(conv.state, strict=True)
-    export_cfg = {
+    export_cfg: dict[str, Any] = {
         "stage": "controlnet" if cfg.controlnet else "backbone",
         "preset": ARCHITECTURE,
         "architecture": ARCHITECTURE,
