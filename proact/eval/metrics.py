@@ -44,6 +44,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from proact._lazy import require
 from proact.core.constants import FPS
@@ -334,7 +335,7 @@ def fgd_trust(n_gen: int, n_ref: int, dim: int) -> dict[str, object]:
         "distance dominates; compare with the GT-vs-GT floor at the same N") if warn else None}
 
 
-def paired_bootstrap(a: Sequence[float], b: Sequence[float], seed: int = 0, n_resamples: int = 2000,
+def paired_bootstrap(a: ArrayLike, b: ArrayLike, seed: int = 0, n_resamples: int = 2000,
                      level: float = 0.95) -> dict[str, float | bool]:
     """Mean per-clip difference ``a - b`` with a percentile bootstrap interval
     (``scipy.stats.bootstrap``); "separated" only where the interval excludes 0."""

@@ -77,11 +77,11 @@ def significance(per_seed: dict[str, list[dict[str, Any]]], metrics: tuple[str, 
     for name, rows in per_seed.items():
         if name == ref:
             continue
-        res = {}
+        res: dict[str, dict[str, Any]] = {}
         for m in metrics:
             a, b = per_clip_mean(rows, m), per_clip_mean(per_seed[ref], m)
             if a is not None and b is not None and a.shape == b.shape:
-                r = paired_bootstrap(a, b, seed=0, n_resamples=resamples, level=level)
+                r: dict[str, Any] = paired_bootstrap(a, b, seed=0, n_resamples=resamples, level=level)
                 if r["n"] < min_clips:
                     r = {**r, "separated": False, "note": f"{r['n']} clips < {min_clips}: not marked separated"}
                 res[m] = r

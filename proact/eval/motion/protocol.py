@@ -236,8 +236,8 @@ def _aggregate(cfg: dict, per_seed: dict[str, list[dict[str, Any]]], systems: di
         if rows and "clips_scored" in rows[0]:
             systems[name]["audio"]["clips_scored"] = rows[0]["clips_scored"]
             systems[name]["audio"]["beat_align_variant"] = rows[0]["beat_align_variant"]
-            systems[name]["per_clip"] = {m: per_clip_mean(rows, m).tolist() for m in PAIRED_METRICS
-                                         if per_clip_mean(rows, m) is not None}
+            means = {m: per_clip_mean(rows, m) for m in PAIRED_METRICS}
+            systems[name]["per_clip"] = {m: v.tolist() for m, v in means.items() if v is not None}
     return significance(per_seed, PAIRED_METRICS, "backbone", int(cfg["bootstrap_resamples"]),
                         float(cfg["bootstrap_level"]), int(cfg["bootstrap_min_clips"]))
 

@@ -99,7 +99,10 @@ class AudioScorer:
         mean_speed = None
         if corpus.fmt is not None and "emage_bc" in self.variants:
             tp = train_positions(corpus, corpus.fmt)
-            mean_speed = training_mean_speed(tp, FPS) if tp else training_mean_speed(list(self.gt_positions()), FPS)
+            pos = tp or self.gt_positions()
+            if pos is None:  # positions() is None only without corpus.fmt, which this branch has
+                raise MotionError(None, "no joint positions to take the training mean speed from")
+            mean_speed = training_mean_speed(list(pos), FPS)
             self.mean_speed_source = "train split" if tp else "test split (the corpus has no train split)"
         self.beats = BeatScorer(self.upper, mean_speed, sigma=float(cfg["sigma"]), side=str(cfg["side"]))
         self.max_extra_audio = int(cfg["window"]) - int(cfg["overlap"])
