@@ -81,6 +81,7 @@ class RelPosSelfAttention(nn.Module):
         self.u_bias = nn.Parameter(torch.zeros(heads, width // heads))
         self.v_bias = nn.Parameter(torch.zeros(heads, width // heads))
         self.out = nn.Linear(width, width)
+        self.pe: Tensor
         self.register_buffer("pe", sinusoid_table(window, width), persistent=False)
 
     def forward(self, x: Tensor) -> Tensor:

@@ -66,9 +66,10 @@ def release_stream_window(velocity: Velocity, noise: Tensor, prior: Tensor | Non
     rest of the window is integrated beside it. No guidance (the server's ``is_cfg`` is off).
     """
     x = noise.clone()
-    l = 0 if prior is None else prior.shape[1]
-    if l:
-        x[0, :l] = prior[0]
+    prefix = prior if prior is not None and prior.shape[1] else None  # None: no cached frames
+    l = 0 if prefix is None else prefix.shape[1]
+    if prefix is not None:
+        x[0, :l] = prefix[0]
     traj, dt = [x.clone()], 1.0 / steps
     for i in range(steps):
         v = velocity(x, step_index(i * dt, 1, n_timestep, noise.device), True)
@@ -76,8 +77,8 @@ def release_stream_window(velocity: Velocity, noise: Tensor, prior: Tensor | Non
             v = v.clone()
             v[:, :l] = 0.0
         x = x + dt * v
-        if l:
-            x[0, :l] = prior[min(i + 1, prior.shape[0] - 1)]
+        if prefix is not None:
+            x[0, :l] = prefix[min(i + 1, prefix.shape[0] - 1)]
         traj.append(x.clone())
     return gaussian_smooth(x), torch.stack(traj).squeeze(1)
 
@@ -111,7 +112,7 @@ class ReleaseServerStream:
         l = self.window - n
         if l < 0:
             raise ValueError(f"a window of {n} new frames exceeds the model's {self.window}")
-        if self.audio is None:
+        if self.audio is None or self.traj is None:  # the first window (both caches start together)
             audio = torch.cat([audio_new.new_zeros(1, l, audio_new.shape[2]), audio_new], 1)
             prior = None
         else:
