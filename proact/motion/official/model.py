@@ -37,8 +37,10 @@ def _blocks(cfg: OfficialConfig) -> nn.ModuleList:
     )
 
 
-class OfficialGestureNet(nn.Module):
-    """The audio-driven model. See the module docstring for the conditioning."""
+class _ReleaseAudioNet(nn.Module):
+    """The released audio model's layers and its step-convention pass (:meth:`release_forward`),
+    shared by :class:`OfficialGestureNet` and :class:`OfficialFlowNet`, whose ``forward``
+    signatures differ (release steps and state vs proact's flow time), so neither subclasses the other."""
 
     def __init__(self, cfg: OfficialConfig) -> None:
         super().__init__()
@@ -82,13 +84,23 @@ class OfficialGestureNet(nn.Module):
             a, u = self.null_agent, self.null_user
         return e + a, e + u, e
 
-    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True) -> Tensor:
+    def release_forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor,
+                        keep_audio: bool = True) -> Tensor:
+        """The release's velocity v (B, T, D) at integer diffusion ``steps`` and dialogue ``state``."""
         self.check_inputs(x, audio, state)
         c_a, c_u, _ = self.conditioning(steps, audio, state, keep_audio)
         h = self.motion_in(x.transpose(1, 2)).transpose(1, 2)
         for block in self.blocks:
             h = block(h, c_a, c_u)
         return self.final(h, c_a)
+
+
+class OfficialGestureNet(_ReleaseAudioNet):
+    """The audio-driven model in the release's calling convention. See the module docstring
+    for the conditioning."""
+
+    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True) -> Tensor:
+        return self.release_forward(x, steps, audio, state, keep_audio)
 
 
 class OfficialControlNet(nn.Module):
@@ -135,7 +147,7 @@ class StreamDims:
     audio_dim: int  # agent + user
 
 
-class OfficialFlowNet(OfficialGestureNet):
+class OfficialFlowNet(_ReleaseAudioNet):
     """The released audio model in proact's velocity convention, ``net(x, t, audio, prefix_len)``
     with flow time t in [0, 1] (B,) or a scalar, so that proact's BackboneModule, samplers and
     ``load_model`` drive it like a DiT (``model=official``). Same weights and state_dict as
@@ -159,7 +171,7 @@ class OfficialFlowNet(OfficialGestureNet):
         n = self.cfg.n_timestep
         steps = torch.round(t.float() * (n - 1)).long().clamp(0, n - 1)
         state = torch.full((B,), self.state, dtype=torch.long, device=x.device)
-        return super().forward(x, steps, audio, state)
+        return self.release_forward(x, steps, audio, state)
 
     @property
     def stream_cfg(self) -> StreamDims:
