@@ -35,6 +35,10 @@ EXTRA_OF: dict[str, str] = {
     "fastapi": "live",
     "uvicorn": "live",
     "websockets": "live",
+    "llama_cpp": "local-llm",
+    "sse_starlette": "local-llm",
+    "starlette_context": "local-llm",
+    "pydantic_settings": "local-llm",
 }
 
 

@@ -33,6 +33,25 @@ class LLMCallError(LLMError):
         self.errors = errors or []
 
 
+class ContextOverflow(LLMCallError):
+    """The prompt plus the completion budget does not fit the model's context window.
+
+    Never retried and never truncated: the same prompt would overflow again, and a cut prompt
+    would silently change what the model was asked. ``prompt_tokens`` and ``n_ctx`` are the
+    server's own counts (``None`` where its message gave none).
+    """
+
+    def __init__(self, purpose: str, prompt_tokens: int | None, completion_tokens: int, n_ctx: int | None,
+                 attempts: int, latency_s: float, detail: str = "") -> None:
+        self.purpose, self.prompt_tokens, self.n_ctx = purpose, prompt_tokens, n_ctx
+        self.completion_tokens = completion_tokens
+        got = "?" if prompt_tokens is None else str(prompt_tokens)
+        ctx = "?" if n_ctx is None else str(n_ctx)
+        msg = (f"{purpose or 'llm'} prompt does not fit the model's context: {got} prompt tokens + "
+               f"{completion_tokens} completion tokens > {ctx}")
+        super().__init__(msg, "context_overflow", attempts, latency_s, [detail] if detail else [])
+
+
 class OutputInvalid(Exception):
     """Raised inside a backend when a model's output fails parsing or validation (retryable)."""
 

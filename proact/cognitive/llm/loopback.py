@@ -32,6 +32,8 @@ Knobs:
     "words" (default) counts whitespace-separated words, a tokenizer-free proxy that is
     deterministic and proportional to prompt size; a bpe-openai encoding name
     ("o200k_base", "cl100k_base") counts real BPE tokens offline.
+  * ``n_ctx``: a context window; a request whose prompt tokens plus ``max_tokens`` exceed it
+    gets the 400 ``context_length_exceeded`` answer that llama.cpp's server gives.
 """
 
 from __future__ import annotations
@@ -119,8 +121,10 @@ class LLMTestServer:
         image_tokens: int = 85,
         model: str = "loopback-test",
         tokenizer: str = "words",
+        n_ctx: int | None = None,
     ) -> None:
         self.latency = latency
+        self.n_ctx = n_ctx
         self.responder = responder
         self.hang_s = hang_s
         self.image_tokens = image_tokens
@@ -264,6 +268,14 @@ class LLMTestServer:
         name = self.schema_name(body)
         with self._lock:
             self.requests.append({"body": body, "headers": dict(h.headers.items()), "t": time.monotonic()})
+        if self.n_ctx is not None:
+            used, budget = self.count_prompt_tokens(body), int(body.get("max_tokens") or 0)
+            if used + budget > self.n_ctx:
+                msg = (f"This model's maximum context length is {self.n_ctx} tokens. However, you requested "
+                       f"{used + budget} tokens ({used} in the messages, {budget} in the completion).")
+                self._send(h, 400, {"error": {"message": msg, "type": "invalid_request_error",
+                                              "code": "context_length_exceeded"}})
+                return
         failure = self._take_failure(name)
         mode = failure[0] if failure else "ok"
         with self._lock:

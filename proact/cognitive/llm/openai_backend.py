@@ -2,9 +2,12 @@
 
 * The API key is read from an environment variable only (``api_key_env``); it is never
   accepted from a config file, never logged, and scrubbed from every error message.
-* Structured output via ``response_format={"type": "json_schema", ...}`` (or
-  ``json_object``/none for servers without it); the JSON is always re-validated in code
-  because servers differ in enforcing ``minimum``/``maximum``.
+* Structured output via ``response_format={"type": "json_schema", ...}``, or
+  ``json_object_schema`` (``{"type": "json_object", "schema": ...}``, llama.cpp's Python server,
+  which compiles the schema to a grammar), or ``json_object``/none for servers without it; the
+  JSON is always re-validated in code because servers differ in enforcing ``minimum``/``maximum``.
+* A 400 saying the prompt exceeds the context window is :class:`~.base.ContextOverflow`
+  (the server's token counts), never retried.
 * Retries are done here, not by the SDK (``max_retries=0``), so that every failure mode -
   timeout, connection error, 408/409/429/5xx, empty content, malformed JSON, invalid
   output - is retried the same way, counted, and bounded: exponential backoff
@@ -21,6 +24,7 @@ import email.utils
 import json
 import logging
 import os
+import re
 import time
 from typing import Any
 
@@ -28,6 +32,7 @@ from proact._lazy import require
 from proact.errors import ConfigError
 
 from .base import (
+    ContextOverflow,
     LLMBackend,
     LLMCallError,
     LLMRequest,
@@ -40,6 +45,25 @@ from .base import (
 log = logging.getLogger(__name__)
 
 RETRY_STATUS = {408, 409, 429}
+# json_schema: OpenAI's structured outputs; json_object_schema: the schema inside a json_object
+# format, the convention of llama.cpp's Python server (which ignores a json_schema format)
+FORMATS = ("json_schema", "json_object_schema", "json_object", "none")
+# OpenAI's and llama.cpp's wording of a prompt that does not fit: "maximum context length is
+# 4096 tokens. However, you requested 5000 tokens (4400 in the messages, 600 in the completion)"
+_CTX_LIMIT = re.compile(r"context (?:length|window) (?:is|of) (\d+)", re.I)
+_CTX_PROMPT = re.compile(r"\((\d+) in (?:the messages|your prompt)|requested tokens \((\d+)\)|resulted in (\d+) tokens", re.I)
+
+
+def context_overflow(message: str, code: str | None, purpose: str, max_tokens: int, attempts: int,
+                     latency_s: float) -> ContextOverflow | None:
+    """A :class:`ContextOverflow` when a 400's message says the prompt exceeded the context."""
+    limit = _CTX_LIMIT.search(message)
+    if code != "context_length_exceeded" and limit is None:
+        return None
+    prompt = _CTX_PROMPT.search(message)
+    used = next((int(g) for g in prompt.groups() if g), None) if prompt else None
+    return ContextOverflow(purpose, used, max_tokens, int(limit.group(1)) if limit else None,
+                           attempts, latency_s, message)
 
 
 def parse_retry_after(value: str | None) -> float | None:
@@ -71,8 +95,8 @@ class OpenAIBackend(LLMBackend):
         backoff_max_s: float = 8.0,
         response_format: str = "json_schema",
     ) -> None:
-        if response_format not in ("json_schema", "json_object", "none"):
-            raise ConfigError(f"llm.response_format must be json_schema, json_object or none, got {response_format!r}")
+        if response_format not in FORMATS:
+            raise ConfigError(f"llm.response_format must be one of {', '.join(FORMATS)}, got {response_format!r}")
         if max_retries < 0 or timeout_s <= 0:
             raise ConfigError("llm.max_retries must be >= 0 and llm.timeout_s > 0")
         openai = require("openai", "the OpenAI-compatible LLM backend")
@@ -120,6 +144,8 @@ class OpenAIBackend(LLMBackend):
             return None
         if self.response_format == "json_object":
             return {"type": "json_object"}
+        if self.response_format == "json_object_schema":
+            return {"type": "json_object", "schema": request.schema}
         return {
             "type": "json_schema",
             "json_schema": {"name": request.schema_name, "schema": request.schema, "strict": True},
@@ -194,6 +220,11 @@ class OpenAIBackend(LLMBackend):
             except oa.APIStatusError as exc:
                 status = exc.status_code
                 kind, msg = f"http_{status}", f"HTTP {status}: {exc.message}"
+                if status == 400:
+                    over = context_overflow(str(exc.message), getattr(exc, "code", None), request.purpose,
+                                            request.max_tokens, attempt + 1, time.perf_counter() - t0)
+                    if over is not None:
+                        raise over from None
                 if not (status in RETRY_STATUS or status >= 500):
                     errors.append(self._scrub(msg))
                     raise LLMCallError(
