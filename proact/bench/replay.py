@@ -243,7 +243,8 @@ class CassetteDir:
     request key includes both, so a strict replay must present the same ones.
     """
 
-    def __init__(self, root: Path | str, mode: str, inner: Any = None, token_unit: str | None = None) -> None:
+    def __init__(self, root: Path | str, mode: str, inner: Any = None, token_unit: str | None = None,
+                 about: dict[str, Any] | None = None) -> None:
         self.root = Path(root)
         self.mode = mode
         self.inner = inner
@@ -251,17 +252,20 @@ class CassetteDir:
         meta = self.root / "cassette.json"
         if inner is not None:
             self.model, self.base_url = inner.model, inner.base_url or "local"
+            # what else identifies the model (a local weights file's name and sha256)
+            self.about = dict(about or {})
             if mode == "record" or not meta.exists():
                 self.root.mkdir(parents=True, exist_ok=True)
                 meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url,
-                                            "token_unit": token_unit}, indent=1) + "\n")
+                                            "token_unit": token_unit, **self.about}, indent=1) + "\n")
         else:
             if not meta.exists():
                 raise CassetteMiss(f"{self.root}: no cassette.json here; record one first "
                                    "(llm=openai cassette=DIR cassette_mode=record)")
             m = json.loads(meta.read_text())
-            self.model, self.base_url = m["model"], m["base_url"]
-            self.token_unit = m.get("token_unit")  # None: a recording made before it was kept
+            self.model, self.base_url = m.pop("model"), m.pop("base_url")
+            self.token_unit = m.pop("token_unit", None)  # None: a recording made before it was kept
+            self.about = m
         self._open: dict[tuple[str, str], Any] = {}
 
     def backend(self, condition: str, case_id: str, repeat: int) -> Any:

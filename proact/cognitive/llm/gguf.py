@@ -110,10 +110,13 @@ class GGUFServer:
     """``llama_cpp.server`` serving one GGUF model on loopback, as a context manager.
 
     ``n_ctx`` is the context window in tokens (prompt + completion); ``n_threads`` the CPU
-    threads of one request (the server answers one request at a time).
+    threads of one request (the server answers one request at a time). One thread by default:
+    llama.cpp's OpenMP workers spin-wait at every barrier, and on the 2-core test machine under
+    load (load average 5-6) the same 404-token request took 14.5 s with two threads against
+    1.2 s with one (median of 3 after a warm-up call each).
     """
 
-    def __init__(self, model: ModelFile, log_path: Path, n_ctx: int = 4096, n_threads: int = 2,
+    def __init__(self, model: ModelFile, log_path: Path, n_ctx: int = 4096, n_threads: int = 1,
                  start_timeout_s: float = 120.0, stop_timeout_s: float = 10.0, port: int | None = None) -> None:
         if n_ctx < 256 or n_threads < 1:
             raise ConfigError(f"n_ctx must be >= 256 and n_threads >= 1, got {n_ctx}, {n_threads}")

@@ -6,6 +6,7 @@
   ``json_object_schema`` (``{"type": "json_object", "schema": ...}``, llama.cpp's Python server,
   which compiles the schema to a grammar), or ``json_object``/none for servers without it; the
   JSON is always re-validated in code because servers differ in enforcing ``minimum``/``maximum``.
+* ``content=text`` sends each message's text parts as one string, for text-only chat templates.
 * A 400 saying the prompt exceeds the context window is :class:`~.base.ContextOverflow`
   (the server's token counts), never retried.
 * Retries are done here, not by the SDK (``max_retries=0``), so that every failure mode -
@@ -94,9 +95,12 @@ class OpenAIBackend(LLMBackend):
         backoff_s: float = 0.5,
         backoff_max_s: float = 8.0,
         response_format: str = "json_schema",
+        content: str = "parts",
     ) -> None:
         if response_format not in FORMATS:
             raise ConfigError(f"llm.response_format must be one of {', '.join(FORMATS)}, got {response_format!r}")
+        if content not in ("parts", "text"):
+            raise ConfigError(f"llm.content must be parts or text, got {content!r}")
         if max_retries < 0 or timeout_s <= 0:
             raise ConfigError("llm.max_retries must be >= 0 and llm.timeout_s > 0")
         openai = require("openai", "the OpenAI-compatible LLM backend")
@@ -118,6 +122,7 @@ class OpenAIBackend(LLMBackend):
         self.backoff_s = backoff_s
         self.backoff_max_s = backoff_max_s
         self.response_format = response_format
+        self.content = content
         self._openai = openai
         self._httpx = require("httpx2", "the OpenAI-compatible LLM backend")
         self._client_args = dict(api_key=key, base_url=base_url, timeout=timeout_s, max_retries=0)
@@ -151,6 +156,26 @@ class OpenAIBackend(LLMBackend):
             "json_schema": {"name": request.schema_name, "schema": request.schema, "strict": True},
         }
 
+    def _messages(self, request: LLMRequest) -> list[dict[str, Any]]:
+        """The messages as sent: content-part lists joined into one string for ``content=text``.
+
+        Text-only chat templates (llama.cpp's jinja rendering of SmolLM2's, for one) concatenate
+        ``content`` as a string and fail on a parts list; an image cannot be joined, so it is a
+        ConfigError rather than a silently dropped frame.
+        """
+        if self.content == "parts":
+            return request.messages
+        out = []
+        for msg in request.messages:
+            parts = msg.get("content")
+            if isinstance(parts, list):
+                if any(p.get("type") != "text" for p in parts):
+                    raise ConfigError(f"{request.purpose or 'llm'} request carries images but llm.content=text "
+                                      "(a text-only model): use a vision model with llm.content=parts")
+                msg = {**msg, "content": "\n\n".join(p.get("text", "") for p in parts)}
+            out.append(msg)
+        return out
+
     @staticmethod
     def _content(http: Any) -> tuple[str | None, dict[str, Any]]:
         try:
@@ -171,7 +196,7 @@ class OpenAIBackend(LLMBackend):
         oa = self._openai
         kwargs: dict[str, Any] = {
             "model": self.model,
-            "messages": request.messages,
+            "messages": self._messages(request),
             "temperature": request.temperature,
             "max_tokens": request.max_tokens,
         }
