@@ -99,3 +99,39 @@ def test_a_server_that_dies_at_start_up_reports_its_log(tmp_path):
     with pytest.raises(Exception, match="exited at start-up") as err:
         server.start()
     assert str(tmp_path / "server.log") in str(err.value)
+
+
+def test_text_content_joins_parts_and_refuses_images(monkeypatch):
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    parts = [{"type": "text", "text": "first"}, {"type": "text", "text": "second"}]
+    req = LLMRequest(messages=[{"role": "system", "content": "sys"}, {"role": "user", "content": parts}])
+    with LLMTestServer() as srv:
+        backend = OpenAIBackend(model="m", base_url=srv.url, content="text", response_format="none")
+        asyncio.run(backend.complete(req))
+        sent = srv.requests[0]["body"]["messages"]
+        img = LLMRequest(messages=[{"role": "user", "content": parts + [
+            {"type": "image_url", "image_url": {"url": "data:image/jpeg;base64,AAAA"}}]}], purpose="encoder")
+        with pytest.raises(ConfigError, match="encoder request carries images but llm.content=text"):
+            asyncio.run(backend.complete(img))
+    assert sent == [{"role": "system", "content": "sys"}, {"role": "user", "content": "first\n\nsecond"}]
+    assert len(srv.requests) == 1  # the image request never left the client
+
+
+def test_schema_inside_json_object_format(monkeypatch):
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    schema = {"type": "object", "properties": {"a": {"type": "string"}}, "required": ["a"]}
+    with LLMTestServer(responder=lambda body: {"a": "x"}) as srv:
+        backend = OpenAIBackend(model="m", base_url=srv.url, response_format="json_object_schema")
+        out = asyncio.run(backend.complete(LLMRequest(messages=[{"role": "user", "content": "hi"}], schema=schema)))
+    assert srv.requests[0]["body"]["response_format"] == {"type": "json_object", "schema": schema}
+    assert out.parsed == {"a": "x"}
+
+
+@pytest.mark.skipif(not HAS_SERVER, reason="needs the local-llm extra (llama-cpp-python[server])")
+def test_every_planner_schema_compiles_to_a_grammar_and_a_bad_one_is_refused():
+    from proact.bench.local_llm import check_grammar, planner_schemas
+
+    for name, schema in planner_schemas().items():
+        check_grammar(schema, name)
+    with pytest.raises(ConfigError, match="bad schema cannot be compiled"):
+        check_grammar({"$ref": "https://example.invalid/schema.json"}, "bad")
