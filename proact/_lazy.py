@@ -26,6 +26,7 @@ EXTRA_OF: dict[str, str] = {
     "daqp": "robot",
     "mujoco_menagerie": "robot",
     "openai": "bench",
+    "tenacity": "bench",
     "pydantic": "bench",
     "bert_score": "eval",
     "openpyxl": "eval",

@@ -102,23 +102,33 @@ class LocalBackend(LLMBackend):
         return self._tok.decode(new, skip_special_tokens=True), int(enc["input_ids"].shape[1]), int(new.shape[0])
 
     async def complete(self, request: LLMRequest) -> LLMResponse:
+        tenacity = require("tenacity", "the local LLM backend")
         t0 = time.perf_counter()
         await asyncio.to_thread(self._load)
         prompt = self._prompt(request)
         errors: list[str] = []
-        kind = "unknown"
-        for attempt in range(self.max_retries + 1):
-            temp = request.temperature if attempt == 0 else max(request.temperature, self.retry_temperature)
-            text, p_tok, c_tok = await asyncio.to_thread(self._generate, prompt, request, temp)
-            try:
-                parsed = extract_json(text)
-                value = validate_output(request, parsed)
-            except OutputInvalid as exc:
-                kind = exc.kind
-                errors.append(str(exc))
-                continue
-            return LLMResponse(parsed, text, p_tok, c_tok, time.perf_counter() - t0, attempt + 1, self.model, value=value)
-        raise LLMCallError(
-            f"{request.purpose or 'llm'} local call failed after {self.max_retries + 1} attempts: {errors[-1]}",
-            kind, self.max_retries + 1, time.perf_counter() - t0, errors,
-        )
+        total = self.max_retries + 1
+        try:
+            # a malformed or invalid output is tried again at once (no backoff: nothing to wait for)
+            async for attempt in tenacity.AsyncRetrying(stop=tenacity.stop_after_attempt(total), reraise=True,
+                                                        retry=tenacity.retry_if_exception_type(OutputInvalid)):
+                with attempt:
+                    n = attempt.retry_state.attempt_number
+                    return await self._attempt(prompt, request, n, errors, t0)
+        except OutputInvalid as last:
+            raise LLMCallError(
+                f"{request.purpose or 'llm'} local call failed after {total} attempts: {errors[-1]}",
+                last.kind, total, time.perf_counter() - t0, errors,
+            ) from None
+        raise AssertionError("unreachable: tenacity either returned an attempt's result or raised")
+
+    async def _attempt(self, prompt: str, request: LLMRequest, n: int, errors: list[str], t0: float) -> LLMResponse:
+        temp = request.temperature if n == 1 else max(request.temperature, self.retry_temperature)
+        text, p_tok, c_tok = await asyncio.to_thread(self._generate, prompt, request, temp)
+        try:
+            parsed = extract_json(text)
+            value = validate_output(request, parsed)
+        except OutputInvalid as exc:
+            errors.append(str(exc))
+            raise
+        return LLMResponse(parsed, text, p_tok, c_tok, time.perf_counter() - t0, n, self.model, value=value)

@@ -9,7 +9,8 @@
 * ``content=text`` sends each message's text parts as one string, for text-only chat templates.
 * A 400 saying the prompt exceeds the context window is :class:`~.base.ContextOverflow`
   (the server's token counts), never retried.
-* Retries are done here, not by the SDK (``max_retries=0``), so that every failure mode -
+* Requests go through the SDK's typed ``chat.completions.create``. Retries are done here with
+  tenacity, not by the SDK (``max_retries=0``), so that every failure mode -
   timeout, connection error, 408/409/429/5xx, empty content, malformed JSON, invalid
   output - is retried the same way, counted, and bounded: exponential backoff
   ``backoff_s * 2**i`` capped at ``backoff_max_s``, or the server's Retry-After if it gives one
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import asyncio
 import email.utils
-import json
 import logging
 import os
 import re
@@ -65,6 +65,14 @@ def context_overflow(message: str, code: str | None, purpose: str, max_tokens: i
     used = next((int(g) for g in prompt.groups() if g), None) if prompt else None
     return ContextOverflow(purpose, used, max_tokens, int(limit.group(1)) if limit else None,
                            attempts, latency_s, message)
+
+
+class _Retry(Exception):
+    """A failed attempt worth another try: its kind and the server's Retry-After, if any."""
+
+    def __init__(self, kind: str, retry_after: float | None = None) -> None:
+        super().__init__(kind)
+        self.kind, self.retry_after = kind, retry_after
 
 
 def parse_retry_after(value: str | None) -> float | None:
@@ -124,7 +132,6 @@ class OpenAIBackend(LLMBackend):
         self.response_format = response_format
         self.content = content
         self._openai = openai
-        self._httpx = require("httpx2", "the OpenAI-compatible LLM backend")
         self._client_args = dict(api_key=key, base_url=base_url, timeout=timeout_s, max_retries=0)
         self._client = openai.AsyncOpenAI(**self._client_args)
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -177,29 +184,40 @@ class OpenAIBackend(LLMBackend):
         return out
 
     @staticmethod
-    def _content(http: Any) -> tuple[str | None, dict[str, Any]]:
+    def _content(completion: Any) -> tuple[str | None, Any]:
+        """The first choice's text and the usage of a typed ``ChatCompletion``."""
         try:
-            data = http.json()
-            choices = data.get("choices") or []
-            text = choices[0]["message"].get("content") if choices else None
-            usage = data.get("usage") or {}
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            text = completion.choices[0].message.content if completion.choices else None
+        except (AttributeError, IndexError, TypeError) as exc:
+            # the SDK builds a response without validating it: a body that is no chat
+            # completion arrives as an object without these attributes
             raise OutputInvalid("malformed_response", f"response is not a chat completion: {exc}") from exc
-        return text, usage
+        return text, getattr(completion, "usage", None)
 
-    def _delay(self, attempt: int, retry_after: float | None) -> float:
+    def _wait(self, state: Any) -> float:
+        """Seconds before the next attempt: the server's Retry-After if it gave one, else
+        ``backoff_s * 2**i``; both capped at ``backoff_max_s``."""
+        exc = state.outcome.exception() if state.outcome else None
+        retry_after = getattr(exc, "retry_after", None)
         if retry_after is not None:
             return min(retry_after, self.backoff_max_s)
-        return min(self.backoff_s * (2**attempt), self.backoff_max_s)
+        return min(self.backoff_s * (2 ** (state.attempt_number - 1)), self.backoff_max_s)
 
-    async def complete(self, request: LLMRequest) -> LLMResponse:
-        oa = self._openai
-        kwargs: dict[str, Any] = {
-            "model": self.model,
-            "messages": self._messages(request),
-            "temperature": request.temperature,
-            "max_tokens": request.max_tokens,
-        }
+    def _retrying(self, purpose: str) -> Any:
+        tenacity = require("tenacity", "the OpenAI-compatible LLM backend")
+        total = self.max_retries + 1
+
+        def before_sleep(state: Any) -> None:
+            log.warning("%s call attempt %d/%d failed (%s); retrying in %.2f s", purpose, state.attempt_number,
+                        total, state.outcome.exception().kind, state.next_action.sleep)
+
+        return tenacity.AsyncRetrying(stop=tenacity.stop_after_attempt(total), wait=self._wait,
+                                      retry=tenacity.retry_if_exception_type(_Retry), before_sleep=before_sleep,
+                                      reraise=True)
+
+    def _kwargs(self, request: LLMRequest) -> dict[str, Any]:
+        kwargs: dict[str, Any] = {"model": self.model, "messages": self._messages(request),
+                                  "temperature": request.temperature, "max_tokens": request.max_tokens}
         if request.top_p is not None:
             kwargs["top_p"] = request.top_p
         if request.seed is not None:
@@ -207,74 +225,66 @@ class OpenAIBackend(LLMBackend):
         fmt = self._format(request)
         if fmt is not None:
             kwargs["response_format"] = fmt
+        return kwargs
 
-        errors: list[str] = []
-        kind = "unknown"
-        t0 = time.perf_counter()
-        total_attempts = self.max_retries + 1
-        client = self._client_for_loop()
-        # serialised once for all attempts; the SDK's own body encoding costs ~2 ms more per call
-        payload = json.dumps(kwargs, separators=(",", ":")).encode()
-        for attempt in range(total_attempts):
-            retry_after: float | None = None
-            try:
-                # the SDK's documented raw ``post``: same auth, timeouts and status errors as
-                # ``chat.completions.create`` without its recursive TypedDict transform of the
-                # messages and schema (measured: ~6 ms of CPU per call on this 2-core machine)
-                http = await client.post("/chat/completions", cast_to=self._httpx.Response, content=payload,
-                                         options={"headers": {"Content-Type": "application/json"}})
-                text, usage = self._content(http)
-                parsed = extract_json(text or "")
-                value = validate_output(request, parsed)
-                return LLMResponse(
-                    parsed=parsed,
-                    raw_text=text or "",
-                    prompt_tokens=int(usage.get("prompt_tokens") or 0),
-                    completion_tokens=int(usage.get("completion_tokens") or 0),
-                    latency_s=time.perf_counter() - t0,
-                    attempts=attempt + 1,
-                    model=self.model,
-                    value=value,
-                )
-            except OutputInvalid as exc:
-                kind, msg = exc.kind, str(exc)
-            except oa.APITimeoutError:
-                kind, msg = "timeout", f"no answer within {self.timeout_s:g} s"
-            except oa.APIConnectionError as exc:
-                kind, msg = "connection", f"connection error: {exc}"
-            except oa.APIStatusError as exc:
-                status = exc.status_code
-                kind, msg = f"http_{status}", f"HTTP {status}: {exc.message}"
-                if status == 400:
-                    over = context_overflow(str(exc.message), getattr(exc, "code", None), request.purpose,
-                                            request.max_tokens, attempt + 1, time.perf_counter() - t0)
-                    if over is not None:
-                        raise over from None
-                if not (status in RETRY_STATUS or status >= 500):
-                    errors.append(self._scrub(msg))
-                    raise LLMCallError(
-                        self._scrub(f"{request.purpose or 'llm'} call rejected ({msg}); not retried"),
-                        kind,
-                        attempt + 1,
-                        time.perf_counter() - t0,
-                        errors,
-                    ) from None
-                retry_after = parse_retry_after(exc.response.headers.get("retry-after"))
+    async def _attempt(self, client: Any, kwargs: dict[str, Any], request: LLMRequest, attempt: int,
+                       errors: list[str], t0: float) -> LLMResponse:
+        """One call. A retryable failure is :class:`_Retry` (its message kept in ``errors``)."""
+        oa = self._openai
+        try:
+            completion = await client.chat.completions.create(**kwargs)
+            text, usage = self._content(completion)
+            parsed = extract_json(text or "")
+            value = validate_output(request, parsed)
+        except OutputInvalid as exc:
+            raise self._retry(errors, exc.kind, str(exc)) from None
+        except oa.APITimeoutError:
+            raise self._retry(errors, "timeout", f"no answer within {self.timeout_s:g} s") from None
+        except oa.APIConnectionError as exc:
+            raise self._retry(errors, "connection", f"connection error: {exc}") from None
+        except oa.APIStatusError as exc:
+            raise self._status_failure(exc, request, attempt, errors, t0) from None
+        return LLMResponse(parsed=parsed, raw_text=text or "",
+                           prompt_tokens=int(getattr(usage, "prompt_tokens", 0) or 0),
+                           completion_tokens=int(getattr(usage, "completion_tokens", 0) or 0),
+                           latency_s=time.perf_counter() - t0, attempts=attempt, model=self.model, value=value)
+
+    def _retry(self, errors: list[str], kind: str, msg: str, retry_after: float | None = None) -> _Retry:
+        errors.append(self._scrub(msg))
+        return _Retry(kind, retry_after)
+
+    def _status_failure(self, exc: Any, request: LLMRequest, attempt: int, errors: list[str],
+                        t0: float) -> Exception:
+        """An HTTP error status as the exception to raise: overflow, rejected for good, or retryable."""
+        status = exc.status_code
+        msg = f"HTTP {status}: {exc.message}"
+        if status == 400:
+            over = context_overflow(str(exc.message), getattr(exc, "code", None), request.purpose,
+                                    request.max_tokens, attempt, time.perf_counter() - t0)
+            if over is not None:
+                return over
+        if not (status in RETRY_STATUS or status >= 500):
             errors.append(self._scrub(msg))
-            if attempt + 1 < total_attempts:
-                delay = self._delay(attempt, retry_after)
-                log.warning(
-                    "%s call attempt %d/%d failed (%s); retrying in %.2f s",
-                    request.purpose or "llm", attempt + 1, total_attempts, kind, delay,
-                )
-                await asyncio.sleep(delay)
-        raise LLMCallError(
-            self._scrub(f"{request.purpose or 'llm'} call failed after {total_attempts} attempts: {errors[-1]}"),
-            kind,
-            total_attempts,
-            time.perf_counter() - t0,
-            errors,
-        )
+            return LLMCallError(self._scrub(f"{request.purpose or 'llm'} call rejected ({msg}); not retried"),
+                                f"http_{status}", attempt, time.perf_counter() - t0, errors)
+        return self._retry(errors, f"http_{status}", msg, parse_retry_after(exc.response.headers.get("retry-after")))
+
+    async def complete(self, request: LLMRequest) -> LLMResponse:
+        errors: list[str] = []
+        t0 = time.perf_counter()
+        client = self._client_for_loop()
+        kwargs = self._kwargs(request)
+        purpose = request.purpose or "llm"
+        try:
+            async for attempt in self._retrying(purpose):
+                with attempt:
+                    return await self._attempt(client, kwargs, request, attempt.retry_state.attempt_number,
+                                               errors, t0)
+        except _Retry as last:
+            total = self.max_retries + 1
+            raise LLMCallError(self._scrub(f"{purpose} call failed after {total} attempts: {errors[-1]}"),
+                               last.kind, total, time.perf_counter() - t0, errors) from None
+        raise AssertionError("unreachable: tenacity either returned an attempt's result or raised")
 
     async def aclose(self) -> None:
         if self._loop is None or self._loop is asyncio.get_running_loop():
