@@ -248,3 +248,18 @@ def test_short_placeholder_key_does_not_mangle_cassette(monkeypatch, tmp_path):
         first = run(cas.complete(plan_request()))
     again = run(Cassette(tmp_path / "c.json", "strict", model="loop-model", base_url=cas.base_url).complete(plan_request()))
     assert again.raw_text == first.raw_text and "[REDACTED]" not in (tmp_path / "c.json").read_text()
+
+
+def test_a_call_the_guard_cancelled_is_recorded_and_replays_as_the_same_timeout(key, tmp_path):
+    """A slow real server, the Cognitive System's guard (asyncio.wait_for) cancelling the call:
+    the recording keeps it, and a strict replay fails the same way instead of missing it."""
+    path = tmp_path / "c.json"
+    with LLMTestServer(latency=1.0) as srv:
+        cas = Cassette(path, "record", inner=backend(srv))
+        with pytest.raises(TimeoutError):
+            run(asyncio.wait_for(cas.complete(plan_request("slow")), 0.2))
+    (entry,) = cas.entries.values()
+    assert entry["kind"] == "cancelled" and 0.15 < entry["latency_s"] < 1.0
+    rep = Cassette(path, "strict", model=cas.model, base_url=cas.base_url)
+    with pytest.raises(TimeoutError, match="guard cancelled"):
+        run(rep.complete(plan_request("slow")))

@@ -13,7 +13,9 @@ Modes:
 * ``strict``: answer from the cassette only; a miss raises ``CassetteMiss`` (CI, offline).
 
 Stored per entry: raw response text, parsed JSON, usage, latency, attempts, or the failure
-(kind, message, attempts, latency) so that a recorded system-failure cycle replays as one.
+(kind, message, attempts, latency) so that a recorded system-failure cycle replays as one; a
+call the caller's guard cancelled (``asyncio.wait_for`` timing out) is stored as ``cancelled``
+and replays as a ``TimeoutError``, which the Cognitive System counts as the same guard timeout.
 Never stored: HTTP headers. Every occurrence of a secret (the inner backend's key and the
 values of ``secret_envs``, if at least 8 characters long) in a stored string is replaced
 by ``[REDACTED]``, and the written file is scrubbed once more as text.
@@ -21,9 +23,11 @@ by ``[REDACTED]``, and the written file is scrubbed once more as text.
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import threading
+import time
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -135,8 +139,14 @@ class Cassette(LLMBackend):
                 f"(repeat {self.repeat}); re-record with cassette mode 'record'"
             )
         self.misses += 1
+        t0 = time.perf_counter()
         try:
             resp = await self.inner.complete(request)
+        except asyncio.CancelledError:
+            # the caller's guard (asyncio.wait_for) gave up on the call: recorded, so that the
+            # replay fails the cycle the same way instead of missing the entry
+            self._store(key, request, {"kind": "cancelled", "latency_s": time.perf_counter() - t0})
+            raise
         except LLMCallError as exc:
             self._store(key, request, {"kind": "error", "error_kind": exc.kind, "message": self._redact(str(exc)),
                                        "attempts": exc.attempts, "latency_s": exc.latency_s, "errors": [self._redact(e) for e in exc.errors]})
@@ -156,6 +166,8 @@ class Cassette(LLMBackend):
             self.save()
 
     def _from_entry(self, entry: dict[str, Any], request: LLMRequest, key: str) -> LLMResponse:
+        if entry.get("kind") == "cancelled":
+            raise TimeoutError(f"recorded: the caller's guard cancelled this call after {entry['latency_s']:.1f} s")
         if entry.get("kind") == "error":
             raise LLMCallError(entry["message"], entry["error_kind"], entry["attempts"], entry["latency_s"], entry.get("errors"))
         try:
