@@ -10,6 +10,10 @@ from __future__ import annotations
 import asyncio
 import hashlib
 import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -135,3 +139,54 @@ def test_every_planner_schema_compiles_to_a_grammar_and_a_bad_one_is_refused():
         check_grammar(schema, name)
     with pytest.raises(ConfigError, match="bad schema cannot be compiled"):
         check_grammar({"$ref": "https://example.invalid/schema.json"}, "bad")
+
+
+# --------------------------------------------------------------------- the real model's answers
+CASSETTE = Path(__file__).parent / "data" / "cassettes" / "smollm2_proactbench_v1"
+SLICE = ["cases=trip_hazard_cable",
+         "conditions=full,no_motivation,no_encoder,direct_llm,direct_llm_rubric", "repeats=1", "clock=turns"]
+
+
+def _bench(args: list[str], out: Path) -> dict:
+    cmd = [sys.executable, "-m", "proact.bench", "proactbench", "suite=proactbench_v1", f"out={out}",
+           "plots=false", *args]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1500, cwd=Path(__file__).parents[1])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads((out / "results.json").read_text())
+
+
+def _headers(out: Path) -> list[dict]:
+    return [json.loads(p.read_text().splitlines()[0]) for p in sorted((out / "logs").glob("*.jsonl"))]
+
+
+def test_the_recorded_real_model_replays_strictly_offline(tmp_path):
+    """SmolLM2-135M's own answers (recorded through llama.cpp's server, tests/data/cassettes/
+    README.md) replay with no server and no extra: every decision and figure as recorded."""
+    recorded = json.loads((CASSETTE / "recorded_results.json").read_text())
+    res = _bench(["llm=replay", f"cassette={CASSETTE}", *SLICE], tmp_path)
+    for cond, want in recorded["conditions"].items():
+        got = res["conditions"][cond]
+        for key in ("precision", "recall", "right_behaviour_rate", "decision_failure_rate", "wrong_reason_hits",
+                    "system_failure_rate", "failed_cycles"):
+            assert got[key] == want[key], (cond, key)
+        assert got["tokens_per_cycle"]["mean"] == want["tokens_per_cycle"]["mean"] > 0
+    for head in _headers(tmp_path):
+        backend = head["backend"]
+        assert backend["model_file"] == "SmolLM2-135M-Instruct.Q4_1.gguf"
+        assert backend["model_sha256"] == recorded["model_sha256"] and backend["token_unit"] == "tokens"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not (HAS_SERVER and HAS_MODEL), reason="needs the local-llm extra (make local-llm)")
+def test_a_short_live_session_against_the_real_server(tmp_path):
+    res = _bench(["llm=local_gguf", "cases=trip_hazard_cable", "conditions=direct_llm", "repeats=1",
+                  "clock=turns", "timeout_s=120"], tmp_path)
+    m = res["conditions"]["direct_llm"]
+    (head,) = _headers(tmp_path)
+    assert head["backend"]["model_sha256"] == model_file().sha256
+    cycles = [json.loads(line) for line in (tmp_path / "logs" / "direct_llm.jsonl").read_text().splitlines()[1:]]
+    answered = [c for c in cycles if c.get("type") == "cycle" and not c.get("failure")]
+    # the server's usage, not a word count: a real prompt is hundreds of tokens
+    assert answered and all(c["tokens"]["prompt"] > 100 for c in answered)
+    assert 0.0 <= m["decision_failure_rate"] <= 1.0
+    assert not (tmp_path / "llm_server.log").read_text().count("Traceback")

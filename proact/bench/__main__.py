@@ -148,7 +148,8 @@ def build_backends(args: dict[str, Any], conditions: list[str],
             **(served[1] if served else {})}
     if cassette:
         mode = args["cassette_mode"]
-        cdir = CassetteDir(cassette, mode=mode, inner=inner, token_unit=unit, about=served[1] if served else None)
+        cdir = CassetteDir(cassette, mode=mode, inner=inner, token_unit=unit, about=served[1] if served else None,
+                           endpoint=served[1]["endpoint"] if served else None)
         desc["cassette_mode"] = mode
         return only_models(cdir.backend), desc, cdir
     return only_models(lambda c, i, r: inner), desc, None

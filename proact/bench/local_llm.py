@@ -17,6 +17,9 @@ the same backend code, retries, cassettes, scoring and logs.
   (``concurrency`` is forced to 1): otherwise queued requests would time out and the
   per-cycle latency would be queueing, not the model.
 * The log header's ``backend`` names the weights file, its size and sha256, and ``n_ctx``.
+* A cassette recorded against it is keyed by ``local_gguf:sha256:<weights>`` instead of the
+  server's URL, whose port is new every run: a later ``cassette_mode=replay`` run (or a strict
+  replay) finds the same entries.
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ def local_gguf(args: dict[str, Any], out: Path) -> Iterator[tuple[dict[str, Any]
         cfg = {"kind": "openai", "model": server.alias, "base_url": server.base_url,
                "timeout_s": float(args["timeout_s"]), "response_format": "json_object_schema",
                "content": "text"}
+        # the cassette key names the weights, not the port this run happened to get
         header = {**model.describe(), "server": "llama_cpp.server", "n_ctx": server.n_ctx,
-                  "llm_threads": server.n_threads}
+                  "llm_threads": server.n_threads, "endpoint": f"{KIND}:sha256:{model.sha256}"}
         yield cfg, header

@@ -244,14 +244,15 @@ class CassetteDir:
     """
 
     def __init__(self, root: Path | str, mode: str, inner: Any = None, token_unit: str | None = None,
-                 about: dict[str, Any] | None = None) -> None:
+                 about: dict[str, Any] | None = None, endpoint: str | None = None) -> None:
         self.root = Path(root)
         self.mode = mode
         self.inner = inner
         self.token_unit = token_unit  # what the recorded usage counts ("tokens" / "words")
         meta = self.root / "cassette.json"
         if inner is not None:
-            self.model, self.base_url = inner.model, inner.base_url or "local"
+            # ``endpoint`` names a server this process started at a random port by what it serves
+            self.model, self.base_url = inner.model, endpoint or inner.base_url or "local"
             # what else identifies the model (a local weights file's name and sha256)
             self.about = dict(about or {})
             if mode == "record" or not meta.exists():
