@@ -26,6 +26,7 @@ EXTRA_OF: dict[str, str] = {
     "daqp": "robot",
     "mujoco_menagerie": "robot",
     "openai": "bench",
+    "tenacity": "bench",
     "pydantic": "bench",
     "bert_score": "eval",
     "openpyxl": "eval",
@@ -35,6 +36,10 @@ EXTRA_OF: dict[str, str] = {
     "fastapi": "live",
     "uvicorn": "live",
     "websockets": "live",
+    "llama_cpp": "local-llm",
+    "sse_starlette": "local-llm",
+    "starlette_context": "local-llm",
+    "pydantic_settings": "local-llm",
 }
 
 
