@@ -259,7 +259,7 @@ def test_model_official_trains_exports_and_reloads_like_the_other_backbones(tmp_
     m = load_model(tmp_path / "run" / "model.pt", expect_stage="backbone")
     assert isinstance(m.net, OfficialFlowNet) and m.net.cfg.width == 32 and m.net.state == 1
     x = torch.randn(1, 10, m.net.cfg.motion_dim)
-    audio = torch.randn(1, 10, 2 * m.net.cfg.audio_dim)
+    audio = torch.randn(1, 10, 2 * m.net.cfg.stream_dim)
     with torch.no_grad():  # proact's convention: flow time 0.5 is the release's step round(0.5 * 999) = 500
         same = m.net(x, torch.tensor([0.5]), audio)
         release = OfficialGestureNet.forward(m.net, x, torch.tensor([500]), audio, torch.tensor([1]))
@@ -269,7 +269,7 @@ def test_model_official_trains_exports_and_reloads_like_the_other_backbones(tmp_
 def _tiny_flow_net():
     from proact.motion.official import build_official_net
 
-    cfg = OfficialConfig(width=16, motion_dim=5, time_dim=8, window=24, depth=1, audio_dim=181, heads=2)
+    cfg = OfficialConfig(width=16, motion_dim=5, time_dim=8, max_len=24, depth=1, stream_dim=181, heads=2)
     torch.manual_seed(0)
     net = build_official_net(cfg.to_dict(), flow=True, state=1).eval()
     with torch.no_grad():

@@ -15,9 +15,9 @@ net:
     width: 512
     motion_dim: ${data_info:motion_dim}
     time_dim: 1280
-    window: 150
+    max_len: 150             # the release's window (window_size_max_len), not the streaming window
     depth: 6
-    audio_dim: ${core:FEATURES_PER_STREAM}   # one speaker; the network reads agent || user
+    stream_dim: ${core:FEATURES_PER_STREAM}  # one speaker; the network reads agent || user (AUDIO_DIM)
     heads: 8
     mlp_ratio: 4.0
     conv_kernel: 3

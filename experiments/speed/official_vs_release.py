@@ -31,7 +31,7 @@ def main(repeats: int = 2, out: str | None = None) -> dict:
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
-    cfg = OfficialConfig(width=512, motion_dim=31, time_dim=1280, window=150, depth=6, audio_dim=181, heads=8)
+    cfg = OfficialConfig(width=512, motion_dim=31, time_dim=1280, max_len=150, depth=6, stream_dim=181, heads=8)
     net = build_official_net(cfg.to_dict(), flow=True, state=1).eval()
     with torch.no_grad():  # random weights with the zero-initialised paths non-zero
         for p in net.parameters():

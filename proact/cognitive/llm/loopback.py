@@ -254,6 +254,17 @@ class LLMTestServer:
         except (BrokenPipeError, ConnectionResetError, OSError):
             pass  # the client gave up (timeout test): nothing to answer
 
+    def _context_refusal(self, body: dict[str, Any]) -> dict[str, Any] | None:
+        """llama.cpp's 400 body when the prompt plus ``max_tokens`` exceed ``n_ctx``, else None."""
+        if self.n_ctx is None:
+            return None
+        used, budget = self.count_prompt_tokens(body), int(body.get("max_tokens") or 0)
+        if used + budget <= self.n_ctx:
+            return None
+        msg = (f"This model's maximum context length is {self.n_ctx} tokens. However, you requested "
+               f"{used + budget} tokens ({used} in the messages, {budget} in the completion).")
+        return {"error": {"message": msg, "type": "invalid_request_error", "code": "context_length_exceeded"}}
+
     def _handle(self, h: BaseHTTPRequestHandler) -> None:
         length = int(h.headers.get("Content-Length", "0"))
         raw = h.rfile.read(length)
@@ -268,14 +279,10 @@ class LLMTestServer:
         name = self.schema_name(body)
         with self._lock:
             self.requests.append({"body": body, "headers": dict(h.headers.items()), "t": time.monotonic()})
-        if self.n_ctx is not None:
-            used, budget = self.count_prompt_tokens(body), int(body.get("max_tokens") or 0)
-            if used + budget > self.n_ctx:
-                msg = (f"This model's maximum context length is {self.n_ctx} tokens. However, you requested "
-                       f"{used + budget} tokens ({used} in the messages, {budget} in the completion).")
-                self._send(h, 400, {"error": {"message": msg, "type": "invalid_request_error",
-                                              "code": "context_length_exceeded"}})
-                return
+        refusal = self._context_refusal(body)
+        if refusal is not None:
+            self._send(h, 400, refusal)
+            return
         failure = self._take_failure(name)
         mode = failure[0] if failure else "ok"
         with self._lock:

@@ -83,7 +83,7 @@ def release_stats(path: str | Path | None, cfg: OfficialConfig) -> dict[str, Any
     with np.load(p) as z:
         got = {k: np.asarray(z[k], dtype=np.float32).reshape(-1) for k in z.files}
     want = {"motion_mean": cfg.motion_dim, "motion_std": cfg.motion_dim,
-            "audio_mean": cfg.audio_dim, "audio_std": cfg.audio_dim}
+            "audio_mean": cfg.stream_dim, "audio_std": cfg.stream_dim}
     out = {}
     for key, n in want.items():
         if key not in got:

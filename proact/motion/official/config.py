@@ -2,7 +2,7 @@
 6b3affcc), as a plain dataclass read from their ``model:`` / ``controlnet:`` YAML sections.
 
 Their names -> ours: ``latent_dim`` width, ``time_emb_dim`` time_dim, ``window_size_max_len``
-window, ``block_depth`` depth, ``mfcc_dim`` audio_dim (one speaker), ``num_att_heads`` heads,
+max_len, ``block_depth`` depth, ``mfcc_dim`` stream_dim (one speaker), ``num_att_heads`` heads,
 ``conv_kernel_size`` conv_kernel, ``encoder_kernel_size`` encoder_kernel,
 ``causal_mask_diagonal`` causal_diagonal, ``mask_sel`` mask; the ControlNet section's
 ``clip_dim``, ``text_latent_dim``, ``text_encoder_layers``, ``text_length``, ``max_time_len``.
@@ -25,7 +25,7 @@ RELEASE_TEXT_FF_MULT = 2.0
 
 _RENAMES = {
     "latent_dim": "width", "motion_dim": "motion_dim", "time_emb_dim": "time_dim",
-    "window_size_max_len": "window", "block_depth": "depth", "mfcc_dim": "audio_dim",
+    "window_size_max_len": "max_len", "block_depth": "depth", "mfcc_dim": "stream_dim",
     "num_att_heads": "heads", "mlp_ratio": "mlp_ratio", "conv_kernel_size": "conv_kernel",
     "encoder_kernel_size": "encoder_kernel", "causal_mask_diagonal": "causal_diagonal",
     "mask_sel": "mask",
@@ -47,9 +47,9 @@ class OfficialConfig:
     width: int
     motion_dim: int
     time_dim: int
-    window: int
+    max_len: int
     depth: int
-    audio_dim: int
+    stream_dim: int
     heads: int
     mlp_ratio: float = 4.0
     conv_kernel: int = 3
@@ -79,7 +79,7 @@ class OfficialConfig:
         if self.controlnet and self.text_width != self.width:
             raise ConfigError(f"OfficialConfig: text_width {self.text_width} must equal width {self.width} "
                               "(the text context is added to the conditioning)")
-        for name in ("width", "motion_dim", "time_dim", "window", "depth", "audio_dim", "heads"):
+        for name in ("width", "motion_dim", "time_dim", "max_len", "depth", "stream_dim", "heads"):
             if int(getattr(self, name)) <= 0:
                 raise ConfigError(f"OfficialConfig: {name} must be positive, got {getattr(self, name)}")
 

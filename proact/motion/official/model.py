@@ -32,7 +32,7 @@ from proact.motion.official.layers import ConformerBlock, FinalLayer, TextTimeEn
 def _blocks(cfg: OfficialConfig) -> nn.ModuleList:
     diag = cfg.causal_diagonal if cfg.mask == "causalMask" else None
     return nn.ModuleList(
-        ConformerBlock(cfg.width, cfg.heads, cfg.window, cfg.mlp_ratio, cfg.conv_kernel, diag)
+        ConformerBlock(cfg.width, cfg.heads, cfg.max_len, cfg.mlp_ratio, cfg.conv_kernel, diag)
         for _ in range(cfg.depth)
     )
 
@@ -47,10 +47,10 @@ class _ReleaseAudioNet(nn.Module):
         self.cfg = cfg
         W = cfg.width
         self.time_embed = TimeEmbedding(cfg.time_dim, W)
-        self.audio_in = nn.Linear(cfg.audio_dim, W)
+        self.audio_in = nn.Linear(cfg.stream_dim, W)
         self.user_start = nn.Parameter(torch.zeros(1, 1, W))
-        self.null_agent = nn.Parameter(torch.zeros(1, cfg.window, W))
-        self.null_user = nn.Parameter(torch.zeros(1, cfg.window, W))
+        self.null_agent = nn.Parameter(torch.zeros(1, cfg.max_len, W))
+        self.null_user = nn.Parameter(torch.zeros(1, cfg.max_len, W))
         self.state_embed = nn.Parameter(torch.zeros(3, W))
         self.motion_in = nn.Conv1d(cfg.motion_dim, W, 3, padding=1, padding_mode="replicate")
         self.blocks = _blocks(cfg)
@@ -60,11 +60,11 @@ class _ReleaseAudioNet(nn.Module):
         cfg = self.cfg
         if x.dim() != 3 or x.shape[-1] != cfg.motion_dim:
             raise ConfigError(f"official model: x must be (B, T, {cfg.motion_dim}), got {tuple(x.shape)}")
-        if audio.shape[:2] != x.shape[:2] or audio.shape[-1] != 2 * cfg.audio_dim:
-            raise ConfigError(f"official model: audio must be (B, T, {2 * cfg.audio_dim}) for x "
+        if audio.shape[:2] != x.shape[:2] or audio.shape[-1] != 2 * cfg.stream_dim:
+            raise ConfigError(f"official model: audio must be (B, T, {2 * cfg.stream_dim}) for x "
                               f"{tuple(x.shape)}, got {tuple(audio.shape)}")
-        if x.shape[1] > cfg.window:
-            raise ConfigError(f"official model: {x.shape[1]} frames exceed the window of {cfg.window}")
+        if x.shape[1] > cfg.max_len:
+            raise ConfigError(f"official model: {x.shape[1]} frames exceed the window of {cfg.max_len}")
         if state.dtype.is_floating_point or (state.numel() and (state.min() < 0 or state.max() > 2)):
             raise ConfigError("official model: state must be integers in {0, 1, 2}")
 
@@ -79,8 +79,8 @@ class _ReleaseAudioNet(nn.Module):
             a = self.audio_in(agent)
             u = torch.cat([self.user_start.expand(B, 1, -1), self.audio_in(user)[:, :-1]], dim=1)
         else:
-            if T != self.cfg.window:  # the learned nulls are whole windows
-                raise ConfigError(f"official model: guidance needs {self.cfg.window}-frame windows, got {T}")
+            if T != self.cfg.max_len:  # the learned nulls are whole windows
+                raise ConfigError(f"official model: guidance needs {self.cfg.max_len}-frame windows, got {T}")
             a, u = self.null_agent, self.null_user
         return e + a, e + u, e
 
@@ -175,7 +175,7 @@ class OfficialFlowNet(_ReleaseAudioNet):
 
     @property
     def stream_cfg(self) -> StreamDims:
-        return StreamDims(self.cfg.window, self.cfg.motion_dim, 2 * self.cfg.audio_dim)
+        return StreamDims(self.cfg.max_len, self.cfg.motion_dim, 2 * self.cfg.stream_dim)
 
     def velocity_fn(self, audio: Tensor):
         """v(x, t, prefix_len=None) on this chunk's audio, what proact's samplers call."""
