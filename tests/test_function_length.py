@@ -14,7 +14,7 @@ MAX_LINES = 80
 ROOT = Path(__file__).resolve().parents[1] / "proact"
 #: long functions in files another change owns (issue 25's split left proact/eval/speed_*.py to
 #: its owner); an entry that is no longer long fails the test, so the list can only shrink
-NOT_YET_SPLIT = {"proact/eval/speed_retarget.py:run"}
+NOT_YET_SPLIT: set[str] = set()
 
 
 def long_functions(source: str, name: str, limit: int = MAX_LINES) -> list[str]:

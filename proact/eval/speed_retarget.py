@@ -128,71 +128,77 @@ def _run_bvh(cfg: dict[str, Any], timer: Any, names: list[str]) -> list[dict[str
     return rows
 
 
-def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
-    names = [cfg["configs"]] if isinstance(cfg["configs"], str) else list(cfg["configs"])
-    if cfg.get("bvh"):
-        unknown = [n for n in names if n not in CONFIGS]
-        if unknown:
-            raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
-        rows: list[dict[str, Any]] = _run_bvh(cfg, timer, names)
-        by = {r["config"]: r for r in rows}
-        target = float(cfg["target_fps"] or 1000.0)
-        summary: dict[str, Any] = {"target_fps": target}
-        if "full" in by:
-            summary |= {"full_median_fps_cpu": by["full"]["median_fps_cpu"], "full_min_fps_cpu": by["full"]["min_fps_cpu"],
-                        "meets_target_single_core_cpu": by["full"]["median_fps_cpu"] >= target}  # fmt: skip
-        return {"rows": rows, "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
-                                          "median_fps_cpu", "min_fps_cpu", "ik_error_mean_mm", *VIOLATION_KEYS,
-                                          "min_self_distance_mm", "qp_solves_per_frame",
-                                          "worst_limb_p95_deg"],
-                "summary": summary, "corpus": str(cfg["bvh"])}  # fmt: skip
-    fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
+def _check_names(names: list[str]) -> None:
     unknown = [n for n in names if n not in CONFIGS]
     if unknown:
         raise ConfigError(f"unknown retarget configs {unknown}; have {sorted(CONFIGS)}")
+
+
+def _bvh_result(cfg: dict[str, Any], timer: Any, names: list[str]) -> dict[str, Any]:
+    """The suite on the user's BVH files: rows, columns and the single-core target."""
+    rows: list[dict[str, Any]] = _run_bvh(cfg, timer, names)
+    by = {r["config"]: r for r in rows}
+    target = float(cfg["target_fps"] or 1000.0)
+    summary: dict[str, Any] = {"target_fps": target}
+    if "full" in by:
+        summary |= {"full_median_fps_cpu": by["full"]["median_fps_cpu"], "full_min_fps_cpu": by["full"]["min_fps_cpu"],
+                    "meets_target_single_core_cpu": by["full"]["median_fps_cpu"] >= target}  # fmt: skip
+    return {"rows": rows, "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
+                                      "median_fps_cpu", "min_fps_cpu", "ik_error_mean_mm", *VIOLATION_KEYS,
+                                      "min_self_distance_mm", "qp_solves_per_frame",
+                                      "worst_limb_p95_deg"],
+            "summary": summary, "corpus": str(cfg["bvh"])}  # fmt: skip
+
+
+def _throughput(cfg: dict[str, Any], name: str, n_clips: int) -> float | None:
+    """Frames/s of the whole corpus over ``workers`` forked processes (None for one worker)."""
+    workers = int(cfg["workers"])
+    if workers <= 1:
+        return None
+    with ProcessPoolExecutor(
+        workers, mp_context=get_context("fork"), initializer=_worker_init,
+        initargs=(cfg["corpus"], cfg["max_clips"], CONFIGS[name], cfg["mjcf"]),
+    ) as pool:  # fmt: skip
+        list(pool.map(_worker_run, range(min(workers, n_clips))))  # all workers up
+        t0 = time.perf_counter()
+        frames = sum(pool.map(_worker_run, range(n_clips)))
+        return frames / (time.perf_counter() - t0)
+
+
+def _corpus_row(cfg: dict[str, Any], timer: Any, name: str, fmt: Any, xs: list[np.ndarray]) -> dict[str, Any]:
+    rt = Retargeter(fmt.skeleton, RetargetConfig(**CONFIGS[name]), mjcf=cfg["mjcf"])
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
-    rows = []
-    for name in names:
-        rt = Retargeter(fmt.skeleton, RetargetConfig(**CONFIGS[name]), mjcf=cfg["mjcf"])
-        wall, cpu, results = [], [], []
-        for k, x in enumerate(xs):
-            holder: dict[str, Any] = {}
+    wall, cpu, results = [], [], []
+    for k, x in enumerate(xs):
+        holder: dict[str, Any] = {}
 
-            def once(x: np.ndarray = x, holder: dict[str, Any] = holder, rt: Any = rt) -> None:
-                holder["r"] = rt.retarget_vectors(x, fmt)
+        def once(x: np.ndarray = x, holder: dict[str, Any] = holder, rt: Any = rt) -> None:
+            holder["r"] = rt.retarget_vectors(x, fmt)
 
-            m = timer.median_time(once, repeats=reps, warmup=warm, label=f"{name} clip {k}")
-            wall.append(len(x) / m["median_s"])
-            cpu.append(len(x) / m["median_cpu_s"] if m["median_cpu_s"] > 0 else float("inf"))
-            results.append(holder["r"])
-        throughput = None
-        workers = int(cfg["workers"])
-        if workers > 1:
-            with ProcessPoolExecutor(
-                workers, mp_context=get_context("fork"), initializer=_worker_init,
-                initargs=(cfg["corpus"], cfg["max_clips"], CONFIGS[name], cfg["mjcf"]),
-            ) as pool:  # fmt: skip
-                list(pool.map(_worker_run, range(min(workers, len(xs)))))  # all workers up
-                t0 = time.perf_counter()
-                frames = sum(pool.map(_worker_run, range(len(xs))))
-                throughput = frames / (time.perf_counter() - t0)
-        err = np.concatenate([r.ik_error for r in results])
-        rows.append({
-            "config": name,
-            "collision_avoidance": RetargetConfig(**CONFIGS[name]).collision_avoidance,
-            "velocity_limits": RetargetConfig(**CONFIGS[name]).velocity_limits,
-            "clips": len(xs),
-            "median_fps_wall": float(np.median(wall)),
-            "median_fps_cpu": float(np.median(cpu)),
-            f"throughput_fps_{workers}proc": throughput,
-            "ik_error_mean_mm": float(err.mean() * 1000),
-            **output_violations(results),
-            "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
-            "collision_repairs": sum(r.collision_repairs for r in results),
-        })  # fmt: skip
+        m = timer.median_time(once, repeats=reps, warmup=warm, label=f"{name} clip {k}")
+        wall.append(len(x) / m["median_s"])
+        cpu.append(len(x) / m["median_cpu_s"] if m["median_cpu_s"] > 0 else float("inf"))
+        results.append(holder["r"])
+    err = np.concatenate([r.ik_error for r in results])
+    return {
+        "config": name,
+        "collision_avoidance": RetargetConfig(**CONFIGS[name]).collision_avoidance,
+        "velocity_limits": RetargetConfig(**CONFIGS[name]).velocity_limits,
+        "clips": len(xs),
+        "median_fps_wall": float(np.median(wall)),
+        "median_fps_cpu": float(np.median(cpu)),
+        f"throughput_fps_{int(cfg['workers'])}proc": _throughput(cfg, name, len(xs)),
+        "ik_error_mean_mm": float(err.mean() * 1000),
+        **output_violations(results),
+        "min_self_distance_mm": float(min(r.min_self_distance.min() for r in results) * 1000),
+        "collision_repairs": sum(r.collision_repairs for r in results),
+    }  # fmt: skip
+
+
+def _corpus_summary(cfg: dict[str, Any], rows: list[dict[str, Any]], clip_frames: int) -> dict[str, Any]:
     by = {r["config"]: r for r in rows}
     target = float(cfg["target_fps"] or 500.0)
-    summary = {"target_fps": target, "clip_frames": int(len(xs[0]))}
+    summary: dict[str, Any] = {"target_fps": target, "clip_frames": clip_frames}
     if "full" in by:
         f = by["full"]
         tp = f[f"throughput_fps_{int(cfg['workers'])}proc"]
@@ -206,11 +212,22 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
         }
         if "baseline" in by:
             summary["full_over_baseline_cpu"] = f["median_fps_cpu"] / by["baseline"]["median_fps_cpu"]
+    return summary
+
+
+def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
+    names = [cfg["configs"]] if isinstance(cfg["configs"], str) else list(cfg["configs"])
+    if cfg.get("bvh"):
+        _check_names(names)
+        return _bvh_result(cfg, timer, names)
+    fmt, xs = _load(cfg["corpus"], cfg["max_clips"])
+    _check_names(names)
+    rows = [_corpus_row(cfg, timer, name, fmt, xs) for name in names]
     return {
         "rows": rows,
         "columns": ["config", "collision_avoidance", "velocity_limits", "clips", "median_fps_wall",
                     "median_fps_cpu", f"throughput_fps_{int(cfg['workers'])}proc", "ik_error_mean_mm",
                     *VIOLATION_KEYS, "min_self_distance_mm", "collision_repairs"],
-        "summary": summary,
+        "summary": _corpus_summary(cfg, rows, int(len(xs[0]))),
         "corpus": str(cfg["corpus"]),
     }  # fmt: skip
