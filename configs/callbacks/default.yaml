@@ -23,3 +23,7 @@ progress_bar:
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step
+snapshot_exports:            # model.pt exports at these global steps (scaling curves); [] = none
+  _target_: proact.training.callbacks.ExportSnapshots
+  dirpath: ${paths.output_dir}
+  steps: []

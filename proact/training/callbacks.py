@@ -186,6 +186,24 @@ class RenderSamples(L.Callback):
             self.written.append(str(out))
 
 
+class ExportSnapshots(L.Callback):
+    """Writes ``<dir>/snapshots/model_step<N>.pt`` (the module's model.pt export, EMA
+    weights included) when the global step reaches each of ``steps``: the points of a
+    scaling curve along one run (its learning-rate schedule is the full run's)."""
+
+    def __init__(self, dirpath: str, steps: list[int] | tuple[int, ...] = ()) -> None:
+        self.dirpath = Path(dirpath) / "snapshots"
+        self.steps = sorted({int(s) for s in steps})
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx) -> None:
+        step = int(trainer.global_step)
+        if step in self.steps and trainer.is_global_zero:
+            from proact.training.checkpoint import save_export
+
+            self.dirpath.mkdir(parents=True, exist_ok=True)
+            save_export(self.dirpath / f"model_step{step:07d}.pt", pl_module.export_dict())
+
+
 class KillAtStep(L.Callback):
     """Kills its own process with SIGKILL when the global step reaches ``step`` (tests).
 

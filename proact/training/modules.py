@@ -28,6 +28,7 @@ Every step checks the batch and the loss: a NaN/Inf in either raises
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 from collections.abc import Callable, Mapping
@@ -98,6 +99,7 @@ class ProactModule(L.LightningModule):
         min_lr_ratio: float = 0.1,
         val_seed: int = 1234,
         finite_check_every_n_steps: int | None = None,
+        ema_decay: float = 0.0,
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -106,6 +108,14 @@ class ProactModule(L.LightningModule):
         if decay not in ("none", "cosine"):
             raise ConfigError(f"decay must be 'none' or 'cosine', got {decay!r}")
         self.net = net
+        if not 0.0 <= float(ema_decay) < 1.0:
+            raise ConfigError(f"ema_decay must be in [0, 1), got {ema_decay}")
+        self.ema_decay = float(ema_decay)
+        # a frozen copy registered as a submodule: saved in last.ckpt, moved with the module,
+        # never in the optimiser (trainable_parameters skips requires_grad=False)
+        self.ema_net = copy.deepcopy(net).requires_grad_(False) if self.ema_decay > 0 else None
+        if self.ema_net is not None:  # only then: checkpoints of runs without EMA keep their keys
+            self.register_buffer("ema_updates", torch.zeros((), dtype=torch.long))
         self.optimizer_factory = optimizer
         self.warmup_steps, self.decay = int(warmup_steps), decay
         self.total_steps, self.min_lr_ratio = int(total_steps or 0), float(min_lr_ratio)
@@ -129,9 +139,35 @@ class ProactModule(L.LightningModule):
         """Stage-specific entries merged into the exported ``config`` (e.g. the noise schedule)."""
         return {}
 
+    def exported_net(self) -> torch.nn.Module:
+        """The network model.pt holds: the weight average when ``ema_decay`` > 0."""
+        return self.ema_net if self.ema_net is not None else self.net
+
+    @torch.no_grad()
+    def update_ema(self) -> None:
+        """One EMA step over the trainable weights (buffers and frozen parts are copied)."""
+        if self.ema_net is None:
+            return
+        n = int(self.ema_updates)
+        d = min(self.ema_decay, (1.0 + n) / (10.0 + n))
+        for e, w in zip(self.ema_net.parameters(), self.net.parameters(), strict=True):
+            if w.requires_grad:
+                e.lerp_(w.detach().to(e.dtype), 1.0 - d)
+            else:
+                e.copy_(w)
+        for e, w in zip(self.ema_net.buffers(), self.net.buffers(), strict=True):
+            e.copy_(w)
+        self.ema_updates += 1
+
+    def optimizer_step(self, *args: Any, **kwargs: Any) -> None:
+        # right after the weights move, before any on_train_batch_end callback (last.ckpt,
+        # snapshots) reads the module: a checkpoint of step n holds n EMA updates
+        super().optimizer_step(*args, **kwargs)
+        self.update_ema()
+
     def export_dict(self) -> dict:
         return make_export(
-            self.net.state_dict(), self.export_config, self.motion_format, self.stats,
+            self.exported_net().state_dict(), self.export_config, self.motion_format, self.stats,
             meta={"global_step": int(self.global_step), "epoch": int(self.current_epoch)},
         )
 
