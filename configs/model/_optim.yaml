@@ -9,5 +9,3 @@ warmup_steps: 50
 decay: cosine
 total_steps: ${trainer.max_steps}   # schedule length; <= 0 = no decay
 min_lr_ratio: 0.1
-# EMA of the weights exported in model.pt (proact.training.modules.ProactModule); 0 = off
-ema_decay: 0.0

@@ -4,6 +4,10 @@ defaults:
   - _self_
 net:
   preset: paper
+  overrides: {audio_kernel: 5}   # the paper's recipe, not backbone_small's CPU one (issue 29)
+audio_dropout: 0.2        # per-sample audio dropout (paper)
+gaussian_audio_prob: 0.3  # fraction of mini-batches whose audio is replaced by N(0, I) (paper)
+ema_decay: 0.0
 optimizer:
   lr: 1.0e-4
 warmup_steps: 1000

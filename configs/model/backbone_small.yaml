@@ -8,9 +8,18 @@ net:
   preset: small
   motion_dim: ${data_info:motion_dim}   # from the corpus manifest (proact/training/resolvers.py)
   audio_dim: ${core:AUDIO_DIM}    # agent || user, 181 each
-  overrides: {}
-audio_dropout: 0.2        # per-sample audio dropout (paper)
-gaussian_audio_prob: 0.3  # fraction of mini-batches whose audio is replaced by N(0, I) (paper)
+  # issue 29's CPU-budget recipe (experiments/table2_motion/recipe/README.md: each change with
+  # its measured effect): the audio encoder's temporal conv sees 31 frames (1 s) instead of
+  # 5, so a token's AdaLN modulation carries the stress its stroke is heading for
+  overrides: {audio_kernel: 31}
+# per-sample audio dropout and the fraction of mini-batches whose audio is replaced by N(0, I):
+# the paper's 0.2 / 0.3 (configs/model/backbone_paper.yaml) leave 44 % of the samples without
+# speech; 0.1 / 0.1 learn the audio faster on the CPU budget (recipe README)
+audio_dropout: 0.1
+gaussian_audio_prob: 0.1
+ema_decay: 0.995          # EMA of the weights exported in model.pt (0 = off; recipe README)
+optimizer:
+  lr: 2.0e-3              # _optim.yaml's 1e-3 doubled for the small preset (recipe README)
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)
 # term on the one-shot clean estimate, and the training flow-time distribution
 # smoothness: v-space weight 1 cut the jitter (mean |2nd frame difference| of generated

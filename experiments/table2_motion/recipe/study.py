@@ -37,10 +37,6 @@ from proact.cli import parse_overrides, run_cli  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-DEFAULTS: dict[str, Any] = {
-    "cmd": "run", "variants": ["old"], "steps": 600, "train_seeds": [0], "snapshots": [], "eval_seeds": 2,
-    "data": None, "fgd_ae": None, "out": None, "dest": str(HERE), "variants_file": str(HERE / "variants.yaml"),
-}
 METRICS = ("speed_corr", "beat_align_stress", "beat_align", "fgd")
 # paired per-clip differences read from the eval's significance table (row - backbone)
 VS = ("nn_retrieval", "random_train", "backbone_wrong_audio")
@@ -115,7 +111,7 @@ def run_study(cfg: dict[str, Any]) -> Path:
     """Train and score every (variant, training seed); rows appended to runs.jsonl."""
     if not cfg["data"] or not cfg["fgd_ae"] or not cfg["out"]:
         raise ConfigError("run needs data=<data dir>, fgd_ae=<FGD autoencoder model.pt> and out=<folder>")
-    variants = load_variants(cfg["variants_file"])
+    variants = load_variants(REPO / cfg["variants_file"])
     unknown = [v for v in cfg["variants"] if v not in variants]
     if unknown:
         raise ConfigError(f"variants {unknown} are not in {cfg['variants_file']} ({sorted(variants)})")
@@ -126,7 +122,7 @@ def run_study(cfg: dict[str, Any]) -> Path:
     for name in cfg["variants"]:
         for seed in [int(s) for s in cfg["train_seeds"]]:
             points = sorted({*(int(s) for s in cfg["snapshots"] if int(s) < steps), steps})
-            if all((name, seed, p) in done_keys(rows_path) and steps for p in points):
+            if all((name, seed, p) in done_keys(rows_path) for p in points):
                 continue
             run_dir = out / f"{name}_s{seed}_n{steps}"
             compute = train_run(run_dir, variants[name], steps, seed, points[:-1], cfg["data"])
@@ -144,13 +140,15 @@ def run_study(cfg: dict[str, Any]) -> Path:
 def main(argv: list[str] | None = None) -> Any:
     args = list(sys.argv[1:] if argv is None else argv)
     cmd = args.pop(0) if args and "=" not in args[0] else "run"
-    cfg = parse_overrides(args, dict(DEFAULTS))
+    import yaml
+
+    cfg = parse_overrides(args, yaml.safe_load((HERE / "study.yaml").read_text()))
     if cmd == "run":
         return str(run_study(cfg))
     if cmd == "table":
         from table import write_tables  # the sibling module (this folder is on sys.path as the script's)
 
-        return write_tables(Path(cfg["out"]), Path(cfg["dest"]))
+        return write_tables(Path(cfg["out"]), REPO / cfg["dest"])
     raise ConfigError(f"unknown command {cmd!r}: run | table")
 
 
