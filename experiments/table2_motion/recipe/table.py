@@ -30,7 +30,9 @@ def _ms(vals: list[float]) -> dict[str, Any]:
 
 
 def _cell(s: dict[str, Any], digits: int = 3) -> str:
-    return f"{s['mean']:.{digits}f}" + (f" +- {s['std']:.{digits}f}" if s["std"] is not None else "") + f" (n={s['n']})"
+    """mean +- std over training seeds (n), [+- std over sampling seeds] when known."""
+    out = f"{s['mean']:.{digits}f}" + (f" +- {s['std']:.{digits}f}" if s["std"] is not None else "") + f" (n={s['n']})"
+    return out + (f" [+- {s['sampling_std']:.{digits}f}]" if s.get("sampling_std") is not None else "")
 
 
 def group(rows: list[dict[str, Any]]) -> dict[tuple[str, int, int], list[dict[str, Any]]]:
@@ -51,6 +53,8 @@ def ablation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                                  "overrides": rs[0]["overrides"]}
         for m, _ in FIGS:
             entry[m] = _ms([r["backbone"][m] for r in rs if m in r["backbone"]])
+            # the std over sampling seeds of each training seed's eval, averaged over training seeds
+            entry[m]["sampling_std"] = float(np.mean([r["backbone_seed_std"][m] for r in rs]))
             vs = [r["vs_nn_retrieval"].get(m) for r in rs if r["vs_nn_retrieval"].get(m)]
             # row - backbone in the eval: the backbone's lead is its negative
             entry[f"{m}_lead_vs_nn"] = [{"diff": -v["diff"], "lo": -v["hi"], "hi": -v["lo"],
@@ -63,6 +67,7 @@ def ablation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def ablation_md(table: list[dict[str, Any]]) -> str:
+    """Cells: mean +- std over training seeds (n = training seeds) [+- std over the eval's sampling seeds]."""
     head = ["Recipe", "Steps", *[n for _, n in FIGS], "Speed corr. lead vs NN [95 % CI per training seed]",
             "Wrong-audio speed corr.", "Training CPU-s"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -99,6 +104,8 @@ def plot_scaling(curves: dict[str, Any], nn: dict[str, float], path: Path) -> No
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, (m, name) in zip(axes, FIGS[:2], strict=False):
         for label, c in curves.items():
+            if len(c["points"]) < 2:  # one-point ranking runs stay in scaling.json and the table
+                continue
             xs = [p["step"] for p in c["points"]]
             ys = [p[m]["mean"] for p in c["points"]]
             es = [p[m]["std"] or 0.0 for p in c["points"]]
