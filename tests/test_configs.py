@@ -120,6 +120,16 @@ def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
     assert cfg.callbacks.last_checkpoint.save_last and cfg.auto_resume and cfg.export
 
 
+def test_the_paper_backbone_keeps_its_preset_size_not_the_cpu_recipe(tmp_path):
+    from proact.motion.dit import PRESETS
+
+    cfg = compose_train(["model=backbone_paper"], tmp_path)
+    assert cfg.model.net.preset == "paper"
+    # backbone_small's 31-frame audio conv (the CPU recipe) must not leak into the released size
+    assert cfg.model.net.overrides.audio_kernel == PRESETS["paper"]["audio_kernel"]
+    assert cfg.model.ema_decay == 0.0 and cfg.model.audio_dropout == 0.2
+
+
 def _resolved(overrides: list[str], out: Path):
     from proact.training.resolvers import resolve_config
     from proact.training.shrink import apply_shrink

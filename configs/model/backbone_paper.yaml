@@ -5,7 +5,7 @@ defaults:
   - _self_
 net:
   preset: paper
-  overrides: {audio_kernel: 5}   # the paper's recipe, not backbone_small's CPU one (issue 29)
+  overrides: {audio_kernel: 7}   # the preset's own value (its size, issue 28), not backbone_small's 31-frame CPU recipe
 audio_dropout: 0.2        # per-sample audio dropout (paper)
 gaussian_audio_prob: 0.3  # fraction of mini-batches whose audio is replaced by N(0, I) (paper)
 ema_decay: 0.0
