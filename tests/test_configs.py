@@ -111,7 +111,7 @@ def test_every_experiment_runs_in_fast_dev(experiment, data_dir, backbone, tmp_p
 def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
     cfg = compose_train([], tmp_path)
     assert cfg.stage == "backbone" and cfg.model.net.preset == "small"
-    # issue 29's CPU recipe (configs/stage/backbone.yaml); experiment=backbone_paper_gpu keeps the paper's
+    # issue 29's CPU recipe (configs/model/backbone_small.yaml); model=backbone_paper keeps the paper's
     assert cfg.model.audio_dropout == 0.1 and cfg.model.gaussian_audio_prob == 0.1
     assert cfg.model.net.overrides.audio_kernel == 31 and cfg.model.ema_decay == 0.995
     assert Path(cfg.data.root).parts[-2:] == ("data", "synthdyad") and cfg.prepare_missing_data
