@@ -25,10 +25,30 @@ G1_23_JOINTS: list[str] = [
     "right_shoulder_pitch_joint", "right_shoulder_roll_joint", "right_shoulder_yaw_joint",
     "right_elbow_joint", "right_wrist_roll_joint",
 ]  # fmt: skip
+#: the 29-DoF G1 (g1_29dof.xml, the authors' robot): the G1-23's joints plus waist roll and
+#: pitch and each wrist's pitch and yaw, in the MJCF's tree order (legs 12, waist 3, two 7-DoF arms)
+G1_29_JOINTS: list[str] = [
+    *G1_23_JOINTS[:13], "waist_roll_joint", "waist_pitch_joint",
+    *[f"{s}_{j}_joint" for s in ("left", "right") for j in (
+        "shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw")],
+]  # fmt: skip
+#: joint set of each robot option (``robot=`` of the runtime, configs/robot/<name>.yaml)
+G1_JOINT_SETS: dict[str, list[str]] = {"g1_23dof": G1_23_JOINTS, "g1_29dof": G1_29_JOINTS}
+#: the motion-format name of each joint set (a format records it, the robot option is chosen by it)
+G1_FORMAT_NAMES: dict[str, str] = {"g1_23dof": "g1_23", "g1_29dof": "g1_29"}
+
+
+def g1_joints(robot: str) -> list[str]:
+    """The joint names of robot option ``robot`` (``g1_23dof`` | ``g1_29dof``)."""
+    try:
+        return list(G1_JOINT_SETS[robot])
+    except KeyError:
+        raise MotionError(None, f"unknown robot {robot!r}; known: {', '.join(G1_JOINT_SETS)}") from None
 
 
 class G1MotionFormat:
-    """Motion vectors for the G1: ``[23 joint angles, root_pos (3), root_vel (3)]``, D = 29.
+    """Motion vectors for the G1: ``[J joint angles, root_pos (3), root_vel (3)]``: J = 23,
+    D = 29 for the G1-23 (the default); J = 29, D = 35 for ``robot="g1_29dof"``.
 
     Same root convention as the human :class:`MotionFormat`: root_vel is the per-frame
     root displacement times the frame rate (m/s), the first frame copying the second.
@@ -38,10 +58,17 @@ class G1MotionFormat:
 
     kind = "g1_joint_angles"
 
-    def __init__(self, name: str = "g1_23", fps: int = FPS) -> None:
+    def __init__(self, name: str = "g1_23", fps: int = FPS, robot: str = "g1_23dof") -> None:
         self.name = name
         self.fps = fps
-        self.joint_names = list(G1_23_JOINTS)
+        self.robot = robot
+        self.joint_names = g1_joints(robot)
+
+    @classmethod
+    def for_robot(cls, robot: str, fps: int = FPS) -> G1MotionFormat:
+        """The format of robot option ``robot`` under its own name (``g1_23`` / ``g1_29``)."""
+        g1_joints(robot)  # the typed error for an unknown option
+        return cls(G1_FORMAT_NAMES[robot], fps, robot=robot)
 
     @property
     def num_joints(self) -> int:
@@ -52,12 +79,13 @@ class G1MotionFormat:
         return self.num_joints + 6
 
     def encode(self, angles: np.ndarray, root_pos: np.ndarray) -> np.ndarray:
-        """(T,23) angles + (T,3) root positions -> (T,29) float32."""
+        """(T,J) angles + (T,3) root positions -> (T,J+6) float32."""
         angles = np.asarray(angles, dtype=np.float64)
         root_pos = np.asarray(root_pos, dtype=np.float64)
         T = angles.shape[0]
         if angles.shape != (T, self.num_joints) or root_pos.shape != (T, 3):
-            raise MotionError(None, f"G1 encode expects (T,23) and (T,3), got {angles.shape} and {root_pos.shape}")
+            raise MotionError(None, f"G1 encode expects (T,{self.num_joints}) and (T,3), "
+                                    f"got {angles.shape} and {root_pos.shape}")
         vel = np.zeros_like(root_pos)
         if T > 1:
             vel[1:] = np.diff(root_pos, axis=0) * self.fps
@@ -68,7 +96,7 @@ class G1MotionFormat:
         return x
 
     def decode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T,29) -> (angles (T,23), root_pos (T,3))."""
+        """(T,J+6) -> (angles (T,J), root_pos (T,3))."""
         x = np.asarray(x)
         if x.ndim != 2 or x.shape[1] != self.dim:
             raise MotionError(None, f"G1 motion must be (T,{self.dim}), got {x.shape}")
@@ -81,6 +109,9 @@ class G1MotionFormat:
     def from_dict(cls, d: dict, path: str | PathLike[str] | None = None) -> G1MotionFormat:
         if d.get("kind") != cls.kind:
             raise MotionError(path, f"not a G1 motion format: {d.get('kind')!r}")
-        if list(d.get("joint_names", G1_23_JOINTS)) != G1_23_JOINTS:
-            raise MotionError(path, "G1 motion format with a different joint order")
-        return cls(d.get("name", "g1_23"), int(d.get("fps", FPS)))
+        names = list(d.get("joint_names", G1_23_JOINTS))
+        robot = next((r for r, js in G1_JOINT_SETS.items() if js == names), None)
+        if robot is None:
+            raise MotionError(path, f"G1 motion format with a joint order of none of {', '.join(G1_JOINT_SETS)} "
+                                    f"({len(names)} joints)")
+        return cls(d.get("name", G1_FORMAT_NAMES[robot]), int(d.get("fps", FPS)), robot=robot)

@@ -1,13 +1,18 @@
-"""The Unitree G1 (23 DoF) as the library sees it: model loading, joints, limits, proxies.
+"""The Unitree G1 as the library sees it: model loading, joints, limits, proxies.
 
+Two robot options (``robot=``, configs/robot/<name>.yaml): ``g1_23dof`` (the default) and
+``g1_29dof`` (the authors' robot: waist roll and pitch, wrist pitch and yaw on top).
 The shipped ``g1_23dof.xml`` pads its actuator list to the 29 DDS motor slots with six
-dummy bodies at z = 20 m; everything here works on a stripped model whose 23 joints are
-in :data:`G1_23_JOINTS` order (the MJCF tree order), so "joint index" means the same
-thing in retargeting, motion vectors and the simulator.
+dummy bodies at z = 20 m; everything here works on a stripped model whose joints are the
+option's (:data:`~proact.motion.g1_format.G1_23_JOINTS` or ``G1_29_JOINTS``, the MJCF tree
+order), so "joint index" means the same thing in retargeting, motion vectors and the
+simulator. Loading ``g1_29dof.xml`` as ``g1_23dof`` locks its six extra joints; asking a
+23-DoF file for ``g1_29dof`` is a :class:`RobotError` naming the missing joints.
 
 Velocity limits: the MJCF carries none. :data:`G1_HW_VEL_LIMITS` are the motor maxima of
-Unitree's G1 URDF (``unitree_ros/robots/g1_description``: hips/waist 32 rad/s, knees
-20 rad/s, ankles and arm joints 37 rad/s). Those are no-load motor speeds, far above
+Unitree's G1 URDF (``unitree_ros/robots/g1_description``: hips/waist yaw 32 rad/s, knees
+20 rad/s, ankles, waist roll/pitch and arm joints 37 rad/s, the 29-DoF wrists' pitch and
+yaw 22 rad/s). Those are no-load motor speeds, far above
 anything safe for gestures, so the operating limits used by default
 (:data:`G1_VEL_LIMITS`) are :data:`OPERATING_VEL_FRACTION` (20 %) of them; pass
 ``vel_fraction`` to :func:`load_g1` to change that.
@@ -30,7 +35,7 @@ import numpy as np
 
 from proact._lazy import require
 from proact.errors import RobotError
-from proact.motion.g1_format import G1_23_JOINTS
+from proact.motion.g1_format import G1_23_JOINTS, g1_joints
 from proact.motion.g1_format import G1MotionFormat as G1MotionFormat  # re-exported: moved to the motion layer
 from proact.motion.skeleton import Skeleton
 
@@ -38,6 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import mujoco
 
 ENV_VAR = "PROACT_G1_MJCF"
+DEFAULT_ROBOT = "g1_23dof"
 
 LEG_JOINTS = G1_23_JOINTS[:12]
 UPPER_JOINTS = G1_23_JOINTS[12:]  # waist + both arms: what gestures drive
@@ -53,6 +59,9 @@ G1_HW_VEL_LIMITS: dict[str, float] = {
         for s in ("left", "right")
         for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll")
     },
+    # g1_29dof only: waist roll/pitch (50 N m motors), wrist pitch/yaw (5 N m motors)
+    "waist_roll_joint": 37.0, "waist_pitch_joint": 37.0,
+    **{f"{s}_wrist_{j}_joint": 22.0 for s in ("left", "right") for j in ("pitch", "yaw")},
 }  # fmt: skip
 OPERATING_VEL_FRACTION = 0.2
 G1_VEL_LIMITS = {k: OPERATING_VEL_FRACTION * v for k, v in G1_HW_VEL_LIMITS.items()}
@@ -60,8 +69,18 @@ G1_VEL_LIMITS = {k: OPERATING_VEL_FRACTION * v for k, v in G1_HW_VEL_LIMITS.item
 # Unitree example PD gains (unitree_mujoco / sdk2 examples): legs 60/60/60/100/40/40,
 # waist 60, arms 40; kd 1-2
 _KP_LEG = [60.0, 60.0, 60.0, 100.0, 40.0, 40.0]
-DEFAULT_KP = np.array(_KP_LEG * 2 + [60.0] + [40.0] * 10)
-DEFAULT_KD = np.array([2.0] * 12 + [2.0] + [1.5] * 10)
+
+
+def default_gains(joints: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(kp, kd) per joint of ``joints``: legs 60/60/60/100/40/40 kd 2, waist 60 kd 2, arms
+    (wrists included) 40 kd 1.5 (Unitree's example gains; the 29-DoF wrists as the arms)."""
+    leg = dict(zip(G1_23_JOINTS[:12], _KP_LEG * 2, strict=True))
+    kp = [leg.get(j, 60.0 if j.startswith("waist") else 40.0) for j in joints]
+    kd = [2.0 if (j in leg or j.startswith("waist")) else 1.5 for j in joints]
+    return np.array(kp), np.array(kd)
+
+
+DEFAULT_KP, DEFAULT_KD = default_gains(G1_23_JOINTS)
 
 # A relaxed standing pose (knees slightly bent, arms down beside the body). The G1's
 # zero pose has the forearms pointing forward; elbow 0.3 lowers them a little without
@@ -97,6 +116,11 @@ for _s in ("left", "right"):
         (f"{_s}_forearm", f"{_s}_elbow_joint", (0.0, 0.0, 0.0, 0.09, 0.0, -0.01), 0.033),
         (f"{_s}_hand", f"{_s}_wrist_roll_joint", (0.03, 0.0, 0.01, 0.17, 0.0, 0.01), 0.035),
     ]  # fmt: skip
+#: where the hand hangs on each option: (the wrist hinge whose body carries it, that body's
+#: origin along the wrist-roll x axis, m). On the 29-DoF arm the wrist pitch and yaw bodies
+#: follow the roll body at 0.038 + 0.046 m (g1_29dof.xml), so the hand proxy and the palm site
+#: sit on the yaw body, shifted back by that much to stay where the G1-23's are at zero angles.
+HAND_BODY: dict[str, tuple[str, float]] = {"g1_23dof": ("wrist_roll", 0.0), "g1_29dof": ("wrist_yaw", 0.084)}
 ARM_PROXIES = {s: [f"{s}_upper_arm", f"{s}_forearm", f"{s}_hand"] for s in ("left", "right")}
 BODY_PROXIES = ["torso", "head", "pelvis", "left_thigh", "right_thigh"]
 LEG_PROXIES = {s: [f"{s}_thigh", f"{s}_shin", f"{s}_foot"] for s in ("left", "right")}
@@ -113,13 +137,38 @@ def proxy_pair_names() -> list[tuple[str, str]]:
     return pairs
 
 
-def resolve_g1_mjcf(path: str | os.PathLike[str] | None = None) -> Path:
-    """The G1 MJCF to load: ``path``, else ``$PROACT_G1_MJCF``, else MuJoCo Menagerie.
+def robot_settings(robot: str) -> dict[str, Any]:
+    """configs/robot/<robot>.yaml (``mjcf_env``, ``mjcf_file``), the joint set checked."""
+    from proact.cli import load_defaults
+    from proact.errors import ConfigError, MotionError
+
+    try:
+        g1_joints(robot)
+    except MotionError:
+        raise RobotError(f"unknown robot {robot!r}; known: g1_23dof, g1_29dof (configs/robot/)") from None
+    try:
+        return load_defaults(f"robot/{robot}")
+    except ConfigError as exc:
+        raise RobotError(f"robot={robot}: {exc}") from None
+
+
+def resolve_g1_mjcf(path: str | os.PathLike[str] | None = None, robot: str = DEFAULT_ROBOT) -> Path:
+    """The G1 MJCF to load: ``path``, else the robot option's environment variable
+    (``mjcf_env`` of configs/robot/<robot>.yaml: ``PROACT_G1_MJCF`` for g1_23dof,
+    ``PROACT_G1_29DOF_MJCF`` for g1_29dof), else (g1_29dof) its ``mjcf_file`` next to
+    ``$PROACT_G1_MJCF``, else MuJoCo Menagerie.
 
     Menagerie's ``unitree_g1`` downloads on first use; where that is impossible the error
     says how to point the library at a local copy instead.
     """
-    for candidate, origin in ((path, "argument"), (os.environ.get(ENV_VAR), ENV_VAR)):
+    settings = robot_settings(robot)
+    env = str(settings["mjcf_env"])
+    candidates = [(path, "argument"), (os.environ.get(env), env)]
+    if env != ENV_VAR and os.environ.get(ENV_VAR):
+        sibling = Path(os.environ[ENV_VAR]).expanduser().parent / str(settings["mjcf_file"])
+        if sibling.is_file():
+            candidates.append((str(sibling), f"{settings['mjcf_file']} beside ${ENV_VAR}"))
+    for candidate, origin in candidates:
         if candidate:
             p = Path(candidate).expanduser()
             if not p.is_file():
@@ -130,7 +179,7 @@ def resolve_g1_mjcf(path: str | os.PathLike[str] | None = None) -> Path:
         return Path(menagerie.get("unitree_g1").xml("g1"))
     except Exception as exc:  # noqa: BLE001 - any download/cache failure means the same
         raise RobotError(
-            f"no G1 model: set {ENV_VAR} to a g1_23dof.xml / g1_29dof.xml "
+            f"no G1 model for robot={robot}: set {env} to a {settings['mjcf_file']} "
             f"(unitree_mujoco) or let mujoco_menagerie download 'unitree_g1' "
             f"(failed here: {type(exc).__name__}: {exc})"
         ) from exc
@@ -159,8 +208,9 @@ def g1_spec(
     light: bool = False,
     meshes: bool = True,
     mesh_collisions: bool = True,
+    robot: str = DEFAULT_ROBOT,
 ) -> mujoco.MjSpec:
-    """Parse the G1 MJCF and strip it to the 23 joints.
+    """Parse the G1 MJCF and strip it to the joints of robot option ``robot``.
 
     Args:
         floating: keep the pelvis free joint; ``False`` pins the pelvis to the world.
@@ -173,15 +223,15 @@ def g1_spec(
         mesh_collisions: ``False`` makes the kept meshes visual only (contype 0).
     """
     mujoco = require("mujoco", "the G1 model")
-    src = resolve_g1_mjcf(path)
+    src = resolve_g1_mjcf(path, robot)
     try:
         spec = mujoco.MjSpec.from_file(str(src))
     except Exception as exc:  # noqa: BLE001
         raise RobotError(f"{src}: cannot parse MJCF: {exc}") from exc
 
-    _strip_to_23(mujoco, spec, src)
+    _strip_to(mujoco, spec, src, robot)
     _filter_geoms(mujoco, spec, meshes=meshes, mesh_collisions=mesh_collisions, floating=floating)
-    _add_sites_and_proxies(mujoco, spec, proxies=proxies, proxy_bits=proxy_bits)
+    _add_sites_and_proxies(mujoco, spec, proxies=proxies, proxy_bits=proxy_bits, robot=robot)
     if floor:
         spec.worldbody.add_geom(
             name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], rgba=[0.8, 0.8, 0.8, 1]
@@ -192,14 +242,28 @@ def g1_spec(
     return spec
 
 
-def _strip_to_23(mujoco: Any, spec: Any, src: Path) -> None:
-    """Delete every joint outside :data:`G1_23_JOINTS` with its actuators and sensors."""
-    keep = set(G1_23_JOINTS)
-    missing = [j for j in G1_23_JOINTS if spec.joint(j) is None]
+def _strip_to(mujoco: Any, spec: Any, src: Path, robot: str) -> None:
+    """Delete every joint outside the option's joint set with its actuators and sensors."""
+    joints = g1_joints(robot)
+    keep = set(joints)
+    # the 23-DoF file's padding joints carry the 29-DoF names but move bare bodies at 20 m
+    missing = [j for j in joints if spec.joint(j) is None or _is_padding(spec.joint(j).parent)]
     if missing:
-        raise RobotError(f"{src}: not a G1 model, missing joints {missing}")
+        hint = (f" (robot={robot} needs a {robot}.xml: see configs/robot/{robot}.yaml)"
+                if len(missing) < len(joints) else "")
+        raise RobotError(f"{src}: not a {robot} G1 model, missing joints {missing}{hint}")
     extra = [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE and j.name not in keep]
     extra_names = {j.name for j in extra}
+    _delete_joints(spec, extra, extra_names)
+
+
+def _is_padding(body: Any) -> bool:
+    """A bare body at world level holding only a joint: the 23-DoF file's motor-slot padding."""
+    return body.parent is not None and body.parent.name == "world" and not body.geoms and not body.bodies
+
+
+def _delete_joints(spec: Any, extra: list, extra_names: set[str]) -> None:
+    """Delete ``extra`` joints with their actuators and sensors (padding bodies with them)."""
     for act in list(spec.actuators):
         if act.target in extra_names:
             spec.delete(act)
@@ -208,8 +272,7 @@ def _strip_to_23(mujoco: Any, spec: Any, src: Path) -> None:
             spec.delete(sen)
     for j in extra:
         body = j.parent
-        # the 23-DoF file's padding: a bare body at world level holding only this joint
-        if body.parent is not None and body.parent.name == "world" and not body.geoms and not body.bodies:
+        if _is_padding(body):
             spec.delete(body)
         else:
             spec.delete(j)  # the 29-DoF file: lock the joint (its body becomes rigid)
@@ -237,16 +300,27 @@ def _filter_geoms(mujoco: Any, spec: Any, *, meshes: bool, mesh_collisions: bool
                 spec.delete(j)
 
 
-def _add_sites_and_proxies(mujoco: Any, spec: Any, *, proxies: bool, proxy_bits: int) -> None:
+def _hand_proxy(name: str, ref: str, fromto: tuple[float, ...], robot: str) -> tuple[str, tuple[float, ...]]:
+    """A proxy's body and fromto on robot option ``robot``: hands move to the last wrist body."""
+    wrist, shift = HAND_BODY[robot]
+    if not name.endswith("_hand"):
+        return ref, fromto
+    x0, y0, z0, x1, y1, z1 = fromto
+    return ref.replace("wrist_roll", wrist), (x0 - shift, y0, z0, x1 - shift, y1, z1)
+
+
+def _add_sites_and_proxies(mujoco: Any, spec: Any, *, proxies: bool, proxy_bits: int, robot: str = DEFAULT_ROBOT) -> None:
     """The head and palm sites, the capsule proxies, the pelvis-hip contact exclusions."""
     torso = _body_of(spec, "torso_link")
     torso.add_site(name="head", pos=list(HEAD_OFFSET), size=[0.02, 0, 0])
+    wrist, shift = HAND_BODY[robot]
     for s in ("left", "right"):
-        _body_of(spec, f"{s}_wrist_roll_joint").add_site(
-            name=f"{s}_palm", pos=list(PALM_OFFSET), size=[0.02, 0, 0]
+        _body_of(spec, f"{s}_{wrist}_joint").add_site(
+            name=f"{s}_palm", pos=[PALM_OFFSET[0] - shift, *PALM_OFFSET[1:]], size=[0.02, 0, 0]
         )
     if proxies:
-        for name, ref, fromto, radius in _PROXIES:
+        for name, ref0, fromto0, radius in _PROXIES:
+            ref, fromto = _hand_proxy(name, ref0, fromto0, robot)
             _body_of(spec, ref).add_geom(
                 name=f"proxy_{name}",
                 type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -270,7 +344,7 @@ def _add_sites_and_proxies(mujoco: Any, spec: Any, *, proxies: bool, proxy_bits:
 class G1Model:
     """A compiled, stripped G1 and the index maps everything else uses.
 
-    Arrays indexed by joint follow :data:`G1_23_JOINTS`.
+    Arrays indexed by joint follow ``joint_names`` (:data:`G1_23_JOINTS` or ``G1_29_JOINTS``).
     """
 
     model: Any  # mujoco.MjModel
@@ -288,10 +362,16 @@ class G1Model:
     proxy_geoms: dict[str, int] = field(default_factory=dict)
     proxy_pairs: list[tuple[int, int]] = field(default_factory=list)
     proxy_pair_names: list[tuple[str, str]] = field(default_factory=list)
+    robot: str = DEFAULT_ROBOT
 
     @property
     def nj(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def upper_joints(self) -> list[str]:
+        """Waist and arms (what gestures drive): every joint after the 12 leg joints."""
+        return self.joint_names[12:]
 
     def joint_index(self, name: str) -> int:
         try:
@@ -300,12 +380,12 @@ class G1Model:
             raise RobotError(f"G1 has no joint '{name}'") from None
 
     def standing_pose(self) -> np.ndarray:
-        """(23,) the default standing joint angles, inside the limits."""
+        """(J,) the default standing joint angles, inside the limits."""
         q = np.array([STANDING_POSE.get(n, 0.0) for n in self.joint_names])
         return np.clip(q, self.q_lower, self.q_upper)
 
     def qpos_from_joints(self, q23: np.ndarray, root_pos=None, root_quat=None) -> np.ndarray:
-        """Full qpos for this model from (23,) joint angles (+ root pose when floating)."""
+        """Full qpos for this model from (J,) joint angles (+ root pose when floating)."""
         qpos = self.model.qpos0.copy()
         qpos[self.qadr] = q23
         if self.floating:
@@ -366,18 +446,20 @@ def load_g1(
     mesh_collisions: bool = True,
     vel_fraction: float = OPERATING_VEL_FRACTION,
     timestep: float | None = None,
+    robot: str = DEFAULT_ROBOT,
 ) -> G1Model:
     """Compile the stripped G1 (see :func:`g1_spec`) and collect its joint tables."""
     spec = g1_spec(
         path, floating=floating, proxies=proxies, proxy_bits=proxy_bits, floor=floor,
-        light=light, meshes=meshes, mesh_collisions=mesh_collisions,
+        light=light, meshes=meshes, mesh_collisions=mesh_collisions, robot=robot,
     )  # fmt: skip
     if timestep is not None:
         spec.option.timestep = timestep
-    return g1_from_spec(spec, resolve_g1_mjcf(path), floating=floating, vel_fraction=vel_fraction)
+    return g1_from_spec(spec, resolve_g1_mjcf(path, robot), floating=floating, vel_fraction=vel_fraction, robot=robot)
 
 
-def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = OPERATING_VEL_FRACTION) -> G1Model:
+def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = OPERATING_VEL_FRACTION,
+                 robot: str = DEFAULT_ROBOT) -> G1Model:
     """Compile a (possibly extended) :func:`g1_spec` and build its :class:`G1Model`."""
     try:
         model = spec.compile()
@@ -386,7 +468,8 @@ def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = 
     if not 0 < vel_fraction <= 1:
         raise RobotError(f"vel_fraction must be in (0, 1], got {vel_fraction}")
 
-    jids = [model.joint(n).id for n in G1_23_JOINTS]
+    joints = g1_joints(robot)
+    jids = [model.joint(n).id for n in joints]
     qadr = np.array([model.jnt_qposadr[j] for j in jids])
     dadr = np.array([model.jnt_dofadr[j] for j in jids])
     rng = np.array([model.jnt_range[j] for j in jids])
@@ -406,14 +489,14 @@ def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = 
             lim = np.max(np.abs(model.jnt_actfrcrange[j]))
             tau[i] = lim if tau[i] == 0 else min(tau[i], lim)
     if np.any(act_of < 0) or np.any(tau <= 0):
-        bad = [G1_23_JOINTS[i] for i in np.where((act_of < 0) | (tau <= 0))[0]]
+        bad = [joints[i] for i in np.where((act_of < 0) | (tau <= 0))[0]]
         raise RobotError(f"{src}: joints without a torque-limited actuator: {bad}")
-    hw = np.array([G1_HW_VEL_LIMITS[n] for n in G1_23_JOINTS])
+    hw = np.array([G1_HW_VEL_LIMITS[n] for n in joints])
     g = G1Model(
         model=model,
         source=src,
         floating=floating,
-        joint_names=list(G1_23_JOINTS),
+        joint_names=joints,
         qadr=qadr,
         dadr=dadr,
         q_lower=rng[:, 0].copy(),
@@ -422,6 +505,7 @@ def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = 
         vel_limit_hw=hw,
         tau_max=tau,
         actuator_of_joint=act_of,
+        robot=robot,
     )
     names = [model.geom(i).name for i in range(model.ngeom)]
     if any(n.startswith("proxy_") for n in names):

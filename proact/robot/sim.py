@@ -41,10 +41,9 @@ from proact._lazy import require
 from proact.core.constants import FPS
 from proact.errors import RobotError
 from proact.robot.g1 import (
-    DEFAULT_KD,
-    DEFAULT_KP,
-    UPPER_JOINTS,
+    DEFAULT_ROBOT,
     G1Model,
+    default_gains,
     g1_from_spec,
     g1_spec,
     load_g1,
@@ -56,6 +55,9 @@ from proact.robot.locomotion import LocomotionAdapter, LocomotionBusy, Locomotio
 @dataclass
 class SimConfig:
     mjcf: str | None = None
+    # the robot option (configs/robot/<name>.yaml): g1_23dof | g1_29dof; its joints are the
+    # ones simulated, tracked and checked, the legs (the first 12) held standing either way
+    robot: str = DEFAULT_ROBOT
     substeps: int = 16  # physics steps per 30 fps frame -> dt = 1/480 s
     smooth_tau: float = 0.02  # s
     vel_fraction: float = 0.2  # operating velocity limit as a fraction of motor maxima
@@ -144,7 +146,7 @@ class SimG1:
         self.model = self.g1.model
         self.data = mujoco.MjData(self.model)
         g = self.g1
-        self.upper = np.array([g.joint_index(n) for n in UPPER_JOINTS])
+        self.upper = np.array([g.joint_index(n) for n in g.upper_joints])
         self.legs = np.setdiff1d(np.arange(g.nj), self.upper)
         if not 0.0 < cfg.ref_vel_margin <= 1.0:
             raise RobotError(f"SimConfig.ref_vel_margin must be in (0, 1], got {cfg.ref_vel_margin}")
@@ -157,8 +159,9 @@ class SimG1:
         self._ff = ff[cfg.feedforward]
         self._acc_full = np.zeros(self.model.nv)
         self._mq = np.zeros(self.model.nv)
-        self.kp = DEFAULT_KP * cfg.kp_scale
-        self.kd = DEFAULT_KD * cfg.kd_scale
+        kp, kd = default_gains(g.joint_names)
+        self.kp = kp * cfg.kp_scale
+        self.kd = kd * cfg.kd_scale
         self.stand = g.standing_pose()
         self.torso_id = self.model.body("torso_link").id
         self.pelvis_id = self.model.body("pelvis").id
@@ -173,7 +176,7 @@ class SimG1:
         mujoco = self.mujoco
         spec = g1_spec(
             self.cfg.mjcf, floating=True, proxies=True, proxy_bits=0, light=True,
-            meshes=self.cfg.meshes, mesh_collisions=self.cfg.mesh_collisions,
+            meshes=self.cfg.meshes, mesh_collisions=self.cfg.mesh_collisions, robot=self.cfg.robot,
         )  # fmt: skip
         spec.option.timestep = self.dt
         pelvis = spec.body("pelvis")
@@ -183,7 +186,8 @@ class SimG1:
             type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis_anchor", name2="pelvis",
             objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.01, 1.0],
         )  # fmt: skip
-        return g1_from_spec(spec, resolve_g1_mjcf(self.cfg.mjcf), floating=True, vel_fraction=self.cfg.vel_fraction)
+        return g1_from_spec(spec, resolve_g1_mjcf(self.cfg.mjcf, self.cfg.robot), floating=True,
+                            vel_fraction=self.cfg.vel_fraction, robot=self.cfg.robot)
 
     # -- state ---------------------------------------------------------------------------
     def reset(self, q23: np.ndarray | None = None) -> None:
@@ -316,8 +320,9 @@ class SimG1:
 
     # -- stepping ------------------------------------------------------------------------
     def step_frame(self, target: np.ndarray | None = None) -> dict:
-        """Advance one 30 fps frame. ``target``: (23,) joint angles (legs ignored, held
-        standing) or (11,) upper-body angles in UPPER_JOINTS order; None holds the last.
+        """Advance one 30 fps frame. ``target``: (J,) joint angles of the robot option (J = 23
+        or 29; legs ignored, held standing) or its upper-body angles (11 or 17, in
+        ``G1Model.upper_joints`` order); None holds the last.
 
         Returns this frame's measurements (a dict of floats/arrays)."""
         t_wall = time.perf_counter()
@@ -339,7 +344,7 @@ class SimG1:
                 "torque_saturations": sat_frame, "pelvis_pose": pelvis}  # fmt: skip
 
     def _frame_target(self, target: np.ndarray | None) -> np.ndarray:
-        """The frame's (23,) target: the last one with ``target``'s upper body, checked, clipped
+        """The frame's (J,) target: the last one with ``target``'s upper body, checked, clipped
         to the joint range (the clipped joint-frames counted)."""
         g = self.g1
         full = self.prev_target.copy()
@@ -350,7 +355,7 @@ class SimG1:
             elif target.shape == (len(self.upper),):
                 full[self.upper] = target
             else:
-                raise RobotError(f"target must be (23,) or ({len(self.upper)},), got {target.shape}")
+                raise RobotError(f"target must be ({g.nj},) or ({len(self.upper)},) on {g.robot}, got {target.shape}")
             if not np.isfinite(full).all():
                 raise RobotError(f"frame {self.frame}: target contains NaN/Inf")
         out_of_range = (full < g.q_lower) | (full > g.q_upper)
@@ -427,7 +432,7 @@ class SimG1:
         locomotion_cmds: list[tuple[float, LocomotionCommand | dict]] | None = None,
         reset: bool = True,
     ) -> SimReport:
-        """Play (T,23) (or (T,11) upper-body) joint targets at 30 fps.
+        """Play (T,J) (or (T,J-12) upper-body) joint targets at 30 fps (J = 23 or 29).
 
         ``locomotion_cmds``: (time in s, command) pairs submitted when the sim clock
         passes their time; commands the adapter refuses are recorded in
@@ -435,7 +440,8 @@ class SimG1:
         """
         x = np.asarray(joint_targets, dtype=float)
         if x.ndim != 2 or x.shape[1] not in (self.g1.nj, len(self.upper)):
-            raise RobotError(f"joint_targets must be (T,23) or (T,11), got {x.shape}")
+            raise RobotError(f"joint_targets must be (T,{self.g1.nj}) or (T,{len(self.upper)}) on {self.g1.robot}, "
+                             f"got {x.shape}")
         if reset:
             first = self.stand.copy()
             if x.shape[1] == self.g1.nj:
@@ -511,8 +517,9 @@ def render_strip(
     mjcf: str | None = None,
     width: int = 320,
     height: int = 240,
+    robot: str = DEFAULT_ROBOT,
 ) -> str:
-    """MuJoCo offscreen render of (N,23) joint poses side by side into one PNG.
+    """MuJoCo offscreen render of (N,J) joint poses of robot option ``robot`` side by side into one PNG.
 
     Needs an OpenGL backend (``MUJOCO_GL=egl`` works headless; software EGL draws about 2
     frames/s here): raises RobotError when none is available so callers can fall back
@@ -521,7 +528,7 @@ def render_strip(
     mujoco = require("mujoco", "G1 renders")
 
     angles = np.atleast_2d(np.asarray(angles, dtype=float))
-    g = load_g1(mjcf, floating=True, proxies=False, floor=True, light=True)
+    g = load_g1(mjcf, floating=True, proxies=False, floor=True, light=True, robot=robot)
     m = g.model
     d = mujoco.MjData(m)
     try:
