@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> dict:
         if not cfg.get(key):
             raise ConfigError(f"{key}= is required (see configs/data_prep/import_official_model.yaml)")
     summary = import_release(cfg["ckpt"], cfg["config"], cfg["out"], kind=cfg["kind"], features=cfg["features"],
-                             stats=cfg["stats"])
+                             stats=cfg["stats"], stream_state=cfg["stream_state"])
     print(json.dumps(summary))
     return summary
 

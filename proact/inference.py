@@ -19,6 +19,34 @@ from proact.motion.formats import get_motion_format
 from proact.training.checkpoint import load_model
 
 
+def _official_stream_net(m: Any, ckpt: str | Path) -> Any:
+    """An imported release model (``architecture: official``) in proact's velocity convention:
+    the same weights in :class:`~proact.motion.official.OfficialFlowNet`, every frame under the
+    dialogue state the import recorded (``config.official.stream_state``). A network already in
+    that convention (``model=official`` trained by proact) is returned as it is.
+
+    Raises:
+        CheckpointError: the ControlNet (its text branch streams only through the release's own
+            loop, :class:`~proact.motion.official.sampler.ReleaseServerStream`), or an import
+            without a recorded stream state.
+    """
+    from proact.motion.official import OfficialFlowNet, OfficialGestureNet, build_official_net
+
+    if isinstance(m.net, OfficialFlowNet) or not isinstance(m.net, OfficialGestureNet):
+        if m.config.get("stage") == "controlnet":
+            raise CheckpointError(f"{ckpt}: the authors' ControlNet does not stream through proact's "
+                                  "StreamingGenerator (its text branch takes the release's own call); use the "
+                                  "imported audio model, or ReleaseServerStream")
+        return m.net
+    state = (m.config.get("official") or {}).get("stream_state")
+    if state is None:
+        raise CheckpointError(f"{ckpt}: imported without a stream_state (config.official.stream_state); "
+                              "re-import it with python data_prep/import_official_model.py")
+    net = build_official_net(dict((m.config.get("net") or {}).get("config") or {}), flow=True, state=int(state))
+    net.load_state_dict(m.net.state_dict(), strict=True)
+    return net.to(next(m.net.parameters()).device).eval()
+
+
 def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0, device: str = "cpu",
                    dtype: Any = None, budget_s: float | None = None, window: int = DEFAULT_WINDOW, overlap: int = DEFAULT_OVERLAP,
                    text_encoder: Any = None, expect_motion_format: dict | None = None,
@@ -34,6 +62,8 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
 
     m = load_model(ckpt, expect_stage=("backbone", "controlnet", "joint", "diffusion"),
                    expect_motion_format=expect_motion_format, map_location=device)
+    if m.config.get("architecture") == "official":
+        m.net = _official_stream_net(m, ckpt)
     stage = m.config.get("stage")
     sampler = "ddim" if stage == "diffusion" else "flow"
     if text_encoder is None and stage in ("controlnet", "joint"):
@@ -64,4 +94,6 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
     gen.checkpoint = str(ckpt)
     # what the runtime compares with its own extractors (proact.core.export.check_features)
     gen.features = m.config.get("features")
+    # the stored format itself: a parameter format (the release's 31 values) loads as None above
+    gen.motion_format_record = dict(m.motion_format or {})
     return gen

@@ -17,3 +17,7 @@ features:
   tempogram: centered
   fps: 30
   dim: 181
+# the dialogue state (stand 0 | sit 1 | walk 2, their state/<name>.txt words) every frame is
+# generated under when proact streams the imported audio model (runtime, eval, bench): the G1
+# stands while it gestures. Recorded in the export (config.official.stream_state).
+stream_state: 0

@@ -13,6 +13,12 @@ out: null
 # at most one chunk)
 budget_s: null
 tempogram: ${core:DEFAULT_TEMPOGRAM}  # audio features; a checkpoint recording another mode is refused
+# feature layout: auto (the one the checkpoint records) | proact | official (the authors'
+# 181-d features); a checkpoint recording another layout is refused (proact.runtime.factories)
+features: auto
+# the robot: g1_23dof | g1_29dof (configs/robot/<name>.yaml; the 29-DoF MJCF from
+# $PROACT_G1_29DOF_MJCF, else g1_29dof.xml beside $PROACT_G1_MJCF)
+robot: g1_23dof
 chunk_frames: ${core:DEFAULT_CHUNK_FRAMES}  # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)
 overlap: ${core:DEFAULT_OVERLAP}
 barge_in: false          # clock=wall: a user VAD stops the agent's speech and drops stale motion

@@ -133,6 +133,17 @@ class OfficialStreamingFeatures:
         self._trim()
         return feats[start:end], overlap
 
+    def finish(self) -> np.ndarray | None:
+        """The end of the stream: the frames not yet emitted (the newest one, which ``drop_last``
+        held back for the next window), recomputed on the buffer; None when there are none."""
+        if self.buffer.size < 2 * HOP:
+            return None
+        feats = self._features()
+        if feats.shape[0] <= self.emitted:
+            return None
+        out, self.emitted = feats[self.emitted:], feats.shape[0]
+        return out
+
     def _features(self) -> np.ndarray:
         librosa = require("librosa", "the official audio features")
         stft = librosa.stft(self.buffer)

@@ -29,16 +29,23 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 from proact.analysis.__main__ import main as analyse_main
 from proact.cli import dispatch, parse_command
 from proact.errors import ConfigError
-from proact.inference import load_generator
-from proact.robot.retarget import Retargeter
 from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
-from proact.runtime.factories import build_cognitive, load_session
-from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
+from proact.runtime.factories import (
+    RetargetedGenerator as RetargetedGenerator,  # re-exported: it moved to the factories
+)
+from proact.runtime.factories import (
+    build_cognitive,
+    load_robot_generator,
+    load_session,
+    load_stream_generator,
+    runtime_config,
+)
+from proact.runtime.loop import DualSystemRuntime
 from proact.runtime.session import live_session, synthesize_session
 from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, RecorderSink
 
@@ -48,105 +55,9 @@ log = logging.getLogger("proact.runtime")
 # start from configs/runtime/common.yaml); llm./threshold./sim. keys fill those groups
 
 
-class RetargetedGenerator:
-    """A human-format generator whose chunks are retargeted to G1 angles with mink as they
-    are produced (for models not trained on G1-retargeted data). ``step`` returns
-    (chunk, 29) G1 vectors: 23 angles, then the root dims (zero: the pelvis is the
-    locomotion controller's)."""
-
-    def __init__(self, gen: Any) -> None:
-        self.gen, self.fmt = gen, gen.motion_format
-        self.rt = Retargeter(self.fmt.skeleton)
-        self.rt.reset()  # one continuous stream: each frame warm-starts from the previous
-        self._limb_errors: dict[str, list[float]] = {}
-
-    def step(self, audio_agent: Any, audio_user: Any) -> Any:
-        import numpy as np
-
-        rot, root = self.fmt.decode_rotmats(np.asarray(self.gen.step(audio_agent, audio_user), np.float64))
-        frames = []
-        for r, p in zip(rot, root, strict=True):
-            frames.append(self.rt.step(r, p))
-            # Retargeter.last["limb_errors_deg"]: limb -> this frame's angle (deg)
-            last = cast("dict[str, float]", self.rt.last.get("limb_errors_deg", {}))
-            for limb, deg in last.items():
-                self._limb_errors.setdefault(limb, []).append(deg)
-        angles = np.stack(frames)
-        return np.concatenate([angles, np.zeros((len(angles), 6))], axis=1)
-
-    def reset(self) -> None:
-        self.gen.reset()
-        self.rt.reset()
-        self._limb_errors = {}
-
-    def set_intention(self, text: str | None) -> None:
-        self.gen.set_intention(text)
-
-    @property
-    def intention(self) -> str | None:
-        return self.gen.intention
-
-    @property
-    def has_controlnet(self) -> bool:
-        return bool(self.gen.has_controlnet)
-
-    @property
-    def features(self) -> dict | None:
-        return self.gen.features
-
-    @property
-    def checkpoint(self) -> str | None:
-        return self.gen.checkpoint
-
-    @property
-    def new(self) -> int:
-        return int(self.gen.new)
-
-    def limb_direction_p95_deg(self) -> dict[str, float] | None:
-        """Per limb, the p95 over every frame streamed since :meth:`reset` of the angle
-        (deg) between the human and the robot bone direction in the pelvis heading frame
-        (:mod:`proact.robot.limbs`), for the deployment check's ``limb_direction_p95``.
-
-        ``None`` when no limb was measured (the check then reads "not measured"); a
-        non-finite angle is kept, so the check fails on it.
-        """
-        import numpy as np
-
-        out = {k: float(np.percentile(v, 95)) if np.isfinite(v).all() else float("nan")
-               for k, v in self._limb_errors.items() if v}
-        return out or None
-
-
 def _generator(ckpt: str, cfg: dict) -> Any:
-    """The streaming generator of a command's options: ``overlap + chunk_frames`` frames per
-    window, ``steps``, ``seed``, ``dtype`` and ``compile``."""
-    return load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"],
-                          window=int(cfg["overlap"]) + int(cfg["chunk_frames"]), overlap=int(cfg["overlap"]),
-                          compile=bool(cfg["compile"]))
-
-
-def runtime_config(cfg: dict, clock: str | None = None) -> RuntimeConfig:
-    """The RuntimeConfig of a command's options (budget_s null: measured at start)."""
-    return RuntimeConfig(clock=clock or cfg["clock"], budget_s=float(cfg["budget_s"]) if cfg["budget_s"] else None,
-                         chunk_frames=int(cfg["chunk_frames"]), tempogram=str(cfg["tempogram"]),
-                         barge_in=bool(cfg["barge_in"]), vad=str(cfg["vad"]),
-                         max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
-
-
-def load_robot_generator(cfg: dict) -> Any:
-    """The StreamingGenerator (the ControlNet when given, so intentions work) producing G1 vectors."""
-
-    ckpt = cfg["controlnet"] or cfg["ckpt"]
-    if not ckpt:
-        raise ConfigError("ckpt=<model.pt> is required (a backbone, or controlnet=<model.pt> for intentions)")
-    gen = _generator(ckpt, cfg)
-    kind = getattr(gen.motion_format, "kind", "")
-    if kind == "g1_joint_angles":
-        return gen
-    if kind == "human_expmap":
-        return RetargetedGenerator(gen)
-    raise ConfigError(f"{ckpt}: motion format {kind or None!r} cannot drive the G1 "
-                      "(train on a G1 corpus or on a human skeleton format)")
+    """The streaming generator of ``run`` and ``serve`` (:func:`load_stream_generator`)."""
+    return load_stream_generator(ckpt, cfg)
 
 
 def cmd_check(argv: list[str]) -> int:
@@ -159,10 +70,15 @@ def cmd_check(argv: list[str]) -> int:
     gen = load_robot_generator(cfg)
     cognitive = build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"])
     rcfg = runtime_config(cfg)
+    # empty sim: the meshes follow render; robot= picks the G1 (sim.robot= may name it too)
+    sim_cfg = {"robot": str(cfg["robot"]), **(dict(cfg["sim"]) if cfg["sim"] else {"meshes": bool(cfg["render"])})}
     res = run_check(gen, session, cfg["out"], cognitive=cognitive, cognitive_name=str(cfg["cognitive"]),
                     ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(cfg["threshold"]),
-                    runtime_cfg=rcfg, sim_cfg=cfg["sim"] or {"meshes": bool(cfg["render"])},
-                    render=bool(cfg["render"]), waive=waive)
+                    runtime_cfg=rcfg, sim_cfg=sim_cfg, render=bool(cfg["render"]), waive=waive)
+    if hasattr(gen, "hands"):  # the release's Dex3 hand values: recorded, no hand to play them on
+        import numpy as np
+
+        np.save(Path(cfg["out"]) / "hands.npy", gen.hands())
     for r in res["checks"]:
         value = "not measured" if r["value"] is None else f"{r['value']:.4g}"
         print(f"  {r['status']:>14}  {r['id']}: {value} ({r['op']} {r['limit']:.4g})")

@@ -126,7 +126,8 @@ _COMMANDED = {"commanded_range_violations": "range_violations", "commanded_vel_v
 class SimSink:
     """Motion sink that plays every published frame on the simulated G1.
 
-    Frames must be G1 motion vectors (23 angles first) or are mapped by ``to_joints``.
+    Frames must be G1 motion vectors of the sim's robot option (its J = 23 or 29 angles first)
+    or are mapped by ``to_joints``.
     Locomotion commands are queued with their session time and handed to the robot when
     the playback reaches that time, so the robot sees them when it would live.
     """
@@ -137,7 +138,7 @@ class SimSink:
     times: list[float] = field(default_factory=list)
     bodies: list[np.ndarray] = field(default_factory=list)
     commands: list[tuple[float, LocomotionCommand, str]] = field(default_factory=list)
-    commanded: list[np.ndarray] = field(default_factory=list)  # (23,) per frame, as the sim plays it, unclipped
+    commanded: list[np.ndarray] = field(default_factory=list)  # (J,) per frame, as the sim plays it, unclipped
     _pending: deque = field(default_factory=deque)
     _body_ids: Any = None
     _started: bool = False
@@ -149,7 +150,7 @@ class SimSink:
     def push(self, t: float, frame: np.ndarray) -> None:
         from proact.robot.locomotion import LocomotionBusy, LocomotionError
 
-        q = self.to_joints(frame) if self.to_joints is not None else np.asarray(frame)[:23]
+        q = self.to_joints(frame) if self.to_joints is not None else np.asarray(frame)[: self.sim.g1.nj]
         if not self._started:
             first = self.sim.stand.copy()
             first[self.sim.upper] = np.clip(q[self.sim.upper], self.sim.g1.q_lower[self.sim.upper],

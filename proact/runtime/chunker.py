@@ -4,8 +4,10 @@ final feature frames out.
 Feed block ``i`` holds the samples of session time ``[i * feed_s, (i + 1) * feed_s)``, cut
 at ``round(t * sr)`` so that consecutive blocks share no sample and lose none; the last block
 ends with the last whole chunk (``n_chunks * chunk_s``). Each block goes through one
-incremental extractor per stream (:class:`~proact.audio.streaming.StreamingFeatureExtractor`:
-a frame is released once its look-ahead of ``latency_frames`` frames has arrived), and the
+incremental extractor per stream (:func:`proact.runtime.factories.feature_extractor` of the
+feature ``layout``: :class:`~proact.audio.streaming.StreamingFeatureExtractor` for proact's,
+:class:`~proact.audio.official_runtime.OfficialRuntimeFeatures` for the release's; a frame is
+released once its look-ahead of ``latency_frames`` frames has arrived), and the
 released frames into the one chunk buffer (:class:`~proact.motion.chunker.ChunkBuffer`),
 which hands out at most ``n_chunks`` chunks of ``chunk_frames`` frames. With
 ``feed_s = feed_frames / FPS`` there are ``n_feeds = ceil(n_chunks * chunk_s / feed_s)``
@@ -23,9 +25,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from proact.audio.streaming import StreamingFeatureExtractor
 from proact.core.constants import FPS
 from proact.motion.chunker import ChunkBuffer
+from proact.runtime.factories import feature_extractor  # the one home of the layout dispatch
 
 Chunk = tuple[np.ndarray, np.ndarray]  # (agent (n, F), user (n, F)) feature frames
 #: what a barge-in detector does to a block before extraction: (agent, user) -> agent
@@ -36,14 +38,14 @@ class FeatureChunker:
     """Feed blocks of a ``(2, S)`` session recording -> chunks of final feature frames."""
 
     def __init__(self, audio: np.ndarray, sr: int, chunk_frames: int, feed_frames: int, n_chunks: int,
-                 tempogram: str) -> None:
+                 tempogram: str, layout: str = "proact") -> None:
         self.audio, self.sr = audio, int(sr)
         self.n_chunks = int(n_chunks)
         self.feed_s = feed_frames / FPS
         self.session_s = self.n_chunks * chunk_frames / FPS
         self.n_feeds = int(math.ceil(self.session_s / self.feed_s - 1e-9))
-        self.agent = StreamingFeatureExtractor(self.sr, tempogram=tempogram)
-        self.user = StreamingFeatureExtractor(self.sr, tempogram=tempogram)
+        self.agent = feature_extractor(self.sr, layout, tempogram, chunk_frames)
+        self.user = feature_extractor(self.sr, layout, tempogram, chunk_frames)
         self.buffer = ChunkBuffer(chunk_frames, limit=self.n_chunks)
         self.busy_s = 0.0
 

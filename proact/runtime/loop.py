@@ -47,13 +47,11 @@ from typing import Any
 
 import numpy as np
 
-from proact.audio.layout import feature_config
-from proact.audio.streaming import StreamingFeatureExtractor
 from proact.core.constants import FEATURES_PER_STREAM, FPS
-from proact.core.export import check_features
 from proact.errors import ConfigError
 from proact.runtime.budget import AdaptiveBudget
 from proact.runtime.chunker import Chunk, FeatureChunker
+from proact.runtime.factories import feature_extractor, feature_record, resolve_features
 from proact.runtime.interrupt import BargeIn
 from proact.runtime.latency import LatencyStamps
 from proact.runtime.router import LatestSlot, PlanRouter
@@ -99,10 +97,11 @@ class DualSystemRuntime:
         self.gen, self.session, self.cognitive = generator, session, cognitive
         self.sinks = list(motion_sinks or [])
         self.cfg = cfg or RuntimeConfig()
-        self.features = feature_config(self.cfg.tempogram)
         # a generator trained on other features would run, and produce motion for audio it
-        # never saw: refuse it before the clock starts
-        check_features(generator.features, self.features, generator.checkpoint)
+        # never saw: refuse it before the clock starts (features=auto: the checkpoint's layout)
+        self.layout = resolve_features(self.cfg.features, generator.features, self.cfg.tempogram,
+                                       generator.checkpoint)
+        self.features = feature_record(self.layout, self.cfg.tempogram)
         self.chunk_s = self.cfg.chunk_frames / FPS
         if generator.new != self.cfg.chunk_frames:
             raise ConfigError(f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits "
@@ -164,7 +163,7 @@ class DualSystemRuntime:
     # ------------------------------------------------------------------ the parts
     def _new_chunker(self) -> FeatureChunker:
         return FeatureChunker(self.session.audio, self.session.sr, self.cfg.chunk_frames, self.cfg.feed_frames,
-                              self.n_chunks, self.cfg.tempogram)
+                              self.n_chunks, self.cfg.tempogram, self.layout)
 
     def _new_schedule(self, budget_s: float, adapt: bool) -> PlaybackSchedule:
         budget = AdaptiveBudget(budget_s, cap_s=self.chunk_s, margin=self.cfg.budget_adapt_margin,
@@ -191,7 +190,7 @@ class DualSystemRuntime:
     def warmup(self) -> None:
         """Pay one-time costs (numba JIT of the feature code, first torch calls) before the
         clock starts, so late chunks and the real-time factor measure the steady state."""
-        ext = StreamingFeatureExtractor(self.session.sr, tempogram=self.cfg.tempogram)
+        ext = feature_extractor(self.session.sr, self.layout, self.cfg.tempogram, self.cfg.chunk_frames)
         ext.push(np.zeros(self.session.sr, np.float32))
         ext.flush()
         z = np.zeros((self.cfg.chunk_frames, FEATURES_PER_STREAM), np.float32)

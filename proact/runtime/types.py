@@ -95,6 +95,9 @@ class RuntimeConfig:
     min_cycle_s: float = 1.0  # the cognitive loop waits at least this long between cycle starts (wall)
     max_seconds: float | None = None
     tempogram: str = DEFAULT_TEMPOGRAM  # must match the generator's checkpoint (checked at start)
+    # the feature layout: auto (the checkpoint's record) | proact | official; a checkpoint
+    # recording another is refused at start (proact.runtime.factories.resolve_features)
+    features: str = "auto"
     channels: tuple[str, ...] = ("gesture", "dialogue", "locomotion")  # plan channels routed
     # barge-in (proact.runtime.interrupt): a VAD on the user stream stops the agent's speech,
     # drops stale motion and switches the generator to listening; wall clock only

@@ -19,6 +19,7 @@ from typing import Any
 
 from proact.core.export import make_export, save_export
 from proact.data.official.model_ckpt import check_against, read_release_checkpoint
+from proact.data.official.motion_layout import FORMAT_NAME, OFFICIAL_31, UNIT
 from proact.errors import CheckpointError, ConfigError
 from proact.motion.official import OfficialConfig, build_official_net
 
@@ -101,9 +102,11 @@ def release_stats(path: str | Path | None, cfg: OfficialConfig) -> dict[str, Any
 
 
 def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: str = "auto",
-                   features: Mapping[str, Any] | None = None, stats: str | Path | None = None) -> dict[str, Any]:
+                   features: Mapping[str, Any] | None = None, stats: str | Path | None = None,
+                   stream_state: int | None = None) -> dict[str, Any]:
     """Write ``out`` (a proact ``model.pt``) from the release's ``ckpt`` and ``config``;
-    ``features`` is the feature record (default: configs/data_prep/import_official_model.yaml);
+    ``features`` is the feature record and ``stream_state`` the dialogue state proact streams
+    the audio model under (both by default from configs/data_prep/import_official_model.yaml);
     ``stats`` an optional stats.npz (:func:`release_stats`).
 
     Returns a summary (architecture, parameter count, dropped keys, hash).
@@ -114,10 +117,14 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
         ConfigError: a config that is not the release's.
     """
     ckpt = Path(ckpt)
-    if features is None:  # the one home of the release's feature record
+    if features is None or stream_state is None:  # the one home of the release's feature record
         from proact.cli import load_defaults
 
-        features = load_defaults("data_prep/import_official_model")["features"]
+        defaults = load_defaults("data_prep/import_official_model")
+        features = defaults["features"] if features is None else features
+        stream_state = int(defaults["stream_state"]) if stream_state is None else int(stream_state)
+    if stream_state not in (0, 1, 2):
+        raise ConfigError(f"stream_state={stream_state}: the release's states are stand 0, sit 1, walk 2")
     kind = _kind_of(ckpt, kind)
     cfg = release_config(config, kind)
     net = build_official_net(cfg.to_dict())
@@ -130,11 +137,12 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
         "architecture": ARCHITECTURE,
         "net": {"_target_": "proact.motion.official.build_official_net", "config": cfg.to_dict()},
         "official": {"release": RELEASE, "source": ckpt.name, "source_sha256": _sha256(ckpt),
-                     "epoch": conv.epoch, "dropped_keys": conv.dropped},
+                     "epoch": conv.epoch, "dropped_keys": conv.dropped, "stream_state": stream_state},
         "features": dict(features or {}),
     }
-    motion_format = {"kind": "params", "name": "official_g1_31", "dim": cfg.motion_dim,
-                     "layout": "waist 3 + 2 x (arm 7 + hand 7), standardised (the release's output_scaler)"}
+    motion_format = {"kind": "params", "name": FORMAT_NAME, "dim": cfg.motion_dim,
+                     "layout": "waist 3 + 2 x (arm 7 + hand 7), standardised (the release's output_scaler)",
+                     **({"values": list(OFFICIAL_31), "unit": UNIT} if cfg.motion_dim == len(OFFICIAL_31) else {})}
     export = make_export(net.state_dict(), export_cfg, motion_format, stats=release_stats(stats, cfg),
                          meta={"source": "import_official_model", "epoch": conv.epoch})
     path = save_export(out, export)
