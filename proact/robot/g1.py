@@ -515,19 +515,21 @@ def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = 
     return g
 
 
-def g1_23_skeleton():
-    """A :class:`proact.motion.skeleton.Skeleton` of the G1 kinematic tree.
+def g1_23_skeleton(robot: str = DEFAULT_ROBOT):
+    """A :class:`proact.motion.skeleton.Skeleton` of the G1 kinematic tree of robot option
+    ``robot`` (the G1-23 by default).
 
-    Joint 0 is the pelvis, joint i >= 1 is the body moved by ``G1_23_JOINTS[i-1]``, so
-    the skeleton's joints line up with :class:`G1MotionFormat` angles. Offsets are rest
-    (zero-angle) positions relative to the parent, in world axes (Z up, metres).
+    Joint 0 is the pelvis, joint i >= 1 is the body moved by the option's joint i-1
+    (``G1_23_JOINTS[i-1]``), so the skeleton's joints line up with :class:`G1MotionFormat`
+    angles. Offsets are rest (zero-angle) positions relative to the parent, in world axes
+    (Z up, metres).
     """
     mujoco = require("mujoco")
-    g = load_g1(floating=False, proxies=False, meshes=False)
+    g = load_g1(floating=False, proxies=False, meshes=False, robot=robot)
     m = g.model
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
-    bodies = [m.body("pelvis").id] + [m.jnt_bodyid[m.joint(n).id] for n in G1_23_JOINTS]
+    bodies = [m.body("pelvis").id] + [m.jnt_bodyid[m.joint(n).id] for n in g.joint_names]
     names = ["pelvis"] + [m.body(b).name for b in bodies[1:]]
     parents = [-1]
     for b in bodies[1:]:

@@ -132,10 +132,33 @@ class OfficialG1Stream:
         self.unplayed = _columns(robot)[3]
         self._hands: list[np.ndarray] = []
 
-    def step(self, audio_agent: Any, audio_user: Any) -> np.ndarray:
-        split = to_joints(np.asarray(self.gen.step(audio_agent, audio_user)), self.robot)
+    def _vectors(self, values: Any) -> np.ndarray:
+        split = to_joints(np.asarray(values), self.robot)
         self._hands.append(split.hands)
         return np.concatenate([split.angles, np.zeros((len(split.angles), 6))], axis=1)
+
+    def step(self, audio_agent: Any, audio_user: Any) -> np.ndarray:
+        return self._vectors(self.gen.step(audio_agent, audio_user))
+
+    def generate(self, audio_agent: Any, audio_user: Any, intentions: Any = None, progress: bool = False) -> np.ndarray:
+        """A whole recorded pair of feature streams -> (T', J + 6) G1 vectors (the wrapped
+        generator's ``generate``; its hands replace those kept so far)."""
+        self._hands = []
+        return self._vectors(self.gen.generate(audio_agent, audio_user, intentions=intentions, progress=progress))
+
+    @property
+    def seed(self) -> int:
+        return int(self.gen.seed)
+
+    @seed.setter
+    def seed(self, value: int) -> None:
+        self.gen.seed = int(value)
+
+    def __getattr__(self, name: str) -> Any:
+        # what the evaluation and the reports read of a generator (stage, stats, steps, ...)
+        if name.startswith("_") or name == "gen":
+            raise AttributeError(name)
+        return getattr(self.gen, name)
 
     def hands(self) -> np.ndarray:
         """(T, 14) the hand values (deg) of every frame stepped since :meth:`reset`."""

@@ -72,11 +72,38 @@ def load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps:
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
     guide: dict[str, Any] = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \
         if guided else {}
-    gen = load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
-                         expect_motion_format=corpus.manifest["motion_format"], text_encoder=text_encoder, **guide)
+    gen = fit_to_corpus(load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
+                                       text_encoder=text_encoder, **guide), corpus, path)
     if gen.stage != stage:
         raise CheckpointError(f"{path}: {role}= expects a checkpoint of stage '{stage}', this one was trained by "
                               f"stage '{gen.stage}'")
+    return gen
+
+
+def fit_to_corpus(gen: Any, corpus: Corpus, path: Any) -> Any:
+    """``gen`` checked against the corpus it is evaluated on, both ways:
+
+    * motion: the checkpoint's format must be the corpus' (:func:`proact.core.export.check_compatible`),
+      except the authors' 31-value model on a G1 corpus, whose values become that robot's joint
+      vectors (:class:`~proact.data.official.motion_layout.OfficialG1Stream`);
+    * features: where both record them, the corpus' features must be the checkpoint's
+      (:func:`proact.core.export.check_features`: the release's layout on proact's features is refused).
+
+    Raises:
+        CheckpointError: naming the checkpoint and both formats or feature records.
+    """
+    from proact.core.export import check_compatible, check_features
+    from proact.data.official.motion_layout import OfficialG1Stream, is_official_format
+
+    want = corpus.manifest["motion_format"]
+    record = getattr(gen, "motion_format_record", None) or {}
+    if is_official_format(record) and want.get("kind") == "g1_joint_angles":
+        gen = OfficialG1Stream(gen, get_motion_format(want).robot)
+    else:
+        check_compatible({"motion_format": record}, expect_motion_format=want, source=path)
+    have = (corpus.manifest.get("config") or {}).get("features")
+    if have and gen.features:
+        check_features(gen.features, have, source=path)
     return gen
 
 

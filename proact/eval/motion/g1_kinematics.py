@@ -22,7 +22,8 @@ Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
 
 class G1Kinematics:
-    """A G1MotionFormat with ``skeleton`` (pelvis + the 23 hinge bodies) and ``positions``.
+    """A G1MotionFormat with ``skeleton`` (pelvis + the format robot's 23 or 29 hinge bodies) and
+    ``positions``.
 
     Every other attribute is the wrapped format's, so checkpoints and corpora still compare
     against the plain format.
@@ -32,9 +33,10 @@ class G1Kinematics:
         import mujoco
 
         self._fmt = fmt
-        sk = g1_23_skeleton()
+        robot = getattr(fmt, "robot", "g1_23dof")
+        sk = g1_23_skeleton(robot)
         self.skeleton = Skeleton(list(sk.names), list(sk.parents), np.asarray(sk.offsets) @ Z_UP_TO_Y_UP.T)
-        g = load_g1(floating=False, proxies=False, meshes=False)
+        g = load_g1(floating=False, proxies=False, meshes=False, robot=robot)
         self._g, self._mj = g, mujoco
         m = g.model
         self._bodies = [m.body("pelvis").id] + [int(m.jnt_bodyid[m.joint(n).id]) for n in fmt.joint_names]
@@ -43,7 +45,7 @@ class G1Kinematics:
         return getattr(self._fmt, name)
 
     def positions(self, x: np.ndarray) -> np.ndarray:
-        """``(..., T, 29)`` G1 vectors -> ``(..., T, 24, 3)`` joint positions (m, Y up)."""
+        """``(..., T, J + 6)`` G1 vectors -> ``(..., T, J + 1, 3)`` joint positions (m, Y up)."""
         x = np.asarray(x, np.float64)
         flat = x.reshape(-1, x.shape[-1])
         angles, root = self._fmt.decode(flat)
