@@ -259,3 +259,26 @@ def test_robot_g1_29dof_simulates_every_joint_and_finds_its_mjcf(g1_mjcf, tmp_pa
     assert fmt.robot == "g1_29dof" and fmt.dim == 35 and fmt.name == "g1_29"
     with pytest.raises(MotionError, match="joint order of none"):
         get_motion_format({**fmt.to_dict(), "joint_names": G1_29_JOINTS[::-1]})
+
+
+def test_one_key_and_shape_check_serves_proact_and_renamed_imports():
+    """proact.core.export.check_state_dict: proact's loader (same names) and the release's
+    importer (a key map to the file's names) report missing, unexpected and misshapen keys alike."""
+    import torch
+
+    from proact.core.export import check_state_dict, load_state_dict_checked
+
+    net = torch.nn.Sequential(torch.nn.Linear(3, 2), torch.nn.Linear(2, 1))
+    bad = {"0.weight": torch.zeros(2, 4), "0.bias": torch.zeros(2), "1.weight": torch.zeros(1, 2),
+           **{f"x{i}": torch.zeros(1) for i in range(14)}}
+    with pytest.raises(CheckpointError) as e:
+        load_state_dict_checked(net, bad, "m.pt")
+    msg = str(e.value)
+    assert msg.startswith("m.pt: weights do not fit the network: 1 shape mismatches: 0.weight (2, 4) vs model (2, 3)")
+    assert "1 missing keys: 1.bias" in msg and "14 unexpected keys: x0, x1" in msg and "... and 2 more" in msg
+    with pytest.raises(CheckpointError, match=r"their\.w \(2, 4\) vs model 0\.weight \(2, 3\).*unexpected keys: their\.x"):
+        check_state_dict(net.state_dict(), {**bad, "x0": torch.zeros(1)}, "c.pt", what="does not fit",
+                         name_of={"0.weight": "their.w", "x0": "their.x"})
+    good = {k: torch.zeros_like(v) for k, v in net.state_dict().items()}
+    load_state_dict_checked(net, good)
+    assert float(net[0].weight.detach().abs().sum()) == 0.0

@@ -379,26 +379,49 @@ def _arch_summary(config: Mapping[str, Any]) -> str:
     return ", ".join(f"{k}={dit[k]}" for k in keys if k in dit) or "unknown architecture"
 
 
-def load_state_dict_checked(net, state_dict: Mapping[str, Any], source: str | Path | None = None) -> None:
-    """``net.load_state_dict`` that reports missing/unexpected keys and shape mismatches."""
+def list_keys(keys: list[str], limit: int = 12) -> str:
+    """Up to ``limit`` of ``keys``, comma-separated, with how many more there are."""
+    more = f" ... and {len(keys) - limit} more" if len(keys) > limit else ""
+    return ", ".join(keys[:limit]) + more
+
+
+def check_state_dict(own: Mapping[str, Any], given: Mapping[str, Any], source: str | Path | None = None, *,
+                     what: str = "weights do not fit the network", name_of: Mapping[str, str] | None = None,
+                     shape_hint: str = "") -> None:
+    """Raise :class:`CheckpointError` unless ``given`` has exactly the keys of ``own`` (a
+    network's ``state_dict``), each with its shape; the one key/shape check of every loader.
+
+    ``name_of`` maps a key of ``given`` to the name its file used (a renamed import: the
+    authors' checkpoints, :mod:`proact.data.official.model_ckpt`), so that unexpected keys and
+    shape mismatches name what the user's file holds: ``file_key (file shape) vs model key
+    (model shape)``. The message lists up to 12 keys of each kind (6 shape mismatches), with
+    how many there are; ``what`` opens it, ``shape_hint`` follows the mismatch count.
+    """
     where = f"{source}: " if source else ""
-    own = net.state_dict()
-    missing = [k for k in own if k not in state_dict]
-    unexpected = [k for k in state_dict if k not in own]
-    shapes = [
-        f"{k} {tuple(state_dict[k].shape)} vs model {tuple(own[k].shape)}"
-        for k in own
-        if k in state_dict and tuple(state_dict[k].shape) != tuple(own[k].shape)
-    ]
-    if missing or unexpected or shapes:
-        parts = []
-        if shapes:
-            parts.append(f"{len(shapes)} shape mismatches (first: {shapes[0]})")
-        if missing:
-            parts.append(f"{len(missing)} missing keys (first: {missing[0]})")
-        if unexpected:
-            parts.append(f"{len(unexpected)} unexpected keys (first: {unexpected[0]})")
-        raise CheckpointError(f"{where}weights do not fit the network: " + "; ".join(parts))
+    name_of = name_of or {}
+    missing = [k for k in own if k not in given]
+    unexpected = [name_of.get(k, k) for k in given if k not in own]
+    shapes = []
+    for k, v in given.items():
+        if k in own and tuple(v.shape) != tuple(own[k].shape):
+            theirs = name_of.get(k, k)
+            ours = f"model {k}" if theirs != k else "model"
+            shapes.append(f"{theirs} {tuple(v.shape)} vs {ours} {tuple(own[k].shape)}")
+    parts = []
+    if shapes:
+        parts.append(f"{len(shapes)} shape mismatches{shape_hint}: {list_keys(shapes, 6)}")
+    if missing:
+        parts.append(f"{len(missing)} missing keys: {list_keys(missing)}")
+    if unexpected:
+        parts.append(f"{len(unexpected)} unexpected keys: {list_keys(unexpected)}")
+    if parts:
+        raise CheckpointError(f"{where}{what}: " + "; ".join(parts))
+
+
+def load_state_dict_checked(net, state_dict: Mapping[str, Any], source: str | Path | None = None) -> None:
+    """``net.load_state_dict`` after :func:`check_state_dict` (missing/unexpected keys and
+    shape mismatches reported, every key named)."""
+    check_state_dict(net.state_dict(), state_dict, source)
     net.load_state_dict(state_dict, strict=True)
 
 

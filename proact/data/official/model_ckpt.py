@@ -28,7 +28,11 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from proact.core.export import _torch_load  # the weights-only load with typed errors
+from proact.core.export import (  # the weights-only load, the key check
+    _torch_load,
+    check_state_dict,
+    list_keys,
+)
 from proact.errors import CheckpointError
 
 SCHEDULE_BUFFERS = frozenset({"betas", "alphas", "alphas_cumprod", "alphas_cumprod_prev", "sqrt_alphas_cumprod",
@@ -174,38 +178,21 @@ def convert_state(net: Mapping[str, Tensor], controlnet: bool, source: str) -> C
     if unknown:
         kind = "ControlNet" if controlnet else "audio model"
         raise CheckpointError(f"{source}: {len(unknown)} keys are not the released {kind}'s "
-                              f"(another architecture, or the wrong config?): {_listing(unknown)}")
+                              f"(another architecture, or the wrong config?): {list_keys(unknown)}")
     return out
 
 
-def _listing(keys: list[str], limit: int = 12) -> str:
-    more = f" ... and {len(keys) - limit} more" if len(keys) > limit else ""
-    return ", ".join(keys[:limit]) + more
-
-
 def check_against(model: torch.nn.Module, conv: Converted, source: str) -> None:
-    """Every tensor of ``model`` present with its shape, nothing left over.
+    """Every tensor of ``model`` present with its shape, nothing left over
+    (:func:`proact.core.export.check_state_dict` under the release's key names).
 
     Raises:
-        CheckpointError: listing the missing keys (the release's names where known), the
-            unexpected ones, and every shape mismatch as ``their_key (checkpoint shape) vs
-            our_key (model shape)``.
+        CheckpointError: listing the missing keys, the unexpected ones (the release's names),
+            and every shape mismatch as ``their_key (checkpoint shape) vs model our_key (model shape)``.
     """
-    own = model.state_dict()
-    missing = [k for k in own if k not in conv.state]
-    unexpected = [conv.origin.get(k, k) for k in conv.state if k not in own]
-    shapes = [f"{conv.origin[k]} {tuple(v.shape)} vs model {k} {tuple(own[k].shape)}"
-              for k, v in conv.state.items() if k in own and tuple(v.shape) != tuple(own[k].shape)]
-    parts = []
-    if shapes:
-        parts.append(f"{len(shapes)} shape mismatches (the config disagrees with the weights): {_listing(shapes, 6)}")
-    if missing:
-        parts.append(f"{len(missing)} missing keys: {_listing(missing)}")
-    if unexpected:
-        parts.append(f"{len(unexpected)} unexpected keys: {_listing(unexpected)}")
-    if parts:
-        raise CheckpointError(f"{source}: the checkpoint does not fit the released architecture of the config: "
-                              + "; ".join(parts))
+    check_state_dict(model.state_dict(), conv.state, source, name_of=conv.origin,
+                     what="the checkpoint does not fit the released architecture of the config",
+                     shape_hint=" (the config disagrees with the weights)")
 
 
 def read_release_checkpoint(path: str | Path, controlnet: bool) -> Converted:
