@@ -128,11 +128,13 @@ def _g1_corpus(root: Path, robot: str, features: str) -> Path:
 
 def test_imported_model_loads_in_the_motion_evaluation(imported, tmp_path):
     """eval motion's loader: the 31 values become the corpus robot's G1 vectors; a corpus of
-    proact's features is refused naming both records."""
+    proact's features is refused naming both records; ``python -m proact.eval motion`` scores it."""
+    from proact.eval.motion.cli import main
     from proact.eval.motion.corpus import generate_clips, load_corpus, load_gen
 
     cfg = {"window": CHUNK + OVERLAP, "overlap": OVERLAP, "guidance": 1.0, "guidance_until": 1.0}
-    corpus = load_corpus(_g1_corpus(tmp_path / "c29", "g1_29dof", "official"), "data")
+    root = _g1_corpus(tmp_path / "c29", "g1_29dof", "official")
+    corpus = load_corpus(root, "data")
     gen = load_gen(imported, "ckpt", "backbone", corpus, cfg, steps=2)
     out = generate_clips(gen, corpus.audio_agent, corpus.audio_user, seed=0, progress=False)
     assert out.shape == (2, 150, 35) and np.isfinite(out).all()
@@ -140,6 +142,10 @@ def test_imported_model_loads_in_the_motion_evaluation(imported, tmp_path):
     wrong = load_corpus(_g1_corpus(tmp_path / "cp", "g1_23dof", "proact"), "data")
     with pytest.raises(CheckpointError, match=r"'official' feature layout.*runtime computes tempogram"):
         load_gen(imported, "ckpt", "backbone", wrong, cfg, steps=2)
+    assert main([f"ckpt={imported}", f"data={root}", "seeds=1", "steps=2", f"window={CHUNK + OVERLAP}",
+                 f"overlap={OVERLAP}", "baselines=false", "progress=false", f"out={tmp_path / 'eval'}"]) == 0
+    res = json.loads((tmp_path / "eval" / "results.json").read_text())
+    assert res["corpus"]["test_clips"] == 2 and "backbone" in res["systems"]
 
 
 def test_imported_model_streams_from_the_live_service(imported, tmp_path, g1_mjcf):
@@ -257,7 +263,7 @@ def test_robot_g1_29dof_simulates_every_joint_and_finds_its_mjcf(g1_mjcf, tmp_pa
         SimG1(robot="g1_31")
     fmt = get_motion_format(G1MotionFormat.for_robot("g1_29dof").to_dict())
     assert fmt.robot == "g1_29dof" and fmt.dim == 35 and fmt.name == "g1_29"
-    with pytest.raises(MotionError, match="joint order of none"):
+    with pytest.raises(MotionError, match="different joint order .29 joints, the order of none of g1_23dof, g1_29dof"):
         get_motion_format({**fmt.to_dict(), "joint_names": G1_29_JOINTS[::-1]})
 
 
@@ -282,3 +288,24 @@ def test_one_key_and_shape_check_serves_proact_and_renamed_imports():
     good = {k: torch.zeros_like(v) for k, v in net.state_dict().items()}
     load_state_dict_checked(net, good)
     assert float(net[0].weight.detach().abs().sum()) == 0.0
+
+
+def test_a_human_model_drives_the_29_dof_g1_through_the_g1_23_retargeter(tmp_path, g1_mjcf):
+    """robot=g1_29dof with a human-format model: the retargeter solves the G1-23's joints,
+    placed at their 29-DoF indices; the six joints it has no target for stay 0 (what is left)."""
+    from test_runtime_study import export_tiny_human
+
+    from proact.inference import load_generator
+    from proact.runtime.factories import robot_view
+
+    gen = robot_view(load_generator(export_tiny_human(tmp_path / "bb.pt"), steps=2), "g1_29dof", "bb.pt")
+    z = np.zeros((30, 181), np.float32)
+    x = gen.step(z, z)
+    assert x.shape == (30, 35)
+    extra = [G1_29_JOINTS.index(j) for j in G1_29_JOINTS if j not in G1_23_JOINTS]
+    mapped = [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]
+    assert np.all(x[:, extra] == 0) and np.abs(x[:, mapped]).max() > 0
+    with pytest.raises(Exception, match="emits g1_23dof joints"):
+        from test_runtime_loop import export_tiny_g1_generator
+
+        robot_view(load_generator(export_tiny_g1_generator(tmp_path / "g1.pt"), steps=2), "g1_29dof", "g1.pt")

@@ -112,6 +112,6 @@ class G1MotionFormat:
         names = list(d.get("joint_names", G1_23_JOINTS))
         robot = next((r for r, js in G1_JOINT_SETS.items() if js == names), None)
         if robot is None:
-            raise MotionError(path, f"G1 motion format with a joint order of none of {', '.join(G1_JOINT_SETS)} "
-                                    f"({len(names)} joints)")
+            raise MotionError(path, f"G1 motion format with a different joint order ({len(names)} joints, "
+                                    f"the order of none of {', '.join(G1_JOINT_SETS)})")
         return cls(d.get("name", G1_FORMAT_NAMES[robot]), int(d.get("fps", FPS)), robot=robot)
