@@ -67,7 +67,11 @@ def main(argv: list[str] | None = None) -> dict:
     kind = _kind(src, cfg["kind"])
     out = Path(cfg["out"] or f"data/official_{kind}")
     config = {"src": str(src.resolve()), "kind": kind, "clip_len": cfg["clip_len"], "test": list(cfg["test"]),
-              "val": list(cfg["val"]), "unannotated": cfg["unannotated"], "seed": cfg["seed"]}
+              "val": list(cfg["val"]), "unannotated": cfg["unannotated"], "seed": cfg["seed"],
+              "robot": str(cfg["robot"])}
+    from proact.motion.g1_format import G1MotionFormat
+
+    fmt = G1MotionFormat.for_robot(str(cfg["robot"]))
     manifest = out / "manifest.json"
     if manifest.exists() and not cfg["force"] and json.loads(manifest.read_text()).get("config") == config:
         print(f"{out} is up to date (force=true rebuilds)")
@@ -79,7 +83,7 @@ def main(argv: list[str] | None = None) -> dict:
         items = scan_audio_layout(src)
         split = _split([i.name for i in items], cfg["test"], cfg["val"], src)
         for it in items:
-            clips += C.audio_motion_clips(it, split[it.name], cfg["clip_len"])
+            clips += C.audio_motion_clips(it, split[it.name], cfg["clip_len"], fmt=fmt)
         summary["recordings"] = len(items)
         extra = {"layout": "proact-official audio-motion"}
     else:
@@ -94,13 +98,13 @@ def main(argv: list[str] | None = None) -> dict:
         rng = np.random.default_rng(cfg["seed"])
         padded = 0
         for f in files:
-            cs, pad = C.text_motion_clips(f, caps[f.stem], split[f.stem], rng, cfg["clip_len"])
+            cs, pad = C.text_motion_clips(f, caps[f.stem], split[f.stem], rng, cfg["clip_len"], fmt=fmt)
             clips += cs
             padded += pad
         summary.update(files=len(files), unannotated_skipped=skipped, padded_frames=padded,
                        labels=len({c["label"] for c in caps.values()}))
         extra = {"layout": "proact-official seg text.json", "audio": "gaussian_noise"}
-    m = write_clips(out, clips, corpus=f"official_{kind}", motion_format=C.G1_FORMAT.to_dict(), config=config,
+    m = write_clips(out, clips, corpus=f"official_{kind}", motion_format=fmt.to_dict(), config=config,
                     clip_len=cfg["clip_len"], extra=extra)
     summary.update(clips=len(clips), splits={s: v["n_clips"] for s, v in m["splits"].items()},
                    seconds=round(time.perf_counter() - t0, 1))

@@ -309,3 +309,36 @@ def test_a_human_model_drives_the_29_dof_g1_through_the_g1_23_retargeter(tmp_pat
         from test_runtime_loop import export_tiny_g1_generator
 
         robot_view(load_generator(export_tiny_g1_generator(tmp_path / "g1.pt"), steps=2), "g1_29dof", "g1.pt")
+
+
+def test_official_bvh_reads_to_the_29_dof_format_and_corpus(tmp_path):
+    """The authors' G1 BVH carries the 29-DoF hinges: read as robot=g1_29dof they fill waist
+    roll/pitch and wrist pitch/yaw (D = 35); ``prepare_official.py robot=g1_29dof`` writes such a corpus."""
+    import importlib.util
+
+    from proact.data.bvh.parse import parse_bvh
+    from proact.data.official.g1_bvh import format_official_bvh, motion_from_bvh, official_frames
+    from tests.test_official_data import HIERARCHY, _write_audio_layout
+
+    if not HIERARCHY.exists():
+        pytest.skip(f"the authors' G1 hierarchy is not at {HIERARCHY}")
+    from proact.data.official.g1_bvh import read_hierarchy_text
+
+    hierarchy = read_hierarchy_text(HIERARCHY)
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.5, 0.5, (20, 23))
+    extra = {n: rng.uniform(-0.4, 0.4, 20) for n in ("waist_roll", "waist_pitch", "left_wrist_pitch",
+                                                      "left_wrist_yaw", "right_wrist_pitch", "right_wrist_yaw")}
+    back = motion_from_bvh(parse_bvh(format_official_bvh(hierarchy, official_frames(q, extra=extra))))
+    a29 = back.joint_angles("g1_29dof")
+    for n, v in extra.items():
+        np.testing.assert_allclose(a29[:, G1_29_JOINTS.index(f"{n}_joint")], v, atol=2e-8)
+    np.testing.assert_allclose(a29[:, [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]], q, atol=2e-8)
+    assert back.vectors(G1MotionFormat.for_robot("g1_29dof")).shape == (20, 35) and back.vectors().shape == (20, 29)
+
+    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    _write_audio_layout(tmp_path / "raw", hierarchy, seconds=5.0)
+    m = mod.main([f"src={tmp_path / 'raw'}", f"out={tmp_path / 'c'}", "robot=g1_29dof", "test=[]", "val=[]"])
+    assert m["motion_dim"] == 35 and m["motion_format"]["joint_names"] == G1_29_JOINTS

@@ -8,3 +8,4 @@ val: []
 unannotated: error        # error | skip: a clip with no state/text annotation
 seed: 0
 force: false
+robot: g1_23dof           # g1_23dof (29-value vectors) | g1_29dof (35: waist roll/pitch, wrist pitch/yaw too; configs/robot/)

@@ -7,6 +7,11 @@ Commands::
                   [cognitive=heuristic|none|full|no_motivation|direct_llm|no_encoder]
                   [llm.base_url=... llm.model=... llm.api_key_env=...] [clock=fast|wall]
                   [steps=50] [budget_s=1.0] [threshold.<name>=<value>] [sim.<field>=<value>] [out=...]
+                  [robot=g1_23dof|g1_29dof] (configs/robot/; the 29-DoF MJCF: $PROACT_G1_29DOF_MJCF,
+                  else g1_29dof.xml beside $PROACT_G1_MJCF) [features=auto|proact|official]
+                  (auto: the layout the checkpoint records; another is refused). The authors' imported
+                  model (data_prep/import_official_model.py) runs as it is; its Dex3 hand values go to
+                  <out>/hands.npy
                   [waive=<figure>,...]  figures allowed to read "not measured" (listed in the report)
     run           the live-style runtime on the wall clock, streaming BVH to a local socket
                   and a file: session=... ckpt=... [port=0] [seconds=...] [out=...]

@@ -20,10 +20,11 @@ G1_FORMAT = G1MotionFormat()
 
 
 def audio_motion_clips(item: AudioMotionItem, split: str, clip_len: int = 150,
-                       features: Callable[..., np.ndarray] | None = None) -> list[Clip]:
+                       features: Callable[..., np.ndarray] | None = None,
+                       fmt: G1MotionFormat = G1_FORMAT) -> list[Clip]:
     """One recording -> non-overlapping ``clip_len`` clips (tail dropped, counted in the meta).
 
-    motion (clip_len, 29), audio_agent from the left file, audio_user from the right one,
+    motion (clip_len, J + 6) in ``fmt`` (the G1-23's 29 by default, 35 for the 29-DoF G1), audio_agent from the left file, audio_user from the right one,
     both 181-d at 30 fps; ``meta.state`` holds the per-frame state (stand 0, sit 1, walk 2).
     """
     feats = features or extract_features
@@ -43,7 +44,7 @@ def audio_motion_clips(item: AudioMotionItem, split: str, clip_len: int = 150,
                                           f"in {item.motion.name}")
     agent, user = feats(left, sr_l), feats(right, sr_r)
     t = min(motion.num_frames, len(agent), len(user))
-    x = motion.vectors(G1_FORMAT)
+    x = motion.vectors(fmt)
     n = t // clip_len
     clips = []
     for k in range(n):
@@ -58,7 +59,7 @@ def audio_motion_clips(item: AudioMotionItem, split: str, clip_len: int = 150,
 
 
 def text_motion_clips(path: Path, captions: dict[str, str], split: str, rng: np.random.Generator,
-                      clip_len: int = 150) -> tuple[list[Clip], int]:
+                      clip_len: int = 150, fmt: G1MotionFormat = G1_FORMAT) -> tuple[list[Clip], int]:
     """One SeG file in the G1 format -> clips with N(0, 1) audio features (the ControlNet's
     training audio) and captions [intent, pose, motion]; short files are padded by holding the
     last pose, long ones give consecutive windows plus one aligned to the end.
@@ -66,7 +67,7 @@ def text_motion_clips(path: Path, captions: dict[str, str], split: str, rng: np.
     Returns the clips and the padded frame count.
     """
     m = read_official_bvh(path, fps=FPS)
-    x = m.vectors(G1_FORMAT)
+    x = m.vectors(fmt)
     pad = 0
     if len(x) < clip_len:
         pad = clip_len - len(x)

@@ -51,7 +51,7 @@ from proact.data.bvh.clip import BVHMotion
 from proact.data.bvh.parse import _read_text, parse_bvh
 from proact.errors import BVHError, MotionError
 from proact.motion.bvh_hierarchy import scan_hierarchy
-from proact.motion.g1_format import G1_23_JOINTS, G1MotionFormat
+from proact.motion.g1_format import G1_23_JOINTS, G1MotionFormat, g1_joints
 from proact.motion.rotations import euler_to_rotmat
 
 #: the hierarchy's joints in file order (52), as in the authors' hierarchy_g1.bvh
@@ -139,9 +139,18 @@ class OfficialMotion:
     def num_frames(self) -> int:
         return int(self.angles.shape[0])
 
+    def joint_angles(self, robot: str = "g1_23dof") -> np.ndarray:
+        """``(T, J)`` joint angles (rad) of robot option ``robot``: the G1-23's from
+        :attr:`angles`, the 29-DoF waist roll/pitch and wrist pitch/yaw from :attr:`extra`."""
+        by_name = {**dict(zip(G1_23_JOINTS, self.angles.T, strict=True)),
+                   **{f"{n}_joint": v for n, v in self.extra.items()}}
+        return np.stack([by_name[j] for j in g1_joints(robot)], axis=1)
+
     def vectors(self, fmt: G1MotionFormat | None = None) -> np.ndarray:
-        """``(T, 29)`` G1 motion vectors of :class:`G1MotionFormat`."""
-        return (fmt or G1MotionFormat(fps=int(round(self.fps)))).encode(self.angles, self.root_pos)
+        """``(T, J + 6)`` G1 motion vectors of :class:`G1MotionFormat` (its robot's joints;
+        the G1-23, D = 29, by default)."""
+        fmt = fmt or G1MotionFormat(fps=int(round(self.fps)))
+        return fmt.encode(self.joint_angles(fmt.robot), self.root_pos)
 
 
 def _up_matrix() -> np.ndarray:
