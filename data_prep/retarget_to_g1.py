@@ -73,7 +73,8 @@ log = logging.getLogger("retarget_to_g1")
 
 CFG_KEYS = ("pelvis", "source_up", "source_forward", "iterations", "mode", "collision_avoidance", "velocity_limits",
             "vel_fraction", "acc_limit", "vel_margin", "range_margin", "min_distance", "detection_distance",
-            "max_penetration", "limb_metric", "limb_metric_eps", "filter_cutoff_hz", "limb_threshold_deg")  # fmt: skip
+            "max_penetration", "limb_metric", "limb_metric_eps", "filter_cutoff_hz", "limb_threshold_deg",
+            "robot")  # fmt: skip
 _DROP = ("-", "drop")
 
 

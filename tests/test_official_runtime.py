@@ -290,24 +290,32 @@ def test_one_key_and_shape_check_serves_proact_and_renamed_imports():
     assert float(net[0].weight.detach().abs().sum()) == 0.0
 
 
-def test_a_human_model_drives_the_29_dof_g1_through_the_g1_23_retargeter(tmp_path, g1_mjcf):
-    """robot=g1_29dof with a human-format model: the retargeter solves the G1-23's joints,
-    placed at their 29-DoF indices; the six joints it has no target for stay 0 (what is left)."""
+def test_a_human_model_drives_the_29_dof_g1_through_the_retargeter(tmp_path, g1_mjcf):
+    """robot=g1_29dof with a human-format model: the retargeter's IK solves all 29 joints
+    (waist roll/pitch and wrist pitch/yaw included), within their ranges; the same retargeter
+    writes a 29-DoF clip corpus; a G1-23 model asked for the 29-DoF robot is refused."""
+    from test_runtime_loop import export_tiny_g1_generator
     from test_runtime_study import export_tiny_human
 
+    from proact.data.clips import ClipDataset
     from proact.inference import load_generator
+    from proact.robot.retarget import RetargetConfig, retarget_corpus
     from proact.runtime.factories import robot_view
+    from proact.training.fixtures import write_tiny_corpus
 
     gen = robot_view(load_generator(export_tiny_human(tmp_path / "bb.pt"), steps=2), "g1_29dof", "bb.pt")
     z = np.zeros((30, 181), np.float32)
     x = gen.step(z, z)
-    assert x.shape == (30, 35)
-    extra = [G1_29_JOINTS.index(j) for j in G1_29_JOINTS if j not in G1_23_JOINTS]
-    mapped = [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]
-    assert np.all(x[:, extra] == 0) and np.abs(x[:, mapped]).max() > 0
+    g = gen.rt.g1
+    assert x.shape == (30, 35) and g.joint_names == G1_29_JOINTS and np.isfinite(x).all()
+    assert np.all((x[:, :29] >= g.q_lower - 1e-6) & (x[:, :29] <= g.q_upper + 1e-6))
+    write_tiny_corpus(tmp_path / "human", n_train=1, n_val=0, n_test=1)
+    manifest, pairs = retarget_corpus(tmp_path / "human", tmp_path / "g129", RetargetConfig(robot="g1_29dof"))
+    assert manifest["motion_format"]["joint_names"] == G1_29_JOINTS
+    r = pairs[0][1]
+    assert r.angles.shape[1] == 29 and r.summary()["limit_violations"] == 0
+    assert ClipDataset(tmp_path / "g129", "train").motion.shape[-1] == 35
     with pytest.raises(Exception, match="emits g1_23dof joints"):
-        from test_runtime_loop import export_tiny_g1_generator
-
         robot_view(load_generator(export_tiny_g1_generator(tmp_path / "g1.pt"), steps=2), "g1_29dof", "g1.pt")
 
 

@@ -9,6 +9,7 @@ joint_map: auto           # auto (detected from the joint names) | a preset | a 
 map: {}                   # map.<robot_frame>=<joint> sets one field, map.<robot_frame>=- drops it
 hip_joints: null          # ["Left", "Right"]: the joints that define the pelvis width
 legs: true                # false: an upper-body map (every leg frame dropped)
+robot: g1_23dof           # g1_23dof | g1_29dof (configs/robot/): the 29-DoF G1 adds waist roll/pitch and wrist pitch/yaw to the IK (npz output only)
 pelvis: pinned            # pinned | tracked (a floating base following the source root)
 source_up: null           # null: detected from the root->head chain
 source_forward: null      # null: detected from ankle->toe, else hips x up

@@ -183,21 +183,17 @@ def load_robot_generator(cfg: Mapping[str, Any]) -> Any:
 class RetargetedGenerator:
     """A human-format generator whose chunks are retargeted to G1 angles with mink as they
     are produced (for models not trained on G1-retargeted data). ``step`` returns
-    (chunk, J + 6) G1 vectors of the robot option: its angles, then the root dims (zero:
-    the pelvis is the locomotion controller's). The retargeter solves the G1-23's joints; on
-    ``g1_29dof`` the six joints it has no target for (waist roll/pitch, wrist pitch/yaw) stay 0."""
+    (chunk, J + 6) G1 vectors of the robot option: its angles (the IK solves every joint of
+    the option, the 29-DoF waist roll/pitch and wrist pitch/yaw included), then the root dims
+    (zero: the pelvis is the locomotion controller's)."""
 
     def __init__(self, gen: Any, robot: str = "g1_23dof") -> None:
-        from proact.motion.g1_format import G1_23_JOINTS, g1_joints
-        from proact.robot.retarget import Retargeter
+        from proact.robot.retarget import RetargetConfig, Retargeter
 
         self.gen, self.fmt = gen, gen.motion_format
-        self.rt = Retargeter(self.fmt.skeleton)
+        self.rt = Retargeter(self.fmt.skeleton, RetargetConfig(robot=robot))
         self.rt.reset()  # one continuous stream: each frame warm-starts from the previous
         self._limb_errors: dict[str, list[float]] = {}
-        joints = g1_joints(robot)
-        self._cols = [joints.index(j) for j in G1_23_JOINTS]
-        self._nj = len(joints)
 
     def step(self, audio_agent: Any, audio_user: Any) -> Any:
         import numpy as np
@@ -210,8 +206,7 @@ class RetargetedGenerator:
             last = cast("dict[str, float]", self.rt.last.get("limb_errors_deg", {}))
             for limb, deg in last.items():
                 self._limb_errors.setdefault(limb, []).append(deg)
-        angles = np.zeros((len(frames), self._nj))
-        angles[:, self._cols] = np.stack(frames)
+        angles = np.stack(frames)
         return np.concatenate([angles, np.zeros((len(angles), 6))], axis=1)
 
     def reset(self) -> None:

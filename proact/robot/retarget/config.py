@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from proact.motion.g1_format import G1MotionFormat
+from proact.motion.g1_format import G1_JOINT_SETS, G1MotionFormat
 from proact.robot.joint_maps import ResolvedMap, resolve_joint_map
 from proact.robot.limbs import DEFAULT_THRESHOLD_DEG, limb_direction_errors, summarize_limb_errors
 
@@ -60,6 +60,9 @@ class RetargetConfig:
     # them unreachable and drag the arms; arm/leg segments keep their full rotations
     trunk_yaw_only: bool = True
     solver: str = "daqp"
+    # the robot option solved for (configs/robot/<name>.yaml): g1_29dof adds waist roll/pitch
+    # and wrist pitch/yaw to the IK (the palm site then sits on the wrist-yaw body)
+    robot: str = "g1_23dof"
 
     limb_threshold_deg: float = DEFAULT_THRESHOLD_DEG  # limb-direction check: p95 bound
     # frame of the limb check, and of the limb targets with a pinned pelvis: "pelvis"
@@ -78,7 +81,7 @@ class RetargetConfig:
 class RetargetResult:
     """Output of one clip. Arrays are per frame."""
 
-    angles: np.ndarray  # (T,23) G1_23_JOINTS order
+    angles: np.ndarray  # (T,J) in the robot option's joint order (G1_23_JOINTS for g1_23dof)
     root_pos: np.ndarray  # (T,3) pelvis position (m)
     ik_error: np.ndarray  # (T,) mean position error over position-tracked frames (m)
     ik_error_max: np.ndarray  # (T,) worst frame
@@ -131,8 +134,10 @@ class RetargetResult:
         return self.frames / self.seconds if self.seconds > 0 else float("inf")
 
     def motion(self) -> np.ndarray:
-        """(T,29) G1 motion vectors (:class:`G1MotionFormat`)."""
-        return G1MotionFormat().encode(self.angles, self.root_pos)
+        """(T,J+6) G1 motion vectors (:class:`G1MotionFormat` of the robot whose joints
+        ``angles`` holds: 23 -> D 29, 29 -> D 35)."""
+        robot = next(r for r, js in G1_JOINT_SETS.items() if len(js) == self.angles.shape[1])
+        return G1MotionFormat.for_robot(robot).encode(self.angles, self.root_pos)
 
     def summary(self) -> dict[str, Any]:
         lc = self.limb_check()

@@ -62,7 +62,7 @@ def retarget_corpus(
     name = corpus or f"{manifest.get('corpus', src.name)}_g1"
     cfg_d = {k: v for k, v in vars(cfg).items()}
     out_manifest = write_clips(
-        out, new, corpus=name, motion_format=G1MotionFormat().to_dict(),
+        out, new, corpus=name, motion_format=G1MotionFormat.for_robot(cfg.robot).to_dict(),
         config={"source": str(manifest.get("corpus", src.name)), "retarget": json_safe(cfg_d),
                 "max_clips": max_clips, "source_config": manifest.get("config", {})},
         clip_len=int(manifest["clip_len"]), feature_dim=int(manifest["feature_dim"]),

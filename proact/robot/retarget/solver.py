@@ -178,7 +178,7 @@ class Retargeter(TargetBuilder):
         """Start a new clip/stream: standing pose, no history, counters at zero."""
         self.config.update(self.q_stand.copy())
         self._prev_q: np.ndarray | None = None
-        self._prev_step = np.zeros(23)
+        self._prev_step = np.zeros(self.g1.nj)
         self._align: tuple[float, np.ndarray] | None = None
         self.acc_relaxed = 0
         self.n_lim = self.n_vel = self.n_rep = 0

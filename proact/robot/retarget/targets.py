@@ -53,7 +53,7 @@ class TargetBuilder:
         # contype/conaffinity
         self.g1: G1Model = load_g1(
             mjcf, floating=cfg.pelvis == "tracked", proxies=True, proxy_bits=8, meshes=False,
-            vel_fraction=cfg.vel_fraction,
+            vel_fraction=cfg.vel_fraction, robot=cfg.robot,
         )  # fmt: skip
         self._setup_frames(jmap)
 
@@ -63,7 +63,7 @@ class TargetBuilder:
         mujoco, g = self.mujoco, self.g1
         m = g.model
         d = mujoco.MjData(m)
-        q = np.zeros(23)
+        q = np.zeros(g.nj)
         q[g.joint_index("left_shoulder_roll_joint")] = math.pi / 2
         q[g.joint_index("right_shoulder_roll_joint")] = -math.pi / 2
         q[g.joint_index("left_elbow_joint")] = math.pi / 2
