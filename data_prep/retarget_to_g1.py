@@ -14,7 +14,7 @@ field (``map.<robot_frame>=-`` drops it), ``legs=false`` drops every leg frame (
 upper-body-only map), ``hip_joints=["L","R"]`` names the heading joints. Axes:
 ``source_up``/``source_forward`` (default: detected from the rest pose).
 
-Clip corpora come out in the shared clip layout (``G1MotionFormat``, D = 29) with audio,
+Clip corpora come out in the shared clip layout (``G1MotionFormat``, D = 29; 35 with robot=g1_29dof) with audio,
 captions and splits copied, so they train with ``python -m proact.train
 data=<corpus>_g1``. The report (``<out>/report/`` unless ``report=``) holds results.json,
 REPORT.md, a plot of per-frame IK error and self-distance, a side-by-side stick-figure
@@ -138,7 +138,7 @@ def write_figures(a: dict[str, Any], report: Path, src: RetargetRun, adv: list[A
     if a["mujoco_render"]:
         picks = np.linspace(0, first.frames - 1, n_render).round().astype(int).tolist()
         try:
-            render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"])
+            render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"], robot=str(a["robot"]))
             renders.append("mujoco_g1.png")
         except RobotError as exc:
             log.warning("no MuJoCo render: %s", exc)

@@ -350,3 +350,26 @@ def test_official_bvh_reads_to_the_29_dof_format_and_corpus(tmp_path):
     _write_audio_layout(tmp_path / "raw", hierarchy, seconds=5.0)
     m = mod.main([f"src={tmp_path / 'raw'}", f"out={tmp_path / 'c'}", "robot=g1_29dof", "test=[]", "val=[]"])
     assert m["motion_dim"] == 35 and m["motion_format"]["joint_names"] == G1_29_JOINTS
+
+
+def test_29_dof_angles_in_the_authors_csv_and_bvh(tmp_path):
+    """retarget_to_g1.py's csv and official_bvh outputs carry all 29 hinges of a 29-DoF clip:
+    the CSV's and the BVH's waist roll/pitch and wrist pitch/yaw read back as written."""
+    from proact.data.official.g1_bvh import read_official_bvh
+    from proact.robot.retarget.export import CSV_JOINTS, hierarchy_path, read_joint_csv, write_outputs
+    from tests.test_official_data import HIERARCHY
+
+    q = np.random.default_rng(0).uniform(-0.4, 0.4, (12, 29))
+    root = np.tile([0.0, 0.0, 0.793], (12, 1))
+    fmts = ["npz", "csv"] + (["official_bvh"] if HIERARCHY.exists() else [])
+    write_outputs(tmp_path, fmts, q, root, G1MotionFormat.for_robot("g1_29dof").encode(q, root),
+                  hierarchy=HIERARCHY if HIERARCHY.exists() else None)
+    back = read_joint_csv(tmp_path / "g1_motion.csv")
+    np.testing.assert_array_equal(back["angles"], q[:, [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]])
+    other = [n for n in CSV_JOINTS if n not in G1_23_JOINTS]
+    for j in ("waist_roll_joint", "right_wrist_yaw_joint"):
+        np.testing.assert_array_equal(back["extra"][:, other.index(j)], q[:, G1_29_JOINTS.index(j)])
+    if HIERARCHY.exists():
+        assert hierarchy_path(HIERARCHY) == HIERARCHY
+        m = read_official_bvh(tmp_path / "g1_motion_official.bvh", fps=None)
+        np.testing.assert_allclose(m.joint_angles("g1_29dof"), q, atol=2e-8)

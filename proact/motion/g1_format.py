@@ -46,6 +46,14 @@ def g1_joints(robot: str) -> list[str]:
         raise MotionError(None, f"unknown robot {robot!r}; known: {', '.join(G1_JOINT_SETS)}") from None
 
 
+def robot_of_angles(n_joints: int) -> str:
+    """The robot option whose joint set has ``n_joints`` joints (23 -> g1_23dof, 29 -> g1_29dof)."""
+    for robot, joints in G1_JOINT_SETS.items():
+        if len(joints) == int(n_joints):
+            return robot
+    raise MotionError(None, f"{n_joints} joint angles are no G1 option's ({', '.join(G1_JOINT_SETS)})")
+
+
 class G1MotionFormat:
     """Motion vectors for the G1: ``[J joint angles, root_pos (3), root_vel (3)]``: J = 23,
     D = 29 for the G1-23 (the default); J = 29, D = 35 for ``robot="g1_29dof"``.

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from proact.motion.g1_format import G1_JOINT_SETS, G1MotionFormat
+from proact.motion.g1_format import G1MotionFormat, robot_of_angles
 from proact.robot.joint_maps import ResolvedMap, resolve_joint_map
 from proact.robot.limbs import DEFAULT_THRESHOLD_DEG, limb_direction_errors, summarize_limb_errors
 
@@ -136,8 +136,7 @@ class RetargetResult:
     def motion(self) -> np.ndarray:
         """(T,J+6) G1 motion vectors (:class:`G1MotionFormat` of the robot whose joints
         ``angles`` holds: 23 -> D 29, 29 -> D 35)."""
-        robot = next(r for r, js in G1_JOINT_SETS.items() if len(js) == self.angles.shape[1])
-        return G1MotionFormat.for_robot(robot).encode(self.angles, self.root_pos)
+        return G1MotionFormat.for_robot(robot_of_angles(self.angles.shape[1])).encode(self.angles, self.root_pos)
 
     def summary(self) -> dict[str, Any]:
         lc = self.limb_check()

@@ -9,8 +9,9 @@
   copied): a header ``frame_idx, floating_base_joint_dof_1..7`` and the 43 joint names of
   their 29-DoF G1 with hands (:data:`CSV_JOINTS`), then one row per frame: the index, the
   floating base's qpos (position m, quaternion w x y z) and every joint angle in radians.
-  The G1-23 hinges carry the clip's angles; the joints the G1-23 lacks (waist roll/pitch,
-  wrist pitch/yaw, the hands) are 0. Their ``csv2bvh.py`` reads the ``<joint>`` columns;
+  The robot's hinges carry the clip's angles (the G1-23's 23, or all 29 for ``robot=g1_29dof``);
+  the joints it lacks (G1-23: waist roll/pitch, wrist pitch/yaw; both: the hands) are 0. Their
+  ``csv2bvh.py`` reads the ``<joint>`` columns;
 - ``official_bvh``: ``g1_motion_official.bvh``, the authors' G1-hierarchy BVH
   (:func:`proact.data.official.g1_bvh.write_official_bvh`, their ``hierarchy_g1.bvh`` text
   verbatim).
@@ -32,7 +33,7 @@ import numpy as np
 from proact.core.constants import FPS
 from proact.data.official.g1_bvh import read_hierarchy_text, write_official_bvh
 from proact.errors import ConfigError, DataError
-from proact.motion.g1_format import G1_23_JOINTS
+from proact.motion.g1_format import G1_23_JOINTS, G1_29_JOINTS
 
 _ARM = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw")
 _HAND = ("thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1")
@@ -65,16 +66,18 @@ def parse_formats(spec: Any) -> list[str]:
 
 def write_joint_csv(path: str | PathLike[str], angles: np.ndarray, root_pos: np.ndarray,
                     root_quat: np.ndarray | None = None) -> Path:  # fmt: skip
-    """The authors' joint CSV (module docstring) of (T,23) angles, (T,3) pelvis positions and
-    (T,4) pelvis quaternions w x y z (None: upright, the pinned pelvis)."""
+    """The authors' joint CSV (module docstring) of (T,23) or (T,29) angles, (T,3) pelvis
+    positions and (T,4) pelvis quaternions w x y z (None: upright, the pinned pelvis)."""
     angles, root_pos = np.asarray(angles, dtype=np.float64), np.asarray(root_pos, dtype=np.float64)
     T = len(angles)
     quat = np.tile([1.0, 0, 0, 0], (T, 1)) if root_quat is None else np.asarray(root_quat, dtype=np.float64)
-    if angles.shape != (T, 23) or root_pos.shape != (T, 3) or quat.shape != (T, 4):
-        raise ConfigError(f"joint CSV: expected (T,23), (T,3), (T,4), got {angles.shape}, {root_pos.shape}, {quat.shape}")
+    names = G1_29_JOINTS if angles.shape == (T, 29) else G1_23_JOINTS
+    if angles.shape != (T, len(names)) or root_pos.shape != (T, 3) or quat.shape != (T, 4):
+        raise ConfigError(f"joint CSV: expected (T,23) or (T,29), (T,3), (T,4), got {angles.shape}, "
+                          f"{root_pos.shape}, {quat.shape}")
     col = {n: i for i, n in enumerate(CSV_JOINTS)}
     joints = np.zeros((T, len(CSV_JOINTS)))
-    for k, name in enumerate(G1_23_JOINTS):
+    for k, name in enumerate(names):
         joints[:, col[name]] = angles[:, k]
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -132,5 +135,10 @@ def write_outputs(out: Path, formats: list[str], angles: np.ndarray, root_pos: n
         names.append(write_joint_csv(out / "g1_motion.csv", angles, root_pos, root_quat).name)
     if "official_bvh" in formats:
         text = read_hierarchy_text(hierarchy_path(hierarchy))
-        names.append(write_official_bvh(out / "g1_motion_official.bvh", text, angles, root_pos, fps=FPS).name)
+        q, extra = angles, None
+        if np.shape(angles)[-1] == len(G1_29_JOINTS):  # the 29-DoF hinges the G1-23 lacks go on their channels
+            q = np.asarray(angles)[:, [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]]
+            extra = {j.removesuffix("_joint"): np.asarray(angles)[:, k] for k, j in enumerate(G1_29_JOINTS)
+                     if j not in G1_23_JOINTS}
+        names.append(write_official_bvh(out / "g1_motion_official.bvh", text, q, root_pos, fps=FPS, extra=extra).name)
     return names
