@@ -95,5 +95,5 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
     # what the runtime compares with its own extractors (proact.core.export.check_features)
     gen.features = m.config.get("features")
     # the stored format itself: a parameter format (the release's 31 values) loads as None above
-    gen.motion_format_record = dict(m.motion_format or {})
+    gen.motion_format_record = dict(m.motion_format or {})  # type: ignore[attr-defined]
     return gen
