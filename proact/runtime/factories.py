@@ -31,6 +31,7 @@ from proact.cognitive.llm import make_backend
 from proact.cognitive.system import CognitiveSystem, SystemConfig
 from proact.core.export import PROACT_LAYOUT, check_features
 from proact.errors import CheckpointError, ConfigError
+from proact.motion.wrapped import GeneratorView
 from proact.runtime.session import RecordedSession, synthesize_session
 from proact.runtime.types import RuntimeConfig
 
@@ -180,7 +181,7 @@ def load_robot_generator(cfg: Mapping[str, Any]) -> Any:
     return robot_view(load_command_generator(ckpt, cfg), str(cfg.get("robot") or "g1_23dof"), str(ckpt))
 
 
-class RetargetedGenerator:
+class RetargetedGenerator(GeneratorView):
     """A human-format generator whose chunks are retargeted to G1 angles with mink as they
     are produced (for models not trained on G1-retargeted data). ``step`` returns
     (chunk, J + 6) G1 vectors of the robot option: its angles (the IK solves every joint of
@@ -190,7 +191,8 @@ class RetargetedGenerator:
     def __init__(self, gen: Any, robot: str = "g1_23dof") -> None:
         from proact.robot.retarget import RetargetConfig, Retargeter
 
-        self.gen, self.fmt = gen, gen.motion_format
+        super().__init__(gen)
+        self.fmt = gen.motion_format
         self.rt = Retargeter(self.fmt.skeleton, RetargetConfig(robot=robot))
         self.rt.reset()  # one continuous stream: each frame warm-starts from the previous
         self._limb_errors: dict[str, list[float]] = {}
@@ -213,29 +215,6 @@ class RetargetedGenerator:
         self.gen.reset()
         self.rt.reset()
         self._limb_errors = {}
-
-    def set_intention(self, text: str | None) -> None:
-        self.gen.set_intention(text)
-
-    @property
-    def intention(self) -> str | None:
-        return self.gen.intention
-
-    @property
-    def has_controlnet(self) -> bool:
-        return bool(self.gen.has_controlnet)
-
-    @property
-    def features(self) -> dict | None:
-        return self.gen.features
-
-    @property
-    def checkpoint(self) -> str | None:
-        return self.gen.checkpoint
-
-    @property
-    def new(self) -> int:
-        return int(self.gen.new)
 
     def limb_direction_p95_deg(self) -> dict[str, float] | None:
         """Per limb, the p95 over every frame streamed since :meth:`reset` of the angle

@@ -33,6 +33,7 @@ import numpy as np
 from proact.data.official.g1_bvh import OFFICIAL_JOINTS
 from proact.errors import MotionError
 from proact.motion.g1_format import G1MotionFormat, g1_joints
+from proact.motion.wrapped import GeneratorView
 
 _LEGS = ("hip", "knee", "ankle")
 #: the 31 values' names: the hierarchy's hinges without the legs and the ``_parent`` helpers
@@ -120,14 +121,15 @@ def is_official_format(motion_format: Any) -> bool:
         and int(motion_format.get("dim", -1)) == len(OFFICIAL_31)
 
 
-class OfficialG1Stream:
+class OfficialG1Stream(GeneratorView):
     """A streaming generator of the release's 31 values, seen as a G1 generator of robot option
     ``robot``: ``step`` returns (n, J + 6) :class:`G1MotionFormat` vectors (joint angles, then
     root position and velocity, zero: the pelvis is the locomotion controller's); the hand
     values of every frame stepped since :meth:`reset` are in :meth:`hands`."""
 
     def __init__(self, gen: Any, robot: str) -> None:
-        self.gen, self.robot = gen, robot
+        super().__init__(gen)
+        self.robot = robot
         self.motion_format = G1MotionFormat.for_robot(robot)
         self.unplayed = _columns(robot)[3]
         self._hands: list[np.ndarray] = []
@@ -167,29 +169,6 @@ class OfficialG1Stream:
     def reset(self) -> None:
         self.gen.reset()
         self._hands = []
-
-    def set_intention(self, text: str | None) -> None:
-        self.gen.set_intention(text)
-
-    @property
-    def intention(self) -> str | None:
-        return self.gen.intention
-
-    @property
-    def has_controlnet(self) -> bool:
-        return bool(self.gen.has_controlnet)
-
-    @property
-    def features(self) -> dict | None:
-        return self.gen.features
-
-    @property
-    def checkpoint(self) -> str | None:
-        return self.gen.checkpoint
-
-    @property
-    def new(self) -> int:
-        return int(self.gen.new)
 
 
 __all__ = ["FORMAT_NAME", "HAND_INDEX", "OFFICIAL_31", "UNIT", "OfficialG1Stream", "Split", "from_joints",
