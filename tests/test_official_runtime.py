@@ -373,3 +373,18 @@ def test_29_dof_angles_in_the_authors_csv_and_bvh(tmp_path):
         assert hierarchy_path(HIERARCHY) == HIERARCHY
         m = read_official_bvh(tmp_path / "g1_motion_official.bvh", fps=None)
         np.testing.assert_allclose(m.joint_angles("g1_29dof"), q, atol=2e-8)
+
+
+def test_the_imported_controlnet_is_refused_by_the_streaming_loader(tmp_path):
+    """The release's ControlNet takes their own text call, which proact's StreamingGenerator does
+    not make: loading it for streaming is a CheckpointError saying so (what is left)."""
+    from proact.data.official.model_ckpt_import import import_release
+    from proact.inference import load_generator
+    from tests.test_official_model import DATA, _files
+
+    with np.load(DATA) as z:
+        fx = {k: z[k] for k in z.files}
+    ckpt, cfg = _files(tmp_path, fx, controlnet=True)
+    import_release(ckpt, cfg, tmp_path / "cn.pt")
+    with pytest.raises(CheckpointError, match="ControlNet does not stream through proact's StreamingGenerator"):
+        load_generator(tmp_path / "cn.pt", window=CHUNK + OVERLAP, overlap=OVERLAP)
