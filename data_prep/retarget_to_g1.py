@@ -14,7 +14,7 @@ field (``map.<robot_frame>=-`` drops it), ``legs=false`` drops every leg frame (
 upper-body-only map), ``hip_joints=["L","R"]`` names the heading joints. Axes:
 ``source_up``/``source_forward`` (default: detected from the rest pose).
 
-Clip corpora come out in the shared clip layout (``G1MotionFormat``, D = 29) with audio,
+Clip corpora come out in the shared clip layout (``G1MotionFormat``, D = 29; 35 with robot=g1_29dof) with audio,
 captions and splits copied, so they train with ``python -m proact.train
 data=<corpus>_g1``. The report (``<out>/report/`` unless ``report=``) holds results.json,
 REPORT.md, a plot of per-frame IK error and self-distance, a side-by-side stick-figure
@@ -73,7 +73,8 @@ log = logging.getLogger("retarget_to_g1")
 
 CFG_KEYS = ("pelvis", "source_up", "source_forward", "iterations", "mode", "collision_avoidance", "velocity_limits",
             "vel_fraction", "acc_limit", "vel_margin", "range_margin", "min_distance", "detection_distance",
-            "max_penetration", "limb_metric", "limb_metric_eps", "filter_cutoff_hz", "limb_threshold_deg")  # fmt: skip
+            "max_penetration", "limb_metric", "limb_metric_eps", "filter_cutoff_hz", "limb_threshold_deg",
+            "robot")  # fmt: skip
 _DROP = ("-", "drop")
 
 
@@ -137,7 +138,7 @@ def write_figures(a: dict[str, Any], report: Path, src: RetargetRun, adv: list[A
     if a["mujoco_render"]:
         picks = np.linspace(0, first.frames - 1, n_render).round().astype(int).tolist()
         try:
-            render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"])
+            render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"], robot=str(a["robot"]))
             renders.append("mujoco_g1.png")
         except RobotError as exc:
             log.warning("no MuJoCo render: %s", exc)
