@@ -3,6 +3,13 @@ overrides over defaults loaded from ``configs/<group>/<name>.yaml``, and :func:`
 one way a script turns a :class:`~proact.errors.ProactError` into an ``error:`` line and exit
 status 2.
 
+OmegaConf does the work: it reads the YAML homes, merges a file's ``defaults:`` bases, resolves
+``${core:NAME}`` (:func:`register_core_resolver`, the one registration of that resolver) and
+types every override by a :func:`schema` built from the defaults' own types, closed to unknown
+keys. What stays here is the value grammar below (:func:`coerce`: OmegaConf's dotlist would read
+values as YAML, where ``note=a #b`` loses ``#b``, ``t=1:30`` is 90 and ``x=`` is null) and the
+messages, which name the key and what it takes.
+
 What a user may type::
 
     key=value            a key of the command's defaults (``--key=value`` and ``key-name`` too)
@@ -26,18 +33,17 @@ import re
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, cast
+
+import yaml
+from omegaconf import AnyNode, BooleanNode, DictConfig, FloatNode, ListConfig, OmegaConf
+from omegaconf.errors import ConfigKeyError, OmegaConfBaseException, UnsupportedValueType, ValidationError
 
 from proact.core import constants
 from proact.errors import ConfigError, ProactError
 
 #: exit status of a script refused on bad input (argparse's convention, and ``proact.runtime``'s)
 EXIT_BAD_INPUT = 2
-
-# a YAML default may name a core constant instead of repeating its value, so the value
-# has one home (proact.core.constants) and the YAML cannot drift from it
-_CORE_REF = re.compile(r"^\$\{core:([A-Z][A-Z0-9_]*)\}$")
-
 
 def coerce(text: str) -> Any:
     """One command-line value typed: ``"3"`` -> 3, ``"[1,2]"`` -> [1, 2], ``"x"`` -> ``"x"``."""
@@ -60,8 +66,6 @@ def coerce(text: str) -> Any:
 
 
 def _yaml_flow(text: str) -> Any:
-    import yaml
-
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -79,9 +83,7 @@ def wants_help(argv: Iterable[str]) -> bool:
 def _yaml_comments(name: str) -> dict[str, str]:
     """Top-level key -> its comment in ``configs/<name>.yaml`` and the files its ``defaults:``
     list merges (the line's own ``# ...``, else the comment lines just above the key)."""
-    import yaml
-
-    path = config_path(name)
+    path, _, bases = _load_yaml(name)
     out: dict[str, str] = {}
     above: list[str] = []
     key_line = re.compile(r"^([A-Za-z_][\w.-]*):(.*)$")
@@ -98,10 +100,8 @@ def _yaml_comments(name: str) -> dict[str, str]:
             out[m.group(1)] = inline.strip() or " ".join(above[-3:])
         if not line.startswith(" "):
             above = []
-    doc = yaml.safe_load(path.read_text()) or {}
-    folder = name.rpartition("/")[0]
-    for base in doc.get("defaults", []) if isinstance(doc, dict) else []:
-        out = _yaml_comments(f"{folder}/{base}" if folder else base) | out
+    for base in bases:
+        out = _yaml_comments(base) | out
     return out
 
 
@@ -140,52 +140,110 @@ def split_overrides(argv: Iterable[str]) -> dict[str, str]:
     return out
 
 
-def _unknown(key: str, known: Iterable[str], where: str = "") -> ConfigError:
-    return ConfigError(f"unknown option {key!r}{where} (unknown key; known: {', '.join(sorted(known))})")
+def _unknown(key: str, known: Iterable[Any], where: str = "") -> ConfigError:
+    return ConfigError(f"unknown option {key!r}{where} (unknown key; known: {', '.join(sorted(map(str, known)))})")
 
 
-def _check_type(key: str, default: Any, value: Any) -> None:
-    # a numeric setting given "x" would otherwise fail with a traceback far from the command
-    # line; a float for an integer default stays allowed (record-study's seconds=12.5)
-    if isinstance(default, int) and not isinstance(default, bool) and isinstance(value, (str, list, dict)):
-        raise ConfigError(f"{key} must be a number (its default is the integer {default}), got {value!r}")
-    # bool("no") is True: a switch given anything but true/false would silently turn on
-    if isinstance(default, bool) and value is not None and not isinstance(value, bool):
-        raise ConfigError(f"{key} is a switch: give true or false, got {value!r}")
+# ---- the schema of a command: its YAML defaults' own types, enforced by OmegaConf nodes ------
+
+class _Number(FloatNode):
+    """A number setting: an int or a float, kept as given (record-study's integer ``seconds``
+    takes 12.5, a float's ``cycle_s=20`` stays 20, as the hand parser had them), or one of
+    ``words`` (:func:`_words`); never another string, a bool, list or mapping. OmegaConf 2.3 has
+    no ``Union[int, float]``: this is a float node that does not convert (its numeric ref type
+    makes OmegaConf refuse a container in its place)."""
+
+    def __init__(self, value: Any = None, words: Iterable[str] = (), **kwargs: Any) -> None:
+        self.words = frozenset(words)  # before FloatNode's init validates the default
+        super().__init__(value, **kwargs)
+
+    def _validate_and_convert_impl(self, value: Any) -> Any:
+        if isinstance(value, str) and value in self.words:
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValidationError("not a number")
+        return value
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> _Number:
+        res = _Number(words=self.words)
+        self._deepcopy_impl(res, memo)
+        return res
 
 
-def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def _node(default: Any, words: Iterable[str] = ()) -> Any:
+    """The typed node a default stands for: a bool is a switch (true/false only: ``bool("no")``
+    would be True), an int or a float a :class:`_Number`; a non-empty mapping is a group with its own
+    keys, an empty one takes any key (the consumer checks them, e.g. the deployment check's
+    thresholds). A string, list or null default stays untyped: ``dtype=[fp32,bf16]``,
+    ``source_scale=0.01`` and ``test=a`` (for a list of names) are meant."""
+    if isinstance(default, bool):
+        return BooleanNode(default, flags={"convert": False})
+    if isinstance(default, (int, float)):
+        return _Number(default, words)
+    if isinstance(default, Mapping):
+        return schema(default, closed=bool(default))
+    return default if isinstance(default, list) else AnyNode(default)
+
+
+def schema(defaults: Mapping[str, Any], words: Mapping[str, Iterable[str]] | None = None,
+           closed: bool = True) -> DictConfig:
+    """A command's typed config: a copy of ``defaults`` that refuses a value of the wrong type
+    (:func:`_node`; ``words``: see :func:`_words`) and, ``closed``, an unknown key (OmegaConf's
+    struct flag)."""
+    nodes = {k: _node(v, (words or {}).get(k, ())) for k, v in defaults.items()}
+    return OmegaConf.create(nodes, flags={"struct": closed})
+
+
+def _wrong_type(key: str, default: Any, value: Any, words: Iterable[str] | None = None) -> ConfigError:
+    if isinstance(default, bool):
+        return ConfigError(f"{key} is a switch: give true or false, got {value!r}")
+    kind = "the integer " if isinstance(default, int) else "the float " if isinstance(default, float) else ""
+    what = ("a number" if kind else f"a {type(default).__name__}") + "".join(f" or {w!r}" for w in sorted(words or ()))
+    return ConfigError(f"{key} must be {what} (its default is {kind}{default!r}), got {value!r}")
+
+
+def _words(name: str) -> dict[str, set[str]]:
+    """Key -> the words its YAML comment quotes: a number setting takes those too
+    (``cycle_s: 4.0  # ... or "measured"``), so the one home of a setting says what it takes."""
+    return {key: set(re.findall(r'"(\w+)"', note)) for key, note in _yaml_comments(name).items()}
+
+
+def override(cfg: DictConfig, key: str, value: Any) -> None:
+    """Set ``key`` (``group.key`` inside a group) of a :func:`schema` config: a typed
+    :class:`~proact.errors.ConfigError` names the key and what it takes. A key that is itself in
+    the defaults wins over the group reading (``recaption.model`` of ``eval/motion``)."""
+    group, dot, sub = key.partition(".")
+    if key in cfg:
+        parent, name = cfg, key
+    elif dot and isinstance(cfg.get(group), DictConfig):
+        parent, name = cfg[group], sub
+    else:
+        raise _unknown(key, cfg.keys())
+    try:
+        parent[name] = value
+    except ConfigKeyError:
+        raise _unknown(name, parent.keys(), f" in group {group!r}") from None
+    except (ValidationError, UnsupportedValueType):
+        words = getattr(parent._get_node(name), "words", ())
+        raise _wrong_type(key, parent[name], value, words) from None  # the assignment left the default
+
+
+def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = None,
+                    words: Mapping[str, set[str]] | None = None) -> dict[str, Any]:
     """``["out=data", "seed=1", "llm.model=m"]`` -> ``{"out": "data", "seed": 1, "llm": {"model": "m"}}``
-    over a copy of ``defaults``.
-
-    With ``defaults`` a key must be one of them (a typo cannot be ignored) and an integer
-    default takes only integers. A default that is a mapping is a group: ``group.key=value``
-    sets one of its keys; an empty mapping takes any key (the consumer checks them, e.g. the
-    deployment check's thresholds), a non-empty one only its own. A key that is itself in the
-    defaults wins over the group reading (``recaption.model`` of ``eval/motion``). Without
-    ``defaults`` every key is taken as typed.
-    """
+    over a copy of ``defaults``, typed by :func:`schema` (a typo cannot be ignored; ``words``: see
+    :func:`_words`). Without ``defaults`` every key is taken as typed."""
     argv = list(argv)
-    if defaults is None and wants_help(argv):
-        # the speed harness: its suite's settings are the ones to show
-        suite = split_overrides([a for a in argv if a not in HELP_WORDS]).get("suite")
-        if suite:
-            _print_help(f"eval/speed_{suite}")
-    cfg: dict[str, Any] = {k: dict(v) if isinstance(v, Mapping) else v for k, v in (defaults or {}).items()}
+    if defaults is None:
+        if wants_help(argv):  # the speed harness: its suite's settings are the ones to show
+            suite = split_overrides([a for a in argv if a not in HELP_WORDS]).get("suite")
+            if suite:
+                _print_help(f"eval/speed_{suite}")
+        return {key: coerce(text) for key, text in split_overrides(argv).items()}
+    cfg = schema(defaults, words)
     for key, text in split_overrides(argv).items():
-        value = coerce(text)
-        if defaults is None or key in defaults:
-            if defaults is not None:
-                _check_type(key, defaults[key], value)
-            cfg[key] = value
-            continue
-        group, dot, sub = key.partition(".")
-        if not dot or not isinstance(defaults.get(group), Mapping):
-            raise _unknown(key, defaults)
-        if defaults[group] and sub not in defaults[group]:
-            raise _unknown(sub, defaults[group], f" in group {group!r}")
-        cfg[group][sub] = value
-    return cfg
+        override(cfg, key, coerce(text))
+    return _container(cfg, "the command line")
 
 
 def config_path(name: str) -> Path:
@@ -193,56 +251,65 @@ def config_path(name: str) -> Path:
     return Path(constants.CONFIG_DIR) / f"{name}.yaml"
 
 
-def load_defaults(name: str) -> dict[str, Any]:
-    """A command's defaults from ``configs/<name>.yaml``.
-
-    A top-level ``defaults: [base, ...]`` list merges sibling files first (``runtime/check``
-    lists ``common``), the file's own keys over them; a value ``${core:NAME}`` is
-    :data:`proact.core.constants` ``NAME``.
-    """
-    import yaml
-
+def _load_yaml(name: str) -> tuple[Path, DictConfig, list[str]]:
+    """``configs/<name>.yaml`` read by OmegaConf, its ``defaults:`` list taken off (sibling names)."""
     path = config_path(name)
     if not path.is_file():
         raise ConfigError(f"{path}: defaults file not found (is PROACT_CONFIG_DIR={constants.CONFIG_DIR} "
                           "the repository's configs/?)")
     try:
-        doc = yaml.safe_load(path.read_text()) or {}
+        doc = OmegaConf.load(path)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(doc, dict):
-        raise ConfigError(f"{path}: expected a mapping of settings, got {type(doc).__name__}")
+    if not isinstance(doc, DictConfig):
+        raise ConfigError(f"{path}: expected a mapping of settings, got a list")
     bases = doc.pop("defaults", [])
+    bases = OmegaConf.to_container(bases) if OmegaConf.is_config(bases) else bases
     if not isinstance(bases, list) or not all(isinstance(b, str) for b in bases):
         raise ConfigError(f"{path}: 'defaults' must be a list of sibling config names, got {bases!r}")
     folder = name.rpartition("/")[0]
-    merged: dict[str, Any] = {}
-    for base in bases:
-        merged.update(load_defaults(f"{folder}/{base}" if folder else base))
-    merged.update({k: _resolve(v, path, k) for k, v in doc.items()})
-    return merged
+    return path, doc, [f"{folder}/{b}" if folder else b for b in bases]
 
 
-def _resolve(value: Any, path: Path, key: str) -> Any:
-    if isinstance(value, dict):
-        return {k: _resolve(v, path, f"{key}.{k}") for k, v in value.items()}
-    if isinstance(value, list):
-        return [_resolve(v, path, key) for v in value]
-    if isinstance(value, str) and (m := _CORE_REF.match(value)):
-        try:
-            return core_constant(m.group(1))
-        except ConfigError as exc:
-            raise ConfigError(f"{path}: {key}: {exc}") from None
-    return value
+def load_defaults(name: str) -> dict[str, Any]:
+    """A command's defaults from ``configs/<name>.yaml``.
+
+    A top-level ``defaults: [base, ...]`` list merges sibling files first (``runtime/check``
+    lists ``common``), the file's own keys over them (OmegaConf's merge); a value ``${core:NAME}``
+    is :data:`proact.core.constants` ``NAME`` (the ``core`` resolver).
+    """
+    path, doc, bases = _load_yaml(name)
+    merged = OmegaConf.merge(*(OmegaConf.create(load_defaults(b)) for b in bases), _container(doc, str(path)))
+    return _container(merged, str(path))
+
+
+def _container(cfg: DictConfig | ListConfig, where: str) -> dict[str, Any]:
+    """``cfg`` as plain Python, every ``${core:NAME}`` resolved; a bad reference is a
+    :class:`~proact.errors.ConfigError` naming ``where`` and the key."""
+    register_core_resolver()
+    try:
+        return cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
+    except OmegaConfBaseException as exc:
+        cause: BaseException | None = exc
+        while cause is not None and not isinstance(cause, ProactError):
+            cause = cause.__cause__ or cause.__context__
+        raise ConfigError(f"{where}: {exc.full_key}: {str(cause or exc).splitlines()[0]}") from None
 
 
 def core_constant(name: str) -> Any:
     """``${core:NAME}``: :mod:`proact.core.constants` ``NAME``, so a config names a shared value
-    instead of repeating it. The one resolver of that syntax: the CLI defaults here and the Hydra
-    training configs (:func:`proact.training.resolvers.core`) both call it."""
+    instead of repeating it."""
     if not re.fullmatch(r"[A-Z][A-Z0-9_]*", name) or not hasattr(constants, name):
         raise ConfigError(f"${{core:{name}}} names no constant of proact.core.constants")
     return getattr(constants, name)
+
+
+def register_core_resolver() -> None:
+    """Register ``${core:NAME}`` (:func:`core_constant`) with OmegaConf, idempotent: the one
+    registration, used by the CLI defaults here and the Hydra training configs
+    (:func:`proact.training.resolvers.register_resolvers`)."""
+    if not OmegaConf.has_resolver("core"):
+        OmegaConf.register_new_resolver("core", core_constant)
 
 
 def parse_command(argv: Iterable[str], name: str) -> dict[str, Any]:
@@ -252,7 +319,7 @@ def parse_command(argv: Iterable[str], name: str) -> dict[str, Any]:
     argv = list(argv)
     if wants_help(argv):
         _print_help(name)
-    return parse_overrides(argv, load_defaults(name))
+    return parse_overrides(argv, load_defaults(name), _words(name))
 
 
 def dispatch(commands: Mapping[str, Callable[[list[str]], int]], argv: list[str], doc: str | None) -> int:

@@ -312,3 +312,71 @@ def test_subprocess_help_of_a_module_command(tmp_path: Path) -> None:
                           env=env, capture_output=True, text=True, timeout=120)  # fmt: skip
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
     _assert_lists_defaults(proc.stdout, "eval/speed_retarget")
+
+
+# ---- the typed schema OmegaConf enforces (issue 25: one config system, every override typed) ----
+
+def test_every_override_is_typed_by_its_default() -> None:
+    from proact.cli import parse_overrides
+
+    defaults = {"alpha": 0.05, "steps": 50, "plots": True, "name": "x", "grp": {"fps": 30, "on": False}}
+    # a float setting takes a number (kept as typed: cycle_s=20 stays 20); a string, a switch or
+    # a list is refused, naming key and type
+    assert parse_overrides(["alpha=1"], defaults)["alpha"] == 1
+    for bad in ("x", "true", "[1,2]", ""):
+        with pytest.raises(ConfigError, match=r"alpha must be a number \(its default is the float 0.05\)"):
+            parse_overrides([f"alpha={bad}"], defaults)
+    # an integer setting takes a number, never a switch (True is an int to Python)
+    assert parse_overrides(["steps=12.5"], defaults)["steps"] == 12.5
+    with pytest.raises(ConfigError, match=r"steps must be a number \(its default is the integer 50\), got True"):
+        parse_overrides(["steps=true"], defaults)
+    with pytest.raises(ConfigError, match=r"steps must be a number .*got \{'a': 1\}"):
+        parse_overrides(['steps={"a": 1}'], defaults)
+    # the keys of a group are typed too
+    with pytest.raises(ConfigError, match=r"grp.fps must be a number \(its default is the integer 30\), got 'x'"):
+        parse_overrides(["grp.fps=x"], defaults)
+    with pytest.raises(ConfigError, match=r"grp.on is a switch: give true or false, got 1"):
+        parse_overrides(["grp.on=1"], defaults)
+    # a string default stays untyped on purpose: numbers and lists are meant (source_scale=0.01)
+    assert parse_overrides(["name=0.01"], defaults)["name"] == 0.01
+    assert parse_overrides(["name=[a,b]"], defaults)["name"] == ["a", "b"]
+
+
+def test_a_number_setting_takes_the_words_its_yaml_offers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from proact import cli
+    from proact.core import constants
+
+    (tmp_path / "grp").mkdir()
+    (tmp_path / "grp" / "cmd.yaml").write_text('cycle_s: 4.0   # seconds, or "measured"\nsteps: 5\n')
+    monkeypatch.setattr(constants, "CONFIG_DIR", tmp_path)
+    assert cli.parse_command(["cycle_s=measured"], "grp/cmd")["cycle_s"] == "measured"
+    assert cli.parse_command(["cycle_s=2.5"], "grp/cmd")["cycle_s"] == 2.5
+    with pytest.raises(ConfigError, match=r"cycle_s must be a number or 'measured' \(its default is the float 4.0\), "
+                                          r"got 'measure'"):
+        cli.parse_command(["cycle_s=measure"], "grp/cmd")
+    with pytest.raises(ConfigError, match=r"steps must be a number \(its default is the integer 5\), got 'measured'"):
+        cli.parse_command(["steps=measured"], "grp/cmd")
+
+
+def test_command_line_may_name_a_core_constant() -> None:
+    from proact.cli import parse_overrides
+    from proact.core.constants import DEFAULT_OVERLAP
+
+    assert parse_overrides(["steps=${core:DEFAULT_OVERLAP}"], {"steps": 50}) == {"steps": DEFAULT_OVERLAP}
+    with pytest.raises(ConfigError, match=r"the command line: steps: \$\{core:NOPE\} names no constant"):
+        parse_overrides(["steps=${core:NOPE}"], {"steps": 50})
+
+
+def test_one_core_resolver_for_the_cli_and_training() -> None:
+    from omegaconf import OmegaConf
+
+    from proact.cli import load_defaults
+    from proact.training import resolvers
+    from proact.training.resolvers import resolve_config
+
+    resolvers.register_resolvers()
+    assert not hasattr(resolvers, "core")  # no second definition of the resolver
+    # a training config's reference and a CLI default's are read by the same function
+    assert resolve_config(OmegaConf.create({"w": "${core:DEFAULT_WINDOW}"})).w == load_defaults("eval/motion")["window"]
+    with pytest.raises(ConfigError, match=r"\$\{core:NOPE\} names no constant of proact.core.constants"):
+        resolve_config(OmegaConf.create({"w": "${core:NOPE}"}))

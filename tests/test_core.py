@@ -79,7 +79,7 @@ def test_constants_agree_with_what_derives_them() -> None:
 
 def test_yaml_configs_name_the_core_constants() -> None:
     """YAML cannot import Python: a config names a shared value as ``${core:NAME}`` (resolved by
-    proact.training.resolvers.core), and where it still writes the number it must be the same."""
+    proact.cli.register_core_resolver), and where it still writes the number it must be the same."""
     from omegaconf import OmegaConf
 
     from proact.training.resolvers import register_resolvers

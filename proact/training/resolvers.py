@@ -5,7 +5,8 @@ fill in:
 
 * ``${data_info:motion_dim}`` (also ``audio_dim``, ``motion_format``): from the manifest of
   the first corpus the ``data`` config reads (:func:`proact.training.data.corpus_dims`);
-* ``${core:AUDIO_DIM}`` (any name of :mod:`proact.core.constants`): a value every layer shares;
+* ``${core:AUDIO_DIM}`` (any name of :mod:`proact.core.constants`): a value every layer shares,
+  registered by :func:`proact.cli.register_core_resolver` (the CLI defaults use the same one);
 * ``${backbone_net:${.backbone_ckpt}}``: the ``build_dit`` arguments stored in a trained
   backbone's checkpoint, so a ControlNet's base has exactly the backbone's architecture.
 
@@ -16,17 +17,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from proact.cli import core_constant
+from proact.cli import register_core_resolver
 from proact.errors import ConfigError, ProactError
 from proact.training.nets import backbone_net_config
 
 DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format")
-
-
-def core(name: str) -> Any:
-    """``${core:NAME}``: :data:`proact.core.constants` ``NAME``; the one resolver of that syntax is
-    :func:`proact.cli.core_constant` (the CLI defaults use it too)."""
-    return core_constant(name)
 
 
 def _first_corpus(root_cfg: Any) -> dict:
@@ -58,10 +53,12 @@ def backbone_net(backbone_ckpt: str | None, _root_: Any) -> dict:
 
 
 def register_resolvers() -> None:
-    """Register ``core``, ``data_info`` and ``backbone_net`` with OmegaConf (idempotent)."""
+    """Register ``core`` (:func:`proact.cli.register_core_resolver`), ``data_info`` and
+    ``backbone_net`` with OmegaConf (idempotent)."""
     from omegaconf import OmegaConf
 
-    for name, fn in (("core", core), ("data_info", data_info), ("backbone_net", backbone_net)):
+    register_core_resolver()
+    for name, fn in (("data_info", data_info), ("backbone_net", backbone_net)):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)
 
