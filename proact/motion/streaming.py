@@ -18,8 +18,9 @@ scale over that many chunks. With no intention (and the ramp at 0) the branch is
 the output is exactly the audio-only base.
 
 Deadline: every chunk has a budget (default: its own duration, ``new / FPS``);
-:meth:`step` always returns the generated chunk and the monitor *counts* the chunks whose
-generation took longer. Keeping a live schedule (holding a frame when a chunk misses its
+:meth:`step` always returns the generated chunk and the monitor
+(:class:`proact.core.deadline.DeadlineMonitor`, the runtime's count too) *counts* the chunks
+whose generation took longer. Keeping a live schedule (holding a frame when a chunk misses its
 playback time) is the runtime's playback schedule (:mod:`proact.runtime.schedule`).
 
 CUDA graphs (``graphs``, default ``"auto"``: on with a CUDA device and the flow sampler): a
@@ -34,10 +35,9 @@ the plain path.
 
 from __future__ import annotations
 
-import statistics
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +53,7 @@ from proact.core.constants import (
     FEATURES_PER_STREAM,
     FPS,
 )
+from proact.core.deadline import DeadlineMonitor
 from proact.errors import ConfigError, DataError
 from proact.motion.chunker import ChunkBuffer
 from proact.motion.compiled import CompiledCheck, compile_step_networks
@@ -139,35 +140,6 @@ class StreamStats:
                 raise DataError(src, f"normalisation stats {k} have NaN/Inf or non-positive std")
             arrs[k] = v
         return cls(**arrs)
-
-
-# ----- deadline monitor ----------------------------------------------------------------------------
-@dataclass
-class DeadlineMonitor:
-    """Counts chunks whose generation exceeded ``budget_s``."""
-
-    budget_s: float
-    elapsed: list[float] = field(default_factory=list)
-    late: int = 0
-
-    def record(self, seconds: float) -> bool:
-        """A chunk that finished after ``seconds``; returns whether it was late."""
-        self.elapsed.append(seconds)
-        miss = seconds > self.budget_s
-        self.late += int(miss)
-        return miss
-
-    @property
-    def chunks(self) -> int:
-        return len(self.elapsed)
-
-    def summary(self) -> dict[str, Any]:
-        e = self.elapsed
-        return dict(
-            budget_s=self.budget_s, chunks=self.chunks, late=self.late,
-            late_fraction=self.late / self.chunks if self.chunks else 0.0,
-            median_s=statistics.median(e) if e else None, max_s=max(e) if e else None,
-        )
 
 
 # ----- generator -----------------------------------------------------------------------------------

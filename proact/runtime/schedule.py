@@ -30,6 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from proact.core.constants import FPS
+from proact.core.deadline import DeadlineMonitor
 from proact.runtime.budget import AdaptiveBudget
 from proact.runtime.types import ChunkRecord
 
@@ -60,6 +61,7 @@ class PlaybackSchedule:
         self.budget, self.measured = budget, measured
         self.play0: float | None = None
         self.records: list[ChunkRecord] = []
+        self.deadlines = DeadlineMonitor(float(budget.initial_s))  # the generator's count, on d_k
         self.published = 0
         self.dropped = 0
         self._queue: deque[tuple[int, np.ndarray]] = deque()
@@ -85,7 +87,8 @@ class PlaybackSchedule:
         assert self.play0 is not None, "chunk 0 sets the schedule"
         deadline = self.play0 + k * self.chunk_s + self.budget.offset_s
         self.budget.observe(k, gen_s)  # a raise gives the later chunks more time
-        rec = ChunkRecord(k, ready, start, end, gen_s, deadline, end > deadline, 0, intention)
+        late = self.deadlines.record(gen_s, done=end, deadline=deadline)
+        rec = ChunkRecord(k, ready, start, end, gen_s, deadline, late, 0, intention)
         self.records.append(rec)
         return rec
 
@@ -100,7 +103,7 @@ class PlaybackSchedule:
 
     @property
     def late_chunks(self) -> int:
-        return sum(r.late for r in self.records)
+        return self.deadlines.late
 
     # ------------------------------------------------------------------ frames, drops, holds
     def add(self, k: int, motion: np.ndarray) -> None:
