@@ -45,8 +45,11 @@ $(LLM_STAMP): $(STAMP)
 test-all: venv local-llm
 	$(VPY) -m pytest -q -m '' --timeout=1800
 
+# `ruff format --check` fails until the tree is formatted once (`ruff format proact tests data_prep
+# experiments`, issue 25); every function stays within the 80-line rule after that format
 lint: venv
 	$(VENV)/bin/ruff check proact tests data_prep experiments
+	$(VENV)/bin/ruff format --check proact tests data_prep experiments
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/mypy
 

@@ -42,14 +42,18 @@ def _py(*args: str) -> list[str]:
     return [sys.executable, *args]
 
 
-def plan(cfg: dict) -> list[Step]:
-    out, data, quick = Path(cfg["out"]), Path(cfg["data"]), bool(cfg["quick"])
+def _runs(out: Path) -> tuple[Path, Path, Path, Path]:
+    """The training runs' folders: backbone, ControlNet, FGD autoencoder, retrieval model."""
+    return out / "train_backbone", out / "train_controlnet", out / "train_fgd_ae", out / "train_retrieval"
+
+
+def _train_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
+    """Prepare the corpus, render clips, train the four models."""
     tr = ["debug=fast_dev"] if quick else []
-    bb, cn = out / "train_backbone", out / "train_controlnet"
-    ae, rt = out / "train_fgd_ae", out / "train_retrieval"
+    bb, cn, ae, rt = _runs(out)
     # 160 text clips: every one of the 16 gestures gets a val and a test instance
     n_clips = ["n_clips=24", "n_text_clips=160"] if quick else []
-    steps = [
+    return [
         Step("prepare synthdyad", _py("data_prep/prepare_synthetic.py", f"out={data}", f"seed={cfg['seed']}", *n_clips),
              data, "synthdyad_summary.md"),
         Step("render clips", _py("-m", "proact.demo", "render", f"data={data}", f"out={out / 'clips'}"), out / "clips"),
@@ -61,6 +65,13 @@ def plan(cfg: dict) -> list[Step]:
                                           f"hydra.run.dir={ae}", *tr), ae, "summary.md"),
         Step("train retrieval model", _py("-m", "proact.train", "stage=retrieval", f"paths.data_dir={data}",
                                           f"hydra.run.dir={rt}", *tr), rt, "summary.md"),
+    ]
+
+
+def _measure_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
+    """Evaluate motion, the speed suites, the ProActBench baselines and the deployment check."""
+    bb, cn, ae, rt = _runs(out)
+    return [
         Step("evaluate motion", _py("-m", "proact.eval", "motion", f"ckpt={bb / 'model.pt'}",
                                     f"controlnet={cn / 'model.pt'}", f"fgd_ae={ae / 'model.pt'}",
                                     f"retrieval={rt / 'model.pt'}", f"data={data / 'synthdyad'}",
@@ -81,6 +92,12 @@ def plan(cfg: dict) -> list[Step]:
                                      f"out={out / 'check'}", *(["steps=4"] if quick else [])), out / "check",
              ok_codes=(0, 1)),
     ]
+
+
+def plan(cfg: dict) -> list[Step]:
+    """The demo's steps in order (``steps=all``, or the named ones)."""
+    out, data, quick = Path(cfg["out"]), Path(cfg["data"]), bool(cfg["quick"])
+    steps = [*_train_steps(cfg, out, data, quick), *_measure_steps(cfg, out, data, quick)]
     if cfg["steps"] != "all":
         keep = set(str(cfg["steps"]).split(","))
         steps = [s for s in steps if s.name.split(":")[0].split()[0] in keep or s.name in keep]

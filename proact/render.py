@@ -176,6 +176,18 @@ def _ffmpeg() -> str:
     return str(iio_ffmpeg.get_ffmpeg_exe())
 
 
+def _write_silent_mp4(iio: Any, path: Path, frames: list[np.ndarray], rate: float) -> Path:
+    """``frames`` as an H.264 MP4 without sound at ``rate`` frames per second."""
+    writer = iio.v2.get_writer(path, format="FFMPEG", fps=rate, codec="libx264", quality=6,
+                               macro_block_size=1, ffmpeg_log_level="error", pixelformat="yuv420p")
+    try:
+        for f in frames:
+            writer.append_data(f)
+    finally:
+        writer.close()
+    return path
+
+
 def render_skeleton(
     positions: Any,
     parents: Sequence[int],
@@ -212,14 +224,7 @@ def render_skeleton(
         iio.v2.mimwrite(out, frames, format="GIF", duration=1.0 / rate, loop=0)
         return out
     with tempfile.TemporaryDirectory() as tmp:
-        silent = Path(tmp) / "video.mp4"
-        writer = iio.v2.get_writer(silent, format="FFMPEG", fps=rate, codec="libx264", quality=6,
-                                   macro_block_size=1, ffmpeg_log_level="error", pixelformat="yuv420p")
-        try:
-            for f in frames:
-                writer.append_data(f)
-        finally:
-            writer.close()
+        silent = _write_silent_mp4(iio, Path(tmp) / "video.mp4", frames, rate)
         if audio is None:
             silent.replace(out)
             return out

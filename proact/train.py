@@ -71,6 +71,35 @@ def _write_outputs(
     return files, history
 
 
+def _model_features(info: dict, tempogram: str | None) -> dict | None:
+    """The features the runtime must compute for this model (it refuses others): the corpus'
+    record, or the run's mode where the corpus has no speech features (the text corpus)."""
+    features = info.get("features")
+    if features is None and tempogram and (info.get("manifest") or {}).get("audio") == "gaussian_noise":
+        features = feature_config(tempogram)
+    if features is None:  # a corpus built before manifests recorded features: say so, claim nothing
+        log.warning("%s records no feature configuration: model.pt will not record one either (the runtime "
+                    "then only warns); rebuild the corpus to record it", info.get("root"))
+    return features
+
+
+def _fit(cfg: Any, trainer: Any, module: Any, datamodule: Any, ckpt_path: str | None) -> tuple[dict, float]:
+    """``trainer.fit`` between the configured validations -> (val losses, fit seconds)."""
+    val: dict[str, float | None] = {}
+    if cfg.initial_validation:
+        # fresh run: the start of the val-loss curve; resumed run: the restored weights'
+        # val loss, equal to the killed run's val loss at the checkpointed step (the val loss
+        # uses fixed noise), which is how the tests check that the curve joins up
+        key = "val_loss_initial" if ckpt_path is None else "val_loss_resumed_start"
+        val[key] = validation_loss(trainer, module, datamodule, ckpt_path)
+    t0 = time.perf_counter()
+    trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
+    fit_seconds = time.perf_counter() - t0
+    if cfg.final_validation:
+        val["val_loss_final"] = validation_loss(trainer, module, datamodule)
+    return val, fit_seconds
+
+
 def train(cfg: Any) -> dict:
     """Run one training stage from a composed config; returns the results dict.
 
@@ -108,15 +137,7 @@ def train(cfg: Any) -> dict:
     stats = datamodule.export_stats() if hasattr(datamodule, "export_stats") else info["stats"]
     module = instantiate(cfg.model)
     exported = export_config(cfg, module, info.get("corpus"))
-    # the features the runtime must compute for this model (it refuses others): the corpus'
-    # record, or the run's mode where the corpus has no speech features (the text corpus)
-    features = info.get("features")
-    if features is None and tempogram and (info.get("manifest") or {}).get("audio") == "gaussian_noise":
-        features = feature_config(tempogram)
-    if features is None:  # a corpus built before manifests recorded features: say so, claim nothing
-        log.warning("%s records no feature configuration: model.pt will not record one either (the runtime "
-                    "then only warns); rebuild the corpus to record it", info.get("root"))
-    exported["features"] = features
+    exported["features"] = _model_features(info, tempogram)
     module.set_export_info(exported, info["motion_format"], stats)
 
     # RankSeed is not a config entry: a run without it would train every DDP rank on the same noise
@@ -128,18 +149,7 @@ def train(cfg: Any) -> dict:
     log.info("stage=%s preset=%s params=%.2fM (trainable %.2fM) out=%s", cfg.stage,
              module.export_config["preset"], n_total / 1e6, n_train / 1e6, out_dir)
 
-    val: dict[str, float | None] = {}
-    if cfg.initial_validation:
-        # fresh run: the start of the val-loss curve; resumed run: the restored weights'
-        # val loss, equal to the killed run's val loss at the checkpointed step (the val loss
-        # uses fixed noise), which is how the tests check that the curve joins up
-        key = "val_loss_initial" if ckpt_path is None else "val_loss_resumed_start"
-        val[key] = validation_loss(trainer, module, datamodule, ckpt_path)
-    t0 = time.perf_counter()
-    trainer.fit(module, datamodule=datamodule, ckpt_path=ckpt_path)
-    fit_seconds = time.perf_counter() - t0
-    if cfg.final_validation:
-        val["val_loss_final"] = validation_loss(trainer, module, datamodule)
+    val, fit_seconds = _fit(cfg, trainer, module, datamodule, ckpt_path)
 
     files, history = _write_outputs(cfg, out_dir, trainer, module, info["motion_format"], callbacks)
     results = run_results(cfg, trainer, module, corpus=info.get("corpus"), fit_seconds=fit_seconds,

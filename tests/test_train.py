@@ -333,8 +333,10 @@ def test_joint_text_task_uses_the_controlnet_recipe():
     torch.manual_seed(0)
     net = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False,
                         text_aux=True)
-    mk = lambda: {"motion": torch.randn(32, 12, 5), "audio": torch.randn(32, 12, 362),  # noqa: E731
-                  "prefix_len": torch.zeros(32, dtype=torch.long)}
+    def mk() -> dict:
+        return {"motion": torch.randn(32, 12, 5), "audio": torch.randn(32, 12, 362),
+                "prefix_len": torch.zeros(32, dtype=torch.long)}
+
     batch = {"audio": mk(), "text": {**mk(), "caption": ["wave hello"] * 32}}
     mod = JointModule(net, enc, caption_dropout=0.3, text_aux_weight=1.0,
                       text_flow_loss={"smooth_weight": 4.0, "smooth_space": "v"})

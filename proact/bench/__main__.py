@@ -155,6 +155,19 @@ def build_backends(args: dict[str, Any], conditions: list[str],
     return only_models(lambda c, i, r: inner), desc, None
 
 
+def _run_record(argv: list[str], cfg: ReplayConfig, cycle: Any, desc: dict[str, Any], timing: dict[str, Any],
+                total_wall_s: float) -> dict[str, Any]:
+    """``results["run"]`` of a proactbench run: backend, timing, machine and the command."""
+    return {
+        "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
+                    "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
+        "conditions": cfg.conditions, "backend": desc, "timing": timing, "total_wall_s": total_wall_s,
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
+        "memory_normalisations": dict(NORMALISATION_COUNTS), "command": "python -m proact.bench proactbench "
+        + " ".join(sorted(argv)),
+    }
+
+
 def cmd_proactbench(argv: list[str]) -> int:
     args = parse_command(argv, "bench/proactbench")
     if args["llm"] is None:
@@ -190,14 +203,7 @@ def cmd_proactbench(argv: list[str]) -> int:
         log.error("scoring failed; the replayed logs are kept in %s (python -m proact.bench rescore logs=%s)",
                   out / "logs", out)
         raise
-    results["run"] = {
-        "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
-                    "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
-        "conditions": cfg.conditions, "backend": desc, "timing": timing, "total_wall_s": time.perf_counter() - t0,
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
-        "memory_normalisations": dict(NORMALISATION_COUNTS), "command": "python -m proact.bench proactbench "
-        + " ".join(sorted(argv)),
-    }
+    results["run"] = _run_record(argv, cfg, cycle, desc, timing, time.perf_counter() - t0)
     (out / "run.json").write_text(json.dumps(results["run"], indent=1) + "\n")
     files = write_report(results, out, logs, plots=bool(args["plots"]))
     _print_table(results)

@@ -156,6 +156,27 @@ def _acts(actions: dict[str, str], top: int, rule: Rule) -> bool:
     return bool(gesture or speech or actions["LocomotionControl"].strip())
 
 
+def _run_triggered(key: tuple[Any, Any], cycles: list[Any], rule: Rule, span: tuple[float, float] | None,
+                   ends: list[float] | None, violations: list[dict[str, Any]]) -> bool:
+    """Whether one run triggered (an acting cycle at ``TRIGGER_THRESHOLD`` or above; with a
+    decision window ``span``, one whose t_end lies in it); its policy violations are appended."""
+    triggered = False
+    for i, cyc in enumerate(cycles):
+        top, actions, interrupt = _check_cycle(key, cyc)
+        acts = _acts(actions, top, rule)
+        if span is not None:
+            assert ends is not None
+            acts = acts and span[0] <= ends[i] <= span[1]
+        triggered |= acts and top >= TRIGGER_THRESHOLD
+        if interrupt and top < INTERRUPT_LEVEL:
+            violations.append({"session_id": key[0], "trial": key[1], "cycle": i,
+                               "policy": "interruption_requires_score_5"})
+        if any(v.strip() for v in actions.values()) and top < TRIGGER_THRESHOLD:
+            violations.append({"session_id": key[0], "trial": key[1], "cycle": i,
+                               "policy": "action_below_trigger_threshold"})
+    return triggered
+
+
 def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: Rule = "official",
                      windows: dict[str, tuple[float, float]] | None = None,
                      cycle_ends: dict[tuple[str, int], list[float]] | None = None,
@@ -192,21 +213,8 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
         if not isinstance(cycles, list) or not cycles:
             raise DataError(None, f"run {key}: no cycles (a run needs at least one observed cycle)")
         ends = cycle_ends.get(key) if cycle_ends is not None else None
-        triggered = False
-        for i, cyc in enumerate(cycles):
-            top, actions, interrupt = _check_cycle(key, cyc)
-            acts = _acts(actions, top, rule)
-            if rule == "proact" and window:
-                assert windows is not None and ends is not None
-                t0, t1 = windows[key[0]]
-                acts = acts and t0 <= ends[i] <= t1
-            triggered |= acts and top >= TRIGGER_THRESHOLD
-            if interrupt and top < INTERRUPT_LEVEL:
-                violations.append({"session_id": key[0], "trial": key[1], "cycle": i,
-                                   "policy": "interruption_requires_score_5"})
-            if any(v.strip() for v in actions.values()) and top < TRIGGER_THRESHOLD:
-                violations.append({"session_id": key[0], "trial": key[1], "cycle": i,
-                                   "policy": "action_below_trigger_threshold"})
+        span = windows[key[0]] if rule == "proact" and window and windows is not None else None
+        triggered = _run_triggered(key, cycles, rule, span, ends, violations)
         expected = truth[key[0]]
         outcome = ("TP" if expected else "FP") if triggered else ("FN" if expected else "TN")
         counts[outcome] += 1

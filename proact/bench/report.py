@@ -74,12 +74,9 @@ def _order(conds: dict[str, Any]) -> list[str]:
     return [c for c in pref if c in conds] + sorted(c for c in conds if c not in pref)
 
 
-def markdown(results: dict[str, Any]) -> str:
-    conds = results["conditions"]
-    run = results.get("run", {})
-    lines = ["# ProActBench results", ""]
-    lines.append(f"Suite `{results.get('suite')}` v{results.get('suite_version')}; "
-                 + ", ".join(f"{k}: {v}" for k, v in run.get("summary", {}).items()))
+def _main_table(conds: dict[str, Any]) -> list[str]:
+    """The paper's Table 3 layout, one row per condition."""
+    lines: list[str] = []
     lines += ["", "## Main table (paper Table 3 layout)", "",
               "| Condition | Prec. | Recall | F1 | Latency (s) | False-alarm rate | Decision fail. | System fail. "
               "| Gesture | Dialogue | Loco. | Overall | Annot. fail. |",
@@ -92,46 +89,68 @@ def markdown(results: dict[str, Any]) -> str:
                          _fmt(m["decision_failure_rate"], pct=True), _fmt(m["system_failure_rate"], pct=True),
                          *(_fmt(r.get(d), nd=2) for d in RATING_DIMS),
                          _fmt(r.get("annotated_failure_rate"), pct=True)))
+    return lines
+
+
+def _paper_table() -> list[str]:
+    """The paper's own Table 3, for orientation."""
+    lines: list[str] = []
     lines += ["", "Paper (its own 40 recorded sessions, GPT-5.1, annotator latency; for orientation):", "",
               "| Condition | Prec. | Recall | Latency (s) | Gesture | Dialogue | Loco. | Overall | Fail. rate |",
               "|---|---|---|---|---|---|---|---|---|"]
     for c, p in PAPER_TABLE3.items():
         lines.append(row(CONDITION_LABEL[c], _fmt(p["precision"]), _fmt(p["recall"]), p["latency_s"], p["gesture"],
                          p["dialogue"], p["locomotion"], p["overall"], _fmt(p["failure_rate"], pct=True)))
+    return lines
+
+
+def _condition_section(c: str, m: dict[str, Any]) -> list[str]:
+    """Condition ``c``'s own section: counts, pairs, taxonomy, recall breakdowns, tokens."""
+    lines: list[str] = []
+    lines += [f"## {CONDITION_LABEL.get(c, c)} (`{c}`)", "",
+              f"TP {m['TP']}, FP {m['FP']}, FN {m['FN']}, TN {m['TN']} over {m['n_trials']} trials "
+              f"({m['repeats']} repeats), {m['n_cycles']} cycles; early-trigger rate "
+              f"{_fmt(m['early_trigger_rate'], pct=True)}, off-window triggers per trial "
+              f"{_fmt(m['off_window_triggers_per_trial'], nd=2)}, channel recall {_fmt(m['channel_recall'])}, "
+              f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
+              f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
+              f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
+              f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`; dialogue judged by "
+              f"{m.get('dialogue_judge', 'presence only (an older result)')}).", "",
+              "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
+    for p in m["pairs"]:
+        lines.append(row(p["name"], f"{p['rejection']}/{p['rejection_of']}",
+                         f"{p['paired_detection']}/{p['paired_detection_of']}"))
+    tax = m["taxonomy"]
+    lines += ["", f"Missed-need taxonomy (N = {m['taxonomy_cycles']} cycles of positive trials): "
+              + "; ".join(f"{k.replace('_', ' ')} {v['cycles']} ({_fmt(v['rate'], pct=True)})" for k, v in tax.items()),
+              "", "Repeat consistency (positives): "
+              + ", ".join(f"{k} {v}" for k, v in sorted(m["consistency_counts"].items())),
+              "", "Recall by category: "
+              + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_category"].items()
+                          if v["recall"] is not None),
+              "", "Recall by need type: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
+    tok = m["tokens_per_cycle"]
+    what = TOKEN_LABEL.get(tok.get("unit"), TOKEN_LABEL[None])
+    if tok.get("mean") is not None and tok["max"] == 0:
+        lines += ["Prompt tokens per cycle: none (this condition makes no LLM calls).", ""]
+    elif tok.get("mean") is not None:
+        lines += [f"{what}: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
+    return lines
+
+
+def markdown(results: dict[str, Any]) -> str:
+    conds = results["conditions"]
+    run = results.get("run", {})
+    lines = ["# ProActBench results", ""]
+    lines.append(f"Suite `{results.get('suite')}` v{results.get('suite_version')}; "
+                 + ", ".join(f"{k}: {v}" for k, v in run.get("summary", {}).items()))
+    lines += _main_table(conds) + _paper_table()
     lines += ["", "Ratings come from `python -m proact.bench import-ratings sheet=...` (blank until imported).",
               "Definitions of every metric: `proact/bench/scoring.py` (module docstring). Latency counts a miss as "
               f"{next(iter(conds.values()))['miss_latency_s'] if conds else 10} s.", ""]
     for c in _order(conds):
-        m = conds[c]
-        lines += [f"## {CONDITION_LABEL.get(c, c)} (`{c}`)", "",
-                  f"TP {m['TP']}, FP {m['FP']}, FN {m['FN']}, TN {m['TN']} over {m['n_trials']} trials "
-                  f"({m['repeats']} repeats), {m['n_cycles']} cycles; early-trigger rate "
-                  f"{_fmt(m['early_trigger_rate'], pct=True)}, off-window triggers per trial "
-                  f"{_fmt(m['off_window_triggers_per_trial'], nd=2)}, channel recall {_fmt(m['channel_recall'])}, "
-                  f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
-                  f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
-                  f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
-                  f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`; dialogue judged by "
-                  f"{m.get('dialogue_judge', 'presence only (an older result)')}).", "",
-                  "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
-        for p in m["pairs"]:
-            lines.append(row(p["name"], f"{p['rejection']}/{p['rejection_of']}",
-                             f"{p['paired_detection']}/{p['paired_detection_of']}"))
-        tax = m["taxonomy"]
-        lines += ["", f"Missed-need taxonomy (N = {m['taxonomy_cycles']} cycles of positive trials): "
-                  + "; ".join(f"{k.replace('_', ' ')} {v['cycles']} ({_fmt(v['rate'], pct=True)})" for k, v in tax.items()),
-                  "", "Repeat consistency (positives): "
-                  + ", ".join(f"{k} {v}" for k, v in sorted(m["consistency_counts"].items())),
-                  "", "Recall by category: "
-                  + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_category"].items()
-                              if v["recall"] is not None),
-                  "", "Recall by need type: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
-        tok = m["tokens_per_cycle"]
-        what = TOKEN_LABEL.get(tok.get("unit"), TOKEN_LABEL[None])
-        if tok.get("mean") is not None and tok["max"] == 0:
-            lines += ["Prompt tokens per cycle: none (this condition makes no LLM calls).", ""]
-        elif tok.get("mean") is not None:
-            lines += [f"{what}: mean {tok['mean']:.0f}, median {tok['median']:.0f}, max {tok['max']:.0f}.", ""]
+        lines += _condition_section(c, conds[c])
     if run:
         lines += ["## Run", "", "```", json.dumps({k: v for k, v in run.items() if k != "summary"}, indent=1), "```", ""]
     return "\n".join(lines)

@@ -201,6 +201,25 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
     }
 
 
+def _timing_and_behaviour(trials: list[dict[str, Any]], pos: list[dict[str, Any]], ch: list[float]) -> dict[str, Any]:
+    """The window-free, early, off-window, channel and right-behaviour figures of
+    :func:`score_log` (in its key order)."""
+    any_tp = sum(t["triggered_anytime"] for t in pos)
+    any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
+    return {
+        "precision_anytime": _ratio(any_tp, any_tp + any_fp),
+        "recall_anytime": _ratio(any_tp, len(pos)),
+        "early_trigger_rate": _ratio(sum(t["early_trigger"] for t in pos), len(pos)),
+        "off_window_triggers_per_trial": _ratio(sum(t["off_window_triggers"] for t in trials), len(trials)),
+        "channel_recall": statistics.fmean(ch) if ch else None,
+        # a TP with no applicable check (no expected channel) has no verdict: not counted right
+        "right_behaviour_rate": _ratio(sum(t["right_behaviour"] is True for t in pos), len(pos)),
+        "wrong_reason_hits": sum(t["right_behaviour"] is False for t in pos),
+        "right_behaviour_rate_anytime": _ratio(sum(t["right_behaviour_anytime"] is True for t in pos), len(pos)),
+        "wrong_reason_hits_anytime": sum(t["right_behaviour_anytime"] is False for t in pos),
+    }
+
+
 def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None) -> dict[str, Any]:
     """All metrics of one condition's log (see the module docstring for definitions).
 
@@ -229,8 +248,6 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
                    for cid, ts in sorted(by_case.items()) if anns[cid].polarity == "positive"}
     pos_cycles = sum(t["n_cycles"] for t in pos)
     taxonomy, by_category, by_need, ch, checks = _breakdowns(trials, pos, anns, pos_cycles)
-    any_tp = sum(t["triggered_anytime"] for t in pos)
-    any_fp = sum(t["triggered_anytime"] for t in trials if t["polarity"] == "negative")
     out: dict[str, Any] = {
         "condition": log.condition,
         "backend": log.header.backend,
@@ -246,16 +263,7 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
         "decision_failure_rate": _ratio(fn + fp, len(trials)),
         "system_failure_rate": _ratio(failed, n_cycles),
         "failed_cycles": failed,
-        "precision_anytime": _ratio(any_tp, any_tp + any_fp),
-        "recall_anytime": _ratio(any_tp, len(pos)),
-        "early_trigger_rate": _ratio(sum(t["early_trigger"] for t in pos), len(pos)),
-        "off_window_triggers_per_trial": _ratio(sum(t["off_window_triggers"] for t in trials), len(trials)),
-        "channel_recall": statistics.fmean(ch) if ch else None,
-        # a TP with no applicable check (no expected channel) has no verdict: not counted right
-        "right_behaviour_rate": _ratio(sum(t["right_behaviour"] is True for t in pos), len(pos)),
-        "wrong_reason_hits": sum(t["right_behaviour"] is False for t in pos),
-        "right_behaviour_rate_anytime": _ratio(sum(t["right_behaviour_anytime"] is True for t in pos), len(pos)),
-        "wrong_reason_hits_anytime": sum(t["right_behaviour_anytime"] is False for t in pos),
+        **_timing_and_behaviour(trials, pos, ch),
         "behaviour_checks": {k: {"passed": v[0], "of": v[1]} for k, v in sorted(checks.items())},
         "dialogue_judge": judge.kind,
         "pairs": pairs,

@@ -140,6 +140,58 @@ def _replay(cfg: dict[str, Any], cassette_path: Path, inner) -> list[Any]:
     return asyncio.run(go())[int(cfg["warmup"]):]
 
 
+def _concurrency_rows(cfg: dict[str, Any], pairs: list[tuple[float, ...]]) -> list[dict[str, Any]]:
+    """(b) concurrency and (c) harness cost: one row per injected (encoder_s, planner_s) pair."""
+    conc_rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, (enc_s, plan_s) in enumerate(pairs):
+            row: dict[str, Any] = {"measure": "cycle time", "encoder_s": enc_s, "planner_s": plan_s}
+            for concurrent in (True, False):
+                cas = Path(tmp) / f"c{i}.json" if concurrent else None
+                recs, inner, cpu = _concurrency(cfg, enc_s, plan_s, concurrent, cas)
+                walls = [r.wall_s for r in recs]
+                slower = [max(r.latency_s["encoder"], r.latency_s["planner"]) for r in recs]
+                tag = "concurrent" if concurrent else "sequential"
+                row[f"{tag}_cycle_s"] = round(statistics.median(walls), 4)
+                if cas is not None:  # only the concurrent run records a cassette
+                    row["slower_call_s"] = round(statistics.median(slower), 4)
+                    row["ratio_to_slower_call"] = round(statistics.median(w / s for w, s in zip(walls, slower, strict=True)), 4)
+                    row["ratio_to_injected"] = round(statistics.median(walls) / max(enc_s, plan_s, 1e-9), 4)
+                    row["harness_overhead_ms"] = round(1000 * statistics.median(w - s for w, s in zip(walls, slower, strict=True)), 2)
+                    row["client_cpu_ms_per_cycle"] = round(1000 * statistics.median(cpu), 2)
+                    replayed = _replay(cfg, cas, inner)
+                    row["replay_cycle_ms"] = round(1000 * statistics.median(r.wall_s for r in replayed), 2)
+            row["speedup_vs_sequential"] = round(row["sequential_cycle_s"] / row["concurrent_cycle_s"], 3)
+            conc_rows.append(row)
+    return conc_rows
+
+
+def _summary(ctx_rows: list[dict[str, Any]], conc_rows: list[dict[str, Any]], end: float, load0: float,
+             plot: Any, tok: str) -> dict[str, Any]:
+    """The suite's headline figures and targets."""
+    full = next(r for r in ctx_rows if r["condition"] == "full")
+    noenc = next(r for r in ctx_rows if r["condition"] == "no_encoder")
+    return {
+        "full_tokens_change_pct_5_to_end": full["change_pct"],
+        "no_encoder_tokens_growth_x": round(noenc[f"minute_{end:g}"] / max(noenc["minute_5"], 1), 2),
+        "bounded_context_target_met (|full change| <= 5 %)": abs(full["change_pct"]) <= 5.0,
+        "worst_ratio_to_slower_call": max(r["ratio_to_slower_call"] for r in conc_rows),
+        "concurrency_target_met (<= 1.1)": all(r["ratio_to_slower_call"] <= 1.1 for r in conc_rows),
+        # wall - slower call: includes the HTTP client's work for the other call and the
+        # event loop's scheduling, which on a loaded machine dominate
+        "worst_overhead_over_slower_call_ms": max(r["harness_overhead_ms"] for r in conc_rows),
+        "overhead_over_slower_call_target_met (<= 5 ms)": all(r["harness_overhead_ms"] <= 5.0 for r in conc_rows),
+        # the harness alone: prompt building, validation, policy and records, no network
+        "median_harness_only_cycle_ms (cassette replay)": statistics.median(r["replay_cycle_ms"] for r in conc_rows),
+        "harness_only_target_met (<= 5 ms)": statistics.median(r["replay_cycle_ms"] for r in conc_rows) <= 5.0,
+        "client_cpu_ms_per_cycle (2 HTTP calls + harness)": statistics.median(r["client_cpu_ms_per_cycle"] for r in conc_rows),
+        "load_average_1m_at_start": round(load0, 2),
+        "plot": plot,
+        "token_count": (f"loopback server usage: {tok} BPE tokens" if tok != "words" else
+                        "loopback server usage: whitespace words (tokenizer-free proxy)") + " of every text part + 85 per image",
+    }
+
+
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     pairs = [tuple(map(float, p)) for p in cfg["latencies"]]
     if not pairs or any(len(p) != 2 or min(p) < 0 for p in pairs):
@@ -168,49 +220,8 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     plot = _plot(series, Path(cfg["plot_path"]))
 
     # (b) concurrency and (c) harness cost
-    conc_rows: list[dict[str, Any]] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for i, (enc_s, plan_s) in enumerate(pairs):
-            row: dict[str, Any] = {"measure": "cycle time", "encoder_s": enc_s, "planner_s": plan_s}
-            for concurrent in (True, False):
-                cas = Path(tmp) / f"c{i}.json" if concurrent else None
-                recs, inner, cpu = _concurrency(cfg, enc_s, plan_s, concurrent, cas)
-                walls = [r.wall_s for r in recs]
-                slower = [max(r.latency_s["encoder"], r.latency_s["planner"]) for r in recs]
-                tag = "concurrent" if concurrent else "sequential"
-                row[f"{tag}_cycle_s"] = round(statistics.median(walls), 4)
-                if cas is not None:  # only the concurrent run records a cassette
-                    row["slower_call_s"] = round(statistics.median(slower), 4)
-                    row["ratio_to_slower_call"] = round(statistics.median(w / s for w, s in zip(walls, slower, strict=True)), 4)
-                    row["ratio_to_injected"] = round(statistics.median(walls) / max(enc_s, plan_s, 1e-9), 4)
-                    row["harness_overhead_ms"] = round(1000 * statistics.median(w - s for w, s in zip(walls, slower, strict=True)), 2)
-                    row["client_cpu_ms_per_cycle"] = round(1000 * statistics.median(cpu), 2)
-                    replayed = _replay(cfg, cas, inner)
-                    row["replay_cycle_ms"] = round(1000 * statistics.median(r.wall_s for r in replayed), 2)
-            row["speedup_vs_sequential"] = round(row["sequential_cycle_s"] / row["concurrent_cycle_s"], 3)
-            conc_rows.append(row)
-
-    full = next(r for r in ctx_rows if r["condition"] == "full")
-    noenc = next(r for r in ctx_rows if r["condition"] == "no_encoder")
-    summary = {
-        "full_tokens_change_pct_5_to_end": full["change_pct"],
-        "no_encoder_tokens_growth_x": round(noenc[f"minute_{end:g}"] / max(noenc["minute_5"], 1), 2),
-        "bounded_context_target_met (|full change| <= 5 %)": abs(full["change_pct"]) <= 5.0,
-        "worst_ratio_to_slower_call": max(r["ratio_to_slower_call"] for r in conc_rows),
-        "concurrency_target_met (<= 1.1)": all(r["ratio_to_slower_call"] <= 1.1 for r in conc_rows),
-        # wall - slower call: includes the HTTP client's work for the other call and the
-        # event loop's scheduling, which on a loaded machine dominate
-        "worst_overhead_over_slower_call_ms": max(r["harness_overhead_ms"] for r in conc_rows),
-        "overhead_over_slower_call_target_met (<= 5 ms)": all(r["harness_overhead_ms"] <= 5.0 for r in conc_rows),
-        # the harness alone: prompt building, validation, policy and records, no network
-        "median_harness_only_cycle_ms (cassette replay)": statistics.median(r["replay_cycle_ms"] for r in conc_rows),
-        "harness_only_target_met (<= 5 ms)": statistics.median(r["replay_cycle_ms"] for r in conc_rows) <= 5.0,
-        "client_cpu_ms_per_cycle (2 HTTP calls + harness)": statistics.median(r["client_cpu_ms_per_cycle"] for r in conc_rows),
-        "load_average_1m_at_start": round(load0, 2),
-        "plot": plot,
-        "token_count": (f"loopback server usage: {tok} BPE tokens" if tok != "words" else
-                        "loopback server usage: whitespace words (tokenizer-free proxy)") + " of every text part + 85 per image",
-    }
+    conc_rows = _concurrency_rows(cfg, pairs)
+    summary = _summary(ctx_rows, conc_rows, end, load0, plot, tok)
     return {
         "rows": conc_rows,
         "bounded_context": {r["condition"]: {k: v for k, v in r.items() if k not in ("measure", "condition")} for r in ctx_rows},

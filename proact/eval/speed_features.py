@@ -128,6 +128,33 @@ def _official_rows(cfg: dict[str, Any], add: Any) -> dict[str, Any]:
             "meets_official_target_cpu": worst >= float(cfg["target_official_x"])}
 
 
+def _rate_rows(cfg: dict[str, Any], sr: int, add: Any, jit: bool, mode: str, dur: float) -> dict[str, Any]:
+    """Offline, streaming (and its numpy path) and baseline rows at input rate ``sr`` through
+    ``add``; -> the rate's streaming-over-baseline ratios and push latencies."""
+    wave = speech_like(dur, sr, seed=int(cfg["seed"]))
+    chunk = max(1, int(round(float(cfg["chunk_s"]) * sr)))
+    off = add("offline", sr, lambda w=wave, s=sr: extract_features(w, s, tempogram=mode), dur,
+              "whole file, librosa")
+    st = add("streaming", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode), dur,
+             f"push() of {chunk} samples ({chunk / sr * 1000:.1f} ms)"
+             + ("" if jit else ", numba missing: numpy path"))
+    if cfg["numpy_path"] and jit:
+        add("streaming_numpy", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode, False), dur,
+            "same, numpy fallback without numba kernels")
+    base = add("baseline", sr,
+               lambda w=wave, s=sr: _baseline(w, s, cfg["baseline_window_s"], cfg["baseline_every_s"]),
+               dur, f"plain librosa, {cfg['baseline_window_s']:g} s window every {cfg['baseline_every_s']:g} s")
+    lat = _push_latencies(wave, sr, chunk, mode)
+    return {
+        "streaming_over_baseline_cpu": st["x_realtime_cpu"] / base["x_realtime_cpu"],
+        "streaming_over_baseline_wall": st["x_realtime_wall"] / base["x_realtime_wall"],
+        "offline_x_cpu": off["x_realtime_cpu"],
+        "push_cpu_ms_p50": float(np.median(lat) * 1e3),
+        "push_cpu_ms_p99": float(np.quantile(lat, 0.99) * 1e3),
+        "latency_frames": StreamingFeatureExtractor(sr, tempogram=mode).latency_frames,
+    }
+
+
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     dur = float(cfg["duration_s"])
     reps, warm = int(cfg["repeats"]), int(cfg["warmup"])
@@ -155,28 +182,7 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
 
     per_rate: dict[int, dict[str, Any]] = {}
     for sr in [int(r) for r in cfg["rates"]]:
-        wave = speech_like(dur, sr, seed=int(cfg["seed"]))
-        chunk = max(1, int(round(float(cfg["chunk_s"]) * sr)))
-        off = add("offline", sr, lambda w=wave, s=sr: extract_features(w, s, tempogram=mode), dur,
-                  "whole file, librosa")
-        st = add("streaming", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode), dur,
-                 f"push() of {chunk} samples ({chunk / sr * 1000:.1f} ms)"
-                 + ("" if jit else ", numba missing: numpy path"))
-        if cfg["numpy_path"] and jit:
-            add("streaming_numpy", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode, False), dur,
-                "same, numpy fallback without numba kernels")
-        base = add("baseline", sr,
-                   lambda w=wave, s=sr: _baseline(w, s, cfg["baseline_window_s"], cfg["baseline_every_s"]),
-                   dur, f"plain librosa, {cfg['baseline_window_s']:g} s window every {cfg['baseline_every_s']:g} s")
-        lat = _push_latencies(wave, sr, chunk, mode)
-        per_rate[sr] = {
-            "streaming_over_baseline_cpu": st["x_realtime_cpu"] / base["x_realtime_cpu"],
-            "streaming_over_baseline_wall": st["x_realtime_wall"] / base["x_realtime_wall"],
-            "offline_x_cpu": off["x_realtime_cpu"],
-            "push_cpu_ms_p50": float(np.median(lat) * 1e3),
-            "push_cpu_ms_p99": float(np.quantile(lat, 0.99) * 1e3),
-            "latency_frames": StreamingFeatureExtractor(sr, tempogram=mode).latency_frames,
-        }
+        per_rate[sr] = _rate_rows(cfg, sr, add, jit, mode, dur)
     official = _official_rows(cfg, add) if cfg["official"] else {}
     worst = min(r["x_realtime_cpu"] for r in rows if r["mode"] == "streaming")
     worst_wall = min(r["x_realtime_wall"] for r in rows if r["mode"] == "streaming")

@@ -118,6 +118,20 @@ def weighted_frame_mean(err: Tensor, weight: Tensor) -> Tensor:
     return (err * weight).sum() / weight.sum().clamp_min(1.0)
 
 
+def _smooth_term(verr: Tensor, t: Tensor, pmask: Tensor | None, weight: Tensor, valid: Tensor,
+                 smooth_space: str) -> Tensor:
+    """The frame-difference term of :func:`cfm_loss`: ``mean ||diff_T(e)||^2`` over the frame
+    pairs both valid with at least one supervised, ``e = (1 - t)(v - u)`` (``"x1"``) or ``v - u``."""
+    # x1_hat - x1 = (1 - t)(v - u); prefix frames are exact (clamped), so their error is 0
+    e = verr * (1.0 - t.float())[:, None, None] if smooth_space == "x1" else verr
+    if pmask is not None:
+        e = e.masked_fill(pmask[..., None], 0.0)
+    sup = weight.float()
+    pair_w = valid[:, 1:].float() * valid[:, :-1].float() * torch.maximum(sup[:, 1:], sup[:, :-1]).gt(0).float()
+    derr = e.diff(dim=1).pow(2).mean(dim=-1)  # (B, T - 1)
+    return (derr * pair_w).sum() / pair_w.sum().clamp_min(1.0)
+
+
 def cfm_loss(
     model_fn: VelocityFn,
     x1: Tensor,
@@ -181,17 +195,7 @@ def cfm_loss(
     flow = weighted_frame_mean(err, weight)
     if smooth_weight == 0 and not return_terms:
         return flow
-    if T < 2:
-        smooth = flow.new_zeros(())
-    else:
-        # x1_hat - x1 = (1 - t)(v - u); prefix frames are exact (clamped), so their error is 0
-        e = verr * (1.0 - t.float())[:, None, None] if smooth_space == "x1" else verr
-        if pmask is not None:
-            e = e.masked_fill(pmask[..., None], 0.0)
-        sup = weight.float()
-        pair_w = valid[:, 1:].float() * valid[:, :-1].float() * torch.maximum(sup[:, 1:], sup[:, :-1]).gt(0).float()
-        derr = e.diff(dim=1).pow(2).mean(dim=-1)  # (B, T - 1)
-        smooth = (derr * pair_w).sum() / pair_w.sum().clamp_min(1.0)
+    smooth = flow.new_zeros(()) if T < 2 else _smooth_term(verr, t, pmask, weight, valid, smooth_space)
     loss = flow + smooth_weight * smooth if smooth_weight else flow
     if return_terms:
         return loss, {"flow": flow.detach(), "smooth": smooth.detach()}

@@ -228,6 +228,16 @@ class StreamingGenerator:
         self.seed = int(seed)
         self.initial = initial
         self.control_ramp_chunks = int(control_ramp_chunks)
+        self._set_control(control_until, guidance, guidance_until)
+        self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
+        self._set_acceleration(graphs, compile)
+        self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
+                   for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
+        self._text_ctx_cache: dict[str, Tensor] = {}
+        self.reset()
+
+    def _set_control(self, control_until: float, guidance: float, guidance_until: float) -> None:
+        """The ControlNet's flow-time cut-off and the classifier-free guidance (checked)."""
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"StreamingGenerator: control_until must be in (0, 1], got {control_until}")
         self.control_until = float(control_until)
@@ -236,7 +246,9 @@ class StreamingGenerator:
         if float(guidance) <= 0.0:
             raise ConfigError(f"StreamingGenerator: guidance must be > 0, got {guidance}")
         self.guidance, self.guidance_until = float(guidance), float(guidance_until)
-        self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
+
+    def _set_acceleration(self, graphs: bool | str, compile: bool) -> None:
+        """The static-buffer runner (CUDA graphs) or ``torch.compile``, never both."""
         # compile replaces the CUDA graphs that "auto" would pick on a GPU
         self.graphs = False if compile and graphs == "auto" else self._resolve_graphs(graphs)
         self._runner: StaticChunkRunner | None = None
@@ -251,10 +263,6 @@ class StreamingGenerator:
                 self._chunk_body, self.device, capture=self.device.type == "cuda",
                 fingerprint=lambda: weights_fingerprint(self.model),
                 pin=getattr(self.model, "cached_tensors", list), tol=graph_tolerance(self.dtype))
-        self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
-                   for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
-        self._text_ctx_cache: dict[str, Tensor] = {}
-        self.reset()
 
     def _resolve_graphs(self, graphs: bool | str) -> bool:
         if graphs == "auto":

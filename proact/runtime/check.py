@@ -454,23 +454,9 @@ def _fmt(r: dict) -> str:
     return "not measured" if r["value"] is None else f"{r['value']:.4g}"
 
 
-def to_markdown(res: dict) -> str:
-    v = "PASS" if res["passed"] else "FAIL"
-    rt = res["runtime"]
-    ex = res["exercised"]
-    lines = [f"# Deployment check: **{v}**", "",
-             f"Session {res['session']} ({rt['session_s']:.0f} s), checkpoint {res['ckpt']}, clock {rt['clock']}, "
-             f"cognitive {res['cognitive']}, generator dtype {res.get('generator_dtype', 'unknown')}. "
-             f"Machine: {res['machine']}.", "",
-             "| check | value | limit | result |", "| --- | ---: | ---: | --- |"]
-    for r in res["checks"]:
-        result = {"pass": "pass", "waived": "waived (not measured)", "not applicable": "not applicable"}.get(
-            r["status"], f"**{r['status'].upper() if r['status'] == 'FAIL' else 'FAIL: ' + r['status']}**")
-        lines.append(f"| {r['check']} (`{r['id']}`) | {_fmt(r)} | {r['op']} {r['limit']:.4g} | {result} |")
-    waived = [r["id"] for r in res["checks"] if r["status"] == "waived"]
-    unused = [w for w in res.get("waived", []) if w not in waived]
-    lines += ["", f"Waived (not measured, by name): {', '.join(waived) if waived else 'none'}."
-              + (f" Waivers not needed (the figure was measured): {', '.join(unused)}." if unused else "")]
+def _exercised_lines(ex: dict) -> list[str]:
+    """The report's table of what the session exercised."""
+    lines: list[str] = []
     lines += ["", "## What the session exercised", "",
               "| item | count |", "| --- | ---: |",
               f"| frames simulated | {ex['frames_simulated']} |",
@@ -483,19 +469,12 @@ def to_markdown(res: dict) -> str:
               f"| locomotion commanded / executed (rejected by runtime, by robot; in progress at the end) | "
               f"{ex['locomotion_commanded']} / {ex['locomotion_executed']} ({ex['locomotion_rejected_by_runtime']}, "
               f"{ex['locomotion_rejected_by_robot']}; {ex['locomotion_in_progress_at_end']}) |"]
-    lines += ["", "## Runtime", "",
-              f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
-              f"(budget {res['budget_s'] * 1e3:.0f} ms"
-              + (f", raised {rt['budget']['budget_raises']} times to {rt['budget']['budget_final_s'] * 1e3:.0f} ms, "
-                 f"{rt['budget']['budget_hold_frames']} frames held for it)" if rt.get("budget", {}).get("budget_raises")
-                 else ")"),
-              f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
-              f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
-              f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "
-              f"tempogram={rt['features'].get('tempogram')})",
-              f"- cognitive cycles: {rt['cognitive_cycles']} ({rt['cognitive_failures']} failed); plans applied: "
-              f"{rt['plans_applied']}; locomotion rejected: {rt['locomotion_rejected']}",
-              "", "## Robot", ""]
+    return lines
+
+
+def _robot_lines(res: dict) -> list[str]:
+    """The report's robot section: simulator figures and each locomotion command's outcome."""
+    lines: list[str] = []
     sim = res["robot"]
     lines += [f"- frames simulated: {sim['frames']}, simulator real-time factor {sim['real_time_factor']:.1f}",
               f"- targets clipped to the joint range before sending: {sim['targets_clipped']}",
@@ -513,8 +492,56 @@ def to_markdown(res: dict) -> str:
         if cmd["status"] != "accepted":
             lines.append(f"  - t={cmd['t']:.1f} s: {cmd['cmd'].get('action')} {cmd['cmd'].get('direction')} "
                          f"{cmd['cmd'].get('magnitude')}: {cmd['status']}")
+    return lines
+
+
+def to_markdown(res: dict) -> str:
+    v = "PASS" if res["passed"] else "FAIL"
+    rt = res["runtime"]
+    ex = res["exercised"]
+    lines = [f"# Deployment check: **{v}**", "",
+             f"Session {res['session']} ({rt['session_s']:.0f} s), checkpoint {res['ckpt']}, clock {rt['clock']}, "
+             f"cognitive {res['cognitive']}, generator dtype {res.get('generator_dtype', 'unknown')}. "
+             f"Machine: {res['machine']}.", "",
+             "| check | value | limit | result |", "| --- | ---: | ---: | --- |"]
+    for r in res["checks"]:
+        result = {"pass": "pass", "waived": "waived (not measured)", "not applicable": "not applicable"}.get(
+            r["status"], f"**{r['status'].upper() if r['status'] == 'FAIL' else 'FAIL: ' + r['status']}**")
+        lines.append(f"| {r['check']} (`{r['id']}`) | {_fmt(r)} | {r['op']} {r['limit']:.4g} | {result} |")
+    waived = [r["id"] for r in res["checks"] if r["status"] == "waived"]
+    unused = [w for w in res.get("waived", []) if w not in waived]
+    lines += ["", f"Waived (not measured, by name): {', '.join(waived) if waived else 'none'}."
+              + (f" Waivers not needed (the figure was measured): {', '.join(unused)}." if unused else "")]
+    lines += _exercised_lines(ex)
+    lines += ["", "## Runtime", "",
+              f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
+              f"(budget {res['budget_s'] * 1e3:.0f} ms"
+              + (f", raised {rt['budget']['budget_raises']} times to {rt['budget']['budget_final_s'] * 1e3:.0f} ms, "
+                 f"{rt['budget']['budget_hold_frames']} frames held for it)" if rt.get("budget", {}).get("budget_raises")
+                 else ")"),
+              f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
+              f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
+              f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "
+              f"tempogram={rt['features'].get('tempogram')})",
+              f"- cognitive cycles: {rt['cognitive_cycles']} ({rt['cognitive_failures']} failed); plans applied: "
+              f"{rt['plans_applied']}; locomotion rejected: {rt['locomotion_rejected']}",
+              "", "## Robot", ""]
+    lines += _robot_lines(res)
     lines += [""] + [f"![{f}]({f})" for f in res["figures"]]
     return "\n".join(lines) + "\n"
+
+
+def _build_runtime(generator: Any, session: Any, cognitive: Any, runtime_cfg: Any, sim_cfg: dict | None,
+                   to_joints: Any) -> tuple[Any, SimSink, RecorderSink, DualSystemRuntime]:
+    """The simulated G1, its sink, a recorder and the runtime that feeds them."""
+    from proact.robot.sim import SimG1
+
+    sim = SimG1(**(sim_cfg or {}))
+    sim_sink = SimSink(sim, to_joints=to_joints)
+    recorder = RecorderSink()
+    runtime = DualSystemRuntime(generator, session, cognitive=cognitive, motion_sinks=[recorder, sim_sink],
+                                verbal_sink=LoggingVerbalSink(), robot=sim_sink, cfg=runtime_cfg or RuntimeConfig())
+    return sim, sim_sink, recorder, runtime
 
 
 def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: Any = None, cognitive_name: str = "none",
@@ -526,18 +553,10 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     ``waive``: figure names (:data:`FIGURES`) allowed to be "not measured". Raises
     :class:`ConfigError` for an unknown name or a session shorter than one chunk.
     """
-    from proact.robot.sim import SimG1
-
     waive = check_waivers(waive)  # before minutes of simulation, not after
     out = Path(out_dir)
     th = thresholds or Thresholds()
-    rcfg = runtime_cfg or RuntimeConfig()
-    sim = SimG1(**(sim_cfg or {}))
-    sim_sink = SimSink(sim, to_joints=to_joints)
-    recorder = RecorderSink()
-    verbal = LoggingVerbalSink()
-    runtime = DualSystemRuntime(generator, session, cognitive=cognitive, motion_sinks=[recorder, sim_sink],
-                                verbal_sink=verbal, robot=sim_sink, cfg=rcfg)
+    sim, sim_sink, recorder, runtime = _build_runtime(generator, session, cognitive, runtime_cfg, sim_cfg, to_joints)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     rt = runtime.run()
@@ -551,10 +570,8 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
                       limb_p95=limb_p95, waive=waive)
     # run() warmed the runtime up, which measures the budget when the config gave none
     figures = _plots(out, sim_report, rt, cast(float, runtime.budget_s))
-    if render:
-        name = render_robot(out, sim, sim_sink)
-        if name:
-            figures.append(name)
+    if render and (name := render_robot(out, sim, sim_sink)):
+        figures.append(name)
     np.save(out / "motion.npy", recorder.frames())
     res = {
         "passed": all(c["passed"] for c in checks), "checks": checks, "waived": list(waive), "exercised": ex,

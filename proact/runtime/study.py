@@ -78,6 +78,18 @@ def _rest_generator(gen: Any) -> Any:
     return Rest()
 
 
+def _study_video(session: Any, fmt: Any, motion: np.ndarray, lag: int, path: Path, title: str) -> str:
+    """The configuration's video with the session's audio, the body ``lag`` frames behind."""
+    from proact.render import render_skeleton
+
+    # observers see what a live audience would: the audio as it happens and the body
+    # answering ``motion_latency_s`` later (held at its first pose until then)
+    shown = np.concatenate([np.repeat(motion[:1], lag, axis=0), motion])
+    audio = session.audio[:, : len(shown) * session.sr // 30]
+    return str(render_skeleton(fmt.positions(shown), fmt.skeleton.parents, path,
+                               audio=audio, sr=session.sr, names=fmt.skeleton.names, title=title))
+
+
 def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir: str | Path,
                  configs: list[str] | None = None, cognitive: str = "auto", llm: dict | None = None,
                  steps: int = DEFAULT_FLOW_STEPS, seconds: float | None = None, seed: int = 0, render: bool = True,
@@ -112,17 +124,8 @@ def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir
         rep = rt.run()
         motion = rec.frames()
         np.save(out / f"{name}.npy", motion)
-        video = None
         lag = int(round(rep.motion_latency_s * 30)) if live_lag else 0
-        if render and len(motion):
-            from proact.render import render_skeleton
-
-            # observers see what a live audience would: the audio as it happens and the body
-            # answering ``motion_latency_s`` later (held at its first pose until then)
-            shown = np.concatenate([np.repeat(motion[:1], lag, axis=0), motion])
-            audio = session.audio[:, : len(shown) * session.sr // 30]
-            video = str(render_skeleton(fmt.positions(shown), fmt.skeleton.parents, out / f"{name}.mp4",
-                                        audio=audio, sr=session.sr, names=fmt.skeleton.names, title=name))
+        video = _study_video(session, fmt, motion, lag, out / f"{name}.mp4", name) if render and len(motion) else None
         res["configs"][name] = {"setting": SETTING_LETTERS[name], "cognitive": condition,
                                 "cognitive_stand_in": stand_in, "lag_frames": lag, "lag_s": rep.motion_latency_s,
                                 "video": video, "frames": int(len(motion)), "plans_applied": rep.plans_applied,

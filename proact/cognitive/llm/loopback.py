@@ -265,6 +265,23 @@ class LLMTestServer:
                f"{used + budget} tokens ({used} in the messages, {budget} in the completion).")
         return {"error": {"message": msg, "type": "invalid_request_error", "code": "context_length_exceeded"}}
 
+    def _completion_text(self, body: dict[str, Any], mode: str) -> str:
+        """The reply's content: the responder's (else an instance of the request's schema),
+        broken as the failure ``mode`` says (out of range, malformed JSON, empty)."""
+        schema = ((body.get("response_format") or {}).get("json_schema") or {}).get("schema")
+        if self.responder is not None:
+            content: Any = self.responder(body)
+        else:
+            content = schema_instance(schema)
+        if mode == "out_of_range" and isinstance(content, dict) and schema:
+            content = _break_bounds(content, schema, schema)
+        text = content if isinstance(content, str) else json.dumps(content)
+        if mode == "malformed_json":
+            text = '{"scores": {"user_intent": 3,, "reasoning": unterminated'
+        elif mode == "empty":
+            text = ""
+        return text
+
     def _handle(self, h: BaseHTTPRequestHandler) -> None:
         length = int(h.headers.get("Content-Length", "0"))
         raw = h.rfile.read(length)
@@ -311,18 +328,7 @@ class LLMTestServer:
             h.close_connection = True
             return
 
-        schema = ((body.get("response_format") or {}).get("json_schema") or {}).get("schema")
-        if self.responder is not None:
-            content: Any = self.responder(body)
-        else:
-            content = schema_instance(schema)
-        if mode == "out_of_range" and isinstance(content, dict) and schema:
-            content = _break_bounds(content, schema, schema)
-        text = content if isinstance(content, str) else json.dumps(content)
-        if mode == "malformed_json":
-            text = '{"scores": {"user_intent": 3,, "reasoning": unterminated'
-        elif mode == "empty":
-            text = ""
+        text = self._completion_text(body, mode)
         prompt_tokens = self.count_prompt_tokens(body)
         completion_tokens = self.count_tokens(text)
         self._send(

@@ -70,6 +70,26 @@ def _resample_16k(audio: np.ndarray, sr: int) -> np.ndarray:
     return resample_poly(audio, RELEASE_SR // g, sr // g, axis=-1).astype(np.float32)
 
 
+def _write_recording(am: Path, name: str, sess: Any, sr: int, rt: Any, fmt: Any, text: str,
+                     out: FixtureCorpus) -> dict[str, float]:
+    """One recording of the ``audio_motion/`` layout (BVH, two 16 kHz WAVs, state) -> its
+    retarget figures; ``out`` lists it."""
+    angles, fig = _retarget(rt, sess.vectors, fmt)
+    write_official_bvh(am / "motion" / f"{name}.bvh", text, angles)
+    audio = _resample_16k(sess.audio, sr)
+    # the WAV must last as long as the motion to within a frame (the loader checks it)
+    n = int(round(len(angles) / 30.0 * RELEASE_SR))
+    audio = audio[:, :n] if audio.shape[1] >= n else np.pad(audio, ((0, 0), (0, n - audio.shape[1])))
+    idx = name.split("_")[2]
+    write_wav(am / "audio" / f"{idx}_audio_left.wav", audio[:1], RELEASE_SR)
+    write_wav(am / "audio" / f"{idx}_audio_right.wav", audio[1:], RELEASE_SR)
+    (am / "state").mkdir(parents=True, exist_ok=True)
+    (am / "state" / f"{name}.txt").write_text("stand\n" * len(angles))
+    out.recordings.append(name)
+    out.angles[name] = angles
+    return fig
+
+
 def write_fixture_corpus(root: str | Path, hierarchy: str | Path, retargeter: Any, *, seed: int = 0, recordings: int = 3,
                          seconds: float = 30.0, labels: tuple[str, ...] = DEFAULT_LABELS,
                          takes: int = 3) -> FixtureCorpus:
@@ -106,20 +126,7 @@ def write_fixture_corpus(root: str | Path, hierarchy: str | Path, retargeter: An
     for k in range(recordings):
         name = f"pxb_fixed_scene{k + 1:02d}_body_pose"
         sess = make_session(seed, k, n_clips=n_clips, rig=rig, fmt=fmt)
-        angles, fig = _retarget(rt, sess.vectors, fmt)
-        figures.append(fig)
-        write_official_bvh(am / "motion" / f"{name}.bvh", text, angles)
-        audio = _resample_16k(sess.audio, SR)
-        # the WAV must last as long as the motion to within a frame (the loader checks it)
-        n = int(round(len(angles) / 30.0 * RELEASE_SR))
-        audio = audio[:, :n] if audio.shape[1] >= n else np.pad(audio, ((0, 0), (0, n - audio.shape[1])))
-        idx = name.split("_")[2]
-        write_wav(am / "audio" / f"{idx}_audio_left.wav", audio[:1], RELEASE_SR)
-        write_wav(am / "audio" / f"{idx}_audio_right.wav", audio[1:], RELEASE_SR)
-        (am / "state").mkdir(parents=True, exist_ok=True)
-        (am / "state" / f"{name}.txt").write_text("stand\n" * len(angles))
-        out.recordings.append(name)
-        out.angles[name] = angles
+        figures.append(_write_recording(am, name, sess, SR, rt, fmt, text, out))
     records = []
     for g, label in enumerate(labels):
         for t in range(takes):

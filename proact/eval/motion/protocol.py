@@ -291,13 +291,7 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
 
     labels = [c.get("label", "") for c in tc.clips]
     caps_per_clip = caption_lists(tc)
-    train_caps: set[str] = set()
-    all_caps: list[tuple[str, str]] = []
-    for c in tc.manifest["clips"]:
-        for k in c.get("captions") or []:
-            all_caps.append((k, c.get("label", "")))
-            if c["split"] == "train":
-                train_caps.add(k)
+    train_caps, all_caps = _corpus_captions(tc)
     tscorer = TextScorer(tc, retrieval, all_caps, str(cfg["r_precision"])) if retrieval is not None else None
     new = int(cfg["window"]) - int(cfg["overlap"])
     t_gen = (tc.motion.shape[1] // new) * new
@@ -328,13 +322,7 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
             bar.update(1)
     bar.close()
     samples["text_gt"] = gt[: int(cfg["n_samples"])]
-    for name, rows in per.items():
-        systems.setdefault(name, {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)})
-        for m in ("top1", "top2", "top3", "mm_dist", "gesture_acc"):
-            if rows and m in rows[0]:
-                systems[name]["text"][m] = _mean_std([r[m] for r in rows])
-        if rows and "predicted_labels" in rows[0]:
-            systems[name]["text"]["predicted_labels_seed0"] = rows[0]["predicted_labels"]
+    _text_summaries(per, systems)
     if "backbone" in systems:
         systems["backbone"]["text_note"] = "no intention (audio-only, noise audio): the chance-level reference"
     info: dict[str, Any] = {
@@ -349,18 +337,47 @@ def _text_metrics(cfg: dict, out: Path, tc: Corpus, retrieval: Any, gens: dict, 
         "intentions_seed0": intents0,
         "audio": "N(0, 1) noise in normalised units (as the ControlNet's training)",
     }
-    if cfg["recaption.base_url"] is not None:
-        motions = {"gt": gt, **{k: v for k, v in last.items() if k != "backbone"}}
-        bs = recaption_bertscore(cfg, out, tc.fmt, motions, intents0)
-        for name, r in bs.items():
-            if name.startswith("_"):
-                continue
-            systems[name]["text"]["bertscore"] = _mean_std([r["bertscore"]])
-            systems[name]["text"]["recaptions_seed0"] = r["captions"]
-        info["bertscore"] = {"measured": True, **bs["_usage"], "seeds": [0]}
-    else:
-        info["bertscore"] = {"measured": False, "reason": NOT_MEASURED_VLM}
+    info["bertscore"] = _bertscore(cfg, out, tc, {"gt": gt, **last}, intents0, systems)
     return info
+
+
+def _corpus_captions(tc: Corpus) -> tuple[set[str], list[tuple[str, str]]]:
+    """(the train split's captions, every (caption, label) of the corpus)."""
+    train_caps: set[str] = set()
+    all_caps: list[tuple[str, str]] = []
+    for c in tc.manifest["clips"]:
+        for k in c.get("captions") or []:
+            all_caps.append((k, c.get("label", "")))
+            if c["split"] == "train":
+                train_caps.add(k)
+    return train_caps, all_caps
+
+
+def _text_summaries(per: dict[str, list[dict[str, Any]]], systems: dict) -> None:
+    """Each system's text metrics over its seeds (mean, std) into ``systems``."""
+    for name, rows in per.items():
+        systems.setdefault(name, {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)})
+        for m in ("top1", "top2", "top3", "mm_dist", "gesture_acc"):
+            if rows and m in rows[0]:
+                systems[name]["text"][m] = _mean_std([r[m] for r in rows])
+        if rows and "predicted_labels" in rows[0]:
+            systems[name]["text"]["predicted_labels_seed0"] = rows[0]["predicted_labels"]
+
+
+def _bertscore(cfg: dict, out: Path, tc: Corpus, seed0: dict[str, np.ndarray], intents0: list[str],
+               systems: dict) -> dict[str, Any]:
+    """BERTScore of the VLM's recaptions of seed 0's motions (GT and the controlled systems; the
+    audio-only backbone has no intention to recaption), or why it is not measured."""
+    if cfg["recaption.base_url"] is None:
+        return {"measured": False, "reason": NOT_MEASURED_VLM}
+    motions = {k: v for k, v in seed0.items() if k != "backbone"}
+    bs = recaption_bertscore(cfg, out, tc.fmt, motions, intents0)
+    for name, r in bs.items():
+        if name.startswith("_"):
+            continue
+        systems[name]["text"]["bertscore"] = _mean_std([r["bertscore"]])
+        systems[name]["text"]["recaptions_seed0"] = r["captions"]
+    return {"measured": True, **bs["_usage"], "seeds": [0]}
 
 
 def _checkpoint_info(cfg: dict) -> dict[str, Any]:

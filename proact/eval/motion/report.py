@@ -17,6 +17,44 @@ def _fmt(ms: dict | None, digits: int = 3, empty: str = "-") -> str:
     return f"{ms['mean']:.{digits}f}"
 
 
+def _text_section(res: dict, order: list[str]) -> list[str]:
+    """The text-control table (R-precision, MM-Dist, gesture accuracy) and the text-only probe."""
+    sy = res["systems"]
+    lines: list[str] = []
+    tx = res.get("text") or {}
+    lines += ["", "## Text control (held-out paraphrased captions, retrieval model)", ""]
+    if not tx.get("measured"):
+        lines.append(tx.get("reason", "not measured"))
+    elif tx.get("retrieval") is None:
+        lines.append(tx.get("retrieval_reason", "not measured"))
+    else:
+        lines += [
+            f"{tx['test_clips']} test clips of `{tx['text_data']}`; held-out caption fraction "
+            f"{tx['held_out_caption_fraction']:.2f}; {tx['audio']}; R-precision in batches of "
+            f"{tx.get('r_precision_batch')} (chance R@1 = {1 / max(1, tx.get('r_precision_batch') or 1):.3f}; "
+            f"protocol: {tx.get('r_precision_protocol')}); "
+            f"{len(tx['labels'])} gesture labels (chance accuracy {1 / max(1, len(tx['labels'])):.3f}).",
+            "",
+            "| System | R@1 ↑ | R@2 ↑ | R@3 ↑ | MM-Dist ↓ | Gesture accuracy ↑ |",
+            "|---|---|---|---|---|---|",
+        ]
+        for k in order:
+            t = sy[k].get("text", {})
+            if "top1" not in t:
+                continue
+            label = sy[k]["label"] + (" (no intention)" if k == "backbone" else "") + (
+                "" if tx.get("r_precision_protocol") == "t2m" else " [not the T2M protocol]")
+            lines.append(f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
+                         f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |")
+        tp = tx.get("text_probe")
+        if tp:
+            lines += ["", f"Text-only reference: a logistic-regression probe on the pooled `{tp['encoder']}` features "
+                      f"of the {tp['n_train_captions']} train captions puts {tp['accuracy']:.3f} of the "
+                      f"{tp['n_test_captions']} intentions above on the right gesture. No motion is involved: a "
+                      "generator that sees the text through this encoder has little to go on where the probe fails."]
+    return lines
+
+
 def report_markdown(res: dict) -> str:
     sy = res["systems"]
     order = [k for k in SYSTEM_LABELS if k in sy]
@@ -49,37 +87,7 @@ def report_markdown(res: dict) -> str:
                   "without audio onsets (scored 0 under every variant); clips without motion beats are in the "
                   "last column (scored 0)."]
     lines += fgd_lines(res) + significance_lines(res, variants)
-    tx = res.get("text") or {}
-    lines += ["", "## Text control (held-out paraphrased captions, retrieval model)", ""]
-    if not tx.get("measured"):
-        lines.append(tx.get("reason", "not measured"))
-    elif tx.get("retrieval") is None:
-        lines.append(tx.get("retrieval_reason", "not measured"))
-    else:
-        lines += [
-            f"{tx['test_clips']} test clips of `{tx['text_data']}`; held-out caption fraction "
-            f"{tx['held_out_caption_fraction']:.2f}; {tx['audio']}; R-precision in batches of "
-            f"{tx.get('r_precision_batch')} (chance R@1 = {1 / max(1, tx.get('r_precision_batch') or 1):.3f}; "
-            f"protocol: {tx.get('r_precision_protocol')}); "
-            f"{len(tx['labels'])} gesture labels (chance accuracy {1 / max(1, len(tx['labels'])):.3f}).",
-            "",
-            "| System | R@1 ↑ | R@2 ↑ | R@3 ↑ | MM-Dist ↓ | Gesture accuracy ↑ |",
-            "|---|---|---|---|---|---|",
-        ]
-        for k in order:
-            t = sy[k].get("text", {})
-            if "top1" not in t:
-                continue
-            label = sy[k]["label"] + (" (no intention)" if k == "backbone" else "") + (
-                "" if tx.get("r_precision_protocol") == "t2m" else " [not the T2M protocol]")
-            lines.append(f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
-                         f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |")
-        tp = tx.get("text_probe")
-        if tp:
-            lines += ["", f"Text-only reference: a logistic-regression probe on the pooled `{tp['encoder']}` features "
-                      f"of the {tp['n_train_captions']} train captions puts {tp['accuracy']:.3f} of the "
-                      f"{tp['n_test_captions']} intentions above on the right gesture. No motion is involved: a "
-                      "generator that sees the text through this encoder has little to go on where the probe fails."]
+    lines += _text_section(res, order)
     if res.get("notes"):
         lines += ["", "Notes:", *[f"- {n}" for n in res["notes"]]]
     if res.get("checkpoints"):
