@@ -18,6 +18,9 @@ What a user may type::
 
 Values: ``true``/``false`` -> bool, ``null``/``none`` -> None, integers, floats, JSON
 lists/objects (YAML flow lists such as ``[a,b]`` when not JSON); anything else stays a string.
+``${core:NAME}`` names a core constant, as in the YAML. Then each value must fit its default's
+type (:func:`schema`): a switch takes true/false, a number a number (or a word its YAML comment
+quotes), a group only its own keys; a string or list setting takes any value.
 
 Help: ``-h``, ``--help`` or ``help`` anywhere on a command line prints the command's options
 with their defaults and the YAML's comment for each (:func:`help_text`), then exits 0. The
