@@ -243,9 +243,16 @@ def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = No
             if suite:
                 _print_help(f"eval/speed_{suite}")
         return {key: coerce(text) for key, text in split_overrides(argv).items()}
+    return typed(defaults, {key: coerce(text) for key, text in split_overrides(argv).items()}, words)
+
+
+def typed(defaults: Mapping[str, Any], values: Mapping[str, Any],
+          words: Mapping[str, Iterable[str]] | None = None) -> dict[str, Any]:
+    """``values`` (typed Python, e.g. from :func:`coerce`; ``group.key`` for a group's key) over
+    a copy of ``defaults``, each checked by :func:`override` against :func:`schema`."""
     cfg = schema(defaults, words)
-    for key, text in split_overrides(argv).items():
-        override(cfg, key, coerce(text))
+    for key, value in values.items():
+        override(cfg, key, value)
     return _container(cfg, "the command line")
 
 

@@ -101,3 +101,13 @@ def test_features_suite_defaults_come_from_its_yaml():
 
     assert speed_features.DEFAULTS == load_defaults("eval/speed_features")
     assert speed_features.DEFAULTS["chunk_s"] == 1.0 / FPS
+
+
+def test_suite_overrides_are_typed_by_the_suite_defaults() -> None:
+    from proact.eval.speed import run_suite
+
+    # refused before any timing: a word for a number, a number for a switch
+    with pytest.raises(ConfigError, match=r"repeats must be a number \(its default is the integer"):
+        run_suite("features", {"repeats": "x"})
+    with pytest.raises(ConfigError, match=r"numpy_path is a switch: give true or false, got 1"):
+        run_suite("features", {"numpy_path": 1})

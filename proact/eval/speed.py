@@ -10,7 +10,8 @@ limits threads, describes the machine, and writes ``results.json`` and ``REPORT.
 Harness keys (any suite): ``out_dir``, ``threads`` (default 1: every figure is per core),
 ``progress`` (tqdm bars, default true). Values are typed by :func:`proact.cli.parse_overrides`
 (every CLI's parser), so ``repeats=3``, ``rates=[48000,16000]``, ``progress=false`` work as
-expected. A suite's defaults live in ``configs/eval/speed_<name>.yaml`` where one exists.
+expected, and checked against the suite's defaults (:func:`proact.cli.typed`: ``repeats=x``
+is refused). A suite's defaults live in ``configs/eval/speed_<name>.yaml`` where one exists.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from proact.cli import parse_overrides
+from proact.cli import parse_overrides, typed
 from proact.errors import ConfigError
 
 SUITES: dict[str, str] = {
@@ -207,7 +208,9 @@ def run_suite(name: str, overrides: dict[str, Any] | None = None) -> dict[str, A
         if unknown:
             raise ConfigError(f"suite {name!r}: unknown key(s) {', '.join(unknown)}; "
                               f"known: {', '.join(sorted(defaults) + sorted(harness))}")
-    cfg = {**defaults, **overrides}
+    # typed by the suite's YAML defaults as every command's overrides are (a suite without
+    # defaults takes its keys as given)
+    cfg = typed(defaults, overrides) if defaults else overrides
     threads = int(harness["threads"])
     if threads < 1:
         raise ConfigError(f"threads={threads} must be >= 1")
