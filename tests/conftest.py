@@ -1,4 +1,10 @@
-"""Shared fixtures. Tests write their own data; nothing third-party is read."""
+"""Shared fixtures for every folder of tests/. Tests write their own data; nothing third-party is read.
+
+tests/ is laid out like proact/: a test of ``proact/<package>/`` lives in ``tests/<package>/``
+(``proact/data/`` -> ``tests/data_pkg/``, since ``tests/data/`` holds fixtures; whole-repository
+checks in ``tests/project/``). The full rule is ``tests/README.md``; ``tests/project/test_layout.py``
+refuses a test file at the top of tests/.
+"""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 # python -m proact.eval speed suite=features: audio feature extraction per stream (proact.eval.speed_features).
 duration_s: 60.0            # audio per measurement
 rates: [48000, 16000]
-chunk_s: 0.03333333333333333  # streaming chunk: one frame, 1 / FPS (tests/test_speed_cli.py asserts it)
+chunk_s: 0.03333333333333333  # streaming chunk: one frame, 1 / FPS (tests/eval/test_speed_cli.py asserts it)
 repeats: 5
 warmup: 1
 baseline_window_s: 5.0

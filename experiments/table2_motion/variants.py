@@ -6,7 +6,7 @@
 For the GT test clips (and the same clips with half of them replaced by the mean pose, the
 nearest-neighbour retrieval and random-train baselines, GT against wrong audio) it prints and
 writes every BeatAlign variant (``proact.eval.motion.beats``), the reference ports of
-``tests/test_beat_metric_variants.py`` run on the same clips (their relative difference),
+``tests/eval/test_beat_metric_variants.py`` run on the same clips (their relative difference),
 Div_kin proact and bailando, and the paired per-clip bootstrap of each row against GT.
 A constructed check: 0.1 mm of jitter on the still joints of a perfectly aligned clip. With
 ``text_data=`` and ``retrieval=``: R-precision / MM-Dist ``t2m`` of the GT text test clips
@@ -29,7 +29,7 @@ from proact.eval.motion import AudioScorer, load_corpus  # noqa: E402
 from proact.eval.motion.baselines import load_train, nn_audio_retrieval, random_train  # noqa: E402
 from proact.eval.motion.beats import VARIANTS, BeatClip, BeatScorer, central_speed  # noqa: E402
 from proact.eval.motion.settings import DEFAULTS  # noqa: E402
-from tests.test_beat_metric_variants import (  # noqa: E402
+from tests.eval.test_beat_metric_variants import (  # noqa: E402
     BEATS,
     librosa_onsets,
     librosa_tracked,

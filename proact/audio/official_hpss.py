@@ -7,7 +7,7 @@ M_h = H^2 / (H^2 + P^2) (0.5 where both are 0), M_p likewise; D_h = (|D| M_h) e^
 Those two filters are 3/5 of the release's per-window feature cost. A running median keeps
 the 31 window values sorted and moves one value out and one in per step (O(k) instead of a
 selection of k per output); the median of the same 31 values is the same number, so the
-result equals scipy's bit for bit (tests/test_official_features.py). Without numba, or for
+result equals scipy's bit for bit (tests/audio/test_official_features.py). Without numba, or for
 an axis shorter than the window, this falls back to librosa's own hpss.
 """
 

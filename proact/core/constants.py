@@ -1,7 +1,7 @@
 """Settings every layer shares, each defined here and nowhere else.
 
 YAML configs cannot import Python, so where a config repeats one of these values a test
-(``tests/test_core.py``) reads the YAML and compares it with the constant here.
+(``tests/core/test_core.py``) reads the YAML and compares it with the constant here.
 """
 
 from __future__ import annotations

@@ -96,7 +96,7 @@ class DiTConfig:
 # 1280 sin + 1280 cos; 46.56 M parameters, 99.81 M with its text ControlNet). This DiT has no
 # Conformer convolution module or relative-position projection (4 W^2 per block there), so
 # its MLP is widened to 5.25 W to give the same count: 46.7 M here (+0.3 %), 100.4 M with
-# `model=controlnet_paper` (+0.5 %); see tests/test_dit.py for the closed-form count.
+# `model=controlnet_paper` (+0.5 %); see tests/motion/test_dit.py for the closed-form count.
 # "w1280": the paper's text read as width 1280 (6 x 1280, 8 heads, MLP 4: 255 M), the
 # `paper` preset before issue 28, kept for comparison.
 PRESETS: dict[str, dict[str, Any]] = {

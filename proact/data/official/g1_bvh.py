@@ -19,7 +19,7 @@ position channels to 0. Proact's world is the MJCF's (Z up, metres, pelvis at it
 height): ``root_pos = PELVIS_REST + A @ position / 100`` with ``A`` the inverse of that
 constant rotation, so the authors' files read as the pelvis standing at (0, 0, 0.793 m).
 
-Correspondence to the MJCF, measured (``tests/test_official_data.py``): with the hierarchy's
+Correspondence to the MJCF, measured (``tests/data_pkg/test_official_data.py``): with the hierarchy's
 offsets replaced by the MJCF's body positions and nothing else changed, BVH FK and MuJoCo FK
 agree to float precision at every mapped joint, so channels, axes, signs and helper
 rotations are right. The hierarchy's own offsets differ from the G1-23 MJCF in two ways

@@ -81,7 +81,7 @@ _POINT_FWD: Pose = {"A.Shoulder": (82, 5, 0), "A.Elbow": (-10, 0, 0), "A.Hand": 
 # The paraphrases after the third are more train wordings: two per kind left the text side
 # under-determined (a linear probe on pooled MiniLM features, fitted on them, put only half
 # of the held-out captions on the right gesture). They were written independently of the
-# held-out wordings; tests/test_synthetic.py checks that no train caption shares a five-word
+# held-out wordings; tests/data_pkg/test_synthetic.py checks that no train caption shares a five-word
 # run with a held-out one of the same gesture.
 CAPTION_KINDS = ("intent", "pose", "motion")
 HELD_OUT_PARAPHRASE = 2
