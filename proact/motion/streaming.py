@@ -18,8 +18,9 @@ scale over that many chunks. With no intention (and the ramp at 0) the branch is
 the output is exactly the audio-only base.
 
 Deadline: every chunk has a budget (default: its own duration, ``new / FPS``);
-:meth:`step` always returns the generated chunk and the monitor *counts* the chunks whose
-generation took longer. Keeping a live schedule (holding a frame when a chunk misses its
+:meth:`step` always returns the generated chunk and the monitor
+(:class:`proact.core.deadline.DeadlineMonitor`, the runtime's count too) *counts* the chunks
+whose generation took longer. Keeping a live schedule (holding a frame when a chunk misses its
 playback time) is the runtime's playback schedule (:mod:`proact.runtime.schedule`).
 
 CUDA graphs (``graphs``, default ``"auto"``: on with a CUDA device and the flow sampler): a
@@ -34,10 +35,9 @@ the plain path.
 
 from __future__ import annotations
 
-import statistics
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +53,7 @@ from proact.core.constants import (
     FEATURES_PER_STREAM,
     FPS,
 )
+from proact.core.deadline import DeadlineMonitor
 from proact.errors import ConfigError, DataError
 from proact.motion.chunker import ChunkBuffer
 from proact.motion.compiled import CompiledCheck, compile_step_networks
@@ -141,35 +142,6 @@ class StreamStats:
         return cls(**arrs)
 
 
-# ----- deadline monitor ----------------------------------------------------------------------------
-@dataclass
-class DeadlineMonitor:
-    """Counts chunks whose generation exceeded ``budget_s``."""
-
-    budget_s: float
-    elapsed: list[float] = field(default_factory=list)
-    late: int = 0
-
-    def record(self, seconds: float) -> bool:
-        """A chunk that finished after ``seconds``; returns whether it was late."""
-        self.elapsed.append(seconds)
-        miss = seconds > self.budget_s
-        self.late += int(miss)
-        return miss
-
-    @property
-    def chunks(self) -> int:
-        return len(self.elapsed)
-
-    def summary(self) -> dict[str, Any]:
-        e = self.elapsed
-        return dict(
-            budget_s=self.budget_s, chunks=self.chunks, late=self.late,
-            late_fraction=self.late / self.chunks if self.chunks else 0.0,
-            median_s=statistics.median(e) if e else None, max_s=max(e) if e else None,
-        )
-
-
 # ----- generator -----------------------------------------------------------------------------------
 class StreamingGenerator:
     """Streams motion chunk by chunk from two audio feature streams.
@@ -256,6 +228,16 @@ class StreamingGenerator:
         self.seed = int(seed)
         self.initial = initial
         self.control_ramp_chunks = int(control_ramp_chunks)
+        self._set_control(control_until, guidance, guidance_until)
+        self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
+        self._set_acceleration(graphs, compile)
+        self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
+                   for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
+        self._text_ctx_cache: dict[str, Tensor] = {}
+        self.reset()
+
+    def _set_control(self, control_until: float, guidance: float, guidance_until: float) -> None:
+        """The ControlNet's flow-time cut-off and the classifier-free guidance (checked)."""
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"StreamingGenerator: control_until must be in (0, 1], got {control_until}")
         self.control_until = float(control_until)
@@ -264,7 +246,9 @@ class StreamingGenerator:
         if float(guidance) <= 0.0:
             raise ConfigError(f"StreamingGenerator: guidance must be > 0, got {guidance}")
         self.guidance, self.guidance_until = float(guidance), float(guidance_until)
-        self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
+
+    def _set_acceleration(self, graphs: bool | str, compile: bool) -> None:
+        """The static-buffer runner (CUDA graphs) or ``torch.compile``, never both."""
         # compile replaces the CUDA graphs that "auto" would pick on a GPU
         self.graphs = False if compile and graphs == "auto" else self._resolve_graphs(graphs)
         self._runner: StaticChunkRunner | None = None
@@ -279,10 +263,6 @@ class StreamingGenerator:
                 self._chunk_body, self.device, capture=self.device.type == "cuda",
                 fingerprint=lambda: weights_fingerprint(self.model),
                 pin=getattr(self.model, "cached_tensors", list), tol=graph_tolerance(self.dtype))
-        self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
-                   for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
-        self._text_ctx_cache: dict[str, Tensor] = {}
-        self.reset()
 
     def _resolve_graphs(self, graphs: bool | str) -> bool:
         if graphs == "auto":
