@@ -202,7 +202,9 @@ def test_runtime_defaults_are_what_the_commands_always_used() -> None:
               # issue 15: the budget is measured (None), causal features, chunk size and barge-in options
               "budget_s": None, "tempogram": DEFAULT_TEMPOGRAM, "chunk_frames": 30, "overlap": DEFAULT_OVERLAP,
               "barge_in": False, "vad": "auto", "compile": False,
-              "clock": "fast", "dtype": "auto"}
+              "clock": "fast", "dtype": "auto",
+              # issue 28: the feature layout and the robot chosen from the checkpoint and configs/robot/
+              "features": "auto", "robot": "g1_23dof"}
     assert load_defaults("runtime/check") == {**common, "out": "outputs/runtime/check", "render": True, "waive": "",
                                               "threshold": {}, "sim": {}, "llm": {}}
     assert load_defaults("runtime/run") == {**common, "out": "outputs/runtime/run", "port": 0,

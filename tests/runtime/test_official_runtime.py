@@ -22,7 +22,7 @@ pytest.importorskip("mujoco")
 from proact.errors import CheckpointError, MotionError, RobotError  # noqa: E402
 from proact.motion.g1_format import G1_23_JOINTS, G1_29_JOINTS, G1MotionFormat  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CHUNK, OVERLAP = 15, 8  # the fixture's network has a 24-frame window: 15 + 8 fits
 
 
@@ -41,7 +41,7 @@ def imported(tmp_path_factory) -> Path:
 
     from proact.data.official.model_ckpt_import import import_release
     from proact.runtime.session import synthesize_session
-    from tests.test_official_model import DATA, _files
+    from tests.motion.test_official_model import DATA, _files
 
     torch.set_num_threads(1)
     root = tmp_path_factory.mktemp("official")
@@ -154,7 +154,7 @@ def test_imported_model_streams_from_the_live_service(imported, tmp_path, g1_mjc
     import asyncio
 
     from proact.runtime.receive import receive_ws
-    from tests.test_serve import _free_port, _http
+    from tests.runtime.test_serve import _free_port, _http
 
     port = _free_port()
     env = dict(os.environ, PYTHONPATH=str(REPO))
@@ -326,7 +326,7 @@ def test_official_bvh_reads_to_the_29_dof_format_and_corpus(tmp_path):
 
     from proact.data.bvh.parse import parse_bvh
     from proact.data.official.g1_bvh import format_official_bvh, motion_from_bvh, official_frames
-    from tests.test_official_data import HIERARCHY, _write_audio_layout
+    from tests.data_pkg.test_official_data import HIERARCHY, _write_audio_layout
 
     if not HIERARCHY.exists():
         pytest.skip(f"the authors' G1 hierarchy is not at {HIERARCHY}")
@@ -357,7 +357,7 @@ def test_29_dof_angles_in_the_authors_csv_and_bvh(tmp_path):
     the CSV's and the BVH's waist roll/pitch and wrist pitch/yaw read back as written."""
     from proact.data.official.g1_bvh import read_official_bvh
     from proact.robot.retarget.export import CSV_JOINTS, hierarchy_path, read_joint_csv, write_outputs
-    from tests.test_official_data import HIERARCHY
+    from tests.data_pkg.test_official_data import HIERARCHY
 
     q = np.random.default_rng(0).uniform(-0.4, 0.4, (12, 29))
     root = np.tile([0.0, 0.0, 0.793], (12, 1))
@@ -380,7 +380,7 @@ def test_the_imported_controlnet_is_refused_by_the_streaming_loader(tmp_path):
     not make: loading it for streaming is a CheckpointError saying so (what is left)."""
     from proact.data.official.model_ckpt_import import import_release
     from proact.inference import load_generator
-    from tests.test_official_model import DATA, _files
+    from tests.motion.test_official_model import DATA, _files
 
     with np.load(DATA) as z:
         fx = {k: z[k] for k in z.files}
