@@ -148,16 +148,17 @@ class ProactModule(L.LightningModule):
         """One EMA step over the trainable weights (buffers and frozen parts are copied)."""
         if self.ema_net is None:
             return
-        n = int(self.ema_updates)
+        count = self.get_buffer("ema_updates")
+        n = int(count)
         d = min(self.ema_decay, (1.0 + n) / (10.0 + n))
         for e, w in zip(self.ema_net.parameters(), self.net.parameters(), strict=True):
             if w.requires_grad:
                 e.lerp_(w.detach().to(e.dtype), 1.0 - d)
             else:
                 e.copy_(w)
-        for e, w in zip(self.ema_net.buffers(), self.net.buffers(), strict=True):
-            e.copy_(w)
-        self.ema_updates += 1
+        for eb, wb in zip(self.ema_net.buffers(), self.net.buffers(), strict=True):
+            eb.copy_(wb)
+        count += 1
 
     def optimizer_step(self, *args: Any, **kwargs: Any) -> None:
         # right after the weights move, before any on_train_batch_end callback (last.ckpt,
