@@ -84,20 +84,32 @@ class RelPosSelfAttention(nn.Module):
         self.pe: Tensor
         self.register_buffer("pe", sinusoid_table(window, width), persistent=False)
 
-    def forward(self, x: Tensor) -> Tensor:
+    def positions(self, frames: int) -> Tensor:
+        """p = PE[:T] W_p as (H, d, T): it depends on T and the weights only, so a sampler
+        computes it once per window (:mod:`proact.motion.official.fast`)."""
+        d = self.width // self.heads
+        return self.pos(self.pe[:frames]).view(frames, self.heads, d).permute(1, 2, 0)
+
+    def banned(self, frames: int, device: torch.device) -> Tensor | None:
+        """(T, T) True where the causal mask hides a key (j >= i + causal_diagonal), or None."""
+        if self.causal_diagonal is None:
+            return None
+        return torch.ones(frames, frames, dtype=torch.bool, device=device).triu(self.causal_diagonal)
+
+    def forward(self, x: Tensor, p: Tensor | None = None, banned: Tensor | None = None) -> Tensor:
+        """``p`` / ``banned``: :meth:`positions` / :meth:`banned` of this T, when precomputed."""
         B, T, W = x.shape
         H, d = self.heads, W // self.heads
         h = self.norm(x)
         q = self.q(h).view(B, T, H, d)
         k = self.k(h).view(B, T, H, d).transpose(1, 2)
         v = self.v(h).view(B, T, H, d).transpose(1, 2)
-        p = self.pos(self.pe[:T]).view(T, H, d).permute(1, 2, 0)  # (H, d, T)
+        p = self.positions(T) if p is None else p  # (H, d, T)
         content = (q + self.u_bias).transpose(1, 2) @ k.transpose(2, 3)
         position = shift_left((q + self.v_bias).transpose(1, 2) @ p)
         s = (content + position) / math.sqrt(W)
         if self.causal_diagonal is not None:
-            banned = torch.ones(T, T, dtype=torch.bool, device=x.device).triu(self.causal_diagonal)
-            s = s.masked_fill(banned, -1e9)
+            s = s.masked_fill(self.banned(T, x.device) if banned is None else banned, -1e9)
         a = torch.softmax(s, dim=-1) @ v
         return self.out(a.transpose(1, 2).reshape(B, T, W))
 
@@ -141,12 +153,20 @@ class ConformerBlock(nn.Module):
         self.fc1 = nn.Linear(width, hidden)
         self.fc2 = nn.Linear(hidden, width)
 
+    def modulation(self, c_agent: Tensor, c_user: Tensor) -> Tensor:
+        """(B, T, 6W) = Linear(LN(SiLU([c_a, c_u]))): independent of x, so of the solver state."""
+        return self.mod(self.mod_norm(F.silu(torch.cat([c_agent, c_user], dim=-1))))
+
     def forward(self, x: Tensor, c_agent: Tensor, c_user: Tensor) -> Tensor:
+        return self.modulated(x, self.modulation(c_agent, c_user))
+
+    def modulated(self, x: Tensor, mod: Tensor, p: Tensor | None = None, banned: Tensor | None = None) -> Tensor:
+        """The block on x given its :meth:`modulation` (and, optionally, the attention's
+        precomputed positions and mask)."""
         W = self.width
-        mod = self.mod(self.mod_norm(F.silu(torch.cat([c_agent, c_user], dim=-1))))
         sh1, sc1, g1, sh2, sc2, g2 = mod.chunk(6, dim=-1)
         h = F.layer_norm(x, (W,), eps=1e-6) * (1 + sc1) + sh1
-        a = h + self.attn(h)
+        a = h + self.attn(h, p, banned)
         x = x + g1 * (a + self.conv(a))
         h = F.layer_norm(x, (W,), eps=1e-6) * (1 + sc2) + sh2
         return x + g2 * self.fc2(F.gelu(self.fc1(h), approximate="tanh"))

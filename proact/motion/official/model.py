@@ -20,6 +20,7 @@ sigmoid(r_i) x its output after block i; the copy's final layer decodes with c_a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from torch import Tensor, nn
@@ -27,6 +28,9 @@ from torch import Tensor, nn
 from proact.errors import ConfigError
 from proact.motion.official.config import OfficialConfig
 from proact.motion.official.layers import ConformerBlock, FinalLayer, TextTimeEncoder, TimeEmbedding
+
+if TYPE_CHECKING:
+    from proact.motion.official.fast import PreparedOfficialVelocity
 
 
 def _blocks(cfg: OfficialConfig) -> nn.ModuleList:
@@ -68,16 +72,26 @@ class _ReleaseAudioNet(nn.Module):
         if state.dtype.is_floating_point or (state.numel() and (state.min() < 0 or state.max() > 2)):
             raise ConfigError("official model: state must be integers in {0, 1, 2}")
 
-    def conditioning(self, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True):
-        """(c_a, c_u, e_t): each (B, T or 1, W); see the module docstring."""
-        B, T, _ = audio.shape
+    def audio_embedding(self, audio: Tensor) -> tuple[Tensor, Tensor]:
+        """(a, u), each (B, T, W): the agent's audio embedded, the user's one frame late after u_0."""
+        B = audio.shape[0]
+        agent, user = audio.chunk(2, dim=-1)
+        a = self.audio_in(agent)
+        u = torch.cat([self.user_start.expand(B, 1, -1), self.audio_in(user)[:, :-1]], dim=1)
+        return a, u
+
+    def step_embedding(self, steps: Tensor, state: Tensor) -> Tensor:
+        """e_t = TimeEmbedding(step) + S[state]: (B, 1, W) for a state (B,), (B, T, W) for (B, T)."""
         e = self.time_embed(steps.long())[:, None]
         s = self.state_embed[state.long()]
-        e = e + (s[:, None] if s.dim() == 2 else s)
+        return e + (s[:, None] if s.dim() == 2 else s)
+
+    def conditioning(self, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True):
+        """(c_a, c_u, e_t): each (B, T or 1, W); see the module docstring."""
+        T = audio.shape[1]
+        e = self.step_embedding(steps, state)
         if keep_audio:
-            agent, user = audio.chunk(2, dim=-1)
-            a = self.audio_in(agent)
-            u = torch.cat([self.user_start.expand(B, 1, -1), self.audio_in(user)[:, :-1]], dim=1)
+            a, u = self.audio_embedding(audio)
         else:
             if T != self.cfg.max_len:  # the learned nulls are whole windows
                 raise ConfigError(f"official model: guidance needs {self.cfg.max_len}-frame windows, got {T}")
@@ -159,6 +173,10 @@ class OfficialFlowNet(_ReleaseAudioNet):
     those frames (their streaming sampler writes the previous motion into the window the same way).
     """
 
+    #: False: :meth:`velocity_fn` runs the plain forward at every call (the reference the
+    #: prepared velocity is measured and tested against)
+    prepared: bool = True
+
     def __init__(self, cfg: OfficialConfig, state: int) -> None:
         super().__init__(cfg)
         if state is None or int(state) not in (0, 1, 2):
@@ -167,19 +185,32 @@ class OfficialFlowNet(_ReleaseAudioNet):
 
     def forward(self, x: Tensor, t: Tensor | float, audio: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         B = x.shape[0]
-        t = torch.as_tensor(t, dtype=torch.float32, device=x.device).reshape(-1).expand(B)
+        steps = self.flow_steps(t, B, x.device)
+        return self.release_forward(x, steps, audio, self.states(B, x.device))
+
+    def flow_steps(self, t: Tensor | float, batch: int, device: torch.device) -> Tensor:
+        """Flow times t (batch,), (1,) or a scalar -> the release's integer steps
+        round(t (n_timestep - 1)), clamped to the grid."""
+        t = torch.as_tensor(t, dtype=torch.float32, device=device).reshape(-1).expand(batch)
         n = self.cfg.n_timestep
-        steps = torch.round(t.float() * (n - 1)).long().clamp(0, n - 1)
-        state = torch.full((B,), self.state, dtype=torch.long, device=x.device)
-        return self.release_forward(x, steps, audio, state)
+        return torch.round(t.float() * (n - 1)).long().clamp(0, n - 1)
+
+    def states(self, batch: int, device: torch.device) -> Tensor:
+        return torch.full((batch,), self.state, dtype=torch.long, device=device)
 
     @property
     def stream_cfg(self) -> StreamDims:
         return StreamDims(self.cfg.max_len, self.cfg.motion_dim, 2 * self.cfg.stream_dim)
 
-    def velocity_fn(self, audio: Tensor):
-        """v(x, t, prefix_len=None) on this chunk's audio, what proact's samplers call."""
-        return lambda x, t, prefix_len=None: self(x, t, audio)
+    def velocity_fn(self, audio: Tensor) -> PreparedOfficialVelocity:
+        """v(x, t, prefix_len=None) on this chunk's audio, what proact's samplers call: the
+        same maths as ``self(x, t, audio)`` with the per-window work done once
+        (:class:`~proact.motion.official.fast.PreparedOfficialVelocity`)."""
+        from proact.motion.official.fast import PreparedOfficialVelocity
+
+        if not self.prepared:  # the plain forward per call, to measure and test the prepared one against
+            return lambda x, t, prefix_len=None: self(x, t, audio)
+        return PreparedOfficialVelocity(self, audio)
 
 
 def build_official_net(config: dict, flow: bool = False, state: int | None = None) -> nn.Module:
