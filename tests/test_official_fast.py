@@ -33,7 +33,7 @@ def _streams(frames: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 
 def _stream(net, a, u, prepared: bool, **kw) -> np.ndarray:
     net.prepared = prepared
-    net.__dict__.pop("_official_tail", None)
+    net.__dict__.pop("_official_tails", None)
     gen = StreamingGenerator(net, window=kw.pop("window", 24), overlap=kw.pop("overlap", 12), steps=6, seed=3, **kw)
     return gen.generate(a, u)
 
@@ -49,7 +49,8 @@ def test_streaming_with_the_prepared_velocity_equals_the_plain_forward(kw):
     assert fast.shape == plain.shape and np.isfinite(fast).all()
     np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-5)
     if kw.get("clamp") != "path":  # with a clean prefix the tail cache ran and is complete
-        assert net.__dict__["_official_tail"].complete
+        (tail,) = net.__dict__["_official_tails"].values()
+        assert tail.complete
 
 
 def test_the_reused_rows_are_read_and_a_different_stream_is_not_given_them():
@@ -62,14 +63,14 @@ def test_the_reused_rows_are_read_and_a_different_stream_is_not_given_them():
     for i in range(3):
         gen.step(a[12 * i:12 * (i + 1)], u[12 * i:12 * (i + 1)])
     state = (gen._gen.get_state(), gen._audio_hist.clone(), gen._cache.clone())
-    tail = net.__dict__["_official_tail"]
+    ((slot, tail),) = net.__dict__["_official_tails"].items()
     assert tail.complete
     saved = (tail.key, tail.audio_tail.clone(), tail.mods.clone())
     clean = gen.step(a[36:48], u[36:48])
     gen._gen.set_state(state[0])
     gen._audio_hist, gen._cache = state[1], state[2]
     with torch.inference_mode():
-        net.__dict__["_official_tail"] = _TailCache(saved[0], saved[1], saved[2] + 1.0, complete=True)
+        net.__dict__["_official_tails"][slot] = _TailCache(saved[0], saved[1], saved[2] + 1.0, complete=True)
     planted = gen.step(a[36:48], u[36:48])
     assert np.abs(planted - clean).max() > 1e-3
 
@@ -94,7 +95,7 @@ def test_single_calls_batches_and_out_of_order_steps_equal_the_plain_forward():
         fn.bind_grid(torch.arange(5) / 5, 8)
         fn.step(x[:1], 0)
         v2 = fn.step(x[:1], 2)  # skipped a step: the tail store is dropped, the maths unchanged
-        assert fn.store is None and "_official_tail" not in net.__dict__
+        assert fn.store is None and not net.__dict__["_official_tails"]
         ref2 = net(x[:1], torch.tensor([0.4]), one)
         torch.testing.assert_close(v2[:, 8:], ref2[:, 8:], rtol=0, atol=1e-6)
         assert (v2[:, :8] == 0).all()  # the clamped prefix gets no velocity

@@ -4,75 +4,145 @@ the same network (the authors' released architecture at its released size, rando
     PYTHONPATH=. python experiments/speed/official_vs_release.py [repeats] [out.json]
 
 * release: :class:`proact.motion.official.sampler.ReleaseServerStream`, the server's loop:
-  every window of ``release_new`` new frames (60 = the 2 s windows of the server's usage line;
-  120 = its 4 s default) re-samples the whole 150-frame window, 50 Euler steps, the cached
-  trajectory as the prior. ms per 1 s = window time x 30 / release_new.
+  every window of ``new`` new frames (60 = the 2 s windows of the server's usage line; 120 =
+  its 4 s default) re-samples the whole 150-frame window, 50 Euler steps, the cached
+  trajectory as the prior, the plain forward at every step (their code's cost).
 * proact: :class:`proact.motion.streaming.StreamingGenerator` on the same
-  :class:`~proact.motion.official.OfficialFlowNet`: 60-frame windows, 30 cached frames clamped,
-  30 new, 50 Euler steps; one step() = 1 s. The released network has no KV prefix cache (its
-  conv module sees the neighbouring frames), so every step runs all 60 frames.
-Timings alternate between the paths (drift on a shared machine hits both), after one warm call.
+  :class:`~proact.motion.official.OfficialFlowNet`, 50 Euler steps, the cached frames clamped:
+  60-frame windows with 30 cached (proact's 1 s chunks) and 150-frame windows with 30 cached
+  (the released window, 4 s chunks); ``plain`` calls the network's plain forward at every step
+  (``OfficialFlowNet.prepared = False``, the path before this change), ``prepared`` its
+  prepared velocity (proact/motion/official/fast.py: per-window work once, the overlapping
+  frames' block modulations reused across windows; equal to plain bit for bit in the tests).
+* bf16 rows: both paths with the network in bf16 (this CPU has AVX512-BF16 dot products),
+  the solver state in fp32: not the same arithmetic, shown for scale only.
+
+ms per 1 s = process CPU time of one window x 30 / its new frames. Every path is warmed up by
+two untimed windows (the prepared path reuses rows from its third window on), then the paths
+alternate window by window for ``repeats`` rounds (drift on a shared machine hits all of them);
+the medians are reported.
 """
 
 from __future__ import annotations
 
+import copy
 import json
+import os
+import platform
 import sys
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import torch
 
+FPS, WINDOW, STEPS = 30, 150, 50
 
-def main(repeats: int = 2, out: str | None = None) -> dict:
-    from proact.motion.official import OfficialConfig, OfficialGestureNet, build_official_net
-    from proact.motion.official.sampler import ReleaseServerStream
-    from proact.motion.streaming import StreamingGenerator
 
-    torch.set_num_threads(1)
+def released_net():
+    from proact.motion.official import OfficialConfig, build_official_net
+
     torch.manual_seed(0)
-    cfg = OfficialConfig(width=512, motion_dim=31, time_dim=1280, max_len=150, depth=6, stream_dim=181, heads=8)
+    cfg = OfficialConfig(width=512, motion_dim=31, time_dim=1280, max_len=WINDOW, depth=6, stream_dim=181, heads=8)
     net = build_official_net(cfg.to_dict(), flow=True, state=1).eval()
     with torch.no_grad():  # random weights with the zero-initialised paths non-zero
         for p in net.parameters():
             p.add_(torch.randn_like(p) * 0.02)
-    rng = np.random.default_rng(0)
-    feats = rng.standard_normal((30 * 12, 2, 181)).astype(np.float32)
-    gen = StreamingGenerator(net, window=60, overlap=30, steps=50, seed=0)
+    return net
 
-    def velocity_for(audio):  # the server's call: state 1 on every frame, the release's steps
-        return lambda x, s, keep: OfficialGestureNet.forward(net, x, s, audio, torch.ones(1, x.shape[1], dtype=torch.long))
 
-    results: dict = {"proact_ms_per_s": [], "release_ms_per_s": {}}
-    streams = {n: ReleaseServerStream(velocity_for, 150, 31, steps=50) for n in (60, 120)}
-    pos = {"proact": 0, 60: 0, 120: 0}
+class _Proact:
+    """One StreamingGenerator stream; each call runs the next window."""
+
+    def __init__(self, net, window: int, overlap: int, prepared: bool, feats: np.ndarray, dtype=torch.float32):
+        from proact.motion.streaming import StreamingGenerator
+
+        self.net, self.prepared, self.feats, self.pos = net, prepared, feats, 0
+        self.new = window - overlap
+        self.gen = StreamingGenerator(net, window=window, overlap=overlap, steps=STEPS, seed=0, dtype=dtype)
+
+    def __call__(self) -> float:
+        self.net.prepared = self.prepared
+        a = self.pos
+        t = time.process_time()
+        self.gen.step(self.feats[a:a + self.new, 0], self.feats[a:a + self.new, 1])
+        self.pos += self.new
+        return (time.process_time() - t) * 1e3 * FPS / self.new
+
+
+class _Release:
+    """One ReleaseServerStream; each call runs the next window of ``new`` frames."""
+
+    def __init__(self, net, new: int, feats: np.ndarray, dtype=torch.float32):
+        from proact.motion.official import OfficialGestureNet
+        from proact.motion.official.sampler import ReleaseServerStream
+
+        self.new, self.feats, self.pos, self.dtype = new, feats, 0, dtype
+
+        def velocity_for(audio):  # the server's call: state 1 on every frame, the release's steps
+            state = torch.ones(1, audio.shape[1], dtype=torch.long)
+            a = audio.to(dtype)
+            return lambda x, s, keep: OfficialGestureNet.forward(net, x.to(dtype), s, a, state).float()
+
+        self.stream = ReleaseServerStream(velocity_for, WINDOW, net.cfg.motion_dim, steps=STEPS)
+
+    def __call__(self) -> float:
+        a, n = self.pos, self.new
+        audio = torch.from_numpy(self.feats[a:a + n].reshape(1, n, -1))
+        t = time.process_time()
+        self.stream.step(audio)
+        self.pos += n
+        return (time.process_time() - t) * 1e3 * FPS / n
+
+
+def paths(net, net16, feats: np.ndarray) -> dict[str, Callable[[], float]]:
+    return {
+        "proact_60_30_plain": _Proact(net, 60, 30, False, feats),
+        "proact_60_30_prepared": _Proact(net, 60, 30, True, feats),
+        "proact_150_30_prepared": _Proact(net, 150, 30, True, feats),
+        "release_2s": _Release(net, 60, feats),
+        "release_4s": _Release(net, 120, feats),
+        "bf16_proact_60_30_prepared": _Proact(net16, 60, 30, True, feats, torch.bfloat16),
+        "bf16_release_4s": _Release(net16, 120, feats, torch.bfloat16),
+    }
+
+
+def machine() -> str:
+    model = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "?")
+    return (f"{model}, {os.cpu_count()} cores, {platform.machine()}, torch {torch.__version__}, one torch thread "
+            "(the project's 2-core CPU container, shared with other jobs)")
+
+
+def main(repeats: int = 3, out: str | None = None, warmup: int = 2) -> dict[str, Any]:
+    torch.set_num_threads(1)
+    net = released_net()
+    net16 = copy.deepcopy(net).to(torch.bfloat16)
+    feats = np.random.default_rng(0).standard_normal((WINDOW * (warmup + repeats + 2) * 5, 2, 181)).astype(np.float32)
+    runs = paths(net, net16, feats)
+    samples: dict[str, list[float]] = {k: [] for k in runs}
+    load = [os.getloadavg()[0]]
     with torch.inference_mode():
-        for rep in range(repeats + 1):
-            t = time.process_time()
-            a = pos["proact"]
-            gen.step(feats[a:a + 30, 0], feats[a:a + 30, 1])
-            pos["proact"] += 30
-            if rep:
-                results["proact_ms_per_s"].append((time.process_time() - t) * 1e3)
-            for n, st in streams.items():
-                a = pos[n]
-                audio = torch.from_numpy(feats[a:a + n].reshape(1, n, 362))
-                t = time.process_time()
-                st.step(audio)
-                pos[n] += n
-                if rep:
-                    results["release_ms_per_s"].setdefault(str(n), []).append((time.process_time() - t) * 1e3 * 30 / n)
-    med = {"proact": float(np.median(results["proact_ms_per_s"]))}
-    med.update({f"release_{k}": float(np.median(v)) for k, v in results["release_ms_per_s"].items()})
-    results["median_cpu_ms_per_s"] = med
-    results["speedup_vs_release"] = {k: med[k] / med["proact"] for k in med if k != "proact"}
-    results["note"] = "process CPU ms per 1 s of motion, one torch thread, released size (46.55 M), random weights"
-    print(json.dumps(results, indent=1))
+        for rnd in range(warmup + repeats):
+            for name, run in runs.items():
+                ms = run()
+                if rnd >= warmup:
+                    samples[name].append(ms)
+    load.append(os.getloadavg()[0])
+    med = {k: float(np.median(v)) for k, v in samples.items()}
+    result = {
+        "machine": machine(), "load_average_start_end": load, "repeats": repeats, "warmup_windows": warmup,
+        "cpu_ms_per_s": samples, "median_cpu_ms_per_s": med,
+        "speedup_vs_release_4s": {k: med["release_4s"] / v for k, v in med.items()},
+        "speedup_vs_release_2s": {k: med["release_2s"] / v for k, v in med.items()},
+        "note": "process CPU ms per 1 s of motion, released size (46.55 M), random weights, 50 Euler steps",
+    }
+    print(json.dumps(result, indent=1))
     if out:
         with open(out, "w") as f:
-            json.dump(results, f, indent=1)
-    return results
+            json.dump(result, f, indent=1)
+    return result
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 2, sys.argv[2] if len(sys.argv) > 2 else None)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3, sys.argv[2] if len(sys.argv) > 2 else None)

@@ -16,7 +16,7 @@ equal the previous window's last m + 1 rows (overlap-and-cache streaming: m = l 
 frames 1 ... m reuse the previous window's M_b rows instead of recomputing them (frame 0 takes
 the learned u_0, not the user's audio, so it is always recomputed). The reuse is checked by
 exact equality of those audio rows, the step grid, the state and the weights' version
-counters; anything else recomputes. The reused rows come from a GEMM over another number of
+counters; anything else recomputes. The network keeps one such tail per window shape. The reused rows come from a GEMM over another number of
 rows, so they may differ from a fresh computation in the last bit (tested within 1e-5).
 """
 
@@ -71,6 +71,7 @@ class PreparedOfficialVelocity:
         self.l, self.m, self.next_k = 0, 0, 0
         self.reuse: _TailCache | None = None
         self.store: _TailCache | None = None
+        self.slot: tuple = ()
 
     def __call__(self, x: Tensor, t: Tensor | float, prefix_len: int | Tensor | None = None) -> Tensor:
         return self._velocity(x, self.net.flow_steps(t, x.shape[0], x.device), None)
@@ -90,7 +91,10 @@ class PreparedOfficialVelocity:
         net, m, T = self.net, self.m, self.audio.shape[1]
         assert self.steps is not None
         key = (tuple(self.steps.tolist()), int(net.state), self.a.dtype, self.a.device, m, T, _weights_key(net))
-        old: _TailCache | None = net.__dict__.get("_official_tail")
+        # one slot per window shape, so streams of other shapes on the same network keep theirs
+        slots: dict[tuple, _TailCache] = net.__dict__.setdefault("_official_tails", {})
+        self.slot = (m, T, self.a.dtype, self.a.device)
+        old = slots.get(self.slot)
         if (old is not None and old.complete and old.key == key
                 and torch.equal(old.audio_tail, self.audio[0, : m + 1])):
             self.reuse = old
@@ -104,13 +108,14 @@ class PreparedOfficialVelocity:
         # written in place step by step (each slot is read before it is overwritten), valid
         # for the next window only once the last step has run
         self.store = _TailCache(key, self.audio[0, T - m - 1:].clone(), mods)
-        net.__dict__["_official_tail"] = self.store
+        slots[self.slot] = self.store
 
     def step(self, x: Tensor, k: int) -> Tensor:
         assert self.steps is not None, "bind_grid() first"
         if k != self.next_k:  # out of order: the in-place tail store no longer holds one window
+            if self.store is not None:
+                self.net.__dict__["_official_tails"].pop(self.slot, None)
             self.reuse = self.store = None
-            self.net.__dict__.pop("_official_tail", None)
         self.next_k = k + 1
         v = self._velocity(x, self.steps[k:k + 1].expand(x.shape[0]), k)
         if self.store is not None and k == self.steps.numel() - 1:
