@@ -38,10 +38,16 @@ def _stream(net, a, u, prepared: bool, **kw) -> np.ndarray:
     return gen.generate(a, u)
 
 
-@pytest.mark.parametrize("kw", [{}, {"initial": "rest"}, {"clamp": "path"}, {"window": 40, "overlap": 8}])
-def test_streaming_with_the_prepared_velocity_equals_the_plain_forward(kw):
+@pytest.mark.parametrize("kw", [{}, {"initial": "rest"}, {"clamp": "path"}, {"window": 40, "overlap": 8},
+                                {"group_rows": 30}])
+def test_streaming_with_the_prepared_velocity_equals_the_plain_forward(kw, monkeypatch):
     """Six overlap-and-cache windows (four of them reusing the previous window's modulation
-    rows): the motion equals the plain path's within 1e-5 (on this CPU: bit for bit)."""
+    rows; ``group_rows``: the batched modulations in groups of 2 steps, not all 6 at once):
+    the motion equals the plain path's within 1e-5 (on this CPU: bit for bit)."""
+    from proact.motion.official import fast
+
+    kw = dict(kw)
+    monkeypatch.setattr(fast, "GROUP_ROWS", kw.pop("group_rows", fast.GROUP_ROWS))
     net = _net()
     a, u = _streams(6 * 12 if "window" not in kw else 6 * 32)
     plain = _stream(net, a, u, False, **dict(kw))

@@ -24,7 +24,6 @@ statistics. Measured, per path:
 from __future__ import annotations
 
 import json
-import platform
 import sys
 import time
 from typing import Any
@@ -118,6 +117,8 @@ PATHS = {  # name -> (kind, new frames or (window, overlap), seed)
 
 
 def main(model: str, data: str, out: str | None = None, split: str = "test") -> dict[str, Any]:
+    from official_vs_release import machine  # this folder's speed script (sys.path[0] when run as a script)
+
     from proact.motion.formats import get_motion_format
     from proact.motion.streaming import StreamStats
     from proact.training.checkpoint import load_model
@@ -139,8 +140,7 @@ def main(model: str, data: str, out: str | None = None, split: str = "test") -> 
     ref = runs["release_4s"]["motion"]
     result: dict[str, Any] = {
         "model": model, "data": data, "split": split, "audio_frames": int(agent.shape[0]), "steps": STEPS,
-        "machine": f"{platform.machine()} {platform.processor() or ''} {torch.get_num_threads()} torch thread, "
-                   "the project's 2-core CPU container (shared)",
+        "machine": machine(),
         "gt_mean_joint_speed": gt_speed, "paths": {},
     }
     for name, run in runs.items():

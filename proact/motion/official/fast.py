@@ -4,7 +4,9 @@ once: what :meth:`OfficialFlowNet.velocity_fn` returns to proact's samplers.
 Per window (audio fixed, B x T frames): the audio embeddings a, u; each block's positional
 projection p = PE[:T] W_p and the causal mask. Per solver step k (step s_k): e = e_{s_k} +
 S[state], c_a = e + a, c_u = e + u, each block's modulation M_b = Linear(LN(SiLU([c_a, c_u]))),
-then the blocks on x_t with M_b. Every operation is the plain forward's, in the same order, so
+then the blocks on x_t with M_b. At batch 1 without autograd the M_b of several steps are
+computed together, one GEMM over steps x frames per block (the grid is known in advance and
+M_b does not read x_t). Every operation is the plain forward's, in the same order, so
 a step equals ``net(x, t_k, audio)`` (bit for bit in the tests on this machine's CPU).
 
 Cached prefix (``prefix_len`` l >= 1, the samplers overwrite those frames before every call
@@ -29,6 +31,9 @@ import torch
 from torch import Tensor
 
 from proact.errors import ConfigError
+
+#: rows of one batched modulation GEMM (steps x frames): ~12 MB of (6 W) outputs per block at W = 512
+GROUP_ROWS = 1024
 
 if TYPE_CHECKING:
     from proact.motion.official.model import OfficialFlowNet
@@ -72,6 +77,8 @@ class PreparedOfficialVelocity:
         self.reuse: _TailCache | None = None
         self.store: _TailCache | None = None
         self.slot: tuple = ()
+        self.batched = False
+        self.group: tuple[int, int, list[Tensor]] | None = None  # steps [k0, k1) and their modulations
 
     def __call__(self, x: Tensor, t: Tensor | float, prefix_len: int | Tensor | None = None) -> Tensor:
         return self._velocity(x, self.net.flow_steps(t, x.shape[0], x.device), None)
@@ -84,6 +91,8 @@ class PreparedOfficialVelocity:
         self.l, self.next_k = int(prefix_len or 0), 0
         self.m = self.l - 1 if self.l >= 2 and self.audio.shape[0] == 1 and not torch.is_grad_enabled() else 0
         self.reuse, self.store = None, None
+        self.batched = self.audio.shape[0] == 1 and not torch.is_grad_enabled()
+        self.group = None
         if self.m:
             self._bind_tail_cache()
 
@@ -115,21 +124,42 @@ class PreparedOfficialVelocity:
         if k != self.next_k:  # out of order: the in-place tail store no longer holds one window
             if self.store is not None:
                 self.net.__dict__["_official_tails"].pop(self.slot, None)
-            self.reuse = self.store = None
+            self.reuse = self.store = self.group = None
         self.next_k = k + 1
         v = self._velocity(x, self.steps[k:k + 1].expand(x.shape[0]), k)
         if self.store is not None and k == self.steps.numel() - 1:
             self.store.complete = True
         return v
 
+    def _fresh_rows(self, t: Tensor) -> Tensor:
+        """The frames whose modulation is computed (all, or frame 0 and m + 1 ... with reuse)."""
+        m = self.m
+        return t if self.reuse is None else torch.cat([t[:, :1], t[:, m + 1:]], 1)
+
+    def _fill_group(self, k0: int) -> None:
+        """The modulations of steps k0 ... k0 + G - 1 for every block in one GEMM each over
+        G x rows (G = GROUP_ROWS // rows): the weights stream through the cache once per G
+        steps instead of once per step. Rows and arithmetic are the per-step ones."""
+        assert self.steps is not None
+        a, u = self._fresh_rows(self.a), self._fresh_rows(self.u)
+        k1 = min(self.steps.numel(), k0 + max(1, GROUP_ROWS // a.shape[1]))
+        e = torch.cat([self.net.step_embedding(self.steps[j:j + 1], self.state) for j in range(k0, k1)])
+        c_a, c_u = e + a, e + u  # (G, rows, W)
+        self.group = (k0, k1, [block.modulation(c_a, c_u) for block in self.net.blocks])
+
     def _modulation(self, i: int, c_a: Tensor, c_u: Tensor, k: int | None) -> Tensor:
         block, m = self.net.blocks[i], self.m
-        if k is None or self.reuse is None:
-            mod = block.modulation(c_a, c_u)
-        else:  # frames 1 ... m from the previous window, frame 0 and the rest computed
-            fresh = block.modulation(torch.cat([c_a[:, :1], c_a[:, m + 1:]], 1), torch.cat([c_u[:, :1], c_u[:, m + 1:]], 1))
-            mod = torch.cat([fresh[:, :1], self.reuse.mods[k, i][None], fresh[:, 1:]], 1)
-        if k is not None and self.store is not None:
+        if k is None:
+            return block.modulation(c_a, c_u)
+        if self.batched:
+            if self.group is None or not self.group[0] <= k < self.group[1]:
+                self._fill_group(k)
+            assert self.group is not None
+            fresh = self.group[2][i][k - self.group[0]][None]
+        else:
+            fresh = block.modulation(self._fresh_rows(c_a), self._fresh_rows(c_u))
+        mod = fresh if self.reuse is None else torch.cat([fresh[:, :1], self.reuse.mods[k, i][None], fresh[:, 1:]], 1)
+        if self.store is not None:
             self.store.mods[k, i] = mod[0, mod.shape[1] - m:]
         return mod
 
