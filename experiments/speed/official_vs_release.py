@@ -12,8 +12,9 @@ the same network (the authors' released architecture at its released size, rando
   60-frame windows with 30 cached (proact's 1 s chunks) and 150-frame windows with 30 cached
   (the released window, 4 s chunks); ``plain`` calls the network's plain forward at every step
   (``OfficialFlowNet.prepared = False``, the path before this change), ``prepared`` its
-  prepared velocity (proact/motion/official/fast.py: per-window work once, the overlapping
-  frames' block modulations reused across windows; equal to plain bit for bit in the tests).
+  prepared velocity (proact/motion/official/fast.py: per-window work once, the block
+  modulations of many steps in one GEMM, the overlapping frames' modulations reused across
+  windows; equal to plain bit for bit in the tests).
 * bf16 rows: both paths with the network in bf16 (this CPU has AVX512-BF16 dot products),
   the solver state in fp32: not the same arithmetic, shown for scale only.
 
