@@ -139,10 +139,20 @@ def main(repeats: int = 3, out: str | None = None, warmup: int = 2) -> dict[str,
         "note": "process CPU ms per 1 s of motion, released size (46.55 M), random weights, 50 Euler steps",
     }
     print(json.dumps(result, indent=1))
+    print(summary(result))
     if out:
         with open(out, "w") as f:
             json.dump(result, f, indent=1)
     return result
+
+
+def summary(r: dict[str, Any]) -> str:
+    """The medians as a Markdown table (what README.md quotes)."""
+    lines = [f"{r['machine']}; load average {r['load_average_start_end'][0]:.1f} -> {r['load_average_start_end'][1]:.1f}",
+             "", "| path | CPU ms per 1 s (median) | vs the release's 4 s loop | vs its 2 s loop |", "|---|---|---|---|"]
+    for k, v in r["median_cpu_ms_per_s"].items():
+        lines.append(f"| {k} | {v:,.0f} | {r['speedup_vs_release_4s'][k]:.2f}x | {r['speedup_vs_release_2s'][k]:.2f}x |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

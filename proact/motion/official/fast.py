@@ -25,7 +25,7 @@ rows, so they may differ from a fresh computation in the last bit (tested within
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import torch
 from torch import Tensor
@@ -36,6 +36,7 @@ from proact.errors import ConfigError
 GROUP_ROWS = 1024
 
 if TYPE_CHECKING:
+    from proact.motion.official.layers import ConformerBlock
     from proact.motion.official.model import OfficialFlowNet
 
 
@@ -49,9 +50,13 @@ class _TailCache:
     complete: bool = False
 
 
+def _blocks(net: OfficialFlowNet) -> list[ConformerBlock]:
+    return cast("list[ConformerBlock]", list(net.blocks))
+
+
 def _weights_key(net: OfficialFlowNet) -> tuple:
     params = [*net.time_embed.parameters(), net.state_embed, *net.audio_in.parameters(), net.user_start]
-    for block in net.blocks:
+    for block in _blocks(net):
         params += [*block.mod_norm.parameters(), *block.mod.parameters()]
     return tuple(p._version for p in params) + tuple(p.data_ptr() for p in params)
 
@@ -66,11 +71,11 @@ class PreparedOfficialVelocity:
         if audio.dim() != 3 or audio.shape[-1] != 2 * cfg.stream_dim or audio.shape[1] > cfg.max_len:
             raise ConfigError(f"official model: audio must be (B, <= {cfg.max_len}, {2 * cfg.stream_dim}), "
                               f"got {tuple(audio.shape)}")
-        self.net, self.audio = net, audio
+        self.net, self.audio, self.blocks = net, audio, _blocks(net)
         B, T, _ = audio.shape
         self.a, self.u = net.audio_embedding(audio)
-        self.pos = [block.attn.positions(T) for block in net.blocks]
-        self.banned = net.blocks[0].attn.banned(T, audio.device)
+        self.pos = [block.attn.positions(T) for block in self.blocks]
+        self.banned = self.blocks[0].attn.banned(T, audio.device)
         self.state = net.states(B, audio.device)
         self.steps: Tensor | None = None
         self.l, self.m, self.next_k = 0, 0, 0
@@ -145,10 +150,10 @@ class PreparedOfficialVelocity:
         k1 = min(self.steps.numel(), k0 + max(1, GROUP_ROWS // a.shape[1]))
         e = torch.cat([self.net.step_embedding(self.steps[j:j + 1], self.state) for j in range(k0, k1)])
         c_a, c_u = e + a, e + u  # (G, rows, W)
-        self.group = (k0, k1, [block.modulation(c_a, c_u) for block in self.net.blocks])
+        self.group = (k0, k1, [block.modulation(c_a, c_u) for block in self.blocks])
 
     def _modulation(self, i: int, c_a: Tensor, c_u: Tensor, k: int | None) -> Tensor:
-        block, m = self.net.blocks[i], self.m
+        block, m = self.blocks[i], self.m
         if k is None:
             return block.modulation(c_a, c_u)
         if self.batched:
@@ -172,7 +177,7 @@ class PreparedOfficialVelocity:
         e = net.step_embedding(steps, self.state)
         c_a, c_u = e + self.a, e + self.u
         h = net.motion_in(x.transpose(1, 2)).transpose(1, 2)
-        for i, block in enumerate(net.blocks):
+        for i, block in enumerate(self.blocks):
             h = block.modulated(h, self._modulation(i, c_a, c_u, k), self.pos[i], self.banned)
         l = self.l if k is not None else 0
         if not l:

@@ -19,6 +19,7 @@ sigmoid(r_i) x its output after block i; the copy's final layer decodes with c_a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -202,7 +203,7 @@ class OfficialFlowNet(_ReleaseAudioNet):
     def stream_cfg(self) -> StreamDims:
         return StreamDims(self.cfg.max_len, self.cfg.motion_dim, 2 * self.cfg.stream_dim)
 
-    def velocity_fn(self, audio: Tensor) -> PreparedOfficialVelocity:
+    def velocity_fn(self, audio: Tensor) -> PreparedOfficialVelocity | Callable[..., Tensor]:
         """v(x, t, prefix_len=None) on this chunk's audio, what proact's samplers call: the
         same maths as ``self(x, t, audio)`` with the per-window work done once
         (:class:`~proact.motion.official.fast.PreparedOfficialVelocity`)."""
