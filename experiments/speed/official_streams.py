@@ -23,7 +23,6 @@ statistics. Measured, per path:
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from typing import Any
@@ -117,7 +116,10 @@ PATHS = {  # name -> (kind, new frames or (window, overlap), seed)
 
 
 def main(model: str, data: str, out: str | None = None, split: str = "test") -> dict[str, Any]:
-    from official_vs_release import machine  # this folder's speed script (sys.path[0] when run as a script)
+    from official_vs_release import (  # this folder's speed script (sys.path[0] when run as a script)
+        machine,
+        report,
+    )
 
     from proact.motion.formats import get_motion_format
     from proact.motion.streaming import StreamStats
@@ -150,11 +152,7 @@ def main(model: str, data: str, out: str | None = None, split: str = "test") -> 
         result["paths"][name] = row
     result["proact_60_30_vs_its_seed1"] = frame_difference(runs["proact_60_30"]["motion"],
                                                            runs["proact_60_30_seed1"]["motion"], stats.motion_std)
-    print(summary(result))
-    if out:
-        with open(out, "w") as f:
-            json.dump(result, f, indent=1)
-    return result
+    return report(result, summary(result), out)
 
 
 def summary(r: dict[str, Any]) -> str:

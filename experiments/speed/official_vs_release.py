@@ -139,7 +139,12 @@ def main(repeats: int = 3, out: str | None = None, warmup: int = 2) -> dict[str,
         "note": "process CPU ms per 1 s of motion, released size (46.55 M), random weights, 50 Euler steps",
     }
     print(json.dumps(result, indent=1))
-    print(summary(result))
+    return report(result, summary(result), out)
+
+
+def report(result: dict[str, Any], table: str, out: str | None) -> dict[str, Any]:
+    """Print the summary table and write the JSON (shared with official_streams.py)."""
+    print(table)
     if out:
         with open(out, "w") as f:
             json.dump(result, f, indent=1)
