@@ -15,7 +15,7 @@ from proact.motion.official import OfficialConfig, build_official_net
 from proact.motion.official.sampler import gaussian_smooth
 from proact.motion.streaming import StreamStats
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 spec = importlib.util.spec_from_file_location("official_streams", REPO / "experiments" / "speed" / "official_streams.py")
 assert spec is not None and spec.loader is not None
 streams = importlib.util.module_from_spec(spec)
