@@ -88,7 +88,9 @@ def test_service_streams_to_clients_and_a_reader_that_stops_loses_only_its_frame
     assert code == 200 and health["status"] == "running" and health["error"] is None
     # counted per client, server side; which client connected first is a race, so each finds
     # its own row by the id its hello carried
-    by_id = {c["id"]: c for c in health["clients"]}
+    # (both have left by now: /health lists live clients and keeps the last ones that left, issue 26)
+    assert health["clients_departed"] >= 2
+    by_id = {c["id"]: c for c in health["clients"] + health["departed_recent"]}
     assert fast["hello"]["client"] != slow["hello"]["client"]
     assert by_id[fast["hello"]["client"]]["dropped"] == 0 and by_id[slow["hello"]["client"]]["dropped"] > 0
 
@@ -99,7 +101,7 @@ def test_service_streams_to_clients_and_a_reader_that_stops_loses_only_its_frame
     code, res = _http("POST", port, "/audio", {"channel": "user", "sr": 16000, "pcm16": ""})
     assert code == 422 and "24000 Hz" in res["error"]
     code, res = _http("POST", port, "/audio", {"channel": "left", "sr": 24000, "pcm16": ""})
-    assert code == 422 and "channel='left'" in res["error"]
+    assert code == 422 and res["field"] == "channel" and "'left'" in res["error"]
     code, res = _http("POST", port, "/intention", {"text": "wave"})
     assert code == 409 and "no ControlNet" in res["error"]
     seq = health["interrupt_seq"] + 1

@@ -16,7 +16,8 @@ Commands::
                   [llm.model=... llm.base_url=...] (without a model c/d use the flagged heuristic) [out=...]
     serve         the motion service: FastAPI/uvicorn, WebSocket /motion, HTTP /health /audio /intention
                   /interrupt (proact.runtime.serve): ckpt=... [session=live:600] [host=127.0.0.1 port=8765]
-                  [chunk_frames=30] [barge_in=true] [max_queue=60]
+                  [chunk_frames=15] [barge_in=true] [max_queue=60] [protocol=proact|official]
+                  [official_stats=<stats.npz>] [max_body_bytes=...] (configs/runtime/serve.yaml)
     analyse       user-study statistics (python -m proact.analysis analyse): observer_sheet=... observer_key=...
                   participant_sheet=... participant_key=... [out=...] (or the older pairwise=<csv> likert=<csv>)
 
@@ -233,7 +234,7 @@ def cmd_record_study(argv: list[str]) -> int:
 
 def cmd_serve(argv: list[str]) -> int:
     """The motion service (proact.runtime.serve) until the session ends or SIGINT/SIGTERM."""
-    from proact.runtime.serve import serve
+    from proact.runtime.serve import ServeLimits, serve
 
     cfg = parse_command(argv, "runtime/serve")
     spec = str(cfg["session"])
@@ -245,11 +246,15 @@ def cmd_serve(argv: list[str]) -> int:
     rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
                            verbal_sink=LoggingVerbalSink(), cfg=runtime_config(cfg, clock="wall"))
 
-    def ready(server: Any) -> None:
-        print(f"motion service on http://{cfg['host']}:{cfg['port']} (WebSocket /motion; python -m "
-              f"proact.runtime.receive --url ws://{cfg['host']}:{cfg['port']}/motion)", flush=True)
+    protocol = str(cfg["protocol"])
 
-    state = serve(rt, host=str(cfg["host"]), port=int(cfg["port"]), max_queue=int(cfg["max_queue"]), on_ready=ready)
+    def ready(server: Any) -> None:
+        ws = "/ws/motion?uid=<id>" if protocol == "official" else "/motion"
+        print(f"motion service ({protocol} protocol) on http://{cfg['host']}:{cfg['port']} (WebSocket {ws})",
+              flush=True)
+
+    state = serve(rt, ServeLimits.from_cfg(cfg), host=str(cfg["host"]), port=int(cfg["port"]), protocol=protocol,
+                  official_stats=cfg["official_stats"], on_ready=ready)
     rep = state.get("report")
     summary = {"error": state.get("error"), "runtime": rep.summary() if rep is not None else None}
     if cfg["out"]:

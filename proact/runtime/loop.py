@@ -134,6 +134,13 @@ class DualSystemRuntime:
         self.router = PlanRouter(generator, channels, self.cfg.intention_chunks, verbal_sink, robot)
         self.chunker = self._new_chunker()
         self._stop = False  # request_stop(): end the wall-clock run early, with its report
+        # the session clock (wall): perf_counter at session time 0, set when warm-up has ended;
+        # everything stamped live (audio blocks, frames, interrupts, a service's requests)
+        # reads :meth:`session_time`, so no stamp can include the warm-up
+        self.clock_origin: float | None = None
+        self.on_clock_start: list = []  # callables run (on the event loop) when the clock starts
+        self.shown_frame: int | None = None  # audio-frame index of the motion frame last published
+        self._fed_s = 0.0  # session time of the audio fed so far (the report's session_s)
 
     @property
     def verbal(self) -> VerbalSink | None:
@@ -155,6 +162,14 @@ class DualSystemRuntime:
     def adapt(self) -> AdaptiveBudget:
         """The schedule's adaptive budget."""
         return self.schedule.budget
+
+    def session_time(self) -> float | None:
+        """Seconds on the session clock, ``None`` before it starts (during warm-up).
+
+        Session time 0 is the instant the warm-up ended: audio sample ``n`` of the session is
+        due at ``n / sr`` on this clock, and frame stamps, barge-in stamps and a service's
+        ``/health`` and ``/audio`` all read it."""
+        return None if self.clock_origin is None else time.perf_counter() - self.clock_origin
 
     def request_stop(self) -> None:
         """End a wall-clock run at the next audio block (a service shutting down): the loops
@@ -260,6 +275,7 @@ class DualSystemRuntime:
             if i < ch.n_feeds:
                 self.stamps.audio(i, ch.arrival_s(i))
                 chunks = ch.feed(i)
+                self._fed_s = ch.arrival_s(i)
             else:  # end of the session: the extractors release their look-ahead frames
                 chunks = ch.flush()
             # session time at which these features are final: the audio fed so far
@@ -285,6 +301,7 @@ class DualSystemRuntime:
             frame, fresh = self.schedule.frame(k * n + f, in_time=f >= missed)
             if fresh:
                 self.stamps.played(k * n + f, t)
+                self.shown_frame = k * n + f
             if frame is not None:  # before the very first frame there is nothing to hold
                 self._publish(t, frame)
         return rec.gen_end
@@ -321,7 +338,8 @@ class DualSystemRuntime:
     def _report(self, wall: float) -> RuntimeReport:
         chunks = self.schedule.finish()
         gen = np.array([c.gen_s for c in chunks]) if chunks else np.zeros(1)
-        session_s = self.n_chunks * self.chunk_s
+        # the session time actually run: all of it, or up to a stop request (a service's SIGTERM)
+        session_s = min(self.n_chunks * self.chunk_s, self._fed_s)
         verbal = [asdict(e) for e in getattr(self.verbal, "events", [])]
         lat_s = self.stamps.summary()
         busy = self._busy_s + self.chunker.busy_s
@@ -389,7 +407,9 @@ class WallClock:
         rt = self.rt
         loop = asyncio.get_running_loop()
         await loop.run_in_executor(None, rt.warmup)
-        self.t_origin = time.perf_counter()
+        self.t_origin = rt.clock_origin = time.perf_counter()
+        for cb in rt.on_clock_start:
+            cb()
         if rt.barge is not None:
             rt.barge.clock = self.now
         rt.chunker = rt._new_chunker()
@@ -421,6 +441,7 @@ class WallClock:
                 await self.sleep_until((i + 1) * ch.feed_s)  # this feed step's audio has arrived
                 rt.stamps.audio(i, self.now())
                 chunks = await loop.run_in_executor(None, ch.feed, i, self._mute if barge is not None else None)
+                rt._fed_s = ch.arrival_s(i)
                 if barge is not None and barge.sequence != seen_seq:
                     # a barge-in (or an interrupt request) since the last block: every
                     # queued chunk was made while the agent still spoke, drop them
@@ -473,6 +494,8 @@ class WallClock:
             frame, fresh = rt.schedule.frame(f)
             if frame is not None:
                 t_pub = self.now()
+                if fresh:
+                    rt.shown_frame = f
                 rt._publish(t_pub, frame)
                 if fresh:
                     rt.stamps.played(f, t_pub)

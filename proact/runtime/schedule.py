@@ -117,6 +117,10 @@ class PlaybackSchedule:
     def queued(self) -> int:
         return len(self._queue)
 
+    def queued_chunk(self, k: int) -> np.ndarray | None:
+        """Chunk ``k``'s frames while it is queued for playback (None: not, or no longer, queued)."""
+        return next((m for j, m in self._queue if j == k), None)
+
     def frame(self, f: int, in_time: bool = True) -> tuple[np.ndarray | None, bool]:
         """Frame ``f`` at its playback time -> (what plays, fresh). ``in_time``: its chunk
         was done by then (the fast clock's verdict; the wall clock's is the queue itself).
