@@ -200,7 +200,9 @@ def test_runtime_defaults_are_what_the_commands_always_used() -> None:
     common = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic",
               "steps": DEFAULT_FLOW_STEPS, "seed": 0, "seconds": None, "out": None,
               # issue 15: the budget is measured (None), causal features, chunk size and barge-in options
-              "budget_s": None, "tempogram": DEFAULT_TEMPOGRAM, "chunk_frames": 30, "overlap": DEFAULT_OVERLAP,
+              "budget_s": None, "tempogram": DEFAULT_TEMPOGRAM, "overlap": DEFAULT_OVERLAP,
+              # issue 26: 0.5 s chunks by default for run, serve and check
+              "chunk_frames": 15,
               "barge_in": False, "vad": "auto", "compile": False,
               "clock": "fast", "dtype": "auto"}
     assert load_defaults("runtime/check") == {**common, "out": "outputs/runtime/check", "render": True, "waive": "",

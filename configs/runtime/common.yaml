@@ -13,7 +13,10 @@ out: null
 # at most one chunk)
 budget_s: null
 tempogram: ${core:DEFAULT_TEMPOGRAM}  # audio features; a checkpoint recording another mode is refused
-chunk_frames: ${core:DEFAULT_CHUNK_FRAMES}  # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)
+# new frames per chunk: 15 = 0.5 s (run, serve, check), 30 = 1 s (the paper's, which
+# the Table 2 protocol keeps); the window is overlap + chunk_frames. 0.5 s: lower latency, 0 late
+# chunks over 10 min, seams no worse (experiments/live/README.md)
+chunk_frames: 15
 overlap: ${core:DEFAULT_OVERLAP}
 barge_in: false          # clock=wall: a user VAD stops the agent's speech and drops stale motion
 vad: auto                # barge-in VAD: auto (WebRTC when the live extra is installed) | webrtc | energy
