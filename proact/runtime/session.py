@@ -156,14 +156,27 @@ DEFAULT_SCENARIO = ("You are a humanoid robot receptionist in a robotics lab. Gr
 
 
 def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> RecordedSession:
-    """A deterministic two-party session of ``seconds`` with scripted transcript and captions."""
+    """A deterministic two-party session of ``seconds`` with scripted transcript and captions.
+
+    The speech is synthesised at the generator's own rate (``synthdyad.SR``, whose band-pass
+    filters need it) and resampled to ``sr`` when another is asked for (scipy's polyphase
+    ``resample_poly``), so 16 kHz sessions hold the same conversation."""
 
     if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
         raise ConfigError(f"a synthetic session needs a finite positive length in seconds, got {seconds!r}")
+    if sr is not None and (isinstance(sr, bool) or not isinstance(sr, int) or not 8000 <= sr <= 192000):
+        raise ConfigError(f"a synthetic session's sr must be an integer in [8000, 192000] Hz, got {sr!r}")
     rng = np.random.default_rng(seed)
-    sr = sr or syn.SR
     tl = syn.make_timeline(rng, float(seconds))
-    audio = syn.synth_audio(rng, tl, sr).astype(np.float32)
+    audio = syn.synth_audio(rng, tl, syn.SR).astype(np.float32)
+    sr = sr or syn.SR
+    if sr != syn.SR:
+        from fractions import Fraction
+
+        from scipy.signal import resample_poly
+
+        f = Fraction(sr, syn.SR)
+        audio = resample_poly(audio, f.numerator, f.denominator, axis=1).astype(np.float32)
     turns = []
     k = {"user": 0, "agent": 0}
     for speaker, _start, end in tl.turns:
