@@ -1,4 +1,5 @@
-"""proact.runtime.budget: the measured budget grows (never shrinks) when chunks come near it,
+"""proact.runtime.budget: the measured budget grows when chunks come near it and shrinks back,
+one frame per chunk, when they are fast again (issue 26),
 and the runtime's schedule follows it (the real runtime, a real tiny generator slowed from
 one chunk on, as a loaded CPU slows it)."""
 
@@ -19,13 +20,41 @@ def test_the_budget_rises_to_margin_times_the_slowest_recent_chunk_and_never_fal
     assert b.observe(0, 0.05) == 0.0 and b.observe(1, 0.10) == 0.0  # 1.5 x 0.10 = 0.15: still enough
     assert b.observe(2, 0.22) == pytest.approx(0.18)  # -> 0.33
     assert b.budget_s == pytest.approx(0.33) and b.offset_s == pytest.approx(0.18) and b.hold_frames == 5
-    for k in range(3, 8):  # fast again: the slow chunk leaves the window, the budget stays
+    for k in range(3, 5):  # fast again, but the slow chunk is still in the window: the budget stays
         assert b.observe(k, 0.01) == 0.0
     assert b.budget_s == pytest.approx(0.33)
-    assert b.observe(8, 5.0) == pytest.approx(0.67) and b.budget_s == 1.0  # capped at one chunk
+    # issue 26: the slow chunk has left the window: the delay shrinks one frame per chunk
+    # (it used to stay raised for the rest of the session)
+    for k in range(5, 8):
+        assert b.observe(k, 0.01) == pytest.approx(-1 / 30)
+    assert b.budget_s == pytest.approx(0.33 - 0.1) and b.decays == 3
+    assert b.observe(8, 5.0) == pytest.approx(1.0 - 0.23) and b.budget_s == 1.0  # capped at one chunk
     assert [r.chunk for r in b.raises] == [2, 8]
     s = b.summary()
     assert s["budget_initial_s"] == 0.15 and s["budget_final_s"] == 1.0 and s["budget_raises"] == 2
+    assert s["budget_released_s"] == pytest.approx(0.1)
+
+
+def test_the_budget_decays_boundedly_back_to_the_measured_one() -> None:
+    b = AdaptiveBudget(0.15, cap_s=0.5, margin=1.2, window=4)
+    b.observe(0, 0.40)  # a burst of load: 1.2 x 0.40 = 0.48
+    assert b.budget_s == pytest.approx(0.48)
+    steps = [b.observe(k, 0.05) for k in range(1, 40)]
+    # nothing while the slow chunk is in the window, then at most one frame a chunk, never
+    # below the measured budget (1.2 x 0.05 = 0.06 would be lower)
+    assert steps[:3] == [0.0, 0.0, 0.0]
+    assert all(-1 / 30 - 1e-12 <= d <= 0 for d in steps)
+    assert b.budget_s == pytest.approx(0.15) and b.offset_s == pytest.approx(0.0)
+    assert b.decays == int(np.ceil((0.48 - 0.15) * 30 - 1e-9))
+    # a window that needs more than the measured budget stops the decay there
+    c = AdaptiveBudget(0.15, cap_s=0.5, margin=1.2, window=2)
+    c.observe(0, 0.40)
+    for k in range(1, 30):
+        c.observe(k, 0.25)  # needs 0.30
+    assert c.budget_s == pytest.approx(0.30)
+    off = AdaptiveBudget(0.15, cap_s=0.5, margin=1.2, window=2, decay_s=0.0)
+    off.observe(0, 0.40)
+    assert all(off.observe(k, 0.01) == 0.0 for k in range(1, 10)) and off.budget_s == pytest.approx(0.48)
 
 
 def test_a_fixed_budget_never_moves_and_bad_settings_are_refused() -> None:
