@@ -31,30 +31,12 @@ httpx = pytest.importorskip("httpx")
 WARMUP_DELAY_S = 3.0
 
 
-class SlowWarmup:
-    """A generator whose warm-up takes ``delay_s`` longer (its first ``reset``, which ends the
-    warm-up, sleeps): a stand-in for a compile or a slow disk, so the clock test has a warm-up
-    long enough that a clock started before it would show."""
-
-    def __init__(self, gen, delay_s: float) -> None:
-        self._gen, self._delay = gen, delay_s
-
-    def reset(self) -> None:
-        if self._delay:
-            time.sleep(self._delay)
-            self._delay = 0.0
-        self._gen.reset()
-
-    def __getattr__(self, name):
-        return getattr(self._gen, name)
-
-
 def start_service(ckpt: str, delay_s: float, seconds: float = 40.0, **over):
     """The ``serve`` command's runtime and app (its YAML defaults, 4 flow steps, energy VAD) in a thread."""
     from proact.cli import load_defaults
     from proact.runtime.__main__ import _generator, runtime_config
     from proact.runtime.loop import DualSystemRuntime
-    from proact.runtime.probe import ServiceThread
+    from proact.runtime.probe import ServiceThread, SlowWarmup
     from proact.runtime.serve import ServeLimits, build_app
     from proact.runtime.session import live_session
     from proact.runtime.sinks import LoggingVerbalSink

@@ -41,6 +41,24 @@ from proact.errors import ConfigError
 ONSET_DBFS = -50.0
 
 
+class SlowWarmup:
+    """A generator whose warm-up takes ``delay_s`` longer (its first ``reset``, which ends the
+    warm-up, sleeps): a stand-in for a compile or a slow disk, so that a clock started before
+    the warm-up would show in the stamps."""
+
+    def __init__(self, gen: Any, delay_s: float) -> None:
+        self._gen, self._delay = gen, float(delay_s)
+
+    def reset(self) -> None:
+        if self._delay:
+            time.sleep(self._delay)
+            self._delay = 0.0
+        self._gen.reset()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._gen, name)
+
+
 def speech_burst(seconds: float, sr: int, seed: int = 0, channel: int = 1) -> np.ndarray:
     """``seconds`` of one speaker's synthesised speech at ``sr``, starting at its onset (the
     first ms above :data:`ONSET_DBFS`); channel 1 is the user's voice, 0 the agent's."""
