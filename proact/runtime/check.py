@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from collections import deque
 from dataclasses import asdict, dataclass, field, fields
@@ -44,6 +45,7 @@ from proact.core.constants import FPS
 from proact.errors import ConfigError
 from proact.eval.speed import machine_info
 from proact.robot.locomotion import LocomotionCommand
+from proact.runtime.load import CpuTimed, describe, real_time_under_load
 from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
 from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
 from proact.runtime.types import RuntimeReport
@@ -324,13 +326,41 @@ def evaluate(sim: SimReport, rt: RuntimeReport, th: Thresholds, *, substeps: int
     return out
 
 
+REAL_TIME_FIGURES = ("late_chunks", "dropped_frames")
+
+
+def _load_robust_checks(sim: SimReport, rt: RuntimeReport, th: Thresholds, load: dict, **kw: Any) -> list[dict]:
+    """:func:`evaluate` on the report as judged (:func:`judged_report`); ``load["rows"]`` gets,
+    per real-time figure, the CPU- and wall-time values and whether the verdict holds under
+    the load measured (:mod:`proact.runtime.load`)."""
+    judged = evaluate(sim, judged_report(rt, load), th, **kw)
+    if load.get("cpu_replay") is not None:
+        wall = {r["id"]: r for r in evaluate(sim, rt, th, **kw) if r["id"] in REAL_TIME_FIGURES}
+        load["rows"] = {r["id"]: {"cpu_time_value": r["value"], "wall_time_value": wall[r["id"]]["value"],
+                                  "passed": r["passed"], "passed_at_wall_time": wall[r["id"]]["passed"]}
+                        for r in judged if r["id"] in wall}
+    return judged
+
+
+def judged_report(rt: RuntimeReport, load: dict | None) -> RuntimeReport:
+    """``rt`` with its late chunks and dropped frames from the CPU-time replay when the check
+    has one (fast clock): the figures its real-time verdict is judged on."""
+    from dataclasses import replace
+
+    cpu = (load or {}).get("cpu_replay")
+    if cpu is None:
+        return rt
+    return replace(rt, late_chunks=int(cpu["late_chunks"]), dropped_frames=int(cpu["dropped_frames"]))
+
+
 def reports_of(res: dict) -> tuple[SimReport, RuntimeReport]:
-    """The typed reports back from a check's ``results.json`` (to re-evaluate a saved check)."""
+    """The typed reports back from a check's ``results.json`` (to re-evaluate a saved check), the
+    runtime's as judged (:func:`judged_report`)."""
     from proact.robot.sim import SimReport
 
     robot = res["robot"]
     sim = SimReport(**{f.name: robot[f.name] for f in fields(SimReport) if f.name in robot})
-    return sim, RuntimeReport(**res["runtime"])
+    return sim, judged_report(RuntimeReport(**res["runtime"]), res.get("load"))
 
 
 def parse_waivers(spec: Any) -> tuple[str, ...]:
@@ -471,6 +501,11 @@ def to_markdown(res: dict) -> str:
     unused = [w for w in res.get("waived", []) if w not in waived]
     lines += ["", f"Waived (not measured, by name): {', '.join(waived) if waived else 'none'}."
               + (f" Waivers not needed (the figure was measured): {', '.join(unused)}." if unused else "")]
+    if res.get("load"):
+        rows = res["load"].get("rows") or {}
+        cpu_ok = all(r["passed"] for r in rows.values())
+        wall_ok = all(r["passed_at_wall_time"] for r in rows.values()) if rows else None
+        lines += ["", "## Machine load", "", describe(res["load"], cpu_ok, wall_ok)]
     lines += ["", "## What the session exercised", "",
               "| item | count |", "| --- | ---: |",
               f"| frames simulated | {ex['frames_simulated']} |",
@@ -536,19 +571,21 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     sim_sink = SimSink(sim, to_joints=to_joints)
     recorder = RecorderSink()
     verbal = LoggingVerbalSink()
-    runtime = DualSystemRuntime(generator, session, cognitive=cognitive, motion_sinks=[recorder, sim_sink],
+    timed = CpuTimed(generator)  # wall and CPU time per call: the verdict under load (proact.runtime.load)
+    runtime = DualSystemRuntime(timed, session, cognitive=cognitive, motion_sinks=[recorder, sim_sink],
                                 verbal_sink=verbal, robot=sim_sink, cfg=rcfg)
     out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
+    t0, load0 = time.perf_counter(), os.getloadavg()
     rt = runtime.run()
+    load = real_time_under_load(runtime, timed, rt, load0)
     sim_report = sim.report()
     commanded = commanded_joint_check(sim, sim_sink.commanded)
     sim_summary, rt_summary = sim_report.summary(), rt.summary()
     sim_summary["commanded_joint_check"] = commanded
     ex = exercised(sim_report, rt, sim_sink.commands)
     limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
-    checks = evaluate(sim_report, rt, th, substeps=sim.cfg.substeps, commanded=commanded, ex=ex,
-                      limb_p95=limb_p95, waive=waive)
+    checks = _load_robust_checks(sim_report, rt, th, load, substeps=sim.cfg.substeps, commanded=commanded, ex=ex,
+                                 limb_p95=limb_p95, waive=waive)
     # run() warmed the runtime up, which measures the budget when the config gave none
     figures = _plots(out, sim_report, rt, cast(float, runtime.budget_s))
     if render:
@@ -566,6 +603,7 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
         "locomotion_commands": [{"t": t, "cmd": c.model_dump(), "status": s} for t, c, s in sim_sink.commands],
         "chunk_log": rt.chunk_log, "cycle_log": rt.cycle_log, "verbal": rt.verbal, "figures": figures,
         "machine": machine_info().get("cpu_model", "unknown"), "wall_s": time.perf_counter() - t0,
+        "load": load,
     }
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))
     (out / "REPORT.md").write_text(to_markdown(res))
