@@ -151,7 +151,9 @@ class Session:
             if now >= next_trial:
                 (self.latency_trial if k % 2 == 0 else self.barge_trial)()
                 k += 1
-                next_trial += period
+                # from now, not from the slot: a trial that waited on a busy service is not
+                # followed by back-to-back ones (a barge-in would then drop the latency trial's motion)
+                next_trial = time.perf_counter() + period
             if now >= next_print:
                 self.progress(now - t0)
                 next_print += 30.0
@@ -320,6 +322,9 @@ def summary_md(res: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import logging
+
+    logging.getLogger("httpx").setLevel(logging.WARNING)  # one line per request would bury the progress lines
     cfg = parse_command(sys.argv[1:] if argv is None else argv, "runtime/boundary_latency")
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)

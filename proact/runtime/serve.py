@@ -53,6 +53,7 @@ drain for up to ``shutdown_drain_s``, and then uvicorn shuts down.
 # no ``from __future__ import annotations``: FastAPI reads the endpoint annotations
 # (WebSocket, Request, imported when the app is built) as objects, not as names to look up here
 import asyncio
+import json
 import logging
 import time
 from collections import deque
@@ -101,6 +102,12 @@ class ServeLimits:
         if lim.max_queue < 1 or lim.max_body_bytes < 1 or lim.handshake_timeout_s <= 0:
             raise ConfigError("serve: max_queue and max_body_bytes must be >= 1 and handshake_timeout_s > 0")
         return lim
+
+
+class Encoded(str):
+    """A message already encoded as JSON text (a frame, shared by every client's queue)."""
+
+    type = "frame"
 
 
 @dataclass
@@ -197,14 +204,14 @@ class Broadcast:
                 "interrupt_seq": int(self.interrupt_seq())}
         self.seq += 1
         self.last_t = float(t)
-        line = None
+        # encoded once per frame, not once per client: 200 clients must not mean 200 JSON encodings
+        text: dict[str, str] = {}
         for c in list(self.clients.values()):
-            if c.fmt == "bvh":
-                if line is None:
-                    line = bvh_lines(self.fmt, values[None], FPS)[0]
-                c.offer({**base, "line": line})
-            else:
-                c.offer({**base, "values": values.tolist()})
+            if c.fmt not in text:
+                extra = {"line": bvh_lines(self.fmt, values[None], FPS)[0]} if c.fmt == "bvh" \
+                    else {"values": values.tolist()}
+                text[c.fmt] = json.dumps({**base, **extra})
+            c.offer(Encoded(text[c.fmt]))
 
     def event(self, msg: dict) -> None:
         for c in list(self.clients.values()):
@@ -456,9 +463,9 @@ def _interrupt_body(raw: bytes) -> tuple[int, str]:
     return wire.strict_int(body, "sequence"), wire.one_of(body, "type", INTERRUPT_TYPES, default="manual")
 
 
-async def pump(ws: Any, app: Any, c: Client, wrap: Any = None) -> None:
-    """Send client ``c``'s queue to ``ws`` until its ``end`` message (``wrap`` maps a message
-    to what is sent; None: sent as is)."""
+async def pump(ws: Any, app: Any, c: Client) -> None:
+    """Send client ``c``'s queue to ``ws`` until its ``end`` message (frames go as the JSON text
+    :class:`Broadcast` encoded once for every client)."""
     transport = _transport_of(app, ws)
     while True:
         msg = await c.queue.get()
@@ -467,10 +474,12 @@ async def pump(ws: Any, app: Any, c: Client, wrap: Any = None) -> None:
         # does get is fresh, instead of seconds of frames piling up in socket buffers
         while transport is not None and transport.get_write_buffer_size() > 0 and not transport.is_closing():
             await asyncio.sleep(1.0 / FPS)
-        out = msg if wrap is None else wrap(msg)
-        if out is not None:
-            await ws.send_json(out)
+        if isinstance(msg, Encoded):
+            await ws.send_text(msg)
             c.sent += 1
+            continue
+        await ws.send_json(msg)
+        c.sent += 1
         if msg["type"] == "end":
             break
 
