@@ -460,6 +460,12 @@ class WallClock:
         rt, loop, barge = self.rt, asyncio.get_running_loop(), self.rt.barge
         while (item := await self.ready_q.get()) is not None:
             k, ready, seq, chunk = item
+            if k > 0 and barge is not None and seq < barge.sequence:
+                # its audio was complete before the newest barge-in: stale, refused before it is
+                # generated (generating it only to refuse it delays the listening chunks by as
+                # much, and behind a backlog every chunk would be made stale in turn)
+                barge.events[-1].stale_chunks_dropped += 1
+                continue
             rt.router.apply(self.now())
             start = self.now()
             motion, gen_s, intention = await loop.run_in_executor(None, rt._generate, chunk)
