@@ -34,7 +34,8 @@ async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_fram
                      read_delay_s: float = 0.0, stall_s: float = 0.0) -> dict:
     """Read a motion service's stream until ``frames`` frames, its ``end`` message, or
     ``timeout_s`` without a message. Returns hello, counts (received, lost by sequence gaps,
-    interrupts) and the frames (``values`` (n, D) or ``lines``).
+    interrupts), the frames (``values`` (n, D) or ``lines``) and their stamps (``t``: session
+    time published, ``audio_t``: the audio time shown, ``held``, ``time``: unix s).
 
     ``read_delay_s`` sleeps after every message: a deliberately slow reader. ``stall_s``
     stops reading for that long after the first frame, on a socket with a 4 KiB receive buffer
@@ -46,7 +47,7 @@ async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_fram
 
     websockets = require("websockets", "the motion service client")
     out: dict[str, Any] = {"hello": None, "received": 0, "lost": 0, "interrupts": [], "seq": [], "values": [],
-                           "lines": [], "ended": False, "t": [], "time": []}
+                           "lines": [], "ended": False, "t": [], "time": [], "audio_t": [], "held": []}
     last = None
     kw: dict[str, Any] = {"max_queue": None}
     if stall_s:
@@ -77,6 +78,8 @@ async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_fram
                 out["seq"].append(msg["seq"])
                 out["t"].append(msg["t"])
                 out["time"].append(msg["time"])
+                out["audio_t"].append(msg.get("audio_t"))  # the audio time the motion shows
+                out["held"].append(bool(msg.get("held", False)))
                 if "values" in msg:
                     out["values"].append(msg["values"])
                     if on_frame is not None:
