@@ -65,7 +65,16 @@ import numpy as np
 from proact.core.constants import FPS
 from proact.errors import ConfigError
 from proact.runtime import wire
-from proact.runtime.serve import Broadcast, Client, ServeLimits, pump, read_request, warming_up, write_audio
+from proact.runtime.serve import (
+    Broadcast,
+    Client,
+    ServeLimits,
+    pump,
+    read_request,
+    release,
+    warming_up,
+    write_audio,
+)
 
 #: their InterruptionType values; "none" (their fallback) is taken as a manual interrupt
 OFFICIAL_INTERRUPT_TYPES = ("user_interrupt", "agent_self", "manual", "none")
@@ -421,8 +430,4 @@ def _ws_route(app: Any, hub: OfficialHub) -> None:
         except (WebSocketDisconnect, RuntimeError, OSError):
             pass
         finally:
-            hub.disconnect(c)
-            try:
-                await ws.close()
-            except Exception:  # noqa: BLE001 - already closed
-                pass
+            await release(hub, c, ws)

@@ -484,6 +484,15 @@ async def pump(ws: Any, app: Any, c: Client) -> None:
             break
 
 
+async def release(hub: Broadcast, c: Client, ws: Any) -> None:
+    """Forget client ``c`` (its final counts kept) and close its socket if it is still open."""
+    hub.disconnect(c)
+    try:
+        await ws.close()
+    except Exception:  # noqa: BLE001 - already closed
+        pass
+
+
 def _motion_route(app: Any, hub: Broadcast) -> None:
     """``WS /motion``: every published frame to each client through its own bounded queue."""
     from fastapi import WebSocket, WebSocketDisconnect
@@ -504,11 +513,7 @@ def _motion_route(app: Any, hub: Broadcast) -> None:
         except (WebSocketDisconnect, RuntimeError, OSError):
             pass  # the client went away: only its own queue is affected
         finally:
-            hub.disconnect(c)
-            try:
-                await ws.close()
-            except Exception:  # noqa: BLE001 - already closed
-                pass
+            await release(hub, c, ws)
 
 
 SEND_BUFFER_BYTES = 16384
