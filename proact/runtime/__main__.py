@@ -39,6 +39,7 @@ from proact.inference import load_generator
 from proact.robot.retarget import Retargeter
 from proact.runtime.check import FIGURES, parse_waivers, run_check, thresholds_from
 from proact.runtime.factories import build_cognitive, load_session
+from proact.runtime.load import describe as describe_load
 from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
 from proact.runtime.session import live_session, synthesize_session
 from proact.runtime.sinks import BVHFileSink, BVHSocketSink, LoggingVerbalSink, RecorderSink
@@ -172,6 +173,10 @@ def cmd_check(argv: list[str]) -> int:
           f"{ex['gesture_intents_injected']} injected / {ex['gesture_intents_executed']} executed, dialogue "
           f"{ex['dialogue_sent']} sent, locomotion {ex['locomotion_commanded']} commanded / "
           f"{ex['locomotion_executed']} executed")
+    load = res["load"]
+    rows = load.get("rows") or {}
+    print(describe_load(load, all(r["passed"] for r in rows.values()),
+                        all(r["passed_at_wall_time"] for r in rows.values()) if rows else None))
     print(f"deployment check {'PASSED' if res['passed'] else 'FAILED'}: {Path(cfg['out']) / 'REPORT.md'}")
     return 0 if res["passed"] else 1
 
