@@ -234,7 +234,7 @@ class Session:
             rolled = [(tt - t0, float(np.median(lat[(t >= tt - 3) & (t < tt)]))) for tt in np.arange(t0 + b, t[-1], 1.0)
                       if ((t >= tt - 3) & (t < tt)).any()]
             back = next((s for s, v in rolled if before is not None and abs(v - before) <= 0.1), None)
-            out["burst"]["recovered_after_s"] = back
+            out["burst"]["recovered_after_s"] = back  # seconds after the burst began
             out["series"] = rolled
         out["all"] = _stats(list(lat))
         return out
