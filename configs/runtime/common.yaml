@@ -19,7 +19,10 @@ features: auto
 # the robot: g1_23dof | g1_29dof (configs/robot/<name>.yaml; the 29-DoF MJCF from
 # $PROACT_G1_29DOF_MJCF, else g1_29dof.xml beside $PROACT_G1_MJCF)
 robot: g1_23dof
-chunk_frames: ${core:DEFAULT_CHUNK_FRAMES}  # new frames per chunk: 30 = 1 s, 15 = 0.5 s (the window is overlap + chunk_frames)
+# new frames per chunk: 15 = 0.5 s (run, serve, check), 30 = 1 s (the paper's, which the
+# Table 2 protocol keeps); the window is overlap + chunk_frames. 0.5 s: lower latency at the
+# service's boundary, seams no worse (experiments/live/README.md)
+chunk_frames: 15
 overlap: ${core:DEFAULT_OVERLAP}
 barge_in: false          # clock=wall: a user VAD stops the agent's speech and drops stale motion
 vad: auto                # barge-in VAD: auto (WebRTC when the live extra is installed) | webrtc | energy
