@@ -14,9 +14,12 @@ the last ``window`` chunks, ``need_k = min(cap_s, margin * max(gen_s[k - window 
   ``cap_s`` (one chunk: the paper's real-time criterion). A chunk that has already missed
   its frames is still late; the raise only protects the chunks after it.
 * **decay**: once the window is full of chunks that need less (``need_k < b - MIN_RAISE_S``),
-  the delay shrinks by ``min(decay_s, b - max(need_k, initial_s))`` per chunk -- at most
+  the delay shrinks by ``min(decay_s, b - max(need_k, floor_s))`` per chunk -- at most
   ``decay_s`` (one frame, 1/30 s) a chunk, never below what the window needs and never
-  below the budget measured at start. Playback then releases one frame a frame-time early
+  below ``floor_s``. The runtime's floor is ``budget_floor_s`` when the budget was measured
+  (warm-up probes on a loaded machine can put the start at the cap, and a floor at the start
+  would keep that latency for the whole session) and the given budget when the user fixed
+  one. Playback then releases one frame a frame-time early
   (its time has already come); no frame is skipped. So a burst of load (200 clients
   connecting for 10 s) costs latency for ``window`` chunks plus ``raise / decay_s`` chunks,
   not for the rest of the session.
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 from proact.core.constants import FPS
 from proact.errors import ConfigError
@@ -51,6 +55,7 @@ class AdaptiveBudget:
     enabled: bool = True
     offset_s: float = 0.0  # delay added to the schedule so far (raises minus decays)
     decay_s: float = 1.0 / FPS  # the most the delay shrinks per chunk (0: never shrinks)
+    floor_s: float | None = None  # the decay stops here (None: the starting budget)
     raises: list[BudgetRaise] = field(default_factory=list)
     decays: int = 0  # chunks after which the delay shrank
     released_s: float = 0.0  # delay given back by the decays
@@ -61,6 +66,11 @@ class AdaptiveBudget:
             raise ConfigError("runtime budget adaptation: window >= 1, margin >= 1, a cap > 0 and decay_s >= 0 "
                               "are needed")
         self.initial_s = self.budget_s
+        if self.floor_s is None:
+            self.floor_s = self.budget_s
+        elif not 0 <= self.floor_s <= self.budget_s:
+            raise ConfigError(f"runtime budget floor {self.floor_s} s must lie in [0, the starting budget "
+                              f"{self.budget_s} s]")
         self._recent = deque(maxlen=self.window)
 
     def observe(self, chunk: int, gen_s: float) -> float:
@@ -80,7 +90,7 @@ class AdaptiveBudget:
         """Shrink the delay by at most ``decay_s`` when a full window needs less -> the change (<= 0)."""
         if self.decay_s <= 0 or len(self._recent) < self.window or need >= self.budget_s - MIN_RAISE_S:
             return 0.0
-        step = min(self.decay_s, self.budget_s - max(need, self.initial_s))
+        step = min(self.decay_s, self.budget_s - max(need, float(self.floor_s or 0.0)))
         if step <= 0:
             return 0.0
         self.budget_s, self.offset_s = self.budget_s - step, self.offset_s - step
@@ -98,3 +108,12 @@ class AdaptiveBudget:
                 "budget_hold_frames": self.hold_frames, "adaptive": self.enabled,
                 "budget_decays": self.decays, "budget_released_s": self.released_s,
                 "raises": [vars(r) for r in self.raises]}
+
+
+def runtime_budget(budget_s: float, chunk_s: float, cfg: Any, enabled: bool) -> AdaptiveBudget:
+    """The runtime's budget from its settings (``RuntimeConfig``): the live loop and the
+    deployment check's replays build it here, so both follow the same rule."""
+    measured = cfg.budget_s is None
+    floor = min(float(cfg.budget_floor_s), budget_s) if measured else budget_s
+    return AdaptiveBudget(budget_s, cap_s=chunk_s, margin=cfg.budget_adapt_margin, window=cfg.budget_window,
+                          enabled=enabled, floor_s=floor)

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from proact.runtime.budget import AdaptiveBudget
+from proact.runtime.budget import runtime_budget
 from proact.runtime.schedule import PlaybackSchedule, budget_from_probes
 
 
@@ -60,8 +60,7 @@ def replay(chunk_log: list[dict], times: list[float], budget_s: float, rt: Any) 
     """Late chunks and dropped frames of the fast clock's schedule with chunk ``k`` taking
     ``times[k]`` (``chunk_log`` gives each chunk's ready time; ``rt`` the runtime's settings)."""
     cfg = rt.cfg
-    budget = AdaptiveBudget(budget_s, cap_s=rt.chunk_s, margin=cfg.budget_adapt_margin, window=cfg.budget_window,
-                            enabled=cfg.budget_adapt and cfg.budget_s is None)
+    budget = runtime_budget(budget_s, rt.chunk_s, cfg, enabled=cfg.budget_adapt and cfg.budget_s is None)
     sched = PlaybackSchedule(cfg.chunk_frames, budget, measured=cfg.budget_s is None)
     prev_end, dropped = 0.0, 0
     for k, (c, t) in enumerate(zip(chunk_log, times, strict=True)):

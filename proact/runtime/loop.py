@@ -49,7 +49,7 @@ import numpy as np
 
 from proact.core.constants import FEATURES_PER_STREAM, FPS
 from proact.errors import ConfigError
-from proact.runtime.budget import AdaptiveBudget
+from proact.runtime.budget import AdaptiveBudget, runtime_budget
 from proact.runtime.chunker import Chunk, FeatureChunker
 from proact.runtime.factories import feature_extractor, feature_record, resolve_features
 from proact.runtime.interrupt import BargeIn
@@ -181,8 +181,7 @@ class DualSystemRuntime:
                               self.n_chunks, self.cfg.tempogram, self.layout)
 
     def _new_schedule(self, budget_s: float, adapt: bool) -> PlaybackSchedule:
-        budget = AdaptiveBudget(budget_s, cap_s=self.chunk_s, margin=self.cfg.budget_adapt_margin,
-                                window=self.cfg.budget_window, enabled=adapt)
+        budget = runtime_budget(budget_s, self.chunk_s, self.cfg, enabled=adapt)
         return PlaybackSchedule(self.cfg.chunk_frames, budget, measured=self.cfg.budget_s is None)
 
     def _publish(self, t: float, frame: np.ndarray) -> None:

@@ -91,13 +91,18 @@ def test_the_schedule_follows_a_raised_budget(g1_ckpt, adapt: bool) -> None:  # 
     rec = RecorderSink()
     rt = _runtime(g1_ckpt, 10.0, "fast", sinks=[rec], budget_adapt=adapt, budget_probe=2)
     rt.warmup()  # the budget is measured on the fast generator; then it slows down
-    rt.gen = _SlowFrom(rt.gen, k0=3, extra_s=0.3)
+    # slower than the measured budget by a margin whatever the load made it (a fixed 0.3 s
+    # was not late when loaded probes had measured a budget above it)
+    extra = max(0.3, float(rt.budget_s) + 0.15)
+    if rt.cfg.budget_adapt_margin * extra > rt.chunk_s:
+        pytest.skip(f"the machine's load measured a {rt.budget_s:.2f} s budget: no room to slow a chunk past it")
+    rt.gen = _SlowFrom(rt.gen, k0=3, extra_s=extra)
     rep = rt.run()
     late = [c["index"] for c in rep.chunk_log if c["late"]]
     if adapt:
         # the first slow chunk misses (it was measured too late to help it); none after it does
         assert late == [3] and rep.budget["budget_raises"] >= 1
-        assert rep.budget["budget_final_s"] >= rt.cfg.budget_adapt_margin * 0.3 and rep.budget["budget_hold_frames"] > 0
+        assert rep.budget["budget_final_s"] >= rt.cfg.budget_adapt_margin * extra - 1e-9 and rep.budget["budget_hold_frames"] > 0
         # the delay is paid as holds in the published stream, as long as the delay added
         # (a raise after the last chunk has no later frame to delay)
         last = rep.chunk_log[-1]["index"]
@@ -106,3 +111,22 @@ def test_the_schedule_follows_a_raised_budget(g1_ckpt, adapt: bool) -> None:  # 
         assert added > 0 and extra[extra > 1e-6].sum() == pytest.approx(added, abs=1e-6)
     else:
         assert len(late) >= 5 and rep.budget["budget_raises"] == 0
+
+
+def test_a_budget_measured_under_load_decays_to_the_floor_and_a_fixed_one_to_itself() -> None:
+    """Warm-up probes on a loaded machine put the measured budget at the cap; once chunks are
+    fast the delay falls to ``budget_floor_s`` (not to the loaded start). A budget the user
+    fixed is never undercut. Both the live loop and the check's replays build it this way."""
+    from proact.runtime.budget import runtime_budget
+    from proact.runtime.types import RuntimeConfig
+
+    measured = runtime_budget(0.5, 0.5, RuntimeConfig(budget_floor_s=0.15), enabled=True)
+    for k in range(60):
+        measured.observe(k, 0.05)  # needs 1.2 x 0.05 = 0.06 < the floor
+    assert measured.budget_s == pytest.approx(0.15) and measured.offset_s == pytest.approx(-0.35)
+    fixed = runtime_budget(0.5, 0.5, RuntimeConfig(budget_s=0.5, budget_floor_s=0.15), enabled=True)
+    for k in range(60):
+        fixed.observe(k, 0.05)
+    assert fixed.budget_s == pytest.approx(0.5)
+    with pytest.raises(ConfigError, match="floor"):
+        AdaptiveBudget(0.2, cap_s=1.0, margin=1.2, floor_s=0.3)
