@@ -155,8 +155,10 @@ class OfficialHub(Broadcast):
                          shown_frame=lambda: runtime.shown_frame)
         self.runtime, self.layout, self.n = runtime, layout, int(runtime.cfg.chunk_frames)
         self.uids: dict[int, str] = {}
-        self.seq_base = 0  # set_zero_time: their sequence restarts, the runtime's goes on
-        self.requests: dict[int, dict] = {}  # internal sequence -> the interrupt request's fields
+        # the client's sequence is its own: the runtime's barge-in count (which the service's
+        # own VAD also advances) is never compared with it
+        self.client_seq = 0  # the last sequence accepted since the zero point
+        self.requests: dict[int, dict] = {}  # the runtime's sequence -> the interrupt request's fields
         self._sent_window = -1
         self.windows = 0
 
@@ -200,7 +202,7 @@ class OfficialHub(Broadcast):
         self._offer_all("interruption", {"interruption": {
             "type": req.get("type", msg.get("source", "user_interrupt")), "source_turn": req.get("source_turn", 0),
             "target_turn": req.get("target_turn", 0), "audio_position_ms": req.get("audio_position_ms", 0),
-            "sequence": seq - self.seq_base}, "ts": time.time(), "t": msg.get("t")})
+            "sequence": int(req.get("sequence", self.client_seq))}, "ts": time.time(), "t": msg.get("t")})
 
 
 def _interruption(body: dict, where: str) -> dict:
@@ -265,18 +267,20 @@ class OfficialSession:
         self.zero_point_ns = 0
 
     def current(self) -> int:
-        barge = self.rt.barge
-        return (barge.sequence if barge is not None else 0) - self.hub.seq_base
+        return self.hub.client_seq
 
     def interrupt(self, ev: dict) -> bool:
         """Their handler: a sequence above the current one is accepted, any other ignored."""
         barge = self.rt.barge
         if barge is None or ev["sequence"] <= self.current():
             return False
-        internal = self.hub.seq_base + ev["sequence"]
-        self.hub.requests[internal] = ev
+        self.hub.client_seq = int(ev["sequence"])
+        expected = barge.sequence + 1  # the number the broadcast (inside interrupt) will carry
+        self.hub.requests[expected] = ev
         kind = "manual" if ev["type"] == "none" else ev["type"]
-        barge.interrupt(self.rt.session_time() or 0.0, kind, sequence=internal)
+        got = barge.interrupt(self.rt.session_time() or 0.0, kind).sequence
+        if got != expected:  # a detected barge-in came in between
+            self.hub.requests[got] = self.hub.requests.pop(expected)
         self.state["interrupts"] += 1
         return True
 
@@ -308,8 +312,7 @@ class OfficialSession:
 
     def reset(self) -> int:
         """set_zero_time: a new zero point; their sequence and audio indices restart."""
-        barge = self.rt.barge
-        self.hub.seq_base = barge.sequence if barge is not None else 0
+        self.hub.client_seq = 0
         self.audio_index = {"user": 0, "assistant": 0}
         self.zero_point_ns = time.time_ns()
         return self.zero_point_ns

@@ -74,6 +74,12 @@ def test_the_authors_client_connects_streams_and_interrupts(svc) -> None:
                     if pkt["type"] in got and pkt["data"].get("id") == UID:
                         got[pkt["type"]].append(pkt["data"])
 
+            async def read_manual(n: int) -> None:
+                # the service's own VAD may also hear the POSTed user audio barge in: those
+                # interruptions carry the client's current sequence, not a new one
+                while sum(m["interruption"]["type"] == "manual" for m in got["interruption"]) < n:
+                    await read_until("interruption", len(got["interruption"]) + 1)
+
             await read_until("motion", 3)
             # their rates: the user's microphone at 16 kHz, the agent's voice at 24 kHz, 1 s each
             user = 0.2 * np.sin(2 * np.pi * 220 * np.arange(16000) / 16000)
@@ -92,11 +98,11 @@ def test_the_authors_client_connects_streams_and_interrupts(svc) -> None:
             event = {"type": "manual", "source_turn": 1, "target_turn": 2, "audio_position_ms": 0,
                      "timestamp_ms": int(time.time() * 1000), "sequence": 1, "current_audio_id": 2}
             got["interrupt"] = httpx.post(f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5).json()
-            await read_until("interruption", 1)
+            await read_manual(1)
             got["stale"] = httpx.post(f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5)
             got["reset"] = httpx.post(f"{base}/api/v1/set_zero_time", timeout=5).json()
             got["again"] = httpx.post(f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5).json()
-            await read_until("interruption", 2)
+            await read_manual(2)
             await read_until("motion", len(got["motion"]) + 2)
         return got
 
@@ -118,8 +124,10 @@ def test_the_authors_client_connects_streams_and_interrupts(svc) -> None:
     assert abs(int(got["written"][0]) - 16000) <= 40
     assert got["turn"]["choices"]["finish_reason"] == "turn_complete:1"
     assert got["interrupt"]["status"] == "ok" and got["interrupt"]["sequence"] == 1
-    assert got["interruption"][0]["interruption"]["sequence"] == 1
-    assert got["interruption"][0]["interruption"]["type"] == "manual"
+    manual = [m["interruption"] for m in got["interruption"] if m["interruption"]["type"] == "manual"]
+    assert [m["sequence"] for m in manual] == [1, 1]  # the second after set_zero_time restarted it
+    vad = [m["interruption"] for m in got["interruption"] if m["interruption"]["type"] != "manual"]
+    assert all(m["type"] == "user_interrupt" and m["sequence"] in (0, 1) for m in vad)
     assert got["stale"].status_code == 200 and got["stale"].json()["status"] == "ignored"  # theirs: not 409
     assert got["reset"]["status"] == "ok" and isinstance(got["reset"]["zero_point"], int)
     assert got["again"]["status"] == "ok"  # the sequence restarted with the new zero point
