@@ -5,7 +5,8 @@
 ``config`` is the release's YAML (its ``model:`` section, and ``controlnet:`` for a ControlNet
 checkpoint); ``kind=auto`` tells the two apart by the checkpoint's keys. The export holds the
 network (:mod:`proact.motion.official`), its hash, ``architecture: official`` and the feature
-layout of ``features`` (configs/data_prep/import_official_model.yaml). Bad input (a truncated
+layout of ``features`` and, for a ControlNet, the caption encoder of ``text_encoder``
+(configs/data_prep/import_official_model.yaml; offline: ``text_encoder.path=<local CLIP>``). Bad input (a truncated
 file, another architecture, a config that disagrees with the weights) prints one ``error:``
 line naming the keys and shapes and exits 2; nothing is written then.
 """
@@ -27,7 +28,7 @@ def main(argv: list[str] | None = None) -> dict:
         if not cfg.get(key):
             raise ConfigError(f"{key}= is required (see configs/data_prep/import_official_model.yaml)")
     summary = import_release(cfg["ckpt"], cfg["config"], cfg["out"], kind=cfg["kind"], features=cfg["features"],
-                             stats=cfg["stats"], stream_state=cfg["stream_state"])
+                             stats=cfg["stats"], stream_state=cfg["stream_state"], text_encoder=cfg["text_encoder"])
     print(json.dumps(summary))
     return summary
 

@@ -21,22 +21,17 @@ from proact.training.checkpoint import load_model
 
 def _official_stream_net(m: Any, ckpt: str | Path) -> Any:
     """An imported release model (``architecture: official``) in proact's velocity convention:
-    the same weights in :class:`~proact.motion.official.OfficialFlowNet`, every frame under the
-    dialogue state the import recorded (``config.official.stream_state``). A network already in
-    that convention (``model=official`` trained by proact) is returned as it is.
+    the same weights in :class:`~proact.motion.official.OfficialFlowNet` (the audio model) or
+    :class:`~proact.motion.official.OfficialFlowControlNet` (the text ControlNet), every frame
+    under the dialogue state the import recorded (``config.official.stream_state``). A network
+    already in that convention (``model=official`` trained by proact) is returned as it is.
 
     Raises:
-        CheckpointError: the ControlNet (its text branch streams only through the release's own
-            loop, :class:`~proact.motion.official.sampler.ReleaseServerStream`), or an import
-            without a recorded stream state.
+        CheckpointError: an import without a recorded stream state.
     """
-    from proact.motion.official import OfficialFlowNet, OfficialGestureNet, build_official_net
+    from proact.motion.official import OfficialControlNet, OfficialGestureNet, build_official_net
 
-    if isinstance(m.net, OfficialFlowNet) or not isinstance(m.net, OfficialGestureNet):
-        if m.config.get("stage") == "controlnet":
-            raise CheckpointError(f"{ckpt}: the authors' ControlNet does not stream through proact's "
-                                  "StreamingGenerator (its text branch takes the release's own call); use the "
-                                  "imported audio model, or ReleaseServerStream")
+    if not isinstance(m.net, OfficialGestureNet | OfficialControlNet):
         return m.net
     state = (m.config.get("official") or {}).get("stream_state")
     if state is None:
@@ -45,6 +40,42 @@ def _official_stream_net(m: Any, ckpt: str | Path) -> Any:
     net = build_official_net(dict((m.config.get("net") or {}).get("config") or {}), flow=True, state=int(state))
     net.load_state_dict(m.net.state_dict(), strict=True)
     return net.to(next(m.net.parameters()).device).eval()
+
+
+def _official_text_encoder(m: Any, ckpt: str | Path, given: Any = None) -> Any:
+    """The text encoder of an imported release ControlNet: ``given``, else the one the import
+    recorded (``config.text_encoder``; the release's is CLIP ViT-B/32, 77 tokens x 512,
+    :mod:`proact.motion.official.text`), checked against the caption size the text branch reads.
+
+    Raises:
+        CheckpointError: no record, an encoder that cannot be built (CLIP offline: no local
+            copy), or one whose feature size is not the checkpoint's ``text_dim``. The checkpoint
+            carries no projection between caption embeddings of other sizes, so proact's offline
+            MiniLM (384-d) cannot stand in for the release's CLIP (512-d).
+    """
+    from proact.errors import ConfigError
+
+    want = int(m.net.cfg.text_dim)
+    rec = dict(m.config.get("text_encoder") or {})
+    if given is None and not rec:
+        raise CheckpointError(f"{ckpt}: imported without a text encoder record (config.text_encoder); re-import "
+                              "it with python data_prep/import_official_model.py")
+    name = f"{rec.get('name')} ({rec.get('path') or 'bundled'})" if given is None else type(given).__name__
+    hint = (f"{ckpt}: the released ControlNet reads {want}-d caption tokens and carries no projection from "
+            "another embedding size (proact's offline MiniLM gives 384-d ones)")
+    if given is None and rec.get("dim") is not None and int(rec["dim"]) != want:
+        raise CheckpointError(f"{hint}; its recorded text encoder {name} gives {rec['dim']}-d tokens")
+    if given is None:
+        from proact.motion.official.text import build_release_text_encoder
+
+        try:
+            given = build_release_text_encoder(rec)
+        except ConfigError as exc:
+            raise CheckpointError(f"{hint}; its text encoder {name} cannot be loaded here ({exc}); re-import "
+                                  "with text_encoder.path=<a local copy of the model>") from None
+    if int(given.dim) != want:
+        raise CheckpointError(f"{hint}; the text encoder {name} gives {given.dim}-d tokens")
+    return given
 
 
 def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0, device: str = "cpu",
@@ -62,9 +93,11 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
 
     m = load_model(ckpt, expect_stage=("backbone", "controlnet", "joint", "diffusion"),
                    expect_motion_format=expect_motion_format, map_location=device)
+    stage = m.config.get("stage")
     if m.config.get("architecture") == "official":
         m.net = _official_stream_net(m, ckpt)
-    stage = m.config.get("stage")
+        if stage == "controlnet":
+            text_encoder = _official_text_encoder(m, ckpt, text_encoder)
     sampler = "ddim" if stage == "diffusion" else "flow"
     if text_encoder is None and stage in ("controlnet", "joint"):
         from proact.motion.text import build_text_encoder  # pulls torch

@@ -21,3 +21,14 @@ features:
 # generated under when proact streams the imported audio model (runtime, eval, bench): the G1
 # stands while it gestures. Recorded in the export (config.official.stream_state).
 stream_state: 0
+# the caption encoder an imported ControlNet's text branch reads (recorded in its export as
+# config.text_encoder; the audio model has none): the release's server feeds CLIP ViT-B/32's
+# last hidden states of the intent caption padded to 77 tokens, all 77 visible (512-d; their
+# MOTION_CLIP_MODEL). Offline, point path at a local copy (config.json + tokenizer). The
+# checkpoint has no projection from other sizes: proact's 384-d MiniLM cannot feed it.
+text_encoder:
+  name: clip              # clip | minilm (proact.motion.official.text)
+  path: openai/clip-vit-base-patch32
+  max_length: 77
+  padding: max_length     # max_length: the release's rule; longest: proact's zero padding + mask
+  dim: 512                # the feature size it gives, checked against the checkpoint's clip_dim

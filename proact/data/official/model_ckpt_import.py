@@ -103,11 +103,13 @@ def release_stats(path: str | Path | None, cfg: OfficialConfig) -> dict[str, Any
 
 def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: str = "auto",
                    features: Mapping[str, Any] | None = None, stats: str | Path | None = None,
-                   stream_state: int | None = None) -> dict[str, Any]:
+                   stream_state: int | None = None, text_encoder: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Write ``out`` (a proact ``model.pt``) from the release's ``ckpt`` and ``config``;
     ``features`` is the feature record and ``stream_state`` the dialogue state proact streams
     the audio model under (both by default from configs/data_prep/import_official_model.yaml);
-    ``stats`` an optional stats.npz (:func:`release_stats`).
+    ``stats`` an optional stats.npz (:func:`release_stats`); ``text_encoder`` the caption
+    encoder a ControlNet's export records (:mod:`proact.motion.official.text`; by default the
+    release's CLIP, from the same YAML).
 
     Returns a summary (architecture, parameter count, dropped keys, hash).
 
@@ -117,12 +119,13 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
         ConfigError: a config that is not the release's.
     """
     ckpt = Path(ckpt)
-    if features is None or stream_state is None:  # the one home of the release's feature record
+    if features is None or stream_state is None or text_encoder is None:  # their one home: the YAML
         from proact.cli import load_defaults
 
         defaults = load_defaults("data_prep/import_official_model")
         features = defaults["features"] if features is None else features
         stream_state = int(defaults["stream_state"]) if stream_state is None else int(stream_state)
+        text_encoder = defaults["text_encoder"] if text_encoder is None else text_encoder
     if stream_state not in (0, 1, 2):
         raise ConfigError(f"stream_state={stream_state}: the release's states are stand 0, sit 1, walk 2")
     kind = _kind_of(ckpt, kind)
@@ -140,6 +143,8 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
                      "epoch": conv.epoch, "dropped_keys": conv.dropped, "stream_state": stream_state},
         "features": dict(features or {}),
     }
+    if cfg.controlnet:
+        export_cfg["text_encoder"] = dict(text_encoder or {})
     motion_format = {"kind": "params", "name": FORMAT_NAME, "dim": cfg.motion_dim,
                      "layout": "waist 3 + 2 x (arm 7 + hand 7), standardised (the release's output_scaler)",
                      **({"values": list(OFFICIAL_31), "unit": UNIT} if cfg.motion_dim == len(OFFICIAL_31) else {})}

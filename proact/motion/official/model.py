@@ -217,12 +217,14 @@ class OfficialFlowNet(_ReleaseAudioNet):
 def build_official_net(config: dict, flow: bool = False, state: int | None = None) -> nn.Module:
     """Hydra/``model.pt`` entry point: ``{"_target_": "proact.motion.official.build_official_net",
     "config": OfficialConfig fields}`` -> the audio model or, with ``controlnet``, the ControlNet;
-    ``flow=True``: the audio model in proact's calling convention (:class:`OfficialFlowNet`),
-    whose dialogue ``state`` configs/model/official.yaml sets."""
+    ``flow=True``: either network in proact's calling convention (:class:`OfficialFlowNet`, or
+    :class:`~proact.motion.official.control.OfficialFlowControlNet` for the ControlNet), every
+    frame under the dialogue ``state`` (configs/model/official.yaml, or the import's record)."""
     cfg = OfficialConfig.from_dict(config)
     if cfg.controlnet:
         if flow:
-            raise ConfigError("official model: flow=True is the audio model's proact convention; "
-                              "the ControlNet is driven by the release's (x, steps, audio, state, text)")
+            from proact.motion.official.control import OfficialFlowControlNet
+
+            return OfficialFlowControlNet(cfg, state)  # type: ignore[arg-type]
         return OfficialControlNet(cfg)
     return OfficialFlowNet(cfg, state) if flow else OfficialGestureNet(cfg)  # type: ignore[arg-type]
