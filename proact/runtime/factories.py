@@ -126,10 +126,31 @@ def runtime_config(cfg: Mapping[str, Any], clock: str | None = None) -> RuntimeC
                          max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
 
 
+def check_controlnet_pair(ckpt: str, cfg: Mapping[str, Any]) -> None:
+    """Given both ``ckpt=`` and ``controlnet=`` (and streaming the ControlNet), refuse a pair
+    that does not belong together when either is the authors' released network
+    (:func:`proact.data.official.model_ckpt_pair.check_pair`: architecture, shapes, the
+    backbone's hash, records). proact's own ControlNets stream from their file as before.
+
+    Raises:
+        CheckpointError: naming both files and what differs.
+    """
+    backbone, controlnet = cfg.get("ckpt"), cfg.get("controlnet")
+    if not (backbone and controlnet) or str(ckpt) != str(controlnet) or str(backbone) == str(controlnet):
+        return
+    from proact.data.official.model_ckpt_pair import check_pair, is_official
+
+    if is_official(backbone) or is_official(controlnet):
+        check_pair(backbone, controlnet)
+
+
 def load_command_generator(ckpt: str, cfg: Mapping[str, Any]) -> Any:
     """The streaming generator of a command's options: ``overlap + chunk_frames`` frames per
-    window, ``steps``, ``seed``, ``dtype`` and ``compile``."""
+    window, ``steps``, ``seed``, ``dtype`` and ``compile`` (an imported ControlNet given with
+    its audio model: the pair checked first, :func:`check_controlnet_pair`)."""
     from proact.inference import load_generator
+
+    check_controlnet_pair(ckpt, cfg)
 
     return load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"],
                           window=int(cfg["overlap"]) + int(cfg["chunk_frames"]), overlap=int(cfg["overlap"]),

@@ -375,9 +375,11 @@ def test_29_dof_angles_in_the_authors_csv_and_bvh(tmp_path):
         np.testing.assert_allclose(m.joint_angles("g1_29dof"), q, atol=2e-8)
 
 
-def test_the_imported_controlnet_is_refused_by_the_streaming_loader(tmp_path):
-    """The release's ControlNet takes their own text call, which proact's StreamingGenerator does
-    not make: loading it for streaming is a CheckpointError saying so (what is left)."""
+def test_the_imported_controlnet_streams_with_a_text_encoder_that_fits(tmp_path):
+    """The release's ControlNet now streams through proact's StreamingGenerator
+    (tests/motion/test_official_control.py, tests/runtime/test_official_controlnet_runtime.py);
+    the fixture's branch reads 24-d caption tokens, so loading it with the release's recorded
+    CLIP (512-d) is a CheckpointError naming both sizes (the checkpoint has no projection)."""
     from proact.data.official.model_ckpt_import import import_release
     from proact.inference import load_generator
     from tests.motion.test_official_model import DATA, _files
@@ -386,5 +388,5 @@ def test_the_imported_controlnet_is_refused_by_the_streaming_loader(tmp_path):
         fx = {k: z[k] for k in z.files}
     ckpt, cfg = _files(tmp_path, fx, controlnet=True)
     import_release(ckpt, cfg, tmp_path / "cn.pt")
-    with pytest.raises(CheckpointError, match="ControlNet does not stream through proact's StreamingGenerator"):
+    with pytest.raises(CheckpointError, match=r"reads 24-d caption tokens and carries no projection.*512-d"):
         load_generator(tmp_path / "cn.pt", window=CHUNK + OVERLAP, overlap=OVERLAP)
