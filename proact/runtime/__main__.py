@@ -11,7 +11,11 @@ Commands::
                   else g1_29dof.xml beside $PROACT_G1_MJCF) [features=auto|proact|official]
                   (auto: the layout the checkpoint records; another is refused). The authors' imported
                   model (data_prep/import_official_model.py) runs as it is; its Dex3 hand values go to
-                  <out>/hands.npy
+                  <out>/hands.npy. Their imported ControlNet: ckpt=<audio model.pt> controlnet=<controlnet.pt>
+                  streams the text branch with the planner's intentions (a pair that does not belong
+                  together is refused: architecture, shapes, the backbone's hash); its caption encoder is
+                  the import's record (the release's CLIP ViT-B/32, 512-d: a local copy offline;
+                  proact's 384-d MiniLM does not fit it and the checkpoint has no projection)
                   [waive=<figure>,...]  figures allowed to read "not measured" (listed in the report)
     run           the live-style runtime on the wall clock, streaming BVH to a local socket
                   and a file: session=... ckpt=... [port=0] [seconds=...] [out=...]
