@@ -23,13 +23,14 @@ checkpoint's text encoder gives (CLIP ViT-B/32's 77 x 512 last hidden states in 
 
 from __future__ import annotations
 
-from typing import cast
+from typing import Any, cast
 
 import torch
 from torch import Tensor, nn
 
 from proact.errors import ConfigError
 from proact.motion.official.config import OfficialConfig
+from proact.motion.official.fast import GROUP_ROWS, PreparedOfficialVelocity
 from proact.motion.official.layers import ConformerBlock, FinalLayer, TextTimeEncoder
 from proact.motion.official.model import OfficialFlowNet, StreamDims, _blocks
 
@@ -37,6 +38,10 @@ from proact.motion.official.model import OfficialFlowNet, StreamDims, _blocks
 class OfficialFlowControlNet(nn.Module):
     """The released ControlNet, ``v(x, t, audio, text_ctx)``; parameters named as
     :class:`OfficialControlNet`'s, so an imported ControlNet's state_dict loads strictly."""
+
+    #: False: :meth:`velocity_fn` runs the plain forward at every call (and the base's), the
+    #: reference the prepared velocities are tested against
+    prepared: bool = True
 
     def __init__(self, cfg: OfficialConfig, state: int) -> None:
         super().__init__()
@@ -138,11 +143,17 @@ class OfficialFlowControlNet(nn.Module):
                               "unguided (is_cfg off); run with guidance=1")
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"control_until must be in (0, 1], got {control_until}")
+        self.base.prepared = self.prepared
         if text_ctx is None:
             if text is None:
                 return self.base.velocity_fn(audio)
             text_ctx = self.encode_text(text, text_mask, audio.shape[1])
-        return PreparedOfficialControlVelocity(self, audio, text_ctx, control_scale, float(control_until))
+        if not self.prepared:
+            ctx = text_ctx
+            return lambda x, t, prefix_len=None: self(x, t, audio, ctx, control_scale)
+        if float(control_until) < 1.0:  # some steps run the base: the per-call path
+            return PreparedOfficialControlVelocity(self, audio, text_ctx, control_scale, float(control_until))
+        return GridOfficialControlVelocity(self, audio, text_ctx, control_scale)
 
 
 class PreparedOfficialControlVelocity:
@@ -189,3 +200,80 @@ class PreparedOfficialControlVelocity:
             h = main.modulated(h, main.modulation(c_a, c_u), self.pos_main[i], self.banned)
             h = h + self.gates[i] * ctrl.modulated(h, ctrl.modulation(c_ctrl, c_u), self.pos_ctrl[i], self.banned)
         return net.control_final(h, c_ctrl)
+
+
+class GridOfficialControlVelocity(PreparedOfficialControlVelocity):
+    """:class:`PreparedOfficialControlVelocity` with the samplers' grid interface (``bind_grid``
+    then ``step(x, k)``), which knows the solver's steps in advance:
+
+    * the base blocks' modulations come from the audio model's prepared velocity
+      (:class:`~proact.motion.official.fast.PreparedOfficialVelocity`: several steps in one GEMM
+      per block, and in overlap-and-cache streaming the rows the previous window computed for
+      the same audio reused; they read neither x_t nor the caption);
+    * the copy's modulations M'_i = Linear(LN(SiLU([c'_k, c_u,k]))) of several steps in one GEMM
+      per block (at batch 1 without autograd). They are not reused across windows: the text
+      context C is indexed by the frame's place in the window, which moves as the window slides;
+    * with a cached prefix of l frames the copy's final layer runs on the new frames only
+      (the samplers overwrite the prefix rows of v, which are 0 here).
+
+    Every step computes the operations of :meth:`OfficialFlowControlNet.forward` (tested within
+    1e-5 of it; the grouped GEMMs may differ from per-step ones in the last bit).
+    """
+
+    def __init__(self, net: OfficialFlowControlNet, audio: Tensor, text_ctx: Tensor,
+                 control_scale: float | Tensor = 1.0) -> None:
+        super().__init__(net, audio, text_ctx, control_scale)
+        self.base_fast = PreparedOfficialVelocity(net.base, audio)
+        self.steps: Tensor | None = None
+        self.l = 0
+        self.batched = False
+        self.group: tuple[int, int, list[Tensor]] | None = None
+
+    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
+                  times: Any = None) -> None:
+        """Once per window: the grid's integer steps (``key`` / ``prefix`` / ``times`` unused)."""
+        self.base_fast.bind_grid(ts, prefix_len)
+        self.steps = self.net.base.flow_steps(ts.reshape(-1), ts.numel(), ts.device)
+        self.l, self.group = int(prefix_len or 0), None
+        self.batched = self.audio.shape[0] == 1 and not torch.is_grad_enabled()
+
+    def _fill_group(self, k0: int) -> None:
+        """The copy's modulations of steps k0 ... k0 + G - 1, G = GROUP_ROWS // T, per block."""
+        assert self.steps is not None
+        net, base = self.net, self.net.base
+        k1 = min(self.steps.numel(), k0 + max(1, GROUP_ROWS // self.a.shape[1]))
+        e = torch.cat([base.step_embedding(self.steps[j:j + 1], self.state) for j in range(k0, k1)])
+        c_a, c_u = e + self.a, e + self.u  # (G, T, W)
+        c_ctrl = net.control_conditioning(c_a, e, self.ctx, self.a.shape[1])
+        self.group = (k0, k1, [ctrl.modulation(c_ctrl, c_u) for ctrl in self.ctrl])
+
+    def _ctrl_modulation(self, i: int, c_ctrl: Tensor, c_u: Tensor, k: int) -> Tensor:
+        if not self.batched:
+            return self.ctrl[i].modulation(c_ctrl, c_u)
+        if self.group is None or not self.group[0] <= k < self.group[1]:
+            self._fill_group(k)
+        assert self.group is not None
+        return self.group[2][i][k - self.group[0]][None]
+
+    def step(self, x: Tensor, k: int) -> Tensor:
+        assert self.steps is not None, "bind_grid() first"
+        net, base, bf = self.net, self.net.base, self.base_fast
+        if x.shape[:2] != self.audio.shape[:2] or x.shape[-1] != net.official.motion_dim:
+            raise ConfigError(f"official ControlNet: x {tuple(x.shape)} does not match the window's audio "
+                              f"{tuple(self.audio.shape)}")
+        bf.begin_step(k)
+        x = x.to(self.a.dtype)
+        e = base.step_embedding(self.steps[k:k + 1].expand(x.shape[0]), self.state)
+        c_a, c_u = e + self.a, e + self.u
+        c_ctrl = net.control_conditioning(c_a, e, self.ctx, x.shape[1])
+        h = base.motion_in(x.transpose(1, 2)).transpose(1, 2)
+        for i, (main, ctrl) in enumerate(zip(self.main, self.ctrl, strict=True)):
+            h = main.modulated(h, bf.modulation(i, c_a, c_u, k), self.pos_main[i], self.banned)
+            h = h + self.gates[i] * ctrl.modulated(h, self._ctrl_modulation(i, c_ctrl, c_u, k), self.pos_ctrl[i],
+                                                    self.banned)
+        bf.end_step(k)
+        if not self.l:
+            return net.control_final(h, c_ctrl)
+        v = x.new_zeros(x.shape)
+        v[:, self.l:] = net.control_final(h[:, self.l:], c_ctrl[:, self.l:])
+        return v

@@ -125,16 +125,31 @@ class PreparedOfficialVelocity:
         slots[self.slot] = self.store
 
     def step(self, x: Tensor, k: int) -> Tensor:
+        self.begin_step(k)
+        v = self._velocity(x, self.steps[k:k + 1].expand(x.shape[0]), k)  # type: ignore[index]
+        self.end_step(k)
+        return v
+
+    def begin_step(self, k: int) -> None:
+        """Before solver step k's modulations are read (:meth:`modulation`): an out-of-order
+        step drops the cross-window tail, whose in-place store no longer holds one window."""
         assert self.steps is not None, "bind_grid() first"
-        if k != self.next_k:  # out of order: the in-place tail store no longer holds one window
+        if k != self.next_k:
             if self.store is not None:
                 self.net.__dict__["_official_tails"].pop(self.slot, None)
             self.reuse = self.store = self.group = None
         self.next_k = k + 1
-        v = self._velocity(x, self.steps[k:k + 1].expand(x.shape[0]), k)
+
+    def end_step(self, k: int) -> None:
+        """After step k: the tail store is valid for the next window once the last step ran."""
+        assert self.steps is not None
         if self.store is not None and k == self.steps.numel() - 1:
             self.store.complete = True
-        return v
+
+    def modulation(self, i: int, c_a: Tensor, c_u: Tensor, k: int) -> Tensor:
+        """Block i's modulation at solver step k (grouped over steps, tail rows reused), for a
+        network that runs these blocks inside its own pass (the released ControlNet's base)."""
+        return self._modulation(i, c_a, c_u, k)
 
     def _fresh_rows(self, t: Tensor) -> Tensor:
         """The frames whose modulation is computed (all, or frame 0 and m + 1 ... with reuse)."""
