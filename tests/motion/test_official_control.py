@@ -194,3 +194,54 @@ def test_streaming_generator_prepared_and_plain_paths_agree():
         gen = StreamingGenerator(net, window=24, overlap=8, steps=6, text_encoder=enc)
         out[prepared] = gen.generate(a, u, intentions={1: "wave hello", 3: None})
     np.testing.assert_allclose(out[True], out[False], atol=1e-5, rtol=0)
+
+
+def _tiny_clip(folder: Path, width: int = 24) -> Path:
+    """A CLIP text model of the transformers architecture with random weights and a character-level
+    BPE vocabulary (no merges), saved as a local folder: what the release's encoder loads, in small."""
+    import json
+
+    transformers = pytest.importorskip("transformers")
+    letters = [chr(c) for c in range(ord("a"), ord("z") + 1)]
+    vocab = {t: i for i, t in enumerate(["<|startoftext|>", "<|endoftext|>", *letters, *(x + "</w>" for x in letters)])}
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "vocab.json").write_text(json.dumps(vocab))
+    (folder / "merges.txt").write_text("#version: 0.2\n")
+    tok = transformers.CLIPTokenizer(str(folder / "vocab.json"), str(folder / "merges.txt"), pad_token="<|endoftext|>")
+    tok.save_pretrained(str(folder))
+    torch.manual_seed(0)
+    cfg = transformers.CLIPTextConfig(vocab_size=len(vocab), hidden_size=width, intermediate_size=2 * width,
+                                      num_hidden_layers=1, num_attention_heads=2, max_position_embeddings=77,
+                                      bos_token_id=0, eos_token_id=1, pad_token_id=1)
+    transformers.CLIPTextModel(cfg).save_pretrained(str(folder))
+    return folder
+
+
+def test_the_recorded_release_encoder_pads_as_their_server_and_streams(tmp_path, fx):
+    """The import's record {clip, padding max_length} builds ReleaseCLIPEncoder: every caption
+    gives max_length rows, the padding rows non-zero and visible (their server's rule), and
+    load_generator streams the fixture's ControlNet with it, the caption changing the motion.
+    A record naming a folder that is not there is a CheckpointError saying how to fix it."""
+    from proact.inference import load_generator
+    from proact.motion.official.text import ReleaseCLIPEncoder, build_release_text_encoder
+
+    torch.set_num_threads(1)
+    clip = _tiny_clip(tmp_path / "clip")
+    rec = {"name": "clip", "path": str(clip), "max_length": 8, "padding": "max_length", "dim": 24}
+    enc = build_release_text_encoder(rec)
+    assert isinstance(enc, ReleaseCLIPEncoder)
+    feats, mask = enc.encode(["wave", "point at the door"])
+    assert feats.shape == (2, 8, 24) and bool(mask.all())
+    assert float(feats[0, 3:].abs().sum(-1).min()) > 0  # the padding tokens' states are read, not zeros
+    with pytest.raises(ConfigError, match="padding"):
+        build_release_text_encoder({**rec, "padding": "left"})
+    (tmp_path / "a").mkdir()
+    gen = load_generator(_imported_cn(tmp_path / "a", fx, state=0, text_encoder=rec), steps=3, window=24, overlap=8)
+    rng = np.random.default_rng(4)
+    a, u = rng.standard_normal((32, 181)), rng.standard_normal((32, 181))
+    wave, point = (gen.generate(a, u, intentions={0: k}) for k in ("wave", "point at the door"))
+    assert np.abs(wave - point).max() > 1e-3
+    (tmp_path / "b").mkdir()
+    gone = _imported_cn(tmp_path / "b", fx, text_encoder={**rec, "path": str(tmp_path / "no_clip")})
+    with pytest.raises(CheckpointError, match=r"cannot be loaded here.*text_encoder.path="):
+        load_generator(gone, window=24, overlap=8)
