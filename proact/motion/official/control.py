@@ -26,16 +26,16 @@ from __future__ import annotations
 from typing import Any, cast
 
 import torch
-from torch import Tensor, nn
+from torch import Tensor
 
 from proact.errors import ConfigError
 from proact.motion.official.config import OfficialConfig
 from proact.motion.official.fast import GROUP_ROWS, PreparedOfficialVelocity
-from proact.motion.official.layers import ConformerBlock, FinalLayer, TextTimeEncoder
-from proact.motion.official.model import OfficialFlowNet, StreamDims, _blocks
+from proact.motion.official.layers import ConformerBlock
+from proact.motion.official.model import ControlBranch, OfficialFlowNet, StreamDims
 
 
-class OfficialFlowControlNet(nn.Module):
+class OfficialFlowControlNet(ControlBranch):
     """The released ControlNet, ``v(x, t, audio, text_ctx)``; parameters named as
     :class:`OfficialControlNet`'s, so an imported ControlNet's state_dict loads strictly."""
 
@@ -48,15 +48,8 @@ class OfficialFlowControlNet(nn.Module):
         if not cfg.controlnet:
             raise ConfigError("OfficialFlowControlNet needs a config with controlnet=True")
         self.official = cfg
-        self.base = OfficialFlowNet(cfg, state)
-        self.base.requires_grad_(False)
-        self.control_blocks = _blocks(cfg)
-        self.control_final = FinalLayer(cfg.width, cfg.motion_dim)
-        self.text = TextTimeEncoder(cfg.text_dim, cfg.text_width, cfg.text_layers, cfg.text_heads,
-                                    cfg.text_ff_mult, cfg.text_length, cfg.text_time_len)
-        self.res_scales = nn.Parameter(torch.full((cfg.depth,), -3.0))
-        self.w_text = nn.Parameter(torch.tensor(1.0))
-        self.w_audio = nn.Parameter(torch.tensor(0.1))
+        self.base: OfficialFlowNet = OfficialFlowNet(cfg, state)
+        self.add_control_branch(cfg)
 
     @property
     def cfg(self) -> OfficialConfig:

@@ -110,23 +110,21 @@ class _ReleaseAudioNet(nn.Module):
         return self.final(h, c_a)
 
 
-class OfficialGestureNet(_ReleaseAudioNet):
-    """The audio-driven model in the release's calling convention. See the module docstring
-    for the conditioning."""
+class ControlBranch(nn.Module):
+    """The ControlNet's parts beside its ``base`` (frozen by :meth:`add_control_branch`), named
+    as the import maps them: the block copy, its final layer, the text encoder, the gates r and
+    the weights w_t, w_a. Shared by :class:`OfficialControlNet` and the streaming
+    :class:`~proact.motion.official.control.OfficialFlowControlNet`."""
 
-    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True) -> Tensor:
-        return self.release_forward(x, steps, audio, state, keep_audio)
+    base: nn.Module
+    control_blocks: nn.ModuleList
+    control_final: FinalLayer
+    text: TextTimeEncoder
+    res_scales: nn.Parameter
+    w_text: nn.Parameter
+    w_audio: nn.Parameter
 
-
-class OfficialControlNet(nn.Module):
-    """The released text ControlNet around a frozen :class:`OfficialGestureNet`."""
-
-    def __init__(self, cfg: OfficialConfig) -> None:
-        super().__init__()
-        if not cfg.controlnet:
-            raise ConfigError("OfficialControlNet needs a config with controlnet=True")
-        self.cfg = cfg
-        self.base = OfficialGestureNet(cfg)
+    def add_control_branch(self, cfg: OfficialConfig) -> None:
         self.base.requires_grad_(False)
         self.control_blocks = _blocks(cfg)
         self.control_final = FinalLayer(cfg.width, cfg.motion_dim)
@@ -135,6 +133,26 @@ class OfficialControlNet(nn.Module):
         self.res_scales = nn.Parameter(torch.full((cfg.depth,), -3.0))
         self.w_text = nn.Parameter(torch.tensor(1.0))
         self.w_audio = nn.Parameter(torch.tensor(0.1))
+
+
+class OfficialGestureNet(_ReleaseAudioNet):
+    """The audio-driven model in the release's calling convention. See the module docstring
+    for the conditioning."""
+
+    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True) -> Tensor:
+        return self.release_forward(x, steps, audio, state, keep_audio)
+
+
+class OfficialControlNet(ControlBranch):
+    """The released text ControlNet around a frozen :class:`OfficialGestureNet`."""
+
+    def __init__(self, cfg: OfficialConfig) -> None:
+        super().__init__()
+        if not cfg.controlnet:
+            raise ConfigError("OfficialControlNet needs a config with controlnet=True")
+        self.cfg = cfg
+        self.base: OfficialGestureNet = OfficialGestureNet(cfg)
+        self.add_control_branch(cfg)
 
     def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, text: Tensor,
                 keep_audio: bool = True) -> Tensor:
