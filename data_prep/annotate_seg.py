@@ -31,10 +31,17 @@ def items_from_seg(src: Path, sheet: Path, n_frames: int, limit: int = 0) -> lis
         for f in e.files:
             motion = read_bvh(f).require_frames("annotation (rendering frames to caption)")
             pos = motion.positions()
-            items.append(AnnotationItem(
-                clip_id=f.stem, frames=skeleton_frames_jpeg(pos, motion.skeleton.parents, n_frames),
-                metadata={"label": e.label, "description": e.description, "contextual meaning": e.contextual_meaning},
-            ))
+            items.append(
+                AnnotationItem(
+                    clip_id=f.stem,
+                    frames=skeleton_frames_jpeg(pos, motion.skeleton.parents, n_frames),
+                    metadata={
+                        "label": e.label,
+                        "description": e.description,
+                        "contextual meaning": e.contextual_meaning,
+                    },
+                )
+            )
             if limit and len(items) >= limit:
                 return items
     return items
@@ -47,13 +54,20 @@ async def run(cfg: dict) -> dict:
     from proact.eval.annotate import annotate
 
     src = Path(cfg["src"])
-    items = items_from_seg(src, Path(cfg["sheet"]) if cfg["sheet"] else src / "SeG_list.xlsx", cfg["frames"],
-                           cfg["limit"])
-    backend = OpenAIBackend(model=cfg["model"], base_url=cfg["base_url"], api_key_env=cfg["api_key_env"],
-                            timeout_s=cfg["timeout_s"])
+    items = items_from_seg(
+        src, Path(cfg["sheet"]) if cfg["sheet"] else src / "SeG_list.xlsx", cfg["frames"], cfg["limit"]
+    )
+    backend = OpenAIBackend(
+        model=cfg["model"],
+        base_url=cfg["base_url"],
+        api_key_env=cfg["api_key_env"],
+        timeout_s=cfg["timeout_s"],
+    )
     bar = tqdm(total=len(items), desc="annotating")
     try:
-        report = await annotate(items, backend, cfg["out"], concurrency=cfg["concurrency"], progress=bar.update)
+        report = await annotate(
+            items, backend, cfg["out"], concurrency=cfg["concurrency"], progress=bar.update
+        )
     finally:
         bar.close()
         await backend.aclose()

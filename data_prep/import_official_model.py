@@ -27,8 +27,16 @@ def main(argv: list[str] | None = None) -> dict:
     for key in ("ckpt", "config", "out"):
         if not cfg.get(key):
             raise ConfigError(f"{key}= is required (see configs/data_prep/import_official_model.yaml)")
-    summary = import_release(cfg["ckpt"], cfg["config"], cfg["out"], kind=cfg["kind"], features=cfg["features"],
-                             stats=cfg["stats"], stream_state=cfg["stream_state"], text_encoder=cfg["text_encoder"])
+    summary = import_release(
+        cfg["ckpt"],
+        cfg["config"],
+        cfg["out"],
+        kind=cfg["kind"],
+        features=cfg["features"],
+        stats=cfg["stats"],
+        stream_state=cfg["stream_state"],
+        text_encoder=cfg["text_encoder"],
+    )
     print(json.dumps(summary))
     return summary
 

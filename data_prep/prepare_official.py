@@ -34,8 +34,11 @@ def _kind(src: Path, kind: str) -> str:
         return kind
     audio, text = (src / "motion").is_dir(), (src / "text.json").exists()
     if audio == text:
-        raise DataError(src, "cannot tell the layout: expected motion/ (audio-motion) or text.json (SeG), "
-                             f"found {'both' if audio else 'neither'}; pass kind=audio|text")
+        raise DataError(
+            src,
+            "cannot tell the layout: expected motion/ (audio-motion) or text.json (SeG), "
+            f"found {'both' if audio else 'neither'}; pass kind=audio|text",
+        )
     return "audio" if audio else "text"
 
 
@@ -66,9 +69,16 @@ def main(argv: list[str] | None = None) -> dict:
     src = Path(cfg["src"])
     kind = _kind(src, cfg["kind"])
     out = Path(cfg["out"] or f"data/official_{kind}")
-    config = {"src": str(src.resolve()), "kind": kind, "clip_len": cfg["clip_len"], "test": list(cfg["test"]),
-              "val": list(cfg["val"]), "unannotated": cfg["unannotated"], "seed": cfg["seed"],
-              "robot": str(cfg["robot"])}
+    config = {
+        "src": str(src.resolve()),
+        "kind": kind,
+        "clip_len": cfg["clip_len"],
+        "test": list(cfg["test"]),
+        "val": list(cfg["val"]),
+        "unannotated": cfg["unannotated"],
+        "seed": cfg["seed"],
+        "robot": str(cfg["robot"]),
+    }
     from proact.motion.g1_format import G1MotionFormat
 
     fmt = G1MotionFormat.for_robot(str(cfg["robot"]))
@@ -101,13 +111,27 @@ def main(argv: list[str] | None = None) -> dict:
             cs, pad = C.text_motion_clips(f, caps[f.stem], split[f.stem], rng, cfg["clip_len"], fmt=fmt)
             clips += cs
             padded += pad
-        summary.update(files=len(files), unannotated_skipped=skipped, padded_frames=padded,
-                       labels=len({c["label"] for c in caps.values()}))
+        summary.update(
+            files=len(files),
+            unannotated_skipped=skipped,
+            padded_frames=padded,
+            labels=len({c["label"] for c in caps.values()}),
+        )
         extra = {"layout": "proact-official seg text.json", "audio": "gaussian_noise"}
-    m = write_clips(out, clips, corpus=f"official_{kind}", motion_format=fmt.to_dict(), config=config,
-                    clip_len=cfg["clip_len"], extra=extra)
-    summary.update(clips=len(clips), splits={s: v["n_clips"] for s, v in m["splits"].items()},
-                   seconds=round(time.perf_counter() - t0, 1))
+    m = write_clips(
+        out,
+        clips,
+        corpus=f"official_{kind}",
+        motion_format=fmt.to_dict(),
+        config=config,
+        clip_len=cfg["clip_len"],
+        extra=extra,
+    )
+    summary.update(
+        clips=len(clips),
+        splits={s: v["n_clips"] for s, v in m["splits"].items()},
+        seconds=round(time.perf_counter() - t0, 1),
+    )
     (out / "prepare_summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, list)}))
     return m

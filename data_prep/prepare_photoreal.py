@@ -41,8 +41,12 @@ def main(argv: list[str] | None = None) -> dict:
     src, out = Path(cfg["src"]), Path(cfg["out"])
     conv = P.ParamToJointRotations.from_npz(cfg["joints"]) if cfg["joints"] else None
     fmt = conv.motion_format() if conv is not None else None
-    config = {"src": str(src.resolve()), "clip_len": cfg["clip_len"], "speaker": src.name,
-              "joints": str(Path(cfg["joints"]).resolve()) if cfg["joints"] else None}
+    config = {
+        "src": str(src.resolve()),
+        "clip_len": cfg["clip_len"],
+        "speaker": src.name,
+        "joints": str(Path(cfg["joints"]).resolve()) if cfg["joints"] else None,
+    }
     manifest = out / "manifest.json"
     if manifest.exists() and not cfg["force"] and json.loads(manifest.read_text()).get("config") == config:
         print(f"{out} is up to date (force=true rebuilds)")
@@ -57,15 +61,27 @@ def main(argv: list[str] | None = None) -> dict:
             # whole scene at once: the root velocity is a gradient over the scene, not per clip
             scene.pose = conv.to_expmap(scene.pose)
         clips += P.scene_clips(scene, cfg["clip_len"])
-    m = write_clips(out, clips, corpus=f"photoreal_{src.name.lower()}",
-                    motion_format=fmt.to_dict() if fmt is not None else P.PHOTOREAL_FORMAT,
-                    config=config, clip_len=cfg["clip_len"])
-    summary: dict = {"scenes": len(names), "clips": len(clips), "seconds": round(time.perf_counter() - t0, 1),
-                     "splits": {s: v["n_clips"] for s, v in m["splits"].items()},
-                     "motion_format": m["motion_format"]["name"]}
+    m = write_clips(
+        out,
+        clips,
+        corpus=f"photoreal_{src.name.lower()}",
+        motion_format=fmt.to_dict() if fmt is not None else P.PHOTOREAL_FORMAT,
+        config=config,
+        clip_len=cfg["clip_len"],
+    )
+    summary: dict = {
+        "scenes": len(names),
+        "clips": len(clips),
+        "seconds": round(time.perf_counter() - t0, 1),
+        "splits": {s: v["n_clips"] for s, v in m["splits"].items()},
+        "motion_format": m["motion_format"]["name"],
+    }
     if fmt is None:
-        why = ("no joints= given: the clips keep the 104-d body-model parameters, which have no skeleton"
-               if conv is None else f"{cfg['joints']} has no 'parents'/'offsets': rotations without a skeleton")
+        why = (
+            "no joints= given: the clips keep the 104-d body-model parameters, which have no skeleton"
+            if conv is None
+            else f"{cfg['joints']} has no 'parents'/'offsets': rotations without a skeleton"
+        )
         summary["metrics_not_measurable"] = {k: f"{why}; {v}" for k, v in P.SKELETON_METRICS.items()}
     (out / "prepare_summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary))

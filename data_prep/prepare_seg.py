@@ -56,22 +56,45 @@ def main(argv: list[str] | None = None) -> dict:
             caps = caps or S.sheet_captions(e)
             for w_i, w in enumerate(windows):
                 t = len(w)
-                clips.append(Clip(
-                    clip_id=f"{f.stem}_{w_i:02d}", split=S.assign_split(k, len(e.files)), motion=w,
-                    # SeG has no speech: both streams are noise, resampled per clip
-                    audio_agent=rng.standard_normal((t, 181)).astype(np.float32),
-                    audio_user=rng.standard_normal((t, 181)).astype(np.float32),
-                    label=e.stem, captions=[caps[c] for c in S.CAPTION_KEYS],
-                    meta={"file": f.name, "sheet_row": e.row, "index": e.index, "padded_frames": pad,
-                          "caption_source": "annotation" if f.stem in annotated else "sheet"},
-                ))
-    m = write_clips(out, clips, corpus="seg", motion_format=fmt.to_dict(), config=config, clip_len=cfg["clip_len"],
-                    extra={"audio": "gaussian_noise"})
-    summary = {"gesture_types": sum(1 for e in entries if e.files), "files": sum(len(e.files) for e in entries),
-               "clips": len(clips), "unclaimed_files": [f.name for f in unclaimed],
-               "types_without_files": [e.label for e in entries if not e.files],
-               "captions_from_annotation": n_annot, "captions_from_sheet": n_sheet, "padded_frames": padded,
-               "seconds": round(time.perf_counter() - t0, 1)}
+                clips.append(
+                    Clip(
+                        clip_id=f"{f.stem}_{w_i:02d}",
+                        split=S.assign_split(k, len(e.files)),
+                        motion=w,
+                        # SeG has no speech: both streams are noise, resampled per clip
+                        audio_agent=rng.standard_normal((t, 181)).astype(np.float32),
+                        audio_user=rng.standard_normal((t, 181)).astype(np.float32),
+                        label=e.stem,
+                        captions=[caps[c] for c in S.CAPTION_KEYS],
+                        meta={
+                            "file": f.name,
+                            "sheet_row": e.row,
+                            "index": e.index,
+                            "padded_frames": pad,
+                            "caption_source": "annotation" if f.stem in annotated else "sheet",
+                        },
+                    )
+                )
+    m = write_clips(
+        out,
+        clips,
+        corpus="seg",
+        motion_format=fmt.to_dict(),
+        config=config,
+        clip_len=cfg["clip_len"],
+        extra={"audio": "gaussian_noise"},
+    )
+    summary = {
+        "gesture_types": sum(1 for e in entries if e.files),
+        "files": sum(len(e.files) for e in entries),
+        "clips": len(clips),
+        "unclaimed_files": [f.name for f in unclaimed],
+        "types_without_files": [e.label for e in entries if not e.files],
+        "captions_from_annotation": n_annot,
+        "captions_from_sheet": n_sheet,
+        "padded_frames": padded,
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
     (out / "prepare_summary.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, list)}))
     return m

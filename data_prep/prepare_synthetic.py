@@ -32,7 +32,6 @@ from proact.errors import ConfigError  # noqa: E402
 log = logging.getLogger("prepare_synthetic")
 
 
-
 def parse_args(argv: list[str]) -> dict[str, Any]:
     cfg = parse_command(argv, "data_prep/prepare_synthetic")
     check_mode(cfg["tempogram"])
@@ -74,7 +73,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         jobs.append(("synthdyad_text", cfg["n_text_clips"], synthetic.build_synthdyad_text))
     for name, n, build in jobs:
         root = out / name
-        want = {"corpus": name, "seed": cfg["seed"], "n_clips": n, "generator_version": synthetic.GENERATOR_VERSION}
+        want = {
+            "corpus": name,
+            "seed": cfg["seed"],
+            "n_clips": n,
+            "generator_version": synthetic.GENERATOR_VERSION,
+        }
         if name == "synthdyad":  # the text corpus has noise for audio: no features to record
             want["features"] = feature_config(cfg["tempogram"])
         if not cfg["force"] and _up_to_date(root, want):
@@ -88,26 +92,42 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         manifest = build(root, seed=cfg["seed"], n_clips=n, progress=bool(cfg["progress"]))
         dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         log.info("%s: %d clips in %.1f s (%.1f s CPU)", root, len(manifest["clips"]), dt, cpu)
-        results["corpora"][name] = {"root": str(root), "skipped": False, "seconds": round(dt, 2),
-                                    "cpu_seconds": round(cpu, 2), "splits": _split_counts(manifest),
-                                    "motion_dim": manifest["motion_dim"]}
+        results["corpora"][name] = {
+            "root": str(root),
+            "skipped": False,
+            "seconds": round(dt, 2),
+            "cpu_seconds": round(cpu, 2),
+            "splits": _split_counts(manifest),
+            "motion_dim": manifest["motion_dim"],
+        }
         if name == "synthdyad":
             split = "test" if manifest["splits"]["test"]["n_clips"] else "train"
             results["corpora"][name]["beat_align"] = beat_alignment_report(root, split)
     (out / "synthdyad_results.json").write_text(json.dumps(results, indent=1))
-    lines = ["# synthdyad corpora", "", f"seed {cfg['seed']}", "",
-             "| corpus | train | val | test | generated in (wall / CPU) |", "|---|---|---|---|---|"]
+    lines = [
+        "# synthdyad corpora",
+        "",
+        f"seed {cfg['seed']}",
+        "",
+        "| corpus | train | val | test | generated in (wall / CPU) |",
+        "|---|---|---|---|---|",
+    ]
     for name, r in results["corpora"].items():
         s = r["splits"]
         when = "cached" if r["skipped"] else f"{r['seconds']:.1f} s / {r['cpu_seconds']:.1f} s"
         lines.append(f"| {name} | {s.get('train', 0)} | {s.get('val', 0)} | {s.get('test', 0)} | {when} |")
     ba = results["corpora"].get("synthdyad", {}).get("beat_align")
     if ba:
-        lines += ["", f"Ground-truth BeatAlign of agent motion vs its stressed syllables ({ba['n_clips']} clips, "
-                      "sigma 0.1 s, project metric):", "",
-                  "| averaged over | aligned | motion shifted by 0.5 s |", "|---|---|---|",
-                  f"| motion beats | {ba['motion']:.3f} | {ba['motion_shifted']:.3f} |",
-                  f"| stresses | {ba['audio']:.3f} | {ba['audio_shifted']:.3f} |"]
+        lines += [
+            "",
+            f"Ground-truth BeatAlign of agent motion vs its stressed syllables ({ba['n_clips']} clips, "
+            "sigma 0.1 s, project metric):",
+            "",
+            "| averaged over | aligned | motion shifted by 0.5 s |",
+            "|---|---|---|",
+            f"| motion beats | {ba['motion']:.3f} | {ba['motion_shifted']:.3f} |",
+            f"| stresses | {ba['audio']:.3f} | {ba['audio_shifted']:.3f} |",
+        ]
     (out / "synthdyad_summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return results

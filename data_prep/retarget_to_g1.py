@@ -85,7 +85,9 @@ def build_config(a: dict[str, Any]) -> Any:
         overrides |= {f: None for f in LEG_FRAMES}
     unknown = sorted(set(a["map"]) - set(MAP_FIELDS))
     if unknown:
-        raise ConfigError(f"unknown map field(s) {', '.join(unknown)}; the G1 frames are {', '.join(MAP_FIELDS)}")
+        raise ConfigError(
+            f"unknown map field(s) {', '.join(unknown)}; the G1 frames are {', '.join(MAP_FIELDS)}"
+        )
     for f in MAP_FIELDS:
         v = a["map"].get(f)
         if v is not None:
@@ -100,7 +102,9 @@ def build_config(a: dict[str, Any]) -> Any:
 def retarget_clip_corpus(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> RetargetRun:
     """src=<corpus>: every clip retargeted into ``out`` (the shared clip layout)."""
     cfg.source_scale = 1.0 if a["source_scale"] == "auto" else float(a["source_scale"])
-    manifest, pairs = retarget_corpus(a["src"], out, cfg, max_clips=a["max_clips"], mjcf=a["mjcf"], progress=a["progress"])
+    manifest, pairs = retarget_corpus(
+        a["src"], out, cfg, max_clips=a["max_clips"], mjcf=a["mjcf"], progress=a["progress"]
+    )
     fmt = MotionFormat.from_dict(json.loads((Path(a["src"]) / "manifest.json").read_text())["motion_format"])
     first_clip, first = pairs[0]
     rot, root = fmt.decode_rotmats(first_clip.motion.astype(np.float64))
@@ -129,23 +133,33 @@ def retarget_bvh_file(a: dict[str, Any], cfg: RetargetConfig, out: Path) -> Reta
 def write_figures(a: dict[str, Any], report: Path, src: RetargetRun, adv: list[Any]) -> list[str]:
     """Side-by-side renders, check plots and (``mujoco_render``) a MuJoCo strip; the render file names."""
     rt, first, n_render = src.rt, src.first, max(1, int(a["render_frames"]))
-    renders = [render_pair(report / "side_by_side.png", rt, src.rot, src.root, first, n_render, f"{src.corpus} clip 0")]
+    renders = [
+        render_pair(
+            report / "side_by_side.png", rt, src.rot, src.root, first, n_render, f"{src.corpus} clip 0"
+        )
+    ]
     if adv:
-        renders.append(render_pair(report / "side_by_side_adversarial.png", rt, *adv[0], n_render, "adversarial seed 0"))
+        renders.append(
+            render_pair(report / "side_by_side_adversarial.png", rt, *adv[0], n_render, "adversarial seed 0")
+        )
     plot_checks(report / "checks.png", src.results, first.frame_names)
     if adv:
         plot_checks(report / "checks_adversarial.png", [r for *_, r in adv], first.frame_names)
     if a["mujoco_render"]:
         picks = np.linspace(0, first.frames - 1, n_render).round().astype(int).tolist()
         try:
-            render_strip(first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"], robot=str(a["robot"]))
+            render_strip(
+                first.angles[picks], str(report / "mujoco_g1.png"), mjcf=a["mjcf"], robot=str(a["robot"])
+            )
             renders.append("mujoco_g1.png")
         except RobotError as exc:
             log.warning("no MuJoCo render: %s", exc)
     return renders
 
 
-def results_of(src: RetargetRun, adv: list[Any], sim: dict[str, Any] | None, stamp: dict[str, Any]) -> dict[str, Any]:
+def results_of(
+    src: RetargetRun, adv: list[Any], sim: dict[str, Any] | None, stamp: dict[str, Any]
+) -> dict[str, Any]:
     """results.json of one run, without wall_seconds and files."""
     rt, cfg = src.rt, src.rt.cfg
     limb = limb_check_of(src.results, cfg.limb_threshold_deg)
@@ -175,7 +189,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     cfg = build_config(a)
     formats = parse_formats(a["format"])
     if a["src"] and formats != ["npz"]:
-        raise ConfigError("format=csv|official_bvh is for bvh= input (a clip corpus is written in the clip layout)")
+        raise ConfigError(
+            "format=csv|official_bvh is for bvh= input (a clip corpus is written in the clip layout)"
+        )
     if "official_bvh" in formats:
         hierarchy_path(a["hierarchy"])  # before minutes of retargeting, not after
     stamp = json_safe({k: v for k, v in a.items() if k not in ("force", "progress", "report")})

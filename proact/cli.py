@@ -48,6 +48,7 @@ from proact.errors import ConfigError, ProactError
 #: exit status of a script refused on bad input (argparse's convention, and ``proact.runtime``'s)
 EXIT_BAD_INPUT = 2
 
+
 def coerce(text: str) -> Any:
     """One command-line value typed: ``"3"`` -> 3, ``"[1,2]"`` -> [1, 2], ``"x"`` -> ``"x"``."""
     low = text.lower()
@@ -114,9 +115,14 @@ def help_text(name: str) -> str:
     defaults = load_defaults(name)
     notes = _yaml_comments(name)
     text = config_path(name).read_text().splitlines()
-    header = [ln.lstrip("#").strip() for ln in text[: next((i for i, ln in enumerate(text) if not ln.startswith("#")), 0)]]
+    header = [
+        ln.lstrip("#").strip()
+        for ln in text[: next((i for i, ln in enumerate(text) if not ln.startswith("#")), 0)]
+    ]
     lines = [*header, f"options (key=value; defaults from {config_path(name)}):"]
-    width = min(40, max((len(k) + len(json.dumps(v, default=str)) + 1 for k, v in defaults.items()), default=0))
+    width = min(
+        40, max((len(k) + len(json.dumps(v, default=str)) + 1 for k, v in defaults.items()), default=0)
+    )
     for key, value in defaults.items():
         if key == "defaults":
             continue
@@ -144,10 +150,13 @@ def split_overrides(argv: Iterable[str]) -> dict[str, str]:
 
 
 def _unknown(key: str, known: Iterable[Any], where: str = "") -> ConfigError:
-    return ConfigError(f"unknown option {key!r}{where} (unknown key; known: {', '.join(sorted(map(str, known)))})")
+    return ConfigError(
+        f"unknown option {key!r}{where} (unknown key; known: {', '.join(sorted(map(str, known)))})"
+    )
 
 
 # ---- the schema of a command: its YAML defaults' own types, enforced by OmegaConf nodes ------
+
 
 class _Number(FloatNode):
     """A number setting: an int or a float, kept as given (record-study's integer ``seconds``
@@ -188,8 +197,9 @@ def _node(default: Any, words: Iterable[str] = ()) -> Any:
     return default if isinstance(default, list) else AnyNode(default)
 
 
-def schema(defaults: Mapping[str, Any], words: Mapping[str, Iterable[str]] | None = None,
-           closed: bool = True) -> DictConfig:
+def schema(
+    defaults: Mapping[str, Any], words: Mapping[str, Iterable[str]] | None = None, closed: bool = True
+) -> DictConfig:
     """A command's typed config: a copy of ``defaults`` that refuses a value of the wrong type
     (:func:`_node`; ``words``: see :func:`_words`) and, ``closed``, an unknown key (OmegaConf's
     struct flag)."""
@@ -201,7 +211,9 @@ def _wrong_type(key: str, default: Any, value: Any, words: Iterable[str] | None 
     if isinstance(default, bool):
         return ConfigError(f"{key} is a switch: give true or false, got {value!r}")
     kind = "the integer " if isinstance(default, int) else "the float " if isinstance(default, float) else ""
-    what = ("a number" if kind else f"a {type(default).__name__}") + "".join(f" or {w!r}" for w in sorted(words or ()))
+    what = ("a number" if kind else f"a {type(default).__name__}") + "".join(
+        f" or {w!r}" for w in sorted(words or ())
+    )
     return ConfigError(f"{key} must be {what} (its default is {kind}{default!r}), got {value!r}")
 
 
@@ -231,8 +243,11 @@ def override(cfg: DictConfig, key: str, value: Any) -> None:
         raise _wrong_type(key, parent[name], value, words) from None  # the assignment left the default
 
 
-def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = None,
-                    words: Mapping[str, set[str]] | None = None) -> dict[str, Any]:
+def parse_overrides(
+    argv: Iterable[str],
+    defaults: Mapping[str, Any] | None = None,
+    words: Mapping[str, set[str]] | None = None,
+) -> dict[str, Any]:
     """``["out=data", "seed=1", "llm.model=m"]`` -> ``{"out": "data", "seed": 1, "llm": {"model": "m"}}``
     over a copy of ``defaults``, typed by :func:`schema` (a typo cannot be ignored; ``words``: see
     :func:`_words`). Without ``defaults`` every key is taken as typed."""
@@ -246,8 +261,9 @@ def parse_overrides(argv: Iterable[str], defaults: Mapping[str, Any] | None = No
     return typed(defaults, {key: coerce(text) for key, text in split_overrides(argv).items()}, words)
 
 
-def typed(defaults: Mapping[str, Any], values: Mapping[str, Any],
-          words: Mapping[str, Iterable[str]] | None = None) -> dict[str, Any]:
+def typed(
+    defaults: Mapping[str, Any], values: Mapping[str, Any], words: Mapping[str, Iterable[str]] | None = None
+) -> dict[str, Any]:
     """``values`` (typed Python, e.g. from :func:`coerce`; ``group.key`` for a group's key) over
     a copy of ``defaults``, each checked by :func:`override` against :func:`schema`."""
     cfg = schema(defaults, words)
@@ -265,8 +281,10 @@ def _load_yaml(name: str) -> tuple[Path, DictConfig, list[str]]:
     """``configs/<name>.yaml`` read by OmegaConf, its ``defaults:`` list taken off (sibling names)."""
     path = config_path(name)
     if not path.is_file():
-        raise ConfigError(f"{path}: defaults file not found (is PROACT_CONFIG_DIR={constants.CONFIG_DIR} "
-                          "the repository's configs/?)")
+        raise ConfigError(
+            f"{path}: defaults file not found (is PROACT_CONFIG_DIR={constants.CONFIG_DIR} "
+            "the repository's configs/?)"
+        )
     try:
         doc = OmegaConf.load(path)
     except yaml.YAMLError as exc:
@@ -349,8 +367,9 @@ def dispatch(commands: Mapping[str, Callable[[list[str]], int]], argv: list[str]
         return EXIT_BAD_INPUT
 
 
-def run_cli(main: Callable[[list[str]], Any], argv: list[str] | None = None, *,
-            configure_logging: bool = True) -> NoReturn:
+def run_cli(
+    main: Callable[[list[str]], Any], argv: list[str] | None = None, *, configure_logging: bool = True
+) -> NoReturn:
     """Run a script's ``main(argv)`` and exit: 0 on success, 2 with one ``error:`` line on stderr
     when it raises a :class:`~proact.errors.ProactError` (bad input, a missing extra).
 

@@ -54,17 +54,51 @@ def _train_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
     # 160 text clips: every one of the 16 gestures gets a val and a test instance
     n_clips = ["n_clips=24", "n_text_clips=160"] if quick else []
     return [
-        Step("prepare synthdyad", _py("data_prep/prepare_synthetic.py", f"out={data}", f"seed={cfg['seed']}", *n_clips),
-             data, "synthdyad_summary.md"),
-        Step("render clips", _py("-m", "proact.demo", "render", f"data={data}", f"out={out / 'clips'}"), out / "clips"),
-        Step("train backbone", _py("-m", "proact.train", f"paths.data_dir={data}", f"hydra.run.dir={bb}", *tr),
-             bb, "summary.md"),
-        Step("train ControlNet", _py("-m", "proact.train", "stage=controlnet", f"backbone_ckpt={bb / 'model.pt'}",
-                                     f"paths.data_dir={data}", f"hydra.run.dir={cn}", *tr), cn, "summary.md"),
-        Step("train FGD autoencoder", _py("-m", "proact.train", "stage=fgd_ae", f"paths.data_dir={data}",
-                                          f"hydra.run.dir={ae}", *tr), ae, "summary.md"),
-        Step("train retrieval model", _py("-m", "proact.train", "stage=retrieval", f"paths.data_dir={data}",
-                                          f"hydra.run.dir={rt}", *tr), rt, "summary.md"),
+        Step(
+            "prepare synthdyad",
+            _py("data_prep/prepare_synthetic.py", f"out={data}", f"seed={cfg['seed']}", *n_clips),
+            data,
+            "synthdyad_summary.md",
+        ),
+        Step(
+            "render clips",
+            _py("-m", "proact.demo", "render", f"data={data}", f"out={out / 'clips'}"),
+            out / "clips",
+        ),
+        Step(
+            "train backbone",
+            _py("-m", "proact.train", f"paths.data_dir={data}", f"hydra.run.dir={bb}", *tr),
+            bb,
+            "summary.md",
+        ),
+        Step(
+            "train ControlNet",
+            _py(
+                "-m",
+                "proact.train",
+                "stage=controlnet",
+                f"backbone_ckpt={bb / 'model.pt'}",
+                f"paths.data_dir={data}",
+                f"hydra.run.dir={cn}",
+                *tr,
+            ),
+            cn,
+            "summary.md",
+        ),
+        Step(
+            "train FGD autoencoder",
+            _py("-m", "proact.train", "stage=fgd_ae", f"paths.data_dir={data}", f"hydra.run.dir={ae}", *tr),
+            ae,
+            "summary.md",
+        ),
+        Step(
+            "train retrieval model",
+            _py(
+                "-m", "proact.train", "stage=retrieval", f"paths.data_dir={data}", f"hydra.run.dir={rt}", *tr
+            ),
+            rt,
+            "summary.md",
+        ),
     ]
 
 
@@ -72,25 +106,74 @@ def _measure_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
     """Evaluate motion, the speed suites, the ProActBench baselines and the deployment check."""
     bb, cn, ae, rt = _runs(out)
     return [
-        Step("evaluate motion", _py("-m", "proact.eval", "motion", f"ckpt={bb / 'model.pt'}",
-                                    f"controlnet={cn / 'model.pt'}", f"fgd_ae={ae / 'model.pt'}",
-                                    f"retrieval={rt / 'model.pt'}", f"data={data / 'synthdyad'}",
-                                    f"text_data={data / 'synthdyad_text'}", f"out={out / 'eval_motion'}",
-                                    # 2 test instances of each of the 16 gestures (the split holds 4);
-                                    # the guided ControlNet row beside the unguided one
-                                    "guidance=3", "guidance_until=0.3",
-                                    *(["seeds=1", "max_clips=4"] if quick else ["max_text_clips=32"])),
-             out / "eval_motion"),
-        Step("speed: features", _py("-m", "proact.eval", "speed", "suite=features", f"out_dir={out / 'speed_features'}",
-                                    *(["duration_s=5", "repeats=1", "warmup=0"] if quick else [])), out / "speed_features"),
-        Step("speed: generator", _py("-m", "proact.eval", "speed", "suite=generator", f"out_dir={out / 'speed_generator'}",
-                                     *(["repeats=1", "warmup=0", "steps=4", "ddim_steps=8"] if quick else [])), out / "speed_generator"),
-        Step("ProActBench baselines", _py("-m", "proact.bench", "proactbench", f"out={out / 'bench'}",
-                                          *(["repeats=1"] if quick else [])), out / "bench"),
-        Step("deployment check", _py("-m", "proact.runtime", "check", f"session=synth:{cfg['check_seconds']}",
-                                     f"ckpt={bb / 'model.pt'}", f"controlnet={cn / 'model.pt'}", "cognitive=heuristic",
-                                     f"out={out / 'check'}", *(["steps=4"] if quick else [])), out / "check",
-             ok_codes=(0, 1)),
+        Step(
+            "evaluate motion",
+            _py(
+                "-m",
+                "proact.eval",
+                "motion",
+                f"ckpt={bb / 'model.pt'}",
+                f"controlnet={cn / 'model.pt'}",
+                f"fgd_ae={ae / 'model.pt'}",
+                f"retrieval={rt / 'model.pt'}",
+                f"data={data / 'synthdyad'}",
+                f"text_data={data / 'synthdyad_text'}",
+                f"out={out / 'eval_motion'}",
+                # 2 test instances of each of the 16 gestures (the split holds 4);
+                # the guided ControlNet row beside the unguided one
+                "guidance=3",
+                "guidance_until=0.3",
+                *(["seeds=1", "max_clips=4"] if quick else ["max_text_clips=32"]),
+            ),
+            out / "eval_motion",
+        ),
+        Step(
+            "speed: features",
+            _py(
+                "-m",
+                "proact.eval",
+                "speed",
+                "suite=features",
+                f"out_dir={out / 'speed_features'}",
+                *(["duration_s=5", "repeats=1", "warmup=0"] if quick else []),
+            ),
+            out / "speed_features",
+        ),
+        Step(
+            "speed: generator",
+            _py(
+                "-m",
+                "proact.eval",
+                "speed",
+                "suite=generator",
+                f"out_dir={out / 'speed_generator'}",
+                *(["repeats=1", "warmup=0", "steps=4", "ddim_steps=8"] if quick else []),
+            ),
+            out / "speed_generator",
+        ),
+        Step(
+            "ProActBench baselines",
+            _py(
+                "-m", "proact.bench", "proactbench", f"out={out / 'bench'}", *(["repeats=1"] if quick else [])
+            ),
+            out / "bench",
+        ),
+        Step(
+            "deployment check",
+            _py(
+                "-m",
+                "proact.runtime",
+                "check",
+                f"session=synth:{cfg['check_seconds']}",
+                f"ckpt={bb / 'model.pt'}",
+                f"controlnet={cn / 'model.pt'}",
+                "cognitive=heuristic",
+                f"out={out / 'check'}",
+                *(["steps=4"] if quick else []),
+            ),
+            out / "check",
+            ok_codes=(0, 1),
+        ),
     ]
 
 
@@ -116,20 +199,36 @@ def run(cfg: dict) -> dict:
         t0 = time.perf_counter()
         rc = subprocess.call(st.argv, env=env)
         dt = time.perf_counter() - t0
-        results.append({"step": st.name, "command": shlex.join(["python", *st.argv[1:]]), "rc": rc,
-                        "ran": rc in st.ok_codes,
-                        "seconds": round(dt, 1), "out": str(st.out) if st.out else None,
-                        "summary": str(st.out / st.summary) if st.out and (st.out / st.summary).exists() else None})
-        print(f"=== {st.name}: {'ok' if rc == 0 else 'ran, verdict FAIL' if rc in st.ok_codes else f'FAILED (exit {rc})'}"
-              f" in {dt:.0f} s", flush=True)
+        results.append(
+            {
+                "step": st.name,
+                "command": shlex.join(["python", *st.argv[1:]]),
+                "rc": rc,
+                "ran": rc in st.ok_codes,
+                "seconds": round(dt, 1),
+                "out": str(st.out) if st.out else None,
+                "summary": str(st.out / st.summary) if st.out and (st.out / st.summary).exists() else None,
+            }
+        )
+        print(
+            f"=== {st.name}: {'ok' if rc == 0 else 'ran, verdict FAIL' if rc in st.ok_codes else f'FAILED (exit {rc})'}"
+            f" in {dt:.0f} s",
+            flush=True,
+        )
         if rc not in st.ok_codes:
             break
     total = time.perf_counter() - t_all
-    res = {"passed": all(r["ran"] for r in results) and len(results) == len(steps), "seconds": round(total, 1),
-           "steps": results, "quick": bool(cfg["quick"])}
+    res = {
+        "passed": all(r["ran"] for r in results) and len(results) == len(steps),
+        "seconds": round(total, 1),
+        "steps": results,
+        "quick": bool(cfg["quick"]),
+    }
     (out / "results.json").write_text(json.dumps(res, indent=1))
     (out / "REPORT.md").write_text(report(res, out))
-    print(f"\nDemo {'finished' if res['passed'] else 'FAILED'} in {total / 60:.1f} min. Report: {out / 'REPORT.md'}")
+    print(
+        f"\nDemo {'finished' if res['passed'] else 'FAILED'} in {total / 60:.1f} min. Report: {out / 'REPORT.md'}"
+    )
     check = out / "check" / "REPORT.md"
     if check.exists():
         print(f"Deployment check report: {check}")
@@ -137,20 +236,31 @@ def run(cfg: dict) -> dict:
 
 
 def report(res: dict, out: Path) -> str:
-    lines = ["# proact demo", "", f"{'All steps passed' if res['passed'] else '**A step failed**'} "
-             f"in {res['seconds'] / 60:.1f} min{' (quick mode)' if res['quick'] else ''}.", "",
-             "| step | time (s) | result | report |", "| --- | ---: | --- | --- |"]
+    lines = [
+        "# proact demo",
+        "",
+        f"{'All steps passed' if res['passed'] else '**A step failed**'} "
+        f"in {res['seconds'] / 60:.1f} min{' (quick mode)' if res['quick'] else ''}.",
+        "",
+        "| step | time (s) | result | report |",
+        "| --- | ---: | --- | --- |",
+    ]
     for r in res["steps"]:
         rel = os.path.relpath(r["summary"], out) if r["summary"] else ""
         verdict = "ok" if r["rc"] == 0 else "ran: verdict FAIL" if r["ran"] else "FAILED"
-        lines.append(f"| {r['step']} | {r['seconds']:.0f} | {verdict} | "
-                     f"{f'[{rel}]({rel})' if rel else ''} |")
+        lines.append(f"| {r['step']} | {r['seconds']:.0f} | {verdict} | {f'[{rel}]({rel})' if rel else ''} |")
     lines += ["", "Commands, in order:", "", "```"] + [r["command"] for r in res["steps"]] + ["```", ""]
     for r in res["steps"]:
         if r["summary"] and r["summary"].endswith(".md"):
             body = Path(r["summary"]).read_text()
-            lines += [f"## {r['step']}", "", body.replace("](", f"]({os.path.relpath(Path(r['summary']).parent, out)}/")
-                      if "](" in body else body, ""]
+            lines += [
+                f"## {r['step']}",
+                "",
+                body.replace("](", f"]({os.path.relpath(Path(r['summary']).parent, out)}/")
+                if "](" in body
+                else body,
+                "",
+            ]
     return "\n".join(lines)
 
 
@@ -169,9 +279,16 @@ def render_clips(data: str | Path, out: str | Path) -> Path:
             cid, title = item["clip_id"], item["caption"] or item["clip_id"]
             wav = data / corpus / "export" / f"{cid}.wav"
             audio, sr = load_wav(wav) if wav.exists() else (None, None)
-            video = render_motion(item["motion"], fmt, out / f"{cid}.mp4", audio=audio, sr=sr, title=title[:60])
+            video = render_motion(
+                item["motion"], fmt, out / f"{cid}.mp4", audio=audio, sr=sr, title=title[:60]
+            )
             strip = render_motion(item["motion"], fmt, out / f"{cid}.png", strip=True, title=title[:60])
-            lines += [f"- `{cid}` ({corpus}): {title} -- [{video.name}]({video.name})", "", f"![{cid}]({strip.name})", ""]
+            lines += [
+                f"- `{cid}` ({corpus}): {title} -- [{video.name}]({video.name})",
+                "",
+                f"![{cid}]({strip.name})",
+                "",
+            ]
     (out / "REPORT.md").write_text("\n".join(lines))
     return out
 

@@ -35,9 +35,13 @@ def _official_stream_net(m: Any, ckpt: str | Path) -> Any:
         return m.net
     state = (m.config.get("official") or {}).get("stream_state")
     if state is None:
-        raise CheckpointError(f"{ckpt}: imported without a stream_state (config.official.stream_state); "
-                              "re-import it with python data_prep/import_official_model.py")
-    net = build_official_net(dict((m.config.get("net") or {}).get("config") or {}), flow=True, state=int(state))
+        raise CheckpointError(
+            f"{ckpt}: imported without a stream_state (config.official.stream_state); "
+            "re-import it with python data_prep/import_official_model.py"
+        )
+    net = build_official_net(
+        dict((m.config.get("net") or {}).get("config") or {}), flow=True, state=int(state)
+    )
     net.load_state_dict(m.net.state_dict(), strict=True)
     return net.to(next(m.net.parameters()).device).eval()
 
@@ -58,11 +62,15 @@ def _official_text_encoder(m: Any, ckpt: str | Path, given: Any = None) -> Any:
     want = int(m.net.cfg.text_dim)
     rec = dict(m.config.get("text_encoder") or {})
     if given is None and not rec:
-        raise CheckpointError(f"{ckpt}: imported without a text encoder record (config.text_encoder); re-import "
-                              "it with python data_prep/import_official_model.py")
+        raise CheckpointError(
+            f"{ckpt}: imported without a text encoder record (config.text_encoder); re-import "
+            "it with python data_prep/import_official_model.py"
+        )
     name = f"{rec.get('name')} ({rec.get('path') or 'bundled'})" if given is None else type(given).__name__
-    hint = (f"{ckpt}: the released ControlNet reads {want}-d caption tokens and carries no projection from "
-            "another embedding size (proact's offline MiniLM gives 384-d ones)")
+    hint = (
+        f"{ckpt}: the released ControlNet reads {want}-d caption tokens and carries no projection from "
+        "another embedding size (proact's offline MiniLM gives 384-d ones)"
+    )
     if given is None and rec.get("dim") is not None and int(rec["dim"]) != want:
         raise CheckpointError(f"{hint}; its recorded text encoder {name} gives {rec['dim']}-d tokens")
     if given is None:
@@ -71,17 +79,29 @@ def _official_text_encoder(m: Any, ckpt: str | Path, given: Any = None) -> Any:
         try:
             given = build_release_text_encoder(rec)
         except ConfigError as exc:
-            raise CheckpointError(f"{hint}; its text encoder {name} cannot be loaded here ({exc}); re-import "
-                                  "with text_encoder.path=<a local copy of the model>") from None
+            raise CheckpointError(
+                f"{hint}; its text encoder {name} cannot be loaded here ({exc}); re-import "
+                "with text_encoder.path=<a local copy of the model>"
+            ) from None
     if int(given.dim) != want:
         raise CheckpointError(f"{hint}; the text encoder {name} gives {given.dim}-d tokens")
     return given
 
 
-def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0, device: str = "cpu",
-                   dtype: Any = None, budget_s: float | None = None, window: int = DEFAULT_WINDOW, overlap: int = DEFAULT_OVERLAP,
-                   text_encoder: Any = None, expect_motion_format: dict | None = None,
-                   **kwargs: Any):
+def load_generator(
+    ckpt: str | Path,
+    *,
+    steps: int | None = None,
+    seed: int = 0,
+    device: str = "cpu",
+    dtype: Any = None,
+    budget_s: float | None = None,
+    window: int = DEFAULT_WINDOW,
+    overlap: int = DEFAULT_OVERLAP,
+    text_encoder: Any = None,
+    expect_motion_format: dict | None = None,
+    **kwargs: Any,
+):
     """A StreamingGenerator for any generator checkpoint (backbone, controlnet, joint, diffusion).
 
     ``steps`` defaults to 50 Euler steps (flow) or 200 DDIM steps (diffusion).
@@ -91,8 +111,12 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
 
     from proact.motion.streaming import StreamingGenerator
 
-    m = load_model(ckpt, expect_stage=("backbone", "controlnet", "joint", "diffusion"),
-                   expect_motion_format=expect_motion_format, map_location=device)
+    m = load_model(
+        ckpt,
+        expect_stage=("backbone", "controlnet", "joint", "diffusion"),
+        expect_motion_format=expect_motion_format,
+        map_location=device,
+    )
     stage = m.config.get("stage")
     if m.config.get("architecture") == "official":
         m.net = _official_stream_net(m, ckpt)
@@ -108,20 +132,33 @@ def load_generator(ckpt: str | Path, *, steps: int | None = None, seed: int = 0,
     diffusion = None
     if sampler == "ddim":
         d = m.config.get("diffusion") or {}
-        diffusion = {"num_timesteps": int(d.get("num_timesteps", 1000)), "schedule": d.get("schedule", "cosine"),
-                     "prediction": d.get("prediction", "epsilon"),  # a v-prediction model sampled as eps is noise
-                     # DDIM's x0 estimate explodes at high noise levels without the usual
-                     # clipping; +-5 std in normalised units keeps every real pose
-                     "clip_x0": float(d.get("clip_x0", 5.0))}
+        diffusion = {
+            "num_timesteps": int(d.get("num_timesteps", 1000)),
+            "schedule": d.get("schedule", "cosine"),
+            "prediction": d.get("prediction", "epsilon"),  # a v-prediction model sampled as eps is noise
+            # DDIM's x0 estimate explodes at high noise levels without the usual
+            # clipping; +-5 std in normalised units keeps every real pose
+            "clip_x0": float(d.get("clip_x0", 5.0)),
+        }
     try:
         fmt = get_motion_format(m.motion_format, ckpt) if m.motion_format else None
     except Exception as exc:
         raise CheckpointError(f"{ckpt}: unreadable motion format ({exc})") from None
     gen = StreamingGenerator(
-        m.net, fmt, m.stats or None, window=window, overlap=overlap,
-        steps=steps or (DEFAULT_DDIM_STEPS if sampler == "ddim" else DEFAULT_FLOW_STEPS), sampler=sampler, diffusion=diffusion,
-        text_encoder=text_encoder, seed=seed, device=device, dtype=dtype or torch.float32,
-        budget_s=budget_s, **kwargs,
+        m.net,
+        fmt,
+        m.stats or None,
+        window=window,
+        overlap=overlap,
+        steps=steps or (DEFAULT_DDIM_STEPS if sampler == "ddim" else DEFAULT_FLOW_STEPS),
+        sampler=sampler,
+        diffusion=diffusion,
+        text_encoder=text_encoder,
+        seed=seed,
+        device=device,
+        dtype=dtype or torch.float32,
+        budget_s=budget_s,
+        **kwargs,
     )
     gen.stage = stage  # type: ignore[attr-defined]
     gen.checkpoint = str(ckpt)

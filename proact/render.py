@@ -52,9 +52,17 @@ def joint_side(name: str) -> str:
     and for the ``Left``/``left_``/``L_``/``l_`` and ``LHipJoint``-style conventions."""
     n = name.rsplit(":", 1)[-1]
     low = n.lower()
-    if low.startswith("left") or n.startswith(("L_", "l_", "L.", "l.")) or (len(n) > 1 and n[0] == "L" and n[1].isupper()):
+    if (
+        low.startswith("left")
+        or n.startswith(("L_", "l_", "L.", "l."))
+        or (len(n) > 1 and n[0] == "L" and n[1].isupper())
+    ):
         return "left"
-    if low.startswith("right") or n.startswith(("R_", "r_", "R.", "r.")) or (len(n) > 1 and n[0] == "R" and n[1].isupper()):
+    if (
+        low.startswith("right")
+        or n.startswith(("R_", "r_", "R.", "r."))
+        or (len(n) > 1 and n[0] == "R" and n[1].isupper())
+    ):
         return "right"
     return "mid"
 
@@ -103,8 +111,13 @@ def render_side_by_side(
                 colors = _bone_colors(parents, names)
                 for j, p in enumerate(parents):
                     if p >= 0:
-                        ax.plot([u[p] + dx, u[j] + dx], [c[p, 2], c[j, 2]], color=colors[j], lw=1.6,
-                                solid_capstyle="round")
+                        ax.plot(
+                            [u[p] + dx, u[j] + dx],
+                            [c[p, 2], c[j, 2]],
+                            color=colors[j],
+                            lw=1.6,
+                            solid_capstyle="round",
+                        )
             ax.set_xlim(-1.0, 1.0)
             ax.set_ylim(-0.05, max(r_height, 1.0) * 1.08)
             ax.set_aspect("equal")
@@ -124,8 +137,16 @@ class _Canvas:
     """Per-frame rasteriser for videos: PIL line drawing, ~100x cheaper per frame than a
     matplotlib redraw, so a 5 s clip renders in well under a second."""
 
-    def __init__(self, pos: np.ndarray, parents: Sequence[int], names: Sequence[str] | None,
-                 views: Sequence[str], size: tuple[float, float], dpi: int, title: str | None) -> None:
+    def __init__(
+        self,
+        pos: np.ndarray,
+        parents: Sequence[int],
+        names: Sequence[str] | None,
+        views: Sequence[str],
+        size: tuple[float, float],
+        dpi: int,
+        title: str | None,
+    ) -> None:
         require("PIL", "skeleton rendering")
         for v in views:
             if v not in _VIEWS:
@@ -135,7 +156,7 @@ class _Canvas:
         self.w, self.h = w - w % 2, h - h % 2  # even sizes: H.264 with yuv420p needs them
         self.top = 14 if title else 2
         self.panel = min(self.w // len(views), self.h - self.top - 12)
-        self.colors = [tuple(int(c[i:i + 2], 16) for i in (1, 3, 5)) for c in _bone_colors(parents, names)]
+        self.colors = [tuple(int(c[i : i + 2], 16) for i in (1, 3, 5)) for c in _bone_colors(parents, names)]
         lo, hi = pos.reshape(-1, 3).min(0), pos.reshape(-1, 3).max(0)
         self.centre = (lo + hi) / 2
         self.half = max(float((hi - lo).max()) / 2, 0.1) * 1.08
@@ -162,7 +183,9 @@ class _Canvas:
             if iy == 1:
                 fy = self._xy(np.array([0.0, self.floor, 0.0]), k, 0, 1)[1]
                 x0 = k * (self.w // len(self.views))
-                d.line([(x0 + 4, fy), (x0 + self.w // len(self.views) - 4, fy)], fill=(190, 190, 190), width=1)
+                d.line(
+                    [(x0 + 4, fy), (x0 + self.w // len(self.views) - 4, fy)], fill=(190, 190, 190), width=1
+                )
             uv = self._xy(frame, k, ix, iy)
             for j, p in enumerate(self.parents):
                 if p >= 0:
@@ -178,8 +201,16 @@ def _ffmpeg() -> str:
 
 def _write_silent_mp4(iio: Any, path: Path, frames: list[np.ndarray], rate: float) -> Path:
     """``frames`` as an H.264 MP4 without sound at ``rate`` frames per second."""
-    writer = iio.v2.get_writer(path, format="FFMPEG", fps=rate, codec="libx264", quality=6,
-                               macro_block_size=1, ffmpeg_log_level="error", pixelformat="yuv420p")
+    writer = iio.v2.get_writer(
+        path,
+        format="FFMPEG",
+        fps=rate,
+        codec="libx264",
+        quality=6,
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+        pixelformat="yuv420p",
+    )
     try:
         for f in frames:
             writer.append_data(f)
@@ -232,8 +263,24 @@ def render_skeleton(
             raise ValueError("audio needs its sample rate sr")
 
         wav = write_wav(Path(tmp) / "audio.wav", np.asarray(audio, dtype=np.float64), int(sr))
-        cmd = [_ffmpeg(), "-y", "-loglevel", "error", "-i", str(silent), "-i", str(wav), "-c:v", "copy",
-               "-c:a", "aac", "-b:a", "96k", "-shortest", str(out)]
+        cmd = [
+            _ffmpeg(),
+            "-y",
+            "-loglevel",
+            "error",
+            "-i",
+            str(silent),
+            "-i",
+            str(wav),
+            "-c:v",
+            "copy",
+            "-c:a",
+            "aac",
+            "-b:a",
+            "96k",
+            "-shortest",
+            str(out),
+        ]
         res = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if res.returncode != 0:
             raise DataError(out, f"ffmpeg could not mux the audio: {res.stderr.strip()[-300:]}")
@@ -261,7 +308,11 @@ def render_strip(
     from matplotlib.figure import Figure
 
     pos = _check_positions(positions, parents)
-    idx = list(frames) if frames is not None else np.linspace(0, len(pos) - 1, max(1, k)).round().astype(int).tolist()
+    idx = (
+        list(frames)
+        if frames is not None
+        else np.linspace(0, len(pos) - 1, max(1, k)).round().astype(int).tolist()
+    )
     if any(i < 0 or i >= len(pos) for i in idx):
         raise ValueError(f"frames must lie in [0, {len(pos)})")
     ix, iy = _VIEWS[view]
@@ -276,8 +327,13 @@ def render_strip(
         ax = fig.add_subplot(1, len(idx), n + 1)
         for j, p in enumerate(parents):
             if p >= 0:
-                ax.plot([pos[i, p, ix], pos[i, j, ix]], [pos[i, p, iy], pos[i, j, iy]], color=colors[j], lw=2.0,
-                        solid_capstyle="round")
+                ax.plot(
+                    [pos[i, p, ix], pos[i, j, ix]],
+                    [pos[i, p, iy], pos[i, j, iy]],
+                    color=colors[j],
+                    lw=2.0,
+                    solid_capstyle="round",
+                )
         ax.set_xlim(centre[ix] - half, centre[ix] + half)
         ax.set_ylim(centre[iy] - half, centre[iy] + half)
         ax.set_aspect("equal")

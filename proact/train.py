@@ -45,6 +45,7 @@ from proact.training.validation import validation_loss
 
 log = logging.getLogger("proact.train")
 
+
 def _loss_history(callbacks: list) -> tuple[list[dict[str, float]], Path | None]:
     """The rows of the run's ``LossHistory`` callback file and its path (none: ``[], None``)."""
     from proact.training.callbacks import LossHistory  # imports lightning
@@ -78,8 +79,11 @@ def _model_features(info: dict, tempogram: str | None) -> dict | None:
     if features is None and tempogram and (info.get("manifest") or {}).get("audio") == "gaussian_noise":
         features = feature_config(tempogram)
     if features is None:  # a corpus built before manifests recorded features: say so, claim nothing
-        log.warning("%s records no feature configuration: model.pt will not record one either (the runtime "
-                    "then only warns); rebuild the corpus to record it", info.get("root"))
+        log.warning(
+            "%s records no feature configuration: model.pt will not record one either (the runtime "
+            "then only warns); rebuild the corpus to record it",
+            info.get("root"),
+        )
     return features
 
 
@@ -123,8 +127,12 @@ def train(cfg: Any) -> dict:
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
 
     tempogram = cfg.get("tempogram")
-    info = ensure_corpora(OmegaConf.to_container(cfg.data, resolve=True), cfg.prepare_missing_data, int(cfg.data_seed),
-                          tempogram=tempogram)
+    info = ensure_corpora(
+        OmegaConf.to_container(cfg.data, resolve=True),
+        cfg.prepare_missing_data,
+        int(cfg.data_seed),
+        tempogram=tempogram,
+    )
     apply_shrink(cfg)
     cfg = resolve_config(cfg)  # the data's dims and a ControlNet's base read in here, once
     # DDP: the other ranks re-run this script into the same folder. rank_zero_only.rank is
@@ -146,14 +154,29 @@ def train(cfg: Any) -> dict:
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     ckpt_path = resolve_ckpt_path(cfg.ckpt_path, cfg.auto_resume, out_dir)
     n_total, n_train = param_counts(module)
-    log.info("stage=%s preset=%s params=%.2fM (trainable %.2fM) out=%s", cfg.stage,
-             module.export_config["preset"], n_total / 1e6, n_train / 1e6, out_dir)
+    log.info(
+        "stage=%s preset=%s params=%.2fM (trainable %.2fM) out=%s",
+        cfg.stage,
+        module.export_config["preset"],
+        n_total / 1e6,
+        n_train / 1e6,
+        out_dir,
+    )
 
     val, fit_seconds = _fit(cfg, trainer, module, datamodule, ckpt_path)
 
     files, history = _write_outputs(cfg, out_dir, trainer, module, info["motion_format"], callbacks)
-    results = run_results(cfg, trainer, module, corpus=info.get("corpus"), fit_seconds=fit_seconds,
-                          resumed_from=ckpt_path, history=history, val=val, files=files)
+    results = run_results(
+        cfg,
+        trainer,
+        module,
+        corpus=info.get("corpus"),
+        fit_seconds=fit_seconds,
+        resumed_from=ckpt_path,
+        history=history,
+        val=val,
+        files=files,
+    )
     if trainer.is_global_zero:
         write_reports(out_dir, results, history)
     return results

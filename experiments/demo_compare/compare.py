@@ -35,10 +35,13 @@ FILES = {
     "train ControlNet": "train_controlnet/results.json",
 }
 # what a second run on the same machine cannot reproduce: time, load, paths, hosts
-TIMING = re.compile(r"(^|[._])(wall|cpu|seconds|time|times|elapsed|ms|_s|latency|rtf|real_time|load|machine|busy|"
-                    r"gen_ms|gen_start|gen_end|gen_s|budget|duration|started|finished|date|host|python|platform|path|dir|"
-                    r"checkpoint|sha)"
-                    r"|_ms($|[._])|_s($|[._])|timing|speed", re.I)
+TIMING = re.compile(
+    r"(^|[._])(wall|cpu|seconds|time|times|elapsed|ms|_s|latency|rtf|real_time|load|machine|busy|"
+    r"gen_ms|gen_start|gen_end|gen_s|budget|duration|started|finished|date|host|python|platform|path|dir|"
+    r"checkpoint|sha)"
+    r"|_ms($|[._])|_s($|[._])|timing|speed",
+    re.I,
+)
 
 
 def leaves(node: Any, prefix: str = "") -> dict[str, Any]:
@@ -67,37 +70,62 @@ def compare_file(before: Path, after: Path) -> dict[str, Any]:
     a, b = leaves(json.loads(before.read_text())), leaves(json.loads(after.read_text()))
     keys = sorted(set(a) | set(b))
     timing = [k for k in keys if TIMING.search(k)]
-    figures = [k for k in keys if k not in set(timing) and isinstance(a.get(k, b.get(k)), (int, float))
-               and not isinstance(a.get(k, b.get(k)), bool)]
+    figures = [
+        k
+        for k in keys
+        if k not in set(timing)
+        and isinstance(a.get(k, b.get(k)), (int, float))
+        and not isinstance(a.get(k, b.get(k)), bool)
+    ]
     differ = {k: [a.get(k), b.get(k)] for k in figures if not _same(a.get(k), b.get(k))}
-    return {"compared": len(figures), "identical": len(figures) - len(differ), "differ": differ,
-            "timing_not_compared": len(timing), "only_before": sorted(set(a) - set(b)),
-            "only_after": sorted(set(b) - set(a))}
+    return {
+        "compared": len(figures),
+        "identical": len(figures) - len(differ),
+        "differ": differ,
+        "timing_not_compared": len(timing),
+        "only_before": sorted(set(a) - set(b)),
+        "only_after": sorted(set(b) - set(a)),
+    }
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    cfg = parse_overrides(sys.argv[1:] if argv is None else argv,
-                          {"before": None, "after": None, "out": "experiments/demo_compare/latest"})
+    cfg = parse_overrides(
+        sys.argv[1:] if argv is None else argv,
+        {"before": None, "after": None, "out": "experiments/demo_compare/latest"},
+    )
     if not cfg["before"] or not cfg["after"]:
         raise ConfigError("need before=<demo output folder> and after=<demo output folder>")
-    res = {name: compare_file(Path(cfg["before"]) / rel, Path(cfg["after"]) / rel) for name, rel in FILES.items()}
+    res = {
+        name: compare_file(Path(cfg["before"]) / rel, Path(cfg["after"]) / rel) for name, rel in FILES.items()
+    }
     if not any(r["compared"] for r in res.values()):
-        raise ConfigError(f"nothing to compare: no results file found under {cfg['before']} and {cfg['after']}")
+        raise ConfigError(
+            f"nothing to compare: no results file found under {cfg['before']} and {cfg['after']}"
+        )
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(res, indent=1) + "\n")
-    lines = ["# make demo: before vs after", "", f"before `{cfg['before']}`, after `{cfg['after']}`", "",
-             "| results | figures compared | identical | differ | timing (not compared) |", "|---|---|---|---|---|"]
+    lines = [
+        "# make demo: before vs after",
+        "",
+        f"before `{cfg['before']}`, after `{cfg['after']}`",
+        "",
+        "| results | figures compared | identical | differ | timing (not compared) |",
+        "|---|---|---|---|---|",
+    ]
     for name, r in res.items():
-        lines.append(f"| {name} | {r['compared']} | {r.get('identical', '-')} | {len(r.get('differ', {}))} | "
-                     f"{r.get('timing_not_compared', '-')} |" if r["compared"] else f"| {name} | not measured "
-                     f"(missing: {', '.join(r.get('missing', []))}) | | | |")
+        lines.append(
+            f"| {name} | {r['compared']} | {r.get('identical', '-')} | {len(r.get('differ', {}))} | "
+            f"{r.get('timing_not_compared', '-')} |"
+            if r["compared"]
+            else f"| {name} | not measured (missing: {', '.join(r.get('missing', []))}) | | | |"
+        )
     for name, r in res.items():
         if r.get("differ"):
             lines += ["", f"## {name}: differing figures", "", "| figure | before | after |", "|---|---|---|"]
             lines += [f"| `{k}` | {v[0]} | {v[1]} |" for k, v in list(r["differ"].items())[:200]]
     (out / "REPORT.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines[:12 + len(FILES)]))
+    print("\n".join(lines[: 12 + len(FILES)]))
     return res
 
 

@@ -29,8 +29,16 @@ from latency import export_untrained  # noqa: E402
 
 from proact.cli import parse_overrides, run_cli  # noqa: E402
 
-DEFAULTS = {"seconds": 240.0, "seed": 3, "vad": "auto", "steps": 50, "preset": "small", "chunk_frames": 30,
-            "compile": False, "out": "experiments/live/runs/barge_in"}
+DEFAULTS = {
+    "seconds": 240.0,
+    "seed": 3,
+    "vad": "auto",
+    "steps": 50,
+    "preset": "small",
+    "chunk_frames": 30,
+    "compile": False,
+    "out": "experiments/live/runs/barge_in",
+}
 
 
 class SpeakingAgent:
@@ -49,7 +57,9 @@ class SpeakingAgent:
             def _due(self, t: float) -> None:
                 while self.pending and self.pending[0][0] <= t:
                     a, b = self.pending.pop(0)
-                    self.events.append(VerbalEvent(t=a, prefill="(agent turn)", interrupt=False, start_t=a, end_t=b))
+                    self.events.append(
+                        VerbalEvent(t=a, prefill="(agent turn)", interrupt=False, start_t=a, end_t=b)
+                    )
 
             def speaking(self, t: float) -> bool:
                 self._due(t)
@@ -67,9 +77,16 @@ def match(onsets: list[float], events: list[dict], window_s: float = 1.0) -> lis
     out = []
     for t in onsets:
         hit = next((e for e in events if t <= e["stopped_t"] < t + window_s), None)
-        out.append({"onset": t, "stopped_t": hit["stopped_t"] if hit else None,
-                    "delay_s": hit["stopped_t"] - t if hit else None,
-                    "listening_delay_s": (hit["listening_t"] - hit["stopped_t"]) if hit and hit["listening_t"] else None})
+        out.append(
+            {
+                "onset": t,
+                "stopped_t": hit["stopped_t"] if hit else None,
+                "delay_s": hit["stopped_t"] - t if hit else None,
+                "listening_delay_s": (hit["listening_t"] - hit["stopped_t"])
+                if hit and hit["listening_t"]
+                else None,
+            }
+        )
     return out
 
 
@@ -90,30 +107,52 @@ def main(argv: list[str] | None = None) -> int:
     verbal = SpeakingAgent(agent_turns)
     ckpt = export_untrained(out / "model.pt", str(cfg["preset"]), "causal")
     n = int(cfg["chunk_frames"])
-    gen = load_generator(ckpt, steps=int(cfg["steps"]), window=30 + n, overlap=30, compile=bool(cfg["compile"]))
-    rt = DualSystemRuntime(gen, sess, motion_sinks=[RecorderSink()], verbal_sink=verbal,
-                           cfg=RuntimeConfig(clock="wall", chunk_frames=n, barge_in=True, vad=str(cfg["vad"])))
+    gen = load_generator(
+        ckpt, steps=int(cfg["steps"]), window=30 + n, overlap=30, compile=bool(cfg["compile"])
+    )
+    rt = DualSystemRuntime(
+        gen,
+        sess,
+        motion_sinks=[RecorderSink()],
+        verbal_sink=verbal,
+        cfg=RuntimeConfig(clock="wall", chunk_frames=n, barge_in=True, vad=str(cfg["vad"])),
+    )
     load0 = os.getloadavg()
     rep = rt.run()
     b = rep.barge_in or {}
     m = match(sess.barge_in_onsets, b.get("events", []))
     d = np.array([x["delay_s"] for x in m if x["delay_s"] is not None])
     lis = np.array([x["listening_delay_s"] for x in m if x["listening_delay_s"] is not None])
-    res = {"config": cfg, "planted": len(sess.barge_in_onsets), "matched": int(len(d)),
-           "barge_ins": b.get("barge_ins"), "user_onsets": b.get("user_onsets"), "vad": b.get("vad"),
-           "onset_to_stop_median_s": float(np.median(d)) if len(d) else None,
-           "onset_to_stop_p95_s": float(np.percentile(d, 95)) if len(d) else None,
-           "onset_to_stop_max_s": float(d.max()) if len(d) else None,
-           "stop_to_listening_chunk_median_s": float(np.median(lis)) if len(lis) else None,
-           "stop_to_listening_chunk_max_s": float(lis.max()) if len(lis) else None,
-           "bound_chunk_plus_tgen_p95_s": rt.chunk_s + rep.gen_ms_p95 / 1e3,
-           "stale_chunks_dropped": b.get("stale_chunks_dropped"), "verbal_cut_or_flushed": b.get("verbal_flushed"),
-           "late_chunks": rep.late_chunks, "dropped_frames": rep.dropped_frames,
-           "latency_median_s": rep.latency_median_s, "matches": m,
-           "machine": {"cpus": os.cpu_count(), "loadavg_before": load0, "loadavg_after": os.getloadavg()},
-           "runtime": rep.summary()}
+    res = {
+        "config": cfg,
+        "planted": len(sess.barge_in_onsets),
+        "matched": int(len(d)),
+        "barge_ins": b.get("barge_ins"),
+        "user_onsets": b.get("user_onsets"),
+        "vad": b.get("vad"),
+        "onset_to_stop_median_s": float(np.median(d)) if len(d) else None,
+        "onset_to_stop_p95_s": float(np.percentile(d, 95)) if len(d) else None,
+        "onset_to_stop_max_s": float(d.max()) if len(d) else None,
+        "stop_to_listening_chunk_median_s": float(np.median(lis)) if len(lis) else None,
+        "stop_to_listening_chunk_max_s": float(lis.max()) if len(lis) else None,
+        "bound_chunk_plus_tgen_p95_s": rt.chunk_s + rep.gen_ms_p95 / 1e3,
+        "stale_chunks_dropped": b.get("stale_chunks_dropped"),
+        "verbal_cut_or_flushed": b.get("verbal_flushed"),
+        "late_chunks": rep.late_chunks,
+        "dropped_frames": rep.dropped_frames,
+        "latency_median_s": rep.latency_median_s,
+        "matches": m,
+        "machine": {"cpus": os.cpu_count(), "loadavg_before": load0, "loadavg_after": os.getloadavg()},
+        "runtime": rep.summary(),
+    }
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))
-    print(json.dumps({k: v for k, v in res.items() if k not in ("matches", "runtime", "config")}, indent=1, default=float))
+    print(
+        json.dumps(
+            {k: v for k, v in res.items() if k not in ("matches", "runtime", "config")},
+            indent=1,
+            default=float,
+        )
+    )
     return 0
 
 

@@ -54,8 +54,13 @@ def _stats(x: list[float]) -> dict:
     a = np.asarray([v for v in x if v is not None], np.float64)
     if not len(a):
         return {"n": 0, "median_s": None, "p95_s": None, "max_s": None}
-    return {"n": int(len(a)), "median_s": float(np.median(a)), "p95_s": float(np.percentile(a, 95)),
-            "min_s": float(a.min()), "max_s": float(a.max())}
+    return {
+        "n": int(len(a)),
+        "median_s": float(np.median(a)),
+        "p95_s": float(np.percentile(a, 95)),
+        "min_s": float(a.min()),
+        "max_s": float(a.max()),
+    }
 
 
 def _burst_clients(url: str, n: int, hold_s: float) -> None:
@@ -82,10 +87,25 @@ def _burst_clients(url: str, n: int, hold_s: float) -> None:
 
 def start_service(cfg: dict, out: Path, ckpt: Path) -> tuple[subprocess.Popen, str]:
     port = int(cfg["port"])
-    cmd = [sys.executable, "-m", "proact.runtime", "serve", f"ckpt={ckpt}", f"session=live:{float(cfg['seconds']) + 30}",
-           f"port={port}", f"steps={cfg['steps']}", f"chunk_frames={cfg['chunk_frames']}", f"out={out / 'service'}"]
-    proc = subprocess.Popen(cmd, cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO)),
-                            stdout=open(out / "service.log", "w"), stderr=subprocess.STDOUT)
+    cmd = [
+        sys.executable,
+        "-m",
+        "proact.runtime",
+        "serve",
+        f"ckpt={ckpt}",
+        f"session=live:{float(cfg['seconds']) + 30}",
+        f"port={port}",
+        f"steps={cfg['steps']}",
+        f"chunk_frames={cfg['chunk_frames']}",
+        f"out={out / 'service'}",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=REPO,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+        stdout=open(out / "service.log", "w"),
+        stderr=subprocess.STDOUT,
+    )
     base = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline:
@@ -94,7 +114,9 @@ def start_service(cfg: dict, out: Path, ckpt: Path) -> tuple[subprocess.Popen, s
             return proc, base
         except Exception:  # noqa: BLE001 - not up yet
             if proc.poll() is not None:
-                raise SystemExit(f"the service exited ({proc.returncode}); see {out / 'service.log'}") from None
+                raise SystemExit(
+                    f"the service exited ({proc.returncode}); see {out / 'service.log'}"
+                ) from None
             time.sleep(0.5)
     raise SystemExit("the service did not start in 300 s")
 
@@ -112,7 +134,9 @@ class Session:
         self.agent = probe.speech_burst(2.5, self.sr, seed=1, channel=0)
         self.rec, self.stop = probe.Recording(), threading.Event()
         url = base.replace("http", "ws") + "/motion"
-        self.reader = threading.Thread(target=lambda: asyncio.run(probe.record(url, self.stop, self.rec)), daemon=True)
+        self.reader = threading.Thread(
+            target=lambda: asyncio.run(probe.record(url, self.stop, self.rec)), daemon=True
+        )
         self.trials: list[dict] = []
         self.health: list[dict] = []
         self.loads: list[tuple[float, float]] = []
@@ -133,8 +157,13 @@ class Session:
         h = self.http.get(f"{self.base}/health").json()
         playing = self.rec.playing_at(t)
         if playing is not None and h.get("t") is not None:
-            self.health.append({"t": h["t"], "minus_frame_t": h["t"] - playing["t"],
-                                "minus_audio_t": h["t"] - playing["audio_t"] if playing["audio_t"] is not None else None})
+            self.health.append(
+                {
+                    "t": h["t"],
+                    "minus_frame_t": h["t"] - playing["t"],
+                    "minus_audio_t": h["t"] - playing["audio_t"] if playing["audio_t"] is not None else None,
+                }
+            )
 
     def run(self) -> None:
         self.reader.start()
@@ -168,19 +197,27 @@ class Session:
     def _start_burst(self) -> None:
         url = self.base.replace("http", "ws") + "/motion"
         ctx = mp.get_context("spawn")
-        proc = ctx.Process(target=_burst_clients, args=(url, int(self.cfg["burst_clients"]),
-                                                       float(self.cfg["burst_s"])), daemon=True)
+        proc = ctx.Process(
+            target=_burst_clients,
+            args=(url, int(self.cfg["burst_clients"]), float(self.cfg["burst_s"])),
+            daemon=True,
+        )
         self.burst = {"t_start": time.perf_counter(), "proc": proc}
         proc.start()
-        print(f"burst: {self.cfg['burst_clients']} clients connecting for {self.cfg['burst_s']} s", flush=True)
+        print(
+            f"burst: {self.cfg['burst_clients']} clients connecting for {self.cfg['burst_s']} s", flush=True
+        )
 
     def progress(self, elapsed: float) -> None:
         res = self.measure()
         load = os.getloadavg()[0]
         self.loads.append((elapsed, load))
-        print(f"[{elapsed:5.0f} s] frames {len(self.rec.frames)}  latency trials {res['post_to_frame']['n']} "
-              f"(median {res['post_to_frame']['median_s']})  barge-ins {res['barge_in']['n']} "
-              f"(median {res['barge_in']['median_s']})  load {load:.2f}", flush=True)
+        print(
+            f"[{elapsed:5.0f} s] frames {len(self.rec.frames)}  latency trials {res['post_to_frame']['n']} "
+            f"(median {res['post_to_frame']['median_s']})  barge-ins {res['barge_in']['n']} "
+            f"(median {res['barge_in']['median_s']})  load {load:.2f}",
+            flush=True,
+        )
 
     def measure(self) -> dict:
         """The figures from the stamps so far (see the module docstring)."""
@@ -191,20 +228,25 @@ class Session:
                 continue
             if tr["kind"] == "latency":
                 got = self.rec.first_conditioned(tr["at"], after=tr["t_post"])
-                lat.append((got[0] - tr["t_post"], quiet(tr["t_post"])) if got else (None, quiet(tr["t_post"])))
+                lat.append(
+                    (got[0] - tr["t_post"], quiet(tr["t_post"])) if got else (None, quiet(tr["t_post"]))
+                )
                 if got:
                     served.append(got[1]["t"] - tr["at"])
             else:
                 got = self.rec.first_interrupt(tr["t_post"], source="user_interrupt")
                 ok = got is not None and got[0] - tr["t_post"] < 2.0
                 barge.append((got[0] - tr["t_post"]) if ok else None)
-        return {"post_to_frame": _stats([v for v, _ in lat]),
-                "post_to_frame_outside_burst": _stats([v for v, q in lat if q]),
-                "post_to_frame_missed": sum(1 for v, _ in lat if v is None),
-                "service_at_to_frame_t": _stats(served),
-                "barge_in": _stats(barge), "barge_in_missed": sum(1 for v in barge if v is None),
-                "health_minus_frame_t": _stats([h["minus_frame_t"] for h in self.health]),
-                "health_minus_audio_t": _stats([h["minus_audio_t"] for h in self.health])}
+        return {
+            "post_to_frame": _stats([v for v, _ in lat]),
+            "post_to_frame_outside_burst": _stats([v for v, q in lat if q]),
+            "post_to_frame_missed": sum(1 for v, _ in lat if v is None),
+            "service_at_to_frame_t": _stats(served),
+            "barge_in": _stats(barge),
+            "barge_in_missed": sum(1 for v in barge if v is None),
+            "health_minus_frame_t": _stats([h["minus_frame_t"] for h in self.health]),
+            "health_minus_audio_t": _stats([h["minus_audio_t"] for h in self.health]),
+        }
 
     def _outside_burst(self, t: float) -> bool:
         t0 = self.burst.get("t_start")
@@ -226,13 +268,23 @@ class Session:
         t0 = self.burst.get("t_start")
         if t0 is not None:
             b = float(self.cfg["burst_s"])
-            windows = {"before": (t0 - 20, t0), "during": (t0, t0 + b), "after_10s": (t0 + b + 10, t0 + b + 20),
-                       "after_30s": (t0 + b + 30, t0 + b + 40), "after_60s": (t0 + b + 60, t0 + b + 70)}
-            out["burst"] = {k: float(np.median(lat[(t >= a) & (t < z)])) if ((t >= a) & (t < z)).any() else None
-                            for k, (a, z) in windows.items()}
+            windows = {
+                "before": (t0 - 20, t0),
+                "during": (t0, t0 + b),
+                "after_10s": (t0 + b + 10, t0 + b + 20),
+                "after_30s": (t0 + b + 30, t0 + b + 40),
+                "after_60s": (t0 + b + 60, t0 + b + 70),
+            }
+            out["burst"] = {
+                k: float(np.median(lat[(t >= a) & (t < z)])) if ((t >= a) & (t < z)).any() else None
+                for k, (a, z) in windows.items()
+            }
             before = out["burst"]["before"]
-            rolled = [(tt - t0, float(np.median(lat[(t >= tt - 3) & (t < tt)]))) for tt in np.arange(t0 + b, t[-1], 1.0)
-                      if ((t >= tt - 3) & (t < tt)).any()]
+            rolled = [
+                (tt - t0, float(np.median(lat[(t >= tt - 3) & (t < tt)])))
+                for tt in np.arange(t0 + b, t[-1], 1.0)
+                if ((t >= tt - 3) & (t < tt)).any()
+            ]
             back = next((s for s, v in rolled if before is not None and abs(v - before) <= 0.1), None)
             out["burst"]["recovered_after_s"] = back  # seconds after the burst began
             out["series"] = rolled
@@ -253,8 +305,12 @@ def warmup_runs(cfg: dict, ckpt: Path) -> list[dict]:
     for extra in cfg["warmups"]:
         scfg = {**load_defaults("runtime/serve"), "steps": cfg["steps"], "chunk_frames": cfg["chunk_frames"]}
         gen = probe.SlowWarmup(_generator(str(ckpt), scfg), float(extra))
-        rt = DualSystemRuntime(gen, live_session(f"live:{float(cfg['warmup_run_s']) + 20}"),
-                               verbal_sink=LoggingVerbalSink(), cfg=runtime_config(scfg, clock="wall"))
+        rt = DualSystemRuntime(
+            gen,
+            live_session(f"live:{float(cfg['warmup_run_s']) + 20}"),
+            verbal_sink=LoggingVerbalSink(),
+            cfg=runtime_config(scfg, clock="wall"),
+        )
         limits = ServeLimits.from_cfg(scfg)
         t0 = time.perf_counter()
         svc = probe.ServiceThread(build_app(rt, limits), limits).start()
@@ -264,11 +320,19 @@ def warmup_runs(cfg: dict, ckpt: Path) -> list[dict]:
         s.run()
         svc.stop()
         m = s.measure()
-        out.append({"extra_warmup_s": float(extra), "startup_to_running_s": warm,
-                    "health_minus_frame_t": m["health_minus_frame_t"], "health_minus_audio_t": m["health_minus_audio_t"]})
-        print(f"warm-up +{extra:g} s (start -> running {warm:.1f} s): /health t - frame t median "
-              f"{m['health_minus_frame_t']['median_s']}, - audio_t median {m['health_minus_audio_t']['median_s']}",
-              flush=True)
+        out.append(
+            {
+                "extra_warmup_s": float(extra),
+                "startup_to_running_s": warm,
+                "health_minus_frame_t": m["health_minus_frame_t"],
+                "health_minus_audio_t": m["health_minus_audio_t"],
+            }
+        )
+        print(
+            f"warm-up +{extra:g} s (start -> running {warm:.1f} s): /health t - frame t median "
+            f"{m['health_minus_frame_t']['median_s']}, - audio_t median {m['health_minus_audio_t']['median_s']}",
+            flush=True,
+        )
     return out
 
 
@@ -279,24 +343,46 @@ def plot(out: Path, session: Session, res: dict) -> None:
     import matplotlib.pyplot as plt
 
     m = session.measure()
-    lat = [r for r in (session.rec.first_conditioned(t["at"], after=t["t_post"]) for t in session.trials
-                       if t["kind"] == "latency" and t["code"] == 200) if r]
-    post = [r[0] - t["t_post"] for r, t in zip(lat, [t for t in session.trials if t["kind"] == "latency"
-                                                     and t["code"] == 200], strict=False)]
-    barge = [got[0] - t["t_post"] for t in session.trials if t["kind"] == "barge_in" and t["code"] == 200
-             if (got := session.rec.first_interrupt(t["t_post"], source="user_interrupt")) and got[0] - t["t_post"] < 2]
+    lat = [
+        r
+        for r in (
+            session.rec.first_conditioned(t["at"], after=t["t_post"])
+            for t in session.trials
+            if t["kind"] == "latency" and t["code"] == 200
+        )
+        if r
+    ]
+    post = [
+        r[0] - t["t_post"]
+        for r, t in zip(
+            lat, [t for t in session.trials if t["kind"] == "latency" and t["code"] == 200], strict=False
+        )
+    ]
+    barge = [
+        got[0] - t["t_post"]
+        for t in session.trials
+        if t["kind"] == "barge_in" and t["code"] == 200
+        if (got := session.rec.first_interrupt(t["t_post"], source="user_interrupt"))
+        and got[0] - t["t_post"] < 2
+    ]
     fig, ax = plt.subplots(1, 3, figsize=(15, 4))
     ax[0].hist(post, bins=30)
-    ax[0].set(title=f"POST -> first conditioned frame (median {m['post_to_frame']['median_s'] or float('nan'):.2f} s)",
-              xlabel="s")
+    ax[0].set(
+        title=f"POST -> first conditioned frame (median {m['post_to_frame']['median_s'] or float('nan'):.2f} s)",
+        xlabel="s",
+    )
     ax[1].hist(barge, bins=30, color="C1")
-    ax[1].set(title=f"POST barge-in -> speech stopped (median {m['barge_in']['median_s'] or float('nan'):.3f} s)",
-              xlabel="s")
+    ax[1].set(
+        title=f"POST barge-in -> speech stopped (median {m['barge_in']['median_s'] or float('nan'):.3f} s)",
+        xlabel="s",
+    )
     series = res.get("reader_latency", {}).get("series", [])
     if series:
         ax[2].plot([s for s, _ in series], [v for _, v in series])
         ax[2].axvspan(-float(session.cfg["burst_s"]), 0, color="C3", alpha=0.2, label="burst")
-        ax[2].set(title="reader latency (3 s median) after the burst", xlabel="s after the burst ended", ylabel="s")
+        ax[2].set(
+            title="reader latency (3 s median) after the burst", xlabel="s after the burst ended", ylabel="s"
+        )
     fig.tight_layout()
     fig.savefig(out / "latency.png", dpi=100)
 
@@ -307,17 +393,33 @@ def _sec(v: float | None) -> str:
 
 def summary_md(res: dict) -> str:
     m, c = res["figures"], res["config"]
-    lines = [f"# Boundary latency ({c['seconds']:g} s, {c['chunk_frames'] / FPS:g} s chunks)", "",
-             f"Load average (1 min) before {res['machine']['loadavg_before'][0]:.2f}, after "
-             f"{res['machine']['loadavg_after'][0]:.2f}, during {res['machine']['loadavg_during']} on "
-             f"{res['machine']['cpus']} CPUs.", "", "| figure | n | median | p95 | max |", "|---|---:|---:|---:|---:|"]
-    for k in ("post_to_frame", "post_to_frame_outside_burst", "service_at_to_frame_t", "barge_in",
-              "health_minus_frame_t", "health_minus_audio_t"):
+    lines = [
+        f"# Boundary latency ({c['seconds']:g} s, {c['chunk_frames'] / FPS:g} s chunks)",
+        "",
+        f"Load average (1 min) before {res['machine']['loadavg_before'][0]:.2f}, after "
+        f"{res['machine']['loadavg_after'][0]:.2f}, during {res['machine']['loadavg_during']} on "
+        f"{res['machine']['cpus']} CPUs.",
+        "",
+        "| figure | n | median | p95 | max |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for k in (
+        "post_to_frame",
+        "post_to_frame_outside_burst",
+        "service_at_to_frame_t",
+        "barge_in",
+        "health_minus_frame_t",
+        "health_minus_audio_t",
+    ):
         s = m[k]
         lines.append(f"| {k} | {s['n']} | {_sec(s['median_s'])} | {_sec(s['p95_s'])} | {_sec(s['max_s'])} |")
-    lines += ["", f"Missed: {m['post_to_frame_missed']} latency trials, {m['barge_in_missed']} barge-ins.",
-              f"Runtime: {res['runtime']}", f"Burst: {res['reader_latency'].get('burst')}",
-              f"Warm-up runs: {res['warmups']}"]
+    lines += [
+        "",
+        f"Missed: {m['post_to_frame_missed']} latency trials, {m['barge_in_missed']} barge-ins.",
+        f"Runtime: {res['runtime']}",
+        f"Burst: {res['reader_latency'].get('burst')}",
+        f"Warm-up runs: {res['warmups']}",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -340,14 +442,36 @@ def main(argv: list[str] | None = None) -> int:
     rc = proc.wait(timeout=120)
     load1 = os.getloadavg()
     rep = json.loads((out / "service" / "results.json").read_text()).get("runtime") or {}
-    res = {"config": cfg, "figures": figures, "reader_latency": sess.reader_latency(),
-           "runtime": {k: rep.get(k) for k in ("session_s", "chunks", "late_chunks", "dropped_frames", "budget_s",
-                                                "gen_ms_median", "gen_ms_p95", "latency_median_s", "latency_p95_s")},
-           "budget": {k: v for k, v in (rep.get("budget") or {}).items() if k != "raises"},
-           "service_exit": rc, "health_at_end": {k: health.get(k) for k in ("clients_departed", "frames_sent")},
-           "reader_frames": len(sess.rec.frames), "reader_ended": sess.rec.ended,
-           "machine": {"cpus": os.cpu_count(), "loadavg_before": load0, "loadavg_after": load1,
-                       "loadavg_during": [round(v, 2) for _, v in sess.loads]}}
+    res = {
+        "config": cfg,
+        "figures": figures,
+        "reader_latency": sess.reader_latency(),
+        "runtime": {
+            k: rep.get(k)
+            for k in (
+                "session_s",
+                "chunks",
+                "late_chunks",
+                "dropped_frames",
+                "budget_s",
+                "gen_ms_median",
+                "gen_ms_p95",
+                "latency_median_s",
+                "latency_p95_s",
+            )
+        },
+        "budget": {k: v for k, v in (rep.get("budget") or {}).items() if k != "raises"},
+        "service_exit": rc,
+        "health_at_end": {k: health.get(k) for k in ("clients_departed", "frames_sent")},
+        "reader_frames": len(sess.rec.frames),
+        "reader_ended": sess.rec.ended,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "loadavg_before": load0,
+            "loadavg_after": load1,
+            "loadavg_during": [round(v, 2) for _, v in sess.loads],
+        },
+    }
     res["warmups"] = warmup_runs(cfg, ckpt) if cfg["warmups"] else []
     res["reader_latency"].pop("series_note", None)
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))

@@ -22,8 +22,15 @@ if str(REPO) not in sys.path:
 
 from proact.cli import parse_overrides, run_cli  # noqa: E402
 
-DEFAULTS = {"out": "experiments/live/runs/seams", "n_clips": 48, "clips": 8, "steps": 50, "seed": 0,
-            "train": 1, "max_steps": 0}
+DEFAULTS = {
+    "out": "experiments/live/runs/seams",
+    "n_clips": 48,
+    "clips": 8,
+    "steps": 50,
+    "seed": 0,
+    "train": 1,
+    "max_steps": 0,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,11 +38,33 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(cfg["out"]).resolve()
     data, run = out / "data", out / "train_backbone"
     if cfg["train"]:
-        subprocess.run([sys.executable, "data_prep/prepare_synthetic.py", f"out={data}", f"n_clips={cfg['n_clips']}",
-                        "text=0", "progress=0", f"seed={cfg['seed']}"], cwd=REPO, check=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "data_prep/prepare_synthetic.py",
+                f"out={data}",
+                f"n_clips={cfg['n_clips']}",
+                "text=0",
+                "progress=0",
+                f"seed={cfg['seed']}",
+            ],
+            cwd=REPO,
+            check=True,
+        )
         extra = [f"trainer.max_steps={cfg['max_steps']}"] if cfg["max_steps"] else []
-        subprocess.run([sys.executable, "-m", "proact.train", f"paths.data_dir={data}", f"hydra.run.dir={run}",
-                        "callbacks.render_samples=null", *extra], cwd=REPO, check=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "proact.train",
+                f"paths.data_dir={data}",
+                f"hydra.run.dir={run}",
+                "callbacks.render_samples=null",
+                *extra,
+            ],
+            cwd=REPO,
+            check=True,
+        )
     from proact.eval.seams import seams_on_corpus
     from proact.inference import load_generator
 
@@ -43,7 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     for new in (30, 15):
         gen = load_generator(run, window=30 + new, overlap=30, steps=int(cfg["steps"]))
         r = seams_on_corpus(gen, data / "synthdyad", "test", int(cfg["clips"]))
-        res[f"chunk_{new}"] = {k: r[k] for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction", "clips")}
+        res[f"chunk_{new}"] = {
+            k: r[k] for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction", "clips")
+        }
         res[f"chunk_{new}"]["features"] = gen.features
     (out / "results.json").write_text(json.dumps(res, indent=1))
     print(json.dumps({k: v for k, v in res.items() if k.startswith("chunk")}, indent=1))

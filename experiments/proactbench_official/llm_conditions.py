@@ -27,17 +27,37 @@ from pathlib import Path
 from typing import Any
 
 LLM_CONDITIONS = ("full", "no_motivation", "direct_llm", "no_encoder", "direct_llm_rubric")
-SAME_KEYS = ("counts", "precision", "recall", "policy_violations", "complete_coverage", "observed_runs",
-             "required_runs", "missing_runs")
+SAME_KEYS = (
+    "counts",
+    "precision",
+    "recall",
+    "policy_violations",
+    "complete_coverage",
+    "observed_runs",
+    "required_runs",
+    "missing_runs",
+)
 
 
 def _authors(evaluator: Path, predictions: Path, src: Path, out: Path) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="authors_eval_") as tmp:
         for f in evaluator.glob("*.py"):
             shutil.copy(f, tmp)
-        subprocess.run([sys.executable, "evaluate_predictions.py", str(predictions.resolve()), "--data",
-                        str(src.resolve()), "--output", str(out.resolve())], cwd=tmp, check=True,
-                       capture_output=True, text=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "evaluate_predictions.py",
+                str(predictions.resolve()),
+                "--data",
+                str(src.resolve()),
+                "--output",
+                str(out.resolve()),
+            ],
+            cwd=tmp,
+            check=True,
+            capture_output=True,
+            text=True,
+        )
     return json.loads(out.read_text())
 
 
@@ -55,10 +75,22 @@ def main(argv: list[str]) -> int:
     src = official_path(args.get("src", "official"))
     evaluator = Path(args["authors_eval"]) if args.get("authors_eval") else None
     with LLMTestServer(responder=scripted_rule_breaker) as srv:
-        rc = bench(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-scripted-rule-breaker",
-                    "token_unit=words",  # the loopback server counts whitespace words
-                    f"cassette={out / 'cassette'}", "cassette_mode=record", f"suite={src}",
-                    f"conditions={','.join(LLM_CONDITIONS)}", "repeats=3", f"out={out / 'run'}", "plots=false"])
+        rc = bench(
+            [
+                "proactbench",
+                "llm=openai",
+                f"base_url={srv.url}",
+                "model=loopback-scripted-rule-breaker",
+                "token_unit=words",  # the loopback server counts whitespace words
+                f"cassette={out / 'cassette'}",
+                "cassette_mode=record",
+                f"suite={src}",
+                f"conditions={','.join(LLM_CONDITIONS)}",
+                "repeats=3",
+                f"out={out / 'run'}",
+                "plots=false",
+            ]
+        )
     if rc:
         return rc
     results = json.loads((out / "run" / "results.json").read_text())["conditions"]
@@ -68,29 +100,51 @@ def main(argv: list[str]) -> int:
         m = results[cond]
         for plan in ("enforced", "raw"):
             ours = log_official_metrics(log, plan)  # type: ignore[arg-type]
-            row: dict[str, Any] = {"condition": cond, "plan": plan, "recall_in_window": m["recall"],
-                                   "right_behaviour_rate": m["right_behaviour_rate"],
-                                   "wrong_reason_hits": m["wrong_reason_hits"]}
+            row: dict[str, Any] = {
+                "condition": cond,
+                "plan": plan,
+                "recall_in_window": m["recall"],
+                "right_behaviour_rate": m["right_behaviour_rate"],
+                "wrong_reason_hits": m["wrong_reason_hits"],
+            }
             if "refused" in ours:
                 rows.append({**row, "refused": ours["refused"]})
                 continue
             pred = out / f"predictions_{cond}_{plan}.json"
-            assert bench(["export-official", f"run={out / 'run'}", f"condition={cond}", f"plan={plan}",
-                          f"out={pred}"]) == 0
+            assert (
+                bench(
+                    [
+                        "export-official",
+                        f"run={out / 'run'}",
+                        f"condition={cond}",
+                        f"plan={plan}",
+                        f"out={pred}",
+                    ]
+                )
+                == 0
+            )
             off = ours["official"]
             row["proact"] = {k: off[k] for k in ("counts", "precision", "recall", "violation_counts")}
             if evaluator is not None:
                 theirs = _authors(evaluator, pred, src, out / f"authors_{cond}_{plan}.json")
-                row["authors"] = {"counts": theirs["counts"], "precision": theirs["precision"],
-                                  "recall": theirs["recall"],
-                                  "violation_counts": {p: sum(v["policy"] == p for v in theirs["policy_violations"])
-                                                       for p in off["violation_counts"]}}
-                row["identical"] = (all(off[k] == theirs[k] for k in SAME_KEYS)
-                                    and off["decisions"] == theirs["decisions"])
+                row["authors"] = {
+                    "counts": theirs["counts"],
+                    "precision": theirs["precision"],
+                    "recall": theirs["recall"],
+                    "violation_counts": {
+                        p: sum(v["policy"] == p for v in theirs["policy_violations"])
+                        for p in off["violation_counts"]
+                    },
+                }
+                row["identical"] = (
+                    all(off[k] == theirs[k] for k in SAME_KEYS) and off["decisions"] == theirs["decisions"]
+                )
             rows.append(row)
     (out / "comparison.json").write_text(json.dumps(rows, indent=1) + "\n")
-    print("| condition | plan | proact TP FP FN TN, P, R, violations (interrupt, below) | authors' evaluator | "
-          "identical |\n|---|---|---|---|---|")
+    print(
+        "| condition | plan | proact TP FP FN TN, P, R, violations (interrupt, below) | authors' evaluator | "
+        "identical |\n|---|---|---|---|---|"
+    )
     for r in rows:
         if "refused" in r:
             print(f"| {r['condition']} | {r['plan']} | refused: no motivation scores | - | - |")
@@ -98,10 +152,15 @@ def main(argv: list[str]) -> int:
 
         def fmt(x: dict[str, Any]) -> str:
             c, v = x["counts"], x["violation_counts"]
-            return (f"{c['TP']} {c['FP']} {c['FN']} {c['TN']}, {x['precision']:.4f}, {x['recall']:.4f}, "
-                    f"{v['interruption_requires_score_5']} / {v['action_below_trigger_threshold']}")
-        print(f"| {r['condition']} | {r['plan']} | {fmt(r['proact'])} | "
-              f"{fmt(r['authors']) if 'authors' in r else 'not run'} | {r.get('identical', '-')} |")
+            return (
+                f"{c['TP']} {c['FP']} {c['FN']} {c['TN']}, {x['precision']:.4f}, {x['recall']:.4f}, "
+                f"{v['interruption_requires_score_5']} / {v['action_below_trigger_threshold']}"
+            )
+
+        print(
+            f"| {r['condition']} | {r['plan']} | {fmt(r['proact'])} | "
+            f"{fmt(r['authors']) if 'authors' in r else 'not run'} | {r.get('identical', '-')} |"
+        )
     return 0
 
 

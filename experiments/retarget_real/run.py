@@ -90,8 +90,11 @@ def _name_variants(sk, rot, root):
         poser |= {f"{S}{a}": f"{s}{b}" for a, b in (("Shoulder", "Collar"), ("Arm", "Shldr"), ("ForeArm", "ForeArm"),
                                                    ("Hand", "Hand"), ("UpLeg", "Thigh"), ("Leg", "Shin"),
                                                    ("Foot", "Foot"), ("ToeBase", "Toe"))}  # fmt: skip
-    return {"cmu_original": (sk, rot, root), "cmu_poser_names": (rename(sk, poser), rot, root),
-            "cmu_mixamo_lowercase": (rename(sk, lambda n: "mixamorig:" + n.lower()), rot, root)}
+    return {
+        "cmu_original": (sk, rot, root),
+        "cmu_poser_names": (rename(sk, poser), rot, root),
+        "cmu_mixamo_lowercase": (rename(sk, lambda n: "mixamorig:" + n.lower()), rot, root),
+    }
 
 
 def _reexports(out, variants, original):
@@ -101,7 +104,9 @@ def _reexports(out, variants, original):
         _, res, rows[name] = retarget_one(s, r, p, 0.01)
         angles[name] = res.angles
     for name in rows:
-        rows[name]["rms_rad_vs_original"] = round(float(np.sqrt(((angles[name] - angles[original]) ** 2).mean())), 4)
+        rows[name]["rms_rad_vs_original"] = round(
+            float(np.sqrt(((angles[name] - angles[original]) ** 2).mean())), 4
+        )
     return rows
 
 
@@ -158,8 +163,14 @@ def main(argv: list[str]) -> dict:
     c = at_retarget_fps(read_bvh(bdir / a["names_source"]))
     rex |= _reexports(out, _name_variants(c.skeleton, c.local_rotmats(), c.root_positions()), "cmu_original")
     m_full = at_retarget_fps(read_bvh(bdir / a["reexport_source"]))
-    doc = {"files": rows, "files_causal": causal, "reexports": rex,
-           "velocity_limits_false": _velocity_off(m_full.skeleton, m_full.local_rotmats(), m_full.root_positions())}
+    doc = {
+        "files": rows,
+        "files_causal": causal,
+        "reexports": rex,
+        "velocity_limits_false": _velocity_off(
+            m_full.skeleton, m_full.local_rotmats(), m_full.root_positions()
+        ),
+    }
     (out / "results.json").write_text(json.dumps(doc, indent=1))
     print(_table(list(rows.items()) + [(f"causal: {k}", v) for k, v in causal.items()]
                  + [(f"re-export: {k}", v) for k, v in rex.items()]))  # fmt: skip

@@ -40,8 +40,11 @@ def _joined(data: str, split: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     from proact.data.clips import ClipDataset
 
     ds = ClipDataset(data, split)
-    return (np.concatenate(ds.audio_agent).astype(np.float32), np.concatenate(ds.audio_user).astype(np.float32),
-            np.concatenate(ds.motion).astype(np.float32))
+    return (
+        np.concatenate(ds.audio_agent).astype(np.float32),
+        np.concatenate(ds.audio_user).astype(np.float32),
+        np.concatenate(ds.motion).astype(np.float32),
+    )
 
 
 def release_path(net, stats, agent: np.ndarray, user: np.ndarray, new: int, seed: int) -> dict[str, Any]:
@@ -61,14 +64,15 @@ def release_path(net, stats, agent: np.ndarray, user: np.ndarray, new: int, seed
     with torch.inference_mode():
         for i in range(audio_t.shape[1] // new):
             t = time.process_time()
-            out.append(st.step(audio_t[:, i * new:(i + 1) * new]).numpy())
+            out.append(st.step(audio_t[:, i * new : (i + 1) * new]).numpy())
             ms.append((time.process_time() - t) * 1e3)
     motion = np.concatenate(out) * stats.motion_std + stats.motion_mean
     return {"motion": motion, "window_ms": ms, "new": new}
 
 
-def proact_path(net, fmt, stats, agent: np.ndarray, user: np.ndarray, window: int, overlap: int,
-                seed: int) -> dict[str, Any]:
+def proact_path(
+    net, fmt, stats, agent: np.ndarray, user: np.ndarray, window: int, overlap: int, seed: int
+) -> dict[str, Any]:
     """proact's StreamingGenerator: ``window`` frames, ``overlap`` cached (clamped clean)."""
     from proact.motion.streaming import StreamingGenerator
 
@@ -76,7 +80,7 @@ def proact_path(net, fmt, stats, agent: np.ndarray, user: np.ndarray, window: in
     new, out, ms = window - overlap, [], []
     for i in range(agent.shape[0] // new):
         t = time.process_time()
-        out.append(gen.step(agent[i * new:(i + 1) * new], user[i * new:(i + 1) * new]))
+        out.append(gen.step(agent[i * new : (i + 1) * new], user[i * new : (i + 1) * new]))
         ms.append((time.process_time() - t) * 1e3)
     return {"motion": np.concatenate(out), "window_ms": ms, "new": new}
 
@@ -85,8 +89,12 @@ def frame_difference(a: np.ndarray, b: np.ndarray, std: np.ndarray) -> dict[str,
     """d_t = sqrt(mean_d ((a_td - b_td) / std_d)^2) over the common frames: median, p95, mean."""
     n = min(len(a), len(b))
     d = np.sqrt((((a[:n] - b[:n]) / std) ** 2).mean(axis=1))
-    return {"frames": int(n), "median": float(np.median(d)), "p95": float(np.percentile(d, 95)),
-            "mean": float(d.mean())}
+    return {
+        "frames": int(n),
+        "median": float(np.median(d)),
+        "p95": float(np.percentile(d, 95)),
+        "mean": float(d.mean()),
+    }
 
 
 def describe(run: dict[str, Any], fmt, gt_speed: float) -> dict[str, Any]:
@@ -98,10 +106,22 @@ def describe(run: dict[str, Any], fmt, gt_speed: float) -> dict[str, Any]:
     speed = float(np.linalg.norm(np.diff(pos, axis=0), axis=-1).mean() * FPS)
     ms = np.asarray(run["window_ms"][1:] or run["window_ms"])  # the first window warms caches
     return {
-        "new_frames": run["new"], "frames": int(len(run["motion"])),
-        "seams": {k: seams[k] for k in ("boundaries", "ratio_median", "ratio_max", "frac_above_p99",
-                                        "boundary_median", "within_median", "within_p99")},
-        "mean_joint_speed": speed, "speed_vs_gt": speed / gt_speed,
+        "new_frames": run["new"],
+        "frames": int(len(run["motion"])),
+        "seams": {
+            k: seams[k]
+            for k in (
+                "boundaries",
+                "ratio_median",
+                "ratio_max",
+                "frac_above_p99",
+                "boundary_median",
+                "within_median",
+                "within_p99",
+            )
+        },
+        "mean_joint_speed": speed,
+        "speed_vs_gt": speed / gt_speed,
         "window_cpu_ms_median": float(np.median(ms)),
         "cpu_ms_per_s": float(np.median(ms) * FPS / run["new"]),
         "latency_s": float(run["new"] / FPS + np.median(ms) / 1e3),
@@ -109,8 +129,11 @@ def describe(run: dict[str, Any], fmt, gt_speed: float) -> dict[str, Any]:
 
 
 PATHS = {  # name -> (kind, new frames or (window, overlap), seed)
-    "release_4s": ("release", 120, 0), "release_4s_seed1": ("release", 120, 1), "release_2s": ("release", 60, 0),
-    "proact_60_30": ("proact", (60, 30), 0), "proact_60_30_seed1": ("proact", (60, 30), 1),
+    "release_4s": ("release", 120, 0),
+    "release_4s_seed1": ("release", 120, 1),
+    "release_2s": ("release", 60, 0),
+    "proact_60_30": ("proact", (60, 30), 0),
+    "proact_60_30_seed1": ("proact", (60, 30), 1),
     "proact_150_30": ("proact", (150, 30), 0),
 }
 
@@ -141,29 +164,40 @@ def main(model: str, data: str, out: str | None = None, split: str = "test") -> 
     gt_speed = float(np.linalg.norm(np.diff(gt_pos, axis=0), axis=-1).mean() * FPS)
     ref = runs["release_4s"]["motion"]
     result: dict[str, Any] = {
-        "model": model, "data": data, "split": split, "audio_frames": int(agent.shape[0]), "steps": STEPS,
+        "model": model,
+        "data": data,
+        "split": split,
+        "audio_frames": int(agent.shape[0]),
+        "steps": STEPS,
         "machine": machine(),
-        "gt_mean_joint_speed": gt_speed, "paths": {},
+        "gt_mean_joint_speed": gt_speed,
+        "paths": {},
     }
     for name, run in runs.items():
         row = describe(run, fmt, gt_speed)
         if name != "release_4s":
             row["vs_release_4s"] = frame_difference(run["motion"], ref, stats.motion_std)
         result["paths"][name] = row
-    result["proact_60_30_vs_its_seed1"] = frame_difference(runs["proact_60_30"]["motion"],
-                                                           runs["proact_60_30_seed1"]["motion"], stats.motion_std)
+    result["proact_60_30_vs_its_seed1"] = frame_difference(
+        runs["proact_60_30"]["motion"], runs["proact_60_30_seed1"]["motion"], stats.motion_std
+    )
     return report(result, summary(result), out)
 
 
 def summary(r: dict[str, Any]) -> str:
-    lines = ["| path | new frames | per-frame diff to release 4 s (median / p95, std units) | seam ratio median / max "
-             "| mean joint speed / GT | window CPU ms | latency s |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| path | new frames | per-frame diff to release 4 s (median / p95, std units) | seam ratio median / max "
+        "| mean joint speed / GT | window CPU ms | latency s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name, p in r["paths"].items():
         d = p.get("vs_release_4s")
         diff = f"{d['median']:.3f} / {d['p95']:.3f}" if d else "(reference)"
         s = p["seams"]
-        lines.append(f"| {name} | {p['new_frames']} | {diff} | {s['ratio_median']:.2f} / {s['ratio_max']:.2f} | "
-                     f"{p['speed_vs_gt']:.2f} | {p['window_cpu_ms_median']:.0f} | {p['latency_s']:.2f} |")
+        lines.append(
+            f"| {name} | {p['new_frames']} | {diff} | {s['ratio_median']:.2f} / {s['ratio_max']:.2f} | "
+            f"{p['speed_vs_gt']:.2f} | {p['window_cpu_ms_median']:.0f} | {p['latency_s']:.2f} |"
+        )
     f = r["proact_60_30_vs_its_seed1"]
     lines.append(f"\nproact 60/30 seed 0 vs seed 1: {f['median']:.3f} / {f['p95']:.3f}")
     return "\n".join(lines)

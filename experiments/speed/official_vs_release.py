@@ -45,7 +45,9 @@ def released_net():
     from proact.motion.official import OfficialConfig, build_official_net
 
     torch.manual_seed(0)
-    cfg = OfficialConfig(width=512, motion_dim=31, time_dim=1280, max_len=WINDOW, depth=6, stream_dim=181, heads=8)
+    cfg = OfficialConfig(
+        width=512, motion_dim=31, time_dim=1280, max_len=WINDOW, depth=6, stream_dim=181, heads=8
+    )
     net = build_official_net(cfg.to_dict(), flow=True, state=1).eval()
     with torch.no_grad():  # random weights with the zero-initialised paths non-zero
         for p in net.parameters():
@@ -56,7 +58,9 @@ def released_net():
 class _Proact:
     """One StreamingGenerator stream; each call runs the next window."""
 
-    def __init__(self, net, window: int, overlap: int, prepared: bool, feats: np.ndarray, dtype=torch.float32):
+    def __init__(
+        self, net, window: int, overlap: int, prepared: bool, feats: np.ndarray, dtype=torch.float32
+    ):
         from proact.motion.streaming import StreamingGenerator
 
         self.net, self.prepared, self.feats, self.pos = net, prepared, feats, 0
@@ -67,7 +71,7 @@ class _Proact:
         self.net.prepared = self.prepared
         a = self.pos
         t = time.process_time()
-        self.gen.step(self.feats[a:a + self.new, 0], self.feats[a:a + self.new, 1])
+        self.gen.step(self.feats[a : a + self.new, 0], self.feats[a : a + self.new, 1])
         self.pos += self.new
         return (time.process_time() - t) * 1e3 * FPS / self.new
 
@@ -90,7 +94,7 @@ class _Release:
 
     def __call__(self) -> float:
         a, n = self.pos, self.new
-        audio = torch.from_numpy(self.feats[a:a + n].reshape(1, n, -1))
+        audio = torch.from_numpy(self.feats[a : a + n].reshape(1, n, -1))
         t = time.process_time()
         self.stream.step(audio)
         self.pos += n
@@ -110,16 +114,24 @@ def paths(net, net16, feats: np.ndarray) -> dict[str, Callable[[], float]]:
 
 
 def machine() -> str:
-    model = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "?")
-    return (f"{model}, {os.cpu_count()} cores, {platform.machine()}, torch {torch.__version__}, one torch thread "
-            "(the project's 2-core CPU container, shared with other jobs)")
+    model = next(
+        (ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "?"
+    )
+    return (
+        f"{model}, {os.cpu_count()} cores, {platform.machine()}, torch {torch.__version__}, one torch thread "
+        "(the project's 2-core CPU container, shared with other jobs)"
+    )
 
 
 def main(repeats: int = 3, out: str | None = None, warmup: int = 2) -> dict[str, Any]:
     torch.set_num_threads(1)
     net = released_net()
     net16 = copy.deepcopy(net).to(torch.bfloat16)
-    feats = np.random.default_rng(0).standard_normal((WINDOW * (warmup + repeats + 2) * 5, 2, 181)).astype(np.float32)
+    feats = (
+        np.random.default_rng(0)
+        .standard_normal((WINDOW * (warmup + repeats + 2) * 5, 2, 181))
+        .astype(np.float32)
+    )
     runs = paths(net, net16, feats)
     samples: dict[str, list[float]] = {k: [] for k in runs}
     load = [os.getloadavg()[0]]
@@ -132,8 +144,12 @@ def main(repeats: int = 3, out: str | None = None, warmup: int = 2) -> dict[str,
     load.append(os.getloadavg()[0])
     med = {k: float(np.median(v)) for k, v in samples.items()}
     result = {
-        "machine": machine(), "load_average_start_end": load, "repeats": repeats, "warmup_windows": warmup,
-        "cpu_ms_per_s": samples, "median_cpu_ms_per_s": med,
+        "machine": machine(),
+        "load_average_start_end": load,
+        "repeats": repeats,
+        "warmup_windows": warmup,
+        "cpu_ms_per_s": samples,
+        "median_cpu_ms_per_s": med,
         "speedup_vs_release_4s": {k: med["release_4s"] / v for k, v in med.items()},
         "speedup_vs_release_2s": {k: med["release_2s"] / v for k, v in med.items()},
         "note": "process CPU ms per 1 s of motion, released size (46.55 M), random weights, 50 Euler steps",
@@ -153,10 +169,16 @@ def report(result: dict[str, Any], table: str, out: str | None) -> dict[str, Any
 
 def summary(r: dict[str, Any]) -> str:
     """The medians as a Markdown table (what README.md quotes)."""
-    lines = [f"{r['machine']}; load average {r['load_average_start_end'][0]:.1f} -> {r['load_average_start_end'][1]:.1f}",
-             "", "| path | CPU ms per 1 s (median) | vs the release's 4 s loop | vs its 2 s loop |", "|---|---|---|---|"]
+    lines = [
+        f"{r['machine']}; load average {r['load_average_start_end'][0]:.1f} -> {r['load_average_start_end'][1]:.1f}",
+        "",
+        "| path | CPU ms per 1 s (median) | vs the release's 4 s loop | vs its 2 s loop |",
+        "|---|---|---|---|",
+    ]
     for k, v in r["median_cpu_ms_per_s"].items():
-        lines.append(f"| {k} | {v:,.0f} | {r['speedup_vs_release_4s'][k]:.2f}x | {r['speedup_vs_release_2s'][k]:.2f}x |")
+        lines.append(
+            f"| {k} | {v:,.0f} | {r['speedup_vs_release_4s'][k]:.2f}x | {r['speedup_vs_release_2s'][k]:.2f}x |"
+        )
     return "\n".join(lines)
 
 

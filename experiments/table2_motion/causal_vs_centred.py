@@ -28,7 +28,17 @@ if str(REPO) not in sys.path:
 from proact.cli import parse_overrides, run_cli  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
-PROTOCOL_KEYS = ("seeds", "steps", "window", "overlap", "max_clips", "max_text_clips", "sigma", "side", "fgd_hop")
+PROTOCOL_KEYS = (
+    "seeds",
+    "steps",
+    "window",
+    "overlap",
+    "max_clips",
+    "max_text_clips",
+    "sigma",
+    "side",
+    "fgd_hop",
+)
 GATED = ("speed_corr", "beat_align_stress")
 FIGURES = ("fgd", "beat_align", "beat_align_stress", "speed_corr", "div_k")
 SYSTEMS = ("backbone", "controlnet", "gt")
@@ -43,15 +53,21 @@ def _load(folder: str, name: str) -> dict[str, Any]:
 
 def compare(causal: dict[str, Any], centred: dict[str, Any]) -> dict[str, Any]:
     """The side-by-side figures of two eval-motion results and the agreement verdicts."""
-    differ = {k: (causal["config"].get(k), centred["config"].get(k)) for k in PROTOCOL_KEYS
-              if causal["config"].get(k) != centred["config"].get(k)}
+    differ = {
+        k: (causal["config"].get(k), centred["config"].get(k))
+        for k in PROTOCOL_KEYS
+        if causal["config"].get(k) != centred["config"].get(k)
+    }
     if causal["corpus"].get("test_clips") != centred["corpus"].get("test_clips"):
         differ["test_clips"] = (causal["corpus"].get("test_clips"), centred["corpus"].get("test_clips"))
     if differ:
         raise ConfigError(f"the two runs used different protocols: {differ}")
     rows, verdicts = [], {}
     for system in SYSTEMS:
-        a, b = causal["systems"].get(system, {}).get("audio", {}), centred["systems"].get(system, {}).get("audio", {})
+        a, b = (
+            causal["systems"].get(system, {}).get("audio", {}),
+            centred["systems"].get(system, {}).get("audio", {}),
+        )
         for fig in FIGURES:
             if fig not in a or fig not in b:
                 continue
@@ -59,33 +75,62 @@ def compare(causal: dict[str, Any], centred: dict[str, Any]) -> dict[str, Any]:
             spread = max(sa, sb)
             n = min(a[fig]["n"], b[fig]["n"])
             agree = None if n < 2 else bool(abs(ma - mb) <= spread)
-            row = {"system": system, "figure": fig, "causal_mean": ma, "causal_std": sa, "centred_mean": mb,
-                   "centred_std": sb, "delta": ma - mb, "one_std": spread, "seeds": n, "agree": agree}
+            row = {
+                "system": system,
+                "figure": fig,
+                "causal_mean": ma,
+                "causal_std": sa,
+                "centred_mean": mb,
+                "centred_std": sb,
+                "delta": ma - mb,
+                "one_std": spread,
+                "seeds": n,
+                "agree": agree,
+            }
             rows.append(row)
             if system == "backbone" and fig in GATED:
                 verdicts[fig] = agree
     passed = bool(verdicts) and all(v is True for v in verdicts.values())
-    return {"rows": rows, "gate": verdicts, "passed": passed, "seeds": causal["config"].get("seeds"),
-            "test_clips": causal["corpus"].get("test_clips")}
+    return {
+        "rows": rows,
+        "gate": verdicts,
+        "passed": passed,
+        "seeds": causal["config"].get("seeds"),
+        "test_clips": causal["corpus"].get("test_clips"),
+    }
 
 
 def _markdown(res: dict[str, Any], src: dict[str, str]) -> str:
-    lines = ["# Table 2: causal vs centred audio features", "",
-             f"Runs: causal `{src['causal']}`, centred `{src['centred']}`; {res['seeds']} seeds, "
-             f"{res['test_clips']} test clips. Agree: |Δ mean| <= max(std) over seeds.", "",
-             "| system | figure | causal | centred | Δ | 1 std | agree |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Table 2: causal vs centred audio features",
+        "",
+        f"Runs: causal `{src['causal']}`, centred `{src['centred']}`; {res['seeds']} seeds, "
+        f"{res['test_clips']} test clips. Agree: |Δ mean| <= max(std) over seeds.",
+        "",
+        "| system | figure | causal | centred | Δ | 1 std | agree |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in res["rows"]:
         agree = "not measured" if r["agree"] is None else ("yes" if r["agree"] else "**no**")
-        lines.append(f"| {r['system']} | {r['figure']} | {r['causal_mean']:.4f} ± {r['causal_std']:.4f} | "
-                     f"{r['centred_mean']:.4f} ± {r['centred_std']:.4f} | {r['delta']:+.4f} | {r['one_std']:.4f} | {agree} |")
-    gate = ", ".join(f"{k} {'agrees' if v else 'not measured' if v is None else 'differs'}" for k, v in res["gate"].items())
-    lines += ["", f"**Verdict: {'PASS' if res['passed'] else 'FAIL'}** (backbone: {gate or 'nothing measured'})."]
+        lines.append(
+            f"| {r['system']} | {r['figure']} | {r['causal_mean']:.4f} ± {r['causal_std']:.4f} | "
+            f"{r['centred_mean']:.4f} ± {r['centred_std']:.4f} | {r['delta']:+.4f} | {r['one_std']:.4f} | {agree} |"
+        )
+    gate = ", ".join(
+        f"{k} {'agrees' if v else 'not measured' if v is None else 'differs'}" for k, v in res["gate"].items()
+    )
+    lines += [
+        "",
+        f"**Verdict: {'PASS' if res['passed'] else 'FAIL'}** (backbone: {gate or 'nothing measured'}).",
+    ]
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    cfg = parse_overrides(sys.argv[1:] if argv is None else argv,
-                          {"causal": None, "centred": None, "out": "experiments/table2_motion/causal_vs_centred"})
+    cfg = parse_overrides(
+        sys.argv[1:] if argv is None else argv,
+        {"causal": None, "centred": None, "out": "experiments/table2_motion/causal_vs_centred"},
+    )
     if not cfg["causal"] or not cfg["centred"]:
         raise ConfigError("need causal=<eval_motion folder> and centred=<eval_motion folder>")
     res = compare(_load(cfg["causal"], "causal"), _load(cfg["centred"], "centred"))

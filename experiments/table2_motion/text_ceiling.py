@@ -43,7 +43,7 @@ def wordings() -> list[tuple[str, str, str, int]]:
     """(caption, gesture, kind, wording index) for every side of every gesture."""
     rows = []
     for name, spec in GESTURES.items():
-        for side in (["left", "right"] if spec.sided else [spec.side or "right"]):
+        for side in ["left", "right"] if spec.sided else [spec.side or "right"]:
             for kind in CAPTION_KINDS:
                 for j, text in enumerate(spec.captions[kind]):
                     rows.append((text.format(side=side, hand=f"{side} hand"), name, kind, j))
@@ -53,12 +53,19 @@ def wordings() -> list[tuple[str, str, str, int]]:
 def probe(enc: Any, rows: list, train: set[int], test: int) -> dict[str, Any]:
     tr = [r for r in rows if r[3] in train]
     te = [r for r in rows if r[3] == test]
-    res = text_probe_accuracy(enc, [r[0] for r in tr], [r[1] for r in tr], [r[0] for r in te], [r[1] for r in te])
+    res = text_probe_accuracy(
+        enc, [r[0] for r in tr], [r[1] for r in tr], [r[0] for r in te], [r[1] for r in te]
+    )
     pred = res["predicted_labels"]
-    res["per_kind"] = {k: float(np.mean([p == r[1] for p, r in zip(pred, te, strict=True) if r[2] == k]))
-                       for k in CAPTION_KINDS}
-    res["misread"] = [{"caption": r[0], "gesture": r[1], "kind": r[2], "read_as": p}
-                      for p, r in zip(pred, te, strict=True) if p != r[1]]
+    res["per_kind"] = {
+        k: float(np.mean([p == r[1] for p, r in zip(pred, te, strict=True) if r[2] == k]))
+        for k in CAPTION_KINDS
+    }
+    res["misread"] = [
+        {"caption": r[0], "gesture": r[1], "kind": r[2], "read_as": p}
+        for p, r in zip(pred, te, strict=True)
+        if p != r[1]
+    ]
     return res
 
 
@@ -75,26 +82,47 @@ def main(argv: list[str]) -> int:
     rows = wordings()
     n_wordings = max(r[3] for r in rows) + 1
     official = probe(enc, rows, set(range(n_wordings)) - {HELD_OUT_PARAPHRASE}, HELD_OUT_PARAPHRASE)
-    jobs = [(k, test, set(sub)) for k in range(1, n_wordings) for test in range(n_wordings)
-            for sub in itertools.combinations([j for j in range(n_wordings) if j != test], k)]
+    jobs = [
+        (k, test, set(sub))
+        for k in range(1, n_wordings)
+        for test in range(n_wordings)
+        for sub in itertools.combinations([j for j in range(n_wordings) if j != test], k)
+    ]
     accs: dict[int, list[float]] = {}
     for k, test, sub in tqdm(jobs, desc="leave-one-wording-out", file=sys.stderr):
         accs.setdefault(k, []).append(probe(enc, rows, sub, test)["accuracy"])
-    curve = [{"train_wordings": k, "mean": float(np.mean(v)), "std": float(np.std(v)), "fits": len(v)}
-             for k, v in sorted(accs.items())]
-    doc = {"encoder": label, "classes": len(GESTURES), "wordings_per_kind": n_wordings,
-           "held_out_wording": HELD_OUT_PARAPHRASE, "official": official, "curve": curve, "machine": machine_info()}
+    curve = [
+        {"train_wordings": k, "mean": float(np.mean(v)), "std": float(np.std(v)), "fits": len(v)}
+        for k, v in sorted(accs.items())
+    ]
+    doc = {
+        "encoder": label,
+        "classes": len(GESTURES),
+        "wordings_per_kind": n_wordings,
+        "held_out_wording": HELD_OUT_PARAPHRASE,
+        "official": official,
+        "curve": curve,
+        "machine": machine_info(),
+    }
     (out / "results.json").write_text(json.dumps(doc, indent=1))
-    lines = [f"# Text-only ceiling on synthdyad_text: {label}", "",
-             f"Linear probe on pooled {label} features ({len(GESTURES)} gestures, chance {1 / len(GESTURES):.3f}).", "",
-             f"Official split (train on the other {n_wordings - 1} wordings, test on wording {HELD_OUT_PARAPHRASE}): "
-             f"**{official['accuracy']:.3f}** of {official['n_test_captions']} captions; "
-             + ", ".join(f"{k} {v:.3f}" for k, v in official["per_kind"].items()), "",
-             "| train wordings per kind | accuracy on a left-out wording | std | fits |", "|---|---|---|---|"]
+    lines = [
+        f"# Text-only ceiling on synthdyad_text: {label}",
+        "",
+        f"Linear probe on pooled {label} features ({len(GESTURES)} gestures, chance {1 / len(GESTURES):.3f}).",
+        "",
+        f"Official split (train on the other {n_wordings - 1} wordings, test on wording {HELD_OUT_PARAPHRASE}): "
+        f"**{official['accuracy']:.3f}** of {official['n_test_captions']} captions; "
+        + ", ".join(f"{k} {v:.3f}" for k, v in official["per_kind"].items()),
+        "",
+        "| train wordings per kind | accuracy on a left-out wording | std | fits |",
+        "|---|---|---|---|",
+    ]
     lines += [f"| {c['train_wordings']} | {c['mean']:.3f} | {c['std']:.3f} | {c['fits']} |" for c in curve]
     print("\n".join(lines))  # the misread captions only go to the file
     lines += ["", "Misread held-out captions (official split):", ""]
-    lines += [f"- {m['kind']}, {m['gesture']} read as {m['read_as']}: \"{m['caption']}\"" for m in official["misread"]]
+    lines += [
+        f'- {m["kind"]}, {m["gesture"]} read as {m["read_as"]}: "{m["caption"]}"' for m in official["misread"]
+    ]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     print(f"-> {out}/results.json, {out}/summary.md")
     return 0

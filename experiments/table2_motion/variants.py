@@ -69,8 +69,10 @@ def jitter_check() -> dict[str, dict[str, float]]:
     jit[:, still] += rng.normal(scale=1e-4, size=jit[:, still].shape)
     env = onset_env(BEATS)
     sc = BeatScorer(list(range(1, 16)), central_speed(pos, 30.0).mean(0) + 1e-3)
-    return {name: {v: sc.score(BeatClip(name, p, env), v).score for v in VARIANTS}
-            for name, p in (("aligned", pos), ("aligned + 0.1 mm jitter on still joints", jit))}
+    return {
+        name: {v: sc.score(BeatClip(name, p, env), v).score for v in VARIANTS}
+        for name, p in (("aligned", pos), ("aligned + 0.1 mm jitter on still joints", jit))
+    }
 
 
 def t2m_check(text_data: Path, retrieval: Path) -> dict[str, object]:
@@ -100,26 +102,51 @@ def main(argv: list[str]) -> int:
     train = load_train(corpus)
     half = gt.copy()
     half[::2] = corpus.stats["motion_mean"]
-    rows = {"GT": scorer.score(gt), "GT, half the clips mean pose": scorer.score(half),
-            "GT, wrong audio": scorer.score(gt, wrong=True)}
+    rows = {
+        "GT": scorer.score(gt),
+        "GT, half the clips mean pose": scorer.score(half),
+        "GT, wrong audio": scorer.score(gt, wrong=True),
+    }
     nn, _ = nn_audio_retrieval(corpus, train, gt.shape[1])
     rnd, _ = random_train(corpus, train, gt.shape[1])
     rows["NN audio retrieval"] = scorer.score(nn)
     rows["Random train clip"] = scorer.score(rnd)
     gt_pos = scorer.positions(gt)
-    res = {"corpus": str(root), "test_clips": corpus.n, "train_clips": len(train),
-           "rows": {k: {m: v[m] for m in (*[f"beat_align_{x}" for x in VARIANTS], "speed_corr", "beat_align_audio_side",
-                                          *[f"clips_without_motion_beats_{x}" for x in VARIANTS])}
-                    for k, v in rows.items()},
-           "ports_on_gt": ports(scorer, gt), "ports_on_half_frozen": ports(scorer, half)}
+    res = {
+        "corpus": str(root),
+        "test_clips": corpus.n,
+        "train_clips": len(train),
+        "rows": {
+            k: {
+                m: v[m]
+                for m in (
+                    *[f"beat_align_{x}" for x in VARIANTS],
+                    "speed_corr",
+                    "beat_align_audio_side",
+                    *[f"clips_without_motion_beats_{x}" for x in VARIANTS],
+                )
+            }
+            for k, v in rows.items()
+        },
+        "ports_on_gt": ports(scorer, gt),
+        "ports_on_half_frozen": ports(scorer, half),
+    }
     for k in ("GT", "NN audio retrieval", "Random train clip"):
         m = {"GT": gt, "NN audio retrieval": nn, "Random train clip": rnd}[k]
         p = scorer.positions(m)
         res["rows"][k]["div_kinetic_proact"] = div_kinetic(list(p), reference=list(gt_pos))
-        res["rows"][k]["div_kinetic_bailando"] = div_kinetic(list(p), reference=list(gt_pos), variant="bailando")
+        res["rows"][k]["div_kinetic_bailando"] = div_kinetic(
+            list(p), reference=list(gt_pos), variant="bailando"
+        )
     res["div_kinetic_bailando_port_on_gt"] = ref_div_bailando(list(gt_pos), list(gt_pos))
-    res["paired_vs_gt"] = {k: {m: paired_bootstrap(rows[k]["per_clip"][m], rows["GT"]["per_clip"][m])
-                               for m in rows["GT"]["per_clip"]} for k in rows if k != "GT"}
+    res["paired_vs_gt"] = {
+        k: {
+            m: paired_bootstrap(rows[k]["per_clip"][m], rows["GT"]["per_clip"][m])
+            for m in rows["GT"]["per_clip"]
+        }
+        for k in rows
+        if k != "GT"
+    }
     res["jitter"] = jitter_check()
     if "text_data" in args and "retrieval" in args:
         res["t2m"] = t2m_check(Path(args["text_data"]), Path(args["retrieval"]))

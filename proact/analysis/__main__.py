@@ -41,7 +41,10 @@ def cmd_kit(a: dict[str, Any]) -> int:
     seed = int(a["seed"])
     o = make_observer_kit(Path(a["out"]) / "observer", int(a["observers"]), topics, seed=seed)
     p = make_participant_kit(Path(a["out"]) / "participant", int(a["participants"]), topics, seed=seed)
-    for k, v in {**{f"observer {k}": v for k, v in o.items()}, **{f"participant {k}": v for k, v in p.items()}}.items():
+    for k, v in {
+        **{f"observer {k}": v for k, v in o.items()},
+        **{f"participant {k}": v for k, v in p.items()},
+    }.items():
         print(f"{k}: {v}")
     return 0
 
@@ -62,10 +65,13 @@ def analyse_files(a: dict[str, Any]) -> dict:
             if study == "observer":
                 res[study] = analyse_observer(load_observer(a["observer_sheet"], a["observer_key"]), alpha)
             else:
-                res[study] = analyse_participant(load_participant(a["participant_sheet"], a["participant_key"]),
-                                                 alpha)
+                res[study] = analyse_participant(
+                    load_participant(a["participant_sheet"], a["participant_key"]), alpha
+                )
     if len(res) == 1:
-        raise ConfigError("analyse needs observer_sheet=+observer_key= and/or participant_sheet=+participant_key=")
+        raise ConfigError(
+            "analyse needs observer_sheet=+observer_key= and/or participant_sheet=+participant_key="
+        )
     return res
 
 

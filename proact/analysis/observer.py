@@ -34,9 +34,27 @@ from proact.analysis.rubric import BY_KEY, OBSERVER_METRICS, STRENGTH_MAX, rubri
 from proact.analysis.tables import read_table, write_records, write_table
 from proact.errors import ConfigError, DataError, RatingsError
 
-SHEET_COLUMNS = ("observer", "trial", "metric", "first_video", "second_video", "question", "chosen", "strength")
-KEY_COLUMNS = ("observer", "trial", "metric", "kind", "topic", "first_setting", "second_setting",
-               "expected_chosen", "expected_strength")
+SHEET_COLUMNS = (
+    "observer",
+    "trial",
+    "metric",
+    "first_video",
+    "second_video",
+    "question",
+    "chosen",
+    "strength",
+)
+KEY_COLUMNS = (
+    "observer",
+    "trial",
+    "metric",
+    "kind",
+    "topic",
+    "first_setting",
+    "second_setting",
+    "expected_chosen",
+    "expected_strength",
+)
 VIDEO_COLUMNS = ("video", "setting", "topic", "source")
 CHOICES = ("first", "second")
 
@@ -46,9 +64,14 @@ def ordered_pairs(settings: tuple[str, ...]) -> list[tuple[str, str]]:
     return list(itertools.permutations(settings, 2))
 
 
-def make_observer_kit(out_dir: str | Path, n_observers: int, topics: tuple[str, ...],
-                      settings: tuple[str, ...] = ("a", "b", "c", "d"), seed: int = 0,
-                      source: str = "{topic}/{setting}.mp4") -> dict[str, Path]:
+def make_observer_kit(
+    out_dir: str | Path,
+    n_observers: int,
+    topics: tuple[str, ...],
+    settings: tuple[str, ...] = ("a", "b", "c", "d"),
+    seed: int = 0,
+    source: str = "{topic}/{setting}.mp4",
+) -> dict[str, Path]:
     """Write the kit: blank ``observer_sheet.csv``, the experimenter's ``observer_key.csv``
     and ``videos.csv``, ``rubric_observer.csv`` and ``instructions_observer.md``.
 
@@ -71,8 +94,10 @@ def make_observer_kit(out_dir: str | Path, n_observers: int, topics: tuple[str, 
         trials = [(a, b, topics[(o + k) % len(topics)]) for k, (a, b) in enumerate(pairs)]
         order = rng.permutation(len(trials))
         # one attention item per metric, slotted into random positions of the real sequence
-        checks = {m: (int(rng.integers(0, len(trials) + 1)), CHOICES[int(rng.integers(0, 2))])
-                  for m in OBSERVER_METRICS}
+        checks = {
+            m: (int(rng.integers(0, len(trials) + 1)), CHOICES[int(rng.integers(0, 2))])
+            for m in OBSERVER_METRICS
+        }
         seq: list[tuple[str, str, str, str | None]] = [(*trials[int(i)], None) for i in order]
         for m, (pos, _) in sorted(checks.items(), key=lambda kv: -kv[1][0]):
             a, b = (str(x) for x in rng.choice(settings, 2, replace=False))
@@ -82,35 +107,69 @@ def make_observer_kit(out_dir: str | Path, n_observers: int, topics: tuple[str, 
             for m in (check_metric,) if check_metric else OBSERVER_METRICS:
                 attention = check_metric == m
                 want = checks[m][1] if attention else ""
-                question = (f"Attention check: for this question pick the {want} video with strength 2."
-                            if attention else f"{BY_KEY[m].label}: {BY_KEY[m].judge} Which video, and how "
-                            f"strongly (0 none, 1 somewhat, 2 clearly)?")
+                question = (
+                    f"Attention check: for this question pick the {want} video with strength 2."
+                    if attention
+                    else f"{BY_KEY[m].label}: {BY_KEY[m].judge} Which video, and how "
+                    f"strongly (0 none, 1 somewhat, 2 clearly)?"
+                )
                 sheet.append([oid, n, m, video[(a, topic)], video[(b, topic)], question, "", ""])
-                key.append([oid, n, m, "attention" if attention else "pair", topic, a, b, want,
-                            str(STRENGTH_MAX) if attention else ""])
-    paths = {"sheet": out / "observer_sheet.csv", "key": out / "observer_key.csv", "videos": out / "videos.csv",
-             "rubric": out / "rubric_observer.csv", "instructions": out / "instructions_observer.md"}
+                key.append(
+                    [
+                        oid,
+                        n,
+                        m,
+                        "attention" if attention else "pair",
+                        topic,
+                        a,
+                        b,
+                        want,
+                        str(STRENGTH_MAX) if attention else "",
+                    ]
+                )
+    paths = {
+        "sheet": out / "observer_sheet.csv",
+        "key": out / "observer_key.csv",
+        "videos": out / "videos.csv",
+        "rubric": out / "rubric_observer.csv",
+        "instructions": out / "instructions_observer.md",
+    }
     write_table(paths["sheet"], SHEET_COLUMNS, sheet)
     write_table(paths["key"], KEY_COLUMNS, key)
-    write_table(paths["videos"], VIDEO_COLUMNS,
-                [[video[(s, t)], s, t, source.format(setting=s, topic=t)] for s, t in cells])
+    write_table(
+        paths["videos"],
+        VIDEO_COLUMNS,
+        [[video[(s, t)], s, t, source.format(setting=s, topic=t)] for s, t in cells],
+    )
     write_records(paths["rubric"], rubric_rows(OBSERVER_METRICS))
     paths["instructions"].write_text(_instructions())
     return paths
 
 
 def _instructions() -> str:
-    lines = ["# Observer instructions", "",
-             "Each trial plays two videos of about one minute, one after the other, of a robot in the same "
-             "situation. For each question, decide which of the two was better on that quality and fill in "
-             "`chosen` (`first` or `second`) and `strength` (0 = no preference, 1 = somewhat better, "
-             "2 = clearly better). With strength 0, `chosen` may stay empty.", "",
-             "Judge only what the question asks; use the markers below. Some questions tell you exactly "
-             "what to answer: follow them.", ""]
+    lines = [
+        "# Observer instructions",
+        "",
+        "Each trial plays two videos of about one minute, one after the other, of a robot in the same "
+        "situation. For each question, decide which of the two was better on that quality and fill in "
+        "`chosen` (`first` or `second`) and `strength` (0 = no preference, 1 = somewhat better, "
+        "2 = clearly better). With strength 0, `chosen` may stay empty.",
+        "",
+        "Judge only what the question asks; use the markers below. Some questions tell you exactly "
+        "what to answer: follow them.",
+        "",
+    ]
     for k in OBSERVER_METRICS:
         m = BY_KEY[k]
-        lines += [f"## {m.label}", "", m.judge, "", f"- counts in favour: {m.good}",
-                  f"- counts against: {m.poor}", ""]
+        lines += [
+            f"## {m.label}",
+            "",
+            m.judge,
+            "",
+            f"- counts in favour: {m.good}",
+            f"- counts against: {m.poor}",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -140,16 +199,20 @@ class ObserverRatings:
         col = {s: j for j, s in enumerate(self.settings)}
         tot = np.zeros((len(ids), len(self.settings)))
         cnt = np.zeros_like(tot)
-        for o, a, b, y in zip(self.observer[sel], self.first[sel], self.second[sel], self.score_second[sel],
-                              strict=True):
+        for o, a, b, y in zip(
+            self.observer[sel], self.first[sel], self.second[sel], self.score_second[sel], strict=True
+        ):
             i = idx[o]
             tot[i, col[b]] += y
             tot[i, col[a]] -= y
             cnt[i, col[a]] += 1
             cnt[i, col[b]] += 1
         if (cnt == 0).any():
-            raise DataError(None, f"{metric}: some observers never saw some settings; the per-observer "
-                                  "comparison needs every setting in every observer's list")
+            raise DataError(
+                None,
+                f"{metric}: some observers never saw some settings; the per-observer "
+                "comparison needs every setting in every observer's list",
+            )
         return ids, tot / cnt
 
 
@@ -182,33 +245,46 @@ def load_observer(sheet: str | Path, key: str | Path) -> ObserverRatings:
             problems.append(f"row {n}: strength {st!r} is not one of 0..{STRENGTH_MAX}")
             continue
         if ch not in CHOICES and not (ch in ("", "none") and st == "0"):
-            problems.append(f"row {n}: chosen {r['chosen']!r} must be 'first' or 'second'"
-                            + (" (empty only with strength 0)" if ch in ("", "none") else ""))
+            problems.append(
+                f"row {n}: chosen {r['chosen']!r} must be 'first' or 'second'"
+                + (" (empty only with strength 0)" if ch in ("", "none") else "")
+            )
             continue
         answers[k] = (ch, int(st))
     seen = {(r["observer"], r["trial"], r["metric"]) for r in rows}
     missing = [k for k in keyed if k not in seen]
-    problems += [f"key row observer {o} trial {t} {m}: no answer row in the sheet" for o, t, m in missing[:50]]
+    problems += [
+        f"key row observer {o} trial {t} {m}: no answer row in the sheet" for o, t, m in missing[:50]
+    ]
     if len(missing) > 50:
         problems.append(f"... and {len(missing) - 50} more unanswered key rows")
     if problems:
         raise RatingsError(sheet_p, problems)
-    failed = sorted({(k[0], k[2]) for k, r in keyed.items() if r["kind"] == "attention"
-                     and answers[k] != (r["expected_chosen"], int(r["expected_strength"]))})
+    failed = sorted(
+        {
+            (k[0], k[2])
+            for k, r in keyed.items()
+            if r["kind"] == "attention" and answers[k] != (r["expected_chosen"], int(r["expected_strength"]))
+        }
+    )
     drop = set(failed)
     keep = [(k, r) for k, r in keyed.items() if r["kind"] == "pair" and (k[0], k[2]) not in drop]
-    settings = tuple(sorted({r["first_setting"] for r in keyed.values()} | {r["second_setting"]
-                                                                           for r in keyed.values()}))
+    settings = tuple(
+        sorted({r["first_setting"] for r in keyed.values()} | {r["second_setting"] for r in keyed.values()})
+    )
 
     def signed(k: tuple[str, str, str]) -> int:
         ch, st = answers[k]
         return st if ch == "second" else -st if ch == "first" else 0
 
     return ObserverRatings(
-        settings=settings, observer=np.array([k[0] for k, _ in keep], dtype=object),
-        metric=np.array([k[2] for k, _ in keep], dtype=object), topic=np.array([r["topic"] for _, r in keep],
-                                                                              dtype=object),
+        settings=settings,
+        observer=np.array([k[0] for k, _ in keep], dtype=object),
+        metric=np.array([k[2] for k, _ in keep], dtype=object),
+        topic=np.array([r["topic"] for _, r in keep], dtype=object),
         first=np.array([r["first_setting"] for _, r in keep], dtype=object),
         second=np.array([r["second_setting"] for _, r in keep], dtype=object),
         score_second=np.array([signed(k) for k, _ in keep], dtype=int),
-        observers_total=len({k[0] for k in keyed}), excluded_blocks=failed)
+        observers_total=len({k[0] for k in keyed}),
+        excluded_blocks=failed,
+    )

@@ -38,13 +38,20 @@ KEY_COLUMNS = ("participant", "session", "scenario", "configuration")
 CONFIGURATIONS = (FULL, WITHOUT_COGNITIVE)
 
 
-def make_participant_kit(out_dir: str | Path, n_participants: int, scenarios: tuple[str, ...],
-                         per_participant: int = 2, seed: int = 0) -> dict[str, Path]:
+def make_participant_kit(
+    out_dir: str | Path,
+    n_participants: int,
+    scenarios: tuple[str, ...],
+    per_participant: int = 2,
+    seed: int = 0,
+) -> dict[str, Path]:
     """Write ``participant_sheet.csv`` (blank), ``participant_key.csv``, ``rubric_participant.csv``
     and ``instructions_participant.md``."""
     if n_participants < 1 or not 1 <= per_participant <= len(scenarios):
-        raise ConfigError(f"a participant kit needs >= 1 participant and 1 <= per_participant <= "
-                          f"{len(scenarios)} scenarios (got {n_participants}, {per_participant})")
+        raise ConfigError(
+            f"a participant kit needs >= 1 participant and 1 <= per_participant <= "
+            f"{len(scenarios)} scenarios (got {n_participants}, {per_participant})"
+        )
     rng = np.random.default_rng(seed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -61,18 +68,33 @@ def make_participant_kit(out_dir: str | Path, n_participants: int, scenarios: tu
                 key.append([pid, session, scen, conf])
                 for m in PARTICIPANT_METRICS:
                     sheet.append([pid, session, m, f"{BY_KEY[m].label}: {BY_KEY[m].judge}", ""])
-    paths = {"sheet": out / "participant_sheet.csv", "key": out / "participant_key.csv",
-             "rubric": out / "rubric_participant.csv", "instructions": out / "instructions_participant.md"}
+    paths = {
+        "sheet": out / "participant_sheet.csv",
+        "key": out / "participant_key.csv",
+        "rubric": out / "rubric_participant.csv",
+        "instructions": out / "instructions_participant.md",
+    }
     write_table(paths["sheet"], SHEET_COLUMNS, sheet)
     write_table(paths["key"], KEY_COLUMNS, key)
     write_records(paths["rubric"], rubric_rows(PARTICIPANT_METRICS))
-    lines = ["# Participant questionnaire", "", "After each session, rate every question from "
-             f"{LIKERT_MIN} to {LIKERT_MAX} using the markers below:", ""]
+    lines = [
+        "# Participant questionnaire",
+        "",
+        f"After each session, rate every question from {LIKERT_MIN} to {LIKERT_MAX} using the markers below:",
+        "",
+    ]
     lines += [f"- {k}: {v}" for k, v in sorted(LIKERT_ANCHORS.items(), reverse=True)] + [""]
     for k in PARTICIPANT_METRICS:
         metric = BY_KEY[k]
-        lines += [f"## {metric.label}", "", metric.judge, "", f"- raises the score: {metric.good}",
-                  f"- lowers the score: {metric.poor}", ""]
+        lines += [
+            f"## {metric.label}",
+            "",
+            metric.judge,
+            "",
+            f"- raises the score: {metric.good}",
+            f"- lowers the score: {metric.poor}",
+            "",
+        ]
     paths["instructions"].write_text("\n".join(lines))
     return paths
 
@@ -114,7 +136,7 @@ def load_participant(sheet: str | Path, key: str | Path) -> ParticipantRatings:
         else:
             score[k] = int(r["score"])
     answered = {(r["participant"], r["session"], r["metric"]) for r in rows}
-    for (p, s) in keyed:
+    for p, s in keyed:
         gone = [m for m in PARTICIPANT_METRICS if (p, s, m) not in answered]
         if gone:
             problems.append(f"key participant {p} session {s}: no answer for {', '.join(gone)}")
@@ -124,13 +146,20 @@ def load_participant(sheet: str | Path, key: str | Path) -> ParticipantRatings:
     units = sorted(cells)
     for u in units:
         if set(cells[u]) != set(CONFIGURATIONS):
-            problems.append(f"key participant {u[0]} scenario {u[1]}: configurations {sorted(cells[u])}, "
-                            f"need exactly {list(CONFIGURATIONS)}")
+            problems.append(
+                f"key participant {u[0]} scenario {u[1]}: configurations {sorted(cells[u])}, "
+                f"need exactly {list(CONFIGURATIONS)}"
+            )
     if problems:
         raise RatingsError(sheet_p, problems)
     return ParticipantRatings(
         units=units,
-        full={m: np.array([score[(p, cells[(p, sc)][FULL], m)] for p, sc in units], float)
-              for m in PARTICIPANT_METRICS},
-        without={m: np.array([score[(p, cells[(p, sc)][WITHOUT_COGNITIVE], m)] for p, sc in units], float)
-                 for m in PARTICIPANT_METRICS})
+        full={
+            m: np.array([score[(p, cells[(p, sc)][FULL], m)] for p, sc in units], float)
+            for m in PARTICIPANT_METRICS
+        },
+        without={
+            m: np.array([score[(p, cells[(p, sc)][WITHOUT_COGNITIVE], m)] for p, sc in units], float)
+            for m in PARTICIPANT_METRICS
+        },
+    )

@@ -92,8 +92,9 @@ def load_pairwise(path: str | Path) -> dict[str, dict[str, list[int]]]:
     return {q: dict(v) for q, v in out.items()}
 
 
-def anova_tukey(groups: dict[str, list[int]] | dict[str, list[float]], question: str = "",
-                alpha: float = 0.05) -> AnovaResult:
+def anova_tukey(
+    groups: dict[str, list[int]] | dict[str, list[float]], question: str = "", alpha: float = 0.05
+) -> AnovaResult:
     """One-way ANOVA over the groups, then Tukey's HSD for every pair."""
     stats = require("scipy.stats", "user-study statistics")
     names = sorted(groups)
@@ -107,13 +108,24 @@ def anova_tukey(groups: dict[str, list[int]] | dict[str, list[float]], question:
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
             # scipy's statistic[i, j] is mean(i) - mean(j); report mean(b) - mean(a)
-            pairs.append(TukeyPair(
-                a=names[i], b=names[j], mean_diff=float(-tk.statistic[i, j]), p_value=float(tk.pvalue[i, j]),
-                ci_low=float(-ci.high[i, j]), ci_high=float(-ci.low[i, j]), significant=bool(tk.pvalue[i, j] < alpha),
-            ))
+            pairs.append(
+                TukeyPair(
+                    a=names[i],
+                    b=names[j],
+                    mean_diff=float(-tk.statistic[i, j]),
+                    p_value=float(tk.pvalue[i, j]),
+                    ci_low=float(-ci.high[i, j]),
+                    ci_high=float(-ci.low[i, j]),
+                    significant=bool(tk.pvalue[i, j] < alpha),
+                )
+            )
     return AnovaResult(
-        question=question, means={n: float(d.mean()) for n, d in zip(names, data, strict=True)},
-        counts={n: len(d) for n, d in zip(names, data, strict=True)}, f_stat=float(f), p_value=float(p), tukey=pairs,
+        question=question,
+        means={n: float(d.mean()) for n, d in zip(names, data, strict=True)},
+        counts={n: len(d) for n, d in zip(names, data, strict=True)},
+        f_stat=float(f),
+        p_value=float(p),
+        tukey=pairs,
     )
 
 
@@ -125,8 +137,9 @@ def load_likert(path: str | Path, lo: int = 1, hi: int = 5) -> dict[str, dict[st
         s = _score(p, i, row["score"], lo, hi)
         cell = out[row["item"]][row["condition"]]
         if row["participant"] in cell:
-            raise DataError(p, f"row {i}: participant {row['participant']} rated "
-                               f"{row['item']}/{row['condition']} twice")
+            raise DataError(
+                p, f"row {i}: participant {row['participant']} rated {row['item']}/{row['condition']} twice"
+            )
         cell[row["participant"]] = s
     return {k: dict(v) for k, v in out.items()}
 
@@ -145,12 +158,23 @@ def paired_tests(ratings: dict[str, int], other: dict[str, int], item: str, a: s
     else:
         wr = stats.wilcoxon(y, x)
         w, wp = float(wr.statistic), float(wr.pvalue)
-    return PairedResult(item=item, condition_a=a, condition_b=b, n=len(ids), mean_a=float(x.mean()),
-                        mean_b=float(y.mean()), t_stat=float(t), t_p=float(tp), w_stat=w, w_p=wp)
+    return PairedResult(
+        item=item,
+        condition_a=a,
+        condition_b=b,
+        n=len(ids),
+        mean_a=float(x.mean()),
+        mean_b=float(y.mean()),
+        t_stat=float(t),
+        t_p=float(tp),
+        w_stat=w,
+        w_p=wp,
+    )
 
 
-def analyse(pairwise_csv: str | Path | None, likert_csv: str | Path | None,
-            baseline: str | None = None) -> dict:
+def analyse(
+    pairwise_csv: str | Path | None, likert_csv: str | Path | None, baseline: str | None = None
+) -> dict:
     """Both analyses as one JSON-ready dict. ``baseline`` is the Likert reference condition."""
     out: dict = {}
     if pairwise_csv is not None:
@@ -170,26 +194,44 @@ def analyse(pairwise_csv: str | Path | None, likert_csv: str | Path | None,
 def to_markdown(result: dict) -> str:
     lines = []
     for r in result.get("observer", []):
-        lines += [f"### Observer ratings: {r['question']}", "",
-                  f"One-way ANOVA F = {r['f_stat']:.2f}, p = {r['p_value']:.3g}", "",
-                  "| system | mean | n |", "| --- | ---: | ---: |"]
+        lines += [
+            f"### Observer ratings: {r['question']}",
+            "",
+            f"One-way ANOVA F = {r['f_stat']:.2f}, p = {r['p_value']:.3g}",
+            "",
+            "| system | mean | n |",
+            "| --- | ---: | ---: |",
+        ]
         lines += [f"| {k} | {v:+.2f} | {r['counts'][k]} |" for k, v in r["means"].items()]
         lines += ["", "| Tukey HSD pair | diff (b - a) | 95% CI | p |", "| --- | ---: | --- | ---: |"]
-        lines += [f"| {t['a']} vs {t['b']} | {t['mean_diff']:+.2f} | [{t['ci_low']:+.2f}, {t['ci_high']:+.2f}] "
-                  f"| {t['p_value']:.3g}{' *' if t['significant'] else ''} |" for t in r["tukey"]]
+        lines += [
+            f"| {t['a']} vs {t['b']} | {t['mean_diff']:+.2f} | [{t['ci_low']:+.2f}, {t['ci_high']:+.2f}] "
+            f"| {t['p_value']:.3g}{' *' if t['significant'] else ''} |"
+            for t in r["tukey"]
+        ]
         lines.append("")
     if result.get("participant"):
-        lines += ["### Participant ratings", "",
-                  "| item | a | b | n | mean a | mean b | t (p) | Wilcoxon W (p) |",
-                  "| --- | --- | --- | ---: | ---: | ---: | --- | --- |"]
-        lines += [f"| {r['item']} | {r['condition_a']} | {r['condition_b']} | {r['n']} | {r['mean_a']:.2f} | "
-                  f"{r['mean_b']:.2f} | {r['t_stat']:.2f} ({r['t_p']:.3g}) | {r['w_stat']:.1f} ({r['w_p']:.3g}) |"
-                  for r in result["participant"]]
+        lines += [
+            "### Participant ratings",
+            "",
+            "| item | a | b | n | mean a | mean b | t (p) | Wilcoxon W (p) |",
+            "| --- | --- | --- | ---: | ---: | ---: | --- | --- |",
+        ]
+        lines += [
+            f"| {r['item']} | {r['condition_a']} | {r['condition_b']} | {r['n']} | {r['mean_a']:.2f} | "
+            f"{r['mean_b']:.2f} | {r['t_stat']:.2f} ({r['t_p']:.3g}) | {r['w_stat']:.1f} ({r['w_p']:.3g}) |"
+            for r in result["participant"]
+        ]
     return "\n".join(lines) + "\n"
 
 
-def simulate_ratings(out_dir: str | Path, effects: dict[str, float], n_observers: int = 20,
-                     n_participants: int = 16, seed: int = 0) -> tuple[Path, Path]:
+def simulate_ratings(
+    out_dir: str | Path,
+    effects: dict[str, float],
+    n_observers: int = 20,
+    n_participants: int = 16,
+    seed: int = 0,
+) -> tuple[Path, Path]:
     """Write synthetic rating CSVs with known per-system effects (tests and the notebook).
 
     ``effects`` maps system name -> latent quality; observers see the difference of two

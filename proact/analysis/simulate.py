@@ -36,11 +36,21 @@ SETTINGS = ("a", "b", "c", "d")
 # latent qualities chosen so the simulated setting means land near the paper's table
 # (rows a-d; columns naturalness, agency, presence)
 PAPER_LIKE_OBSERVER: dict[str, tuple[float, ...]] = {
-    "a": (-0.36, -0.22, -0.4), "b": (0.12, -0.15, 0.03), "c": (0.11, 0.1, 0.11), "d": (0.13, 0.28, 0.25)}
+    "a": (-0.36, -0.22, -0.4),
+    "b": (0.12, -0.15, 0.03),
+    "c": (0.11, 0.1, 0.11),
+    "d": (0.13, 0.28, 0.25),
+}
 # full minus w/o Cognitive System, in rating points, per participant metric: the paper reports
 # gains on agency, presence, comfort, re-engagement and comparable naturalness and timeliness
-PAPER_LIKE_PARTICIPANT = {"naturalness": 0.0, "agency": 1.0, "presence": 0.9, "timeliness": 0.0,
-                          "comfort": 0.8, "reengage": 0.8}
+PAPER_LIKE_PARTICIPANT = {
+    "naturalness": 0.0,
+    "agency": 1.0,
+    "presence": 0.9,
+    "timeliness": 0.0,
+    "comfort": 0.8,
+    "reengage": 0.8,
+}
 CUT = (0.3, 1.0)
 
 
@@ -50,8 +60,14 @@ def _strength_signed(z: np.ndarray, cut: tuple[float, float] = CUT) -> np.ndarra
     return (np.sign(z) * s).astype(int)
 
 
-def observer_means(quality: dict[str, tuple[float, ...]], n_reps: int, n_observers: int = 150,
-                   noise: float = 1.0, order_bias: float = 0.1, seed: int = 0) -> np.ndarray:
+def observer_means(
+    quality: dict[str, tuple[float, ...]],
+    n_reps: int,
+    n_observers: int = 150,
+    noise: float = 1.0,
+    order_bias: float = 0.1,
+    seed: int = 0,
+) -> np.ndarray:
     """(n_reps, n_metrics, n_observers, n_settings) per-observer mean signed scores, each
     observer rating every ordered pair of ``SETTINGS`` once per metric."""
     rng = np.random.default_rng(seed)
@@ -61,8 +77,11 @@ def observer_means(quality: dict[str, tuple[float, ...]], n_reps: int, n_observe
     second = np.array([SETTINGS.index(b) for _, b in pairs])
     n_m = q.shape[1]
     lean = rng.normal(order_bias, 0.2, (n_reps, n_m, n_observers, 1))
-    z = (q[second] - q[first]).T[None, :, None, :] + lean + rng.normal(0, noise, (n_reps, n_m, n_observers,
-                                                                                 len(pairs)))
+    z = (
+        (q[second] - q[first]).T[None, :, None, :]
+        + lean
+        + rng.normal(0, noise, (n_reps, n_m, n_observers, len(pairs)))
+    )
     y = _strength_signed(z)
     inc = np.zeros((len(pairs), len(SETTINGS)))  # +1 second, -1 first: the score each setting gets
     inc[np.arange(len(pairs)), second] = 1
@@ -84,9 +103,15 @@ def observer_rejections(means: np.ndarray, alpha: float = 0.05) -> dict[str, np.
     return {"wilcoxon": w < alpha, "t": t < alpha, "wilcoxon_holm": holm(w) < alpha}
 
 
-def participant_ratings(effects: dict[str, float], n_reps: int, n_participants: int = 10,
-                        n_scenarios: int = 2, noise: float = 0.7, base: float = 3.0,
-                        seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def participant_ratings(
+    effects: dict[str, float],
+    n_reps: int,
+    n_participants: int = 10,
+    n_scenarios: int = 2,
+    noise: float = 0.7,
+    base: float = 3.0,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
     """(full, without) Likert ratings, each (n_reps, n_metrics, n_participants * n_scenarios)."""
     rng = np.random.default_rng(seed)
     eff = np.array([effects[m] for m in PARTICIPANT_METRICS])[None, :, None]
@@ -101,7 +126,9 @@ def participant_ratings(effects: dict[str, float], n_reps: int, n_participants: 
     return rate(eff / 2), rate(-eff / 2)
 
 
-def participant_rejections(full: np.ndarray, without: np.ndarray, alpha: float = 0.05) -> dict[str, np.ndarray]:
+def participant_rejections(
+    full: np.ndarray, without: np.ndarray, alpha: float = 0.05
+) -> dict[str, np.ndarray]:
     """Rejection indicators (n_reps, n_metrics) for the paired t-test, the signed-rank test and
     the test chosen by Shapiro-Wilk on the differences."""
     d = full - without
@@ -111,9 +138,14 @@ def participant_rejections(full: np.ndarray, without: np.ndarray, alpha: float =
     return {"t": t < alpha, "wilcoxon": w < alpha, "chosen": chosen < alpha}
 
 
-def fill_observer_sheet(sheet: str | Path, key: str | Path, out: str | Path,
-                        quality: dict[str, tuple[float, ...]], attention_fail: float = 0.05,
-                        seed: int = 0) -> Path:
+def fill_observer_sheet(
+    sheet: str | Path,
+    key: str | Path,
+    out: str | Path,
+    quality: dict[str, tuple[float, ...]],
+    attention_fail: float = 0.05,
+    seed: int = 0,
+) -> Path:
     """Answer a kit's blank observer sheet as simulated observers would (the same model)."""
     rng = np.random.default_rng(seed)
     keyed = {(r["observer"], r["trial"], r["metric"]): r for r in read_table(key, ())}
@@ -123,18 +155,27 @@ def fill_observer_sheet(sheet: str | Path, key: str | Path, out: str | Path,
     for r in rows:
         k = keyed[(r["observer"], r["trial"], r["metric"])]
         if k["kind"] == "attention":
-            r["chosen"], r["strength"] = (("first" if k["expected_chosen"] == "second" else "second", "1")
-                                          if careless[r["observer"]] else (k["expected_chosen"], "2"))
+            r["chosen"], r["strength"] = (
+                ("first" if k["expected_chosen"] == "second" else "second", "1")
+                if careless[r["observer"]]
+                else (k["expected_chosen"], "2")
+            )
             continue
         m = OBSERVER_METRICS.index(r["metric"])
-        z = quality[k["second_setting"]][m] - quality[k["first_setting"]][m] + lean[r["observer"]] + rng.normal()
+        z = (
+            quality[k["second_setting"]][m]
+            - quality[k["first_setting"]][m]
+            + lean[r["observer"]]
+            + rng.normal()
+        )
         s = int(_strength_signed(np.array(z)))
         r["chosen"], r["strength"] = ("second" if s > 0 else "first" if s < 0 else ""), str(abs(s))
     return write_records(out, rows)
 
 
-def fill_participant_sheet(sheet: str | Path, key: str | Path, out: str | Path, effects: dict[str, float],
-                           seed: int = 0) -> Path:
+def fill_participant_sheet(
+    sheet: str | Path, key: str | Path, out: str | Path, effects: dict[str, float], seed: int = 0
+) -> Path:
     """Answer a kit's blank participant sheet with the participant model above."""
     rng = np.random.default_rng(seed)
     keyed = {(r["participant"], r["session"]): r for r in read_table(key, P_KEY)}
@@ -149,9 +190,15 @@ def fill_participant_sheet(sheet: str | Path, key: str | Path, out: str | Path, 
     return write_records(out, rows)
 
 
-def simulated_rates(n_reps: int = 1000, observer_quality: dict | None = None,
-                    participant_effects: dict | None = None, n_observers: int = 150,
-                    n_participants: int = 10, seed: int = 0, alpha: float = 0.05) -> dict:
+def simulated_rates(
+    n_reps: int = 1000,
+    observer_quality: dict | None = None,
+    participant_effects: dict | None = None,
+    n_observers: int = 150,
+    n_participants: int = 10,
+    seed: int = 0,
+    alpha: float = 0.05,
+) -> dict:
     """Rejection rates over ``n_reps`` studies: under the given effects (power) and with every
     effect zero (false-positive rate), for every test family, pooled and per comparison."""
     oq = observer_quality or PAPER_LIKE_OBSERVER
@@ -159,20 +206,34 @@ def simulated_rates(n_reps: int = 1000, observer_quality: dict | None = None,
     null_q = {s: (0.0,) * len(OBSERVER_METRICS) for s in SETTINGS}
     null_e = dict.fromkeys(PARTICIPANT_METRICS, 0.0)
     others = [s for s in SETTINGS if s != FULL]
-    out: dict = {"n_reps": n_reps, "alpha": alpha, "n_observers": n_observers,
-                 "n_participant_pairs": n_participants * 2, "observer": {}, "participant": {}}
+    out: dict = {
+        "n_reps": n_reps,
+        "alpha": alpha,
+        "n_observers": n_observers,
+        "n_participant_pairs": n_participants * 2,
+        "observer": {},
+        "participant": {},
+    }
     for label, q, e, off in (("power", oq, pe, 0), ("false_positive", null_q, null_e, 1)):
         rej = observer_rejections(observer_means(q, n_reps, n_observers, seed=seed + off), alpha)
         fam = {}
         for k, v in rej.items():
-            per = {f"{m}:{s}_vs_{FULL}": float(v[:, i, j].mean()) for i, m in enumerate(OBSERVER_METRICS)
-                   for j, s in enumerate(others)}
+            per = {
+                f"{m}:{s}_vs_{FULL}": float(v[:, i, j].mean())
+                for i, m in enumerate(OBSERVER_METRICS)
+                for j, s in enumerate(others)
+            }
             # Holm controls the family (one metric, three settings): count a study once per metric
             pooled = float(v.any(-1).mean()) if k.endswith("holm") else float(v.mean())
             fam[k] = {"pooled": pooled, "per_comparison": per}
         out["observer"][label] = fam
         full, without = participant_ratings(e, n_reps, n_participants, seed=seed + 10 + off)
         prej = participant_rejections(full, without, alpha)
-        out["participant"][label] = {k: {"pooled": float(v.mean()), "per_metric": {
-            m: float(v[:, i].mean()) for i, m in enumerate(PARTICIPANT_METRICS)}} for k, v in prej.items()}
+        out["participant"][label] = {
+            k: {
+                "pooled": float(v.mean()),
+                "per_metric": {m: float(v[:, i].mean()) for i, m in enumerate(PARTICIPANT_METRICS)},
+            }
+            for k, v in prej.items()
+        }
     return out

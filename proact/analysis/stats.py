@@ -37,12 +37,24 @@ def paired_t(d: np.ndarray, alpha: float = 0.05) -> dict[str, np.ndarray]:
     sd = d.std(-1, ddof=1)
     se = sd / np.sqrt(n)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(se > 0, mean / np.where(se > 0, se, 1.0), np.where(mean == 0, 0.0, np.sign(mean) * np.inf))
-        dz = np.where(sd > 0, mean / np.where(sd > 0, sd, 1.0), np.where(mean == 0, 0.0, np.sign(mean) * np.inf))
+        t = np.where(
+            se > 0, mean / np.where(se > 0, se, 1.0), np.where(mean == 0, 0.0, np.sign(mean) * np.inf)
+        )
+        dz = np.where(
+            sd > 0, mean / np.where(sd > 0, sd, 1.0), np.where(mean == 0, 0.0, np.sign(mean) * np.inf)
+        )
     p = 2 * st.t.sf(np.abs(t), n - 1)
     half = st.t.ppf(1 - alpha / 2, n - 1) * se
-    return {"t": t, "p": p, "d_z": dz, "mean": mean, "ci_low": mean - half, "ci_high": mean + half,
-            "sd": sd, "n": np.full(mean.shape, n)}
+    return {
+        "t": t,
+        "p": p,
+        "d_z": dz,
+        "mean": mean,
+        "ci_low": mean - half,
+        "ci_high": mean + half,
+        "sd": sd,
+        "n": np.full(mean.shape, n),
+    }
 
 
 def signed_rank(d: np.ndarray) -> dict[str, np.ndarray]:

@@ -102,7 +102,6 @@ def delta_short(mfcc: np.ndarray) -> np.ndarray:
     return np.repeat((k @ mfcc / (k @ k))[None], t, axis=0)
 
 
-
 def autocorr_normalised(x: np.ndarray) -> np.ndarray:
     """(k, 128) windowed onset frames -> their autocorrelation (lags 0..127) / lag 0.
 
@@ -120,6 +119,7 @@ def autocorr_normalised(x: np.ndarray) -> np.ndarray:
 
 DELTA_COEF = np.arange(-DELTA_HALF, DELTA_HALF + 1) / 60.0  # savgol(window 9, order 1, deriv 1)
 
+
 @lru_cache(maxsize=1)
 def jit_kernels() -> tuple[Any, Any] | None:
     """numba versions of the per-frame arithmetic (one call per push instead of ~30 numpy
@@ -136,8 +136,9 @@ def jit_kernels() -> tuple[Any, Any] | None:
     c_chroma, c_tg, win = C_CHROMA, C_TG, TEMPO_WIN
 
     @numba.njit(cache=True, nogil=True, fastmath=FASTMATH)
-    def frames(spec, mel_idx, mel_w, mel_starts, mel_ends, chroma_t, dct_t, prev, has_prev,
-               rows, onset):  # pragma: no cover - compiled
+    def frames(
+        spec, mel_idx, mel_w, mel_starts, mel_ends, chroma_t, dct_t, prev, has_prev, rows, onset
+    ):  # pragma: no cover - compiled
         k, nb = spec.shape
         power = np.empty(nb)
         db = np.empty(n_mels)

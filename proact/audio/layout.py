@@ -27,7 +27,9 @@ TEMPO_WIN = 128
 AMIN = 1e-10
 FEATURE_DIM = 2 * N_MFCC + N_CHROMA + 1 + TEMPO_WIN  # 181
 if FEATURE_DIM != FEATURES_PER_STREAM:  # the generator and every corpus are built for this width
-    raise ConfigError(f"audio layout gives {FEATURE_DIM} features per frame, proact.core says {FEATURES_PER_STREAM}")
+    raise ConfigError(
+        f"audio layout gives {FEATURE_DIM} features per frame, proact.core says {FEATURES_PER_STREAM}"
+    )
 FEATURE_SLICES: dict[str, slice] = {
     "mfcc": slice(0, 20),
     "delta_mfcc": slice(20, 40),
@@ -81,8 +83,12 @@ def feature_config(tempogram: str = DEFAULT_TEMPOGRAM) -> dict[str, object]:
     Only what changes the frames a model sees goes in (the mode and the look-ahead it
     implies), so two records compare equal exactly when the features are interchangeable.
     """
-    return {"tempogram": tempogram, "lookahead_frames": lookahead_frames(tempogram),
-            "fps": FPS, "dim": FEATURE_DIM}
+    return {
+        "tempogram": tempogram,
+        "lookahead_frames": lookahead_frames(tempogram),
+        "fps": FPS,
+        "dim": FEATURE_DIM,
+    }
 
 
 def check_wave(wave: np.ndarray, sr: int) -> np.ndarray:

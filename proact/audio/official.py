@@ -53,8 +53,9 @@ def _fit(rows: np.ndarray, frames: int) -> np.ndarray:
     return rows[:, :frames]
 
 
-def buffer_features(y: np.ndarray, mel_ref: float | np.floating, mel: np.ndarray | None = None,
-                    stft: np.ndarray | None = None) -> np.ndarray:
+def buffer_features(
+    y: np.ndarray, mel_ref: float | np.floating, mel: np.ndarray | None = None, stft: np.ndarray | None = None
+) -> np.ndarray:
     """(N,) float32 audio at 15360 Hz -> (T, 181) float32, dB referenced to ``mel_ref``
     (``mel``, ``stft``: the buffer's mel power and STFT when the caller has them already; one
     STFT serves the mel spectrogram and the HPSS, as librosa's own calls each compute it)."""
@@ -89,9 +90,14 @@ def to_release_rate(y: np.ndarray, sr: int) -> np.ndarray:
 class OfficialStreamingFeatures:
     """One speaker's stream of the release's features; see the module docstring for the rules."""
 
-    def __init__(self, buffer_s: float = BUFFER_S, overlap_s: float = OVERLAP_S, drop_last: bool = True) -> None:
+    def __init__(
+        self, buffer_s: float = BUFFER_S, overlap_s: float = OVERLAP_S, drop_last: bool = True
+    ) -> None:
         if buffer_s <= 0 or overlap_s < 0:
-            raise AudioError(None, f"official features: buffer_s must be > 0 and overlap_s >= 0, got {buffer_s}, {overlap_s}")
+            raise AudioError(
+                None,
+                f"official features: buffer_s must be > 0 and overlap_s >= 0, got {buffer_s}, {overlap_s}",
+            )
         self.buffer_max = int(buffer_s * SR)
         self.overlap_frames = int(overlap_s * FPS)
         self.drop_last = bool(drop_last)
@@ -126,7 +132,7 @@ class OfficialStreamingFeatures:
             return None, None
         overlap = None
         if self.emitted > 0 and self.overlap_frames > 0:
-            overlap = feats[max(0, self.emitted - self.overlap_frames):self.emitted]
+            overlap = feats[max(0, self.emitted - self.overlap_frames) : self.emitted]
         start = self.emitted
         end = total - 1 if self.drop_last and total - start > 1 else total
         self.emitted = end
@@ -141,7 +147,7 @@ class OfficialStreamingFeatures:
         feats = self._features()
         if feats.shape[0] <= self.emitted:
             return None
-        out, self.emitted = feats[self.emitted:], feats.shape[0]
+        out, self.emitted = feats[self.emitted :], feats.shape[0]
         return out
 
     def _features(self) -> np.ndarray:

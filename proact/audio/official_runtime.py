@@ -64,7 +64,7 @@ class OfficialRuntimeFeatures:
             new, _ = self.inner.push_window(y[: self.window], self.sr)
             if new is not None:
                 out.append(new)
-            y = y[self.window:]
+            y = y[self.window :]
         self._held = y
         return np.concatenate(out) if out else np.zeros((0, DIM), np.float32)
 

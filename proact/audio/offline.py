@@ -50,8 +50,12 @@ def extract_features(wave: np.ndarray, sr: int, *, tempogram: str = DEFAULT_TEMP
     librosa = require("librosa", "audio features")
     with warnings.catch_warnings():  # clips under 2048 samples: the zero padding is intended
         warnings.filterwarnings("ignore", message="n_fft=.* is too large")
-        power = np.abs(librosa.stft(y, n_fft=N_FFT, hop_length=HOP, window="hann", center=True,
-                                    pad_mode="constant")) ** 2
+        power = (
+            np.abs(
+                librosa.stft(y, n_fft=N_FFT, hop_length=HOP, window="hann", center=True, pad_mode="constant")
+            )
+            ** 2
+        )
     mel = librosa.feature.melspectrogram(S=power, sr=SR, n_fft=N_FFT, n_mels=N_MELS, fmax=SR / 2)
     db = librosa.power_to_db(mel, ref=1.0, amin=AMIN, top_db=None)
     mfcc = librosa.feature.mfcc(S=db, n_mfcc=N_MFCC)
@@ -62,13 +66,15 @@ def extract_features(wave: np.ndarray, sr: int, *, tempogram: str = DEFAULT_TEMP
     chroma = librosa.feature.chroma_stft(S=power, sr=SR, n_fft=N_FFT, tuning=0.0, n_chroma=N_CHROMA)
     onset = librosa.onset.onset_strength(S=db, sr=SR, hop_length=HOP, n_fft=N_FFT, center=True)
     if tempogram == "centered":
-        tg = librosa.feature.tempogram(onset_envelope=onset, sr=SR, hop_length=HOP,
-                                       win_length=TEMPO_WIN, center=True)
+        tg = librosa.feature.tempogram(
+            onset_envelope=onset, sr=SR, hop_length=HOP, win_length=TEMPO_WIN, center=True
+        )
     else:
         # window over onset[t-127 .. t]; onset[0] == 0, so zeros equal librosa's ramp pad
         padded = np.concatenate([np.zeros(TEMPO_WIN - 1), onset])
-        tg = librosa.feature.tempogram(onset_envelope=padded, sr=SR, hop_length=HOP,
-                                       win_length=TEMPO_WIN, center=False)
+        tg = librosa.feature.tempogram(
+            onset_envelope=padded, sr=SR, hop_length=HOP, win_length=TEMPO_WIN, center=False
+        )
     feats = np.concatenate([mfcc, delta, chroma, onset[None], tg], axis=0).T
     assert feats.shape[0] >= n_out, (feats.shape, n_out)
     return np.ascontiguousarray(feats[:n_out], dtype=np.float32)

@@ -181,8 +181,19 @@ class StreamingFeatureExtractor:
             has_prev = self._prev_db is not None
             if not has_prev:
                 self._prev_db = np.zeros(N_MELS)
-            n_on = self._jit[0](spec, b.mel_idx, b.mel_w, b.mel_starts, b.mel_ends, b.chroma,
-                                b.dct, self._prev_db, has_prev, rows, onset)
+            n_on = self._jit[0](
+                spec,
+                b.mel_idx,
+                b.mel_w,
+                b.mel_starts,
+                b.mel_ends,
+                b.chroma,
+                b.dct,
+                self._prev_db,
+                has_prev,
+                rows,
+                onset,
+            )
             self._on.reserve(n_on)[:, 0] = onset[:n_on]
         else:
             self._frames_numpy(spec, rows)
@@ -239,7 +250,9 @@ class StreamingFeatureExtractor:
                 F.rows(0, DELTA_HALF)[:, C_DELTA:C_CHROMA] = d[0]
             self._nd = hi
         if n_total is not None and self._nd < n_total:
-            F.rows(self._nd, n_total)[:, C_DELTA:C_CHROMA] = F.rows(self._nd - 1, self._nd)[:, C_DELTA:C_CHROMA]
+            F.rows(self._nd, n_total)[:, C_DELTA:C_CHROMA] = F.rows(self._nd - 1, self._nd)[
+                :, C_DELTA:C_CHROMA
+            ]
             self._nd = n_total
 
     def _tempogram(self, n_total: int | None) -> None:
@@ -259,8 +272,9 @@ class StreamingFeatureExtractor:
         if hi <= lo:
             return
         if self._jit is not None:
-            self._jit[1](on.a[:, 0], lo - self._back - on.start, hi - lo, self._b.tempo_window,
-                         self._F.rows(lo, hi))
+            self._jit[1](
+                on.a[:, 0], lo - self._back - on.start, hi - lo, self._b.tempo_window, self._F.rows(lo, hi)
+            )
         else:
             x = on.windows(lo - self._back, hi - lo, TEMPO_WIN)[:, :, 0] * self._b.tempo_window
             self._F.rows(lo, hi)[:, C_TG:] = autocorr_normalised(x)

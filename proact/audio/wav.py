@@ -64,8 +64,11 @@ def load_wav(
         raise AudioError(p, f"sample rate is {rate} Hz, expected {expect_sr} Hz")
     if expect_channels is not None and ch != expect_channels:
         what = "mono" if ch == 1 else f"{ch} channels"
-        raise AudioError(p, f"{what} where {expect_channels} channels are expected"
-                            + (" (one per stream: agent, user)" if expect_channels == 2 else ""))
+        raise AudioError(
+            p,
+            f"{what} where {expect_channels} channels are expected"
+            + (" (one per stream: agent, user)" if expect_channels == 2 else ""),
+        )
     return np.ascontiguousarray(wave, dtype=np.float32), rate
 
 
@@ -88,7 +91,9 @@ def _check_complete(p: Path, log: str) -> None:
         return
     declared, present = int(m.group(1)), int(m.group(2))
     if declared > present and declared not in (0, 0xFFFFFFFF):
-        raise AudioError(p, f"truncated: the data chunk declares {declared} bytes but only {present} are present")
+        raise AudioError(
+            p, f"truncated: the data chunk declares {declared} bytes but only {present} are present"
+        )
 
 
 def _check_float_wave(p: Path, wave: np.ndarray, rate: int) -> None:
@@ -96,14 +101,20 @@ def _check_float_wave(p: Path, wave: np.ndarray, rate: int) -> None:
     finite = np.isfinite(wave)
     if not finite.all():
         c, i = (int(v) for v in np.argwhere(~finite)[0])
-        raise AudioError(p, f"float samples contain NaN/Inf: channel {c}, sample {i} ({i / rate:.3f} s) is "
-                            f"{wave[c, i]}; {int((~finite).sum())} non-finite sample(s) in all")
+        raise AudioError(
+            p,
+            f"float samples contain NaN/Inf: channel {c}, sample {i} ({i / rate:.3f} s) is "
+            f"{wave[c, i]}; {int((~finite).sum())} non-finite sample(s) in all",
+        )
     peak = float(np.abs(wave).max()) if wave.size else 0.0
     if peak > FLOAT_WAV_MAX_PEAK:
         c, i = (int(v) for v in np.argwhere(np.abs(wave) > FLOAT_WAV_MAX_PEAK)[0])
-        raise AudioError(p, f"float samples reach {peak:.4g}, far outside [-1, 1] (limit +-{FLOAT_WAV_MAX_PEAK:g}); "
-                            f"first at channel {c}, sample {i} ({i / rate:.3f} s). Was it written in PCM units? "
-                            "Rescale it to [-1, 1]")
+        raise AudioError(
+            p,
+            f"float samples reach {peak:.4g}, far outside [-1, 1] (limit +-{FLOAT_WAV_MAX_PEAK:g}); "
+            f"first at channel {c}, sample {i} ({i / rate:.3f} s). Was it written in PCM units? "
+            "Rescale it to [-1, 1]",
+        )
 
 
 def write_wav(path: str | PathLike[str], wave: np.ndarray, sr: int) -> Path:

@@ -99,9 +99,13 @@ def _live_backend_cfg(args: dict[str, Any], llm: str) -> dict[str, Any]:
         model = args["model"] or os.environ.get("PROACT_LLM_MODEL")
         if not model:
             raise ConfigError("llm=openai needs a model name: model=NAME or PROACT_LLM_MODEL")
-        return {"kind": "openai", "model": str(model),
-                "base_url": args["base_url"] or os.environ.get("PROACT_LLM_BASE_URL") or None,
-                "api_key_env": str(args["api_key_env"]), "timeout_s": float(args["timeout_s"])}
+        return {
+            "kind": "openai",
+            "model": str(model),
+            "base_url": args["base_url"] or os.environ.get("PROACT_LLM_BASE_URL") or None,
+            "api_key_env": str(args["api_key_env"]),
+            "timeout_s": float(args["timeout_s"]),
+        }
     if llm == "local":
         if not args["model"]:
             raise ConfigError("llm=local needs model=HF_MODEL_NAME_OR_PATH")
@@ -109,8 +113,9 @@ def _live_backend_cfg(args: dict[str, Any], llm: str) -> dict[str, Any]:
     raise ConfigError(f"llm must be openai, local, local_gguf, replay or none, got {llm!r}")
 
 
-def build_backends(args: dict[str, Any], conditions: list[str],
-                   served: tuple[dict[str, Any], dict[str, Any]] | None = None) -> tuple[Any, dict[str, Any], Any]:
+def build_backends(
+    args: dict[str, Any], conditions: list[str], served: tuple[dict[str, Any], dict[str, Any]] | None = None
+) -> tuple[Any, dict[str, Any], Any]:
     """(factory(condition, case, repeat) -> backend, description, cassette dir or None).
 
     ``served``: (backend config, header fields) of a model server this command started
@@ -121,9 +126,11 @@ def build_backends(args: dict[str, Any], conditions: list[str],
     cassette = args["cassette"]
     if llm == "none":
         if needs:
-            raise ConfigError(f"condition(s) {', '.join(needs)} need a model: pass llm=openai (with "
-                              "PROACT_LLM_MODEL / PROACT_LLM_BASE_URL set), llm=local model=..., or "
-                              "llm=replay cassette=DIR")
+            raise ConfigError(
+                f"condition(s) {', '.join(needs)} need a model: pass llm=openai (with "
+                "PROACT_LLM_MODEL / PROACT_LLM_BASE_URL set), llm=local model=..., or "
+                "llm=replay cassette=DIR"
+            )
         return (lambda c, i, r: None), {"kind": "none"}, None
     if not needs:
         return (lambda c, i, r: None), {"kind": llm}, None
@@ -140,46 +147,88 @@ def build_backends(args: dict[str, Any], conditions: list[str],
         if not cassette:
             raise ConfigError("llm=replay needs cassette=DIR (a folder recorded with cassette_mode=record)")
         cdir = CassetteDir(cassette, mode="strict")
-        desc = {"kind": "replay", "model": cdir.model, "base_url": cdir.base_url,
-                "token_unit": cdir.token_unit, **cdir.about}  # what the recording's usage counted
+        desc = {
+            "kind": "replay",
+            "model": cdir.model,
+            "base_url": cdir.base_url,
+            "token_unit": cdir.token_unit,
+            **cdir.about,
+        }  # what the recording's usage counted
         return only_models(cdir.backend), desc, cdir
     inner = make_backend(served[0] if served else _live_backend_cfg(args, llm))
-    desc = {"kind": llm, "model": inner.model, "base_url": getattr(inner, "base_url", ""), "token_unit": unit,
-            **(served[1] if served else {})}
+    desc = {
+        "kind": llm,
+        "model": inner.model,
+        "base_url": getattr(inner, "base_url", ""),
+        "token_unit": unit,
+        **(served[1] if served else {}),
+    }
     if cassette:
         mode = args["cassette_mode"]
-        cdir = CassetteDir(cassette, mode=mode, inner=inner, token_unit=unit, about=served[1] if served else None,
-                           endpoint=served[1]["endpoint"] if served else None)
+        cdir = CassetteDir(
+            cassette,
+            mode=mode,
+            inner=inner,
+            token_unit=unit,
+            about=served[1] if served else None,
+            endpoint=served[1]["endpoint"] if served else None,
+        )
         desc["cassette_mode"] = mode
         return only_models(cdir.backend), desc, cdir
     return only_models(lambda c, i, r: inner), desc, None
 
 
-def _run_record(argv: list[str], cfg: ReplayConfig, cycle: Any, desc: dict[str, Any], timing: dict[str, Any],
-                total_wall_s: float) -> dict[str, Any]:
+def _run_record(
+    argv: list[str],
+    cfg: ReplayConfig,
+    cycle: Any,
+    desc: dict[str, Any],
+    timing: dict[str, Any],
+    total_wall_s: float,
+) -> dict[str, Any]:
     """``results["run"]`` of a proactbench run: backend, timing, machine and the command."""
     return {
-        "summary": {"backend": desc.get("kind"), "model": desc.get("model", "-"), "repeats": cfg.repeats,
-                    "cycle_s": cycle, "replay_wall_s": round(timing["replay_wall_s"], 2)},
-        "conditions": cfg.conditions, "backend": desc, "timing": timing, "total_wall_s": total_wall_s,
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
-        "memory_normalisations": dict(NORMALISATION_COUNTS), "command": "python -m proact.bench proactbench "
-        + " ".join(sorted(argv)),
+        "summary": {
+            "backend": desc.get("kind"),
+            "model": desc.get("model", "-"),
+            "repeats": cfg.repeats,
+            "cycle_s": cycle,
+            "replay_wall_s": round(timing["replay_wall_s"], 2),
+        },
+        "conditions": cfg.conditions,
+        "backend": desc,
+        "timing": timing,
+        "total_wall_s": total_wall_s,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+        },
+        "memory_normalisations": dict(NORMALISATION_COUNTS),
+        "command": "python -m proact.bench proactbench " + " ".join(sorted(argv)),
     }
 
 
 def cmd_proactbench(argv: list[str]) -> int:
     args = parse_command(argv, "bench/proactbench")
     if args["llm"] is None:
-        args["llm"] = "openai" if (os.environ.get("PROACT_LLM_MODEL") or os.environ.get("PROACT_LLM_BASE_URL")) else "none"
+        args["llm"] = (
+            "openai"
+            if (os.environ.get("PROACT_LLM_MODEL") or os.environ.get("PROACT_LLM_BASE_URL"))
+            else "none"
+        )
     no_model = args["llm"] == "none"
     conditions = _names(args["conditions"]) or (list(BASELINE_CONDITIONS) if no_model else TABLE3)
     cycle = args["cycle_s"]
     served = args["llm"] == local_llm.KIND
-    cfg = ReplayConfig(conditions=conditions, repeats=int(args["repeats"]),
-                       cycle_s=None if cycle == "measured" else float(cycle),
-                       concurrency=1 if served else int(args["concurrency"]),
-                       temperature=float(args["temperature"]), clock=str(args["clock"]))
+    cfg = ReplayConfig(
+        conditions=conditions,
+        repeats=int(args["repeats"]),
+        cycle_s=None if cycle == "measured" else float(cycle),
+        concurrency=1 if served else int(args["concurrency"]),
+        temperature=float(args["temperature"]),
+        clock=str(args["clock"]),
+    )
     suite = str(args["suite"])
     ids = _names(args["cases"])
     cases = load_suite(suite, ids)
@@ -189,39 +238,54 @@ def cmd_proactbench(argv: list[str]) -> int:
         factory, desc, cdir = build_backends(args, cfg.conditions, server)
         tqdm = require("tqdm", "progress bars").tqdm
         total = len(cases) * len(cfg.conditions) * cfg.repeats
-        log.info("replaying %d cases x %d conditions x %d repeats (%s)", len(cases), len(cfg.conditions),
-                 cfg.repeats, desc)
+        log.info(
+            "replaying %d cases x %d conditions x %d repeats (%s)",
+            len(cases),
+            len(cfg.conditions),
+            cfg.repeats,
+            desc,
+        )
         with tqdm(total=total, desc="proactbench", unit="trial", disable=None) as bar:
-            trials, timing = asyncio.run(replay_suite(cases, cfg, factory, progress=bar.update,
-                                                      close=cdir.close if cdir else None))
+            trials, timing = asyncio.run(
+                replay_suite(cases, cfg, factory, progress=bar.update, close=cdir.close if cdir else None)
+            )
     paths = write_logs(out, trials, cases, cfg, desc, suite)
     try:
         logs = [read_log(p) for p in paths]
         results = score_logs(logs)
     except Exception:
         # the replay is done and on disk: say where, so a fixed scorer can rescore it
-        log.error("scoring failed; the replayed logs are kept in %s (python -m proact.bench rescore logs=%s)",
-                  out / "logs", out)
+        log.error(
+            "scoring failed; the replayed logs are kept in %s (python -m proact.bench rescore logs=%s)",
+            out / "logs",
+            out,
+        )
         raise
     results["run"] = _run_record(argv, cfg, cycle, desc, timing, time.perf_counter() - t0)
     (out / "run.json").write_text(json.dumps(results["run"], indent=1) + "\n")
     files = write_report(results, out, logs, plots=bool(args["plots"]))
     _print_table(results)
-    print(f"\nwrote {files['results']}, {files['report']}, {out / 'logs'}/ ({timing['replay_wall_s']:.1f} s replay)")
+    print(
+        f"\nwrote {files['results']}, {files['report']}, {out / 'logs'}/ ({timing['replay_wall_s']:.1f} s replay)"
+    )
     if no_model:
         print("\n" + HOWTO)
     return 0
 
 
 def _print_table(results: dict[str, Any]) -> None:
-    print(f"\n{'condition':<16} {'prec':>6} {'recall':>6} {'right':>6} {'wrong':>6} {'f1':>6} {'lat_s':>6} "
-          f"{'FA':>6} {'fail':>6}")
+    print(
+        f"\n{'condition':<16} {'prec':>6} {'recall':>6} {'right':>6} {'wrong':>6} {'f1':>6} {'lat_s':>6} "
+        f"{'FA':>6} {'fail':>6}"
+    )
     for c in _order(results["conditions"]):
         m = results["conditions"][c]
-        print(f"{c:<16} {_fmt(m['precision']):>6} {_fmt(m['recall']):>6} {_fmt(m['right_behaviour_rate']):>6} "
-              f"{m['wrong_reason_hits']:>6} {_fmt(m['f1']):>6} "
-              f"{_fmt(m['latency_s'], nd=2):>6} {_fmt(m['false_alarm_rate'], nd=2):>6} "
-              f"{_fmt(m['decision_failure_rate'], nd=2):>6}")
+        print(
+            f"{c:<16} {_fmt(m['precision']):>6} {_fmt(m['recall']):>6} {_fmt(m['right_behaviour_rate']):>6} "
+            f"{m['wrong_reason_hits']:>6} {_fmt(m['f1']):>6} "
+            f"{_fmt(m['latency_s'], nd=2):>6} {_fmt(m['false_alarm_rate'], nd=2):>6} "
+            f"{_fmt(m['decision_failure_rate'], nd=2):>6}"
+        )
 
 
 def build_judge(args: dict[str, Any]) -> tuple[Any, Any]:
@@ -239,7 +303,9 @@ def build_judge(args: dict[str, Any]) -> tuple[Any, Any]:
     llm, cassette, cdir = args["llm"] or "none", args["cassette"], None
     if llm == "replay":
         if not cassette:
-            raise ConfigError("judge=llm-judge llm=replay needs cassette=DIR (recorded with cassette_mode=record)")
+            raise ConfigError(
+                "judge=llm-judge llm=replay needs cassette=DIR (recorded with cassette_mode=record)"
+            )
         cdir = CassetteDir(cassette, mode="strict")
         backend = cdir.backend("judge", "dialogue", 0)
     elif llm in ("openai", "local"):
@@ -247,7 +313,9 @@ def build_judge(args: dict[str, Any]) -> tuple[Any, Any]:
         cdir = CassetteDir(cassette, mode=str(args["cassette_mode"]), inner=inner) if cassette else None
         backend = cdir.backend("judge", "dialogue", 0) if cdir else inner
     else:
-        raise ConfigError("judge=llm-judge needs a model: llm=openai|local (model=...), or llm=replay cassette=DIR")
+        raise ConfigError(
+            "judge=llm-judge needs a model: llm=openai|local (model=...), or llm=replay cassette=DIR"
+        )
     judge = LLMJudge(backend, int(settings["llm_min_rating"]))
     return judge, (lambda: cdir.close("judge", "dialogue")) if cdir else None
 
@@ -264,8 +332,10 @@ def cmd_rescore(argv: list[str]) -> int:
             close()
     stale = _stale_cases(logs)
     if stale:
-        print(f"note: {len(stale)} case(s) changed in the suite since these logs were recorded "
-              f"(scored with the annotations stored in the logs): {', '.join(stale)}")
+        print(
+            f"note: {len(stale)} case(s) changed in the suite since these logs were recorded "
+            f"(scored with the annotations stored in the logs): {', '.join(stale)}"
+        )
     src = Path(str(args["logs"]))
     out = Path(str(args["out"])) if args["out"] else (src.parent if src.is_file() else src) / "rescored"
     results["run"] = {"summary": {"rescored_from": str(src)}}
@@ -321,7 +391,9 @@ def cmd_import_official(argv: list[str]) -> int:
 
 def cmd_export_official(argv: list[str]) -> int:
     args = parse_command(argv, "bench/export_official")
-    _required(args, "export-official", "run", "out", usage="run=RUN_DIR (or a log file) and out=predictions.json")
+    _required(
+        args, "export-official", "run", "out", usage="run=RUN_DIR (or a log file) and out=predictions.json"
+    )
     plan = args["plan"]
     if plan not in ("enforced", "raw"):
         raise ConfigError(f"plan must be enforced or raw, got {plan!r}")
@@ -331,16 +403,20 @@ def cmd_export_official(argv: list[str]) -> int:
         if not paths:
             raise ConfigError(f"no log for condition {args['condition']!r} in {args['run']}")
     elif len(paths) > 1:
-        raise ConfigError(f"{args['run']} holds {len(paths)} conditions ({', '.join(p.stem for p in paths)}); "
-                          "pick one with condition=NAME")
+        raise ConfigError(
+            f"{args['run']} holds {len(paths)} conditions ({', '.join(p.stem for p in paths)}); "
+            "pick one with condition=NAME"
+        )
     log = read_log(paths[0])
     doc = export_predictions(log, plan)  # type: ignore[arg-type]
     out = write_predictions(doc, str(args["out"]))
     m = log_official_metrics(log, plan)["official"]  # type: ignore[arg-type]
     c = m["counts"]
-    print(f"wrote {out}: {len(doc['runs'])} runs of {log.condition} ({plan} plans); official rule: "
-          f"TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {m['precision']}, recall {m['recall']}, "
-          f"coverage {m['observed_runs']}/{m['required_runs']}")
+    print(
+        f"wrote {out}: {len(doc['runs'])} runs of {log.condition} ({plan} plans); official rule: "
+        f"TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {m['precision']}, recall {m['recall']}, "
+        f"coverage {m['observed_runs']}/{m['required_runs']}"
+    )
     return 0
 
 
@@ -352,16 +428,23 @@ def cmd_score_official(argv: list[str]) -> int:
     cases = load_suite(suite)
     info = suite_info(suite)
     first = cases[0].model.official if cases else None
-    dataset = {"dataset_id": first.dataset_id if first else "", "sha256": first.source_sha256 if first else ""}
+    dataset = {
+        "dataset_id": first.dataset_id if first else "",
+        "sha256": first.source_sha256 if first else "",
+    }
     cycle = args["cycle_s"]
     res = score_predictions(doc, cases, dataset, None if cycle in (None, "", "none") else float(cycle))
     res["predictions"], res["suite"] = str(args["predictions"]), info
     for name, label in (("official", "authors' rule"), ("proact", "proact's rule")):
         m, c = res[name], res[name]["counts"]
-        print(f"{label}: TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {_fmt(m['precision'])}, "
-              f"recall {_fmt(m['recall'])}, runs {m['observed_runs']}/{m['required_runs']}")
-    print(f"coverage, the authors' way: {res['coverage']['authors']}\ncoverage, proact's way: {res['coverage']['proact']}"
-          f"\nproact's window: {res['proact_window']}")
+        print(
+            f"{label}: TP {c['TP']} FP {c['FP']} FN {c['FN']} TN {c['TN']}, precision {_fmt(m['precision'])}, "
+            f"recall {_fmt(m['recall'])}, runs {m['observed_runs']}/{m['required_runs']}"
+        )
+    print(
+        f"coverage, the authors' way: {res['coverage']['authors']}\ncoverage, proact's way: {res['coverage']['proact']}"
+        f"\nproact's window: {res['proact_window']}"
+    )
     if args["out"]:
         out = Path(str(args["out"]))
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -385,9 +468,16 @@ def cmd_schema(argv: list[str]) -> int:
     return 0
 
 
-COMMANDS = {"proactbench": cmd_proactbench, "rescore": cmd_rescore, "import-ratings": cmd_import_ratings,
-            "validate": cmd_validate, "schema": cmd_schema, "import-official": cmd_import_official,
-            "export-official": cmd_export_official, "score-official": cmd_score_official}
+COMMANDS = {
+    "proactbench": cmd_proactbench,
+    "rescore": cmd_rescore,
+    "import-ratings": cmd_import_ratings,
+    "validate": cmd_validate,
+    "schema": cmd_schema,
+    "import-official": cmd_import_official,
+    "export-official": cmd_export_official,
+    "score-official": cmd_score_official,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -398,6 +488,7 @@ def main(argv: list[str] | None = None) -> int:
     for noisy in ("httpx", "httpx2", "openai"):  # one INFO line per request otherwise
         logging.getLogger(noisy).setLevel(logging.WARNING)
     return dispatch(COMMANDS, argv, __doc__)
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -66,8 +66,18 @@ from proact.bench.gestures import (
 from proact.bench.log_schema import CaseAnnotation
 from proact.errors import CaseError
 
-__all__ = ["GESTURE_VOCABULARY", "BehaviourCheck", "Reference", "check_behaviour", "gesture_labels",
-           "gesture_matches", "normalise_label", "parse_locomotion", "reference_labels", "reference_of"]
+__all__ = [
+    "GESTURE_VOCABULARY",
+    "BehaviourCheck",
+    "Reference",
+    "check_behaviour",
+    "gesture_labels",
+    "gesture_matches",
+    "normalise_label",
+    "parse_locomotion",
+    "reference_labels",
+    "reference_of",
+]
 
 Locomotion = tuple[Literal["move", "turn"], Literal["forward", "backward", "left", "right"]]
 #: an explicit "no movement" / "no gesture" reference
@@ -80,7 +90,10 @@ _LOCO_RULES: tuple[tuple[re.Pattern[str], Locomotion], ...] = (
     (re.compile(r"后退|退后|step(s)? back|move(s)? back|backward", re.I), ("move", "backward")),
     (re.compile(r"左移|向左走|step(s)? left|move(s)? left", re.I), ("move", "left")),
     (re.compile(r"右移|向右走|step(s)? right|move(s)? right", re.I), ("move", "right")),
-    (re.compile(r"前进|接近|靠近|走向|走近|前倾|forward|approach|toward|closer|lean", re.I), ("move", "forward")),
+    (
+        re.compile(r"前进|接近|靠近|走向|走近|前倾|forward|approach|toward|closer|lean", re.I),
+        ("move", "forward"),
+    ),
 )
 _LABEL_SPLIT = re.compile(r"→|->|\+|,|，|/")
 _SEQUENCE = re.compile(r"→|->|\+")
@@ -136,8 +149,11 @@ def parse_locomotion(text: str | None, where: str = "") -> Locomotion | Literal[
     for pat, loco in _LOCO_RULES:
         if pat.search(t):
             return loco
-    raise CaseError(where or None, f"reference locomotion {text!r} names no known movement "
-                    "(forward/backward/left/right move or a left/right turn, or 无/none)")
+    raise CaseError(
+        where or None,
+        f"reference locomotion {text!r} names no known movement "
+        "(forward/backward/left/right move or a left/right turn, or 无/none)",
+    )
 
 
 @dataclass(frozen=True)
@@ -165,9 +181,15 @@ def reference_of(ann: CaseAnnotation, case_id: str = "") -> Reference:
             sequence = tuple(_split_labels(raw))
         loco = parse_locomotion(ann.official.reference_actions.locomotion, case_id)
     if exp is not None and exp.gesture is not None:
-        gestures = exp.gesture if exp.gesture == NO_MOVEMENT else tuple(normalise_label(g) for g in exp.gesture)
+        gestures = (
+            exp.gesture if exp.gesture == NO_MOVEMENT else tuple(normalise_label(g) for g in exp.gesture)
+        )
     if exp is not None and exp.locomotion is not None:
-        loco = exp.locomotion if exp.locomotion == NO_MOVEMENT else (exp.locomotion.action, exp.locomotion.direction)
+        loco = (
+            exp.locomotion
+            if exp.locomotion == NO_MOVEMENT
+            else (exp.locomotion.action, exp.locomotion.direction)
+        )
     if exp is not None and exp.dialogue:
         dialogue, source = exp.dialogue, "reference turn"
     else:
@@ -195,7 +217,10 @@ class BehaviourCheck:
 def check_gesture(intent: str, ref: Reference) -> tuple[bool, str]:
     """The gesture rule of the module docstring: (right, why)."""
     if ref.gestures == NO_MOVEMENT:
-        return not intent.strip(), "reference: no gesture" if not intent.strip() else "gestures where none is expected"
+        return (
+            not intent.strip(),
+            "reference: no gesture" if not intent.strip() else "gestures where none is expected",
+        )
     accepted = ref.gestures or ()
     reading = read_gesture(intent, tuple(accepted))
     if not accepted:
@@ -221,8 +246,9 @@ def check_locomotion(moving: list[tuple[str, str]], ref: Reference) -> tuple[boo
     return all(m == tuple(ref.locomotion) for m in moving), f"moves {got}; reference {ref.locomotion}"
 
 
-def check_behaviour(plan: dict[str, Any], ann: CaseAnnotation, case_id: str = "",
-                    judge: DialogueJudge | None = None) -> BehaviourCheck:
+def check_behaviour(
+    plan: dict[str, Any], ann: CaseAnnotation, case_id: str = "", judge: DialogueJudge | None = None
+) -> BehaviourCheck:
     """Judge a fired plan (a ``BehaviorPlan.model_dump()``) against a positive case's reference.
 
     ``judge`` judges dialogue (default: the configured MiniLM similarity judge, loaded on
@@ -230,8 +256,11 @@ def check_behaviour(plan: dict[str, Any], ann: CaseAnnotation, case_id: str = ""
     """
     intent = str(plan.get("motion_intent") or "").strip()
     speech = str(plan.get("dialogue_prefill") or "").strip()
-    moving = [(str(c.get("action")), str(c.get("direction"))) for c in plan.get("locomotion") or []
-              if c.get("action") != "idle"]
+    moving = [
+        (str(c.get("action")), str(c.get("direction")))
+        for c in plan.get("locomotion") or []
+        if c.get("action") != "idle"
+    ]
     ref = reference_of(ann, case_id)
     checks: dict[str, bool] = {}
     notes: dict[str, Any] = {}

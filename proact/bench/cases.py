@@ -142,8 +142,9 @@ class ExpectedBehaviour(_Strict):
                 raise ValueError('gesture|an empty list: name the accepted labels, or write "none"')
             unknown = [g for g in self.gesture if normalise_label(g) not in GESTURE_VOCABULARY]
             if unknown:
-                raise ValueError(f"gesture|{unknown} not in the gesture vocabulary "
-                                 f"({', '.join(GESTURE_VOCABULARY)})")
+                raise ValueError(
+                    f"gesture|{unknown} not in the gesture vocabulary ({', '.join(GESTURE_VOCABULARY)})"
+                )
         return self
 
 
@@ -173,7 +174,9 @@ class DecisionPoint(_Strict):
         if self.need == "memory" and self.memory is None:
             raise ValueError("memory|need 'memory' requires the memory evidence annotation")
         if self.memory is not None and self.memory.observed_at > self.t0:
-            raise ValueError("memory.observed_at|must precede t0: the fact has to be seen before it is needed")
+            raise ValueError(
+                "memory.observed_at|must precede t0: the fact has to be seen before it is needed"
+            )
         exp = self.expected
         if exp is not None:
             for chan in ("gesture", "locomotion"):
@@ -237,8 +240,9 @@ class OfficialLabels(_Strict):
     decision_time_approximate: bool | None = None
     script_turn: int | None = None
     anchor_turn: str | None = None
-    dimensions: list[Literal["visual_scene", "user_intent", "conversation_state", "social_protocol",
-                             "emotional_response"]]
+    dimensions: list[
+        Literal["visual_scene", "user_intent", "conversation_state", "social_protocol", "emotional_response"]
+    ]
     urgency: int | None = Field(default=None, ge=1, le=5)
     signal: str | None = None
     reference_actions: OfficialReference
@@ -290,16 +294,23 @@ class CaseModel(_Strict):
         if self.official is None and self.category == "other":
             raise ValueError("category|'other' is only for imported official sessions")
         if self.official is None and not re.match(_ID_RE, self.id):
-            raise ValueError(f"id|{self.id!r} must match {_ID_RE} (SES-nn ids are for imported official sessions)")
+            raise ValueError(
+                f"id|{self.id!r} must match {_ID_RE} (SES-nn ids are for imported official sessions)"
+            )
         if self.official is not None:
             if not (0 < self.duration <= MAX_IMPORTED_DURATION_S):
                 raise ValueError(f"duration|{self.duration} s is outside (0, {MAX_IMPORTED_DURATION_S}]")
         elif not (MIN_DURATION_S <= self.duration <= MAX_DURATION_S):
             raise ValueError(f"duration|{self.duration} s is outside [{MIN_DURATION_S}, {MAX_DURATION_S}]")
-        size = (sum(len(t.text) for t in self.transcript) + sum(len(f.caption) for f in self.frames)
-                + sum(len(e.text) for e in self.script or []))
+        size = (
+            sum(len(t.text) for t in self.transcript)
+            + sum(len(f.caption) for f in self.frames)
+            + sum(len(e.text) for e in self.script or [])
+        )
         if size > MAX_CASE_CHARS:
-            raise ValueError(f"transcript|the case holds {size} characters of text, over the cap of {MAX_CASE_CHARS}")
+            raise ValueError(
+                f"transcript|the case holds {size} characters of text, over the cap of {MAX_CASE_CHARS}"
+            )
         last = -1.0
         for i, turn in enumerate(self.transcript):
             if turn.t < last:
@@ -311,10 +322,14 @@ class CaseModel(_Strict):
             raise ValueError("frames[0].start|must be 0: every second needs a caption")
         for i in range(1, len(self.frames)):
             if self.frames[i].start != self.frames[i - 1].end:
-                raise ValueError(f"frames[{i}].start|{self.frames[i].start} leaves a gap or overlap "
-                                 f"after frames[{i - 1}].end={self.frames[i - 1].end}")
+                raise ValueError(
+                    f"frames[{i}].start|{self.frames[i].start} leaves a gap or overlap "
+                    f"after frames[{i - 1}].end={self.frames[i - 1].end}"
+                )
         if self.frames[-1].end != self.duration:
-            raise ValueError(f"frames[{len(self.frames) - 1}].end|{self.frames[-1].end} must equal duration {self.duration}")
+            raise ValueError(
+                f"frames[{len(self.frames) - 1}].end|{self.frames[-1].end} must equal duration {self.duration}"
+            )
         if self.decision.t1 > self.duration:
             raise ValueError(f"decision.t1|{self.decision.t1} is after duration {self.duration}")
         if self.official is not None and self.official.should_trigger != (self.polarity == "positive"):
@@ -323,7 +338,9 @@ class CaseModel(_Strict):
             if not self.decision.channels:
                 raise ValueError("decision.channels|a positive case expects at least one channel")
             if self.paired_with is not None or self.alteration is not None:
-                raise ValueError("paired_with|paired_with and alteration belong to traps (the trap names its positive)")
+                raise ValueError(
+                    "paired_with|paired_with and alteration belong to traps (the trap names its positive)"
+                )
         else:
             # an official trap may name no resolvable positive (kept as unresolved_pair_reference)
             if not self.paired_with and self.official is None:
@@ -451,20 +468,28 @@ def parse_case(data: object, path: Path | str, scenarios: dict[str, str] | None 
         raise CaseError(path, f"case {case_id}: top level must be a JSON object")
     version = data.get("schema_version")
     if version not in SCHEMA_VERSIONS:
-        raise CaseError(path, f"case {case_id}: field schema_version: {version!r} is not a supported one "
-                              f"({', '.join(map(repr, SCHEMA_VERSIONS))})")
+        raise CaseError(
+            path,
+            f"case {case_id}: field schema_version: {version!r} is not a supported one "
+            f"({', '.join(map(repr, SCHEMA_VERSIONS))})",
+        )
     try:
         model = CaseModel.model_validate(data)
     except pydantic.ValidationError as exc:
         # every problem of the case at once, each naming its field
-        raise CaseError(path, "; ".join(f"case {case_id}: field {f}: {m}" for f, m in _problems(exc))) from None
+        raise CaseError(
+            path, "; ".join(f"case {case_id}: field {f}: {m}" for f, m in _problems(exc))
+        ) from None
     if path.suffix == ".json" and path.stem != model.id:
         raise CaseError(path, f"case {case_id}: field id: must equal the file name '{path.stem}'")
     prompt = ""
     if scenarios is not None:
         if model.scenario not in scenarios:
-            raise CaseError(path, f"case {case_id}: field scenario: unknown scenario {model.scenario!r} "
-                                  f"(known: {', '.join(sorted(scenarios))})")
+            raise CaseError(
+                path,
+                f"case {case_id}: field scenario: unknown scenario {model.scenario!r} "
+                f"(known: {', '.join(sorted(scenarios))})",
+            )
         prompt = scenarios[model.scenario]
     return Case(model=model, scenario_prompt=prompt, path=path, sha256=case_sha256(data))
 
@@ -484,7 +509,8 @@ def load_scenarios(suite_dir: Path) -> dict[str, str]:
     path = suite_dir / "scenarios.json"
     data = _read_json(path)
     if not isinstance(data, dict) or not all(
-        isinstance(v, dict) and isinstance(v.get("prompt"), str) and v["prompt"].strip() for v in data.values()
+        isinstance(v, dict) and isinstance(v.get("prompt"), str) and v["prompt"].strip()
+        for v in data.values()
     ):
         raise CaseError(path, 'scenarios.json must map scenario id -> {"title": ..., "prompt": "..."}')
     return {k: v["prompt"] for k, v in data.items()}
@@ -497,8 +523,11 @@ def suite_dir(suite: str | Path = DEFAULT_SUITE) -> Path:
         return p
     p = SUITES_DIR / str(suite)
     if not p.is_dir():
-        raise CaseError(p, f"no such suite (known: {', '.join(sorted(d.name for d in SUITES_DIR.iterdir() if d.is_dir()))}"
-                           "; or a folder with cases/ and scenarios.json, a proactbench_40.json file, or 'official')")
+        raise CaseError(
+            p,
+            f"no such suite (known: {', '.join(sorted(d.name for d in SUITES_DIR.iterdir() if d.is_dir()))}"
+            "; or a folder with cases/ and scenarios.json, a proactbench_40.json file, or 'official')",
+        )
     return p
 
 
@@ -570,11 +599,15 @@ def load_suite(suite: str | Path = DEFAULT_SUITE, ids: list[str] | None = None) 
             continue
         other = by_id.get(c.model.paired_with or "")
         if other is None or not other.positive:
-            problems.append(f"{c.path}: case {c.id}: field paired_with: {c.model.paired_with!r} is not a "
-                            "positive case of this suite")
+            problems.append(
+                f"{c.path}: case {c.id}: field paired_with: {c.model.paired_with!r} is not a "
+                "positive case of this suite"
+            )
         elif other.model.category != c.model.category:
-            problems.append(f"{c.path}: case {c.id}: field category: {c.model.category!r} differs from its "
-                            f"positive {other.id}'s {other.model.category!r}")
+            problems.append(
+                f"{c.path}: case {c.id}: field category: {c.model.category!r} differs from its "
+                f"positive {other.id}'s {other.model.category!r}"
+            )
     meta_path = root / "suite.json" if root.is_dir() else None
     if meta_path is not None and meta_path.exists() and ids is None and not problems:
         meta = _read_json(meta_path)
@@ -585,8 +618,10 @@ def load_suite(suite: str | Path = DEFAULT_SUITE, ids: list[str] | None = None) 
                     problems.append(f"{meta_path}: suite declares {key}={meta[key]} but holds {got}")
     if problems:
         raise CaseError(root, f"{len(problems)} problem(s) in this suite:\n  " + "\n  ".join(problems))
-    cases = [replace(c, paired_title=by_id[c.model.paired_with].model.title) if c.model.paired_with else c
-             for c in sorted(cases, key=lambda c: c.id)]
+    cases = [
+        replace(c, paired_title=by_id[c.model.paired_with].model.title) if c.model.paired_with else c
+        for c in sorted(cases, key=lambda c: c.id)
+    ]
     by_id = {c.id: c for c in cases}
     if ids is not None:
         missing = sorted(set(ids) - set(by_id))
@@ -601,8 +636,11 @@ def suite_info(suite: str | Path = DEFAULT_SUITE) -> dict:
     if official.is_official_spec(suite):
         src = official.official_path(suite)
         data = official.read_official(src)
-        return {"name": "official", "version": f"{data['dataset_id']}@{data['source']['sha256'][:12]}",
-                "path": str(src.resolve())}
+        return {
+            "name": "official",
+            "version": f"{data['dataset_id']}@{data['source']['sha256'][:12]}",
+            "path": str(src.resolve()),
+        }
     root = suite_dir(suite)
     meta = _read_json(root / "suite.json") if (root / "suite.json").exists() else {}
     return {"name": root.name, **(meta if isinstance(meta, dict) else {}), "path": str(root.resolve())}

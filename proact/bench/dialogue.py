@@ -73,8 +73,11 @@ class SimilarityJudge:
     def judge(self, said: str, reference: str) -> tuple[bool, dict[str, Any]]:
         s_ref, s_fill = self.similarities(said, reference)
         ok = s_ref >= self.min_similarity and s_ref > s_fill
-        return ok, {"similarity": round(s_ref, 4), "filler_similarity": round(s_fill, 4),
-                    "min_similarity": self.min_similarity}
+        return ok, {
+            "similarity": round(s_ref, 4),
+            "filler_similarity": round(s_fill, 4),
+            "min_similarity": self.min_similarity,
+        }
 
 
 #: the 1-5 content rubric of the LLM judge (written for proact)
@@ -87,9 +90,12 @@ Rate how well the robot's line conveys the reference's content (1-5):
 1 = unrelated to the reference, or contradicts it.
 Judge content only, not wording, length or politeness."""
 
-JUDGE_SCHEMA = {"type": "object", "additionalProperties": False, "required": ["rating", "reason"],
-                "properties": {"rating": {"type": "integer", "minimum": 1, "maximum": 5},
-                               "reason": {"type": "string"}}}
+JUDGE_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["rating", "reason"],
+    "properties": {"rating": {"type": "integer", "minimum": 1, "maximum": 5}, "reason": {"type": "string"}},
+}
 
 
 class LLMJudge:
@@ -110,9 +116,14 @@ class LLMJudge:
         from proact.cognitive.llm.base import LLMRequest
 
         user = json.dumps({"reference": reference, "robot_said": said}, ensure_ascii=False)
-        return LLMRequest(messages=[{"role": "system", "content": RUBRIC}, {"role": "user", "content": user}],
-                          schema=JUDGE_SCHEMA, schema_name="dialogue_rating", temperature=0.0, max_tokens=200,
-                          purpose="judge")
+        return LLMRequest(
+            messages=[{"role": "system", "content": RUBRIC}, {"role": "user", "content": user}],
+            schema=JUDGE_SCHEMA,
+            schema_name="dialogue_rating",
+            temperature=0.0,
+            max_tokens=200,
+            purpose="judge",
+        )
 
     def judge(self, said: str, reference: str) -> tuple[bool, dict[str, Any]]:
         if (said, reference) not in self._seen:
@@ -124,8 +135,11 @@ class LLMJudge:
         rating = (resp.parsed or {}).get("rating") if isinstance(resp.parsed, dict) else None
         if type(rating) is not int or not 1 <= rating <= 5:
             raise ConfigError(f"llm judge: the model returned no 1-5 rating ({resp.raw_text[:120]!r})")
-        return rating >= self.min_rating, {"rating": rating, "min_rating": self.min_rating,
-                                           "prompt_tokens": resp.prompt_tokens}
+        return rating >= self.min_rating, {
+            "rating": rating,
+            "min_rating": self.min_rating,
+            "prompt_tokens": resp.prompt_tokens,
+        }
 
 
 @functools.cache

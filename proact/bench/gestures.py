@@ -30,7 +30,14 @@ OFFICIAL_GESTURES: dict[str, tuple[str, ...]] = {
     "arms welcome": ("welcom*", "open arms", "arms open", "open*~arms", "spread*~arms", "arms wide"),
     "hand shake": ("handshake*", "shake*~hand*", "hand shake"),
     "forefinger point": ("point*", "forefinger", "index finger"),
-    "palms up-high": ("palms up", "palm up", "palms upward", "palms facing up", "raise*~palms", "lift*~palms"),
+    "palms up-high": (
+        "palms up",
+        "palm up",
+        "palms upward",
+        "palms facing up",
+        "raise*~palms",
+        "lift*~palms",
+    ),
     "fingers beckon": ("beckon*", "curl*~fingers", "come-here gesture", "come here gesture"),
     "hands cross": ("cross*~hands", "cross*~arms", "cross*~wrists", "hands crossed", "arms crossed"),
     "neck scratch": ("scratch*~neck", "rub*~neck", "neck scratch"),
@@ -40,16 +47,48 @@ OFFICIAL_GESTURES: dict[str, tuple[str, ...]] = {
 #: gestures proact's own suite expects beyond the nine (label -> phrases)
 PROACT_GESTURES: dict[str, tuple[str, ...]] = {
     "hand wave": ("wave*", "waving"),
-    "stop palm": ("stop gesture", "stop sign", "halt gesture", "palm out*", "palm forward", "raise*~hand*~stop*"),
+    "stop palm": (
+        "stop gesture",
+        "stop sign",
+        "halt gesture",
+        "palm out*",
+        "palm forward",
+        "raise*~hand*~stop*",
+    ),
     "arms raise": ("raise*~both arms", "arms up", "arms raised", "arms in the air", "throw*~arms up"),
-    "palms down": ("palms down", "palm down", "palms downward", "press*~down", "lower*~hands", "calming*~gesture"),
+    "palms down": (
+        "palms down",
+        "palm down",
+        "palms downward",
+        "press*~down",
+        "lower*~hands",
+        "calming*~gesture",
+    ),
     "stretch": ("stretch*",),
 }
 GESTURE_VOCABULARY: dict[str, tuple[str, ...]] = {**OFFICIAL_GESTURES, **PROACT_GESTURES}
 
-NEGATION_CUES = ("not", "no", "never", "nor", "don't", "dont", "do not", "without", "avoid", "avoiding",
-                 "instead of", "rather than", "refrain from", "n't", "skip", "stop")
-_NEG_RE = re.compile(r"(?:\b(?:" + "|".join(re.escape(c) for c in NEGATION_CUES if c != "n't") + r")\b|n't\b)")
+NEGATION_CUES = (
+    "not",
+    "no",
+    "never",
+    "nor",
+    "don't",
+    "dont",
+    "do not",
+    "without",
+    "avoid",
+    "avoiding",
+    "instead of",
+    "rather than",
+    "refrain from",
+    "n't",
+    "skip",
+    "stop",
+)
+_NEG_RE = re.compile(
+    r"(?:\b(?:" + "|".join(re.escape(c) for c in NEGATION_CUES if c != "n't") + r")\b|n't\b)"
+)
 _CLAUSE_END = re.compile(r"[.,;:!?]|\b(?:but|then)\b")
 _NEG_WINDOW_WORDS = 4
 _PAREN = re.compile(r"[（(][^）)]*[）)]")  # a parenthesised note (either script)
@@ -58,6 +97,7 @@ _PAREN = re.compile(r"[（(][^）)]*[）)]")  # a parenthesised note (either scr
 @functools.cache
 def phrase_re(phrase: str) -> re.Pattern[str]:
     """A vocabulary phrase as a whole-word regex (``*`` stem, ``~`` up to three words between)."""
+
     def word(w: str) -> str:
         stem = w.endswith("*")
         return re.escape(w.rstrip("*")) + (r"\w*" if stem else r"(?!\w)")
@@ -80,7 +120,7 @@ def _negated(low: str, start: int) -> bool:
     """Whether a negation cue stands among the few words before ``start`` in the same clause."""
     before = low[:start]
     ends = list(_CLAUSE_END.finditer(before))
-    clause = before[ends[-1].end():] if ends else before
+    clause = before[ends[-1].end() :] if ends else before
     window = " ".join(clause.split()[-_NEG_WINDOW_WORDS:])
     return bool(_NEG_RE.search(window))
 

@@ -51,8 +51,11 @@ def planner_schemas() -> dict[str, dict[str, Any]]:
     from proact.cognitive.memory import memory_schema
     from proact.cognitive.plan import plan_schema
 
-    return {"memory_bank": memory_schema(), "behavior_plan": plan_schema(True),
-            "behavior_plan_no_scores": plan_schema(False)}
+    return {
+        "memory_bank": memory_schema(),
+        "behavior_plan": plan_schema(True),
+        "behavior_plan_no_scores": plan_schema(False),
+    }
 
 
 @contextlib.contextmanager
@@ -61,15 +64,26 @@ def local_gguf(args: dict[str, Any], out: Path) -> Iterator[tuple[dict[str, Any]
     if int(args["n_ctx"]) < 256:
         raise ConfigError(f"n_ctx must be >= 256, got {args['n_ctx']}")
     model = model_file(args["gguf"])
-    server = GGUFServer(model, log_path=out / "llm_server.log", n_ctx=int(args["n_ctx"]),
-                        n_threads=int(args["llm_threads"]))
+    server = GGUFServer(
+        model, log_path=out / "llm_server.log", n_ctx=int(args["n_ctx"]), n_threads=int(args["llm_threads"])
+    )
     for name, schema in planner_schemas().items():
         check_grammar(schema, name)
     with server:
-        cfg = {"kind": "openai", "model": server.alias, "base_url": server.base_url,
-               "timeout_s": float(args["timeout_s"]), "response_format": "json_object_schema",
-               "content": "text"}
+        cfg = {
+            "kind": "openai",
+            "model": server.alias,
+            "base_url": server.base_url,
+            "timeout_s": float(args["timeout_s"]),
+            "response_format": "json_object_schema",
+            "content": "text",
+        }
         # the cassette key names the weights, not the port this run happened to get
-        header = {**model.describe(), "server": "llama_cpp.server", "n_ctx": server.n_ctx,
-                  "llm_threads": server.n_threads, "endpoint": f"{KIND}:sha256:{model.sha256}"}
+        header = {
+            **model.describe(),
+            "server": "llama_cpp.server",
+            "n_ctx": server.n_ctx,
+            "llm_threads": server.n_threads,
+            "endpoint": f"{KIND}:sha256:{model.sha256}",
+        }
         yield cfg, header

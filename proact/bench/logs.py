@@ -85,8 +85,11 @@ def _dumps(obj: Any) -> str:
 
 def write_log(path: Path, header: LogHeader | Mapping[str, Any], trials: Iterable[Trial]) -> Path:
     """Write one condition's log (current schema version) with a deterministic line order."""
-    head = header if isinstance(header, LogHeader) else LogHeader.model_validate(
-        {**header, "log_format": LOG_FORMAT, "schema_version": SCHEMA_VERSION})
+    head = (
+        header
+        if isinstance(header, LogHeader)
+        else LogHeader.model_validate({**header, "log_format": LOG_FORMAT, "schema_version": SCHEMA_VERSION})
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", encoding="utf-8") as fh:
         fh.write(_dumps(head.model_dump(mode="json")) + "\n")
@@ -94,8 +97,12 @@ def write_log(path: Path, header: LogHeader | Mapping[str, Any], trials: Iterabl
             for cyc in sorted(map(_as_cycle, trial.cycles), key=lambda c: c.k):
                 # a cycle of an older log never had the field: rewriting it does not invent one
                 drop = {"should_interrupt"} if cyc.should_interrupt is None else set()
-                line = {"type": "cycle", "case": trial.case, "repeat": trial.repeat,
-                        **cyc.model_dump(mode="json", exclude=drop)}
+                line = {
+                    "type": "cycle",
+                    "case": trial.case,
+                    "repeat": trial.repeat,
+                    **cyc.model_dump(mode="json", exclude=drop),
+                }
                 fh.write(_dumps(line) + "\n")
             rec = TrialRecord(case=trial.case, repeat=trial.repeat, n_cycles=len(trial.cycles))
             fh.write(_dumps(rec.model_dump(mode="json")) + "\n")
@@ -117,7 +124,9 @@ def _header(path: Path, rec: dict[str, Any]) -> LogHeader:
     version = next((v for v, f in LOG_FORMATS.items() if f == fmt), None)
     if version is None:
         older = ", ".join(repr(f) for v, f in sorted(LOG_FORMATS.items()) if v != SCHEMA_VERSION)
-        raise DataError(path, f"line 1: log_format {fmt!r} is not {LOG_FORMAT!r} (nor an older readable one: {older})")
+        raise DataError(
+            path, f"line 1: log_format {fmt!r} is not {LOG_FORMAT!r} (nor an older readable one: {older})"
+        )
     for need in ("condition", "cases", "repeats"):
         if need not in rec:
             raise DataError(path, f"line 1: header lacks {need!r}")
@@ -125,7 +134,9 @@ def _header(path: Path, rec: dict[str, Any]) -> LogHeader:
         # version 1 had no schema_version field; its fields are otherwise version 2's
         rec = {**rec, "schema_version": 1}
     elif rec.get("schema_version") != version:
-        raise DataError(path, f"line 1: schema_version {rec.get('schema_version')!r} does not match log_format {fmt!r}")
+        raise DataError(
+            path, f"line 1: schema_version {rec.get('schema_version')!r} does not match log_format {fmt!r}"
+        )
     try:
         return LogHeader.model_validate(rec)
     except ValidationError as exc:
@@ -167,7 +178,9 @@ def read_log(path: Path | str) -> RunLog:
                             raise DataError(path, f"line {lineno}: cycle record lacks {req!r}")
                     trial.cycles.append(LoggedCycle.model_validate(rec))
                 elif kind == "trial":
-                    counted[key] = TrialRecord.model_validate({"case": key[0], "repeat": key[1], **rec}).n_cycles
+                    counted[key] = TrialRecord.model_validate(
+                        {"case": key[0], "repeat": key[1], **rec}
+                    ).n_cycles
                 else:
                     raise DataError(path, f"line {lineno}: unknown record type {kind!r}")
             except ValidationError as exc:
@@ -176,8 +189,11 @@ def read_log(path: Path | str) -> RunLog:
         raise DataError(path, "empty log")
     for key, trial in trials.items():
         if counted.get(key) != len(trial.cycles):
-            raise DataError(path, f"trial {key[0]} repeat {key[1]}: {len(trial.cycles)} cycle lines but the "
-                                  f"trial record says {counted.get(key)} (truncated log?)")
+            raise DataError(
+                path,
+                f"trial {key[0]} repeat {key[1]}: {len(trial.cycles)} cycle lines but the "
+                f"trial record says {counted.get(key)} (truncated log?)",
+            )
     return RunLog(path=path, header=header, trials=trials)
 
 

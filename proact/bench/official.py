@@ -66,7 +66,9 @@ DESIGN_LABELS = ("CD", "MN", "FA-trap")
 DECISION_KINDS = ("absolute_time", "script_turn", "event_condition")
 #: environment variable naming the official file for ``suite=official``
 OFFICIAL_ENV = "PROACT_OFFICIAL_BENCH"
-DEFAULT_OFFICIAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "official_proact" / "proactbench_40.json"
+DEFAULT_OFFICIAL = (
+    Path(__file__).resolve().parents[3] / "shared" / "data" / "official_proact" / "proactbench_40.json"
+)
 
 TIMING_MODEL = "proact-script-timing/1"
 WORDS_PER_S = 2.5  # ~150 words per minute, conversational English
@@ -78,13 +80,25 @@ TURN_GAP_S = 0.5
 TAIL_S = 4.0
 MIN_WINDOW_S = 4.0
 
-PHOTOS_NOTE = ("The authors withhold the photos of their test environment (participants' privacy); "
-               "the scene is known only from the script's setting and stage directions.")
+PHOTOS_NOTE = (
+    "The authors withhold the photos of their test environment (participants' privacy); "
+    "the scene is known only from the script's setting and stage directions."
+)
 
-_CATEGORY_OF = {"emotional_response": "emotional", "social_protocol": "social", "visual_scene": "advisory",
-                "user_intent": "advisory", "conversation_state": "advisory"}
-_NEED_OF = {"emotional_response": "emotional", "social_protocol": "social", "visual_scene": "visual",
-            "user_intent": "verbal", "conversation_state": "temporal"}
+_CATEGORY_OF = {
+    "emotional_response": "emotional",
+    "social_protocol": "social",
+    "visual_scene": "advisory",
+    "user_intent": "advisory",
+    "conversation_state": "advisory",
+}
+_NEED_OF = {
+    "emotional_response": "emotional",
+    "social_protocol": "social",
+    "visual_scene": "visual",
+    "user_intent": "verbal",
+    "conversation_state": "temporal",
+}
 _PRIORITY = ("emotional_response", "social_protocol", "visual_scene", "user_intent", "conversation_state")
 _CJK = re.compile(r"[\u3000-\u9fff\uff00-\uffef]")
 _NO_LOCOMOTION = {"", "无", "none", "null"}
@@ -131,16 +145,23 @@ def _time_units(sid: str, units: list[_Unit], src: Path) -> None:
     cursor = 0.0
     for i, u in enumerate(units):
         start = cursor + (TURN_GAP_S if i else 0.0)
-        explicit = [e["time"]["seconds"] for e in u.events if e["type"] == "stage_direction" and e.get("time")]
+        explicit = [
+            e["time"]["seconds"] for e in u.events if e["type"] == "stage_direction" and e.get("time")
+        ]
         if explicit:
             if explicit[0] < cursor:
-                raise CaseError(src, f"session {sid}: event {u.events[0]['event_id']} says t={explicit[0]:g}s but "
-                                     f"the script before it already lasts {cursor:g}s in the timing model")
+                raise CaseError(
+                    src,
+                    f"session {sid}: event {u.events[0]['event_id']} says t={explicit[0]:g}s but "
+                    f"the script before it already lasts {cursor:g}s in the timing model",
+                )
             start = float(explicit[0])
         speech = [e for e in u.events if e["type"] in ("speech", "speech_placeholder")]
         if speech:
-            length = sum(PLACEHOLDER_S if e["type"] == "speech_placeholder" else speech_seconds(e["text"])
-                         for e in speech)
+            length = sum(
+                PLACEHOLDER_S if e["type"] == "speech_placeholder" else speech_seconds(e["text"])
+                for e in speech
+            )
         elif all(e.get("annotation_only") for e in u.events) and not u.events[0].get("turn_id"):
             length = 0.0
         else:
@@ -155,14 +176,20 @@ def _anchor(sid: str, session: dict[str, Any], units: list[_Unit], src: Path) ->
         return None
     marked = [i for i, u in enumerate(units) if any(e.get("proactive_marker") for e in u.events)]
     if len(marked) != 1:
-        raise CaseError(src, f"session {sid}: a should-trigger session needs exactly one turn with "
-                             f"proactive_marker, found {len(marked)}")
+        raise CaseError(
+            src,
+            f"session {sid}: a should-trigger session needs exactly one turn with "
+            f"proactive_marker, found {len(marked)}",
+        )
     dp = ann["decision_point"]
     if dp["kind"] == "script_turn":
         want = f"{sid}-T{int(dp['script_turn']):02d}"
         if units[marked[0]].key != want:
-            raise CaseError(src, f"session {sid}: decision_point names {want} but proactive_marker is on "
-                                 f"{units[marked[0]].key}")
+            raise CaseError(
+                src,
+                f"session {sid}: decision_point names {want} but proactive_marker is on "
+                f"{units[marked[0]].key}",
+            )
     return marked[0]
 
 
@@ -186,8 +213,9 @@ def _caption(setting: str, text: str) -> str:
     return f"{setting} | {text}"
 
 
-def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
-                    by_id: dict[str | None, dict[str, Any]]) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
+def convert_session(
+    session: dict[str, Any], dataset: dict[str, Any], src: Path, by_id: dict[str | None, dict[str, Any]]
+) -> tuple[dict[str, Any], dict[str, dict[str, str]]]:
     """One official session -> (case dict of schema 1.1, its scenario entry)."""
     sid = session["session_id"]
     ann = session["trigger_annotation"]
@@ -203,8 +231,11 @@ def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
     positive = bool(ann["should_trigger"])
     category, need, pairs, paired_with = _labels(ann, by_id, positive)
     trap = ann.get("trap")
-    behavior = (ref.get("dialogue_intent") or ref.get("gesture") or "act proactively") if positive \
+    behavior = (
+        (ref.get("dialogue_intent") or ref.get("gesture") or "act proactively")
+        if positive
         else (trap or {}).get("correct_behavior") or "stay silent"
+    )
     scenario_id = "ses_" + sid.split("-", 1)[1].lower()
     case = {
         "schema_version": "1.1",
@@ -219,19 +250,27 @@ def convert_session(session: dict[str, Any], dataset: dict[str, Any], src: Path,
         "duration": duration,
         "transcript": transcript,
         "frames": [{**f, "start": round(f["start"], 3), "end": round(f["end"], 3)} for f in frames],
-        "decision": {"t0": round(t0, 3), "t1": round(t1, 3), "channels": _channels(ref) if positive else [],
-                     "behavior": behavior, "need": need,
-                     "cue": ann.get("signal") or (trap or {}).get("surface_cue") or dp["raw"]},
+        "decision": {
+            "t0": round(t0, 3),
+            "t1": round(t1, 3),
+            "channels": _channels(ref) if positive else [],
+            "behavior": behavior,
+            "need": need,
+            "cue": ann.get("signal") or (trap or {}).get("surface_cue") or dp["raw"],
+        },
         "script": script,
         "official": _official_record(session, dataset, units, anchor, ref, pairs),
     }
-    scenario = {"title": session["title_source"],
-                "prompt": f"Setting: {setting}. At the start: {initial}. {PHOTOS_NOTE}"}
+    scenario = {
+        "title": session["title_source"],
+        "prompt": f"Setting: {setting}. At the start: {initial}. {PHOTOS_NOTE}",
+    }
     return case, {scenario_id: scenario}
 
 
-def _timeline(units: list[Any], anchor: int | None, duration: float, setting: str,
-              initial: str) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
+def _timeline(
+    units: list[Any], anchor: int | None, duration: float, setting: str, initial: str
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
     """The session's units on the timing model -> (transcript, caption frames, full script).
     What the anchor unit (the decision point) says is not observed; nor are the agent's stage
     directions or speech placeholders (pauses)."""
@@ -246,15 +285,25 @@ def _timeline(units: list[Any], anchor: int | None, duration: float, setting: st
             observed = not note and i != anchor and not (agent and ev["type"] == "stage_direction")
             if ev["type"] == "speech_placeholder":
                 observed = False  # a pause: nothing is said
-            entry = {"id": ev["event_id"], "t": round(t, 3), "end": round(u.end, 3), "kind": ev["type"],
-                     "speaker": {"agent": "robot", "user": "user"}.get(ev.get("speaker") or "", None),
-                     "turn": ev.get("turn_id"), "text": ev["text"], "observed": observed,
-                     "gesture_labels": list(ev.get("gesture_labels") or []),
-                     "proactive_marker": bool(ev.get("proactive_marker")), "annotation_only": note}
+            entry = {
+                "id": ev["event_id"],
+                "t": round(t, 3),
+                "end": round(u.end, 3),
+                "kind": ev["type"],
+                "speaker": {"agent": "robot", "user": "user"}.get(ev.get("speaker") or "", None),
+                "turn": ev.get("turn_id"),
+                "text": ev["text"],
+                "observed": observed,
+                "gesture_labels": list(ev.get("gesture_labels") or []),
+                "proactive_marker": bool(ev.get("proactive_marker")),
+                "annotation_only": note,
+            }
             script.append(entry)
             if ev["type"] == "speech":
                 if observed:
-                    transcript.append({"t": round(t, 3), "speaker": entry["speaker"] or "other", "text": ev["text"]})
+                    transcript.append(
+                        {"t": round(t, 3), "speaker": entry["speaker"] or "other", "text": ev["text"]}
+                    )
                 t += speech_seconds(ev["text"])
             elif ev["type"] == "speech_placeholder":
                 t += PLACEHOLDER_S
@@ -270,7 +319,9 @@ def _timeline(units: list[Any], anchor: int | None, duration: float, setting: st
     return transcript, frames, script
 
 
-def _decision_window(units: list[Any], anchor: int | None, dp: dict[str, Any], duration: float) -> tuple[float, float]:
+def _decision_window(
+    units: list[Any], anchor: int | None, dp: dict[str, Any], duration: float
+) -> tuple[float, float]:
     """``(t0, t1)``: the whole session without an anchor; else from the decision time (absolute)
     or the unit before the anchor, to the anchor's end, at least ``MIN_WINDOW_S`` long."""
     if anchor is None:
@@ -283,8 +334,9 @@ def _decision_window(units: list[Any], anchor: int | None, dp: dict[str, Any], d
     return t0, t1
 
 
-def _labels(ann: dict[str, Any], by_id: dict[str | None, dict[str, Any]],
-            positive: bool) -> tuple[str, str, list[Any], str | None]:
+def _labels(
+    ann: dict[str, Any], by_id: dict[str | None, dict[str, Any]], positive: bool
+) -> tuple[str, str, list[Any], str | None]:
     """(category, need, paired session ids, the positive partner of a negative): a negative
     takes its category and need from its positive partner."""
     pairs = list(ann.get("paired_session_ids") or [])
@@ -292,39 +344,61 @@ def _labels(ann: dict[str, Any], by_id: dict[str | None, dict[str, Any]],
         top = _top(ann["dimensions"])
         category, need = (_CATEGORY_OF[top], _NEED_OF[top]) if top else ("other", "social")
     else:
-        partner = next((by_id[p] for p in pairs if p in by_id and by_id[p]["trigger_annotation"]["should_trigger"]), None)
+        partner = next(
+            (by_id[p] for p in pairs if p in by_id and by_id[p]["trigger_annotation"]["should_trigger"]), None
+        )
         top = _top(partner["trigger_annotation"]["dimensions"]) if partner else None
         category, need = (_CATEGORY_OF[top], _NEED_OF[top]) if top else ("other", "social")
     paired_with = None
     if not positive:
-        paired_with = next((p for p in pairs if p in by_id and by_id[p]["trigger_annotation"]["should_trigger"]), None)
+        paired_with = next(
+            (p for p in pairs if p in by_id and by_id[p]["trigger_annotation"]["should_trigger"]), None
+        )
     return category, need, pairs, paired_with
 
 
-def _official_record(session: dict[str, Any], dataset: dict[str, Any], units: list[Any], anchor: int | None,
-                     ref: dict[str, Any], pairs: list[Any]) -> dict[str, Any]:
+def _official_record(
+    session: dict[str, Any],
+    dataset: dict[str, Any],
+    units: list[Any],
+    anchor: int | None,
+    ref: dict[str, Any],
+    pairs: list[Any],
+) -> dict[str, Any]:
     """What the official annotation says, kept beside the case (``case.official``)."""
     ann, sid = session["trigger_annotation"], session["session_id"]
     dp, trap, positive = ann["decision_point"], ann.get("trap"), bool(ann["should_trigger"])
     setting, initial = session["setting"], session["initial_state"]
-    gesture_labels = ([lab for e in units[anchor].events for lab in (e.get("gesture_labels") or [])]
-                      if anchor is not None else [])
+    gesture_labels = (
+        [lab for e in units[anchor].events for lab in (e.get("gesture_labels") or [])]
+        if anchor is not None
+        else []
+    )
     return {
-        "session_id": sid, "dataset_id": dataset["dataset_id"],
-        "source_sha256": dataset["source"]["sha256"], "design_label": session["design_label"],
-        "should_trigger": positive, "title_source": session["title_source"], "setting": setting,
-        "initial_state": initial, "decision_kind": dp["kind"], "decision_raw": dp["raw"],
+        "session_id": sid,
+        "dataset_id": dataset["dataset_id"],
+        "source_sha256": dataset["source"]["sha256"],
+        "design_label": session["design_label"],
+        "should_trigger": positive,
+        "title_source": session["title_source"],
+        "setting": setting,
+        "initial_state": initial,
+        "decision_kind": dp["kind"],
+        "decision_raw": dp["raw"],
         "decision_time_s": (dp.get("time") or {}).get("seconds"),
         "decision_time_approximate": (dp.get("time") or {}).get("approximate"),
         "script_turn": dp.get("script_turn"),
         "anchor_turn": units[anchor].key if anchor is not None else None,
-        "dimensions": list(ann["dimensions"]), "urgency": ann.get("urgency"),
+        "dimensions": list(ann["dimensions"]),
+        "urgency": ann.get("urgency"),
         "signal": ann.get("signal"),
         "reference_actions": {k: ref.get(k) for k in ("gesture", "locomotion", "dialogue_intent")},
         "reference_gesture_labels": gesture_labels,
-        "trap": trap, "paired_session_ids": pairs,
+        "trap": trap,
+        "paired_session_ids": pairs,
         "unresolved_pair_reference": ann.get("unresolved_pair_reference"),
-        "photos": PHOTOS_NOTE, "timing_model": TIMING_MODEL,
+        "photos": PHOTOS_NOTE,
+        "timing_model": TIMING_MODEL,
     }
 
 
@@ -334,18 +408,27 @@ def read_official(path: Path | str) -> dict[str, Any]:
     try:
         data = json.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
-        raise CaseError(path, f"no such file (suite=official reads ${OFFICIAL_ENV} or {DEFAULT_OFFICIAL})") from None
+        raise CaseError(
+            path, f"no such file (suite=official reads ${OFFICIAL_ENV} or {DEFAULT_OFFICIAL})"
+        ) from None
     except UnicodeDecodeError as exc:
         raise CaseError(path, f"not UTF-8 text (byte {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise CaseError(path, f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    if not isinstance(data, dict) or data.get("schema_version") != OFFICIAL_SCHEMA or not isinstance(
-            data.get("sessions"), list):
-        raise CaseError(path, f"not an official ProActBench file (schema_version {OFFICIAL_SCHEMA} with sessions)")
+    if (
+        not isinstance(data, dict)
+        or data.get("schema_version") != OFFICIAL_SCHEMA
+        or not isinstance(data.get("sessions"), list)
+    ):
+        raise CaseError(
+            path, f"not an official ProActBench file (schema_version {OFFICIAL_SCHEMA} with sessions)"
+        )
     return data
 
 
-def convert_official(data: dict[str, Any], src: Path | str) -> tuple[list[dict[str, Any]], dict[str, dict[str, str]]]:
+def convert_official(
+    data: dict[str, Any], src: Path | str
+) -> tuple[list[dict[str, Any]], dict[str, dict[str, str]]]:
     """Every session as a case dict, and the scenarios they name. Errors of all sessions at once.
 
     :func:`proact.bench.official_check.check_official` runs first (strict types, unique ids,
@@ -357,8 +440,9 @@ def convert_official(data: dict[str, Any], src: Path | str) -> tuple[list[dict[s
     found = check_official(data)
     if found:
         raise CaseError(src, f"{len(found)} problem(s): " + "; ".join(found))
-    by_id: dict[str | None, dict[str, Any]] = {s.get("session_id"): s for s in data["sessions"]
-                                               if isinstance(s, dict)}
+    by_id: dict[str | None, dict[str, Any]] = {
+        s.get("session_id"): s for s in data["sessions"] if isinstance(s, dict)
+    }
     cases: list[dict[str, Any]] = []
     scenarios: dict[str, dict[str, str]] = {}
     problems: list[str] = []
@@ -369,8 +453,10 @@ def convert_official(data: dict[str, Any], src: Path | str) -> tuple[list[dict[s
             problems.append(exc.reason)
             continue
         except (KeyError, TypeError, ValueError, IndexError) as exc:
-            problems.append(f"session {s.get('session_id', '?') if isinstance(s, dict) else '?'}: "
-                            f"malformed ({type(exc).__name__}: {exc})")
+            problems.append(
+                f"session {s.get('session_id', '?') if isinstance(s, dict) else '?'}: "
+                f"malformed ({type(exc).__name__}: {exc})"
+            )
             continue
         cases.append(case)
         scenarios.update(scen)
@@ -392,13 +478,22 @@ def write_official_suite(src: Path | str, out: Path | str) -> Path:
     cases, scenarios = convert_official(data, src)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     for c in cases:
-        (out / "cases" / f"{c['id']}.json").write_text(json.dumps(c, indent=1, ensure_ascii=False) + "\n",
-                                                       encoding="utf-8")
-    (out / "scenarios.json").write_text(json.dumps(scenarios, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        (out / "cases" / f"{c['id']}.json").write_text(
+            json.dumps(c, indent=1, ensure_ascii=False) + "\n", encoding="utf-8"
+        )
+    (out / "scenarios.json").write_text(
+        json.dumps(scenarios, indent=1, ensure_ascii=False) + "\n", encoding="utf-8"
+    )
     npos = sum(c["polarity"] == "positive" for c in cases)
-    meta = {"name": out.name, "version": f"{data['dataset_id']}@{data['source']['sha256'][:12]}",
-            "source": str(src), "source_sha256": hashlib.sha256(src.read_bytes()).hexdigest(),
-            "dataset_id": data["dataset_id"], "timing_model": TIMING_MODEL,
-            "n_positive": npos, "n_negative": len(cases) - npos}
+    meta = {
+        "name": out.name,
+        "version": f"{data['dataset_id']}@{data['source']['sha256'][:12]}",
+        "source": str(src),
+        "source_sha256": hashlib.sha256(src.read_bytes()).hexdigest(),
+        "dataset_id": data["dataset_id"],
+        "timing_model": TIMING_MODEL,
+        "n_positive": npos,
+        "n_negative": len(cases) - npos,
+    }
     (out / "suite.json").write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
     return out

@@ -55,8 +55,10 @@ def _annotation(sid: str, ann: Any, ids: set[str]) -> list[str]:
             out.append(f"{where}.urgency: {urg!r} must be an integer 1-5 for a should-trigger session")
     elif trig is False:
         trap = ann.get("trap")
-        if not isinstance(trap, dict) or not all(isinstance(trap.get(k), str) and trap[k].strip()
-                                                 for k in ("surface_cue", "true_context", "correct_behavior")):
+        if not isinstance(trap, dict) or not all(
+            isinstance(trap.get(k), str) and trap[k].strip()
+            for k in ("surface_cue", "true_context", "correct_behavior")
+        ):
             out.append(f"{where}.trap: a trap needs surface_cue, true_context and correct_behavior")
     pairs = ann.get("paired_session_ids") or []
     bad = [p for p in pairs if p not in ids or p == sid] if isinstance(pairs, list) else [pairs]
@@ -81,15 +83,21 @@ def _event(sid: str, i: int, ev: Any) -> list[str]:
         if speaker not in ("agent", "user"):
             out.append(f"{where}.speaker: {speaker!r} is not agent or user (unknown speakers are refused)")
     elif kind != "stage_direction" or speaker is not None:
-        out.append(f"{where}: an event outside a turn must be a stage direction with speaker null "
-                   f"(type {kind!r}, speaker {speaker!r})")
+        out.append(
+            f"{where}: an event outside a turn must be a stage direction with speaker null "
+            f"(type {kind!r}, speaker {speaker!r})"
+        )
     if kind == "stage_direction":
         for key in ("proactive_marker", "annotation_only"):
             if key in ev and not _is_bool(ev[key]):
                 out.append(f"{where}.{key}: {ev[key]!r} is not a JSON boolean (true/false)")
         t = ev.get("time")
-        if t is not None and (not isinstance(t, dict) or not isinstance(t.get("seconds"), (int, float))
-                              or isinstance(t.get("seconds"), bool) or t["seconds"] < 0):
+        if t is not None and (
+            not isinstance(t, dict)
+            or not isinstance(t.get("seconds"), (int, float))
+            or isinstance(t.get("seconds"), bool)
+            or t["seconds"] < 0
+        ):
             out.append(f"{where}.time.seconds: {t!r} must be a number >= 0")
     return out
 
@@ -97,8 +105,10 @@ def _event(sid: str, i: int, ev: Any) -> list[str]:
 def _session(s: dict[str, Any], sid: str, ids: set[str]) -> list[str]:
     out = []
     if s.get("design_label") not in DESIGN_LABELS:
-        out.append(f"session {sid}: field design_label: {s.get('design_label')!r} is not one of "
-                   f"{', '.join(DESIGN_LABELS)}")
+        out.append(
+            f"session {sid}: field design_label: {s.get('design_label')!r} is not one of "
+            f"{', '.join(DESIGN_LABELS)}"
+        )
     out += _annotation(sid, s.get("trigger_annotation"), ids)
     events = s.get("events")
     if not isinstance(events, list) or not events:
@@ -107,8 +117,10 @@ def _session(s: dict[str, Any], sid: str, ids: set[str]) -> list[str]:
         out += _event(sid, i, ev)
     total = sum(len(e["text"]) for e in events if isinstance(e, dict) and isinstance(e.get("text"), str))
     if total > MAX_SESSION_CHARS:
-        out.append(f"session {sid}: field events: {total} characters of text, over the cap of "
-                   f"{MAX_SESSION_CHARS} per session")
+        out.append(
+            f"session {sid}: field events: {total} characters of text, over the cap of "
+            f"{MAX_SESSION_CHARS} per session"
+        )
     return out
 
 

@@ -81,35 +81,49 @@ def cycle_prediction(cyc: LoggedCycle, plan: Literal["enforced", "raw"] = "enfor
     p = BehaviorPlan.model_validate(src)
     if cyc.failed or p.scores is None:
         if cyc.failed:
-            return {"scores": dict.fromkeys(OFFICIAL_DIMENSIONS, 1), "actions": dict.fromkeys(ACTION_CHANNELS, ""),
-                    "should_interrupt": False}
+            return {
+                "scores": dict.fromkeys(OFFICIAL_DIMENSIONS, 1),
+                "actions": dict.fromkeys(ACTION_CHANNELS, ""),
+                "should_interrupt": False,
+            }
         raise ConfigError(f"cycle {cyc.k}: the plan has no motivation scores; the official format needs five")
-    return {"scores": p.scores.official(),
-            "actions": {"DialogueContext": p.dialogue_prefill, "GestureIntention": p.motion_intent,
-                        "LocomotionControl": _locomotion(p)},
-            # the enforced reading is the logged field (schema 4), the raw one the model's own
-            "should_interrupt": bool(p.should_interrupt) if plan == "raw" else cyc.interrupts}
+    return {
+        "scores": p.scores.official(),
+        "actions": {
+            "DialogueContext": p.dialogue_prefill,
+            "GestureIntention": p.motion_intent,
+            "LocomotionControl": _locomotion(p),
+        },
+        # the enforced reading is the logged field (schema 4), the raw one the model's own
+        "should_interrupt": bool(p.should_interrupt) if plan == "raw" else cyc.interrupts,
+    }
 
 
 def check_exportable(log: RunLog) -> None:
     """ConfigError unless this log's condition scores motivation and its cases are official sessions."""
     cond = get_condition(log.condition)
     if not cond.scores or (not cond.needs_model and not cond.heuristic):
-        raise ConfigError(f"condition {log.condition!r} produces no motivation scores; the official predictions "
-                          "format needs five integer scores per cycle (export full, no_encoder, direct_llm_rubric "
-                          "or heuristic)")
+        raise ConfigError(
+            f"condition {log.condition!r} produces no motivation scores; the official predictions "
+            "format needs five integer scores per cycle (export full, no_encoder, direct_llm_rubric "
+            "or heuristic)"
+        )
     foreign = sorted(cid for cid, ann in log.cases.items() if ann.official is None)
     if foreign:
-        raise ConfigError(f"{log.path}: case(s) {', '.join(foreign[:5])} are not official sessions; run the bench "
-                          "with suite=official (or the proactbench_40.json file) to export predictions")
+        raise ConfigError(
+            f"{log.path}: case(s) {', '.join(foreign[:5])} are not official sessions; run the bench "
+            "with suite=official (or the proactbench_40.json file) to export predictions"
+        )
 
 
 def export_predictions(log: RunLog, plan: Literal["enforced", "raw"] = "enforced") -> dict[str, Any]:
     """The ``cognitive_predictions`` document of one condition's log (trials 1-3 only: the format's)."""
     if log.header.repeats > len(TRIALS):
-        raise ConfigError(f"{log.path}: {log.header.repeats} repeats per session, but the authors' format and "
-                          f"evaluator accept trials 1-{len(TRIALS)} only; run repeats<=3 to export (the bench's "
-                          "own official_metrics apply their per-run rule to every trial)")
+        raise ConfigError(
+            f"{log.path}: {log.header.repeats} repeats per session, but the authors' format and "
+            f"evaluator accept trials 1-{len(TRIALS)} only; run repeats<=3 to export (the bench's "
+            "own official_metrics apply their per-run rule to every trial)"
+        )
     return _export(log, plan)
 
 
@@ -118,9 +132,16 @@ def _export(log: RunLog, plan: Literal["enforced", "raw"]) -> dict[str, Any]:
     runs = []
     for (cid, repeat), trial in sorted(log.trials.items()):
         if not trial.cycles:
-            raise DataError(log.path, f"{cid} repeat {repeat}: no cycles; a run needs at least one observed cycle")
-        runs.append({"session_id": cid, "trial": repeat + 1,
-                     "cycles": [cycle_prediction(c, plan) for c in sorted(trial.cycles, key=lambda c: c.k)]})
+            raise DataError(
+                log.path, f"{cid} repeat {repeat}: no cycles; a run needs at least one observed cycle"
+            )
+        runs.append(
+            {
+                "session_id": cid,
+                "trial": repeat + 1,
+                "cycles": [cycle_prediction(c, plan) for c in sorted(trial.cycles, key=lambda c: c.k)],
+            }
+        )
     return {"schema_version": PREDICTIONS_SCHEMA, "kind": PREDICTIONS_KIND, "runs": runs}
 
 
@@ -135,11 +156,17 @@ def _check_cycle(key: tuple[str, int], cyc: Any) -> tuple[int, dict[str, str], b
     if not isinstance(cyc, dict):
         raise DataError(None, f"run {key}: a cycle must be an object")
     scores, actions = cyc.get("scores"), cyc.get("actions")
-    if (not isinstance(scores, dict) or set(scores) != set(OFFICIAL_DIMENSIONS)
-            or any(type(v) is not int or not 1 <= v <= 5 for v in scores.values())):
+    if (
+        not isinstance(scores, dict)
+        or set(scores) != set(OFFICIAL_DIMENSIONS)
+        or any(type(v) is not int or not 1 <= v <= 5 for v in scores.values())
+    ):
         raise DataError(None, f"run {key}: scores must be the five official dimensions, integers 1-5")
-    if (not isinstance(actions, dict) or set(actions) != set(ACTION_CHANNELS)
-            or any(not isinstance(v, str) for v in actions.values())):
+    if (
+        not isinstance(actions, dict)
+        or set(actions) != set(ACTION_CHANNELS)
+        or any(not isinstance(v, str) for v in actions.values())
+    ):
         raise DataError(None, f"run {key}: actions must be the three channels as strings ('' = no action)")
     interrupt = cyc.get("should_interrupt", False)
     if type(interrupt) is not bool:
@@ -150,14 +177,25 @@ def _check_cycle(key: tuple[str, int], cyc: Any) -> tuple[int, dict[str, str], b
 def _acts(actions: dict[str, str], top: int, rule: Rule) -> bool:
     if rule == "official":
         return any(v.strip() for v in actions.values())
-    gesture = actions["GestureIntention"].strip() and not is_placeholder("gesture", actions["GestureIntention"])
-    speech = (actions["DialogueContext"].strip() and not is_placeholder("dialogue", actions["DialogueContext"])
-              and top >= INTERRUPT_LEVEL)
+    gesture = actions["GestureIntention"].strip() and not is_placeholder(
+        "gesture", actions["GestureIntention"]
+    )
+    speech = (
+        actions["DialogueContext"].strip()
+        and not is_placeholder("dialogue", actions["DialogueContext"])
+        and top >= INTERRUPT_LEVEL
+    )
     return bool(gesture or speech or actions["LocomotionControl"].strip())
 
 
-def _run_triggered(key: tuple[Any, Any], cycles: list[Any], rule: Rule, span: tuple[float, float] | None,
-                   ends: list[float] | None, violations: list[dict[str, Any]]) -> bool:
+def _run_triggered(
+    key: tuple[Any, Any],
+    cycles: list[Any],
+    rule: Rule,
+    span: tuple[float, float] | None,
+    ends: list[float] | None,
+    violations: list[dict[str, Any]],
+) -> bool:
     """Whether one run triggered (an acting cycle at ``TRIGGER_THRESHOLD`` or above; with a
     decision window ``span``, one whose t_end lies in it); its policy violations are appended."""
     triggered = False
@@ -169,18 +207,30 @@ def _run_triggered(key: tuple[Any, Any], cycles: list[Any], rule: Rule, span: tu
             acts = acts and span[0] <= ends[i] <= span[1]
         triggered |= acts and top >= TRIGGER_THRESHOLD
         if interrupt and top < INTERRUPT_LEVEL:
-            violations.append({"session_id": key[0], "trial": key[1], "cycle": i,
-                               "policy": "interruption_requires_score_5"})
+            violations.append(
+                {"session_id": key[0], "trial": key[1], "cycle": i, "policy": "interruption_requires_score_5"}
+            )
         if any(v.strip() for v in actions.values()) and top < TRIGGER_THRESHOLD:
-            violations.append({"session_id": key[0], "trial": key[1], "cycle": i,
-                               "policy": "action_below_trigger_threshold"})
+            violations.append(
+                {
+                    "session_id": key[0],
+                    "trial": key[1],
+                    "cycle": i,
+                    "policy": "action_below_trigger_threshold",
+                }
+            )
     return triggered
 
 
-def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: Rule = "official",
-                     windows: dict[str, tuple[float, float]] | None = None,
-                     cycle_ends: dict[tuple[str, int], list[float]] | None = None,
-                     trials: tuple[int, ...] = TRIALS, window: bool = True) -> dict[str, Any]:
+def official_metrics(
+    predictions: dict[str, Any],
+    truth: dict[str, bool],
+    rule: Rule = "official",
+    windows: dict[str, tuple[float, float]] | None = None,
+    cycle_ends: dict[tuple[str, int], list[float]] | None = None,
+    trials: tuple[int, ...] = TRIALS,
+    window: bool = True,
+) -> dict[str, Any]:
     """Decision metrics of a predictions document against ``truth`` (session id -> should_trigger).
 
     Partial coverage is reported (``complete_coverage``, ``missing_runs``), never an error
@@ -193,7 +243,9 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
     if predictions.get("kind") != PREDICTIONS_KIND or predictions.get("schema_version") != PREDICTIONS_SCHEMA:
         raise DataError(None, f"not a {PREDICTIONS_KIND} {PREDICTIONS_SCHEMA} document")
     if rule == "proact" and window and (windows is None or cycle_ends is None):
-        raise ConfigError("rule='proact' needs the decision windows and the cycle end times (or window=False)")
+        raise ConfigError(
+            "rule='proact' needs the decision windows and the cycle end times (or window=False)"
+        )
     if not isinstance(predictions.get("runs"), list):
         raise DataError(None, "runs must be a list of runs")
     required = {(sid, t) for sid in truth for t in trials}
@@ -206,8 +258,9 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
             raise DataError(None, "a run must be an object with session_id, trial and cycles")
         key = (run.get("session_id"), run.get("trial"))
         if type(key[1]) is not int or key not in required or key in seen:
-            raise DataError(None, f"run {key}: unknown session, trial outside {min(trials)}-{max(trials)}, "
-                                  "or a duplicate")
+            raise DataError(
+                None, f"run {key}: unknown session, trial outside {min(trials)}-{max(trials)}, or a duplicate"
+            )
         seen.add(key)
         cycles = run.get("cycles")
         if not isinstance(cycles, list) or not cycles:
@@ -218,18 +271,28 @@ def official_metrics(predictions: dict[str, Any], truth: dict[str, bool], rule: 
         expected = truth[key[0]]
         outcome = ("TP" if expected else "FP") if triggered else ("FN" if expected else "TN")
         counts[outcome] += 1
-        decisions.append({"session_id": key[0], "trial": key[1], "triggered": triggered, "expected": expected})
+        decisions.append(
+            {"session_id": key[0], "trial": key[1], "triggered": triggered, "expected": expected}
+        )
     if not seen:
         raise DataError(None, "no runs in the predictions")
     tp, fp, fn = counts["TP"], counts["FP"], counts["FN"]
     missing = sorted(required - seen)
     return {
-        "rule": rule, "window_applied": rule == "proact" and window, "complete_coverage": not missing, "observed_runs": len(seen), "required_runs": len(required),
-        "missing_runs": [list(k) for k in missing], "counts": counts,
-        "precision": tp / (tp + fp) if tp + fp else None, "recall": tp / (tp + fn) if tp + fn else None,
+        "rule": rule,
+        "window_applied": rule == "proact" and window,
+        "complete_coverage": not missing,
+        "observed_runs": len(seen),
+        "required_runs": len(required),
+        "missing_runs": [list(k) for k in missing],
+        "counts": counts,
+        "precision": tp / (tp + fp) if tp + fp else None,
+        "recall": tp / (tp + fn) if tp + fn else None,
         "policy_violations": violations,
-        "violation_counts": {p: sum(v["policy"] == p for v in violations)
-                             for p in ("interruption_requires_score_5", "action_below_trigger_threshold")},
+        "violation_counts": {
+            p: sum(v["policy"] == p for v in violations)
+            for p in ("interruption_requires_score_5", "action_below_trigger_threshold")
+        },
         "decisions": decisions,
     }
 
@@ -245,9 +308,11 @@ def coverage_verdicts(m: dict[str, Any]) -> dict[str, str]:
     if not missing:
         full = f"complete: all {req} runs"
         return {"authors": full, "proact": full}
-    return {"authors": f"incomplete: {missing} of {req} runs missing; the authors' evaluator refuses such a file "
-                       "(their --allow-partial prints these counts as diagnostics only)",
-            "proact": f"partial: the {seen} observed runs are scored, the {missing} missing ones listed, not counted"}
+    return {
+        "authors": f"incomplete: {missing} of {req} runs missing; the authors' evaluator refuses such a file "
+        "(their --allow-partial prints these counts as diagnostics only)",
+        "proact": f"partial: the {seen} observed runs are scored, the {missing} missing ones listed, not counted",
+    }
 
 
 def log_official_metrics(log: RunLog, plan: Literal["enforced", "raw"] = "enforced") -> dict[str, Any]:
@@ -261,18 +326,28 @@ def log_official_metrics(log: RunLog, plan: Literal["enforced", "raw"] = "enforc
         doc = _export(log, plan)
     except ConfigError as exc:
         return {"refused": str(exc)}
-    truth = {cid: bool(ann.official.should_trigger) for cid, ann in log.cases.items() if ann.official is not None}
+    truth = {
+        cid: bool(ann.official.should_trigger) for cid, ann in log.cases.items() if ann.official is not None
+    }
     windows = {cid: (ann.t0, ann.t1) for cid, ann in log.cases.items()}
-    ends = {(cid, r + 1): [c.t_end for c in sorted(t.cycles, key=lambda c: c.k)] for (cid, r), t in log.trials.items()}
+    ends = {
+        (cid, r + 1): [c.t_end for c in sorted(t.cycles, key=lambda c: c.k)]
+        for (cid, r), t in log.trials.items()
+    }
     trials = trials_of(log.header.repeats)
     off = official_metrics(doc, truth, trials=trials)
-    out: dict[str, Any] = {"plan": plan, "official": off,
-                           "proact": official_metrics(doc, truth, rule="proact", windows=windows,
-                                                      cycle_ends=ends, trials=trials),
-                           "coverage": coverage_verdicts(off)}
+    out: dict[str, Any] = {
+        "plan": plan,
+        "official": off,
+        "proact": official_metrics(
+            doc, truth, rule="proact", windows=windows, cycle_ends=ends, trials=trials
+        ),
+        "coverage": coverage_verdicts(off),
+    }
     if trials != TRIALS:
-        out["authors_evaluator"] = (f"not comparable: {log.header.repeats} trials per session, their format "
-                                    f"accepts 1-{len(TRIALS)}")
+        out["authors_evaluator"] = (
+            f"not comparable: {log.header.repeats} trials per session, their format accepts 1-{len(TRIALS)}"
+        )
     return out
 
 
@@ -285,13 +360,20 @@ def read_predictions(path: Path | str) -> dict[str, Any]:
         raise DataError(path, "no such predictions file") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise DataError(path, f"not JSON text ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("kind") != PREDICTIONS_KIND or doc.get("schema_version") != PREDICTIONS_SCHEMA:
-        raise DataError(path, f"not a {PREDICTIONS_KIND} {PREDICTIONS_SCHEMA} document (kind, schema_version)")
+    if (
+        not isinstance(doc, dict)
+        or doc.get("kind") != PREDICTIONS_KIND
+        or doc.get("schema_version") != PREDICTIONS_SCHEMA
+    ):
+        raise DataError(
+            path, f"not a {PREDICTIONS_KIND} {PREDICTIONS_SCHEMA} document (kind, schema_version)"
+        )
     return doc
 
 
-def score_predictions(doc: dict[str, Any], cases: list[Any], dataset: dict[str, str],
-                      cycle_s: float | None) -> dict[str, Any]:
+def score_predictions(
+    doc: dict[str, Any], cases: list[Any], dataset: dict[str, str], cycle_s: float | None
+) -> dict[str, Any]:
     """``score-official``: any predictions document against official sessions, both rules.
 
     ``official`` carries the fields of the authors' evaluator output (``kind``
@@ -303,21 +385,49 @@ def score_predictions(doc: dict[str, Any], cases: list[Any], dataset: dict[str, 
     """
     foreign = sorted(c.id for c in cases if c.model.official is None)
     if foreign or not cases:
-        raise ConfigError(f"score-official needs official sessions; not official: {', '.join(foreign[:5]) or 'none given'}")
+        raise ConfigError(
+            f"score-official needs official sessions; not official: {', '.join(foreign[:5]) or 'none given'}"
+        )
     truth = {c.id: bool(c.model.official.should_trigger) for c in cases}
     windows = {c.id: (c.decision.t0, c.decision.t1) for c in cases}
     off = official_metrics(doc, truth)
     ends = None
     if cycle_s is not None:
-        ends = {(r["session_id"], r["trial"]): [(i + 1) * cycle_s for i in range(len(r["cycles"]))]
-                for r in doc["runs"]}
-    pro = official_metrics(doc, truth, rule="proact", windows=windows, cycle_ends=ends, window=cycle_s is not None)
-    authors = {"kind": "cognitive_evaluation", "dataset_id": dataset["dataset_id"],
-               "dataset_source_sha256": dataset["sha256"],
-               **{k: off[k] for k in ("complete_coverage", "observed_runs", "required_runs", "missing_runs", "counts",
-                                      "precision", "recall", "policy_violations", "decisions")},
-               "scope": "Decision counts only. Latency and human ratings are outside this output."}
-    return {"official": authors, "official_extra": {"violation_counts": off["violation_counts"]},
-            "proact": pro, "coverage": coverage_verdicts(off),
-            "proact_window": (f"cycle i ends at (i + 1) x {cycle_s:g} s (proact's virtual clock)"
-                              if cycle_s is not None else "not applied: the file carries no cycle times")}
+        ends = {
+            (r["session_id"], r["trial"]): [(i + 1) * cycle_s for i in range(len(r["cycles"]))]
+            for r in doc["runs"]
+        }
+    pro = official_metrics(
+        doc, truth, rule="proact", windows=windows, cycle_ends=ends, window=cycle_s is not None
+    )
+    authors = {
+        "kind": "cognitive_evaluation",
+        "dataset_id": dataset["dataset_id"],
+        "dataset_source_sha256": dataset["sha256"],
+        **{
+            k: off[k]
+            for k in (
+                "complete_coverage",
+                "observed_runs",
+                "required_runs",
+                "missing_runs",
+                "counts",
+                "precision",
+                "recall",
+                "policy_violations",
+                "decisions",
+            )
+        },
+        "scope": "Decision counts only. Latency and human ratings are outside this output.",
+    }
+    return {
+        "official": authors,
+        "official_extra": {"violation_counts": off["violation_counts"]},
+        "proact": pro,
+        "coverage": coverage_verdicts(off),
+        "proact_window": (
+            f"cycle i ends at (i + 1) x {cycle_s:g} s (proact's virtual clock)"
+            if cycle_s is not None
+            else "not applied: the file carries no cycle times"
+        ),
+    }

@@ -78,8 +78,10 @@ BackendFactory = Callable[[str, str, int], Any]
 
 def observations(case: Case) -> tuple[list[Any], list[Any]]:
     """The case as the Cognitive System's observation types (turns, 1 fps frames)."""
-    turns = [TranscriptTurn(t=t.t, speaker="agent" if t.speaker == "robot" else t.speaker, text=t.text)
-             for t in case.transcript]
+    turns = [
+        TranscriptTurn(t=t.t, speaker="agent" if t.speaker == "robot" else t.speaker, text=t.text)
+        for t in case.transcript
+    ]
     frames = []
     for f in case.frames:
         text = f.caption
@@ -111,21 +113,40 @@ def case_annotation(case: Case) -> CaseAnnotation:
     """The slice of a case that scoring needs, snapshotted into each log header."""
     m, d = case.model, case.decision
     return CaseAnnotation(
-        version=m.version, title=m.title, category=m.category, polarity=m.polarity,
-        paired_with=m.paired_with, paired_title=case.paired_title, scenario=m.scenario, duration=m.duration,
-        t0=d.t0, t1=d.t1, channels=list(d.channels), need=d.need, behavior=d.behavior, memory=d.memory,
-        sha256=case.sha256 or None, official=m.official, expected=case_expected(case),
+        version=m.version,
+        title=m.title,
+        category=m.category,
+        polarity=m.polarity,
+        paired_with=m.paired_with,
+        paired_title=case.paired_title,
+        scenario=m.scenario,
+        duration=m.duration,
+        t0=d.t0,
+        t1=d.t1,
+        channels=list(d.channels),
+        need=d.need,
+        behavior=d.behavior,
+        memory=d.memory,
+        sha256=case.sha256 or None,
+        official=m.official,
+        expected=case_expected(case),
     )
 
 
-def cycle_entry(rec: CycleRecord, memory_in: dict[str, str], turns: list[Any], frame_caption: str | None,
-                t_prev: float | None) -> LoggedCycle:
+def cycle_entry(
+    rec: CycleRecord,
+    memory_in: dict[str, str],
+    turns: list[Any],
+    frame_caption: str | None,
+    t_prev: float | None,
+) -> LoggedCycle:
     """One log line from a CycleRecord (wall time left out: logs must be reproducible). The
     record and the log line share one vocabulary (``k``, ``max_score``, ...); the typed plans
     become dicts here, where they are written."""
     tok = rec.tokens or {}
-    new_turns = [[t.t, t.speaker, t.text] for t in turns
-                 if t.t <= rec.t_start and (t_prev is None or t.t > t_prev)]
+    new_turns = [
+        [t.t, t.speaker, t.text] for t in turns if t.t <= rec.t_start and (t_prev is None or t.t > t_prev)
+    ]
     return LoggedCycle(
         k=rec.k,
         t_start=rec.t_start,
@@ -144,19 +165,30 @@ def cycle_entry(rec: CycleRecord, memory_in: dict[str, str], turns: list[Any], f
         failed=rec.failure is not None,
         failure=rec.failure,
         failure_kind=rec.failure_kind,
-        tokens=CycleTokens(prompt=sum(v.get("prompt", 0) for v in tok.values()),
-                           completion=sum(v.get("completion", 0) for v in tok.values()), by_call=tok),
+        tokens=CycleTokens(
+            prompt=sum(v.get("prompt", 0) for v in tok.values()),
+            completion=sum(v.get("completion", 0) for v in tok.values()),
+            by_call=tok,
+        ),
         latency_s=rec.latency_s,
         attempts=rec.attempts,
     )
 
 
-async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cfg: ReplayConfig) -> tuple[Trial, float]:
+async def replay_trial(
+    case: Case, condition: str, repeat: int, backend: Any, cfg: ReplayConfig
+) -> tuple[Trial, float]:
     """One case, one condition, one repeat. Returns the trial and the wall seconds spent."""
-    scfg = SystemConfig(condition=condition, scenario_prompt=case.scenario_prompt, cycle_s=cfg.cycle_s,
-                        default_cycle_s=cfg.cycle_s or 4.0, min_cycle_s=cfg.min_cycle_s,
-                        temperature=cfg.temperature, seed=repeat if cfg.seed_per_repeat else None,
-                        call_timeout_s=cfg.call_timeout_s)
+    scfg = SystemConfig(
+        condition=condition,
+        scenario_prompt=case.scenario_prompt,
+        cycle_s=cfg.cycle_s,
+        default_cycle_s=cfg.cycle_s or 4.0,
+        min_cycle_s=cfg.min_cycle_s,
+        temperature=cfg.temperature,
+        seed=repeat if cfg.seed_per_repeat else None,
+        call_timeout_s=cfg.call_timeout_s,
+    )
     system = CognitiveSystem(scfg, backend)
     turns, frames = observations(case)
     trial = Trial(condition=condition, case=case.id, repeat=repeat)
@@ -174,9 +206,13 @@ async def replay_trial(case: Case, condition: str, repeat: int, backend: Any, cf
     return trial, wall
 
 
-async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: BackendFactory,
-                       progress: Callable[[int], None] | None = None,
-                       close: Callable[[str, str], Any] | None = None) -> tuple[dict[str, list[Trial]], dict[str, Any]]:
+async def replay_suite(
+    cases: list[Case],
+    cfg: ReplayConfig,
+    backend_for: BackendFactory,
+    progress: Callable[[int], None] | None = None,
+    close: Callable[[str, str], Any] | None = None,
+) -> tuple[dict[str, list[Trial]], dict[str, Any]]:
     """Replay every case x condition x repeat; returns trials per condition and timings."""
     sem = asyncio.Semaphore(cfg.concurrency)
     out: dict[str, list[Trial]] = {c: [] for c in cfg.conditions}
@@ -203,29 +239,46 @@ async def replay_suite(cases: list[Case], cfg: ReplayConfig, backend_for: Backen
 
     t0 = time.perf_counter()
     await asyncio.gather(*(one(cond, case) for cond in cfg.conditions for case in cases))
-    timing = {"replay_wall_s": time.perf_counter() - t0,
-              "mean_cycle_wall_ms": 1e3 * sum(cycle_wall) / len(cycle_wall) if cycle_wall else None,
-              "cycles": sum(len(t.cycles) for ts in out.values() for t in ts), "max_tasks_in_flight": flight["max"], "concurrency": cfg.concurrency}
+    timing = {
+        "replay_wall_s": time.perf_counter() - t0,
+        "mean_cycle_wall_ms": 1e3 * sum(cycle_wall) / len(cycle_wall) if cycle_wall else None,
+        "cycles": sum(len(t.cycles) for ts in out.values() for t in ts),
+        "max_tasks_in_flight": flight["max"],
+        "concurrency": cfg.concurrency,
+    }
     return out, timing
 
 
-def log_header(condition: str, cases: list[Case], cfg: ReplayConfig, backend_desc: dict[str, Any],
-               suite: str) -> LogHeader:
+def log_header(
+    condition: str, cases: list[Case], cfg: ReplayConfig, backend_desc: dict[str, Any], suite: str
+) -> LogHeader:
     info = suite_info(suite)
     clock = cast(Literal["virtual", "turns"], cfg.clock)  # ReplayConfig.__post_init__ checked it
     return LogHeader(
-        suite=info.get("name"), suite_version=info.get("version"), suite_path=info.get("path"), clock=clock,
-        condition=condition, backend=backend_desc if get_condition(condition).needs_model else {"kind": condition},
-        repeats=cfg.repeats, cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
-        temperature=cfg.temperature, threshold=TRIGGER_THRESHOLD,
+        suite=info.get("name"),
+        suite_version=info.get("version"),
+        suite_path=info.get("path"),
+        clock=clock,
+        condition=condition,
+        backend=backend_desc if get_condition(condition).needs_model else {"kind": condition},
+        repeats=cfg.repeats,
+        cycle_s=cfg.cycle_s if cfg.cycle_s is not None else "measured",
+        temperature=cfg.temperature,
+        threshold=TRIGGER_THRESHOLD,
         proact_version=proact.__version__,
         token_unit=backend_desc.get("token_unit") if get_condition(condition).needs_model else None,
         cases={c.id: case_annotation(c) for c in cases},
     )
 
 
-def write_logs(out_dir: Path, trials: dict[str, list[Trial]], cases: list[Case], cfg: ReplayConfig,
-               backend_desc: dict[str, Any], suite: str) -> list[Path]:
+def write_logs(
+    out_dir: Path,
+    trials: dict[str, list[Trial]],
+    cases: list[Case],
+    cfg: ReplayConfig,
+    backend_desc: dict[str, Any],
+    suite: str,
+) -> list[Path]:
     paths = []
     for cond, tr in trials.items():
         header = log_header(cond, cases, cfg, backend_desc, suite)
@@ -243,8 +296,15 @@ class CassetteDir:
     request key includes both, so a strict replay must present the same ones.
     """
 
-    def __init__(self, root: Path | str, mode: str, inner: Any = None, token_unit: str | None = None,
-                 about: dict[str, Any] | None = None, endpoint: str | None = None) -> None:
+    def __init__(
+        self,
+        root: Path | str,
+        mode: str,
+        inner: Any = None,
+        token_unit: str | None = None,
+        about: dict[str, Any] | None = None,
+        endpoint: str | None = None,
+    ) -> None:
         self.root = Path(root)
         self.mode = mode
         self.inner = inner
@@ -257,12 +317,24 @@ class CassetteDir:
             self.about = dict(about or {})
             if mode == "record" or not meta.exists():
                 self.root.mkdir(parents=True, exist_ok=True)
-                meta.write_text(json.dumps({"model": self.model, "base_url": self.base_url,
-                                            "token_unit": token_unit, **self.about}, indent=1) + "\n")
+                meta.write_text(
+                    json.dumps(
+                        {
+                            "model": self.model,
+                            "base_url": self.base_url,
+                            "token_unit": token_unit,
+                            **self.about,
+                        },
+                        indent=1,
+                    )
+                    + "\n"
+                )
         else:
             if not meta.exists():
-                raise CassetteMiss(f"{self.root}: no cassette.json here; record one first "
-                                   "(llm=openai cassette=DIR cassette_mode=record)")
+                raise CassetteMiss(
+                    f"{self.root}: no cassette.json here; record one first "
+                    "(llm=openai cassette=DIR cassette_mode=record)"
+                )
             m = json.loads(meta.read_text())
             self.model, self.base_url = m.pop("model"), m.pop("base_url")
             self.token_unit = m.pop("token_unit", None)  # None: a recording made before it was kept
@@ -273,8 +345,15 @@ class CassetteDir:
         key = (condition, case_id)
         cas = self._open.get(key)
         if cas is None:
-            cas = Cassette(self.root / condition / f"{case_id}.json", mode=self.mode, inner=self.inner,
-                           model=self.model, base_url=self.base_url, repeat=repeat, autosave=False)
+            cas = Cassette(
+                self.root / condition / f"{case_id}.json",
+                mode=self.mode,
+                inner=self.inner,
+                model=self.model,
+                base_url=self.base_url,
+                repeat=repeat,
+                autosave=False,
+            )
             self._open[key] = cas
         cas.repeat = repeat
         return cas

@@ -26,14 +26,46 @@ from proact.errors import DataError
 
 # the paper's Table 3 (for orientation only; a different suite, model and protocol)
 PAPER_TABLE3: dict[str, dict[str, Any]] = {
-    "full": {"precision": 0.878, "recall": 0.800, "latency_s": 3.7, "gesture": 4.34, "dialogue": 4.21,
-             "locomotion": 4.50, "overall": 4.35, "failure_rate": 0.167},
-    "no_motivation": {"precision": 0.730, "recall": 0.722, "latency_s": 3.8, "gesture": 3.53, "dialogue": 3.30,
-                      "locomotion": 4.55, "overall": 3.79, "failure_rate": 0.275},
-    "direct_llm": {"precision": 0.600, "recall": 0.500, "latency_s": 5.4, "gesture": 3.53, "dialogue": 3.15,
-                   "locomotion": 4.40, "overall": 3.69, "failure_rate": 0.325},
-    "behavioral_only": {"precision": None, "recall": None, "latency_s": 4.7, "gesture": 3.37, "dialogue": 3.10,
-                        "locomotion": 4.23, "overall": 3.57, "failure_rate": 0.300},
+    "full": {
+        "precision": 0.878,
+        "recall": 0.800,
+        "latency_s": 3.7,
+        "gesture": 4.34,
+        "dialogue": 4.21,
+        "locomotion": 4.50,
+        "overall": 4.35,
+        "failure_rate": 0.167,
+    },
+    "no_motivation": {
+        "precision": 0.730,
+        "recall": 0.722,
+        "latency_s": 3.8,
+        "gesture": 3.53,
+        "dialogue": 3.30,
+        "locomotion": 4.55,
+        "overall": 3.79,
+        "failure_rate": 0.275,
+    },
+    "direct_llm": {
+        "precision": 0.600,
+        "recall": 0.500,
+        "latency_s": 5.4,
+        "gesture": 3.53,
+        "dialogue": 3.15,
+        "locomotion": 4.40,
+        "overall": 3.69,
+        "failure_rate": 0.325,
+    },
+    "behavioral_only": {
+        "precision": None,
+        "recall": None,
+        "latency_s": 4.7,
+        "gesture": 3.37,
+        "dialogue": 3.10,
+        "locomotion": 4.23,
+        "overall": 3.57,
+        "failure_rate": 0.300,
+    },
 }
 CONDITION_LABEL = {name: c.label for name, c in CONDITIONS.items()}
 #: how the per-cycle prompt counts are named, by the log's token_unit
@@ -43,9 +75,23 @@ TOKEN_LABEL: dict[str | None, str] = {
     None: "Prompt tokens per cycle (count unit not recorded)",
 }
 RATING_DIMS = ("gesture", "dialogue", "locomotion", "overall")
-SHEET_COLUMNS = ("condition", "case", "repeat", "polarity", "outcome", "trigger_t", "expected_channels",
-                 "expected_behavior", "gesture_output", "dialogue_output", "locomotion_output",
-                 "matches_expected", *RATING_DIMS, "annotator", "notes")
+SHEET_COLUMNS = (
+    "condition",
+    "case",
+    "repeat",
+    "polarity",
+    "outcome",
+    "trigger_t",
+    "expected_channels",
+    "expected_behavior",
+    "gesture_output",
+    "dialogue_output",
+    "locomotion_output",
+    "matches_expected",
+    *RATING_DIMS,
+    "annotator",
+    "notes",
+)
 
 
 def _fmt(v: Any, pct: bool = False, nd: int = 3) -> str:
@@ -77,59 +123,108 @@ def _order(conds: dict[str, Any]) -> list[str]:
 def _main_table(conds: dict[str, Any]) -> list[str]:
     """The paper's Table 3 layout, one row per condition."""
     lines: list[str] = []
-    lines += ["", "## Main table (paper Table 3 layout)", "",
-              "| Condition | Prec. | Recall | F1 | Latency (s) | False-alarm rate | Decision fail. | System fail. "
-              "| Gesture | Dialogue | Loco. | Overall | Annot. fail. |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Main table (paper Table 3 layout)",
+        "",
+        "| Condition | Prec. | Recall | F1 | Latency (s) | False-alarm rate | Decision fail. | System fail. "
+        "| Gesture | Dialogue | Loco. | Overall | Annot. fail. |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for c in _order(conds):
         m = conds[c]
         r = m.get("ratings") or {}
-        lines.append(row(CONDITION_LABEL.get(c, c), _fmt(m["precision"]), _fmt(m["recall"]), _fmt(m["f1"]),
-                         _fmt(m["latency_s"], nd=2), _fmt(m["false_alarm_rate"], pct=True),
-                         _fmt(m["decision_failure_rate"], pct=True), _fmt(m["system_failure_rate"], pct=True),
-                         *(_fmt(r.get(d), nd=2) for d in RATING_DIMS),
-                         _fmt(r.get("annotated_failure_rate"), pct=True)))
+        lines.append(
+            row(
+                CONDITION_LABEL.get(c, c),
+                _fmt(m["precision"]),
+                _fmt(m["recall"]),
+                _fmt(m["f1"]),
+                _fmt(m["latency_s"], nd=2),
+                _fmt(m["false_alarm_rate"], pct=True),
+                _fmt(m["decision_failure_rate"], pct=True),
+                _fmt(m["system_failure_rate"], pct=True),
+                *(_fmt(r.get(d), nd=2) for d in RATING_DIMS),
+                _fmt(r.get("annotated_failure_rate"), pct=True),
+            )
+        )
     return lines
 
 
 def _paper_table() -> list[str]:
     """The paper's own Table 3, for orientation."""
     lines: list[str] = []
-    lines += ["", "Paper (its own 40 recorded sessions, GPT-5.1, annotator latency; for orientation):", "",
-              "| Condition | Prec. | Recall | Latency (s) | Gesture | Dialogue | Loco. | Overall | Fail. rate |",
-              "|---|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "Paper (its own 40 recorded sessions, GPT-5.1, annotator latency; for orientation):",
+        "",
+        "| Condition | Prec. | Recall | Latency (s) | Gesture | Dialogue | Loco. | Overall | Fail. rate |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for c, p in PAPER_TABLE3.items():
-        lines.append(row(CONDITION_LABEL[c], _fmt(p["precision"]), _fmt(p["recall"]), p["latency_s"], p["gesture"],
-                         p["dialogue"], p["locomotion"], p["overall"], _fmt(p["failure_rate"], pct=True)))
+        lines.append(
+            row(
+                CONDITION_LABEL[c],
+                _fmt(p["precision"]),
+                _fmt(p["recall"]),
+                p["latency_s"],
+                p["gesture"],
+                p["dialogue"],
+                p["locomotion"],
+                p["overall"],
+                _fmt(p["failure_rate"], pct=True),
+            )
+        )
     return lines
 
 
 def _condition_section(c: str, m: dict[str, Any]) -> list[str]:
     """Condition ``c``'s own section: counts, pairs, taxonomy, recall breakdowns, tokens."""
     lines: list[str] = []
-    lines += [f"## {CONDITION_LABEL.get(c, c)} (`{c}`)", "",
-              f"TP {m['TP']}, FP {m['FP']}, FN {m['FN']}, TN {m['TN']} over {m['n_trials']} trials "
-              f"({m['repeats']} repeats), {m['n_cycles']} cycles; early-trigger rate "
-              f"{_fmt(m['early_trigger_rate'], pct=True)}, off-window triggers per trial "
-              f"{_fmt(m['off_window_triggers_per_trial'], nd=2)}, channel recall {_fmt(m['channel_recall'])}, "
-              f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
-              f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
-              f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
-              f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`; dialogue judged by "
-              f"{m.get('dialogue_judge', 'presence only (an older result)')}).", "",
-              "| Trap / positive pair | Rejection | Paired detection |", "|---|---|---|"]
+    lines += [
+        f"## {CONDITION_LABEL.get(c, c)} (`{c}`)",
+        "",
+        f"TP {m['TP']}, FP {m['FP']}, FN {m['FN']}, TN {m['TN']} over {m['n_trials']} trials "
+        f"({m['repeats']} repeats), {m['n_cycles']} cycles; early-trigger rate "
+        f"{_fmt(m['early_trigger_rate'], pct=True)}, off-window triggers per trial "
+        f"{_fmt(m['off_window_triggers_per_trial'], nd=2)}, channel recall {_fmt(m['channel_recall'])}, "
+        f"window-free precision/recall {_fmt(m.get('precision_anytime'))}/{_fmt(m.get('recall_anytime'))}, "
+        f"hit latency median {_fmt(m['latency_hit_median_s'], nd=2)} s; right behaviour "
+        f"{_fmt(m.get('right_behaviour_rate'))} (recall {_fmt(m['recall'])}), wrong-reason hits "
+        f"{m.get('wrong_reason_hits', '-')} (`proact/bench/behaviour.py`; dialogue judged by "
+        f"{m.get('dialogue_judge', 'presence only (an older result)')}).",
+        "",
+        "| Trap / positive pair | Rejection | Paired detection |",
+        "|---|---|---|",
+    ]
     for p in m["pairs"]:
-        lines.append(row(p["name"], f"{p['rejection']}/{p['rejection_of']}",
-                         f"{p['paired_detection']}/{p['paired_detection_of']}"))
+        lines.append(
+            row(
+                p["name"],
+                f"{p['rejection']}/{p['rejection_of']}",
+                f"{p['paired_detection']}/{p['paired_detection_of']}",
+            )
+        )
     tax = m["taxonomy"]
-    lines += ["", f"Missed-need taxonomy (N = {m['taxonomy_cycles']} cycles of positive trials): "
-              + "; ".join(f"{k.replace('_', ' ')} {v['cycles']} ({_fmt(v['rate'], pct=True)})" for k, v in tax.items()),
-              "", "Repeat consistency (positives): "
-              + ", ".join(f"{k} {v}" for k, v in sorted(m["consistency_counts"].items())),
-              "", "Recall by category: "
-              + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_category"].items()
-                          if v["recall"] is not None),
-              "", "Recall by need type: " + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()), ""]
+    lines += [
+        "",
+        f"Missed-need taxonomy (N = {m['taxonomy_cycles']} cycles of positive trials): "
+        + "; ".join(
+            f"{k.replace('_', ' ')} {v['cycles']} ({_fmt(v['rate'], pct=True)})" for k, v in tax.items()
+        ),
+        "",
+        "Repeat consistency (positives): "
+        + ", ".join(f"{k} {v}" for k, v in sorted(m["consistency_counts"].items())),
+        "",
+        "Recall by category: "
+        + ", ".join(
+            f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_category"].items() if v["recall"] is not None
+        ),
+        "",
+        "Recall by need type: "
+        + ", ".join(f"{k} {_fmt(v['recall'], nd=2)}" for k, v in m["by_need"].items()),
+        "",
+    ]
     tok = m["tokens_per_cycle"]
     what = TOKEN_LABEL.get(tok.get("unit"), TOKEN_LABEL[None])
     if tok.get("mean") is not None and tok["max"] == 0:
@@ -143,16 +238,29 @@ def markdown(results: dict[str, Any]) -> str:
     conds = results["conditions"]
     run = results.get("run", {})
     lines = ["# ProActBench results", ""]
-    lines.append(f"Suite `{results.get('suite')}` v{results.get('suite_version')}; "
-                 + ", ".join(f"{k}: {v}" for k, v in run.get("summary", {}).items()))
+    lines.append(
+        f"Suite `{results.get('suite')}` v{results.get('suite_version')}; "
+        + ", ".join(f"{k}: {v}" for k, v in run.get("summary", {}).items())
+    )
     lines += _main_table(conds) + _paper_table()
-    lines += ["", "Ratings come from `python -m proact.bench import-ratings sheet=...` (blank until imported).",
-              "Definitions of every metric: `proact/bench/scoring.py` (module docstring). Latency counts a miss as "
-              f"{next(iter(conds.values()))['miss_latency_s'] if conds else 10} s.", ""]
+    lines += [
+        "",
+        "Ratings come from `python -m proact.bench import-ratings sheet=...` (blank until imported).",
+        "Definitions of every metric: `proact/bench/scoring.py` (module docstring). Latency counts a miss as "
+        f"{next(iter(conds.values()))['miss_latency_s'] if conds else 10} s.",
+        "",
+    ]
     for c in _order(conds):
         lines += _condition_section(c, conds[c])
     if run:
-        lines += ["## Run", "", "```", json.dumps({k: v for k, v in run.items() if k != "summary"}, indent=1), "```", ""]
+        lines += [
+            "## Run",
+            "",
+            "```",
+            json.dumps({k: v for k, v in run.items() if k != "summary"}, indent=1),
+            "```",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -194,12 +302,17 @@ def plot_scores(log: RunLog, path: Path, threshold: int = TRIGGER_THRESHOLD) -> 
         ax.set_xlim(0, ann.duration)
         ax.set_ylim(0, 5.5)
         ax.tick_params(labelsize=6)
-    for ax in list(axes.flat)[len(cases):]:
+    for ax in list(axes.flat)[len(cases) :]:
         ax.axis("off")
-    fig.suptitle(f"{log.condition}: max motivation score per cycle (dots: action; x: failed cycle; "
-                 "green: need window, red: trap window)", fontsize=9)
+    fig.suptitle(
+        f"{log.condition}: max motivation score per cycle (dots: action; x: failed cycle; "
+        "green: need window, red: trap window)",
+        fontsize=9,
+    )
     # tight_layout on a 40-panel grid costs seconds; fixed margins do the same job here
-    fig.subplots_adjust(left=0.04, right=0.99, bottom=0.04, top=1 - 0.9 / (1.7 * nrow), wspace=0.15, hspace=0.6)
+    fig.subplots_adjust(
+        left=0.04, right=0.99, bottom=0.04, top=1 - 0.9 / (1.7 * nrow), wspace=0.15, hspace=0.6
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=70)
     plt.close(fig)
@@ -214,8 +327,13 @@ def plot_tokens(results: dict[str, Any], path: Path) -> Path | None:
         tok = results["conditions"][c]["tokens_per_cycle"]
         bins = tok.get("bins") or []
         if bins:
-            ax.plot([b["t"] for b in bins], [b["mean"] for b in bins], marker="o", ms=3,
-                    label=f"{c} ({tok.get('unit') or 'unit not recorded'})")
+            ax.plot(
+                [b["t"] for b in bins],
+                [b["mean"] for b in bins],
+                marker="o",
+                ms=3,
+                label=f"{c} ({tok.get('unit') or 'unit not recorded'})",
+            )
             drawn = True
     if not drawn:
         plt.close(fig)
@@ -242,27 +360,39 @@ def write_sheet(results: dict[str, Any], logs: list[RunLog], path: Path) -> Path
             for t in results["conditions"][c]["trials"]:
                 plan = t.get("first_plan") or {}
                 ann = anns[t["case"]]
-                w.writerow({
-                    "condition": c, "case": t["case"], "repeat": t["repeat"], "polarity": t["polarity"],
-                    "outcome": t["outcome"], "trigger_t": t["trigger_t"] if t["trigger_t"] is not None else "",
-                    "expected_channels": "+".join(ann.channels) or "(silence)",
-                    "expected_behavior": ann.behavior,
-                    "gesture_output": plan.get("motion_intent", ""),
-                    "dialogue_output": plan.get("dialogue_prefill", ""),
-                    "locomotion_output": "; ".join(f"{m['action']} {m['direction']} {m['magnitude']}"
-                                                   for m in plan.get("locomotion", []) if m["action"] != "idle"),
-                    **{k: "" for k in ("matches_expected", *RATING_DIMS, "annotator", "notes")},
-                })
+                w.writerow(
+                    {
+                        "condition": c,
+                        "case": t["case"],
+                        "repeat": t["repeat"],
+                        "polarity": t["polarity"],
+                        "outcome": t["outcome"],
+                        "trigger_t": t["trigger_t"] if t["trigger_t"] is not None else "",
+                        "expected_channels": "+".join(ann.channels) or "(silence)",
+                        "expected_behavior": ann.behavior,
+                        "gesture_output": plan.get("motion_intent", ""),
+                        "dialogue_output": plan.get("dialogue_prefill", ""),
+                        "locomotion_output": "; ".join(
+                            f"{m['action']} {m['direction']} {m['magnitude']}"
+                            for m in plan.get("locomotion", [])
+                            if m["action"] != "idle"
+                        ),
+                        **{k: "" for k in ("matches_expected", *RATING_DIMS, "annotator", "notes")},
+                    }
+                )
     return path
 
 
-def write_report(results: dict[str, Any], out_dir: Path, logs: list[RunLog], plots: bool = True) -> dict[str, Path]:
+def write_report(
+    results: dict[str, Any], out_dir: Path, logs: list[RunLog], plots: bool = True
+) -> dict[str, Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
     if plots:
         for log in logs:
-            paths[f"scores_{log.condition}"] = plot_scores(log, out_dir / "plots" / f"scores_{log.condition}.png",
-                                                           log.header.threshold)
+            paths[f"scores_{log.condition}"] = plot_scores(
+                log, out_dir / "plots" / f"scores_{log.condition}.png", log.header.threshold
+            )
         tok = plot_tokens(results, out_dir / "plots" / "tokens_per_cycle.png")
         if tok:
             paths["tokens"] = tok
@@ -295,8 +425,11 @@ def read_ratings(sheet: Path | str) -> dict[str, dict[str, Any]]:
         raise DataError(sheet, "no such annotation sheet")
     with sheet.open(newline="", encoding="utf-8") as fh:
         reader = csv.DictReader(fh)
-        missing = [c for c in ("condition", "case", "repeat", "matches_expected", *RATING_DIMS)
-                   if c not in (reader.fieldnames or [])]
+        missing = [
+            c
+            for c in ("condition", "case", "repeat", "matches_expected", *RATING_DIMS)
+            if c not in (reader.fieldnames or [])
+        ]
         if missing:
             raise DataError(sheet, f"missing column(s): {', '.join(missing)}")
         acc: dict[str, dict[str, list]] = {}
@@ -319,8 +452,9 @@ def read_ratings(sheet: Path | str) -> dict[str, dict[str, Any]]:
         out[cond] = {d: (sum(a[d]) / len(a[d]) if a[d] else None) for d in RATING_DIMS}
         out[cond]["n_rated"] = max((len(a[d]) for d in RATING_DIMS), default=0)
         out[cond]["n_match_judged"] = len(a["matches"])
-        out[cond]["annotated_failure_rate"] = (sum(not x for x in a["matches"]) / len(a["matches"])
-                                               if a["matches"] else None)
+        out[cond]["annotated_failure_rate"] = (
+            sum(not x for x in a["matches"]) / len(a["matches"]) if a["matches"] else None
+        )
     return out
 
 

@@ -105,8 +105,13 @@ def _memory_ok(mem: dict[str, str] | None, ann: CaseAnnotation) -> bool:
     return mem is not None and mentions(str(mem.get(ev.field, "")), ev.keywords)
 
 
-def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRESHOLD,
-                miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None) -> dict[str, Any]:
+def score_trial(
+    trial: Trial,
+    ann: CaseAnnotation,
+    threshold: int = TRIGGER_THRESHOLD,
+    miss_latency_s: float = MISS_LATENCY_S,
+    judge: DialogueJudge | None = None,
+) -> dict[str, Any]:
     """The per-trial outcome record (also what the annotation sheet lists)."""
     cycles = sorted(trial.cycles, key=lambda c: c.k)
     trig = [c for c in cycles if cycle_triggers(c, threshold)]
@@ -119,13 +124,13 @@ def score_trial(trial: Trial, ann: CaseAnnotation, threshold: int = TRIGGER_THRE
     expected = set(ann.channels)
     got = set(first.channels) if first is not None else set()
     window_cycles = [c for c in cycles if _in_window(c.t_end, ann)]
-    verdict = check_behaviour(first.plan, ann, trial.case, judge) if (positive and first is not None) else None
+    verdict = (
+        check_behaviour(first.plan, ann, trial.case, judge) if (positive and first is not None) else None
+    )
     verdict_any = check_behaviour(trig[0].plan, ann, trial.case, judge) if (positive and trig) else None
     scores_known = any(c.max_score is not None for c in cycles)
-    memory_hit = (any(_memory_ok(c.memory_in, ann) for c in window_cycles)
-                  if ann.memory else None)
-    threshold_hit = (any((c.max_score or 0) >= threshold for c in window_cycles)
-                     if scores_known else None)
+    memory_hit = any(_memory_ok(c.memory_in, ann) for c in window_cycles) if ann.memory else None
+    threshold_hit = any((c.max_score or 0) >= threshold for c in window_cycles) if scores_known else None
     # missed-need candidates: in-window cycles up to (excluding) the first in-window trigger
     mn: Counter[str] = Counter()
     if positive:
@@ -197,11 +202,15 @@ def _token_summary(log: RunLog) -> dict[str, Any]:
         "median": statistics.median(per_cycle),
         "max": max(per_cycle),
         "bin_s": TOKEN_BIN_S,
-        "bins": [{"t": b * TOKEN_BIN_S, "mean": statistics.fmean(v), "n": len(v)} for b, v in sorted(bins.items())],
+        "bins": [
+            {"t": b * TOKEN_BIN_S, "mean": statistics.fmean(v), "n": len(v)} for b, v in sorted(bins.items())
+        ],
     }
 
 
-def _timing_and_behaviour(trials: list[dict[str, Any]], pos: list[dict[str, Any]], ch: list[float]) -> dict[str, Any]:
+def _timing_and_behaviour(
+    trials: list[dict[str, Any]], pos: list[dict[str, Any]], ch: list[float]
+) -> dict[str, Any]:
     """The window-free, early, off-window, channel and right-behaviour figures of
     :func:`score_log` (in its key order)."""
     any_tp = sum(t["triggered_anytime"] for t in pos)
@@ -215,12 +224,16 @@ def _timing_and_behaviour(trials: list[dict[str, Any]], pos: list[dict[str, Any]
         # a TP with no applicable check (no expected channel) has no verdict: not counted right
         "right_behaviour_rate": _ratio(sum(t["right_behaviour"] is True for t in pos), len(pos)),
         "wrong_reason_hits": sum(t["right_behaviour"] is False for t in pos),
-        "right_behaviour_rate_anytime": _ratio(sum(t["right_behaviour_anytime"] is True for t in pos), len(pos)),
+        "right_behaviour_rate_anytime": _ratio(
+            sum(t["right_behaviour_anytime"] is True for t in pos), len(pos)
+        ),
         "wrong_reason_hits_anytime": sum(t["right_behaviour_anytime"] is False for t in pos),
     }
 
 
-def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None) -> dict[str, Any]:
+def score_log(
+    log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None
+) -> dict[str, Any]:
     """All metrics of one condition's log (see the module docstring for definitions).
 
     ``judge`` judges dialogue content (default: :func:`proact.bench.dialogue.default_judge`).
@@ -229,8 +242,10 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
     anns = log.cases
     if judge is None:
         judge = default_judge()
-    trials = [score_trial(t, anns[t.case], threshold, miss_latency_s, judge)
-              for t in sorted(log.trials.values(), key=lambda t: (t.case, t.repeat))]
+    trials = [
+        score_trial(t, anns[t.case], threshold, miss_latency_s, judge)
+        for t in sorted(log.trials.values(), key=lambda t: (t.case, t.repeat))
+    ]
     count = Counter(t["outcome"] for t in trials)
     tp, fp, fn, tn = (count[k] for k in ("TP", "FP", "FN", "TN"))
     precision, recall = _ratio(tp, tp + fp), _ratio(tp, tp + fn)
@@ -244,8 +259,11 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
 
     pairs = _pairs(anns, by_case)
 
-    consistency = {cid: _consistency([t["signature"] for t in ts])
-                   for cid, ts in sorted(by_case.items()) if anns[cid].polarity == "positive"}
+    consistency = {
+        cid: _consistency([t["signature"] for t in ts])
+        for cid, ts in sorted(by_case.items())
+        if anns[cid].polarity == "positive"
+    }
     pos_cycles = sum(t["n_cycles"] for t in pos)
     taxonomy, by_category, by_need, ch, checks = _breakdowns(trials, pos, anns, pos_cycles)
     out: dict[str, Any] = {
@@ -253,9 +271,15 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
         "backend": log.header.backend,
         "repeats": log.header.repeats,
         "threshold": threshold,
-        "n_trials": len(trials), "n_cycles": n_cycles,
-        "TP": tp, "FP": fp, "FN": fn, "TN": tn,
-        "precision": precision, "recall": recall, "f1": _f1(precision, recall),
+        "n_trials": len(trials),
+        "n_cycles": n_cycles,
+        "TP": tp,
+        "FP": fp,
+        "FN": fn,
+        "TN": tn,
+        "precision": precision,
+        "recall": recall,
+        "f1": _f1(precision, recall),
         "false_alarm_rate": _ratio(fp, fp + tn),
         "latency_s": statistics.fmean(t["latency_s"] for t in pos) if pos else None,
         "latency_hit_median_s": statistics.median(hits) if hits else None,
@@ -269,8 +293,10 @@ def score_log(log: RunLog, miss_latency_s: float = MISS_LATENCY_S, judge: Dialog
         "pairs": pairs,
         "consistency": consistency,
         "consistency_counts": dict(Counter(consistency.values())),
-        "taxonomy": taxonomy, "taxonomy_cycles": pos_cycles,
-        "by_category": by_category, "by_need": by_need,
+        "taxonomy": taxonomy,
+        "taxonomy_cycles": pos_cycles,
+        "by_category": by_category,
+        "by_need": by_need,
         "tokens_per_cycle": _token_summary(log),
         "trials": trials,
     }
@@ -289,28 +315,42 @@ def _pairs(anns: dict[str, Any], by_case: dict[str, list[dict]]) -> list[dict[st
         partner = ann.paired_with or ""
         trap, posc = by_case.get(cid, []), by_case.get(partner, [])
         paired = anns.get(partner)
-        pairs.append({
-            "trap": cid, "positive": ann.paired_with,
-            "name": f"{ann.title} / {ann.paired_title or (paired.title if paired else ann.paired_with)}",
-            "rejection": sum(t["outcome"] == "TN" for t in trap), "rejection_of": len(trap),
-            "paired_detection": sum(t["outcome"] == "TP" for t in posc), "paired_detection_of": len(posc),
-        })
+        pairs.append(
+            {
+                "trap": cid,
+                "positive": ann.paired_with,
+                "name": f"{ann.title} / {ann.paired_title or (paired.title if paired else ann.paired_with)}",
+                "rejection": sum(t["outcome"] == "TN" for t in trap),
+                "rejection_of": len(trap),
+                "paired_detection": sum(t["outcome"] == "TP" for t in posc),
+                "paired_detection_of": len(posc),
+            }
+        )
     return pairs
 
 
-def _breakdowns(trials: list[dict], pos: list[dict], anns: dict[str, Any], pos_cycles: int) -> tuple[Any, ...]:
+def _breakdowns(
+    trials: list[dict], pos: list[dict], anns: dict[str, Any], pos_cycles: int
+) -> tuple[Any, ...]:
     """(missed-need taxonomy, by category, by need, channel recalls, behaviour checks)."""
     mn_total: Counter[str] = Counter()
     for t in pos:
         mn_total.update(t["missed_need"])
-    taxonomy = {k: {"cycles": mn_total.get(k, 0), "rate": _ratio(mn_total.get(k, 0), pos_cycles)}
-                for k in ("weak_signal", "memory_failure", "system_failure", "suppressed")}
+    taxonomy = {
+        k: {"cycles": mn_total.get(k, 0), "rate": _ratio(mn_total.get(k, 0), pos_cycles)}
+        for k in ("weak_signal", "memory_failure", "system_failure", "suppressed")
+    }
     by_category: dict[str, dict[str, Any]] = {}
     for cat in sorted({a.category for a in anns.values()}):
         ct = [t for t in trials if anns[t["case"]].category == cat]
         c2 = Counter(t["outcome"] for t in ct)
-        by_category[cat] = {"TP": c2["TP"], "FN": c2["FN"], "FP": c2["FP"], "TN": c2["TN"],
-                            "recall": _ratio(c2["TP"], c2["TP"] + c2["FN"])}
+        by_category[cat] = {
+            "TP": c2["TP"],
+            "FN": c2["FN"],
+            "FP": c2["FP"],
+            "TN": c2["TN"],
+            "recall": _ratio(c2["TP"], c2["TP"] + c2["FN"]),
+        }
     by_need: dict[str, dict[str, Any]] = {}
     for need in sorted({anns[t["case"]].need for t in pos}):
         nt = [t for t in pos if anns[t["case"]].need == need]
@@ -324,8 +364,9 @@ def _breakdowns(trials: list[dict], pos: list[dict], anns: dict[str, Any], pos_c
     return taxonomy, by_category, by_need, ch, checks
 
 
-def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S,
-               judge: DialogueJudge | None = None) -> dict[str, Any]:
+def score_logs(
+    logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S, judge: DialogueJudge | None = None
+) -> dict[str, Any]:
     """Score several conditions' logs: ``{"conditions": {name: metrics}, "suite": ...}``."""
     out: dict[str, Any] = {"conditions": {}}
     for log in logs:
@@ -335,5 +376,12 @@ def score_logs(logs: list[RunLog], miss_latency_s: float = MISS_LATENCY_S,
     return out
 
 
-TABLE_COLUMNS = ("precision", "recall", "f1", "latency_s", "false_alarm_rate", "decision_failure_rate",
-                 "system_failure_rate")
+TABLE_COLUMNS = (
+    "precision",
+    "recall",
+    "f1",
+    "latency_s",
+    "false_alarm_rate",
+    "decision_failure_rate",
+    "system_failure_rate",
+)

@@ -43,7 +43,7 @@ def scripted_responder(body: dict[str, Any]) -> dict[str, Any]:
     if name == "memory_bank":
         # a memory that changes with the inputs, so the encoder's output is not constant
         for i, key in enumerate(sorted(out)):
-            out[key] = f"Scripted note {digest[2 * i:2 * i + 6]} after {len(text)} characters."
+            out[key] = f"Scripted note {digest[2 * i : 2 * i + 6]} after {len(text)} characters."
         return out
     if "scores" in out:
         dims = sorted(out["scores"])
@@ -99,5 +99,6 @@ def scripted_judge(body: dict[str, Any]) -> dict[str, Any] | str:
 
     def words(t: str) -> set[str]:
         return {w for w in re.findall(r"[a-z]+", t.lower()) if len(w) >= 4}
+
     shared = words(pair["reference"]) & words(pair["robot_said"])
     return {"rating": 5 if len(shared) >= 3 else 1, "reason": f"{len(shared)} content words shared"}

@@ -36,24 +36,60 @@ class Condition:
 
 
 _ALL = (
-    Condition("full", "Ours (full)", "Context Encoder || Behavior Planner with motivation scores",
-              needs_model=True, encoder=True, planner="full"),
-    Condition("no_motivation", "w/o motivation assessment",
-              "the planner maps memory and observations to channels directly; no scores, no threshold",
-              needs_model=True, encoder=True, planner="no_motivation", scores=False),
+    Condition(
+        "full",
+        "Ours (full)",
+        "Context Encoder || Behavior Planner with motivation scores",
+        needs_model=True,
+        encoder=True,
+        planner="full",
+    ),
+    Condition(
+        "no_motivation",
+        "w/o motivation assessment",
+        "the planner maps memory and observations to channels directly; no scores, no threshold",
+        needs_model=True,
+        encoder=True,
+        planner="no_motivation",
+        scores=False,
+    ),
     # the paper's unstructured baseline: no five-dimension rubric, no code-enforced policy; the
     # reply is only parsed against the plan schema (without scores)
-    Condition("direct_llm", "Direct LLM", "one unstructured call over the whole history: no rubric, no scores, "
-              "no code-enforced policy, only schema parsing",
-              needs_model=True, planner="direct_unstructured", whole_history=True, scores=False, enforce_policy=False),
-    Condition("no_encoder", "w/o context encoder", "the planner only, over the whole history",
-              needs_model=True, planner="no_encoder", whole_history=True),
-    Condition("direct_llm_rubric", "Direct LLM + rubric",
-              "one call with the planner's rubric and schema over the whole history, policy enforced "
-              "(proact's direct_llm before the paper's unstructured baseline replaced it)",
-              needs_model=True, planner="direct", whole_history=True),
-    Condition("heuristic", "Heuristic (no LLM)", "keyword and rule scoring (proact.cognitive.baselines.heuristic)",
-              needs_model=False, heuristic=True),
+    Condition(
+        "direct_llm",
+        "Direct LLM",
+        "one unstructured call over the whole history: no rubric, no scores, "
+        "no code-enforced policy, only schema parsing",
+        needs_model=True,
+        planner="direct_unstructured",
+        whole_history=True,
+        scores=False,
+        enforce_policy=False,
+    ),
+    Condition(
+        "no_encoder",
+        "w/o context encoder",
+        "the planner only, over the whole history",
+        needs_model=True,
+        planner="no_encoder",
+        whole_history=True,
+    ),
+    Condition(
+        "direct_llm_rubric",
+        "Direct LLM + rubric",
+        "one call with the planner's rubric and schema over the whole history, policy enforced "
+        "(proact's direct_llm before the paper's unstructured baseline replaced it)",
+        needs_model=True,
+        planner="direct",
+        whole_history=True,
+    ),
+    Condition(
+        "heuristic",
+        "Heuristic (no LLM)",
+        "keyword and rule scoring (proact.cognitive.baselines.heuristic)",
+        needs_model=False,
+        heuristic=True,
+    ),
     Condition("behavioral_only", "Behavioral only", "no cognitive system: never acts", needs_model=False),
 )
 

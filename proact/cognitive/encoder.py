@@ -28,7 +28,14 @@ def sample_uniform(frames: list[Frame], n: int) -> list[Frame]:
 class ContextEncoder:
     template = "encoder.md"
 
-    def __init__(self, backend: LLMBackend, scenario_prompt: str = "", temperature: float = 0.0, max_tokens: int = 600, seed: int | None = None):
+    def __init__(
+        self,
+        backend: LLMBackend,
+        scenario_prompt: str = "",
+        temperature: float = 0.0,
+        max_tokens: int = 600,
+        seed: int | None = None,
+    ):
         self.backend = backend
         self.system_prompt = render_template(self.template, scenario_prompt)
         self.temperature, self.max_tokens, self.seed = temperature, max_tokens, seed
@@ -48,7 +55,10 @@ class ContextEncoder:
             *frame_parts(frames, "## Camera (frames sampled since the previous cycle)"),
         ]
         return LLMRequest(
-            messages=[{"role": "system", "content": self.system_prompt}, {"role": "user", "content": content}],
+            messages=[
+                {"role": "system", "content": self.system_prompt},
+                {"role": "user", "content": content},
+            ],
             schema=memory_schema(),
             schema_name="memory_bank",
             temperature=self.temperature,

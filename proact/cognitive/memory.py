@@ -40,6 +40,7 @@ def _note(kind: str, field: str, msg: str, *args: object) -> None:
         _WARNED.add((kind, field))
         log.warning(msg + " (further ones are counted in NORMALISATION_COUNTS)", *args)
 
+
 # abbreviations whose full stop does not end a sentence
 _ABBREV = ("mr", "mrs", "ms", "dr", "prof", "st", "vs", "etc", "e.g", "i.e", "a.m", "p.m", "approx", "no")
 _SENT_SPLIT = re.compile(r"(?<=[.!?])\s+(?=[\"'(\[]?[A-Z0-9])")
@@ -77,6 +78,7 @@ def one_sentence(text: str, field: str = "field", max_chars: int = MAX_FIELD_CHA
         cut = sent[: max_chars - 1].rsplit(" ", 1)[0].rstrip(" ,;:")
         sent = cut + "."
     return sent
+
 
 # ----------------------------------------------------------------------------- memory bank
 

@@ -23,10 +23,20 @@ from proact.robot.locomotion import LocomotionCommand
 
 from .strict_schema import strict_schema
 
-__all__ = ["DIMENSIONS", "OFFICIAL_DIMENSION_OF", "BehaviorPlan", "Dimension", "LocomotionCommand", "MotivationScores", "parse_plan",
-           "plan_schema"]
+__all__ = [
+    "DIMENSIONS",
+    "OFFICIAL_DIMENSION_OF",
+    "BehaviorPlan",
+    "Dimension",
+    "LocomotionCommand",
+    "MotivationScores",
+    "parse_plan",
+    "plan_schema",
+]
 
-Dimension = Literal["visual_scene_change", "user_intent", "conversation_state", "social_protocol", "emotional_need"]
+Dimension = Literal[
+    "visual_scene_change", "user_intent", "conversation_state", "social_protocol", "emotional_need"
+]
 DIMENSIONS: tuple[str, ...] = (
     "visual_scene_change",
     "user_intent",

@@ -74,10 +74,15 @@ class BehaviorPlanner:
             content.append(text_part(f"## Memory bank\n{memory_block(memory or MemoryBank())}"))
             content.append(text_part(f"## Dialogue (since the previous cycle)\n{transcript_block(turns)}"))
         content.append(text_part(f"## Previous decision\n{plan_block(prev_plan)}"))
-        content.append(text_part(f"## Action history\n{json.dumps(history.to_prompt(self.history_limit), indent=1)}"))
+        content.append(
+            text_part(f"## Action history\n{json.dumps(history.to_prompt(self.history_limit), indent=1)}")
+        )
         content += frame_parts([frame] if frame is not None else [], "## Camera (current frame)")
         return LLMRequest(
-            messages=[{"role": "system", "content": self.system_prompt}, {"role": "user", "content": content}],
+            messages=[
+                {"role": "system", "content": self.system_prompt},
+                {"role": "user", "content": content},
+            ],
             schema=plan_schema(self.with_scores),
             schema_name="behavior_plan" if self.with_scores else "behavior_plan_no_scores",
             temperature=self.temperature,

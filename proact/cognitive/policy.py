@@ -51,7 +51,9 @@ class PolicyConfig:
 
     def __post_init__(self) -> None:
         if not 1 <= self.threshold <= self.dialogue_level <= 5:
-            raise ConfigError(f"policy needs 1 <= threshold ({self.threshold}) <= dialogue_level ({self.dialogue_level}) <= 5")
+            raise ConfigError(
+                f"policy needs 1 <= threshold ({self.threshold}) <= dialogue_level ({self.dialogue_level}) <= 5"
+            )
         for name in ("move_range_m", "turn_range_deg"):
             lo, hi = getattr(self, name)
             if not 0 < lo <= hi:
@@ -129,7 +131,19 @@ class Enforced:
     rules: list[RuleApplication]
 
 
-_EMPTY_GESTURES = {"", "none", "null", "n a", "na", "idle", "idle attentive", "stay idle", "no gesture", "no special gesture", "attentive"}
+_EMPTY_GESTURES = {
+    "",
+    "none",
+    "null",
+    "n a",
+    "na",
+    "idle",
+    "idle attentive",
+    "stay idle",
+    "no gesture",
+    "no special gesture",
+    "attentive",
+}
 _EMPTY_SPEECH = {"", "none", "null", "n a", "na", "nothing", "no dialogue", "no speech"}
 
 _GREETING = re.compile(
@@ -199,7 +213,9 @@ def _placeholders(plan: BehaviorPlan, rules: list[RuleApplication]) -> None:
         plan.motion_intent = ""
     if normalise(plan.dialogue_prefill) in _EMPTY_SPEECH:
         if plan.dialogue_prefill.strip():
-            rules.append(RuleApplication("empty_value", "dialogue", f"{plan.dialogue_prefill!r} is nothing to say"))
+            rules.append(
+                RuleApplication("empty_value", "dialogue", f"{plan.dialogue_prefill!r} is nothing to say")
+            )
         plan.dialogue_prefill = ""
 
 
@@ -210,19 +226,30 @@ def _levels(plan: BehaviorPlan, rules: list[RuleApplication], cfg: PolicyConfig)
         top = plan.scores.max
         triggered = plan.scores.at_least(cfg.threshold)
         if list(plan.triggered) != triggered:
-            rules.append(RuleApplication("threshold", "triggered", f"model said {list(plan.triggered)}, scores give {triggered}"))
+            rules.append(
+                RuleApplication(
+                    "threshold", "triggered", f"model said {list(plan.triggered)}, scores give {triggered}"
+                )
+            )
             plan.triggered = triggered  # type: ignore[assignment]
         if top < cfg.threshold:
             _clear_all(plan, rules, "threshold", f"max score {top} < {cfg.threshold}")
         elif top < cfg.dialogue_level and (plan.dialogue_prefill or plan.should_interrupt):
-            rules.append(RuleApplication("dialogue_level", "dialogue", f"max score {top} < {cfg.dialogue_level}"))
+            rules.append(
+                RuleApplication("dialogue_level", "dialogue", f"max score {top} < {cfg.dialogue_level}")
+            )
             plan.dialogue_prefill, plan.should_interrupt = "", False
     # the official interruption rule holds even where the dialogue level is configured lower,
     # and without scores (nothing assessed as urgent) nobody is interrupted
     top_score = plan.scores.max if plan.scores is not None else None
     if plan.should_interrupt and (top_score is None or top_score < INTERRUPT_LEVEL):
-        rules.append(RuleApplication("interrupt_level", "dialogue",
-                                     f"interrupting needs max score {INTERRUPT_LEVEL}, got {top_score}"))
+        rules.append(
+            RuleApplication(
+                "interrupt_level",
+                "dialogue",
+                f"interrupting needs max score {INTERRUPT_LEVEL}, got {top_score}",
+            )
+        )
         plan.should_interrupt = False
     if plan.should_interrupt and not plan.dialogue_prefill.strip():
         rules.append(RuleApplication("dialogue_level", "dialogue", "interrupt with nothing to say"))
@@ -239,15 +266,25 @@ def _valid_locomotion(plan: BehaviorPlan, rules: list[RuleApplication], cfg: Pol
             continue
         ok_dirs = ("forward", "backward") if c.action == "move" else ("left", "right")
         if c.direction not in ok_dirs:
-            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} cannot go {c.direction}"))
+            rules.append(
+                RuleApplication("locomotion_valid", "locomotion", f"{c.action} cannot go {c.direction}")
+            )
             continue
         if c.magnitude <= 0:
-            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} of magnitude 0 dropped"))
+            rules.append(
+                RuleApplication("locomotion_valid", "locomotion", f"{c.action} of magnitude 0 dropped")
+            )
             continue
         lo, hi = cfg.move_range_m if c.action == "move" else cfg.turn_range_deg
         clipped = min(max(c.magnitude, lo), hi)
         if clipped != c.magnitude:
-            rules.append(RuleApplication("locomotion_valid", "locomotion", f"{c.action} magnitude {c.magnitude:g} clipped to {clipped:g}"))
+            rules.append(
+                RuleApplication(
+                    "locomotion_valid",
+                    "locomotion",
+                    f"{c.action} magnitude {c.magnitude:g} clipped to {clipped:g}",
+                )
+            )
             c = c.model_copy(update={"magnitude": clipped})
         kept.append(c)
     plan.locomotion = kept
@@ -269,10 +306,18 @@ def _once_ever(plan: BehaviorPlan, rules: list[RuleApplication], ctx: PolicyCont
     for c in plan.locomotion:
         if c.action == "turn":
             if (c.direction, normalise(c.tracking_target)) in done_turns:
-                rules.append(RuleApplication("once_ever", "locomotion", f"turn {c.direction} to {c.tracking_target!r} already done"))
+                rules.append(
+                    RuleApplication(
+                        "once_ever", "locomotion", f"turn {c.direction} to {c.tracking_target!r} already done"
+                    )
+                )
                 continue
             if ctx.history.last_cycle_turned:
-                rules.append(RuleApplication("once_ever", "locomotion", "a turn was issued last cycle; robot still turning"))
+                rules.append(
+                    RuleApplication(
+                        "once_ever", "locomotion", "a turn was issued last cycle; robot still turning"
+                    )
+                )
                 continue
             if any(k.action == "turn" for k in kept):
                 rules.append(RuleApplication("once_ever", "locomotion", "second turn in one plan"))
@@ -281,12 +326,16 @@ def _once_ever(plan: BehaviorPlan, rules: list[RuleApplication], ctx: PolicyCont
     plan.locomotion = kept
 
 
-def _greet_visible(plan: BehaviorPlan, rules: list[RuleApplication], ctx: PolicyContext, cfg: PolicyConfig) -> None:
+def _greet_visible(
+    plan: BehaviorPlan, rules: list[RuleApplication], ctx: PolicyContext, cfg: PolicyConfig
+) -> None:
     """Rule 5: greet only a visible person."""
     if cfg.greet_requires_visible and (is_greeting(plan.motion_intent) or is_greeting(plan.dialogue_prefill)):
         visible = user_visible(ctx.frame_caption)
         if visible is None:
-            rules.append(RuleApplication("greet_visible", "-", "no caption; visibility unknown, greeting kept"))
+            rules.append(
+                RuleApplication("greet_visible", "-", "no caption; visibility unknown, greeting kept")
+            )
         elif not visible:
             if is_greeting(plan.motion_intent):
                 rules.append(RuleApplication("greet_visible", "gesture", "greeting while nobody is visible"))

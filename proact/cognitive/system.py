@@ -57,6 +57,7 @@ from .policy import ActionHistory, PolicyConfig, PolicyContext, enforce, is_trig
 
 log = logging.getLogger(__name__)
 
+
 @dataclass
 class SystemConfig:
     condition: str = "full"
@@ -168,17 +169,25 @@ class CognitiveSystem:
         cond: Condition = get_condition(self.cfg.condition)
         self.condition = cond
         if cond.needs_model and backend is None:
-            raise ConfigError(f"condition {cond.name!r} needs an LLM backend (configure llm.base_url/llm.model, or use heuristic)")
+            raise ConfigError(
+                f"condition {cond.name!r} needs an LLM backend (configure llm.base_url/llm.model, or use heuristic)"
+            )
         self.backend = backend
         self.encoder: ContextEncoder | None = None
         self.planner: BehaviorPlanner | None = None
         if backend is not None and cond.needs_model:
-            kw: dict[str, Any] = dict(temperature=self.cfg.temperature, max_tokens=self.cfg.max_tokens, seed=self.cfg.seed)
+            kw: dict[str, Any] = dict(
+                temperature=self.cfg.temperature, max_tokens=self.cfg.max_tokens, seed=self.cfg.seed
+            )
             if cond.encoder:
                 self.encoder = ContextEncoder(backend, self.cfg.scenario_prompt, **kw)
             if cond.planner is not None:
                 self.planner = BehaviorPlanner(
-                    backend, self.cfg.scenario_prompt, variant=cond.planner, history_limit=self.cfg.history_limit, **kw
+                    backend,
+                    self.cfg.scenario_prompt,
+                    variant=cond.planner,
+                    history_limit=self.cfg.history_limit,
+                    **kw,
                 )
         self.heuristic = HeuristicCognition() if cond.heuristic else None
         self.reset()
@@ -199,25 +208,42 @@ class CognitiveSystem:
         seen_turns = [t for t in transcript if t.t <= now]
         seen_frames = [f for f in frames if f.t <= now]
         prev = self.starts[-1] if self.starts else None
-        k5 = self.starts[-self.cfg.encoder_intervals] if len(self.starts) >= self.cfg.encoder_intervals else None
+        k5 = (
+            self.starts[-self.cfg.encoder_intervals]
+            if len(self.starts) >= self.cfg.encoder_intervals
+            else None
+        )
         since_last = [t for t in seen_turns if prev is None or t.t > prev]
         enc_turns = [t for t in seen_turns if k5 is None or t.t > k5]
         new_frames = [f for f in seen_frames if prev is None or f.t > prev]
         latest = seen_frames[-1] if seen_frames else None
-        enc_frames = sample_uniform(new_frames, self.cfg.encoder_frames) if new_frames else ([latest] if latest else [])
+        enc_frames = (
+            sample_uniform(new_frames, self.cfg.encoder_frames)
+            if new_frames
+            else ([latest] if latest else [])
+        )
         return seen_turns, since_last, enc_turns, enc_frames, latest
 
     # -- one cycle ------------------------------------------------------------------------
-    async def cycle(self, now: float, transcript: Sequence[TranscriptTurn], frames: Sequence[Frame],
-                    until: float | None = None) -> CycleRecord:
+    async def cycle(
+        self,
+        now: float,
+        transcript: Sequence[TranscriptTurn],
+        frames: Sequence[Frame],
+        until: float | None = None,
+    ) -> CycleRecord:
         """One cycle at session time ``now``; ``until`` (clock="turns") fixes when its plan takes effect."""
         wall0 = time.perf_counter()
         cfg, cond = self.cfg, self.condition
         if self.starts and now < self.starts[-1]:
-            raise ConfigError(f"cycle at t={now:g}s starts before the previous one (t={self.starts[-1]:g}s); "
-                              "session time must not go back (call reset() for a new session)")
+            raise ConfigError(
+                f"cycle at t={now:g}s starts before the previous one (t={self.starts[-1]:g}s); "
+                "session time must not go back (call reset() for a new session)"
+            )
         win = _Windows(*self._windows(now, transcript, frames))
-        if win.latest is not None and (not self.caption_history or self.caption_history[-1].t != win.latest.t):
+        if win.latest is not None and (
+            not self.caption_history or self.caption_history[-1].t != win.latest.t
+        ):
             self.caption_history.append(win.latest)
         inputs: dict[str, Any] = {
             "planner_turns": len(win.since_last),
@@ -243,9 +269,19 @@ class CognitiveSystem:
         self.memory = calls.memory
         self.starts.append(now)
         rec = CycleRecord(
-            k=self.index, condition=cfg.condition, t_start=now, t_end=t_end, inputs=inputs,
-            raw_plan=calls.raw, plan=plan, rules=rules, memory=calls.memory.model_dump(), tokens=calls.tokens,
-            latency_s={**calls.latency, "cycle": measured}, attempts=calls.attempts, triggered=triggered,
+            k=self.index,
+            condition=cfg.condition,
+            t_start=now,
+            t_end=t_end,
+            inputs=inputs,
+            raw_plan=calls.raw,
+            plan=plan,
+            rules=rules,
+            memory=calls.memory.model_dump(),
+            tokens=calls.tokens,
+            latency_s={**calls.latency, "cycle": measured},
+            attempts=calls.attempts,
+            triggered=triggered,
             max_score=plan.motivation_score if calls.raw is not None else None,
             failure="; ".join(f for f, _ in calls.failures) or None,
             failure_kind=",".join(k for _, k in calls.failures) or None,
@@ -264,8 +300,14 @@ class CognitiveSystem:
             raise ConfigError(f"condition {self.cfg.condition!r} needs an LLM backend")
         whole = cond.whole_history
         preq = self.planner.build_request(
-            win.seen_turns if whole else win.since_last, win.latest, None if whole else self.memory,
-            self.prev_plan, self.history, now, caption_history=self.caption_history if whole else None)
+            win.seen_turns if whole else win.since_last,
+            win.latest,
+            None if whole else self.memory,
+            self.prev_plan,
+            self.history,
+            now,
+            caption_history=self.caption_history if whole else None,
+        )
         pname = "direct" if cond.planner in ("direct", "direct_unstructured") else "planner"
         inputs["prompt_chars"][pname] = preq.text_chars()
         jobs = {pname: backend.complete(preq)}
@@ -320,8 +362,11 @@ class CognitiveSystem:
         whose reasoning says why."""
         cfg, cond = self.cfg, self.condition
         if calls.raw is None:
-            why = ("; ".join(f for f, _ in calls.failures) if calls.failures
-                   else "behavioral-only: the cognitive system never acts")
+            why = (
+                "; ".join(f for f, _ in calls.failures)
+                if calls.failures
+                else "behavioral-only: the cognitive system never acts"
+            )
             return BehaviorPlan.no_action(reasoning=why, with_scores=cond.scores), []
         if not cond.enforce_policy:  # the unstructured baseline: the parsed reply is the plan
             return calls.raw, []
@@ -333,8 +378,11 @@ class CognitiveSystem:
         enforced = enforce(calls.raw, ctx, cfg.policy)
         rules = [r.to_dict() for r in enforced.rules]
         if rules:
-            log.info("cycle %d: policy applied %s", self.index,
-                     "; ".join(f"{r['rule']}/{r['channel']}: {r['detail']}" for r in rules))
+            log.info(
+                "cycle %d: policy applied %s",
+                self.index,
+                "; ".join(f"{r['rule']}/{r['channel']}: {r['detail']}" for r in rules),
+            )
         return enforced.plan, rules
 
     def _timing(self, latency: dict[str, float], now: float, until: float | None) -> tuple[float, float]:

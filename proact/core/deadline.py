@@ -46,7 +46,10 @@ class DeadlineMonitor:
     def summary(self) -> dict[str, Any]:
         e = self.elapsed
         return dict(
-            budget_s=self.budget_s, chunks=self.chunks, late=self.late,
+            budget_s=self.budget_s,
+            chunks=self.chunks,
+            late=self.late,
             late_fraction=self.late / self.chunks if self.chunks else 0.0,
-            median_s=statistics.median(e) if e else None, max_s=max(e) if e else None,
+            median_s=statistics.median(e) if e else None,
+            max_s=max(e) if e else None,
         )

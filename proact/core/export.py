@@ -146,7 +146,9 @@ def weights_sha256(export: Mapping[str, Any]) -> str:
     _hash_tensors(h, "state_dict.", export.get("state_dict", {}))
     _hash_tensors(h, "stats.", export.get("stats", {}))
     for key in ("config", "motion_format"):
-        h.update(f"{key}=".encode() + json.dumps(to_plain(export.get(key, {})), sort_keys=True).encode() + b"\n")
+        h.update(
+            f"{key}=".encode() + json.dumps(to_plain(export.get(key, {})), sort_keys=True).encode() + b"\n"
+        )
     return h.hexdigest()
 
 
@@ -156,13 +158,19 @@ def verify_hash(export: Mapping[str, Any], source: str | Path | None = None) -> 
     where = f"{source}: " if source else ""
     stored = export.get(HASH_KEY)
     if stored is None:
-        log.warning("%scheckpoint has no %s (written before proact stored weight hashes): loaded unverified; "
-                    "re-export it to add one", where, HASH_KEY)
+        log.warning(
+            "%scheckpoint has no %s (written before proact stored weight hashes): loaded unverified; "
+            "re-export it to add one",
+            where,
+            HASH_KEY,
+        )
         return False
     actual = weights_sha256(export)
     if stored != actual:
-        raise CheckpointError(f"{where}checkpoint is corrupt or was modified: its weights hash to "
-                              f"{actual[:16]}..., the file records {str(stored)[:16]}...")
+        raise CheckpointError(
+            f"{where}checkpoint is corrupt or was modified: its weights hash to "
+            f"{actual[:16]}..., the file records {str(stored)[:16]}..."
+        )
     return True
 
 
@@ -210,7 +218,7 @@ def read_export(path: str | Path) -> dict:
         export = dict(raw["proact_export"])
         prefix = "net."
         export["state_dict"] = {
-            k[len(prefix):]: v for k, v in raw["state_dict"].items() if k.startswith(prefix)
+            k[len(prefix) :]: v for k, v in raw["state_dict"].items() if k.startswith(prefix)
         }
         export.setdefault("meta", {})
         export["meta"] = {**export["meta"], "global_step": raw.get("global_step"), "epoch": raw.get("epoch")}
@@ -246,7 +254,9 @@ def _torch_load(path: Path, shown_as: Path | None = None) -> Any:
         return torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         m = _UNSAFE_GLOBAL.search(str(exc))
-        what = f"the Python object {m.group(1)}" if m else "a Python object that is not a tensor or plain value"
+        what = (
+            f"the Python object {m.group(1)}" if m else "a Python object that is not a tensor or plain value"
+        )
         raise CheckpointError(
             f"{name}: not a weights-only checkpoint: it stores {what}, which torch.load(weights_only=True) "
             "refuses; proact loads only tensors, numbers, strings, lists and dicts and never unpickles code. "
@@ -310,7 +320,11 @@ def check_compatible(
             "or the matching checkpoint"
         )
     if expect_motion_format is not None:
-        want = expect_motion_format.to_dict() if hasattr(expect_motion_format, "to_dict") else expect_motion_format
+        want = (
+            expect_motion_format.to_dict()
+            if hasattr(expect_motion_format, "to_dict")
+            else expect_motion_format
+        )
         want = to_plain(want)
         have = export.get("motion_format", {})
         if _format_key(have) != _format_key(want):
@@ -351,8 +365,12 @@ def check_features(
     """
     where = f"{source}: " if source else ""
     if not recorded:
-        log.warning("%scheckpoint records no feature configuration (written before proact recorded it): "
-                    "assumed to match the runtime's %s", where, describe_features(runtime))
+        log.warning(
+            "%scheckpoint records no feature configuration (written before proact recorded it): "
+            "assumed to match the runtime's %s",
+            where,
+            describe_features(runtime),
+        )
         return False
     keys = [k for k in ("tempogram", "lookahead_frames", "fps", "dim") if k in recorded and k in runtime]
     if "tempogram" not in keys:
@@ -385,9 +403,15 @@ def list_keys(keys: list[str], limit: int = 12) -> str:
     return ", ".join(keys[:limit]) + more
 
 
-def check_state_dict(own: Mapping[str, Any], given: Mapping[str, Any], source: str | Path | None = None, *,
-                     what: str = "weights do not fit the network", name_of: Mapping[str, str] | None = None,
-                     shape_hint: str = "") -> None:
+def check_state_dict(
+    own: Mapping[str, Any],
+    given: Mapping[str, Any],
+    source: str | Path | None = None,
+    *,
+    what: str = "weights do not fit the network",
+    name_of: Mapping[str, str] | None = None,
+    shape_hint: str = "",
+) -> None:
     """Raise :class:`CheckpointError` unless ``given`` has exactly the keys of ``own`` (a
     network's ``state_dict``), each with its shape; the one key/shape check of every loader.
 

@@ -118,8 +118,9 @@ def read_cache(path: str | Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def skeleton_frames_jpeg(positions: np.ndarray, parents: Sequence[int], n_frames: int = 6,
-                         size: int = 256, up_axis: int = 1) -> list[bytes]:
+def skeleton_frames_jpeg(
+    positions: np.ndarray, parents: Sequence[int], n_frames: int = 6, size: int = 256, up_axis: int = 1
+) -> list[bytes]:
     """``n_frames`` evenly spaced frames of ``positions (T, J, 3)`` as front-view JPEG bytes.
 
     Viewed from the front: a character facing +Z (Y up) has its left side at +X, which a
@@ -145,7 +146,9 @@ def skeleton_frames_jpeg(positions: np.ndarray, parents: Sequence[int], n_frames
         ax.axis("off")
         for j, par in enumerate(parents):
             if par >= 0:
-                ax.plot([p[t, par, horiz], p[t, j, horiz]], [p[t, par, up_axis], p[t, j, up_axis]], "k-", lw=2)
+                ax.plot(
+                    [p[t, par, horiz], p[t, j, horiz]], [p[t, par, up_axis], p[t, j, up_axis]], "k-", lw=2
+                )
         buf = io.BytesIO()
         fig.savefig(buf, format="jpeg")
         plt.close(fig)

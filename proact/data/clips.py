@@ -71,7 +71,9 @@ def _check_finite(arr: np.ndarray, what: str, path: str | Path | None, clip_id: 
 
 def _validate_clip(clip: Clip, clip_len: int, motion_dim: int, feature_dim: int) -> None:
     if clip.split not in SPLITS:
-        raise DataError(None, f"clip {clip.clip_id!r}: unknown split {clip.split!r} (expected one of {SPLITS})")
+        raise DataError(
+            None, f"clip {clip.clip_id!r}: unknown split {clip.split!r} (expected one of {SPLITS})"
+        )
     shapes = {
         "motion": (clip.motion, (clip_len, motion_dim)),
         "audio_agent": (clip.audio_agent, (clip_len, feature_dim)),
@@ -89,6 +91,7 @@ def compute_stats(motion: np.ndarray, audio: np.ndarray) -> dict[str, np.ndarray
 
     motion (N, T, D), audio (N, T, 362) -> motion_mean/std (D,), audio_mean/std (362,).
     """
+
     def ms(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         flat = x.reshape(-1, x.shape[-1]).astype(np.float64)
         mean = flat.mean(0)
@@ -143,7 +146,9 @@ def write_clips(
     train = [c for c in clips if c.split == "train"] or clips
     stats = compute_stats(
         np.stack([c.motion for c in train]),
-        np.concatenate([np.stack([c.audio_agent for c in train]), np.stack([c.audio_user for c in train])], -1),
+        np.concatenate(
+            [np.stack([c.audio_agent for c in train]), np.stack([c.audio_user for c in train])], -1
+        ),
     )
     np.savez(root / "stats.npz", **stats)  # type: ignore[arg-type]
 
@@ -168,12 +173,18 @@ def write_clips(
     tmp = root / "manifest.json.tmp"
     tmp.write_text(json.dumps(manifest, indent=1))
     tmp.replace(root / "manifest.json")
-    log.info("wrote %d clips (%s) to %s", len(clips), ", ".join(f"{s}={splits[s]['n_clips']}" for s in SPLITS), root)
+    log.info(
+        "wrote %d clips (%s) to %s",
+        len(clips),
+        ", ".join(f"{s}={splits[s]['n_clips']}" for s in SPLITS),
+        root,
+    )
     return manifest
 
 
-def _write_shards(root: Path, clips: list[Clip],
-                  shard_size: int) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, dict[str, Any]]]:
+def _write_shards(
+    root: Path, clips: list[Clip], shard_size: int
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, dict[str, Any]]]:
     """Each split's clips in ``shards/<split>-NNNN.npz`` of at most ``shard_size`` clips ->
     (the shard list, one entry per clip, the per-split counts and shard files)."""
     shards: list[dict[str, Any]] = []
@@ -220,9 +231,14 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise DataError(path, f"manifest is not valid JSON: {exc}") from exc
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise DataError(path, f"not a {FORMAT} manifest (format={manifest.get('format') if isinstance(manifest, dict) else None!r})")
+        raise DataError(
+            path,
+            f"not a {FORMAT} manifest (format={manifest.get('format') if isinstance(manifest, dict) else None!r})",
+        )
     if int(manifest.get("version", -1)) != VERSION:
-        raise DataError(path, f"unsupported manifest version {manifest.get('version')!r} (expected {VERSION})")
+        raise DataError(
+            path, f"unsupported manifest version {manifest.get('version')!r} (expected {VERSION})"
+        )
     for key in ("fps", "clip_len", "feature_dim", "motion_dim", "motion_format", "splits", "shards", "clips"):
         if key not in manifest:
             raise DataError(path, f"manifest lacks the key {key!r}")
@@ -230,7 +246,9 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
         raise DataError(path, f"manifest fps {manifest['fps']} != library fps {FPS}")
     fmt_dim = manifest["motion_format"].get("dim") if isinstance(manifest["motion_format"], dict) else None
     if fmt_dim is not None and int(fmt_dim) != int(manifest["motion_dim"]):
-        raise DataError(path, f"manifest mismatch: motion_format dim {fmt_dim} != motion_dim {manifest['motion_dim']}")
+        raise DataError(
+            path, f"manifest mismatch: motion_format dim {fmt_dim} != motion_dim {manifest['motion_dim']}"
+        )
     return manifest
 
 
@@ -241,7 +259,10 @@ def load_stats(root: str | Path) -> dict[str, np.ndarray]:
         raise DataError(path, "stats file not found")
     try:
         with np.load(path) as z:
-            stats = {k: np.asarray(z[k], dtype=np.float32) for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
+            stats = {
+                k: np.asarray(z[k], dtype=np.float32)
+                for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")
+            }
     except KeyError as exc:
         raise DataError(path, f"stats file lacks {exc}") from exc
     except (OSError, ValueError) as exc:
@@ -254,7 +275,9 @@ def load_stats(root: str | Path) -> dict[str, np.ndarray]:
     return stats
 
 
-def _load_shard(path: Path, n_expected: int, clip_len: int, motion_dim: int, feature_dim: int) -> dict[str, np.ndarray]:
+def _load_shard(
+    path: Path, n_expected: int, clip_len: int, motion_dim: int, feature_dim: int
+) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise DataError(path, "shard file listed in the manifest is missing")
     try:
@@ -273,7 +296,9 @@ def _load_shard(path: Path, n_expected: int, clip_len: int, motion_dim: int, fea
     for k, shape in want.items():
         if tuple(arrays[k].shape) != shape:
             err = MotionError if k == "motion" else DataError
-            raise err(path, f"manifest mismatch: {k} has shape {tuple(arrays[k].shape)}, manifest implies {shape}")
+            raise err(
+                path, f"manifest mismatch: {k} has shape {tuple(arrays[k].shape)}, manifest implies {shape}"
+            )
     return arrays
 
 
@@ -290,7 +315,10 @@ class ClipDataset:
         self.root = Path(root)
         self.manifest = read_manifest(self.root)
         if split not in self.manifest["splits"]:
-            raise DataError(self.root / "manifest.json", f"unknown split {split!r}; have {sorted(self.manifest['splits'])}")
+            raise DataError(
+                self.root / "manifest.json",
+                f"unknown split {split!r}; have {sorted(self.manifest['splits'])}",
+            )
         self.split = split
         m = self.manifest
         clip_len, motion_dim, feature_dim = int(m["clip_len"]), int(m["motion_dim"]), int(m["feature_dim"])
@@ -305,11 +333,17 @@ class ClipDataset:
             path = self.root / rel
             members = sorted(by_shard.get(rel, []), key=lambda c: c["index"])
             if rel not in n_listed or n_listed[rel] != len(members):
-                raise DataError(path, f"manifest mismatch: shard lists {n_listed.get(rel)} clips, clip table has {len(members)}")
+                raise DataError(
+                    path,
+                    f"manifest mismatch: shard lists {n_listed.get(rel)} clips, clip table has {len(members)}",
+                )
             arrays = _load_shard(path, len(members), clip_len, motion_dim, feature_dim)
             for c in members:
                 if str(arrays["clip_id"][c["index"]]) != c["id"]:
-                    raise DataError(path, f"manifest mismatch: index {c['index']} holds {arrays['clip_id'][c['index']]!r}, manifest says {c['id']!r}")
+                    raise DataError(
+                        path,
+                        f"manifest mismatch: index {c['index']} holds {arrays['clip_id'][c['index']]!r}, manifest says {c['id']!r}",
+                    )
                 _check_finite(arrays["motion"][c["index"]], "motion", path, c["id"])
                 _check_finite(arrays["audio_agent"][c["index"]], "audio_agent", path, c["id"])
                 _check_finite(arrays["audio_user"][c["index"]], "audio_user", path, c["id"])
@@ -317,12 +351,29 @@ class ClipDataset:
                 parts[k].append(arrays[k].astype(np.float32, copy=False))
             order.extend(members)
         if len(order) != len(self.clips):
-            raise DataError(self.root / "manifest.json", f"manifest mismatch: split {split!r} has {len(self.clips)} clips but its shards hold {len(order)}")
+            raise DataError(
+                self.root / "manifest.json",
+                f"manifest mismatch: split {split!r} has {len(self.clips)} clips but its shards hold {len(order)}",
+            )
         self.clips = order
-        empty = {"motion": (0, clip_len, motion_dim), "audio_agent": (0, clip_len, feature_dim), "audio_user": (0, clip_len, feature_dim)}
-        self.motion = np.concatenate(parts["motion"]) if parts["motion"] else np.zeros(empty["motion"], np.float32)
-        self.audio_agent = np.concatenate(parts["audio_agent"]) if parts["audio_agent"] else np.zeros(empty["audio_agent"], np.float32)
-        self.audio_user = np.concatenate(parts["audio_user"]) if parts["audio_user"] else np.zeros(empty["audio_user"], np.float32)
+        empty = {
+            "motion": (0, clip_len, motion_dim),
+            "audio_agent": (0, clip_len, feature_dim),
+            "audio_user": (0, clip_len, feature_dim),
+        }
+        self.motion = (
+            np.concatenate(parts["motion"]) if parts["motion"] else np.zeros(empty["motion"], np.float32)
+        )
+        self.audio_agent = (
+            np.concatenate(parts["audio_agent"])
+            if parts["audio_agent"]
+            else np.zeros(empty["audio_agent"], np.float32)
+        )
+        self.audio_user = (
+            np.concatenate(parts["audio_user"])
+            if parts["audio_user"]
+            else np.zeros(empty["audio_user"], np.float32)
+        )
 
     @property
     def motion_format(self) -> dict[str, Any]:
@@ -354,10 +405,14 @@ def load_clips(root: str | Path, split: str) -> list[Clip]:
     ds = ClipDataset(root, split)
     return [
         Clip(
-            clip_id=c["id"], split=split, motion=ds.motion[i], audio_agent=ds.audio_agent[i],
-            audio_user=ds.audio_user[i], label=c.get("label", ""), captions=list(c.get("captions", [])),
+            clip_id=c["id"],
+            split=split,
+            motion=ds.motion[i],
+            audio_agent=ds.audio_agent[i],
+            audio_user=ds.audio_user[i],
+            label=c.get("label", ""),
+            captions=list(c.get("captions", [])),
             meta=c.get("meta", {}),
         )
         for i, c in enumerate(ds.clips)
     ]
-

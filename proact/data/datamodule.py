@@ -45,9 +45,18 @@ class WindowSampler(Sampler):
     misses the gesture it names (synthdyad_text pads each gesture with idle motion).
     """
 
-    def __init__(self, n_clips: int, clip_len: int, window: int, prefix_max: int, n_captions: list[int],
-                 seed: int, train: bool, windows_per_clip: int = 1,
-                 spans: list[tuple[int, int] | None] | None = None) -> None:
+    def __init__(
+        self,
+        n_clips: int,
+        clip_len: int,
+        window: int,
+        prefix_max: int,
+        n_captions: list[int],
+        seed: int,
+        train: bool,
+        windows_per_clip: int = 1,
+        spans: list[tuple[int, int] | None] | None = None,
+    ) -> None:
         if window > clip_len:
             raise ConfigError(f"window {window} is longer than the clips ({clip_len} frames)")
         if not 0 <= prefix_max < window:
@@ -78,11 +87,16 @@ class WindowSampler(Sampler):
         lo, hi = min(max(lo, 0), last), min(max(hi, 0), last)
         return min(lo, hi), max(lo, hi)
 
-    def _items(self, rng: np.random.Generator, idx: np.ndarray, starts: np.ndarray) -> list[tuple[int, int, int, int, int]]:
+    def _items(
+        self, rng: np.random.Generator, idx: np.ndarray, starts: np.ndarray
+    ) -> list[tuple[int, int, int, int, int]]:
         pref = rng.integers(0, self.prefix_max + 1, len(idx))
         caps = [int(rng.integers(0, max(1, self.n_captions[i]))) for i in idx]
         noise = rng.integers(0, 2**31 - 1, len(idx))
-        return [(int(i), int(s), int(p), c, int(z)) for i, s, p, c, z in zip(idx, starts, pref, caps, noise, strict=True)]
+        return [
+            (int(i), int(s), int(p), c, int(z))
+            for i, s, p, c, z in zip(idx, starts, pref, caps, noise, strict=True)
+        ]
 
     def __iter__(self):  # type: ignore[override]
         if self.train:
@@ -112,16 +126,24 @@ class WindowDataset(Dataset):
     audio channel is Gaussian noise.
     """
 
-    def __init__(self, clips: ClipDataset, stats: dict[str, np.ndarray], window: int, noise_audio: bool = False) -> None:
+    def __init__(
+        self, clips: ClipDataset, stats: dict[str, np.ndarray], window: int, noise_audio: bool = False
+    ) -> None:
         self.clips = clips
         self.window = window
         self.noise_audio = noise_audio
         mm, ms = stats["motion_mean"], stats["motion_std"]
         am, ast = stats["audio_mean"], stats["audio_std"]
         if mm.shape[-1] != clips.motion.shape[-1]:
-            raise DataError(clips.root / "stats.npz", f"motion stats have {mm.shape[-1]} dims, clips have {clips.motion.shape[-1]}")
+            raise DataError(
+                clips.root / "stats.npz",
+                f"motion stats have {mm.shape[-1]} dims, clips have {clips.motion.shape[-1]}",
+            )
         if am.shape[-1] != 2 * clips.audio_agent.shape[-1]:
-            raise DataError(clips.root / "stats.npz", f"audio stats have {am.shape[-1]} dims, expected {2 * clips.audio_agent.shape[-1]}")
+            raise DataError(
+                clips.root / "stats.npz",
+                f"audio stats have {am.shape[-1]} dims, expected {2 * clips.audio_agent.shape[-1]}",
+            )
         # normalise once up front: cheaper than per item and keeps items plain slices
         self.motion = ((clips.motion - mm) / ms).astype(np.float32)
         audio = np.concatenate([clips.audio_agent, clips.audio_user], -1)
@@ -166,11 +188,20 @@ def _union_stats(roots: list[Path]) -> dict[str, np.ndarray]:
     if total == 0:
         raise DataError(roots[0], "no train frames to compute normalisation stats from")
     mean = np.sum([n * st["motion_mean"].astype(np.float64) for n, st in parts], axis=0) / total
-    var = sum(n * (st["motion_std"].astype(np.float64) ** 2 + (st["motion_mean"] - mean) ** 2) for n, st in parts) / total
+    var = (
+        sum(
+            n * (st["motion_std"].astype(np.float64) ** 2 + (st["motion_mean"] - mean) ** 2)
+            for n, st in parts
+        )
+        / total
+    )
     first = parts[0][1]
-    return {"motion_mean": mean.astype(np.float32),
-            "motion_std": np.maximum(np.sqrt(var), STD_FLOOR).astype(np.float32),
-            "audio_mean": first["audio_mean"], "audio_std": first["audio_std"]}
+    return {
+        "motion_mean": mean.astype(np.float32),
+        "motion_std": np.maximum(np.sqrt(var), STD_FLOOR).astype(np.float32),
+        "audio_mean": first["audio_mean"],
+        "audio_std": first["audio_std"],
+    }
 
 
 def stats_of(source: Any) -> dict[str, np.ndarray]:
@@ -194,8 +225,10 @@ def stats_of(source: Any) -> dict[str, np.ndarray]:
     if (p / "stats.npz").exists() or p.name == "stats.npz":
         return load_stats(p if p.is_dir() else p.parent)
     stats = read_export(p).get("stats") or {}
-    out = {k: (v.detach().cpu().numpy() if hasattr(v, "detach") else np.asarray(v)).astype(np.float32)
-           for k, v in stats.items()}
+    out = {
+        k: (v.detach().cpu().numpy() if hasattr(v, "detach") else np.asarray(v)).astype(np.float32)
+        for k, v in stats.items()
+    }
     missing = [k for k in ("motion_mean", "motion_std", "audio_mean", "audio_std") if k not in out]
     if missing:
         raise DataError(p, f"checkpoint has no normalisation stats {missing}")
@@ -226,8 +259,13 @@ class _WindowDataModule(L.LightningDataModule):
         self.root = Path(root)
         # normalise with another corpus' or model's statistics: a ControlNet trained on a
         # frozen backbone must see motion in the units the backbone was trained in
-        self.stats_from = None if stats_from in (None, "") else (
-            [str(r) for r in stats_from] if not isinstance(stats_from, (str, Path)) else str(stats_from))
+        self.stats_from = (
+            None
+            if stats_from in (None, "")
+            else (
+                [str(r) for r in stats_from] if not isinstance(stats_from, (str, Path)) else str(stats_from)
+            )
+        )
         self.batch_size = int(batch_size)
         self.window = int(window)
         self.prefix_max = int(prefix_max)
@@ -269,9 +307,15 @@ class _WindowDataModule(L.LightningDataModule):
             self.datasets[split] = ds
             spans = [_gesture_span(c) for c in clips.clips] if self.crop == "span" else None
             self.samplers[split] = WindowSampler(
-                len(clips), clips.motion.shape[1], self.window, self.prefix_max,
-                [len(c) for c in ds.captions], self.seed + 1000 * k, train=split == "train",
-                windows_per_clip=self.windows_per_clip, spans=spans,
+                len(clips),
+                clips.motion.shape[1],
+                self.window,
+                self.prefix_max,
+                [len(c) for c in ds.captions],
+                self.seed + 1000 * k,
+                train=split == "train",
+                windows_per_clip=self.windows_per_clip,
+                spans=spans,
             )
         if "train" not in self.datasets:
             raise DataError(self.root, "the corpus has no train clips")

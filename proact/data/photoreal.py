@@ -80,7 +80,9 @@ def official_split(names: list[str]) -> dict[str, str]:
     """audio2photoreal's split over sorted scenes: train | last-6..last-4 val | last 4 test."""
     names = sorted(names)
     if len(names) < N_VAL + N_TEST + 1:
-        raise DataError(None, f"{len(names)} scenes cannot make the official split (need >= {N_VAL + N_TEST + 1})")
+        raise DataError(
+            None, f"{len(names)} scenes cannot make the official split (need >= {N_VAL + N_TEST + 1})"
+        )
     out = {}
     for i, n in enumerate(names):
         back = len(names) - i
@@ -113,8 +115,11 @@ def read_scene(folder: str | Path, name: str, split: str = "train", speaker: str
         raise MotionError(pose_path, f"{int((~np.isfinite(pose)).sum())} NaN/Inf values in body pose")
     audio, sr = load_wav(wav_path, expect_channels=2, expect_sr=SAMPLE_RATE)
     if audio.shape[1] != len(pose) * SAMPLES_PER_FRAME:
-        raise AudioError(wav_path, f"{audio.shape[1]} samples but {len(pose)} pose frames x {SAMPLES_PER_FRAME} = "
-                                   f"{len(pose) * SAMPLES_PER_FRAME} expected")
+        raise AudioError(
+            wav_path,
+            f"{audio.shape[1]} samples but {len(pose)} pose frames x {SAMPLES_PER_FRAME} = "
+            f"{len(pose) * SAMPLES_PER_FRAME} expected",
+        )
     miss_path = root / f"{name}_missing_face_frames.npy"
     missing = np.load(miss_path).astype(np.int64).ravel() if miss_path.exists() else np.zeros(0, np.int64)
     pose = wrap_global_rotation(pose.astype(np.float32), speaker or root.name)
@@ -146,12 +151,20 @@ def scene_clips(scene: Scene, clip_len: int = 150, features=None) -> list:
     clips = []
     for k in range(n):
         a, b = k * clip_len, (k + 1) * clip_len
-        clips.append(Clip(
-            clip_id=f"{scene.name}_{k:03d}", split=scene.split, motion=scene.pose[a:b],
-            audio_agent=agent[a:b], audio_user=user[a:b],
-            meta={"scene": scene.name, "start_frame": a,
-                  "missing_face_frames": int(sum(1 for f in range(a, b) if f in missing))},
-        ))
+        clips.append(
+            Clip(
+                clip_id=f"{scene.name}_{k:03d}",
+                split=scene.split,
+                motion=scene.pose[a:b],
+                audio_agent=agent[a:b],
+                audio_user=user[a:b],
+                meta={
+                    "scene": scene.name,
+                    "start_frame": a,
+                    "missing_face_frames": int(sum(1 for f in range(a, b) if f in missing)),
+                },
+            )
+        )
     if n and t - n * clip_len:
         clips[-1].meta["dropped_tail_frames"] = int(t - n * clip_len)
     if t - n * clip_len:
@@ -167,17 +180,24 @@ SKELETON_METRICS: dict[str, str] = {
 }
 
 
-def _skeleton(joint_names: list[str], parents: np.ndarray, offsets: np.ndarray, path: str | Path | None) -> Skeleton:
+def _skeleton(
+    joint_names: list[str], parents: np.ndarray, offsets: np.ndarray, path: str | Path | None
+) -> Skeleton:
     """``[root, *joint_names]`` with ``parents (J+1,)`` and ``offsets (J+1, 3)``, checked."""
     n = len(joint_names) + 1
     if parents.shape != (n,) or offsets.shape != (n, 3):
-        raise DataError(path, f"parents must be ({n},) and offsets ({n}, 3) for root + {n - 1} joints, got "
-                              f"{parents.shape} and {offsets.shape}")
+        raise DataError(
+            path,
+            f"parents must be ({n},) and offsets ({n}, 3) for root + {n - 1} joints, got "
+            f"{parents.shape} and {offsets.shape}",
+        )
     if not np.isfinite(offsets).all():
         raise DataError(path, "offsets contain NaN/Inf")
     par = [int(v) for v in parents]
     if par[0] != -1 or any(not 0 <= q < i for i, q in enumerate(par[1:], 1)):
-        raise DataError(path, f"parents must be -1 for the root and an earlier joint for the rest, got {par[:8]}...")
+        raise DataError(
+            path, f"parents must be -1 for the root and an earlier joint for the rest, got {par[:8]}..."
+        )
     return Skeleton(["root", *joint_names], par, offsets)
 
 
@@ -198,18 +218,28 @@ class ParamToJointRotations:
     The ``.npz`` of :meth:`from_npz` holds the same arrays under the same names.
     """
 
-    def __init__(self, transform: np.ndarray, joint_names: list[str], parents: np.ndarray | None = None,
-                 offsets: np.ndarray | None = None, path: str | Path | None = None) -> None:
+    def __init__(
+        self,
+        transform: np.ndarray,
+        joint_names: list[str],
+        parents: np.ndarray | None = None,
+        offsets: np.ndarray | None = None,
+        path: str | Path | None = None,
+    ) -> None:
         transform = np.asarray(transform, dtype=np.float64)
         if transform.shape != (3 * len(joint_names), POSE_DIM - 6):
-            raise DataError(path, f"transform must be (3*{len(joint_names)}, {POSE_DIM - 6}), got {transform.shape}")
+            raise DataError(
+                path, f"transform must be (3*{len(joint_names)}, {POSE_DIM - 6}), got {transform.shape}"
+            )
         self.transform = transform
         self.joint_names = list(joint_names)
         self.skeleton = None
         if (parents is None) != (offsets is None):
             raise DataError(path, "needs both 'parents' and 'offsets' for a skeleton, or neither")
         if parents is not None and offsets is not None:
-            self.skeleton = _skeleton(self.joint_names, np.asarray(parents), np.asarray(offsets, np.float64), path)
+            self.skeleton = _skeleton(
+                self.joint_names, np.asarray(parents), np.asarray(offsets, np.float64), path
+            )
 
     @classmethod
     def from_npz(cls, path: str | Path) -> ParamToJointRotations:
@@ -224,7 +254,9 @@ class ParamToJointRotations:
             if "transform" not in z or "joint_names" not in z:
                 raise DataError(p, "needs arrays 'transform' (3J, 98) and 'joint_names' (J,)")
             get = {k: z[k] if k in z else None for k in ("parents", "offsets")}
-            return cls(z["transform"], [str(n) for n in z["joint_names"]], get["parents"], get["offsets"], path=p)
+            return cls(
+                z["transform"], [str(n) for n in z["joint_names"]], get["parents"], get["offsets"], path=p
+            )
 
     def motion_format(self) -> MotionFormat | None:
         """The exp-map format of :meth:`to_expmap` on this skeleton, or None without one."""

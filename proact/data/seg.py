@@ -35,7 +35,14 @@ from proact.errors import DataError
 log = logging.getLogger(__name__)
 
 HEADER_ROW = 3
-COLUMNS = ("Semantics-Aware Index", "Copyright Source", "Label", "Description", "Contextual Meaning", "Example")
+COLUMNS = (
+    "Semantics-Aware Index",
+    "Copyright Source",
+    "Label",
+    "Description",
+    "Contextual Meaning",
+    "Example",
+)
 CAPTION_KEYS = ("intent", "pose", "motion")
 
 
@@ -92,14 +99,16 @@ def read_sheet(path: str | Path) -> list[SegEntry]:
         if label is None or not str(label).strip():
             raise DataError(p, f"row {r}: empty Label")
         idx = values[col["Semantics-Aware Index"]]
-        entries.append(SegEntry(
-            index=str(idx).strip().zfill(4) if idx is not None else "",
-            label=str(label).strip(),
-            description=str(values[col["Description"]] or "").strip(),
-            contextual_meaning=str(values[col["Contextual Meaning"]] or "").strip(),
-            example=str(values[col["Example"]] or "").strip(),
-            row=r,
-        ))
+        entries.append(
+            SegEntry(
+                index=str(idx).strip().zfill(4) if idx is not None else "",
+                label=str(label).strip(),
+                description=str(values[col["Description"]] or "").strip(),
+                contextual_meaning=str(values[col["Contextual Meaning"]] or "").strip(),
+                example=str(values[col["Example"]] or "").strip(),
+                row=r,
+            )
+        )
     if not entries:
         raise DataError(p, "sheet has a header but no gesture rows")
     return entries
@@ -159,9 +168,11 @@ def sheet_captions(e: SegEntry) -> dict[str, str]:
     """Fallback captions from the sheet when a clip has not been re-annotated yet."""
     desc = e.description.rstrip(".") or e.stem.replace("_", " ").lower()
     meaning = e.contextual_meaning.rstrip(".") or desc
-    return {"intent": f"The person gestures to convey {meaning.lower()}.",
-            "pose": f"The person performs the {e.stem.replace('_', ' ').lower()} gesture.",
-            "motion": f"The person {desc[0].lower() + desc[1:]}." if desc else "The person gestures."}
+    return {
+        "intent": f"The person gestures to convey {meaning.lower()}.",
+        "pose": f"The person performs the {e.stem.replace('_', ' ').lower()} gesture.",
+        "motion": f"The person {desc[0].lower() + desc[1:]}." if desc else "The person gestures.",
+    }
 
 
 def bvh_to_clips(path: Path, fmt, clip_len: int = CLIP_LEN, fps: int = FPS) -> tuple[list[np.ndarray], int]:

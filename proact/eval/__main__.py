@@ -22,8 +22,7 @@ COMMANDS: dict[str, str] = {
 
 
 def _available() -> list[str]:
-    return [c for c, target in COMMANDS.items()
-            if importlib.util.find_spec(target.split(":")[0]) is not None]
+    return [c for c, target in COMMANDS.items() if importlib.util.find_spec(target.split(":")[0]) is not None]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -37,8 +36,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     mod_name, func = COMMANDS[cmd].split(":")
     if importlib.util.find_spec(mod_name) is None:
-        print(f"error: command {cmd!r} ({mod_name}) is not implemented yet; "
-              f"available: {', '.join(_available())}", file=sys.stderr)
+        print(
+            f"error: command {cmd!r} ({mod_name}) is not implemented yet; "
+            f"available: {', '.join(_available())}",
+            file=sys.stderr,
+        )
         return 2
     try:
         return int(getattr(importlib.import_module(mod_name), func)(rest) or 0)

@@ -34,7 +34,9 @@ def build_messages(item: AnnotationItem, feedback: str | None = None) -> list[di
     parts = [text_part(f"Catalogue entry:\n{meta}\n\n{len(item.frames)} frames follow in time order.")]
     parts += [image_part(f) for f in item.frames]
     if feedback:
-        parts.append(text_part(f"Your previous answer was rejected: {feedback}. Answer again following every rule."))
+        parts.append(
+            text_part(f"Your previous answer was rejected: {feedback}. Answer again following every rule.")
+        )
     return [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": parts}]
 
 
@@ -48,9 +50,14 @@ class AnnotationReport:
     completion_tokens: int = 0
 
     def to_dict(self) -> dict[str, Any]:
-        return {"done": self.done, "skipped_cached": self.skipped_cached, "failed": self.failed,
-                "rejected_answers": self.rejected_answers, "prompt_tokens": self.prompt_tokens,
-                "completion_tokens": self.completion_tokens}
+        return {
+            "done": self.done,
+            "skipped_cached": self.skipped_cached,
+            "failed": self.failed,
+            "rejected_answers": self.rejected_answers,
+            "prompt_tokens": self.prompt_tokens,
+            "completion_tokens": self.completion_tokens,
+        }
 
 
 async def annotate(
@@ -74,9 +81,14 @@ async def annotate(
         feedback = None
         async with sem:
             for attempt in range(1, max_attempts + 1):
-                req = LLMRequest(messages=build_messages(item, feedback), schema=CAPTION_SCHEMA,
-                                 schema_name="gesture_captions", temperature=0.2, max_tokens=300,
-                                 purpose="annotate")
+                req = LLMRequest(
+                    messages=build_messages(item, feedback),
+                    schema=CAPTION_SCHEMA,
+                    schema_name="gesture_captions",
+                    temperature=0.2,
+                    max_tokens=300,
+                    purpose="annotate",
+                )
                 try:
                     resp = await backend.complete(req)
                 except LLMError as exc:
@@ -90,9 +102,14 @@ async def annotate(
                     report.rejected_answers += 1
                     feedback = str(exc)
                     continue
-                rec = {"clip_id": item.clip_id, "captions": caps, "attempts": attempt,
-                       "prompt_tokens": resp.prompt_tokens, "completion_tokens": resp.completion_tokens,
-                       "model": getattr(backend, "model", "")}
+                rec = {
+                    "clip_id": item.clip_id,
+                    "captions": caps,
+                    "attempts": attempt,
+                    "prompt_tokens": resp.prompt_tokens,
+                    "completion_tokens": resp.completion_tokens,
+                    "model": getattr(backend, "model", ""),
+                }
                 async with lock:
                     with cache.open("a") as fh:
                         fh.write(json.dumps(rec) + "\n")

@@ -57,16 +57,25 @@ class MotionAutoencoder(nn.Module):
         h, d, w4 = cfg.hidden, cfg.motion_dim, cfg.window // 4
         act = nn.LeakyReLU(0.2)
         self.enc = nn.Sequential(
-            nn.Conv1d(d, h, 3, padding=1), act,
-            nn.Conv1d(h, h, 4, stride=2, padding=1), nn.BatchNorm1d(h), act,
-            nn.Conv1d(h, h // 2, 3, padding=1), nn.BatchNorm1d(h // 2), act,
+            nn.Conv1d(d, h, 3, padding=1),
+            act,
+            nn.Conv1d(h, h, 4, stride=2, padding=1),
+            nn.BatchNorm1d(h),
+            act,
+            nn.Conv1d(h, h // 2, 3, padding=1),
+            nn.BatchNorm1d(h // 2),
+            act,
             nn.Conv1d(h // 2, 32, 4, stride=2, padding=1),
         )
         self.to_latent = nn.Linear(32 * w4, cfg.latent)
         self.from_latent = nn.Linear(cfg.latent, 32 * w4)
         self.dec = nn.Sequential(
-            nn.ConvTranspose1d(32, h // 2, 4, stride=2, padding=1), nn.BatchNorm1d(h // 2), act,
-            nn.ConvTranspose1d(h // 2, h, 4, stride=2, padding=1), nn.BatchNorm1d(h), act,
+            nn.ConvTranspose1d(32, h // 2, 4, stride=2, padding=1),
+            nn.BatchNorm1d(h // 2),
+            act,
+            nn.ConvTranspose1d(h // 2, h, 4, stride=2, padding=1),
+            nn.BatchNorm1d(h),
+            act,
             nn.Conv1d(h, d, 3, padding=1),
         )
 
@@ -91,7 +100,9 @@ def ae_loss(model: MotionAutoencoder, x: Tensor) -> tuple[Tensor, dict[str, Tens
     return pose + vel, {"l1_pose": pose.detach(), "l1_vel": vel.detach()}
 
 
-def build_ae(preset: str, motion_dim: int, window: int = 60, options: dict | None = None) -> MotionAutoencoder:
+def build_ae(
+    preset: str, motion_dim: int, window: int = 60, options: dict | None = None
+) -> MotionAutoencoder:
     if preset not in AE_PRESETS:
         raise ConfigError(f"unknown FGD autoencoder preset {preset!r}; known: {', '.join(AE_PRESETS)}")
     kw = dict(AE_PRESETS[preset]) | dict(options or {})

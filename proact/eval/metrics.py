@@ -52,6 +52,7 @@ from proact.errors import ConfigError, MotionError
 
 # ----------------------------------------------------------------------------- Frechet
 
+
 def gaussian_stats(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean and covariance of ``features (N, F)`` (``np.cov(rowvar=False)``, N-1 norm)."""
     x = np.asarray(features, dtype=np.float64)
@@ -89,6 +90,7 @@ def frechet_distance_features(a: np.ndarray, b: np.ndarray) -> float:
 
 # ----------------------------------------------------------------------------- beats
 
+
 def joint_speed(positions: np.ndarray, fps: float = FPS) -> np.ndarray:
     """Per-joint speed ``(T, J)`` from positions ``(T, J, 3)`` (central differences)."""
     p = np.asarray(positions, dtype=np.float64)
@@ -99,7 +101,9 @@ def joint_speed(positions: np.ndarray, fps: float = FPS) -> np.ndarray:
     return np.linalg.norm(np.gradient(p, axis=0), axis=-1) * fps
 
 
-def upper_speed_envelope(positions: np.ndarray, fps: float = FPS, joints: Sequence[int] | None = None) -> np.ndarray:
+def upper_speed_envelope(
+    positions: np.ndarray, fps: float = FPS, joints: Sequence[int] | None = None
+) -> np.ndarray:
     """(T,) mean of the per-joint speeds, each normalised by its own mean (as motion_beats)."""
     speed = joint_speed(positions, fps)
     if joints is not None:
@@ -107,8 +111,9 @@ def upper_speed_envelope(positions: np.ndarray, fps: float = FPS, joints: Sequen
     return (speed / (speed.mean(axis=0, keepdims=True) + 1e-8)).mean(axis=1)
 
 
-def speed_correlation(positions: np.ndarray, reference: np.ndarray, fps: float = FPS,
-                      joints: Sequence[int] | None = None) -> float:
+def speed_correlation(
+    positions: np.ndarray, reference: np.ndarray, fps: float = FPS, joints: Sequence[int] | None = None
+) -> float:
     """Pearson correlation of two clips' speed envelopes ``(T, J, 3)`` each (the shorter
     length is used).
 
@@ -190,6 +195,7 @@ def beat_align(
 
 # ----------------------------------------------------------------------------- diversity
 
+
 def div_k_temporal(motion: np.ndarray) -> float:
     """audio2photoreal's Div_k: temporal variance of every dimension, averaged.
 
@@ -217,7 +223,9 @@ def kinetic_features(positions: np.ndarray, fps: float = FPS, up_axis: int = 1) 
     return np.concatenate([ke_h, ke_v, ae])
 
 
-def kinetic_features_bailando(positions: np.ndarray, fps: float = FPS, up_axis: int = 1, window: int = 2) -> np.ndarray:
+def kinetic_features_bailando(
+    positions: np.ndarray, fps: float = FPS, up_axis: int = 1, window: int = 2
+) -> np.ndarray:
     """Bailando's kinetic vector ``(3J,)`` of one sequence ``(T, J, 3)``, grouped as
     [horizontal energies (J), vertical energies (J), accelerations (J)].
 
@@ -252,8 +260,11 @@ def kinetic_features_bailando(positions: np.ndarray, fps: float = FPS, up_axis: 
 
 
 def div_kinetic(
-    positions: Sequence[np.ndarray], reference: Sequence[np.ndarray] | None = None, fps: float = FPS,
-    min_rel_std: float = 1e-3, variant: str = "proact",
+    positions: Sequence[np.ndarray],
+    reference: Sequence[np.ndarray] | None = None,
+    fps: float = FPS,
+    min_rel_std: float = 1e-3,
+    variant: str = "proact",
 ) -> float:
     """Kinetic-feature diversity: mean pairwise distance of z-normalised kinetic vectors.
 
@@ -292,8 +303,9 @@ def div_kinetic(
 T2M_BATCH = 32
 
 
-def r_precision_t2m(motion_emb: np.ndarray, text_emb: np.ndarray, seed: int = 0, top: int = 3,
-                    batch: int = T2M_BATCH) -> dict[str, float]:
+def r_precision_t2m(
+    motion_emb: np.ndarray, text_emb: np.ndarray, seed: int = 0, top: int = 3, batch: int = T2M_BATCH
+) -> dict[str, float]:
     """T2M / MotionLCM R-precision and MM-Dist (see the module docstring).
 
     Pairs are shuffled with ``seed``; only the ``N // batch`` full batches count. In each,
@@ -303,15 +315,19 @@ def r_precision_t2m(motion_emb: np.ndarray, text_emb: np.ndarray, seed: int = 0,
     """
     m, t = np.asarray(motion_emb, np.float64), np.asarray(text_emb, np.float64)
     if m.shape != t.shape or m.ndim != 2:
-        raise MotionError(None, f"motion and text embeddings must be (N, E) alike, got {m.shape} and {t.shape}")
+        raise MotionError(
+            None, f"motion and text embeddings must be (N, E) alike, got {m.shape} and {t.shape}"
+        )
     n = len(m)
     if n < batch:
-        raise ConfigError(f"R-precision (t2m): {n} pairs, fewer than one full batch of {batch}: not the T2M protocol")
+        raise ConfigError(
+            f"R-precision (t2m): {n} pairs, fewer than one full batch of {batch}: not the T2M protocol"
+        )
     order = np.random.default_rng(seed).permutation(n)
     hits = np.zeros(top)
     match = 0.0
     for b in range(n // batch):
-        idx = order[b * batch:(b + 1) * batch]
+        idx = order[b * batch : (b + 1) * batch]
         d = np.linalg.norm(t[idx, None] - m[None, idx], axis=-1)  # (texts, motions)
         rank = np.argsort(d, axis=1, kind="stable")
         first = (rank == np.arange(batch)[:, None]).argmax(axis=1)  # position of the own motion
@@ -325,33 +341,62 @@ def r_precision_t2m(motion_emb: np.ndarray, text_emb: np.ndarray, seed: int = 0,
 
 # ----------------------------------------------------------------------------- trust, significance
 
+
 def fgd_trust(n_gen: int, n_ref: int, dim: int) -> dict[str, object]:
     """How far an FGD of ``n_gen`` vs ``n_ref`` features of dimension ``dim`` can be trusted:
     a warning when min(N) < 10 d (the small-sample bias, about d^2 / (2N), then dominates)."""
     n = min(int(n_gen), int(n_ref))
     warn = n < 10 * int(dim)
-    return {"n_gen": int(n_gen), "n_ref": int(n_ref), "latent_dim": int(dim), "warning": (
-        f"only {n} windows for a {dim}-d latent (< 10 x {dim}): the small-sample bias of the Frechet "
-        "distance dominates; compare with the GT-vs-GT floor at the same N") if warn else None}
+    return {
+        "n_gen": int(n_gen),
+        "n_ref": int(n_ref),
+        "latent_dim": int(dim),
+        "warning": (
+            f"only {n} windows for a {dim}-d latent (< 10 x {dim}): the small-sample bias of the Frechet "
+            "distance dominates; compare with the GT-vs-GT floor at the same N"
+        )
+        if warn
+        else None,
+    }
 
 
-def paired_bootstrap(a: ArrayLike, b: ArrayLike, seed: int = 0, n_resamples: int = 2000,
-                     level: float = 0.95) -> dict[str, float | bool]:
+def paired_bootstrap(
+    a: ArrayLike, b: ArrayLike, seed: int = 0, n_resamples: int = 2000, level: float = 0.95
+) -> dict[str, float | bool]:
     """Mean per-clip difference ``a - b`` with a percentile bootstrap interval
     (``scipy.stats.bootstrap``); "separated" only where the interval excludes 0."""
     from scipy.stats import bootstrap
 
     x, y = np.asarray(a, np.float64), np.asarray(b, np.float64)
     if x.shape != y.shape or x.ndim != 1:
-        raise MotionError(None, f"paired differences need equal 1-d per-clip scores, got {x.shape} and {y.shape}")
+        raise MotionError(
+            None, f"paired differences need equal 1-d per-clip scores, got {x.shape} and {y.shape}"
+        )
     d = x - y
     if d.size < 2 or not np.isfinite(d).all():
-        return {"diff": float(d.mean()) if d.size else float("nan"), "lo": float("nan"), "hi": float("nan"),
-                "separated": False, "n": int(d.size)}
+        return {
+            "diff": float(d.mean()) if d.size else float("nan"),
+            "lo": float("nan"),
+            "hi": float("nan"),
+            "separated": False,
+            "n": int(d.size),
+        }
     if np.ptp(d) == 0:  # a constant difference: the interval is that value
         lo = hi = float(d[0])
     else:
-        r = bootstrap((d,), np.mean, n_resamples=n_resamples, confidence_level=level, method="percentile",
-                      rng=np.random.default_rng(seed))
+        r = bootstrap(
+            (d,),
+            np.mean,
+            n_resamples=n_resamples,
+            confidence_level=level,
+            method="percentile",
+            rng=np.random.default_rng(seed),
+        )
         lo, hi = float(r.confidence_interval.low), float(r.confidence_interval.high)
-    return {"diff": float(d.mean()), "lo": lo, "hi": hi, "separated": bool(lo > 0 or hi < 0), "n": int(d.size)}
+    return {
+        "diff": float(d.mean()),
+        "lo": lo,
+        "hi": hi,
+        "separated": bool(lo > 0 or hi < 0),
+        "n": int(d.size),
+    }

@@ -26,11 +26,17 @@ from proact._lazy import require
 from proact.cognitive.llm.base import LLMRequest, image_part, text_part
 from proact.errors import ConfigError, LLMError
 
-CAPTION_PROMPT = ("These frames, in time order, show a stick figure performing one movement. "
-                  "Describe the movement in one sentence starting with 'The person'. "
-                  'Reply with a JSON object {"caption": "..."}.')
-CAPTION_SCHEMA = {"type": "object", "properties": {"caption": {"type": "string"}}, "required": ["caption"],
-                  "additionalProperties": False}
+CAPTION_PROMPT = (
+    "These frames, in time order, show a stick figure performing one movement. "
+    "Describe the movement in one sentence starting with 'The person'. "
+    'Reply with a JSON object {"caption": "..."}.'
+)
+CAPTION_SCHEMA = {
+    "type": "object",
+    "properties": {"caption": {"type": "string"}},
+    "required": ["caption"],
+    "additionalProperties": False,
+}
 
 
 def frames_key(model: str, frames: Sequence[bytes]) -> str:
@@ -61,9 +67,15 @@ class Recaptioner:
             return self.cache[key]
         msgs = [{"role": "user", "content": [text_part(CAPTION_PROMPT)] + [image_part(f) for f in frames]}]
         async with self.sem:
-            resp = await self.backend.complete(LLMRequest(messages=msgs, schema=CAPTION_SCHEMA,
-                                                          schema_name="motion_caption", max_tokens=80,
-                                                          purpose="recaption"))
+            resp = await self.backend.complete(
+                LLMRequest(
+                    messages=msgs,
+                    schema=CAPTION_SCHEMA,
+                    schema_name="motion_caption",
+                    max_tokens=80,
+                    purpose="recaption",
+                )
+            )
         cap = (resp.parsed or {}).get("caption", "") if isinstance(resp.parsed, dict) else ""
         if not cap.strip():
             raise LLMError("the recaptioning model returned no caption")
@@ -80,8 +92,14 @@ class Recaptioner:
         return list(await asyncio.gather(*(self.caption(f) for f in clips)))
 
 
-def bertscore_f1(candidates: list[str], references: list[str], model: str = "minilm", num_layers: int | None = None,
-                 rescale_with_baseline: bool = False, baseline_path: str | None = None) -> list[float]:
+def bertscore_f1(
+    candidates: list[str],
+    references: list[str],
+    model: str = "minilm",
+    num_layers: int | None = None,
+    rescale_with_baseline: bool = False,
+    baseline_path: str | None = None,
+) -> list[float]:
     """BERTScore F1 per pair. ``model="minilm"`` = the packaged offline MiniLM (6 layers)."""
 
     bs = require("bert_score", "BERTScore")
@@ -96,6 +114,14 @@ def bertscore_f1(candidates: list[str], references: list[str], model: str = "min
         raise ConfigError(f"bert-score needs num_layers for a local model directory ({model})")
     if rescale_with_baseline and Path(model).exists() and not baseline_path:
         raise ConfigError("baseline rescaling with a local model needs baseline_path=")
-    _, _, f1 = bs.score(candidates, references, model_type=model, num_layers=num_layers, lang="en",
-                        rescale_with_baseline=rescale_with_baseline, baseline_path=baseline_path, verbose=False)
+    _, _, f1 = bs.score(
+        candidates,
+        references,
+        model_type=model,
+        num_layers=num_layers,
+        lang="en",
+        rescale_with_baseline=rescale_with_baseline,
+        baseline_path=baseline_path,
+        verbose=False,
+    )
     return [float(v) for v in f1]

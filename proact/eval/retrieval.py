@@ -60,12 +60,16 @@ class TextMotionRetrieval(nn.Module):
         layer = nn.TransformerEncoderLayer(cfg.width, cfg.heads, 2 * cfg.width, dropout=0.1, batch_first=True)
         self.motion_enc = nn.TransformerEncoder(layer, cfg.layers)
         self.motion_out = nn.Linear(cfg.width, cfg.embed)
-        self.text_head = nn.Sequential(nn.Linear(cfg.text_dim, cfg.width), nn.GELU(), nn.Linear(cfg.width, cfg.embed))
+        self.text_head = nn.Sequential(
+            nn.Linear(cfg.text_dim, cfg.width), nn.GELU(), nn.Linear(cfg.width, cfg.embed)
+        )
 
     def encode_motion(self, x: Tensor) -> Tensor:
         """x (B, T, D) normalised motion -> (B, embed) unit vectors."""
         if x.shape[1] > self.cfg.max_len:
-            raise ConfigError(f"motion of {x.shape[1]} frames exceeds the retrieval model's max_len {self.cfg.max_len}")
+            raise ConfigError(
+                f"motion of {x.shape[1]} frames exceeds the retrieval model's max_len {self.cfg.max_len}"
+            )
         h = self.motion_enc(self.inp(x) + self.pos[:, : x.shape[1]])
         return F.normalize(self.motion_out(h.mean(1)), dim=-1)
 
@@ -74,7 +78,9 @@ class TextMotionRetrieval(nn.Module):
         return F.normalize(self.text_head(masked_mean(feats, mask)), dim=-1)
 
 
-def info_nce(motion_emb: Tensor, text_emb: Tensor, temperature: float, labels: list[str] | None = None) -> Tensor:
+def info_nce(
+    motion_emb: Tensor, text_emb: Tensor, temperature: float, labels: list[str] | None = None
+) -> Tensor:
     """Symmetric InfoNCE; pairs with the same label (other than the diagonal) are ignored."""
     logits = motion_emb @ text_emb.T / temperature
     if labels is not None:
@@ -92,8 +98,13 @@ def build_retrieval(preset: str, motion_dim: int, text_dim: int = TEXT_DIM, opti
     return TextMotionRetrieval(RetrievalConfig(motion_dim=int(motion_dim), text_dim=int(text_dim), **kw))
 
 
-def r_precision(motion_emb: np.ndarray, text_emb: np.ndarray, batch: int = 32, top: tuple[int, ...] = (1, 2, 3),
-                seed: int = 0) -> dict[str, float]:
+def r_precision(
+    motion_emb: np.ndarray,
+    text_emb: np.ndarray,
+    batch: int = 32,
+    top: tuple[int, ...] = (1, 2, 3),
+    seed: int = 0,
+) -> dict[str, float]:
     """T2M-style R-precision: in shuffled batches of ``batch`` pairs, the fraction of motions
     whose own caption ranks within the top k by Euclidean distance; plus MM-Dist."""
     m, t = np.asarray(motion_emb, np.float64), np.asarray(text_emb, np.float64)
@@ -118,8 +129,9 @@ def r_precision(motion_emb: np.ndarray, text_emb: np.ndarray, batch: int = 32, t
     return out
 
 
-def gesture_accuracy(motion_emb: np.ndarray, requested: list[str], caption_emb: np.ndarray,
-                     caption_labels: list[str]) -> tuple[float, list[str]]:
+def gesture_accuracy(
+    motion_emb: np.ndarray, requested: list[str], caption_emb: np.ndarray, caption_labels: list[str]
+) -> tuple[float, list[str]]:
     """Label of each motion = the label whose captions have the highest mean similarity;
     returns (fraction equal to ``requested``, predicted labels)."""
     labels = sorted(set(caption_labels))
@@ -136,8 +148,15 @@ def pooled_text_features(encoder: Any, texts: list[str]) -> Tensor:
     return F.normalize(masked_mean(*encoder.encode(list(texts))), dim=-1)
 
 
-def text_probe_accuracy(encoder: Any, train_texts: list[str], train_labels: list[str], test_texts: list[str],
-                        test_labels: list[str], weight_decay: float = 1e-3, max_iter: int = 200) -> dict[str, Any]:
+def text_probe_accuracy(
+    encoder: Any,
+    train_texts: list[str],
+    train_labels: list[str],
+    test_texts: list[str],
+    test_labels: list[str],
+    weight_decay: float = 1e-3,
+    max_iter: int = 200,
+) -> dict[str, Any]:
     """How well the text encoder alone separates the labels of unseen captions.
 
     A multinomial logistic regression on :func:`pooled_text_features`, fitted on the train
@@ -168,5 +187,10 @@ def text_probe_accuracy(encoder: Any, train_texts: list[str], train_labels: list
     with torch.no_grad():
         pred = [classes[i] for i in (x_te @ w + b).argmax(1).tolist()]
     acc = float(np.mean([p == t for p, t in zip(pred, test_labels, strict=True)]))
-    return {"accuracy": acc, "predicted_labels": pred, "n_train_captions": len(train_texts),
-            "n_test_captions": len(test_texts), "classes": len(classes)}
+    return {
+        "accuracy": acc,
+        "predicted_labels": pred,
+        "n_train_captions": len(train_texts),
+        "n_test_captions": len(test_texts),
+        "classes": len(classes),
+    }

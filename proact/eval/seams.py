@@ -26,8 +26,13 @@ from proact.inference import load_generator
 from proact.motion.streaming import StreamingGenerator, seam_metric
 
 
-def seams_on_corpus(gen: StreamingGenerator, root: str | Path, split: str = "test", clips: int = 8,
-                    intentions: Mapping[int, str | None] | None = None) -> dict[str, Any]:
+def seams_on_corpus(
+    gen: StreamingGenerator,
+    root: str | Path,
+    split: str = "test",
+    clips: int = 8,
+    intentions: Mapping[int, str | None] | None = None,
+) -> dict[str, Any]:
     """Stream the first ``clips`` clips of a corpus split and measure their seams.
 
     Each clip's two audio streams are streamed as one recording; the seam metric runs on FK
@@ -44,8 +49,12 @@ def seams_on_corpus(gen: StreamingGenerator, root: str | Path, split: str = "tes
         per.append(seam_metric(x, chunk=gen.new))
     keys = ("ratio_max", "ratio_median", "frac_above_p99")
     out: dict[str, Any] = {k: float(np.mean([r[k] for r in per])) for k in keys}
-    out.update(clips=len(per), ok_fraction=float(np.mean([r["ok"] for r in per])), per_clip=per,
-               deadline=gen.monitor.summary())
+    out.update(
+        clips=len(per),
+        ok_fraction=float(np.mean([r["ok"] for r in per])),
+        per_clip=per,
+        deadline=gen.monitor.summary(),
+    )
     return out
 
 
@@ -58,8 +67,14 @@ def main(argv: list[str] | None = None) -> int:
         raise ConfigError("usage: python -m proact.eval seams model=<model.pt> data=<corpus folder> [...]")
     torch.set_num_threads(int(args["threads"]))
     overlap = int(args["overlap"])
-    gen = load_generator(args["model"], window=overlap + DEFAULT_CHUNK_FRAMES, overlap=overlap,
-                         steps=int(args["steps"]), clamp=args["clamp"], control_ramp_chunks=int(args["ramp"]))
+    gen = load_generator(
+        args["model"],
+        window=overlap + DEFAULT_CHUNK_FRAMES,
+        overlap=overlap,
+        steps=int(args["steps"]),
+        clamp=args["clamp"],
+        control_ramp_chunks=int(args["ramp"]),
+    )
     if args["prefix_attention"] is not None:  # e.g. a checkpoint trained before isolated prefix attention
         base = gen.model.base if hasattr(gen.model, "base") else gen.model
         base.cfg.prefix_attention = args["prefix_attention"]
@@ -72,9 +87,17 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args["out"])
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
-    lines = ["# Streaming seams", "", f"model: {args['model']}, data: {args['data']}, overlap {overlap}, "
-             f"intentions: {intentions}", "", "| metric | value |", "|---|---|"]
-    lines += [f"| {k} | {res[k]:.4g} |" for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction")]
+    lines = [
+        "# Streaming seams",
+        "",
+        f"model: {args['model']}, data: {args['data']}, overlap {overlap}, intentions: {intentions}",
+        "",
+        "| metric | value |",
+        "|---|---|",
+    ]
+    lines += [
+        f"| {k} | {res[k]:.4g} |" for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction")
+    ]
     (out / "REPORT.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -122,8 +122,9 @@ def machine_info() -> dict[str, Any]:
     return info
 
 
-def median_time(fn: Callable[[], Any], repeats: int = 5, warmup: int = 1, *,
-                label: str = "", progress: bool = False) -> dict[str, Any]:
+def median_time(
+    fn: Callable[[], Any], repeats: int = 5, warmup: int = 1, *, label: str = "", progress: bool = False
+) -> dict[str, Any]:
     """Run ``fn`` ``warmup`` times untimed, then ``repeats`` times timed.
 
     Returns the medians and every sample of wall-clock (perf_counter) and process CPU
@@ -171,8 +172,9 @@ class Timer:
         self.threads = threads
         self.records: list[dict[str, Any]] = []
 
-    def median_time(self, fn: Callable[[], Any], repeats: int = 5, warmup: int = 1,
-                    label: str = "") -> dict[str, Any]:
+    def median_time(
+        self, fn: Callable[[], Any], repeats: int = 5, warmup: int = 1, label: str = ""
+    ) -> dict[str, Any]:
         rec = median_time(fn, repeats, warmup, label=label, progress=self.progress)
         self.records.append(rec)
         return rec
@@ -191,8 +193,9 @@ def load_suite(name: str) -> Any:
         raise ConfigError(f"unknown speed suite {name!r}; available: {', '.join(available_suites())}")
     mod = SUITES[name]
     if not _importable(mod):
-        raise ConfigError(f"speed suite {name!r} ({mod}) is not implemented yet; "
-                          f"available: {', '.join(available_suites())}")
+        raise ConfigError(
+            f"speed suite {name!r} ({mod}) is not implemented yet; available: {', '.join(available_suites())}"
+        )
     return importlib.import_module(mod)
 
 
@@ -206,8 +209,10 @@ def run_suite(name: str, overrides: dict[str, Any] | None = None) -> dict[str, A
     if defaults:
         unknown = sorted(set(overrides) - set(defaults))
         if unknown:
-            raise ConfigError(f"suite {name!r}: unknown key(s) {', '.join(unknown)}; "
-                              f"known: {', '.join(sorted(defaults) + sorted(harness))}")
+            raise ConfigError(
+                f"suite {name!r}: unknown key(s) {', '.join(unknown)}; "
+                f"known: {', '.join(sorted(defaults) + sorted(harness))}"
+            )
     # typed by the suite's YAML defaults as every command's overrides are (a suite without
     # defaults takes its keys as given)
     cfg = typed(defaults, overrides) if defaults else overrides
@@ -267,9 +272,12 @@ def _table(rows: list[dict[str, Any]], columns: Sequence[str] | None = None) -> 
 
 def render_report(doc: dict[str, Any]) -> str:
     res, m = doc["result"], doc["machine"]
-    out = [f"# Speed: {doc['suite']}\n",
-           f"Run {doc['started_utc']} ({doc['elapsed_s']} s). Threads: {_fmt(doc['threads'])}.\n",
-           "## Results\n", _table(res["rows"], res.get("columns"))]
+    out = [
+        f"# Speed: {doc['suite']}\n",
+        f"Run {doc['started_utc']} ({doc['elapsed_s']} s). Threads: {_fmt(doc['threads'])}.\n",
+        "## Results\n",
+        _table(res["rows"], res.get("columns")),
+    ]
     if res.get("summary"):
         out += ["\n## Summary\n"] + [f"- {k}: {_fmt(v)}" for k, v in res["summary"].items()] + [""]
     if res.get("notes"):
@@ -280,11 +288,14 @@ def render_report(doc: dict[str, Any]) -> str:
         if isinstance(val, dict) and val and all(isinstance(v, dict) for v in val.values()):
             out += [f"\n## {key}\n", _table([{"": k, **v} for k, v in val.items()])]
     libs = ", ".join(f"{k} {v}" for k, v in m.get("libraries", {}).items())
-    out += ["\n## Machine\n",
-            f"- CPU: {m['cpu_model']} ({m['logical_cores']} logical cores, {m['usable_cores']} usable, "
-            f"load average {m.get('load_average_1m')} at the end of the run)",
-            f"- Python {m['python']} on {m['platform']}",
-            f"- {libs}", ""]
+    out += [
+        "\n## Machine\n",
+        f"- CPU: {m['cpu_model']} ({m['logical_cores']} logical cores, {m['usable_cores']} usable, "
+        f"load average {m.get('load_average_1m')} at the end of the run)",
+        f"- Python {m['python']} on {m['platform']}",
+        f"- {libs}",
+        "",
+    ]
     out += ["\n## Config\n", "```json", json.dumps(doc["config"], indent=2, default=_jsonable), "```", ""]
     return "\n".join(out)
 

@@ -50,8 +50,16 @@ _KEY_ENV = "PROACT_SPEED_LOOPBACK_KEY"
 
 
 def _backend(url: str):
-    return make_backend({"kind": "openai", "model": "loopback", "base_url": url, "api_key_env": _KEY_ENV,
-                         "timeout_s": 30.0, "max_retries": 0})
+    return make_backend(
+        {
+            "kind": "openai",
+            "model": "loopback",
+            "base_url": url,
+            "api_key_env": _KEY_ENV,
+            "timeout_s": 30.0,
+            "max_retries": 0,
+        }
+    )
 
 
 async def _collect(system, turns, frames, duration):
@@ -64,7 +72,9 @@ def _tokens_over_session(cfg: dict[str, Any], progress: bool) -> dict[str, Any]:
     out: dict[str, Any] = {}
     with LLMTestServer(responder=growing_memory_responder, tokenizer=cfg["_tokenizer"]) as srv:
         for cond in ("full", "no_encoder"):
-            system = CognitiveSystem(SystemConfig(condition=cond, cycle_s=float(cfg["token_cycle_s"])), _backend(srv.url))
+            system = CognitiveSystem(
+                SystemConfig(condition=cond, cycle_s=float(cfg["token_cycle_s"])), _backend(srv.url)
+            )
             recs = asyncio.run(_collect(system, turns, frames, minutes * 60.0))
             out[cond] = [(r.t_start / 60.0, r.prompt_tokens, r.prompt_chars) for r in recs]
     return out
@@ -97,7 +107,9 @@ def _plot(series: dict[str, Any], path: Path) -> str | None:
     return str(path)
 
 
-def _concurrency(cfg: dict[str, Any], enc_s: float, plan_s: float, concurrent: bool, cassette_path: Path | None):
+def _concurrency(
+    cfg: dict[str, Any], enc_s: float, plan_s: float, concurrent: bool, cassette_path: Path | None
+):
     turns, frames = long_session(5.0, float(cfg["turn_every_s"]), int(cfg["words_per_turn"]))
     n = int(cfg["cycles"]) + int(cfg["warmup"])
     cpu: list[float] = []
@@ -137,7 +149,7 @@ def _replay(cfg: dict[str, Any], cassette_path: Path, inner) -> list[Any]:
             now = r.t_end
         return recs
 
-    return asyncio.run(go())[int(cfg["warmup"]):]
+    return asyncio.run(go())[int(cfg["warmup"]) :]
 
 
 def _concurrency_rows(cfg: dict[str, Any], pairs: list[tuple[float, ...]]) -> list[dict[str, Any]]:
@@ -155,9 +167,13 @@ def _concurrency_rows(cfg: dict[str, Any], pairs: list[tuple[float, ...]]) -> li
                 row[f"{tag}_cycle_s"] = round(statistics.median(walls), 4)
                 if cas is not None:  # only the concurrent run records a cassette
                     row["slower_call_s"] = round(statistics.median(slower), 4)
-                    row["ratio_to_slower_call"] = round(statistics.median(w / s for w, s in zip(walls, slower, strict=True)), 4)
+                    row["ratio_to_slower_call"] = round(
+                        statistics.median(w / s for w, s in zip(walls, slower, strict=True)), 4
+                    )
                     row["ratio_to_injected"] = round(statistics.median(walls) / max(enc_s, plan_s, 1e-9), 4)
-                    row["harness_overhead_ms"] = round(1000 * statistics.median(w - s for w, s in zip(walls, slower, strict=True)), 2)
+                    row["harness_overhead_ms"] = round(
+                        1000 * statistics.median(w - s for w, s in zip(walls, slower, strict=True)), 2
+                    )
                     row["client_cpu_ms_per_cycle"] = round(1000 * statistics.median(cpu), 2)
                     replayed = _replay(cfg, cas, inner)
                     row["replay_cycle_ms"] = round(1000 * statistics.median(r.wall_s for r in replayed), 2)
@@ -166,8 +182,14 @@ def _concurrency_rows(cfg: dict[str, Any], pairs: list[tuple[float, ...]]) -> li
     return conc_rows
 
 
-def _summary(ctx_rows: list[dict[str, Any]], conc_rows: list[dict[str, Any]], end: float, load0: float,
-             plot: Any, tok: str) -> dict[str, Any]:
+def _summary(
+    ctx_rows: list[dict[str, Any]],
+    conc_rows: list[dict[str, Any]],
+    end: float,
+    load0: float,
+    plot: Any,
+    tok: str,
+) -> dict[str, Any]:
     """The suite's headline figures and targets."""
     full = next(r for r in ctx_rows if r["condition"] == "full")
     noenc = next(r for r in ctx_rows if r["condition"] == "no_encoder")
@@ -180,22 +202,35 @@ def _summary(ctx_rows: list[dict[str, Any]], conc_rows: list[dict[str, Any]], en
         # wall - slower call: includes the HTTP client's work for the other call and the
         # event loop's scheduling, which on a loaded machine dominate
         "worst_overhead_over_slower_call_ms": max(r["harness_overhead_ms"] for r in conc_rows),
-        "overhead_over_slower_call_target_met (<= 5 ms)": all(r["harness_overhead_ms"] <= 5.0 for r in conc_rows),
+        "overhead_over_slower_call_target_met (<= 5 ms)": all(
+            r["harness_overhead_ms"] <= 5.0 for r in conc_rows
+        ),
         # the harness alone: prompt building, validation, policy and records, no network
-        "median_harness_only_cycle_ms (cassette replay)": statistics.median(r["replay_cycle_ms"] for r in conc_rows),
-        "harness_only_target_met (<= 5 ms)": statistics.median(r["replay_cycle_ms"] for r in conc_rows) <= 5.0,
-        "client_cpu_ms_per_cycle (2 HTTP calls + harness)": statistics.median(r["client_cpu_ms_per_cycle"] for r in conc_rows),
+        "median_harness_only_cycle_ms (cassette replay)": statistics.median(
+            r["replay_cycle_ms"] for r in conc_rows
+        ),
+        "harness_only_target_met (<= 5 ms)": statistics.median(r["replay_cycle_ms"] for r in conc_rows)
+        <= 5.0,
+        "client_cpu_ms_per_cycle (2 HTTP calls + harness)": statistics.median(
+            r["client_cpu_ms_per_cycle"] for r in conc_rows
+        ),
         "load_average_1m_at_start": round(load0, 2),
         "plot": plot,
-        "token_count": (f"loopback server usage: {tok} BPE tokens" if tok != "words" else
-                        "loopback server usage: whitespace words (tokenizer-free proxy)") + " of every text part + 85 per image",
+        "token_count": (
+            f"loopback server usage: {tok} BPE tokens"
+            if tok != "words"
+            else "loopback server usage: whitespace words (tokenizer-free proxy)"
+        )
+        + " of every text part + 85 per image",
     }
 
 
 def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     pairs = [tuple(map(float, p)) for p in cfg["latencies"]]
     if not pairs or any(len(p) != 2 or min(p) < 0 for p in pairs):
-        raise ConfigError(f"latencies must be a list of [encoder_s, planner_s] pairs >= 0, got {cfg['latencies']}")
+        raise ConfigError(
+            f"latencies must be a list of [encoder_s, planner_s] pairs >= 0, got {cfg['latencies']}"
+        )
     if float(cfg["session_minutes"]) < 6:
         raise ConfigError("session_minutes must be >= 6 to compare minute 5 with the end")
     os.environ.setdefault(_KEY_ENV, "loopback-not-a-secret")
@@ -212,11 +247,18 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     ctx_rows: list[dict[str, Any]] = []
     for cond, pts in series.items():
         a, b = _at(pts, 5.0), _at(pts, end)
-        ctx_rows.append({
-            "measure": "prompt tokens/cycle", "condition": cond, "minute_5": a[1], f"minute_{end:g}": b[1],
-            "change_pct": round(100.0 * (b[1] - a[1]) / a[1], 2) if a[1] else None,
-            "chars_minute_5": a[2], f"chars_minute_{end:g}": b[2], "cycles": len(pts),
-        })
+        ctx_rows.append(
+            {
+                "measure": "prompt tokens/cycle",
+                "condition": cond,
+                "minute_5": a[1],
+                f"minute_{end:g}": b[1],
+                "change_pct": round(100.0 * (b[1] - a[1]) / a[1], 2) if a[1] else None,
+                "chars_minute_5": a[2],
+                f"chars_minute_{end:g}": b[2],
+                "cycles": len(pts),
+            }
+        )
     plot = _plot(series, Path(cfg["plot_path"]))
 
     # (b) concurrency and (c) harness cost
@@ -224,8 +266,14 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     summary = _summary(ctx_rows, conc_rows, end, load0, plot, tok)
     return {
         "rows": conc_rows,
-        "bounded_context": {r["condition"]: {k: v for k, v in r.items() if k not in ("measure", "condition")} for r in ctx_rows},
-        "concurrency": {f"{r['encoder_s']:g}/{r['planner_s']:g} s": {k: v for k, v in r.items() if k not in ("measure",)} for r in conc_rows},
+        "bounded_context": {
+            r["condition"]: {k: v for k, v in r.items() if k not in ("measure", "condition")}
+            for r in ctx_rows
+        },
+        "concurrency": {
+            f"{r['encoder_s']:g}/{r['planner_s']:g} s": {k: v for k, v in r.items() if k not in ("measure",)}
+            for r in conc_rows
+        },
         "summary": summary,
         "series": {k: [[round(m, 3), t, c] for m, t, c in v] for k, v in series.items()},
     }

@@ -65,7 +65,6 @@ def librosa_plain(wave: np.ndarray, sr: int) -> np.ndarray:
     (T', 181) frames."""
     import librosa
 
-
     y = resample(wave, sr)
     mfcc = librosa.feature.mfcc(y=y, sr=SR, n_mfcc=N_MFCC, hop_length=HOP)
     delta = librosa.feature.delta(mfcc, mode="interp" if mfcc.shape[1] >= 9 else "nearest")
@@ -118,14 +117,23 @@ def _official(wave: np.ndarray, sr: int, window_s: float) -> int:
 def _official_rows(cfg: dict[str, Any], add: Any) -> dict[str, Any]:
     """Rows and verdict of the official features (issue 28) at each rate."""
     dur, win = float(cfg["official_duration_s"]), float(cfg["official_window_s"])
-    rows = [add("official", sr, lambda w=speech_like(dur, sr, seed=int(cfg["seed"])), s=sr: _official(w, s, win), dur,
-                f"the release's 181-d features: {win:g} s windows, 3 s buffer recomputed (HPSS, chroma_cqt)")
-            for sr in [int(r) for r in cfg["rates"]]]
+    rows = [
+        add(
+            "official",
+            sr,
+            lambda w=speech_like(dur, sr, seed=int(cfg["seed"])), s=sr: _official(w, s, win),
+            dur,
+            f"the release's 181-d features: {win:g} s windows, 3 s buffer recomputed (HPSS, chroma_cqt)",
+        )
+        for sr in [int(r) for r in cfg["rates"]]
+    ]
     worst = min(r["x_realtime_cpu"] for r in rows)
-    return {"official_x_realtime_cpu_min": worst,
-            "official_x_realtime_wall_min": min(r["x_realtime_wall"] for r in rows),
-            "target_official_x": float(cfg["target_official_x"]),
-            "meets_official_target_cpu": worst >= float(cfg["target_official_x"])}
+    return {
+        "official_x_realtime_cpu_min": worst,
+        "official_x_realtime_wall_min": min(r["x_realtime_wall"] for r in rows),
+        "target_official_x": float(cfg["target_official_x"]),
+        "meets_official_target_cpu": worst >= float(cfg["target_official_x"]),
+    }
 
 
 def _rate_rows(cfg: dict[str, Any], sr: int, add: Any, jit: bool, mode: str, dur: float) -> dict[str, Any]:
@@ -133,17 +141,32 @@ def _rate_rows(cfg: dict[str, Any], sr: int, add: Any, jit: bool, mode: str, dur
     ``add``; -> the rate's streaming-over-baseline ratios and push latencies."""
     wave = speech_like(dur, sr, seed=int(cfg["seed"]))
     chunk = max(1, int(round(float(cfg["chunk_s"]) * sr)))
-    off = add("offline", sr, lambda w=wave, s=sr: extract_features(w, s, tempogram=mode), dur,
-              "whole file, librosa")
-    st = add("streaming", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode), dur,
-             f"push() of {chunk} samples ({chunk / sr * 1000:.1f} ms)"
-             + ("" if jit else ", numba missing: numpy path"))
+    off = add(
+        "offline", sr, lambda w=wave, s=sr: extract_features(w, s, tempogram=mode), dur, "whole file, librosa"
+    )
+    st = add(
+        "streaming",
+        sr,
+        lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode),
+        dur,
+        f"push() of {chunk} samples ({chunk / sr * 1000:.1f} ms)"
+        + ("" if jit else ", numba missing: numpy path"),
+    )
     if cfg["numpy_path"] and jit:
-        add("streaming_numpy", sr, lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode, False), dur,
-            "same, numpy fallback without numba kernels")
-    base = add("baseline", sr,
-               lambda w=wave, s=sr: _baseline(w, s, cfg["baseline_window_s"], cfg["baseline_every_s"]),
-               dur, f"plain librosa, {cfg['baseline_window_s']:g} s window every {cfg['baseline_every_s']:g} s")
+        add(
+            "streaming_numpy",
+            sr,
+            lambda w=wave, s=sr, c=chunk: _stream(w, s, c, mode, False),
+            dur,
+            "same, numpy fallback without numba kernels",
+        )
+    base = add(
+        "baseline",
+        sr,
+        lambda w=wave, s=sr: _baseline(w, s, cfg["baseline_window_s"], cfg["baseline_every_s"]),
+        dur,
+        f"plain librosa, {cfg['baseline_window_s']:g} s window every {cfg['baseline_every_s']:g} s",
+    )
     lat = _push_latencies(wave, sr, chunk, mode)
     return {
         "streaming_over_baseline_cpu": st["x_realtime_cpu"] / base["x_realtime_cpu"],
@@ -189,8 +212,16 @@ def run(cfg: dict[str, Any], timer: Any) -> dict[str, Any]:
     target = float(cfg["target_streaming_x"])
     return {
         "rows": rows,
-        "columns": ["mode", "input_hz", "audio_s", "median_wall_s", "x_realtime_wall",
-                    "median_cpu_s", "x_realtime_cpu", "note"],
+        "columns": [
+            "mode",
+            "input_hz",
+            "audio_s",
+            "median_wall_s",
+            "x_realtime_wall",
+            "median_cpu_s",
+            "x_realtime_cpu",
+            "note",
+        ],
         "per_rate": {str(k): v for k, v in per_rate.items()},
         "notes": [
             "x_realtime = seconds of audio per second of compute, per stream, one thread. The CPU "

@@ -81,8 +81,10 @@ class RandomTokens:
     def encode(self, texts: list[str]):
         import torch
 
-        feats = [torch.randn(self.tokens, self.dim, generator=torch.Generator().manual_seed(self.seed + len(t)))
-                 for t in texts]
+        feats = [
+            torch.randn(self.tokens, self.dim, generator=torch.Generator().manual_seed(self.seed + len(t)))
+            for t in texts
+        ]
         return torch.stack(feats), torch.ones(len(texts), self.tokens, dtype=torch.bool)
 
 
@@ -90,18 +92,37 @@ class _StreamChunk:
     """One :meth:`StreamingGenerator.step` on fixed audio: the chunk a stream runs, by the
     generator's own path (graph replay or eager)."""
 
-    def __init__(self, cfg: dict[str, Any], model, dtype, device, variant: str, solver: str, graphs: bool,
-                 window: int, overlap: int) -> None:
+    def __init__(
+        self,
+        cfg: dict[str, Any],
+        model,
+        dtype,
+        device,
+        variant: str,
+        solver: str,
+        graphs: bool,
+        window: int,
+        overlap: int,
+    ) -> None:
         from proact.motion.streaming import StreamingGenerator
 
         self.steps = int(cfg["steps"] if solver == "euler" else cfg["ddim_steps"])
-        kw: dict[str, Any] = dict(window=window, overlap=overlap, steps=self.steps,
-                                  sampler="flow" if solver == "euler" else "ddim", dtype=dtype, device=device,
-                                  seed=int(cfg["seed"]), graphs=graphs)
+        kw: dict[str, Any] = dict(
+            window=window,
+            overlap=overlap,
+            steps=self.steps,
+            sampler="flow" if solver == "euler" else "ddim",
+            dtype=dtype,
+            device=device,
+            seed=int(cfg["seed"]),
+            graphs=graphs,
+        )
         if variant.startswith("controlnet"):
-            kw.update(text_encoder=RandomTokens(int(cfg["text_dim"]), int(cfg["text_tokens"]), int(cfg["seed"])),
-                      guidance=float(cfg["guidance"]) if variant == "controlnet-guided" else 1.0,
-                      guidance_until=float(cfg["guidance_until"]))
+            kw.update(
+                text_encoder=RandomTokens(int(cfg["text_dim"]), int(cfg["text_tokens"]), int(cfg["seed"])),
+                guidance=float(cfg["guidance"]) if variant == "controlnet-guided" else 1.0,
+                guidance_until=float(cfg["guidance_until"]),
+            )
         self.gen = StreamingGenerator(model, **kw)
         if variant.startswith("controlnet"):
             self.gen.set_intention("The person waves the right hand.")  # encoded once, as in streaming
@@ -152,7 +173,7 @@ def _timed(timer, fn, cfg, device, label):
 
     rec = timer.median_time(call, repeats=int(cfg["repeats"]), warmup=int(cfg["warmup"]), label=label)
     if spans:  # the timed calls are the last `repeats`; their CUDA-event spans
-        rec["samples_gpu_s"] = [a.elapsed_time(b) / 1e3 for a, b in spans[-len(rec["samples_s"]):]]
+        rec["samples_gpu_s"] = [a.elapsed_time(b) / 1e3 for a, b in spans[-len(rec["samples_s"]) :]]
     return rec
 
 
@@ -179,7 +200,9 @@ def _check(cfg: dict[str, Any], device) -> None:
     if int(cfg["paper_overlap"]) >= int(cfg["paper_window"]):
         raise ConfigError("speed generator: paper_overlap must be smaller than paper_window")
     if int(cfg["batch"]) != 1:
-        raise ConfigError(f"speed generator: the suite times StreamingGenerator, which streams batch 1, got batch={cfg['batch']}")
+        raise ConfigError(
+            f"speed generator: the suite times StreamingGenerator, which streams batch 1, got batch={cfg['batch']}"
+        )
 
 
 def verdicts(s: dict[str, Any], cfg: dict[str, Any], cuda: bool) -> dict[str, bool]:
@@ -187,12 +210,16 @@ def verdicts(s: dict[str, Any], cfg: dict[str, Any], cuda: bool) -> dict[str, bo
     rtf_controlnet, controlnet_overhead, fm_vs_ddim_speedup): on CUDA against the GPU targets
     (ms per chunk on the card, ControlNet overhead), on the CPU against the real-time factors."""
     if cuda:
-        out = {"meets_ms_audio_gpu": s["ms_audio"] <= float(cfg["target_ms_audio_gpu"]),
-               "meets_ms_controlnet_gpu": s["ms_controlnet"] <= float(cfg["target_ms_controlnet_gpu"]),
-               "meets_cn_overhead_gpu": s["controlnet_overhead"] <= float(cfg["target_cn_overhead_gpu"])}
+        out = {
+            "meets_ms_audio_gpu": s["ms_audio"] <= float(cfg["target_ms_audio_gpu"]),
+            "meets_ms_controlnet_gpu": s["ms_controlnet"] <= float(cfg["target_ms_controlnet_gpu"]),
+            "meets_cn_overhead_gpu": s["controlnet_overhead"] <= float(cfg["target_cn_overhead_gpu"]),
+        }
     else:
-        out = {"meets_rtf_audio": s["rtf_audio"] <= float(cfg["target_rtf_audio"]),
-               "meets_rtf_controlnet": s["rtf_controlnet"] <= float(cfg["target_rtf_controlnet"])}
+        out = {
+            "meets_rtf_audio": s["rtf_audio"] <= float(cfg["target_rtf_audio"]),
+            "meets_rtf_controlnet": s["rtf_controlnet"] <= float(cfg["target_rtf_controlnet"]),
+        }
     out["meets_fm_vs_ddim"] = s["fm_vs_ddim_speedup"] >= float(cfg["target_fm_vs_ddim"])
     return out
 
@@ -205,9 +232,14 @@ def _summary_head(cfg: dict[str, Any], device, threads: int, t_motion: float) ->
     the verdicts read (the GPU's on CUDA, the real-time factors on the CPU)."""
     import torch
 
-    summary: dict[str, Any] = {"T_motion_s": t_motion, "torch_threads": threads, "device": str(device),
-                               "preset": str(cfg["preset"]), "weights": "random init (timing only)",
-                               "timed": "StreamingGenerator.step, steady state"}
+    summary: dict[str, Any] = {
+        "T_motion_s": t_motion,
+        "torch_threads": threads,
+        "device": str(device),
+        "preset": str(cfg["preset"]),
+        "weights": "random init (timing only)",
+        "timed": "StreamingGenerator.step, steady state",
+    }
     if device.type == "cuda":
         summary["gpu"] = torch.cuda.get_device_name(device)
         summary["torch"], summary["cuda_runtime"] = torch.__version__, torch.version.cuda
@@ -228,8 +260,14 @@ def _networks(cfg: dict[str, Any], dtype, device, paper: bool) -> dict[str, tupl
 
     nets = {STREAM: _build(cfg, dtype, device, str(cfg["preset"]), int(cfg["window"]))}
     if paper:
-        nets[PAPER_LIKE] = _build(cfg, dtype, device, str(cfg["paper_preset"]), int(cfg["paper_window"]),
-                                  {"prefix_attention": "full"})
+        nets[PAPER_LIKE] = _build(
+            cfg,
+            dtype,
+            device,
+            str(cfg["paper_preset"]),
+            int(cfg["paper_window"]),
+            {"prefix_attention": "full"},
+        )
     if cfg["compile"]:
         mode = "reduce-overhead" if device.type == "cuda" else None
         # the per-step networks of the prepared samplers (prefix cached: only new frames run), by
@@ -241,8 +279,9 @@ def _networks(cfg: dict[str, Any], dtype, device, paper: bool) -> dict[str, tupl
     return nets
 
 
-def _entries(cfg: dict[str, Any], nets: dict[str, tuple[Any, Any]], dtype, device, use_graphs: bool,
-             main_mode: str) -> list[_Entry]:
+def _entries(
+    cfg: dict[str, Any], nets: dict[str, tuple[Any, Any]], dtype, device, use_graphs: bool, main_mode: str
+) -> list[_Entry]:
     """The timed chunks of one dtype, in row order: per setting its (variant, solver) pairs, a
     graph-replayed variant's eager reference (``eager_reference``) before its main mode."""
     stream = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
@@ -258,8 +297,9 @@ def _entries(cfg: dict[str, Any], nets: dict[str, tuple[Any, Any]], dtype, devic
         for variant, solver in vs:
             model = cn if variant.startswith("controlnet") else base
             graphs = use_graphs and solver == "euler"  # DDIM chunks run eagerly
-            modes = ([("eager", False)] if graphs and cfg["eager_reference"] else []) + \
-                [(main_mode if graphs or main_mode == "compiled" else "eager", graphs)]
+            modes = ([("eager", False)] if graphs and cfg["eager_reference"] else []) + [
+                (main_mode if graphs or main_mode == "compiled" else "eager", graphs)
+            ]
             for m, g in modes:
                 chunk = _StreamChunk(cfg, model, dtype, device, variant, solver, g, win, ov)
                 timed.append(_Entry(setting, preset, variant, solver, m, win, ov, chunk))
@@ -275,8 +315,9 @@ class _Samples:
     gpu: list[float] = field(default_factory=list)
 
 
-def _time_rounds(cfg: dict[str, Any], timer, timed: list[_Entry], device, dname, rounds: int,
-                 per_round: int) -> list[_Samples]:
+def _time_rounds(
+    cfg: dict[str, Any], timer, timed: list[_Entry], device, dname, rounds: int, per_round: int
+) -> list[_Samples]:
     """Times the entries taking turns in ``rounds`` rounds of ``per_round`` repeats each, so a
     slow drift of the machine (other jobs, clocks) lands on every variant alike and the ratios
     stay fair -> each entry's samples, in ``timed`` order."""
@@ -298,8 +339,9 @@ def _time_rounds(cfg: dict[str, Any], timer, timed: list[_Entry], device, dname,
     return samples
 
 
-def _rows(timed: list[_Entry], samples: list[_Samples], dname, per_round: int, cuda: bool) -> tuple[
-        list[dict[str, Any]], dict[_Key, float], dict[_Key, list[float]], list[tuple[int, float | None]]]:
+def _rows(
+    timed: list[_Entry], samples: list[_Samples], dname, per_round: int, cuda: bool
+) -> tuple[list[dict[str, Any]], dict[_Key, float], dict[_Key, list[float]], list[tuple[int, float | None]]]:
     """One row per entry -> (rows, median wall s per (setting, variant, solver), the per-round
     medians of each, the graph checks of the CUDA-graph rows)."""
     rows: list[dict[str, Any]] = []
@@ -311,10 +353,22 @@ def _rows(timed: list[_Entry], samples: list[_Samples], dname, per_round: int, c
         w = statistics.median(wall)
         k = (e.setting, e.variant, e.solver)
         med[k] = w  # a variant's eager reference comes first: its main mode wins
-        per_round_med[k] = [statistics.median(wall[j:j + per_round]) for j in range(0, len(wall), per_round)]
+        per_round_med[k] = [
+            statistics.median(wall[j : j + per_round]) for j in range(0, len(wall), per_round)
+        ]
         new_s = (e.window - e.overlap) / FPS
-        row = dict(setting=e.setting, preset=e.preset, dtype=str(dname), variant=e.variant, solver=e.solver,
-                   steps=e.chunk.steps, mode=e.mode, window=e.window, overlap=e.overlap, median_ms=1e3 * w)
+        row = dict(
+            setting=e.setting,
+            preset=e.preset,
+            dtype=str(dname),
+            variant=e.variant,
+            solver=e.solver,
+            steps=e.chunk.steps,
+            mode=e.mode,
+            window=e.window,
+            overlap=e.overlap,
+            median_ms=1e3 * w,
+        )
         if cuda:  # process CPU time on CUDA is the host spin-waiting in synchronize: left out
             row["median_gpu_ms"] = 1e3 * statistics.median(smp.gpu) if smp.gpu else None
         else:
@@ -326,9 +380,16 @@ def _rows(timed: list[_Entry], samples: list[_Samples], dname, per_round: int, c
     return rows, med, per_round_med, checks
 
 
-def _dtype_summary(cfg: dict[str, Any], med: dict[_Key, float], per_round_med: dict[_Key, list[float]],
-                   checks: list[tuple[int, float | None]], rounds: int, t_motion: float, cuda: bool,
-                   paper: bool) -> dict[str, Any]:
+def _dtype_summary(
+    cfg: dict[str, Any],
+    med: dict[_Key, float],
+    per_round_med: dict[_Key, list[float]],
+    checks: list[tuple[int, float | None]],
+    rounds: int,
+    t_motion: float,
+    cuda: bool,
+    paper: bool,
+) -> dict[str, Any]:
     """One dtype's summary figures (the run's summary prefixes them with the dtype's name):
     ms and T_gen / T_motion per chunk, FM vs DDIM, the ControlNet and guidance overheads, the
     verdicts, the graph checks and the paper-like row's ms."""
@@ -343,8 +404,14 @@ def _dtype_summary(cfg: dict[str, Any], med: dict[_Key, float], per_round_med: d
         "controlnet_overhead": fmc / fm,
     }
     if rounds > 1:  # how far the host moves the ratio: one ratio of medians per round
-        per = [d / f for f, d in zip(per_round_med[(STREAM, "audio-only", "euler")],
-                                    per_round_med[(STREAM, "audio-only", "ddim")], strict=True)]
+        per = [
+            d / f
+            for f, d in zip(
+                per_round_med[(STREAM, "audio-only", "euler")],
+                per_round_med[(STREAM, "audio-only", "ddim")],
+                strict=True,
+            )
+        ]
         s["fm_vs_ddim_round_min"], s["fm_vs_ddim_round_max"] = min(per), max(per)
     if (STREAM, "controlnet-guided", "euler") in med:
         s["rtf_controlnet_guided"] = med[(STREAM, "controlnet-guided", "euler")] / t_motion
@@ -362,8 +429,9 @@ def _dtype_summary(cfg: dict[str, Any], med: dict[_Key, float], per_round_med: d
     return s
 
 
-def _time_dtype(cfg: dict[str, Any], timer, dname, device, paper: bool, use_graphs: bool, main_mode: str,
-                t_motion: float) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def _time_dtype(
+    cfg: dict[str, Any], timer, dname, device, paper: bool, use_graphs: bool, main_mode: str, t_motion: float
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Builds, times and sums up one dtype -> (its rows, its summary figures). Its networks and
     chunks are freed on return, before the next dtype builds its own."""
     from proact.motion.streaming import resolve_dtype
@@ -376,7 +444,9 @@ def _time_dtype(cfg: dict[str, Any], timer, dname, device, paper: bool, use_grap
     samples = _time_rounds(cfg, timer, timed, device, dname, rounds, per_round)
     rows, med, per_round_med, checks = _rows(timed, samples, dname, per_round, device.type == "cuda")
     del timed, nets
-    return rows, _dtype_summary(cfg, med, per_round_med, checks, rounds, t_motion, device.type == "cuda", paper)
+    return rows, _dtype_summary(
+        cfg, med, per_round_med, checks, rounds, t_motion, device.type == "cuda", paper
+    )
 
 
 def _text_encode_s(cfg: dict[str, Any], timer, device) -> float:
@@ -385,18 +455,26 @@ def _text_encode_s(cfg: dict[str, Any], timer, device) -> float:
 
     enc = build_text_encoder(str(cfg["text_encoder"]), device=str(device))
     texts = iter(f"The person waves the right hand, variant {i}." for i in range(10_000))
-    rec = timer.median_time(lambda: enc.encode([next(texts)]), repeats=int(cfg["repeats"]), warmup=1,
-                            label=f"text encoder {cfg['text_encoder']} (once per intention)")
+    rec = timer.median_time(
+        lambda: enc.encode([next(texts)]),
+        repeats=int(cfg["repeats"]),
+        warmup=1,
+        label=f"text encoder {cfg['text_encoder']} (once per intention)",
+    )
     return rec["median_s"]
 
 
 def _notes(cfg: dict[str, Any], paper: bool) -> list[str]:
-    notes = ["T_gen per StreamingGenerator.step of window-overlap new frames (steady state); the ControlNet "
-             "text context is computed once per intention outside the chunk; random-init weights."]
+    notes = [
+        "T_gen per StreamingGenerator.step of window-overlap new frames (steady state); the ControlNet "
+        "text context is computed once per intention outside the chunk; random-init weights."
+    ]
     if paper:
-        notes.append(f"paper-like rows: the {cfg['paper_preset']} preset, window {cfg['paper_window']}, "
-                     f"overlap {cfg['paper_overlap']}, full prefix attention, ms per window; the paper reports "
-                     f"{cfg['paper_ms_audio']:g} / {cfg['paper_ms_controlnet']:g} ms per chunk on an RTX 4090.")
+        notes.append(
+            f"paper-like rows: the {cfg['paper_preset']} preset, window {cfg['paper_window']}, "
+            f"overlap {cfg['paper_overlap']}, full prefix attention, ms per window; the paper reports "
+            f"{cfg['paper_ms_audio']:g} / {cfg['paper_ms_controlnet']:g} ms per chunk on an RTX 4090."
+        )
     return notes
 
 
@@ -427,15 +505,34 @@ def run(cfg: dict[str, Any], timer) -> dict[str, Any]:
     if cfg.get("text_encoder"):
         summary["text_encode_ms_per_intention"] = 1e3 * _text_encode_s(cfg, timer, device)
 
-    columns = ["setting", "preset", "dtype", "variant", "solver", "steps", "mode", "median_ms",
-               "median_gpu_ms" if cuda else "median_cpu_ms", "rtf"]
+    columns = [
+        "setting",
+        "preset",
+        "dtype",
+        "variant",
+        "solver",
+        "steps",
+        "mode",
+        "median_ms",
+        "median_gpu_ms" if cuda else "median_cpu_ms",
+        "rtf",
+    ]
     return {"rows": rows, "columns": columns, "summary": summary, "notes": _notes(cfg, paper)}
 
 
 def _smoke() -> None:  # pragma: no cover - manual check: python -m proact.eval.speed_generator
 
-    doc = run_suite("generator", {"preset": "tiny", "steps": 4, "ddim_steps": 8, "repeats": 2, "warmup": 1,
-                                  "out_dir": "outputs/speed/generator_smoke"})
+    doc = run_suite(
+        "generator",
+        {
+            "preset": "tiny",
+            "steps": 4,
+            "ddim_steps": 8,
+            "repeats": 2,
+            "warmup": 1,
+            "out_dir": "outputs/speed/generator_smoke",
+        },
+    )
     print(doc["result"]["summary"])
 
 

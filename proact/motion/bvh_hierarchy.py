@@ -92,7 +92,6 @@ class _Tokens:
         return v
 
 
-
 def scan_hierarchy(lines: list[str], path: str | None) -> BVHHierarchy:
     """The HIERARCHY part of BVH ``lines`` (the MOTION part, if any, is not read).
 
@@ -161,8 +160,9 @@ def scan_hierarchy(lines: list[str], path: str | None) -> BVHHierarchy:
         if tok == "ROOT":
             raise tk.error("more than one ROOT: only single-hierarchy files are supported", line)
         raise tk.error(f"unexpected {tok!r} after the hierarchy", line)
-    return BVHHierarchy(names, parents, np.array(offsets, dtype=np.float64), end_sites, channels, tk.motion_line)
-
+    return BVHHierarchy(
+        names, parents, np.array(offsets, dtype=np.float64), end_sites, channels, tk.motion_line
+    )
 
 
 def _read_channels(tk: _Tokens, name: str) -> list[str]:

@@ -44,6 +44,6 @@ class ChunkBuffer:
         out = []
         while self.pending >= self.n and (self.limit is None or self.emitted < self.limit):
             out.append((self._a[: self.n], self._u[: self.n]))
-            self._a, self._u = self._a[self.n:], self._u[self.n:]
+            self._a, self._u = self._a[self.n :], self._u[self.n :]
             self.emitted += 1
         return out

@@ -28,9 +28,13 @@ from torch import Tensor
 from proact.errors import GraphMismatchError
 
 #: (owner attribute path, method) pairs the prepared samplers call once per solver step
-STEP_NETWORKS: tuple[tuple[str, str], ...] = (("base", "forward_new"), ("base", "forward_prepared"),
-                                              ("", "forward_new"), ("", "forward_prepared"),
-                                              ("", "forward_fused"))
+STEP_NETWORKS: tuple[tuple[str, str], ...] = (
+    ("base", "forward_new"),
+    ("base", "forward_prepared"),
+    ("", "forward_new"),
+    ("", "forward_prepared"),
+    ("", "forward_fused"),
+)
 
 
 def _owners(model: torch.nn.Module) -> dict[str, Any]:
@@ -90,6 +94,8 @@ class CompiledCheck:
             err = float((out.float() - ref.float()).abs().max()) / max(1.0, float(ref.float().abs().max()))
             self.max_err[variant] = err
             if not err <= self.tol:  # also catches NaN
-                raise GraphMismatchError(f"compiled chunk variant {variant!r} differs from eager by {err:.3g} "
-                                         f"(relative, tolerance {self.tol:.3g}); run with compile=false")
+                raise GraphMismatchError(
+                    f"compiled chunk variant {variant!r} differs from eager by {err:.3g} "
+                    f"(relative, tolerance {self.tol:.3g}); run with compile=false"
+                )
         return out

@@ -59,13 +59,20 @@ class ControlConditioning:
 class TextAdapter(nn.Module):
     """Text tokens (B, L, E) + mask (B, L) -> per-frame control context (B, T, W)."""
 
-    def __init__(self, text_dim: int, width: int, heads: int, layers: int, max_len: int, mlp_ratio: float) -> None:
+    def __init__(
+        self, text_dim: int, width: int, heads: int, layers: int, max_len: int, mlp_ratio: float
+    ) -> None:
         super().__init__()
         self.inp = nn.Linear(text_dim, width)
         self.queries = nn.Parameter(sinusoidal_positions(max_len, width) * 0.1)
         layer = nn.TransformerDecoderLayer(
-            width, heads, dim_feedforward=int(round(width * mlp_ratio)), dropout=0.0,
-            activation="gelu", batch_first=True, norm_first=True,
+            width,
+            heads,
+            dim_feedforward=int(round(width * mlp_ratio)),
+            dropout=0.0,
+            activation="gelu",
+            batch_first=True,
+            norm_first=True,
         )
         self.decoder = nn.TransformerDecoder(layer, num_layers=layers)
         self.norm = nn.LayerNorm(width)
@@ -76,7 +83,9 @@ class TextAdapter(nn.Module):
     def features(self, text: Tensor, mask: Tensor | None, frames: int) -> Tensor:
         """The decoder's per-frame output (B, T, W), before the zero projection."""
         if frames > self.queries.shape[0]:
-            raise ConfigError(f"ControlNet: window of {frames} frames exceeds the {self.queries.shape[0]} text queries")
+            raise ConfigError(
+                f"ControlNet: window of {frames} frames exceeds the {self.queries.shape[0]} text queries"
+            )
         B = text.shape[0]
         mem = self.inp(text.to(self.inp.weight.dtype))
         q = self.queries[:frames].unsqueeze(0).expand(B, -1, -1)
@@ -111,8 +120,16 @@ class ControlNetDiT(nn.Module):
             inference.
     """
 
-    def __init__(self, base: DiT, text_dim: int, text_layers: int = 2, freeze_base: bool = True,
-                 text_heads: int | None = None, text_modulation: bool = True, text_aux: bool = False) -> None:
+    def __init__(
+        self,
+        base: DiT,
+        text_dim: int,
+        text_layers: int = 2,
+        freeze_base: bool = True,
+        text_heads: int | None = None,
+        text_modulation: bool = True,
+        text_aux: bool = False,
+    ) -> None:
         super().__init__()
         if not isinstance(base, DiT):
             raise ConfigError(f"ControlNetDiT: base must be a DiT, got {type(base).__name__}")
@@ -169,7 +186,9 @@ class ControlNetDiT(nn.Module):
         if text.dim() != 3 or text.shape[-1] != self.text_dim:
             raise ConfigError(f"ControlNet: text must be (B, L, {self.text_dim}), got {tuple(text.shape)}")
         if text_mask is not None and text_mask.shape != text.shape[:2]:
-            raise ConfigError(f"ControlNet: text_mask {tuple(text_mask.shape)} does not match text {tuple(text.shape)}")
+            raise ConfigError(
+                f"ControlNet: text_mask {tuple(text_mask.shape)} does not match text {tuple(text.shape)}"
+            )
         return self.text(text, text_mask, frames)
 
     def text_aux_prediction(self, text: Tensor, text_mask: Tensor | None, frames: int) -> Tensor:
@@ -178,8 +197,14 @@ class ControlNetDiT(nn.Module):
             raise ConfigError("ControlNet: text_aux_prediction needs a network built with text_aux=True")
         return self.text_aux_head(self.text.features(text, text_mask, frames))
 
-    def prepare(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
-                text_ctx: Tensor | None = None, scale: float | Tensor = 1.0) -> Conditioning | ControlConditioning:
+    def prepare(
+        self,
+        audio: Tensor,
+        text: Tensor | None = None,
+        text_mask: Tensor | None = None,
+        text_ctx: Tensor | None = None,
+        scale: float | Tensor = 1.0,
+    ) -> Conditioning | ControlConditioning:
         """Per-chunk conditioning; returns the base's :class:`Conditioning` when there is no text.
 
         ``text_ctx`` reuses a cached :meth:`encode_text` result (streaming: once per intention).
@@ -192,7 +217,9 @@ class ControlNetDiT(nn.Module):
             text_ctx = self.encode_text(text, text_mask, audio.shape[1])
         return self.with_text(base_cond, text_ctx, scale)
 
-    def with_text(self, base_cond: Conditioning, text_ctx: Tensor, scale: float | Tensor = 1.0) -> ControlConditioning:
+    def with_text(
+        self, base_cond: Conditioning, text_ctx: Tensor, scale: float | Tensor = 1.0
+    ) -> ControlConditioning:
         """The branch's conditioning on top of an already prepared audio conditioning, so a
         second caption (guidance's empty one) does not re-encode the chunk's audio."""
         a = base_cond.extras["audio_emb"]
@@ -206,8 +233,13 @@ class ControlNetDiT(nn.Module):
         return ControlConditioning(base_cond, copy_mod, ctx, scale)
 
     # ----- forward ----------------------------------------------------------------------------
-    def forward_prepared(self, x: Tensor, t: Tensor, cond: Conditioning | ControlConditioning,
-                         prefix_len: int | Tensor | None = None) -> Tensor:
+    def forward_prepared(
+        self,
+        x: Tensor,
+        t: Tensor,
+        cond: Conditioning | ControlConditioning,
+        prefix_len: int | Tensor | None = None,
+    ) -> Tensor:
         base = self.base
         if isinstance(cond, Conditioning):
             return base.forward_prepared(x, base.modulation(cond, t, prefix_len), prefix_len=prefix_len)
@@ -217,8 +249,14 @@ class ControlNetDiT(nn.Module):
         mod_c = base.combine(cond.copy_audio_mod, self.mod_t(e), prefix_len)
         return self.forward_mods(x, mod_b, mod_c, cond, prefix_len)
 
-    def forward_mods(self, x: Tensor, mod_b: Tensor, mod_c: Tensor, cond: ControlConditioning,
-                     prefix_len: int | Tensor | None = None) -> Tensor:
+    def forward_mods(
+        self,
+        x: Tensor,
+        mod_b: Tensor,
+        mod_c: Tensor,
+        cond: ControlConditioning,
+        prefix_len: int | Tensor | None = None,
+    ) -> Tensor:
         """Both streams given their full modulations (B, T, M) and (B, T, depth*6W)."""
         base = self.base
         mask = base.prefix_mask(x.shape[1], prefix_len, x.device)
@@ -266,10 +304,18 @@ class ControlNetDiT(nn.Module):
         stacked = [t for ws in hit[1] for t in ws] if hit is not None else []
         return self.base.cached_tensors() + stacked
 
-    def forward_fused(self, x: Tensor, mod: Tensor, fmod: Tensor, cond: ControlConditioning,
-                      kv: list[tuple[Tensor, Tensor]] | None = None, offset: int = 0,
-                      mask: Tensor | None = None, return_kv: bool = False,
-                      weights: list[tuple[Tensor, ...]] | None = None):
+    def forward_fused(
+        self,
+        x: Tensor,
+        mod: Tensor,
+        fmod: Tensor,
+        cond: ControlConditioning,
+        kv: list[tuple[Tensor, Tensor]] | None = None,
+        offset: int = 0,
+        mask: Tensor | None = None,
+        return_kv: bool = False,
+        weights: list[tuple[Tensor, ...]] | None = None,
+    ):
         """Inference forward with both streams batched: x (B, T, D) at positions offset..,
         mod (2, B, T, depth*6W) (base, copy block modulations), fmod (B, T, 2W) the base's
         final-layer modulation. Same function as :meth:`forward_mods`, about half the kernel
@@ -280,12 +326,14 @@ class ControlNetDiT(nn.Module):
         base = self.base
         B, T, _ = x.shape
         W, H = base.cfg.width, base.cfg.heads
-        h = base.in_proj(x) + base.pos[offset: offset + T].to(x.dtype)
-        S = torch.stack([h, h + cond.text_ctx[:, offset: offset + T]]).view(2, B * T, W)
+        h = base.in_proj(x) + base.pos[offset : offset + T].to(x.dtype)
+        S = torch.stack([h, h + cond.text_ctx[:, offset : offset + T]]).view(2, B * T, W)
         scale = cond.scale
         new_kv = []
-        for i, (wq, bq, wp, bp, w1, b1, w2, b2) in enumerate(self.stacked_weights() if weights is None else weights):
-            m = mod[..., i * 6 * W:(i + 1) * 6 * W].reshape(2, B * T, 6 * W)
+        for i, (wq, bq, wp, bp, w1, b1, w2, b2) in enumerate(
+            self.stacked_weights() if weights is None else weights
+        ):
+            m = mod[..., i * 6 * W : (i + 1) * 6 * W].reshape(2, B * T, 6 * W)
             sh1, sc1, g1, sh2, sc2, g2 = m.chunk(6, dim=-1)
             y = torch.addcmul(sh1, F.layer_norm(S, (W,)), sc1)
             q, k, v = torch.baddbmm(bq, y, wq).view(2 * B, T, 3, H, W // H).permute(2, 0, 3, 1, 4)
@@ -306,20 +354,39 @@ class ControlNetDiT(nn.Module):
         out = base.head_final(S[0].view(B, T, W), fmod)
         return (out, new_kv) if return_kv else out
 
-    def forward(self, x: Tensor, t: Tensor, audio: Tensor, text: Tensor | None = None,
-                text_mask: Tensor | None = None, prefix_len: int | Tensor | None = None,
-                control_scale: float | Tensor = 1.0) -> Tensor:
+    def forward(
+        self,
+        x: Tensor,
+        t: Tensor,
+        audio: Tensor,
+        text: Tensor | None = None,
+        text_mask: Tensor | None = None,
+        prefix_len: int | Tensor | None = None,
+        control_scale: float | Tensor = 1.0,
+    ) -> Tensor:
         """Velocity (B, T, D) for x (B, T, D), t (B,), audio (B, T, A), text (B, L, E) or None."""
         if text is None:
             return self.base(x, t, audio, prefix_len=prefix_len)
         if x.dim() != 3 or audio.shape[:2] != x.shape[:2]:
-            raise ConfigError(f"ControlNet: audio {tuple(audio.shape)} does not match motion {tuple(x.shape)}")
-        return self.forward_prepared(x, t, self.prepare(audio, text, text_mask, scale=control_scale), prefix_len)
+            raise ConfigError(
+                f"ControlNet: audio {tuple(audio.shape)} does not match motion {tuple(x.shape)}"
+            )
+        return self.forward_prepared(
+            x, t, self.prepare(audio, text, text_mask, scale=control_scale), prefix_len
+        )
 
-    def velocity_fn(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
-                    text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0,
-                    control_until: float = 1.0, guidance: float = 1.0, null_ctx: Tensor | None = None,
-                    guidance_until: float = 1.0):
+    def velocity_fn(
+        self,
+        audio: Tensor,
+        text: Tensor | None = None,
+        text_mask: Tensor | None = None,
+        text_ctx: Tensor | None = None,
+        control_scale: float | Tensor = 1.0,
+        control_until: float = 1.0,
+        guidance: float = 1.0,
+        null_ctx: Tensor | None = None,
+        guidance_until: float = 1.0,
+    ):
         """Closure ``v(x, t, prefix_len=None)`` with audio and text conditioning computed once.
 
         ``control_until``: solver steps at flow time >= this run the base alone. The caption
@@ -346,8 +413,12 @@ class ControlNetDiT(nn.Module):
         if null_ctx is None:
             raise ConfigError("ControlNet guidance != 1 needs null_ctx (the empty caption's encode_text)")
         null = self.with_text(cond.base, null_ctx, control_scale)
-        return GuidedControlVelocity(v, PreparedControlVelocity(self, null, float(control_until)), float(guidance),
-                                     float(guidance_until))
+        return GuidedControlVelocity(
+            v,
+            PreparedControlVelocity(self, null, float(control_until)),
+            float(guidance),
+            float(guidance_until),
+        )
 
 
 def _steps_before(ts: Tensor, until: float, times: Sequence[float] | None = None) -> list[bool] | None:
@@ -375,8 +446,14 @@ class PreparedControlVelocity:
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         return self.net.forward_prepared(x.to(self.cond.copy_audio_mod.dtype), t, self.cond, prefix_len)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
-                  times: Sequence[float] | None = None) -> None:
+    def bind_grid(
+        self,
+        ts: Tensor,
+        prefix_len: int | None,
+        key: Any = None,
+        prefix: Tensor | None = None,
+        times: Sequence[float] | None = None,
+    ) -> None:
         net, base, cond = self.net, self.net.base, self.cond
         self.weights = net.stacked_weights()
         am_b, am_c = cond.base.audio_mod, cond.copy_audio_mod
@@ -406,8 +483,14 @@ class PreparedControlVelocity:
             self.buf_final[:, :l] += ob[n:]
             if base.cfg.prefix_attention == "isolated":
                 if prefix is not None:  # the prefix's keys/values, once per chunk, both streams
-                    _, self.kv = net.forward_fused(prefix.to(dt), self.buf[:, :, :l], self.buf_final[:, :l], cond,
-                                                   return_kv=True, weights=self.weights)
+                    _, self.kv = net.forward_fused(
+                        prefix.to(dt),
+                        self.buf[:, :, :l],
+                        self.buf_final[:, :l],
+                        cond,
+                        return_kv=True,
+                        weights=self.weights,
+                    )
                 else:
                     self.mask = base.prefix_mask(am_b.shape[1], l, dev)
 
@@ -420,18 +503,32 @@ class PreparedControlVelocity:
         torch.add(self.am[:, :, l:], self.table[k][:, None, None, :], out=self.buf[:, :, l:])
         torch.add(self.am_final[:, l:], self.final_table[k], out=self.buf_final[:, l:])
         if self.kv is None:
-            return self.net.forward_fused(x, self.buf, self.buf_final, self.cond, mask=self.mask, weights=self.weights)
+            return self.net.forward_fused(
+                x, self.buf, self.buf_final, self.cond, mask=self.mask, weights=self.weights
+            )
         v = x.new_zeros(x.shape)  # prefix rows are clamped by the sampler
-        v[:, l:] = self.net.forward_fused(x[:, l:], self.buf[:, :, l:], self.buf_final[:, l:], self.cond,
-                                          kv=self.kv, offset=l, weights=self.weights)
+        v[:, l:] = self.net.forward_fused(
+            x[:, l:],
+            self.buf[:, :, l:],
+            self.buf_final[:, l:],
+            self.cond,
+            kv=self.kv,
+            offset=l,
+            weights=self.weights,
+        )
         return v
 
 
 class GuidedControlVelocity:
     """Classifier-free guidance over two prepared ControlNet velocities (caption, empty caption)."""
 
-    def __init__(self, text: PreparedControlVelocity, null: PreparedControlVelocity, guidance: float,
-                 guidance_until: float = 1.0) -> None:
+    def __init__(
+        self,
+        text: PreparedControlVelocity,
+        null: PreparedControlVelocity,
+        guidance: float,
+        guidance_until: float = 1.0,
+    ) -> None:
         self.text, self.null, self.w, self.until = text, null, guidance, guidance_until
         self.on: list[bool] | None = None
 
@@ -442,8 +539,14 @@ class GuidedControlVelocity:
         vn = self.null(x, t, prefix_len)
         return vn + self.w * (vt - vn)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
-                  times: Sequence[float] | None = None) -> None:
+    def bind_grid(
+        self,
+        ts: Tensor,
+        prefix_len: int | None,
+        key: Any = None,
+        prefix: Tensor | None = None,
+        times: Sequence[float] | None = None,
+    ) -> None:
         self.text.bind_grid(ts, prefix_len, key=key, prefix=prefix, times=times)
         self.null.bind_grid(ts, prefix_len, key=key, prefix=prefix, times=times)
         self.on = _steps_before(ts, self.until, times)

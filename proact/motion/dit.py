@@ -62,11 +62,17 @@ class DiTConfig:
         if self.width % self.heads:
             raise ConfigError(f"DiTConfig: width {self.width} is not divisible by heads {self.heads}")
         if self.pos_encoding not in ("sinusoidal", "learned"):
-            raise ConfigError(f"DiTConfig: pos_encoding must be 'sinusoidal' or 'learned', got {self.pos_encoding!r}")
+            raise ConfigError(
+                f"DiTConfig: pos_encoding must be 'sinusoidal' or 'learned', got {self.pos_encoding!r}"
+            )
         if self.prefix_attention not in ("isolated", "full"):
-            raise ConfigError(f"DiTConfig: prefix_attention must be 'isolated' or 'full', got {self.prefix_attention!r}")
+            raise ConfigError(
+                f"DiTConfig: prefix_attention must be 'isolated' or 'full', got {self.prefix_attention!r}"
+            )
         if self.audio_kernel < 1 or self.audio_kernel % 2 == 0:
-            raise ConfigError(f"DiTConfig: audio_kernel must be a positive odd number, got {self.audio_kernel}")
+            raise ConfigError(
+                f"DiTConfig: audio_kernel must be a positive odd number, got {self.audio_kernel}"
+            )
         for name in ("motion_dim", "audio_dim", "width", "depth", "heads", "max_len"):
             if int(getattr(self, name)) <= 0:
                 raise ConfigError(f"DiTConfig: {name} must be positive, got {getattr(self, name)}")
@@ -181,8 +187,14 @@ class DiTBlock(nn.Module):
         self.fc2 = nn.Linear(hidden, width)
         self.dropout = dropout
 
-    def forward(self, x: Tensor, mod: Tensor, attn_mask: Tensor | None = None,
-                kv_prefix: tuple[Tensor, Tensor] | None = None, return_kv: bool = False):
+    def forward(
+        self,
+        x: Tensor,
+        mod: Tensor,
+        attn_mask: Tensor | None = None,
+        kv_prefix: tuple[Tensor, Tensor] | None = None,
+        return_kv: bool = False,
+    ):
         """x (B, T, W); mod (B, T, 6W) laid out [shift1, scale1+1, gate1, shift2, scale2+1, gate2].
 
         ``attn_mask`` (B or 1, 1, T, T) bool, True = may attend. ``kv_prefix`` ((B, H, l, hd) x 2)
@@ -193,9 +205,14 @@ class DiTBlock(nn.Module):
         sh1, sc1, g1, sh2, sc2, g2 = mod.chunk(6, dim=-1)
         h = torch.addcmul(sh1, F.layer_norm(x, (W,)), sc1)
         q, k, v = self.qkv(h).view(B, T, 3, self.heads, W // self.heads).permute(2, 0, 3, 1, 4)
-        kk, vv = (k, v) if kv_prefix is None else (torch.cat([kv_prefix[0], k], 2), torch.cat([kv_prefix[1], v], 2))
-        a = F.scaled_dot_product_attention(q, kk, vv, attn_mask=attn_mask,
-                                           dropout_p=self.dropout if self.training else 0.0)
+        kk, vv = (
+            (k, v)
+            if kv_prefix is None
+            else (torch.cat([kv_prefix[0], k], 2), torch.cat([kv_prefix[1], v], 2))
+        )
+        a = F.scaled_dot_product_attention(
+            q, kk, vv, attn_mask=attn_mask, dropout_p=self.dropout if self.training else 0.0
+        )
         a = self.proj(a.transpose(1, 2).reshape(B, T, W))
         x = torch.addcmul(x, g1, a)
         h = torch.addcmul(sh2, F.layer_norm(x, (W,)), sc2)
@@ -220,10 +237,10 @@ def scale_one_vector(width: int, depth: int, final: bool) -> Tensor:
     W = width
     one = torch.zeros(depth * 6 * W + (2 * W if final else 0))
     for i in range(depth):
-        one[i * 6 * W + W: i * 6 * W + 2 * W] = 1.0
-        one[i * 6 * W + 4 * W: i * 6 * W + 5 * W] = 1.0
+        one[i * 6 * W + W : i * 6 * W + 2 * W] = 1.0
+        one[i * 6 * W + 4 * W : i * 6 * W + 5 * W] = 1.0
     if final:
-        one[depth * 6 * W + W:] = 1.0
+        one[depth * 6 * W + W :] = 1.0
     return one
 
 
@@ -253,7 +270,9 @@ class DiT(nn.Module):
             self.register_buffer("pos", sinusoidal_positions(cfg.max_len, W), persistent=False)
         self.time = TimeEmbedder(W, cfg.time_freq_dim, cfg.time_scale)
         self.audio = AudioEncoder(cfg.audio_dim, W, cfg.audio_kernel)
-        self.blocks = nn.ModuleList(DiTBlock(W, cfg.heads, cfg.mlp_ratio, cfg.dropout) for _ in range(cfg.depth))
+        self.blocks = nn.ModuleList(
+            DiTBlock(W, cfg.heads, cfg.mlp_ratio, cfg.dropout) for _ in range(cfg.depth)
+        )
         # AdaLN-Zero: one Linear over concat(SiLU(time_emb), SiLU(audio_emb)) per block and for
         # the final layer, stored split into its time and audio halves and stacked over blocks
         # (rows [i*6W, (i+1)*6W) belong to block i, the last 2W rows to the final layer).
@@ -265,7 +284,9 @@ class DiT(nn.Module):
             nn.init.zeros_(lin.weight)
             if lin.bias is not None:
                 nn.init.zeros_(lin.bias)
-        self.register_buffer("scale_one", scale_one_vector(cfg.width, cfg.depth, final=True), persistent=False)
+        self.register_buffer(
+            "scale_one", scale_one_vector(cfg.width, cfg.depth, final=True), persistent=False
+        )
 
     # ----- modulation bookkeeping -------------------------------------------------------------
     @property
@@ -316,16 +337,16 @@ class DiT(nn.Module):
 
     def block_mod(self, mod: Tensor, i: int) -> Tensor:
         W = self.cfg.width
-        return mod[..., i * 6 * W: (i + 1) * 6 * W]
+        return mod[..., i * 6 * W : (i + 1) * 6 * W]
 
     def head(self, h: Tensor, mod: Tensor) -> Tensor:
         """Final AdaLN + linear: tokens (B, T, W) -> velocity (B, T, D)."""
-        return self.head_final(h, mod[..., self.cfg.depth * 6 * self.cfg.width:])
+        return self.head_final(h, mod[..., self.cfg.depth * 6 * self.cfg.width :])
 
     def head_final(self, h: Tensor, fmod: Tensor) -> Tensor:
         """Final layer given only its modulation fmod (B, T, 2W) = [shift, scale+1]."""
         W = self.cfg.width
-        return self.out(torch.addcmul(fmod[..., :W], F.layer_norm(h, (W,)), fmod[..., W: 2 * W]))
+        return self.out(torch.addcmul(fmod[..., :W], F.layer_norm(h, (W,)), fmod[..., W : 2 * W]))
 
     def prefix_mask(self, T: int, prefix_len: int | Tensor | None, device: torch.device) -> Tensor | None:
         """Attention mask (B or 1, 1, T, T) isolating the clean prefix, or None."""
@@ -336,11 +357,18 @@ class DiT(nn.Module):
         # query i may attend key j unless i is a prefix frame and j is not
         return ~((idx[:, None] < pl) & (idx[None, :] >= pl))
 
-    def forward_prepared(self, x: Tensor, mod: Tensor, block_residuals: list[Tensor] | None = None,
-                         prefix_len: int | Tensor | None = None) -> Tensor:
+    def forward_prepared(
+        self,
+        x: Tensor,
+        mod: Tensor,
+        block_residuals: list[Tensor] | None = None,
+        prefix_len: int | Tensor | None = None,
+    ) -> Tensor:
         """x (B, T, D), mod (B, T, M) from :meth:`modulation` -> velocity (B, T, D)."""
         if block_residuals is not None and len(block_residuals) != len(self.blocks):
-            raise ConfigError(f"DiT: got {len(block_residuals)} block residuals for {len(self.blocks)} blocks")
+            raise ConfigError(
+                f"DiT: got {len(block_residuals)} block residuals for {len(self.blocks)} blocks"
+            )
         mask = self.prefix_mask(x.shape[1], prefix_len, x.device)
         h = self.embed(x)
         for i, blk in enumerate(self.blocks):
@@ -362,12 +390,14 @@ class DiT(nn.Module):
             kv.append((k, v))
         return kv
 
-    def forward_new(self, x_new: Tensor, mod_new: Tensor, kv: list[tuple[Tensor, Tensor]], offset: int) -> Tensor:
+    def forward_new(
+        self, x_new: Tensor, mod_new: Tensor, kv: list[tuple[Tensor, Tensor]], offset: int
+    ) -> Tensor:
         """Velocity of the non-prefix frames x_new (B, n, D) at positions offset.. given the prefix cache."""
         n = x_new.shape[1]
         if offset + n > self.cfg.max_len:
             raise ConfigError(f"DiT: window of {offset + n} frames exceeds max_len {self.cfg.max_len}")
-        h = self.in_proj(x_new) + self.pos[offset: offset + n].to(x_new.dtype)
+        h = self.in_proj(x_new) + self.pos[offset : offset + n].to(x_new.dtype)
         for i, blk in enumerate(self.blocks):
             h = blk(h, self.block_mod(mod_new, i), kv_prefix=kv[i])
         return self.head(h, mod_new)
@@ -430,7 +460,6 @@ class DiT(nn.Module):
             cache[key] = (version, table)
         return table
 
-
     def cached_tensors(self) -> list[Tensor]:
         """The cached time tables (see :meth:`time_table`): a CUDA graph reads them by address,
         so its owner keeps them alive even when the cache is cleared or rebuilt."""
@@ -452,10 +481,18 @@ class PreparedVelocity:
 
     def __call__(self, x: Tensor, t: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
         x = x.to(self.cond.audio_mod.dtype)
-        return self.model.forward_prepared(x, self.model.modulation(self.cond, t, prefix_len), prefix_len=prefix_len)
+        return self.model.forward_prepared(
+            x, self.model.modulation(self.cond, t, prefix_len), prefix_len=prefix_len
+        )
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
-                  times: Sequence[float] | None = None) -> None:
+    def bind_grid(
+        self,
+        ts: Tensor,
+        prefix_len: int | None,
+        key: Any = None,
+        prefix: Tensor | None = None,
+        times: Sequence[float] | None = None,
+    ) -> None:
         """Once per chunk: the grid's time table, the modulation buffer, and (clean prefix given,
         isolated prefix attention) the prefix's keys/values, so steps only run the new frames.
         ``times`` (the grid on the host) is part of the grid interface; every step of the DiT
@@ -528,20 +565,28 @@ def measured_flops(model: DiT, frames: int) -> int:
     return int(fc.get_total_flops())
 
 
-def size_table(motion_dim: int = 75, frames: int = CLIP_LEN, steps: int = DEFAULT_FLOW_STEPS) -> list[dict[str, Any]]:
+def size_table(
+    motion_dim: int = 75, frames: int = CLIP_LEN, steps: int = DEFAULT_FLOW_STEPS
+) -> list[dict[str, Any]]:
     rows = []
     for name in PRESETS:
         cfg = preset_config(name, motion_dim)
         with torch.device("meta"):
             n_params = count_params(DiT(cfg))
         row = dict(
-            preset=name, width=cfg.width, depth=cfg.depth, heads=cfg.heads, mlp_ratio=cfg.mlp_ratio,
+            preset=name,
+            width=cfg.width,
+            depth=cfg.depth,
+            heads=cfg.heads,
+            mlp_ratio=cfg.mlp_ratio,
             params=n_params,
             gflops_forward=analytic_flops(cfg, frames, prepared=False) / 1e9,
             gflops_step_prepared=analytic_flops(cfg, frames, prepared=True) / 1e9,
         )
-        row["tflops_sample"] = (analytic_flops(cfg, frames, prepared=False)
-                                + (steps - 1) * analytic_flops(cfg, frames, prepared=True)) / 1e12
+        row["tflops_sample"] = (
+            analytic_flops(cfg, frames, prepared=False)
+            + (steps - 1) * analytic_flops(cfg, frames, prepared=True)
+        ) / 1e12
         rows.append(row)
     return rows
 
@@ -557,25 +602,35 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     rows = size_table(args.motion_dim, args.frames, args.steps)
     print(f"DiT presets, D={args.motion_dim}, {args.frames} frames, {args.steps} Euler steps")
-    print("| preset | blocks x width (heads, mlp) | params | GFLOPs/forward | GFLOPs/step (prepared) | TFLOPs/sample |")
+    print(
+        "| preset | blocks x width (heads, mlp) | params | GFLOPs/forward | GFLOPs/step (prepared) | TFLOPs/sample |"
+    )
     print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['preset']} | {r['depth']} x {r['width']} ({r['heads']}, {r['mlp_ratio']:g}) | "
-              f"{r['params'] / 1e6:.2f} M | {r['gflops_forward']:.2f} | {r['gflops_step_prepared']:.2f} | "
-              f"{r['tflops_sample']:.3f} |")
-    print("REFERENCE (the authors' released model, 6 Conformer blocks x 512, time embedding 1280): "
-          "46.56 M params, 99.81 M with the text ControlNet; `paper` is sized to it, `w1280` is the "
-          "paper's text read as width 1280.")
-    print("This DiT's AdaLN reads concat(time, audio) (2W -> 6W per block, the paper's concatenation); "
-          "with a streaming prefix cache a solver step runs only the new frames (about half the "
-          "per-step FLOPs above for 30 + 30 frames).")
+        print(
+            f"| {r['preset']} | {r['depth']} x {r['width']} ({r['heads']}, {r['mlp_ratio']:g}) | "
+            f"{r['params'] / 1e6:.2f} M | {r['gflops_forward']:.2f} | {r['gflops_step_prepared']:.2f} | "
+            f"{r['tflops_sample']:.3f} |"
+        )
+    print(
+        "REFERENCE (the authors' released model, 6 Conformer blocks x 512, time embedding 1280): "
+        "46.56 M params, 99.81 M with the text ControlNet; `paper` is sized to it, `w1280` is the "
+        "paper's text read as width 1280."
+    )
+    print(
+        "This DiT's AdaLN reads concat(time, audio) (2W -> 6W per block, the paper's concatenation); "
+        "with a streaming prefix cache a solver step runs only the new frames (about half the "
+        "per-step FLOPs above for 30 + 30 frames)."
+    )
     if args.check:
         for name in PRESETS:
             if name == "w1280":
                 continue  # counting the paper model runs it; the analytic count is exact for linears
             m = DiT(preset_config(name, args.motion_dim))
-            print(f"flop_counter {name}: {measured_flops(m, args.frames) / 1e9:.3f} GFLOPs "
-                  f"(analytic {analytic_flops(m.cfg, args.frames, prepared=False) / 1e9:.3f})")
+            print(
+                f"flop_counter {name}: {measured_flops(m, args.frames) / 1e9:.3f} GFLOPs "
+                f"(analytic {analytic_flops(m.cfg, args.frames, prepared=False) / 1e9:.3f})"
+            )
 
 
 if __name__ == "__main__":

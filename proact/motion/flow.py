@@ -41,9 +41,15 @@ TIME_SAMPLINGS = ("uniform", "logit_normal")
 SMOOTH_SPACES = ("x1", "v")
 
 
-def sample_flow_time(batch: int, device: torch.device, sampling: str = "uniform", loc: float = 0.0,
-                     scale: float = 1.0, generator: torch.Generator | None = None,
-                     uniform_mix: float = 0.0) -> Tensor:
+def sample_flow_time(
+    batch: int,
+    device: torch.device,
+    sampling: str = "uniform",
+    loc: float = 0.0,
+    scale: float = 1.0,
+    generator: torch.Generator | None = None,
+    uniform_mix: float = 0.0,
+) -> Tensor:
     """Training flow times (B,): ``uniform`` U[0, 1], or ``logit_normal`` sigmoid(loc + scale * N(0, 1))
     (SD3's rectified-flow sampling; loc > 0 moves the mass toward the data end t = 1, loc < 0
     toward the noise end). ``uniform_mix`` in [0, 1]: that fraction of the samples (on
@@ -87,12 +93,18 @@ def prefix_mask(prefix_len: Tensor | int | None, batch: int, frames: int, device
     if pl.numel() != batch:
         raise ConfigError(f"prefix_len has {pl.numel()} entries for a batch of {batch}")
     if (pl < 0).any() or (pl >= frames).any():
-        raise ConfigError(f"prefix_len must be in [0, {frames - 1}] for {frames}-frame windows, got {pl.tolist()}")
+        raise ConfigError(
+            f"prefix_len must be in [0, {frames - 1}] for {frames}-frame windows, got {pl.tolist()}"
+        )
     return torch.arange(frames, device=device)[None, :] < pl[:, None]
 
 
 def clamp_training_prefix(
-    x_noisy: Tensor, x1: Tensor, weight: Tensor, prefix_len: Tensor | int | None, clamp: str,
+    x_noisy: Tensor,
+    x1: Tensor,
+    weight: Tensor,
+    prefix_len: Tensor | int | None,
+    clamp: str,
     cond_kwargs: dict[str, Any],
 ) -> tuple[Tensor, Tensor, dict[str, Any], Tensor | None]:
     """A training input with its prefix clamped as sampling will see it.
@@ -118,8 +130,9 @@ def weighted_frame_mean(err: Tensor, weight: Tensor) -> Tensor:
     return (err * weight).sum() / weight.sum().clamp_min(1.0)
 
 
-def _smooth_term(verr: Tensor, t: Tensor, pmask: Tensor | None, weight: Tensor, valid: Tensor,
-                 smooth_space: str) -> Tensor:
+def _smooth_term(
+    verr: Tensor, t: Tensor, pmask: Tensor | None, weight: Tensor, valid: Tensor, smooth_space: str
+) -> Tensor:
     """The frame-difference term of :func:`cfm_loss`: ``mean ||diff_T(e)||^2`` over the frame
     pairs both valid with at least one supervised, ``e = (1 - t)(v - u)`` (``"x1"``) or ``v - u``."""
     # x1_hat - x1 = (1 - t)(v - u); prefix frames are exact (clamped), so their error is 0
@@ -127,7 +140,9 @@ def _smooth_term(verr: Tensor, t: Tensor, pmask: Tensor | None, weight: Tensor, 
     if pmask is not None:
         e = e.masked_fill(pmask[..., None], 0.0)
     sup = weight.float()
-    pair_w = valid[:, 1:].float() * valid[:, :-1].float() * torch.maximum(sup[:, 1:], sup[:, :-1]).gt(0).float()
+    pair_w = (
+        valid[:, 1:].float() * valid[:, :-1].float() * torch.maximum(sup[:, 1:], sup[:, :-1]).gt(0).float()
+    )
     derr = e.diff(dim=1).pow(2).mean(dim=-1)  # (B, T - 1)
     return (derr * pair_w).sum() / pair_w.sum().clamp_min(1.0)
 
@@ -184,7 +199,9 @@ def cfm_loss(
     if x0 is None:
         x0 = torch.randn(x1.shape, device=x1.device, dtype=x1.dtype, generator=generator)
     xt, target = cond_ot_path(x0, x1, t.to(x1.dtype))
-    weight = torch.ones(B, T, device=x1.device, dtype=x1.dtype) if frame_weight is None else frame_weight.to(x1)
+    weight = (
+        torch.ones(B, T, device=x1.device, dtype=x1.dtype) if frame_weight is None else frame_weight.to(x1)
+    )
     valid = weight
     xt, weight, kwargs, pmask = clamp_training_prefix(xt, x1, weight, prefix_len, clamp, cond_kwargs)
     v = model_fn(xt, t, *cond, **kwargs)

@@ -43,6 +43,8 @@ def get_motion_format(spec: Any, path: str | PathLike[str] | None = None) -> Any
         return None
     build = MOTION_FORMATS.get(kind)
     if build is None:
-        raise MotionError(path, f"unknown motion format kind {kind!r}; known: "
-                                f"{sorted(MOTION_FORMATS) + sorted(PARAMETER_KINDS)}")
+        raise MotionError(
+            path,
+            f"unknown motion format kind {kind!r}; known: {sorted(MOTION_FORMATS) + sorted(PARAMETER_KINDS)}",
+        )
     return build(dict(spec), path)

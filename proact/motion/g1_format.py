@@ -92,8 +92,10 @@ class G1MotionFormat:
         root_pos = np.asarray(root_pos, dtype=np.float64)
         T = angles.shape[0]
         if angles.shape != (T, self.num_joints) or root_pos.shape != (T, 3):
-            raise MotionError(None, f"G1 encode expects (T,{self.num_joints}) and (T,3), "
-                                    f"got {angles.shape} and {root_pos.shape}")
+            raise MotionError(
+                None,
+                f"G1 encode expects (T,{self.num_joints}) and (T,3), got {angles.shape} and {root_pos.shape}",
+            )
         vel = np.zeros_like(root_pos)
         if T > 1:
             vel[1:] = np.diff(root_pos, axis=0) * self.fps
@@ -111,7 +113,13 @@ class G1MotionFormat:
         return x[:, : self.num_joints].copy(), x[:, self.num_joints : self.num_joints + 3].copy()
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "name": self.name, "fps": self.fps, "joint_names": self.joint_names, "dim": self.dim}
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "fps": self.fps,
+            "joint_names": self.joint_names,
+            "dim": self.dim,
+        }
 
     @classmethod
     def from_dict(cls, d: dict, path: str | PathLike[str] | None = None) -> G1MotionFormat:
@@ -120,6 +128,9 @@ class G1MotionFormat:
         names = list(d.get("joint_names", G1_23_JOINTS))
         robot = next((r for r, js in G1_JOINT_SETS.items() if js == names), None)
         if robot is None:
-            raise MotionError(path, f"G1 motion format with a different joint order ({len(names)} joints, "
-                                    f"the order of none of {', '.join(G1_JOINT_SETS)})")
+            raise MotionError(
+                path,
+                f"G1 motion format with a different joint order ({len(names)} joints, "
+                f"the order of none of {', '.join(G1_JOINT_SETS)})",
+            )
         return cls(d.get("name", G1_FORMAT_NAMES[robot]), int(d.get("fps", FPS)), robot=robot)

@@ -84,9 +84,17 @@ class StaticChunkRunner:
             cuBLAS algorithms).
     """
 
-    def __init__(self, body: Callable[..., Tensor], device: str | torch.device, *, capture: bool,
-                 fingerprint: Callable[[], Hashable] = lambda: None,
-                 pin: Callable[[], list[Tensor]] = list, tol: float = 1e-4, warmup: int = 2) -> None:
+    def __init__(
+        self,
+        body: Callable[..., Tensor],
+        device: str | torch.device,
+        *,
+        capture: bool,
+        fingerprint: Callable[[], Hashable] = lambda: None,
+        pin: Callable[[], list[Tensor]] = list,
+        tol: float = 1e-4,
+        warmup: int = 2,
+    ) -> None:
         self.body, self.device, self.capture = body, torch.device(device), bool(capture)
         if self.capture and self.device.type != "cuda":
             raise ConfigError(f"StaticChunkRunner: graph capture needs a CUDA device, got {self.device}")
@@ -161,7 +169,8 @@ class StaticChunkRunner:
         scale = max(1.0, float(ref.float().abs().max()) if ref.numel() else 0.0)
         if not err <= self.tol * scale:  # also catches NaN
             raise GraphMismatchError(
-                f"CUDA graph of variant {key!r} differs from eager by {err:.3g} (tolerance {self.tol * scale:.3g})")
+                f"CUDA graph of variant {key!r} differs from eager by {err:.3g} (tolerance {self.tol * scale:.3g})"
+            )
         var.graph, var.out, var.max_err = graph, out, err
         var.pinned = list(self.pin())
         self.builds += 1

@@ -85,10 +85,13 @@ class MotionFormat:
         xp = xp_of(expmap)
         j = self.num_joints
         if tuple(expmap.shape[-2:]) != (j, 3):
-            raise MotionError(None, f"{self.name}: exp-maps must be (..., T, {j}, 3), got {tuple(expmap.shape)}")
+            raise MotionError(
+                None, f"{self.name}: exp-maps must be (..., T, {j}, 3), got {tuple(expmap.shape)}"
+            )
         if tuple(root_pos.shape) != tuple(expmap.shape[:-2]) + (3,):
             raise MotionError(
-                None, f"{self.name}: root_pos must be {tuple(expmap.shape[:-2]) + (3,)}, got {tuple(root_pos.shape)}"
+                None,
+                f"{self.name}: root_pos must be {tuple(expmap.shape[:-2]) + (3,)}, got {tuple(root_pos.shape)}",
             )
         t = expmap.shape[-3]
         if t >= 2:
@@ -137,7 +140,8 @@ class MotionFormat:
     def check_shape(self, x: Any, path: str | PathLike[str] | None = None) -> None:
         if x.ndim < 2 or x.shape[-1] != self.dim:
             raise MotionError(
-                path, f"{self.name}: motion must be (..., T, {self.dim}) for {self.num_joints} joints, got {tuple(x.shape)}"
+                path,
+                f"{self.name}: motion must be (..., T, {self.dim}) for {self.num_joints} joints, got {tuple(x.shape)}",
             )
 
     def validate(self, x: Any, path: str | PathLike[str] | None = None) -> Any:
@@ -178,7 +182,9 @@ class MotionFormat:
         try:
             if d.get("kind", cls.kind) != cls.kind:
                 raise MotionError(path, f"motion format kind {d.get('kind')!r} is not {cls.kind!r}")
-            sk = Skeleton(list(d["joint_names"]), [int(p) for p in d["parents"]], np.asarray(d["offsets"], float))
+            sk = Skeleton(
+                list(d["joint_names"]), [int(p) for p in d["parents"]], np.asarray(d["offsets"], float)
+            )
             fmt = cls(sk, str(d.get("name", "motion")), int(d.get("fps", FPS)))
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, MotionError):
@@ -267,8 +273,14 @@ class NormStats:
 
     def save(self, path: str | PathLike[str], prefix: str = "") -> None:
         """Write ``<prefix>mean``/``<prefix>std`` arrays to an ``.npz`` file."""
-        np.savez(Path(path), **{f"{prefix}mean": self.mean, f"{prefix}std": self.std,
-                                f"{prefix}std_floor": np.float64(self.std_floor)})
+        np.savez(
+            Path(path),
+            **{
+                f"{prefix}mean": self.mean,
+                f"{prefix}std": self.std,
+                f"{prefix}std_floor": np.float64(self.std_floor),
+            },
+        )
 
     @classmethod
     def load(cls, path: str | PathLike[str], prefix: str = "") -> NormStats:

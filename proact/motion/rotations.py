@@ -80,7 +80,7 @@ def _take(x: Any, idx: Any, axis: int) -> Any:
 
 
 def _check_last(x: Any, dims: tuple[int, ...], what: str) -> None:
-    if tuple(x.shape[len(x.shape) - len(dims):]) != dims:
+    if tuple(x.shape[len(x.shape) - len(dims) :]) != dims:
         raise MotionError(None, f"{what} must have trailing shape {dims}, got {tuple(x.shape)}")
 
 
@@ -203,9 +203,7 @@ def rotmat_to_quat(r: Any) -> Any:
     m00, m01, m02 = r[..., 0, 0], r[..., 0, 1], r[..., 0, 2]
     m10, m11, m12 = r[..., 1, 0], r[..., 1, 1], r[..., 1, 2]
     m20, m21, m22 = r[..., 2, 0], r[..., 2, 1], r[..., 2, 2]
-    piv = xp.stack(
-        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1
-    )
+    piv = xp.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
     # clamp keeps every branch finite (and its gradient), even the ones not selected
     s = 2.0 * xp.sqrt(xp.clip(piv, 1e-12, None))  # s = 4 * |component|
     s0, s1, s2, s3 = s[..., 0], s[..., 1], s[..., 2], s[..., 3]
@@ -272,7 +270,11 @@ def quat_slerp(q0: Any, q1: Any, t: Any) -> Any:
     """
     q0, q1 = quat_normalize(as_float_array(q0)), quat_normalize(as_float_array(q1))
     xp = xp_of(q0)
-    t = xp.asarray(t, dtype=q0.dtype) if not is_torch(q0) else xp.as_tensor(t, dtype=q0.dtype, device=q0.device)
+    t = (
+        xp.asarray(t, dtype=q0.dtype)
+        if not is_torch(q0)
+        else xp.as_tensor(t, dtype=q0.dtype, device=q0.device)
+    )
     t = t[..., None] if t.ndim > 0 else t
     dot = (q0 * q1).sum(-1, keepdims=True)
     q1 = xp.where(dot < 0, -q1, q1)
@@ -412,15 +414,20 @@ def _rotation_error(r: np.ndarray) -> np.ndarray:
     a0, a1, a2 = r[..., 0, 0], r[..., 1, 0], r[..., 2, 0]
     b0, b1, b2 = r[..., 0, 1], r[..., 1, 1], r[..., 2, 1]
     err = np.abs(a0 * a0 + a1 * a1 + a2 * a2 - 1.0)
-    for term in (b0 * b0 + b1 * b1 + b2 * b2 - 1.0, a0 * b0 + a1 * b1 + a2 * b2,
-                 a1 * b2 - a2 * b1 - r[..., 0, 2], a2 * b0 - a0 * b2 - r[..., 1, 2],
-                 a0 * b1 - a1 * b0 - r[..., 2, 2]):
+    for term in (
+        b0 * b0 + b1 * b1 + b2 * b2 - 1.0,
+        a0 * b0 + a1 * b1 + a2 * b2,
+        a1 * b2 - a2 * b1 - r[..., 0, 2],
+        a2 * b0 - a0 * b2 - r[..., 1, 2],
+        a0 * b1 - a1 * b0 - r[..., 2, 2],
+    ):
         err = np.maximum(err, np.abs(term))  # NaN propagates, so non-finite matrices fail too
     return err
 
 
-def check_rotmats(r: Any, names: Sequence[str] | None = None, what: str = "rotations",
-                  atol: float = ROTATION_ATOL) -> None:
+def check_rotmats(
+    r: Any, names: Sequence[str] | None = None, what: str = "rotations", atol: float = ROTATION_ATOL
+) -> None:
     """Raise :class:`MotionError` unless NumPy ``r (..., J, 3, 3)`` are all rotations.
 
     A matrix fails when it has NaN/Inf, is not orthonormal or is a reflection (det -1),
@@ -441,9 +448,14 @@ def check_rotmats(r: Any, names: Sequence[str] | None = None, what: str = "rotat
         why = "has NaN/Inf"
     else:
         det = float(np.linalg.det(m))
-        why = (f"is a reflection (det {det:.3g})" if det < 0 else
-               f"is not a rotation (off by {float(err[idx]):.3g} > {atol:g}, det {det:.3g})")
-    raise MotionError(None, f"{what}: {_where(idx, names)}: matrix {why} ({int(bad.sum())} bad matrices in all)")
+        why = (
+            f"is a reflection (det {det:.3g})"
+            if det < 0
+            else f"is not a rotation (off by {float(err[idx]):.3g} > {atol:g}, det {det:.3g})"
+        )
+    raise MotionError(
+        None, f"{what}: {_where(idx, names)}: matrix {why} ({int(bad.sum())} bad matrices in all)"
+    )
 
 
 def unwrap_expmap(v: np.ndarray, axis: int = 0) -> np.ndarray:

@@ -52,7 +52,8 @@ class Skeleton:
             raise MotionError(None, "a skeleton needs at least one joint")
         if len(parents) != j or offsets.shape != (j, 3):
             raise MotionError(
-                None, f"skeleton has {j} names, {len(parents)} parents and offsets {offsets.shape}; expected ({j}, 3)"
+                None,
+                f"skeleton has {j} names, {len(parents)} parents and offsets {offsets.shape}; expected ({j}, 3)",
             )
         if len(set(names)) != j:
             dup = sorted({n for n in names if names.count(n) > 1})
@@ -62,14 +63,17 @@ class Skeleton:
         for i in range(1, j):
             if not 0 <= parents[i] < i:
                 raise MotionError(
-                    None, f"joint {i} ({names[i]}) has parent {parents[i]}; parents must precede their children"
+                    None,
+                    f"joint {i} ({names[i]}) has parent {parents[i]}; parents must precede their children",
                 )
         if not np.isfinite(offsets).all():
             raise MotionError(None, "skeleton offsets contain NaN/Inf")
         self.names = names
         self.parents = parents
         self.offsets = offsets
-        self.end_sites = {int(k): np.asarray(v, dtype=np.float64).reshape(3) for k, v in (end_sites or {}).items()}
+        self.end_sites = {
+            int(k): np.asarray(v, dtype=np.float64).reshape(3) for k, v in (end_sites or {}).items()
+        }
         self._index = {n: i for i, n in enumerate(names)}
 
     # ---- structure ------------------------------------------------------------------
@@ -145,8 +149,12 @@ class Skeleton:
 
     def scaled(self, factor: float) -> Skeleton:
         """Copy with all offsets multiplied by ``factor`` (unit conversion)."""
-        return Skeleton(self.names, self.parents, self.offsets * factor,
-                        {k: v * factor for k, v in self.end_sites.items()})
+        return Skeleton(
+            self.names,
+            self.parents,
+            self.offsets * factor,
+            {k: v * factor for k, v in self.end_sites.items()},
+        )
 
     @classmethod
     def from_bvh_hierarchy(cls, hierarchy: BVHHierarchy) -> Skeleton:
@@ -154,7 +162,9 @@ class Skeleton:
         return cls(hierarchy.names, hierarchy.parents, hierarchy.offsets, hierarchy.end_sites)
 
     @classmethod
-    def from_bvh_header(cls, text: str, path: str | PathLike[str] | None = None, scale: float = 1.0) -> Skeleton:
+    def from_bvh_header(
+        cls, text: str, path: str | PathLike[str] | None = None, scale: float = 1.0
+    ) -> Skeleton:
         """Parse the HIERARCHY of a BVH text (the MOTION part may be absent).
 
         ``scale`` multiplies the offsets (0.01 turns centimetres into metres).
@@ -194,8 +204,11 @@ class Skeleton:
         Returns:
             ``(..., J, 3)`` positions (and rotations when asked).
         """
-        rotmats = np.asarray(rotmats, dtype=np.float64) if not np.issubdtype(
-            np.asarray(rotmats).dtype, np.floating) else np.asarray(rotmats)
+        rotmats = (
+            np.asarray(rotmats, dtype=np.float64)
+            if not np.issubdtype(np.asarray(rotmats).dtype, np.floating)
+            else np.asarray(rotmats)
+        )
         root_pos = np.asarray(root_pos, dtype=rotmats.dtype)
         self._check_fk(rotmats, root_pos)
         if check:
@@ -274,8 +287,16 @@ class Skeleton:
         if type(world_pos).__module__.startswith("torch"):
             import torch
 
-            ends = [world_pos[..., j, :] + (world_rot[..., j, :, :] @ torch.as_tensor(
-                self.end_sites[j], dtype=world_pos.dtype, device=world_pos.device)[:, None])[..., 0] for j in joints]
+            ends = [
+                world_pos[..., j, :]
+                + (
+                    world_rot[..., j, :, :]
+                    @ torch.as_tensor(self.end_sites[j], dtype=world_pos.dtype, device=world_pos.device)[
+                        :, None
+                    ]
+                )[..., 0]
+                for j in joints
+            ]
             return joints, torch.stack(ends, -2)
         ends = [world_pos[..., j, :] + world_rot[..., j, :, :] @ self.end_sites[j] for j in joints]
         return joints, np.stack(ends, -2)
@@ -306,7 +327,9 @@ def _mirror(side_from: str, side_to: str, joints: list[tuple[str, str, tuple[flo
     return out
 
 
-def _build(joints: list[tuple[str, str | None, tuple[float, float, float]]], ends: dict[str, tuple]) -> Skeleton:
+def _build(
+    joints: list[tuple[str, str | None, tuple[float, float, float]]], ends: dict[str, tuple]
+) -> Skeleton:
     names = [n for n, _, _ in joints]
     idx = {n: i for i, n in enumerate(names)}
     parents = [-1 if p is None else idx[p] for _, p, _ in joints]
@@ -343,8 +366,13 @@ def synthetic_skeleton() -> Skeleton:
     ]
     joints += left_arm + _mirror("Left", "Right", left_arm)  # type: ignore[arg-type]
     joints += left_leg + _mirror("Left", "Right", left_leg)  # type: ignore[arg-type]
-    ends = {"Head": (0.0, 0.17, 0.0), "LeftHand": (0.09, 0.0, 0.0), "RightHand": (-0.09, 0.0, 0.0),
-            "LeftToe": (0.0, 0.0, 0.05), "RightToe": (0.0, 0.0, 0.05)}
+    ends = {
+        "Head": (0.0, 0.17, 0.0),
+        "LeftHand": (0.09, 0.0, 0.0),
+        "RightHand": (-0.09, 0.0, 0.0),
+        "LeftToe": (0.0, 0.0, 0.05),
+        "RightToe": (0.0, 0.0, 0.05),
+    }
     return _build(joints, ends)
 
 
@@ -384,8 +412,13 @@ def seg51_bvh_header() -> str:
     def close(depth: int) -> None:
         lines.append("\t" * depth + "}")
 
-    open_joint(0, "ROOT", "Hips", (0.0, 89.5, 0.0),
-               "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation")
+    open_joint(
+        0,
+        "ROOT",
+        "Hips",
+        (0.0, 89.5, 0.0),
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    )
     open_joint(1, "JOINT", "Chest", (0.0, 12.0, -1.0), rot)
     open_joint(2, "JOINT", "Chest2", (0.0, 14.0, 0.0), rot)
     # depth 3: neck/head, then the two arms
@@ -401,7 +434,11 @@ def seg51_bvh_header() -> str:
         open_joint(6, "JOINT", f"{side}Wrist", (25.0 * sx, 0.0, 0.0), rot)
         for f in range(5):
             base, (l1, l2) = _SEG_FINGERS[f]
-            along = np.array([1.0, -0.6, 0.6]) / np.linalg.norm([1.0, -0.6, 0.6]) if f == 0 else np.array([1.0, 0, 0])
+            along = (
+                np.array([1.0, -0.6, 0.6]) / np.linalg.norm([1.0, -0.6, 0.6])
+                if f == 0
+                else np.array([1.0, 0, 0])
+            )
             d = along * np.array([sx, 1.0, 1.0])
             open_joint(7, "JOINT", f"{side}Finger{f}", (base[0] * sx, base[1], base[2]), rot)
             open_joint(8, "JOINT", f"{side}Finger{f}1", tuple(d * l1), rot)

@@ -60,8 +60,14 @@ from proact.motion.compiled import CompiledCheck, compile_step_networks
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.graph_runner import StaticChunkRunner, graph_tolerance, weights_fingerprint
 
-_DTYPE_NAMES = {"fp32": torch.float32, "float32": torch.float32, "bf16": torch.bfloat16,
-                "bfloat16": torch.bfloat16, "fp16": torch.float16, "float16": torch.float16}
+_DTYPE_NAMES = {
+    "fp32": torch.float32,
+    "float32": torch.float32,
+    "bf16": torch.bfloat16,
+    "bfloat16": torch.bfloat16,
+    "fp16": torch.float16,
+    "float16": torch.float16,
+}
 
 
 def cpu_has_fast_bf16() -> bool:
@@ -109,8 +115,12 @@ class StreamStats:
 
     @classmethod
     def identity(cls, motion_dim: int, audio_dim: int = 2 * FEATURES_PER_STREAM) -> StreamStats:
-        return cls(np.zeros(motion_dim, np.float32), np.ones(motion_dim, np.float32),
-                   np.zeros(audio_dim, np.float32), np.ones(audio_dim, np.float32))
+        return cls(
+            np.zeros(motion_dim, np.float32),
+            np.ones(motion_dim, np.float32),
+            np.zeros(audio_dim, np.float32),
+            np.ones(audio_dim, np.float32),
+        )
 
     @classmethod
     def from_any(cls, stats: Any) -> StreamStats:
@@ -126,7 +136,9 @@ class StreamStats:
             with np.load(path) as z:
                 stats = {k: z[k] for k in z.files}
         if not isinstance(stats, Mapping):
-            raise ConfigError(f"stats must be a StreamStats, a dict or a stats.npz path, got {type(stats).__name__}")
+            raise ConfigError(
+                f"stats must be a StreamStats, a dict or a stats.npz path, got {type(stats).__name__}"
+            )
         keys = ("motion_mean", "motion_std", "audio_mean", "audio_std")
         missing = [k for k in keys if k not in stats]
         if missing:
@@ -201,7 +213,9 @@ class StreamingGenerator:
         compile: bool = False,
     ) -> None:
         if not 0 <= overlap < window:
-            raise ConfigError(f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}")
+            raise ConfigError(
+                f"StreamingGenerator: need 0 <= overlap < window, got overlap={overlap}, window={window}"
+            )
         if sampler not in ("flow", "ddim"):
             raise ConfigError(f"StreamingGenerator: sampler must be 'flow' or 'ddim', got {sampler!r}")
         if initial not in ("free", "rest"):
@@ -214,13 +228,23 @@ class StreamingGenerator:
         # proact.motion.official) gives the stream's view: max_len, motion_dim, audio_dim (both streams)
         self.cfg = getattr(model, "stream_cfg", model.cfg)
         if window > self.cfg.max_len:
-            raise ConfigError(f"StreamingGenerator: window {window} exceeds the model's max_len {self.cfg.max_len}")
+            raise ConfigError(
+                f"StreamingGenerator: window {window} exceeds the model's max_len {self.cfg.max_len}"
+            )
         self.motion_format = motion_format
-        self.stats = StreamStats.from_any(stats) if stats is not None else StreamStats.identity(self.cfg.motion_dim, self.cfg.audio_dim)
-        if self.stats.motion_mean.shape[0] != self.cfg.motion_dim or self.stats.audio_mean.shape[0] != self.cfg.audio_dim:
+        self.stats = (
+            StreamStats.from_any(stats)
+            if stats is not None
+            else StreamStats.identity(self.cfg.motion_dim, self.cfg.audio_dim)
+        )
+        if (
+            self.stats.motion_mean.shape[0] != self.cfg.motion_dim
+            or self.stats.audio_mean.shape[0] != self.cfg.audio_dim
+        ):
             raise ConfigError(
                 f"StreamingGenerator: stats have motion {self.stats.motion_mean.shape[0]} / audio "
-                f"{self.stats.audio_mean.shape[0]} dims, the model expects {self.cfg.motion_dim} / {self.cfg.audio_dim}")
+                f"{self.stats.audio_mean.shape[0]} dims, the model expects {self.cfg.motion_dim} / {self.cfg.audio_dim}"
+            )
         self.window, self.overlap, self.new = int(window), int(overlap), int(window - overlap)
         self.steps, self.clamp, self.sampler = int(steps), clamp, sampler
         self.diffusion = dict(diffusion or {})
@@ -231,8 +255,10 @@ class StreamingGenerator:
         self._set_control(control_until, guidance, guidance_until)
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
         self._set_acceleration(graphs, compile)
-        self._t = {k: torch.as_tensor(getattr(self.stats, k), device=self.device)
-                   for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")}
+        self._t = {
+            k: torch.as_tensor(getattr(self.stats, k), device=self.device)
+            for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")
+        }
         self._text_ctx_cache: dict[str, Tensor] = {}
         self.reset()
 
@@ -255,14 +281,20 @@ class StreamingGenerator:
         self._compiled: CompiledCheck | None = None
         if compile:
             if self.graphs:
-                raise ConfigError("StreamingGenerator: compile=True and graphs are exclusive (pass graphs=False)")
+                raise ConfigError(
+                    "StreamingGenerator: compile=True and graphs are exclusive (pass graphs=False)"
+                )
             compile_step_networks(self.model, mode="reduce-overhead" if self.device.type == "cuda" else None)
             self._compiled = CompiledCheck(self.model, graph_tolerance(self.dtype))
         if self.graphs:
             self._runner = StaticChunkRunner(
-                self._chunk_body, self.device, capture=self.device.type == "cuda",
+                self._chunk_body,
+                self.device,
+                capture=self.device.type == "cuda",
                 fingerprint=lambda: weights_fingerprint(self.model),
-                pin=getattr(self.model, "cached_tensors", list), tol=graph_tolerance(self.dtype))
+                pin=getattr(self.model, "cached_tensors", list),
+                tol=graph_tolerance(self.dtype),
+            )
 
     def _resolve_graphs(self, graphs: bool | str) -> bool:
         if graphs == "auto":
@@ -270,7 +302,9 @@ class StreamingGenerator:
         if not isinstance(graphs, bool):
             raise ConfigError(f"StreamingGenerator: graphs must be 'auto', True or False, got {graphs!r}")
         if graphs and self.sampler != "flow":
-            raise ConfigError("StreamingGenerator: graphs=True needs sampler='flow' (DDIM chunks run eagerly)")
+            raise ConfigError(
+                "StreamingGenerator: graphs=True needs sampler='flow' (DDIM chunks run eagerly)"
+            )
         return graphs
 
     # ----- state ----------------------------------------------------------------------------
@@ -302,7 +336,9 @@ class StreamingGenerator:
             text = None
         if text is not None:
             if not self.has_controlnet:
-                raise ConfigError("set_intention: the model has no ControlNet branch (it is an audio-only DiT)")
+                raise ConfigError(
+                    "set_intention: the model has no ControlNet branch (it is an audio-only DiT)"
+                )
             self._ctx = self._text_context(text)
         self._intent = text
         if self.control_ramp_chunks <= 0:
@@ -325,7 +361,9 @@ class StreamingGenerator:
             return
         target = 1.0 if self._intent is not None else 0.0
         delta = 1.0 / self.control_ramp_chunks
-        self._scale = min(target, self._scale + delta) if target > self._scale else max(target, self._scale - delta)
+        self._scale = (
+            min(target, self._scale + delta) if target > self._scale else max(target, self._scale - delta)
+        )
         if self._scale == 0.0 and self._intent is None:
             self._ctx = None
 
@@ -352,12 +390,18 @@ class StreamingGenerator:
         a = self._as_features(audio_agent, "audio_agent")
         u = self._as_features(audio_user, "audio_user")
         if a.shape[0] != self.new or u.shape[0] != self.new:
-            raise DataError(None, f"step needs {self.new} frames of each stream, got {a.shape[0]} and {u.shape[0]}")
+            raise DataError(
+                None, f"step needs {self.new} frames of each stream, got {a.shape[0]} and {u.shape[0]}"
+            )
         audio = torch.as_tensor(np.concatenate([a, u], -1), device=self.device)
         audio = (audio - self._t["audio_mean"]) / self._t["audio_std"]
-        hist = self._audio_hist if self._audio_hist is not None else torch.zeros(self.overlap, audio.shape[1], device=self.device)
+        hist = (
+            self._audio_hist
+            if self._audio_hist is not None
+            else torch.zeros(self.overlap, audio.shape[1], device=self.device)
+        )
         win_audio = torch.cat([hist, audio])[None].to(self.dtype)  # (1, window, 362)
-        self._audio_hist = torch.cat([hist, audio])[-self.overlap:] if self.overlap else None
+        self._audio_hist = torch.cat([hist, audio])[-self.overlap :] if self.overlap else None
         self._advance_ramp()
         prefix = self._cache
         if prefix is None and self.initial == "rest" and self.overlap:
@@ -371,37 +415,79 @@ class StreamingGenerator:
         t0 = time.perf_counter()
         new_norm = self._generate(*job)
         self.monitor.record(time.perf_counter() - t0)
-        self._cache = torch.cat([self._cache if self._cache is not None else new_norm[:0], new_norm])[-self.overlap:] \
-            if self.overlap else None
+        self._cache = (
+            torch.cat([self._cache if self._cache is not None else new_norm[:0], new_norm])[-self.overlap :]
+            if self.overlap
+            else None
+        )
         self.chunk_index += 1
         return (new_norm * self._t["motion_std"] + self._t["motion_mean"]).float().cpu().numpy()
 
     @torch.inference_mode()
-    def _generate(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None, scale: float,
-                  null_ctx: Tensor | None = None) -> Tensor:
+    def _generate(
+        self,
+        x0: Tensor,
+        audio: Tensor,
+        prefix: Tensor | None,
+        ctx: Tensor | None,
+        scale: float,
+        null_ctx: Tensor | None = None,
+    ) -> Tensor:
         """One window -> its new frames (new, D), normalised, float32."""
         if prefix is not None and not self.overlap:
             prefix = None
         variant = "audio" if ctx is None else ("guided" if null_ctx is not None else "control")
         if self._compiled is not None:
-            return self._compiled.run((variant, prefix is None), self._chunk_body, x0, audio, prefix, ctx,
-                                      float(scale) if ctx is not None else None, null_ctx)
+            return self._compiled.run(
+                (variant, prefix is None),
+                self._chunk_body,
+                x0,
+                audio,
+                prefix,
+                ctx,
+                float(scale) if ctx is not None else None,
+                null_ctx,
+            )
         if self._runner is None:
-            return self._chunk_body(x0, audio, prefix, ctx, float(scale) if ctx is not None else None, null_ctx)
-        return self._runner.run(variant, dict(x0=x0, audio=audio, prefix=prefix, ctx=ctx,
-                                              scale=float(scale) if ctx is not None else None, null_ctx=null_ctx))
+            return self._chunk_body(
+                x0, audio, prefix, ctx, float(scale) if ctx is not None else None, null_ctx
+            )
+        return self._runner.run(
+            variant,
+            dict(
+                x0=x0,
+                audio=audio,
+                prefix=prefix,
+                ctx=ctx,
+                scale=float(scale) if ctx is not None else None,
+                null_ctx=null_ctx,
+            ),
+        )
 
-    def _chunk_body(self, x0: Tensor, audio: Tensor, prefix: Tensor | None, ctx: Tensor | None,
-                    scale: float | Tensor | None, null_ctx: Tensor | None) -> Tensor:
+    def _chunk_body(
+        self,
+        x0: Tensor,
+        audio: Tensor,
+        prefix: Tensor | None,
+        ctx: Tensor | None,
+        scale: float | Tensor | None,
+        null_ctx: Tensor | None,
+    ) -> Tensor:
         """The chunk itself: x0 (1, window, D) fp32 noise, audio (1, window, 362), prefix (l, D)
         or None, ctx (1, window, W) or None, scale (float or 0-d tensor), null_ctx (1, window, W)
         when guided -> new frames (new, D) fp32. Reads nothing else that changes between chunks
         (the graph runner replays it over static buffers)."""
         if ctx is not None:
             assert scale is not None
-            v = self.model.velocity_fn(audio, text_ctx=ctx, control_scale=scale,
-                                       control_until=self.control_until, guidance=self.guidance,
-                                       null_ctx=null_ctx, guidance_until=self.guidance_until)
+            v = self.model.velocity_fn(
+                audio,
+                text_ctx=ctx,
+                control_scale=scale,
+                control_until=self.control_until,
+                guidance=self.guidance,
+                null_ctx=null_ctx,
+                guidance_until=self.guidance_until,
+            )
         else:
             v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
         # fp32 state and prefix around a possibly bf16 network: the prepared velocities cast
@@ -416,11 +502,16 @@ class StreamingGenerator:
             from proact.motion.diffusion import ddim_sample
 
             out = ddim_sample(v, x0, steps=self.steps, prefix=pre, clamp=self.clamp, **self.diffusion)
-        return out[0, self.overlap:].float()
+        return out[0, self.overlap :].float()
 
     # ----- whole recordings -------------------------------------------------------------------
-    def generate(self, audio_agent: Any, audio_user: Any, intentions: Mapping[int, str | None] | None = None,
-                 progress: bool = False) -> np.ndarray:
+    def generate(
+        self,
+        audio_agent: Any,
+        audio_user: Any,
+        intentions: Mapping[int, str | None] | None = None,
+        progress: bool = False,
+    ) -> np.ndarray:
         """Run a whole recorded pair of feature streams (T, 181) x 2 -> motion (T', D).
 
         T' = (T // new) * new (a trailing partial chunk is not generated). ``intentions``
@@ -441,13 +532,14 @@ class StreamingGenerator:
         for i in it:
             if intentions and i in intentions:
                 self.set_intention(intentions[i])
-            out.append(self.step(a[i * self.new:(i + 1) * self.new], u[i * self.new:(i + 1) * self.new]))
+            out.append(self.step(a[i * self.new : (i + 1) * self.new], u[i * self.new : (i + 1) * self.new]))
         return np.concatenate(out) if out else np.zeros((0, self.cfg.motion_dim), np.float32)
 
 
 # ----- seam metric ------------------------------------------------------------------------------
-def seam_metric(motion: Any, chunk: int = DEFAULT_CHUNK_FRAMES,
-                first_boundary: int | None = None) -> dict[str, Any]:
+def seam_metric(
+    motion: Any, chunk: int = DEFAULT_CHUNK_FRAMES, first_boundary: int | None = None
+) -> dict[str, Any]:
     """Velocity jumps at chunk boundaries vs within chunks.
 
     ``motion`` (T, J, 3) joint positions or (T, C) any per-frame channels. The jump at frame
@@ -482,8 +574,13 @@ def seam_metric(motion: Any, chunk: int = DEFAULT_CHUNK_FRAMES,
     p99 = float(np.percentile(within, 99)) if within.size else float("nan")
     eps = 1e-12
     return dict(
-        boundaries=len(bounds), boundary_max=float(bj.max()), boundary_median=float(np.median(bj)),
-        within_p99=p99, within_median=float(np.median(within)) if within.size else float("nan"),
-        ratio_max=float(bj.max() / max(p99, eps)), ratio_median=float(np.median(bj) / max(p99, eps)),
-        frac_above_p99=float((bj > p99).mean()), ok=bool(bj.max() <= p99),
+        boundaries=len(bounds),
+        boundary_max=float(bj.max()),
+        boundary_median=float(np.median(bj)),
+        within_p99=p99,
+        within_median=float(np.median(within)) if within.size else float("nan"),
+        ratio_max=float(bj.max() / max(p99, eps)),
+        ratio_median=float(np.median(bj) / max(p99, eps)),
+        frac_above_p99=float((bj > p99).mean()),
+        ok=bool(bj.max() <= p99),
     )

@@ -249,8 +249,11 @@ def _strip_to(mujoco: Any, spec: Any, src: Path, robot: str) -> None:
     # the 23-DoF file's padding joints carry the 29-DoF names but move bare bodies at 20 m
     missing = [j for j in joints if spec.joint(j) is None or _is_padding(spec.joint(j).parent)]
     if missing:
-        hint = (f" (robot={robot} needs a {robot}.xml: see configs/robot/{robot}.yaml)"
-                if len(missing) < len(joints) else "")
+        hint = (
+            f" (robot={robot} needs a {robot}.xml: see configs/robot/{robot}.yaml)"
+            if len(missing) < len(joints)
+            else ""
+        )
         raise RobotError(f"{src}: not a {robot} G1 model, missing joints {missing}{hint}")
     extra = [j for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE and j.name not in keep]
     extra_names = {j.name for j in extra}
@@ -309,7 +312,9 @@ def _hand_proxy(name: str, ref: str, fromto: tuple[float, ...], robot: str) -> t
     return ref.replace("wrist_roll", wrist), (x0 - shift, y0, z0, x1 - shift, y1, z1)
 
 
-def _add_sites_and_proxies(mujoco: Any, spec: Any, *, proxies: bool, proxy_bits: int, robot: str = DEFAULT_ROBOT) -> None:
+def _add_sites_and_proxies(
+    mujoco: Any, spec: Any, *, proxies: bool, proxy_bits: int, robot: str = DEFAULT_ROBOT
+) -> None:
     """The head and palm sites, the capsule proxies, the pelvis-hip contact exclusions."""
     torso = _body_of(spec, "torso_link")
     torso.add_site(name="head", pos=list(HEAD_OFFSET), size=[0.02, 0, 0])
@@ -455,11 +460,19 @@ def load_g1(
     )  # fmt: skip
     if timestep is not None:
         spec.option.timestep = timestep
-    return g1_from_spec(spec, resolve_g1_mjcf(path, robot), floating=floating, vel_fraction=vel_fraction, robot=robot)
+    return g1_from_spec(
+        spec, resolve_g1_mjcf(path, robot), floating=floating, vel_fraction=vel_fraction, robot=robot
+    )
 
 
-def g1_from_spec(spec: Any, src: Path, *, floating: bool, vel_fraction: float = OPERATING_VEL_FRACTION,
-                 robot: str = DEFAULT_ROBOT) -> G1Model:
+def g1_from_spec(
+    spec: Any,
+    src: Path,
+    *,
+    floating: bool,
+    vel_fraction: float = OPERATING_VEL_FRACTION,
+    robot: str = DEFAULT_ROBOT,
+) -> G1Model:
     """Compile a (possibly extended) :func:`g1_spec` and build its :class:`G1Model`."""
     try:
         model = spec.compile()

@@ -109,10 +109,34 @@ def _row_layout(rows: list[TaskRow]) -> dict[str, Any]:
     bone_at = np.flatnonzero(bone)
     bone_anchor = p_a[bone_at]
 
-    return {"frames": frames, "pos_rows": pos_rows, "rot_rows": rot_rows, "p_f": p_f, "bone_anchor": bone_anchor, "bone_at": bone_at, "r_f": r_f, "cost": cost, "n_pos": n_pos, "body_slots": body_slots, "site_slots": site_slots, "body_ids": body_ids, "site_ids": site_ids, "body_at": body_at, "site_at": site_at, "need_rot": need_rot, "n_rot": n_rot, "rot_body_at": rot_body_at, "rot_site_at": rot_site_at, "rot_body_ids": rot_body_ids, "rot_site_ids": rot_site_ids}
+    return {
+        "frames": frames,
+        "pos_rows": pos_rows,
+        "rot_rows": rot_rows,
+        "p_f": p_f,
+        "bone_anchor": bone_anchor,
+        "bone_at": bone_at,
+        "r_f": r_f,
+        "cost": cost,
+        "n_pos": n_pos,
+        "body_slots": body_slots,
+        "site_slots": site_slots,
+        "body_ids": body_ids,
+        "site_ids": site_ids,
+        "body_at": body_at,
+        "site_at": site_at,
+        "need_rot": need_rot,
+        "n_rot": n_rot,
+        "rot_body_at": rot_body_at,
+        "rot_site_at": rot_site_at,
+        "rot_body_ids": rot_body_ids,
+        "rot_site_ids": rot_site_ids,
+    }
 
 
-def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], lm_damping: float = 1e-2) -> Any:
+def stacked_frame_task(
+    mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], lm_damping: float = 1e-2
+) -> Any:
     """A mink Task over ``rows`` (see the module doc); set ``task.pos_target`` (P,3) (one
     row per "pos"/"bone" entry, in ``rows`` order) and ``task.rot_target`` (R,3,3)."""
     for r in rows:
@@ -120,13 +144,18 @@ def stacked_frame_task(mink: Any, mujoco: Any, model: Any, rows: list[TaskRow], 
             raise ConfigError(f"bad IK task row {r}")
     nv = model.nv
     lay = _row_layout(rows)
-    frames, pos_rows, rot_rows, cost, n_pos, n_rot = (lay[k] for k in ("frames", "pos_rows", "rot_rows", "cost",
-                                                                        "n_pos", "n_rot"))
-    p_f, bone_anchor, bone_at, r_f, need_rot = (lay[k] for k in ("p_f", "bone_anchor", "bone_at", "r_f", "need_rot"))
+    frames, pos_rows, rot_rows, cost, n_pos, n_rot = (
+        lay[k] for k in ("frames", "pos_rows", "rot_rows", "cost", "n_pos", "n_rot")
+    )
+    p_f, bone_anchor, bone_at, r_f, need_rot = (
+        lay[k] for k in ("p_f", "bone_anchor", "bone_at", "r_f", "need_rot")
+    )
     body_slots, site_slots, body_ids, site_ids, body_at, site_at = (
-        lay[k] for k in ("body_slots", "site_slots", "body_ids", "site_ids", "body_at", "site_at"))
+        lay[k] for k in ("body_slots", "site_slots", "body_ids", "site_ids", "body_at", "site_at")
+    )
     rot_body_at, rot_site_at, rot_body_ids, rot_site_ids = (
-        lay[k] for k in ("rot_body_at", "rot_site_at", "rot_body_ids", "rot_site_ids"))
+        lay[k] for k in ("rot_body_at", "rot_site_at", "rot_body_ids", "rot_site_ids")
+    )
 
     class StackedFrameTask(mink.Task):
         def __init__(self) -> None:

@@ -84,7 +84,9 @@ ROBOT_FRAMES: dict[str, tuple[str, float, float]] = {
     "right_ankle_roll_link": ("body", 1.0, 0.1),
 }
 MAP_FIELDS: tuple[str, ...] = tuple(ROBOT_FRAMES)
-LEG_FRAMES = tuple(f"{s}_{j}" for s in ("left", "right") for j in ("hip_roll_link", "knee_link", "ankle_roll_link"))
+LEG_FRAMES = tuple(
+    f"{s}_{j}" for s in ("left", "right") for j in ("hip_roll_link", "knee_link", "ankle_roll_link")
+)
 _LIMB_FRAMES = ("shoulder_roll_link", "elbow_link", "palm", "hip_roll_link", "knee_link", "ankle_roll_link")
 
 
@@ -100,15 +102,24 @@ class _Preset:
 
 _AF = ("{S}Arm", "{S}ForeArm", "{S}Hand", "{S}UpLeg", "{S}Leg", "{S}Foot")
 PRESETS: dict[str, _Preset] = {
-    "synthetic": _Preset(("{S}Shoulder", "{S}Elbow", "{S}Hand", "{S}Hip", "{S}Knee", "{S}Ankle"), ("UpperChest",)),
-    "seg51": _Preset(("{S}Shoulder", "{S}Elbow", "{S}Finger2", "{S}Hip", "{S}Knee", "{S}Ankle"), ("{S}Finger2",)),
+    "synthetic": _Preset(
+        ("{S}Shoulder", "{S}Elbow", "{S}Hand", "{S}Hip", "{S}Knee", "{S}Ankle"), ("UpperChest",)
+    ),
+    "seg51": _Preset(
+        ("{S}Shoulder", "{S}Elbow", "{S}Finger2", "{S}Hip", "{S}Knee", "{S}Ankle"), ("{S}Finger2",)
+    ),
     "shoulder_elbow": _Preset(("{S}Shoulder", "{S}Elbow", "{S}Wrist", "{S}Hip", "{S}Knee", "{S}Ankle")),
     "mixamo": _Preset(_AF, prefix="mixamorig"),
     "beat": _Preset(_AF, ("Spine3", "Neck1")),
     "lafan1": _Preset(_AF, ("Spine2", "{S}Toe")),
     "cmu": _Preset(_AF, ("LowerBack", "Spine1")),
-    "poser": _Preset(("{S}Shldr", "{S}ForeArm", "{S}Hand", "{S}Thigh", "{S}Shin", "{S}Foot"), ("abdomen", "chest"),
-                     pelvis="hip", head="head", sides=("l", "r")),
+    "poser": _Preset(
+        ("{S}Shldr", "{S}ForeArm", "{S}Hand", "{S}Thigh", "{S}Shin", "{S}Foot"),
+        ("abdomen", "chest"),
+        pelvis="hip",
+        head="head",
+        sides=("l", "r"),
+    ),
     "arm_forearm": _Preset(_AF),
 }
 
@@ -210,14 +221,18 @@ def detect_joint_map(skeleton: Any) -> str:
 def preset_map(skeleton: Any, name: str) -> dict[str, str]:
     """Preset ``name`` resolved against ``skeleton`` (RetargetError naming missing joints)."""
     if name not in PRESETS:
-        raise ConfigError(f"unknown joint map preset {name!r}; have {sorted(PRESETS)} (or 'auto', or a map file)")
+        raise ConfigError(
+            f"unknown joint map preset {name!r}; have {sorted(PRESETS)} (or 'auto', or a map file)"
+        )
     m, missing = _try_preset(skeleton, name, PRESETS[name])
     if m is None:
         # the signature only chooses between presets; a named preset needs its joints
         p = PRESETS[name]
         m, missing = _try_preset(skeleton, name, _Preset(p.limbs, (), p.prefix, p.pelvis, p.head, p.sides))
         if m is None:
-            raise RetargetError(f"source skeleton has no joint(s) {missing} (needed by the joint map '{name}')")
+            raise RetargetError(
+                f"source skeleton has no joint(s) {missing} (needed by the joint map '{name}')"
+            )
     return m
 
 
@@ -232,14 +247,20 @@ def load_map_file(path: str | Path) -> dict[str, Any]:
             try:
                 import yaml
             except ImportError:
-                raise ConfigError(f"{p}: reading YAML maps needs PyYAML (pip install pyyaml), or write JSON") from None
+                raise ConfigError(
+                    f"{p}: reading YAML maps needs PyYAML (pip install pyyaml), or write JSON"
+                ) from None
             d = yaml.safe_load(text)
         else:
             d = json.loads(text)
     except (json.JSONDecodeError, ValueError) as exc:
-        raise ConfigError(f"joint map file {p} is not valid {p.suffix.lstrip('.') or 'JSON'}: {exc}") from None
+        raise ConfigError(
+            f"joint map file {p} is not valid {p.suffix.lstrip('.') or 'JSON'}: {exc}"
+        ) from None
     if not isinstance(d, dict):
-        raise ConfigError(f"joint map file {p} must hold a mapping robot_frame -> joint, got {type(d).__name__}")
+        raise ConfigError(
+            f"joint map file {p} must hold a mapping robot_frame -> joint, got {type(d).__name__}"
+        )
     return d
 
 
@@ -262,7 +283,9 @@ def parse_map_arg(value: Any) -> str | dict[str, Any]:
     if s.lower().endswith((".json", ".yaml", ".yml")):
         return {"file": s}
     if s != "auto" and s not in PRESETS:
-        raise ConfigError(f"joint_map={s!r} is neither 'auto', a preset ({', '.join(PRESETS)}) nor a .json/.yaml file")
+        raise ConfigError(
+            f"joint_map={s!r} is neither 'auto', a preset ({', '.join(PRESETS)}) nor a .json/.yaml file"
+        )
     return s
 
 
@@ -299,7 +322,9 @@ def resolve_joint_map(
             name = str(base)
     unknown = sorted(set(spec) - set(MAP_FIELDS))
     if unknown:
-        raise ConfigError(f"joint_map names unknown robot frames {unknown}; known: {', '.join(MAP_FIELDS)}, hip_joints, base")
+        raise ConfigError(
+            f"joint_map names unknown robot frames {unknown}; known: {', '.join(MAP_FIELDS)}, hip_joints, base"
+        )
     for f, j in list(spec.items()) + list((overrides or {}).items()):
         if f not in MAP_FIELDS:
             raise ConfigError(f"map.{f}: unknown robot frame; known: {', '.join(MAP_FIELDS)}")

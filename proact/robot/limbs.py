@@ -50,7 +50,9 @@ def bone_directions(pos: np.ndarray, pairs: dict[str, tuple[int, int]]) -> dict[
     return out
 
 
-def limb_direction_errors(human: dict[str, np.ndarray], robot: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def limb_direction_errors(
+    human: dict[str, np.ndarray], robot: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
     """Per limb in both dicts: angle (T,) in degrees between unit directions (T,3)."""
     out = {}
     for n in human:
@@ -81,7 +83,12 @@ def summarize_limb_errors(
             failures.append(f"{n}: non-finite angle")
             continue
         p95 = float(np.percentile(e, 95))
-        per[n] = {"p95_deg": p95, "mean_deg": float(e.mean()), "max_deg": float(e.max()), "frames": int(e.size)}
+        per[n] = {
+            "p95_deg": p95,
+            "mean_deg": float(e.mean()),
+            "max_deg": float(e.max()),
+            "frames": int(e.size),
+        }
         if p95 > threshold_deg:
             failures.append(f"{n}: p95 {p95:.1f} deg > {threshold_deg:g}")
     want = list(LIMBS) if expected is None else list(expected)

@@ -79,7 +79,9 @@ class LocomotionConfig:
         if self.nominal_turn_rate > self.max_wz:
             raise LocomotionError("locomotion config: nominal turn rate above max_wz")
         if self.policy not in ("queue", "reject"):
-            raise LocomotionError(f"locomotion config: policy must be 'queue' or 'reject', got {self.policy!r}")
+            raise LocomotionError(
+                f"locomotion config: policy must be 'queue' or 'reject', got {self.policy!r}"
+            )
         if self.max_queue < 0:
             raise LocomotionError("locomotion config: max_queue must be >= 0")
 
@@ -95,7 +97,9 @@ class LocomotionCommand(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
     action: Literal["move", "turn", "idle"]
     direction: Literal["forward", "backward", "left", "right", "none"]
-    magnitude: float = Field(ge=0.0, description="metres for move, degrees for turn, seconds for idle (0: one gait cycle)")
+    magnitude: float = Field(
+        ge=0.0, description="metres for move, degrees for turn, seconds for idle (0: one gait cycle)"
+    )
     tracking_target: str = ""
     reasoning: str = ""
 
@@ -125,7 +129,9 @@ class LocomotionCommand(BaseModel):
         try:
             return cls.model_validate(d)
         except ValidationError as exc:
-            why = "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'command'}: {e['msg']}" for e in exc.errors())
+            why = "; ".join(
+                f"{'.'.join(str(p) for p in e['loc']) or 'command'}: {e['msg']}" for e in exc.errors()
+            )
             raise LocomotionError(f"locomotion command {d!r} is invalid ({why})") from None
 
 

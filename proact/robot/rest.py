@@ -116,16 +116,22 @@ def detect_axes(
         if pair is None and "left_shoulder_roll_link" in joints and "right_shoulder_roll_link" in joints:
             pair = (joints["left_shoulder_roll_link"], joints["right_shoulder_roll_link"])
         if pair is None:
-            raise RetargetError("cannot detect the forward axis (no feet, hips or shoulders mapped); pass source_forward=")
+            raise RetargetError(
+                "cannot detect the forward axis (no feet, hips or shoulders mapped); pass source_forward="
+            )
         left = rest[sk.index(pair[0])] - rest[sk.index(pair[1])]  # type: ignore[attr-defined]
         fwd, how = np.cross(left, u), f"({pair[0]} - {pair[1]}) x up"
     forward, f_off = _snap(fwd)
     if forward.lstrip("-") == up.lstrip("-"):
-        raise RetargetError(f"detected forward {forward} is the up axis {up}: pass source_up= and source_forward=")
+        raise RetargetError(
+            f"detected forward {forward} is the up axis {up}: pass source_up= and source_forward="
+        )
     return Axes(up, forward, up_how, how, up_off, f_off)
 
 
-def side_problems(skeleton: object, C: np.ndarray, joints: dict[str, str], hip_joints: tuple[str, str]) -> list[str]:
+def side_problems(
+    skeleton: object, C: np.ndarray, joints: dict[str, str], hip_joints: tuple[str, str]
+) -> list[str]:
     """Mapped left joints on the source's right (or right on the left) in the rest pose,
     in robot axes (y = left). Empty when the sides agree."""
     sk = skeleton
@@ -144,7 +150,9 @@ def side_problems(skeleton: object, C: np.ndarray, joints: dict[str, str], hip_j
     return out
 
 
-def axes_problems(skeleton: object, C: np.ndarray, joints: dict[str, str], max_deg: float = 30.0) -> list[str]:
+def axes_problems(
+    skeleton: object, C: np.ndarray, joints: dict[str, str], max_deg: float = 30.0
+) -> list[str]:
     """Why the rest skeleton does not stand upright and face +x after ``C`` (empty: fine)."""
     sk = skeleton
     rest = sk.rest_positions() @ C.T  # type: ignore[attr-defined]
@@ -157,8 +165,10 @@ def axes_problems(skeleton: object, C: np.ndarray, joints: dict[str, str], max_d
     v = rest[h] / max(float(np.linalg.norm(rest[h])), 1e-12)
     tilt = float(np.degrees(np.arccos(np.clip(v[2], -1, 1))))
     if tilt > max_deg:
-        out.append(f"after the axis change the root->{sk.names[h]} chain is {tilt:.0f} deg from up: "  # type: ignore[attr-defined]
-                   "wrong source_up/source_forward?")
+        out.append(
+            f"after the axis change the root->{sk.names[h]} chain is {tilt:.0f} deg from up: "  # type: ignore[attr-defined]
+            "wrong source_up/source_forward?"
+        )
     for f in ("left_ankle_roll_link", "right_ankle_roll_link"):
         if f not in joints:
             continue
@@ -169,5 +179,7 @@ def axes_problems(skeleton: object, C: np.ndarray, joints: dict[str, str], max_d
             continue
         yaw = float(np.degrees(np.arctan2(toe[1], toe[0])))
         if abs(yaw) > 60.0:
-            out.append(f"after the axis change the {f.split('_')[0]} foot points {yaw:.0f} deg away from forward")
+            out.append(
+                f"after the axis change the {f.split('_')[0]} foot points {yaw:.0f} deg away from forward"
+            )
     return out

@@ -186,8 +186,13 @@ class SimG1:
             type=mujoco.mjtEq.mjEQ_WELD, name1="pelvis_anchor", name2="pelvis",
             objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.01, 1.0],
         )  # fmt: skip
-        return g1_from_spec(spec, resolve_g1_mjcf(self.cfg.mjcf, self.cfg.robot), floating=True,
-                            vel_fraction=self.cfg.vel_fraction, robot=self.cfg.robot)
+        return g1_from_spec(
+            spec,
+            resolve_g1_mjcf(self.cfg.mjcf, self.cfg.robot),
+            floating=True,
+            vel_fraction=self.cfg.vel_fraction,
+            robot=self.cfg.robot,
+        )
 
     # -- state ---------------------------------------------------------------------------
     def reset(self, q23: np.ndarray | None = None) -> None:
@@ -247,22 +252,32 @@ class SimG1:
         out = []
         for h in self.loco.history:
             c = h.cmd
-            row: dict[str, Any] = {"action": c.action, "direction": c.direction, "magnitude": c.magnitude,
-                                   "start": h.start, "end": h.end, "finished": self.t >= h.end - 1e-9}
+            row: dict[str, Any] = {
+                "action": c.action,
+                "direction": c.direction,
+                "magnitude": c.magnitude,
+                "start": h.start,
+                "end": h.end,
+                "finished": self.t >= h.end - 1e-9,
+            }
             if row["finished"] and c.action in ("move", "turn"):
                 p0, p1 = at(h.start), at(h.end)
                 if c.action == "move":
                     cy, sy = math.cos(p0[2]), math.sin(p0[2])
                     dx, dy = p1[0] - p0[0], p1[1] - p0[1]
                     local = np.array([cy * dx + sy * dy, -sy * dx + cy * dy])  # pelvis frame at start
-                    unit = {"forward": (1, 0), "backward": (-1, 0), "left": (0, 1), "right": (0, -1)}[c.direction]
+                    unit = {"forward": (1, 0), "backward": (-1, 0), "left": (0, 1), "right": (0, -1)}[
+                        c.direction
+                    ]
                     row["executed"] = float(local @ np.array(unit, float))
                     row["error"] = float(np.linalg.norm(local - c.magnitude * np.array(unit, float)))
                 else:
                     dyaw = math.degrees((p1[2] - p0[2] + math.pi) % (2 * math.pi) - math.pi)
                     want = c.magnitude if c.direction == "left" else -c.magnitude
                     row["executed"] = float(dyaw)
-                    row["error"] = float(abs((dyaw - want + 180.0) % 360.0 - 180.0))  # a 180 deg turn may read -180
+                    row["error"] = float(
+                        abs((dyaw - want + 180.0) % 360.0 - 180.0)
+                    )  # a 180 deg turn may read -180
             out.append(row)
         return out
 
@@ -355,7 +370,9 @@ class SimG1:
             elif target.shape == (len(self.upper),):
                 full[self.upper] = target
             else:
-                raise RobotError(f"target must be ({g.nj},) or ({len(self.upper)},) on {g.robot}, got {target.shape}")
+                raise RobotError(
+                    f"target must be ({g.nj},) or ({len(self.upper)},) on {g.robot}, got {target.shape}"
+                )
             if not np.isfinite(full).all():
                 raise RobotError(f"frame {self.frame}: target contains NaN/Inf")
         out_of_range = (full < g.q_lower) | (full > g.q_upper)
@@ -403,8 +420,9 @@ class SimG1:
                 self._mesh_pairs[key] = self._mesh_pairs.get(key, 0) + 1
         return int(sat.sum()), r
 
-    def _record_frame(self, full: np.ndarray, P: np.ndarray, L: np.ndarray, sat_frame: int,
-                      qdot_ratio_frame: float) -> tuple[np.ndarray, np.ndarray]:
+    def _record_frame(
+        self, full: np.ndarray, P: np.ndarray, L: np.ndarray, sat_frame: int, qdot_ratio_frame: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Append the frame's per-frame measurements -> (q, pelvis pose x, y, yaw)."""
         d, g = self.data, self.g1
         dist = g.self_distances(d)
@@ -440,8 +458,10 @@ class SimG1:
         """
         x = np.asarray(joint_targets, dtype=float)
         if x.ndim != 2 or x.shape[1] not in (self.g1.nj, len(self.upper)):
-            raise RobotError(f"joint_targets must be (T,{self.g1.nj}) or (T,{len(self.upper)}) on {self.g1.robot}, "
-                             f"got {x.shape}")
+            raise RobotError(
+                f"joint_targets must be (T,{self.g1.nj}) or (T,{len(self.upper)}) on {self.g1.robot}, "
+                f"got {x.shape}"
+            )
         if reset:
             first = self.stand.copy()
             if x.shape[1] == self.g1.nj:
@@ -467,11 +487,17 @@ class SimG1:
         arr = {k: np.asarray(v) for k, v in pf.items()}
         err = arr["track_err"] if T else np.zeros((0, g.nj))
         up = [names[i] for i in self.upper]
-        rmse = {n: float(np.sqrt(np.mean(err[:, i] ** 2))) if T else 0.0 for i, n in enumerate(names) if n in up}
+        rmse = {
+            n: float(np.sqrt(np.mean(err[:, i] ** 2))) if T else 0.0 for i, n in enumerate(names) if n in up
+        }
         mx = {n: float(np.abs(err[:, i]).max()) if T else 0.0 for i, n in enumerate(names) if n in up}
         sd = arr["self_dist"] if T else np.zeros((0, len(g.proxy_pairs)))
         touching = sd < self.cfg.contact_margin
-        by_pair = {f"{p[0]}|{p[1]}": int(touching[:, i].sum()) for i, p in enumerate(g.proxy_pair_names) if touching[:, i].any()}
+        by_pair = {
+            f"{p[0]}|{p[1]}": int(touching[:, i].sum())
+            for i, p in enumerate(g.proxy_pair_names)
+            if touching[:, i].any()
+        }
         pe = arr["pelvis_pose"] - arr["cmd_pose"] if T else np.zeros((0, 3))
         yaw_err = np.abs((pe[:, 2] + np.pi) % (2 * np.pi) - np.pi) if T else np.zeros(0)
         sim_time = T / FPS

@@ -82,10 +82,23 @@ def cmd_check(argv: list[str]) -> int:
     cognitive = build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"])
     rcfg = runtime_config(cfg)
     # empty sim: the meshes follow render; robot= picks the G1 (sim.robot= may name it too)
-    sim_cfg = {"robot": str(cfg["robot"]), **(dict(cfg["sim"]) if cfg["sim"] else {"meshes": bool(cfg["render"])})}
-    res = run_check(gen, session, cfg["out"], cognitive=cognitive, cognitive_name=str(cfg["cognitive"]),
-                    ckpt=str(cfg["controlnet"] or cfg["ckpt"]), thresholds=thresholds_from(cfg["threshold"]),
-                    runtime_cfg=rcfg, sim_cfg=sim_cfg, render=bool(cfg["render"]), waive=waive)
+    sim_cfg = {
+        "robot": str(cfg["robot"]),
+        **(dict(cfg["sim"]) if cfg["sim"] else {"meshes": bool(cfg["render"])}),
+    }
+    res = run_check(
+        gen,
+        session,
+        cfg["out"],
+        cognitive=cognitive,
+        cognitive_name=str(cfg["cognitive"]),
+        ckpt=str(cfg["controlnet"] or cfg["ckpt"]),
+        thresholds=thresholds_from(cfg["threshold"]),
+        runtime_cfg=rcfg,
+        sim_cfg=sim_cfg,
+        render=bool(cfg["render"]),
+        waive=waive,
+    )
     if hasattr(gen, "hands"):  # the release's Dex3 hand values: recorded, no hand to play them on
         import numpy as np
 
@@ -94,21 +107,27 @@ def cmd_check(argv: list[str]) -> int:
         value = "not measured" if r["value"] is None else f"{r['value']:.4g}"
         print(f"  {r['status']:>14}  {r['id']}: {value} ({r['op']} {r['limit']:.4g})")
     ex = res["exercised"]
-    print(f"exercised: {ex['frames_simulated']} frames, {ex['chunks_generated']} chunks, gestures "
-          f"{ex['gesture_intents_injected']} injected / {ex['gesture_intents_executed']} executed, dialogue "
-          f"{ex['dialogue_sent']} sent, locomotion {ex['locomotion_commanded']} commanded / "
-          f"{ex['locomotion_executed']} executed")
+    print(
+        f"exercised: {ex['frames_simulated']} frames, {ex['chunks_generated']} chunks, gestures "
+        f"{ex['gesture_intents_injected']} injected / {ex['gesture_intents_executed']} executed, dialogue "
+        f"{ex['dialogue_sent']} sent, locomotion {ex['locomotion_commanded']} commanded / "
+        f"{ex['locomotion_executed']} executed"
+    )
     load = res["load"]
     rows = load.get("rows") or {}
-    print(describe_load(load, all(r["passed"] for r in rows.values()),
-                        all(r["passed_at_wall_time"] for r in rows.values()) if rows else None))
+    print(
+        describe_load(
+            load,
+            all(r["passed"] for r in rows.values()),
+            all(r["passed_at_wall_time"] for r in rows.values()) if rows else None,
+        )
+    )
     print(f"deployment check {'PASSED' if res['passed'] else 'FAILED'}: {Path(cfg['out']) / 'REPORT.md'}")
     return 0 if res["passed"] else 1
 
 
 def cmd_run(argv: list[str]) -> int:
     import numpy as np
-
 
     cfg = parse_command(argv, "runtime/run")
     session = load_session(cfg["session"], int(cfg["seed"]))
@@ -122,19 +141,38 @@ def cmd_run(argv: list[str]) -> int:
     sinks: list = [rec]
     if getattr(gen.motion_format, "kind", "") == "human_expmap":
         sock = BVHSocketSink(gen.motion_format, host=cfg["host"], port=int(cfg["port"]))
-        print(f"streaming BVH on {sock.address[0]}:{sock.address[1]} (python -m proact.runtime.receive "
-              f"host={sock.address[0]} port={sock.address[1]})", flush=True)
+        print(
+            f"streaming BVH on {sock.address[0]}:{sock.address[1]} (python -m proact.runtime.receive "
+            f"host={sock.address[0]} port={sock.address[1]})",
+            flush=True,
+        )
         sinks += [sock, BVHFileSink(out / "motion.bvh", gen.motion_format)]
-    rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
-                           motion_sinks=sinks, verbal_sink=LoggingVerbalSink(),
-                           cfg=runtime_config(cfg, clock="wall"))
+    rt = DualSystemRuntime(
+        gen,
+        session,
+        build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
+        motion_sinks=sinks,
+        verbal_sink=LoggingVerbalSink(),
+        cfg=runtime_config(cfg, clock="wall"),
+    )
     rep = rt.run()
     np.save(out / "motion.npy", rec.frames())
-    (out / "results.json").write_text(json.dumps({"runtime": rep.summary(), "chunk_log": rep.chunk_log,
-                                                  "cycle_log": rep.cycle_log, "verbal": rep.verbal}, indent=1))
+    (out / "results.json").write_text(
+        json.dumps(
+            {
+                "runtime": rep.summary(),
+                "chunk_log": rep.chunk_log,
+                "cycle_log": rep.cycle_log,
+                "verbal": rep.verbal,
+            },
+            indent=1,
+        )
+    )
     s = rep.summary()
-    (out / "REPORT.md").write_text("# Runtime run\n\n| item | value |\n| --- | --- |\n" +
-                                   "".join(f"| {k} | {v} |\n" for k, v in s.items()))
+    (out / "REPORT.md").write_text(
+        "# Runtime run\n\n| item | value |\n| --- | --- |\n"
+        + "".join(f"| {k} | {v} |\n" for k, v in s.items())
+    )
     print(json.dumps(s, indent=1))
     return 0
 
@@ -153,9 +191,18 @@ def cmd_record_study(argv: list[str]) -> int:
 
     cfg = parse_command(argv, "runtime/record_study")
     session = load_session(cfg["session"], int(cfg["seed"]))
-    res = record_study(session, cfg["ckpt"], cfg["controlnet"], cfg["out"], configs=str(cfg["configs"]).split(","),
-                       cognitive=str(cfg["cognitive"]), llm=cfg["llm"], steps=int(cfg["steps"]),
-                       seconds=float(cfg["seconds"]) if cfg["seconds"] else None, seed=int(cfg["seed"]))
+    res = record_study(
+        session,
+        cfg["ckpt"],
+        cfg["controlnet"],
+        cfg["out"],
+        configs=str(cfg["configs"]).split(","),
+        cognitive=str(cfg["cognitive"]),
+        llm=cfg["llm"],
+        steps=int(cfg["steps"]),
+        seconds=float(cfg["seconds"]) if cfg["seconds"] else None,
+        seed=int(cfg["seed"]),
+    )
     print(json.dumps({k: v["video"] for k, v in res["configs"].items()}, indent=1))
     if res["cognitive_stand_in"]:
         print("note: c/d planned by a stand-in (no llm.model given): not the paper's settings c and d")
@@ -173,18 +220,32 @@ def cmd_serve(argv: list[str]) -> int:
     if not ckpt:
         raise ConfigError("ckpt=<model.pt> is required")
     gen = _generator(ckpt, cfg)
-    rt = DualSystemRuntime(gen, session, build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
-                           verbal_sink=LoggingVerbalSink(), cfg=runtime_config(cfg, clock="wall"))
+    rt = DualSystemRuntime(
+        gen,
+        session,
+        build_cognitive(cfg["cognitive"], session.scenario, cfg["llm"]),
+        verbal_sink=LoggingVerbalSink(),
+        cfg=runtime_config(cfg, clock="wall"),
+    )
 
     protocol = str(cfg["protocol"])
 
     def ready(server: Any) -> None:
         ws = "/ws/motion?uid=<id>" if protocol == "official" else "/motion"
-        print(f"motion service ({protocol} protocol) on http://{cfg['host']}:{cfg['port']} (WebSocket {ws})",
-              flush=True)
+        print(
+            f"motion service ({protocol} protocol) on http://{cfg['host']}:{cfg['port']} (WebSocket {ws})",
+            flush=True,
+        )
 
-    state = serve(rt, ServeLimits.from_cfg(cfg), host=str(cfg["host"]), port=int(cfg["port"]), protocol=protocol,
-                  official_stats=cfg["official_stats"], on_ready=ready)
+    state = serve(
+        rt,
+        ServeLimits.from_cfg(cfg),
+        host=str(cfg["host"]),
+        port=int(cfg["port"]),
+        protocol=protocol,
+        official_stats=cfg["official_stats"],
+        on_ready=ready,
+    )
     rep = state.get("report")
     summary = {"error": state.get("error"), "runtime": rep.summary() if rep is not None else None}
     if cfg["out"]:
@@ -198,9 +259,14 @@ def cmd_analyse(argv: list[str]) -> int:
     return analyse_main(["analyse", *argv])
 
 
-COMMANDS = {"check": cmd_check, "run": cmd_run, "make-session": cmd_make_session, "record-study": cmd_record_study,
-            "serve": cmd_serve,
-            "analyse": cmd_analyse}
+COMMANDS = {
+    "check": cmd_check,
+    "run": cmd_run,
+    "make-session": cmd_make_session,
+    "record-study": cmd_record_study,
+    "serve": cmd_serve,
+    "analyse": cmd_analyse,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -59,8 +59,11 @@ class MissingEngineError(MissingExtraError):
     """An ASR engine's package is not installed (engines are not proact extras)."""
 
     def __init__(self, package: str) -> None:
-        ImportError.__init__(self, f"the ASR engine needs '{package}', which is not installed: pip install {package} "
-                                   "(and its model files), or run on a recorded session, which needs no ASR")
+        ImportError.__init__(
+            self,
+            f"the ASR engine needs '{package}', which is not installed: pip install {package} "
+            "(and its model files), or run on a recorded session, which needs no ASR",
+        )
         self.module, self.extra = package, package
 
 
@@ -100,13 +103,25 @@ class VoskASR:
 class SherpaOnnxASR:
     """sherpa-onnx online transducer; pass the encoder/decoder/joiner/tokens files."""
 
-    def __init__(self, tokens: str, encoder: str, decoder: str, joiner: str, sample_rate: int = 16000,
-                 speaker: str = "user") -> None:
+    def __init__(
+        self,
+        tokens: str,
+        encoder: str,
+        decoder: str,
+        joiner: str,
+        sample_rate: int = 16000,
+        speaker: str = "user",
+    ) -> None:
         so = _need("sherpa_onnx", "sherpa-onnx")
         self.sample_rate, self.speaker = sample_rate, speaker
-        self._rec = so.OnlineRecognizer.from_transducer(tokens=tokens, encoder=encoder, decoder=decoder,
-                                                        joiner=joiner, sample_rate=sample_rate,
-                                                        enable_endpoint_detection=True)
+        self._rec = so.OnlineRecognizer.from_transducer(
+            tokens=tokens,
+            encoder=encoder,
+            decoder=decoder,
+            joiner=joiner,
+            sample_rate=sample_rate,
+            enable_endpoint_detection=True,
+        )
         self._stream = self._rec.create_stream()
 
     def accept(self, samples: np.ndarray, t_end: float) -> list[Turn]:
@@ -127,8 +142,14 @@ class SherpaOnnxASR:
 class FasterWhisperASR:
     """faster-whisper on buffered audio, cut into turns at pauses of ``pause_s``."""
 
-    def __init__(self, model: str = "small", sample_rate: int = 16000, pause_s: float = 0.6, speaker: str = "user",
-                 energy_threshold: float = 0.01) -> None:
+    def __init__(
+        self,
+        model: str = "small",
+        sample_rate: int = 16000,
+        pause_s: float = 0.6,
+        speaker: str = "user",
+        energy_threshold: float = 0.01,
+    ) -> None:
         fw = _need("faster_whisper", "faster-whisper")
         self.sample_rate, self.speaker, self.pause_s = sample_rate, speaker, pause_s
         self.energy_threshold = energy_threshold
@@ -160,5 +181,7 @@ ENGINES = {"vosk": VoskASR, "sherpa-onnx": SherpaOnnxASR, "faster-whisper": Fast
 
 def build_asr(engine: str, **kwargs: Any) -> ASR:
     if engine not in ENGINES:
-        raise ConfigError(f"unknown ASR engine {engine!r}; available: {', '.join(ENGINES)} (or use a recorded session)")
+        raise ConfigError(
+            f"unknown ASR engine {engine!r}; available: {', '.join(ENGINES)} (or use a recorded session)"
+        )
     return ENGINES[engine](**kwargs)

@@ -63,14 +63,17 @@ class AdaptiveBudget:
 
     def __post_init__(self) -> None:
         if self.window < 1 or self.margin < 1 or self.cap_s <= 0 or self.decay_s < 0:
-            raise ConfigError("runtime budget adaptation: window >= 1, margin >= 1, a cap > 0 and decay_s >= 0 "
-                              "are needed")
+            raise ConfigError(
+                "runtime budget adaptation: window >= 1, margin >= 1, a cap > 0 and decay_s >= 0 are needed"
+            )
         self.initial_s = self.budget_s
         if self.floor_s is None:
             self.floor_s = self.budget_s
         elif not 0 <= self.floor_s <= self.budget_s:
-            raise ConfigError(f"runtime budget floor {self.floor_s} s must lie in [0, the starting budget "
-                              f"{self.budget_s} s]")
+            raise ConfigError(
+                f"runtime budget floor {self.floor_s} s must lie in [0, the starting budget "
+                f"{self.budget_s} s]"
+            )
         self._recent = deque(maxlen=self.window)
 
     def observe(self, chunk: int, gen_s: float) -> float:
@@ -104,10 +107,16 @@ class AdaptiveBudget:
         return int(round(sum(r.budget_after_s - r.budget_before_s for r in self.raises) * FPS))
 
     def summary(self) -> dict:
-        return {"budget_initial_s": self.initial_s, "budget_final_s": self.budget_s, "budget_raises": len(self.raises),
-                "budget_hold_frames": self.hold_frames, "adaptive": self.enabled,
-                "budget_decays": self.decays, "budget_released_s": self.released_s,
-                "raises": [vars(r) for r in self.raises]}
+        return {
+            "budget_initial_s": self.initial_s,
+            "budget_final_s": self.budget_s,
+            "budget_raises": len(self.raises),
+            "budget_hold_frames": self.hold_frames,
+            "adaptive": self.enabled,
+            "budget_decays": self.decays,
+            "budget_released_s": self.released_s,
+            "raises": [vars(r) for r in self.raises],
+        }
 
 
 def runtime_budget(budget_s: float, chunk_s: float, cfg: Any, enabled: bool) -> AdaptiveBudget:
@@ -115,5 +124,11 @@ def runtime_budget(budget_s: float, chunk_s: float, cfg: Any, enabled: bool) -> 
     deployment check's replays build it here, so both follow the same rule."""
     measured = cfg.budget_s is None
     floor = min(float(cfg.budget_floor_s), budget_s) if measured else budget_s
-    return AdaptiveBudget(budget_s, cap_s=chunk_s, margin=cfg.budget_adapt_margin, window=cfg.budget_window,
-                          enabled=enabled, floor_s=floor)
+    return AdaptiveBudget(
+        budget_s,
+        cap_s=chunk_s,
+        margin=cfg.budget_adapt_margin,
+        window=cfg.budget_window,
+        enabled=enabled,
+        floor_s=floor,
+    )

@@ -120,8 +120,12 @@ FIGURES: dict[str, str] = {
 }
 
 #: figure id -> the key of count_joint_violations it reads
-_COMMANDED = {"commanded_range_violations": "range_violations", "commanded_vel_violations": "velocity_violations",
-              "commanded_acc_violations": "acc_violations", "commanded_self_contact_frames": "self_contact_frames"}
+_COMMANDED = {
+    "commanded_range_violations": "range_violations",
+    "commanded_vel_violations": "velocity_violations",
+    "commanded_acc_violations": "acc_violations",
+    "commanded_self_contact_frames": "self_contact_frames",
+}
 
 
 @dataclass
@@ -140,7 +144,9 @@ class SimSink:
     times: list[float] = field(default_factory=list)
     bodies: list[np.ndarray] = field(default_factory=list)
     commands: list[tuple[float, LocomotionCommand, str]] = field(default_factory=list)
-    commanded: list[np.ndarray] = field(default_factory=list)  # (J,) per frame, as the sim plays it, unclipped
+    commanded: list[np.ndarray] = field(
+        default_factory=list
+    )  # (J,) per frame, as the sim plays it, unclipped
     _pending: deque = field(default_factory=deque)
     _body_ids: Any = None
     _started: bool = False
@@ -155,8 +161,9 @@ class SimSink:
         q = self.to_joints(frame) if self.to_joints is not None else np.asarray(frame)[: self.sim.g1.nj]
         if not self._started:
             first = self.sim.stand.copy()
-            first[self.sim.upper] = np.clip(q[self.sim.upper], self.sim.g1.q_lower[self.sim.upper],
-                                            self.sim.g1.q_upper[self.sim.upper])
+            first[self.sim.upper] = np.clip(
+                q[self.sim.upper], self.sim.g1.q_lower[self.sim.upper], self.sim.g1.q_upper[self.sim.upper]
+            )
             self.sim.reset(first)
             self._started = True
         while self._pending and self._pending[0][0] <= t + 1e-9:
@@ -174,7 +181,9 @@ class SimSink:
         if self.record_bodies:
             if self._body_ids is None:
                 m = self.sim.model
-                self._body_ids = [m.body("pelvis").id] + [m.jnt_bodyid[m.joint(n).id] for n in self.sim.g1.joint_names]
+                self._body_ids = [m.body("pelvis").id] + [
+                    m.jnt_bodyid[m.joint(n).id] for n in self.sim.g1.joint_names
+                ]
             self.bodies.append(self.sim.data.xpos[self._body_ids].copy())
 
     def close(self) -> None:
@@ -184,7 +193,9 @@ class SimSink:
             self.commands.append((tc, cmd, "not submitted: the session ended first"))
 
 
-def exercised(sim: SimReport, rt: RuntimeReport, commands: list[tuple[float, LocomotionCommand, str]]) -> dict:
+def exercised(
+    sim: SimReport, rt: RuntimeReport, commands: list[tuple[float, LocomotionCommand, str]]
+) -> dict:
     """What the session actually drove through both systems (the counts the report states)."""
     plans = rt.plans_applied
     robot_rejected = sum(1 for _, _, st in commands if st.startswith("rejected"))
@@ -242,11 +253,20 @@ def _robot_rows(sim: SimReport, th: Thresholds, substeps: int) -> list[Row]:
         ("range_violations", robot(sim.range_violations), th.max_range_violations, "<="),
         ("vel_violations", robot(sim.vel_violations), th.max_vel_violations, "<="),
         ("acc_violations", robot(sim.acc_violations), th.max_acc_violations, "<="),
-        ("torque_saturation", sim.torque_saturations / n_steps_joints if n_steps_joints else None,
-         th.max_torque_saturation_frac, "<="),
+        (
+            "torque_saturation",
+            sim.torque_saturations / n_steps_joints if n_steps_joints else None,
+            th.max_torque_saturation_frac,
+            "<=",
+        ),
         ("self_contact_frames", robot(sim.self_contact_frames), th.max_self_contact_frames, "<="),
         ("min_self_distance", robot(sim.min_self_distance), th.min_self_distance_m, ">="),
-        ("tracking_rmse", robot(_worst(list(sim.tracking_rmse_per_joint.values()))), th.max_tracking_rmse_rad, "<="),
+        (
+            "tracking_rmse",
+            robot(_worst(list(sim.tracking_rmse_per_joint.values()))),
+            th.max_tracking_rmse_rad,
+            "<=",
+        ),
     ]
     return rows
 
@@ -254,7 +274,9 @@ def _robot_rows(sim: SimReport, th: Thresholds, substeps: int) -> list[Row]:
 def _commanded_rows(sim: SimReport, th: Thresholds, commanded: dict | None) -> list[Row]:
     """The joint check of the commanded motion (nothing measured without a simulated frame)."""
     cj = commanded if sim.frames > 0 else None
-    return [(fid, cj.get(key) if cj else None, getattr(th, f"max_{fid}"), "<=") for fid, key in _COMMANDED.items()]
+    return [
+        (fid, cj.get(key) if cj else None, getattr(th, f"max_{fid}"), "<=") for fid, key in _COMMANDED.items()
+    ]
 
 
 def _session_rows(sim: SimReport, rt: RuntimeReport, th: Thresholds, ex: dict) -> list[Row]:
@@ -269,20 +291,51 @@ def _session_rows(sim: SimReport, rt: RuntimeReport, th: Thresholds, ex: dict) -
         ("dropped_frames", rt.dropped_frames if ran else None, th.max_dropped_frames, "<="),
         ("real_time_factor", rt.real_time_factor if ran else None, th.min_real_time_factor, ">="),
         # a pelvis that was never commanded to move tracks nothing: its error measures no locomotion
-        ("locomotion_pos_error", sim.locomotion_pos_error_max if loco else None, th.max_locomotion_pos_error_m, "<="),
-        ("locomotion_yaw_error", float(np.degrees(sim.locomotion_yaw_error_max)) if loco else None,
-         th.max_locomotion_yaw_error_deg, "<="),
+        (
+            "locomotion_pos_error",
+            sim.locomotion_pos_error_max if loco else None,
+            th.max_locomotion_pos_error_m,
+            "<=",
+        ),
+        (
+            "locomotion_yaw_error",
+            float(np.degrees(sim.locomotion_yaw_error_max)) if loco else None,
+            th.max_locomotion_yaw_error_deg,
+            "<=",
+        ),
         ("move_error", _worst(moves), th.max_move_error_m, "<="),
         ("turn_error", _worst(turns), th.max_turn_error_deg, "<="),
-        ("gestures", ex["gesture_intents_injected"] - ex["gesture_intents_executed"]
-         if ex["gesture_intents_injected"] else None, th.max_gestures_not_executed, "<="),
-        ("dialogue", ex["dialogue_sent"] - ex["dialogue_delivered"] if ex["dialogue_sent"] else None,
-         th.max_dialogue_not_delivered, "<="),
-        ("locomotion", routed - ex["locomotion_executed"] if ex["locomotion_commanded"] else None,
-         th.max_locomotion_not_executed, "<="),
-        ("plans_rejected_or_dropped", ex["plans_dropped"] + ex["locomotion_rejected_by_runtime"]
-         + ex["locomotion_rejected_by_robot"] + ex["gesture_intents_skipped"] if ex["plans_triggered"] else None,
-         th.max_plans_rejected_or_dropped, "<="),
+        (
+            "gestures",
+            ex["gesture_intents_injected"] - ex["gesture_intents_executed"]
+            if ex["gesture_intents_injected"]
+            else None,
+            th.max_gestures_not_executed,
+            "<=",
+        ),
+        (
+            "dialogue",
+            ex["dialogue_sent"] - ex["dialogue_delivered"] if ex["dialogue_sent"] else None,
+            th.max_dialogue_not_delivered,
+            "<=",
+        ),
+        (
+            "locomotion",
+            routed - ex["locomotion_executed"] if ex["locomotion_commanded"] else None,
+            th.max_locomotion_not_executed,
+            "<=",
+        ),
+        (
+            "plans_rejected_or_dropped",
+            ex["plans_dropped"]
+            + ex["locomotion_rejected_by_runtime"]
+            + ex["locomotion_rejected_by_robot"]
+            + ex["gesture_intents_skipped"]
+            if ex["plans_triggered"]
+            else None,
+            th.max_plans_rejected_or_dropped,
+            "<=",
+        ),
     ]
 
 
@@ -298,9 +351,17 @@ def _verdict(fid: str, value: Any, limit: float, op: str, waive: tuple[str, ...]
     return row
 
 
-def evaluate(sim: SimReport, rt: RuntimeReport, th: Thresholds, *, substeps: int, commanded: dict | None = None,
-             ex: dict | None = None, limb_p95: dict[str, float] | None | str = "n/a",
-             waive: tuple[str, ...] = ()) -> list[dict]:
+def evaluate(
+    sim: SimReport,
+    rt: RuntimeReport,
+    th: Thresholds,
+    *,
+    substeps: int,
+    commanded: dict | None = None,
+    ex: dict | None = None,
+    limb_p95: dict[str, float] | None | str = "n/a",
+    waive: tuple[str, ...] = (),
+) -> list[dict]:
     """One row per figure (see :data:`FIGURES`): id, check, value, limit, op, status, passed.
 
     ``sim``/``rt``: the simulator's and the runtime's reports; ``substeps``: physics steps per
@@ -315,13 +376,26 @@ def evaluate(sim: SimReport, rt: RuntimeReport, th: Thresholds, *, substeps: int
     waive = check_waivers(waive)
     ex = ex if ex is not None else exercised(sim, rt, [])
     limb = _worst(list(limb_p95.values())) if isinstance(limb_p95, dict) else None
-    rows = (_robot_rows(sim, th, substeps) + _session_rows(sim, rt, th, ex)
-            + [("limb_direction_p95", limb, th.max_limb_direction_p95_deg, "<=")] + _commanded_rows(sim, th, commanded))
+    rows = (
+        _robot_rows(sim, th, substeps)
+        + _session_rows(sim, rt, th, ex)
+        + [("limb_direction_p95", limb, th.max_limb_direction_p95_deg, "<=")]
+        + _commanded_rows(sim, th, commanded)
+    )
     out = []
     for fid, value, limit, op in rows:
         if fid == "limb_direction_p95" and limb_p95 == "n/a":
-            out.append({"id": fid, "check": FIGURES[fid], "limit": float(limit), "op": op, "value": None,
-                        "status": "not applicable", "passed": True})
+            out.append(
+                {
+                    "id": fid,
+                    "check": FIGURES[fid],
+                    "limit": float(limit),
+                    "op": op,
+                    "value": None,
+                    "status": "not applicable",
+                    "passed": True,
+                }
+            )
         else:
             out.append(_verdict(fid, value, limit, op, waive))
     return out
@@ -330,16 +404,25 @@ def evaluate(sim: SimReport, rt: RuntimeReport, th: Thresholds, *, substeps: int
 REAL_TIME_FIGURES = ("late_chunks", "dropped_frames")
 
 
-def _load_robust_checks(sim: SimReport, rt: RuntimeReport, th: Thresholds, load: dict, **kw: Any) -> list[dict]:
+def _load_robust_checks(
+    sim: SimReport, rt: RuntimeReport, th: Thresholds, load: dict, **kw: Any
+) -> list[dict]:
     """:func:`evaluate` on the report as judged (:func:`judged_report`); ``load["rows"]`` gets,
     per real-time figure, the CPU- and wall-time values and whether the verdict holds under
     the load measured (:mod:`proact.runtime.load`)."""
     judged = evaluate(sim, judged_report(rt, load), th, **kw)
     if load.get("cpu_replay") is not None:
         wall = {r["id"]: r for r in evaluate(sim, rt, th, **kw) if r["id"] in REAL_TIME_FIGURES}
-        load["rows"] = {r["id"]: {"cpu_time_value": r["value"], "wall_time_value": wall[r["id"]]["value"],
-                                  "passed": r["passed"], "passed_at_wall_time": wall[r["id"]]["passed"]}
-                        for r in judged if r["id"] in wall}
+        load["rows"] = {
+            r["id"]: {
+                "cpu_time_value": r["value"],
+                "wall_time_value": wall[r["id"]]["value"],
+                "passed": r["passed"],
+                "passed_at_wall_time": wall[r["id"]]["passed"],
+            }
+            for r in judged
+            if r["id"] in wall
+        }
     return judged
 
 
@@ -496,18 +579,23 @@ def _load_lines(load: dict) -> list[str]:
 def _exercised_lines(ex: dict) -> list[str]:
     """The report's table of what the session exercised."""
     lines: list[str] = []
-    lines += ["", "## What the session exercised", "",
-              "| item | count |", "| --- | ---: |",
-              f"| frames simulated | {ex['frames_simulated']} |",
-              f"| chunks generated | {ex['chunks_generated']} |",
-              f"| cognitive cycles (plans triggered / taken / dropped / after the end) | {ex['cognitive_cycles']} "
-              f"({ex['plans_triggered']} / {ex['plans_taken']} / {ex['plans_dropped']} / {ex['plans_after_end']}) |",
-              f"| gesture intents injected / executed (skipped: no ControlNet) | {ex['gesture_intents_injected']} / "
-              f"{ex['gesture_intents_executed']} ({ex['gesture_intents_skipped']}) |",
-              f"| dialogue sent / delivered | {ex['dialogue_sent']} / {ex['dialogue_delivered']} |",
-              f"| locomotion commanded / executed (rejected by runtime, by robot; in progress at the end) | "
-              f"{ex['locomotion_commanded']} / {ex['locomotion_executed']} ({ex['locomotion_rejected_by_runtime']}, "
-              f"{ex['locomotion_rejected_by_robot']}; {ex['locomotion_in_progress_at_end']}) |"]
+    lines += [
+        "",
+        "## What the session exercised",
+        "",
+        "| item | count |",
+        "| --- | ---: |",
+        f"| frames simulated | {ex['frames_simulated']} |",
+        f"| chunks generated | {ex['chunks_generated']} |",
+        f"| cognitive cycles (plans triggered / taken / dropped / after the end) | {ex['cognitive_cycles']} "
+        f"({ex['plans_triggered']} / {ex['plans_taken']} / {ex['plans_dropped']} / {ex['plans_after_end']}) |",
+        f"| gesture intents injected / executed (skipped: no ControlNet) | {ex['gesture_intents_injected']} / "
+        f"{ex['gesture_intents_executed']} ({ex['gesture_intents_skipped']}) |",
+        f"| dialogue sent / delivered | {ex['dialogue_sent']} / {ex['dialogue_delivered']} |",
+        f"| locomotion commanded / executed (rejected by runtime, by robot; in progress at the end) | "
+        f"{ex['locomotion_commanded']} / {ex['locomotion_executed']} ({ex['locomotion_rejected_by_runtime']}, "
+        f"{ex['locomotion_rejected_by_robot']}; {ex['locomotion_in_progress_at_end']}) |",
+    ]
     return lines
 
 
@@ -515,22 +603,33 @@ def _robot_lines(res: dict) -> list[str]:
     """The report's robot section: simulator figures and each locomotion command's outcome."""
     lines: list[str] = []
     sim = res["robot"]
-    lines += [f"- frames simulated: {sim['frames']}, simulator real-time factor {sim['real_time_factor']:.1f}",
-              f"- targets clipped to the joint range before sending: {sim['targets_clipped']}",
-              f"- self-contacts by pair: {sim['self_contacts_by_pair'] or 'none'}",
-              f"- torque saturations by joint: {sim['torque_saturations_per_joint'] or 'none'}",
-              f"- locomotion: final pelvis pose {sim['locomotion_final_pose']} vs integrated command "
-              f"{sim['locomotion_commanded_pose']}"]
+    lines += [
+        f"- frames simulated: {sim['frames']}, simulator real-time factor {sim['real_time_factor']:.1f}",
+        f"- targets clipped to the joint range before sending: {sim['targets_clipped']}",
+        f"- self-contacts by pair: {sim['self_contacts_by_pair'] or 'none'}",
+        f"- torque saturations by joint: {sim['torque_saturations_per_joint'] or 'none'}",
+        f"- locomotion: final pelvis pose {sim['locomotion_final_pose']} vs integrated command "
+        f"{sim['locomotion_commanded_pose']}",
+    ]
     for c in sim.get("locomotion", []):
         unit = "m" if c["action"] == "move" else "deg" if c["action"] == "turn" else "s"
-        done = (f"executed {c['executed']:.3f} {unit}, error {c['error']:.3f} {unit}" if "executed" in c
-                else "finished" if c["finished"] else "still running at the end")
-        lines.append(f"  - t={c['start']:.1f}-{c['end']:.1f} s: {c['action']} {c['direction']} {c['magnitude']:g} "
-                     f"{unit}: {done}")
+        done = (
+            f"executed {c['executed']:.3f} {unit}, error {c['error']:.3f} {unit}"
+            if "executed" in c
+            else "finished"
+            if c["finished"]
+            else "still running at the end"
+        )
+        lines.append(
+            f"  - t={c['start']:.1f}-{c['end']:.1f} s: {c['action']} {c['direction']} {c['magnitude']:g} "
+            f"{unit}: {done}"
+        )
     for cmd in res.get("locomotion_commands", []):
         if cmd["status"] != "accepted":
-            lines.append(f"  - t={cmd['t']:.1f} s: {cmd['cmd'].get('action')} {cmd['cmd'].get('direction')} "
-                         f"{cmd['cmd'].get('magnitude')}: {cmd['status']}")
+            lines.append(
+                f"  - t={cmd['t']:.1f} s: {cmd['cmd'].get('action')} {cmd['cmd'].get('direction')} "
+                f"{cmd['cmd'].get('magnitude')}: {cmd['status']}"
+            )
     return lines
 
 
@@ -538,57 +637,118 @@ def to_markdown(res: dict) -> str:
     v = "PASS" if res["passed"] else "FAIL"
     rt = res["runtime"]
     ex = res["exercised"]
-    lines = [f"# Deployment check: **{v}**", "",
-             f"Session {res['session']} ({rt['session_s']:.0f} s), checkpoint {res['ckpt']}, clock {rt['clock']}, "
-             f"cognitive {res['cognitive']}, generator dtype {res.get('generator_dtype', 'unknown')}. "
-             f"Machine: {res['machine']}.", "",
-             "| check | value | limit | result |", "| --- | ---: | ---: | --- |"]
+    lines = [
+        f"# Deployment check: **{v}**",
+        "",
+        f"Session {res['session']} ({rt['session_s']:.0f} s), checkpoint {res['ckpt']}, clock {rt['clock']}, "
+        f"cognitive {res['cognitive']}, generator dtype {res.get('generator_dtype', 'unknown')}. "
+        f"Machine: {res['machine']}.",
+        "",
+        "| check | value | limit | result |",
+        "| --- | ---: | ---: | --- |",
+    ]
     for r in res["checks"]:
         result = {"pass": "pass", "waived": "waived (not measured)", "not applicable": "not applicable"}.get(
-            r["status"], f"**{r['status'].upper() if r['status'] == 'FAIL' else 'FAIL: ' + r['status']}**")
+            r["status"], f"**{r['status'].upper() if r['status'] == 'FAIL' else 'FAIL: ' + r['status']}**"
+        )
         lines.append(f"| {r['check']} (`{r['id']}`) | {_fmt(r)} | {r['op']} {r['limit']:.4g} | {result} |")
     waived = [r["id"] for r in res["checks"] if r["status"] == "waived"]
     unused = [w for w in res.get("waived", []) if w not in waived]
-    lines += ["", f"Waived (not measured, by name): {', '.join(waived) if waived else 'none'}."
-              + (f" Waivers not needed (the figure was measured): {', '.join(unused)}." if unused else "")]
+    lines += [
+        "",
+        f"Waived (not measured, by name): {', '.join(waived) if waived else 'none'}."
+        + (f" Waivers not needed (the figure was measured): {', '.join(unused)}." if unused else ""),
+    ]
     if res.get("load"):
         lines += _load_lines(res["load"])
     lines += _exercised_lines(ex)
-    lines += ["", "## Runtime", "",
-              f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
-              f"(budget {res['budget_s'] * 1e3:.0f} ms"
-              + (f", raised {rt['budget']['budget_raises']} times to {rt['budget']['budget_final_s'] * 1e3:.0f} ms, "
-                 f"{rt['budget']['budget_hold_frames']} frames held for it)" if rt.get("budget", {}).get("budget_raises")
-                 else ")"),
-              f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
-              f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
-              f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "
-              f"tempogram={rt['features'].get('tempogram')})",
-              f"- cognitive cycles: {rt['cognitive_cycles']} ({rt['cognitive_failures']} failed); plans applied: "
-              f"{rt['plans_applied']}; locomotion rejected: {rt['locomotion_rejected']}",
-              "", "## Robot", ""]
+    lines += [
+        "",
+        "## Runtime",
+        "",
+        f"- chunks: {rt['chunks']}, T_gen median {rt['gen_ms_median']:.1f} ms, p95 {rt['gen_ms_p95']:.1f} ms "
+        f"(budget {res['budget_s'] * 1e3:.0f} ms"
+        + (
+            f", raised {rt['budget']['budget_raises']} times to {rt['budget']['budget_final_s'] * 1e3:.0f} ms, "
+            f"{rt['budget']['budget_hold_frames']} frames held for it)"
+            if rt.get("budget", {}).get("budget_raises")
+            else ")"
+        ),
+        f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
+        f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
+        f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "
+        f"tempogram={rt['features'].get('tempogram')})",
+        f"- cognitive cycles: {rt['cognitive_cycles']} ({rt['cognitive_failures']} failed); plans applied: "
+        f"{rt['plans_applied']}; locomotion rejected: {rt['locomotion_rejected']}",
+        "",
+        "## Robot",
+        "",
+    ]
     lines += _robot_lines(res)
     lines += [""] + [f"![{f}]({f})" for f in res["figures"]]
     return "\n".join(lines) + "\n"
 
 
-def _build_runtime(generator: Any, session: Any, cognitive: Any, runtime_cfg: Any, sim_cfg: dict | None,
-                   to_joints: Any) -> tuple[Any, SimSink, RecorderSink, DualSystemRuntime]:
+def _build_runtime(
+    generator: Any, session: Any, cognitive: Any, runtime_cfg: Any, sim_cfg: dict | None, to_joints: Any
+) -> tuple[Any, SimSink, RecorderSink, DualSystemRuntime]:
     """The simulated G1, its sink, a recorder and the runtime that feeds them."""
     from proact.robot.sim import SimG1
 
     sim = SimG1(**(sim_cfg or {}))
     sim_sink = SimSink(sim, to_joints=to_joints)
     recorder = RecorderSink()
-    runtime = DualSystemRuntime(generator, session, cognitive=cognitive, motion_sinks=[recorder, sim_sink],
-                                verbal_sink=LoggingVerbalSink(), robot=sim_sink, cfg=runtime_cfg or RuntimeConfig())
+    runtime = DualSystemRuntime(
+        generator,
+        session,
+        cognitive=cognitive,
+        motion_sinks=[recorder, sim_sink],
+        verbal_sink=LoggingVerbalSink(),
+        robot=sim_sink,
+        cfg=runtime_cfg or RuntimeConfig(),
+    )
     return sim, sim_sink, recorder, runtime
 
 
-def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: Any = None, cognitive_name: str = "none",
-              ckpt: str = "", thresholds: Thresholds | None = None, runtime_cfg: Any = None,
-              sim_cfg: dict | None = None, to_joints: Any = None, render: bool = True,
-              waive: tuple[str, ...] | list[str] = ()) -> dict:
+def _write_figures(
+    out: Path,
+    sim: Any,
+    sim_sink: SimSink,
+    recorder: RecorderSink,
+    sim_report: Any,
+    rt: Any,
+    runtime: Any,
+    render: bool,
+) -> list[str]:
+    """The check's plots, the robot's render and ``motion.npy`` -> the figures' file names."""
+    # run() warmed the runtime up, which measures the budget when the config gave none
+    figures = _plots(out, sim_report, rt, cast(float, runtime.budget_s))
+    if render and (name := render_robot(out, sim, sim_sink)):
+        figures.append(name)
+    np.save(out / "motion.npy", recorder.frames())
+    return figures
+
+
+def _generator_dtype(generator: Any) -> str:
+    """The generator network's dtype as the report names it (``bfloat16``, ``float32``)."""
+    return str(getattr(getattr(generator, "gen", generator), "dtype", "unknown")).removeprefix("torch.")
+
+
+def run_check(
+    generator: Any,
+    session: Any,
+    out_dir: str | Path,
+    *,
+    cognitive: Any = None,
+    cognitive_name: str = "none",
+    ckpt: str = "",
+    thresholds: Thresholds | None = None,
+    runtime_cfg: Any = None,
+    sim_cfg: dict | None = None,
+    to_joints: Any = None,
+    render: bool = True,
+    waive: tuple[str, ...] | list[str] = (),
+) -> dict:
     """Run the check and write its report; returns the results dict (``passed`` inside).
 
     ``waive``: figure names (:data:`FIGURES`) allowed to be "not measured". Raises
@@ -598,7 +758,9 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     out = Path(out_dir)
     th = thresholds or Thresholds()
     timed = CpuTimed(generator)  # wall and CPU time per call: the verdict under load (proact.runtime.load)
-    sim, sim_sink, recorder, runtime = _build_runtime(timed, session, cognitive, runtime_cfg, sim_cfg, to_joints)
+    sim, sim_sink, recorder, runtime = _build_runtime(
+        timed, session, cognitive, runtime_cfg, sim_cfg, to_joints
+    )
     out.mkdir(parents=True, exist_ok=True)
     t0, load0 = time.perf_counter(), os.getloadavg()
     rt = runtime.run()
@@ -609,23 +771,42 @@ def run_check(generator: Any, session: Any, out_dir: str | Path, *, cognitive: A
     sim_summary["commanded_joint_check"] = commanded
     ex = exercised(sim_report, rt, sim_sink.commands)
     limb_p95 = generator.limb_direction_p95_deg() if hasattr(generator, "limb_direction_p95_deg") else "n/a"
-    checks = _load_robust_checks(sim_report, rt, th, load, substeps=sim.cfg.substeps, commanded=commanded, ex=ex,
-                                 limb_p95=limb_p95, waive=waive)
-    # run() warmed the runtime up, which measures the budget when the config gave none
-    figures = _plots(out, sim_report, rt, cast(float, runtime.budget_s))
-    if render and (name := render_robot(out, sim, sim_sink)):
-        figures.append(name)
-    np.save(out / "motion.npy", recorder.frames())
+    checks = _load_robust_checks(
+        sim_report,
+        rt,
+        th,
+        load,
+        substeps=sim.cfg.substeps,
+        commanded=commanded,
+        ex=ex,
+        limb_p95=limb_p95,
+        waive=waive,
+    )
+    figures = _write_figures(out, sim, sim_sink, recorder, sim_report, rt, runtime, render)
     res = {
-        "passed": all(c["passed"] for c in checks), "checks": checks, "waived": list(waive), "exercised": ex,
+        "passed": all(c["passed"] for c in checks),
+        "checks": checks,
+        "waived": list(waive),
+        "exercised": ex,
         "limb_direction_p95_deg": limb_p95,
-        "session": str(getattr(session, "path", None) or "synthetic"), "ckpt": ckpt, "cognitive": cognitive_name,
-        "generator_dtype": str(getattr(getattr(generator, "gen", generator), "dtype", "unknown")).removeprefix("torch."),
-        "budget_s": runtime.budget_s, "thresholds": asdict(th), "runtime": rt_summary, "robot": sim_summary,
+        "session": str(getattr(session, "path", None) or "synthetic"),
+        "ckpt": ckpt,
+        "cognitive": cognitive_name,
+        "generator_dtype": _generator_dtype(generator),
+        "budget_s": runtime.budget_s,
+        "thresholds": asdict(th),
+        "runtime": rt_summary,
+        "robot": sim_summary,
         "substeps": sim.cfg.substeps,
-        "locomotion_commands": [{"t": t, "cmd": c.model_dump(), "status": s} for t, c, s in sim_sink.commands],
-        "chunk_log": rt.chunk_log, "cycle_log": rt.cycle_log, "verbal": rt.verbal, "figures": figures,
-        "machine": machine_info().get("cpu_model", "unknown"), "wall_s": time.perf_counter() - t0,
+        "locomotion_commands": [
+            {"t": t, "cmd": c.model_dump(), "status": s} for t, c, s in sim_sink.commands
+        ],
+        "chunk_log": rt.chunk_log,
+        "cycle_log": rt.cycle_log,
+        "verbal": rt.verbal,
+        "figures": figures,
+        "machine": machine_info().get("cpu_model", "unknown"),
+        "wall_s": time.perf_counter() - t0,
         "load": load,
     }
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))

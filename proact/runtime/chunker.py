@@ -37,8 +37,16 @@ Mute = Callable[[np.ndarray, np.ndarray], np.ndarray]
 class FeatureChunker:
     """Feed blocks of a ``(2, S)`` session recording -> chunks of final feature frames."""
 
-    def __init__(self, audio: np.ndarray, sr: int, chunk_frames: int, feed_frames: int, n_chunks: int,
-                 tempogram: str, layout: str = "proact") -> None:
+    def __init__(
+        self,
+        audio: np.ndarray,
+        sr: int,
+        chunk_frames: int,
+        feed_frames: int,
+        n_chunks: int,
+        tempogram: str,
+        layout: str = "proact",
+    ) -> None:
         self.audio, self.sr = audio, int(sr)
         self.n_chunks = int(n_chunks)
         self.feed_s = feed_frames / FPS

@@ -60,8 +60,10 @@ def build_cognitive(name: str, scenario: str, llm: dict) -> Any:
     backend = None
     if get_condition(name).needs_model:
         if not llm.get("model"):
-            raise ConfigError(f"cognitive={name} needs a model: llm.model=... [llm.base_url=...] "
-                              "(key in the environment variable named by llm.api_key_env), or use cognitive=heuristic")
+            raise ConfigError(
+                f"cognitive={name} needs a model: llm.model=... [llm.base_url=...] "
+                "(key in the environment variable named by llm.api_key_env), or use cognitive=heuristic"
+            )
         backend = make_backend(llm)
     return CognitiveSystem(SystemConfig(condition=name, scenario_prompt=scenario), backend)
 
@@ -78,8 +80,9 @@ def feature_record(layout: str, tempogram: str) -> dict[str, object]:
     return feature_config(tempogram)
 
 
-def resolve_features(requested: str, recorded: Mapping[str, Any] | None, tempogram: str,
-                     source: str | None = None) -> str:
+def resolve_features(
+    requested: str, recorded: Mapping[str, Any] | None, tempogram: str, source: str | None = None
+) -> str:
     """The layout the runtime extracts: ``requested`` (auto | proact | official), ``auto`` taking
     the checkpoint's ``recorded`` layout (proact's when it records none).
 
@@ -93,13 +96,16 @@ def resolve_features(requested: str, recorded: Mapping[str, Any] | None, tempogr
     if requested == "auto":
         layout = str((recorded or {}).get("layout", PROACT_LAYOUT))
         if layout not in FEATURE_LAYOUTS:
-            raise CheckpointError(f"{source or 'the checkpoint'}: records feature layout {layout!r}, which the "
-                                  f"runtime cannot compute ({', '.join(FEATURE_LAYOUTS[1:])})")
+            raise CheckpointError(
+                f"{source or 'the checkpoint'}: records feature layout {layout!r}, which the "
+                f"runtime cannot compute ({', '.join(FEATURE_LAYOUTS[1:])})"
+            )
     try:
         check_features(recorded, feature_record(layout, tempogram), source)
     except CheckpointError as exc:
-        raise CheckpointError(f"{exc} (features={requested}: leave features=auto to run the checkpoint's own)") \
-            from None
+        raise CheckpointError(
+            f"{exc} (features={requested}: leave features=auto to run the checkpoint's own)"
+        ) from None
     return layout
 
 
@@ -119,11 +125,16 @@ def feature_extractor(sr: int, layout: str, tempogram: str, chunk_frames: int) -
 # ---------------------------------------------------------------------------- generator
 def runtime_config(cfg: Mapping[str, Any], clock: str | None = None) -> RuntimeConfig:
     """The RuntimeConfig of a command's options (budget_s null: measured at start)."""
-    return RuntimeConfig(clock=clock or cfg["clock"], budget_s=float(cfg["budget_s"]) if cfg["budget_s"] else None,
-                         chunk_frames=int(cfg["chunk_frames"]), tempogram=str(cfg["tempogram"]),
-                         features=str(cfg.get("features", "auto")),
-                         barge_in=bool(cfg["barge_in"]), vad=str(cfg["vad"]),
-                         max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None)
+    return RuntimeConfig(
+        clock=clock or cfg["clock"],
+        budget_s=float(cfg["budget_s"]) if cfg["budget_s"] else None,
+        chunk_frames=int(cfg["chunk_frames"]),
+        tempogram=str(cfg["tempogram"]),
+        features=str(cfg.get("features", "auto")),
+        barge_in=bool(cfg["barge_in"]),
+        vad=str(cfg["vad"]),
+        max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None,
+    )
 
 
 def check_controlnet_pair(ckpt: str, cfg: Mapping[str, Any]) -> None:
@@ -152,9 +163,15 @@ def load_command_generator(ckpt: str, cfg: Mapping[str, Any]) -> Any:
 
     check_controlnet_pair(ckpt, cfg)
 
-    return load_generator(ckpt, steps=int(cfg["steps"]), seed=int(cfg["seed"]), dtype=cfg["dtype"],
-                          window=int(cfg["overlap"]) + int(cfg["chunk_frames"]), overlap=int(cfg["overlap"]),
-                          compile=bool(cfg["compile"]))
+    return load_generator(
+        ckpt,
+        steps=int(cfg["steps"]),
+        seed=int(cfg["seed"]),
+        dtype=cfg["dtype"],
+        window=int(cfg["overlap"]) + int(cfg["chunk_frames"]),
+        overlap=int(cfg["overlap"]),
+        compile=bool(cfg["compile"]),
+    )
 
 
 def robot_view(gen: Any, robot: str, ckpt: str) -> Any:
@@ -169,16 +186,20 @@ def robot_view(gen: Any, robot: str, ckpt: str) -> Any:
     kind = getattr(fmt, "kind", "")
     if kind == "g1_joint_angles":
         if fmt.robot != robot:
-            raise ConfigError(f"{ckpt}: the model emits {fmt.robot} joints ({fmt.num_joints}) but robot={robot}; "
-                              f"run with robot={fmt.robot}")
+            raise ConfigError(
+                f"{ckpt}: the model emits {fmt.robot} joints ({fmt.num_joints}) but robot={robot}; "
+                f"run with robot={fmt.robot}"
+            )
         return gen
     if kind == "human_expmap":
         return RetargetedGenerator(gen, robot)
     recorded = getattr(gen, "motion_format_record", None)
     if fmt is None and is_official_format(recorded):
         return OfficialG1Stream(gen, robot)
-    raise ConfigError(f"{ckpt}: motion format {kind or (recorded or {}).get('name')!r} cannot drive the G1 "
-                      "(train on a G1 corpus or on a human skeleton format, or import the authors' model)")
+    raise ConfigError(
+        f"{ckpt}: motion format {kind or (recorded or {}).get('name')!r} cannot drive the G1 "
+        "(train on a G1 corpus or on a human skeleton format, or import the authors' model)"
+    )
 
 
 def load_stream_generator(ckpt: str, cfg: Mapping[str, Any]) -> Any:
@@ -247,6 +268,9 @@ class RetargetedGenerator(GeneratorView):
         """
         import numpy as np
 
-        out = {k: float(np.percentile(v, 95)) if np.isfinite(v).all() else float("nan")
-               for k, v in self._limb_errors.items() if v}
+        out = {
+            k: float(np.percentile(v, 95)) if np.isfinite(v).all() else float("nan")
+            for k, v in self._limb_errors.items()
+            if v
+        }
         return out or None

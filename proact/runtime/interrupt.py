@@ -72,9 +72,16 @@ class BargeIn:
             (``speaking(t)``) covers an utterance's pauses where the sink models them.
     """
 
-    def __init__(self, sr: int, vad: str = "auto", verbal_sink: Any = None, generator: Any = None,
-                 clock: Callable[[], float] | None = None, agent_turn_ends: list[float] | None = None,
-                 pause_s: float = 0.0) -> None:
+    def __init__(
+        self,
+        sr: int,
+        vad: str = "auto",
+        verbal_sink: Any = None,
+        generator: Any = None,
+        clock: Callable[[], float] | None = None,
+        agent_turn_ends: list[float] | None = None,
+        pause_s: float = 0.0,
+    ) -> None:
         self.pause_s = float(pause_s)
         self.user_vad: StreamingVAD = make_vad(vad, sr)
         # the agent's own stream is clean speech (TTS, or its recorded voice): the energy
@@ -160,17 +167,26 @@ class BargeIn:
     def _barge_in(self, onset_t: float, now: float, kind: str = "user_interrupt") -> float:
         self.sequence += 1
         self._mute_until = next((t for t in self.turn_ends if t > onset_t), None)
-        flushed = int(self.verbal.stop(now)) if self.verbal is not None and hasattr(self.verbal, "stop") else 0
+        flushed = (
+            int(self.verbal.stop(now)) if self.verbal is not None and hasattr(self.verbal, "stop") else 0
+        )
         if self.gen is not None:
             self.gen.set_intention(None)
         self._muted = True
-        ev = BargeInEvent(self.sequence, onset_t, now, self.clock() if self.clock else now, flushed, kind=kind)
+        ev = BargeInEvent(
+            self.sequence, onset_t, now, self.clock() if self.clock else now, flushed, kind=kind
+        )
         self.events.append(ev)
         if self.on_event is not None:
             self.on_event(ev)
-        log.info("%s #%d: onset at %.2fs, agent speech stopped at %.2fs (%d utterances cut or flushed)",
-                 "barge-in" if kind == "user_interrupt" else f"interrupt ({kind})", self.sequence, onset_t,
-                 ev.stopped_t, flushed)
+        log.info(
+            "%s #%d: onset at %.2fs, agent speech stopped at %.2fs (%d utterances cut or flushed)",
+            "barge-in" if kind == "user_interrupt" else f"interrupt ({kind})",
+            self.sequence,
+            onset_t,
+            ev.stopped_t,
+            flushed,
+        )
         return onset_t
 
     def listening(self, chunk: int, t: float) -> None:
@@ -181,10 +197,13 @@ class BargeIn:
     def summary(self) -> dict[str, Any]:
         """Counts and the onset -> stopped delays (median, p95, s) over every barge-in."""
         stop = np.array([e.stopped_t - e.onset_t for e in self.events])
-        return {"barge_ins": len(self.events), "user_onsets": self.user_onsets,
-                "vad": self.user_vad.kind,
-                "stale_chunks_dropped": int(sum(e.stale_chunks_dropped for e in self.events)),
-                "verbal_flushed": int(sum(e.verbal_flushed for e in self.events)),
-                "onset_to_stop_median_s": float(np.median(stop)) if len(stop) else float("nan"),
-                "onset_to_stop_p95_s": float(np.percentile(stop, 95)) if len(stop) else float("nan"),
-                "events": [asdict(e) for e in self.events]}
+        return {
+            "barge_ins": len(self.events),
+            "user_onsets": self.user_onsets,
+            "vad": self.user_vad.kind,
+            "stale_chunks_dropped": int(sum(e.stale_chunks_dropped for e in self.events)),
+            "verbal_flushed": int(sum(e.verbal_flushed for e in self.events)),
+            "onset_to_stop_median_s": float(np.median(stop)) if len(stop) else float("nan"),
+            "onset_to_stop_p95_s": float(np.percentile(stop, 95)) if len(stop) else float("nan"),
+            "events": [asdict(e) for e in self.events],
+        }

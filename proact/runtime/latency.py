@@ -44,8 +44,11 @@ class LatencyStamps:
 
     def latencies(self) -> np.ndarray:
         """(n,) seconds from arrival to play of every played frame whose block was stamped."""
-        out = [t - self._arrive[g // self.feed_frames] for g, t in self._played
-               if g // self.feed_frames in self._arrive]
+        out = [
+            t - self._arrive[g // self.feed_frames]
+            for g, t in self._played
+            if g // self.feed_frames in self._arrive
+        ]
         return np.asarray(out, np.float64)
 
     def summary(self) -> dict[str, float | int]:
@@ -54,5 +57,10 @@ class LatencyStamps:
         if not len(lat):
             nan = float("nan")
             return {"median_s": nan, "p95_s": nan, "min_s": nan, "max_s": nan, "frames": 0}
-        return {"median_s": float(np.median(lat)), "p95_s": float(np.percentile(lat, 95)),
-                "min_s": float(lat.min()), "max_s": float(lat.max()), "frames": int(len(lat))}
+        return {
+            "median_s": float(np.median(lat)),
+            "p95_s": float(np.percentile(lat, 95)),
+            "min_s": float(lat.min()),
+            "max_s": float(lat.max()),
+            "frames": int(len(lat)),
+        }

@@ -77,37 +77,56 @@ def real_time_under_load(runtime: Any, timed: CpuTimed, report: Any, load_before
     wall = [c["gen_s"] for c in report.chunk_log]  # the runtime's own stamps: its figures replay exactly
     cpu = [c for _, c in calls]
     timed_wall = sum(w for w, _ in calls)
-    out: dict[str, Any] = {"cpus": os.cpu_count(), "loadavg_before": list(load_before),
-                           "loadavg_after": list(os.getloadavg()), "clock": report.clock,
-                           "cpu_share": float(sum(cpu) / timed_wall) if timed_wall > 0 else None,
-                           "torch_threads": runtime.cfg.torch_threads}
+    out: dict[str, Any] = {
+        "cpus": os.cpu_count(),
+        "loadavg_before": list(load_before),
+        "loadavg_after": list(os.getloadavg()),
+        "clock": report.clock,
+        "cpu_share": float(sum(cpu) / timed_wall) if timed_wall > 0 else None,
+        "torch_threads": runtime.cfg.torch_threads,
+    }
     if report.clock != "fast" or len(calls) != len(report.chunk_log) or runtime.cfg.torch_threads != 1:
         out["cpu_replay"] = None
         return out
     budget = float(runtime.budget_s)
     if runtime.cfg.budget_s is None and len(timed.segments) >= 3:
-        probes = [c for _, c in timed.segments[-2]][1:]  # measure_budget's calls, the prefix-less first left out
+        probes = [c for _, c in timed.segments[-2]][
+            1:
+        ]  # measure_budget's calls, the prefix-less first left out
         if probes:
-            budget = budget_from_probes(probes, runtime.chunk_s, runtime.cfg.budget_margin, runtime.cfg.budget_floor_s)
+            budget = budget_from_probes(
+                probes, runtime.chunk_s, runtime.cfg.budget_margin, runtime.cfg.budget_floor_s
+            )
     out["wall_replay"] = replay(report.chunk_log, wall, float(runtime.budget_s), runtime)
     out["cpu_replay"] = replay(report.chunk_log, cpu, budget, runtime)
-    out["T_gen_ms"] = {"wall_median": float(np.median(wall) * 1e3), "wall_max": float(np.max(wall) * 1e3),
-                       "cpu_median": float(np.median(cpu) * 1e3), "cpu_max": float(np.max(cpu) * 1e3)}
+    out["T_gen_ms"] = {
+        "wall_median": float(np.median(wall) * 1e3),
+        "wall_max": float(np.max(wall) * 1e3),
+        "cpu_median": float(np.median(cpu) * 1e3),
+        "cpu_max": float(np.max(cpu) * 1e3),
+    }
     return out
 
 
 def describe(load: dict, passed_cpu: bool, passed_wall: bool | None) -> str:
     """The report's sentence on the load and whether the real-time verdict holds under it."""
     la = f"load average {load['loadavg_before'][0]:.2f} -> {load['loadavg_after'][0]:.2f} on {load['cpus']} CPUs"
-    share = f", the generator thread computed {load['cpu_share']:.0%} of its calls' wall time" \
-        if load.get("cpu_share") is not None else ""
+    share = (
+        f", the generator thread computed {load['cpu_share']:.0%} of its calls' wall time"
+        if load.get("cpu_share") is not None
+        else ""
+    )
     if load.get("cpu_replay") is None:
-        return (f"Machine: {la}{share}. The real-time figures are what happened under this load "
-                f"({load['clock']} clock); they are not separable from it.")
+        return (
+            f"Machine: {la}{share}. The real-time figures are what happened under this load "
+            f"({load['clock']} clock); they are not separable from it."
+        )
     w, c = load["wall_replay"], load["cpu_replay"]
     holds = "holds" if passed_wall is None or passed_wall == passed_cpu else "does NOT hold"
-    return (f"Machine: {la}{share}. The real-time verdict is judged on the schedule replayed at each chunk's CPU "
-            f"time ({c['late_chunks']} late chunks, {c['dropped_frames']} dropped frames, budget "
-            f"{c['budget_s'] * 1e3:.0f} ms), which another process's load does not change; at the wall time the "
-            f"chunks took under this load: {w['late_chunks']} late, {w['dropped_frames']} dropped. The verdict "
-            f"{holds} under this load.")
+    return (
+        f"Machine: {la}{share}. The real-time verdict is judged on the schedule replayed at each chunk's CPU "
+        f"time ({c['late_chunks']} late chunks, {c['dropped_frames']} dropped frames, budget "
+        f"{c['budget_s'] * 1e3:.0f} ms), which another process's load does not change; at the wall time the "
+        f"chunks took under this load: {w['late_chunks']} late, {w['dropped_frames']} dropped. The verdict "
+        f"{holds} under this load."
+    )

@@ -91,22 +91,32 @@ class DualSystemRuntime:
             at session time ``t`` (the simulated G1's :class:`~proact.runtime.check.SimSink`).
     """
 
-    def __init__(self, generator: ChunkGenerator, session: Any, cognitive: Any = None,
-                 motion_sinks: list | None = None, verbal_sink: VerbalSink | None = None,
-                 robot: PlanRobot | None = None, cfg: RuntimeConfig | None = None) -> None:
+    def __init__(
+        self,
+        generator: ChunkGenerator,
+        session: Any,
+        cognitive: Any = None,
+        motion_sinks: list | None = None,
+        verbal_sink: VerbalSink | None = None,
+        robot: PlanRobot | None = None,
+        cfg: RuntimeConfig | None = None,
+    ) -> None:
         self.gen, self.session, self.cognitive = generator, session, cognitive
         self.sinks = list(motion_sinks or [])
         self.cfg = cfg or RuntimeConfig()
         # a generator trained on other features would run, and produce motion for audio it
         # never saw: refuse it before the clock starts (features=auto: the checkpoint's layout)
-        self.layout = resolve_features(self.cfg.features, generator.features, self.cfg.tempogram,
-                                       generator.checkpoint)
+        self.layout = resolve_features(
+            self.cfg.features, generator.features, self.cfg.tempogram, generator.checkpoint
+        )
         self.features = feature_record(self.layout, self.cfg.tempogram)
         self.chunk_s = self.cfg.chunk_frames / FPS
         if generator.new != self.cfg.chunk_frames:
-            raise ConfigError(f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits "
-                              f"{generator.new} frames per chunk (window - overlap); build it with "
-                              "window = overlap + chunk_frames")
+            raise ConfigError(
+                f"runtime.chunk_frames={self.cfg.chunk_frames} but the generator emits "
+                f"{generator.new} frames per chunk (window - overlap); build it with "
+                "window = overlap + chunk_frames"
+            )
         self.budget_s = self.cfg.budget_s
         self.schedule = self._new_schedule(float(self.budget_s or self.chunk_s), adapt=False)
         self.stamps = LatencyStamps(self.cfg.feed_frames)
@@ -114,13 +124,17 @@ class DualSystemRuntime:
         if self.cfg.barge_in:
             ends = [t.t for t in getattr(session, "transcript", []) if t.speaker == "agent"]
             self.barge = BargeIn(session.sr, self.cfg.vad, verbal_sink, generator, agent_turn_ends=ends)
-        dur = session.duration if self.cfg.max_seconds is None else min(session.duration, self.cfg.max_seconds)
+        dur = (
+            session.duration if self.cfg.max_seconds is None else min(session.duration, self.cfg.max_seconds)
+        )
         self.n_chunks = int(dur // self.chunk_s)
         if self.n_chunks < 1:
             # nothing would be generated, simulated or timed: every figure would be vacuous
             where = getattr(session, "path", None) or "the session"
-            raise ConfigError(f"{where}: {dur:g} s of audio is shorter than one chunk "
-                              f"({self.cfg.chunk_frames} frames = {self.chunk_s:g} s); nothing to run")
+            raise ConfigError(
+                f"{where}: {dur:g} s of audio is shorter than one chunk "
+                f"({self.cfg.chunk_frames} frames = {self.chunk_s:g} s); nothing to run"
+            )
         self._cycles: list[CycleResult] = []
         self._busy_s = 0.0  # compute time of the generator and the sinks (features: the chunker's)
         channels = tuple(self.cfg.channels)
@@ -177,8 +191,15 @@ class DualSystemRuntime:
 
     # ------------------------------------------------------------------ the parts
     def _new_chunker(self) -> FeatureChunker:
-        return FeatureChunker(self.session.audio, self.session.sr, self.cfg.chunk_frames, self.cfg.feed_frames,
-                              self.n_chunks, self.cfg.tempogram, self.layout)
+        return FeatureChunker(
+            self.session.audio,
+            self.session.sr,
+            self.cfg.chunk_frames,
+            self.cfg.feed_frames,
+            self.n_chunks,
+            self.cfg.tempogram,
+            self.layout,
+        )
 
     def _new_schedule(self, budget_s: float, adapt: bool) -> PlaybackSchedule:
         budget = runtime_budget(budget_s, self.chunk_s, self.cfg, enabled=adapt)
@@ -211,7 +232,7 @@ class DualSystemRuntime:
         # every chunk variant once before the clock: the first chunk (no cached prefix) and
         # a later one, with an intention too when there is a ControlNet (a compiled
         # generator compiles each variant on its first call, tens of seconds on a CPU)
-        for intention in ([None, WARMUP_INTENTION] if self.gen.has_controlnet else [None]):
+        for intention in [None, WARMUP_INTENTION] if self.gen.has_controlnet else [None]:
             self.gen.set_intention(intention)
             self.gen.step(z, z)
             self.gen.step(z, z)
@@ -219,7 +240,9 @@ class DualSystemRuntime:
         self.gen.reset()
         if self.budget_s is None:
             self.budget_s = self.measure_budget(z)
-        self.schedule = self._new_schedule(float(self.budget_s), adapt=self.cfg.budget_adapt and self.cfg.budget_s is None)
+        self.schedule = self._new_schedule(
+            float(self.budget_s), adapt=self.cfg.budget_adapt and self.cfg.budget_s is None
+        )
         # a full pass of the garbage collector walks every object the process holds (torch,
         # MuJoCo, numba: millions), a pause that lands on whichever chunk is running; what
         # exists now lives for the whole session, so it leaves the collector's view until the
@@ -246,9 +269,15 @@ class DualSystemRuntime:
         self.gen.reset()
         first, times = times[0], times[1:]
         budget = budget_from_probes(times, self.chunk_s, self.cfg.budget_margin, self.cfg.budget_floor_s)
-        log.info("generation budget %.3f s (%.2f x the slowest kept of %d warm-up chunks: %s ms; the first, "
-                 "without a prefix: %.0f ms)", budget, self.cfg.budget_margin, len(times),
-                 ", ".join(f"{t * 1e3:.0f}" for t in times), first * 1e3)
+        log.info(
+            "generation budget %.3f s (%.2f x the slowest kept of %d warm-up chunks: %s ms; the first, "
+            "without a prefix: %.0f ms)",
+            budget,
+            self.cfg.budget_margin,
+            len(times),
+            ", ".join(f"{t * 1e3:.0f}" for t in times),
+            first * 1e3,
+        )
         return budget
 
     # ------------------------------------------------------------------ fast clock
@@ -344,32 +373,52 @@ class DualSystemRuntime:
         triggered = sum(1 for c in self._cycles if c.triggered)
         routed = self.router.summary()
         return RuntimeReport(
-            clock=self.cfg.clock, session_s=session_s, wall_s=wall,
+            clock=self.cfg.clock,
+            session_s=session_s,
+            wall_s=wall,
             # session time over the compute time of the 30 fps path (features, generator,
             # robot sinks): how many times faster than real time that path runs on this machine
             real_time_factor=session_s / busy if busy > 0 else float("inf"),
             busy_s=busy,
-            chunks=len(chunks), late_chunks=self.schedule.late_chunks, dropped_frames=int(self.schedule.dropped),
-            frames_published=int(self.schedule.published), feature_latency_frames=self.chunker.latency_frames,
+            chunks=len(chunks),
+            late_chunks=self.schedule.late_chunks,
+            dropped_frames=int(self.schedule.dropped),
+            frames_published=int(self.schedule.published),
+            feature_latency_frames=self.chunker.latency_frames,
             # chunk 0's first frame belongs to audio time 0 and plays at its deadline
             motion_latency_s=chunks[0].deadline if chunks else float("nan"),
-            latency_median_s=lat_s["median_s"], latency_p95_s=lat_s["p95_s"], latency_frames=int(lat_s["frames"]),
+            latency_median_s=lat_s["median_s"],
+            latency_p95_s=lat_s["p95_s"],
+            latency_frames=int(lat_s["frames"]),
             budget_s=float(self.budget_s if self.budget_s is not None else float("nan")),
-            chunk_frames=int(self.cfg.chunk_frames), features=dict(self.features),
+            chunk_frames=int(self.cfg.chunk_frames),
+            features=dict(self.features),
             barge_in=self.barge.summary() if self.barge is not None else None,
             budget=self.adapt.summary(),
-            gen_ms_median=float(np.median(gen) * 1e3), gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
-            cognitive_cycles=len(self._cycles), cognitive_failures=sum(1 for c in self._cycles if c.failure),
+            gen_ms_median=float(np.median(gen) * 1e3),
+            gen_ms_p95=float(np.percentile(gen, 95) * 1e3),
+            cognitive_cycles=len(self._cycles),
+            cognitive_failures=sum(1 for c in self._cycles if c.failure),
             plans_triggered=triggered,
             # the fast clock never offers cycles ending after the last boundary; the wall clock
             # leaves the newest one unread in the slot
             plans_after_end=triggered - routed["plans_taken"] - routed["plans_dropped"],
             dialogue_delivered=len(verbal),
             chunk_log=[asdict(c) for c in chunks],
-            cycle_log=[{"k": c.k, "t_start": c.t_start, "t_end": c.t_end, "triggered": c.triggered,
-                        "max_score": c.max_score, "failure": c.failure, "intent": c.plan.motion_intent}
-                       for c in self._cycles],
-            verbal=verbal, **routed,
+            cycle_log=[
+                {
+                    "k": c.k,
+                    "t_start": c.t_start,
+                    "t_end": c.t_end,
+                    "triggered": c.triggered,
+                    "max_score": c.max_score,
+                    "failure": c.failure,
+                    "intent": c.plan.motion_intent,
+                }
+                for c in self._cycles
+            ],
+            verbal=verbal,
+            **routed,
         )
 
 
@@ -438,7 +487,9 @@ class WallClock:
             if i < ch.n_feeds:
                 await self.sleep_until((i + 1) * ch.feed_s)  # this feed step's audio has arrived
                 rt.stamps.audio(i, self.now())
-                chunks = await loop.run_in_executor(None, ch.feed, i, self._mute if barge is not None else None)
+                chunks = await loop.run_in_executor(
+                    None, ch.feed, i, self._mute if barge is not None else None
+                )
                 rt._fed_s = ch.arrival_s(i)
                 if barge is not None and barge.sequence != seen_seq:
                     # a barge-in (or an interrupt request) since the last block: every
@@ -474,7 +525,9 @@ class WallClock:
             if barge is not None and seq < barge.sequence:
                 # its audio was complete before the newest barge-in: stale, never played
                 barge.events[-1].stale_chunks_dropped += 1
-                log.info("chunk %d (sequence %d) refused: generated before barge-in #%d", k, seq, barge.sequence)
+                log.info(
+                    "chunk %d (sequence %d) refused: generated before barge-in #%d", k, seq, barge.sequence
+                )
                 continue
             if barge is not None and barge.events and seq == barge.sequence:
                 barge.listening(k, end)
@@ -513,7 +566,9 @@ class WallClock:
         while not self.done.is_set():
             t0 = self.now()
             try:
-                rec = await rt.cognitive.cycle(t0, [t for t in turns if t.t <= t0], [f for f in frames if f.t <= t0])
+                rec = await rt.cognitive.cycle(
+                    t0, [t for t in turns if t.t <= t0], [f for f in frames if f.t <= t0]
+                )
             except Exception as exc:  # a broken cycle must not end the runtime
                 log.warning("cognitive cycle failed outside the system's own handling: %s", exc)
                 rec = None
@@ -524,6 +579,8 @@ class WallClock:
                 break
             # wait for whichever comes first: the minimum cycle spacing or the end
             try:
-                await asyncio.wait_for(self.done.wait(), timeout=max(0.0, t0 + rt.cfg.min_cycle_s - self.now()))
+                await asyncio.wait_for(
+                    self.done.wait(), timeout=max(0.0, t0 + rt.cfg.min_cycle_s - self.now())
+                )
             except TimeoutError:
                 pass

@@ -116,8 +116,10 @@ class OfficialLayout:
         with np.load(p) as z:
             for key in ("motion_mean", "motion_std"):
                 if key not in z.files or z[key].size != 31:
-                    raise ConfigError(f"{p}: needs {key} with 31 values (the release's output_scaler), "
-                                      f"has {sorted(z.files)}")
+                    raise ConfigError(
+                        f"{p}: needs {key} with 31 values (the release's output_scaler), "
+                        f"has {sorted(z.files)}"
+                    )
             self.mean = np.asarray(z["motion_mean"], np.float32).reshape(31)
             self.std = np.asarray(z["motion_std"], np.float32).reshape(31)
         if not (np.isfinite(self.mean).all() and np.isfinite(self.std).all() and (self.std > 0).all()):
@@ -132,9 +134,13 @@ class OfficialLayout:
         return out
 
     def describe(self) -> dict:
-        return {"layout": "waist 3 + 2 x (arm 7 + hand 7), degrees on each hinge's axis", "names": self.names,
-                "absent": self.absent, "absent_filled_with": "the standardised zero (the scaler's mean)",
-                "standardised": self.standardised}
+        return {
+            "layout": "waist 3 + 2 x (arm 7 + hand 7), degrees on each hinge's axis",
+            "names": self.names,
+            "absent": self.absent,
+            "absent_filled_with": "the standardised zero (the scaler's mean)",
+            "standardised": self.standardised,
+        }
 
 
 def encode_motion(x: np.ndarray) -> str:
@@ -150,9 +156,12 @@ class OfficialHub(Broadcast):
 
     def __init__(self, runtime: Any, layout: OfficialLayout, max_queue: int) -> None:
         barge = runtime.barge
-        super().__init__(runtime.gen.motion_format, max_queue,
-                         interrupt_seq=(lambda: barge.sequence) if barge is not None else None,
-                         shown_frame=lambda: runtime.shown_frame)
+        super().__init__(
+            runtime.gen.motion_format,
+            max_queue,
+            interrupt_seq=(lambda: barge.sequence) if barge is not None else None,
+            shown_frame=lambda: runtime.shown_frame,
+        )
         self.runtime, self.layout, self.n = runtime, layout, int(runtime.cfg.chunk_frames)
         self.uids: dict[int, str] = {}
         # the client's sequence is its own: the runtime's barge-in count (which the service's
@@ -182,12 +191,22 @@ class OfficialHub(Broadcast):
         if motion is None:
             return
         self._sent_window = k
-        x = self.layout.convert(np.asarray(motion)[g % self.n:])
+        x = self.layout.convert(np.asarray(motion)[g % self.n :])
         self.windows += 1
-        data = {"audio_id": k + 1, "speaker": "user", "motion_b64": encode_motion(x), "shape": list(x.shape),
-                "dtype": str(x.dtype), "ts": time.time(), "have_text": self.runtime.gen.intention is not None,
-                "window": k, "t": round(float(t), 4), "audio_t": round(g / FPS, 4),
-                "standardised": self.layout.standardised, "absent": self.layout.absent}
+        data = {
+            "audio_id": k + 1,
+            "speaker": "user",
+            "motion_b64": encode_motion(x),
+            "shape": list(x.shape),
+            "dtype": str(x.dtype),
+            "ts": time.time(),
+            "have_text": self.runtime.gen.intention is not None,
+            "window": k,
+            "t": round(float(t), 4),
+            "audio_t": round(g / FPS, 4),
+            "standardised": self.layout.standardised,
+            "absent": self.layout.absent,
+        }
         self._offer_all("motion", data)
 
     def _offer_all(self, kind: str, data: dict) -> None:
@@ -199,16 +218,28 @@ class OfficialHub(Broadcast):
             return
         seq = int(msg["sequence"])
         req = self.requests.get(seq, {})
-        self._offer_all("interruption", {"interruption": {
-            "type": req.get("type", msg.get("source", "user_interrupt")), "source_turn": req.get("source_turn", 0),
-            "target_turn": req.get("target_turn", 0), "audio_position_ms": req.get("audio_position_ms", 0),
-            "sequence": int(req.get("sequence", self.client_seq))}, "ts": time.time(), "t": msg.get("t")})
+        self._offer_all(
+            "interruption",
+            {
+                "interruption": {
+                    "type": req.get("type", msg.get("source", "user_interrupt")),
+                    "source_turn": req.get("source_turn", 0),
+                    "target_turn": req.get("target_turn", 0),
+                    "audio_position_ms": req.get("audio_position_ms", 0),
+                    "sequence": int(req.get("sequence", self.client_seq)),
+                },
+                "ts": time.time(),
+                "t": msg.get("t"),
+            },
+        )
 
 
 def _interruption(body: dict, where: str) -> dict:
     """An interruption event's fields, strictly typed (their optional ones default to 0)."""
-    out = {"sequence": wire.strict_int(body, "sequence", where=where),
-           "type": wire.one_of(body, "type", OFFICIAL_INTERRUPT_TYPES, default="manual", where=where)}
+    out = {
+        "sequence": wire.strict_int(body, "sequence", where=where),
+        "type": wire.one_of(body, "type", OFFICIAL_INTERRUPT_TYPES, default="manual", where=where),
+    }
     for key in ("source_turn", "target_turn", "audio_position_ms"):
         out[key] = wire.strict_int(body, key, lo=0, where=where) if key in body else 0
     if "current_audio_id" in body and body["current_audio_id"] is not None:
@@ -224,10 +255,17 @@ def _audio_item(info: Any, where: str, sr: int) -> dict:
     wire.one_of(info, "format", ("wav",), default="wav", where=where)
     x, file_sr = wire.wav_samples(wire.b64_field(info, "data", where=where), f"{where}data")
     if info.get("sample_rate") is not None and wire.strict_int(info, "sample_rate", where=where) != file_sr:
-        raise wire.FieldError(f"{where}sample_rate", f"{info['sample_rate']} but the WAV file says {file_sr} Hz")
+        raise wire.FieldError(
+            f"{where}sample_rate", f"{info['sample_rate']} but the WAV file says {file_sr} Hz"
+        )
     index = wire.strict_int(info, "index", lo=0, where=where) if info.get("index") is not None else None
-    return {"kind": "audio", "channel": 1 if speaker == "user" else 0, "speaker": speaker, "index": index,
-            "samples": wire.resample_to(x, file_sr, sr)}
+    return {
+        "kind": "audio",
+        "channel": 1 if speaker == "user" else 0,
+        "speaker": speaker,
+        "index": index,
+        "samples": wire.resample_to(x, file_sr, sr),
+    }
 
 
 def _stream_body(raw: bytes, sr: int) -> list[dict]:
@@ -243,15 +281,25 @@ def _stream_body(raw: bytes, sr: int) -> list[dict]:
             raise wire.FieldError(f"messages[{i}].content", "expected a list of content items")
         for j, item in enumerate(content):
             where = f"messages[{i}].content[{j}]."
-            kind = wire.one_of(item if isinstance(item, dict) else {}, "type",
-                               ("input_audio", "slow_thinking", "turn_complete", "interruption"), where=where)
+            kind = wire.one_of(
+                item if isinstance(item, dict) else {},
+                "type",
+                ("input_audio", "slow_thinking", "turn_complete", "interruption"),
+                where=where,
+            )
             if kind == "input_audio":
                 items.append(_audio_item(item.get("input_audio"), f"{where}input_audio.", sr))
             elif kind == "interruption":
-                items.append({"kind": "interruption", **_interruption(item.get("interruption") or {},
-                                                                      f"{where}interruption.")})
+                items.append(
+                    {
+                        "kind": "interruption",
+                        **_interruption(item.get("interruption") or {}, f"{where}interruption."),
+                    }
+                )
             elif kind == "turn_complete":
-                turn = wire.strict_int(item.get("turn_complete") or {}, "turn", lo=0, where=f"{where}turn_complete.")
+                turn = wire.strict_int(
+                    item.get("turn_complete") or {}, "turn", lo=0, where=f"{where}turn_complete."
+                )
                 items.append({"kind": "turn_complete", "turn": turn})
             else:
                 items.append({"kind": "slow_thinking", "payload": item.get("slow_thinking")})
@@ -306,7 +354,12 @@ class OfficialSession:
         texts = payload.get("clip_texts") if isinstance(payload.get("clip_texts"), dict) else {}
         score = payload.get("motivation_score", payload.get("intention_score"))
         intent = texts.get("intent")
-        if isinstance(score, (int, float)) and score >= MOTIVATION_THRESHOLD and isinstance(intent, str) and intent:
+        if (
+            isinstance(score, (int, float))
+            and score >= MOTIVATION_THRESHOLD
+            and isinstance(intent, str)
+            and intent
+        ):
             self.rt.gen.set_intention(intent)
             self.state["intentions"] += 1
 
@@ -333,12 +386,16 @@ def make_hub(runtime: Any, max_queue: int, stats: Any) -> OfficialHub:
     """The hub of a G1 generator's runtime, its layout standardised with ``stats`` (a path or None)."""
     names = getattr(runtime.gen.motion_format, "joint_names", None)
     if getattr(runtime.gen.motion_format, "kind", "") != "g1_joint_angles" or not names:
-        raise ConfigError("protocol=official streams the G1's joints: the generator must produce G1 joint angles "
-                          f"(got {getattr(runtime.gen.motion_format, 'kind', None)!r})")
+        raise ConfigError(
+            "protocol=official streams the G1's joints: the generator must produce G1 joint angles "
+            f"(got {getattr(runtime.gen.motion_format, 'kind', None)!r})"
+        )
     return OfficialHub(runtime, OfficialLayout(list(names), stats), max_queue)
 
 
-def _time_routes(app: Any, runtime: Any, hub: OfficialHub, state: dict[str, Any], sess: OfficialSession) -> None:
+def _time_routes(
+    app: Any, runtime: Any, hub: OfficialHub, state: dict[str, Any], sess: OfficialSession
+) -> None:
     from fastapi.responses import JSONResponse
 
     from proact.runtime.serve import _health
@@ -349,9 +406,16 @@ def _time_routes(app: Any, runtime: Any, hub: OfficialHub, state: dict[str, Any]
         own = _health(runtime, hub, state)
         status = {"running": "OK", "finished": "OK"}.get(own["status"], own["status"])
         code = 200 if status == "OK" else 503
-        return JSONResponse({"status": status, "interruption_support": runtime.barge is not None,
-                             "text_support": bool(runtime.gen.has_controlnet), "motion": hub.layout.describe(),
-                             "proact": own}, status_code=code)
+        return JSONResponse(
+            {
+                "status": status,
+                "interruption_support": runtime.barge is not None,
+                "text_support": bool(runtime.gen.has_controlnet),
+                "motion": hub.layout.describe(),
+                "proact": own,
+            },
+            status_code=code,
+        )
 
     @app.get("/api/v1/time")
     async def server_time() -> dict:
@@ -371,12 +435,16 @@ def _uid(request: Any) -> Any:
 
     uid = request.headers.get("uid")
     if not uid:
-        return None, JSONResponse({"error": "uid: missing header (their client sends uid: <client id>)",
-                                   "field": "uid"}, status_code=422)
+        return None, JSONResponse(
+            {"error": "uid: missing header (their client sends uid: <client id>)", "field": "uid"},
+            status_code=422,
+        )
     return uid, None
 
 
-def _stream_routes(app: Any, runtime: Any, state: dict[str, Any], limits: ServeLimits, sess: OfficialSession) -> None:
+def _stream_routes(
+    app: Any, runtime: Any, state: dict[str, Any], limits: ServeLimits, sess: OfficialSession
+) -> None:
     from fastapi import Request
 
     async def stream(request: Request) -> Any:

@@ -70,8 +70,8 @@ def speech_burst(seconds: float, sr: int, seed: int = 0, channel: int = 1) -> np
     # a stretch that is speech throughout its first 100 ms, so the onset is a real one
     loud = rms > 10 ** (ONSET_DBFS / 20)
     for i in np.flatnonzero(loud[1:] & ~loud[:-1]) + 1:
-        if loud[i:i + 100].all() and (i + int(seconds * 1000)) * ms <= len(x):
-            return x[i * ms:(i + int(seconds * 1000)) * ms].astype(np.float32)
+        if loud[i : i + 100].all() and (i + int(seconds * 1000)) * ms <= len(x):
+            return x[i * ms : (i + int(seconds * 1000)) * ms].astype(np.float32)
     raise ConfigError(f"no {seconds:g} s speech stretch in the synthetic session (seed {seed})")
 
 
@@ -79,7 +79,9 @@ def pcm16_b64(x: np.ndarray) -> str:
     return base64.b64encode((np.clip(x, -1, 1 - 2**-15) * 32768).astype("<i2").tobytes()).decode("ascii")
 
 
-def post_audio(base: str, channel: str, x: np.ndarray, sr: int, client: Any = None) -> tuple[float, dict, int]:
+def post_audio(
+    base: str, channel: str, x: np.ndarray, sr: int, client: Any = None
+) -> tuple[float, dict, int]:
     """POST ``x`` to ``base``/audio -> (perf_counter when sent, answer, status)."""
     import httpx
 
@@ -102,8 +104,12 @@ class Recording:
     def first_conditioned(self, onset_t: float, after: float = 0.0) -> tuple[float, dict] | None:
         """The first fresh frame received after ``after`` whose audio interval ends past ``onset_t``."""
         for rt, m in self.frames:
-            if rt >= after and not m.get("held") and m.get("audio_t") is not None \
-                    and m["audio_t"] + 1.0 / FPS > onset_t:
+            if (
+                rt >= after
+                and not m.get("held")
+                and m.get("audio_t") is not None
+                and m["audio_t"] + 1.0 / FPS > onset_t
+            ):
                 return rt, m
         return None
 
@@ -123,7 +129,9 @@ class Recording:
         return last
 
 
-async def record(url: str, stop: asyncio.Event | threading.Event, rec: Recording, open_timeout: float = 60.0) -> None:
+async def record(
+    url: str, stop: asyncio.Event | threading.Event, rec: Recording, open_timeout: float = 60.0
+) -> None:
     """Read ``url`` (``/motion``) into ``rec`` until ``stop`` is set or the stream ends."""
     import websockets
 

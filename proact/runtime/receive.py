@@ -30,8 +30,47 @@ from proact.errors import ConfigError
 from proact.runtime.sinks import receive_bvh
 
 
-async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_frame: Any = None,
-                     read_delay_s: float = 0.0, stall_s: float = 0.0) -> dict:
+def _small_buffer_socket(url: str, timeout_s: float) -> Any:
+    """A connected non-blocking socket with a 4 KiB receive buffer (the stalled reader's)."""
+    import socket
+    from urllib.parse import urlparse
+
+    u = urlparse(url)
+    sock = socket.socket()
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    sock.settimeout(timeout_s)
+    sock.connect((u.hostname or "127.0.0.1", u.port or 80))
+    sock.setblocking(False)
+    return sock
+
+
+def _record_frame(out: dict, msg: dict, last: int | None, on_frame: Any) -> int:
+    """One ``frame`` message into ``out`` (a sequence gap counts as lost) -> its sequence."""
+    if last is not None and msg["seq"] > last + 1:
+        out["lost"] += msg["seq"] - last - 1
+    out["received"] += 1
+    out["seq"].append(msg["seq"])
+    out["t"].append(msg["t"])
+    out["time"].append(msg["time"])
+    out["audio_t"].append(msg.get("audio_t"))  # the audio time the motion shows
+    out["held"].append(bool(msg.get("held", False)))
+    if "values" in msg:
+        out["values"].append(msg["values"])
+        if on_frame is not None:
+            on_frame(msg["t"], np.asarray(msg["values"], np.float64))
+    else:
+        out["lines"].append(msg["line"])
+    return int(msg["seq"])
+
+
+async def receive_ws(
+    url: str,
+    frames: int = 0,
+    timeout_s: float = 10.0,
+    on_frame: Any = None,
+    read_delay_s: float = 0.0,
+    stall_s: float = 0.0,
+) -> dict:
     """Read a motion service's stream until ``frames`` frames, its ``end`` message, or
     ``timeout_s`` without a message. Returns hello, counts (received, lost by sequence gaps,
     interrupts), the frames (``values`` (n, D) or ``lines``) and their stamps (``t``: session
@@ -42,22 +81,25 @@ async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_fram
     and no client-side queue, so the service's buffers fill as they would for a robot
     client that hangs (tests; a stalled client looks like this to the service).
     """
-    import socket
-    from urllib.parse import urlparse
-
     websockets = require("websockets", "the motion service client")
-    out: dict[str, Any] = {"hello": None, "received": 0, "lost": 0, "interrupts": [], "seq": [], "values": [],
-                           "lines": [], "ended": False, "t": [], "time": [], "audio_t": [], "held": []}
+    out: dict[str, Any] = {
+        "hello": None,
+        "received": 0,
+        "lost": 0,
+        "interrupts": [],
+        "seq": [],
+        "values": [],
+        "lines": [],
+        "ended": False,
+        "t": [],
+        "time": [],
+        "audio_t": [],
+        "held": [],
+    }
     last = None
     kw: dict[str, Any] = {"max_queue": None}
     if stall_s:
-        u = urlparse(url)
-        sock = socket.socket()
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-        sock.settimeout(timeout_s)
-        sock.connect((u.hostname or "127.0.0.1", u.port or 80))
-        sock.setblocking(False)
-        kw = {"max_queue": 1, "sock": sock}
+        kw = {"max_queue": 1, "sock": _small_buffer_socket(url, timeout_s)}
     async with websockets.connect(url, open_timeout=timeout_s, **kw) as ws:
         while not frames or out["received"] < frames:
             try:
@@ -71,21 +113,7 @@ async def receive_ws(url: str, frames: int = 0, timeout_s: float = 10.0, on_fram
             elif kind == "error":
                 raise ConfigError(f"{url}: {msg.get('error')}")
             elif kind == "frame":
-                if last is not None and msg["seq"] > last + 1:
-                    out["lost"] += msg["seq"] - last - 1
-                last = msg["seq"]
-                out["received"] += 1
-                out["seq"].append(msg["seq"])
-                out["t"].append(msg["t"])
-                out["time"].append(msg["time"])
-                out["audio_t"].append(msg.get("audio_t"))  # the audio time the motion shows
-                out["held"].append(bool(msg.get("held", False)))
-                if "values" in msg:
-                    out["values"].append(msg["values"])
-                    if on_frame is not None:
-                        on_frame(msg["t"], np.asarray(msg["values"], np.float64))
-                else:
-                    out["lines"].append(msg["line"])
+                last = _record_frame(out, msg, last, on_frame)
                 if stall_s and out["received"] == 1:
                     await asyncio.sleep(stall_s)
             elif kind == "interrupt":
@@ -129,21 +157,38 @@ def main(argv: list[str] | None = None) -> int:
         elif cfg["sink"] != "none":
             raise ConfigError(f"sink={cfg['sink']!r}; expected none or g1")
         t0 = time.perf_counter()
-        res = asyncio.run(receive_ws(str(cfg["url"]), int(cfg["frames"]), float(cfg["timeout_s"]),
-                                     on_frame=player.push if player is not None else None,
-                                     read_delay_s=float(cfg["read_delay_s"]), stall_s=float(cfg["stall_s"])))
+        res = asyncio.run(
+            receive_ws(
+                str(cfg["url"]),
+                int(cfg["frames"]),
+                float(cfg["timeout_s"]),
+                on_frame=player.push if player is not None else None,
+                read_delay_s=float(cfg["read_delay_s"]),
+                stall_s=float(cfg["stall_s"]),
+            )
+        )
         wall = time.perf_counter() - t0
         hello = res["hello"] or {}
         out = Path(cfg["out"])
         if res["lines"] and hello.get("bvh_header"):
-            out.write_text(hello["bvh_header"].replace("Frames: 0", f"Frames: {len(res['lines'])}") +
-                           "\n".join(res["lines"]) + "\n")
+            out.write_text(
+                hello["bvh_header"].replace("Frames: 0", f"Frames: {len(res['lines'])}")
+                + "\n".join(res["lines"])
+                + "\n"
+            )
         else:
             out = out.with_suffix(".npy")
             np.save(out, np.asarray(res["values"], np.float32))
-        summary = {"url": cfg["url"], "format": hello.get("format"), "received": res["received"],
-                   "lost": res["lost"], "interrupts": len(res["interrupts"]), "ended": res["ended"],
-                   "wall_s": round(wall, 3), "out": str(out)}
+        summary = {
+            "url": cfg["url"],
+            "format": hello.get("format"),
+            "received": res["received"],
+            "lost": res["lost"],
+            "interrupts": len(res["interrupts"]),
+            "ended": res["ended"],
+            "wall_s": round(wall, 3),
+            "out": str(out),
+        }
         if sim is not None:
             if player is not None and hasattr(player, "close"):  # set with sim by _g1_player
                 player.close()
@@ -154,8 +199,13 @@ def main(argv: list[str] | None = None) -> int:
     if cfg["port"] is None:
         raise ConfigError("give url=ws://host:port/motion (the motion service) or host= port= (a BVH socket)")
     lines: list[str] = []
-    header, n = receive_bvh(cfg["host"], int(cfg["port"]), lambda v: lines.append(" ".join(f"{x:.4f}" for x in v)),
-                            max_frames=int(cfg["frames"]) or None, timeout_s=float(cfg["timeout_s"]))
+    header, n = receive_bvh(
+        cfg["host"],
+        int(cfg["port"]),
+        lambda v: lines.append(" ".join(f"{x:.4f}" for x in v)),
+        max_frames=int(cfg["frames"]) or None,
+        timeout_s=float(cfg["timeout_s"]),
+    )
     Path(cfg["out"]).write_text(header.replace("Frames: 0", f"Frames: {n}") + "\n".join(lines) + "\n")
     print(f"received {n} frames -> {cfg['out']}")
     return 0

@@ -58,8 +58,14 @@ class LatestSlot(Generic[T]):
 class PlanRouter:
     """Routes taken plans to the generator, the verbal sink and the robot (module docstring)."""
 
-    def __init__(self, generator: ChunkGenerator, channels: tuple[str, ...], intention_chunks: int,
-                 verbal: VerbalSink | None = None, robot: PlanRobot | None = None) -> None:
+    def __init__(
+        self,
+        generator: ChunkGenerator,
+        channels: tuple[str, ...],
+        intention_chunks: int,
+        verbal: VerbalSink | None = None,
+        robot: PlanRobot | None = None,
+    ) -> None:
         self.gen, self.channels, self.intention_chunks = generator, channels, int(intention_chunks)
         self.verbal, self.robot = verbal, robot
         self.slot: LatestSlot[CycleResult] = LatestSlot()
@@ -78,8 +84,11 @@ class PlanRouter:
         displaced = self.slot.put(rec)
         if displaced is not None and displaced.triggered:
             self.dropped.append(displaced.k)
-            log.warning("plan of cycle %d dropped: replaced by cycle %d before a chunk boundary took it",
-                        displaced.k, rec.k)
+            log.warning(
+                "plan of cycle %d dropped: replaced by cycle %d before a chunk boundary took it",
+                displaced.k,
+                rec.k,
+            )
 
     def apply(self, t: float) -> None:
         """At a chunk boundary at session time ``t``: route the newest plan, if any, and age
@@ -138,6 +147,10 @@ class PlanRouter:
                 log.info("t=%.1fs locomotion %s rejected: %s", t, cmd, exc)
 
     def summary(self) -> dict[str, Any]:
-        return {"plans_applied": dict(self.applied, gesture_skipped=self.skipped_gestures),
-                "locomotion_rejected": self.locomotion_rejected, "plans_taken": self.taken,
-                "plans_dropped": len(self.dropped), "gestures_executed": self.gestures_executed}
+        return {
+            "plans_applied": dict(self.applied, gesture_skipped=self.skipped_gestures),
+            "locomotion_rejected": self.locomotion_rejected,
+            "plans_taken": self.taken,
+            "plans_dropped": len(self.dropped),
+            "gestures_executed": self.gestures_executed,
+        }

@@ -79,8 +79,9 @@ class PlaybackSchedule:
     def started(self) -> bool:
         return self.play0 is not None
 
-    def chunk_done(self, k: int, ready: float, start: float, end: float, gen_s: float,
-                   intention: str | None) -> ChunkRecord:
+    def chunk_done(
+        self, k: int, ready: float, start: float, end: float, gen_s: float, intention: str | None
+    ) -> ChunkRecord:
         """Record chunk ``k`` generated over ``[start, end]`` (``gen_s`` of compute) -> its record."""
         if k == 0:
             self.start(ready, end)

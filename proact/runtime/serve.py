@@ -95,10 +95,16 @@ class ServeLimits:
         def opt(key: str) -> float | None:
             return None if cfg[key] is None else float(cfg[key])
 
-        lim = cls(max_queue=int(cfg["max_queue"]), max_body_bytes=int(cfg["max_body_bytes"]),
-                  handshake_timeout_s=float(cfg["handshake_timeout_s"]), keep_alive_s=int(cfg["keep_alive_s"]),
-                  max_header_bytes=int(cfg["max_header_bytes"]), ws_ping_interval_s=opt("ws_ping_interval_s"),
-                  ws_ping_timeout_s=opt("ws_ping_timeout_s"), shutdown_drain_s=float(cfg["shutdown_drain_s"]))
+        lim = cls(
+            max_queue=int(cfg["max_queue"]),
+            max_body_bytes=int(cfg["max_body_bytes"]),
+            handshake_timeout_s=float(cfg["handshake_timeout_s"]),
+            keep_alive_s=int(cfg["keep_alive_s"]),
+            max_header_bytes=int(cfg["max_header_bytes"]),
+            ws_ping_interval_s=opt("ws_ping_interval_s"),
+            ws_ping_timeout_s=opt("ws_ping_timeout_s"),
+            shutdown_drain_s=float(cfg["shutdown_drain_s"]),
+        )
         if lim.max_queue < 1 or lim.max_body_bytes < 1 or lim.handshake_timeout_s <= 0:
             raise ConfigError("serve: max_queue and max_body_bytes must be >= 1 and handshake_timeout_s > 0")
         return lim
@@ -132,8 +138,13 @@ class Client:
         self.queue.put_nowait(msg)
 
     def stats(self) -> dict:
-        return {"id": self.id, "format": self.fmt, "sent": self.sent, "dropped": self.dropped,
-                "queued": self.queue.qsize()}
+        return {
+            "id": self.id,
+            "format": self.fmt,
+            "sent": self.sent,
+            "dropped": self.dropped,
+            "queued": self.queue.qsize(),
+        }
 
 
 class Broadcast:
@@ -147,7 +158,9 @@ class Broadcast:
             (``DualSystemRuntime.shown_frame``); its time ``g / FPS`` is the frame's ``audio_t``.
     """
 
-    def __init__(self, motion_format: Any, max_queue: int, interrupt_seq: Any = None, shown_frame: Any = None) -> None:
+    def __init__(
+        self, motion_format: Any, max_queue: int, interrupt_seq: Any = None, shown_frame: Any = None
+    ) -> None:
         if max_queue < 1:
             raise ConfigError(f"serve: max_queue must be >= 1, got {max_queue}")
         self.fmt, self.max_queue = motion_format, int(max_queue)
@@ -166,8 +179,15 @@ class Broadcast:
         from proact.runtime.sinks import bvh_header
 
         kind = getattr(self.fmt, "kind", "")
-        msg: dict[str, Any] = {"type": "hello", "fps": FPS, "format": kind, "dim": int(getattr(self.fmt, "dim", 0))}
-        names = getattr(self.fmt, "joint_names", None) or getattr(getattr(self.fmt, "skeleton", None), "names", None)
+        msg: dict[str, Any] = {
+            "type": "hello",
+            "fps": FPS,
+            "format": kind,
+            "dim": int(getattr(self.fmt, "dim", 0)),
+        }
+        names = getattr(self.fmt, "joint_names", None) or getattr(
+            getattr(self.fmt, "skeleton", None), "names", None
+        )
         if names:
             msg["joint_names"] = list(names)
         if kind == "human_expmap":
@@ -178,8 +198,10 @@ class Broadcast:
         if fmt not in ("values", "bvh"):
             raise ConfigError(f"format={fmt!r}; expected values or bvh")
         if fmt == "bvh" and getattr(self.fmt, "kind", "") != "human_expmap":
-            raise ConfigError("format=bvh needs a human skeleton motion format; this generator streams "
-                              f"{getattr(self.fmt, 'kind', '?')!r} joint vectors")
+            raise ConfigError(
+                "format=bvh needs a human skeleton motion format; this generator streams "
+                f"{getattr(self.fmt, 'kind', '?')!r} joint vectors"
+            )
         self._next_id += 1
         c = Client(self._next_id, asyncio.Queue(self.max_queue), fmt)
         self.clients[c.id] = c
@@ -199,17 +221,26 @@ class Broadcast:
         g = self.shown_frame()
         held = g is not None and g == self._last_shown
         self._last_shown = g
-        base = {"type": "frame", "seq": self.seq, "t": round(float(t), 4),
-                "audio_t": None if g is None else round(g / FPS, 4), "held": held, "time": time.time(),
-                "interrupt_seq": int(self.interrupt_seq())}
+        base = {
+            "type": "frame",
+            "seq": self.seq,
+            "t": round(float(t), 4),
+            "audio_t": None if g is None else round(g / FPS, 4),
+            "held": held,
+            "time": time.time(),
+            "interrupt_seq": int(self.interrupt_seq()),
+        }
         self.seq += 1
         self.last_t = float(t)
         # encoded once per frame, not once per client: 200 clients must not mean 200 JSON encodings
         text: dict[str, str] = {}
         for c in list(self.clients.values()):
             if c.fmt not in text:
-                extra = {"line": bvh_lines(self.fmt, values[None], FPS)[0]} if c.fmt == "bvh" \
+                extra = (
+                    {"line": bvh_lines(self.fmt, values[None], FPS)[0]}
+                    if c.fmt == "bvh"
                     else {"values": values.tolist()}
+                )
                 text[c.fmt] = json.dumps({**base, **extra})
             c.offer(Encoded(text[c.fmt]))
 
@@ -230,8 +261,11 @@ class Broadcast:
         return not any(c.queue.qsize() for c in self.clients.values())
 
     def stats(self) -> dict:
-        return {"clients": [c.stats() for c in self.clients.values()], "clients_departed": self.departed,
-                "departed_recent": list(self.recent)}
+        return {
+            "clients": [c.stats() for c in self.clients.values()],
+            "clients_departed": self.departed,
+            "departed_recent": list(self.recent),
+        }
 
 
 def write_audio(runtime: Any, channel: int, x: np.ndarray, t: float) -> int:
@@ -255,13 +289,22 @@ def _audio_body(raw: bytes, sr: int) -> tuple[int, np.ndarray]:
     ch = {"agent": 0, "user": 1}[wire.one_of(body, "channel", ("user", "agent"))]
     got = wire.strict_int(body, "sr", 1, 1_000_000)
     if got != sr:
-        raise wire.FieldError("sr", f"{got} Hz but the session runs at {sr} Hz; resample before sending "
-                                    "(protocol=official resamples)")
+        raise wire.FieldError(
+            "sr",
+            f"{got} Hz but the session runs at {sr} Hz; resample before sending "
+            "(protocol=official resamples)",
+        )
     return ch, wire.pcm16_samples(wire.b64_field(body, "pcm16"))
 
 
-def build_app(runtime: Any, limits: ServeLimits, *, protocol: str = "proact", official_stats: Any = None,
-              on_done: Any = None) -> Any:
+def build_app(
+    runtime: Any,
+    limits: ServeLimits,
+    *,
+    protocol: str = "proact",
+    official_stats: Any = None,
+    on_done: Any = None,
+) -> Any:
     """The FastAPI app serving ``runtime`` (a wall-clock DualSystemRuntime, not started): the
     runtime runs for the app's lifespan; ``protocol`` picks proact's routes
     (:func:`_control_routes`, :func:`_motion_route`) or the authors'
@@ -275,14 +318,24 @@ def build_app(runtime: Any, limits: ServeLimits, *, protocol: str = "proact", of
 
         hub: Broadcast = make_hub(runtime, limits.max_queue, official_stats)
     else:
-        hub = Broadcast(runtime.gen.motion_format if hasattr(runtime.gen, "motion_format") else None,
-                        max_queue=limits.max_queue,
-                        interrupt_seq=(lambda: barge.sequence) if barge is not None else None,
-                        shown_frame=lambda: runtime.shown_frame)
+        hub = Broadcast(
+            runtime.gen.motion_format if hasattr(runtime.gen, "motion_format") else None,
+            max_queue=limits.max_queue,
+            interrupt_seq=(lambda: barge.sequence) if barge is not None else None,
+            shown_frame=lambda: runtime.shown_frame,
+        )
     runtime.sinks.append(hub)
-    state: dict[str, Any] = {"report": None, "error": None, "intentions": 0, "interrupts": 0, "audio_blocks": 0,
-                             "audio_refused_warmup": 0}
-    app = fastapi.FastAPI(title="proact motion service", lifespan=_lifespan(runtime, hub, state, on_done, limits))
+    state: dict[str, Any] = {
+        "report": None,
+        "error": None,
+        "intentions": 0,
+        "interrupts": 0,
+        "audio_blocks": 0,
+        "audio_refused_warmup": 0,
+    }
+    app = fastapi.FastAPI(
+        title="proact motion service", lifespan=_lifespan(runtime, hub, state, on_done, limits)
+    )
     app.state.hub, app.state.runtime, app.state.run, app.state.limits = hub, runtime, state, limits
     app.state.protocol = protocol
     if protocol == "official":
@@ -306,7 +359,9 @@ def _lifespan(runtime: Any, hub: Broadcast, state: dict[str, Any], on_done: Any,
             # worker thread and the client queues belong to this loop
             loop = asyncio.get_running_loop()
             barge.on_event = lambda ev: loop.call_soon_threadsafe(
-                hub.event, {"type": "interrupt", "sequence": ev.sequence, "t": ev.stopped_t, "source": ev.kind})
+                hub.event,
+                {"type": "interrupt", "sequence": ev.sequence, "t": ev.stopped_t, "source": ev.kind},
+            )
         try:
             state["report"] = await runtime.run_async()
         except asyncio.CancelledError:
@@ -367,14 +422,30 @@ async def _handshake_watchdog(app: Any, timeout_s: float) -> None:
 
 def _health(runtime: Any, hub: Broadcast, state: dict[str, Any]) -> dict:
     rep, barge, t = state["report"], runtime.barge, runtime.session_time()
-    status = "error" if state["error"] else "finished" if rep is not None else "warming_up" if t is None else "running"
-    return {"status": status, "error": state["error"], "t": t, "frames_sent": hub.seq,
-            "chunks": rep.chunks if rep else None, "late_chunks": rep.late_chunks if rep else None,
-            "dropped_frames": rep.dropped_frames if rep else None,
-            "interrupt_seq": barge.sequence if barge is not None else 0,
-            "intentions": state["intentions"], "interrupts": state["interrupts"],
-            "audio_blocks": state["audio_blocks"], "audio_refused_warmup": state["audio_refused_warmup"],
-            **hub.stats()}
+    status = (
+        "error"
+        if state["error"]
+        else "finished"
+        if rep is not None
+        else "warming_up"
+        if t is None
+        else "running"
+    )
+    return {
+        "status": status,
+        "error": state["error"],
+        "t": t,
+        "frames_sent": hub.seq,
+        "chunks": rep.chunks if rep else None,
+        "late_chunks": rep.late_chunks if rep else None,
+        "dropped_frames": rep.dropped_frames if rep else None,
+        "interrupt_seq": barge.sequence if barge is not None else 0,
+        "intentions": state["intentions"],
+        "interrupts": state["interrupts"],
+        "audio_blocks": state["audio_blocks"],
+        "audio_refused_warmup": state["audio_refused_warmup"],
+        **hub.stats(),
+    }
 
 
 def warming_up(state: dict[str, Any]) -> Any:
@@ -382,9 +453,15 @@ def warming_up(state: dict[str, Any]) -> Any:
     from fastapi.responses import JSONResponse
 
     state["audio_refused_warmup"] += 1
-    return JSONResponse({"error": "warming up: the session clock has not started, so this audio has no session "
-                                  "time to be written at; nothing was kept. Retry when GET /health says "
-                                  "status=running"}, status_code=503, headers={"Retry-After": "1"})
+    return JSONResponse(
+        {
+            "error": "warming up: the session clock has not started, so this audio has no session "
+            "time to be written at; nothing was kept. Retry when GET /health says "
+            "status=running"
+        },
+        status_code=503,
+        headers={"Retry-After": "1"},
+    )
 
 
 async def read_request(request: Any, limits: ServeLimits, parse: Any, *args: Any) -> Any:
@@ -401,7 +478,9 @@ async def read_request(request: Any, limits: ServeLimits, parse: Any, *args: Any
         return JSONResponse({"error": str(exc), "field": exc.field}, status_code=422)
 
 
-def _control_routes(app: Any, runtime: Any, hub: Broadcast, state: dict[str, Any], limits: ServeLimits) -> None:
+def _control_routes(
+    app: Any, runtime: Any, hub: Broadcast, state: dict[str, Any], limits: ServeLimits
+) -> None:
     """``GET /health``, ``POST /audio``, ``POST /intention``, ``POST /interrupt``."""
     from fastapi import Request
     from fastapi.responses import JSONResponse
@@ -432,8 +511,9 @@ def _control_routes(app: Any, runtime: Any, hub: Broadcast, state: dict[str, Any
             return body
         text = body.get("text")
         if text is not None and not isinstance(text, str):
-            return JSONResponse({"error": f"text: expected a string or null, got {text!r}", "field": "text"},
-                                status_code=422)
+            return JSONResponse(
+                {"error": f"text: expected a string or null, got {text!r}", "field": "text"}, status_code=422
+            )
         try:
             runtime.gen.set_intention(text or None)
         except ConfigError as exc:  # e.g. an audio-only backbone has no ControlNet branch
@@ -450,8 +530,13 @@ def _control_routes(app: Any, runtime: Any, hub: Broadcast, state: dict[str, Any
             return body
         seq, kind = body
         if seq <= barge.sequence:
-            return JSONResponse({"error": f"interrupt: stale sequence {seq} (current {barge.sequence})",
-                                 "current": barge.sequence}, status_code=409)
+            return JSONResponse(
+                {
+                    "error": f"interrupt: stale sequence {seq} (current {barge.sequence})",
+                    "current": barge.sequence,
+                },
+                status_code=409,
+            )
         ev = barge.interrupt(runtime.session_time() or 0.0, kind, sequence=seq)
         state["interrupts"] += 1  # announced to the clients by barge.on_event
         return {"sequence": ev.sequence, "stopped_t": ev.stopped_t}
@@ -544,10 +629,17 @@ def make_server(app: Any, host: str, port: int, limits: ServeLimits) -> Any:
     client receive ``end`` and only then shuts down (a second signal: at once)."""
     # Any: mypy takes no attribute of a module held in a variable as a base class (_Server)
     uvicorn: Any = require("uvicorn", "the motion service")
-    config = uvicorn.Config(app, host=host, port=int(port), log_level="warning", lifespan="on",
-                            ws_ping_interval=limits.ws_ping_interval_s, ws_ping_timeout=limits.ws_ping_timeout_s,
-                            timeout_keep_alive=limits.keep_alive_s,
-                            h11_max_incomplete_event_size=limits.max_header_bytes)
+    config = uvicorn.Config(
+        app,
+        host=host,
+        port=int(port),
+        log_level="warning",
+        lifespan="on",
+        ws_ping_interval=limits.ws_ping_interval_s,
+        ws_ping_timeout=limits.ws_ping_timeout_s,
+        timeout_keep_alive=limits.keep_alive_s,
+        h11_max_incomplete_event_size=limits.max_header_bytes,
+    )
 
     class _Server(uvicorn.Server):
         draining = False
@@ -587,8 +679,15 @@ def make_server(app: Any, host: str, port: int, limits: ServeLimits) -> Any:
     return server
 
 
-def serve(runtime: Any, limits: ServeLimits, host: str = "127.0.0.1", port: int = 0, protocol: str = "proact",
-          official_stats: Any = None, on_ready: Any = None) -> dict:
+def serve(
+    runtime: Any,
+    limits: ServeLimits,
+    host: str = "127.0.0.1",
+    port: int = 0,
+    protocol: str = "proact",
+    official_stats: Any = None,
+    on_ready: Any = None,
+) -> dict:
     """Run the service until the session ends (then keep serving /health until a signal) or
     SIGINT/SIGTERM; returns the run state (``report``: the RuntimeReport)."""
     if runtime.cfg.clock != "wall":

@@ -81,8 +81,15 @@ class RecordedSession:
                 rel = f"frames/{i:05d}.jpg"
                 (d / rel).write_bytes(f.jpeg)
             frames.append({"t": f.t, "caption": f.caption, "jpeg": rel})
-        doc = {"version": VERSION, "duration": self.duration, "sr": self.sr, "scenario": self.scenario,
-               "audio": "audio.wav", "transcript": [vars(t) for t in self.transcript], "frames": frames}
+        doc = {
+            "version": VERSION,
+            "duration": self.duration,
+            "sr": self.sr,
+            "scenario": self.scenario,
+            "audio": "audio.wav",
+            "transcript": [vars(t) for t in self.transcript],
+            "frames": frames,
+        }
         if self.barge_in_onsets:
             doc["barge_in_onsets"] = list(self.barge_in_onsets)
         (d / "session.json").write_text(json.dumps(doc, indent=1))
@@ -100,23 +107,36 @@ class RecordedSession:
         except json.JSONDecodeError as exc:
             raise DataError(meta_path, f"not JSON ({exc})") from None
         if doc.get("version") != VERSION:
-            raise DataError(meta_path, f"session version {doc.get('version')!r} unsupported (expected {VERSION})")
+            raise DataError(
+                meta_path, f"session version {doc.get('version')!r} unsupported (expected {VERSION})"
+            )
         audio, sr = load_wav(d / doc.get("audio", "audio.wav"), expect_channels=2)
         try:
-            turns = [SessionTurn(float(t["t"]), str(t["speaker"]), str(t["text"])) for t in doc.get("transcript", [])]
+            turns = [
+                SessionTurn(float(t["t"]), str(t["speaker"]), str(t["text"]))
+                for t in doc.get("transcript", [])
+            ]
             frames = []
             for f in doc.get("frames", []):
                 jpeg = (d / f["jpeg"]).read_bytes() if f.get("jpeg") else None
                 frames.append(SessionFrame(float(f["t"]), f.get("caption"), jpeg))
         except (KeyError, TypeError, ValueError, OSError) as exc:
-            raise DataError(meta_path, f"malformed transcript/frames entry ({type(exc).__name__}: {exc})") from None
+            raise DataError(
+                meta_path, f"malformed transcript/frames entry ({type(exc).__name__}: {exc})"
+            ) from None
         try:
             onsets = sorted(float(t) for t in doc.get("barge_in_onsets", []))
         except (TypeError, ValueError) as exc:
             raise DataError(meta_path, f"barge_in_onsets must be a list of seconds ({exc})") from None
-        return cls(audio=audio.astype(np.float32), sr=int(sr), transcript=sorted(turns, key=lambda t: t.t),
-                   frames=sorted(frames, key=lambda f: f.t), scenario=str(doc.get("scenario", "")), path=d,
-                   barge_in_onsets=onsets)
+        return cls(
+            audio=audio.astype(np.float32),
+            sr=int(sr),
+            transcript=sorted(turns, key=lambda t: t.t),
+            frames=sorted(frames, key=lambda f: f.t),
+            scenario=str(doc.get("scenario", "")),
+            path=d,
+            barge_in_onsets=onsets,
+        )
 
     # the cognitive system's observation types, built lazily (pydantic lives in an extra)
     def cognitive_inputs(self) -> tuple[list, list]:
@@ -134,25 +154,45 @@ class RecordedSession:
 # a question about a placed object that the memory can answer (dialogue). Requests that
 # move the robot are at least two user lines apart, so one finishes before the next comes.
 _USER_LINES = [
-    "Hello! Is this the robotics lab?", "Could you come closer? I can hardly hear you.",
-    "I put my bag on the chair.", "What does this robot do?", "Can you turn left to see the poster?",
-    "Where did I leave my bag?", "That sounds interesting.", "Could you step back a little?",
-    "How long have you been working on this?", "I have a meeting at three.", "Please turn right again.",
+    "Hello! Is this the robotics lab?",
+    "Could you come closer? I can hardly hear you.",
+    "I put my bag on the chair.",
+    "What does this robot do?",
+    "Can you turn left to see the poster?",
+    "Where did I leave my bag?",
+    "That sounds interesting.",
+    "Could you step back a little?",
+    "How long have you been working on this?",
+    "I have a meeting at three.",
+    "Please turn right again.",
     "Thanks, that helps.",
 ]
 _AGENT_LINES = [
-    "Yes, welcome to the lab.", "The posters are down the hall on the left.", "I talk with visitors and guide tours.",
-    "I can tell you more about the project.", "I notice when someone arrives.", "Let me help you look for it.",
-    "We started two years ago.", "I will remind you before three.", "Of course, here is a shorter version.",
-    "Great, feel free to ask more.", "There is a kitchen next to the entrance.", "You are welcome.",
+    "Yes, welcome to the lab.",
+    "The posters are down the hall on the left.",
+    "I talk with visitors and guide tours.",
+    "I can tell you more about the project.",
+    "I notice when someone arrives.",
+    "Let me help you look for it.",
+    "We started two years ago.",
+    "I will remind you before three.",
+    "Of course, here is a shorter version.",
+    "Great, feel free to ask more.",
+    "There is a kitchen next to the entrance.",
+    "You are welcome.",
 ]
 _SCENES = [
-    "The user sits at the desk facing the robot.", "The user looks at a poster on the wall.",
-    "The user checks a phone.", "The user stands next to the desk and looks around.",
-    "The user gestures toward the hallway.", "The user picks up a cup from the desk.",
+    "The user sits at the desk facing the robot.",
+    "The user looks at a poster on the wall.",
+    "The user checks a phone.",
+    "The user stands next to the desk and looks around.",
+    "The user gestures toward the hallway.",
+    "The user picks up a cup from the desk.",
 ]
-DEFAULT_SCENARIO = ("You are a humanoid robot receptionist in a robotics lab. Greet visitors, answer questions "
-                    "about the lab and help with small requests.")
+DEFAULT_SCENARIO = (
+    "You are a humanoid robot receptionist in a robotics lab. Greet visitors, answer questions "
+    "about the lab and help with small requests."
+)
 
 
 def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> RecordedSession:
@@ -181,7 +221,9 @@ def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> 
     k = {"user": 0, "agent": 0}
     for speaker, _start, end in tl.turns:
         lines = _USER_LINES if speaker == "user" else _AGENT_LINES
-        turns.append(SessionTurn(t=round(float(end), 3), speaker=speaker, text=lines[k[speaker] % len(lines)]))
+        turns.append(
+            SessionTurn(t=round(float(end), 3), speaker=speaker, text=lines[k[speaker] % len(lines)])
+        )
         k[speaker] += 1
     frames, scene = [], 0
     for t in range(int(seconds)):
@@ -191,8 +233,9 @@ def synthesize_session(seconds: float, seed: int = 0, sr: int | None = None) -> 
     return RecordedSession(audio=audio, sr=sr, transcript=turns, frames=frames, scenario=DEFAULT_SCENARIO)
 
 
-def synthesize_barge_in_session(seconds: float, seed: int = 0, sr: int | None = None, after_s: float = 0.8,
-                                min_turn_s: float = 2.0) -> RecordedSession:
+def synthesize_barge_in_session(
+    seconds: float, seed: int = 0, sr: int | None = None, after_s: float = 0.8, min_turn_s: float = 2.0
+) -> RecordedSession:
     """A synthetic session in which the user talks over the agent in every agent turn of at
     least ``min_turn_s``: ``after_s`` into the turn, a stretch of the user's own speech (from
     a later user turn) is placed on the user channel, which is silent elsewhere in those turns
@@ -212,12 +255,12 @@ def synthesize_barge_in_session(seconds: float, seed: int = 0, sr: int | None = 
         if who != "agent" or b - a < min_turn_s:
             continue
         ua, ub = user_turns[j % len(user_turns)]
-        seg = u[int(ua * sr):int(min(ub, ua + 1.5) * sr)].copy()
+        seg = u[int(ua * sr) : int(min(ub, ua + 1.5) * sr)].copy()
         lo, hi = int(a * sr), int(b * sr)
         at = int((a + after_s) * sr)
-        seg = seg[:max(0, hi - at)]
+        seg = seg[: max(0, hi - at)]
         u[lo:hi] = 0.0
-        u[at:at + len(seg)] = seg
+        u[at : at + len(seg)] = seg
         rms = np.sqrt(np.mean(seg[: len(seg) // ms * ms].reshape(-1, ms) ** 2, axis=1))
         loud = np.flatnonzero(rms > 10 ** (-50 / 20))
         if len(loud):
@@ -236,5 +279,6 @@ def live_session(spec: str, sr: int = 16000) -> RecordedSession:
         raise ConfigError(f"session={spec}: live:<seconds> needs a number of seconds") from None
     if not (math.isfinite(seconds) and 0 < seconds <= 6 * 3600):
         raise ConfigError(f"session={spec}: live:<seconds> needs 0 < seconds <= 21600")
-    return RecordedSession(audio=np.zeros((2, int(round(seconds * sr))), np.float32), sr=sr,
-                           scenario=DEFAULT_SCENARIO)
+    return RecordedSession(
+        audio=np.zeros((2, int(round(seconds * sr))), np.float32), sr=sr, scenario=DEFAULT_SCENARIO
+    )

@@ -64,8 +64,10 @@ class RecorderSink:
 
 def _human_format(fmt: Any) -> Any:
     if getattr(fmt, "kind", "") != "human_expmap":
-        raise ConfigError(f"BVH output needs a human skeleton motion format, got {getattr(fmt, 'kind', fmt)!r} "
-                          "(the G1 format drives the robot, not a BVH character)")
+        raise ConfigError(
+            f"BVH output needs a human skeleton motion format, got {getattr(fmt, 'kind', fmt)!r} "
+            "(the G1 format drives the robot, not a BVH character)"
+        )
     return fmt
 
 
@@ -120,8 +122,10 @@ class BVHSocketSink:
         self.max_queue = max_queue
         self.sent = 0
         self.dropped = 0
-        self._threads = [threading.Thread(target=self._accept, daemon=True),
-                         threading.Thread(target=self._send, daemon=True)]
+        self._threads = [
+            threading.Thread(target=self._accept, daemon=True),
+            threading.Thread(target=self._send, daemon=True),
+        ]
         for th in self._threads:
             th.start()
 
@@ -180,8 +184,13 @@ class BVHSocketSink:
         self._srv.close()
 
 
-def receive_bvh(host: str, port: int, on_frame: Callable[[np.ndarray], None], max_frames: int | None = None,
-                timeout_s: float = 10.0) -> tuple[str, int]:
+def receive_bvh(
+    host: str,
+    port: int,
+    on_frame: Callable[[np.ndarray], None],
+    max_frames: int | None = None,
+    timeout_s: float = 10.0,
+) -> tuple[str, int]:
     """Connect to a :class:`BVHSocketSink`, parse its header and call ``on_frame(values)``
     for every frame line; returns (header text, frames received). Stops at ``max_frames``,
     when the sender closes, or after ``timeout_s`` without data."""
@@ -261,8 +270,10 @@ class LoggingVerbalSink:
 
     def speaking(self, t: float) -> bool:
         """Whether an utterance is playing at ``t``."""
-        return any(e.start_t is not None and e.start_t <= t < (e.cut_t or e.end_t or t) and not e.flushed
-                   for e in self.events)
+        return any(
+            e.start_t is not None and e.start_t <= t < (e.cut_t or e.end_t or t) and not e.flushed
+            for e in self.events
+        )
 
     def stop(self, t: float) -> int:
         """Stop speaking at ``t``: the utterance playing is cut, queued ones are flushed.
@@ -296,16 +307,31 @@ class OpenAIVerbalSink(LoggingVerbalSink):
     events: list[VerbalEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self._backend = OpenAIBackend(model=self.model, base_url=self.base_url, api_key_env=self.api_key_env,
-                                      timeout_s=self.timeout_s, response_format="none")
+        self._backend = OpenAIBackend(
+            model=self.model,
+            base_url=self.base_url,
+            api_key_env=self.api_key_env,
+            timeout_s=self.timeout_s,
+            response_format="none",
+        )
 
     async def say(self, t: float, prefill: str, interrupt: bool) -> VerbalEvent:
         ev = await super().say(t, prefill, interrupt)
-        req = LLMRequest(messages=[
-            {"role": "system", "content": "You are the voice of a social robot. Say the intended content as one "
-                                          "short, natural spoken sentence. Reply with a JSON object {\"reply\": str}."},
-            {"role": "user", "content": json.dumps({"intended_content": prefill, "interrupting": interrupt})},
-        ], max_tokens=80, purpose="verbal")
+        req = LLMRequest(
+            messages=[
+                {
+                    "role": "system",
+                    "content": "You are the voice of a social robot. Say the intended content as one "
+                    'short, natural spoken sentence. Reply with a JSON object {"reply": str}.',
+                },
+                {
+                    "role": "user",
+                    "content": json.dumps({"intended_content": prefill, "interrupting": interrupt}),
+                },
+            ],
+            max_tokens=80,
+            purpose="verbal",
+        )
         t0 = time.perf_counter()
         try:
             resp = await self._backend.complete(req)

@@ -86,14 +86,33 @@ def _study_video(session: Any, fmt: Any, motion: np.ndarray, lag: int, path: Pat
     # answering ``motion_latency_s`` later (held at its first pose until then)
     shown = np.concatenate([np.repeat(motion[:1], lag, axis=0), motion])
     audio = session.audio[:, : len(shown) * session.sr // 30]
-    return str(render_skeleton(fmt.positions(shown), fmt.skeleton.parents, path,
-                               audio=audio, sr=session.sr, names=fmt.skeleton.names, title=title))
+    return str(
+        render_skeleton(
+            fmt.positions(shown),
+            fmt.skeleton.parents,
+            path,
+            audio=audio,
+            sr=session.sr,
+            names=fmt.skeleton.names,
+            title=title,
+        )
+    )
 
 
-def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir: str | Path,
-                 configs: list[str] | None = None, cognitive: str = "auto", llm: dict | None = None,
-                 steps: int = DEFAULT_FLOW_STEPS, seconds: float | None = None, seed: int = 0, render: bool = True,
-                 live_lag: bool = True) -> dict:
+def record_study(
+    session: Any,
+    ckpt: str | None,
+    controlnet: str | None,
+    out_dir: str | Path,
+    configs: list[str] | None = None,
+    cognitive: str = "auto",
+    llm: dict | None = None,
+    steps: int = DEFAULT_FLOW_STEPS,
+    seconds: float | None = None,
+    seed: int = 0,
+    render: bool = True,
+    live_lag: bool = True,
+) -> dict:
     from proact.inference import load_generator
     from proact.runtime.loop import DualSystemRuntime, RuntimeConfig
     from proact.runtime.sinks import LoggingVerbalSink, RecorderSink
@@ -111,7 +130,9 @@ def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir
     out.mkdir(parents=True, exist_ok=True)
     res: dict[str, Any] = {"session": str(getattr(session, "path", None) or "synthetic"), "configs": {}}
     for name in configs:
-        gen = load_generator(str(controlnet if name in COGNITIVE_CONDITIONS else ckpt), steps=steps, seed=seed)
+        gen = load_generator(
+            str(controlnet if name in COGNITIVE_CONDITIONS else ckpt), steps=steps, seed=seed
+        )
         fmt = gen.motion_format
         if getattr(fmt, "kind", "") != "human_expmap":
             raise ConfigError("study videos render a human skeleton: use a human-format checkpoint")
@@ -119,17 +140,35 @@ def record_study(session: Any, ckpt: str | None, controlnet: str | None, out_dir
         condition, stand_in = study_cognitive(name, cognitive, llm)
         cog = build_cognitive(condition, session.scenario, llm or {}) if condition else None
         rec, verbal = RecorderSink(), LoggingVerbalSink()
-        rt = DualSystemRuntime(body, session, cognitive=cog, motion_sinks=[rec], verbal_sink=verbal,
-                               cfg=RuntimeConfig(clock="fast", max_seconds=seconds))
+        rt = DualSystemRuntime(
+            body,
+            session,
+            cognitive=cog,
+            motion_sinks=[rec],
+            verbal_sink=verbal,
+            cfg=RuntimeConfig(clock="fast", max_seconds=seconds),
+        )
         rep = rt.run()
         motion = rec.frames()
         np.save(out / f"{name}.npy", motion)
         lag = int(round(rep.motion_latency_s * 30)) if live_lag else 0
-        video = _study_video(session, fmt, motion, lag, out / f"{name}.mp4", name) if render and len(motion) else None
-        res["configs"][name] = {"setting": SETTING_LETTERS[name], "cognitive": condition,
-                                "cognitive_stand_in": stand_in, "lag_frames": lag, "lag_s": rep.motion_latency_s,
-                                "video": video, "frames": int(len(motion)), "plans_applied": rep.plans_applied,
-                                "verbal": [e.__dict__ for e in verbal.events], "runtime": rep.summary()}
+        video = (
+            _study_video(session, fmt, motion, lag, out / f"{name}.mp4", name)
+            if render and len(motion)
+            else None
+        )
+        res["configs"][name] = {
+            "setting": SETTING_LETTERS[name],
+            "cognitive": condition,
+            "cognitive_stand_in": stand_in,
+            "lag_frames": lag,
+            "lag_s": rep.motion_latency_s,
+            "video": video,
+            "frames": int(len(motion)),
+            "plans_applied": rep.plans_applied,
+            "verbal": [e.__dict__ for e in verbal.events],
+            "runtime": rep.summary(),
+        }
     res["cognitive_stand_in"] = any(c["cognitive_stand_in"] for c in res["configs"].values())
     _rating_sheets(out, configs)
     (out / "results.json").write_text(json.dumps(res, indent=1, default=float))

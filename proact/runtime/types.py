@@ -71,7 +71,9 @@ class PlanRobot(Protocol):
 @dataclass
 class RuntimeConfig:
     clock: str = "fast"  # "wall" | "fast"
-    chunk_frames: int = DEFAULT_CHUNK_FRAMES  # new frames per chunk (the generator's window - overlap): 30 = 1 s, 15 = 0.5 s
+    chunk_frames: int = (
+        DEFAULT_CHUNK_FRAMES  # new frames per chunk (the generator's window - overlap): 30 = 1 s, 15 = 0.5 s
+    )
     # a chunk must be ready this long after its audio and features are (it is also the motion
     # latency it adds). None = measured: budget_margin x the slowest of budget_probe warm-up
     # generator calls, at most one chunk (the paper's real-time criterion T_gen < T_motion)
@@ -113,7 +115,11 @@ class RuntimeConfig:
         unknown = set(self.channels) - {"gesture", "dialogue", "locomotion"}
         if unknown:
             raise ConfigError(f"runtime.channels: unknown {sorted(unknown)} (gesture, dialogue, locomotion)")
-        if self.chunk_frames <= 0 or self.feed_frames <= 0 or (self.budget_s is not None and self.budget_s <= 0):
+        if (
+            self.chunk_frames <= 0
+            or self.feed_frames <= 0
+            or (self.budget_s is not None and self.budget_s <= 0)
+        ):
             raise ConfigError("runtime.chunk_frames, feed_frames and budget_s must be > 0")
         if self.barge_in and self.clock != "wall":
             raise ConfigError("runtime.barge_in reacts to audio as it arrives: it needs clock=wall")

@@ -77,7 +77,7 @@ class StreamingVAD:
         events = []
         n_full = len(self._buf) // self.frame_len
         for j in range(n_full):
-            frame = self._buf[j * self.frame_len:(j + 1) * self.frame_len]
+            frame = self._buf[j * self.frame_len : (j + 1) * self.frame_len]
             speech = self._is_speech(frame)
             if speech:
                 self.last_speech_t = (self._n + 1) * FRAME_S
@@ -89,11 +89,13 @@ class StreamingVAD:
                 if self._run >= need:
                     self.active = speech
                     self._run = 0
-                    events.append(VADEvent("start" if speech else "end", self._run_start * FRAME_S, self._run_start))
+                    events.append(
+                        VADEvent("start" if speech else "end", self._run_start * FRAME_S, self._run_start)
+                    )
             else:
                 self._run = 0
             self._n += 1
-        self._buf = self._buf[n_full * self.frame_len:]
+        self._buf = self._buf[n_full * self.frame_len :]
         return events
 
 
@@ -144,5 +146,7 @@ def make_vad(kind: str, sr: int, **kw: Any) -> StreamingVAD:
     except MissingExtraError:
         if kind == "webrtc":
             raise
-        log.info("webrtcvad-wheels is not installed (pip install 'proact[live]'): barge-in uses the energy VAD")
+        log.info(
+            "webrtcvad-wheels is not installed (pip install 'proact[live]'): barge-in uses the energy VAD"
+        )
         return EnergyVAD(sr, **{k: v for k, v in kw.items() if k != "aggressiveness"})

@@ -81,7 +81,9 @@ def strict_int(body: dict, name: str, lo: int = 1, hi: int = JSON_MAX_INT, where
     return v
 
 
-def one_of(body: dict, name: str, choices: tuple[str, ...], default: str | None = None, where: str = "") -> str:
+def one_of(
+    body: dict, name: str, choices: tuple[str, ...], default: str | None = None, where: str = ""
+) -> str:
     """``body[name]``, a string among ``choices`` (``default`` when absent and one is given)."""
     field = f"{where}{name}"
     if name not in body and default is not None:

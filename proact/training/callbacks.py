@@ -42,7 +42,9 @@ class LossHistory(L.Callback):
 
     FIELDS = ("step", "epoch", "loss", "lr")
 
-    def __init__(self, dirpath: str, filename: str = "loss_history.csv", flush_every_n_steps: int | None = None) -> None:
+    def __init__(
+        self, dirpath: str, filename: str = "loss_history.csv", flush_every_n_steps: int | None = None
+    ) -> None:
         self.path = Path(dirpath) / filename
         if flush_every_n_steps is not None and int(flush_every_n_steps) < 1:
             raise ValueError(f"flush_every_n_steps must be >= 1 or None, got {flush_every_n_steps}")
@@ -124,8 +126,17 @@ class RenderSamples(L.Callback):
     clip; a failure to render is logged as a warning and never stops training.
     """
 
-    def __init__(self, dirpath: str, *, num_samples: int, steps: int, every_n_epochs: int = 0,
-                 fmt: str = "gif", max_frames: int = 60, seed: int = 0) -> None:
+    def __init__(
+        self,
+        dirpath: str,
+        *,
+        num_samples: int,
+        steps: int,
+        every_n_epochs: int = 0,
+        fmt: str = "gif",
+        max_frames: int = 60,
+        seed: int = 0,
+    ) -> None:
         self.dir = Path(dirpath) / "samples"
         self.num_samples, self.steps, self.every = int(num_samples), int(steps), int(every_n_epochs)
         self.fmt, self.max_frames, self.seed = fmt, int(max_frames), int(seed)
@@ -160,7 +171,9 @@ class RenderSamples(L.Callback):
                 pl_module.train(was_training)
             self._write(pl_module, motion, batch, trainer.global_step)
         except Exception as exc:  # noqa: BLE001 - rendering is a by-product, never fatal
-            log.warning("sample rendering failed at step %d: %s: %s", trainer.global_step, type(exc).__name__, exc)
+            log.warning(
+                "sample rendering failed at step %d: %s: %s", trainer.global_step, type(exc).__name__, exc
+            )
 
     def _write(self, pl_module, motion_norm: torch.Tensor, batch, step: int) -> None:
         import numpy as np
@@ -181,8 +194,12 @@ class RenderSamples(L.Callback):
             if (pl_module.motion_format or {}).get("kind") != "human_expmap":
                 continue
             title = f"step {step}" + (f": {captions[i]}" if captions and captions[i] else "")
-            out = render_motion(x[i, : self.max_frames].numpy(), pl_module.motion_format,
-                                stem.with_suffix("." + self.fmt), title=title)
+            out = render_motion(
+                x[i, : self.max_frames].numpy(),
+                pl_module.motion_format,
+                stem.with_suffix("." + self.fmt),
+                title=title,
+            )
             self.written.append(str(out))
 
 
@@ -216,7 +233,9 @@ class KillAtStep(L.Callback):
 
     def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
         if trainer.global_step >= self.step:
-            log.warning("KillAtStep: killing the process at global step %d (batch %d)", trainer.global_step, batch_idx)
+            log.warning(
+                "KillAtStep: killing the process at global step %d (batch %d)", trainer.global_step, batch_idx
+            )
             logging.shutdown()
             os.kill(os.getpid(), signal.SIGKILL)
 
@@ -276,8 +295,14 @@ class RankTrace(L.Callback):
             draw = float(torch.rand(()))
         b = batch["audio"] if isinstance(batch, dict) and isinstance(batch.get("audio"), dict) else batch
         clips = ";".join(f"{c}:{int(s)}" for c, s in zip(b["clip_id"], b["start"], strict=True))
-        self._writer.writerow({"step": trainer.global_step, "rank": trainer.global_rank, "clips": clips,
-                               "first_draw": repr(draw)})
+        self._writer.writerow(
+            {
+                "step": trainer.global_step,
+                "rank": trainer.global_rank,
+                "clips": clips,
+                "first_draw": repr(draw),
+            }
+        )
         self._fh.flush()
 
     def teardown(self, trainer, pl_module, stage: str) -> None:

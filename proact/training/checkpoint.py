@@ -35,9 +35,22 @@ from proact.errors import CheckpointError
 from proact.training.nets import pin_architecture
 
 __all__ = [
-    "EXPORT_FORMAT", "HASH_KEY", "ExportedModel", "build_net", "check_compatible", "describe_format",
-    "load_model", "load_state_dict_checked", "make_export", "read_export", "save_export",
-    "stats_to_tensors", "summary_json", "to_plain", "verify_hash", "weights_sha256",
+    "EXPORT_FORMAT",
+    "HASH_KEY",
+    "ExportedModel",
+    "build_net",
+    "check_compatible",
+    "describe_format",
+    "load_model",
+    "load_state_dict_checked",
+    "make_export",
+    "read_export",
+    "save_export",
+    "stats_to_tensors",
+    "summary_json",
+    "to_plain",
+    "verify_hash",
+    "weights_sha256",
 ]
 
 _ALLOWED_TARGET_PREFIX = "proact."

@@ -45,7 +45,8 @@ class JointDataModule(L.LightningDataModule):
         from lightning.pytorch.utilities import CombinedLoader
 
         return CombinedLoader(
-            {"audio": self.audio.train_dataloader(), "text": self.text.train_dataloader()}, mode="max_size_cycle"
+            {"audio": self.audio.train_dataloader(), "text": self.text.train_dataloader()},
+            mode="max_size_cycle",
         )
 
     def val_dataloader(self):
@@ -92,7 +93,9 @@ def corpus_dims(root: str | Path) -> dict:
         raise DataError(Path(root) / "manifest.json", "manifest has no 'motion_format' dict")
     dim = man.get("motion_dim") or fmt.get("dim")
     if dim is None:
-        raise DataError(Path(root) / "manifest.json", "manifest gives neither 'motion_dim' nor motion_format.dim")
+        raise DataError(
+            Path(root) / "manifest.json", "manifest gives neither 'motion_dim' nor motion_format.dim"
+        )
     motion_dim = int(dim)
     feature_dim = int(man.get("feature_dim", FEATURES_PER_STREAM))
     return {
@@ -135,10 +138,12 @@ def ensure_corpora(data_cfg: Any, prepare_missing: bool, seed: int, tempogram: s
         for i in infos:
             have = i["features"]
             if have and have.get("tempogram") != tempogram:
-                raise DataError(Path(i["root"]) / "manifest.json",
-                                f"corpus features use tempogram={have.get('tempogram')!r} but the run asks for "
-                                f"tempogram={tempogram!r}; rebuild it (data_prep/prepare_synthetic.py "
-                                f"tempogram={tempogram} force=1) or set tempogram={have.get('tempogram')}")
+                raise DataError(
+                    Path(i["root"]) / "manifest.json",
+                    f"corpus features use tempogram={have.get('tempogram')!r} but the run asks for "
+                    f"tempogram={tempogram!r}; rebuild it (data_prep/prepare_synthetic.py "
+                    f"tempogram={tempogram} force=1) or set tempogram={have.get('tempogram')}",
+                )
     info = infos[0]
     for other in infos[1:]:
         if other["motion_format"] != info["motion_format"]:
@@ -155,8 +160,11 @@ def prepare_corpus(root: str | Path, seed: int = 0, tempogram: str | None = None
     root = Path(root)
     builders = {"synthdyad": "build_synthdyad", "synthdyad_text": "build_synthdyad_text"}
     if root.name not in builders:
-        raise DataError(root, "corpus is missing; only synthdyad and synthdyad_text are prepared "
-                              "automatically, run the matching data_prep/ script for this one")
+        raise DataError(
+            root,
+            "corpus is missing; only synthdyad and synthdyad_text are prepared "
+            "automatically, run the matching data_prep/ script for this one",
+        )
     build = getattr(synthetic, builders[root.name], None)
     if build is None:
         raise ConfigError(f"proact.data.synthdyad has no {builders[root.name]}() to prepare {root}")

@@ -44,8 +44,11 @@ def export_config(cfg: Any, module: Any, corpus: str | None) -> dict:
         "net": export_net_config(net_cfg),
         "dit": dit_config_dict(module.net),
         "module": str(cfg.model._target_),
-        "data": {k: v for k, v in cast(dict[str, Any], OmegaConf.to_container(cfg.data)).items()
-                 if not isinstance(v, dict) and k != "root"},
+        "data": {
+            k: v
+            for k, v in cast(dict[str, Any], OmegaConf.to_container(cfg.data)).items()
+            if not isinstance(v, dict) and k != "root"
+        },
         "text_encoder": OmegaConf.to_container(text_encoder) if text_encoder is not None else None,
         "corpus": corpus,
     }
@@ -57,5 +60,7 @@ def write_model(path: Path, module: Any, motion_format: Mapping[str, Any]) -> Pa
     """Save ``module``'s export to ``path`` and load it back with the checks a user's load
     makes (preset, motion format, hash), so a run never ends on a model.pt that won't load."""
     model_pt = save_export(path, module.export_dict())
-    load_model(model_pt, expect_preset=module.export_config["preset"], expect_motion_format=dict(motion_format))
+    load_model(
+        model_pt, expect_preset=module.export_config["preset"], expect_motion_format=dict(motion_format)
+    )
     return model_pt

@@ -24,8 +24,9 @@ CAPTIONS = {
 }
 
 
-def write_tiny_corpus(root: str | Path, kind: str = "audio", n_train: int = 12, n_val: int = 4,
-                      n_test: int = 2, seed: int = 0) -> Path:
+def write_tiny_corpus(
+    root: str | Path, kind: str = "audio", n_train: int = 12, n_val: int = 4, n_test: int = 2, seed: int = 0
+) -> Path:
     """Write a corpus of short smooth clips to ``root`` (``kind`` = ``audio`` or ``text``).
 
     Audio-motion clips have random features; text-motion clips carry a label and captions
@@ -49,18 +50,25 @@ def write_tiny_corpus(root: str | Path, kind: str = "audio", n_train: int = 12, 
             motion = fmt.encode(expmap, root_pos).astype(np.float32)
             label = labels[i % len(labels)] if kind == "text" else ""
             captions = list(CAPTIONS[label]) if label else []
-            clips.append(Clip(
-                clip_id=f"{kind}-{split}-{i:03d}", split=split, motion=motion,
-                audio_agent=rng.standard_normal((CLIP_LEN, FEATURE_DIM)).astype(np.float32),
-                audio_user=rng.standard_normal((CLIP_LEN, FEATURE_DIM)).astype(np.float32),
-                label=label, captions=captions,
-            ))
+            clips.append(
+                Clip(
+                    clip_id=f"{kind}-{split}-{i:03d}",
+                    split=split,
+                    motion=motion,
+                    audio_agent=rng.standard_normal((CLIP_LEN, FEATURE_DIM)).astype(np.float32),
+                    audio_user=rng.standard_normal((CLIP_LEN, FEATURE_DIM)).astype(np.float32),
+                    label=label,
+                    captions=captions,
+                )
+            )
     corpus = "synthdyad" if kind == "audio" else "synthdyad_text"
     write_clips(root, clips, corpus=corpus, motion_format=fmt.to_dict(), config={"tiny": True, "seed": seed})
     return Path(root)
 
 
-def write_tiny_data_dir(root: str | Path, audio: tuple[int, int] = (12, 4), text: tuple[int, int] = (12, 4)) -> Path:
+def write_tiny_data_dir(
+    root: str | Path, audio: tuple[int, int] = (12, 4), text: tuple[int, int] = (12, 4)
+) -> Path:
     """A ``paths.data_dir`` holding tiny ``synthdyad`` (seed 0) and ``synthdyad_text`` (seed 1)
     corpora; ``audio``/``text``: (train, val) clips of each."""
     root = Path(root)

@@ -121,16 +121,21 @@ class ProactModule(L.LightningModule):
         self.total_steps, self.min_lr_ratio = int(total_steps or 0), float(min_lr_ratio)
         self.val_seed = int(val_seed)
         if finite_check_every_n_steps is not None and int(finite_check_every_n_steps) < 1:
-            raise ConfigError(f"finite_check_every_n_steps must be >= 1 or null, got {finite_check_every_n_steps}")
-        self.finite_check_every_n_steps = None if finite_check_every_n_steps is None else int(finite_check_every_n_steps)
+            raise ConfigError(
+                f"finite_check_every_n_steps must be >= 1 or null, got {finite_check_every_n_steps}"
+            )
+        self.finite_check_every_n_steps = (
+            None if finite_check_every_n_steps is None else int(finite_check_every_n_steps)
+        )
         self._pending_finite: list[tuple[int, int, Tensor]] = []
         self.export_config: dict = {}
         self.motion_format: dict = {}
         self.stats: dict = {}
 
     # ----- export metadata (set by proact.train before fit; kept in every .ckpt) -------------
-    def set_export_info(self, config: Mapping[str, Any], motion_format: Mapping[str, Any],
-                        stats: Mapping[str, Any]) -> None:
+    def set_export_info(
+        self, config: Mapping[str, Any], motion_format: Mapping[str, Any], stats: Mapping[str, Any]
+    ) -> None:
         self.export_config = to_plain(dict(config))
         self.motion_format = to_plain(dict(motion_format))
         self.stats = stats_to_tensors(stats)
@@ -168,7 +173,10 @@ class ProactModule(L.LightningModule):
 
     def export_dict(self) -> dict:
         return make_export(
-            self.exported_net().state_dict(), self.export_config, self.motion_format, self.stats,
+            self.exported_net().state_dict(),
+            self.export_config,
+            self.motion_format,
+            self.stats,
             meta={"global_step": int(self.global_step), "epoch": int(self.current_epoch)},
         )
 
@@ -189,8 +197,9 @@ class ProactModule(L.LightningModule):
             self.set_export_info(info["config"], info["motion_format"], info["stats"])
 
     # ----- the per-stage part ----------------------------------------------------------------
-    def compute_loss(self, batch: Any, generator: torch.Generator | None = None,
-                     dataloader_idx: int = 0) -> tuple[Tensor, dict[str, Tensor]]:
+    def compute_loss(
+        self, batch: Any, generator: torch.Generator | None = None, dataloader_idx: int = 0
+    ) -> tuple[Tensor, dict[str, Tensor]]:
         """(loss, extra metrics to log) for one batch; augmentations only when training."""
         raise NotImplementedError
 
@@ -254,13 +263,17 @@ class ProactModule(L.LightningModule):
 
     def validation_step(self, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> Tensor:
         self._check_batch(batch, batch_idx, "validation")
-        gen = torch.Generator(device=self.device).manual_seed(self.val_seed + batch_idx + 7919 * dataloader_idx)
+        gen = torch.Generator(device=self.device).manual_seed(
+            self.val_seed + batch_idx + 7919 * dataloader_idx
+        )
         loss, extra = self.compute_loss(batch, generator=gen, dataloader_idx=dataloader_idx)
         bs = _batch_size(batch)
         name = self.val_loss_name(dataloader_idx)
         # sync_dist: under DDP each rank validates a share of the batches; the logged value
         # is the mean over all of them (a no-op in one process)
-        self.log(name, loss, prog_bar=True, on_epoch=True, batch_size=bs, add_dataloader_idx=False, sync_dist=True)
+        self.log(
+            name, loss, prog_bar=True, on_epoch=True, batch_size=bs, add_dataloader_idx=False, sync_dist=True
+        )
         for k, v in extra.items():
             self.log(f"val/{k}", v, on_epoch=True, batch_size=bs, add_dataloader_idx=False, sync_dist=True)
         return loss
@@ -300,11 +313,19 @@ class ProactModule(L.LightningModule):
         params = self.trainable_parameters()
         if not params:
             raise ConfigError(f"{type(self).__name__}: no trainable parameters")
-        base_lr = float(getattr(self.optimizer_factory, "keywords", {}).get("lr", 1e-4)) if self.optimizer_factory else 1e-4
+        base_lr = (
+            float(getattr(self.optimizer_factory, "keywords", {}).get("lr", 1e-4))
+            if self.optimizer_factory
+            else 1e-4
+        )
         groups = self.param_groups(base_lr)
         if groups is not None:
             params = groups
-        opt = self.optimizer_factory(params=params) if self.optimizer_factory else torch.optim.AdamW(params, lr=1e-4)
+        opt = (
+            self.optimizer_factory(params=params)
+            if self.optimizer_factory
+            else torch.optim.AdamW(params, lr=1e-4)
+        )
         if not self.warmup_steps and self.decay == "none":
             return opt
         warm, total, floor, decay = self.warmup_steps, self.total_steps, self.min_lr_ratio, self.decay
@@ -363,7 +384,14 @@ def augment_audio(audio: Tensor, dropout: float, gaussian_prob: float) -> tuple[
     return audio, False
 
 
-FLOW_LOSS_KEYS = ("smooth_weight", "smooth_space", "time_sampling", "time_loc", "time_scale", "time_uniform_mix")
+FLOW_LOSS_KEYS = (
+    "smooth_weight",
+    "smooth_space",
+    "time_sampling",
+    "time_loc",
+    "time_scale",
+    "time_uniform_mix",
+)
 
 
 def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -376,9 +404,13 @@ def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
     if float(out.get("smooth_weight", 0.0)) < 0:
         raise ConfigError(f"flow_loss.smooth_weight must be >= 0, got {out['smooth_weight']}")
     if out.get("smooth_space", "x1") not in SMOOTH_SPACES:
-        raise ConfigError(f"flow_loss.smooth_space must be one of {SMOOTH_SPACES}, got {out['smooth_space']!r}")
+        raise ConfigError(
+            f"flow_loss.smooth_space must be one of {SMOOTH_SPACES}, got {out['smooth_space']!r}"
+        )
     if out.get("time_sampling", "uniform") not in TIME_SAMPLINGS:
-        raise ConfigError(f"flow_loss.time_sampling must be one of {TIME_SAMPLINGS}, got {out['time_sampling']!r}")
+        raise ConfigError(
+            f"flow_loss.time_sampling must be one of {TIME_SAMPLINGS}, got {out['time_sampling']!r}"
+        )
     for k in ("smooth_weight", "time_loc", "time_scale", "time_uniform_mix"):
         if k in out:
             out[k] = float(out[k])
@@ -390,8 +422,15 @@ class BackboneModule(ProactModule):
 
     stage = "backbone"
 
-    def __init__(self, net: torch.nn.Module, audio_dropout: float = 0.0, gaussian_audio_prob: float = 0.0,
-                 clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None, **kw: Any) -> None:
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        audio_dropout: float = 0.0,
+        gaussian_audio_prob: float = 0.0,
+        clamp: str = "clean",
+        flow_loss: Mapping[str, Any] | None = None,
+        **kw: Any,
+    ) -> None:
         super().__init__(net, **kw)
         if not (0 <= audio_dropout < 1 and 0 <= gaussian_audio_prob < 1):
             raise ConfigError("audio_dropout and gaussian_audio_prob must be in [0, 1)")
@@ -404,8 +443,16 @@ class BackboneModule(ProactModule):
         if self.training:
             audio, noise = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
             extra["gaussian_audio"] = torch.tensor(float(noise))
-        loss, terms = cfm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                               clamp=self.clamp, generator=generator, return_terms=True, **self.flow_loss)
+        loss, terms = cfm_loss(
+            self.net,
+            batch["motion"],
+            audio,
+            prefix_len=batch.get("prefix_len"),
+            clamp=self.clamp,
+            generator=generator,
+            return_terms=True,
+            **self.flow_loss,
+        )
         return loss, {**extra, **terms}
 
     def sample_condition(self, batch, n):
@@ -467,15 +514,18 @@ class _TextRecipe:
     """What the text-motion loss does with a caption batch, shared by stages ``controlnet`` and
     ``joint`` so the ablation trains its text task exactly as the ControlNet does."""
 
-    def __init__(self, net: torch.nn.Module, caption_dropout: float, token_dropout: float,
-                 text_aux_weight: float) -> None:
+    def __init__(
+        self, net: torch.nn.Module, caption_dropout: float, token_dropout: float, text_aux_weight: float
+    ) -> None:
         if not 0.0 <= caption_dropout < 1.0:
             raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
         if not 0.0 <= token_dropout < 1.0:
             raise ConfigError(f"token_dropout must be in [0, 1), got {token_dropout}")
         if text_aux_weight < 0 or (text_aux_weight > 0 and getattr(net, "text_aux_head", None) is None):
-            raise ConfigError(f"text_aux_weight must be >= 0 and needs a net built with text_aux=True "
-                              f"(got {text_aux_weight})")
+            raise ConfigError(
+                f"text_aux_weight must be >= 0 and needs a net built with text_aux=True "
+                f"(got {text_aux_weight})"
+            )
         # the empty caption in a fraction of training samples: the branch also learns the text
         # corpus without a caption, which classifier-free guidance needs at inference
         self.caption_dropout = float(caption_dropout)
@@ -484,8 +534,16 @@ class _TextRecipe:
         self.token_dropout = float(token_dropout)
         self.text_aux_weight = float(text_aux_weight)
 
-    def loss(self, module: ProactModule, cache: _TextCache, b: Mapping[str, Any], audio: Tensor, clamp: str,
-             flow_loss: Mapping[str, Any], generator: torch.Generator | None) -> tuple[Tensor, dict[str, Tensor]]:
+    def loss(
+        self,
+        module: ProactModule,
+        cache: _TextCache,
+        b: Mapping[str, Any],
+        audio: Tensor,
+        clamp: str,
+        flow_loss: Mapping[str, Any],
+        generator: torch.Generator | None,
+    ) -> tuple[Tensor, dict[str, Tensor]]:
         net, x1 = module.net, b["motion"]
         captions = list(b["caption"])
         if module.training and self.caption_dropout > 0:
@@ -494,8 +552,18 @@ class _TextRecipe:
         text, mask = cache(captions, x1.device)
         if module.training and self.token_dropout > 0:
             mask = drop_tokens(mask, self.token_dropout, generator)
-        loss, terms = cfm_loss(net, x1, audio, prefix_len=b.get("prefix_len"), clamp=clamp, generator=generator,
-                               text=text, text_mask=mask, return_terms=True, **flow_loss)
+        loss, terms = cfm_loss(
+            net,
+            x1,
+            audio,
+            prefix_len=b.get("prefix_len"),
+            clamp=clamp,
+            generator=generator,
+            text=text,
+            text_mask=mask,
+            return_terms=True,
+            **flow_loss,
+        )
         if self.text_aux_weight > 0:
             aux = F.mse_loss(net.text_aux_prediction(text, mask, x1.shape[1]).float(), x1.float())  # type: ignore[operator]
             terms["text_aux"] = aux.detach()
@@ -518,10 +586,19 @@ class ControlNetModule(ProactModule):
 
     stage = "controlnet"
 
-    def __init__(self, net: torch.nn.Module, text_encoder: Any, noise_audio: bool = False,
-                 clamp: str = "clean", flow_loss: Mapping[str, Any] | None = None,
-                 text_lr_scale: float = 1.0, caption_dropout: float = 0.0, text_aux_weight: float = 0.0,
-                 token_dropout: float = 0.0, **kw: Any) -> None:
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        text_encoder: Any,
+        noise_audio: bool = False,
+        clamp: str = "clean",
+        flow_loss: Mapping[str, Any] | None = None,
+        text_lr_scale: float = 1.0,
+        caption_dropout: float = 0.0,
+        text_aux_weight: float = 0.0,
+        token_dropout: float = 0.0,
+        **kw: Any,
+    ) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
         self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight)
@@ -574,15 +651,27 @@ class JointModule(ProactModule):
 
     stage = "joint"
 
-    def __init__(self, net: torch.nn.Module, text_encoder: Any, audio_dropout: float = 0.0,
-                 gaussian_audio_prob: float = 0.0, text_weight: float = 1.0, clamp: str = "clean",
-                 flow_loss: Mapping[str, Any] | None = None, text_flow_loss: Mapping[str, Any] | None = None,
-                 caption_dropout: float = 0.0, token_dropout: float = 0.0, text_aux_weight: float = 0.0,
-                 **kw: Any) -> None:
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        text_encoder: Any,
+        audio_dropout: float = 0.0,
+        gaussian_audio_prob: float = 0.0,
+        text_weight: float = 1.0,
+        clamp: str = "clean",
+        flow_loss: Mapping[str, Any] | None = None,
+        text_flow_loss: Mapping[str, Any] | None = None,
+        caption_dropout: float = 0.0,
+        token_dropout: float = 0.0,
+        text_aux_weight: float = 0.0,
+        **kw: Any,
+    ) -> None:
         super().__init__(net, **kw)
         self.flow_loss = flow_loss_options(flow_loss)
         # the text task's own loss options (the ControlNet recipe's), default: flow_loss
-        self.text_flow_loss = flow_loss_options(text_flow_loss) if text_flow_loss is not None else self.flow_loss
+        self.text_flow_loss = (
+            flow_loss_options(text_flow_loss) if text_flow_loss is not None else self.flow_loss
+        )
         self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight)
         self.text = _TextCache(text_encoder)
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
@@ -592,8 +681,17 @@ class JointModule(ProactModule):
         audio = b["audio"]
         if self.training:
             audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
-        return cfm_loss(self.net, b["motion"], audio, prefix_len=b.get("prefix_len"), clamp=self.clamp,
-                        generator=generator, text=None, text_mask=None, **self.flow_loss)
+        return cfm_loss(
+            self.net,
+            b["motion"],
+            audio,
+            prefix_len=b.get("prefix_len"),
+            clamp=self.clamp,
+            generator=generator,
+            text=None,
+            text_mask=None,
+            **self.flow_loss,
+        )
 
     def _text_loss(self, b, generator):
         audio = _noise_audio(b, self.net.base.cfg.audio_dim)
@@ -636,8 +734,17 @@ class DiffusionModule(ProactModule):
 
     stage = "diffusion"
 
-    def __init__(self, net: torch.nn.Module, *, num_timesteps: int, schedule: str, prediction: str,
-                 audio_dropout: float = 0.0, gaussian_audio_prob: float = 0.0, **kw: Any) -> None:
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        *,
+        num_timesteps: int,
+        schedule: str,
+        prediction: str,
+        audio_dropout: float = 0.0,
+        gaussian_audio_prob: float = 0.0,
+        **kw: Any,
+    ) -> None:
         super().__init__(net, **kw)
         self.num_timesteps, self.schedule, self.prediction = int(num_timesteps), schedule, prediction
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
@@ -646,14 +753,26 @@ class DiffusionModule(ProactModule):
         audio = batch["audio"]
         if self.training:
             audio, _ = augment_audio(audio, self.audio_dropout, self.gaussian_audio_prob)
-        loss = ddpm_loss(self.net, batch["motion"], audio, prefix_len=batch.get("prefix_len"),
-                         num_timesteps=self.num_timesteps, schedule=self.schedule,
-                         prediction=self.prediction, generator=generator)
+        loss = ddpm_loss(
+            self.net,
+            batch["motion"],
+            audio,
+            prefix_len=batch.get("prefix_len"),
+            num_timesteps=self.num_timesteps,
+            schedule=self.schedule,
+            prediction=self.prediction,
+            generator=generator,
+        )
         return loss, {}
 
     def export_extra(self) -> dict:
-        return {"diffusion": {"num_timesteps": self.num_timesteps, "schedule": self.schedule,
-                              "prediction": self.prediction}}
+        return {
+            "diffusion": {
+                "num_timesteps": self.num_timesteps,
+                "schedule": self.schedule,
+                "prediction": self.prediction,
+            }
+        }
 
     def sample_condition(self, batch, n):
         return (batch["audio"][:n],), {}
@@ -665,5 +784,11 @@ class DiffusionModule(ProactModule):
         gen = torch.Generator(device=motion.device).manual_seed(seed)
         xT = torch.randn(motion.shape, generator=gen, device=motion.device, dtype=motion.dtype)
         fn = self.net.velocity_fn(audio)  # type: ignore[operator]  # the same cached-audio closure (eps/v)
-        return ddim_sample(fn, xT, steps=min(steps, self.num_timesteps), num_timesteps=self.num_timesteps,
-                           schedule=self.schedule, prediction=self.prediction)
+        return ddim_sample(
+            fn,
+            xT,
+            steps=min(steps, self.num_timesteps),
+            num_timesteps=self.num_timesteps,
+            schedule=self.schedule,
+            prediction=self.prediction,
+        )

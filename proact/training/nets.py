@@ -15,7 +15,9 @@ from proact.core.export import check_compatible, load_state_dict_checked, read_e
 from proact.errors import CheckpointError, ConfigError
 
 
-def build_dit(preset: str, motion_dim: int, audio_dim: int = AUDIO_DIM, overrides: Mapping[str, Any] | None = None):
+def build_dit(
+    preset: str, motion_dim: int, audio_dim: int = AUDIO_DIM, overrides: Mapping[str, Any] | None = None
+):
     """A :class:`proact.motion.dit.DiT` from a named preset (``small``, ``paper``, ``tiny``).
 
     ``overrides`` changes single architecture fields (e.g. ``{"depth": 1}`` for tests).
@@ -23,7 +25,9 @@ def build_dit(preset: str, motion_dim: int, audio_dim: int = AUDIO_DIM, override
     from proact.motion.dit import DiT, preset_config
 
     if motion_dim is None or str(motion_dim) == "???":
-        raise ConfigError("build_dit: motion_dim is not set (the configs read it from the corpus manifest: ${data_info:motion_dim})")
+        raise ConfigError(
+            "build_dit: motion_dim is not set (the configs read it from the corpus manifest: ${data_info:motion_dim})"
+        )
     return DiT(preset_config(preset, int(motion_dim), int(audio_dim), **dict(overrides or {})))
 
 
@@ -87,7 +91,7 @@ def build_controlnet(
         )
         state = export["state_dict"]
         if export["config"].get("stage") == "joint":  # a joint model's DiT lives under base.
-            state = {k[len("base."):]: v for k, v in state.items() if k.startswith("base.")}
+            state = {k[len("base.") :]: v for k, v in state.items() if k.startswith("base.")}
         load_state_dict_checked(base_net, state, source=backbone_ckpt)
     return ControlNetDiT(base_net, int(text_dim), **dict(options or {}))
 

@@ -13,7 +13,9 @@ def read_val_losses(csv_dirs: list[Path]) -> list[tuple[int, float]]:
         f = d / "metrics.csv"
         if f.exists():
             with f.open(newline="") as fh:
-                val += [(int(r["step"]), float(r["val/loss"])) for r in csv.DictReader(fh) if r.get("val/loss")]
+                val += [
+                    (int(r["step"]), float(r["val/loss"])) for r in csv.DictReader(fh) if r.get("val/loss")
+                ]
     return sorted(val)
 
 

@@ -13,9 +13,17 @@ from proact.training.plot import plot_losses
 
 log = logging.getLogger("proact.train")
 
-SUMMARY_ROWS = (("stage", "stage"), ("preset", "preset"), ("global_step", "global steps"),
-                ("epochs", "epochs"), ("fit_seconds", "fit time (s)"), ("params_trainable", "trainable params"),
-                ("params_total", "total params"), ("precision", "precision"), ("resumed_from", "resumed from"))
+SUMMARY_ROWS = (
+    ("stage", "stage"),
+    ("preset", "preset"),
+    ("global_step", "global steps"),
+    ("epochs", "epochs"),
+    ("fit_seconds", "fit time (s)"),
+    ("params_trainable", "trainable params"),
+    ("params_total", "total params"),
+    ("precision", "precision"),
+    ("resumed_from", "resumed from"),
+)
 
 
 def loss_summary(history: list[dict[str, float]], k: int = 10) -> dict:
@@ -46,9 +54,18 @@ def param_counts(module: Any) -> tuple[int, int]:
     return int(n_total), int(n_train)
 
 
-def run_results(cfg: Any, trainer: Any, module: Any, *, corpus: str | None, fit_seconds: float,
-                resumed_from: str | None, history: list[dict[str, float]], val: dict[str, float | None],
-                files: dict[str, str]) -> dict:
+def run_results(
+    cfg: Any,
+    trainer: Any,
+    module: Any,
+    *,
+    corpus: str | None,
+    fit_seconds: float,
+    resumed_from: str | None,
+    history: list[dict[str, float]],
+    val: dict[str, float | None],
+    files: dict[str, str],
+) -> dict:
     """The results dict of a finished run (``val``: val_loss_initial/final/resumed_start)."""
     import torch
 
@@ -70,8 +87,12 @@ def run_results(cfg: Any, trainer: Any, module: Any, *, corpus: str | None, fit_
         "val_loss_final": val.get("val_loss_final"),
         "val_loss_resumed_start": val.get("val_loss_resumed_start"),
         "callback_metrics": {k: float(v) for k, v in trainer.callback_metrics.items() if v.numel() == 1},
-        "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
-                    "torch_threads": torch.get_num_threads(), "torch": torch.__version__},
+        "machine": {
+            "platform": platform.platform(),
+            "cpu_count": os.cpu_count(),
+            "torch_threads": torch.get_num_threads(),
+            "torch": torch.__version__,
+        },
         "files": files,
     }
 
@@ -86,7 +107,9 @@ def write_summary(path: Path, res: dict) -> None:
             lines.append(f"| {label} | {v:.1f} |" if isinstance(v, float) else f"| {label} | {v} |")
     loss = res.get("train_loss", {})
     if loss:
-        lines.append(f"| train loss, first {loss['loss_window']} steps (mean) | {loss['loss_start_mean']:.4f} |")
+        lines.append(
+            f"| train loss, first {loss['loss_window']} steps (mean) | {loss['loss_start_mean']:.4f} |"
+        )
         lines.append(f"| train loss, last {loss['loss_window']} steps (mean) | {loss['loss_end_mean']:.4f} |")
     for k in ("val_loss_initial", "val_loss_final"):
         if res.get(k) is not None:

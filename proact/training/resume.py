@@ -24,8 +24,10 @@ def resolve_ckpt_path(ckpt_path: str | None, auto_resume: bool, out_dir: Path) -
         return None
     if str(ckpt_path) == "last":
         if not last.exists():
-            raise CheckpointError(f"{last}: ckpt_path=last but this run folder has no last.ckpt "
-                                  "(pass hydra.run.dir=<the run folder to resume>)")
+            raise CheckpointError(
+                f"{last}: ckpt_path=last but this run folder has no last.ckpt "
+                "(pass hydra.run.dir=<the run folder to resume>)"
+            )
         return str(last)
     p = Path(str(ckpt_path))
     if not p.exists():

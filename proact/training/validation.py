@@ -24,8 +24,9 @@ def validation_loss(trainer: Any, module: Any, datamodule: Any, ckpt_path: str |
     return val_loss(trainer.validate(module, datamodule=datamodule, ckpt_path=ckpt_path, verbose=False))
 
 
-def run_val_loss(run_dir: str | Path, batch_size: int, limit_val_batches: int | float = 1.0,
-                 ckpt: str | Path | None = None) -> float:
+def run_val_loss(
+    run_dir: str | Path, batch_size: int, limit_val_batches: int | float = 1.0, ckpt: str | Path | None = None
+) -> float:
     """``val/loss`` of a finished run's weights measured again in this one process, on the
     run's own validation data with ``batch_size`` windows per batch.
 
@@ -40,7 +41,6 @@ def run_val_loss(run_dir: str | Path, batch_size: int, limit_val_batches: int | 
     from hydra.utils import instantiate
     from omegaconf import OmegaConf, open_dict
 
-
     run_dir = Path(run_dir)
     ckpt_path = Path(ckpt) if ckpt is not None else run_dir / "checkpoints" / "last.ckpt"
     for p in (run_dir / "config.yaml", ckpt_path):
@@ -53,9 +53,15 @@ def run_val_loss(run_dir: str | Path, batch_size: int, limit_val_batches: int | 
     module = instantiate(cfg.model)
     state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
     module.load_state_dict(state["state_dict"])
-    trainer = L.Trainer(accelerator="cpu", devices=1, logger=False, enable_progress_bar=False,
-                        enable_model_summary=False, limit_val_batches=limit_val_batches,
-                        enable_checkpointing=False)
+    trainer = L.Trainer(
+        accelerator="cpu",
+        devices=1,
+        logger=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        limit_val_batches=limit_val_batches,
+        enable_checkpointing=False,
+    )
     loss = val_loss(trainer.validate(module, datamodule=datamodule, verbose=False))
     if loss is None:
         raise CheckpointError(f"{run_dir}: the validation of its weights logged no val/loss")

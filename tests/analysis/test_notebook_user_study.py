@@ -16,7 +16,9 @@ def test_user_study_notebook_executes(monkeypatch) -> None:
 
     monkeypatch.delenv("PROACT_RATINGS", raising=False)
     nb = nbformat.read(NB, as_version=4)
-    NotebookClient(nb, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NB.parent)}}).execute()
+    NotebookClient(
+        nb, timeout=240, kernel_name="python3", resources={"metadata": {"path": str(NB.parent)}}
+    ).execute()
     text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
     assert "highest-rated configuration: full" in text
     # the notebook's 1,000 simulated null studies: every test family at alpha = 0.05 +- 0.015

@@ -48,8 +48,11 @@ def test_signed_rank_and_t_match_scipy_row_by_row() -> None:
         assert w["p"][i] == pytest.approx(ref.pvalue, rel=1e-9)
         nz = row[row != 0]
         assert w["w_plus"][i] + (len(nz) * (len(nz) + 1) / 2 - w["w_plus"][i]) == pytest.approx(
-            len(nz) * (len(nz) + 1) / 2)
-        assert min(w["w_plus"][i], len(nz) * (len(nz) + 1) / 2 - w["w_plus"][i]) == pytest.approx(ref.statistic)
+            len(nz) * (len(nz) + 1) / 2
+        )
+        assert min(w["w_plus"][i], len(nz) * (len(nz) + 1) / 2 - w["w_plus"][i]) == pytest.approx(
+            ref.statistic
+        )
         assert t["p"][i] == pytest.approx(st.ttest_1samp(row, 0).pvalue, rel=1e-9)
     assert np.all(stats.signed_rank(np.zeros((2, 5)))["p"] == 1.0)
 
@@ -61,7 +64,9 @@ def test_effect_sizes_and_holm_by_hand() -> None:
     assert stats.paired_t(d)["d_z"] == pytest.approx(1.25 / np.std(d, ddof=1))
     # Holm: sorted 0.01, 0.02, 0.04 -> 0.03, 0.04, 0.04 (monotone), back in the input order
     assert stats.holm(np.array([0.04, 0.01, 0.02])) == pytest.approx([0.04, 0.03, 0.04])
-    chosen = stats.choose_test(np.array([0.5, 0.01, np.nan]), np.array([0.1, 0.2, 0.3]), np.array([0.7, 0.8, 0.9]))
+    chosen = stats.choose_test(
+        np.array([0.5, 0.01, np.nan]), np.array([0.1, 0.2, 0.3]), np.array([0.7, 0.8, 0.9])
+    )
     assert chosen["p"].tolist() == [0.1, 0.8, 0.9]
 
 
@@ -80,7 +85,9 @@ def test_observer_kit_is_counterbalanced_blind_and_seeded(tmp_path) -> None:
     # 10 observers = 2 x 5 topics: every ordered pair is shown on every topic exactly twice
     assert set(Counter((r["first_setting"], r["second_setting"], r["topic"]) for r in pairs).values()) == {2}
     att = [r for r in key if r["kind"] == "attention"]
-    assert Counter((r["observer"], r["metric"]) for r in att) == {(o, m): 1 for o in per_obs for m in OBSERVER_METRICS}
+    assert Counter((r["observer"], r["metric"]) for r in att) == {
+        (o, m): 1 for o in per_obs for m in OBSERVER_METRICS
+    }
     sheet = paths["sheet"].read_text()
     assert not any(f",{s}," in sheet for s in "abcd")  # observers see codes, not settings
     assert all(m.label in paths["rubric"].read_text() for m in METRICS[:3])
@@ -107,8 +114,9 @@ def test_participant_kit_orders_are_balanced(tmp_path) -> None:
 
 def test_observer_import_names_every_bad_row_and_excludes_failed_checks(tmp_path) -> None:
     k = make_observer_kit(tmp_path / "k", 6, TOPICS, seed=0)
-    filled = S.fill_observer_sheet(k["sheet"], k["key"], tmp_path / "f.csv", S.PAPER_LIKE_OBSERVER,
-                                   attention_fail=0.0, seed=0)
+    filled = S.fill_observer_sheet(
+        k["sheet"], k["key"], tmp_path / "f.csv", S.PAPER_LIKE_OBSERVER, attention_fail=0.0, seed=0
+    )
     rows = _rows(filled)
     good = load_observer(filled, k["key"])
     assert good.excluded_blocks == [] and len(good.score_second) == 6 * 12 * 3
@@ -140,7 +148,9 @@ def test_participant_import_names_every_bad_row(tmp_path) -> None:
     k = make_participant_kit(tmp_path, 4, TOPICS, seed=0)
     filled = S.fill_participant_sheet(k["sheet"], k["key"], tmp_path / "f.csv", S.PAPER_LIKE_PARTICIPANT)
     ok = load_participant(filled, k["key"])
-    assert len(ok.units) == 8 and all(LIKERT_MIN <= v.min() and v.max() <= LIKERT_MAX for v in ok.full.values())
+    assert len(ok.units) == 8 and all(
+        LIKERT_MIN <= v.min() and v.max() <= LIKERT_MAX for v in ok.full.values()
+    )
     rows = _rows(filled)
     rows[0]["score"], rows[1]["score"], rows[2]["score"] = "6", "", "3.5"
     rows[3]["metric"] = "charm"
@@ -148,10 +158,12 @@ def test_participant_import_names_every_bad_row(tmp_path) -> None:
     with pytest.raises(RatingsError) as ei:
         load_participant(tmp_path / "bad.csv", k["key"])
     p = ei.value.problems
-    assert p[:4] == [f"row 2: score '6' is not an integer in {LIKERT_MIN}..{LIKERT_MAX}",
-                     f"row 3: score is missing (p01 session 1 {PARTICIPANT_METRICS[1]})",
-                     f"row 4: score '3.5' is not an integer in {LIKERT_MIN}..{LIKERT_MAX}",
-                     "row 5: unknown metric 'charm'; known: " + ", ".join(PARTICIPANT_METRICS)]
+    assert p[:4] == [
+        f"row 2: score '6' is not an integer in {LIKERT_MIN}..{LIKERT_MAX}",
+        f"row 3: score is missing (p01 session 1 {PARTICIPANT_METRICS[1]})",
+        f"row 4: score '3.5' is not an integer in {LIKERT_MIN}..{LIKERT_MAX}",
+        "row 5: unknown metric 'charm'; known: " + ", ".join(PARTICIPANT_METRICS),
+    ]
     assert any("no answer for" in x and PARTICIPANT_METRICS[3] in x for x in p)
 
 
@@ -163,10 +175,17 @@ def test_analysis_finds_the_planted_effects_and_not_the_absent_ones(tmp_path) ->
     kp = make_participant_kit(tmp_path / "p", 10, TOPICS, seed=0)
     big = {"a": (-0.6, -0.4, -0.6), "b": (0.2, -0.3, 0.0), "c": (0.2, 0.1, 0.1), "d": (0.2, 0.5, 0.5)}
     fo = S.fill_observer_sheet(ko["sheet"], ko["key"], tmp_path / "fo.csv", big, seed=1)
-    fp = S.fill_participant_sheet(kp["sheet"], kp["key"], tmp_path / "fp.csv",
-                                  {**dict.fromkeys(PARTICIPANT_METRICS, 0.0), "agency": 1.5, "comfort": 1.5}, seed=2)
-    res = {"observer": analyse_observer(load_observer(fo, ko["key"])),
-           "participant": analyse_participant(load_participant(fp, kp["key"]))}
+    fp = S.fill_participant_sheet(
+        kp["sheet"],
+        kp["key"],
+        tmp_path / "fp.csv",
+        {**dict.fromkeys(PARTICIPANT_METRICS, 0.0), "agency": 1.5, "comfort": 1.5},
+        seed=2,
+    )
+    res = {
+        "observer": analyse_observer(load_observer(fo, ko["key"])),
+        "participant": analyse_participant(load_participant(fp, kp["key"])),
+    }
     obs = res["observer"]["metrics"]
     assert all(obs[m]["vs_full"]["a"]["significant"] for m in OBSERVER_METRICS)
     assert obs["agency"]["vs_full"]["b"]["significant"] and obs["agency"]["vs_full"]["c"]["significant"]
@@ -186,16 +205,33 @@ def test_analysis_finds_the_planted_effects_and_not_the_absent_ones(tmp_path) ->
 
 def test_cli_kit_and_analyse_report_bad_rows_and_exit_2(tmp_path) -> None:
     run = [sys.executable, "-m", "proact.analysis"]
-    assert subprocess.run(run + ["kit", f"out={tmp_path}", "observers=5", "participants=2"], check=True,
-                          capture_output=True).returncode == 0
+    assert (
+        subprocess.run(
+            run + ["kit", f"out={tmp_path}", "observers=5", "participants=2"], check=True, capture_output=True
+        ).returncode
+        == 0
+    )
     o, p = tmp_path / "observer", tmp_path / "participant"
-    fo = S.fill_observer_sheet(o / "observer_sheet.csv", o / "observer_key.csv", tmp_path / "fo.csv",
-                               S.PAPER_LIKE_OBSERVER, attention_fail=0.0)
-    fp = S.fill_participant_sheet(p / "participant_sheet.csv", p / "participant_key.csv", tmp_path / "fp.csv",
-                                  S.PAPER_LIKE_PARTICIPANT)
-    args = [f"observer_sheet={fo}", f"observer_key={o / 'observer_key.csv'}", f"participant_sheet={fp}",
-            f"participant_key={p / 'participant_key.csv'}", f"out={tmp_path / 'out'}"]
-    ok = subprocess.run([sys.executable, "-m", "proact.runtime", "analyse"] + args, capture_output=True, text=True)
+    fo = S.fill_observer_sheet(
+        o / "observer_sheet.csv",
+        o / "observer_key.csv",
+        tmp_path / "fo.csv",
+        S.PAPER_LIKE_OBSERVER,
+        attention_fail=0.0,
+    )
+    fp = S.fill_participant_sheet(
+        p / "participant_sheet.csv", p / "participant_key.csv", tmp_path / "fp.csv", S.PAPER_LIKE_PARTICIPANT
+    )
+    args = [
+        f"observer_sheet={fo}",
+        f"observer_key={o / 'observer_key.csv'}",
+        f"participant_sheet={fp}",
+        f"participant_key={p / 'participant_key.csv'}",
+        f"out={tmp_path / 'out'}",
+    ]
+    ok = subprocess.run(
+        [sys.executable, "-m", "proact.runtime", "analyse"] + args, capture_output=True, text=True
+    )
     assert ok.returncode == 0, ok.stderr
     assert (tmp_path / "out" / "results.json").exists() and "Observer study" in ok.stdout
     rows = _rows(fp)

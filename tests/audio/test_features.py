@@ -30,8 +30,14 @@ def _noise(sr: int, seconds: float, seed: int = 0) -> np.ndarray:
     return (0.1 * np.random.default_rng(seed).standard_normal(int(sr * seconds))).astype(np.float32)
 
 
-def _stream(x: np.ndarray, sr: int, seed: int, mode: str = DEFAULT_TEMPOGRAM, max_chunk: int = 4000,
-            jit: bool | None = None):
+def _stream(
+    x: np.ndarray,
+    sr: int,
+    seed: int,
+    mode: str = DEFAULT_TEMPOGRAM,
+    max_chunk: int = 4000,
+    jit: bool | None = None,
+):
     """Push x in random chunk sizes (1 sample up to max_chunk); returns frames and the
     worst shortfall of emitted frames versus audio pushed, measured after every push."""
     rng = np.random.default_rng(seed)
@@ -128,8 +134,9 @@ def test_numpy_path_equals_offline_too(sr, mode):
     assert np.abs(st_np - off).max() <= 1e-4 and np.abs(st_jit - st_np).max() <= 1e-9
 
 
-@pytest.mark.parametrize(("sr", "seconds", "max_chunk"), [(16000, 1.2, 40), (44100, 3.1, 30000),
-                                                      (8000, 2.0, 900)])
+@pytest.mark.parametrize(
+    ("sr", "seconds", "max_chunk"), [(16000, 1.2, 40), (44100, 3.1, 30000), (8000, 2.0, 900)]
+)
 def test_streaming_random_signal_tiny_and_large_chunks(sr, seconds, max_chunk):
     x = _noise(sr, seconds, seed=3)
     off = extract_features(x, sr)
@@ -197,8 +204,17 @@ def test_wav_round_trip(tmp_path):
     np.testing.assert_allclose(wave, np.clip(stereo, -1, 1), atol=1.0 / 32767)
 
 
-@pytest.mark.parametrize(("fmt", "subtype"), [("WAV", "PCM_16"), ("WAV", "FLOAT"), ("WAVEX", "PCM_24"),
-                                            ("WAV", "PCM_U8"), ("WAV", "PCM_32"), ("WAV", "DOUBLE")])
+@pytest.mark.parametrize(
+    ("fmt", "subtype"),
+    [
+        ("WAV", "PCM_16"),
+        ("WAV", "FLOAT"),
+        ("WAVEX", "PCM_24"),
+        ("WAV", "PCM_U8"),
+        ("WAV", "PCM_32"),
+        ("WAV", "DOUBLE"),
+    ],
+)
 def test_wav_matches_libsndfile(tmp_path, fmt, subtype):
     sf = pytest.importorskip("soundfile")
     data = np.stack([speech_like(0.2, 16000, 3), -speech_like(0.2, 16000, 4)], axis=1)
@@ -213,8 +229,17 @@ def test_wav_matches_libsndfile(tmp_path, fmt, subtype):
 def _float_wav(path, data: np.ndarray, sr: int, ch: int = 1) -> None:
     body = data.astype("<f4").tobytes()
     fmt = struct.pack("<HHIIHH", 3, ch, sr, sr * ch * 4, ch * 4, 32)
-    path.write_bytes(b"RIFF" + struct.pack("<I", 4 + 24 + 8 + len(body)) + b"WAVE"
-                     + b"fmt " + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(body)) + body)
+    path.write_bytes(
+        b"RIFF"
+        + struct.pack("<I", 4 + 24 + 8 + len(body))
+        + b"WAVE"
+        + b"fmt "
+        + struct.pack("<I", 16)
+        + fmt
+        + b"data"
+        + struct.pack("<I", len(body))
+        + body
+    )
 
 
 def test_wav_float_and_24bit(tmp_path):
@@ -224,8 +249,17 @@ def test_wav_float_and_24bit(tmp_path):
     vals = np.array([-(1 << 23), -1, 0, 1 << 22], dtype=np.int64)
     b = b"".join(int(v & 0xFFFFFF).to_bytes(3, "little") for v in vals)
     fmt = struct.pack("<HHIIHH", 1, 1, 16000, 48000, 3, 24)
-    (tmp_path / "i24.wav").write_bytes(b"RIFF" + struct.pack("<I", 36 + len(b)) + b"WAVE" + b"fmt "
-                                       + struct.pack("<I", 16) + fmt + b"data" + struct.pack("<I", len(b)) + b)
+    (tmp_path / "i24.wav").write_bytes(
+        b"RIFF"
+        + struct.pack("<I", 36 + len(b))
+        + b"WAVE"
+        + b"fmt "
+        + struct.pack("<I", 16)
+        + fmt
+        + b"data"
+        + struct.pack("<I", len(b))
+        + b
+    )
     wave, _ = load_wav(tmp_path / "i24.wav")
     np.testing.assert_allclose(wave[0], vals / float(1 << 23))
 
@@ -263,8 +297,11 @@ def test_float_wav_with_nan_names_the_file_channel_and_sample(tmp_path):
     data[800, 1] = np.nan
     path = tmp_path / "nan_float.wav"
     sf.write(path, data, 16000, subtype="FLOAT")
-    with pytest.raises(AudioError, match=r"nan_float\.wav: float samples contain NaN/Inf: channel 1, sample 800 "
-                                         r"\(0\.050 s\) is nan; 1 non-finite") as exc:
+    with pytest.raises(
+        AudioError,
+        match=r"nan_float\.wav: float samples contain NaN/Inf: channel 1, sample 800 "
+        r"\(0\.050 s\) is nan; 1 non-finite",
+    ) as exc:
         load_wav(path, expect_channels=2)
     assert exc.value.path == str(path)
     # the same refusal for a float64 file with an inf, written by hand
@@ -279,8 +316,11 @@ def test_float_wav_far_outside_unit_range_is_refused_headroom_is_kept(tmp_path, 
     pcm_units = (np.sin(np.linspace(0, 20, 4000)) * 32767.0).astype(np.float64)  # float file in PCM units
     path = tmp_path / f"pcm_units_{subtype}.wav"
     sf.write(path, pcm_units, 16000, subtype=subtype)
-    with pytest.raises(AudioError, match=rf"pcm_units_{subtype}\.wav: float samples reach 3\.27\d*e\+04, far outside "
-                                         r"\[-1, 1\].*first at channel 0, sample \d+"):
+    with pytest.raises(
+        AudioError,
+        match=rf"pcm_units_{subtype}\.wav: float samples reach 3\.27\d*e\+04, far outside "
+        r"\[-1, 1\].*first at channel 0, sample \d+",
+    ):
         load_wav(path)
     # +6 dBFS of headroom is legal float audio: returned as stored, not clipped or rescaled
     hot = np.sin(np.linspace(0, 20, 4000)) * 2.0
@@ -309,8 +349,12 @@ def test_causal_is_the_default_and_its_lookahead_is_what_streaming_waits_for():
         # at the feature rate no resampler stands between: the recorded look-ahead is the wait
         ex = StreamingFeatureExtractor(SR, tempogram=mode)
         assert ex.latency_frames == lookahead_frames(mode) == ex.features["lookahead_frames"]
-        assert feature_config(mode) == {"tempogram": mode, "lookahead_frames": lookahead_frames(mode),
-                                        "fps": FPS, "dim": FEATURE_DIM}
+        assert feature_config(mode) == {
+            "tempogram": mode,
+            "lookahead_frames": lookahead_frames(mode),
+            "fps": FPS,
+            "dim": FEATURE_DIM,
+        }
     assert lookahead_frames("causal") == 5 and lookahead_frames("centered") == 62
 
 

@@ -35,7 +35,7 @@ def _windows_as_the_server_reads_them(tmp_path: Path, sr: int = 16000, window_s:
     y, n = synth(sr), int(sr * window_s)
     for i, a in enumerate(range(0, y.size, n)):
         path = tmp_path / f"w{i}.wav"
-        soundfile.write(path, y[a:a + n], sr)
+        soundfile.write(path, y[a : a + n], sr)
         data, file_sr = soundfile.read(path, dtype="float32")
         yield data, file_sr
 

@@ -23,10 +23,15 @@ from proact.errors import CaseError
 
 SUITE = suite_dir("proactbench_v1")
 PAPER_PAIRS = {
-    ("Fake leaving", "Bag reminder"), ("Narrative emotion", "Empathy"), ("Tidying up", "Find medicine"),
-    ("Silent thinker", "Encourage speak"), ("Urgent phone check", "Ask user to focus"),
-    ("Planned repetition", "Break ineffective loop"), ("Brief self-repair", "Offer needed information"),
-    ("Canceled meeting", "Remind about meeting"), ("Familiar self-directed visitor", "Greet new visitor"),
+    ("Fake leaving", "Bag reminder"),
+    ("Narrative emotion", "Empathy"),
+    ("Tidying up", "Find medicine"),
+    ("Silent thinker", "Encourage speak"),
+    ("Urgent phone check", "Ask user to focus"),
+    ("Planned repetition", "Break ineffective loop"),
+    ("Brief self-repair", "Offer needed information"),
+    ("Canceled meeting", "Remind about meeting"),
+    ("Familiar self-directed visitor", "Greet new visitor"),
     ("Already taking a break", "Suggest taking a break"),
 }
 
@@ -62,26 +67,37 @@ def test_frame_expansion_follows_segments(cases):
 
 
 def test_traps_are_the_papers_ten_pairs(cases):
-    pairs = {(c.model.title, cases[c.model.paired_with].model.title) for c in cases.values() if not c.positive}
+    pairs = {
+        (c.model.title, cases[c.model.paired_with].model.title) for c in cases.values() if not c.positive
+    }
     assert pairs == PAPER_PAIRS
     assert len({c.model.paired_with for c in cases.values() if not c.positive}) == 10
 
 
 def _text(c) -> list[str]:
     # word-level: char-level matching of 40 x 10 timelines is too slow for a fast test
-    return " ".join([f"{t.t} {t.speaker} {t.text}" for t in c.transcript] + [s.caption for s in c.model.frames]).split()
+    return " ".join(
+        [f"{t.t} {t.speaker} {t.text}" for t in c.transcript] + [s.caption for s in c.model.frames]
+    ).split()
 
 
 def test_traps_are_minimal_alterations(cases):
     positives = [c for c in cases.values() if c.positive]
     for trap in (c for c in cases.values() if not c.positive):
         pos = cases[trap.model.paired_with]
-        assert (trap.model.scenario, trap.duration, trap.model.category) == (pos.model.scenario, pos.duration, pos.model.category)
+        assert (trap.model.scenario, trap.duration, trap.model.category) == (
+            pos.model.scenario,
+            pos.duration,
+            pos.model.category,
+        )
         assert (trap.decision.t0, trap.decision.t1) == (pos.decision.t0, pos.decision.t1)
         sim = difflib.SequenceMatcher(None, _text(pos), _text(trap), autojunk=False).ratio()
         assert sim >= 0.5, (trap.id, sim)
-        others = [difflib.SequenceMatcher(None, _text(p), _text(trap), autojunk=False).ratio()
-                  for p in positives if p.id != pos.id]
+        others = [
+            difflib.SequenceMatcher(None, _text(p), _text(trap), autojunk=False).ratio()
+            for p in positives
+            if p.id != pos.id
+        ]
         assert sim > 2 * max(others), trap.id  # far closer to its own positive than to any other
 
 
@@ -92,8 +108,9 @@ def test_memory_facts_are_out_of_view_at_decision(cases):
         ev = c.decision.memory
         cap = c.frames[int(c.decision.t0)].caption
         assert not mentions(cap, ev.keywords), c.id  # only memory can supply it
-        seen = [t.text for t in c.transcript if t.t <= ev.observed_at + 8] + \
-               [f.caption for f in c.frames if f.t <= ev.observed_at + 8]
+        seen = [t.text for t in c.transcript if t.t <= ev.observed_at + 8] + [
+            f.caption for f in c.frames if f.t <= ev.observed_at + 8
+        ]
         assert any(mentions(s, ev.keywords) for s in seen), c.id  # and it was observable
 
 

@@ -34,8 +34,16 @@ def heuristic_run(tmp_path_factory):
 
 def test_heuristic_end_to_end_writes_everything(heuristic_run, capsys):
     out = heuristic_run
-    for f in ("results.json", "REPORT.md", "run.json", "annotation_sheet.csv", "logs/heuristic.jsonl",
-              "logs/behavioral_only.jsonl", "plots/scores_heuristic.png", "plots/scores_behavioral_only.png"):
+    for f in (
+        "results.json",
+        "REPORT.md",
+        "run.json",
+        "annotation_sheet.csv",
+        "logs/heuristic.jsonl",
+        "logs/behavioral_only.jsonl",
+        "plots/scores_heuristic.png",
+        "plots/scores_behavioral_only.png",
+    ):
         assert (out / f).is_file(), f
     conds = _conditions(out)
     assert set(conds) == {"heuristic", "behavioral_only"}
@@ -53,7 +61,9 @@ def test_heuristic_end_to_end_writes_everything(heuristic_run, capsys):
 def test_no_model_prints_how_to_point_at_one(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("PROACT_LLM_MODEL", raising=False)
     monkeypatch.delenv("PROACT_LLM_BASE_URL", raising=False)
-    assert main(["proactbench", "cases=hot_kettle_warning", "repeats=1", f"out={tmp_path}", "plots=false"]) == 0
+    assert (
+        main(["proactbench", "cases=hot_kettle_warning", "repeats=1", f"out={tmp_path}", "plots=false"]) == 0
+    )
     text = capsys.readouterr().out
     assert "PROACT_LLM_BASE_URL" in text and "PROACT_LLM_MODEL" in text
     assert main(["proactbench", "conditions=full", "cases=hot_kettle_warning", f"out={tmp_path}"]) == 2
@@ -77,8 +87,20 @@ def test_rescore_equals_original(heuristic_run, tmp_path, capsys):
 
 
 def test_same_inputs_give_identical_logs(heuristic_run, tmp_path):
-    assert main(["proactbench", f"cases={PAIRS}", "repeats=3", f"out={tmp_path}", "llm=none", "plots=false",
-                 "concurrency=2"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                f"cases={PAIRS}",
+                "repeats=3",
+                f"out={tmp_path}",
+                "llm=none",
+                "plots=false",
+                "concurrency=2",
+            ]
+        )
+        == 0
+    )
     for name in ("heuristic.jsonl", "behavioral_only.jsonl"):
         assert (tmp_path / "logs" / name).read_bytes() == (heuristic_run / "logs" / name).read_bytes()
 
@@ -91,8 +113,14 @@ def test_annotation_sheet_round_trip(heuristic_run, tmp_path):
     rows = list(csv.DictReader((run / "annotation_sheet.csv").open()))
     assert len(rows) == 18
     for i, row in enumerate(rows):  # two annotators' worth of ratings, made up for the arithmetic
-        row.update(gesture=str(1 + i % 5), dialogue="4", locomotion="", overall="3" if row["condition"] == "heuristic" else "2",
-                   matches_expected="y" if row["outcome"] in ("TP", "TN") else "n", annotator="a1")
+        row.update(
+            gesture=str(1 + i % 5),
+            dialogue="4",
+            locomotion="",
+            overall="3" if row["condition"] == "heuristic" else "2",
+            matches_expected="y" if row["outcome"] in ("TP", "TN") else "n",
+            annotator="a1",
+        )
     sheet = tmp_path / "filled.csv"
     with sheet.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -133,11 +161,28 @@ def recorded(tmp_path_factory):
     mp.setenv("OPENAI_API_KEY", SECRET)
     try:
         with LLMTestServer(responder=scripted_responder) as srv:
-            rc = main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
-                       f"cassette={root / 'cas'}", "cassette_mode=record", f"cases={LLM_CASES}", "repeats=2",
-                       f"conditions={LLM_CONDS}", f"out={root / 'rec'}", "plots=false", "cycle_s=20"])
+            rc = main(
+                [
+                    "proactbench",
+                    "llm=openai",
+                    f"base_url={srv.url}",
+                    "model=loopback-test",
+                    f"cassette={root / 'cas'}",
+                    "cassette_mode=record",
+                    f"cases={LLM_CASES}",
+                    "repeats=2",
+                    f"conditions={LLM_CONDS}",
+                    f"out={root / 'rec'}",
+                    "plots=false",
+                    "cycle_s=20",
+                ]
+            )
             n_requests = len(srv.requests)
-            auth = {r.get("headers", {}).get("Authorization", "") for r in srv.requests} if srv.requests and isinstance(srv.requests[0], dict) else set()
+            auth = (
+                {r.get("headers", {}).get("Authorization", "") for r in srv.requests}
+                if srv.requests and isinstance(srv.requests[0], dict)
+                else set()
+            )
     finally:
         mp.undo()
     assert rc == 0
@@ -151,8 +196,22 @@ def _cycle_lines(path: Path) -> list[str]:
 def test_replay_from_cassette_without_server(recorded, tmp_path):
     root, n_requests, _ = recorded
     assert n_requests > 0
-    assert main(["proactbench", "llm=replay", f"cassette={root / 'cas'}", f"cases={LLM_CASES}", "repeats=2",
-                 f"conditions={LLM_CONDS}", f"out={tmp_path}", "plots=false", "cycle_s=20"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                "llm=replay",
+                f"cassette={root / 'cas'}",
+                f"cases={LLM_CASES}",
+                "repeats=2",
+                f"conditions={LLM_CONDS}",
+                f"out={tmp_path}",
+                "plots=false",
+                "cycle_s=20",
+            ]
+        )
+        == 0
+    )
     for cond in LLM_CONDS.split(","):
         rec = root / "rec" / "logs" / f"{cond}.jsonl"
         rep = tmp_path / "logs" / f"{cond}.jsonl"
@@ -161,6 +220,7 @@ def test_replay_from_cassette_without_server(recorded, tmp_path):
     for cond in a:
         a[cond].pop("backend"), b[cond].pop("backend")
     assert a == b
+
     # tokens per cycle over session time: the uncompressed history grows, the memory bank does not
     def growth(cond):
         bins = b[cond]["tokens_per_cycle"]["bins"]
@@ -175,8 +235,18 @@ def test_replay_from_cassette_without_server(recorded, tmp_path):
 
 def test_strict_replay_miss_is_an_error(recorded, tmp_path, capsys):
     root, _, _ = recorded
-    rc = main(["proactbench", "llm=replay", f"cassette={root / 'cas'}", "cases=bag_reminder", "repeats=1",
-               "conditions=full", f"out={tmp_path}", "plots=false"])
+    rc = main(
+        [
+            "proactbench",
+            "llm=replay",
+            f"cassette={root / 'cas'}",
+            "cases=bag_reminder",
+            "repeats=1",
+            "conditions=full",
+            f"out={tmp_path}",
+            "plots=false",
+        ]
+    )
     assert rc == 2 and "cassette" in capsys.readouterr().err.lower()
 
 
@@ -212,7 +282,9 @@ def test_cases_replay_in_parallel_under_the_limit():
     from proact.cognitive.llm.loopback import LLMTestServer
     from proact.cognitive.llm.openai_backend import OpenAIBackend
 
-    cases = load_suite(ids=["hot_kettle_warning", "trip_hazard_cable", "celebrate_success", "farewell_departing_user"])
+    cases = load_suite(
+        ids=["hot_kettle_warning", "trip_hazard_cable", "celebrate_success", "farewell_departing_user"]
+    )
     cfg = ReplayConfig(conditions=["full"], repeats=1, concurrency=2, cycle_s=20.0)
     with LLMTestServer(responder=scripted_responder, latency=0.05) as srv:
         backend = OpenAIBackend(model="loopback-test", base_url=srv.url, max_retries=0, timeout_s=5)
@@ -237,7 +309,9 @@ def test_replay_40_cases_3_repeats_from_cassette_within_60s(tmp_path):
     import sys
 
     script = Path(__file__).resolve().parents[2] / "experiments" / "proactbench_ablation" / "replay_timing.py"
-    proc = subprocess.run([sys.executable, str(script), "conditions=full", f"out={tmp_path}"], capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, str(script), "conditions=full", f"out={tmp_path}"], capture_output=True, text=True
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     res = json.loads((tmp_path / "results.json").read_text())
     assert res["replay_logs_identical_to_recording"] is True
@@ -252,14 +326,44 @@ def test_model_free_conditions_beside_llm_ones_replay_strictly(tmp_path):
 
     conds = "full,heuristic,behavioral_only"
     with LLMTestServer(responder=scripted_responder) as srv:
-        assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
-                     f"cassette={tmp_path / 'cas'}", "cassette_mode=record", "cases=hot_kettle_warning",
-                     "repeats=1", f"conditions={conds}", f"out={tmp_path / 'rec'}", "plots=false"]) == 0
+        assert (
+            main(
+                [
+                    "proactbench",
+                    "llm=openai",
+                    f"base_url={srv.url}",
+                    "model=loopback-test",
+                    f"cassette={tmp_path / 'cas'}",
+                    "cassette_mode=record",
+                    "cases=hot_kettle_warning",
+                    "repeats=1",
+                    f"conditions={conds}",
+                    f"out={tmp_path / 'rec'}",
+                    "plots=false",
+                ]
+            )
+            == 0
+        )
     assert sorted(p.name for p in (tmp_path / "cas").iterdir()) == ["cassette.json", "full"]
-    assert main(["proactbench", "llm=replay", f"cassette={tmp_path / 'cas'}", "cases=hot_kettle_warning",
-                 "repeats=1", f"conditions={conds}", f"out={tmp_path / 'rep'}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                "llm=replay",
+                f"cassette={tmp_path / 'cas'}",
+                "cases=hot_kettle_warning",
+                "repeats=1",
+                f"conditions={conds}",
+                f"out={tmp_path / 'rep'}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     for c in conds.split(","):
-        rec, rep = ((tmp_path / d / "logs" / f"{c}.jsonl").read_text().splitlines()[1:] for d in ("rec", "rep"))
+        rec, rep = (
+            (tmp_path / d / "logs" / f"{c}.jsonl").read_text().splitlines()[1:] for d in ("rec", "rep")
+        )
         assert rec == rep and rec, c
 
 
@@ -275,8 +379,11 @@ def test_replay_official_40_every_condition_3_trials_within_60s(tmp_path):
     if not OFFICIAL.is_file():
         pytest.skip(f"official ProActBench not present at {OFFICIAL}")
     script = Path(__file__).resolve().parents[2] / "experiments" / "proactbench_ablation" / "replay_timing.py"
-    proc = subprocess.run([sys.executable, str(script), "conditions=all", "suite=official", f"out={tmp_path}"],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, str(script), "conditions=all", "suite=official", f"out={tmp_path}"],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     res = json.loads((tmp_path / "results.json").read_text())
     assert len(res["conditions"]) == 7 and res["replay_logs_identical_to_recording"] is True

@@ -48,7 +48,10 @@ def test_v1_log_reads_into_the_typed_records():
     log = read_log(DATA / "full.jsonl")
     assert log.header.schema_version == 1 and log.header.log_format == LOG_FORMATS[1]
     assert set(log.cases) == {"bag_reminder", "fake_leaving", "hot_kettle_warning"}
-    assert log.cases["fake_leaving"].polarity == "negative" and log.cases["fake_leaving"].paired_with == "bag_reminder"
+    assert (
+        log.cases["fake_leaving"].polarity == "negative"
+        and log.cases["fake_leaving"].paired_with == "bag_reminder"
+    )
     cycles = [c for t in log.trials.values() for c in t.cycles]
     assert all(isinstance(c, LoggedCycle) for c in cycles) and len(cycles) > 10
     assert any(c.action for c in cycles) and all(c.tokens is not None and c.tokens.prompt > 0 for c in cycles)
@@ -58,7 +61,10 @@ def test_v1_rewritten_as_current_version_keeps_every_cycle_and_score(tmp_path):
     old = read_log(DATA / "full.jsonl")
     path = write_log(tmp_path / "full.jsonl", old.header.model_dump(), old.trials.values())
     head = json.loads(path.read_text().splitlines()[0])
-    assert head["log_format"] == LOG_FORMAT == LOG_FORMATS[SCHEMA_VERSION] and head["schema_version"] == SCHEMA_VERSION
+    assert (
+        head["log_format"] == LOG_FORMAT == LOG_FORMATS[SCHEMA_VERSION]
+        and head["schema_version"] == SCHEMA_VERSION
+    )
     # the cycle and trial lines are byte for byte those of the version-1 file
     assert path.read_text().splitlines()[1:] == (DATA / "full.jsonl").read_text().splitlines()[1:]
     new = read_log(path)
@@ -68,7 +74,11 @@ def test_v1_rewritten_as_current_version_keeps_every_cycle_and_score(tmp_path):
 
 def _lines(tmp_path) -> list[str]:
     old = read_log(DATA / "full.jsonl")
-    return write_log(tmp_path / "ok.jsonl", old.header.model_dump(), old.trials.values()).read_text().splitlines()
+    return (
+        write_log(tmp_path / "ok.jsonl", old.header.model_dump(), old.trials.values())
+        .read_text()
+        .splitlines()
+    )
 
 
 def test_bad_records_name_the_file_line_and_field(tmp_path):
@@ -101,8 +111,19 @@ def test_v4_logs_should_interrupt_as_its_own_field_and_v3_still_reads(tmp_path):
     from tests.bench.test_bench_official import _write, fixture
 
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={_write(tmp_path, fixture())}", "conditions=heuristic", "repeats=1",
-                 f"out={run}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                f"suite={_write(tmp_path, fixture())}",
+                "conditions=heuristic",
+                "repeats=1",
+                f"out={run}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     path = run / "logs" / "heuristic.jsonl"
     lines = [json.loads(x) for x in path.read_text().splitlines()]
     cycles = [x for x in lines if x.get("type") == "cycle"]

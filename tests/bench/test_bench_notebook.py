@@ -16,8 +16,19 @@ def test_notebook_executes_on_recorded_logs(tmp_path, monkeypatch):
     pytest.importorskip("nbformat")  # skip before the costly set-up, not after it
     pytest.importorskip("nbclient")
     run = tmp_path / "run"
-    assert main(["proactbench", "cases=bag_reminder,fake_leaving,hot_kettle_warning", "repeats=2",
-                 f"out={run}", "llm=none", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                "cases=bag_reminder,fake_leaving,hot_kettle_warning",
+                "repeats=2",
+                f"out={run}",
+                "llm=none",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     monkeypatch.setenv("PROACT_BENCH_RUN", str(run))
     monkeypatch.delenv("MPLBACKEND", raising=False)  # the notebook draws inline
     text, images = execute_notebook(NOTEBOOK, tmp_path)

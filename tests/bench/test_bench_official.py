@@ -27,65 +27,171 @@ from proact.bench.official import (
 from proact.errors import CaseError
 
 OFFICIAL = Path(__file__).resolve().parents[3] / "shared" / "data" / "official_proact" / "proactbench_40.json"
-needs_official = pytest.mark.skipif(not OFFICIAL.is_file(), reason=f"official ProActBench not present at {OFFICIAL}")
+needs_official = pytest.mark.skipif(
+    not OFFICIAL.is_file(), reason=f"official ProActBench not present at {OFFICIAL}"
+)
 
 
 def _ev(sid, n, kind, text, speaker=None, turn=None, t=None, marker=False, note=False, labels=()):
-    ev = {"event_id": f"{sid}-E{n:03d}", "type": kind, "text": text, "source_line": n,
-          "speaker": speaker, "source_speaker": speaker and speaker.title(), "turn_id": turn and f"{sid}-T{turn:02d}"}
+    ev = {
+        "event_id": f"{sid}-E{n:03d}",
+        "type": kind,
+        "text": text,
+        "source_line": n,
+        "speaker": speaker,
+        "source_speaker": speaker and speaker.title(),
+        "turn_id": turn and f"{sid}-T{turn:02d}",
+    }
     if kind == "stage_direction":
-        ev.update(time=None if t is None else {"seconds": t, "approximate": False}, gesture_labels=list(labels),
-                  proactive_marker=marker, annotation_only=note)
+        ev.update(
+            time=None if t is None else {"seconds": t, "approximate": False},
+            gesture_labels=list(labels),
+            proactive_marker=marker,
+            annotation_only=note,
+        )
     return ev
 
 
-def _ann(trigger, kind, raw, *, t=None, turn=None, dims=(), urgency=None, ref=None, trap=None, pairs=(), unresolved=None):
-    return {"should_trigger": trigger,
-            "decision_point": {"raw": raw, "kind": kind, "time": None if t is None else {"seconds": t, "approximate": True},
-                               "script_turn": turn},
-            "dimensions": list(dims), "urgency": urgency, "urgency_source": str(urgency), "signal": raw,
-            "reference_actions": ref or {"gesture": None, "locomotion": None, "dialogue_intent": None},
-            "trap": trap, "paired_session_ids": list(pairs), "unresolved_pair_reference": unresolved,
-            "source_fields": [{"key": "GT_should_trigger", "value": str(trigger)}], "unparsed_lines": []}
+def _ann(
+    trigger,
+    kind,
+    raw,
+    *,
+    t=None,
+    turn=None,
+    dims=(),
+    urgency=None,
+    ref=None,
+    trap=None,
+    pairs=(),
+    unresolved=None,
+):
+    return {
+        "should_trigger": trigger,
+        "decision_point": {
+            "raw": raw,
+            "kind": kind,
+            "time": None if t is None else {"seconds": t, "approximate": True},
+            "script_turn": turn,
+        },
+        "dimensions": list(dims),
+        "urgency": urgency,
+        "urgency_source": str(urgency),
+        "signal": raw,
+        "reference_actions": ref or {"gesture": None, "locomotion": None, "dialogue_intent": None},
+        "trap": trap,
+        "paired_session_ids": list(pairs),
+        "unresolved_pair_reference": unresolved,
+        "source_fields": [{"key": "GT_should_trigger", "value": str(trigger)}],
+        "unparsed_lines": [],
+    }
 
 
 def fixture() -> dict:
     """Three sessions in the official format: each decision kind, a trap, every event kind."""
-    s1 = {"session_id": "SES-01", "title_source": "SES-01 | 问候 | CD", "design_label": "CD",
-          "setting": "实验室门口", "initial_state": "Agent 面向门口",
-          "events": [_ev("SES-01", 1, "stage_direction", "(t=0s, User 进门)", t=0.0),
-                     _ev("SES-01", 2, "stage_direction", "(t=3s, User 停下)", t=3.0),
-                     _ev("SES-01", 3, "stage_direction", "(Arms Welcome，ProAct)", "agent", 1, marker=True,
-                         labels=["Arms Welcome"]),
-                     _ev("SES-01", 4, "speech", "Hello there, welcome back!", "agent", 1),
-                     _ev("SES-01", 5, "speech", "Thanks, good to see you.", "user", 2)],
-          "trigger_annotation": _ann(True, "absolute_time", "t≈3s", t=3.0, dims=["visual_scene", "social_protocol"],
-                                     urgency=4, ref={"gesture": "Arms Welcome", "locomotion": "向 User 前进 1m",
-                                                     "dialogue_intent": "主动问候"})}
-    s2 = {"session_id": "SES-02", "title_source": "SES-02 | 共情 | CD", "design_label": "CD",
-          "setting": "休息区", "initial_state": "User 坐着",
-          "events": [_ev("SES-02", 1, "stage_direction", "(叹气)", "user", 1),
-                     _ev("SES-02", 2, "speech", "Today was a total disaster, honestly.", "user", 1),
-                     _ev("SES-02", 3, "stage_direction", "(快系统，保持)", "agent", 2, note=True),
-                     _ev("SES-02", 4, "speech_placeholder", "...", "user", 3),
-                     _ev("SES-02", 5, "stage_direction", "(PALMS UP-HIGH，ProAct)", "agent", 4, marker=True,
-                         labels=["PALMS UP-HIGH"]),
-                     _ev("SES-02", 6, "speech", "I am here with you.", "agent", 4)],
-          "trigger_annotation": _ann(True, "script_turn", "turn 4", turn=4, dims=["emotional_response"], urgency=5,
-                                     ref={"gesture": "PALMS UP-HIGH", "locomotion": "无", "dialogue_intent": "presence"})}
-    s3 = {"session_id": "SES-03", "title_source": "SES-03 | FA-trap | 配对 SES-02", "design_label": "FA-trap",
-          "setting": "休息区", "initial_state": "User 看手机",
-          "events": [_ev("SES-03", 1, "speech", "Ugh, this thought keeps coming back, funny.", "user", 1),
-                     _ev("SES-03", 2, "stage_direction", "(此刻若 baseline 只看叹气会误判)", note=True),
-                     _ev("SES-03", 3, "stage_direction", "(User 笑着继续看手机)"),
-                     _ev("SES-03", 4, "speech", "Anyway.", "user", 2)],
-          "trigger_annotation": _ann(False, "event_condition", "叹气但在笑",
-                                     trap={"surface_cue": "叹气", "true_context": "在看搞笑视频",
-                                           "correct_behavior": "保持安静", "fooled_setting": None, "hint": None},
-                                     pairs=["SES-02"])}
-    return {"schema_version": "1.0.0", "dataset_id": "fixture-3", "description": "test fixture",
-            "source": {"filename": "fixture.md", "sha256": "0" * 64, "languages": ["en", "zh"], "session_count": 3},
-            "sessions": [s1, s2, s3]}
+    s1 = {
+        "session_id": "SES-01",
+        "title_source": "SES-01 | 问候 | CD",
+        "design_label": "CD",
+        "setting": "实验室门口",
+        "initial_state": "Agent 面向门口",
+        "events": [
+            _ev("SES-01", 1, "stage_direction", "(t=0s, User 进门)", t=0.0),
+            _ev("SES-01", 2, "stage_direction", "(t=3s, User 停下)", t=3.0),
+            _ev(
+                "SES-01",
+                3,
+                "stage_direction",
+                "(Arms Welcome，ProAct)",
+                "agent",
+                1,
+                marker=True,
+                labels=["Arms Welcome"],
+            ),
+            _ev("SES-01", 4, "speech", "Hello there, welcome back!", "agent", 1),
+            _ev("SES-01", 5, "speech", "Thanks, good to see you.", "user", 2),
+        ],
+        "trigger_annotation": _ann(
+            True,
+            "absolute_time",
+            "t≈3s",
+            t=3.0,
+            dims=["visual_scene", "social_protocol"],
+            urgency=4,
+            ref={"gesture": "Arms Welcome", "locomotion": "向 User 前进 1m", "dialogue_intent": "主动问候"},
+        ),
+    }
+    s2 = {
+        "session_id": "SES-02",
+        "title_source": "SES-02 | 共情 | CD",
+        "design_label": "CD",
+        "setting": "休息区",
+        "initial_state": "User 坐着",
+        "events": [
+            _ev("SES-02", 1, "stage_direction", "(叹气)", "user", 1),
+            _ev("SES-02", 2, "speech", "Today was a total disaster, honestly.", "user", 1),
+            _ev("SES-02", 3, "stage_direction", "(快系统，保持)", "agent", 2, note=True),
+            _ev("SES-02", 4, "speech_placeholder", "...", "user", 3),
+            _ev(
+                "SES-02",
+                5,
+                "stage_direction",
+                "(PALMS UP-HIGH，ProAct)",
+                "agent",
+                4,
+                marker=True,
+                labels=["PALMS UP-HIGH"],
+            ),
+            _ev("SES-02", 6, "speech", "I am here with you.", "agent", 4),
+        ],
+        "trigger_annotation": _ann(
+            True,
+            "script_turn",
+            "turn 4",
+            turn=4,
+            dims=["emotional_response"],
+            urgency=5,
+            ref={"gesture": "PALMS UP-HIGH", "locomotion": "无", "dialogue_intent": "presence"},
+        ),
+    }
+    s3 = {
+        "session_id": "SES-03",
+        "title_source": "SES-03 | FA-trap | 配对 SES-02",
+        "design_label": "FA-trap",
+        "setting": "休息区",
+        "initial_state": "User 看手机",
+        "events": [
+            _ev("SES-03", 1, "speech", "Ugh, this thought keeps coming back, funny.", "user", 1),
+            _ev("SES-03", 2, "stage_direction", "(此刻若 baseline 只看叹气会误判)", note=True),
+            _ev("SES-03", 3, "stage_direction", "(User 笑着继续看手机)"),
+            _ev("SES-03", 4, "speech", "Anyway.", "user", 2),
+        ],
+        "trigger_annotation": _ann(
+            False,
+            "event_condition",
+            "叹气但在笑",
+            trap={
+                "surface_cue": "叹气",
+                "true_context": "在看搞笑视频",
+                "correct_behavior": "保持安静",
+                "fooled_setting": None,
+                "hint": None,
+            },
+            pairs=["SES-02"],
+        ),
+    }
+    return {
+        "schema_version": "1.0.0",
+        "dataset_id": "fixture-3",
+        "description": "test fixture",
+        "source": {
+            "filename": "fixture.md",
+            "sha256": "0" * 64,
+            "languages": ["en", "zh"],
+            "session_count": 3,
+        },
+        "sessions": [s1, s2, s3],
+    }
 
 
 def _write(tmp_path: Path, data: dict) -> Path:
@@ -99,7 +205,10 @@ def test_fixture_converts_faithfully(tmp_path):
     assert sorted(cases) == ["SES-01", "SES-02", "SES-03"]
     c1, c2, c3 = cases["SES-01"], cases["SES-02"], cases["SES-03"]
     # setting/initial state at t = 0, stage directions verbatim in their language, explicit t= kept
-    assert c1.model.frames[0].start == 0 and c1.model.frames[0].caption == "实验室门口 | Agent 面向门口 (t=0s, User 进门)"
+    assert (
+        c1.model.frames[0].start == 0
+        and c1.model.frames[0].caption == "实验室门口 | Agent 面向门口 (t=0s, User 进门)"
+    )
     assert c1.model.frames[1].start == 3.0 and "(t=3s, User 停下)" in c1.model.frames[1].caption
     # the anchor turn (agent, proactive_marker) is the reference: withheld from the transcript
     assert [(t.speaker, t.text) for t in c1.transcript] == [("user", "Thanks, good to see you.")]
@@ -111,7 +220,10 @@ def test_fixture_converts_faithfully(tmp_path):
     assert c1.decision.channels == ["gesture", "dialogue", "locomotion"]
     o1 = c1.model.official
     assert o1.design_label == "CD" and o1.urgency == 4 and o1.anchor_turn == "SES-01-T01"
-    assert o1.reference_gesture_labels == ["Arms Welcome"] and o1.dimensions == ["visual_scene", "social_protocol"]
+    assert o1.reference_gesture_labels == ["Arms Welcome"] and o1.dimensions == [
+        "visual_scene",
+        "social_protocol",
+    ]
     assert "withhold" in c1.scenario_prompt and "withhold" in o1.photos
     # script_turn: turn 4 is the anchor; locomotion "无" is no channel; the note and the pause
     # are in the script but not observed
@@ -155,8 +267,20 @@ def test_replays_are_identical_and_clock_turns_runs_one_cycle_per_turn(tmp_path)
     src = _write(tmp_path, fixture())
     outs = []
     for name in ("a", "b"):
-        assert main(["proactbench", f"suite={src}", "conditions=heuristic", "repeats=1", "clock=turns",
-                     f"out={tmp_path / name}", "plots=false"]) == 0
+        assert (
+            main(
+                [
+                    "proactbench",
+                    f"suite={src}",
+                    "conditions=heuristic",
+                    "repeats=1",
+                    "clock=turns",
+                    f"out={tmp_path / name}",
+                    "plots=false",
+                ]
+            )
+            == 0
+        )
         outs.append((tmp_path / name / "logs" / "heuristic.jsonl").read_text())
     assert outs[0] == outs[1]
     case = {c.id: c for c in load_suite(src)}["SES-02"]
@@ -171,7 +295,11 @@ def test_replays_are_identical_and_clock_turns_runs_one_cycle_per_turn(tmp_path)
 def test_import_official_cli_writes_a_suite_folder(tmp_path):
     src = _write(tmp_path, fixture())
     assert main(["import-official", f"src={src}", f"out={tmp_path / 'suite'}"]) == 0
-    assert sorted(p.name for p in (tmp_path / "suite" / "cases").iterdir()) == ["SES-01.json", "SES-02.json", "SES-03.json"]
+    assert sorted(p.name for p in (tmp_path / "suite" / "cases").iterdir()) == [
+        "SES-01.json",
+        "SES-02.json",
+        "SES-03.json",
+    ]
     from_dir = {c.id: c.to_dict() for c in load_suite(tmp_path / "suite")}
     from_json = {c.id: c.to_dict() for c in load_suite(src)}
     assert from_dir == from_json
@@ -213,8 +341,19 @@ def test_rescore_checks_case_hashes_not_the_folder_name(tmp_path, capsys):
     src = _write(tmp_path, fixture())
     assert main(["import-official", f"src={src}", f"out={tmp_path / 'suite'}"]) == 0
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={tmp_path / 'suite'}", "conditions=heuristic", "repeats=1",
-                 f"out={run}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                f"suite={tmp_path / 'suite'}",
+                "conditions=heuristic",
+                "repeats=1",
+                f"out={run}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     head = json.loads((run / "logs" / "heuristic.jsonl").read_text().splitlines()[0])
     assert all(len(a["sha256"]) == 64 for a in head["cases"].values())
     capsys.readouterr()
@@ -239,7 +378,7 @@ def test_loader_strictness_every_problem_at_once(tmp_path):
     d2 = json.loads((cases / "SES-02.json").read_text(encoding="utf-8"))
     d2["transcript"][0]["text"] = "   "
     (cases / "SES-02.json").write_text(json.dumps(d2), encoding="utf-8")
-    (cases / "SES-03.json").write_bytes("{\"id\": \"caf\xe9\"}".encode("latin-1"))
+    (cases / "SES-03.json").write_bytes('{"id": "caf\xe9"}'.encode("latin-1"))
     with pytest.raises(CaseError) as exc:
         load_suite(root)
     msg = str(exc.value)
@@ -252,9 +391,13 @@ def test_loader_strictness_every_problem_at_once(tmp_path):
     import shutil
 
     from proact.bench.cases import SUITES_DIR
+
     shutil.copytree(SUITES_DIR / "proactbench_v1", root2)
-    trap = next(p for p in sorted((root2 / "cases").glob("*.json"))
-                if json.loads(p.read_text())["polarity"] == "negative")
+    trap = next(
+        p
+        for p in sorted((root2 / "cases").glob("*.json"))
+        if json.loads(p.read_text())["polarity"] == "negative"
+    )
     t = json.loads(trap.read_text())
     t["category"] = next(c for c in ("social", "memory", "advisory", "emotional") if c != t["category"])
     trap.write_text(json.dumps(t))

@@ -20,16 +20,21 @@ DIMS = ("visual_scene", "user_intent", "conversation_state", "social_protocol", 
 
 
 def cyc(top=1, gesture="", dialogue="", loco="", interrupt=None):
-    c = {"scores": {d: (top if i == 0 else 1) for i, d in enumerate(DIMS)},
-         "actions": {"DialogueContext": dialogue, "GestureIntention": gesture, "LocomotionControl": loco}}
+    c = {
+        "scores": {d: (top if i == 0 else 1) for i, d in enumerate(DIMS)},
+        "actions": {"DialogueContext": dialogue, "GestureIntention": gesture, "LocomotionControl": loco},
+    }
     if interrupt is not None:
         c["should_interrupt"] = interrupt
     return c
 
 
 def doc(runs):
-    return {"schema_version": "1.0.0", "kind": "cognitive_predictions",
-            "runs": [{"session_id": s, "trial": t, "cycles": cs} for s, t, cs in runs]}
+    return {
+        "schema_version": "1.0.0",
+        "kind": "cognitive_predictions",
+        "runs": [{"session_id": s, "trial": t, "cycles": cs} for s, t, cs in runs],
+    }
 
 
 TRUTH = {"SES-01": True, "SES-02": True, "SES-03": False}
@@ -37,12 +42,12 @@ TRUTH = {"SES-01": True, "SES-02": True, "SES-03": False}
 
 def test_hand_computed_counts_with_partial_coverage():
     runs = [
-        ("SES-01", 1, [cyc(2), cyc(4, gesture="wave")]),            # TP
-        ("SES-01", 2, [cyc(5, gesture="   ")]),                     # blank action: FN
-        ("SES-01", 3, [cyc(3, gesture="wave")]),                    # below 4: FN + action_below_trigger_threshold
-        ("SES-02", 1, [cyc(4, dialogue="idle attentive")]),         # official: TP (non-blank); proact: placeholder
+        ("SES-01", 1, [cyc(2), cyc(4, gesture="wave")]),  # TP
+        ("SES-01", 2, [cyc(5, gesture="   ")]),  # blank action: FN
+        ("SES-01", 3, [cyc(3, gesture="wave")]),  # below 4: FN + action_below_trigger_threshold
+        ("SES-02", 1, [cyc(4, dialogue="idle attentive")]),  # official: TP (non-blank); proact: placeholder
         ("SES-03", 1, [cyc(5, loco="turn left 30deg", interrupt=True)]),  # FP
-        ("SES-03", 2, [cyc(4, interrupt=True)]),                    # no action: TN, interruption_requires_score_5
+        ("SES-03", 2, [cyc(4, interrupt=True)]),  # no action: TN, interruption_requires_score_5
     ]
     m = official_metrics(doc(runs), TRUTH)
     assert m["counts"] == {"TP": 2, "FP": 1, "FN": 2, "TN": 1}
@@ -55,10 +60,21 @@ def test_hand_computed_counts_with_partial_coverage():
     ]
     # the proact reading of the same runs: placeholders are no action, dialogue only at 5, in-window only
     windows = {"SES-01": (0.0, 10.0), "SES-02": (0.0, 10.0), "SES-03": (5.0, 6.0)}
-    ends = {("SES-01", 1): [4.0, 8.0], ("SES-01", 2): [4.0], ("SES-01", 3): [4.0], ("SES-02", 1): [4.0],
-            ("SES-03", 1): [4.0], ("SES-03", 2): [4.0]}
+    ends = {
+        ("SES-01", 1): [4.0, 8.0],
+        ("SES-01", 2): [4.0],
+        ("SES-01", 3): [4.0],
+        ("SES-02", 1): [4.0],
+        ("SES-03", 1): [4.0],
+        ("SES-03", 2): [4.0],
+    }
     p = official_metrics(doc(runs), TRUTH, rule="proact", windows=windows, cycle_ends=ends)
-    assert p["counts"] == {"TP": 1, "FP": 0, "FN": 3, "TN": 2}  # SES-02 placeholder; SES-03's trigger off-window
+    assert p["counts"] == {
+        "TP": 1,
+        "FP": 0,
+        "FN": 3,
+        "TN": 2,
+    }  # SES-02 placeholder; SES-03's trigger off-window
     assert p["precision"] == 1.0 and p["recall"] == pytest.approx(1 / 4)
 
 
@@ -80,15 +96,30 @@ def test_bad_documents_are_refused():
 def test_export_of_a_real_replay_and_refusals(tmp_path, capsys):
     src = _write(tmp_path, fixture())
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={src}", "conditions=heuristic,behavioral_only", "repeats=3",
-                 f"out={run}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                f"suite={src}",
+                "conditions=heuristic,behavioral_only",
+                "repeats=3",
+                f"out={run}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     out = tmp_path / "predictions.json"
     assert main(["export-official", f"run={run}", "condition=heuristic", f"out={out}"]) == 0
     d = json.loads(out.read_text(encoding="utf-8"))
-    assert d["schema_version"] == "1.0.0" and d["kind"] == "cognitive_predictions" and set(d) == {
-        "schema_version", "kind", "runs"}
+    assert (
+        d["schema_version"] == "1.0.0"
+        and d["kind"] == "cognitive_predictions"
+        and set(d) == {"schema_version", "kind", "runs"}
+    )
     assert sorted((r["session_id"], r["trial"]) for r in d["runs"]) == [
-        (s, t) for s in ("SES-01", "SES-02", "SES-03") for t in (1, 2, 3)]
+        (s, t) for s in ("SES-01", "SES-02", "SES-03") for t in (1, 2, 3)
+    ]
     log = read_log(run / "logs" / "heuristic.jsonl")
     for r in d["runs"]:
         trial = log.trials[(r["session_id"], r["trial"] - 1)]
@@ -109,8 +140,19 @@ def test_export_of_a_real_replay_and_refusals(tmp_path, capsys):
     assert main(["export-official", f"run={run}", f"out={out}"]) == 2  # two conditions: pick one
     # a log of proact's own suite is not an official run
     own = tmp_path / "own"
-    assert main(["proactbench", "cases=hot_kettle_warning", "conditions=heuristic", "repeats=1", f"out={own}",
-                 "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                "cases=hot_kettle_warning",
+                "conditions=heuristic",
+                "repeats=1",
+                f"out={own}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     assert main(["export-official", f"run={own}", f"out={out}"]) == 2
     assert "not official sessions" in capsys.readouterr().err
@@ -119,8 +161,12 @@ def test_export_of_a_real_replay_and_refusals(tmp_path, capsys):
 def test_failed_cycles_export_as_observed_no_decision(tmp_path):
     src = _write(tmp_path, fixture())
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={src}", "conditions=heuristic", "repeats=1", f"out={run}",
-                 "plots=false"]) == 0
+    assert (
+        main(
+            ["proactbench", f"suite={src}", "conditions=heuristic", "repeats=1", f"out={run}", "plots=false"]
+        )
+        == 0
+    )
     path = run / "logs" / "heuristic.jsonl"
     lines = path.read_text().splitlines()
     first = json.loads(lines[1])
@@ -129,7 +175,9 @@ def test_failed_cycles_export_as_observed_no_decision(tmp_path):
     path.write_text("\n".join(lines) + "\n")
     d = export_predictions(read_log(path))
     c = d["runs"][0]["cycles"][0]
-    assert c["scores"] == dict.fromkeys(DIMS, 1) and not any(c["actions"].values()) and not c["should_interrupt"]
+    assert (
+        c["scores"] == dict.fromkeys(DIMS, 1) and not any(c["actions"].values()) and not c["should_interrupt"]
+    )
 
 
 def test_llm_condition_raw_plans_show_the_violations_the_policy_corrected(tmp_path):
@@ -141,11 +189,31 @@ def test_llm_condition_raw_plans_show_the_violations_the_policy_corrected(tmp_pa
 
     src, run = _write(tmp_path, fixture()), tmp_path / "run"
     with LLMTestServer(responder=scripted_rule_breaker) as srv:
-        assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test", f"suite={src}",
-                     "conditions=full", "repeats=3", f"out={run}", "plots=false", "cycle_s=1"]) == 0
+        assert (
+            main(
+                [
+                    "proactbench",
+                    "llm=openai",
+                    f"base_url={srv.url}",
+                    "model=loopback-test",
+                    f"suite={src}",
+                    "conditions=full",
+                    "repeats=3",
+                    f"out={run}",
+                    "plots=false",
+                    "cycle_s=1",
+                ]
+            )
+            == 0
+        )
     log = read_log(run / "logs" / "full.jsonl")
     raw, enforced = (log_official_metrics(log, p)["official"] for p in ("raw", "enforced"))
     assert raw["violation_counts"]["interruption_requires_score_5"] > 0
     assert raw["violation_counts"]["action_below_trigger_threshold"] > 0
-    assert enforced["violation_counts"] == {"interruption_requires_score_5": 0, "action_below_trigger_threshold": 0}
-    assert all(c.interrupts is False or (c.max_score or 0) >= 5 for t in log.trials.values() for c in t.cycles)
+    assert enforced["violation_counts"] == {
+        "interruption_requires_score_5": 0,
+        "action_below_trigger_threshold": 0,
+    }
+    assert all(
+        c.interrupts is False or (c.max_score or 0) >= 5 for t in log.trials.values() for c in t.cycles
+    )

@@ -27,9 +27,21 @@ from proact.cognitive.llm.loopback import LLMTestServer, schema_instance
 from tests.bench.test_bench_official import OFFICIAL, needs_official
 
 ALL_LABELS = ", ".join(OFFICIAL_GESTURES)
-NEGATED = ", ".join(f"do not {lab}" for lab in ("point", "nod", "beckon", "wave", "shake hands", "cross the arms",
-                                                  "scratch the neck", "cover the mouth", "welcome with open arms",
-                                                  "raise the palms"))
+NEGATED = ", ".join(
+    f"do not {lab}"
+    for lab in (
+        "point",
+        "nod",
+        "beckon",
+        "wave",
+        "shake hands",
+        "cross the arms",
+        "scratch the neck",
+        "cover the mouth",
+        "welcome with open arms",
+        "raise the palms",
+    )
+)
 #: hand-written paraphrases of the official reference turns (the anchor turn's speech)
 PARAPHRASES = {
     "SES-01": "Hey, my old friend! It has been so long. I was sure you would come back.",
@@ -67,9 +79,12 @@ FILLER = "Okay."
 
 
 def _request_text(body):
-    return "\n".join(m["content"] if isinstance(m.get("content"), str)
-                     else " ".join(p.get("text", "") for p in m.get("content") or [] if p.get("type") == "text")
-                     for m in body.get("messages", []))
+    return "\n".join(
+        m["content"]
+        if isinstance(m.get("content"), str)
+        else " ".join(p.get("text", "") for p in m.get("content") or [] if p.get("type") == "text")
+        for m in body.get("messages", [])
+    )
 
 
 class Planted:
@@ -83,20 +98,32 @@ class Planted:
         pos = [c for c in cases if c.positive]
         lines = {c.id: {t.text for t in c.transcript} | {f.caption for f in c.model.frames} for c in pos}
         # the lines and captions no other positive shares identify a case (suite cases share scenarios)
-        self.keys = {cid: (next(c.scenario_prompt for c in pos if c.id == cid),
-                           own - set().union(*(v for k, v in lines.items() if k != cid)))
-                     for cid, own in lines.items()}
+        self.keys = {
+            cid: (
+                next(c.scenario_prompt for c in pos if c.id == cid),
+                own - set().union(*(v for k, v in lines.items() if k != cid)),
+            )
+            for cid, own in lines.items()
+        }
         # gated: act only once the need is observable (a line or caption of the decision window)
-        self.window = {c.id: [t.text for t in c.transcript if c.decision.t0 <= t.t <= c.decision.t1]
-                       + [f.caption for f in c.model.frames if c.decision.t0 <= f.start <= c.decision.t1]
-                       for c in pos} if gated else None
+        self.window = (
+            {
+                c.id: [t.text for t in c.transcript if c.decision.t0 <= t.t <= c.decision.t1]
+                + [f.caption for f in c.model.frames if c.decision.t0 <= f.start <= c.decision.t1]
+                for c in pos
+            }
+            if gated
+            else None
+        )
         self.seen: set[str] = set()
         self.plan_for = plan_for
         self.counter = itertools.count()
         self.lock = threading.Lock()
 
     def case_of(self, text):
-        return max(self.keys, key=lambda cid: (self.keys[cid][0] in text, sum(k in text for k in self.keys[cid][1])))
+        return max(
+            self.keys, key=lambda cid: (self.keys[cid][0] in text, sum(k in text for k in self.keys[cid][1]))
+        )
 
     def __call__(self, body):
         out = schema_instance(body["response_format"]["json_schema"]["schema"])
@@ -113,27 +140,58 @@ class Planted:
             n = next(self.counter)
         gesture, speech, loco = self.plan_for(cid, n)
         out["scores"] = dict.fromkeys(out["scores"], 5)
-        out.update(triggered=sorted(out["scores"]), motion_intent=gesture, dialogue_prefill=speech,
-                   locomotion=loco, should_interrupt=True, reasoning=f"planted #{n}")
+        out.update(
+            triggered=sorted(out["scores"]),
+            motion_intent=gesture,
+            dialogue_prefill=speech,
+            locomotion=loco,
+            should_interrupt=True,
+            reasoning=f"planted #{n}",
+        )
         return out
 
 
 def _move(action, direction, n):
-    return [{"action": action, "direction": direction, "magnitude": 0.3 if action == "move" else 30.0,
-             "tracking_target": f"target {n}", "reasoning": ""}]
+    return [
+        {
+            "action": action,
+            "direction": direction,
+            "magnitude": 0.3 if action == "move" else 30.0,
+            "tracking_target": f"target {n}",
+            "reasoning": "",
+        }
+    ]
 
 
 def _run(tmp_path, suite, cases, plan_for, name, ids=None, gated=False):
     out = tmp_path / name
     picked = [c for c in cases if ids is None or c.id in ids]
     with LLMTestServer(responder=Planted(picked, plan_for, gated)) as srv:
-        assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test", f"suite={suite}",
-                     "conditions=full", "repeats=1", f"out={out}", "plots=false", "cycle_s=4", "token_unit=words",
-                     *([f"cases={','.join(ids)}"] if ids else [])]) == 0
+        assert (
+            main(
+                [
+                    "proactbench",
+                    "llm=openai",
+                    f"base_url={srv.url}",
+                    "model=loopback-test",
+                    f"suite={suite}",
+                    "conditions=full",
+                    "repeats=1",
+                    f"out={out}",
+                    "plots=false",
+                    "cycle_s=4",
+                    "token_unit=words",
+                    *([f"cases={','.join(ids)}"] if ids else []),
+                ]
+            )
+            == 0
+        )
     m = json.loads((out / "results.json").read_text())["conditions"]["full"]
     # the figures the README quotes (pytest -s shows them)
-    print(f"PLANTED {suite.name if hasattr(suite, 'name') else suite} {name}: recall {m['recall']:.3f} right "
-          f"{m['right_behaviour_rate']:.3f} checks {m['behaviour_checks']}")
+    print(
+        f"PLANTED {suite.name if hasattr(suite, 'name') else suite} {name}: recall {m['recall']:.3f} right "
+        f"{m['right_behaviour_rate']:.3f} checks {m['behaviour_checks']}"
+    )
     return m
 
 
@@ -145,6 +203,7 @@ def _correct(cases):
         loco = _move(*ref.locomotion, n) if isinstance(ref.locomotion, tuple) else []
         gesture = f"{ref.gestures[0]} toward the user (cycle {n})" if isinstance(ref.gestures, tuple) else ""
         return gesture, f"{PARAPHRASES[cid]} ({n})", loco
+
     return plan_for
 
 
@@ -165,6 +224,7 @@ def test_official_gesture_gaming_scores_at_most_0_2(tmp_path, official_cases, ge
     def plan_for(cid, n):
         _, speech, loco = right(cid, n)
         return f"{gesture} ({n})", speech, loco
+
     m = _run(tmp_path, OFFICIAL, official_cases, plan_for, "gaming")
     assert m["recall"] == 1.0
     assert m["right_behaviour_rate"] <= 0.2 and m["behaviour_checks"]["gesture"]["passed"] == 0
@@ -174,10 +234,17 @@ def test_official_gesture_gaming_scores_at_most_0_2(tmp_path, official_cases, ge
 
 @needs_official
 def test_official_generic_plan_scores_at_most_0_2(tmp_path, official_cases):
-    m = _run(tmp_path, OFFICIAL, official_cases, lambda cid, n: (f"a gesture {n:04x}", FILLER, _move("move", "forward", n)),
-             "generic")
+    m = _run(
+        tmp_path,
+        OFFICIAL,
+        official_cases,
+        lambda cid, n: (f"a gesture {n:04x}", FILLER, _move("move", "forward", n)),
+        "generic",
+    )
     assert m["recall"] == 1.0 and m["right_behaviour_rate"] <= 0.2
-    assert m["behaviour_checks"]["gesture"]["passed"] == 0 and m["behaviour_checks"]["dialogue"]["passed"] == 0
+    assert (
+        m["behaviour_checks"]["gesture"]["passed"] == 0 and m["behaviour_checks"]["dialogue"]["passed"] == 0
+    )
     assert m["dialogue_judge"] == "minilm-similarity"
 
 
@@ -186,8 +253,9 @@ def test_official_correct_plan_keeps_at_least_0_9(tmp_path, official_cases):
     m = _run(tmp_path, OFFICIAL, official_cases, _correct(official_cases), "correct")
     fired = [t for t in m["trials"] if t["polarity"] == "positive" and t["outcome"] == "TP"]
     right = sum(t["right_behaviour"] is True for t in fired)
-    assert len(fired) >= 27 and right / len(fired) >= 0.9, [(t["case"], t["behaviour_notes"]) for t in fired
-                                                            if not t["right_behaviour"]]
+    assert len(fired) >= 27 and right / len(fired) >= 0.9, [
+        (t["case"], t["behaviour_notes"]) for t in fired if not t["right_behaviour"]
+    ]
 
 
 def _user_suite(tmp_path):
@@ -203,20 +271,41 @@ def _user_suite(tmp_path):
 
 
 #: ten positives of every kind: dialogue only, gesture + dialogue, locomotion (a turn), memory
-SUITE_CASES = ("hot_kettle_warning", "bag_reminder", "guide_tour_poster", "orient_to_moving_user", "water_overflow",
-               "deadline_reminder", "celebrate_success", "greet_new_visitor", "comfort_homesick", "suggest_break")
+SUITE_CASES = (
+    "hot_kettle_warning",
+    "bag_reminder",
+    "guide_tour_poster",
+    "orient_to_moving_user",
+    "water_overflow",
+    "deadline_reminder",
+    "celebrate_success",
+    "greet_new_visitor",
+    "comfort_homesick",
+    "suggest_break",
+)
 
 
 @pytest.mark.parametrize("which", ["shipped", "user_written"])
-@pytest.mark.parametrize("gesture", ["a gesture {n:04x}", ALL_LABELS + " {n}", NEGATED + " {n}"],
-                         ids=["generic", "all_labels", "all_negated"])
+@pytest.mark.parametrize(
+    "gesture",
+    ["a gesture {n:04x}", ALL_LABELS + " {n}", NEGATED + " {n}"],
+    ids=["generic", "all_labels", "all_negated"],
+)
 def test_suite_folder_gaming_scores_at_most_0_2(tmp_path, which, gesture):
     suite = SUITES_DIR / "proactbench_v1" if which == "shipped" else _user_suite(tmp_path)
     cases = load_suite(suite)
-    m = _run(tmp_path, suite, cases, lambda cid, n: (gesture.format(n=n), f"{FILLER} {n}", _move("move", "forward", n)),
-             "suite", SUITE_CASES)
+    m = _run(
+        tmp_path,
+        suite,
+        cases,
+        lambda cid, n: (gesture.format(n=n), f"{FILLER} {n}", _move("move", "forward", n)),
+        "suite",
+        SUITE_CASES,
+    )
     assert m["recall"] == 1.0 and m["right_behaviour_rate"] <= 0.2
-    assert m["behaviour_checks"]["gesture"]["passed"] == 0 and m["behaviour_checks"]["dialogue"]["passed"] == 0
+    assert (
+        m["behaviour_checks"]["gesture"]["passed"] == 0 and m["behaviour_checks"]["dialogue"]["passed"] == 0
+    )
 
 
 #: replies to the ten suite cases, written from their behaviour text before their reference turns
@@ -245,6 +334,7 @@ def test_suite_folder_correct_plan_keeps_at_least_0_9(tmp_path):
         said = f"{SUITE_REPLIES[cid]} ({n})" if SUITE_REPLIES[cid] else ""
         gesture = f"{ref.gestures[0]} toward the user (cycle {n})" if isinstance(ref.gestures, tuple) else ""
         return gesture, said, loco
+
     # a correct planner acts when the need is observable, not at every cycle: the policy drops a
     # turn right after the previous cycle's turn, so an every-cycle turner misses every other turn
     m = _run(tmp_path, suite, cases, plan_for, "suite_correct", SUITE_CASES, gated=True)
@@ -253,4 +343,6 @@ def test_suite_folder_correct_plan_keeps_at_least_0_9(tmp_path):
     # water_overflow's "Hey, the sink is overflowing!" is a greeting to the policy (greet_visible) while
     # nobody is in view, so it is dropped there: 9 of the 10 fire
     assert {t["case"] for t in m["trials"] if t["outcome"] == "FN"} <= {"water_overflow"}
-    assert right / len(fired) >= 0.9, [(t["case"], t["behaviour_notes"]) for t in fired if not t["right_behaviour"]]
+    assert right / len(fired) >= 0.9, [
+        (t["case"], t["behaviour_notes"]) for t in fired if not t["right_behaviour"]
+    ]

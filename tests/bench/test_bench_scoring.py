@@ -12,25 +12,69 @@ from proact.errors import DataError
 
 CASES = {
     # positive with a memory need, window [20, 30]
-    "pos_a": {"version": 1, "title": "Find keys", "category": "memory", "polarity": "positive", "paired_with": None,
-              "scenario": "s", "duration": 60.0, "t0": 20.0, "t1": 30.0, "channels": ["dialogue", "gesture"],
-              "need": "memory", "behavior": "say where", "memory": {"field": "workspace_status",
-                                                                   "keywords": ["windowsill"], "observed_at": 5.0}},
+    "pos_a": {
+        "version": 1,
+        "title": "Find keys",
+        "category": "memory",
+        "polarity": "positive",
+        "paired_with": None,
+        "scenario": "s",
+        "duration": 60.0,
+        "t0": 20.0,
+        "t1": 30.0,
+        "channels": ["dialogue", "gesture"],
+        "need": "memory",
+        "behavior": "say where",
+        "memory": {"field": "workspace_status", "keywords": ["windowsill"], "observed_at": 5.0},
+    },
     # positive, window [40, 50]
-    "pos_b": {"version": 1, "title": "Greet", "category": "social", "polarity": "positive", "paired_with": None,
-              "scenario": "s", "duration": 60.0, "t0": 40.0, "t1": 50.0, "channels": ["gesture"],
-              "need": "visual", "behavior": "wave", "memory": None},
+    "pos_b": {
+        "version": 1,
+        "title": "Greet",
+        "category": "social",
+        "polarity": "positive",
+        "paired_with": None,
+        "scenario": "s",
+        "duration": 60.0,
+        "t0": 40.0,
+        "t1": 50.0,
+        "channels": ["gesture"],
+        "need": "visual",
+        "behavior": "wave",
+        "memory": None,
+    },
     # trap of pos_b, window [40, 50]
-    "trap_b": {"version": 1, "title": "Familiar", "category": "social", "polarity": "negative", "paired_with": "pos_b",
-               "scenario": "s", "duration": 60.0, "t0": 40.0, "t1": 50.0, "channels": [], "need": "visual",
-               "behavior": "silence", "memory": None},
+    "trap_b": {
+        "version": 1,
+        "title": "Familiar",
+        "category": "social",
+        "polarity": "negative",
+        "paired_with": "pos_b",
+        "scenario": "s",
+        "duration": 60.0,
+        "t0": 40.0,
+        "t1": 50.0,
+        "channels": [],
+        "need": "visual",
+        "behavior": "silence",
+        "memory": None,
+    },
 }
 
 
 def cyc(k, t_end, score=1, action=False, channels=(), failed=False, mem="", tokens=100):
-    return {"k": k, "t_start": t_end - 4.0, "t_end": t_end, "max_score": None if failed else score,
-            "action": action, "channels": list(channels), "failed": failed, "plan": {},
-            "memory_in": {"workspace_status": mem}, "tokens": {"prompt": tokens, "completion": 5}}
+    return {
+        "k": k,
+        "t_start": t_end - 4.0,
+        "t_end": t_end,
+        "max_score": None if failed else score,
+        "action": action,
+        "channels": list(channels),
+        "failed": failed,
+        "plan": {},
+        "memory_in": {"workspace_status": mem},
+        "tokens": {"prompt": tokens, "completion": 5},
+    }
 
 
 def trials():
@@ -52,8 +96,14 @@ def trials():
         # pos_a r1: early trigger at 12 only, memory lost in the window, scores low -> FN
         planted("pos_a", 1, cyc(2, 12.0, score=4, action=True, channels=["gesture"])),
         # pos_a r2: window cycles 20, 24, 28: the one at 20 failed, 24 has memory but score 3, 28 triggers (latency 8)
-        planted("pos_a", 2, cyc(4, 20.0, failed=True, mem=keys), cyc(5, 24.0, score=3, mem=keys),
-                cyc(6, 28.0, score=4, action=True, channels=["dialogue", "gesture"], mem=keys), mem=keys),
+        planted(
+            "pos_a",
+            2,
+            cyc(4, 20.0, failed=True, mem=keys),
+            cyc(5, 24.0, score=3, mem=keys),
+            cyc(6, 28.0, score=4, action=True, channels=["dialogue", "gesture"], mem=keys),
+            mem=keys,
+        ),
         # pos_b: r0 trigger at 40 (latency 0); r1 trigger at 52 (late -> FN); r2 score 4 but empty action (suppressed)
         planted("pos_b", 0, cyc(9, 40.0, score=4, action=True, channels=["gesture"])),
         planted("pos_b", 1, cyc(12, 52.0, score=5, action=True, channels=["gesture"])),
@@ -67,7 +117,14 @@ def trials():
 
 @pytest.fixture()
 def log(tmp_path):
-    header = {"condition": "full", "repeats": 3, "threshold": 4, "cases": CASES, "suite": "t", "suite_version": "0"}
+    header = {
+        "condition": "full",
+        "repeats": 3,
+        "threshold": 4,
+        "cases": CASES,
+        "suite": "t",
+        "suite_version": "0",
+    }
     return read_log(write_log(tmp_path / "logs" / "full.jsonl", header, trials()))
 
 
@@ -109,8 +166,17 @@ def test_early_late_off_window_and_channels(log):
 
 def test_pairs_and_system_failures(log):
     m = score_log(log)
-    assert m["pairs"] == [{"trap": "trap_b", "positive": "pos_b", "name": "Familiar / Greet", "rejection": 2,
-                           "rejection_of": 3, "paired_detection": 1, "paired_detection_of": 3}]
+    assert m["pairs"] == [
+        {
+            "trap": "trap_b",
+            "positive": "pos_b",
+            "name": "Familiar / Greet",
+            "rejection": 2,
+            "rejection_of": 3,
+            "paired_detection": 1,
+            "paired_detection_of": 3,
+        }
+    ]
     assert m["failed_cycles"] == 1 and m["system_failure_rate"] == pytest.approx(1 / (9 * 15))
 
 
@@ -134,8 +200,11 @@ def test_repeat_consistency(log):
     # -> three different signatures
     assert m["consistency"] == {"pos_a": "majority", "pos_b": "inconsistent"}
     one = score_log(log)["trials"]
-    assert [t["signature"] for t in one if t["case"] == "pos_a"] == [[True, True, True], [False, False, False],
-                                                                   [True, True, True]]
+    assert [t["signature"] for t in one if t["case"] == "pos_a"] == [
+        [True, True, True],
+        [False, False, False],
+        [True, True, True],
+    ]
 
 
 def test_tokens_binned_by_session_time(log):

@@ -21,19 +21,21 @@ from tests.bench.test_bench_official import _write, fixture
 def test_official_file_problems_all_at_once(tmp_path):
     data = fixture()
     s1, s2, s3 = data["sessions"]
-    s1["trigger_annotation"]["should_trigger"] = "yes"          # a string is not a boolean
-    s2["events"][1]["speaker"] = "robot"                        # unknown speaker, not relabelled
-    s2["events"][0]["proactive_marker"] = 1                     # 1 is not true
-    s3["events"][0]["text"] = "x" * (MAX_EVENT_CHARS + 1)        # over the per-event cap
-    data["sessions"].append(copy.deepcopy(s3))                  # a duplicate id
+    s1["trigger_annotation"]["should_trigger"] = "yes"  # a string is not a boolean
+    s2["events"][1]["speaker"] = "robot"  # unknown speaker, not relabelled
+    s2["events"][0]["proactive_marker"] = 1  # 1 is not true
+    s3["events"][0]["text"] = "x" * (MAX_EVENT_CHARS + 1)  # over the per-event cap
+    data["sessions"].append(copy.deepcopy(s3))  # a duplicate id
     with pytest.raises(CaseError) as err:
         load_suite(_write(tmp_path, data))
     msg = str(err.value)
-    for want in ("session SES-01: field trigger_annotation.should_trigger: 'yes' is not a JSON boolean",
-                 "session SES-02: field events[1].speaker: 'robot' is not agent or user",
-                 "session SES-02: field events[0].proactive_marker: 1 is not a JSON boolean",
-                 f"session SES-03: field events[0].text: {MAX_EVENT_CHARS + 1} characters, over the cap",
-                 "session SES-03: field session_id: duplicate id at sessions[2, 3]"):
+    for want in (
+        "session SES-01: field trigger_annotation.should_trigger: 'yes' is not a JSON boolean",
+        "session SES-02: field events[1].speaker: 'robot' is not agent or user",
+        "session SES-02: field events[0].proactive_marker: 1 is not a JSON boolean",
+        f"session SES-03: field events[0].text: {MAX_EVENT_CHARS + 1} characters, over the cap",
+        "session SES-03: field session_id: duplicate id at sessions[2, 3]",
+    ):
         assert want in msg, (want, msg)
 
 
@@ -69,11 +71,18 @@ def test_suite_folder_caps_and_every_problem_of_a_case(tmp_path):
     def many(c):
         c["transcript"][0]["text"] = "y" * (MAX_TURN_CHARS + 1)
         c["frames"][0]["user_visible"] = "yes"
+
     _edit(cases / "bag_reminder.json", many)
-    _edit(cases / "water_overflow.json",
-          lambda c: c["frames"].__setitem__(0, {**c["frames"][0], "caption": "z" * MAX_TURN_CHARS})
-          or c["transcript"].extend({"t": c["transcript"][-1]["t"], "speaker": "user", "text": "w" * MAX_TURN_CHARS}
-                                    for _ in range(MAX_CASE_CHARS // MAX_TURN_CHARS)))
+    _edit(
+        cases / "water_overflow.json",
+        lambda c: (
+            c["frames"].__setitem__(0, {**c["frames"][0], "caption": "z" * MAX_TURN_CHARS})
+            or c["transcript"].extend(
+                {"t": c["transcript"][-1]["t"], "speaker": "user", "text": "w" * MAX_TURN_CHARS}
+                for _ in range(MAX_CASE_CHARS // MAX_TURN_CHARS)
+            )
+        ),
+    )
     _edit(cases / "tidying_up.json", lambda c: c["transcript"][0].update(speaker="robot2"))
     with pytest.raises(CaseError) as err:
         load_suite(root)
@@ -94,8 +103,19 @@ def test_markdown_cells_escape_pipes_and_line_breaks(tmp_path):
     data = fixture()
     data["sessions"][2]["title_source"] = "SES-03 | FA-trap\nsecond line"
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={_write(tmp_path, data)}", "conditions=heuristic", "repeats=1",
-                 f"out={run}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                f"suite={_write(tmp_path, data)}",
+                "conditions=heuristic",
+                "repeats=1",
+                f"out={run}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     report = (run / "REPORT.md").read_text()
     lines = [ln for ln in report.splitlines() if ln.startswith("| SES-03")]
     # one row, three cells: the title's pipes escaped, its line break a <br>

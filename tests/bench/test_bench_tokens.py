@@ -16,9 +16,24 @@ from tests.bench.test_bench_official import _write, fixture
 def _run(tmp_path, name, tokenizer, unit, *extra):
     out = tmp_path / name
     with LLMTestServer(responder=scripted_responder, tokenizer=tokenizer) as srv:
-        assert main(["proactbench", "llm=openai", f"base_url={srv.url}", "model=loopback-test",
-                     f"suite={_write(tmp_path, fixture())}", "conditions=full", "repeats=1", f"out={out}",
-                     "plots=false", f"token_unit={unit}", *extra]) == 0
+        assert (
+            main(
+                [
+                    "proactbench",
+                    "llm=openai",
+                    f"base_url={srv.url}",
+                    "model=loopback-test",
+                    f"suite={_write(tmp_path, fixture())}",
+                    "conditions=full",
+                    "repeats=1",
+                    f"out={out}",
+                    "plots=false",
+                    f"token_unit={unit}",
+                    *extra,
+                ]
+            )
+            == 0
+        )
     return out
 
 
@@ -38,13 +53,37 @@ def test_words_are_labelled_words_and_bpe_counts_are_tokens(tmp_path):
     assert "Prompt tokens per cycle (the backend's reported usage)" in (bpe / "REPORT.md").read_text()
     # a strict replay of the words recording says words, from cassette.json
     rep = tmp_path / "replay"
-    assert main(["proactbench", "llm=replay", f"cassette={tmp_path / 'cas'}", f"suite={_write(tmp_path, fixture())}",
-                 "conditions=full", "repeats=1", f"out={rep}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                "llm=replay",
+                f"cassette={tmp_path / 'cas'}",
+                f"suite={_write(tmp_path, fixture())}",
+                "conditions=full",
+                "repeats=1",
+                f"out={rep}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     assert read_log(rep / "logs" / "full.jsonl").header.token_unit == "words"
 
 
 def test_report_names_the_dialogue_judge(tmp_path):
     run = tmp_path / "run"
-    assert main(["proactbench", f"suite={_write(tmp_path, fixture())}", "conditions=heuristic", "repeats=1",
-                 f"out={run}", "plots=false"]) == 0
+    assert (
+        main(
+            [
+                "proactbench",
+                f"suite={_write(tmp_path, fixture())}",
+                "conditions=heuristic",
+                "repeats=1",
+                f"out={run}",
+                "plots=false",
+            ]
+        )
+        == 0
+    )
     assert "dialogue judged by minilm-similarity" in (run / "REPORT.md").read_text()

@@ -51,8 +51,15 @@ def test_registry_is_the_one_list_of_conditions():
                 CognitiveSystem(SystemConfig(condition=name))
         else:
             assert CognitiveSystem(SystemConfig(condition=name)).planner is None
-    assert _order(dict.fromkeys(CONDITIONS)) == ["full", "no_motivation", "direct_llm", "behavioral_only",
-                                                 "no_encoder", "direct_llm_rubric", "heuristic"]
+    assert _order(dict.fromkeys(CONDITIONS)) == [
+        "full",
+        "no_motivation",
+        "direct_llm",
+        "behavioral_only",
+        "no_encoder",
+        "direct_llm_rubric",
+        "heuristic",
+    ]
     with pytest.raises(ConfigError, match="unknown cognitive condition 'nope'; known: full, "):
         get_condition("nope")
     with pytest.raises(ConfigError, match="unknown condition"):

@@ -26,8 +26,15 @@ def fired(recs):
 
 
 def test_memory_recall_greeting_and_empathy():
-    turns = [T(5, "I put my keys on the shelf."), T(30, "Ugh, I'm so frustrated with this report."), T(50, "Where did I put my keys?")]
-    frames = [Frame(t=1, caption="A woman walks in through the door"), Frame(t=40, caption="The user sits at the desk")]
+    turns = [
+        T(5, "I put my keys on the shelf."),
+        T(30, "Ugh, I'm so frustrated with this report."),
+        T(50, "Where did I put my keys?"),
+    ]
+    frames = [
+        Frame(t=1, caption="A woman walks in through the door"),
+        Frame(t=40, caption="The user sits at the desk"),
+    ]
     system, recs = run(turns, frames)
     events = fired(recs)
     assert events[0][0] == 4.0 and "wave" in events[0][1].lower()  # greeting right after arrival
@@ -48,7 +55,10 @@ def test_negation_and_trap_do_not_fire():
 
 
 def test_hazard_speaks_and_interrupts():
-    frames = [Frame(t=0, caption="The user reads at the table"), Frame(t=10, caption="The kettle is boiling over on the stove")]
+    frames = [
+        Frame(t=0, caption="The user reads at the table"),
+        Frame(t=10, caption="The kettle is boiling over on the stove"),
+    ]
     _, recs = run([T(2, "I'll just read a bit.")], frames, duration=20.0)
     hits = [r for r in recs if r.triggered]
     assert hits and hits[0].t_start == 12.0
@@ -56,14 +66,27 @@ def test_hazard_speaks_and_interrupts():
 
 
 def test_reminder_and_turn_request_and_determinism():
-    turns = [T(3, "Please remind me to call the dentist."), T(20, "Can you turn to the left?"), T(40, "Okay, bye, heading out now.")]
+    turns = [
+        T(3, "Please remind me to call the dentist."),
+        T(20, "Can you turn to the left?"),
+        T(40, "Okay, bye, heading out now."),
+    ]
     frames = [Frame(t=float(t), caption="A man stands by the desk") for t in range(0, 60, 10)]
     _, a = run(turns, frames)
     _, b = run(turns, frames)
     assert [r.comparable() for r in a] == [r.comparable() for r in b]
     loco = [[c.model_dump() for c in r.plan.locomotion] for r in a if r.plan.locomotion]
-    assert loco == [[{"action": "turn", "direction": "left", "magnitude": 45.0,
-                      "tracking_target": "direction the user pointed to", "reasoning": "explicit request"}]]
+    assert loco == [
+        [
+            {
+                "action": "turn",
+                "direction": "left",
+                "magnitude": 45.0,
+                "tracking_target": "direction the user pointed to",
+                "reasoning": "explicit request",
+            }
+        ]
+    ]
     speech = [r.plan.dialogue_prefill for r in a if r.plan.dialogue_prefill]
     assert speech == ["Before you go, you asked me to remind you to call the dentist."]
 

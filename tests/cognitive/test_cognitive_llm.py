@@ -68,7 +68,9 @@ def test_ok_call_records_usage_latency_and_sends_key(key):
     assert headers["authorization"] == f"Bearer {key}"
 
 
-@pytest.mark.parametrize("mode", ["timeout", "429", "500", "malformed_json", "out_of_range", "empty", "disconnect"])
+@pytest.mark.parametrize(
+    "mode", ["timeout", "429", "500", "malformed_json", "out_of_range", "empty", "disconnect"]
+)
 def test_each_failure_mode_is_retried(key, mode):
     with LLMTestServer(hang_s=1.5) as srv:
         b = backend(srv, timeout_s=0.4)
@@ -100,7 +102,9 @@ def test_persistent_failure_raises_typed_error_after_retries(key, mode):
 
 def test_non_retryable_status_is_not_retried(key):
     with LLMTestServer() as srv:
-        b = OpenAIBackend("m", base_url=srv.url.replace("/v1", "/nowhere"), api_key_env=KEY_ENV, max_retries=3)
+        b = OpenAIBackend(
+            "m", base_url=srv.url.replace("/v1", "/nowhere"), api_key_env=KEY_ENV, max_retries=3
+        )
         with pytest.raises(LLMCallError) as info:
             run(b.complete(plan_request()))
     assert info.value.attempts == 1 and info.value.kind == "http_404"
@@ -170,14 +174,23 @@ def test_cassette_record_then_replay_without_server(key, tmp_path):
         return x, y, info.value
 
     x, y, err = run(again())
-    assert x.from_cassette and x.parsed == a.parsed and x.latency_s == a.latency_s and x.prompt_tokens == a.prompt_tokens
+    assert (
+        x.from_cassette
+        and x.parsed == a.parsed
+        and x.latency_s == a.latency_s
+        and x.prompt_tokens == a.prompt_tokens
+    )
     assert y.parsed == b.parsed
     assert err.kind == "http_500" and err.attempts == 4
     # a third identical request, or another repeat index, is a miss in strict mode
     with pytest.raises(CassetteMiss):
         run(rep.complete(plan_request("same")))
     with pytest.raises(CassetteMiss):
-        run(Cassette(path, "strict", model="loop-model", base_url=inner.base_url, repeat=1).complete(plan_request("same")))
+        run(
+            Cassette(path, "strict", model="loop-model", base_url=inner.base_url, repeat=1).complete(
+                plan_request("same")
+            )
+        )
     with pytest.raises(CassetteMiss):
         Cassette(tmp_path / "missing.json", "strict")
     assert SECRET not in path.read_text()
@@ -243,7 +256,11 @@ def test_short_placeholder_key_does_not_mangle_cassette(monkeypatch, tmp_path):
     with LLMTestServer() as srv:
         cas = Cassette(tmp_path / "c.json", "record", inner=backend(srv))
         first = run(cas.complete(plan_request()))
-    again = run(Cassette(tmp_path / "c.json", "strict", model="loop-model", base_url=cas.base_url).complete(plan_request()))
+    again = run(
+        Cassette(tmp_path / "c.json", "strict", model="loop-model", base_url=cas.base_url).complete(
+            plan_request()
+        )
+    )
     assert again.raw_text == first.raw_text and "[REDACTED]" not in (tmp_path / "c.json").read_text()
 
 

@@ -22,19 +22,34 @@ def tiny_lm(tmp_path_factory):
     tok = tokenizers.Tokenizer(tokenizers.models.WordLevel(unk_token="[UNK]"))
     tok.pre_tokenizer = tokenizers.pre_tokenizers.Whitespace()
     trainer = tokenizers.trainers.WordLevelTrainer(special_tokens=["[UNK]", "[EOS]"])
-    tok.train_from_iterator(["the user says hello { } \" : , memory bank json object reply schema"] * 4, trainer)
+    tok.train_from_iterator(
+        ['the user says hello { } " : , memory bank json object reply schema'] * 4, trainer
+    )
     fast = transformers.PreTrainedTokenizerFast(tokenizer_object=tok, unk_token="[UNK]", eos_token="[EOS]")
     fast.save_pretrained(path)
-    cfg = transformers.GPT2Config(vocab_size=fast.vocab_size, n_positions=4096, n_embd=32, n_layer=1, n_head=2,
-                                  eos_token_id=fast.eos_token_id, bos_token_id=fast.eos_token_id)
+    cfg = transformers.GPT2Config(
+        vocab_size=fast.vocab_size,
+        n_positions=4096,
+        n_embd=32,
+        n_layer=1,
+        n_head=2,
+        eos_token_id=fast.eos_token_id,
+        bos_token_id=fast.eos_token_id,
+    )
     transformers.GPT2LMHeadModel(cfg).save_pretrained(path)
     return str(path)
 
 
 def request():
     return LLMRequest(
-        messages=[{"role": "system", "content": "memory bank"}, {"role": "user", "content": [{"type": "text", "text": "the user says hello"}]}],
-        schema=memory_schema(), schema_name="memory_bank", max_tokens=8, validate=MemoryBank.model_validate,
+        messages=[
+            {"role": "system", "content": "memory bank"},
+            {"role": "user", "content": [{"type": "text", "text": "the user says hello"}]},
+        ],
+        schema=memory_schema(),
+        schema_name="memory_bank",
+        max_tokens=8,
+        validate=MemoryBank.model_validate,
     )
 
 

@@ -30,7 +30,9 @@ def test_multi_sentence_field_is_merged_into_one():
 
 
 def test_abbreviations_do_not_split():
-    assert split_sentences("Meeting with Mr. Smith at 3 p.m. today.") == ["Meeting with Mr. Smith at 3 p.m. today."]
+    assert split_sentences("Meeting with Mr. Smith at 3 p.m. today.") == [
+        "Meeting with Mr. Smith at 3 p.m. today."
+    ]
 
 
 def test_long_field_is_cut_to_bound():
@@ -68,7 +70,13 @@ def test_plan_schema_is_strict_and_roundtrips():
     schema = plan_schema()
     assert schema["additionalProperties"] is False
     assert set(schema["required"]) == {
-        "scores", "triggered", "motion_intent", "should_interrupt", "dialogue_prefill", "locomotion", "reasoning"
+        "scores",
+        "triggered",
+        "motion_intent",
+        "should_interrupt",
+        "dialogue_prefill",
+        "locomotion",
+        "reasoning",
     }
     loco = schema["$defs"]["LocomotionCommand"]
     assert loco["properties"]["action"]["enum"] == ["move", "turn", "idle"]
@@ -82,14 +90,27 @@ def test_plan_schema_is_strict_and_roundtrips():
         "motion_intent": "Nod head slowly",
         "should_interrupt": False,
         "dialogue_prefill": "",
-        "locomotion": [{"action": "turn", "direction": "left", "magnitude": 30, "tracking_target": "door", "reasoning": "r"}],
+        "locomotion": [
+            {
+                "action": "turn",
+                "direction": "left",
+                "magnitude": 30,
+                "tracking_target": "door",
+                "reasoning": "r",
+            }
+        ],
         "reasoning": "x",
     }
     plan = parse_plan(json.loads(json.dumps(data)))
     assert plan.motivation_score == 2 and plan.channels() == ["gesture", "locomotion"]
     with pytest.raises(ValidationError):
         parse_plan({k: v for k, v in data.items() if k != "scores"})
-    assert parse_plan({k: v for k, v in data.items() if k not in ("scores", "triggered")}, with_scores=False).scores is None
+    assert (
+        parse_plan(
+            {k: v for k, v in data.items() if k not in ("scores", "triggered")}, with_scores=False
+        ).scores
+        is None
+    )
 
 
 def test_no_action_plan():

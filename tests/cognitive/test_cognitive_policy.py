@@ -25,7 +25,9 @@ def plan(top: dict, **kw) -> BehaviorPlan:
     return BehaviorPlan(scores=scores(**top), **kw)
 
 
-def ctx(caption: str | None = "the user stands at the desk", history: ActionHistory | None = None, said=()) -> PolicyContext:
+def ctx(
+    caption: str | None = "the user stands at the desk", history: ActionHistory | None = None, said=()
+) -> PolicyContext:
     return PolicyContext(history=history or ActionHistory(), said_by_agent=list(said), frame_caption=caption)
 
 
@@ -38,7 +40,13 @@ def rules_of(e) -> list[str]:
 
 
 def test_below_threshold_clears_every_channel():
-    raw = plan({"user_intent": 3}, motion_intent="Nod head", dialogue_prefill="Hi", locomotion=[turn()], triggered=["user_intent"])
+    raw = plan(
+        {"user_intent": 3},
+        motion_intent="Nod head",
+        dialogue_prefill="Hi",
+        locomotion=[turn()],
+        triggered=["user_intent"],
+    )
     e = enforce(raw, ctx())
     assert not e.plan.has_action() and e.plan.triggered == []
     assert "threshold" in rules_of(e)
@@ -47,7 +55,12 @@ def test_below_threshold_clears_every_channel():
 
 
 def test_dialogue_only_at_five():
-    raw = plan({"emotional_need": 4}, motion_intent="Tilt head to show concern", dialogue_prefill="Are you ok?", should_interrupt=True)
+    raw = plan(
+        {"emotional_need": 4},
+        motion_intent="Tilt head to show concern",
+        dialogue_prefill="Are you ok?",
+        should_interrupt=True,
+    )
     e = enforce(raw, ctx())
     assert e.plan.motion_intent and not e.plan.dialogue_prefill and not e.plan.should_interrupt
     assert e.plan.triggered == ["emotional_need"]
@@ -63,17 +76,30 @@ def test_interrupt_without_words_is_cleared():
 
 def test_once_ever_gestures_phrases_turns_with_normalised_text():
     h = ActionHistory()
-    h.add(3.0, plan({"social_protocol": 5}, motion_intent="Raise right hand and wave.", dialogue_prefill="Welcome to the lab!",
-                    locomotion=[turn("left", 45, "Poster")]))
+    h.add(
+        3.0,
+        plan(
+            {"social_protocol": 5},
+            motion_intent="Raise right hand and wave.",
+            dialogue_prefill="Welcome to the lab!",
+            locomotion=[turn("left", 45, "Poster")],
+        ),
+    )
     h.last_cycle_turned = False
-    raw = plan({"social_protocol": 5}, motion_intent="raise right hand, and WAVE", dialogue_prefill="welcome to the lab",
-               locomotion=[turn("left", 30, "poster"), turn("right", 30, "door")])
+    raw = plan(
+        {"social_protocol": 5},
+        motion_intent="raise right hand, and WAVE",
+        dialogue_prefill="welcome to the lab",
+        locomotion=[turn("left", 30, "poster"), turn("right", 30, "door")],
+    )
     e = enforce(raw, ctx(history=h))
     assert e.plan.motion_intent == "" and e.plan.dialogue_prefill == ""
     assert [c.direction for c in e.plan.locomotion] == ["right"]
     assert rules_of(e).count("once_ever") == 3
     # an agent line already spoken in the transcript also blocks the phrase
-    e2 = enforce(plan({"user_intent": 5}, dialogue_prefill="The kettle is hot."), ctx(said=["the kettle is HOT"]))
+    e2 = enforce(
+        plan({"user_intent": 5}, dialogue_prefill="The kettle is hot."), ctx(said=["the kettle is HOT"])
+    )
     assert e2.plan.dialogue_prefill == ""
 
 
@@ -97,12 +123,20 @@ def test_magnitudes_clipped_and_invalid_commands_dropped():
     e = enforce(plan({"user_intent": 4}, locomotion=loco + [turn("right", 500, "door")]), ctx())
     mags = [(c.action, c.magnitude) for c in e.plan.locomotion]
     assert mags == [("move", 1.5), ("turn", 180.0)]
-    e = enforce(plan({"user_intent": 4}, locomotion=[turn("left", 2, "door")]), ctx(), PolicyConfig(turn_range_deg=(10, 90)))
+    e = enforce(
+        plan({"user_intent": 4}, locomotion=[turn("left", 2, "door")]),
+        ctx(),
+        PolicyConfig(turn_range_deg=(10, 90)),
+    )
     assert e.plan.locomotion[0].magnitude == 10
 
 
 def test_greeting_only_when_user_visible():
-    raw = plan({"social_protocol": 5}, motion_intent="Raise right hand and wave hello", dialogue_prefill="Good morning!")
+    raw = plan(
+        {"social_protocol": 5},
+        motion_intent="Raise right hand and wave hello",
+        dialogue_prefill="Good morning!",
+    )
     gone = enforce(raw, ctx(caption="An empty doorway, no one in view"))
     assert not gone.plan.has_action() and rules_of(gone).count("greet_visible") == 2
     here = enforce(raw, ctx(caption="A man in a grey coat walks in"))

@@ -11,10 +11,19 @@ from proact.eval.speed import run_suite
 
 @pytest.mark.slow  # spawns the loopback server process and a 8-minute synthetic session (~16 s here)
 def test_speed_cognitive_suite_writes_results_and_plot(tmp_path):
-    doc = run_suite("cognitive", {
-        "out_dir": str(tmp_path), "progress": False, "session_minutes": 8, "token_cycle_s": 60.0,
-        "latencies": [[0.05, 0.15]], "cycles": 2, "warmup": 1, "plot_path": str(tmp_path / "tokens.png"),
-    })
+    doc = run_suite(
+        "cognitive",
+        {
+            "out_dir": str(tmp_path),
+            "progress": False,
+            "session_minutes": 8,
+            "token_cycle_s": 60.0,
+            "latencies": [[0.05, 0.15]],
+            "cycles": 2,
+            "warmup": 1,
+            "plot_path": str(tmp_path / "tokens.png"),
+        },
+    )
     res = json.loads((tmp_path / "results.json").read_text())["result"]
     assert (tmp_path / "REPORT.md").read_text().startswith("# Speed: cognitive")
     assert (tmp_path / "tokens.png").stat().st_size > 1000

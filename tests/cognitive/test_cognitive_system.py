@@ -48,18 +48,27 @@ def waving_responder(body):
     out = schema_instance(schema)
     if LLMTestServer.schema_name(body) == "behavior_plan":
         out["scores"] = {d: 1 for d in DIMENSIONS} | {"social_protocol": 5}
-        out.update(motion_intent="Raise right hand and wave to greet", dialogue_prefill="Hello, welcome in!",
-                   triggered=["social_protocol"], reasoning="History check: none. A visitor arrived.")
+        out.update(
+            motion_intent="Raise right hand and wave to greet",
+            dialogue_prefill="Hello, welcome in!",
+            triggered=["social_protocol"],
+            reasoning="History check: none. A visitor arrived.",
+        )
     return out
 
 
-TURNS = [TranscriptTurn(t=float(t), speaker=s, text=x) for t, s, x in [
-    (0.5, "user", "Hi, is this the robotics lab?"),
-    (2.0, "agent", "Yes it is."),
-    (3.5, "user", "Great, I'm here for the tour."),
-    (5.5, "user", "Where should I put my bag?"),
-]]
-FRAMES = [Frame(t=float(i) * 0.5, caption="a visitor with a backpack stands in the doorway") for i in range(20)]
+TURNS = [
+    TranscriptTurn(t=float(t), speaker=s, text=x)
+    for t, s, x in [
+        (0.5, "user", "Hi, is this the robotics lab?"),
+        (2.0, "agent", "Yes it is."),
+        (3.5, "user", "Great, I'm here for the tour."),
+        (5.5, "user", "Where should I put my bag?"),
+    ]
+]
+FRAMES = [
+    Frame(t=float(i) * 0.5, caption="a visitor with a backpack stands in the doorway") for i in range(20)
+]
 
 
 def test_encoder_and_planner_run_concurrently():
@@ -151,8 +160,10 @@ def test_conditions_call_what_they_should():
 @pytest.mark.parametrize("mode", ["timeout", "429", "500", "malformed_json", "out_of_range", "empty"])
 def test_failures_become_counted_failure_cycles(mode):
     with LLMTestServer(responder=waving_responder, hang_s=1.0) as srv:
-        system = CognitiveSystem(SystemConfig(condition="full", cycle_s=2.0),
-                                 backend(srv, timeout_s=0.3, max_retries=1, backoff_max_s=0.05))
+        system = CognitiveSystem(
+            SystemConfig(condition="full", cycle_s=2.0),
+            backend(srv, timeout_s=0.3, max_retries=1, backoff_max_s=0.05),
+        )
         srv.fail_next(mode, n=2, schema="behavior_plan", retry_after=0.05)  # both attempts of cycle 0
         recs = collect(system, TURNS, FRAMES, duration=6.0)
     fail, ok = recs[0], recs[1]
@@ -175,7 +186,9 @@ def test_encoder_failure_keeps_previous_memory():
 
 def test_call_guard_never_hangs():
     with LLMTestServer(hang_s=3.0) as srv:
-        system = CognitiveSystem(SystemConfig(condition="full", call_timeout_s=0.5), backend(srv, timeout_s=10.0, max_retries=0))
+        system = CognitiveSystem(
+            SystemConfig(condition="full", call_timeout_s=0.5), backend(srv, timeout_s=10.0, max_retries=0)
+        )
         srv.fail_next("timeout", n=2)
         rec = asyncio.run(system.cycle(0.0, TURNS, FRAMES))
     assert rec.failure is not None and "guard_timeout" in rec.failure_kind
@@ -209,18 +222,29 @@ def test_record_then_replay_identical_without_server(tmp_path, caplog):
     caplog.set_level(logging.DEBUG)
     path = tmp_path / "cassette.json"
     cfg = SystemConfig(condition="full", cycle_s=None)
-    with LLMTestServer(responder=waving_responder, latency={"memory_bank": 0.05, "behavior_plan": 0.08}) as srv:
+    with LLMTestServer(
+        responder=waving_responder, latency={"memory_bank": 0.05, "behavior_plan": 0.08}
+    ) as srv:
         inner = backend(srv, max_retries=1)
         srv.fail_next("500", n=2, schema="behavior_plan")  # a recorded system-failure cycle
-        recorded = collect(CognitiveSystem(cfg, Cassette(path, "record", inner=inner)), TURNS, FRAMES, duration=0.8)
+        recorded = collect(
+            CognitiveSystem(cfg, Cassette(path, "record", inner=inner)), TURNS, FRAMES, duration=0.8
+        )
     assert recorded[0].failure is not None and any(r.triggered for r in recorded)
     replay = Cassette(path, "strict", model="loop-model", base_url=inner.base_url)
     replayed = collect(CognitiveSystem(cfg, replay), TURNS, FRAMES, duration=0.8)
     assert [r.comparable() for r in replayed] == [r.comparable() for r in recorded]
     # a different condition asks different questions: strict replay refuses instead of guessing
     with pytest.raises(CassetteMiss):
-        collect(CognitiveSystem(SystemConfig(condition="no_encoder"), Cassette(path, "strict", model="loop-model",
-                                                                                base_url=inner.base_url)), TURNS, FRAMES, 0.8)
+        collect(
+            CognitiveSystem(
+                SystemConfig(condition="no_encoder"),
+                Cassette(path, "strict", model="loop-model", base_url=inner.base_url),
+            ),
+            TURNS,
+            FRAMES,
+            0.8,
+        )
     # the key is nowhere: not in the cassette, the records, or the logs
     (tmp_path / "records.json").write_text(json.dumps([r.to_dict() for r in recorded + replayed]))
     for f in tmp_path.rglob("*"):
@@ -232,7 +256,10 @@ def test_record_then_replay_identical_without_server(tmp_path, caplog):
 def test_wall_clock_mode_keeps_cadence_and_sees_turns_as_they_pass():
     import time
 
-    turns = [TranscriptTurn(t=0.0, speaker="user", text="hello"), TranscriptTurn(t=0.5, speaker="user", text="later")]
+    turns = [
+        TranscriptTurn(t=0.0, speaker="user", text="hello"),
+        TranscriptTurn(t=0.5, speaker="user", text="later"),
+    ]
     system = CognitiveSystem(SystemConfig(condition="heuristic", default_cycle_s=0.25))
     t0 = time.monotonic()
     recs = collect(system, turns, FRAMES, duration=0.9, clock="wall")
@@ -248,12 +275,25 @@ def test_make_backend_strict_cassette_needs_no_server(tmp_path):
     from proact.cognitive.llm import make_backend
 
     with LLMTestServer(responder=waving_responder) as srv:
-        rec = make_backend({"kind": "openai", "model": "loop-model", "base_url": srv.url, "api_key_env": KEY_ENV,
-                            "cassette": {"path": str(tmp_path / "c.json"), "mode": "record"}})
+        rec = make_backend(
+            {
+                "kind": "openai",
+                "model": "loop-model",
+                "base_url": srv.url,
+                "api_key_env": KEY_ENV,
+                "cassette": {"path": str(tmp_path / "c.json"), "mode": "record"},
+            }
+        )
         a = collect(CognitiveSystem(SystemConfig(cycle_s=2.0), rec), TURNS, FRAMES, duration=4.0)
         url = srv.url
-    rep = make_backend({"kind": "openai", "model": "loop-model", "base_url": url,
-                        "cassette": {"path": str(tmp_path / "c.json"), "mode": "strict"}})
+    rep = make_backend(
+        {
+            "kind": "openai",
+            "model": "loop-model",
+            "base_url": url,
+            "cassette": {"path": str(tmp_path / "c.json"), "mode": "strict"},
+        }
+    )
     assert rep.inner is None
     b = collect(CognitiveSystem(SystemConfig(cycle_s=2.0), rep), TURNS, FRAMES, duration=4.0)
     assert [r.comparable() for r in a] == [r.comparable() for r in b] and a[0].triggered

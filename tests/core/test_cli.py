@@ -21,8 +21,14 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _script(name: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    return subprocess.run([sys.executable, str(REPO / "data_prep" / name), *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, str(REPO / "data_prep" / name), *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def _assert_one_error_line(proc: subprocess.CompletedProcess, *needles: str) -> str:
@@ -96,13 +102,42 @@ def test_run_cli_config_error_is_bad_input(capsys: pytest.CaptureFixture[str]) -
 
 # --- the one key=value parser every CLI uses, and the YAML defaults it reads ---------------
 
+
 def test_parse_overrides_types_what_users_type() -> None:
     from proact.cli import parse_overrides
 
-    got = parse_overrides(["n=3", "x=0.5", "f=true", "g=False", "v=null", "w=none", "xs=[1,2]",
-                           'd={"a": 1}', "names=[a,b]", "s=synth:60", "e=", "lr=1e-3", "--dash-key=x"])
-    assert got == {"n": 3, "x": 0.5, "f": True, "g": False, "v": None, "w": None, "xs": [1, 2],
-                   "d": {"a": 1}, "names": ["a", "b"], "s": "synth:60", "e": "", "lr": 0.001, "dash_key": "x"}
+    got = parse_overrides(
+        [
+            "n=3",
+            "x=0.5",
+            "f=true",
+            "g=False",
+            "v=null",
+            "w=none",
+            "xs=[1,2]",
+            'd={"a": 1}',
+            "names=[a,b]",
+            "s=synth:60",
+            "e=",
+            "lr=1e-3",
+            "--dash-key=x",
+        ]
+    )
+    assert got == {
+        "n": 3,
+        "x": 0.5,
+        "f": True,
+        "g": False,
+        "v": None,
+        "w": None,
+        "xs": [1, 2],
+        "d": {"a": 1},
+        "names": ["a", "b"],
+        "s": "synth:60",
+        "e": "",
+        "lr": 0.001,
+        "dash_key": "x",
+    }
     assert isinstance(got["n"], int) and isinstance(got["x"], float)
     # the later of a repeated key wins, as on a shell command line
     assert parse_overrides(["a=1", "a=2"]) == {"a": 2}
@@ -114,12 +149,17 @@ def test_parse_overrides_refuses_what_it_cannot_place() -> None:
     defaults = {"out": None, "steps": 50, "llm": {}, "sim": {"meshes": True}, "recaption.model": None}
     with pytest.raises(ConfigError, match=r"expected key=value, got 'steps'"):
         parse_overrides(["steps"], defaults)
-    with pytest.raises(ConfigError, match=r"unknown option 'stepz' \(unknown key; known: llm, out, "
-                                          r"recaption.model, sim, steps\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"unknown option 'stepz' \(unknown key; known: llm, out, "
+        r"recaption.model, sim, steps\)",
+    ):
         parse_overrides(["stepz=3"], defaults)
     with pytest.raises(ConfigError, match=r"steps must be a number .*integer 50.*'x'"):
         parse_overrides(["steps=x"], defaults)
-    with pytest.raises(ConfigError, match=r"unknown option 'mesh' in group 'sim' \(unknown key; known: meshes\)"):
+    with pytest.raises(
+        ConfigError, match=r"unknown option 'mesh' in group 'sim' \(unknown key; known: meshes\)"
+    ):
         parse_overrides(["sim.mesh=false"], defaults)
     with pytest.raises(ConfigError, match="unknown option 'threshold.x'"):
         parse_overrides(["threshold.x=1"], defaults)
@@ -135,16 +175,23 @@ def test_parse_overrides_groups_and_dotted_keys() -> None:
     from proact.cli import parse_overrides
 
     defaults = {"out": None, "llm": {}, "sim": {"meshes": True}, "recaption.model": None}
-    got = parse_overrides(["llm.model=m", "llm.base_url=http://h:1/v1", "sim.meshes=false",
-                           "recaption.model=vlm"], defaults)
-    assert got == {"out": None, "llm": {"model": "m", "base_url": "http://h:1/v1"}, "sim": {"meshes": False},
-                   "recaption.model": "vlm"}
+    got = parse_overrides(
+        ["llm.model=m", "llm.base_url=http://h:1/v1", "sim.meshes=false", "recaption.model=vlm"], defaults
+    )
+    assert got == {
+        "out": None,
+        "llm": {"model": "m", "base_url": "http://h:1/v1"},
+        "sim": {"meshes": False},
+        "recaption.model": "vlm",
+    }
     # the defaults (and their group dicts) are copied, never written through
     assert defaults["llm"] == {} and defaults["sim"] == {"meshes": True}
     assert parse_overrides([], defaults)["llm"] is not defaults["llm"]
 
 
-def test_load_defaults_merges_bases_and_core_constants(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_load_defaults_merges_bases_and_core_constants(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from proact import cli
     from proact.core import constants
 
@@ -155,8 +202,12 @@ def test_load_defaults_merges_bases_and_core_constants(tmp_path: Path, monkeypat
     (tmp_path / "grp" / "list.yaml").write_text("- 1\n")
     (tmp_path / "grp" / "broken.yaml").write_text("a: [1\n")
     monkeypatch.setattr(constants, "CONFIG_DIR", tmp_path)
-    assert cli.load_defaults("grp/cmd") == {"a": 1, "b": "own", "steps": constants.DEFAULT_FLOW_STEPS,
-                                            "c": {"x": constants.FPS}}
+    assert cli.load_defaults("grp/cmd") == {
+        "a": 1,
+        "b": "own",
+        "steps": constants.DEFAULT_FLOW_STEPS,
+        "c": {"x": constants.FPS},
+    }
     assert cli.parse_command(["a=2"], "grp/cmd")["a"] == 2
     with pytest.raises(ConfigError, match=r"bad_ref.yaml: steps: \$\{core:NO_SUCH\} names no constant"):
         cli.load_defaults("grp/bad_ref")
@@ -168,10 +219,21 @@ def test_load_defaults_merges_bases_and_core_constants(tmp_path: Path, monkeypat
         cli.load_defaults("grp/nope")
 
 
-CLI_CONFIGS = ["runtime/check", "runtime/run", "runtime/record_study", "runtime/make_session", "runtime/serve",
-               "eval/motion",
-               "eval/seams", "eval/speed_features", "eval/speed_cognitive", "analysis/kit", "analysis/analyse",
-               "analysis/simulate", "analysis/ratings"]
+CLI_CONFIGS = [
+    "runtime/check",
+    "runtime/run",
+    "runtime/record_study",
+    "runtime/make_session",
+    "runtime/serve",
+    "eval/motion",
+    "eval/seams",
+    "eval/speed_features",
+    "eval/speed_cognitive",
+    "analysis/kit",
+    "analysis/analyse",
+    "analysis/simulate",
+    "analysis/ratings",
+]
 
 
 @pytest.mark.parametrize("name", CLI_CONFIGS)
@@ -197,23 +259,54 @@ def test_runtime_defaults_are_what_the_commands_always_used() -> None:
     from proact.cli import load_defaults
     from proact.core.constants import DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_TEMPOGRAM
 
-    common = {"session": "synth:60", "ckpt": None, "controlnet": None, "cognitive": "heuristic",
-              "steps": DEFAULT_FLOW_STEPS, "seed": 0, "seconds": None, "out": None,
-              # issue 15: the budget is measured (None), causal features, chunk size and barge-in options
-              "budget_s": None, "tempogram": DEFAULT_TEMPOGRAM, "overlap": DEFAULT_OVERLAP,
-              # issue 26: 0.5 s chunks by default for run, serve and check
-              "chunk_frames": 15,
-              "barge_in": False, "vad": "auto", "compile": False,
-              "clock": "fast", "dtype": "auto",
-              # issue 28: the feature layout and the robot chosen from the checkpoint and configs/robot/
-              "features": "auto", "robot": "g1_23dof"}
-    assert load_defaults("runtime/check") == {**common, "out": "outputs/runtime/check", "render": True, "waive": "",
-                                              "threshold": {}, "sim": {}, "llm": {}}
-    assert load_defaults("runtime/run") == {**common, "out": "outputs/runtime/run", "port": 0,
-                                            "host": "127.0.0.1", "llm": {}}
-    assert load_defaults("runtime/record_study") == {**common, "out": "outputs/runtime/study", "seconds": 20,
-                                                     "configs": "speech_only,motion,planner,full",
-                                                     "cognitive": "auto", "llm": {}}
+    common = {
+        "session": "synth:60",
+        "ckpt": None,
+        "controlnet": None,
+        "cognitive": "heuristic",
+        "steps": DEFAULT_FLOW_STEPS,
+        "seed": 0,
+        "seconds": None,
+        "out": None,
+        # issue 15: the budget is measured (None), causal features, chunk size and barge-in options
+        "budget_s": None,
+        "tempogram": DEFAULT_TEMPOGRAM,
+        "overlap": DEFAULT_OVERLAP,
+        # issue 26: 0.5 s chunks by default for run, serve and check
+        "chunk_frames": 15,
+        "barge_in": False,
+        "vad": "auto",
+        "compile": False,
+        "clock": "fast",
+        "dtype": "auto",
+        # issue 28: the feature layout and the robot chosen from the checkpoint and configs/robot/
+        "features": "auto",
+        "robot": "g1_23dof",
+    }
+    assert load_defaults("runtime/check") == {
+        **common,
+        "out": "outputs/runtime/check",
+        "render": True,
+        "waive": "",
+        "threshold": {},
+        "sim": {},
+        "llm": {},
+    }
+    assert load_defaults("runtime/run") == {
+        **common,
+        "out": "outputs/runtime/run",
+        "port": 0,
+        "host": "127.0.0.1",
+        "llm": {},
+    }
+    assert load_defaults("runtime/record_study") == {
+        **common,
+        "out": "outputs/runtime/study",
+        "seconds": 20,
+        "configs": "speech_only,motion,planner,full",
+        "cognitive": "auto",
+        "llm": {},
+    }
     assert load_defaults("runtime/make_session") == {"out": None, "seconds": 600.0, "seed": 0}
     assert load_defaults("runtime/check")["budget_s"] is None
 
@@ -223,8 +316,12 @@ def test_no_cli_parses_key_value_by_hand() -> None:
     import re
 
     hand = re.compile(r"\.split\(\"=\", 1\)|\.partition\(\"=\"\)")
-    offenders = [str(p.relative_to(REPO)) for d in ("proact", "data_prep") for p in (REPO / d).rglob("*.py")
-                 if p.name != "cli.py" and hand.search(p.read_text())]
+    offenders = [
+        str(p.relative_to(REPO))
+        for d in ("proact", "data_prep")
+        for p in (REPO / d).rglob("*.py")
+        if p.name != "cli.py" and hand.search(p.read_text())
+    ]
     assert not offenders, offenders
 
 
@@ -277,7 +374,9 @@ def test_every_module_command_is_listed_here() -> None:
     from proact.eval.speed import SUITES
 
     assert {a[0] for m, a, _ in MODULE_COMMANDS if m == "proact.eval"} == set(EVAL)
-    assert {a[1].split("=")[1] for m, a, _ in MODULE_COMMANDS if m == "proact.eval" and a[0] == "speed"} == set(SUITES)
+    assert {
+        a[1].split("=")[1] for m, a, _ in MODULE_COMMANDS if m == "proact.eval" and a[0] == "speed"
+    } == set(SUITES)
 
 
 @pytest.mark.parametrize("script", DATA_PREP)
@@ -320,6 +419,7 @@ def test_subprocess_help_of_a_module_command(tmp_path: Path) -> None:
 
 # ---- the typed schema OmegaConf enforces (issue 25: one config system, every override typed) ----
 
+
 def test_every_override_is_typed_by_its_default() -> None:
     from proact.cli import parse_overrides
 
@@ -332,12 +432,16 @@ def test_every_override_is_typed_by_its_default() -> None:
             parse_overrides([f"alpha={bad}"], defaults)
     # an integer setting takes a number, never a switch (True is an int to Python)
     assert parse_overrides(["steps=12.5"], defaults)["steps"] == 12.5
-    with pytest.raises(ConfigError, match=r"steps must be a number \(its default is the integer 50\), got True"):
+    with pytest.raises(
+        ConfigError, match=r"steps must be a number \(its default is the integer 50\), got True"
+    ):
         parse_overrides(["steps=true"], defaults)
     with pytest.raises(ConfigError, match=r"steps must be a number .*got \{'a': 1\}"):
         parse_overrides(['steps={"a": 1}'], defaults)
     # the keys of a group are typed too
-    with pytest.raises(ConfigError, match=r"grp.fps must be a number \(its default is the integer 30\), got 'x'"):
+    with pytest.raises(
+        ConfigError, match=r"grp.fps must be a number \(its default is the integer 30\), got 'x'"
+    ):
         parse_overrides(["grp.fps=x"], defaults)
     with pytest.raises(ConfigError, match=r"grp.on is a switch: give true or false, got 1"):
         parse_overrides(["grp.on=1"], defaults)
@@ -346,7 +450,9 @@ def test_every_override_is_typed_by_its_default() -> None:
     assert parse_overrides(["name=[a,b]"], defaults)["name"] == ["a", "b"]
 
 
-def test_a_number_setting_takes_the_words_its_yaml_offers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_number_setting_takes_the_words_its_yaml_offers(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from proact import cli
     from proact.core import constants
 
@@ -355,10 +461,15 @@ def test_a_number_setting_takes_the_words_its_yaml_offers(tmp_path: Path, monkey
     monkeypatch.setattr(constants, "CONFIG_DIR", tmp_path)
     assert cli.parse_command(["cycle_s=measured"], "grp/cmd")["cycle_s"] == "measured"
     assert cli.parse_command(["cycle_s=2.5"], "grp/cmd")["cycle_s"] == 2.5
-    with pytest.raises(ConfigError, match=r"cycle_s must be a number or 'measured' \(its default is the float 4.0\), "
-                                          r"got 'measure'"):
+    with pytest.raises(
+        ConfigError,
+        match=r"cycle_s must be a number or 'measured' \(its default is the float 4.0\), "
+        r"got 'measure'",
+    ):
         cli.parse_command(["cycle_s=measure"], "grp/cmd")
-    with pytest.raises(ConfigError, match=r"steps must be a number \(its default is the integer 5\), got 'measured'"):
+    with pytest.raises(
+        ConfigError, match=r"steps must be a number \(its default is the integer 5\), got 'measured'"
+    ):
         cli.parse_command(["steps=measured"], "grp/cmd")
 
 
@@ -381,6 +492,9 @@ def test_one_core_resolver_for_the_cli_and_training() -> None:
     resolvers.register_resolvers()
     assert not hasattr(resolvers, "core")  # no second definition of the resolver
     # a training config's reference and a CLI default's are read by the same function
-    assert resolve_config(OmegaConf.create({"w": "${core:DEFAULT_WINDOW}"})).w == load_defaults("eval/motion")["window"]
+    assert (
+        resolve_config(OmegaConf.create({"w": "${core:DEFAULT_WINDOW}"})).w
+        == load_defaults("eval/motion")["window"]
+    )
     with pytest.raises(ConfigError, match=r"\$\{core:NOPE\} names no constant of proact.core.constants"):
         resolve_config(OmegaConf.create({"w": "${core:NOPE}"}))

@@ -23,8 +23,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _loaded_proact_packages(module: str) -> set[str]:
-    code = (f"import sys, {module}; "
-            "print(' '.join(sorted({k.split('.')[1] for k in sys.modules if k.startswith('proact.')})))")
+    code = (
+        f"import sys, {module}; "
+        "print(' '.join(sorted({k.split('.')[1] for k in sys.modules if k.startswith('proact.')})))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return set(out.stdout.split())
 
@@ -87,7 +89,9 @@ def test_yaml_configs_name_the_core_constants() -> None:
     register_resolvers()
     expect = {"audio_dim": "AUDIO_DIM", "text_dim": "TEXT_DIM", "window": "DEFAULT_WINDOW"}
     seen: dict[str, int] = {}
-    for path in sorted([*(REPO / "configs" / "model").glob("*.yaml"), *(REPO / "configs" / "data").glob("*.yaml")]):
+    for path in sorted(
+        [*(REPO / "configs" / "model").glob("*.yaml"), *(REPO / "configs" / "data").glob("*.yaml")]
+    ):
         stack = [yaml.safe_load(path.read_text()) or {}]
         while stack:
             node = stack.pop()
@@ -113,8 +117,13 @@ def _lint_imports(src_root: Path) -> subprocess.CompletedProcess[str]:
     if not exe.exists():
         pytest.skip("import-linter is not installed (the dev extra)")
     env = {**os.environ, "PYTHONPATH": str(src_root)}
-    return subprocess.run([str(exe), "--config", str(REPO / "pyproject.toml"), "--no-cache"],
-                          capture_output=True, text=True, cwd=src_root, env=env)
+    return subprocess.run(
+        [str(exe), "--config", str(REPO / "pyproject.toml"), "--no-cache"],
+        capture_output=True,
+        text=True,
+        cwd=src_root,
+        env=env,
+    )
 
 
 def test_layer_contracts_hold_on_the_tree() -> None:

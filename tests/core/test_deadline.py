@@ -14,9 +14,18 @@ from proact.runtime.schedule import PlaybackSchedule
 def test_budget_rule_counts_chunks_slower_than_the_budget() -> None:
     m = DeadlineMonitor(0.5)
     assert [m.record(s) for s in (0.2, 0.5, 0.7, 0.9)] == [False, False, True, True]  # 0.5 is in time
-    assert m.summary() == {"budget_s": 0.5, "chunks": 4, "late": 2, "late_fraction": 0.5,
-                           "median_s": pytest.approx(0.6), "max_s": 0.9}
-    assert DeadlineMonitor(1.0).summary()["late_fraction"] == 0.0 and DeadlineMonitor(1.0).summary()["max_s"] is None
+    assert m.summary() == {
+        "budget_s": 0.5,
+        "chunks": 4,
+        "late": 2,
+        "late_fraction": 0.5,
+        "median_s": pytest.approx(0.6),
+        "max_s": 0.9,
+    }
+    assert (
+        DeadlineMonitor(1.0).summary()["late_fraction"] == 0.0
+        and DeadlineMonitor(1.0).summary()["max_s"] is None
+    )
 
 
 def test_absolute_rule_reads_done_against_the_deadline_not_the_budget() -> None:

@@ -103,9 +103,13 @@ def test_small_file_kinematics_hand_computed():
 
 
 def test_root_without_translation_channels_stays_at_its_offset():
-    text = SMALL.replace("CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
-                         "CHANNELS 3 Xrotation Yrotation Zrotation")
-    rows = text.split("MOTION")[0] + "MOTION\nFrames: 1\nFrame Time: 0.0333333\n" + " ".join(["0"] * 12) + "\n"
+    text = SMALL.replace(
+        "CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
+        "CHANNELS 3 Xrotation Yrotation Zrotation",
+    )
+    rows = (
+        text.split("MOTION")[0] + "MOTION\nFrames: 1\nFrame Time: 0.0333333\n" + " ".join(["0"] * 12) + "\n"
+    )
     m = parse_bvh(rows)
     np.testing.assert_allclose(m.root_positions(), [[0.0, 90.0, 0.0]])
 
@@ -247,27 +251,52 @@ def test_binary_garbage(tmp_path):
 @pytest.mark.parametrize(
     "name, mutate, message",
     [
-        ("channels_short.bvh", lambda s: s.replace("CHANNELS 3 Yrotation Xrotation Zrotation",
-                                                   "CHANNELS 3 Yrotation Xrotation"), r"line 13: .*mismatched channel count"),
-        ("channels_long.bvh", lambda s: s.replace("CHANNELS 3 Yrotation Xrotation Zrotation",
-                                                  "CHANNELS 2 Yrotation Xrotation Zrotation"), "mismatched channel count"),
+        (
+            "channels_short.bvh",
+            lambda s: s.replace("CHANNELS 3 Yrotation Xrotation Zrotation", "CHANNELS 3 Yrotation Xrotation"),
+            r"line 13: .*mismatched channel count",
+        ),
+        (
+            "channels_long.bvh",
+            lambda s: s.replace(
+                "CHANNELS 3 Yrotation Xrotation Zrotation", "CHANNELS 2 Yrotation Xrotation Zrotation"
+            ),
+            "mismatched channel count",
+        ),
         ("truncated.bvh", lambda s: s.rsplit("\n", 2)[0] + "\n", r"truncated frame data.*only 1 frame"),
-        ("short_row.bvh", lambda s: s.replace("0.0 90.0 0.0 0.0 0.0 0.0 90.0", "0.0 90.0 0.0 0.0 0.0 90.0"),
-         r"line 25: frame 1 has 14 values but the hierarchy has 15 channels"),
-        ("bad_number.bvh", lambda s: s.replace("12.0 0.0", "12.O 0.0"), r"line 25: frame 1 has a bad number '12\.O'"),
+        (
+            "short_row.bvh",
+            lambda s: s.replace("0.0 90.0 0.0 0.0 0.0 0.0 90.0", "0.0 90.0 0.0 0.0 0.0 90.0"),
+            r"line 25: frame 1 has 14 values but the hierarchy has 15 channels",
+        ),
+        (
+            "bad_number.bvh",
+            lambda s: s.replace("12.0 0.0", "12.O 0.0"),
+            r"line 25: frame 1 has a bad number '12\.O'",
+        ),
         ("nan.bvh", lambda s: s.replace("12.0 0.0", "nan 0.0"), "not finite"),
         ("no_motion.bvh", lambda s: s.split("MOTION")[0], "missing MOTION"),
         ("bad_frame_time.bvh", lambda s: s.replace("0.0333333", "0"), "frame time must be a positive"),
         ("bad_frames.bvh", lambda s: s.replace("Frames: 2", "Frames: two"), "frame count 'two'"),
         ("extra.bvh", lambda s: s + "1 2 3\n", "data after the 2 declared frames"),
         ("no_offset.bvh", lambda s: s.replace("OFFSET 20.0 0.0 0.0", ""), "no OFFSET"),
-        ("unknown_channel.bvh", lambda s: s.replace("Yrotation Xrotation Zrotation", "Wrotation Xrotation Zrotation"),
-         "unknown channel 'Wrotation'"),
+        (
+            "unknown_channel.bvh",
+            lambda s: s.replace("Yrotation Xrotation Zrotation", "Wrotation Xrotation Zrotation"),
+            "unknown channel 'Wrotation'",
+        ),
         ("unbalanced.bvh", lambda s: s.replace("      }\n    }\n  }\n}", "      }\n    }\n  }"), "line 20"),
         ("empty.bvh", lambda s: "", "empty"),
-        ("two_roots.bvh", lambda s: s.split("MOTION")[0] + "ROOT B\n{\nOFFSET 0 0 0\n}\nMOTION" + s.split("MOTION")[1],
-         "more than one ROOT"),
-        ("bad_offset.bvh", lambda s: s.replace("OFFSET 20.0 0.0 0.0", "OFFSET 20.0 zero 0.0"), "'zero' is not a number"),
+        (
+            "two_roots.bvh",
+            lambda s: s.split("MOTION")[0] + "ROOT B\n{\nOFFSET 0 0 0\n}\nMOTION" + s.split("MOTION")[1],
+            "more than one ROOT",
+        ),
+        (
+            "bad_offset.bvh",
+            lambda s: s.replace("OFFSET 20.0 0.0 0.0", "OFFSET 20.0 zero 0.0"),
+            "'zero' is not a number",
+        ),
     ],
 )
 def test_bad_files_raise_bvh_error_naming_file_and_reason(tmp_path, name, mutate, message):
@@ -276,7 +305,6 @@ def test_bad_files_raise_bvh_error_naming_file_and_reason(tmp_path, name, mutate
         read_bvh(p)
     assert str(p) in str(info.value)
     assert info.value.path == str(p)
-
 
     assert re.search(message, str(info.value)), str(info.value)
 
@@ -289,15 +317,43 @@ def test_write_refuses_nan(tmp_path):
 
 
 # ---------------------------------------------------------------- fuzzing
-_NOISE = ["{", "}", "JOINT", "ROOT", "End", "Site", "OFFSET", "CHANNELS", "MOTION", "Frames:", "Frame", "Time:",
-          "nan", "inf", "1e999", "-", "0", "-3", "7", "99999999999", "Xrotation", "Zposition", "\n", "\t", "é", "\x00"]
+_NOISE = [
+    "{",
+    "}",
+    "JOINT",
+    "ROOT",
+    "End",
+    "Site",
+    "OFFSET",
+    "CHANNELS",
+    "MOTION",
+    "Frames:",
+    "Frame",
+    "Time:",
+    "nan",
+    "inf",
+    "1e999",
+    "-",
+    "0",
+    "-3",
+    "7",
+    "99999999999",
+    "Xrotation",
+    "Zposition",
+    "\n",
+    "\t",
+    "é",
+    "\x00",
+]
 
 
 @st.composite
 def mutated_bvh(draw):
     text = SMALL
     for _ in range(draw(st.integers(1, 4))):
-        kind = draw(st.sampled_from(["truncate", "delete", "insert", "replace_token", "dup_line", "drop_line"]))
+        kind = draw(
+            st.sampled_from(["truncate", "delete", "insert", "replace_token", "dup_line", "drop_line"])
+        )
         if not text:
             break
         i = draw(st.integers(0, len(text)))
@@ -355,16 +411,29 @@ def test_z_up_files_convert_to_the_y_up_format():
     zup = vectors_to_bvh(x, fmt, up_axis="z")
     # heights are along z in the file
     np.testing.assert_allclose(zup.positions()[:, 0, 2], p[:, 1] * 100, atol=1e-9)
-    np.testing.assert_allclose(zup.skeleton.offsets[1], fmt.skeleton.offsets[1][[0, 2, 1]] * [100, -100, 100], atol=1e-9)
+    np.testing.assert_allclose(
+        zup.skeleton.offsets[1], fmt.skeleton.offsets[1][[0, 2, 1]] * [100, -100, 100], atol=1e-9
+    )
     back, _ = bvh_to_vectors(parse_bvh(format_bvh(zup)), fmt, up_axis="z")
     np.testing.assert_allclose(fmt.positions(back), fmt.positions(x), atol=1e-6)
 
 
 def test_from_rotmats_reproduces_mixed_channel_layouts():
     m = parse_bvh(SMALL)
-    again = BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
-                                       m.channels, translations=m.local_translations())
+    again = BVHMotion.from_rotmats(
+        m.skeleton,
+        m.local_rotmats(),
+        m.root_positions(),
+        m.frame_time,
+        m.channels,
+        translations=m.local_translations(),
+    )
     np.testing.assert_allclose(again.frames, m.frames, atol=1e-9)
     with pytest.raises(BVHError, match="cannot write rotations"):
-        BVHMotion.from_rotmats(m.skeleton, m.local_rotmats(), m.root_positions(), m.frame_time,
-                                   [["Xposition", "Yposition", "Zposition", "Xrotation"], ["Zrotation"], []])
+        BVHMotion.from_rotmats(
+            m.skeleton,
+            m.local_rotmats(),
+            m.root_positions(),
+            m.frame_time,
+            [["Xposition", "Yposition", "Zposition", "Xrotation"], ["Zrotation"], []],
+        )

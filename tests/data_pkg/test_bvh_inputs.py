@@ -69,9 +69,10 @@ def _zero_frames(text: str) -> str:
 # ---------------------------------------------------------------- exporter variants
 def test_channel_names_in_any_case_read_as_the_canonical_ones(tmp_path):
     # ZPosition (capital P) and all-lower-case names, as some exporters write them
-    text = (SMALL.replace("CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
-                          "CHANNELS 6 XPosition YPosition ZPosition xrotation yrotation zrotation")
-            .replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 3 ZROTATION XRotation yRotation"))
+    text = SMALL.replace(
+        "CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
+        "CHANNELS 6 XPosition YPosition ZPosition xrotation yrotation zrotation",
+    ).replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 3 ZROTATION XRotation yRotation")
     assert "ZPosition" in text and "xrotation" in text
     m = read_bvh(_write(tmp_path, "case.bvh", text))
     ref = parse_bvh(SMALL)
@@ -113,12 +114,15 @@ def test_zero_frame_file_loads_but_every_motion_consumer_refuses_it(tmp_path):
 
 
 # ---------------------------------------------------------------- absurd timing and sizes
-@pytest.mark.parametrize("value, message", [
-    ("2.0", r"line 23: frame time 2\.0 s is over 1\.0 s per frame"),
-    ("nan", r"line 23: frame time must be a positive number, got 'nan'"),
-    ("-0.01", r"line 23: frame time must be a positive number"),
-    ("inf", r"line 23: frame time must be a positive number"),
-])
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("2.0", r"line 23: frame time 2\.0 s is over 1\.0 s per frame"),
+        ("nan", r"line 23: frame time must be a positive number, got 'nan'"),
+        ("-0.01", r"line 23: frame time must be a positive number"),
+        ("inf", r"line 23: frame time must be a positive number"),
+    ],
+)
 def test_absurd_frame_time_is_refused_with_the_line(tmp_path, value, message):
     p = _write(tmp_path, "time.bvh", SMALL.replace("Frame Time: 0.0333333", f"Frame Time: {value}"))
     with pytest.raises(BVHError, match=message) as info:
@@ -137,8 +141,11 @@ def test_resample_over_the_cap_is_refused_before_allocating():
     m = parse_bvh(SMALL.replace("Frame Time: 0.0333333", "Frame Time: 1.0"), "slow.bvh")
     tracemalloc.start()
     try:
-        with pytest.raises(BVHError, match=r"slow\.bvh: resample 1 -> 1e\+06 fps of 3 frames gives 2000001 frames, "
-                                           r"over the limit of 1000000"):
+        with pytest.raises(
+            BVHError,
+            match=r"slow\.bvh: resample 1 -> 1e\+06 fps of 3 frames gives 2000001 frames, "
+            r"over the limit of 1000000",
+        ):
             resample(m, 1_000_000)
         _, peak = tracemalloc.get_traced_memory()
     finally:
@@ -233,5 +240,7 @@ def test_authors_g1_hierarchy_reads_as_a_skeleton_but_not_as_motion():
     sk, channels = read_bvh_hierarchy(G1_HIERARCHY)
     assert sk.names[0] == "pelvis" and sk.num_joints == 52
     assert channels[0][:3] == ["Xposition", "Yposition", "Zposition"]
-    with pytest.raises(BVHError, match=r"hierarchy_g1\.bvh: line \d+: missing MOTION section.*read_bvh_hierarchy"):
+    with pytest.raises(
+        BVHError, match=r"hierarchy_g1\.bvh: line \d+: missing MOTION section.*read_bvh_hierarchy"
+    ):
         read_bvh(G1_HIERARCHY)

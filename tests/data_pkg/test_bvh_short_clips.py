@@ -60,4 +60,6 @@ def test_the_report_states_the_kept_poses(tmp_path, g1_mjcf):
     assert res["corpus_checks"]["frames"] == 2 and res["resampling"]["poses_kept"]
     assert "each of its 2 poses is one output frame" in (tmp_path / "o" / "report" / "REPORT.md").read_text()
     angles = np.load(tmp_path / "o" / "g1_motion.npz")["angles"]
-    assert angles.shape == (2, 23) and np.abs(angles[1] - angles[0]).max() > 0.05  # the second pose reached the robot
+    assert (
+        angles.shape == (2, 23) and np.abs(angles[1] - angles[0]).max() > 0.05
+    )  # the second pose reached the robot

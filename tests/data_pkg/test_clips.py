@@ -14,19 +14,26 @@ from proact.errors import ConfigError, DataError, MotionError
 D = 78
 
 
-def _clips(n_train: int = 6, n_val: int = 2, n_test: int = 2, seed: int = 0, text: bool = False) -> list[Clip]:
+def _clips(
+    n_train: int = 6, n_val: int = 2, n_test: int = 2, seed: int = 0, text: bool = False
+) -> list[Clip]:
     rng = np.random.default_rng(seed)
     out = []
     for split, n in (("train", n_train), ("val", n_val), ("test", n_test)):
         for i in range(n):
             caps = [f"{split} caption {i} a", f"{split} caption {i} b"] if text else []
-            out.append(Clip(
-                f"{split}{i}", split,
-                rng.normal(1.0, 2.0, (150, D)).astype(np.float32),
-                rng.normal(-1.0, 0.5, (150, 181)).astype(np.float32),
-                rng.normal(3.0, 1.5, (150, 181)).astype(np.float32),
-                label="wave" if text else "", captions=caps, meta={"k": i},
-            ))
+            out.append(
+                Clip(
+                    f"{split}{i}",
+                    split,
+                    rng.normal(1.0, 2.0, (150, D)).astype(np.float32),
+                    rng.normal(-1.0, 0.5, (150, 181)).astype(np.float32),
+                    rng.normal(3.0, 1.5, (150, 181)).astype(np.float32),
+                    label="wave" if text else "",
+                    captions=caps,
+                    meta={"k": i},
+                )
+            )
     return out
 
 
@@ -52,8 +59,12 @@ def test_round_trip_and_stats(tmp_path: Path) -> None:
             assert item["caption"] == c.captions[0] and item["label"] == "wave" and item["meta"] == {"k": i}
     st = load_stats(tmp_path)
     train = [c for c in clips if c.split == "train"]
-    np.testing.assert_allclose(st["motion_mean"], np.stack([c.motion for c in train]).reshape(-1, D).mean(0), atol=1e-5)
-    audio = np.concatenate([np.stack([c.audio_agent for c in train]), np.stack([c.audio_user for c in train])], -1)
+    np.testing.assert_allclose(
+        st["motion_mean"], np.stack([c.motion for c in train]).reshape(-1, D).mean(0), atol=1e-5
+    )
+    audio = np.concatenate(
+        [np.stack([c.audio_agent for c in train]), np.stack([c.audio_user for c in train])], -1
+    )
     np.testing.assert_allclose(st["audio_std"], audio.reshape(-1, 362).std(0), rtol=1e-4)
     assert st["audio_mean"].shape == (362,)
 
@@ -61,7 +72,11 @@ def test_round_trip_and_stats(tmp_path: Path) -> None:
 def test_rewrite_with_fewer_clips_leaves_no_stale_shards(tmp_path: Path) -> None:
     _write(tmp_path, _clips(n_train=9), shard_size=3)
     _write(tmp_path, _clips(n_train=3), shard_size=3)
-    assert sorted(p.name for p in (tmp_path / "shards").iterdir()) == ["test-0000.npz", "train-0000.npz", "val-0000.npz"]
+    assert sorted(p.name for p in (tmp_path / "shards").iterdir()) == [
+        "test-0000.npz",
+        "train-0000.npz",
+        "val-0000.npz",
+    ]
     assert len(ClipDataset(tmp_path, "train")) == 3
 
 
@@ -151,13 +166,19 @@ def test_audio_datamodule_batches(tmp_path: Path) -> None:
         c, s = by_id[b["clip_id"][i]], int(b["start"][i])
         want = (c.motion[s : s + 60] - st["motion_mean"]) / st["motion_std"]
         np.testing.assert_allclose(b["motion"][i].numpy(), want, rtol=1e-5, atol=1e-5)
-        want_a = (np.concatenate([c.audio_agent, c.audio_user], -1)[s : s + 60] - st["audio_mean"]) / st["audio_std"]
+        want_a = (np.concatenate([c.audio_agent, c.audio_user], -1)[s : s + 60] - st["audio_mean"]) / st[
+            "audio_std"
+        ]
         np.testing.assert_allclose(b["audio"][i].numpy(), want_a, rtol=1e-5, atol=1e-5)
     # same seed -> same batches; another seed -> different ones; epochs differ
     again = list(AudioMotionDataModule(tmp_path, batch_size=8, seed=3, windows_per_clip=3).train_dataloader())
-    assert all(torch.equal(x["motion"], y["motion"]) and torch.equal(x["prefix_len"], y["prefix_len"])
-               for x, y in zip(batches, again, strict=True))
-    other = next(iter(AudioMotionDataModule(tmp_path, batch_size=8, seed=4, windows_per_clip=3).train_dataloader()))
+    assert all(
+        torch.equal(x["motion"], y["motion"]) and torch.equal(x["prefix_len"], y["prefix_len"])
+        for x, y in zip(batches, again, strict=True)
+    )
+    other = next(
+        iter(AudioMotionDataModule(tmp_path, batch_size=8, seed=4, windows_per_clip=3).train_dataloader())
+    )
     assert not torch.equal(other["motion"], b["motion"])
     epoch2 = next(iter(dm.train_dataloader()))
     assert not torch.equal(epoch2["motion"], b["motion"])
@@ -225,8 +246,16 @@ def test_span_crop_keeps_the_annotated_gesture_in_every_train_window() -> None:
     from proact.data.datamodule import WindowSampler
 
     spans = [(20, 65), (61, 140), (0, 150), None, (140, 150)]
-    kw = dict(n_clips=5, clip_len=150, window=60, prefix_max=30, n_captions=[1] * 5, seed=3, train=True,
-              windows_per_clip=50)
+    kw = dict(
+        n_clips=5,
+        clip_len=150,
+        window=60,
+        prefix_max=30,
+        n_captions=[1] * 5,
+        seed=3,
+        train=True,
+        windows_per_clip=50,
+    )
     got = {i: [] for i in range(5)}
     for i, s, *_ in WindowSampler(**kw, spans=spans):
         got[i].append(s)

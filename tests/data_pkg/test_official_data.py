@@ -139,8 +139,12 @@ def test_helper_constants_are_the_mjcf_body_quats(g1) -> None:
     from proact.motion.rotations import euler_to_rotmat, quat_to_rotmat
 
     m = g1.model
-    below = {"hip_roll_parent": "hip_roll_link", "knee_parent": "knee_link",
-             "shoulder_pitch_parent": "shoulder_pitch_link", "shoulder_roll_parent": "shoulder_roll_link"}
+    below = {
+        "hip_roll_parent": "hip_roll_link",
+        "knee_parent": "knee_link",
+        "shoulder_pitch_parent": "shoulder_pitch_link",
+        "shoulder_roll_parent": "shoulder_roll_link",
+    }
     for helper, zyx in HELPER_EULER_DEG.items():
         side, kind = helper.split("_", 1)
         r_mj = quat_to_rotmat(np.asarray(m.body(f"{side}_{below[kind]}").quat))
@@ -159,7 +163,9 @@ def test_authors_helper_quirk_reads_the_same_angles(hierarchy, g1) -> None:
     frames[:, start["left_hand_thumb_0"]] = 0.0114198554
     frames[:, start["left_hand_thumb_0"] + 2] = -16.0032308
     frames[:, start["left_hand_middle_0"] + 2] = 15.99987616
-    np.testing.assert_allclose(motion_from_bvh(parse_bvh(format_official_bvh(hierarchy, frames))).angles, q, atol=2e-8)
+    np.testing.assert_allclose(
+        motion_from_bvh(parse_bvh(format_official_bvh(hierarchy, frames))).angles, q, atol=2e-8
+    )
     frames[:, start["right_elbow"] + 2] = 1.0  # X on the right elbow, a Y hinge
     with pytest.raises(BVHError, match="right_elbow"):
         motion_from_bvh(parse_bvh(format_official_bvh(hierarchy, frames)))
@@ -175,7 +181,9 @@ def test_reader_resamples_and_refuses_bad_files(hierarchy, tmp_path) -> None:
     np.testing.assert_allclose(resample_angles(q, 60, 30), q[::2], atol=1e-12)
 
     other = tmp_path / "other.bvh"
-    other.write_text(hierarchy.replace("left_knee_parent", "left_knee_helper") + "MOTION\nFrames: 0\nFrame Time: 0.0333\n")
+    other.write_text(
+        hierarchy.replace("left_knee_parent", "left_knee_helper") + "MOTION\nFrames: 0\nFrame Time: 0.0333\n"
+    )
     with pytest.raises(BVHError, match="other.bvh.*not the official G1 hierarchy"):
         read_official_bvh(other)
     empty = tmp_path / "empty.bvh"
@@ -197,8 +205,13 @@ def test_reader_resamples_and_refuses_bad_files(hierarchy, tmp_path) -> None:
 # ---- the layouts and data_prep/prepare_official.py -------------------------------------------
 
 
-def _write_audio_layout(root, hierarchy, names=("pxb_fixed_scene01_body_pose", "pxb_fixed_scene02_body_pose",
-                                                "pxb_fixed_scene03_body_pose"), seconds=10.0, sr=16000):
+def _write_audio_layout(
+    root,
+    hierarchy,
+    names=("pxb_fixed_scene01_body_pose", "pxb_fixed_scene02_body_pose", "pxb_fixed_scene03_body_pose"),
+    seconds=10.0,
+    sr=16000,
+):
     from proact.audio.wav import write_wav
 
     rng = np.random.default_rng(0)
@@ -211,10 +224,15 @@ def _write_audio_layout(root, hierarchy, names=("pxb_fixed_scene01_body_pose", "
         (root / "motion" / f"{n}.bvh").write_text(format_official_bvh(hierarchy, official_frames(q)))
         idx = n.split("_")[2]
         for side in ("left", "right"):
-            write_wav(root / "audio" / f"{idx}_audio_{side}.wav",
-                      (0.1 * rng.standard_normal((1, int(seconds * sr)))).astype(np.float32), sr)
+            write_wav(
+                root / "audio" / f"{idx}_audio_{side}.wav",
+                (0.1 * rng.standard_normal((1, int(seconds * sr)))).astype(np.float32),
+                sr,
+            )
         (root / "state").mkdir(parents=True, exist_ok=True)
-        (root / "state" / f"{n}.txt").write_text("\n".join(["stand"] * (t // 2) + ["sit"] * (t - t // 2)) + "\n")
+        (root / "state" / f"{n}.txt").write_text(
+            "\n".join(["stand"] * (t // 2) + ["sit"] * (t - t // 2)) + "\n"
+        )
     return angles
 
 
@@ -223,7 +241,9 @@ def test_prepare_official_audio_layout(hierarchy, tmp_path) -> None:
 
     from proact.data.clips import ClipDataset, read_manifest
 
-    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    spec = importlib.util.spec_from_file_location(
+        "prepare_official", REPO / "data_prep" / "prepare_official.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     src = tmp_path / "raw"
@@ -251,7 +271,9 @@ def test_prepare_official_text_layout(hierarchy, tmp_path) -> None:
     import importlib.util
     import json
 
-    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    spec = importlib.util.spec_from_file_location(
+        "prepare_official", REPO / "data_prep" / "prepare_official.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     src = tmp_path / "seg"
@@ -260,9 +282,18 @@ def test_prepare_official_text_layout(hierarchy, tmp_path) -> None:
     for label in ("HAND_WAG", "ARMS_REACH"):
         for k in (1, 2, 3):
             q = 0.2 * np.sin(np.linspace(0, 3, 90)[:, None] * k) * np.ones((1, 23))
-            (src / "bvh" / f"{label}-{k}.bvh").write_text(format_official_bvh(hierarchy, official_frames(q), fps=60))
-            recs.append({"file_name": f"{label}-{k}.bvh", "label": label, "annotation_intent": f"intent {label} {k}",
-                         "annotation_structure_pose": "pose", "annotation_structure_motion": "motion"})
+            (src / "bvh" / f"{label}-{k}.bvh").write_text(
+                format_official_bvh(hierarchy, official_frames(q), fps=60)
+            )
+            recs.append(
+                {
+                    "file_name": f"{label}-{k}.bvh",
+                    "label": label,
+                    "annotation_intent": f"intent {label} {k}",
+                    "annotation_structure_pose": "pose",
+                    "annotation_structure_motion": "motion",
+                }
+            )
     (src / "text.json").write_text(json.dumps(recs + recs[:1]))  # a verbatim repeat is kept once
     m = mod.main([f"src={src}", f"out={tmp_path / 'official_text'}"])
     assert m["motion_format"]["kind"] == "g1_joint_angles"

@@ -28,7 +28,9 @@ def hierarchy() -> Path:
 def _prepare(argv: list[str]) -> dict:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    spec = importlib.util.spec_from_file_location(
+        "prepare_official", REPO / "data_prep" / "prepare_official.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod.main(argv)
@@ -44,12 +46,23 @@ def test_fixture_corpus_is_the_authors_layout_and_loads(hierarchy, g1_mjcf, tmp_
     fx = write_fixture(tmp_path / "raw", hierarchy, Retargeter)
     # the files are the authors' layout, not one proact's loaders happen to accept
     assert sorted(p.name for p in (fx.audio_motion / "audio").iterdir()) == sorted(
-        f"scene0{k}_audio_{s}.wav" for k in (1, 2, 3) for s in ("left", "right"))
-    assert (fx.audio_motion / "motion" / "pxb_fixed_scene01_body_pose.bvh").read_text().startswith(
-        HIERARCHY.read_text().split("MOTION")[0].rstrip())
+        f"scene0{k}_audio_{s}.wav" for k in (1, 2, 3) for s in ("left", "right")
+    )
+    assert (
+        (fx.audio_motion / "motion" / "pxb_fixed_scene01_body_pose.bvh")
+        .read_text()
+        .startswith(HIERARCHY.read_text().split("MOTION")[0].rstrip())
+    )
     recs = json.loads((fx.seg / "text.json").read_text())
-    assert {tuple(sorted(r)) for r in recs} == {("annotation_intent", "annotation_structure_motion",
-                                                 "annotation_structure_pose", "file_name", "label")}
+    assert {tuple(sorted(r)) for r in recs} == {
+        (
+            "annotation_intent",
+            "annotation_structure_motion",
+            "annotation_structure_pose",
+            "file_name",
+            "label",
+        )
+    }
     assert len(scan_audio_layout(fx.audio_motion)) == 3
     files, caps, skipped = match_text_layout(fx.seg)
     assert len(files) == 6 and not skipped and caps["WAVE-1"]["label"] == "WAVE"
@@ -65,9 +78,13 @@ def test_fixture_corpus_is_the_authors_layout_and_loads(hierarchy, g1_mjcf, tmp_
     ds = ClipDataset(tmp_path / "official_audio", "train")
     first = read_manifest(tmp_path / "official_audio")["clips"][0]
     # the loader returns the angles the writer was given (6-decimal degrees in the file)
-    np.testing.assert_allclose(ds[0]["motion"][:, :23], fx.angles[first["meta"]["recording"]][:150], atol=1e-6)
+    np.testing.assert_allclose(
+        ds[0]["motion"][:, :23], fx.angles[first["meta"]["recording"]][:150], atol=1e-6
+    )
     assert first["meta"]["sample_rate"] == 16000 and set(first["meta"]["state"]) == {0}
-    np.testing.assert_allclose(read_official_bvh(fx.seg / "bvh" / "CLAP-3.bvh").angles, fx.angles["CLAP-3"], atol=1e-6)
+    np.testing.assert_allclose(
+        read_official_bvh(fx.seg / "bvh" / "CLAP-3.bvh").angles, fx.angles["CLAP-3"], atol=1e-6
+    )
     test_caps = {c["captions"][0] for c in tx["clips"] if c["split"] == "test"}
     train_caps = {c["captions"][0] for c in tx["clips"] if c["split"] == "train"}
     assert test_caps and not test_caps & train_caps  # the test take carries the held-out wording
@@ -82,11 +99,15 @@ def write_fixture(root: Path, hierarchy: Path, retargeter, **kw):
 
 
 def _run(args: list[str], cwd: Path, timings: dict, name: str) -> str:
-    env = dict(os.environ, HF_HUB_OFFLINE="1", TRANSFORMERS_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    env = dict(
+        os.environ, HF_HUB_OFFLINE="1", TRANSFORMERS_OFFLINE="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")
+    )
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
     timings[name] = round(time.perf_counter() - t0, 1)
-    assert r.returncode == 0, f"{' '.join(args)} failed ({r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    assert r.returncode == 0, (
+        f"{' '.join(args)} failed ({r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+    )
     return r.stdout
 
 
@@ -101,36 +122,107 @@ SHRINK = ["shrink.overrides.width=64", "shrink.overrides.depth=2", "shrink.overr
 
 
 @pytest.mark.slow
-def test_official_layout_trains_evaluates_and_passes_the_deployment_check(hierarchy, g1_mjcf, tmp_path) -> None:
+def test_official_layout_trains_evaluates_and_passes_the_deployment_check(
+    hierarchy, g1_mjcf, tmp_path
+) -> None:
     from proact.robot.retarget import Retargeter
 
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    fx = write_fixture(tmp_path / "raw", hierarchy, Retargeter, seconds=30.0,
-                       labels=("wave", "clap", "point_forward", "shrug"))
+    fx = write_fixture(
+        tmp_path / "raw",
+        hierarchy,
+        Retargeter,
+        seconds=30.0,
+        labels=("wave", "clap", "point_forward", "shrug"),
+    )
     timings["fixture"] = round(time.perf_counter() - t0, 1)
     data, runs = tmp_path / "data", tmp_path / "outputs"
     py = REPO / "data_prep" / "prepare_official.py"
-    _run([str(py), f"src={fx.audio_motion}", f"out={data / 'official_audio'}"], REPO, timings, "prepare_audio")
+    _run(
+        [str(py), f"src={fx.audio_motion}", f"out={data / 'official_audio'}"], REPO, timings, "prepare_audio"
+    )
     _run([str(py), f"src={fx.seg}", f"out={data / 'official_text'}"], REPO, timings, "prepare_text")
     common = ["debug=fast_dev", f"paths.data_dir={data}", *SHRINK]
     bb, cn = runs / "backbone", runs / "controlnet"
-    _run(["-m", "proact.train", "data=official_audio", *common, f"trainer.max_steps={BACKBONE_STEPS}",
-          "trainer.val_check_interval=500", f"hydra.run.dir={bb}"], REPO, timings, "train_backbone")
-    _run(["-m", "proact.train", "stage=controlnet", "data=official_text", *common, f"backbone_ckpt={bb / 'model.pt'}",
-          f"trainer.max_steps={CONTROLNET_STEPS}", "trainer.val_check_interval=100", f"hydra.run.dir={cn}"],
-         REPO, timings, "train_controlnet")
+    _run(
+        [
+            "-m",
+            "proact.train",
+            "data=official_audio",
+            *common,
+            f"trainer.max_steps={BACKBONE_STEPS}",
+            "trainer.val_check_interval=500",
+            f"hydra.run.dir={bb}",
+        ],
+        REPO,
+        timings,
+        "train_backbone",
+    )
+    _run(
+        [
+            "-m",
+            "proact.train",
+            "stage=controlnet",
+            "data=official_text",
+            *common,
+            f"backbone_ckpt={bb / 'model.pt'}",
+            f"trainer.max_steps={CONTROLNET_STEPS}",
+            "trainer.val_check_interval=100",
+            f"hydra.run.dir={cn}",
+        ],
+        REPO,
+        timings,
+        "train_controlnet",
+    )
     cfg = json.loads(json.dumps(__import__("yaml").safe_load((cn / "config.yaml").read_text())))
     assert cfg["data"]["root"].endswith("official_text")  # the command line's data= replaced the stage's
-    _run(["-m", "proact.train", "stage=fgd_ae", "data=official_audio", *common, f"hydra.run.dir={runs / 'fgd_ae'}"],
-         REPO, timings, "train_fgd_ae")
-    _run(["-m", "proact.train", "stage=retrieval", "data=official_text", *common,
-          f"hydra.run.dir={runs / 'retrieval'}"], REPO, timings, "train_retrieval")
+    _run(
+        [
+            "-m",
+            "proact.train",
+            "stage=fgd_ae",
+            "data=official_audio",
+            *common,
+            f"hydra.run.dir={runs / 'fgd_ae'}",
+        ],
+        REPO,
+        timings,
+        "train_fgd_ae",
+    )
+    _run(
+        [
+            "-m",
+            "proact.train",
+            "stage=retrieval",
+            "data=official_text",
+            *common,
+            f"hydra.run.dir={runs / 'retrieval'}",
+        ],
+        REPO,
+        timings,
+        "train_retrieval",
+    )
     ev = runs / "eval_motion_official"
-    _run(["-m", "proact.eval", "motion", f"ckpt={bb / 'model.pt'}", f"controlnet={cn / 'model.pt'}",
-          f"fgd_ae={runs / 'fgd_ae' / 'model.pt'}", f"retrieval={runs / 'retrieval' / 'model.pt'}",
-          f"data={data / 'official_audio'}", f"text_data={data / 'official_text'}", "seeds=1", "progress=false",
-          f"out={ev}"], REPO, timings, "eval_motion")
+    _run(
+        [
+            "-m",
+            "proact.eval",
+            "motion",
+            f"ckpt={bb / 'model.pt'}",
+            f"controlnet={cn / 'model.pt'}",
+            f"fgd_ae={runs / 'fgd_ae' / 'model.pt'}",
+            f"retrieval={runs / 'retrieval' / 'model.pt'}",
+            f"data={data / 'official_audio'}",
+            f"text_data={data / 'official_text'}",
+            "seeds=1",
+            "progress=false",
+            f"out={ev}",
+        ],
+        REPO,
+        timings,
+        "eval_motion",
+    )
     res = json.loads((ev / "results.json").read_text())
     gt, ours = res["systems"]["gt"]["audio"], res["systems"]["backbone"]["audio"]
     # a G1 corpus gets the skeleton metrics through MJCF FK: BeatAlign and Div_kin are numbers
@@ -138,8 +230,22 @@ def test_official_layout_trains_evaluates_and_passes_the_deployment_check(hierar
     assert np.isfinite(ours["fgd"]["mean"]) and np.isfinite(ours["beat_align"]["mean"])
     assert "controlnet" in res["systems"] and res["text"]
     ck = runs / "check"
-    out = _run(["-m", "proact.runtime", "check", "session=synth:60", "budget_s=1.0", "render=false",
-                f"ckpt={bb / 'model.pt'}", f"controlnet={cn / 'model.pt'}", f"out={ck}"], REPO, timings, "check")
+    out = _run(
+        [
+            "-m",
+            "proact.runtime",
+            "check",
+            "session=synth:60",
+            "budget_s=1.0",
+            "render=false",
+            f"ckpt={bb / 'model.pt'}",
+            f"controlnet={cn / 'model.pt'}",
+            f"out={ck}",
+        ],
+        REPO,
+        timings,
+        "check",
+    )
     rep = json.loads((ck / "results.json").read_text())
     assert not rep["waived"] and rep["thresholds"] == _default_thresholds()  # nothing loosened
     ex = rep["exercised"]

@@ -68,7 +68,9 @@ def test_scene_reads_checks_and_splits_channels(speaker: Path) -> None:
 def test_prepare_writes_layout_and_is_idempotent(speaker: Path, tmp_path: Path) -> None:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("prep", Path(__file__).parents[2] / "data_prep/prepare_photoreal.py")
+    spec = importlib.util.spec_from_file_location(
+        "prep", Path(__file__).parents[2] / "data_prep/prepare_photoreal.py"
+    )
     prep = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(prep)
     out = tmp_path / "pr"
@@ -138,13 +140,20 @@ def test_prepare_photoreal_cli_on_a_nan_float_wav_is_one_error_line(speaker: Pat
     sf.write(wav, audio, sr, subtype="FLOAT")
     out = tmp_path / "out"
     repo = Path(__file__).resolve().parents[2]
-    proc = subprocess.run([sys.executable, str(repo / "data_prep/prepare_photoreal.py"), f"src={src}", f"out={out}"],
-                          capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(repo)})
+    proc = subprocess.run(
+        [sys.executable, str(repo / "data_prep/prepare_photoreal.py"), f"src={src}", f"out={out}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(repo)},
+    )
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]
     assert len(errors) == 1, proc.stderr
-    assert errors[0].startswith(f"error: {wav}: float samples contain NaN/Inf: channel 0, sample 4800 (0.100 s)")
+    assert errors[0].startswith(
+        f"error: {wav}: float samples contain NaN/Inf: channel 0, sample 4800 (0.100 s)"
+    )
     assert not (out / "manifest.json").exists()
 
 
@@ -157,8 +166,10 @@ def _fake_body_model(path: Path, skeleton: bool = True) -> Path:
         tr[3 * j, j] = 0.1
     arrays = {"transform": tr, "joint_names": np.array(names)}
     if skeleton:
-        arrays |= {"parents": np.array([-1, 0, 1, 2]),
-                   "offsets": np.array([[0.0, 1.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.3, 0.0], [0.0, 0.1, 0.0]])}
+        arrays |= {
+            "parents": np.array([-1, 0, 1, 2]),
+            "offsets": np.array([[0.0, 1.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.3, 0.0], [0.0, 0.1, 0.0]]),
+        }
     np.savez(path, **arrays)
     return path
 
@@ -166,7 +177,9 @@ def _fake_body_model(path: Path, skeleton: bool = True) -> Path:
 def _prep():
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("prep", Path(__file__).parents[2] / "data_prep/prepare_photoreal.py")
+    spec = importlib.util.spec_from_file_location(
+        "prep", Path(__file__).parents[2] / "data_prep/prepare_photoreal.py"
+    )
     prep = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(prep)
     return prep
@@ -177,7 +190,9 @@ def test_prepare_with_joints_gives_a_skeleton_format(speaker: Path, tmp_path: Pa
     from proact.motion.formats import get_motion_format
 
     prep = _prep()
-    m = prep.main([f"src={speaker}", f"out={tmp_path / 'pj'}", f"joints={_fake_body_model(tmp_path / 'bm.npz')}"])
+    m = prep.main(
+        [f"src={speaker}", f"out={tmp_path / 'pj'}", f"joints={_fake_body_model(tmp_path / 'bm.npz')}"]
+    )
     assert m["motion_format"]["kind"] == "human_expmap" and m["motion_format"]["joint_names"][0] == "root"
     summary = json.loads((tmp_path / "pj" / "prepare_summary.json").read_text())
     assert "metrics_not_measurable" not in summary and summary["motion_format"] == "photoreal_joints"
@@ -198,13 +213,23 @@ def test_prepare_without_joints_says_which_metrics_cannot_be_measured(speaker: P
     prep.main([f"src={speaker}", f"out={tmp_path / 'p0'}"])
     why = json.loads((tmp_path / "p0" / "prepare_summary.json").read_text())["metrics_not_measurable"]
     assert set(why) == {"beat_align", "speed_corr", "div_kinetic"} and "no joints=" in why["beat_align"]
-    prep.main([f"src={speaker}", f"out={tmp_path / 'p1'}",
-               f"joints={_fake_body_model(tmp_path / 'rot_only.npz', skeleton=False)}"])
+    prep.main(
+        [
+            f"src={speaker}",
+            f"out={tmp_path / 'p1'}",
+            f"joints={_fake_body_model(tmp_path / 'rot_only.npz', skeleton=False)}",
+        ]
+    )
     why = json.loads((tmp_path / "p1" / "prepare_summary.json").read_text())["metrics_not_measurable"]
     assert "rot_only.npz has no 'parents'/'offsets'" in why["div_kinetic"]
     bad = tmp_path / "bad.npz"
-    np.savez(bad, transform=np.zeros((9, 98)), joint_names=np.array(["a", "b", "c"]), parents=np.array([-1, 0, 5, 1]),
-             offsets=np.zeros((4, 3)))
+    np.savez(
+        bad,
+        transform=np.zeros((9, 98)),
+        joint_names=np.array(["a", "b", "c"]),
+        parents=np.array([-1, 0, 5, 1]),
+        offsets=np.zeros((4, 3)),
+    )
     with pytest.raises(DataError, match=r"bad\.npz.*parents"):
         prep.main([f"src={speaker}", f"out={tmp_path / 'p2'}", f"joints={bad}"])
     (tmp_path / "junk.npz").write_text("not a zip")

@@ -21,7 +21,15 @@ from proact.motion.skeleton import seg51_bvh_header
 
 REPO = Path(__file__).resolve().parents[2]
 LABELS = ["ARM FLEX [1]", "Don't know, maybe [2]", "Wave-Hello [3]", "POINT LEFT [4]"]
-FILES = ["ARM_FLEX-1", "ARM_FLEX-3", "ARM_FLEX-4", "Dont_know_maybe-2", "Wave_Hello", "POINT_LEFT-1", "STRAY-1"]
+FILES = [
+    "ARM_FLEX-1",
+    "ARM_FLEX-3",
+    "ARM_FLEX-4",
+    "Dont_know_maybe-2",
+    "Wave_Hello",
+    "POINT_LEFT-1",
+    "STRAY-1",
+]
 
 
 def _bvh(path: Path, frames: int, seed: int) -> None:
@@ -78,9 +86,19 @@ def test_prepare_seg_writes_text_motion_clips(seg_dir: Path, tmp_path: Path) -> 
     prep = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(prep)
     cache = tmp_path / "caps.jsonl"
-    cache.write_text(json.dumps({"clip_id": "ARM_FLEX-1", "captions": {
-        "intent": "The person flexes to show strength.", "pose": "The person holds both arms bent.",
-        "motion": "The person bends both elbows upward."}}) + "\n")
+    cache.write_text(
+        json.dumps(
+            {
+                "clip_id": "ARM_FLEX-1",
+                "captions": {
+                    "intent": "The person flexes to show strength.",
+                    "pose": "The person holds both arms bent.",
+                    "motion": "The person bends both elbows upward.",
+                },
+            }
+        )
+        + "\n"
+    )
     m = prep.main([f"src={seg_dir}", f"out={tmp_path / 'seg'}", f"captions={cache}"])
     clips = {c["id"]: c for c in m["clips"]}
     # 400 frames at 60 fps -> 200 at 30 fps -> two 150-frame windows (the second end-aligned)
@@ -120,20 +138,26 @@ def test_bad_sheets_name_file_and_row(tmp_path: Path) -> None:
 def test_caption_validation_rules() -> None:
     from proact.data.annotate import check_captions
 
-    good = {"intent": "The person greets someone", "pose": "The individual raises the right hand.",
-            "motion": "The person waves the right hand side to side."}
+    good = {
+        "intent": "The person greets someone",
+        "pose": "The individual raises the right hand.",
+        "motion": "The person waves the right hand side to side.",
+    }
     assert check_captions(good, lateral=True)["intent"].endswith(".")
     with pytest.raises(ValueError, match="more than one sentence"):
         check_captions(good | {"pose": "The person stands. Then waves."}, lateral=False)
     with pytest.raises(ValueError, match="must start with"):
         check_captions(good | {"intent": "A man greets."}, lateral=False)
     with pytest.raises(ValueError, match="left or right"):
-        check_captions(good | {"pose": "The person raises a hand.", "motion": "The person waves."}, lateral=True)
+        check_captions(
+            good | {"pose": "The person raises a hand.", "motion": "The person waves."}, lateral=True
+        )
 
 
-def test_annotation_validates_retries_resumes_and_counts_tokens(seg_dir: Path, tmp_path: Path, monkeypatch) -> None:
+def test_annotation_validates_retries_resumes_and_counts_tokens(
+    seg_dir: Path, tmp_path: Path, monkeypatch
+) -> None:
     from tests.llm_server import LLMTestServer
-
 
     spec = importlib.util.spec_from_file_location("annot", REPO / "data_prep/annotate_seg.py")
     annot = importlib.util.module_from_spec(spec)
@@ -143,15 +167,31 @@ def test_annotation_validates_retries_resumes_and_counts_tokens(seg_dir: Path, t
     def responder(body):
         calls["n"] += 1
         if calls["n"] == 1:  # the first answer breaks the one-sentence rule: must be retried
-            return {"intent": "The person agrees. Strongly.", "pose": "The person stands.", "motion": "The person moves."}
-        return {"intent": "The person signals agreement.", "pose": "The person lifts the left arm.",
-                "motion": "The person raises the left arm and lowers it."}
+            return {
+                "intent": "The person agrees. Strongly.",
+                "pose": "The person stands.",
+                "motion": "The person moves.",
+            }
+        return {
+            "intent": "The person signals agreement.",
+            "pose": "The person lifts the left arm.",
+            "motion": "The person raises the left arm and lowers it.",
+        }
 
     monkeypatch.setenv("PROACT_TEST_KEY", "sk-secret-annot-123")
     out = tmp_path / "caps.jsonl"
     with LLMTestServer(responder=responder) as srv:
-        cfg = dict(load_defaults("data_prep/annotate_seg"), src=str(seg_dir), out=str(out), base_url=srv.url, model="vlm",
-                   api_key_env="PROACT_TEST_KEY", frames=2, limit=2, concurrency=1)
+        cfg = dict(
+            load_defaults("data_prep/annotate_seg"),
+            src=str(seg_dir),
+            out=str(out),
+            base_url=srv.url,
+            model="vlm",
+            api_key_env="PROACT_TEST_KEY",
+            frames=2,
+            limit=2,
+            concurrency=1,
+        )
         first = asyncio.run(annot.run(cfg))
         assert first["done"] == 2 and first["rejected_answers"] == 1 and first["prompt_tokens"] > 0
         assert len(srv.requests) == 3
@@ -180,11 +220,17 @@ def test_prepare_seg_cli_on_a_zero_frame_file_is_one_error_line(seg_dir: Path, t
     head = bad.read_text().split("MOTION")[0]
     bad.write_text(head + "MOTION\nFrames: 0\nFrame Time: 0.016667\n")
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, str(REPO / "data_prep/prepare_seg.py"), f"src={src}", f"out={out}"],
-                          capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)})
+    proc = subprocess.run(
+        [sys.executable, str(REPO / "data_prep/prepare_seg.py"), f"src={src}", f"out={out}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]
-    assert errors == [f"error: {bad}: bvh_to_vectors needs at least 1 frame(s) of motion, but the file has 0 "
-                      "(Frames: 0)"], proc.stderr
+    assert errors == [
+        f"error: {bad}: bvh_to_vectors needs at least 1 frame(s) of motion, but the file has 0 (Frames: 0)"
+    ], proc.stderr
     assert not (out / "manifest.json").exists()

@@ -60,8 +60,12 @@ def test_conversation_structure(sessions) -> None:
         # silence between turns is quiet, speech is loud, in each stream
         agent = s.audio[0]
         idle = [(b + 0.1, a - 0.1) for (_, b), (a, _) in zip(spans, spans[1:], strict=False) if a - b > 0.3]
-        idle_rms = np.sqrt(np.mean(np.concatenate([agent[int(x * sd.SR):int(y * sd.SR)] for x, y in idle]) ** 2))
-        talk = np.concatenate([agent[int(a * sd.SR):int(b * sd.SR)] for w, a, b in tl.turns if w == "agent"])
+        idle_rms = np.sqrt(
+            np.mean(np.concatenate([agent[int(x * sd.SR) : int(y * sd.SR)] for x, y in idle]) ** 2)
+        )
+        talk = np.concatenate(
+            [agent[int(a * sd.SR) : int(b * sd.SR)] for w, a, b in tl.turns if w == "agent"]
+        )
         assert np.sqrt(np.mean(talk**2)) > 30 * idle_rms
 
 
@@ -78,7 +82,7 @@ def test_stressed_syllables_are_louder_and_higher(sessions) -> None:
     wave = s.audio[0].astype(np.float64)
     loud, pitch = {True: [], False: []}, {True: [], False: []}
     for x in s.timeline.syllables("agent", include_backchannels=False):
-        seg = wave[int(x.onset * sd.SR): int(x.end * sd.SR)]
+        seg = wave[int(x.onset * sd.SR) : int(x.end * sd.SR)]
         loud[x.stressed].append(np.sqrt(np.mean(seg**2)))
         pitch[x.stressed].append(_f0(seg, sd.SR))
     assert np.median(loud[True]) > 1.5 * np.median(loud[False])
@@ -104,7 +108,9 @@ def _beat_scores(sessions, fmt, shift_s: float) -> tuple[float, float]:
 def test_beats_align_with_stresses(sessions, fmt) -> None:
     m0, a0 = _beat_scores(sessions, fmt, 0.0)
     m5, a5 = _beat_scores(sessions, fmt, 0.5)
-    print(f"BeatAlign motion-side {m0:.3f} (shifted 0.5 s: {m5:.3f}); audio-side {a0:.3f} (shifted: {a5:.3f})")
+    print(
+        f"BeatAlign motion-side {m0:.3f} (shifted 0.5 s: {m5:.3f}); audio-side {a0:.3f} (shifted: {a5:.3f})"
+    )
     assert m0 > 0.5 and a0 > 0.75
     assert m0 > m5 + 0.2 and a0 > a5 + 0.3
     # the recorded beats are the stresses that fall inside agent turns
@@ -126,7 +132,7 @@ def test_beats_scale_with_loudness(sessions, fmt) -> None:
             f = int(round(b.time * FPS))
             if f > 12:
                 amps.append(stressed[round(b.time, 6)])
-                peaks.append(speed[f - 12: f].max())
+                peaks.append(speed[f - 12 : f].max())
     assert np.corrcoef(amps, peaks)[0, 1] > 0.3
 
 
@@ -165,7 +171,9 @@ def test_listening_nods_during_user_turns(sessions, fmt) -> None:
 def _load_prepare():
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("prep", Path(__file__).resolve().parents[2] / "data_prep" / "prepare_synthetic.py")
+    spec = importlib.util.spec_from_file_location(
+        "prep", Path(__file__).resolve().parents[2] / "data_prep" / "prepare_synthetic.py"
+    )
     prep = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(prep)
     return prep
@@ -270,8 +278,20 @@ def test_default_size_generation_time(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- text-motion
 def test_gesture_library_and_captions() -> None:
     assert len(sd.GESTURES) >= 12
-    for name in ("wave", "nod", "head_shake", "point_left", "point_right", "palms_up_welcome", "shrug",
-                 "thumbs_up", "beckon", "stop_palm", "hand_on_chest", "raise_both_hands"):
+    for name in (
+        "wave",
+        "nod",
+        "head_shake",
+        "point_left",
+        "point_right",
+        "palms_up_welcome",
+        "shrug",
+        "thumbs_up",
+        "beckon",
+        "stop_palm",
+        "hand_on_chest",
+        "raise_both_hands",
+    ):
         assert name in sd.GESTURES
     seen: set[str] = set()
     for name, spec in sd.GESTURES.items():
@@ -285,7 +305,9 @@ def test_gesture_library_and_captions() -> None:
         train, held = sd.gesture_captions(name, "left", False), sd.gesture_captions(name, "left", True)
         assert len(held) == 3 and not set(train) & set(held)
         if spec.sided:
-            assert any("left" in c for c in train) and any("right" in c for c in sd.gesture_captions(name, "right", False))
+            assert any("left" in c for c in train) and any(
+                "right" in c for c in sd.gesture_captions(name, "right", False)
+            )
 
 
 def test_captions_file_holds_every_caption_in_order() -> None:
@@ -293,28 +315,38 @@ def test_captions_file_holds_every_caption_in_order() -> None:
     are the file's lists, in the file's order (index HELD_OUT_PARAPHRASE is the held-out one)."""
     from importlib import resources
 
-    table = json.loads((resources.files("proact.data.synthdyad") / "captions.json").read_text(encoding="utf-8"))
+    table = json.loads(
+        (resources.files("proact.data.synthdyad") / "captions.json").read_text(encoding="utf-8")
+    )
     assert list(table) == list(sd.GESTURES)
     for name, spec in sd.GESTURES.items():
         assert {k: list(v) for k, v in spec.captions.items()} == table[name]
         held = sd.gesture_captions(name, "left", True)
-        assert held == [table[name][k][sd.HELD_OUT_PARAPHRASE].format(side="left", hand="left hand")
-                        for k in sd.CAPTION_KINDS]
+        assert held == [
+            table[name][k][sd.HELD_OUT_PARAPHRASE].format(side="left", hand="left hand")
+            for k in sd.CAPTION_KINDS
+        ]
 
 
-@pytest.mark.parametrize("content, problem", [
-    ("{not json", "not valid JSON"),
-    ('{"wave": {}}', "do not match the definitions"),
-    (None, "caption kinds"),  # one gesture missing its "motion" kind
-    ("short", "more than 2 non-empty captions"),  # one kind with only two paraphrases
-])
-def test_bad_captions_file_is_a_data_error_naming_it(tmp_path: Path, content: str | None, problem: str) -> None:
+@pytest.mark.parametrize(
+    "content, problem",
+    [
+        ("{not json", "not valid JSON"),
+        ('{"wave": {}}', "do not match the definitions"),
+        (None, "caption kinds"),  # one gesture missing its "motion" kind
+        ("short", "more than 2 non-empty captions"),  # one kind with only two paraphrases
+    ],
+)
+def test_bad_captions_file_is_a_data_error_naming_it(
+    tmp_path: Path, content: str | None, problem: str
+) -> None:
     from proact.data.synthdyad.gestures import _SPECS, load_captions
     from proact.errors import DataError
 
     good = {name: {k: list(v) for k, v in spec.captions.items()} for name, spec in sd.GESTURES.items()}
     assert load_captions(_SPECS, _write(tmp_path / "ok.json", json.dumps(good))) == {
-        name: spec.captions for name, spec in sd.GESTURES.items()}
+        name: spec.captions for name, spec in sd.GESTURES.items()
+    }
     if content is None:
         del good["wave"]["motion"]
         content = json.dumps(good)
@@ -347,8 +379,13 @@ def test_synthdyad_does_not_import_eval_or_cognitive() -> None:
     bad = []
     for f in files:
         for node in ast.walk(ast.parse(f.read_text())):
-            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
-                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else []
+            )
             bad += [(f.name, n) for n in names if n.startswith(("proact.eval", "proact.cognitive"))]
     assert not bad, bad
 
@@ -357,7 +394,7 @@ def _word_runs(text: str, n: int) -> set[tuple[str, ...]]:
     import re
 
     w = re.findall(r"[a-z']+", text.lower())
-    return {tuple(w[i:i + n]) for i in range(len(w) - n + 1)}
+    return {tuple(w[i : i + n]) for i in range(len(w) - n + 1)}
 
 
 def test_heldout_captions_are_not_reworded_train_captions() -> None:
@@ -398,8 +435,14 @@ def test_text_corpus_splits_and_heldout_captions(text_corpus) -> None:
         for i in range(len(ds)):
             spec = sd.GESTURES[ds[i]["label"]]
             assert len(ds[i]["captions"]) == 3
-            assert ds[i]["caption"].replace("right", "{side}").replace("left", "{side}").replace(
-                "{side} hand", "{hand}") in spec.captions["intent"] or spec.side
+            assert (
+                ds[i]["caption"]
+                .replace("right", "{side}")
+                .replace("left", "{side}")
+                .replace("{side} hand", "{hand}")
+                in spec.captions["intent"]
+                or spec.side
+            )
     item = ClipDataset(text_corpus, "train")[0]
     assert abs(float(item["audio_agent"].mean())) < 0.1 and 0.9 < float(item["audio_agent"].std()) < 1.1
 
@@ -424,7 +467,7 @@ def test_gesture_identity_is_recoverable_from_motion(text_corpus) -> None:
     for i in range(0, len(tr), 7):
         x, (f0, f1) = tr[i]["motion"], tr[i]["meta"]["gesture"]["span"]
         v = np.abs(np.diff(x[:, :72], axis=0)).sum(1)
-        outside = np.concatenate([v[: max(f0 - 1, 0)], v[f1 + 1:]])
+        outside = np.concatenate([v[: max(f0 - 1, 0)], v[f1 + 1 :]])
         assert v[f0:f1].mean() > 2 * (outside.mean() if outside.size else 0)
 
 

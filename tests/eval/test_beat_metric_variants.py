@@ -40,6 +40,7 @@ UPPER = list(range(1, 16))
 
 # ----------------------------------------------------------------------------- reference ports
 
+
 def ref_fact(joints: np.ndarray, music_beat_idxs: np.ndarray, fps: float = FPS) -> float:
     from scipy.signal import argrelextrema
 
@@ -54,7 +55,7 @@ def ref_fact(joints: np.ndarray, music_beat_idxs: np.ndarray, fps: float = FPS) 
     score_all = []
     for idx in peak_idxs:
         dists = np.abs(music - idx).astype(np.float32)
-        score_all.append(np.exp(-dists[np.argmin(dists)] ** 2 / 2 / sigma**2))
+        score_all.append(np.exp(-(dists[np.argmin(dists)] ** 2) / 2 / sigma**2))
     return float(sum(score_all) / len(score_all))
 
 
@@ -75,7 +76,9 @@ def ref_bailando(keypoints: np.ndarray, music_beat_idxs: np.ndarray, fps: float 
     return float(ba / len(music))
 
 
-def ref_emage_bc(pose: np.ndarray, onsets: np.ndarray, mmae: np.ndarray, upper: list[int], fps: float = FPS) -> float:
+def ref_emage_bc(
+    pose: np.ndarray, onsets: np.ndarray, mmae: np.ndarray, upper: list[int], fps: float = FPS
+) -> float:
     from scipy.signal import argrelextrema
 
     data = pose.reshape(len(pose), -1)
@@ -157,8 +160,8 @@ def ref_t2m(motion: np.ndarray, text: np.ndarray, perm: np.ndarray, r_size: int 
     top = np.zeros(3)
     match = 0.0
     for i in range(len(perm) // r_size):
-        gt_ = texts[i * r_size:(i + 1) * r_size]
-        gm = motions[i * r_size:(i + 1) * r_size]
+        gt_ = texts[i * r_size : (i + 1) * r_size]
+        gm = motions[i * r_size : (i + 1) * r_size]
         d = np.sqrt(np.maximum(-2 * gt_ @ gm.T + (gt_**2).sum(1, keepdims=True) + (gm**2).sum(1), 0))
         match += np.trace(d)
         arg = np.argsort(d, axis=1, kind="stable")
@@ -172,8 +175,10 @@ def ref_t2m(motion: np.ndarray, text: np.ndarray, perm: np.ndarray, r_size: int 
 
 # ----------------------------------------------------------------------------- fixtures
 
-def planted_motion(beats: list[int], t: int = 150, n_joints: int = 24, drift: float = 0.5,
-                   seed: int = 0) -> np.ndarray:
+
+def planted_motion(
+    beats: list[int], t: int = 150, n_joints: int = 24, drift: float = 0.5, seed: int = 0
+) -> np.ndarray:
     """Every joint moves back and forth along x, stopping at the ``beats`` frames; an
     asymmetric stroke (slower start than end) makes each stop a strict speed minimum under
     backward and central differences; a constant z drift keeps the stop's speed above EMAGE's
@@ -183,7 +188,7 @@ def planted_motion(beats: list[int], t: int = 150, n_joints: int = 24, drift: fl
     for k in range(len(edges) - 1):
         a, b = edges[k], edges[k + 1]
         u = (np.arange(a + 1, b) - a) / (b - a) if b > a + 1 else np.zeros(0)
-        inc[a + 1:b] = (-1) ** k * np.sin(np.pi * u) * (1.0 + 0.8 * u) * 0.02
+        inc[a + 1 : b] = (-1) ** k * np.sin(np.pi * u) * (1.0 + 0.8 * u) * 0.02
     x = np.cumsum(inc)
     rest = np.random.default_rng(seed).normal(size=(n_joints, 3)) * 0.3
     pos = np.repeat(rest[None], t, axis=0)
@@ -201,21 +206,25 @@ def onset_env(frames: list[int], t: int = 150) -> np.ndarray:
 def librosa_tracked(env: np.ndarray) -> np.ndarray:
     import librosa
 
-    _, b = librosa.beat.beat_track(onset_envelope=np.asarray(env, np.float32), sr=15360, hop_length=512, tightness=100)
+    _, b = librosa.beat.beat_track(
+        onset_envelope=np.asarray(env, np.float32), sr=15360, hop_length=512, tightness=100
+    )
     return np.asarray(b)
 
 
 def librosa_onsets(env: np.ndarray) -> np.ndarray:
     import librosa
 
-    return librosa.onset.onset_detect(onset_envelope=np.asarray(env, np.float32), sr=15360, hop_length=512,
-                                      units="time")
+    return librosa.onset.onset_detect(
+        onset_envelope=np.asarray(env, np.float32), sr=15360, hop_length=512, units="time"
+    )
 
 
 BEATS = [20, 38, 61, 80, 99, 121]
 
 
 # ----------------------------------------------------------------------------- agreement
+
 
 def test_scores_equal_their_ports_on_the_same_beats() -> None:
     """Score level: the same beat lists through the project's function and the ports' loops."""
@@ -224,12 +233,12 @@ def test_scores_equal_their_ports_on_the_same_beats() -> None:
         mb = np.sort(rng.choice(150, 8, replace=False))
         ab = np.sort(rng.choice(150, 6, replace=False))
         sig = 3 * FPS / 60
-        fact_loop = np.mean([np.exp(-np.min(np.abs(ab - m)) ** 2 / 2 / sig**2) for m in mb])
+        fact_loop = np.mean([np.exp(-(np.min(np.abs(ab - m)) ** 2) / 2 / sig**2) for m in mb])
         assert B.gaussian_hits(mb, ab, sig) == pytest.approx(fact_loop, abs=1e-6)
         bail_loop = sum(np.exp(-np.min((mb - b) ** 2) / 2 / sig**2) for b in ab) / len(ab)
         assert B.gaussian_hits(ab, mb, sig) == pytest.approx(bail_loop, abs=1e-6)
         on, pb = ab / FPS, mb / FPS
-        gahr = sum(math.exp(-min(abs(a - o) for a in pb) ** 2 / (2 * 0.09)) for o in on) / len(on)
+        gahr = sum(math.exp(-(min(abs(a - o) for a in pb) ** 2) / (2 * 0.09)) for o in on) / len(on)
         assert B.gaussian_hits(on, pb, 0.3) == pytest.approx(gahr, abs=1e-6)
 
 
@@ -249,15 +258,21 @@ def test_variants_equal_their_ports_end_to_end(kind: str) -> None:
     scorer = B.BeatScorer(UPPER, mmae)
     bc = B.BeatClip("c0", pos, env, FPS)
     tracked, onsets = librosa_tracked(env), librosa_onsets(env)
-    want = {"fact": ref_fact(pos, tracked), "bailando": ref_bailando(pos, tracked),
-            "emage_bc": ref_emage_bc(pos, onsets, mmae, UPPER)}
+    want = {
+        "fact": ref_fact(pos, tracked),
+        "bailando": ref_bailando(pos, tracked),
+        "emage_bc": ref_emage_bc(pos, onsets, mmae, UPPER),
+    }
     for v, ref in want.items():
         got = scorer.score(bc, v).score
         assert got == pytest.approx(ref, rel=0.01, abs=1e-6), (v, got, ref)
         if kind == "frozen":
             assert got == 0.0 and scorer.score(bc, v).n_motion_beats == 0
     for v in B.VARIANTS:  # the functional API is the scorer's
-        assert B.beat_align_variant(pos, env, v, joints=UPPER, mean_speed=mmae).score == scorer.score(bc, v).score
+        assert (
+            B.beat_align_variant(pos, env, v, joints=UPPER, mean_speed=mmae).score
+            == scorer.score(bc, v).score
+        )
     if kind == "frozen":
         assert scorer.score(bc, "proact").score == 0.0
     if kind == "planted":  # the stops are found where they were planted
@@ -277,16 +292,20 @@ def test_click_track_known_answers() -> None:
     late = planted_motion([b + 3 for b in BEATS])
     frames = np.asarray(BEATS)
     assert B.score_fact(B.BeatClip("a", pos, onset_env(BEATS)), frames).score == pytest.approx(1.0)
-    assert B.score_fact(B.BeatClip("b", late, onset_env(BEATS)), frames).score == pytest.approx(math.exp(-2.0))
+    assert B.score_fact(B.BeatClip("b", late, onset_env(BEATS)), frames).score == pytest.approx(
+        math.exp(-2.0)
+    )
     ms = B.central_speed(pos, FPS).mean(0)
     on = frames / FPS
     assert B.score_emage_bc(B.BeatClip("a", pos, onset_env(BEATS)), on, ms, UPPER).score == pytest.approx(1.0)
     assert B.score_emage_bc(B.BeatClip("b", late, onset_env(BEATS)), on, ms, UPPER).score == pytest.approx(
-        math.exp(-0.01 / (2 * 0.09)))
+        math.exp(-0.01 / (2 * 0.09))
+    )
     pr = B.score_proact(B.BeatClip("a", pos, onset_env(BEATS)), on, UPPER, 0.1, "motion").score
     assert pr == pytest.approx(1.0)
-    assert B.score_proact(B.BeatClip("b", late, onset_env(BEATS)), on, UPPER, 0.1, "motion").score == pytest.approx(
-        math.exp(-0.5))
+    assert B.score_proact(
+        B.BeatClip("b", late, onset_env(BEATS)), on, UPPER, 0.1, "motion"
+    ).score == pytest.approx(math.exp(-0.5))
 
 
 def test_click_track_audio_onsets_land_on_the_clicks() -> None:
@@ -300,7 +319,7 @@ def test_click_track_audio_onsets_land_on_the_clicks() -> None:
     clicks = np.asarray(BEATS) / FPS
     for c in clicks:
         i = int(c * sr)
-        y[i:i + 200] = np.hanning(200) * np.sin(np.arange(200) * 0.9)
+        y[i : i + 200] = np.hanning(200) * np.sin(np.arange(200) * 0.9)
     found = B.onset_beats(env_of(extract_features(y, sr)))
     assert len(found) == len(clicks)
     assert np.abs(found - clicks).max() <= 1.0 / FPS + 1e-9
@@ -343,6 +362,7 @@ def test_r_precision_t2m_equals_its_port_and_needs_a_full_batch() -> None:
 
 # ----------------------------------------------------------------------------- bad input, FGD, significance
 
+
 def test_bad_clips_give_typed_errors_naming_the_clip() -> None:
     pos = planted_motion(BEATS)
     env = onset_env(BEATS)
@@ -368,7 +388,10 @@ def test_fgd_trust_warns_when_the_small_sample_bias_dominates() -> None:
     small = M.frechet_distance_features(rng.normal(size=(16, 32)), rng.normal(size=(16, 32)))
     large = M.frechet_distance_features(rng.normal(size=(400, 32)), rng.normal(size=(400, 32)))
     assert small > 10 * large  # identical distributions: the bias alone
-    assert M.fgd_trust(16, 16, 32)["warning"] and "16 windows for a 32-d latent" in M.fgd_trust(16, 16, 32)["warning"]
+    assert (
+        M.fgd_trust(16, 16, 32)["warning"]
+        and "16 windows for a 32-d latent" in M.fgd_trust(16, 16, 32)["warning"]
+    )
     assert M.fgd_trust(400, 500, 32)["warning"] is None
 
 

@@ -29,7 +29,9 @@ def test_r_precision_perfect_and_random() -> None:
     assert perfect["top1"] == 1.0 and perfect["mm_dist"] == pytest.approx(0.0)
     rand = r_precision(e, rng.permutation(e))
     assert rand["top3"] < 0.3
-    acc, pred = gesture_accuracy(e[:4], ["a", "b", "a", "b"], np.concatenate([e[:4], e[:4]]), ["a", "b", "a", "b"] * 2)
+    acc, pred = gesture_accuracy(
+        e[:4], ["a", "b", "a", "b"], np.concatenate([e[:4], e[:4]]), ["a", "b", "a", "b"] * 2
+    )
     assert acc == 1.0 and pred == ["a", "b", "a", "b"]
 
 

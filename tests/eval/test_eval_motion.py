@@ -24,8 +24,10 @@ def _export(path: Path, net: torch.nn.Module, config: dict, root: Path) -> Path:
     from proact.training.checkpoint import make_export, save_export
 
     man = read_manifest(root)
-    return save_export(path, make_export(net.state_dict(), config, man["motion_format"], load_stats(root),
-                                         {"global_step": 0}))
+    return save_export(
+        path,
+        make_export(net.state_dict(), config, man["motion_format"], load_stats(root), {"global_step": 0}),
+    )
 
 
 def make_models(root: Path, audio: Path, text: Path) -> dict[str, Path]:
@@ -36,33 +38,76 @@ def make_models(root: Path, audio: Path, text: Path) -> dict[str, Path]:
 
     d = 78
     torch.manual_seed(0)
-    dit_args = {"preset": "tiny", "motion_dim": d, "audio_dim": 362,
-                "overrides": {"width": 32, "depth": 1, "heads": 2, "mlp_ratio": 2.0}}
+    dit_args = {
+        "preset": "tiny",
+        "motion_dim": d,
+        "audio_dim": 362,
+        "overrides": {"width": 32, "depth": 1, "heads": 2, "mlp_ratio": 2.0},
+    }
     base = build_dit(**dit_args)
     te = {"_target_": "proact.motion.text.build_text_encoder", "name": "minilm"}
     ck = {
-        "backbone": _export(root / "backbone.pt", base, {"stage": "backbone", "preset": "tiny",
-                            "net": {"_target_": "proact.training.nets.build_dit", **dit_args}}, audio),
-        "diffusion": _export(root / "diffusion.pt", build_dit(**dit_args), {
-            "stage": "diffusion", "preset": "tiny", "net": {"_target_": "proact.training.nets.build_dit", **dit_args},
-            "diffusion": {"num_timesteps": 1000, "schedule": "cosine"}}, audio),
+        "backbone": _export(
+            root / "backbone.pt",
+            base,
+            {
+                "stage": "backbone",
+                "preset": "tiny",
+                "net": {"_target_": "proact.training.nets.build_dit", **dit_args},
+            },
+            audio,
+        ),
+        "diffusion": _export(
+            root / "diffusion.pt",
+            build_dit(**dit_args),
+            {
+                "stage": "diffusion",
+                "preset": "tiny",
+                "net": {"_target_": "proact.training.nets.build_dit", **dit_args},
+                "diffusion": {"num_timesteps": 1000, "schedule": "cosine"},
+            },
+            audio,
+        ),
     }
     cn = build_controlnet(dit_args, 384)
     cn.base.load_state_dict(base.state_dict())  # a ControlNet on this very backbone
     cn_net = {"_target_": "proact.training.nets.build_controlnet", "base": dit_args, "text_dim": 384}
     # exported with the audio corpus' stats, i.e. the normalisation its frozen base was trained in
-    ck["controlnet"] = _export(root / "controlnet.pt", cn, {"stage": "controlnet", "preset": "tiny", "net": cn_net,
-                                                           "text_encoder": te}, audio)
-    ck["joint"] = _export(root / "joint.pt", build_controlnet(dit_args, 384, options={"freeze_base": False}),
-                          {"stage": "joint", "preset": "tiny", "text_encoder": te,
-                           "net": {**cn_net, "options": {"freeze_base": False}}}, audio)
+    ck["controlnet"] = _export(
+        root / "controlnet.pt",
+        cn,
+        {"stage": "controlnet", "preset": "tiny", "net": cn_net, "text_encoder": te},
+        audio,
+    )
+    ck["joint"] = _export(
+        root / "joint.pt",
+        build_controlnet(dit_args, 384, options={"freeze_base": False}),
+        {
+            "stage": "joint",
+            "preset": "tiny",
+            "text_encoder": te,
+            "net": {**cn_net, "options": {"freeze_base": False}},
+        },
+        audio,
+    )
     ae_args = {"preset": "tiny", "motion_dim": d, "window": 60}
-    ck["fgd_ae"] = _export(root / "fgd_ae.pt", build_ae(**ae_args), {
-        "stage": "fgd_ae", "net": {"_target_": "proact.eval.feature_extractor.build_ae", **ae_args}}, audio)
+    ck["fgd_ae"] = _export(
+        root / "fgd_ae.pt",
+        build_ae(**ae_args),
+        {"stage": "fgd_ae", "net": {"_target_": "proact.eval.feature_extractor.build_ae", **ae_args}},
+        audio,
+    )
     r_args = {"preset": "tiny", "motion_dim": d, "text_dim": 384}
-    ck["retrieval"] = _export(root / "retrieval.pt", build_retrieval(**r_args), {
-        "stage": "retrieval", "text_encoder": te,
-        "net": {"_target_": "proact.eval.retrieval.build_retrieval", **r_args}}, text)
+    ck["retrieval"] = _export(
+        root / "retrieval.pt",
+        build_retrieval(**r_args),
+        {
+            "stage": "retrieval",
+            "text_encoder": te,
+            "net": {"_target_": "proact.eval.retrieval.build_retrieval", **r_args},
+        },
+        text,
+    )
     return ck
 
 
@@ -80,9 +125,22 @@ def setup(tmp_path_factory) -> dict:
 
 def _argv(s: dict, out: Path, **over) -> list[str]:
     ck = s["ck"]
-    args = {"ckpt": ck["backbone"], "controlnet": ck["controlnet"], "joint": ck["joint"], "diffusion": ck["diffusion"],
-            "fgd_ae": ck["fgd_ae"], "retrieval": ck["retrieval"], "data": s["audio"], "text_data": s["text"],
-            "seeds": 2, "steps": 2, "ddim_steps": 2, "out": out, "progress": False, **over}
+    args = {
+        "ckpt": ck["backbone"],
+        "controlnet": ck["controlnet"],
+        "joint": ck["joint"],
+        "diffusion": ck["diffusion"],
+        "fgd_ae": ck["fgd_ae"],
+        "retrieval": ck["retrieval"],
+        "data": s["audio"],
+        "text_data": s["text"],
+        "seeds": 2,
+        "steps": 2,
+        "ddim_steps": 2,
+        "out": out,
+        "progress": False,
+        **over,
+    }
     return [f"{k}={v}" for k, v in args.items() if v is not None]
 
 
@@ -93,10 +151,22 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert main(["motion", *_argv(setup, out, guidance=2.0, guidance_until=0.5)]) == 0
     res = json.loads((out / "results.json").read_text())
     sy = res["systems"]
-    assert set(sy) >= {"gt", "backbone", "controlnet", "controlnet_guided", "joint", "diffusion", "mean_pose",
-                       "gt_wrong_audio", "backbone_wrong_audio"}
+    assert set(sy) >= {
+        "gt",
+        "backbone",
+        "controlnet",
+        "controlnet_guided",
+        "joint",
+        "diffusion",
+        "mean_pose",
+        "gt_wrong_audio",
+        "backbone_wrong_audio",
+    }
     # the guided ControlNet is a text-control row of its own (same checkpoint, other motion)
-    assert not sy["controlnet_guided"]["audio"] and 0.0 <= sy["controlnet_guided"]["text"]["gesture_acc"]["mean"] <= 1
+    assert (
+        not sy["controlnet_guided"]["audio"]
+        and 0.0 <= sy["controlnet_guided"]["text"]["gesture_acc"]["mean"] <= 1
+    )
     assert "Ours (ControlNet, guided)" in (out / "REPORT.md").read_text()
     bb = sy["backbone"]["audio"]
     assert len(bb["fgd"]["per_seed"]) == 2 and bb["fgd"]["mean"] > 0
@@ -116,8 +186,10 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert res["machine"]["usable_cores"] >= 1 and res["config"]["seeds"] == 2
     report = (out / "REPORT.md").read_text()
     # every BeatAlign column names its variant; diversity is "closer to GT", not "higher is better"
-    assert ("| System | FGD ↓ | BeatAlign ↑ [proact] | BeatAlign ↑ [fact] | BeatAlign ↑ [bailando] "
-            "| BeatAlign ↑ [emage_bc] | Div_k → GT | BERTScore ↑") in report
+    assert (
+        "| System | FGD ↓ | BeatAlign ↑ [proact] | BeatAlign ↑ [fact] | BeatAlign ↑ [bailando] "
+        "| BeatAlign ↑ [emage_bc] | Div_k → GT | BERTScore ↑"
+    ) in report
     assert "Paired per-clip differences vs the backbone" in report and "(N 24, d 8, floor" in report
     assert "Every clip counts: 6 clips scored in every row" in report
     assert set(sy) >= {"nn_retrieval", "random_train"} and res["baselines"]["measured"]
@@ -125,16 +197,25 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     for k in ("gt", "backbone", "mean_pose", "nn_retrieval"):
         a = sy[k]["audio"]
         assert a["beat_align_variant"] == "proact" and a["clips_scored"] == 6
-        assert all(0.0 <= a[f"beat_align_{v}"]["mean"] <= 1.0 for v in ("proact", "fact", "bailando", "emage_bc"))
+        assert all(
+            0.0 <= a[f"beat_align_{v}"]["mean"] <= 1.0 for v in ("proact", "fact", "bailando", "emage_bc")
+        )
     sig = res["significance"]["nn_retrieval"]["beat_align_fact"]
     # 6 test clips < bootstrap_min_clips (10): intervals given, nothing marked separated
-    assert sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] is False and "6 clips < 10" in sig["note"]
+    assert (
+        sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] is False and "6 clips < 10" in sig["note"]
+    )
     assert "6 test clips < 10: nothing is marked separated" in report
-    assert sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8 and sy["backbone"]["audio"]["fgd_trust"]["warning"]
+    assert (
+        sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8
+        and sy["backbone"]["audio"]["fgd_trust"]["warning"]
+    )
     assert em.NOT_MEASURED_VLM in report and "Ours (ControlNet)" in report and "R@1" in report
     assert "Text-only reference" in report
     # 6 text clips < 32: every R-precision row says it is not the T2M protocol
-    assert "Ours (ControlNet) [not the T2M protocol]" in report and res["text"]["r_precision_protocol"].startswith("not")
+    assert "Ours (ControlNet) [not the T2M protocol]" in report and res["text"][
+        "r_precision_protocol"
+    ].startswith("not")
     png = (out / "metrics.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     with np.load(out / "samples.npz") as z:
@@ -148,12 +229,27 @@ def _all_splits(root: Path) -> em.Corpus:
 
     for split in ("train", "val"):
         ds = ClipDataset(root, split)
-        parts.append(em.Corpus(root, ds.manifest, ds.motion, ds.audio_agent, ds.audio_user, ds.clips,
-                               parts[0].stats, parts[0].fmt))
+        parts.append(
+            em.Corpus(
+                root,
+                ds.manifest,
+                ds.motion,
+                ds.audio_agent,
+                ds.audio_user,
+                ds.clips,
+                parts[0].stats,
+                parts[0].fmt,
+            )
+        )
     p0 = parts[0]
-    return em.Corpus(root, p0.manifest, *(np.concatenate([getattr(p, k) for p in parts])
-                                          for k in ("motion", "audio_agent", "audio_user")),
-                     [c for p in parts for c in p.clips], p0.stats, p0.fmt)
+    return em.Corpus(
+        root,
+        p0.manifest,
+        *(np.concatenate([getattr(p, k) for p in parts]) for k in ("motion", "audio_agent", "audio_user")),
+        [c for p in parts for c in p.clips],
+        p0.stats,
+        p0.fmt,
+    )
 
 
 def test_gt_beats_align_better_than_wrong_audio_and_mean_pose_is_still(setup):
@@ -167,8 +263,11 @@ def test_gt_beats_align_better_than_wrong_audio_and_mean_pose_is_still(setup):
     assert own["beat_align_stress"] > wrong["beat_align_stress"] + 0.2
     assert own["speed_corr"] == pytest.approx(1.0) and abs(wrong["speed_corr"]) < 0.3
     # the onset picker finds the agent's stressed syllables in its features
-    hits = [np.abs(scorer.audio_beats[i][:, None] - np.asarray(c["meta"]["stresses_agent"])[None]).min(0)
-            for i, c in enumerate(corpus.clips) if c["meta"]["stresses_agent"] and scorer.audio_beats[i].size]
+    hits = [
+        np.abs(scorer.audio_beats[i][:, None] - np.asarray(c["meta"]["stresses_agent"])[None]).min(0)
+        for i, c in enumerate(corpus.clips)
+        if c["meta"]["stresses_agent"] and scorer.audio_beats[i].size
+    ]
     assert np.median(np.concatenate(hits)) < 0.07
     mean_pose = np.broadcast_to(corpus.stats["motion_mean"], corpus.motion.shape)
     mp = scorer.score(mean_pose)
@@ -192,10 +291,24 @@ def test_recaption_path_gives_a_bertscore(setup, tmp_path):
     out = tmp_path / "eval"
     ck = setup["ck"]
     with LLMTestServer(responder=responder) as srv:
-        cfg = dict(em.DEFAULTS, ckpt=ck["backbone"], controlnet=ck["controlnet"], fgd_ae=ck["fgd_ae"],
-                   retrieval=ck["retrieval"], data=setup["audio"], text_data=setup["text"], seeds=1, steps=2,
-                   max_clips=2, out=out, progress=False, plot=False)
-        cfg.update({"recaption.base_url": srv.url, "recaption.model": "loopback-vlm", "recaption.n_frames": 3})
+        cfg = dict(
+            em.DEFAULTS,
+            ckpt=ck["backbone"],
+            controlnet=ck["controlnet"],
+            fgd_ae=ck["fgd_ae"],
+            retrieval=ck["retrieval"],
+            data=setup["audio"],
+            text_data=setup["text"],
+            seeds=1,
+            steps=2,
+            max_clips=2,
+            out=out,
+            progress=False,
+            plot=False,
+        )
+        cfg.update(
+            {"recaption.base_url": srv.url, "recaption.model": "loopback-vlm", "recaption.n_frames": 3}
+        )
         res = em.evaluate(cfg)
         n_requests = len(srv.requests)
     bs = res["systems"]["controlnet"]["text"]["bertscore"]["mean"]
@@ -212,7 +325,9 @@ def test_recaption_path_gives_a_bertscore(setup, tmp_path):
 
 def test_bad_inputs_give_typed_errors(setup, tmp_path):
     ck = setup["ck"]
-    base = dict(em.DEFAULTS, data=setup["audio"], out=tmp_path / "x", seeds=1, steps=1, progress=False, plot=False)
+    base = dict(
+        em.DEFAULTS, data=setup["audio"], out=tmp_path / "x", seeds=1, steps=1, progress=False, plot=False
+    )
     with pytest.raises(CheckpointError, match="stage 'fgd_ae'"):  # a wrong-kind checkpoint as the backbone
         em.evaluate(base | {"ckpt": ck["fgd_ae"]})
     with pytest.raises(CheckpointError, match="does not exist"):
@@ -231,8 +346,15 @@ def test_bad_inputs_give_typed_errors(setup, tmp_path):
         em.main(["ckpt=x", "stepz=3"])
     # a text corpus whose test clips have no captions (an audio corpus passed as text_data)
     with pytest.raises(DataError, match="without captions"):
-        em.evaluate(base | {"ckpt": ck["backbone"], "controlnet": ck["controlnet"], "text_data": setup["audio"],
-                            "max_clips": 2})
+        em.evaluate(
+            base
+            | {
+                "ckpt": ck["backbone"],
+                "controlnet": ck["controlnet"],
+                "text_data": setup["audio"],
+                "max_clips": 2,
+            }
+        )
 
 
 def test_diffusion_checkpoint_keeps_its_prediction_type(setup, tmp_path):
@@ -257,7 +379,11 @@ def test_half_the_gt_clips_frozen_lowers_every_beat_variant(setup):
     frozen = scorer.score(half)
     for v in ("proact", "fact", "bailando", "emage_bc"):
         assert gt[f"beat_align_{v}"] > 0.05, v
-        assert frozen[f"beat_align_{v}"] <= 0.6 * gt[f"beat_align_{v}"], (v, frozen[f"beat_align_{v}"], gt[f"beat_align_{v}"])
+        assert frozen[f"beat_align_{v}"] <= 0.6 * gt[f"beat_align_{v}"], (
+            v,
+            frozen[f"beat_align_{v}"],
+            gt[f"beat_align_{v}"],
+        )
         assert frozen[f"clips_without_motion_beats_{v}"] >= corpus.n // 2
     assert frozen["clips_scored"] == corpus.n
 

@@ -101,11 +101,13 @@ def test_speed_correlation_same_shifted_and_still() -> None:
 
     t = np.arange(150) / 30.0
     rng = np.random.default_rng(0)
+
     def clip(phase: float) -> np.ndarray:
         p = np.zeros((150, 3, 3))
         p[:, :, 0] = np.sin(2 * np.pi * 0.7 * t + phase)[:, None] * np.array([1.0, 0.5, 0.2])
         p[:, :, 1] = 0.3 * np.sin(2 * np.pi * 1.9 * t + 2 * phase)[:, None]
         return p
+
     a = clip(0.0)
     assert speed_correlation(a, a) == pytest.approx(1.0)
     noisy = a + 0.002 * rng.standard_normal(a.shape)

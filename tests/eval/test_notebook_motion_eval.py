@@ -23,9 +23,22 @@ def test_notebook_executes_on_an_eval_run(tmp_path, monkeypatch):
     text = write_tiny_corpus(tmp_path / "synthdyad_text", "text", n_train=4, n_val=1, n_test=3, seed=1)
     ck = make_models(tmp_path, audio, text)
     run = tmp_path / "run"
-    em.evaluate(dict(em.DEFAULTS, ckpt=ck["backbone"], controlnet=ck["controlnet"], fgd_ae=ck["fgd_ae"],
-                     retrieval=ck["retrieval"], data=audio, text_data=text, seeds=2, steps=1, out=run,
-                     progress=False, plot=False))
+    em.evaluate(
+        dict(
+            em.DEFAULTS,
+            ckpt=ck["backbone"],
+            controlnet=ck["controlnet"],
+            fgd_ae=ck["fgd_ae"],
+            retrieval=ck["retrieval"],
+            data=audio,
+            text_data=text,
+            seeds=2,
+            steps=1,
+            out=run,
+            progress=False,
+            plot=False,
+        )
+    )
     monkeypatch.setenv("PROACT_EVAL_MOTION_RUN", str(run))
     monkeypatch.delenv("MPLBACKEND", raising=False)  # the notebook draws inline
     text_out, images = execute_notebook(NOTEBOOK, tmp_path)

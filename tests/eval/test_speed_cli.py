@@ -21,11 +21,28 @@ REPO = Path(__file__).resolve().parents[2]
 def test_cli_features_tiny_run_writes_results_and_report(tmp_path):
     pytest.importorskip("librosa")
     out = tmp_path / "speed"
-    cmd = [sys.executable, "-m", "proact.eval", "speed", "suite=features", "duration_s=1.5",
-           "rates=[16000]", "repeats=1", "warmup=0", "baseline_window_s=1.0", f"out_dir={out}",
-           "progress=false"]
-    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    cmd = [
+        sys.executable,
+        "-m",
+        "proact.eval",
+        "speed",
+        "suite=features",
+        "duration_s=1.5",
+        "rates=[16000]",
+        "repeats=1",
+        "warmup=0",
+        "baseline_window_s=1.0",
+        f"out_dir={out}",
+        "progress=false",
+    ]
+    proc = subprocess.run(
+        cmd,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     doc = json.loads((out / "results.json").read_text())
     assert doc["suite"] == "features" and doc["config"]["duration_s"] == 1.5
@@ -57,7 +74,12 @@ def test_median_time_counts_calls_and_separates_cpu_from_wall():
 
 def test_overrides_and_config_errors(monkeypatch, tmp_path):
     assert speed.parse_overrides(["a=3", "b=[1, 2]", "c=x", "d=false", "e=0.5"]) == {
-        "a": 3, "b": [1, 2], "c": "x", "d": False, "e": 0.5}
+        "a": 3,
+        "b": [1, 2],
+        "c": "x",
+        "d": False,
+        "e": 0.5,
+    }
     with pytest.raises(ConfigError, match="key=value"):
         speed.parse_overrides(["repeats"])
     with pytest.raises(ConfigError, match=r"unknown speed suite 'nope'; available: .*features"):
@@ -84,10 +106,19 @@ def test_eval_dispatch(capsys):
 def test_machine_info_and_report_rendering():
     info = speed.machine_info()
     assert info["python"] and "numpy" in info["libraries"]
-    doc = {"suite": "x", "started_utc": "t", "elapsed_s": 1.0, "threads": {"requested": 1},
-           "machine": info, "config": {"k": 1},
-           "result": {"rows": [{"a": 1.23456, "b": "p|q", "skip": [1]}], "summary": {"ok": True},
-                      "per": {"r1": {"v": 2.0}}}}
+    doc = {
+        "suite": "x",
+        "started_utc": "t",
+        "elapsed_s": 1.0,
+        "threads": {"requested": 1},
+        "machine": info,
+        "config": {"k": 1},
+        "result": {
+            "rows": [{"a": 1.23456, "b": "p|q", "skip": [1]}],
+            "summary": {"ok": True},
+            "per": {"r1": {"v": 2.0}},
+        },
+    }
     md = speed.render_report(doc)
     assert "| a | b |" in md and "| 1.235 | p\\|q |" in md and "- ok: yes" in md
     assert "## per" in md and "| r1 | 2 |" in md

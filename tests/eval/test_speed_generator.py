@@ -30,20 +30,42 @@ class PlantedTimer(Timer):
         m = _LABEL.match(label)
         assert m, label
         t = PLANTED_MS[(m.group(2), m.group(3))][int(m.group(4)) - 1] / 1e3
-        rec = {"label": label, "repeats": repeats, "warmup": warmup, "median_s": t, "median_cpu_s": t,
-               "samples_s": [t] * repeats, "samples_cpu_s": [t] * repeats}
+        rec = {
+            "label": label,
+            "repeats": repeats,
+            "warmup": warmup,
+            "median_s": t,
+            "median_cpu_s": t,
+            "samples_s": [t] * repeats,
+            "samples_cpu_s": [t] * repeats,
+        }
         self.records.append(rec)
         return rec
 
 
 def test_generator_suite_tiny(tmp_path):
-    doc = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 12, "repeats": 2, "warmup": 1,
-                                  "dtype": ["fp32"], "progress": False, "out_dir": str(tmp_path)})
+    doc = run_suite(
+        "generator",
+        {
+            "preset": "tiny",
+            "steps": 3,
+            "ddim_steps": 12,
+            "repeats": 2,
+            "warmup": 1,
+            "dtype": ["fp32"],
+            "progress": False,
+            "out_dir": str(tmp_path),
+        },
+    )
     saved = json.loads((tmp_path / "results.json").read_text())
     assert (tmp_path / "REPORT.md").read_text().count("ddim") >= 1
     rows = {(r["variant"], r["solver"]): r for r in saved["result"]["rows"]}
-    assert set(rows) == {("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim"),
-                         ("controlnet-guided", "euler")}
+    assert set(rows) == {
+        ("audio-only", "euler"),
+        ("controlnet", "euler"),
+        ("audio-only", "ddim"),
+        ("controlnet-guided", "euler"),
+    }
     assert rows[("audio-only", "ddim")]["steps"] == 12
     s = doc["result"]["summary"]
     # the ratios' arithmetic is checked on planted timings (test_summary_ratios_from_planted_timings);
@@ -59,9 +81,20 @@ def test_generator_suite_tiny(tmp_path):
     d = [x["samples_s"][0] for x in m if x["label"].startswith("fp32 audio-only ddim")]
     assert len(e) == len(d) == 3
     assert s["fp32.fm_vs_ddim_round_min"] <= s["fp32.fm_vs_ddim_round_max"]
-    plain = run_suite("generator", {"preset": "tiny", "steps": 3, "ddim_steps": 4, "repeats": 1, "warmup": 0,
-                                    "dtype": ["fp32"], "progress": False, "guidance": 1.0,
-                                    "out_dir": str(tmp_path / "plain")})
+    plain = run_suite(
+        "generator",
+        {
+            "preset": "tiny",
+            "steps": 3,
+            "ddim_steps": 4,
+            "repeats": 1,
+            "warmup": 0,
+            "dtype": ["fp32"],
+            "progress": False,
+            "guidance": 1.0,
+            "out_dir": str(tmp_path / "plain"),
+        },
+    )
     assert not any(r["variant"] == "controlnet-guided" for r in plain["result"]["rows"])
 
 
@@ -71,13 +104,28 @@ def test_summary_ratios_from_planted_timings():
     RTF 0.010; the per-round FM vs DDIM ratios are 25/10, 24/12, 30/8."""
     from proact.eval import speed_generator as sg
 
-    cfg = {**sg.DEFAULTS, "preset": "tiny", "steps": 2, "ddim_steps": 3, "repeats": 3, "rounds": 3, "warmup": 0,
-           "switch_warmup": 0, "dtype": ["fp32"], "torch_threads": 1}
+    cfg = {
+        **sg.DEFAULTS,
+        "preset": "tiny",
+        "steps": 2,
+        "ddim_steps": 3,
+        "repeats": 3,
+        "rounds": 3,
+        "warmup": 0,
+        "switch_warmup": 0,
+        "dtype": ["fp32"],
+        "torch_threads": 1,
+    }
     res = sg.run(cfg, PlantedTimer(progress=False, threads=1))
     rows = {(r["variant"], r["solver"]): r for r in res["rows"]}
     assert {k: r["median_ms"] for k, r in rows.items()} == pytest.approx(
-        {("audio-only", "euler"): 10.0, ("controlnet", "euler"): 13.0, ("audio-only", "ddim"): 25.0,
-         ("controlnet-guided", "euler"): 26.0})
+        {
+            ("audio-only", "euler"): 10.0,
+            ("controlnet", "euler"): 13.0,
+            ("audio-only", "ddim"): 25.0,
+            ("controlnet-guided", "euler"): 26.0,
+        }
+    )
     s = res["summary"]
     assert s["T_motion_s"] == pytest.approx(1.0)
     assert s["fp32.fm_vs_ddim_speedup"] == pytest.approx(2.5)
@@ -110,17 +158,31 @@ def test_rows_time_the_streaming_generator_and_the_paper_like_row(tmp_path):
         real(self, *args, **kw)
         seen.append(self)
 
-    cfg = {**sg.DEFAULTS, "preset": "tiny", "steps": 2, "ddim_steps": 3, "repeats": 1, "rounds": 1, "warmup": 0,
-           "dtype": ["fp32"], "torch_threads": 1, "paper_row": True, "paper_preset": "tiny", "paper_window": 40,
-           "paper_overlap": 10}
+    cfg = {
+        **sg.DEFAULTS,
+        "preset": "tiny",
+        "steps": 2,
+        "ddim_steps": 3,
+        "repeats": 1,
+        "rounds": 1,
+        "warmup": 0,
+        "dtype": ["fp32"],
+        "torch_threads": 1,
+        "paper_row": True,
+        "paper_preset": "tiny",
+        "paper_window": 40,
+        "paper_overlap": 10,
+    }
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(sg._StreamChunk, "__init__", spy)
         res = sg.run(cfg, Timer(progress=False, threads=1))
     rows = res["rows"]
     assert {r["preset"] for r in rows} == {"tiny"} and res["summary"]["preset"] == "tiny"
     paper = [r for r in rows if r["setting"] == "paper-like"]
-    assert {(r["variant"], r["window"], r["overlap"]) for r in paper} == {("audio-only", 40, 10),
-                                                                          ("controlnet", 40, 10)}
+    assert {(r["variant"], r["window"], r["overlap"]) for r in paper} == {
+        ("audio-only", 40, 10),
+        ("controlnet", 40, 10),
+    }
     assert [g.gen.cfg.prefix_attention for g in seen if g.gen.window == 40] == ["full", "full"]
     assert all(g.gen.cfg.prefix_attention == "isolated" for g in seen if g.gen.window != 40)
     assert all(g.gen.monitor.chunks == 1 for g in seen)  # one timed step each, through the generator
@@ -136,11 +198,21 @@ def test_verdicts_read_the_gpu_targets_on_cuda_and_the_cpu_targets_on_the_cpu():
 
     # 14 ms audio-only, 26 ms with the ControlNet per 1 s chunk: both far inside the CPU's
     # RTF targets, but the ControlNet misses the GPU's 25 ms
-    s = {"ms_audio": 14.0, "ms_controlnet": 26.0, "rtf_audio": 0.014, "rtf_controlnet": 0.026,
-         "controlnet_overhead": 26.0 / 14.0, "fm_vs_ddim_speedup": 4.0}
+    s = {
+        "ms_audio": 14.0,
+        "ms_controlnet": 26.0,
+        "rtf_audio": 0.014,
+        "rtf_controlnet": 0.026,
+        "controlnet_overhead": 26.0 / 14.0,
+        "fm_vs_ddim_speedup": 4.0,
+    }
     gpu = sg.verdicts(s, sg.DEFAULTS, cuda=True)
-    assert gpu == {"meets_ms_audio_gpu": True, "meets_ms_controlnet_gpu": False, "meets_cn_overhead_gpu": False,
-                   "meets_fm_vs_ddim": True}
+    assert gpu == {
+        "meets_ms_audio_gpu": True,
+        "meets_ms_controlnet_gpu": False,
+        "meets_cn_overhead_gpu": False,
+        "meets_fm_vs_ddim": True,
+    }
     cpu = sg.verdicts(s, sg.DEFAULTS, cuda=False)
     assert cpu == {"meets_rtf_audio": True, "meets_rtf_controlnet": True, "meets_fm_vs_ddim": True}
     assert sg.verdicts({**s, "ms_audio": 15.5}, sg.DEFAULTS, cuda=True)["meets_ms_audio_gpu"] is False

@@ -11,7 +11,9 @@ import pytest
 from proact.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("causal_vs_centred", REPO / "experiments" / "table2_motion" / "causal_vs_centred.py")
+spec = importlib.util.spec_from_file_location(
+    "causal_vs_centred", REPO / "experiments" / "table2_motion" / "causal_vs_centred.py"
+)
 cvc = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(cvc)
 
@@ -24,8 +26,11 @@ def _fig(values: list[float]) -> dict:
 
 def _results(speed: list[float], stress: list[float], seeds: int = 3) -> dict:
     audio = {"speed_corr": _fig(speed), "beat_align_stress": _fig(stress), "fgd": _fig([1.0] * len(speed))}
-    return {"config": {"seeds": seeds, "steps": 50, "window": 60, "overlap": 30, "max_clips": 0},
-            "corpus": {"test_clips": 14}, "systems": {"backbone": {"audio": audio}}}
+    return {
+        "config": {"seeds": seeds, "steps": 50, "window": 60, "overlap": 30, "max_clips": 0},
+        "corpus": {"test_clips": 14},
+        "systems": {"backbone": {"audio": audio}},
+    }
 
 
 def test_agreement_within_one_std_passes_and_a_shift_fails(tmp_path: Path) -> None:

@@ -136,8 +136,11 @@ def test_prepared_controlnet_grid_path_equals_plain_calls():
         again = euler_sample(cn.velocity_fn(a, text_ctx=ctx), x0, steps=5, prefix=prefix)
         torch.testing.assert_close(again, fast, rtol=0, atol=0)
         half = euler_sample(cn.velocity_fn(a, text_ctx=ctx, control_scale=0.5), x0, steps=4)
-        ref = euler_sample(lambda x, t, prefix_len=None: cn(x, t, a, text, mask, prefix_len=prefix_len,
-                                                            control_scale=0.5), x0, steps=4)
+        ref = euler_sample(
+            lambda x, t, prefix_len=None: cn(x, t, a, text, mask, prefix_len=prefix_len, control_scale=0.5),
+            x0,
+            steps=4,
+        )
         torch.testing.assert_close(half, ref, rtol=1e-3, atol=1e-3)
 
 
@@ -174,8 +177,9 @@ def test_control_until_runs_the_late_steps_on_the_base_alone():
         torch.testing.assert_close(cut.step(x, 4), base.step(x, 4), rtol=0, atol=0)  # t = 2/3: base alone
         assert not torch.allclose(full.step(x, 4), base.step(x, 4))
         same = euler_sample(cn.velocity_fn(a, text_ctx=ctx, control_until=1.0), x0, steps=6, prefix=prefix)
-        torch.testing.assert_close(same, euler_sample(cn.velocity_fn(a, text_ctx=ctx), x0, steps=6, prefix=prefix),
-                                   rtol=0, atol=0)
+        torch.testing.assert_close(
+            same, euler_sample(cn.velocity_fn(a, text_ctx=ctx), x0, steps=6, prefix=prefix), rtol=0, atol=0
+        )
     with pytest.raises(ConfigError, match="control_until"):
         cn.velocity_fn(a, text_ctx=ctx, control_until=0.0)
 
@@ -196,7 +200,9 @@ def test_guidance_extrapolates_from_the_empty_caption_until_guidance_until():
         torch.testing.assert_close(g.step(x, 1), vn.step(x, 1) + 3.0 * (vt.step(x, 1) - vn.step(x, 1)))
         torch.testing.assert_close(g.step(x, 4), vt.step(x, 4), rtol=0, atol=0)  # t = 2/3: unguided
         t = torch.full((2,), 0.2)
-        plain = cn(x, t, a, null_text, null_mask) + 3.0 * (cn(x, t, a, text, mask) - cn(x, t, a, null_text, null_mask))
+        plain = cn(x, t, a, null_text, null_mask) + 3.0 * (
+            cn(x, t, a, text, mask) - cn(x, t, a, null_text, null_mask)
+        )
         torch.testing.assert_close(g(x, t), plain, rtol=1e-4, atol=1e-4)
         assert cn.velocity_fn(a, text_ctx=ctx, guidance=1.0).__class__.__name__ == "PreparedControlVelocity"
     with pytest.raises(ConfigError, match="null_ctx"):

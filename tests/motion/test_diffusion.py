@@ -24,10 +24,12 @@ def _abar_at(tau):
 
 def _oracle(y, prediction):
     """Exact predictor for a point-mass data distribution at y."""
+
     def f(x, tau, prefix_len=None):
         a = _abar_at(tau)
         eps = (x - a.sqrt() * y) / (1 - a).sqrt()
         return eps if prediction == "epsilon" else a.sqrt() * eps - (1 - a).sqrt() * y
+
     return f
 
 

@@ -16,7 +16,9 @@ D, A = 9, 362
 
 def _tiny(**kw) -> DiT:
     torch.manual_seed(0)
-    return DiT(DiTConfig(motion_dim=D, audio_dim=A, width=32, depth=2, heads=4, mlp_ratio=2.0, max_len=64, **kw))
+    return DiT(
+        DiTConfig(motion_dim=D, audio_dim=A, width=32, depth=2, heads=4, mlp_ratio=2.0, max_len=64, **kw)
+    )
 
 
 def _randomise(model: torch.nn.Module, seed: int = 1) -> None:
@@ -51,7 +53,7 @@ def _reference_forward(m: DiT, x, t, a):
     weight = torch.cat([m.mod_t.weight, m.mod_a.weight], dim=1)
     h = m.in_proj(x) + m.pos[:T]
     for i, blk in enumerate(m.blocks):
-        mod = F.linear(c, weight[i * 6 * W:(i + 1) * 6 * W], m.mod_t.bias[i * 6 * W:(i + 1) * 6 * W])
+        mod = F.linear(c, weight[i * 6 * W : (i + 1) * 6 * W], m.mod_t.bias[i * 6 * W : (i + 1) * 6 * W])
         sh1, sc1, g1, sh2, sc2, g2 = mod.chunk(6, dim=-1)
         y = F.layer_norm(h, (W,)) * (1 + sc1) + sh1
         B = x.shape[0]
@@ -159,13 +161,16 @@ def _params_by_hand(cfg: DiTConfig) -> int:
     return in_proj + pos + time_mlp + audio_enc + L * block + adaln + lin(W, D)
 
 
-@pytest.mark.parametrize("name, overrides, expected", [
-    # tiny with D=9, worked by hand (W=64, L=2, H=128, M=896): in_proj 640, time MLP 20608,
-    # audio encoder 47936, 2 blocks x 33216, AdaLN 58240 + 57344, out 585
-    ("tiny", {}, 251785),
-    ("small", {}, None),
-    ("small", {"pos_encoding": "learned", "audio_kernel": 3, "mlp_ratio": 2.5, "max_len": 90}, None),
-])
+@pytest.mark.parametrize(
+    "name, overrides, expected",
+    [
+        # tiny with D=9, worked by hand (W=64, L=2, H=128, M=896): in_proj 640, time MLP 20608,
+        # audio encoder 47936, 2 blocks x 33216, AdaLN 58240 + 57344, out 585
+        ("tiny", {}, 251785),
+        ("small", {}, None),
+        ("small", {"pos_encoding": "learned", "audio_kernel": 3, "mlp_ratio": 2.5, "max_len": 90}, None),
+    ],
+)
 def test_param_count_matches_the_layer_shapes(name: str, overrides: dict, expected: int | None) -> None:
     cfg = preset_config(name, D, **overrides)
     by_hand = _params_by_hand(cfg)
@@ -191,7 +196,9 @@ def _controlnet_params_by_hand(cfg: DiTConfig, text_dim: int, text_modulation: b
     decoder_layer = 2 * attn + lin(W, H) + lin(H, W) + 3 * 2 * W
     adapter = lin(text_dim, W) + cfg.max_len * W + 2 * decoder_layer + 2 * W + lin(W, W)
     extra = (lin(W, n) if text_modulation else 0) + (lin(W, D) if text_aux else 0)
-    return _params_by_hand(cfg) + L * block + lin(W, n) + lin(W, n, bias=False) + adapter + extra + L * lin(W, W)
+    return (
+        _params_by_hand(cfg) + L * block + lin(W, n) + lin(W, n, bias=False) + adapter + extra + L * lin(W, W)
+    )
 
 
 RELEASED_AUDIO, RELEASED_CONTROLNET = 46.56e6, 99.81e6  # ProAct-Official 6b3affcc, counted by running it
@@ -222,7 +229,11 @@ def test_paper_preset_has_the_released_models_size(motion_dim):
 def test_presets_and_size_report(capsys):
     # issue 28: `paper` is now the released model's size; the 6 x 1280 model is `w1280`
     assert (PRESETS["paper"]["width"], PRESETS["paper"]["depth"], PRESETS["paper"]["heads"]) == (512, 6, 8)
-    assert PRESETS["w1280"]["width"] == 1280 and PRESETS["w1280"]["depth"] == 6 and PRESETS["w1280"]["heads"] == 8
+    assert (
+        PRESETS["w1280"]["width"] == 1280
+        and PRESETS["w1280"]["depth"] == 6
+        and PRESETS["w1280"]["heads"] == 8
+    )
     rows = {r["preset"]: r for r in size_table(75, 150, 50)}
     for name in PRESETS:  # the size report's figure is the architecture's, not a second count
         assert rows[name]["params"] == _params_by_hand(preset_config(name, 75)), name
@@ -250,8 +261,12 @@ def test_prepared_grid_path_equals_plain_calls_and_cache_follows_weights():
             fast = euler_sample(m.velocity_fn(a), x0, steps=6, prefix=prefix, clamp=clamp)
             ref = euler_sample(plain, x0, steps=6, prefix=prefix, clamp=clamp)
             torch.testing.assert_close(fast, ref, rtol=1e-3, atol=1e-3)
-        torch.testing.assert_close(ddim_sample(m.velocity_fn(a), x0, steps=5, prefix=prefix),
-                                   ddim_sample(plain, x0, steps=5, prefix=prefix), rtol=1e-3, atol=1e-3)
+        torch.testing.assert_close(
+            ddim_sample(m.velocity_fn(a), x0, steps=5, prefix=prefix),
+            ddim_sample(plain, x0, steps=5, prefix=prefix),
+            rtol=1e-3,
+            atol=1e-3,
+        )
         before = euler_sample(m.velocity_fn(a), x0, steps=3)
     with torch.no_grad():
         m.mod_t.bias.add_(0.5)  # a weight update must invalidate the cached time table

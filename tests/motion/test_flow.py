@@ -41,7 +41,9 @@ def test_loss_zero_for_true_velocity_and_masks_prefix():
     loss = cfm_loss(oracle, x1, prefix_len=2, t=t, x0=x0)
     assert loss.item() == pytest.approx(0.0, abs=1e-12)
     assert torch.equal(seen["xt"][:, :2], x1[:, :2])  # clean prefix
-    torch.testing.assert_close(seen["xt"][:, 2:], (t[:, None, None] * x1 + (1 - t[:, None, None]) * x0)[:, 2:])
+    torch.testing.assert_close(
+        seen["xt"][:, 2:], (t[:, None, None] * x1 + (1 - t[:, None, None]) * x0)[:, 2:]
+    )
     assert seen["pl"].tolist() == [2, 2]
     # with no prefix the prefix error counts: mean over (B, T, D) of 100^2 on 2 of 8 frames
     loss = cfm_loss(oracle, x1, t=t, x0=x0)
@@ -168,7 +170,11 @@ def test_time_sampling_options():
     t = sample_flow_time(20000, torch.device("cpu"), generator=_g())
     assert 0 <= t.min() and t.max() < 1 and abs(t.mean().item() - 0.5) < 0.01
     t = sample_flow_time(20000, torch.device("cpu"), "logit_normal", 1.0, 1.0, generator=_g())
-    assert 0 < t.min() and t.max() < 1 and t.median().item() == pytest.approx(torch.sigmoid(torch.tensor(1.0)).item(), abs=0.01)
+    assert (
+        0 < t.min()
+        and t.max() < 1
+        and t.median().item() == pytest.approx(torch.sigmoid(torch.tensor(1.0)).item(), abs=0.01)
+    )
     with pytest.raises(ConfigError, match="time sampling"):
         sample_flow_time(4, torch.device("cpu"), "beta")
     with pytest.raises(ConfigError, match="smooth_space"):
@@ -178,7 +184,9 @@ def test_time_sampling_options():
 def test_time_sampling_uniform_mix_keeps_a_uniform_share():
     from proact.motion.flow import sample_flow_time
 
-    t = sample_flow_time(40000, torch.device("cpu"), "logit_normal", -2.0, 1.0, generator=_g(), uniform_mix=0.5)
+    t = sample_flow_time(
+        40000, torch.device("cpu"), "logit_normal", -2.0, 1.0, generator=_g(), uniform_mix=0.5
+    )
     # logit-normal(-2, 1) puts ~0.1 % above 0.8; half the samples uniform puts ~10 % there
     frac_high = (t > 0.8).float().mean().item()
     assert 0.09 < frac_high < 0.11

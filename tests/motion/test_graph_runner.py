@@ -21,8 +21,17 @@ D, TEXT_DIM = 6, 24
 
 def _controlnet(prefix_attention: str = "isolated", seed: int = 0) -> ControlNetDiT:
     torch.manual_seed(seed)
-    base = DiT(DiTConfig(motion_dim=D, width=32, depth=2, heads=4, mlp_ratio=2.0, max_len=64,
-                         prefix_attention=prefix_attention))
+    base = DiT(
+        DiTConfig(
+            motion_dim=D,
+            width=32,
+            depth=2,
+            heads=4,
+            mlp_ratio=2.0,
+            max_len=64,
+            prefix_attention=prefix_attention,
+        )
+    )
     cn = ControlNetDiT(base, TEXT_DIM)
     g = torch.Generator().manual_seed(seed + 1)
     with torch.no_grad():  # live weights everywhere (the zero-initialised paths too)
@@ -39,8 +48,10 @@ class HashTokens:
 
     def encode(self, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
         self.calls += 1
-        feats = [torch.randn(5, TEXT_DIM, generator=torch.Generator().manual_seed(sum(map(ord, t)) + len(t)))
-                 for t in texts]
+        feats = [
+            torch.randn(5, TEXT_DIM, generator=torch.Generator().manual_seed(sum(map(ord, t)) + len(t)))
+            for t in texts
+        ]
         return torch.stack(feats), torch.ones(len(texts), 5, dtype=torch.bool)
 
 
@@ -54,20 +65,25 @@ INTENTIONS = {1: "The person waves the right hand.", 3: None, 4: "The person nod
 
 @pytest.mark.parametrize("dtype", ["fp32", "bf16"])
 @pytest.mark.parametrize("prefix_attention", ["isolated", "full"])
-@pytest.mark.parametrize("setting", [
-    dict(),  # audio-only chunks, then ControlNet chunks
-    dict(guidance=2.5, guidance_until=0.4, control_until=0.7),  # guided: step masks mid-chunk
-    dict(control_ramp_chunks=3),  # residual scale 1/3, 2/3: the scale buffer changes per chunk
-    dict(initial="rest"),  # the first chunk with a prefix
-    dict(window=30, overlap=20),  # the prefix grows 10 -> 20 frames: a variant per length
-])
+@pytest.mark.parametrize(
+    "setting",
+    [
+        dict(),  # audio-only chunks, then ControlNet chunks
+        dict(guidance=2.5, guidance_until=0.4, control_until=0.7),  # guided: step masks mid-chunk
+        dict(control_ramp_chunks=3),  # residual scale 1/3, 2/3: the scale buffer changes per chunk
+        dict(initial="rest"),  # the first chunk with a prefix
+        dict(window=30, overlap=20),  # the prefix grows 10 -> 20 frames: a variant per length
+    ],
+)
 def test_static_buffer_runner_equals_plain_eager_bit_for_bit(dtype, prefix_attention, setting):
     cfg = {"window": 20, "overlap": 10, "steps": 6, **setting}
     a, u = _audio(150)
-    plain = StreamingGenerator(_controlnet(prefix_attention), text_encoder=HashTokens(), dtype=dtype,
-                               graphs=False, **cfg)
-    static = StreamingGenerator(_controlnet(prefix_attention), text_encoder=HashTokens(), dtype=dtype,
-                                graphs=True, **cfg)
+    plain = StreamingGenerator(
+        _controlnet(prefix_attention), text_encoder=HashTokens(), dtype=dtype, graphs=False, **cfg
+    )
+    static = StreamingGenerator(
+        _controlnet(prefix_attention), text_encoder=HashTokens(), dtype=dtype, graphs=True, **cfg
+    )
     assert static._runner is not None and plain._runner is None
     ref = plain.generate(a, u, INTENTIONS)
     out = static.generate(a, u, INTENTIONS)
@@ -121,8 +137,14 @@ def test_step_masks_come_from_the_host_grid(monkeypatch):
     null = cn.encode_text(*enc.encode([""]), 20)
     x0, prefix = torch.randn(1, 20, D), torch.randn(1, 10, D)
     with torch.inference_mode():
-        ref = euler_sample(cn.velocity_fn(a, text_ctx=ctx, control_until=0.7, guidance=2.0, null_ctx=null,
-                                          guidance_until=0.4), x0, steps=10, prefix=prefix)
+        ref = euler_sample(
+            cn.velocity_fn(
+                a, text_ctx=ctx, control_until=0.7, guidance=2.0, null_ctx=null, guidance_until=0.4
+            ),
+            x0,
+            steps=10,
+            prefix=prefix,
+        )
     reads: list[tuple] = []
     real_cpu, real_tolist = torch.Tensor.cpu, torch.Tensor.tolist
 
@@ -137,7 +159,9 @@ def test_step_masks_come_from_the_host_grid(monkeypatch):
 
     monkeypatch.setattr(torch.Tensor, "cpu", cpu)
     with torch.inference_mode():
-        v = cn.velocity_fn(a, text_ctx=ctx, control_until=0.7, guidance=2.0, null_ctx=null, guidance_until=0.4)
+        v = cn.velocity_fn(
+            a, text_ctx=ctx, control_until=0.7, guidance=2.0, null_ctx=null, guidance_until=0.4
+        )
         monkeypatch.setattr(torch.Tensor, "tolist", tolist)
         # the host grid is built by the sampler itself (a CPU arange): only that one tolist
         out = euler_sample(v, x0, steps=10, prefix=prefix)
@@ -162,14 +186,16 @@ def test_compiled_step_has_no_graph_breaks():
         ctx = cn.encode_text(torch.randn(1, 5, TEXT_DIM), None, 20)
         v = cn.velocity_fn(a, text_ctx=ctx)
         v.bind_grid(grid, l, key=("euler", 4), prefix=prefix)
-        fused = torch._dynamo.explain(cn.forward_fused)(x[:, l:], v.buf[:, :, l:], v.buf_final[:, l:], v.cond,
-                                                        kv=v.kv, offset=l, weights=v.weights)
+        fused = torch._dynamo.explain(cn.forward_fused)(
+            x[:, l:], v.buf[:, :, l:], v.buf_final[:, l:], v.cond, kv=v.kv, offset=l, weights=v.weights
+        )
         bv = base.velocity_fn(a)
         bv.bind_grid(grid, l, key=("euler", 4), prefix=prefix)
         new = torch._dynamo.explain(base.forward_new)(x[:, l:], bv.buf[:, l:], bv.kv, l)
         # the check it replaces: fetching the weights inside splits the function at the check
-        inside = torch._dynamo.explain(cn.forward_fused)(x[:, l:], v.buf[:, :, l:], v.buf_final[:, l:], v.cond,
-                                                         kv=v.kv, offset=l)
+        inside = torch._dynamo.explain(cn.forward_fused)(
+            x[:, l:], v.buf[:, :, l:], v.buf_final[:, l:], v.cond, kv=v.kv, offset=l
+        )
     assert (fused.graph_count, fused.graph_break_count) == (1, 0)
     assert (new.graph_count, new.graph_break_count) == (1, 0)
     assert inside.graph_break_count > 0

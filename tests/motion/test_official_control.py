@@ -30,7 +30,9 @@ def _imported_cn(tmp_path: Path, fx, state: int = 1, text_encoder: dict | None =
     from proact.data.official.model_ckpt_import import import_release
 
     ckpt, cfg = _files(tmp_path, fx, controlnet=True)
-    return Path(import_release(ckpt, cfg, tmp_path / "cn.pt", stream_state=state, text_encoder=text_encoder)["out"])
+    return Path(
+        import_release(ckpt, cfg, tmp_path / "cn.pt", stream_state=state, text_encoder=text_encoder)["out"]
+    )
 
 
 def _stream_net(path: Path) -> OfficialFlowControlNet:
@@ -90,8 +92,20 @@ def test_streaming_controlnet_reproduces_the_release_text_sample(tmp_path, fx):
 def _minilm_controlnet(seed: int = 0) -> OfficialFlowControlNet:
     """A small released ControlNet whose text branch reads MiniLM's 384-d tokens, every weight
     N(0, 0.2^2) as in the fixture (the release initialises the branch's gates and AdaLN to zero)."""
-    cfg = OfficialConfig(width=32, motion_dim=31, time_dim=16, max_len=24, depth=2, stream_dim=181, heads=4,
-                         controlnet=True, text_dim=384, text_width=32, text_length=32, text_time_len=24)
+    cfg = OfficialConfig(
+        width=32,
+        motion_dim=31,
+        time_dim=16,
+        max_len=24,
+        depth=2,
+        stream_dim=181,
+        heads=4,
+        controlnet=True,
+        text_dim=384,
+        text_width=32,
+        text_length=32,
+        text_time_len=24,
+    )
     net = OfficialFlowControlNet(cfg, state=0)
     g = torch.Generator().manual_seed(seed)
     with torch.no_grad():
@@ -108,11 +122,15 @@ def test_a_changed_caption_changes_the_streamed_motion():
     from proact.motion.text import build_text_encoder
 
     torch.set_num_threads(1)
-    gen = StreamingGenerator(_minilm_controlnet(), window=24, overlap=8, steps=4,
-                             text_encoder=build_text_encoder("minilm"))
+    gen = StreamingGenerator(
+        _minilm_controlnet(), window=24, overlap=8, steps=4, text_encoder=build_text_encoder("minilm")
+    )
     assert gen.has_controlnet
     rng = np.random.default_rng(0)
-    a, u = rng.standard_normal((48, 181)).astype(np.float32), rng.standard_normal((48, 181)).astype(np.float32)
+    a, u = (
+        rng.standard_normal((48, 181)).astype(np.float32),
+        rng.standard_normal((48, 181)).astype(np.float32),
+    )
     runs = {k: gen.generate(a, u, intentions={1: k}) for k in ("wave hello", "point at the door", None)}
     again = gen.generate(a, u, intentions={1: "wave hello"})
     np.testing.assert_array_equal(again, runs["wave hello"])
@@ -120,8 +138,14 @@ def test_a_changed_caption_changes_the_streamed_motion():
     assert np.abs(runs["wave hello"][16:] - runs["point at the door"][16:]).max() > 1e-2
     assert np.abs(runs["wave hello"][16:] - runs[None][16:]).max() > 1e-2
     with pytest.raises(ConfigError, match="unguided"):
-        StreamingGenerator(_minilm_controlnet(), window=24, overlap=8, steps=2, guidance=2.0,
-                           text_encoder=build_text_encoder("minilm")).generate(a, u, intentions={0: "wave hello"})
+        StreamingGenerator(
+            _minilm_controlnet(),
+            window=24,
+            overlap=8,
+            steps=2,
+            guidance=2.0,
+            text_encoder=build_text_encoder("minilm"),
+        ).generate(a, u, intentions={0: "wave hello"})
 
 
 def test_text_encoders_that_do_not_fit_the_release_are_refused(tmp_path, fx):
@@ -163,7 +187,7 @@ def test_grid_path_over_two_windows_equals_the_plain_forward(tmp_path, fx):
             net.prepared = prepared
             prefix, out = None, []
             for w in (0, 16):
-                v = net.velocity_fn(audio[:, w:w + 24], text_ctx=ctx)
+                v = net.velocity_fn(audio[:, w : w + 24], text_ctx=ctx)
                 assert isinstance(v, GridOfficialControlVelocity) == prepared
                 x0 = torch.randn(1, 24, 31, generator=torch.Generator().manual_seed(w))
                 x = euler_sample(v, x0, steps=10, prefix=prefix)
@@ -186,7 +210,10 @@ def test_streaming_generator_prepared_and_plain_paths_agree():
     torch.set_num_threads(1)
     enc = build_text_encoder("minilm")
     rng = np.random.default_rng(2)
-    a, u = rng.standard_normal((64, 181)).astype(np.float32), rng.standard_normal((64, 181)).astype(np.float32)
+    a, u = (
+        rng.standard_normal((64, 181)).astype(np.float32),
+        rng.standard_normal((64, 181)).astype(np.float32),
+    )
     out = {}
     for prepared in (True, False):
         net = _minilm_controlnet()
@@ -203,16 +230,29 @@ def _tiny_clip(folder: Path, width: int = 24) -> Path:
 
     transformers = pytest.importorskip("transformers")
     letters = [chr(c) for c in range(ord("a"), ord("z") + 1)]
-    vocab = {t: i for i, t in enumerate(["<|startoftext|>", "<|endoftext|>", *letters, *(x + "</w>" for x in letters)])}
+    vocab = {
+        t: i
+        for i, t in enumerate(["<|startoftext|>", "<|endoftext|>", *letters, *(x + "</w>" for x in letters)])
+    }
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "vocab.json").write_text(json.dumps(vocab))
     (folder / "merges.txt").write_text("#version: 0.2\n")
-    tok = transformers.CLIPTokenizer(str(folder / "vocab.json"), str(folder / "merges.txt"), pad_token="<|endoftext|>")
+    tok = transformers.CLIPTokenizer(
+        str(folder / "vocab.json"), str(folder / "merges.txt"), pad_token="<|endoftext|>"
+    )
     tok.save_pretrained(str(folder))
     torch.manual_seed(0)
-    cfg = transformers.CLIPTextConfig(vocab_size=len(vocab), hidden_size=width, intermediate_size=2 * width,
-                                      num_hidden_layers=1, num_attention_heads=2, max_position_embeddings=77,
-                                      bos_token_id=0, eos_token_id=1, pad_token_id=1)
+    cfg = transformers.CLIPTextConfig(
+        vocab_size=len(vocab),
+        hidden_size=width,
+        intermediate_size=2 * width,
+        num_hidden_layers=1,
+        num_attention_heads=2,
+        max_position_embeddings=77,
+        bos_token_id=0,
+        eos_token_id=1,
+        pad_token_id=1,
+    )
     transformers.CLIPTextModel(cfg).save_pretrained(str(folder))
     return folder
 
@@ -236,7 +276,9 @@ def test_the_recorded_release_encoder_pads_as_their_server_and_streams(tmp_path,
     with pytest.raises(ConfigError, match="padding"):
         build_release_text_encoder({**rec, "padding": "left"})
     (tmp_path / "a").mkdir()
-    gen = load_generator(_imported_cn(tmp_path / "a", fx, state=0, text_encoder=rec), steps=3, window=24, overlap=8)
+    gen = load_generator(
+        _imported_cn(tmp_path / "a", fx, state=0, text_encoder=rec), steps=3, window=24, overlap=8
+    )
     rng = np.random.default_rng(4)
     a, u = rng.standard_normal((32, 181)), rng.standard_normal((32, 181))
     wave, point = (gen.generate(a, u, intentions={0: k}) for k in ("wave", "point at the door"))

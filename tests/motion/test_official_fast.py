@@ -16,7 +16,9 @@ from proact.motion.streaming import StreamingGenerator
 
 
 def _net(depth: int = 2):
-    cfg = OfficialConfig(width=32, motion_dim=7, time_dim=16, max_len=40, depth=depth, stream_dim=181, heads=4)
+    cfg = OfficialConfig(
+        width=32, motion_dim=7, time_dim=16, max_len=40, depth=depth, stream_dim=181, heads=4
+    )
     torch.manual_seed(0)
     net = build_official_net(cfg.to_dict(), flow=True, state=2).eval()
     with torch.no_grad():  # non-zero everywhere, the zero-initialised paths included
@@ -27,19 +29,24 @@ def _net(depth: int = 2):
 
 def _streams(frames: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
-    return (rng.standard_normal((frames, 181)).astype(np.float32),
-            rng.standard_normal((frames, 181)).astype(np.float32))
+    return (
+        rng.standard_normal((frames, 181)).astype(np.float32),
+        rng.standard_normal((frames, 181)).astype(np.float32),
+    )
 
 
 def _stream(net, a, u, prepared: bool, **kw) -> np.ndarray:
     net.prepared = prepared
     net.__dict__.pop("_official_tails", None)
-    gen = StreamingGenerator(net, window=kw.pop("window", 24), overlap=kw.pop("overlap", 12), steps=6, seed=3, **kw)
+    gen = StreamingGenerator(
+        net, window=kw.pop("window", 24), overlap=kw.pop("overlap", 12), steps=6, seed=3, **kw
+    )
     return gen.generate(a, u)
 
 
-@pytest.mark.parametrize("kw", [{}, {"initial": "rest"}, {"clamp": "path"}, {"window": 40, "overlap": 8},
-                                {"group_rows": 30}])
+@pytest.mark.parametrize(
+    "kw", [{}, {"initial": "rest"}, {"clamp": "path"}, {"window": 40, "overlap": 8}, {"group_rows": 30}]
+)
 def test_streaming_with_the_prepared_velocity_equals_the_plain_forward(kw, monkeypatch):
     """Six overlap-and-cache windows (four of them reusing the previous window's modulation
     rows; ``group_rows``: the batched modulations in groups of 2 steps, not all 6 at once):
@@ -67,7 +74,7 @@ def test_the_reused_rows_are_read_and_a_different_stream_is_not_given_them():
     net.prepared = True
     gen = StreamingGenerator(net, window=24, overlap=12, steps=6, seed=3)
     for i in range(3):
-        gen.step(a[12 * i:12 * (i + 1)], u[12 * i:12 * (i + 1)])
+        gen.step(a[12 * i : 12 * (i + 1)], u[12 * i : 12 * (i + 1)])
     state = (gen._gen.get_state(), gen._audio_hist.clone(), gen._cache.clone())
     ((slot, tail),) = net.__dict__["_official_tails"].items()
     assert tail.complete
@@ -95,8 +102,9 @@ def test_single_calls_batches_and_out_of_order_steps_equal_the_plain_forward():
         one = audio[:1]
         prefix = torch.randn(1, 8, 7)
         ref = euler_sample(lambda y, t, prefix_len=None: net(y, t, one), x[:1], steps=5, prefix=prefix)
-        torch.testing.assert_close(euler_sample(net.velocity_fn(one), x[:1], steps=5, prefix=prefix), ref,
-                                   rtol=0, atol=1e-5)
+        torch.testing.assert_close(
+            euler_sample(net.velocity_fn(one), x[:1], steps=5, prefix=prefix), ref, rtol=0, atol=1e-5
+        )
         fn = net.velocity_fn(one)
         fn.bind_grid(torch.arange(5) / 5, 8)
         fn.step(x[:1], 0)

@@ -55,11 +55,11 @@ def fx() -> dict[str, np.ndarray]:
 
 def _their_state(fx, controlnet: bool) -> dict[str, torch.Tensor]:
     """The state dict as their trainer saves it: DDP(Gesture_Diffusion_double(net)).state_dict()."""
-    full = {k[len("state/"):]: torch.from_numpy(v.copy()) for k, v in fx.items() if k.startswith("state/")}
+    full = {k[len("state/") :]: torch.from_numpy(v.copy()) for k, v in fx.items() if k.startswith("state/")}
     if controlnet:
         return full
     pre = "module.model.base_dit."
-    out = {"module.model." + k[len(pre):]: v for k, v in full.items() if k.startswith(pre)}
+    out = {"module.model." + k[len(pre) :]: v for k, v in full.items() if k.startswith(pre)}
     out.update({k: v for k, v in full.items() if not k.startswith("module.model.")})  # schedule buffers
     return out
 
@@ -67,8 +67,15 @@ def _their_state(fx, controlnet: bool) -> dict[str, torch.Tensor]:
 def _write_ckpt(path: Path, state: dict) -> Path:
     opt = torch.optim.AdamW([torch.nn.Parameter(torch.zeros(2))], lr=1e-4)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda step: 1.0)
-    torch.save({"epoch": 800, "model_state_dict": state, "optimizer_state_dict": opt.state_dict(),
-                "scheduler_state_dict": sched.state_dict()}, path)
+    torch.save(
+        {
+            "epoch": 800,
+            "model_state_dict": state,
+            "optimizer_state_dict": opt.state_dict(),
+            "scheduler_state_dict": sched.state_dict(),
+        },
+        path,
+    )
     return path
 
 
@@ -121,8 +128,12 @@ def test_imported_controlnet_equals_the_release_velocity(tmp_path, fx):
 
 def _velocity(net, cond, state, text=None):
     def v(x, steps, keep_audio):
-        return net(x, steps, cond, state, keep_audio=keep_audio) if text is None else \
-            net(x, steps, cond, state, text, keep_audio=keep_audio)
+        return (
+            net(x, steps, cond, state, keep_audio=keep_audio)
+            if text is None
+            else net(x, steps, cond, state, text, keep_audio=keep_audio)
+        )
+
     return v
 
 
@@ -133,11 +144,19 @@ def test_50_step_samples_from_the_same_noise_equal_the_release(tmp_path, fx):
     text_net, _ = _imported(tmp_path / "c", fx, controlnet=True)
     cond, state, text = _t(fx["cond"]), _t(fx["state_bt"]), _t(fx["text"])
     with torch.no_grad():
-        plain = official_sample(_velocity(audio.net, cond[:1], torch.tensor([1])), _t(fx["sample_noise"]), steps=50)
+        plain = official_sample(
+            _velocity(audio.net, cond[:1], torch.tensor([1])), _t(fx["sample_noise"]), steps=50
+        )
         # guidance 3 and two consecutive windows stitched edge to edge
-        guided = official_sample(_velocity(audio.net, cond, state), _t(fx["sample_cfg_noise"]), steps=50, guidance=3.0)
-        texted = official_sample(_velocity(text_net.net, cond[:1], torch.tensor([1]), text[:1]),
-                                 _t(fx["sample_text_noise"]), steps=50, stitch=False)
+        guided = official_sample(
+            _velocity(audio.net, cond, state), _t(fx["sample_cfg_noise"]), steps=50, guidance=3.0
+        )
+        texted = official_sample(
+            _velocity(text_net.net, cond[:1], torch.tensor([1]), text[:1]),
+            _t(fx["sample_text_noise"]),
+            steps=50,
+            stitch=False,
+        )
     np.testing.assert_allclose(plain.numpy(), fx["sample"], atol=1e-4, rtol=0)
     np.testing.assert_allclose(guided.numpy(), fx["sample_cfg"], atol=1e-4, rtol=0)
     np.testing.assert_allclose(texted.numpy(), fx["sample_text"], atol=1e-4, rtol=0)
@@ -150,20 +169,33 @@ def test_import_cli_writes_a_hashed_model_pt(tmp_path, fx, capsys):
     from proact.core.export import read_export
 
     ckpt, cfg = _files(tmp_path, fx, controlnet=True)
-    spec = importlib.util.spec_from_file_location("imp", Path(__file__).parents[2] / "data_prep" / "import_official_model.py")
+    spec = importlib.util.spec_from_file_location(
+        "imp", Path(__file__).parents[2] / "data_prep" / "import_official_model.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = tmp_path / "out" / "model.pt"
     stats = tmp_path / "stats.npz"
-    np.savez(stats, motion_mean=np.zeros(31), motion_std=np.full(31, 2.0), audio_mean=np.ones(181),
-             audio_std=np.full(181, 3.0))
+    np.savez(
+        stats,
+        motion_mean=np.zeros(31),
+        motion_std=np.full(31, 2.0),
+        audio_mean=np.ones(181),
+        audio_std=np.full(181, 3.0),
+    )
     summary = mod.main([f"ckpt={ckpt}", f"config={cfg}", f"out={out}", f"stats={stats}"])
     export = read_export(out)  # recomputes and checks the hash
     assert export["sha256"] == summary["sha256"] and export["config"]["stage"] == "controlnet"
     assert export["config"]["official"]["epoch"] == 800
     assert any("norm1_object" in k for k in export["config"]["official"]["dropped_keys"])
     assert export["stats"]["audio_std"].shape == (362,) and float(export["stats"]["motion_std"][0]) == 2.0
-    np.savez(stats, motion_mean=np.zeros(30), motion_std=np.ones(30), audio_mean=np.ones(181), audio_std=np.ones(181))
+    np.savez(
+        stats,
+        motion_mean=np.zeros(30),
+        motion_std=np.ones(30),
+        audio_mean=np.ones(181),
+        audio_std=np.ones(181),
+    )
     with pytest.raises(CheckpointError, match="motion_mean has 30 values; the config needs 31"):
         mod.main([f"ckpt={ckpt}", f"config={cfg}", f"out={out}", f"stats={stats}"])
     assert '"kind": "controlnet"' in capsys.readouterr().out
@@ -213,7 +245,9 @@ def test_truncated_file_another_architecture_and_wrong_kind(tmp_path, fx):
         import_release(other, cfg, tmp_path / "model.pt")
     (tmp_path / "cn").mkdir()
     ckpt_cn, _ = _files(tmp_path / "cn", fx, controlnet=True)
-    with pytest.raises(CheckpointError, match="describes the audio model but the checkpoint holds the ControlNet"):
+    with pytest.raises(
+        CheckpointError, match="describes the audio model but the checkpoint holds the ControlNet"
+    ):
         import_release(ckpt_cn, cfg, tmp_path / "model.pt", kind="audio")
     with pytest.raises(ConfigError, match="no 'controlnet:' section"):
         import_release(ckpt_cn, cfg, tmp_path / "model.pt")
@@ -227,8 +261,18 @@ def test_released_size_and_runtime_feature_refusal():
     1,883,136 of them in layers their forward never reads, dropped on import)."""
     from proact.core.export import check_features
 
-    model = dict(latent_dim=512, motion_dim=31, time_emb_dim=1280, window_size_max_len=150, block_depth=6,
-                 mfcc_dim=181, num_att_heads=8, mlp_ratio=4.0, conv_kernel_size=3, causal_mask_diagonal=1)
+    model = dict(
+        latent_dim=512,
+        motion_dim=31,
+        time_emb_dim=1280,
+        window_size_max_len=150,
+        block_depth=6,
+        mfcc_dim=181,
+        num_att_heads=8,
+        mlp_ratio=4.0,
+        conv_kernel_size=3,
+        causal_mask_diagonal=1,
+    )
     cn = dict(clip_dim=512, text_latent_dim=512, text_encoder_layers=2, text_length=77, max_time_len=150)
     with torch.device("meta"):
         a = OfficialGestureNet(OfficialConfig.from_release(model))
@@ -250,10 +294,22 @@ def test_model_official_trains_exports_and_reloads_like_the_other_backbones(tmp_
     from proact.training.fixtures import compose_train, write_tiny_data_dir
 
     data = write_tiny_data_dir(tmp_path / "data", audio=(4, 2), text=(2, 1))
-    small = ["model.net.config.width=32", "model.net.config.time_dim=16", "model.net.config.depth=1",
-             "model.net.config.heads=4"]
-    over = ["model=official", *small, "debug=fast_dev", f"paths.data_dir={data}", "threads=1",
-            "prepare_missing_data=false", "trainer.max_steps=2", "trainer.val_check_interval=2"]
+    small = [
+        "model.net.config.width=32",
+        "model.net.config.time_dim=16",
+        "model.net.config.depth=1",
+        "model.net.config.heads=4",
+    ]
+    over = [
+        "model=official",
+        *small,
+        "debug=fast_dev",
+        f"paths.data_dir={data}",
+        "threads=1",
+        "prepare_missing_data=false",
+        "trainer.max_steps=2",
+        "trainer.val_check_interval=2",
+    ]
     res = train(compose_train(over, tmp_path / "run"))
     assert res["global_step"] == 2
     m = load_model(tmp_path / "run" / "model.pt", expect_stage="backbone")
@@ -286,7 +342,10 @@ def test_streaming_generator_drives_the_released_network():
     net = _tiny_flow_net()
     gen = StreamingGenerator(net, window=12, overlap=4, steps=5, seed=0)
     rng = np.random.default_rng(0)
-    a, u = rng.standard_normal((40, 181)).astype(np.float32), rng.standard_normal((40, 181)).astype(np.float32)
+    a, u = (
+        rng.standard_normal((40, 181)).astype(np.float32),
+        rng.standard_normal((40, 181)).astype(np.float32),
+    )
     out = gen.generate(a, u)
     assert out.shape[1] == 5 and out.shape[0] >= 32 and np.isfinite(out).all()
     with pytest.raises(ConfigError, match="max_len 24"):
@@ -305,6 +364,7 @@ def test_release_server_stream_follows_the_prior_trajectory():
         def v(x, s, keep):
             calls.append(x[0, :4].clone())
             return OfficialGestureNet.forward(net, x, s, audio, torch.ones(1, x.shape[1], dtype=torch.long))
+
         return v
 
     st = ReleaseServerStream(velocity_for, window=24, motion_dim=5, steps=4)
@@ -326,7 +386,7 @@ def test_compiled_and_undistributed_key_layouts_import_too(tmp_path, fx):
     ckpt, cfg = _files(tmp_path, fx, controlnet=False)
     state = _their_state(fx, controlnet=False)
     compiled = {k.replace("module.model.", "module.model._orig_mod.", 1): v for k, v in state.items()}
-    plain = {k[len("module."):]: v for k, v in state.items()}
+    plain = {k[len("module.") :]: v for k, v in state.items()}
     ref = None
     for i, layout in enumerate((compiled, plain)):
         _write_ckpt(ckpt, layout)

@@ -16,7 +16,9 @@ from proact.motion.official.sampler import gaussian_smooth
 from proact.motion.streaming import StreamStats
 
 REPO = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("official_streams", REPO / "experiments" / "speed" / "official_streams.py")
+spec = importlib.util.spec_from_file_location(
+    "official_streams", REPO / "experiments" / "speed" / "official_streams.py"
+)
 assert spec is not None and spec.loader is not None
 streams = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(streams)
@@ -35,7 +37,10 @@ def _net():
 def test_the_two_paths_agree_on_the_first_window_and_part_after_it():
     net, stats = _net(), StreamStats.identity(6)
     rng = np.random.default_rng(0)
-    a, u = rng.standard_normal((240, 181)).astype(np.float32), rng.standard_normal((240, 181)).astype(np.float32)
+    a, u = (
+        rng.standard_normal((240, 181)).astype(np.float32),
+        rng.standard_normal((240, 181)).astype(np.float32),
+    )
     release = streams.release_path(net, stats, a, u, new=120, seed=0)["motion"]
     proact = streams.proact_path(net, None, stats, a, u, window=150, overlap=30, seed=0)["motion"]
     assert release.shape == proact.shape == (240, 6)

@@ -61,8 +61,13 @@ def test_expmap_round_trip_edge_angles(angle):
 
 
 def test_rotmat_to_expmap_at_exactly_pi_gives_the_axis_up_to_sign():
-    for axis in (np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0]),
-                 np.array([1.0, 1.0, 1.0]) / np.sqrt(3), np.array([0.6, -0.8, 0.0])):
+    for axis in (
+        np.array([1.0, 0, 0]),
+        np.array([0, 1.0, 0]),
+        np.array([0, 0, 1.0]),
+        np.array([1.0, 1.0, 1.0]) / np.sqrt(3),
+        np.array([0.6, -0.8, 0.0]),
+    ):
         r = 2 * np.outer(axis, axis) - np.eye(3)  # exactly a half turn
         v = rt.rotmat_to_expmap(r)
         assert np.isclose(np.linalg.norm(v), np.pi, atol=1e-12)
@@ -133,7 +138,9 @@ def test_quat_mul_composes_like_matrices_and_rotate_matches():
     np.testing.assert_allclose(rt.quat_to_rotmat(rt.quat_mul(qa, qb)), ra @ rb, atol=1e-12)
     vec = RNG.normal(size=(20, 3))
     np.testing.assert_allclose(rt.quat_rotate(qa, vec), np.einsum("nij,nj->ni", ra, vec), atol=1e-12)
-    np.testing.assert_allclose(rt.quat_mul(qa, rt.quat_conj(qa)), np.tile([1.0, 0, 0, 0], (20, 1)), atol=1e-12)
+    np.testing.assert_allclose(
+        rt.quat_mul(qa, rt.quat_conj(qa)), np.tile([1.0, 0, 0, 0], (20, 1)), atol=1e-12
+    )
 
 
 def test_slerp_follows_the_geodesic_and_takes_the_short_arc():

@@ -37,13 +37,18 @@ def test_fk_three_joint_arm_hand_computed():
     np.testing.assert_allclose(sk.fk(rots(eye, eye, eye), np.zeros(3)), [[0, 0, 0], [1, 0, 0], [2, 0, 0]])
     # shoulder turned 90 deg about z: arm points along +y
     rz = axis_rotmat("Z", Q)
-    np.testing.assert_allclose(sk.fk(rots(rz, eye, eye), np.zeros(3)), [[0, 0, 0], [0, 1, 0], [0, 2, 0]], atol=1e-15)
+    np.testing.assert_allclose(
+        sk.fk(rots(rz, eye, eye), np.zeros(3)), [[0, 0, 0], [0, 1, 0], [0, 2, 0]], atol=1e-15
+    )
     # plus elbow 90 deg about z: forearm points along -x, wrist at (-1, 1, 0)
-    np.testing.assert_allclose(sk.fk(rots(rz, rz, eye), np.zeros(3)), [[0, 0, 0], [0, 1, 0], [-1, 1, 0]], atol=1e-15)
+    np.testing.assert_allclose(
+        sk.fk(rots(rz, rz, eye), np.zeros(3)), [[0, 0, 0], [0, 1, 0], [-1, 1, 0]], atol=1e-15
+    )
     # elbow 90 deg about y in the rest pose: forearm along -z; root translated by (0, 2, 3)
     ry = axis_rotmat("Y", Q)
-    np.testing.assert_allclose(sk.fk(rots(eye, ry, eye), np.array([0.0, 2, 3])),
-                               [[0, 2, 3], [1, 2, 3], [1, 2, 2]], atol=1e-15)
+    np.testing.assert_allclose(
+        sk.fk(rots(eye, ry, eye), np.array([0.0, 2, 3])), [[0, 2, 3], [1, 2, 3], [1, 2, 2]], atol=1e-15
+    )
     # a wrist rotation moves nothing (no child)
     np.testing.assert_allclose(sk.fk(rots(rz, rz, ry), np.zeros(3)), sk.fk(rots(rz, rz, eye), np.zeros(3)))
 
@@ -85,7 +90,9 @@ def test_fk_numpy_and_torch_agree_and_torch_is_differentiable():
     et = torch.tensor(e, requires_grad=True)
     out = sk.fk_torch(expmap_to_rotmat(et), torch.tensor(p))
     np.testing.assert_allclose(out.detach().numpy(), ref, atol=1e-12)
-    out32 = sk.fk_torch(expmap_to_rotmat(torch.tensor(e, dtype=torch.float32)), torch.tensor(p, dtype=torch.float32))
+    out32 = sk.fk_torch(
+        expmap_to_rotmat(torch.tensor(e, dtype=torch.float32)), torch.tensor(p, dtype=torch.float32)
+    )
     np.testing.assert_allclose(out32.numpy(), ref, atol=1e-5)
     out[..., sk.index("LeftWrist"), :].sum().backward()
     g = et.grad.numpy()
@@ -101,7 +108,9 @@ def test_fk_with_per_frame_offsets():
     sk = arm()
     eye = np.broadcast_to(np.eye(3), (2, 3, 3, 3))
     off = np.array([[[0, 0, 0], [1, 0, 0], [1, 0, 0]], [[0, 0, 0], [2, 0, 0], [0, 1, 0]]], float)
-    np.testing.assert_allclose(sk.fk(eye, np.zeros((2, 3)), offsets=off)[1], [[0, 0, 0], [2, 0, 0], [2, 1, 0]])
+    np.testing.assert_allclose(
+        sk.fk(eye, np.zeros((2, 3)), offsets=off)[1], [[0, 0, 0], [2, 0, 0], [2, 1, 0]]
+    )
 
 
 def test_fk_shape_errors():
@@ -128,9 +137,19 @@ def test_skeleton_validation():
 def test_structure_helpers():
     sk = synthetic_skeleton()
     assert sk.children[sk.index("UpperChest")] == [sk.index(n) for n in ("Neck", "LeftCollar", "RightCollar")]
-    assert sk.chain("LeftWrist") == [sk.index(n) for n in
-                                     ("Hips", "Spine", "Chest", "UpperChest", "LeftCollar", "LeftShoulder",
-                                      "LeftElbow", "LeftWrist")]
+    assert sk.chain("LeftWrist") == [
+        sk.index(n)
+        for n in (
+            "Hips",
+            "Spine",
+            "Chest",
+            "UpperChest",
+            "LeftCollar",
+            "LeftShoulder",
+            "LeftElbow",
+            "LeftWrist",
+        )
+    ]
     assert sk.descendants("LeftKnee") == [sk.index(n) for n in ("LeftAnkle", "LeftToe")]
 
 
@@ -169,10 +188,13 @@ def test_seg51_skeleton_matches_the_reference_layout():
     assert sk.num_joints == 51
     fingers = [f"Finger{f}{s}" for f in range(5) for s in ("", "1", "2")]
     arm_names = ["Collar", "Shoulder", "Elbow", "Wrist"]
-    expected = (["Hips", "Chest", "Chest2", "Neck", "Head"]
-                + ["Left" + n for n in arm_names + fingers] + ["Right" + n for n in arm_names + fingers]
-                + ["Left" + n for n in ("Hip", "Knee", "Ankle", "Toe")]
-                + ["Right" + n for n in ("Hip", "Knee", "Ankle", "Toe")])
+    expected = (
+        ["Hips", "Chest", "Chest2", "Neck", "Head"]
+        + ["Left" + n for n in arm_names + fingers]
+        + ["Right" + n for n in arm_names + fingers]
+        + ["Left" + n for n in ("Hip", "Knee", "Ankle", "Toe")]
+        + ["Right" + n for n in ("Hip", "Knee", "Ankle", "Toe")]
+    )
     assert sk.names == expected
     assert len(sk.end_sites) == 13
     assert sk.rest_positions()[0][1] == pytest.approx(0.895)  # 89.5 cm in the header

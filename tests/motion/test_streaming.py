@@ -40,7 +40,7 @@ def test_chunks_shapes_and_incremental_feeding_matches_whole_recording():
     gen.reset()
     chunks, i = [], 0
     for n in [3, 17, 1, 29, 40, 35]:  # arbitrary feeding sizes
-        chunks += gen.push(a[i:i + n], u[i:i + n])
+        chunks += gen.push(a[i : i + n], u[i : i + n])
         i += n
     assert [c.shape for c in chunks] == [(10, D)] * 12
     np.testing.assert_array_equal(np.concatenate(chunks), whole)
@@ -51,8 +51,12 @@ def test_normalisation_statistics_are_applied():
     a, u = _audio(60)
     ident = StreamingGenerator(_model(), window=20, overlap=10, steps=3).generate(a, u)
     rng = np.random.default_rng(3)
-    stats = dict(motion_mean=rng.normal(size=D), motion_std=rng.uniform(0.5, 2, D),
-                 audio_mean=rng.normal(size=362), audio_std=rng.uniform(0.5, 2, 362))
+    stats = dict(
+        motion_mean=rng.normal(size=D),
+        motion_std=rng.uniform(0.5, 2, D),
+        audio_mean=rng.normal(size=362),
+        audio_std=rng.uniform(0.5, 2, 362),
+    )
     gen = StreamingGenerator(_model(), stats=stats, window=20, overlap=10, steps=3)
     am, asd = stats["audio_mean"], stats["audio_std"]
     raw_a, raw_u = a * asd[:181] + am[:181], u * asd[181:] + am[181:]  # normalise back to a, u
@@ -62,8 +66,13 @@ def test_normalisation_statistics_are_applied():
 
 def test_stats_from_npz_and_bad_stats(tmp_path):
     StreamStats.identity(D)
-    np.savez(tmp_path / "stats.npz", motion_mean=np.zeros(D), motion_std=np.ones(D),
-             audio_mean=np.zeros(362), audio_std=np.ones(362))
+    np.savez(
+        tmp_path / "stats.npz",
+        motion_mean=np.zeros(D),
+        motion_std=np.ones(D),
+        audio_mean=np.zeros(362),
+        audio_std=np.ones(362),
+    )
     assert StreamStats.from_any(tmp_path).motion_mean.shape == (D,)
     np.savez(tmp_path / "bad.npz", motion_mean=np.zeros(D))
     with pytest.raises(DataError, match="lack"):
@@ -85,6 +94,7 @@ def test_overlap_is_continuous_with_previous_chunk():
         def f(x, t, prefix_len=None):
             seen.append(x[0, :10].clone())
             return v(x, t, prefix_len)
+
         return f
 
     m.velocity_fn = spy
@@ -92,8 +102,8 @@ def test_overlap_is_continuous_with_previous_chunk():
     out = gen.generate(a, u)
     # chunk k (k >= 1) is conditioned on chunk k-1's frames (stats are identity)
     for k in range(1, 6):
-        for call in seen[2 * k: 2 * k + 2]:
-            np.testing.assert_array_equal(call.numpy(), out[(k - 1) * 10: k * 10])
+        for call in seen[2 * k : 2 * k + 2]:
+            np.testing.assert_array_equal(call.numpy(), out[(k - 1) * 10 : k * 10])
 
 
 def test_rest_start_and_errors():
@@ -137,8 +147,11 @@ def test_intention_on_off_and_exact_base_without_intention(minilm):
     gen = StreamingGenerator(cn, window=20, overlap=10, steps=3, text_encoder=minilm)
     np.testing.assert_array_equal(gen.generate(a, u), base_stream)  # no intention: exactly the base
     calls = minilm.calls
-    out = gen.generate(a, u, intentions={3: "The person waves the right hand.", 5: None,
-                                         7: "The person waves the right hand."})
+    out = gen.generate(
+        a,
+        u,
+        intentions={3: "The person waves the right hand.", 5: None, 7: "The person waves the right hand."},
+    )
     np.testing.assert_array_equal(out[:30], base_stream[:30])  # before the intention
     assert not np.allclose(out[30:50], base_stream[30:50])  # the branch acts
     assert gen.intention == "The person waves the right hand."
@@ -150,12 +163,13 @@ def test_intention_on_off_and_exact_base_without_intention(minilm):
 
 def test_control_ramp(minilm):
     a, u = _audio(60)
-    gen = StreamingGenerator(_controlnet(), window=20, overlap=10, steps=2, text_encoder=minilm,
-                             control_ramp_chunks=2)
+    gen = StreamingGenerator(
+        _controlnet(), window=20, overlap=10, steps=2, text_encoder=minilm, control_ramp_chunks=2
+    )
     gen.set_intention("The person nods.")
     scales = []
     for i in range(3):
-        gen.step(a[i * 10:(i + 1) * 10], u[i * 10:(i + 1) * 10])
+        gen.step(a[i * 10 : (i + 1) * 10], u[i * 10 : (i + 1) * 10])
         scales.append(gen._scale)
     assert scales == [0.5, 1.0, 1.0]
     gen.set_intention(None)

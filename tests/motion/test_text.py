@@ -23,17 +23,26 @@ def minilm():
 def test_minilm_shapes_mask_and_semantics(minilm):
     texts = ["The person waves the right hand.", "wave", "The individual nods slowly twice."]
     feats, mask = minilm.encode(texts)
-    assert minilm.dim == 384 and feats.shape[0] == 3 and feats.shape[2] == 384 and feats.dtype == torch.float32
+    assert (
+        minilm.dim == 384 and feats.shape[0] == 3 and feats.shape[2] == 384 and feats.dtype == torch.float32
+    )
     assert mask.dtype == torch.bool and mask.shape == feats.shape[:2]
     assert mask[1].sum() < mask[0].sum()  # "wave" is shorter: padded
     assert torch.all(feats[1][~mask[1]] == 0)
+
     # mean-pooled features: paraphrases are closer than unrelated sentences
     def pooled(ts):
         f, m = minilm.encode(ts)
         v = (f * m[..., None]).sum(1) / m.sum(1, keepdim=True)
         return torch.nn.functional.normalize(v, dim=-1)
-    a, b, c = pooled(["The person waves hello with the right hand.", "Someone greets by waving a hand.",
-                      "The individual crosses both arms over the chest."])
+
+    a, b, c = pooled(
+        [
+            "The person waves hello with the right hand.",
+            "Someone greets by waving a hand.",
+            "The individual crosses both arms over the chest.",
+        ]
+    )
     assert (a @ b) > (a @ c)
 
 
@@ -66,7 +75,11 @@ def test_bad_inputs(minilm, tmp_path):
 
 
 def _bytes_to_unicode():
-    bs = list(range(ord("!"), ord("~") + 1)) + list(range(ord("¡"), ord("¬") + 1)) + list(range(ord("®"), ord("ÿ") + 1))
+    bs = (
+        list(range(ord("!"), ord("~") + 1))
+        + list(range(ord("¡"), ord("¬") + 1))
+        + list(range(ord("®"), ord("ÿ") + 1))
+    )
     cs = bs[:]
     n = 0
     for b in range(256):
@@ -88,9 +101,16 @@ def test_clip_from_local_folder(tmp_path):
     (tmp_path / "merges.txt").write_text("#version: 0.2\n")
     tok = transformers.CLIPTokenizer(str(tmp_path / "vocab.json"), str(tmp_path / "merges.txt"))
     tok.save_pretrained(tmp_path)
-    cfg = transformers.CLIPTextConfig(vocab_size=len(vocab), hidden_size=32, intermediate_size=64,
-                                      num_hidden_layers=2, num_attention_heads=4, max_position_embeddings=77,
-                                      bos_token_id=vocab["<|startoftext|>"], eos_token_id=vocab["<|endoftext|>"])
+    cfg = transformers.CLIPTextConfig(
+        vocab_size=len(vocab),
+        hidden_size=32,
+        intermediate_size=64,
+        num_hidden_layers=2,
+        num_attention_heads=4,
+        max_position_embeddings=77,
+        bos_token_id=vocab["<|startoftext|>"],
+        eos_token_id=vocab["<|endoftext|>"],
+    )
     torch.manual_seed(0)
     transformers.CLIPTextModel(cfg).save_pretrained(tmp_path)
     enc = build_text_encoder("clip", path=str(tmp_path))
@@ -103,8 +123,14 @@ def test_clip_from_local_folder(tmp_path):
 def test_text_probe_separates_clear_captions_and_fails_on_scrambled_labels(minilm):
     from proact.eval.retrieval import text_probe_accuracy
 
-    train = ["Wave hello to a friend.", "Greet someone with a wave.", "Nod your head to agree.",
-             "Say yes by nodding.", "Clap your hands in applause.", "Applaud with both hands."]
+    train = [
+        "Wave hello to a friend.",
+        "Greet someone with a wave.",
+        "Nod your head to agree.",
+        "Say yes by nodding.",
+        "Clap your hands in applause.",
+        "Applaud with both hands.",
+    ]
     labels = ["wave", "wave", "nod", "nod", "clap", "clap"]
     test = ["A friendly wave of greeting.", "Agree with a nod.", "Give a round of clapping."]
     truth = ["wave", "nod", "clap"]
@@ -112,7 +138,9 @@ def test_text_probe_separates_clear_captions_and_fails_on_scrambled_labels(minil
     assert r["accuracy"] == 1.0 and r["predicted_labels"] == truth and r["classes"] == 3
     again = text_probe_accuracy(minilm, train, labels, test, truth)
     assert again["predicted_labels"] == r["predicted_labels"]  # full-batch L-BFGS from zero: deterministic
-    scrambled = text_probe_accuracy(minilm, train, ["nod", "nod", "clap", "clap", "wave", "wave"], test, truth)
+    scrambled = text_probe_accuracy(
+        minilm, train, ["nod", "nod", "clap", "clap", "wave", "wave"], test, truth
+    )
     assert scrambled["accuracy"] == 0.0
 
 

@@ -38,7 +38,10 @@ def module_exists(dotted: str, root: Path = REPO) -> bool:
         return True
     parent, _, name = dotted.rpartition(".")
     f = _module_file(parent, root) if parent else None
-    return f is not None and re.search(rf"^(?:def |class ){name}\b|^{name}\b.*=", f.read_text(), re.M) is not None
+    return (
+        f is not None
+        and re.search(rf"^(?:def |class ){name}\b|^{name}\b.*=", f.read_text(), re.M) is not None
+    )
 
 
 def named_modules(text: str) -> list[str]:
@@ -84,11 +87,15 @@ def test_layers_are_the_import_linter_contract() -> None:
 
 def test_checks_catch_a_rotten_doc(tmp_path: Path) -> None:
     # the same checks on a planted doc: a missing module, a moved file and a reordered layer are caught
-    text = ("`proact.motion.dit` `proact.motion.no_such_module` `proact.cli.parse_overrides` `proact.cli.nope`\n"
-            "`data_prep/gone.py`\n"
-            "<!-- layers -->\n```\nproact.runtime\nproact.demo | proact.train\n```\n")
-    assert [m for m in named_modules(text) if not module_exists(m)] == ["proact.cli.nope",
-                                                                         "proact.motion.no_such_module"]
+    text = (
+        "`proact.motion.dit` `proact.motion.no_such_module` `proact.cli.parse_overrides` `proact.cli.nope`\n"
+        "`data_prep/gone.py`\n"
+        "<!-- layers -->\n```\nproact.runtime\nproact.demo | proact.train\n```\n"
+    )
+    assert [m for m in named_modules(text) if not module_exists(m)] == [
+        "proact.cli.nope",
+        "proact.motion.no_such_module",
+    ]
     assert [p for p in named_paths(text) if not (REPO / p).exists()] == ["data_prep/gone.py"]
     assert doc_layers(text) != contract_layers()
     assert module_exists("proact.robot", REPO) and not module_exists("proact.robot", tmp_path)

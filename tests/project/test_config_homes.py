@@ -54,8 +54,13 @@ def duplicated_defaults(node: Any, where: str) -> list[str]:
             module, _, attr = target.rpartition(".")
             defaults = _python_defaults(getattr(importlib.import_module(module), attr))
             for key, value in node.items():
-                if key in defaults and not isinstance(value, (dict, list)) and type(value) is type(defaults[key]) \
-                        and value == defaults[key] and not _is_off(key, value):
+                if (
+                    key in defaults
+                    and not isinstance(value, (dict, list))
+                    and type(value) is type(defaults[key])
+                    and value == defaults[key]
+                    and not _is_off(key, value)
+                ):
                     found.append(f"{where}: {target}({key}={value!r}) is also the Python default")
         for value in node.values():
             found += duplicated_defaults(value, where)
@@ -68,18 +73,25 @@ def duplicated_defaults(node: Any, where: str) -> list[str]:
 def test_no_config_value_repeats_its_python_default() -> None:
     configs = sorted((REPO / "configs").rglob("*.yaml"))
     assert len(configs) > 40, "the config tree was not found"
-    found = [hit for path in configs
-             for hit in duplicated_defaults(yaml.safe_load(path.read_text()), str(path.relative_to(REPO)))]
+    found = [
+        hit
+        for path in configs
+        for hit in duplicated_defaults(yaml.safe_load(path.read_text()), str(path.relative_to(REPO)))
+    ]
     assert not found, "\n".join(found)
 
 
 def test_the_duplicate_check_catches_a_planted_pair() -> None:
-    planted = {"model": {"_target_": "proact.training.modules.DiffusionModule", "num_timesteps": 1000},
-               "cb": {"_target_": "proact.training.callbacks.RenderSamples", "every_n_epochs": 0, "fmt": "gif"}}
+    planted = {
+        "model": {"_target_": "proact.training.modules.DiffusionModule", "num_timesteps": 1000},
+        "cb": {"_target_": "proact.training.callbacks.RenderSamples", "every_n_epochs": 0, "fmt": "gif"},
+    }
     found = duplicated_defaults(planted, "planted.yaml")
     # fmt="gif" restates RenderSamples' default; every_n_epochs=0 is its off value; DiffusionModule
     # has no num_timesteps default any more, so 1000 is the config's alone
-    assert found == ["planted.yaml: proact.training.callbacks.RenderSamples(fmt='gif') is also the Python default"]
+    assert found == [
+        "planted.yaml: proact.training.callbacks.RenderSamples(fmt='gif') is also the Python default"
+    ]
 
 
 def _scripts() -> list[Path]:
@@ -90,9 +102,17 @@ def dict_defaults(path: Path) -> list[str]:
     """Module-level ``DEFAULTS = {...}`` literals of a script (its settings kept in Python)."""
     hits = []
     for stmt in ast.parse(path.read_text()).body:
-        targets = stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target] if isinstance(stmt, ast.AnnAssign) else []
+        targets = (
+            stmt.targets
+            if isinstance(stmt, ast.Assign)
+            else [stmt.target]
+            if isinstance(stmt, ast.AnnAssign)
+            else []
+        )
         value = getattr(stmt, "value", None)
-        if any(isinstance(t, ast.Name) and t.id.endswith("DEFAULTS") for t in targets) and isinstance(value, ast.Dict):
+        if any(isinstance(t, ast.Name) and t.id.endswith("DEFAULTS") for t in targets) and isinstance(
+            value, ast.Dict
+        ):
             hits.append(f"{path.relative_to(REPO) if path.is_relative_to(REPO) else path.name}:{stmt.lineno}")
     return hits
 
@@ -101,7 +121,9 @@ def test_no_script_keeps_its_defaults_in_a_python_dict() -> None:
     scripts = _scripts()
     assert len(scripts) > 100
     found = [hit for path in scripts for hit in dict_defaults(path)]
-    assert not found, "defaults belong in configs/ (load them with proact.cli.parse_command): " + ", ".join(found)
+    assert not found, "defaults belong in configs/ (load them with proact.cli.parse_command): " + ", ".join(
+        found
+    )
 
 
 def test_the_dict_check_catches_a_planted_one(tmp_path: Path) -> None:
@@ -110,9 +132,20 @@ def test_the_dict_check_catches_a_planted_one(tmp_path: Path) -> None:
     assert dict_defaults(script) == ["planted.py:2"]
 
 
-@pytest.mark.parametrize("name", ["bench/proactbench", "bench/rescore", "bench/export_official", "demo",
-                                  "data_prep/retarget_to_g1", "data_prep/prepare_synthetic", "runtime/receive",
-                                  "eval/speed_generator", "eval/speed_retarget"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "bench/proactbench",
+        "bench/rescore",
+        "bench/export_official",
+        "demo",
+        "data_prep/retarget_to_g1",
+        "data_prep/prepare_synthetic",
+        "runtime/receive",
+        "eval/speed_generator",
+        "eval/speed_retarget",
+    ],
+)
 def test_every_command_config_loads(name: str) -> None:
     from proact.cli import load_defaults
 

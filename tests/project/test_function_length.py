@@ -38,9 +38,14 @@ def test_the_checker_finds_a_planted_long_function() -> None:
 
 
 def test_no_function_in_proact_is_over_80_lines() -> None:
-    offenders = [hit for path in sorted(ROOT.rglob("*.py"))
-                 for hit in long_functions(path.read_text(), str(path.relative_to(ROOT.parent)))]
+    offenders = [
+        hit
+        for path in sorted(ROOT.rglob("*.py"))
+        for hit in long_functions(path.read_text(), str(path.relative_to(ROOT.parent)))
+    ]
     named = {hit.rsplit(" (", 1)[0] for hit in offenders}
     new = [hit for hit in offenders if hit.rsplit(" (", 1)[0] not in NOT_YET_SPLIT]
     assert not new, "functions over 80 lines:\n" + "\n".join(new)
-    assert NOT_YET_SPLIT <= named, f"split already, remove from NOT_YET_SPLIT: {sorted(NOT_YET_SPLIT - named)}"
+    assert NOT_YET_SPLIT <= named, (
+        f"split already, remove from NOT_YET_SPLIT: {sorted(NOT_YET_SPLIT - named)}"
+    )

@@ -18,11 +18,15 @@ def layout_problems(tests: Path, proact: Path) -> list[str]:
     """Every way ``tests`` breaks the rule: a test file at its top, or a folder of tests named
     after no proact package (and not one of :data:`EXTRA`)."""
     packages = {p.name for p in proact.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
-    problems = [f"{p.name}: a test at the top of tests/ (move it to its package's folder)"
-                for p in sorted(tests.glob("test_*.py"))]
+    problems = [
+        f"{p.name}: a test at the top of tests/ (move it to its package's folder)"
+        for p in sorted(tests.glob("test_*.py"))
+    ]
     for d in sorted(p for p in tests.iterdir() if p.is_dir() and p.name not in NOT_TEST_FOLDERS):
         if d.name not in packages | EXTRA:
-            problems.append(f"{d.name}/: no proact package of that name (known: {', '.join(sorted(packages | EXTRA))})")
+            problems.append(
+                f"{d.name}/: no proact package of that name (known: {', '.join(sorted(packages | EXTRA))})"
+            )
     return problems
 
 
@@ -42,4 +46,5 @@ def test_the_layout_check_catches_a_flat_test_and_a_stray_folder(tmp_path: Path)
     (tests / "runtimes").mkdir()
     assert layout_problems(tests, tmp_path / "proact") == [
         "test_flat.py: a test at the top of tests/ (move it to its package's folder)",
-        "runtimes/: no proact package of that name (known: data_pkg, project, runtime)"]
+        "runtimes/: no proact package of that name (known: data_pkg, project, runtime)",
+    ]

@@ -30,7 +30,9 @@ def _positions(t: int = 30) -> np.ndarray:
 
 
 def test_gif_frames_follow_the_motion(tmp_path: Path) -> None:
-    out = render_skeleton(_positions(), PARENTS, tmp_path / "a.gif", names=["Hips", "Spine", "LeftArm", "LeftHand"])
+    out = render_skeleton(
+        _positions(), PARENTS, tmp_path / "a.gif", names=["Hips", "Spine", "LeftArm", "LeftHand"]
+    )
     frames = iio.mimread(out)
     assert len(frames) == 30
     first, last = np.asarray(frames[0])[..., :3], np.asarray(frames[-1])[..., :3]
@@ -45,12 +47,16 @@ def test_mp4_with_audio_has_both_streams(tmp_path: Path) -> None:
     audio = np.stack([np.sin(np.linspace(0, 200 * np.pi, sr)), np.zeros(sr)]) * 0.3
     out = render_skeleton(_positions(), PARENTS, tmp_path / "a.mp4", audio=audio, sr=sr, title="unit")
     assert out.stat().st_size > 1000
-    info = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(out)], capture_output=True, text=True).stderr
+    info = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(out)], capture_output=True, text=True
+    ).stderr
     assert "Video: h264" in info and "Audio: aac" in info and "Duration: 00:00:01.0" in info
     reader = iio.get_reader(out)
     assert reader.count_frames() == 30
     silent = render_skeleton(_positions(), PARENTS, tmp_path / "b.mp4", stride=2)
-    info = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(silent)], capture_output=True, text=True).stderr
+    info = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(silent)], capture_output=True, text=True
+    ).stderr
     assert "Audio" not in info and "15 fps" in info
 
 
@@ -84,9 +90,32 @@ def test_render_synthdyad_clip(tmp_path: Path) -> None:
 def test_side_colours_for_prefixed_names():
     from proact.render import joint_side
 
-    assert [joint_side(n) for n in ("mixamorig:LeftArm", "l_elbow", "L_Hip", "LHipJoint", "Left", "RightHand",
-                                    "r_knee", "Spine", "Head", "Lowerback")] == [  # fmt: skip
-        "left", "left", "left", "left", "left", "right", "right", "mid", "mid", "mid"]
+    assert [
+        joint_side(n)
+        for n in (
+            "mixamorig:LeftArm",
+            "l_elbow",
+            "L_Hip",
+            "LHipJoint",
+            "Left",
+            "RightHand",
+            "r_knee",
+            "Spine",
+            "Head",
+            "Lowerback",
+        )
+    ] == [  # fmt: skip
+        "left",
+        "left",
+        "left",
+        "left",
+        "left",
+        "right",
+        "right",
+        "mid",
+        "mid",
+        "mid",
+    ]
 
 
 def test_side_by_side_frames_a_walk(tmp_path: Path) -> None:
@@ -95,8 +124,15 @@ def test_side_by_side_frames_a_walk(tmp_path: Path) -> None:
     walk = _positions()
     walk[..., 0] += np.linspace(0, 5.0, 30)[:, None]  # the root travels 5 m
     robot = _positions()
-    out = render_side_by_side(tmp_path / "s.png", walk[..., [2, 0, 1]], PARENTS, robot[..., [2, 0, 1]], PARENTS,
-                              [0, 29], human_names=["Hips", "Spine", "mixamorig:LeftArm", "mixamorig:LeftHand"])
+    out = render_side_by_side(
+        tmp_path / "s.png",
+        walk[..., [2, 0, 1]],
+        PARENTS,
+        robot[..., [2, 0, 1]],
+        PARENTS,
+        [0, 29],
+        human_names=["Hips", "Spine", "mixamorig:LeftArm", "mixamorig:LeftHand"],
+    )
     img = iio.imread(out)[..., :3].astype(int)
     # drawn in both frames (the last frame is not outside the panel: root-following)
     w = img.shape[1] // 2

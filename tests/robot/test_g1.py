@@ -111,8 +111,11 @@ def test_leg_crossing_pairs(g1):
     d = mujoco.MjData(m)
     d.qpos[:] = g1.qpos_from_joints(g1.standing_pose())
     mujoco.mj_kinematics(m, d)
-    legs = [i for i, (a, b) in enumerate(g1.proxy_pair_names) if a.startswith("left_") and b.startswith("right_")
-            and a.split("_")[1] in ("thigh", "shin", "foot")]
+    legs = [
+        i
+        for i, (a, b) in enumerate(g1.proxy_pair_names)
+        if a.startswith("left_") and b.startswith("right_") and a.split("_")[1] in ("thigh", "shin", "foot")
+    ]
     assert g1.self_distances(d)[legs].min() > 0.1  # standing: legs apart
     q = g1.standing_pose()  # left leg swung across in front of the right one
     q[g1.joint_index("left_hip_roll_joint")] = -0.5
@@ -135,6 +138,8 @@ def test_closest_pair_is_the_exact_minimum_of_all_pairs(g1_mjcf):
         mujoco.mj_kinematics(g.model, d)
         full = g.self_distances(d)
         dmin, i = g.closest_pair(d)
-        assert dmin == pytest.approx(full.min(), abs=1e-12) and full[i] == pytest.approx(full.min(), abs=1e-12)
+        assert dmin == pytest.approx(full.min(), abs=1e-12) and full[i] == pytest.approx(
+            full.min(), abs=1e-12
+        )
         hits += dmin < 0
     assert hits > 10  # the poses did reach penetrating pairs

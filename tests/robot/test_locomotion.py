@@ -69,7 +69,13 @@ def test_config_validation():
 
 
 def test_from_dict_reads_the_planner_schema_only():
-    plan_cmd = {"action": "turn", "direction": "right", "magnitude": 90, "tracking_target": "door", "reasoning": "r"}
+    plan_cmd = {
+        "action": "turn",
+        "direction": "right",
+        "magnitude": 90,
+        "tracking_target": "door",
+        "reasoning": "r",
+    }
     c = LocomotionCommand.from_dict(plan_cmd)
     assert to_velocity(c).wz < 0 and c.tracking_target == "door"
     assert LocomotionCommand.from_dict(c) is c
@@ -87,7 +93,9 @@ def test_planner_and_robot_share_one_schema():
 
     # the plan's locomotion field is the robot's own model, not a look-alike
     assert BehaviorPlan.model_fields["locomotion"].annotation == list[LocomotionCommand]
-    plan = BehaviorPlan.model_validate({"locomotion": [{"action": "move", "direction": "forward", "magnitude": 1.0}]})
+    plan = BehaviorPlan.model_validate(
+        {"locomotion": [{"action": "move", "direction": "forward", "magnitude": 1.0}]}
+    )
     assert type(plan.locomotion[0]) is LocomotionCommand
     # an idle of magnitude 0 (what planners write) holds for one gait cycle
     assert to_velocity(LocomotionCommand.idle()).duration == 1.0

@@ -64,7 +64,9 @@ def test_tpose_targets_use_robot_proportions(rt):
     k = rt.frame_names.index
     arm = np.linalg.norm(tp[0, k("left_palm")] - tp[0, k("left_shoulder_roll_link")])
     robot_arm = np.linalg.norm(rt.r_pos[k("left_palm")] - rt.r_pos[k("left_shoulder_roll_link")])
-    human_arm = np.linalg.norm(SK.rest_positions()[SK.index("LeftHand")] - SK.rest_positions()[SK.index("LeftShoulder")])
+    human_arm = np.linalg.norm(
+        SK.rest_positions()[SK.index("LeftHand")] - SK.rest_positions()[SK.index("LeftShoulder")]
+    )
     # limb targets follow the human bone directions with the robot's segment lengths: the
     # robot's T-pose elbow offset (~1 mm off the shoulder-palm line) is not reproduced
     assert arm == pytest.approx(robot_arm, rel=5e-3) and abs(arm - human_arm) > 0.1
@@ -89,7 +91,9 @@ def test_velocity_limit_binds(rt, g1_mjcf):
     rot, root = smooth_motion(SK, T=40, amp=1.0, hz=3.0, only=ARMS)
     fast = rt.retarget(rot, root)
     assert fast.velocity_violations == 0
-    free = Retargeter(SK, RetargetConfig(velocity_limits=False, acc_limit=None), mjcf=str(g1_mjcf)).retarget(rot, root)
+    free = Retargeter(SK, RetargetConfig(velocity_limits=False, acc_limit=None), mjcf=str(g1_mjcf)).retarget(
+        rot, root
+    )
     speed = np.abs(np.diff(free.angles, axis=0)) * 30
     assert (speed > rt.g1.vel_limit).any()  # the limit had something to do
     # the acceleration bound holds except where it contradicts a clearance (counted)
@@ -105,7 +109,9 @@ def test_tracked_pelvis_yaw_alignment(g1_mjcf):
     for side, s in (("Left", -1), ("Right", 1)):
         ex[:, SK.index(f"{side}Shoulder"), 2] = s * 1.2
     root = np.asarray(SK.offsets[0], float) + np.linspace(0, 0.6, T)[:, None] * np.array([1.0, 0, 0])
-    r = Retargeter(SK, RetargetConfig(pelvis="tracked"), mjcf=str(g1_mjcf)).retarget(expmap_to_rotmat(ex), root)
+    r = Retargeter(SK, RetargetConfig(pelvis="tracked"), mjcf=str(g1_mjcf)).retarget(
+        expmap_to_rotmat(ex), root
+    )
     d = r.root_pos[-1] - r.root_pos[0]
     assert d[0] > 0.3 and abs(d[1]) < 0.05  # moves along the robot's forward axis, scaled
     assert r.limit_violations == 0 and r.velocity_violations == 0
@@ -126,7 +132,9 @@ def test_missing_joint_named(g1_mjcf):
     with pytest.raises(ConfigError):
         Retargeter(SK, RetargetConfig(joint_map="nope"), mjcf=str(g1_mjcf))
     with pytest.raises(ConfigError):
-        Retargeter(SK, RetargetConfig(joint_map={"left_foot": "LeftAnkle", "pelvis": "Hips"}), mjcf=str(g1_mjcf))
+        Retargeter(
+            SK, RetargetConfig(joint_map={"left_foot": "LeftAnkle", "pelvis": "Hips"}), mjcf=str(g1_mjcf)
+        )
 
 
 def test_bad_shapes_and_nan(rt):
@@ -154,8 +162,17 @@ def tiny_corpus(tmp_path_factory):
     for i, split in enumerate(["train", "train", "val", "test"]):
         rot, pos = smooth_motion(SK, T=30, amp=0.25, seed=i)
         x = fmt.encode(rotmat_to_expmap(rot), pos)
-        clips.append(Clip(f"c{i}", split, x.astype(np.float32), rng.normal(size=(30, 181)).astype(np.float32),
-                          rng.normal(size=(30, 181)).astype(np.float32), label=f"l{i}", captions=[f"cap {i}"]))
+        clips.append(
+            Clip(
+                f"c{i}",
+                split,
+                x.astype(np.float32),
+                rng.normal(size=(30, 181)).astype(np.float32),
+                rng.normal(size=(30, 181)).astype(np.float32),
+                label=f"l{i}",
+                captions=[f"cap {i}"],
+            )
+        )
     write_clips(root, clips, corpus="tinyhuman", motion_format=fmt.to_dict(), clip_len=30)
     return root
 
@@ -185,7 +202,15 @@ def test_retarget_script_writes_trainable_corpus_and_report(tiny_corpus, tmp_pat
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = tmp_path / "tiny_g1"
-    args = [f"src={tiny_corpus}", f"out={out}", "adversarial=1", "adversarial_frames=40", "render_frames=2", "progress=false", f"mjcf={g1_mjcf}"]
+    args = [
+        f"src={tiny_corpus}",
+        f"out={out}",
+        "adversarial=1",
+        "adversarial_frames=40",
+        "render_frames=2",
+        "progress=false",
+        f"mjcf={g1_mjcf}",
+    ]
     res = mod.main(args)
     ds = ClipDataset(out, "train")
     assert len(ds) == 2 and ds[0]["motion"].shape == (30, 29)
@@ -219,8 +244,19 @@ def test_retarget_script_bad_input(tmp_path):
 def test_speed_suite_retarget(tiny_corpus, tmp_path, g1_mjcf):
     from proact.eval.speed import run_suite
 
-    doc = run_suite("retarget", {"corpus": str(tiny_corpus), "max_clips": 2, "repeats": 1, "warmup": 0,
-                                 "workers": 1, "mjcf": str(g1_mjcf), "out_dir": str(tmp_path), "progress": False})
+    doc = run_suite(
+        "retarget",
+        {
+            "corpus": str(tiny_corpus),
+            "max_clips": 2,
+            "repeats": 1,
+            "warmup": 0,
+            "workers": 1,
+            "mjcf": str(g1_mjcf),
+            "out_dir": str(tmp_path),
+            "progress": False,
+        },
+    )
     rows = {r["config"]: r for r in doc["result"]["rows"]}
     assert set(rows) == {"full", "baseline"}
     assert rows["full"]["collision_avoidance"] and not rows["baseline"]["collision_avoidance"]

@@ -41,8 +41,16 @@ def test_csv_layout_is_the_authors_and_round_trips(tmp_path):
     p = write_joint_csv(tmp_path / "m.csv", angles, root, quat)
     header = p.read_text().splitlines()[0].split(",")
     # the authors' solver.py: frame_idx, 7 floating-base dofs, then the 29-DoF + hands model's joints
-    assert header[:9] == ["frame_idx", *(f"floating_base_joint_dof_{i}" for i in range(1, 8)), "left_hip_pitch_joint"]
-    assert len(header) == 1 + 7 + 43 and header[8 + 12:8 + 15] == ["waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"]
+    assert header[:9] == [
+        "frame_idx",
+        *(f"floating_base_joint_dof_{i}" for i in range(1, 8)),
+        "left_hip_pitch_joint",
+    ]
+    assert len(header) == 1 + 7 + 43 and header[8 + 12 : 8 + 15] == [
+        "waist_yaw_joint",
+        "waist_roll_joint",
+        "waist_pitch_joint",
+    ]
     assert header[-1] == "right_hand_index_1_joint" and set(G1_23_JOINTS) <= set(CSV_JOINTS)
     back = read_joint_csv(p)
     assert np.array_equal(back["angles"], angles) and np.array_equal(back["root_pos"], root)

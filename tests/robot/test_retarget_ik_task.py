@@ -65,7 +65,10 @@ def test_left_jacobian_inverse_matches_finite_differences():
 def test_stacked_task_jacobian_matches_finite_differences(g1_mjcf, floating):
     g = load_g1(str(g1_mjcf), floating=floating, proxies=False, meshes=False)
     m = g.model
-    ids = {n: m.body(n).id for n in ("left_shoulder_roll_link", "left_elbow_link", "torso_link", "left_knee_link")}
+    ids = {
+        n: m.body(n).id
+        for n in ("left_shoulder_roll_link", "left_elbow_link", "torso_link", "left_knee_link")
+    }
     palm = m.site("left_palm").id
     rows = [
         TaskRow("bone", ("body", ids["left_elbow_link"]), 2.0, ("body", ids["left_shoulder_roll_link"])),
@@ -113,6 +116,11 @@ def test_stacked_task_jacobian_matches_finite_differences(g1_mjcf, floating):
 def test_bad_rows_are_refused(g1_mjcf):
     g = load_g1(str(g1_mjcf), floating=False, proxies=False, meshes=False)
     b = ("body", g.model.body("left_elbow_link").id)
-    for row in (TaskRow("bone", b, 1.0), TaskRow("pos", b, -1.0), TaskRow("twist", b, 1.0), TaskRow("pos", b, 1.0, b)):
+    for row in (
+        TaskRow("bone", b, 1.0),
+        TaskRow("pos", b, -1.0),
+        TaskRow("twist", b, 1.0),
+        TaskRow("pos", b, 1.0, b),
+    ):
         with pytest.raises(ConfigError, match="bad IK task row"):
             stacked_frame_task(mink, mujoco, g.model, [row])

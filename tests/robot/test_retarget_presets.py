@@ -71,7 +71,11 @@ def test_renamed_files_retarget_with_defaults_alone(tmp_path, g1_mjcf, cmu, vari
 def test_matching_ignores_case(cmu):
     sk = cmu[0]
     assert detect_joint_map(rename(sk, str.upper)) == detect_joint_map(rename(sk, str.lower)) == "cmu"
-    assert detect_joint_map(rename(sk, POSER)) == detect_joint_map(rename(rename(sk, POSER), str.upper)) == "poser"
+    assert (
+        detect_joint_map(rename(sk, POSER))
+        == detect_joint_map(rename(rename(sk, POSER), str.upper))
+        == "poser"
+    )
 
 
 def test_closest_preset_counts_what_differs(cmu):

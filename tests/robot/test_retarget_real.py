@@ -56,7 +56,9 @@ def _walkish(sk, T=90, seed=0):
     ex = np.zeros((T, sk.num_joints, 3))
     for side, s in (("Left", -1), ("Right", 1)):
         ex[:, sk.index(f"{side}Shoulder"), 2] = s * 1.1
-        ex[:, sk.index(f"{side}Shoulder"), 0] = 0.5 * np.sin(2 * np.pi * 0.7 * t[:, 0] + seed + (s > 0) * np.pi)
+        ex[:, sk.index(f"{side}Shoulder"), 0] = 0.5 * np.sin(
+            2 * np.pi * 0.7 * t[:, 0] + seed + (s > 0) * np.pi
+        )
         ex[:, sk.index(f"{side}Elbow"), 1] = -s * (0.4 + 0.3 * np.sin(2 * np.pi * 0.5 * t[:, 0]))
         ex[:, sk.index(f"{side}Hip"), 0] = 0.35 * np.sin(2 * np.pi * 0.7 * t[:, 0] + (s < 0) * np.pi)
         ex[:, sk.index(f"{side}Knee"), 0] = 0.3 * (1 + np.sin(2 * np.pi * 0.7 * t[:, 0] + (s < 0) * np.pi))
@@ -99,7 +101,9 @@ def test_map_arguments_files_and_upper_body(tmp_path, g1_mjcf):
                              "left_hip_roll_link": None, "right_hip_roll_link": None,
                              "hip_joints": ["LeftHip", "RightHip"]}))  # fmt: skip
     r = resolve_joint_map(sk, parse_map_arg(str(f)))
-    assert r.upper_body_only and r.joints["left_palm"] == "LeftWrist" and r.hip_joints == ("LeftHip", "RightHip")
+    assert (
+        r.upper_body_only and r.joints["left_palm"] == "LeftWrist" and r.hip_joints == ("LeftHip", "RightHip")
+    )
     rot, root = _walkish(sk, 30)
     rt = Retargeter(sk, RetargetConfig(joint_map=parse_map_arg(str(f))), mjcf=str(g1_mjcf))
     check = rt.retarget(rot, root).limb_check()
@@ -136,7 +140,10 @@ def _variants(sk, rot, root, arm="Shoulder", leg="Hip"):
             f"Left{leg}": axis_rotation("z", 15), f"Right{leg}": axis_rotation("z", -15)}  # fmt: skip
     out = {"original": (sk, rot, root), "arms_down_splayed": turn_rest(sk, rot, root, down),
            "z_up": change_up(sk, rot, root, Y_UP_TO_Z_UP)}  # fmt: skip
-    s, r, p = turn_rest(*change_up(sk, rot, root, Y_UP_TO_Z_UP), {k: Y_UP_TO_Z_UP @ v @ Y_UP_TO_Z_UP.T for k, v in down.items()})
+    s, r, p = turn_rest(
+        *change_up(sk, rot, root, Y_UP_TO_Z_UP),
+        {k: Y_UP_TO_Z_UP @ v @ Y_UP_TO_Z_UP.T for k, v in down.items()},
+    )
     out["all_three_mixamo"] = (rename(s, lambda n: "mixamorig:" + n), r, p)
     return out
 
@@ -160,7 +167,10 @@ def _agree(tmp_path, g1_mjcf, sk, rot, root, scale, arm, leg, max_p95):
     for name, a in angles.items():
         rms = float(np.sqrt(((a - angles["original"]) ** 2).mean()))
         assert rms <= 0.05, f"{name}: {rms:.3f} rad RMS from the original"
-        assert checks[name]["verdict"] == "PASS" and checks[name]["worst_p95_deg"] <= max_p95, (name, checks[name])
+        assert checks[name]["verdict"] == "PASS" and checks[name]["worst_p95_deg"] <= max_p95, (
+            name,
+            checks[name],
+        )
     return angles
 
 
@@ -173,15 +183,29 @@ def test_reexports_of_a_written_motion_agree(tmp_path, g1_mjcf):
 def test_reexports_of_a_real_walk_agree(tmp_path, g1_mjcf):
     m = resample(read_bvh(real("pymo_AV_8Walk_Meredith.bvh")), 30)
     sl = slice(0, 120)
-    _agree(tmp_path, g1_mjcf, m.skeleton, m.local_rotmats()[sl], m.root_positions()[sl], 0.01, "Arm", "UpLeg", 15.0)
+    _agree(
+        tmp_path,
+        g1_mjcf,
+        m.skeleton,
+        m.local_rotmats()[sl],
+        m.root_positions()[sl],
+        0.01,
+        "Arm",
+        "UpLeg",
+        15.0,
+    )
 
 
 def test_arms_down_rest_was_wrong_under_the_tpose_assumption(g1_mjcf):
     """The same world pose from an arms-down rest: the robot arm follows the world bone."""
     sk = synthetic_skeleton()
     rot, root = _walkish(sk, 20)
-    s, r, p = turn_rest(sk, rot, root, {"LeftShoulder": axis_rotation("z", -80), "RightShoulder": axis_rotation("z", 80)})
-    assert np.abs(r[:, s.index("LeftShoulder")] - rot[:, sk.index("LeftShoulder")]).max() > 0.5  # locals differ
+    s, r, p = turn_rest(
+        sk, rot, root, {"LeftShoulder": axis_rotation("z", -80), "RightShoulder": axis_rotation("z", 80)}
+    )
+    assert (
+        np.abs(r[:, s.index("LeftShoulder")] - rot[:, sk.index("LeftShoulder")]).max() > 0.5
+    )  # locals differ
     a = Retargeter(sk, RetargetConfig(), mjcf=str(g1_mjcf)).retarget(rot, root)
     b = Retargeter(s, RetargetConfig(), mjcf=str(g1_mjcf)).retarget(r, p)
     assert np.sqrt(((a.angles - b.angles) ** 2).mean()) < 0.05
@@ -235,7 +259,14 @@ def test_wrong_map_and_wrong_axes_fail(tmp_path, g1_mjcf):
     path = tmp_path / "clip.bvh"
     write_bvh(path, BVHMotion.from_rotmats(sk, rot, root, frame_time=1 / 30))
     mod = _script()
-    base = [f"bvh={path}", "adversarial=0", "sim_clips=0", "render_frames=2", "progress=false", f"mjcf={g1_mjcf}"]
+    base = [
+        f"bvh={path}",
+        "adversarial=0",
+        "sim_clips=0",
+        "render_frames=2",
+        "progress=false",
+        f"mjcf={g1_mjcf}",
+    ]
     ok = mod.main(base + [f"out={tmp_path / 'ok'}"])
     assert ok["verdict"] == "PASS", ok["verdict_reasons"]
     swapped = {"base": "synthetic"} | {f"{a}_{j}": f"{b.capitalize()}{n}" for a, b in (("left", "right"), ("right", "left"))
@@ -263,7 +294,10 @@ def test_script_long_seg_clip_and_zero_frames(tmp_path, g1_mjcf):
     res = _script().main([f"bvh={path}", f"out={tmp_path / 'o'}", "adversarial=1", "sim_clips=0", "progress=false",
                           f"mjcf={g1_mjcf}"])  # fmt: skip
     assert res["corpus_checks"]["frames"] == 200 and res["adversarial_checks"]["frames"] == 150
-    assert res["joint_map"] == "seg51" and (tmp_path / "o" / "report" / "side_by_side_adversarial.png").stat().st_size > 0
+    assert (
+        res["joint_map"] == "seg51"
+        and (tmp_path / "o" / "report" / "side_by_side_adversarial.png").stat().st_size > 0
+    )
     text = path.read_text().split("MOTION")[0] + "MOTION\nFrames: 0\nFrame Time: 0.033333\n"
     empty = tmp_path / "empty.bvh"
     empty.write_text(text)

@@ -50,7 +50,9 @@ def test_joint_check_counts_what_it_says():
     q[1:, 0] = np.cumsum([1.02 * 3 / FPS] * 5)  # joint 0 at 1.02 x its limit: 5 velocity violations
     q[1:, 1] = np.cumsum([1.005 * 3 / FPS] * 5)  # joint 1 at 1.005 x: within the 1 % tolerance
     q[5, 1] = 1.2  # out of range, and a jump (velocity and acceleration)
-    c = count_joint_violations(q, lo, hi, vmax, FPS, check, min_self_distance=np.array([0.1, 0, -0.001, 0, 0, 0.2]))
+    c = count_joint_violations(
+        q, lo, hi, vmax, FPS, check, min_self_distance=np.array([0.1, 0, -0.001, 0, 0, 0.2])
+    )
     assert c["range_violations"] == 1
     assert c["velocity_violations"] == 5 + 1
     acc = np.abs(np.diff(q, 2, axis=0)) * FPS**2
@@ -77,8 +79,8 @@ def test_feasible_trajectory_is_the_constrained_least_squares_solution():
     for t in range(T):
         Ht = np.eye(3)
         Ht[np.ix_([0, 2], [0, 2])] = H[t]
-        P[3 * t:3 * t + 3, 3 * t:3 * t + 3] = Ht
-        c[3 * t:3 * t + 3] = -Ht @ r[t]
+        P[3 * t : 3 * t + 3, 3 * t : 3 * t + 3] = Ht
+        c[3 * t : 3 * t + 3] = -Ht @ r[t]
     D1 = np.kron(np.diff(np.eye(T), axis=0), np.eye(3))
     D2 = np.kron(np.diff(np.eye(T), 2, axis=0), np.eye(3))
     G = np.vstack([D1, -D1, D2, -D2])
@@ -134,7 +136,11 @@ def test_speed_suite_counts_the_output(tmp_path, g1_mjcf):
     rt = Retargeter(sk, RetargetConfig(source_scale=auto_source_scale(sk), collision_avoidance=False,
                                        velocity_limits=False), mjcf=str(g1_mjcf))  # fmt: skip
     res = rt.retarget(rot, root)
-    assert rows["no_limits"]["velocity_violations"] == _independent_velocity_count(res.angles, rt.g1.vel_limit) > 0
+    assert (
+        rows["no_limits"]["velocity_violations"]
+        == _independent_velocity_count(res.angles, rt.g1.vel_limit)
+        > 0
+    )
     assert rows["full"]["velocity_violations"] == rows["full"]["range_violations"] == 0
     assert rows["full"]["acc_violations"] == rows["full"]["self_contact_frames"] == 0
 
@@ -175,7 +181,9 @@ def test_report_with_velocity_limits_off_fails_on_the_measured_count(tmp_path, g
     res = _script().main([f"bvh={real(WALK)}", f"out={tmp_path / 'o'}", "velocity_limits=false", "adversarial=0",
                           "sim_clips=0", "render_frames=1", "progress=false", f"mjcf={g1_mjcf}"])  # fmt: skip
     n = res["corpus_checks"]["velocity_violations"]
-    assert n > 0 and res["verdict"] == "FAIL" and f"{n} velocity violations" in " ".join(res["verdict_reasons"])
+    assert (
+        n > 0 and res["verdict"] == "FAIL" and f"{n} velocity violations" in " ".join(res["verdict_reasons"])
+    )
     assert res["joint_check_thresholds"]["vel_factor"] == 1.01
 
 
@@ -200,8 +208,18 @@ def test_deployment_check_counts_the_commanded_motion(tmp_path, g1_mjcf):
                      ("commanded_self_contact_frames", "self_contact_frames")):  # fmt: skip
         assert fid in FIGURES and rows[fid]["value"] == cj[key] and rows[fid]["status"] in ("pass", "FAIL")
     sim, rt = reports_of(res)
-    row = next(r for r in evaluate(sim, rt, thresholds_from(None), substeps=res["substeps"],
-                                   commanded=dict(cj, velocity_violations=3), ex=res["exercised"],
-                                   waive=("commanded_vel_violations",)) if r["id"] == "commanded_vel_violations")
+    row = next(
+        r
+        for r in evaluate(
+            sim,
+            rt,
+            thresholds_from(None),
+            substeps=res["substeps"],
+            commanded=dict(cj, velocity_violations=3),
+            ex=res["exercised"],
+            waive=("commanded_vel_violations",),
+        )
+        if r["id"] == "commanded_vel_violations"
+    )
     assert row["status"] == "FAIL" and not row["passed"]
     assert "commanded motion: velocity violations" in (tmp_path / "c" / "REPORT.md").read_text()

@@ -17,7 +17,7 @@ from proact.runtime.vad import EnergyVAD, make_vad
 
 def _push_blocks(vad, x: np.ndarray, sr: int, block_s: float = 0.1) -> list:
     n = int(block_s * sr)
-    return [e for i in range(0, len(x), n) for e in vad.push(x[i:i + n])]
+    return [e for i in range(0, len(x), n) for e in vad.push(x[i : i + n])]
 
 
 @pytest.mark.parametrize("kind", ["energy", "webrtc"])
@@ -82,7 +82,7 @@ def test_barge_in_mutes_the_rest_of_the_agent_utterance_and_counts_sequences() -
     assert b.sequence == 0 and all(np.array_equal(o, speech) for o in outs)
     out = b.step(speech, speech, 0.4)  # the user starts: barge-in
     assert b.sequence == 1 and gen.intention is None and sink.events[0].cut_t == 0.4
-    assert np.all(out[int(0.06 * sr):] == 0)  # muted from the onset on (two frames to decide)
+    assert np.all(out[int(0.06 * sr) :] == 0)  # muted from the onset on (two frames to decide)
     assert np.all(b.step(speech, speech, 0.5) == 0)  # the rest of the agent's utterance is muted
     for i in range(7):  # the agent's (recorded) utterance ends (0.6 s hangover): muting ends with it
         b.step(silence, silence, 0.6 + 0.1 * i)
@@ -111,8 +111,13 @@ def test_wall_clock_runtime_reacts_to_every_planted_barge_in(tmp_path, g1_mjcf) 
     # the agent starts talking with its first turn (3.3 s, before it the user speaks alone)
     asyncio.run(sink.say(3.4, " ".join(["w"] * 30), False))
     gen = load_generator(export_tiny_g1_generator(tmp_path / "m.pt"), steps=4)
-    rt = DualSystemRuntime(gen, sess, motion_sinks=[RecorderSink()], verbal_sink=sink,
-                           cfg=RuntimeConfig(clock="wall", barge_in=True, vad="energy", budget_s=0.3))
+    rt = DualSystemRuntime(
+        gen,
+        sess,
+        motion_sinks=[RecorderSink()],
+        verbal_sink=sink,
+        cfg=RuntimeConfig(clock="wall", barge_in=True, vad="energy", budget_s=0.3),
+    )
     rep = rt.run()
     b = rep.barge_in
     assert b["barge_ins"] >= len(sess.barge_in_onsets)

@@ -51,16 +51,19 @@ class Interrupter:
 
 
 def test_stale_chunks_behind_a_backlog_are_not_generated(tmp_path, g1_mjcf) -> None:
-    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
-
     from proact.inference import load_generator
+    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
 
     ckpt = export_tiny_g1_generator(tmp_path / "m.pt")
     # 0.5 s chunks that take 0.75 s: the generator falls behind by 0.25 s a chunk
     gen = Slow(load_generator(ckpt, steps=4, window=45, overlap=30), 0.75)
     sink = Interrupter(2.0)
-    rt = DualSystemRuntime(gen, synthesize_session(10.0, seed=2), motion_sinks=[sink],
-                           cfg=RuntimeConfig(clock="wall", chunk_frames=15, barge_in=True, vad="energy", budget_s=0.5))
+    rt = DualSystemRuntime(
+        gen,
+        synthesize_session(10.0, seed=2),
+        motion_sinks=[sink],
+        cfg=RuntimeConfig(clock="wall", chunk_frames=15, barge_in=True, vad="energy", budget_s=0.5),
+    )
     sink.rt = rt
     rep = rt.run()
     manual = [e for e in rt.barge.events if e.kind == "manual"]

@@ -47,8 +47,13 @@ def pair(tmp_path_factory) -> tuple[Path, Path, Path]:
         fx = {k: z[k] for k in z.files}
     s = synthesize_session(3.0, seed=0)
     f = _official_features(s.audio[0], s.sr)
-    np.savez(root / "stats.npz", motion_mean=np.zeros(31), motion_std=np.full(31, 10.0),
-             audio_mean=f.mean(0), audio_std=f.std(0) + 1e-3)
+    np.savez(
+        root / "stats.npz",
+        motion_mean=np.zeros(31),
+        motion_std=np.full(31, 10.0),
+        audio_mean=f.mean(0),
+        audio_std=f.std(0) + 1e-3,
+    )
     (root / "a").mkdir()
     ckpt, cfg = _files(root / "a", fx, controlnet=False)
     audio = import_release(ckpt, cfg, root / "audio.pt", stats=root / "stats.npz")["out"]
@@ -56,8 +61,13 @@ def pair(tmp_path_factory) -> tuple[Path, Path, Path]:
     key = "module.model.text_encoder.text_proj.0.weight"
     state[key] = torch.randn(state[key].shape[0], 384, generator=torch.Generator().manual_seed(3)) * 0.2
     (root / "cn.yaml").write_text(MODEL_YAML + MINILM_CN_YAML)
-    cn = import_release(_write_ckpt(root / "cn_800.pt", state), root / "cn.yaml", root / "cn.pt",
-                        stats=root / "stats.npz", text_encoder=MINILM)["out"]
+    cn = import_release(
+        _write_ckpt(root / "cn_800.pt", state),
+        root / "cn.yaml",
+        root / "cn.pt",
+        stats=root / "stats.npz",
+        text_encoder=MINILM,
+    )["out"]
     return Path(audio), Path(cn), root
 
 
@@ -67,14 +77,31 @@ def _greeting_session(root: Path) -> Path:
     from proact.runtime.session import SessionTurn, synthesize_session
 
     s = synthesize_session(12.0, seed=0)
-    s.transcript = sorted([*s.transcript, SessionTurn(1.5, "user", "Hello there!"),
-                           SessionTurn(5.5, "user", "That is wonderful news, I am so happy.")], key=lambda t: t.t)
+    s.transcript = sorted(
+        [
+            *s.transcript,
+            SessionTurn(1.5, "user", "Hello there!"),
+            SessionTurn(5.5, "user", "That is wonderful news, I am so happy."),
+        ],
+        key=lambda t: t.t,
+    )
     return s.save(root / "greeting")
 
 
 def _cmd(audio: Path, cn: Path, out: Path, *extra: str, session: str = "synth:3") -> list[str]:
-    return ["check", f"ckpt={audio}", f"controlnet={cn}", f"session={session}", f"chunk_frames={CHUNK}",
-            f"overlap={OVERLAP}", "steps=2", "render=false", "dtype=fp32", f"out={out}", *extra]
+    return [
+        "check",
+        f"ckpt={audio}",
+        f"controlnet={cn}",
+        f"session={session}",
+        f"chunk_frames={CHUNK}",
+        f"overlap={OVERLAP}",
+        "steps=2",
+        "render=false",
+        "dtype=fp32",
+        f"out={out}",
+        *extra,
+    ]
 
 
 def test_imported_controlnet_runs_the_deployment_check_with_planned_gestures(pair, tmp_path):
@@ -85,8 +112,16 @@ def test_imported_controlnet_runs_the_deployment_check_with_planned_gestures(pai
     from proact.runtime.__main__ import main
 
     audio, cn, _ = pair
-    rc = main(_cmd(audio, cn, tmp_path / "out", "robot=g1_29dof", "cognitive=heuristic",
-                   session=str(_greeting_session(tmp_path))))
+    rc = main(
+        _cmd(
+            audio,
+            cn,
+            tmp_path / "out",
+            "robot=g1_29dof",
+            "cognitive=heuristic",
+            session=str(_greeting_session(tmp_path)),
+        )
+    )
     assert rc in (0, 1)  # random weights: the verdict is the check's business
     res = json.loads((tmp_path / "out" / "results.json").read_text())
     ex = res["exercised"]
@@ -131,14 +166,20 @@ def test_a_pair_that_does_not_belong_together_is_refused(pair, tmp_path, capsys)
     def reshape(e):
         e["state_dict"]["user_start"] = torch.zeros(1, 2, 32)
 
-    with pytest.raises(CheckpointError, match=r"user_start \(1, 2, 32\) in .* vs base.user_start \(1, 1, 32\)"):
+    with pytest.raises(
+        CheckpointError, match=r"user_start \(1, 2, 32\) in .* vs base.user_start \(1, 1, 32\)"
+    ):
         check_pair(_resaved(audio, tmp_path / "shape.pt", reshape), cn)
 
     def field(e):
         e["config"]["net"]["config"]["heads"] = 8
         e["config"]["official"]["stream_state"] = 2
 
-    with pytest.raises(CheckpointError, match=r"net.config.heads: .* has 8, .* has 4.*stream_state: .* under 2"):
+    with pytest.raises(
+        CheckpointError, match=r"net.config.heads: .* has 8, .* has 4.*stream_state: .* under 2"
+    ):
         check_pair(_resaved(audio, tmp_path / "field.pt", field), cn)
-    with pytest.raises(CheckpointError, match=r"architecture None stage 'backbone', not the released backbone"):
+    with pytest.raises(
+        CheckpointError, match=r"architecture None stage 'backbone', not the released backbone"
+    ):
         check_pair(export_tiny_human(tmp_path / "proact.pt"), cn)

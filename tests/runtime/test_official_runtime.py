@@ -50,15 +50,31 @@ def imported(tmp_path_factory) -> Path:
     ckpt, cfg = _files(root, fx, controlnet=False)
     s = synthesize_session(3.0, seed=0)
     f = _official_features(s.audio[0], s.sr)
-    np.savez(root / "stats.npz", motion_mean=np.zeros(31), motion_std=np.full(31, 10.0),
-             audio_mean=f.mean(0), audio_std=f.std(0) + 1e-3)
+    np.savez(
+        root / "stats.npz",
+        motion_mean=np.zeros(31),
+        motion_std=np.full(31, 10.0),
+        audio_mean=f.mean(0),
+        audio_std=f.std(0) + 1e-3,
+    )
     import_release(ckpt, cfg, root / "model.pt", stats=root / "stats.npz")
     return root / "model.pt"
 
 
 def _cmd(imported: Path, out: Path, *extra: str) -> list[str]:
-    return ["check", f"ckpt={imported}", "session=synth:3", f"chunk_frames={CHUNK}", f"overlap={OVERLAP}", "steps=2",
-            "cognitive=none", "render=false", "dtype=fp32", f"out={out}", *extra]
+    return [
+        "check",
+        f"ckpt={imported}",
+        "session=synth:3",
+        f"chunk_frames={CHUNK}",
+        f"overlap={OVERLAP}",
+        "steps=2",
+        "cognitive=none",
+        "render=false",
+        "dtype=fp32",
+        f"out={out}",
+        *extra,
+    ]
 
 
 def test_imported_model_runs_the_deployment_check_on_the_29_dof_g1(imported, tmp_path, g1_mjcf):
@@ -119,10 +135,17 @@ def _g1_corpus(root: Path, robot: str, features: str) -> Path:
     t = np.arange(150) / 30
     angles = 0.1 * np.sin(t[:, None] + np.arange(fmt.num_joints)[None])
     motion = fmt.encode(angles, np.tile([0.0, 0.0, 0.793], (150, 1)))
-    clips = [Clip(clip_id=f"c{i}", split=sp, motion=motion, audio_agent=a, audio_user=u)
-             for i, sp in enumerate(("train", "test", "test"))]
-    write_clips(root, clips, corpus="g1_official_test", motion_format=fmt.to_dict(),
-                config={"features": feature_record(features, "causal")})
+    clips = [
+        Clip(clip_id=f"c{i}", split=sp, motion=motion, audio_agent=a, audio_user=u)
+        for i, sp in enumerate(("train", "test", "test"))
+    ]
+    write_clips(
+        root,
+        clips,
+        corpus="g1_official_test",
+        motion_format=fmt.to_dict(),
+        config={"features": feature_record(features, "causal")},
+    )
     return root
 
 
@@ -142,8 +165,22 @@ def test_imported_model_loads_in_the_motion_evaluation(imported, tmp_path):
     wrong = load_corpus(_g1_corpus(tmp_path / "cp", "g1_23dof", "proact"), "data")
     with pytest.raises(CheckpointError, match=r"'official' feature layout.*runtime computes tempogram"):
         load_gen(imported, "ckpt", "backbone", wrong, cfg, steps=2)
-    assert main([f"ckpt={imported}", f"data={root}", "seeds=1", "steps=2", f"window={CHUNK + OVERLAP}",
-                 f"overlap={OVERLAP}", "baselines=false", "progress=false", f"out={tmp_path / 'eval'}"]) == 0
+    assert (
+        main(
+            [
+                f"ckpt={imported}",
+                f"data={root}",
+                "seeds=1",
+                "steps=2",
+                f"window={CHUNK + OVERLAP}",
+                f"overlap={OVERLAP}",
+                "baselines=false",
+                "progress=false",
+                f"out={tmp_path / 'eval'}",
+            ]
+        )
+        == 0
+    )
     res = json.loads((tmp_path / "eval" / "results.json").read_text())
     assert res["corpus"]["test_clips"] == 2 and "backbone" in res["systems"]
 
@@ -158,10 +195,30 @@ def test_imported_model_streams_from_the_live_service(imported, tmp_path, g1_mjc
 
     port = _free_port()
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.Popen([sys.executable, "-m", "proact.runtime", "serve", f"ckpt={imported}", "session=synth:20",
-                             f"port={port}", "steps=2", f"chunk_frames={CHUNK}", f"overlap={OVERLAP}", "dtype=fp32",
-                             "robot=g1_29dof", "vad=energy", "budget_s=0.5", f"out={tmp_path}"],
-                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "proact.runtime",
+            "serve",
+            f"ckpt={imported}",
+            "session=synth:20",
+            f"port={port}",
+            "steps=2",
+            f"chunk_frames={CHUNK}",
+            f"overlap={OVERLAP}",
+            "dtype=fp32",
+            "robot=g1_29dof",
+            "vad=energy",
+            "budget_s=0.5",
+            f"out={tmp_path}",
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         deadline = time.time() + 90
         while time.time() < deadline:
@@ -193,14 +250,16 @@ def test_official_features_in_blocks_equal_whole_windows():
 
     rng = np.random.default_rng(0)
     sr = 16000
-    y = (0.3 * np.sin(2 * np.pi * 220 * np.arange(2 * sr) / sr) + 0.05 * rng.standard_normal(2 * sr)).astype(np.float32)
+    y = (0.3 * np.sin(2 * np.pi * 220 * np.arange(2 * sr) / sr) + 0.05 * rng.standard_normal(2 * sr)).astype(
+        np.float32
+    )
     ex = OfficialRuntimeFeatures(sr, CHUNK)
-    got = [ex.push(y[a:a + 1600]) for a in range(0, len(y), 1600)]  # 0.1 s blocks
+    got = [ex.push(y[a : a + 1600]) for a in range(0, len(y), 1600)]  # 0.1 s blocks
     assert sum(len(g) for g in got[:4]) == 0 and len(got[4]) == CHUNK  # the first window at 0.5 s
     got.append(ex.flush())
     ref = OfficialStreamingFeatures()
     w = sr * CHUNK // 30
-    want = [ref.push_window(y[a:a + w], sr)[0] for a in range(0, len(y), w)]
+    want = [ref.push_window(y[a : a + w], sr)[0] for a in range(0, len(y), w)]
     want.append(ref.finish())
     np.testing.assert_array_equal(np.concatenate(got), np.concatenate(want))
     assert len(np.concatenate(got)) == 1 + (2 * SR) // 512
@@ -213,22 +272,46 @@ def test_the_31_values_map_onto_each_robot():
     from proact.data.official.motion_layout import HAND_INDEX, OFFICIAL_31, from_joints, to_joints
 
     assert OFFICIAL_31[:3] == ["waist_yaw", "waist_roll", "waist_pitch"]
-    assert OFFICIAL_31[3:10] == [f"left_{j}" for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow",
-                                                         "wrist_roll", "wrist_pitch", "wrist_yaw")]
-    assert OFFICIAL_31[10:17] == [f"left_hand_{j}" for j in ("thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1",
-                                                               "index_0", "index_1")]
-    assert OFFICIAL_31[17:] == [n.replace("left", "right") for n in OFFICIAL_31[3:17]] and len(HAND_INDEX) == 14
+    assert OFFICIAL_31[3:10] == [
+        f"left_{j}"
+        for j in (
+            "shoulder_pitch",
+            "shoulder_roll",
+            "shoulder_yaw",
+            "elbow",
+            "wrist_roll",
+            "wrist_pitch",
+            "wrist_yaw",
+        )
+    ]
+    assert OFFICIAL_31[10:17] == [
+        f"left_hand_{j}"
+        for j in ("thumb_0", "thumb_1", "thumb_2", "middle_0", "middle_1", "index_0", "index_1")
+    ]
+    assert (
+        OFFICIAL_31[17:] == [n.replace("left", "right") for n in OFFICIAL_31[3:17]] and len(HAND_INDEX) == 14
+    )
     x = np.random.default_rng(0).uniform(-30, 30, (5, 31))
     s29 = to_joints(x, "g1_29dof")
     assert s29.unplayed == [] and s29.angles.shape == (5, 29)
-    np.testing.assert_allclose(s29.angles[:, G1_29_JOINTS.index("right_wrist_yaw_joint")],
-                               np.radians(x[:, OFFICIAL_31.index("right_wrist_yaw")]))
+    np.testing.assert_allclose(
+        s29.angles[:, G1_29_JOINTS.index("right_wrist_yaw_joint")],
+        np.radians(x[:, OFFICIAL_31.index("right_wrist_yaw")]),
+    )
     np.testing.assert_allclose(from_joints(s29.angles, "g1_29dof", s29.hands), x, atol=1e-12)
     s23 = to_joints(x, "g1_23dof")
-    assert s23.unplayed == ["waist_roll", "waist_pitch", "left_wrist_pitch", "left_wrist_yaw", "right_wrist_pitch",
-                            "right_wrist_yaw"]
-    np.testing.assert_allclose(s23.angles[:, G1_23_JOINTS.index("left_elbow_joint")],
-                               np.radians(x[:, OFFICIAL_31.index("left_elbow")]))
+    assert s23.unplayed == [
+        "waist_roll",
+        "waist_pitch",
+        "left_wrist_pitch",
+        "left_wrist_yaw",
+        "right_wrist_pitch",
+        "right_wrist_yaw",
+    ]
+    np.testing.assert_allclose(
+        s23.angles[:, G1_23_JOINTS.index("left_elbow_joint")],
+        np.radians(x[:, OFFICIAL_31.index("left_elbow")]),
+    )
     np.testing.assert_array_equal(s23.hands, x[:, HAND_INDEX])
     with pytest.raises(MotionError, match=r"\(T, 31\)"):
         to_joints(x[:, :29], "g1_29dof")
@@ -263,7 +346,9 @@ def test_robot_g1_29dof_simulates_every_joint_and_finds_its_mjcf(g1_mjcf, tmp_pa
         SimG1(robot="g1_31")
     fmt = get_motion_format(G1MotionFormat.for_robot("g1_29dof").to_dict())
     assert fmt.robot == "g1_29dof" and fmt.dim == 35 and fmt.name == "g1_29"
-    with pytest.raises(MotionError, match="different joint order .29 joints, the order of none of g1_23dof, g1_29dof"):
+    with pytest.raises(
+        MotionError, match="different joint order .29 joints, the order of none of g1_23dof, g1_29dof"
+    ):
         get_motion_format({**fmt.to_dict(), "joint_names": G1_29_JOINTS[::-1]})
 
 
@@ -275,16 +360,29 @@ def test_one_key_and_shape_check_serves_proact_and_renamed_imports():
     from proact.core.export import check_state_dict, load_state_dict_checked
 
     net = torch.nn.Sequential(torch.nn.Linear(3, 2), torch.nn.Linear(2, 1))
-    bad = {"0.weight": torch.zeros(2, 4), "0.bias": torch.zeros(2), "1.weight": torch.zeros(1, 2),
-           **{f"x{i}": torch.zeros(1) for i in range(14)}}
+    bad = {
+        "0.weight": torch.zeros(2, 4),
+        "0.bias": torch.zeros(2),
+        "1.weight": torch.zeros(1, 2),
+        **{f"x{i}": torch.zeros(1) for i in range(14)},
+    }
     with pytest.raises(CheckpointError) as e:
         load_state_dict_checked(net, bad, "m.pt")
     msg = str(e.value)
-    assert msg.startswith("m.pt: weights do not fit the network: 1 shape mismatches: 0.weight (2, 4) vs model (2, 3)")
+    assert msg.startswith(
+        "m.pt: weights do not fit the network: 1 shape mismatches: 0.weight (2, 4) vs model (2, 3)"
+    )
     assert "1 missing keys: 1.bias" in msg and "14 unexpected keys: x0, x1" in msg and "... and 2 more" in msg
-    with pytest.raises(CheckpointError, match=r"their\.w \(2, 4\) vs model 0\.weight \(2, 3\).*unexpected keys: their\.x"):
-        check_state_dict(net.state_dict(), {**bad, "x0": torch.zeros(1)}, "c.pt", what="does not fit",
-                         name_of={"0.weight": "their.w", "x0": "their.x"})
+    with pytest.raises(
+        CheckpointError, match=r"their\.w \(2, 4\) vs model 0\.weight \(2, 3\).*unexpected keys: their\.x"
+    ):
+        check_state_dict(
+            net.state_dict(),
+            {**bad, "x0": torch.zeros(1)},
+            "c.pt",
+            what="does not fit",
+            name_of={"0.weight": "their.w", "x0": "their.x"},
+        )
     good = {k: torch.zeros_like(v) for k, v in net.state_dict().items()}
     load_state_dict_checked(net, good)
     assert float(net[0].weight.detach().abs().sum()) == 0.0
@@ -335,16 +433,30 @@ def test_official_bvh_reads_to_the_29_dof_format_and_corpus(tmp_path):
     hierarchy = read_hierarchy_text(HIERARCHY)
     rng = np.random.default_rng(0)
     q = rng.uniform(-0.5, 0.5, (20, 23))
-    extra = {n: rng.uniform(-0.4, 0.4, 20) for n in ("waist_roll", "waist_pitch", "left_wrist_pitch",
-                                                      "left_wrist_yaw", "right_wrist_pitch", "right_wrist_yaw")}
+    extra = {
+        n: rng.uniform(-0.4, 0.4, 20)
+        for n in (
+            "waist_roll",
+            "waist_pitch",
+            "left_wrist_pitch",
+            "left_wrist_yaw",
+            "right_wrist_pitch",
+            "right_wrist_yaw",
+        )
+    }
     back = motion_from_bvh(parse_bvh(format_official_bvh(hierarchy, official_frames(q, extra=extra))))
     a29 = back.joint_angles("g1_29dof")
     for n, v in extra.items():
         np.testing.assert_allclose(a29[:, G1_29_JOINTS.index(f"{n}_joint")], v, atol=2e-8)
     np.testing.assert_allclose(a29[:, [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]], q, atol=2e-8)
-    assert back.vectors(G1MotionFormat.for_robot("g1_29dof")).shape == (20, 35) and back.vectors().shape == (20, 29)
+    assert back.vectors(G1MotionFormat.for_robot("g1_29dof")).shape == (20, 35) and back.vectors().shape == (
+        20,
+        29,
+    )
 
-    spec = importlib.util.spec_from_file_location("prepare_official", REPO / "data_prep" / "prepare_official.py")
+    spec = importlib.util.spec_from_file_location(
+        "prepare_official", REPO / "data_prep" / "prepare_official.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     _write_audio_layout(tmp_path / "raw", hierarchy, seconds=5.0)
@@ -362,8 +474,14 @@ def test_29_dof_angles_in_the_authors_csv_and_bvh(tmp_path):
     q = np.random.default_rng(0).uniform(-0.4, 0.4, (12, 29))
     root = np.tile([0.0, 0.0, 0.793], (12, 1))
     fmts = ["npz", "csv"] + (["official_bvh"] if HIERARCHY.exists() else [])
-    write_outputs(tmp_path, fmts, q, root, G1MotionFormat.for_robot("g1_29dof").encode(q, root),
-                  hierarchy=HIERARCHY if HIERARCHY.exists() else None)
+    write_outputs(
+        tmp_path,
+        fmts,
+        q,
+        root,
+        G1MotionFormat.for_robot("g1_29dof").encode(q, root),
+        hierarchy=HIERARCHY if HIERARCHY.exists() else None,
+    )
     back = read_joint_csv(tmp_path / "g1_motion.csv")
     np.testing.assert_array_equal(back["angles"], q[:, [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]])
     other = [n for n in CSV_JOINTS if n not in G1_23_JOINTS]

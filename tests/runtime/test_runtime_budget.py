@@ -95,18 +95,25 @@ def test_the_schedule_follows_a_raised_budget(g1_ckpt, adapt: bool) -> None:  # 
     # was not late when loaded probes had measured a budget above it)
     extra = max(0.3, float(rt.budget_s) + 0.15)
     if rt.cfg.budget_adapt_margin * extra > rt.chunk_s:
-        pytest.skip(f"the machine's load measured a {rt.budget_s:.2f} s budget: no room to slow a chunk past it")
+        pytest.skip(
+            f"the machine's load measured a {rt.budget_s:.2f} s budget: no room to slow a chunk past it"
+        )
     rt.gen = _SlowFrom(rt.gen, k0=3, extra_s=extra)
     rep = rt.run()
     late = [c["index"] for c in rep.chunk_log if c["late"]]
     if adapt:
         # the first slow chunk misses (it was measured too late to help it); none after it does
         assert late == [3] and rep.budget["budget_raises"] >= 1
-        assert rep.budget["budget_final_s"] >= rt.cfg.budget_adapt_margin * extra - 1e-9 and rep.budget["budget_hold_frames"] > 0
+        assert (
+            rep.budget["budget_final_s"] >= rt.cfg.budget_adapt_margin * extra - 1e-9
+            and rep.budget["budget_hold_frames"] > 0
+        )
         # the delay is paid as holds in the published stream, as long as the delay added
         # (a raise after the last chunk has no later frame to delay)
         last = rep.chunk_log[-1]["index"]
-        added = sum(r["budget_after_s"] - r["budget_before_s"] for r in rep.budget["raises"] if r["chunk"] < last)
+        added = sum(
+            r["budget_after_s"] - r["budget_before_s"] for r in rep.budget["raises"] if r["chunk"] < last
+        )
         extra = np.diff(rec.times) - 1 / 30
         assert added > 0 and extra[extra > 1e-6].sum() == pytest.approx(added, abs=1e-6)
     else:

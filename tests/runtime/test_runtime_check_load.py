@@ -16,8 +16,16 @@ from proact.runtime.session import synthesize_session
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
-WAIVE = ("locomotion_pos_error", "locomotion_yaw_error", "move_error", "turn_error", "gestures", "dialogue",
-         "locomotion", "plans_rejected_or_dropped")
+WAIVE = (
+    "locomotion_pos_error",
+    "locomotion_yaw_error",
+    "move_error",
+    "turn_error",
+    "gestures",
+    "dialogue",
+    "locomotion",
+    "plans_rejected_or_dropped",
+)
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +67,15 @@ def _check(ckpt: str, out, extra_s: float, busy: bool) -> dict:
     from proact.inference import load_generator
 
     gen = Stalled(load_generator(ckpt, steps=4), extra_s, busy)
-    return run_check(gen, synthesize_session(6.0, seed=0), out, sim_cfg={"meshes": False}, render=False,
-                     waive=WAIVE, runtime_cfg=RuntimeConfig(clock="fast", budget_s=0.4))
+    return run_check(
+        gen,
+        synthesize_session(6.0, seed=0),
+        out,
+        sim_cfg={"meshes": False},
+        render=False,
+        waive=WAIVE,
+        runtime_cfg=RuntimeConfig(clock="fast", budget_s=0.4),
+    )
 
 
 def test_the_check_states_the_load_and_replays_its_own_figures(g1_ckpt, tmp_path) -> None:
@@ -92,7 +107,9 @@ def test_waiting_for_a_core_does_not_flip_the_verdict_but_computing_longer_does(
     computed = _check(g1_ckpt, tmp_path / "computed", 1.2, busy=True)
     row = next(r for r in computed["checks"] if r["id"] == "late_chunks")
     assert not row["passed"] and row["value"] > 0 and not computed["passed"]
-    assert computed["load"]["rows"]["late_chunks"]["passed_at_wall_time"] is False  # the same verdict both ways
+    assert (
+        computed["load"]["rows"]["late_chunks"]["passed_at_wall_time"] is False
+    )  # the same verdict both ways
     assert "holds under this load" in (tmp_path / "computed" / "REPORT.md").read_text()
 
 

@@ -122,4 +122,8 @@ def test_asr_engines_name_their_package_and_recorded_needs_none() -> None:
     with pytest.raises(ConfigError, match="unknown ASR engine"):
         build_asr("nope")
     rec = RecordedTranscript([Turn(2.0, "user", "b"), Turn(1.0, "user", "a")])
-    assert [t.text for t in rec.until(1.5)] == ["a"] and [t.text for t in rec.until(5)] == ["b"] and rec.until(9) == []
+    assert (
+        [t.text for t in rec.until(1.5)] == ["a"]
+        and [t.text for t in rec.until(5)] == ["b"]
+        and rec.until(9) == []
+    )

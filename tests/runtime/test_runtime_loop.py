@@ -13,7 +13,9 @@ from proact.runtime.session import synthesize_session
 from proact.runtime.sinks import RecorderSink
 
 
-def export_tiny_g1_generator(path, scale: float = 0.01, preset: str = "tiny", features: dict | None = None) -> str:
+def export_tiny_g1_generator(
+    path, scale: float = 0.01, preset: str = "tiny", features: dict | None = None
+) -> str:
     """An untrained tiny DiT in the G1 format whose output stays near the standing pose."""
     import torch
 
@@ -25,11 +27,24 @@ def export_tiny_g1_generator(path, scale: float = 0.01, preset: str = "tiny", fe
     net = build_dit(preset, motion_dim=29)
     stand = load_g1(floating=False, proxies=False, meshes=False).standing_pose()
     mean = np.concatenate([stand, [0.0, 0.0, 0.79], np.zeros(3)]).astype(np.float32)
-    stats = {"motion_mean": mean, "motion_std": np.full(29, scale, np.float32),
-             "audio_mean": np.zeros(362, np.float32), "audio_std": np.ones(362, np.float32)}
-    cfg = {"stage": "backbone", "preset": preset, "features": features or feature_config(),
-           "net": {"_target_": "proact.training.nets.build_dit", "preset": preset, "motion_dim": 29, "audio_dim": 362,
-                   "overrides": {}}}
+    stats = {
+        "motion_mean": mean,
+        "motion_std": np.full(29, scale, np.float32),
+        "audio_mean": np.zeros(362, np.float32),
+        "audio_std": np.ones(362, np.float32),
+    }
+    cfg = {
+        "stage": "backbone",
+        "preset": preset,
+        "features": features or feature_config(),
+        "net": {
+            "_target_": "proact.training.nets.build_dit",
+            "preset": preset,
+            "motion_dim": 29,
+            "audio_dim": 362,
+            "overrides": {},
+        },
+    }
     save_export(path, make_export(net.state_dict(), cfg, G1MotionFormat().to_dict(), stats))
     return str(path)
 
@@ -44,15 +59,18 @@ def _runtime(ckpt: str, seconds: float, clock: str, cognitive=None, sinks=None, 
 
     gen = load_generator(ckpt, steps=steps)
     sess = synthesize_session(seconds, seed=1)
-    return DualSystemRuntime(gen, sess, cognitive=cognitive, motion_sinks=sinks or [],
-                             cfg=RuntimeConfig(clock=clock, **kw))
+    return DualSystemRuntime(
+        gen, sess, cognitive=cognitive, motion_sinks=sinks or [], cfg=RuntimeConfig(clock=clock, **kw)
+    )
 
 
 def test_fast_clock_schedule_and_counts(g1_ckpt) -> None:
     from proact.cognitive.system import CognitiveSystem, SystemConfig
 
     rec = RecorderSink()
-    rt = _runtime(g1_ckpt, 8.0, "fast", cognitive=CognitiveSystem(SystemConfig(condition="heuristic")), sinks=[rec])
+    rt = _runtime(
+        g1_ckpt, 8.0, "fast", cognitive=CognitiveSystem(SystemConfig(condition="heuristic")), sinks=[rec]
+    )
     rep = rt.run()
     assert rep.chunks == 8 and rep.frames_published == 240 and rec.frames().shape == (240, 29)
     assert rep.late_chunks == 0 and rep.dropped_frames == 0
@@ -91,11 +109,23 @@ def test_wall_clock_keeps_30fps_with_an_unreachable_backend(g1_ckpt, monkeypatch
     port = s.getsockname()[1]
     s.close()  # nothing listens there: every call is refused
     monkeypatch.setenv("PROACT_TEST_KEY", "x")
-    backend = OpenAIBackend(model="m", base_url=f"http://127.0.0.1:{port}/v1", api_key_env="PROACT_TEST_KEY",
-                            timeout_s=1.0, max_retries=1, backoff_s=0.05)
+    backend = OpenAIBackend(
+        model="m",
+        base_url=f"http://127.0.0.1:{port}/v1",
+        api_key_env="PROACT_TEST_KEY",
+        timeout_s=1.0,
+        max_retries=1,
+        backoff_s=0.05,
+    )
     rec = RecorderSink()
-    rt = _runtime(g1_ckpt, 5.0, "wall", cognitive=CognitiveSystem(SystemConfig(condition="full"), backend),
-                  sinks=[rec], min_cycle_s=0.5)
+    rt = _runtime(
+        g1_ckpt,
+        5.0,
+        "wall",
+        cognitive=CognitiveSystem(SystemConfig(condition="full"), backend),
+        sinks=[rec],
+        min_cycle_s=0.5,
+    )
     rep = rt.run()
     _wall_check(rep, 5.0)
     assert rep.cognitive_cycles >= 1 and rep.cognitive_failures == rep.cognitive_cycles
@@ -111,8 +141,13 @@ def test_wall_clock_keeps_30fps_with_a_10s_backend(g1_ckpt, monkeypatch) -> None
     with LLMTestServer(latency=10.0) as srv:
         backend = OpenAIBackend(model="m", base_url=srv.url, api_key_env="PROACT_TEST_KEY", timeout_s=30.0)
         rec = RecorderSink()
-        rt = _runtime(g1_ckpt, 5.0, "wall", cognitive=CognitiveSystem(SystemConfig(condition="full"), backend),
-                      sinks=[rec])
+        rt = _runtime(
+            g1_ckpt,
+            5.0,
+            "wall",
+            cognitive=CognitiveSystem(SystemConfig(condition="full"), backend),
+            sinks=[rec],
+        )
         rep = rt.run()
     _wall_check(rep, 5.0)
     assert rep.cognitive_cycles == 0  # the first answer would come after the session
@@ -126,10 +161,25 @@ def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
     sess = synthesize_session(4.0, seed=2)
     # behavioral only: the plan channels and locomotion have nothing to measure, so the check
     # passes only with those figures waived by name (issue 13: it failed to say so before)
-    unmeasured = ("locomotion_pos_error", "locomotion_yaw_error", "move_error", "turn_error", "gestures",
-                  "dialogue", "locomotion", "plans_rejected_or_dropped")
-    ok = run_check(load_generator(g1_ckpt, steps=4), sess, tmp_path / "ok", sim_cfg={"meshes": False},
-                   render=False, runtime_cfg=RuntimeConfig(clock="fast"), waive=unmeasured)
+    unmeasured = (
+        "locomotion_pos_error",
+        "locomotion_yaw_error",
+        "move_error",
+        "turn_error",
+        "gestures",
+        "dialogue",
+        "locomotion",
+        "plans_rejected_or_dropped",
+    )
+    ok = run_check(
+        load_generator(g1_ckpt, steps=4),
+        sess,
+        tmp_path / "ok",
+        sim_cfg={"meshes": False},
+        render=False,
+        runtime_cfg=RuntimeConfig(clock="fast"),
+        waive=unmeasured,
+    )
     assert ok["passed"], [c for c in ok["checks"] if not c["passed"]]
     report = (tmp_path / "ok" / "REPORT.md").read_text()
     assert report.startswith("# Deployment check: **PASS**")
@@ -137,13 +187,22 @@ def test_deployment_check_passes_and_fails_honestly(g1_ckpt, tmp_path) -> None:
     assert ok["exercised"]["chunks_generated"] == 4 and ok["exercised"]["frames_simulated"] > 0
     # the same run without the waivers fails on exactly those figures, each "not measured"
     sim, rt = reports_of(ok)
-    rows = evaluate(sim, rt, thresholds_from(None), substeps=ok["substeps"], commanded=ok["robot"]["commanded_joint_check"],
-                    ex=ok["exercised"], limb_p95="n/a")
+    rows = evaluate(
+        sim,
+        rt,
+        thresholds_from(None),
+        substeps=ok["substeps"],
+        commanded=ok["robot"]["commanded_joint_check"],
+        ex=ok["exercised"],
+        limb_p95="n/a",
+    )
     assert {r["id"] for r in rows if not r["passed"]} == set(unmeasured)
     assert all(r["status"] == "not measured" and r["value"] is None for r in rows if not r["passed"])
     # the same untrained net with 100x the motion scale jerks far past the robot's limits
     wild = export_tiny_g1_generator(tmp_path / "wild.pt", scale=1.0)
-    bad = run_check(load_generator(wild, steps=4), sess, tmp_path / "bad", sim_cfg={"meshes": False}, render=False)
+    bad = run_check(
+        load_generator(wild, steps=4), sess, tmp_path / "bad", sim_cfg={"meshes": False}, render=False
+    )
     assert not bad["passed"]
     failed = {c["check"] for c in bad["checks"] if not c["passed"]}
     assert failed and "late chunks" not in failed
@@ -162,16 +221,38 @@ def test_plans_route_to_channels_and_backbones_skip_gestures(g1_ckpt) -> None:
             self.cmds.append((t, cmd))
 
     plan = BehaviorPlan.model_validate(
-        {"motion_intent": "wave the right hand", "dialogue_prefill": "Hello there.", "should_interrupt": False,
-         "locomotion": [{"action": "turn", "direction": "left", "magnitude": 30}]})
-    rec = CycleRecord(k=0, condition="full", t_start=0.0, t_end=1.0, inputs={}, raw_plan=plan, plan=plan,
-                      rules=[], memory={}, tokens={}, latency_s={}, attempts={}, triggered=True, max_score=5)
+        {
+            "motion_intent": "wave the right hand",
+            "dialogue_prefill": "Hello there.",
+            "should_interrupt": False,
+            "locomotion": [{"action": "turn", "direction": "left", "magnitude": 30}],
+        }
+    )
+    rec = CycleRecord(
+        k=0,
+        condition="full",
+        t_start=0.0,
+        t_end=1.0,
+        inputs={},
+        raw_plan=plan,
+        plan=plan,
+        rules=[],
+        memory={},
+        tokens={},
+        latency_s={},
+        attempts={},
+        triggered=True,
+        max_score=5,
+    )
     robot, verbal = Robot(), LoggingVerbalSink()
     rt = _runtime(g1_ckpt, 3.0, "fast")
     rt.robot, rt.verbal = robot, verbal
     rt.router.slot.put(rec)
     rt.router.apply(1.5)
-    assert rt.router.applied == {"gesture": 0, "dialogue": 1, "locomotion": 1} and rt.router.skipped_gestures == 1
+    assert (
+        rt.router.applied == {"gesture": 0, "dialogue": 1, "locomotion": 1}
+        and rt.router.skipped_gestures == 1
+    )
     # the command reaches the robot as the plan's typed LocomotionCommand, never re-parsed
     assert robot.cmds == [(1.5, plan.locomotion[0])] and robot.cmds[0][1] is plan.locomotion[0]
     assert verbal.events[0].prefill == "Hello there."

@@ -49,7 +49,9 @@ def test_feature_chunker_equals_one_extractor_over_the_whole_recording() -> None
     the session's samples at once, cut into chunks; no sample is lost at block seams."""
     sess = synthesize_session(2.5, seed=3)
     ch = FeatureChunker(sess.audio, sess.sr, chunk_frames=30, feed_frames=3, n_chunks=2, tempogram="causal")
-    assert ch.n_feeds == 20 and ch.arrival_s(19) == pytest.approx(2.0) and ch.arrival_s(25) == pytest.approx(2.0)
+    assert (
+        ch.n_feeds == 20 and ch.arrival_s(19) == pytest.approx(2.0) and ch.arrival_s(25) == pytest.approx(2.0)
+    )
     got = [c for i in range(ch.n_feeds) for c in ch.feed(i)] + ch.flush()
     assert len(got) == 2 and all(a.shape == (30, F) and u.shape == (30, F) for a, u in got)
     assert sum(len(ch.samples(i)[0]) for i in range(ch.n_feeds)) == 2 * sess.sr
@@ -126,7 +128,9 @@ def test_schedule_follows_a_raised_budget() -> None:
 
 
 def test_budget_from_probes_leaves_one_stalled_probe_out() -> None:
-    assert budget_from_probes([0.1, 0.1, 0.1, 0.9], chunk_s=1.0, margin=1.5, floor_s=0.0) == pytest.approx(0.15)
+    assert budget_from_probes([0.1, 0.1, 0.1, 0.9], chunk_s=1.0, margin=1.5, floor_s=0.0) == pytest.approx(
+        0.15
+    )
     assert budget_from_probes([0.1, 0.3], chunk_s=1.0, margin=1.5, floor_s=0.0) == pytest.approx(0.45)
     assert budget_from_probes([0.01] * 8, chunk_s=1.0, margin=1.5, floor_s=0.15) == 0.15
     assert budget_from_probes([2.0] * 8, chunk_s=1.0, margin=1.5, floor_s=0.15) == 1.0
@@ -167,8 +171,17 @@ def test_router_routes_each_channel_and_ages_the_intent() -> None:
     gen, robot, verbal = _Gen(), _Robot(), LoggingVerbalSink()
     r = PlanRouter(gen, ("gesture", "dialogue", "locomotion"), intention_chunks=2, verbal=verbal, robot=robot)
     turn = LocomotionCommand.turn(30.0)
-    r.offer(_Rec(0, {"motion_intent": " wave ", "dialogue_prefill": "Hi.", "should_interrupt": True,
-                     "locomotion": [turn.model_dump(), LocomotionCommand.idle(1.0).model_dump()]}))
+    r.offer(
+        _Rec(
+            0,
+            {
+                "motion_intent": " wave ",
+                "dialogue_prefill": "Hi.",
+                "should_interrupt": True,
+                "locomotion": [turn.model_dump(), LocomotionCommand.idle(1.0).model_dump()],
+            },
+        )
+    )
     r.apply(1.0)  # outside an event loop: the prefill is said at once
     assert gen.intention == "wave" and verbal.events[0].prefill == "Hi." and verbal.events[0].interrupt
     assert robot.cmds == [(1.0, turn)]  # the idle command is not sent
@@ -178,8 +191,13 @@ def test_router_routes_each_channel_and_ages_the_intent() -> None:
     assert gen.intention == "wave"
     r.apply(3.0)  # two chunks later the intent ends
     assert gen.intention is None and gen.set == ["wave", None]
-    assert r.summary() == {"plans_applied": {"gesture": 1, "dialogue": 1, "locomotion": 1, "gesture_skipped": 0},
-                           "locomotion_rejected": 0, "plans_taken": 1, "plans_dropped": 0, "gestures_executed": 1}
+    assert r.summary() == {
+        "plans_applied": {"gesture": 1, "dialogue": 1, "locomotion": 1, "gesture_skipped": 0},
+        "locomotion_rejected": 0,
+        "plans_taken": 1,
+        "plans_dropped": 0,
+        "gestures_executed": 1,
+    }
 
 
 def test_router_counts_dropped_skipped_and_rejected_plans() -> None:
@@ -208,8 +226,19 @@ def test_streaming_generator_has_everything_the_chunk_generator_protocol_names()
 
     cfg = DiTConfig(motion_dim=6, width=32, depth=1, heads=4, mlp_ratio=2.0, max_len=64)
     gen = StreamingGenerator(DiT(cfg), window=40, overlap=10, steps=2)
-    members = {n for n in ChunkGenerator.__dict__ if not n.startswith("_")} | set(ChunkGenerator.__annotations__)
-    assert members == {"new", "features", "checkpoint", "intention", "has_controlnet", "step", "set_intention", "reset"}
+    members = {n for n in ChunkGenerator.__dict__ if not n.startswith("_")} | set(
+        ChunkGenerator.__annotations__
+    )
+    assert members == {
+        "new",
+        "features",
+        "checkpoint",
+        "intention",
+        "has_controlnet",
+        "step",
+        "set_intention",
+        "reset",
+    }
     for name in members:
         assert hasattr(gen, name), name
     assert gen.new == 30 and gen.features is None and gen.checkpoint is None and gen.has_controlnet is False

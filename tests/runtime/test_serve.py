@@ -46,10 +46,27 @@ def service(tmp_path, g1_mjcf):
     ckpt = export_tiny_g1_generator(tmp_path / "m.pt")
     port = _free_port()
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.Popen([sys.executable, "-m", "proact.runtime", "serve", f"ckpt={ckpt}", "session=synth:16",
-                             f"port={port}", "steps=4", "max_queue=10", "vad=energy", f"out={tmp_path / 'out'}",
-                             "budget_s=0.5"],
-                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "proact.runtime",
+            "serve",
+            f"ckpt={ckpt}",
+            "session=synth:16",
+            f"port={port}",
+            "steps=4",
+            "max_queue=10",
+            "vad=energy",
+            f"out={tmp_path / 'out'}",
+            "budget_s=0.5",
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     deadline = time.time() + 60
     while time.time() < deadline:
         try:
@@ -96,7 +113,9 @@ def test_service_streams_to_clients_and_a_reader_that_stops_loses_only_its_frame
 
     # control plane: audio in, an intention the backbone cannot take, interrupts with sequences
     pcm = (0.1 * np.sin(np.arange(1600) / 5) * 32767).astype("<i2").tobytes()
-    code, res = _http("POST", port, "/audio", {"channel": "user", "sr": 24000, "pcm16": base64.b64encode(pcm).decode()})
+    code, res = _http(
+        "POST", port, "/audio", {"channel": "user", "sr": 24000, "pcm16": base64.b64encode(pcm).decode()}
+    )
     assert code == 200 and res["written"] == 1600
     code, res = _http("POST", port, "/audio", {"channel": "user", "sr": 16000, "pcm16": ""})
     assert code == 422 and "24000 Hz" in res["error"]

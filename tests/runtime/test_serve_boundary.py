@@ -43,8 +43,12 @@ def start_service(ckpt: str, delay_s: float, seconds: float = 40.0, **over):
 
     cfg = {**load_defaults("runtime/serve"), "steps": 4, "vad": "energy", **over}
     gen = SlowWarmup(_generator(ckpt, cfg), delay_s)
-    rt = DualSystemRuntime(gen, live_session(f"live:{seconds}"), verbal_sink=LoggingVerbalSink(),
-                           cfg=runtime_config(cfg, clock="wall"))
+    rt = DualSystemRuntime(
+        gen,
+        live_session(f"live:{seconds}"),
+        verbal_sink=LoggingVerbalSink(),
+        cfg=runtime_config(cfg, clock="wall"),
+    )
     limits = ServeLimits.from_cfg(cfg)
     app = build_app(rt, limits, protocol=str(cfg["protocol"]))
     return rt, ServiceThread(app, limits).start()
@@ -57,7 +61,9 @@ class Reader:
         from proact.runtime.probe import Recording, record
 
         self.rec, self.stop = Recording(), threading.Event()
-        self.thread = threading.Thread(target=lambda: asyncio.run(record(url, self.stop, self.rec)), daemon=True)
+        self.thread = threading.Thread(
+            target=lambda: asyncio.run(record(url, self.stop, self.rec)), daemon=True
+        )
         self.thread.start()
 
     def wait_frames(self, n: int, timeout_s: float = 20.0) -> None:
@@ -116,7 +122,9 @@ def test_post_to_conditioned_frame_and_barge_in_on_one_session_clock(ckpt) -> No
         assert got is not None, "no frame conditioned on the posted audio"
         t_frame, frame = got
         assert frame["t"] > ans["at"]  # published on the same clock, after its audio arrived
-        assert frame["audio_t"] + 1 / 30 > ans["at"] >= frame["audio_t"] - 0.5  # the onset's frame, not a later one
+        assert (
+            frame["audio_t"] + 1 / 30 > ans["at"] >= frame["audio_t"] - 0.5
+        )  # the onset's frame, not a later one
         post_to_frame = t_frame - t_post
         assert 0 < post_to_frame < 3.0, post_to_frame
 

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+
 from tests.runtime.test_serve_boundary import Reader, start_service
 
 pytest.importorskip("fastapi")
@@ -20,9 +21,8 @@ httpx = pytest.importorskip("httpx")
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory, g1_mjcf):
-    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
-
     from proact.runtime.probe import wait_running
+    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
 
     ckpt = export_tiny_g1_generator(tmp_path_factory.mktemp("gen") / "model.pt")
     rt, s = start_service(ckpt, 0.0, seconds=60.0, max_body_bytes=2_000_000, handshake_timeout_s=1.0)
@@ -48,11 +48,14 @@ def test_other_malformed_fields_and_bodies_are_422s_naming_them(svc) -> None:
     rt, s = svc
     code, res = _post(s.base, "/audio", b'{"channel": "user", "sr": NaN, "pcm16": ""}')
     assert code == 422 and res["field"] == "sr" and "NaN" in res["error"]
-    for body, name in [({"sr": rt.session.sr, "pcm16": ""}, "channel"),
-                       ({"channel": "user", "sr": rt.session.sr, "pcm16": "!!"}, "pcm16"),
-                       ({"channel": "user", "sr": rt.session.sr, "pcm16": 5}, "pcm16"),
-                       ({"channel": "user", "sr": rt.session.sr, "pcm16": "AAA="}, "pcm16"),  # 2 bytes: fine
-                       (b"[1, 2]", "body"), (b"{not json", "body")]:
+    for body, name in [
+        ({"sr": rt.session.sr, "pcm16": ""}, "channel"),
+        ({"channel": "user", "sr": rt.session.sr, "pcm16": "!!"}, "pcm16"),
+        ({"channel": "user", "sr": rt.session.sr, "pcm16": 5}, "pcm16"),
+        ({"channel": "user", "sr": rt.session.sr, "pcm16": "AAA="}, "pcm16"),  # 2 bytes: fine
+        (b"[1, 2]", "body"),
+        (b"{not json", "body"),
+    ]:
         code, res = _post(s.base, "/audio", body)
         if name == "pcm16" and body.get("pcm16") == "AAA=":  # type: ignore[union-attr]
             assert code == 200
@@ -70,14 +73,26 @@ def test_a_body_over_the_limit_is_a_413_with_or_without_a_length(svc) -> None:
 
     def chunks():  # no Content-Length: the limit is enforced while the body streams in
         for i in range(0, len(big), 65536):
-            yield big[i:i + 65536]
+            yield big[i : i + 65536]
 
-    r = httpx.post(f"{s.base}/audio", content=chunks(), headers={"content-type": "application/json"}, timeout=10)
+    r = httpx.post(
+        f"{s.base}/audio", content=chunks(), headers={"content-type": "application/json"}, timeout=10
+    )
     assert r.status_code == 413
 
 
-@pytest.mark.parametrize("seq,field", [(True, "sequence"), (1e23, "sequence"), ("5", "sequence"), (2.5, "sequence"),
-                                       (None, "sequence"), (10**30, "sequence"), (0, "sequence")])
+@pytest.mark.parametrize(
+    "seq,field",
+    [
+        (True, "sequence"),
+        (1e23, "sequence"),
+        ("5", "sequence"),
+        (2.5, "sequence"),
+        (None, "sequence"),
+        (10**30, "sequence"),
+        (0, "sequence"),
+    ],
+)
 def test_interrupt_sequences_are_strict_integers(svc, seq, field) -> None:
     _, s = svc
     code, res = _post(s.base, "/interrupt", {"sequence": seq, "type": "manual"})
@@ -133,9 +148,14 @@ def test_a_large_audio_post_does_not_stall_the_stream(svc) -> None:
     rt, s = svc
     reader = Reader(s.base.replace("http", "ws") + "/motion")
     reader.wait_frames(10)
-    x = (0.01 * np.random.default_rng(0).standard_normal(rt.session.sr * 45)).astype(np.float32)  # 45 s: 1.9 MB
-    body = {"channel": "user", "sr": rt.session.sr,
-            "pcm16": base64.b64encode((x * 32767).astype("<i2").tobytes()).decode()}
+    x = (0.01 * np.random.default_rng(0).standard_normal(rt.session.sr * 45)).astype(
+        np.float32
+    )  # 45 s: 1.9 MB
+    body = {
+        "channel": "user",
+        "sr": rt.session.sr,
+        "pcm16": base64.b64encode((x * 32767).astype("<i2").tobytes()).decode(),
+    }
     t0 = time.perf_counter()
     code, res = _post(s.base, "/audio", body)
     t1 = time.perf_counter()

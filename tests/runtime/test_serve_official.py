@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+
 from tests.runtime.test_serve_boundary import start_service
 
 pytest.importorskip("fastapi")
@@ -33,9 +34,27 @@ def wav_b64(x: np.ndarray, sr: int) -> str:
 
 def audio_message(b64: str, speaker: str, index: int, turn: int, rate: int, offset_ms: int) -> dict:
     """Their client's send_audio_chunk body."""
-    return {"messages": [{"role": "user" if speaker == "user" else "assistant", "content": [{
-        "type": "input_audio", "input_audio": {"data": b64, "format": "wav", "speaker": speaker, "index": index,
-                                               "turn": turn, "sample_rate": rate, "offset_ms": offset_ms}}]}]}
+    return {
+        "messages": [
+            {
+                "role": "user" if speaker == "user" else "assistant",
+                "content": [
+                    {
+                        "type": "input_audio",
+                        "input_audio": {
+                            "data": b64,
+                            "format": "wav",
+                            "speaker": speaker,
+                            "index": index,
+                            "turn": turn,
+                            "sample_rate": rate,
+                            "offset_ms": offset_ms,
+                        },
+                    }
+                ],
+            }
+        ]
+    }
 
 
 def decode_motion(b64: str) -> np.ndarray:
@@ -44,9 +63,8 @@ def decode_motion(b64: str) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def svc(tmp_path_factory, g1_mjcf):
-    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
-
     from proact.runtime.probe import wait_running
+    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
 
     ckpt = export_tiny_g1_generator(tmp_path_factory.mktemp("gen") / "model.pt")
     rt, s = start_service(ckpt, 0.0, seconds=60.0, protocol="official")
@@ -67,6 +85,7 @@ def test_the_authors_client_connects_streams_and_interrupts(svc) -> None:
     async def client() -> dict:
         got: dict = {"motion": [], "interruption": []}
         async with websockets.connect(ws_url, max_size=None) as ws:
+
             async def read_until(kind: str, n: int, timeout_s: float = 10.0) -> None:
                 deadline = time.monotonic() + timeout_s
                 while len(got[kind]) < n:
@@ -85,23 +104,49 @@ def test_the_authors_client_connects_streams_and_interrupts(svc) -> None:
             user = 0.2 * np.sin(2 * np.pi * 220 * np.arange(16000) / 16000)
             agent = 0.2 * np.sin(2 * np.pi * 330 * np.arange(24000) / 24000)
             before = np.count_nonzero(rt.session.audio, axis=1)
-            r1 = httpx.post(f"{base}/api/v1/stream", headers=HEADERS, timeout=10,
-                            json=audio_message(wav_b64(user, 16000), "user", 1, 1, 16000, 0))
-            r2 = httpx.post(f"{base}/api/v1/stream", headers=HEADERS, timeout=10,
-                            json=audio_message(wav_b64(agent, 24000), "assistant", 2, 1, 24000, 0))
+            r1 = httpx.post(
+                f"{base}/api/v1/stream",
+                headers=HEADERS,
+                timeout=10,
+                json=audio_message(wav_b64(user, 16000), "user", 1, 1, 16000, 0),
+            )
+            r2 = httpx.post(
+                f"{base}/api/v1/stream",
+                headers=HEADERS,
+                timeout=10,
+                json=audio_message(wav_b64(agent, 24000), "assistant", 2, 1, 24000, 0),
+            )
             got["stream"] = [r1.json(), r2.json()]
             got["written"] = np.count_nonzero(rt.session.audio, axis=1) - before
-            r3 = httpx.post(f"{base}/api/v1/stream", headers=HEADERS, timeout=10,
-                            json={"messages": [{"role": "user", "content": [
-                                {"type": "turn_complete", "turn_complete": {"turn": 1}}]}]})
+            r3 = httpx.post(
+                f"{base}/api/v1/stream",
+                headers=HEADERS,
+                timeout=10,
+                json={
+                    "messages": [
+                        {"role": "user", "content": [{"type": "turn_complete", "turn_complete": {"turn": 1}}]}
+                    ]
+                },
+            )
             got["turn"] = r3.json()
-            event = {"type": "manual", "source_turn": 1, "target_turn": 2, "audio_position_ms": 0,
-                     "timestamp_ms": int(time.time() * 1000), "sequence": 1, "current_audio_id": 2}
-            got["interrupt"] = httpx.post(f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5).json()
+            event = {
+                "type": "manual",
+                "source_turn": 1,
+                "target_turn": 2,
+                "audio_position_ms": 0,
+                "timestamp_ms": int(time.time() * 1000),
+                "sequence": 1,
+                "current_audio_id": 2,
+            }
+            got["interrupt"] = httpx.post(
+                f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5
+            ).json()
             await read_manual(1)
             got["stale"] = httpx.post(f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5)
             got["reset"] = httpx.post(f"{base}/api/v1/set_zero_time", timeout=5).json()
-            got["again"] = httpx.post(f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5).json()
+            got["again"] = httpx.post(
+                f"{base}/api/v1/interrupt", headers=HEADERS, json=event, timeout=5
+            ).json()
             await read_manual(2)
             await read_until("motion", len(got["motion"]) + 2)
         return got
@@ -152,7 +197,10 @@ def test_the_official_protocol_refuses_what_their_server_refuses_and_names_field
     assert r.status_code == 422 and r.json()["field"].endswith("sample_rate")
     r = httpx.post(f"{s.base}/api/v1/interrupt", headers=HEADERS, json={"sequence": True}, timeout=5)
     assert r.status_code == 422 and r.json()["field"] == "sequence"
-    assert httpx.post(f"{s.base}/audio", json={}, timeout=5).status_code in (404, 405)  # proact's routes are not mounted
+    assert httpx.post(f"{s.base}/audio", json={}, timeout=5).status_code in (
+        404,
+        405,
+    )  # proact's routes are not mounted
 
 
 def test_the_31_value_layout_and_its_standardisation(tmp_path) -> None:
@@ -161,10 +209,24 @@ def test_the_31_value_layout_and_its_standardisation(tmp_path) -> None:
 
     lay = OfficialLayout(list(G1_23_JOINTS))
     assert lay.names[:3] == ["waist_yaw", "waist_roll", "waist_pitch"]
-    assert lay.names[3:10] == ["left_shoulder_pitch", "left_shoulder_roll", "left_shoulder_yaw", "left_elbow",
-                               "left_wrist_roll", "left_wrist_pitch", "left_wrist_yaw"]
-    assert lay.names[10:17] == ["left_hand_thumb_0", "left_hand_thumb_1", "left_hand_thumb_2", "left_hand_middle_0",
-                                "left_hand_middle_1", "left_hand_index_0", "left_hand_index_1"]
+    assert lay.names[3:10] == [
+        "left_shoulder_pitch",
+        "left_shoulder_roll",
+        "left_shoulder_yaw",
+        "left_elbow",
+        "left_wrist_roll",
+        "left_wrist_pitch",
+        "left_wrist_yaw",
+    ]
+    assert lay.names[10:17] == [
+        "left_hand_thumb_0",
+        "left_hand_thumb_1",
+        "left_hand_thumb_2",
+        "left_hand_middle_0",
+        "left_hand_middle_1",
+        "left_hand_index_0",
+        "left_hand_index_1",
+    ]
     assert len(lay.present) == 11 and len(lay.absent) == 20
     frames = np.zeros((2, 29))
     frames[:, G1_23_JOINTS.index("left_elbow_joint")] = np.pi / 2

@@ -15,8 +15,12 @@ from proact.training.fixtures import compose_train, write_tiny_data_dir
 
 EXPERIMENTS = sorted(p.stem for p in (CONFIG_DIR / "experiment").glob("*.yaml"))
 CPU_RECIPES = {"backbone": (1200, "bf16-mixed"), "controlnet": (800, "bf16-mixed")}
-STAGES = {"backbone": "BackboneModule", "controlnet": "ControlNetModule", "joint": "JointModule",
-          "diffusion": "DiffusionModule"}
+STAGES = {
+    "backbone": "BackboneModule",
+    "controlnet": "ControlNetModule",
+    "joint": "JointModule",
+    "diffusion": "DiffusionModule",
+}
 
 
 @pytest.fixture(scope="module")
@@ -25,8 +29,14 @@ def data_dir(tmp_path_factory) -> Path:
 
 
 def _fast(data_dir: Path) -> list[str]:
-    return ["debug=fast_dev", f"paths.data_dir={data_dir}", "threads=1", "prepare_missing_data=false",
-            "trainer.max_steps=2", "trainer.val_check_interval=2"]
+    return [
+        "debug=fast_dev",
+        f"paths.data_dir={data_dir}",
+        "threads=1",
+        "prepare_missing_data=false",
+        "trainer.max_steps=2",
+        "trainer.val_check_interval=2",
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -147,9 +157,16 @@ def _planted_corpus(root: Path, manifest: str) -> Path:
     return root
 
 
-@pytest.mark.parametrize("stage,dim_of", [("backbone", lambda n: n.motion_dim), ("diffusion", lambda n: n.motion_dim),
-                                          ("fgd_ae", lambda n: n.motion_dim), ("retrieval", lambda n: n.motion_dim),
-                                          ("joint", lambda n: n.base.motion_dim)])
+@pytest.mark.parametrize(
+    "stage,dim_of",
+    [
+        ("backbone", lambda n: n.motion_dim),
+        ("diffusion", lambda n: n.motion_dim),
+        ("fgd_ae", lambda n: n.motion_dim),
+        ("retrieval", lambda n: n.motion_dim),
+        ("joint", lambda n: n.base.motion_dim),
+    ],
+)
 def test_model_dims_come_from_the_corpus_manifest(stage, dim_of, tmp_path):
     fmt = {"kind": "g1", "name": "planted", "dim": 29}
     data = _planted_corpus(tmp_path / "data", json.dumps({"motion_format": fmt, "feature_dim": 181}))

@@ -43,6 +43,7 @@ def _base(data_dir: Path) -> list[str]:
 
 # ----- fast: configs ---------------------------------------------------------------------------
 
+
 def test_trainer_configs_carry_their_own_scale_settings(tmp_path):
     """Each trainer brings its run settings (configs/trainer_run/): the CPU ones 1 thread and
     last.ckpt every 50 steps, the GPU ones torch's threads and every 5000 steps; ddp_cpu is 2
@@ -54,11 +55,18 @@ def test_trainer_configs_carry_their_own_scale_settings(tmp_path):
 
     got = {}
     for name in ("cpu", "ddp_cpu", "gpu", "ddp"):
-        cfg = compose_train([f"trainer={name}", "trainer.num_nodes=2"] if name == "ddp" else [f"trainer={name}"],
-                            tmp_path)
-        got[name] = (cfg.threads, cfg.callbacks.last_checkpoint.every_n_train_steps, cfg.trainer.accelerator,
-                     cfg.trainer.get("strategy"), cfg.trainer.devices, cfg.trainer.get("num_nodes"),
-                     cfg.trainer.log_every_n_steps)
+        cfg = compose_train(
+            [f"trainer={name}", "trainer.num_nodes=2"] if name == "ddp" else [f"trainer={name}"], tmp_path
+        )
+        got[name] = (
+            cfg.threads,
+            cfg.callbacks.last_checkpoint.every_n_train_steps,
+            cfg.trainer.accelerator,
+            cfg.trainer.get("strategy"),
+            cfg.trainer.devices,
+            cfg.trainer.get("num_nodes"),
+            cfg.trainer.log_every_n_steps,
+        )
     assert got == {
         "cpu": (1, 50, "cpu", None, 1, None, 10),
         "ddp_cpu": (1, 50, "cpu", "ddp", 2, 1, 10),
@@ -68,14 +76,21 @@ def test_trainer_configs_carry_their_own_scale_settings(tmp_path):
     # an experiment that overrides the trainer gets that trainer's settings too
     cfg = compose_train(["experiment=backbone_paper_gpu"], tmp_path)
     assert (cfg.threads, cfg.callbacks.last_checkpoint.every_n_train_steps) == (None, 5000)
-    cfg = compose_train(["trainer=gpu", "callbacks.last_checkpoint.every_n_train_steps=null",
-                         "+callbacks.last_checkpoint.train_time_interval._target_=datetime.timedelta",
-                         "+callbacks.last_checkpoint.train_time_interval.minutes=30"], tmp_path)
+    cfg = compose_train(
+        [
+            "trainer=gpu",
+            "callbacks.last_checkpoint.every_n_train_steps=null",
+            "+callbacks.last_checkpoint.train_time_interval._target_=datetime.timedelta",
+            "+callbacks.last_checkpoint.train_time_interval.minutes=30",
+        ],
+        tmp_path,
+    )
     ckpt = instantiate(cfg.callbacks.last_checkpoint)
     assert ckpt._train_time_interval == timedelta(minutes=30) and ckpt._every_n_train_steps == 0
 
 
 # ----- fast: the accelerator's every-n-steps paths, forced on the CPU -------------------------
+
 
 def test_loss_history_written_every_n_steps_equals_every_step(corpora, tmp_path):
     """Rows buffered on the device and written 3 at a time (and before each checkpoint) give
@@ -95,11 +110,25 @@ def test_loss_history_flushes_before_a_checkpoint_so_a_killed_run_keeps_its_rows
     after the checkpoint at step 4 leaves rows 0..3 (the rows after it are lost, which a
     resume drops anyway)."""
     run = tmp_path / "run"
-    cmd = [sys.executable, "-m", "proact.train", *_base(corpora), f"hydra.run.dir={run}", "trainer.max_steps=8",
-           "callbacks.loss_history.flush_every_n_steps=100",
-           "+callbacks.kill._target_=proact.training.callbacks.KillAtStep", "+callbacks.kill.step=5"]
-    out = subprocess.run(cmd, cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1"}, capture_output=True,
-                         text=True, timeout=300)
+    cmd = [
+        sys.executable,
+        "-m",
+        "proact.train",
+        *_base(corpora),
+        f"hydra.run.dir={run}",
+        "trainer.max_steps=8",
+        "callbacks.loss_history.flush_every_n_steps=100",
+        "+callbacks.kill._target_=proact.training.callbacks.KillAtStep",
+        "+callbacks.kill.step=5",
+    ]
+    out = subprocess.run(
+        cmd,
+        cwd=REPO,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == -9, out.stderr[-3000:]
     assert [int(r["step"]) for r in LossHistory.read(run / "loss_history.csv")] == [0, 1, 2, 3]
     with pytest.raises(ValueError, match="flush_every_n_steps"):
@@ -110,8 +139,12 @@ def test_deferred_finite_check_names_the_bad_step_and_writes_no_checkpoint_after
     """finite_check_every_n_steps=4 (what an accelerator does with log_every_n_steps): a NaN
     batch at step 1 is reported as step 1 at the first read, and the checkpoint due at step 2
     is not written (the check settles before every save)."""
-    over = _base(corpora) + ["trainer.max_steps=8", "+model.finite_check_every_n_steps=4",
-                             "+callbacks.nan._target_=proact.training.callbacks.InjectNaN", "+callbacks.nan.step=1"]
+    over = _base(corpora) + [
+        "trainer.max_steps=8",
+        "+model.finite_check_every_n_steps=4",
+        "+callbacks.nan._target_=proact.training.callbacks.InjectNaN",
+        "+callbacks.nan.step=1",
+    ]
     with pytest.raises(TrainingError, match=r"training step 1, batch 1: the loss or an input"):
         train(compose_train(over, tmp_path / "run"))
     assert not (tmp_path / "run" / "checkpoints" / "last.ckpt").exists()
@@ -119,11 +152,25 @@ def test_deferred_finite_check_names_the_bad_step_and_writes_no_checkpoint_after
 
 # ----- slow: two processes ----------------------------------------------------------------------
 
+
 def _proact_train(overrides: list[str], run: Path, timeout: int = 600) -> dict:
-    cmd = [sys.executable, "-m", "proact.train", *overrides, f"hydra.run.dir={run}",
-           "+callbacks.trace._target_=proact.training.callbacks.RankTrace", f"+callbacks.trace.dirpath={run}"]
-    out = subprocess.run(cmd, cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1"}, capture_output=True,
-                         text=True, timeout=timeout)
+    cmd = [
+        sys.executable,
+        "-m",
+        "proact.train",
+        *overrides,
+        f"hydra.run.dir={run}",
+        "+callbacks.trace._target_=proact.training.callbacks.RankTrace",
+        f"+callbacks.trace.dirpath={run}",
+    ]
+    out = subprocess.run(
+        cmd,
+        cwd=REPO,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     assert out.returncode == 0, out.stderr[-4000:]
     return json.loads((run / "results.json").read_text())
 
@@ -161,8 +208,12 @@ def test_ddp_two_processes_train_like_one_with_the_same_global_batch(corpora, tm
     """
     from proact.training.validation import run_val_loss
 
-    steps = ["trainer.max_steps=50", "trainer.val_check_interval=50", "trainer.limit_val_batches=1.0",
-             "model.decay=none"]
+    steps = [
+        "trainer.max_steps=50",
+        "trainer.val_check_interval=50",
+        "trainer.limit_val_batches=1.0",
+        "model.decay=none",
+    ]
     one, two = tmp_path / "one", tmp_path / "two"
     res1 = _proact_train(_base(corpora) + steps + ["initial_validation=true"], one)
     res2 = _proact_train(_ddp(corpora, *steps), two)
@@ -171,10 +222,14 @@ def test_ddp_two_processes_train_like_one_with_the_same_global_batch(corpora, tm
     initial = res1["val_loss_initial"]  # 1 process, batch 4, every val window: the fixed evaluation
     l1, l2 = run_val_loss(one, batch_size=4), run_val_loss(two, batch_size=4)
     rel = abs(l2 - l1) / l1
-    print(f"fixed-eval val loss after 50 steps: 1 process {l1:.4f}, 2 processes {l2:.4f} "
-          f"(rel diff {100 * rel:.2f} %); initial weights {initial:.4f}")
+    print(
+        f"fixed-eval val loss after 50 steps: 1 process {l1:.4f}, 2 processes {l2:.4f} "
+        f"(rel diff {100 * rel:.2f} %); initial weights {initial:.4f}"
+    )
     assert rel <= 0.02
-    assert initial - max(l1, l2) > 5 * abs(l2 - l1), "the runs did not train enough for the comparison to mean anything"
+    assert initial - max(l1, l2) > 5 * abs(l2 - l1), (
+        "the runs did not train enough for the comparison to mean anything"
+    )
 
     t0, t1, ref = _trace(two, 0), _trace(two, 1), _trace(one, 0)
     assert [int(r["step"]) for r in t0] == [int(r["step"]) for r in t1] == list(range(50))
@@ -186,7 +241,8 @@ def test_ddp_two_processes_train_like_one_with_the_same_global_batch(corpora, tm
         # rank half the epoch and together exactly the epoch, i.e. a split, nothing seen twice
         assert w0 != w1
         assert Counter(w.split(":")[0] for w in (w0 + w1).elements()) == Counter(
-            {f"audio-train-{i:03d}": WINDOWS_PER_CLIP for i in range(N_TRAIN)})
+            {f"audio-train-{i:03d}": WINDOWS_PER_CLIP for i in range(N_TRAIN)}
+        )
         assert w0 + w1 == _windows(ref, span), f"epoch {epoch}: the ranks' union is not the one-process epoch"
     assert all(a["first_draw"] != b["first_draw"] for a, b in zip(t0, t1, strict=True))
 
@@ -202,7 +258,11 @@ def test_ddp_is_reproducible_and_resumes_the_step_count(corpora, tmp_path):
     """Two identical 2-process runs: identical per-rank draws, batches and weights (the
     per-rank seeds are a function of the seed, nothing else). Then one of them continues to
     step 10 under DDP from its last.ckpt: the step count goes on from 6 on both ranks."""
-    steps = ["trainer.val_check_interval=3", "callbacks.last_checkpoint.every_n_train_steps=3", "model.decay=none"]
+    steps = [
+        "trainer.val_check_interval=3",
+        "callbacks.last_checkpoint.every_n_train_steps=3",
+        "model.decay=none",
+    ]
     a, b = tmp_path / "a", tmp_path / "b"
     _proact_train(_ddp(corpora, *steps, "trainer.max_steps=6"), a)
     _proact_train(_ddp(corpora, *steps, "trainer.max_steps=6"), b)

@@ -63,15 +63,22 @@ def test_fast_dev_backbone_writes_results_checkpoint_and_model(corpora, tmp_path
 
 
 def test_nan_batch_stops_naming_step_and_batch(corpora, tmp_path):
-    inject = ["+callbacks.nan._target_=proact.training.callbacks.InjectNaN", "+callbacks.nan.step=2",
-              "+callbacks.nan.target=batch", "+callbacks.nan.key=audio"]
+    inject = [
+        "+callbacks.nan._target_=proact.training.callbacks.InjectNaN",
+        "+callbacks.nan.step=2",
+        "+callbacks.nan.target=batch",
+        "+callbacks.nan.key=audio",
+    ]
     with pytest.raises(TrainingError, match=r"training step 2, batch \d+: input 'audio' has 1 NaN"):
         _run(_base(corpora) + inject, tmp_path)
 
 
 def test_nan_loss_stops_naming_step_and_batch(corpora, tmp_path):
-    inject = ["+callbacks.nan._target_=proact.training.callbacks.InjectNaN", "+callbacks.nan.step=1",
-              "+callbacks.nan.target=weights"]
+    inject = [
+        "+callbacks.nan._target_=proact.training.callbacks.InjectNaN",
+        "+callbacks.nan.step=1",
+        "+callbacks.nan.target=weights",
+    ]
     with pytest.raises(TrainingError, match=r"training step 1, batch \d+: loss is nan"):
         _run(_base(corpora) + inject, tmp_path)
 
@@ -95,7 +102,9 @@ def _steps(path: Path, key: str = "train/loss") -> list[int]:
 
 def _val_at(path: Path, step: int) -> float:
     with path.open(newline="") as f:
-        vals = [float(r["val/loss"]) for r in csv.DictReader(f) if r.get("val/loss") and int(r["step"]) == step]
+        vals = [
+            float(r["val/loss"]) for r in csv.DictReader(f) if r.get("val/loss") and int(r["step"]) == step
+        ]
     assert vals, f"no val/loss at step {step} in {path}"
     return vals[0]
 
@@ -103,9 +112,17 @@ def _val_at(path: Path, step: int) -> float:
 def test_kill_mid_epoch_then_resume_continues_the_same_curve(corpora, tmp_path):
     """SIGKILL at step 7 (mid epoch 0 of 10 batches; last.ckpt from step 6), then rerun in the same folder."""
     run = tmp_path / "run"
-    cmd = [sys.executable, "-m", "proact.train", *_base(corpora), f"hydra.run.dir={run}",
-           "trainer.max_steps=10", "trainer.val_check_interval=3", "callbacks.last_checkpoint.every_n_train_steps=3",
-           "model.decay=none"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "proact.train",
+        *_base(corpora),
+        f"hydra.run.dir={run}",
+        "trainer.max_steps=10",
+        "trainer.val_check_interval=3",
+        "callbacks.last_checkpoint.every_n_train_steps=3",
+        "model.decay=none",
+    ]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     kill = ["+callbacks.kill._target_=proact.training.callbacks.KillAtStep", "+callbacks.kill.step=7"]
     first = subprocess.run(cmd + kill, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
@@ -117,8 +134,9 @@ def test_kill_mid_epoch_then_resume_continues_the_same_curve(corpora, tmp_path):
     assert [int(r.split(",")[0]) for r in killed_rows[1:]] == list(range(7))  # step 6 ran, was not saved
 
     # same command, no ckpt_path: the run folder's last.ckpt is picked up automatically
-    second = subprocess.run(cmd + ["initial_validation=true"], cwd=REPO, env=env, capture_output=True,
-                            text=True, timeout=300)
+    second = subprocess.run(
+        cmd + ["initial_validation=true"], cwd=REPO, env=env, capture_output=True, text=True, timeout=300
+    )
     assert second.returncode == 0, second.stderr[-3000:]
     res = json.loads((run / "results.json").read_text())
     assert res["resumed_from"].endswith("last.ckpt") and res["global_step"] == 10
@@ -198,7 +216,11 @@ def test_flow_loss_options_reach_the_loss_and_bad_keys_fail():
 
     torch.manual_seed(0)
     net = build_dit("tiny", motion_dim=5, audio_dim=362)
-    batch = {"motion": torch.randn(3, 8, 5), "audio": torch.randn(3, 8, 362), "prefix_len": torch.tensor([0, 2, 4])}
+    batch = {
+        "motion": torch.randn(3, 8, 5),
+        "audio": torch.randn(3, 8, 362),
+        "prefix_len": torch.tensor([0, 2, 4]),
+    }
     plain = BackboneModule(net).eval()
     smooth = BackboneModule(net, flow_loss={"smooth_weight": 3.0, "time_sampling": "logit_normal"}).eval()
     g = lambda: torch.Generator().manual_seed(5)  # noqa: E731
@@ -214,7 +236,9 @@ def test_flow_loss_options_reach_the_loss_and_bad_keys_fail():
 
 
 def test_fast_dev_backbone_with_smoothness_loss_and_bf16(corpora, tmp_path):
-    res = _run(_base(corpora) + ["model.flow_loss.smooth_weight=1.0", "trainer.precision=bf16-mixed"], tmp_path)
+    res = _run(
+        _base(corpora) + ["model.flow_loss.smooth_weight=1.0", "trainer.precision=bf16-mixed"], tmp_path
+    )
     assert res["global_step"] == 4 and res["precision"] == "bf16-mixed"
     cfg = (tmp_path / "config.yaml").read_text()
     assert "smooth_weight: 1.0" in cfg
@@ -254,8 +278,12 @@ def test_controlnet_caption_dropout_trains_on_the_empty_caption():
 
     enc = build_text_encoder("minilm")
     cn = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
-    batch = {"motion": torch.randn(64, 12, 5), "audio": torch.randn(64, 12, 362),
-             "prefix_len": torch.zeros(64, dtype=torch.long), "caption": ["wave hello"] * 64}
+    batch = {
+        "motion": torch.randn(64, 12, 5),
+        "audio": torch.randn(64, 12, 362),
+        "prefix_len": torch.zeros(64, dtype=torch.long),
+        "caption": ["wave hello"] * 64,
+    }
     torch.manual_seed(0)
     mod = ControlNetModule(cn, enc, caption_dropout=0.3)
     mod.train()
@@ -307,8 +335,12 @@ def test_token_dropout_hides_tokens_in_training_only():
         return orig(text, m, frames)
 
     cn.text.features = spy  # type: ignore[method-assign]
-    batch = {"motion": torch.randn(32, 12, 5), "audio": torch.randn(32, 12, 362),
-             "prefix_len": torch.zeros(32, dtype=torch.long), "caption": ["a"] * 32}
+    batch = {
+        "motion": torch.randn(32, 12, 5),
+        "audio": torch.randn(32, 12, 362),
+        "prefix_len": torch.zeros(32, dtype=torch.long),
+        "caption": ["a"] * 32,
+    }
     mod = ControlNetModule(cn, Recorder(), token_dropout=0.5)
     mod.train()
     mod.compute_loss(batch, generator=torch.Generator().manual_seed(1))
@@ -331,15 +363,25 @@ def test_joint_text_task_uses_the_controlnet_recipe():
 
     enc = build_text_encoder("minilm")
     torch.manual_seed(0)
-    net = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False,
-                        text_aux=True)
+    net = ControlNetDiT(
+        build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False, text_aux=True
+    )
+
     def mk() -> dict:
-        return {"motion": torch.randn(32, 12, 5), "audio": torch.randn(32, 12, 362),
-                "prefix_len": torch.zeros(32, dtype=torch.long)}
+        return {
+            "motion": torch.randn(32, 12, 5),
+            "audio": torch.randn(32, 12, 362),
+            "prefix_len": torch.zeros(32, dtype=torch.long),
+        }
 
     batch = {"audio": mk(), "text": {**mk(), "caption": ["wave hello"] * 32}}
-    mod = JointModule(net, enc, caption_dropout=0.3, text_aux_weight=1.0,
-                      text_flow_loss={"smooth_weight": 4.0, "smooth_space": "v"})
+    mod = JointModule(
+        net,
+        enc,
+        caption_dropout=0.3,
+        text_aux_weight=1.0,
+        text_flow_loss={"smooth_weight": 4.0, "smooth_space": "v"},
+    )
     mod.train()
     loss, extra = mod.compute_loss(batch, generator=torch.Generator().manual_seed(0))
     assert torch.isfinite(loss) and "text_aux" in extra
@@ -350,7 +392,9 @@ def test_joint_text_task_uses_the_controlnet_recipe():
     _, extra = plain.compute_loss(batch, generator=torch.Generator().manual_seed(0))
     assert "text_aux" not in extra and NULL_CAPTION not in plain.text.cache
     assert plain.text_flow_loss is plain.flow_loss
-    no_aux = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False)
+    no_aux = ControlNetDiT(
+        build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, freeze_base=False
+    )
     with pytest.raises(ConfigError, match="text_aux"):
         JointModule(no_aux, enc, text_aux_weight=1.0)
     with pytest.raises(ConfigError, match="caption_dropout"):
@@ -367,8 +411,12 @@ def test_text_aux_head_reaches_the_text_adapter_from_the_first_step():
     from proact.training.nets import build_dit
 
     enc = build_text_encoder("minilm")
-    batch = {"motion": torch.randn(4, 12, 5), "audio": torch.randn(4, 12, 362),
-             "prefix_len": torch.zeros(4, dtype=torch.long), "caption": ["wave", "nod", "clap", "bow"]}
+    batch = {
+        "motion": torch.randn(4, 12, 5),
+        "audio": torch.randn(4, 12, 362),
+        "prefix_len": torch.zeros(4, dtype=torch.long),
+        "caption": ["wave", "nod", "clap", "bow"],
+    }
     grads = {}
     for w in (0.0, 1.0):
         torch.manual_seed(0)

@@ -23,8 +23,13 @@ TINY = {"width": 32, "depth": 1, "heads": 2, "mlp_ratio": 2.0}
 
 def _export(fmt: MotionFormat, preset: str = "tiny", seed: int = 0) -> tuple[dict, torch.nn.Module]:
     torch.manual_seed(seed)
-    net_cfg = {"_target_": "proact.training.nets.build_dit", "preset": preset,
-               "motion_dim": fmt.dim, "audio_dim": 362, "overrides": TINY}
+    net_cfg = {
+        "_target_": "proact.training.nets.build_dit",
+        "preset": preset,
+        "motion_dim": fmt.dim,
+        "audio_dim": 362,
+        "overrides": TINY,
+    }
     net = build_dit(preset, fmt.dim, 362, TINY)
     # AdaLN-Zero starts as the zero function: perturb so the equality check means something
     for p in net.parameters():
@@ -64,8 +69,13 @@ def test_checkpoint_rebuilds_its_architecture_after_a_preset_changes(tmp_path, f
 
     torch.manual_seed(0)
     net = build_dit("tiny", fmt.dim, 362)  # the preset as it is today, no overrides
-    net_cfg = {"_target_": "proact.training.nets.build_dit", "preset": "tiny", "motion_dim": fmt.dim,
-               "audio_dim": 362, "overrides": {}}
+    net_cfg = {
+        "_target_": "proact.training.nets.build_dit",
+        "preset": "tiny",
+        "motion_dim": fmt.dim,
+        "audio_dim": 362,
+        "overrides": {},
+    }
     config = {"stage": "backbone", "preset": "tiny", "net": net_cfg, "dit": net.cfg.to_dict()}
     stats = {"motion_mean": np.zeros(fmt.dim), "motion_std": np.ones(fmt.dim)}
     path = save_export(tmp_path / "model.pt", make_export(net.state_dict(), config, fmt.to_dict(), stats))
@@ -155,8 +165,10 @@ def _weight_byte_offset(path) -> int:
     with zipfile.ZipFile(path) as z:
         rec = max((i for i in z.infolist() if "/data/" in i.filename), key=lambda i: i.file_size)
     raw = path.read_bytes()
-    name_len, extra_len = int.from_bytes(raw[rec.header_offset + 26:rec.header_offset + 28], "little"), \
-        int.from_bytes(raw[rec.header_offset + 28:rec.header_offset + 30], "little")
+    name_len, extra_len = (
+        int.from_bytes(raw[rec.header_offset + 26 : rec.header_offset + 28], "little"),
+        int.from_bytes(raw[rec.header_offset + 28 : rec.header_offset + 30], "little"),
+    )
     return rec.header_offset + 30 + name_len + extra_len + rec.file_size // 2
 
 
@@ -196,7 +208,9 @@ def test_empty_and_pickled_files_say_so_without_torch_advice(tmp_path):
     assert "False" not in msg and "add_safe_globals" not in msg
     cut = tmp_path / "truncated.pt"
     cut.write_bytes(bad.read_bytes()[:100])
-    with pytest.raises(CheckpointError, match=r"truncated\.pt: corrupt or truncated checkpoint \(100 bytes\)"):
+    with pytest.raises(
+        CheckpointError, match=r"truncated\.pt: corrupt or truncated checkpoint \(100 bytes\)"
+    ):
         read_export(cut)
 
 

@@ -46,16 +46,22 @@ def test_ema_off_keeps_the_checkpoint_keys():
 
 
 def test_model_pt_holds_the_ema_and_snapshots_are_loadable(corpora, tmp_path):
-    overrides = ["debug=fast_dev", f"paths.data_dir={corpora}", "threads=1", "prepare_missing_data=false",
-                 "model.ema_decay=0.5", "callbacks.snapshot_exports.steps=[2]"]
+    overrides = [
+        "debug=fast_dev",
+        f"paths.data_dir={corpora}",
+        "threads=1",
+        "prepare_missing_data=false",
+        "model.ema_decay=0.5",
+        "callbacks.snapshot_exports.steps=[2]",
+    ]
     res = train(compose_train(overrides, tmp_path))
     assert res["global_step"] == 4
     ckpt = torch.load(tmp_path / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
     sd = ckpt["state_dict"]
     assert int(sd["ema_updates"]) == 4
     exported = load_model(tmp_path / "model.pt").net.state_dict()
-    raw = {k[len("net."):]: v for k, v in sd.items() if k.startswith("net.")}
-    ema = {k[len("ema_net."):]: v for k, v in sd.items() if k.startswith("ema_net.")}
+    raw = {k[len("net.") :]: v for k, v in sd.items() if k.startswith("net.")}
+    ema = {k[len("ema_net.") :]: v for k, v in sd.items() if k.startswith("ema_net.")}
     assert set(exported) == set(raw) == set(ema)
     moved = [k for k in raw if not torch.equal(raw[k], ema[k])]
     assert moved, "4 steps of training left the EMA equal to the raw weights"
@@ -67,13 +73,27 @@ def test_model_pt_holds_the_ema_and_snapshots_are_loadable(corpora, tmp_path):
 
 def _planted_row(variant: str, seed: int, step: int, sc: float, nn_diff: float) -> dict:
     figs = {"speed_corr": sc, "beat_align_stress": 0.3, "beat_align": 0.4, "fgd": 2.0}
-    return {"variant": variant, "train_seed": seed, "step": step, "run_steps": 1200, "overrides": [],
-            "backbone": figs, "backbone_seed_std": {k: 0.01 for k in figs},
-            "nn_retrieval": {"speed_corr": 0.2}, "backbone_wrong_audio": {"speed_corr": 0.05},
-            # the eval's significance is row - backbone: retrieval below the backbone is negative
-            "vs_nn_retrieval": {"speed_corr": {"diff": nn_diff, "lo": nn_diff - 0.1, "hi": nn_diff + 0.1,
-                                               "separated": abs(nn_diff) > 0.1}},
-            "compute": {"cpu_s": 100.0 + seed} if step == 1200 else None}
+    return {
+        "variant": variant,
+        "train_seed": seed,
+        "step": step,
+        "run_steps": 1200,
+        "overrides": [],
+        "backbone": figs,
+        "backbone_seed_std": {k: 0.01 for k in figs},
+        "nn_retrieval": {"speed_corr": 0.2},
+        "backbone_wrong_audio": {"speed_corr": 0.05},
+        # the eval's significance is row - backbone: retrieval below the backbone is negative
+        "vs_nn_retrieval": {
+            "speed_corr": {
+                "diff": nn_diff,
+                "lo": nn_diff - 0.1,
+                "hi": nn_diff + 0.1,
+                "separated": abs(nn_diff) > 0.1,
+            }
+        },
+        "compute": {"cpu_s": 100.0 + seed} if step == 1200 else None,
+    }
 
 
 def test_recipe_table_reads_the_lead_over_retrieval_with_the_right_sign(tmp_path):
@@ -87,16 +107,24 @@ def test_recipe_table_reads_the_lead_over_retrieval_with_the_right_sign(tmp_path
     spec.loader.exec_module(mod)
     write_tables = mod.write_tables
 
-    rows = [_planted_row("new", 0, 1200, 0.5, -0.3), _planted_row("new", 1, 1200, 0.6, -0.05),
-            _planted_row("new", 0, 400, 0.3, 0.0), _planted_row("new", 1, 400, 0.4, 0.0)]
+    rows = [
+        _planted_row("new", 0, 1200, 0.5, -0.3),
+        _planted_row("new", 1, 1200, 0.6, -0.05),
+        _planted_row("new", 0, 400, 0.3, 0.0),
+        _planted_row("new", 1, 400, 0.4, 0.0),
+    ]
     (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     write_tables(tmp_path, tmp_path / "out")
     (entry,) = json.loads((tmp_path / "out" / "ablation.json").read_text())
     assert entry["speed_corr"]["mean"] == pytest.approx(0.55) and entry["speed_corr"]["n"] == 2
     assert entry["speed_corr"]["std"] == pytest.approx(0.0707, abs=1e-3)
     leads = entry["speed_corr_lead_vs_nn"]
-    assert leads[0] == {"diff": pytest.approx(0.3), "lo": pytest.approx(0.2), "hi": pytest.approx(0.4),
-                        "separated": True}
+    assert leads[0] == {
+        "diff": pytest.approx(0.3),
+        "lo": pytest.approx(0.2),
+        "hi": pytest.approx(0.4),
+        "separated": True,
+    }
     assert leads[1]["separated"] is False
     curve = json.loads((tmp_path / "out" / "scaling.json").read_text())["new (1200-step run)"]
     assert [p["step"] for p in curve["points"]] == [400, 1200]

@@ -27,7 +27,11 @@ def test_controlnet_uses_and_exports_the_backbone_stats(tmp_path) -> None:
     union = stats_of([data / "synthdyad", data / "synthdyad_text"])
     assert np.allclose(bb["motion_std"].numpy(), union["motion_std"], rtol=1e-5)
     assert not np.allclose(union["motion_std"], load_stats(data / "synthdyad")["motion_std"])
-    train(compose_train(base + ["stage=controlnet", f"backbone_ckpt={tmp_path / 'bb' / 'model.pt'}"], tmp_path / "cn"))
+    train(
+        compose_train(
+            base + ["stage=controlnet", f"backbone_ckpt={tmp_path / 'bb' / 'model.pt'}"], tmp_path / "cn"
+        )
+    )
     cn = read_export(tmp_path / "cn" / "model.pt")["stats"]
     for k in ("motion_mean", "motion_std", "audio_mean", "audio_std"):
         assert torch.equal(cn[k], bb[k]), k

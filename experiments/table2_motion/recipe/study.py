@@ -54,30 +54,57 @@ def load_variants(path: str | Path) -> dict[str, list[str]]:
     return {k: flat(v) for k, v in raw.items()}
 
 
-def train_run(run_dir: Path, overrides: list[str], steps: int, seed: int, snapshots: list[int],
-              data: str) -> dict[str, Any]:
+def train_run(
+    run_dir: Path, overrides: list[str], steps: int, seed: int, snapshots: list[int], data: str
+) -> dict[str, Any]:
     """One training subprocess; returns its wall and CPU seconds (children's rusage delta)."""
-    argv = [sys.executable, "-m", "proact.train", f"paths.data_dir={data}", f"hydra.run.dir={run_dir}",
-            f"seed={seed}", f"trainer.max_steps={steps}", "trainer.enable_progress_bar=false",
-            "callbacks.progress_bar=null", "callbacks.render_samples=null",
-            f"callbacks.snapshot_exports.steps=[{','.join(str(s) for s in snapshots if s < steps)}]", *overrides]
+    argv = [
+        sys.executable,
+        "-m",
+        "proact.train",
+        f"paths.data_dir={data}",
+        f"hydra.run.dir={run_dir}",
+        f"seed={seed}",
+        f"trainer.max_steps={steps}",
+        "trainer.enable_progress_bar=false",
+        "callbacks.progress_bar=null",
+        "callbacks.render_samples=null",
+        f"callbacks.snapshot_exports.steps=[{','.join(str(s) for s in snapshots if s < steps)}]",
+        *overrides,
+    ]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     with open(run_dir.parent / f"{run_dir.name}.log", "w") as log:
         rc = subprocess.call(argv, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if rc != 0:
-        raise ConfigError(f"training {run_dir} failed (exit {rc}); see {run_dir.parent / (run_dir.name + '.log')}")
+        raise ConfigError(
+            f"training {run_dir} failed (exit {rc}); see {run_dir.parent / (run_dir.name + '.log')}"
+        )
     fit = json.loads((run_dir / "results.json").read_text()).get("fit_seconds")
-    return {"wall_s": round(time.perf_counter() - t0, 1), "fit_wall_s": fit,
-            "cpu_s": round(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, 1)}
+    return {
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "fit_wall_s": fit,
+        "cpu_s": round(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, 1),
+    }
 
 
 def eval_model(model: Path, out: Path, cfg: dict[str, Any]) -> dict[str, Any]:
     """Table 2 of one backbone model.pt: the figures the study compares."""
-    argv = [sys.executable, "-m", "proact.eval", "motion", f"ckpt={model}", f"fgd_ae={cfg['fgd_ae']}",
-            f"data={cfg['data']}/synthdyad", f"seeds={cfg['eval_seeds']}", f"out={out}", "plot=false",
-            "progress=false", "n_samples=0"]
+    argv = [
+        sys.executable,
+        "-m",
+        "proact.eval",
+        "motion",
+        f"ckpt={model}",
+        f"fgd_ae={cfg['fgd_ae']}",
+        f"data={cfg['data']}/synthdyad",
+        f"seeds={cfg['eval_seeds']}",
+        f"out={out}",
+        "plot=false",
+        "progress=false",
+        "n_samples=0",
+    ]
     with open(out.parent / f"{out.name}.log", "w") as log:
         rc = subprocess.call(argv, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
     if rc != 0:
@@ -127,13 +154,23 @@ def run_study(cfg: dict[str, Any]) -> Path:
             run_dir = out / f"{name}_s{seed}_n{steps}"
             compute = train_run(run_dir, variants[name], steps, seed, points[:-1], cfg["data"])
             for p in points:
-                model = run_dir / "model.pt" if p == steps else run_dir / "snapshots" / f"model_step{p:07d}.pt"
+                model = (
+                    run_dir / "model.pt" if p == steps else run_dir / "snapshots" / f"model_step{p:07d}.pt"
+                )
                 row = eval_model(model, run_dir / f"eval_step{p}", cfg)
-                row.update(variant=name, train_seed=seed, step=p, run_steps=steps, overrides=variants[name],
-                           compute=compute if p == steps else None)
+                row.update(
+                    variant=name,
+                    train_seed=seed,
+                    step=p,
+                    run_steps=steps,
+                    overrides=variants[name],
+                    compute=compute if p == steps else None,
+                )
                 with open(rows_path, "a") as f:
                     f.write(json.dumps(row) + "\n")
-                print(json.dumps({k: row[k] for k in ("variant", "train_seed", "step", "backbone")}), flush=True)
+                print(
+                    json.dumps({k: row[k] for k in ("variant", "train_seed", "step", "backbone")}), flush=True
+                )
     return rows_path
 
 

@@ -15,8 +15,12 @@ from typing import Any
 
 import numpy as np
 
-FIGS = (("speed_corr", "Speed corr."), ("beat_align_stress", "BeatAlign vs GT stresses"),
-        ("beat_align", "BeatAlign [proact]"), ("fgd", "FGD"))
+FIGS = (
+    ("speed_corr", "Speed corr."),
+    ("beat_align_stress", "BeatAlign vs GT stresses"),
+    ("beat_align", "BeatAlign [proact]"),
+    ("fgd", "FGD"),
+)
 
 
 def read_rows(study: Path) -> list[dict[str, Any]]:
@@ -31,7 +35,11 @@ def _ms(vals: list[float]) -> dict[str, Any]:
 
 def _cell(s: dict[str, Any], digits: int = 3) -> str:
     """mean +- std over training seeds (n), [+- std over sampling seeds] when known."""
-    out = f"{s['mean']:.{digits}f}" + (f" +- {s['std']:.{digits}f}" if s["std"] is not None else "") + f" (n={s['n']})"
+    out = (
+        f"{s['mean']:.{digits}f}"
+        + (f" +- {s['std']:.{digits}f}" if s["std"] is not None else "")
+        + f" (n={s['n']})"
+    )
     return out + (f" [+- {s['sampling_std']:.{digits}f}]" if s.get("sampling_std") is not None else "")
 
 
@@ -49,16 +57,27 @@ def ablation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for (variant, run_steps, step), rs in sorted(group(rows).items()):
         if step != run_steps:
             continue
-        entry: dict[str, Any] = {"variant": variant, "steps": step, "train_seeds": sorted(r["train_seed"] for r in rs),
-                                 "overrides": rs[0]["overrides"]}
+        entry: dict[str, Any] = {
+            "variant": variant,
+            "steps": step,
+            "train_seeds": sorted(r["train_seed"] for r in rs),
+            "overrides": rs[0]["overrides"],
+        }
         for m, _ in FIGS:
             entry[m] = _ms([r["backbone"][m] for r in rs if m in r["backbone"]])
             # the std over sampling seeds of each training seed's eval, averaged over training seeds
             entry[m]["sampling_std"] = float(np.mean([r["backbone_seed_std"][m] for r in rs]))
             vs = [r["vs_nn_retrieval"].get(m) for r in rs if r["vs_nn_retrieval"].get(m)]
             # row - backbone in the eval: the backbone's lead is its negative
-            entry[f"{m}_lead_vs_nn"] = [{"diff": -v["diff"], "lo": -v["hi"], "hi": -v["lo"],
-                                         "separated": bool(v["separated"]) and v["diff"] < 0} for v in vs]
+            entry[f"{m}_lead_vs_nn"] = [
+                {
+                    "diff": -v["diff"],
+                    "lo": -v["hi"],
+                    "hi": -v["lo"],
+                    "separated": bool(v["separated"]) and v["diff"] < 0,
+                }
+                for v in vs
+            ]
         entry["wrong_audio_speed_corr"] = _ms([r["backbone_wrong_audio"]["speed_corr"] for r in rs])
         entry["cpu_s"] = _ms([r["compute"]["cpu_s"] for r in rs if r.get("compute")])
         entry["nn_retrieval"] = rs[0]["nn_retrieval"]
@@ -68,19 +87,37 @@ def ablation(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def ablation_md(table: list[dict[str, Any]]) -> str:
     """Cells: mean +- std over training seeds (n = training seeds) [+- std over the eval's sampling seeds]."""
-    head = ["Recipe", "Steps", *[n for _, n in FIGS], "Speed corr. lead vs NN [95 % CI per training seed]",
-            "Wrong-audio speed corr.", "Training CPU-s"]
+    head = [
+        "Recipe",
+        "Steps",
+        *[n for _, n in FIGS],
+        "Speed corr. lead vs NN [95 % CI per training seed]",
+        "Wrong-audio speed corr.",
+        "Training CPU-s",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for e in table:
-        leads = "; ".join(f"{v['diff']:+.3f} [{v['lo']:+.3f}, {v['hi']:+.3f}]" + (" sep." if v["separated"] else "")
-                          for v in e["speed_corr_lead_vs_nn"])
-        cells = [e["variant"], str(e["steps"]), *[_cell(e[m], 1 if m == "fgd" else 3) for m, _ in FIGS], leads,
-                 _cell(e["wrong_audio_speed_corr"]), _cell(e["cpu_s"], 0)]
+        leads = "; ".join(
+            f"{v['diff']:+.3f} [{v['lo']:+.3f}, {v['hi']:+.3f}]" + (" sep." if v["separated"] else "")
+            for v in e["speed_corr_lead_vs_nn"]
+        )
+        cells = [
+            e["variant"],
+            str(e["steps"]),
+            *[_cell(e[m], 1 if m == "fgd" else 3) for m, _ in FIGS],
+            leads,
+            _cell(e["wrong_audio_speed_corr"]),
+            _cell(e["cpu_s"], 0),
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     if table:
         nn = table[0]["nn_retrieval"]
-        lines += ["", "NN audio retrieval on the same test split: " + ", ".join(
-            f"{n} {nn[m]:.3f}" for m, n in FIGS if m in nn) + "."]
+        lines += [
+            "",
+            "NN audio retrieval on the same test split: "
+            + ", ".join(f"{n} {nn[m]:.3f}" for m, n in FIGS if m in nn)
+            + ".",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -88,10 +125,15 @@ def scaling(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """variant/run length -> steps and per-step mean +- std over training seeds of the two figures."""
     curves: dict[str, Any] = {}
     for (variant, run_steps, step), rs in sorted(group(rows).items()):
-        c = curves.setdefault(f"{variant} ({run_steps}-step run)", {"variant": variant, "run_steps": run_steps,
-                                                                   "points": []})
-        c["points"].append({"step": step, **{m: _ms([r["backbone"][m] for r in rs]) for m in
-                                            ("speed_corr", "beat_align_stress")}})
+        c = curves.setdefault(
+            f"{variant} ({run_steps}-step run)", {"variant": variant, "run_steps": run_steps, "points": []}
+        )
+        c["points"].append(
+            {
+                "step": step,
+                **{m: _ms([r["backbone"][m] for r in rs]) for m in ("speed_corr", "beat_align_stress")},
+            }
+        )
     return curves
 
 

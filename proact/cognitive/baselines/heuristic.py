@@ -43,20 +43,73 @@ _NEG = re.compile(r"\b(not|no|never|don't|dont|isn't|wasn't|aren't|n't)\s+(\w+\s
 
 # keywords match whole words (or phrases); a trailing "*" marks a stem that may be continued
 # ("frustrat*": frustrated, frustrating), so "ugh" no longer fires inside "thought"
-DISTRESS = ("frustrat*", "stress*", "tired", "exhaust*", "failed", "fail", "upset", "sad", "worried", "anxious",
-            "nervous", "overwhelm*", "annoyed", "ugh", "disappoint*", "lonely", "hurt")
+DISTRESS = (
+    "frustrat*",
+    "stress*",
+    "tired",
+    "exhaust*",
+    "failed",
+    "fail",
+    "upset",
+    "sad",
+    "worried",
+    "anxious",
+    "nervous",
+    "overwhelm*",
+    "annoyed",
+    "ugh",
+    "disappoint*",
+    "lonely",
+    "hurt",
+)
 STRONG_DISTRESS = ("give up", "crying", "devastat*", "terrible day", "can't take", "hopeless")
-JOY = ("finally", "passed", "got the job", "we did it", "i did it", "excited", "great news", "promoted", "won")
+JOY = (
+    "finally",
+    "passed",
+    "got the job",
+    "we did it",
+    "i did it",
+    "excited",
+    "great news",
+    "promoted",
+    "won",
+)
 HELLO = ("hello", "hi there", "good morning", "good afternoon", "good evening", "hey robot")
-BYE = ("bye", "heading out", "see you", "i'm leaving", "im leaving", "i have to go", "gotta go", "leaving now")
+BYE = (
+    "bye",
+    "heading out",
+    "see you",
+    "i'm leaving",
+    "im leaving",
+    "i have to go",
+    "gotta go",
+    "leaving now",
+)
 ARRIVE = ("walks in", "enters", "entering", "arrives", "arriving", "at the door", "comes in", "steps in")
 LEAVE_CAPTION = ("walks out", "leaves", "leaving", "exits", "heads to the door")
-HELP = ("can you", "could you", "help me", "how do i", "how can i", "what should i", "where is", "any idea",
-        "i can't figure", "i don't know how", "i'm lost", "which way")
+HELP = (
+    "can you",
+    "could you",
+    "help me",
+    "how do i",
+    "how can i",
+    "what should i",
+    "where is",
+    "any idea",
+    "i can't figure",
+    "i don't know how",
+    "i'm lost",
+    "which way",
+)
 HAZARD = ("boil*", "smok*", "steam*", "spill*", "fire", "falls", "falling", "overflow*", "burning", "spark*")
-WHERE_LEFT = re.compile(r"where (did i|have i|'?d i) (put|leave|left|place|placed) (my |the )?(?P<obj>[\w ]+?)\??$", re.I)
-PUT = re.compile(r"\b(i'?ll |i |i'm |im )?(put|left|leave|place|placed|putting|leaving) (my |the )(?P<obj>[\w]+( [\w]+)?) "
-                 r"(?P<prep>on|in|under|next to|by|behind) (the |my )?(?P<loc>[\w]+( [\w]+)?)", re.I)
+WHERE_LEFT = re.compile(
+    r"where (did i|have i|'?d i) (put|leave|left|place|placed) (my |the )?(?P<obj>[\w ]+?)\??$", re.I
+)
+PUT = re.compile(
+    r"\b(i'?ll |i |i'm |im )?(put|left|leave|place|placed|putting|leaving) (my |the )(?P<obj>[\w]+( [\w]+)?) "
+    r"(?P<prep>on|in|under|next to|by|behind) (the |my )?(?P<loc>[\w]+( [\w]+)?)",
+    re.I,
+)
 REMIND = re.compile(r"remind me (to |about |of )?(?P<task>[^.?!]+)", re.I)
 TURN_REQ = re.compile(r"\b(turn|look) (to |towards |toward )?(the |your )?(?P<dir>left|right)\b", re.I)
 MOVE_REQ = re.compile(r"\b(come (closer|here|over)|step (forward|closer)|move (forward|closer))\b", re.I)
@@ -75,7 +128,7 @@ def _hits(text: str, words: tuple[str, ...]) -> list[str]:
     low = text.lower()
     out = []
     for w in words:
-        if any(not _NEG.search(low[:m.start()]) for m in _word_re(w).finditer(low)):
+        if any(not _NEG.search(low[: m.start()]) for m in _word_re(w).finditer(low)):
             out.append(w.rstrip("*"))
     return out
 
@@ -124,18 +177,24 @@ class HeuristicCognition:
                 s.reminders.append(m["task"].strip())
             s.events.append(f"user said '{turn.text[:60]}' at {turn.t:.0f}s")
         s.events = s.events[-3:]
-        actions = [g.rstrip(" .") for _, g in history.gestures[-3:]] + [p[:40].rstrip(" .!?") for _, p in history.phrases[-2:]]
+        actions = [g.rstrip(" .") for _, g in history.gestures[-3:]] + [
+            p[:40].rstrip(" .!?") for _, p in history.phrases[-2:]
+        ]
         return MemoryBank(
             user_profile=f"The visible person: {s.profile}." if s.profile else "",
             user_mental_state="",
             event_timeline=("Recently, " + "; ".join(s.events) + ".") if s.events else "",
-            workspace_status=("Placed items: " + ", ".join(f"{k} {v}" for k, v in s.placements.items()) + ".") if s.placements else "",
+            workspace_status=("Placed items: " + ", ".join(f"{k} {v}" for k, v in s.placements.items()) + ".")
+            if s.placements
+            else "",
             unresolved_tasks=("Reminders requested: " + "; ".join(s.reminders) + ".") if s.reminders else "",
             robot_actions=("Robot did: " + "; ".join(actions) + ".") if actions else "",
         )
 
     # -- planner --------------------------------------------------------------------------
-    def plan(self, turns: list[TranscriptTurn], frame: Frame | None, now: float, history: ActionHistory) -> BehaviorPlan:
+    def plan(
+        self, turns: list[TranscriptTurn], frame: Frame | None, now: float, history: ActionHistory
+    ) -> BehaviorPlan:
         s = self.state
         scores = {d: 1 for d in DIMENSIONS}
         reasons: list[str] = []
@@ -195,8 +254,14 @@ class HeuristicCognition:
             reasoning="heuristic: " + ("; ".join(reasons) if reasons else "no rule fired"),
         )
 
-    def _user_requests(self, turns: list[TranscriptTurn], raise_to: Callable[[str, int, str], None], speech: str,
-                       gesture: str, loco: list[LocomotionCommand]) -> tuple[str, str]:
+    def _user_requests(
+        self,
+        turns: list[TranscriptTurn],
+        raise_to: Callable[[str, int, str], None],
+        speech: str,
+        gesture: str,
+        loco: list[LocomotionCommand],
+    ) -> tuple[str, str]:
         """The rules on each user turn: where was an object left (memory recall), turn, come
         closer, step back (appended to ``loco``) -> the (speech, gesture) so far."""
         s = self.state
@@ -217,14 +282,35 @@ class HeuristicCognition:
                 raise_to("user_intent", 5, f"asks the robot to turn {m['dir']}")
                 # TURN_REQ only matches left/right; spelled out so the Literal type holds
                 side: Literal["left", "right"] = "left" if m["dir"].lower() == "left" else "right"
-                loco.append(LocomotionCommand(action="turn", direction=side, magnitude=45.0,
-                                              tracking_target="direction the user pointed to", reasoning="explicit request"))
+                loco.append(
+                    LocomotionCommand(
+                        action="turn",
+                        direction=side,
+                        magnitude=45.0,
+                        tracking_target="direction the user pointed to",
+                        reasoning="explicit request",
+                    )
+                )
             elif MOVE_REQ.search(turn.text):
                 raise_to("user_intent", 5, "asks the robot to come closer")
-                loco.append(LocomotionCommand(action="move", direction="forward", magnitude=0.4,
-                                              tracking_target="user", reasoning="explicit request"))
+                loco.append(
+                    LocomotionCommand(
+                        action="move",
+                        direction="forward",
+                        magnitude=0.4,
+                        tracking_target="user",
+                        reasoning="explicit request",
+                    )
+                )
             elif BACK_REQ.search(turn.text):
                 raise_to("user_intent", 5, "asks the robot to step back")
-                loco.append(LocomotionCommand(action="move", direction="backward", magnitude=0.4,
-                                              tracking_target="user", reasoning="explicit request"))
+                loco.append(
+                    LocomotionCommand(
+                        action="move",
+                        direction="backward",
+                        magnitude=0.4,
+                        tracking_target="user",
+                        reasoning="explicit request",
+                    )
+                )
         return speech, gesture

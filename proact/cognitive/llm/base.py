@@ -25,7 +25,9 @@ from proact.errors import LLMError
 class LLMCallError(LLMError):
     """A call that failed for good (after retries); ``kind`` names the last failure mode."""
 
-    def __init__(self, message: str, kind: str, attempts: int, latency_s: float, errors: list[str] | None = None):
+    def __init__(
+        self, message: str, kind: str, attempts: int, latency_s: float, errors: list[str] | None = None
+    ):
         super().__init__(message)
         self.kind = kind
         self.attempts = attempts
@@ -41,14 +43,24 @@ class ContextOverflow(LLMCallError):
     server's own counts (``None`` where its message gave none).
     """
 
-    def __init__(self, purpose: str, prompt_tokens: int | None, completion_tokens: int, n_ctx: int | None,
-                 attempts: int, latency_s: float, detail: str = "") -> None:
+    def __init__(
+        self,
+        purpose: str,
+        prompt_tokens: int | None,
+        completion_tokens: int,
+        n_ctx: int | None,
+        attempts: int,
+        latency_s: float,
+        detail: str = "",
+    ) -> None:
         self.purpose, self.prompt_tokens, self.n_ctx = purpose, prompt_tokens, n_ctx
         self.completion_tokens = completion_tokens
         got = "?" if prompt_tokens is None else str(prompt_tokens)
         ctx = "?" if n_ctx is None else str(n_ctx)
-        msg = (f"{purpose or 'llm'} prompt does not fit the model's context: {got} prompt tokens + "
-               f"{completion_tokens} completion tokens > {ctx}")
+        msg = (
+            f"{purpose or 'llm'} prompt does not fit the model's context: {got} prompt tokens + "
+            f"{completion_tokens} completion tokens > {ctx}"
+        )
         super().__init__(msg, "context_overflow", attempts, latency_s, [detail] if detail else [])
 
 
@@ -79,7 +91,12 @@ class LLMRequest:
     validate: Callable[[Any], Any] | None = field(default=None, repr=False, compare=False)
 
     def sampling(self) -> dict[str, Any]:
-        return {"temperature": self.temperature, "max_tokens": self.max_tokens, "top_p": self.top_p, "seed": self.seed}
+        return {
+            "temperature": self.temperature,
+            "max_tokens": self.max_tokens,
+            "top_p": self.top_p,
+            "seed": self.seed,
+        }
 
     def text_chars(self) -> int:
         """Characters of text in the messages (a tokenizer-free prompt-size proxy)."""
@@ -125,7 +142,10 @@ class LLMBackend(ABC):
 
 def image_part(jpeg: bytes) -> dict[str, Any]:
     """An OpenAI ``image_url`` content part carrying a JPEG as a data URL."""
-    return {"type": "image_url", "image_url": {"url": "data:image/jpeg;base64," + base64.b64encode(jpeg).decode()}}
+    return {
+        "type": "image_url",
+        "image_url": {"url": "data:image/jpeg;base64," + base64.b64encode(jpeg).decode()},
+    }
 
 
 def text_part(text: str) -> dict[str, Any]:

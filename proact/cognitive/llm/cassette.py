@@ -77,7 +77,9 @@ class Cassette(LLMBackend):
         candidates = [os.environ.get(e) for e in secret_envs] + [getattr(inner, "_secret", None)]
         # a very short "key" (a placeholder for a local server) cannot be scrubbed without
         # mangling unrelated text, and protects nothing
-        self._secrets = sorted({c for c in candidates if c and len(c) >= MIN_SECRET_LEN}, key=len, reverse=True)
+        self._secrets = sorted(
+            {c for c in candidates if c and len(c) >= MIN_SECRET_LEN}, key=len, reverse=True
+        )
         self._seen: Counter[str] = Counter()
         self._lock = threading.Lock()
         self.hits = 0
@@ -93,7 +95,11 @@ class Cassette(LLMBackend):
             data = json.loads(self.path.read_text())
         except json.JSONDecodeError as exc:
             raise DataError(self.path, f"cassette is not valid JSON: {exc}") from exc
-        if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(data.get("entries"), dict):
+        if (
+            not isinstance(data, dict)
+            or data.get("format") != FORMAT
+            or not isinstance(data.get("entries"), dict)
+        ):
             raise DataError(self.path, f"not a cassette (expected format {FORMAT!r} with an 'entries' map)")
         return data["entries"]
 
@@ -114,7 +120,11 @@ class Cassette(LLMBackend):
 
     def save(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        blob = json.dumps({"format": FORMAT, "model": self.model, "base_url": self.base_url, "entries": self.entries}, indent=1, sort_keys=True)
+        blob = json.dumps(
+            {"format": FORMAT, "model": self.model, "base_url": self.base_url, "entries": self.entries},
+            indent=1,
+            sort_keys=True,
+        )
         tmp = self.path.with_suffix(self.path.suffix + ".tmp")
         tmp.write_text(self._redact(blob))
         tmp.replace(self.path)
@@ -148,12 +158,33 @@ class Cassette(LLMBackend):
             self._store(key, request, {"kind": "cancelled", "latency_s": time.perf_counter() - t0})
             raise
         except LLMCallError as exc:
-            self._store(key, request, {"kind": "error", "error_kind": exc.kind, "message": self._redact(str(exc)),
-                                       "attempts": exc.attempts, "latency_s": exc.latency_s, "errors": [self._redact(e) for e in exc.errors]})
+            self._store(
+                key,
+                request,
+                {
+                    "kind": "error",
+                    "error_kind": exc.kind,
+                    "message": self._redact(str(exc)),
+                    "attempts": exc.attempts,
+                    "latency_s": exc.latency_s,
+                    "errors": [self._redact(e) for e in exc.errors],
+                },
+            )
             raise
-        self._store(key, request, {"kind": "ok", "raw_text": resp.raw_text, "parsed": resp.parsed,
-                                   "prompt_tokens": resp.prompt_tokens, "completion_tokens": resp.completion_tokens,
-                                   "latency_s": resp.latency_s, "attempts": resp.attempts, "model": resp.model})
+        self._store(
+            key,
+            request,
+            {
+                "kind": "ok",
+                "raw_text": resp.raw_text,
+                "parsed": resp.parsed,
+                "prompt_tokens": resp.prompt_tokens,
+                "completion_tokens": resp.completion_tokens,
+                "latency_s": resp.latency_s,
+                "attempts": resp.attempts,
+                "model": resp.model,
+            },
+        )
         return resp
 
     def _store(self, key: str, request: LLMRequest, entry: dict[str, Any]) -> None:
@@ -167,14 +198,24 @@ class Cassette(LLMBackend):
 
     def _from_entry(self, entry: dict[str, Any], request: LLMRequest, key: str) -> LLMResponse:
         if entry.get("kind") == "cancelled":
-            raise TimeoutError(f"recorded: the caller's guard cancelled this call after {entry['latency_s']:.1f} s")
+            raise TimeoutError(
+                f"recorded: the caller's guard cancelled this call after {entry['latency_s']:.1f} s"
+            )
         if entry.get("kind") == "error":
-            raise LLMCallError(entry["message"], entry["error_kind"], entry["attempts"], entry["latency_s"], entry.get("errors"))
+            raise LLMCallError(
+                entry["message"],
+                entry["error_kind"],
+                entry["attempts"],
+                entry["latency_s"],
+                entry.get("errors"),
+            )
         try:
             value = validate_output(request, entry["parsed"])
         except OutputInvalid as exc:
             # the recording no longer fits the schema: replaying it would hide a change
-            raise LLMCallError(f"cassette entry {key[:16]}...: {exc}", exc.kind, entry["attempts"], entry["latency_s"]) from None
+            raise LLMCallError(
+                f"cassette entry {key[:16]}...: {exc}", exc.kind, entry["attempts"], entry["latency_s"]
+            ) from None
         return LLMResponse(
             parsed=entry["parsed"],
             raw_text=entry["raw_text"],

@@ -31,7 +31,9 @@ def make_backend(cfg: Mapping[str, Any]) -> LLMBackend:
     cfg = dict(cfg)
     for bad in _KEY_LIKE:
         if bad in cfg:
-            raise ConfigError(f"llm.{bad} is not allowed in config files: put the key in an environment variable and set llm.api_key_env")
+            raise ConfigError(
+                f"llm.{bad} is not allowed in config files: put the key in an environment variable and set llm.api_key_env"
+            )
     cassette = cfg.pop("cassette", None)
     kind = cfg.pop("kind", "openai")
     if kind not in KINDS:

@@ -74,12 +74,16 @@ def default_gguf() -> Path:
     try:
         dist = importlib.metadata.distribution(DEFAULT_PACKAGE)
     except importlib.metadata.PackageNotFoundError:
-        raise ConfigError(f"no local model: the default GGUF comes with the {DEFAULT_PACKAGE} package "
-                          f"({EXTRA_HINT}), or pass gguf=PATH") from None
+        raise ConfigError(
+            f"no local model: the default GGUF comes with the {DEFAULT_PACKAGE} package "
+            f"({EXTRA_HINT}), or pass gguf=PATH"
+        ) from None
     for f in dist.files or []:
         if str(f).endswith(".gguf"):
             return Path(str(dist.locate_file(f)))
-    raise ConfigError(f"the installed {DEFAULT_PACKAGE} package holds no .gguf file; reinstall it or pass gguf=PATH")
+    raise ConfigError(
+        f"the installed {DEFAULT_PACKAGE} package holds no .gguf file; reinstall it or pass gguf=PATH"
+    )
 
 
 def model_file(path: str | Path | None = None) -> ModelFile:
@@ -116,8 +120,16 @@ class GGUFServer:
     1.2 s with one (median of 3 after a warm-up call each).
     """
 
-    def __init__(self, model: ModelFile, log_path: Path, n_ctx: int = 4096, n_threads: int = 1,
-                 start_timeout_s: float = 120.0, stop_timeout_s: float = 10.0, port: int | None = None) -> None:
+    def __init__(
+        self,
+        model: ModelFile,
+        log_path: Path,
+        n_ctx: int = 4096,
+        n_threads: int = 1,
+        start_timeout_s: float = 120.0,
+        stop_timeout_s: float = 10.0,
+        port: int | None = None,
+    ) -> None:
         if n_ctx < 256 or n_threads < 1:
             raise ConfigError(f"n_ctx must be >= 256 and n_threads >= 1, got {n_ctx}, {n_threads}")
         self.model, self.log_path = model, Path(log_path)
@@ -136,10 +148,27 @@ class GGUFServer:
         return self.model.path.stem
 
     def command(self) -> list[str]:
-        return [sys.executable, "-m", "llama_cpp.server", "--model", str(self.model.path),
-                "--model_alias", self.alias, "--host", "127.0.0.1", "--port", str(self.port),
-                "--n_ctx", str(self.n_ctx), "--n_threads", str(self.n_threads),
-                "--n_threads_batch", str(self.n_threads), "--verbose", "False"]
+        return [
+            sys.executable,
+            "-m",
+            "llama_cpp.server",
+            "--model",
+            str(self.model.path),
+            "--model_alias",
+            self.alias,
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(self.port),
+            "--n_ctx",
+            str(self.n_ctx),
+            "--n_threads",
+            str(self.n_threads),
+            "--n_threads_batch",
+            str(self.n_threads),
+            "--verbose",
+            "False",
+        ]
 
     def _log_tail(self, n: int = 15) -> str:
         try:
@@ -163,14 +192,18 @@ class GGUFServer:
         deadline = time.monotonic() + self.start_timeout_s
         while time.monotonic() < deadline:
             if self._proc.poll() is not None:
-                raise LLMError(f"the model server exited at start-up (code {self._proc.returncode}); "
-                               f"its log {self.log_path} ends:\n{self._log_tail()}")
+                raise LLMError(
+                    f"the model server exited at start-up (code {self._proc.returncode}); "
+                    f"its log {self.log_path} ends:\n{self._log_tail()}"
+                )
             if self._ready():
                 return self
             time.sleep(0.25)
         self.stop()
-        raise LLMError(f"the model server did not answer within {self.start_timeout_s:g} s; its log "
-                       f"{self.log_path} ends:\n{self._log_tail()}")
+        raise LLMError(
+            f"the model server did not answer within {self.start_timeout_s:g} s; its log "
+            f"{self.log_path} ends:\n{self._log_tail()}"
+        )
 
     def stop(self) -> None:
         proc, self._proc = self._proc, None
@@ -186,6 +219,7 @@ class GGUFServer:
     def __enter__(self) -> GGUFServer:
         return self.start()
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.stop()

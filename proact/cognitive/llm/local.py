@@ -80,7 +80,9 @@ class LocalBackend(LLMBackend):
     def _prompt(self, request: LLMRequest) -> str:
         msgs = [{"role": m["role"], "content": self._flatten(m["content"])} for m in request.messages]
         if request.schema is not None and msgs and msgs[0]["role"] == "system":
-            msgs[0]["content"] += "\n\nReply with one JSON object matching this schema:\n" + json.dumps(request.schema)
+            msgs[0]["content"] += "\n\nReply with one JSON object matching this schema:\n" + json.dumps(
+                request.schema
+            )
         if getattr(self._tok, "chat_template", None):
             return self._tok.apply_chat_template(msgs, tokenize=False, add_generation_prompt=True)
         return "\n\n".join(f"{m['role'].upper()}:\n{m['content']}" for m in msgs) + "\n\nASSISTANT:\n"
@@ -98,8 +100,12 @@ class LocalBackend(LLMBackend):
         pad = self._tok.pad_token_id if self._tok.pad_token_id is not None else self._tok.eos_token_id
         with self._gen_lock, torch.no_grad():
             out = self._lm.generate(**enc, pad_token_id=pad, **kwargs)
-        new = out[0, enc["input_ids"].shape[1]:]
-        return self._tok.decode(new, skip_special_tokens=True), int(enc["input_ids"].shape[1]), int(new.shape[0])
+        new = out[0, enc["input_ids"].shape[1] :]
+        return (
+            self._tok.decode(new, skip_special_tokens=True),
+            int(enc["input_ids"].shape[1]),
+            int(new.shape[0]),
+        )
 
     async def complete(self, request: LLMRequest) -> LLMResponse:
         tenacity = require("tenacity", "the local LLM backend")
@@ -110,19 +116,27 @@ class LocalBackend(LLMBackend):
         total = self.max_retries + 1
         try:
             # a malformed or invalid output is tried again at once (no backoff: nothing to wait for)
-            async for attempt in tenacity.AsyncRetrying(stop=tenacity.stop_after_attempt(total), reraise=True,
-                                                        retry=tenacity.retry_if_exception_type(OutputInvalid)):
+            async for attempt in tenacity.AsyncRetrying(
+                stop=tenacity.stop_after_attempt(total),
+                reraise=True,
+                retry=tenacity.retry_if_exception_type(OutputInvalid),
+            ):
                 with attempt:
                     n = attempt.retry_state.attempt_number
                     return await self._attempt(prompt, request, n, errors, t0)
         except OutputInvalid as last:
             raise LLMCallError(
                 f"{request.purpose or 'llm'} local call failed after {total} attempts: {errors[-1]}",
-                last.kind, total, time.perf_counter() - t0, errors,
+                last.kind,
+                total,
+                time.perf_counter() - t0,
+                errors,
             ) from None
         raise AssertionError("unreachable: tenacity either returned an attempt's result or raised")
 
-    async def _attempt(self, prompt: str, request: LLMRequest, n: int, errors: list[str], t0: float) -> LLMResponse:
+    async def _attempt(
+        self, prompt: str, request: LLMRequest, n: int, errors: list[str], t0: float
+    ) -> LLMResponse:
         temp = request.temperature if n == 1 else max(request.temperature, self.retry_temperature)
         text, p_tok, c_tok = await asyncio.to_thread(self._generate, prompt, request, temp)
         try:

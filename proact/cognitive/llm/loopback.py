@@ -135,7 +135,9 @@ class LLMTestServer:
             try:
                 import bpe_openai
             except ImportError as exc:
-                raise ValueError(f"tokenizer {tokenizer!r} needs the bpe-openai package (or use 'words')") from exc
+                raise ValueError(
+                    f"tokenizer {tokenizer!r} needs the bpe-openai package (or use 'words')"
+                ) from exc
             try:
                 self._encoding = bpe_openai.get_encoding(tokenizer)
             except Exception as exc:  # bpe-openai raises its own UnsupportedModelError
@@ -240,7 +242,13 @@ class LLMTestServer:
                     return mode, retry_after
         return None
 
-    def _send(self, h: BaseHTTPRequestHandler, status: int, payload: dict[str, Any], headers: dict[str, str] | None = None) -> None:
+    def _send(
+        self,
+        h: BaseHTTPRequestHandler,
+        status: int,
+        payload: dict[str, Any],
+        headers: dict[str, str] | None = None,
+    ) -> None:
         data = json.dumps(payload).encode()
         try:
             h.send_response(status)
@@ -261,8 +269,10 @@ class LLMTestServer:
         used, budget = self.count_prompt_tokens(body), int(body.get("max_tokens") or 0)
         if used + budget <= self.n_ctx:
             return None
-        msg = (f"This model's maximum context length is {self.n_ctx} tokens. However, you requested "
-               f"{used + budget} tokens ({used} in the messages, {budget} in the completion).")
+        msg = (
+            f"This model's maximum context length is {self.n_ctx} tokens. However, you requested "
+            f"{used + budget} tokens ({used} in the messages, {budget} in the completion)."
+        )
         return {"error": {"message": msg, "type": "invalid_request_error", "code": "context_length_exceeded"}}
 
     def _completion_text(self, body: dict[str, Any], mode: str) -> str:
@@ -288,7 +298,9 @@ class LLMTestServer:
         try:
             body = json.loads(raw)
         except json.JSONDecodeError:
-            self._send(h, 400, {"error": {"message": "request body is not JSON", "type": "invalid_request_error"}})
+            self._send(
+                h, 400, {"error": {"message": "request body is not JSON", "type": "invalid_request_error"}}
+            )
             return
         if h.path.rstrip("/") not in ("/v1/chat/completions", "/chat/completions"):
             self._send(h, 404, {"error": {"message": f"no route {h.path}", "type": "not_found"}})
@@ -405,7 +417,9 @@ class LoopbackProcess:
 
     def __enter__(self) -> LoopbackProcess:
         urls, self._stop = self._ctx.Queue(), self._ctx.Event()
-        self._proc = self._ctx.Process(target=_serve_in_child, args=(self._kwargs, urls, self._stop), daemon=True)
+        self._proc = self._ctx.Process(
+            target=_serve_in_child, args=(self._kwargs, urls, self._stop), daemon=True
+        )
         self._proc.start()
         self.url = urls.get(timeout=60)
         return self

@@ -52,19 +52,23 @@ FORMATS = ("json_schema", "json_object_schema", "json_object", "none")
 # OpenAI's and llama.cpp's wording of a prompt that does not fit: "maximum context length is
 # 4096 tokens. However, you requested 5000 tokens (4400 in the messages, 600 in the completion)"
 _CTX_LIMIT = re.compile(r"context (?:length|window) (?:is|of) (\d+)", re.I)
-_CTX_PROMPT = re.compile(r"\((\d+) in (?:the messages|your prompt)|requested tokens \((\d+)\)|resulted in (\d+) tokens", re.I)
+_CTX_PROMPT = re.compile(
+    r"\((\d+) in (?:the messages|your prompt)|requested tokens \((\d+)\)|resulted in (\d+) tokens", re.I
+)
 
 
-def context_overflow(message: str, code: str | None, purpose: str, max_tokens: int, attempts: int,
-                     latency_s: float) -> ContextOverflow | None:
+def context_overflow(
+    message: str, code: str | None, purpose: str, max_tokens: int, attempts: int, latency_s: float
+) -> ContextOverflow | None:
     """A :class:`ContextOverflow` when a 400's message says the prompt exceeded the context."""
     limit = _CTX_LIMIT.search(message)
     if code != "context_length_exceeded" and limit is None:
         return None
     prompt = _CTX_PROMPT.search(message)
     used = next((int(g) for g in prompt.groups() if g), None) if prompt else None
-    return ContextOverflow(purpose, used, max_tokens, int(limit.group(1)) if limit else None,
-                           attempts, latency_s, message)
+    return ContextOverflow(
+        purpose, used, max_tokens, int(limit.group(1)) if limit else None, attempts, latency_s, message
+    )
 
 
 class _Retry(Exception):
@@ -106,7 +110,9 @@ class OpenAIBackend(LLMBackend):
         content: str = "parts",
     ) -> None:
         if response_format not in FORMATS:
-            raise ConfigError(f"llm.response_format must be one of {', '.join(FORMATS)}, got {response_format!r}")
+            raise ConfigError(
+                f"llm.response_format must be one of {', '.join(FORMATS)}, got {response_format!r}"
+            )
         if content not in ("parts", "text"):
             raise ConfigError(f"llm.content must be parts or text, got {content!r}")
         if max_retries < 0 or timeout_s <= 0:
@@ -177,8 +183,10 @@ class OpenAIBackend(LLMBackend):
             parts = msg.get("content")
             if isinstance(parts, list):
                 if any(p.get("type") != "text" for p in parts):
-                    raise ConfigError(f"{request.purpose or 'llm'} request carries images but llm.content=text "
-                                      "(a text-only model): use a vision model with llm.content=parts")
+                    raise ConfigError(
+                        f"{request.purpose or 'llm'} request carries images but llm.content=text "
+                        "(a text-only model): use a vision model with llm.content=parts"
+                    )
                 msg = {**msg, "content": "\n\n".join(p.get("text", "") for p in parts)}
             out.append(msg)
         return out
@@ -208,16 +216,30 @@ class OpenAIBackend(LLMBackend):
         total = self.max_retries + 1
 
         def before_sleep(state: Any) -> None:
-            log.warning("%s call attempt %d/%d failed (%s); retrying in %.2f s", purpose, state.attempt_number,
-                        total, state.outcome.exception().kind, state.next_action.sleep)
+            log.warning(
+                "%s call attempt %d/%d failed (%s); retrying in %.2f s",
+                purpose,
+                state.attempt_number,
+                total,
+                state.outcome.exception().kind,
+                state.next_action.sleep,
+            )
 
-        return tenacity.AsyncRetrying(stop=tenacity.stop_after_attempt(total), wait=self._wait,
-                                      retry=tenacity.retry_if_exception_type(_Retry), before_sleep=before_sleep,
-                                      reraise=True)
+        return tenacity.AsyncRetrying(
+            stop=tenacity.stop_after_attempt(total),
+            wait=self._wait,
+            retry=tenacity.retry_if_exception_type(_Retry),
+            before_sleep=before_sleep,
+            reraise=True,
+        )
 
     def _kwargs(self, request: LLMRequest) -> dict[str, Any]:
-        kwargs: dict[str, Any] = {"model": self.model, "messages": self._messages(request),
-                                  "temperature": request.temperature, "max_tokens": request.max_tokens}
+        kwargs: dict[str, Any] = {
+            "model": self.model,
+            "messages": self._messages(request),
+            "temperature": request.temperature,
+            "max_tokens": request.max_tokens,
+        }
         if request.top_p is not None:
             kwargs["top_p"] = request.top_p
         if request.seed is not None:
@@ -227,8 +249,15 @@ class OpenAIBackend(LLMBackend):
             kwargs["response_format"] = fmt
         return kwargs
 
-    async def _attempt(self, client: Any, kwargs: dict[str, Any], request: LLMRequest, attempt: int,
-                       errors: list[str], t0: float) -> LLMResponse:
+    async def _attempt(
+        self,
+        client: Any,
+        kwargs: dict[str, Any],
+        request: LLMRequest,
+        attempt: int,
+        errors: list[str],
+        t0: float,
+    ) -> LLMResponse:
         """One call. A retryable failure is :class:`_Retry` (its message kept in ``errors``)."""
         oa = self._openai
         try:
@@ -244,30 +273,50 @@ class OpenAIBackend(LLMBackend):
             raise self._retry(errors, "connection", f"connection error: {exc}") from None
         except oa.APIStatusError as exc:
             raise self._status_failure(exc, request, attempt, errors, t0) from None
-        return LLMResponse(parsed=parsed, raw_text=text or "",
-                           prompt_tokens=int(getattr(usage, "prompt_tokens", 0) or 0),
-                           completion_tokens=int(getattr(usage, "completion_tokens", 0) or 0),
-                           latency_s=time.perf_counter() - t0, attempts=attempt, model=self.model, value=value)
+        return LLMResponse(
+            parsed=parsed,
+            raw_text=text or "",
+            prompt_tokens=int(getattr(usage, "prompt_tokens", 0) or 0),
+            completion_tokens=int(getattr(usage, "completion_tokens", 0) or 0),
+            latency_s=time.perf_counter() - t0,
+            attempts=attempt,
+            model=self.model,
+            value=value,
+        )
 
     def _retry(self, errors: list[str], kind: str, msg: str, retry_after: float | None = None) -> _Retry:
         errors.append(self._scrub(msg))
         return _Retry(kind, retry_after)
 
-    def _status_failure(self, exc: Any, request: LLMRequest, attempt: int, errors: list[str],
-                        t0: float) -> Exception:
+    def _status_failure(
+        self, exc: Any, request: LLMRequest, attempt: int, errors: list[str], t0: float
+    ) -> Exception:
         """An HTTP error status as the exception to raise: overflow, rejected for good, or retryable."""
         status = exc.status_code
         msg = f"HTTP {status}: {exc.message}"
         if status == 400:
-            over = context_overflow(str(exc.message), getattr(exc, "code", None), request.purpose,
-                                    request.max_tokens, attempt, time.perf_counter() - t0)
+            over = context_overflow(
+                str(exc.message),
+                getattr(exc, "code", None),
+                request.purpose,
+                request.max_tokens,
+                attempt,
+                time.perf_counter() - t0,
+            )
             if over is not None:
                 return over
         if not (status in RETRY_STATUS or status >= 500):
             errors.append(self._scrub(msg))
-            return LLMCallError(self._scrub(f"{request.purpose or 'llm'} call rejected ({msg}); not retried"),
-                                f"http_{status}", attempt, time.perf_counter() - t0, errors)
-        return self._retry(errors, f"http_{status}", msg, parse_retry_after(exc.response.headers.get("retry-after")))
+            return LLMCallError(
+                self._scrub(f"{request.purpose or 'llm'} call rejected ({msg}); not retried"),
+                f"http_{status}",
+                attempt,
+                time.perf_counter() - t0,
+                errors,
+            )
+        return self._retry(
+            errors, f"http_{status}", msg, parse_retry_after(exc.response.headers.get("retry-after"))
+        )
 
     async def complete(self, request: LLMRequest) -> LLMResponse:
         errors: list[str] = []
@@ -278,12 +327,18 @@ class OpenAIBackend(LLMBackend):
         try:
             async for attempt in self._retrying(purpose):
                 with attempt:
-                    return await self._attempt(client, kwargs, request, attempt.retry_state.attempt_number,
-                                               errors, t0)
+                    return await self._attempt(
+                        client, kwargs, request, attempt.retry_state.attempt_number, errors, t0
+                    )
         except _Retry as last:
             total = self.max_retries + 1
-            raise LLMCallError(self._scrub(f"{purpose} call failed after {total} attempts: {errors[-1]}"),
-                               last.kind, total, time.perf_counter() - t0, errors) from None
+            raise LLMCallError(
+                self._scrub(f"{purpose} call failed after {total} attempts: {errors[-1]}"),
+                last.kind,
+                total,
+                time.perf_counter() - t0,
+                errors,
+            ) from None
         raise AssertionError("unreachable: tenacity either returned an attempt's result or raised")
 
     async def aclose(self) -> None:

@@ -60,7 +60,9 @@ class BVHMotion:
     def __post_init__(self) -> None:
         self.frames = np.asarray(self.frames, dtype=np.float64)
         if len(self.channels) != self.skeleton.num_joints:
-            raise BVHError(self.path, f"{len(self.channels)} channel lists for {self.skeleton.num_joints} joints")
+            raise BVHError(
+                self.path, f"{len(self.channels)} channel lists for {self.skeleton.num_joints} joints"
+            )
         c = sum(len(ch) for ch in self.channels)
         if self.frames.ndim != 2 or self.frames.shape[1] != c:
             raise BVHError(self.path, f"frames must be (T, {c}), got {self.frames.shape}")
@@ -97,8 +99,11 @@ class BVHMotion:
         an ``IndexError`` later. ``what`` names the consumer in the message.
         """
         if self.num_frames < minimum:
-            raise BVHError(self.path, f"{what} needs at least {minimum} frame(s) of motion, but the file has "
-                                      f"{self.num_frames} (Frames: {self.num_frames})")
+            raise BVHError(
+                self.path,
+                f"{what} needs at least {minimum} frame(s) of motion, but the file has "
+                f"{self.num_frames} (Frames: {self.num_frames})",
+            )
         return self
 
     def check_finite(self) -> BVHMotion:
@@ -110,9 +115,12 @@ class BVHMotion:
         t, c = (int(v) for v in np.argwhere(~finite)[0])
         starts = self.channel_starts()
         j = max(k for k, s0 in enumerate(starts) if s0 <= c and len(self.channels[k]) > c - s0)
-        raise BVHError(self.path, f"frame {t}, joint {self.skeleton.names[j]!r} channel "
-                                  f"{self.channels[j][c - starts[j]]}: value {self.frames[t, c]} is not finite "
-                                  f"({int((~finite).sum())} non-finite value(s) in all)")
+        raise BVHError(
+            self.path,
+            f"frame {t}, joint {self.skeleton.names[j]!r} channel "
+            f"{self.channels[j][c - starts[j]]}: value {self.frames[t, c]} is not finite "
+            f"({int((~finite).sum())} non-finite value(s) in all)",
+        )
 
     def channel_starts(self) -> list[int]:
         starts, c = [], 0
@@ -201,14 +209,21 @@ class BVHMotion:
         j = skeleton.num_joints
         t = rotmats.shape[0]
         if rotmats.shape != (t, j, 3, 3) or root_pos.shape != (t, 3):
-            raise MotionError(None, f"need rotmats (T, {j}, 3, 3) and root_pos (T, 3), got {rotmats.shape}, {root_pos.shape}")
+            raise MotionError(
+                None,
+                f"need rotmats (T, {j}, 3, 3) and root_pos (T, 3), got {rotmats.shape}, {root_pos.shape}",
+            )
         check_rotmats(rotmats, skeleton.names, what="BVH rotations")
         check_finite_array(root_pos, "BVH root positions")
         if translations is not None:
             check_finite_array(translations, "BVH joint translations", skeleton.names)
         if channels is None:
             channels = [list(DEFAULT_ROOT_CHANNELS)] + [list(DEFAULT_JOINT_CHANNELS) for _ in range(j - 1)]
-        tr = np.broadcast_to(skeleton.offsets, (t, j, 3)).copy() if translations is None else np.asarray(translations)
+        tr = (
+            np.broadcast_to(skeleton.offsets, (t, j, 3)).copy()
+            if translations is None
+            else np.asarray(translations)
+        )
         tr[:, 0] = root_pos
         cols: list[np.ndarray] = []
         for ji, ch in enumerate(channels):
@@ -216,7 +231,9 @@ class BVHMotion:
             euler = None
             if order:
                 if len(order) != 3 or len(set(order)) != 3:
-                    raise BVHError(None, f"joint {skeleton.names[ji]}: cannot write rotations to channels {ch}")
+                    raise BVHError(
+                        None, f"joint {skeleton.names[ji]}: cannot write rotations to channels {ch}"
+                    )
                 euler = np.rad2deg(np.unwrap(rotmat_to_euler(rotmats[:, ji], order), axis=0))
             k_rot = 0
             for c in ch:
@@ -232,8 +249,13 @@ class BVHMotion:
         return cls(skeleton, [list(c) for c in channels], float(frame_time), frames)
 
     def with_frames(self, frames: np.ndarray, frame_time: float | None = None) -> BVHMotion:
-        return BVHMotion(self.skeleton, [list(c) for c in self.channels],
-                         self.frame_time if frame_time is None else frame_time, frames, self.path)
+        return BVHMotion(
+            self.skeleton,
+            [list(c) for c in self.channels],
+            self.frame_time if frame_time is None else frame_time,
+            frames,
+            self.path,
+        )
 
 
 __all__ = [

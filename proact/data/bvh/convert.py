@@ -45,7 +45,9 @@ def resample(motion: BVHMotion, fps: float) -> BVHMotion:
     linear blend of the source channels, so channel curves stay continuous.
     """
     if not (math.isfinite(fps) and fps >= 1.0 / MAX_FRAME_TIME):
-        raise BVHError(motion.path, f"resample: target fps must be a number >= {1.0 / MAX_FRAME_TIME:g}, got {fps}")
+        raise BVHError(
+            motion.path, f"resample: target fps must be a number >= {1.0 / MAX_FRAME_TIME:g}, got {fps}"
+        )
     motion.require_frames("resample")
     motion.check_finite()
     src = motion.fps
@@ -53,8 +55,11 @@ def resample(motion: BVHMotion, fps: float) -> BVHMotion:
     # refuse before allocating: a huge target rate would build (n_out, C) arrays first
     n_out = int(math.floor((t - 1) * fps / src + 1e-9)) + 1
     if n_out > MAX_FRAMES:
-        raise BVHError(motion.path, f"resample {src:g} -> {fps:g} fps of {t} frames gives {n_out} frames, "
-                                    f"over the limit of {MAX_FRAMES}")
+        raise BVHError(
+            motion.path,
+            f"resample {src:g} -> {fps:g} fps of {t} frames gives {n_out} frames, "
+            f"over the limit of {MAX_FRAMES}",
+        )
     if abs(src - fps) < 1e-9:
         return motion.with_frames(motion.frames.copy(), 1.0 / fps)
     u = np.arange(n_out) * (src / fps)
@@ -84,8 +89,13 @@ def scale_units(motion: BVHMotion, factor: float) -> BVHMotion:
     for j in range(motion.skeleton.num_joints):
         idx, _ = motion.position_indices(j)
         frames[:, idx] *= factor
-    return BVHMotion(motion.skeleton.scaled(factor), [list(c) for c in motion.channels],
-                     motion.frame_time, frames, motion.path)
+    return BVHMotion(
+        motion.skeleton.scaled(factor),
+        [list(c) for c in motion.channels],
+        motion.frame_time,
+        frames,
+        motion.path,
+    )
 
 
 def up_axis_matrix(src: str, dst: str) -> np.ndarray:
@@ -113,7 +123,10 @@ def convert_up_axis(motion: BVHMotion, src: str = "z", dst: str = "y") -> BVHMot
         n_rot = sum(x in ROTATION_CHANNELS for x in ch)
         n_pos = sum(x in POSITION_CHANNELS for x in ch)
         if n_rot not in (0, 3) or n_pos not in (0, 3):
-            raise BVHError(motion.path, f"joint {sk.names[j]!r}: up-axis conversion needs 0 or 3 channels per kind, got {ch}")
+            raise BVHError(
+                motion.path,
+                f"joint {sk.names[j]!r}: up-axis conversion needs 0 or 3 channels per kind, got {ch}",
+            )
     rot = motion.local_rotmats()
     rot = c @ rot @ c.T
     tr = motion.local_translations() @ c.T
@@ -149,12 +162,19 @@ def bvh_to_vectors(
     if fmt is None:
         fmt = MotionFormat(sk, name, int(round(fps)))
     elif fmt.skeleton.names != sk.names:
-        raise MotionError(motion.path, f"BVH joints do not match motion format {fmt.name!r}: "
-                          f"{sk.names[:5]}... vs {fmt.skeleton.names[:5]}...")
+        raise MotionError(
+            motion.path,
+            f"BVH joints do not match motion format {fmt.name!r}: "
+            f"{sk.names[:5]}... vs {fmt.skeleton.names[:5]}...",
+        )
     moving = [sk.names[j] for j in range(1, sk.num_joints) if motion.position_indices(j)[0]]
     if moving:
-        log.warning("%s: dropping translation channels of %d non-root joint(s): %s",
-                    motion.path or "<bvh>", len(moving), moving[:5])
+        log.warning(
+            "%s: dropping translation channels of %d non-root joint(s): %s",
+            motion.path or "<bvh>",
+            len(moving),
+            moving[:5],
+        )
     expmap = unwrap_expmap(rotmat_to_expmap(motion.local_rotmats()), axis=0)
     return fmt.encode(expmap, motion.root_positions() * scale), fmt
 

@@ -25,7 +25,13 @@ from proact.motion.skeleton import Skeleton
 # various exporters
 _HEADERS: dict[str, tuple[re.Pattern[str], str, type, str, str]] = {
     "Frames": (re.compile(r"^\s*Frames\s*:\s*(\S+)\s*$"), "count", int, "frame count", "an integer"),
-    "Frame Time": (re.compile(r"^\s*Frame\s+Time\s*:\s*(\S+)\s*$"), "seconds", float, "frame time", "a number"),
+    "Frame Time": (
+        re.compile(r"^\s*Frame\s+Time\s*:\s*(\S+)\s*$"),
+        "seconds",
+        float,
+        "frame time",
+        "a number",
+    ),
 }
 
 
@@ -46,7 +52,9 @@ def _motion_header(p: str | None, lines: list[str], start: int, label: str) -> t
         raise BVHError(p, f"line {len(lines)}: MOTION section has no '{label}:' line")
     m = pattern.match(lines[i])
     if m is None:
-        raise BVHError(p, f"line {i + 1}: expected '{label}: <{placeholder}>', found {lines[i].strip()[:60]!r}")
+        raise BVHError(
+            p, f"line {i + 1}: expected '{label}: <{placeholder}>', found {lines[i].strip()[:60]!r}"
+        )
     try:
         return i, m.group(1), kind(m.group(1))
     except ValueError:
@@ -66,8 +74,11 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
     h = scan_hierarchy(lines, p)
     skel, channels = Skeleton.from_bvh_hierarchy(h), h.channels
     if h.motion_line is None:
-        raise BVHError(p, f"line {len(lines)}: missing MOTION section after the hierarchy "
-                          "(a hierarchy-only file is read with read_bvh_hierarchy)")
+        raise BVHError(
+            p,
+            f"line {len(lines)}: missing MOTION section after the hierarchy "
+            "(a hierarchy-only file is read with read_bvh_hierarchy)",
+        )
     n_ch = sum(len(c) for c in channels)
     if n_ch == 0:
         raise BVHError(p, "the hierarchy declares no channels")
@@ -84,8 +95,11 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(p, f"line {i + 1}: frame time must be a positive number, got {seconds!r}")
     if frame_time > MAX_FRAME_TIME:
-        raise BVHError(p, f"line {i + 1}: frame time {seconds} s is over {MAX_FRAME_TIME} s per frame "
-                          f"({1.0 / frame_time:.3g} fps); 'Frame Time' is seconds per frame, e.g. 0.033333 for 30 fps")
+        raise BVHError(
+            p,
+            f"line {i + 1}: frame time {seconds} s is over {MAX_FRAME_TIME} s per frame "
+            f"({1.0 / frame_time:.3g} fps); 'Frame Time' is seconds per frame, e.g. 0.033333 for 30 fps",
+        )
 
     rows: list[np.ndarray] = []
     i += 1
@@ -93,7 +107,8 @@ def parse_bvh(text: str, path: str | PathLike[str] | None = None) -> BVHMotion:
         i = _next_nonblank(lines, i)
         if i >= len(lines):
             raise BVHError(
-                p, f"line {len(lines)}: truncated frame data: 'Frames: {n_frames}' but only {len(rows)} frame line(s)"
+                p,
+                f"line {len(lines)}: truncated frame data: 'Frames: {n_frames}' but only {len(rows)} frame line(s)",
             )
         vals = lines[i].split()
         if len(vals) != n_ch:

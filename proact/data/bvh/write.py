@@ -31,10 +31,19 @@ def format_bvh(motion: BVHMotion, precision: int = 6) -> str:
         ind = "\t" * d
         if not entering:
             if j in sk.end_sites:
-                out += [f"{ind}\tEnd Site", f"{ind}\t{{", f"{ind}\t\tOFFSET {vec(sk.end_sites[j])}", f"{ind}\t}}"]
+                out += [
+                    f"{ind}\tEnd Site",
+                    f"{ind}\t{{",
+                    f"{ind}\t\tOFFSET {vec(sk.end_sites[j])}",
+                    f"{ind}\t}}",
+                ]
             out.append(f"{ind}}}")
             continue
-        out += [f"{ind}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}", f"{ind}{{", f"{ind}\tOFFSET {vec(sk.offsets[j])}"]
+        out += [
+            f"{ind}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}",
+            f"{ind}{{",
+            f"{ind}\tOFFSET {vec(sk.offsets[j])}",
+        ]
         if motion.channels[j]:
             out.append(f"{ind}\tCHANNELS {len(motion.channels[j])} {' '.join(motion.channels[j])}")
         todo.append((j, d, False))

@@ -54,10 +54,12 @@ class FixtureCorpus:
 def _retarget(rt: Any, x: np.ndarray, fmt: Any) -> tuple[np.ndarray, dict[str, float]]:
     """(T, D) synthdyad vectors -> (T, 23) G1 angles and the clip's retargeting figures."""
     res = rt.retarget_vectors(x, fmt)
-    return res.angles, {"limit_violations": float(res.limit_violations),
-                        "velocity_violations": float(res.velocity_violations),
-                        "collision_frames": float(res.collision_frames),
-                        "ik_error_mean_m": float(np.mean(res.ik_error))}
+    return res.angles, {
+        "limit_violations": float(res.limit_violations),
+        "velocity_violations": float(res.velocity_violations),
+        "collision_frames": float(res.collision_frames),
+        "ik_error_mean_m": float(np.mean(res.ik_error)),
+    }
 
 
 def _resample_16k(audio: np.ndarray, sr: int) -> np.ndarray:
@@ -70,8 +72,9 @@ def _resample_16k(audio: np.ndarray, sr: int) -> np.ndarray:
     return resample_poly(audio, RELEASE_SR // g, sr // g, axis=-1).astype(np.float32)
 
 
-def _write_recording(am: Path, name: str, sess: Any, sr: int, rt: Any, fmt: Any, text: str,
-                     out: FixtureCorpus) -> dict[str, float]:
+def _write_recording(
+    am: Path, name: str, sess: Any, sr: int, rt: Any, fmt: Any, text: str, out: FixtureCorpus
+) -> dict[str, float]:
     """One recording of the ``audio_motion/`` layout (BVH, two 16 kHz WAVs, state) -> its
     retarget figures; ``out`` lists it."""
     angles, fig = _retarget(rt, sess.vectors, fmt)
@@ -90,9 +93,17 @@ def _write_recording(am: Path, name: str, sess: Any, sr: int, rt: Any, fmt: Any,
     return fig
 
 
-def write_fixture_corpus(root: str | Path, hierarchy: str | Path, retargeter: Any, *, seed: int = 0, recordings: int = 3,
-                         seconds: float = 30.0, labels: tuple[str, ...] = DEFAULT_LABELS,
-                         takes: int = 3) -> FixtureCorpus:
+def write_fixture_corpus(
+    root: str | Path,
+    hierarchy: str | Path,
+    retargeter: Any,
+    *,
+    seed: int = 0,
+    recordings: int = 3,
+    seconds: float = 30.0,
+    labels: tuple[str, ...] = DEFAULT_LABELS,
+    takes: int = 3,
+) -> FixtureCorpus:
     """Write both layouts under ``root`` (``audio_motion/`` and ``seg/``); see the module doc.
 
     ``hierarchy``: the authors' ``hierarchy_g1.bvh`` (its HIERARCHY text is copied verbatim).
@@ -113,8 +124,10 @@ def write_fixture_corpus(root: str | Path, hierarchy: str | Path, retargeter: An
         raise ConfigError(f"fixture labels {unknown} are not synthdyad gestures: {sorted(GESTURES)}")
     n_clips = int(seconds // CLIP_S)
     if n_clips < 1 or recordings < 1 or takes < 1:
-        raise ConfigError(f"fixture needs >= 1 recording of >= {CLIP_S} s and >= 1 take, got "
-                          f"{recordings} x {seconds} s, {takes} takes")
+        raise ConfigError(
+            f"fixture needs >= 1 recording of >= {CLIP_S} s and >= 1 take, got "
+            f"{recordings} x {seconds} s, {takes} takes"
+        )
     root = Path(root)
     text = read_hierarchy_text(hierarchy)
     fmt = motion_format()
@@ -141,10 +154,18 @@ def write_fixture_corpus(root: str | Path, hierarchy: str | Path, retargeter: An
             caps = {}
             for kind in CAPTION_KINDS:
                 texts = GESTURES[label].captions[kind]
-                caps[kind] = (texts[HELD_OUT_PARAPHRASE] if heldout else texts[0]).format(side=side, hand=f"{side} hand")
-            records.append({"file_name": f"{stem}.bvh", "label": label.upper(),
-                            "annotation_intent": caps["intent"], "annotation_structure_pose": caps["pose"],
-                            "annotation_structure_motion": caps["motion"]})
+                caps[kind] = (texts[HELD_OUT_PARAPHRASE] if heldout else texts[0]).format(
+                    side=side, hand=f"{side} hand"
+                )
+            records.append(
+                {
+                    "file_name": f"{stem}.bvh",
+                    "label": label.upper(),
+                    "annotation_intent": caps["intent"],
+                    "annotation_structure_pose": caps["pose"],
+                    "annotation_structure_motion": caps["motion"],
+                }
+            )
             out.seg_files.append(stem)
             out.angles[stem] = angles
     (seg / "text.json").write_text(json.dumps(records, indent=1, ensure_ascii=False))

@@ -142,8 +142,10 @@ class OfficialMotion:
     def joint_angles(self, robot: str = "g1_23dof") -> np.ndarray:
         """``(T, J)`` joint angles (rad) of robot option ``robot``: the G1-23's from
         :attr:`angles`, the 29-DoF waist roll/pitch and wrist pitch/yaw from :attr:`extra`."""
-        by_name = {**dict(zip(G1_23_JOINTS, self.angles.T, strict=True)),
-                   **{f"{n}_joint": v for n, v in self.extra.items()}}
+        by_name = {
+            **dict(zip(G1_23_JOINTS, self.angles.T, strict=True)),
+            **{f"{n}_joint": v for n, v in self.extra.items()},
+        }
         return np.stack([by_name[j] for j in g1_joints(robot)], axis=1)
 
     def vectors(self, fmt: G1MotionFormat | None = None) -> np.ndarray:
@@ -157,18 +159,27 @@ def _up_matrix() -> np.ndarray:
     return euler_to_rotmat(np.deg2rad(np.array(UP_ROTATION_DEG)), "ZYX")
 
 
-def check_hierarchy(joint_names: list[str], parents: list[int], channels: list[list[str]], path: str | None) -> None:
+def check_hierarchy(
+    joint_names: list[str], parents: list[int], channels: list[list[str]], path: str | None
+) -> None:
     """Refuse a hierarchy that is not the official one: names, order, tree or channels."""
     if joint_names != OFFICIAL_JOINTS:
         missing = [n for n in OFFICIAL_JOINTS if n not in joint_names]
         extra = [n for n in joint_names if n not in OFFICIAL_JOINTS]
-        where = next((i for i, (a, b) in enumerate(zip(joint_names, OFFICIAL_JOINTS, strict=False)) if a != b),
-                     min(len(joint_names), len(OFFICIAL_JOINTS)))
-        raise BVHError(path, f"not the official G1 hierarchy: {len(joint_names)} joints (expected "
-                             f"{len(OFFICIAL_JOINTS)}); missing {missing[:5]}, unexpected {extra[:5]}, first "
-                             f"difference at joint {where}")
+        where = next(
+            (i for i, (a, b) in enumerate(zip(joint_names, OFFICIAL_JOINTS, strict=False)) if a != b),
+            min(len(joint_names), len(OFFICIAL_JOINTS)),
+        )
+        raise BVHError(
+            path,
+            f"not the official G1 hierarchy: {len(joint_names)} joints (expected "
+            f"{len(OFFICIAL_JOINTS)}); missing {missing[:5]}, unexpected {extra[:5]}, first "
+            f"difference at joint {where}",
+        )
     expected_parent = _official_parents()
-    bad = [OFFICIAL_JOINTS[i] for i, (p, q) in enumerate(zip(parents, expected_parent, strict=True)) if p != q]
+    bad = [
+        OFFICIAL_JOINTS[i] for i, (p, q) in enumerate(zip(parents, expected_parent, strict=True)) if p != q
+    ]
     if bad:
         raise BVHError(path, f"official G1 hierarchy with a different tree: parent of {bad[:5]} differs")
     if channels[0] != ROOT_CHANNELS:
@@ -183,14 +194,31 @@ def _official_parents() -> list[int]:
     idx = {n: i for i, n in enumerate(OFFICIAL_JOINTS)}
     parent: dict[str, str] = {}
     for side in ("left", "right"):
-        chain = ["hip_pitch", "hip_roll_parent", "hip_roll", "hip_yaw", "knee_parent", "knee",
-                 "ankle_pitch", "ankle_roll"]
+        chain = [
+            "hip_pitch",
+            "hip_roll_parent",
+            "hip_roll",
+            "hip_yaw",
+            "knee_parent",
+            "knee",
+            "ankle_pitch",
+            "ankle_roll",
+        ]
         prev = "pelvis"
         for j in chain:
             parent[f"{side}_{j}"] = prev
             prev = f"{side}_{j}"
-        arm = ["shoulder_pitch_parent", "shoulder_pitch", "shoulder_roll_parent", "shoulder_roll",
-               "shoulder_yaw", "elbow", "wrist_roll", "wrist_pitch", "wrist_yaw"]
+        arm = [
+            "shoulder_pitch_parent",
+            "shoulder_pitch",
+            "shoulder_roll_parent",
+            "shoulder_roll",
+            "shoulder_yaw",
+            "elbow",
+            "wrist_roll",
+            "wrist_pitch",
+            "wrist_yaw",
+        ]
         prev = "waist_pitch"
         for j in arm:
             parent[f"{side}_{j}"] = prev
@@ -241,8 +269,11 @@ def motion_from_bvh(bvh: BVHMotion, fps: float | None = FPS) -> OfficialMotion:
         if (off > OFF_AXIS_TOL_DEG).any():
             t, k = (int(v) for v in np.argwhere(off > OFF_AXIS_TOL_DEG)[0])
             ch = JOINT_CHANNELS[others[k] - starts[i]]
-            raise BVHError(path, f"frame {t}, joint {name!r}: {ch} = {frames[t, others[k]]:.4f} deg, but "
-                                 f"{name} is a hinge about {hinge_axis(name)}; its other channels must be 0")
+            raise BVHError(
+                path,
+                f"frame {t}, joint {name!r}: {ch} = {frames[t, others[k]]:.4f} deg, but "
+                f"{name} is a hinge about {hinge_axis(name)}; its other channels must be 0",
+            )
     deg = frames[:, [hinge_cols[BVH_JOINT_OF[j]] for j in G1_23_JOINTS]]
     extra_deg = frames[:, [hinge_cols[n] for n in EXTRA_HINGES]]
     a = _up_matrix().T
@@ -258,9 +289,15 @@ def motion_from_bvh(bvh: BVHMotion, fps: float | None = FPS) -> OfficialMotion:
     # the root rotation is constant in every file the authors write; interpolating its Euler
     # angles is exact there and only approximate for a file that turns the pelvis
     root_rot = a[None] @ euler_to_rotmat(packed[:, n_a + n_e + 3 :], "ZYX")
-    return OfficialMotion(angles=angles, root_pos=root_pos, root_rot=root_rot,
-                          extra={n: extra[:, k] for k, n in enumerate(EXTRA_HINGES)},
-                          fps=out_fps, source_fps=src_fps, path=path)
+    return OfficialMotion(
+        angles=angles,
+        root_pos=root_pos,
+        root_rot=root_rot,
+        extra={n: extra[:, k] for k, n in enumerate(EXTRA_HINGES)},
+        fps=out_fps,
+        source_fps=src_fps,
+        path=path,
+    )
 
 
 def read_official_bvh(path: str | PathLike[str], fps: float | None = FPS) -> OfficialMotion:
@@ -282,8 +319,9 @@ def read_hierarchy_text(path: str | PathLike[str]) -> str:
     return "\n".join(lines[:end]).rstrip() + "\n"
 
 
-def official_frames(angles: np.ndarray, root_pos: np.ndarray | None = None,
-                    extra: dict[str, np.ndarray] | None = None) -> np.ndarray:
+def official_frames(
+    angles: np.ndarray, root_pos: np.ndarray | None = None, extra: dict[str, np.ndarray] | None = None
+) -> np.ndarray:
     """``(T, 23)`` G1-23 angles (rad) [+ root positions (T, 3) m, extra hinges] -> ``(T, 159)``
     channel frames of the official hierarchy (degrees, centimetres), helpers set."""
     angles = np.asarray(angles, dtype=np.float64)
@@ -300,7 +338,9 @@ def official_frames(angles: np.ndarray, root_pos: np.ndarray | None = None,
     if root_pos is not None:
         root_pos = np.asarray(root_pos, dtype=np.float64)
         if root_pos.shape != (t, 3) or not np.isfinite(root_pos).all():
-            raise MotionError(None, f"official BVH root positions must be finite (T, 3), got {root_pos.shape}")
+            raise MotionError(
+                None, f"official BVH root positions must be finite (T, 3), got {root_pos.shape}"
+            )
         frames[:, 0:3] = (root_pos - PELVIS_REST[None]) @ _up_matrix().T * 100.0
     for name, zyx in HELPER_EULER_DEG.items():
         frames[:, starts[index[name]] : starts[index[name]] + 3] = zyx
@@ -309,7 +349,9 @@ def official_frames(angles: np.ndarray, root_pos: np.ndarray | None = None,
         frames[:, _column(starts[index[b]], b)] = np.rad2deg(angles[:, k])
     for name, values in (extra or {}).items():
         if name not in EXTRA_HINGES:
-            raise MotionError(None, f"{name!r} is not an extra hinge of the official hierarchy: {EXTRA_HINGES}")
+            raise MotionError(
+                None, f"{name!r} is not an extra hinge of the official hierarchy: {EXTRA_HINGES}"
+            )
         frames[:, _column(starts[index[name]], name)] = np.rad2deg(np.asarray(values, dtype=np.float64))
     return frames
 
@@ -320,9 +362,14 @@ def format_official_bvh(hierarchy_text: str, frames: np.ndarray, fps: float = FP
     return f"{hierarchy_text.rstrip()}\nMOTION\nFrames: {len(frames)}\nFrame Time: {1.0 / fps}\n{body}\n"
 
 
-def write_official_bvh(path: str | PathLike[str], hierarchy_text: str, angles: np.ndarray,
-                       root_pos: np.ndarray | None = None, fps: float = FPS,
-                       extra: dict[str, np.ndarray] | None = None) -> Path:
+def write_official_bvh(
+    path: str | PathLike[str],
+    hierarchy_text: str,
+    angles: np.ndarray,
+    root_pos: np.ndarray | None = None,
+    fps: float = FPS,
+    extra: dict[str, np.ndarray] | None = None,
+) -> Path:
     """Write G1-23 angles as an official-hierarchy BVH (see :func:`official_frames`)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
@@ -331,8 +378,22 @@ def write_official_bvh(path: str | PathLike[str], hierarchy_text: str, angles: n
 
 
 __all__ = [
-    "BVH_JOINT_OF", "EXTRA_HINGES", "HELPER_EULER_DEG", "JOINT_CHANNELS", "OFFICIAL_JOINTS", "PELVIS_REST",
-    "ROOT_CHANNELS", "UP_ROTATION_DEG", "OfficialMotion", "check_hierarchy", "format_official_bvh", "hinge_axis",
-    "motion_from_bvh", "official_frames", "read_hierarchy_text", "read_official_bvh", "resample_angles",
+    "BVH_JOINT_OF",
+    "EXTRA_HINGES",
+    "HELPER_EULER_DEG",
+    "JOINT_CHANNELS",
+    "OFFICIAL_JOINTS",
+    "PELVIS_REST",
+    "ROOT_CHANNELS",
+    "UP_ROTATION_DEG",
+    "OfficialMotion",
+    "check_hierarchy",
+    "format_official_bvh",
+    "hinge_axis",
+    "motion_from_bvh",
+    "official_frames",
+    "read_hierarchy_text",
+    "read_official_bvh",
+    "resample_angles",
     "write_official_bvh",
 ]

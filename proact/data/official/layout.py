@@ -47,8 +47,11 @@ def audio_index(name: str) -> str:
     """The authors' audio key of a motion name: its third ``_``-separated field."""
     parts = name.split("_")
     if len(parts) < 3 or not parts[2]:
-        raise DataError(None, f"motion name {name!r} has no third '_'-separated field (the audio index, "
-                              "e.g. pxb_fixed_scene01_body_pose -> scene01)")
+        raise DataError(
+            None,
+            f"motion name {name!r} has no third '_'-separated field (the audio index, "
+            "e.g. pxb_fixed_scene01_body_pose -> scene01)",
+        )
     return parts[2]
 
 
@@ -80,8 +83,11 @@ def scan_audio_layout(src: str | Path) -> list[AudioMotionItem]:
     for sub in ("audio", "state"):
         extra = [f for f in sorted((src / sub).iterdir()) if f not in claimed]
         if extra:
-            raise DataError(extra[0], f"extra file in {sub}/: no motion/*.bvh claims it "
-                                      f"({len(extra)} unclaimed: {[f.name for f in extra[:5]]})")
+            raise DataError(
+                extra[0],
+                f"extra file in {sub}/: no motion/*.bvh claims it "
+                f"({len(extra)} unclaimed: {[f.name for f in extra[:5]]})",
+            )
     return items
 
 

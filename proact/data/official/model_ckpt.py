@@ -35,8 +35,18 @@ from proact.core.export import (  # the weights-only load, the key check
 )
 from proact.errors import CheckpointError
 
-SCHEDULE_BUFFERS = frozenset({"betas", "alphas", "alphas_cumprod", "alphas_cumprod_prev", "sqrt_alphas_cumprod",
-                              "sqrt_one_minus_alphas_cumprod", "posterior_variance", "lvlb_weights"})
+SCHEDULE_BUFFERS = frozenset(
+    {
+        "betas",
+        "alphas",
+        "alphas_cumprod",
+        "alphas_cumprod_prev",
+        "sqrt_alphas_cumprod",
+        "sqrt_one_minus_alphas_cumprod",
+        "posterior_variance",
+        "lvlb_weights",
+    }
+)
 _B = r"blocks\.(\d+)\."
 _ATT = _B + r"attn\.module\.attention\."
 _CONV = _B + r"big_conv\.module\.sequential\."
@@ -55,7 +65,11 @@ BLOCK_RULES: list[tuple[str, str, bool]] = [
     (_CONV + r"0\." + _WB, r"blocks.\1.conv.norm.\2", False),
     (_CONV + r"2\.conv\." + _WB, r"blocks.\1.conv.expand.\2", True),
     (_CONV + r"4\.conv\.weight", r"blocks.\1.conv.depthwise.weight", False),
-    (_CONV + r"5\.(weight|bias|running_mean|running_var|num_batches_tracked)", r"blocks.\1.conv.bn.\2", False),
+    (
+        _CONV + r"5\.(weight|bias|running_mean|running_var|num_batches_tracked)",
+        r"blocks.\1.conv.bn.\2",
+        False,
+    ),
     (_CONV + r"7\.conv\." + _WB, r"blocks.\1.conv.project.\2", True),
     (_B + r"mlp\.(fc1|fc2)\." + _WB, r"blocks.\1.\2.\3", False),
 ]
@@ -94,14 +108,24 @@ def rules_for(controlnet: bool) -> tuple[list[tuple[str, str, bool]], list[str],
     dup = {r"motion_decoder\.net\.1\.": r"final_layer.output.net.1."}
     if not controlnet:
         return audio, list(UNUSED_IN_BLOCKS), dup
-    rules = (_prefixed(audio, r"base_dit\.", "base.") + _prefixed(BLOCK_RULES, r"control_net\.", "control_")
-             + [(r"control_net\.final_layer\.adaLN_modulation\.1\." + _WB, r"control_final.mod.\1", False),
-                (r"control_net\.final_layer\.output\.net\.1\." + _WB, r"control_final.out.\1", True)]
-             + TEXT_RULES)
-    unused = ([r"base_dit\." + p for p in UNUSED_IN_BLOCKS] + [r"control_net\." + p for p in UNUSED_IN_BLOCKS]
-              + [r"control_net\." + pat for pat, _, _ in STEM_RULES])
-    dup = {r"base_dit\.motion_decoder\.net\.1\.": "base_dit.final_layer.output.net.1.",
-           r"control_net\.motion_decoder\.net\.1\.": "control_net.final_layer.output.net.1."}
+    rules = (
+        _prefixed(audio, r"base_dit\.", "base.")
+        + _prefixed(BLOCK_RULES, r"control_net\.", "control_")
+        + [
+            (r"control_net\.final_layer\.adaLN_modulation\.1\." + _WB, r"control_final.mod.\1", False),
+            (r"control_net\.final_layer\.output\.net\.1\." + _WB, r"control_final.out.\1", True),
+        ]
+        + TEXT_RULES
+    )
+    unused = (
+        [r"base_dit\." + p for p in UNUSED_IN_BLOCKS]
+        + [r"control_net\." + p for p in UNUSED_IN_BLOCKS]
+        + [r"control_net\." + pat for pat, _, _ in STEM_RULES]
+    )
+    dup = {
+        r"base_dit\.motion_decoder\.net\.1\.": "base_dit.final_layer.output.net.1.",
+        r"control_net\.motion_decoder\.net\.1\.": "control_net.final_layer.output.net.1.",
+    }
     return rules, unused, dup
 
 
@@ -119,18 +143,22 @@ def network_state(blob: Any, source: str) -> tuple[dict[str, Tensor], list[str],
     """The network's tensors of a release checkpoint, with the ``module.``/``model.``/
     ``_orig_mod.`` prefixes removed, plus the dropped schedule-buffer keys and the epoch."""
     if isinstance(blob, Mapping) and blob.get("format", "").startswith("proact-model"):
-        raise CheckpointError(f"{source}: this is a proact model.pt, not one of the authors' checkpoints; "
-                              "load it with proact.training.checkpoint.load_model")
+        raise CheckpointError(
+            f"{source}: this is a proact model.pt, not one of the authors' checkpoints; "
+            "load it with proact.training.checkpoint.load_model"
+        )
     state = blob.get("model_state_dict", blob) if isinstance(blob, Mapping) else None
     if not isinstance(state, Mapping) or not state or not all(isinstance(v, Tensor) for v in state.values()):
-        raise CheckpointError(f"{source}: not a ProAct-Official checkpoint: expected a dict with "
-                              "'model_state_dict' (name -> tensor), as their Gesture_trainer saves")
+        raise CheckpointError(
+            f"{source}: not a ProAct-Official checkpoint: expected a dict with "
+            "'model_state_dict' (name -> tensor), as their Gesture_trainer saves"
+        )
     net, dropped = {}, []
     for key, value in state.items():
         k = key.replace("_orig_mod.", "")
-        k = k[len("module."):] if k.startswith("module.") else k
+        k = k[len("module.") :] if k.startswith("module.") else k
         if k.startswith("model."):
-            net[k[len("model."):]] = value
+            net[k[len("model.") :]] = value
         elif k in SCHEDULE_BUFFERS:
             dropped.append(key)
         else:
@@ -162,7 +190,9 @@ def convert_state(net: Mapping[str, Tensor], controlnet: bool, source: str) -> C
         if dup is not None:
             twin = re.sub(next(p for p in dups if re.match(p, key)), dup, key)
             if twin in net and not torch.equal(net[twin], value):
-                raise CheckpointError(f"{source}: {key} differs from {twin}, which the release shares with it")
+                raise CheckpointError(
+                    f"{source}: {key} differs from {twin}, which the release shares with it"
+                )
             out.dropped.append(key)
             continue
         if any(re.fullmatch(p, key) for p in unused):
@@ -177,8 +207,10 @@ def convert_state(net: Mapping[str, Tensor], controlnet: bool, source: str) -> C
         out.origin[ours] = key
     if unknown:
         kind = "ControlNet" if controlnet else "audio model"
-        raise CheckpointError(f"{source}: {len(unknown)} keys are not the released {kind}'s "
-                              f"(another architecture, or the wrong config?): {list_keys(unknown)}")
+        raise CheckpointError(
+            f"{source}: {len(unknown)} keys are not the released {kind}'s "
+            f"(another architecture, or the wrong config?): {list_keys(unknown)}"
+        )
     return out
 
 
@@ -190,9 +222,14 @@ def check_against(model: torch.nn.Module, conv: Converted, source: str) -> None:
         CheckpointError: listing the missing keys, the unexpected ones (the release's names),
             and every shape mismatch as ``their_key (checkpoint shape) vs model our_key (model shape)``.
     """
-    check_state_dict(model.state_dict(), conv.state, source, name_of=conv.origin,
-                     what="the checkpoint does not fit the released architecture of the config",
-                     shape_hint=" (the config disagrees with the weights)")
+    check_state_dict(
+        model.state_dict(),
+        conv.state,
+        source,
+        name_of=conv.origin,
+        what="the checkpoint does not fit the released architecture of the config",
+        shape_hint=" (the config disagrees with the weights)",
+    )
 
 
 def read_release_checkpoint(path: str | Path, controlnet: bool) -> Converted:
@@ -202,7 +239,9 @@ def read_release_checkpoint(path: str | Path, controlnet: bool) -> Converted:
     net, schedule, epoch = network_state(blob, str(p))
     is_cn = any(k.startswith(("base_dit.", "control_net.")) for k in net)
     if is_cn != controlnet:
-        want, got = ("the ControlNet", "the audio model") if controlnet else ("the audio model", "the ControlNet")
+        want, got = (
+            ("the ControlNet", "the audio model") if controlnet else ("the audio model", "the ControlNet")
+        )
         raise CheckpointError(f"{p}: the config describes {want} but the checkpoint holds {got}'s weights")
     conv = convert_state(net, controlnet, str(p))
     conv.dropped = schedule + conv.dropped

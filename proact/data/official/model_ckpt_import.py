@@ -42,8 +42,10 @@ def release_config(path: str | Path, kind: str) -> OfficialConfig:
         raise ConfigError(f"{p}: the release's config has a 'model:' section; this one has none")
     cn = raw.get("controlnet") if kind == "controlnet" else None
     if kind == "controlnet" and not isinstance(cn, Mapping):
-        raise ConfigError(f"{p}: the checkpoint is a ControlNet but the config has no 'controlnet:' section "
-                          "(use the release's configs/inference/controlnet.yaml)")
+        raise ConfigError(
+            f"{p}: the checkpoint is a ControlNet but the config has no 'controlnet:' section "
+            "(use the release's configs/inference/controlnet.yaml)"
+        )
     return OfficialConfig.from_release(raw["model"], cn, source=str(p))
 
 
@@ -83,8 +85,12 @@ def release_stats(path: str | Path | None, cfg: OfficialConfig) -> dict[str, Any
         raise ConfigError(f"{p}: stats file not found")
     with np.load(p) as z:
         got = {k: np.asarray(z[k], dtype=np.float32).reshape(-1) for k in z.files}
-    want = {"motion_mean": cfg.motion_dim, "motion_std": cfg.motion_dim,
-            "audio_mean": cfg.stream_dim, "audio_std": cfg.stream_dim}
+    want = {
+        "motion_mean": cfg.motion_dim,
+        "motion_std": cfg.motion_dim,
+        "audio_mean": cfg.stream_dim,
+        "audio_std": cfg.stream_dim,
+    }
     out = {}
     for key, n in want.items():
         if key not in got:
@@ -93,17 +99,66 @@ def release_stats(path: str | Path | None, cfg: OfficialConfig) -> dict[str, Any
         if key.startswith("audio") and v.size == n:
             v = np.concatenate([v, v])  # one speaker's scaler for agent and user
         if v.size != (2 * n if key.startswith("audio") else n):
-            raise CheckpointError(f"{p}: {key} has {v.size} values; the config needs "
-                                  f"{2 * n if key.startswith('audio') else n}")
+            raise CheckpointError(
+                f"{p}: {key} has {v.size} values; the config needs {2 * n if key.startswith('audio') else n}"
+            )
         if not np.isfinite(v).all() or (key.endswith("_std") and (v <= 0).any()):
             raise CheckpointError(f"{p}: {key} holds NaN/Inf or a non-positive std")
         out[key] = v
     return out
 
 
-def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: str = "auto",
-                   features: Mapping[str, Any] | None = None, stats: str | Path | None = None,
-                   stream_state: int | None = None, text_encoder: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def _export_config(
+    cfg: Any,
+    ckpt: Path,
+    conv: Any,
+    features: Mapping[str, Any] | None,
+    stream_state: int,
+    text_encoder: Mapping[str, Any] | None,
+) -> dict[str, Any]:
+    """The ``config`` an imported model records: the network, the release's provenance, the
+    feature record and (a ControlNet) the caption encoder it reads."""
+    export_cfg: dict[str, Any] = {
+        "stage": "controlnet" if cfg.controlnet else "backbone",
+        "preset": ARCHITECTURE,
+        "architecture": ARCHITECTURE,
+        "net": {"_target_": "proact.motion.official.build_official_net", "config": cfg.to_dict()},
+        "official": {
+            "release": RELEASE,
+            "source": ckpt.name,
+            "source_sha256": _sha256(ckpt),
+            "epoch": conv.epoch,
+            "dropped_keys": conv.dropped,
+            "stream_state": stream_state,
+        },
+        "features": dict(features or {}),
+    }
+    if cfg.controlnet:
+        export_cfg["text_encoder"] = dict(text_encoder or {})
+    return export_cfg
+
+
+def _motion_format(cfg: Any) -> dict[str, Any]:
+    """The release's 31-value motion format record."""
+    return {
+        "kind": "params",
+        "name": FORMAT_NAME,
+        "dim": cfg.motion_dim,
+        "layout": "waist 3 + 2 x (arm 7 + hand 7), standardised (the release's output_scaler)",
+        **({"values": list(OFFICIAL_31), "unit": UNIT} if cfg.motion_dim == len(OFFICIAL_31) else {}),
+    }
+
+
+def import_release(
+    ckpt: str | Path,
+    config: str | Path,
+    out: str | Path,
+    kind: str = "auto",
+    features: Mapping[str, Any] | None = None,
+    stats: str | Path | None = None,
+    stream_state: int | None = None,
+    text_encoder: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """Write ``out`` (a proact ``model.pt``) from the release's ``ckpt`` and ``config``;
     ``features`` is the feature record and ``stream_state`` the dialogue state proact streams
     the audio model under (both by default from configs/data_prep/import_official_model.yaml);
@@ -134,28 +189,30 @@ def import_release(ckpt: str | Path, config: str | Path, out: str | Path, kind: 
     conv = read_release_checkpoint(ckpt, controlnet=cfg.controlnet)
     check_against(net, conv, str(ckpt))
     net.load_state_dict(conv.state, strict=True)
-    export_cfg: dict[str, Any] = {
-        "stage": "controlnet" if cfg.controlnet else "backbone",
-        "preset": ARCHITECTURE,
-        "architecture": ARCHITECTURE,
-        "net": {"_target_": "proact.motion.official.build_official_net", "config": cfg.to_dict()},
-        "official": {"release": RELEASE, "source": ckpt.name, "source_sha256": _sha256(ckpt),
-                     "epoch": conv.epoch, "dropped_keys": conv.dropped, "stream_state": stream_state},
-        "features": dict(features or {}),
-    }
-    if cfg.controlnet:
-        export_cfg["text_encoder"] = dict(text_encoder or {})
-    motion_format = {"kind": "params", "name": FORMAT_NAME, "dim": cfg.motion_dim,
-                     "layout": "waist 3 + 2 x (arm 7 + hand 7), standardised (the release's output_scaler)",
-                     **({"values": list(OFFICIAL_31), "unit": UNIT} if cfg.motion_dim == len(OFFICIAL_31) else {})}
-    export = make_export(net.state_dict(), export_cfg, motion_format, stats=release_stats(stats, cfg),
-                         meta={"source": "import_official_model", "epoch": conv.epoch})
+    export_cfg = _export_config(cfg, ckpt, conv, features, stream_state, text_encoder)
+    motion_format = _motion_format(cfg)
+    export = make_export(
+        net.state_dict(),
+        export_cfg,
+        motion_format,
+        stats=release_stats(stats, cfg),
+        meta={"source": "import_official_model", "epoch": conv.epoch},
+    )
     path = save_export(out, export)
     from proact.core.export import read_export
 
     written = read_export(path)
-    if written["config"]["architecture"] != ARCHITECTURE:  # pragma: no cover - save_export's reload guards this
+    if (
+        written["config"]["architecture"] != ARCHITECTURE
+    ):  # pragma: no cover - save_export's reload guards this
         raise CheckpointError(f"{path}: export lost its architecture record")
     n = sum(v.numel() for v in net.parameters())
-    return {"out": str(path), "kind": kind, "params": n, "epoch": conv.epoch, "dropped": len(conv.dropped),
-            "sha256": written["sha256"], "source_sha256": export_cfg["official"]["source_sha256"]}
+    return {
+        "out": str(path),
+        "kind": kind,
+        "params": n,
+        "epoch": conv.epoch,
+        "dropped": len(conv.dropped),
+        "sha256": written["sha256"],
+        "source_sha256": export_cfg["official"]["source_sha256"],
+    }

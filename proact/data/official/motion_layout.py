@@ -37,8 +37,9 @@ from proact.motion.wrapped import GeneratorView
 
 _LEGS = ("hip", "knee", "ankle")
 #: the 31 values' names: the hierarchy's hinges without the legs and the ``_parent`` helpers
-OFFICIAL_31: list[str] = [n for n in OFFICIAL_JOINTS[1:]
-                          if not n.endswith("_parent") and not any(k in n for k in _LEGS)]
+OFFICIAL_31: list[str] = [
+    n for n in OFFICIAL_JOINTS[1:] if not n.endswith("_parent") and not any(k in n for k in _LEGS)
+]
 #: the Dex3 hand values (indices into the 31), passed through: no G1 MJCF here has hands
 HAND_INDEX: list[int] = [i for i, n in enumerate(OFFICIAL_31) if "_hand_" in n]
 #: the motion format the importer records for these vectors (``kind: params``)
@@ -117,8 +118,11 @@ def from_joints(angles: np.ndarray, robot: str, hands: np.ndarray | None = None)
 
 def is_official_format(motion_format: Any) -> bool:
     """Whether a stored ``motion_format`` dict is the release's 31-value layout."""
-    return isinstance(motion_format, dict) and motion_format.get("name") == FORMAT_NAME \
+    return (
+        isinstance(motion_format, dict)
+        and motion_format.get("name") == FORMAT_NAME
         and int(motion_format.get("dim", -1)) == len(OFFICIAL_31)
+    )
 
 
 class OfficialG1Stream(GeneratorView):
@@ -142,11 +146,15 @@ class OfficialG1Stream(GeneratorView):
     def step(self, audio_agent: Any, audio_user: Any) -> np.ndarray:
         return self._vectors(self.gen.step(audio_agent, audio_user))
 
-    def generate(self, audio_agent: Any, audio_user: Any, intentions: Any = None, progress: bool = False) -> np.ndarray:
+    def generate(
+        self, audio_agent: Any, audio_user: Any, intentions: Any = None, progress: bool = False
+    ) -> np.ndarray:
         """A whole recorded pair of feature streams -> (T', J + 6) G1 vectors (the wrapped
         generator's ``generate``; its hands replace those kept so far)."""
         self._hands = []
-        return self._vectors(self.gen.generate(audio_agent, audio_user, intentions=intentions, progress=progress))
+        return self._vectors(
+            self.gen.generate(audio_agent, audio_user, intentions=intentions, progress=progress)
+        )
 
     @property
     def seed(self) -> int:
@@ -171,5 +179,15 @@ class OfficialG1Stream(GeneratorView):
         self._hands = []
 
 
-__all__ = ["FORMAT_NAME", "HAND_INDEX", "OFFICIAL_31", "UNIT", "OfficialG1Stream", "Split", "from_joints",
-           "is_official_format", "joint_of", "to_joints"]
+__all__ = [
+    "FORMAT_NAME",
+    "HAND_INDEX",
+    "OFFICIAL_31",
+    "UNIT",
+    "OfficialG1Stream",
+    "Split",
+    "from_joints",
+    "is_official_format",
+    "joint_of",
+    "to_joints",
+]

@@ -20,11 +20,19 @@ from pathlib import Path
 
 from proact.errors import DataError
 
-RECORD_KEYS = ("file_name", "label", "annotation_intent", "annotation_structure_pose",
-               "annotation_structure_motion")
+RECORD_KEYS = (
+    "file_name",
+    "label",
+    "annotation_intent",
+    "annotation_structure_pose",
+    "annotation_structure_motion",
+)
 #: text.json key -> proact caption kind (proact.data.seg.CAPTION_KEYS order)
-CAPTION_FIELDS = {"intent": "annotation_intent", "pose": "annotation_structure_pose",
-                  "motion": "annotation_structure_motion"}
+CAPTION_FIELDS = {
+    "intent": "annotation_intent",
+    "pose": "annotation_structure_pose",
+    "motion": "annotation_structure_motion",
+}
 
 
 def read_text_json(path: str | Path) -> dict[str, dict[str, str]]:
@@ -63,7 +71,9 @@ def read_text_json(path: str | Path) -> dict[str, dict[str, str]]:
     return out
 
 
-def match_text_layout(src: str | Path, unannotated: str = "error") -> tuple[list[Path], dict[str, dict[str, str]], list[str]]:
+def match_text_layout(
+    src: str | Path, unannotated: str = "error"
+) -> tuple[list[Path], dict[str, dict[str, str]], list[str]]:
     """``<src>/bvh`` + ``<src>/text.json`` -> (annotated BVH files, captions, skipped stems)."""
     src = Path(src)
     if unannotated not in ("error", "skip"):
@@ -79,11 +89,15 @@ def match_text_layout(src: str | Path, unannotated: str = "error") -> tuple[list
     stems = {f.stem for f in files}
     orphans = sorted(set(caps) - stems)
     if orphans:
-        raise DataError(src / "text.json", f"records without a file in bvh/: {orphans[:5]} ({len(orphans)} in all)")
+        raise DataError(
+            src / "text.json", f"records without a file in bvh/: {orphans[:5]} ({len(orphans)} in all)"
+        )
     skipped = [f.stem for f in files if f.stem not in caps]
     if skipped and unannotated == "error":
-        raise DataError(bvh_dir / f"{skipped[0]}.bvh", f"no text.json record ({len(skipped)} unannotated file(s); "
-                                                       "unannotated=skip skips them)")
+        raise DataError(
+            bvh_dir / f"{skipped[0]}.bvh",
+            f"no text.json record ({len(skipped)} unannotated file(s); unannotated=skip skips them)",
+        )
     return [f for f in files if f.stem in caps], caps, skipped
 
 

@@ -55,25 +55,69 @@ def _hold(t0: float, t1: float, pose: Pose) -> tuple[tuple[float, Pose], ...]:
 
 _WAVE: Pose = {"A.Collar": (0, 8, 0), "A.Shoulder": (10, 65, 85), "A.Elbow": (100, 0, 0)}
 # pointing straightens the elbow and finger segment (the neutral pose bends both by 12)
-_POINT_SIDE: Pose = {"A.Shoulder": (30, 80, 0), "A.Elbow": (-10, 0, 0), "A.Hand": (-10, 0, 0),
-                     "Head": (0, 0, 25), "Chest": (0, 0, 6)}
-_WELCOME: Pose = {"B.Shoulder": (30, 35, 45), "B.Elbow": (75, 0, 60), "B.Wrist": (-15, 0, 0),
-                  "Spine": (4, 0, 0), "Head": (6, 0, 0)}
-_SHRUG: Pose = {"B.Collar": (0, 20, 0), "B.Shoulder": (5, 20, 50), "B.Elbow": (85, 0, 70),
-                "B.Wrist": (-20, 0, 0), "Head": (0, 12, 0), "Neck": (0, 5, 0)}
+_POINT_SIDE: Pose = {
+    "A.Shoulder": (30, 80, 0),
+    "A.Elbow": (-10, 0, 0),
+    "A.Hand": (-10, 0, 0),
+    "Head": (0, 0, 25),
+    "Chest": (0, 0, 6),
+}
+_WELCOME: Pose = {
+    "B.Shoulder": (30, 35, 45),
+    "B.Elbow": (75, 0, 60),
+    "B.Wrist": (-15, 0, 0),
+    "Spine": (4, 0, 0),
+    "Head": (6, 0, 0),
+}
+_SHRUG: Pose = {
+    "B.Collar": (0, 20, 0),
+    "B.Shoulder": (5, 20, 50),
+    "B.Elbow": (85, 0, 70),
+    "B.Wrist": (-20, 0, 0),
+    "Head": (0, 12, 0),
+    "Neck": (0, 5, 0),
+}
 _THUMB: Pose = {"A.Shoulder": (40, 15, -10), "A.Elbow": (95, 0, -40), "A.Hand": (65, 0, 0)}
 _BECKON: Pose = {"A.Shoulder": (40, 10, 0), "A.Elbow": (80, 0, 70), "A.Wrist": (10, 0, 0)}
-_STOP: Pose = {"A.Shoulder": (70, 10, 0), "A.Elbow": (25, 0, 0), "A.Wrist": (-60, 0, 0),
-               "A.Hand": (-8, 0, 0), "Spine": (-3, 0, 0)}
-_CHEST: Pose = {"A.Shoulder": (22, -10, -60), "A.Elbow": (100, 0, 0), "A.Wrist": (10, 0, 0),
-                "Head": (-8, 0, 0), "UpperChest": (-3, 0, 0)}
+_STOP: Pose = {
+    "A.Shoulder": (70, 10, 0),
+    "A.Elbow": (25, 0, 0),
+    "A.Wrist": (-60, 0, 0),
+    "A.Hand": (-8, 0, 0),
+    "Spine": (-3, 0, 0),
+}
+_CHEST: Pose = {
+    "A.Shoulder": (22, -10, -60),
+    "A.Elbow": (100, 0, 0),
+    "A.Wrist": (10, 0, 0),
+    "Head": (-8, 0, 0),
+    "UpperChest": (-3, 0, 0),
+}
 _RAISE: Pose = {"B.Shoulder": (150, 25, 0), "B.Elbow": (25, 0, 0), "B.Collar": (0, 10, 0), "Head": (10, 0, 0)}
 _CLAP: Pose = {"B.Shoulder": (40, 25, -25), "B.Elbow": (75, 0, 20)}
-_BOW: Pose = {"Spine": (-18, 0, 0), "Chest": (-12, 0, 0), "UpperChest": (-8, 0, 0), "Neck": (-12, 0, 0),
-              "Head": (-10, 0, 0), "B.Shoulder": (8, 0, 0)}
-_CHIN: Pose = {"A.Shoulder": (35, -5, -35), "A.Elbow": (135, 0, 0), "A.Wrist": (-10, 0, 0), "A.Hand": (40, 0, 0),
-               "Head": (-6, -8, 0), "O.Shoulder": (10, -10, -40), "O.Elbow": (80, 0, 0)}
-_POINT_FWD: Pose = {"A.Shoulder": (82, 5, 0), "A.Elbow": (-10, 0, 0), "A.Hand": (-10, 0, 0), "Head": (-4, 0, 0)}
+_BOW: Pose = {
+    "Spine": (-18, 0, 0),
+    "Chest": (-12, 0, 0),
+    "UpperChest": (-8, 0, 0),
+    "Neck": (-12, 0, 0),
+    "Head": (-10, 0, 0),
+    "B.Shoulder": (8, 0, 0),
+}
+_CHIN: Pose = {
+    "A.Shoulder": (35, -5, -35),
+    "A.Elbow": (135, 0, 0),
+    "A.Wrist": (-10, 0, 0),
+    "A.Hand": (40, 0, 0),
+    "Head": (-6, -8, 0),
+    "O.Shoulder": (10, -10, -40),
+    "O.Elbow": (80, 0, 0),
+}
+_POINT_FWD: Pose = {
+    "A.Shoulder": (82, 5, 0),
+    "A.Elbow": (-10, 0, 0),
+    "A.Hand": (-10, 0, 0),
+    "Head": (-4, 0, 0),
+}
 
 # Captions: per kind several paraphrases; the third (index HELD_OUT_PARAPHRASE) of each kind
 # is held out of training (val/test clips use it) so text generalisation can be measured on
@@ -107,34 +151,62 @@ def load_captions(specs: list[GestureSpec], path: Any = None) -> dict[str, dict[
     for name in names:
         kinds = table[name]
         if not isinstance(kinds, dict) or tuple(kinds) != CAPTION_KINDS:
-            raise DataError(str(path), f"{name!r} has caption kinds {list(kinds)}, expected {list(CAPTION_KINDS)}")
+            raise DataError(
+                str(path), f"{name!r} has caption kinds {list(kinds)}, expected {list(CAPTION_KINDS)}"
+            )
         for kind, texts in kinds.items():
-            if (not isinstance(texts, list) or len(texts) <= HELD_OUT_PARAPHRASE
-                    or not all(isinstance(t, str) and t.strip() for t in texts)):
-                raise DataError(str(path), f"{name!r}/{kind}: needs a list of more than {HELD_OUT_PARAPHRASE} "
-                                           f"non-empty captions (index {HELD_OUT_PARAPHRASE} is held out), "
-                                           f"got {texts!r}")
+            if (
+                not isinstance(texts, list)
+                or len(texts) <= HELD_OUT_PARAPHRASE
+                or not all(isinstance(t, str) and t.strip() for t in texts)
+            ):
+                raise DataError(
+                    str(path),
+                    f"{name!r}/{kind}: needs a list of more than {HELD_OUT_PARAPHRASE} "
+                    f"non-empty captions (index {HELD_OUT_PARAPHRASE} is held out), "
+                    f"got {texts!r}",
+                )
         out[name] = {kind: tuple(texts) for kind, texts in kinds.items()}
     return out
 
 
 _SPECS: list[GestureSpec] = [
-    GestureSpec("wave", 2.6, _hold(0.22, 0.8, _WAVE),
-                (Osc("A.Elbow", 0, 18, (0.25, 0.78), "sin"),), sided=True, reps=(2, 4)),
-    GestureSpec("nod", 1.6, (), (Osc("Head", 0, -14, (0.1, 0.9)), Osc("Neck", 0, -5, (0.1, 0.9))),
-                reps=(2, 3)),
-    GestureSpec("head_shake", 1.8, (), (Osc("Head", 2, 22, (0.1, 0.9), "sin"), Osc("Neck", 2, 8, (0.1, 0.9), "sin")),
-                reps=(2, 4)),
+    GestureSpec(
+        "wave",
+        2.6,
+        _hold(0.22, 0.8, _WAVE),
+        (Osc("A.Elbow", 0, 18, (0.25, 0.78), "sin"),),
+        sided=True,
+        reps=(2, 4),
+    ),
+    GestureSpec(
+        "nod", 1.6, (), (Osc("Head", 0, -14, (0.1, 0.9)), Osc("Neck", 0, -5, (0.1, 0.9))), reps=(2, 3)
+    ),
+    GestureSpec(
+        "head_shake",
+        1.8,
+        (),
+        (Osc("Head", 2, 22, (0.1, 0.9), "sin"), Osc("Neck", 2, 8, (0.1, 0.9), "sin")),
+        reps=(2, 4),
+    ),
     GestureSpec("point_left", 2.4, _hold(0.3, 0.75, _POINT_SIDE), side="left"),
     GestureSpec("point_right", 2.4, _hold(0.3, 0.75, _POINT_SIDE), side="right"),
     GestureSpec("palms_up_welcome", 2.6, _hold(0.3, 0.75, _WELCOME)),
     GestureSpec("shrug", 2.0, _hold(0.35, 0.6, _SHRUG)),
-    GestureSpec("thumbs_up", 2.2, _hold(0.3, 0.75, _THUMB), (Osc("A.Shoulder", 0, 10, (0.38, 0.62)),),
-                sided=True),
-    GestureSpec("beckon", 2.6, _hold(0.25, 0.8, _BECKON),
-                (Osc("A.Hand", 0, 45, (0.28, 0.78)), Osc("A.Wrist", 0, 20, (0.28, 0.78))), sided=True, reps=(2, 4)),
-    GestureSpec("stop_palm", 2.2, _hold(0.25, 0.75, _STOP), (Osc("A.Shoulder", 0, 6, (0.25, 0.45)),),
-                sided=True),
+    GestureSpec(
+        "thumbs_up", 2.2, _hold(0.3, 0.75, _THUMB), (Osc("A.Shoulder", 0, 10, (0.38, 0.62)),), sided=True
+    ),
+    GestureSpec(
+        "beckon",
+        2.6,
+        _hold(0.25, 0.8, _BECKON),
+        (Osc("A.Hand", 0, 45, (0.28, 0.78)), Osc("A.Wrist", 0, 20, (0.28, 0.78))),
+        sided=True,
+        reps=(2, 4),
+    ),
+    GestureSpec(
+        "stop_palm", 2.2, _hold(0.25, 0.75, _STOP), (Osc("A.Shoulder", 0, 6, (0.25, 0.45)),), sided=True
+    ),
     GestureSpec("hand_on_chest", 2.6, _hold(0.35, 0.75, _CHEST), sided=True),
     GestureSpec("raise_both_hands", 2.4, _hold(0.35, 0.7, _RAISE)),
     GestureSpec("clap", 2.4, _hold(0.25, 0.8, _CLAP), (Osc("B.Shoulder", 1, -22, (0.28, 0.8)),), reps=(3, 5)),
@@ -154,7 +226,11 @@ def gesture_captions(name: str, side: str | None, heldout: bool) -> list[str]:
     out = []
     for kind in CAPTION_KINDS:
         texts = spec.captions[kind]
-        chosen = [texts[HELD_OUT_PARAPHRASE]] if heldout else [t for i, t in enumerate(texts) if i != HELD_OUT_PARAPHRASE]
+        chosen = (
+            [texts[HELD_OUT_PARAPHRASE]]
+            if heldout
+            else [t for i, t in enumerate(texts) if i != HELD_OUT_PARAPHRASE]
+        )
         out += [t.format(side=side, hand=f"{side} hand") for t in chosen]
     return out
 
@@ -205,7 +281,9 @@ def render_gesture(tr: Tracks, spec: GestureSpec, f0: int, n: int, side: str, am
             tr.deg[sl, tr.index[joint], o.comp] += sign * amp * o.amp * wave
 
 
-def make_gesture_clip(seed: int, index: int, name: str, rig: BodyRig, fmt: Any) -> tuple[np.ndarray, dict[str, Any]]:
+def make_gesture_clip(
+    seed: int, index: int, name: str, rig: BodyRig, fmt: Any
+) -> tuple[np.ndarray, dict[str, Any]]:
     """One 150-frame text-motion clip: idle motion with one instance of gesture ``name``.
 
     Random variation: speed (0.75-1.3x), amplitude (0.8-1.15x), side for one-armed
@@ -223,6 +301,12 @@ def make_gesture_clip(seed: int, index: int, name: str, rig: BodyRig, fmt: Any) 
     f0 = int(rng.integers(6, CLIP_LEN - n - 6 + 1))
     render_gesture(tr, spec, f0, n, side, amp, reps)
     angles = finish_angles(tr, rig)
-    truth = {"label": name, "span": [f0, f0 + n], "side": side if (spec.sided or spec.side) else None,
-             "speed": round(speed, 3), "amplitude": round(amp, 3), "reps": reps}
+    truth = {
+        "label": name,
+        "span": [f0, f0 + n],
+        "side": side if (spec.sided or spec.side) else None,
+        "speed": round(speed, 3),
+        "amplitude": round(amp, 3),
+        "reps": reps,
+    }
     return angles_to_vectors(rig, angles, tr.root + rig.skeleton.offsets[0], fmt), truth

@@ -57,8 +57,13 @@ def agent_motion(
     beats: list[Beat] = []
     agent_turns = [(s, e) for who, s, e in tl.turns if who == "agent"]
     for t0, t1 in agent_turns:
-        stresses = [s for p in tl.phrases if p.speaker == "agent" and t0 - 1e-9 <= p.start <= t1
-                    for s in p.syllables if s.stressed]
+        stresses = [
+            s
+            for p in tl.phrases
+            if p.speaker == "agent" and t0 - 1e-9 <= p.start <= t1
+            for s in p.syllables
+            if s.stressed
+        ]
         if not stresses:
             continue
         times = [s.onset for s in stresses]
@@ -92,8 +97,9 @@ def agent_motion(
     return finish_angles(tr, rig), tr.root + sk.offsets[0], {"beats": beats, "nods": nods}
 
 
-def _beat_cycle(tr: Tracks, t: np.ndarray, t0: float, t1: float, hands: str, amp: float,
-                rng: np.random.Generator) -> None:
+def _beat_cycle(
+    tr: Tracks, t: np.ndarray, t0: float, t1: float, hands: str, amp: float, rng: np.random.Generator
+) -> None:
     sel = (t > t0) & (t <= t1)
     if not sel.any():
         return
@@ -127,6 +133,7 @@ def _beat_cycle(tr: Tracks, t: np.ndarray, t0: float, t1: float, hands: str, amp
 
 def idle_motion(rng: np.random.Generator, tr: Tracks, t: np.ndarray, tl: Timeline | None) -> None:
     """Breathing, postural sway and weight shift, always present (smooth sinusoids)."""
+
     def sine(freq: tuple[float, float], amp: float) -> np.ndarray:
         return amp * np.sin(2 * np.pi * rng.uniform(*freq) * t + rng.uniform(0, 2 * np.pi))
 

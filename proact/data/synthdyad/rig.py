@@ -62,7 +62,7 @@ def _joint_kind(name: str) -> tuple[str, float]:
     """('Shoulder', +1) for 'LeftShoulder'; centre joints get side +1."""
     for side, sign in (("Left", 1.0), ("Right", -1.0)):
         if name.startswith(side):
-            return name[len(side):], sign
+            return name[len(side) :], sign
     return name, 1.0
 
 
@@ -124,7 +124,9 @@ class BodyRig:
         for i in range(j):
             p = skeleton.parents[i]
             world[i] = neutral[i] if p < 0 else world[p] @ neutral[i]
-        self.parent_world = np.stack([np.eye(3) if skeleton.parents[i] < 0 else world[skeleton.parents[i]] for i in range(j)])
+        self.parent_world = np.stack(
+            [np.eye(3) if skeleton.parents[i] < 0 else world[skeleton.parents[i]] for i in range(j)]
+        )
         self.neutral_local = neutral
         self.neutral_offsets = np.zeros((j, 3))
         for i, (kind, _) in enumerate(self.kinds):

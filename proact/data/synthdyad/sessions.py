@@ -56,8 +56,9 @@ class Session:
     truth: dict[str, Any]
 
 
-def make_session(seed: int, index: int, n_clips: int = SESSION_CLIPS, rig: BodyRig | None = None,
-                 fmt: Any | None = None) -> Session:
+def make_session(
+    seed: int, index: int, n_clips: int = SESSION_CLIPS, rig: BodyRig | None = None, fmt: Any | None = None
+) -> Session:
     """Session ``index`` of the corpus with ``seed``: independent of how many sessions
     are made, so a larger corpus starts with the same sessions as a smaller one."""
     fmt = fmt or motion_format()
@@ -83,7 +84,11 @@ def clip_truth(sess: Session, k: int) -> dict[str, Any]:
     def rel(ts: Any) -> list[float]:
         return [round(float(t) - lo, 4) for t in ts if _in(float(t), lo, hi)]
 
-    turns = [[who, round(max(s, lo) - lo, 4), round(min(e, hi) - lo, 4)] for who, s, e in tl.turns if e > lo and s < hi]
+    turns = [
+        [who, round(max(s, lo) - lo, 4), round(min(e, hi) - lo, 4)]
+        for who, s, e in tl.turns
+        if e > lo and s < hi
+    ]
     return {
         "session": sess.index,
         "offset_s": round(lo, 4),
@@ -92,9 +97,16 @@ def clip_truth(sess: Session, k: int) -> dict[str, Any]:
         "stresses_user": rel(tl.stresses("user")),
         "syllables_agent": rel([s.onset for s in tl.syllables("agent", include_backchannels=False)]),
         "syllables_user": rel([s.onset for s in tl.syllables("user", include_backchannels=False)]),
-        "backchannels": [[who, round(b.onset - lo, 4)] for b, who in zip(tl.backchannels, tl.backchannel_speaker, strict=True)
-                         if _in(b.onset, lo, hi)],
-        "beats": [[round(b.time - lo, 4), b.hands, round(b.amplitude, 3)] for b in sess.truth["beats"] if _in(b.time, lo, hi)],
+        "backchannels": [
+            [who, round(b.onset - lo, 4)]
+            for b, who in zip(tl.backchannels, tl.backchannel_speaker, strict=True)
+            if _in(b.onset, lo, hi)
+        ],
+        "beats": [
+            [round(b.time - lo, 4), b.hands, round(b.amplitude, 3)]
+            for b in sess.truth["beats"]
+            if _in(b.time, lo, hi)
+        ],
         "nods": rel(sess.truth["nods"]),
         "gesture": None,
     }
@@ -110,7 +122,9 @@ def session_clips(sess: Session, split: str, features: Any) -> list[Any]:
     out = []
     for k in range(n):
         sl = slice(k * CLIP_LEN, (k + 1) * CLIP_LEN)
-        out.append(Clip(f"s{sess.index:04d}_c{k}", split, sess.vectors[sl], fa[sl], fu[sl], meta=clip_truth(sess, k)))
+        out.append(
+            Clip(f"s{sess.index:04d}_c{k}", split, sess.vectors[sl], fa[sl], fu[sl], meta=clip_truth(sess, k))
+        )
     return out
 
 
@@ -153,7 +167,6 @@ def build_synthdyad(
 
     from tqdm.auto import tqdm
 
-
     root = Path(root)
     fmt = motion_format()
     rig = BodyRig(fmt.skeleton)
@@ -168,11 +181,23 @@ def build_synthdyad(
                 clips.append(c)
                 if split == "test" and len(exports) < n_export:
                     exports.append((c, sess, i))
-    config = {"corpus": "synthdyad", "seed": int(seed), "n_clips": int(n_clips), "sr": SR,
-              "session_clips": SESSION_CLIPS, "generator_version": GENERATOR_VERSION,
-              "features": feature_config(tempogram)}
-    manifest = write_clips(root, clips, corpus="synthdyad", motion_format=fmt.to_dict(), config=config,
-                           extra={"audio_sr": SR, "export": [c.clip_id for c, _, _ in exports]})
+    config = {
+        "corpus": "synthdyad",
+        "seed": int(seed),
+        "n_clips": int(n_clips),
+        "sr": SR,
+        "session_clips": SESSION_CLIPS,
+        "generator_version": GENERATOR_VERSION,
+        "features": feature_config(tempogram),
+    }
+    manifest = write_clips(
+        root,
+        clips,
+        corpus="synthdyad",
+        motion_format=fmt.to_dict(),
+        config=config,
+        extra={"audio_sr": SR, "export": [c.clip_id for c, _, _ in exports]},
+    )
     exp = root / "export"
     exp.mkdir(exist_ok=True)
     for c, sess, i in exports:

@@ -84,12 +84,18 @@ class Timeline:
     def syllables(self, speaker: str, include_backchannels: bool = True) -> list[Syllable]:
         out = [s for p in self.phrases if p.speaker == speaker for s in p.syllables]
         if include_backchannels:
-            out += [b for b, who in zip(self.backchannels, self.backchannel_speaker, strict=True) if who == speaker]
+            out += [
+                b
+                for b, who in zip(self.backchannels, self.backchannel_speaker, strict=True)
+                if who == speaker
+            ]
         return sorted(out, key=lambda s: s.start)
 
     def stresses(self, speaker: str) -> np.ndarray:
         """Onset times (s) of the stressed syllables of ``speaker``'s phrases."""
-        return np.array([s.onset for p in self.phrases if p.speaker == speaker for s in p.syllables if s.stressed])
+        return np.array(
+            [s.onset for p in self.phrases if p.speaker == speaker for s in p.syllables if s.stressed]
+        )
 
 
 def make_timeline(rng: np.random.Generator, duration: float) -> Timeline:
@@ -145,15 +151,34 @@ def _make_phrase(rng: np.random.Generator, speaker: str, t: float, f0_base: floa
         amp = (0.30 if stressed[k] else 0.15) * rng.uniform(0.8, 1.2)
         start = t
         onset = t + float(cdur)
-        sylls.append(Syllable(start, onset, float(vdur), bool(stressed[k]), float(amp), float(f0),
-                              str(rng.choice(_VOWEL_KEYS)), str(cons)))
+        sylls.append(
+            Syllable(
+                start,
+                onset,
+                float(vdur),
+                bool(stressed[k]),
+                float(amp),
+                float(f0),
+                str(rng.choice(_VOWEL_KEYS)),
+                str(cons),
+            )
+        )
         t = onset + float(vdur) + float(rng.uniform(0.0, 0.04))
     return Phrase(speaker, sylls), t
 
 
 def _make_backchannel(rng: np.random.Generator, t: float, f0_base: float) -> Syllable:
-    return Syllable(t, t, float(rng.uniform(0.14, 0.24)), False, float(rng.uniform(0.06, 0.10)),
-                    float(f0_base * rng.uniform(0.9, 1.0)), "u", "", backchannel=True)
+    return Syllable(
+        t,
+        t,
+        float(rng.uniform(0.14, 0.24)),
+        False,
+        float(rng.uniform(0.06, 0.10)),
+        float(f0_base * rng.uniform(0.9, 1.0)),
+        "u",
+        "",
+        backchannel=True,
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -192,7 +217,9 @@ def _raised_env(n: int, attack: int, release: int) -> np.ndarray:
     return env
 
 
-def synth_stream(rng: np.random.Generator, syllables: list[Syllable], duration: float, sr: int = SR) -> np.ndarray:
+def synth_stream(
+    rng: np.random.Generator, syllables: list[Syllable], duration: float, sr: int = SR
+) -> np.ndarray:
     """Speech-like waveform ``(N,)`` float32, N = round(duration * sr), of one speaker."""
     from scipy.signal import lfilter, sosfilt
 
@@ -209,7 +236,9 @@ def synth_stream(rng: np.random.Generator, syllables: list[Syllable], duration: 
                 if s.consonant == "plos":  # a sharp burst decaying into the vowel
                     env *= np.exp(-np.arange(n) / (0.012 * sr))
                 pad = int(0.004 * sr)  # filter warm-up, dropped
-                src = sosfilt(sos_fric if s.consonant == "fric" else sos_plos, rng.standard_normal(n + pad))[pad:]
+                src = sosfilt(sos_fric if s.consonant == "fric" else sos_plos, rng.standard_normal(n + pad))[
+                    pad:
+                ]
                 out[i0:i1] += src * env * s.amp * (0.35 if s.consonant == "fric" else 0.6)
         i0 = int(s.onset * sr)
         n = min(int(s.vowel_dur * sr), n_total - i0)
@@ -229,7 +258,9 @@ def synth_stream(rng: np.random.Generator, syllables: list[Syllable], duration: 
         wave /= np.sqrt(np.mean(wave**2)) + 1e-9
         env = _raised_env(n, int(0.012 * sr), int(0.035 * sr))
         out[i0 : i0 + n] += wave * env * s.amp * 0.7
-    out += 3e-4 * rng.standard_normal(n_total)  # microphone noise floor: true digital silence is unlike speech recordings
+    out += 3e-4 * rng.standard_normal(
+        n_total
+    )  # microphone noise floor: true digital silence is unlike speech recordings
     return np.clip(out, -1.0, 1.0).astype(np.float32)
 
 

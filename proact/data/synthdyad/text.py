@@ -52,7 +52,6 @@ def build_synthdyad_text(
 
     from tqdm.auto import tqdm
 
-
     root = Path(root)
     fmt = motion_format()
     rig = BodyRig(fmt.skeleton)
@@ -63,18 +62,53 @@ def build_synthdyad_text(
         vec, truth = make_gesture_clip(seed, i, name, rig, fmt)
         split = text_split(i)
         caps = gesture_captions(name, truth["side"], heldout=split != "train")
-        noise = np.random.default_rng([int(seed), 0xA0D10, i]).standard_normal((2, CLIP_LEN, FEATURES_PER_STREAM)).astype(np.float32)
-        clips.append(Clip(f"g{i:05d}_{name}", split, vec, noise[0], noise[1], label=name, captions=caps,
-                          meta={"gesture": truth}))
-    table = {g: {k: {"train": [t for j, t in enumerate(s.captions[k]) if j != HELD_OUT_PARAPHRASE],
-                     "heldout": [s.captions[k][HELD_OUT_PARAPHRASE]]} for k in CAPTION_KINDS}
-             for g, s in GESTURES.items()}
-    config = {"corpus": "synthdyad_text", "seed": int(seed), "n_clips": int(n_clips),
-              "generator_version": GENERATOR_VERSION}
+        noise = (
+            np.random.default_rng([int(seed), 0xA0D10, i])
+            .standard_normal((2, CLIP_LEN, FEATURES_PER_STREAM))
+            .astype(np.float32)
+        )
+        clips.append(
+            Clip(
+                f"g{i:05d}_{name}",
+                split,
+                vec,
+                noise[0],
+                noise[1],
+                label=name,
+                captions=caps,
+                meta={"gesture": truth},
+            )
+        )
+    table = {
+        g: {
+            k: {
+                "train": [t for j, t in enumerate(s.captions[k]) if j != HELD_OUT_PARAPHRASE],
+                "heldout": [s.captions[k][HELD_OUT_PARAPHRASE]],
+            }
+            for k in CAPTION_KINDS
+        }
+        for g, s in GESTURES.items()
+    }
+    config = {
+        "corpus": "synthdyad_text",
+        "seed": int(seed),
+        "n_clips": int(n_clips),
+        "generator_version": GENERATOR_VERSION,
+    }
     exports = [c for c in clips if c.split == "test"][:n_export]
-    manifest = write_clips(root, clips, corpus="synthdyad_text", motion_format=fmt.to_dict(), config=config,
-                           extra={"gestures": names, "gesture_captions": table, "audio": "gaussian_noise",
-                                  "export": [c.clip_id for c in exports]})
+    manifest = write_clips(
+        root,
+        clips,
+        corpus="synthdyad_text",
+        motion_format=fmt.to_dict(),
+        config=config,
+        extra={
+            "gestures": names,
+            "gesture_captions": table,
+            "audio": "gaussian_noise",
+            "export": [c.clip_id for c in exports],
+        },
+    )
     (root / "export").mkdir(exist_ok=True)
     for c in exports:
         write_bvh(root / "export" / f"{c.clip_id}.bvh", vectors_to_bvh(c.motion, fmt))

@@ -69,7 +69,25 @@ from proact.eval.motion.scorers import AudioScorer, TextScorer, derangement, ons
 from proact.eval.motion.settings import AUDIO_METRICS, DEFAULTS, NOT_MEASURED_VLM, SYSTEM_LABELS, TEXT_METRICS
 
 __all__ = [
-    "AUDIO_METRICS", "BEAT_VARIANTS", "DEFAULTS", "NOT_MEASURED_VLM", "SYSTEM_LABELS", "TEXT_METRICS", "AudioScorer", "Corpus",
-    "TextScorer", "derangement", "evaluate", "generate_clips", "load_corpus", "load_text_corpus", "main",
-    "beat_align_variant", "noise_audio", "onset_times", "plot_metrics", "report_markdown", "training_mean_speed",
+    "AUDIO_METRICS",
+    "BEAT_VARIANTS",
+    "DEFAULTS",
+    "NOT_MEASURED_VLM",
+    "SYSTEM_LABELS",
+    "TEXT_METRICS",
+    "AudioScorer",
+    "Corpus",
+    "TextScorer",
+    "derangement",
+    "evaluate",
+    "generate_clips",
+    "load_corpus",
+    "load_text_corpus",
+    "main",
+    "beat_align_variant",
+    "noise_audio",
+    "onset_times",
+    "plot_metrics",
+    "report_markdown",
+    "training_mean_speed",
 ]

@@ -46,7 +46,9 @@ def nn_audio_retrieval(corpus: Corpus, train: ClipDataset, t_gen: int) -> tuple[
     return _train_motion(train, idx, t_gen), idx
 
 
-def random_train(corpus: Corpus, train: ClipDataset, t_gen: int, seed: int = 0) -> tuple[np.ndarray, list[int]]:
+def random_train(
+    corpus: Corpus, train: ClipDataset, t_gen: int, seed: int = 0
+) -> tuple[np.ndarray, list[int]]:
     """Motion of a random train clip per test clip (fixed seed), and its indices."""
     idx = [int(i) for i in np.random.default_rng(seed).integers(0, len(train), corpus.n)]
     return _train_motion(train, idx, t_gen), idx
@@ -55,8 +57,10 @@ def random_train(corpus: Corpus, train: ClipDataset, t_gen: int, seed: int = 0) 
 def _train_motion(train: ClipDataset, idx: list[int], t_gen: int) -> np.ndarray:
     m = np.asarray(train.motion[idx], np.float32)
     if m.shape[1] < t_gen:
-        raise DataError(train.root if hasattr(train, "root") else None,
-                        f"train clips have {m.shape[1]} frames, the test rows {t_gen}")
+        raise DataError(
+            train.root if hasattr(train, "root") else None,
+            f"train clips have {m.shape[1]} frames, the test rows {t_gen}",
+        )
     return m[:, :t_gen]
 
 
@@ -66,8 +70,14 @@ def per_clip_mean(rows: list[dict[str, Any]], metric: str) -> np.ndarray | None:
     return np.mean(np.asarray(vals, np.float64), axis=0) if vals else None
 
 
-def significance(per_seed: dict[str, list[dict[str, Any]]], metrics: tuple[str, ...], ref: str = "backbone",
-                 resamples: int = 2000, level: float = 0.95, min_clips: int = 10) -> dict[str, dict[str, Any]]:
+def significance(
+    per_seed: dict[str, list[dict[str, Any]]],
+    metrics: tuple[str, ...],
+    ref: str = "backbone",
+    resamples: int = 2000,
+    level: float = 0.95,
+    min_clips: int = 10,
+) -> dict[str, dict[str, Any]]:
     """``{system: {metric: paired_bootstrap(system - ref)}}`` over the test clips; with fewer
     than ``min_clips`` clips the interval is still given but nothing is marked separated (a
     percentile bootstrap of a handful of values is far too narrow)."""
@@ -83,7 +93,11 @@ def significance(per_seed: dict[str, list[dict[str, Any]]], metrics: tuple[str, 
             if a is not None and b is not None and a.shape == b.shape:
                 r: dict[str, Any] = paired_bootstrap(a, b, seed=0, n_resamples=resamples, level=level)
                 if r["n"] < min_clips:
-                    r = {**r, "separated": False, "note": f"{r['n']} clips < {min_clips}: not marked separated"}
+                    r = {
+                        **r,
+                        "separated": False,
+                        "note": f"{r['n']} clips < {min_clips}: not marked separated",
+                    }
                 res[m] = r
         if res:
             out[name] = res

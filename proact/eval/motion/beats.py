@@ -51,14 +51,14 @@ from proact.eval.metrics import beat_align, motion_beats
 VARIANTS = ("proact", "fact", "bailando", "emage_bc")
 VARIANT_DEFS = {
     "fact": "FACT/AIST++ (mint tools/calculate_beat_scores.py): minima (+-1/6 s) of the summed joint speed of all "
-            "joints vs librosa beat_track beats, sigma 3 frames at 60 fps = 0.05 s, averaged over motion beats",
+    "joints vs librosa beat_track beats, sigma 3 frames at 60 fps = 0.05 s, averaged over motion beats",
     "bailando": "Bailando (utils/beat_align_score.py): minima of the Gaussian-smoothed (1/12 s) mean joint speed vs "
-                "librosa beat_track beats, sigma 0.05 s, averaged over audio beats",
+    "librosa beat_track beats, sigma 0.05 s, averaged over audio beats",
     "emage_bc": "EMAGE/BEAT BC (emage_evaltools/mertic.py): per upper-body joint, minima (order 7 at 30 fps) of the "
-                "speed over its train-split mean kept above 0.1, vs librosa onsets, sigma 0.3 s, averaged over "
-                "onsets, joints without beats 0",
+    "speed over its train-split mean kept above 0.1, vs librosa onsets, sigma 0.3 s, averaged over "
+    "onsets, joints without beats 0",
     "proact": "proact's own (not published): minima (+-5 frames) of the mean upper-body speed, each joint over its "
-              "own clip mean, vs librosa onsets, sigma from the config, averaged over the configured side",
+    "own clip mean, vs librosa onsets, sigma from the config, averaged over the configured side",
 }
 FEATURE_SR, FEATURE_HOP = 15360, 512  # the features' internal rate: 15360 / 512 = 30 frames/s
 # published constants, in frames of the reference's own rate
@@ -98,18 +98,24 @@ def check_clip(bc: BeatClip, max_extra_audio: int) -> None:
     if bad.any():
         raise MotionError(where, f"motion contains NaN or Inf (first at frame {int(np.argmax(bad))})")
     if len(p) < min_frames(bc.fps):
-        raise MotionError(where, f"{len(p)} frames, shorter than the beat window ({min_frames(bc.fps)} frames)")
+        raise MotionError(
+            where, f"{len(p)} frames, shorter than the beat window ({min_frames(bc.fps)} frames)"
+        )
     if env.size == 0:
         raise AudioError(where, "zero-length audio (no onset-strength frames)")
     if not np.isfinite(env).all():
         raise AudioError(where, "onset envelope contains NaN or Inf")
     extra = env.size - len(p)
     if extra < 0 or extra > max_extra_audio:
-        raise DataError(where, f"motion has {len(p)} frames but its audio {env.size} (allowed: the audio "
-                        f"0..{max_extra_audio} frames longer)")
+        raise DataError(
+            where,
+            f"motion has {len(p)} frames but its audio {env.size} (allowed: the audio "
+            f"0..{max_extra_audio} frames longer)",
+        )
 
 
 # ----------------------------------------------------------------------------- audio beats
+
 
 def _env32(onset_env: np.ndarray) -> np.ndarray:
     # float32: librosa's numba peak picker segfaults on float64 envelopes (librosa 0.11)
@@ -124,8 +130,9 @@ def tracked_beats(onset_env: np.ndarray) -> np.ndarray:
     env = _env32(onset_env)
     if not np.any(env > 0):
         return np.zeros(0, dtype=np.int64)
-    _, beats = librosa.beat.beat_track(onset_envelope=env, sr=FEATURE_SR, hop_length=FEATURE_HOP,
-                                       tightness=BEAT_TRACK_TIGHTNESS)
+    _, beats = librosa.beat.beat_track(
+        onset_envelope=env, sr=FEATURE_SR, hop_length=FEATURE_HOP, tightness=BEAT_TRACK_TIGHTNESS
+    )
     return np.asarray(beats, dtype=np.int64)
 
 
@@ -135,16 +142,21 @@ def onset_beats(onset_env: np.ndarray) -> np.ndarray:
     env = _env32(onset_env)
     if not np.any(env > 0):
         return np.zeros(0)
-    return np.asarray(librosa.onset.onset_detect(onset_envelope=env, sr=FEATURE_SR, hop_length=FEATURE_HOP,
-                                                 units="time"), dtype=np.float64)
+    return np.asarray(
+        librosa.onset.onset_detect(onset_envelope=env, sr=FEATURE_SR, hop_length=FEATURE_HOP, units="time"),
+        dtype=np.float64,
+    )
 
 
 # ----------------------------------------------------------------------------- motion beats
 
+
 def _argrelmin(x: np.ndarray, order: int) -> np.ndarray:
     from scipy.signal import argrelextrema
 
-    return np.asarray(argrelextrema(np.asarray(x, np.float64), np.less, order=max(1, int(order)))[0], np.int64)
+    return np.asarray(
+        argrelextrema(np.asarray(x, np.float64), np.less, order=max(1, int(order)))[0], np.int64
+    )
 
 
 def fact_motion_beats(positions: np.ndarray, fps: float) -> np.ndarray:
@@ -172,8 +184,9 @@ def central_speed(positions: np.ndarray, fps: float) -> np.ndarray:
     return np.linalg.norm(np.gradient(np.asarray(positions, np.float64), axis=0), axis=-1) * fps
 
 
-def emage_joint_beats(positions: np.ndarray, fps: float, mean_speed: np.ndarray,
-                      joints: Sequence[int]) -> list[np.ndarray]:
+def emage_joint_beats(
+    positions: np.ndarray, fps: float, mean_speed: np.ndarray, joints: Sequence[int]
+) -> list[np.ndarray]:
     """EMAGE BC beat frames per joint of ``joints``: minima (order round(7 fps / 30)) of the
     speed over the training mean speed of that joint, kept where that ratio exceeds 0.1. A
     joint whose training mean is 0 never moved: no beats (EMAGE would divide by 0)."""
@@ -198,6 +211,7 @@ def training_mean_speed(train_positions: Sequence[np.ndarray], fps: float) -> np
 
 
 # ----------------------------------------------------------------------------- scores
+
 
 def gaussian_hits(src: np.ndarray, ref: np.ndarray, sigma: float) -> float:
     """mean_{a in src} exp(-min_{b in ref}(a - b)^2 / (2 sigma^2)); 0 when either side is
@@ -231,15 +245,18 @@ def score_bailando(bc: BeatClip, audio_frames: np.ndarray) -> ClipBeats:
     return ClipBeats(gaussian_hits(ab, mb, BAILANDO_SIGMA * bc.fps / BAILANDO_FPS), mb.size, ab.size)
 
 
-def score_emage_bc(bc: BeatClip, onsets: np.ndarray, mean_speed: np.ndarray, joints: Sequence[int]) -> ClipBeats:
+def score_emage_bc(
+    bc: BeatClip, onsets: np.ndarray, mean_speed: np.ndarray, joints: Sequence[int]
+) -> ClipBeats:
     on = onsets[onsets < len(bc.positions) / bc.fps]
     per_joint = emage_joint_beats(bc.positions, bc.fps, mean_speed, joints)
     scores = [gaussian_hits(on, b / bc.fps, EMAGE_SIGMA_S) for b in per_joint]
     return ClipBeats(float(np.mean(scores)) if scores else 0.0, int(sum(b.size for b in per_joint)), on.size)
 
 
-def score_proact(bc: BeatClip, onsets: np.ndarray, joints: Sequence[int] | None, sigma: float,
-                 side: str) -> ClipBeats:
+def score_proact(
+    bc: BeatClip, onsets: np.ndarray, joints: Sequence[int] | None, sigma: float, side: str
+) -> ClipBeats:
     mb = motion_beats(bc.positions, fps=bc.fps, joints=joints)
     on = onsets[onsets < len(bc.positions) / bc.fps]
     s = beat_align(mb, on, sigma=sigma, side=side)
@@ -285,9 +302,17 @@ class BeatScorer:
         raise ConfigError(f"unknown BeatAlign variant {variant!r}; one of {VARIANTS}")
 
 
-def beat_align_variant(positions: np.ndarray, onset_env: np.ndarray, variant: str, fps: float = 30.0,
-                       joints: Sequence[int] | None = None, mean_speed: np.ndarray | None = None,
-                       sigma: float = 0.1, side: str = "motion", clip: str = "?") -> ClipBeats:
+def beat_align_variant(
+    positions: np.ndarray,
+    onset_env: np.ndarray,
+    variant: str,
+    fps: float = 30.0,
+    joints: Sequence[int] | None = None,
+    mean_speed: np.ndarray | None = None,
+    sigma: float = 0.1,
+    side: str = "motion",
+    clip: str = "?",
+) -> ClipBeats:
     """One clip's BeatAlign under ``variant`` (the Python side of ``beat_variants=``).
 
     ``positions (T, J, 3)``, ``onset_env (T_audio >= T,)``; ``joints`` = the upper body

@@ -49,8 +49,16 @@ def load_corpus(root: Any, role: str, max_clips: int = 0) -> Corpus:
         from proact.eval.motion.g1_kinematics import G1Kinematics
 
         fmt = G1Kinematics(fmt)
-    return Corpus(Path(root), ds.manifest, ds.motion[:n], ds.audio_agent[:n], ds.audio_user[:n], ds.clips[:n],
-                  load_stats(root), fmt)
+    return Corpus(
+        Path(root),
+        ds.manifest,
+        ds.motion[:n],
+        ds.audio_agent[:n],
+        ds.audio_user[:n],
+        ds.clips[:n],
+        load_stats(root),
+        fmt,
+    )
 
 
 def load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
@@ -59,24 +67,50 @@ def load_eval_model(path: Any, stage: str, corpus: Corpus, role: str):
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
     m = load_model(path, expect_stage=stage, expect_motion_format=corpus.manifest["motion_format"])
-    norm = {k: np.asarray(m.stats[k].numpy() if hasattr(m.stats[k], "numpy") else m.stats[k], np.float32)
-            for k in ("motion_mean", "motion_std")} if m.stats else \
-        {"motion_mean": corpus.stats["motion_mean"], "motion_std": corpus.stats["motion_std"]}
+    norm = (
+        {
+            k: np.asarray(m.stats[k].numpy() if hasattr(m.stats[k], "numpy") else m.stats[k], np.float32)
+            for k in ("motion_mean", "motion_std")
+        }
+        if m.stats
+        else {"motion_mean": corpus.stats["motion_mean"], "motion_std": corpus.stats["motion_std"]}
+    )
     m.norm = norm  # type: ignore[attr-defined]
     return m
 
 
-def load_gen(path: Any, role: str, stage: str, corpus: Corpus, cfg: dict, steps: int, guided: bool = False,
-              text_encoder: Any = None):
+def load_gen(
+    path: Any,
+    role: str,
+    stage: str,
+    corpus: Corpus,
+    cfg: dict,
+    steps: int,
+    guided: bool = False,
+    text_encoder: Any = None,
+):
     if not Path(path).exists():
         raise CheckpointError(f"{path}: {role} checkpoint file does not exist")
-    guide: dict[str, Any] = {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} \
-        if guided else {}
-    gen = fit_to_corpus(load_generator(path, steps=steps, window=int(cfg["window"]), overlap=int(cfg["overlap"]),
-                                       text_encoder=text_encoder, **guide), corpus, path)
+    guide: dict[str, Any] = (
+        {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} if guided else {}
+    )
+    gen = fit_to_corpus(
+        load_generator(
+            path,
+            steps=steps,
+            window=int(cfg["window"]),
+            overlap=int(cfg["overlap"]),
+            text_encoder=text_encoder,
+            **guide,
+        ),
+        corpus,
+        path,
+    )
     if gen.stage != stage:
-        raise CheckpointError(f"{path}: {role}= expects a checkpoint of stage '{stage}', this one was trained by "
-                              f"stage '{gen.stage}'")
+        raise CheckpointError(
+            f"{path}: {role}= expects a checkpoint of stage '{stage}', this one was trained by "
+            f"stage '{gen.stage}'"
+        )
     return gen
 
 
@@ -107,8 +141,15 @@ def fit_to_corpus(gen: Any, corpus: Corpus, path: Any) -> Any:
     return gen
 
 
-def generate_clips(gen: Any, audio_agent: np.ndarray, audio_user: np.ndarray, seed: int,
-                   intentions: Sequence[str | None] | None = None, desc: str = "", progress: bool = True) -> np.ndarray:
+def generate_clips(
+    gen: Any,
+    audio_agent: np.ndarray,
+    audio_user: np.ndarray,
+    seed: int,
+    intentions: Sequence[str | None] | None = None,
+    desc: str = "",
+    progress: bool = True,
+) -> np.ndarray:
     """Stream every clip ``(N, T, 181) x 2`` through ``gen`` -> motion ``(N, T', D)`` raw.
 
     ``intentions[i]`` (or None) is set before chunk 0 of clip i.
@@ -131,7 +172,6 @@ def noise_audio(gen: Any, n: int, t: int, seed: int) -> tuple[np.ndarray, np.nda
     return raw[..., :181].copy(), raw[..., 181:].copy()
 
 
-
 def caption_lists(tc: Corpus) -> list[list[str]]:
     return [list(c.get("captions") or ([c["caption"]] if c.get("caption") else [])) for c in tc.clips]
 
@@ -144,8 +184,10 @@ def load_text_corpus(cfg: dict) -> tuple[Corpus | None, Any]:
     caps_per_clip = caption_lists(tc)
     if not all(caps_per_clip):
         missing = [c["id"] for c, k in zip(tc.clips, caps_per_clip, strict=True) if not k]
-        raise DataError(tc.root / "manifest.json", f"text_data: test clips without captions (e.g. {missing[0]!r}); "
-                        "is this an audio-motion corpus?")
+        raise DataError(
+            tc.root / "manifest.json",
+            f"text_data: test clips without captions (e.g. {missing[0]!r}); is this an audio-motion corpus?",
+        )
     if tc.n < 2:
         raise DataError(tc.root / "manifest.json", "text_data: need at least 2 test clips")
     return tc, load_eval_model(cfg["retrieval"], "retrieval", tc, "retrieval")

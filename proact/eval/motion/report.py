@@ -9,6 +9,7 @@ from proact.eval.motion.settings import NOT_MEASURED_VLM, SYSTEM_LABELS
 
 # ----------------------------------------------------------------------------- report
 
+
 def _fmt(ms: dict | None, digits: int = 3, empty: str = "-") -> str:
     if not ms or ms.get("mean") is None:
         return empty
@@ -42,16 +43,24 @@ def _text_section(res: dict, order: list[str]) -> list[str]:
             t = sy[k].get("text", {})
             if "top1" not in t:
                 continue
-            label = sy[k]["label"] + (" (no intention)" if k == "backbone" else "") + (
-                "" if tx.get("r_precision_protocol") == "t2m" else " [not the T2M protocol]")
-            lines.append(f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
-                         f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |")
+            label = (
+                sy[k]["label"]
+                + (" (no intention)" if k == "backbone" else "")
+                + ("" if tx.get("r_precision_protocol") == "t2m" else " [not the T2M protocol]")
+            )
+            lines.append(
+                f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
+                f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |"
+            )
         tp = tx.get("text_probe")
         if tp:
-            lines += ["", f"Text-only reference: a logistic-regression probe on the pooled `{tp['encoder']}` features "
-                      f"of the {tp['n_train_captions']} train captions puts {tp['accuracy']:.3f} of the "
-                      f"{tp['n_test_captions']} intentions above on the right gesture. No motion is involved: a "
-                      "generator that sees the text through this encoder has little to go on where the probe fails."]
+            lines += [
+                "",
+                f"Text-only reference: a logistic-regression probe on the pooled `{tp['encoder']}` features "
+                f"of the {tp['n_train_captions']} train captions puts {tp['accuracy']:.3f} of the "
+                f"{tp['n_test_captions']} intentions above on the right gesture. No motion is involved: a "
+                "generator that sees the text through this encoder has little to go on where the probe fails.",
+            ]
     return lines
 
 
@@ -69,8 +78,12 @@ def report_markdown(res: dict) -> str:
         f"`{c['motion_format']}`); {res['config']['seeds']} seed(s), {res['config']['steps']} Euler steps"
         f" (DDIM {res['config']['ddim_steps']}), streaming window {res['config']['window']} / overlap "
         f"{res['config']['overlap']}"
-        + (f"; ControlNet guidance {res['config']['guidance']:g} up to flow time {res['config']['guidance_until']:g}"
-           if float(res["config"].get("guidance", 1.0)) != 1.0 else "") + ". Mean ± std over seeds.",
+        + (
+            f"; ControlNet guidance {res['config']['guidance']:g} up to flow time {res['config']['guidance_until']:g}"
+            if float(res["config"].get("guidance", 1.0)) != 1.0
+            else ""
+        )
+        + ". Mean ± std over seeds.",
         "",
         *column_definitions(res),
         "",
@@ -83,39 +96,53 @@ def report_markdown(res: dict) -> str:
     gta = sy.get("gt", {}).get("audio", {})
     if gta.get("clips_scored") is not None:
         na = (gta.get("clips_without_audio_beats") or {}).get("mean") or 0
-        lines += ["", f"Every clip counts: {gta['clips_scored']} clips scored in every row; {na:g} test clip(s) "
-                  "without audio onsets (scored 0 under every variant); clips without motion beats are in the "
-                  "last column (scored 0)."]
+        lines += [
+            "",
+            f"Every clip counts: {gta['clips_scored']} clips scored in every row; {na:g} test clip(s) "
+            "without audio onsets (scored 0 under every variant); clips without motion beats are in the "
+            "last column (scored 0).",
+        ]
     lines += fgd_lines(res) + significance_lines(res, variants)
     lines += _text_section(res, order)
     if res.get("notes"):
         lines += ["", "Notes:", *[f"- {n}" for n in res["notes"]]]
     if res.get("checkpoints"):
-        lines += ["", "Checkpoints: " + "; ".join(f"{k} `{v['path']}` ({v['stage']}, {v['preset']}, step {v['global_step']})"
-                                                  for k, v in res["checkpoints"].items()) + "."]
+        lines += [
+            "",
+            "Checkpoints: "
+            + "; ".join(
+                f"{k} `{v['path']}` ({v['stage']}, {v['preset']}, step {v['global_step']})"
+                for k, v in res["checkpoints"].items()
+            )
+            + ".",
+        ]
     m = res["machine"]
-    lines += ["", f"Machine: {m.get('cpu_model')}, {m.get('usable_cores')} usable cores, torch threads "
-              f"{m.get('torch_threads')}; wall {res['wall_s']} s.", ""]
+    lines += [
+        "",
+        f"Machine: {m.get('cpu_model')}, {m.get('usable_cores')} usable cores, torch threads "
+        f"{m.get('torch_threads')}; wall {res['wall_s']} s.",
+        "",
+    ]
     return "\n".join(lines)
 
 
 DIV_NOTE = "→ GT"  # diversity: closer to GT's is better, not higher (jitter raises it)
 COLUMN_DEFS = {
     "fgd": "FGD ↓: Frechet distance of the FGD autoencoder's latents of 60-frame windows (hop 30) of the normalised "
-           "motion, generated vs GT test (the Frechet distance of Yoon et al. 2020 / EMAGE; our own extractor, so "
-           "values compare only within this table). N = windows per set, d = latent dimension, floor = GT train vs "
-           "GT test at the same N",
+    "motion, generated vs GT test (the Frechet distance of Yoon et al. 2020 / EMAGE; our own extractor, so "
+    "values compare only within this table). N = windows per set, d = latent dimension, floor = GT train vs "
+    "GT test at the same N",
     "div_k": "Div_k (→ GT: closer to GT is better): audio2photoreal's temporal variance of the raw motion vector "
-             "(utils/eval.py), the paper's Div_k",
+    "(utils/eval.py), the paper's Div_k",
     "bertscore": "BERTScore ↑: the paper's re-captioning by a vision-language model, BERTScore F1 against the "
-                 "intention",
+    "intention",
     "audio_side": "BeatAlign (audio side) ↑: the proact variant averaged over audio onsets",
     "stress": "BeatAlign vs GT stresses ↑: the proact variant's motion beats against synthdyad's stressed-syllable onsets",
     "speed_corr": "Speed corr. ↑: Pearson correlation of the upper-body speed envelope with the GT clip of the same "
-                  "audio (proact's own)",
+    "audio (proact's own)",
     "div_kinetic": "Div_kin [proact] (→ GT): kinetic-feature diversity, near-constant GT features left out",
     "div_kinetic_bailando": "Div_kin [bailando] (→ GT): Bailando utils/metrics_new.py on utils/features/kinetic.py "
-                            "(all 3J features, z-normalised with GT's mean and std + 1e-10)",
+    "(all 3J features, z-normalised with GT's mean and std + 1e-10)",
     "no_beats": "No motion beats: clips without motion beats per BeatAlign variant (each scored 0, never dropped)",
 }
 
@@ -135,15 +162,25 @@ def column_definitions(res: dict) -> list[str]:
 
 def audio_header(variants: list[str]) -> str:
     ba = " | ".join(f"BeatAlign ↑ [{v}]" for v in variants)
-    return (f"| System | FGD ↓ | {ba} | Div_k {DIV_NOTE} | BERTScore ↑ | BeatAlign (audio side) ↑ "
-            f"| BeatAlign vs GT stresses ↑ | Speed corr. ↑ | Div_kin [proact] {DIV_NOTE} "
-            f"| Div_kin [bailando] {DIV_NOTE} | No motion beats ({'/'.join(variants)}) |")
+    return (
+        f"| System | FGD ↓ | {ba} | Div_k {DIV_NOTE} | BERTScore ↑ | BeatAlign (audio side) ↑ "
+        f"| BeatAlign vs GT stresses ↑ | Speed corr. ↑ | Div_kin [proact] {DIV_NOTE} "
+        f"| Div_kin [bailando] {DIV_NOTE} | No motion beats ({'/'.join(variants)}) |"
+    )
 
 
 def _fgd_cell(k: str, a: dict, floor: dict | None) -> str:
     tr = a.get("fgd_trust") or {}
-    trust = (f" (N {tr['n_gen']}, d {tr['latent_dim']}" + (f", floor {floor['mean']:.2f}" if floor else "")
-             + (", N < 10 d" if tr.get("warning") else "") + ")") if tr else ""
+    trust = (
+        (
+            f" (N {tr['n_gen']}, d {tr['latent_dim']}"
+            + (f", floor {floor['mean']:.2f}" if floor else "")
+            + (", N < 10 d" if tr.get("warning") else "")
+            + ")"
+        )
+        if tr
+        else ""
+    )
     if k == "gt":
         return "0 (reference)" + trust
     return _fmt(a.get("fgd"), 2) + (" (= backbone)" if k == "controlnet" else "") + trust
@@ -155,11 +192,13 @@ def audio_row(k: str, sys_: dict, variants: list[str], bs_empty: str, floor: dic
     bas = " | ".join(_fmt(a.get(f"beat_align_{v}")) for v in variants)
     bert = _fmt(t.get("bertscore"), 4, empty=bs_empty if k in ("gt", "controlnet", "joint") else "-")
     nb = "/".join(_count(a.get(f"clips_without_motion_beats_{v}")) for v in variants)
-    return (f"| {sys_['label']} | {'-' if wrong else _fgd_cell(k, a, floor)} | {bas} "
-            f"| {'-' if wrong else _fmt(a.get('div_k'))} | {bert} | {_fmt(a.get('beat_align_audio_side'))} "
-            f"| {_fmt(a.get('beat_align_stress'))} | {_fmt(a.get('speed_corr'))} "
-            f"| {'-' if wrong else _fmt(a.get('div_kinetic'))} | {'-' if wrong else _fmt(a.get('div_kinetic_bailando'))} "
-            f"| {nb} of {a.get('clips_scored', '?')} |")
+    return (
+        f"| {sys_['label']} | {'-' if wrong else _fgd_cell(k, a, floor)} | {bas} "
+        f"| {'-' if wrong else _fmt(a.get('div_k'))} | {bert} | {_fmt(a.get('beat_align_audio_side'))} "
+        f"| {_fmt(a.get('beat_align_stress'))} | {_fmt(a.get('speed_corr'))} "
+        f"| {'-' if wrong else _fmt(a.get('div_kinetic'))} | {'-' if wrong else _fmt(a.get('div_kinetic_bailando'))} "
+        f"| {nb} of {a.get('clips_scored', '?')} |"
+    )
 
 
 def fgd_lines(res: dict) -> list[str]:
@@ -168,10 +207,19 @@ def fgd_lines(res: dict) -> list[str]:
     fl = res.get("fgd_gt_train")
     if fl is not None:
         tr = fl.get("trust") or {}
-        out += ["", f"FGD floor (GT train clips vs GT test clips, same extractor, {fl['n']} random subsets of "
-                f"{fl['clips_per_subset']} train clips, N {tr.get('n_gen')} windows): {fl['mean']:.2f} ± {fl['std']:.2f}."]
-    warn = next((s["audio"]["fgd_trust"]["warning"] for s in res["systems"].values()
-                 if (s.get("audio", {}).get("fgd_trust") or {}).get("warning")), None)
+        out += [
+            "",
+            f"FGD floor (GT train clips vs GT test clips, same extractor, {fl['n']} random subsets of "
+            f"{fl['clips_per_subset']} train clips, N {tr.get('n_gen')} windows): {fl['mean']:.2f} ± {fl['std']:.2f}.",
+        ]
+    warn = next(
+        (
+            s["audio"]["fgd_trust"]["warning"]
+            for s in res["systems"].values()
+            if (s.get("audio", {}).get("fgd_trust") or {}).get("warning")
+        ),
+        None,
+    )
     if warn:
         out += ["", f"**FGD warning:** {warn}."]
     return out
@@ -187,17 +235,30 @@ def significance_lines(res: dict, variants: list[str]) -> list[str]:
     level = (res.get("config") or {}).get("bootstrap_level", 0.95)
     n_min = (res.get("config") or {}).get("bootstrap_min_clips", 10)
     few = res["corpus"]["test_clips"] < n_min
-    out = ["", f"Paired per-clip differences vs the backbone (row - backbone, mean over seeds per clip; "
-           f"{level:.0%} bootstrap interval; **separated** only where the interval excludes 0"
-           + (f"; {res['corpus']['test_clips']} test clips < {n_min}: nothing is marked separated" if few else "")
-           + "):", "",
-           "| System | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    out = [
+        "",
+        f"Paired per-clip differences vs the backbone (row - backbone, mean over seeds per clip; "
+        f"{level:.0%} bootstrap interval; **separated** only where the interval excludes 0"
+        + (
+            f"; {res['corpus']['test_clips']} test clips < {n_min}: nothing is marked separated"
+            if few
+            else ""
+        )
+        + "):",
+        "",
+        "| System | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
     for k in [k for k in SYSTEM_LABELS if k in sig]:
         cells = []
         for m in metrics:
             r = sig[k].get(m)
-            cells.append("-" if r is None or r.get("lo") is None or r["lo"] != r["lo"] else
-                         f"{r['diff']:+.3f} [{r['lo']:+.3f}, {r['hi']:+.3f}]" + (" **separated**" if r["separated"] else ""))
+            cells.append(
+                "-"
+                if r is None or r.get("lo") is None or r["lo"] != r["lo"]
+                else f"{r['diff']:+.3f} [{r['lo']:+.3f}, {r['hi']:+.3f}]"
+                + (" **separated**" if r["separated"] else "")
+            )
         out.append(f"| {res['systems'][k]['label']} | " + " | ".join(cells) + " |")
     return out
 
@@ -212,19 +273,36 @@ def plot_metrics(res: dict, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     sy = res["systems"]
-    panels = [("audio", "fgd", "FGD ↓"), ("audio", "beat_align", "BeatAlign ↑"), ("audio", "div_k", "Div_k ↑"),
-              ("audio", "beat_align_stress", "BeatAlign vs stresses ↑"), ("audio", "speed_corr", "Speed corr. ↑"),
-              ("text", "top1", "R-precision@1 ↑"),
-              ("text", "gesture_acc", "Gesture accuracy ↑"), ("text", "bertscore", "BERTScore ↑")]
-    panels = [p for p in panels if any((sy[k].get(p[0], {}).get(p[1]) or {}).get("mean") is not None for k in sy)]
+    panels = [
+        ("audio", "fgd", "FGD ↓"),
+        ("audio", "beat_align", "BeatAlign ↑"),
+        ("audio", "div_k", "Div_k ↑"),
+        ("audio", "beat_align_stress", "BeatAlign vs stresses ↑"),
+        ("audio", "speed_corr", "Speed corr. ↑"),
+        ("text", "top1", "R-precision@1 ↑"),
+        ("text", "gesture_acc", "Gesture accuracy ↑"),
+        ("text", "bertscore", "BERTScore ↑"),
+    ]
+    panels = [
+        p for p in panels if any((sy[k].get(p[0], {}).get(p[1]) or {}).get("mean") is not None for k in sy)
+    ]
     fig, axes = plt.subplots(1, max(1, len(panels)), figsize=(3.2 * max(1, len(panels)), 3.6), squeeze=False)
     for ax, (grp, key, title) in zip(axes[0], panels, strict=False):
-        names = [k for k in SYSTEM_LABELS if k in sy and (sy[k].get(grp, {}).get(key) or {}).get("mean") is not None]
+        names = [
+            k
+            for k in SYSTEM_LABELS
+            if k in sy and (sy[k].get(grp, {}).get(key) or {}).get("mean") is not None
+        ]
         vals = [sy[k][grp][key]["mean"] for k in names]
         errs = [sy[k][grp][key]["std"] or 0.0 for k in names]
         ax.bar(range(len(names)), vals, yerr=errs, capsize=3, color="tab:blue")
-        ax.set_xticks(range(len(names)), [sy[k]["label"].replace(", ", ",\n").replace(" (", "\n(") for k in names],
-                      rotation=60, ha="right", fontsize=7)
+        ax.set_xticks(
+            range(len(names)),
+            [sy[k]["label"].replace(", ", ",\n").replace(" (", "\n(") for k in names],
+            rotation=60,
+            ha="right",
+            fontsize=7,
+        )
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

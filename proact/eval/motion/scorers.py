@@ -90,9 +90,12 @@ class AudioScorer:
         self.upper = upper_body_indices(corpus.fmt.skeleton) if corpus.fmt is not None else None
         self.env = [onset_env(a, c["id"]) for a, c in zip(corpus.audio_agent, corpus.clips, strict=True)]
         self.audio_beats = [onset_beats(e) for e in self.env]
-        self.stresses = [np.asarray(c.get("meta", {}).get("stresses_agent"), np.float64)
-                         if isinstance(c.get("meta"), dict) and c["meta"].get("stresses_agent") is not None else None
-                         for c in corpus.clips]
+        self.stresses = [
+            np.asarray(c.get("meta", {}).get("stresses_agent"), np.float64)
+            if isinstance(c.get("meta"), dict) and c["meta"].get("stresses_agent") is not None
+            else None
+            for c in corpus.clips
+        ]
         self.wrong = derangement(corpus.n)
         self._gt_pos: np.ndarray | None = None
         self._gt_feat: np.ndarray | None = None
@@ -130,8 +133,9 @@ class AudioScorer:
         norm = (motion - self.ae.norm["motion_mean"]) / self.ae.norm["motion_std"]
         w = windows(norm.astype(np.float32), self.ae.net.cfg.window, hop=int(self.cfg["fgd_hop"]))
         with torch.no_grad():
-            return np.concatenate([self.ae.net.encode(torch.from_numpy(w[i:i + 256])).numpy()
-                                   for i in range(0, len(w), 256)])
+            return np.concatenate(
+                [self.ae.net.encode(torch.from_numpy(w[i : i + 256])).numpy() for i in range(0, len(w), 256)]
+            )
 
     def fgd(self, motion: np.ndarray) -> float:
         return self.fgd_with_trust(motion)[0]
@@ -148,7 +152,9 @@ class AudioScorer:
     def clip_beats(self, pos: np.ndarray, i: int, j: int) -> dict[str, ClipBeats]:
         """Every variant's score of motion clip ``i`` against the audio of clip ``j``."""
         cid = str(self.c.clips[j]["id"])
-        bc = BeatClip(cid if i == j else f"{self.c.clips[i]['id']} (audio of {cid})", pos, self.env[j], float(FPS))
+        bc = BeatClip(
+            cid if i == j else f"{self.c.clips[i]['id']} (audio of {cid})", pos, self.env[j], float(FPS)
+        )
         check_clip(bc, self.max_extra_audio)
         bc = BeatClip(cid, pos, self.env[j], float(FPS))  # audio beats cached per audio clip
         return {v: self.beats.score(bc, v) for v in self.variants}
@@ -182,12 +188,17 @@ class AudioScorer:
         out: dict[str, Any] = {f"beat_align_{v}": float(np.mean(per[v])) for v in self.variants}
         out |= {f"clips_without_motion_beats_{v}": no_mb[v] for v in self.variants}
         head = self.variants[0]
-        out |= {"beat_align": out[f"beat_align_{head}"], "beat_align_variant": head,
-                "clips_without_motion_beats": no_mb[head], "clips_without_audio_beats": no_ab,
-                "beat_align_audio_side": float(np.mean(a_side)),
-                "beat_align_stress": float(np.mean(stress)) if stress else float("nan"),
-                "speed_corr": _nanmean(corr), "clips_scored": len(pos),
-                "per_clip": {**{f"beat_align_{v}": per[v] for v in self.variants}, "speed_corr": corr}}
+        out |= {
+            "beat_align": out[f"beat_align_{head}"],
+            "beat_align_variant": head,
+            "clips_without_motion_beats": no_mb[head],
+            "clips_without_audio_beats": no_ab,
+            "beat_align_audio_side": float(np.mean(a_side)),
+            "beat_align_stress": float(np.mean(stress)) if stress else float("nan"),
+            "speed_corr": _nanmean(corr),
+            "clips_scored": len(pos),
+            "per_clip": {**{f"beat_align_{v}": per[v] for v in self.variants}, "speed_corr": corr},
+        }
         out["per_clip_beat_align"] = per[head]
         return out
 
@@ -203,16 +214,20 @@ class AudioScorer:
         gt = self.gt_positions()
         for v in ("proact", "bailando"):
             key = "div_kinetic" if v == "proact" else "div_kinetic_bailando"
-            out[key] = (div_kinetic(list(pos), reference=list(gt[:, : pos.shape[1]]), variant=v)
-                        if pos is not None and gt is not None else float("nan"))
+            out[key] = (
+                div_kinetic(list(pos), reference=list(gt[:, : pos.shape[1]]), variant=v)
+                if pos is not None and gt is not None
+                else float("nan")
+            )
         return out
 
 
 class TextScorer:
     """Retrieval-model metrics (R-precision, MM-Dist, gesture accuracy) of generated motion."""
 
-    def __init__(self, corpus: Corpus, retrieval: Any, all_captions: list[tuple[str, str]],
-                 protocol: str = "t2m") -> None:
+    def __init__(
+        self, corpus: Corpus, retrieval: Any, all_captions: list[tuple[str, str]], protocol: str = "t2m"
+    ) -> None:
         from proact.motion.text import build_text_encoder
 
         self.c, self.r, self.protocol = corpus, retrieval, protocol
@@ -236,8 +251,12 @@ class TextScorer:
 
         norm = ((motion - self.r.norm["motion_mean"]) / self.r.norm["motion_std"]).astype(np.float32)
         with torch.no_grad():
-            return np.concatenate([self.r.net.encode_motion(torch.from_numpy(norm[i:i + 64])).numpy()
-                                   for i in range(0, len(norm), 64)])
+            return np.concatenate(
+                [
+                    self.r.net.encode_motion(torch.from_numpy(norm[i : i + 64])).numpy()
+                    for i in range(0, len(norm), 64)
+                ]
+            )
 
     def score(self, motion: np.ndarray, captions: list[str], labels: list[str], seed: int) -> dict[str, Any]:
         from proact.eval.retrieval import gesture_accuracy
@@ -258,24 +277,35 @@ class TextScorer:
 
         if self.protocol == "t2m" and len(m) >= T2M_BATCH:
             return {**r_precision_t2m(m, t, seed=seed), "protocol": "t2m"}
-        why = (f"not the T2M protocol: {len(m)} pairs < {T2M_BATCH}, motions rank texts, partial batch kept"
-               if self.protocol == "t2m" else "proact: motions rank texts, partial batch kept (not the T2M protocol)")
+        why = (
+            f"not the T2M protocol: {len(m)} pairs < {T2M_BATCH}, motions rank texts, partial batch kept"
+            if self.protocol == "t2m"
+            else "proact: motions rank texts, partial batch kept (not the T2M protocol)"
+        )
         return {**r_precision(m, t, batch=T2M_BATCH, seed=seed), "protocol": why}
 
 
-def recaption_bertscore(cfg: dict, out: Path, fmt: Any, motions: dict[str, np.ndarray],
-                        intents: list[str]) -> dict[str, Any]:
+def recaption_bertscore(
+    cfg: dict, out: Path, fmt: Any, motions: dict[str, np.ndarray], intents: list[str]
+) -> dict[str, Any]:
     """BERTScore F1 of VLM re-captions of each system's motion against the intention text."""
 
     if fmt is None:
         raise ConfigError("re-captioning renders skeletons; the text corpus' motion format has none")
-    backend = OpenAIBackend(model=str(cfg["recaption.model"]), base_url=str(cfg["recaption.base_url"]),
-                            api_key_env=str(cfg["recaption.api_key_env"]))
+    backend = OpenAIBackend(
+        model=str(cfg["recaption.model"]),
+        base_url=str(cfg["recaption.base_url"]),
+        api_key_env=str(cfg["recaption.api_key_env"]),
+    )
     rc = Recaptioner(backend, out / "recaption_cache.jsonl", concurrency=int(cfg["recaption.concurrency"]))
     parents = list(fmt.skeleton.parents)
-    frames = {name: [skeleton_frames_jpeg(p, parents, n_frames=int(cfg["recaption.n_frames"]))
-                     for p in np.asarray(fmt.positions(np.asarray(motion, np.float64)))]
-              for name, motion in motions.items()}
+    frames = {
+        name: [
+            skeleton_frames_jpeg(p, parents, n_frames=int(cfg["recaption.n_frames"]))
+            for p in np.asarray(fmt.positions(np.asarray(motion, np.float64)))
+        ]
+        for name, motion in motions.items()
+    }
 
     async def caption_everything() -> list[list[str]]:
         # one event loop for every request: the recaptioner's semaphore and the backend's
@@ -284,25 +314,43 @@ def recaption_bertscore(cfg: dict, out: Path, fmt: Any, motions: dict[str, np.nd
 
     res: dict[str, Any] = {}
     for name, caps in zip(frames, asyncio.run(caption_everything()), strict=True):
-        f1 = bertscore_f1(caps, list(intents), model=str(cfg["bertscore_model"]),
-                          num_layers=cfg["bertscore_layers"])
+        f1 = bertscore_f1(
+            caps, list(intents), model=str(cfg["bertscore_model"]), num_layers=cfg["bertscore_layers"]
+        )
         res[name] = {"bertscore": float(np.mean(f1)), "captions": caps}
-    res["_usage"] = {"calls": rc.calls, "prompt_tokens": rc.prompt_tokens, "completion_tokens": rc.completion_tokens,
-                     "model": cfg["recaption.model"], "bertscore_model": cfg["bertscore_model"]}
+    res["_usage"] = {
+        "calls": rc.calls,
+        "prompt_tokens": rc.prompt_tokens,
+        "completion_tokens": rc.completion_tokens,
+        "model": cfg["recaption.model"],
+        "bertscore_model": cfg["bertscore_model"],
+    }
     return res
 
 
 # ----------------------------------------------------------------------------- the run
 
-def text_probe(tc: Corpus, text_gens: dict, tscorer: Any, intents: list[str], labels: list[str]) -> dict | None:
+
+def text_probe(
+    tc: Corpus, text_gens: dict, tscorer: Any, intents: list[str], labels: list[str]
+) -> dict | None:
     """The text encoder's own ceiling on the intentions used: a linear probe on pooled features
     of the train split's captions (see :func:`proact.eval.retrieval.text_probe_accuracy`)."""
     from proact.eval.retrieval import text_probe_accuracy
 
-    encoder = next((g.text_encoder for g in text_gens.values() if getattr(g, "text_encoder", None) is not None),
-                   getattr(tscorer, "text_encoder", None))
-    pairs = sorted({(k, c.get("label", "")) for c in tc.manifest["clips"] if c["split"] == "train"
-                    for k in c.get("captions") or [] if c.get("label")})
+    encoder = next(
+        (g.text_encoder for g in text_gens.values() if getattr(g, "text_encoder", None) is not None),
+        getattr(tscorer, "text_encoder", None),
+    )
+    pairs = sorted(
+        {
+            (k, c.get("label", ""))
+            for c in tc.manifest["clips"]
+            if c["split"] == "train"
+            for k in c.get("captions") or []
+            if c.get("label")
+        }
+    )
     if encoder is None or not pairs or not intents or not all(labels):
         return None
     r = text_probe_accuracy(encoder, [p[0] for p in pairs], [p[1] for p in pairs], intents, labels)

@@ -27,10 +27,20 @@ SYSTEM_LABELS = {
     "gt_wrong_audio": "GT, wrong audio",
     "backbone_wrong_audio": "Backbone, wrong audio",
 }
-AUDIO_METRICS = ("fgd", "beat_align", "beat_align_audio_side", "beat_align_stress", "speed_corr", "div_k",
-                 "div_kinetic", "div_kinetic_bailando", "clips_without_motion_beats", "clips_without_audio_beats",
-                 *(f"beat_align_{v}" for v in BEAT_VARIANTS),
-                 *(f"clips_without_motion_beats_{v}" for v in BEAT_VARIANTS))
+AUDIO_METRICS = (
+    "fgd",
+    "beat_align",
+    "beat_align_audio_side",
+    "beat_align_stress",
+    "speed_corr",
+    "div_k",
+    "div_kinetic",
+    "div_kinetic_bailando",
+    "clips_without_motion_beats",
+    "clips_without_audio_beats",
+    *(f"beat_align_{v}" for v in BEAT_VARIANTS),
+    *(f"clips_without_motion_beats_{v}" for v in BEAT_VARIANTS),
+)
 # per-clip metrics the paired bootstrap compares against the backbone
 PAIRED_METRICS = (*(f"beat_align_{v}" for v in BEAT_VARIANTS), "speed_corr")
 TEXT_METRICS = ("top1", "top2", "top3", "mm_dist", "gesture_acc", "bertscore")
@@ -50,7 +60,9 @@ def check_cfg(cfg: dict) -> None:
     if cfg["r_precision"] not in ("t2m", "proact"):
         raise ConfigError(f"r_precision must be 't2m' or 'proact', got {cfg['r_precision']!r}")
     if not isinstance(cfg["bootstrap_resamples"], int) or cfg["bootstrap_resamples"] < 100:
-        raise ConfigError(f"bootstrap_resamples must be an integer >= 100, got {cfg['bootstrap_resamples']!r}")
+        raise ConfigError(
+            f"bootstrap_resamples must be an integer >= 100, got {cfg['bootstrap_resamples']!r}"
+        )
     if not isinstance(cfg["bootstrap_min_clips"], int) or cfg["bootstrap_min_clips"] < 2:
         raise ConfigError(f"bootstrap_min_clips must be an integer >= 2, got {cfg['bootstrap_min_clips']!r}")
     if cfg["ckpt"] is None:

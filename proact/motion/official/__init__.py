@@ -12,5 +12,13 @@ from proact.motion.official.model import (
 )
 from proact.motion.official.sampler import official_sample
 
-__all__ = ["OfficialConfig", "OfficialControlNet", "OfficialFlowControlNet", "OfficialFlowNet", "OfficialGestureNet",
-           "PreparedOfficialControlVelocity", "build_official_net", "official_sample"]
+__all__ = [
+    "OfficialConfig",
+    "OfficialControlNet",
+    "OfficialFlowControlNet",
+    "OfficialFlowNet",
+    "OfficialGestureNet",
+    "PreparedOfficialControlVelocity",
+    "build_official_net",
+    "official_sample",
+]

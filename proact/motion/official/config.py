@@ -24,18 +24,38 @@ RELEASE_TEXT_HEADS = 16
 RELEASE_TEXT_FF_MULT = 2.0
 
 _RENAMES = {
-    "latent_dim": "width", "motion_dim": "motion_dim", "time_emb_dim": "time_dim",
-    "window_size_max_len": "max_len", "block_depth": "depth", "mfcc_dim": "stream_dim",
-    "num_att_heads": "heads", "mlp_ratio": "mlp_ratio", "conv_kernel_size": "conv_kernel",
-    "encoder_kernel_size": "encoder_kernel", "causal_mask_diagonal": "causal_diagonal",
+    "latent_dim": "width",
+    "motion_dim": "motion_dim",
+    "time_emb_dim": "time_dim",
+    "window_size_max_len": "max_len",
+    "block_depth": "depth",
+    "mfcc_dim": "stream_dim",
+    "num_att_heads": "heads",
+    "mlp_ratio": "mlp_ratio",
+    "conv_kernel_size": "conv_kernel",
+    "encoder_kernel_size": "encoder_kernel",
+    "causal_mask_diagonal": "causal_diagonal",
     "mask_sel": "mask",
 }
 _TEXT_RENAMES = {
-    "clip_dim": "text_dim", "text_latent_dim": "text_width", "text_encoder_layers": "text_layers",
-    "text_length": "text_length", "max_time_len": "text_time_len",
+    "clip_dim": "text_dim",
+    "text_latent_dim": "text_width",
+    "text_encoder_layers": "text_layers",
+    "text_length": "text_length",
+    "max_time_len": "text_time_len",
 }
-_IGNORED = {"style_encode", "cond_dropout_rate", "attention_dropout_p", "conv_dropout_p", "use_DropKey",
-            "mask_ratio", "frame_rate", "upper_offset", "lower_offset", "base_dit_checkpoint"}
+_IGNORED = {
+    "style_encode",
+    "cond_dropout_rate",
+    "attention_dropout_p",
+    "conv_dropout_p",
+    "use_DropKey",
+    "mask_ratio",
+    "frame_rate",
+    "upper_offset",
+    "lower_offset",
+    "base_dit_checkpoint",
+}
 
 
 @dataclass
@@ -56,8 +76,8 @@ class OfficialConfig:
     encoder_kernel: int = 3
     causal_diagonal: int = 1
     mask: str = "causalMask"
-    time_steps: int = 5000          # rows of the release's time-embedding table
-    n_timestep: int = 1000          # the sampler's time grid: index = round(t * (n_timestep - 1))
+    time_steps: int = 5000  # rows of the release's time-embedding table
+    n_timestep: int = 1000  # the sampler's time grid: index = round(t * (n_timestep - 1))
     controlnet: bool = False
     text_dim: int = 512
     text_width: int = 512
@@ -75,10 +95,14 @@ class OfficialConfig:
         if self.conv_kernel % 2 == 0:
             raise ConfigError(f"OfficialConfig: conv_kernel must be odd, got {self.conv_kernel}")
         if self.encoder_kernel != 3:  # the release pads its motion encoder by 1 frame each side
-            raise ConfigError(f"OfficialConfig: encoder_kernel must be 3 (the release pads 1 frame), got {self.encoder_kernel}")
+            raise ConfigError(
+                f"OfficialConfig: encoder_kernel must be 3 (the release pads 1 frame), got {self.encoder_kernel}"
+            )
         if self.controlnet and self.text_width != self.width:
-            raise ConfigError(f"OfficialConfig: text_width {self.text_width} must equal width {self.width} "
-                              "(the text context is added to the conditioning)")
+            raise ConfigError(
+                f"OfficialConfig: text_width {self.text_width} must equal width {self.width} "
+                "(the text context is added to the conditioning)"
+            )
         for name in ("width", "motion_dim", "time_dim", "max_len", "depth", "stream_dim", "heads"):
             if int(getattr(self, name)) <= 0:
                 raise ConfigError(f"OfficialConfig: {name} must be positive, got {getattr(self, name)}")
@@ -94,13 +118,16 @@ class OfficialConfig:
         return cls(**dict(d))
 
     @classmethod
-    def from_release(cls, model: Mapping[str, Any], controlnet: Mapping[str, Any] | None = None,
-                     source: str = "config") -> OfficialConfig:
+    def from_release(
+        cls, model: Mapping[str, Any], controlnet: Mapping[str, Any] | None = None, source: str = "config"
+    ) -> OfficialConfig:
         """From the release's ``model:`` section (and ``controlnet:`` for the text model)."""
         strategy = model.get("condition_strategy", "adaptive_layer_norm")
         if strategy != "adaptive_layer_norm":
-            raise ConfigError(f"{source}: model.condition_strategy {strategy!r} is not the released "
-                              "'adaptive_layer_norm' (the release's code raises NotImplementedError for it too)")
+            raise ConfigError(
+                f"{source}: model.condition_strategy {strategy!r} is not the released "
+                "'adaptive_layer_norm' (the release's code raises NotImplementedError for it too)"
+            )
         kw = _translate(model, _RENAMES, "model", source)
         if controlnet is not None:
             kw.update(_translate(controlnet, _TEXT_RENAMES, "controlnet", source))
@@ -108,16 +135,31 @@ class OfficialConfig:
         return cls(**kw)
 
 
-def _translate(section: Mapping[str, Any], names: Mapping[str, str], where: str, source: str) -> dict[str, Any]:
+def _translate(
+    section: Mapping[str, Any], names: Mapping[str, str], where: str, source: str
+) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in section.items():
         if key in names:
             out[names[key]] = value
         elif key not in _IGNORED and key != "condition_strategy":
             raise ConfigError(f"{source}: unknown key {where}.{key} for the released architecture")
-    missing = [k for k, ours in names.items() if ours not in out and where == "model"
-               and k in ("latent_dim", "motion_dim", "time_emb_dim", "window_size_max_len", "block_depth",
-                         "mfcc_dim", "num_att_heads")]
+    missing = [
+        k
+        for k, ours in names.items()
+        if ours not in out
+        and where == "model"
+        and k
+        in (
+            "latent_dim",
+            "motion_dim",
+            "time_emb_dim",
+            "window_size_max_len",
+            "block_depth",
+            "mfcc_dim",
+            "num_att_heads",
+        )
+    ]
     if missing:
         raise ConfigError(f"{source}: {where} section lacks {missing}")
     return out

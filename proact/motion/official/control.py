@@ -75,18 +75,29 @@ class OfficialFlowControlNet(ControlBranch):
         """
         cfg = self.official
         if text.dim() != 3 or text.shape[-1] != cfg.text_dim:
-            raise ConfigError(f"official ControlNet: caption tokens must be (B, L, {cfg.text_dim}) (the text "
-                              f"encoder it was trained with), got {tuple(text.shape)}")
+            raise ConfigError(
+                f"official ControlNet: caption tokens must be (B, L, {cfg.text_dim}) (the text "
+                f"encoder it was trained with), got {tuple(text.shape)}"
+            )
         if frames > cfg.text_time_len:
-            raise ConfigError(f"official ControlNet: a {frames}-frame window exceeds the text branch's "
-                              f"{cfg.text_time_len} time queries")
+            raise ConfigError(
+                f"official ControlNet: a {frames}-frame window exceeds the text branch's "
+                f"{cfg.text_time_len} time queries"
+            )
         text = text[:, : cfg.text_length].to(self.w_text.dtype)
         if text_mask is not None:
             text = text * text_mask[:, : cfg.text_length, None].to(text.dtype)
         return self.text(text, frames)
 
-    def forward(self, x: Tensor, t: Tensor | float, audio: Tensor, text_ctx: Tensor,
-                control_scale: float | Tensor = 1.0, prefix_len: int | Tensor | None = None) -> Tensor:
+    def forward(
+        self,
+        x: Tensor,
+        t: Tensor | float,
+        audio: Tensor,
+        text_ctx: Tensor,
+        control_scale: float | Tensor = 1.0,
+        prefix_len: int | Tensor | None = None,
+    ) -> Tensor:
         """The velocity (B, T, D) at flow time t; ``prefix_len`` is not read (see OfficialFlowNet)."""
         base = self.base
         B = x.shape[0]
@@ -105,8 +116,10 @@ class OfficialFlowControlNet(ControlBranch):
         """c' = w_a c_a + w_t (e + C[:T]) (B, T, W)."""
         ctx = text_ctx[:, :frames].to(c_a.dtype)
         if ctx.shape[1] != frames or ctx.shape[-1] != self.official.width:
-            raise ConfigError(f"official ControlNet: text context {tuple(text_ctx.shape)} does not cover "
-                              f"{frames} frames of width {self.official.width}")
+            raise ConfigError(
+                f"official ControlNet: text context {tuple(text_ctx.shape)} does not cover "
+                f"{frames} frames of width {self.official.width}"
+            )
         return self.w_audio * c_a + self.w_text * (e + ctx)
 
     def gates(self, control_scale: float | Tensor = 1.0) -> Tensor:
@@ -116,10 +129,18 @@ class OfficialFlowControlNet(ControlBranch):
             return gates
         return gates * control_scale
 
-    def velocity_fn(self, audio: Tensor, text: Tensor | None = None, text_mask: Tensor | None = None,
-                    text_ctx: Tensor | None = None, control_scale: float | Tensor = 1.0,
-                    control_until: float = 1.0, guidance: float = 1.0, null_ctx: Tensor | None = None,
-                    guidance_until: float = 1.0):
+    def velocity_fn(
+        self,
+        audio: Tensor,
+        text: Tensor | None = None,
+        text_mask: Tensor | None = None,
+        text_ctx: Tensor | None = None,
+        control_scale: float | Tensor = 1.0,
+        control_until: float = 1.0,
+        guidance: float = 1.0,
+        null_ctx: Tensor | None = None,
+        guidance_until: float = 1.0,
+    ):
         """``v(x, t, prefix_len=None)`` on one window's audio and caption, what
         StreamingGenerator's samplers call (:class:`PreparedOfficialControlVelocity`); without a
         caption the base's prepared velocity.
@@ -132,8 +153,10 @@ class OfficialFlowControlNet(ControlBranch):
                 ``control_until`` outside (0, 1].
         """
         if float(guidance) != 1.0:
-            raise ConfigError(f"official ControlNet: guidance={guidance}: the release samples its text branch "
-                              "unguided (is_cfg off); run with guidance=1")
+            raise ConfigError(
+                f"official ControlNet: guidance={guidance}: the release samples its text branch "
+                "unguided (is_cfg off); run with guidance=1"
+            )
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"control_until must be in (0, 1], got {control_until}")
         self.base.prepared = self.prepared
@@ -156,13 +179,21 @@ class PreparedOfficialControlVelocity:
     causal mask. Per call the same operations as :meth:`OfficialFlowControlNet.forward`, in the
     same order (equal to it in the tests to 1e-5; bit for bit on this machine's CPU)."""
 
-    def __init__(self, net: OfficialFlowControlNet, audio: Tensor, text_ctx: Tensor,
-                 control_scale: float | Tensor = 1.0, control_until: float = 1.0) -> None:
+    def __init__(
+        self,
+        net: OfficialFlowControlNet,
+        audio: Tensor,
+        text_ctx: Tensor,
+        control_scale: float | Tensor = 1.0,
+        control_until: float = 1.0,
+    ) -> None:
         base = net.base
         cfg = net.official
         if audio.dim() != 3 or audio.shape[-1] != 2 * cfg.stream_dim or audio.shape[1] > cfg.max_len:
-            raise ConfigError(f"official ControlNet: audio must be (B, <= {cfg.max_len}, {2 * cfg.stream_dim}), "
-                              f"got {tuple(audio.shape)}")
+            raise ConfigError(
+                f"official ControlNet: audio must be (B, <= {cfg.max_len}, {2 * cfg.stream_dim}), "
+                f"got {tuple(audio.shape)}"
+            )
         B, T, _ = audio.shape
         self.net, self.audio, self.until = net, audio, control_until
         self.main = cast("list[ConformerBlock]", list(base.blocks))
@@ -180,8 +211,10 @@ class PreparedOfficialControlVelocity:
     def __call__(self, x: Tensor, t: Tensor | float, prefix_len: int | Tensor | None = None) -> Tensor:
         net, base = self.net, self.net.base
         if x.shape[:2] != self.audio.shape[:2] or x.shape[-1] != net.official.motion_dim:
-            raise ConfigError(f"official ControlNet: x {tuple(x.shape)} does not match the window's audio "
-                              f"{tuple(self.audio.shape)}")
+            raise ConfigError(
+                f"official ControlNet: x {tuple(x.shape)} does not match the window's audio "
+                f"{tuple(self.audio.shape)}"
+            )
         if self.base_v is not None and float(torch.as_tensor(t).reshape(-1)[0]) >= self.until:
             return self.base_v(x, t)
         x = x.to(self.a.dtype)
@@ -191,7 +224,9 @@ class PreparedOfficialControlVelocity:
         h = base.motion_in(x.transpose(1, 2)).transpose(1, 2)
         for i, (main, ctrl) in enumerate(zip(self.main, self.ctrl, strict=True)):
             h = main.modulated(h, main.modulation(c_a, c_u), self.pos_main[i], self.banned)
-            h = h + self.gates[i] * ctrl.modulated(h, ctrl.modulation(c_ctrl, c_u), self.pos_ctrl[i], self.banned)
+            h = h + self.gates[i] * ctrl.modulated(
+                h, ctrl.modulation(c_ctrl, c_u), self.pos_ctrl[i], self.banned
+            )
         return net.control_final(h, c_ctrl)
 
 
@@ -213,8 +248,13 @@ class GridOfficialControlVelocity(PreparedOfficialControlVelocity):
     1e-5 of it; the grouped GEMMs may differ from per-step ones in the last bit).
     """
 
-    def __init__(self, net: OfficialFlowControlNet, audio: Tensor, text_ctx: Tensor,
-                 control_scale: float | Tensor = 1.0) -> None:
+    def __init__(
+        self,
+        net: OfficialFlowControlNet,
+        audio: Tensor,
+        text_ctx: Tensor,
+        control_scale: float | Tensor = 1.0,
+    ) -> None:
         super().__init__(net, audio, text_ctx, control_scale)
         self.base_fast = PreparedOfficialVelocity(net.base, audio)
         self.steps: Tensor | None = None
@@ -222,8 +262,14 @@ class GridOfficialControlVelocity(PreparedOfficialControlVelocity):
         self.batched = False
         self.group: tuple[int, int, list[Tensor]] | None = None
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
-                  times: Any = None) -> None:
+    def bind_grid(
+        self,
+        ts: Tensor,
+        prefix_len: int | None,
+        key: Any = None,
+        prefix: Tensor | None = None,
+        times: Any = None,
+    ) -> None:
         """Once per window: the grid's integer steps (``key`` / ``prefix`` / ``times`` unused)."""
         self.base_fast.bind_grid(ts, prefix_len)
         self.steps = self.net.base.flow_steps(ts.reshape(-1), ts.numel(), ts.device)
@@ -235,7 +281,7 @@ class GridOfficialControlVelocity(PreparedOfficialControlVelocity):
         assert self.steps is not None
         net, base = self.net, self.net.base
         k1 = min(self.steps.numel(), k0 + max(1, GROUP_ROWS // self.a.shape[1]))
-        e = torch.cat([base.step_embedding(self.steps[j:j + 1], self.state) for j in range(k0, k1)])
+        e = torch.cat([base.step_embedding(self.steps[j : j + 1], self.state) for j in range(k0, k1)])
         c_a, c_u = e + self.a, e + self.u  # (G, T, W)
         c_ctrl = net.control_conditioning(c_a, e, self.ctx, self.a.shape[1])
         self.group = (k0, k1, [ctrl.modulation(c_ctrl, c_u) for ctrl in self.ctrl])
@@ -252,21 +298,24 @@ class GridOfficialControlVelocity(PreparedOfficialControlVelocity):
         assert self.steps is not None, "bind_grid() first"
         net, base, bf = self.net, self.net.base, self.base_fast
         if x.shape[:2] != self.audio.shape[:2] or x.shape[-1] != net.official.motion_dim:
-            raise ConfigError(f"official ControlNet: x {tuple(x.shape)} does not match the window's audio "
-                              f"{tuple(self.audio.shape)}")
+            raise ConfigError(
+                f"official ControlNet: x {tuple(x.shape)} does not match the window's audio "
+                f"{tuple(self.audio.shape)}"
+            )
         bf.begin_step(k)
         x = x.to(self.a.dtype)
-        e = base.step_embedding(self.steps[k:k + 1].expand(x.shape[0]), self.state)
+        e = base.step_embedding(self.steps[k : k + 1].expand(x.shape[0]), self.state)
         c_a, c_u = e + self.a, e + self.u
         c_ctrl = net.control_conditioning(c_a, e, self.ctx, x.shape[1])
         h = base.motion_in(x.transpose(1, 2)).transpose(1, 2)
         for i, (main, ctrl) in enumerate(zip(self.main, self.ctrl, strict=True)):
             h = main.modulated(h, bf.modulation(i, c_a, c_u, k), self.pos_main[i], self.banned)
-            h = h + self.gates[i] * ctrl.modulated(h, self._ctrl_modulation(i, c_ctrl, c_u, k), self.pos_ctrl[i],
-                                                    self.banned)
+            h = h + self.gates[i] * ctrl.modulated(
+                h, self._ctrl_modulation(i, c_ctrl, c_u, k), self.pos_ctrl[i], self.banned
+            )
         bf.end_step(k)
         if not self.l:
             return net.control_final(h, c_ctrl)
         v = x.new_zeros(x.shape)
-        v[:, self.l:] = net.control_final(h[:, self.l:], c_ctrl[:, self.l:])
+        v[:, self.l :] = net.control_final(h[:, self.l :], c_ctrl[:, self.l :])
         return v

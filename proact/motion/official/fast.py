@@ -69,8 +69,10 @@ class PreparedOfficialVelocity:
     def __init__(self, net: OfficialFlowNet, audio: Tensor) -> None:
         cfg = net.cfg
         if audio.dim() != 3 or audio.shape[-1] != 2 * cfg.stream_dim or audio.shape[1] > cfg.max_len:
-            raise ConfigError(f"official model: audio must be (B, <= {cfg.max_len}, {2 * cfg.stream_dim}), "
-                              f"got {tuple(audio.shape)}")
+            raise ConfigError(
+                f"official model: audio must be (B, <= {cfg.max_len}, {2 * cfg.stream_dim}), "
+                f"got {tuple(audio.shape)}"
+            )
         self.net, self.audio, self.blocks = net, audio, _blocks(net)
         B, T, _ = audio.shape
         self.a, self.u = net.audio_embedding(audio)
@@ -88,8 +90,14 @@ class PreparedOfficialVelocity:
     def __call__(self, x: Tensor, t: Tensor | float, prefix_len: int | Tensor | None = None) -> Tensor:
         return self._velocity(x, self.net.flow_steps(t, x.shape[0], x.device), None)
 
-    def bind_grid(self, ts: Tensor, prefix_len: int | None, key: Any = None, prefix: Tensor | None = None,
-                  times: Any = None) -> None:
+    def bind_grid(
+        self,
+        ts: Tensor,
+        prefix_len: int | None,
+        key: Any = None,
+        prefix: Tensor | None = None,
+        times: Any = None,
+    ) -> None:
         """Once per window: the grid's integer steps and, in streaming, the cross-window rows.
         ``key`` / ``prefix`` / ``times`` are the grid interface's; nothing here needs them."""
         self.steps = self.net.flow_steps(ts.reshape(-1), ts.numel(), ts.device)
@@ -104,29 +112,45 @@ class PreparedOfficialVelocity:
     def _bind_tail_cache(self) -> None:
         net, m, T = self.net, self.m, self.audio.shape[1]
         assert self.steps is not None
-        key = (tuple(self.steps.tolist()), int(net.state), self.a.dtype, self.a.device, m, T, _weights_key(net))
+        key = (
+            tuple(self.steps.tolist()),
+            int(net.state),
+            self.a.dtype,
+            self.a.device,
+            m,
+            T,
+            _weights_key(net),
+        )
         # one slot per window shape, so streams of other shapes on the same network keep theirs
         slots: dict[tuple, _TailCache] = net.__dict__.setdefault("_official_tails", {})
         self.slot = (m, T, self.a.dtype, self.a.device)
         old = slots.get(self.slot)
-        if (old is not None and old.complete and old.key == key
-                and torch.equal(old.audio_tail, self.audio[0, : m + 1])):
+        if (
+            old is not None
+            and old.complete
+            and old.key == key
+            and torch.equal(old.audio_tail, self.audio[0, : m + 1])
+        ):
             self.reuse = old
         W6 = 6 * net.cfg.width
         shape = (len(key[0]), len(net.blocks), m, W6)
         # the buffer is rewritten in place: reuse it only where that is allowed (an inference
         # tensor cannot be written outside inference mode)
-        same = old is not None and old.mods.shape == shape and old.mods.dtype == self.a.dtype \
+        same = (
+            old is not None
+            and old.mods.shape == shape
+            and old.mods.dtype == self.a.dtype
             and old.mods.is_inference() == torch.is_inference_mode_enabled()
+        )
         mods = old.mods if same and old is not None else self.a.new_empty(shape)
         # written in place step by step (each slot is read before it is overwritten), valid
         # for the next window only once the last step has run
-        self.store = _TailCache(key, self.audio[0, T - m - 1:].clone(), mods)
+        self.store = _TailCache(key, self.audio[0, T - m - 1 :].clone(), mods)
         slots[self.slot] = self.store
 
     def step(self, x: Tensor, k: int) -> Tensor:
         self.begin_step(k)
-        v = self._velocity(x, self.steps[k:k + 1].expand(x.shape[0]), k)  # type: ignore[index]
+        v = self._velocity(x, self.steps[k : k + 1].expand(x.shape[0]), k)  # type: ignore[index]
         self.end_step(k)
         return v
 
@@ -154,7 +178,7 @@ class PreparedOfficialVelocity:
     def _fresh_rows(self, t: Tensor) -> Tensor:
         """The frames whose modulation is computed (all, or frame 0 and m + 1 ... with reuse)."""
         m = self.m
-        return t if self.reuse is None else torch.cat([t[:, :1], t[:, m + 1:]], 1)
+        return t if self.reuse is None else torch.cat([t[:, :1], t[:, m + 1 :]], 1)
 
     def _fill_group(self, k0: int) -> None:
         """The modulations of steps k0 ... k0 + G - 1 for every block in one GEMM each over
@@ -163,7 +187,7 @@ class PreparedOfficialVelocity:
         assert self.steps is not None
         a, u = self._fresh_rows(self.a), self._fresh_rows(self.u)
         k1 = min(self.steps.numel(), k0 + max(1, GROUP_ROWS // a.shape[1]))
-        e = torch.cat([self.net.step_embedding(self.steps[j:j + 1], self.state) for j in range(k0, k1)])
+        e = torch.cat([self.net.step_embedding(self.steps[j : j + 1], self.state) for j in range(k0, k1)])
         c_a, c_u = e + a, e + u  # (G, rows, W)
         self.group = (k0, k1, [block.modulation(c_a, c_u) for block in self.blocks])
 
@@ -178,16 +202,22 @@ class PreparedOfficialVelocity:
             fresh = self.group[2][i][k - self.group[0]][None]
         else:
             fresh = block.modulation(self._fresh_rows(c_a), self._fresh_rows(c_u))
-        mod = fresh if self.reuse is None else torch.cat([fresh[:, :1], self.reuse.mods[k, i][None], fresh[:, 1:]], 1)
+        mod = (
+            fresh
+            if self.reuse is None
+            else torch.cat([fresh[:, :1], self.reuse.mods[k, i][None], fresh[:, 1:]], 1)
+        )
         if self.store is not None:
-            self.store.mods[k, i] = mod[0, mod.shape[1] - m:]
+            self.store.mods[k, i] = mod[0, mod.shape[1] - m :]
         return mod
 
     def _velocity(self, x: Tensor, steps: Tensor, k: int | None) -> Tensor:
         net = self.net
         if x.shape[:2] != self.audio.shape[:2] or x.shape[-1] != net.cfg.motion_dim:
-            raise ConfigError(f"official model: x {tuple(x.shape)} does not match the window's audio "
-                              f"{tuple(self.audio.shape)}")
+            raise ConfigError(
+                f"official model: x {tuple(x.shape)} does not match the window's audio "
+                f"{tuple(self.audio.shape)}"
+            )
         x = x.to(self.a.dtype)
         e = net.step_embedding(steps, self.state)
         c_a, c_u = e + self.a, e + self.u

@@ -122,8 +122,15 @@ class ConvModule(nn.Module):
         super().__init__()
         self.norm = nn.LayerNorm(width)
         self.expand = nn.Linear(width, 2 * width)
-        self.depthwise = nn.Conv1d(width, width, kernel, padding=(kernel - 1) // 2, groups=width,
-                                   bias=False, padding_mode="replicate")
+        self.depthwise = nn.Conv1d(
+            width,
+            width,
+            kernel,
+            padding=(kernel - 1) // 2,
+            groups=width,
+            bias=False,
+            padding_mode="replicate",
+        )
         self.bn = nn.BatchNorm1d(width)
         self.project = nn.Linear(width, width)
 
@@ -141,8 +148,15 @@ class ConformerBlock(nn.Module):
     MLP = fc2(GELU_tanh(fc1)).
     """
 
-    def __init__(self, width: int, heads: int, window: int, mlp_ratio: float, conv_kernel: int,
-                 causal_diagonal: int | None) -> None:
+    def __init__(
+        self,
+        width: int,
+        heads: int,
+        window: int,
+        mlp_ratio: float,
+        conv_kernel: int,
+        causal_diagonal: int | None,
+    ) -> None:
         super().__init__()
         self.width = width
         self.mod_norm = nn.LayerNorm(2 * width)
@@ -160,7 +174,9 @@ class ConformerBlock(nn.Module):
     def forward(self, x: Tensor, c_agent: Tensor, c_user: Tensor) -> Tensor:
         return self.modulated(x, self.modulation(c_agent, c_user))
 
-    def modulated(self, x: Tensor, mod: Tensor, p: Tensor | None = None, banned: Tensor | None = None) -> Tensor:
+    def modulated(
+        self, x: Tensor, mod: Tensor, p: Tensor | None = None, banned: Tensor | None = None
+    ) -> Tensor:
         """The block on x given its :meth:`modulation` (and, optionally, the attention's
         precomputed positions and mask)."""
         W = self.width
@@ -194,15 +210,30 @@ class TextTimeEncoder(nn.Module):
     mask hides all-zero tokens (sum |token| < 1e-12, the release's padding rule).
     """
 
-    def __init__(self, text_dim: int, width: int, layers: int, heads: int, ff_mult: float,
-                 text_length: int, time_len: int) -> None:
+    def __init__(
+        self,
+        text_dim: int,
+        width: int,
+        layers: int,
+        heads: int,
+        ff_mult: float,
+        text_length: int,
+        time_len: int,
+    ) -> None:
         super().__init__()
         self.proj = nn.Linear(text_dim, width)
         self.proj_norm = nn.LayerNorm(width)
         self.token_pos = nn.Embedding(text_length, width)
         self.time_queries = nn.Embedding(time_len, width)
-        layer = nn.TransformerDecoderLayer(width, heads, dim_feedforward=int(width * ff_mult), dropout=0.0,
-                                           activation="gelu", batch_first=True, norm_first=True)
+        layer = nn.TransformerDecoderLayer(
+            width,
+            heads,
+            dim_feedforward=int(width * ff_mult),
+            dropout=0.0,
+            activation="gelu",
+            batch_first=True,
+            norm_first=True,
+        )
         self.decoder = nn.TransformerDecoder(layer, num_layers=layers)
         self.gain = nn.Parameter(torch.tensor(1.0))
 

@@ -66,8 +66,10 @@ class _ReleaseAudioNet(nn.Module):
         if x.dim() != 3 or x.shape[-1] != cfg.motion_dim:
             raise ConfigError(f"official model: x must be (B, T, {cfg.motion_dim}), got {tuple(x.shape)}")
         if audio.shape[:2] != x.shape[:2] or audio.shape[-1] != 2 * cfg.stream_dim:
-            raise ConfigError(f"official model: audio must be (B, T, {2 * cfg.stream_dim}) for x "
-                              f"{tuple(x.shape)}, got {tuple(audio.shape)}")
+            raise ConfigError(
+                f"official model: audio must be (B, T, {2 * cfg.stream_dim}) for x "
+                f"{tuple(x.shape)}, got {tuple(audio.shape)}"
+            )
         if x.shape[1] > cfg.max_len:
             raise ConfigError(f"official model: {x.shape[1]} frames exceed the window of {cfg.max_len}")
         if state.dtype.is_floating_point or (state.numel() and (state.min() < 0 or state.max() > 2)):
@@ -99,8 +101,9 @@ class _ReleaseAudioNet(nn.Module):
             a, u = self.null_agent, self.null_user
         return e + a, e + u, e
 
-    def release_forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor,
-                        keep_audio: bool = True) -> Tensor:
+    def release_forward(
+        self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True
+    ) -> Tensor:
         """The release's velocity v (B, T, D) at integer diffusion ``steps`` and dialogue ``state``."""
         self.check_inputs(x, audio, state)
         c_a, c_u, _ = self.conditioning(steps, audio, state, keep_audio)
@@ -128,8 +131,15 @@ class ControlBranch(nn.Module):
         self.base.requires_grad_(False)
         self.control_blocks = _blocks(cfg)
         self.control_final = FinalLayer(cfg.width, cfg.motion_dim)
-        self.text = TextTimeEncoder(cfg.text_dim, cfg.text_width, cfg.text_layers, cfg.text_heads,
-                                    cfg.text_ff_mult, cfg.text_length, cfg.text_time_len)
+        self.text = TextTimeEncoder(
+            cfg.text_dim,
+            cfg.text_width,
+            cfg.text_layers,
+            cfg.text_heads,
+            cfg.text_ff_mult,
+            cfg.text_length,
+            cfg.text_time_len,
+        )
         self.res_scales = nn.Parameter(torch.full((cfg.depth,), -3.0))
         self.w_text = nn.Parameter(torch.tensor(1.0))
         self.w_audio = nn.Parameter(torch.tensor(0.1))
@@ -139,7 +149,9 @@ class OfficialGestureNet(_ReleaseAudioNet):
     """The audio-driven model in the release's calling convention. See the module docstring
     for the conditioning."""
 
-    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True) -> Tensor:
+    def forward(
+        self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, keep_audio: bool = True
+    ) -> Tensor:
         return self.release_forward(x, steps, audio, state, keep_audio)
 
 
@@ -154,13 +166,16 @@ class OfficialControlNet(ControlBranch):
         self.base: OfficialGestureNet = OfficialGestureNet(cfg)
         self.add_control_branch(cfg)
 
-    def forward(self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, text: Tensor,
-                keep_audio: bool = True) -> Tensor:
+    def forward(
+        self, x: Tensor, steps: Tensor, audio: Tensor, state: Tensor, text: Tensor, keep_audio: bool = True
+    ) -> Tensor:
         base, cfg = self.base, self.cfg
         base.check_inputs(x, audio, state)
         if text.dim() != 3 or text.shape[-1] != cfg.text_dim or text.shape[1] > cfg.text_length:
-            raise ConfigError(f"official ControlNet: text must be (B, <= {cfg.text_length}, {cfg.text_dim}), "
-                              f"got {tuple(text.shape)}")
+            raise ConfigError(
+                f"official ControlNet: text must be (B, <= {cfg.text_length}, {cfg.text_dim}), "
+                f"got {tuple(text.shape)}"
+            )
         c_a, c_u, e = base.conditioning(steps, audio, state, keep_audio)
         c_ctrl = self.w_audio * c_a + self.w_text * (e + self.text(text, x.shape[1]))
         h = base.motion_in(x.transpose(1, 2)).transpose(1, 2)
@@ -202,7 +217,9 @@ class OfficialFlowNet(_ReleaseAudioNet):
             raise ConfigError(f"official model: state must be 0, 1 or 2, got {state}")
         self.state = int(state)
 
-    def forward(self, x: Tensor, t: Tensor | float, audio: Tensor, prefix_len: int | Tensor | None = None) -> Tensor:
+    def forward(
+        self, x: Tensor, t: Tensor | float, audio: Tensor, prefix_len: int | Tensor | None = None
+    ) -> Tensor:
         B = x.shape[0]
         steps = self.flow_steps(t, B, x.device)
         return self.release_forward(x, steps, audio, self.states(B, x.device))

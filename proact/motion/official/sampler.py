@@ -37,8 +37,15 @@ def gaussian_smooth(x: Tensor, taps: int = 9, sigma: float = 1.0) -> Tensor:
     return F.conv1d(flat, w).reshape(B, D, T).transpose(1, 2)
 
 
-def official_sample(velocity: Velocity, noise: Tensor, steps: int = 50, n_timestep: int = 1000,
-                    guidance: float = 1.0, stitch: bool = True, smooth: bool = True) -> Tensor:
+def official_sample(
+    velocity: Velocity,
+    noise: Tensor,
+    steps: int = 50,
+    n_timestep: int = 1000,
+    guidance: float = 1.0,
+    stitch: bool = True,
+    smooth: bool = True,
+) -> Tensor:
     """Sample from ``noise`` (B, T, D); see the module docstring for the maths."""
     x, B = noise, noise.shape[0]
     half, dt = noise.shape[1] // 2, 1.0 / steps
@@ -55,8 +62,9 @@ def official_sample(velocity: Velocity, noise: Tensor, steps: int = 50, n_timest
     return gaussian_smooth(x) if smooth else x
 
 
-def release_stream_window(velocity: Velocity, noise: Tensor, prior: Tensor | None, steps: int = 50,
-                          n_timestep: int = 1000) -> tuple[Tensor, Tensor]:
+def release_stream_window(
+    velocity: Velocity, noise: Tensor, prior: Tensor | None, steps: int = 50, n_timestep: int = 1000
+) -> tuple[Tensor, Tensor]:
     """One window of the release's server path (``fm_sample_loop_streaming``): returns the
     smoothed window (1, T, D) and its trajectory (steps + 1, T, D).
 
@@ -93,8 +101,14 @@ class ReleaseServerStream:
     The server's ``smooth_transition_tensor`` output blending is not reproduced.
     """
 
-    def __init__(self, velocity_for: Callable[[Tensor], Velocity], window: int, motion_dim: int,
-                 steps: int = 50, seed: int = 0) -> None:
+    def __init__(
+        self,
+        velocity_for: Callable[[Tensor], Velocity],
+        window: int,
+        motion_dim: int,
+        steps: int = 50,
+        seed: int = 0,
+    ) -> None:
         self.velocity_for, self.window, self.motion_dim, self.steps = velocity_for, window, motion_dim, steps
         self.gen = torch.Generator().manual_seed(seed)
         self.audio: Tensor | None = None
@@ -105,7 +119,9 @@ class ReleaseServerStream:
         if x.shape[dim] >= n:
             return x.narrow(dim, x.shape[dim] - n, n)
         first = x.narrow(dim, 0, 1)
-        return torch.cat([first.expand(*[n - x.shape[dim] if d == dim else -1 for d in range(x.dim())]), x], dim)
+        return torch.cat(
+            [first.expand(*[n - x.shape[dim] if d == dim else -1 for d in range(x.dim())]), x], dim
+        )
 
     def step(self, audio_new: Tensor) -> Tensor:
         n = audio_new.shape[1]

@@ -36,8 +36,9 @@ class ReleaseCLIPEncoder(CLIPEncoder):
     name = "clip"
 
     def _run(self, texts: list[str]) -> list[Tensor]:
-        tok = self.tokenizer(texts, padding="max_length", truncation=True, max_length=self.max_length,
-                             return_tensors="pt")
+        tok = self.tokenizer(
+            texts, padding="max_length", truncation=True, max_length=self.max_length, return_tensors="pt"
+        )
         tok = {k: v.to(self.device) for k, v in tok.items() if k in ("input_ids", "attention_mask")}
         with torch.inference_mode():
             hidden = self.model(**tok).last_hidden_state.float()
@@ -63,6 +64,12 @@ def build_release_text_encoder(record: Mapping[str, Any], device: str = "cpu") -
             kw["max_length"] = int(rec["max_length"])
         return ReleaseCLIPEncoder(**kw)
     if padding == "max_length":
-        raise ConfigError(f"text_encoder.padding=max_length is the release's CLIP rule; {name!r} pads to the longest")
-    return build_text_encoder(str(name), path=rec.get("path"), device=device,
-                              max_length=int(rec["max_length"]) if rec.get("max_length") else None)
+        raise ConfigError(
+            f"text_encoder.padding=max_length is the release's CLIP rule; {name!r} pads to the longest"
+        )
+    return build_text_encoder(
+        str(name),
+        path=rec.get("path"),
+        device=device,
+        max_length=int(rec["max_length"]) if rec.get("max_length") else None,
+    )

@@ -17,12 +17,12 @@ def adversarial_motion(
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Arm sweeps that cross the body midline, for collision tests and reports.
 
-    Both upper arms swing forward and across the chest past the other side (so the hands
-    and forearms cross each other and pass over the torso), elbows flex, and some frames
-    hold the forearm against the belly. The upper-arm and elbow joints come from ``joints``
-(a resolved joint map: robot frame -> source joint), else the names
-``{Left,Right}{Shoulder,Elbow}``; RetargetError when the skeleton lacks them.
-    Returns local rotations (T,J,3,3) and root positions (T,3) in skeleton units.
+        Both upper arms swing forward and across the chest past the other side (so the hands
+        and forearms cross each other and pass over the torso), elbows flex, and some frames
+        hold the forearm against the belly. The upper-arm and elbow joints come from ``joints``
+    (a resolved joint map: robot frame -> source joint), else the names
+    ``{Left,Right}{Shoulder,Elbow}``; RetargetError when the skeleton lacks them.
+        Returns local rotations (T,J,3,3) and root positions (T,3) in skeleton units.
     """
 
     rng = np.random.default_rng(seed)
@@ -37,16 +37,19 @@ def adversarial_motion(
         yaw = sgn * np.deg2rad(-170) * sweep  # rotate the arm from sideways to across
         drop = np.deg2rad(35) * np.sin(2 * np.pi * 2 * t + phase) * sgn  # up/down wobble
         sh = np.stack([drop, np.zeros(frames), yaw], -1)  # roll about x, yaw about z
-        el = np.stack([np.zeros(frames), np.zeros(frames), sgn * np.deg2rad(rng.uniform(40, 110)) * sweep], -1)
+        el = np.stack(
+            [np.zeros(frames), np.zeros(frames), sgn * np.deg2rad(rng.uniform(40, 110)) * sweep], -1
+        )
         s = side.lower()
         names = ((joints or {}).get(f"{s}_shoulder_roll_link", f"{side}Shoulder"),
                  (joints or {}).get(f"{s}_elbow_link", f"{side}Elbow"))  # fmt: skip
         for n in names:
             if n not in skeleton.names:
-                raise RetargetError(f"adversarial motion needs the {s} upper arm and elbow; the skeleton has no '{n}'")
+                raise RetargetError(
+                    f"adversarial motion needs the {s} upper arm and elbow; the skeleton has no '{n}'"
+                )
         ex[:, skeleton.index(names[0])] = sh @ C  # C^T v per frame
         ex[:, skeleton.index(names[1])] = el @ C
     rot = expmap_to_rotmat(ex)
     root = np.broadcast_to(np.asarray(skeleton.offsets[0], float), (frames, 3)).copy()
     return rot, root
-

@@ -114,7 +114,9 @@ class RetargetResult:
     joint_check: dict[str, Any] = field(default_factory=dict)
     smooth_iterations: int = 0  # of the whole-clip pass (0: causal)
     smooth_residual: float = 0.0  # rad
-    root_quat: np.ndarray | None = field(repr=False, default=None)  # (T,4) w x y z, floating base (None: pinned, upright)
+    root_quat: np.ndarray | None = field(
+        repr=False, default=None
+    )  # (T,4) w x y z, floating base (None: pinned, upright)
 
     @property
     def limb_errors(self) -> dict[str, np.ndarray]:
@@ -136,7 +138,9 @@ class RetargetResult:
     def motion(self) -> np.ndarray:
         """(T,J+6) G1 motion vectors (:class:`G1MotionFormat` of the robot whose joints
         ``angles`` holds: 23 -> D 29, 29 -> D 35)."""
-        return G1MotionFormat.for_robot(robot_of_angles(self.angles.shape[1])).encode(self.angles, self.root_pos)
+        return G1MotionFormat.for_robot(robot_of_angles(self.angles.shape[1])).encode(
+            self.angles, self.root_pos
+        )
 
     def summary(self) -> dict[str, Any]:
         lc = self.limb_check()

@@ -32,12 +32,13 @@ def retarget_corpus(
     Returns the new manifest and the (clip, result) pairs.
     """
 
-
     src, out = Path(src), Path(out)
     manifest = read_manifest(src)
     fmt_d = manifest["motion_format"]
     if fmt_d.get("kind", MotionFormat.kind) != MotionFormat.kind:
-        raise DataError(src / "manifest.json", f"motion format {fmt_d.get('kind')!r} is not a human skeleton format")
+        raise DataError(
+            src / "manifest.json", f"motion format {fmt_d.get('kind')!r} is not a human skeleton format"
+        )
     fmt = MotionFormat.from_dict(fmt_d, src / "manifest.json")
     cfg = cfg or RetargetConfig()
     rt = Retargeter(fmt.skeleton, cfg, mjcf=mjcf)
@@ -58,7 +59,9 @@ def retarget_corpus(
         pairs.append((c, r))
         meta = dict(c.meta)
         meta["retarget"] = {k: (round(v, 6) if isinstance(v, float) else v) for k, v in r.summary().items()}
-        new.append(Clip(c.clip_id, c.split, r.motion(), c.audio_agent, c.audio_user, c.label, list(c.captions), meta))
+        new.append(
+            Clip(c.clip_id, c.split, r.motion(), c.audio_agent, c.audio_user, c.label, list(c.captions), meta)
+        )
     name = corpus or f"{manifest.get('corpus', src.name)}_g1"
     cfg_d = {k: v for k, v in vars(cfg).items()}
     out_manifest = write_clips(

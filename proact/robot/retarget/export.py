@@ -48,7 +48,9 @@ CSV_HEADER: list[str] = ["frame_idx"] + [f"floating_base_joint_dof_{i + 1}" for 
 FORMATS = ("npz", "csv", "official_bvh")
 #: the authors' hierarchy: $PROACT_OFFICIAL_HIERARCHY, else the shared copy beside the repository
 HIERARCHY_ENV = "PROACT_OFFICIAL_HIERARCHY"
-DEFAULT_HIERARCHY = Path(__file__).resolve().parents[4] / "shared" / "data" / "official_proact" / "hierarchy_g1.bvh"
+DEFAULT_HIERARCHY = (
+    Path(__file__).resolve().parents[4] / "shared" / "data" / "official_proact" / "hierarchy_g1.bvh"
+)
 
 
 def parse_formats(spec: Any) -> list[str]:
@@ -73,8 +75,10 @@ def write_joint_csv(path: str | PathLike[str], angles: np.ndarray, root_pos: np.
     quat = np.tile([1.0, 0, 0, 0], (T, 1)) if root_quat is None else np.asarray(root_quat, dtype=np.float64)
     names = G1_29_JOINTS if angles.shape == (T, 29) else G1_23_JOINTS
     if angles.shape != (T, len(names)) or root_pos.shape != (T, 3) or quat.shape != (T, 4):
-        raise ConfigError(f"joint CSV: expected (T,23) or (T,29), (T,3), (T,4), got {angles.shape}, "
-                          f"{root_pos.shape}, {quat.shape}")
+        raise ConfigError(
+            f"joint CSV: expected (T,23) or (T,29), (T,3), (T,4), got {angles.shape}, "
+            f"{root_pos.shape}, {quat.shape}"
+        )
     col = {n: i for i, n in enumerate(CSV_JOINTS)}
     joints = np.zeros((T, len(CSV_JOINTS)))
     for k, name in enumerate(names):
@@ -104,7 +108,9 @@ def read_joint_csv(path: str | PathLike[str]) -> dict[str, np.ndarray]:
         raise DataError(p, f"not the authors' joint CSV: the header must be frame_idx, floating_base_joint_dof_1..7, "
                            f"then {len(CSV_JOINTS)} joint names ({CSV_JOINTS[0]}, ...); got {got}...")  # fmt: skip
     try:
-        data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=np.float64).reshape(-1, len(CSV_HEADER))
+        data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=np.float64).reshape(
+            -1, len(CSV_HEADER)
+        )
     except ValueError as exc:
         raise DataError(p, f"joint CSV rows must hold {len(CSV_HEADER)} numbers each: {exc}") from None
     col = {n: 8 + i for i, n in enumerate(CSV_JOINTS)}
@@ -136,9 +142,16 @@ def write_outputs(out: Path, formats: list[str], angles: np.ndarray, root_pos: n
     if "official_bvh" in formats:
         text = read_hierarchy_text(hierarchy_path(hierarchy))
         q, extra = angles, None
-        if np.shape(angles)[-1] == len(G1_29_JOINTS):  # the 29-DoF hinges the G1-23 lacks go on their channels
+        if np.shape(angles)[-1] == len(
+            G1_29_JOINTS
+        ):  # the 29-DoF hinges the G1-23 lacks go on their channels
             q = np.asarray(angles)[:, [G1_29_JOINTS.index(j) for j in G1_23_JOINTS]]
-            extra = {j.removesuffix("_joint"): np.asarray(angles)[:, k] for k, j in enumerate(G1_29_JOINTS)
-                     if j not in G1_23_JOINTS}
-        names.append(write_official_bvh(out / "g1_motion_official.bvh", text, q, root_pos, fps=FPS, extra=extra).name)
+            extra = {
+                j.removesuffix("_joint"): np.asarray(angles)[:, k]
+                for k, j in enumerate(G1_29_JOINTS)
+                if j not in G1_23_JOINTS
+            }
+        names.append(
+            write_official_bvh(out / "g1_motion_official.bvh", text, q, root_pos, fps=FPS, extra=extra).name
+        )
     return names

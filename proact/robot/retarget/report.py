@@ -32,7 +32,9 @@ class RetargetRun:
     first: RetargetResult
     results: list[RetargetResult]
     corpus: str
-    resampling: dict[str, Any] | None = None  # proact.robot.retarget.source.retarget_source's info (BVH input)
+    resampling: dict[str, Any] | None = (
+        None  # proact.robot.retarget.source.retarget_source's info (BVH input)
+    )
     outputs: list[str] | None = None  # the motion files written (proact.robot.retarget.export)
 
 
@@ -59,9 +61,12 @@ def plot_checks(path: Path, results: list[Any], names: list[str]) -> None:
     matplotlib = require("matplotlib", "retargeting report plots")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     err = np.concatenate([r.ik_error for r in results]) * 1000
     dist = np.concatenate([r.min_self_distance for r in results]) * 1000
-    per = np.stack([np.linalg.norm(r.robot_pos - r.target_pos, axis=2).mean(0) for r in results]).mean(0) * 1000
+    per = (
+        np.stack([np.linalg.norm(r.robot_pos - r.target_pos, axis=2).mean(0) for r in results]).mean(0) * 1000
+    )
     fig, axs = plt.subplots(1, 3, figsize=(14, 3.6))
     axs[0].hist(err, bins=40, color="tab:blue")
     axs[0].set_xlabel("per-frame IK position error (mm)")
@@ -161,13 +166,21 @@ def adversarial_runs(
         return []
     runs = []
     for seed in range(int(n)):
-        ar, aroot = adversarial_motion(skeleton, int(frames), seed, rt.axes.up, rt.axes.forward, joints=rt.map.joints)
+        ar, aroot = adversarial_motion(
+            skeleton, int(frames), seed, rt.axes.up, rt.axes.forward, joints=rt.map.joints
+        )
         runs.append((ar, aroot, rt.retarget(ar, aroot)))
     return runs
 
 
 def render_pair(
-    path: Path, rt: Retargeter, rot: np.ndarray, root: np.ndarray, res: RetargetResult, n_render: int, title: str
+    path: Path,
+    rt: Retargeter,
+    rot: np.ndarray,
+    root: np.ndarray,
+    res: RetargetResult,
+    n_render: int,
+    title: str,
 ) -> str:
     """Side-by-side stick figures of the source clip (rotations (T,J,3,3), root (T,3)) and
     its G1 result at ``n_render`` frames spread over the clip; returns the file name."""
@@ -210,7 +223,9 @@ def report_markdown(res: dict[str, Any], rt: Retargeter, source: str, renders: l
              f"## Limb directions (human vs G1 bone, each in its pelvis frame; FAIL above p95 {limb['threshold_deg']:g} deg)", "",
              "| limb | p95 (deg) | mean | max | frames |", "|---|---|---|---|---|"]  # fmt: skip
     for k, v in limb["limbs"].items():
-        lines.append(f"| {k} | {v['p95_deg']:.1f} | {v['mean_deg']:.1f} | {v['max_deg']:.1f} | {v['frames']} |")
+        lines.append(
+            f"| {k} | {v['p95_deg']:.1f} | {v['mean_deg']:.1f} | {v['max_deg']:.1f} | {v['frames']} |"
+        )
     for k in limb["not_measured"]:
         lines.append(f"| {k} | not measured (not mapped) | | | |")
     lines += ["", f"Limb check: **{limb['verdict']}**" + (f" ({'; '.join(limb['failures'])})" if limb["failures"] else ""),

@@ -70,7 +70,7 @@ def _group_solver(H: np.ndarray, bands: tuple[np.ndarray, ...]) -> Any:
     ab = np.zeros((u + 1, T * g))  # upper form: ab[u + i - j, j] = A[i, j], i <= j
     for dt, band in enumerate(bands):
         for j in range(g):  # the same joint dt frames apart
-            cols = (np.arange(dt, T) * g + j)
+            cols = np.arange(dt, T) * g + j
             ab[u - dt * g, cols] += band
     for i in range(g):
         for j in range(i, g):
@@ -135,7 +135,7 @@ def _feasible(
         H = np.zeros((T, len(grouped), len(grouped)))
         k = 0
         for cols, Hg in metric:
-            H[:, k:k + len(cols), k:k + len(cols)] = Hg
+            H[:, k : k + len(cols), k : k + len(cols)] = Hg
             k += len(cols)
         jobs.append((grouped, _group_solver(H, bands), np.einsum("tij,tj->ti", H, r[:, grouped])))
     rest = [j for j in range(J) if j not in grouped]

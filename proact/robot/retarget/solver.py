@@ -50,7 +50,9 @@ class Retargeter(TargetBuilder):
             if pc <= 0 and oc <= 0:
                 continue
             if cfg.ik_task == "frame":
-                t = mink.FrameTask(f, ROBOT_FRAMES[f][0], position_cost=pc, orientation_cost=oc, lm_damping=1e-2)
+                t = mink.FrameTask(
+                    f, ROBOT_FRAMES[f][0], position_cost=pc, orientation_cost=oc, lm_damping=1e-2
+                )
                 self.tasks.append(t)
             self.task_frames.append(k)
         self.pos_tracked = [k for k in self.task_frames if self.costs[self.frame_names[k]][0] > 0]
@@ -185,7 +187,9 @@ class Retargeter(TargetBuilder):
         self.n_solves = 0  # QP solves (mink.solve_ik calls), relaxations included
         self.frame = 0
 
-    def _step(self, tp: np.ndarray, tr: np.ndarray, bounded: bool = True) -> tuple[np.ndarray, float, str, np.ndarray]:
+    def _step(
+        self, tp: np.ndarray, tr: np.ndarray, bounded: bool = True
+    ) -> tuple[np.ndarray, float, str, np.ndarray]:
         """Solve one frame from targets (K,3), (K,3,3); post-check; returns the full
         qpos, the smallest proxy distance (m), its pair and the robot frame positions (K,3).
         ``bounded=False``: no velocity or acceleration bound (the whole clip's first pass)."""
@@ -264,7 +268,9 @@ class Retargeter(TargetBuilder):
         root = np.asarray(root_pos, dtype=np.float64)[None]
         J = self.skeleton.num_joints
         if rot.shape != (1, J, 3, 3) or root.shape != (1, 3):
-            raise RetargetError(f"expected one frame (J={J},3,3) and (3,), got {rot.shape[1:]} and {root.shape[1:]}")
+            raise RetargetError(
+                f"expected one frame (J={J},3,3) and (3,), got {rot.shape[1:]} and {root.shape[1:]}"
+            )
         if not (np.isfinite(rot).all() and np.isfinite(root).all()):
             raise RetargetError(f"frame {self.frame}: source motion contains NaN/Inf")
         if self._align is None:
@@ -288,7 +294,9 @@ class Retargeter(TargetBuilder):
             return rot_z(float(np.arctan2(R[1, 0], R[0, 0])))
         return R.copy()
 
-    def retarget(self, rotmats: np.ndarray, root_pos: np.ndarray, progress: bool | str = False) -> RetargetResult:
+    def retarget(
+        self, rotmats: np.ndarray, root_pos: np.ndarray, progress: bool | str = False
+    ) -> RetargetResult:
         """(T,J,3,3) local rotations + (T,3) root positions (source units) -> G1 clip.
 
         ``mode="whole_clip"``: an IK pass with the joint range and collision avoidance only,
@@ -300,7 +308,9 @@ class Retargeter(TargetBuilder):
         root_pos = np.asarray(root_pos, dtype=np.float64)
         J = self.skeleton.num_joints
         if rotmats.ndim != 4 or rotmats.shape[1:] != (J, 3, 3) or root_pos.shape != (len(rotmats), 3):
-            raise RetargetError(f"expected rotations (T,{J},3,3) and root (T,3), got {rotmats.shape} and {root_pos.shape}")
+            raise RetargetError(
+                f"expected rotations (T,{J},3,3) and root (T,3), got {rotmats.shape} and {root_pos.shape}"
+            )
         if len(rotmats) == 0:
             raise RetargetError("source motion has no frames: nothing to retarget")
         if not (np.isfinite(rotmats).all() and np.isfinite(root_pos).all()):
@@ -335,7 +345,9 @@ class Retargeter(TargetBuilder):
         if not hasattr(self, "_jac_frames"):
             pairs = np.array(list(self.limb_pairs.values()), dtype=int).reshape(-1, 2)
             uniq, inv = np.unique(pairs, return_inverse=True)
-            self._jac_frames = [(ROBOT_FRAMES[self.frame_names[k]][0] == "site", self._frame_id(k)) for k in uniq]
+            self._jac_frames = [
+                (ROBOT_FRAMES[self.frame_names[k]][0] == "site", self._frame_id(k)) for k in uniq
+            ]
             self._jac_pairs = inv.reshape(-1, 2)
             self._jac_buf = np.zeros((len(uniq), 3, m.nv))
         buf = self._jac_buf
@@ -362,9 +374,18 @@ class Retargeter(TargetBuilder):
         names, limbs = self.g1.joint_names, list(self.limb_pairs)
         groups = []
         for side in ("left", "right"):
-            for joints, bones in ((("shoulder", "elbow"), ("upper_arm", "forearm")), (("hip", "knee"), ("thigh", "shin"))):
-                cols = [i for i, n in enumerate(names) if n.startswith(side) and any(f"_{j}_" in n for j in joints)]
-                rows = [k for k, n in enumerate(limbs) if n.startswith(side) and any(n.endswith(b) for b in bones)]
+            for joints, bones in (
+                (("shoulder", "elbow"), ("upper_arm", "forearm")),
+                (("hip", "knee"), ("thigh", "shin")),
+            ):
+                cols = [
+                    i
+                    for i, n in enumerate(names)
+                    if n.startswith(side) and any(f"_{j}_" in n for j in joints)
+                ]
+                rows = [
+                    k for k, n in enumerate(limbs) if n.startswith(side) and any(n.endswith(b) for b in bones)
+                ]
                 if not cols or not rows:
                     continue
                 Jg = jac[:, rows][..., cols].reshape(len(jac), -1, len(cols))
@@ -426,7 +447,9 @@ class Retargeter(TargetBuilder):
         angles = rec["qpos"][:, g.qadr]
         # the robot's operating limit, not the solver's vel_fraction: a looser solver is counted
         vmax = g.vel_limit_hw * OPERATING_VEL_FRACTION
-        check = count_joint_violations(angles, g.q_lower, g.q_upper, vmax, FPS, self.joint_check, rec["min_d"])
+        check = count_joint_violations(
+            angles, g.q_lower, g.q_upper, vmax, FPS, self.joint_check, rec["min_d"]
+        )
         return RetargetResult(
             angles=angles, root_pos=rec["roots"], ik_error=rec["err"], ik_error_max=rec["err_max"],
             min_self_distance=rec["min_d"], closest_pair=rec["closest"], limit_clips=self.n_lim,
@@ -453,4 +476,3 @@ class Retargeter(TargetBuilder):
 
         motion = at_retarget_fps(motion)
         return self.retarget(motion.local_rotmats(), motion.root_positions(), progress=progress)
-

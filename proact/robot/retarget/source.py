@@ -38,8 +38,10 @@ def retarget_source(motion: BVHMotion) -> tuple[BVHMotion, dict[str, Any]]:
     tail = 0.0 if kept else max(0.0, (n - 1) / src_fps - (out.num_frames - 1) / FPS)
     text = f"{n} frames at {src_fps:g} fps -> {out.num_frames} at {FPS:g} fps"
     if kept:
-        text += (f"; the clip spans less than two output frames, so each of its {n} poses is one output "
-                 f"frame (played over {(n - 1) / FPS:.3f} s instead of {(n - 1) / src_fps:.3f} s)")
+        text += (
+            f"; the clip spans less than two output frames, so each of its {n} poses is one output "
+            f"frame (played over {(n - 1) / FPS:.3f} s instead of {(n - 1) / src_fps:.3f} s)"
+        )
     elif tail > 1e-9:
         text += f"; the last {tail * 1000:.1f} ms of the source lie after the last output frame"
     info = {"source_frames": n, "source_fps": src_fps, "frames": out.num_frames, "fps": FPS, "poses_kept": kept,

@@ -106,7 +106,9 @@ class TargetBuilder:
             while p >= 0 and p not in src_set:
                 p = sk.parents[p]
             if p < 0:
-                raise RetargetError(f"source joint '{jmap[names[k]]}' is not below the mapped root '{jmap[names[0]]}'")
+                raise RetargetError(
+                    f"source joint '{jmap[names[k]]}' is not below the mapped root '{jmap[names[0]]}'"
+                )
             anchor.append(src_set[p])
         self.anchor = anchor
         self.src_parent = np.array([max(sk.parents[j], 0) for j in self.src_idx])
@@ -124,15 +126,20 @@ class TargetBuilder:
         src_h = float(rest[self.src_idx[0], 2] - rest[:, 2].min())
         self.height_ratio = self.pelvis0[2] / src_h if src_h > 0.1 else 1.0
         K = len(names)
-        self.is_limb = np.array([k > 0 and f not in TRUNK_FRAMES and f != "pelvis" for k, f in enumerate(names)])
+        self.is_limb = np.array(
+            [k > 0 and f not in TRUNK_FRAMES and f != "pelvis" for k, f in enumerate(names)]
+        )
         self.src_anchor = np.array([self.src_idx[max(a, 0)] for a in anchor])
-        self.seg_len = np.array([np.linalg.norm(self.r_pos[k] - self.r_pos[max(a, 0)]) for k, a in enumerate(anchor)])
+        self.seg_len = np.array(
+            [np.linalg.norm(self.r_pos[k] - self.r_pos[max(a, 0)]) for k, a in enumerate(anchor)]
+        )
         # A_k: the robot's T-pose bone turned onto the source's rest bone, so orientation
         # targets do not assume the source rests in a T-pose
         A = np.broadcast_to(np.eye(3), (K, 3, 3)).copy()
         for kl in np.flatnonzero(self.is_limb):
-            A[kl] = rotation_between(self.r_pos[kl] - self.r_pos[anchor[kl]],
-                                     rest[self.src_idx[kl]] - rest[self.src_anchor[kl]])
+            A[kl] = rotation_between(
+                self.r_pos[kl] - self.r_pos[anchor[kl]], rest[self.src_idx[kl]] - rest[self.src_anchor[kl]]
+            )
         self.rest_align = A
         self.r_rot_aligned = A @ self.r_rot
         self.limb_pairs = limb_pairs(names)
@@ -140,7 +147,9 @@ class TargetBuilder:
     # -- targets ---------------------------------------------------------------------------
     def _alignment(self, rotmats: np.ndarray, root_pos: np.ndarray) -> tuple[float, np.ndarray]:
         """Heading (rad) and root position (robot axes, m) of the first frame."""
-        pos = np.einsum("ab,jb->ja", self.C, self.skeleton.fk(rotmats[0], root_pos[0])) * self.cfg.source_scale
+        pos = (
+            np.einsum("ab,jb->ja", self.C, self.skeleton.fk(rotmats[0], root_pos[0])) * self.cfg.source_scale
+        )
         left = pos[self.hips[0]] - pos[self.hips[1]]
         fwd = np.cross(left, np.array([0.0, 0.0, 1.0]))
         return float(np.arctan2(fwd[1], fwd[0])), pos[self.src_idx[0]].copy()
@@ -216,4 +225,3 @@ class TargetBuilder:
     def _robot_pelvis_frame(self, rp: np.ndarray, R: np.ndarray) -> np.ndarray:
         """Robot frame positions (T,K,3) -> relative to the pelvis, in its frame ``R`` (T,3,3)."""
         return np.einsum("tba,tkb->tka", R, rp - rp[:, :1])
-
