@@ -351,7 +351,8 @@ class OfficialSession:
     def _slow_thinking(self, payload: Any) -> None:
         if not isinstance(payload, dict) or not self.rt.gen.has_controlnet:
             return
-        texts = payload.get("clip_texts") if isinstance(payload.get("clip_texts"), dict) else {}
+        clip = payload.get("clip_texts")
+        texts: dict = clip if isinstance(clip, dict) else {}
         score = payload.get("motivation_score", payload.get("intention_score"))
         intent = texts.get("intent")
         if (

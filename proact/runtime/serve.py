@@ -127,7 +127,7 @@ class Client:
     dropped: int = 0
     connected_t: float = field(default_factory=time.time)
 
-    def offer(self, msg: dict) -> None:
+    def offer(self, msg: dict | Encoded) -> None:
         """Enqueue without waiting: a full queue loses its oldest message (counted)."""
         if self.queue.full():
             try:

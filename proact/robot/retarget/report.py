@@ -121,7 +121,7 @@ def sim_check(results: list[Any], n: int, mjcf: Any) -> dict[str, Any] | None:
     from proact.motion.g1_format import robot_of_angles
 
     robot = robot_of_angles(results[0].angles.shape[1]) if results else None  # the clips' joints
-    sim = SimG1(mjcf=mjcf, meshes=False, **({"robot": robot} if robot else {}))
+    sim = SimG1(mjcf=mjcf, meshes=False, robot=robot) if robot else SimG1(mjcf=mjcf, meshes=False)
     reps = [sim.run_motion(r.angles).summary() for r in results[:n]]
     keys = ("range_violations", "targets_clipped", "vel_violations", "vel_violations_hw", "acc_violations",
             "torque_saturations", "self_contact_frames")  # fmt: skip
