@@ -24,6 +24,10 @@ robot: g1_23dof
 # service's boundary, seams no worse (experiments/live/README.md)
 chunk_frames: 15
 overlap: ${core:DEFAULT_OVERLAP}
+# clock=wall: a chunk that would miss its playback deadline takes its last solver step early
+# (proact.motion.anytime) and is counted as hurried, instead of arriving late with frames
+# dropped; the fast clock always runs every step
+hurry: true
 barge_in: false          # clock=wall: a user VAD stops the agent's speech and drops stale motion
 vad: auto                # barge-in VAD: auto (WebRTC when the live extra is installed) | webrtc | energy
 clock: fast              # fast: as fast as the CPU allows; wall: real time

@@ -34,6 +34,7 @@ from torch import Tensor
 
 from proact.core.constants import DEFAULT_FLOW_STEPS
 from proact.errors import ConfigError
+from proact.motion.anytime import FixedJump, StepDeadline
 
 VelocityFn = Callable[..., Tensor]
 CLAMP_MODES = ("clean", "path")
@@ -238,11 +239,14 @@ def euler_sample(
     prefix: Tensor | None = None,
     clamp: str = "clean",
     return_trajectory: bool = False,
+    deadline: StepDeadline | FixedJump | None = None,
 ) -> Tensor | tuple[Tensor, list[Tensor]]:
     """Integrate dx/dt = v(x, t) from t = 0 (x0 noise, (B, T, D)) to t = 1 with ``steps`` Euler steps.
 
     ``prefix`` (B, l, D) is the cached last frames of the previous chunk; it is clamped
-    before every model call and written exactly into the result at the end.
+    before every model call and written exactly into the result at the end. With a
+    ``deadline`` (:class:`~proact.motion.anytime.StepDeadline`), the step it names last
+    jumps from ``t_k`` to 1 (``x += (1 - t_k) v``) when the remaining steps would not fit.
     """
     _check_clamp(clamp)
     if steps < 1:
@@ -272,10 +276,13 @@ def euler_sample(
             else:
                 tk = k * dt
                 x[:, :l] = (1.0 - tk) * x0[:, :l] + tk * pre
+        last = deadline is not None and deadline.last_step(k, steps)
         v = fn.step(x, k) if gridded else fn(x, grid[k].expand(B), prefix_len=clean_l)
-        x.add_(v.to(x.dtype), alpha=dt)
+        x.add_(v.to(x.dtype), alpha=1.0 - times[k] if last else dt)
         if return_trajectory:
             traj.append(x.clone())
+        if last:
+            break
     if l:
         x[:, :l] = pre
     return (x, traj) if return_trajectory else x

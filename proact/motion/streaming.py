@@ -55,6 +55,7 @@ from proact.core.constants import (
 )
 from proact.core.deadline import DeadlineMonitor
 from proact.errors import ConfigError, DataError
+from proact.motion.anytime import FixedJump, StepDeadline
 from proact.motion.chunker import ChunkBuffer
 from proact.motion.compiled import CompiledCheck, compile_step_networks
 from proact.motion.controlnet import NULL_CAPTION
@@ -260,6 +261,8 @@ class StreamingGenerator:
             for k in ("motion_mean", "motion_std", "audio_mean", "audio_std")
         }
         self._text_ctx_cache: dict[str, Tensor] = {}
+        self._deadline: float | FixedJump | None = None
+        self.last_steps = self.steps  # solver steps the last chunk ran (fewer: it was hurried)
         self.reset()
 
     def _set_control(self, control_until: float, guidance: float, guidance_until: float) -> None:
@@ -327,6 +330,23 @@ class StreamingGenerator:
     @property
     def has_controlnet(self) -> bool:
         return hasattr(self.model, "encode_text")
+
+    def set_deadline(self, deadline: float | FixedJump | None) -> None:
+        """The ``time.perf_counter()`` by which the next chunk must be done (``None``: none;
+        a :class:`~proact.motion.anytime.FixedJump`: every chunk jumps at its step, to
+        measure what a hurried chunk costs).
+
+        Only the Euler solver's host loop keeps one (:mod:`proact.motion.anytime`: the last
+        step jumps to ``t = 1`` when another step would not fit); DDIM, a CUDA graph or a
+        compiled chunk run all their steps."""
+        self._deadline = deadline
+
+    def _host_deadline(self) -> StepDeadline | FixedJump | None:
+        if self._deadline is None or self.sampler != "flow":
+            return None
+        if isinstance(self._deadline, FixedJump):
+            return FixedJump(self._deadline.at)
+        return StepDeadline(self._deadline)
 
     def set_intention(self, text: str | None) -> None:
         """Switch the ControlNet branch on with ``text`` (from the next chunk) or off with None."""
@@ -449,9 +469,12 @@ class StreamingGenerator:
                 null_ctx,
             )
         if self._runner is None:
-            return self._chunk_body(
-                x0, audio, prefix, ctx, float(scale) if ctx is not None else None, null_ctx
+            dl = self._host_deadline()
+            out = self._chunk_body(
+                x0, audio, prefix, ctx, float(scale) if ctx is not None else None, null_ctx, dl
             )
+            self.last_steps = self.steps if dl is None else dl.steps_taken(self.steps)
+            return out
         return self._runner.run(
             variant,
             dict(
@@ -472,6 +495,7 @@ class StreamingGenerator:
         ctx: Tensor | None,
         scale: float | Tensor | None,
         null_ctx: Tensor | None,
+        deadline: StepDeadline | FixedJump | None = None,
     ) -> Tensor:
         """The chunk itself: x0 (1, window, D) fp32 noise, audio (1, window, 362), prefix (l, D)
         or None, ctx (1, window, W) or None, scale (float or 0-d tensor), null_ctx (1, window, W)
@@ -496,7 +520,7 @@ class StreamingGenerator:
         if self.sampler == "flow":
             from proact.motion.flow import euler_sample
 
-            out = euler_sample(v, x0, steps=self.steps, prefix=pre, clamp=self.clamp)
+            out = euler_sample(v, x0, steps=self.steps, prefix=pre, clamp=self.clamp, deadline=deadline)
             assert isinstance(out, Tensor)
         else:
             from proact.motion.diffusion import ddim_sample

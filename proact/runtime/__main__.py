@@ -247,7 +247,11 @@ def cmd_serve(argv: list[str]) -> int:
         on_ready=ready,
     )
     rep = state.get("report")
-    summary = {"error": state.get("error"), "runtime": rep.summary() if rep is not None else None}
+    summary = {
+        "error": state.get("error"),
+        "runtime": rep.summary() if rep is not None else None,
+        "chunk_log": rep.chunk_log if rep is not None else [],
+    }
     if cfg["out"]:
         Path(cfg["out"]).mkdir(parents=True, exist_ok=True)
         (Path(cfg["out"]) / "results.json").write_text(json.dumps(summary, indent=1, default=str))

@@ -674,6 +674,8 @@ def to_markdown(res: dict) -> str:
             if rt.get("budget", {}).get("budget_raises")
             else ")"
         ),
+        f"- hurried chunks (solver took its last step early to meet the deadline; wall clock only): "
+        f"{rt.get('hurried_chunks', 0)}",
         f"- audio -> motion latency (measured from stamps, proact.runtime.latency): median "
         f"{rt['latency_median_s']:.2f} s, p95 {rt['latency_p95_s']:.2f} s over {rt['latency_frames']} frames "
         f"(feature look-ahead {rt['feature_latency_frames']} frames + chunk of {rt['chunk_frames']} + budget; "

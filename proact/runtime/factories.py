@@ -132,6 +132,7 @@ def runtime_config(cfg: Mapping[str, Any], clock: str | None = None) -> RuntimeC
         tempogram=str(cfg["tempogram"]),
         features=str(cfg.get("features", "auto")),
         barge_in=bool(cfg["barge_in"]),
+        hurry=bool(cfg.get("hurry", True)),
         vad=str(cfg["vad"]),
         max_seconds=float(cfg["seconds"]) if cfg["seconds"] else None,
     )

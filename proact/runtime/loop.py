@@ -58,7 +58,9 @@ from proact.runtime.router import LatestSlot, PlanRouter
 from proact.runtime.schedule import PlaybackSchedule, budget_from_probes
 from proact.runtime.types import (
     ChunkGenerator,
+    ChunkRecord,
     CycleResult,
+    Generated,
     PlanRobot,
     RuntimeConfig,
     RuntimeReport,
@@ -211,15 +213,20 @@ class DualSystemRuntime:
             s.push(t, frame)
         self._busy_s += time.perf_counter() - t0
 
-    def _generate(self, chunk: Chunk) -> tuple[np.ndarray, float, str | None]:
-        """One chunk through the generator -> (motion, compute s, the intention it ran under)."""
+    def _generate(self, chunk: Chunk, deadline: float | None = None) -> Generated:
+        """One chunk through the generator, done by ``deadline`` (``time.perf_counter()``) if
+        the generator keeps one (``set_deadline``; ``None``: all its solver steps)."""
         intention = self.gen.intention
         self.router.generated_under(intention)
-        t0 = time.perf_counter()
+        set_deadline = getattr(self.gen, "set_deadline", None)
+        if set_deadline is not None:
+            set_deadline(deadline)
+        t0, c0 = time.perf_counter(), time.thread_time()
         motion = np.asarray(self.gen.step(*chunk))
-        gen_s = time.perf_counter() - t0
+        gen_s, cpu_s = time.perf_counter() - t0, time.thread_time() - c0
         self._busy_s += gen_s
-        return motion, gen_s, intention
+        steps = getattr(self.gen, "last_steps", None)
+        return Generated(motion, gen_s, cpu_s, intention, int(steps) if steps is not None else None)
 
     # ------------------------------------------------------------------ warm-up
     def warmup(self) -> None:
@@ -318,9 +325,12 @@ class DualSystemRuntime:
     def _fast_chunk(self, chunk: Chunk, ready: float, prev_end: float) -> float:
         """Generate one chunk and replay its schedule -> when its generation ended (session s)."""
         k, n = len(self.schedule.records), self.cfg.chunk_frames
-        motion, gen_s, intention = self._generate(chunk)
+        g = self._generate(chunk)
+        motion, gen_s = g.motion, g.gen_s
         start = max(ready, prev_end)  # one generator: chunks run back to back
-        rec = self.schedule.chunk_done(k, ready, start, start + gen_s, gen_s, intention)
+        rec = self.schedule.chunk_done(
+            k, ready, start, start + gen_s, gen_s, g.intention, g.cpu_s, g.solver_steps
+        )
         missed = self.schedule.missed_frames(rec)
         self.schedule.add(k, motion)
         for f in range(n):
@@ -362,6 +372,13 @@ class DualSystemRuntime:
             for s in self.sinks:
                 s.close()
 
+    def _hurried(self, chunks: list[ChunkRecord]) -> int:
+        """Chunks whose solver ran fewer than the generator's steps (its deadline's jump)."""
+        full = getattr(self.gen, "steps", None)
+        return sum(
+            1 for c in chunks if full is not None and c.solver_steps is not None and c.solver_steps < full
+        )
+
     def _report(self, wall: float) -> RuntimeReport:
         chunks = self.schedule.finish()
         gen = np.array([c.gen_s for c in chunks]) if chunks else np.zeros(1)
@@ -382,6 +399,7 @@ class DualSystemRuntime:
             busy_s=busy,
             chunks=len(chunks),
             late_chunks=self.schedule.late_chunks,
+            hurried_chunks=self._hurried(chunks),
             dropped_frames=int(self.schedule.dropped),
             frames_published=int(self.schedule.published),
             feature_latency_frames=self.chunker.latency_frames,
@@ -517,9 +535,12 @@ class WallClock:
                 continue
             rt.router.apply(self.now())
             start = self.now()
-            motion, gen_s, intention = await loop.run_in_executor(None, rt._generate, chunk)
+            d_k = rt.schedule.deadline_of(k) if rt.cfg.hurry else None
+            g = await loop.run_in_executor(
+                None, rt._generate, chunk, None if d_k is None else self.t_origin + d_k
+            )
             end = self.now()
-            rt.schedule.chunk_done(k, ready, start, end, gen_s, intention)
+            rt.schedule.chunk_done(k, ready, start, end, g.gen_s, g.intention, g.cpu_s, g.solver_steps)
             if k == 0:
                 self.first_ready.set()
             if barge is not None and seq < barge.sequence:
@@ -531,7 +552,7 @@ class WallClock:
                 continue
             if barge is not None and barge.events and seq == barge.sequence:
                 barge.listening(k, end)
-            rt.schedule.add(k, motion)
+            rt.schedule.add(k, g.motion)
         self.done.set()
 
     async def playback(self) -> None:

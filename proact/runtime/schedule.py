@@ -80,18 +80,32 @@ class PlaybackSchedule:
         return self.play0 is not None
 
     def chunk_done(
-        self, k: int, ready: float, start: float, end: float, gen_s: float, intention: str | None
+        self,
+        k: int,
+        ready: float,
+        start: float,
+        end: float,
+        gen_s: float,
+        intention: str | None,
+        cpu_s: float = float("nan"),
+        solver_steps: int | None = None,
     ) -> ChunkRecord:
         """Record chunk ``k`` generated over ``[start, end]`` (``gen_s`` of compute) -> its record."""
         if k == 0:
             self.start(ready, end)
-        assert self.play0 is not None, "chunk 0 sets the schedule"
-        deadline = self.play0 + k * self.chunk_s + self.budget.offset_s
+        deadline = self.deadline_of(k)
+        assert deadline is not None, "chunk 0 sets the schedule"
         self.budget.observe(k, gen_s)  # a raise gives the later chunks more time
         late = self.deadlines.record(gen_s, done=end, deadline=deadline)
-        rec = ChunkRecord(k, ready, start, end, gen_s, deadline, late, 0, intention)
+        rec = ChunkRecord(k, ready, start, end, gen_s, deadline, late, 0, intention, cpu_s, solver_steps)
         self.records.append(rec)
         return rec
+
+    def deadline_of(self, k: int) -> float | None:
+        """``d_k`` as the schedule stands now (``None`` before chunk 0 set ``play0``)."""
+        if self.play0 is None:
+            return None
+        return self.play0 + k * self.chunk_s + self.budget.offset_s
 
     def frame_time(self, f: int) -> float:
         """Playback time of frame ``f`` (the offset as it stands now)."""

@@ -108,6 +108,11 @@ class RuntimeConfig:
     # intra-op threads of the generator: features, simulator and cognitive loop run beside it,
     # and an oversubscribed torch pool is many times slower than one thread on a busy CPU
     torch_threads: int | None = 1
+    # wall clock: a chunk that would finish past its playback deadline takes its last solver
+    # step early (proact.motion.anytime; generators with ``set_deadline``), counted in
+    # ``hurried_chunks``: on time with a coarser solve rather than late with frames dropped.
+    # The fast clock never hurries: its figures are what the full solve costs
+    hurry: bool = True
 
     def __post_init__(self) -> None:
         if self.clock not in ("wall", "fast"):
@@ -142,6 +147,23 @@ class ChunkRecord:
     late: bool
     dropped_frames: int
     intention: str | None
+    # CPU time of the generating thread (time.thread_time): below gen_s when the thread
+    # waited for a core or the GIL rather than computed
+    cpu_s: float = float("nan")
+    # solver steps it ran: fewer than the generator's steps when it was hurried to meet its
+    # deadline (proact.motion.anytime); None when the generator does not say
+    solver_steps: int | None = None
+
+
+@dataclass
+class Generated:
+    """One chunk from the generator, as the runtime timed it."""
+
+    motion: np.ndarray
+    gen_s: float  # wall time of the call
+    cpu_s: float  # CPU time of the calling thread
+    intention: str | None  # the intention it ran under
+    solver_steps: int | None  # steps its solver ran (None: the generator does not say)
 
 
 @dataclass
@@ -177,6 +199,8 @@ class RuntimeReport:
     plans_after_end: int = 0
     gestures_executed: int = 0  # injected intents the generator then generated a chunk under
     dialogue_delivered: int = 0  # prefills the verbal sink recorded
+    # chunks whose solver took its last step early to meet the deadline (cfg.hurry, wall clock)
+    hurried_chunks: int = 0
     features: dict = field(default_factory=dict)  # the feature record the runtime computed
     barge_in: dict | None = None  # proact.runtime.interrupt.BargeIn.summary() when enabled
     budget: dict = field(default_factory=dict)  # proact.runtime.budget.AdaptiveBudget.summary()
