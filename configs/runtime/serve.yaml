@@ -7,6 +7,9 @@ port: 8765
 protocol: proact         # proact (WS /motion, POST /audio ...) | official (the authors' /ws/motion, /api/v1/stream ...)
 official_stats: null     # protocol=official: a stats.npz with motion_mean/motion_std (31,) of the release's
                          # output_scaler; null sends the 31 values unstandardised (flagged in every message)
+# motion clients served at once; the next is closed with 1013 (try again later). Each client is
+# a send per frame on the event loop that also feeds the real-time path (0: no limit)
+max_clients: 32
 max_queue: 60            # frames a WebSocket client may fall behind before its oldest are dropped
 max_body_bytes: 8388608  # a larger request body gets 413 (8 MiB: about 4 min of 16 kHz pcm16 as base64)
 handshake_timeout_s: 10.0  # a connection that has not sent a whole request by then is closed

@@ -68,6 +68,7 @@ from proact.runtime import wire
 from proact.runtime.serve import (
     Broadcast,
     Client,
+    ClientLimit,
     ServeLimits,
     pump,
     read_request,
@@ -154,13 +155,14 @@ class OfficialHub(Broadcast):
     """The broadcast in their message schema: one ``motion`` message per window, interrupts
     as ``interruption`` messages, each carrying the receiving client's ``uid``."""
 
-    def __init__(self, runtime: Any, layout: OfficialLayout, max_queue: int) -> None:
+    def __init__(self, runtime: Any, layout: OfficialLayout, max_queue: int, max_clients: int = 0) -> None:
         barge = runtime.barge
         super().__init__(
             runtime.gen.motion_format,
             max_queue,
             interrupt_seq=(lambda: barge.sequence) if barge is not None else None,
             shown_frame=lambda: runtime.shown_frame,
+            max_clients=max_clients,
         )
         self.runtime, self.layout, self.n = runtime, layout, int(runtime.cfg.chunk_frames)
         self.uids: dict[int, str] = {}
@@ -383,7 +385,7 @@ def mount(app: Any, runtime: Any, hub: Any, state: dict[str, Any], limits: Serve
     _ws_route(app, hub)
 
 
-def make_hub(runtime: Any, max_queue: int, stats: Any) -> OfficialHub:
+def make_hub(runtime: Any, max_queue: int, stats: Any, max_clients: int = 0) -> OfficialHub:
     """The hub of a G1 generator's runtime, its layout standardised with ``stats`` (a path or None)."""
     names = getattr(runtime.gen.motion_format, "joint_names", None)
     if getattr(runtime.gen.motion_format, "kind", "") != "g1_joint_angles" or not names:
@@ -391,7 +393,7 @@ def make_hub(runtime: Any, max_queue: int, stats: Any) -> OfficialHub:
             "protocol=official streams the G1's joints: the generator must produce G1 joint angles "
             f"(got {getattr(runtime.gen.motion_format, 'kind', None)!r})"
         )
-    return OfficialHub(runtime, OfficialLayout(list(names), stats), max_queue)
+    return OfficialHub(runtime, OfficialLayout(list(names), stats), max_queue, max_clients)
 
 
 def _time_routes(
@@ -494,7 +496,11 @@ def _ws_route(app: Any, hub: OfficialHub) -> None:
             await ws.close(code=4000, reason="Missing uid in request")
             return
         await ws.accept()
-        c = hub.connect_uid(uid)
+        try:
+            c = hub.connect_uid(uid)
+        except ClientLimit as exc:
+            await ws.close(code=ClientLimit.code, reason=str(exc)[:120])
+            return
         try:
             await pump(ws, app, c)
         except (WebSocketDisconnect, RuntimeError, OSError):

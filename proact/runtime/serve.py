@@ -16,7 +16,7 @@ time 0 would be heard late by exactly the warm-up; a client retries once ``/heal
 proact's protocol (``protocol=proact``, the default):
 
 - ``GET  /health``: status, session ``t``, frames, chunks, late chunks (generator stalls),
-  dropped frames, the interruption sequence, the live clients' sent/dropped counts
+  hurried chunks (solved in fewer steps to stay on time), dropped frames, the interruption sequence, the live clients' sent/dropped counts
   (``clients``), how many have left (``clients_departed``) and the last
   :data:`RECENT_DEPARTED` of them (``departed_recent``);
 - ``WS   /motion``: a ``hello`` message (fps, motion format, dims, joint names, ``client``:
@@ -87,6 +87,7 @@ class ServeLimits:
     ws_ping_interval_s: float | None  # WebSocket pings (None: off)
     ws_ping_timeout_s: float | None  # a peer that does not answer a ping by then is dropped
     shutdown_drain_s: float  # on a signal, how long the clients' queues may take to drain
+    max_clients: int = 32  # motion clients served at once; the next get close 1013 (0: no limit)
 
     @classmethod
     def from_cfg(cls, cfg: Any) -> "ServeLimits":
@@ -104,10 +105,20 @@ class ServeLimits:
             ws_ping_interval_s=opt("ws_ping_interval_s"),
             ws_ping_timeout_s=opt("ws_ping_timeout_s"),
             shutdown_drain_s=float(cfg["shutdown_drain_s"]),
+            max_clients=int(cfg["max_clients"]),
         )
         if lim.max_queue < 1 or lim.max_body_bytes < 1 or lim.handshake_timeout_s <= 0:
             raise ConfigError("serve: max_queue and max_body_bytes must be >= 1 and handshake_timeout_s > 0")
+        if lim.max_clients < 0:
+            raise ConfigError(f"serve: max_clients must be >= 0 (0: no limit), got {lim.max_clients}")
         return lim
+
+
+class ClientLimit(Exception):
+    """The service already serves ``max_clients`` motion clients (the WebSocket is closed
+    with 1013, try again later)."""
+
+    code = 1013
 
 
 class Encoded(str):
@@ -159,11 +170,17 @@ class Broadcast:
     """
 
     def __init__(
-        self, motion_format: Any, max_queue: int, interrupt_seq: Any = None, shown_frame: Any = None
+        self,
+        motion_format: Any,
+        max_queue: int,
+        interrupt_seq: Any = None,
+        shown_frame: Any = None,
+        max_clients: int = 0,
     ) -> None:
         if max_queue < 1:
             raise ConfigError(f"serve: max_queue must be >= 1, got {max_queue}")
         self.fmt, self.max_queue = motion_format, int(max_queue)
+        self.max_clients, self.refused = int(max_clients), 0
         self.interrupt_seq = interrupt_seq or (lambda: 0)
         self.shown_frame = shown_frame or (lambda: None)
         self.clients: dict[int, Client] = {}
@@ -202,6 +219,11 @@ class Broadcast:
                 "format=bvh needs a human skeleton motion format; this generator streams "
                 f"{getattr(self.fmt, 'kind', '?')!r} joint vectors"
             )
+        if self.max_clients and len(self.clients) >= self.max_clients:
+            # every client costs the event loop a send per frame (30 / s), on the loop that
+            # also feeds the real-time path: past the limit a burst would starve it
+            self.refused += 1
+            raise ClientLimit(f"the service already serves {len(self.clients)} motion clients (max_clients)")
         self._next_id += 1
         c = Client(self._next_id, asyncio.Queue(self.max_queue), fmt)
         self.clients[c.id] = c
@@ -264,6 +286,7 @@ class Broadcast:
         return {
             "clients": [c.stats() for c in self.clients.values()],
             "clients_departed": self.departed,
+            "clients_refused": self.refused,
             "departed_recent": list(self.recent),
         }
 
@@ -316,13 +339,14 @@ def build_app(
     if protocol == "official":
         from proact.runtime.official_protocol import make_hub, mount
 
-        hub: Broadcast = make_hub(runtime, limits.max_queue, official_stats)
+        hub: Broadcast = make_hub(runtime, limits.max_queue, official_stats, limits.max_clients)
     else:
         hub = Broadcast(
             runtime.gen.motion_format if hasattr(runtime.gen, "motion_format") else None,
             max_queue=limits.max_queue,
             interrupt_seq=(lambda: barge.sequence) if barge is not None else None,
             shown_frame=lambda: runtime.shown_frame,
+            max_clients=limits.max_clients,
         )
     runtime.sinks.append(hub)
     state: dict[str, Any] = {
@@ -438,6 +462,7 @@ def _health(runtime: Any, hub: Broadcast, state: dict[str, Any]) -> dict:
         "frames_sent": hub.seq,
         "chunks": rep.chunks if rep else None,
         "late_chunks": rep.late_chunks if rep else None,
+        "hurried_chunks": rep.hurried_chunks if rep else None,
         "dropped_frames": rep.dropped_frames if rep else None,
         "interrupt_seq": barge.sequence if barge is not None else 0,
         "intentions": state["intentions"],
@@ -587,9 +612,9 @@ def _motion_route(app: Any, hub: Broadcast) -> None:
         await ws.accept()
         try:
             c = hub.connect(format)
-        except ConfigError as exc:
+        except (ConfigError, ClientLimit) as exc:
             await ws.send_json({"type": "error", "error": str(exc)})
-            await ws.close(code=1008)
+            await ws.close(code=ClientLimit.code if isinstance(exc, ClientLimit) else 1008)
             return
         try:
             # the client's id, as /health counts its frames: a client can find its own row

@@ -105,7 +105,12 @@ def test_service_streams_to_clients_and_a_reader_that_stops_loses_only_its_frame
     assert code == 200 and health["status"] == "running" and health["error"] is None
     # counted per client, server side; which client connected first is a race, so each finds
     # its own row by the id its hello carried
-    # (both have left by now: /health lists live clients and keeps the last ones that left, issue 26)
+    # (both have left: /health lists live clients and keeps the last ones that left, issue 26;
+    # the server notices the second close a moment after the client made it)
+    deadline = time.monotonic() + 5
+    while health["clients_departed"] < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
+        health = _http("GET", port, "/health")[1]
     assert health["clients_departed"] >= 2
     by_id = {c["id"]: c for c in health["clients"] + health["departed_recent"]}
     assert fast["hello"]["client"] != slow["hello"]["client"]
@@ -123,7 +128,9 @@ def test_service_streams_to_clients_and_a_reader_that_stops_loses_only_its_frame
     assert code == 422 and res["field"] == "channel" and "'left'" in res["error"]
     code, res = _http("POST", port, "/intention", {"text": "wave"})
     assert code == 409 and "no ControlNet" in res["error"]
-    seq = health["interrupt_seq"] + 1
+    # well ahead of the current number: the user audio just posted may still be detected as a
+    # barge-in (which takes the next number) between this read and the POST
+    seq = _http("GET", port, "/health")[1]["interrupt_seq"] + 100
     code, res = _http("POST", port, "/interrupt", {"sequence": seq, "type": "manual"})
     assert code == 200 and res["sequence"] == seq
     code, res = _http("POST", port, "/interrupt", {"sequence": seq})
