@@ -98,6 +98,7 @@ def start_service(cfg: dict, out: Path, ckpt: Path) -> tuple[subprocess.Popen, s
         f"steps={cfg['steps']}",
         f"chunk_frames={cfg['chunk_frames']}",
         f"out={out / 'service'}",
+        *([f"max_clients={cfg['max_clients']}"] if cfg["max_clients"] is not None else []),
     ]
     proc = subprocess.Popen(
         cmd,
@@ -292,6 +293,51 @@ class Session:
         return out
 
 
+def chunk_timing(log: list[dict], sess: Session, barge_events: list[dict]) -> dict:
+    """Where the late chunks fall: each one's wait for the generator (start - audio ready),
+    wall and thread-CPU compute, overrun past its deadline, and whether it was in the
+    burst or within 1 s after a barge-in onset; the compute quantiles over every chunk."""
+    if not log:
+        return {"measured": False, "note": "the service wrote no chunk log"}
+    fr = [(rt, m) for rt, m in sess.rec.frames if m.get("t") is not None]
+    origin = min(rt - m["t"] for rt, m in fr) if fr else None
+    t0 = sess.burst.get("t_start")
+    burst = None if t0 is None or origin is None else (t0 - origin, t0 - origin + float(sess.cfg["burst_s"]))
+    onsets = np.array([e["onset_t"] for e in barge_events]) if barge_events else np.zeros(0)
+
+    def detail(c: dict) -> dict:
+        near = onsets[(onsets <= c["gen_start"]) & (onsets >= c["gen_start"] - 1.0)]
+        return {
+            "index": c["index"],
+            "audio_ready": c["audio_ready"],
+            "wait_s": c["gen_start"] - c["audio_ready"],
+            "gen_s": c["gen_s"],
+            "cpu_s": c.get("cpu_s"),
+            "overrun_s": c["gen_end"] - c["deadline"],
+            "solver_steps": c.get("solver_steps"),
+            "in_burst": bool(burst and burst[0] - 1.0 <= c["gen_start"] <= burst[1] + 5.0),
+            "after_barge_in": bool(near.size),
+        }
+
+    full = int(sess.cfg["steps"])
+    gen = np.array([c["gen_s"] for c in log])
+    cpu = np.array([c.get("cpu_s", np.nan) for c in log], dtype=float)
+    q = (50, 99, 99.9, 100)
+    return {
+        "measured": True,
+        "chunks": len(log),
+        "burst_session_s": burst,
+        "gen_ms": {f"p{k:g}": float(np.percentile(gen, k) * 1e3) for k in q},
+        "cpu_ms": {f"p{k:g}": float(np.nanpercentile(cpu, k) * 1e3) for k in q}
+        if np.isfinite(cpu).any()
+        else None,
+        "late": [detail(c) for c in log if c["late"]],
+        "hurried": [detail(c) for c in log if (c.get("solver_steps") or full) < full],
+        "solver_steps": full,
+        "slowest": [detail(c) for c in sorted(log, key=lambda c: -c["gen_s"])[:5]],
+    }
+
+
 def warmup_runs(cfg: dict, ckpt: Path) -> list[dict]:
     """/health t vs the playing frame's t with the warm-up lengthened by each of ``warmups`` s."""
     from proact.cli import load_defaults
@@ -417,7 +463,12 @@ def summary_md(res: dict) -> str:
         "",
         f"Missed: {m['post_to_frame_missed']} latency trials, {m['barge_in_missed']} barge-ins.",
         f"Runtime: {res['runtime']}",
+        f"Chunk compute: {res['chunk_timing'].get('gen_ms')} ms wall, {res['chunk_timing'].get('cpu_ms')} ms CPU",
+        f"Late chunks: {res['chunk_timing'].get('late')}",
+        f"Hurried chunks (solver finished early to meet the deadline, of "
+        f"{res['chunk_timing'].get('solver_steps')} steps): {res['chunk_timing'].get('hurried')}",
         f"Burst: {res['reader_latency'].get('burst')}",
+        f"Clients at the end: {res['health_at_end']}",
         f"Warm-up runs: {res['warmups']}",
     ]
     return "\n".join(lines) + "\n"
@@ -441,7 +492,8 @@ def main(argv: list[str] | None = None) -> int:
     proc.send_signal(signal.SIGTERM)
     rc = proc.wait(timeout=120)
     load1 = os.getloadavg()
-    rep = json.loads((out / "service" / "results.json").read_text()).get("runtime") or {}
+    served = json.loads((out / "service" / "results.json").read_text())
+    rep = served.get("runtime") or {}
     res = {
         "config": cfg,
         "figures": figures,
@@ -452,6 +504,7 @@ def main(argv: list[str] | None = None) -> int:
                 "session_s",
                 "chunks",
                 "late_chunks",
+                "hurried_chunks",
                 "dropped_frames",
                 "budget_s",
                 "gen_ms_median",
@@ -461,8 +514,11 @@ def main(argv: list[str] | None = None) -> int:
             )
         },
         "budget": {k: v for k, v in (rep.get("budget") or {}).items() if k != "raises"},
+        "chunk_timing": chunk_timing(
+            served.get("chunk_log") or [], sess, (rep.get("barge_in") or {}).get("events") or []
+        ),
         "service_exit": rc,
-        "health_at_end": {k: health.get(k) for k in ("clients_departed", "frames_sent")},
+        "health_at_end": {k: health.get(k) for k in ("clients_departed", "clients_refused", "frames_sent")},
         "reader_frames": len(sess.rec.frames),
         "reader_ended": sess.rec.ended,
         "machine": {
