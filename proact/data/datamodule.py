@@ -56,12 +56,16 @@ class WindowSampler(Sampler):
         train: bool,
         windows_per_clip: int = 1,
         spans: list[tuple[int, int] | None] | None = None,
+        prefix_min: int = 0,
     ) -> None:
         if window > clip_len:
             raise ConfigError(f"window {window} is longer than the clips ({clip_len} frames)")
         if not 0 <= prefix_max < window:
             raise ConfigError(f"prefix_max must be in [0, window), got {prefix_max} for window {window}")
+        if not 0 <= prefix_min <= prefix_max:
+            raise ConfigError(f"prefix_min must be in [0, prefix_max = {prefix_max}], got {prefix_min}")
         self.n, self.clip_len, self.window, self.prefix_max = n_clips, clip_len, window, prefix_max
+        self.prefix_min = int(prefix_min)
         self.n_captions = n_captions
         self.train, self.windows_per_clip = train, max(1, int(windows_per_clip))
         self.seed = int(seed)
@@ -90,7 +94,7 @@ class WindowSampler(Sampler):
     def _items(
         self, rng: np.random.Generator, idx: np.ndarray, starts: np.ndarray
     ) -> list[tuple[int, int, int, int, int]]:
-        pref = rng.integers(0, self.prefix_max + 1, len(idx))
+        pref = rng.integers(self.prefix_min, self.prefix_max + 1, len(idx))
         caps = [int(rng.integers(0, max(1, self.n_captions[i]))) for i in idx]
         noise = rng.integers(0, 2**31 - 1, len(idx))
         return [
@@ -251,6 +255,7 @@ class _WindowDataModule(L.LightningDataModule):
         drop_last: bool = True,
         stats_from: Any = None,
         crop: str = "random",
+        prefix_min: int = 0,
     ) -> None:
         super().__init__()
         if crop not in ("random", "span"):
@@ -269,6 +274,7 @@ class _WindowDataModule(L.LightningDataModule):
         self.batch_size = int(batch_size)
         self.window = int(window)
         self.prefix_max = int(prefix_max)
+        self.prefix_min = int(prefix_min)
         self.num_workers = int(num_workers)
         self.seed = int(seed)
         self.windows_per_clip = int(windows_per_clip)
@@ -316,6 +322,7 @@ class _WindowDataModule(L.LightningDataModule):
                 train=split == "train",
                 windows_per_clip=self.windows_per_clip,
                 spans=spans,
+                prefix_min=self.prefix_min,
             )
         if "train" not in self.datasets:
             raise DataError(self.root, "the corpus has no train clips")

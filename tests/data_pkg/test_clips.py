@@ -268,3 +268,19 @@ def test_span_crop_keeps_the_annotated_gesture_in_every_train_window() -> None:
     assert min(free) < 5 or max(free) > 20  # without spans the crop is unconstrained
     with pytest.raises(ConfigError, match="spans"):
         WindowSampler(**kw, spans=spans[:2])
+
+
+def test_window_sampler_prefix_range() -> None:
+    """``prefix_min`` narrows the random clamped prefix to [prefix_min, prefix_max] (issue 29's
+    curriculum: the streaming generator always runs with a full prefix); out of range refused."""
+    from proact.data.datamodule import WindowSampler
+
+    kw = dict(
+        n_clips=4, clip_len=150, window=60, prefix_max=30, n_captions=[1] * 4, seed=1, windows_per_clip=50
+    )
+    free = {p for _, _, p, *_ in WindowSampler(**kw, train=True)}
+    assert free <= set(range(31)) and min(free) < 5 and max(free) > 25
+    assert {p for _, _, p, *_ in WindowSampler(**kw, train=True, prefix_min=30)} == {30}
+    assert {p for _, _, p, *_ in WindowSampler(**kw, train=False, prefix_min=15)} <= set(range(15, 31))
+    with pytest.raises(ConfigError, match="prefix_min"):
+        WindowSampler(**kw, train=True, prefix_min=31)

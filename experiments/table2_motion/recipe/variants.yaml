@@ -28,3 +28,19 @@ new: &new
   - model.optimizer.lr=2.0e-3
   - model.ema_decay=0.995
 new_no_ema: [*new, model.ema_decay=0.0]
+# second round (on top of `new`, 600-step ranking runs): batch size, a higher learning rate,
+# a lighter smoothness term, a 2 s audio conv, no audio dropout, a faster weight average
+new_b32: [*new, data.batch_size=32]
+new_lr4e-3: [*new, model.optimizer.lr=4.0e-3]
+new_smooth0.3: [*new, model.flow_loss.smooth_weight=0.3]
+new_k61: [*new, ++model.net.overrides.audio_kernel=61]
+new_drop0: [*new, model.audio_dropout=0.0]
+new_ema0.99: [*new, model.ema_decay=0.99]
+new_smooth3: [*new, model.flow_loss.smooth_weight=3.0]
+# the window/prefix curriculum: the streaming generator always has a 30-frame prefix (the
+# rest pose before the first chunk), so train only with prefixes of 15..30 or exactly 30
+new_prefix15: [*new, data.prefix_min=15]
+new_prefix30: [*new, data.prefix_min=30]
+# flow times toward the data end (the stroke's timing is a fine detail, decided late in the
+# integration): half logit-normal around t ~ 0.73, half uniform
+new_t_data: [*new, model.flow_loss.time_sampling=logit_normal, model.flow_loss.time_loc=1.0, model.flow_loss.time_uniform_mix=0.5]
