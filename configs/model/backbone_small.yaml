@@ -14,7 +14,9 @@ net:
   overrides: {audio_kernel: 31}
 # per-sample audio dropout and the fraction of mini-batches whose audio is replaced by N(0, I):
 # the paper's 0.2 / 0.3 (configs/model/backbone_paper.yaml) leave 44 % of the samples without
-# speech; 0.1 / 0.1 learn the audio faster on the CPU budget (recipe README)
+# speech; 0.1 / 0.1 learn the audio faster on the CPU budget (recipe README). No dropout at
+# all learns it a little faster still, but a ControlNet trained on that backbone follows its
+# caption far less (held-out gesture accuracy 0.29 vs 0.43): kept at 0.1 (second round)
 audio_dropout: 0.1
 gaussian_audio_prob: 0.1
 ema_decay: 0.995          # EMA of the weights exported in model.pt (0 = off; recipe README)
