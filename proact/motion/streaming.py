@@ -342,11 +342,17 @@ class StreamingGenerator:
         self._deadline = deadline
 
     def _host_deadline(self) -> StepDeadline | FixedJump | None:
-        if self._deadline is None or self.sampler != "flow":
+        """The next chunk's deadline; a time is used up by that chunk (a stale one must never
+        hurry a later chunk, e.g. an offline ``generate`` after a live run)."""
+        deadline, self._deadline = (
+            self._deadline,
+            (self._deadline if isinstance(self._deadline, FixedJump) else None),
+        )
+        if deadline is None or self.sampler != "flow":
             return None
-        if isinstance(self._deadline, FixedJump):
-            return FixedJump(self._deadline.at)
-        return StepDeadline(self._deadline)
+        if isinstance(deadline, FixedJump):
+            return FixedJump(deadline.at)
+        return StepDeadline(deadline)
 
     def set_intention(self, text: str | None) -> None:
         """Switch the ControlNet branch on with ``text`` (from the next chunk) or off with None."""

@@ -63,3 +63,19 @@ def test_step_zero_never_jumps() -> None:
     dl = StepDeadline(time.perf_counter() - 1.0)  # already past
     assert not dl.last_step(0, 10)
     assert dl.last_step(1, 10) and dl.jumped_at == 1
+
+
+def test_a_deadline_is_used_up_by_the_next_chunk(tmp_path) -> None:
+    """A past deadline hurries the chunk it was set for, never a later one."""
+    import numpy as np
+
+    from proact.inference import load_generator
+    from tests.runtime.test_runtime_loop import export_tiny_g1_generator
+
+    gen = load_generator(export_tiny_g1_generator(tmp_path / "m.pt"), steps=10, window=45, overlap=30)
+    z = np.zeros((gen.new, 181), np.float32)
+    gen.set_deadline(time.perf_counter() - 1.0)
+    gen.step(z, z)
+    assert gen.last_steps == 2  # steps 0 and 1 (the jump)
+    gen.step(z, z)
+    assert gen.last_steps == 10
