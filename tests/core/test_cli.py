@@ -282,6 +282,8 @@ def test_runtime_defaults_are_what_the_commands_always_used() -> None:
         # issue 28: the feature layout and the robot chosen from the checkpoint and configs/robot/
         "features": "auto",
         "robot": "g1_23dof",
+        # issue 26: a chunk about to miss its deadline finishes its solve early (wall clock)
+        "hurry": True,
     }
     assert load_defaults("runtime/check") == {
         **common,
