@@ -83,14 +83,16 @@ def test_speed_suite_times_the_release_path():
     assert n == 90
 
 
-# 3 frames is the release's shortest buffer (2 hops of samples); on 1-2 frames librosa's own
-# hpss is not even equal to itself (scipy's median filter reads past a row shorter than half
-# its window: two calls on the same input differ)
+# 3 frames is the release's shortest buffer (2 hops of samples). On a row shorter than half the
+# median window (15 frames) librosa's own hpss is not equal to itself: scipy's median filter
+# reads past the row, so two calls on the same input differ (seen on 1-2 frames, and once in a
+# CI run on 3). There the kernel is not used (hpss delegates to librosa), which is what is
+# checked; from 20 frames on the result must be bit-identical.
 @pytest.mark.parametrize("frames", [3, 20, 31, 32, 91])
 def test_running_median_hpss_equals_librosas(frames):
     import librosa
 
-    from proact.audio.official_hpss import hpss
+    from proact.audio.official_hpss import KERNEL, hpss, median_along
 
     y = synth(15360, seconds=max(frames - 1, 0) * 512 / 15360 + 1e-3)[: max(1, (frames - 1) * 512)]
     with np.errstate(all="ignore"):
@@ -98,4 +100,7 @@ def test_running_median_hpss_equals_librosas(frames):
         ref, got = librosa.decompose.hpss(D), hpss(D)
     for a, b in zip(ref, got, strict=True):
         assert a.shape == b.shape
-        np.testing.assert_array_equal(a, b)
+        if frames > KERNEL // 2:
+            np.testing.assert_array_equal(a, b)
+    if frames < KERNEL:
+        assert median_along(np.abs(D), 1) is None  # librosa's own hpss, not the kernel
