@@ -52,6 +52,9 @@ class DiTConfig:
     time_scale: float = 1000.0
     pos_encoding: str = "sinusoidal"  # or "learned"
     audio_kernel: int = 5  # temporal context of the audio encoder (frames, odd)
+    # the audio encoder's temporal conv: "dense" (W x W x k) or "separable" (a depthwise k-tap
+    # filter per channel, then a pointwise W x W mix: k W + W^2 weights instead of k W^2)
+    audio_conv: str = "dense"
     dropout: float = 0.0
     # "isolated": clean prefix frames attend only to each other (the noisy frames attend to
     # everything), so the prefix's keys/values are fixed for a whole chunk and computed once;
@@ -68,6 +71,10 @@ class DiTConfig:
         if self.prefix_attention not in ("isolated", "full"):
             raise ConfigError(
                 f"DiTConfig: prefix_attention must be 'isolated' or 'full', got {self.prefix_attention!r}"
+            )
+        if self.audio_conv not in ("dense", "separable"):
+            raise ConfigError(
+                f"DiTConfig: audio_conv must be 'dense' or 'separable', got {self.audio_conv!r}"
             )
         if self.audio_kernel < 1 or self.audio_kernel % 2 == 0:
             raise ConfigError(
@@ -142,18 +149,26 @@ def sinusoidal_positions(n: int, dim: int) -> Tensor:
 
 
 class AudioEncoder(nn.Module):
-    """Per-frame audio features (B, T, A) -> embeddings (B, T, W) with a little temporal context."""
+    """Per-frame audio features (B, T, A) -> embeddings (B, T, W) with temporal context.
 
-    def __init__(self, audio_dim: int, width: int, kernel: int) -> None:
+    ``h = SiLU(Linear(a))``, ``h = SiLU(conv_k(h))``, ``out = Linear(h)``; ``separable`` makes
+    ``conv_k`` a depthwise k-tap filter followed by a pointwise ``Linear(W, W)``.
+    """
+
+    def __init__(self, audio_dim: int, width: int, kernel: int, separable: bool = False) -> None:
         super().__init__()
         self.inp = nn.Linear(audio_dim, width)
-        self.conv = nn.Conv1d(width, width, kernel, padding=kernel // 2)
+        groups = width if separable else 1
+        self.conv = nn.Conv1d(width, width, kernel, padding=kernel // 2, groups=groups)
+        self.mix = nn.Linear(width, width) if separable else None
         self.out = nn.Linear(width, width)
 
     def forward(self, audio: Tensor) -> Tensor:
         h = F.silu(self.inp(audio))
-        h = F.silu(self.conv(h.transpose(1, 2)).transpose(1, 2))
-        return self.out(h)
+        h = self.conv(h.transpose(1, 2)).transpose(1, 2)
+        if self.mix is not None:
+            h = self.mix(h)
+        return self.out(F.silu(h))
 
 
 class TimeEmbedder(nn.Module):
@@ -269,7 +284,7 @@ class DiT(nn.Module):
         else:
             self.register_buffer("pos", sinusoidal_positions(cfg.max_len, W), persistent=False)
         self.time = TimeEmbedder(W, cfg.time_freq_dim, cfg.time_scale)
-        self.audio = AudioEncoder(cfg.audio_dim, W, cfg.audio_kernel)
+        self.audio = AudioEncoder(cfg.audio_dim, W, cfg.audio_kernel, separable=cfg.audio_conv == "separable")
         self.blocks = nn.ModuleList(
             DiTBlock(W, cfg.heads, cfg.mlp_ratio, cfg.dropout) for _ in range(cfg.depth)
         )
@@ -548,7 +563,8 @@ def analytic_flops(cfg: DiTConfig, frames: int, prepared: bool = True) -> int:
     macs += cfg.depth * per_block
     macs += T * W * D  # out
     if not prepared:
-        macs += T * (A * W + cfg.audio_kernel * W * W + W * W)  # audio encoder
+        conv = cfg.audio_kernel * W + W * W if cfg.audio_conv == "separable" else cfg.audio_kernel * W * W
+        macs += T * (A * W + conv + W * W)  # audio encoder
         macs += T * W * M  # audio modulation
     return 2 * macs
 
