@@ -56,6 +56,7 @@ from proact.core.constants import (
 from proact.core.deadline import DeadlineMonitor
 from proact.errors import ConfigError, DataError
 from proact.motion.anytime import FixedJump, StepDeadline
+from proact.motion.audio_guidance import AudioGuidedVelocity, check_audio_guidance
 from proact.motion.chunker import ChunkBuffer
 from proact.motion.compiled import CompiledCheck, compile_step_networks
 from proact.motion.controlnet import NULL_CAPTION
@@ -173,6 +174,10 @@ class StreamingGenerator:
         guidance, guidance_until: classifier-free guidance weight on the intention (1 = none)
             and the flow time from which steps run unguided (see :meth:`ControlNetDiT.velocity_fn`;
             needs a ControlNet trained with caption dropout).
+        audio_guidance, audio_guidance_until: classifier-free guidance on the audio for chunks
+            without an intention, and the flow time from which steps run unguided (see
+            :mod:`proact.motion.audio_guidance`; needs a backbone trained with audio dropout).
+            :func:`proact.inference.load_generator` takes them from the checkpoint.
         dtype: the network's dtype (``fp32``, ``bf16``, ``fp16``, a torch dtype, or ``auto``,
             see :func:`resolve_dtype`); the model is cast to it in place.
         budget_s: per-chunk budget the monitor counts against (default the chunk's duration).
@@ -210,6 +215,8 @@ class StreamingGenerator:
         control_until: float = 1.0,
         guidance: float = 1.0,
         guidance_until: float = 1.0,
+        audio_guidance: float = 1.0,
+        audio_guidance_until: float = 1.0,
         graphs: bool | str = "auto",
         compile: bool = False,
     ) -> None:
@@ -253,7 +260,7 @@ class StreamingGenerator:
         self.seed = int(seed)
         self.initial = initial
         self.control_ramp_chunks = int(control_ramp_chunks)
-        self._set_control(control_until, guidance, guidance_until)
+        self._set_control(control_until, (guidance, guidance_until), (audio_guidance, audio_guidance_until))
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
         self._set_acceleration(graphs, compile)
         self._t = {
@@ -265,8 +272,13 @@ class StreamingGenerator:
         self.last_steps = self.steps  # solver steps the last chunk ran (fewer: it was hurried)
         self.reset()
 
-    def _set_control(self, control_until: float, guidance: float, guidance_until: float) -> None:
-        """The ControlNet's flow-time cut-off and the classifier-free guidance (checked)."""
+    def _set_control(
+        self, control_until: float, text: tuple[float, float], audio: tuple[float, float]
+    ) -> None:
+        """The ControlNet's flow-time cut-off and the classifier-free guidance (weight, until)
+        on the intention and on the audio (checked)."""
+        guidance, guidance_until = text
+        self.audio_guidance, self.audio_guidance_until = check_audio_guidance(*audio)
         if not 0.0 < float(control_until) <= 1.0:
             raise ConfigError(f"StreamingGenerator: control_until must be in (0, 1], got {control_until}")
         self.control_until = float(control_until)
@@ -519,7 +531,14 @@ class StreamingGenerator:
                 guidance_until=self.guidance_until,
             )
         else:
-            v = (self.model.base if hasattr(self.model, "base") else self.model).velocity_fn(audio)
+            base = self.model.base if hasattr(self.model, "base") else self.model
+            v = (
+                base.velocity_fn(audio)
+                if self.audio_guidance == 1.0
+                else AudioGuidedVelocity(
+                    base.velocity_fn, audio, self.audio_guidance, self.audio_guidance_until
+                )
+            )
         # fp32 state and prefix around a possibly bf16 network: the prepared velocities cast
         # their input, and the sampler accumulates dt * v in fp32
         pre = None if prefix is None else prefix[None].float()
