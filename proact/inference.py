@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from proact.core.constants import DEFAULT_DDIM_STEPS, DEFAULT_FLOW_STEPS, DEFAULT_OVERLAP, DEFAULT_WINDOW
-from proact.errors import CheckpointError
+from proact.errors import CheckpointError, ProactError
 from proact.motion.formats import get_motion_format
 from proact.training.checkpoint import load_model
 
@@ -88,6 +88,34 @@ def _official_text_encoder(m: Any, ckpt: str | Path, given: Any = None) -> Any:
     return given
 
 
+def _diffusion_options(d: dict[str, Any]) -> dict[str, Any]:
+    """The DDIM sampler's options from a diffusion checkpoint's ``config.diffusion``."""
+    return {
+        "num_timesteps": int(d.get("num_timesteps", 1000)),
+        "schedule": d.get("schedule", "cosine"),
+        "prediction": d.get("prediction", "epsilon"),  # a v-prediction model sampled as eps is noise
+        # DDIM's x0 estimate explodes at high noise levels without the usual
+        # clipping; +-5 std in normalised units keeps every real pose
+        "clip_x0": float(d.get("clip_x0", 5.0)),
+    }
+
+
+def _with_sampling_defaults(stored: Any, ckpt: str | Path, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` with the checkpoint's ``config.sampling`` filling every sampling key that is
+    missing or None (an explicit value wins)."""
+    from proact.motion.audio_guidance import SAMPLING_KEYS, sampling_defaults  # pulls torch
+
+    try:
+        defaults = sampling_defaults(stored)
+    except ProactError as exc:
+        raise CheckpointError(f"{ckpt}: {exc}") from None
+    out = {k: v for k, v in kwargs.items() if not (k in SAMPLING_KEYS and v is None)}
+    for k in SAMPLING_KEYS:
+        if k not in out and k in defaults:
+            out[k] = defaults[k]
+    return out
+
+
 def load_generator(
     ckpt: str | Path,
     *,
@@ -104,9 +132,10 @@ def load_generator(
 ):
     """A StreamingGenerator for any generator checkpoint (backbone, controlnet, joint, diffusion).
 
-    ``steps`` defaults to 50 Euler steps (flow) or 200 DDIM steps (diffusion).
+    ``steps`` defaults to 50 Euler steps (flow) or 200 DDIM steps (diffusion); the audio
+    guidance to the checkpoint's ``config.sampling`` (:func:`_with_sampling_defaults`).
     """
-    # these two pull torch: kept local so that importing proact.inference stays cheap
+    # these pull torch: kept local so that importing proact.inference stays cheap
     import torch
 
     from proact.motion.streaming import StreamingGenerator
@@ -123,23 +152,14 @@ def load_generator(
         if stage == "controlnet":
             text_encoder = _official_text_encoder(m, ckpt, text_encoder)
     sampler = "ddim" if stage == "diffusion" else "flow"
+    kwargs = _with_sampling_defaults(m.config.get("sampling"), ckpt, kwargs)
     if text_encoder is None and stage in ("controlnet", "joint"):
         from proact.motion.text import build_text_encoder  # pulls torch
 
         te = dict(m.config.get("text_encoder") or {"name": "minilm"})
         te.pop("_target_", None)
         text_encoder = build_text_encoder(**te)
-    diffusion = None
-    if sampler == "ddim":
-        d = m.config.get("diffusion") or {}
-        diffusion = {
-            "num_timesteps": int(d.get("num_timesteps", 1000)),
-            "schedule": d.get("schedule", "cosine"),
-            "prediction": d.get("prediction", "epsilon"),  # a v-prediction model sampled as eps is noise
-            # DDIM's x0 estimate explodes at high noise levels without the usual
-            # clipping; +-5 std in normalised units keeps every real pose
-            "clip_x0": float(d.get("clip_x0", 5.0)),
-        }
+    diffusion = _diffusion_options(m.config.get("diffusion") or {}) if sampler == "ddim" else None
     try:
         fmt = get_motion_format(m.motion_format, ckpt) if m.motion_format else None
     except Exception as exc:

@@ -20,6 +20,13 @@ net:
 audio_dropout: 0.1
 gaussian_audio_prob: 0.1
 ema_decay: 0.995          # EMA of the weights exported in model.pt (0 = off; recipe README)
+# the exported model's sampling defaults (model.pt config.sampling: every generator loaded from
+# it uses them unless told otherwise): classifier-free guidance on the audio, w = 2 for the
+# solver steps below flow time 0.3 (15 of 50, run as one batch of 2 with the audio zeroed; the
+# null condition comes from audio_dropout above). Recipe README, third round
+sampling:
+  audio_guidance: 2.0
+  audio_guidance_until: 0.3
 optimizer:
   lr: 2.0e-3              # _optim.yaml's 1e-3 doubled for the small preset (recipe README)
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)

@@ -52,6 +52,8 @@ def export_config(cfg: Any, module: Any, corpus: str | None) -> dict:
         "text_encoder": OmegaConf.to_container(text_encoder) if text_encoder is not None else None,
         "corpus": corpus,
     }
+    if getattr(module, "sampling", None):
+        out["sampling"] = dict(module.sampling)
     out.update(module.export_extra())
     return out
 

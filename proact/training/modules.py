@@ -40,6 +40,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from proact.errors import ConfigError, TrainingError
+from proact.motion.audio_guidance import sampling_defaults
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.diffusion import ddim_sample, ddpm_loss
 from proact.motion.flow import SMOOTH_SPACES, TIME_SAMPLINGS, cfm_loss, euler_sample
@@ -85,6 +86,10 @@ class ProactModule(L.LightningModule):
             where each read would stall the device queue; a deferred check still names
             the first bad step and runs before every checkpoint is written, so no
             checkpoint holds weights trained on a non-finite loss.
+        ema_decay: decay of the weight average exported in model.pt (0 = off).
+        sampling: the exported network's sampling defaults (``audio_guidance``,
+            ``audio_guidance_until``; see :mod:`proact.motion.audio_guidance`), stored as
+            ``config.sampling`` of model.pt.
     """
 
     stage: str = "base"
@@ -100,6 +105,7 @@ class ProactModule(L.LightningModule):
         val_seed: int = 1234,
         finite_check_every_n_steps: int | None = None,
         ema_decay: float = 0.0,
+        sampling: Mapping[str, Any] | None = None,
         **extra: Any,
     ) -> None:
         super().__init__()
@@ -111,6 +117,9 @@ class ProactModule(L.LightningModule):
         if not 0.0 <= float(ema_decay) < 1.0:
             raise ConfigError(f"ema_decay must be in [0, 1), got {ema_decay}")
         self.ema_decay = float(ema_decay)
+        # how the exported network is sampled by default (model.pt config.sampling, read by
+        # proact.inference.load_generator): the backbone's audio guidance
+        self.sampling = sampling_defaults(sampling)
         # a frozen copy registered as a submodule: saved in last.ckpt, moved with the module,
         # never in the optimiser (trainable_parameters skips requires_grad=False)
         self.ema_net = copy.deepcopy(net).requires_grad_(False) if self.ema_decay > 0 else None

@@ -9,6 +9,7 @@ fill in:
   registered by :func:`proact.cli.register_core_resolver` (the CLI defaults use the same one);
 * ``${backbone_net:${.backbone_ckpt}}``: the ``build_dit`` arguments stored in a trained
   backbone's checkpoint, so a ControlNet's base has exactly the backbone's architecture.
+* ``${backbone_sampling:${backbone_ckpt}}``: that checkpoint's sampling defaults.
 
 :func:`resolve_config` resolves a composed config once, after the corpora exist.
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from proact.cli import register_core_resolver
+from proact.core.export import read_export
 from proact.errors import ConfigError, ProactError
 from proact.training.nets import backbone_net_config
 
@@ -52,13 +54,25 @@ def backbone_net(backbone_ckpt: str | None, _root_: Any) -> dict:
     return backbone_net_config(str(backbone_ckpt), motion_dim=_first_corpus(_root_)["motion_dim"])
 
 
+def backbone_sampling(backbone_ckpt: str | None) -> dict:
+    """``${backbone_sampling:<checkpoint>}``: the backbone's sampling defaults (its audio
+    guidance), carried into a ControlNet's model.pt for the chunks it runs without intention."""
+    if not backbone_ckpt:
+        return {}
+    return dict(read_export(str(backbone_ckpt))["config"].get("sampling") or {})
+
+
 def register_resolvers() -> None:
-    """Register ``core`` (:func:`proact.cli.register_core_resolver`), ``data_info`` and
-    ``backbone_net`` with OmegaConf (idempotent)."""
+    """Register ``core`` (:func:`proact.cli.register_core_resolver`), ``data_info``,
+    ``backbone_net`` and ``backbone_sampling`` with OmegaConf (idempotent)."""
     from omegaconf import OmegaConf
 
     register_core_resolver()
-    for name, fn in (("data_info", data_info), ("backbone_net", backbone_net)):
+    for name, fn in (
+        ("data_info", data_info),
+        ("backbone_net", backbone_net),
+        ("backbone_sampling", backbone_sampling),
+    ):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -129,3 +130,39 @@ def test_recipe_table_reads_the_lead_over_retrieval_with_the_right_sign(tmp_path
     curve = json.loads((tmp_path / "out" / "scaling.json").read_text())["new (1200-step run)"]
     assert [p["step"] for p in curve["points"]] == [400, 1200]
     assert (tmp_path / "out" / "scaling.png").stat().st_size > 1000
+
+
+def test_the_audio_guidance_travels_from_the_config_to_every_generator_loaded(corpora, tmp_path):
+    from proact.inference import load_generator
+
+    base = [
+        "debug=fast_dev",
+        f"paths.data_dir={corpora}",
+        "threads=1",
+        "prepare_missing_data=false",
+        "model.sampling.audio_guidance=2.5",
+        "model.sampling.audio_guidance_until=0.4",
+    ]
+    train(compose_train(base, tmp_path / "bb"))
+    bb = tmp_path / "bb" / "model.pt"
+    want = {"audio_guidance": 2.5, "audio_guidance_until": 0.4}
+    assert load_model(bb).config["sampling"] == want
+    gen = load_generator(bb, steps=4)
+    assert (gen.audio_guidance, gen.audio_guidance_until) == (2.5, 0.4)
+    # an explicit argument wins, None keeps the checkpoint's
+    assert load_generator(bb, steps=4, audio_guidance=1.0).audio_guidance == 1.0
+    assert load_generator(bb, steps=4, audio_guidance=None).audio_guidance == 2.5
+    # a ControlNet trained on it carries the backbone's defaults for its chunks without intention
+    cn = ["stage=controlnet", f"backbone_ckpt={bb}", *base[:4]]
+    train(compose_train(cn, tmp_path / "cn"))
+    assert load_model(tmp_path / "cn" / "model.pt").config["sampling"] == want
+    # the audio-only rows of the ControlNet are the backbone's, guided the same way
+    a = np.random.default_rng(0).standard_normal((2, 24, 181)).astype(np.float32)
+    g_bb, g_cn = load_generator(bb, steps=4), load_generator(tmp_path / "cn" / "model.pt", steps=4)
+    np.testing.assert_allclose(g_cn.generate(a[0], a[1]), g_bb.generate(a[0], a[1]), rtol=1e-4, atol=1e-4)
+
+
+def test_the_default_backbone_recipe_is_sampled_with_audio_guidance(tmp_path):
+    cfg = compose_train([], tmp_path)
+    assert dict(cfg.model.sampling) == {"audio_guidance": 2.0, "audio_guidance_until": 0.3}
+    assert compose_train(["model=backbone_paper"], tmp_path).model.sampling.audio_guidance == 1.0
