@@ -41,6 +41,10 @@ text_backbone: true
 # the text-control row "Ours (ControlNet, guided)" beside the unguided one
 guidance: 1.0
 guidance_until: 1.0
+# classifier-free guidance on the audio for chunks without intention (proact.motion.audio_guidance):
+# null = the checkpoint's own sampling defaults (config.sampling of model.pt); 1 = off
+audio_guidance: null
+audio_guidance_until: null
 # a VLM re-captioning the generated motion (both base_url and model, or neither)
 recaption.base_url: null
 recaption.model: null

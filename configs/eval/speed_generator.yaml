@@ -31,6 +31,11 @@ target_ms_controlnet_gpu: 25.0
 # branch evaluation on every step before guidance_until); guidance=1 leaves it out
 guidance: 3.0
 guidance_until: 0.3
+# an extra variant, the audio-only path with classifier-free guidance on the audio (the default
+# backbone recipe samples this way: configs/model/backbone_small.yaml `sampling`): one batch of
+# 2 on every step before audio_guidance_until; 1 leaves it out
+audio_guidance: 2.0
+audio_guidance_until: 0.3
 # the like-for-like row beside the paper's RTX 4090 figures: "auto" = on CUDA
 paper_row: auto
 paper_preset: paper

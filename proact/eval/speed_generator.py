@@ -8,7 +8,9 @@ out) on a stream in its steady state. One chunk = one window of ``window`` frame
 ``overlap`` frames are the cached previous frames, i.e. ``window - overlap`` new frames (30 =
 1 s at 30 fps). Variants on the same backbone in the same process: flow matching audio-only,
 with the intention ControlNet (its text context computed once per intention, as in
-streaming), the ControlNet with classifier-free guidance (``guidance`` != 1), and DDIM with
+streaming), the ControlNet with classifier-free guidance (``guidance`` != 1), the audio-only
+path with guidance on the audio (``audio_guidance`` != 1, the default backbone recipe's
+sampling, held to the audio-only target), and DDIM with
 ``ddim_steps`` steps. Weights are random (timing does not depend on them; the
 zero-initialised layers get small random values so no kernel sees all-zero weights) and the
 intention's text features are random tokens (``text_encoder=minilm`` also times encoding one
@@ -123,6 +125,11 @@ class _StreamChunk:
                 guidance=float(cfg["guidance"]) if variant == "controlnet-guided" else 1.0,
                 guidance_until=float(cfg["guidance_until"]),
             )
+        if variant == "audio-guided":
+            kw.update(
+                audio_guidance=float(cfg["audio_guidance"]),
+                audio_guidance_until=float(cfg["audio_guidance_until"]),
+            )
         self.gen = StreamingGenerator(model, **kw)
         if variant.startswith("controlnet"):
             self.gen.set_intention("The person waves the right hand.")  # encoded once, as in streaming
@@ -220,6 +227,8 @@ def verdicts(s: dict[str, Any], cfg: dict[str, Any], cuda: bool) -> dict[str, bo
             "meets_rtf_audio": s["rtf_audio"] <= float(cfg["target_rtf_audio"]),
             "meets_rtf_controlnet": s["rtf_controlnet"] <= float(cfg["target_rtf_controlnet"]),
         }
+        if "rtf_audio_guided" in s:  # the default recipe's audio path: the same target
+            out["meets_rtf_audio_guided"] = s["rtf_audio_guided"] <= float(cfg["target_rtf_audio"])
     out["meets_fm_vs_ddim"] = s["fm_vs_ddim_speedup"] >= float(cfg["target_fm_vs_ddim"])
     return out
 
@@ -287,6 +296,8 @@ def _entries(
     stream = [("audio-only", "euler"), ("controlnet", "euler"), ("audio-only", "ddim")]
     if float(cfg["guidance"]) != 1.0:
         stream.append(("controlnet-guided", "euler"))
+    if float(cfg["audio_guidance"]) != 1.0:
+        stream.append(("audio-guided", "euler"))
     timed: list[_Entry] = []
     for setting, (base, cn) in nets.items():
         if setting == STREAM:
@@ -416,6 +427,10 @@ def _dtype_summary(
     if (STREAM, "controlnet-guided", "euler") in med:
         s["rtf_controlnet_guided"] = med[(STREAM, "controlnet-guided", "euler")] / t_motion
         s["guidance_overhead_vs_controlnet"] = med[(STREAM, "controlnet-guided", "euler")] / fmc
+    if (STREAM, "audio-guided", "euler") in med:
+        s["ms_audio_guided"] = 1e3 * med[(STREAM, "audio-guided", "euler")]
+        s["rtf_audio_guided"] = med[(STREAM, "audio-guided", "euler")] / t_motion
+        s["audio_guidance_overhead"] = med[(STREAM, "audio-guided", "euler")] / fm
     s.update(verdicts(s, cfg, cuda))
     if checks:  # every graph was held against eager when built; the largest difference seen
         errs = [e for _, e in checks if e is not None]

@@ -17,6 +17,7 @@ PLANTED_MS = {
     ("controlnet", "euler"): [13.0, 13.0, 13.0],
     ("audio-only", "ddim"): [25.0, 24.0, 30.0],
     ("controlnet-guided", "euler"): [26.0, 26.0, 26.0],
+    ("audio-guided", "euler"): [12.0, 12.0, 12.0],
 }
 _LABEL = re.compile(r"^(\S+) (\S+) (\w+)-\d+ \S+ \(round (\d+)/\d+\)$")
 
@@ -65,12 +66,19 @@ def test_generator_suite_tiny(tmp_path):
         ("controlnet", "euler"),
         ("audio-only", "ddim"),
         ("controlnet-guided", "euler"),
+        ("audio-guided", "euler"),
     }
     assert rows[("audio-only", "ddim")]["steps"] == 12
     s = doc["result"]["summary"]
     # the ratios' arithmetic is checked on planted timings (test_summary_ratios_from_planted_timings);
     # here: a real run fills every one of them
-    for k in ("fm_vs_ddim_speedup", "controlnet_overhead", "rtf_audio", "guidance_overhead_vs_controlnet"):
+    for k in (
+        "fm_vs_ddim_speedup",
+        "controlnet_overhead",
+        "rtf_audio",
+        "guidance_overhead_vs_controlnet",
+        "audio_guidance_overhead",
+    ):
         assert s[f"fp32.{k}"] > 0, k
     assert saved["machine"]
     # 3 rounds of 1 repeat: later turns start warm (switch_warmup), and the per-round spread of
@@ -92,10 +100,11 @@ def test_generator_suite_tiny(tmp_path):
             "dtype": ["fp32"],
             "progress": False,
             "guidance": 1.0,
+            "audio_guidance": 1.0,
             "out_dir": str(tmp_path / "plain"),
         },
     )
-    assert not any(r["variant"] == "controlnet-guided" for r in plain["result"]["rows"])
+    assert not any(r["variant"].endswith("-guided") for r in plain["result"]["rows"])
 
 
 def test_summary_ratios_from_planted_timings():
@@ -124,6 +133,7 @@ def test_summary_ratios_from_planted_timings():
             ("controlnet", "euler"): 13.0,
             ("audio-only", "ddim"): 25.0,
             ("controlnet-guided", "euler"): 26.0,
+            ("audio-guided", "euler"): 12.0,
         }
     )
     s = res["summary"]
@@ -133,6 +143,8 @@ def test_summary_ratios_from_planted_timings():
     assert s["fp32.guidance_overhead_vs_controlnet"] == pytest.approx(2.0)
     assert s["fp32.rtf_audio"] == pytest.approx(0.010)
     assert s["fp32.rtf_controlnet_guided"] == pytest.approx(0.026)
+    assert s["fp32.audio_guidance_overhead"] == pytest.approx(1.2)
+    assert s["fp32.rtf_audio_guided"] == pytest.approx(0.012) and s["fp32.meets_rtf_audio_guided"] is True
     assert s["fp32.fm_vs_ddim_round_min"] == pytest.approx(2.0)
     assert s["fp32.fm_vs_ddim_round_max"] == pytest.approx(3.75)
     # the targets (RTF <= 0.20, FM vs DDIM >= 3.8) are read against those figures

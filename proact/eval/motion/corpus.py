@@ -94,6 +94,8 @@ def load_gen(
     guide: dict[str, Any] = (
         {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} if guided else {}
     )
+    # None: the checkpoint's own sampling defaults (proact.inference.load_generator)
+    guide |= {k: cfg.get(k) for k in ("audio_guidance", "audio_guidance_until")}
     gen = fit_to_corpus(
         load_generator(
             path,

@@ -500,7 +500,21 @@ def _checkpoint_info(cfg: dict) -> dict[str, Any]:
                 "preset": ex["config"].get("preset"),
                 "global_step": (ex.get("meta") or {}).get("global_step"),
             }
+            if role in ("ckpt", "controlnet", "joint"):
+                info[role]["audio_guidance"] = _audio_guidance(cfg, ex["config"].get("sampling"))
     return info
+
+
+def _audio_guidance(cfg: dict, stored: dict | None) -> dict[str, Any]:
+    """The audio guidance a generator ran with: ``audio_guidance*=`` or the checkpoint's own."""
+    stored = dict(stored or {})
+    out: dict[str, Any] = {"source": "checkpoint"}
+    for k, default in (("audio_guidance", 1.0), ("audio_guidance_until", 1.0)):
+        if cfg.get(k) is not None:
+            out[k], out["source"] = float(cfg[k]), "audio_guidance="
+        else:
+            out[k] = float(stored.get(k, default))
+    return out
 
 
 def _jsonable(x: Any) -> Any:

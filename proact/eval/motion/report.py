@@ -111,7 +111,8 @@ def report_markdown(res: dict) -> str:
             "",
             "Checkpoints: "
             + "; ".join(
-                f"{k} `{v['path']}` ({v['stage']}, {v['preset']}, step {v['global_step']})"
+                f"{k} `{v['path']}` ({v['stage']}, {v['preset']}, step {v['global_step']}"
+                f"{_guidance_note(v.get('audio_guidance'))})"
                 for k, v in res["checkpoints"].items()
             )
             + ".",
@@ -149,6 +150,13 @@ COLUMN_DEFS = {
 
 def _count(ms: dict | None) -> str:
     return "-" if not ms or ms.get("mean") is None else f"{ms['mean']:g}"
+
+
+def _guidance_note(g: dict | None) -> str:
+    """``, audio guidance 2 below t = 0.3`` for a checkpoint sampled with it, else nothing."""
+    if not g or float(g.get("audio_guidance") or 1.0) == 1.0:
+        return ""
+    return f", audio guidance {g['audio_guidance']:g} below t = {g['audio_guidance_until']:g} ({g['source']})"
 
 
 def column_definitions(res: dict) -> list[str]:
