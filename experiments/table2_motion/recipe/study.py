@@ -90,7 +90,8 @@ def train_run(
 
 
 def eval_model(model: Path, out: Path, cfg: dict[str, Any]) -> dict[str, Any]:
-    """Table 2 of one backbone model.pt: the figures the study compares."""
+    """Table 2 of one backbone model.pt: the figures the study compares (``eval_overrides``
+    appended to the eval's command line, e.g. its sampling: ``audio_guidance=1``)."""
     argv = [
         sys.executable,
         "-m",
@@ -104,6 +105,7 @@ def eval_model(model: Path, out: Path, cfg: dict[str, Any]) -> dict[str, Any]:
         "plot=false",
         "progress=false",
         "n_samples=0",
+        *[str(o) for o in cfg.get("eval_overrides") or []],
     ]
     with open(out.parent / f"{out.name}.log", "w") as log:
         rc = subprocess.call(argv, stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
@@ -127,6 +129,19 @@ def summarise_eval(res: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+def trained(
+    run_dir: Path, overrides: list[str], steps: int, seed: int, snapshots: list[int], data: str
+) -> dict[str, Any]:
+    """The run's compute, training it first unless an earlier call did (``compute.json``): a
+    second ``tag`` (another eval sampling) of the same variant scores the same weights."""
+    done = run_dir / "compute.json"
+    if done.exists() and (run_dir / "model.pt").exists():
+        return json.loads(done.read_text())
+    compute = train_run(run_dir, overrides, steps, seed, snapshots, data)
+    done.write_text(json.dumps(compute))
+    return compute
+
+
 def done_keys(path: Path) -> set[tuple[str, int, int]]:
     if not path.exists():
         return set()
@@ -146,24 +161,26 @@ def run_study(cfg: dict[str, Any]) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     rows_path = out / "runs.jsonl"
     steps = int(cfg["steps"])
+    tag = str(cfg.get("tag") or "")
     for name in cfg["variants"]:
         for seed in [int(s) for s in cfg["train_seeds"]]:
             points = sorted({*(int(s) for s in cfg["snapshots"] if int(s) < steps), steps})
-            if all((name, seed, p) in done_keys(rows_path) for p in points):
+            if all((name + tag, seed, p) in done_keys(rows_path) for p in points):
                 continue
             run_dir = out / f"{name}_s{seed}_n{steps}"
-            compute = train_run(run_dir, variants[name], steps, seed, points[:-1], cfg["data"])
+            compute = trained(run_dir, variants[name], steps, seed, points[:-1], cfg["data"])
             for p in points:
                 model = (
                     run_dir / "model.pt" if p == steps else run_dir / "snapshots" / f"model_step{p:07d}.pt"
                 )
-                row = eval_model(model, run_dir / f"eval_step{p}", cfg)
+                row = eval_model(model, run_dir / f"eval{tag}_step{p}", cfg)
                 row.update(
-                    variant=name,
+                    variant=name + tag,
                     train_seed=seed,
                     step=p,
                     run_steps=steps,
                     overrides=variants[name],
+                    eval_overrides=list(cfg.get("eval_overrides") or []),
                     compute=compute if p == steps else None,
                 )
                 with open(rows_path, "a") as f:

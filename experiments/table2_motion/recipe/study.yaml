@@ -9,3 +9,5 @@ fgd_ae: null             # FGD autoencoder model.pt (required)
 out: null                # the study folder: runs, evaluations, runs.jsonl (required)
 dest: experiments/table2_motion/recipe   # where `table` writes ablation.* and scaling.*
 variants_file: experiments/table2_motion/recipe/variants.yaml
+eval_overrides: []      # extra `python -m proact.eval motion` arguments, e.g. [audio_guidance=1]
+tag: ""                 # appended to the variant's name in runs.jsonl (its eval folders: eval<tag>_step*)

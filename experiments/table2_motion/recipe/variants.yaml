@@ -9,6 +9,7 @@ old: &old
   - model.gaussian_audio_prob=0.3
   - model.flow_loss.time_sampling=uniform
   - data.batch_size=16
+  - model.sampling.audio_guidance=1.0
 ema: [*old, model.ema_decay=0.995]
 ema_fast: [*old, model.ema_decay=0.98]
 aug_low: [*old, model.audio_dropout=0.1, model.gaussian_audio_prob=0.1]
@@ -44,3 +45,9 @@ new_prefix30: [*new, data.prefix_min=30]
 # flow times toward the data end (the stroke's timing is a fine detail, decided late in the
 # integration): half logit-normal around t ~ 0.73, half uniform
 new_t_data: [*new, model.flow_loss.time_sampling=logit_normal, model.flow_loss.time_loc=1.0, model.flow_loss.time_uniform_mix=0.5]
+# third round (ninth stop). Audio guidance is sampling, not training: its rows are `new` runs
+# scored with `eval_overrides=[audio_guidance=2.0,audio_guidance_until=0.3] tag=_ag2`, the
+# default recipe's sampling (configs/model/backbone_small.yaml `sampling`), which `old` (and so
+# `new`) switch off above. The audio encoder's 31-frame conv as a depthwise filter + pointwise
+# mix (31 W + W^2 weights instead of 31 W^2: the dense conv was a third of a training step's MACs)
+new_sep: [*new, ++model.net.overrides.audio_conv=separable]
