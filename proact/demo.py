@@ -18,6 +18,7 @@ import shlex
 import subprocess
 import sys
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +37,12 @@ class Step:
     # exit codes that mean "the step ran"; the deployment check exits 1 on a FAIL verdict,
     # which is a result to report, not a broken pipeline
     ok_codes: tuple[int, ...] = (0,)
+    # run on the machine's second core beside the steps that follow (the side lane: one such
+    # step at a time, in order, its output in <out>/<step>.log); the main sequence and the
+    # side lane are both single-threaded training jobs, so together they fill two cores
+    beside: bool = False
+    # wait for the side lane to finish first: the step reads its models, or times something
+    joins: bool = False
 
 
 def _py(*args: str) -> list[str]:
@@ -66,6 +73,22 @@ def _train_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
             out / "clips",
         ),
         Step(
+            "train FGD autoencoder",
+            _py("-m", "proact.train", "stage=fgd_ae", f"paths.data_dir={data}", f"hydra.run.dir={ae}", *tr),
+            ae,
+            "summary.md",
+            beside=True,
+        ),
+        Step(
+            "train retrieval model",
+            _py(
+                "-m", "proact.train", "stage=retrieval", f"paths.data_dir={data}", f"hydra.run.dir={rt}", *tr
+            ),
+            rt,
+            "summary.md",
+            beside=True,
+        ),
+        Step(
             "train backbone",
             _py("-m", "proact.train", f"paths.data_dir={data}", f"hydra.run.dir={bb}", *tr),
             bb,
@@ -83,20 +106,6 @@ def _train_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
                 *tr,
             ),
             cn,
-            "summary.md",
-        ),
-        Step(
-            "train FGD autoencoder",
-            _py("-m", "proact.train", "stage=fgd_ae", f"paths.data_dir={data}", f"hydra.run.dir={ae}", *tr),
-            ae,
-            "summary.md",
-        ),
-        Step(
-            "train retrieval model",
-            _py(
-                "-m", "proact.train", "stage=retrieval", f"paths.data_dir={data}", f"hydra.run.dir={rt}", *tr
-            ),
-            rt,
             "summary.md",
         ),
     ]
@@ -126,6 +135,7 @@ def _measure_steps(cfg: dict, out: Path, data: Path, quick: bool) -> list[Step]:
                 *(["seeds=1", "max_clips=4"] if quick else ["max_text_clips=32"]),
             ),
             out / "eval_motion",
+            joins=True,
         ),
         Step(
             "speed: features",
@@ -187,36 +197,70 @@ def plan(cfg: dict) -> list[Step]:
     return steps
 
 
+def _run_step(st: Step, env: dict, label: str, log: Path | None = None) -> dict:
+    """One step as a subprocess (its output to ``log`` when given); its result row."""
+    where = f" (beside; log: {log})" if log else ""
+    print(f"\n=== {label} {st.name}{where}: {shlex.join(st.argv[1:])}", flush=True)
+    t0 = time.perf_counter()
+    if log is None:
+        rc = subprocess.call(st.argv, env=env)
+    else:
+        with open(log, "w") as f:
+            rc = subprocess.call(st.argv, env=env, stdout=f, stderr=subprocess.STDOUT)
+    dt = time.perf_counter() - t0
+    verdict = "ok" if rc == 0 else "ran, verdict FAIL" if rc in st.ok_codes else f"FAILED (exit {rc})"
+    print(f"=== {st.name}: {verdict} in {dt:.0f} s", flush=True)
+    return {
+        "step": st.name,
+        "command": shlex.join(["python", *st.argv[1:]]),
+        "rc": rc,
+        "ran": rc in st.ok_codes,
+        "seconds": round(dt, 1),
+        "beside": st.beside,
+        "out": str(st.out) if st.out else None,
+        "summary": str(st.out / st.summary) if st.out and (st.out / st.summary).exists() else None,
+    }
+
+
+def _execute(steps: list[Step], out: Path) -> list[dict]:
+    """The main sequence in order, ``beside`` steps queued on one side-lane thread.
+
+    A step with ``joins`` (and the end of the run) waits for the side lane; a failed step stops
+    the main sequence, and a failed side step stops it at the next join.
+    """
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    rows: dict[int, dict] = {}
+    pending: list[tuple[int, Future]] = []
+    with ThreadPoolExecutor(max_workers=1) as lane:
+        for i, st in enumerate(steps, 1):
+            label = f"[{i}/{len(steps)}]"
+            if st.beside:
+                log = out / f"{st.name.replace(' ', '_').replace(':', '')}.log"
+                pending.append((i, lane.submit(_run_step, st, env, label, log)))
+                continue
+            if st.joins and not _join(pending, rows):
+                break
+            rows[i] = _run_step(st, env, label)
+            if not rows[i]["ran"]:
+                break
+        _join(pending, rows)
+    return [rows[i] for i in sorted(rows)]
+
+
+def _join(pending: list[tuple[int, Future]], rows: dict[int, dict]) -> bool:
+    """Wait for the side lane's steps; True when every one of them ran."""
+    for i, fut in pending:
+        rows[i] = fut.result()
+    pending.clear()
+    return all(r["ran"] for r in rows.values())
+
+
 def run(cfg: dict) -> dict:
     out = Path(cfg["out"])
     out.mkdir(parents=True, exist_ok=True)
     steps = plan(cfg)
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    results = []
     t_all = time.perf_counter()
-    for i, st in enumerate(steps, 1):
-        print(f"\n=== [{i}/{len(steps)}] {st.name}: {shlex.join(st.argv[1:])}", flush=True)
-        t0 = time.perf_counter()
-        rc = subprocess.call(st.argv, env=env)
-        dt = time.perf_counter() - t0
-        results.append(
-            {
-                "step": st.name,
-                "command": shlex.join(["python", *st.argv[1:]]),
-                "rc": rc,
-                "ran": rc in st.ok_codes,
-                "seconds": round(dt, 1),
-                "out": str(st.out) if st.out else None,
-                "summary": str(st.out / st.summary) if st.out and (st.out / st.summary).exists() else None,
-            }
-        )
-        print(
-            f"=== {st.name}: {'ok' if rc == 0 else 'ran, verdict FAIL' if rc in st.ok_codes else f'FAILED (exit {rc})'}"
-            f" in {dt:.0f} s",
-            flush=True,
-        )
-        if rc not in st.ok_codes:
-            break
+    results = _execute(steps, out)
     total = time.perf_counter() - t_all
     res = {
         "passed": all(r["ran"] for r in results) and len(results) == len(steps),
@@ -242,13 +286,17 @@ def report(res: dict, out: Path) -> str:
         f"{'All steps passed' if res['passed'] else '**A step failed**'} "
         f"in {res['seconds'] / 60:.1f} min{' (quick mode)' if res['quick'] else ''}.",
         "",
+        "Steps marked *beside* ran on the second core while the main sequence went on; the "
+        "total is the wall time of the whole run, not the sum of the column.",
+        "",
         "| step | time (s) | result | report |",
         "| --- | ---: | --- | --- |",
     ]
     for r in res["steps"]:
         rel = os.path.relpath(r["summary"], out) if r["summary"] else ""
         verdict = "ok" if r["rc"] == 0 else "ran: verdict FAIL" if r["ran"] else "FAILED"
-        lines.append(f"| {r['step']} | {r['seconds']:.0f} | {verdict} | {f'[{rel}]({rel})' if rel else ''} |")
+        name = f"{r['step']} (beside)" if r.get("beside") else r["step"]
+        lines.append(f"| {name} | {r['seconds']:.0f} | {verdict} | {f'[{rel}]({rel})' if rel else ''} |")
     lines += ["", "Commands, in order:", "", "```"] + [r["command"] for r in res["steps"]] + ["```", ""]
     for r in res["steps"]:
         if r["summary"] and r["summary"].endswith(".md"):
