@@ -14,7 +14,7 @@ from proact.training.checkpoint import load_model
 from proact.training.fixtures import compose_train, write_tiny_data_dir
 
 EXPERIMENTS = sorted(p.stem for p in (CONFIG_DIR / "experiment").glob("*.yaml"))
-CPU_RECIPES = {"backbone": (1200, "bf16-mixed"), "controlnet": (800, "bf16-mixed")}
+CPU_RECIPES = {"backbone": (3600, "bf16-mixed"), "controlnet": (800, "bf16-mixed")}
 STAGES = {
     "backbone": "BackboneModule",
     "controlnet": "ControlNetModule",
@@ -125,7 +125,7 @@ def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
     assert cfg.model.audio_dropout == 0.1 and cfg.model.gaussian_audio_prob == 0.1
     assert cfg.model.net.overrides.audio_kernel == 31 and cfg.model.ema_decay == 0.995
     assert Path(cfg.data.root).parts[-2:] == ("data", "synthdyad") and cfg.prepare_missing_data
-    assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 1200
+    assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 3600
     assert cfg.model.flow_loss.smooth_weight == 1.0 and cfg.model.flow_loss.smooth_space == "v"
     assert cfg.callbacks.last_checkpoint.save_last and cfg.auto_resume and cfg.export
 
