@@ -127,9 +127,18 @@ def test_recipe_table_reads_the_lead_over_retrieval_with_the_right_sign(tmp_path
         "separated": True,
     }
     assert leads[1]["separated"] is False
-    curve = json.loads((tmp_path / "out" / "scaling.json").read_text())["new (1200-step run)"]
-    assert [p["step"] for p in curve["points"]] == [400, 1200]
+    curves = json.loads((tmp_path / "out" / "scaling.json").read_text())
+    assert [p["step"] for p in curves["new (1200-step run)"]["points"]] == [400, 1200]
+    assert "new (end of each run)" not in curves  # one run length: no compute curve yet
     assert (tmp_path / "out" / "scaling.png").stat().st_size > 1000
+    # a longer run of the same variant: the compute curve takes every run's last point only
+    long = [_planted_row("new", s, 3600, 0.6 + 0.02 * s, -0.4) | {"run_steps": 3600} for s in (0, 1)]
+    long.append(_planted_row("new", 0, 3000, 0.1, 0.0) | {"run_steps": 3600})  # a snapshot: not an end
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows + long))
+    write_tables(tmp_path, tmp_path / "out")
+    ends = json.loads((tmp_path / "out" / "scaling.json").read_text())["new (end of each run)"]["points"]
+    assert [p["step"] for p in ends] == [1200, 3600]
+    assert ends[1]["speed_corr"]["mean"] == pytest.approx(0.61)
 
 
 def test_the_audio_guidance_travels_from_the_config_to_every_generator_loaded(corpora, tmp_path):

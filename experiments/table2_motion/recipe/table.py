@@ -134,6 +134,27 @@ def scaling(rows: list[dict[str, Any]]) -> dict[str, Any]:
                 **{m: _ms([r["backbone"][m] for r in rs]) for m in ("speed_corr", "beat_align_stress")},
             }
         )
+    # the compute curve proper: every run's last point (its schedule fully decayed), per variant
+    ends: dict[str, list[tuple[int, list[dict[str, Any]]]]] = {}
+    for (variant, run_steps, step), rs in sorted(group(rows).items()):
+        if step == run_steps:
+            ends.setdefault(variant, []).append((step, rs))
+    for variant, pts in ends.items():
+        if len(pts) > 1:
+            curves[f"{variant} (end of each run)"] = {
+                "variant": variant,
+                "run_steps": None,
+                "points": [
+                    {
+                        "step": step,
+                        **{
+                            m: _ms([r["backbone"][m] for r in rs])
+                            for m in ("speed_corr", "beat_align_stress")
+                        },
+                    }
+                    for step, rs in pts
+                ],
+            }
     return curves
 
 
