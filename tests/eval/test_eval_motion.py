@@ -206,6 +206,10 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
         sig["lo"] <= sig["diff"] <= sig["hi"] and sig["separated"] is False and "6 clips < 10" in sig["note"]
     )
     assert "6 test clips < 10: nothing is marked separated" in report
+    # the stress BeatAlign is paired per clip too, when every clip has its stresses (this corpus' do)
+    st = res["significance"]["nn_retrieval"]["beat_align_stress"]
+    assert st["n"] == 6 and st["lo"] <= st["diff"] <= st["hi"]
+    assert "| BeatAlign vs stresses | Speed corr. |" in report
     assert (
         sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8
         and sy["backbone"]["audio"]["fgd_trust"]["warning"]

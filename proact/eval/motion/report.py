@@ -238,8 +238,8 @@ def significance_lines(res: dict, variants: list[str]) -> list[str]:
     sig = res.get("significance") or {}
     if not sig:
         return []
-    metrics = [f"beat_align_{v}" for v in variants] + ["speed_corr"]
-    names = [f"BeatAlign [{v}]" for v in variants] + ["Speed corr."]
+    metrics = [f"beat_align_{v}" for v in variants] + ["beat_align_stress", "speed_corr"]
+    names = [f"BeatAlign [{v}]" for v in variants] + ["BeatAlign vs stresses", "Speed corr."]
     level = (res.get("config") or {}).get("bootstrap_level", 0.95)
     n_min = (res.get("config") or {}).get("bootstrap_min_clips", 10)
     few = res["corpus"]["test_clips"] < n_min

@@ -197,7 +197,12 @@ class AudioScorer:
             "beat_align_stress": float(np.mean(stress)) if stress else float("nan"),
             "speed_corr": _nanmean(corr),
             "clips_scored": len(pos),
-            "per_clip": {**{f"beat_align_{v}": per[v] for v in self.variants}, "speed_corr": corr},
+            "per_clip": {
+                **{f"beat_align_{v}": per[v] for v in self.variants},
+                "speed_corr": corr,
+                # paired only when every clip has its stresses (one score per test clip)
+                **({"beat_align_stress": stress} if len(stress) == len(pos) else {}),
+            },
         }
         out["per_clip_beat_align"] = per[head]
         return out

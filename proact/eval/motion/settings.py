@@ -42,7 +42,7 @@ AUDIO_METRICS = (
     *(f"clips_without_motion_beats_{v}" for v in BEAT_VARIANTS),
 )
 # per-clip metrics the paired bootstrap compares against the backbone
-PAIRED_METRICS = (*(f"beat_align_{v}" for v in BEAT_VARIANTS), "speed_corr")
+PAIRED_METRICS = (*(f"beat_align_{v}" for v in BEAT_VARIANTS), "beat_align_stress", "speed_corr")
 TEXT_METRICS = ("top1", "top2", "top3", "mm_dist", "gesture_acc", "bertscore")
 
 
