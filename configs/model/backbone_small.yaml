@@ -19,7 +19,7 @@ net:
 # caption far less (held-out gesture accuracy 0.29 vs 0.43): kept at 0.1 (second round)
 audio_dropout: 0.1
 gaussian_audio_prob: 0.1
-ema_decay: 0.995          # EMA of the weights exported in model.pt (0 = off; recipe README)
+ema_decay: 0.999          # EMA of the weights exported in model.pt (0 = off; recipe README: 0.995 until the third round)
 # the exported model's sampling defaults (model.pt config.sampling: every generator loaded from
 # it uses them unless told otherwise): classifier-free guidance on the audio, w = 2 for the
 # solver steps below flow time 0.3 (15 of 50, run as one batch of 2 with the audio zeroed; the

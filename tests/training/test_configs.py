@@ -123,7 +123,7 @@ def test_no_arguments_is_the_small_cpu_backbone_on_synthdyad(tmp_path):
     assert cfg.stage == "backbone" and cfg.model.net.preset == "small"
     # issue 29's CPU recipe (configs/model/backbone_small.yaml); model=backbone_paper keeps the paper's
     assert cfg.model.audio_dropout == 0.1 and cfg.model.gaussian_audio_prob == 0.1
-    assert cfg.model.net.overrides.audio_kernel == 31 and cfg.model.ema_decay == 0.995
+    assert cfg.model.net.overrides.audio_kernel == 31 and cfg.model.ema_decay == 0.999
     assert Path(cfg.data.root).parts[-2:] == ("data", "synthdyad") and cfg.prepare_missing_data
     assert cfg.trainer.accelerator == "cpu" and cfg.trainer.max_steps == 3600
     assert cfg.model.flow_loss.smooth_weight == 1.0 and cfg.model.flow_loss.smooth_space == "v"

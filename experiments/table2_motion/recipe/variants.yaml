@@ -51,3 +51,6 @@ new_t_data: [*new, model.flow_loss.time_sampling=logit_normal, model.flow_loss.t
 # `new`) switch off above. The audio encoder's 31-frame conv as a depthwise filter + pointwise
 # mix (31 W + W^2 weights instead of 31 W^2: the dense conv was a third of a training step's MACs)
 new_sep: [*new, ++model.net.overrides.audio_conv=separable]
+# a slower weight average for the longer runs: at 3600 steps the warm-up (1 + n) / (10 + n)
+# caps it at 0.9975 (~400 steps averaged) where 0.995 averages ~200
+new_ema999: [*new, model.ema_decay=0.999]
