@@ -92,20 +92,26 @@ def ablation_md(table: list[dict[str, Any]]) -> str:
         "Steps",
         *[n for _, n in FIGS],
         "Speed corr. lead vs NN [95 % CI per training seed]",
+        "Stress BeatAlign lead vs NN [95 % CI]",
         "Wrong-audio speed corr.",
         "Training CPU-s",
     ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for e in table:
-        leads = "; ".join(
-            f"{v['diff']:+.3f} [{v['lo']:+.3f}, {v['hi']:+.3f}]" + (" sep." if v["separated"] else "")
-            for v in e["speed_corr_lead_vs_nn"]
+        leads, stress = (
+            "; ".join(
+                f"{v['diff']:+.3f} [{v['lo']:+.3f}, {v['hi']:+.3f}]" + (" sep." if v["separated"] else "")
+                for v in e[f"{m}_lead_vs_nn"]
+            )
+            or "not paired (an eval before the stress pairing)"
+            for m in ("speed_corr", "beat_align_stress")
         )
         cells = [
             e["variant"],
             str(e["steps"]),
             *[_cell(e[m], 1 if m == "fgd" else 3) for m, _ in FIGS],
             leads,
+            stress,
             _cell(e["wrong_audio_speed_corr"]),
             _cell(e["cpu_s"], 0),
         ]
