@@ -73,10 +73,14 @@ class AudioGuidedVelocity:
         pl = prefix_len
         if isinstance(prefix_len, Tensor) and prefix_len.dim() > 0:
             pl = torch.cat([prefix_len, prefix_len])
+        guide = t < self.until
+        if not bool(guide.any()):
+            return self.cond(x, t, prefix_len)
         guided = self._mix(self.pair(torch.cat([x, x]), torch.cat([t, t]), pl))
-        plain = self.cond(x, t, prefix_len)
-        keep = (t < self.until).to(guided.dtype).view(-1, *([1] * (x.dim() - 1)))
-        return keep * guided + (1 - keep) * plain
+        if bool(guide.all()):
+            return guided
+        keep = guide.to(guided.dtype).view(-1, *([1] * (x.dim() - 1)))
+        return keep * guided + (1 - keep) * self.cond(x, t, prefix_len)
 
     def bind_grid(
         self,

@@ -51,6 +51,13 @@ def test_a_guided_step_is_the_null_velocity_plus_w_times_the_audio_difference():
         # the call interface (no grid) is the same function
         torch.testing.assert_close(guided(x, tt, prefix_len=L)[:, L:], want[:, L:], rtol=1e-3, atol=1e-4)
     assert (vc - vu).abs().max() > 1e-3  # the audio moves the velocity: the check has something to see
+    # a batch whose samples sit on both sides of `until`: each gets its own rule
+    a2, x2 = _audio(1, B=2), torch.randn(2, T, D, generator=torch.Generator().manual_seed(6))
+    t2 = torch.tensor([0.1, 0.6])
+    both = AudioGuidedVelocity(net.velocity_fn, a2, weight=2.5, until=0.35)(x2, t2)
+    vc, vu = net(x2, t2, a2), net(x2, t2, torch.zeros_like(a2))
+    torch.testing.assert_close(both[0], (vu + 2.5 * (vc - vu))[0], rtol=1e-3, atol=1e-4)
+    torch.testing.assert_close(both[1], vc[1], rtol=1e-3, atol=1e-4)
 
 
 @torch.no_grad()
