@@ -210,6 +210,12 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     st = res["significance"]["nn_retrieval"]["beat_align_stress"]
     assert st["n"] == 6 and st["lo"] <= st["diff"] <= st["hi"]
     assert "| BeatAlign vs stresses | Speed corr. |" in report
+    # what each generator ran with, read from the generator (this fixture's backbone has no sampling)
+    assert res["checkpoints"]["ckpt"]["audio_guidance"] == {
+        "audio_guidance": 1.0,
+        "audio_guidance_until": 1.0,
+    }
+    assert "audio guidance" not in report.split("Checkpoints:")[1]
     assert (
         sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8
         and sy["backbone"]["audio"]["fgd_trust"]["warning"]

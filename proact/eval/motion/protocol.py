@@ -124,7 +124,7 @@ def evaluate(cfg: dict) -> dict[str, Any]:
         "fgd_gt_train": fgd_floor,
         "baselines": baselines,
         "significance": signif,
-        "checkpoints": _checkpoint_info(cfg),
+        "checkpoints": _checkpoint_info(cfg, gens),
         "systems": systems,
         "text": text_info,
         "checks": check,
@@ -488,8 +488,10 @@ def _bertscore(
     return {"measured": True, **bs["_usage"], "seeds": [0]}
 
 
-def _checkpoint_info(cfg: dict) -> dict[str, Any]:
-    """Path, stage, preset and training step of every model the run used."""
+def _checkpoint_info(cfg: dict, gens: dict[str, Any]) -> dict[str, Any]:
+    """Path, stage, preset and training step of every model the run used, and the audio
+    guidance each generator ran with (read from the generator: the checkpoint's own sampling
+    or ``audio_guidance*=``, whichever :func:`proact.inference.load_generator` applied)."""
     info = {}
     for role in ("ckpt", "controlnet", "joint", "diffusion", "fgd_ae", "retrieval"):
         if cfg[role] is not None:
@@ -500,21 +502,13 @@ def _checkpoint_info(cfg: dict) -> dict[str, Any]:
                 "preset": ex["config"].get("preset"),
                 "global_step": (ex.get("meta") or {}).get("global_step"),
             }
-            if role in ("ckpt", "controlnet", "joint"):
-                info[role]["audio_guidance"] = _audio_guidance(cfg, ex["config"].get("sampling"))
+            gen = gens.get("backbone" if role == "ckpt" else role)
+            if gen is not None and hasattr(gen, "audio_guidance"):
+                info[role]["audio_guidance"] = {
+                    "audio_guidance": gen.audio_guidance,
+                    "audio_guidance_until": gen.audio_guidance_until,
+                }
     return info
-
-
-def _audio_guidance(cfg: dict, stored: dict | None) -> dict[str, Any]:
-    """The audio guidance a generator ran with: ``audio_guidance*=`` or the checkpoint's own."""
-    stored = dict(stored or {})
-    out: dict[str, Any] = {"source": "checkpoint"}
-    for k, default in (("audio_guidance", 1.0), ("audio_guidance_until", 1.0)):
-        if cfg.get(k) is not None:
-            out[k], out["source"] = float(cfg[k]), "audio_guidance="
-        else:
-            out[k] = float(stored.get(k, default))
-    return out
 
 
 def _jsonable(x: Any) -> Any:

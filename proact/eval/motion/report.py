@@ -156,7 +156,7 @@ def _guidance_note(g: dict | None) -> str:
     """``, audio guidance 2 below t = 0.3`` for a checkpoint sampled with it, else nothing."""
     if not g or float(g.get("audio_guidance") or 1.0) == 1.0:
         return ""
-    return f", audio guidance {g['audio_guidance']:g} below t = {g['audio_guidance_until']:g} ({g['source']})"
+    return f", audio guidance {g['audio_guidance']:g} below t = {g['audio_guidance_until']:g}"
 
 
 def column_definitions(res: dict) -> list[str]:
