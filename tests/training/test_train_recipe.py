@@ -79,6 +79,7 @@ def _planted_row(variant: str, seed: int, step: int, sc: float, nn_diff: float) 
         "train_seed": seed,
         "step": step,
         "run_steps": 1200,
+        "test_clips": 38,
         "overrides": [],
         "backbone": figs,
         "backbone_seed_std": {k: 0.01 for k in figs},
@@ -139,6 +140,11 @@ def test_recipe_table_reads_the_lead_over_retrieval_with_the_right_sign(tmp_path
     ends = json.loads((tmp_path / "out" / "scaling.json").read_text())["new (end of each run)"]["points"]
     assert [p["step"] for p in ends] == [1200, 3600]
     assert ends[1]["speed_corr"]["mean"] == pytest.approx(0.61)
+    # a row scored on another corpus' test split cannot join the means
+    other = _planted_row("new", 2, 1200, 0.9, -0.5) | {"test_clips": 76}
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in [*rows, other]))
+    with pytest.raises(ValueError, match=r"test splits of \[38, 76\] clips"):
+        write_tables(tmp_path, tmp_path / "out")
 
 
 def test_the_audio_guidance_travels_from_the_config_to_every_generator_loaded(corpora, tmp_path):

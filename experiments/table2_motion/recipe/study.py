@@ -142,6 +142,14 @@ def trained(
     return compute
 
 
+def corpus_clips(data: str) -> int:
+    """The number of clips the synthdyad corpus under ``data`` was generated with (train + val + test)."""
+    manifest = Path(data) / "synthdyad" / "manifest.json"
+    if not manifest.exists():
+        raise ConfigError(f"{manifest}: no synthdyad corpus under {data}")
+    return int(json.loads(manifest.read_text())["config"]["n_clips"])
+
+
 def done_keys(path: Path) -> set[tuple[str, int, int]]:
     if not path.exists():
         return set()
@@ -162,13 +170,17 @@ def run_study(cfg: dict[str, Any]) -> Path:
     rows_path = out / "runs.jsonl"
     steps = int(cfg["steps"])
     tag = str(cfg.get("tag") or "")
+    train_data = str(cfg.get("train_data") or cfg["data"])
+    train_clips = corpus_clips(train_data)
     for name in cfg["variants"]:
         for seed in [int(s) for s in cfg["train_seeds"]]:
             points = sorted({*(int(s) for s in cfg["snapshots"] if int(s) < steps), steps})
             if all((name + tag, seed, p) in done_keys(rows_path) for p in points):
                 continue
-            run_dir = out / f"{name}_s{seed}_n{steps}"
-            compute = trained(run_dir, variants[name], steps, seed, points[:-1], cfg["data"])
+            # a run trained on another corpus than the one scoring it has its own folder
+            other = f"_train{train_clips}" if train_data != str(cfg["data"]) else ""
+            run_dir = out / f"{name}_s{seed}_n{steps}{other}"
+            compute = trained(run_dir, variants[name], steps, seed, points[:-1], train_data)
             for p in points:
                 model = (
                     run_dir / "model.pt" if p == steps else run_dir / "snapshots" / f"model_step{p:07d}.pt"
@@ -181,6 +193,7 @@ def run_study(cfg: dict[str, Any]) -> Path:
                     run_steps=steps,
                     overrides=variants[name],
                     eval_overrides=list(cfg.get("eval_overrides") or []),
+                    train_corpus_clips=train_clips,
                     compute=compute if p == steps else None,
                 )
                 with open(rows_path, "a") as f:

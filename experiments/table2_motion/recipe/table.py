@@ -24,8 +24,16 @@ FIGS = (
 
 
 def read_rows(study: Path) -> list[dict[str, Any]]:
+    """The rows of ``study/runs.jsonl``, all scored on one test split (else ValueError: a mean
+    over rows of two splits, or a lead against two retrieval baselines, would mean nothing)."""
     path = study / "runs.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    splits = sorted({int(r["test_clips"]) for r in rows})
+    if len(splits) > 1:
+        raise ValueError(
+            f"{path}: rows scored on test splits of {splits} clips; keep one split per study folder"
+        )
+    return rows
 
 
 def _ms(vals: list[float]) -> dict[str, Any]:
