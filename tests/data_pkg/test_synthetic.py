@@ -264,12 +264,16 @@ def test_prepare_script_is_idempotent(prepared) -> None:
 
 @pytest.mark.slow
 def test_default_size_generation_time(tmp_path: Path) -> None:
+    import yaml
+
+    cfg = Path(__file__).resolve().parents[2] / "configs" / "data_prep" / "prepare_synthetic.yaml"
+    n = int(yaml.safe_load(cfg.read_text())["n_clips"])
     t0 = time.perf_counter()
     c0 = time.process_time()
-    m = sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=200, progress=False)
+    m = sd.build_synthdyad(tmp_path / "sd", seed=0, n_clips=n, progress=False)
     cpu = time.process_time() - c0
-    print(f"200 clips: {time.perf_counter() - t0:.1f} s wall, {cpu:.1f} s CPU")
-    assert sum(s["n_clips"] for s in m["splits"].values()) == 200
+    print(f"{n} clips: {time.perf_counter() - t0:.1f} s wall, {cpu:.1f} s CPU")
+    assert sum(s["n_clips"] for s in m["splits"].values()) == n
     # CPU time, not wall time: the default corpus must build well under a minute even when
     # the machine is shared (make test-all only; the figure itself is in the prepare summary)
     assert cpu < 60

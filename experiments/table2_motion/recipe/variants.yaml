@@ -54,3 +54,9 @@ new_sep: [*new, ++model.net.overrides.audio_conv=separable]
 # a slower weight average for the longer runs: at 3600 steps the warm-up (1 + n) / (10 + n)
 # caps it at 0.9975 (~400 steps averaged) where 0.995 averages ~200
 new_ema999: [*new, model.ema_decay=0.999]
+# fourth round (tenth stop), on top of new_ema999 at 3,600 steps (scored with the recipe's audio
+# guidance, tag _ag2). Flow times toward the noise end, where the strokes' timing is set (half
+# logit-normal around t ~ 0.27, half uniform). The round's kept change is the corpus, not a
+# variant: 400 clips instead of 200 (configs/data_prep/prepare_synthetic.yaml; study.py
+# train_data= scores a run trained on one corpus on another's test split)
+new_ema999_t_noise: [*new, model.ema_decay=0.999, model.flow_loss.time_sampling=logit_normal, model.flow_loss.time_loc=-1.0, model.flow_loss.time_uniform_mix=0.5]

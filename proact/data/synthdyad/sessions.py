@@ -33,9 +33,9 @@ SPLIT_FRACTIONS = {"val": 0.1, "test": 0.2}
 
 def split_of_session(k: int, n_sessions: int) -> str:
     """Whole sessions go to one split (no conversation straddles train and test): the
-    last ~20% of sessions are test, the ~10% before them val. 20 % (it was 10 %): the
-    demo's 200 clips give 38 test clips instead of 14, so Table 2's paired per-clip
-    bootstrap can separate rows (issue 23)."""
+    last ~20% of sessions are test, the ~10% before them val. 20 % (it was 10 %): 200 clips
+    give 38 test clips instead of 14, so Table 2's paired per-clip bootstrap can separate
+    rows (issue 23); the demo's 400 give 76."""
     n_test = max(1, int(round(SPLIT_FRACTIONS["test"] * n_sessions))) if n_sessions >= 3 else 0
     n_val = max(1, int(round(SPLIT_FRACTIONS["val"] * n_sessions))) if n_sessions >= 3 else 0
     if k >= n_sessions - n_test:
