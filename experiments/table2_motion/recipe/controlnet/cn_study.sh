@@ -1,9 +1,9 @@
 #!/bin/bash
 # One ControlNet recipe of the recipe study: train it (800 steps, the demo's CPU recipe) on a
 # frozen backbone, then score its text control with `python -m proact.eval motion` (3 sampling
-# seeds, 32 held-out captions, unguided) and print one line.
+# seeds, MAX_TEXT_CLIPS held-out clips (32; the text test split has 64), unguided) and print one line.
 #   DATA=<data dir with synthdyad/, synthdyad_text/> FGD_AE=<model.pt> RETRIEVAL=<model.pt> \
-#   BACKBONE=<backbone model.pt> OUT=<folder> [SEED=0] cn_study.sh NAME [training overrides...]
+#   BACKBONE=<backbone model.pt> OUT=<folder> [SEED=0] [MAX_TEXT_CLIPS=32] cn_study.sh NAME [training overrides...]
 set -euo pipefail
 cd "$(dirname "$0")/../../../.."
 NAME=$1; shift
@@ -16,7 +16,7 @@ if [ ! -f "$O/run/model.pt" ]; then
 fi
 .venv/bin/python -m proact.eval motion ckpt="$BACKBONE" controlnet="$O/run/model.pt" fgd_ae="$FGD_AE" \
   data="$DATA/synthdyad" text_data="$DATA/synthdyad_text" retrieval="$RETRIEVAL" max_clips=2 baselines=false \
-  seeds=3 max_text_clips=32 plot=false n_samples=0 progress=false out="$O/eval" > "$O/eval.log" 2>&1
+  seeds=3 max_text_clips="${MAX_TEXT_CLIPS:-32}" plot=false n_samples=0 progress=false out="$O/eval" > "$O/eval.log" 2>&1
 .venv/bin/python -c "
 import json, sys
 d = json.load(open(sys.argv[1])); g = d['systems']['controlnet']['text']['gesture_acc']
