@@ -34,6 +34,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from proact.cli import parse_overrides, run_cli  # noqa: E402
+from proact.core.constants import FPS  # noqa: E402
 from proact.errors import ConfigError  # noqa: E402
 
 DEFAULTS = {"model": None, "data": None, "out": None, "seed": 0, "near": 0.1, "far": 0.3, "order": 5}
@@ -49,7 +50,7 @@ def clip_beats(
     beats = motion_beats(pos, joints=upper)
     env = upper_speed_envelope(pos, joints=upper)
     d = np.abs(beats[:, None] - stresses[None]).min(axis=1) if beats.size else np.zeros(0)
-    frames = np.round(beats * 30).astype(int)
+    frames = np.round(beats * FPS).astype(int)
     k = int(cfg["order"])
     prom = np.array([env[max(0, f - k) : f + k + 1].max() - env[f] for f in frames])
     far = d > float(cfg["far"])
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if pos is None or gt is None:
         raise ConfigError(f"{cfg['data']}: the corpus' motion format has no skeleton (no joint positions)")
     gt = gt[:, : pos.shape[1]]
-    t_end = pos.shape[1] / 30
+    t_end = pos.shape[1] / FPS
     rows: dict[str, list[dict[str, Any]]] = {"generated": [], "gt": []}
     no_stress = 0
     for i in range(len(pos)):
