@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from proact.errors import DataError
+
 FIGS = (
     ("speed_corr", "Speed corr."),
     ("beat_align_stress", "BeatAlign vs GT stresses"),
@@ -24,14 +26,14 @@ FIGS = (
 
 
 def read_rows(study: Path) -> list[dict[str, Any]]:
-    """The rows of ``study/runs.jsonl``, all scored on one test split (else ValueError: a mean
+    """The rows of ``study/runs.jsonl``, all scored on one test split (else DataError: a mean
     over rows of two splits, or a lead against two retrieval baselines, would mean nothing)."""
     path = study / "runs.jsonl"
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     splits = sorted({int(r["test_clips"]) for r in rows})
     if len(splits) > 1:
-        raise ValueError(
-            f"{path}: rows scored on test splits of {splits} clips; keep one split per study folder"
+        raise DataError(
+            path, f"rows scored on test splits of {splits} clips; keep one split per study folder"
         )
     return rows
 
