@@ -239,6 +239,33 @@ def stats_of(source: Any) -> dict[str, np.ndarray]:
     return out
 
 
+# the largest per-channel std a corpus' train motion may have in units of borrowed stats: under
+# stats computed over it (alone or in a union) each channel's std is <= sqrt(total / own frames)
+MAX_BORROWED_Z_STD = 10.0
+
+
+def check_borrowed_stats(ds: WindowDataset, root: Path, source: Any) -> None:
+    """DataError when ``source``'s statistics were not computed over this corpus.
+
+    A channel that never moves in the stats' corpus sits at the std floor there; a corpus
+    whose motion does move it then normalises to |z| ~ 1e3 and a model trained on it (a
+    ControlNet on that backbone) learns nothing, silently. Checked on the train split: the
+    per-channel std of the normalised motion must be <= :data:`MAX_BORROWED_Z_STD`.
+    """
+    z = ds.motion.reshape(-1, ds.motion.shape[-1])
+    std = z.std(axis=0)
+    bad = np.flatnonzero(std > MAX_BORROWED_Z_STD)
+    if bad.size:
+        raise DataError(
+            root,
+            f"normalised with the stats of {source}, the train motion's channels {bad[:8].tolist()}"
+            f"{' ...' if bad.size > 8 else ''} have std up to {float(std[bad].max()):.0f} "
+            f"(> {MAX_BORROWED_Z_STD:g}): those stats were not computed over this corpus. Train the "
+            "model they come from with data.stats_from listing this corpus too "
+            "(configs/data/synthdyad.yaml)",
+        )
+
+
 class _WindowDataModule(L.LightningDataModule):
     noise_audio_default = False
 
@@ -310,6 +337,8 @@ class _WindowDataModule(L.LightningDataModule):
             if len(clips) == 0:
                 continue
             ds = WindowDataset(clips, self.stats, self.window, self.noise_audio)
+            if split == "train" and self.stats_from is not None:
+                check_borrowed_stats(ds, self.root, self.stats_from)
             self.datasets[split] = ds
             spans = [_gesture_span(c) for c in clips.clips] if self.crop == "span" else None
             self.samplers[split] = WindowSampler(

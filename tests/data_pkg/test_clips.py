@@ -217,6 +217,24 @@ def test_datamodule_rejects_bad_window(tmp_path: Path) -> None:
         AudioMotionDataModule(tmp_path, batch_size=8, window=20, prefix_max=30).setup()
 
 
+def test_borrowed_stats_must_cover_the_corpus(tmp_path: Path) -> None:
+    # a backbone's stats from a corpus where a channel never moves cannot normalise a corpus
+    # where it does: the ControlNet stage would train on |z| ~ 1e3 and learn nothing
+    from proact.data.datamodule import TextMotionDataModule
+
+    still, moving = tmp_path / "still", tmp_path / "moving"
+    clips = _clips()
+    for c in clips:
+        c.motion[:, 5] = 0.25
+    _write(still, clips)
+    _write(moving, _clips(seed=1, text=True))
+    with pytest.raises(DataError, match=r"moving: normalised with the stats of .*still.*channels \[5\]"):
+        TextMotionDataModule(moving, batch_size=4, stats_from=still).setup()
+    # the union of both corpora covers it; the corpus' own stats too
+    TextMotionDataModule(moving, batch_size=4, stats_from=[str(still), str(moving)]).setup()
+    TextMotionDataModule(moving, batch_size=4, stats_from=moving).setup()
+
+
 def test_missing_or_corrupt_stats(tmp_path: Path) -> None:
     _write(tmp_path, _clips())
     (tmp_path / "stats.npz").write_bytes(b"not an npz")
