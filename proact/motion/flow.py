@@ -126,6 +126,22 @@ def clamp_training_prefix(
     return x, weight, kwargs, pmask
 
 
+def boundary_weight_factor(
+    prefix_len: Tensor | int | None, weight: Tensor, extra: float, frames: int
+) -> Tensor:
+    """Per-frame loss weights (B, T) with the first ``frames`` generated frames after a clamped
+    prefix scaled by ``1 + extra``: w'_{b,f} = w_{b,f} (1 + extra [l_b <= f < l_b + frames]),
+    l_b > 0. Those frames decide the streaming seam (the first new frame continues the cached
+    ones); a sample without a prefix has no seam and keeps its weights."""
+    if prefix_len is None or extra == 0 or frames <= 0:
+        return weight
+    B, T = weight.shape
+    pl = torch.as_tensor(prefix_len, device=weight.device).reshape(-1).expand(B)[:, None]
+    f = torch.arange(T, device=weight.device)[None, :]
+    near = (f >= pl) & (f < pl + frames) & (pl > 0)
+    return weight * (1.0 + extra * near.to(weight.dtype))
+
+
 def weighted_frame_mean(err: Tensor, weight: Tensor) -> Tensor:
     """Mean of a per-frame error (B, T) under weights (B, T); 0 when every weight is 0."""
     return (err * weight).sum() / weight.sum().clamp_min(1.0)
@@ -164,6 +180,8 @@ def cfm_loss(
     time_loc: float = 0.0,
     time_scale: float = 1.0,
     time_uniform_mix: float = 0.0,
+    boundary_weight: float = 0.0,
+    boundary_frames: int = 0,
     return_terms: bool = False,
     **cond_kwargs: Any,
 ) -> Tensor | tuple[Tensor, dict[str, Tensor]]:
@@ -188,6 +206,9 @@ def cfm_loss(
     supervises the continuity of the first generated frame; a pair is used when both frames
     are valid (``frame_weight``) and at least one is supervised. ``return_terms`` returns
     (loss, {"flow": ..., "smooth": ...}).
+
+    ``boundary_weight`` > 0 scales the flow term's weight of the first ``boundary_frames``
+    frames after a clamped prefix by ``1 + boundary_weight`` (:func:`boundary_weight_factor`).
     """
     _check_clamp(clamp)
     if smooth_space not in SMOOTH_SPACES:
@@ -210,7 +231,12 @@ def cfm_loss(
         raise ConfigError(f"cfm_loss: model returned {tuple(v.shape)} for motion {tuple(x1.shape)}")
     verr = v.float() - target.float()
     err = verr.pow(2).mean(dim=-1)  # (B, T)
-    flow = weighted_frame_mean(err, weight)
+    bweight = (
+        weight
+        if pmask is None
+        else boundary_weight_factor(prefix_len, weight, boundary_weight, boundary_frames)
+    )
+    flow = weighted_frame_mean(err, bweight)
     if smooth_weight == 0 and not return_terms:
         return flow
     smooth = flow.new_zeros(()) if T < 2 else _smooth_term(verr, t, pmask, weight, valid, smooth_space)

@@ -400,6 +400,8 @@ FLOW_LOSS_KEYS = (
     "time_loc",
     "time_scale",
     "time_uniform_mix",
+    "boundary_weight",
+    "boundary_frames",
 )
 
 
@@ -420,9 +422,13 @@ def flow_loss_options(opts: Mapping[str, Any] | None) -> dict[str, Any]:
         raise ConfigError(
             f"flow_loss.time_sampling must be one of {TIME_SAMPLINGS}, got {out['time_sampling']!r}"
         )
-    for k in ("smooth_weight", "time_loc", "time_scale", "time_uniform_mix"):
+    for k in ("smooth_weight", "time_loc", "time_scale", "time_uniform_mix", "boundary_weight"):
         if k in out:
             out[k] = float(out[k])
+    if "boundary_frames" in out:
+        out["boundary_frames"] = int(out["boundary_frames"])
+    if out.get("boundary_weight", 0.0) < 0 or out.get("boundary_frames", 0) < 0:
+        raise ConfigError("flow_loss.boundary_weight and boundary_frames must be >= 0")
     return out
 
 

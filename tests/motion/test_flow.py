@@ -193,3 +193,24 @@ def test_time_sampling_uniform_mix_keeps_a_uniform_share():
     assert 0.44 < (t < 0.2).float().mean().item() < 0.49  # 0.5 * 0.73 + 0.5 * 0.2
     with pytest.raises(ConfigError, match="uniform_mix"):
         sample_flow_time(4, torch.device("cpu"), "logit_normal", uniform_mix=1.5)
+
+
+def test_boundary_weight_scales_the_first_frames_after_the_prefix():
+    x1 = torch.randn(2, 6, 3, generator=_g())
+    x0 = torch.randn(2, 6, 3, generator=_g(1))
+    t = torch.tensor([0.5, 0.5])
+    err = torch.zeros(2, 6, 3)
+    err[1, 2] = 1.0  # sample 1 is wrong on its first generated frame only
+    fn = lambda xt, tt, prefix_len=None: (x1 - x0) + err  # noqa: E731
+    pl = torch.tensor([0, 2])
+    plain = cfm_loss(fn, x1, t=t, x0=x0, prefix_len=pl)
+    # supervised frames: 6 of sample 0, 4 of sample 1; one error of mean 1 over 10 weights
+    assert plain.item() == pytest.approx(1 / 10, rel=1e-5)
+    # frames 2, 3 of sample 1 weigh 4; sample 0 has no prefix, so no seam and weight 1
+    weighted = cfm_loss(fn, x1, t=t, x0=x0, prefix_len=pl, boundary_weight=3.0, boundary_frames=2)
+    assert weighted.item() == pytest.approx(4 / (6 + 2 * 4 + 2), rel=1e-5)
+    # an error after the boundary frames is not up-weighted
+    err.zero_()
+    err[1, 5] = 1.0
+    late = cfm_loss(fn, x1, t=t, x0=x0, prefix_len=pl, boundary_weight=3.0, boundary_frames=2)
+    assert late.item() == pytest.approx(1 / 16, rel=1e-5)
