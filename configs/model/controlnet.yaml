@@ -19,6 +19,7 @@ net:
   # it 0.66 vs 1.97 on train captions and sampled gestures followed the caption
   options:
     text_aux: true
+    text_labels: ${data_info:labels}   # the text corpus' gestures: the text_cls head's classes
   expect_motion_format: ${data_info:motion_format}   # the backbone must have the data's format
 text_encoder:
   _target_: proact.motion.text.build_text_encoder
@@ -48,6 +49,9 @@ flow_loss:
   time_uniform_mix: 0.75
 text_lr_scale: 1.0           # learning-rate multiplier of the text adapter (its signal lives at low flow times)
 text_aux_weight: 1.0         # weight of the text_aux head's MSE (0 = off; needs net.options.text_aux)
+# weight of the text_cls head's cross-entropy (0 = off; needs net.options.text_labels): the
+# adapter learns to name the caption's gesture, which is what held-out wording must map to
+text_cls_weight: 1.0
 caption_dropout: 0.15        # empty caption in this fraction of samples: enables guidance= at inference
 # word dropout: hide each caption token (after the first) with this probability while
 # training. Off: at 0.2 (640 clips, GestureClassifier on 64 test clips x 3 held-out captions)

@@ -118,6 +118,11 @@ class ControlNetDiT(nn.Module):
             have grown, and then only the share of the flow loss the caption explains (at low
             flow times); the head gives it a direct signal from the first step. Not used at
             inference.
+        text_labels: the text corpus' gesture labels. Non-empty adds a training-only linear
+            head that names the caption's gesture from the frame mean of the adapter's
+            features (see :meth:`text_cls_logits`). The regression of ``text_aux`` spends
+            most of its signal on the window's timing and pose; the label alone is what
+            held-out wording has to be mapped to.
     """
 
     def __init__(
@@ -129,6 +134,7 @@ class ControlNetDiT(nn.Module):
         text_heads: int | None = None,
         text_modulation: bool = True,
         text_aux: bool = False,
+        text_labels: Sequence[str] = (),
     ) -> None:
         super().__init__()
         if not isinstance(base, DiT):
@@ -156,6 +162,10 @@ class ControlNetDiT(nn.Module):
             nn.init.zeros_(self.text_mod.weight)
             nn.init.zeros_(self.text_mod.bias)
         self.text_aux_head = nn.Linear(W, cfg.motion_dim) if text_aux else None
+        self.text_labels = tuple(str(x) for x in text_labels)
+        if len(set(self.text_labels)) != len(self.text_labels) or "" in self.text_labels:
+            raise ConfigError(f"ControlNetDiT: text_labels must be distinct and non-empty, got {text_labels}")
+        self.text_cls_head = nn.Linear(W, len(self.text_labels)) if self.text_labels else None
         self.zero_links = nn.ModuleList(nn.Linear(W, W) for _ in range(depth))
         for lin in self.zero_links:
             assert isinstance(lin, nn.Linear)
@@ -196,6 +206,13 @@ class ControlNetDiT(nn.Module):
         if self.text_aux_head is None:
             raise ConfigError("ControlNet: text_aux_prediction needs a network built with text_aux=True")
         return self.text_aux_head(self.text.features(text, text_mask, frames))
+
+    def text_cls_logits(self, text: Tensor, text_mask: Tensor | None, frames: int) -> Tensor:
+        """Gesture logits (B, K) over ``text_labels`` from the caption alone: a linear head on
+        the frame mean of the adapter's features (``text_labels`` given only)."""
+        if self.text_cls_head is None:
+            raise ConfigError("ControlNet: text_cls_logits needs a network built with text_labels")
+        return self.text_cls_head(self.text.features(text, text_mask, frames).mean(dim=1))
 
     def prepare(
         self,

@@ -85,8 +85,8 @@ def read_stats(root: str | Path) -> dict:
 
 
 def corpus_dims(root: str | Path) -> dict:
-    """root, corpus name, motion_dim, audio_dim, motion_format dict and manifest of a prepared
-    corpus, from its manifest alone (what the ``data_info`` config resolver reads)."""
+    """root, corpus name, motion_dim, audio_dim, motion_format dict, manifest and train labels
+    of a prepared corpus, from its manifest alone (what the ``data_info`` config resolver reads)."""
     man = read_manifest(root)
     fmt = man.get("motion_format")
     if not isinstance(fmt, Mapping):
@@ -105,6 +105,9 @@ def corpus_dims(root: str | Path) -> dict:
         "audio_dim": 2 * feature_dim,
         "motion_format": dict(fmt),
         "manifest": man,
+        "labels": sorted(
+            {str(c.get("label") or "") for c in man.get("clips", []) if c.get("split") == "train"} - {""}
+        ),
         # the audio features the corpus was built with (None: not recorded, or noise audio)
         "features": (man.get("config") or {}).get("features"),
     }

@@ -39,7 +39,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from proact.errors import ConfigError, TrainingError
+from proact.errors import ConfigError, DataError, TrainingError
 from proact.motion.audio_guidance import sampling_defaults
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.diffusion import ddim_sample, ddpm_loss
@@ -530,7 +530,12 @@ class _TextRecipe:
     ``joint`` so the ablation trains its text task exactly as the ControlNet does."""
 
     def __init__(
-        self, net: torch.nn.Module, caption_dropout: float, token_dropout: float, text_aux_weight: float
+        self,
+        net: torch.nn.Module,
+        caption_dropout: float,
+        token_dropout: float,
+        text_aux_weight: float,
+        text_cls_weight: float = 0.0,
     ) -> None:
         if not 0.0 <= caption_dropout < 1.0:
             raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
@@ -548,6 +553,11 @@ class _TextRecipe:
         # readable from any large subset of its words, not from one train wording
         self.token_dropout = float(token_dropout)
         self.text_aux_weight = float(text_aux_weight)
+        if text_cls_weight < 0 or (text_cls_weight > 0 and getattr(net, "text_cls_head", None) is None):
+            raise ConfigError(
+                f"text_cls_weight must be >= 0 and needs a net built with text_labels (got {text_cls_weight})"
+            )
+        self.text_cls_weight = float(text_cls_weight)
 
     def loss(
         self,
@@ -583,7 +593,30 @@ class _TextRecipe:
             aux = F.mse_loss(net.text_aux_prediction(text, mask, x1.shape[1]).float(), x1.float())  # type: ignore[operator]
             terms["text_aux"] = aux.detach()
             loss = loss + self.text_aux_weight * aux
+        if self.text_cls_weight > 0:
+            cls = self.cls_loss(net, text, mask, captions, list(b["label"]), x1.shape[1])
+            terms["text_cls"] = cls.detach()
+            loss = loss + self.text_cls_weight * cls
         return loss, terms
+
+    @staticmethod
+    def cls_loss(
+        net: Any, text: Tensor, mask: Tensor | None, captions: list[str], labels: list[str], frames: int
+    ) -> Tensor:
+        """Cross-entropy of the gesture named from each caption (dropped captions left out)."""
+        names = net.text_labels
+        unknown = sorted({lab for lab in labels if lab not in names})
+        if unknown:
+            raise DataError(
+                None, f"text_cls: labels {unknown} are not among the net's text_labels {list(names)}"
+            )
+        keep = [i for i, c in enumerate(captions) if c != NULL_CAPTION]
+        if not keep:
+            return text.new_zeros((), dtype=torch.float32)
+        idx = torch.tensor(keep, device=text.device)
+        y = torch.tensor([names.index(labels[i]) for i in keep], device=text.device)
+        logits = net.text_cls_logits(text[idx], None if mask is None else mask[idx], frames)
+        return F.cross_entropy(logits.float(), y)
 
 
 def _noise_audio(batch: Mapping[str, Tensor], audio_dim: int) -> Tensor:
@@ -612,11 +645,12 @@ class ControlNetModule(ProactModule):
         caption_dropout: float = 0.0,
         text_aux_weight: float = 0.0,
         token_dropout: float = 0.0,
+        text_cls_weight: float = 0.0,
         **kw: Any,
     ) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
-        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight)
+        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight, text_cls_weight)
         self.noise_audio, self.clamp = bool(noise_audio), clamp
         self.flow_loss = flow_loss_options(flow_loss)
         if text_lr_scale <= 0:
@@ -679,6 +713,7 @@ class JointModule(ProactModule):
         caption_dropout: float = 0.0,
         token_dropout: float = 0.0,
         text_aux_weight: float = 0.0,
+        text_cls_weight: float = 0.0,
         **kw: Any,
     ) -> None:
         super().__init__(net, **kw)
@@ -687,7 +722,7 @@ class JointModule(ProactModule):
         self.text_flow_loss = (
             flow_loss_options(text_flow_loss) if text_flow_loss is not None else self.flow_loss
         )
-        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight)
+        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight, text_cls_weight)
         self.text = _TextCache(text_encoder)
         self.audio_dropout, self.gaussian_audio_prob = audio_dropout, gaussian_audio_prob
         self.text_weight, self.clamp = float(text_weight), clamp

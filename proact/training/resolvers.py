@@ -23,7 +23,7 @@ from proact.core.export import read_export
 from proact.errors import ConfigError, ProactError
 from proact.training.nets import backbone_net_config
 
-DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format")
+DATA_INFO_KEYS = ("motion_dim", "audio_dim", "motion_format", "labels")
 
 
 def _first_corpus(root_cfg: Any) -> dict:
@@ -38,7 +38,8 @@ def _first_corpus(root_cfg: Any) -> dict:
 
 
 def data_info(key: str, _root_: Any) -> Any:
-    """``${data_info:<key>}``: ``motion_dim``, ``audio_dim`` or ``motion_format`` of the data."""
+    """``${data_info:<key>}``: ``motion_dim``, ``audio_dim``, ``motion_format`` or ``labels``
+    (the train clips' distinct non-empty labels, sorted) of the data."""
     if key not in DATA_INFO_KEYS:
         raise ConfigError(f"${{data_info:{key}}}: unknown key, use one of {', '.join(DATA_INFO_KEYS)}")
     return _first_corpus(_root_)[key]

@@ -431,3 +431,49 @@ def test_text_aux_head_reaches_the_text_adapter_from_the_first_step():
     plain = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
     with pytest.raises(ConfigError, match="text_aux"):
         ControlNetModule(plain, enc, text_aux_weight=1.0)
+
+
+def test_text_cls_head_names_the_captions_gesture():
+    """The text_cls head reads the gesture from the caption through the text adapter, skips
+    dropped captions, and refuses labels it was not built with."""
+    from proact.errors import ConfigError, DataError
+    from proact.motion.controlnet import ControlNetDiT
+    from proact.motion.text import build_text_encoder
+    from proact.training.modules import ControlNetModule
+    from proact.training.nets import build_dit
+
+    enc = build_text_encoder("minilm")
+    labels = ["bow", "nod", "wave"]
+    captions = ["bend forward at the waist", "agree with a nod", "say hello with the hand", "tip the head"]
+    batch = {
+        "motion": torch.randn(4, 12, 5),
+        "audio": torch.randn(4, 12, 362),
+        "prefix_len": torch.zeros(4, dtype=torch.long),
+        "caption": captions,
+        "label": ["bow", "nod", "wave", "nod"],
+    }
+    torch.manual_seed(0)
+    cn = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, text_labels=labels)
+    mod = ControlNetModule(cn, enc, text_cls_weight=1.0)
+    mod.train()
+    _, terms = mod.compute_loss(batch)
+    assert float(terms["text_cls"]) == pytest.approx(float(torch.log(torch.tensor(3.0))), abs=0.3)
+    opt = torch.optim.Adam(mod.trainable_parameters(), lr=3e-3)
+    for _ in range(40):
+        opt.zero_grad()
+        loss, terms = mod.compute_loss(batch)
+        loss.backward()
+        opt.step()
+    assert float(terms["text_cls"]) < 0.1  # four captions, learned through the adapter
+    text, mask = mod.text(captions, torch.device("cpu"))
+    pred = cn.text_cls_logits(text, mask, 12).argmax(1).tolist()
+    assert [labels[i] for i in pred] == batch["label"]
+    # dropped (empty) captions name no gesture: an all-dropped batch gives 0
+    assert float(mod.recipe.cls_loss(cn, text, mask, [""] * 4, batch["label"], 12)) == 0.0
+    with pytest.raises(DataError, match="clap"):
+        mod.recipe.cls_loss(cn, text, mask, captions, ["bow", "nod", "wave", "clap"], 12)
+    with pytest.raises(ConfigError, match="distinct"):
+        ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, text_labels=["a", "a"])
+    plain = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
+    with pytest.raises(ConfigError, match="text_cls_weight"):
+        ControlNetModule(plain, enc, text_cls_weight=1.0)
