@@ -589,21 +589,23 @@ class _TextRecipe:
             return_terms=True,
             **flow_loss,
         )
-        if self.text_aux_weight > 0:
-            aux = F.mse_loss(net.text_aux_prediction(text, mask, x1.shape[1]).float(), x1.float())  # type: ignore[operator]
-            terms["text_aux"] = aux.detach()
-            loss = loss + self.text_aux_weight * aux
-        if self.text_cls_weight > 0:
-            cls = self.cls_loss(net, text, mask, captions, list(b["label"]), x1.shape[1])
-            terms["text_cls"] = cls.detach()
-            loss = loss + self.text_cls_weight * cls
+        if self.text_aux_weight > 0 or self.text_cls_weight > 0:
+            # both heads read the adapter's features: one decoder pass for the two
+            feats = net.text.features(text, mask, x1.shape[1])  # type: ignore[union-attr, operator]
+            if self.text_aux_weight > 0:
+                aux = F.mse_loss(net.text_aux_head(feats).float(), x1.float())  # type: ignore[operator]
+                terms["text_aux"] = aux.detach()
+                loss = loss + self.text_aux_weight * aux
+            if self.text_cls_weight > 0:
+                cls = self.cls_loss(net, feats, captions, list(b["label"]))
+                terms["text_cls"] = cls.detach()
+                loss = loss + self.text_cls_weight * cls
         return loss, terms
 
     @staticmethod
-    def cls_loss(
-        net: Any, text: Tensor, mask: Tensor | None, captions: list[str], labels: list[str], frames: int
-    ) -> Tensor:
-        """Cross-entropy of the gesture named from each caption (dropped captions left out)."""
+    def cls_loss(net: Any, feats: Tensor, captions: list[str], labels: list[str]) -> Tensor:
+        """Cross-entropy of the gesture the text_cls head names from the adapter's features
+        (B, T, W) of each caption, against its label; dropped (empty) captions left out."""
         names = net.text_labels
         unknown = sorted({lab for lab in labels if lab not in names})
         if unknown:
@@ -612,11 +614,10 @@ class _TextRecipe:
             )
         keep = [i for i, c in enumerate(captions) if c != NULL_CAPTION]
         if not keep:
-            return text.new_zeros((), dtype=torch.float32)
-        idx = torch.tensor(keep, device=text.device)
-        y = torch.tensor([names.index(labels[i]) for i in keep], device=text.device)
-        logits = net.text_cls_logits(text[idx], None if mask is None else mask[idx], frames)
-        return F.cross_entropy(logits.float(), y)
+            return feats.new_zeros((), dtype=torch.float32)
+        idx = torch.tensor(keep, device=feats.device)
+        y = torch.tensor([names.index(labels[i]) for i in keep], device=feats.device)
+        return F.cross_entropy(net.text_cls_head(feats[idx].mean(dim=1)).float(), y)
 
 
 def _noise_audio(batch: Mapping[str, Tensor], audio_dim: int) -> Tensor:

@@ -469,11 +469,14 @@ def test_text_cls_head_names_the_captions_gesture():
     pred = cn.text_cls_logits(text, mask, 12).argmax(1).tolist()
     assert [labels[i] for i in pred] == batch["label"]
     # dropped (empty) captions name no gesture: an all-dropped batch gives 0
-    assert float(mod.recipe.cls_loss(cn, text, mask, [""] * 4, batch["label"], 12)) == 0.0
+    feats = cn.text.features(text, mask, 12)
+    assert float(mod.recipe.cls_loss(cn, feats, [""] * 4, batch["label"])) == 0.0
     with pytest.raises(DataError, match="clap"):
-        mod.recipe.cls_loss(cn, text, mask, captions, ["bow", "nod", "wave", "clap"], 12)
+        mod.recipe.cls_loss(cn, feats, captions, ["bow", "nod", "wave", "clap"])
     with pytest.raises(ConfigError, match="distinct"):
-        ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, text_labels=["a", "a"])
+        ControlNetDiT(
+            build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim, text_labels=["a", "a"]
+        )
     plain = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
     with pytest.raises(ConfigError, match="text_cls_weight"):
         ControlNetModule(plain, enc, text_cls_weight=1.0)
