@@ -61,8 +61,9 @@ new_ema999: [*new, model.ema_decay=0.999]
 # train_data= scores a run trained on one corpus on another's test split)
 new_ema999_t_noise: [*new, model.ema_decay=0.999, model.flow_loss.time_sampling=logit_normal, model.flow_loss.time_loc=-1.0, model.flow_loss.time_uniform_mix=0.5]
 # fifth round (eleventh stop), on top of new_ema999 at 3,600 steps on the 400-clip corpus (tag
-# _ag2): the streaming seams. The first 4 frames after a clamped prefix weigh 4 x in the flow
-# loss (they are the first frames of a chunk), or every training prefix is 20..30 frames long
+# _ag2): the streaming seams. The first k frames after a clamped prefix (a chunk's first frames)
+# weigh 1 + w in the flow loss (bw<w>k<k>), or every training prefix is 20..30 frames long.
+# None kept: the weight fixes the seams and raises FGD above retrieval's (recipe README)
 new_ema999_bw3k4: [*new, model.ema_decay=0.999, ++model.flow_loss.boundary_weight=3.0, ++model.flow_loss.boundary_frames=4]
 new_ema999_prefix20: [*new, model.ema_decay=0.999, data.prefix_min=20]
 new_ema999_bw7k4: [*new, model.ema_decay=0.999, ++model.flow_loss.boundary_weight=7.0, ++model.flow_loss.boundary_frames=4]
