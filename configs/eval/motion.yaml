@@ -45,6 +45,9 @@ guidance_until: 1.0
 # null = the checkpoint's own sampling defaults (config.sampling of model.pt); 1 = off
 audio_guidance: null
 audio_guidance_until: null
+# frames over which a chunk's offset from the cached motion decays (proact.motion.seam_blend):
+# null = the checkpoint's sampling default; 0 = off
+seam_blend: null
 # a VLM re-captioning the generated motion (both base_url and model, or neither)
 recaption.base_url: null
 recaption.model: null

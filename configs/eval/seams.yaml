@@ -10,5 +10,6 @@ prefix_attention: null   # isolated|full: override a checkpoint's (e.g. one trai
 intention: null      # an intention switched on at chunk at_chunk and off two chunks later
 at_chunk: 2
 ramp: 0              # control ramp, in chunks
+seam_blend: null     # frames of offset blending at each boundary (proact.motion.seam_blend); null = the checkpoint's
 threads: 1
 out: outputs/streaming_seams

@@ -37,30 +37,41 @@ def seams_on_corpus(
 
     Each clip's two audio streams are streamed as one recording; the seam metric runs on FK
     joint positions when the generator's motion format can do FK, else on the motion vectors.
+    The boundary frames are the transition's two, and with a seam blend also the blend's
+    (``halo = gen.seam_blend``, so the figure includes where a blend moved the jump to);
+    ``transition_only`` has the two-frame figures beside them.
     """
     ds = ClipDataset(root, split)
-    per = []
+    per, bare = [], []
     for i in range(min(clips, len(ds))):
         motion = gen.generate(ds.audio_agent[i], ds.audio_user[i], intentions=intentions)
         x = motion
         fmt = gen.motion_format
         if fmt is not None and hasattr(fmt, "positions"):
             x = fmt.positions(motion)
-        per.append(seam_metric(x, chunk=gen.new))
-    keys = ("ratio_max", "ratio_median", "frac_above_p99")
-    out: dict[str, Any] = {k: float(np.mean([r[k] for r in per])) for k in keys}
+        per.append(seam_metric(x, chunk=gen.new, halo=gen.seam_blend))
+        bare.append(seam_metric(x, chunk=gen.new))
+    out: dict[str, Any] = _mean_ratios(per)
     out.update(
         clips=len(per),
-        ok_fraction=float(np.mean([r["ok"] for r in per])),
+        halo=gen.seam_blend,
+        transition_only=_mean_ratios(bare),
         per_clip=per,
         deadline=gen.monitor.summary(),
     )
     return out
 
 
+def _mean_ratios(per: list[dict[str, Any]]) -> dict[str, float]:
+    keys = ("ratio_max", "ratio_median", "frac_above_p99")
+    out = {k: float(np.mean([r[k] for r in per])) for k in keys}
+    out["ok_fraction"] = float(np.mean([r["ok"] for r in per]))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m proact.eval seams model=<model.pt> data=<corpus> [split=test clips=8 steps=50
-    overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 ramp=0 out=<dir>]``:
+    overlap=30 clamp=clean prefix_attention=isolated|full intention="..." at_chunk=2 ramp=0 seam_blend=<frames> out=<dir>]``:
     seam continuity of streamed clips."""
     args = parse_command(sys.argv[1:] if argv is None else argv, "eval/seams")
     if args["model"] is None or args["data"] is None:
@@ -74,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         steps=int(args["steps"]),
         clamp=args["clamp"],
         control_ramp_chunks=int(args["ramp"]),
+        seam_blend=None if args["seam_blend"] is None else int(args["seam_blend"]),
     )
     if args["prefix_attention"] is not None:  # e.g. a checkpoint trained before isolated prefix attention
         base = gen.model.base if hasattr(gen.model, "base") else gen.model
@@ -95,9 +107,12 @@ def main(argv: list[str] | None = None) -> int:
         "| metric | value |",
         "|---|---|",
     ]
-    lines += [
-        f"| {k} | {res[k]:.4g} |" for k in ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction")
+    keys = ("ratio_max", "ratio_median", "frac_above_p99", "ok_fraction")
+    lines[-2:] = [
+        f"| metric | boundary + {res['halo']} blend frames | transition frames only |",
+        "|---|---|---|",
     ]
+    lines += [f"| {k} | {res[k]:.4g} | {res['transition_only'][k]:.4g} |" for k in keys]
     (out / "REPORT.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -24,9 +24,11 @@ import torch
 from torch import Tensor
 
 from proact.errors import ConfigError
+from proact.motion.seam_blend import check_seam_blend
 
-SAMPLING_KEYS = ("audio_guidance", "audio_guidance_until")
-"""The sampling defaults a backbone checkpoint may carry (``config.sampling`` of model.pt)."""
+SAMPLING_KEYS = ("audio_guidance", "audio_guidance_until", "seam_blend")
+"""The sampling defaults a backbone checkpoint may carry (``config.sampling`` of model.pt): the
+audio guidance here and the seam blend of :mod:`proact.motion.seam_blend`."""
 
 
 def check_audio_guidance(weight: float, until: float) -> tuple[float, float]:
@@ -47,7 +49,11 @@ def sampling_defaults(d: Mapping[str, Any] | None) -> dict[str, float]:
     if not d:
         return {}
     w, until = check_audio_guidance(d.get("audio_guidance", 1.0), d.get("audio_guidance_until", 1.0))
-    return {"audio_guidance": w, "audio_guidance_until": until}
+    return {
+        "audio_guidance": w,
+        "audio_guidance_until": until,
+        "seam_blend": check_seam_blend(d.get("seam_blend", 0)),
+    }
 
 
 class AudioGuidedVelocity:

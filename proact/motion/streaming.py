@@ -61,6 +61,7 @@ from proact.motion.chunker import ChunkBuffer
 from proact.motion.compiled import CompiledCheck, compile_step_networks
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.graph_runner import StaticChunkRunner, graph_tolerance, weights_fingerprint
+from proact.motion.seam_blend import blend_seam, check_seam_blend
 
 _DTYPE_NAMES = {
     "fp32": torch.float32,
@@ -186,6 +187,9 @@ class StreamingGenerator:
         compile: ``torch.compile`` the per-step networks (:mod:`proact.motion.compiled`); the
             first chunk of each variant compiles it (tens of seconds on a CPU) and is held
             against eager. Not with ``graphs``.
+        seam_blend: frames over which a chunk's offset from the cached motion's continuation
+            decays (:mod:`proact.motion.seam_blend`; 0 = off); the cache keeps the blended
+            frames, as emitted.
     """
 
     #: the feature record the model was trained on, and where it was loaded from
@@ -219,6 +223,7 @@ class StreamingGenerator:
         audio_guidance_until: float = 1.0,
         graphs: bool | str = "auto",
         compile: bool = False,
+        seam_blend: int = 0,
     ) -> None:
         if not 0 <= overlap < window:
             raise ConfigError(
@@ -260,6 +265,7 @@ class StreamingGenerator:
         self.seed = int(seed)
         self.initial = initial
         self.control_ramp_chunks = int(control_ramp_chunks)
+        self.seam_blend = check_seam_blend(seam_blend)
         self._set_control(control_until, (guidance, guidance_until), (audio_guidance, audio_guidance_until))
         self.monitor = DeadlineMonitor(float(budget_s) if budget_s is not None else self.new / FPS)
         self._set_acceleration(graphs, compile)
@@ -452,6 +458,8 @@ class StreamingGenerator:
 
         t0 = time.perf_counter()
         new_norm = self._generate(*job)
+        if prefix is not None and self.overlap:
+            new_norm = blend_seam(prefix, new_norm, self.seam_blend)
         self.monitor.record(time.perf_counter() - t0)
         self._cache = (
             torch.cat([self._cache if self._cache is not None else new_norm[:0], new_norm])[-self.overlap :]
@@ -587,7 +595,7 @@ class StreamingGenerator:
 
 # ----- seam metric ------------------------------------------------------------------------------
 def seam_metric(
-    motion: Any, chunk: int = DEFAULT_CHUNK_FRAMES, first_boundary: int | None = None
+    motion: Any, chunk: int = DEFAULT_CHUNK_FRAMES, first_boundary: int | None = None, halo: int = 0
 ) -> dict[str, Any]:
     """Velocity jumps at chunk boundaries vs within chunks.
 
@@ -596,7 +604,10 @@ def seam_metric(
     velocity changes there; a seam (a position step or a velocity kink) makes it spike. The two
     jumps touching each boundary transition (last frame of one chunk -> first of the next) are
     boundary jumps, all others within-chunk. Boundaries are at multiples of ``chunk``
-    (starting at ``first_boundary``, default ``chunk``).
+    (starting at ``first_boundary``, default ``chunk``). ``halo`` counts the next ``halo``
+    frames of each chunk as its boundary too: with a seam blend of ``k`` frames
+    (:mod:`proact.motion.seam_blend`) ``halo = k`` scores the largest jump of the whole blend, so
+    moving a jump a few frames into the chunk does not pass for removing it.
 
     Returns boundary_max / boundary_median, within_p99, their ratios and ``ok`` =
     boundary_max <= within_p99 (the issue's criterion).
@@ -614,12 +625,11 @@ def seam_metric(
     v = np.diff(x, axis=0)  # v[t] = x[t+1] - x[t]
     jump = np.linalg.norm(np.diff(v, axis=0), axis=-1).max(axis=-1)  # jump[k] at frame k+1
     is_b = np.zeros(jump.shape[0], dtype=bool)
-    for b in bounds:  # transition (b-1 -> b) is v[b-1]; it enters jump at frames b-1 and b
-        for f in (b - 1, b):
-            if 1 <= f <= jump.shape[0]:
-                is_b[f - 1] = True
+    frames = [[f for f in range(b - 1, b + 1 + int(halo)) if 1 <= f <= jump.shape[0]] for b in bounds]
+    for fs in frames:  # transition (b-1 -> b) is v[b-1]; it enters jump at frames b-1 and b
+        is_b[[f - 1 for f in fs]] = True
     within = jump[~is_b]
-    bj = np.array([max(jump[f - 1] for f in (b - 1, b) if 1 <= f <= jump.shape[0]) for b in bounds])
+    bj = np.array([max(jump[f - 1] for f in fs) for fs in frames])
     p99 = float(np.percentile(within, 99)) if within.size else float("nan")
     eps = 1e-12
     return dict(

@@ -78,7 +78,11 @@ def test_bad_weights_and_unknown_sampling_keys_are_refused():
     with pytest.raises(ConfigError, match="unknown keys"):
         sampling_defaults({"audio_guidence": 2.0})
     assert sampling_defaults(None) == {}
-    assert sampling_defaults({"audio_guidance": 2}) == {"audio_guidance": 2.0, "audio_guidance_until": 1.0}
+    assert sampling_defaults({"audio_guidance": 2}) == {
+        "audio_guidance": 2.0,
+        "audio_guidance_until": 1.0,
+        "seam_blend": 0,
+    }
 
 
 def test_the_streaming_generator_guides_chunks_without_intention_deterministically():

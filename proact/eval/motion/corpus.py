@@ -95,7 +95,9 @@ def load_gen(
         {"guidance": float(cfg["guidance"]), "guidance_until": float(cfg["guidance_until"])} if guided else {}
     )
     # None: the checkpoint's own sampling defaults (proact.inference.load_generator)
-    guide |= {k: cfg.get(k) for k in ("audio_guidance", "audio_guidance_until")}
+    from proact.motion.audio_guidance import SAMPLING_KEYS  # pulls torch
+
+    guide |= {k: cfg.get(k) for k in SAMPLING_KEYS}
     gen = fit_to_corpus(
         load_generator(
             path,

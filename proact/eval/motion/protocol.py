@@ -507,6 +507,7 @@ def _checkpoint_info(cfg: dict, gens: dict[str, Any]) -> dict[str, Any]:
                 info[role]["audio_guidance"] = {
                     "audio_guidance": gen.audio_guidance,
                     "audio_guidance_until": gen.audio_guidance_until,
+                    "seam_blend": gen.seam_blend,
                 }
     return info
 

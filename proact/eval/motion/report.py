@@ -153,10 +153,15 @@ def _count(ms: dict | None) -> str:
 
 
 def _guidance_note(g: dict | None) -> str:
-    """``, audio guidance 2 below t = 0.3`` for a checkpoint sampled with it, else nothing."""
-    if not g or float(g.get("audio_guidance") or 1.0) == 1.0:
-        return ""
-    return f", audio guidance {g['audio_guidance']:g} below t = {g['audio_guidance_until']:g}"
+    """``, audio guidance 2 below t = 0.3, seam blend 8 frames`` for a checkpoint sampled with
+    them, else nothing."""
+    g = g or {}
+    out = ""
+    if float(g.get("audio_guidance") or 1.0) != 1.0:
+        out += f", audio guidance {g['audio_guidance']:g} below t = {g['audio_guidance_until']:g}"
+    if int(g.get("seam_blend") or 0):
+        out += f", seam blend {int(g['seam_blend'])} frames"
+    return out
 
 
 def column_definitions(res: dict) -> list[str]:

@@ -1,0 +1,70 @@
+"""Offset blending at a streamed chunk's first frames (inertialization).
+
+A chunk continues the cached frames it was clamped to, but its first new frame can still land
+off the path the cache was on: a position step and a velocity kink at every chunk boundary
+(the recipe README's "streaming seams"). Game animation removes such a transition pop by
+*inertialization*: keep the new motion, add the offset between where the old motion was
+heading and where the new one starts, and let that offset decay to zero over a few frames.
+
+With the cache ``p`` (its last two frames) and the new frames ``y_0 .. y_{n-1}``::
+
+    e     = p[-1] + (p[-1] - p[-2])               the constant-velocity continuation
+    o_0   = e - y_0                               position offset at the first new frame
+    u_0   = (p[-1] - p[-2]) - (y_1 - y_0)         velocity offset (per frame)
+    o(i)  = P(i) o_0 + Q(i) u_0                   for i < k, 0 from k on
+    out_i = y_i + o(i)
+
+``P`` and ``Q`` are the cubics in the frame index with ``P(0) = P(1) = 1``, ``Q(0) = 0``,
+``Q(1) = 1`` and ``P = Q = 0`` at ``k - 1`` and ``k``. So ``out_0 = e`` and ``out_1 - out_0 =
+p[-1] - p[-2]``: position and velocity run on across the boundary, frame for frame. The
+offset and its per-frame step are 0 at the blend's end, and from frame ``k - 1`` on the chunk is
+exactly the sampler's. The acceleration the boundary had is spread over the blend: the largest
+second difference of ``o`` is ~6 |o_0| / k^2 instead of |o_0| (so a seam figure should look
+at the blend's frames too: :func:`proact.motion.streaming.seam_metric`'s ``halo``). ``k = 0``
+is off; a blend needs ``k >= 3`` frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from proact.errors import ConfigError
+
+
+def check_seam_blend(frames: object) -> int:
+    """A validated blend length: an integer >= 0 (0 = off)."""
+    try:
+        k = int(frames)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        raise ConfigError(f"seam_blend must be an integer number of frames >= 0, got {frames!r}") from None
+    if k != frames or k < 0 or k in (1, 2):
+        raise ConfigError(f"seam_blend must be 0 (off) or an integer number of frames >= 3, got {frames!r}")
+    return k
+
+
+def _basis(k: int) -> np.ndarray:
+    """(2, k) values of ``P`` and ``Q`` at frames ``0 .. k-1`` (module docstring)."""
+    knots = np.array([0.0, 1.0, k - 1.0, k])
+    vander = np.vander(knots, 4, increasing=True)
+    coef = np.linalg.solve(vander, np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 0.0], [0.0, 0.0]]))
+    return (np.vander(np.arange(k, dtype=np.float64), 4, increasing=True) @ coef).T
+
+
+def blend_seam(prefix: Tensor, new: Tensor, frames: int) -> Tensor:
+    """``new`` (n, D) with the decaying offset above added to its first ``frames`` frames.
+
+    ``prefix`` (l, D) are the frames the chunk continues (the stream's cache); with fewer than
+    2 of them, fewer than 2 new frames or ``frames = 0``, ``new`` comes back unchanged.
+    """
+    k = min(check_seam_blend(frames), int(new.shape[0]))
+    if k < 3 or prefix.shape[0] < 2:
+        return new
+    v_prev = prefix[-1] - prefix[-2]
+    o0 = prefix[-1] + v_prev - new[0]
+    u0 = v_prev - (new[1] - new[0])
+    p, q = torch.as_tensor(_basis(k), dtype=new.dtype, device=new.device)[:, :, None]
+    out = new.clone()
+    out[:k] += p * o0 + q * u0
+    return out
