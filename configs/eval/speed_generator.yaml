@@ -36,6 +36,9 @@ guidance_until: 0.3
 # 2 on every step before audio_guidance_until; 1 leaves it out
 audio_guidance: 2.0
 audio_guidance_until: 0.3
+# every variant streams with the default backbone recipe's seam blend (configs/model/backbone_small.yaml
+# `sampling`; proact.motion.seam_blend), part of each chunk's time; 0 leaves it out
+seam_blend: 6
 # the like-for-like row beside the paper's RTX 4090 figures: "auto" = on CUDA
 paper_row: auto
 paper_preset: paper

@@ -24,9 +24,13 @@ ema_decay: 0.999          # EMA of the weights exported in model.pt (0 = off; re
 # it uses them unless told otherwise): classifier-free guidance on the audio, w = 2 for the
 # solver steps below flow time 0.3 (15 of 50, run as one batch of 2 with the audio zeroed; the
 # null condition comes from audio_dropout above). Recipe README, third round
+# seam_blend: a chunk's offset from where the cached frames were heading decays over its first
+# 6 frames (proact.motion.seam_blend; sixth round of the recipe README: seam ratio median / max
+# 1.46 / 3.99 -> 0.61 / 1.49 counting the blend's frames, stress BeatAlign 0.370 -> 0.356)
 sampling:
   audio_guidance: 2.0
   audio_guidance_until: 0.3
+  seam_blend: 6
 optimizer:
   lr: 2.0e-3              # _optim.yaml's 1e-3 doubled for the small preset (recipe README)
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)

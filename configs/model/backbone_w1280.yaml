@@ -8,5 +8,5 @@ net:
 optimizer:
   lr: 1.0e-4
 warmup_steps: 1000
-# no audio guidance: backbone_small's sampling default is the CPU recipe's, measured on the small preset only
-sampling: {audio_guidance: 1.0, audio_guidance_until: 1.0}
+# no audio guidance and no seam blend: backbone_small's sampling defaults are the CPU recipe's, measured on the small preset only
+sampling: {audio_guidance: 1.0, audio_guidance_until: 1.0, seam_blend: 0}

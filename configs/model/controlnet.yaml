@@ -24,7 +24,7 @@ net:
 text_encoder:
   _target_: proact.motion.text.build_text_encoder
   name: minilm
-# the backbone's sampling defaults (its audio guidance), for the chunks run without intention
+# the backbone's sampling defaults (its audio guidance and seam blend), for the chunks run without intention
 sampling: ${backbone_sampling:${backbone_ckpt}}
 noise_audio: true            # the text corpus has no speech: N(0, I) audio for every sample (paper)
 # extra flow-matching loss terms (proact.motion.flow.cfm_loss): smoothness (frame-difference)

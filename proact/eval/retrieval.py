@@ -24,7 +24,12 @@ from torch import Tensor, nn
 
 from proact.core.constants import TEXT_DIM
 from proact.errors import ConfigError
-from proact.motion.text import masked_mean
+
+
+def masked_mean(feats: Tensor, mask: Tensor) -> Tensor:
+    """feats (B, L, E), mask (B, L) (True = real token) -> mean over real tokens (B, E)."""
+    m = mask.to(feats.dtype).unsqueeze(-1)
+    return (feats * m).sum(1) / m.sum(1).clamp(min=1.0)
 
 
 @dataclass

@@ -118,6 +118,7 @@ class _StreamChunk:
             device=device,
             seed=int(cfg["seed"]),
             graphs=graphs,
+            seam_blend=int(cfg["seam_blend"]),
         )
         if variant.startswith("controlnet"):
             kw.update(

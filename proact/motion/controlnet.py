@@ -40,7 +40,6 @@ from proact.motion.dit import (
     scale_one_vector,
     sinusoidal_positions,
 )
-from proact.motion.text import masked_mean
 
 NULL_CAPTION = ""
 """The caption of "no caption": what caption dropout trains on and guidance steers away from."""
@@ -58,29 +57,13 @@ class ControlConditioning:
 
 
 class TextAdapter(nn.Module):
-    """Text tokens (B, L, E) + mask (B, L) -> per-frame control context (B, T, W).
-
-    ``pooled``: the caption's sentence vector ``g = W_g LN(mean of its real tokens)`` is added
-    to every frame query and prepended to the tokens the queries attend to. A sentence encoder
-    is trained so that this mean is what paraphrases share (the text-only probe reads it); the
-    token path alone keys on the words of the train captions.
-    """
+    """Text tokens (B, L, E) + mask (B, L) -> per-frame control context (B, T, W)."""
 
     def __init__(
-        self,
-        text_dim: int,
-        width: int,
-        heads: int,
-        layers: int,
-        max_len: int,
-        mlp_ratio: float,
-        pooled: bool = False,
+        self, text_dim: int, width: int, heads: int, layers: int, max_len: int, mlp_ratio: float
     ) -> None:
         super().__init__()
         self.inp = nn.Linear(text_dim, width)
-        self.pool: nn.Sequential | None = (
-            nn.Sequential(nn.LayerNorm(text_dim), nn.Linear(text_dim, width)) if pooled else None
-        )
         self.queries = nn.Parameter(sinusoidal_positions(max_len, width) * 0.1)
         layer = nn.TransformerDecoderLayer(
             width,
@@ -104,15 +87,9 @@ class TextAdapter(nn.Module):
                 f"ControlNet: window of {frames} frames exceeds the {self.queries.shape[0]} text queries"
             )
         B = text.shape[0]
-        text = text.to(self.inp.weight.dtype)
-        mem = self.inp(text)
+        mem = self.inp(text.to(self.inp.weight.dtype))
         q = self.queries[:frames].unsqueeze(0).expand(B, -1, -1)
         pad = None if mask is None else ~mask.bool()
-        if self.pool is not None:
-            g = self.pool(masked_mean(text, mask))[:, None]  # (B, 1, W)
-            q, mem = q + g, torch.cat([g, mem], dim=1)
-            if pad is not None:
-                pad = torch.cat([torch.zeros_like(pad[:, :1]), pad], dim=1)
         return self.norm(self.decoder(q, mem, memory_key_padding_mask=pad))
 
     def forward(self, text: Tensor, mask: Tensor | None, frames: int) -> Tensor:
@@ -146,8 +123,6 @@ class ControlNetDiT(nn.Module):
             features (see :meth:`text_cls_logits`). The regression of ``text_aux`` spends
             most of its signal on the window's timing and pose; the label alone is what
             held-out wording has to be mapped to.
-        text_pooled: the adapter also reads the caption's pooled sentence vector
-            (:class:`TextAdapter`).
     """
 
     def __init__(
@@ -160,7 +135,6 @@ class ControlNetDiT(nn.Module):
         text_modulation: bool = True,
         text_aux: bool = False,
         text_labels: Sequence[str] = (),
-        text_pooled: bool = False,
     ) -> None:
         super().__init__()
         if not isinstance(base, DiT):
@@ -181,9 +155,7 @@ class ControlNetDiT(nn.Module):
             self.mod_t.bias.copy_(base.mod_t.bias[:n])
             self.mod_a.weight.copy_(base.mod_a.weight[:n])
         self.register_buffer("scale_one", scale_one_vector(W, depth, final=False), persistent=False)
-        self.text = TextAdapter(
-            text_dim, W, text_heads or cfg.heads, text_layers, cfg.max_len, cfg.mlp_ratio, pooled=text_pooled
-        )
+        self.text = TextAdapter(text_dim, W, text_heads or cfg.heads, text_layers, cfg.max_len, cfg.mlp_ratio)
         self.text_mod: nn.Linear | None = None
         if text_modulation:  # zero-initialised like every other control path
             self.text_mod = nn.Linear(W, n)

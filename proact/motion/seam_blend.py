@@ -9,19 +9,19 @@ heading and where the new one starts, and let that offset decay to zero over a f
 With the cache ``p`` (its last two frames) and the new frames ``y_0 .. y_{n-1}``::
 
     e     = p[-1] + (p[-1] - p[-2])               the constant-velocity continuation
-    o_0   = e - y_0                               position offset at the first new frame
-    u_0   = (p[-1] - p[-2]) - (y_1 - y_0)         velocity offset (per frame)
-    o(i)  = P(i) o_0 + Q(i) u_0                   for i < k, 0 from k on
-    out_i = y_i + o(i)
+    o_0   = e - y_0                               the chunk's offset at its first frame
+    out_i = y_i + P(i) o_0                        (P(i) = 0 from k - 1 on)
 
-``P`` and ``Q`` are the cubics in the frame index with ``P(0) = P(1) = 1``, ``Q(0) = 0``,
-``Q(1) = 1`` and ``P = Q = 0`` at ``k - 1`` and ``k``. So ``out_0 = e`` and ``out_1 - out_0 =
-p[-1] - p[-2]``: position and velocity run on across the boundary, frame for frame. The
-offset and its per-frame step are 0 at the blend's end, and from frame ``k - 1`` on the chunk is
-exactly the sampler's. The acceleration the boundary had is spread over the blend: the largest
-second difference of ``o`` is ~6 |o_0| / k^2 instead of |o_0| (so a seam figure should look
-at the blend's frames too: :func:`proact.motion.streaming.seam_metric`'s ``halo``). ``k = 0``
-is off; a blend needs ``k >= 3`` frames.
+``P`` is the cubic in the frame index with ``P(0) = P(1) = 1`` and ``P(k - 1) = P(k) = 0``. So
+``out_0 = e`` (the position runs on across the boundary), ``out_1 - out_0 = y_1 - y_0`` (the
+chunk keeps its own first velocity: a stroke the audio starts there still starts there), and
+from frame ``k - 1`` on the chunk is exactly the sampler's. The step the boundary had is spread
+over the blend: the largest second difference the offset adds is ~6 |o_0| / k^2 instead of
+|o_0|, so a seam figure should count the blend's frames as the boundary's
+(:func:`proact.motion.streaming.seam_metric`'s ``halo``). Also matching the velocity (a second
+cubic on ``(p[-1] - p[-2]) - (y_1 - y_0)``) was measured and not kept: on the demo's backbone it
+cost more stress BeatAlign (0.370 -> 0.340 at k = 8, 0.345 position only) for the same seams
+(recipe README, sixth round). ``k = 0`` is off; a blend needs ``k >= 3`` frames.
 """
 
 from __future__ import annotations
@@ -45,26 +45,22 @@ def check_seam_blend(frames: object) -> int:
 
 
 def _basis(k: int) -> np.ndarray:
-    """(2, k) values of ``P`` and ``Q`` at frames ``0 .. k-1`` (module docstring)."""
+    """(k,) values of ``P`` at frames ``0 .. k-1`` (module docstring)."""
     knots = np.array([0.0, 1.0, k - 1.0, k])
-    vander = np.vander(knots, 4, increasing=True)
-    coef = np.linalg.solve(vander, np.array([[1.0, 0.0], [1.0, 1.0], [0.0, 0.0], [0.0, 0.0]]))
-    return (np.vander(np.arange(k, dtype=np.float64), 4, increasing=True) @ coef).T
+    coef = np.linalg.solve(np.vander(knots, 4, increasing=True), np.array([1.0, 1.0, 0.0, 0.0]))
+    return np.vander(np.arange(k, dtype=np.float64), 4, increasing=True) @ coef
 
 
 def blend_seam(prefix: Tensor, new: Tensor, frames: int) -> Tensor:
     """``new`` (n, D) with the decaying offset above added to its first ``frames`` frames.
 
     ``prefix`` (l, D) are the frames the chunk continues (the stream's cache); with fewer than
-    2 of them, fewer than 2 new frames or ``frames = 0``, ``new`` comes back unchanged.
+    2 of them, fewer than 3 new frames or ``frames = 0``, ``new`` comes back unchanged.
     """
     k = min(check_seam_blend(frames), int(new.shape[0]))
     if k < 3 or prefix.shape[0] < 2:
         return new
-    v_prev = prefix[-1] - prefix[-2]
-    o0 = prefix[-1] + v_prev - new[0]
-    u0 = v_prev - (new[1] - new[0])
-    p, q = torch.as_tensor(_basis(k), dtype=new.dtype, device=new.device)[:, :, None]
+    o0 = 2 * prefix[-1] - prefix[-2] - new[0]
     out = new.clone()
-    out[:k] += p * o0 + q * u0
+    out[:k] += torch.as_tensor(_basis(k), dtype=new.dtype, device=new.device)[:, None] * o0
     return out

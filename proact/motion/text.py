@@ -25,15 +25,6 @@ from proact.errors import ConfigError
 DEFAULT_CLIP = "openai/clip-vit-base-patch32"
 
 
-def masked_mean(feats: Tensor, mask: Tensor | None) -> Tensor:
-    """feats (B, L, E), mask (B, L) (True = real token; None = all real) -> mean over real
-    tokens (B, E)."""
-    if mask is None:
-        return feats.mean(1)
-    m = mask.to(feats.dtype).unsqueeze(-1)
-    return (feats * m).sum(1) / m.sum(1).clamp(min=1.0)
-
-
 class TextEncoder:
     """Base class: a frozen HF text model + tokenizer + a per-string feature cache."""
 

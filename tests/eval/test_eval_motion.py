@@ -214,8 +214,10 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     assert res["checkpoints"]["ckpt"]["audio_guidance"] == {
         "audio_guidance": 1.0,
         "audio_guidance_until": 1.0,
+        "seam_blend": 0,
     }
     assert "audio guidance" not in report.split("Checkpoints:")[1]
+    assert "seam blend" not in report.split("Checkpoints:")[1]
     assert (
         sy["backbone"]["audio"]["fgd_trust"]["latent_dim"] == 8
         and sy["backbone"]["audio"]["fgd_trust"]["warning"]

@@ -207,22 +207,3 @@ def test_guidance_extrapolates_from_the_empty_caption_until_guidance_until():
         assert cn.velocity_fn(a, text_ctx=ctx, guidance=1.0).__class__.__name__ == "PreparedControlVelocity"
     with pytest.raises(ConfigError, match="null_ctx"):
         cn.velocity_fn(a, text_ctx=ctx, guidance=2.0)
-
-
-def test_pooled_sentence_vector_reaches_the_adapter_and_respects_the_mask():
-    cn = ControlNetDiT(_trained_looking_base(), E, text_pooled=True)
-    x, t, a, text, mask = _inputs()
-    with torch.no_grad():  # zero-initialised control: still exactly the base at init
-        assert torch.equal(cn(x, t, a, text, mask), cn.base(x, t, a))
-    feats = cn.text.features(text, mask, 10)
-    text2 = text.clone()
-    text2[1, 3:] += 5.0  # padded tokens neither enter the pooled vector nor the attention
-    torch.testing.assert_close(cn.text.features(text2, mask, 10), feats)
-    # the pooled path alone carries the caption: with the token projection zeroed, features
-    # still differ between captions
-    with torch.no_grad():
-        cn.text.inp.weight.zero_()
-        cn.text.inp.bias.zero_()
-    f = cn.text.features(text, mask, 10)
-    assert not torch.allclose(f[0], f[1], atol=1e-3)
-    assert cn.text.pool is not None and ControlNetDiT(_trained_looking_base(), E).text.pool is None

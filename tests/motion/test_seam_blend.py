@@ -15,18 +15,17 @@ from proact.motion.streaming import StreamingGenerator, seam_metric
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-def test_blend_continues_position_and_velocity_and_leaves_the_tail():
+def test_blend_continues_the_position_keeps_the_chunks_velocity_and_leaves_the_tail():
     g = torch.Generator().manual_seed(0)
     prefix = torch.cumsum(torch.randn(10, 5, generator=g) * 0.1, 0)
     new = torch.randn(30, 5, generator=g) + 3.0  # a chunk that starts far off
     out = blend_seam(prefix, new, 8)
-    v_prev = prefix[-1] - prefix[-2]
-    torch.testing.assert_close(out[0], prefix[-1] + v_prev)
-    torch.testing.assert_close(out[1] - out[0], v_prev)
-    torch.testing.assert_close(out[8:], new[8:])
-    # C1 into the chunk: the offset's last step is small against its first value
-    off = out - new
-    assert off[7].abs().max() < 0.1 * off[0].abs().max()
+    torch.testing.assert_close(out[0], 2 * prefix[-1] - prefix[-2])
+    torch.testing.assert_close(out[1] - out[0], new[1] - new[0])
+    torch.testing.assert_close(out[7:], new[7:])
+    # C1 into the chunk: the offset falls monotonically to 0 and its last step is small
+    off = (out - new)[:, 0] / (out - new)[0, 0]
+    assert (off[1:7].diff() < 0).all() and off[6] < 0.15
     assert blend_seam(prefix, new, 0) is new and blend_seam(prefix[:1], new, 8) is new
 
 
@@ -54,8 +53,8 @@ def test_streaming_generator_blends_only_the_first_frames_after_a_prefix():
     np.testing.assert_array_equal(blended[:10], plain[:10])  # the first chunk has no prefix
     np.testing.assert_allclose(blended[14:20], plain[14:20], atol=1e-6)  # chunk 2 past the blend
     assert not np.allclose(blended[10:14], plain[10:14])
-    v_prev = blended[9] - blended[8]
-    np.testing.assert_allclose(blended[10] - blended[9], v_prev, atol=1e-5)
+    np.testing.assert_allclose(blended[10], 2 * blended[9] - blended[8], atol=1e-5)
+    np.testing.assert_allclose(blended[11] - blended[10], plain[11] - plain[10], atol=1e-5)
 
 
 def test_seam_blend_is_checked_and_travels_as_a_sampling_default():

@@ -147,7 +147,7 @@ def test_recipe_table_reads_the_lead_over_retrieval_with_the_right_sign(tmp_path
         write_tables(tmp_path, tmp_path / "out")
 
 
-def test_the_audio_guidance_travels_from_the_config_to_every_generator_loaded(corpora, tmp_path):
+def test_the_sampling_defaults_travel_from_the_config_to_every_generator_loaded(corpora, tmp_path):
     from proact.inference import load_generator
 
     base = [
@@ -157,13 +157,15 @@ def test_the_audio_guidance_travels_from_the_config_to_every_generator_loaded(co
         "prepare_missing_data=false",
         "model.sampling.audio_guidance=2.5",
         "model.sampling.audio_guidance_until=0.4",
+        "model.sampling.seam_blend=4",
     ]
     train(compose_train(base, tmp_path / "bb"))
     bb = tmp_path / "bb" / "model.pt"
-    want = {"audio_guidance": 2.5, "audio_guidance_until": 0.4}
+    want = {"audio_guidance": 2.5, "audio_guidance_until": 0.4, "seam_blend": 4}
     assert load_model(bb).config["sampling"] == want
     gen = load_generator(bb, steps=4)
-    assert (gen.audio_guidance, gen.audio_guidance_until) == (2.5, 0.4)
+    assert (gen.audio_guidance, gen.audio_guidance_until, gen.seam_blend) == (2.5, 0.4, 4)
+    assert load_generator(bb, steps=4, seam_blend=0).seam_blend == 0
     # an explicit argument wins, None keeps the checkpoint's
     assert load_generator(bb, steps=4, audio_guidance=1.0).audio_guidance == 1.0
     assert load_generator(bb, steps=4, audio_guidance=None).audio_guidance == 2.5
@@ -177,7 +179,8 @@ def test_the_audio_guidance_travels_from_the_config_to_every_generator_loaded(co
     np.testing.assert_allclose(g_cn.generate(a[0], a[1]), g_bb.generate(a[0], a[1]), rtol=1e-4, atol=1e-4)
 
 
-def test_the_default_backbone_recipe_is_sampled_with_audio_guidance(tmp_path):
+def test_the_default_backbone_recipe_is_sampled_with_audio_guidance_and_a_seam_blend(tmp_path):
     cfg = compose_train([], tmp_path)
-    assert dict(cfg.model.sampling) == {"audio_guidance": 2.0, "audio_guidance_until": 0.3}
-    assert compose_train(["model=backbone_paper"], tmp_path).model.sampling.audio_guidance == 1.0
+    assert dict(cfg.model.sampling) == {"audio_guidance": 2.0, "audio_guidance_until": 0.3, "seam_blend": 6}
+    paper = compose_train(["model=backbone_paper"], tmp_path).model.sampling
+    assert (paper.audio_guidance, paper.seam_blend) == (1.0, 0)
