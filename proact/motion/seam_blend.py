@@ -34,13 +34,14 @@ from proact.errors import ConfigError
 
 
 def check_seam_blend(frames: object) -> int:
-    """A validated blend length: an integer >= 0 (0 = off)."""
+    """A validated blend length: 0 (off) or an integer number of frames >= 3."""
+    msg = f"seam_blend must be 0 (off) or an integer number of frames >= 3, got {frames!r}"
     try:
         k = int(frames)  # type: ignore[call-overload]
     except (TypeError, ValueError):
-        raise ConfigError(f"seam_blend must be an integer number of frames >= 0, got {frames!r}") from None
+        raise ConfigError(msg) from None
     if k != frames or k < 0 or k in (1, 2):
-        raise ConfigError(f"seam_blend must be 0 (off) or an integer number of frames >= 3, got {frames!r}")
+        raise ConfigError(msg)
     return k
 
 

@@ -67,3 +67,13 @@ def test_seam_blend_is_checked_and_travels_as_a_sampling_default():
         == 6
     )
     assert sampling_defaults({"audio_guidance": 2.0})["seam_blend"] == 0
+
+
+def test_the_motion_report_names_the_blend_a_checkpoint_streamed_with():
+    from proact.eval.motion.report import _guidance_note
+
+    assert _guidance_note({"audio_guidance": 2.0, "audio_guidance_until": 0.3, "seam_blend": 6}) == (
+        ", audio guidance 2 below t = 0.3, seam blend 6 frames"
+    )
+    assert _guidance_note({"audio_guidance": 1.0, "audio_guidance_until": 1.0, "seam_blend": 0}) == ""
+    assert _guidance_note(None) == ""

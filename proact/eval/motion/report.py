@@ -153,7 +153,7 @@ def _count(ms: dict | None) -> str:
 
 
 def _guidance_note(g: dict | None) -> str:
-    """``, audio guidance 2 below t = 0.3, seam blend 8 frames`` for a checkpoint sampled with
+    """``, audio guidance 2 below t = 0.3, seam blend 6 frames`` for a checkpoint sampled with
     them, else nothing."""
     g = g or {}
     out = ""
