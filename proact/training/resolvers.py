@@ -57,7 +57,8 @@ def backbone_net(backbone_ckpt: str | None, _root_: Any) -> dict:
 
 def backbone_sampling(backbone_ckpt: str | None) -> dict:
     """``${backbone_sampling:<checkpoint>}``: the backbone's sampling defaults (its audio
-    guidance), carried into a ControlNet's model.pt for the chunks it runs without intention."""
+    guidance and seam blend), carried into a ControlNet's model.pt: the audio guidance for the
+    chunks it runs without intention, the seam blend for every chunk."""
     if not backbone_ckpt:
         return {}
     return dict(read_export(str(backbone_ckpt))["config"].get("sampling") or {})
