@@ -201,18 +201,19 @@ class ControlNetDiT(nn.Module):
             )
         return self.text(text, text_mask, frames)
 
-    def text_aux_prediction(self, text: Tensor, text_mask: Tensor | None, frames: int) -> Tensor:
-        """Clean motion (B, T, D) predicted from the caption alone (``text_aux=True`` only)."""
+    def text_aux_prediction(self, feats: Tensor) -> Tensor:
+        """Clean motion (B, T, D) predicted from the caption alone, from the adapter's features
+        ``feats = self.text.features(text, mask, frames)`` (B, T, W) (``text_aux=True`` only)."""
         if self.text_aux_head is None:
             raise ConfigError("ControlNet: text_aux_prediction needs a network built with text_aux=True")
-        return self.text_aux_head(self.text.features(text, text_mask, frames))
+        return self.text_aux_head(feats)
 
-    def text_cls_logits(self, text: Tensor, text_mask: Tensor | None, frames: int) -> Tensor:
+    def text_cls_logits(self, feats: Tensor) -> Tensor:
         """Gesture logits (B, K) over ``text_labels`` from the caption alone: a linear head on
-        the frame mean of the adapter's features (``text_labels`` given only)."""
+        the frame mean of the adapter's features ``feats`` (B, T, W) (``text_labels`` only)."""
         if self.text_cls_head is None:
             raise ConfigError("ControlNet: text_cls_logits needs a network built with text_labels")
-        return self.text_cls_head(self.text.features(text, text_mask, frames).mean(dim=1))
+        return self.text_cls_head(feats.mean(dim=1))
 
     def prepare(
         self,

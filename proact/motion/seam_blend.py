@@ -26,6 +26,8 @@ cost more stress BeatAlign (0.370 -> 0.340 at k = 8, 0.345 position only) for th
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 from torch import Tensor
@@ -45,8 +47,9 @@ def check_seam_blend(frames: object) -> int:
     return k
 
 
+@functools.cache
 def _basis(k: int) -> np.ndarray:
-    """(k,) values of ``P`` at frames ``0 .. k-1`` (module docstring)."""
+    """(k,) values of ``P`` at frames ``0 .. k-1`` (module docstring); solved once per ``k``."""
     knots = np.array([0.0, 1.0, k - 1.0, k])
     coef = np.linalg.solve(np.vander(knots, 4, increasing=True), np.array([1.0, 1.0, 0.0, 0.0]))
     return np.vander(np.arange(k, dtype=np.float64), 4, increasing=True) @ coef

@@ -593,7 +593,7 @@ class _TextRecipe:
             # both heads read the adapter's features: one decoder pass for the two
             feats = net.text.features(text, mask, x1.shape[1])  # type: ignore[union-attr, operator]
             if self.text_aux_weight > 0:
-                aux = F.mse_loss(net.text_aux_head(feats).float(), x1.float())  # type: ignore[operator]
+                aux = F.mse_loss(net.text_aux_prediction(feats).float(), x1.float())  # type: ignore[operator]
                 terms["text_aux"] = aux.detach()
                 loss = loss + self.text_aux_weight * aux
             if self.text_cls_weight > 0:
@@ -617,7 +617,7 @@ class _TextRecipe:
             return feats.new_zeros((), dtype=torch.float32)
         idx = torch.tensor(keep, device=feats.device)
         y = torch.tensor([names.index(labels[i]) for i in keep], device=feats.device)
-        return F.cross_entropy(net.text_cls_head(feats[idx].mean(dim=1)).float(), y)
+        return F.cross_entropy(net.text_cls_logits(feats[idx]).float(), y)
 
 
 def _noise_audio(batch: Mapping[str, Tensor], audio_dim: int) -> Tensor:

@@ -466,7 +466,7 @@ def test_text_cls_head_names_the_captions_gesture():
         opt.step()
     assert float(terms["text_cls"]) < 0.1  # four captions, learned through the adapter
     text, mask = mod.text(captions, torch.device("cpu"))
-    pred = cn.text_cls_logits(text, mask, 12).argmax(1).tolist()
+    pred = cn.text_cls_logits(cn.text.features(text, mask, 12)).argmax(1).tolist()
     assert [labels[i] for i in pred] == batch["label"]
     # dropped (empty) captions name no gesture: an all-dropped batch gives 0
     feats = cn.text.features(text, mask, 12)
