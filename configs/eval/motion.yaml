@@ -14,6 +14,9 @@ window: ${core:DEFAULT_WINDOW}
 overlap: ${core:DEFAULT_OVERLAP}
 max_clips: 0         # 0: every test clip
 max_text_clips: 0
+# the text corpus' split the text-control rows use: test, or val to choose a recipe (its clips
+# carry the same held-out captions as the test clips, on other motion)
+text_split: test
 out: outputs/eval_motion
 # BeatAlign variants, each a column (proact.eval.motion.beats): fact (FACT/AIST++ as
 # published), bailando (audio side), emage_bc (EMAGE/BEAT BC), proact (the project's own);

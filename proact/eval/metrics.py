@@ -101,6 +101,22 @@ def joint_speed(positions: np.ndarray, fps: float = FPS) -> np.ndarray:
     return np.linalg.norm(np.gradient(p, axis=0), axis=-1) * fps
 
 
+def motion_energy(positions: np.ndarray, fps: float = FPS) -> tuple[float, float]:
+    """(mean joint speed, mean joint acceleration magnitude) of positions ``(N, T, J, 3)``:
+    ``|p[t+1] - p[t]| fps`` and ``|p[t+1] - 2 p[t] + p[t-1]| fps^2``, averaged over clips, frames
+    and joints. A generator can be read as following its condition by over-acting it; the two
+    against the ground truth's say how much it moves and how much it jitters."""
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 4 or p.shape[-1] != 3 or p.shape[1] < 3:
+        raise MotionError(None, f"positions must be (N, T >= 3, J, 3), got {p.shape}")
+    if not np.isfinite(p).all():
+        raise MotionError(None, "positions contain NaN or Inf")
+    d1 = np.diff(p, axis=1)
+    return float(np.linalg.norm(d1, axis=-1).mean() * fps), float(
+        np.linalg.norm(np.diff(d1, axis=1), axis=-1).mean() * fps**2
+    )
+
+
 def upper_speed_envelope(
     positions: np.ndarray, fps: float = FPS, joints: Sequence[int] | None = None
 ) -> np.ndarray:

@@ -182,6 +182,7 @@ def cfm_loss(
     time_uniform_mix: float = 0.0,
     boundary_weight: float = 0.0,
     boundary_frames: int = 0,
+    target_shift: Callable[..., Tensor] | None = None,
     return_terms: bool = False,
     **cond_kwargs: Any,
 ) -> Tensor | tuple[Tensor, dict[str, Tensor]]:
@@ -209,6 +210,10 @@ def cfm_loss(
 
     ``boundary_weight`` > 0 scales the flow term's weight of the first ``boundary_frames``
     frames after a clamped prefix by ``1 + boundary_weight`` (:func:`boundary_weight_factor`).
+
+    ``target_shift(x_t, t, model kwargs, v.detach())`` (B, T, D), when given, is added to the
+    target ``x1 - x0`` (model guidance, :mod:`proact.motion.model_guidance`); its mean square
+    is the ``"shift"`` term.
     """
     _check_clamp(clamp)
     if smooth_space not in SMOOTH_SPACES:
@@ -229,7 +234,8 @@ def cfm_loss(
     v = model_fn(xt, t, *cond, **kwargs)
     if v.shape != x1.shape:
         raise ConfigError(f"cfm_loss: model returned {tuple(v.shape)} for motion {tuple(x1.shape)}")
-    verr = v.float() - target.float()
+    shift = None if target_shift is None else target_shift(xt, t, kwargs, v.detach()).float()
+    verr = v.float() - target.float() - (0.0 if shift is None else shift)
     err = verr.pow(2).mean(dim=-1)  # (B, T)
     bweight = (
         weight
@@ -242,7 +248,10 @@ def cfm_loss(
     smooth = flow.new_zeros(()) if T < 2 else _smooth_term(verr, t, pmask, weight, valid, smooth_space)
     loss = flow + smooth_weight * smooth if smooth_weight else flow
     if return_terms:
-        return loss, {"flow": flow.detach(), "smooth": smooth.detach()}
+        terms = {"flow": flow.detach(), "smooth": smooth.detach()}
+        if shift is not None:
+            terms["shift"] = shift.pow(2).mean().detach()
+        return loss, terms
     return loss
 
 

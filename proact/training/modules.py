@@ -44,6 +44,7 @@ from proact.motion.audio_guidance import sampling_defaults
 from proact.motion.controlnet import NULL_CAPTION
 from proact.motion.diffusion import ddim_sample, ddpm_loss
 from proact.motion.flow import SMOOTH_SPACES, TIME_SAMPLINGS, cfm_loss, euler_sample
+from proact.motion.model_guidance import check_model_guidance, model_guidance_shift
 from proact.training.checkpoint import make_export, stats_to_tensors, to_plain
 
 log = logging.getLogger(__name__)
@@ -536,6 +537,7 @@ class _TextRecipe:
         token_dropout: float,
         text_aux_weight: float,
         text_cls_weight: float = 0.0,
+        model_guidance: tuple[float, float] = (1.0, 1.0),
     ) -> None:
         if not 0.0 <= caption_dropout < 1.0:
             raise ConfigError(f"caption_dropout must be in [0, 1), got {caption_dropout}")
@@ -558,6 +560,12 @@ class _TextRecipe:
                 f"text_cls_weight must be >= 0 and needs a net built with text_labels (got {text_cls_weight})"
             )
         self.text_cls_weight = float(text_cls_weight)
+        # (w, until): the branch learns the caption-guided field at scale w (1 = off)
+        self.model_guidance = check_model_guidance(*model_guidance)
+        if self.model_guidance[0] > 1.0 and self.caption_dropout == 0.0:
+            raise ConfigError(
+                "model_guidance > 1 needs caption_dropout > 0 (it reads the null caption's velocity)"
+            )
 
     def loss(
         self,
@@ -577,6 +585,12 @@ class _TextRecipe:
         text, mask = cache(captions, x1.device)
         if module.training and self.token_dropout > 0:
             mask = drop_tokens(mask, self.token_dropout, generator)
+        extra: dict[str, Any] = {}
+        if module.training and self.model_guidance[0] > 1.0:
+            null_text, null_mask = cache([NULL_CAPTION] * len(captions), x1.device)
+            kept = torch.tensor([c != NULL_CAPTION for c in captions], device=x1.device)
+            null = {"text": null_text, "text_mask": null_mask}
+            extra["target_shift"] = model_guidance_shift(net, (audio,), null, kept, *self.model_guidance)
         loss, terms = cfm_loss(
             net,
             x1,
@@ -588,6 +602,7 @@ class _TextRecipe:
             text_mask=mask,
             return_terms=True,
             **flow_loss,
+            **extra,
         )
         if self.text_aux_weight > 0 or self.text_cls_weight > 0:
             # both heads read the adapter's features: one decoder pass for the two
@@ -647,11 +662,20 @@ class ControlNetModule(ProactModule):
         text_aux_weight: float = 0.0,
         token_dropout: float = 0.0,
         text_cls_weight: float = 0.0,
+        model_guidance: float = 1.0,
+        model_guidance_until: float = 1.0,
         **kw: Any,
     ) -> None:
         super().__init__(net, **kw)
         self.text = _TextCache(text_encoder)
-        self.recipe = _TextRecipe(net, caption_dropout, token_dropout, text_aux_weight, text_cls_weight)
+        self.recipe = _TextRecipe(
+            net,
+            caption_dropout,
+            token_dropout,
+            text_aux_weight,
+            text_cls_weight,
+            (model_guidance, model_guidance_until),
+        )
         self.noise_audio, self.clamp = bool(noise_audio), clamp
         self.flow_loss = flow_loss_options(flow_loss)
         if text_lr_scale <= 0:

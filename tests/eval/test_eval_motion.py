@@ -179,6 +179,10 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
         t = sy[k]["text"]
         assert 0.0 <= t["top1"]["mean"] <= t["top3"]["mean"] <= 1.0 and t["mm_dist"]["mean"] > 0
         assert 0.0 <= t["gesture_acc"]["mean"] <= 1.0
+        assert t["speed_ratio"]["mean"] > 0 and t["accel_ratio"]["mean"] > 0
+    # the motion-energy ratios divide by the GT clips' own: exactly 1 for the GT row
+    assert sy["gt"]["text"]["speed_ratio"]["mean"] == pytest.approx(1.0)
+    assert sy["gt"]["text"]["accel_ratio"]["mean"] == pytest.approx(1.0)
     assert res["text"]["bertscore"] == {"measured": False, "reason": em.NOT_MEASURED_VLM}
     assert res["text"]["held_out_caption_fraction"] == 0.0  # the tiny fixture reuses its train captions
     tp = res["text"]["text_probe"]
@@ -354,6 +358,8 @@ def test_bad_inputs_give_typed_errors(setup, tmp_path):
         em.evaluate(base | {"ckpt": ck["backbone"], "beat_variants": ["proact", "dance"]})
     with pytest.raises(ConfigError, match="r_precision must be 't2m' or 'proact'"):
         em.evaluate(base | {"ckpt": ck["backbone"], "r_precision": "tmr"})
+    with pytest.raises(ConfigError, match="text_split must be 'test' or 'val'"):
+        em.evaluate(base | {"ckpt": ck["backbone"], "text_split": "train"})
     with pytest.raises(ConfigError, match="unknown option"):
         em.main(["ckpt=x", "stepz=3"])
     # a text corpus whose test clips have no captions (an audio corpus passed as text_data)
@@ -367,6 +373,25 @@ def test_bad_inputs_give_typed_errors(setup, tmp_path):
                 "max_clips": 2,
             }
         )
+
+
+def test_text_rows_on_the_val_split(setup, tmp_path):
+    """text_split=val scores the text rows on the val clips (a recipe is chosen there), and says so."""
+    ck = setup["ck"]
+    over = dict(controlnet=ck["controlnet"], joint=None, diffusion=None, seeds=1, steps=1)
+    res = em.evaluate(
+        em.DEFAULTS
+        | dict(ckpt=ck["backbone"], fgd_ae=ck["fgd_ae"], retrieval=ck["retrieval"], data=setup["audio"])
+        | dict(text_data=setup["text"], text_split="val", max_clips=2, baselines=False, plot=False)
+        | dict(out=tmp_path / "val", progress=False, n_samples=0, **over)
+    )
+    val_ids = [
+        c["id"]
+        for c in json.loads((setup["text"] / "manifest.json").read_text())["clips"]
+        if c["split"] == "val"
+    ]
+    assert res["text"]["split"] == "val" and res["text"]["test_clips"] == len(val_ids) == 2
+    assert "2 val clips of" in (tmp_path / "val" / "REPORT.md").read_text()
 
 
 def test_diffusion_checkpoint_keeps_its_prediction_type(setup, tmp_path):

@@ -114,3 +114,19 @@ def test_speed_correlation_same_shifted_and_still() -> None:
     assert speed_correlation(noisy, a) > 0.5
     assert speed_correlation(clip(1.3), a) < speed_correlation(noisy, a) - 0.3
     assert np.isnan(speed_correlation(np.ones((150, 3, 3)), a))  # a still body has no envelope
+
+
+def test_motion_energy_on_known_trajectories() -> None:
+    t = np.arange(31)[:, None, None] / 30.0  # 1 s at 30 fps
+    line = np.broadcast_to(np.concatenate([2.0 * t, 0 * t, 0 * t], -1), (31, 2, 3))[None]  # 2 m/s
+    speed, accel = M.motion_energy(line, fps=30)
+    assert speed == pytest.approx(2.0) and accel == pytest.approx(0.0, abs=1e-9)
+    para = np.concatenate([0.5 * 4.0 * t**2, 0 * t, 0 * t], -1)[None]  # x = a t^2 / 2, a = 4 m/s^2
+    assert M.motion_energy(para, fps=30)[1] == pytest.approx(4.0)
+    # twice the amplitude: twice the speed and the acceleration
+    s2, a2 = M.motion_energy(2 * para, fps=30)
+    assert (s2, a2) == pytest.approx(tuple(2 * v for v in M.motion_energy(para, fps=30)))
+    with pytest.raises(MotionError, match="T >= 3"):
+        M.motion_energy(np.zeros((1, 2, 4, 3)))
+    with pytest.raises(MotionError, match="NaN"):
+        M.motion_energy(np.full((1, 5, 4, 3), np.nan))

@@ -34,12 +34,12 @@ class Corpus:
         return len(self.clips)
 
 
-def load_corpus(root: Any, role: str, max_clips: int = 0) -> Corpus:
+def load_corpus(root: Any, role: str, max_clips: int = 0, split: str = "test") -> Corpus:
     if root is None:
         raise ConfigError(f"{role}= is required (a corpus folder with manifest.json)")
-    ds = ClipDataset(root, "test")
+    ds = ClipDataset(root, split)
     if len(ds) == 0:
-        raise DataError(Path(root) / "manifest.json", f"{role}: the corpus has no test clips")
+        raise DataError(Path(root) / "manifest.json", f"{role}: the corpus has no {split} clips")
     n = len(ds) if not max_clips else min(len(ds), int(max_clips))
     try:
         fmt = get_motion_format(ds.motion_format, Path(root) / "manifest.json")
@@ -181,10 +181,11 @@ def caption_lists(tc: Corpus) -> list[list[str]]:
 
 
 def load_text_corpus(cfg: dict) -> tuple[Corpus | None, Any]:
-    """The text-motion test split (checked to carry captions) and the retrieval model."""
+    """The text-motion split ``text_split`` (test; val to choose a recipe without touching the
+    test clips), checked to carry captions, and the retrieval model."""
     if cfg["text_data"] is None:
         return None, None
-    tc = load_corpus(cfg["text_data"], "text_data", int(cfg["max_text_clips"]))
+    tc = load_corpus(cfg["text_data"], "text_data", int(cfg["max_text_clips"]), str(cfg["text_split"]))
     caps_per_clip = caption_lists(tc)
     if not all(caps_per_clip):
         missing = [c["id"] for c, k in zip(tc.clips, caps_per_clip, strict=True) if not k]

@@ -39,6 +39,7 @@ from proact.eval.motion.settings import (
     NOT_MEASURED_VLM,
     PAIRED_METRICS,
     SYSTEM_LABELS,
+    TEXT_METRICS,
     check_cfg,
 )
 from proact.eval.speed import machine_info
@@ -433,6 +434,7 @@ def _text_metrics(
     info: dict[str, Any] = {
         "measured": True,
         "text_data": str(tc.root),
+        "split": str(cfg["text_split"]),
         "test_clips": tc.n,
         "text_probe": text_probe(tc, text_gens, tscorer, used, labels * len(seeds)),
         "retrieval": None if tscorer is None else str(cfg["retrieval"]),
@@ -464,7 +466,7 @@ def _text_summaries(per: dict[str, list[dict[str, Any]]], systems: dict) -> None
     """Each system's text metrics over its seeds (mean, std) into ``systems``."""
     for name, rows in per.items():
         systems.setdefault(name, {"label": SYSTEM_LABELS[name], "audio": {}, "text": {}, "seeds": len(rows)})
-        for m in ("top1", "top2", "top3", "mm_dist", "gesture_acc"):
+        for m in TEXT_METRICS:
             if rows and m in rows[0]:
                 systems[name]["text"][m] = _mean_std([r[m] for r in rows])
         if rows and "predicted_labels" in rows[0]:

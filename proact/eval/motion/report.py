@@ -30,14 +30,16 @@ def _text_section(res: dict, order: list[str]) -> list[str]:
         lines.append(tx.get("retrieval_reason", "not measured"))
     else:
         lines += [
-            f"{tx['test_clips']} test clips of `{tx['text_data']}`; held-out caption fraction "
+            f"{tx['test_clips']} {tx.get('split', 'test')} clips of `{tx['text_data']}`; held-out caption fraction "
             f"{tx['held_out_caption_fraction']:.2f}; {tx['audio']}; R-precision in batches of "
             f"{tx.get('r_precision_batch')} (chance R@1 = {1 / max(1, tx.get('r_precision_batch') or 1):.3f}; "
             f"protocol: {tx.get('r_precision_protocol')}); "
-            f"{len(tx['labels'])} gesture labels (chance accuracy {1 / max(1, len(tx['labels'])):.3f}).",
+            f"{len(tx['labels'])} gesture labels (chance accuracy {1 / max(1, len(tx['labels'])):.3f}). "
+            "Speed / Accel. / GT: mean joint speed and acceleration over the GT clips' (a row that "
+            "follows its caption by over-acting it reads well above 1).",
             "",
-            "| System | R@1 ↑ | R@2 ↑ | R@3 ↑ | MM-Dist ↓ | Gesture accuracy ↑ |",
-            "|---|---|---|---|---|---|",
+            "| System | R@1 ↑ | R@2 ↑ | R@3 ↑ | MM-Dist ↓ | Gesture accuracy ↑ | Speed / GT → 1 | Accel. / GT → 1 |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for k in order:
             t = sy[k].get("text", {})
@@ -50,7 +52,8 @@ def _text_section(res: dict, order: list[str]) -> list[str]:
             )
             lines.append(
                 f"| {label} | {_fmt(t.get('top1'))} | {_fmt(t.get('top2'))} | {_fmt(t.get('top3'))} "
-                f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} |"
+                f"| {_fmt(t.get('mm_dist'))} | {_fmt(t.get('gesture_acc'))} "
+                f"| {_fmt(t.get('speed_ratio'))} | {_fmt(t.get('accel_ratio'))} |"
             )
         tp = tx.get("text_probe")
         if tp:

@@ -22,6 +22,7 @@ from proact.eval.metrics import (
     fgd_trust,
     frechet_distance_features,
     motion_beats,
+    motion_energy,
     r_precision_t2m,
     speed_correlation,
 )
@@ -243,6 +244,19 @@ class TextScorer:
         self.proto_captions = caps
         self.proto_labels = [dict(all_captions)[c] for c in caps]
         self.proto_emb = self.embed_text(caps) if caps else None
+        self._gt_energy: dict[int, tuple[float, float]] = {}
+
+    def energy_ratios(self, motion: np.ndarray) -> dict[str, float]:
+        """Mean joint speed and acceleration of ``motion`` over the GT clips' of the same length
+        (:func:`proact.eval.metrics.motion_energy`); {} for a format without joint positions."""
+        if self.c.fmt is None:
+            return {}
+        n = int(motion.shape[1])
+        if n not in self._gt_energy:
+            self._gt_energy[n] = motion_energy(self.c.fmt.positions(self.c.motion[:, :n].astype(np.float64)))
+        speed, accel = motion_energy(self.c.fmt.positions(np.asarray(motion, np.float64)))
+        gt_speed, gt_accel = self._gt_energy[n]
+        return {"speed_ratio": speed / gt_speed, "accel_ratio": accel / gt_accel}
 
     def embed_text(self, texts: list[str]) -> np.ndarray:
         import torch
@@ -268,7 +282,7 @@ class TextScorer:
 
         m = self.embed_motion(motion)
         t = self.embed_text(captions)
-        out: dict[str, Any] = self.r_precision(m, t, seed)
+        out: dict[str, Any] = self.r_precision(m, t, seed) | self.energy_ratios(motion)
         if self.proto_emb is not None and all(labels):
             acc, pred = gesture_accuracy(m, labels, self.proto_emb, self.proto_labels)
             out["gesture_acc"] = acc

@@ -43,7 +43,7 @@ AUDIO_METRICS = (
 )
 # per-clip metrics the paired bootstrap compares against the backbone
 PAIRED_METRICS = (*(f"beat_align_{v}" for v in BEAT_VARIANTS), "beat_align_stress", "speed_corr")
-TEXT_METRICS = ("top1", "top2", "top3", "mm_dist", "gesture_acc", "bertscore")
+TEXT_METRICS = ("top1", "top2", "top3", "mm_dist", "gesture_acc", "speed_ratio", "accel_ratio", "bertscore")
 
 
 def check_cfg(cfg: dict) -> None:
@@ -52,6 +52,8 @@ def check_cfg(cfg: dict) -> None:
             raise ConfigError(f"{k} must be a positive integer, got {cfg[k]!r}")
     if not isinstance(cfg["max_clips"], int) or cfg["max_clips"] < 0:
         raise ConfigError(f"max_clips must be an integer >= 0 (0 = all), got {cfg['max_clips']!r}")
+    if cfg["text_split"] not in ("test", "val"):
+        raise ConfigError(f"text_split must be 'test' or 'val', got {cfg['text_split']!r}")
     if cfg["side"] not in ("motion", "audio"):
         raise ConfigError(f"side must be 'motion' or 'audio', got {cfg['side']!r}")
     bv = cfg["beat_variants"]
