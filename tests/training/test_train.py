@@ -480,3 +480,47 @@ def test_text_cls_head_names_the_captions_gesture():
     plain = ControlNetDiT(build_dit("tiny", motion_dim=5, audio_dim=362), text_dim=enc.dim)
     with pytest.raises(ConfigError, match="text_cls_weight"):
         ControlNetModule(plain, enc, text_cls_weight=1.0)
+
+
+def test_model_guidance_shift_starts_at_zero_and_grows_with_the_branch():
+    """Behind the zero links the caption changes nothing, so the guidance shift is exactly 0 at
+    the first step; once the branch follows its captions the shift is not; no shift in eval."""
+    from proact.errors import ConfigError
+    from proact.motion.controlnet import ControlNetDiT
+    from proact.motion.text import build_text_encoder
+    from proact.training.modules import ControlNetModule
+    from proact.training.nets import build_dit
+
+    enc = build_text_encoder("minilm")
+    torch.manual_seed(0)
+    batch = {
+        "motion": torch.randn(8, 12, 5),
+        "audio": torch.randn(8, 12, 362),
+        "prefix_len": torch.zeros(8, dtype=torch.long),
+        "caption": ["wave hello", "bow deeply", "nod twice", "clap"] * 2,
+        "label": ["wave", "bow", "nod", "clap"] * 2,
+    }
+    base = build_dit("tiny", motion_dim=5, audio_dim=362)
+    with torch.no_grad():  # a fresh DiT's modulation and output layers are zero: gradient-free links
+        for lin in (base.mod_t, base.mod_a, base.out):
+            lin.weight.normal_(0.0, 0.05)
+    cn = ControlNetDiT(base, text_dim=enc.dim, text_aux=True)
+    mod = ControlNetModule(
+        cn, enc, caption_dropout=0.25, text_aux_weight=1.0, model_guidance=3.0, model_guidance_until=1.0
+    )
+    mod.train()
+    _, terms = mod.compute_loss(batch, generator=torch.Generator().manual_seed(0))
+    assert float(terms["shift"]) == 0.0
+    opt = torch.optim.Adam(mod.trainable_parameters(), lr=3e-3)
+    for _ in range(30):
+        opt.zero_grad()
+        loss, terms = mod.compute_loss(batch)
+        loss.backward()
+        opt.step()
+    assert float(terms["shift"]) > 0.0
+    mod.eval()
+    assert "shift" not in mod.compute_loss(batch)[1]
+    with pytest.raises(ConfigError, match="needs caption_dropout"):
+        ControlNetModule(cn, enc, model_guidance=3.0)
+    with pytest.raises(ConfigError, match="model_guidance must be >= 1"):
+        ControlNetModule(cn, enc, caption_dropout=0.1, model_guidance=0.5)
