@@ -433,6 +433,17 @@ def test_text_aux_head_reaches_the_text_adapter_from_the_first_step():
         ControlNetModule(plain, enc, text_aux_weight=1.0)
 
 
+def _fit(mod, batch: dict, steps: int, lr: float = 3e-3) -> dict:
+    """``steps`` Adam steps of a module on one batch; the last step's loss terms."""
+    opt = torch.optim.Adam(mod.trainable_parameters(), lr=lr)
+    for _ in range(steps):
+        opt.zero_grad()
+        loss, terms = mod.compute_loss(batch)
+        loss.backward()
+        opt.step()
+    return terms
+
+
 def test_text_cls_head_names_the_captions_gesture():
     """The text_cls head reads the gesture from the caption through the text adapter, skips
     dropped captions, and refuses labels it was not built with."""
@@ -458,12 +469,7 @@ def test_text_cls_head_names_the_captions_gesture():
     mod.train()
     _, terms = mod.compute_loss(batch)
     assert float(terms["text_cls"]) == pytest.approx(float(torch.log(torch.tensor(3.0))), abs=0.3)
-    opt = torch.optim.Adam(mod.trainable_parameters(), lr=3e-3)
-    for _ in range(40):
-        opt.zero_grad()
-        loss, terms = mod.compute_loss(batch)
-        loss.backward()
-        opt.step()
+    terms = _fit(mod, batch, steps=40)
     assert float(terms["text_cls"]) < 0.1  # four captions, learned through the adapter
     text, mask = mod.text(captions, torch.device("cpu"))
     pred = cn.text_cls_logits(cn.text.features(text, mask, 12)).argmax(1).tolist()
@@ -511,12 +517,7 @@ def test_model_guidance_shift_starts_at_zero_and_grows_with_the_branch():
     mod.train()
     _, terms = mod.compute_loss(batch, generator=torch.Generator().manual_seed(0))
     assert float(terms["shift"]) == 0.0
-    opt = torch.optim.Adam(mod.trainable_parameters(), lr=3e-3)
-    for _ in range(30):
-        opt.zero_grad()
-        loss, terms = mod.compute_loss(batch)
-        loss.backward()
-        opt.step()
+    terms = _fit(mod, batch, steps=30)
     assert float(terms["shift"]) > 0.0
     mod.eval()
     assert "shift" not in mod.compute_loss(batch)[1]
