@@ -54,14 +54,14 @@ text_aux_weight: 1.0         # weight of the text_aux head's MSE (0 = off; needs
 text_cls_weight: 1.0
 caption_dropout: 0.15        # empty caption in this fraction of samples: enables guidance= at inference
 # model guidance (proact.motion.model_guidance): the conditional samples below flow time
-# model_guidance_until learn the caption-guided field at scale model_guidance (1 = off), so the
-# plain, one-pass sampling follows the caption as guidance= would; one extra forward without
-# gradient per step (training CPU-s +21 %). Measured on the twelfth stop's demo backbone (800
-# steps, 64 val clips x 3 held-out captions, 3 sampling seeds; recipe README, seventh round):
-# off 0.526, w = 2 / 3 / 5 / 8 until 0.3: 0.573 / 0.568 / 0.589 / 0.599, w = 3 / 5 at every
-# flow time: 0.630 (two training seeds: 0.630 / 0.630) / 0.635
+# model_guidance_until (the module's default: 1, every flow time; a key here overrides it)
+# learn the caption-guided field at scale model_guidance (1 = off), so the plain, one-pass
+# sampling follows the caption as guidance= would. One extra forward without gradient per step
+# (training CPU-s 281 -> 322-425 on shared cores). Measured on the twelfth stop's demo backbone
+# (800 steps, 64 val clips x 3 held-out captions, 3 sampling seeds; recipe README, seventh
+# round): off 0.526; w = 2 / 3 / 5 / 8 until 0.3: 0.573 / 0.568 / 0.589 / 0.599; w = 3 / 5 at
+# every flow time: 0.630 (two training seeds: 0.630 / 0.630) / 0.635
 model_guidance: 3.0
-model_guidance_until: 1.0
 # word dropout: hide each caption token (after the first) with this probability while
 # training. Off: at 0.2 (640 clips, GestureClassifier on 64 test clips x 3 held-out captions)
 # held-out accuracy 0.41 at 800 steps and 0.41 at 1500 steps vs 0.44 without it
