@@ -164,6 +164,14 @@ def _smooth_term(
     return (derr * pair_w).sum() / pair_w.sum().clamp_min(1.0)
 
 
+def _check_loss_options(clamp: str, smooth_space: str, smooth_weight: float) -> None:
+    _check_clamp(clamp)
+    if smooth_space not in SMOOTH_SPACES:
+        raise ConfigError(f"smooth_space must be one of {SMOOTH_SPACES}, got {smooth_space!r}")
+    if smooth_weight < 0:
+        raise ConfigError(f"smooth_weight must be >= 0, got {smooth_weight}")
+
+
 def cfm_loss(
     model_fn: VelocityFn,
     x1: Tensor,
@@ -206,30 +214,22 @@ def cfm_loss(
     are overwritten with the cached clean frames), so the pair across the prefix boundary
     supervises the continuity of the first generated frame; a pair is used when both frames
     are valid (``frame_weight``) and at least one is supervised. ``return_terms`` returns
-    (loss, {"flow": ..., "smooth": ...}).
+    (loss, {"flow", "smooth"[, "shift": the shift's mean square]}).
 
     ``boundary_weight`` > 0 scales the flow term's weight of the first ``boundary_frames``
     frames after a clamped prefix by ``1 + boundary_weight`` (:func:`boundary_weight_factor`).
 
-    ``target_shift(x_t, t, model kwargs, v.detach())`` (B, T, D), when given, is added to the
-    target ``x1 - x0`` (model guidance, :mod:`proact.motion.model_guidance`); its mean square
-    is the ``"shift"`` term.
+    ``target_shift(x_t, t, model kwargs, v.detach())`` (B, T, D) is added to the target
+    (model guidance, :mod:`proact.motion.model_guidance`).
     """
-    _check_clamp(clamp)
-    if smooth_space not in SMOOTH_SPACES:
-        raise ConfigError(f"smooth_space must be one of {SMOOTH_SPACES}, got {smooth_space!r}")
-    if smooth_weight < 0:
-        raise ConfigError(f"smooth_weight must be >= 0, got {smooth_weight}")
+    _check_loss_options(clamp, smooth_space, smooth_weight)
     B, T, _ = x1.shape
     if t is None:
         t = sample_flow_time(B, x1.device, time_sampling, time_loc, time_scale, generator, time_uniform_mix)
     if x0 is None:
         x0 = torch.randn(x1.shape, device=x1.device, dtype=x1.dtype, generator=generator)
     xt, target = cond_ot_path(x0, x1, t.to(x1.dtype))
-    weight = (
-        torch.ones(B, T, device=x1.device, dtype=x1.dtype) if frame_weight is None else frame_weight.to(x1)
-    )
-    valid = weight
+    weight = valid = torch.ones_like(x1[..., 0]) if frame_weight is None else frame_weight.to(x1)
     xt, weight, kwargs, pmask = clamp_training_prefix(xt, x1, weight, prefix_len, clamp, cond_kwargs)
     v = model_fn(xt, t, *cond, **kwargs)
     if v.shape != x1.shape:
@@ -237,12 +237,8 @@ def cfm_loss(
     shift = None if target_shift is None else target_shift(xt, t, kwargs, v.detach()).float()
     verr = v.float() - target.float() - (0.0 if shift is None else shift)
     err = verr.pow(2).mean(dim=-1)  # (B, T)
-    bweight = (
-        weight
-        if pmask is None
-        else boundary_weight_factor(prefix_len, weight, boundary_weight, boundary_frames)
-    )
-    flow = weighted_frame_mean(err, bweight)
+    pl = None if pmask is None else prefix_len  # a seam only where a prefix was clamped
+    flow = weighted_frame_mean(err, boundary_weight_factor(pl, weight, boundary_weight, boundary_frames))
     if smooth_weight == 0 and not return_terms:
         return flow
     smooth = flow.new_zeros(()) if T < 2 else _smooth_term(verr, t, pmask, weight, valid, smooth_space)
