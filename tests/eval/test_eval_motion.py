@@ -183,6 +183,8 @@ def test_cli_end_to_end_writes_table_json_plot(setup, tmp_path, capsys):
     # the motion-energy ratios divide by the GT clips' own: exactly 1 for the GT row
     assert sy["gt"]["text"]["speed_ratio"]["mean"] == pytest.approx(1.0)
     assert sy["gt"]["text"]["accel_ratio"]["mean"] == pytest.approx(1.0)
+    # ... and not for a generated row (a ratio of a motion to itself would read 1 everywhere)
+    assert abs(sy["controlnet"]["text"]["accel_ratio"]["mean"] - 1.0) > 1e-3
     assert res["text"]["bertscore"] == {"measured": False, "reason": em.NOT_MEASURED_VLM}
     assert res["text"]["held_out_caption_fraction"] == 0.0  # the tiny fixture reuses its train captions
     tp = res["text"]["text_probe"]
